@@ -1,0 +1,34 @@
+//! Argument parsing, dispatch and exit status — nothing else.
+
+use clap::{Parser, Subcommand};
+
+use crate::cmd;
+
+/// Braking-performance evaluation of bench and road brake-test logs (MCAP, CSV).
+#[derive(Debug, Parser)]
+#[command(name = "brakeval", version, about, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The ECE braking figures of every stop in each log
+    Metrics(cmd::metrics::Args),
+}
+
+/// Exit status: 0 success, 1 a check outside tolerance, 2 bad input or usage.
+pub fn run() -> i32 {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Metrics(args) => cmd::metrics::run(args),
+    };
+    match result {
+        Ok(status) => status,
+        Err(e) => {
+            eprintln!("brakeval: error: {e}");
+            2
+        }
+    }
+}

@@ -1,0 +1,3 @@
+//! One file per subcommand; each begins with its usage text.
+
+pub mod metrics;

@@ -1,0 +1,66 @@
+//! Settings of the metric engine, with the defaults DESIGN §4 fixes.
+
+use crate::run::Wheel;
+
+/// Which wheel the headline slip figures take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WheelChoice {
+    /// The mean of the wheels present.
+    Mean,
+    One(Wheel),
+}
+
+impl WheelChoice {
+    pub fn name(self) -> &'static str {
+        match self {
+            WheelChoice::Mean => "mean",
+            WheelChoice::One(w) => w.name(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct MetricsConfig {
+    /// A stop ends when the reference speed falls below this, km/h.
+    pub stop_speed_kmh: f64,
+    /// Time stops by the fall through this speed when the log has no brake signal, km/h.
+    pub start_speed_kmh: Option<f64>,
+    /// Pedal force that marks brake onset, N.
+    pub pedal_threshold_n: f64,
+    /// Brake pressure that marks brake onset, Pa.
+    pub pressure_threshold_pa: f64,
+    /// MFDD window: from `v_b = mfdd_from · v0` to `v_e = mfdd_to · v0`.
+    pub mfdd_from: f64,
+    pub mfdd_to: f64,
+    /// Nominal speed for the corrected distance, km/h.
+    pub v_nom_kmh: Option<f64>,
+    /// Peak adhesion coefficient k, overriding the run's metadata.
+    pub mu: Option<f64>,
+    pub wheel: WheelChoice,
+    /// Width of the centred window over which the deceleration is averaged for the peak
+    /// deceleration and the coordination time, s: a(t) = (v(t − w/2) − v(t + w/2)) / w.
+    pub decel_window_s: f64,
+    /// Half width of the moving average that times level crossings of the speed, s.
+    pub smooth_half_width_s: f64,
+    /// Length of the straight-line fit before onset that gives v0, s.
+    pub v0_fit_s: f64,
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        MetricsConfig {
+            stop_speed_kmh: 0.5,
+            start_speed_kmh: None,
+            pedal_threshold_n: 50.0,
+            pressure_threshold_pa: 1.0e5,
+            mfdd_from: 0.8,
+            mfdd_to: 0.1,
+            v_nom_kmh: None,
+            mu: None,
+            wheel: WheelChoice::Mean,
+            decel_window_s: 0.1,
+            smooth_half_width_s: 0.02,
+            v0_fit_s: 0.1,
+        }
+    }
+}

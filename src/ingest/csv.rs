@@ -1,0 +1,252 @@
+//! CSV logs (one header row, one column per signal) read with polars.
+//!
+//! Columns are recognised by canonical name with a unit suffix (`vehicle_speed_kmh`,
+//! `wheel_speed_fl_rpm`, `brake_pressure_rl_bar`, `accel_x_g`, ...) or through the mapping file.
+//! Columns brakeval does not know are skipped (and listed in the notes); a known signal with a
+//! suffix it does not understand is an error, since guessing its unit would give wrong figures.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use polars::prelude::*;
+
+use super::mapping::{unit_factor, Mapping};
+use super::IngestOptions;
+use crate::error::{Error, Result};
+use crate::run::{Run, Signal};
+use crate::units::{time_unit_to_s, Unit};
+
+/// What one CSV column becomes.
+#[derive(Debug, Clone, PartialEq)]
+enum Target {
+    Time,
+    /// `brake_trigger_time_s`: each distinct non-blank value is one trigger edge, in seconds.
+    TriggerTimes,
+    Signal(Signal),
+}
+
+#[derive(Debug, Clone)]
+struct ColumnPlan {
+    column: String,
+    target: Target,
+    to_si: f64,
+}
+
+pub fn read(bytes: &[u8], path: &Path, label: &str, options: &IngestOptions) -> Result<Run> {
+    let header = header_names(bytes, label)?;
+    let plan = plan_columns(&header, options.mapping.as_ref(), label)?;
+
+    let mut schema = Schema::with_capacity(header.len());
+    for name in &header {
+        let dtype = if plan.iter().any(|p| &p.column == name) { DataType::Float64 } else { DataType::String };
+        schema.with_column(name.as_str().into(), dtype);
+    }
+    let selected: Arc<[PlSmallStr]> = plan.iter().map(|p| PlSmallStr::from(p.column.as_str())).collect();
+    let frame = CsvReadOptions::default()
+        .with_has_header(true)
+        .with_schema(Some(Arc::new(schema)))
+        .with_columns(Some(selected))
+        .try_into_reader_with_file_path(Some(path.to_path_buf()))
+        .and_then(|reader| reader.finish())
+        .map_err(|e| Error::input(label, format!("cannot parse as CSV: {e}")))?;
+    if frame.height() == 0 {
+        return Err(Error::input(label, "the CSV has a header but no data rows"));
+    }
+
+    let mut run = Run::default();
+    let mut skipped: Vec<&str> = header.iter().map(String::as_str).filter(|h| !plan.iter().any(|p| p.column == *h)).collect();
+    skipped.sort_unstable();
+    if !skipped.is_empty() {
+        run.ingest_notes.push(format!("columns not used: {}", skipped.join(", ")));
+    }
+    for p in &plan {
+        let values = column_f64(&frame, &p.column, p.to_si, label)?;
+        match &p.target {
+            Target::Time => run.time_s = values,
+            Target::TriggerTimes => run.trigger_events_s = values.into_iter().filter(|t| t.is_finite()).collect(),
+            Target::Signal(s) => {
+                run.signals.insert(*s, values);
+            }
+        }
+    }
+    Ok(run)
+}
+
+fn column_f64(frame: &DataFrame, name: &str, to_si: f64, label: &str) -> Result<Vec<f64>> {
+    let column = frame
+        .column(name)
+        .map_err(|e| Error::input(label, format!("column {name}: {e}")))?;
+    let ca = column.f64().map_err(|e| Error::input(label, format!("column {name}: {e}")))?;
+    let mut out = Vec::with_capacity(ca.len());
+    if ca.null_count() == 0 {
+        for chunk in ca.downcast_iter() {
+            out.extend(chunk.values().iter().map(|v| v * to_si));
+        }
+    } else {
+        // Blank cells are nulls: keep them as NaN for ingest to bridge or reject.
+        out.extend(ca.iter().map(|v| v.map_or(f64::NAN, |v| v * to_si)));
+    }
+    Ok(out)
+}
+
+/// The header row, split on commas (quotes around a name are dropped).
+fn header_names(bytes: &[u8], label: &str) -> Result<Vec<String>> {
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let end = bytes.iter().position(|&b| b == b'\n').unwrap_or(bytes.len());
+    let line = std::str::from_utf8(&bytes[..end])
+        .map_err(|_| Error::input(label, "the header row is not UTF-8 text; brakeval reads CSV with one header row"))?;
+    let names: Vec<String> = line
+        .trim_end_matches('\r')
+        .split(',')
+        .map(|s| s.trim().trim_matches('"').to_string())
+        .collect();
+    if names.len() < 2 || names.iter().any(|n| n.is_empty()) {
+        return Err(Error::input(
+            label,
+            format!("the first line `{}` is not a CSV header row: expected comma-separated column names such as time_s,vehicle_speed_kmh", truncate(line, 80)),
+        ));
+    }
+    Ok(names)
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        format!("{}…", s.chars().take(n).collect::<String>())
+    }
+}
+
+/// Decide, column by column, what each becomes: the mapping file first, then canonical names.
+fn plan_columns(header: &[String], mapping: Option<&Mapping>, label: &str) -> Result<Vec<ColumnPlan>> {
+    let mut plan: Vec<ColumnPlan> = Vec::new();
+    let push = |plan: &mut Vec<ColumnPlan>, p: ColumnPlan| -> Result<()> {
+        if let Some(other) = plan.iter().find(|q| q.target == p.target) {
+            return Err(Error::input(
+                label,
+                format!("columns {} and {} both give {}; keep one, or map one explicitly with --map", other.column, p.column, target_name(&p.target)),
+            ));
+        }
+        plan.push(p);
+        Ok(())
+    };
+
+    if let Some(m) = mapping {
+        if let Some(col) = &m.time_column {
+            require_column(header, col, "time", m, label)?;
+            push(&mut plan, ColumnPlan { column: col.clone(), target: Target::Time, to_si: m.time_to_s })?;
+        }
+        for s in &m.signals {
+            if let Some(col) = &s.column {
+                require_column(header, col, &s.signal.canonical(), m, label)?;
+                push(&mut plan, ColumnPlan { column: col.clone(), target: Target::Signal(s.signal), to_si: s.to_si })?;
+            }
+        }
+    }
+    let radius = mapping.and_then(|m| m.dynamic_radius_m);
+    for name in header {
+        if plan.iter().any(|p| &p.column == name) {
+            continue;
+        }
+        let Some((target, to_si)) = recognise(name, radius, label)? else { continue };
+        if plan.iter().any(|p| p.target == target) {
+            continue; // the mapping file names another column for it
+        }
+        push(&mut plan, ColumnPlan { column: name.clone(), target, to_si })?;
+    }
+    if !plan.iter().any(|p| p.target == Target::Time) {
+        return Err(Error::input(
+            label,
+            format!(
+                "no time column: expected time_s (or time_ms, time_us), or name the log's time column in a mapping file ([time] column = \"...\"); columns are: {}",
+                header.join(", ")
+            ),
+        ));
+    }
+    Ok(plan)
+}
+
+fn target_name(t: &Target) -> String {
+    match t {
+        Target::Time => "time".into(),
+        Target::TriggerTimes => "brake_trigger_time_s".into(),
+        Target::Signal(s) => s.canonical(),
+    }
+}
+
+fn require_column(header: &[String], col: &str, what: &str, m: &Mapping, label: &str) -> Result<()> {
+    if header.iter().any(|h| h == col) {
+        return Ok(());
+    }
+    Err(Error::input(
+        label,
+        format!(
+            "the mapping file {} names column \"{col}\" for {what}, but the CSV has no such column; its columns are: {}",
+            m.path,
+            header.join(", ")
+        ),
+    ))
+}
+
+/// A canonical column name with a unit suffix, or `None` for a column brakeval does not know.
+fn recognise(name: &str, radius_m: Option<f64>, label: &str) -> Result<Option<(Target, f64)>> {
+    let lower = name.to_ascii_lowercase();
+    if lower == "brake_trigger_time_s" {
+        return Ok(Some((Target::TriggerTimes, 1.0)));
+    }
+    if let Some(unit) = lower.strip_prefix("time_") {
+        return Ok(time_unit_to_s(unit).map(|f| (Target::Time, f)));
+    }
+    if lower == "time" {
+        return Ok(Some((Target::Time, 1.0)));
+    }
+    if lower == "brake_trigger" {
+        return Ok(Some((Target::Signal(Signal::BrakeTrigger), 1.0)));
+    }
+    // The longest canonical base that prefixes the name, then its unit suffix.
+    let Some(signal) = Signal::all()
+        .into_iter()
+        .filter(|s| lower.starts_with(&format!("{}_", s.base())))
+        .max_by_key(|s| s.base().len())
+    else {
+        return Ok(None);
+    };
+    let suffix = &lower[signal.base().len() + 1..];
+    let unit = Unit::parse(suffix).ok_or_else(|| {
+        Error::input(
+            label,
+            format!(
+                "column {name}: unit suffix _{suffix} is not understood for {}; use one of {} (e.g. {}_{}), or give its unit in a mapping file",
+                signal.base(),
+                Unit::spellings_for(signal.quantity()).iter().filter(|s| !s.contains('/')).map(|s| format!("_{s}")).collect::<Vec<_>>().join(", "),
+                signal.base(),
+                signal.quantity().si_suffix(),
+            ),
+        )
+    })?;
+    let factor = unit_factor(signal, unit, radius_m).map_err(|m| Error::input(label, format!("column {name}: {m}")))?;
+    Ok(Some((Target::Signal(signal), factor)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recognises_suffixes() {
+        let (t, f) = recognise("vehicle_speed_kmh", None, "x").unwrap().unwrap();
+        assert_eq!(t, Target::Signal(Signal::VehicleSpeed));
+        assert!((f - 1.0 / 3.6).abs() < 1e-15);
+        let (t, f) = recognise("brake_pressure_rl_bar", None, "x").unwrap().unwrap();
+        assert_eq!(t, Target::Signal(Signal::BrakePressure(crate::run::Wheel::Rl)));
+        assert_eq!(f, 1e5);
+        assert_eq!(recognise("time_ms", None, "x").unwrap().unwrap(), (Target::Time, 1e-3));
+        assert!(recognise("gps_latitude", None, "x").unwrap().is_none());
+        let err = recognise("vehicle_speed_furlong", None, "x").unwrap_err();
+        assert!(err.message.contains("_furlong"), "{}", err.message);
+        let err = recognise("wheel_speed_fl_rpm", None, "x").unwrap_err();
+        assert!(err.message.contains("dynamic tyre radius"), "{}", err.message);
+        let (_, f) = recognise("wheel_speed_fl_rpm", Some(0.37), "x").unwrap().unwrap();
+        assert!((f - 0.37 * std::f64::consts::PI / 30.0).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,292 @@
+//! The mapping file (TOML): how a log that does not use the canonical names is read.
+//!
+//! ```toml
+//! [run]                      # metadata the log does not carry itself (all optional)
+//! source = "road"            # road | bench
+//! mu = 0.78                  # or: mu = { fl = 0.78, fr = 0.27, rl = 0.78, rr = 0.27 }
+//! condition = "high"
+//! dynamic_radius_m = 0.37    # for wheel speeds given as angular speeds (rpm, rad/s)
+//! tags = { driver = "A. N. Other" }
+//!
+//! [time]
+//! column = "Time"            # CSV column holding time (default: time_s, time_ms, ...)
+//! field = "stamp.sec"        # MCAP field holding time in every mapped message (default: time_s)
+//! unit = "ms"                # s | ms | us | ns (default s)
+//!
+//! [signals.vehicle_speed_mps]   # key: the canonical signal name
+//! column = "Speed_Correvit"     # CSV column ...
+//! topic = "/gps/speed"          # ... or MCAP topic and field path (dots descend into objects)
+//! field = "twist.linear_x"
+//! unit = "km/h"                 # the column's unit; converted to SI at ingest
+//! scale = 1.0                   # an extra factor (calibration, sign), applied before the unit
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::error::{Error, Result};
+use crate::run::{Quantity, Signal, Source, SurfaceMu};
+use crate::units::{time_unit_to_s, Unit};
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MappingFile {
+    #[serde(default)]
+    run: RunSection,
+    #[serde(default)]
+    time: TimeSection,
+    #[serde(default)]
+    signals: BTreeMap<String, SignalSection>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RunSection {
+    source: Option<String>,
+    mu: Option<MuSpec>,
+    condition: Option<String>,
+    dynamic_radius_m: Option<f64>,
+    #[serde(default)]
+    tags: BTreeMap<String, String>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+enum MuSpec {
+    Uniform(f64),
+    PerWheel { fl: f64, fr: f64, rl: f64, rr: f64 },
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TimeSection {
+    column: Option<String>,
+    field: Option<String>,
+    unit: Option<String>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SignalSection {
+    column: Option<String>,
+    topic: Option<String>,
+    field: Option<String>,
+    unit: Option<String>,
+    scale: Option<f64>,
+    dynamic_radius_m: Option<f64>,
+}
+
+/// Where one canonical signal comes from and how to convert it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SignalSource {
+    pub signal: Signal,
+    /// CSV column name.
+    pub column: Option<String>,
+    /// MCAP topic and field path.
+    pub topic: Option<String>,
+    pub field: Option<String>,
+    /// Factor from the raw number to SI (unit × scale × radius for angular wheel speeds).
+    pub to_si: f64,
+}
+
+/// A validated mapping file.
+#[derive(Debug, Clone, Default)]
+pub struct Mapping {
+    pub path: String,
+    pub source: Option<Source>,
+    pub mu: Option<SurfaceMu>,
+    pub condition: Option<String>,
+    pub dynamic_radius_m: Option<f64>,
+    pub tags: BTreeMap<String, String>,
+    pub time_column: Option<String>,
+    pub time_field: Option<String>,
+    pub time_to_s: f64,
+    pub signals: Vec<SignalSource>,
+}
+
+impl Mapping {
+    pub fn load(path: &Path) -> Result<Mapping> {
+        let label = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::usage(&label, format!("cannot read the mapping file: {e}")))?;
+        Mapping::parse(&text, &label)
+    }
+
+    pub fn parse(text: &str, label: &str) -> Result<Mapping> {
+        let file: MappingFile = toml::from_str(text)
+            .map_err(|e| Error::usage(label, format!("not a valid mapping file: {e}")))?;
+        let bad = |msg: String| Error::usage(label, msg);
+
+        let source = match &file.run.source {
+            None => None,
+            Some(s) => Some(Source::parse(s).ok_or_else(|| {
+                bad(format!("[run] source = \"{s}\" is neither \"road\" nor \"bench\""))
+            })?),
+        };
+        let mu = file.run.mu.as_ref().map(|m| match *m {
+            MuSpec::Uniform(k) => SurfaceMu::uniform(k),
+            MuSpec::PerWheel { fl, fr, rl, rr } => SurfaceMu([fl, fr, rl, rr]),
+        });
+        if let Some(SurfaceMu(values)) = mu {
+            if values.iter().any(|k| !(*k > 0.0 && *k <= 1.5)) {
+                return Err(bad(format!("[run] mu {values:?} must lie in (0, 1.5]")));
+            }
+        }
+        if let Some(r) = file.run.dynamic_radius_m {
+            check_radius(r).map_err(|m| bad(format!("[run] dynamic_radius_m: {m}")))?;
+        }
+        let time_to_s = match &file.time.unit {
+            None => 1.0,
+            Some(u) => time_unit_to_s(u)
+                .ok_or_else(|| bad(format!("[time] unit = \"{u}\": use s, ms, us or ns")))?,
+        };
+
+        let mut signals = Vec::new();
+        for (name, section) in &file.signals {
+            let signal = Signal::from_canonical(name).ok_or_else(|| {
+                let names: Vec<String> = Signal::all().iter().map(|s| s.canonical()).collect();
+                bad(format!("[signals.{name}] is not a canonical signal; use one of {}", names.join(", ")))
+            })?;
+            signals.push(resolve_signal(signal, section, file.run.dynamic_radius_m).map_err(bad)?);
+        }
+        Ok(Mapping {
+            path: label.to_string(),
+            source,
+            mu,
+            condition: file.run.condition.clone(),
+            dynamic_radius_m: file.run.dynamic_radius_m,
+            tags: file.run.tags.clone(),
+            time_column: file.time.column.clone(),
+            time_field: file.time.field.clone(),
+            time_to_s,
+            signals,
+        })
+    }
+
+    pub fn signal(&self, signal: Signal) -> Option<&SignalSource> {
+        self.signals.iter().find(|s| s.signal == signal)
+    }
+}
+
+fn check_radius(r: f64) -> std::result::Result<(), String> {
+    if r > 0.05 && r < 2.0 {
+        Ok(())
+    } else {
+        Err(format!("{r} m is not a plausible tyre radius (0.05 to 2 m)"))
+    }
+}
+
+fn resolve_signal(
+    signal: Signal,
+    section: &SignalSection,
+    run_radius_m: Option<f64>,
+) -> std::result::Result<SignalSource, String> {
+    let name = signal.canonical();
+    let unit = match &section.unit {
+        None => Unit::si(signal.quantity()),
+        Some(u) => Unit::parse(u).ok_or_else(|| {
+            format!(
+                "[signals.{name}] unit = \"{u}\" is not understood; use one of {}",
+                Unit::spellings_for(signal.quantity()).join(", ")
+            )
+        })?,
+    };
+    let radius = section.dynamic_radius_m.or(run_radius_m);
+    let to_si = unit_factor(signal, unit, radius).map_err(|m| format!("[signals.{name}] {m}"))?;
+    let scale = section.scale.unwrap_or(1.0);
+    if !(scale.is_finite() && scale != 0.0) {
+        return Err(format!("[signals.{name}] scale = {scale} must be a finite, non-zero number"));
+    }
+    if section.column.is_none() && section.topic.is_none() {
+        return Err(format!("[signals.{name}] names neither a column (CSV) nor a topic (MCAP)"));
+    }
+    Ok(SignalSource {
+        signal,
+        column: section.column.clone(),
+        topic: section.topic.clone(),
+        field: section.field.clone(),
+        to_si: to_si * scale,
+    })
+}
+
+/// The factor from a number in `unit` to the SI value of `signal`; angular wheel speeds need the
+/// dynamic radius (v = ω·R_dyn).
+pub fn unit_factor(signal: Signal, unit: Unit, radius_m: Option<f64>) -> std::result::Result<f64, String> {
+    let quantity = signal.quantity();
+    if !unit.fits(quantity) || (unit.quantity == Quantity::AngularRate && quantity == Quantity::Speed && !signal.is_wheel_speed()) {
+        return Err(format!(
+            "unit {} does not measure what {} is; use one of {}",
+            unit.suffix,
+            signal.canonical(),
+            Unit::spellings_for(quantity)
+                .into_iter()
+                .filter(|s| signal.is_wheel_speed() || Unit::parse(s).map(|u| u.quantity == quantity).unwrap_or(false))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    if unit.quantity == Quantity::AngularRate && quantity == Quantity::Speed {
+        let r = radius_m.ok_or_else(|| {
+            format!(
+                "{} is an angular speed ({}); give the dynamic tyre radius as dynamic_radius_m in the mapping file's [run] section",
+                signal.base(),
+                unit.suffix
+            )
+        })?;
+        check_radius(r)?;
+        return Ok(unit.to_si * r);
+    }
+    Ok(unit.to_si)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_a_full_mapping() {
+        let m = Mapping::parse(
+            r#"
+            [run]
+            source = "bench"
+            mu = { fl = 0.78, fr = 0.27, rl = 0.78, rr = 0.27 }
+            dynamic_radius_m = 0.37
+            [time]
+            column = "t"
+            unit = "ms"
+            [signals.vehicle_speed_mps]
+            column = "v"
+            unit = "km/h"
+            [signals.wheel_speed_fl_mps]
+            column = "n_fl"
+            unit = "rpm"
+            "#,
+            "m.toml",
+        )
+        .unwrap();
+        assert_eq!(m.source, Some(Source::Bench));
+        assert_eq!(m.mu.unwrap().uniform_value(), None);
+        assert_eq!(m.time_to_s, 1e-3);
+        let v = m.signal(Signal::VehicleSpeed).unwrap();
+        assert!((v.to_si - 1.0 / 3.6).abs() < 1e-15);
+        let w = m.signal(Signal::WheelSpeed(crate::run::Wheel::Fl)).unwrap();
+        assert!((w.to_si - std::f64::consts::PI / 30.0 * 0.37).abs() < 1e-15);
+    }
+
+    #[test]
+    fn rejects_what_it_cannot_use() {
+        for (text, needle) in [
+            ("[signals.speed]\ncolumn='v'", "not a canonical signal"),
+            ("[signals.vehicle_speed_mps]\ncolumn='v'\nunit='bar'", "does not measure"),
+            ("[signals.wheel_speed_fl_mps]\ncolumn='v'\nunit='rpm'", "dynamic tyre radius"),
+            ("[run]\nsource='track'", "neither"),
+            ("[run]\nmu=3.0", "(0, 1.5]"),
+            ("[bogus]\nx=1", "not a valid mapping file"),
+        ] {
+            let err = Mapping::parse(text, "m.toml").unwrap_err();
+            assert!(err.message.contains(needle), "{text}: {}", err.message);
+        }
+    }
+}

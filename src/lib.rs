@@ -1,0 +1,20 @@
+//! brakeval: braking-performance evaluation of bench and road brake-test logs.
+//!
+//! Data flows one way: [`ingest`] (CSV, MCAP) → [`run::Run`] → [`stops`] → [`metrics`] →
+//! [`export`]. [`write`] turns a `Run` back into a log. The `brakeval` binary only parses
+//! arguments and calls these.
+
+pub mod config;
+pub mod error;
+pub mod export;
+pub mod ingest;
+pub mod metrics;
+pub mod run;
+pub mod signal;
+pub mod stops;
+pub mod units;
+pub mod write;
+
+pub use config::{MetricsConfig, WheelChoice};
+pub use error::{Error, Result};
+pub use run::{Run, Signal, Source, Wheel};

@@ -1,0 +1,6 @@
+mod cli;
+mod cmd;
+
+fn main() {
+    std::process::exit(cli::run());
+}

@@ -1,0 +1,57 @@
+//! Braking rate with ABS and adhesion utilisation (ECE R13 Annex 13):
+//! z_AL = 0.566 / t(40→20 km/h), ε = z_AL / k.
+
+use super::StopContext;
+use crate::signal::first_fall_below;
+use crate::units::kmh_to_mps;
+
+/// The window from 40 to 20 km/h, as times, shared by z_AL and the slip figures.
+#[derive(Debug, Clone, Copy)]
+pub struct Window {
+    pub t40_s: f64,
+    pub t20_s: f64,
+}
+
+pub fn window_40_20(ctx: &mut StopContext) -> Option<Window> {
+    let v0_kmh = ctx.stop.v0_mps * 3.6;
+    let why = if v0_kmh < 40.0 {
+        Some(format!("v0 = {v0_kmh:.1} km/h is below 40 km/h: the 40→20 km/h window is not covered"))
+    } else {
+        let time = &ctx.run.time_s;
+        let smooth = &ctx.reference.smooth_mps;
+        let t40 = first_fall_below(time, smooth, kmh_to_mps(40.0), ctx.stop.t0_s);
+        let t20 = t40.and_then(|t| first_fall_below(time, smooth, kmh_to_mps(20.0), t));
+        match (t40, t20) {
+            (Some(t40_s), Some(t20_s)) if t20_s > t40_s => return Some(Window { t40_s, t20_s }),
+            _ => Some("the speed did not fall from 40 to 20 km/h in this stop".to_string()),
+        }
+    };
+    for key in ["z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"] {
+        ctx.note(key, why.clone().unwrap_or_default());
+    }
+    None
+}
+
+/// (z_AL, k, ε)
+pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> (Option<f64>, Option<f64>, Option<f64>) {
+    let z_al = window.map(|w| 0.566 / (w.t20_s - w.t40_s));
+    let meta_mu = ctx.run.meta.mu;
+    let k = match (ctx.cfg.mu, meta_mu) {
+        (Some(k), _) => Some(k),
+        (None, Some(mu)) => match mu.uniform_value() {
+            Some(k) => Some(k),
+            None => {
+                ctx.note(
+                    "adhesion_utilization",
+                    format!("split-μ (fl {}, fr {}, rl {}, rr {}): ε = z_AL/k is defined for one surface; report the split-μ figures instead", mu.0[0], mu.0[1], mu.0[2], mu.0[3]),
+                );
+                return (z_al, None, None);
+            }
+        },
+        (None, None) => {
+            ctx.note("adhesion_utilization", "no peak adhesion coefficient k: give --mu K, or put mu in the run metadata");
+            return (z_al, None, None);
+        }
+    };
+    (z_al, k, z_al.zip(k).map(|(z, k)| z / k))
+}

@@ -1,0 +1,41 @@
+//! Braking time, braking distance, corrected distance and mean deceleration.
+
+use super::StopContext;
+use crate::units::kmh_to_mps;
+
+pub struct DistanceTime {
+    pub braking_time_s: Option<f64>,
+    pub braking_distance_m: Option<f64>,
+    pub corrected_distance_m: Option<f64>,
+    pub mean_decel_mps2: Option<f64>,
+}
+
+pub fn compute(ctx: &mut StopContext) -> DistanceTime {
+    let Some(t_end) = ctx.stop.t_end_s else {
+        let last = *ctx.run.time_s.last().expect("a run has samples");
+        let v_last = ctx.reference.smooth_mps.last().copied().unwrap_or(f64::NAN) * 3.6;
+        let why = format!(
+            "the log ends at {last:.3} s at {v_last:.2} km/h, before the speed fell below the stop speed ({} km/h): the stop is cut off",
+            ctx.cfg.stop_speed_kmh
+        );
+        for key in ["braking_time_s", "braking_distance_m", "corrected_distance_m", "mean_decel_mps2"] {
+            ctx.note(key, why.clone());
+        }
+        return DistanceTime { braking_time_s: None, braking_distance_m: None, corrected_distance_m: None, mean_decel_mps2: None };
+    };
+    let time = t_end - ctx.stop.t0_s;
+    let distance = ctx.distance_since_onset(t_end);
+    let corrected = match ctx.cfg.v_nom_kmh {
+        Some(v_nom) => Some(distance * (kmh_to_mps(v_nom) / ctx.stop.v0_mps).powi(2)),
+        None => {
+            ctx.note("corrected_distance_m", "no nominal speed: give --v-nom KMH");
+            None
+        }
+    };
+    DistanceTime {
+        braking_time_s: Some(time),
+        braking_distance_m: Some(distance),
+        corrected_distance_m: corrected,
+        mean_decel_mps2: Some(ctx.stop.v0_mps / time),
+    }
+}

@@ -1,0 +1,164 @@
+//! The braking figures of every stop (DESIGN §4), one file per family. A figure that cannot be
+//! computed is `None` with a note saying why — never 0.
+
+pub mod adhesion;
+pub mod coordination;
+pub mod distance_time;
+pub mod mfdd;
+pub mod slip;
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::config::{MetricsConfig, WheelChoice};
+use crate::error::Result;
+use crate::run::{Run, Signal};
+use crate::signal::{cumulative_integral, integral_at, interp, window_slope};
+use crate::stops::{find_stops, Reference, Stop};
+use crate::units::mps_to_kmh;
+
+/// Slip figures of one wheel over the 40→20 km/h window.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct WheelSlip {
+    pub slip_rms_pct: f64,
+    pub slip_optimal_pct: f64,
+}
+
+/// Every figure of one stop. JSON keys are the field names (DESIGN §4).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StopMetrics {
+    pub file: String,
+    /// 1-based index of the stop in its file.
+    pub stop: usize,
+    pub source: &'static str,
+    pub condition: Option<String>,
+    /// How t0 was found, and how well it is known (s).
+    pub onset: &'static str,
+    pub onset_uncertainty_s: f64,
+    pub t0_s: f64,
+    pub t_end_s: Option<f64>,
+    pub v0_kmh: f64,
+    pub braking_time_s: Option<f64>,
+    pub braking_distance_m: Option<f64>,
+    pub corrected_distance_m: Option<f64>,
+    pub mfdd_mps2: Option<f64>,
+    pub mean_decel_mps2: Option<f64>,
+    pub peak_decel_mps2: Option<f64>,
+    pub coordination_time_s: Option<f64>,
+    pub z_al: Option<f64>,
+    /// The peak adhesion coefficient k used for the adhesion utilisation.
+    pub k: Option<f64>,
+    pub adhesion_utilization: Option<f64>,
+    /// Which wheel the headline slip figures are: `fl`..`rr` or `mean`.
+    pub slip_wheel: &'static str,
+    pub slip_rms_pct: Option<f64>,
+    pub slip_optimal_pct: Option<f64>,
+    /// Keyed fl, fr, rl, rr; `null` for a wheel whose figures cannot be computed.
+    pub wheels: BTreeMap<&'static str, Option<WheelSlip>>,
+    /// Why a figure is null, and what else is worth knowing, keyed by figure.
+    pub notes: BTreeMap<String, String>,
+}
+
+/// Everything one stop's figures are computed from.
+pub struct StopContext<'a> {
+    pub run: &'a Run,
+    pub reference: &'a Reference,
+    pub stop: &'a Stop,
+    pub cfg: &'a MetricsConfig,
+    /// Distance travelled since the log's start at each sample, m.
+    pub distance_m: &'a [f64],
+    /// Deceleration (positive while braking), averaged over `cfg.decel_window_s`, m/s².
+    pub decel_mps2: &'a [f64],
+    pub notes: BTreeMap<String, String>,
+}
+
+impl StopContext<'_> {
+    /// Distance travelled from onset to `t`, m: the trapezoid integral of the reference speed
+    /// (exact between samples), or the log's own distance channel when it has one.
+    pub fn distance_since_onset(&self, t: f64) -> f64 {
+        let time = &self.run.time_s;
+        let at = |t: f64| match self.run.get(Signal::Distance) {
+            Some(d) => interp(time, d, t),
+            None => integral_at(time, &self.reference.speed_mps, self.distance_m, t),
+        };
+        at(t) - at(self.stop.t0_s)
+    }
+
+    pub fn note(&mut self, key: &str, text: impl Into<String>) {
+        let text = text.into();
+        self.notes
+            .entry(key.to_string())
+            .and_modify(|n| {
+                n.push_str("; ");
+                n.push_str(&text);
+            })
+            .or_insert(text);
+    }
+}
+
+/// The figures of every stop in a run.
+pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
+    let reference = Reference::of(run, cfg)?;
+    let (stops, stop_notes) = find_stops(run, &reference, cfg)?;
+    let distance_m = cumulative_integral(&run.time_s, &reference.speed_mps);
+    let decel_mps2: Vec<f64> =
+        window_slope(&run.time_s, &reference.speed_mps, 0.5 * cfg.decel_window_s).into_iter().map(|a| -a).collect();
+
+    let mut out = Vec::with_capacity(stops.len());
+    for (i, stop) in stops.iter().enumerate() {
+        let mut ctx = StopContext { run, reference: &reference, stop, cfg, distance_m: &distance_m, decel_mps2: &decel_mps2, notes: BTreeMap::new() };
+        ctx.note("reference", format!("vehicle figures against {}", reference.description));
+        if stop.onset_uncertainty_s > 0.0 {
+            ctx.note(
+                "onset",
+                format!(
+                    "t0 from a sampled brake_trigger: known only to one sample period ({:.4} s); time and distance carry that uncertainty",
+                    stop.onset_uncertainty_s
+                ),
+            );
+        }
+        if i == 0 {
+            for n in run.ingest_notes.iter().chain(&stop_notes) {
+                ctx.note("ingest", n.clone());
+            }
+        }
+        let dt = distance_time::compute(&mut ctx);
+        let mfdd = mfdd::compute(&mut ctx);
+        let decel_figures = coordination::compute(&mut ctx, mfdd);
+        let window = adhesion::window_40_20(&mut ctx);
+        let (z_al, k, adhesion_utilization) = adhesion::compute(&mut ctx, window);
+        let wheels = slip::compute(&mut ctx, window);
+        let (slip_rms_pct, slip_optimal_pct) = slip::headline(&mut ctx, &wheels);
+        out.push(StopMetrics {
+            file: run.label.clone(),
+            stop: i + 1,
+            source: run.source().name(),
+            condition: run.meta.condition.clone(),
+            onset: stop.onset.name(),
+            onset_uncertainty_s: stop.onset_uncertainty_s,
+            t0_s: stop.t0_s,
+            t_end_s: stop.t_end_s,
+            v0_kmh: mps_to_kmh(stop.v0_mps),
+            braking_time_s: dt.braking_time_s,
+            braking_distance_m: dt.braking_distance_m,
+            corrected_distance_m: dt.corrected_distance_m,
+            mfdd_mps2: mfdd,
+            mean_decel_mps2: dt.mean_decel_mps2,
+            peak_decel_mps2: decel_figures.peak_decel_mps2,
+            coordination_time_s: decel_figures.coordination_time_s,
+            z_al,
+            k,
+            adhesion_utilization,
+            slip_wheel: match cfg.wheel {
+                WheelChoice::Mean => "mean",
+                WheelChoice::One(w) => w.name(),
+            },
+            slip_rms_pct,
+            slip_optimal_pct,
+            wheels,
+            notes: ctx.notes,
+        });
+    }
+    Ok(out)
+}

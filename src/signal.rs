@@ -1,0 +1,291 @@
+//! Numerical building blocks on sampled signals: interpolation, level crossings, integrals, filters.
+//! Every function takes `time_s` and values as parallel slices with time strictly increasing.
+
+/// Median of the sample steps, s (robust against an odd gap).
+pub fn median_step(time_s: &[f64]) -> f64 {
+    if time_s.len() < 2 {
+        return f64::NAN;
+    }
+    let mut steps: Vec<f64> = time_s.windows(2).map(|w| w[1] - w[0]).collect();
+    let mid = steps.len() / 2;
+    *steps.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+/// Index `i` with `time_s[i] <= t < time_s[i+1]`, clamped to the valid interval range.
+pub fn interval_index(time_s: &[f64], t: f64) -> usize {
+    let n = time_s.len();
+    debug_assert!(n >= 2);
+    let upper = time_s.partition_point(|&x| x <= t);
+    upper.saturating_sub(1).min(n - 2)
+}
+
+/// Linear interpolation at `t` (values beyond the ends are held).
+pub fn interp(time_s: &[f64], values: &[f64], t: f64) -> f64 {
+    let n = time_s.len();
+    if n == 1 || t <= time_s[0] {
+        return values[0];
+    }
+    if t >= time_s[n - 1] {
+        return values[n - 1];
+    }
+    let i = interval_index(time_s, t);
+    let f = (t - time_s[i]) / (time_s[i + 1] - time_s[i]);
+    values[i] + f * (values[i + 1] - values[i])
+}
+
+/// The first time at or after `from_s` where `values` falls to or below `level`, linearly
+/// interpolated between the samples around the crossing. `None` when it never does.
+pub fn first_fall_below(time_s: &[f64], values: &[f64], level: f64, from_s: f64) -> Option<f64> {
+    let n = time_s.len();
+    if n < 2 {
+        return None;
+    }
+    let start = time_s.partition_point(|&x| x < from_s);
+    if start >= n {
+        return None;
+    }
+    // The value at from_s itself may already be below.
+    let v_from = interp(time_s, values, from_s);
+    if v_from <= level {
+        return Some(from_s.max(time_s[0]));
+    }
+    let (mut t_prev, mut v_prev) = (from_s, v_from);
+    for i in start..n {
+        let (t, v) = (time_s[i], values[i]);
+        if v <= level {
+            if v_prev == v {
+                return Some(t);
+            }
+            return Some(t_prev + (v_prev - level) / (v_prev - v) * (t - t_prev));
+        }
+        t_prev = t;
+        v_prev = v;
+    }
+    None
+}
+
+/// The first time at or after `from_s` where `values` rises to or above `level`, interpolated.
+pub fn first_rise_above(time_s: &[f64], values: &[f64], level: f64, from_s: f64) -> Option<f64> {
+    // A rise above `level` is a fall below `-level` of the negated signal; avoid the allocation.
+    let n = time_s.len();
+    if n < 2 {
+        return None;
+    }
+    let start = time_s.partition_point(|&x| x < from_s);
+    if start >= n {
+        return None;
+    }
+    let v_from = interp(time_s, values, from_s);
+    if v_from >= level {
+        return Some(from_s.max(time_s[0]));
+    }
+    let (mut t_prev, mut v_prev) = (from_s, v_from);
+    for i in start..n {
+        let (t, v) = (time_s[i], values[i]);
+        if v >= level {
+            if v_prev == v {
+                return Some(t);
+            }
+            return Some(t_prev + (level - v_prev) / (v - v_prev) * (t - t_prev));
+        }
+        t_prev = t;
+        v_prev = v;
+    }
+    None
+}
+
+/// Cumulative trapezoid integral from the first sample: `out[i] = ∫ values dt` up to `time_s[i]`.
+pub fn cumulative_integral(time_s: &[f64], values: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(values.len());
+    let mut acc = 0.0;
+    out.push(0.0);
+    for i in 1..values.len() {
+        acc += 0.5 * (values[i] + values[i - 1]) * (time_s[i] - time_s[i - 1]);
+        out.push(acc);
+    }
+    out
+}
+
+/// The integral of the piecewise-linear `values` from the first sample to `t`, exact inside an
+/// interval (the speed is linear there, so the distance is quadratic). `cumulative` is
+/// [`cumulative_integral`] of the same signal.
+pub fn integral_at(time_s: &[f64], values: &[f64], cumulative: &[f64], t: f64) -> f64 {
+    let n = time_s.len();
+    if n == 1 {
+        return 0.0;
+    }
+    let t = t.clamp(time_s[0], time_s[n - 1]);
+    let i = interval_index(time_s, t);
+    let tau = t - time_s[i];
+    let dt = time_s[i + 1] - time_s[i];
+    let slope = (values[i + 1] - values[i]) / dt;
+    cumulative[i] + values[i] * tau + 0.5 * slope * tau * tau
+}
+
+/// Centred moving average over `±half_width_s` (exact on straight-line segments, which is what
+/// a stop at constant deceleration is). Ends use the samples that exist.
+pub fn moving_average(time_s: &[f64], values: &[f64], half_width_s: f64) -> Vec<f64> {
+    let n = values.len();
+    let step = median_step(time_s);
+    let half = if step.is_finite() && step > 0.0 { (half_width_s / step).round() as usize } else { 0 };
+    if half == 0 || n < 3 {
+        return values.to_vec();
+    }
+    let mut prefix = Vec::with_capacity(n + 1);
+    prefix.push(0.0);
+    let mut acc = 0.0;
+    for &v in values {
+        acc += v;
+        prefix.push(acc);
+    }
+    (0..n)
+        .map(|i| {
+            // Shrink the window symmetrically at the ends so it stays centred.
+            let h = half.min(i).min(n - 1 - i);
+            (prefix[i + h + 1] - prefix[i - h]) / (2 * h + 1) as f64
+        })
+        .collect()
+}
+
+/// Least-squares straight line through the samples in `[t_from, t_to]`, evaluated at `t_eval`.
+/// `None` with fewer than two samples in the window.
+pub fn linear_fit_at(time_s: &[f64], values: &[f64], t_from: f64, t_to: f64, t_eval: f64) -> Option<f64> {
+    let lo = time_s.partition_point(|&x| x < t_from);
+    let hi = time_s.partition_point(|&x| x <= t_to);
+    if hi < lo + 2 {
+        return None;
+    }
+    let count = (hi - lo) as f64;
+    let t_mean = time_s[lo..hi].iter().sum::<f64>() / count;
+    let v_mean = values[lo..hi].iter().sum::<f64>() / count;
+    let (mut stt, mut stv) = (0.0, 0.0);
+    for i in lo..hi {
+        let dt = time_s[i] - t_mean;
+        stt += dt * dt;
+        stv += dt * (values[i] - v_mean);
+    }
+    let slope = if stt > 0.0 { stv / stt } else { 0.0 };
+    Some(v_mean + slope * (t_eval - t_mean))
+}
+
+/// Mean slope over a centred window: `(v(t + h) − v(t − h)) / 2h` at every sample, with `v`
+/// interpolated linearly (the window shrinks at the log's ends). A box-kernel derivative: it never
+/// overshoots a step in deceleration (unlike a Butterworth), and it is exact on straight segments.
+pub fn window_slope(time_s: &[f64], values: &[f64], half_width_s: f64) -> Vec<f64> {
+    let n = values.len();
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    let (t_first, t_last) = (time_s[0], time_s[n - 1]);
+    let (mut lo, mut hi) = (0usize, 0usize);
+    // Both window ends only move forward: two monotone pointers make this a single pass.
+    let at = |pointer: &mut usize, t: f64| {
+        while *pointer + 2 < n && time_s[*pointer + 1] <= t {
+            *pointer += 1;
+        }
+        let i = *pointer;
+        let f = ((t - time_s[i]) / (time_s[i + 1] - time_s[i])).clamp(0.0, 1.0);
+        values[i] + f * (values[i + 1] - values[i])
+    };
+    (0..n)
+        .map(|i| {
+            let t = time_s[i];
+            let h = half_width_s.min(t - t_first).min(t_last - t);
+            if h <= 0.0 {
+                let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+                return (values[b] - values[a]) / (time_s[b] - time_s[a]);
+            }
+            let v_lo = at(&mut lo, t - h);
+            let v_hi = at(&mut hi, t + h);
+            (v_hi - v_lo) / (2.0 * h)
+        })
+        .collect()
+}
+
+/// The pieces of the piecewise-linear signal inside `[t_from, t_to]`, ends interpolated, as
+/// `(duration, value at start, value at end)`: what exact integrals over a window are built from.
+pub fn segments<'a>(
+    time_s: &'a [f64],
+    values: &'a [f64],
+    t_from: f64,
+    t_to: f64,
+) -> impl Iterator<Item = (f64, f64, f64)> + 'a {
+    let lo = time_s.partition_point(|&x| x <= t_from);
+    let hi = time_s.partition_point(|&x| x < t_to);
+    let first = (t_from, interp(time_s, values, t_from));
+    let last = (t_to, interp(time_s, values, t_to));
+    let inner = (lo..hi).map(move |i| (time_s[i], values[i]));
+    let points = std::iter::once(first).chain(inner).chain(std::iter::once(last));
+    points
+        .scan(None, |prev: &mut Option<(f64, f64)>, p| {
+            let out = prev.map(|(t0, x0)| (p.0 - t0, x0, p.1));
+            *prev = Some(p);
+            Some(out)
+        })
+        .flatten()
+        .filter(|(dt, _, _)| *dt > 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ramp() -> (Vec<f64>, Vec<f64>) {
+        let t: Vec<f64> = (0..=100).map(|i| i as f64 * 0.01).collect();
+        let v: Vec<f64> = t.iter().map(|&t| 10.0 - 4.0 * t).collect();
+        (t, v)
+    }
+
+    #[test]
+    fn crossing_is_exact_on_a_line() {
+        let (t, v) = ramp();
+        let tc = first_fall_below(&t, &v, 7.0, 0.0).unwrap();
+        assert!((tc - 0.75).abs() < 1e-12);
+        let tr = first_rise_above(&t, &v.iter().map(|x| -x).collect::<Vec<_>>(), -7.0, 0.0).unwrap();
+        assert!((tr - 0.75).abs() < 1e-12);
+        assert!(first_fall_below(&t, &v, -1.0, 0.0).is_none());
+    }
+
+    #[test]
+    fn integral_between_samples_is_exact_for_linear_speed() {
+        let (t, v) = ramp();
+        let cum = cumulative_integral(&t, &v);
+        let s = integral_at(&t, &v, &cum, 0.4567);
+        let exact = 10.0 * 0.4567 - 2.0 * 0.4567 * 0.4567;
+        assert!((s - exact).abs() < 1e-12, "{s} vs {exact}");
+    }
+
+    #[test]
+    fn moving_average_keeps_a_line() {
+        let (t, v) = ramp();
+        let smooth = moving_average(&t, &v, 0.05);
+        for (a, b) in smooth.iter().zip(&v) {
+            assert!((a - b).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn window_slope_is_exact_on_a_line_and_never_overshoots_a_kink() {
+        let (t, v) = ramp();
+        let slope = window_slope(&t, &v, 0.05);
+        assert!(slope.iter().all(|s| (s + 4.0).abs() < 1e-9));
+        // Speed falling at 4 m/s² and then standing: the slope stays within [-4, 0].
+        let v: Vec<f64> = t.iter().map(|&t| (2.0 - 4.0 * t).max(0.0)).collect();
+        let slope = window_slope(&t, &v, 0.05);
+        assert!(slope.iter().all(|s| *s >= -4.0 - 1e-9 && *s <= 1e-9));
+    }
+
+    #[test]
+    fn linear_fit_recovers_a_line() {
+        let (t, v) = ramp();
+        let at = linear_fit_at(&t, &v, 0.1, 0.3, 0.35).unwrap();
+        assert!((at - (10.0 - 4.0 * 0.35)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn segments_cover_the_window() {
+        let (t, v) = ramp();
+        let total: f64 = segments(&t, &v, 0.123, 0.789).map(|(dt, _, _)| dt).sum();
+        assert!((total - (0.789 - 0.123)).abs() < 1e-12);
+    }
+}
