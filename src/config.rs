@@ -42,6 +42,8 @@ pub struct MetricsConfig {
     pub decel_window_s: f64,
     /// Half width of the moving average that times level crossings of the speed, s.
     pub smooth_half_width_s: f64,
+    /// Half width of the straight-line fit that refines each level crossing, s (0: none).
+    pub crossing_fit_s: f64,
     /// Length of the straight-line fit before onset that gives v0, s.
     pub v0_fit_s: f64,
 }
@@ -60,6 +62,7 @@ impl Default for MetricsConfig {
             wheel: WheelChoice::Mean,
             decel_window_s: 0.1,
             smooth_half_width_s: 0.02,
+            crossing_fit_s: 0.1,
             v0_fit_s: 0.1,
         }
     }

@@ -64,6 +64,46 @@ pub fn first_fall_below(time_s: &[f64], values: &[f64], level: f64, from_s: f64)
     None
 }
 
+/// The time a noisy falling signal passes through `level` after `from_s`: found first on the
+/// smoothed signal, then refined by a straight line fitted to the raw samples within `±fit_s`
+/// (those still above `level / 2`, so that a standstill right after the crossing does not bend the
+/// line). On a straight segment the refinement is exact, and it averages the noise of every
+/// sample in the window instead of taking the first one to dip below.
+pub fn fall_time(time_s: &[f64], raw: &[f64], smooth: &[f64], level: f64, from_s: f64, fit_s: f64) -> Option<f64> {
+    let t_c = first_fall_below(time_s, smooth, level, from_s)?;
+    if fit_s <= 0.0 {
+        return Some(t_c);
+    }
+    let lo = time_s.partition_point(|&t| t < (t_c - fit_s).max(from_s));
+    let hi = time_s.partition_point(|&t| t <= t_c + fit_s);
+    let (mut n, mut st, mut sv) = (0.0, 0.0, 0.0);
+    for i in lo..hi {
+        if raw[i] >= 0.5 * level {
+            n += 1.0;
+            st += time_s[i] - t_c;
+            sv += raw[i];
+        }
+    }
+    if n < 3.0 {
+        return Some(t_c);
+    }
+    let (t_mean, v_mean) = (st / n, sv / n);
+    let (mut stt, mut stv) = (0.0, 0.0);
+    for i in lo..hi {
+        if raw[i] >= 0.5 * level {
+            let dt = time_s[i] - t_c - t_mean;
+            stt += dt * dt;
+            stv += dt * (raw[i] - v_mean);
+        }
+    }
+    let slope = stv / stt;
+    if !(slope < 0.0) {
+        return Some(t_c);
+    }
+    let offset = t_mean + (level - v_mean) / slope;
+    Some(if offset.abs() < fit_s { t_c + offset } else { t_c })
+}
+
 /// The first time at or after `from_s` where `values` rises to or above `level`, interpolated.
 pub fn first_rise_above(time_s: &[f64], values: &[f64], level: f64, from_s: f64) -> Option<f64> {
     // A rise above `level` is a fall below `-level` of the negated signal; avoid the allocation.
@@ -244,6 +284,15 @@ mod tests {
         let tr = first_rise_above(&t, &v.iter().map(|x| -x).collect::<Vec<_>>(), -7.0, 0.0).unwrap();
         assert!((tr - 0.75).abs() < 1e-12);
         assert!(first_fall_below(&t, &v, -1.0, 0.0).is_none());
+    }
+
+    #[test]
+    fn fall_time_is_exact_on_a_line_and_ignores_the_standstill_after_it() {
+        let t: Vec<f64> = (0..=200).map(|i| i as f64 * 0.01).collect();
+        let v: Vec<f64> = t.iter().map(|&t| (6.0 - 4.0 * t).max(0.0)).collect();
+        let smooth = moving_average(&t, &v, 0.02);
+        let tc = fall_time(&t, &v, &smooth, 0.14, 0.0, 0.1).unwrap();
+        assert!((tc - (6.0 - 0.14) / 4.0).abs() < 1e-9, "{tc}");
     }
 
     #[test]

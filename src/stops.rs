@@ -10,7 +10,7 @@
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::run::{Run, Signal, Source, Wheel};
-use crate::signal::{first_fall_below, interp, linear_fit_at, moving_average};
+use crate::signal::{fall_time, interp, linear_fit_at, moving_average};
 use crate::units::kmh_to_mps;
 
 /// Where a stop's onset time came from.
@@ -40,8 +40,9 @@ impl OnsetSource {
 pub struct Reference {
     /// Raw reference speed, m/s, on the run's time base: integrated for distances.
     pub speed_mps: Vec<f64>,
-    /// The same, smoothed by a centred moving average (exact on constant deceleration): its level
-    /// crossings time the stop's end and the MFDD and 40→20 km/h windows.
+    /// The same, smoothed by a centred moving average (exact on constant deceleration): where it
+    /// crosses a level is where the crossing of the stop's end, the MFDD and the 40→20 km/h
+    /// windows is looked for, before a straight-line fit to the raw samples refines it.
     pub smooth_mps: Vec<f64>,
     /// What it is, for the notes: "vehicle_speed_mps" or "mean of drum_speed_{..}_mps".
     pub description: String,
@@ -65,6 +66,11 @@ impl Reference {
         };
         let smooth_mps = moving_average(&run.time_s, &speed_mps, cfg.smooth_half_width_s);
         Ok(Reference { speed_mps, smooth_mps, description })
+    }
+
+    /// When the reference speed falls through `level` after `from_s` (see [`fall_time`]).
+    pub fn fall_time(&self, time_s: &[f64], level: f64, from_s: f64, cfg: &MetricsConfig) -> Option<f64> {
+        fall_time(time_s, &self.speed_mps, &self.smooth_mps, level, from_s, cfg.crossing_fit_s)
     }
 }
 
@@ -98,7 +104,7 @@ pub fn find_stops(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Resu
             notes.push(format!("brake onset at {t0:.3} s ignored: the vehicle was already standing ({:.2} km/h)", v0 * 3.6));
             continue;
         }
-        let t_end = first_fall_below(time, &reference.smooth_mps, stop_speed, t0);
+        let t_end = reference.fall_time(time, stop_speed, t0, cfg);
         stops.push(Stop { t0_s: t0, onset, onset_uncertainty_s: uncertainty, v0_mps: v0, t_end_s: t_end });
         match t_end {
             Some(t) => busy_until = t,

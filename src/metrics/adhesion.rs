@@ -2,7 +2,6 @@
 //! z_AL = 0.566 / t(40→20 km/h), ε = z_AL / k.
 
 use super::StopContext;
-use crate::signal::first_fall_below;
 use crate::units::kmh_to_mps;
 
 /// The window from 40 to 20 km/h, as times, shared by z_AL and the slip figures.
@@ -18,9 +17,8 @@ pub fn window_40_20(ctx: &mut StopContext) -> Option<Window> {
         Some(format!("v0 = {v0_kmh:.1} km/h is below 40 km/h: the 40→20 km/h window is not covered"))
     } else {
         let time = &ctx.run.time_s;
-        let smooth = &ctx.reference.smooth_mps;
-        let t40 = first_fall_below(time, smooth, kmh_to_mps(40.0), ctx.stop.t0_s);
-        let t20 = t40.and_then(|t| first_fall_below(time, smooth, kmh_to_mps(20.0), t));
+        let t40 = ctx.reference.fall_time(time, kmh_to_mps(40.0), ctx.stop.t0_s, ctx.cfg);
+        let t20 = t40.and_then(|t| ctx.reference.fall_time(time, kmh_to_mps(20.0), t, ctx.cfg));
         match (t40, t20) {
             (Some(t40_s), Some(t20_s)) if t20_s > t40_s => return Some(Window { t40_s, t20_s }),
             _ => Some("the speed did not fall from 40 to 20 km/h in this stop".to_string()),

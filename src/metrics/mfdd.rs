@@ -2,19 +2,17 @@
 //! MFDD = (v_b² − v_e²) / (25.92 · (s_e − s_b)), v in km/h, s in m, v_b = 0.8·v0, v_e = 0.1·v0.
 
 use super::StopContext;
-use crate::signal::first_fall_below;
 
 pub fn compute(ctx: &mut StopContext) -> Option<f64> {
     let (from, to) = (ctx.cfg.mfdd_from, ctx.cfg.mfdd_to);
     let v_b = from * ctx.stop.v0_mps;
     let v_e = to * ctx.stop.v0_mps;
     let time = &ctx.run.time_s;
-    let smooth = &ctx.reference.smooth_mps;
-    let Some(t_b) = first_fall_below(time, smooth, v_b, ctx.stop.t0_s) else {
+    let Some(t_b) = ctx.reference.fall_time(time, v_b, ctx.stop.t0_s, ctx.cfg) else {
         ctx.note("mfdd_mps2", format!("the speed never fell to {from}·v0 = {:.2} km/h", v_b * 3.6));
         return None;
     };
-    let Some(t_e) = first_fall_below(time, smooth, v_e, t_b) else {
+    let Some(t_e) = ctx.reference.fall_time(time, v_e, t_b, ctx.cfg) else {
         ctx.note("mfdd_mps2", format!("the speed never fell to {to}·v0 = {:.2} km/h (stop cut off?)", v_e * 3.6));
         return None;
     };
