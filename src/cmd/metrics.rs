@@ -49,31 +49,31 @@ pub struct Args {
     #[arg(long, value_name = "FILE.toml")]
     pub map: Option<PathBuf>,
     /// Peak adhesion coefficient k of the surface (overrides the log's metadata)
-    #[arg(long, value_name = "K")]
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
     pub mu: Option<f64>,
     /// Wheel for the headline slip figures, or the mean of the wheels present
     #[arg(long, value_enum, default_value = "mean")]
     pub wheel: WheelArg,
     /// A stop ends when the reference speed falls below this, km/h
-    #[arg(long, value_name = "KMH", default_value_t = 0.5)]
+    #[arg(long, value_name = "KMH", default_value_t = 0.5, allow_negative_numbers = true)]
     pub stop_speed: f64,
     /// Nominal test speed for the corrected distance s·(v_nom/v0)², km/h
-    #[arg(long, value_name = "KMH")]
+    #[arg(long, value_name = "KMH", allow_negative_numbers = true)]
     pub v_nom: Option<f64>,
     /// Time stops by the fall through this speed when the log has no brake signal, km/h
-    #[arg(long, value_name = "KMH")]
+    #[arg(long, value_name = "KMH", allow_negative_numbers = true)]
     pub start_speed: Option<f64>,
     /// MFDD window as fractions of v0: from,to
     #[arg(long, value_name = "FROM,TO", default_value = "0.8,0.1", value_parser = parse_fractions)]
     pub mfdd_window: (f64, f64),
     /// Pedal force marking brake onset, N
-    #[arg(long, value_name = "N", default_value_t = 50.0)]
+    #[arg(long, value_name = "N", default_value_t = 50.0, allow_negative_numbers = true)]
     pub pedal_threshold: f64,
     /// Brake pressure marking brake onset, bar
-    #[arg(long, value_name = "BAR", default_value_t = 1.0)]
+    #[arg(long, value_name = "BAR", default_value_t = 1.0, allow_negative_numbers = true)]
     pub pressure_threshold: f64,
     /// Window over which deceleration is averaged for the peak and the coordination time, s
-    #[arg(long, value_name = "S", default_value_t = 0.1)]
+    #[arg(long, value_name = "S", default_value_t = 0.1, allow_negative_numbers = true)]
     pub decel_window: f64,
     /// Drop samples whose time does not increase instead of failing
     #[arg(long)]
@@ -155,10 +155,13 @@ pub fn run(args: Args) -> Result<i32> {
             }
         }
     }
-    let text = exporter(args.format).render(&all);
-    match &args.output {
-        Some(path) => atomic_write_text(path, &text)?,
-        None => print!("{text}"),
+    // With nothing to report, an earlier output file is left as it was.
+    if !all.is_empty() {
+        let text = exporter(args.format).render(&all);
+        match &args.output {
+            Some(path) => atomic_write_text(path, &text)?,
+            None => print!("{text}"),
+        }
     }
     Ok(if failed > 0 { 2 } else { 0 })
 }

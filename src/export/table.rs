@@ -7,12 +7,12 @@ pub struct TableExporter;
 
 impl Exporter for TableExporter {
     fn render(&self, stops: &[StopMetrics]) -> String {
-        let mut header: Vec<String> = vec!["file".into(), "stop".into(), "source".into()];
+        let mut header: Vec<String> = vec!["file".into(), "condition".into(), "stop".into(), "source".into()];
         header.extend(SUMMARY_COLUMNS.iter().map(|c| c.header.to_string()));
         let rows: Vec<Vec<String>> = stops
             .iter()
             .map(|s| {
-                let mut row = vec![condition_of(s), s.stop.to_string(), s.source.to_string()];
+                let mut row = vec![s.file.clone(), condition_of(s), s.stop.to_string(), s.source.to_string()];
                 row.extend(SUMMARY_COLUMNS.iter().map(|c| fmt_value((c.value)(s), c.decimals)));
                 row
             })

@@ -42,13 +42,16 @@ pub fn read(bytes: &[u8], path: &Path, label: &str, options: &IngestOptions) -> 
         schema.with_column(name.as_str().into(), dtype);
     }
     let selected: Arc<[PlSmallStr]> = plan.iter().map(|p| PlSmallStr::from(p.column.as_str())).collect();
-    let frame = CsvReadOptions::default()
+    let mut frame = CsvReadOptions::default()
         .with_has_header(true)
         .with_schema(Some(Arc::new(schema)))
         .with_columns(Some(selected))
         .try_into_reader_with_file_path(Some(path.to_path_buf()))
         .and_then(|reader| reader.finish())
-        .map_err(|e| Error::input(label, format!("cannot parse as CSV: {e}")))?;
+        .map_err(|e| match first_bad_cell(path, &plan) {
+            Some(found) => Error::input(label, found),
+            None => Error::input(label, format!("cannot parse as CSV: {e}")),
+        })?;
     if frame.height() == 0 {
         return Err(Error::input(label, "the CSV has a header but no data rows"));
     }
@@ -60,7 +63,9 @@ pub fn read(bytes: &[u8], path: &Path, label: &str, options: &IngestOptions) -> 
         run.ingest_notes.push(format!("columns not used: {}", skipped.join(", ")));
     }
     for p in &plan {
-        let values = column_f64(&frame, &p.column, p.to_si, label)?;
+        // Each column leaves the frame as it is converted, so the two copies never coexist whole.
+        let column = frame.drop_in_place(&p.column).map_err(|e| Error::input(label, format!("column {}: {e}", p.column)))?;
+        let values = column_f64(&column, &p.column, p.to_si, label)?;
         match &p.target {
             Target::Time => run.time_s = values,
             Target::TriggerTimes => run.trigger_events_s = values.into_iter().filter(|t| t.is_finite()).collect(),
@@ -72,10 +77,7 @@ pub fn read(bytes: &[u8], path: &Path, label: &str, options: &IngestOptions) -> 
     Ok(run)
 }
 
-fn column_f64(frame: &DataFrame, name: &str, to_si: f64, label: &str) -> Result<Vec<f64>> {
-    let column = frame
-        .column(name)
-        .map_err(|e| Error::input(label, format!("column {name}: {e}")))?;
+fn column_f64(column: &Column, name: &str, to_si: f64, label: &str) -> Result<Vec<f64>> {
     let ca = column.f64().map_err(|e| Error::input(label, format!("column {name}: {e}")))?;
     let mut out = Vec::with_capacity(ca.len());
     if ca.null_count() == 0 {
@@ -87,6 +89,39 @@ fn column_f64(frame: &DataFrame, name: &str, to_si: f64, label: &str) -> Result<
         out.extend(ca.iter().map(|v| v.map_or(f64::NAN, |v| v * to_si)));
     }
     Ok(out)
+}
+
+/// After a parse failure, find the first cell of a used column that is not a number (blank and
+/// NaN cells are allowed), to name its row and column; reading again costs nothing on the good path.
+fn first_bad_cell(path: &Path, plan: &[ColumnPlan]) -> Option<String> {
+    let mut reader = ::csv::ReaderBuilder::new().has_headers(true).flexible(true).from_path(path).ok()?;
+    let header = reader.headers().ok()?.clone();
+    let used: Vec<(usize, &str)> = header
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| plan.iter().any(|p| p.column == h.trim().trim_matches('"')))
+        .map(|(i, h)| (i, h))
+        .collect();
+    for (row, record) in reader.records().enumerate() {
+        let record = match record {
+            Ok(r) => r,
+            Err(e) => return Some(format!("row {}: {e}", row + 2)),
+        };
+        if record.len() != header.len() {
+            return Some(format!("row {} has {} cells but the header has {}; fix the row", row + 2, record.len(), header.len()));
+        }
+        for &(i, name) in &used {
+            let cell = record.get(i).unwrap_or("").trim();
+            if !cell.is_empty() && cell.parse::<f64>().is_err() {
+                return Some(format!(
+                    "row {}, column {name}: `{}` is not a number; fix the cell (a blank cell is read as missing)",
+                    row + 2,
+                    truncate(cell, 40)
+                ));
+            }
+        }
+    }
+    None
 }
 
 /// The header row, split on commas (quotes around a name are dropped).

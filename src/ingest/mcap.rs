@@ -1,12 +1,13 @@
 //! MCAP logs with JSON messages (`json` encoding, `jsonschema` schemas), as Foxglove and ROS 2
 //! bridges write them.
 //!
-//! The file is walked record by record so that every error names its byte offset; the `mcap`
-//! crate parses each record, and chunks are decompressed (zstd, lz4) and CRC-checked here, in one
-//! reused buffer. Only the fields brakeval maps are pulled out of each JSON message; the rest is
+//! The file is read record by record, front to back, so that every error names its byte offset
+//! and memory holds one chunk at a time; the `mcap` crate parses each record, and chunks are
+//! decompressed (zstd, lz4) and CRC-checked here, in one reused buffer. Only the fields brakeval maps are pulled out of each JSON message; the rest is
 //! skipped without being built.
 
 use std::collections::{BTreeMap, HashMap};
+use std::io::Read;
 
 use mcap::records::{op, Record};
 use serde::de::{DeserializeSeed, Deserializer, IgnoredAny, MapAccess, Visitor};
@@ -124,6 +125,8 @@ struct Reader<'a> {
     /// channel id → plan index (None: a topic brakeval does not read)
     channels: HashMap<u16, Option<usize>>,
     metadata: BTreeMap<String, String>,
+    /// Every topic in the file, for messages.
+    file_topics: std::collections::BTreeSet<String>,
     chunk_buf: Vec<u8>,
     slots: Vec<f64>,
     message_bytes: u64,
@@ -146,36 +149,18 @@ impl Place {
     }
 }
 
-pub fn read(bytes: &[u8], label: &str, options: &IngestOptions) -> Result<Run> {
-    let plans = build_plans(options);
-    let data = plans
-        .iter()
-        .map(|p| TopicData { columns: vec![Vec::new(); p.signals.len()], seen: vec![0; p.signals.len()], ..Default::default() })
-        .collect();
-    let mut reader = Reader {
-        label,
-        plans,
-        data,
-        channels: HashMap::new(),
-        metadata: BTreeMap::new(),
-        chunk_buf: Vec::new(),
-        slots: Vec::new(),
-        message_bytes: 0,
-    };
-    reader.walk(bytes)?;
+/// Read a run from an MCAP file of `len` bytes. The file is read front to back, one record at a
+/// time, so memory holds the signals and one chunk, not the file.
+pub fn read(file: impl Read, len: u64, label: &str, options: &IngestOptions) -> Result<Run> {
+    let mut reader = Reader::new(label, options);
+    reader.walk(file, len)?;
     reader.into_run(options)
 }
 
-/// Decompressed bytes of message payloads in a file, for throughput figures.
-pub fn message_bytes(bytes: &[u8], label: &str) -> Result<u64> {
-    let options = IngestOptions::default();
-    let plans = build_plans(&options);
-    let data = plans
-        .iter()
-        .map(|p| TopicData { columns: vec![Vec::new(); p.signals.len()], seen: vec![0; p.signals.len()], ..Default::default() })
-        .collect();
-    let mut reader = Reader { label, plans, data, channels: HashMap::new(), metadata: BTreeMap::new(), chunk_buf: Vec::new(), slots: Vec::new(), message_bytes: 0 };
-    reader.walk(bytes)?;
+/// Decompressed bytes of message payloads on the topics brakeval reads, for throughput figures.
+pub fn message_bytes(file: impl Read, len: u64, label: &str) -> Result<u64> {
+    let mut reader = Reader::new(label, &IngestOptions::default());
+    reader.walk(file, len)?;
     Ok(reader.message_bytes)
 }
 
@@ -184,14 +169,32 @@ fn read_u64(b: &[u8]) -> u64 {
 }
 
 impl<'a> Reader<'a> {
+    fn new(label: &'a str, options: &IngestOptions) -> Self {
+        let plans = build_plans(options);
+        let data = plans
+            .iter()
+            .map(|p| TopicData { columns: vec![Vec::new(); p.signals.len()], seen: vec![0; p.signals.len()], ..Default::default() })
+            .collect();
+        Reader { label, plans, data, channels: HashMap::new(), metadata: BTreeMap::new(), file_topics: Default::default(), chunk_buf: Vec::new(), slots: Vec::new(), message_bytes: 0 }
+    }
+
     fn err(&self, place: Place, message: impl std::fmt::Display) -> Error {
         Error::input(self.label, format!("at {}: {message}", place.describe()))
     }
 
-    fn walk(&mut self, bytes: &[u8]) -> Result<()> {
-        let len = bytes.len() as u64;
+    fn walk(&mut self, mut file: impl Read, len: u64) -> Result<()> {
+        let io_err = |me: &Self, pos: u64, e: std::io::Error| me.err(Place { offset: pos, in_chunk: None }, format!("cannot read: {e}"));
+        let mut magic = [0u8; 8];
+        if len < 8 {
+            return Err(self.err(Place { offset: 0, in_chunk: None }, "the file is shorter than the MCAP magic bytes"));
+        }
+        file.read_exact(&mut magic).map_err(|e| io_err(self, 0, e))?;
+        // The data-section CRC covers every byte before the data-end record.
+        let mut data_crc = crc32fast::Hasher::new();
+        data_crc.update(&magic);
+        let mut data_crc_done: Option<u32> = None;
+        let mut body: Vec<u8> = Vec::new();
         let mut pos = MAGIC_PREFIX.len() as u64;
-        let mut data_end_at: Option<u64> = None;
         loop {
             let place = Place { offset: pos, in_chunk: None };
             if pos + 9 > len {
@@ -200,21 +203,28 @@ impl<'a> Reader<'a> {
                     format!("the file ends (at byte {len}) before a footer record: it is truncated, e.g. a recording that was not closed; re-export or recover it (mcap recover)"),
                 ));
             }
-            let opcode = bytes[pos as usize];
-            let body_len = read_u64(&bytes[pos as usize + 1..]);
-            let body_start = pos + 9;
-            let body_end = body_start.checked_add(body_len).filter(|&e| e <= len).ok_or_else(|| {
+            let mut head = [0u8; 9];
+            file.read_exact(&mut head).map_err(|e| io_err(self, pos, e))?;
+            let opcode = head[0];
+            let body_len = read_u64(&head[1..]);
+            let body_end = (pos + 9).checked_add(body_len).filter(|&e| e <= len).ok_or_else(|| {
                 self.err(
                     place,
                     format!("a record (opcode {opcode:#04x}) claims {body_len} bytes but the file ends at byte {len}: the file is truncated or damaged"),
                 )
             })?;
-            let body = &bytes[body_start as usize..body_end as usize];
+            body.clear();
+            body.resize(body_len as usize, 0);
+            file.read_exact(&mut body).map_err(|e| io_err(self, pos, e))?;
             if opcode == op::DATA_END {
-                data_end_at = Some(pos);
+                data_crc_done = Some(data_crc.clone().finalize());
+            } else if data_crc_done.is_none() {
+                data_crc.update(&head);
+                data_crc.update(&body);
             }
             if opcode == op::FOOTER {
-                let tail = &bytes[body_end as usize..];
+                let mut tail = Vec::new();
+                file.read_to_end(&mut tail).map_err(|e| io_err(self, body_end, e))?;
                 if tail != MAGIC_PREFIX {
                     return Err(self.err(
                         Place { offset: body_end, in_chunk: None },
@@ -223,13 +233,14 @@ impl<'a> Reader<'a> {
                 }
                 break;
             }
-            self.record(opcode, body, place, bytes, data_end_at)?;
+            self.record(opcode, &body, place, data_crc_done)?;
             pos = body_end;
         }
         Ok(())
     }
 
-    fn record(&mut self, opcode: u8, body: &[u8], place: Place, file: &[u8], data_end_at: Option<u64>) -> Result<()> {
+    /// `data_crc` is the CRC of everything before the data-end record, once that record is reached.
+    fn record(&mut self, opcode: u8, body: &[u8], place: Place, data_crc: Option<u32>) -> Result<()> {
         match opcode {
             op::MESSAGE => self.message(body, place),
             op::CHANNEL | op::METADATA => {
@@ -248,9 +259,8 @@ impl<'a> Reader<'a> {
             op::CHUNK => self.chunk(body, place),
             op::DATA_END => {
                 let record = mcap::parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the data-end record: {e}")))?;
-                if let (Record::DataEnd(end), Some(at)) = (record, data_end_at) {
+                if let (Record::DataEnd(end), Some(computed)) = (record, data_crc) {
                     if end.data_section_crc != 0 {
-                        let computed = crc32fast::hash(&file[..at as usize]);
                         if computed != end.data_section_crc {
                             return Err(self.err(
                                 place,
@@ -279,6 +289,7 @@ impl<'a> Reader<'a> {
                 ),
             ));
         }
+        self.file_topics.insert(channel.topic.clone());
         self.channels.insert(channel.id, plan);
         Ok(())
     }
@@ -347,7 +358,7 @@ impl<'a> Reader<'a> {
                 .ok_or_else(|| self.err(place, format!("a record (opcode {opcode:#04x}) runs past the end of its chunk: the chunk is damaged")))?;
             let body = &buf[pos as usize + 9..body_end as usize];
             match opcode {
-                op::MESSAGE | op::CHANNEL => self.record(opcode, body, place, &[], None)?,
+                op::MESSAGE | op::CHANNEL => self.record(opcode, body, place, None)?,
                 _ => {}
             }
             pos = body_end;
@@ -421,32 +432,41 @@ impl<'a> Reader<'a> {
         }
         base_candidates.push(Signal::VehicleSpeed);
         let base = base_candidates.into_iter().find(|&s| present(s)).ok_or_else(|| {
-            let listed: Vec<String> = self.plans.iter().map(|p| p.topic.clone()).collect();
-            Error::input(
-                self.label,
-                format!(
-                    "no speed channel: no message carries vehicle_speed_mps on /vehicle (or drum speeds on /bench/drums); topics looked for: {}. Map the log's own speed topic and field with --map FILE.toml",
-                    listed.join(", ")
+            let in_file: Vec<&str> = self.file_topics.iter().map(String::as_str).collect();
+            let in_file = if in_file.is_empty() { "none".to_string() } else { in_file.join(", ") };
+            let mapped = options.mapping.as_ref().and_then(|m| m.signal(Signal::VehicleSpeed).filter(|s| s.topic.is_some()).map(|s| (m, s)));
+            let message = match mapped {
+                Some((m, s)) => format!(
+                    "no speed channel: the mapping file {} maps vehicle_speed_mps to topic {} field {}, but no message there carries that field; topics in the file: {in_file}",
+                    m.path,
+                    s.topic.as_deref().unwrap_or_default(),
+                    s.field.clone().unwrap_or_else(|| Signal::VehicleSpeed.canonical()),
                 ),
-            )
+                None => format!(
+                    "no speed channel: no message carries vehicle_speed_mps on /vehicle (or drum_speed_*_mps on /bench/drums); topics in the file: {in_file}. Map the log's own speed topic and field in a mapping file (--map FILE.toml)"
+                ),
+            };
+            Error::input(self.label, message)
         })?;
         let base_topic = topics
             .iter()
             .position(|(i, d)| self.plans[*i].signals.iter().zip(&d.seen).any(|((sig, _), &n)| *sig == base && n > 0))
             .expect("present() found it");
-        run.time_s = topics[base_topic].1.time_s.clone();
+        run.time_s = std::mem::take(&mut topics[base_topic].1.time_s);
+        let base_plan = topics[base_topic].0;
 
-        for (i, data) in &topics {
+        for (i, data) in topics.iter_mut() {
             let plan = &self.plans[*i];
             for (k, (signal, _)) in plan.signals.iter().enumerate() {
                 if data.seen[k] == 0 {
                     continue;
                 }
-                let values = &data.columns[k];
+                let times: &[f64] = if *i == base_plan { &run.time_s } else { &data.time_s };
+                let values = std::mem::take(&mut data.columns[k]);
                 if *signal == Signal::BrakeTrigger {
                     // The /brake message where the trigger turns on marks the edge at its own time.
                     let mut last = 0.0;
-                    for (t, &v) in data.time_s.iter().zip(values) {
+                    for (t, &v) in times.iter().zip(&values) {
                         if v.is_nan() {
                             continue;
                         }
@@ -456,16 +476,17 @@ impl<'a> Reader<'a> {
                         last = v;
                     }
                 }
-                let resampled = if signal.quantity() == Quantity::Binary {
-                    let (t, v): (Vec<f64>, Vec<f64>) =
-                        data.time_s.iter().zip(values).filter(|(_, v)| !v.is_nan()).map(|(t, v)| (*t, *v)).unzip();
-                    timebase::hold(&t, &v, &run.time_s)
-                } else if *i == topics[base_topic].0 {
-                    values.clone()
+                let resampled = if *i == base_plan && signal.quantity() != Quantity::Binary {
+                    values // already on the time base; gaps are bridged by ingest's finish
                 } else {
+                    // Samples of this field only (a message may lack it), then onto the time base.
                     let (t, v): (Vec<f64>, Vec<f64>) =
-                        data.time_s.iter().zip(values).filter(|(_, v)| !v.is_nan()).map(|(t, v)| (*t, *v)).unzip();
-                    timebase::interpolate(&t, &v, &run.time_s)
+                        times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, v)| (*t, *v)).unzip();
+                    if signal.quantity() == Quantity::Binary {
+                        timebase::hold(&t, &v, &run.time_s)
+                    } else {
+                        timebase::interpolate(&t, &v, &run.time_s)
+                    }
                 };
                 run.signals.insert(*signal, resampled);
             }

@@ -5,6 +5,7 @@ pub mod mapping;
 pub mod mcap;
 pub mod timebase;
 
+use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
 use crate::error::{Error, Result};
@@ -25,20 +26,32 @@ pub struct IngestOptions {
 /// made up.
 pub const MAX_GAP_S: f64 = 0.2;
 
+/// How much of a file is read to tell its format (and, for CSV, to find the header row).
+const SNIFF_BYTES: usize = 64 * 1024;
+
 /// Read one log. The format is told by its content (MCAP magic bytes), not its extension.
 pub fn read_run(path: &Path, options: &IngestOptions) -> Result<Run> {
     let label = path.display().to_string();
-    let file = std::fs::File::open(path).map_err(|e| Error::input(&label, format!("cannot open: {e}")))?;
+    let mut file = std::fs::File::open(path).map_err(|e| Error::input(&label, format!("cannot open: {e}")))?;
     let len = file.metadata().map_err(|e| Error::input(&label, format!("cannot stat: {e}")))?.len();
     if len == 0 {
         return Err(Error::input(&label, "the file is empty (0 bytes); expected a CSV or MCAP log"));
     }
-    // SAFETY: the map is read-only and brakeval never writes its inputs; a log rewritten by another
-    // process while it is read is outside what any reader can guard against.
-    let bytes = unsafe { memmap2::Mmap::map(&file) }
-        .map_err(|e| Error::input(&label, format!("cannot map the file: {e}")))?;
-    let mut run = if bytes.starts_with(mcap::MAGIC_PREFIX) {
-        mcap::read(&bytes, &label, options)?
+    // The first bytes tell the format.
+    let mut head = Vec::with_capacity(SNIFF_BYTES);
+    std::io::Read::by_ref(&mut file)
+        .take(SNIFF_BYTES as u64)
+        .read_to_end(&mut head)
+        .map_err(|e| Error::input(&label, format!("cannot read: {e}")))?;
+    if head.len() < mcap::MAGIC_PREFIX.len() && mcap::MAGIC_PREFIX.starts_with(&head) {
+        return Err(Error::input(
+            &label,
+            format!("truncated at byte offset {}: the file ends inside the MCAP magic bytes", head.len()),
+        ));
+    }
+    let mut run = if head.starts_with(mcap::MAGIC_PREFIX) {
+        file.seek(SeekFrom::Start(0)).map_err(|e| Error::input(&label, format!("cannot read: {e}")))?;
+        mcap::read(std::io::BufReader::with_capacity(1 << 16, file), len, &label, options)?
     } else {
         let is_mcap_name = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
         if is_mcap_name {
@@ -47,13 +60,14 @@ pub fn read_run(path: &Path, options: &IngestOptions) -> Result<Run> {
                 "not an MCAP file: it does not begin with the MCAP magic bytes (0x89 'MCAP0'); it may be damaged or another format",
             ));
         }
-        if bytes.iter().take(4096).any(|&b| b == 0) {
+        if head.iter().take(4096).any(|&b| b == 0) {
             return Err(Error::input(
                 &label,
                 "not a CSV or MCAP file: binary content (NUL bytes) near the start; brakeval reads CSV text with a header row, or MCAP",
             ));
         }
-        csv::read(&bytes, path, &label, options)?
+        drop(file);
+        csv::read(&head, path, &label, options)?
     };
     run.label = label;
     if let Some(m) = &options.mapping {

@@ -1,0 +1,183 @@
+//! Ingest + metrics throughput and peak memory, brakeval against the plain Python script
+//! (`benches/python_baseline.py`: mcap + pandas) on the same files, side by side.
+//!
+//! `cargo bench --bench ingest` generates a 10-minute 1 kHz road log with a stop every 20 s
+//! (vehicle speed, four wheel speeds, brake trigger, pedal force, longitudinal acceleration and
+//! yaw rate, with sensor noise), writes it as CSV and as MCAP (JSON messages, zstd chunks), and
+//! times `brakeval metrics` on each as a separate process, the way a user runs it.
+//! Environment: BENCH_MINUTES (default 10), BENCH_REPEATS (default 5).
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
+use brakeval::run::{Signal, Source};
+use common::{LogSpec, Onset, Profile};
+
+struct Measured {
+    wall_s: f64,
+    peak_rss_bytes: u64,
+}
+
+/// Run a command to completion; wall time and the child's peak resident memory.
+fn measure(cmd: &mut Command) -> Measured {
+    let start = Instant::now();
+    let child = cmd.stdout(std::process::Stdio::null()).spawn().expect("spawn");
+    let pid = child.id() as libc::pid_t;
+    let mut status = 0;
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: waits for our own child; `usage` is a valid out-pointer.
+    let rc = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    let wall_s = start.elapsed().as_secs_f64();
+    assert!(rc == pid && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "{cmd:?} failed");
+    Measured { wall_s, peak_rss_bytes: usage.ru_maxrss as u64 * 1024 }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn best_of(repeats: usize, mut make: impl FnMut() -> Command) -> Measured {
+    let runs: Vec<Measured> = (0..repeats).map(|_| measure(&mut make())).collect();
+    let peak = runs.iter().map(|m| m.peak_rss_bytes).max().unwrap();
+    Measured { wall_s: median(runs.iter().map(|m| m.wall_s).collect()), peak_rss_bytes: peak }
+}
+
+fn python_available() -> bool {
+    Command::new("python3").args(["-c", "import mcap, pandas, numpy"]).output().is_ok_and(|o| o.status.success())
+}
+
+fn main() {
+    // A child's peak RSS counts its parent's pages at fork, and the generator's freed heap is not
+    // all returned to the system: so the files are made here and measured by a fresh copy of this
+    // program, whose children then start small.
+    if let Ok(dir) = std::env::var("BRAKEVAL_BENCH_DIR") {
+        return measure_phase(Path::new(&dir));
+    }
+    let minutes: f64 = std::env::var("BENCH_MINUTES").ok().and_then(|s| s.parse().ok()).unwrap_or(10.0);
+    let repeats: usize = std::env::var("BENCH_REPEATS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let duration_s = minutes * 60.0;
+    let stops: Vec<Profile> = (0..)
+        .map(|k| Profile::new(50.0 + (k % 5) as f64 * 10.0, 5.0 + 20.0 * k as f64, 4.0 + (k % 4) as f64))
+        .take_while(|p| p.t_standstill() + 3.0 < duration_s)
+        .collect();
+    let spec = LogSpec { duration_s, noise_mps: 0.01, onset: Onset::Event, ..LogSpec::road(stops.clone(), 1000.0) };
+    let mut run = spec.run();
+    let n = run.len();
+    // Two more channels a real log has, so the columns are not all speeds.
+    let accel: Vec<f64> = (0..n).map(|i| -(run.time_s[i] * 0.7).sin() * 3.0).collect();
+    run.signals.insert(Signal::AccelX, accel);
+    run.signals.insert(Signal::YawRate, (0..n).map(|i| 0.01 * (run.time_s[i] * 0.3).cos()).collect());
+    run.signals.insert(Signal::PedalForce, run.signals[&Signal::BrakeTrigger].iter().map(|b| b * 350.0).collect());
+    assert_eq!(run.meta.source, Some(Source::Road));
+
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("bench.csv");
+    let mcap = dir.path().join("bench.mcap");
+    brakeval::write::csv::write(&run, &csv).unwrap();
+    brakeval::write::mcap::write(&run, &mcap, Default::default()).unwrap();
+    let csv_bytes = std::fs::metadata(&csv).unwrap().len();
+    let mcap_bytes = std::fs::metadata(&mcap).unwrap().len();
+    let message_bytes =
+        brakeval::ingest::mcap::message_bytes(std::fs::File::open(&mcap).unwrap(), mcap_bytes, "bench.mcap").unwrap();
+    let columns = run.signals.len() + 1;
+    let decoded_bytes = (n * columns * 8) as u64;
+
+    let info = format!(
+        "{minutes}\n{n}\n{columns}\n{}\n{csv_bytes}\n{mcap_bytes}\n{message_bytes}\n{decoded_bytes}\n{repeats}\n",
+        stops.len()
+    );
+    std::fs::write(dir.path().join("info"), info).unwrap();
+    drop(run);
+    let status = Command::new(std::env::current_exe().unwrap())
+        .env("BRAKEVAL_BENCH_DIR", dir.path())
+        .status()
+        .expect("measuring phase runs");
+    std::process::exit(status.code().unwrap_or(1));
+}
+
+fn measure_phase(dir: &Path) {
+    let info = std::fs::read_to_string(dir.join("info")).unwrap();
+    let f: Vec<f64> = info.lines().map(|l| l.parse().unwrap()).collect();
+    let (minutes, n, columns, stop_count) = (f[0], f[1] as usize, f[2] as usize, f[3] as usize);
+    let (csv_bytes, mcap_bytes, message_bytes, decoded_bytes) = (f[4] as u64, f[5] as u64, f[6] as u64, f[7] as u64);
+    let repeats = f[8] as usize;
+    let csv = dir.join("bench.csv");
+    let mcap = dir.join("bench.mcap");
+    let machine = machine();
+    println!("brakeval ingest + metrics benchmark");
+    println!("machine: {machine}");
+    println!(
+        "log: {minutes} min at 1 kHz, {n} samples, {columns} columns, {stop_count} stops; CSV {:.1} MB; MCAP {:.1} MB on disk, {:.1} MB of JSON messages; decoded columns {:.1} MB",
+        csv_bytes as f64 / 1e6,
+        mcap_bytes as f64 / 1e6,
+        message_bytes as f64 / 1e6,
+        decoded_bytes as f64 / 1e6
+    );
+    println!("median of {repeats} runs, each a separate process (`brakeval metrics FILE --format json`)\n");
+
+    let exe = env!("CARGO_BIN_EXE_brakeval");
+    let brakeval = |file: &Path, threads: Option<&str>| {
+        let file = file.to_path_buf();
+        let threads = threads.map(str::to_string);
+        move || {
+            let mut c = Command::new(exe);
+            c.args(["metrics", file.to_str().unwrap(), "--format", "json"]);
+            if let Some(t) = &threads {
+                c.env("POLARS_MAX_THREADS", t);
+            }
+            c
+        }
+    };
+    println!("{:<34} {:>9} {:>10} {:>11} {:>12}", "job", "wall s", "MB/s", "peak MiB", "peak/decoded");
+    let row = |name: &str, m: &Measured, bytes: u64| {
+        println!(
+            "{:<34} {:>9.3} {:>10.1} {:>11.1} {:>12.2}",
+            name,
+            m.wall_s,
+            bytes as f64 / 1e6 / m.wall_s,
+            m.peak_rss_bytes as f64 / (1 << 20) as f64,
+            m.peak_rss_bytes as f64 / decoded_bytes as f64
+        );
+    };
+    let csv_one = best_of(repeats, brakeval(&csv, Some("1")));
+    row("brakeval CSV, 1 thread", &csv_one, csv_bytes);
+    let csv_all = best_of(repeats, brakeval(&csv, None));
+    row("brakeval CSV, all cores", &csv_all, csv_bytes);
+    let mcap_one = best_of(repeats, brakeval(&mcap, Some("1")));
+    row("brakeval MCAP (message bytes)", &mcap_one, message_bytes);
+
+    if python_available() {
+        let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/python_baseline.py");
+        let py = |file: &Path| {
+            let file = file.to_path_buf();
+            move || {
+                let mut c = Command::new("python3");
+                c.args([script, file.to_str().unwrap()]);
+                c
+            }
+        };
+        let py_repeats = repeats.min(3);
+        let py_csv = best_of(py_repeats, py(&csv));
+        row("python (pandas) CSV", &py_csv, csv_bytes);
+        let py_mcap = best_of(py_repeats, py(&mcap));
+        row("python (mcap + pandas) MCAP", &py_mcap, message_bytes);
+        println!();
+        println!("speed-up over the Python script: CSV {:.1}× (1 thread), MCAP {:.1}×", py_csv.wall_s / csv_one.wall_s, py_mcap.wall_s / mcap_one.wall_s);
+    } else {
+        println!("\npython3 with mcap, pandas and numpy not found: `pip install mcap pandas numpy` for the side-by-side baseline");
+    }
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    format!("{cpu}, {cores} cores")
+}
