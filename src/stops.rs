@@ -7,6 +7,8 @@
 //! `brake_trigger` (known only to one sample period); the fall through a configured start speed.
 //! One source serves a whole run, so that the stops in a log are measured alike.
 
+use std::borrow::Cow;
+
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::run::{Run, Signal, Source, Wheel};
@@ -37,9 +39,10 @@ impl OnsetSource {
 
 /// The speed a run's vehicle figures are measured against.
 #[derive(Debug, Clone)]
-pub struct Reference {
-    /// Raw reference speed, m/s, on the run's time base: integrated for distances.
-    pub speed_mps: Vec<f64>,
+pub struct Reference<'r> {
+    /// Raw reference speed, m/s, on the run's time base: integrated for distances. Borrowed
+    /// from the run when it is one channel.
+    pub speed_mps: Cow<'r, [f64]>,
     /// The same, smoothed by a centred moving average (exact on constant deceleration): where it
     /// crosses a level is where the crossing of the stop's end, the MFDD and the 40→20 km/h
     /// windows is looked for, before a straight-line fit to the raw samples refines it.
@@ -48,19 +51,19 @@ pub struct Reference {
     pub description: String,
 }
 
-impl Reference {
+impl<'r> Reference<'r> {
     /// Vehicle speed on the road; on the bench the mean of the drum speeds present (each drum is
     /// its wheel's road), falling back to the vehicle speed channel.
-    pub fn of(run: &Run, cfg: &MetricsConfig) -> Result<Reference> {
+    pub fn of(run: &'r Run, cfg: &MetricsConfig) -> Result<Reference<'r>> {
         let drums: Vec<(Wheel, &[f64])> =
             Wheel::ALL.iter().filter_map(|&w| run.get(Signal::DrumSpeed(w)).map(|v| (w, v))).collect();
         let (speed_mps, description) = if run.source() == Source::Bench && !drums.is_empty() {
             let n = drums.len() as f64;
             let mean = (0..run.len()).map(|i| drums.iter().map(|(_, v)| v[i]).sum::<f64>() / n).collect();
             let names: Vec<&str> = drums.iter().map(|(w, _)| w.name()).collect();
-            (mean, format!("mean of drum_speed_{{{}}}_mps", names.join(",")))
+            (Cow::Owned(mean), format!("mean of drum_speed_{{{}}}_mps", names.join(",")))
         } else if let Some(v) = run.get(Signal::VehicleSpeed) {
-            (v.to_vec(), "vehicle_speed_mps".to_string())
+            (Cow::Borrowed(v), "vehicle_speed_mps".to_string())
         } else {
             return Err(Error::input(&run.label, "no vehicle_speed_mps to measure a road run against; map the log's speed channel with --map"));
         };

@@ -272,3 +272,28 @@ fn source_is_inferred_from_drum_channels_when_metadata_is_silent() {
     assert_eq!(stop["source"], "bench");
     let _ = Source::Bench;
 }
+
+#[test]
+fn a_csv_larger_than_one_parse_slice_gives_the_same_figures_as_mcap() {
+    // CSV is parsed in 8 MiB slices cut at line ends: a longer log must read as one.
+    let mut stops = vec![Profile::new(50.0, 2.3456, 6.0)];
+    for k in 1..4 {
+        let prev = *stops.last().unwrap();
+        stops.push(Profile::new(50.0 + 10.0 * k as f64, prev.t_standstill() + 12.0 + 0.0013 * k as f64, 5.0));
+    }
+    let spec = LogSpec { noise_mps: 0.01, ..LogSpec::bench(stops.clone(), 1000.0) };
+    let run = spec.run();
+    let dir = scratch();
+    let csv = write_csv(&run, dir.path(), "long.csv");
+    let mcap = write_mcap(&run, dir.path(), "long.mcap");
+    assert!(std::fs::metadata(&csv).unwrap().len() > 8 << 20, "the CSV must span several slices");
+    let from_csv = metrics_json(&[&csv], &[]);
+    let from_mcap = metrics_json(&[&mcap], &[]);
+    assert_eq!(from_csv.len(), stops.len());
+    for (i, (a, b)) in from_csv.iter().zip(&from_mcap).enumerate() {
+        for key in ["v0_kmh", "braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "slip_rms_pct"] {
+            assert!((num(a, key) - num(b, key)).abs() < 1e-9, "stop {i} {key}: CSV {} vs MCAP {}", a[key], b[key]);
+        }
+        check_stop(a, &stops[i], &NOISY, &format!("long log stop {i}"));
+    }
+}

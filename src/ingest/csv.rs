@@ -5,6 +5,7 @@
 //! Columns brakeval does not know are skipped (and listed in the notes); a known signal with a
 //! suffix it does not understand is an error, since guessing its unit would give wrong figures.
 
+use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -32,8 +33,12 @@ struct ColumnPlan {
     to_si: f64,
 }
 
-pub fn read(bytes: &[u8], path: &Path, label: &str, options: &IngestOptions) -> Result<Run> {
-    let header = header_names(bytes, label)?;
+/// The CSV is parsed in slices of about this many bytes, cut at line ends, so memory holds the
+/// columns and one slice rather than the whole file.
+const SLICE_BYTES: u64 = 8 << 20;
+
+pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> Result<Run> {
+    let header = header_names(head, label)?;
     let plan = plan_columns(&header, options.mapping.as_ref(), label)?;
 
     let mut schema = Schema::with_capacity(header.len());
@@ -41,18 +46,43 @@ pub fn read(bytes: &[u8], path: &Path, label: &str, options: &IngestOptions) -> 
         let dtype = if plan.iter().any(|p| &p.column == name) { DataType::Float64 } else { DataType::String };
         schema.with_column(name.as_str().into(), dtype);
     }
+    let schema = Arc::new(schema);
     let selected: Arc<[PlSmallStr]> = plan.iter().map(|p| PlSmallStr::from(p.column.as_str())).collect();
-    let mut frame = CsvReadOptions::default()
-        .with_has_header(true)
-        .with_schema(Some(Arc::new(schema)))
-        .with_columns(Some(selected))
-        .try_into_reader_with_file_path(Some(path.to_path_buf()))
-        .and_then(|reader| reader.finish())
-        .map_err(|e| match first_bad_cell(path, &plan) {
-            Some(found) => Error::input(label, found),
-            None => Error::input(label, format!("cannot parse as CSV: {e}")),
-        })?;
-    if frame.height() == 0 {
+    let parse_failed = |e: PolarsError| match first_bad_cell(path, &plan) {
+        Some(found) => Error::input(label, found),
+        None => Error::input(label, format!("cannot parse as CSV: {e}")),
+    };
+    let io_failed = |e: std::io::Error| Error::input(label, format!("cannot read: {e}"));
+
+    let header_end = head.iter().position(|&b| b == b'\n').map_or(head.len(), |i| i + 1);
+    let mut file = std::fs::File::open(path).map_err(io_failed)?;
+    file.seek(SeekFrom::Start(header_end as u64)).map_err(io_failed)?;
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); plan.len()];
+    let mut pending: Vec<u8> = Vec::with_capacity(SLICE_BYTES as usize + (1 << 16));
+    loop {
+        let read = (&mut file).take(SLICE_BYTES).read_to_end(&mut pending).map_err(io_failed)?;
+        let at_end = read == 0;
+        let cut = if at_end { pending.len() } else { pending.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1) };
+        let slice = &pending[..cut];
+        if slice.iter().any(|b| !b.is_ascii_whitespace()) {
+            let mut frame = CsvReadOptions::default()
+                .with_has_header(false)
+                .with_schema(Some(schema.clone()))
+                .with_columns(Some(selected.clone()))
+                .into_reader_with_file_handle(std::io::Cursor::new(slice))
+                .finish()
+                .map_err(parse_failed)?;
+            for (p, out) in plan.iter().zip(columns.iter_mut()) {
+                let column = frame.drop_in_place(&p.column).map_err(|e| Error::input(label, format!("column {}: {e}", p.column)))?;
+                append_f64(&column, p.to_si, out, label)?;
+            }
+        }
+        pending.drain(..cut);
+        if at_end {
+            break;
+        }
+    }
+    if columns[0].is_empty() {
         return Err(Error::input(label, "the CSV has a header but no data rows"));
     }
 
@@ -62,10 +92,7 @@ pub fn read(bytes: &[u8], path: &Path, label: &str, options: &IngestOptions) -> 
     if !skipped.is_empty() {
         run.ingest_notes.push(format!("columns not used: {}", skipped.join(", ")));
     }
-    for p in &plan {
-        // Each column leaves the frame as it is converted, so the two copies never coexist whole.
-        let column = frame.drop_in_place(&p.column).map_err(|e| Error::input(label, format!("column {}: {e}", p.column)))?;
-        let values = column_f64(&column, &p.column, p.to_si, label)?;
+    for (p, values) in plan.iter().zip(columns) {
         match &p.target {
             Target::Time => run.time_s = values,
             Target::TriggerTimes => run.trigger_events_s = values.into_iter().filter(|t| t.is_finite()).collect(),
@@ -77,18 +104,19 @@ pub fn read(bytes: &[u8], path: &Path, label: &str, options: &IngestOptions) -> 
     Ok(run)
 }
 
-fn column_f64(column: &Column, name: &str, to_si: f64, label: &str) -> Result<Vec<f64>> {
-    let ca = column.f64().map_err(|e| Error::input(label, format!("column {name}: {e}")))?;
-    let mut out = Vec::with_capacity(ca.len());
+/// Append a parsed column, converted to SI, to `out`; blank cells (nulls) become NaN, for ingest
+/// to bridge or reject.
+fn append_f64(column: &Column, to_si: f64, out: &mut Vec<f64>, label: &str) -> Result<()> {
+    let ca = column.f64().map_err(|e| Error::input(label, format!("column {}: {e}", column.name())))?;
+    out.reserve(ca.len());
     if ca.null_count() == 0 {
         for chunk in ca.downcast_iter() {
             out.extend(chunk.values().iter().map(|v| v * to_si));
         }
     } else {
-        // Blank cells are nulls: keep them as NaN for ingest to bridge or reject.
         out.extend(ca.iter().map(|v| v.map_or(f64::NAN, |v| v * to_si)));
     }
-    Ok(out)
+    Ok(())
 }
 
 /// After a parse failure, find the first cell of a used column that is not a number (blank and

@@ -480,12 +480,17 @@ impl<'a> Reader<'a> {
                     values // already on the time base; gaps are bridged by ingest's finish
                 } else {
                     // Samples of this field only (a message may lack it), then onto the time base.
-                    let (t, v): (Vec<f64>, Vec<f64>) =
-                        times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, v)| (*t, *v)).unzip();
-                    if signal.quantity() == Quantity::Binary {
-                        timebase::hold(&t, &v, &run.time_s)
+                    let filtered: (Vec<f64>, Vec<f64>);
+                    let (t, v): (&[f64], &[f64]) = if values.iter().all(|v| !v.is_nan()) {
+                        (times, &values)
                     } else {
-                        timebase::interpolate(&t, &v, &run.time_s)
+                        filtered = times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, v)| (*t, *v)).unzip();
+                        (&filtered.0, &filtered.1)
+                    };
+                    if signal.quantity() == Quantity::Binary {
+                        timebase::hold(t, v, &run.time_s)
+                    } else {
+                        timebase::interpolate(t, v, &run.time_s)
                     }
                 };
                 run.signals.insert(*signal, resampled);

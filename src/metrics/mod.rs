@@ -63,7 +63,7 @@ pub struct StopMetrics {
 /// Everything one stop's figures are computed from.
 pub struct StopContext<'a> {
     pub run: &'a Run,
-    pub reference: &'a Reference,
+    pub reference: &'a Reference<'a>,
     pub stop: &'a Stop,
     pub cfg: &'a MetricsConfig,
     /// Distance travelled since the log's start at each sample, m.
