@@ -5,7 +5,8 @@
 //! (vehicle speed, four wheel speeds, brake trigger, pedal force, longitudinal acceleration and
 //! yaw rate, with sensor noise), writes it as CSV and as MCAP (JSON messages, zstd chunks), and
 //! times `brakeval metrics` on each as a separate process, the way a user runs it.
-//! Environment: BENCH_MINUTES (default 10), BENCH_REPEATS (default 5).
+//! Environment: BENCH_MINUTES (default 10), BENCH_REPEATS (default 5), BENCH_PYTHON=0 to skip
+//! the Python side.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -151,7 +152,9 @@ fn measure_phase(dir: &Path) {
     let mcap_one = best_of(repeats, brakeval(&mcap, Some("1")));
     row("brakeval MCAP (message bytes)", &mcap_one, message_bytes);
 
-    if python_available() {
+    if std::env::var("BENCH_PYTHON").as_deref() == Ok("0") {
+        println!("\nPython baseline skipped (BENCH_PYTHON=0)");
+    } else if python_available() {
         let script = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/python_baseline.py");
         let py = |file: &Path| {
             let file = file.to_path_buf();

@@ -35,7 +35,7 @@ struct ColumnPlan {
 
 /// The CSV is parsed in slices of about this many bytes, cut at line ends, so memory holds the
 /// columns and one slice rather than the whole file.
-const SLICE_BYTES: u64 = 8 << 20;
+const SLICE_BYTES: u64 = 16 << 20;
 
 pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> Result<Run> {
     let header = header_names(head, label)?;
@@ -56,6 +56,7 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
 
     let header_end = head.iter().position(|&b| b == b'\n').map_or(head.len(), |i| i + 1);
     let mut file = std::fs::File::open(path).map_err(io_failed)?;
+    let file_len = file.metadata().map_err(io_failed)?.len().saturating_sub(header_end as u64);
     file.seek(SeekFrom::Start(header_end as u64)).map_err(io_failed)?;
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); plan.len()];
     let mut pending: Vec<u8> = Vec::with_capacity(SLICE_BYTES as usize + (1 << 16));
@@ -72,6 +73,12 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
                 .into_reader_with_file_handle(std::io::Cursor::new(slice))
                 .finish()
                 .map_err(parse_failed)?;
+            if columns[0].is_empty() {
+                // Size the columns once from the first slice's rows per byte (with a margin):
+                // growing them slice by slice would copy them and fragment the heap.
+                let estimate = (frame.height() as f64 * file_len as f64 / cut as f64 * 1.05) as usize;
+                columns.iter_mut().for_each(|c| c.reserve_exact(estimate));
+            }
             for (p, out) in plan.iter().zip(columns.iter_mut()) {
                 let column = frame.drop_in_place(&p.column).map_err(|e| Error::input(label, format!("column {}: {e}", p.column)))?;
                 append_f64(&column, p.to_si, out, label)?;
@@ -108,7 +115,6 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
 /// to bridge or reject.
 fn append_f64(column: &Column, to_si: f64, out: &mut Vec<f64>, label: &str) -> Result<()> {
     let ca = column.f64().map_err(|e| Error::input(label, format!("column {}: {e}", column.name())))?;
-    out.reserve(ca.len());
     if ca.null_count() == 0 {
         for chunk in ca.downcast_iter() {
             out.extend(chunk.values().iter().map(|v| v * to_si));

@@ -195,6 +195,7 @@ impl<'a> Reader<'a> {
         let mut data_crc_done: Option<u32> = None;
         let mut body: Vec<u8> = Vec::new();
         let mut pos = MAGIC_PREFIX.len() as u64;
+        let mut reserved = false;
         loop {
             let place = Place { offset: pos, in_chunk: None };
             if pos + 9 > len {
@@ -235,6 +236,17 @@ impl<'a> Reader<'a> {
             }
             self.record(opcode, &body, place, data_crc_done)?;
             pos = body_end;
+            if !reserved && opcode == op::CHUNK && pos >= len.min(4 << 20) {
+                // Size every column once from the messages per byte seen so far (with a margin):
+                // growing them message by message would copy them and fragment the heap.
+                reserved = true;
+                let scale = len as f64 / pos as f64 * 1.1;
+                for data in &mut self.data {
+                    let estimate = (data.time_s.len() as f64 * scale) as usize;
+                    data.time_s.reserve_exact(estimate);
+                    data.columns.iter_mut().for_each(|c| c.reserve_exact(estimate));
+                }
+            }
         }
         Ok(())
     }
