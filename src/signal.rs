@@ -36,32 +36,7 @@ pub fn interp(time_s: &[f64], values: &[f64], t: f64) -> f64 {
 /// The first time at or after `from_s` where `values` falls to or below `level`, linearly
 /// interpolated between the samples around the crossing. `None` when it never does.
 pub fn first_fall_below(time_s: &[f64], values: &[f64], level: f64, from_s: f64) -> Option<f64> {
-    let n = time_s.len();
-    if n < 2 {
-        return None;
-    }
-    let start = time_s.partition_point(|&x| x < from_s);
-    if start >= n {
-        return None;
-    }
-    // The value at from_s itself may already be below.
-    let v_from = interp(time_s, values, from_s);
-    if v_from <= level {
-        return Some(from_s.max(time_s[0]));
-    }
-    let (mut t_prev, mut v_prev) = (from_s, v_from);
-    for i in start..n {
-        let (t, v) = (time_s[i], values[i]);
-        if v <= level {
-            if v_prev == v {
-                return Some(t);
-            }
-            return Some(t_prev + (v_prev - level) / (v_prev - v) * (t - t_prev));
-        }
-        t_prev = t;
-        v_prev = v;
-    }
-    None
+    first_crossing(time_s, values, level, from_s, |v| v <= level)
 }
 
 /// The time a noisy falling signal passes through `level` after `from_s`: found first on the
@@ -106,7 +81,12 @@ pub fn fall_time(time_s: &[f64], raw: &[f64], smooth: &[f64], level: f64, from_s
 
 /// The first time at or after `from_s` where `values` rises to or above `level`, interpolated.
 pub fn first_rise_above(time_s: &[f64], values: &[f64], level: f64, from_s: f64) -> Option<f64> {
-    // A rise above `level` is a fall below `-level` of the negated signal; avoid the allocation.
+    first_crossing(time_s, values, level, from_s, |v| v >= level)
+}
+
+/// The first time at or after `from_s` where `reached(value)` holds, interpolated to `level`
+/// between the sample before and the sample where it first holds.
+fn first_crossing(time_s: &[f64], values: &[f64], level: f64, from_s: f64, reached: impl Fn(f64) -> bool) -> Option<f64> {
     let n = time_s.len();
     if n < 2 {
         return None;
@@ -115,18 +95,19 @@ pub fn first_rise_above(time_s: &[f64], values: &[f64], level: f64, from_s: f64)
     if start >= n {
         return None;
     }
+    // The value at from_s itself may already be past the level.
     let v_from = interp(time_s, values, from_s);
-    if v_from >= level {
+    if reached(v_from) {
         return Some(from_s.max(time_s[0]));
     }
     let (mut t_prev, mut v_prev) = (from_s, v_from);
     for i in start..n {
         let (t, v) = (time_s[i], values[i]);
-        if v >= level {
+        if reached(v) {
             if v_prev == v {
                 return Some(t);
             }
-            return Some(t_prev + (level - v_prev) / (v - v_prev) * (t - t_prev));
+            return Some(t_prev + (v_prev - level) / (v_prev - v) * (t - t_prev));
         }
         t_prev = t;
         v_prev = v;

@@ -7,22 +7,11 @@ use std::path::{Path, PathBuf};
 
 use brakeval::run::{Run, RunMeta, Signal, Source, SurfaceMu};
 use brakeval::write::mcap::{ChunkCompression, McapOptions};
-use common::{brakeval, metrics_json, num, scratch, write_csv, write_mcap, LogSpec, Output, Profile};
+use common::{metrics, path_str, metrics_json, num, scratch, write_csv, write_mcap, LogSpec, Output, Profile};
 use rand::{RngCore, SeedableRng};
 
 // ---------------------------------------------------------------- helpers
 
-fn s(p: &Path) -> &str {
-    p.to_str().expect("scratch paths are UTF-8")
-}
-
-/// `brakeval metrics FILE... EXTRA...`
-fn metrics(files: &[&Path], extra: &[&str]) -> Output {
-    let mut args = vec!["metrics"];
-    args.extend(files.iter().map(|p| s(p)));
-    args.extend_from_slice(extra);
-    brakeval(&args)
-}
 
 /// Status 2, no panic, nothing but whitespace on stderr lacking the fragments.
 #[track_caller]
@@ -125,7 +114,7 @@ fn empty_file_is_rejected() {
         let path = dir.path().join(name);
         std::fs::write(&path, b"").unwrap();
         let out = metrics(&[&path], &[]);
-        assert_bad(&out, &[s(&path), "empty (0 bytes)"]);
+        assert_bad(&out, &[path_str(&path), "empty (0 bytes)"]);
     }
 }
 
@@ -142,11 +131,11 @@ fn random_binary_is_neither_csv_nor_mcap() {
     for name in ["noise.csv", "noise.bin"] {
         let path = dir.path().join(name);
         std::fs::write(&path, &bytes).unwrap();
-        assert_bad(&metrics(&[&path], &[]), &[s(&path), "not a CSV or MCAP file"]);
+        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not a CSV or MCAP file"]);
     }
     let path = dir.path().join("noise.mcap");
     std::fs::write(&path, &bytes).unwrap();
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "not an MCAP file", "magic"]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not an MCAP file", "magic"]);
 }
 
 /// Binary bytes without a single NUL byte: still not taken for a CSV.
@@ -157,7 +146,7 @@ fn binary_without_nul_bytes_is_not_a_csv() {
     let bytes: Vec<u8> = (0..4096).map(|_| (rng.next_u32() % 255 + 1) as u8).collect();
     let path = dir.path().join("noise.csv");
     std::fs::write(&path, &bytes).unwrap();
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "CSV"]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "CSV"]);
 }
 
 /// A PNG header, under a .png, a .csv and an .mcap name.
@@ -169,11 +158,11 @@ fn png_is_neither_csv_nor_mcap() {
     for name in ["plot.png", "plot.csv"] {
         let path = dir.path().join(name);
         std::fs::write(&path, &png).unwrap();
-        assert_bad(&metrics(&[&path], &[]), &[s(&path), "not a CSV or MCAP file"]);
+        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not a CSV or MCAP file"]);
     }
     let path = dir.path().join("plot.mcap");
     std::fs::write(&path, &png).unwrap();
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "not an MCAP file"]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not an MCAP file"]);
 }
 
 // ---------------------------------------------------------------- 3. truncated MCAP
@@ -201,7 +190,7 @@ fn truncated_mcap_names_the_byte_offset() {
         let path = dir.path().join(format!("cut_{cut}.mcap"));
         std::fs::write(&path, &bytes[..cut]).unwrap();
         let out = metrics(&[&path], &[]);
-        assert_bad(&out, &[s(&path), &format!("byte offset {offset}"), what]);
+        assert_bad(&out, &[path_str(&path), &format!("byte offset {offset}"), what]);
     }
 }
 
@@ -215,7 +204,7 @@ fn mcap_truncated_inside_the_magic_names_a_byte_offset() {
     for cut in [1, 4, 7] {
         let path = dir.path().join(format!("cut_{cut}.mcap"));
         std::fs::write(&path, &bytes[..cut]).unwrap();
-        assert_bad(&metrics(&[&path], &[]), &[s(&path), "byte offset", "truncated"]);
+        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "byte offset", "truncated"]);
     }
 }
 
@@ -245,11 +234,11 @@ fn flipped_byte_in_compressed_chunk_is_caught() {
         match decoded {
             Ok(d) if d.len() == original.len() && d != original => {
                 crc_cases += 1;
-                assert_bad(&out, &[s(&path), "CRC", &offset]);
+                assert_bad(&out, &[path_str(&path), "CRC", &offset]);
             }
             _ => {
                 other_cases += 1;
-                assert_bad(&out, &[s(&path), &offset, "damaged"]);
+                assert_bad(&out, &[path_str(&path), &offset, "damaged"]);
             }
         }
     }
@@ -274,7 +263,7 @@ fn flipped_byte_in_uncompressed_chunk_fails_the_crc() {
     bytes[at] = if bytes[at] == b'7' { b'8' } else { b'7' };
     std::fs::write(&path, &bytes).unwrap();
     let out = metrics(&[&path], &[]);
-    assert_bad(&out, &[s(&path), "CRC mismatch", &format!("byte offset {}", chunk.offset)]);
+    assert_bad(&out, &[path_str(&path), "CRC mismatch", &format!("byte offset {}", chunk.offset)]);
 }
 
 // ---------------------------------------------------------------- 5. no speed channel
@@ -289,7 +278,7 @@ fn csv_without_speed_channel() {
         text.push_str(&format!("{},{}\n", i as f64 / 100.0, u8::from(i >= 100)));
     }
     std::fs::write(&path, text).unwrap();
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "no speed channel", "vehicle_speed_mps", "--map"]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "no speed channel", "vehicle_speed_mps", "--map"]);
 }
 
 /// An MCAP with wheels and brake but no /vehicle topic.
@@ -299,7 +288,7 @@ fn mcap_without_vehicle_topic() {
     let mut run = road_100hz();
     run.signals.remove(&Signal::VehicleSpeed);
     let path = write_mcap(&run, dir.path(), "no_vehicle.mcap");
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "no speed channel", "/vehicle", "--map"]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "no speed channel", "/vehicle", "--map"]);
 }
 
 // ---------------------------------------------------------------- 6. time order
@@ -315,7 +304,7 @@ fn time_going_backwards() {
         rows[k][t] = "0.285".into(); // the row before is 0.29
     });
     let out = metrics(&[&path], &[]);
-    assert_bad(&out, &[s(&path), "goes backwards", &format!("row {}", k + 2), "--repair-time"]);
+    assert_bad(&out, &[path_str(&path), "goes backwards", &format!("row {}", k + 2), "--repair-time"]);
 
     let stops = assert_ok(&metrics(&[&path], &["--repair-time", "--format", "json"]));
     assert_eq!(stops.len(), 1);
@@ -333,7 +322,7 @@ fn time_duplicated() {
         rows[k][t] = rows[k - 1][t].clone();
     });
     let out = metrics(&[&path], &[]);
-    assert_bad(&out, &[s(&path), "is repeated", &format!("row {}", k + 2)]);
+    assert_bad(&out, &[path_str(&path), "is repeated", &format!("row {}", k + 2)]);
 
     let stops = assert_ok(&metrics(&[&path], &["--repair-time", "--format", "json"]));
     let notes = stops[0]["notes"]["ingest"].as_str().expect("an ingest note");
@@ -378,7 +367,7 @@ fn long_gap_in_speed_is_rejected() {
             row[v].clear();
         }
     });
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "vehicle_speed_mps", "gap of 0.310 s", "0.2 s"]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "vehicle_speed_mps", "gap of 0.310 s", "0.2 s"]);
 }
 
 /// A blank time cell at data row k: exit 2, naming time and the row.
@@ -390,7 +379,7 @@ fn blank_time_cell_is_rejected() {
         let t = col(h, "time_s");
         rows[k][t].clear();
     });
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "time is blank", &format!("row {}", k + 2)]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "time is blank", &format!("row {}", k + 2)]);
 }
 
 // ---------------------------------------------------------------- 8. no stop
@@ -411,7 +400,7 @@ fn no_stop_when_the_trigger_is_never_on() {
     let dir = scratch();
     let run = plain_run(|_| 50.0 / 3.6, |_| 0.0);
     for path in [write_csv(&run, dir.path(), "cruise.csv"), write_mcap(&run, dir.path(), "cruise.mcap")] {
-        assert_bad(&metrics(&[&path], &[]), &[s(&path), "no stop found"]);
+        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "no stop found"]);
     }
 }
 
@@ -421,7 +410,7 @@ fn no_stop_when_the_trigger_is_on_only_at_standstill() {
     let dir = scratch();
     let run = plain_run(|_| 0.0, |t| if t >= 1.0 { 1.0 } else { 0.0 });
     let path = write_csv(&run, dir.path(), "standing.csv");
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "no stop found"]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "no stop found"]);
 }
 
 // ---------------------------------------------------------------- 9. cut-off stop
@@ -490,7 +479,7 @@ fn unknown_unit_suffix() {
         let v = col(h, "vehicle_speed_mps");
         h[v] = "vehicle_speed_furlong".into();
     });
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "vehicle_speed_furlong", "_furlong", "_kmh"]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "vehicle_speed_furlong", "_furlong", "_kmh"]);
 }
 
 // ---------------------------------------------------------------- 12. mapping files
@@ -502,8 +491,8 @@ fn mapping_names_a_missing_csv_column() {
     let log = write_csv(&road_100hz(), dir.path(), "log.csv");
     let map = dir.path().join("daq.toml");
     std::fs::write(&map, "[signals.vehicle_speed_mps]\ncolumn = \"Speed_Correvit\"\nunit = \"km/h\"\n").unwrap();
-    let out = metrics(&[&log], &["--map", s(&map)]);
-    assert_bad(&out, &[s(&log), s(&map), "\"Speed_Correvit\"", "no such column"]);
+    let out = metrics(&[&log], &["--map", path_str(&map)]);
+    assert_bad(&out, &[path_str(&log), path_str(&map), "\"Speed_Correvit\"", "no such column"]);
 }
 
 /// The mapping names an MCAP topic the file does not have: "no speed channel", and the message
@@ -514,9 +503,9 @@ fn mapping_names_a_missing_mcap_topic() {
     let log = write_mcap(&road_100hz(), dir.path(), "log.mcap");
     let map = dir.path().join("gps.toml");
     std::fs::write(&map, "[signals.vehicle_speed_mps]\ntopic = \"/gps\"\nfield = \"speed\"\n").unwrap();
-    let out = metrics(&[&log], &["--map", s(&map)]);
-    assert_bad(&out, &[s(&log), "no speed channel", "/gps"]);
-    assert_bad(&out, &[s(&map)]);
+    let out = metrics(&[&log], &["--map", path_str(&map)]);
+    assert_bad(&out, &[path_str(&log), "no speed channel", "/gps"]);
+    assert_bad(&out, &[path_str(&map)]);
 }
 
 /// A mapping file that is not valid TOML: exit 2 naming the mapping file.
@@ -526,8 +515,8 @@ fn malformed_mapping_file() {
     let log = write_csv(&road_100hz(), dir.path(), "log.csv");
     let map = dir.path().join("broken.toml");
     std::fs::write(&map, "[signals.vehicle_speed_mps\ncolumn = \n").unwrap();
-    let out = metrics(&[&log], &["--map", s(&map)]);
-    assert_bad(&out, &[s(&map), "not a valid mapping file"]);
+    let out = metrics(&[&log], &["--map", path_str(&map)]);
+    assert_bad(&out, &[path_str(&map), "not a valid mapping file"]);
     assert!(out.stdout.is_empty(), "nothing is evaluated with a broken mapping: {}", out.stdout);
 }
 
@@ -592,7 +581,7 @@ fn flag_unknown() {
 fn nonexistent_input() {
     let dir = scratch();
     let path = dir.path().join("nope.mcap");
-    assert_bad(&metrics(&[&path], &[]), &[s(&path), "cannot open", "No such file"]);
+    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "cannot open", "No such file"]);
 }
 
 /// A good and a bad file: the good one's stop is printed, the bad one reported, exit 2.
@@ -603,12 +592,12 @@ fn one_bad_file_among_good_ones() {
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, b"").unwrap();
     let out = metrics(&[&bad, &good], &["--format", "json"]);
-    assert_bad(&out, &[s(&bad), "empty"]);
-    assert!(!out.stderr.contains(s(&good)), "the good file is not reported as an error: {}", out.stderr);
+    assert_bad(&out, &[path_str(&bad), "empty"]);
+    assert!(!out.stderr.contains(path_str(&good)), "the good file is not reported as an error: {}", out.stderr);
     let doc: serde_json::Value = serde_json::from_str(&out.stdout).expect("JSON on stdout");
     let stops = doc["stops"].as_array().unwrap();
     assert_eq!(stops.len(), 1);
-    assert_eq!(stops[0]["file"], s(&good));
+    assert_eq!(stops[0]["file"], path_str(&good));
     assert!((num(&stops[0], "v0_kmh") - 60.0).abs() < 0.01);
 }
 
@@ -633,8 +622,8 @@ fn inputs_are_never_modified() {
     let out_path = dir.path().join("out.json");
     metrics(&[&csv, &mcap], &["--format", "json"]);
     metrics(&[&broken], &[]);
-    metrics(&[&broken], &["--repair-time", "--map", s(&map), "-o", s(&out_path)]);
-    metrics(&[&csv, &mcap, &broken], &["--format", "csv", "-o", s(&out_path)]);
+    metrics(&[&broken], &["--repair-time", "--map", path_str(&map), "-o", path_str(&out_path)]);
+    metrics(&[&csv, &mcap, &broken], &["--format", "csv", "-o", path_str(&out_path)]);
     for (p, (bytes, mtime)) in files.iter().zip(&before) {
         assert!(std::fs::read(p).unwrap() == *bytes, "{} changed", p.display());
         assert_eq!(std::fs::metadata(p).unwrap().modified().unwrap(), *mtime, "{} touched", p.display());

@@ -5,18 +5,8 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{brakeval, metrics_json, num, scratch, write_csv, write_mcap, LogSpec, Output, Profile, SLIPS};
+use common::{brakeval, metrics, path_str, metrics_json, num, scratch, write_csv, write_mcap, LogSpec, Output, Profile, SLIPS};
 
-fn s(p: &Path) -> &str {
-    p.to_str().expect("scratch paths are UTF-8")
-}
-
-fn metrics(files: &[&Path], extra: &[&str]) -> Output {
-    let mut args = vec!["metrics"];
-    args.extend(files.iter().map(|p| s(p)));
-    args.extend_from_slice(extra);
-    brakeval(&args)
-}
 
 #[track_caller]
 fn ok(out: Output) -> String {
@@ -46,7 +36,7 @@ fn one_stop(dir: &Path, name: &str, v0_kmh: f64) -> (Profile, PathBuf) {
     (p, write_mcap(&LogSpec::road(vec![p], 1000.0).run(), dir, name))
 }
 
-const PAPER_TABLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/paper_tables/table2_bench.csv");
+const PAPER_TABLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/paper_tables/table2_bench.csv");
 
 // ---------------------------------------------------------------- csv
 
@@ -266,10 +256,10 @@ fn several_files_in_input_order() {
         .map(|st| (st["file"].as_str().unwrap().to_string(), st["stop"].as_u64().unwrap(), num(st, "v0_kmh").round() as i64))
         .collect();
     let want = vec![
-        (s(&two).to_string(), 1, 60),
-        (s(&two).to_string(), 2, 50),
-        (s(&one).to_string(), 1, 45),
-        (s(&csv).to_string(), 1, 70),
+        (path_str(&two).to_string(), 1, 60),
+        (path_str(&two).to_string(), 2, 50),
+        (path_str(&one).to_string(), 1, 45),
+        (path_str(&csv).to_string(), 1, 70),
     ];
     assert_eq!(got, want);
 }
@@ -282,7 +272,7 @@ fn output_file_is_written_atomically() {
     let dir = scratch();
     let log = two_stops(dir.path(), "two.mcap");
     let out_path = dir.path().join("out.json");
-    let out = metrics(&[&log], &["--format", "json", "-o", s(&out_path)]);
+    let out = metrics(&[&log], &["--format", "json", "-o", path_str(&out_path)]);
     assert_eq!(out.status, 0, "{}", out.stderr);
     assert!(out.stdout.is_empty(), "stdout: {}", out.stdout);
     let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
@@ -294,7 +284,7 @@ fn output_file_is_written_atomically() {
     assert_eq!(names, ["out.json", "two.mcap"]);
 
     // Written again over an existing file: replaced, still nothing left behind.
-    let out = metrics(&[&log], &["--format", "csv", "-o", s(&out_path)]);
+    let out = metrics(&[&log], &["--format", "csv", "-o", path_str(&out_path)]);
     assert_eq!(out.status, 0, "{}", out.stderr);
     assert!(std::fs::read_to_string(&out_path).unwrap().starts_with("condition,"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
@@ -306,10 +296,10 @@ fn output_into_missing_directory() {
     let dir = scratch();
     let log = two_stops(dir.path(), "two.mcap");
     let target = dir.path().join("missing").join("out.json");
-    let out = metrics(&[&log], &["-o", s(&target)]);
+    let out = metrics(&[&log], &["-o", path_str(&target)]);
     assert!(!out.stderr.contains("panicked"), "{}", out.stderr);
     assert_eq!(out.status, 2, "{}", out.stderr);
-    assert!(out.stderr.contains(s(&target)) && out.stderr.contains("missing"), "{}", out.stderr);
+    assert!(out.stderr.contains(path_str(&target)) && out.stderr.contains("missing"), "{}", out.stderr);
     assert!(!dir.path().join("missing").exists());
 }
 

@@ -299,6 +299,18 @@ pub fn brakeval(args: &[&str]) -> Output {
     }
 }
 
+pub fn path_str(p: &Path) -> &str {
+    p.to_str().expect("scratch paths are UTF-8")
+}
+
+/// `brakeval metrics FILE... EXTRA...`
+pub fn metrics(files: &[&Path], extra: &[&str]) -> Output {
+    let mut args = vec!["metrics"];
+    args.extend(files.iter().map(|p| path_str(p)));
+    args.extend_from_slice(extra);
+    brakeval(&args)
+}
+
 /// `brakeval metrics --format json` on the given files (plus extra flags): the stop objects.
 pub fn metrics_json(files: &[&Path], extra: &[&str]) -> Vec<serde_json::Value> {
     let mut args: Vec<String> = vec!["metrics".into()];
