@@ -6,7 +6,7 @@
 //! yaw rate, with sensor noise), writes it as CSV and as MCAP (JSON messages, zstd chunks), and
 //! times `brakeval metrics` on each as a separate process, the way a user runs it.
 //! Environment: BENCH_MINUTES (default 10), BENCH_REPEATS (default 5), BENCH_PYTHON=0 to skip
-//! the Python side.
+//! the Python side, BENCH_OUT=DIR to keep the generated logs in DIR.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -76,9 +76,15 @@ fn main() {
     run.signals.insert(Signal::PedalForce, run.signals[&Signal::BrakeTrigger].iter().map(|b| b * 350.0).collect());
     assert_eq!(run.meta.source, Some(Source::Road));
 
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("bench.csv");
-    let mcap = dir.path().join("bench.mcap");
+    // BENCH_OUT keeps the generated logs in that directory, to rerun either side by hand.
+    let temp = tempfile::tempdir().unwrap();
+    let keep = std::env::var_os("BENCH_OUT").map(std::path::PathBuf::from);
+    if let Some(k) = &keep {
+        std::fs::create_dir_all(k).unwrap();
+    }
+    let dir_path = keep.as_deref().unwrap_or(temp.path()).to_path_buf();
+    let csv = dir_path.join("bench.csv");
+    let mcap = dir_path.join("bench.mcap");
     brakeval::write::csv::write(&run, &csv).unwrap();
     brakeval::write::mcap::write(&run, &mcap, Default::default()).unwrap();
     let csv_bytes = std::fs::metadata(&csv).unwrap().len();
@@ -92,10 +98,10 @@ fn main() {
         "{minutes}\n{n}\n{columns}\n{}\n{csv_bytes}\n{mcap_bytes}\n{message_bytes}\n{decoded_bytes}\n{repeats}\n",
         stops.len()
     );
-    std::fs::write(dir.path().join("info"), info).unwrap();
+    std::fs::write(dir_path.join("info"), info).unwrap();
     drop(run);
     let status = Command::new(std::env::current_exe().unwrap())
-        .env("BRAKEVAL_BENCH_DIR", dir.path())
+        .env("BRAKEVAL_BENCH_DIR", &dir_path)
         .status()
         .expect("measuring phase runs");
     std::process::exit(status.code().unwrap_or(1));

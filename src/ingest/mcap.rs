@@ -244,7 +244,7 @@ impl<'a> Reader<'a> {
                 for data in &mut self.data {
                     let estimate = (data.time_s.len() as f64 * scale) as usize;
                     data.time_s.reserve_exact(estimate);
-                    data.columns.iter_mut().for_each(|c| c.reserve_exact(estimate));
+                    data.columns.iter_mut().filter(|c| !c.is_empty()).for_each(|c| c.reserve_exact(estimate));
                 }
             }
         }
@@ -408,11 +408,21 @@ impl<'a> Reader<'a> {
             log_time_ns as f64 * 1e-9
         };
         data.time_s.push(time_s);
+        let count = data.time_s.len();
         for (i, column) in data.columns.iter_mut().enumerate() {
             let v = self.slots[i + 1];
-            if !v.is_nan() {
-                data.seen[i] += 1;
+            if v.is_nan() {
+                // A field the topic never carried takes no memory; one it carried gets a gap.
+                if data.seen[i] > 0 {
+                    column.push(f64::NAN);
+                }
+                continue;
             }
+            if data.seen[i] == 0 {
+                column.reserve_exact(data.time_s.capacity());
+                column.resize(count - 1, f64::NAN);
+            }
+            data.seen[i] += 1;
             column.push(v * plan.signals[i].1);
         }
         Ok(())
@@ -429,6 +439,13 @@ impl<'a> Reader<'a> {
                     "{}: {} message(s) without a {} field timed by their log time",
                     plan.topic, data.timed_by_log_time, plan.time_field
                 ));
+            }
+            // A field that stopped appearing is missing to the end.
+            let count = data.time_s.len();
+            for (column, &seen) in data.columns.iter_mut().zip(&data.seen) {
+                if seen > 0 {
+                    column.resize(count, f64::NAN);
+                }
             }
             sort_topic(data, &plan.topic, self.label, options.repair_time, &mut run.ingest_notes)?;
         }
@@ -491,18 +508,11 @@ impl<'a> Reader<'a> {
                 let resampled = if *i == base_plan && signal.quantity() != Quantity::Binary {
                     values // already on the time base; gaps are bridged by ingest's finish
                 } else {
-                    // Samples of this field only (a message may lack it), then onto the time base.
-                    let filtered: (Vec<f64>, Vec<f64>);
-                    let (t, v): (&[f64], &[f64]) = if values.iter().all(|v| !v.is_nan()) {
-                        (times, &values)
-                    } else {
-                        filtered = times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, v)| (*t, *v)).unzip();
-                        (&filtered.0, &filtered.1)
-                    };
+                    // Messages that lack the field are skipped on the way onto the time base.
                     if signal.quantity() == Quantity::Binary {
-                        timebase::hold(t, v, &run.time_s)
+                        timebase::hold(times, &values, &run.time_s)
                     } else {
-                        timebase::interpolate(t, v, &run.time_s)
+                        timebase::interpolate(times, &values, &run.time_s)
                     }
                 };
                 run.signals.insert(*signal, resampled);
@@ -544,7 +554,7 @@ fn sort_topic(data: &mut TopicData, topic: &str, label: &str, repair: bool, note
         notes.push(format!("{topic}: {dropped} message(s) with a repeated time dropped (--repair-time)"));
     }
     data.time_s = keep.iter().map(|&i| data.time_s[i]).collect();
-    for column in data.columns.iter_mut() {
+    for column in data.columns.iter_mut().filter(|c| !c.is_empty()) {
         *column = keep.iter().map(|&i| column[i]).collect();
     }
     Ok(())

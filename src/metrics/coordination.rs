@@ -11,7 +11,8 @@ pub struct DecelFigures {
 
 /// Coordination time: t0 to the first time the deceleration reaches 75 % of the MFDD.
 pub fn compute(ctx: &mut StopContext, mfdd_mps2: Option<f64>) -> DecelFigures {
-    let time = &ctx.run.time_s;
+    let run = ctx.run;
+    let time = &run.time_s[ctx.window.clone()];
     let t0 = ctx.stop.t0_s;
     let t_end = ctx.stop.t_end_s.unwrap_or(time[time.len() - 1]);
     let lo = time.partition_point(|&t| t < t0);
@@ -24,7 +25,7 @@ pub fn compute(ctx: &mut StopContext, mfdd_mps2: Option<f64>) -> DecelFigures {
     );
     let coordination = match mfdd_mps2 {
         Some(mfdd) => {
-            let t = first_rise_above(time, ctx.decel_mps2, 0.75 * mfdd, t0).filter(|&t| t <= t_end);
+            let t = first_rise_above(time, &ctx.decel_mps2, 0.75 * mfdd, t0).filter(|&t| t <= t_end);
             if t.is_none() {
                 ctx.note("coordination_time_s", "the deceleration never reached 75 % of the MFDD");
             }

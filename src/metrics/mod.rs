@@ -66,21 +66,29 @@ pub struct StopContext<'a> {
     pub reference: &'a Reference<'a>,
     pub stop: &'a Stop,
     pub cfg: &'a MetricsConfig,
-    /// Distance travelled since the log's start at each sample, m.
-    pub distance_m: &'a [f64],
+    /// The samples around this stop (onset − 1 s to end + 1 s): the arrays below cover them.
+    pub window: std::ops::Range<usize>,
+    /// Distance travelled since the window's first sample, m.
+    pub distance_m: Vec<f64>,
     /// Deceleration (positive while braking), averaged over `cfg.decel_window_s`, m/s².
-    pub decel_mps2: &'a [f64],
+    pub decel_mps2: Vec<f64>,
     pub notes: BTreeMap<String, String>,
 }
 
 impl StopContext<'_> {
+    /// The window's time stamps.
+    pub fn window_time(&self) -> &[f64] {
+        &self.run.time_s[self.window.clone()]
+    }
+
     /// Distance travelled from onset to `t`, m: the trapezoid integral of the reference speed
     /// (exact between samples), or the log's own distance channel when it has one.
     pub fn distance_since_onset(&self, t: f64) -> f64 {
-        let time = &self.run.time_s;
+        let w = self.window.clone();
+        let time = &self.run.time_s[w.clone()];
         let at = |t: f64| match self.run.get(Signal::Distance) {
-            Some(d) => interp(time, d, t),
-            None => integral_at(time, &self.reference.speed_mps, self.distance_m, t),
+            Some(d) => interp(time, &d[w.clone()], t),
+            None => integral_at(time, &self.reference.speed_mps[w.clone()], &self.distance_m, t),
         };
         at(t) - at(self.stop.t0_s)
     }
@@ -101,13 +109,19 @@ impl StopContext<'_> {
 pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
     let reference = Reference::of(run, cfg)?;
     let (stops, stop_notes) = find_stops(run, &reference, cfg)?;
-    let distance_m = cumulative_integral(&run.time_s, &reference.speed_mps);
-    let decel_mps2: Vec<f64> =
-        window_slope(&run.time_s, &reference.speed_mps, 0.5 * cfg.decel_window_s).into_iter().map(|a| -a).collect();
+    let time = &run.time_s;
 
     let mut out = Vec::with_capacity(stops.len());
     for (i, stop) in stops.iter().enumerate() {
-        let mut ctx = StopContext { run, reference: &reference, stop, cfg, distance_m: &distance_m, decel_mps2: &decel_mps2, notes: BTreeMap::new() };
+        // Distance and deceleration are worked out around each stop only, not over the whole log.
+        let lo = time.partition_point(|&t| t < stop.t0_s - 1.0).saturating_sub(1);
+        let end = stop.t_end_s.unwrap_or(f64::INFINITY);
+        let hi = (time.partition_point(|&t| t <= end + 1.0) + 1).min(time.len());
+        let (t_w, v_w) = (&time[lo..hi], &reference.speed_mps[lo..hi]);
+        let distance_m = cumulative_integral(t_w, v_w);
+        let decel_mps2 = window_slope(t_w, v_w, 0.5 * cfg.decel_window_s).into_iter().map(|a| -a).collect();
+        let mut ctx =
+            StopContext { run, reference: &reference, stop, cfg, window: lo..hi, distance_m, decel_mps2, notes: BTreeMap::new() };
         ctx.note("reference", format!("vehicle figures against {}", reference.description));
         if stop.onset_uncertainty_s > 0.0 {
             ctx.note(
