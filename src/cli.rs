@@ -16,6 +16,8 @@ pub struct Cli {
 pub enum Command {
     /// The ECE braking figures of every stop in each log
     Metrics(cmd::metrics::Args),
+    /// Simulate an ABS stop on the road or on the double-drum bench and write it as a log
+    Simulate(cmd::simulate::Args),
 }
 
 /// Exit status: 0 success, 1 a check outside tolerance, 2 bad input or usage.
@@ -23,6 +25,7 @@ pub fn run() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Metrics(args) => cmd::metrics::run(args),
+        Command::Simulate(args) => cmd::simulate::run(args),
     };
     match result {
         Ok(status) => status,

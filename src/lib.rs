@@ -1,7 +1,7 @@
 //! brakeval: braking-performance evaluation of bench and road brake-test logs.
 //!
 //! Data flows one way: [`ingest`] (CSV, MCAP) → [`run::Run`] → [`stops`] → [`metrics`] →
-//! [`export`]. [`write`] turns a `Run` back into a log. The `brakeval` binary only parses
+//! [`export`]. [`write`] turns a `Run` back into a log; [`sim`] makes runs without a track. The `brakeval` binary only parses
 //! arguments and calls these.
 
 pub mod config;
@@ -11,6 +11,7 @@ pub mod ingest;
 pub mod metrics;
 pub mod run;
 pub mod signal;
+pub mod sim;
 pub mod stops;
 pub mod units;
 pub mod write;

@@ -233,6 +233,9 @@ pub struct Run {
     /// a `brake_trigger_time_s` column). Exact, unlike a sampled `brake_trigger`.
     pub trigger_events_s: Vec<f64>,
     pub meta: RunMeta,
+    /// Channels outside the canonical set (the simulator's ABS state, virtual speed), by name, on
+    /// the same time base: written to logs, not read by the metrics.
+    pub extra: BTreeMap<String, Vec<f64>>,
     /// What ingest noticed and repaired, for the output's notes.
     pub ingest_notes: Vec<String>,
 }

@@ -1,3 +1,4 @@
 //! One file per subcommand; each begins with its usage text.
 
 pub mod metrics;
+pub mod simulate;

@@ -7,7 +7,8 @@ use super::atomic_write;
 use crate::error::Result;
 use crate::run::Run;
 
-/// Columns: `time_s`, every signal of the run under its canonical name, and — when the run has
+/// Columns: `time_s`, every signal of the run under its canonical name, the run's extra channels,
+/// and — when the run has
 /// exact trigger times — `brake_trigger_time_s`, holding each trigger time on the first row at or
 /// after it (blank elsewhere).
 pub fn write(run: &Run, path: &Path) -> Result<()> {
@@ -21,6 +22,10 @@ pub fn write_to(run: &Run, w: &mut dyn Write) -> std::io::Result<()> {
         header.push(',');
         header.push_str(&s.canonical());
     }
+    for name in run.extra.keys() {
+        header.push(',');
+        header.push_str(name);
+    }
     let with_events = !run.trigger_events_s.is_empty();
     if with_events {
         header.push_str(",brake_trigger_time_s");
@@ -31,7 +36,7 @@ pub fn write_to(run: &Run, w: &mut dyn Write) -> std::io::Result<()> {
     for (i, t) in run.time_s.iter().enumerate() {
         line.clear();
         push_number(&mut line, *t);
-        for (_, values) in &signals {
+        for values in signals.iter().map(|(_, v)| *v).chain(run.extra.values()) {
             line.push(',');
             push_number(&mut line, values[i]);
         }

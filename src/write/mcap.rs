@@ -123,6 +123,26 @@ pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::
         let schema = writer.add_schema(name, "jsonschema", schema_json(name, signals).as_bytes())?;
         channels.push(writer.add_channel(schema, topic, "json", &BTreeMap::new())?);
     }
+    // Extra channels: the ABS state on /abs, anything else on /sim.
+    let mut extra_plan: Vec<(&'static str, Vec<&String>)> = Vec::new();
+    for name in run.extra.keys() {
+        let topic = if name.starts_with("abs_") { "/abs" } else { "/sim" };
+        match extra_plan.iter_mut().find(|(t, _)| *t == topic) {
+            Some((_, list)) => list.push(name),
+            None => extra_plan.push((topic, vec![name])),
+        }
+    }
+    let mut extra_channels = Vec::new();
+    for (topic, names) in &extra_plan {
+        let mut props = String::from(r#""time_s":{"type":"number"}"#);
+        for n in names {
+            props.push_str(&format!(r#","{n}":{{"type":"number"}}"#));
+        }
+        let title = if *topic == "/abs" { "brakeval.Abs" } else { "brakeval.Sim" };
+        let schema_text = format!(r#"{{"title":"{title}","type":"object","properties":{{{props}}},"required":["time_s"]}}"#);
+        let schema = writer.add_schema(title, "jsonschema", schema_text.as_bytes())?;
+        extra_channels.push(writer.add_channel(schema, topic, "json", &BTreeMap::new())?);
+    }
     writer.write_metadata(&Metadata { name: RUN_METADATA.into(), metadata: metadata(run) })?;
 
     let brake_channel = plan.iter().position(|(t, _)| *t == "/brake").map(|i| channels[i]);
@@ -168,6 +188,24 @@ pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::
                     text.push_str(if v >= 0.5 { "1" } else { "0" });
                 } else {
                     push_number(&mut text, v);
+                }
+            }
+            text.push('}');
+            emit(&mut writer, channel, t, &text)?;
+        }
+        for ((_, names), &channel) in extra_plan.iter().zip(&extra_channels) {
+            text.clear();
+            text.push_str(r#"{"time_s":"#);
+            push_number(&mut text, t);
+            for n in names {
+                text.push_str(",\"");
+                text.push_str(n);
+                text.push_str("\":");
+                let v = run.extra[*n][i];
+                if v.is_finite() {
+                    push_number(&mut text, v);
+                } else {
+                    text.push_str("null");
                 }
             }
             text.push('}');

@@ -1,0 +1,110 @@
+//! brakeval simulate --rig road|bench [--inertia mech|em|coupled] [--surface high|low|split]
+//!                   [--v0 KMH] [--seed N] [--rate HZ] [--params FILE.toml] [--set-decel G]
+//!                   -o OUT.mcap|OUT.csv
+//!
+//! Simulates one ABS stop of the paper's light truck on the road or on the double-drum bench and
+//! writes it as a log in the formats `metrics` reads (MCAP with JSON messages, or CSV), with the
+//! run metadata, the ABS state, the bench's placement angles and flywheel selection. The same
+//! seed gives the same bytes.
+
+use std::path::PathBuf;
+
+use brakeval::error::{Error, Result};
+use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
+use brakeval::write::mcap::{ChunkCompression, McapOptions};
+
+const EXAMPLES: &str = "\
+Examples:
+  brakeval simulate --rig road --surface high -o road_high.mcap
+  brakeval simulate --rig bench --inertia em --surface split -o bench_split.mcap
+  brakeval simulate --rig bench --inertia mech --v0 60 --rate 500 -o mech.csv
+  brakeval simulate --rig road --params truck.toml -o custom.mcap
+
+Surfaces: high φ = 0.78 (the drum), low φ = 0.27 (PTFE tape), split (left high, right low).
+The bench's placement angles are set for the paper's decelerations (0.61 g, 0.24 g, 0.21 g)
+unless --set-decel says otherwise; --params FILE.toml overrides any parameter, in sections
+[vehicle] [tire] [brake] [abs] [bench] [sensors] [surface].";
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RigArg {
+    Road,
+    Bench,
+}
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = EXAMPLES)]
+pub struct Args {
+    /// Where the stop is driven
+    #[arg(long, value_enum)]
+    pub rig: RigArg,
+    /// How the bench emulates the vehicle's inertia
+    #[arg(long, value_enum, default_value = "em")]
+    pub inertia: InertiaMode,
+    #[arg(long, value_enum, default_value = "high")]
+    pub surface: Surface,
+    /// Initial speed, km/h
+    #[arg(long, value_name = "KMH", default_value_t = 50.0, allow_negative_numbers = true)]
+    pub v0: f64,
+    /// Deceleration the bench's placement angles are set for, g (default: the paper's for the surface)
+    #[arg(long, value_name = "G", allow_negative_numbers = true)]
+    pub set_decel: Option<f64>,
+    /// Seed of the sensor noise
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output rate of the log, Hz
+    #[arg(long, value_name = "HZ", default_value_t = 1000.0, allow_negative_numbers = true)]
+    pub rate: f64,
+    /// Parameter overrides (TOML)
+    #[arg(long, value_name = "FILE.toml")]
+    pub params: Option<PathBuf>,
+    /// Chunk compression of an MCAP output
+    #[arg(long, value_enum, default_value = "zstd")]
+    pub compression: ChunkCompression,
+    /// The log to write: .mcap or .csv
+    #[arg(short, long, value_name = "OUT.mcap|OUT.csv")]
+    pub output: PathBuf,
+}
+
+pub fn load_params(path: Option<&std::path::Path>) -> Result<SimParams> {
+    let Some(path) = path else { return Ok(SimParams::default()) };
+    let label = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the parameter file: {e}")))?;
+    let params: SimParams = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid parameter file: {e}")))?;
+    params.validate().map_err(|m| Error::usage(&label, m))?;
+    Ok(params)
+}
+
+pub fn run(args: Args) -> Result<i32> {
+    let format = match args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        Some("mcap") => "mcap",
+        Some("csv") => "csv",
+        _ => return Err(Error::usage(args.output.display().to_string(), "the output must end in .mcap or .csv")),
+    };
+    let params = load_params(args.params.as_deref())?;
+    if let Some(g) = args.set_decel {
+        if !(g > 0.0 && g <= 1.5) {
+            return Err(Error::usage("--set-decel", format!("{g} g must be in (0, 1.5]")));
+        }
+    }
+    let scenario = Scenario {
+        rig: match args.rig {
+            RigArg::Road => Rig::Road,
+            RigArg::Bench => Rig::Bench(args.inertia),
+        },
+        surface: args.surface,
+        v0_kmh: args.v0,
+        set_decel_g: args.set_decel,
+        rate_hz: args.rate,
+        seed: args.seed,
+        ..Scenario::default()
+    };
+    let outcome = sim::simulate(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
+    for w in &outcome.warnings {
+        eprintln!("brakeval: warning: {w}");
+    }
+    match format {
+        "mcap" => brakeval::write::mcap::write(&outcome.run, &args.output, McapOptions { compression: args.compression, ..Default::default() })?,
+        _ => brakeval::write::csv::write(&outcome.run, &args.output)?,
+    }
+    Ok(0)
+}

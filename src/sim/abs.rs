@@ -1,0 +1,1001 @@
+//! Rule-based four-channel ABS controller.
+//!
+//! Discrete time: the host calls [`step`] once per control period (typically
+//! 1–2 ms) with the four wheel speeds and gets one [`Valve`] command per
+//! wheel, in the order `[fl, fr, rl, rr]`. The controller's only inputs are
+//! the wheel speeds (wheel angular speed times dynamic radius, m/s), the
+//! brake-light switch and the period; it never sees the true vehicle speed,
+//! just as a real ABS does not.
+//!
+//! # Reference speed
+//!
+//! Slip needs a vehicle-speed estimate, the reference speed `v_ref`. While
+//! braking no wheel turns faster than the vehicle moves, so the fastest
+//! wheel is the best lower bound:
+//!
+//! * If the fastest wheel is at or above `v_ref − a_max·dt` the reference
+//!   follows it (up at once, down by at most `a_max·dt`, `a_max` = 1.2 g: no
+//!   road vehicle decelerates faster, so a wheel that does is slipping).
+//! * Otherwise every wheel is slipping and the reference is extrapolated
+//!   downward at the estimated vehicle deceleration plus a margin plus a
+//!   ramp that grows with the time spent extrapolating, never faster than
+//!   `a_max`. A reference that is too high cannot be corrected by the
+//!   wheels (none can turn faster than the vehicle), the controller would
+//!   keep dumping; margin and ramp therefore make the extrapolation err on
+//!   the low side, where the next recovering wheel lifts it back.
+//! * The deceleration estimate is the slope of the fastest wheel between
+//!   its recovery peaks (at least `reference_decel_window_s` apart), or
+//!   over `reference_decel_steady_window_s` while it falls without a peak,
+//!   low-pass filtered over about one ABS cycle. Peaks are where a wheel
+//!   comes closest to the vehicle speed, at a similar slip each cycle, so
+//!   their slope follows the vehicle; the estimate does not use the
+//!   reference itself, which would feed its own errors back.
+//!
+//! The reference is a function of the wheel-speed history (and `dt`) only.
+//! When every wheel is under ABS control (homogeneous surface) no wheel
+//! ever spins fully back up, and the reference runs a few per cent below
+//! the vehicle speed; the slip thresholds below allow for that.
+//!
+//! # Wheel rules
+//!
+//! Per wheel, with slip `λ = (v_ref − v_w) / v_ref` and the wheel's
+//! deceleration `d_w` (low-pass filtered difference of successive wheel
+//! speeds), in order of priority:
+//!
+//! 1. Brake off, or `v_ref` below the cut-off speed: Build (no modulation)
+//!    and the wheel leaves ABS control.
+//! 2. Dump if `λ > slip_dump_ratio`, or `d_w > decel_dump_mps2` with
+//!    `λ > slip_decel_dump_min_ratio` (the tyre is past its friction peak).
+//!    The wheel is now in ABS control.
+//! 3. Hold if `d_w > decel_hold_mps2` with `λ > slip_decel_hold_min_ratio`:
+//!    the wheel decelerates faster than the vehicle can, so the tyre is
+//!    approaching its peak; stop adding pressure before it passes.
+//! 4. In ABS control, Hold while the wheel is recovering (it re-accelerates
+//!    faster than `accel_recover_mps2`).
+//! 5. In ABS control, slip still above `slip_rebuild_max_ratio` but the
+//!    wheel not recovering: Hold for up to `stall_hold_max_s`, then Dump for
+//!    one period and start over. Without this a wheel can sit at constant
+//!    pressure just beyond the friction peak, where slip creeps up slowly
+//!    and no threshold fires.
+//! 6. In ABS control and stable: rebuild in pulses, Build for
+//!    `rebuild_pulse_on_s` out of every `rebuild_pulse_period_s` (the rest
+//!    Hold), so the pressure creeps back toward the friction peak instead of
+//!    overshooting it.
+//! 7. Otherwise Build.
+//!
+//! # Axle rules
+//!
+//! * Select-low on the rear axle: both rear valves get the more critical of
+//!   the two rear commands (`Dump > Hold > Build`), so the rear pressures
+//!   stay equal and are set by the wheel on the lower friction. This keeps
+//!   rear side force (stability) at the cost of some rear braking.
+//! * Yaw-moment build-up delay on the front axle (split-μ): while exactly
+//!   one front wheel is in ABS control, the other (high-μ) front wheel may
+//!   only Build for `yaw_build_pulse_on_s` out of every
+//!   `yaw_build_pulse_period_s` (Hold otherwise). The limit applies for at
+//!   most `yaw_delay_time_s` of such split time per stop, and ends as soon
+//!   as the high-side wheel comes into ABS control itself. The braking
+//!   force difference across the front axle, and so the yaw moment, then
+//!   grows slowly enough for the driver to counter-steer.
+//!
+//! # Logging
+//!
+//! [`AbsState::phase_codes`] gives the last commanded valve per wheel as
+//! 0 build, 1 hold, 2 dump; [`AbsState::reference_speed_mps`] the reference.
+
+use serde::{Deserialize, Serialize};
+
+use super::brake::Valve;
+
+/// Parameters of the ABS controller. Slip ratios are dimensionless
+/// fractions (0.2 = 20 %); accelerations are magnitudes in m/s².
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AbsParams {
+    /// Below this reference speed the ABS stops modulating (Build
+    /// everywhere): slip is ill-defined near standstill and a locked wheel
+    /// at walking pace no longer matters. Default 6 km/h = 1.667 m/s.
+    pub cutoff_speed_mps: f64,
+    /// Largest plausible vehicle deceleration; the reference speed never
+    /// falls faster. Default 1.2 g = 11.77 m/s².
+    pub reference_decel_max_mps2: f64,
+    /// Deceleration estimate used for extrapolation before the first
+    /// measurement. Default 0.5 g = 4.905 m/s².
+    pub reference_decel_initial_mps2: f64,
+    /// Added to the deceleration estimate when extrapolating, so that the
+    /// reference errs low and the wheels can correct it. Default 0.5 m/s².
+    pub reference_decel_margin_mps2: f64,
+    /// Growth of the extrapolation rate per second of extrapolation, which
+    /// bounds how long a too-low estimate can keep the reference above the
+    /// vehicle. Default 4 m/s³ (1 m/s² more after 0.25 s).
+    pub reference_decel_ramp_mps3: f64,
+    /// Shortest interval between two recovery peaks of the fastest wheel
+    /// over which its slope is measured (closer peaks are noise).
+    /// Default 0.02 s.
+    pub reference_decel_window_s: f64,
+    /// Interval over which the slope is measured while the fastest wheel
+    /// falls without a peak (steady braking). Default 0.1 s.
+    pub reference_decel_steady_window_s: f64,
+    /// Time constant of the low-pass filter on the measured slope; about one
+    /// or two ABS cycles, so the scatter from peak to peak averages out.
+    /// Default 0.15 s.
+    pub reference_decel_filter_s: f64,
+    /// Time constant of the low-pass filter on each wheel's acceleration
+    /// (the difference of successive speeds amplifies sensor noise).
+    /// Default 0.003 s.
+    pub wheel_accel_filter_s: f64,
+    /// Dump above this slip. Default 0.20.
+    pub slip_dump_ratio: f64,
+    /// Dump above this wheel deceleration (together with
+    /// `slip_decel_dump_min_ratio`). Default 40 m/s² (≈ 4 g).
+    pub decel_dump_mps2: f64,
+    /// Slip needed for a deceleration-triggered dump, so that a hard but
+    /// stable pedal apply at small slip does not dump. Default 0.10.
+    pub slip_decel_dump_min_ratio: f64,
+    /// Hold above this wheel deceleration (together with
+    /// `slip_decel_hold_min_ratio`). Default 15 m/s² (≈ 1.5 g, above any
+    /// vehicle deceleration).
+    pub decel_hold_mps2: f64,
+    /// Slip needed for a deceleration-triggered hold. Default 0.05.
+    pub slip_decel_hold_min_ratio: f64,
+    /// In ABS control, hold while the wheel re-accelerates faster than
+    /// this: it is still spinning up after a dump. Default 10 m/s².
+    pub accel_recover_mps2: f64,
+    /// In ABS control, rebuild only below this slip. Default 0.10.
+    pub slip_rebuild_max_ratio: f64,
+    /// Longest hold at a slip above `slip_rebuild_max_ratio` while the
+    /// wheel does not spin up; then it is dumped for one period. Default
+    /// 0.02 s.
+    pub stall_hold_max_s: f64,
+    /// Build time of one rebuild pulse. Default 0.002 s.
+    pub rebuild_pulse_on_s: f64,
+    /// Period of the rebuild pulses (Build for `rebuild_pulse_on_s`, Hold
+    /// for the rest). Default 0.010 s.
+    pub rebuild_pulse_period_s: f64,
+    /// Select-low on the rear axle. Default true.
+    pub rear_select_low: bool,
+    /// Longest time per stop that the high-side front wheel's build is
+    /// limited on split-μ; 0 disables the yaw-moment build-up delay.
+    /// Default 0.6 s.
+    pub yaw_delay_time_s: f64,
+    /// Build time of one high-side pulse during the yaw delay. Default
+    /// 0.004 s.
+    pub yaw_build_pulse_on_s: f64,
+    /// Period of the high-side pulses during the yaw delay. Default 0.016 s
+    /// (a quarter of the free build rate).
+    pub yaw_build_pulse_period_s: f64,
+}
+
+impl Default for AbsParams {
+    fn default() -> Self {
+        const G_MPS2: f64 = 9.81;
+        Self {
+            cutoff_speed_mps: 6.0 / 3.6,
+            reference_decel_max_mps2: 1.2 * G_MPS2,
+            reference_decel_initial_mps2: 0.5 * G_MPS2,
+            reference_decel_margin_mps2: 0.5,
+            reference_decel_ramp_mps3: 4.0,
+            reference_decel_window_s: 0.02,
+            reference_decel_steady_window_s: 0.1,
+            reference_decel_filter_s: 0.15,
+            wheel_accel_filter_s: 0.003,
+            slip_dump_ratio: 0.20,
+            decel_dump_mps2: 40.0,
+            slip_decel_dump_min_ratio: 0.10,
+            decel_hold_mps2: 15.0,
+            slip_decel_hold_min_ratio: 0.05,
+            accel_recover_mps2: 10.0,
+            slip_rebuild_max_ratio: 0.10,
+            stall_hold_max_s: 0.02,
+            rebuild_pulse_on_s: 0.002,
+            rebuild_pulse_period_s: 0.010,
+            rear_select_low: true,
+            yaw_delay_time_s: 0.6,
+            yaw_build_pulse_on_s: 0.004,
+            yaw_build_pulse_period_s: 0.016,
+        }
+    }
+}
+
+/// Controller memory between two calls of [`step`].
+#[derive(Debug, Clone, Default)]
+pub struct AbsState {
+    /// Vehicle-speed estimate from the wheel speeds.
+    reference_speed_mps: f64,
+    /// Filtered vehicle-deceleration estimate (slope of the fastest wheel);
+    /// `None` until measured.
+    reference_decel_mps2: Option<f64>,
+    /// Fastest wheel speed at the last slope sample point, and the time
+    /// since then.
+    point_speed_mps: f64,
+    point_elapsed_s: f64,
+    /// Fastest wheel speed at the previous step, whether it was rising, and
+    /// whether it rose since the last sample point.
+    fastest_previous_mps: f64,
+    fastest_rising: bool,
+    rose_since_point: bool,
+    /// Time since the reference was last carried by a wheel.
+    extrapolating_s: f64,
+    /// Whether a previous wheel-speed sample exists.
+    has_previous: bool,
+    previous_speeds_mps: [f64; 4],
+    /// Filtered wheel accelerations (positive = speeding up).
+    wheel_accel_mps2: [f64; 4],
+    slip_ratio: [f64; 4],
+    /// Whether the wheel has been dumped during this stop.
+    in_control: [bool; 4],
+    /// Whether the wheel is in its pulsed rebuild, and where in the pulse.
+    rebuilding: [bool; 4],
+    rebuild_pulse_s: [f64; 4],
+    /// Time spent holding at too high a slip without recovering.
+    stall_s: [f64; 4],
+    /// Split time used up by the yaw-moment build-up delay in this stop.
+    yaw_split_s: f64,
+    yaw_pulse_s: f64,
+    /// Last commanded valves.
+    valves: [Valve; 4],
+}
+
+impl AbsState {
+    /// Fresh controller with the reference speed set to `initial_speed_mps`
+    /// (e.g. the speed at which a simulation starts). Faster wheels lift
+    /// the reference at once; if all wheels are slower it comes down to
+    /// them, no faster than `reference_decel_max_mps2`.
+    pub fn new(initial_speed_mps: f64) -> Self {
+        let v0 = if initial_speed_mps.is_finite() {
+            initial_speed_mps.max(0.0)
+        } else {
+            0.0
+        };
+        Self {
+            reference_speed_mps: v0,
+            ..Self::default()
+        }
+    }
+
+    /// Current vehicle-speed estimate (m/s).
+    pub fn reference_speed_mps(&self) -> f64 {
+        self.reference_speed_mps
+    }
+
+    /// Last commanded valve per wheel as 0 build, 1 hold, 2 dump.
+    pub fn phase_codes(&self) -> [f64; 4] {
+        self.valves.map(Valve::phase_code)
+    }
+
+    /// Last commanded valves.
+    pub fn valves(&self) -> [Valve; 4] {
+        self.valves
+    }
+
+    /// Slip of each wheel against the reference speed at the last step.
+    pub fn slip_ratios(&self) -> [f64; 4] {
+        self.slip_ratio
+    }
+
+    /// Filtered acceleration of each wheel at the last step (m/s²,
+    /// positive = speeding up).
+    pub fn wheel_accels_mps2(&self) -> [f64; 4] {
+        self.wheel_accel_mps2
+    }
+
+    /// Current estimate of the vehicle deceleration (m/s², positive when
+    /// slowing down), if one has been measured.
+    pub fn reference_decel_mps2(&self) -> Option<f64> {
+        self.reference_decel_mps2
+    }
+
+    /// Leaves ABS control on every wheel (end of a stop).
+    fn release_control(&mut self) {
+        self.in_control = [false; 4];
+        self.rebuilding = [false; 4];
+        self.rebuild_pulse_s = [0.0; 4];
+        self.stall_s = [0.0; 4];
+        self.yaw_split_s = 0.0;
+        self.yaw_pulse_s = 0.0;
+    }
+}
+
+/// Advances a pulse timer by `dt_s` and returns Build for the first `on_s`
+/// of each `period_s`, Hold for the rest. A period not longer than the on
+/// time means continuous Build.
+fn pulse(timer_s: &mut f64, on_s: f64, period_s: f64, dt_s: f64) -> Valve {
+    if period_s.is_nan() || on_s.is_nan() || period_s <= on_s {
+        return Valve::Build;
+    }
+    // Tolerance so that on/period times that are multiples of dt give
+    // exactly that many steps despite floating-point sums.
+    const EPS_S: f64 = 1e-9;
+    let valve = if *timer_s < on_s - EPS_S {
+        Valve::Build
+    } else {
+        Valve::Hold
+    };
+    *timer_s += dt_s;
+    if *timer_s >= period_s - EPS_S {
+        *timer_s = (*timer_s - period_s).max(0.0);
+        if *timer_s < EPS_S {
+            *timer_s = 0.0;
+        }
+    }
+    valve
+}
+
+/// Updates the deceleration estimate and the reference speed from the
+/// wheel speeds (see the module documentation). On the first sample there
+/// is no slope to measure yet.
+fn update_reference(
+    p: &AbsParams,
+    s: &mut AbsState,
+    speeds_mps: &[f64; 4],
+    dt_s: f64,
+    first_sample: bool,
+) {
+    let fastest = speeds_mps
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max)
+        .max(0.0);
+    let a_max = p.reference_decel_max_mps2.max(0.0);
+
+    // Deceleration estimate: slope of the fastest wheel between its
+    // recovery peaks (or across steady stretches without peaks).
+    if first_sample {
+        s.point_speed_mps = fastest;
+        s.point_elapsed_s = 0.0;
+        s.fastest_previous_mps = fastest;
+    } else {
+        s.point_elapsed_s += dt_s;
+    }
+    let rising = fastest > s.fastest_previous_mps;
+    let peak = s.fastest_rising && !rising;
+    // (The elapsed time must be positive: it divides the speed drop.)
+    let due = s.point_elapsed_s > 0.0
+        && ((peak && s.point_elapsed_s >= p.reference_decel_window_s)
+            || (!s.rose_since_point && s.point_elapsed_s >= p.reference_decel_steady_window_s));
+    if due {
+        let measured = (s.point_speed_mps - fastest) / s.point_elapsed_s;
+        let old = s
+            .reference_decel_mps2
+            .unwrap_or(p.reference_decel_initial_mps2);
+        let k = if p.reference_decel_filter_s > 0.0 {
+            (s.point_elapsed_s / p.reference_decel_filter_s).min(1.0)
+        } else {
+            1.0
+        };
+        s.reference_decel_mps2 = Some((old + k * (measured - old)).clamp(0.0, a_max));
+        s.point_speed_mps = fastest;
+        s.point_elapsed_s = 0.0;
+    }
+    if rising {
+        s.rose_since_point = true;
+    } else if peak {
+        s.rose_since_point = false;
+    }
+    s.fastest_rising = rising;
+    s.fastest_previous_mps = fastest;
+
+    // Reference: carried by the fastest wheel, or extrapolated.
+    let previous = s.reference_speed_mps;
+    if fastest >= previous - a_max * dt_s {
+        s.reference_speed_mps = fastest;
+        s.extrapolating_s = 0.0;
+    } else {
+        s.extrapolating_s += dt_s;
+        let estimate = s
+            .reference_decel_mps2
+            .unwrap_or(p.reference_decel_initial_mps2);
+        let rate = (estimate
+            + p.reference_decel_margin_mps2
+            + p.reference_decel_ramp_mps3 * s.extrapolating_s)
+            .clamp(0.0, a_max);
+        // `fastest < previous − a_max·dt ≤ previous − rate·dt`, so the
+        // extrapolated reference stays above every wheel.
+        s.reference_speed_mps = previous - rate * dt_s;
+    }
+}
+
+/// Rules 2–6 of the module documentation for one wheel.
+fn wheel_command(p: &AbsParams, s: &mut AbsState, i: usize, dt_s: f64) -> Valve {
+    let slip = s.slip_ratio[i];
+    let accel = s.wheel_accel_mps2[i];
+    let decel = -accel;
+    let dump = slip > p.slip_dump_ratio
+        || (decel > p.decel_dump_mps2 && slip > p.slip_decel_dump_min_ratio);
+    if dump {
+        s.in_control[i] = true;
+        s.rebuilding[i] = false;
+        return Valve::Dump;
+    }
+    if decel > p.decel_hold_mps2 && slip > p.slip_decel_hold_min_ratio {
+        s.rebuilding[i] = false;
+        return Valve::Hold;
+    }
+    if s.in_control[i] {
+        if accel > p.accel_recover_mps2 {
+            s.rebuilding[i] = false;
+            s.stall_s[i] = 0.0;
+            return Valve::Hold;
+        }
+        if slip > p.slip_rebuild_max_ratio {
+            // Slip too high to rebuild, yet the wheel is not spinning up:
+            // it may be sitting beyond the friction peak. Hold a while, then
+            // dump for one period to push it back onto the stable side.
+            s.rebuilding[i] = false;
+            s.stall_s[i] += dt_s;
+            if s.stall_s[i] > p.stall_hold_max_s {
+                s.stall_s[i] = 0.0;
+                return Valve::Dump;
+            }
+            return Valve::Hold;
+        }
+        s.stall_s[i] = 0.0;
+        if !s.rebuilding[i] {
+            // Each rebuild starts with a Build pulse.
+            s.rebuilding[i] = true;
+            s.rebuild_pulse_s[i] = 0.0;
+        }
+        return pulse(
+            &mut s.rebuild_pulse_s[i],
+            p.rebuild_pulse_on_s,
+            p.rebuild_pulse_period_s,
+            dt_s,
+        );
+    }
+    Valve::Build
+}
+
+/// One control period: reads the wheel speeds (`[fl, fr, rl, rr]`, m/s),
+/// updates `state` and returns the valve commands.
+///
+/// A non-finite wheel speed is replaced by that wheel's previous sample. A
+/// `dt_s` that is not positive and finite leaves the state unchanged and
+/// repeats the last commands.
+pub fn step(
+    p: &AbsParams,
+    state: &mut AbsState,
+    wheel_speeds_mps: [f64; 4],
+    brake_on: bool,
+    dt_s: f64,
+) -> [Valve; 4] {
+    if !(dt_s > 0.0 && dt_s.is_finite()) {
+        return state.valves;
+    }
+    let mut speeds = wheel_speeds_mps;
+    for (i, v) in speeds.iter_mut().enumerate() {
+        if !v.is_finite() {
+            *v = if state.has_previous {
+                state.previous_speeds_mps[i]
+            } else {
+                state.reference_speed_mps
+            };
+        }
+    }
+
+    // Wheel accelerations from successive samples, low-pass filtered.
+    if !state.has_previous {
+        state.previous_speeds_mps = speeds;
+        state.wheel_accel_mps2 = [0.0; 4];
+    }
+    let alpha = dt_s / (p.wheel_accel_filter_s.max(0.0) + dt_s);
+    for (i, &v) in speeds.iter().enumerate() {
+        let raw = (v - state.previous_speeds_mps[i]) / dt_s;
+        state.wheel_accel_mps2[i] += alpha * (raw - state.wheel_accel_mps2[i]);
+    }
+    state.previous_speeds_mps = speeds;
+
+    let first_sample = !state.has_previous;
+    state.has_previous = true;
+    update_reference(p, state, &speeds, dt_s, first_sample);
+
+    let v_ref = state.reference_speed_mps;
+    for (i, &v) in speeds.iter().enumerate() {
+        state.slip_ratio[i] = if v_ref > 0.0 {
+            (v_ref - v) / v_ref
+        } else {
+            0.0
+        };
+    }
+
+    // Rule 1: no modulation without brake or near standstill.
+    if !brake_on || v_ref < p.cutoff_speed_mps {
+        state.release_control();
+        state.valves = [Valve::Build; 4];
+        return state.valves;
+    }
+
+    let mut cmd = [Valve::Build; 4];
+    for (i, c) in cmd.iter_mut().enumerate() {
+        *c = wheel_command(p, state, i, dt_s);
+    }
+
+    // Select-low on the rear axle.
+    if p.rear_select_low {
+        let rear = cmd[2].most_critical(cmd[3]);
+        cmd[2] = rear;
+        cmd[3] = rear;
+    }
+
+    // Yaw-moment build-up delay on the front axle.
+    let high_side = match (state.in_control[0], state.in_control[1]) {
+        (true, false) => Some(1),
+        (false, true) => Some(0),
+        _ => None,
+    };
+    match high_side {
+        Some(h) if state.yaw_split_s < p.yaw_delay_time_s => {
+            state.yaw_split_s += dt_s;
+            if cmd[h] == Valve::Build {
+                cmd[h] = pulse(
+                    &mut state.yaw_pulse_s,
+                    p.yaw_build_pulse_on_s,
+                    p.yaw_build_pulse_period_s,
+                    dt_s,
+                );
+            }
+        }
+        _ => state.yaw_pulse_s = 0.0,
+    }
+
+    state.valves = cmd;
+    cmd
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::brake::{self, BrakeParams};
+    use super::*;
+
+    const DT_S: f64 = 0.001;
+
+    #[test]
+    fn steady_speed_builds_everywhere() {
+        let p = AbsParams::default();
+        let mut s = AbsState::new(20.0);
+        for _ in 0..2000 {
+            let v = step(&p, &mut s, [20.0; 4], true, DT_S);
+            assert_eq!(v, [Valve::Build; 4]);
+        }
+        assert_eq!(s.reference_speed_mps(), 20.0);
+        assert_eq!(s.phase_codes(), [0.0; 4]);
+        assert_eq!(s.slip_ratios(), [0.0; 4]);
+    }
+
+    #[test]
+    fn steady_deceleration_builds_everywhere() {
+        // All wheels decelerating together at 0.8 g without slipping.
+        let p = AbsParams::default();
+        let mut s = AbsState::new(25.0);
+        let mut v = 25.0;
+        while v > 3.0 {
+            let valves = step(&p, &mut s, [v; 4], true, DT_S);
+            assert_eq!(valves, [Valve::Build; 4], "at {v} m/s");
+            v -= 0.8 * 9.81 * DT_S;
+        }
+        let a = s.reference_decel_mps2().unwrap();
+        assert!((a - 0.8 * 9.81).abs() < 0.2, "decel estimate {a}");
+    }
+
+    #[test]
+    fn locking_wheel_is_dumped_within_two_steps() {
+        let p = AbsParams::default();
+        for wheel in 0..4 {
+            let mut s = AbsState::new(20.0);
+            for _ in 0..200 {
+                step(&p, &mut s, [20.0; 4], true, DT_S);
+            }
+            // The wheel's speed collapses to a near-locked value.
+            let mut speeds = [20.0; 4];
+            speeds[wheel] = 2.0;
+            let first = step(&p, &mut s, speeds, true, DT_S);
+            let second = step(&p, &mut s, speeds, true, DT_S);
+            assert!(
+                first[wheel] == Valve::Dump || second[wheel] == Valve::Dump,
+                "wheel {wheel}: {first:?} {second:?}"
+            );
+            // The others are not dumped (except the rear partner by select-low).
+            for (other, valve) in second.iter().enumerate().take(2) {
+                if other != wheel {
+                    assert_eq!(*valve, Valve::Build);
+                }
+            }
+            assert_eq!(s.phase_codes()[wheel], 2.0);
+        }
+    }
+
+    #[test]
+    fn gradual_speed_loss_at_high_slip_is_dumped() {
+        // Slip growing at 1 %/ms: the slip threshold catches it even though
+        // the deceleration alone would not.
+        let p = AbsParams::default();
+        let mut s = AbsState::new(20.0);
+        let mut dumped_at = None;
+        for k in 0..100 {
+            let speed = 20.0 * (1.0 - 0.01 * k as f64);
+            let v = step(&p, &mut s, [20.0, 20.0, 20.0, speed.max(0.0)], true, DT_S);
+            if v[3] == Valve::Dump {
+                dumped_at = Some(k);
+                break;
+            }
+        }
+        let k = dumped_at.expect("never dumped");
+        assert!(k <= 22, "dumped only at {k} % slip");
+    }
+
+    #[test]
+    fn no_modulation_without_brake_or_below_cutoff() {
+        let p = AbsParams::default();
+        let mut s = AbsState::new(20.0);
+        for _ in 0..50 {
+            let v = step(&p, &mut s, [20.0, 20.0, 0.0, 20.0], false, DT_S);
+            assert_eq!(v, [Valve::Build; 4]);
+        }
+        // Below the cut-off speed: a locked wheel is left alone.
+        let slow = 0.9 * p.cutoff_speed_mps;
+        let mut s = AbsState::new(slow);
+        for _ in 0..50 {
+            let v = step(&p, &mut s, [slow, slow, 0.0, slow], true, DT_S);
+            assert_eq!(v, [Valve::Build; 4]);
+        }
+    }
+
+    #[test]
+    fn select_low_rear_follows_worse_wheel() {
+        let p = AbsParams::default();
+        let mut s = AbsState::new(20.0);
+        let mut rl_dumped = false;
+        let mut rl_held = false;
+        for k in 0..600 {
+            // rl cycles like a wheel on ice (drops, recovers); rr rolls freely.
+            let phase = (k % 150) as f64;
+            let rl = if phase < 40.0 {
+                20.0 - 0.3 * phase
+            } else {
+                (8.0 + 0.5 * (phase - 40.0)).min(20.0)
+            };
+            let v = step(&p, &mut s, [20.0, 20.0, rl, 20.0], true, DT_S);
+            assert_eq!(v[2], v[3], "rear valves differ at step {k}");
+            rl_dumped |= v[2] == Valve::Dump;
+            rl_held |= v[2] == Valve::Hold;
+            // The free-rolling rear wheel alone would always build; the
+            // shared command is the rl one.
+            assert_eq!(v[0], Valve::Build);
+        }
+        assert!(rl_dumped && rl_held);
+
+        // Same inputs with select-low off: rr keeps building.
+        let p_off = AbsParams {
+            rear_select_low: false,
+            ..p
+        };
+        let mut s = AbsState::new(20.0);
+        let mut differ = false;
+        for k in 0..600 {
+            let phase = (k % 150) as f64;
+            let rl = if phase < 40.0 {
+                20.0 - 0.3 * phase
+            } else {
+                (8.0 + 0.5 * (phase - 40.0)).min(20.0)
+            };
+            let v = step(&p_off, &mut s, [20.0, 20.0, rl, 20.0], true, DT_S);
+            assert_eq!(v[3], Valve::Build);
+            differ |= v[2] != v[3];
+        }
+        assert!(differ);
+    }
+
+    #[test]
+    fn select_low_takes_most_critical_of_both() {
+        // Mirror image: the right rear is the worse wheel this time.
+        let p = AbsParams::default();
+        let mut s = AbsState::new(20.0);
+        for _ in 0..100 {
+            step(&p, &mut s, [20.0; 4], true, DT_S);
+        }
+        let v = step(&p, &mut s, [20.0, 20.0, 20.0, 1.0], true, DT_S);
+        let v2 = step(&p, &mut s, [20.0, 20.0, 20.0, 1.0], true, DT_S);
+        assert!(v[3] == Valve::Dump || v2[3] == Valve::Dump);
+        assert_eq!(v[2], v[3]);
+        assert_eq!(v2[2], v2[3]);
+    }
+
+    /// Split-μ: fl cycles on ice, fr rolls on asphalt. Returns the fr
+    /// Build-step count and its wheel pressure after `steps` control periods
+    /// with full pedal (master at 10 MPa).
+    fn split_mu_high_side(p: &AbsParams, steps: usize) -> (usize, f64) {
+        let bp = BrakeParams::default();
+        let mut s = AbsState::new(20.0);
+        let mut p_fr = 0.0;
+        let mut builds = 0;
+        for k in 0..steps {
+            let phase = (k % 120) as f64;
+            let fl = if phase < 30.0 {
+                20.0 - 0.4 * phase
+            } else {
+                (8.0 + 0.4 * (phase - 30.0)).min(20.0)
+            };
+            let v = step(p, &mut s, [fl, 20.0, 20.0, 20.0], true, DT_S);
+            if v[1] == Valve::Build {
+                builds += 1;
+            }
+            for _ in 0..10 {
+                p_fr += brake::wheel_pressure_rate(&bp, 10e6, p_fr, v[1]) * DT_S / 10.0;
+            }
+        }
+        (builds, p_fr)
+    }
+
+    #[test]
+    fn split_mu_high_side_builds_slower() {
+        let with = AbsParams::default();
+        let without = AbsParams {
+            yaw_delay_time_s: 0.0,
+            ..with
+        };
+        let (builds_with, p_with) = split_mu_high_side(&with, 100);
+        let (builds_without, p_without) = split_mu_high_side(&without, 100);
+        assert_eq!(builds_without, 100);
+        assert!(
+            builds_with <= 40,
+            "high side built in {builds_with} of 100 steps"
+        );
+        assert!(p_with < 0.7 * p_without, "{p_with} Pa vs {p_without} Pa");
+        // After the delay time the high side builds freely again.
+        let steps = (with.yaw_delay_time_s / DT_S) as usize + 200;
+        let (b_long, _) = split_mu_high_side(&with, steps);
+        let (b_short, _) = split_mu_high_side(&with, steps - 100);
+        assert_eq!(b_long - b_short, 100);
+    }
+
+    #[test]
+    fn split_mu_delay_ends_when_high_side_enters_control() {
+        let p = AbsParams::default();
+        let mut s = AbsState::new(20.0);
+        for _ in 0..10 {
+            step(&p, &mut s, [20.0; 4], true, DT_S);
+        }
+        // fl locks: fr becomes the limited high side.
+        step(&p, &mut s, [5.0, 20.0, 20.0, 20.0], true, DT_S);
+        let mut limited = false;
+        for _ in 0..20 {
+            let v = step(&p, &mut s, [20.0; 4], true, DT_S);
+            limited |= v[1] == Valve::Hold;
+        }
+        assert!(limited);
+        // fr locks too, then both recover: no more split, fr pulses only by
+        // its own rebuild rule (Build at the start of its pulse).
+        step(&p, &mut s, [20.0, 5.0, 20.0, 20.0], true, DT_S);
+        let mut fr = Vec::new();
+        for _ in 0..20 {
+            fr.push(step(&p, &mut s, [20.0; 4], true, DT_S)[1]);
+        }
+        let own = (p.rebuild_pulse_on_s / DT_S).round() as usize;
+        let period = (p.rebuild_pulse_period_s / DT_S).round() as usize;
+        let first_build = fr.iter().position(|v| *v == Valve::Build).unwrap();
+        for (k, v) in fr[first_build..].iter().enumerate() {
+            let expect = if k % period < own {
+                Valve::Build
+            } else {
+                Valve::Hold
+            };
+            assert_eq!(*v, expect, "step {k}");
+        }
+    }
+
+    #[test]
+    fn reference_never_falls_faster_than_limit() {
+        let p = AbsParams::default();
+        let limit = p.reference_decel_max_mps2 * DT_S * (1.0 + 1e-12);
+        let mut s = AbsState::new(30.0);
+        let mut prev = s.reference_speed_mps();
+        for k in 0..3000 {
+            // All four wheels locked for 0.5 s, then rolling at 10 m/s, then
+            // slipping in an erratic pattern.
+            let speeds = if k < 500 {
+                [0.0; 4]
+            } else if k < 1500 {
+                [10.0; 4]
+            } else {
+                let x = ((k * 7919) % 1000) as f64 / 1000.0;
+                [10.0 * x, 9.0 * x, 3.0, 5.0 * (1.0 - x)]
+            };
+            step(&p, &mut s, speeds, true, DT_S);
+            let r = s.reference_speed_mps();
+            assert!(
+                prev - r <= limit,
+                "fell {} m/s in one step at {k}",
+                prev - r
+            );
+            let fastest = speeds.iter().copied().fold(0.0, f64::max);
+            assert!(r >= fastest, "reference {r} below a wheel {fastest}");
+            prev = r;
+        }
+        // Wheels rolling at 10 m/s for 1 s: the reference forgot the
+        // initial 30 m/s guess.
+    }
+
+    #[test]
+    fn reference_depends_only_on_wheel_speeds() {
+        let p = AbsParams::default();
+        let mut a = AbsState::new(25.0);
+        let mut b = AbsState::new(25.0);
+        let mut v = 25.0;
+        for k in 0..2000 {
+            let dip = if k % 100 < 30 {
+                0.5 * (k % 100) as f64
+            } else {
+                0.0
+            };
+            let speeds = [v - dip, v, v - 0.5 * dip, v];
+            // Same wheel speeds, different brake switch: same reference.
+            step(&p, &mut a, speeds, true, DT_S);
+            step(&p, &mut b, speeds, k % 3 == 0, DT_S);
+            assert_eq!(a.reference_speed_mps(), b.reference_speed_mps());
+            v -= 5.0 * DT_S;
+        }
+        // Wheels rolling at 12 m/s after a far too high initial guess: the
+        // estimate comes down to the wheels (no faster than 1.2 g, so not
+        // before 28 / 11.77 = 2.4 s) and then equals their speed.
+        let mut c = AbsState::new(40.0);
+        let mut steps = 0;
+        while c.reference_speed_mps() > 12.0 {
+            step(&p, &mut c, [12.0; 4], true, DT_S);
+            steps += 1;
+            assert!(
+                steps < 6000,
+                "reference stuck at {}",
+                c.reference_speed_mps()
+            );
+        }
+        assert!(steps as f64 * DT_S >= 28.0 / p.reference_decel_max_mps2);
+        for _ in 0..100 {
+            step(&p, &mut c, [12.0; 4], true, DT_S);
+        }
+        assert_eq!(c.reference_speed_mps(), 12.0);
+    }
+
+    #[test]
+    fn huge_first_period_is_no_measurement() {
+        // A host may force the first call with an arbitrary large period.
+        let p = AbsParams::default();
+        let mut s = AbsState::new(20.0);
+        let v = step(&p, &mut s, [20.0; 4], true, 1e9);
+        assert_eq!(v, [Valve::Build; 4]);
+        assert_eq!(s.reference_speed_mps(), 20.0);
+        assert_eq!(s.reference_decel_mps2(), None);
+        assert_eq!(s.wheel_accels_mps2(), [0.0; 4]);
+        for _ in 0..50 {
+            assert_eq!(step(&p, &mut s, [20.0; 4], true, DT_S), [Valve::Build; 4]);
+        }
+    }
+
+    #[test]
+    fn invalid_inputs_are_harmless() {
+        let p = AbsParams::default();
+        let mut s = AbsState::new(20.0);
+        step(&p, &mut s, [20.0; 4], true, DT_S);
+        let before = s.reference_speed_mps();
+        assert_eq!(step(&p, &mut s, [0.0; 4], true, 0.0), [Valve::Build; 4]);
+        assert_eq!(s.reference_speed_mps(), before);
+        let v = step(
+            &p,
+            &mut s,
+            [f64::NAN, 20.0, 20.0, f64::INFINITY],
+            true,
+            DT_S,
+        );
+        assert_eq!(v, [Valve::Build; 4]);
+        assert_eq!(s.reference_speed_mps(), 20.0);
+    }
+
+    /// Result of one closed-loop stop.
+    struct Stop {
+        /// Share of time between 40 and 20 km/h with slip in 5–30 %.
+        share_in_band: f64,
+        /// Largest true slip while the vehicle was above 10 km/h.
+        max_slip_above_10kmh: f64,
+        /// Stopping time down to 1 m/s.
+        time_s: f64,
+    }
+
+    /// Quarter car (one corner of the truck: 615 kg = 2460 kg / 4, 6 kN
+    /// wheel load, J = 1.5 kg·m², R = 0.37 m) braking from 50 km/h with full
+    /// pedal on friction `mu`, the ABS running every `control_every`
+    /// integration steps of 0.1 ms. The same wheel speed goes to all four
+    /// ABS channels (four identical corners, so the reference has no
+    /// free-rolling wheel to lean on) and the corner is braked through the
+    /// front-left valve and front brake gain.
+    fn quarter_car_stop(mu: f64, control_every: usize) -> Stop {
+        let bp = BrakeParams::default();
+        let ap = AbsParams::default();
+        let (j, r, fz, m) = (1.5, 0.37, 6000.0, 615.0);
+        // F_x = μ·F_z·sin(C·atan(B·λ)) peaks where atan(B·λ) = π / (2C):
+        // C = 1.65, B = 10 → λ_peak = tan(0.952) / 10 = 13.8 %.
+        let (b_coef, c_coef) = (10.0, 1.65);
+        let dt = 1e-4;
+        let control_dt = dt * control_every as f64;
+        let mut v = 50.0 / 3.6;
+        let mut omega = v / r;
+        let (mut p_master, mut p_wheel) = (0.0_f64, 0.0_f64);
+        let mut abs_state = AbsState::new(v);
+        let mut valves = [Valve::Build; 4];
+        let (mut in_window, mut in_band) = (0usize, 0usize);
+        let mut max_slip = 0.0_f64;
+        let mut t = 0.0;
+        let mut k = 0usize;
+        while v > 1.0 {
+            if k % control_every == 0 {
+                valves = step(&ap, &mut abs_state, [omega * r; 4], true, control_dt);
+            }
+            let slip = (v - omega * r) / v;
+            // Magnitude of the tyre's braking force (the force on the
+            // vehicle is −fx); fx > 0 slows the vehicle and spins the wheel up.
+            let fx = mu * fz * (c_coef * (b_coef * slip).atan()).sin();
+            let torque = brake::brake_torque_nm(&bp, 0, p_wheel);
+            let dp_master = brake::master_pressure_rate(&bp, 1000.0, p_master);
+            let dp_wheel = brake::wheel_pressure_rate(&bp, p_master, p_wheel, valves[0]);
+            v -= fx / m * dt;
+            // The brake torque opposes rotation and cannot turn the wheel
+            // backward: a locked wheel stays at ω = 0.
+            omega = (omega + (fx * r - torque) / j * dt).max(0.0);
+            p_master += dp_master * dt;
+            p_wheel += dp_wheel * dt;
+
+            let kmh = v * 3.6;
+            if kmh > 10.0 {
+                max_slip = max_slip.max(slip);
+            }
+            if (20.0..=40.0).contains(&kmh) {
+                in_window += 1;
+                if (0.05..=0.30).contains(&slip) {
+                    in_band += 1;
+                }
+            }
+            t += dt;
+            k += 1;
+            assert!(t < 20.0, "stop did not end");
+        }
+        Stop {
+            share_in_band: in_band as f64 / in_window as f64,
+            max_slip_above_10kmh: max_slip,
+            time_s: t,
+        }
+    }
+
+    #[test]
+    fn closed_loop_quarter_car_high_and_low_mu() {
+        for control_every in [10, 20] {
+            for mu in [0.78, 0.27] {
+                let stop = quarter_car_stop(mu, control_every);
+                // Ideal stop from 50 km/h to 1 m/s at the peak friction μ·g.
+                let ideal_s = (50.0 / 3.6 - 1.0) / (mu * 9.81);
+                println!(
+                    "control period {} ms, mu = {mu}: slip in 5-30 % for {:.1} % of 40->20 km/h, \
+                     max slip above 10 km/h {:.1} %, stop time {:.2} s (ideal {:.2} s)",
+                    control_every as f64 * 0.1,
+                    100.0 * stop.share_in_band,
+                    100.0 * stop.max_slip_above_10kmh,
+                    stop.time_s,
+                    ideal_s,
+                );
+                // A locked wheel has λ = 1; 0.9 leaves room for a wheel that
+                // is merely slow.
+                assert!(
+                    stop.max_slip_above_10kmh < 0.9,
+                    "wheel locked above 10 km/h at mu {mu}"
+                );
+                assert!(
+                    stop.share_in_band >= 0.70,
+                    "share {} at mu {mu}",
+                    stop.share_in_band
+                );
+                // The ABS must still brake: at most 1.3 × the ideal time.
+                assert!(
+                    stop.time_s < 1.3 * ideal_s,
+                    "stop took {} s at mu {mu}",
+                    stop.time_s
+                );
+            }
+        }
+    }
+}

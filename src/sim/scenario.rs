@@ -1,0 +1,525 @@
+//! A braking test, simulated: the paper's surfaces and speeds on the road or on the bench, run to
+//! standstill and logged as a [`Run`] in the signals `metrics` reads.
+
+use std::collections::BTreeMap;
+
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+use super::abs::{self, AbsState};
+use super::bench::{self, InertiaMode, Placement};
+use super::brake::{self, Valve};
+use super::inertia::{self, QuarterInertia};
+use super::integrate::rk4;
+use super::params::{SimParams, SurfaceParams, G};
+use super::tire::{self, Tire};
+use super::vehicle::{self, BodyInput, BodyState};
+use crate::run::{Run, RunMeta, Signal, Source, SurfaceMu, Wheel};
+
+/// Test surfaces of the paper: the drum (high), PTFE tape (low), and split-μ (left high, right low).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Surface {
+    High,
+    Low,
+    Split,
+}
+
+impl Surface {
+    pub fn name(self) -> &'static str {
+        match self {
+            Surface::High => "high",
+            Surface::Low => "low",
+            Surface::Split => "split",
+        }
+    }
+
+    /// Peak adhesion coefficient under each wheel (fl, fr, rl, rr).
+    pub fn mu(self, p: &SurfaceParams) -> [f64; 4] {
+        let (hi, lo) = (p.high_mu, p.low_mu);
+        match self {
+            Surface::High => [hi; 4],
+            Surface::Low => [lo; 4],
+            Surface::Split => [hi, lo, hi, lo],
+        }
+    }
+
+    /// The deceleration the bench's placement angles are set for, from the paper's road stops.
+    pub fn paper_decel_g(self) -> f64 {
+        match self {
+            Surface::High => 0.61,
+            Surface::Split => 0.24,
+            Surface::Low => 0.21,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rig {
+    Road,
+    Bench(InertiaMode),
+}
+
+/// What to simulate.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    pub rig: Rig,
+    pub surface: Surface,
+    pub v0_kmh: f64,
+    /// Deceleration the placement angles are set for (bench), g; default from the surface.
+    pub set_decel_g: Option<f64>,
+    /// Brake onset, s after the log starts.
+    pub trigger_s: f64,
+    /// Full-braking pedal force, N, reached over `pedal_ramp_s`.
+    pub pedal_force_n: f64,
+    pub pedal_ramp_s: f64,
+    /// Output rate of the log, Hz.
+    pub rate_hz: f64,
+    pub seed: u64,
+    /// Longest simulated time, s.
+    pub max_time_s: f64,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            rig: Rig::Road,
+            surface: Surface::High,
+            v0_kmh: 50.0,
+            set_decel_g: None,
+            trigger_s: 0.5,
+            pedal_force_n: 500.0,
+            pedal_ramp_s: 0.15,
+            rate_hz: 1000.0,
+            seed: 1,
+            max_time_s: 30.0,
+        }
+    }
+}
+
+/// Setup of the bench, decided before the stop.
+#[derive(Debug, Clone)]
+pub struct BenchSetup {
+    pub placements: [Placement; 4],
+    pub inertias: [QuarterInertia; 4],
+    pub eq28: inertia::Eq28Check,
+}
+
+/// A simulated run and what was decided and noticed along the way.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub run: Run,
+    pub bench: Option<BenchSetup>,
+    pub warnings: Vec<String>,
+    /// Simulated seconds, and integration steps taken.
+    pub simulated_s: f64,
+    pub steps: u64,
+}
+
+/// The integration step: at most 0.5 ms, and a whole fraction of the output period.
+fn step_for(rate_hz: f64) -> (f64, usize) {
+    let period = 1.0 / rate_hz;
+    let per_sample = (period / 0.5e-3).ceil().max(1.0) as usize;
+    (period / per_sample as f64, per_sample)
+}
+
+/// The logged channels, sample by sample.
+#[derive(Default)]
+struct Log {
+    time_s: Vec<f64>,
+    signals: BTreeMap<Signal, Vec<f64>>,
+    extra: BTreeMap<String, Vec<f64>>,
+}
+
+impl Log {
+    fn push(&mut self, s: Signal, v: f64) {
+        self.signals.entry(s).or_default().push(v);
+    }
+    fn push_extra(&mut self, name: &str, v: f64) {
+        self.extra.entry(name.to_string()).or_default().push(v);
+    }
+}
+
+pub fn simulate(p: &SimParams, sc: &Scenario) -> Result<Outcome, String> {
+    p.validate()?;
+    if !(sc.v0_kmh > 0.0 && sc.v0_kmh <= 250.0) {
+        return Err(format!("v0 = {} km/h must be in (0, 250]", sc.v0_kmh));
+    }
+    if !(sc.rate_hz >= 10.0 && sc.rate_hz <= 100_000.0) {
+        return Err(format!("rate = {} Hz must be in [10, 100000]", sc.rate_hz));
+    }
+    match sc.rig {
+        Rig::Road => Ok(simulate_road(p, sc)),
+        Rig::Bench(mode) => Ok(simulate_bench(p, sc, mode)),
+    }
+}
+
+fn pedal_at(sc: &Scenario, t: f64) -> f64 {
+    if t < sc.trigger_s {
+        0.0
+    } else {
+        sc.pedal_force_n * ((t - sc.trigger_s) / sc.pedal_ramp_s).min(1.0)
+    }
+}
+
+/// Brake hydraulics and ABS, shared by both rigs: pressures as states, valves from the ECU.
+struct Hydraulics {
+    master_pa: f64,
+    wheel_pa: [f64; 4],
+    valves: [Valve; 4],
+    abs: AbsState,
+    abs_period_s: f64,
+    since_abs_s: f64,
+}
+
+impl Hydraulics {
+    fn new(v0: f64) -> Self {
+        Hydraulics { master_pa: 0.0, wheel_pa: [0.0; 4], valves: [Valve::Build; 4], abs: AbsState::new(v0), abs_period_s: 1e-3, since_abs_s: 1e9 }
+    }
+
+    /// Advance the pressures by `dt` (exact first-order steps are not needed at 0.5 ms; RK would
+    /// be wasted on a valve that switches between samples).
+    fn advance(&mut self, p: &SimParams, pedal_n: f64, wheel_speeds_mps: [f64; 4], dt: f64) {
+        self.since_abs_s += dt;
+        if self.since_abs_s >= self.abs_period_s {
+            self.valves = abs::step(&p.abs, &mut self.abs, wheel_speeds_mps, pedal_n > 0.0, self.since_abs_s);
+            self.since_abs_s = 0.0;
+        }
+        self.master_pa = (self.master_pa + dt * brake::master_pressure_rate(&p.brake, pedal_n, self.master_pa)).max(0.0);
+        for w in 0..4 {
+            let rate = brake::wheel_pressure_rate(&p.brake, self.master_pa, self.wheel_pa[w], self.valves[w]);
+            self.wheel_pa[w] = (self.wheel_pa[w] + dt * rate).clamp(0.0, self.master_pa.max(self.wheel_pa[w]));
+        }
+    }
+
+    fn torques(&self, p: &SimParams) -> [f64; 4] {
+        std::array::from_fn(|w| brake::brake_torque_nm(&p.brake, w, self.wheel_pa[w]))
+    }
+}
+
+// Road state vector layout: u, v, r, x, ω×4, slip×4, slip angle×4.
+const ROAD_N: usize = 16;
+
+fn pack_body(s: &BodyState) -> [f64; ROAD_N] {
+    let mut y = [0.0; ROAD_N];
+    y[0] = s.u_mps;
+    y[1] = s.v_mps;
+    y[2] = s.yaw_rate_rps;
+    y[3] = s.distance_m;
+    y[4..8].copy_from_slice(&s.omega_rps);
+    y[8..12].copy_from_slice(&s.slip);
+    y[12..16].copy_from_slice(&s.slip_angle_rad);
+    y
+}
+
+fn unpack_body(y: &[f64; ROAD_N]) -> BodyState {
+    BodyState {
+        u_mps: y[0],
+        v_mps: y[1],
+        yaw_rate_rps: y[2],
+        distance_m: y[3],
+        omega_rps: [y[4], y[5], y[6], y[7]],
+        slip: [y[8], y[9], y[10], y[11]],
+        slip_angle_rad: [y[12], y[13], y[14], y[15]],
+    }
+}
+
+fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
+    let v = &p.vehicle;
+    let tyre = Tire::new(p.tire);
+    let v0 = sc.v0_kmh / 3.6;
+    let mu = sc.surface.mu(&p.surface);
+    let (dt, per_sample) = step_for(sc.rate_hz);
+    let mut body = BodyState { u_mps: v0, omega_rps: [v0 / v.wheel_radius_m; 4], ..Default::default() };
+    let mut hyd = Hydraulics::new(v0);
+    let (mut ax, mut ay) = (0.0, 0.0);
+    let mut log = Log::default();
+    let mut steps = 0u64;
+    let mut stopped_at: Option<f64> = None;
+    let mut k = 0usize;
+    loop {
+        let t = k as f64 * dt;
+        let pedal = pedal_at(sc, t);
+        let braking = t >= sc.trigger_s;
+        // Before the stop the driver holds the speed against the resistance.
+        let drive = if braking { 0.0 } else { v.resistance_n(body.u_mps) };
+        let input = BodyInput { brake_torque_nm: hyd.torques(p), drive_force_n: drive, mu, ax_mps2: ax, ay_mps2: ay };
+        let (_, out) = vehicle::derivatives(p, &tyre, &body, &input);
+        if k % per_sample == 0 {
+            log.time_s.push(t);
+            log.push(Signal::VehicleSpeed, body.u_mps);
+            log.push(Signal::AccelX, out.ax_mps2);
+            log.push(Signal::YawRate, body.yaw_rate_rps);
+            for w in Wheel::ALL {
+                log.push(Signal::WheelSpeed(w), body.omega_rps[w.index()] * v.wheel_radius_m);
+                log.push(Signal::BrakePressure(w), hyd.wheel_pa[w.index()]);
+            }
+            log.push(Signal::BrakeTrigger, if braking { 1.0 } else { 0.0 });
+            log.push(Signal::PedalForce, pedal);
+            log_abs(&mut log, &hyd);
+        }
+        if let Some(ts) = stopped_at {
+            if t >= ts + 0.5 {
+                break;
+            }
+        } else if braking && body.u_mps < 0.01 {
+            stopped_at = Some(t);
+        }
+        if t >= sc.max_time_s {
+            break;
+        }
+        let y = rk4(|y| pack_body(&vehicle::derivatives(p, &tyre, &unpack_body(y), &input).0), &pack_body(&body), dt);
+        body = clamp_body(unpack_body(&y));
+        ax = out.ax_mps2;
+        ay = out.ay_mps2;
+        let wheel_speeds = body.omega_rps.map(|w| w * v.wheel_radius_m);
+        hyd.advance(p, pedal, wheel_speeds, dt);
+        steps += 1;
+        k += 1;
+    }
+    let run = finish_run(p, sc, log, Source::Road, BTreeMap::new());
+    Outcome { simulated_s: k as f64 * dt, steps, run, bench: None, warnings: Vec::new() }
+}
+
+/// Speeds cannot turn negative through a stop: the brakes hold.
+fn clamp_body(mut s: BodyState) -> BodyState {
+    s.u_mps = s.u_mps.max(0.0);
+    for w in 0..4 {
+        s.omega_rps[w] = s.omega_rps[w].max(0.0);
+        s.slip[w] = s.slip[w].clamp(-1.0, 1.0);
+    }
+    s
+}
+
+fn log_abs(log: &mut Log, hyd: &Hydraulics) {
+    let phases = hyd.abs.phase_codes();
+    for w in Wheel::ALL {
+        log.push_extra(&format!("abs_phase_{w}"), phases[w.index()]);
+    }
+    log.push_extra("abs_reference_speed_mps", hyd.abs.reference_speed_mps());
+}
+
+// Bench state layout: ω_g×4, ω_w×4, slip×4, T_motor×4, measured drum accel×4, virtual speed.
+const BENCH_N: usize = 21;
+
+fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
+    let v = &p.vehicle;
+    let tyre = Tire::new(p.tire);
+    let b = &p.bench;
+    let v0 = sc.v0_kmh / 3.6;
+    let mu = sc.surface.mu(&p.surface);
+    let (dt, per_sample) = step_for(sc.rate_hz);
+    let set_decel = sc.set_decel_g.unwrap_or(sc.surface.paper_decel_g()) * G;
+    let mut warnings = Vec::new();
+
+    // Before the stop: angles from the set deceleration, flywheels from the weighed static loads.
+    let static_load: [f64; 4] = std::array::from_fn(|w| v.static_load_n(w));
+    let road_load = v.dynamic_loads_n(-set_decel, 0.0);
+    let placements: [Placement; 4] = match b.placement_angles_deg {
+        Some(given) => std::array::from_fn(|w| Placement { alpha_rad: given[w].to_radians(), wanted_rad: given[w].to_radians(), clamped: false }),
+        None => std::array::from_fn(|w| bench::placement(b, static_load[w], road_load[w], mu[w])),
+    };
+    for (w, pl) in Wheel::ALL.iter().zip(&placements) {
+        if pl.clamped {
+            warnings.push(format!(
+                "placement angle {w}: {} is outside the bench's range {}°..{}°; clamped to {:.1}°",
+                if pl.wanted_rad.is_nan() { "no angle gives the load".to_string() } else { format!("{:.1}°", pl.wanted_rad.to_degrees()) },
+                b.alpha_min_deg,
+                b.alpha_max_deg,
+                pl.alpha_rad.to_degrees()
+            ));
+        }
+    }
+    let inertias: [QuarterInertia; 4] = std::array::from_fn(|w| inertia::select_flywheels(b, inertia::target_inertia(b, static_load[w])));
+    let eq28 = inertia::check_eq28(b, set_decel.max(0.8 * G));
+    if !eq28.satisfied {
+        warnings.push(format!(
+            "eq. (28) not met: J_E,max = {:.2} kg·m² < z_f²·J_f,δmin/2 = {:.2} kg·m²",
+            eq28.electric_inertia_max_kgm2, eq28.half_smallest_step_kgm2
+        ));
+    }
+    let j_mech: [f64; 4] = std::array::from_fn(|w| inertias[w].mechanical_kgm2);
+
+    let mut y = [0.0; BENCH_N];
+    for w in 0..4 {
+        y[w] = v0 / b.drum_radius_m;
+        y[4 + w] = v0 / v.wheel_radius_m;
+    }
+    y[20] = v0;
+    let mut hyd = Hydraulics::new(v0);
+    let mut utilisation = [0.0f64; 4];
+    let mut log = Log::default();
+    let mut steps = 0u64;
+    let mut stopped_at: Option<f64> = None;
+    let mut saturated = 0u64;
+    let mut k = 0usize;
+    let torque_limit = b.motor_torque_max_nm;
+
+    // The quarter dynamics, for the integrator; `braking` switches the motors from speed to torque mode.
+    let deriv = |y: &[f64; BENCH_N], braking: bool, torques: &[f64; 4], util: &[f64; 4]| -> ([f64; BENCH_N], [f64; 4]) {
+        let mut d = [0.0; BENCH_N];
+        let mut fx = [0.0; 4];
+        let measured_decel = -(y[16] + y[17] + y[18] + y[19]) / 4.0;
+        let loads = v.dynamic_loads_n(-measured_decel, 0.0);
+        for w in 0..4 {
+            let drum_speed = (y[w] * b.drum_radius_m).max(0.0);
+            let normal = bench::normal_sum_n(static_load[w], util[w], placements[w].alpha_rad);
+            let f = tyre.forces(y[8 + w], 0.0, drum_speed, normal, mu[w]);
+            fx[w] = f.fx_n;
+            let steady = tire::slip_ratio(drum_speed, y[4 + w] * v.wheel_radius_m);
+            d[8 + w] = tire::slip_rate(steady, y[8 + w], drum_speed, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
+            d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], f.fx_n, torques[w]);
+            if braking {
+                let accel = bench::drum_acceleration(b, j_mech[w], f.fx_n, y[12 + w]);
+                d[w] = if y[w] > 0.0 || accel > 0.0 { accel } else { 0.0 };
+                // The compensation's measurement: the drum's surface acceleration, low-passed.
+                d[16 + w] = (d[w] * b.drum_radius_m - y[16 + w]) / b.decel_filter_s;
+                let command = match mode {
+                    InertiaMode::Mech => 0.0,
+                    InertiaMode::Em => {
+                        let target = inertia::target_inertia(b, loads[w]);
+                        bench::em_torque_nm(b, target, j_mech[w], y[16 + w] / b.drum_radius_m)
+                    }
+                    // Needs every quarter's force: set below, after this loop.
+                    InertiaMode::Coupled => 0.0,
+                };
+                d[12 + w] = (command.clamp(-torque_limit, torque_limit) - y[12 + w]) / b.motor_lag_s;
+            }
+        }
+        if braking {
+            // The virtual vehicle of `coupled`: m·v̇ = ΣF_x − F_resist, from the measured drum forces.
+            let v_virtual = y[20].max(0.0);
+            let accel_virtual = if v_virtual > 0.0 { (fx.iter().sum::<f64>() - v.resistance_n(v_virtual)) / v.mass_kg } else { 0.0 };
+            d[20] = accel_virtual;
+            if mode == InertiaMode::Coupled {
+                for w in 0..4 {
+                    let error = v_virtual - y[w] * b.drum_radius_m;
+                    let command = bench::coupled_torque_nm(b, j_mech[w], fx[w], accel_virtual, error);
+                    d[12 + w] = (command.clamp(-torque_limit, torque_limit) - y[12 + w]) / b.motor_lag_s;
+                }
+            }
+        }
+        (d, fx)
+    };
+
+    loop {
+        let t = k as f64 * dt;
+        let pedal = pedal_at(sc, t);
+        let braking = t >= sc.trigger_s;
+        let torques = hyd.torques(p);
+        let (_, fx) = deriv(&y, braking, &torques, &utilisation);
+        if k % per_sample == 0 {
+            log.time_s.push(t);
+            let mut mean = 0.0;
+            for w in Wheel::ALL {
+                let i = w.index();
+                let drum = y[i] * b.drum_radius_m;
+                mean += drum / 4.0;
+                log.push(Signal::DrumSpeed(w), drum);
+                log.push(Signal::WheelSpeed(w), y[4 + i] * v.wheel_radius_m);
+                log.push(Signal::DrumTorque(w), -fx[i] * b.drum_radius_m);
+                log.push(Signal::MotorTorque(w), y[12 + i]);
+                log.push(Signal::BrakePressure(w), hyd.wheel_pa[i]);
+            }
+            log.push(Signal::VehicleSpeed, mean);
+            log.push(Signal::AccelX, (y[16] + y[17] + y[18] + y[19]) / 4.0);
+            log.push(Signal::BrakeTrigger, if braking { 1.0 } else { 0.0 });
+            log.push(Signal::PedalForce, pedal);
+            log.push_extra("virtual_speed_mps", y[20]);
+            log_abs(&mut log, &hyd);
+        }
+        let mean_drum = (y[0] + y[1] + y[2] + y[3]) / 4.0 * b.drum_radius_m;
+        if let Some(ts) = stopped_at {
+            if t >= ts + 0.5 {
+                break;
+            }
+        } else if braking && mean_drum < 0.01 {
+            stopped_at = Some(t);
+        }
+        if t >= sc.max_time_s {
+            break;
+        }
+        let util_now = utilisation;
+        y = rk4(|y| deriv(y, braking, &torques, &util_now).0, &y, dt);
+        for w in 0..4 {
+            y[w] = y[w].max(0.0);
+            y[4 + w] = y[4 + w].max(0.0);
+            y[8 + w] = y[8 + w].clamp(-1.0, 1.0);
+            if y[12 + w].abs() >= torque_limit * 0.999 {
+                saturated += 1;
+            }
+            // f = F_x/ΣN for the next step's normal forces (eqs. 1–2).
+            let normal = bench::normal_sum_n(static_load[w], utilisation[w], placements[w].alpha_rad);
+            utilisation[w] = if normal > 0.0 { (fx[w].abs() / normal).min(1.5) } else { 0.0 };
+        }
+        y[20] = y[20].max(0.0);
+        let wheel_speeds = std::array::from_fn(|w| y[4 + w] * v.wheel_radius_m);
+        hyd.advance(p, pedal, wheel_speeds, dt);
+        steps += 1;
+        k += 1;
+    }
+    if saturated > 0 {
+        warnings.push(format!("motor torque limit ({torque_limit} N·m) reached in {saturated} quarter-steps"));
+    }
+    let mut tags = BTreeMap::new();
+    tags.insert("inertia".to_string(), mode.name().to_string());
+    tags.insert("set_decel_g".to_string(), format!("{}", set_decel / G));
+    for w in Wheel::ALL {
+        let i = w.index();
+        tags.insert(format!("placement_angle_{w}_deg"), format!("{:.3}", placements[i].alpha_rad.to_degrees()));
+        tags.insert(format!("flywheels_{w}"), format!("{:?}", inertias[i].flywheels));
+        tags.insert(format!("mechanical_inertia_{w}_kgm2"), format!("{:.4}", inertias[i].mechanical_kgm2));
+    }
+    tags.insert("eq28_satisfied".to_string(), eq28.satisfied.to_string());
+    let run = finish_run(p, sc, log, Source::Bench, tags);
+    Outcome {
+        simulated_s: k as f64 * dt,
+        steps,
+        run,
+        bench: Some(BenchSetup { placements, inertias, eq28 }),
+        warnings,
+    }
+}
+
+/// The log as a run, with the sensor models applied to the speeds.
+fn finish_run(p: &SimParams, sc: &Scenario, log: Log, source: Source, mut tags: BTreeMap<String, String>) -> Run {
+    let mut run = Run { time_s: log.time_s, signals: log.signals, ..Default::default() };
+    run.trigger_events_s = vec![sc.trigger_s];
+    tags.insert("simulated".into(), "brakeval simulate".into());
+    tags.insert("rig".into(), match sc.rig { Rig::Road => "road".into(), Rig::Bench(m) => format!("bench/{}", m.name()) });
+    tags.insert("v0_kmh".into(), format!("{}", sc.v0_kmh));
+    tags.insert("seed".into(), sc.seed.to_string());
+    run.meta = RunMeta { source: Some(source), mu: Some(SurfaceMu(sc.surface.mu(&p.surface))), condition: Some(sc.surface.name().into()), tags };
+    apply_sensors(p, sc, &mut run);
+    run.extra = log.extra;
+    run
+}
+
+fn apply_sensors(p: &SimParams, sc: &Scenario, run: &mut Run) {
+    let s = &p.sensors;
+    if s.speed_noise_mps <= 0.0 && s.speed_quantum_mps <= 0.0 && s.latency_s <= 0.0 {
+        return;
+    }
+    let mut rng = rand::rngs::StdRng::seed_from_u64(sc.seed);
+    let noise = Normal::new(0.0, s.speed_noise_mps.max(1e-300)).expect("finite sigma");
+    let delay = (s.latency_s * sc.rate_hz).round() as usize;
+    for (signal, values) in run.signals.iter_mut() {
+        if signal.quantity() != crate::run::Quantity::Speed {
+            continue;
+        }
+        if delay > 0 {
+            // The log shows each value `delay` samples late; the first value fills the start.
+            let (first, shift) = (values[0], delay.min(values.len()));
+            values.rotate_right(shift);
+            values[..shift].iter_mut().for_each(|v| *v = first);
+        }
+        for v in values.iter_mut() {
+            if s.speed_noise_mps > 0.0 {
+                *v += noise.sample(&mut rng);
+            }
+            if s.speed_quantum_mps > 0.0 {
+                *v = (*v / s.speed_quantum_mps).round() * s.speed_quantum_mps;
+            }
+            *v = v.max(0.0);
+        }
+    }
+}

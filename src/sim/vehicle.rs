@@ -1,0 +1,173 @@
+//! The road vehicle, eq. (6): longitudinal, lateral and yaw motion of the body plus one rotational
+//! degree of freedom per wheel, with load transfer (eq. 7), wheel-centre speeds and slips
+//! (eqs. 8–9) and resistance (eq. 5). Axes: x forward, y left, yaw counter-clockwise; tyre
+//! forces act on the body in the wheel frame (no steering here: δ = 0, straight-line braking).
+
+use super::params::{SimParams, VehicleParams};
+use super::tire::{self, Tire};
+
+/// Body and wheel states (the relaxed slips are the tyre's, eqs. 16–17).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyState {
+    pub u_mps: f64,
+    pub v_mps: f64,
+    pub yaw_rate_rps: f64,
+    pub distance_m: f64,
+    pub omega_rps: [f64; 4],
+    /// Transient longitudinal slip ratio of each tyre.
+    pub slip: [f64; 4],
+    /// Transient slip angle of each tyre, rad.
+    pub slip_angle_rad: [f64; 4],
+}
+
+/// Inputs of one evaluation.
+#[derive(Debug, Clone, Copy)]
+pub struct BodyInput {
+    /// Brake torque magnitude per wheel, N·m.
+    pub brake_torque_nm: [f64; 4],
+    /// Drive force that holds speed before the stop (a driver on the throttle), N.
+    pub drive_force_n: f64,
+    /// Peak adhesion coefficient under each wheel.
+    pub mu: [f64; 4],
+    /// Accelerations of the last step, for the load transfer (an algebraic loop otherwise), m/s².
+    pub ax_mps2: f64,
+    pub ay_mps2: f64,
+}
+
+/// What the derivative evaluation also yields, for logging.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BodyOutputs {
+    pub fx_n: [f64; 4],
+    pub fy_n: [f64; 4],
+    pub fz_n: [f64; 4],
+    pub ax_mps2: f64,
+    pub ay_mps2: f64,
+}
+
+/// Lateral position of each wheel (y, left positive) and longitudinal (x, forward from the CG).
+fn wheel_position(p: &VehicleParams, w: usize) -> (f64, f64) {
+    let x = if w < 2 { p.cg_to_front_m } else { -p.cg_to_rear_m };
+    let y = if w % 2 == 0 { p.track_m / 2.0 } else { -p.track_m / 2.0 };
+    (x, y)
+}
+
+/// Wheel-centre speed along the wheel (eq. 8 with δ = 0) and the lateral one, m/s.
+pub fn wheel_centre_speeds(p: &VehicleParams, s: &BodyState, w: usize) -> (f64, f64) {
+    let (x, y) = wheel_position(p, w);
+    (s.u_mps - s.yaw_rate_rps * y, s.v_mps + s.yaw_rate_rps * x)
+}
+
+/// Wheel rotation: J·ω̇ = −F_x·R − T_b, the brake a friction torque that can hold a stopped wheel
+/// but never turn it backwards.
+pub fn wheel_acceleration(inertia_kgm2: f64, radius_m: f64, omega_rps: f64, fx_n: f64, brake_torque_nm: f64) -> f64 {
+    let drive = -fx_n * radius_m;
+    if omega_rps > 1e-6 {
+        (drive - brake_torque_nm) / inertia_kgm2
+    } else if drive > brake_torque_nm {
+        (drive - brake_torque_nm) / inertia_kgm2
+    } else {
+        0.0 // held by the brake
+    }
+}
+
+pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput) -> (BodyState, BodyOutputs) {
+    let v = &p.vehicle;
+    let fz = v.dynamic_loads_n(input.ax_mps2, input.ay_mps2);
+    let mut d = BodyState::default();
+    let mut out = BodyOutputs { fz_n: fz, ..Default::default() };
+    for w in 0..4 {
+        let (u_w, v_w) = wheel_centre_speeds(v, s, w);
+        let u_w = u_w.max(0.0);
+        let f = tire.forces(s.slip[w], s.slip_angle_rad[w], u_w, fz[w], input.mu[w]);
+        out.fx_n[w] = f.fx_n;
+        out.fy_n[w] = f.fy_n;
+        // Relaxation of the slips toward their steady values (eqs. 16–17).
+        let steady_slip = tire::slip_ratio(u_w, s.omega_rps[w] * v.wheel_radius_m);
+        d.slip[w] = tire::slip_rate(steady_slip, s.slip[w], u_w, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
+        let steady_angle = if u_w > p.tire.min_speed_mps { (v_w / u_w).atan() } else { 0.0 };
+        d.slip_angle_rad[w] =
+            tire::slip_rate(steady_angle, s.slip_angle_rad[w], u_w, p.tire.relaxation_length_y_m, p.tire.min_speed_mps);
+        d.omega_rps[w] = wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, s.omega_rps[w], f.fx_n, input.brake_torque_nm[w]);
+    }
+    let fx: f64 = out.fx_n.iter().sum();
+    let fy: f64 = out.fy_n.iter().sum();
+    let moving = s.u_mps > 1e-3;
+    let resistance = if moving { v.resistance_n(s.u_mps) } else { 0.0 };
+    let ax = (fx + input.drive_force_n - resistance) / v.mass_kg;
+    // Eq. (6): m(u̇ − v·r) = ΣF_x, m(v̇ + u·r) = ΣF_y, J_z·ṙ = moments of the tyre forces.
+    d.u_mps = if moving || ax > 0.0 { ax + s.v_mps * s.yaw_rate_rps } else { 0.0 };
+    d.v_mps = if moving { fy / v.mass_kg - s.u_mps * s.yaw_rate_rps } else { 0.0 };
+    let mut yaw_moment = 0.0;
+    for w in 0..4 {
+        let (x, y) = wheel_position(v, w);
+        yaw_moment += x * out.fy_n[w] - y * out.fx_n[w];
+    }
+    d.yaw_rate_rps = if moving { yaw_moment / v.yaw_inertia_kgm2 } else { 0.0 };
+    d.distance_m = s.u_mps;
+    out.ax_mps2 = d.u_mps - s.v_mps * s.yaw_rate_rps;
+    out.ay_mps2 = d.v_mps + s.u_mps * s.yaw_rate_rps;
+    (d, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rolling(speed: f64) -> BodyState {
+        let r = VehicleParams::default().wheel_radius_m;
+        BodyState { u_mps: speed, omega_rps: [speed / r; 4], ..Default::default() }
+    }
+
+    fn no_brake() -> BodyInput {
+        BodyInput { brake_torque_nm: [0.0; 4], drive_force_n: 0.0, mu: [0.78; 4], ax_mps2: 0.0, ay_mps2: 0.0 }
+    }
+
+    #[test]
+    fn free_rolling_without_resistance_keeps_its_speed() {
+        let mut p = SimParams::default();
+        p.vehicle.rolling_resistance = 0.0;
+        p.vehicle.drag_area_m2 = 0.0;
+        let (d, out) = derivatives(&p, &Tire::new(p.tire), &rolling(13.9), &no_brake());
+        assert!(d.u_mps.abs() < 1e-9 && d.yaw_rate_rps.abs() < 1e-12, "{d:?}");
+        assert!(out.fx_n.iter().all(|f| f.abs() < 1e-9));
+        assert!(d.omega_rps.iter().all(|w| w.abs() < 1e-9));
+    }
+
+    #[test]
+    fn resistance_decelerates_by_eq_5() {
+        let p = SimParams::default();
+        let (d, _) = derivatives(&p, &Tire::new(p.tire), &rolling(20.0), &no_brake());
+        let v = &p.vehicle;
+        let want = -(v.mass_kg * super::super::params::G * v.rolling_resistance + 0.5 * 1.2 * v.drag_area_m2 * 400.0) / v.mass_kg;
+        assert!((d.u_mps - want).abs() < 1e-9, "{} vs {want}", d.u_mps);
+    }
+
+    #[test]
+    fn zero_speed_stays_finite_and_at_rest() {
+        let p = SimParams::default();
+        let input = BodyInput { brake_torque_nm: [500.0; 4], ..no_brake() };
+        let (d, out) = derivatives(&p, &Tire::new(p.tire), &BodyState::default(), &input);
+        for x in [d.u_mps, d.v_mps, d.yaw_rate_rps].into_iter().chain(d.omega_rps).chain(d.slip).chain(out.fx_n) {
+            assert!(x.is_finite() && x.abs() < 1e-9, "{d:?} {out:?}");
+        }
+    }
+
+    #[test]
+    fn loads_shift_forward_while_braking_and_sum_to_the_weight() {
+        let v = VehicleParams::default();
+        let f = v.dynamic_loads_n(-0.61 * super::super::params::G, 0.0);
+        let total: f64 = f.iter().sum();
+        assert!((total - v.mass_kg * super::super::params::G).abs() < 1e-6);
+        assert!(f[0] > v.static_load_n(0) && f[2] < v.static_load_n(2));
+        // Hand-computed: m·g/L·(l_b/2 + h·0.61/2) = 7182.1·1.096 N.
+        let k = v.mass_kg * super::super::params::G / v.wheelbase_m();
+        assert!((f[0] - k * (0.8825 + 0.7 * 0.61 / 2.0)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_braked_wheel_decelerates_and_a_held_wheel_stays_held() {
+        assert!(wheel_acceleration(1.6, 0.37, 30.0, 0.0, 800.0) < 0.0);
+        assert_eq!(wheel_acceleration(1.6, 0.37, 0.0, -3000.0, 2000.0), 0.0);
+        assert!(wheel_acceleration(1.6, 0.37, 0.0, -3000.0, 500.0) > 0.0);
+    }
+}

@@ -1,0 +1,169 @@
+//! The simulator: the paper's phenomena on simulated runs, determinism, and the CLI's contract.
+
+mod common;
+
+use brakeval::config::MetricsConfig;
+use brakeval::run::{Run, Signal, Wheel};
+use brakeval::sim::{simulate, InertiaMode, Rig, Scenario, SimParams, Surface};
+use common::*;
+
+fn run(rig: Rig, surface: Surface) -> Run {
+    let sc = Scenario { rig, surface, ..Scenario::default() };
+    simulate(&SimParams::default(), &sc).expect("simulates").run
+}
+
+/// Indices of the samples from onset until the reference speed falls below `below_kmh`.
+fn braking_samples(run: &Run, below_kmh: f64) -> std::ops::Range<usize> {
+    let v = run.get(Signal::VehicleSpeed).unwrap();
+    let t0 = run.trigger_events_s[0];
+    let start = run.time_s.partition_point(|&t| t < t0);
+    let end = (start..run.len()).find(|&i| v[i] * 3.6 < below_kmh).unwrap_or(run.len());
+    start..end
+}
+
+fn front_rear_gap_kmh(run: &Run) -> f64 {
+    let d = |w| run.get(Signal::DrumSpeed(w)).unwrap();
+    let (fl, fr, rl, rr) = (d(Wheel::Fl), d(Wheel::Fr), d(Wheel::Rl), d(Wheel::Rr));
+    braking_samples(run, 5.0).map(|i| ((fl[i] + fr[i]) / 2.0 - (rl[i] + rr[i]) / 2.0).abs() * 3.6).fold(0.0, f64::max)
+}
+
+#[test]
+fn mech_drums_drift_apart_em_drums_stay_together() {
+    let mech = front_rear_gap_kmh(&run(Rig::Bench(InertiaMode::Mech), Surface::High));
+    let em = front_rear_gap_kmh(&run(Rig::Bench(InertiaMode::Em), Surface::High));
+    eprintln!("largest front-rear drum speed gap during the stop: mech {mech:.2} km/h, em {em:.2} km/h");
+    assert!(mech > 2.0, "mech gap {mech}");
+    assert!(em < 0.5 * mech, "em gap {em} vs mech {mech}");
+}
+
+#[test]
+fn coupled_drums_follow_the_road_vehicle() {
+    // As on the real bench, the placement angles are set for the deceleration the road stop had.
+    let road = run(Rig::Road, Surface::High);
+    let road_stop = &brakeval::metrics::compute(&road, &MetricsConfig::default()).unwrap()[0];
+    let set_decel_g = road_stop.mean_decel_mps2.unwrap() / 9.80665;
+    let sc = Scenario { rig: Rig::Bench(InertiaMode::Coupled), set_decel_g: Some(set_decel_g), ..Scenario::default() };
+    let coupled = simulate(&SimParams::default(), &sc).unwrap().run;
+    let (tr, vr) = (&road.time_s, road.get(Signal::VehicleSpeed).unwrap());
+    let vc = coupled.get(Signal::VehicleSpeed).unwrap();
+    let worst = braking_samples(&coupled, 5.0)
+        .map(|i| (vc[i] - brakeval::signal::interp(tr, vr, coupled.time_s[i])).abs() * 3.6)
+        .fold(0.0, f64::max);
+    eprintln!("coupled bench vs road vehicle speed: worst {worst:.3} km/h");
+    assert!(worst < 1.0, "coupled differs from the road by {worst} km/h");
+}
+
+#[test]
+fn abs_holds_slip_in_band_and_no_wheel_locks_on_high_mu() {
+    let r = run(Rig::Road, Surface::High);
+    let v = r.get(Signal::VehicleSpeed).unwrap();
+    let samples = braking_samples(&r, 10.0);
+    for w in Wheel::ALL {
+        let ws = r.get(Signal::WheelSpeed(w)).unwrap();
+        let slips: Vec<f64> = samples.clone().map(|i| (v[i] - ws[i]) / v[i] * 100.0).collect();
+        assert!(slips.iter().all(|s| *s < 95.0), "{w} locks above 10 km/h");
+        let late = &slips[slips.len() / 5..]; // after the first pressure build
+        let inside = late.iter().filter(|s| (5.0..=30.0).contains(*s)).count() as f64 / late.len() as f64;
+        eprintln!("{w}: {:.0} % of the time at 5–30 % slip", inside * 100.0);
+        assert!(inside > 0.6, "{w}: only {:.0} % inside 5–30 %", inside * 100.0);
+    }
+}
+
+#[test]
+fn split_mu_rear_axle_is_select_low() {
+    let r = run(Rig::Road, Surface::Split);
+    let (rl, rr) = (r.get(Signal::BrakePressure(Wheel::Rl)).unwrap(), r.get(Signal::BrakePressure(Wheel::Rr)).unwrap());
+    let worst = braking_samples(&r, 10.0).map(|i| (rl[i] - rr[i]).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e3, "rear pressures differ by {worst} Pa");
+    let fl = r.get(Signal::BrakePressure(Wheel::Fl)).unwrap();
+    let fr = r.get(Signal::BrakePressure(Wheel::Fr)).unwrap();
+    let mid = braking_samples(&r, 10.0).nth(1500).unwrap();
+    assert!(fl[mid] > fr[mid], "the high-μ front should hold more pressure");
+}
+
+#[test]
+fn simulated_runs_go_through_metrics() {
+    let cfg = MetricsConfig::default();
+    for rig in [Rig::Road, Rig::Bench(InertiaMode::Em)] {
+        for surface in [Surface::High, Surface::Low] {
+            let r = run(rig, surface);
+            let stops = brakeval::metrics::compute(&r, &cfg).unwrap();
+            assert_eq!(stops.len(), 1, "{rig:?} {surface:?}");
+            let s = &stops[0];
+            eprintln!(
+                "{rig:?} {surface:?}: t {:.2} s, s {:.2} m, MFDD {:.2}, ε {:?}, slip {:?}",
+                s.braking_time_s.unwrap(),
+                s.braking_distance_m.unwrap(),
+                s.mfdd_mps2.unwrap(),
+                s.adhesion_utilization,
+                s.slip_rms_pct
+            );
+            assert!((s.v0_kmh - 50.0).abs() < 0.2);
+            let mfdd = s.mfdd_mps2.unwrap();
+            let mu = if surface == Surface::High { 0.78 } else { 0.27 };
+            assert!(mfdd > 0.6 * mu * 9.81 && mfdd < 1.05 * mu * 9.81, "{rig:?} {surface:?}: MFDD {mfdd}");
+        }
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_bytes() {
+    let dir = scratch();
+    let mut params = SimParams::default();
+    params.sensors.speed_noise_mps = 0.01;
+    let sc = Scenario { rig: Rig::Bench(InertiaMode::Em), surface: Surface::Split, seed: 42, ..Scenario::default() };
+    let a = simulate(&params, &sc).unwrap().run;
+    let b = simulate(&params, &sc).unwrap().run;
+    let (pa, pb) = (write_mcap(&a, dir.path(), "a.mcap"), write_mcap(&b, dir.path(), "b.mcap"));
+    assert_eq!(std::fs::read(&pa).unwrap(), std::fs::read(&pb).unwrap());
+    let c = simulate(&params, &Scenario { seed: 43, ..sc }).unwrap().run;
+    let pc = write_mcap(&c, dir.path(), "c.mcap");
+    assert_ne!(std::fs::read(&pa).unwrap(), std::fs::read(&pc).unwrap());
+}
+
+#[test]
+fn cli_writes_logs_that_metrics_reads() {
+    let dir = scratch();
+    for (rig, name) in [("road", "road.mcap"), ("bench", "bench.csv")] {
+        let out = dir.path().join(name);
+        let r = brakeval(&["simulate", "--rig", rig, "--surface", "low", "-o", path_str(&out)]);
+        assert_eq!(r.status, 0, "{}", r.stderr);
+        let stops = metrics_json(&[&out], &[]);
+        assert_eq!(stops.len(), 1);
+        assert_eq!(stops[0]["source"], rig);
+        if name.ends_with(".mcap") {
+            // A CSV has no room for the run metadata; the MCAP carries it.
+            assert_eq!(stops[0]["condition"], "low");
+            assert_eq!(num(&stops[0], "k"), 0.27);
+        }
+    }
+}
+
+#[test]
+fn cli_rejects_bad_parameters() {
+    let dir = scratch();
+    let out = dir.path().join("x.mcap");
+    let params = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--v0".into(), "0".into()], "v0"),
+        (vec!["--v0".into(), "-10".into()], "v0"),
+        (vec!["--surface".into(), "ice".into()], "ice"),
+        (vec!["--params".into(), path_str(&params("mass.toml", "[vehicle]\nmass_kg = -5\n")).into()], "vehicle.mass_kg"),
+        (vec!["--params".into(), path_str(&params("mu.toml", "[surface]\nhigh_mu = 2.0\n")).into()], "surface.high_mu"),
+        (vec!["--params".into(), path_str(&params("alpha.toml", "[bench]\nplacement_angles_deg = [70.0, 60.0, 30.0, 30.0]\n")).into()], "placement_angles_deg"),
+        (vec!["--params".into(), path_str(&params("typo.toml", "[vehicle]\nmas_kg = 2000\n")).into()], "mas_kg"),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec!["simulate", "--rig", "bench", "-o", path_str(&out)];
+        args.extend(extra.iter().map(String::as_str));
+        let r = brakeval(&args);
+        assert_eq!(r.status, 2, "{extra:?}: {}", r.stderr);
+        assert!(r.stderr.contains(needle), "{extra:?}: {}", r.stderr);
+        assert!(!r.stderr.contains("panicked"));
+    }
+    assert!(!out.exists(), "nothing is written on bad input");
+}
