@@ -10,7 +10,7 @@ use super::abs::{self, AbsState};
 use super::bench::{self, InertiaMode, Placement};
 use super::brake::{self, Valve};
 use super::inertia::{self, QuarterInertia};
-use super::integrate::rk4;
+use super::integrate::rk4_from;
 use super::params::{SimParams, SurfaceParams, G};
 use super::tire::{self, Tire};
 use super::vehicle::{self, BodyInput, BodyState};
@@ -115,10 +115,10 @@ pub struct Outcome {
     pub steps: u64,
 }
 
-/// The integration step: at most 0.5 ms, and a whole fraction of the output period.
+/// The integration step: at most 1 ms, and a whole fraction of the output period.
 fn step_for(rate_hz: f64) -> (f64, usize) {
     let period = 1.0 / rate_hz;
-    let per_sample = (period / 0.5e-3).ceil().max(1.0) as usize;
+    let per_sample = (period / 1e-3).ceil().max(1.0) as usize;
     (period / per_sample as f64, per_sample)
 }
 
@@ -243,7 +243,7 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
         // Before the stop the driver holds the speed against the resistance.
         let drive = if braking { 0.0 } else { v.resistance_n(body.u_mps) };
         let input = BodyInput { brake_torque_nm: hyd.torques(p), drive_force_n: drive, mu, ax_mps2: ax, ay_mps2: ay };
-        let (_, out) = vehicle::derivatives(p, &tyre, &body, &input);
+        let (k1, out) = vehicle::derivatives(p, &tyre, &body, &input);
         if k % per_sample == 0 {
             log.time_s.push(t);
             log.push(Signal::VehicleSpeed, body.u_mps);
@@ -267,7 +267,7 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
         if t >= sc.max_time_s {
             break;
         }
-        let y = rk4(|y| pack_body(&vehicle::derivatives(p, &tyre, &unpack_body(y), &input).0), &pack_body(&body), dt);
+        let y = rk4_from(|y| pack_body(&vehicle::derivatives(p, &tyre, &unpack_body(y), &input).0), &pack_body(&body), &pack_body(&k1), dt);
         body = clamp_body(unpack_body(&y));
         ax = out.ax_mps2;
         ay = out.ay_mps2;
@@ -320,13 +320,12 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
     };
     for (w, pl) in Wheel::ALL.iter().zip(&placements) {
         if pl.clamped {
-            warnings.push(format!(
-                "placement angle {w}: {} is outside the bench's range {}°..{}°; clamped to {:.1}°",
-                if pl.wanted_rad.is_nan() { "no angle gives the load".to_string() } else { format!("{:.1}°", pl.wanted_rad.to_degrees()) },
-                b.alpha_min_deg,
-                b.alpha_max_deg,
-                pl.alpha_rad.to_degrees()
-            ));
+            let wanted = if pl.wanted_rad.is_nan() {
+                "the load to emulate is below W/(1 + φ²), which no angle gives".to_string()
+            } else {
+                format!("{:.1}° is outside the bench's range {}°..{}°", pl.wanted_rad.to_degrees(), b.alpha_min_deg, b.alpha_max_deg)
+            };
+            warnings.push(format!("placement angle {w}: {wanted}; clamped to {:.1}°", pl.alpha_rad.to_degrees()));
         }
     }
     let inertias: [QuarterInertia; 4] = std::array::from_fn(|w| inertia::select_flywheels(b, inertia::target_inertia(b, static_load[w])));
@@ -406,7 +405,7 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
         let pedal = pedal_at(sc, t);
         let braking = t >= sc.trigger_s;
         let torques = hyd.torques(p);
-        let (_, fx) = deriv(&y, braking, &torques, &utilisation);
+        let (k1, fx) = deriv(&y, braking, &torques, &utilisation);
         if k % per_sample == 0 {
             log.time_s.push(t);
             let mut mean = 0.0;
@@ -439,7 +438,7 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
             break;
         }
         let util_now = utilisation;
-        y = rk4(|y| deriv(y, braking, &torques, &util_now).0, &y, dt);
+        y = rk4_from(|y| deriv(y, braking, &torques, &util_now).0, &y, &k1, dt);
         for w in 0..4 {
             y[w] = y[w].max(0.0);
             y[4 + w] = y[4 + w].max(0.0);
