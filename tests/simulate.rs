@@ -167,3 +167,58 @@ fn cli_rejects_bad_parameters() {
     }
     assert!(!out.exists(), "nothing is written on bad input");
 }
+
+#[test]
+fn energy_dissipated_in_a_stop_equals_the_kinetic_energy_lost() {
+    // Road, high μ, straight: from onset to standstill every joule of kinetic energy (body and
+    // wheels) goes into the brakes, the tyres' slip and the resistance.
+    let params = SimParams::default();
+    let r = run(Rig::Road, Surface::High);
+    let (v, t) = (r.get(Signal::VehicleSpeed).unwrap(), &r.time_s);
+    let veh = &params.vehicle;
+    let range = braking_samples(&r, 0.0);
+    let (i0, i1) = (range.start, range.end.min(r.len() - 1));
+    let omega = |w: Wheel, i: usize| r.get(Signal::WheelSpeed(w)).unwrap()[i] / veh.wheel_radius_m;
+    let kinetic = |i: usize| {
+        0.5 * veh.mass_kg * v[i] * v[i] + Wheel::ALL.iter().map(|&w| 0.5 * veh.wheel_inertia_kgm2 * omega(w, i).powi(2)).sum::<f64>()
+    };
+    let power = |i: usize| {
+        let mut p = veh.resistance_n(v[i]) * v[i];
+        for w in Wheel::ALL {
+            let torque = brakeval::sim::brake::brake_torque_nm(&params.brake, w.index(), r.get(Signal::BrakePressure(w)).unwrap()[i]);
+            let fx = r.extra[&format!("tire_force_x_{w}_n")][i];
+            p += torque * omega(w, i) - fx * (v[i] - omega(w, i) * veh.wheel_radius_m);
+        }
+        p
+    };
+    let dissipated: f64 = (i0..i1).map(|i| 0.5 * (power(i) + power(i + 1)) * (t[i + 1] - t[i])).sum();
+    let lost = kinetic(i0) - kinetic(i1);
+    eprintln!("kinetic energy lost {lost:.0} J, dissipated {dissipated:.0} J");
+    assert!(((dissipated - lost) / lost).abs() < 0.01, "lost {lost} J, dissipated {dissipated} J");
+}
+
+#[test]
+fn single_wheel_test_sets_the_equivalent_adhesion_by_placement_angle() {
+    // Eq. (3): braking force over the static wheel load equals μ' = f/((1 + f²)·cos α) with f the
+    // friction the locked tyre slides at; the angle is set for μ' at the surface's peak φ_g.
+    let params = SimParams::default();
+    for equivalent_mu in [0.5, 0.6, 0.7] {
+        let sc = Scenario { rig: Rig::Quarter { equivalent_mu }, surface: Surface::High, ..Scenario::default() };
+        let r = simulate(&params, &sc).unwrap().run;
+        let alpha = brakeval::sim::scenario::quarter_angle_rad(0.78, equivalent_mu).unwrap();
+        let ratio = &r.extra["braking_force_over_load"];
+        let wheel = r.get(Signal::WheelSpeed(Wheel::Fl)).unwrap();
+        let drum = r.get(Signal::DrumSpeed(Wheel::Fl)).unwrap();
+        // While locked and sliding above 10 km/h.
+        let locked: Vec<usize> = (0..r.len()).filter(|&i| wheel[i] < 0.01 && drum[i] > 10.0 / 3.6).collect();
+        assert!(locked.len() > 100, "the wheel should lock (μ' {equivalent_mu})");
+        let i = locked[locked.len() / 2];
+        let f = brakeval::sim::tire::friction_coefficient(&params.tire, drum[i], 0.78);
+        let want = f / ((1.0 + f * f) * alpha.cos());
+        assert!((ratio[i] - want).abs() < 0.01 * want, "μ' {equivalent_mu}: F/W {} vs {want}", ratio[i]);
+        // The peak of F/W over the stop is μ' itself (the tyre's peak is φ_g), within the
+        // tyre's speed dependence of a few per cent.
+        let peak = ratio.iter().copied().fold(0.0, f64::max);
+        assert!((peak - equivalent_mu).abs() < 0.06 * equivalent_mu, "μ' {equivalent_mu}: peak F/W {peak}");
+    }
+}

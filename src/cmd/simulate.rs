@@ -1,4 +1,4 @@
-//! brakeval simulate --rig road|bench [--inertia mech|em|coupled] [--surface high|low|split]
+//! brakeval simulate --rig road|bench|quarter [--inertia mech|em|coupled] [--surface high|low|split]
 //!                   [--v0 KMH] [--seed N] [--rate HZ] [--params FILE.toml] [--set-decel G]
 //!                   -o OUT.mcap|OUT.csv
 //!
@@ -19,6 +19,7 @@ Examples:
   brakeval simulate --rig bench --inertia em --surface split -o bench_split.mcap
   brakeval simulate --rig bench --inertia mech --v0 60 --rate 500 -o mech.csv
   brakeval simulate --rig road --params truck.toml -o custom.mcap
+  brakeval simulate --rig quarter --equivalent-mu 0.6 -o single_wheel.mcap
 
 Surfaces: high φ = 0.78 (the drum), low φ = 0.27 (PTFE tape), split (left high, right low).
 The bench's placement angles are set for the paper's decelerations (0.61 g, 0.24 g, 0.21 g)
@@ -29,6 +30,8 @@ unless --set-decel says otherwise; --params FILE.toml overrides any parameter, i
 pub enum RigArg {
     Road,
     Bench,
+    /// One wheel on its drum pair, μ' set by the placement angle (eq. 3), braked to lock
+    Quarter,
 }
 
 #[derive(Debug, clap::Args)]
@@ -48,6 +51,9 @@ pub struct Args {
     /// Deceleration the bench's placement angles are set for, g (default: the paper's for the surface)
     #[arg(long, value_name = "G", allow_negative_numbers = true)]
     pub set_decel: Option<f64>,
+    /// Equivalent peak adhesion μ' of the single-wheel test (--rig quarter)
+    #[arg(long, value_name = "MU", default_value_t = 0.5, allow_negative_numbers = true)]
+    pub equivalent_mu: f64,
     /// Seed of the sensor noise
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -90,6 +96,12 @@ pub fn run(args: Args) -> Result<i32> {
         rig: match args.rig {
             RigArg::Road => Rig::Road,
             RigArg::Bench => Rig::Bench(args.inertia),
+            RigArg::Quarter => {
+                if !(args.equivalent_mu > 0.0 && args.equivalent_mu <= 1.5) {
+                    return Err(Error::usage("--equivalent-mu", format!("{} is not a friction coefficient in (0, 1.5]", args.equivalent_mu)));
+                }
+                Rig::Quarter { equivalent_mu: args.equivalent_mu }
+            }
         },
         surface: args.surface,
         v0_kmh: args.v0,

@@ -57,6 +57,10 @@ impl Surface {
 pub enum Rig {
     Road,
     Bench(InertiaMode),
+    /// The single-wheel test of paper §3.1.1: the front-left wheel alone on its drum pair, the
+    /// placement angle set by eq. (3) for an equivalent peak adhesion μ', braked to lock without
+    /// ABS; the drum carries the wheel's static share of the vehicle's inertia.
+    Quarter { equivalent_mu: f64 },
 }
 
 /// What to simulate.
@@ -150,6 +154,7 @@ pub fn simulate(p: &SimParams, sc: &Scenario) -> Result<Outcome, String> {
     match sc.rig {
         Rig::Road => Ok(simulate_road(p, sc)),
         Rig::Bench(mode) => Ok(simulate_bench(p, sc, mode)),
+        Rig::Quarter { equivalent_mu } => simulate_quarter(p, sc, equivalent_mu),
     }
 }
 
@@ -169,18 +174,28 @@ struct Hydraulics {
     abs: AbsState,
     abs_period_s: f64,
     since_abs_s: f64,
+    /// Off for the single-wheel test, which locks the wheel on purpose.
+    abs_enabled: bool,
 }
 
 impl Hydraulics {
-    fn new(v0: f64) -> Self {
-        Hydraulics { master_pa: 0.0, wheel_pa: [0.0; 4], valves: [Valve::Build; 4], abs: AbsState::new(v0), abs_period_s: 1e-3, since_abs_s: 1e9 }
+    fn new(v0: f64, abs_enabled: bool) -> Self {
+        Hydraulics {
+            master_pa: 0.0,
+            wheel_pa: [0.0; 4],
+            valves: [Valve::Build; 4],
+            abs: AbsState::new(v0),
+            abs_period_s: 1e-3,
+            since_abs_s: 1e9,
+            abs_enabled,
+        }
     }
 
     /// Advance the pressures by `dt` (exact first-order steps are not needed at 0.5 ms; RK would
     /// be wasted on a valve that switches between samples).
     fn advance(&mut self, p: &SimParams, pedal_n: f64, wheel_speeds_mps: [f64; 4], dt: f64) {
         self.since_abs_s += dt;
-        if self.since_abs_s >= self.abs_period_s {
+        if self.abs_enabled && self.since_abs_s >= self.abs_period_s {
             self.valves = abs::step(&p.abs, &mut self.abs, wheel_speeds_mps, pedal_n > 0.0, self.since_abs_s);
             self.since_abs_s = 0.0;
         }
@@ -230,7 +245,7 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
     let mu = sc.surface.mu(&p.surface);
     let (dt, per_sample) = step_for(sc.rate_hz);
     let mut body = BodyState { u_mps: v0, omega_rps: [v0 / v.wheel_radius_m; 4], ..Default::default() };
-    let mut hyd = Hydraulics::new(v0);
+    let mut hyd = Hydraulics::new(v0, true);
     let (mut ax, mut ay) = (0.0, 0.0);
     let mut log = Log::default();
     let mut steps = 0u64;
@@ -252,6 +267,7 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
             for w in Wheel::ALL {
                 log.push(Signal::WheelSpeed(w), body.omega_rps[w.index()] * v.wheel_radius_m);
                 log.push(Signal::BrakePressure(w), hyd.wheel_pa[w.index()]);
+                log.push_extra(&format!("tire_force_x_{w}_n"), out.fx_n[w.index()]);
             }
             log.push(Signal::BrakeTrigger, if braking { 1.0 } else { 0.0 });
             log.push(Signal::PedalForce, pedal);
@@ -344,7 +360,7 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
         y[4 + w] = v0 / v.wheel_radius_m;
     }
     y[20] = v0;
-    let mut hyd = Hydraulics::new(v0);
+    let mut hyd = Hydraulics::new(v0, true);
     let mut utilisation = [0.0f64; 4];
     let mut log = Log::default();
     let mut steps = 0u64;
@@ -479,12 +495,110 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
     }
 }
 
+/// The placement angle that gives an equivalent peak adhesion μ' on a drum of φ_g (eq. 3):
+/// cos α = φ_g / ((1 + φ_g²)·μ').
+pub fn quarter_angle_rad(phi_g: f64, equivalent_mu: f64) -> Option<f64> {
+    let c = phi_g / ((1.0 + phi_g * phi_g) * equivalent_mu);
+    (c > 0.0 && c <= 1.0).then(|| c.acos())
+}
+
+fn simulate_quarter(p: &SimParams, sc: &Scenario, equivalent_mu: f64) -> Result<Outcome, String> {
+    let (v, b) = (&p.vehicle, &p.bench);
+    let phi_g = sc.surface.mu(&p.surface)[0];
+    let alpha = quarter_angle_rad(phi_g, equivalent_mu).ok_or_else(|| {
+        format!(
+            "no placement angle gives μ' = {equivalent_mu} on a drum of φ_g = {phi_g}: eq. (3) reaches at least φ_g/(1 + φ_g²) = {:.3}",
+            phi_g / (1.0 + phi_g * phi_g)
+        )
+    })?;
+    let (lo, hi) = (b.alpha_min_deg.to_radians(), b.alpha_max_deg.to_radians());
+    if alpha < lo || alpha > hi {
+        return Err(format!(
+            "μ' = {equivalent_mu} needs a placement angle of {:.1}°, outside the bench's range {}°..{}°",
+            alpha.to_degrees(),
+            b.alpha_min_deg,
+            b.alpha_max_deg
+        ));
+    }
+    let tyre = Tire::new(p.tire);
+    let v0 = sc.v0_kmh / 3.6;
+    let (dt, per_sample) = step_for(sc.rate_hz);
+    let load = v.static_load_n(0);
+    // The drum stands for the wheel's static share of the vehicle: flywheels plus the motor's rest.
+    let j_drum = inertia::target_inertia(b, load);
+    let mut hyd = Hydraulics::new(v0, false);
+    let mut utilisation = 0.0f64;
+    // State: drum ω_g, wheel ω, slip.
+    let mut y = [v0 / b.drum_radius_m, v0 / v.wheel_radius_m, 0.0];
+    let mut log = Log::default();
+    let (mut k, mut steps, mut stopped_at) = (0usize, 0u64, None::<f64>);
+    let deriv = |y: &[f64; 3], braking: bool, torque: f64, util: f64| -> ([f64; 3], f64) {
+        let drum_speed = (y[0] * b.drum_radius_m).max(0.0);
+        let normal = bench::normal_sum_n(load, util, alpha);
+        let f = tyre.forces(y[2], 0.0, drum_speed, normal, phi_g);
+        let steady = tire::slip_ratio(drum_speed, y[1] * v.wheel_radius_m);
+        let d_slip = tire::slip_rate(steady, y[2], drum_speed, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
+        let d_wheel = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[1], f.fx_n, torque);
+        let d_drum = if braking && (y[0] > 0.0 || f.fx_n > 0.0) { f.fx_n * b.drum_radius_m / j_drum } else { 0.0 };
+        ([d_drum, d_wheel, d_slip], f.fx_n)
+    };
+    loop {
+        let t = k as f64 * dt;
+        let braking = t >= sc.trigger_s;
+        let pedal = pedal_at(sc, t);
+        let torque = hyd.torques(p)[0];
+        let (k1, fx) = deriv(&y, braking, torque, utilisation);
+        if k % per_sample == 0 {
+            log.time_s.push(t);
+            log.push(Signal::VehicleSpeed, y[0] * b.drum_radius_m);
+            log.push(Signal::DrumSpeed(Wheel::Fl), y[0] * b.drum_radius_m);
+            log.push(Signal::WheelSpeed(Wheel::Fl), y[1] * v.wheel_radius_m);
+            log.push(Signal::DrumTorque(Wheel::Fl), -fx * b.drum_radius_m);
+            log.push(Signal::BrakePressure(Wheel::Fl), hyd.wheel_pa[0]);
+            log.push(Signal::BrakeTrigger, if braking { 1.0 } else { 0.0 });
+            log.push(Signal::PedalForce, pedal);
+            log.push_extra("braking_force_over_load", -fx / load);
+        }
+        if let Some(ts) = stopped_at {
+            if t >= ts + 0.5 {
+                break;
+            }
+        } else if braking && y[0] * b.drum_radius_m < 0.01 {
+            stopped_at = Some(t);
+        }
+        if t >= sc.max_time_s {
+            break;
+        }
+        y = rk4_from(|y| deriv(y, braking, torque, utilisation).0, &y, &k1, dt);
+        y[0] = y[0].max(0.0);
+        y[1] = y[1].max(0.0);
+        y[2] = y[2].clamp(-1.0, 1.0);
+        let normal = bench::normal_sum_n(load, utilisation, alpha);
+        utilisation = if normal > 0.0 { (fx.abs() / normal).min(1.5) } else { 0.0 };
+        hyd.advance(p, pedal, [y[1] * v.wheel_radius_m; 4], dt);
+        steps += 1;
+        k += 1;
+    }
+    let mut tags = BTreeMap::new();
+    tags.insert("placement_angle_fl_deg".to_string(), format!("{:.3}", alpha.to_degrees()));
+    tags.insert("equivalent_mu".to_string(), equivalent_mu.to_string());
+    let run = finish_run(p, sc, log, Source::Bench, tags);
+    Ok(Outcome { simulated_s: k as f64 * dt, steps, run, bench: None, warnings: Vec::new() })
+}
+
 /// The log as a run, with the sensor models applied to the speeds.
 fn finish_run(p: &SimParams, sc: &Scenario, log: Log, source: Source, mut tags: BTreeMap<String, String>) -> Run {
     let mut run = Run { time_s: log.time_s, signals: log.signals, ..Default::default() };
     run.trigger_events_s = vec![sc.trigger_s];
     tags.insert("simulated".into(), "brakeval simulate".into());
-    tags.insert("rig".into(), match sc.rig { Rig::Road => "road".into(), Rig::Bench(m) => format!("bench/{}", m.name()) });
+    tags.insert(
+        "rig".into(),
+        match sc.rig {
+            Rig::Road => "road".into(),
+            Rig::Bench(m) => format!("bench/{}", m.name()),
+            Rig::Quarter { .. } => "quarter".into(),
+        },
+    );
     tags.insert("v0_kmh".into(), format!("{}", sc.v0_kmh));
     tags.insert("seed".into(), sc.seed.to_string());
     run.meta = RunMeta { source: Some(source), mu: Some(SurfaceMu(sc.surface.mu(&p.surface))), condition: Some(sc.surface.name().into()), tags };
