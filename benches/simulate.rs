@@ -12,8 +12,11 @@ fn main() {
     let params = SimParams::default();
     println!("brakeval simulator speed, 1 kHz output, median of {repeats} runs\n");
     println!("{:<22} {:>8} {:>12} {:>10} {:>12} {:>14}", "run", "surface", "simulated s", "wall ms", "steps", "real-time ×");
-    for rig in [Rig::Road, Rig::Bench(InertiaMode::Mech), Rig::Bench(InertiaMode::Em), Rig::Bench(InertiaMode::Coupled)] {
+    for rig in [Rig::Road, Rig::Bench(InertiaMode::Mech), Rig::Bench(InertiaMode::Em), Rig::Bench(InertiaMode::Coupled), Rig::Quarter { equivalent_mu: 0.5 }] {
         for surface in [Surface::High, Surface::Split, Surface::Low] {
+            if matches!(rig, Rig::Quarter { .. }) && surface != Surface::High {
+                continue;
+            }
             let sc = Scenario { rig, surface, ..Scenario::default() };
             let mut walls = Vec::new();
             let mut outcome = None;
@@ -29,6 +32,7 @@ fn main() {
             let name = match rig {
                 Rig::Road => "road".to_string(),
                 Rig::Bench(m) => format!("bench {}", m.name()),
+                Rig::Quarter { .. } => "quarter".to_string(),
             };
             println!(
                 "{:<22} {:>8} {:>12.2} {:>10.2} {:>12} {:>14.0}",

@@ -24,7 +24,7 @@ Examples:
 Surfaces: high φ = 0.78 (the drum), low φ = 0.27 (PTFE tape), split (left high, right low).
 The bench's placement angles are set for the paper's decelerations (0.61 g, 0.24 g, 0.21 g)
 unless --set-decel says otherwise; --params FILE.toml overrides any parameter, in sections
-[vehicle] [tire] [brake] [abs] [bench] [sensors] [surface].";
+[vehicle] [tire] [brake] [abs] [bench] [sensors] [surface] [driver].";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RigArg {

@@ -167,6 +167,25 @@ impl Default for SensorParams {
     }
 }
 
+/// The driver's lane keeping on the road (what keeps a split-μ stop straight): the front
+/// wheels steer against the heading and the yaw rate, δ = −(k_ψ·ψ + k_r·r), within ±δ_max.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LaneKeepingParams {
+    /// k_ψ, rad of steer per rad of heading.
+    pub heading_gain: f64,
+    /// k_r, rad of steer per rad/s of yaw rate.
+    pub yaw_rate_gain_s: f64,
+    /// δ_max: about 6° at the road wheels, a quick but not violent correction.
+    pub max_steer_rad: f64,
+}
+
+impl Default for LaneKeepingParams {
+    fn default() -> Self {
+        LaneKeepingParams { heading_gain: 1.0, yaw_rate_gain_s: 0.3, max_steer_rad: 0.1 }
+    }
+}
+
 /// Peak adhesion coefficients of the test surfaces.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
@@ -194,6 +213,7 @@ pub struct SimParams {
     pub bench: BenchParams,
     pub sensors: SensorParams,
     pub surface: SurfaceParams,
+    pub driver: LaneKeepingParams,
 }
 
 impl SimParams {

@@ -211,8 +211,8 @@ impl Hydraulics {
     }
 }
 
-// Road state vector layout: u, v, r, x, ω×4, slip×4, slip angle×4.
-const ROAD_N: usize = 16;
+// Road state vector layout: u, v, r, x, ω×4, slip×4, slip angle×4, heading.
+const ROAD_N: usize = 17;
 
 fn pack_body(s: &BodyState) -> [f64; ROAD_N] {
     let mut y = [0.0; ROAD_N];
@@ -223,6 +223,7 @@ fn pack_body(s: &BodyState) -> [f64; ROAD_N] {
     y[4..8].copy_from_slice(&s.omega_rps);
     y[8..12].copy_from_slice(&s.slip);
     y[12..16].copy_from_slice(&s.slip_angle_rad);
+    y[16] = s.heading_rad;
     y
 }
 
@@ -235,6 +236,7 @@ fn unpack_body(y: &[f64; ROAD_N]) -> BodyState {
         omega_rps: [y[4], y[5], y[6], y[7]],
         slip: [y[8], y[9], y[10], y[11]],
         slip_angle_rad: [y[12], y[13], y[14], y[15]],
+        heading_rad: y[16],
     }
 }
 
@@ -257,7 +259,10 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
         let braking = t >= sc.trigger_s;
         // Before the stop the driver holds the speed against the resistance.
         let drive = if braking { 0.0 } else { v.resistance_n(body.u_mps) };
-        let input = BodyInput { brake_torque_nm: hyd.torques(p), drive_force_n: drive, mu, ax_mps2: ax, ay_mps2: ay };
+        // A driver holds the lane on split-μ: steering against heading and yaw rate, within ±6°.
+        let steer = (-(p.driver.heading_gain * body.heading_rad + p.driver.yaw_rate_gain_s * body.yaw_rate_rps))
+            .clamp(-p.driver.max_steer_rad, p.driver.max_steer_rad);
+        let input = BodyInput { brake_torque_nm: hyd.torques(p), drive_force_n: drive, mu, steer_rad: steer, ax_mps2: ax, ay_mps2: ay };
         let (k1, out) = vehicle::derivatives(p, &tyre, &body, &input);
         if k % per_sample == 0 {
             log.time_s.push(t);
@@ -267,10 +272,11 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
             for w in Wheel::ALL {
                 log.push(Signal::WheelSpeed(w), body.omega_rps[w.index()] * v.wheel_radius_m);
                 log.push(Signal::BrakePressure(w), hyd.wheel_pa[w.index()]);
-                log.push_extra(&format!("tire_force_x_{w}_n"), out.fx_n[w.index()]);
+                log.push_extra(&format!("tire_force_x_{w}_n"), out.wheel_fx_n[w.index()]);
             }
             log.push(Signal::BrakeTrigger, if braking { 1.0 } else { 0.0 });
             log.push(Signal::PedalForce, pedal);
+            log.push_extra("steer_rad", steer);
             log_abs(&mut log, &hyd);
         }
         if let Some(ts) = stopped_at {

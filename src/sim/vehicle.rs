@@ -1,7 +1,7 @@
 //! The road vehicle, eq. (6): longitudinal, lateral and yaw motion of the body plus one rotational
 //! degree of freedom per wheel, with load transfer (eq. 7), wheel-centre speeds and slips
 //! (eqs. 8–9) and resistance (eq. 5). Axes: x forward, y left, yaw counter-clockwise; tyre
-//! forces act on the body in the wheel frame (no steering here: δ = 0, straight-line braking).
+//! forces act in each wheel's frame, turned by the steering angle δ on the front axle.
 
 use super::params::{SimParams, VehicleParams};
 use super::tire::{self, Tire};
@@ -18,6 +18,8 @@ pub struct BodyState {
     pub slip: [f64; 4],
     /// Transient slip angle of each tyre, rad.
     pub slip_angle_rad: [f64; 4],
+    /// Heading relative to the start, rad.
+    pub heading_rad: f64,
 }
 
 /// Inputs of one evaluation.
@@ -29,6 +31,8 @@ pub struct BodyInput {
     pub drive_force_n: f64,
     /// Peak adhesion coefficient under each wheel.
     pub mu: [f64; 4],
+    /// Front road-wheel steering angle δ, rad (left positive).
+    pub steer_rad: f64,
     /// Accelerations of the last step, for the load transfer (an algebraic loop otherwise), m/s².
     pub ax_mps2: f64,
     pub ay_mps2: f64,
@@ -37,9 +41,12 @@ pub struct BodyInput {
 /// What the derivative evaluation also yields, for logging.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct BodyOutputs {
+    /// Tyre forces on the body (body frame), N.
     pub fx_n: [f64; 4],
     pub fy_n: [f64; 4],
     pub fz_n: [f64; 4],
+    /// Longitudinal tyre force in each wheel's own frame (what turns the wheel), N.
+    pub wheel_fx_n: [f64; 4],
     pub ax_mps2: f64,
     pub ay_mps2: f64,
 }
@@ -51,10 +58,13 @@ fn wheel_position(p: &VehicleParams, w: usize) -> (f64, f64) {
     (x, y)
 }
 
-/// Wheel-centre speed along the wheel (eq. 8 with δ = 0) and the lateral one, m/s.
-pub fn wheel_centre_speeds(p: &VehicleParams, s: &BodyState, w: usize) -> (f64, f64) {
+/// Wheel-centre speed along the wheel (eq. 8) and across it, in the wheel's frame turned by
+/// `steer_rad`, m/s.
+pub fn wheel_centre_speeds(p: &VehicleParams, s: &BodyState, w: usize, steer_rad: f64) -> (f64, f64) {
     let (x, y) = wheel_position(p, w);
-    (s.u_mps - s.yaw_rate_rps * y, s.v_mps + s.yaw_rate_rps * x)
+    let (along, across) = (s.u_mps - s.yaw_rate_rps * y, s.v_mps + s.yaw_rate_rps * x);
+    let (sin, cos) = steer_rad.sin_cos();
+    (along * cos + across * sin, -along * sin + across * cos)
 }
 
 /// Wheel rotation: J·ω̇ = −F_x·R − T_b, the brake a friction torque that can hold a stopped wheel
@@ -75,12 +85,17 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
     let fz = v.dynamic_loads_n(input.ax_mps2, input.ay_mps2);
     let mut d = BodyState::default();
     let mut out = BodyOutputs { fz_n: fz, ..Default::default() };
+    let mut wheel_fx = [0.0; 4];
     for w in 0..4 {
-        let (u_w, v_w) = wheel_centre_speeds(v, s, w);
+        let steer = if w < 2 { input.steer_rad } else { 0.0 };
+        let (u_w, v_w) = wheel_centre_speeds(v, s, w, steer);
         let u_w = u_w.max(0.0);
         let f = tire.forces(s.slip[w], s.slip_angle_rad[w], u_w, fz[w], input.mu[w]);
-        out.fx_n[w] = f.fx_n;
-        out.fy_n[w] = f.fy_n;
+        // Wheel frame to body frame.
+        let (sin, cos) = steer.sin_cos();
+        out.fx_n[w] = f.fx_n * cos - f.fy_n * sin;
+        out.fy_n[w] = f.fx_n * sin + f.fy_n * cos;
+        wheel_fx[w] = f.fx_n;
         // Relaxation of the slips toward their steady values (eqs. 16–17).
         let steady_slip = tire::slip_ratio(u_w, s.omega_rps[w] * v.wheel_radius_m);
         d.slip[w] = tire::slip_rate(steady_slip, s.slip[w], u_w, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
@@ -89,6 +104,7 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
             tire::slip_rate(steady_angle, s.slip_angle_rad[w], u_w, p.tire.relaxation_length_y_m, p.tire.min_speed_mps);
         d.omega_rps[w] = wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, s.omega_rps[w], f.fx_n, input.brake_torque_nm[w]);
     }
+    out.wheel_fx_n = wheel_fx;
     let fx: f64 = out.fx_n.iter().sum();
     let fy: f64 = out.fy_n.iter().sum();
     let moving = s.u_mps > 1e-3;
@@ -104,6 +120,7 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
     }
     d.yaw_rate_rps = if moving { yaw_moment / v.yaw_inertia_kgm2 } else { 0.0 };
     d.distance_m = s.u_mps;
+    d.heading_rad = s.yaw_rate_rps;
     out.ax_mps2 = d.u_mps - s.v_mps * s.yaw_rate_rps;
     out.ay_mps2 = d.v_mps + s.u_mps * s.yaw_rate_rps;
     (d, out)
@@ -119,7 +136,7 @@ mod tests {
     }
 
     fn no_brake() -> BodyInput {
-        BodyInput { brake_torque_nm: [0.0; 4], drive_force_n: 0.0, mu: [0.78; 4], ax_mps2: 0.0, ay_mps2: 0.0 }
+        BodyInput { brake_torque_nm: [0.0; 4], drive_force_n: 0.0, mu: [0.78; 4], steer_rad: 0.0, ax_mps2: 0.0, ay_mps2: 0.0 }
     }
 
     #[test]
