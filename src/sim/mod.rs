@@ -6,6 +6,8 @@
 pub mod abs;
 pub mod bench;
 pub mod brake;
+pub mod cycle;
+pub mod driver;
 pub mod inertia;
 pub mod integrate;
 pub mod params;
