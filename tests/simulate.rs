@@ -222,3 +222,59 @@ fn single_wheel_test_sets_the_equivalent_adhesion_by_placement_angle() {
         assert!((peak - equivalent_mu).abs() < 0.06 * equivalent_mu, "μ' {equivalent_mu}: peak F/W {peak}");
     }
 }
+
+fn udds() -> Option<brakeval::sim::cycle::Schedule> {
+    let path = std::env::var("BRAKEVAL_UDDS").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/udds.tsv").to_string());
+    let text = std::fs::read_to_string(&path).ok()?;
+    Some(brakeval::sim::cycle::parse(&text, &path).expect("the UDDS parses"))
+}
+
+#[test]
+fn on_a_drive_cycle_em_needs_the_road_torque_and_mech_does_not() {
+    let Some(udds) = udds() else {
+        eprintln!("skipped: no UDDS schedule (set BRAKEVAL_UDDS)");
+        return;
+    };
+    // The first 120 s of the UDDS, as in the paper's comparison of its first 50 s.
+    let n = 121;
+    let first = brakeval::sim::cycle::Schedule::from_samples("UDDS 0-120 s", udds.time_s[..n].to_vec(), udds.speed_mps[..n].to_vec()).unwrap();
+    let params = SimParams::default();
+    let drive = |rig: Rig| {
+        let sc = Scenario { rig, cycle: Some(first.clone()), rate_hz: 100.0, ..Scenario::default() };
+        simulate(&params, &sc).unwrap().run
+    };
+    let road = drive(Rig::Road);
+    // The driver follows the trace.
+    let v = road.get(Signal::VehicleSpeed).unwrap();
+    let worst = road.time_s.iter().zip(v).map(|(&t, &v)| (v - first.speed_at(t)).abs() * 3.6).fold(0.0, f64::max);
+    assert!(worst < 2.0, "the road driver strays {worst} km/h from the trace");
+    let error = |mode| brakeval::sim::scenario::torque_error_pct(&road, &drive(Rig::Bench(mode)), 0.0, 120.0).unwrap();
+    let (mech, em, coupled) = (error(InertiaMode::Mech), error(InertiaMode::Em), error(InertiaMode::Coupled));
+    eprintln!("wheel torque error against the road over UDDS 0-120 s: mech {mech:.2} %, em {em:.2} %, coupled {coupled:.2} %");
+    // mech lacks the road load and the load transfer; em has both, but on a rear-driven truck its
+    // front drums are only dragged by free-rolling front wheels (on the road the body pulls them):
+    // a few per cent remain. coupled ties all four drums to one vehicle.
+    assert!(mech > 2.0 * em, "mech {mech} % vs em {em} %");
+    assert!(em < 8.0, "em {em} %");
+    assert!(coupled < 1.0, "coupled {coupled} %");
+}
+
+#[test]
+fn cli_follows_a_schedule_file_and_asks_for_the_udds_for_ftp75() {
+    let dir = scratch();
+    let schedule = dir.path().join("ramp.csv");
+    std::fs::write(&schedule, "time_s,speed_kmh\n0,0\n5,30\n10,30\n14,0\n16,0\n").unwrap();
+    let out = dir.path().join("cycle.mcap");
+    let r = brakeval(&["simulate", "--rig", "road", "--cycle-file", path_str(&schedule), "--rate", "100", "-o", path_str(&out)]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let stops = metrics_json(&[&out], &["--start-speed", "25"]);
+    assert_eq!(stops.len(), 1, "the schedule's one stop");
+    let r = brakeval(&["simulate", "--rig", "road", "--cycle", "ftp75", "-o", path_str(&out)]);
+    assert_eq!(r.status, 2);
+    assert!(r.stderr.contains("UDDS"), "{}", r.stderr);
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "time_s,speed_kmh\n0,0\n1,abc\n").unwrap();
+    let r = brakeval(&["simulate", "--rig", "road", "--cycle-file", path_str(&bad), "-o", path_str(&out)]);
+    assert_eq!(r.status, 2);
+    assert!(r.stderr.contains("line 3"), "{}", r.stderr);
+}

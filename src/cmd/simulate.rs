@@ -20,6 +20,9 @@ Examples:
   brakeval simulate --rig bench --inertia mech --v0 60 --rate 500 -o mech.csv
   brakeval simulate --rig road --params truck.toml -o custom.mcap
   brakeval simulate --rig quarter --equivalent-mu 0.6 -o single_wheel.mcap
+  brakeval simulate --rig bench --inertia em --cycle ftp75 --cycle-file uddscol.txt -o ftp75_em.mcap
+
+The UDDS schedule is published by the US EPA (Dynamometer Drive Schedules, uddscol.txt).
 
 Surfaces: high φ = 0.78 (the drum), low φ = 0.27 (PTFE tape), split (left high, right low).
 The bench's placement angles are set for the paper's decelerations (0.61 g, 0.24 g, 0.21 g)
@@ -32,6 +35,12 @@ pub enum RigArg {
     Bench,
     /// One wheel on its drum pair, μ' set by the placement angle (eq. 3), braked to lock
     Quarter,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CycleArg {
+    /// FTP-75 (40 CFR 86): the UDDS's 1369 s, then its first 505 s again; 1874 s driven
+    Ftp75,
 }
 
 #[derive(Debug, clap::Args)]
@@ -54,6 +63,13 @@ pub struct Args {
     /// Equivalent peak adhesion μ' of the single-wheel test (--rig quarter)
     #[arg(long, value_name = "MU", default_value_t = 0.5, allow_negative_numbers = true)]
     pub equivalent_mu: f64,
+    /// Follow a drive cycle instead of one stop: ftp75, built from the UDDS schedule given by --cycle-file
+    #[arg(long, value_enum)]
+    pub cycle: Option<CycleArg>,
+    /// A speed schedule to follow (EPA text format, or CSV/TSV with time_s and speed_kmh|mph|mps);
+    /// with --cycle ftp75, the UDDS schedule FTP-75 is built from
+    #[arg(long, value_name = "FILE")]
+    pub cycle_file: Option<PathBuf>,
     /// Seed of the sensor noise
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -78,6 +94,26 @@ pub fn load_params(path: Option<&std::path::Path>) -> Result<SimParams> {
     let params: SimParams = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid parameter file: {e}")))?;
     params.validate().map_err(|m| Error::usage(&label, m))?;
     Ok(params)
+}
+
+/// The schedule to follow, if any.
+pub fn load_cycle(cycle: Option<CycleArg>, file: Option<&std::path::Path>) -> Result<Option<sim::cycle::Schedule>> {
+    let Some(path) = file else {
+        return match cycle {
+            Some(CycleArg::Ftp75) => Err(Error::usage(
+                "--cycle ftp75",
+                "needs the UDDS schedule: give --cycle-file uddscol.txt (published by the US EPA as a Dynamometer Drive Schedule)",
+            )),
+            None => Ok(None),
+        };
+    };
+    let label = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read the schedule: {e}")))?;
+    let schedule = sim::cycle::parse(&text, &label).map_err(|m| Error::input(&label, m))?;
+    match cycle {
+        Some(CycleArg::Ftp75) => Ok(Some(sim::cycle::ftp75(&schedule).map_err(|m| Error::input(&label, m))?)),
+        None => Ok(Some(schedule)),
+    }
 }
 
 pub fn run(args: Args) -> Result<i32> {
@@ -110,6 +146,7 @@ pub fn run(args: Args) -> Result<i32> {
         seed: args.seed,
         ..Scenario::default()
     };
+    let scenario = Scenario { cycle: load_cycle(args.cycle, args.cycle_file.as_deref())?, ..scenario };
     let outcome = sim::simulate(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
     for w in &outcome.warnings {
         eprintln!("brakeval: warning: {w}");

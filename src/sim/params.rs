@@ -214,6 +214,8 @@ pub struct SimParams {
     pub sensors: SensorParams,
     pub surface: SurfaceParams,
     pub driver: LaneKeepingParams,
+    /// The driver that follows a drive cycle.
+    pub cycle_driver: super::driver::DriverParams,
 }
 
 impl SimParams {

@@ -9,6 +9,8 @@ use rand_distr::{Distribution, Normal};
 use super::abs::{self, AbsState};
 use super::bench::{self, InertiaMode, Placement};
 use super::brake::{self, Valve};
+use super::cycle::Schedule;
+use super::driver::{self, DriverState};
 use super::inertia::{self, QuarterInertia};
 use super::integrate::rk4_from;
 use super::params::{SimParams, SurfaceParams, G};
@@ -81,6 +83,9 @@ pub struct Scenario {
     pub seed: u64,
     /// Longest simulated time, s.
     pub max_time_s: f64,
+    /// A drive cycle to follow instead of one stop: the driver model drives and brakes to its
+    /// speed trace from t = 0 to its end.
+    pub cycle: Option<Schedule>,
 }
 
 impl Default for Scenario {
@@ -96,6 +101,7 @@ impl Default for Scenario {
             rate_hz: 1000.0,
             seed: 1,
             max_time_s: 30.0,
+            cycle: None,
         }
     }
 }
@@ -156,6 +162,72 @@ pub fn simulate(p: &SimParams, sc: &Scenario) -> Result<Outcome, String> {
         Rig::Bench(mode) => Ok(simulate_bench(p, sc, mode)),
         Rig::Quarter { equivalent_mu } => simulate_quarter(p, sc, equivalent_mu),
     }
+}
+
+/// The speed the run starts at: the stop's v0, or the cycle's first speed.
+fn initial_speed_mps(sc: &Scenario) -> f64 {
+    match &sc.cycle {
+        Some(schedule) => schedule.speed_at(schedule.start_s()),
+        None => sc.v0_kmh / 3.6,
+    }
+}
+
+/// Who works the pedals: the stop's full-braking pedal (with the speed held before it), or the
+/// driver following a cycle.
+struct Pilot<'a> {
+    sc: &'a Scenario,
+    state: DriverState,
+}
+
+/// One step's pedal work.
+struct PilotCommand {
+    pedal_n: f64,
+    /// Drive force at the road (split over the driven rear wheels), N.
+    drive_force_n: f64,
+    /// The brake trigger as logged; on the bench also the switch from speed to torque mode.
+    triggered: bool,
+}
+
+impl<'a> Pilot<'a> {
+    fn new(sc: &'a Scenario) -> Self {
+        Pilot { sc, state: DriverState::default() }
+    }
+
+    fn command(&mut self, p: &SimParams, t: f64, speed_mps: f64, dt: f64) -> PilotCommand {
+        let resistance = p.vehicle.resistance_n(speed_mps);
+        match &self.sc.cycle {
+            None => {
+                let triggered = t >= self.sc.trigger_s;
+                PilotCommand { pedal_n: pedal_at(self.sc, t), drive_force_n: if triggered { 0.0 } else { resistance }, triggered }
+            }
+            Some(schedule) => {
+                let target = driver::target(&p.cycle_driver, schedule, t);
+                let demand = driver::demand(&p.cycle_driver, &mut self.state, target.speed_mps, target.accel_mps2, speed_mps, resistance, dt);
+                let pedal_n = driver::pedal_force_n(demand, self.sc.pedal_force_n);
+                PilotCommand { pedal_n, drive_force_n: driver::drive_force_n(&p.cycle_driver, demand), triggered: pedal_n > 0.0 }
+            }
+        }
+    }
+
+    /// The run is over: the cycle is driven, or the stop has stood for 0.5 s.
+    fn done(&self, t: f64, stopped_at: Option<f64>) -> bool {
+        match &self.sc.cycle {
+            Some(schedule) => t >= schedule.end_s(),
+            None => stopped_at.is_some_and(|ts| t >= ts + 0.5) || t >= self.sc.max_time_s,
+        }
+    }
+}
+
+/// Drive torque at the wheels of a drive force at the road: the rear axle drives.
+fn rear_drive_torques(drive_force_n: f64, wheel_radius_m: f64) -> [f64; 4] {
+    let per_wheel = 0.5 * drive_force_n * wheel_radius_m;
+    [0.0, 0.0, per_wheel, per_wheel]
+}
+
+/// Net wheel torque, driving minus braking, summed over the wheels, N·m: what the cycle
+/// comparison sets bench against road on.
+fn net_wheel_torque(drive: &[f64; 4], brake: &[f64; 4]) -> f64 {
+    drive.iter().sum::<f64>() - brake.iter().sum::<f64>()
 }
 
 fn pedal_at(sc: &Scenario, t: f64) -> f64 {
@@ -243,7 +315,7 @@ fn unpack_body(y: &[f64; ROAD_N]) -> BodyState {
 fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
     let v = &p.vehicle;
     let tyre = Tire::new(p.tire);
-    let v0 = sc.v0_kmh / 3.6;
+    let v0 = initial_speed_mps(sc);
     let mu = sc.surface.mu(&p.surface);
     let (dt, per_sample) = step_for(sc.rate_hz);
     let mut body = BodyState { u_mps: v0, omega_rps: [v0 / v.wheel_radius_m; 4], ..Default::default() };
@@ -253,16 +325,20 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
     let mut steps = 0u64;
     let mut stopped_at: Option<f64> = None;
     let mut k = 0usize;
+    let mut pilot = Pilot::new(sc);
     loop {
         let t = k as f64 * dt;
-        let pedal = pedal_at(sc, t);
-        let braking = t >= sc.trigger_s;
-        // Before the stop the driver holds the speed against the resistance.
-        let drive = if braking { 0.0 } else { v.resistance_n(body.u_mps) };
+        let command = pilot.command(p, t, body.u_mps, dt);
+        let (pedal, braking) = (command.pedal_n, command.triggered);
+        // A cycle drives through the rear wheels; before a stop the speed is simply held.
+        let (drive, hold) = match sc.cycle {
+            Some(_) => (rear_drive_torques(command.drive_force_n, v.wheel_radius_m), 0.0),
+            None => ([0.0; 4], command.drive_force_n),
+        };
         // A driver holds the lane on split-μ: steering against heading and yaw rate, within ±6°.
         let steer = (-(p.driver.heading_gain * body.heading_rad + p.driver.yaw_rate_gain_s * body.yaw_rate_rps))
             .clamp(-p.driver.max_steer_rad, p.driver.max_steer_rad);
-        let input = BodyInput { brake_torque_nm: hyd.torques(p), drive_force_n: drive, mu, steer_rad: steer, ax_mps2: ax, ay_mps2: ay };
+        let input = BodyInput { brake_torque_nm: hyd.torques(p), drive_torque_nm: drive, hold_force_n: hold, mu, steer_rad: steer, ax_mps2: ax, ay_mps2: ay };
         let (k1, out) = vehicle::derivatives(p, &tyre, &body, &input);
         if k % per_sample == 0 {
             log.time_s.push(t);
@@ -277,16 +353,13 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
             log.push(Signal::BrakeTrigger, if braking { 1.0 } else { 0.0 });
             log.push(Signal::PedalForce, pedal);
             log.push_extra("steer_rad", steer);
+            log.push_extra("wheel_torque_nm", net_wheel_torque(&drive, &input.brake_torque_nm));
             log_abs(&mut log, &hyd);
         }
-        if let Some(ts) = stopped_at {
-            if t >= ts + 0.5 {
-                break;
-            }
-        } else if braking && body.u_mps < 0.01 {
+        if stopped_at.is_none() && t >= sc.trigger_s && body.u_mps < 0.01 {
             stopped_at = Some(t);
         }
-        if t >= sc.max_time_s {
+        if pilot.done(t, stopped_at) {
             break;
         }
         let y = rk4_from(|y| pack_body(&vehicle::derivatives(p, &tyre, &unpack_body(y), &input).0), &pack_body(&body), &pack_body(&k1), dt);
@@ -327,7 +400,7 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
     let v = &p.vehicle;
     let tyre = Tire::new(p.tire);
     let b = &p.bench;
-    let v0 = sc.v0_kmh / 3.6;
+    let v0 = initial_speed_mps(sc);
     let mu = sc.surface.mu(&p.surface);
     let (dt, per_sample) = step_for(sc.rate_hz);
     let set_decel = sc.set_decel_g.unwrap_or(sc.surface.paper_decel_g()) * G;
@@ -376,7 +449,7 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
     let torque_limit = b.motor_torque_max_nm;
 
     // The quarter dynamics, for the integrator; `braking` switches the motors from speed to torque mode.
-    let deriv = |y: &[f64; BENCH_N], braking: bool, torques: &[f64; 4], util: &[f64; 4]| -> ([f64; BENCH_N], [f64; 4]) {
+    let deriv = |y: &[f64; BENCH_N], braking: bool, torques: &[f64; 4], drive: &[f64; 4], util: &[f64; 4]| -> ([f64; BENCH_N], [f64; 4]) {
         let mut d = [0.0; BENCH_N];
         let mut fx = [0.0; 4];
         let measured_decel = -(y[16] + y[17] + y[18] + y[19]) / 4.0;
@@ -388,7 +461,7 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
             fx[w] = f.fx_n;
             let steady = tire::slip_ratio(drum_speed, y[4 + w] * v.wheel_radius_m);
             d[8 + w] = tire::slip_rate(steady, y[8 + w], drum_speed, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
-            d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], f.fx_n, torques[w]);
+            d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], f.fx_n, torques[w], drive[w]);
             if braking {
                 let accel = bench::drum_acceleration(b, j_mech[w], f.fx_n, y[12 + w]);
                 d[w] = if y[w] > 0.0 || accel > 0.0 { accel } else { 0.0 };
@@ -398,7 +471,9 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
                     InertiaMode::Mech => 0.0,
                     InertiaMode::Em => {
                         let target = inertia::target_inertia(b, loads[w]);
-                        bench::em_torque_nm(b, target, j_mech[w], y[16 + w] / b.drum_radius_m)
+                        // Plus the quarter's share of the road load, which the drum must feel too.
+                        let road_load = v.resistance_n(drum_speed) / 4.0 * b.drum_radius_m / b.gear_ratio;
+                        bench::em_torque_nm(b, target, j_mech[w], y[16 + w] / b.drum_radius_m) - road_load
                     }
                     // Needs every quarter's force: set below, after this loop.
                     InertiaMode::Coupled => 0.0,
@@ -409,7 +484,9 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
         if braking {
             // The virtual vehicle of `coupled`: m·v̇ = ΣF_x − F_resist, from the measured drum forces.
             let v_virtual = y[20].max(0.0);
-            let accel_virtual = if v_virtual > 0.0 { (fx.iter().sum::<f64>() - v.resistance_n(v_virtual)) / v.mass_kg } else { 0.0 };
+            let net = fx.iter().sum::<f64>() - v.resistance_n(v_virtual);
+            // At rest it moves only when pushed forward; it never rolls backwards.
+            let accel_virtual = if v_virtual > 0.0 || net > 0.0 { net / v.mass_kg } else { 0.0 };
             d[20] = accel_virtual;
             if mode == InertiaMode::Coupled {
                 for w in 0..4 {
@@ -422,12 +499,19 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
         (d, fx)
     };
 
+    let mut pilot = Pilot::new(sc);
     loop {
         let t = k as f64 * dt;
-        let pedal = pedal_at(sc, t);
-        let braking = t >= sc.trigger_s;
+        let mean_drum = (y[0] + y[1] + y[2] + y[3]) / 4.0 * b.drum_radius_m;
+        // The driver reads the bench's speed, the drums' mean.
+        let command = pilot.command(p, t, mean_drum, dt);
+        let pedal = command.pedal_n;
+        // A cycle runs in torque mode throughout; a stop switches at the trigger.
+        let braking = sc.cycle.is_some() || command.triggered;
         let torques = hyd.torques(p);
-        let (k1, fx) = deriv(&y, braking, &torques, &utilisation);
+        // In a stop the bench's motors hold the speed before the trigger; no one drives the wheels.
+        let drive = if sc.cycle.is_some() { rear_drive_torques(command.drive_force_n, v.wheel_radius_m) } else { [0.0; 4] };
+        let (k1, fx) = deriv(&y, braking, &torques, &drive, &utilisation);
         if k % per_sample == 0 {
             log.time_s.push(t);
             let mut mean = 0.0;
@@ -443,24 +527,20 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
             }
             log.push(Signal::VehicleSpeed, mean);
             log.push(Signal::AccelX, (y[16] + y[17] + y[18] + y[19]) / 4.0);
-            log.push(Signal::BrakeTrigger, if braking { 1.0 } else { 0.0 });
+            log.push(Signal::BrakeTrigger, if command.triggered { 1.0 } else { 0.0 });
             log.push(Signal::PedalForce, pedal);
             log.push_extra("virtual_speed_mps", y[20]);
+            log.push_extra("wheel_torque_nm", net_wheel_torque(&drive, &torques));
             log_abs(&mut log, &hyd);
         }
-        let mean_drum = (y[0] + y[1] + y[2] + y[3]) / 4.0 * b.drum_radius_m;
-        if let Some(ts) = stopped_at {
-            if t >= ts + 0.5 {
-                break;
-            }
-        } else if braking && mean_drum < 0.01 {
+        if stopped_at.is_none() && t >= sc.trigger_s && mean_drum < 0.01 {
             stopped_at = Some(t);
         }
-        if t >= sc.max_time_s {
+        if pilot.done(t, stopped_at) {
             break;
         }
         let util_now = utilisation;
-        y = rk4_from(|y| deriv(y, braking, &torques, &util_now).0, &y, &k1, dt);
+        y = rk4_from(|y| deriv(y, braking, &torques, &drive, &util_now).0, &y, &k1, dt);
         for w in 0..4 {
             y[w] = y[w].max(0.0);
             y[4 + w] = y[4 + w].max(0.0);
@@ -499,6 +579,24 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
         bench: Some(BenchSetup { placements, inertias, eq28 }),
         warnings,
     }
+}
+
+/// The cycle comparison of the paper's §4.1: the mean absolute difference of the net wheel torque
+/// (driving minus braking, summed over the wheels) between a bench run and the road run, over
+/// `[from_s, to_s]`, as a percentage of the road run's mean absolute wheel torque there. Both runs
+/// must follow the same schedule at the same output rate.
+pub fn torque_error_pct(road: &Run, bench: &Run, from_s: f64, to_s: f64) -> Option<f64> {
+    let (tr, tb) = (road.extra.get("wheel_torque_nm")?, bench.extra.get("wheel_torque_nm")?);
+    let (mut diff, mut reference) = (0.0, 0.0);
+    for (i, &t) in road.time_s.iter().enumerate() {
+        if t < from_s || t > to_s {
+            continue;
+        }
+        let tb_i = crate::signal::interp(&bench.time_s, tb, t);
+        diff += (tb_i - tr[i]).abs();
+        reference += tr[i].abs();
+    }
+    (reference > 0.0).then(|| diff / reference * 100.0)
 }
 
 /// The placement angle that gives an equivalent peak adhesion μ' on a drum of φ_g (eq. 3):
@@ -544,7 +642,7 @@ fn simulate_quarter(p: &SimParams, sc: &Scenario, equivalent_mu: f64) -> Result<
         let f = tyre.forces(y[2], 0.0, drum_speed, normal, phi_g);
         let steady = tire::slip_ratio(drum_speed, y[1] * v.wheel_radius_m);
         let d_slip = tire::slip_rate(steady, y[2], drum_speed, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
-        let d_wheel = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[1], f.fx_n, torque);
+        let d_wheel = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[1], f.fx_n, torque, 0.0);
         let d_drum = if braking && (y[0] > 0.0 || f.fx_n > 0.0) { f.fx_n * b.drum_radius_m / j_drum } else { 0.0 };
         ([d_drum, d_wheel, d_slip], f.fx_n)
     };
@@ -595,7 +693,9 @@ fn simulate_quarter(p: &SimParams, sc: &Scenario, equivalent_mu: f64) -> Result<
 /// The log as a run, with the sensor models applied to the speeds.
 fn finish_run(p: &SimParams, sc: &Scenario, log: Log, source: Source, mut tags: BTreeMap<String, String>) -> Run {
     let mut run = Run { time_s: log.time_s, signals: log.signals, ..Default::default() };
-    run.trigger_events_s = vec![sc.trigger_s];
+    if sc.cycle.is_none() {
+        run.trigger_events_s = vec![sc.trigger_s];
+    }
     tags.insert("simulated".into(), "brakeval simulate".into());
     tags.insert(
         "rig".into(),

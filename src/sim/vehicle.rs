@@ -27,8 +27,11 @@ pub struct BodyState {
 pub struct BodyInput {
     /// Brake torque magnitude per wheel, N·m.
     pub brake_torque_nm: [f64; 4],
-    /// Drive force that holds speed before the stop (a driver on the throttle), N.
-    pub drive_force_n: f64,
+    /// Drive torque at each wheel (the rear axle drives), N·m.
+    pub drive_torque_nm: [f64; 4],
+    /// A force on the body that holds the speed before a stop (the driver's cruise, without a
+    /// drivetrain in the way), N.
+    pub hold_force_n: f64,
     /// Peak adhesion coefficient under each wheel.
     pub mu: [f64; 4],
     /// Front road-wheel steering angle δ, rad (left positive).
@@ -67,10 +70,10 @@ pub fn wheel_centre_speeds(p: &VehicleParams, s: &BodyState, w: usize, steer_rad
     (along * cos + across * sin, -along * sin + across * cos)
 }
 
-/// Wheel rotation: J·ω̇ = −F_x·R − T_b, the brake a friction torque that can hold a stopped wheel
-/// but never turn it backwards.
-pub fn wheel_acceleration(inertia_kgm2: f64, radius_m: f64, omega_rps: f64, fx_n: f64, brake_torque_nm: f64) -> f64 {
-    let drive = -fx_n * radius_m;
+/// Wheel rotation: J·ω̇ = T_d − F_x·R − T_b, the brake a friction torque that can hold a stopped
+/// wheel but never turn it backwards.
+pub fn wheel_acceleration(inertia_kgm2: f64, radius_m: f64, omega_rps: f64, fx_n: f64, brake_torque_nm: f64, drive_torque_nm: f64) -> f64 {
+    let drive = drive_torque_nm - fx_n * radius_m;
     if omega_rps > 1e-6 {
         (drive - brake_torque_nm) / inertia_kgm2
     } else if drive > brake_torque_nm {
@@ -102,14 +105,21 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
         let steady_angle = if u_w > p.tire.min_speed_mps { (v_w / u_w).atan() } else { 0.0 };
         d.slip_angle_rad[w] =
             tire::slip_rate(steady_angle, s.slip_angle_rad[w], u_w, p.tire.relaxation_length_y_m, p.tire.min_speed_mps);
-        d.omega_rps[w] = wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, s.omega_rps[w], f.fx_n, input.brake_torque_nm[w]);
+        d.omega_rps[w] = wheel_acceleration(
+            v.wheel_inertia_kgm2,
+            v.wheel_radius_m,
+            s.omega_rps[w],
+            f.fx_n,
+            input.brake_torque_nm[w],
+            input.drive_torque_nm[w],
+        );
     }
     out.wheel_fx_n = wheel_fx;
     let fx: f64 = out.fx_n.iter().sum();
     let fy: f64 = out.fy_n.iter().sum();
     let moving = s.u_mps > 1e-3;
     let resistance = if moving { v.resistance_n(s.u_mps) } else { 0.0 };
-    let ax = (fx + input.drive_force_n - resistance) / v.mass_kg;
+    let ax = (fx + input.hold_force_n - resistance) / v.mass_kg;
     // Eq. (6): m(u̇ − v·r) = ΣF_x, m(v̇ + u·r) = ΣF_y, J_z·ṙ = moments of the tyre forces.
     d.u_mps = if moving || ax > 0.0 { ax + s.v_mps * s.yaw_rate_rps } else { 0.0 };
     d.v_mps = if moving { fy / v.mass_kg - s.u_mps * s.yaw_rate_rps } else { 0.0 };
@@ -136,7 +146,7 @@ mod tests {
     }
 
     fn no_brake() -> BodyInput {
-        BodyInput { brake_torque_nm: [0.0; 4], drive_force_n: 0.0, mu: [0.78; 4], steer_rad: 0.0, ax_mps2: 0.0, ay_mps2: 0.0 }
+        BodyInput { brake_torque_nm: [0.0; 4], drive_torque_nm: [0.0; 4], hold_force_n: 0.0, mu: [0.78; 4], steer_rad: 0.0, ax_mps2: 0.0, ay_mps2: 0.0 }
     }
 
     #[test]
@@ -183,8 +193,10 @@ mod tests {
 
     #[test]
     fn a_braked_wheel_decelerates_and_a_held_wheel_stays_held() {
-        assert!(wheel_acceleration(1.6, 0.37, 30.0, 0.0, 800.0) < 0.0);
-        assert_eq!(wheel_acceleration(1.6, 0.37, 0.0, -3000.0, 2000.0), 0.0);
-        assert!(wheel_acceleration(1.6, 0.37, 0.0, -3000.0, 500.0) > 0.0);
+        assert!(wheel_acceleration(1.6, 0.37, 30.0, 0.0, 800.0, 0.0) < 0.0);
+        assert_eq!(wheel_acceleration(1.6, 0.37, 0.0, -3000.0, 2000.0, 0.0), 0.0);
+        assert!(wheel_acceleration(1.6, 0.37, 0.0, -3000.0, 500.0, 0.0) > 0.0);
+        // Drive torque against the tyre's reaction: J·ω̇ = T_d − F_x·R.
+        assert!((wheel_acceleration(1.6, 0.37, 30.0, 1000.0, 0.0, 500.0) - (500.0 - 370.0) / 1.6).abs() < 1e-12);
     }
 }
