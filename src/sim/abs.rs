@@ -509,9 +509,15 @@ pub fn step(
         *c = wheel_command(p, state, i, dt_s);
     }
 
-    // Select-low on the rear axle.
+    // Select-low on the rear axle. When both rear wheels are rebuilding, their pulse trains may
+    // be out of phase, and "the more critical of the two" would then hold forever: both follow
+    // the pulses of the wheel with more slip instead.
     if p.rear_select_low {
-        let rear = cmd[2].most_critical(cmd[3]);
+        let rear = if state.rebuilding[2] && state.rebuilding[3] {
+            if state.slip_ratio[2] >= state.slip_ratio[3] { cmd[2] } else { cmd[3] }
+        } else {
+            cmd[2].most_critical(cmd[3])
+        };
         cmd[2] = rear;
         cmd[3] = rear;
     }
@@ -547,6 +553,29 @@ mod tests {
     use super::*;
 
     const DT_S: f64 = 0.001;
+
+    #[test]
+    fn rear_wheels_rebuilding_out_of_phase_still_rebuild() {
+        // Each rear wheel gets into ABS control at another time, so their rebuild pulse trains
+        // are out of phase; select-low must not turn that into a permanent hold.
+        let p = AbsParams::default();
+        let mut s = AbsState::new(20.0);
+        for _ in 0..100 {
+            step(&p, &mut s, [20.0; 4], true, DT_S);
+        }
+        for (wheel, skip) in [(2usize, 0usize), (3, 3)] {
+            for _ in 0..skip {
+                step(&p, &mut s, [20.0; 4], true, DT_S);
+            }
+            let mut speeds = [20.0; 4];
+            speeds[wheel] = 12.0;
+            for _ in 0..3 {
+                step(&p, &mut s, speeds, true, DT_S);
+            }
+        }
+        let builds = (0..200).filter(|_| step(&p, &mut s, [20.0; 4], true, DT_S)[2] == Valve::Build).count();
+        assert!(builds >= 20, "the rear axle rebuilt in only {builds} of 200 periods");
+    }
 
     #[test]
     fn steady_speed_builds_everywhere() {
