@@ -437,20 +437,27 @@ pub fn ftp75(udds: &Schedule) -> Result<Schedule, String> {
     Ok(Schedule { time_s, speed_mps, name: "FTP-75".to_string() })
 }
 
+/// The UDDS schedule for tests: from `BRAKEVAL_UDDS`, else beside the repository (the project
+/// does not carry it). `None`, with a line saying so, when it is not there.
+#[cfg(test)]
+pub(crate) fn test_udds() -> Option<Schedule> {
+    let path = std::env::var("BRAKEVAL_UDDS")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/udds.tsv").to_string());
+    match std::fs::read_to_string(&path) {
+        Ok(text) => Some(parse(&text, &path).expect("the UDDS file parses")),
+        Err(e) => {
+            println!("skipped: no UDDS at {path} ({e})");
+            None
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn udds() -> Option<Schedule> {
-        let path = std::env::var("BRAKEVAL_UDDS")
-            .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/udds.tsv").to_string());
-        match std::fs::read_to_string(&path) {
-            Ok(text) => Some(parse(&text, &path).expect("the UDDS file parses")),
-            Err(e) => {
-                println!("skipped: no UDDS at {path} ({e})");
-                None
-            }
-        }
+        test_udds()
     }
 
     #[test]

@@ -219,7 +219,6 @@ pub fn pedal_force_n(demand: f64, full_pedal_force_n: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use super::super::cycle::parse;
 
     const DT_S: f64 = 1e-3;
 
@@ -305,15 +304,7 @@ mod tests {
     }
 
     fn udds() -> Option<Schedule> {
-        let path = std::env::var("BRAKEVAL_UDDS")
-            .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/udds.tsv").to_string());
-        match std::fs::read_to_string(&path) {
-            Ok(text) => Some(parse(&text, &path).expect("the UDDS file parses")),
-            Err(e) => {
-                println!("skipped: no UDDS at {path} ({e})");
-                None
-            }
-        }
+        super::super::cycle::test_udds()
     }
 
     /// Pedal changes the trace itself asks for: the sign of the force it needs, m·a + F_res, read
