@@ -16,6 +16,8 @@ pub struct Cli {
 pub enum Command {
     /// The ECE braking figures of every stop in each log
     Metrics(cmd::metrics::Args),
+    /// Bench against road: both sides' figures and their difference table (the paper's Table 4)
+    Compare(cmd::compare::Args),
     /// Simulate an ABS stop on the road or on the double-drum bench and write it as a log
     Simulate(cmd::simulate::Args),
 }
@@ -26,6 +28,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Command::Metrics(args) => cmd::metrics::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Compare(args) => cmd::compare::run(args),
     };
     match result {
         Ok(status) => status,

@@ -6,7 +6,6 @@ mod common;
 
 use std::path::Path;
 
-use brakeval::run::Source;
 use common::*;
 
 const STOP_SPEED_KMH: f64 = 0.5;
@@ -270,7 +269,6 @@ fn source_is_inferred_from_drum_channels_when_metadata_is_silent() {
     let path = write_csv(&run, dir.path(), "nometa.csv");
     let stop = &metrics_json(&[&path], &[])[0];
     assert_eq!(stop["source"], "bench");
-    let _ = Source::Bench;
 }
 
 #[test]

@@ -1,4 +1,5 @@
 //! One file per subcommand; each begins with its usage text.
 
+pub mod compare;
 pub mod metrics;
 pub mod simulate;

@@ -31,7 +31,9 @@ unless --set-decel says otherwise; --params FILE.toml overrides any parameter, i
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RigArg {
+    /// The road vehicle on the proving ground
     Road,
+    /// The four-wheel double-drum bench
     Bench,
     /// One wheel on its drum pair, μ' set by the placement angle (eq. 3), braked to lock
     Quarter,
@@ -52,6 +54,7 @@ pub struct Args {
     /// How the bench emulates the vehicle's inertia
     #[arg(long, value_enum, default_value = "em")]
     pub inertia: InertiaMode,
+    /// Test surface
     #[arg(long, value_enum, default_value = "high")]
     pub surface: Surface,
     /// Initial speed, km/h

@@ -21,8 +21,11 @@ use crate::run::{Run, RunMeta, Signal, Source, SurfaceMu, Wheel};
 /// Test surfaces of the paper: the drum (high), PTFE tape (low), and split-μ (left high, right low).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Surface {
+    /// φ = 0.78, the bare drum
     High,
+    /// φ = 0.27, PTFE tape
     Low,
+    /// Left wheels high, right wheels low
     Split,
 }
 

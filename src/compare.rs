@@ -1,0 +1,165 @@
+//! Bench against road: the difference table of DESIGN §4, difference_pct = |bench − road| / |road|
+//! · 100 with the road run as the reference (signed values too), per condition and figure; and the
+//! audit of a printed difference table (the paper's Table 4) against the one computed.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::metrics::StopMetrics;
+
+/// The figures a difference table carries: the columns of the paper's Tables 2–4.
+pub const FIGURES: [&str; 6] =
+    ["braking_time_s", "braking_distance_m", "mfdd_mps2", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"];
+
+/// One condition's figures, from a metrics table or from a log's first stop.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConditionFigures {
+    pub condition: String,
+    pub values: BTreeMap<&'static str, Option<f64>>,
+}
+
+impl ConditionFigures {
+    pub fn from_stop(stop: &StopMetrics) -> Self {
+        let values = [
+            stop.braking_time_s,
+            stop.braking_distance_m,
+            stop.mfdd_mps2,
+            stop.adhesion_utilization,
+            stop.slip_rms_pct,
+            stop.slip_optimal_pct,
+        ];
+        ConditionFigures { condition: crate::export::condition_of(stop), values: FIGURES.into_iter().zip(values).collect() }
+    }
+}
+
+/// Is this file a metrics table (a CSV whose header starts with `condition`)?
+pub fn is_table(path: &Path) -> bool {
+    std::fs::read(path)
+        .map(|b| b.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&b).starts_with(b"condition,"))
+        .unwrap_or(false)
+}
+
+/// Read a metrics table: a `condition` column and any of [`FIGURES`]; blank cells are nulls.
+pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
+    let label = path.display().to_string();
+    let mut reader = csv::Reader::from_path(path).map_err(|e| Error::input(&label, format!("cannot read the table: {e}")))?;
+    let header = reader.headers().map_err(|e| Error::input(&label, format!("cannot read the header: {e}")))?.clone();
+    let column = |name: &str| header.iter().position(|h| h.trim() == name);
+    let condition = column("condition").ok_or_else(|| Error::input(&label, "the table has no condition column"))?;
+    let columns: Vec<(&'static str, Option<usize>)> = FIGURES.iter().map(|&f| (f, column(f))).collect();
+    if columns.iter().all(|(_, c)| c.is_none()) {
+        return Err(Error::input(&label, format!("the table has none of the figure columns {}", FIGURES.join(", "))));
+    }
+    let mut rows = Vec::new();
+    for (i, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| Error::input(&label, format!("row {}: {e}", i + 2)))?;
+        let mut values = BTreeMap::new();
+        for &(figure, col) in &columns {
+            let cell = col.and_then(|c| record.get(c)).unwrap_or("").trim();
+            let value = if cell.is_empty() {
+                None
+            } else {
+                Some(cell.parse::<f64>().map_err(|_| Error::input(&label, format!("row {}, column {figure}: `{cell}` is not a number", i + 2)))?)
+            };
+            values.insert(figure, value);
+        }
+        let name = record.get(condition).unwrap_or("").trim().to_string();
+        if rows.iter().any(|r: &ConditionFigures| r.condition == name) {
+            return Err(Error::input(&label, format!("row {}: condition {name} appears twice", i + 2)));
+        }
+        rows.push(ConditionFigures { condition: name, values });
+    }
+    if rows.is_empty() {
+        return Err(Error::input(&label, "the table has no rows"));
+    }
+    Ok(rows)
+}
+
+/// One cell of a difference table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Difference {
+    pub condition: String,
+    pub figure: &'static str,
+    pub bench: Option<f64>,
+    pub road: Option<f64>,
+    /// (bench − road) / |road| · 100
+    pub signed_pct: Option<f64>,
+    /// |bench − road| / |road| · 100
+    pub difference_pct: Option<f64>,
+    pub note: Option<String>,
+}
+
+/// Differences for every condition both sides have, in the bench side's order. A condition on
+/// one side only is an error: the pairing would be a guess.
+pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Result<Vec<Difference>> {
+    let unpaired: Vec<&str> = bench
+        .iter()
+        .map(|b| b.condition.as_str())
+        .filter(|c| !road.iter().any(|r| r.condition == *c))
+        .chain(road.iter().map(|r| r.condition.as_str()).filter(|c| !bench.iter().any(|b| b.condition == *c)))
+        .collect();
+    if !unpaired.is_empty() {
+        return Err(Error::usage(
+            "compare",
+            format!("conditions {} are on one side only; name both sides' conditions alike (metadata condition, or the table's condition column)", unpaired.join(", ")),
+        ));
+    }
+    let mut out = Vec::new();
+    for b in bench {
+        let r = road.iter().find(|r| r.condition == b.condition).expect("paired above");
+        for figure in FIGURES {
+            let (bv, rv) = (b.values.get(figure).copied().flatten(), r.values.get(figure).copied().flatten());
+            let (signed, note) = match (bv, rv) {
+                (Some(bv), Some(rv)) if rv != 0.0 => (Some((bv - rv) / rv.abs() * 100.0), None),
+                (Some(_), Some(_)) => (None, Some("the road value is 0: no relative difference".to_string())),
+                (None, None) => (None, Some("missing on both sides".to_string())),
+                (None, Some(_)) => (None, Some("missing on the bench side".to_string())),
+                (Some(_), None) => (None, Some("missing on the road side".to_string())),
+            };
+            out.push(Difference {
+                condition: b.condition.clone(),
+                figure,
+                bench: bv,
+                road: rv,
+                signed_pct: signed,
+                difference_pct: signed.map(f64::abs),
+                note,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// A printed difference that does not match the one computed from the same two tables.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AuditCell {
+    pub condition: String,
+    pub figure: &'static str,
+    pub printed_pct: f64,
+    pub computed_pct: f64,
+    /// The same difference with the bench value as the reference, which some printed cells match.
+    pub bench_reference_pct: Option<f64>,
+}
+
+/// Compare a printed difference table with the computed one, cell by cell: a cell agrees when it
+/// is within `tolerance_pct` (0.01 for a table printed to two decimals, allowing for its
+/// rounding). Returns the number of cells compared and those that disagree.
+pub fn audit(computed: &[Difference], printed: &[ConditionFigures], tolerance_pct: f64) -> (usize, Vec<AuditCell>) {
+    let mut compared = 0;
+    let mut disagreeing = Vec::new();
+    for d in computed {
+        let Some(p) = printed.iter().find(|p| p.condition == d.condition).and_then(|p| p.values.get(d.figure).copied().flatten()) else {
+            continue;
+        };
+        let Some(c) = d.difference_pct else { continue };
+        compared += 1;
+        if (c - p).abs() > tolerance_pct + 1e-9 {
+            let bench_reference_pct = d.bench.zip(d.road).filter(|(b, _)| *b != 0.0).map(|(b, r)| (b - r).abs() / b.abs() * 100.0);
+            disagreeing.push(AuditCell { condition: d.condition.clone(), figure: d.figure, printed_pct: p, computed_pct: c, bench_reference_pct });
+        }
+    }
+    (compared, disagreeing)
+}

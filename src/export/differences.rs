@@ -1,0 +1,145 @@
+//! The difference table of `compare`, in each output format. The wide layouts (table, Markdown,
+//! CSV) are the paper's Table 4: a row per condition, a column per figure, |difference| in %.
+//! JSON carries every cell in full: both values, signed and absolute differences, notes.
+
+use serde::Serialize;
+
+use super::{fmt_value, Format};
+use crate::compare::{AuditCell, Difference, FIGURES};
+
+/// What `compare` reports.
+pub struct Comparison<'a> {
+    pub differences: &'a [Difference],
+    /// Cells compared with a printed table, and those that disagree.
+    pub audit: Option<(usize, &'a [AuditCell])>,
+}
+
+fn conditions(d: &[Difference]) -> Vec<&str> {
+    let mut out: Vec<&str> = Vec::new();
+    for x in d {
+        if !out.contains(&x.condition.as_str()) {
+            out.push(&x.condition);
+        }
+    }
+    out
+}
+
+fn cell<'a>(d: &'a [Difference], condition: &str, figure: &str) -> Option<&'a Difference> {
+    d.iter().find(|x| x.condition == condition && x.figure == figure)
+}
+
+fn audit_lines(c: &Comparison) -> Vec<String> {
+    let Some((compared, cells)) = c.audit else { return Vec::new() };
+    let mut lines = vec![format!(
+        "printed table: {} of {compared} cells agree with the computed differences within 0.01",
+        compared - cells.len()
+    )];
+    for a in cells {
+        let bench_ref = a.bench_reference_pct.map(|b| format!(", {b:.2} with the bench value as reference")).unwrap_or_default();
+        lines.push(format!(
+            "  {} {}: printed {:.2}, computed {:.2} (road as reference){bench_ref}",
+            a.condition, a.figure, a.printed_pct, a.computed_pct
+        ));
+    }
+    lines
+}
+
+pub fn render(format: Format, c: &Comparison) -> String {
+    match format {
+        Format::Json => json(c),
+        Format::Csv => csv(c),
+        Format::Md => markdown(c),
+        Format::Table => table(c),
+    }
+}
+
+fn table(c: &Comparison) -> String {
+    let mut rows = vec![std::iter::once("condition".to_string()).chain(FIGURES.iter().map(|f| format!("{f} %"))).collect::<Vec<_>>()];
+    for cond in conditions(c.differences) {
+        let mut row = vec![cond.to_string()];
+        row.extend(FIGURES.iter().map(|f| fmt_value(cell(c.differences, cond, f).and_then(|d| d.difference_pct), 2)));
+        rows.push(row);
+    }
+    let widths: Vec<usize> = (0..rows[0].len()).map(|i| rows.iter().map(|r| r[i].chars().count()).max().unwrap_or(0)).collect();
+    let mut out = String::from("difference_pct = |bench − road| / |road| · 100 (road as reference)\n");
+    for row in &rows {
+        let line: Vec<String> = row
+            .iter()
+            .enumerate()
+            .map(|(i, s)| if i == 0 { format!("{s:<w$}", w = widths[i]) } else { format!("{s:>w$}", w = widths[i]) })
+            .collect();
+        out.push_str(line.join("  ").trim_end());
+        out.push('\n');
+    }
+    for line in audit_lines(c) {
+        out.push_str(&line);
+        out.push('\n');
+    }
+    out
+}
+
+fn markdown(c: &Comparison) -> String {
+    let mut out = String::from("| condition |");
+    for f in FIGURES {
+        out.push_str(&format!(" {f} % |"));
+    }
+    out.push_str("\n|---|");
+    out.push_str(&"---:|".repeat(FIGURES.len()));
+    out.push('\n');
+    for cond in conditions(c.differences) {
+        out.push_str(&format!("| {cond} |"));
+        for f in FIGURES {
+            out.push_str(&format!(" {} |", fmt_value(cell(c.differences, cond, f).and_then(|d| d.difference_pct), 2)));
+        }
+        out.push('\n');
+    }
+    let audit = audit_lines(c);
+    if !audit.is_empty() {
+        out.push('\n');
+        for line in audit {
+            out.push_str(&format!("{}\n", line.trim_start().replace("  ", "")));
+        }
+    }
+    out
+}
+
+fn csv(c: &Comparison) -> String {
+    let mut w = ::csv::Writer::from_writer(Vec::new());
+    let header: Vec<&str> = std::iter::once("condition").chain(FIGURES).collect();
+    w.write_record(&header).expect("writing to memory");
+    for cond in conditions(c.differences) {
+        let mut row = vec![cond.to_string()];
+        row.extend(FIGURES.iter().map(|f| cell(c.differences, cond, f).and_then(|d| d.difference_pct).map(|v| v.to_string()).unwrap_or_default()));
+        w.write_record(&row).expect("writing to memory");
+    }
+    String::from_utf8(w.into_inner().expect("flushing to memory")).expect("UTF-8")
+}
+
+#[derive(Serialize)]
+struct Document<'a> {
+    brakeval: &'static str,
+    schema: u32,
+    reference: &'static str,
+    differences: &'a [Difference],
+    #[serde(skip_serializing_if = "Option::is_none")]
+    audit: Option<AuditDocument<'a>>,
+}
+
+#[derive(Serialize)]
+struct AuditDocument<'a> {
+    compared: usize,
+    disagreeing: &'a [AuditCell],
+}
+
+fn json(c: &Comparison) -> String {
+    let doc = Document {
+        brakeval: env!("CARGO_PKG_VERSION"),
+        schema: super::json::SCHEMA_VERSION,
+        reference: "road",
+        differences: c.differences,
+        audit: c.audit.map(|(compared, disagreeing)| AuditDocument { compared, disagreeing }),
+    };
+    let mut out = serde_json::to_string_pretty(&doc).expect("differences serialise");
+    out.push('\n');
+    out
+}

@@ -1,0 +1,106 @@
+//! `brakeval compare`: the paper's Table 4 from its Tables 2 and 3 (a golden test), logs against
+//! logs, and the errors.
+
+mod common;
+
+use common::*;
+
+fn tables() -> (String, String, String) {
+    let dir = repo_root().join("tests/fixtures/paper_tables");
+    let p = |n: &str| dir.join(n).display().to_string();
+    (p("table2_bench.csv"), p("table3_road.csv"), p("table4_difference_pct.csv"))
+}
+
+#[test]
+fn table_4_is_reproduced_and_its_three_inconsistent_cells_are_named() {
+    let (t2, t3, t4) = tables();
+    let out = brakeval(&["compare", &t2, &t3, "--printed", &t4, "--format", "json"]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    let doc: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    assert_eq!(doc["reference"], "road");
+    let audit = &doc["audit"];
+    assert_eq!(audit["compared"], 15);
+    let cells: Vec<(String, String, f64, f64, f64)> = audit["disagreeing"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c["condition"].as_str().unwrap().to_string(),
+                c["figure"].as_str().unwrap().to_string(),
+                c["printed_pct"].as_f64().unwrap(),
+                c["computed_pct"].as_f64().unwrap(),
+                c["bench_reference_pct"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    // DESIGN §4: 12 of 15 agree; high slip RMS computes 9.78 (printed 9.75); the low braking
+    // distance (5.83) and MFDD (3.65) match only with the bench as reference (5.51, 3.52).
+    assert_eq!(cells.len(), 3, "{cells:?}");
+    let find = |cond: &str, fig: &str| cells.iter().find(|c| c.0 == cond && c.1 == fig).unwrap_or_else(|| panic!("{cond} {fig} not named"));
+    let c = find("high", "slip_rms_pct");
+    assert!((c.3 - 9.78).abs() < 0.005 && c.2 == 9.75);
+    let c = find("low", "braking_distance_m");
+    assert!((c.3 - 5.83).abs() < 0.005 && (c.4 - 5.51).abs() < 0.005);
+    let c = find("low", "mfdd_mps2");
+    assert!((c.3 - 3.65).abs() < 0.005 && (c.4 - 3.52).abs() < 0.005);
+    // Split-μ has no adhesion or slip figures: null differences with a note.
+    let split_slip = doc["differences"].as_array().unwrap().iter().find(|d| d["condition"] == "split" && d["figure"] == "slip_rms_pct").unwrap();
+    assert!(split_slip["difference_pct"].is_null());
+    assert_eq!(split_slip["note"], "missing on both sides");
+}
+
+#[test]
+fn the_csv_output_has_table_4s_layout_and_values() {
+    let (t2, t3, t4) = tables();
+    let out = brakeval(&["compare", &t2, &t3, "--format", "csv"]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    let printed = std::fs::read_to_string(&t4).unwrap();
+    assert_eq!(out.stdout.lines().next(), printed.lines().next(), "same header as Table 4");
+    let mut agree = 0;
+    for (got, want) in out.stdout.lines().skip(1).zip(printed.lines().skip(1)) {
+        for (g, w) in got.split(',').zip(want.split(',')).skip(1) {
+            match (g.parse::<f64>(), w.parse::<f64>()) {
+                (Ok(g), Ok(w)) if (g - w).abs() <= 0.01 => agree += 1,
+                (Ok(_), Ok(_)) => {}
+                _ => assert_eq!(g, w, "both null"),
+            }
+        }
+    }
+    assert_eq!(agree, 12);
+}
+
+#[test]
+fn logs_compare_through_metrics() {
+    let dir = scratch();
+    let (bench, road) = (dir.path().join("bench.mcap"), dir.path().join("road.mcap"));
+    for (rig, path) in [("bench", &bench), ("road", &road)] {
+        let r = brakeval(&["simulate", "--rig", rig, "--surface", "low", "-o", path_str(path)]);
+        assert_eq!(r.status, 0, "{}", r.stderr);
+    }
+    let out = brakeval(&["compare", path_str(&bench), path_str(&road), "--format", "json"]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    let doc: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    let (b, r) = (metrics_json(&[&bench], &[]), metrics_json(&[&road], &[]));
+    let time = doc["differences"].as_array().unwrap().iter().find(|d| d["figure"] == "braking_time_s").unwrap();
+    assert_eq!(time["condition"], "low");
+    let want = (num(&b[0], "braking_time_s") - num(&r[0], "braking_time_s")) / num(&r[0], "braking_time_s") * 100.0;
+    assert!((time["signed_pct"].as_f64().unwrap() - want).abs() < 1e-9);
+    assert!((time["difference_pct"].as_f64().unwrap() - want.abs()).abs() < 1e-9);
+}
+
+#[test]
+fn conditions_that_do_not_pair_up_are_an_error() {
+    let (t2, _, _) = tables();
+    let dir = scratch();
+    let other = dir.path().join("other.csv");
+    std::fs::write(&other, "condition,braking_time_s\nwet,3.1\n").unwrap();
+    let out = brakeval(&["compare", &t2, path_str(&other)]);
+    assert_eq!(out.status, 2);
+    assert!(out.stderr.contains("one side only") && out.stderr.contains("wet"), "{}", out.stderr);
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "condition,braking_time_s\nhigh,fast\n").unwrap();
+    let out = brakeval(&["compare", &t2, path_str(&bad)]);
+    assert_eq!(out.status, 2);
+    assert!(out.stderr.contains("row 2") && out.stderr.contains("fast"), "{}", out.stderr);
+}
