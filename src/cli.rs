@@ -18,6 +18,8 @@ pub enum Command {
     Metrics(cmd::metrics::Args),
     /// Bench against road: both sides' figures and their difference table (the paper's Table 4)
     Compare(cmd::compare::Args),
+    /// Golden-table check for CI: exit 0 when every figure is inside its tolerance, 1 when not
+    Check(cmd::check::Args),
     /// Simulate an ABS stop on the road or on the double-drum bench and write it as a log
     Simulate(cmd::simulate::Args),
 }
@@ -29,6 +31,7 @@ pub fn run() -> i32 {
         Command::Metrics(args) => cmd::metrics::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Compare(args) => cmd::compare::run(args),
+        Command::Check(args) => cmd::check::run(args),
     };
     match result {
         Ok(status) => status,

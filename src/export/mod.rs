@@ -6,6 +6,7 @@ pub mod differences;
 pub mod json;
 pub mod markdown;
 pub mod table;
+pub mod verdicts;
 
 use crate::metrics::StopMetrics;
 

@@ -1,0 +1,135 @@
+//! Golden-table checks: every figure of a golden metrics table against the same figure computed
+//! now, within a tolerance per figure (absolute or relative). What CI pipelines run.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// A metrics table keyed by condition: every numeric column of each row.
+pub type Table = Vec<(String, BTreeMap<String, Option<f64>>)>;
+
+/// Columns that are text, not figures.
+const TEXT_COLUMNS: [&str; 6] = ["condition", "file", "source", "onset", "slip_wheel", "notes"];
+
+/// Parse a metrics table (CSV with a `condition` column) from text.
+pub fn parse_table(text: &str, label: &str) -> Result<Table> {
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let header = reader.headers().map_err(|e| Error::input(label, format!("cannot read the header: {e}")))?.clone();
+    let condition = header.iter().position(|h| h.trim() == "condition").ok_or_else(|| Error::input(label, "the table has no condition column"))?;
+    let mut rows: Table = Vec::new();
+    for (i, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| Error::input(label, format!("row {}: {e}", i + 2)))?;
+        let mut values = BTreeMap::new();
+        for (h, cell) in header.iter().zip(record.iter()) {
+            let (h, cell) = (h.trim(), cell.trim());
+            if TEXT_COLUMNS.contains(&h) {
+                continue;
+            }
+            let value = if cell.is_empty() {
+                None
+            } else {
+                Some(cell.parse::<f64>().map_err(|_| Error::input(label, format!("row {}, column {h}: `{cell}` is not a number", i + 2)))?)
+            };
+            values.insert(h.to_string(), value);
+        }
+        let name = record.get(condition).unwrap_or("").trim().to_string();
+        if rows.iter().any(|(c, _)| *c == name) {
+            return Err(Error::input(label, format!("row {}: condition {name} appears twice; a golden table has one row per condition", i + 2)));
+        }
+        rows.push((name, values));
+    }
+    if rows.is_empty() {
+        return Err(Error::input(label, "the table has no rows"));
+    }
+    Ok(rows)
+}
+
+pub fn read_table(path: &Path) -> Result<Table> {
+    let label = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")))?;
+    parse_table(&text, &label)
+}
+
+/// How far a figure may move: it passes when |actual − golden| ≤ max(abs, rel·|golden|).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Tolerance {
+    pub abs: f64,
+    pub rel: f64,
+}
+
+impl Tolerance {
+    pub fn allows(&self, golden: f64, actual: f64) -> bool {
+        (actual - golden).abs() <= self.abs.max(self.rel * golden.abs()) + 1e-12
+    }
+}
+
+/// Tolerances: one default and any per figure (`--tol FILE.toml`):
+///
+/// ```toml
+/// default = { rel = 0.01 }
+/// [figures]
+/// braking_distance_m = { abs = 0.05 }
+/// ```
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Tolerances {
+    pub default: Tolerance,
+    pub figures: BTreeMap<String, Tolerance>,
+}
+
+impl Tolerances {
+    pub fn load(path: &Path) -> Result<Tolerances> {
+        let label = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the tolerance file: {e}")))?;
+        let t: Tolerances = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid tolerance file: {e}")))?;
+        for (name, tol) in std::iter::once(("default", &t.default)).chain(t.figures.iter().map(|(k, v)| (k.as_str(), v))) {
+            if !(tol.abs >= 0.0 && tol.rel >= 0.0) {
+                return Err(Error::usage(&label, format!("tolerance {name}: abs and rel must not be negative")));
+            }
+        }
+        Ok(t)
+    }
+
+    pub fn for_figure(&self, figure: &str) -> Tolerance {
+        self.figures.get(figure).copied().unwrap_or(self.default)
+    }
+}
+
+/// One figure checked.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Verdict {
+    pub condition: String,
+    pub figure: String,
+    pub golden: Option<f64>,
+    pub actual: Option<f64>,
+    pub tolerance: Tolerance,
+    pub pass: bool,
+    /// Why it failed, or what is worth knowing.
+    pub note: Option<String>,
+}
+
+/// Check every figure of every condition of the golden table against the actual one.
+pub fn check(golden: &Table, actual: &Table, tolerances: &Tolerances) -> Vec<Verdict> {
+    let mut out = Vec::new();
+    for (condition, figures) in golden {
+        let found = actual.iter().find(|(c, _)| c == condition).map(|(_, f)| f);
+        for (figure, &g) in figures {
+            let tolerance = tolerances.for_figure(figure);
+            let a = found.and_then(|f| f.get(figure).copied().flatten());
+            let (pass, note) = match (found, g, a) {
+                (None, _, _) => (false, Some(format!("condition {condition} is missing from the actual results"))),
+                (Some(f), _, _) if !f.contains_key(figure) => (false, Some(format!("{figure} is missing from the actual results"))),
+                (_, None, None) => (true, None),
+                (_, Some(_), None) => (false, Some("the figure is null now".to_string())),
+                (_, None, Some(_)) => (false, Some("the golden figure is null".to_string())),
+                (_, Some(g), Some(a)) => (tolerance.allows(g, a), None),
+            };
+            out.push(Verdict { condition: condition.clone(), figure: figure.clone(), golden: g, actual: a, tolerance, pass, note });
+        }
+    }
+    out
+}

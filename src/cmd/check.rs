@@ -1,0 +1,100 @@
+//! brakeval check GOLDEN ACTUAL... [--tol FILE.toml] [--abs X] [--rel Y] [--junit FILE.xml]
+//!                [--format table|json]
+//!
+//! Checks a golden metrics table against figures computed now — from logs (through `metrics`) or
+//! from metrics tables — condition by condition and figure by figure, within a tolerance per
+//! figure. Prints what moved. Exit status 0 when every figure is inside its tolerance, 1 when one
+//! is not, 2 on bad input.
+
+use std::path::PathBuf;
+
+use brakeval::check::{self, Table, Tolerance, Tolerances};
+use brakeval::config::MetricsConfig;
+use brakeval::error::{Error, Result};
+use brakeval::export::{exporter, verdicts, Format};
+use brakeval::ingest::{read_run, IngestOptions};
+use brakeval::write::atomic_write_text;
+
+const EXAMPLES: &str = "\
+Examples:
+  brakeval check golden.csv bench_high.mcap bench_low.mcap
+  brakeval check golden.csv actual.csv --rel 0.005 --junit results.xml
+  brakeval check golden.csv run.mcap --tol tolerances.toml
+
+GOLDEN is a metrics table (a CSV with a condition column, as `brakeval metrics --format csv`
+writes). A tolerance file sets a default and per-figure tolerances:
+  default = { rel = 0.01 }
+  [figures]
+  braking_distance_m = { abs = 0.05 }
+A figure passes when |actual − golden| <= max(abs, rel·|golden|).";
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = EXAMPLES)]
+pub struct Args {
+    /// The golden metrics table
+    pub golden: PathBuf,
+    /// Logs or metrics tables giving the actual figures
+    #[arg(required = true)]
+    pub actual: Vec<PathBuf>,
+    /// Tolerance file (TOML): a default and per-figure tolerances
+    #[arg(long, value_name = "FILE.toml")]
+    pub tol: Option<PathBuf>,
+    /// Default absolute tolerance (when no --tol file)
+    #[arg(long, value_name = "X", default_value_t = 0.0, allow_negative_numbers = true)]
+    pub abs: f64,
+    /// Default relative tolerance (when no --tol file)
+    #[arg(long, value_name = "Y", default_value_t = 1e-9, allow_negative_numbers = true)]
+    pub rel: f64,
+    /// Also write the verdicts as JUnit XML
+    #[arg(long, value_name = "FILE.xml")]
+    pub junit: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: Format,
+}
+
+fn actual_rows(paths: &[PathBuf]) -> Result<Table> {
+    let mut rows: Table = Vec::new();
+    for path in paths {
+        let table = if brakeval::compare::is_table(path) {
+            check::read_table(path)?
+        } else {
+            let run = read_run(path, &IngestOptions::default())?;
+            let stops = brakeval::metrics::compute(&run, &MetricsConfig::default())?;
+            if stops.is_empty() {
+                return Err(Error::input(path.display().to_string(), "no stop found in the log"));
+            }
+            // The CSV exporter names the figures; reading it back keeps one list of columns.
+            check::parse_table(&exporter(Format::Csv).render(&stops), &path.display().to_string())?
+        };
+        for (condition, figures) in table {
+            if rows.iter().any(|(c, _)| *c == condition) {
+                return Err(Error::input(path.display().to_string(), format!("condition {condition} is given twice among the actual results")));
+            }
+            rows.push((condition, figures));
+        }
+    }
+    Ok(rows)
+}
+
+pub fn run(args: Args) -> Result<i32> {
+    let tolerances = match &args.tol {
+        Some(path) => Tolerances::load(path)?,
+        None => {
+            if !(args.abs >= 0.0 && args.rel >= 0.0) {
+                return Err(Error::usage("--abs/--rel", "tolerances must not be negative"));
+            }
+            Tolerances { default: Tolerance { abs: args.abs, rel: args.rel }, ..Default::default() }
+        }
+    };
+    let golden = check::read_table(&args.golden)?;
+    let actual = actual_rows(&args.actual)?;
+    let verdicts = check::check(&golden, &actual, &tolerances);
+    if let Some(path) = &args.junit {
+        atomic_write_text(path, &verdicts::junit(&verdicts, "brakeval check"))?;
+    }
+    match args.format {
+        Format::Json => print!("{}", verdicts::json(&verdicts)),
+        _ => print!("{}", verdicts::text(&verdicts)),
+    }
+    Ok(if verdicts.iter().all(|v| v.pass) { 0 } else { 1 })
+}
