@@ -20,6 +20,8 @@ pub enum Command {
     Compare(cmd::compare::Args),
     /// Golden-table check for CI: exit 0 when every figure is inside its tolerance, 1 when not
     Check(cmd::check::Args),
+    /// The paper's conditions simulated, measured and compared, into reports/paper-demo (no input needed)
+    Demo(cmd::demo::Args),
     /// Simulate an ABS stop on the road or on the double-drum bench and write it as a log
     Simulate(cmd::simulate::Args),
 }
@@ -32,6 +34,7 @@ pub fn run() -> i32 {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Check(args) => cmd::check::run(args),
+        Command::Demo(args) => cmd::demo::run(args),
     };
     match result {
         Ok(status) => status,

@@ -7,6 +7,7 @@
 pub mod check;
 pub mod compare;
 pub mod config;
+pub mod demo;
 pub mod error;
 pub mod export;
 pub mod ingest;

@@ -2,5 +2,6 @@
 
 pub mod check;
 pub mod compare;
+pub mod demo;
 pub mod metrics;
 pub mod simulate;

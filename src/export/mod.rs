@@ -2,6 +2,7 @@
 //! only format.
 
 pub mod csv;
+pub mod demo;
 pub mod differences;
 pub mod json;
 pub mod markdown;

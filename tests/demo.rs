@@ -1,0 +1,36 @@
+//! `brakeval demo` regenerates the committed report's tables, and `brakeval check` holds them to
+//! the committed copies: a change in physics or metrics shows up here as a diff.
+
+mod common;
+
+use common::*;
+
+#[test]
+fn the_demo_reproduces_the_committed_tables() {
+    let dir = scratch();
+    let udds = std::env::var("BRAKEVAL_UDDS").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/udds.tsv").to_string());
+    let have_udds = std::path::Path::new(&udds).exists();
+    let mut args = vec!["demo", "-o", path_str(dir.path())];
+    if have_udds {
+        args.extend(["--udds", udds.as_str()]);
+    } else {
+        eprintln!("no UDDS schedule: the FTP-75 table is not checked");
+    }
+    let r = brakeval(&args);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let golden = repo_root().join("reports/paper-demo");
+    let mut tables = vec!["table2_bench.csv", "table3_road.csv", "table4_difference_pct.csv", "inertia_modes.csv"];
+    if have_udds {
+        tables.push("ftp75_torque.csv");
+    }
+    for table in tables {
+        let (g, a) = (golden.join(table), dir.path().join(table));
+        let r = brakeval(&["check", path_str(&g), path_str(&a), "--rel", "1e-6", "--abs", "1e-9"]);
+        assert_eq!(r.status, 0, "{table} moved:\n{}{}", r.stdout, r.stderr);
+    }
+    let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(report.contains("### Bench against road"));
+    if !have_udds {
+        assert!(report.contains("uddscol.txt"), "the report says how to add the schedule");
+    }
+}
