@@ -104,3 +104,28 @@ fn conditions_that_do_not_pair_up_are_an_error() {
     assert_eq!(out.status, 2);
     assert!(out.stderr.contains("row 2") && out.stderr.contains("fast"), "{}", out.stderr);
 }
+
+#[test]
+fn several_conditions_at_once_pair_by_position_and_take_their_names() {
+    let dir = scratch();
+    let mut files = Vec::new();
+    for rig in ["bench", "road"] {
+        for surface in ["high", "low"] {
+            let p = dir.path().join(format!("{rig}_{surface}.mcap"));
+            let r = brakeval(&["simulate", "--rig", rig, "--surface", surface, "-o", path_str(&p)]);
+            assert_eq!(r.status, 0, "{}", r.stderr);
+            files.push(p);
+        }
+    }
+    let f: Vec<&str> = files.iter().map(|p| path_str(p)).collect();
+    let out = brakeval(&["compare", "--bench", f[0], f[1], "--road", f[2], f[3], "--conditions", "dry", "ptfe", "--format", "csv"]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    let conditions: Vec<&str> = out.stdout.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(conditions, ["dry", "ptfe"]);
+    // Without names, the logs' own conditions pair them.
+    let out = brakeval(&["compare", "--bench", f[0], f[1], "--road", f[2], f[3], "--format", "csv"]);
+    assert_eq!(out.stdout.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect::<Vec<_>>(), ["high", "low"]);
+    let out = brakeval(&["compare", "--bench", f[0], "--road", f[2], f[3]]);
+    assert_eq!(out.status, 2);
+    assert!(out.stderr.contains("pair up one to one"), "{}", out.stderr);
+}
