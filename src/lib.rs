@@ -12,6 +12,7 @@ pub mod error;
 pub mod export;
 pub mod ingest;
 pub mod metrics;
+pub mod output;
 pub mod run;
 pub mod signal;
 pub mod sim;

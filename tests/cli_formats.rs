@@ -320,3 +320,27 @@ fn help_mentions_every_flag() {
         assert!(out.stdout.contains(choice), "--help does not mention {choice}");
     }
 }
+
+// JSON lines: one compact object per stop per line, for every log of a batch (in any order).
+#[test]
+fn jsonl_streams_one_object_per_stop() {
+    let dir = scratch();
+    let mut paths = Vec::new();
+    for i in 0..6 {
+        let spec = LogSpec::road(vec![Profile::new(50.0 + i as f64, 1.0 + 0.01 * i as f64, 6.0)], 100.0);
+        paths.push(write_csv(&spec.run(), dir.path(), &format!("log{i}.csv")));
+    }
+    let refs: Vec<&std::path::Path> = paths.iter().map(|p| p.as_path()).collect();
+    let out = ok(metrics(&refs, &["--format", "jsonl"]));
+    let lines: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).expect("each line is JSON")).collect();
+    assert_eq!(lines.len(), 6);
+    let mut files: Vec<String> = lines.iter().map(|l| l["file"].as_str().unwrap().to_string()).collect();
+    files.sort();
+    let mut want: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+    want.sort();
+    assert_eq!(files, want);
+    // The batch in JSON keeps the order of the command line.
+    let doc = metrics_json(&refs, &[]);
+    let order: Vec<&str> = doc.iter().map(|s| s["file"].as_str().unwrap()).collect();
+    assert_eq!(order, paths.iter().map(|p| path_str(p)).collect::<Vec<_>>());
+}

@@ -93,7 +93,7 @@ pub fn run(args: Args) -> Result<i32> {
         atomic_write_text(path, &verdicts::junit(&verdicts, "brakeval check"))?;
     }
     match args.format {
-        Format::Json => print!("{}", verdicts::json(&verdicts)),
+        Format::Json | Format::Jsonl => print!("{}", verdicts::json(&verdicts)),
         _ => print!("{}", verdicts::text(&verdicts)),
     }
     Ok(if verdicts.iter().all(|v| v.pass) { 0 } else { 1 })

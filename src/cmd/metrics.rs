@@ -1,16 +1,20 @@
 //! brakeval metrics LOG... [--map FILE.toml] [--mu K] [--wheel fl|fr|rl|rr|mean]
-//!                         [--stop-speed KMH] [--v-nom KMH] [--format table|json|csv|md] [-o FILE]
+//!                         [--stop-speed KMH] [--v-nom KMH] [--format table|json|jsonl|csv|md] [-o FILE]
 //!
 //! Reads each log (CSV or MCAP, told apart by content), finds every stop in it and prints the
 //! ECE braking figures of each: v0, braking time and distance, corrected distance, MFDD, mean and
 //! peak deceleration, coordination time, z_AL, adhesion utilisation, and per-wheel slip RMS and
 //! share of time at 10–20 % slip over 40→20 km/h. Figures that cannot be computed are null with
 //! a note. A log that cannot be read, or holds no stop, is reported on stderr and makes the exit
-//! status 2; the other logs are still reported.
+//! status 2; the other logs are still reported. Several logs are evaluated in parallel, with a
+//! progress bar on a terminal; `--format jsonl` streams each log's stops as it is done.
 
 use std::path::PathBuf;
 
+use std::io::Write;
+
 use clap::ValueEnum;
+use rayon::prelude::*;
 
 use brakeval::config::{MetricsConfig, WheelChoice};
 use brakeval::error::{Error, Result};
@@ -144,10 +148,29 @@ pub fn run(args: Args) -> Result<i32> {
     let cfg = args.config()?;
     let mapping = args.map.as_deref().map(Mapping::load).transpose()?;
     let ingest = IngestOptions { mapping, repair_time: args.repair_time };
+    // Logs are read and evaluated in parallel; results keep the order of the command line,
+    // except JSON lines, which stream each log's stops as soon as it is done.
+    let streaming = args.format == Format::Jsonl && args.output.is_none();
+    let bar = brakeval::output::progress::bar(args.logs.len(), "logs");
+    let results: Vec<Result<Vec<StopMetrics>>> = args
+        .logs
+        .par_iter()
+        .map(|path| {
+            let result = evaluate(path, &ingest, &cfg);
+            if let (true, Ok(stops)) = (streaming, &result) {
+                let text = exporter(Format::Jsonl).render(stops);
+                let mut out = std::io::stdout().lock();
+                let _ = out.write_all(text.as_bytes()).and_then(|_| out.flush());
+            }
+            bar.inc(1);
+            result
+        })
+        .collect();
+    bar.finish_and_clear();
     let mut all = Vec::new();
     let mut failed = 0;
-    for path in &args.logs {
-        match evaluate(path, &ingest, &cfg) {
+    for result in results {
+        match result {
             Ok(stops) => all.extend(stops),
             Err(e) => {
                 failed += 1;
@@ -156,7 +179,7 @@ pub fn run(args: Args) -> Result<i32> {
         }
     }
     // With nothing to report, an earlier output file is left as it was.
-    if !all.is_empty() {
+    if !all.is_empty() && !streaming {
         let text = exporter(args.format).render(&all);
         match &args.output {
             Some(path) => atomic_write_text(path, &text)?,

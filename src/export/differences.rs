@@ -47,6 +47,7 @@ fn audit_lines(c: &Comparison) -> Vec<String> {
 pub fn render(format: Format, c: &Comparison) -> String {
     match format {
         Format::Json => json(c),
+        Format::Jsonl => c.differences.iter().map(|d| serde_json::to_string(d).expect("serialise") + "\n").collect(),
         Format::Csv => csv(c),
         Format::Md => markdown(c),
         Format::Table => table(c),

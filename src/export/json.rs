@@ -27,3 +27,17 @@ impl Exporter for JsonExporter {
         out
     }
 }
+
+/// One compact JSON object per stop per line (the keys of [`StopMetrics`]).
+pub struct JsonLinesExporter;
+
+impl Exporter for JsonLinesExporter {
+    fn render(&self, stops: &[StopMetrics]) -> String {
+        let mut out = String::new();
+        for stop in stops {
+            out.push_str(&serde_json::to_string(stop).expect("metrics serialise"));
+            out.push('\n');
+        }
+        out
+    }
+}

@@ -18,6 +18,8 @@ pub enum Format {
     Table,
     /// One JSON document (stable keys, see README)
     Json,
+    /// One JSON object per stop per line, streamed as each log is done
+    Jsonl,
     /// One row per stop; the paper's table columns first
     Csv,
     /// A Markdown table
@@ -33,6 +35,7 @@ pub fn exporter(format: Format) -> Box<dyn Exporter> {
     match format {
         Format::Table => Box::new(table::TableExporter),
         Format::Json => Box::new(json::JsonExporter),
+        Format::Jsonl => Box::new(json::JsonLinesExporter),
         Format::Csv => Box::new(csv::CsvExporter),
         Format::Md => Box::new(markdown::MarkdownExporter),
     }

@@ -1,0 +1,3 @@
+//! What the user sees while work runs.
+
+pub mod progress;
