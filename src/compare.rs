@@ -44,38 +44,18 @@ pub fn is_table(path: &Path) -> bool {
 
 /// Read a metrics table: a `condition` column and any of [`FIGURES`]; blank cells are nulls.
 pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
-    let label = path.display().to_string();
-    let mut reader = csv::Reader::from_path(path).map_err(|e| Error::input(&label, format!("cannot read the table: {e}")))?;
-    let header = reader.headers().map_err(|e| Error::input(&label, format!("cannot read the header: {e}")))?.clone();
-    let column = |name: &str| header.iter().position(|h| h.trim() == name);
-    let condition = column("condition").ok_or_else(|| Error::input(&label, "the table has no condition column"))?;
-    let columns: Vec<(&'static str, Option<usize>)> = FIGURES.iter().map(|&f| (f, column(f))).collect();
-    if columns.iter().all(|(_, c)| c.is_none()) {
-        return Err(Error::input(&label, format!("the table has none of the figure columns {}", FIGURES.join(", "))));
+    let table = crate::check::read_table(path)?;
+    let has_figures = table.iter().any(|(_, values)| FIGURES.iter().any(|f| values.contains_key(*f)));
+    if !has_figures {
+        return Err(Error::input(path.display().to_string(), format!("the table has none of the figure columns {}", FIGURES.join(", "))));
     }
-    let mut rows = Vec::new();
-    for (i, record) in reader.records().enumerate() {
-        let record = record.map_err(|e| Error::input(&label, format!("row {}: {e}", i + 2)))?;
-        let mut values = BTreeMap::new();
-        for &(figure, col) in &columns {
-            let cell = col.and_then(|c| record.get(c)).unwrap_or("").trim();
-            let value = if cell.is_empty() {
-                None
-            } else {
-                Some(cell.parse::<f64>().map_err(|_| Error::input(&label, format!("row {}, column {figure}: `{cell}` is not a number", i + 2)))?)
-            };
-            values.insert(figure, value);
-        }
-        let name = record.get(condition).unwrap_or("").trim().to_string();
-        if rows.iter().any(|r: &ConditionFigures| r.condition == name) {
-            return Err(Error::input(&label, format!("row {}: condition {name} appears twice", i + 2)));
-        }
-        rows.push(ConditionFigures { condition: name, values });
-    }
-    if rows.is_empty() {
-        return Err(Error::input(&label, "the table has no rows"));
-    }
-    Ok(rows)
+    Ok(table
+        .into_iter()
+        .map(|(condition, values)| ConditionFigures {
+            condition,
+            values: FIGURES.iter().map(|&f| (f, values.get(f).copied().flatten())).collect(),
+        })
+        .collect())
 }
 
 /// One cell of a difference table.
