@@ -128,4 +128,18 @@ fn several_conditions_at_once_pair_by_position_and_take_their_names() {
     let out = brakeval(&["compare", "--bench", f[0], "--road", f[2], f[3]]);
     assert_eq!(out.status, 2);
     assert!(out.stderr.contains("pair up one to one"), "{}", out.stderr);
+    // Sides swapped: compared all the same, with a warning naming the file.
+    let out = brakeval(&["compare", f[2], f[0]]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    assert!(out.stderr.contains("warning") && out.stderr.contains("given as the bench side"), "{}", out.stderr);
+    let out = brakeval(&["compare", f[0], f[2]]);
+    assert!(!out.stderr.contains("warning"), "{}", out.stderr);
+}
+
+#[test]
+fn an_unwritable_output_is_exit_2() {
+    let (t2, t3, _) = tables();
+    let out = brakeval(&["compare", &t2, &t3, "-o", "/nonexistent-dir/out.csv", "--format", "csv"]);
+    assert_eq!(out.status, 2);
+    assert!(out.stderr.contains("/nonexistent-dir/out.csv"), "{}", out.stderr);
 }

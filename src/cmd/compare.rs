@@ -15,6 +15,7 @@ use brakeval::error::{Error, Result};
 use brakeval::export::differences::{render, Comparison};
 use brakeval::export::Format;
 use brakeval::ingest::{read_run, IngestOptions};
+use brakeval::run::Source;
 use brakeval::write::atomic_write_text;
 
 const EXAMPLES: &str = "\
@@ -57,12 +58,21 @@ pub struct Args {
     pub output: Option<PathBuf>,
 }
 
-/// One side's figures: a table as it is, or every stop of a log.
-fn side(path: &std::path::Path) -> Result<Vec<ConditionFigures>> {
+/// One side's figures: a table as it is, or every stop of a log. A log whose metadata says it
+/// comes from the other rig is compared all the same, with a warning.
+fn side(path: &std::path::Path, expected: Source) -> Result<Vec<ConditionFigures>> {
     if compare::is_table(path) {
         return compare::read_table(path);
     }
     let run = read_run(path, &IngestOptions::default())?;
+    if run.meta.source.is_some_and(|s| s != expected) {
+        eprintln!(
+            "brakeval: warning: {}: given as the {} side, but its metadata says it is a {} run",
+            path.display(),
+            expected.name(),
+            run.source().name()
+        );
+    }
     let stops = brakeval::metrics::compute(&run, &MetricsConfig::default())?;
     if stops.is_empty() {
         return Err(Error::input(path.display().to_string(), "no stop found in the log"));
@@ -80,7 +90,7 @@ fn side(path: &std::path::Path) -> Result<Vec<ConditionFigures>> {
 /// files themselves.
 fn sides(args: &Args) -> Result<(Vec<ConditionFigures>, Vec<ConditionFigures>)> {
     if let (Some(b), Some(r)) = (&args.bench, &args.road) {
-        return Ok((side(b)?, side(r)?));
+        return Ok((side(b, Source::Bench)?, side(r, Source::Road)?));
     }
     let (bench_files, road_files) = (&args.bench_logs, &args.road_logs);
     if bench_files.len() != road_files.len() {
@@ -95,7 +105,7 @@ fn sides(args: &Args) -> Result<(Vec<ConditionFigures>, Vec<ConditionFigures>)> 
     let mut bench = Vec::new();
     let mut road = Vec::new();
     for (i, (b, r)) in bench_files.iter().zip(road_files).enumerate() {
-        let (mut bs, mut rs) = (side(b)?, side(r)?);
+        let (mut bs, mut rs) = (side(b, Source::Bench)?, side(r, Source::Road)?);
         if let Some(name) = args.conditions.get(i) {
             if bs.len() != 1 || rs.len() != 1 {
                 return Err(Error::usage("--conditions", "names conditions of logs (one stop each), not of tables"));
