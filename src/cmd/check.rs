@@ -12,7 +12,7 @@ use brakeval::check::{self, Table, Tolerance, Tolerances};
 use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
 use brakeval::export::{exporter, verdicts, Format};
-use brakeval::ingest::{read_run, IngestOptions};
+use brakeval::ingest::IngestOptions;
 use brakeval::write::atomic_write_text;
 
 const EXAMPLES: &str = "\
@@ -58,11 +58,7 @@ fn actual_rows(paths: &[PathBuf]) -> Result<Table> {
         let table = if brakeval::compare::is_table(path) {
             check::read_table(path)?
         } else {
-            let run = read_run(path, &IngestOptions::default())?;
-            let stops = brakeval::metrics::compute(&run, &MetricsConfig::default())?;
-            if stops.is_empty() {
-                return Err(Error::input(path.display().to_string(), "no stop found in the log"));
-            }
+            let stops = super::metrics::evaluate(path, &IngestOptions::default(), &MetricsConfig::default())?;
             // The CSV exporter names the figures; reading it back keeps one list of columns.
             check::parse_table(&exporter(Format::Csv).render(&stops), &path.display().to_string())?
         };

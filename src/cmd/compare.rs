@@ -14,7 +14,7 @@ use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
 use brakeval::export::differences::{render, Comparison};
 use brakeval::export::Format;
-use brakeval::ingest::{read_run, IngestOptions};
+use brakeval::ingest::IngestOptions;
 use brakeval::run::Source;
 use brakeval::write::atomic_write_text;
 
@@ -64,7 +64,7 @@ fn side(path: &std::path::Path, expected: Source) -> Result<Vec<ConditionFigures
     if compare::is_table(path) {
         return compare::read_table(path);
     }
-    let run = read_run(path, &IngestOptions::default())?;
+    let (run, stops) = super::metrics::evaluate_run(path, &IngestOptions::default(), &MetricsConfig::default())?;
     if run.meta.source.is_some_and(|s| s != expected) {
         eprintln!(
             "brakeval: warning: {}: given as the {} side, but its metadata says it is a {} run",
@@ -72,10 +72,6 @@ fn side(path: &std::path::Path, expected: Source) -> Result<Vec<ConditionFigures
             expected.name(),
             run.source().name()
         );
-    }
-    let stops = brakeval::metrics::compute(&run, &MetricsConfig::default())?;
-    if stops.is_empty() {
-        return Err(Error::input(path.display().to_string(), "no stop found in the log"));
     }
     if stops.len() > 1 {
         return Err(Error::input(

@@ -133,6 +133,11 @@ impl Args {
 
 /// Figures of one log, or why there are none.
 pub fn evaluate(path: &std::path::Path, ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
+    evaluate_run(path, ingest, cfg).map(|(_, stops)| stops)
+}
+
+/// The same, with the run itself (its metadata), for the commands that look at it too.
+pub fn evaluate_run(path: &std::path::Path, ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<(brakeval::run::Run, Vec<StopMetrics>)> {
     let run = read_run(path, ingest)?;
     let stops = compute(&run, cfg)?;
     if stops.is_empty() {
@@ -141,7 +146,7 @@ pub fn evaluate(path: &std::path::Path, ingest: &IngestOptions, cfg: &MetricsCon
             "no stop found: no brake onset while the vehicle was moving; check the trigger, pedal or pressure channel (and --pedal-threshold / --pressure-threshold), or time stops by speed with --start-speed KMH",
         ));
     }
-    Ok(stops)
+    Ok((run, stops))
 }
 
 pub fn run(args: Args) -> Result<i32> {

@@ -668,6 +668,16 @@ mod tests {
         }
     }
 
+    /// A wheel on ice at 20 m/s: it drops and recovers every 150 steps.
+    fn icy_wheel_speed(k: usize) -> f64 {
+        let phase = (k % 150) as f64;
+        if phase < 40.0 {
+            20.0 - 0.3 * phase
+        } else {
+            (8.0 + 0.5 * (phase - 40.0)).min(20.0)
+        }
+    }
+
     #[test]
     fn select_low_rear_follows_worse_wheel() {
         let p = AbsParams::default();
@@ -676,12 +686,7 @@ mod tests {
         let mut rl_held = false;
         for k in 0..600 {
             // rl cycles like a wheel on ice (drops, recovers); rr rolls freely.
-            let phase = (k % 150) as f64;
-            let rl = if phase < 40.0 {
-                20.0 - 0.3 * phase
-            } else {
-                (8.0 + 0.5 * (phase - 40.0)).min(20.0)
-            };
+            let rl = icy_wheel_speed(k);
             let v = step(&p, &mut s, [20.0, 20.0, rl, 20.0], true, DT_S);
             assert_eq!(v[2], v[3], "rear valves differ at step {k}");
             rl_dumped |= v[2] == Valve::Dump;
@@ -700,12 +705,7 @@ mod tests {
         let mut s = AbsState::new(20.0);
         let mut differ = false;
         for k in 0..600 {
-            let phase = (k % 150) as f64;
-            let rl = if phase < 40.0 {
-                20.0 - 0.3 * phase
-            } else {
-                (8.0 + 0.5 * (phase - 40.0)).min(20.0)
-            };
+            let rl = icy_wheel_speed(k);
             let v = step(&p_off, &mut s, [20.0, 20.0, rl, 20.0], true, DT_S);
             assert_eq!(v[3], Valve::Build);
             differ |= v[2] != v[3];
