@@ -143,3 +143,38 @@ pub fn audit(computed: &[Difference], printed: &[ConditionFigures], tolerance_pc
     }
     (compared, disagreeing)
 }
+
+/// What a compare report says of one input log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogInfo {
+    /// The side it was given as.
+    pub side: crate::run::Source,
+    pub file: String,
+    /// The rig its metadata names, or the one its channels suggest.
+    pub source: crate::run::Source,
+    pub conditions: Vec<String>,
+    pub rate_hz: f64,
+    pub duration_s: f64,
+    pub stops: usize,
+    /// The log's metadata besides source and condition.
+    pub tags: Vec<(String, String)>,
+    /// Why a figure is missing, and how the onset is known: per stop.
+    pub notes: Vec<String>,
+}
+
+impl LogInfo {
+    pub fn of(side: crate::run::Source, run: &crate::run::Run, stops: &[StopMetrics]) -> Self {
+        let period = run.sample_period_s();
+        LogInfo {
+            side,
+            file: run.label.clone(),
+            source: run.source(),
+            conditions: stops.iter().map(crate::export::condition_of).collect(),
+            rate_hz: if period > 0.0 { 1.0 / period } else { f64::NAN },
+            duration_s: run.time_s.last().zip(run.time_s.first()).map(|(b, a)| b - a).unwrap_or(0.0),
+            stops: stops.len(),
+            tags: run.meta.tags.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
+            notes: stops.iter().flat_map(crate::export::reader_notes).collect(),
+        }
+    }
+}

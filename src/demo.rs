@@ -6,6 +6,7 @@ use crate::compare::{self, ConditionFigures, Difference};
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
+use crate::traces::{self, DrumTrace, Series, StopTrace};
 
 /// One bench mode's stop on high μ against the road's.
 #[derive(Debug, Clone)]
@@ -25,6 +26,16 @@ pub struct CycleRow {
     pub whole_cycle_pct: f64,
 }
 
+/// What the demo's plots show of one condition.
+#[derive(Debug, Clone)]
+pub struct ConditionTraces {
+    pub bench: StopTrace,
+    pub road: StopTrace,
+}
+
+/// The stretch of FTP-75 the paper compares wheel torque over, s.
+pub const CYCLE_PLOT_S: (f64, f64) = (0.0, 50.0);
+
 #[derive(Debug, Clone)]
 pub struct Demo {
     pub road: Vec<ConditionFigures>,
@@ -33,12 +44,22 @@ pub struct Demo {
     pub modes: Vec<ModeRow>,
     pub cycle: Option<Vec<CycleRow>>,
     pub warnings: Vec<String>,
+    pub traces: Vec<ConditionTraces>,
+    /// The high-μ stop's drum speeds under each inertia mode.
+    pub drums: Vec<DrumTrace>,
+    /// Wheel torque over [`CYCLE_PLOT_S`]: the road, then each bench mode.
+    pub cycle_torque: Option<Vec<Series>>,
 }
 
 fn figures_of(run: &crate::run::Run, what: &str) -> Result<ConditionFigures> {
-    let stops = crate::metrics::compute(run, &MetricsConfig::default())?;
+    Ok(figures_and_trace(run, what)?.0)
+}
+
+fn figures_and_trace(run: &crate::run::Run, what: &str) -> Result<(ConditionFigures, StopTrace)> {
+    let cfg = MetricsConfig::default();
+    let stops = crate::metrics::compute(run, &cfg)?;
     let stop = stops.first().ok_or_else(|| Error::input(what, "the simulated run has no stop"))?;
-    Ok(ConditionFigures::from_stop(stop))
+    Ok((ConditionFigures::from_stop(stop), traces::of_stop(run, stop, &cfg)?))
 }
 
 fn simulate_stop(params: &SimParams, rig: Rig, surface: Surface) -> Result<sim::Outcome> {
@@ -62,19 +83,25 @@ pub fn run(params: &SimParams, udds: Option<&sim::cycle::Schedule>) -> Result<De
     let mut road = Vec::new();
     let mut bench = Vec::new();
     let mut warnings = Vec::new();
+    let mut condition_traces = Vec::new();
     for surface in [Surface::High, Surface::Split, Surface::Low] {
         let r = simulate_stop(params, Rig::Road, surface)?;
         let b = simulate_stop(params, Rig::Bench(InertiaMode::Em), surface)?;
         warnings.extend(b.warnings.iter().map(|w| format!("bench {}: {w}", surface.name())));
-        road.push(figures_of(&r.run, "road")?);
-        bench.push(figures_of(&b.run, "bench")?);
+        let (road_figures, road_trace) = figures_and_trace(&r.run, "road")?;
+        let (bench_figures, bench_trace) = figures_and_trace(&b.run, "bench")?;
+        road.push(road_figures);
+        bench.push(bench_figures);
+        condition_traces.push(ConditionTraces { bench: bench_trace, road: road_trace });
     }
     let differences = compare::differences(&bench, &road)?;
 
     let road_high = road.iter().find(|f| f.condition == "high").cloned().expect("high was simulated");
     let mut modes = Vec::new();
+    let mut drums = Vec::new();
     for mode in [InertiaMode::Mech, InertiaMode::Em, InertiaMode::Coupled] {
         let outcome = simulate_stop(params, Rig::Bench(mode), Surface::High)?;
+        drums.extend(traces::drums_of(&outcome.run, mode.name()));
         let mut figures = figures_of(&outcome.run, mode.name())?;
         figures.condition = "high".into();
         let differences = compare::differences(std::slice::from_ref(&figures), std::slice::from_ref(&road_high))?;
@@ -82,6 +109,7 @@ pub fn run(params: &SimParams, udds: Option<&sim::cycle::Schedule>) -> Result<De
         modes.push(ModeRow { mode, figures, differences, front_rear_gap_kmh: front_rear_gap_kmh(&outcome.run) });
     }
 
+    let mut cycle_torque = None;
     let cycle = match udds {
         None => None,
         Some(udds) => {
@@ -92,13 +120,16 @@ pub fn run(params: &SimParams, udds: Option<&sim::cycle::Schedule>) -> Result<De
             };
             let road_run = drive(Rig::Road)?.run;
             let mut rows = Vec::new();
+            let mut torque: Vec<Series> = traces::series_of(&road_run, "wheel_torque_nm", "road", CYCLE_PLOT_S).into_iter().collect();
             for mode in [InertiaMode::Mech, InertiaMode::Em, InertiaMode::Coupled] {
                 let bench_run = drive(Rig::Bench(mode))?.run;
+                torque.extend(traces::series_of(&bench_run, "wheel_torque_nm", &format!("bench {}", mode.name()), CYCLE_PLOT_S));
                 let error = |from, to| sim::scenario::torque_error_pct(&road_run, &bench_run, from, to).unwrap_or(f64::NAN);
                 rows.push(CycleRow { mode, first_50_s_pct: error(0.0, 50.0), whole_cycle_pct: error(0.0, ftp75.end_s()) });
             }
+            cycle_torque = Some(torque);
             Some(rows)
         }
     };
-    Ok(Demo { road, bench, differences, modes, cycle, warnings })
+    Ok(Demo { road, bench, differences, modes, cycle, warnings, traces: condition_traces, drums, cycle_torque })
 }

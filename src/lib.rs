@@ -13,10 +13,12 @@ pub mod export;
 pub mod ingest;
 pub mod metrics;
 pub mod output;
+pub mod plot;
 pub mod run;
 pub mod signal;
 pub mod sim;
 pub mod stops;
+pub mod traces;
 pub mod units;
 pub mod write;
 

@@ -29,7 +29,16 @@ fn the_demo_reproduces_the_committed_tables() {
         assert_eq!(r.status, 0, "{table} moved:\n{}{}", r.stdout, r.stderr);
     }
     let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
-    assert!(report.contains("### Bench against road"));
+    assert!(report.contains("## Bench against road"));
+    let plots = check_report_dir(dir.path());
+    for want in ["differences", "speed_overlay", "drum_speeds_modes", "slip_road_split", "wheel_speed_bench_low"] {
+        assert!(plots.iter().any(|p| p == want), "{want} missing from {plots:?}");
+    }
+    let drums = svg_texts(&dir.path().join("plots/drum_speeds_modes.svg"));
+    for label in ["mech", "em", "coupled", "front drums (mean)", "rear drums (mean)", "speed (km/h)"] {
+        assert!(drums.iter().any(|t| t == label), "drum plot lacks `{label}`: {drums:?}");
+    }
+    assert_eq!(plots.iter().any(|p| p == "ftp75_torque"), have_udds, "the FTP-75 plot comes with the schedule");
     if !have_udds {
         assert!(report.contains("uddscol.txt"), "the report says how to add the schedule");
     }

@@ -1,26 +1,31 @@
-//! brakeval compare BENCH ROAD [--printed TABLE.csv] [--format table|json|csv|md] [-o FILE]
+//! brakeval compare BENCH ROAD [--printed TABLE.csv] [--format table|json|csv|md] [-o DIR|FILE]
 //! brakeval compare --bench A B C --road X Y Z [--conditions high split low] [...]
 //!
 //! Bench against road: both sides' figures (from logs, through `metrics`, or from metrics tables
 //! in the layout of the paper's Tables 2 and 3) and their difference table,
 //! |bench − road| / |road| · 100 with the road as the reference, per condition — the paper's
 //! Table 4. With --printed, a printed difference table is audited against the computed one and
-//! the cells that disagree are named, with both values.
+//! the cells that disagree are named, with both values. With -o DIR, a report directory:
+//! report.md, a self-contained index.html, the plots and the difference table as CSV.
 
 use std::path::PathBuf;
 
-use brakeval::compare::{self, ConditionFigures};
+use brakeval::compare::{self, ConditionFigures, LogInfo};
 use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
+use brakeval::export::compare_report::{self, CompareReport};
 use brakeval::export::differences::{render, Comparison};
 use brakeval::export::Format;
 use brakeval::ingest::IngestOptions;
 use brakeval::run::Source;
+use brakeval::traces::{self, StopTrace};
 use brakeval::write::atomic_write_text;
+use brakeval::write::report::write_report_dir;
 
 const EXAMPLES: &str = "\
 Examples:
   brakeval compare bench.mcap road.mcap
+  brakeval compare bench.mcap road.mcap -o reports/run-42/
   brakeval compare table2_bench.csv table3_road.csv --printed table4_difference_pct.csv
   brakeval compare bench_metrics.csv road_metrics.csv --format md -o differences.md
   brakeval compare --bench b_high.mcap b_split.mcap b_low.mcap --road r_high.mcap r_split.mcap r_low.mcap \
@@ -28,7 +33,11 @@ Examples:
 
 A side is a log (CSV or MCAP: its stops through `metrics`, filed under the log's condition) or a
 metrics table (a CSV whose header starts with `condition`, such as `brakeval metrics --format csv`
-writes). Conditions pair up by name.";
+writes). Conditions pair up by name.
+
+-o DIR writes a report directory: report.md, index.html (self-contained: inline SVG plots, no
+network), plots/*.svg and plots/*.png, and differences.csv; the chosen --format still goes to
+stdout. -o with a .md, .csv, .json, .jsonl or .txt file name writes that one output instead.";
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = EXAMPLES)]
@@ -53,25 +62,55 @@ pub struct Args {
     pub printed: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
-    /// Write the output to this file (atomically) instead of stdout
-    #[arg(short, long, value_name = "FILE")]
+    /// A report directory; or, named *.md|csv|json|jsonl|txt, a file for the output (atomically)
+    #[arg(short, long, value_name = "DIR|FILE")]
     pub output: Option<PathBuf>,
 }
 
-/// One side's figures: a table as it is, or every stop of a log. A log whose metadata says it
-/// comes from the other rig is compared all the same, with a warning.
-fn side(path: &std::path::Path, expected: Source) -> Result<Vec<ConditionFigures>> {
-    if compare::is_table(path) {
-        return compare::read_table(path);
+/// Is `-o` a file for the chosen format rather than a report directory?
+fn is_output_file(path: &std::path::Path) -> bool {
+    matches!(path.extension().and_then(|e| e.to_str()), Some("md" | "csv" | "json" | "jsonl" | "txt"))
+}
+
+/// One side as read: its figures, and, for logs, what a report shows of them.
+#[derive(Default)]
+struct Side {
+    figures: Vec<ConditionFigures>,
+    logs: Vec<LogInfo>,
+    tables: Vec<String>,
+    traces: Vec<StopTrace>,
+    warnings: Vec<String>,
+}
+
+impl Side {
+    fn extend(&mut self, other: Side) {
+        self.figures.extend(other.figures);
+        self.logs.extend(other.logs);
+        self.tables.extend(other.tables);
+        self.traces.extend(other.traces);
+        self.warnings.extend(other.warnings);
     }
-    let (run, stops) = super::metrics::evaluate_run(path, &IngestOptions::default(), &MetricsConfig::default())?;
+}
+
+/// One side's figures: a table as it is, or every stop of a log. A log whose metadata says it
+/// comes from the other rig is compared all the same, with a warning. `traced`: keep the traces
+/// a report plots.
+fn side(path: &std::path::Path, expected: Source, traced: bool) -> Result<Side> {
+    if compare::is_table(path) {
+        return Ok(Side { figures: compare::read_table(path)?, tables: vec![path.display().to_string()], ..Side::default() });
+    }
+    let cfg = MetricsConfig::default();
+    let (run, stops) = super::metrics::evaluate_run(path, &IngestOptions::default(), &cfg)?;
+    let mut warnings = Vec::new();
     if run.meta.source.is_some_and(|s| s != expected) {
-        eprintln!(
-            "brakeval: warning: {}: given as the {} side, but its metadata says it is a {} run",
+        let warning = format!(
+            "{}: given as the {} side, but its metadata says it is a {} run",
             path.display(),
             expected.name(),
             run.source().name()
         );
+        eprintln!("brakeval: warning: {warning}");
+        warnings.push(warning);
     }
     if stops.len() > 1 {
         return Err(Error::input(
@@ -79,14 +118,21 @@ fn side(path: &std::path::Path, expected: Source) -> Result<Vec<ConditionFigures
             format!("{} stops in one log: compare logs of one stop each, or metrics tables", stops.len()),
         ));
     }
-    Ok(stops.iter().map(ConditionFigures::from_stop).collect())
+    let traces = if traced { stops.iter().map(|s| traces::of_stop(&run, s, &cfg)).collect::<Result<_>>()? } else { Vec::new() };
+    Ok(Side {
+        figures: stops.iter().map(ConditionFigures::from_stop).collect(),
+        logs: vec![LogInfo::of(expected, &run, &stops)],
+        tables: Vec::new(),
+        traces,
+        warnings,
+    })
 }
 
 /// Several files per side, paired by position; the conditions named by --conditions or by the
 /// files themselves.
-fn sides(args: &Args) -> Result<(Vec<ConditionFigures>, Vec<ConditionFigures>)> {
+fn sides(args: &Args, traced: bool) -> Result<(Side, Side)> {
     if let (Some(b), Some(r)) = (&args.bench, &args.road) {
-        return Ok((side(b, Source::Bench)?, side(r, Source::Road)?));
+        return Ok((side(b, Source::Bench, traced)?, side(r, Source::Road, traced)?));
     }
     let (bench_files, road_files) = (&args.bench_logs, &args.road_logs);
     if bench_files.len() != road_files.len() {
@@ -98,16 +144,19 @@ fn sides(args: &Args) -> Result<(Vec<ConditionFigures>, Vec<ConditionFigures>)> 
     if !args.conditions.is_empty() && args.conditions.len() != bench_files.len() {
         return Err(Error::usage("--conditions", format!("{} names for {} pairs", args.conditions.len(), bench_files.len())));
     }
-    let mut bench = Vec::new();
-    let mut road = Vec::new();
+    let mut bench = Side::default();
+    let mut road = Side::default();
     for (i, (b, r)) in bench_files.iter().zip(road_files).enumerate() {
-        let (mut bs, mut rs) = (side(b, Source::Bench)?, side(r, Source::Road)?);
+        let (mut bs, mut rs) = (side(b, Source::Bench, traced)?, side(r, Source::Road, traced)?);
         if let Some(name) = args.conditions.get(i) {
-            if bs.len() != 1 || rs.len() != 1 {
+            if bs.figures.len() != 1 || rs.figures.len() != 1 {
                 return Err(Error::usage("--conditions", "names conditions of logs (one stop each), not of tables"));
             }
-            bs[0].condition = name.clone();
-            rs[0].condition = name.clone();
+            for s in [&mut bs, &mut rs] {
+                s.figures[0].condition = name.clone();
+                s.traces.iter_mut().for_each(|t| t.condition = name.clone());
+                s.logs.iter_mut().for_each(|l| l.conditions = vec![name.clone()]);
+            }
         }
         bench.extend(bs);
         road.extend(rs);
@@ -116,15 +165,42 @@ fn sides(args: &Args) -> Result<(Vec<ConditionFigures>, Vec<ConditionFigures>)> 
 }
 
 pub fn run(args: Args) -> Result<i32> {
-    let (bench, road) = sides(&args)?;
-    let differences = compare::differences(&bench, &road)?;
+    let report_dir = args.output.as_deref().filter(|p| !is_output_file(p));
+    let (bench_side, road_side) = sides(&args, report_dir.is_some())?;
+    let (bench, road) = (&bench_side.figures, &road_side.figures);
+    let differences = compare::differences(bench, road)?;
     let printed = args.printed.as_deref().map(compare::read_table).transpose()?;
     let audit = printed.as_ref().map(|p| compare::audit(&differences, p, 0.01));
     let comparison = Comparison { differences: &differences, audit: audit.as_ref().map(|(n, cells)| (*n, cells.as_slice())) };
     let text = render(args.format, &comparison);
-    match &args.output {
-        Some(path) => atomic_write_text(path, &text)?,
-        None => print!("{text}"),
+    match (&args.output, report_dir) {
+        (Some(dir), Some(_)) => {
+            // Each condition's bench trace beside its road trace.
+            let traces: Vec<(StopTrace, StopTrace)> = bench_side
+                .traces
+                .iter()
+                .filter_map(|b| road_side.traces.iter().find(|r| r.condition == b.condition).map(|r| (b.clone(), r.clone())))
+                .collect();
+            let logs: Vec<LogInfo> = bench_side.logs.iter().chain(&road_side.logs).cloned().collect();
+            let tables: Vec<String> = bench_side.tables.iter().chain(&road_side.tables).cloned().collect();
+            let warnings: Vec<String> = bench_side.warnings.iter().chain(&road_side.warnings).cloned().collect();
+            let content = CompareReport {
+                bench,
+                road,
+                differences: &differences,
+                audit: comparison.audit,
+                logs: &logs,
+                tables: &tables,
+                traces: &traces,
+                warnings: &warnings,
+            };
+            let csv = [("differences.csv".to_string(), render(Format::Csv, &comparison))];
+            write_report_dir(dir, &compare_report::report(&content), &compare_report::figures(&content), &csv)?;
+            print!("{text}");
+            eprintln!("brakeval: wrote the report to {} (report.md, index.html, plots/)", dir.display());
+        }
+        (Some(path), None) => atomic_write_text(path, &text)?,
+        (None, _) => print!("{text}"),
     }
     Ok(0)
 }

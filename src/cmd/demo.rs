@@ -3,7 +3,8 @@
 //! The paper's conditions, simulated, measured and compared, with no input files: the three
 //! surfaces on the road and on the bench (em), their figures (the analogues of Tables 3 and 2),
 //! the difference table (Table 4), the bench's inertia modes against the road, and — given the
-//! UDDS schedule — the FTP-75 wheel-torque comparison. Writes CSV tables and report.md into DIR.
+//! UDDS schedule — the FTP-75 wheel-torque comparison. Writes the CSV tables, report.md, a
+//! self-contained index.html and the plots (plots/*.svg, plots/*.png) into DIR.
 
 use std::path::PathBuf;
 
@@ -11,7 +12,7 @@ use brakeval::error::{Error, Result};
 use brakeval::export::differences::{render, Comparison};
 use brakeval::export::{demo as out, Format};
 use brakeval::sim::{cycle, SimParams};
-use brakeval::write::atomic_write_text;
+use brakeval::write::report::write_report_dir;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -46,19 +47,20 @@ pub fn run(args: Args) -> Result<i32> {
         None => None,
     };
     let dir = &args.output;
+    // Fail before the simulations, not after, when the directory cannot be made.
     std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")))?;
     let demo = brakeval::demo::run(&SimParams::default(), udds.as_ref())?;
-    let write = |name: &str, text: &str| atomic_write_text(&dir.join(name), text);
-    write("table3_road.csv", &out::figures_csv(&demo.road))?;
-    write("table2_bench.csv", &out::figures_csv(&demo.bench))?;
-    write("table4_difference_pct.csv", &render(Format::Csv, &Comparison { differences: &demo.differences, audit: None }))?;
-    write("inertia_modes.csv", &out::modes_csv(&demo))?;
-    if let Some(text) = out::cycle_csv(&demo) {
-        write("ftp75_torque.csv", &text)?;
-    } else {
-        eprintln!("brakeval: note: no UDDS schedule: the FTP-75 comparison is left out (give --udds FILE)");
+    let mut tables = vec![
+        ("table3_road.csv".to_string(), out::figures_csv(&demo.road)),
+        ("table2_bench.csv".to_string(), out::figures_csv(&demo.bench)),
+        ("table4_difference_pct.csv".to_string(), render(Format::Csv, &Comparison { differences: &demo.differences, audit: None })),
+        ("inertia_modes.csv".to_string(), out::modes_csv(&demo)),
+    ];
+    match out::cycle_csv(&demo) {
+        Some(text) => tables.push(("ftp75_torque.csv".to_string(), text)),
+        None => eprintln!("brakeval: note: no UDDS schedule: the FTP-75 comparison is left out (give --udds FILE)"),
     }
-    write("report.md", &out::report_md(&demo, UDDS_HINT))?;
-    eprintln!("brakeval: wrote the demo report to {}", dir.join("report.md").display());
+    write_report_dir(dir, &out::report(&demo, UDDS_HINT), &out::figures(&demo), &tables)?;
+    eprintln!("brakeval: wrote the demo report to {} (report.md, index.html, plots/)", dir.display());
     Ok(0)
 }

@@ -1,11 +1,14 @@
 //! Formats of the metric results, one [`Exporter`] per format. The metric engine computes; these
 //! only format.
 
+pub mod compare_report;
 pub mod csv;
 pub mod demo;
 pub mod differences;
+pub mod html;
 pub mod json;
 pub mod markdown;
+pub mod report;
 pub mod table;
 pub mod verdicts;
 

@@ -2,6 +2,7 @@
 
 pub mod csv;
 pub mod mcap;
+pub mod report;
 
 use std::io::Write;
 use std::path::Path;
@@ -16,8 +17,15 @@ pub fn atomic_write(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::R
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".brakeval-")
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(".brakeval-");
+    // A temporary file is private (0600); the finished output is an ordinary file (0644).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o644));
+    }
+    let mut tmp = builder
         .tempfile_in(dir)
         .map_err(|e| Error::output(&label, format!("cannot create a file in {}: {e}", dir.display())))?;
     {

@@ -331,3 +331,43 @@ pub fn num(stop: &serde_json::Value, key: &str) -> f64 {
 pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
+
+/// What a written report directory must hold, checked as a reader would meet it: every plot the
+/// Markdown shows exists as a PNG that decodes to a non-blank picture and as an SVG that parses;
+/// the HTML is self-contained (no script, no external reference) and inlines one SVG per plot.
+/// Returns the plot names, in the report's order.
+pub fn check_report_dir(dir: &Path) -> Vec<String> {
+    let md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
+    let html = std::fs::read_to_string(dir.join("index.html")).expect("index.html");
+    let names: Vec<String> =
+        md.match_indices("](plots/").map(|(i, _)| md[i + 8..].split(".png)").next().unwrap().to_string()).collect();
+    assert!(!names.is_empty(), "the report shows no plot");
+    for name in &names {
+        let png_path = dir.join("plots").join(format!("{name}.png"));
+        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png_path).expect("plot PNG")));
+        let mut reader = decoder.read_info().expect("a PNG");
+        let mut pixels = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut pixels).expect("PNG pixels");
+        assert!(info.width >= 600 && info.height >= 300, "{name}: {}×{}", info.width, info.height);
+        let drawn = pixels[..info.buffer_size()].chunks(3).filter(|p| p.iter().any(|&c| c < 200)).count();
+        let share = drawn as f64 / (info.width * info.height) as f64;
+        assert!(share > 0.01 && share < 0.6, "{name}: {:.1} % of the pixels drawn", share * 100.0);
+        let svg = std::fs::read_to_string(dir.join("plots").join(format!("{name}.svg"))).expect("plot SVG");
+        roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{name}.svg does not parse: {e}"));
+        assert!(html.contains(&format!("<figure id=\"{name}\">\n<svg")), "{name} is not inlined in index.html");
+    }
+    assert_eq!(html.matches("<svg").count(), names.len(), "one inline SVG per plot");
+    for external in ["<script", "<link", "<img", "<iframe", "src=", "url(", "@import"] {
+        assert!(!html.contains(external), "index.html holds `{external}`: it must not fetch anything");
+    }
+    let hrefs: Vec<&str> = html.match_indices("href=").map(|(i, _)| &html[i..(i + 40).min(html.len())]).collect();
+    assert!(hrefs.is_empty(), "index.html links out: {hrefs:?}");
+    names
+}
+
+/// The text of an SVG's `<text>` elements.
+pub fn svg_texts(svg_path: &Path) -> Vec<String> {
+    let svg = std::fs::read_to_string(svg_path).expect("SVG");
+    let doc = roxmltree::Document::parse(&svg).expect("SVG parses");
+    doc.descendants().filter(|n| n.has_tag_name("text")).filter_map(|n| n.text()).map(|t| t.trim().to_string()).collect()
+}

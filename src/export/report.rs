@@ -1,0 +1,122 @@
+//! A report as a document — metadata, headed sections of text, tables and figures — and its
+//! Markdown rendering. The HTML rendering is in `html.rs`; both show the same document, so the
+//! two files of a report directory never say different things.
+
+/// A paragraph may hold `code` spans (back-ticks), nothing else of Markdown.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Block {
+    Heading(String),
+    Subheading(String),
+    Text(String),
+    List(Vec<String>),
+    Table(Table),
+    /// A plot, by the name of its files in `plots/` (`NAME.svg`, `NAME.png`).
+    Figure { name: String, caption: String },
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+    /// Columns of numbers, aligned right.
+    pub numeric: Vec<bool>,
+}
+
+impl Table {
+    /// A table whose first column is text and the others numbers.
+    pub fn new(header: Vec<String>) -> Self {
+        let numeric = (0..header.len()).map(|i| i > 0).collect();
+        Table { header, rows: Vec::new(), numeric }
+    }
+
+    pub fn row(&mut self, cells: Vec<String>) {
+        self.rows.push(cells);
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Report {
+    pub title: String,
+    /// What the report is of: inputs, versions, settings.
+    pub metadata: Vec<(String, String)>,
+    pub blocks: Vec<Block>,
+}
+
+impl Report {
+    pub fn push(&mut self, block: Block) {
+        self.blocks.push(block);
+    }
+
+    /// The figures the report shows, in order.
+    pub fn figure_names(&self) -> Vec<&str> {
+        self.blocks
+            .iter()
+            .filter_map(|b| match b {
+                Block::Figure { name, .. } => Some(name.as_str()),
+                _ => None,
+            })
+            .collect()
+    }
+}
+
+fn md_cell(text: &str) -> String {
+    text.replace('|', "\\|").replace('\n', " ")
+}
+
+fn md_table(out: &mut String, t: &Table) {
+    out.push_str(&format!("| {} |\n|", t.header.iter().map(|h| md_cell(h)).collect::<Vec<_>>().join(" | ")));
+    for i in 0..t.header.len() {
+        out.push_str(if t.numeric.get(i).copied().unwrap_or(false) { "---:|" } else { "---|" });
+    }
+    out.push('\n');
+    for row in &t.rows {
+        out.push_str(&format!("| {} |\n", row.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")));
+    }
+}
+
+/// The report as Markdown; figures point at `plots/NAME.png`.
+pub fn markdown(report: &Report) -> String {
+    let mut out = format!("# {}\n\n", report.title);
+    if !report.metadata.is_empty() {
+        let mut t = Table::new(vec!["".into(), "".into()]);
+        t.numeric = vec![false, false];
+        for (k, v) in &report.metadata {
+            t.row(vec![format!("**{k}**"), v.clone()]);
+        }
+        md_table(&mut out, &t);
+        out.push('\n');
+    }
+    for block in &report.blocks {
+        match block {
+            Block::Heading(h) => out.push_str(&format!("## {h}\n\n")),
+            Block::Subheading(h) => out.push_str(&format!("### {h}\n\n")),
+            Block::Text(p) => out.push_str(&format!("{p}\n\n")),
+            Block::List(items) => {
+                for i in items {
+                    out.push_str(&format!("- {}\n", i.replace('\n', " ")));
+                }
+                out.push('\n');
+            }
+            Block::Table(t) => {
+                md_table(&mut out, t);
+                out.push('\n');
+            }
+            Block::Figure { name, caption } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{caption}*\n\n")),
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn markdown_escapes_pipes_and_aligns_numbers() {
+        let mut t = Table::new(vec!["condition".into(), "time s".into()]);
+        t.row(vec!["a|b".into(), "1.00".into()]);
+        let report = Report { title: "T".into(), metadata: vec![], blocks: vec![Block::Table(t)] };
+        let md = markdown(&report);
+        assert!(md.contains("| condition | time s |\n|---|---:|\n| a\\|b | 1.00 |\n"), "{md}");
+    }
+}

@@ -1,0 +1,41 @@
+//! The difference table as bars: one group per figure, one bar per condition, signed so that a
+//! bench that brakes too hard and one that brakes too softly look different.
+
+use super::chart::{Bars, Content, Figure, Panel, BLUE, GREEN, ORANGE, PURPLE, RED};
+use crate::compare::{Difference, FIGURES};
+
+/// Short names of [`FIGURES`], for the axis.
+const SHORT: [&str; 6] = ["time", "distance", "MFDD", "ε", "slip RMS", "10–20 % slip"];
+
+pub fn figure(differences: &[Difference]) -> Figure {
+    let mut conditions: Vec<&str> = Vec::new();
+    for d in differences {
+        if !conditions.contains(&d.condition.as_str()) {
+            conditions.push(&d.condition);
+        }
+    }
+    let palette = [ORANGE, BLUE, GREEN, PURPLE, RED];
+    let series = conditions
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let values = FIGURES
+                .iter()
+                .map(|f| differences.iter().find(|d| d.condition == *c && d.figure == *f).and_then(|d| d.signed_pct))
+                .collect();
+            (c.to_string(), palette[k % palette.len()], values)
+        })
+        .collect();
+    let panel = Panel {
+        title: "(bench − road) / |road| per figure and condition".into(),
+        x_label: "figure".into(),
+        y_label: "difference to road (%)".into(),
+        x_range: None,
+        y_range: None,
+        x_bands: Vec::new(),
+        y_bands: Vec::new(),
+        content: Content::Bars(Bars { categories: SHORT.iter().map(|s| s.to_string()).collect(), series }),
+        legend: Default::default(),
+    };
+    Figure { title: "Bench against road: differences, road as reference".into(), columns: 1, panel_size: (900, 420), panels: vec![panel] }
+}

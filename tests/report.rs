@@ -1,0 +1,116 @@
+//! `compare -o DIR` and `demo` write report directories: report.md, a self-contained
+//! index.html with the plots inline, and every plot as PNG and SVG with labelled axes.
+
+mod common;
+
+use common::*;
+
+fn simulated_pair(dir: &std::path::Path, surface: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let (bench, road) = (dir.join(format!("bench_{surface}.mcap")), dir.join(format!("road_{surface}.mcap")));
+    for (rig, path) in [("bench", &bench), ("road", &road)] {
+        let r = brakeval(&["simulate", "--rig", rig, "--surface", surface, "-o", path_str(path)]);
+        assert_eq!(r.status, 0, "{}", r.stderr);
+    }
+    (bench, road)
+}
+
+#[test]
+fn a_log_pair_gives_a_report_with_every_plot() {
+    let dir = scratch();
+    let (bench, road) = simulated_pair(dir.path(), "high");
+    let out_dir = dir.path().join("reports/run-1");
+    let r = brakeval(&["compare", path_str(&bench), path_str(&road), "-o", path_str(&out_dir)]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    assert!(r.stdout.contains("difference_pct"), "the table still goes to stdout: {}", r.stdout);
+    let names = check_report_dir(&out_dir);
+    for want in ["differences", "speed_overlay", "wheel_speed_bench_high", "wheel_speed_road_high", "slip_bench_high", "slip_road_high"] {
+        assert!(names.iter().any(|n| n == want), "{want} missing from {names:?}");
+    }
+    // Axes carry units; the slip plot marks the band and the window; the drum is the bench's reference.
+    let plots = out_dir.join("plots");
+    let slip = svg_texts(&plots.join("slip_bench_high.svg"));
+    for label in ["time since brake onset (s)", "slip (%)", "10–20 % band", "40→20 km/h"] {
+        assert!(slip.iter().any(|t| t == label), "slip plot lacks `{label}`: {slip:?}");
+    }
+    let speeds = svg_texts(&plots.join("wheel_speed_bench_high.svg"));
+    for label in ["speed (km/h)", "drum speed", "wheel speed", "fl", "rr"] {
+        assert!(speeds.iter().any(|t| t == label), "wheel speed plot lacks `{label}`: {speeds:?}");
+    }
+    let road_speeds = svg_texts(&plots.join("wheel_speed_road_high.svg"));
+    assert!(road_speeds.iter().any(|t| t == "vehicle speed"), "{road_speeds:?}");
+    let bars = svg_texts(&plots.join("differences.svg"));
+    assert!(bars.iter().any(|t| t == "difference to road (%)") && bars.iter().any(|t| t == "MFDD"), "{bars:?}");
+
+    let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    assert!(md.contains(path_str(&bench)) && md.contains(path_str(&road)), "the report names its inputs");
+    assert!(md.contains("inertia = em"), "the logs' metadata is shown");
+    let csv = std::fs::read_to_string(out_dir.join("differences.csv")).unwrap();
+    assert!(csv.starts_with("condition,braking_time_s,"), "{csv}");
+    // The report's numbers are the comparison's numbers.
+    let json = brakeval(&["compare", path_str(&bench), path_str(&road), "--format", "json"]);
+    let doc: serde_json::Value = serde_json::from_str(&json.stdout).unwrap();
+    let time = doc["differences"].as_array().unwrap().iter().find(|d| d["figure"] == "braking_time_s").unwrap();
+    let cell = format!("| high | {:.2} |", time["difference_pct"].as_f64().unwrap());
+    assert!(md.contains(&cell), "{cell} not in the report");
+}
+
+#[test]
+fn tables_give_a_report_with_the_audit_and_null_bars() {
+    let dir = repo_root().join("tests/fixtures/paper_tables");
+    let p = |n: &str| dir.join(n).display().to_string();
+    let out = scratch();
+    let out_dir = out.path().join("paper");
+    let r = brakeval(&["compare", &p("table2_bench.csv"), &p("table3_road.csv"), "--printed", &p("table4_difference_pct.csv"), "-o", path_str(&out_dir)]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let names = check_report_dir(&out_dir);
+    assert_eq!(names, vec!["differences"], "tables have no traces to plot");
+    let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    assert!(md.contains("12 of 15 printed cells agree"), "{md}");
+    assert!(md.contains("| low | `braking_distance_m` | 5.51 | 5.83 | 5.51 |"), "{md}");
+    // Split-μ has no adhesion or slip figures: drawn as null, not as a zero bar.
+    let bars = svg_texts(&out_dir.join("plots/differences.svg"));
+    assert_eq!(bars.iter().filter(|t| *t == "null").count(), 3, "{bars:?}");
+}
+
+#[test]
+fn an_output_file_name_still_means_one_file() {
+    let dir = repo_root().join("tests/fixtures/paper_tables");
+    let p = |n: &str| dir.join(n).display().to_string();
+    let out = scratch();
+    let md = out.path().join("differences.md");
+    let r = brakeval(&["compare", &p("table2_bench.csv"), &p("table3_road.csv"), "--format", "md", "-o", path_str(&md)]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    assert!(std::fs::read_to_string(&md).unwrap().starts_with("| condition |"));
+    assert!(r.stdout.is_empty());
+}
+
+#[test]
+fn an_unwritable_report_directory_is_exit_2() {
+    let dir = repo_root().join("tests/fixtures/paper_tables");
+    let p = |n: &str| dir.join(n).display().to_string();
+    let out = scratch();
+    let blocker = out.path().join("a-file");
+    std::fs::write(&blocker, "").unwrap();
+    let target = blocker.join("report");
+    let r = brakeval(&["compare", &p("table2_bench.csv"), &p("table3_road.csv"), "-o", path_str(&target)]);
+    assert_eq!(r.status, 2, "{}", r.stderr);
+    assert!(r.stderr.contains(path_str(&target)), "{}", r.stderr);
+}
+
+#[test]
+fn several_conditions_share_one_report() {
+    let dir = scratch();
+    let (bh, rh) = simulated_pair(dir.path(), "high");
+    let (bl, rl) = simulated_pair(dir.path(), "low");
+    let out_dir = dir.path().join("two");
+    let r = brakeval(&[
+        "compare", "--bench", path_str(&bh), path_str(&bl), "--road", path_str(&rh), path_str(&rl), "--conditions", "dry", "wet", "-o", path_str(&out_dir),
+    ]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let names = check_report_dir(&out_dir);
+    for want in ["slip_road_dry", "slip_road_wet", "wheel_speed_bench_wet"] {
+        assert!(names.iter().any(|n| n == want), "{want} missing from {names:?}");
+    }
+    let overlay = svg_texts(&out_dir.join("plots/speed_overlay.svg"));
+    assert!(overlay.iter().any(|t| t == "dry") && overlay.iter().any(|t| t == "wet"), "{overlay:?}");
+}
