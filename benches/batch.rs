@@ -47,6 +47,13 @@ fn main() {
         c.args(["compare", bench.to_str().unwrap(), road.to_str().unwrap()]);
         c
     });
+    // The same with the report directory: six plots drawn twice (SVG, PNG), Markdown and HTML.
+    let report_dir = dir.path().join("report");
+    let report = time(repeats, || {
+        let mut c = Command::new(exe);
+        c.args(["compare", bench.to_str().unwrap(), road.to_str().unwrap(), "-o", report_dir.to_str().unwrap()]);
+        c
+    });
 
     let mut logged_s = 0.0;
     let logs: Vec<String> = (0..100)
@@ -78,6 +85,7 @@ fn main() {
     println!("| job | wall s |");
     println!("|---|---:|");
     println!("| compare, two 10-minute 1 kHz MCAP logs | {compare:.3} |");
+    println!("| the same, writing the report directory (-o DIR: 6 plots, report.md, index.html) | {report:.3} |");
     println!("| metrics, 100 logs ({:.1} s of 1 kHz data each on average), 1 thread | {one:.3} |", logged_s / 100.0);
     println!("| metrics, 100 logs, all cores | {all:.3} |");
     println!("\nspeed-up from running logs in parallel: {:.2}× on {cores} cores", one / all);

@@ -14,7 +14,7 @@ use crate::units::{kmh_to_mps, mps_to_kmh};
 pub const SLIP_MIN_REFERENCE_KMH: f64 = 3.0;
 
 /// Points kept per trace.
-pub const MAX_POINTS: usize = 1500;
+pub const MAX_POINTS: usize = 1000;
 
 #[derive(Debug, Clone)]
 pub struct WheelTrace {
