@@ -153,7 +153,7 @@ pub fn drums_of(run: &Run, label: &str) -> Option<DrumTrace> {
     let d = |w| run.get(Signal::DrumSpeed(w));
     let (fl, fr, rl, rr) = (d(Wheel::Fl)?, d(Wheel::Fr)?, d(Wheel::Rl)?, d(Wheel::Rr)?);
     let time = &run.time_s;
-    let t0 = run.trigger_events_s.first().copied().unwrap_or(time[0]);
+    let t0 = run.trigger_events_s.first().copied().or(time.first().copied())?;
     let front: Vec<f64> = (0..time.len()).map(|i| mps_to_kmh((fl[i] + fr[i]) / 2.0)).collect();
     let rear: Vec<f64> = (0..time.len()).map(|i| mps_to_kmh((rl[i] + rr[i]) / 2.0)).collect();
     let lo = time.partition_point(|&t| t < t0 - 0.5);

@@ -114,3 +114,29 @@ fn several_conditions_share_one_report() {
     let overlay = svg_texts(&out_dir.join("plots/speed_overlay.svg"));
     assert!(overlay.iter().any(|t| t == "dry") && overlay.iter().any(|t| t == "wet"), "{overlay:?}");
 }
+
+#[test]
+fn logs_without_wheel_speeds_get_no_wheel_plots() {
+    let dir = scratch();
+    let write = |name: &str, decel: f64| {
+        let p = Profile::new(60.0, 1.0, decel);
+        let mut text = String::from("time_s,vehicle_speed_mps,brake_trigger\n");
+        for i in 0..=6000 {
+            let t = i as f64 * 1e-3;
+            text.push_str(&format!("{t},{},{}\n", p.speed(t), u8::from(t >= 1.0)));
+        }
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let (bench, road) = (write("bench.csv", 6.5), write("road.csv", 6.0));
+    let out_dir = dir.path().join("plain");
+    let r = brakeval(&["compare", "--bench", path_str(&bench), "--road", path_str(&road), "--conditions", "dry", "-o", path_str(&out_dir)]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let names = check_report_dir(&out_dir);
+    assert_eq!(names, vec!["differences", "speed_overlay"]);
+    let bars = svg_texts(&out_dir.join("plots/differences.svg"));
+    assert_eq!(bars.iter().filter(|t| *t == "null").count(), 3, "ε and both slip figures are null: {bars:?}");
+    let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    assert!(md.contains("missing on both sides"), "{md}");
+}

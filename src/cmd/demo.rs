@@ -60,7 +60,7 @@ pub fn run(args: Args) -> Result<i32> {
         Some(text) => tables.push(("ftp75_torque.csv".to_string(), text)),
         None => eprintln!("brakeval: note: no UDDS schedule: the FTP-75 comparison is left out (give --udds FILE)"),
     }
-    write_report_dir(dir, &out::report(&demo, UDDS_HINT), &out::figures(&demo), &tables)?;
+    write_report_dir(dir, &out::report(&demo, UDDS_HINT), &tables)?;
     eprintln!("brakeval: wrote the demo report to {} (report.md, index.html, plots/)", dir.display());
     Ok(0)
 }

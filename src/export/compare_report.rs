@@ -6,7 +6,7 @@ use super::demo::difference_table;
 use super::fmt_value;
 use super::report::{Block, Report, Table};
 use crate::compare::{AuditCell, ConditionFigures, Difference, LogInfo};
-use crate::plot::{self, Figure};
+use crate::plot;
 use crate::traces::StopTrace;
 
 /// Everything a compare report shows.
@@ -29,20 +29,53 @@ fn slug(name: &str) -> String {
     name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
 }
 
-pub fn figures(c: &CompareReport) -> Vec<(String, Figure)> {
-    let mut out = vec![("differences".to_string(), plot::difference_bars::figure(c.differences))];
-    if !c.traces.is_empty() {
-        let pairs: Vec<_> = c.traces.iter().map(|(b, r)| (b, r)).collect();
-        out.push(("speed_overlay".into(), plot::speed_overlay::figure(&pairs)));
+/// The plots of one condition, a side's only when it has wheel speeds: each wheel against its
+/// reference, and its slip, road first. Shared with the demo's report.
+pub fn condition_plots(bench: &StopTrace, road: &StopTrace) -> Vec<Block> {
+    let (name, cond) = (slug(&road.condition), &road.condition);
+    let mut out = Vec::new();
+    if !road.wheels.is_empty() {
+        out.push(Block::figure(
+            format!("wheel_speed_road_{name}"),
+            format!("Road, {cond}: each wheel's speed against the vehicle speed; the 40→20 km/h window shaded."),
+            plot::wheel_speed::figure(road),
+        ));
     }
-    for (bench, road) in c.traces {
-        let name = slug(&road.condition);
-        out.push((format!("wheel_speed_bench_{name}"), plot::wheel_speed::figure(bench)));
-        out.push((format!("wheel_speed_road_{name}"), plot::wheel_speed::figure(road)));
-        out.push((format!("slip_bench_{name}"), plot::slip::figure(bench)));
-        out.push((format!("slip_road_{name}"), plot::slip::figure(road)));
+    if !bench.wheels.is_empty() {
+        out.push(Block::figure(
+            format!("wheel_speed_bench_{name}"),
+            format!("Bench, {cond}: each wheel's speed against its own drum."),
+            plot::wheel_speed::figure(bench),
+        ));
+    }
+    if !road.wheels.is_empty() {
+        out.push(Block::figure(
+            format!("slip_road_{name}"),
+            format!("Road, {cond}: slip per wheel, with the 10–20 % band and the 40→20 km/h window."),
+            plot::slip::figure(road),
+        ));
+    }
+    if !bench.wheels.is_empty() {
+        out.push(Block::figure(format!("slip_bench_{name}"), format!("Bench, {cond}: slip per wheel against its drum."), plot::slip::figure(bench)));
     }
     out
+}
+
+/// The bench's speed over the road's, and the signed differences as bars.
+pub fn overlay_plot(traces: &[(&StopTrace, &StopTrace)]) -> Block {
+    Block::figure(
+        "speed_overlay",
+        "Reference speed from brake onset: the road vehicle against the bench's mean drum speed (dashed).",
+        plot::speed_overlay::figure(traces),
+    )
+}
+
+pub fn difference_plot(differences: &[Difference]) -> Block {
+    Block::figure(
+        "differences",
+        "Signed differences, (bench − road)/|road| · 100, per figure and condition; a null is a figure missing on a side.",
+        plot::difference_bars::figure(differences),
+    )
 }
 
 fn side_by_side(c: &CompareReport) -> Table {
@@ -122,7 +155,7 @@ pub fn report(c: &CompareReport) -> Report {
     }
     r.push(Block::Heading("Differences (the layout of the paper's Table 4)".into()));
     r.push(Block::Table(difference_table(c.differences)));
-    r.push(Block::Figure { name: "differences".into(), caption: "Signed differences, (bench − road)/|road| · 100, per figure and condition; a null is a figure missing on a side.".into() });
+    r.push(difference_plot(c.differences));
     if let Some((compared, cells)) = c.audit {
         r.push(Block::Subheading("The printed difference table, audited".into()));
         r.push(Block::Text(format!(
@@ -159,18 +192,11 @@ pub fn report(c: &CompareReport) -> Report {
     }
     if !c.traces.is_empty() {
         r.push(Block::Heading("Traces".into()));
-        r.push(Block::Figure {
-            name: "speed_overlay".into(),
-            caption: "Reference speed from brake onset: the road vehicle against the bench's mean drum speed.".into(),
-        });
-        for (_, road) in c.traces {
-            let (name, cond) = (slug(&road.condition), &road.condition);
-            r.push(Block::Subheading(format!("Condition {cond}")));
-            let fig = |kind: &str, caption: String| Block::Figure { name: format!("{kind}_{name}"), caption };
-            r.push(fig("wheel_speed_road", format!("Road, {cond}: each wheel's speed against the vehicle speed; the 40→20 km/h window shaded.")));
-            r.push(fig("wheel_speed_bench", format!("Bench, {cond}: each wheel's speed against its own drum.")));
-            r.push(fig("slip_road", format!("Road, {cond}: slip per wheel, with the 10–20 % band and the 40→20 km/h window.")));
-            r.push(fig("slip_bench", format!("Bench, {cond}: slip per wheel against its drum.")));
+        let pairs: Vec<_> = c.traces.iter().map(|(b, r)| (b, r)).collect();
+        r.push(overlay_plot(&pairs));
+        for (bench, road) in c.traces {
+            r.push(Block::Subheading(format!("Condition {}", road.condition)));
+            r.blocks.extend(condition_plots(bench, road));
         }
     }
     r

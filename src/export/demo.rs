@@ -5,7 +5,8 @@ use super::report::{Block, Report, Table};
 use super::fmt_value;
 use crate::compare::{ConditionFigures, Difference, FIGURES};
 use crate::demo::{Demo, CYCLE_PLOT_S};
-use crate::plot::{self, Figure};
+use super::compare_report;
+use crate::plot;
 
 /// The paper's own Tables 2 and 3, for the report's side-by-side view.
 const PAPER_TABLE2: &str = include_str!("../../tests/fixtures/paper_tables/table2_bench.csv");
@@ -97,33 +98,6 @@ pub fn difference_table(differences: &[Difference]) -> Table {
     t
 }
 
-/// The plots the report shows, by name.
-pub fn figures(demo: &Demo) -> Vec<(String, Figure)> {
-    let mut out = Vec::new();
-    for c in &demo.traces {
-        let name = &c.road.condition;
-        out.push((format!("wheel_speed_bench_{name}"), plot::wheel_speed::figure(&c.bench)));
-        out.push((format!("wheel_speed_road_{name}"), plot::wheel_speed::figure(&c.road)));
-        out.push((format!("slip_bench_{name}"), plot::slip::figure(&c.bench)));
-        out.push((format!("slip_road_{name}"), plot::slip::figure(&c.road)));
-    }
-    let pairs: Vec<_> = demo.traces.iter().map(|c| (&c.bench, &c.road)).collect();
-    out.push(("speed_overlay".into(), plot::speed_overlay::figure(&pairs)));
-    out.push(("differences".into(), plot::difference_bars::figure(&demo.differences)));
-    if let Some(high) = demo.traces.iter().find(|c| c.road.condition == "high") {
-        out.push(("drum_speeds_modes".into(), plot::drum_speeds::figure(&demo.drums, &high.road)));
-    }
-    if let Some(series) = &demo.cycle_torque {
-        let title = format!("FTP-75, first {} s: wheel torque on the road and on the bench", CYCLE_PLOT_S.1);
-        out.push(("ftp75_torque".into(), plot::cycle_torque::figure(&title, series)));
-    }
-    out
-}
-
-fn figure(name: &str, caption: impl Into<String>) -> Block {
-    Block::Figure { name: name.into(), caption: caption.into() }
-}
-
 pub fn report(demo: &Demo, udds_hint: &str) -> Report {
     let mut r = Report {
         title: "The paper's conditions, simulated".into(),
@@ -149,15 +123,12 @@ pub fn report(demo: &Demo, udds_hint: &str) -> Report {
     r.push(Block::Heading("Bench against road, % (the analogue of Table 4; road as reference)".into()));
     r.push(Block::Text("difference_pct = |bench − road| / |road| · 100.".into()));
     r.push(Block::Table(difference_table(&demo.differences)));
-    r.push(figure("differences", "Signed differences, (bench − road)/|road| · 100, per figure and condition."));
-    r.push(figure("speed_overlay", "Reference speed from brake onset: the road vehicle against the bench's mean drum speed."));
+    r.push(compare_report::difference_plot(&demo.differences));
+    let pairs: Vec<_> = demo.traces.iter().map(|c| (&c.bench, &c.road)).collect();
+    r.push(compare_report::overlay_plot(&pairs));
     for c in &demo.traces {
-        let name = &c.road.condition;
-        r.push(Block::Subheading(format!("Condition {name}")));
-        r.push(figure(&format!("wheel_speed_road_{name}"), format!("Road, {name}: each wheel's speed against the vehicle speed; the 40→20 km/h window shaded.")));
-        r.push(figure(&format!("wheel_speed_bench_{name}"), format!("Bench, {name}: each wheel's speed against its own drum.")));
-        r.push(figure(&format!("slip_road_{name}"), format!("Road, {name}: slip per wheel, the 10–20 % band and the 40→20 km/h window shaded.")));
-        r.push(figure(&format!("slip_bench_{name}"), format!("Bench, {name}: slip per wheel against its drum.")));
+        r.push(Block::Subheading(format!("Condition {}", c.road.condition)));
+        r.blocks.extend(compare_report::condition_plots(&c.bench, &c.road));
     }
 
     r.push(Block::Heading("The bench's inertia modes on high μ".into()));
@@ -186,8 +157,12 @@ pub fn report(demo: &Demo, udds_hint: &str) -> Report {
          `coupled`: all four drums follow one virtual vehicle."
             .into(),
     ));
-    if !demo.drums.is_empty() {
-        r.push(figure("drum_speeds_modes", "Mean front and mean rear drum speed under each mode, with the road vehicle's speed (dashed)."));
+    if let Some(high) = demo.traces.iter().find(|c| c.road.condition == "high").filter(|_| !demo.drums.is_empty()) {
+        r.push(Block::figure(
+            "drum_speeds_modes",
+            "Mean front and mean rear drum speed under each mode, with the road vehicle's speed (dashed).",
+            plot::drum_speeds::figure(&demo.drums, &high.road),
+        ));
     }
 
     r.push(Block::Heading("FTP-75 wheel torque, bench against road".into()));
@@ -203,8 +178,14 @@ pub fn report(demo: &Demo, udds_hint: &str) -> Report {
                 t.row(vec![row.mode.name().into(), format!("{:.2}", row.first_50_s_pct), format!("{:.2}", row.whole_cycle_pct)]);
             }
             r.push(Block::Table(t));
-            if demo.cycle_torque.is_some() {
-                r.push(figure("ftp75_torque", "Net wheel torque over the first 50 s of FTP-75: the road (solid) and each bench mode (dashed)."));
+            if let Some(series) = &demo.cycle_torque {
+                let title = format!("FTP-75, first {} s: wheel torque on the road and on the bench", CYCLE_PLOT_S.1);
+                r.push(Block::figure(
+                    "ftp75_torque",
+                    "Net wheel torque over the first 50 s of FTP-75: the road (solid, drawn last) and each bench mode (dashed). \
+                     The cycle starts with 20 s at idle, the brakes held; `coupled` lies under the road.",
+                    plot::cycle_torque::figure(&title, series),
+                ));
             }
         }
         None => r.push(Block::Text(udds_hint.trim().into())),

@@ -91,7 +91,7 @@ pub fn render(report: &Report, svgs: &BTreeMap<String, String>) -> String {
                 out.push_str("</ul>\n");
             }
             Block::Table(t) => table(&mut out, t),
-            Block::Figure { name, caption } => {
+            Block::Figure { name, caption, .. } => {
                 let body = svgs.get(name).cloned().unwrap_or_else(|| format!("<p>(plot {} missing)</p>", escape(name)));
                 out.push_str(&format!("<figure id=\"{}\">\n{body}\n<figcaption>{}</figcaption>\n</figure>\n", escape(name), inline(caption)));
             }
@@ -115,7 +115,7 @@ mod tests {
         let report = Report {
             title: "R".into(),
             metadata: vec![("bench".into(), "b.mcap".into())],
-            blocks: vec![Block::Figure { name: "f".into(), caption: "cap".into() }],
+            blocks: vec![Block::figure("f", "cap", crate::plot::Figure { title: "t".into(), columns: 1, panel_size: (10, 10), panels: vec![] })],
         };
         let svgs = BTreeMap::from([("f".to_string(), "<svg></svg>".to_string())]);
         let html = render(&report, &svgs);

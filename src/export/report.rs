@@ -2,16 +2,24 @@
 //! Markdown rendering. The HTML rendering is in `html.rs`; both show the same document, so the
 //! two files of a report directory never say different things.
 
+use crate::plot::Figure;
+
 /// A paragraph may hold `code` spans (back-ticks), nothing else of Markdown.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub enum Block {
     Heading(String),
     Subheading(String),
     Text(String),
     List(Vec<String>),
     Table(Table),
-    /// A plot, by the name of its files in `plots/` (`NAME.svg`, `NAME.png`).
-    Figure { name: String, caption: String },
+    /// A plot, by the name of its files in `plots/` (`NAME.svg`, `NAME.png`), and what to draw.
+    Figure { name: String, caption: String, figure: Box<Figure> },
+}
+
+impl Block {
+    pub fn figure(name: impl Into<String>, caption: impl Into<String>, figure: Figure) -> Block {
+        Block::Figure { name: name.into(), caption: caption.into(), figure: Box::new(figure) }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -34,7 +42,7 @@ impl Table {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct Report {
     pub title: String,
     /// What the report is of: inputs, versions, settings.
@@ -47,12 +55,12 @@ impl Report {
         self.blocks.push(block);
     }
 
-    /// The figures the report shows, in order.
-    pub fn figure_names(&self) -> Vec<&str> {
+    /// The plots the report shows, in order, by name.
+    pub fn figures(&self) -> Vec<(&str, &Figure)> {
         self.blocks
             .iter()
             .filter_map(|b| match b {
-                Block::Figure { name, .. } => Some(name.as_str()),
+                Block::Figure { name, figure, .. } => Some((name.as_str(), figure.as_ref())),
                 _ => None,
             })
             .collect()
@@ -101,7 +109,7 @@ pub fn markdown(report: &Report) -> String {
                 md_table(&mut out, t);
                 out.push('\n');
             }
-            Block::Figure { name, caption } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{caption}*\n\n")),
+            Block::Figure { name, caption, .. } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{caption}*\n\n")),
         }
     }
     out

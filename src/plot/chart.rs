@@ -258,19 +258,13 @@ fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, 
         .y_label_area_size(58)
         .build_cartesian_2d(x0..x1, y0..y1)?;
     style_mesh(&mut chart, panel, None)?;
-    for band in &panel.x_bands {
-        let fill = rgb(band.color).mix(0.13).filled();
-        let (from, to) = (band.from.clamp(x0, x1), band.to.clamp(x0, x1));
+    // x bands span the plot's height, y bands its width.
+    let x_bands = panel.x_bands.iter().map(|b| (b, 0.13, [(b.from.clamp(x0, x1), y0), (b.to.clamp(x0, x1), y1)]));
+    let y_bands = panel.y_bands.iter().map(|b| (b, 0.18, [(x0, b.from.clamp(y0, y1)), (x1, b.to.clamp(y0, y1))]));
+    for (band, alpha, corners) in x_bands.chain(y_bands) {
+        let fill = rgb(band.color).mix(alpha).filled();
         chart
-            .draw_series(std::iter::once(Rectangle::new([(from, y0), (to, y1)], fill)))?
-            .label(band.label.as_str())
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], fill));
-    }
-    for band in &panel.y_bands {
-        let fill = rgb(band.color).mix(0.18).filled();
-        let (from, to) = (band.from.clamp(y0, y1), band.to.clamp(y0, y1));
-        chart
-            .draw_series(std::iter::once(Rectangle::new([(x0, from), (x1, to)], fill)))?
+            .draw_series(std::iter::once(Rectangle::new(corners, fill)))?
             .label(band.label.as_str())
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], fill));
     }

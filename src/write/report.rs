@@ -16,18 +16,16 @@ fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")))
 }
 
-/// Write `report` into `dir` with its `figures` (by the names the report's figure blocks use)
-/// and `tables` (file name, CSV text).
-pub fn write_report_dir(dir: &Path, report: &Report, figures: &[(String, Figure)], tables: &[(String, String)]) -> Result<()> {
-    for name in report.figure_names() {
-        if !figures.iter().any(|(n, _)| n == name) {
-            return Err(Error::output(dir.display().to_string(), format!("the report shows a plot `{name}` that was not drawn")));
-        }
+/// Write `report` into `dir`, its plots drawn into `plots/`, with `tables` (file name, CSV text).
+pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)]) -> Result<()> {
+    let figures: Vec<(&str, &Figure)> = report.figures();
+    if let Some(name) = figures.iter().enumerate().find_map(|(i, (n, _))| figures[..i].iter().any(|(m, _)| m == n).then_some(n)) {
+        return Err(Error::output(dir.display().to_string(), format!("two plots are named `{name}`")));
     }
     let plots = dir.join("plots");
     create_dir(&plots)?;
     let rendered: Vec<(String, plot::Rendered)> =
-        figures.par_iter().map(|(name, figure)| plot::render(figure).map(|r| (name.clone(), r))).collect::<Result<_>>()?;
+        figures.par_iter().map(|(name, figure)| plot::render(figure).map(|r| (name.to_string(), r))).collect::<Result<_>>()?;
     let mut svgs = BTreeMap::new();
     for (name, r) in rendered {
         atomic_write_text(&plots.join(format!("{name}.svg")), &r.svg)?;
