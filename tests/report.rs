@@ -140,3 +140,17 @@ fn logs_without_wheel_speeds_get_no_wheel_plots() {
     let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
     assert!(md.contains("missing on both sides"), "{md}");
 }
+
+#[test]
+fn the_demo_fails_fast_on_an_unwritable_directory() {
+    let out = scratch();
+    let blocker = out.path().join("a-file");
+    std::fs::write(&blocker, "").unwrap();
+    let target = blocker.join("demo");
+    let started = std::time::Instant::now();
+    let r = brakeval(&["demo", "-o", path_str(&target)]);
+    assert_eq!(r.status, 2, "{}", r.stderr);
+    assert!(r.stderr.contains(path_str(&target)) && r.stderr.contains("cannot create"), "{}", r.stderr);
+    // The simulations take several seconds; failing takes milliseconds.
+    assert!(started.elapsed().as_secs_f64() < 5.0, "it should fail before simulating");
+}

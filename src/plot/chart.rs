@@ -3,7 +3,7 @@
 //! is the only one that talks to plotters.
 
 use plotters::coord::Shift;
-use plotters::element::{PathElement, Rectangle, Text};
+use plotters::element::{EmptyElement, PathElement, Rectangle, Text};
 use plotters::prelude::*;
 use plotters::series::{DashedLineSeries, LineSeries};
 use plotters::style::{RGBColor, ShapeStyle};
@@ -277,7 +277,11 @@ fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, 
                 chart.draw_series(LineSeries::new(run, style))?
             };
             if k == 0 {
-                annotation.label(line.name.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+                // A dashed line's legend sample is dashed too.
+                let gap = if line.dashed { 5 } else { 0 };
+                annotation.label(line.name.as_str()).legend(move |(x, y)| {
+                    EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (7, 0)], style) + PathElement::new(vec![(7 + gap, 0), (18, 0)], style)
+                });
             }
         }
     }
