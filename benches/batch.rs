@@ -80,6 +80,36 @@ fn main() {
     };
     let one = time(repeats, batch(Some("1")));
     let all = time(repeats, batch(None));
+
+    // Pairs in one call: 40 bench logs against 40 road logs, named by --conditions.
+    let pair_logs = |bench: bool| -> Vec<String> {
+        (0..40)
+            .map(|i| {
+                let p = Profile::new(50.0 + (i % 5) as f64 * 5.0, 1.0, if bench { 6.2 } else { 6.0 });
+                let base = LogSpec { noise_mps: 0.01, seed: 1000 + i, ..LogSpec::road(vec![p], 1000.0) };
+                let spec = if bench { LogSpec { source: brakeval::run::Source::Bench, ..base } } else { base };
+                let path = dir.path().join(format!("{}{i:02}.mcap", if bench { "b" } else { "r" }));
+                brakeval::write::mcap::write(&spec.run(), &path, Default::default()).unwrap();
+                path.display().to_string()
+            })
+            .collect()
+    };
+    let (bench_logs, road_logs) = (pair_logs(true), pair_logs(false));
+    let names: Vec<String> = (0..40).map(|i| format!("c{i:02}")).collect();
+    let pairs = |threads: Option<&str>| {
+        let (b, r, n) = (bench_logs.clone(), road_logs.clone(), names.clone());
+        let threads = threads.map(str::to_string);
+        move || {
+            let mut c = Command::new(exe);
+            c.arg("compare").arg("--bench").args(&b).arg("--road").args(&r).arg("--conditions").args(&n);
+            if let Some(t) = &threads {
+                c.env("RAYON_NUM_THREADS", t).env("POLARS_MAX_THREADS", t);
+            }
+            c
+        }
+    };
+    let pairs_one = time(repeats, pairs(Some("1")));
+    let pairs_all = time(repeats, pairs(None));
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     println!("brakeval compare and batch benchmark ({cores} cores), median of {repeats} runs\n");
     println!("| job | wall s |");
@@ -88,5 +118,7 @@ fn main() {
     println!("| the same, writing the report directory (-o DIR: 6 plots, report.md, index.html) | {report:.3} |");
     println!("| metrics, 100 logs ({:.1} s of 1 kHz data each on average), 1 thread | {one:.3} |", logged_s / 100.0);
     println!("| metrics, 100 logs, all cores | {all:.3} |");
-    println!("\nspeed-up from running logs in parallel: {:.2}× on {cores} cores", one / all);
+    println!("| compare, 40 pairs in one call, 1 thread | {pairs_one:.3} |");
+    println!("| compare, 40 pairs in one call, all cores | {pairs_all:.3} |");
+    println!("\nspeed-up from running logs in parallel: metrics {:.2}×, compare pairs {:.2}× on {cores} cores", one / all, pairs_one / pairs_all);
 }

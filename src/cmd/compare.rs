@@ -10,6 +10,8 @@
 
 use std::path::PathBuf;
 
+use rayon::prelude::*;
+
 use brakeval::compare::{self, ConditionFigures, LogInfo};
 use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
@@ -132,7 +134,8 @@ fn side(path: &std::path::Path, expected: Source, traced: bool) -> Result<Side> 
 /// files themselves.
 fn sides(args: &Args, traced: bool) -> Result<(Side, Side)> {
     if let (Some(b), Some(r)) = (&args.bench, &args.road) {
-        return Ok((side(b, Source::Bench, traced)?, side(r, Source::Road, traced)?));
+        let (bs, rs) = rayon::join(|| side(b, Source::Bench, traced), || side(r, Source::Road, traced));
+        return Ok((bs?, rs?));
     }
     let (bench_files, road_files) = (&args.bench_logs, &args.road_logs);
     if bench_files.len() != road_files.len() {
@@ -144,10 +147,22 @@ fn sides(args: &Args, traced: bool) -> Result<(Side, Side)> {
     if !args.conditions.is_empty() && args.conditions.len() != bench_files.len() {
         return Err(Error::usage("--conditions", format!("{} names for {} pairs", args.conditions.len(), bench_files.len())));
     }
+    // Every file of every pair is read and evaluated in parallel; the pairs keep their order.
+    let bar = brakeval::output::progress::bar(2 * bench_files.len(), "logs");
+    let evaluated: Vec<Result<(Side, Side)>> = bench_files
+        .par_iter()
+        .zip(road_files.par_iter())
+        .map(|(b, r)| {
+            let (bs, rs) = rayon::join(|| side(b, Source::Bench, traced), || side(r, Source::Road, traced));
+            bar.inc(2);
+            Ok((bs?, rs?))
+        })
+        .collect();
+    bar.finish_and_clear();
     let mut bench = Side::default();
     let mut road = Side::default();
-    for (i, (b, r)) in bench_files.iter().zip(road_files).enumerate() {
-        let (mut bs, mut rs) = (side(b, Source::Bench, traced)?, side(r, Source::Road, traced)?);
+    for (i, pair) in evaluated.into_iter().enumerate() {
+        let (mut bs, mut rs) = pair?;
         if let Some(name) = args.conditions.get(i) {
             if bs.figures.len() != 1 || rs.figures.len() != 1 {
                 return Err(Error::usage("--conditions", "names conditions of logs (one stop each), not of tables"));
