@@ -35,7 +35,7 @@ Examples:
 
 A side is a log (CSV or MCAP: its stops through `metrics`, filed under the log's condition) or a
 metrics table (a CSV whose header starts with `condition`, such as `brakeval metrics --format csv`
-writes). Conditions pair up by name.
+writes). Conditions pair up by name. The files of several pairs are evaluated in parallel.
 
 -o DIR writes a report directory: report.md, index.html (self-contained: inline SVG plots, no
 network), plots/*.svg and plots/*.png, and differences.csv; the chosen --format still goes to
