@@ -75,6 +75,14 @@ pub struct Difference {
 /// Differences for every condition both sides have, in the bench side's order. A condition on
 /// one side only is an error: the pairing would be a guess.
 pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Result<Vec<Difference>> {
+    for (side, rows) in [("bench", bench), ("road", road)] {
+        if let Some(twice) = rows.iter().enumerate().find(|(i, r)| rows[..*i].iter().any(|q| q.condition == r.condition)) {
+            return Err(Error::usage(
+                "compare",
+                format!("condition {} is on the {side} side twice; give each pair its own name (--conditions)", twice.1.condition),
+            ));
+        }
+    }
     let unpaired: Vec<&str> = bench
         .iter()
         .map(|b| b.condition.as_str())
@@ -152,6 +160,8 @@ pub struct LogInfo {
     pub file: String,
     /// The rig its metadata names, or the one its channels suggest.
     pub source: crate::run::Source,
+    /// The rig its metadata names, if it names one.
+    pub metadata_source: Option<crate::run::Source>,
     pub conditions: Vec<String>,
     pub rate_hz: f64,
     pub duration_s: f64,
@@ -169,6 +179,7 @@ impl LogInfo {
             side,
             file: run.label.clone(),
             source: run.source(),
+            metadata_source: run.meta.source,
             conditions: stops.iter().map(crate::export::condition_of).collect(),
             rate_hz: if period > 0.0 { 1.0 / period } else { f64::NAN },
             duration_s: run.time_s.last().zip(run.time_s.first()).map(|(b, a)| b - a).unwrap_or(0.0),

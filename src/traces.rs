@@ -35,6 +35,8 @@ pub struct StopTrace {
     pub time_s: Vec<f64>,
     /// The stop's reference speed (vehicle speed on the road, mean drum speed on the bench).
     pub reference_speed_kmh: Vec<f64>,
+    /// What the reference speed is, for legends: "vehicle speed" or "mean drum speed".
+    pub reference_label: &'static str,
     /// The wheels that have a speed channel (and, on the bench, a drum).
     pub wheels: Vec<WheelTrace>,
     /// The 40→20 km/h window, seconds since onset.
@@ -44,7 +46,8 @@ pub struct StopTrace {
 }
 
 impl StopTrace {
-    /// What the wheels are measured against, for axis legends.
+    /// What each wheel is measured against, for legends: its drum on the bench (a bench run
+    /// without drum channels has no wheel traces), the vehicle on the road.
     pub fn reference_name(&self) -> &'static str {
         match self.source {
             Source::Bench => "drum",
@@ -113,6 +116,7 @@ pub fn of_stop(run: &Run, stop: &StopMetrics, cfg: &MetricsConfig) -> Result<Sto
         source: run.source(),
         time_s: idx.iter().map(|&i| time[i] - t0).collect(),
         reference_speed_kmh: kmh(&reference.speed_mps),
+        reference_label: if reference.description.starts_with("mean of drum_speed") { "mean drum speed" } else { "vehicle speed" },
         wheels,
         window_40_20_s,
         t_end_s: stop.t_end_s.map(|t| t - t0),
@@ -154,11 +158,14 @@ pub fn drums_of(run: &Run, label: &str) -> Option<DrumTrace> {
     let (fl, fr, rl, rr) = (d(Wheel::Fl)?, d(Wheel::Fr)?, d(Wheel::Rl)?, d(Wheel::Rr)?);
     let time = &run.time_s;
     let t0 = run.trigger_events_s.first().copied().or(time.first().copied())?;
+    if time.is_empty() || t0 > time[time.len() - 1] {
+        return None;
+    }
     let front: Vec<f64> = (0..time.len()).map(|i| mps_to_kmh((fl[i] + fr[i]) / 2.0)).collect();
     let rear: Vec<f64> = (0..time.len()).map(|i| mps_to_kmh((rl[i] + rr[i]) / 2.0)).collect();
     let lo = time.partition_point(|&t| t < t0 - 0.5);
     let standing = (lo..time.len()).find(|&i| time[i] > t0 && front[i].max(rear[i]) < 0.5).unwrap_or(time.len() - 1);
-    let hi = time.partition_point(|&t| t <= time[standing] + 0.5).max(lo + 1);
+    let hi = time.partition_point(|&t| t <= time[standing] + 0.5).max(lo + 1).min(time.len());
     let idx: Vec<usize> = thinned(lo, hi, MAX_POINTS).collect();
     Some(DrumTrace {
         label: label.into(),

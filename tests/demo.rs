@@ -29,7 +29,7 @@ fn the_demo_reproduces_the_committed_tables() {
         assert_eq!(r.status, 0, "{table} moved:\n{}{}", r.stdout, r.stderr);
     }
     let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
-    assert!(report.contains("## Bench against road"));
+    assert!(report.contains("\n## Bench against road"));
     let plots = check_report_dir(dir.path());
     for want in ["differences", "speed_overlay", "drum_speeds_modes", "slip_road_split", "wheel_speed_bench_low"] {
         assert!(plots.iter().any(|p| p == want), "{want} missing from {plots:?}");

@@ -137,6 +137,9 @@ fn logs_without_wheel_speeds_get_no_wheel_plots() {
     assert_eq!(names, vec!["differences", "speed_overlay"]);
     let bars = svg_texts(&out_dir.join("plots/differences.svg"));
     assert_eq!(bars.iter().filter(|t| *t == "null").count(), 3, "ε and both slip figures are null: {bars:?}");
+    // Without drum channels the bench is measured against its vehicle speed, and says so.
+    let overlay = svg_texts(&out_dir.join("plots/speed_overlay.svg"));
+    assert!(overlay.iter().any(|t| t == "bench: vehicle speed"), "{overlay:?}");
     let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
     assert!(md.contains("missing on both sides"), "{md}");
 }
@@ -153,4 +156,86 @@ fn the_demo_fails_fast_on_an_unwritable_directory() {
     assert!(r.stderr.contains(path_str(&target)) && r.stderr.contains("cannot create"), "{}", r.stderr);
     // The simulations take several seconds; failing takes milliseconds.
     assert!(started.elapsed().as_secs_f64() < 5.0, "it should fail before simulating");
+}
+
+#[test]
+fn a_second_report_into_the_same_directory_leaves_nothing_of_the_first() {
+    let dir = scratch();
+    let (bh, rh) = simulated_pair(dir.path(), "high");
+    let (bl, rl) = simulated_pair(dir.path(), "low");
+    let out_dir = dir.path().join("again");
+    let both = ["compare", "--bench", path_str(&bh), path_str(&bl), "--road", path_str(&rh), path_str(&rl), "-o", path_str(&out_dir)];
+    assert_eq!(brakeval(&both).status, 0);
+    assert!(out_dir.join("plots/slip_road_low.png").exists());
+    let r = brakeval(&["compare", path_str(&bh), path_str(&rh), "-o", path_str(&out_dir)]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let names = check_report_dir(&out_dir); // plots/ holds exactly this report's plots
+    assert!(!names.iter().any(|n| n.ends_with("_low")), "{names:?}");
+}
+
+#[test]
+fn retired_tables_are_removed_and_other_files_kept() {
+    let dir = scratch();
+    std::fs::write(dir.path().join("ftp75_torque.csv"), "old").unwrap();
+    std::fs::write(dir.path().join("notes.txt"), "the user's").unwrap();
+    let report = brakeval::export::report::Report { title: "t".into(), ..Default::default() };
+    brakeval::write::report::write_report_dir(dir.path(), &report, &[("a.csv".into(), "x\n".into())], &["ftp75_torque.csv"]).unwrap();
+    assert!(!dir.path().join("ftp75_torque.csv").exists());
+    assert!(dir.path().join("notes.txt").exists() && dir.path().join("a.csv").exists() && dir.path().join("index.html").exists());
+}
+
+#[test]
+fn condition_names_that_clash_as_file_names_get_distinct_plots() {
+    let dir = scratch();
+    let (b1, r1) = simulated_pair(dir.path(), "high");
+    let (b2, r2) = simulated_pair(dir.path(), "low");
+    let out_dir = dir.path().join("clash");
+    let r = brakeval(&[
+        "compare", "--bench", path_str(&b1), path_str(&b2), "--road", path_str(&r1), path_str(&r2), "--conditions", "dry/a", "Dry a", "-o",
+        path_str(&out_dir),
+    ]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let names = check_report_dir(&out_dir);
+    assert!(names.iter().any(|n| n == "slip_road_dry_a") && names.iter().any(|n| n == "slip_road_Dry_a-2"), "{names:?}");
+}
+
+#[test]
+fn a_condition_named_twice_is_an_error() {
+    let dir = scratch();
+    let (b1, r1) = simulated_pair(dir.path(), "high");
+    let (b2, r2) = simulated_pair(dir.path(), "low");
+    let r = brakeval(&["compare", "--bench", path_str(&b1), path_str(&b2), "--road", path_str(&r1), path_str(&r2), "--conditions", "dry", "dry"]);
+    assert_eq!(r.status, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("dry is on the bench side twice"), "{}", r.stderr);
+}
+
+#[test]
+fn a_stop_from_below_40_kmh_says_it_has_no_window() {
+    let dir = scratch();
+    let (bench, road) = (dir.path().join("b.mcap"), dir.path().join("r.mcap"));
+    for (rig, path) in [("bench", &bench), ("road", &road)] {
+        let r = brakeval(&["simulate", "--rig", rig, "--surface", "high", "--v0", "30", "-o", path_str(path)]);
+        assert_eq!(r.status, 0, "{}", r.stderr);
+    }
+    let out_dir = dir.path().join("slow");
+    let r = brakeval(&["compare", "--bench", path_str(&bench), "--road", path_str(&road), "--conditions", "slow", "-o", path_str(&out_dir)]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    check_report_dir(&out_dir);
+    let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    assert!(md.contains("no 40→20 km/h window in this stop") && !md.contains("window shaded"), "{md}");
+    let slip = svg_texts(&out_dir.join("plots/slip_road_slow.svg"));
+    assert!(!slip.iter().any(|t| t == "40→20 km/h"), "no window is drawn: {slip:?}");
+}
+
+#[test]
+fn a_log_given_as_the_wrong_side_is_reported_with_a_warning() {
+    let dir = scratch();
+    let (bench, road) = simulated_pair(dir.path(), "high");
+    let out_dir = dir.path().join("swapped");
+    let r = brakeval(&["compare", "--bench", path_str(&road), "--road", path_str(&bench), "--conditions", "high", "-o", path_str(&out_dir)]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    let warnings = md.split("## Warnings").nth(1).expect("a Warnings section");
+    assert!(warnings.contains("given as the bench side, but its metadata says it is a road run"), "{md}");
+    assert!(md.contains(&format!("| bench | `{}` | road |", path_str(&road))), "the rig column shows the metadata: {md}");
 }

@@ -39,7 +39,8 @@ writes). Conditions pair up by name. The files of several pairs are evaluated in
 
 -o DIR writes a report directory: report.md, index.html (self-contained: inline SVG plots, no
 network), plots/*.svg and plots/*.png, and differences.csv; the chosen --format still goes to
-stdout. -o with a .md, .csv, .json, .jsonl or .txt file name writes that one output instead.";
+stdout. -o with a file name (one with an extension, such as differences.md, or an existing file)
+writes that one output instead.";
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = EXAMPLES)]
@@ -64,14 +65,18 @@ pub struct Args {
     pub printed: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
-    /// A report directory; or, named *.md|csv|json|jsonl|txt, a file for the output (atomically)
+    /// A report directory; or a file (a name with an extension) for the output, atomically
     #[arg(short, long, value_name = "DIR|FILE")]
     pub output: Option<PathBuf>,
 }
 
-/// Is `-o` a file for the chosen format rather than a report directory?
+/// Is `-o` a file for the chosen format rather than a report directory? An existing file (such
+/// as /dev/stdout) is; an existing directory is not; otherwise a name with an extension is.
 fn is_output_file(path: &std::path::Path) -> bool {
-    matches!(path.extension().and_then(|e| e.to_str()), Some("md" | "csv" | "json" | "jsonl" | "txt"))
+    match std::fs::metadata(path) {
+        Ok(m) => !m.is_dir(),
+        Err(_) => path.extension().is_some() && !path.as_os_str().to_string_lossy().ends_with('/'),
+    }
 }
 
 /// One side as read: its figures, and, for logs, what a report shows of them.
@@ -210,7 +215,7 @@ pub fn run(args: Args) -> Result<i32> {
                 warnings: &warnings,
             };
             let csv = [("differences.csv".to_string(), render(Format::Csv, &comparison))];
-            write_report_dir(dir, &compare_report::report(&content), &csv)?;
+            write_report_dir(dir, &compare_report::report(&content), &csv, &[])?;
             print!("{text}");
             eprintln!("brakeval: wrote the report to {} (report.md, index.html, plots/)", dir.display());
         }

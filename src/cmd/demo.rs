@@ -56,11 +56,16 @@ pub fn run(args: Args) -> Result<i32> {
         ("table4_difference_pct.csv".to_string(), render(Format::Csv, &Comparison { differences: &demo.differences, audit: None })),
         ("inertia_modes.csv".to_string(), out::modes_csv(&demo)),
     ];
+    // Without the schedule, an earlier run's FTP-75 table goes: the report would not show it.
+    let mut retired = Vec::new();
     match out::cycle_csv(&demo) {
         Some(text) => tables.push(("ftp75_torque.csv".to_string(), text)),
-        None => eprintln!("brakeval: note: no UDDS schedule: the FTP-75 comparison is left out (give --udds FILE)"),
+        None => {
+            eprintln!("brakeval: note: no UDDS schedule: the FTP-75 comparison is left out (give --udds FILE)");
+            retired.push("ftp75_torque.csv");
+        }
     }
-    write_report_dir(dir, &out::report(&demo, UDDS_HINT), &tables)?;
+    write_report_dir(dir, &out::report(&demo, UDDS_HINT), &tables, &retired)?;
     eprintln!("brakeval: wrote the demo report to {} (report.md, index.html, plots/)", dir.display());
     Ok(0)
 }

@@ -24,39 +24,55 @@ pub struct CompareReport<'a> {
     pub warnings: &'a [String],
 }
 
-/// File-name-safe form of a condition name.
-fn slug(name: &str) -> String {
-    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
+/// File-name-safe, distinct names for conditions' plots: letters, digits and '-' kept, the rest
+/// '_'; names that would still clash (also by case alone, for case-insensitive file systems)
+/// get `-2`, `-3`, ...
+pub fn plot_slugs(conditions: &[&str]) -> Vec<String> {
+    let mut taken: Vec<String> = Vec::new();
+    conditions
+        .iter()
+        .map(|c| {
+            let base: String = c.chars().map(|ch| if ch.is_alphanumeric() || ch == '-' { ch } else { '_' }).collect();
+            let mut slug = base.clone();
+            let mut k = 1;
+            while taken.contains(&slug.to_lowercase()) {
+                k += 1;
+                slug = format!("{base}-{k}");
+            }
+            taken.push(slug.to_lowercase());
+            slug
+        })
+        .collect()
+}
+
+fn window_note(trace: &StopTrace) -> &'static str {
+    if trace.window_40_20_s.is_some() { "; the 40→20 km/h window shaded" } else { "; no 40→20 km/h window in this stop" }
 }
 
 /// The plots of one condition, a side's only when it has wheel speeds: each wheel against its
-/// reference, and its slip, road first. Shared with the demo's report.
-pub fn condition_plots(bench: &StopTrace, road: &StopTrace) -> Vec<Block> {
-    let (name, cond) = (slug(&road.condition), &road.condition);
+/// reference, and its slip, road first. `slug` names the files (see [`plot_slugs`]). Shared with
+/// the demo's report.
+pub fn condition_plots(bench: &StopTrace, road: &StopTrace, slug: &str) -> Vec<Block> {
+    let cond = &road.condition;
     let mut out = Vec::new();
-    if !road.wheels.is_empty() {
-        out.push(Block::figure(
-            format!("wheel_speed_road_{name}"),
-            format!("Road, {cond}: each wheel's speed against the vehicle speed; the 40→20 km/h window shaded."),
-            plot::wheel_speed::figure(road),
-        ));
+    let sides = [("road", "Road", road), ("bench", "Bench", bench)];
+    for (side, title, trace) in sides {
+        if !trace.wheels.is_empty() {
+            out.push(Block::figure(
+                format!("wheel_speed_{side}_{slug}"),
+                format!("{title}, {cond}: each wheel's speed against the {} speed{}.", trace.reference_name(), window_note(trace)),
+                plot::wheel_speed::figure(trace),
+            ));
+        }
     }
-    if !bench.wheels.is_empty() {
-        out.push(Block::figure(
-            format!("wheel_speed_bench_{name}"),
-            format!("Bench, {cond}: each wheel's speed against its own drum."),
-            plot::wheel_speed::figure(bench),
-        ));
-    }
-    if !road.wheels.is_empty() {
-        out.push(Block::figure(
-            format!("slip_road_{name}"),
-            format!("Road, {cond}: slip per wheel, with the 10–20 % band and the 40→20 km/h window."),
-            plot::slip::figure(road),
-        ));
-    }
-    if !bench.wheels.is_empty() {
-        out.push(Block::figure(format!("slip_bench_{name}"), format!("Bench, {cond}: slip per wheel against its drum."), plot::slip::figure(bench)));
+    for (side, title, trace) in sides {
+        if !trace.wheels.is_empty() {
+            out.push(Block::figure(
+                format!("slip_{side}_{slug}"),
+                format!("{title}, {cond}: slip per wheel against the {} speed, with the 10–20 % band{}.", trace.reference_name(), window_note(trace)),
+                plot::slip::figure(trace),
+            ));
+        }
     }
     out
 }
@@ -65,7 +81,7 @@ pub fn condition_plots(bench: &StopTrace, road: &StopTrace) -> Vec<Block> {
 pub fn overlay_plot(traces: &[(&StopTrace, &StopTrace)]) -> Block {
     Block::figure(
         "speed_overlay",
-        "Reference speed from brake onset: the road vehicle against the bench's mean drum speed (dashed).",
+        "Reference speed from brake onset, the bench's (dashed) over the road's, a panel per condition.",
         plot::speed_overlay::figure(traces),
     )
 }
@@ -105,7 +121,10 @@ fn inputs(c: &CompareReport) -> Table {
         t.row(vec![
             log.side.name().into(),
             format!("`{}`", log.file),
-            log.source.name().into(),
+            match log.metadata_source {
+                Some(s) => s.name().to_string(),
+                None => format!("— (channels suggest {})", log.source.name()),
+            },
             log.conditions.join(", "),
             format!("{:.0}", log.rate_hz),
             format!("{:.2}", log.duration_s),
@@ -194,9 +213,10 @@ pub fn report(c: &CompareReport) -> Report {
         r.push(Block::Heading("Traces".into()));
         let pairs: Vec<_> = c.traces.iter().map(|(b, r)| (b, r)).collect();
         r.push(overlay_plot(&pairs));
-        for (bench, road) in c.traces {
+        let conditions: Vec<&str> = c.traces.iter().map(|(_, road)| road.condition.as_str()).collect();
+        for ((bench, road), slug) in c.traces.iter().zip(plot_slugs(&conditions)) {
             r.push(Block::Subheading(format!("Condition {}", road.condition)));
-            r.blocks.extend(condition_plots(bench, road));
+            r.blocks.extend(condition_plots(bench, road, &slug));
         }
     }
     r

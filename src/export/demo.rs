@@ -126,9 +126,10 @@ pub fn report(demo: &Demo, udds_hint: &str) -> Report {
     r.push(compare_report::difference_plot(&demo.differences));
     let pairs: Vec<_> = demo.traces.iter().map(|c| (&c.bench, &c.road)).collect();
     r.push(compare_report::overlay_plot(&pairs));
-    for c in &demo.traces {
+    let conditions: Vec<&str> = demo.traces.iter().map(|c| c.road.condition.as_str()).collect();
+    for (c, slug) in demo.traces.iter().zip(compare_report::plot_slugs(&conditions)) {
         r.push(Block::Subheading(format!("Condition {}", c.road.condition)));
-        r.blocks.extend(compare_report::condition_plots(&c.bench, &c.road));
+        r.blocks.extend(compare_report::condition_plots(&c.bench, &c.road, &slug));
     }
 
     r.push(Block::Heading("The bench's inertia modes on high μ".into()));

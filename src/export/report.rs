@@ -67,8 +67,23 @@ impl Report {
     }
 }
 
+/// Text as Markdown shows it literally: no line breaks, and no `<` that could open raw HTML
+/// (one before a letter, `/`, `!` or `?`; "< 2 %" stays as it is).
+fn md_text(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\r' | '\n' => out.push(' '),
+            '<' if chars.peek().is_some_and(|n| n.is_ascii_alphabetic() || matches!(n, '/' | '!' | '?')) => out.push_str("&lt;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
 fn md_cell(text: &str) -> String {
-    text.replace('|', "\\|").replace('\n', " ")
+    md_text(text).replace('|', "\\|")
 }
 
 fn md_table(out: &mut String, t: &Table) {
@@ -96,12 +111,12 @@ pub fn markdown(report: &Report) -> String {
     }
     for block in &report.blocks {
         match block {
-            Block::Heading(h) => out.push_str(&format!("## {h}\n\n")),
-            Block::Subheading(h) => out.push_str(&format!("### {h}\n\n")),
-            Block::Text(p) => out.push_str(&format!("{p}\n\n")),
+            Block::Heading(h) => out.push_str(&format!("## {}\n\n", md_text(h))),
+            Block::Subheading(h) => out.push_str(&format!("### {}\n\n", md_text(h))),
+            Block::Text(p) => out.push_str(&format!("{}\n\n", md_text(p))),
             Block::List(items) => {
                 for i in items {
-                    out.push_str(&format!("- {}\n", i.replace('\n', " ")));
+                    out.push_str(&format!("- {}\n", md_text(i)));
                 }
                 out.push('\n');
             }
@@ -109,7 +124,7 @@ pub fn markdown(report: &Report) -> String {
                 md_table(&mut out, t);
                 out.push('\n');
             }
-            Block::Figure { name, caption, .. } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{caption}*\n\n")),
+            Block::Figure { name, caption, .. } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{}*\n\n", md_text(caption))),
         }
     }
     out
@@ -118,6 +133,11 @@ pub fn markdown(report: &Report) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn markdown_shows_text_literally() {
+        assert_eq!(md_text("a\r\nb < 2 % <img src=x>"), "a  b < 2 % &lt;img src=x>");
+    }
 
     #[test]
     fn markdown_escapes_pipes_and_aligns_numbers() {

@@ -15,8 +15,8 @@ pub fn figure(pairs: &[(&StopTrace, &StopTrace)]) -> Figure {
                 "time since brake onset (s)",
                 "speed (km/h)",
                 vec![
-                    Line::new("road: vehicle speed", ORANGE, points(road)),
-                    Line::new("bench: mean drum speed", BLUE, points(bench)).dashed(),
+                    Line::new(format!("road: {}", road.reference_label), ORANGE, points(road)),
+                    Line::new(format!("bench: {}", bench.reference_label), BLUE, points(bench)).dashed(),
                 ],
             )
         })

@@ -12,20 +12,47 @@ use crate::error::{Error, Result};
 use crate::export::{html, report as md, report::Report};
 use crate::plot::{self, Figure};
 
+/// Remove the plot files in `plots` that are not in `current`, and the `retired` files.
+fn remove_stale(plots: &Path, current: &BTreeMap<String, String>, retired: impl Iterator<Item = std::path::PathBuf>) -> Result<()> {
+    let entries = std::fs::read_dir(plots).map_err(|e| Error::output(plots.display().to_string(), format!("cannot list: {e}")))?;
+    let mut stale: Vec<std::path::PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let is_plot = matches!(p.extension().and_then(|e| e.to_str()), Some("svg" | "png"));
+            let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+            is_plot && !current.contains_key(stem)
+        })
+        .collect();
+    stale.extend(retired.filter(|p| p.exists()));
+    for path in stale {
+        std::fs::remove_file(&path).map_err(|e| Error::output(path.display().to_string(), format!("cannot remove the stale file: {e}")))?;
+    }
+    Ok(())
+}
+
 fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")))
 }
 
 /// Write `report` into `dir`, its plots drawn into `plots/`, with `tables` (file name, CSV text).
-pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)]) -> Result<()> {
+/// `plots/` is the report's own: plot files of an earlier report that this one does not draw
+/// are removed, as are the `retired` files (tables an earlier report of the same kind wrote and
+/// this one does not), so the directory never mixes two reports.
+pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)], retired: &[&str]) -> Result<()> {
     let figures: Vec<(&str, &Figure)> = report.figures();
     if let Some(name) = figures.iter().enumerate().find_map(|(i, (n, _))| figures[..i].iter().any(|(m, _)| m == n).then_some(n)) {
         return Err(Error::output(dir.display().to_string(), format!("two plots are named `{name}`")));
     }
     let plots = dir.join("plots");
     create_dir(&plots)?;
-    let rendered: Vec<(String, plot::Rendered)> =
-        figures.par_iter().map(|(name, figure)| plot::render(figure).map(|r| (name.to_string(), r))).collect::<Result<_>>()?;
+    // Everything is drawn before anything is written: a plot that fails leaves the old report whole.
+    let rendered: Vec<(String, plot::Rendered)> = figures
+        .par_iter()
+        .map(|(name, figure)| {
+            let file = plots.join(format!("{name}.svg"));
+            plot::render(figure).map(|r| (name.to_string(), r)).map_err(|e| Error::output(file.display().to_string(), e.message))
+        })
+        .collect::<Result<_>>()?;
     let mut svgs = BTreeMap::new();
     for (name, r) in rendered {
         atomic_write_text(&plots.join(format!("{name}.svg")), &r.svg)?;
@@ -35,6 +62,7 @@ pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)]
     for (name, text) in tables {
         atomic_write_text(&dir.join(name), text)?;
     }
+    remove_stale(&plots, &svgs, retired.iter().map(|f| dir.join(f)))?;
     atomic_write_text(&dir.join("report.md"), &md::markdown(report))?;
     atomic_write_text(&dir.join("index.html"), &html::render(report, &svgs))?;
     Ok(())

@@ -357,7 +357,13 @@ pub fn check_report_dir(dir: &Path) -> Vec<String> {
         assert!(html.contains(&format!("<figure id=\"{name}\">\n<svg")), "{name} is not inlined in index.html");
     }
     assert_eq!(html.matches("<svg").count(), names.len(), "one inline SVG per plot");
-    for external in ["<script", "<link", "<img", "<iframe", "src=", "url(", "@import"] {
+    let mut on_disk: Vec<String> =
+        std::fs::read_dir(dir.join("plots")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    on_disk.sort();
+    let mut expected: Vec<String> = names.iter().flat_map(|n| [format!("{n}.png"), format!("{n}.svg")]).collect();
+    expected.sort();
+    assert_eq!(on_disk, expected, "plots/ holds exactly the report's plots");
+    for external in ["<script", "<link", "<img", "<iframe", "<object", "<embed", "src=", "url(", "@import"] {
         assert!(!html.contains(external), "index.html holds `{external}`: it must not fetch anything");
     }
     let hrefs: Vec<&str> = html.match_indices("href=").map(|(i, _)| &html[i..(i + 40).min(html.len())]).collect();
