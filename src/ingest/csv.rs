@@ -134,7 +134,6 @@ fn first_bad_cell(path: &Path, plan: &[ColumnPlan]) -> Option<String> {
         .iter()
         .enumerate()
         .filter(|(_, h)| plan.iter().any(|p| p.column == h.trim().trim_matches('"')))
-        .map(|(i, h)| (i, h))
         .collect();
     for (row, record) in reader.records().enumerate() {
         let record = match record {

@@ -272,16 +272,15 @@ impl<'a> Reader<'a> {
             op::DATA_END => {
                 let record = mcap::parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the data-end record: {e}")))?;
                 if let (Record::DataEnd(end), Some(computed)) = (record, data_crc) {
-                    if end.data_section_crc != 0 {
-                        if computed != end.data_section_crc {
-                            return Err(self.err(
-                                place,
-                                format!(
-                                    "data section CRC mismatch (stored {:08X}, computed {computed:08X}): the file is damaged",
-                                    end.data_section_crc
-                                ),
-                            ));
-                        }
+                    // A stored CRC of 0 means "not computed".
+                    if end.data_section_crc != 0 && computed != end.data_section_crc {
+                        return Err(self.err(
+                            place,
+                            format!(
+                                "data section CRC mismatch (stored {:08X}, computed {computed:08X}): the file is damaged",
+                                end.data_section_crc
+                            ),
+                        ));
                     }
                 }
                 Ok(())

@@ -10,7 +10,7 @@ pub fn figure(trace: &StopTrace) -> Figure {
     // Locked wheels reach 100 %; otherwise keep the band readable.
     let highest = trace.wheels.iter().flat_map(|w| w.slip_pct.iter().copied()).filter(|s| s.is_finite()).fold(0.0, f64::max);
     let lowest = trace.wheels.iter().flat_map(|w| w.slip_pct.iter().copied()).filter(|s| s.is_finite()).fold(0.0, f64::min);
-    let y_range = (lowest.max(-20.0).min(-2.0), (highest.min(100.0) + 5.0).max(35.0));
+    let y_range = (lowest.clamp(-20.0, -2.0), (highest.min(100.0) + 5.0).max(35.0));
     let panels = trace
         .wheels
         .iter()

@@ -74,9 +74,8 @@ pub fn wheel_centre_speeds(p: &VehicleParams, s: &BodyState, w: usize, steer_rad
 /// wheel but never turn it backwards.
 pub fn wheel_acceleration(inertia_kgm2: f64, radius_m: f64, omega_rps: f64, fx_n: f64, brake_torque_nm: f64, drive_torque_nm: f64) -> f64 {
     let drive = drive_torque_nm - fx_n * radius_m;
-    if omega_rps > 1e-6 {
-        (drive - brake_torque_nm) / inertia_kgm2
-    } else if drive > brake_torque_nm {
+    // A turning wheel, or a stopped one that the net torque overcomes the brake on.
+    if omega_rps > 1e-6 || drive > brake_torque_nm {
         (drive - brake_torque_nm) / inertia_kgm2
     } else {
         0.0 // held by the brake
