@@ -22,6 +22,8 @@ figure { margin: 1rem 0 2rem; }
 figure svg { max-width: 100%; height: auto; border: 1px solid #e4e4e4; }
 figcaption { color: #444; font-size: .9rem; margin-top: .3rem; }
 footer { margin-top: 3rem; color: #777; font-size: .8rem; }
+nav ol { margin: 1rem 0; padding-left: 1.4rem; columns: 2; font-size: .92rem; }
+nav a { color: #1f5f99; text-decoration: none; }
 ";
 
 fn escape(text: &str) -> String {
@@ -64,7 +66,14 @@ fn table(out: &mut String, t: &Table) {
     out.push_str("</table>\n");
 }
 
+/// The id of the `k`-th section heading (figure ids are their plot names, which never start
+/// with `section-`).
+fn section_id(k: usize) -> String {
+    format!("section-{}", k + 1)
+}
+
 /// The page. `svgs` holds each figure's SVG by name; a figure without one is named as missing.
+/// A list of the sections, linked within the page, comes first when there are more than two.
 pub fn render(report: &Report, svgs: &BTreeMap<String, String>) -> String {
     let mut out = format!(
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>{}</title>\n<style>\n{STYLE}</style>\n</head>\n<body>\n<h1>{}</h1>\n",
@@ -78,9 +87,21 @@ pub fn render(report: &Report, svgs: &BTreeMap<String, String>) -> String {
         }
         out.push_str("</table>\n");
     }
+    let headings: Vec<&String> = report.blocks.iter().filter_map(|b| if let Block::Heading(h) = b { Some(h) } else { None }).collect();
+    if headings.len() > 2 {
+        out.push_str("<nav>\n<ol>\n");
+        for (k, h) in headings.iter().enumerate() {
+            out.push_str(&format!("<li><a href=\"#{}\">{}</a></li>\n", section_id(k), inline(h)));
+        }
+        out.push_str("</ol>\n</nav>\n");
+    }
+    let mut section = 0;
     for block in &report.blocks {
         match block {
-            Block::Heading(h) => out.push_str(&format!("<h2>{}</h2>\n", inline(h))),
+            Block::Heading(h) => {
+                out.push_str(&format!("<h2 id=\"{}\">{}</h2>\n", section_id(section), inline(h)));
+                section += 1;
+            }
             Block::Subheading(h) => out.push_str(&format!("<h3>{}</h3>\n", inline(h))),
             Block::Text(p) => out.push_str(&format!("<p>{}</p>\n", inline(p))),
             Block::List(items) => {

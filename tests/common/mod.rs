@@ -366,8 +366,12 @@ pub fn check_report_dir(dir: &Path) -> Vec<String> {
     for external in ["<script", "<link", "<img", "<iframe", "<object", "<embed", "src=", "url(", "@import"] {
         assert!(!html.contains(external), "index.html holds `{external}`: it must not fetch anything");
     }
-    let hrefs: Vec<&str> = html.match_indices("href=").map(|(i, _)| &html[i..(i + 40).min(html.len())]).collect();
-    assert!(hrefs.is_empty(), "index.html links out: {hrefs:?}");
+    // Links stay within the page, and each points at an element that is there.
+    for (i, _) in html.match_indices("href=") {
+        let target = html[i + 6..].split('"').next().unwrap();
+        let id = target.strip_prefix('#').unwrap_or_else(|| panic!("index.html links out: {target}"));
+        assert!(html.contains(&format!(" id=\"{id}\"")), "the link {target} points at nothing");
+    }
     names
 }
 
