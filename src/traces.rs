@@ -4,10 +4,11 @@
 
 use crate::config::MetricsConfig;
 use crate::error::Result;
+use crate::metrics::adhesion::find_window;
 use crate::metrics::StopMetrics;
 use crate::run::{Run, Signal, Source, Wheel};
 use crate::stops::Reference;
-use crate::units::{kmh_to_mps, mps_to_kmh};
+use crate::units::mps_to_kmh;
 
 /// Below this reference speed slip is not drawn: (v_ref − v_wheel)/v_ref grows without meaning
 /// as v_ref goes to zero.
@@ -41,8 +42,6 @@ pub struct StopTrace {
     pub wheels: Vec<WheelTrace>,
     /// The 40→20 km/h window, seconds since onset.
     pub window_40_20_s: Option<(f64, f64)>,
-    /// End of the stop, seconds since onset.
-    pub t_end_s: Option<f64>,
 }
 
 impl StopTrace {
@@ -104,12 +103,8 @@ pub fn of_stop(run: &Run, stop: &StopMetrics, cfg: &MetricsConfig) -> Result<Sto
         wheels.push(WheelTrace { wheel, wheel_speed_kmh: kmh(speed), reference_speed_kmh: kmh(wheel_reference), slip_pct });
     }
 
-    let t40 = reference.fall_time(time, kmh_to_mps(40.0), t0, cfg);
-    let t20 = t40.and_then(|t| reference.fall_time(time, kmh_to_mps(20.0), t, cfg));
-    let window_40_20_s = match (t40, t20) {
-        (Some(a), Some(b)) if stop.v0_kmh >= 40.0 && b > a => Some((a - t0, b - t0)),
-        _ => None,
-    };
+    // The same window the slip and adhesion figures are taken over.
+    let window_40_20_s = find_window(time, &reference, t0, stop.v0_kmh, cfg).ok().map(|w| (w.t40_s - t0, w.t20_s - t0));
     Ok(StopTrace {
         file: run.label.clone(),
         condition: crate::export::condition_of(stop),
@@ -119,7 +114,6 @@ pub fn of_stop(run: &Run, stop: &StopMetrics, cfg: &MetricsConfig) -> Result<Sto
         reference_label: if reference.description.starts_with("mean of drum_speed") { "mean drum speed" } else { "vehicle speed" },
         wheels,
         window_40_20_s,
-        t_end_s: stop.t_end_s.map(|t| t - t0),
     })
 }
 

@@ -2,7 +2,7 @@
 //! figures side by side, the difference table in the paper's Table 4 layout, the audit of a
 //! printed table, the notes — and the plots that show the same.
 
-use super::demo::difference_table;
+use super::differences::report_table;
 use super::fmt_value;
 use super::report::{Block, Report, Table};
 use crate::compare::{AuditCell, ConditionFigures, Difference, LogInfo};
@@ -173,7 +173,7 @@ pub fn report(c: &CompareReport) -> Report {
         }
     }
     r.push(Block::Heading("Differences (the layout of the paper's Table 4)".into()));
-    r.push(Block::Table(difference_table(c.differences)));
+    r.push(Block::Table(report_table(c.differences)));
     r.push(difference_plot(c.differences));
     if let Some((compared, cells)) = c.audit {
         r.push(Block::Subheading("The printed difference table, audited".into()));

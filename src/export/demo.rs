@@ -3,7 +3,8 @@
 
 use super::report::{Block, Report, Table};
 use super::fmt_value;
-use crate::compare::{ConditionFigures, Difference, FIGURES};
+use super::differences::report_table;
+use crate::compare::{ConditionFigures, FIGURES};
 use crate::demo::{Demo, CYCLE_PLOT_S};
 use super::compare_report;
 use crate::plot;
@@ -57,7 +58,7 @@ pub fn cycle_csv(demo: &Demo) -> Option<String> {
 }
 
 /// Column headers of the six figures, with their units.
-pub const FIGURE_HEADERS: [&str; 6] = ["braking time s", "braking distance m", "MFDD m/s²", "adhesion utilisation ε", "slip RMS %", "time at 10–20 % slip %"];
+const FIGURE_HEADERS: [&str; 6] = ["braking time s", "braking distance m", "MFDD m/s²", "adhesion utilisation ε", "slip RMS %", "time at 10–20 % slip %"];
 
 /// The layout of the paper's Tables 2 and 3, each condition's simulated row above the paper's.
 fn figures_table(rows: &[ConditionFigures], paper: &str) -> Table {
@@ -74,26 +75,6 @@ fn figures_table(rows: &[ConditionFigures], paper: &str) -> Table {
             paper_row.and_then(|p| p.get(k + 1)).copied().filter(|s| !s.is_empty()).unwrap_or("—").to_string()
         }));
         t.row(printed);
-    }
-    t
-}
-
-/// The difference table in the paper's Table 4 layout: a row per condition, |difference| in %.
-pub fn difference_table(differences: &[Difference]) -> Table {
-    let mut conditions: Vec<&str> = Vec::new();
-    for d in differences {
-        if !conditions.contains(&d.condition.as_str()) {
-            conditions.push(&d.condition);
-        }
-    }
-    let headers = ["braking time %", "braking distance %", "MFDD %", "adhesion utilisation %", "slip RMS %", "time at 10–20 % slip %"];
-    let mut t = Table::new(std::iter::once("condition").chain(headers).map(String::from).collect());
-    for c in conditions {
-        let mut row = vec![c.to_string()];
-        row.extend(FIGURES.iter().map(|f| {
-            fmt_value(differences.iter().find(|d| d.condition == c && d.figure == *f).and_then(|d| d.difference_pct), 2)
-        }));
-        t.row(row);
     }
     t
 }
@@ -122,7 +103,7 @@ pub fn report(demo: &Demo, udds_hint: &str) -> Report {
     r.push(Block::Table(figures_table(&demo.bench, PAPER_TABLE2)));
     r.push(Block::Heading("Bench against road, % (the analogue of Table 4; road as reference)".into()));
     r.push(Block::Text("difference_pct = |bench − road| / |road| · 100.".into()));
-    r.push(Block::Table(difference_table(&demo.differences)));
+    r.push(Block::Table(report_table(&demo.differences)));
     r.push(compare_report::difference_plot(&demo.differences));
     let pairs: Vec<_> = demo.traces.iter().map(|c| (&c.bench, &c.road)).collect();
     r.push(compare_report::overlay_plot(&pairs));

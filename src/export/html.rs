@@ -4,6 +4,7 @@
 
 use std::collections::BTreeMap;
 
+use super::escape_markup as escape;
 use super::report::{Block, Report, Table};
 
 const STYLE: &str = "\
@@ -25,20 +26,6 @@ footer { margin-top: 3rem; color: #777; font-size: .8rem; }
 nav ol { margin: 1rem 0; padding-left: 1.4rem; columns: 2; font-size: .92rem; }
 nav a { color: #1f5f99; text-decoration: none; }
 ";
-
-fn escape(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            c => out.push(c),
-        }
-    }
-    out
-}
 
 /// Escaped text with its back-tick spans as `<code>`.
 fn inline(text: &str) -> String {

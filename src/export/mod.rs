@@ -88,6 +88,11 @@ pub fn reader_notes(stop: &StopMetrics) -> Vec<String> {
         .collect()
 }
 
+/// Text as XML and HTML show it literally (JUnit files, the HTML report).
+pub fn escape_markup(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\'', "&apos;")
+}
+
 pub fn fmt_value(value: Option<f64>, decimals: usize) -> String {
     match value {
         Some(v) if v.is_finite() => format!("{v:.decimals$}"),

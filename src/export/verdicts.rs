@@ -1,5 +1,6 @@
 //! The results of `check`: a readable diff of what moved, JSON, and JUnit XML for CI systems.
 
+use super::escape_markup as escape;
 use serde::Serialize;
 
 use crate::check::Verdict;
@@ -49,10 +50,6 @@ pub fn json(verdicts: &[Verdict]) -> String {
     let mut out = serde_json::to_string_pretty(&doc).expect("verdicts serialise");
     out.push('\n');
     out
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\'', "&apos;")
 }
 
 /// JUnit XML: one test suite per condition, one test case per figure.

@@ -2,6 +2,8 @@
 //! z_AL = 0.566 / t(40→20 km/h), ε = z_AL / k.
 
 use super::StopContext;
+use crate::config::MetricsConfig;
+use crate::stops::Reference;
 use crate::units::kmh_to_mps;
 
 /// The window from 40 to 20 km/h, as times, shared by z_AL and the slip figures.
@@ -11,23 +13,30 @@ pub struct Window {
     pub t20_s: f64,
 }
 
-pub fn window_40_20(ctx: &mut StopContext) -> Option<Window> {
-    let v0_kmh = ctx.stop.v0_mps * 3.6;
-    let why = if v0_kmh < 40.0 {
-        Some(format!("v0 = {v0_kmh:.1} km/h is below 40 km/h: the 40→20 km/h window is not covered"))
-    } else {
-        let time = &ctx.run.time_s;
-        let t40 = ctx.reference.fall_time(time, kmh_to_mps(40.0), ctx.stop.t0_s, ctx.cfg);
-        let t20 = t40.and_then(|t| ctx.reference.fall_time(time, kmh_to_mps(20.0), t, ctx.cfg));
-        match (t40, t20) {
-            (Some(t40_s), Some(t20_s)) if t20_s > t40_s => return Some(Window { t40_s, t20_s }),
-            _ => Some("the speed did not fall from 40 to 20 km/h in this stop".to_string()),
-        }
-    };
-    for key in ["z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"] {
-        ctx.note(key, why.clone().unwrap_or_default());
+/// The 40→20 km/h window of a stop from `v0_kmh` with onset `t0_s`, or why there is none.
+pub fn find_window(time_s: &[f64], reference: &Reference, t0_s: f64, v0_kmh: f64, cfg: &MetricsConfig) -> Result<Window, String> {
+    if v0_kmh < 40.0 {
+        return Err(format!("v0 = {v0_kmh:.1} km/h is below 40 km/h: the 40→20 km/h window is not covered"));
     }
-    None
+    let t40 = reference.fall_time(time_s, kmh_to_mps(40.0), t0_s, cfg);
+    let t20 = t40.and_then(|t| reference.fall_time(time_s, kmh_to_mps(20.0), t, cfg));
+    match (t40, t20) {
+        (Some(t40_s), Some(t20_s)) if t20_s > t40_s => Ok(Window { t40_s, t20_s }),
+        _ => Err("the speed did not fall from 40 to 20 km/h in this stop".to_string()),
+    }
+}
+
+/// The stop's window; where there is none, the figures taken over it say why.
+pub fn window_40_20(ctx: &mut StopContext) -> Option<Window> {
+    match find_window(&ctx.run.time_s, ctx.reference, ctx.stop.t0_s, ctx.stop.v0_mps * 3.6, ctx.cfg) {
+        Ok(window) => Some(window),
+        Err(why) => {
+            for key in ["z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"] {
+                ctx.note(key, why.clone());
+            }
+            None
+        }
+    }
 }
 
 /// (z_AL, k, ε)

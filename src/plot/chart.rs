@@ -86,10 +86,7 @@ pub struct Panel {
 pub enum Legend {
     #[default]
     UpperRight,
-    UpperLeft,
     MiddleLeft,
-    LowerLeft,
-    LowerRight,
 }
 
 impl Panel {
@@ -234,10 +231,7 @@ fn style_mesh<'a, DB: DrawingBackend + 'a>(
 fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut ChartContext<'a, DB, Coords>, at: Legend) -> DrawResult<DB::ErrorType> {
     let position = match at {
         Legend::UpperRight => SeriesLabelPosition::UpperRight,
-        Legend::UpperLeft => SeriesLabelPosition::UpperLeft,
         Legend::MiddleLeft => SeriesLabelPosition::MiddleLeft,
-        Legend::LowerLeft => SeriesLabelPosition::LowerLeft,
-        Legend::LowerRight => SeriesLabelPosition::LowerRight,
     };
     chart
         .configure_series_labels()

@@ -3,26 +3,19 @@
 
 use super::chart::{Bars, Content, Figure, Panel, BLUE, GREEN, ORANGE, PURPLE, RED};
 use crate::compare::{Difference, FIGURES};
+use crate::export::differences::cell;
 
 /// Short names of [`FIGURES`], for the axis.
 const SHORT: [&str; 6] = ["time", "distance", "MFDD", "ε", "slip RMS", "10–20 % slip"];
 
 pub fn figure(differences: &[Difference]) -> Figure {
-    let mut conditions: Vec<&str> = Vec::new();
-    for d in differences {
-        if !conditions.contains(&d.condition.as_str()) {
-            conditions.push(&d.condition);
-        }
-    }
+    let conditions = crate::export::differences::conditions(differences);
     let palette = [ORANGE, BLUE, GREEN, PURPLE, RED];
     let series = conditions
         .iter()
         .enumerate()
         .map(|(k, c)| {
-            let values = FIGURES
-                .iter()
-                .map(|f| differences.iter().find(|d| d.condition == *c && d.figure == *f).and_then(|d| d.signed_pct))
-                .collect();
+            let values = FIGURES.iter().map(|f| cell(differences, c, f).and_then(|d| d.signed_pct)).collect();
             (c.to_string(), palette[k % palette.len()], values)
         })
         .collect();
