@@ -193,8 +193,8 @@ pub fn run(args: Args) -> Result<i32> {
     let audit = printed.as_ref().map(|p| compare::audit(&differences, p, 0.01));
     let comparison = Comparison { differences: &differences, audit: audit.as_ref().map(|(n, cells)| (*n, cells.as_slice())) };
     let text = render(args.format, &comparison);
-    match (&args.output, report_dir) {
-        (Some(dir), Some(_)) => {
+    match (report_dir, &args.output) {
+        (Some(dir), _) => {
             // Each condition's bench trace beside its road trace.
             let traces: Vec<(StopTrace, StopTrace)> = bench_side
                 .traces
@@ -219,8 +219,8 @@ pub fn run(args: Args) -> Result<i32> {
             print!("{text}");
             eprintln!("brakeval: wrote the report to {} (report.md, index.html, plots/)", dir.display());
         }
-        (Some(path), None) => atomic_write_text(path, &text)?,
-        (None, _) => print!("{text}"),
+        (None, Some(path)) => atomic_write_text(path, &text)?,
+        (None, None) => print!("{text}"),
     }
     Ok(0)
 }
