@@ -39,6 +39,20 @@ fn the_demo_reproduces_the_committed_tables() {
         assert!(drums.iter().any(|t| t == label), "drum plot lacks `{label}`: {drums:?}");
     }
     assert_eq!(plots.iter().any(|p| p == "ftp75_torque"), have_udds, "the FTP-75 plot comes with the schedule");
+
+    // Rerun without the schedule into the same directory (the README's main command on a checkout
+    // whose committed report has FTP-75): the earlier FTP-75 table and plot stay, shown as such.
+    if have_udds {
+        let r = brakeval(&["demo", "-o", path_str(dir.path())]);
+        assert_eq!(r.status, 0, "{}", r.stderr);
+        let (g, a) = (golden.join("ftp75_torque.csv"), dir.path().join("ftp75_torque.csv"));
+        let r = brakeval(&["check", path_str(&g), path_str(&a), "--rel", "1e-6", "--abs", "1e-9"]);
+        assert_eq!(r.status, 0, "the earlier FTP-75 table was kept:\n{}{}", r.stdout, r.stderr);
+        let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+        assert!(report.contains("uddscol.txt") && report.contains("from an earlier run with the schedule"), "{report}");
+        let plots = check_report_dir(dir.path());
+        assert!(plots.iter().any(|p| p == "ftp75_torque"), "the earlier plot is still shown: {plots:?}");
+    }
     if !have_udds {
         assert!(report.contains("uddscol.txt"), "the report says how to add the schedule");
     }

@@ -174,14 +174,22 @@ fn a_second_report_into_the_same_directory_leaves_nothing_of_the_first() {
 }
 
 #[test]
-fn retired_tables_are_removed_and_other_files_kept() {
+fn kept_plots_stay_stale_plots_go_and_other_files_are_left() {
+    use brakeval::export::report::{Block, Report};
     let dir = scratch();
-    std::fs::write(dir.path().join("ftp75_torque.csv"), "old").unwrap();
+    let plots = dir.path().join("plots");
+    std::fs::create_dir_all(&plots).unwrap();
+    for f in ["kept.svg", "kept.png", "old.svg", "old.png"] {
+        std::fs::write(plots.join(f), if f.ends_with(".svg") { "<svg xmlns=\"http://www.w3.org/2000/svg\"/>" } else { "" }).unwrap();
+    }
     std::fs::write(dir.path().join("notes.txt"), "the user's").unwrap();
-    let report = brakeval::export::report::Report { title: "t".into(), ..Default::default() };
-    brakeval::write::report::write_report_dir(dir.path(), &report, &[("a.csv".into(), "x\n".into())], &["ftp75_torque.csv"]).unwrap();
-    assert!(!dir.path().join("ftp75_torque.csv").exists());
-    assert!(dir.path().join("notes.txt").exists() && dir.path().join("a.csv").exists() && dir.path().join("index.html").exists());
+    let report = Report { title: "t".into(), metadata: vec![], blocks: vec![Block::KeptFigure { name: "kept".into(), caption: "earlier".into() }] };
+    brakeval::write::report::write_report_dir(dir.path(), &report, &[("a.csv".into(), "x\n".into())]).unwrap();
+    assert!(plots.join("kept.svg").exists() && plots.join("kept.png").exists());
+    assert!(!plots.join("old.svg").exists() && !plots.join("old.png").exists());
+    assert!(dir.path().join("notes.txt").exists() && dir.path().join("a.csv").exists());
+    let html = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
+    assert!(html.contains("<figure id=\"kept\">\n<svg xmlns"), "the kept plot is inlined: {html}");
 }
 
 #[test]

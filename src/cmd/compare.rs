@@ -215,7 +215,7 @@ pub fn run(args: Args) -> Result<i32> {
                 warnings: &warnings,
             };
             let csv = [("differences.csv".to_string(), render(Format::Csv, &comparison))];
-            write_report_dir(dir, &compare_report::report(&content), &csv, &[])?;
+            write_report_dir(dir, &compare_report::report(&content), &csv)?;
             print!("{text}");
             eprintln!("brakeval: wrote the report to {} (report.md, index.html, plots/)", dir.display());
         }

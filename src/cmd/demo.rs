@@ -23,7 +23,7 @@ The UDDS schedule (the US EPA's uddscol.txt) is taken from --udds, else from the
 environment variable; without it the FTP-75 comparison is left out and the report says how to
 add it.";
 
-const UDDS_HINT: &str = "Not run: give the UDDS schedule, which the US EPA publishes as a Dynamometer Drive Schedule (uddscol.txt), with `brakeval demo --udds uddscol.txt` or the BRAKEVAL_UDDS environment variable.\n";
+const UDDS_HINT: &str = "Not run this time: give the UDDS schedule, which the US EPA publishes as a Dynamometer Drive Schedule (uddscol.txt), with `brakeval demo --udds uddscol.txt` or the BRAKEVAL_UDDS environment variable.\n";
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = EXAMPLES)]
@@ -56,16 +56,20 @@ pub fn run(args: Args) -> Result<i32> {
         ("table4_difference_pct.csv".to_string(), render(Format::Csv, &Comparison { differences: &demo.differences, audit: None })),
         ("inertia_modes.csv".to_string(), out::modes_csv(&demo)),
     ];
-    // Without the schedule, an earlier run's FTP-75 table goes: the report would not show it.
-    let mut retired = Vec::new();
+    // Without the schedule, an earlier run's FTP-75 table and plot are kept, and the report shows
+    // them as that run's (the committed report holds them; a run without the schedule should
+    // not take them away).
+    let mut earlier = None;
     match out::cycle_csv(&demo) {
         Some(text) => tables.push(("ftp75_torque.csv".to_string(), text)),
         None => {
-            eprintln!("brakeval: note: no UDDS schedule: the FTP-75 comparison is left out (give --udds FILE)");
-            retired.push("ftp75_torque.csv");
+            eprintln!("brakeval: note: no UDDS schedule: the FTP-75 comparison is not rerun (give --udds FILE)");
+            let text = std::fs::read_to_string(dir.join("ftp75_torque.csv")).ok();
+            let plot_kept = dir.join("plots/ftp75_torque.svg").exists() && dir.join("plots/ftp75_torque.png").exists();
+            earlier = text.map(|csv| out::EarlierCycle { csv, plot_kept });
         }
     }
-    write_report_dir(dir, &out::report(&demo, UDDS_HINT), &tables, &retired)?;
+    write_report_dir(dir, &out::report(&demo, UDDS_HINT, earlier.as_ref()), &tables)?;
     eprintln!("brakeval: wrote the demo report to {} (report.md, index.html, plots/)", dir.display());
     Ok(0)
 }

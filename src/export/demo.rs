@@ -79,7 +79,44 @@ fn figures_table(rows: &[ConditionFigures], paper: &str) -> Table {
     t
 }
 
-pub fn report(demo: &Demo, udds_hint: &str) -> Report {
+/// The FTP-75 comparison an earlier run (with the schedule) left in the report directory.
+pub struct EarlierCycle {
+    /// Its `ftp75_torque.csv`.
+    pub csv: String,
+    /// Whether its `plots/ftp75_torque.svg` and `.png` are there.
+    pub plot_kept: bool,
+}
+
+fn cycle_table<'a>(rows: impl Iterator<Item = (&'a str, f64, f64)>) -> Table {
+    let mut t = Table::new(["mode", "first 50 s %", "whole cycle %"].map(String::from).to_vec());
+    for (mode, first, whole) in rows {
+        t.row(vec![mode.into(), format!("{first:.2}"), format!("{whole:.2}")]);
+    }
+    t
+}
+
+/// The rows of a `ftp75_torque.csv` as [`cycle_csv`] writes it; `None` if it is not one.
+fn parse_cycle_csv(csv: &str) -> Option<Vec<(&str, f64, f64)>> {
+    let mut lines = csv.lines();
+    if lines.next()? != "condition,torque_error_first_50_s_pct,torque_error_whole_cycle_pct" {
+        return None;
+    }
+    lines
+        .map(|l| {
+            let mut cells = l.split(',');
+            let (mode, first, whole) = (cells.next()?, cells.next()?.parse().ok()?, cells.next()?.parse().ok()?);
+            Some((mode, first, whole))
+        })
+        .collect()
+}
+
+const CYCLE_DEFINITION: &str = "Mean |T_bench − T_road| / mean |T_road|, T the net wheel torque (driving minus braking, all wheels) \
+     the driver needs to follow the cycle (the paper: ≈ 8.5 % for mech, < 2 % for em, over the first 50 s).";
+
+const CYCLE_CAPTION: &str = "Net wheel torque over the first 50 s of FTP-75: the road (solid, drawn last) and each bench mode \
+     (dashed). The cycle starts with 20 s at idle, the brakes held; `coupled` lies under the road.";
+
+pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>) -> Report {
     let mut r = Report {
         title: "The paper's conditions, simulated".into(),
         metadata: vec![
@@ -150,27 +187,28 @@ pub fn report(demo: &Demo, udds_hint: &str) -> Report {
     r.push(Block::Heading("FTP-75 wheel torque, bench against road".into()));
     match &demo.cycle {
         Some(rows) => {
-            r.push(Block::Text(
-                "Mean |T_bench − T_road| / mean |T_road|, T the net wheel torque (driving minus braking, all wheels) the driver \
-                 needs to follow the cycle (the paper: ≈ 8.5 % for mech, < 2 % for em, over the first 50 s)."
-                    .into(),
-            ));
-            let mut t = Table::new(["mode", "first 50 s %", "whole cycle %"].map(String::from).to_vec());
-            for row in rows {
-                t.row(vec![row.mode.name().into(), format!("{:.2}", row.first_50_s_pct), format!("{:.2}", row.whole_cycle_pct)]);
-            }
-            r.push(Block::Table(t));
+            r.push(Block::Text(CYCLE_DEFINITION.into()));
+            r.push(Block::Table(cycle_table(rows.iter().map(|row| (row.mode.name(), row.first_50_s_pct, row.whole_cycle_pct)))));
             if let Some(series) = &demo.cycle_torque {
                 let title = format!("FTP-75, first {} s: wheel torque on the road and on the bench", CYCLE_PLOT_S.1);
-                r.push(Block::figure(
-                    "ftp75_torque",
-                    "Net wheel torque over the first 50 s of FTP-75: the road (solid, drawn last) and each bench mode (dashed). \
-                     The cycle starts with 20 s at idle, the brakes held; `coupled` lies under the road.",
-                    plot::cycle_torque::figure(&title, series),
-                ));
+                r.push(Block::figure("ftp75_torque", CYCLE_CAPTION, plot::cycle_torque::figure(&title, series)));
             }
         }
-        None => r.push(Block::Text(udds_hint.trim().into())),
+        None => {
+            r.push(Block::Text(udds_hint.trim().into()));
+            if let Some((earlier, rows)) = earlier_cycle.and_then(|e| parse_cycle_csv(&e.csv).map(|rows| (e, rows))) {
+                r.push(Block::Text(format!(
+                    "The table{} below {} from an earlier run with the schedule, kept beside this report as {} written. {CYCLE_DEFINITION}",
+                    if earlier.plot_kept { " and the plot" } else { "" },
+                    if earlier.plot_kept { "are" } else { "is" },
+                    if earlier.plot_kept { "they were" } else { "it was" },
+                )));
+                r.push(Block::Table(cycle_table(rows.into_iter())));
+                if earlier.plot_kept {
+                    r.push(Block::KeptFigure { name: "ftp75_torque".into(), caption: CYCLE_CAPTION.into() });
+                }
+            }
+        }
     }
     if !demo.warnings.is_empty() {
         r.push(Block::Heading("Warnings".into()));

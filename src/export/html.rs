@@ -99,7 +99,7 @@ pub fn render(report: &Report, svgs: &BTreeMap<String, String>) -> String {
                 out.push_str("</ul>\n");
             }
             Block::Table(t) => table(&mut out, t),
-            Block::Figure { name, caption, .. } => {
+            Block::Figure { name, caption, .. } | Block::KeptFigure { name, caption } => {
                 let body = svgs.get(name).cloned().unwrap_or_else(|| format!("<p>(plot {} missing)</p>", escape(name)));
                 out.push_str(&format!("<figure id=\"{}\">\n{body}\n<figcaption>{}</figcaption>\n</figure>\n", escape(name), inline(caption)));
             }

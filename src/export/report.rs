@@ -14,6 +14,8 @@ pub enum Block {
     Table(Table),
     /// A plot, by the name of its files in `plots/` (`NAME.svg`, `NAME.png`), and what to draw.
     Figure { name: String, caption: String, figure: Box<Figure> },
+    /// A plot an earlier run drew and this one keeps as it is (`plots/NAME.svg`, `.png`).
+    KeptFigure { name: String, caption: String },
 }
 
 impl Block {
@@ -55,7 +57,18 @@ impl Report {
         self.blocks.push(block);
     }
 
-    /// The plots the report shows, in order, by name.
+    /// The plots an earlier run drew that the report shows, by name.
+    pub fn kept_figures(&self) -> Vec<&str> {
+        self.blocks
+            .iter()
+            .filter_map(|b| match b {
+                Block::KeptFigure { name, .. } => Some(name.as_str()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// The plots the report draws, in order, by name.
     pub fn figures(&self) -> Vec<(&str, &Figure)> {
         self.blocks
             .iter()
@@ -124,7 +137,7 @@ pub fn markdown(report: &Report) -> String {
                 md_table(&mut out, t);
                 out.push('\n');
             }
-            Block::Figure { name, caption, .. } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{}*\n\n", md_text(caption))),
+            Block::Figure { name, caption, .. } | Block::KeptFigure { name, caption } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{}*\n\n", md_text(caption))),
         }
     }
     out

@@ -12,10 +12,10 @@ use crate::error::{Error, Result};
 use crate::export::{html, report as md, report::Report};
 use crate::plot::{self, Figure};
 
-/// Remove the plot files in `plots` that are not in `current`, and the `retired` files.
-fn remove_stale(plots: &Path, current: &BTreeMap<String, String>, retired: impl Iterator<Item = std::path::PathBuf>) -> Result<()> {
+/// Remove the plot files in `plots` that are not in `current`.
+fn remove_stale(plots: &Path, current: &BTreeMap<String, String>) -> Result<()> {
     let entries = std::fs::read_dir(plots).map_err(|e| Error::output(plots.display().to_string(), format!("cannot list: {e}")))?;
-    let mut stale: Vec<std::path::PathBuf> = entries
+    let stale: Vec<std::path::PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             let is_plot = matches!(p.extension().and_then(|e| e.to_str()), Some("svg" | "png"));
@@ -23,7 +23,6 @@ fn remove_stale(plots: &Path, current: &BTreeMap<String, String>, retired: impl 
             is_plot && !current.contains_key(stem)
         })
         .collect();
-    stale.extend(retired.filter(|p| p.exists()));
     for path in stale {
         std::fs::remove_file(&path).map_err(|e| Error::output(path.display().to_string(), format!("cannot remove the stale file: {e}")))?;
     }
@@ -35,10 +34,9 @@ fn create_dir(dir: &Path) -> Result<()> {
 }
 
 /// Write `report` into `dir`, its plots drawn into `plots/`, with `tables` (file name, CSV text).
-/// `plots/` is the report's own: plot files of an earlier report that this one does not draw
-/// are removed, as are the `retired` files (tables an earlier report of the same kind wrote and
-/// this one does not), so the directory never mixes two reports.
-pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)], retired: &[&str]) -> Result<()> {
+/// `plots/` is the report's own: plot files of an earlier report that this one neither draws nor
+/// keeps are removed, so the directory never shows plots its report does not.
+pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)]) -> Result<()> {
     let figures: Vec<(&str, &Figure)> = report.figures();
     if let Some(name) = figures.iter().enumerate().find_map(|(i, (n, _))| figures[..i].iter().any(|(m, _)| m == n).then_some(n)) {
         return Err(Error::output(dir.display().to_string(), format!("two plots are named `{name}`")));
@@ -54,6 +52,12 @@ pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)]
         })
         .collect::<Result<_>>()?;
     let mut svgs = BTreeMap::new();
+    for name in report.kept_figures() {
+        let file = plots.join(format!("{name}.svg"));
+        let svg = std::fs::read_to_string(&file)
+            .map_err(|e| Error::output(file.display().to_string(), format!("cannot read the plot the report keeps: {e}")))?;
+        svgs.insert(name.to_string(), svg);
+    }
     for (name, r) in rendered {
         atomic_write_text(&plots.join(format!("{name}.svg")), &r.svg)?;
         atomic_write(&plots.join(format!("{name}.png")), |w| w.write_all(&r.png))?;
@@ -62,7 +66,7 @@ pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)]
     for (name, text) in tables {
         atomic_write_text(&dir.join(name), text)?;
     }
-    remove_stale(&plots, &svgs, retired.iter().map(|f| dir.join(f)))?;
+    remove_stale(&plots, &svgs)?;
     atomic_write_text(&dir.join("report.md"), &md::markdown(report))?;
     atomic_write_text(&dir.join("index.html"), &html::render(report, &svgs))?;
     Ok(())
