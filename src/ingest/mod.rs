@@ -1,6 +1,7 @@
 //! Reading logs into a [`Run`]: CSV (with polars) and MCAP (JSON messages), sniffed by content.
 
 pub mod csv;
+pub mod decode;
 pub mod mapping;
 pub mod mcap;
 pub mod timebase;
