@@ -222,6 +222,27 @@ pub struct RunMeta {
     pub tags: BTreeMap<String, String>,
 }
 
+/// A stretch where a channel had no sample: frames a logger dropped, blank CSV cells, a channel
+/// that starts late or ends early. Ingest bridges it on the time base (linearly for continuous
+/// signals, held for binary ones) so that every column stays finite, and records it here; the
+/// metrics decide, stop by stop, whether it matters (DESIGN §3.1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gap {
+    /// The channel; `None` when the time base itself has the gap (the reference channel's own
+    /// samples stopped, so every channel is bridged there).
+    pub signal: Option<Signal>,
+    /// The last sample before the gap and the first after it, s; the log's first or last time
+    /// when the channel starts late or ends early.
+    pub from_s: f64,
+    pub to_s: f64,
+}
+
+impl Gap {
+    pub fn duration_s(&self) -> f64 {
+        self.to_s - self.from_s
+    }
+}
+
 /// One log: every signal on the common time base `time_s`, in SI units.
 #[derive(Debug, Clone, Default)]
 pub struct Run {
@@ -238,6 +259,8 @@ pub struct Run {
     pub extra: BTreeMap<String, Vec<f64>>,
     /// What ingest noticed and repaired, for the output's notes.
     pub ingest_notes: Vec<String>,
+    /// Where channels had no samples (bridged on the time base), in time order per channel.
+    pub gaps: Vec<Gap>,
 }
 
 impl Run {
