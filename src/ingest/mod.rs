@@ -2,8 +2,10 @@
 
 pub mod csv;
 pub mod decode;
+pub mod json_msg;
 pub mod mapping;
 pub mod mcap;
+pub mod schema;
 pub mod timebase;
 
 use std::io::{Read, Seek, SeekFrom};
