@@ -1,17 +1,21 @@
-//! MCAP logs with JSON messages (`json` encoding, `jsonschema` schemas), as Foxglove and ROS 2
-//! bridges write them.
+//! MCAP logs (DESIGN §3, §3.1): `json` messages (Foxglove, brakeval's own logs), `cdr` messages
+//! with `ros2msg` schemas (ROS 2 bags) and `protobuf` messages with `FileDescriptorSet` schemas
+//! (Foxglove SDK and most non-ROS stacks), each read through the decoder its channel names
+//! ([`super::schema::open`]).
 //!
 //! The file is read record by record, front to back, so that every error names its byte offset
-//! and memory holds one chunk at a time; the `mcap` crate parses each record, and chunks are
-//! decompressed (zstd, lz4) and CRC-checked here, in one reused buffer. Only the fields brakeval maps are pulled out of each JSON message; the rest is
-//! skipped without being built.
+//! and memory holds a few chunks, not the file; the `mcap` crate parses each record. Chunks are
+//! collected in small batches, then decompressed (zstd, lz4), CRC-checked and decoded in
+//! parallel, and their messages appended in file order. Only the mapped fields are pulled out of
+//! each message; the rest is skipped without being built.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::io::Read;
 
 use mcap::records::{op, Record};
-use serde::de::{DeserializeSeed, Deserializer, IgnoredAny, MapAccess, Visitor};
+use rayon::prelude::*;
 
+use super::decode::{Extractor, FieldPath};
 use super::timebase;
 use super::IngestOptions;
 use crate::error::{Error, Result};
@@ -21,6 +25,19 @@ use crate::run::{Quantity, Run, Signal, Source, SurfaceMu, Wheel};
 pub const MAGIC_PREFIX: &[u8] = b"\x89MCAP0\r\n";
 /// The metadata record that carries a run's metadata.
 pub const RUN_METADATA: &str = "brakeval.run";
+
+/// Where a message's time is looked for when the mapping names no time field, best first:
+/// brakeval's own `time_s`, a ROS `std_msgs/Header`'s stamp (when the sensor measured), a
+/// Foxglove-style `timestamp`. With none of them, the message's log time is its time.
+const DEFAULT_TIME_FIELDS: [&str; 3] = ["time_s", "header.stamp", "timestamp"];
+
+/// A chunk claiming more than this many uncompressed bytes is refused before anything is
+/// allocated for it.
+pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+
+/// Chunks decoded together: enough to keep every core busy, few enough to bound memory.
+const BATCH_CHUNKS_PER_THREAD: usize = 2;
+const BATCH_BYTES: u64 = 64 << 20;
 
 /// Default topic of each canonical signal (DESIGN §3); the field is the canonical name.
 pub fn default_topic(signal: Signal) -> &'static str {
@@ -32,69 +49,132 @@ pub fn default_topic(signal: Signal) -> &'static str {
     }
 }
 
-/// A field wanted from a topic's messages: where its value goes.
+/// A signal wanted from a topic.
 #[derive(Debug)]
-enum Slot {
-    Time,
-    Signal(usize),
-}
-
-/// The fields wanted from one topic, as a tree of JSON keys.
-#[derive(Debug, Default)]
-struct FieldTree {
-    children: Vec<(String, FieldNode)>,
-}
-
-#[derive(Debug)]
-enum FieldNode {
-    Leaf(Slot),
-    Branch(FieldTree),
-}
-
-impl FieldTree {
-    fn insert(&mut self, path: &str, slot: Slot) {
-        let mut parts = path.split('.');
-        let first = parts.next().unwrap_or_default().to_string();
-        let rest: Vec<&str> = parts.collect();
-        if rest.is_empty() {
-            self.children.push((first, FieldNode::Leaf(slot)));
-            return;
-        }
-        let pos = self.children.iter().position(|(k, n)| k == &first && matches!(n, FieldNode::Branch(_)));
-        let idx = pos.unwrap_or_else(|| {
-            self.children.push((first, FieldNode::Branch(FieldTree::default())));
-            self.children.len() - 1
-        });
-        if let FieldNode::Branch(tree) = &mut self.children[idx].1 {
-            tree.insert(&rest.join("."), slot);
-        }
-    }
+struct WantedSignal {
+    signal: Signal,
+    path: FieldPath,
+    /// Factor from the field's number to SI.
+    to_si: f64,
+    /// Named by the mapping file (a field the schema lacks is then an error), or a default
+    /// (then it is simply not there).
+    mapped: bool,
 }
 
 /// What is read from one topic.
 #[derive(Debug)]
 struct TopicPlan {
     topic: String,
-    tree: FieldTree,
-    /// (signal, factor to SI) per slot index.
-    signals: Vec<(Signal, f64)>,
+    signals: Vec<WantedSignal>,
+    /// Candidate time fields, best first; `time_mapped` when the mapping names the one.
+    time_paths: Vec<FieldPath>,
+    time_mapped: bool,
     time_to_s: f64,
-    time_field: String,
 }
 
+/// How one channel's messages are read.
+enum ChannelRead {
+    /// A topic brakeval does not read.
+    Skip,
+    Read(ChannelDecoder),
+}
+
+struct ChannelDecoder {
+    plan: usize,
+    schema_name: String,
+    extractor: Box<dyn Extractor>,
+    /// The extractor's first `time_slots` outputs are time candidates (best first); the rest are
+    /// signals, `signal_of_slot[k]` being the plan's signal index of output `time_slots + k`.
+    time_slots: usize,
+    /// The time candidates' paths, for the notes.
+    time_names: Vec<String>,
+    signal_of_slot: Vec<usize>,
+    /// The inverse: the output of each plan signal the schema has.
+    slot_of_signal: Vec<Option<usize>>,
+}
+
+/// One topic's samples, as read so far (or as read from one chunk, before it is appended).
 #[derive(Debug, Default)]
 struct TopicData {
     time_s: Vec<f64>,
+    /// One column per plan signal; empty until a message carries that field, so that a field a
+    /// topic never carries takes no memory; then as long as `time_s`, NaN where a message lacked it.
     columns: Vec<Vec<f64>>,
     /// How many messages carried each field.
     seen: Vec<usize>,
-    /// Messages that had no time field and were timed by their log time.
+    /// Messages timed by their log time, because they had no time field.
     timed_by_log_time: usize,
+    /// Messages timed by each default time field other than `time_s`, by name.
+    timed_by: BTreeMap<String, usize>,
+    message_bytes: u64,
 }
 
-fn build_plans(options: &IngestOptions) -> Vec<TopicPlan> {
+impl TopicData {
+    fn new(signals: usize) -> Self {
+        TopicData { columns: vec![Vec::new(); signals], seen: vec![0; signals], ..Default::default() }
+    }
+
+    /// One message: its time, and `value(i)` for each plan signal (NaN: absent).
+    fn push(&mut self, time_s: f64, value: impl Fn(usize) -> f64) {
+        self.time_s.push(time_s);
+        let count = self.time_s.len();
+        for (i, column) in self.columns.iter_mut().enumerate() {
+            let v = value(i);
+            if v.is_nan() {
+                if self.seen[i] > 0 {
+                    column.push(f64::NAN);
+                }
+                continue;
+            }
+            if self.seen[i] == 0 {
+                column.reserve_exact(self.time_s.capacity().saturating_sub(column.len()));
+                column.resize(count - 1, f64::NAN);
+            }
+            self.seen[i] += 1;
+            column.push(v);
+        }
+    }
+
+    /// Append what was read from a later chunk.
+    fn append(&mut self, part: TopicData) {
+        let before = self.time_s.len();
+        self.time_s.extend_from_slice(&part.time_s);
+        let after = self.time_s.len();
+        for (i, column) in part.columns.into_iter().enumerate() {
+            if part.seen[i] > 0 {
+                if self.seen[i] == 0 {
+                    let wanted = self.time_s.capacity();
+                    let own = &mut self.columns[i];
+                    own.reserve_exact(wanted.saturating_sub(own.len()));
+                    own.resize(before, f64::NAN);
+                }
+                self.columns[i].extend_from_slice(&column);
+            } else if self.seen[i] > 0 {
+                self.columns[i].resize(after, f64::NAN);
+            }
+            self.seen[i] += part.seen[i];
+        }
+        self.timed_by_log_time += part.timed_by_log_time;
+        for (name, n) in part.timed_by {
+            *self.timed_by.entry(name).or_default() += n;
+        }
+        self.message_bytes += part.message_bytes;
+    }
+}
+
+fn build_plans(options: &IngestOptions, label: &str) -> Result<Vec<TopicPlan>> {
     let mapping = options.mapping.as_ref();
-    let time_field = mapping.and_then(|m| m.time_field.clone()).unwrap_or_else(|| "time_s".to_string());
+    let parse = |text: &str, what: &str| {
+        FieldPath::parse(text).map_err(|e| match mapping {
+            Some(m) => Error::usage(&m.path, format!("{what}: {e}")),
+            None => Error::input(label, e),
+        })
+    };
+    let mapped_time = mapping.and_then(|m| m.time_field.clone());
+    let time_paths: Vec<FieldPath> = match &mapped_time {
+        Some(field) => vec![parse(field, "[time] field")?],
+        None => DEFAULT_TIME_FIELDS.iter().map(|f| parse(f, "time")).collect::<Result<_>>()?,
+    };
     let time_to_s = mapping.map_or(1.0, |m| m.time_to_s);
     let mut plans: Vec<TopicPlan> = Vec::new();
     for signal in Signal::all() {
@@ -104,32 +184,41 @@ fn build_plans(options: &IngestOptions) -> Vec<TopicPlan> {
         }
         let topic = mapped.and_then(|s| s.topic.clone()).unwrap_or_else(|| default_topic(signal).to_string());
         let field = mapped.and_then(|s| s.field.clone()).unwrap_or_else(|| signal.canonical());
+        let path = parse(&field, &format!("[signals.{}] field", signal.canonical()))?;
         let to_si = mapped.map_or(1.0, |s| s.to_si);
         let idx = plans.iter().position(|p| p.topic == topic).unwrap_or_else(|| {
-            let mut tree = FieldTree::default();
-            tree.insert(&time_field, Slot::Time);
-            plans.push(TopicPlan { topic: topic.clone(), tree, signals: Vec::new(), time_to_s, time_field: time_field.clone() });
+            plans.push(TopicPlan {
+                topic: topic.clone(),
+                signals: Vec::new(),
+                time_paths: time_paths.clone(),
+                time_mapped: mapped_time.is_some(),
+                time_to_s,
+            });
             plans.len() - 1
         });
-        let plan = &mut plans[idx];
-        plan.tree.insert(&field, Slot::Signal(plan.signals.len()));
-        plan.signals.push((signal, to_si));
+        plans[idx].signals.push(WantedSignal { signal, path, to_si, mapped: mapped.is_some() });
     }
-    plans
+    Ok(plans)
+}
+
+/// A schema record, until a channel refers to it.
+struct SchemaRecord {
+    name: String,
+    encoding: String,
+    data: Vec<u8>,
 }
 
 struct Reader<'a> {
     label: &'a str,
     plans: Vec<TopicPlan>,
     data: Vec<TopicData>,
-    /// channel id → plan index (None: a topic brakeval does not read)
-    channels: HashMap<u16, Option<usize>>,
+    schemas: HashMap<u16, SchemaRecord>,
+    channels: HashMap<u16, ChannelRead>,
     metadata: BTreeMap<String, String>,
     /// Every topic in the file, for messages.
-    file_topics: std::collections::BTreeSet<String>,
-    chunk_buf: Vec<u8>,
-    slots: Vec<f64>,
-    message_bytes: u64,
+    file_topics: BTreeSet<String>,
+    /// Extractor outputs of the message being decoded (outside chunks).
+    scratch: Vec<f64>,
 }
 
 /// Where a record sits, for error messages.
@@ -149,37 +238,137 @@ impl Place {
     }
 }
 
+fn place_error(label: &str, place: Place, message: impl std::fmt::Display) -> Error {
+    Error::input(label, format!("at {}: {message}", place.describe()))
+}
+
+/// A chunk record read from the file, not yet decompressed.
+struct PendingChunk {
+    body: Vec<u8>,
+    place: Place,
+}
+
 /// Read a run from an MCAP file of `len` bytes. The file is read front to back, one record at a
-/// time, so memory holds the signals and one chunk, not the file.
+/// time, so memory holds the signals and a few chunks, not the file.
 pub fn read(file: impl Read, len: u64, label: &str, options: &IngestOptions) -> Result<Run> {
-    let mut reader = Reader::new(label, options);
+    let mut reader = Reader::new(label, options)?;
     reader.walk(file, len)?;
     reader.into_run(options)
 }
 
 /// Decompressed bytes of message payloads on the topics brakeval reads, for throughput figures.
 pub fn message_bytes(file: impl Read, len: u64, label: &str) -> Result<u64> {
-    let mut reader = Reader::new(label, &IngestOptions::default());
+    let mut reader = Reader::new(label, &IngestOptions::default())?;
     reader.walk(file, len)?;
-    Ok(reader.message_bytes)
+    Ok(reader.data.iter().map(|d| d.message_bytes).sum())
 }
 
 fn read_u64(b: &[u8]) -> u64 {
-    u64::from_le_bytes(b[..8].try_into().expect("8 bytes"))
+    let mut bytes = [0u8; 8];
+    bytes.copy_from_slice(&b[..8]);
+    u64::from_le_bytes(bytes)
+}
+
+/// The records of a decompressed chunk: (opcode, body, offset in the chunk).
+fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl Iterator<Item = Result<(u8, &'b [u8], Place)>> + 'b {
+    let len = buf.len() as u64;
+    let mut pos = 0u64;
+    let mut failed = false;
+    std::iter::from_fn(move || {
+        if pos >= len || failed {
+            return None;
+        }
+        let place = Place { offset: chunk_offset, in_chunk: Some(pos) };
+        failed = true;
+        if pos + 9 > len {
+            return Some(Err(place_error(label, place, "the chunk ends inside a record header: the chunk is damaged")));
+        }
+        let opcode = buf[pos as usize];
+        let body_len = read_u64(&buf[pos as usize + 1..]);
+        let Some(body_end) = (pos + 9).checked_add(body_len).filter(|&e| e <= len) else {
+            return Some(Err(place_error(
+                label,
+                place,
+                format!("a record (opcode {opcode:#04x}) claims {body_len} bytes, past the end of its chunk: the chunk is damaged"),
+            )));
+        };
+        failed = false;
+        let body = &buf[pos as usize + 9..body_end as usize];
+        pos = body_end;
+        Some(Ok((opcode, body, place)))
+    })
+}
+
+/// Decompress and check one chunk. The decoder is read through `take(declared + 1)`, so that a
+/// chunk that decompresses to more than its header says fails at once instead of filling memory.
+fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
+    let err = |m: String| place_error(label, chunk.place, m);
+    let record = mcap::parse_record(op::CHUNK, &chunk.body).map_err(|e| err(format!("cannot parse the chunk: {e}")))?;
+    let Record::Chunk { header, data } = record else { return Ok(Vec::new()) };
+    if header.uncompressed_size > MAX_CHUNK_BYTES {
+        return Err(err(format!(
+            "the chunk claims {} uncompressed bytes, more than brakeval accepts ({} MiB)",
+            header.uncompressed_size,
+            MAX_CHUNK_BYTES >> 20
+        )));
+    }
+    let declared = header.uncompressed_size;
+    // Reserve no more than the compressed data could plausibly expand to, whatever the header claims.
+    let mut buf = Vec::with_capacity(declared.min(data.len() as u64 * 64 + 4096) as usize);
+    let read = |reader: &mut dyn Read, buf: &mut Vec<u8>, codec: &str| {
+        reader.take(declared + 1).read_to_end(buf).map(|_| ()).map_err(|e| err(format!("{codec} decompression failed: {e}; the chunk is damaged")))
+    };
+    match header.compression.as_str() {
+        "" => buf.extend_from_slice(&data),
+        "zstd" => {
+            let mut decoder = zstd::stream::read::Decoder::with_buffer(&data[..])
+                .map_err(|e| err(format!("cannot start zstd decompression: {e}")))?;
+            read(&mut decoder, &mut buf, "zstd")?;
+        }
+        "lz4" => {
+            let mut decoder = lz4::Decoder::new(&data[..]).map_err(|e| err(format!("cannot start lz4 decompression: {e}")))?;
+            read(&mut decoder, &mut buf, "lz4")?;
+        }
+        other => {
+            return Err(err(format!("chunk compression \"{other}\" is not supported (brakeval reads none, zstd and lz4)")));
+        }
+    }
+    if buf.len() as u64 > declared {
+        return Err(err(format!("the chunk decompresses to more than the {declared} bytes its header says: the chunk is damaged")));
+    }
+    if (buf.len() as u64) < declared {
+        return Err(err(format!("the chunk decompresses to {} bytes but its header says {declared}: the chunk is damaged", buf.len())));
+    }
+    if header.uncompressed_crc != 0 {
+        let computed = crc32fast::hash(&buf);
+        if computed != header.uncompressed_crc {
+            return Err(err(format!(
+                "chunk CRC mismatch (stored {:08X}, computed {computed:08X}): the chunk is damaged",
+                header.uncompressed_crc
+            )));
+        }
+    }
+    Ok(buf)
 }
 
 impl<'a> Reader<'a> {
-    fn new(label: &'a str, options: &IngestOptions) -> Self {
-        let plans = build_plans(options);
-        let data = plans
-            .iter()
-            .map(|p| TopicData { columns: vec![Vec::new(); p.signals.len()], seen: vec![0; p.signals.len()], ..Default::default() })
-            .collect();
-        Reader { label, plans, data, channels: HashMap::new(), metadata: BTreeMap::new(), file_topics: Default::default(), chunk_buf: Vec::new(), slots: Vec::new(), message_bytes: 0 }
+    fn new(label: &'a str, options: &IngestOptions) -> Result<Self> {
+        let plans = build_plans(options, label)?;
+        let data = plans.iter().map(|p| TopicData::new(p.signals.len())).collect();
+        Ok(Reader {
+            label,
+            plans,
+            data,
+            schemas: HashMap::new(),
+            channels: HashMap::new(),
+            metadata: BTreeMap::new(),
+            file_topics: BTreeSet::new(),
+            scratch: Vec::new(),
+        })
     }
 
     fn err(&self, place: Place, message: impl std::fmt::Display) -> Error {
-        Error::input(self.label, format!("at {}: {message}", place.describe()))
+        place_error(self.label, place, message)
     }
 
     fn walk(&mut self, mut file: impl Read, len: u64) -> Result<()> {
@@ -196,6 +385,9 @@ impl<'a> Reader<'a> {
         let mut body: Vec<u8> = Vec::new();
         let mut pos = MAGIC_PREFIX.len() as u64;
         let mut reserved = false;
+        let batch_chunks = BATCH_CHUNKS_PER_THREAD * rayon::current_num_threads().max(1);
+        let mut pending: Vec<PendingChunk> = Vec::new();
+        let mut pending_bytes = 0u64;
         loop {
             let place = Place { offset: pos, in_chunk: None };
             if pos + 9 > len {
@@ -223,6 +415,22 @@ impl<'a> Reader<'a> {
                 data_crc.update(&head);
                 data_crc.update(&body);
             }
+            match opcode {
+                op::CHUNK => {
+                    pending_bytes += body_len;
+                    pending.push(PendingChunk { body: std::mem::take(&mut body), place });
+                    if pending.len() >= batch_chunks || pending_bytes >= BATCH_BYTES {
+                        self.decode_chunks(std::mem::take(&mut pending))?;
+                        pending_bytes = 0;
+                    }
+                }
+                // Records whose order matters to the chunks before them.
+                op::MESSAGE | op::CHANNEL | op::SCHEMA | op::DATA_END | op::FOOTER => {
+                    self.decode_chunks(std::mem::take(&mut pending))?;
+                    pending_bytes = 0;
+                }
+                _ => {}
+            }
             if opcode == op::FOOTER {
                 let mut tail = Vec::new();
                 file.read_to_end(&mut tail).map_err(|e| io_err(self, body_end, e))?;
@@ -234,17 +442,23 @@ impl<'a> Reader<'a> {
                 }
                 break;
             }
-            self.record(opcode, &body, place, data_crc_done)?;
+            if opcode != op::CHUNK {
+                self.record(opcode, &body, place, data_crc_done)?;
+            }
             pos = body_end;
             if !reserved && opcode == op::CHUNK && pos >= len.min(4 << 20) {
                 // Size every column once from the messages per byte seen so far (with a margin):
                 // growing them message by message would copy them and fragment the heap.
+                self.decode_chunks(std::mem::take(&mut pending))?;
+                pending_bytes = 0;
                 reserved = true;
                 let scale = len as f64 / pos as f64 * 1.1;
                 for data in &mut self.data {
                     let estimate = (data.time_s.len() as f64 * scale) as usize;
-                    data.time_s.reserve_exact(estimate);
-                    data.columns.iter_mut().filter(|c| !c.is_empty()).for_each(|c| c.reserve_exact(estimate));
+                    data.time_s.reserve_exact(estimate.saturating_sub(data.time_s.len()));
+                    for column in data.columns.iter_mut().filter(|c| !c.is_empty()) {
+                        column.reserve_exact(estimate.saturating_sub(column.len()));
+                    }
                 }
             }
         }
@@ -254,11 +468,22 @@ impl<'a> Reader<'a> {
     /// `data_crc` is the CRC of everything before the data-end record, once that record is reached.
     fn record(&mut self, opcode: u8, body: &[u8], place: Place, data_crc: Option<u32>) -> Result<()> {
         match opcode {
-            op::MESSAGE => self.message(body, place),
-            op::CHANNEL | op::METADATA => {
+            op::MESSAGE => {
+                let mut scratch = std::mem::take(&mut self.scratch);
+                let mut parts = std::mem::take(&mut self.data);
+                let result = self.message(body, place, &mut parts, &mut scratch);
+                self.data = parts;
+                self.scratch = scratch;
+                result
+            }
+            op::CHANNEL | op::SCHEMA | op::METADATA => {
                 let record = mcap::parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the record: {e}")))?;
                 match record {
                     Record::Channel(channel) => self.channel(channel, place),
+                    Record::Schema { header, data } => {
+                        self.schemas.insert(header.id, SchemaRecord { name: header.name, encoding: header.encoding, data: data.into_owned() });
+                        Ok(())
+                    }
                     Record::Metadata(meta) => {
                         if meta.name == RUN_METADATA {
                             self.metadata.extend(meta.metadata);
@@ -268,7 +493,6 @@ impl<'a> Reader<'a> {
                     _ => Ok(()),
                 }
             }
-            op::CHUNK => self.chunk(body, place),
             op::DATA_END => {
                 let record = mcap::parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the data-end record: {e}")))?;
                 if let (Record::DataEnd(end), Some(computed)) = (record, data_crc) {
@@ -285,145 +509,197 @@ impl<'a> Reader<'a> {
                 }
                 Ok(())
             }
-            _ => Ok(()), // schemas, indexes, statistics, attachments: not needed to read the signals
+            _ => Ok(()), // indexes, statistics, attachments: not needed to read the signals
         }
     }
 
+    /// A channel on a topic brakeval reads gets its decoder, compiled for the wanted fields.
     fn channel(&mut self, channel: mcap::records::Channel, place: Place) -> Result<()> {
-        let plan = self.plans.iter().position(|p| p.topic == channel.topic);
-        if plan.is_some() && channel.message_encoding != "json" {
-            return Err(self.err(
-                place,
-                format!(
-                    "topic {} has message encoding \"{}\"; brakeval reads json messages (as Foxglove writes them); convert the log, or map the signals to a json topic with --map",
-                    channel.topic, channel.message_encoding
-                ),
-            ));
-        }
         self.file_topics.insert(channel.topic.clone());
-        self.channels.insert(channel.id, plan);
+        if self.channels.contains_key(&channel.id) {
+            return Ok(()); // a channel may be repeated (in every chunk, say); ids are unique
+        }
+        let Some(plan_idx) = self.plans.iter().position(|p| p.topic == channel.topic) else {
+            self.channels.insert(channel.id, ChannelRead::Skip);
+            return Ok(());
+        };
+        let topic = channel.topic.as_str();
+        let (schema_name, schema_encoding, schema_data) = match channel.schema_id {
+            0 => ("", "", &[][..]),
+            id => {
+                let s = self.schemas.get(&id).ok_or_else(|| {
+                    self.err(place, format!("channel {} ({topic}) refers to schema {id}, which no schema record defines before it", channel.id))
+                })?;
+                (s.name.as_str(), s.encoding.as_str(), s.data.as_slice())
+            }
+        };
+        let schema = super::schema::open(&channel.message_encoding, schema_encoding, schema_name, schema_data)
+            .map_err(|e| self.err(place, format!("topic {topic}: {e}")))?;
+        let plan = &self.plans[plan_idx];
+        // Each path is tried alone first: a default the schema lacks is simply not there, a
+        // mapped one that it lacks is the user's to fix.
+        let mut paths: Vec<FieldPath> = Vec::new();
+        let mut time_names = Vec::new();
+        for path in &plan.time_paths {
+            match schema.compile(std::slice::from_ref(path)) {
+                Ok(_) => {
+                    paths.push(path.clone());
+                    time_names.push(path.text.clone());
+                }
+                Err(e) if plan.time_mapped => {
+                    return Err(self.err(place, format!("topic {topic} (schema {schema_name}): the mapping file's [time] field: {e}")));
+                }
+                Err(_) => {}
+            }
+        }
+        let time_slots = paths.len();
+        let mut signal_of_slot = Vec::new();
+        for (i, wanted) in plan.signals.iter().enumerate() {
+            match schema.compile(std::slice::from_ref(&wanted.path)) {
+                Ok(_) => {
+                    paths.push(wanted.path.clone());
+                    signal_of_slot.push(i);
+                }
+                Err(e) if wanted.mapped => {
+                    return Err(self.err(
+                        place,
+                        format!("topic {topic} (schema {schema_name}): the mapping file's field for {}: {e}", wanted.signal),
+                    ));
+                }
+                Err(_) => {}
+            }
+        }
+        let mut slot_of_signal = vec![None; plan.signals.len()];
+        for (k, &i) in signal_of_slot.iter().enumerate() {
+            slot_of_signal[i] = Some(time_slots + k);
+        }
+        let extractor = schema.compile(&paths).map_err(|e| self.err(place, format!("topic {topic} (schema {schema_name}): {e}")))?;
+        self.channels.insert(
+            channel.id,
+            ChannelRead::Read(ChannelDecoder {
+                plan: plan_idx,
+                schema_name: schema_name.to_string(),
+                extractor,
+                time_slots,
+                time_names,
+                signal_of_slot,
+                slot_of_signal,
+            }),
+        );
         Ok(())
     }
 
-    fn chunk(&mut self, body: &[u8], place: Place) -> Result<()> {
-        let record = mcap::parse_record(op::CHUNK, body).map_err(|e| self.err(place, format!("cannot parse the chunk: {e}")))?;
-        let Record::Chunk { header, data } = record else { return Ok(()) };
-        const LIMIT: u64 = 1 << 32;
-        if header.uncompressed_size > LIMIT {
-            return Err(self.err(place, format!("the chunk claims {} uncompressed bytes, more than brakeval accepts (4 GiB)", header.uncompressed_size)));
+    /// Decompress, check and decode a batch of chunks in parallel, then append their messages in
+    /// file order. Schemas and channels inside the chunks are registered first, in order, so that
+    /// the messages of every chunk can be decoded at once; an error is the first in file order.
+    fn decode_chunks(&mut self, chunks: Vec<PendingChunk>) -> Result<()> {
+        if chunks.is_empty() {
+            return Ok(());
         }
-        let mut buf = std::mem::take(&mut self.chunk_buf);
-        buf.clear();
-        match header.compression.as_str() {
-            "" => buf.extend_from_slice(&data),
-            "zstd" => {
-                buf.reserve(header.uncompressed_size as usize);
-                let mut decoder = zstd::stream::read::Decoder::with_buffer(&data[..])
-                    .map_err(|e| self.err(place, format!("cannot start zstd decompression: {e}")))?;
-                std::io::Read::read_to_end(&mut decoder, &mut buf)
-                    .map_err(|e| self.err(place, format!("zstd decompression failed: {e}; the chunk is damaged")))?;
+        let label = self.label;
+        let buffers: Vec<Result<Vec<u8>>> = chunks.par_iter().map(|c| decompress(c, label)).collect();
+        let mut first_error: Option<Error> = None;
+        let mut ready: Vec<(&[u8], u64)> = Vec::new();
+        'chunks: for (chunk, buffer) in chunks.iter().zip(&buffers) {
+            let buf = match buffer {
+                Ok(b) => b,
+                Err(e) => {
+                    first_error = Some(e.clone());
+                    break;
+                }
+            };
+            for record in chunk_records(buf, label, chunk.place.offset) {
+                let checked = record.and_then(|(opcode, body, place)| match opcode {
+                    op::CHANNEL | op::SCHEMA => self.record(opcode, body, place, None),
+                    op::MESSAGE => self.known_channel(body, place),
+                    _ => Ok(()),
+                });
+                if let Err(e) = checked {
+                    first_error = Some(e);
+                    // The messages before it in this chunk still come first.
+                    ready.push((buf, chunk.place.offset));
+                    break 'chunks;
+                }
             }
-            "lz4" => {
-                buf.reserve(header.uncompressed_size as usize);
-                let mut decoder = lz4::Decoder::new(&data[..]).map_err(|e| self.err(place, format!("cannot start lz4 decompression: {e}")))?;
-                std::io::Read::read_to_end(&mut decoder, &mut buf)
-                    .map_err(|e| self.err(place, format!("lz4 decompression failed: {e}; the chunk is damaged")))?;
+            ready.push((buf, chunk.place.offset));
+        }
+        let this = &*self;
+        let parts: Vec<(Vec<TopicData>, Option<Error>)> = ready
+            .par_iter()
+            .map(|&(buf, offset)| {
+                let mut parts: Vec<TopicData> = this.plans.iter().map(|p| TopicData::new(p.signals.len())).collect();
+                let mut scratch = Vec::new();
+                for record in chunk_records(buf, label, offset) {
+                    let decoded = record.and_then(|(opcode, body, place)| match opcode {
+                        op::MESSAGE => this.message(body, place, &mut parts, &mut scratch),
+                        _ => Ok(()),
+                    });
+                    if let Err(e) = decoded {
+                        return (parts, Some(e));
+                    }
+                }
+                (parts, None)
+            })
+            .collect();
+        for (chunk_parts, error) in parts {
+            for (data, part) in self.data.iter_mut().zip(chunk_parts) {
+                data.append(part);
             }
-            other => {
-                return Err(self.err(place, format!("chunk compression \"{other}\" is not supported (brakeval reads none, zstd and lz4)")));
+            if let Some(e) = error {
+                return Err(e);
             }
         }
-        if buf.len() as u64 != header.uncompressed_size {
-            return Err(self.err(
-                place,
-                format!("the chunk decompresses to {} bytes but its header says {}: the chunk is damaged", buf.len(), header.uncompressed_size),
-            ));
-        }
-        if header.uncompressed_crc != 0 {
-            let computed = crc32fast::hash(&buf);
-            if computed != header.uncompressed_crc {
-                return Err(self.err(
-                    place,
-                    format!("chunk CRC mismatch (stored {:08X}, computed {computed:08X}): the chunk is damaged", header.uncompressed_crc),
-                ));
-            }
-        }
-        let result = self.chunk_records(&buf, place.offset);
-        self.chunk_buf = buf;
-        result
+        first_error.map_or(Ok(()), Err)
     }
 
-    fn chunk_records(&mut self, buf: &[u8], chunk_offset: u64) -> Result<()> {
-        let len = buf.len() as u64;
-        let mut pos = 0u64;
-        while pos < len {
-            let place = Place { offset: chunk_offset, in_chunk: Some(pos) };
-            if pos + 9 > len {
-                return Err(self.err(place, "the chunk ends inside a record header: the chunk is damaged"));
-            }
-            let opcode = buf[pos as usize];
-            let body_len = read_u64(&buf[pos as usize + 1..]);
-            let body_end = (pos + 9)
-                .checked_add(body_len)
-                .filter(|&e| e <= len)
-                .ok_or_else(|| self.err(place, format!("a record (opcode {opcode:#04x}) runs past the end of its chunk: the chunk is damaged")))?;
-            let body = &buf[pos as usize + 9..body_end as usize];
-            match opcode {
-                op::MESSAGE | op::CHANNEL => self.record(opcode, body, place, None)?,
-                _ => {}
-            }
-            pos = body_end;
-        }
-        Ok(())
-    }
-
-    fn message(&mut self, body: &[u8], place: Place) -> Result<()> {
-        // Message: channel_id u16, sequence u32, log_time u64, publish_time u64, then the payload.
+    fn known_channel(&self, body: &[u8], place: Place) -> Result<()> {
         if body.len() < 22 {
             return Err(self.err(place, "a message record is shorter than its 22-byte header: the file is damaged"));
         }
         let channel_id = u16::from_le_bytes([body[0], body[1]]);
+        if self.channels.contains_key(&channel_id) {
+            Ok(())
+        } else {
+            Err(self.err(place, format!("a message refers to channel {channel_id}, which no channel record defines before it")))
+        }
+    }
+
+    /// Decode one message record into `parts` (one per plan).
+    fn message(&self, body: &[u8], place: Place, parts: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
+        // Message: channel_id u16, sequence u32, log_time u64, publish_time u64, then the payload.
+        self.known_channel(body, place)?;
+        let channel_id = u16::from_le_bytes([body[0], body[1]]);
         let log_time_ns = read_u64(&body[6..]);
         let payload = &body[22..];
-        let plan_idx = match self.channels.get(&channel_id) {
-            Some(Some(i)) => *i,
-            Some(None) => return Ok(()),
-            None => return Err(self.err(place, format!("a message refers to channel {channel_id}, which no channel record defines before it"))),
-        };
-        self.message_bytes += payload.len() as u64;
-        let plan = &self.plans[plan_idx];
-        self.slots.clear();
-        self.slots.resize(plan.signals.len() + 1, f64::NAN);
-        let mut de = serde_json::Deserializer::from_slice(payload);
-        let seed = TreeSeed { tree: &plan.tree, slots: &mut self.slots };
-        if let Err(e) = seed.deserialize(&mut de) {
-            return Err(self.err(place, format!("message on {} is not the JSON object expected: {e}", plan.topic)));
-        }
-        let data = &mut self.data[plan_idx];
-        let time_s = if self.slots[0].is_finite() {
-            self.slots[0] * plan.time_to_s
-        } else {
-            data.timed_by_log_time += 1;
-            log_time_ns as f64 * 1e-9
-        };
-        data.time_s.push(time_s);
-        let count = data.time_s.len();
-        for (i, column) in data.columns.iter_mut().enumerate() {
-            let v = self.slots[i + 1];
-            if v.is_nan() {
-                // A field the topic never carried takes no memory; one it carried gets a gap.
-                if data.seen[i] > 0 {
-                    column.push(f64::NAN);
+        let Some(ChannelRead::Read(decoder)) = self.channels.get(&channel_id) else { return Ok(()) };
+        let plan = &self.plans[decoder.plan];
+        scratch.clear();
+        scratch.resize(decoder.time_slots + decoder.signal_of_slot.len(), f64::NAN);
+        decoder.extractor.extract(payload, scratch).map_err(|e| {
+            let schema = if decoder.schema_name.is_empty() { String::new() } else { format!(" (schema {})", decoder.schema_name) };
+            self.err(place, format!("message on {}{schema}: {e}", plan.topic))
+        })?;
+        let data = &mut parts[decoder.plan];
+        data.message_bytes += payload.len() as u64;
+        // The best time candidate the message carries; a header stamp of zero was never set.
+        let found = (0..decoder.time_slots).find(|&k| {
+            let is_default_stamp = !plan.time_mapped && decoder.time_names[k] != "time_s";
+            scratch[k].is_finite() && !(is_default_stamp && scratch[k] == 0.0)
+        });
+        let time_s = match found {
+            Some(k) => {
+                if !plan.time_mapped && decoder.time_names[k] != "time_s" {
+                    *data.timed_by.entry(decoder.time_names[k].clone()).or_default() += 1;
                 }
-                continue;
+                scratch[k] * plan.time_to_s
             }
-            if data.seen[i] == 0 {
-                column.reserve_exact(data.time_s.capacity());
-                column.resize(count - 1, f64::NAN);
+            None => {
+                data.timed_by_log_time += 1;
+                log_time_ns as f64 * 1e-9
             }
-            data.seen[i] += 1;
-            column.push(v * plan.signals[i].1);
-        }
+        };
+        let signals = &plan.signals;
+        data.push(time_s, |i| decoder.slot_of_signal[i].map_or(f64::NAN, |k| scratch[k] * signals[i].to_si));
         Ok(())
     }
 
@@ -434,10 +710,16 @@ impl<'a> Reader<'a> {
         for (i, data) in topics.iter_mut() {
             let plan = &self.plans[*i];
             if data.timed_by_log_time > 0 {
+                let fields: Vec<&str> = plan.time_paths.iter().map(|p| p.text.as_str()).collect();
                 run.ingest_notes.push(format!(
                     "{}: {} message(s) without a {} field timed by their log time",
-                    plan.topic, data.timed_by_log_time, plan.time_field
+                    plan.topic,
+                    data.timed_by_log_time,
+                    fields.join(" or ")
                 ));
+            }
+            for (field, n) in &data.timed_by {
+                run.ingest_notes.push(format!("{}: {n} message(s) timed by their {field} (when the sensor measured)", plan.topic));
             }
             // A field that stopped appearing is missing to the end.
             let count = data.time_s.len();
@@ -449,7 +731,7 @@ impl<'a> Reader<'a> {
             sort_topic(data, &plan.topic, self.label, options.repair_time, &mut run.ingest_notes)?;
         }
         let present = |s: Signal| {
-            topics.iter().any(|(i, d)| self.plans[*i].signals.iter().zip(&d.seen).any(|((sig, _), &n)| *sig == s && n > 0))
+            topics.iter().any(|(i, d)| self.plans[*i].signals.iter().zip(&d.seen).any(|(w, &n)| w.signal == s && n > 0))
         };
         // The time base is the topic of the reference speed: drums on a bench, else the vehicle.
         let bench = run.meta.source == Some(Source::Bench)
@@ -478,14 +760,14 @@ impl<'a> Reader<'a> {
         })?;
         let base_topic = topics
             .iter()
-            .position(|(i, d)| self.plans[*i].signals.iter().zip(&d.seen).any(|((sig, _), &n)| *sig == base && n > 0))
+            .position(|(i, d)| self.plans[*i].signals.iter().zip(&d.seen).any(|(w, &n)| w.signal == base && n > 0))
             .expect("present() found it");
         run.time_s = std::mem::take(&mut topics[base_topic].1.time_s);
         let base_plan = topics[base_topic].0;
 
         for (i, data) in topics.iter_mut() {
             let plan = &self.plans[*i];
-            for (k, (signal, _)) in plan.signals.iter().enumerate() {
+            for (k, signal) in plan.signals.iter().map(|w| &w.signal).enumerate() {
                 if data.seen[k] == 0 {
                     continue;
                 }
@@ -520,6 +802,7 @@ impl<'a> Reader<'a> {
         Ok(run)
     }
 }
+
 
 /// Sort a topic's messages by time (files need not be in order across chunks); repeated
 /// timestamps are an error unless repair was asked for.
@@ -595,134 +878,28 @@ fn run_meta(map: &BTreeMap<String, String>, label: &str) -> Result<crate::run::R
     Ok(meta)
 }
 
-// ---- pulling the wanted numbers out of a JSON message without building it ----
-
-struct TreeSeed<'t, 's> {
-    tree: &'t FieldTree,
-    slots: &'s mut Vec<f64>,
-}
-
-impl<'de> DeserializeSeed<'de> for TreeSeed<'_, '_> {
-    type Value = ();
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> std::result::Result<(), D::Error> {
-        d.deserialize_map(self)
-    }
-}
-
-impl<'de> Visitor<'de> for TreeSeed<'_, '_> {
-    type Value = ();
-    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        f.write_str("a JSON object")
-    }
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> std::result::Result<(), A::Error> {
-        while let Some(found) = map.next_key_seed(KeySeed(self.tree))? {
-            match found.map(|i| &self.tree.children[i].1) {
-                Some(FieldNode::Leaf(slot)) => {
-                    let v = map.next_value_seed(NumberSeed)?;
-                    let idx = match slot {
-                        Slot::Time => 0,
-                        Slot::Signal(k) => k + 1,
-                    };
-                    self.slots[idx] = v;
-                }
-                Some(FieldNode::Branch(tree)) => {
-                    map.next_value_seed(TreeSeed { tree, slots: &mut *self.slots })?;
-                }
-                None => {
-                    map.next_value::<IgnoredAny>()?;
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Matches a key against a tree's children without allocating.
-struct KeySeed<'t>(&'t FieldTree);
-
-impl<'de> DeserializeSeed<'de> for KeySeed<'_> {
-    type Value = Option<usize>;
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> std::result::Result<Option<usize>, D::Error> {
-        d.deserialize_str(self)
-    }
-}
-
-impl<'de> Visitor<'de> for KeySeed<'_> {
-    type Value = Option<usize>;
-    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        f.write_str("a field name")
-    }
-    fn visit_str<E: serde::de::Error>(self, key: &str) -> std::result::Result<Option<usize>, E> {
-        Ok(self.0.children.iter().position(|(k, _)| k == key))
-    }
-}
-
-/// A number (or a boolean as 0/1; null as missing).
-struct NumberSeed;
-
-impl<'de> DeserializeSeed<'de> for NumberSeed {
-    type Value = f64;
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> std::result::Result<f64, D::Error> {
-        d.deserialize_any(self)
-    }
-}
-
-impl<'de> Visitor<'de> for NumberSeed {
-    type Value = f64;
-    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        f.write_str("a number")
-    }
-    fn visit_f64<E>(self, v: f64) -> std::result::Result<f64, E> {
-        Ok(v)
-    }
-    fn visit_i64<E>(self, v: i64) -> std::result::Result<f64, E> {
-        Ok(v as f64)
-    }
-    fn visit_u64<E>(self, v: u64) -> std::result::Result<f64, E> {
-        Ok(v as f64)
-    }
-    fn visit_bool<E>(self, v: bool) -> std::result::Result<f64, E> {
-        Ok(if v { 1.0 } else { 0.0 })
-    }
-    fn visit_unit<E>(self) -> std::result::Result<f64, E> {
-        Ok(f64::NAN)
-    }
-}
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn extract(json: &str, paths: &[&str]) -> Vec<f64> {
-        let mut tree = FieldTree::default();
-        tree.insert("time_s", Slot::Time);
-        for (i, p) in paths.iter().enumerate() {
-            tree.insert(p, Slot::Signal(i));
-        }
-        let mut slots = vec![f64::NAN; paths.len() + 1];
-        let mut de = serde_json::Deserializer::from_slice(json.as_bytes());
-        TreeSeed { tree: &tree, slots: &mut slots }.deserialize(&mut de).unwrap();
-        slots
-    }
-
     #[test]
-    fn pulls_nested_fields_and_skips_the_rest() {
-        let got = extract(
-            r#"{"time_s": 1.5, "skip": {"a": [1, 2, {"b": "x"}]}, "twist": {"linear": {"x": 12.25}}, "on": true, "n": null}"#,
-            &["twist.linear.x", "on", "n", "absent"],
-        );
-        assert_eq!(got[0], 1.5);
-        assert_eq!(got[1], 12.25);
-        assert_eq!(got[2], 1.0);
-        assert!(got[3].is_nan() && got[4].is_nan());
-    }
-
-    #[test]
-    fn a_string_where_a_number_belongs_is_an_error() {
-        let mut tree = FieldTree::default();
-        tree.insert("v", Slot::Signal(0));
-        let mut slots = vec![f64::NAN; 2];
-        let mut de = serde_json::Deserializer::from_slice(br#"{"v": "fast"}"#);
-        assert!(TreeSeed { tree: &tree, slots: &mut slots }.deserialize(&mut de).is_err());
+    fn appending_chunks_keeps_columns_aligned_with_time() {
+        let mut all = TopicData::new(2);
+        let mut first = TopicData::new(2);
+        first.push(0.0, |i| if i == 0 { 1.0 } else { f64::NAN });
+        first.push(1.0, |i| if i == 0 { 2.0 } else { f64::NAN });
+        let mut second = TopicData::new(2);
+        second.push(2.0, |_| 3.0);
+        let mut third = TopicData::new(2);
+        third.push(3.0, |i| if i == 1 { 4.0 } else { f64::NAN });
+        all.append(first);
+        all.append(second);
+        all.append(third);
+        assert_eq!(all.time_s, vec![0.0, 1.0, 2.0, 3.0]);
+        assert_eq!(all.seen, vec![3, 2]);
+        let show = |c: &[f64]| c.iter().map(|v| if v.is_nan() { -1.0 } else { *v }).collect::<Vec<_>>();
+        assert_eq!(show(&all.columns[0]), vec![1.0, 2.0, 3.0, -1.0]);
+        assert_eq!(show(&all.columns[1]), vec![-1.0, -1.0, 3.0, 4.0]);
     }
 }
