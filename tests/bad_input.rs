@@ -251,7 +251,7 @@ fn flipped_byte_in_compressed_chunk_is_caught() {
 fn flipped_byte_in_uncompressed_chunk_fails_the_crc() {
     let dir = scratch();
     let path = dir.path().join("plain.mcap");
-    let options = McapOptions { compression: ChunkCompression::None, chunk_size: 1 << 20 };
+    let options = McapOptions { compression: ChunkCompression::None, chunk_size: 1 << 20, ..Default::default() };
     brakeval::write::mcap::write(&road_100hz(), &path, options).unwrap();
     let mut bytes = std::fs::read(&path).unwrap();
     let (chunk, payload) = message_chunk(&bytes);

@@ -126,6 +126,7 @@ impl Scalar {
     }
 
     /// The number in one wire value, or None when the wire type is not this scalar's.
+    #[inline]
     fn read(self, value: &Value) -> Option<f64> {
         match (*value, self.wire_type()) {
             (Value::Varint(raw), WIRE_VARINT) | (Value::Fixed64(raw), WIRE_FIXED64) => Some(self.number(raw)),
@@ -194,7 +195,7 @@ impl WellKnown {
         while !reader.at_end() {
             let at = reader.offset();
             let (number, wire) = reader.tag()?;
-            let value = reader.value(number, wire, depth)?;
+            let value = reader.value(at, number, wire, depth)?;
             let part = match (self, number) {
                 (WellKnown::Timestamp | WellKnown::Duration, 1) => Scalar::Int64.read(&value).map(|v| (0, v as i64 as u64)),
                 (WellKnown::Timestamp | WellKnown::Duration, 2) => match value {
@@ -682,10 +683,10 @@ impl<'a> Reader<'a> {
         Ok((number as u32, (key & 7) as u8))
     }
 
-    /// The value of field `number` with wire type `wire`; a group is skipped. `depth` is the
-    /// nesting of the message being read.
+    /// The value of field `number` with wire type `wire`, whose tag is at `tag_at`; a group is
+    /// skipped. `depth` is the nesting of the message being read.
     #[inline]
-    fn value(&mut self, number: u32, wire: u8, depth: usize) -> Result<Value<'a>, DecodeError> {
+    fn value(&mut self, tag_at: usize, number: u32, wire: u8, depth: usize) -> Result<Value<'a>, DecodeError> {
         match wire {
             WIRE_VARINT => self.varint().map(Value::Varint),
             WIRE_FIXED64 => self.fixed::<8>().map(|b| Value::Fixed64(u64::from_le_bytes(b))),
@@ -702,17 +703,47 @@ impl<'a> Reader<'a> {
                 Ok(Value::Len(&self.bytes[start..self.pos], self.base + start))
             }
             WIRE_START_GROUP => {
-                self.skip_group(number, depth + 1)?;
+                self.skip_group(tag_at, number, depth + 1)?;
                 Ok(Value::Group)
             }
-            WIRE_END_GROUP => Err(malformed(self.offset(), format!("an end-group tag for field {number} without its start"))),
-            _ => Err(malformed(self.offset(), format!("wire type {wire} does not exist (field {number}); these bytes are not a protobuf message"))),
+            WIRE_END_GROUP => Err(malformed(tag_at, format!("an end-group tag for field {number} without its start"))),
+            _ => Err(malformed(tag_at, format!("wire type {wire} does not exist (field {number}); these bytes are not a protobuf message"))),
         }
     }
 
-    /// Skip a group's fields up to its end tag (after the start tag of group `number`).
-    fn skip_group(&mut self, number: u32, depth: usize) -> Result<(), DecodeError> {
-        let start = self.offset();
+    /// Step over the value of a field that is not wanted, checking only what that needs.
+    #[inline]
+    fn skip(&mut self, tag_at: usize, number: u32, wire: u8, depth: usize) -> Result<(), DecodeError> {
+        let left = self.bytes.len() - self.pos;
+        let width = match wire {
+            WIRE_VARINT => match self.bytes[self.pos..].iter().take(10).position(|&b| b < 0x80) {
+                Some(last) => last + 1,
+                None => return self.varint().map(drop),
+            },
+            WIRE_FIXED64 => 8,
+            WIRE_FIXED32 => 4,
+            WIRE_LEN => {
+                let at = self.offset();
+                let len = self.varint()?;
+                let left = self.bytes.len() - self.pos;
+                if len > left as u64 {
+                    return Err(malformed(at, format!("a length-delimited field of {len} bytes, but only {left} byte(s) are left")));
+                }
+                len as usize
+            }
+            _ => return self.value(tag_at, number, wire, depth).map(drop),
+        };
+        if width > left {
+            return Err(malformed(self.offset(), format!("a {width}-byte value is cut off: {left} byte(s) left")));
+        }
+        self.pos += width;
+        Ok(())
+    }
+
+    /// Skip a group's fields up to its end tag (after the start tag of group `number`, which is
+    /// at `start`).
+    #[inline(never)]
+    fn skip_group(&mut self, start: usize, number: u32, depth: usize) -> Result<(), DecodeError> {
         if depth > MAX_DEPTH {
             return Err(malformed(start, format!("groups and messages are nested deeper than {MAX_DEPTH} levels")));
         }
@@ -728,7 +759,7 @@ impl<'a> Reader<'a> {
                 }
                 return Err(malformed(at, format!("an end-group tag for field {inner} inside the group of field {number}")));
             }
-            self.value(inner, wire, depth)?;
+            self.skip(at, inner, wire, depth)?;
         }
     }
 }
@@ -747,6 +778,8 @@ struct Node {
     /// Sorted by field number; a number may appear more than once (`stamp` as a time and
     /// `stamp.seconds` as a number).
     wanted: Vec<Wanted>,
+    /// The numbers of `wanted`, in its order: scanned for each field on the wire.
+    numbers: Vec<u32>,
     /// For an element of a repeated message: the outputs below it that become their default
     /// (instead of NaN) when the element is there.
     defaults: Vec<(usize, f64)>,
@@ -824,7 +857,13 @@ pub struct ProtobufExtractor {
 
 impl Schema for ProtobufSchema {
     fn compile(&self, paths: &[FieldPath]) -> Result<Box<dyn Extractor>, String> {
-        let root = Node { path: String::new(), type_name: self.message_name().to_string(), wanted: Vec::new(), defaults: Vec::new() };
+        let root = Node {
+            path: String::new(),
+            type_name: self.message_name().to_string(),
+            wanted: Vec::new(),
+            numbers: Vec::new(),
+            defaults: Vec::new(),
+        };
         let mut extractor = ProtobufExtractor { nodes: vec![root], initial: Vec::with_capacity(paths.len()), state_len: 0 };
         for (output, path) in paths.iter().enumerate() {
             let (steps, leaf) = self.resolve(path)?;
@@ -913,7 +952,7 @@ impl ProtobufSchema {
 impl ProtobufExtractor {
     fn new_node(&mut self, step: &ResolvedStep) -> usize {
         let (path, type_name) = (step.path.clone(), step.field.type_label.clone());
-        self.nodes.push(Node { path, type_name, wanted: Vec::new(), defaults: Vec::new() });
+        self.nodes.push(Node { path, type_name, wanted: Vec::new(), numbers: Vec::new(), defaults: Vec::new() });
         self.nodes.len() - 1
     }
 
@@ -931,6 +970,7 @@ impl ProtobufExtractor {
             None => step.path.clone(),
         };
         wanted.insert(at, Wanted { number: step.field.number, path, action });
+        self.nodes[node].numbers.insert(at, step.field.number);
         at
     }
 
@@ -1115,8 +1155,11 @@ impl Walk<'_, '_> {
         while !reader.at_end() {
             let at = reader.offset();
             let (number, wire) = reader.tag().map_err(|e| in_field(e, || this.label().to_string()))?;
-            let value = reader.value(number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
-            let first = this.wanted.partition_point(|w| w.number < number);
+            let Some(first) = this.numbers.iter().position(|&n| n == number) else {
+                reader.skip(at, number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
+                continue;
+            };
+            let value = reader.value(at, number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
             for wanted in this.wanted[first..].iter().take_while(|w| w.number == number) {
                 self.apply(wanted, &value, at, depth)?;
             }
@@ -1247,9 +1290,13 @@ impl Walk<'_, '_> {
     }
 }
 
-/// How an error names a field the extractor does not want: by its number in its message.
+/// How an error names field `number` of a node: by its path if it is wanted, else by its
+/// number in its message.
 fn field_label(node: &Node, number: u32) -> String {
-    format!("{} field {number}", node.label())
+    match node.wanted.iter().find(|w| w.number == number) {
+        Some(wanted) => wanted.path.clone(),
+        None => format!("{} field {number}", node.label()),
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1278,6 +1325,11 @@ impl ProtobufSchema {
     ) -> Result<(), DecodeError> {
         let def = &self.messages[ty];
         let label = || if path.is_empty() { def.name.clone() } else { path.clone() };
+        let field_name = |number: u32| match def.field_numbered(number) {
+            Some(i) if path.is_empty() => def.fields[i].name.clone(),
+            Some(i) => format!("{path}.{}", def.fields[i].name),
+            None => format!("{} field {number}", label()),
+        };
         if depth > MAX_DEPTH {
             let at = occurrences.first().map_or(0, |o| o.1);
             return Err(DecodeError::new(at, label(), format!("messages are nested deeper than {MAX_DEPTH} levels")));
@@ -1288,10 +1340,10 @@ impl ProtobufSchema {
             while !reader.at_end() {
                 let at = reader.offset();
                 let (number, wire) = reader.tag().map_err(|e| in_field(e, label))?;
-                let value = reader.value(number, wire, depth).map_err(|e| in_field(e, || format!("{} field {number}", label())))?;
+                let value = reader.value(at, number, wire, depth).map_err(|e| in_field(e, || field_name(number)))?;
                 let Some(i) = def.field_numbered(number) else { continue };
                 let field = &def.fields[i];
-                let name = || if path.is_empty() { field.name.clone() } else { format!("{path}.{}", field.name) };
+                let name = || field_name(number);
                 let into = &mut gathered[i];
                 match (field.ty, field.repeated, value) {
                     (FieldType::Scalar(ty), true, Value::Len(bytes, base)) => {
@@ -1394,7 +1446,7 @@ fn gather_packed(ty: Scalar, bytes: &[u8], base: usize, numbers: &mut Vec<f64>) 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use prost::encoding::{self, encode_key, encode_varint, WireType};
+    use prost::encoding::{self, encode_key, WireType};
     use prost_types::{EnumValueDescriptorProto, FileDescriptorProto};
 
     // --- Descriptors -------------------------------------------------------------------------
@@ -1616,11 +1668,11 @@ mod tests {
         let mut m = Vec::new();
         encoding::double::encode(1, &-1.5e-7, &mut m);
         encoding::float::encode(2, &0.1f32, &mut m);
+        let before = m.len();
         encoding::int32::encode(3, &-2_000_000_000, &mut m);
-        let negative_int32_at = m.len();
-        encoding::int64::encode(4, &-(1i64 << 40), &mut m);
         // A negative int32 takes a 10-byte varint (sign-extended to 64 bits), after its tag.
-        assert_eq!(negative_int32_at - 1 - 1, 10);
+        assert_eq!(m.len() - before, 1 + 10);
+        encoding::int64::encode(4, &-(1i64 << 40), &mut m);
         encoding::uint32::encode(5, &4_000_000_000, &mut m);
         encoding::uint64::encode(6, &(1u64 << 63), &mut m);
         encoding::sint32::encode(7, &-123_456, &mut m);
@@ -1936,7 +1988,7 @@ mod tests {
         too_long.extend([0xff; 10]);
         too_long.push(0);
         let e = error(&too_long);
-        assert_eq!((e.offset, e.field.as_str()), (1, "t.Vehicle field 6"));
+        assert_eq!((e.offset, e.field.as_str()), (1, "counts"));
         assert!(e.message.contains("10 bytes"), "{e}");
         let e = error(&[6 << 3, 0x80, 0x80]);
         assert!(e.message.contains("past the end"), "{e}");
@@ -1948,14 +2000,19 @@ mod tests {
 
         // speeds (2) claims 50 bytes; 2 are left.
         let e = error(&[2 << 3 | 2, 50, 9, 0]);
-        assert_eq!((e.offset, e.field.as_str()), (1, "t.Vehicle field 2"));
+        assert_eq!((e.offset, e.field.as_str()), (1, "speeds"));
         assert!(e.message.contains("50 bytes"), "{e}");
         // Inside speeds: vehicle (1, double) cut off after 3 of its 8 bytes.
         let e = error(&[2 << 3 | 2, 4, 1 << 3 | 1, 1, 2, 3]);
-        assert_eq!((e.offset, e.field.as_str()), (3, "speeds field 1"));
+        assert_eq!((e.offset, e.field.as_str()), (3, "speeds.vehicle"));
         // A truncated fixed32 of an unknown field.
-        let e = error(&[50 << 3 | 5, 1, 2]);
+        let e = error(&[15 << 3 | 5, 1, 2]);
+        assert_eq!(e.field, "t.Vehicle field 15");
         assert!(e.message.contains("4-byte"), "{e}");
+        let mut cut_wheel = Vec::new();
+        sub(4, &wheel(1.0, -1)[..5], &mut cut_wheel);
+        let e = schema.visit_numeric(&cut_wheel, &mut |_, _, _| {}).unwrap_err();
+        assert_eq!((e.offset, e.field.as_str()), (3, "wheels[0].speed"));
 
         // counts as a 64-bit value: the wire type does not fit an int32.
         let mut mismatch = Vec::new();
@@ -1974,9 +2031,17 @@ mod tests {
         assert_eq!(error(&m).field, "stamp");
 
         // Invalid wire types, field number 0, a stray end-group, an unclosed or mismatched group.
-        for bytes in [&[6 << 3 | 6, 0][..], &[6 << 3 | 7], &[0, 1], &[50 << 3 | 4], &[50 << 3 | 3, 8, 1], &[50 << 3 | 3, 51 << 3 | 4]] {
+        let cases: [(&[u8], usize); 6] = [
+            (&[6 << 3 | 6, 0], 0),
+            (&[6 << 3 | 7], 0),
+            (&[0, 1], 0),
+            (&[15 << 3 | 4], 0),
+            (&[15 << 3 | 3, 8, 1], 0),
+            (&[15 << 3 | 3, 14 << 3 | 4], 1),
+        ];
+        for (bytes, offset) in cases {
             let e = error(bytes);
-            assert_eq!(e.offset, 0, "{bytes:?}: {e}");
+            assert_eq!(e.offset, offset, "{bytes:?}: {e}");
         }
     }
 
@@ -2007,8 +2072,8 @@ mod tests {
         let deep = format!("{}x", "child.".repeat(MAX_DEPTH + 1));
         assert!(compile_error(&schema, &deep).contains("deeper"));
         // Groups nested a million deep, in a field nobody wants.
-        let mut groups = vec![50 << 3 | 3; 1_000_000];
-        groups.extend(vec![50 << 3 | 4; 1_000_000]);
+        let mut groups = vec![15u8 << 3 | 3; 1_000_000];
+        groups.extend(vec![15u8 << 3 | 4; 1_000_000]);
         assert!(extract(&schema, &["x"], &groups).unwrap_err().message.contains("deeper than 64"));
         assert!(schema.visit_numeric(&groups, &mut sink).is_err());
     }
@@ -2084,6 +2149,5 @@ mod tests {
     fn wrong_number_of_outputs_is_an_error() {
         let extractor = vehicle().compile(&[FieldPath::parse("counts").unwrap()]).unwrap();
         assert!(extractor.extract(&[], &mut [0.0, 0.0]).is_err());
-        let _ = encode_varint;
     }
 }

@@ -597,6 +597,13 @@ impl Ros2Schema {
         if element_has_wstring(&self.types, field.element) {
             return Err(behind_wstring(path));
         }
+        // A nested message is skipped field by field, so that an error names the field; runs of
+        // fixed-size fields are merged all the same.
+        if let (Element::Message(j), Arity::Single) = (field.element, field.arity) {
+            if !self.types[j].fields.is_empty() {
+                return self.types[j].fields.iter().try_for_each(|f| self.plan_skip(f, &join(path, &f.name), ops));
+            }
+        }
         for skip in field_skip(&self.types, field) {
             push_op(ops, Op::Skip { skip, field: path.into() });
         }
@@ -1052,7 +1059,7 @@ string frame_id
     fn nested_message(little: bool, many: u32) -> Vec<u8> {
         let mut m = Cdr::new(little);
         m.put(&12i32.to_le_bytes()).u32(250_000_000).str("map");
-        let mut inner = |m: &mut Cdr, id: u8| {
+        let inner = |m: &mut Cdr, id: u8| {
             m.u8(id).f64(id as f64 / 4.0);
         };
         for id in [1, 2, 3, 4] {

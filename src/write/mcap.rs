@@ -1,5 +1,6 @@
-//! A run as MCAP with JSON messages on the canonical topics (DESIGN §3), which Foxglove opens and
-//! plots as is and which `metrics` reads without a mapping file.
+//! A run as MCAP on the canonical topics (DESIGN §3), with JSON, ROS 2 CDR or protobuf messages
+//! and their schemas, which Foxglove opens and plots as is and which `metrics` reads without a
+//! mapping file.
 
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
@@ -25,42 +26,79 @@ pub enum ChunkCompression {
 pub struct McapOptions {
     pub compression: ChunkCompression,
     pub chunk_size: u64,
+    pub encoding: MessageEncoding,
 }
 
 impl Default for McapOptions {
     fn default() -> Self {
-        McapOptions { compression: ChunkCompression::Zstd, chunk_size: 1 << 20 }
+        McapOptions { compression: ChunkCompression::Zstd, chunk_size: 1 << 20, encoding: MessageEncoding::Json }
     }
 }
 
-/// The topics a run's signals go to, in a fixed order, each with its signals.
+/// How each message is encoded: JSON (Foxglove's default), ROS 2 CDR with `ros2msg` schemas,
+/// or protobuf with a `FileDescriptorSet`. Foxglove opens all three as they are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum MessageEncoding {
+    #[default]
+    Json,
+    Cdr,
+    Protobuf,
+}
+
+/// One field of a topic's messages.
+#[derive(Debug, Clone)]
+struct Field {
+    name: String,
+    /// A 0/1 signal: an integer on the wire.
+    binary: bool,
+}
+
+/// One topic: its schema name, fields, and where each field's samples come from.
+struct TopicPlan<'r> {
+    topic: &'static str,
+    schema_name: &'static str,
+    fields: Vec<Field>,
+    columns: Vec<&'r [f64]>,
+    /// The topic's messages at trigger edges carry only this field (the others are absent).
+    trigger_field: Option<usize>,
+}
+
+/// The topics a run's signals go to, in a fixed order, each with its signals; the simulator's own
+/// channels (the ABS state on `/abs`, anything else on `/sim`) after them.
 /// Exact trigger times are written as extra `/brake` messages between the sampled ones; a run
 /// with several stops also needs its sampled `brake_trigger`, so that each edge rises from 0.
-fn topics(run: &Run) -> Vec<(&'static str, Vec<Signal>)> {
-    let mut out: Vec<(&'static str, Vec<Signal>)> = Vec::new();
-    for &signal in run.signals.keys() {
-        let topic = default_topic(signal);
-        match out.iter_mut().find(|(t, _)| *t == topic) {
-            Some((_, list)) => list.push(signal),
-            None => out.push((topic, vec![signal])),
+fn topics(run: &Run) -> Vec<TopicPlan<'_>> {
+    fn topic_index(out: &mut Vec<TopicPlan<'_>>, topic: &'static str) -> usize {
+        out.iter().position(|p| p.topic == topic).unwrap_or_else(|| {
+            out.push(TopicPlan { topic, schema_name: schema_name(topic), fields: Vec::new(), columns: Vec::new(), trigger_field: None });
+            out.len() - 1
+        })
+    }
+    let mut out: Vec<TopicPlan> = Vec::new();
+    for (&signal, values) in &run.signals {
+        let at = topic_index(&mut out, default_topic(signal));
+        let plan = &mut out[at];
+        plan.fields.push(Field { name: signal.canonical(), binary: signal.quantity() == Quantity::Binary });
+        plan.columns.push(values);
+        if signal == Signal::BrakeTrigger {
+            plan.trigger_field = Some(plan.fields.len() - 1);
         }
     }
-    if !run.trigger_events_s.is_empty() && !out.iter().any(|(t, _)| *t == "/brake") {
-        out.push(("/brake", Vec::new()));
+    if !run.trigger_events_s.is_empty() {
+        let at = topic_index(&mut out, "/brake");
+        let plan = &mut out[at];
+        if plan.trigger_field.is_none() {
+            // Edges only: a field that no sampled message carries, so it comes last.
+            plan.fields.push(Field { name: Signal::BrakeTrigger.canonical(), binary: true });
+            plan.trigger_field = Some(plan.fields.len() - 1);
+        }
+    }
+    for (name, values) in &run.extra {
+        let at = topic_index(&mut out, if name.starts_with("abs_") { "/abs" } else { "/sim" });
+        out[at].fields.push(Field { name: name.clone(), binary: false });
+        out[at].columns.push(values);
     }
     out
-}
-
-fn schema_json(name: &str, signals: &[Signal]) -> String {
-    let mut props = String::from(r#""time_s":{"type":"number","description":"time, s"}"#);
-    for s in signals {
-        let ty = if s.quantity() == Quantity::Binary { "integer" } else { "number" };
-        props.push_str(&format!(r#","{}":{{"type":"{ty}"}}"#, s.canonical()));
-    }
-    if name == "brakeval.Brake" && !signals.contains(&Signal::BrakeTrigger) {
-        props.push_str(r#","brake_trigger":{"type":"integer"}"#);
-    }
-    format!(r#"{{"title":"{name}","type":"object","properties":{{{props}}},"required":["time_s"]}}"#)
 }
 
 fn schema_name(topic: &str) -> &'static str {
@@ -68,7 +106,74 @@ fn schema_name(topic: &str) -> &'static str {
         "/vehicle" => "brakeval.Vehicle",
         "/wheels" => "brakeval.Wheels",
         "/bench/drums" => "brakeval.Drums",
+        "/abs" => "brakeval.Abs",
+        "/sim" => "brakeval.Sim",
         _ => "brakeval.Brake",
+    }
+}
+
+/// One topic's schema and messages in one encoding.
+trait TopicEncoder {
+    fn message_encoding(&self) -> &'static str;
+    fn schema_encoding(&self) -> &'static str;
+    fn schema_name(&self) -> String;
+    fn schema_data(&self) -> Vec<u8>;
+    /// One message at `time_s`; `values` in field order, NaN where the message lacks a field.
+    fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>);
+}
+
+fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> Box<dyn TopicEncoder> {
+    match encoding {
+        MessageEncoding::Json => Box::new(JsonEncoder { name: schema_name.to_string(), fields: fields.to_vec() }),
+        MessageEncoding::Cdr => unimplemented!("cdr"),
+        MessageEncoding::Protobuf => unimplemented!("protobuf"),
+    }
+}
+
+/// JSON messages `{"time_s": t, "name": value, ...}` with a `jsonschema`; a field the message
+/// lacks is left out.
+struct JsonEncoder {
+    name: String,
+    fields: Vec<Field>,
+}
+
+impl TopicEncoder for JsonEncoder {
+    fn message_encoding(&self) -> &'static str {
+        "json"
+    }
+    fn schema_encoding(&self) -> &'static str {
+        "jsonschema"
+    }
+    fn schema_name(&self) -> String {
+        self.name.clone()
+    }
+    fn schema_data(&self) -> Vec<u8> {
+        let mut props = String::from(r#""time_s":{"type":"number","description":"time, s"}"#);
+        for f in &self.fields {
+            let ty = if f.binary { "integer" } else { "number" };
+            props.push_str(&format!(r#","{}":{{"type":"{ty}"}}"#, f.name));
+        }
+        format!(r#"{{"title":"{}","type":"object","properties":{{{props}}},"required":["time_s"]}}"#, self.name).into_bytes()
+    }
+    fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
+        let mut text = String::with_capacity(32 * (values.len() + 1));
+        text.push_str(r#"{"time_s":"#);
+        push_number(&mut text, time_s);
+        for (f, &v) in self.fields.iter().zip(values) {
+            if !v.is_finite() {
+                continue;
+            }
+            text.push_str(",\"");
+            text.push_str(&f.name);
+            text.push_str("\":");
+            if f.binary {
+                text.push_str(if v >= 0.5 { "1" } else { "0" });
+            } else {
+                push_number(&mut text, v);
+            }
+        }
+        text.push('}');
+        out.extend_from_slice(text.as_bytes());
     }
 }
 
@@ -110,106 +215,63 @@ pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::
         ChunkCompression::Lz4 => Some(Compression::Lz4),
         ChunkCompression::None => None,
     };
+    let profile = if options.encoding == MessageEncoding::Cdr { "ros2" } else { "" };
     let mut writer = WriteOptions::new()
         .compression(compression)
         .chunk_size(Some(options.chunk_size))
-        .profile("")
+        .profile(profile)
         .library(concat!("brakeval ", env!("CARGO_PKG_VERSION")))
         .create(w)?;
     let plan = topics(run);
     let mut channels = Vec::new();
-    for (topic, signals) in &plan {
-        let name = schema_name(topic);
-        let schema = writer.add_schema(name, "jsonschema", schema_json(name, signals).as_bytes())?;
-        channels.push(writer.add_channel(schema, topic, "json", &BTreeMap::new())?);
-    }
-    // Extra channels: the ABS state on /abs, anything else on /sim.
-    let mut extra_plan: Vec<(&'static str, Vec<&String>)> = Vec::new();
-    for name in run.extra.keys() {
-        let topic = if name.starts_with("abs_") { "/abs" } else { "/sim" };
-        match extra_plan.iter_mut().find(|(t, _)| *t == topic) {
-            Some((_, list)) => list.push(name),
-            None => extra_plan.push((topic, vec![name])),
-        }
-    }
-    let mut extra_channels = Vec::new();
-    for (topic, names) in &extra_plan {
-        let mut props = String::from(r#""time_s":{"type":"number"}"#);
-        for n in names {
-            props.push_str(&format!(r#","{n}":{{"type":"number"}}"#));
-        }
-        let title = if *topic == "/abs" { "brakeval.Abs" } else { "brakeval.Sim" };
-        let schema_text = format!(r#"{{"title":"{title}","type":"object","properties":{{{props}}},"required":["time_s"]}}"#);
-        let schema = writer.add_schema(title, "jsonschema", schema_text.as_bytes())?;
-        extra_channels.push(writer.add_channel(schema, topic, "json", &BTreeMap::new())?);
+    let mut encoders = Vec::new();
+    for topic in &plan {
+        let encoder = encoder(options.encoding, topic.schema_name, &topic.fields);
+        let schema = writer.add_schema(&encoder.schema_name(), encoder.schema_encoding(), &encoder.schema_data())?;
+        channels.push(writer.add_channel(schema, topic.topic, encoder.message_encoding(), &BTreeMap::new())?);
+        encoders.push(encoder);
     }
     writer.write_metadata(&Metadata { name: RUN_METADATA.into(), metadata: metadata(run) })?;
 
-    let brake_channel = plan.iter().position(|(t, _)| *t == "/brake").map(|i| channels[i]);
+    let brake = plan.iter().position(|p| p.trigger_field.is_some());
     let mut events = run.trigger_events_s.iter().copied().peekable();
     let mut sequence = 0u32;
-    let mut text = String::with_capacity(512);
-    let mut emit = |writer: &mut mcap::Writer<W>, channel: u16, t: f64, text: &str| {
+    let mut bytes = Vec::with_capacity(512);
+    let mut values: Vec<f64> = Vec::new();
+    let mut emit = |writer: &mut mcap::Writer<W>, channel: u16, t: f64, bytes: &[u8]| {
         sequence += 1;
         let ns = (t * 1e9).round().max(0.0) as u64;
         let header = MessageHeader { channel_id: channel, sequence, log_time: ns, publish_time: ns };
-        writer.write_to_known_channel(&header, text.as_bytes())
+        writer.write_to_known_channel(&header, bytes)
     };
     for (i, &t) in run.time_s.iter().enumerate() {
         // A trigger edge between samples gets a /brake message of its own, at its own time.
-        while let (Some(e), Some(channel)) = (events.peek().copied(), brake_channel) {
+        while let (Some(e), Some(b)) = (events.peek().copied(), brake) {
             if e > t {
                 break;
             }
             events.next();
             if e < t {
-                text.clear();
-                text.push_str(r#"{"time_s":"#);
-                push_number(&mut text, e);
-                text.push_str(r#","brake_trigger":1}"#);
-                emit(&mut writer, channel, e, &text)?;
+                let topic = &plan[b];
+                values.clear();
+                values.resize(topic.fields.len(), f64::NAN);
+                values[topic.trigger_field.unwrap_or_default()] = 1.0;
+                bytes.clear();
+                encoders[b].encode(e, &values, &mut bytes);
+                emit(&mut writer, channels[b], e, &bytes)?;
             }
         }
-        for ((_, signals), &channel) in plan.iter().zip(&channels) {
-            if signals.is_empty() {
-                continue;
+        for (k, topic) in plan.iter().enumerate() {
+            if topic.columns.is_empty() {
+                continue; // edges only
             }
-            text.clear();
-            text.push_str(r#"{"time_s":"#);
-            push_number(&mut text, t);
-            for s in signals {
-                let v = run.signals[s][i];
-                text.push_str(",\"");
-                text.push_str(&s.canonical());
-                text.push_str("\":");
-                if !v.is_finite() {
-                    text.push_str("null");
-                } else if s.quantity() == Quantity::Binary {
-                    text.push_str(if v >= 0.5 { "1" } else { "0" });
-                } else {
-                    push_number(&mut text, v);
-                }
-            }
-            text.push('}');
-            emit(&mut writer, channel, t, &text)?;
-        }
-        for ((_, names), &channel) in extra_plan.iter().zip(&extra_channels) {
-            text.clear();
-            text.push_str(r#"{"time_s":"#);
-            push_number(&mut text, t);
-            for n in names {
-                text.push_str(",\"");
-                text.push_str(n);
-                text.push_str("\":");
-                let v = run.extra[*n][i];
-                if v.is_finite() {
-                    push_number(&mut text, v);
-                } else {
-                    text.push_str("null");
-                }
-            }
-            text.push('}');
-            emit(&mut writer, channel, t, &text)?;
+            values.clear();
+            values.extend(topic.columns.iter().map(|c| c[i]));
+            // An edges-only trigger field has no sampled column.
+            values.resize(topic.fields.len(), f64::NAN);
+            bytes.clear();
+            encoders[k].encode(t, &values, &mut bytes);
+            emit(&mut writer, channels[k], t, &bytes)?;
         }
     }
     writer.finish()?;
