@@ -2,7 +2,8 @@
 //! the CDR bytes of MCAP's `cdr` message encoding, as ROS 2's DDS middlewares write them (XCDR1).
 //!
 //! A message is a 4-byte encapsulation header (`00 00` big-endian, `00 01` little-endian, then
-//! two option bytes) and the fields in schema order. Each primitive is aligned to its size (8 for
+//! two option bytes, ignored) and the fields in schema order; bytes after the last field (the
+//! padding to a multiple of 4 that some middlewares add) are ignored. Each primitive is aligned to its size (8 for
 //! 64-bit types), counted from the end of the header; a string is a u32 length that includes its
 //! NUL, then its bytes; a sequence (`T[]`, `T[<=N]`) is a u32 count, then its elements; a fixed
 //! array (`T[N]`) has no count; a nested message is its fields inline; a message with no fields
@@ -212,7 +213,7 @@ struct Section {
 
 impl Section {
     fn new(name: String) -> Section {
-        let package = name.split('/').next().unwrap_or("").to_string();
+        let package = name.rsplit_once('/').map_or("", |(package, _)| package).to_string();
         Section { name, package, fields: Vec::new() }
     }
 }
@@ -469,7 +470,7 @@ fn field_skip(types: &[MessageType], field: &Field) -> Vec<Skip> {
 
 /// Where one read value goes: `out[out] = value`, or, for the nanoseconds of a time,
 /// `out[out] += value · 1e-9` after its seconds.
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 struct Target {
     out: usize,
     nanos: bool,
@@ -484,7 +485,6 @@ struct Need {
     elements: BTreeMap<u32, Need>,
 }
 
-#[derive(Debug)]
 enum Op {
     Skip { skip: Skip, field: Box<str> },
     Read { prim: Prim, targets: Box<[Target]>, field: Box<str> },

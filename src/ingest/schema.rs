@@ -11,6 +11,14 @@ pub fn open(message_encoding: &str, schema_encoding: &str, schema_name: &str, sc
         if schema_encoding.is_empty() { "no schema".to_string() } else { format!("schema encoding \"{schema_encoding}\"") };
     match message_encoding {
         "json" => Ok(Box::new(JsonSchema)),
+        "cdr" if schema_encoding == "ros2msg" => {
+            let text = std::str::from_utf8(schema_data)
+                .map_err(|e| format!("the ros2msg schema \"{schema_name}\" is not UTF-8 text (byte {})", e.valid_up_to()))?;
+            Ok(Box::new(super::ros2msg::parse_schema(schema_name, text).map_err(|e| format!("schema \"{schema_name}\": {e}"))?))
+        }
+        "cdr" => Err(format!(
+            "cdr messages with {schema_kind} (schema \"{schema_name}\"): brakeval decodes CDR with ros2msg schemas (ros2idl and schemaless CDR cannot be read)"
+        )),
         other => Err(format!(
             "message encoding \"{other}\" (schema \"{schema_name}\", {schema_kind}, {} bytes) is not one brakeval reads: it reads json, cdr (ROS 2, ros2msg schemas) and protobuf",
             schema_data.len()

@@ -13,6 +13,7 @@ use crate::error::Result;
 use crate::ingest::mcap::{default_topic, RUN_METADATA};
 use crate::run::{Quantity, Run, Signal};
 use crate::write::csv::push_number;
+use crate::write::ros2msg::FieldType as Ros2Type;
 
 /// Chunk compression of a written MCAP.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -125,8 +126,45 @@ trait TopicEncoder {
 fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> Box<dyn TopicEncoder> {
     match encoding {
         MessageEncoding::Json => Box::new(JsonEncoder { name: schema_name.to_string(), fields: fields.to_vec() }),
-        MessageEncoding::Cdr => unimplemented!("cdr"),
+        MessageEncoding::Cdr => Box::new(CdrEncoder {
+            name: ros2_type_name(schema_name),
+            fields: fields.to_vec(),
+            types: fields.iter().map(|f| if f.binary { Ros2Type::UInt8 } else { Ros2Type::Float64 }).collect(),
+        }),
         MessageEncoding::Protobuf => unimplemented!("protobuf"),
+    }
+}
+
+/// `brakeval.Vehicle` as a ROS 2 type name: `brakeval_msgs/msg/Vehicle`.
+fn ros2_type_name(schema_name: &str) -> String {
+    let (package, name) = schema_name.split_once('.').unwrap_or(("brakeval", schema_name));
+    format!("{package}_msgs/msg/{name}")
+}
+
+/// ROS 2 CDR messages: a `std_msgs/Header` whose stamp is the sample time, then the fields
+/// (`float64`, `uint8` for 0/1 signals); a field the message lacks is NaN (0 for a `uint8`).
+struct CdrEncoder {
+    name: String,
+    fields: Vec<Field>,
+    types: Vec<Ros2Type>,
+}
+
+impl TopicEncoder for CdrEncoder {
+    fn message_encoding(&self) -> &'static str {
+        "cdr"
+    }
+    fn schema_encoding(&self) -> &'static str {
+        "ros2msg"
+    }
+    fn schema_name(&self) -> String {
+        self.name.clone()
+    }
+    fn schema_data(&self) -> Vec<u8> {
+        let fields: Vec<(&str, Ros2Type)> = self.fields.iter().map(|f| f.name.as_str()).zip(self.types.iter().copied()).collect();
+        super::ros2msg::definition(&fields).into_bytes()
+    }
+    fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
+        super::ros2msg::encode(time_s, values, &self.types, out);
     }
 }
 
