@@ -599,7 +599,8 @@ impl<'a> Reader<'a> {
         let label = self.label;
         let buffers: Vec<Result<Vec<u8>>> = chunks.par_iter().map(|c| decompress(c, label)).collect();
         let mut first_error: Option<Error> = None;
-        let mut ready: Vec<(&[u8], u64)> = Vec::new();
+        // (decompressed chunk, its file offset, where in it to stop: at a record that failed)
+        let mut ready: Vec<(&[u8], u64, u64)> = Vec::new();
         'chunks: for (chunk, buffer) in chunks.iter().zip(&buffers) {
             let buf = match buffer {
                 Ok(b) => b,
@@ -608,29 +609,34 @@ impl<'a> Reader<'a> {
                     break;
                 }
             };
+            let mut end = 0u64;
             for record in chunk_records(buf, label, chunk.place.offset) {
-                let checked = record.and_then(|(opcode, body, place)| match opcode {
-                    op::CHANNEL | op::SCHEMA => self.record(opcode, body, place, None),
-                    op::MESSAGE => self.known_channel(body, place),
-                    _ => Ok(()),
+                let checked = record.and_then(|(opcode, body, place)| {
+                    end = place.in_chunk.unwrap_or_default();
+                    match opcode {
+                        op::CHANNEL | op::SCHEMA => self.record(opcode, body, place, None),
+                        op::MESSAGE => self.known_channel(body, place),
+                        _ => Ok(()),
+                    }
                 });
                 if let Err(e) = checked {
                     first_error = Some(e);
                     // The messages before it in this chunk still come first.
-                    ready.push((buf, chunk.place.offset));
+                    ready.push((buf, chunk.place.offset, end));
                     break 'chunks;
                 }
             }
-            ready.push((buf, chunk.place.offset));
+            ready.push((buf, chunk.place.offset, u64::MAX));
         }
         let this = &*self;
         let parts: Vec<(Vec<TopicData>, Option<Error>)> = ready
             .par_iter()
-            .map(|&(buf, offset)| {
+            .map(|&(buf, offset, end)| {
                 let mut parts: Vec<TopicData> = this.plans.iter().map(|p| TopicData::new(p.signals.len())).collect();
                 let mut scratch = Vec::new();
                 for record in chunk_records(buf, label, offset) {
                     let decoded = record.and_then(|(opcode, body, place)| match opcode {
+                        _ if place.in_chunk.unwrap_or_default() >= end => Ok(()),
                         op::MESSAGE => this.message(body, place, &mut parts, &mut scratch),
                         _ => Ok(()),
                     });

@@ -35,6 +35,11 @@
 //! would be: a log whose messages do not match its schema must not read as zeros. Fields the
 //! extractor does not want are checked only as far as needed to skip them.
 //!
+//! `visit_numeric` reports the leaves of each message that is present: its scalar fields always
+//! (an absent one at its default, as an extractor reads it), its sub-messages when they are
+//! there, repeated fields element by element up to [`MAX_VISITED_ELEMENTS`]; strings, bytes and
+//! groups have none.
+//!
 //! Groups (proto2, wire types 3 and 4) are skipped, nested ones included; a path into a group
 //! field is refused. Extensions are not resolved: on the wire they are unknown fields. Integers
 //! beyond 2⁵³ lose precision as `f64`.
@@ -126,7 +131,7 @@ impl Scalar {
     }
 
     /// The number in one wire value, or None when the wire type is not this scalar's.
-    #[inline]
+    #[inline(always)]
     fn read(self, value: &Value) -> Option<f64> {
         match (*value, self.wire_type()) {
             (Value::Varint(raw), WIRE_VARINT) | (Value::Fixed64(raw), WIRE_FIXED64) => Some(self.number(raw)),
@@ -188,33 +193,32 @@ impl WellKnown {
         }
     }
 
-    /// Merge one occurrence of the message into `parts` (seconds and nanos, or the value's
-    /// bits), as protobuf merges: each part present overrides the one before.
-    fn merge(self, bytes: &[u8], base: usize, depth: usize, parts: &mut [u64]) -> Result<(), DecodeError> {
+    /// Merge one occurrence of the message into `parts` (seconds and nanos, or the value, as
+    /// `f64` bits), as protobuf merges: each part present overrides the one before.
+    fn merge(self, bytes: &[u8], base: usize, depth: usize, parts: &mut [u64]) -> Result<(), Failure> {
         let mut reader = Reader::new(bytes, base);
         while !reader.at_end() {
             let at = reader.offset();
             let (number, wire) = reader.tag()?;
+            let (part, ty) = match (self, number) {
+                (WellKnown::Timestamp | WellKnown::Duration, 1) => (0, Scalar::Int64),
+                (WellKnown::Timestamp | WellKnown::Duration, 2) => (1, Scalar::Int32),
+                (WellKnown::Wrapper(ty), 1) => (0, ty),
+                _ => {
+                    reader.skip(at, number, wire, depth)?;
+                    continue;
+                }
+            };
             let value = reader.value(at, number, wire, depth)?;
-            let part = match (self, number) {
-                (WellKnown::Timestamp | WellKnown::Duration, 1) => Scalar::Int64.read(&value).map(|v| (0, v as i64 as u64)),
-                (WellKnown::Timestamp | WellKnown::Duration, 2) => match value {
-                    // nanos is an int32: its low 32 bits, kept sign-extended.
-                    Value::Varint(raw) => Some((1, raw as u32 as i32 as i64 as u64)),
-                    _ => None,
-                },
-                (WellKnown::Wrapper(ty), 1) => ty.read(&value).map(|v| (0, v.to_bits())),
-                _ => continue,
-            };
-            let Some((index, raw)) = part else {
-                let expected = match (self, number) {
-                    (WellKnown::Wrapper(ty), _) => scalar_label(ty),
-                    (_, 1) => "seconds (int64)",
-                    _ => "nanos (int32)",
+            let number = ty.read(&value).ok_or_else(|| {
+                let name = match (self, part) {
+                    (WellKnown::Wrapper(_), _) => "value",
+                    (_, 0) => "seconds",
+                    _ => "nanos",
                 };
-                return Err(wire_mismatch(at, "", &value, expected));
-            };
-            parts[index] = raw;
+                wire_mismatch(at, "", &value, &format!("{name} ({})", scalar_label(ty)))
+            })?;
+            parts[part] = number.to_bits();
         }
         Ok(())
     }
@@ -222,7 +226,7 @@ impl WellKnown {
     /// The leaf's number from its merged parts.
     fn value(self, parts: &[u64]) -> f64 {
         match self {
-            WellKnown::Timestamp | WellKnown::Duration => parts[0] as i64 as f64 + parts[1] as i64 as f64 / 1e9,
+            WellKnown::Timestamp | WellKnown::Duration => f64::from_bits(parts[0]) + f64::from_bits(parts[1]) / 1e9,
             WellKnown::Wrapper(_) => f64::from_bits(parts[0]),
         }
     }
@@ -280,12 +284,13 @@ impl MessageDef {
         self.by_number.binary_search_by_key(&number, |&(n, _)| n).ok().map(|at| self.by_number[at].1)
     }
 
+    /// `name (type), ...`, or `none`.
     fn list_fields(&self) -> String {
         if self.fields.is_empty() {
-            return "it has none".to_string();
+            return "none".to_string();
         }
         let fields: Vec<String> = self.fields.iter().map(|f| format!("{} ({})", f.name, f.describe())).collect();
-        format!("its fields: {}", fields.join(", "))
+        fields.join(", ")
     }
 }
 
@@ -576,27 +581,31 @@ fn wire_type_name(wire: u8) -> &'static str {
     }
 }
 
+/// A decoding error inside the walk: boxed, so that results stay two words wide on the hot
+/// path.
+type Failure = Box<DecodeError>;
+
 #[cold]
-fn malformed(offset: usize, message: String) -> DecodeError {
-    DecodeError::new(offset, "", message)
+fn malformed(offset: usize, message: String) -> Failure {
+    Box::new(DecodeError::new(offset, "", message))
 }
 
 #[cold]
-fn wire_mismatch(offset: usize, field: &str, value: &Value, expected: &str) -> DecodeError {
+fn wire_mismatch(offset: usize, field: &str, value: &Value, expected: &str) -> Failure {
     let wire = value.wire_type();
-    DecodeError::new(
+    Box::new(DecodeError::new(
         offset,
         field,
         format!(
             "wire type {wire} ({}) does not fit the schema's type for {expected}; the message does not match its schema",
             wire_type_name(wire)
         ),
-    )
+    ))
 }
 
 /// Names the field of an error that does not name one yet.
 #[cold]
-fn in_field(mut error: DecodeError, field: impl FnOnce() -> String) -> DecodeError {
+fn in_field(mut error: Failure, field: impl FnOnce() -> String) -> Failure {
     if error.field.is_empty() {
         error.field = field();
     }
@@ -616,16 +625,18 @@ impl<'a> Reader<'a> {
         Reader { bytes, pos: 0, base }
     }
 
+    #[inline(always)]
     fn at_end(&self) -> bool {
         self.pos >= self.bytes.len()
     }
 
+    #[inline(always)]
     fn offset(&self) -> usize {
         self.base + self.pos
     }
 
-    #[inline]
-    fn varint(&mut self) -> Result<u64, DecodeError> {
+    #[inline(always)]
+    fn varint(&mut self) -> Result<u64, Failure> {
         match self.bytes.get(self.pos) {
             Some(&byte) if byte < 0x80 => {
                 self.pos += 1;
@@ -635,28 +646,44 @@ impl<'a> Reader<'a> {
         }
     }
 
-    fn varint_multibyte(&mut self) -> Result<u64, DecodeError> {
+    fn varint_multibyte(&mut self) -> Result<u64, Failure> {
         let start = self.pos;
-        let mut value = 0u64;
-        for i in 0..10 {
-            let Some(&byte) = self.bytes.get(start + i) else {
-                return Err(malformed(self.base + start, format!("a varint runs past the end of its bytes ({i} byte(s) read)")));
-            };
-            if i == 9 && byte > 1 {
-                let why = if byte >= 0x80 { "is longer than 10 bytes" } else { "overflows 64 bits" };
-                return Err(malformed(self.base + start, format!("a varint {why}")));
+        // Up to 8 bytes at once when 8 are there: find the last byte (the first with its top
+        // bit clear) and pack the 7-bit groups below it.
+        if let Some(word) = self.bytes.get(start..start + 8) {
+            let word = u64::from_le_bytes(word.try_into().unwrap_or([0xff; 8]));
+            let ends = !word & 0x8080_8080_8080_8080;
+            if ends != 0 {
+                let len = (ends.trailing_zeros() as usize + 1) / 8;
+                let groups = word & (u64::MAX >> (64 - 8 * len)) & 0x7f7f_7f7f_7f7f_7f7f;
+                let pairs = (groups & 0x007f_007f_007f_007f) | (groups & 0x7f00_7f00_7f00_7f00) >> 1;
+                let quads = (pairs & 0x0000_3fff_0000_3fff) | (pairs & 0x3fff_0000_3fff_0000) >> 2;
+                self.pos = start + len;
+                return Ok((quads & 0x0fff_ffff) | (quads & 0x0fff_ffff_0000_0000) >> 4);
             }
+        }
+        let mut value = 0u64;
+        for (i, &byte) in self.bytes[start..].iter().take(10).enumerate() {
             value |= u64::from(byte & 0x7f) << (7 * i);
             if byte < 0x80 {
+                if i == 9 && byte > 1 {
+                    return Err(malformed(self.base + start, "a varint overflows 64 bits".to_string()));
+                }
                 self.pos = start + i + 1;
                 return Ok(value);
             }
         }
-        Err(malformed(self.base + start, "a varint is longer than 10 bytes".to_string()))
+        let read = self.bytes.len() - start;
+        let why = if read >= 10 {
+            "is longer than 10 bytes".to_string()
+        } else {
+            format!("runs past the end of its bytes ({read} byte(s) read)")
+        };
+        Err(malformed(self.base + start, format!("a varint {why}")))
     }
 
-    #[inline]
-    fn fixed<const N: usize>(&mut self) -> Result<[u8; N], DecodeError> {
+    #[inline(always)]
+    fn fixed<const N: usize>(&mut self) -> Result<[u8; N], Failure> {
         match self.bytes.get(self.pos..self.pos + N) {
             Some(bytes) => {
                 self.pos += N;
@@ -664,16 +691,29 @@ impl<'a> Reader<'a> {
                 out.copy_from_slice(bytes);
                 Ok(out)
             }
-            None => Err(malformed(
-                self.offset(),
-                format!("a {N}-byte value is cut off: {} byte(s) left", self.bytes.len() - self.pos),
-            )),
+            None => Err(self.cut_off(N)),
         }
     }
 
+    #[cold]
+    fn cut_off(&self, width: usize) -> Failure {
+        malformed(self.offset(), format!("a {width}-byte value is cut off: {} byte(s) left", self.bytes.len() - self.pos))
+    }
+
     /// A field's key: its number and wire type.
-    #[inline]
-    fn tag(&mut self) -> Result<(u32, u8), DecodeError> {
+    #[inline(always)]
+    fn tag(&mut self) -> Result<(u32, u8), Failure> {
+        match self.bytes.get(self.pos) {
+            // Field numbers 1 to 15: one byte.
+            Some(&byte) if (0x08..0x80).contains(&byte) => {
+                self.pos += 1;
+                Ok((u32::from(byte >> 3), byte & 7))
+            }
+            _ => self.tag_multibyte(),
+        }
+    }
+
+    fn tag_multibyte(&mut self) -> Result<(u32, u8), Failure> {
         let at = self.offset();
         let key = self.varint()?;
         let number = key >> 3;
@@ -683,67 +723,67 @@ impl<'a> Reader<'a> {
         Ok((number as u32, (key & 7) as u8))
     }
 
+    /// The length of a length-delimited value, checked against the bytes left.
+    #[inline(always)]
+    fn length(&mut self) -> Result<usize, Failure> {
+        let at = self.offset();
+        let len = self.varint()?;
+        let left = self.bytes.len() - self.pos;
+        if len > left as u64 {
+            return Err(malformed(at, format!("a length-delimited field of {len} bytes, but only {left} byte(s) are left")));
+        }
+        Ok(len as usize)
+    }
+
     /// The value of field `number` with wire type `wire`, whose tag is at `tag_at`; a group is
     /// skipped. `depth` is the nesting of the message being read.
-    #[inline]
-    fn value(&mut self, tag_at: usize, number: u32, wire: u8, depth: usize) -> Result<Value<'a>, DecodeError> {
+    #[inline(always)]
+    fn value(&mut self, tag_at: usize, number: u32, wire: u8, depth: usize) -> Result<Value<'a>, Failure> {
         match wire {
             WIRE_VARINT => self.varint().map(Value::Varint),
             WIRE_FIXED64 => self.fixed::<8>().map(|b| Value::Fixed64(u64::from_le_bytes(b))),
             WIRE_FIXED32 => self.fixed::<4>().map(|b| Value::Fixed32(u32::from_le_bytes(b))),
             WIRE_LEN => {
-                let at = self.offset();
-                let len = self.varint()?;
-                let left = self.bytes.len() - self.pos;
-                if len > left as u64 {
-                    return Err(malformed(at, format!("a length-delimited field of {len} bytes, but only {left} byte(s) are left")));
-                }
+                let len = self.length()?;
                 let start = self.pos;
-                self.pos += len as usize;
+                self.pos += len;
                 Ok(Value::Len(&self.bytes[start..self.pos], self.base + start))
             }
-            WIRE_START_GROUP => {
-                self.skip_group(tag_at, number, depth + 1)?;
-                Ok(Value::Group)
-            }
-            WIRE_END_GROUP => Err(malformed(tag_at, format!("an end-group tag for field {number} without its start"))),
-            _ => Err(malformed(tag_at, format!("wire type {wire} does not exist (field {number}); these bytes are not a protobuf message"))),
+            _ => self.group_or_invalid(tag_at, number, wire, depth).map(|()| Value::Group),
         }
     }
 
     /// Step over the value of a field that is not wanted, checking only what that needs.
-    #[inline]
-    fn skip(&mut self, tag_at: usize, number: u32, wire: u8, depth: usize) -> Result<(), DecodeError> {
-        let left = self.bytes.len() - self.pos;
+    #[inline(always)]
+    fn skip(&mut self, tag_at: usize, number: u32, wire: u8, depth: usize) -> Result<(), Failure> {
         let width = match wire {
-            WIRE_VARINT => match self.bytes[self.pos..].iter().take(10).position(|&b| b < 0x80) {
-                Some(last) => last + 1,
-                None => return self.varint().map(drop),
-            },
+            WIRE_VARINT => return self.varint().map(drop),
             WIRE_FIXED64 => 8,
             WIRE_FIXED32 => 4,
-            WIRE_LEN => {
-                let at = self.offset();
-                let len = self.varint()?;
-                let left = self.bytes.len() - self.pos;
-                if len > left as u64 {
-                    return Err(malformed(at, format!("a length-delimited field of {len} bytes, but only {left} byte(s) are left")));
-                }
-                len as usize
-            }
-            _ => return self.value(tag_at, number, wire, depth).map(drop),
+            WIRE_LEN => self.length()?,
+            _ => return self.group_or_invalid(tag_at, number, wire, depth),
         };
-        if width > left {
-            return Err(malformed(self.offset(), format!("a {width}-byte value is cut off: {left} byte(s) left")));
+        if width > self.bytes.len() - self.pos {
+            return Err(self.cut_off(width));
         }
         self.pos += width;
         Ok(())
     }
 
+    /// Skip a group (its start tag, of field `number`, is at `tag_at`), or fail on an end-group
+    /// tag without its start or a wire type that does not exist.
+    #[inline(never)]
+    fn group_or_invalid(&mut self, tag_at: usize, number: u32, wire: u8, depth: usize) -> Result<(), Failure> {
+        match wire {
+            WIRE_START_GROUP => self.skip_group(tag_at, number, depth + 1),
+            WIRE_END_GROUP => Err(malformed(tag_at, format!("an end-group tag for field {number} without its start"))),
+            _ => Err(malformed(tag_at, format!("wire type {wire} does not exist (field {number}); these bytes are not a protobuf message"))),
+        }
+    }
+
     /// Skip a group's fields up to its end tag (after the start tag of group `number`, which is
     /// at `start`).
-    #[inline(never)]
-    fn skip_group(&mut self, start: usize, number: u32, depth: usize) -> Result<(), DecodeError> {
+    fn skip_group(&mut self, start: usize, number: u32, depth: usize) -> Result<(), Failure> {
         if depth > MAX_DEPTH {
             return Err(malformed(start, format!("groups and messages are nested deeper than {MAX_DEPTH} levels")));
         }
@@ -780,6 +820,9 @@ struct Node {
     wanted: Vec<Wanted>,
     /// The numbers of `wanted`, in its order: scanned for each field on the wire.
     numbers: Vec<u32>,
+    /// Bit n set when field number n (below 64) is wanted: most fields on the wire are not, and
+    /// this tells so at once.
+    below_64: u64,
     /// For an element of a repeated message: the outputs below it that become their default
     /// (instead of NaN) when the element is there.
     defaults: Vec<(usize, f64)>,
@@ -848,7 +891,7 @@ enum Leaf {
 
 /// The compiled extractor: a tree of nodes (node 0 is the whole message).
 #[derive(Debug)]
-pub struct ProtobufExtractor {
+struct ProtobufExtractor {
     nodes: Vec<Node>,
     /// The outputs of a message that carries none of the fields.
     initial: Vec<f64>,
@@ -862,6 +905,7 @@ impl Schema for ProtobufSchema {
             type_name: self.message_name().to_string(),
             wanted: Vec::new(),
             numbers: Vec::new(),
+            below_64: 0,
             defaults: Vec::new(),
         };
         let mut extractor = ProtobufExtractor { nodes: vec![root], initial: Vec::with_capacity(paths.len()), state_len: 0 };
@@ -874,7 +918,7 @@ impl Schema for ProtobufSchema {
 
     fn visit_numeric(&self, message: &[u8], visit: &mut dyn FnMut(&str, LeafKind, f64)) -> Result<(), DecodeError> {
         let mut path = String::new();
-        self.visit_message(0, &[(message, 0)], &mut path, 0, visit)
+        self.visit_message(0, &[(message, 0)], &mut path, 0, visit).map_err(|e| *e)
     }
 }
 
@@ -898,7 +942,7 @@ impl ProtobufSchema {
             };
             let Some(field) = message.field_named(name) else {
                 let at = resolved.last().map_or(String::new(), |s| format!(" (at {})", s.path));
-                return Err(fail(format!("message {}{at} has no field \"{name}\"; {}", message.name, message.list_fields())));
+                return Err(fail(format!("message {}{at} has no field \"{name}\"; its fields: {}", message.name, message.list_fields())));
             };
             let mut text = match resolved.last() {
                 Some(parent) => format!("{}.{name}", parent.path),
@@ -952,7 +996,7 @@ impl ProtobufSchema {
 impl ProtobufExtractor {
     fn new_node(&mut self, step: &ResolvedStep) -> usize {
         let (path, type_name) = (step.path.clone(), step.field.type_label.clone());
-        self.nodes.push(Node { path, type_name, wanted: Vec::new(), numbers: Vec::new(), defaults: Vec::new() });
+        self.nodes.push(Node { path, type_name, wanted: Vec::new(), numbers: Vec::new(), below_64: 0, defaults: Vec::new() });
         self.nodes.len() - 1
     }
 
@@ -970,7 +1014,11 @@ impl ProtobufExtractor {
             None => step.path.clone(),
         };
         wanted.insert(at, Wanted { number: step.field.number, path, action });
-        self.nodes[node].numbers.insert(at, step.field.number);
+        let this = &mut self.nodes[node];
+        this.numbers.insert(at, step.field.number);
+        if step.field.number < 64 {
+            this.below_64 |= 1 << step.field.number;
+        }
         at
     }
 
@@ -1043,7 +1091,8 @@ impl ProtobufExtractor {
                 }
                 (Some(index), true, &Leaf::WellKnown(kind)) => {
                     let at = self.repeated_message_at(node, step);
-                    let parts = self.new_state(2);
+                    let free_parts = self.state_len;
+                    let mut created = false;
                     if let Action::RepeatedMessage { elements, .. } = &mut self.nodes[node].wanted[at].action {
                         let existing = elements.iter_mut().find_map(|(i, e)| match e {
                             Element::WellKnown(leaf) if *i == index => Some(leaf),
@@ -1052,10 +1101,15 @@ impl ProtobufExtractor {
                         match existing {
                             Some(leaf) => leaf.outputs.push(output),
                             None => {
+                                let leaf = WellKnownLeaf { kind, outputs: vec![output], parts: free_parts };
                                 let pos = elements.partition_point(|(i, _)| *i <= index);
-                                elements.insert(pos, (index, Element::WellKnown(WellKnownLeaf { kind, outputs: vec![output], parts })));
+                                elements.insert(pos, (index, Element::WellKnown(leaf)));
+                                created = true;
                             }
                         }
+                    }
+                    if created {
+                        self.new_state(2);
                     }
                 }
                 (None, false, _) => {
@@ -1132,7 +1186,7 @@ impl Extractor for ProtobufExtractor {
             &mut heap
         };
         let mut walk = Walk { nodes: &self.nodes, out, state };
-        walk.message(0, message, 0, 0)
+        walk.message(0, message, 0, 0).map_err(|e| *e)
     }
 }
 
@@ -1145,17 +1199,19 @@ struct Walk<'x, 'o> {
 }
 
 impl Walk<'_, '_> {
-    fn message(&mut self, node: usize, bytes: &[u8], base: usize, depth: usize) -> Result<(), DecodeError> {
+    fn message(&mut self, node: usize, bytes: &[u8], base: usize, depth: usize) -> Result<(), Failure> {
         let nodes = self.nodes;
         let this = &nodes[node];
         if depth > MAX_DEPTH {
-            return Err(DecodeError::new(base, this.label(), format!("messages are nested deeper than {MAX_DEPTH} levels")));
+            return Err(Box::new(DecodeError::new(base, this.label(), format!("messages are nested deeper than {MAX_DEPTH} levels"))));
         }
         let mut reader = Reader::new(bytes, base);
         while !reader.at_end() {
             let at = reader.offset();
             let (number, wire) = reader.tag().map_err(|e| in_field(e, || this.label().to_string()))?;
-            let Some(first) = this.numbers.iter().position(|&n| n == number) else {
+            let maybe_wanted = number >= 64 || this.below_64 >> number & 1 != 0;
+            let first = if maybe_wanted { this.numbers.iter().position(|&n| n == number) } else { None };
+            let Some(first) = first else {
                 reader.skip(at, number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
                 continue;
             };
@@ -1167,7 +1223,7 @@ impl Walk<'_, '_> {
         Ok(())
     }
 
-    fn apply(&mut self, wanted: &Wanted, value: &Value, at: usize, depth: usize) -> Result<(), DecodeError> {
+    fn apply(&mut self, wanted: &Wanted, value: &Value, at: usize, depth: usize) -> Result<(), Failure> {
         match &wanted.action {
             Action::Scalar { ty, outputs } => {
                 let number = ty.read(value).ok_or_else(|| wire_mismatch(at, &wanted.path, value, scalar_label(*ty)))?;
@@ -1233,7 +1289,7 @@ impl Walk<'_, '_> {
     }
 
     /// A packed run of elements of a repeated scalar.
-    fn packed(&mut self, ty: Scalar, counter: usize, elements: &[(usize, Vec<usize>)], bytes: &[u8], base: usize) -> Result<(), DecodeError> {
+    fn packed(&mut self, ty: Scalar, counter: usize, elements: &[(usize, Vec<usize>)], bytes: &[u8], base: usize) -> Result<(), Failure> {
         let first_index = self.state[counter] as usize;
         let mut wanted = &elements[elements.partition_point(|(i, _)| *i < first_index)..];
         let width = match ty.wire_type() {
@@ -1279,7 +1335,7 @@ impl Walk<'_, '_> {
         Ok(())
     }
 
-    fn well_known(&mut self, leaf: &WellKnownLeaf, bytes: &[u8], base: usize, depth: usize) -> Result<(), DecodeError> {
+    fn well_known(&mut self, leaf: &WellKnownLeaf, bytes: &[u8], base: usize, depth: usize) -> Result<(), Failure> {
         let parts = &mut self.state[leaf.parts..leaf.parts + 2];
         leaf.kind.merge(bytes, base, depth + 1, parts)?;
         let number = leaf.kind.value(parts);
@@ -1322,7 +1378,7 @@ impl ProtobufSchema {
         path: &mut String,
         depth: usize,
         visit: &mut dyn FnMut(&str, LeafKind, f64),
-    ) -> Result<(), DecodeError> {
+    ) -> Result<(), Failure> {
         let def = &self.messages[ty];
         let label = || if path.is_empty() { def.name.clone() } else { path.clone() };
         let field_name = |number: u32| match def.field_numbered(number) {
@@ -1332,7 +1388,7 @@ impl ProtobufSchema {
         };
         if depth > MAX_DEPTH {
             let at = occurrences.first().map_or(0, |o| o.1);
-            return Err(DecodeError::new(at, label(), format!("messages are nested deeper than {MAX_DEPTH} levels")));
+            return Err(Box::new(DecodeError::new(at, label(), format!("messages are nested deeper than {MAX_DEPTH} levels"))));
         }
         let mut gathered: Vec<Gathered> = def.fields.iter().map(|_| Gathered::default()).collect();
         for &(bytes, base) in occurrences {
@@ -1412,7 +1468,7 @@ impl ProtobufSchema {
         path: &mut String,
         depth: usize,
         visit: &mut dyn FnMut(&str, LeafKind, f64),
-    ) -> Result<(), DecodeError> {
+    ) -> Result<(), Failure> {
         match self.messages[ty].well_known {
             Some(kind) => {
                 let mut parts = [0u64; 2];
@@ -1428,7 +1484,7 @@ impl ProtobufSchema {
 }
 
 /// The elements of a packed run, appended to `numbers` up to the cap (all are checked).
-fn gather_packed(ty: Scalar, bytes: &[u8], base: usize, numbers: &mut Vec<f64>) -> Result<(), DecodeError> {
+fn gather_packed(ty: Scalar, bytes: &[u8], base: usize, numbers: &mut Vec<f64>) -> Result<(), Failure> {
     let mut reader = Reader::new(bytes, base);
     while !reader.at_end() {
         let raw = match ty.wire_type() {

@@ -14,7 +14,7 @@ pub fn open(message_encoding: &str, schema_encoding: &str, schema_name: &str, sc
         "cdr" if schema_encoding == "ros2msg" => {
             let text = std::str::from_utf8(schema_data)
                 .map_err(|e| format!("the ros2msg schema \"{schema_name}\" is not UTF-8 text (byte {})", e.valid_up_to()))?;
-            Ok(Box::new(super::ros2msg::parse_schema(schema_name, text).map_err(|e| format!("schema \"{schema_name}\": {e}"))?))
+            Ok(Box::new(super::ros2msg::parse_schema(schema_name, text)?))
         }
         "cdr" => Err(format!(
             "cdr messages with {schema_kind} (schema \"{schema_name}\"): brakeval decodes CDR with ros2msg schemas (ros2idl and schemaless CDR cannot be read)"
