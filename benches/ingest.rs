@@ -3,8 +3,9 @@
 //!
 //! `cargo bench --bench ingest` generates a 10-minute 1 kHz road log with a stop every 20 s
 //! (vehicle speed, four wheel speeds, brake trigger, pedal force, longitudinal acceleration and
-//! yaw rate, with sensor noise), writes it as CSV and as MCAP (JSON messages, zstd chunks), and
-//! times `brakeval metrics` on each as a separate process, the way a user runs it.
+//! yaw rate, with sensor noise), writes it as CSV and as MCAP (zstd chunks; JSON, ROS 2 CDR and
+//! protobuf messages), and times `brakeval metrics` on each as a separate process, the way a user
+//! runs it, on one thread and on all cores. MB/s of MCAP are of decompressed message bytes.
 //! Environment: BENCH_MINUTES (default 10), BENCH_REPEATS (default 5), BENCH_PYTHON=0 to skip
 //! the Python side, BENCH_OUT=DIR to keep the generated logs in DIR.
 
@@ -16,6 +17,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use brakeval::run::{Signal, Source};
+use brakeval::write::mcap::{McapOptions, MessageEncoding};
 use common::{LogSpec, Onset, Profile};
 
 struct Measured {
@@ -89,14 +91,26 @@ fn main() {
     brakeval::write::mcap::write(&run, &mcap, Default::default()).unwrap();
     let csv_bytes = std::fs::metadata(&csv).unwrap().len();
     let mcap_bytes = std::fs::metadata(&mcap).unwrap().len();
-    let message_bytes =
-        brakeval::ingest::mcap::message_bytes(std::fs::File::open(&mcap).unwrap(), mcap_bytes, "bench.mcap").unwrap();
+    let message_bytes_of = |path: &Path| {
+        let len = std::fs::metadata(path).unwrap().len();
+        brakeval::ingest::mcap::message_bytes(std::fs::File::open(path).unwrap(), len, "bench.mcap").unwrap()
+    };
+    let message_bytes = message_bytes_of(&mcap);
+    // The same run with ROS 2 CDR and with protobuf messages.
+    let mut encoded_bytes = Vec::new();
+    for (encoding, name) in [(MessageEncoding::Cdr, "bench_cdr.mcap"), (MessageEncoding::Protobuf, "bench_protobuf.mcap")] {
+        let path = dir_path.join(name);
+        brakeval::write::mcap::write(&run, &path, McapOptions { encoding, ..Default::default() }).unwrap();
+        encoded_bytes.push(message_bytes_of(&path));
+    }
     let columns = run.signals.len() + 1;
     let decoded_bytes = (n * columns * 8) as u64;
 
     let info = format!(
-        "{minutes}\n{n}\n{columns}\n{}\n{csv_bytes}\n{mcap_bytes}\n{message_bytes}\n{decoded_bytes}\n{repeats}\n",
-        stops.len()
+        "{minutes}\n{n}\n{columns}\n{}\n{csv_bytes}\n{mcap_bytes}\n{message_bytes}\n{decoded_bytes}\n{repeats}\n{}\n{}\n",
+        stops.len(),
+        encoded_bytes[0],
+        encoded_bytes[1]
     );
     std::fs::write(dir_path.join("info"), info).unwrap();
     drop(run);
@@ -113,6 +127,7 @@ fn measure_phase(dir: &Path) {
     let (minutes, n, columns, stop_count) = (f[0], f[1] as usize, f[2] as usize, f[3] as usize);
     let (csv_bytes, mcap_bytes, message_bytes, decoded_bytes) = (f[4] as u64, f[5] as u64, f[6] as u64, f[7] as u64);
     let repeats = f[8] as usize;
+    let (cdr_bytes, protobuf_bytes) = (f[9] as u64, f[10] as u64);
     let csv = dir.join("bench.csv");
     let mcap = dir.join("bench.mcap");
     let machine = machine();
@@ -135,7 +150,8 @@ fn measure_phase(dir: &Path) {
             let mut c = Command::new(exe);
             c.args(["metrics", file.to_str().unwrap(), "--format", "json"]);
             if let Some(t) = &threads {
-                c.env("POLARS_MAX_THREADS", t);
+                // polars' pool (CSV) and the global one (MCAP chunks, logs).
+                c.env("POLARS_MAX_THREADS", t).env("RAYON_NUM_THREADS", t);
             }
             c
         }
@@ -156,7 +172,14 @@ fn measure_phase(dir: &Path) {
     let csv_all = best_of(repeats, brakeval(&csv, None));
     row("brakeval CSV, all cores", &csv_all, csv_bytes);
     let mcap_one = best_of(repeats, brakeval(&mcap, Some("1")));
-    row("brakeval MCAP (message bytes)", &mcap_one, message_bytes);
+    row("brakeval MCAP json, 1 thread", &mcap_one, message_bytes);
+    let mcap_all = best_of(repeats, brakeval(&mcap, None));
+    row("brakeval MCAP json, all cores", &mcap_all, message_bytes);
+    for (name, bytes) in [("cdr", cdr_bytes), ("protobuf", protobuf_bytes)] {
+        let file = dir.join(format!("bench_{name}.mcap"));
+        row(&format!("brakeval MCAP {name}, 1 thread"), &best_of(repeats, brakeval(&file, Some("1"))), bytes);
+        row(&format!("brakeval MCAP {name}, all cores"), &best_of(repeats, brakeval(&file, None)), bytes);
+    }
 
     if std::env::var("BENCH_PYTHON").as_deref() == Ok("0") {
         println!("\nPython baseline skipped (BENCH_PYTHON=0)");
@@ -176,7 +199,12 @@ fn measure_phase(dir: &Path) {
         let py_mcap = best_of(py_repeats, py(&mcap));
         row("python (mcap + pandas) MCAP", &py_mcap, message_bytes);
         println!();
-        println!("speed-up over the Python script: CSV {:.1}× (1 thread), MCAP {:.1}×", py_csv.wall_s / csv_one.wall_s, py_mcap.wall_s / mcap_one.wall_s);
+        println!(
+            "speed-up over the Python script: CSV {:.1}× (1 thread); MCAP {:.1}× (1 thread), {:.1}× (all cores)",
+            py_csv.wall_s / csv_one.wall_s,
+            py_mcap.wall_s / mcap_one.wall_s,
+            py_mcap.wall_s / mcap_all.wall_s
+        );
     } else {
         println!("\npython3 with mcap, pandas and numpy not found: `pip install mcap pandas numpy` for the side-by-side baseline");
     }

@@ -121,3 +121,56 @@ fn unknown_message_encoding() {
     let log = one_channel(dir.path(), "flatbuffer.mcap", "flatbuffer", "flatbuffer", "pkg.Speed", b"\0\0\0\0", &[vec![0; 8]]);
     assert_bad(&run(&log, &map_file(dir.path(), "speed", None)), &["flatbuffer.mcap", "/vehicle", "flatbuffer", "json, cdr"]);
 }
+
+/// The descriptor set of `pkg.Speed { google.protobuf.Timestamp timestamp = 1; double speed = 2; }`.
+fn speed_descriptor() -> Vec<u8> {
+    use brakeval::write::protobuf::{FieldKind, ProtobufMessage};
+    ProtobufMessage::new("pkg.Speed", &[("speed", FieldKind::Double)]).unwrap().descriptor_set()
+}
+
+/// `speed = v` on the wire: field 2, wire type 1 (64-bit).
+fn protobuf_speed(v: f64) -> Vec<u8> {
+    let mut m = vec![0x11];
+    m.extend_from_slice(&v.to_le_bytes());
+    m
+}
+
+#[test]
+fn protobuf_varint_that_never_ends() {
+    let dir = scratch();
+    // Field 1 (the timestamp) as a varint whose bytes all say "more follows", to the message's end.
+    let mut endless = vec![0x08];
+    endless.extend_from_slice(&[0xFF; 12]);
+    let log = one_channel(dir.path(), "varint.mcap", "protobuf", "protobuf", "pkg.Speed", &speed_descriptor(), &[protobuf_speed(1.0), endless]);
+    assert_bad(&run(&log, &map_file(dir.path(), "speed", None)), &["varint.mcap", "/vehicle", "pkg.Speed", "byte", "varint"]);
+}
+
+#[test]
+fn protobuf_length_beyond_the_message() {
+    let dir = scratch();
+    // Field 1 length-delimited, claiming 1000 bytes in a 4-byte message.
+    let log = one_channel(dir.path(), "length.mcap", "protobuf", "protobuf", "pkg.Speed", &speed_descriptor(), &[vec![0x0A, 0xE8, 0x07, 0x00]]);
+    assert_bad(&run(&log, &map_file(dir.path(), "speed", None)), &["length.mcap", "/vehicle", "byte", "timestamp"]);
+}
+
+#[test]
+fn protobuf_schema_that_is_not_a_descriptor_set() {
+    let dir = scratch();
+    let log = one_channel(dir.path(), "descriptor.mcap", "protobuf", "protobuf", "pkg.Speed", b"\xFF\xFF\xFF\xFF not a descriptor", &[protobuf_speed(1.0)]);
+    assert_bad(&run(&log, &map_file(dir.path(), "speed", None)), &["descriptor.mcap", "/vehicle", "pkg.Speed"]);
+}
+
+#[test]
+fn protobuf_schema_without_the_named_message() {
+    let dir = scratch();
+    let log = one_channel(dir.path(), "no_message.mcap", "protobuf", "protobuf", "pkg.Velocity", &speed_descriptor(), &[protobuf_speed(1.0)]);
+    assert_bad(&run(&log, &map_file(dir.path(), "speed", None)), &["no_message.mcap", "/vehicle", "pkg.Velocity", "pkg.Speed"]);
+}
+
+#[test]
+fn protobuf_time_field_that_is_not_a_time() {
+    let dir = scratch();
+    let log = one_channel(dir.path(), "proto_time.mcap", "protobuf", "protobuf", "pkg.Speed", &speed_descriptor(), &[protobuf_speed(1.0)]);
+    // A double is a number, and may be a time in seconds; a path into the middle of nothing is not.
+    assert_bad(&run(&log, &map_file(dir.path(), "speed", Some("speed.seconds"))), &["proto_time.mcap", "/vehicle", "speed.seconds"]);
+}

@@ -1,9 +1,10 @@
 //! brakeval simulate --rig road|bench|quarter [--inertia mech|em|coupled] [--surface high|low|split]
 //!                   [--v0 KMH] [--seed N] [--rate HZ] [--params FILE.toml] [--set-decel G]
-//!                   -o OUT.mcap|OUT.csv
+//!                   [--encoding json|cdr|protobuf] -o OUT.mcap|OUT.csv
 //!
 //! Simulates one ABS stop of the paper's light truck on the road or on the double-drum bench and
-//! writes it as a log in the formats `metrics` reads (MCAP with JSON messages, or CSV), with the
+//! writes it as a log in the formats `metrics` reads (MCAP with JSON, ROS 2 CDR or protobuf
+//! messages, or CSV), with the
 //! run metadata, the ABS state, the bench's placement angles and flywheel selection. The same
 //! seed gives the same bytes.
 
@@ -11,12 +12,13 @@ use std::path::PathBuf;
 
 use brakeval::error::{Error, Result};
 use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
-use brakeval::write::mcap::{ChunkCompression, McapOptions};
+use brakeval::write::mcap::{ChunkCompression, McapOptions, MessageEncoding};
 
 const EXAMPLES: &str = "\
 Examples:
   brakeval simulate --rig road --surface high -o road_high.mcap
   brakeval simulate --rig bench --inertia em --surface split -o bench_split.mcap
+  brakeval simulate --rig road --surface low --encoding cdr -o road_low_ros2.mcap
   brakeval simulate --rig bench --inertia mech --v0 60 --rate 500 -o mech.csv
   brakeval simulate --rig road --params truck.toml -o custom.mcap
   brakeval simulate --rig quarter --equivalent-mu 0.6 -o single_wheel.mcap
@@ -85,6 +87,10 @@ pub struct Args {
     /// Chunk compression of an MCAP output
     #[arg(long, value_enum, default_value = "zstd")]
     pub compression: ChunkCompression,
+    /// Message encoding of an MCAP output: json (Foxglove), cdr (ROS 2, ros2msg schemas) or
+    /// protobuf (FileDescriptorSet schemas)
+    #[arg(long, value_enum, default_value = "json")]
+    pub encoding: MessageEncoding,
     /// The log to write: .mcap or .csv
     #[arg(short, long, value_name = "OUT.mcap|OUT.csv")]
     pub output: PathBuf,
@@ -125,6 +131,9 @@ pub fn run(args: Args) -> Result<i32> {
         Some("csv") => "csv",
         _ => return Err(Error::usage(args.output.display().to_string(), "the output must end in .mcap or .csv")),
     };
+    if format == "csv" && args.encoding != MessageEncoding::Json {
+        return Err(Error::usage("--encoding", "a message encoding is for an MCAP output (.mcap); a CSV has none"));
+    }
     let params = load_params(args.params.as_deref())?;
     if let Some(g) = args.set_decel {
         if !(g > 0.0 && g <= 1.5) {
@@ -155,7 +164,11 @@ pub fn run(args: Args) -> Result<i32> {
         eprintln!("brakeval: warning: {w}");
     }
     match format {
-        "mcap" => brakeval::write::mcap::write(&outcome.run, &args.output, McapOptions { compression: args.compression, ..Default::default() })?,
+        "mcap" => brakeval::write::mcap::write(
+            &outcome.run,
+            &args.output,
+            McapOptions { compression: args.compression, encoding: args.encoding, ..Default::default() },
+        )?,
         _ => brakeval::write::csv::write(&outcome.run, &args.output)?,
     }
     Ok(0)

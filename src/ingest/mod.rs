@@ -5,6 +5,7 @@ pub mod decode;
 pub mod json_msg;
 pub mod mapping;
 pub mod mcap;
+pub mod protobuf;
 pub mod ros2msg;
 pub mod schema;
 pub mod timebase;

@@ -14,8 +14,12 @@ pub fn open(message_encoding: &str, schema_encoding: &str, schema_name: &str, sc
         "cdr" if schema_encoding == "ros2msg" => {
             let text = std::str::from_utf8(schema_data)
                 .map_err(|e| format!("the ros2msg schema \"{schema_name}\" is not UTF-8 text (byte {})", e.valid_up_to()))?;
-            Ok(Box::new(super::ros2msg::parse_schema(schema_name, text)?))
+            Ok(Box::new(super::ros2msg::parse_schema(schema_name, text).map_err(|e| naming(schema_name, e))?))
         }
+        "protobuf" if schema_encoding == "protobuf" => Ok(Box::new(super::protobuf::parse_schema(schema_name, schema_data).map_err(|e| naming(schema_name, e))?)),
+        "protobuf" => Err(format!(
+            "protobuf messages with {schema_kind} (schema \"{schema_name}\"): brakeval decodes protobuf with its FileDescriptorSet (schema encoding \"protobuf\")"
+        )),
         "cdr" => Err(format!(
             "cdr messages with {schema_kind} (schema \"{schema_name}\"): brakeval decodes CDR with ros2msg schemas (ros2idl and schemaless CDR cannot be read)"
         )),
@@ -23,5 +27,14 @@ pub fn open(message_encoding: &str, schema_encoding: &str, schema_name: &str, sc
             "message encoding \"{other}\" (schema \"{schema_name}\", {schema_kind}, {} bytes) is not one brakeval reads: it reads json, cdr (ROS 2, ros2msg schemas) and protobuf",
             schema_data.len()
         )),
+    }
+}
+
+/// A schema error that says which schema it is about.
+fn naming(schema_name: &str, error: String) -> String {
+    if error.contains(schema_name) {
+        error
+    } else {
+        format!("schema \"{schema_name}\": {error}")
     }
 }

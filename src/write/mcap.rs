@@ -123,16 +123,17 @@ trait TopicEncoder {
     fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>);
 }
 
-fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> Box<dyn TopicEncoder> {
-    match encoding {
+/// The encoder of one topic; an error when a field name cannot be one in that encoding.
+fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> std::io::Result<Box<dyn TopicEncoder>> {
+    Ok(match encoding {
         MessageEncoding::Json => Box::new(JsonEncoder { name: schema_name.to_string(), fields: fields.to_vec() }),
         MessageEncoding::Cdr => Box::new(CdrEncoder {
             name: ros2_type_name(schema_name),
             fields: fields.to_vec(),
             types: fields.iter().map(|f| if f.binary { Ros2Type::UInt8 } else { Ros2Type::Float64 }).collect(),
         }),
-        MessageEncoding::Protobuf => unimplemented!("protobuf"),
-    }
+        MessageEncoding::Protobuf => Box::new(ProtobufEncoder::new(schema_name, fields)?),
+    })
 }
 
 /// `brakeval.Vehicle` as a ROS 2 type name: `brakeval_msgs/msg/Vehicle`.
@@ -165,6 +166,41 @@ impl TopicEncoder for CdrEncoder {
     }
     fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
         super::ros2msg::encode(time_s, values, &self.types, out);
+    }
+}
+
+/// Protobuf messages: a `google.protobuf.Timestamp timestamp` (the sample time), then the fields
+/// as `double` (`bool` for 0/1 signals); the schema is the `FileDescriptorSet` with
+/// `google/protobuf/timestamp.proto`, as Foxglove needs it.
+struct ProtobufEncoder {
+    message: super::protobuf::ProtobufMessage,
+}
+
+impl ProtobufEncoder {
+    fn new(schema_name: &str, fields: &[Field]) -> std::io::Result<Self> {
+        use super::protobuf::{FieldKind, ProtobufMessage};
+        let kinds: Vec<(&str, FieldKind)> =
+            fields.iter().map(|f| (f.name.as_str(), if f.binary { FieldKind::Flag } else { FieldKind::Double })).collect();
+        let message = ProtobufMessage::new(schema_name, &kinds).map_err(|e| std::io::Error::other(format!("message {schema_name}: {e}")))?;
+        Ok(ProtobufEncoder { message })
+    }
+}
+
+impl TopicEncoder for ProtobufEncoder {
+    fn message_encoding(&self) -> &'static str {
+        "protobuf"
+    }
+    fn schema_encoding(&self) -> &'static str {
+        "protobuf"
+    }
+    fn schema_name(&self) -> String {
+        self.message.name().to_string()
+    }
+    fn schema_data(&self) -> Vec<u8> {
+        self.message.descriptor_set()
+    }
+    fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
+        self.message.encode(time_s, values, out);
     }
 }
 
@@ -242,12 +278,36 @@ fn metadata(run: &Run) -> BTreeMap<String, String> {
 pub fn write(run: &Run, path: &Path, options: McapOptions) -> Result<()> {
     super::atomic_write(path, |w| {
         let mut seekable = std::io::Cursor::new(Vec::new());
-        write_to(run, &mut seekable, options).map_err(std::io::Error::other)?;
+        write_to(run, &mut seekable, options)?;
         w.write_all(seekable.get_ref())
     })
 }
 
-pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::result::Result<(), mcap::McapError> {
+pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::io::Result<()> {
+    write_records(run, w, options).map_err(|e| match e {
+        WriteError::Mcap(e) => std::io::Error::other(e),
+        WriteError::Io(e) => e,
+    })
+}
+
+enum WriteError {
+    Mcap(mcap::McapError),
+    Io(std::io::Error),
+}
+
+impl From<mcap::McapError> for WriteError {
+    fn from(e: mcap::McapError) -> Self {
+        WriteError::Mcap(e)
+    }
+}
+
+impl From<std::io::Error> for WriteError {
+    fn from(e: std::io::Error) -> Self {
+        WriteError::Io(e)
+    }
+}
+
+fn write_records<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::result::Result<(), WriteError> {
     let compression = match options.compression {
         ChunkCompression::Zstd => Some(Compression::Zstd),
         ChunkCompression::Lz4 => Some(Compression::Lz4),
@@ -264,7 +324,7 @@ pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::
     let mut channels = Vec::new();
     let mut encoders = Vec::new();
     for topic in &plan {
-        let encoder = encoder(options.encoding, topic.schema_name, &topic.fields);
+        let encoder = encoder(options.encoding, topic.schema_name, &topic.fields)?;
         let schema = writer.add_schema(&encoder.schema_name(), encoder.schema_encoding(), &encoder.schema_data())?;
         channels.push(writer.add_channel(schema, topic.topic, encoder.message_encoding(), &BTreeMap::new())?);
         encoders.push(encoder);
