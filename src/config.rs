@@ -46,6 +46,9 @@ pub struct MetricsConfig {
     pub crossing_fit_s: f64,
     /// Length of the straight-line fit before onset that gives v0, s.
     pub v0_fit_s: f64,
+    /// The longest gap in a channel a figure needs that is bridged, with a note, s; a longer one
+    /// voids the figures that need the channel in the stop or event it falls in.
+    pub max_gap_s: f64,
 }
 
 impl Default for MetricsConfig {
@@ -64,6 +67,7 @@ impl Default for MetricsConfig {
             smooth_half_width_s: 0.02,
             crossing_fit_s: 0.1,
             v0_fit_s: 0.1,
+            max_gap_s: crate::ingest::MAX_GAP_S,
         }
     }
 }

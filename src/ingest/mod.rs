@@ -10,7 +10,7 @@ use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::run::{Quantity, Run, Signal, Wheel};
+use crate::run::{Gap, Quantity, Run, Signal, Wheel};
 
 pub use mapping::Mapping;
 
@@ -22,10 +22,15 @@ pub struct IngestOptions {
     pub repair_time: bool,
 }
 
-/// The longest run of blank or NaN samples in a continuous signal that is bridged by linear
-/// interpolation (with a note). Longer gaps are an error: a figure computed across them would be
-/// made up.
+/// The longest gap in a channel a figure needs that is bridged (with a note on the figure) by
+/// default; a longer one voids the figures that need the channel, in the stops it falls in
+/// (`MetricsConfig::max_gap_s`, `--max-gap`). Ingest itself never fails on a gap.
 pub const MAX_GAP_S: f64 = 0.2;
+
+/// A step of the time base longer than this many median steps is a gap of the time base itself:
+/// at least two samples of the reference channel are missing there. Timestamp jitter stays well
+/// below it, and no floor hides a dropout of a fast log.
+pub const TIME_GAP_STEPS: f64 = 3.0;
 
 /// How much of a file is read to tell its format (and, for CSV, to find the header row).
 const SNIFF_BYTES: usize = 64 * 1024;
@@ -91,8 +96,12 @@ fn apply_mapping_meta(run: &mut Run, m: &Mapping) {
     run.meta.tags.extend(m.tags.clone());
 }
 
-/// What every reader's output must satisfy: time strictly increasing and finite, continuous
-/// signals finite (short gaps bridged, with a note), a speed to measure against.
+/// What every reader's output must satisfy: time strictly increasing and finite, every channel
+/// finite on the time base, a speed to measure against. Where a channel has no sample (blank or
+/// NaN: dropped frames, a channel that starts late or ends early) it is bridged — linearly for
+/// continuous signals, held for binary ones, held from the nearest sample at the log's ends —
+/// and recorded in [`Run::gaps`], as are steps of the time base itself longer than
+/// [`TIME_GAP_STEPS`] median steps. Whether a gap matters is judged stop by stop by the metrics.
 pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
     let label = run.label.clone();
     if run.time_s.len() < 2 {
@@ -108,6 +117,19 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
     run.trigger_events_s.dedup();
 
     let step = run.sample_period_s();
+    let time_gaps: Vec<Gap> = run
+        .time_s
+        .windows(2)
+        .filter(|w| w[1] - w[0] > TIME_GAP_STEPS * step)
+        .map(|w| Gap { signal: None, from_s: w[0], to_s: w[1] })
+        .collect();
+    if !time_gaps.is_empty() {
+        run.ingest_notes.push(format!(
+            "time: {} (steps longer than {TIME_GAP_STEPS} × the median step of {step:.4} s); every channel is interpolated across them",
+            describe_gaps(&time_gaps)
+        ));
+    }
+    let mut gaps = time_gaps;
     let mut empty = Vec::new();
     for (signal, values) in run.signals.iter_mut() {
         let missing = values.iter().filter(|v| !v.is_finite()).count();
@@ -118,27 +140,39 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
             empty.push(*signal);
             continue;
         }
-        if signal.quantity() == Quantity::Binary {
+        let runs = missing_runs(values);
+        let at_ends = runs.iter().any(|&(start, end)| start == 0 || end == values.len());
+        let channel_gaps: Vec<Gap> = runs
+            .into_iter()
+            .map(|(start, end)| Gap {
+                signal: Some(*signal),
+                from_s: run.time_s[start.saturating_sub(1)],
+                to_s: run.time_s[end.min(values.len() - 1)],
+            })
+            .collect();
+        let how = if signal.quantity() == Quantity::Binary {
             hold_gaps(values);
-            run.ingest_notes.push(format!("{signal}: {missing} blank or NaN sample(s) held at the previous value"));
-            continue;
-        }
-        let longest = bridge_gaps(&run.time_s, values);
-        if longest > MAX_GAP_S.max(1.5 * step) {
-            return Err(Error::input(
-                &label,
-                format!(
-                    "{signal}: a gap of {longest:.3} s of blank or NaN samples (longer than {MAX_GAP_S} s); fix the log, or drop the channel from it"
-                ),
-            ));
-        }
+            "held at the previous value"
+        } else {
+            bridge_gaps(&run.time_s, values);
+            "bridged by linear interpolation"
+        };
         run.ingest_notes.push(format!(
-            "{signal}: {missing} blank or NaN sample(s) bridged by linear interpolation (longest gap {longest:.3} s)"
+            "{signal}: {missing} blank or NaN sample(s) {how}{}; {}",
+            if at_ends { " (held from the nearest sample at the log's ends)" } else { "" },
+            describe_gaps(&channel_gaps)
         ));
+        gaps.extend(channel_gaps);
     }
     for signal in empty {
         run.signals.remove(&signal);
         run.ingest_notes.push(format!("{signal}: every sample is blank or NaN; the channel is ignored"));
+    }
+    // A reader may have recorded gaps of its own (samples a channel lacked on its own clock).
+    for gap in gaps {
+        if !run.gaps.contains(&gap) {
+            run.gaps.push(gap);
+        }
     }
 
     let has_speed = run.has(Signal::VehicleSpeed) || Wheel::ALL.iter().any(|&w| run.has(Signal::DrumSpeed(w)));
@@ -149,6 +183,36 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// "2 gap(s), longest 1.400 s from 12.300 s to 13.700 s", for the notes.
+pub fn describe_gaps(gaps: &[Gap]) -> String {
+    let longest = gaps.iter().max_by(|a, b| a.duration_s().total_cmp(&b.duration_s())).expect("at least one gap");
+    format!(
+        "{} gap(s), longest {:.3} s from {:.3} s to {:.3} s",
+        gaps.len(),
+        longest.duration_s(),
+        longest.from_s,
+        longest.to_s
+    )
+}
+
+/// The runs of non-finite samples, as index ranges `start..end`.
+fn missing_runs(values: &[f64]) -> Vec<(usize, usize)> {
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < values.len() {
+        if values[i].is_finite() {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < values.len() && !values[i].is_finite() {
+            i += 1;
+        }
+        runs.push((start, i));
+    }
+    runs
 }
 
 fn check_time(run: &mut Run, repair: bool) -> Result<()> {
@@ -183,27 +247,12 @@ fn check_time(run: &mut Run, repair: bool) -> Result<()> {
     Ok(())
 }
 
-/// Fill non-finite runs by linear interpolation between their finite neighbours (held at the ends);
-/// returns the longest gap, s.
-fn bridge_gaps(time_s: &[f64], values: &mut [f64]) -> f64 {
-    let n = values.len();
-    let mut longest: f64 = 0.0;
-    let mut i = 0;
-    while i < n {
-        if values[i].is_finite() {
-            i += 1;
-            continue;
-        }
-        let start = i;
-        while i < n && !values[i].is_finite() {
-            i += 1;
-        }
+/// Fill non-finite runs by linear interpolation between their finite neighbours (held at the ends).
+fn bridge_gaps(time_s: &[f64], values: &mut [f64]) {
+    for (start, end) in missing_runs(values) {
         let before = start.checked_sub(1);
-        let after = (i < n).then_some(i);
-        let t_lo = before.map_or(time_s[start], |b| time_s[b]);
-        let t_hi = after.map_or(time_s[i - 1], |a| time_s[a]);
-        longest = longest.max(t_hi - t_lo);
-        for j in start..i {
+        let after = (end < values.len()).then_some(end);
+        for j in start..end {
             values[j] = match (before, after) {
                 (Some(b), Some(a)) => {
                     let f = (time_s[j] - time_s[b]) / (time_s[a] - time_s[b]);
@@ -215,7 +264,6 @@ fn bridge_gaps(time_s: &[f64], values: &mut [f64]) -> f64 {
             };
         }
     }
-    longest
 }
 
 fn hold_gaps(values: &mut [f64]) {
