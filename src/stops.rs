@@ -1,11 +1,18 @@
-//! Finding every stop in a run: brake onset t0 and the end, when the reference speed falls below
-//! the stop speed.
+//! Finding every brake application in a run: onset t0, and how it ended. An application held to
+//! standstill (the reference speed falls below the stop speed before the brake is released) is a
+//! stop; one released before standstill is a brake event, which ends at its release (DESIGN §4.1).
 //!
 //! Onset, best source first (DESIGN §4): trigger edges known at their own time (an MCAP `/brake`
 //! message, a `brake_trigger_time_s` column); the threshold crossing of the pedal force or of the
 //! highest brake pressure, interpolated between samples; the first sample of a sampled binary
 //! `brake_trigger` (known only to one sample period); the fall through a configured start speed.
 //! One source serves a whole run, so that the stops in a log are measured alike.
+//!
+//! Release: the brake signal that gave the onset going off — a sampled trigger falling below 0.5,
+//! a pedal force or the highest brake pressure falling below [`RELEASE_FRACTION`] of its onset
+//! threshold. With exact trigger times the sampled `brake_trigger` gives the release, else the pedal
+//! force, else the brake pressure; with none of them, and with the start-speed onset, no release is
+//! known and every application is a stop, as the speed alone tells.
 
 use std::borrow::Cow;
 
@@ -14,6 +21,11 @@ use crate::error::{Error, Result};
 use crate::run::{Run, Signal, Source, Wheel};
 use crate::signal::{fall_time, interp, linear_fit_at, moving_average};
 use crate::units::kmh_to_mps;
+
+/// A pedal force or brake pressure application is released when the signal falls below this
+/// fraction of its onset threshold (25 N and 0.5 bar by default): the hysteresis keeps a signal
+/// that hovers at the threshold from making a string of releases and re-applications.
+pub const RELEASE_FRACTION: f64 = 0.5;
 
 /// Where a stop's onset time came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,6 +61,8 @@ pub struct Reference<'r> {
     pub smooth_mps: Vec<f64>,
     /// What it is, for the notes: "vehicle_speed_mps" or "mean of drum_speed_{..}_mps".
     pub description: String,
+    /// The channels it is made of: a gap in any of them is a gap in the reference.
+    pub channels: Vec<Signal>,
 }
 
 impl<'r> Reference<'r> {
@@ -57,18 +71,19 @@ impl<'r> Reference<'r> {
     pub fn of(run: &'r Run, cfg: &MetricsConfig) -> Result<Reference<'r>> {
         let drums: Vec<(Wheel, &[f64])> =
             Wheel::ALL.iter().filter_map(|&w| run.get(Signal::DrumSpeed(w)).map(|v| (w, v))).collect();
-        let (speed_mps, description) = if run.source() == Source::Bench && !drums.is_empty() {
+        let (speed_mps, description, channels) = if run.source() == Source::Bench && !drums.is_empty() {
             let n = drums.len() as f64;
             let mean = (0..run.len()).map(|i| drums.iter().map(|(_, v)| v[i]).sum::<f64>() / n).collect();
             let names: Vec<&str> = drums.iter().map(|(w, _)| w.name()).collect();
-            (Cow::Owned(mean), format!("mean of drum_speed_{{{}}}_mps", names.join(",")))
+            let channels = drums.iter().map(|(w, _)| Signal::DrumSpeed(*w)).collect();
+            (Cow::Owned(mean), format!("mean of drum_speed_{{{}}}_mps", names.join(",")), channels)
         } else if let Some(v) = run.get(Signal::VehicleSpeed) {
-            (Cow::Borrowed(v), "vehicle_speed_mps".to_string())
+            (Cow::Borrowed(v), "vehicle_speed_mps".to_string(), vec![Signal::VehicleSpeed])
         } else {
             return Err(Error::input(&run.label, "no vehicle_speed_mps to measure a road run against; map the log's speed channel with --map"));
         };
         let smooth_mps = moving_average(&run.time_s, &speed_mps, cfg.smooth_half_width_s);
-        Ok(Reference { speed_mps, smooth_mps, description })
+        Ok(Reference { speed_mps, smooth_mps, description, channels })
     }
 
     /// When the reference speed falls through `level` after `from_s` (see [`fall_time`]).
@@ -89,71 +104,218 @@ pub struct Stop {
     pub t_end_s: Option<f64>,
 }
 
-/// Every stop in the run, with what was noticed along the way.
-pub fn find_stops(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Result<(Vec<Stop>, Vec<String>)> {
-    let (onset, candidates, uncertainty) = onset_candidates(run, reference, cfg)?;
+/// One brake event: an application released before standstill, from onset to release.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    pub t0_s: f64,
+    pub onset: OnsetSource,
+    pub onset_uncertainty_s: f64,
+    pub release_s: f64,
+    /// How well the release is known: 0 when interpolated, one sample period for a sampled trigger.
+    pub release_uncertainty_s: f64,
+    pub v0_mps: f64,
+    /// The speed at release, from the same straight-line fit as v0.
+    pub v_release_mps: f64,
+}
+
+/// Every brake application of a run, with the channels its onsets and releases were read from.
+#[derive(Debug, Clone, Default)]
+pub struct Applications {
+    pub stops: Vec<Stop>,
+    pub events: Vec<Event>,
+    /// Onsets that were ignored, and why.
+    pub notes: Vec<String>,
+    /// The channels the onsets come from (none for exact trigger times; the reference speed is
+    /// judged on its own).
+    pub onset_channels: Vec<Signal>,
+    /// The channels the releases come from (none when no release is known).
+    pub release_channels: Vec<Signal>,
+    /// How releases are found, for the notes; `None` when they are not.
+    pub release_rule: Option<String>,
+}
+
+/// Every stop and brake event in the run, with what was noticed along the way.
+pub fn find_applications(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Result<Applications> {
+    let onsets = onset_candidates(run, reference, cfg)?;
+    let release = release_signal(run, onsets.source, cfg);
     let time = &run.time_s;
     let (t_first, t_last) = (time[0], time[time.len() - 1]);
     let stop_speed = kmh_to_mps(cfg.stop_speed_kmh);
-    let mut stops: Vec<Stop> = Vec::new();
-    let mut notes = Vec::new();
+    let mut found = Applications {
+        onset_channels: onsets.channels,
+        release_channels: release.as_ref().map(|r| r.channels.clone()).unwrap_or_default(),
+        release_rule: release.as_ref().map(|r| r.rule.clone()),
+        ..Applications::default()
+    };
     let mut busy_until = f64::NEG_INFINITY;
-    for t0 in candidates {
+    for t0 in onsets.times {
         if t0 < t_first || t0 > t_last || t0 < busy_until {
-            continue; // outside the log, or a re-application during a stop in progress
+            continue; // outside the log, or a re-application during an application in progress
         }
+        let released = release.as_ref().and_then(|r| r.after(time, t0));
         let v0 = initial_speed(time, &reference.speed_mps, t0, cfg.v0_fit_s);
         if v0 <= stop_speed {
-            notes.push(format!("brake onset at {t0:.3} s ignored: the vehicle was already standing ({:.2} km/h)", v0 * 3.6));
+            found.notes.push(format!("brake onset at {t0:.3} s ignored: the vehicle was already standing ({:.2} km/h)", v0 * 3.6));
+            if let Some((t_release, _)) = released {
+                busy_until = t_release;
+            }
             continue;
         }
         let t_end = reference.fall_time(time, stop_speed, t0, cfg);
-        stops.push(Stop { t0_s: t0, onset, onset_uncertainty_s: uncertainty, v0_mps: v0, t_end_s: t_end });
-        match t_end {
-            Some(t) => busy_until = t,
-            None => break,
+        let (onset, onset_uncertainty_s) = (onsets.source, onsets.uncertainty_s);
+        match released {
+            // Released before the speed fell below the stop speed: a brake event.
+            Some((release_s, release_uncertainty_s)) if t_end.is_none_or(|t| t > release_s) => {
+                let v_release_mps = initial_speed(time, &reference.speed_mps, release_s, cfg.v0_fit_s);
+                found.events.push(Event { t0_s: t0, onset, onset_uncertainty_s, release_s, release_uncertainty_s, v0_mps: v0, v_release_mps });
+                busy_until = release_s;
+            }
+            _ => {
+                found.stops.push(Stop { t0_s: t0, onset, onset_uncertainty_s, v0_mps: v0, t_end_s: t_end });
+                match t_end {
+                    Some(t) => busy_until = released.map_or(t, |(r, _)| r.max(t)),
+                    None => break,
+                }
+            }
         }
     }
-    Ok((stops, notes))
+    Ok(found)
 }
 
 /// v0: the reference speed at t0 from a straight line fitted to the samples just before it, which
-/// keeps sensor noise out of every figure scaled by v0.
+/// keeps sensor noise out of every figure scaled by v0. (The speed at a release is taken alike.)
 pub fn initial_speed(time: &[f64], speed: &[f64], t0: f64, fit_s: f64) -> f64 {
     linear_fit_at(time, speed, t0 - fit_s, t0, t0).unwrap_or_else(|| interp(time, speed, t0))
 }
 
-fn onset_candidates(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Result<(OnsetSource, Vec<f64>, f64)> {
+/// The candidate onset times of a run, and what they were read from.
+struct Onsets {
+    source: OnsetSource,
+    times: Vec<f64>,
+    uncertainty_s: f64,
+    channels: Vec<Signal>,
+}
+
+fn onset_candidates(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Result<Onsets> {
     let time = &run.time_s;
     if !run.trigger_events_s.is_empty() {
-        return Ok((OnsetSource::TriggerEvent, run.trigger_events_s.clone(), 0.0));
+        return Ok(Onsets { source: OnsetSource::TriggerEvent, times: run.trigger_events_s.clone(), uncertainty_s: 0.0, channels: Vec::new() });
     }
     if let Some(force) = run.get(Signal::PedalForce) {
-        return Ok((OnsetSource::PedalForce, rising_crossings(time, force, cfg.pedal_threshold_n), 0.0));
+        let times = rising_crossings(time, force, cfg.pedal_threshold_n);
+        return Ok(Onsets { source: OnsetSource::PedalForce, times, uncertainty_s: 0.0, channels: vec![Signal::PedalForce] });
     }
-    let pressures: Vec<&[f64]> = Wheel::ALL.iter().filter_map(|&w| run.get(Signal::BrakePressure(w))).collect();
-    if !pressures.is_empty() {
-        let highest: Vec<f64> =
-            (0..time.len()).map(|i| pressures.iter().map(|p| p[i]).fold(f64::NEG_INFINITY, f64::max)).collect();
-        return Ok((OnsetSource::BrakePressure, rising_crossings(time, &highest, cfg.pressure_threshold_pa), 0.0));
+    if let Some((highest, channels)) = highest_pressure(run) {
+        let times = rising_crossings(time, &highest, cfg.pressure_threshold_pa);
+        return Ok(Onsets { source: OnsetSource::BrakePressure, times, uncertainty_s: 0.0, channels });
     }
     if let Some(trigger) = run.get(Signal::BrakeTrigger) {
-        let edges = (1..time.len()).filter(|&i| trigger[i - 1] < 0.5 && trigger[i] >= 0.5).map(|i| time[i]).collect();
-        return Ok((OnsetSource::TriggerSample, edges, run.sample_period_s()));
+        let times = (1..time.len()).filter(|&i| trigger[i - 1] < 0.5 && trigger[i] >= 0.5).map(|i| time[i]).collect();
+        return Ok(Onsets {
+            source: OnsetSource::TriggerSample,
+            times,
+            uncertainty_s: run.sample_period_s(),
+            channels: vec![Signal::BrakeTrigger],
+        });
     }
     if let Some(start_kmh) = cfg.start_speed_kmh {
         let level = kmh_to_mps(start_kmh);
         let s = &reference.smooth_mps;
-        let edges = (1..time.len())
+        let times = (1..time.len())
             .filter(|&i| s[i - 1] > level && s[i] <= level)
             .map(|i| time[i - 1] + (s[i - 1] - level) / (s[i - 1] - s[i]) * (time[i] - time[i - 1]))
             .collect();
-        return Ok((OnsetSource::StartSpeed, edges, 0.0));
+        return Ok(Onsets { source: OnsetSource::StartSpeed, times, uncertainty_s: 0.0, channels: Vec::new() });
     }
     Err(Error::input(
         &run.label,
         "no brake onset signal: the log has no brake_trigger, brake_trigger_time_s, pedal_force_n or brake_pressure_*_pa; map one with --map, or time stops by speed with --start-speed KMH",
     ))
+}
+
+/// The highest of the brake pressures present at each sample, and which channels they are.
+fn highest_pressure(run: &Run) -> Option<(Vec<f64>, Vec<Signal>)> {
+    let pressures: Vec<(Signal, &[f64])> =
+        Wheel::ALL.iter().filter_map(|&w| run.get(Signal::BrakePressure(w)).map(|p| (Signal::BrakePressure(w), p))).collect();
+    if pressures.is_empty() {
+        return None;
+    }
+    let highest = (0..run.len()).map(|i| pressures.iter().map(|(_, p)| p[i]).fold(f64::NEG_INFINITY, f64::max)).collect();
+    Some((highest, pressures.iter().map(|(s, _)| *s).collect()))
+}
+
+/// The brake signal whose going off marks a release.
+struct ReleaseSignal<'r> {
+    values: Cow<'r, [f64]>,
+    /// Below this the brake is off.
+    off_level: f64,
+    /// A binary signal's release is known to one sample period; a continuous one's is interpolated.
+    binary_period_s: Option<f64>,
+    channels: Vec<Signal>,
+    rule: String,
+}
+
+impl ReleaseSignal<'_> {
+    /// The first release after `t0`: where the signal, having been on, falls below the off level.
+    /// Returns the time and how well it is known.
+    fn after(&self, time: &[f64], t0: f64) -> Option<(f64, f64)> {
+        let start = time.partition_point(|&t| t <= t0).max(1);
+        let v = &self.values;
+        let i = (start..time.len()).find(|&i| v[i - 1] >= self.off_level && v[i] < self.off_level)?;
+        Some(match self.binary_period_s {
+            Some(period) => (time[i], period),
+            None => {
+                let f = (v[i - 1] - self.off_level) / (v[i - 1] - v[i]);
+                ((time[i - 1] + f * (time[i] - time[i - 1])).max(t0), 0.0)
+            }
+        })
+    }
+}
+
+fn release_signal<'r>(run: &'r Run, onset: OnsetSource, cfg: &MetricsConfig) -> Option<ReleaseSignal<'r>> {
+    let trigger = || {
+        run.get(Signal::BrakeTrigger).map(|v| ReleaseSignal {
+            values: Cow::Borrowed(v),
+            off_level: 0.5,
+            binary_period_s: Some(run.sample_period_s()),
+            channels: vec![Signal::BrakeTrigger],
+            rule: "released at the first sample where brake_trigger falls below 0.5 (known to one sample period)".into(),
+        })
+    };
+    let pedal = || {
+        run.get(Signal::PedalForce).map(|v| {
+            let off = RELEASE_FRACTION * cfg.pedal_threshold_n;
+            ReleaseSignal {
+                values: Cow::Borrowed(v),
+                off_level: off,
+                binary_period_s: None,
+                channels: vec![Signal::PedalForce],
+                rule: format!("released where pedal_force_n falls below {off} N ({RELEASE_FRACTION} × the onset threshold), interpolated"),
+            }
+        })
+    };
+    let pressure = || {
+        highest_pressure(run).map(|(highest, channels)| {
+            let off = RELEASE_FRACTION * cfg.pressure_threshold_pa;
+            ReleaseSignal {
+                values: Cow::Owned(highest),
+                off_level: off,
+                binary_period_s: None,
+                channels,
+                rule: format!(
+                    "released where the highest brake pressure falls below {} bar ({RELEASE_FRACTION} × the onset threshold), interpolated",
+                    off / 1e5
+                ),
+            }
+        })
+    };
+    match onset {
+        OnsetSource::TriggerEvent => trigger().or_else(pedal).or_else(pressure),
+        OnsetSource::PedalForce => pedal(),
+        OnsetSource::BrakePressure => pressure(),
+        OnsetSource::TriggerSample => trigger(),
+        OnsetSource::StartSpeed => None,
+    }
 }
 
 /// Times where `values` rises through `level`, interpolated between samples.
