@@ -104,7 +104,7 @@ pub fn of_stop(run: &Run, stop: &StopMetrics, cfg: &MetricsConfig) -> Result<Sto
     }
 
     // The same window the slip and adhesion figures are taken over.
-    let window_40_20_s = find_window(time, &reference, t0, stop.v0_kmh, cfg).ok().map(|w| (w.t40_s - t0, w.t20_s - t0));
+    let window_40_20_s = find_window(time, &reference, t0, stop.v0_kmh.unwrap_or(0.0), cfg).ok().map(|w| (w.t40_s - t0, w.t20_s - t0));
     Ok(StopTrace {
         file: run.label.clone(),
         condition: crate::export::condition_of(stop),

@@ -98,7 +98,7 @@ fn simulated_runs_go_through_metrics() {
                 s.adhesion_utilization,
                 s.slip_rms_pct
             );
-            assert!((s.v0_kmh - 50.0).abs() < 0.2);
+            assert!((s.v0_kmh.unwrap() - 50.0).abs() < 0.2);
             let mfdd = s.mfdd_mps2.unwrap();
             let mu = if surface == Surface::High { 0.78 } else { 0.27 };
             assert!(mfdd > 0.6 * mu * 9.81 && mfdd < 1.05 * mu * 9.81, "{rig:?} {surface:?}: MFDD {mfdd}");

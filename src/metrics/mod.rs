@@ -1,9 +1,13 @@
-//! The braking figures of every stop (DESIGN §4), one file per family. A figure that cannot be
-//! computed is `None` with a note saying why — never 0.
+//! The braking figures of every stop (DESIGN §4), one file per family, and the figures of every
+//! brake event (an application released before standstill, DESIGN §4.1). A figure that cannot be
+//! computed is `None` with a note saying why — never 0. Gaps in the channels a figure needs are
+//! judged stop by stop in [`gaps`].
 
 pub mod adhesion;
 pub mod coordination;
 pub mod distance_time;
+pub mod events;
+pub mod gaps;
 pub mod mfdd;
 pub mod slip;
 
@@ -15,7 +19,7 @@ use crate::config::{MetricsConfig, WheelChoice};
 use crate::error::Result;
 use crate::run::{Run, Signal};
 use crate::signal::{cumulative_integral, integral_at, interp, window_slope};
-use crate::stops::{find_stops, Reference, Stop};
+use crate::stops::{find_applications, Reference, Stop};
 use crate::units::mps_to_kmh;
 
 /// Slip figures of one wheel over the 40→20 km/h window.
@@ -38,7 +42,7 @@ pub struct StopMetrics {
     pub onset_uncertainty_s: f64,
     pub t0_s: f64,
     pub t_end_s: Option<f64>,
-    pub v0_kmh: f64,
+    pub v0_kmh: Option<f64>,
     pub braking_time_s: Option<f64>,
     pub braking_distance_m: Option<f64>,
     pub corrected_distance_m: Option<f64>,
@@ -58,6 +62,45 @@ pub struct StopMetrics {
     pub wheels: BTreeMap<&'static str, Option<WheelSlip>>,
     /// Why a figure is null, and what else is worth knowing, keyed by figure.
     pub notes: BTreeMap<String, String>,
+}
+
+pub use events::EventMetrics;
+
+/// What a run holds: its stops, with the ECE figures, and its brake events.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Evaluation {
+    pub stops: Vec<StopMetrics>,
+    pub events: Vec<EventMetrics>,
+}
+
+impl Evaluation {
+    pub fn is_empty(&self) -> bool {
+        self.stops.is_empty() && self.events.is_empty()
+    }
+
+    pub fn extend(&mut self, other: Evaluation) {
+        self.stops.extend(other.stops);
+        self.events.extend(other.events);
+    }
+}
+
+/// Add `text` to the note under `key` (after a "; " when there is one already).
+pub fn add_note(notes: &mut BTreeMap<String, String>, key: &str, text: impl Into<String>) {
+    let text = text.into();
+    notes
+        .entry(key.to_string())
+        .and_modify(|n| {
+            n.push_str("; ");
+            n.push_str(&text);
+        })
+        .or_insert(text);
+}
+
+/// The samples from `from_s` to `to_s`, with one more on either side.
+pub fn samples_around(time_s: &[f64], from_s: f64, to_s: f64) -> std::ops::Range<usize> {
+    let lo = time_s.partition_point(|&t| t < from_s).saturating_sub(1);
+    let hi = (time_s.partition_point(|&t| t <= to_s) + 1).min(time_s.len());
+    lo..hi
 }
 
 /// Everything one stop's figures are computed from.
@@ -94,34 +137,29 @@ impl StopContext<'_> {
     }
 
     pub fn note(&mut self, key: &str, text: impl Into<String>) {
-        let text = text.into();
-        self.notes
-            .entry(key.to_string())
-            .and_modify(|n| {
-                n.push_str("; ");
-                n.push_str(&text);
-            })
-            .or_insert(text);
+        add_note(&mut self.notes, key, text);
     }
 }
 
-/// The figures of every stop in a run.
+/// The figures of every stop in a run (its brake events left out).
 pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
+    evaluate(run, cfg).map(|e| e.stops)
+}
+
+/// The figures of every stop and every brake event in a run.
+pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
     let reference = Reference::of(run, cfg)?;
-    let (stops, stop_notes) = find_stops(run, &reference, cfg)?;
+    let found = find_applications(run, &reference, cfg)?;
     let time = &run.time_s;
 
-    let mut out = Vec::with_capacity(stops.len());
-    for (i, stop) in stops.iter().enumerate() {
+    let mut stops = Vec::with_capacity(found.stops.len());
+    for (i, stop) in found.stops.iter().enumerate() {
         // Distance and deceleration are worked out around each stop only, not over the whole log.
-        let lo = time.partition_point(|&t| t < stop.t0_s - 1.0).saturating_sub(1);
-        let end = stop.t_end_s.unwrap_or(f64::INFINITY);
-        let hi = (time.partition_point(|&t| t <= end + 1.0) + 1).min(time.len());
-        let (t_w, v_w) = (&time[lo..hi], &reference.speed_mps[lo..hi]);
+        let window = samples_around(time, stop.t0_s - 1.0, stop.t_end_s.unwrap_or(f64::INFINITY) + 1.0);
+        let (t_w, v_w) = (&time[window.clone()], &reference.speed_mps[window.clone()]);
         let distance_m = cumulative_integral(t_w, v_w);
         let decel_mps2 = window_slope(t_w, v_w, 0.5 * cfg.decel_window_s).into_iter().map(|a| -a).collect();
-        let mut ctx =
-            StopContext { run, reference: &reference, stop, cfg, window: lo..hi, distance_m, decel_mps2, notes: BTreeMap::new() };
+        let mut ctx = StopContext { run, reference: &reference, stop, cfg, window, distance_m, decel_mps2, notes: BTreeMap::new() };
         ctx.note("reference", format!("vehicle figures against {}", reference.description));
         if stop.onset_uncertainty_s > 0.0 {
             ctx.note(
@@ -133,7 +171,7 @@ pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
             );
         }
         if i == 0 {
-            for n in run.ingest_notes.iter().chain(&stop_notes) {
+            for n in run.ingest_notes.iter().chain(&found.notes) {
                 ctx.note("ingest", n.clone());
             }
         }
@@ -144,7 +182,7 @@ pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
         let (z_al, k, adhesion_utilization) = adhesion::compute(&mut ctx, window);
         let wheels = slip::compute(&mut ctx, window);
         let (slip_rms_pct, slip_optimal_pct) = slip::headline(&mut ctx, &wheels);
-        out.push(StopMetrics {
+        let mut metrics = StopMetrics {
             file: run.label.clone(),
             stop: i + 1,
             source: run.source().name(),
@@ -153,7 +191,7 @@ pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
             onset_uncertainty_s: stop.onset_uncertainty_s,
             t0_s: stop.t0_s,
             t_end_s: stop.t_end_s,
-            v0_kmh: mps_to_kmh(stop.v0_mps),
+            v0_kmh: Some(mps_to_kmh(stop.v0_mps)),
             braking_time_s: dt.braking_time_s,
             braking_distance_m: dt.braking_distance_m,
             corrected_distance_m: dt.corrected_distance_m,
@@ -172,7 +210,21 @@ pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
             slip_optimal_pct,
             wheels,
             notes: ctx.notes,
-        });
+        };
+        gaps::judge_stop(run, &reference, &found, stop, window, cfg).apply_to_stop(&mut metrics);
+        stops.push(metrics);
     }
-    Ok(out)
+
+    let mut events = Vec::with_capacity(found.events.len());
+    for (i, event) in found.events.iter().enumerate() {
+        let mut metrics = events::compute(run, &reference, event, i + 1, &found);
+        if i == 0 && stops.is_empty() {
+            for n in run.ingest_notes.iter().chain(&found.notes) {
+                add_note(&mut metrics.notes, "ingest", n.clone());
+            }
+        }
+        gaps::judge_event(run, &reference, &found, event, cfg).apply_to_event(&mut metrics);
+        events.push(metrics);
+    }
+    Ok(Evaluation { stops, events })
 }

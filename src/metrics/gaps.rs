@@ -1,0 +1,341 @@
+//! Gaps judged where they matter (DESIGN §3.1). Ingest bridges every gap and records it in
+//! [`Run::gaps`]; here each stop and each brake event looks at the gaps in the channels its
+//! figures need, over the time they need them. A gap no longer than `MetricsConfig::max_gap_s` is
+//! bridged, with a note on each figure that needs the channel; a longer one voids those figures
+//! (null, the note saying which channel, from when to when). A gap in a channel no figure needs
+//! there is a note under `gaps`; a gap outside every stop and event is only in the ingest note.
+//!
+//! | channel | over | voids (stop) | voids (event) |
+//! |---|---|---|---|
+//! | reference speed or time base | t0 − v0 fit .. t0 | v0 | v0 |
+//! | reference speed or time base | t0 − v0 fit .. end + crossing fit | every other figure | every speed figure |
+//! | onset channel | a gap holding t0 | v0, time, distance, corrected distance, mean deceleration, MFDD, coordination time | v0, duration, distance, deceleration, energy |
+//! | release channel | a gap holding the release | — | v at release, duration, distance, deceleration, energy |
+//! | wheel speed | the 40→20 km/h window | that wheel's slip; the headline slip when it is that wheel or the mean | — |
+//! | `distance_m` | the stop or event | distance, corrected distance, MFDD | distance |
+
+use std::collections::BTreeMap;
+
+use super::adhesion::Window;
+use super::{add_note, EventMetrics, StopMetrics};
+use crate::config::{MetricsConfig, WheelChoice};
+use crate::run::{Gap, Run, Signal, Wheel};
+use crate::stops::{Applications, Event, Reference, Stop};
+
+/// Every figure of a stop but v0, as note keys.
+const STOP_FIGURES_BUT_V0: [&str; 16] = [
+    "t_end_s",
+    "braking_time_s",
+    "braking_distance_m",
+    "corrected_distance_m",
+    "mfdd_mps2",
+    "mean_decel_mps2",
+    "peak_decel_mps2",
+    "coordination_time_s",
+    "z_al",
+    "adhesion_utilization",
+    "slip_rms_pct",
+    "slip_optimal_pct",
+    "wheels.fl",
+    "wheels.fr",
+    "wheels.rl",
+    "wheels.rr",
+];
+
+/// The figures of a stop measured from t0 or scaled by v0 = v(t0).
+const STOP_TIMING: [&str; 7] =
+    ["v0_kmh", "braking_time_s", "braking_distance_m", "corrected_distance_m", "mean_decel_mps2", "mfdd_mps2", "coordination_time_s"];
+
+/// The figures of an event that take the speed at onset or release, or the distance.
+const EVENT_SPEED_FIGURES: [&str; 4] = ["v_release_kmh", "distance_m", "mean_decel_mps2", "energy_j_per_kg"];
+
+/// When a need meets a gap.
+#[derive(Debug, Clone, Copy)]
+enum During {
+    /// Anywhere in `[from, to]`.
+    Overlaps(f64, f64),
+    /// A gap that holds this time (a crossing interpolated across it, or a held signal's edge seen
+    /// at its end).
+    Holds(f64),
+}
+
+impl During {
+    fn meets(self, gap: &Gap) -> bool {
+        match self {
+            During::Overlaps(from, to) => gap.from_s < to && gap.to_s > from,
+            During::Holds(t) => gap.from_s < t && t <= gap.to_s,
+        }
+    }
+}
+
+/// Figures that need a channel (`None`: the time base) over some time.
+struct Need {
+    channels: Vec<Option<Signal>>,
+    during: During,
+    /// What the channel is to these figures, for the notes: "the reference speed".
+    role: String,
+    figures: Vec<String>,
+}
+
+/// What the gaps do to one stop's or event's figures.
+#[derive(Debug, Default)]
+pub struct Verdicts {
+    /// Figures voided, with the reasons.
+    void: BTreeMap<String, Vec<String>>,
+    /// Figures computed across short gaps, with what was bridged.
+    bridged: BTreeMap<String, Vec<String>>,
+    /// Gaps inside the stop or event in channels no figure needs there.
+    unneeded: Vec<String>,
+}
+
+fn channel_name(signal: Option<Signal>) -> String {
+    match signal {
+        Some(s) => s.canonical(),
+        None => "the time base".to_string(),
+    }
+}
+
+fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &MetricsConfig) -> Verdicts {
+    let mut verdicts = Verdicts::default();
+    for gap in gaps {
+        let name = channel_name(gap.signal);
+        let (from, to, length) = (gap.from_s, gap.to_s, gap.duration_s());
+        let mut needed = false;
+        for need in needs.iter().filter(|n| n.channels.contains(&gap.signal) && n.during.meets(gap)) {
+            needed = true;
+            let (target, text) = if length > cfg.max_gap_s {
+                let why = match gap.signal {
+                    None => " (the reference channel's frames dropped out)",
+                    Some(_) => "",
+                };
+                (
+                    &mut verdicts.void,
+                    format!(
+                        "{name} ({}) has no samples from {from:.3} s to {to:.3} s{why}: a gap of {length:.3} s, longer than the {} s bridged (--max-gap)",
+                        need.role, cfg.max_gap_s
+                    ),
+                )
+            } else {
+                (&mut verdicts.bridged, format!("{name} ({}) bridged across a {length:.3} s gap from {from:.3} s to {to:.3} s", need.role))
+            };
+            for figure in &need.figures {
+                let reasons = target.entry(figure.clone()).or_default();
+                if !reasons.contains(&text) {
+                    reasons.push(text.clone());
+                }
+            }
+        }
+        if !needed && gap.from_s < span.1 && gap.to_s > span.0 {
+            verdicts
+                .unneeded
+                .push(format!("{name} has no samples from {from:.3} s to {to:.3} s ({length:.3} s) in this {what}; no figure needs it there"));
+        }
+    }
+    verdicts
+}
+
+fn reference_channels(reference: &Reference) -> Vec<Option<Signal>> {
+    std::iter::once(None).chain(reference.channels.iter().map(|&s| Some(s))).collect()
+}
+
+fn strings(keys: &[&str]) -> Vec<String> {
+    keys.iter().map(|k| k.to_string()).collect()
+}
+
+/// The gaps that matter to one stop. `window` is its 40→20 km/h window, if it has one.
+pub fn judge_stop(run: &Run, reference: &Reference, found: &Applications, stop: &Stop, window: Option<Window>, cfg: &MetricsConfig) -> Verdicts {
+    let t_last = run.time_s[run.time_s.len() - 1];
+    let t0 = stop.t0_s;
+    let span = (t0 - cfg.v0_fit_s, stop.t_end_s.map_or(t_last, |t| t + cfg.crossing_fit_s));
+    let mut needs = vec![
+        Need { channels: reference_channels(reference), during: During::Overlaps(t0 - cfg.v0_fit_s, t0), role: "the reference speed".into(), figures: strings(&["v0_kmh"]) },
+        Need {
+            channels: reference_channels(reference),
+            during: During::Overlaps(span.0, span.1),
+            role: "the reference speed".into(),
+            figures: strings(&STOP_FIGURES_BUT_V0),
+        },
+        Need {
+            channels: found.onset_channels.iter().map(|&s| Some(s)).collect(),
+            during: During::Holds(t0),
+            role: "the onset signal, at t0".into(),
+            figures: strings(&STOP_TIMING),
+        },
+    ];
+    if let Some(w) = window {
+        for wheel in Wheel::ALL {
+            let mut figures = vec![format!("wheels.{wheel}")];
+            if matches!(cfg.wheel, WheelChoice::Mean) || cfg.wheel == WheelChoice::One(wheel) {
+                figures.extend(strings(&["slip_rms_pct", "slip_optimal_pct"]));
+            }
+            needs.push(Need {
+                channels: vec![Some(Signal::WheelSpeed(wheel))],
+                during: During::Overlaps(w.t40_s, w.t20_s),
+                role: format!("wheel {wheel}'s speed, in the 40→20 km/h window"),
+                figures,
+            });
+        }
+    }
+    if run.has(Signal::Distance) {
+        needs.push(Need {
+            channels: vec![Some(Signal::Distance)],
+            during: During::Overlaps(span.0, span.1),
+            role: "the distance channel".into(),
+            figures: strings(&["braking_distance_m", "corrected_distance_m", "mfdd_mps2"]),
+        });
+    }
+    judge(&run.gaps, &needs, span, "stop", cfg)
+}
+
+/// The gaps that matter to one brake event.
+pub fn judge_event(run: &Run, reference: &Reference, found: &Applications, event: &Event, cfg: &MetricsConfig) -> Verdicts {
+    let (t0, t_release) = (event.t0_s, event.release_s);
+    let span = (t0 - cfg.v0_fit_s, t_release);
+    let mut needs = vec![
+        Need { channels: reference_channels(reference), during: During::Overlaps(span.0, t0), role: "the reference speed".into(), figures: strings(&["v0_kmh"]) },
+        Need {
+            channels: reference_channels(reference),
+            during: During::Overlaps(span.0, span.1),
+            role: "the reference speed".into(),
+            figures: strings(&EVENT_SPEED_FIGURES),
+        },
+        Need {
+            channels: found.onset_channels.iter().map(|&s| Some(s)).collect(),
+            during: During::Holds(t0),
+            role: "the onset signal, at t0".into(),
+            figures: strings(&["v0_kmh", "duration_s", "distance_m", "mean_decel_mps2", "energy_j_per_kg"]),
+        },
+        Need {
+            channels: found.release_channels.iter().map(|&s| Some(s)).collect(),
+            during: During::Holds(t_release),
+            role: "the release signal, at the release".into(),
+            figures: strings(&["v_release_kmh", "duration_s", "distance_m", "mean_decel_mps2", "energy_j_per_kg"]),
+        },
+    ];
+    if run.has(Signal::Distance) {
+        needs.push(Need {
+            channels: vec![Some(Signal::Distance)],
+            during: During::Overlaps(span.0, span.1),
+            role: "the distance channel".into(),
+            figures: strings(&["distance_m"]),
+        });
+    }
+    judge(&run.gaps, &needs, span, "brake event", cfg)
+}
+
+impl Verdicts {
+    /// Null the voided figures and write every verdict into the notes. `take(key)` nulls a figure
+    /// and says whether it had a value.
+    fn apply(self, notes: &mut BTreeMap<String, String>, mut take: impl FnMut(&str) -> bool) {
+        for (key, reasons) in &self.void {
+            let reason = reasons.join("; ");
+            let had_value = take(key);
+            // A figure that had a value loses the note on how it was computed; one that was null
+            // already keeps its earlier reason after this one.
+            let text = match notes.remove(key) {
+                Some(earlier) if !had_value => format!("{reason}; {earlier}"),
+                _ => reason,
+            };
+            notes.insert(key.clone(), text);
+        }
+        for (key, bridged) in &self.bridged {
+            if !self.void.contains_key(key) {
+                for text in bridged {
+                    add_note(notes, key, text.clone());
+                }
+            }
+        }
+        for text in self.unneeded {
+            add_note(notes, "gaps", text);
+        }
+    }
+
+    pub fn apply_to_stop(self, m: &mut StopMetrics) {
+        let mut notes = std::mem::take(&mut m.notes);
+        self.apply(&mut notes, |key| {
+            if let Some(wheel) = key.strip_prefix("wheels.") {
+                return m.wheels.get_mut(wheel).is_some_and(|f| f.take().is_some());
+            }
+            let slot = match key {
+                "v0_kmh" => &mut m.v0_kmh,
+                "t_end_s" => &mut m.t_end_s,
+                "braking_time_s" => &mut m.braking_time_s,
+                "braking_distance_m" => &mut m.braking_distance_m,
+                "corrected_distance_m" => &mut m.corrected_distance_m,
+                "mfdd_mps2" => &mut m.mfdd_mps2,
+                "mean_decel_mps2" => &mut m.mean_decel_mps2,
+                "peak_decel_mps2" => &mut m.peak_decel_mps2,
+                "coordination_time_s" => &mut m.coordination_time_s,
+                "z_al" => &mut m.z_al,
+                "adhesion_utilization" => &mut m.adhesion_utilization,
+                "slip_rms_pct" => &mut m.slip_rms_pct,
+                "slip_optimal_pct" => &mut m.slip_optimal_pct,
+                other => unreachable!("no stop figure {other}"),
+            };
+            slot.take().is_some()
+        });
+        m.notes = notes;
+    }
+
+    pub fn apply_to_event(self, m: &mut EventMetrics) {
+        let mut notes = std::mem::take(&mut m.notes);
+        self.apply(&mut notes, |key| {
+            let slot = match key {
+                "v0_kmh" => &mut m.v0_kmh,
+                "v_release_kmh" => &mut m.v_release_kmh,
+                "duration_s" => &mut m.duration_s,
+                "distance_m" => &mut m.distance_m,
+                "mean_decel_mps2" => &mut m.mean_decel_mps2,
+                "energy_j_per_kg" => &mut m.energy_j_per_kg,
+                other => unreachable!("no event figure {other}"),
+            };
+            slot.take().is_some()
+        });
+        m.notes = notes;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gap(signal: Option<Signal>, from_s: f64, to_s: f64) -> Gap {
+        Gap { signal, from_s, to_s }
+    }
+
+    fn need(channel: Signal, during: During, figures: &[&str]) -> Need {
+        Need { channels: vec![Some(channel)], during, role: "test".into(), figures: strings(figures) }
+    }
+
+    #[test]
+    fn long_gaps_void_short_ones_bridge_and_others_are_noted() {
+        let cfg = MetricsConfig::default();
+        let needs = [
+            need(Signal::VehicleSpeed, During::Overlaps(1.0, 5.0), &["a", "b"]),
+            need(Signal::PedalForce, During::Holds(1.0), &["b", "c"]),
+        ];
+        let gaps = [
+            gap(Some(Signal::VehicleSpeed), 2.0, 2.5),  // long, inside: voids a and b
+            gap(Some(Signal::VehicleSpeed), 3.0, 3.1),  // short: bridges a and b
+            gap(Some(Signal::PedalForce), 0.9, 1.0),    // short, holds t0 at its end: bridges b and c
+            gap(Some(Signal::PedalForce), 2.0, 3.0),    // long, but not at t0: a note
+            gap(Some(Signal::AccelX), 4.0, 6.0),        // no figure needs it: a note
+            gap(Some(Signal::VehicleSpeed), 6.0, 9.0),  // outside the span: nothing
+        ];
+        let v = judge(&gaps, &needs, (1.0, 5.0), "stop", &cfg);
+        assert_eq!(v.void.keys().collect::<Vec<_>>(), ["a", "b"]);
+        assert!(v.void["a"][0].contains("from 2.000 s to 2.500 s") && v.void["a"][0].contains("0.500 s"), "{:?}", v.void);
+        assert_eq!(v.bridged.keys().collect::<Vec<_>>(), ["a", "b", "c"]);
+        assert_eq!(v.bridged["b"].len(), 2);
+        assert_eq!(v.unneeded.len(), 2, "{:?}", v.unneeded);
+    }
+
+    #[test]
+    fn a_gap_is_long_only_past_the_configured_length() {
+        let needs = [need(Signal::VehicleSpeed, During::Overlaps(0.0, 10.0), &["a"])];
+        let gaps = [gap(Some(Signal::VehicleSpeed), 2.0, 2.3)];
+        let lenient = MetricsConfig { max_gap_s: 0.5, ..MetricsConfig::default() };
+        assert!(judge(&gaps, &needs, (0.0, 10.0), "stop", &lenient).void.is_empty());
+        assert_eq!(judge(&gaps, &needs, (0.0, 10.0), "stop", &MetricsConfig::default()).void.len(), 1);
+    }
+}
