@@ -1,13 +1,16 @@
 //! brakeval metrics LOG... [--map FILE.toml] [--mu K] [--wheel fl|fr|rl|rr|mean]
-//!                         [--stop-speed KMH] [--v-nom KMH] [--format table|json|jsonl|csv|md] [-o FILE]
+//!                         [--stop-speed KMH] [--v-nom KMH] [--max-gap S]
+//!                         [--format table|json|jsonl|csv|md] [-o FILE] [--events-csv FILE]
 //!
 //! Reads each log (CSV or MCAP, told apart by content), finds every stop in it and prints the
 //! ECE braking figures of each: v0, braking time and distance, corrected distance, MFDD, mean and
 //! peak deceleration, coordination time, z_AL, adhesion utilisation, and per-wheel slip RMS and
-//! share of time at 10–20 % slip over 40→20 km/h. Figures that cannot be computed are null with
-//! a note. A log that cannot be read, or holds no stop, is reported on stderr and makes the exit
-//! status 2; the other logs are still reported. Several logs are evaluated in parallel, with a
-//! progress bar on a terminal; `--format jsonl` streams each log's stops as it is done.
+//! share of time at 10–20 % slip over 40→20 km/h. Applications released before standstill are
+//! brake events, listed after the stops with their own figures. Figures that cannot be computed
+//! (a gap in a channel they need, among others) are null with a note. A log that cannot be read,
+//! or holds neither a stop nor a brake event, is reported on stderr and makes the exit status 2;
+//! the other logs are still reported. Several logs are evaluated in parallel, with a progress bar
+//! on a terminal; `--format jsonl` streams each log's stops and events as it is done.
 
 use std::path::PathBuf;
 
@@ -20,7 +23,8 @@ use brakeval::config::{MetricsConfig, WheelChoice};
 use brakeval::error::{Error, Result};
 use brakeval::export::{exporter, Format};
 use brakeval::ingest::{read_run, IngestOptions, Mapping};
-use brakeval::metrics::{compute, StopMetrics};
+use brakeval::export::csv::render_events;
+use brakeval::metrics::{Evaluation, StopMetrics};
 use brakeval::run::Wheel;
 use brakeval::write::atomic_write_text;
 
@@ -41,7 +45,8 @@ Examples:
 
 Onset, best source first: trigger times (MCAP /brake message at the edge, brake_trigger_time_s
 column), pedal force or brake pressure threshold (interpolated), sampled brake_trigger, and
---start-speed. A stop ends when the reference speed falls below --stop-speed.";
+--start-speed. A stop ends when the reference speed falls below --stop-speed; an application
+released before that is a brake event (the CSV table holds stops; --events-csv writes the events).";
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = EXAMPLES)]
@@ -79,6 +84,9 @@ pub struct Args {
     /// Window over which deceleration is averaged for the peak and the coordination time, s
     #[arg(long, value_name = "S", default_value_t = 0.1, allow_negative_numbers = true)]
     pub decel_window: f64,
+    /// Longest gap in a channel a figure needs that is bridged (with a note); a longer one voids the figures that need it, s
+    #[arg(long, value_name = "S", default_value_t = brakeval::ingest::MAX_GAP_S, allow_negative_numbers = true)]
+    pub max_gap: f64,
     /// Drop samples whose time does not increase instead of failing
     #[arg(long)]
     pub repair_time: bool,
@@ -87,6 +95,9 @@ pub struct Args {
     /// Write the output to this file (atomically) instead of stdout
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
+    /// Also write the brake events (applications released before standstill) as a CSV table to this file (atomically)
+    #[arg(long, value_name = "FILE")]
+    pub events_csv: Option<PathBuf>,
 }
 
 fn parse_fractions(text: &str) -> std::result::Result<(f64, f64), String> {
@@ -126,27 +137,44 @@ impl Args {
                 WheelArg::Rr => WheelChoice::One(Wheel::Rr),
             },
             decel_window_s: positive("--decel-window", self.decel_window)?,
+            max_gap_s: positive("--max-gap", self.max_gap)?,
             ..MetricsConfig::default()
         })
     }
 }
 
-/// Figures of one log, or why there are none.
+/// The stops of one log, or why there are none: what `compare` and `check` read. A log with brake
+/// events but no stop is an error here, since those commands need stops held to standstill.
 pub fn evaluate(path: &std::path::Path, ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
     evaluate_run(path, ingest, cfg).map(|(_, stops)| stops)
 }
 
 /// The same, with the run itself (its metadata), for the commands that look at it too.
 pub fn evaluate_run(path: &std::path::Path, ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<(brakeval::run::Run, Vec<StopMetrics>)> {
+    let (run, evaluation) = evaluate_log(path, ingest, cfg)?;
+    if evaluation.stops.is_empty() {
+        return Err(Error::input(
+            &run.label,
+            format!(
+                "no stop found: {} brake application(s) released before standstill (brake events), but bench-road comparison and golden checks need stops held to standstill; `brakeval metrics` lists the events",
+                evaluation.events.len()
+            ),
+        ));
+    }
+    Ok((run, evaluation.stops))
+}
+
+/// Stops and brake events of one log; an error when it holds neither.
+pub fn evaluate_log(path: &std::path::Path, ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<(brakeval::run::Run, Evaluation)> {
     let run = read_run(path, ingest)?;
-    let stops = compute(&run, cfg)?;
-    if stops.is_empty() {
+    let evaluation = brakeval::metrics::evaluate(&run, cfg)?;
+    if evaluation.is_empty() {
         return Err(Error::input(
             &run.label,
             "no stop found: no brake onset while the vehicle was moving; check the trigger, pedal or pressure channel (and --pedal-threshold / --pressure-threshold), or time stops by speed with --start-speed KMH",
         ));
     }
-    Ok((run, stops))
+    Ok((run, evaluation))
 }
 
 pub fn run(args: Args) -> Result<i32> {
@@ -154,16 +182,16 @@ pub fn run(args: Args) -> Result<i32> {
     let mapping = args.map.as_deref().map(Mapping::load).transpose()?;
     let ingest = IngestOptions { mapping, repair_time: args.repair_time };
     // Logs are read and evaluated in parallel; results keep the order of the command line,
-    // except JSON lines, which stream each log's stops as soon as it is done.
+    // except JSON lines, which stream each log's stops and events as soon as it is done.
     let streaming = args.format == Format::Jsonl && args.output.is_none();
     let bar = brakeval::output::progress::bar(args.logs.len(), "logs");
-    let results: Vec<Result<Vec<StopMetrics>>> = args
+    let results: Vec<Result<Evaluation>> = args
         .logs
         .par_iter()
         .map(|path| {
-            let result = evaluate(path, &ingest, &cfg);
-            if let (true, Ok(stops)) = (streaming, &result) {
-                let text = exporter(Format::Jsonl).render(stops);
+            let result = evaluate_log(path, &ingest, &cfg).map(|(_, evaluation)| evaluation);
+            if let (true, Ok(evaluation)) = (streaming, &result) {
+                let text = exporter(Format::Jsonl).render_evaluation(evaluation);
                 let mut out = std::io::stdout().lock();
                 let _ = out.write_all(text.as_bytes()).and_then(|_| out.flush());
             }
@@ -172,11 +200,11 @@ pub fn run(args: Args) -> Result<i32> {
         })
         .collect();
     bar.finish_and_clear();
-    let mut all = Vec::new();
+    let mut all = Evaluation::default();
     let mut failed = 0;
     for result in results {
         match result {
-            Ok(stops) => all.extend(stops),
+            Ok(evaluation) => all.extend(evaluation),
             Err(e) => {
                 failed += 1;
                 eprintln!("brakeval: error: {e}");
@@ -184,11 +212,21 @@ pub fn run(args: Args) -> Result<i32> {
         }
     }
     // With nothing to report, an earlier output file is left as it was.
-    if !all.is_empty() && !streaming {
-        let text = exporter(args.format).render(&all);
-        match &args.output {
-            Some(path) => atomic_write_text(path, &text)?,
-            None => print!("{text}"),
+    if !all.is_empty() {
+        if !streaming {
+            let text = exporter(args.format).render_evaluation(&all);
+            match &args.output {
+                Some(path) => atomic_write_text(path, &text)?,
+                None => print!("{text}"),
+            }
+        }
+        match &args.events_csv {
+            Some(path) => atomic_write_text(path, &render_events(&all.events))?,
+            None if args.format == Format::Csv && !all.events.is_empty() => eprintln!(
+                "brakeval: note: {} brake event(s) (applications released before standstill) are not rows of the CSV table of stops; write them with --events-csv FILE",
+                all.events.len()
+            ),
+            None => {}
         }
     }
     Ok(if failed > 0 { 2 } else { 0 })

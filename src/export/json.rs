@@ -1,11 +1,11 @@
-//! One JSON document: `{"brakeval": VERSION, "schema": 1, "stops": [ ...one object per stop... ]}`.
-//! Keys are those of [`StopMetrics`] (DESIGN §4); a figure that cannot be computed is `null` and
-//! `notes` says why.
+//! One JSON document: `{"brakeval": VERSION, "schema": 1, "stops": [...], "events": [...]}`, one
+//! object per stop and one per brake event. Keys are those of [`StopMetrics`] (DESIGN §4) and
+//! [`EventMetrics`]; a figure that cannot be computed is `null` and `notes` says why.
 
 use serde::Serialize;
 
 use super::Exporter;
-use crate::metrics::StopMetrics;
+use crate::metrics::{EventMetrics, Evaluation, StopMetrics};
 
 /// Bumped only when a key changes meaning or disappears.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -17,25 +17,43 @@ struct Document<'a> {
     brakeval: &'static str,
     schema: u32,
     stops: &'a [StopMetrics],
+    events: &'a [EventMetrics],
 }
 
 impl Exporter for JsonExporter {
-    fn render(&self, stops: &[StopMetrics]) -> String {
-        let doc = Document { brakeval: env!("CARGO_PKG_VERSION"), schema: SCHEMA_VERSION, stops };
+    fn render_evaluation(&self, evaluation: &Evaluation) -> String {
+        let doc = Document {
+            brakeval: env!("CARGO_PKG_VERSION"),
+            schema: SCHEMA_VERSION,
+            stops: &evaluation.stops,
+            events: &evaluation.events,
+        };
         let mut out = serde_json::to_string_pretty(&doc).expect("metrics serialise");
         out.push('\n');
         out
     }
 }
 
-/// One compact JSON object per stop per line (the keys of [`StopMetrics`]).
+/// One compact JSON object per stop and per brake event per line: the keys of [`StopMetrics`]
+/// or [`EventMetrics`] after `"kind": "stop"` or `"kind": "event"`.
 pub struct JsonLinesExporter;
 
+#[derive(Serialize)]
+struct Line<'a, T> {
+    kind: &'static str,
+    #[serde(flatten)]
+    item: &'a T,
+}
+
 impl Exporter for JsonLinesExporter {
-    fn render(&self, stops: &[StopMetrics]) -> String {
+    fn render_evaluation(&self, evaluation: &Evaluation) -> String {
         let mut out = String::new();
-        for stop in stops {
-            out.push_str(&serde_json::to_string(stop).expect("metrics serialise"));
+        for stop in &evaluation.stops {
+            out.push_str(&serde_json::to_string(&Line { kind: "stop", item: stop }).expect("metrics serialise"));
+            out.push('\n');
+        }
+        for event in &evaluation.events {
+            out.push_str(&serde_json::to_string(&Line { kind: "event", item: event }).expect("metrics serialise"));
             out.push('\n');
         }
         out

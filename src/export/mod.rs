@@ -12,7 +12,7 @@ pub mod report;
 pub mod table;
 pub mod verdicts;
 
-use crate::metrics::StopMetrics;
+use crate::metrics::{EventMetrics, Evaluation, StopMetrics};
 
 /// `--format`
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -21,17 +21,24 @@ pub enum Format {
     Table,
     /// One JSON document (stable keys, see README)
     Json,
-    /// One JSON object per stop per line, streamed as each log is done
+    /// One JSON object per stop or brake event per line, streamed as each log is done
     Jsonl,
-    /// One row per stop; the paper's table columns first
+    /// One row per stop; the paper's table columns first (brake events: --events-csv)
     Csv,
     /// A Markdown table
     Md,
 }
 
-/// Turns stop figures into one output document.
+/// Turns figures into one output document.
 pub trait Exporter {
-    fn render(&self, stops: &[StopMetrics]) -> String;
+    /// Stops and brake events. (The CSV table holds stops only: brake events have a table of
+    /// their own, [`csv::render_events`].)
+    fn render_evaluation(&self, evaluation: &Evaluation) -> String;
+
+    /// Stops alone, as `compare` and `check` read them.
+    fn render(&self, stops: &[StopMetrics]) -> String {
+        self.render_evaluation(&Evaluation { stops: stops.to_vec(), events: Vec::new() })
+    }
 }
 
 pub fn exporter(format: Format) -> Box<dyn Exporter> {
@@ -46,11 +53,17 @@ pub fn exporter(format: Format) -> Box<dyn Exporter> {
 
 /// The condition a stop is filed under: the log's own, else the file's stem.
 pub fn condition_of(stop: &StopMetrics) -> String {
-    stop.condition.clone().unwrap_or_else(|| {
-        std::path::Path::new(&stop.file)
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| stop.file.clone())
+    condition_or_stem(&stop.condition, &stop.file)
+}
+
+/// The condition a brake event is filed under, as for stops.
+pub fn event_condition(event: &EventMetrics) -> String {
+    condition_or_stem(&event.condition, &event.file)
+}
+
+fn condition_or_stem(condition: &Option<String>, file: &str) -> String {
+    condition.clone().unwrap_or_else(|| {
+        std::path::Path::new(file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| file.to_string())
     })
 }
 
@@ -63,7 +76,7 @@ pub struct Column {
 
 /// The figures shown in the table and Markdown formats (the CSV and JSON carry everything).
 pub const SUMMARY_COLUMNS: &[Column] = &[
-    Column { header: "v0 km/h", decimals: 2, value: |s| Some(s.v0_kmh) },
+    Column { header: "v0 km/h", decimals: 2, value: |s| s.v0_kmh },
     Column { header: "time s", decimals: 3, value: |s| s.braking_time_s },
     Column { header: "dist m", decimals: 3, value: |s| s.braking_distance_m },
     Column { header: "corr m", decimals: 3, value: |s| s.corrected_distance_m },
@@ -76,6 +89,30 @@ pub const SUMMARY_COLUMNS: &[Column] = &[
     Column { header: "slip RMS %", decimals: 2, value: |s| s.slip_rms_pct },
     Column { header: "slip 10–20 %", decimals: 2, value: |s| s.slip_optimal_pct },
 ];
+
+/// A column of the brake-event tables.
+pub struct EventColumn {
+    pub header: &'static str,
+    pub decimals: usize,
+    pub value: fn(&EventMetrics) -> Option<f64>,
+}
+
+/// The figures of a brake event shown in the table and Markdown formats.
+pub const EVENT_COLUMNS: &[EventColumn] = &[
+    EventColumn { header: "t0 s", decimals: 3, value: |e| Some(e.t0_s) },
+    EventColumn { header: "release s", decimals: 3, value: |e| Some(e.t_release_s) },
+    EventColumn { header: "v0 km/h", decimals: 2, value: |e| e.v0_kmh },
+    EventColumn { header: "v release km/h", decimals: 2, value: |e| e.v_release_kmh },
+    EventColumn { header: "duration s", decimals: 3, value: |e| e.duration_s },
+    EventColumn { header: "dist m", decimals: 3, value: |e| e.distance_m },
+    EventColumn { header: "mean m/s²", decimals: 3, value: |e| e.mean_decel_mps2 },
+    EventColumn { header: "energy J/kg", decimals: 1, value: |e| e.energy_j_per_kg },
+];
+
+/// What a reader of a table should know of a brake event: why figures are missing, gaps.
+pub fn event_reader_notes(event: &EventMetrics) -> Vec<String> {
+    event.notes.iter().filter(|(k, _)| !matches!(k.as_str(), "reference" | "release")).map(|(k, v)| format!("{k}: {v}")).collect()
+}
 
 /// Notes worth showing a reader next to a table: why figures are missing, how the onset is known.
 /// (Informational notes — the reference speed, the filter — stay in JSON and CSV.)

@@ -1,49 +1,81 @@
-//! Aligned text for a terminal.
+//! Aligned text for a terminal: the stops, then the brake events (applications released before
+//! standstill) in a table of their own, then the notes.
 
-use super::{condition_of, fmt_value, reader_notes, Exporter, SUMMARY_COLUMNS};
-use crate::metrics::StopMetrics;
+use super::{condition_of, event_condition, event_reader_notes, fmt_value, reader_notes, Exporter, EVENT_COLUMNS, SUMMARY_COLUMNS};
+use crate::metrics::Evaluation;
 
 pub struct TableExporter;
 
-impl Exporter for TableExporter {
-    fn render(&self, stops: &[StopMetrics]) -> String {
-        let mut header: Vec<String> = vec!["file".into(), "condition".into(), "stop".into(), "source".into()];
-        header.extend(SUMMARY_COLUMNS.iter().map(|c| c.header.to_string()));
-        let rows: Vec<Vec<String>> = stops
+/// Columns padded to their widest cell: the first left-aligned, the others right-aligned.
+fn aligned(header: &[String], rows: &[Vec<String>]) -> String {
+    let widths: Vec<usize> = (0..header.len())
+        .map(|i| rows.iter().map(|r| r[i].chars().count()).chain([header[i].chars().count()]).max().unwrap_or(0))
+        .collect();
+    let line = |cells: &[String]| {
+        cells
             .iter()
-            .map(|s| {
-                let mut row = vec![s.file.clone(), condition_of(s), s.stop.to_string(), s.source.to_string()];
-                row.extend(SUMMARY_COLUMNS.iter().map(|c| fmt_value((c.value)(s), c.decimals)));
-                row
+            .enumerate()
+            .map(|(i, c)| {
+                let pad = widths[i] - c.chars().count();
+                if i == 0 { format!("{c}{}", " ".repeat(pad)) } else { format!("{}{c}", " ".repeat(pad)) }
             })
-            .collect();
-        let widths: Vec<usize> = (0..header.len())
-            .map(|i| rows.iter().map(|r| r[i].chars().count()).chain([header[i].chars().count()]).max().unwrap_or(0))
-            .collect();
-        let line = |cells: &[String]| {
-            cells
-                .iter()
-                .enumerate()
-                .map(|(i, c)| {
-                    let pad = widths[i] - c.chars().count();
-                    if i == 0 { format!("{c}{}", " ".repeat(pad)) } else { format!("{}{c}", " ".repeat(pad)) }
-                })
-                .collect::<Vec<_>>()
-                .join("  ")
-                .trim_end()
-                .to_string()
-        };
-        let mut out = String::new();
-        out.push_str(&line(&header));
+            .collect::<Vec<_>>()
+            .join("  ")
+            .trim_end()
+            .to_string()
+    };
+    let mut out = line(header);
+    out.push('\n');
+    for row in rows {
+        out.push_str(&line(row));
         out.push('\n');
-        for row in &rows {
-            out.push_str(&line(row));
-            out.push('\n');
+    }
+    out
+}
+
+impl Exporter for TableExporter {
+    fn render_evaluation(&self, evaluation: &Evaluation) -> String {
+        let (stops, events) = (&evaluation.stops, &evaluation.events);
+        let mut out = String::new();
+        if !stops.is_empty() || events.is_empty() {
+            let mut header: Vec<String> = vec!["file".into(), "condition".into(), "stop".into(), "source".into()];
+            header.extend(SUMMARY_COLUMNS.iter().map(|c| c.header.to_string()));
+            let rows: Vec<Vec<String>> = stops
+                .iter()
+                .map(|s| {
+                    let mut row = vec![s.file.clone(), condition_of(s), s.stop.to_string(), s.source.to_string()];
+                    row.extend(SUMMARY_COLUMNS.iter().map(|c| fmt_value((c.value)(s), c.decimals)));
+                    row
+                })
+                .collect();
+            out.push_str(&aligned(&header, &rows));
+        }
+        if !events.is_empty() {
+            if !out.is_empty() {
+                out.push('\n');
+            }
+            out.push_str("brake events (released before standstill):\n");
+            let mut header: Vec<String> = vec!["file".into(), "condition".into(), "event".into(), "source".into()];
+            header.extend(EVENT_COLUMNS.iter().map(|c| c.header.to_string()));
+            let rows: Vec<Vec<String>> = events
+                .iter()
+                .map(|e| {
+                    let mut row = vec![e.file.clone(), event_condition(e), e.event.to_string(), e.source.to_string()];
+                    row.extend(EVENT_COLUMNS.iter().map(|c| fmt_value((c.value)(e), c.decimals)));
+                    row
+                })
+                .collect();
+            out.push_str(&aligned(&header, &rows));
         }
         let mut notes = String::new();
         for s in stops {
             for n in reader_notes(s) {
                 notes.push_str(&format!("  {} stop {}: {n}\n", s.file, s.stop));
+            }
+        }
+        for e in events {
+            for n in event_reader_notes(e) {
+                notes.push_str(&format!("  {} event {}: {n}\n", e.file, e.event));
             }
         }
         if !notes.is_empty() {
