@@ -357,9 +357,12 @@ fn short_gaps_in_speed_are_bridged() {
     }
 }
 
-/// A gap of 0.31 s (> 0.2 s) in the speed column: exit 2 naming the column and the gap.
+/// A gap of 0.31 s (> 0.2 s) in the speed column, inside the stop: the log is evaluated (exit 0),
+/// and every figure of the stop taken from the speed after onset is null with a note naming the
+/// channel and the gap; v0, measured before the gap, stays. With `--max-gap 0.5` the same gap is
+/// bridged, with a note.
 #[test]
-fn long_gap_in_speed_is_rejected() {
+fn long_gap_in_speed_voids_the_stop_figures() {
     let dir = scratch();
     let path = edited_csv(dir.path(), "long_gap.csv", |h, rows| {
         let v = col(h, "vehicle_speed_mps");
@@ -367,7 +370,24 @@ fn long_gap_in_speed_is_rejected() {
             row[v].clear();
         }
     });
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "vehicle_speed_mps", "gap of 0.310 s", "0.2 s"]);
+    let stops = assert_ok(&metrics(&[&path], &["--format", "json"]));
+    assert_eq!(stops.len(), 1);
+    let stop = &stops[0];
+    assert!((num(stop, "v0_kmh") - 60.0).abs() < 1e-6, "v0 comes from before the gap");
+    for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "slip_rms_pct", "t_end_s"] {
+        assert!(stop[key].is_null(), "{key} = {}", stop[key]);
+        let note = stop["notes"][key].as_str().unwrap_or_default();
+        assert!(
+            note.contains("vehicle_speed_mps") && note.contains("from 1.490 s to 1.800 s") && note.contains("0.310 s"),
+            "{key}: {note}"
+        );
+    }
+    assert!(stop["wheels"]["fl"].is_null());
+
+    let stops = assert_ok(&metrics(&[&path], &["--format", "json", "--max-gap", "0.5"]));
+    let stop = &stops[0];
+    assert!((num(stop, "braking_distance_m") - Profile::new(60.0, 1.0, 7.0).braking_distance_m(0.5)).abs() < 0.05);
+    assert!(stop["notes"]["braking_distance_m"].as_str().unwrap_or_default().contains("bridged across a 0.310 s gap"));
 }
 
 /// A blank time cell at data row k: exit 2, naming time and the row.
