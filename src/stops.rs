@@ -164,8 +164,12 @@ pub fn find_applications(run: &Run, reference: &Reference, cfg: &MetricsConfig) 
         let t_end = reference.fall_time(time, stop_speed, t0, cfg);
         let (onset, onset_uncertainty_s) = (onsets.source, onsets.uncertainty_s);
         match released {
-            // Released before the speed fell below the stop speed: a brake event.
-            Some((release_s, release_uncertainty_s)) if t_end.is_none_or(|t| t > release_s) => {
+            // Released before the speed fell below the stop speed: a brake event. When the speed
+            // is not known at the release (a long gap in it holds the release, or it has no sample
+            // after), the vehicle may have stopped unseen: a stop, whose figures the gap voids.
+            Some((release_s, release_uncertainty_s))
+                if t_end.is_none_or(|t| t > release_s) && !speed_unknown_at(run, reference, release_s, cfg) =>
+            {
                 let v_release_mps = initial_speed(time, &reference.speed_mps, release_s, cfg.v0_fit_s);
                 found.events.push(Event { t0_s: t0, onset, onset_uncertainty_s, release_s, release_uncertainty_s, v0_mps: v0, v_release_mps });
                 busy_until = release_s;
@@ -180,6 +184,14 @@ pub fn find_applications(run: &Run, reference: &Reference, cfg: &MetricsConfig) 
         }
     }
     Ok(found)
+}
+
+/// Whether the reference speed is missing at `t`: a gap in it (or in the time base) longer than
+/// the bridged length holds `t`.
+fn speed_unknown_at(run: &Run, reference: &Reference, t: f64, cfg: &MetricsConfig) -> bool {
+    run.gaps.iter().any(|g| {
+        g.signal.is_none_or(|s| reference.channels.contains(&s)) && g.duration_s() > cfg.max_gap_s && g.from_s < t && t <= g.to_s
+    })
 }
 
 /// v0: the reference speed at t0 from a straight line fitted to the samples just before it, which

@@ -117,12 +117,7 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
     run.trigger_events_s.dedup();
 
     let step = run.sample_period_s();
-    let time_gaps: Vec<Gap> = run
-        .time_s
-        .windows(2)
-        .filter(|w| w[1] - w[0] > TIME_GAP_STEPS * step)
-        .map(|w| Gap { signal: None, from_s: w[0], to_s: w[1] })
-        .collect();
+    let time_gaps = step_gaps(None, &run.time_s);
     if !time_gaps.is_empty() {
         run.ingest_notes.push(format!(
             "time: {} (steps longer than {TIME_GAP_STEPS} × the median step of {step:.4} s); every channel is interpolated across them",
@@ -183,6 +178,18 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// The steps of a channel's own timestamps longer than [`TIME_GAP_STEPS`] × its median step, as
+/// gaps of `signal` (`None`: the time base). A reader that puts a channel sampled on its own clock
+/// onto the time base records its dropouts with this, before interpolation hides them.
+pub fn step_gaps(signal: Option<Signal>, time_s: &[f64]) -> Vec<Gap> {
+    let step = crate::signal::median_step(time_s);
+    time_s
+        .windows(2)
+        .filter(|w| w[1] - w[0] > TIME_GAP_STEPS * step)
+        .map(|w| Gap { signal, from_s: w[0], to_s: w[1] })
+        .collect()
 }
 
 /// "2 gap(s), longest 1.400 s from 12.300 s to 13.700 s", for the notes.
