@@ -1,7 +1,7 @@
 //! Markdown tables, for reports and pull requests: the stops, then the brake events
 //! (applications released before standstill), then the notes.
 
-use super::{condition_of, event_condition, event_reader_notes, fmt_value, reader_notes, Exporter, EVENT_COLUMNS, SUMMARY_COLUMNS};
+use super::{condition_of, event_condition, event_reader_notes, fmt_value, reader_notes_grouped, Exporter, EVENT_COLUMNS, SUMMARY_COLUMNS};
 use crate::metrics::Evaluation;
 
 pub struct MarkdownExporter;
@@ -47,7 +47,7 @@ impl Exporter for MarkdownExporter {
         }
         let notes: Vec<String> = stops
             .iter()
-            .flat_map(|s| reader_notes(s).into_iter().map(move |n| format!("- {} stop {}: {}", s.file, s.stop, n)))
+            .flat_map(|s| reader_notes_grouped(s).into_iter().map(move |n| format!("- {} stop {}: {}", s.file, s.stop, n)))
             .chain(events.iter().flat_map(|e| event_reader_notes(e).into_iter().map(move |n| format!("- {} event {}: {}", e.file, e.event, n))))
             .collect();
         if !notes.is_empty() {

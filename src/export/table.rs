@@ -1,7 +1,7 @@
 //! Aligned text for a terminal: the stops, then the brake events (applications released before
 //! standstill) in a table of their own, then the notes.
 
-use super::{condition_of, event_condition, event_reader_notes, fmt_value, reader_notes, Exporter, EVENT_COLUMNS, SUMMARY_COLUMNS};
+use super::{condition_of, event_condition, event_reader_notes, fmt_value, reader_notes_grouped, Exporter, EVENT_COLUMNS, SUMMARY_COLUMNS};
 use crate::metrics::Evaluation;
 
 pub struct TableExporter;
@@ -69,7 +69,7 @@ impl Exporter for TableExporter {
         }
         let mut notes = String::new();
         for s in stops {
-            for n in reader_notes(s) {
+            for n in reader_notes_grouped(s) {
                 notes.push_str(&format!("  {} stop {}: {n}\n", s.file, s.stop));
             }
         }
