@@ -337,3 +337,71 @@ fn rising_crossings(time: &[f64], values: &[f64], level: f64) -> Vec<f64> {
         .map(|i| time[i - 1] + (level - values[i - 1]) / (values[i] - values[i - 1]) * (time[i] - time[i - 1]))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 10 s at 100 Hz: 20 m/s, braked at 5 m/s² from 1 s to 2 s (released at 15 m/s), again from
+    /// 5 s to standstill at 8 s; the pedal at 100 N while braked and for 1 s after standstill.
+    fn run() -> Run {
+        let time_s: Vec<f64> = (0..=1000).map(|i| i as f64 / 100.0).collect();
+        let speed = |t: f64| match t {
+            t if t < 1.0 => 20.0,
+            t if t < 2.0 => 20.0 - 5.0 * (t - 1.0),
+            t if t < 5.0 => 15.0,
+            t => (15.0 - 5.0 * (t - 5.0)).max(0.0),
+        };
+        let pedal = |t: f64| if (1.0..2.0).contains(&t) || (5.0..9.0).contains(&t) { 100.0 } else { 0.0 };
+        let mut run = Run { label: "test".into(), ..Default::default() };
+        run.signals.insert(Signal::VehicleSpeed, time_s.iter().map(|&t| speed(t)).collect());
+        run.signals.insert(Signal::PedalForce, time_s.iter().map(|&t| pedal(t)).collect());
+        run.time_s = time_s;
+        run
+    }
+
+    fn applications(run: &Run, cfg: &MetricsConfig) -> Applications {
+        let reference = Reference::of(run, cfg).unwrap();
+        find_applications(run, &reference, cfg).unwrap()
+    }
+
+    #[test]
+    fn released_before_standstill_is_an_event() {
+        let found = applications(&run(), &MetricsConfig::default());
+        assert_eq!(found.events.len(), 1);
+        assert_eq!(found.stops.len(), 1);
+        let event = &found.events[0];
+        // The pedal steps between samples: onset and release are interpolated inside the step.
+        assert!((event.t0_s - 0.995).abs() < 1e-9 && (event.release_s - 1.9975).abs() < 1e-9, "{event:?}");
+        assert!((event.v_release_mps - (20.0 - 5.0 * 0.9975)).abs() < 1e-9, "{event:?}");
+        assert_eq!(found.release_channels, [Signal::PedalForce]);
+        assert!((found.stops[0].t0_s - 4.995).abs() < 1e-9);
+    }
+
+    #[test]
+    fn trigger_times_release_by_the_pedal_when_there_is_no_sampled_trigger() {
+        let mut run = run();
+        run.trigger_events_s = vec![1.0, 5.0];
+        let found = applications(&run, &MetricsConfig::default());
+        assert_eq!((found.events.len(), found.stops.len()), (1, 1));
+        assert_eq!(found.events[0].onset, OnsetSource::TriggerEvent);
+        assert!((found.events[0].release_s - 1.9975).abs() < 1e-9);
+        // With neither a sampled trigger nor a pedal nor a pressure, no release is known: each
+        // onset is a stop, ended by the speed alone (the first one only at the second's standstill).
+        run.signals.remove(&Signal::PedalForce);
+        let found = applications(&run, &MetricsConfig::default());
+        assert!(found.events.is_empty() && found.release_rule.is_none());
+        assert_eq!(found.stops.len(), 1);
+        assert!(found.stops[0].t_end_s.unwrap() > 7.9);
+    }
+
+    #[test]
+    fn the_start_speed_onset_has_no_release() {
+        let mut run = run();
+        run.signals.remove(&Signal::PedalForce);
+        let cfg = MetricsConfig { start_speed_kmh: Some(18.0 * 3.6), ..MetricsConfig::default() };
+        let found = applications(&run, &cfg);
+        assert!(found.events.is_empty());
+        assert_eq!(found.stops.len(), 1, "{:?}", found.stops);
+    }
+}

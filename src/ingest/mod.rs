@@ -284,3 +284,72 @@ fn hold_gaps(values: &mut [f64]) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 0..1 s at 100 Hz, a steady speed of 10 m/s, a trigger on from 0.5 s.
+    fn run() -> Run {
+        let time_s: Vec<f64> = (0..=100).map(|i| i as f64 / 100.0).collect();
+        let mut run = Run { label: "test".into(), ..Default::default() };
+        run.signals.insert(Signal::VehicleSpeed, time_s.iter().map(|&t| 10.0 - t).collect());
+        run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| if t >= 0.5 { 1.0 } else { 0.0 }).collect());
+        run.time_s = time_s;
+        run
+    }
+
+    #[test]
+    fn every_gap_is_recorded_and_bridged() {
+        let mut run = run();
+        let speed = run.signals.get_mut(&Signal::VehicleSpeed).unwrap();
+        for i in (0..5).chain(40..70).chain(95..=100) {
+            speed[i] = f64::NAN;
+        }
+        let trigger = run.signals.get_mut(&Signal::BrakeTrigger).unwrap();
+        for v in &mut trigger[48..53] {
+            *v = f64::NAN;
+        }
+        finish(&mut run, &IngestOptions::default()).unwrap();
+        let gap = |signal, from_s, to_s| Gap { signal: Some(signal), from_s, to_s };
+        assert_eq!(
+            run.gaps,
+            [
+                gap(Signal::VehicleSpeed, 0.0, 0.05), // starts late: from the log's first time
+                gap(Signal::VehicleSpeed, 0.39, 0.70),
+                gap(Signal::VehicleSpeed, 0.94, 1.0), // ends early: to the log's last time
+                gap(Signal::BrakeTrigger, 0.47, 0.53),
+            ]
+        );
+        let speed = run.get(Signal::VehicleSpeed).unwrap();
+        assert_eq!(speed[0], 10.0 - 0.05, "held from the first sample");
+        assert!((speed[55] - (10.0 - 0.55)).abs() < 1e-12, "linear inside");
+        assert_eq!(speed[100], 10.0 - 0.94, "held from the last sample");
+        let trigger = run.get(Signal::BrakeTrigger).unwrap();
+        assert_eq!(&trigger[47..54], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], "held, never interpolated");
+        let notes = run.ingest_notes.join("\n");
+        assert!(notes.contains("vehicle_speed_mps: 41 blank or NaN sample(s) bridged by linear interpolation (held from the nearest sample at the log's ends); 3 gap(s), longest 0.310 s from 0.390 s to 0.700 s"), "{notes}");
+        assert!(notes.contains("brake_trigger: 5 blank or NaN sample(s) held at the previous value; 1 gap(s)"), "{notes}");
+    }
+
+    #[test]
+    fn long_steps_are_gaps_of_the_time_base() {
+        let mut run = run();
+        // Three frames missing after 0.6 s (a step of 4 median steps), then 1.4 s of them after 0.7 s.
+        let keep: Vec<bool> = run.time_s.iter().map(|&t| !(t > 0.6 && t < 0.635)).collect();
+        let mut k = keep.iter();
+        run.time_s.retain(|_| *k.next().unwrap());
+        for values in run.signals.values_mut() {
+            let mut k = keep.iter();
+            values.retain(|_| *k.next().unwrap());
+        }
+        let late: Vec<f64> = run.time_s.iter().map(|&t| if t > 0.7 { t + 1.4 } else { t }).collect();
+        run.time_s = late;
+        finish(&mut run, &IngestOptions::default()).unwrap();
+        assert_eq!(run.gaps.len(), 2, "{:?}", run.gaps);
+        assert_eq!(run.gaps[0], Gap { signal: None, from_s: 0.6, to_s: 0.64 });
+        assert!(run.gaps[1].signal.is_none() && (run.gaps[1].duration_s() - 1.41).abs() < 1e-9, "{:?}", run.gaps[1]);
+        assert!(run.ingest_notes[0].starts_with("time: 2 gap(s), longest 1.410 s from 0.700 s to 2.110 s"), "{:?}", run.ingest_notes);
+        assert_eq!(step_gaps(None, &[0.0, 0.01, 0.02, 0.045, 0.055]), [], "2.5 median steps are jitter");
+    }
+}
