@@ -28,7 +28,7 @@ pub struct IngestOptions {
 pub const MAX_GAP_S: f64 = 0.2;
 
 /// A step of the time base longer than this many median steps is a gap of the time base itself:
-/// at least two samples of the reference channel are missing there. Timestamp jitter stays well
+/// more than two samples of the reference channel are missing there. Timestamp jitter stays well
 /// below it, and no floor hides a dropout of a fast log.
 pub const TIME_GAP_STEPS: f64 = 3.0;
 
