@@ -312,7 +312,8 @@ fn help_mentions_every_flag() {
     assert_eq!(out.status, 0, "{}", out.stderr);
     for flag in [
         "--map", "--mu", "--wheel", "--stop-speed", "--v-nom", "--start-speed", "--mfdd-window", "--pedal-threshold",
-        "--pressure-threshold", "--decel-window", "--repair-time", "--format", "-o, --output", "--help",
+        "--pressure-threshold", "--decel-window", "--max-gap", "--repair-time", "--format", "-o, --output", "--events-csv",
+        "--help",
     ] {
         assert!(out.stdout.contains(flag), "--help does not mention {flag}");
     }

@@ -95,41 +95,72 @@ fn channel_name(signal: Option<Signal>) -> String {
     }
 }
 
+/// The gaps of one kind, said in one note: one gap from when to when, several by their count and
+/// the longest (a log that drops frames all the time gets one line per channel, not hundreds).
+fn say(gaps: &[&Gap], one: impl Fn(&Gap) -> String, several: impl Fn(usize, &Gap) -> String) -> String {
+    let longest = gaps.iter().max_by(|a, b| a.duration_s().total_cmp(&b.duration_s())).expect("at least one gap");
+    if gaps.len() == 1 { one(longest) } else { several(gaps.len(), longest) }
+}
+
 fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &MetricsConfig) -> Verdicts {
-    let mut verdicts = Verdicts::default();
+    // (figure, channel, role, long) → the gaps; the channels no figure needs → their gaps.
+    let mut met: BTreeMap<(String, String, String, bool), Vec<&Gap>> = BTreeMap::new();
+    let mut unneeded: BTreeMap<String, Vec<&Gap>> = BTreeMap::new();
     for gap in gaps {
         let name = channel_name(gap.signal);
-        let (from, to, length) = (gap.from_s, gap.to_s, gap.duration_s());
+        let long = gap.duration_s() > cfg.max_gap_s;
         let mut needed = false;
         for need in needs.iter().filter(|n| n.channels.contains(&gap.signal) && n.during.meets(gap)) {
             needed = true;
-            let (target, text) = if length > cfg.max_gap_s {
-                let why = match gap.signal {
-                    None => " (the reference channel's frames dropped out)",
-                    Some(_) => "",
-                };
-                (
-                    &mut verdicts.void,
-                    format!(
-                        "{name} ({}) has no samples from {from:.3} s to {to:.3} s{why}: a gap of {length:.3} s, longer than the {} s bridged (--max-gap)",
-                        need.role, cfg.max_gap_s
-                    ),
-                )
-            } else {
-                (&mut verdicts.bridged, format!("{name} ({}) bridged across a {length:.3} s gap from {from:.3} s to {to:.3} s", need.role))
-            };
             for figure in &need.figures {
-                let reasons = target.entry(figure.clone()).or_default();
-                if !reasons.contains(&text) {
-                    reasons.push(text.clone());
-                }
+                met.entry((figure.clone(), name.clone(), need.role.clone(), long)).or_default().push(gap);
             }
         }
         if !needed && gap.from_s < span.1 && gap.to_s > span.0 {
-            verdicts
-                .unneeded
-                .push(format!("{name} has no samples from {from:.3} s to {to:.3} s ({length:.3} s) in this {what}; no figure needs it there"));
+            unneeded.entry(name).or_default().push(gap);
         }
+    }
+    let max = cfg.max_gap_s;
+    let mut verdicts = Verdicts::default();
+    for ((figure, name, role, long), gaps) in met {
+        let text = if long {
+            let why = if gaps[0].signal.is_none() { " (the reference channel's frames dropped out)" } else { "" };
+            say(
+                &gaps,
+                |g| {
+                    format!(
+                        "{name} ({role}) has no samples from {:.3} s to {:.3} s{why}: a gap of {:.3} s, longer than the {max} s bridged (--max-gap)",
+                        g.from_s,
+                        g.to_s,
+                        g.duration_s()
+                    )
+                },
+                |n, g| {
+                    format!(
+                        "{name} ({role}) has {n} gaps longer than the {max} s bridged (--max-gap){why}, the longest {:.3} s from {:.3} s to {:.3} s",
+                        g.duration_s(),
+                        g.from_s,
+                        g.to_s
+                    )
+                },
+            )
+        } else {
+            say(
+                &gaps,
+                |g| format!("{name} ({role}) bridged across a {:.3} s gap from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
+                |n, g| format!("{name} ({role}) bridged across {n} gaps, the longest {:.3} s from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
+            )
+        };
+        let target = if long { &mut verdicts.void } else { &mut verdicts.bridged };
+        target.entry(figure).or_default().push(text);
+    }
+    for (name, gaps) in unneeded {
+        let text = say(
+            &gaps,
+            |g| format!("{name} has no samples from {:.3} s to {:.3} s ({:.3} s) in this {what}", g.from_s, g.to_s, g.duration_s()),
+            |n, g| format!("{name} has {n} gaps in this {what}, the longest {:.3} s from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
+        );
+        verdicts.unneeded.push(format!("{text}; no figure needs it there"));
     }
     verdicts
 }
@@ -326,8 +357,17 @@ mod tests {
         assert_eq!(v.void.keys().collect::<Vec<_>>(), ["a", "b"]);
         assert!(v.void["a"][0].contains("from 2.000 s to 2.500 s") && v.void["a"][0].contains("0.500 s"), "{:?}", v.void);
         assert_eq!(v.bridged.keys().collect::<Vec<_>>(), ["a", "b", "c"]);
-        assert_eq!(v.bridged["b"].len(), 2);
+        assert_eq!(v.bridged["b"].len(), 2, "one note per channel: {:?}", v.bridged["b"]);
         assert_eq!(v.unneeded.len(), 2, "{:?}", v.unneeded);
+    }
+
+    #[test]
+    fn many_gaps_of_a_channel_make_one_note() {
+        let cfg = MetricsConfig::default();
+        let needs = [need(Signal::VehicleSpeed, During::Overlaps(0.0, 10.0), &["a"])];
+        let gaps: Vec<Gap> = (0..50).map(|i| gap(Some(Signal::VehicleSpeed), i as f64 * 0.1, i as f64 * 0.1 + 0.04 + 0.001 * i as f64)).collect();
+        let v = judge(&gaps, &needs, (0.0, 10.0), "stop", &cfg);
+        assert_eq!(v.bridged["a"], ["vehicle_speed_mps (test) bridged across 50 gaps, the longest 0.089 s from 4.900 s to 4.989 s"]);
     }
 
     #[test]
