@@ -795,6 +795,19 @@ impl<'a> Reader<'a> {
                 let resampled = if *i == base_plan && signal.quantity() != Quantity::Binary {
                     values // already on the time base; gaps are bridged by ingest's finish
                 } else {
+                    // Dropouts on the channel's own clock, which interpolation would hide.
+                    if *i != base_plan {
+                        let own: Vec<f64> = times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, _)| *t).collect();
+                        let gaps = super::step_gaps(Some(*signal), &own);
+                        if !gaps.is_empty() {
+                            run.ingest_notes.push(format!(
+                                "{signal}: {} on {}'s own clock; interpolated across",
+                                super::describe_gaps(&gaps),
+                                plan.topic
+                            ));
+                        }
+                        run.gaps.extend(gaps);
+                    }
                     // Messages that lack the field are skipped on the way onto the time base.
                     if signal.quantity() == Quantity::Binary {
                         timebase::hold(times, &values, &run.time_s)
