@@ -474,6 +474,22 @@ fn a_wheel_speed_gap_voids_only_that_wheels_slip() {
     assert_eq!(front_left["slip_rms_pct"], want["wheels"]["fl"]["slip_rms_pct"]);
 }
 
+/// The same from an MCAP log, where the dropped samples are /wheels messages without the field:
+/// the reader records the dropout on the topic's own clock before interpolating across it.
+#[test]
+fn a_wheel_speed_dropout_in_an_mcap_topic_voids_only_that_wheels_slip() {
+    let dir = scratch();
+    let (clean, gapped) = wheel_gap_run();
+    let want = &metrics_json(&[&write_mcap(&clean, dir.path(), "clean.mcap")], &[])[0];
+    let got = &metrics_json(&[&write_mcap(&gapped, dir.path(), "wheel_gap.mcap")], &[])[0];
+    assert!(got["wheels"]["rl"].is_null(), "{}", got["wheels"]);
+    assert!(got["notes"]["wheels.rl"].as_str().unwrap_or_default().contains("wheel_speed_rl_mps"));
+    for w in ["fl", "fr", "rr"] {
+        assert_eq!(got["wheels"][w], want["wheels"][w], "{w}");
+    }
+    assert_eq!(got["braking_distance_m"], want["braking_distance_m"]);
+}
+
 /// The same through the library, on the run as ingest finishes it (whatever a reader did with
 /// the blank cells): one gap recorded, the wheel's figures voided, the others kept.
 #[test]
