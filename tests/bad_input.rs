@@ -331,8 +331,9 @@ fn time_duplicated() {
 
 // ---------------------------------------------------------------- 7. NaN and blank cells
 
-/// Short gaps (3 blank cells, 3 "NaN" cells) in the speed column during the constant-deceleration
-/// phase are bridged: exit 0, a note, and figures as on the clean file.
+/// Short gaps in the speed column during the constant-deceleration phase: 3 "NaN" cells are
+/// bridged, 3 blank cells are rows without a speed sample, left out of the time base (the speed is
+/// the reference). Either way: exit 0, a note, and figures as on the clean file.
 #[test]
 fn short_gaps_in_speed_are_bridged() {
     let dir = scratch();
@@ -349,7 +350,12 @@ fn short_gaps_in_speed_are_bridged() {
         let stops = assert_ok(&out);
         let stop = &stops[0];
         let note = stop["notes"]["ingest"].as_str().unwrap_or_default();
-        assert!(note.contains("vehicle_speed_mps") && note.contains("3 blank or NaN") && note.contains("bridged"), "{name}: {note}");
+        let said = if cell.is_empty() {
+            note.contains("time base is the 455 samples of vehicle_speed_mps, which is blank in 3 row(s)")
+        } else {
+            note.contains("vehicle_speed_mps") && note.contains("3 blank or NaN") && note.contains("bridged")
+        };
+        assert!(said, "{name}: {note}");
         for (key, tol) in [("braking_time_s", 1e-3), ("braking_distance_m", 0.01), ("mfdd_mps2", 0.01), ("z_al", 0.005)] {
             let (got, want) = (num(stop, key), num(reference, key));
             assert!((got - want).abs() <= tol, "{name}: {key} = {got}, clean file {want}");

@@ -19,7 +19,25 @@
 //! field = "twist.linear_x"
 //! unit = "km/h"                 # the column's unit; converted to SI at ingest
 //! scale = 1.0                   # an extra factor (calibration, sign), applied before the unit
+//!
+//! [csv]                      # how a CSV export is laid out (all optional)
+//! delimiter = ";"            # one character: "," (default), ";", "\t" (or "tab"), "|"
+//! decimal_comma = true       # 12,5 means 12.5 (needs a delimiter other than ",")
+//! header_line = 14           # 1-based line of the header row (default: automatic, see below)
+//! units_row = true           # the row after the header gives each column's unit (default: automatic)
 //! ```
+//!
+//! CSV layout. Without `header_line`, the header is the first non-blank line, unless the file
+//! opens with a block of metadata lines ended by a blank line, as AiM and similar loggers write
+//! (`"Format","AiM CSV File"`, `"Session","..."`, ...): when the first line has at most two cells,
+//! no line of the block starts with a number, and the first line after the blank has at least
+//! three cells that are all names (none blank, none a number), the block is metadata (kept as the
+//! run's tags) and that line is the header. Without `units_row`, the row after the header is a
+//! units row when its cell in the time column is a time unit (`s`, `ms`, `[s]`, ...);
+//! `units_row = false` turns that off. A unit from the units row serves a column whose unit is
+//! given nowhere else; where the column's name (`vehicle_speed_kmh`) or the mapping file (`unit`)
+//! gives one too, the two must agree, else it is an error (one of them is wrong, and a guess would
+//! give wrong figures). Blank lines between the header, the units row and the data are skipped.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -39,6 +57,17 @@ struct MappingFile {
     time: TimeSection,
     #[serde(default)]
     signals: BTreeMap<String, SignalSection>,
+    #[serde(default)]
+    csv: CsvSection,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CsvSection {
+    delimiter: Option<String>,
+    decimal_comma: Option<bool>,
+    header_line: Option<i64>,
+    units_row: Option<bool>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -89,6 +118,45 @@ pub struct SignalSource {
     pub field: Option<String>,
     /// Factor from the raw number to SI (unit × scale × radius for angular wheel speeds).
     pub to_si: f64,
+    /// The unit the mapping file gives (`None`: not given, SI assumed unless a CSV units row says).
+    pub unit: Option<Unit>,
+    /// The extra factor (`scale`), and the dynamic radius for angular wheel speeds, to convert a
+    /// unit found elsewhere (a CSV units row).
+    pub scale: f64,
+    pub dynamic_radius_m: Option<f64>,
+}
+
+/// How a CSV file is laid out (the mapping file's `[csv]` section).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CsvFormat {
+    /// The byte between cells.
+    pub delimiter: u8,
+    /// `12,5` is 12.5.
+    pub decimal_comma: bool,
+    /// 1-based line of the header row; `None`: found automatically.
+    pub header_line: Option<usize>,
+    /// A units row follows the header: `Some(true)` yes, `Some(false)` no, `None` when its
+    /// time cell is a time unit.
+    pub units_row: Option<bool>,
+}
+
+impl Default for CsvFormat {
+    fn default() -> Self {
+        CsvFormat { delimiter: b',', decimal_comma: false, header_line: None, units_row: None }
+    }
+}
+
+impl CsvFormat {
+    /// The delimiter as a mapping file spells it, for messages.
+    pub fn delimiter_name(delimiter: u8) -> &'static str {
+        match delimiter {
+            b',' => "\",\"",
+            b';' => "\";\"",
+            b'\t' => "\"\\t\"",
+            b'|' => "\"|\"",
+            _ => "?",
+        }
+    }
 }
 
 /// A validated mapping file.
@@ -103,7 +171,10 @@ pub struct Mapping {
     pub time_column: Option<String>,
     pub time_field: Option<String>,
     pub time_to_s: f64,
+    /// The factor of the `[time]` unit when the file gives one.
+    pub time_unit_to_s: Option<f64>,
     pub signals: Vec<SignalSource>,
+    pub csv: CsvFormat,
 }
 
 impl Mapping {
@@ -137,11 +208,13 @@ impl Mapping {
         if let Some(r) = file.run.dynamic_radius_m {
             check_radius(r).map_err(|m| bad(format!("[run] dynamic_radius_m: {m}")))?;
         }
-        let time_to_s = match &file.time.unit {
-            None => 1.0,
-            Some(u) => time_unit_to_s(u)
-                .ok_or_else(|| bad(format!("[time] unit = \"{u}\": use s, ms, us or ns")))?,
+        let time_unit = match &file.time.unit {
+            None => None,
+            Some(u) => Some(
+                time_unit_to_s(u).ok_or_else(|| bad(format!("[time] unit = \"{u}\": use s, ms, us or ns")))?,
+            ),
         };
+        let csv = csv_format(&file.csv).map_err(bad)?;
 
         let mut signals = Vec::new();
         for (name, section) in &file.signals {
@@ -160,14 +233,41 @@ impl Mapping {
             tags: file.run.tags.clone(),
             time_column: file.time.column.clone(),
             time_field: file.time.field.clone(),
-            time_to_s,
+            time_to_s: time_unit.unwrap_or(1.0),
+            time_unit_to_s: time_unit,
             signals,
+            csv,
         })
     }
 
     pub fn signal(&self, signal: Signal) -> Option<&SignalSource> {
         self.signals.iter().find(|s| s.signal == signal)
     }
+}
+
+fn csv_format(section: &CsvSection) -> std::result::Result<CsvFormat, String> {
+    let mut format = CsvFormat::default();
+    if let Some(d) = &section.delimiter {
+        format.delimiter = match d.as_str() {
+            "," => b',',
+            ";" => b';',
+            "\t" | "tab" => b'\t',
+            "|" => b'|',
+            _ => return Err(format!("[csv] delimiter = {d:?} is not one of \",\", \";\", \"\\t\" (tab), \"|\"")),
+        };
+    }
+    format.decimal_comma = section.decimal_comma.unwrap_or(false);
+    if format.decimal_comma && format.delimiter == b',' {
+        return Err("[csv] decimal_comma = true needs a delimiter other than \",\" (cells such as 12,5 would be split); set delimiter = \";\"".into());
+    }
+    if let Some(n) = section.header_line {
+        if n < 1 {
+            return Err(format!("[csv] header_line = {n}: lines are counted from 1"));
+        }
+        format.header_line = Some(n as usize);
+    }
+    format.units_row = section.units_row;
+    Ok(format)
 }
 
 fn check_radius(r: f64) -> std::result::Result<(), String> {
@@ -208,6 +308,9 @@ fn resolve_signal(
         topic: section.topic.clone(),
         field: section.field.clone(),
         to_si: to_si * scale,
+        unit: section.unit.is_some().then_some(unit),
+        scale,
+        dynamic_radius_m: radius,
     })
 }
 

@@ -123,7 +123,20 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
             run.ingest_notes.push(format!("{signal}: {missing} blank or NaN sample(s) held at the previous value"));
             continue;
         }
-        let longest = bridge_gaps(&run.time_s, values);
+        let (longest, first, last) = bridge_gaps(&run.time_s, values);
+        // A channel that starts late or ends early is undefined there, not broken (DESIGN §3.1).
+        if first > 0 {
+            let t = run.time_s[first];
+            run.ingest_notes.push(format!("{signal}: no sample before {t:.3} s (the channel starts late); held at its first value there"));
+        }
+        if last + 1 < values.len() {
+            let t = run.time_s[last];
+            run.ingest_notes.push(format!("{signal}: no sample after {t:.3} s (the channel ends early); held at its last value there"));
+        }
+        let missing = missing - first - (values.len() - 1 - last);
+        if missing == 0 {
+            continue;
+        }
         if longest > MAX_GAP_S.max(1.5 * step) {
             return Err(Error::input(
                 &label,
@@ -184,8 +197,11 @@ fn check_time(run: &mut Run, repair: bool) -> Result<()> {
 }
 
 /// Fill non-finite runs by linear interpolation between their finite neighbours (held at the ends);
-/// returns the longest gap, s.
-fn bridge_gaps(time_s: &[f64], values: &mut [f64]) -> f64 {
+/// returns the longest gap between two finite samples, s, and the indices of the first and the last
+/// finite sample.
+fn bridge_gaps(time_s: &[f64], values: &mut [f64]) -> (f64, usize, usize) {
+    let first = values.iter().position(|v| v.is_finite()).expect("an all-missing channel is removed before");
+    let last = values.iter().rposition(|v| v.is_finite()).expect("an all-missing channel is removed before");
     let n = values.len();
     let mut longest: f64 = 0.0;
     let mut i = 0;
@@ -200,9 +216,9 @@ fn bridge_gaps(time_s: &[f64], values: &mut [f64]) -> f64 {
         }
         let before = start.checked_sub(1);
         let after = (i < n).then_some(i);
-        let t_lo = before.map_or(time_s[start], |b| time_s[b]);
-        let t_hi = after.map_or(time_s[i - 1], |a| time_s[a]);
-        longest = longest.max(t_hi - t_lo);
+        if let (Some(b), Some(a)) = (before, after) {
+            longest = longest.max(time_s[a] - time_s[b]);
+        }
         for j in start..i {
             values[j] = match (before, after) {
                 (Some(b), Some(a)) => {
@@ -215,7 +231,7 @@ fn bridge_gaps(time_s: &[f64], values: &mut [f64]) -> f64 {
             };
         }
     }
-    longest
+    (longest, first, last)
 }
 
 fn hold_gaps(values: &mut [f64]) {

@@ -1,5 +1,9 @@
 //! Putting signals sampled on their own clocks onto one time base. NaN source samples (a message
-//! that lacked the field) are skipped, without copying the source.
+//! that lacked the field, a blank CSV cell) are skipped, without copying the source.
+//!
+//! A source is defined only from its first to its last valid sample: before and after, the
+//! result is NaN (the channel started late or ended early), never a value carried out to the
+//! ends. Ingest's `finish` decides what such stretches become.
 
 /// Walks the valid (non-NaN) source samples in step with increasing destination times.
 struct ValidWalk<'a> {
@@ -9,12 +13,16 @@ struct ValidWalk<'a> {
     at: usize,
     /// The valid sample after `at`, if any.
     next: Option<usize>,
+    /// Time of the first and the last valid sample.
+    first_s: f64,
+    last_s: f64,
 }
 
 impl<'a> ValidWalk<'a> {
     fn new(src_t: &'a [f64], src_v: &'a [f64]) -> Option<Self> {
         let first = src_v.iter().position(|v| !v.is_nan())?;
-        let mut walk = ValidWalk { src_t, src_v, at: first, next: None };
+        let last = src_v.iter().rposition(|v| !v.is_nan())?;
+        let mut walk = ValidWalk { src_t, src_v, at: first, next: None, first_s: src_t[first], last_s: src_t[last] };
         walk.next = walk.valid_from(first + 1);
         Some(walk)
     }
@@ -32,10 +40,16 @@ impl<'a> ValidWalk<'a> {
             self.next = self.valid_from(n + 1);
         }
     }
+
+    /// Is `t` inside the source's own span, first to last valid sample?
+    fn covers(&self, t: f64) -> bool {
+        t >= self.first_s && t <= self.last_s
+    }
 }
 
-/// Linear interpolation of `(src_t, src_v)` at every `dst_t`; held beyond the source's ends.
-/// Both time vectors must be increasing; the walk is a single merge pass.
+/// Linear interpolation of `(src_t, src_v)` at every `dst_t`; NaN before the first and after the
+/// last valid source sample. Both time vectors must be increasing (at the valid samples); the
+/// walk is a single merge pass.
 pub fn interpolate(src_t: &[f64], src_v: &[f64], dst_t: &[f64]) -> Vec<f64> {
     let Some(mut walk) = ValidWalk::new(src_t, src_v) else {
         return vec![f64::NAN; dst_t.len()];
@@ -43,6 +57,9 @@ pub fn interpolate(src_t: &[f64], src_v: &[f64], dst_t: &[f64]) -> Vec<f64> {
     dst_t
         .iter()
         .map(|&t| {
+            if !walk.covers(t) {
+                return f64::NAN;
+            }
             walk.advance_to(t);
             let (i, v_i) = (walk.at, src_v[walk.at]);
             match walk.next {
@@ -53,8 +70,9 @@ pub fn interpolate(src_t: &[f64], src_v: &[f64], dst_t: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Zero-order hold: the latest source value at or before each `dst_t` (the first value before
-/// the source starts). For binary signals, which must never be interpolated.
+/// Zero-order hold: the latest valid source value at or before each `dst_t`; NaN before the
+/// first and after the last valid source sample. For binary signals, which must never be
+/// interpolated.
 pub fn hold(src_t: &[f64], src_v: &[f64], dst_t: &[f64]) -> Vec<f64> {
     let Some(mut walk) = ValidWalk::new(src_t, src_v) else {
         return vec![f64::NAN; dst_t.len()];
@@ -62,32 +80,98 @@ pub fn hold(src_t: &[f64], src_v: &[f64], dst_t: &[f64]) -> Vec<f64> {
     dst_t
         .iter()
         .map(|&t| {
+            if !walk.covers(t) {
+                return f64::NAN;
+            }
             walk.advance_to(t);
             src_v[walk.at]
         })
         .collect()
 }
 
+/// Set to NaN the values at destination times that fall strictly inside a hole of the source:
+/// two consecutive valid source samples further apart than `longer_than_s`. Interpolation would
+/// bridge such a hole with a straight line that was never measured; NaN leaves the decision to
+/// ingest's `finish`, as for any other stretch without samples.
+pub fn blank_holes(src_t: &[f64], src_v: &[f64], dst_t: &[f64], values: &mut [f64], longer_than_s: f64) {
+    let mut prev: Option<f64> = None;
+    let mut k = 0;
+    for (&t, _) in src_t.iter().zip(src_v).filter(|(_, v)| !v.is_nan()) {
+        if let Some(p) = prev.filter(|p| t - p > longer_than_s) {
+            while k < dst_t.len() && dst_t[k] <= p {
+                k += 1;
+            }
+            while k < dst_t.len() && dst_t[k] < t {
+                values[k] = f64::NAN;
+                k += 1;
+            }
+        }
+        prev = Some(t);
+    }
+}
+
+/// Median spacing of the valid samples, s (NaN with fewer than two).
+pub fn median_valid_step(src_t: &[f64], src_v: &[f64]) -> f64 {
+    let valid: Vec<f64> = src_t.iter().zip(src_v).filter(|(_, v)| !v.is_nan()).map(|(t, _)| *t).collect();
+    crate::signal::median_step(&valid)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn same(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y || (x.is_nan() && y.is_nan()))
+    }
+
     #[test]
-    fn interpolates_and_holds() {
+    fn interpolates_and_holds_inside_the_source_span() {
         let src_t = [0.0, 1.0, 2.0];
         let src_v = [0.0, 10.0, 20.0];
-        let dst = [-1.0, 0.5, 1.0, 1.25, 3.0];
+        let dst = [0.0, 0.5, 1.0, 1.25, 2.0];
         assert_eq!(interpolate(&src_t, &src_v, &dst), vec![0.0, 5.0, 10.0, 12.5, 20.0]);
         assert_eq!(hold(&src_t, &src_v, &dst), vec![0.0, 0.0, 10.0, 10.0, 20.0]);
     }
 
     #[test]
+    fn undefined_before_the_first_and_after_the_last_sample() {
+        let src_t = [1.0, 2.0, 3.0];
+        let src_v = [10.0, 20.0, 30.0];
+        let dst = [0.0, 0.999, 1.0, 2.5, 3.0, 3.001, 4.0];
+        let nan = f64::NAN;
+        assert!(same(&interpolate(&src_t, &src_v, &dst), &[nan, nan, 10.0, 25.0, 30.0, nan, nan]));
+        assert!(same(&hold(&src_t, &src_v, &dst), &[nan, nan, 10.0, 20.0, 30.0, nan, nan]));
+    }
+
+    #[test]
     fn skips_missing_samples() {
-        let src_t = [0.0, 1.0, 2.0, 3.0];
-        let src_v = [f64::NAN, 10.0, f64::NAN, 30.0];
-        let dst = [0.0, 1.5, 2.0, 4.0];
-        assert_eq!(interpolate(&src_t, &src_v, &dst), vec![10.0, 15.0, 20.0, 30.0]);
-        assert_eq!(hold(&src_t, &src_v, &dst), vec![10.0, 10.0, 10.0, 30.0]);
-        assert!(interpolate(&src_t, &[f64::NAN; 4], &dst).iter().all(|v| v.is_nan()));
+        let src_t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let src_v = [f64::NAN, 10.0, f64::NAN, 30.0, f64::NAN];
+        let dst = [0.0, 1.0, 1.5, 2.0, 3.0, 4.0];
+        let nan = f64::NAN;
+        // The span is that of the valid samples (1 to 3 s), not of the rows.
+        assert!(same(&interpolate(&src_t, &src_v, &dst), &[nan, 10.0, 15.0, 20.0, 30.0, nan]));
+        assert!(same(&hold(&src_t, &src_v, &dst), &[nan, 10.0, 10.0, 10.0, 30.0, nan]));
+        assert!(interpolate(&src_t, &[f64::NAN; 5], &dst).iter().all(|v| v.is_nan()));
+        assert!(hold(&src_t, &[f64::NAN; 5], &dst).iter().all(|v| v.is_nan()));
+    }
+
+    #[test]
+    fn holes_longer_than_the_limit_are_left_undefined() {
+        // Samples every 0.1 s, but none from 0.3 to 1.0 s.
+        let src_t = [0.0, 0.1, 0.2, 0.3, 1.0, 1.1];
+        let src_v = [0.0, 1.0, 2.0, 3.0, 10.0, 11.0];
+        let dst = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1];
+        let mut values = interpolate(&src_t, &src_v, &dst);
+        blank_holes(&src_t, &src_v, &dst, &mut values, 0.25);
+        let defined: Vec<bool> = values.iter().map(|v| v.is_finite()).collect();
+        // 0.3 and 1.0 s are samples; 0.4–0.9 s lie inside the hole.
+        let want = [true, true, true, true, false, false, false, false, false, false, true, true];
+        assert_eq!(defined, want);
+        // A limit above the hole leaves the interpolation alone.
+        let mut kept = interpolate(&src_t, &src_v, &dst);
+        blank_holes(&src_t, &src_v, &dst, &mut kept, 0.8);
+        assert!(kept.iter().all(|v| v.is_finite()));
+        assert!((median_valid_step(&src_t, &src_v) - 0.1).abs() < 1e-12);
     }
 }
