@@ -61,17 +61,18 @@ const BOM: &[u8] = b"\xEF\xBB\xBF";
 
 /// The cells of a row that is not data (header, units row, metadata line), with its row number.
 #[derive(Debug, Clone, PartialEq)]
-struct TextRow {
+struct TextRow<C = Vec<String>> {
     row: usize,
-    cells: Vec<String>,
+    cells: C,
 }
 
 /// Where the parts of a CSV file are.
 #[derive(Debug, Clone)]
 struct Layout {
     header: TextRow,
-    /// The line after the header (blank lines skipped): a units row, or the first data row.
-    next: Option<TextRow>,
+    /// The line after the header (blank lines skipped): a units row, or the first data row
+    /// (`cells` is `None` when it does not parse as CSV on its own).
+    next: Option<TextRow<Option<Vec<String>>>>,
     /// Byte offset and row number of the line after the header, and of the line after `next`.
     after_header: (u64, usize),
     after_next: (u64, usize),
@@ -200,8 +201,9 @@ impl Layout {
         }
         let header = TextRow { row: line.number, cells: names };
         let after_header = (line.end, line.number + 1);
+        // Read as a units row only if it is one: a data row need not parse here.
         let (next, after_next) = match lines[header_at + 1..].iter().find(|l| !l.is_blank()) {
-            Some(l) if l.complete => (Some(TextRow { row: l.number, cells: cells(l, "row after the header")? }), (l.end, l.number + 1)),
+            Some(l) if l.complete => (Some(TextRow { row: l.number, cells: cells(l, "units row").ok() }), (l.end, l.number + 1)),
             _ => (None, after_header),
         };
         Ok(Layout { header, next, after_header, after_next, metadata })
@@ -281,7 +283,7 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
 
     let layout = Layout::find(head, head.len() as u64 >= file_len, &format, label)?;
     let units = units_row(&layout, &format, mapping, label)?;
-    let plan = plan_columns(&layout.header, units, mapping, label)?;
+    let plan = plan_columns(&layout.header, units.as_ref(), mapping, label)?;
     let (data_offset, data_row) = if units.is_some() { layout.after_next } else { layout.after_header };
 
     // Positional names: header names may repeat or be blank.
@@ -292,9 +294,7 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
         schema.with_column(polars_name(i), dtype);
     }
     let schema = Arc::new(schema);
-    let mut projection: Vec<usize> = plan.iter().map(|p| p.index).collect();
-    projection.sort_unstable();
-    let projection = Arc::new(projection);
+    let selected: Arc<[PlSmallStr]> = plan.iter().map(|p| polars_name(p.index)).collect();
     let parse_failed = |e: PolarsError| match first_bad_cell(path, &layout, &plan, &format, data_offset, data_row) {
         Some(found) => Error::input(label, found),
         None => Error::input(label, format!("cannot parse as CSV: {e}")),
@@ -313,7 +313,7 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
             let mut frame = CsvReadOptions::default()
                 .with_has_header(false)
                 .with_schema(Some(schema.clone()))
-                .with_projection(Some(projection.clone()))
+                .with_columns(Some(selected.clone()))
                 .map_parse_options(|o| o.with_separator(format.delimiter).with_decimal_comma(format.decimal_comma))
                 .into_reader_with_file_handle(std::io::Cursor::new(slice))
                 .finish()
@@ -326,7 +326,7 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
             }
             for (p, out) in plan.iter().zip(columns.iter_mut()) {
                 let column = frame.drop_in_place(&polars_name(p.index)).map_err(|e| Error::input(label, format!("column {}: {e}", p.name)))?;
-                append_f64(&column, p.to_si, out, &p.name, label)?;
+                append_f64(&column, p, out, label)?;
             }
         }
         pending.drain(..cut);
@@ -357,10 +357,12 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
     Ok(run)
 }
 
-/// Append a parsed column, converted to SI, to `out`; blank cells (nulls) become NaN and are
-/// marked as blank.
-fn append_f64(column: &Column, to_si: f64, out: &mut Parsed, name: &str, label: &str) -> Result<()> {
-    let ca = column.f64().map_err(|e| Error::input(label, format!("column {name}: {e}")))?;
+/// Append a parsed column, converted to SI, to `out`; blank cells (nulls) become NaN, and are
+/// marked as blank in a signal column (time and trigger-time columns need no mask).
+fn append_f64(column: &Column, p: &ColumnPlan, out: &mut Parsed, label: &str) -> Result<()> {
+    let ca = column.f64().map_err(|e| Error::input(label, format!("column {}: {e}", p.name)))?;
+    let to_si = p.to_si;
+    let start = out.values.len();
     if ca.null_count() == 0 {
         for chunk in ca.downcast_iter() {
             out.values.extend(chunk.values().iter().map(|v| v * to_si));
@@ -368,12 +370,12 @@ fn append_f64(column: &Column, to_si: f64, out: &mut Parsed, name: &str, label: 
         if let Some(blank) = &mut out.blank {
             blank.resize(out.values.len(), false);
         }
-    } else {
-        let blank = out.blank.get_or_insert_with(|| vec![false; out.values.len()]);
-        for v in ca.iter() {
-            out.values.push(v.map_or(f64::NAN, |v| v * to_si));
-            blank.push(v.is_none());
-        }
+        return Ok(());
+    }
+    out.values.extend(ca.iter().map(|v| v.map_or(f64::NAN, |v| v * to_si)));
+    if matches!(p.target, Target::Signal(_)) {
+        let blank = out.blank.get_or_insert_with(|| vec![false; start]);
+        blank.extend(ca.iter().map(|v| v.is_none()));
     }
     Ok(())
 }
@@ -408,17 +410,17 @@ fn drop_empty_rows(columns: &mut [Parsed], series: &[usize], time_at: usize, row
         if k != time_at && !series.contains(&k) {
             continue; // trigger times are read whatever their row
         }
-        let mut i = 0;
-        column.values.retain(|_| (keep[i], i += 1).0);
-        if let Some(blank) = &mut column.blank {
-            let mut i = 0;
-            blank.retain(|_| (keep[i], i += 1).0);
-            if !blank.iter().any(|b| *b) {
-                column.blank = None;
-            }
+        column.values = kept(&column.values, &keep);
+        if let Some(blank) = &column.blank {
+            let blank = kept(blank, &keep);
+            column.blank = blank.iter().any(|b| *b).then_some(blank);
         }
     }
     rows.kept = Some((0..n).filter(|&i| keep[i]).collect());
+}
+
+fn kept<T: Copy>(values: &[T], keep: &[bool]) -> Vec<T> {
+    values.iter().zip(keep).filter(|(_, k)| **k).map(|(v, _)| *v).collect()
 }
 
 /// Turn the parsed columns into the run's time base and signals (see the module doc).
@@ -663,19 +665,25 @@ fn truncate(s: &str, n: usize) -> String {
 
 /// The units row, if the file has one: as the mapping says, else when the row after the header
 /// has a time unit in the time column.
-fn units_row<'a>(layout: &'a Layout, format: &CsvFormat, mapping: Option<&Mapping>, label: &str) -> Result<Option<&'a TextRow>> {
+fn units_row(layout: &Layout, format: &CsvFormat, mapping: Option<&Mapping>, label: &str) -> Result<Option<TextRow>> {
+    let next = layout.next.as_ref().and_then(|n| n.cells.clone().map(|cells| TextRow { row: n.row, cells }));
     match format.units_row {
         Some(false) => Ok(None),
-        Some(true) => layout.next.as_ref().map(Some).ok_or_else(|| {
-            Error::input(label, format!("[csv] units_row = true, but no row follows the header (row {})", layout.header.row))
-        }),
+        Some(true) => match (&layout.next, next) {
+            (_, Some(units)) => Ok(Some(units)),
+            (Some(n), None) => Err(Error::input(
+                label,
+                format!("row {}: [csv] units_row = true, but the row after the header does not read as CSV (a quote is not closed)", n.row),
+            )),
+            (None, None) => Err(Error::input(label, format!("[csv] units_row = true, but no row follows the header (row {})", layout.header.row))),
+        },
         None => {
-            let Some(next) = &layout.next else { return Ok(None) };
+            let Some(next) = next else { return Ok(None) };
             let time_column = match mapping.and_then(|m| m.time_column.as_deref()) {
                 Some(name) => layout.header.cells.iter().position(|h| h == name),
                 None => layout.header.cells.iter().position(|h| matches!(recognise(h, None, label), Ok(Some((Target::Time, _))))),
             };
-            let is_unit = time_column.and_then(|i| unit_cell(next, i)).is_some_and(|u| time_unit_to_s(u).is_some());
+            let is_unit = time_column.and_then(|i| unit_cell(&next, i)).is_some_and(|u| time_unit_to_s(u).is_some());
             Ok(is_unit.then_some(next))
         }
     }
@@ -980,7 +988,7 @@ mod tests {
         let l = layout(text, &CsvFormat::default()).unwrap();
         assert_eq!(l.header.cells, ["Time [s]", "Speed, km/h", "Pedal \"F\", N", "Brake"]);
         assert_eq!(l.header.row, 1);
-        assert_eq!(l.next.as_ref().unwrap().cells, ["0", "1", "2", "3"]);
+        assert_eq!(l.next.as_ref().unwrap().cells.as_deref().unwrap(), ["0", "1", "2", "3"]);
         // The data start right after the header line (the BOM counts as bytes of the first line).
         assert_eq!(l.after_header, (text.find("0,1").unwrap() as u64, 2));
     }
@@ -1006,7 +1014,7 @@ mod tests {
         let l = layout(text, &CsvFormat::default()).unwrap();
         assert_eq!(l.header.row, 6);
         assert_eq!(l.header.cells, ["Time", "Speed", "Pedal"]);
-        assert_eq!(l.next.as_ref().unwrap(), &TextRow { row: 7, cells: vec!["s".into(), "km/h".into(), "N".into()] });
+        assert_eq!(l.next.as_ref().unwrap(), &TextRow { row: 7, cells: Some(vec!["s".into(), "km/h".into(), "N".into()]) });
         assert_eq!(l.after_next.1, 8);
         assert_eq!(l.metadata[0], ("Format".to_string(), "AiM CSV File".to_string()));
         assert_eq!(l.metadata[3], ("Beacon Markers".to_string(), "12.5, 30.1".to_string()));

@@ -379,6 +379,27 @@ mod tests {
     }
 
     #[test]
+    fn reads_the_csv_section() {
+        let m = Mapping::parse(
+            "[csv]\ndelimiter = \";\"\ndecimal_comma = true\nheader_line = 14\nunits_row = true\n[signals.pedal_force_n]\ncolumn = \"F\"\nscale = -1.0\n",
+            "m.toml",
+        )
+        .unwrap();
+        assert_eq!(m.csv, CsvFormat { delimiter: b';', decimal_comma: true, header_line: Some(14), units_row: Some(true) });
+        // No unit given: SI, and a units row may give one.
+        let f = m.signal(Signal::PedalForce).unwrap();
+        assert_eq!((f.unit, f.scale, f.to_si), (None, -1.0, -1.0));
+        assert_eq!(m.time_unit_to_s, None);
+        for spelling in ["\\t", "tab"] {
+            let m = Mapping::parse(&format!("[csv]\ndelimiter = \"{spelling}\"\n"), "m.toml").unwrap();
+            assert_eq!(m.csv.delimiter, b'\t', "{spelling}");
+        }
+        let m = Mapping::parse("", "m.toml").unwrap();
+        assert_eq!(m.csv, CsvFormat::default());
+        assert_eq!(m.csv.delimiter, b',');
+    }
+
+    #[test]
     fn rejects_what_it_cannot_use() {
         for (text, needle) in [
             ("[signals.speed]\ncolumn='v'", "not a canonical signal"),
@@ -387,6 +408,9 @@ mod tests {
             ("[run]\nsource='track'", "neither"),
             ("[run]\nmu=3.0", "(0, 1.5]"),
             ("[bogus]\nx=1", "not a valid mapping file"),
+            ("[csv]\ndelimiter = \"::\"", "is not one of"),
+            ("[csv]\ndecimal_comma = true", "needs a delimiter other than"),
+            ("[csv]\nheader_line = 0", "counted from 1"),
         ] {
             let err = Mapping::parse(text, "m.toml").unwrap_err();
             assert!(err.message.contains(needle), "{text}: {}", err.message);
