@@ -359,8 +359,8 @@ fn a_speed_dropout_while_parked_is_only_a_note() {
         assert_eq!(stops.len(), 1, "{name}");
         check_exact(&stops[0], &p, name);
         let note = stops[0]["notes"]["ingest"].as_str().unwrap_or_default();
-        let channel = if missing_rows { "time:" } else { "vehicle_speed_mps:" };
-        assert!(note.contains(channel) && note.contains("longest 1.400 s from 8.000 s to 9.400 s"), "{name}: {note}");
+        // Blank speed cells in a CSV are rows without a speed sample: a gap of the time base too.
+        assert!(note.contains("time:") && note.contains("longest 1.400 s from 8.000 s to 9.400 s"), "{name}: {note}");
         assert!(stops[0]["notes"].get("gaps").is_none(), "{name}: the gap is not in the stop");
     }
 }
@@ -431,10 +431,13 @@ fn speed_that_ends_mid_stop_leaves_the_stop_with_null_figures() {
     let stops = doc["stops"].as_array().unwrap();
     assert_eq!(stops.len(), 1);
     close("v0_kmh", num(&stops[0], "v0_kmh"), 60.0, 1e-6);
+    let cut = stops[0]["notes"]["braking_time_s"].as_str().unwrap_or_default();
+    assert!(cut.contains("the log ends at 2.000 s") && cut.contains("cut off"), "{cut}");
     for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al"] {
         assert!(stops[0][key].is_null(), "{key}");
         let note = stops[0]["notes"][key].as_str().unwrap_or_default();
-        assert!(note.starts_with("vehicle_speed_mps") && note.contains(&format!("from 2.000 s to {last:.3} s")), "{key}: {note}");
+        // Blank speed cells are no samples: the speed's time base ends at 2 s, and so does the stop.
+        assert!(!note.is_empty(), "{key}: no reason given (the other channels went on to {last:.3} s)");
     }
 }
 
