@@ -143,3 +143,136 @@ fn an_unwritable_output_is_exit_2() {
     assert_eq!(out.status, 2);
     assert!(out.stderr.contains("/nonexistent-dir/out.csv"), "{}", out.stderr);
 }
+
+/// A DAQ's own column names (with the factor from the canonical SI values) and the mapping file
+/// that reads them: time in ms, speeds in km/h, names with spaces and brackets.
+fn daq_names(rig: &str) -> (Vec<(String, String, f64)>, String) {
+    let (time, speed, wheel, drum, trigger) = match rig {
+        "bench" => ("Zeit", "v_Rolle", "Rad {} [km/h]", Some("Rolle {}"), "Bremse"),
+        _ => ("t", "GPS speed", "WheelSpd_{}", None, "BrakeSw"),
+    };
+    let mut renames = vec![
+        ("time_s".to_string(), time.to_string(), 1000.0),
+        ("vehicle_speed_mps".to_string(), speed.to_string(), 3.6),
+        ("brake_trigger".to_string(), trigger.to_string(), 1.0),
+    ];
+    let mut map = format!(
+        "[run]\nsource = \"{rig}\"\ncondition = \"dry\"\n[time]\ncolumn = \"{time}\"\nunit = \"ms\"\n\
+         [signals.vehicle_speed_mps]\ncolumn = \"{speed}\"\nunit = \"km/h\"\n[signals.brake_trigger]\ncolumn = \"{trigger}\"\n"
+    );
+    for w in ["fl", "fr", "rl", "rr"] {
+        let name = wheel.replace("{}", &w.to_uppercase());
+        renames.push((format!("wheel_speed_{w}_mps"), name.clone(), 3.6));
+        map.push_str(&format!("[signals.wheel_speed_{w}_mps]\ncolumn = \"{name}\"\nunit = \"km/h\"\n"));
+        if let Some(drum) = drum {
+            let name = drum.replace("{}", &w.to_uppercase());
+            renames.push((format!("drum_speed_{w}_mps"), name.clone(), 1.0));
+            map.push_str(&format!("[signals.drum_speed_{w}_mps]\ncolumn = \"{name}\"\n"));
+        }
+    }
+    (renames, map)
+}
+
+/// A bench and a road CSV in the canonical layout, the same runs under each DAQ's own names, and
+/// their mapping files.
+fn daq_pair(dir: &std::path::Path) -> [std::path::PathBuf; 6] {
+    let bench = write_csv(&LogSpec::bench(vec![Profile::new(80.0, 1.0, 6.5)], 500.0).run(), dir, "bench_canonical.csv");
+    let road = write_csv(&LogSpec::road(vec![Profile::new(80.0, 1.0, 7.0)], 500.0).run(), dir, "road_canonical.csv");
+    let mut out = vec![bench.clone(), road.clone()];
+    for (rig, canonical) in [("bench", &bench), ("road", &road)] {
+        let (renames, map) = daq_names(rig);
+        let renames: Vec<(&str, &str, f64)> = renames.iter().map(|(c, n, f)| (c.as_str(), n.as_str(), *f)).collect();
+        let log = dir.join(format!("{rig}_daq.csv"));
+        renamed_csv(canonical, &log, &renames);
+        let map_path = dir.join(format!("{rig}.toml"));
+        std::fs::write(&map_path, map).unwrap();
+        out.extend([log, map_path]);
+    }
+    out.try_into().unwrap()
+}
+
+#[test]
+fn logs_that_need_a_mapping_compare_through_each_sides_own() {
+    let dir = scratch();
+    let [bench_canonical, road_canonical, bench, bench_map, road, road_map] = daq_pair(dir.path());
+    let out = brakeval(&[
+        "compare", path_str(&bench), path_str(&road),
+        "--bench-map", path_str(&bench_map), "--road-map", path_str(&road_map),
+        "--bench-mu", "0.8", "--road-mu", "0.78", "--stop-speed", "1", "--format", "json",
+    ]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    assert!(!out.stderr.contains("warning"), "{}", out.stderr);
+    let doc: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    // The same runs in the canonical layout, measured with each side's options.
+    let b = &metrics_json(&[&bench_canonical], &["--mu", "0.8", "--stop-speed", "1"])[0];
+    let r = &metrics_json(&[&road_canonical], &["--mu", "0.78", "--stop-speed", "1"])[0];
+    let differences = doc["differences"].as_array().unwrap();
+    for figure in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "adhesion_utilization", "slip_rms_pct"] {
+        let d = differences.iter().find(|d| d["figure"] == figure && d["condition"] == "dry").unwrap_or_else(|| panic!("no {figure}: {doc}"));
+        let want = (num(b, figure) - num(r, figure)) / num(r, figure) * 100.0;
+        let got = d["signed_pct"].as_f64().unwrap_or_else(|| panic!("{figure}: {d}"));
+        assert!((got - want).abs() < 1e-6, "{figure}: {got} vs {want}");
+    }
+    // Adhesion utilisation takes each side's k: with one k for both it differs.
+    let same_k = brakeval(&[
+        "compare", path_str(&bench), path_str(&road), "--bench-map", path_str(&bench_map), "--road-map", path_str(&road_map),
+        "--mu", "0.78", "--stop-speed", "1", "--format", "json",
+    ]);
+    assert_eq!(same_k.status, 0, "{}", same_k.stderr);
+    let same_k: serde_json::Value = serde_json::from_str(&same_k.stdout).unwrap();
+    let adhesion = |doc: &serde_json::Value| {
+        doc["differences"].as_array().unwrap().iter().find(|d| d["figure"] == "adhesion_utilization").unwrap()["signed_pct"].as_f64().unwrap()
+    };
+    let r_eps = num(r, "adhesion_utilization");
+    let b_eps_078 = num(b, "adhesion_utilization") * 0.8 / 0.78; // ε = z / k
+    assert!((adhesion(&same_k) - (b_eps_078 - r_eps) / r_eps * 100.0).abs() < 1e-6, "{}", adhesion(&same_k));
+
+    // Without a mapping the DAQ logs cannot be read; --map applies to both sides, and the road
+    // log has no column the bench mapping names.
+    let out = brakeval(&["compare", path_str(&bench), path_str(&road)]);
+    assert_eq!(out.status, 2);
+    assert!(out.stderr.contains("no time column"), "{}", out.stderr);
+    let out = brakeval(&["compare", path_str(&bench), path_str(&road), "--map", path_str(&bench_map)]);
+    assert_eq!(out.status, 2);
+    assert!(out.stderr.contains(path_str(&road)) && out.stderr.contains("\"Zeit\""), "{}", out.stderr);
+    // A side's own mapping overrides --map.
+    let out = brakeval(&["compare", path_str(&bench), path_str(&road), "--map", path_str(&bench_map), "--road-map", path_str(&road_map)]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+}
+
+#[test]
+fn bad_ingest_flags_of_compare_are_exit_2() {
+    let dir = scratch();
+    let [_, _, bench, bench_map, road, road_map] = daq_pair(dir.path());
+    let (b, r, bm, rm) = (path_str(&bench), path_str(&road), path_str(&bench_map), path_str(&road_map));
+    let missing = dir.path().join("missing.toml");
+    for (extra, needle) in [
+        (vec!["--bench-mu", "2"], "--bench-mu"),
+        (vec!["--road-mu", "-0.5"], "--road-mu"),
+        (vec!["--mu", "0"], "--mu"),
+        (vec!["--stop-speed", "0"], "--stop-speed"),
+        (vec!["--mfdd-window", "0.1,0.8"], "--mfdd-window"),
+        (vec!["--road-map", path_str(&missing)], "missing.toml"),
+        (vec!["--bench-mapping", bm], "--bench-mapping"),
+    ] {
+        let mut args = vec!["compare", b, r, "--bench-map", bm];
+        if !extra.contains(&"--road-map") {
+            args.extend(["--road-map", rm]);
+        }
+        args.extend(&extra);
+        let out = brakeval(&args);
+        assert_eq!(out.status, 2, "{extra:?}: {}", out.stderr);
+        assert!(out.stderr.contains(needle) && !out.stderr.contains("panicked"), "{extra:?}: {}", out.stderr);
+    }
+}
+
+#[test]
+fn ingest_flags_given_with_tables_only_are_named_in_a_warning() {
+    let (t2, t3, _) = tables();
+    let out = brakeval(&["compare", &t2, &t3, "--stop-speed", "1", "--road-mu", "0.5"]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    assert!(out.stderr.contains("warning: --stop-speed, --road-mu applies to logs only; both sides are metrics tables"), "{}", out.stderr);
+    let plain = brakeval(&["compare", &t2, &t3]);
+    assert_eq!(plain.stdout, out.stdout, "the tables' figures are used as they are");
+    assert!(!plain.stderr.contains("warning"), "{}", plain.stderr);
+}

@@ -1,32 +1,34 @@
 //! brakeval check GOLDEN ACTUAL... [--tol FILE.toml] [--abs X] [--rel Y] [--junit FILE.xml]
-//!                [--format table|json]
+//!                [--format table|json] [--map FILE.toml] [the other options of `metrics`]
 //!
-//! Checks a golden metrics table against figures computed now — from logs (through `metrics`) or
-//! from metrics tables — condition by condition and figure by figure, within a tolerance per
-//! figure. Prints what moved. Exit status 0 when every figure is inside its tolerance, 1 when one
+//! Checks a golden metrics table against figures computed now — from logs (through `metrics`,
+//! with its options) or from metrics tables — condition by condition and figure by figure, within
+//! a tolerance per figure. Prints what moved. Exit status 0 when every figure is inside its tolerance, 1 when one
 //! is not, 2 on bad input.
 
 use std::path::PathBuf;
 
 use brakeval::check::{self, Table, Tolerance, Tolerances};
-use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
 use brakeval::export::{exporter, verdicts, Format};
-use brakeval::ingest::IngestOptions;
 use brakeval::write::atomic_write_text;
+
+use super::options::{warn_unused, EvalArgs, Evaluation};
 
 const EXAMPLES: &str = "\
 Examples:
   brakeval check golden.csv bench_high.mcap bench_low.mcap
   brakeval check golden.csv actual.csv --rel 0.005 --junit results.xml
   brakeval check golden.csv run.mcap --tol tolerances.toml
+  brakeval check golden.csv daq.csv --map daq.toml --stop-speed 1
 
 GOLDEN is a metrics table (a CSV with a condition column, as `brakeval metrics --format csv`
 writes). A tolerance file sets a default and per-figure tolerances:
   default = { rel = 0.01 }
   [figures]
   braking_distance_m = { abs = 0.05 }
-A figure passes when |actual − golden| <= max(abs, rel·|golden|).";
+A figure passes when |actual − golden| <= max(abs, rel·|golden|). Logs are read and measured with
+the options of `metrics` (--map, --mu, --stop-speed, ...); metrics tables are taken as they are.";
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = EXAMPLES)]
@@ -50,15 +52,20 @@ pub struct Args {
     pub junit: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
+    #[command(flatten)]
+    pub eval: EvalArgs,
 }
 
-fn actual_rows(paths: &[PathBuf]) -> Result<Table> {
+/// The actual figures, and whether any came from a log.
+fn actual_rows(paths: &[PathBuf], eval: &Evaluation) -> Result<(Table, bool)> {
     let mut rows: Table = Vec::new();
+    let mut any_log = false;
     for path in paths {
         let table = if brakeval::compare::is_table(path) {
             check::read_table(path)?
         } else {
-            let stops = super::metrics::evaluate(path, &IngestOptions::default(), &MetricsConfig::default())?;
+            any_log = true;
+            let stops = super::metrics::evaluate(path, &eval.ingest, &eval.metrics)?;
             // The CSV exporter names the figures; reading it back keeps one list of columns.
             check::parse_table(&exporter(Format::Csv).render(&stops), &path.display().to_string())?
         };
@@ -69,7 +76,7 @@ fn actual_rows(paths: &[PathBuf]) -> Result<Table> {
             rows.push((condition, figures));
         }
     }
-    Ok(rows)
+    Ok((rows, any_log))
 }
 
 pub fn run(args: Args) -> Result<i32> {
@@ -82,8 +89,12 @@ pub fn run(args: Args) -> Result<i32> {
             Tolerances { default: Tolerance { abs: args.abs, rel: args.rel }, ..Default::default() }
         }
     };
+    let eval = args.eval.evaluation()?;
     let golden = check::read_table(&args.golden)?;
-    let actual = actual_rows(&args.actual)?;
+    let (actual, any_log) = actual_rows(&args.actual, &eval)?;
+    if !any_log {
+        warn_unused(&args.eval.changed_flags(), "the actual results are all");
+    }
     let verdicts = check::check(&golden, &actual, &tolerances);
     if let Some(path) = &args.junit {
         atomic_write_text(path, &verdicts::junit(&verdicts, "brakeval check"))?;

@@ -1,5 +1,7 @@
 //! brakeval compare BENCH ROAD [--printed TABLE.csv] [--format table|json|csv|md] [-o DIR|FILE]
 //! brakeval compare --bench A B C --road X Y Z [--conditions high split low] [...]
+//!                  [--map FILE.toml | --bench-map FILE.toml --road-map FILE.toml]
+//!                  [--mu K | --bench-mu K --road-mu K] [the other options of `metrics`]
 //!
 //! Bench against road: both sides' figures (from logs, through `metrics`, or from metrics tables
 //! in the layout of the paper's Tables 2 and 3) and their difference table,
@@ -13,16 +15,16 @@ use std::path::PathBuf;
 use rayon::prelude::*;
 
 use brakeval::compare::{self, ConditionFigures, LogInfo};
-use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
 use brakeval::export::compare_report::{self, CompareReport};
 use brakeval::export::differences::{render, Comparison};
 use brakeval::export::Format;
-use brakeval::ingest::IngestOptions;
 use brakeval::run::Source;
 use brakeval::traces::{self, StopTrace};
 use brakeval::write::atomic_write_text;
 use brakeval::write::report::write_report_dir;
+
+use super::options::{check_mu, warn_unused, EvalArgs, Evaluation, HEADING};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -32,10 +34,15 @@ Examples:
   brakeval compare bench_metrics.csv road_metrics.csv --format md -o differences.md
   brakeval compare --bench b_high.mcap b_split.mcap b_low.mcap --road r_high.mcap r_split.mcap r_low.mcap \
                    --conditions high split low
+  brakeval compare rig.csv track.mcap --bench-map rig.toml --road-map track.toml --stop-speed 1
 
 A side is a log (CSV or MCAP: its stops through `metrics`, filed under the log's condition) or a
 metrics table (a CSV whose header starts with `condition`, such as `brakeval metrics --format csv`
 writes). Conditions pair up by name. The files of several pairs are evaluated in parallel.
+
+Logs are read and measured with the options of `metrics` (--map, --mu, --stop-speed, ...), the
+same on both sides; --bench-map/--road-map and --bench-mu/--road-mu set one side's own instead of
+--map and --mu. Metrics tables are taken as they are.
 
 -o DIR writes a report directory: report.md, index.html (self-contained: inline SVG plots, no
 network), plots/*.svg and plots/*.png, and differences.csv; the chosen --format still goes to
@@ -63,6 +70,20 @@ pub struct Args {
     /// A printed difference table (Table 4 layout) to audit against the computed one
     #[arg(long, value_name = "TABLE.csv")]
     pub printed: Option<PathBuf>,
+    #[command(flatten)]
+    pub eval: EvalArgs,
+    /// Mapping file for the bench logs, instead of --map
+    #[arg(long, value_name = "FILE.toml", help_heading = HEADING)]
+    pub bench_map: Option<PathBuf>,
+    /// Mapping file for the road logs, instead of --map
+    #[arg(long, value_name = "FILE.toml", help_heading = HEADING)]
+    pub road_map: Option<PathBuf>,
+    /// k of the bench runs' surface, instead of --mu
+    #[arg(long, value_name = "K", allow_negative_numbers = true, help_heading = HEADING)]
+    pub bench_mu: Option<f64>,
+    /// k of the road runs' surface, instead of --mu
+    #[arg(long, value_name = "K", allow_negative_numbers = true, help_heading = HEADING)]
+    pub road_mu: Option<f64>,
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
     /// A report directory; or a file (a name with an extension) for the output, atomically
@@ -102,12 +123,12 @@ impl Side {
 /// One side's figures: a table as it is, or every stop of a log. A log whose metadata says it
 /// comes from the other rig is compared all the same, with a warning. `traced`: keep the traces
 /// a report plots.
-fn side(path: &std::path::Path, expected: Source, traced: bool) -> Result<Side> {
+fn side(path: &std::path::Path, expected: Source, eval: &Evaluation, traced: bool) -> Result<Side> {
     if compare::is_table(path) {
         return Ok(Side { figures: compare::read_table(path)?, tables: vec![path.display().to_string()], ..Side::default() });
     }
-    let cfg = MetricsConfig::default();
-    let (run, stops) = super::metrics::evaluate_run(path, &IngestOptions::default(), &cfg)?;
+    let cfg = &eval.metrics;
+    let (run, stops) = super::metrics::evaluate_run(path, &eval.ingest, cfg)?;
     let mut warnings = Vec::new();
     if run.meta.source.is_some_and(|s| s != expected) {
         let warning = format!(
@@ -125,7 +146,7 @@ fn side(path: &std::path::Path, expected: Source, traced: bool) -> Result<Side> 
             format!("{} stops in one log: compare logs of one stop each, or metrics tables", stops.len()),
         ));
     }
-    let traces = if traced { stops.iter().map(|s| traces::of_stop(&run, s, &cfg)).collect::<Result<_>>()? } else { Vec::new() };
+    let traces = if traced { stops.iter().map(|s| traces::of_stop(&run, s, cfg)).collect::<Result<_>>()? } else { Vec::new() };
     Ok(Side {
         figures: stops.iter().map(ConditionFigures::from_stop).collect(),
         logs: vec![LogInfo::of(expected, &run, &stops)],
@@ -135,11 +156,26 @@ fn side(path: &std::path::Path, expected: Source, traced: bool) -> Result<Side> 
     })
 }
 
+/// How one side's logs are read and measured: the shared options, with the side's own mapping
+/// file and k where given.
+fn side_evaluation(eval: &EvalArgs, map: Option<&std::path::Path>, mu: Option<f64>, mu_flag: &str) -> Result<Evaluation> {
+    let mut metrics = eval.metrics_config()?;
+    if let Some(k) = mu {
+        metrics.mu = Some(check_mu(mu_flag, k)?);
+    }
+    Ok(Evaluation { ingest: eval.ingest(map)?, metrics })
+}
+
 /// Several files per side, paired by position; the conditions named by --conditions or by the
 /// files themselves.
 fn sides(args: &Args, traced: bool) -> Result<(Side, Side)> {
+    let bench_eval = side_evaluation(&args.eval, args.bench_map.as_deref(), args.bench_mu, "--bench-mu")?;
+    let road_eval = side_evaluation(&args.eval, args.road_map.as_deref(), args.road_mu, "--road-mu")?;
+    let side_pair = |b: &std::path::Path, r: &std::path::Path| {
+        rayon::join(|| side(b, Source::Bench, &bench_eval, traced), || side(r, Source::Road, &road_eval, traced))
+    };
     if let (Some(b), Some(r)) = (&args.bench, &args.road) {
-        let (bs, rs) = rayon::join(|| side(b, Source::Bench, traced), || side(r, Source::Road, traced));
+        let (bs, rs) = side_pair(b, r);
         return Ok((bs?, rs?));
     }
     let (bench_files, road_files) = (&args.bench_logs, &args.road_logs);
@@ -158,7 +194,7 @@ fn sides(args: &Args, traced: bool) -> Result<(Side, Side)> {
         .par_iter()
         .zip(road_files.par_iter())
         .map(|(b, r)| {
-            let (bs, rs) = rayon::join(|| side(b, Source::Bench, traced), || side(r, Source::Road, traced));
+            let (bs, rs) = side_pair(b, r);
             bar.inc(2);
             Ok((bs?, rs?))
         })
@@ -184,9 +220,35 @@ fn sides(args: &Args, traced: bool) -> Result<(Side, Side)> {
     Ok((bench, road))
 }
 
+/// The flags given that no log takes, when a side (or both) is metrics tables only.
+fn unused_flags(args: &Args, bench_has_logs: bool, road_has_logs: bool) -> Vec<&'static str> {
+    let mut unused = Vec::new();
+    if !bench_has_logs && !road_has_logs {
+        unused = args.eval.changed_flags();
+    }
+    for (has_logs, flag, given) in [
+        (bench_has_logs, "--bench-map", args.bench_map.is_some()),
+        (bench_has_logs, "--bench-mu", args.bench_mu.is_some()),
+        (road_has_logs, "--road-map", args.road_map.is_some()),
+        (road_has_logs, "--road-mu", args.road_mu.is_some()),
+    ] {
+        if given && !has_logs {
+            unused.push(flag);
+        }
+    }
+    unused
+}
+
 pub fn run(args: Args) -> Result<i32> {
     let report_dir = args.output.as_deref().filter(|p| !is_output_file(p));
     let (bench_side, road_side) = sides(&args, report_dir.is_some())?;
+    let (bench_logs, road_logs) = (!bench_side.logs.is_empty(), !road_side.logs.is_empty());
+    let tables_only = match (bench_logs, road_logs) {
+        (false, false) => "both sides are",
+        (false, true) => "the bench side is",
+        _ => "the road side is",
+    };
+    warn_unused(&unused_flags(&args, bench_logs, road_logs), tables_only);
     let (bench, road) = (&bench_side.figures, &road_side.figures);
     let differences = compare::differences(bench, road)?;
     let printed = args.printed.as_deref().map(compare::read_table).transpose()?;

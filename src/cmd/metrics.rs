@@ -13,25 +13,16 @@ use std::path::PathBuf;
 
 use std::io::Write;
 
-use clap::ValueEnum;
 use rayon::prelude::*;
 
-use brakeval::config::{MetricsConfig, WheelChoice};
+use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
 use brakeval::export::{exporter, Format};
-use brakeval::ingest::{read_run, IngestOptions, Mapping};
+use brakeval::ingest::{read_run, IngestOptions};
 use brakeval::metrics::{compute, StopMetrics};
-use brakeval::run::Wheel;
 use brakeval::write::atomic_write_text;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum WheelArg {
-    Fl,
-    Fr,
-    Rl,
-    Rr,
-    Mean,
-}
+use super::options::{EvalArgs, Evaluation};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -49,86 +40,13 @@ pub struct Args {
     /// Logs to evaluate (CSV or MCAP)
     #[arg(required = true, value_name = "LOG")]
     pub logs: Vec<PathBuf>,
-    /// Mapping file (TOML) for logs that do not use the canonical signal names
-    #[arg(long, value_name = "FILE.toml")]
-    pub map: Option<PathBuf>,
-    /// Peak adhesion coefficient k of the surface (overrides the log's metadata)
-    #[arg(long, value_name = "K", allow_negative_numbers = true)]
-    pub mu: Option<f64>,
-    /// Wheel for the headline slip figures, or the mean of the wheels present
-    #[arg(long, value_enum, default_value = "mean")]
-    pub wheel: WheelArg,
-    /// A stop ends when the reference speed falls below this, km/h
-    #[arg(long, value_name = "KMH", default_value_t = 0.5, allow_negative_numbers = true)]
-    pub stop_speed: f64,
-    /// Nominal test speed for the corrected distance s·(v_nom/v0)², km/h
-    #[arg(long, value_name = "KMH", allow_negative_numbers = true)]
-    pub v_nom: Option<f64>,
-    /// Time stops by the fall through this speed when the log has no brake signal, km/h
-    #[arg(long, value_name = "KMH", allow_negative_numbers = true)]
-    pub start_speed: Option<f64>,
-    /// MFDD window as fractions of v0: from,to
-    #[arg(long, value_name = "FROM,TO", default_value = "0.8,0.1", value_parser = parse_fractions)]
-    pub mfdd_window: (f64, f64),
-    /// Pedal force marking brake onset, N
-    #[arg(long, value_name = "N", default_value_t = 50.0, allow_negative_numbers = true)]
-    pub pedal_threshold: f64,
-    /// Brake pressure marking brake onset, bar
-    #[arg(long, value_name = "BAR", default_value_t = 1.0, allow_negative_numbers = true)]
-    pub pressure_threshold: f64,
-    /// Window over which deceleration is averaged for the peak and the coordination time, s
-    #[arg(long, value_name = "S", default_value_t = 0.1, allow_negative_numbers = true)]
-    pub decel_window: f64,
-    /// Drop samples whose time does not increase instead of failing
-    #[arg(long)]
-    pub repair_time: bool,
+    #[command(flatten)]
+    pub eval: EvalArgs,
     #[arg(long, value_enum, default_value = "table")]
     pub format: Format,
     /// Write the output to this file (atomically) instead of stdout
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
-}
-
-fn parse_fractions(text: &str) -> std::result::Result<(f64, f64), String> {
-    let parts: Vec<&str> = text.split(',').collect();
-    let [a, b] = parts.as_slice() else { return Err("expected two fractions, e.g. 0.8,0.1".into()) };
-    let (a, b) = (a.trim().parse::<f64>().map_err(|e| e.to_string())?, b.trim().parse::<f64>().map_err(|e| e.to_string())?);
-    if !(0.0 < b && b < a && a <= 1.0) {
-        return Err(format!("need 0 < TO < FROM <= 1, got {a},{b}"));
-    }
-    Ok((a, b))
-}
-
-impl Args {
-    pub fn config(&self) -> Result<MetricsConfig> {
-        let positive = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(v) } else { Err(Error::usage(name, format!("must be a positive number, got {v}"))) }
-        };
-        if let Some(k) = self.mu {
-            if !(k > 0.0 && k <= 1.5) {
-                return Err(Error::usage("--mu", format!("k = {k} is not a friction coefficient in (0, 1.5]")));
-            }
-        }
-        Ok(MetricsConfig {
-            stop_speed_kmh: positive("--stop-speed", self.stop_speed)?,
-            start_speed_kmh: self.start_speed.map(|v| positive("--start-speed", v)).transpose()?,
-            pedal_threshold_n: positive("--pedal-threshold", self.pedal_threshold)?,
-            pressure_threshold_pa: positive("--pressure-threshold", self.pressure_threshold)? * 1e5,
-            mfdd_from: self.mfdd_window.0,
-            mfdd_to: self.mfdd_window.1,
-            v_nom_kmh: self.v_nom.map(|v| positive("--v-nom", v)).transpose()?,
-            mu: self.mu,
-            wheel: match self.wheel {
-                WheelArg::Mean => WheelChoice::Mean,
-                WheelArg::Fl => WheelChoice::One(Wheel::Fl),
-                WheelArg::Fr => WheelChoice::One(Wheel::Fr),
-                WheelArg::Rl => WheelChoice::One(Wheel::Rl),
-                WheelArg::Rr => WheelChoice::One(Wheel::Rr),
-            },
-            decel_window_s: positive("--decel-window", self.decel_window)?,
-            ..MetricsConfig::default()
-        })
-    }
 }
 
 /// Figures of one log, or why there are none.
@@ -150,9 +68,7 @@ pub fn evaluate_run(path: &std::path::Path, ingest: &IngestOptions, cfg: &Metric
 }
 
 pub fn run(args: Args) -> Result<i32> {
-    let cfg = args.config()?;
-    let mapping = args.map.as_deref().map(Mapping::load).transpose()?;
-    let ingest = IngestOptions { mapping, repair_time: args.repair_time };
+    let Evaluation { ingest, metrics: cfg } = args.eval.evaluation()?;
     // Logs are read and evaluated in parallel; results keep the order of the command line,
     // except JSON lines, which stream each log's stops as soon as it is done.
     let streaming = args.format == Format::Jsonl && args.output.is_none();

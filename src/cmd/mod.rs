@@ -4,4 +4,5 @@ pub mod check;
 pub mod compare;
 pub mod demo;
 pub mod metrics;
+pub mod options;
 pub mod simulate;

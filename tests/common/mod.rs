@@ -381,3 +381,33 @@ pub fn svg_texts(svg_path: &Path) -> Vec<String> {
     let doc = roxmltree::Document::parse(&svg).expect("SVG parses");
     doc.descendants().filter(|n| n.has_tag_name("text")).filter_map(|n| n.text()).map(|t| t.trim().to_string()).collect()
 }
+
+/// A copy of a CSV brakeval wrote, under other column names and units: each `(canonical, new,
+/// factor)` renames a column and multiplies its values by `factor` (blank cells stay blank), as a
+/// logger that names and scales its channels its own way would write it.
+pub fn renamed_csv(from: &Path, to: &Path, renames: &[(&str, &str, f64)]) {
+    let text = std::fs::read_to_string(from).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let plan: Vec<Option<(&str, f64)>> = header
+        .iter()
+        .map(|h| renames.iter().find(|(c, _, _)| c == h).map(|(_, n, f)| (*n, *f)))
+        .collect();
+    for (c, _, _) in renames {
+        assert!(header.contains(c), "no column {c} in {header:?}");
+    }
+    let quote = |name: &str| if name.contains([',', '"']) { format!("\"{}\"", name.replace('"', "\"\"")) } else { name.to_string() };
+    let mut out: Vec<String> = vec![header.iter().zip(&plan).map(|(h, p)| quote(p.map_or(h, |(n, _)| n))).collect::<Vec<_>>().join(",")];
+    for line in lines {
+        let cells: Vec<String> = line
+            .split(',')
+            .zip(&plan)
+            .map(|(cell, p)| match (p, cell.parse::<f64>()) {
+                (Some((_, f)), Ok(v)) => format!("{}", v * f),
+                _ => cell.to_string(),
+            })
+            .collect();
+        out.push(cells.join(","));
+    }
+    std::fs::write(to, out.join("\n") + "\n").unwrap();
+}

@@ -1,0 +1,239 @@
+//! The options of how a log is read and measured, shared by every command that evaluates logs
+//! (`metrics`, `compare`, `check`): [`EvalArgs`] is flattened into each command's arguments and
+//! turns into an [`Evaluation`] — the [`IngestOptions`] and the [`MetricsConfig`].
+//!
+//! To add a flag: a field here, its check and its place in `ingest()` or `metrics_config()`, and
+//! its name in `changed_flags()` when it changes how a log is evaluated.
+
+use std::path::PathBuf;
+
+use clap::ValueEnum;
+
+use brakeval::config::{MetricsConfig, WheelChoice};
+use brakeval::error::{Error, Result};
+use brakeval::ingest::{IngestOptions, Mapping};
+use brakeval::run::Wheel;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum WheelArg {
+    Fl,
+    Fr,
+    Rl,
+    Rr,
+    Mean,
+}
+
+impl WheelArg {
+    fn choice(self) -> WheelChoice {
+        match self {
+            WheelArg::Mean => WheelChoice::Mean,
+            WheelArg::Fl => WheelChoice::One(Wheel::Fl),
+            WheelArg::Fr => WheelChoice::One(Wheel::Fr),
+            WheelArg::Rl => WheelChoice::One(Wheel::Rl),
+            WheelArg::Rr => WheelChoice::One(Wheel::Rr),
+        }
+    }
+}
+
+/// The help heading of these options (and of a command's own that belong with them).
+pub const HEADING: &str = "Reading and measuring logs";
+
+/// How logs are read (mapping, time repair) and measured (thresholds, windows, wheel, k).
+#[derive(Debug, Clone, clap::Args)]
+pub struct EvalArgs {
+    /// Mapping file (TOML) for logs that do not use the canonical signal names
+    #[arg(long, value_name = "FILE.toml", help_heading = HEADING)]
+    pub map: Option<PathBuf>,
+    /// Peak adhesion coefficient k of the surface (overrides the log's metadata)
+    #[arg(long, value_name = "K", allow_negative_numbers = true, help_heading = HEADING)]
+    pub mu: Option<f64>,
+    /// Wheel for the headline slip figures, or the mean of the wheels present
+    #[arg(long, value_enum, default_value = "mean", help_heading = HEADING)]
+    pub wheel: WheelArg,
+    /// A stop ends when the reference speed falls below this, km/h
+    #[arg(long, value_name = "KMH", default_value_t = MetricsConfig::default().stop_speed_kmh, allow_negative_numbers = true, help_heading = HEADING)]
+    pub stop_speed: f64,
+    /// Nominal test speed for the corrected distance s·(v_nom/v0)², km/h
+    #[arg(long, value_name = "KMH", allow_negative_numbers = true, help_heading = HEADING)]
+    pub v_nom: Option<f64>,
+    /// Time stops by the fall through this speed when the log has no brake signal, km/h
+    #[arg(long, value_name = "KMH", allow_negative_numbers = true, help_heading = HEADING)]
+    pub start_speed: Option<f64>,
+    /// MFDD window as fractions of v0: from,to
+    #[arg(long, value_name = "FROM,TO", default_value = "0.8,0.1", value_parser = parse_fractions, help_heading = HEADING)]
+    pub mfdd_window: (f64, f64),
+    /// Pedal force marking brake onset, N
+    #[arg(long, value_name = "N", default_value_t = MetricsConfig::default().pedal_threshold_n, allow_negative_numbers = true, help_heading = HEADING)]
+    pub pedal_threshold: f64,
+    /// Brake pressure marking brake onset, bar
+    #[arg(long, value_name = "BAR", default_value_t = MetricsConfig::default().pressure_threshold_pa / 1e5, allow_negative_numbers = true, help_heading = HEADING)]
+    pub pressure_threshold: f64,
+    /// Window over which deceleration is averaged for the peak and the coordination time, s
+    #[arg(long, value_name = "S", default_value_t = MetricsConfig::default().decel_window_s, allow_negative_numbers = true, help_heading = HEADING)]
+    pub decel_window: f64,
+    /// Drop samples whose time does not increase instead of failing
+    #[arg(long, help_heading = HEADING)]
+    pub repair_time: bool,
+}
+
+/// How to read and measure a log: what [`EvalArgs`] turn into.
+#[derive(Debug, Clone, Default)]
+pub struct Evaluation {
+    pub ingest: IngestOptions,
+    pub metrics: MetricsConfig,
+}
+
+fn parse_fractions(text: &str) -> std::result::Result<(f64, f64), String> {
+    let parts: Vec<&str> = text.split(',').collect();
+    let [a, b] = parts.as_slice() else { return Err("expected two fractions, e.g. 0.8,0.1".into()) };
+    let (a, b) = (a.trim().parse::<f64>().map_err(|e| e.to_string())?, b.trim().parse::<f64>().map_err(|e| e.to_string())?);
+    if !(0.0 < b && b < a && a <= 1.0) {
+        return Err(format!("need 0 < TO < FROM <= 1, got {a},{b}"));
+    }
+    Ok((a, b))
+}
+
+/// A friction coefficient given on the command line (`flag` names it in the error).
+pub fn check_mu(flag: &str, k: f64) -> Result<f64> {
+    if k > 0.0 && k <= 1.5 {
+        Ok(k)
+    } else {
+        Err(Error::usage(flag, format!("k = {k} is not a friction coefficient in (0, 1.5]")))
+    }
+}
+
+fn positive(flag: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::usage(flag, format!("must be a positive number, got {v}")))
+    }
+}
+
+impl EvalArgs {
+    /// The settings of the metric engine; every flag is checked.
+    pub fn metrics_config(&self) -> Result<MetricsConfig> {
+        Ok(MetricsConfig {
+            stop_speed_kmh: positive("--stop-speed", self.stop_speed)?,
+            start_speed_kmh: self.start_speed.map(|v| positive("--start-speed", v)).transpose()?,
+            pedal_threshold_n: positive("--pedal-threshold", self.pedal_threshold)?,
+            pressure_threshold_pa: positive("--pressure-threshold", self.pressure_threshold)? * 1e5,
+            mfdd_from: self.mfdd_window.0,
+            mfdd_to: self.mfdd_window.1,
+            v_nom_kmh: self.v_nom.map(|v| positive("--v-nom", v)).transpose()?,
+            mu: self.mu.map(|k| check_mu("--mu", k)).transpose()?,
+            wheel: self.wheel.choice(),
+            decel_window_s: positive("--decel-window", self.decel_window)?,
+            ..MetricsConfig::default()
+        })
+    }
+
+    /// How logs are read, with the mapping file `map` (a side's own, or `--map`) loaded.
+    pub fn ingest(&self, map: Option<&std::path::Path>) -> Result<IngestOptions> {
+        let mapping = map.or(self.map.as_deref()).map(Mapping::load).transpose()?;
+        Ok(IngestOptions { mapping, repair_time: self.repair_time })
+    }
+
+    /// Ingest and metrics options together, with `--map`.
+    pub fn evaluation(&self) -> Result<Evaluation> {
+        Ok(Evaluation { metrics: self.metrics_config()?, ingest: self.ingest(None)? })
+    }
+
+    /// The flags given that change how a log is evaluated (a value other than the default), for
+    /// the warning that metrics tables do not take them.
+    pub fn changed_flags(&self) -> Vec<&'static str> {
+        let d = EvalArgs::defaults();
+        let mut given = Vec::new();
+        let mut note = |changed: bool, flag: &'static str| {
+            if changed {
+                given.push(flag);
+            }
+        };
+        note(self.map.is_some(), "--map");
+        note(self.mu.is_some(), "--mu");
+        note(self.wheel != d.wheel, "--wheel");
+        note(self.stop_speed != d.stop_speed, "--stop-speed");
+        note(self.v_nom.is_some(), "--v-nom");
+        note(self.start_speed.is_some(), "--start-speed");
+        note(self.mfdd_window != d.mfdd_window, "--mfdd-window");
+        note(self.pedal_threshold != d.pedal_threshold, "--pedal-threshold");
+        note(self.pressure_threshold != d.pressure_threshold, "--pressure-threshold");
+        note(self.decel_window != d.decel_window, "--decel-window");
+        note(self.repair_time, "--repair-time");
+        given
+    }
+
+    /// The options as parsed from an empty command line.
+    pub fn defaults() -> EvalArgs {
+        #[derive(clap::Parser)]
+        struct Only {
+            #[command(flatten)]
+            args: EvalArgs,
+        }
+        <Only as clap::Parser>::parse_from(["brakeval"]).args
+    }
+}
+
+/// Tell the user that flags which change how logs are evaluated have nothing to act on: every
+/// input they would apply to is a metrics table, whose figures are taken as they are.
+pub fn warn_unused(flags: &[&str], inputs: &str) {
+    if !flags.is_empty() {
+        eprintln!(
+            "brakeval: warning: {} applies to logs only; {inputs} metrics tables, whose figures are used as they are",
+            flags.join(", ")
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cmd {
+        #[command(flatten)]
+        args: EvalArgs,
+    }
+
+    fn parse(argv: &[&str]) -> EvalArgs {
+        Cmd::try_parse_from(std::iter::once("brakeval").chain(argv.iter().copied())).unwrap().args
+    }
+
+    #[test]
+    fn defaults_are_the_engines() {
+        let args = EvalArgs::defaults();
+        assert_eq!(args.metrics_config().unwrap(), MetricsConfig::default());
+        assert!(args.changed_flags().is_empty());
+        assert!(args.ingest(None).unwrap().mapping.is_none());
+    }
+
+    #[test]
+    fn flags_reach_the_config_and_are_named_when_changed() {
+        let args = parse(&["--stop-speed", "1", "--mu", "0.4", "--wheel", "rl", "--pressure-threshold", "2", "--mfdd-window", "0.9,0.2", "--repair-time"]);
+        let cfg = args.metrics_config().unwrap();
+        assert_eq!(cfg.stop_speed_kmh, 1.0);
+        assert_eq!(cfg.mu, Some(0.4));
+        assert_eq!(cfg.wheel, WheelChoice::One(Wheel::Rl));
+        assert_eq!(cfg.pressure_threshold_pa, 2e5);
+        assert_eq!((cfg.mfdd_from, cfg.mfdd_to), (0.9, 0.2));
+        assert!(args.ingest(None).unwrap().repair_time);
+        assert_eq!(args.changed_flags(), ["--mu", "--wheel", "--stop-speed", "--mfdd-window", "--pressure-threshold", "--repair-time"]);
+        // The default given explicitly changes nothing.
+        assert!(parse(&["--stop-speed", "0.5"]).changed_flags().is_empty());
+    }
+
+    #[test]
+    fn bad_values_name_their_flag() {
+        for (argv, flag) in [
+            (&["--mu", "3"][..], "--mu"),
+            (&["--stop-speed", "-1"], "--stop-speed"),
+            (&["--v-nom", "0"], "--v-nom"),
+            (&["--decel-window", "nan"], "--decel-window"),
+        ] {
+            let err = parse(argv).metrics_config().unwrap_err();
+            assert_eq!(err.subject, flag, "{argv:?}: {err}");
+        }
+        assert!(Cmd::try_parse_from(["brakeval", "--mfdd-window", "0.1,0.8"]).is_err());
+    }
+}
