@@ -1,0 +1,236 @@
+//! A CSV log's columns: the header parsed as CSV (quoted names, commas inside quotes), then every
+//! row, column by column: non-blank cells, numbers, range, and the column's own rate — the median
+//! step of the time column over the rows where that column has a value, which tells the channels
+//! of a multi-rate log apart.
+
+use std::path::Path;
+
+use super::{canonical_column, rate_hz, sampled, unit_from_name, words, Canonical, NamedUnit, Range};
+use crate::error::{Error, Result};
+
+#[derive(Debug, Clone)]
+pub struct CsvLog {
+    /// Data rows (the header not counted).
+    pub rows: u64,
+    pub columns: Vec<CsvColumn>,
+    /// The time column, if one was found, and how.
+    pub time: Option<TimeColumn>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeColumn {
+    pub index: usize,
+    /// Factor to seconds.
+    pub to_s: f64,
+    /// Whether the unit is stated (by a canonical suffix or the name); else seconds are assumed.
+    pub unit_stated: bool,
+    /// Why it is taken as time.
+    pub why: &'static str,
+}
+
+#[derive(Debug, Clone)]
+pub struct CsvColumn {
+    pub name: String,
+    /// Cells that are not blank.
+    pub non_blank: u64,
+    /// Cells that are finite numbers.
+    pub numbers: u64,
+    pub range: Range,
+    /// 1 / (median step of the time column over this column's non-blank rows), Hz.
+    pub rate_hz: Option<f64>,
+    /// The unit the name states.
+    pub unit: Option<NamedUnit>,
+    /// What the column is to brakeval without a mapping file.
+    pub canonical: Option<Canonical>,
+}
+
+impl CsvColumn {
+    /// Text cells only (no number at all).
+    pub fn is_text(&self) -> bool {
+        self.non_blank > 0 && self.numbers == 0
+    }
+}
+
+/// Words of a name that make it a time column when it has no others (`Time [s]`, `Zeit`, `t`,
+/// `timestamp_ns`).
+const TIME_WORDS: &[&str] = &["t", "time", "timestamp", "stamp", "zeit", "elapsed", "s", "ms", "us", "ns", "sec", "secs", "seconds"];
+
+/// The time column by its name: a canonical one first, else a name of time words only.
+fn time_by_name(names: &[String]) -> Option<TimeColumn> {
+    if let Some((index, to_s)) = names.iter().enumerate().find_map(|(i, n)| match canonical_column(n) {
+        Some(Canonical::Time(f)) => Some((i, f)),
+        _ => None,
+    }) {
+        return Some(TimeColumn { index, to_s, unit_stated: names[index].contains('_'), why: "the canonical time column" });
+    }
+    let index = names.iter().position(|n| {
+        let w = words(n);
+        !w.is_empty() && w.iter().all(|x| TIME_WORDS.contains(&x.as_str())) && !matches!(unit_from_name(n), Some(NamedUnit::Value(_)))
+    })?;
+    let (to_s, unit_stated) = match unit_from_name(&names[index]) {
+        Some(NamedUnit::Time { to_s, .. }) => (to_s, true),
+        _ => (1.0, false),
+    };
+    Some(TimeColumn { index, to_s, unit_stated, why: "a time column by its name" })
+}
+
+/// Per-column state while the rows go by.
+#[derive(Default)]
+struct Tally {
+    non_blank: u64,
+    numbers: u64,
+    range: Range,
+    last_time_s: Option<f64>,
+    steps_s: Vec<f64>,
+}
+
+fn number(cell: &[u8]) -> Option<f64> {
+    std::str::from_utf8(cell).ok()?.trim().parse::<f64>().ok()
+}
+
+pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
+    let mut reader = ::csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(false)
+        .from_path(path)
+        .map_err(|e| Error::input(label, format!("cannot open: {e}")))?;
+    let header = reader.byte_headers().map_err(|e| Error::input(label, format!("cannot read the header row: {e}")))?.clone();
+    let mut names = Vec::with_capacity(header.len());
+    for (i, raw) in header.iter().enumerate() {
+        let raw = if i == 0 { raw.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(raw) } else { raw };
+        let name = std::str::from_utf8(raw)
+            .map_err(|_| Error::input(label, "the header row is not UTF-8 text; brakeval reads CSV with one header row"))?;
+        names.push(name.trim().to_string());
+    }
+    if names.len() < 2 || names.iter().any(String::is_empty) {
+        return Err(Error::input(
+            label,
+            format!(
+                "the first line ({} field(s): {}) is not a CSV header row: expected comma-separated column names such as time_s,vehicle_speed_kmh",
+                names.len(),
+                names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ")
+            ),
+        ));
+    }
+
+    // Without a time column by name, the first column stands in, if it turns out to increase.
+    let by_name = time_by_name(&names);
+    let provisional = by_name.clone().unwrap_or(TimeColumn { index: 0, to_s: 1.0, unit_stated: false, why: "the first column, which increases" });
+    let mut increasing = true;
+    let mut last_time = f64::NEG_INFINITY;
+
+    let mut tallies: Vec<Tally> = names.iter().map(|_| Tally::default()).collect();
+    let mut rows = 0u64;
+    let mut record = ::csv::ByteRecord::new();
+    loop {
+        match reader.read_byte_record(&mut record) {
+            Ok(true) => {}
+            Ok(false) => break,
+            Err(e) => {
+                let row = e.position().map(|p| format!("row {}", p.line())).unwrap_or_else(|| format!("after row {}", rows + 1));
+                let what = match e.kind() {
+                    ::csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+                        format!("{len} cells but the header has {expected_len}; fix the row (a blank cell is written as nothing between two commas)")
+                    }
+                    _ => e.to_string(),
+                };
+                return Err(Error::input(label, format!("{row}: {what}")));
+            }
+        }
+        rows += 1;
+        let time_s = record.get(provisional.index).and_then(number).filter(|t| t.is_finite()).map(|t| t * provisional.to_s);
+        match time_s {
+            Some(t) if t > last_time => last_time = t,
+            _ => increasing = false,
+        }
+        for (cell, tally) in record.iter().zip(tallies.iter_mut()) {
+            if cell.iter().all(u8::is_ascii_whitespace) {
+                continue;
+            }
+            if let (Some(t), Some(prev)) = (time_s, tally.last_time_s) {
+                if sampled(tally.non_blank) {
+                    tally.steps_s.push(t - prev);
+                }
+            }
+            tally.non_blank += 1;
+            if time_s.is_some() {
+                tally.last_time_s = time_s;
+            }
+            if let Some(v) = number(cell).filter(|v| v.is_finite()) {
+                tally.numbers += 1;
+                tally.range.add(v);
+            }
+        }
+    }
+    let time = if by_name.is_some() || (increasing && rows >= 2) { Some(provisional) } else { None };
+    let columns = names
+        .into_iter()
+        .zip(tallies)
+        .map(|(name, mut tally)| CsvColumn {
+            unit: unit_from_name(&name),
+            canonical: canonical_column(&name),
+            rate_hz: if time.is_some() { rate_hz(&mut tally.steps_s) } else { None },
+            name,
+            non_blank: tally.non_blank,
+            numbers: tally.numbers,
+            range: tally.range,
+        })
+        .collect();
+    Ok(CsvLog { rows, columns, time })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inspect_text(text: &str) -> Result<CsvLog> {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("log.csv");
+        std::fs::write(&path, text).unwrap();
+        inspect(&path, "log.csv")
+    }
+
+    #[test]
+    fn counts_ranges_and_each_columns_own_rate() {
+        // 100 Hz time; "fast" on every row, "slow" on every 4th, "note" text.
+        let mut text = String::from("\"Time [ms]\",\"Speed, GPS (km/h)\",slow,note\n");
+        for i in 0..400 {
+            let slow = if i % 4 == 0 { format!("{}", i / 4) } else { String::new() };
+            text.push_str(&format!("{},{},{slow},x\n", i * 10, 50.0 + i as f64 * 0.1));
+        }
+        let log = inspect_text(&text).unwrap();
+        assert_eq!(log.rows, 400);
+        let names: Vec<&str> = log.columns.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["Time [ms]", "Speed, GPS (km/h)", "slow", "note"]);
+        let time = log.time.as_ref().unwrap();
+        assert_eq!((time.index, time.to_s, time.unit_stated), (0, 1e-3, true));
+        let speed = &log.columns[1];
+        assert_eq!((speed.non_blank, speed.numbers), (400, 400));
+        assert_eq!(speed.range.min, Some(50.0));
+        assert!((speed.range.max.unwrap() - 89.9).abs() < 1e-9);
+        assert!((speed.rate_hz.unwrap() - 100.0).abs() < 1e-9);
+        assert_eq!(speed.unit.map(|u| u.spelling()), Some("kmh"));
+        let slow = &log.columns[2];
+        assert_eq!(slow.non_blank, 100);
+        assert!((slow.rate_hz.unwrap() - 25.0).abs() < 1e-9);
+        assert!(log.columns[3].is_text());
+    }
+
+    #[test]
+    fn the_first_column_is_time_only_if_it_increases() {
+        let log = inspect_text("a,b\n0.0,1\n0.5,2\n1.0,3\n").unwrap();
+        assert_eq!(log.time.as_ref().map(|t| t.index), Some(0));
+        assert!((log.columns[1].rate_hz.unwrap() - 2.0).abs() < 1e-12);
+        let log = inspect_text("a,b\n1,1\n0,2\n").unwrap();
+        assert!(log.time.is_none());
+        assert!(log.columns[1].rate_hz.is_none());
+    }
+
+    #[test]
+    fn a_row_of_the_wrong_length_or_no_header_is_an_error() {
+        let err = inspect_text("time_s,v\n0,1\n1,2,3\n").unwrap_err();
+        assert!(err.message.contains("row 3") && err.message.contains("3 cells but the header has 2"), "{}", err.message);
+        let err = inspect_text("hello world\n").unwrap_err();
+        assert!(err.message.contains("not a CSV header row"), "{}", err.message);
+    }
+}
