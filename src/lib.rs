@@ -11,6 +11,7 @@ pub mod demo;
 pub mod error;
 pub mod export;
 pub mod ingest;
+pub mod inspect;
 pub mod metrics;
 pub mod output;
 pub mod plot;

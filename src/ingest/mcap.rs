@@ -29,7 +29,7 @@ pub const RUN_METADATA: &str = "brakeval.run";
 /// Where a message's time is looked for when the mapping names no time field, best first:
 /// brakeval's own `time_s`, a ROS `std_msgs/Header`'s stamp (when the sensor measured), a
 /// Foxglove-style `timestamp`. With none of them, the message's log time is its time.
-const DEFAULT_TIME_FIELDS: [&str; 3] = ["time_s", "header.stamp", "timestamp"];
+pub const DEFAULT_TIME_FIELDS: [&str; 3] = ["time_s", "header.stamp", "timestamp"];
 
 /// A chunk claiming more than this many uncompressed bytes is refused before anything is
 /// allocated for it.

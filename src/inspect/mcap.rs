@@ -1,0 +1,408 @@
+//! An MCAP log's records, front to back: the header (profile, library), every channel with its
+//! schema, message counts, rates and first and last log times, every numeric field path of each
+//! topic's messages with its kind and range (through the channel's decoder,
+//! [`crate::ingest::schema::open`]), and the metadata records.
+//!
+//! Every message is counted and timed. Its fields are visited on a sample (see the module
+//! [`super`]), and a topic's fields stop being visited once [`LEAF_BUDGET`] leaves have been seen
+//! on it, so a topic of large messages costs no more than one of small ones. A topic lists at most
+//! [`MAX_FIELDS`] field paths.
+
+use std::collections::{BTreeMap, HashMap};
+use std::io::Read;
+
+use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+use super::{rate_hz, sampled, unit_from_name, NamedUnit, Range};
+use crate::error::{Error, Result};
+use crate::ingest::decode::{LeafKind, Schema};
+use crate::units::Unit;
+
+/// Field paths listed per topic; leaves beyond are counted, not listed.
+pub const MAX_FIELDS: usize = 256;
+/// Leaves visited per topic, summed over its messages, before its fields are no longer visited.
+pub const LEAF_BUDGET: u64 = 2_000_000;
+
+#[derive(Debug, Clone, Default)]
+pub struct McapLog {
+    pub profile: String,
+    pub library: String,
+    pub messages: u64,
+    pub chunks: u64,
+    pub attachments: u64,
+    /// One per channel, in the order the channels appear.
+    pub topics: Vec<Topic>,
+    pub metadata: Vec<MetadataRecord>,
+}
+
+#[derive(Debug, Clone)]
+pub struct MetadataRecord {
+    pub name: String,
+    pub entries: BTreeMap<String, String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Topic {
+    pub topic: String,
+    pub channel_id: u16,
+    pub message_encoding: String,
+    /// None: the channel has no schema (schema id 0).
+    pub schema_name: Option<String>,
+    pub schema_encoding: Option<String>,
+    pub messages: u64,
+    pub first_log_time_ns: Option<u64>,
+    pub last_log_time_ns: Option<u64>,
+    /// 1 / (median step between consecutive log times), Hz.
+    pub rate_hz: Option<f64>,
+    /// Messages whose fields were visited.
+    pub visited: u64,
+    pub fields: Vec<Field>,
+    /// The most leaves one visited message had beyond the listed fields.
+    pub leaves_not_listed: u64,
+    /// Why the messages could not be decoded at all (no decoder for the encoding, a schema that
+    /// does not parse).
+    pub decoder_error: Option<String>,
+    pub decode_errors: u64,
+    /// The first message that did not decode: which one, and why.
+    pub first_decode_error: Option<String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Field {
+    pub path: String,
+    pub kind: LeafKind,
+    pub range: Range,
+    /// Visited messages that carried it.
+    pub count: u64,
+    pub unit: Option<Unit>,
+}
+
+impl Field {
+    /// The unit as a mapping file writes it (`s` for a time).
+    pub fn unit_spelling(&self) -> Option<&'static str> {
+        match self.kind {
+            LeafKind::Time => Some("s"),
+            _ => self.unit.map(|u| u.suffix),
+        }
+    }
+}
+
+/// A channel as it is read: the listing, the decoder and the tallies.
+struct ChannelState {
+    topic: Topic,
+    schema: Option<Box<dyn Schema>>,
+    index: HashMap<String, usize>,
+    leaves_seen: u64,
+    last_log_time_ns: Option<u64>,
+    steps_s: Vec<f64>,
+}
+
+struct SchemaRecord {
+    name: String,
+    encoding: String,
+    data: Vec<u8>,
+}
+
+#[derive(Default)]
+struct Walk {
+    log: McapLog,
+    schemas: HashMap<u16, SchemaRecord>,
+    channels: Vec<ChannelState>,
+    channel_of_id: HashMap<u16, usize>,
+}
+
+/// Where a record sits, for messages.
+#[derive(Clone, Copy)]
+enum Place {
+    Top(u64),
+    InChunk { chunk: u64, record: u64 },
+}
+
+impl Place {
+    fn describe(self) -> String {
+        match self {
+            Place::Top(offset) => format!("byte offset {offset}"),
+            Place::InChunk { chunk, record } => format!("the chunk at byte offset {chunk}, its record {record}"),
+        }
+    }
+}
+
+/// Read every record of an MCAP file of `len` bytes.
+pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_emit_chunks(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true)
+            .with_record_length_limit(usize::try_from(len).unwrap_or(usize::MAX)),
+    );
+    let mut walk = Walk::default();
+    // The record being read starts here (the magic bytes come first).
+    let mut offset = crate::ingest::mcap::MAGIC_PREFIX.len() as u64;
+    let mut fed = 0u64;
+    while let Some(event) = reader.next_event() {
+        match event {
+            Err(e) => return Err(walk_error(label, e, offset, fed, len)),
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let buf = reader.insert(need);
+                let got = read_up_to(&mut file, buf).map_err(|e| Error::input(label, format!("cannot read at byte {fed}: {e}")))?;
+                reader.notify_read(got);
+                fed += got as u64;
+            }
+            Ok(LinearReadEvent::Record { opcode, data }) => {
+                let record = mcap::parse_record(opcode, data)
+                    .map_err(|e| Error::input(label, format!("at byte offset {offset}: cannot parse the record (opcode {opcode:#04x}): {e}; the file is damaged")))?;
+                walk.record(record, Place::Top(offset), label)?;
+                offset += 9 + data.len() as u64;
+            }
+        }
+    }
+    Ok(walk.finish())
+}
+
+/// Fill `buf` as far as the file goes.
+fn read_up_to(file: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut filled = 0;
+    while filled < buf.len() {
+        match file.read(&mut buf[filled..]) {
+            Ok(0) => break,
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(filled)
+}
+
+fn walk_error(label: &str, e: mcap::McapError, offset: u64, fed: u64, len: u64) -> Error {
+    use mcap::McapError as E;
+    let message = match e {
+        E::UnexpectedEof if offset >= len => format!("the file ends at byte {len} without a footer: it is truncated, e.g. a recording that was not closed; re-export or recover it (mcap recover)"),
+        E::UnexpectedEof => format!(
+            "at byte offset {offset}: the file ends (at byte {len}) inside this record: it is truncated, e.g. a recording that was not closed; re-export or recover it (mcap recover)"
+        ),
+        E::BadMagic => format!("near byte {fed}: the MCAP magic bytes are not where they belong: the file is damaged or has trailing data"),
+        E::RecordTooLarge { opcode, len: claimed } => format!(
+            "at byte offset {offset}: a record (opcode {opcode:#04x}) claims {claimed} bytes but the file has {len}: the file is truncated or damaged"
+        ),
+        other => format!("at byte offset {offset}: {other}; the file is damaged"),
+    };
+    Error::input(label, message)
+}
+
+impl Walk {
+    fn record(&mut self, record: Record<'_>, place: Place, label: &str) -> Result<()> {
+        let err = |msg: String| Error::input(label, format!("at {}: {msg}", place.describe()));
+        match record {
+            Record::Header(h) => {
+                self.log.profile = h.profile;
+                self.log.library = h.library;
+            }
+            Record::Schema { header, data } => {
+                self.schemas.entry(header.id).or_insert(SchemaRecord { name: header.name, encoding: header.encoding, data: data.into_owned() });
+            }
+            Record::Channel(channel) => self.channel(channel, place, label)?,
+            Record::Message { header, data } => {
+                let Some(&i) = self.channel_of_id.get(&header.channel_id) else {
+                    return Err(err(format!("a message refers to channel {}, which no channel record defines before it", header.channel_id)));
+                };
+                self.log.messages += 1;
+                self.channels[i].message(header.log_time, &data);
+            }
+            Record::Chunk { header, data } => {
+                let Place::Top(chunk) = place else { return Err(err("a chunk inside a chunk".into())) };
+                if header.uncompressed_size > crate::ingest::mcap::MAX_CHUNK_BYTES {
+                    return Err(err(format!(
+                        "the chunk claims {} uncompressed bytes, more than brakeval accepts ({} MiB)",
+                        header.uncompressed_size,
+                        crate::ingest::mcap::MAX_CHUNK_BYTES >> 20
+                    )));
+                }
+                self.log.chunks += 1;
+                let compression = header.compression.clone();
+                let inner = mcap::read::ChunkReader::new(header, &data).map_err(|e| err(format!("cannot read the chunk (compression \"{compression}\"): {e}")))?;
+                for (k, record) in inner.enumerate() {
+                    let place = Place::InChunk { chunk, record: k as u64 };
+                    let record = record.map_err(|e| {
+                        Error::input(label, format!("at {}: {e}; the chunk is damaged", place.describe()))
+                    })?;
+                    self.record(record, place, label)?;
+                }
+            }
+            Record::Attachment { .. } => self.log.attachments += 1,
+            Record::Metadata(m) => self.log.metadata.push(MetadataRecord { name: m.name, entries: m.metadata }),
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn channel(&mut self, channel: mcap::records::Channel, place: Place, label: &str) -> Result<()> {
+        if self.channel_of_id.contains_key(&channel.id) {
+            return Ok(()); // repeated in every chunk, say
+        }
+        let (schema_name, schema_encoding, schema_data) = match channel.schema_id {
+            0 => (None, None, &[][..]),
+            id => {
+                let s = self.schemas.get(&id).ok_or_else(|| {
+                    Error::input(
+                        label,
+                        format!("at {}: channel {} ({}) refers to schema {id}, which no schema record defines before it", place.describe(), channel.id, channel.topic),
+                    )
+                })?;
+                (Some(s.name.clone()), Some(s.encoding.clone()), s.data.as_slice())
+            }
+        };
+        let opened = crate::ingest::schema::open(
+            &channel.message_encoding,
+            schema_encoding.as_deref().unwrap_or(""),
+            schema_name.as_deref().unwrap_or(""),
+            schema_data,
+        );
+        let (schema, decoder_error) = match opened {
+            Ok(s) => (Some(s), None),
+            Err(e) => (None, Some(e)),
+        };
+        self.channel_of_id.insert(channel.id, self.channels.len());
+        self.channels.push(ChannelState {
+            topic: Topic {
+                topic: channel.topic,
+                channel_id: channel.id,
+                message_encoding: channel.message_encoding,
+                schema_name,
+                schema_encoding,
+                messages: 0,
+                first_log_time_ns: None,
+                last_log_time_ns: None,
+                rate_hz: None,
+                visited: 0,
+                fields: Vec::new(),
+                leaves_not_listed: 0,
+                decoder_error,
+                decode_errors: 0,
+                first_decode_error: None,
+            },
+            schema,
+            index: HashMap::new(),
+            leaves_seen: 0,
+            last_log_time_ns: None,
+            steps_s: Vec::new(),
+        });
+        Ok(())
+    }
+
+    fn finish(mut self) -> McapLog {
+        for mut c in self.channels {
+            c.topic.rate_hz = rate_hz(&mut c.steps_s);
+            let ros = c.topic.schema_name.as_deref().is_some_and(is_ros_type);
+            for f in &mut c.topic.fields {
+                f.unit = field_unit(&f.path, ros);
+            }
+            self.log.topics.push(c.topic);
+        }
+        self.log
+    }
+}
+
+impl ChannelState {
+    fn message(&mut self, log_time_ns: u64, payload: &[u8]) {
+        let t = &mut self.topic;
+        let index = t.messages;
+        t.messages += 1;
+        t.first_log_time_ns = Some(t.first_log_time_ns.map_or(log_time_ns, |f| f.min(log_time_ns)));
+        t.last_log_time_ns = Some(t.last_log_time_ns.map_or(log_time_ns, |l| l.max(log_time_ns)));
+        if !sampled(index) {
+            self.last_log_time_ns = Some(log_time_ns);
+            return;
+        }
+        if let Some(prev) = self.last_log_time_ns {
+            self.steps_s.push((log_time_ns as f64 - prev as f64) * 1e-9);
+        }
+        self.last_log_time_ns = Some(log_time_ns);
+        let Some(schema) = &self.schema else { return };
+        if self.leaves_seen >= LEAF_BUDGET {
+            return;
+        }
+        t.visited += 1;
+        let (fields, map) = (&mut t.fields, &mut self.index);
+        let mut leaves = 0u64;
+        let mut not_listed = 0u64;
+        let result = schema.visit_numeric(payload, &mut |path, kind, value| {
+            leaves += 1;
+            let i = match map.get(path) {
+                Some(&i) => i,
+                None if fields.len() < MAX_FIELDS => {
+                    map.insert(path.to_string(), fields.len());
+                    fields.push(Field { path: path.to_string(), kind, range: Range::default(), count: 0, unit: None });
+                    fields.len() - 1
+                }
+                None => {
+                    not_listed += 1;
+                    return;
+                }
+            };
+            fields[i].count += 1;
+            fields[i].range.add(value);
+        });
+        self.leaves_seen += leaves;
+        t.leaves_not_listed = t.leaves_not_listed.max(not_listed);
+        if let Err(e) = result {
+            t.decode_errors += 1;
+            if t.first_decode_error.is_none() {
+                t.first_decode_error = Some(format!("message {} (log time {} ns): {e}", index + 1, log_time_ns));
+            }
+        }
+    }
+}
+
+/// `pkg/msg/Type` or `pkg/Type`: a ROS message type, whose fields are in SI units (ROS REP 103).
+fn is_ros_type(name: &str) -> bool {
+    let parts: Vec<&str> = name.split('/').collect();
+    (parts.len() == 2 || (parts.len() == 3 && parts[1] == "msg")) && parts.iter().all(|p| !p.is_empty())
+}
+
+/// The unit of a field: stated by its last name (`speed_kmh`, `vehicle_speed_mps`), or, in a ROS
+/// message, that of the standard geometry types (REP 103: SI units).
+fn field_unit(path: &str, ros: bool) -> Option<Unit> {
+    let last = path.rsplit('.').next().unwrap_or(path);
+    let last = last.split('[').next().unwrap_or(last);
+    if let Some(NamedUnit::Value(u)) = unit_from_name(last) {
+        return Some(u);
+    }
+    if !ros {
+        return None;
+    }
+    let has = |part: &str| path.split(['.', '[']).any(|p| p == part);
+    let axis = matches!(last, "x" | "y" | "z");
+    let unit = if has("linear_acceleration") && axis {
+        "mps2"
+    } else if has("angular_velocity") && axis {
+        "rps"
+    } else if has("twist") && has("linear") && axis {
+        "mps"
+    } else if has("twist") && has("angular") && axis {
+        "rps"
+    } else {
+        return None;
+    };
+    Unit::parse(unit)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn units_of_fields() {
+        let suffix = |p: &str, ros: bool| field_unit(p, ros).map(|u| u.suffix);
+        assert_eq!(suffix("twist.twist.linear.x", true), Some("mps"));
+        assert_eq!(suffix("twist.twist.linear.x", false), None);
+        assert_eq!(suffix("linear_acceleration.x", true), Some("mps2"));
+        assert_eq!(suffix("twist.angular.z", true), Some("rps"));
+        assert_eq!(suffix("vehicle_speed_mps", false), Some("mps"));
+        assert_eq!(suffix("wheels.speed_kmh[2]", false), Some("kmh"));
+        assert_eq!(suffix("pose.pose.position.x", true), None);
+        assert!(is_ros_type("nav_msgs/msg/Odometry") && is_ros_type("nav_msgs/Odometry"));
+        assert!(!is_ros_type("brakeval.Vehicle") && !is_ros_type("a/b/c"));
+    }
+}
