@@ -24,6 +24,8 @@ pub enum Command {
     Demo(cmd::demo::Args),
     /// Simulate an ABS stop on the road or on the double-drum bench and write it as a log
     Simulate(cmd::simulate::Args),
+    /// What a log holds (columns, or topics, schemas and fields), and a mapping file to start from
+    Inspect(cmd::inspect::Args),
 }
 
 /// Exit status: 0 success, 1 a check outside tolerance, 2 bad input or usage.
@@ -35,6 +37,7 @@ pub fn run() -> i32 {
         Command::Compare(args) => cmd::compare::run(args),
         Command::Check(args) => cmd::check::run(args),
         Command::Demo(args) => cmd::demo::run(args),
+        Command::Inspect(args) => cmd::inspect::run(args),
     };
     match result {
         Ok(status) => status,

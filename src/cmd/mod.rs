@@ -3,6 +3,7 @@
 pub mod check;
 pub mod compare;
 pub mod demo;
+pub mod inspect;
 pub mod metrics;
 pub mod options;
 pub mod simulate;

@@ -6,6 +6,7 @@ pub mod csv;
 pub mod demo;
 pub mod differences;
 pub mod html;
+pub mod inspect;
 pub mod json;
 pub mod markdown;
 pub mod report;

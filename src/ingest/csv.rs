@@ -157,17 +157,18 @@ fn first_bad_cell(path: &Path, plan: &[ColumnPlan]) -> Option<String> {
     None
 }
 
-/// The header row, split on commas (quotes around a name are dropped).
+/// The names of the header row.
 fn header_names(bytes: &[u8], label: &str) -> Result<Vec<String>> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let end = bytes.iter().position(|&b| b == b'\n').unwrap_or(bytes.len());
     let line = std::str::from_utf8(&bytes[..end])
         .map_err(|_| Error::input(label, "the header row is not UTF-8 text; brakeval reads CSV with one header row"))?;
-    let names: Vec<String> = line
-        .trim_end_matches('\r')
-        .split(',')
-        .map(|s| s.trim().trim_matches('"').to_string())
-        .collect();
+    // Parsed as CSV: a quoted name may hold commas and doubled quotes.
+    let mut reader = ::csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(line.trim_end_matches('\r').as_bytes());
+    let names: Vec<String> = match reader.records().next() {
+        Some(Ok(record)) => record.iter().map(|s| s.trim().to_string()).collect(),
+        _ => Vec::new(),
+    };
     if names.len() < 2 || names.iter().any(|n| n.is_empty()) {
         return Err(Error::input(
             label,

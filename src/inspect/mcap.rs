@@ -75,7 +75,10 @@ pub struct Field {
     pub range: Range,
     /// Visited messages that carried it.
     pub count: u64,
-    pub unit: Option<Unit>,
+    /// The unit its name states (or, in a ROS message, the SI unit of the standard types).
+    pub unit: Option<NamedUnit>,
+    /// The unit is the ROS convention's, not stated by the name.
+    pub unit_by_convention: bool,
 }
 
 impl Field {
@@ -83,7 +86,15 @@ impl Field {
     pub fn unit_spelling(&self) -> Option<&'static str> {
         match self.kind {
             LeafKind::Time => Some("s"),
-            _ => self.unit.map(|u| u.suffix),
+            _ => self.unit.map(|u| u.spelling()),
+        }
+    }
+
+    /// A unit of a signal's quantity (not a time unit).
+    pub fn value_unit(&self) -> Option<Unit> {
+        match self.unit {
+            Some(NamedUnit::Value(u)) => Some(u),
+            _ => None,
         }
     }
 }
@@ -141,8 +152,16 @@ pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
     // The record being read starts here (the magic bytes come first).
     let mut offset = crate::ingest::mcap::MAGIC_PREFIX.len() as u64;
     let mut fed = 0u64;
+    let mut footer_at: Option<u64> = None;
     while let Some(event) = reader.next_event() {
         match event {
+            Err(mcap::McapError::UnexpectedEof) if footer_at.is_some() => {
+                let footer = footer_at.unwrap_or_default();
+                return Err(Error::input(
+                    label,
+                    format!("truncated at byte offset {len}: the file ends inside the closing magic bytes, after the footer at byte offset {footer}"),
+                ));
+            }
             Err(e) => return Err(walk_error(label, e, offset, fed, len)),
             Ok(LinearReadEvent::ReadRequest(need)) => {
                 let buf = reader.insert(need);
@@ -153,6 +172,7 @@ pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
             Ok(LinearReadEvent::Record { opcode, data }) => {
                 let record = mcap::parse_record(opcode, data)
                     .map_err(|e| Error::input(label, format!("at byte offset {offset}: cannot parse the record (opcode {opcode:#04x}): {e}; the file is damaged")))?;
+                footer_at = (opcode == mcap::records::op::FOOTER).then_some(offset);
                 walk.record(record, Place::Top(offset), label)?;
                 offset += 9 + data.len() as u64;
             }
@@ -297,6 +317,7 @@ impl Walk {
             let ros = c.topic.schema_name.as_deref().is_some_and(is_ros_type);
             for f in &mut c.topic.fields {
                 f.unit = field_unit(&f.path, ros);
+                f.unit_by_convention = f.unit.is_some() && field_unit(&f.path, false).is_none();
             }
             self.log.topics.push(c.topic);
         }
@@ -333,7 +354,7 @@ impl ChannelState {
                 Some(&i) => i,
                 None if fields.len() < MAX_FIELDS => {
                     map.insert(path.to_string(), fields.len());
-                    fields.push(Field { path: path.to_string(), kind, range: Range::default(), count: 0, unit: None });
+                    fields.push(Field { path: path.to_string(), kind, range: Range::default(), count: 0, unit: None, unit_by_convention: false });
                     fields.len() - 1
                 }
                 None => {
@@ -363,10 +384,10 @@ fn is_ros_type(name: &str) -> bool {
 
 /// The unit of a field: stated by its last name (`speed_kmh`, `vehicle_speed_mps`), or, in a ROS
 /// message, that of the standard geometry types (REP 103: SI units).
-fn field_unit(path: &str, ros: bool) -> Option<Unit> {
+fn field_unit(path: &str, ros: bool) -> Option<NamedUnit> {
     let last = path.rsplit('.').next().unwrap_or(path);
     let last = last.split('[').next().unwrap_or(last);
-    if let Some(NamedUnit::Value(u)) = unit_from_name(last) {
+    if let Some(u) = unit_from_name(last) {
         return Some(u);
     }
     if !ros {
@@ -385,7 +406,7 @@ fn field_unit(path: &str, ros: bool) -> Option<Unit> {
     } else {
         return None;
     };
-    Unit::parse(unit)
+    Unit::parse(unit).map(NamedUnit::Value)
 }
 
 #[cfg(test)]
@@ -394,7 +415,7 @@ mod tests {
 
     #[test]
     fn units_of_fields() {
-        let suffix = |p: &str, ros: bool| field_unit(p, ros).map(|u| u.suffix);
+        let suffix = |p: &str, ros: bool| field_unit(p, ros).map(|u| u.spelling());
         assert_eq!(suffix("twist.twist.linear.x", true), Some("mps"));
         assert_eq!(suffix("twist.twist.linear.x", false), None);
         assert_eq!(suffix("linear_acceleration.x", true), Some("mps2"));
@@ -402,6 +423,7 @@ mod tests {
         assert_eq!(suffix("vehicle_speed_mps", false), Some("mps"));
         assert_eq!(suffix("wheels.speed_kmh[2]", false), Some("kmh"));
         assert_eq!(suffix("pose.pose.position.x", true), None);
+        assert_eq!(suffix("time_s", false), Some("s"));
         assert!(is_ros_type("nav_msgs/msg/Odometry") && is_ros_type("nav_msgs/Odometry"));
         assert!(!is_ros_type("brakeval.Vehicle") && !is_ros_type("a/b/c"));
     }

@@ -99,6 +99,8 @@ struct Candidate {
     all: Vec<String>,
     kind: LeafKind,
     unit: Option<Unit>,
+    /// The unit is the ROS convention's (SI), not stated by the name.
+    unit_by_convention: bool,
     zero_one: bool,
     max_abs: Option<f64>,
     schema_name: Option<String>,
@@ -307,6 +309,7 @@ fn guesses(candidates: &[Candidate], assigned: Vec<(Signal, usize, String)>) -> 
                     why.push_str(&format!("; an angular speed ({}): give the tyre's dynamic radius as [run] dynamic_radius_m, then uncomment", u.suffix));
                     guess.commented_out = true;
                 }
+                Some(u) if c.unit_by_convention => why.push_str(&format!("; unit {} (ROS messages are in SI units)", u.suffix)),
                 Some(u) => why.push_str(&format!("; unit {} as stated", u.suffix)),
                 None if signal.quantity() != Quantity::Binary => why.push_str(&unit_hint(signal, c.max_abs)),
                 None => {}
@@ -381,6 +384,7 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
                     all: w,
                     kind: if c.range.is_zero_one() { LeafKind::Bool } else { LeafKind::Number },
                     unit,
+                    unit_by_convention: false,
                     zero_one: c.range.is_zero_one(),
                     max_abs,
                     schema_name: None,
@@ -477,7 +481,8 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
                 own,
                 all,
                 kind: if f.kind == LeafKind::Bool { LeafKind::Bool } else { LeafKind::Number },
-                unit: f.unit,
+                unit: f.value_unit(),
+                unit_by_convention: f.unit_by_convention,
                 zero_one: f.kind == LeafKind::Bool || f.range.is_zero_one(),
                 max_abs,
                 schema_name: topic.schema_name.clone(),

@@ -1,0 +1,445 @@
+//! What `inspect` found, as aligned text for a terminal or as one JSON document (stable keys,
+//! documented in the README).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use crate::ingest::decode::LeafKind;
+use crate::inspect::csv::CsvLog;
+use crate::inspect::mcap::McapLog;
+use crate::inspect::suggest::{Guess, Suggestion};
+use crate::inspect::{Canonical, Contents, Inspection};
+
+fn kind_name(kind: LeafKind) -> &'static str {
+    match kind {
+        LeafKind::Number => "number",
+        LeafKind::Bool => "bool",
+        LeafKind::Time => "time",
+    }
+}
+
+/// A number for a reader: up to six significant digits, no trailing zeros.
+fn number(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let magnitude = v.abs().log10().floor() as i32;
+    if !(-4..15).contains(&magnitude) {
+        return format!("{v:.4e}");
+    }
+    let decimals = (5 - magnitude).clamp(0, 9) as usize;
+    let text = format!("{v:.decimals$}");
+    if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_string() } else { text }
+}
+
+fn opt_number(v: Option<f64>) -> String {
+    v.map_or_else(|| "—".to_string(), number)
+}
+
+/// Columns of text, each aligned as `align` says: `l` left, `r` right.
+fn aligned(header: &[&str], rows: &[Vec<String>], align: &str, indent: &str) -> String {
+    let left: Vec<bool> = align.chars().map(|c| c == 'l').collect();
+    let widths: Vec<usize> = (0..header.len())
+        .map(|i| rows.iter().map(|r| r[i].chars().count()).chain([header[i].chars().count()]).max().unwrap_or(0))
+        .collect();
+    let line = |cells: Vec<&str>| {
+        let text = cells
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let pad = " ".repeat(widths[i] - c.chars().count());
+                if left[i] { format!("{c}{pad}") } else { format!("{pad}{c}") }
+            })
+            .collect::<Vec<_>>()
+            .join("  ");
+        format!("{indent}{}\n", text.trim_end())
+    };
+    let mut out = line(header.to_vec());
+    for r in rows {
+        out.push_str(&line(r.iter().map(String::as_str).collect()));
+    }
+    out
+}
+
+fn count(n: u64, what: &str) -> String {
+    if n == 1 { format!("1 {what}") } else { format!("{n} {what}s") }
+}
+
+fn size(bytes: u64) -> String {
+    match bytes {
+        b if b < 10_000 => format!("{b} bytes"),
+        b if b < 10_000_000 => format!("{:.1} kB", b as f64 / 1e3),
+        b if b < 10_000_000_000 => format!("{:.1} MB", b as f64 / 1e6),
+        b => format!("{:.1} GB", b as f64 / 1e9),
+    }
+}
+
+/// The text `inspect --format table` prints.
+pub fn table(inspection: &Inspection) -> String {
+    let mut out = String::new();
+    match &inspection.contents {
+        Contents::Csv(log) => csv_table(&mut out, &inspection.file, inspection.bytes, log),
+        Contents::Mcap(log) => mcap_table(&mut out, &inspection.file, inspection.bytes, log),
+    }
+    let s = &inspection.suggestion;
+    out.push('\n');
+    let _ = writeln!(out, "Suggested mapping (--emit-map FILE.toml writes it):");
+    for line in s.toml.lines() {
+        let _ = writeln!(out, "  {line}");
+    }
+    out
+}
+
+fn canonical_text(c: &Option<Canonical>) -> String {
+    match c {
+        None => "—".into(),
+        Some(Canonical::BadSuffix(s, suffix)) => format!("{} (suffix _{suffix} not understood)", s.base()),
+        Some(c) => c.name(),
+    }
+}
+
+fn csv_table(out: &mut String, file: &str, bytes: u64, log: &CsvLog) {
+    let _ = writeln!(out, "{file}: CSV, {}, {}, {}", count(log.columns.len() as u64, "column"), count(log.rows, "row"), size(bytes));
+    match &log.time {
+        Some(t) => {
+            let unit = if t.unit_stated { format!("unit {}", unit_of_time(t.to_s)) } else { "unit not stated: s assumed".into() };
+            let _ = writeln!(out, "time: column \"{}\" ({}; {unit})", log.columns[t.index].name, t.why);
+        }
+        None => {
+            let _ = writeln!(out, "time: no time column found by name, and the first column does not increase; rates are not known");
+        }
+    }
+    out.push('\n');
+    let rows: Vec<Vec<String>> = log
+        .columns
+        .iter()
+        .map(|c| {
+            vec![
+                c.name.clone(),
+                c.non_blank.to_string(),
+                if c.is_text() { "text".into() } else { opt_number(c.rate_hz) },
+                opt_number(c.range.min),
+                opt_number(c.range.max),
+                c.unit.map_or("—", |u| u.spelling()).to_string(),
+                canonical_text(&c.canonical),
+            ]
+        })
+        .collect();
+    out.push_str(&aligned(&["column", "non-blank", "rate Hz", "min", "max", "unit", "brakeval reads it as"], &rows, "lrrrrll", ""));
+}
+
+fn unit_of_time(to_s: f64) -> &'static str {
+    ["s", "ms", "us", "ns"].into_iter().find(|u| crate::units::time_unit_to_s(u) == Some(to_s)).unwrap_or("s")
+}
+
+fn seconds(ns: Option<u64>) -> String {
+    ns.map_or_else(|| "—".to_string(), |t| format!("{:.3}", t as f64 * 1e-9))
+}
+
+fn mcap_table(out: &mut String, file: &str, bytes: u64, log: &McapLog) {
+    let _ = writeln!(
+        out,
+        "{file}: MCAP, {} on {}, {}, {}; profile \"{}\", library \"{}\"",
+        count(log.messages, "message"),
+        count(log.topics.len() as u64, "channel"),
+        count(log.chunks, "chunk"),
+        size(bytes),
+        log.profile,
+        log.library
+    );
+    out.push('\n');
+    let rows: Vec<Vec<String>> = log
+        .topics
+        .iter()
+        .map(|t| {
+            let schema = match (&t.schema_name, &t.schema_encoding) {
+                (Some(n), Some(e)) => format!("{n} ({e})"),
+                _ => "none".into(),
+            };
+            vec![
+                t.channel_id.to_string(),
+                t.topic.clone(),
+                t.messages.to_string(),
+                opt_number(t.rate_hz),
+                seconds(t.first_log_time_ns),
+                seconds(t.last_log_time_ns),
+                t.message_encoding.clone(),
+                schema,
+            ]
+        })
+        .collect();
+    out.push_str(&aligned(&["channel", "topic", "messages", "rate Hz", "first s", "last s", "encoding", "schema"], &rows, "rlrrrrll", ""));
+    for t in &log.topics {
+        out.push('\n');
+        if let Some(e) = &t.decoder_error {
+            let _ = writeln!(out, "{} (channel {}): not decoded: {e}", t.topic, t.channel_id);
+            continue;
+        }
+        let _ = writeln!(
+            out,
+            "{} (channel {}): {}, from {} of {}",
+            t.topic,
+            t.channel_id,
+            count(t.fields.len() as u64, "numeric field"),
+            t.visited,
+            count(t.messages, "message")
+        );
+        let rows: Vec<Vec<String>> = t
+            .fields
+            .iter()
+            .map(|f| {
+                vec![
+                    f.path.clone(),
+                    kind_name(f.kind).to_string(),
+                    f.count.to_string(),
+                    opt_number(f.range.min),
+                    opt_number(f.range.max),
+                    f.unit_spelling().unwrap_or("—").to_string(),
+                ]
+            })
+            .collect();
+        if !rows.is_empty() {
+            out.push_str(&aligned(&["field", "kind", "count", "min", "max", "unit"], &rows, "llrrrl", "  "));
+        }
+        if t.leaves_not_listed > 0 {
+            let _ = writeln!(out, "  (up to {} more numeric leaves per message not listed)", t.leaves_not_listed);
+        }
+        if let Some(e) = &t.first_decode_error {
+            let _ = writeln!(out, "  {} message(s) did not decode; the first: {e}", t.decode_errors);
+        }
+    }
+    if !log.metadata.is_empty() {
+        out.push('\n');
+        for m in &log.metadata {
+            let entries: Vec<String> = m.entries.iter().map(|(k, v)| format!("{k} = {}", truncate(v, 40))).collect();
+            let _ = writeln!(out, "metadata {}: {}", m.name, if entries.is_empty() { "(empty)".to_string() } else { entries.join(", ") });
+        }
+    }
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    if s.chars().count() <= n { s.to_string() } else { format!("{}…", s.chars().take(n).collect::<String>()) }
+}
+
+// ---- JSON ----
+
+#[derive(Serialize)]
+struct Document<'a> {
+    brakeval: &'static str,
+    schema: u32,
+    file: &'a str,
+    format: &'static str,
+    bytes: u64,
+    csv: Option<CsvDoc<'a>>,
+    mcap: Option<McapDoc<'a>>,
+    suggested_mapping: SuggestionDoc<'a>,
+}
+
+#[derive(Serialize)]
+struct CsvDoc<'a> {
+    rows: u64,
+    time_column: Option<&'a str>,
+    time_unit: Option<&'static str>,
+    columns: Vec<ColumnDoc<'a>>,
+}
+
+#[derive(Serialize)]
+struct ColumnDoc<'a> {
+    name: &'a str,
+    non_blank: u64,
+    numbers: u64,
+    min: Option<f64>,
+    max: Option<f64>,
+    rate_hz: Option<f64>,
+    unit: Option<&'static str>,
+    signal: Option<String>,
+    note: Option<String>,
+}
+
+#[derive(Serialize)]
+struct McapDoc<'a> {
+    profile: &'a str,
+    library: &'a str,
+    messages: u64,
+    chunks: u64,
+    attachments: u64,
+    topics: Vec<TopicDoc<'a>>,
+    metadata: Vec<MetadataDoc<'a>>,
+}
+
+#[derive(Serialize)]
+struct TopicDoc<'a> {
+    topic: &'a str,
+    channel_id: u16,
+    message_encoding: &'a str,
+    schema_name: Option<&'a str>,
+    schema_encoding: Option<&'a str>,
+    messages: u64,
+    rate_hz: Option<f64>,
+    first_log_time_ns: Option<u64>,
+    last_log_time_ns: Option<u64>,
+    messages_visited: u64,
+    fields: Vec<FieldDoc<'a>>,
+    leaves_not_listed: u64,
+    decoder_error: Option<&'a str>,
+    decode_errors: u64,
+    first_decode_error: Option<&'a str>,
+}
+
+#[derive(Serialize)]
+struct FieldDoc<'a> {
+    path: &'a str,
+    kind: &'static str,
+    count: u64,
+    min: Option<f64>,
+    max: Option<f64>,
+    unit: Option<&'static str>,
+}
+
+#[derive(Serialize)]
+struct MetadataDoc<'a> {
+    name: &'a str,
+    entries: &'a BTreeMap<String, String>,
+}
+
+#[derive(Serialize)]
+struct SuggestionDoc<'a> {
+    time: Option<GuessDoc<'a>>,
+    signals: Vec<GuessDoc<'a>>,
+    canonical: &'a [String],
+    not_found: &'a [String],
+    toml: &'a str,
+}
+
+#[derive(Serialize)]
+struct GuessDoc<'a> {
+    signal: &'a str,
+    column: Option<&'a str>,
+    topic: Option<&'a str>,
+    field: Option<&'a str>,
+    unit: Option<&'a str>,
+    why: &'a str,
+    commented_out: bool,
+}
+
+fn guess_doc(g: &Guess) -> GuessDoc<'_> {
+    GuessDoc {
+        signal: &g.signal,
+        column: g.column.as_deref(),
+        topic: g.topic.as_deref(),
+        field: g.field.as_deref(),
+        unit: g.unit.as_deref(),
+        why: &g.why,
+        commented_out: g.commented_out,
+    }
+}
+
+fn suggestion_doc(s: &Suggestion) -> SuggestionDoc<'_> {
+    SuggestionDoc { time: s.time.as_ref().map(guess_doc), signals: s.signals.iter().map(guess_doc).collect(), canonical: &s.canonical, not_found: &s.not_found, toml: &s.toml }
+}
+
+fn csv_doc(log: &CsvLog) -> CsvDoc<'_> {
+    CsvDoc {
+        rows: log.rows,
+        time_column: log.time.as_ref().map(|t| log.columns[t.index].name.as_str()),
+        time_unit: log.time.as_ref().filter(|t| t.unit_stated).map(|t| unit_of_time(t.to_s)),
+        columns: log
+            .columns
+            .iter()
+            .map(|c| ColumnDoc {
+                name: &c.name,
+                non_blank: c.non_blank,
+                numbers: c.numbers,
+                min: c.range.min,
+                max: c.range.max,
+                rate_hz: c.rate_hz,
+                unit: c.unit.map(|u| u.spelling()),
+                signal: match &c.canonical {
+                    Some(Canonical::BadSuffix(..)) | None => None,
+                    Some(k) => Some(k.name()),
+                },
+                note: match &c.canonical {
+                    Some(Canonical::BadSuffix(s, suffix)) => Some(format!("the unit suffix _{suffix} is not understood for {}: metrics refuses this column", s.base())),
+                    _ => None,
+                },
+            })
+            .collect(),
+    }
+}
+
+fn mcap_doc(log: &McapLog) -> McapDoc<'_> {
+    McapDoc {
+        profile: &log.profile,
+        library: &log.library,
+        messages: log.messages,
+        chunks: log.chunks,
+        attachments: log.attachments,
+        topics: log
+            .topics
+            .iter()
+            .map(|t| TopicDoc {
+                topic: &t.topic,
+                channel_id: t.channel_id,
+                message_encoding: &t.message_encoding,
+                schema_name: t.schema_name.as_deref(),
+                schema_encoding: t.schema_encoding.as_deref(),
+                messages: t.messages,
+                rate_hz: t.rate_hz,
+                first_log_time_ns: t.first_log_time_ns,
+                last_log_time_ns: t.last_log_time_ns,
+                messages_visited: t.visited,
+                fields: t
+                    .fields
+                    .iter()
+                    .map(|f| FieldDoc { path: &f.path, kind: kind_name(f.kind), count: f.count, min: f.range.min, max: f.range.max, unit: f.unit_spelling() })
+                    .collect(),
+                leaves_not_listed: t.leaves_not_listed,
+                decoder_error: t.decoder_error.as_deref(),
+                decode_errors: t.decode_errors,
+                first_decode_error: t.first_decode_error.as_deref(),
+            })
+            .collect(),
+        metadata: log.metadata.iter().map(|m| MetadataDoc { name: &m.name, entries: &m.entries }).collect(),
+    }
+}
+
+/// The document `inspect --format json` prints.
+pub fn json(inspection: &Inspection) -> String {
+    let (csv, mcap) = match &inspection.contents {
+        Contents::Csv(log) => (Some(csv_doc(log)), None),
+        Contents::Mcap(log) => (None, Some(mcap_doc(log))),
+    };
+    let doc = Document {
+        brakeval: env!("CARGO_PKG_VERSION"),
+        schema: 1,
+        file: &inspection.file,
+        format: inspection.contents.format_name(),
+        bytes: inspection.bytes,
+        csv,
+        mcap,
+        suggested_mapping: suggestion_doc(&inspection.suggestion),
+    };
+    let mut text = serde_json::to_string_pretty(&doc).expect("the document serialises");
+    text.push('\n');
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::number;
+
+    #[test]
+    fn numbers_for_a_reader() {
+        assert_eq!(number(22.222222), "22.2222");
+        assert_eq!(number(4000.0), "4000");
+        assert_eq!(number(0.0012), "0.0012");
+        assert_eq!(number(-9.5), "-9.5");
+        assert_eq!(number(1.7e9), "1700000000");
+        assert_eq!(number(1.5e-7), "1.5000e-7");
+    }
+}
