@@ -389,3 +389,38 @@ fn what_is_not_a_log_or_is_cut_short_is_exit_2_naming_the_file_and_offset() {
     assert_exit_2(&["inspect", path_str(&good), "--format", "csv"], &["--format"]);
     assert_exit_2(&["inspect", path_str(&dir.path().join("missing.csv"))], &["missing.csv"]);
 }
+
+#[test]
+fn messages_that_do_not_decode_are_counted_and_a_channel_without_a_decoder_is_named() {
+    let dir = scratch();
+    let path = dir.path().join("mixed.mcap");
+    let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    let mut w = mcap::WriteOptions::new().create(file).unwrap();
+    let json = w.add_schema("acme.Speed", "jsonschema", b"{}").unwrap();
+    let speed = w.add_channel(json, "/speed", "json", &BTreeMap::new()).unwrap();
+    let other = w.add_channel(0, "/custom", "x-acme-binary", &BTreeMap::new()).unwrap();
+    for (i, text) in [r#"{"v_kmh": 10}"#, "not json", r#"{"v_kmh": 30}"#, r#"{"v_kmh": 20}"#].iter().enumerate() {
+        let ns = i as u64 * 10_000_000;
+        for channel_id in [speed, other] {
+            let h = mcap::records::MessageHeader { channel_id, sequence: i as u32, log_time: ns, publish_time: ns };
+            w.write_to_known_channel(&h, text.as_bytes()).unwrap();
+        }
+    }
+    w.finish().unwrap();
+    let doc = inspect(&path, None);
+    let t = topic(&doc, "/speed");
+    assert_eq!((t["messages"].as_u64(), t["messages_visited"].as_u64(), t["decode_errors"].as_u64()), (Some(4), Some(4), Some(1)));
+    assert!(t["first_decode_error"].as_str().unwrap().starts_with("message 2 (log time 10000000 ns)"), "{}", t["first_decode_error"]);
+    assert!((t["rate_hz"].as_f64().unwrap() - 100.0).abs() < 1e-9);
+    let v = field(t, "v_kmh");
+    assert_eq!((v["count"].as_u64(), v["min"].as_f64(), v["max"].as_f64(), v["unit"].as_str()), (Some(3), Some(10.0), Some(30.0), Some("kmh")));
+    let c = topic(&doc, "/custom");
+    assert_eq!(c["messages"].as_u64(), Some(4));
+    assert!(c["schema_name"].is_null() && c["fields"].as_array().unwrap().is_empty());
+    assert!(c["decoder_error"].as_str().unwrap().contains("x-acme-binary"), "{}", c["decoder_error"]);
+    // The speed is found by its name and unit even on a topic of its own.
+    assert_eq!(guess(&doc, "vehicle_speed_mps")["field"], "v_kmh");
+    assert_eq!(guess(&doc, "vehicle_speed_mps")["unit"], "kmh");
+    let toml = doc["suggested_mapping"]["toml"].as_str().unwrap();
+    assert!(toml.contains("/custom (channel 2) is not decoded"), "{toml}");
+}
