@@ -13,7 +13,7 @@ use brakeval::error::{Error, Result};
 use brakeval::export::{exporter, verdicts, Format};
 use brakeval::write::atomic_write_text;
 
-use super::options::{warn_unused, EvalArgs, Evaluation};
+use super::options::{warn_unused, EvalArgs, Settings};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -57,7 +57,7 @@ pub struct Args {
 }
 
 /// The actual figures, and whether any came from a log.
-fn actual_rows(paths: &[PathBuf], eval: &Evaluation) -> Result<(Table, bool)> {
+fn actual_rows(paths: &[PathBuf], eval: &Settings) -> Result<(Table, bool)> {
     let mut rows: Table = Vec::new();
     let mut any_log = false;
     for path in paths {
@@ -89,7 +89,7 @@ pub fn run(args: Args) -> Result<i32> {
             Tolerances { default: Tolerance { abs: args.abs, rel: args.rel }, ..Default::default() }
         }
     };
-    let eval = args.eval.evaluation()?;
+    let eval = args.eval.settings()?;
     let golden = check::read_table(&args.golden)?;
     let (actual, any_log) = actual_rows(&args.actual, &eval)?;
     if !any_log {

@@ -24,7 +24,7 @@ use brakeval::traces::{self, StopTrace};
 use brakeval::write::atomic_write_text;
 use brakeval::write::report::write_report_dir;
 
-use super::options::{check_mu, warn_unused, EvalArgs, Evaluation, HEADING};
+use super::options::{check_mu, warn_unused, EvalArgs, Settings, HEADING};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -123,7 +123,7 @@ impl Side {
 /// One side's figures: a table as it is, or every stop of a log. A log whose metadata says it
 /// comes from the other rig is compared all the same, with a warning. `traced`: keep the traces
 /// a report plots.
-fn side(path: &std::path::Path, expected: Source, eval: &Evaluation, traced: bool) -> Result<Side> {
+fn side(path: &std::path::Path, expected: Source, eval: &Settings, traced: bool) -> Result<Side> {
     if compare::is_table(path) {
         return Ok(Side { figures: compare::read_table(path)?, tables: vec![path.display().to_string()], ..Side::default() });
     }
@@ -158,21 +158,21 @@ fn side(path: &std::path::Path, expected: Source, eval: &Evaluation, traced: boo
 
 /// How one side's logs are read and measured: the shared options, with the side's own mapping
 /// file and k where given.
-fn side_evaluation(eval: &EvalArgs, map: Option<&std::path::Path>, mu: Option<f64>, mu_flag: &str) -> Result<Evaluation> {
+fn side_settings(eval: &EvalArgs, map: Option<&std::path::Path>, mu: Option<f64>, mu_flag: &str) -> Result<Settings> {
     let mut metrics = eval.metrics_config()?;
     if let Some(k) = mu {
         metrics.mu = Some(check_mu(mu_flag, k)?);
     }
-    Ok(Evaluation { ingest: eval.ingest(map)?, metrics })
+    Ok(Settings { ingest: eval.ingest(map)?, metrics })
 }
 
 /// Several files per side, paired by position; the conditions named by --conditions or by the
 /// files themselves.
 fn sides(args: &Args, traced: bool) -> Result<(Side, Side)> {
-    let bench_eval = side_evaluation(&args.eval, args.bench_map.as_deref(), args.bench_mu, "--bench-mu")?;
-    let road_eval = side_evaluation(&args.eval, args.road_map.as_deref(), args.road_mu, "--road-mu")?;
+    let bench_settings = side_settings(&args.eval, args.bench_map.as_deref(), args.bench_mu, "--bench-mu")?;
+    let road_settings = side_settings(&args.eval, args.road_map.as_deref(), args.road_mu, "--road-mu")?;
     let side_pair = |b: &std::path::Path, r: &std::path::Path| {
-        rayon::join(|| side(b, Source::Bench, &bench_eval, traced), || side(r, Source::Road, &road_eval, traced))
+        rayon::join(|| side(b, Source::Bench, &bench_settings, traced), || side(r, Source::Road, &road_settings, traced))
     };
     if let (Some(b), Some(r)) = (&args.bench, &args.road) {
         let (bs, rs) = side_pair(b, r);

@@ -1,6 +1,6 @@
 //! The options of how a log is read and measured, shared by every command that evaluates logs
 //! (`metrics`, `compare`, `check`): [`EvalArgs`] is flattened into each command's arguments and
-//! turns into an [`Evaluation`] — the [`IngestOptions`] and the [`MetricsConfig`].
+//! turns into an [`Settings`] — the [`IngestOptions`] and the [`MetricsConfig`].
 //!
 //! To add a flag: a field here, its check and its place in `ingest()` or `metrics_config()`, and
 //! its name in `changed_flags()` when it changes how a log is evaluated.
@@ -71,6 +71,9 @@ pub struct EvalArgs {
     /// Window over which deceleration is averaged for the peak and the coordination time, s
     #[arg(long, value_name = "S", default_value_t = MetricsConfig::default().decel_window_s, allow_negative_numbers = true, help_heading = HEADING)]
     pub decel_window: f64,
+    /// Longest gap in a channel a figure needs that is bridged (with a note); a longer one voids the figures that need it, s
+    #[arg(long, value_name = "S", default_value_t = MetricsConfig::default().max_gap_s, allow_negative_numbers = true, help_heading = HEADING)]
+    pub max_gap: f64,
     /// Drop samples whose time does not increase instead of failing
     #[arg(long, help_heading = HEADING)]
     pub repair_time: bool,
@@ -78,7 +81,7 @@ pub struct EvalArgs {
 
 /// How to read and measure a log: what [`EvalArgs`] turn into.
 #[derive(Debug, Clone, Default)]
-pub struct Evaluation {
+pub struct Settings {
     pub ingest: IngestOptions,
     pub metrics: MetricsConfig,
 }
@@ -124,6 +127,7 @@ impl EvalArgs {
             mu: self.mu.map(|k| check_mu("--mu", k)).transpose()?,
             wheel: self.wheel.choice(),
             decel_window_s: positive("--decel-window", self.decel_window)?,
+            max_gap_s: positive("--max-gap", self.max_gap)?,
             ..MetricsConfig::default()
         })
     }
@@ -135,8 +139,8 @@ impl EvalArgs {
     }
 
     /// Ingest and metrics options together, with `--map`.
-    pub fn evaluation(&self) -> Result<Evaluation> {
-        Ok(Evaluation { metrics: self.metrics_config()?, ingest: self.ingest(None)? })
+    pub fn settings(&self) -> Result<Settings> {
+        Ok(Settings { metrics: self.metrics_config()?, ingest: self.ingest(None)? })
     }
 
     /// The flags given that change how a log is evaluated (a value other than the default), for
@@ -159,6 +163,7 @@ impl EvalArgs {
         note(self.pedal_threshold != d.pedal_threshold, "--pedal-threshold");
         note(self.pressure_threshold != d.pressure_threshold, "--pressure-threshold");
         note(self.decel_window != d.decel_window, "--decel-window");
+        note(self.max_gap != d.max_gap, "--max-gap");
         note(self.repair_time, "--repair-time");
         given
     }

@@ -2,7 +2,8 @@
 //! the CDR bytes of MCAP's `cdr` message encoding, as ROS 2's DDS middlewares write them (XCDR1).
 //!
 //! A message is a 4-byte encapsulation header (`00 00` big-endian, `00 01` little-endian, then
-//! two option bytes) and the fields in schema order. Each primitive is aligned to its size (8 for
+//! two option bytes, ignored) and the fields in schema order; bytes after the last field (the
+//! padding to a multiple of 4 that some middlewares add) are ignored. Each primitive is aligned to its size (8 for
 //! 64-bit types), counted from the end of the header; a string is a u32 length that includes its
 //! NUL, then its bytes; a sequence (`T[]`, `T[<=N]`) is a u32 count, then its elements; a fixed
 //! array (`T[N]`) has no count; a nested message is its fields inline; a message with no fields
@@ -212,7 +213,7 @@ struct Section {
 
 impl Section {
     fn new(name: String) -> Section {
-        let package = name.split('/').next().unwrap_or("").to_string();
+        let package = name.rsplit_once('/').map_or("", |(package, _)| package).to_string();
         Section { name, package, fields: Vec::new() }
     }
 }
@@ -469,7 +470,7 @@ fn field_skip(types: &[MessageType], field: &Field) -> Vec<Skip> {
 
 /// Where one read value goes: `out[out] = value`, or, for the nanoseconds of a time,
 /// `out[out] += value · 1e-9` after its seconds.
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 struct Target {
     out: usize,
     nanos: bool,
@@ -484,7 +485,6 @@ struct Need {
     elements: BTreeMap<u32, Need>,
 }
 
-#[derive(Debug)]
 enum Op {
     Skip { skip: Skip, field: Box<str> },
     Read { prim: Prim, targets: Box<[Target]>, field: Box<str> },
@@ -596,6 +596,13 @@ impl Ros2Schema {
     fn plan_skip(&self, field: &Field, path: &str, ops: &mut Vec<Op>) -> Result<(), String> {
         if element_has_wstring(&self.types, field.element) {
             return Err(behind_wstring(path));
+        }
+        // A nested message is skipped field by field, so that an error names the field; runs of
+        // fixed-size fields are merged all the same.
+        if let (Element::Message(j), Arity::Single) = (field.element, field.arity) {
+            if !self.types[j].fields.is_empty() {
+                return self.types[j].fields.iter().try_for_each(|f| self.plan_skip(f, &join(path, &f.name), ops));
+            }
         }
         for skip in field_skip(&self.types, field) {
             push_op(ops, Op::Skip { skip, field: path.into() });
@@ -1052,7 +1059,7 @@ string frame_id
     fn nested_message(little: bool, many: u32) -> Vec<u8> {
         let mut m = Cdr::new(little);
         m.put(&12i32.to_le_bytes()).u32(250_000_000).str("map");
-        let mut inner = |m: &mut Cdr, id: u8| {
+        let inner = |m: &mut Cdr, id: u8| {
             m.u8(id).f64(id as f64 / 4.0);
         };
         for id in [1, 2, 3, 4] {
