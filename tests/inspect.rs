@@ -424,3 +424,25 @@ fn messages_that_do_not_decode_are_counted_and_a_channel_without_a_decoder_is_na
     let toml = doc["suggested_mapping"]["toml"].as_str().unwrap();
     assert!(toml.contains("/custom (channel 2) is not decoded"), "{toml}");
 }
+
+#[test]
+fn brakevals_own_logs_in_every_encoding_need_no_mapping() {
+    let dir = scratch();
+    for (encoding, time_field, schema_encoding) in [("json", "time_s", "jsonschema"), ("cdr", "header.stamp", "ros2msg"), ("protobuf", "timestamp", "protobuf")] {
+        let log = dir.path().join(format!("road_{encoding}.mcap"));
+        let r = brakeval(&["simulate", "--rig", "road", "--surface", "high", "--encoding", encoding, "-o", path_str(&log)]);
+        assert_eq!(r.status, 0, "{}", r.stderr);
+        let map = dir.path().join(format!("road_{encoding}.toml"));
+        let doc = inspect(&log, Some(&map));
+        let vehicle = topic(&doc, "/vehicle");
+        assert_eq!((vehicle["message_encoding"].as_str(), vehicle["schema_encoding"].as_str()), (Some(encoding), Some(schema_encoding)));
+        assert!(vehicle["decoder_error"].is_null() && vehicle["decode_errors"] == 0, "{vehicle}");
+        let time = field(vehicle, time_field);
+        assert_eq!(time["kind"], if encoding == "json" { "number" } else { "time" }, "{encoding}");
+        assert!(close(field(vehicle, "vehicle_speed_mps")["max"].as_f64().unwrap(), 50.0 / 3.6, 1e-9), "{encoding}");
+        let s = &doc["suggested_mapping"];
+        assert!(s["signals"].as_array().unwrap().is_empty() && s["time"].is_null(), "{encoding}: {s}");
+        assert!(s["toml"].as_str().unwrap().contains(&format!("each message's {time_field} is its time")), "{}", s["toml"]);
+        same_figures(&one_stop(&log, &["--map", path_str(&map)]), &one_stop(&log, &[]), FIGURES);
+    }
+}
