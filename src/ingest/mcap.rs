@@ -11,9 +11,9 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::io::Read;
+use std::sync::{Mutex, RwLock};
 
 use mcap::records::{op, Record};
-use rayon::prelude::*;
 
 use super::decode::{Extractor, FieldPath};
 use super::timebase;
@@ -35,9 +35,11 @@ pub const DEFAULT_TIME_FIELDS: [&str; 3] = ["time_s", "header.stamp", "timestamp
 /// allocated for it.
 pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
 
-/// Chunks decoded together: enough to keep every core busy, few enough to bound memory.
-const BATCH_CHUNKS_PER_THREAD: usize = 2;
-const BATCH_BYTES: u64 = 64 << 20;
+/// Chunks out with the decode workers at a time, per worker: enough to keep every core busy, few
+/// enough to bound memory (each chunk in flight is held compressed and decompressed).
+const IN_FLIGHT_PER_WORKER: usize = 4;
+/// Files smaller than this are decoded by the thread that reads them.
+const PARALLEL_MIN_BYTES: u64 = 8 << 20;
 
 /// Default topic of each canonical signal (DESIGN §3); the field is the canonical name.
 pub fn default_topic(signal: Signal) -> &'static str {
@@ -208,17 +210,17 @@ struct SchemaRecord {
     data: Vec<u8>,
 }
 
+/// The reader of one file. Decode workers share it: the schemas and channels are behind locks
+/// that the reading thread takes for writing only when a file defines one.
 struct Reader<'a> {
     label: &'a str,
     plans: Vec<TopicPlan>,
     data: Vec<TopicData>,
-    schemas: HashMap<u16, SchemaRecord>,
-    channels: HashMap<u16, ChannelRead>,
-    metadata: BTreeMap<String, String>,
+    schemas: RwLock<HashMap<u16, SchemaRecord>>,
+    channels: RwLock<HashMap<u16, ChannelRead>>,
+    metadata: Mutex<BTreeMap<String, String>>,
     /// Every topic in the file, for messages.
-    file_topics: BTreeSet<String>,
-    /// Extractor outputs of the message being decoded (outside chunks).
-    scratch: Vec<f64>,
+    file_topics: Mutex<BTreeSet<String>>,
 }
 
 /// Where a record sits, for error messages.
@@ -251,15 +253,26 @@ struct PendingChunk {
 /// Read a run from an MCAP file of `len` bytes. The file is read front to back, one record at a
 /// time, so memory holds the signals and a few chunks, not the file.
 pub fn read(file: impl Read, len: u64, label: &str, options: &IngestOptions) -> Result<Run> {
+    read_with(file, len, label, options, decode_workers(len))
+}
+
+/// Decode workers for a file of `len` bytes: small logs (a batch of many) are decoded where they
+/// are read; a long one by one worker per core, so that reading, decompressing and decoding overlap.
+fn decode_workers(len: u64) -> usize {
+    let threads = rayon::current_num_threads();
+    if threads > 1 && len >= PARALLEL_MIN_BYTES { threads } else { 0 }
+}
+
+fn read_with(file: impl Read, len: u64, label: &str, options: &IngestOptions, workers: usize) -> Result<Run> {
     let mut reader = Reader::new(label, options)?;
-    reader.walk(file, len)?;
+    reader.walk(file, len, workers)?;
     reader.into_run(options)
 }
 
 /// Decompressed bytes of message payloads on the topics brakeval reads, for throughput figures.
 pub fn message_bytes(file: impl Read, len: u64, label: &str) -> Result<u64> {
     let mut reader = Reader::new(label, &IngestOptions::default())?;
-    reader.walk(file, len)?;
+    reader.walk(file, len, decode_workers(len))?;
     Ok(reader.data.iter().map(|d| d.message_bytes).sum())
 }
 
@@ -351,6 +364,58 @@ fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
     Ok(buf)
 }
 
+/// What a decode worker made of a chunk.
+enum ChunkOutcome {
+    /// Its messages, per plan.
+    Decoded(Vec<TopicData>),
+    /// It defines schemas or channels, or names one not known when it was decoded: the reader
+    /// goes through it itself, in file order.
+    InOrder(Vec<u8>),
+}
+
+/// Chunks handed to the workers, and their outcomes put back in file order.
+struct Pipeline {
+    work: std::sync::mpsc::SyncSender<(usize, PendingChunk)>,
+    done: std::sync::mpsc::Receiver<(usize, u64, Result<ChunkOutcome>)>,
+    sent: usize,
+    applied: usize,
+    /// Outcomes that arrived before those of earlier chunks.
+    arrived: BTreeMap<usize, (u64, Result<ChunkOutcome>)>,
+}
+
+impl Pipeline {
+    fn send(&mut self, chunk: PendingChunk) {
+        // A closed channel means the workers have stopped: the outcome missing below says so.
+        let _ = self.work.send((self.sent, chunk));
+        self.sent += 1;
+    }
+
+    /// Apply outcomes in file order until at most `in_flight` chunks are still out.
+    fn settle(&mut self, reader: &Reader, in_flight: usize, data: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
+        while self.sent - self.applied > in_flight {
+            let (offset, outcome) = match self.arrived.remove(&self.applied) {
+                Some(next) => next,
+                None => match self.done.recv() {
+                    Ok((seq, offset, outcome)) => {
+                        self.arrived.insert(seq, (offset, outcome));
+                        continue;
+                    }
+                    Err(_) => return Err(Error::input(reader.label, "the chunk decoders stopped before the end of the file")),
+                },
+            };
+            reader.apply(outcome?, offset, data, scratch)?;
+            self.applied += 1;
+        }
+        Ok(())
+    }
+}
+
+/// A lock that a panicking holder cannot poison for the others (nothing here panics while
+/// holding one; this only keeps such a bug from turning into a second one).
+fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    mutex.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 impl<'a> Reader<'a> {
     fn new(label: &'a str, options: &IngestOptions) -> Result<Self> {
         let plans = build_plans(options, label)?;
@@ -359,11 +424,10 @@ impl<'a> Reader<'a> {
             label,
             plans,
             data,
-            schemas: HashMap::new(),
-            channels: HashMap::new(),
-            metadata: BTreeMap::new(),
-            file_topics: BTreeSet::new(),
-            scratch: Vec::new(),
+            schemas: RwLock::new(HashMap::new()),
+            channels: RwLock::new(HashMap::new()),
+            metadata: Mutex::new(BTreeMap::new()),
+            file_topics: Mutex::new(BTreeSet::new()),
         })
     }
 
@@ -371,13 +435,52 @@ impl<'a> Reader<'a> {
         place_error(self.label, place, message)
     }
 
-    fn walk(&mut self, mut file: impl Read, len: u64) -> Result<()> {
-        let io_err = |me: &Self, pos: u64, e: std::io::Error| me.err(Place { offset: pos, in_chunk: None }, format!("cannot read: {e}"));
+    /// Read the file with `workers` decode threads (0: decode here).
+    fn walk(&mut self, mut file: impl Read, len: u64, workers: usize) -> Result<()> {
+        let mut data = std::mem::take(&mut self.data);
+        let this = &*self;
+        let (work_tx, work_rx) = std::sync::mpsc::sync_channel::<(usize, PendingChunk)>(IN_FLIGHT_PER_WORKER * workers.max(1));
+        let work_rx = Mutex::new(work_rx);
+        let (done_tx, done_rx) = std::sync::mpsc::channel::<(usize, u64, Result<ChunkOutcome>)>();
+        let data = &mut data;
+        let result = std::thread::scope(|scope| {
+            for _ in 0..workers {
+                let (work_rx, done_tx) = (&work_rx, done_tx.clone());
+                let worker = move || loop {
+                    let job = lock(work_rx).recv();
+                    let Ok((seq, chunk)) = job else { break };
+                    let outcome = this.chunk_outcome(&chunk);
+                    if done_tx.send((seq, chunk.place.offset, outcome)).is_err() {
+                        break;
+                    }
+                };
+                if let Err(e) = std::thread::Builder::new().name("mcap-decode".into()).spawn_scoped(scope, worker) {
+                    // Without its workers the pipeline cannot go on; say why instead of waiting.
+                    return Err(Error::input(this.label, format!("cannot start a decode thread: {e}")));
+                }
+            }
+            drop(done_tx);
+            let mut pipeline = Pipeline { work: work_tx, done: done_rx, sent: 0, applied: 0, arrived: BTreeMap::new() };
+            let walked = this.read_records(&mut file, len, workers, &mut pipeline, data);
+            // Whatever happened, the workers stop when the work channel closes.
+            drop(pipeline);
+            walked
+        });
+        let data = std::mem::take(data);
+        self.data = data;
+        result
+    }
+
+    /// The file's records front to back; chunks go to the workers (or are decoded here when there
+    /// are none) and their outcomes are applied in file order.
+    fn read_records(&self, file: &mut impl Read, len: u64, workers: usize, pipeline: &mut Pipeline, data: &mut [TopicData]) -> Result<()> {
+        let mut scratch = Vec::new();
+        let io_err = |pos: u64, e: std::io::Error| self.err(Place { offset: pos, in_chunk: None }, format!("cannot read: {e}"));
         let mut magic = [0u8; 8];
         if len < 8 {
             return Err(self.err(Place { offset: 0, in_chunk: None }, "the file is shorter than the MCAP magic bytes"));
         }
-        file.read_exact(&mut magic).map_err(|e| io_err(self, 0, e))?;
+        file.read_exact(&mut magic).map_err(|e| io_err(0, e))?;
         // The data-section CRC covers every byte before the data-end record.
         let mut data_crc = crc32fast::Hasher::new();
         data_crc.update(&magic);
@@ -385,9 +488,6 @@ impl<'a> Reader<'a> {
         let mut body: Vec<u8> = Vec::new();
         let mut pos = MAGIC_PREFIX.len() as u64;
         let mut reserved = false;
-        let batch_chunks = BATCH_CHUNKS_PER_THREAD * rayon::current_num_threads().max(1);
-        let mut pending: Vec<PendingChunk> = Vec::new();
-        let mut pending_bytes = 0u64;
         loop {
             let place = Place { offset: pos, in_chunk: None };
             if pos + 9 > len {
@@ -397,7 +497,7 @@ impl<'a> Reader<'a> {
                 ));
             }
             let mut head = [0u8; 9];
-            file.read_exact(&mut head).map_err(|e| io_err(self, pos, e))?;
+            file.read_exact(&mut head).map_err(|e| io_err(pos, e))?;
             let opcode = head[0];
             let body_len = read_u64(&head[1..]);
             let body_end = (pos + 9).checked_add(body_len).filter(|&e| e <= len).ok_or_else(|| {
@@ -408,7 +508,7 @@ impl<'a> Reader<'a> {
             })?;
             body.clear();
             body.resize(body_len as usize, 0);
-            file.read_exact(&mut body).map_err(|e| io_err(self, pos, e))?;
+            file.read_exact(&mut body).map_err(|e| io_err(pos, e))?;
             if opcode == op::DATA_END {
                 data_crc_done = Some(data_crc.clone().finalize());
             } else if data_crc_done.is_none() {
@@ -417,76 +517,68 @@ impl<'a> Reader<'a> {
             }
             match opcode {
                 op::CHUNK => {
-                    pending_bytes += body_len;
-                    pending.push(PendingChunk { body: std::mem::take(&mut body), place });
-                    if pending.len() >= batch_chunks || pending_bytes >= BATCH_BYTES {
-                        self.decode_chunks(std::mem::take(&mut pending))?;
-                        pending_bytes = 0;
+                    let chunk = PendingChunk { body: std::mem::take(&mut body), place };
+                    if workers == 0 {
+                        let outcome = self.chunk_outcome(&chunk)?;
+                        self.apply(outcome, place.offset, data, &mut scratch)?;
+                    } else {
+                        pipeline.send(chunk);
+                        pipeline.settle(self, IN_FLIGHT_PER_WORKER * workers, data, &mut scratch)?;
                     }
                 }
                 // Records whose order matters to the chunks before them.
-                op::MESSAGE | op::CHANNEL | op::SCHEMA | op::DATA_END | op::FOOTER => {
-                    self.decode_chunks(std::mem::take(&mut pending))?;
-                    pending_bytes = 0;
-                }
+                op::MESSAGE | op::CHANNEL | op::SCHEMA | op::DATA_END | op::FOOTER => pipeline.settle(self, 0, data, &mut scratch)?,
                 _ => {}
             }
             if opcode == op::FOOTER {
                 let mut tail = Vec::new();
-                file.read_to_end(&mut tail).map_err(|e| io_err(self, body_end, e))?;
+                file.read_to_end(&mut tail).map_err(|e| io_err(body_end, e))?;
                 if tail != MAGIC_PREFIX {
                     return Err(self.err(
                         Place { offset: body_end, in_chunk: None },
                         "the footer is not followed by the closing magic bytes: the file is truncated or has trailing data",
                     ));
                 }
-                break;
+                return Ok(());
             }
             if opcode != op::CHUNK {
-                self.record(opcode, &body, place, data_crc_done)?;
+                self.record(opcode, &body, place, data_crc_done, data, &mut scratch)?;
             }
             pos = body_end;
             if !reserved && opcode == op::CHUNK && pos >= len.min(4 << 20) {
                 // Size every column once from the messages per byte seen so far (with a margin):
                 // growing them message by message would copy them and fragment the heap.
-                self.decode_chunks(std::mem::take(&mut pending))?;
-                pending_bytes = 0;
+                pipeline.settle(self, 0, data, &mut scratch)?;
                 reserved = true;
                 let scale = len as f64 / pos as f64 * 1.1;
-                for data in &mut self.data {
-                    let estimate = (data.time_s.len() as f64 * scale) as usize;
-                    data.time_s.reserve_exact(estimate.saturating_sub(data.time_s.len()));
-                    for column in data.columns.iter_mut().filter(|c| !c.is_empty()) {
+                for topic in data.iter_mut() {
+                    let estimate = (topic.time_s.len() as f64 * scale) as usize;
+                    topic.time_s.reserve_exact(estimate.saturating_sub(topic.time_s.len()));
+                    for column in topic.columns.iter_mut().filter(|c| !c.is_empty()) {
                         column.reserve_exact(estimate.saturating_sub(column.len()));
                     }
                 }
             }
         }
-        Ok(())
     }
 
-    /// `data_crc` is the CRC of everything before the data-end record, once that record is reached.
-    fn record(&mut self, opcode: u8, body: &[u8], place: Place, data_crc: Option<u32>) -> Result<()> {
+    /// A record outside a chunk, or inside one that the reader goes through itself. `data_crc` is
+    /// the CRC of everything before the data-end record, once that record is reached.
+    fn record(&self, opcode: u8, body: &[u8], place: Place, data_crc: Option<u32>, data: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
         match opcode {
-            op::MESSAGE => {
-                let mut scratch = std::mem::take(&mut self.scratch);
-                let mut parts = std::mem::take(&mut self.data);
-                let result = self.message(body, place, &mut parts, &mut scratch);
-                self.data = parts;
-                self.scratch = scratch;
-                result
-            }
+            op::MESSAGE => self.message(&self.channels.read().unwrap_or_else(|e| e.into_inner()), body, place, data, scratch),
             op::CHANNEL | op::SCHEMA | op::METADATA => {
                 let record = mcap::parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the record: {e}")))?;
                 match record {
                     Record::Channel(channel) => self.channel(channel, place),
                     Record::Schema { header, data } => {
-                        self.schemas.insert(header.id, SchemaRecord { name: header.name, encoding: header.encoding, data: data.into_owned() });
+                        let schema = SchemaRecord { name: header.name, encoding: header.encoding, data: data.into_owned() };
+                        self.schemas.write().unwrap_or_else(|e| e.into_inner()).insert(header.id, schema);
                         Ok(())
                     }
                     Record::Metadata(meta) => {
                         if meta.name == RUN_METADATA {
-                            self.metadata.extend(meta.metadata);
+                            lock(&self.metadata).extend(meta.metadata);
                         }
                         Ok(())
                     }
@@ -514,20 +606,22 @@ impl<'a> Reader<'a> {
     }
 
     /// A channel on a topic brakeval reads gets its decoder, compiled for the wanted fields.
-    fn channel(&mut self, channel: mcap::records::Channel, place: Place) -> Result<()> {
-        self.file_topics.insert(channel.topic.clone());
-        if self.channels.contains_key(&channel.id) {
+    fn channel(&self, channel: mcap::records::Channel, place: Place) -> Result<()> {
+        lock(&self.file_topics).insert(channel.topic.clone());
+        let mut channels = self.channels.write().unwrap_or_else(|e| e.into_inner());
+        if channels.contains_key(&channel.id) {
             return Ok(()); // a channel may be repeated (in every chunk, say); ids are unique
         }
         let Some(plan_idx) = self.plans.iter().position(|p| p.topic == channel.topic) else {
-            self.channels.insert(channel.id, ChannelRead::Skip);
+            channels.insert(channel.id, ChannelRead::Skip);
             return Ok(());
         };
         let topic = channel.topic.as_str();
+        let schemas = self.schemas.read().unwrap_or_else(|e| e.into_inner());
         let (schema_name, schema_encoding, schema_data) = match channel.schema_id {
             0 => ("", "", &[][..]),
             id => {
-                let s = self.schemas.get(&id).ok_or_else(|| {
+                let s = schemas.get(&id).ok_or_else(|| {
                     self.err(place, format!("channel {} ({topic}) refers to schema {id}, which no schema record defines before it", channel.id))
                 })?;
                 (s.name.as_str(), s.encoding.as_str(), s.data.as_slice())
@@ -574,7 +668,7 @@ impl<'a> Reader<'a> {
             slot_of_signal[i] = Some(time_slots + k);
         }
         let extractor = schema.compile(&paths).map_err(|e| self.err(place, format!("topic {topic} (schema {schema_name}): {e}")))?;
-        self.channels.insert(
+        channels.insert(
             channel.id,
             ChannelRead::Read(ChannelDecoder {
                 plan: plan_idx,
@@ -589,81 +683,69 @@ impl<'a> Reader<'a> {
         Ok(())
     }
 
-    /// Decompress, check and decode a batch of chunks in parallel, then append their messages in
-    /// file order. Schemas and channels inside the chunks are registered first, in order, so that
-    /// the messages of every chunk can be decoded at once; an error is the first in file order.
-    fn decode_chunks(&mut self, chunks: Vec<PendingChunk>) -> Result<()> {
-        if chunks.is_empty() {
-            return Ok(());
-        }
-        let label = self.label;
-        let buffers: Vec<Result<Vec<u8>>> = chunks.par_iter().map(|c| decompress(c, label)).collect();
-        let mut first_error: Option<Error> = None;
-        // (decompressed chunk, its file offset, where in it to stop: at a record that failed)
-        let mut ready: Vec<(&[u8], u64, u64)> = Vec::new();
-        'chunks: for (chunk, buffer) in chunks.iter().zip(&buffers) {
-            let buf = match buffer {
-                Ok(b) => b,
-                Err(e) => {
-                    first_error = Some(e.clone());
+    /// What a decode worker makes of one chunk: decompressed, checked, and its messages decoded
+    /// when every schema and channel it names is known already (the usual case: they come in the
+    /// first chunk); otherwise the decompressed bytes, for the reader to go through in file order.
+    fn chunk_outcome(&self, chunk: &PendingChunk) -> Result<ChunkOutcome> {
+        let buf = decompress(chunk, self.label)?;
+        let decoded = {
+            let channels = self.channels.read().unwrap_or_else(|e| e.into_inner());
+            let schemas = self.schemas.read().unwrap_or_else(|e| e.into_inner());
+            let id = |body: &[u8]| (body.len() >= 2).then(|| u16::from_le_bytes([body[0], body[1]]));
+            let mut parts: Vec<TopicData> = self.plans.iter().map(|p| TopicData::new(p.signals.len())).collect();
+            let mut scratch = Vec::new();
+            let mut all_known = true;
+            for record in chunk_records(&buf, self.label, chunk.place.offset) {
+                let (opcode, body, place) = record?;
+                all_known = match opcode {
+                    op::MESSAGE if id(body).is_some_and(|i| channels.contains_key(&i)) => {
+                        self.message(&channels, body, place, &mut parts, &mut scratch)?;
+                        true
+                    }
+                    op::SCHEMA => id(body).is_some_and(|i| schemas.contains_key(&i)),
+                    op::CHANNEL => id(body).is_some_and(|i| channels.contains_key(&i)),
+                    op::MESSAGE => false,
+                    _ => true,
+                };
+                if !all_known {
                     break;
                 }
-            };
-            let mut end = 0u64;
-            for record in chunk_records(buf, label, chunk.place.offset) {
-                let checked = record.and_then(|(opcode, body, place)| {
-                    end = place.in_chunk.unwrap_or_default();
-                    match opcode {
-                        op::CHANNEL | op::SCHEMA => self.record(opcode, body, place, None),
-                        op::MESSAGE => self.known_channel(body, place),
-                        _ => Ok(()),
-                    }
-                });
-                if let Err(e) = checked {
-                    first_error = Some(e);
-                    // The messages before it in this chunk still come first.
-                    ready.push((buf, chunk.place.offset, end));
-                    break 'chunks;
-                }
             }
-            ready.push((buf, chunk.place.offset, u64::MAX));
-        }
-        let this = &*self;
-        let parts: Vec<(Vec<TopicData>, Option<Error>)> = ready
-            .par_iter()
-            .map(|&(buf, offset, end)| {
-                let mut parts: Vec<TopicData> = this.plans.iter().map(|p| TopicData::new(p.signals.len())).collect();
-                let mut scratch = Vec::new();
-                for record in chunk_records(buf, label, offset) {
-                    let decoded = record.and_then(|(opcode, body, place)| match opcode {
-                        _ if place.in_chunk.unwrap_or_default() >= end => Ok(()),
-                        op::MESSAGE => this.message(body, place, &mut parts, &mut scratch),
-                        _ => Ok(()),
-                    });
-                    if let Err(e) = decoded {
-                        return (parts, Some(e));
-                    }
-                }
-                (parts, None)
-            })
-            .collect();
-        for (chunk_parts, error) in parts {
-            for (data, part) in self.data.iter_mut().zip(chunk_parts) {
-                data.append(part);
-            }
-            if let Some(e) = error {
-                return Err(e);
-            }
-        }
-        first_error.map_or(Ok(()), Err)
+            all_known.then_some(parts)
+        };
+        Ok(match decoded {
+            Some(parts) => ChunkOutcome::Decoded(parts),
+            None => ChunkOutcome::InOrder(buf),
+        })
     }
 
-    fn known_channel(&self, body: &[u8], place: Place) -> Result<()> {
+    /// Apply one chunk's outcome, in file order.
+    fn apply(&self, outcome: ChunkOutcome, offset: u64, data: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
+        match outcome {
+            ChunkOutcome::Decoded(parts) => {
+                for (all, part) in data.iter_mut().zip(parts) {
+                    all.append(part);
+                }
+                Ok(())
+            }
+            ChunkOutcome::InOrder(buf) => {
+                for record in chunk_records(&buf, self.label, offset) {
+                    let (opcode, body, place) = record?;
+                    if matches!(opcode, op::MESSAGE | op::CHANNEL | op::SCHEMA) {
+                        self.record(opcode, body, place, None, data, scratch)?;
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn known_channel(&self, channels: &HashMap<u16, ChannelRead>, body: &[u8], place: Place) -> Result<()> {
         if body.len() < 22 {
             return Err(self.err(place, "a message record is shorter than its 22-byte header: the file is damaged"));
         }
         let channel_id = u16::from_le_bytes([body[0], body[1]]);
-        if self.channels.contains_key(&channel_id) {
+        if channels.contains_key(&channel_id) {
             Ok(())
         } else {
             Err(self.err(place, format!("a message refers to channel {channel_id}, which no channel record defines before it")))
@@ -671,13 +753,13 @@ impl<'a> Reader<'a> {
     }
 
     /// Decode one message record into `parts` (one per plan).
-    fn message(&self, body: &[u8], place: Place, parts: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
+    fn message(&self, channels: &HashMap<u16, ChannelRead>, body: &[u8], place: Place, parts: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
         // Message: channel_id u16, sequence u32, log_time u64, publish_time u64, then the payload.
-        self.known_channel(body, place)?;
+        self.known_channel(channels, body, place)?;
         let channel_id = u16::from_le_bytes([body[0], body[1]]);
         let log_time_ns = read_u64(&body[6..]);
         let payload = &body[22..];
-        let Some(ChannelRead::Read(decoder)) = self.channels.get(&channel_id) else { return Ok(()) };
+        let Some(ChannelRead::Read(decoder)) = channels.get(&channel_id) else { return Ok(()) };
         let plan = &self.plans[decoder.plan];
         scratch.clear();
         scratch.resize(decoder.time_slots + decoder.signal_of_slot.len(), f64::NAN);
@@ -711,7 +793,7 @@ impl<'a> Reader<'a> {
 
     fn into_run(self, options: &IngestOptions) -> Result<Run> {
         let mut run = Run::default();
-        run.meta = run_meta(&self.metadata, self.label)?;
+        run.meta = run_meta(&lock(&self.metadata), self.label)?;
         let mut topics: Vec<(usize, TopicData)> = self.data.into_iter().enumerate().collect();
         for (i, data) in topics.iter_mut() {
             let plan = &self.plans[*i];
@@ -748,7 +830,8 @@ impl<'a> Reader<'a> {
         }
         base_candidates.push(Signal::VehicleSpeed);
         let base = base_candidates.into_iter().find(|&s| present(s)).ok_or_else(|| {
-            let in_file: Vec<&str> = self.file_topics.iter().map(String::as_str).collect();
+            let file_topics = lock(&self.file_topics);
+            let in_file: Vec<&str> = file_topics.iter().map(String::as_str).collect();
             let in_file = if in_file.is_empty() { "none".to_string() } else { in_file.join(", ") };
             let mapped = options.mapping.as_ref().and_then(|m| m.signal(Signal::VehicleSpeed).filter(|s| s.topic.is_some()).map(|s| (m, s)));
             let message = match mapped {
@@ -901,6 +984,106 @@ fn run_meta(map: &BTreeMap<String, String>, label: &str) -> Result<crate::run::R
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::run::Run;
+
+    /// A road log with two stops, as brakeval writes it, in small chunks; with a channel that is
+    /// first defined in a later chunk when `late_channel`.
+    fn log_bytes(late_channel: bool) -> Vec<u8> {
+        let time_s: Vec<f64> = (0..20_000).map(|i| i as f64 * 1e-3).collect();
+        let speed: Vec<f64> = time_s.iter().map(|t| 20.0 - t).collect();
+        let mut run = Run { time_s: time_s.clone(), ..Run::default() };
+        run.signals.insert(Signal::VehicleSpeed, speed);
+        run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|t| if *t > 1.0 { 1.0 } else { 0.0 }).collect());
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        let options = crate::write::mcap::McapOptions { chunk_size: 16 << 10, ..Default::default() };
+        crate::write::mcap::write_to(&run, &mut bytes, options).unwrap();
+        if !late_channel {
+            return bytes.into_inner();
+        }
+        // The same data again, written by hand with /wheels defined after 1000 messages.
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut writer = mcap::WriteOptions::new().chunk_size(Some(16 << 10)).create(&mut out).unwrap();
+        let vehicle = writer.add_channel(0, "/vehicle", "json", &BTreeMap::new()).unwrap();
+        let mut wheels = None;
+        for (i, t) in time_s.iter().enumerate() {
+            let ns = (t * 1e9) as u64;
+            let header = |channel_id| mcap::records::MessageHeader { channel_id, sequence: i as u32, log_time: ns, publish_time: ns };
+            let text = format!(r#"{{"time_s":{t},"vehicle_speed_mps":{}}}"#, 20.0 - t);
+            writer.write_to_known_channel(&header(vehicle), text.as_bytes()).unwrap();
+            if i == 1000 {
+                wheels = Some(writer.add_channel(0, "/wheels", "json", &BTreeMap::new()).unwrap());
+            }
+            if let Some(w) = wheels {
+                let text = format!(r#"{{"time_s":{t},"wheel_speed_fl_mps":{}}}"#, 19.0 - t);
+                writer.write_to_known_channel(&header(w), text.as_bytes()).unwrap();
+            }
+        }
+        writer.finish().unwrap();
+        drop(writer);
+        out.into_inner()
+    }
+
+    fn read_bytes(bytes: &[u8], workers: usize) -> Result<Run> {
+        read_with(bytes, bytes.len() as u64, "log.mcap", &IngestOptions::default(), workers)
+    }
+
+    #[test]
+    fn workers_read_what_one_thread_reads() {
+        for late_channel in [false, true] {
+            let bytes = log_bytes(late_channel);
+            let alone = read_bytes(&bytes, 0).unwrap();
+            for workers in [1, 2, 3] {
+                let run = read_bytes(&bytes, workers).unwrap();
+                assert_eq!(run.time_s, alone.time_s, "{workers} workers");
+                assert_eq!(run.signals.keys().collect::<Vec<_>>(), alone.signals.keys().collect::<Vec<_>>());
+                for (signal, values) in &run.signals {
+                    let same = values.iter().zip(&alone.signals[signal]).position(|(a, b)| a.to_bits() != b.to_bits());
+                    assert_eq!(same, None, "{signal} with {workers} workers (late channel: {late_channel})");
+                }
+                assert_eq!(run.trigger_events_s, alone.trigger_events_s);
+            }
+            if late_channel {
+                let wheel = &alone.signals[&Signal::WheelSpeed(Wheel::Fl)];
+                assert!(wheel[..1000].iter().all(|v| v.is_nan()) && wheel[1001..].iter().all(|v| v.is_finite()));
+            }
+        }
+    }
+
+    #[test]
+    fn workers_report_the_first_damage_in_file_order() {
+        let mut bytes = log_bytes(false);
+        assert!(read_bytes(&bytes, 0).is_ok());
+        // Damage the compressed data of every chunk after the second: the error must name the third.
+        let offsets = chunk_offsets(&bytes);
+        assert!(offsets.len() > 8, "{} chunks", offsets.len());
+        for &at in &offsets[2..] {
+            bytes[at + 9 + 48] ^= 0xFF; // past the chunk's 44-byte header, inside its data
+        }
+        let one = read_bytes(&bytes, 0).unwrap_err();
+        for workers in [2, 3] {
+            let many = read_bytes(&bytes, workers).unwrap_err();
+            assert_eq!(many, one, "{workers} workers");
+        }
+        assert!(one.message.contains(&format!("byte offset {}", offsets[2])), "{}", one.message);
+    }
+
+    /// The byte offsets of the chunk records of a file.
+    fn chunk_offsets(bytes: &[u8]) -> Vec<usize> {
+        let mut pos = MAGIC_PREFIX.len();
+        let mut out = Vec::new();
+        while pos + 9 <= bytes.len() {
+            let opcode = bytes[pos];
+            let len = read_u64(&bytes[pos + 1..]) as usize;
+            if opcode == op::CHUNK {
+                out.push(pos);
+            }
+            if opcode == op::FOOTER {
+                break;
+            }
+            pos += 9 + len;
+        }
+        out
+    }
 
     #[test]
     fn appending_chunks_keeps_columns_aligned_with_time() {
