@@ -223,6 +223,69 @@ pub fn window_slope(time_s: &[f64], values: &[f64], half_width_s: f64) -> Vec<f6
         .collect()
 }
 
+/// The points within `half_width_s` of `centre_s` (a slice of `time_s` by index) and their
+/// weights: `kernel(u)` of u = (t − centre) / half width, zero at the window's edges, so that an
+/// estimate built from them moves smoothly as points enter and leave.
+fn kernel_window(time_s: &[f64], centre_s: f64, half_width_s: f64) -> std::ops::Range<usize> {
+    let lo = time_s.partition_point(|&t| t <= centre_s - half_width_s);
+    let hi = time_s.partition_point(|&t| t < centre_s + half_width_s);
+    lo..hi.max(lo)
+}
+
+/// Weighted least-squares straight line through the points within `half_width_s` of `centre_s`,
+/// weights 1 − u² (Epanechnikov, u the distance from the centre in half widths): `(value, slope)`
+/// at the centre. Exact on a straight line whatever the spacing of the points. The slope is a
+/// positively weighted mean of the true derivative over the window (on evenly spread points the
+/// weights are (1 − u²)², the biweight), so it never overshoots a kink. `None` with fewer than
+/// three points of positive weight.
+pub fn local_line(time_s: &[f64], values: &[f64], centre_s: f64, half_width_s: f64) -> Option<(f64, f64)> {
+    let range = kernel_window(time_s, centre_s, half_width_s);
+    if range.len() < 3 {
+        return None;
+    }
+    let weight = |t: f64| {
+        let u = (t - centre_s) / half_width_s;
+        1.0 - u * u
+    };
+    let (mut sw, mut st, mut sv) = (0.0, 0.0, 0.0);
+    for i in range.clone() {
+        let (w, dt) = (weight(time_s[i]), time_s[i] - centre_s);
+        sw += w;
+        st += w * dt;
+        sv += w * values[i];
+    }
+    let (t_mean, v_mean) = (st / sw, sv / sw);
+    let (mut stt, mut stv) = (0.0, 0.0);
+    for i in range {
+        let (w, dt) = (weight(time_s[i]), time_s[i] - centre_s - t_mean);
+        stt += w * dt * dt;
+        stv += w * dt * (values[i] - v_mean);
+    }
+    if !(stt > 0.0) {
+        return None;
+    }
+    let slope = stv / stt;
+    Some((v_mean - slope * t_mean, slope))
+}
+
+/// Weighted mean of the points within `half_width_s` of `centre_s`, weights (1 − u²)² (biweight):
+/// the same smoothing of a signal that [`local_line`]'s slope applies to the derivative of one.
+/// `None` with fewer than three points of positive weight.
+pub fn local_mean(time_s: &[f64], values: &[f64], centre_s: f64, half_width_s: f64) -> Option<f64> {
+    let range = kernel_window(time_s, centre_s, half_width_s);
+    if range.len() < 3 {
+        return None;
+    }
+    let (mut sw, mut sv) = (0.0, 0.0);
+    for i in range {
+        let u = (time_s[i] - centre_s) / half_width_s;
+        let w = (1.0 - u * u) * (1.0 - u * u);
+        sw += w;
+        sv += w * values[i];
+    }
+    (sw > 0.0).then(|| sv / sw)
+}
+
 /// The pieces of the piecewise-linear signal inside `[t_from, t_to]`, ends interpolated, as
 /// `(duration, value at start, value at end)`: what exact integrals over a window are built from.
 pub fn segments<'a>(
@@ -310,6 +373,38 @@ mod tests {
         let (t, v) = ramp();
         let at = linear_fit_at(&t, &v, 0.1, 0.3, 0.35).unwrap();
         assert!((at - (10.0 - 4.0 * 0.35)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn local_line_is_exact_on_a_line_with_uneven_points() {
+        let t: Vec<f64> = (0..40).map(|i| 0.033 * i as f64 + 0.004 * ((i * 7) % 5) as f64).collect();
+        let v: Vec<f64> = t.iter().map(|&t| 12.0 - 6.0 * t).collect();
+        for c in [0.3, 0.5123, 0.9] {
+            let (value, slope) = local_line(&t, &v, c, 0.2).unwrap();
+            assert!((slope + 6.0).abs() < 1e-9, "{slope}");
+            assert!((value - (12.0 - 6.0 * c)).abs() < 1e-9);
+        }
+        // Too few points: no line.
+        assert!(local_line(&t, &v, 0.5, 0.02).is_none());
+    }
+
+    #[test]
+    fn local_line_slope_never_overshoots_a_kink() {
+        // Deceleration steps from 0 to 6 m/s² and back to 0 at standstill.
+        let t: Vec<f64> = (0..3000).map(|i| i as f64 * 0.001).collect();
+        let v: Vec<f64> = t.iter().map(|&t| if t < 1.0 { 8.0 } else { (8.0 - 6.0 * (t - 1.0)).max(0.0) }).collect();
+        for i in (100..2900).step_by(7) {
+            let (_, slope) = local_line(&t, &v, t[i], 0.1).unwrap();
+            assert!((-6.0 - 1e-9..=1e-9).contains(&slope), "{} s: {slope}", t[i]);
+        }
+    }
+
+    #[test]
+    fn local_mean_keeps_a_constant_and_a_line() {
+        let (t, v) = ramp();
+        let m = local_mean(&t, &v, 0.5, 0.1).unwrap();
+        assert!((m - (10.0 - 4.0 * 0.5)).abs() < 1e-9);
+        assert!((local_mean(&t, &vec![3.0; t.len()], 0.42, 0.05).unwrap() - 3.0).abs() < 1e-12);
     }
 
     #[test]
