@@ -19,6 +19,24 @@ impl WheelChoice {
     }
 }
 
+/// Which channel the peak deceleration and the coordination time are read from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DecelSource {
+    /// The reference speed, differentiated.
+    Speed,
+    /// The longitudinal accelerometer `accel_x_mps2` (deceleration = −accel_x).
+    Accel,
+}
+
+impl DecelSource {
+    pub fn name(self) -> &'static str {
+        match self {
+            DecelSource::Speed => "speed",
+            DecelSource::Accel => "accel",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct MetricsConfig {
     /// A stop ends when the reference speed falls below this, km/h.
@@ -37,9 +55,11 @@ pub struct MetricsConfig {
     /// Peak adhesion coefficient k, overriding the run's metadata.
     pub mu: Option<f64>,
     pub wheel: WheelChoice,
-    /// Width of the centred window over which the deceleration is averaged for the peak
-    /// deceleration and the coordination time, s: a(t) = (v(t − w/2) − v(t + w/2)) / w.
-    pub decel_window_s: f64,
+    /// Width of the centred window of the deceleration estimate behind the peak deceleration and
+    /// the coordination time, s; `None`: chosen stop by stop from the channel's update rate and
+    /// noise (see `metrics::coordination`).
+    pub decel_window_s: Option<f64>,
+    pub decel_source: DecelSource,
     /// Half width of the moving average that times level crossings of the speed, s.
     pub smooth_half_width_s: f64,
     /// Half width of the straight-line fit that refines each level crossing, s (0: none).
@@ -60,7 +80,8 @@ impl Default for MetricsConfig {
             v_nom_kmh: None,
             mu: None,
             wheel: WheelChoice::Mean,
-            decel_window_s: 0.1,
+            decel_window_s: None,
+            decel_source: DecelSource::Speed,
             smooth_half_width_s: 0.02,
             crossing_fit_s: 0.1,
             v0_fit_s: 0.1,

@@ -1,5 +1,6 @@
 //! brakeval metrics LOG... [--map FILE.toml] [--mu K] [--wheel fl|fr|rl|rr|mean]
-//!                         [--stop-speed KMH] [--v-nom KMH] [--format table|json|jsonl|csv|md] [-o FILE]
+//!                         [--stop-speed KMH] [--v-nom KMH] [--decel-source speed|accel] [--decel-window S]
+//!                         [--format table|json|jsonl|csv|md] [-o FILE]
 //!
 //! Reads each log (CSV or MCAP, told apart by content), finds every stop in it and prints the
 //! ECE braking figures of each: v0, braking time and distance, corrected distance, MFDD, mean and
@@ -16,13 +17,19 @@ use std::io::Write;
 use clap::ValueEnum;
 use rayon::prelude::*;
 
-use brakeval::config::{MetricsConfig, WheelChoice};
+use brakeval::config::{DecelSource, MetricsConfig, WheelChoice};
 use brakeval::error::{Error, Result};
 use brakeval::export::{exporter, Format};
 use brakeval::ingest::{read_run, IngestOptions, Mapping};
 use brakeval::metrics::{compute, StopMetrics};
 use brakeval::run::Wheel;
 use brakeval::write::atomic_write_text;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DecelSourceArg {
+    Speed,
+    Accel,
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum WheelArg {
@@ -76,9 +83,14 @@ pub struct Args {
     /// Brake pressure marking brake onset, bar
     #[arg(long, value_name = "BAR", default_value_t = 1.0, allow_negative_numbers = true)]
     pub pressure_threshold: f64,
-    /// Window over which deceleration is averaged for the peak and the coordination time, s
-    #[arg(long, value_name = "S", default_value_t = 0.1, allow_negative_numbers = true)]
-    pub decel_window: f64,
+    /// Width of the deceleration estimate behind the peak and the coordination time, s
+    /// (default: sized stop by stop from the channel's update rate and noise)
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub decel_window: Option<f64>,
+    /// Read peak deceleration and coordination time from the reference speed or from the
+    /// accelerometer (accel_x_mps2)
+    #[arg(long, value_enum, default_value = "speed")]
+    pub decel_source: DecelSourceArg,
     /// Drop samples whose time does not increase instead of failing
     #[arg(long)]
     pub repair_time: bool,
@@ -125,7 +137,11 @@ impl Args {
                 WheelArg::Rl => WheelChoice::One(Wheel::Rl),
                 WheelArg::Rr => WheelChoice::One(Wheel::Rr),
             },
-            decel_window_s: positive("--decel-window", self.decel_window)?,
+            decel_window_s: self.decel_window.map(|w| positive("--decel-window", w)).transpose()?,
+            decel_source: match self.decel_source {
+                DecelSourceArg::Speed => DecelSource::Speed,
+                DecelSourceArg::Accel => DecelSource::Accel,
+            },
             ..MetricsConfig::default()
         })
     }

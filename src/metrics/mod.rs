@@ -5,16 +5,17 @@ pub mod adhesion;
 pub mod coordination;
 pub mod distance_time;
 pub mod mfdd;
+pub mod sensor;
 pub mod slip;
 
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::config::{MetricsConfig, WheelChoice};
-use crate::error::Result;
+use crate::config::{DecelSource, MetricsConfig, WheelChoice};
+use crate::error::{Error, Result};
 use crate::run::{Run, Signal};
-use crate::signal::{cumulative_integral, integral_at, interp, window_slope};
+use crate::signal::{cumulative_integral, integral_at, interp};
 use crate::stops::{find_stops, Reference, Stop};
 use crate::units::mps_to_kmh;
 
@@ -70,8 +71,6 @@ pub struct StopContext<'a> {
     pub window: std::ops::Range<usize>,
     /// Distance travelled since the window's first sample, m.
     pub distance_m: Vec<f64>,
-    /// Deceleration (positive while braking), averaged over `cfg.decel_window_s`, m/s².
-    pub decel_mps2: Vec<f64>,
     pub notes: BTreeMap<String, String>,
 }
 
@@ -108,6 +107,12 @@ impl StopContext<'_> {
 /// The figures of every stop in a run.
 pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
     let reference = Reference::of(run, cfg)?;
+    if cfg.decel_source == DecelSource::Accel && !run.has(Signal::AccelX) {
+        return Err(Error::input(
+            &run.label,
+            "--decel-source accel: the log has no accel_x_mps2; map the longitudinal accelerometer with --map, or use --decel-source speed",
+        ));
+    }
     let (stops, stop_notes) = find_stops(run, &reference, cfg)?;
     let time = &run.time_s;
 
@@ -119,9 +124,7 @@ pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
         let hi = (time.partition_point(|&t| t <= end + 1.0) + 1).min(time.len());
         let (t_w, v_w) = (&time[lo..hi], &reference.speed_mps[lo..hi]);
         let distance_m = cumulative_integral(t_w, v_w);
-        let decel_mps2 = window_slope(t_w, v_w, 0.5 * cfg.decel_window_s).into_iter().map(|a| -a).collect();
-        let mut ctx =
-            StopContext { run, reference: &reference, stop, cfg, window: lo..hi, distance_m, decel_mps2, notes: BTreeMap::new() };
+        let mut ctx = StopContext { run, reference: &reference, stop, cfg, window: lo..hi, distance_m, notes: BTreeMap::new() };
         ctx.note("reference", format!("vehicle figures against {}", reference.description));
         if stop.onset_uncertainty_s > 0.0 {
             ctx.note(
@@ -139,7 +142,7 @@ pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
         }
         let dt = distance_time::compute(&mut ctx);
         let mfdd = mfdd::compute(&mut ctx);
-        let decel_figures = coordination::compute(&mut ctx, mfdd);
+        let decel_figures = coordination::compute(&mut ctx, mfdd, mfdd.or(dt.mean_decel_mps2));
         let window = adhesion::window_40_20(&mut ctx);
         let (z_al, k, adhesion_utilization) = adhesion::compute(&mut ctx, window);
         let wheels = slip::compute(&mut ctx, window);
