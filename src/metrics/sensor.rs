@@ -30,8 +30,8 @@ pub struct Channel {
     pub quantum: f64,
     /// Standard deviation of the white noise on each update besides quantisation.
     pub noise_sigma: f64,
-    /// Standard deviation of one update's error, noise and quantisation together: the scatter of
-    /// the updates about a smooth curve, and never less than the rounding error quantum/√12.
+    /// Standard deviation of one update's error, noise and rounding together: the scatter of the
+    /// updates about a smooth curve, and no less than the rounding error quantum/√12.
     pub update_sigma: f64,
 }
 
@@ -65,6 +65,9 @@ impl Channel {
             Recording::Interpolated => quantum_of(&corner_points(time_s, values, step).1),
             _ => quantum_of(&v),
         };
+        // The scatter holds the noise and whatever rounding error differs from one update to the
+        // next; a stretch where every change is the same number of steps hides its rounding
+        // from it, so one update's error is taken as no less than the rounding error q/√12.
         let scatter = scatter_of(&t, &v);
         let rounding = channel.quantum / 12f64.sqrt();
         channel.noise_sigma = (scatter * scatter - rounding * rounding).max(0.0).sqrt();
@@ -125,7 +128,7 @@ impl Channel {
             Recording::Sampled => format!("updated at every sample ({log_hz} Hz)"),
             Recording::Held => format!("updates at {} Hz, held in a {log_hz} Hz log", rate(self.update_rate_hz())),
             Recording::Interpolated => {
-                format!("updates at {} Hz, interpolated onto a {log_hz} Hz time base", rate(self.update_rate_hz()))
+                format!("updates at {} Hz, straight lines between them on a {log_hz} Hz time base", rate(self.update_rate_hz()))
             }
         };
         if self.quantum > 0.0 {
@@ -134,14 +137,53 @@ impl Channel {
                 text.push_str(&format!(" ({} km/h)", significant(self.quantum * 3.6)));
             }
         }
-        text.push_str(&format!(", noise σ {} {unit}", significant(self.noise_sigma)));
+        if self.quantum > 0.0 && self.update_sigma <= self.quantum {
+            // Rounding alone scatters the updates by up to about one step about a smooth curve:
+            // noise that small cannot be told from it.
+            text.push_str(&format!(", scatter {} {unit}, no more than rounding", significant(self.update_sigma)));
+        } else {
+            text.push_str(&format!(", noise σ {} {unit}", significant(self.noise_sigma)));
+        }
         text
     }
 }
 
+/// A held channel as the sensor reported it: straight lines through its updates, each at the
+/// first sample that shows it (the staircase of a held log lags the sensor by half an update
+/// period on average, which every time, distance and crossing would carry). `None`, with the
+/// channel left as recorded, when it is not held.
+pub fn without_hold(time_s: &[f64], values: &[f64]) -> Option<(Vec<f64>, Channel)> {
+    let channel = Channel::estimate(time_s, values);
+    if channel.recording != Recording::Held {
+        return None;
+    }
+    let (update_time, update_values) = channel.updates(time_s, values);
+    let mut k = 0;
+    let lines = time_s
+        .iter()
+        .map(|&t| {
+            while k + 1 < update_time.len() && update_time[k + 1] <= t {
+                k += 1;
+            }
+            match (update_time.get(k), update_time.get(k + 1)) {
+                (Some(&a), Some(&b)) if t >= a => {
+                    update_values[k] + (t - a) / (b - a) * (update_values[k + 1] - update_values[k])
+                }
+                _ => values_at_ends(&update_time, &update_values, t),
+            }
+        })
+        .collect();
+    Some((lines, channel))
+}
+
+/// Before the first update its value, after the last one its value.
+fn values_at_ends(update_time: &[f64], update_values: &[f64], t: f64) -> f64 {
+    if t < update_time[0] { update_values[0] } else { update_values[update_values.len() - 1] }
+}
+
 /// A rate for the notes: whole hertz from 10 Hz up, one decimal below.
 fn rate(hz: f64) -> String {
-    if hz >= 10.0 { format!("{hz:.0}") } else { format!("{hz:.1}") }
+    if hz >= 9.95 { format!("{hz:.0}") } else { format!("{hz:.1}") }
 }
 
 /// Three significant digits, trailing zeros dropped: 0.0027778 → "0.00278", 0.0100 → "0.01";
@@ -158,33 +200,52 @@ pub fn significant(x: f64) -> String {
     if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_string() } else { text }
 }
 
-/// Held when most samples repeat the one before and the values change at most every 1.5
-/// samples; interpolated when most samples continue the straight line of the two before; the
-/// period is the median time between changes (held) or between corners (interpolated).
+/// Held when most samples repeat the one before, the values change at most every 1.5 samples,
+/// and by more than one rounding step at a time (a fast channel rounded coarsely also repeats
+/// its values, but steps through every one of them); interpolated when most samples continue
+/// the straight line of the two before and are not all on one rounding lattice; the period is
+/// the median time between changes (held) or between corners (interpolated).
 fn recording_of(time_s: &[f64], values: &[f64], step: f64) -> (Recording, f64) {
     let n = values.len();
     let changes: Vec<usize> = (1..n).filter(|&i| values[i] != values[i - 1]).collect();
     if (changes.len() as f64) <= 0.6 * (n - 1) as f64 {
         if changes.len() >= 3 {
-            let period = median(changes.windows(2).map(|w| time_s[w[1]] - time_s[w[0]]).collect());
-            if period > 1.5 * step {
+            let period = fundamental_period(changes.windows(2).map(|w| time_s[w[1]] - time_s[w[0]]).collect());
+            let changed: Vec<f64> = std::iter::once(values[0]).chain(changes.iter().map(|&i| values[i])).collect();
+            // These values were each repeated: a step of their own even if every change is the same.
+            let quantum = lattice_step(&changed, false);
+            let typical_change = median(changed.windows(2).map(|w| (w[1] - w[0]).abs()).collect());
+            if period > 1.5 * step && !(quantum > 0.0 && typical_change < 1.5 * quantum) {
                 return (Recording::Held, period);
             }
         }
         return (Recording::Sampled, step);
     }
     let bends = bends(time_s, values, step);
-    if (bends.len() as f64) <= 0.5 * (n - 2) as f64 {
+    if (bends.len() as f64) <= 0.5 * (n - 2) as f64 && !on_corner_lattice(time_s, values, step) {
         // A corner between two samples bends the line at both: count each run of bends once.
         let corners: Vec<usize> = bends.iter().enumerate().filter(|&(k, &i)| k == 0 || bends[k - 1] + 1 != i).map(|(_, &i)| i).collect();
         if corners.len() >= 3 {
-            let period = median(corners.windows(2).map(|w| time_s[w[1]] - time_s[w[0]]).collect());
+            let period = fundamental_period(corners.windows(2).map(|w| time_s[w[1]] - time_s[w[0]]).collect());
             if period > 1.5 * step {
                 return (Recording::Interpolated, period);
             }
         }
     }
     (Recording::Sampled, step)
+}
+
+/// Whether every sample sits on the rounding lattice of the corners' values: then the samples
+/// are the sensor's own, however regular their steps (straight lines between rounded updates
+/// leave the lattice between them).
+fn on_corner_lattice(time_s: &[f64], values: &[f64], step: f64) -> bool {
+    let (_, corner_values) = corner_points(time_s, values, step);
+    let q = quantum_of(&corner_values);
+    q > 0.0
+        && values.iter().all(|&v| {
+            let x = (v - corner_values[0]) / q;
+            (x - x.round()).abs() < 0.01
+        })
 }
 
 /// Samples `i` where the slope into the next sample differs from the slope into this one by
@@ -198,6 +259,20 @@ fn bends(time_s: &[f64], values: &[f64], step: f64) -> Vec<usize> {
 
 fn scale(values: &[f64]) -> f64 {
     values.iter().fold(1.0, |m: f64, v| m.max(v.abs()))
+}
+
+/// The period behind intervals that are each a whole number of it, give or take a log sample
+/// (an update whose value did not change, or that lies on the line through its neighbours,
+/// leaves a double interval): the total time over the total count of periods, each interval
+/// counted in units of the lower quartile.
+fn fundamental_period(mut intervals: Vec<f64>) -> f64 {
+    if intervals.is_empty() {
+        return f64::NAN;
+    }
+    intervals.sort_by(f64::total_cmp);
+    let unit = intervals[(intervals.len() - 1) / 4];
+    let periods: f64 = intervals.iter().map(|&i| (i / unit).round().max(1.0)).sum();
+    intervals.iter().sum::<f64>() / periods
 }
 
 fn median(mut x: Vec<f64>) -> f64 {
@@ -331,18 +406,30 @@ fn corner_points(time_s: &[f64], values: &[f64], step: f64) -> (Vec<f64>, Vec<f6
 }
 
 /// The step the values come in: the greatest common divisor of the changes from one update to
-/// the next, refined by least squares over all of them, when every change is a whole number of
-/// it (within 1 %). 0 with fewer than eight changes, when no such step exists (unquantised
+/// the next and of the first value (a value is a whole number of steps from zero unless the
+/// sensor adds an offset; with a few dozen changes of a similar size, their divisor alone may be
+/// a multiple of the step), refined by least squares over the changes, when every change is a
+/// whole number of it (within 1 %). 0 with fewer than eight changes, when no such step exists (unquantised
 /// values, or a noise finer than the rounding), or when every change is the same number of it
-/// (a clean straight line: its step says nothing about rounding).
+/// and no value repeats between changes (a clean straight line: its step says nothing about
+/// rounding).
 fn quantum_of(values: &[f64]) -> f64 {
+    // A value repeated between two changes is evidence of rounding by itself (a constant
+    // stretch at the start or the end is not: a clean cruise or standstill).
+    let changes: Vec<usize> = (1..values.len()).filter(|&i| values[i] != values[i - 1]).collect();
+    let repeats = changes.windows(2).any(|w| w[1] - w[0] >= 2);
+    lattice_step(values, !repeats)
+}
+
+/// [`quantum_of`], optionally accepting changes that are all the same number of steps.
+fn lattice_step(values: &[f64], varied: bool) -> f64 {
     let steps: Vec<f64> = values.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|&d| d > 0.0).collect();
     if steps.len() < 8 {
         return 0.0;
     }
     let tolerance = 1e-7 * scale(values);
     let mut g = steps[0];
-    for &d in &steps[1..] {
+    for &d in steps[1..].iter().chain(std::iter::once(&values[0].abs())).filter(|&&d| d > 0.0) {
         g = float_gcd(g, d, tolerance);
         if g <= tolerance {
             return 0.0;
@@ -359,12 +446,28 @@ fn quantum_of(values: &[f64]) -> f64 {
         num += k * d;
         den += k * k;
     }
-    if multiples.len() < 2 {
+    if varied && multiples.len() < 2 {
         return 0.0;
     }
     let g = num / den;
     let whole = steps.iter().all(|&d| ((d / g) - (d / g).round()).abs() <= 0.01);
-    if whole { g } else { 0.0 }
+    if whole { plausible_step(g) } else { 0.0 }
+}
+
+/// Sensors round to steps of 1, 2 or 5 times a power of ten (or of two) in their own unit: m/s,
+/// km/h or mph. A common divisor that is none of these but a whole multiple of one (0.03 m/s
+/// from a few dozen changes that happen to be multiples of three steps of 0.01 m/s) is taken
+/// for the largest such step that divides it up to ten times; otherwise it is kept as found.
+fn plausible_step(g: f64) -> f64 {
+    let units = [1.0, 1.0 / 3.6, 0.44704];
+    let candidates = units.iter().flat_map(|&unit| {
+        (-6..=1).flat_map(move |e| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(e) * unit)).chain((1..=12).map(move |k| unit / f64::powi(2.0, k)))
+    });
+    let divides = |d: f64| {
+        let k = g / d;
+        (1.0 - 1e-6..=10.0).contains(&k) && (k - k.round()).abs() < 1e-4
+    };
+    candidates.filter(|&d| divides(d)).fold(None, |best: Option<f64>, d| Some(best.map_or(d, |b| b.max(d)))).unwrap_or(g)
 }
 
 /// Euclid's algorithm on non-negative numbers, a remainder within `tolerance` of 0 or of the
@@ -383,8 +486,8 @@ fn float_gcd(a: f64, b: f64, tolerance: f64) -> f64 {
 /// The scatter of the updates about a smooth curve: each interior update against the cubic
 /// through its two neighbours on either side (blind to a constant jerk, so the shape of a stop
 /// does not count as noise), scaled to one update's standard deviation: the RMS of these
-/// residuals, leaving out those beyond 3.5 robust standard deviations (median absolute residual
-/// / 0.6745), so that the corners of a stop and isolated glitches do not count as noise while a
+/// residuals, leaving out those beyond 3.5 robust standard deviations (from the median absolute
+/// residual), so that the corners of a stop and isolated glitches do not count as noise while a
 /// rounding or timing pattern that is not normal still counts for what it is. 0 with fewer than
 /// eight residuals.
 fn scatter_of(time_s: &[f64], values: &[f64]) -> f64 {
@@ -409,9 +512,16 @@ fn scatter_of(time_s: &[f64], values: &[f64]) -> f64 {
     if residuals.len() < 8 {
         return 0.0;
     }
-    let mid = residuals.len() / 2;
-    // Median absolute residual of a normal distribution: 0.6745 σ.
-    let robust = *residuals.select_nth_unstable_by(mid, f64::total_cmp).1 / 0.6745;
+    // A normal distribution's median absolute value is 0.6745 σ, its 80th percentile 1.2816 σ:
+    // the latter where rounding leaves over half the residuals exactly zero.
+    residuals.sort_by(f64::total_cmp);
+    let quantile = |p: f64| residuals[((residuals.len() - 1) as f64 * p) as usize];
+    // (Zero up to the rounding of the arithmetic.)
+    let zero = 1e-9 * scale(values);
+    let robust = if quantile(0.5) > zero { quantile(0.5) / 0.6745 } else { quantile(0.8) / 1.2816 };
+    if robust <= zero {
+        return 0.0;
+    }
     let kept: Vec<f64> = residuals.into_iter().filter(|&r| r <= 3.5 * robust).collect();
     (kept.iter().map(|r| r * r).sum::<f64>() / kept.len() as f64).sqrt()
 }
@@ -450,7 +560,7 @@ mod tests {
             let (time, values, updates) = held(rate_hz, 0.0123, q, 0.0, 1000.0, 2.6);
             let c = Channel::estimate(&time, &values);
             assert_eq!(c.recording, Recording::Held, "{rate_hz} Hz");
-            assert!((c.update_rate_hz() - rate_hz).abs() < 0.05 * rate_hz, "{rate_hz} Hz: {}", c.update_rate_hz());
+            assert!((c.update_rate_hz() - rate_hz).abs() < 0.002 * rate_hz, "{rate_hz} Hz: {}", c.update_rate_hz());
             assert!((c.quantum - q).abs() < 1e-9, "{rate_hz} Hz: quantum {} for {q}", c.quantum);
             // Clean but for the log's 1 ms timing of each change (up to 6 m/s² · 0.29 ms) and a
             // rounding that repeats every few updates.
@@ -463,6 +573,23 @@ mod tests {
                 assert!(i < t.len() && t[i] - u < 0.001 + 1e-9, "{rate_hz} Hz: update at {u} found at {}", t[i]);
             }
         }
+    }
+
+    #[test]
+    fn a_held_channel_without_its_hold_follows_the_sensor() {
+        let (time, values, _) = held(30.0, 0.0123, 0.01, 0.0, 1000.0, 2.6);
+        let (lines, channel) = without_hold(&time, &values).expect("held");
+        assert_eq!(channel.recording, Recording::Held);
+        // Within rounding and the log's 1 ms of the true speed while it falls (the held values
+        // lag by up to 33 ms: 0.2 m/s).
+        for (&t, &v) in time.iter().zip(&lines).filter(|(&t, _)| t > 0.4 && t < 2.5) {
+            assert!((v - speed(t)).abs() < 0.005 + 5.9 * 0.001, "{t}: {v} vs {}", speed(t));
+        }
+        let worst_held = time.iter().zip(&values).filter(|(&t, _)| t > 0.4 && t < 2.5).map(|(&t, &v)| (v - speed(t)).abs()).fold(0.0, f64::max);
+        assert!(worst_held > 0.15, "{worst_held}");
+        // A channel that is not held is left alone.
+        let clean: Vec<f64> = time.iter().map(|&t| speed(t)).collect();
+        assert!(without_hold(&time, &clean).is_none());
     }
 
     #[test]
@@ -480,13 +607,26 @@ mod tests {
     }
 
     #[test]
-    fn a_channel_at_its_own_rate_is_every_sample() {
-        let (time, values, _) = held(30.0, 0.0, 0.01, 0.0, 30.0, 2.6);
+    fn a_fast_channel_rounded_coarsely_is_not_taken_for_held() {
+        // 1 kHz at 1 m/s², rounded to 0.01 m/s: each value lasts 10 samples, one step at a time.
+        let time: Vec<f64> = (0..3000).map(|i| i as f64 * 0.001).collect();
+        let values: Vec<f64> = time.iter().map(|&t| quantise(14.0 - 1.0 * t, 0.01)).collect();
         let c = Channel::estimate(&time, &values);
         assert_eq!(c.recording, Recording::Sampled);
-        assert!((c.update_rate_hz() - 30.0).abs() < 1e-6);
-        assert!((c.quantum - 0.01).abs() < 1e-9);
-        assert_eq!(c.updates(&time, &values).0, time);
+        assert!((c.quantum - 0.01).abs() < 1e-9, "{}", c.quantum);
+    }
+
+    #[test]
+    fn a_channel_at_its_own_rate_is_every_sample() {
+        // At 50 Hz and 0.01 km/h the steps repeat a pattern of five (43, 43, 43, 43, 44 steps of
+        // 0.118 m/s): regular, but every sample is the sensor's.
+        for (rate_hz, q) in [(30.0, 0.01), (50.0, 0.01 / 3.6), (10.0, 0.01)] {
+            let (time, values, _) = held(rate_hz, 0.0, q, 0.0, rate_hz, 2.6);
+            let c = Channel::estimate(&time, &values);
+            assert_eq!(c.recording, Recording::Sampled, "{rate_hz} Hz");
+            assert!((c.update_rate_hz() - rate_hz).abs() < 1e-6);
+            assert_eq!(c.updates(&time, &values).0, time);
+        }
     }
 
     #[test]
@@ -520,7 +660,10 @@ mod tests {
         let rounded: Vec<f64> = clean.iter().map(|&v| quantise(v, 0.01 / 3.6)).collect();
         let c = Channel::estimate(&time, &rounded);
         assert!((c.quantum - 0.01 / 3.6).abs() < 1e-9, "{}", c.quantum);
-        assert!(c.update_sigma >= c.quantum / 12f64.sqrt());
+        // Rounding scatters the samples by up to about a step (a slow sawtooth counts more than
+        // its q/√12), and says so rather than calling it noise.
+        assert!(c.update_sigma >= c.quantum / 12f64.sqrt() && c.update_sigma <= c.quantum, "{:?}", c);
+        assert!(c.describe("m/s").ends_with("no more than rounding"), "{}", c.describe("m/s"));
     }
 
     #[test]
@@ -532,7 +675,7 @@ mod tests {
         let line: Vec<f64> = time.iter().map(|&t| crate::signal::interp(&updates, &values, t)).collect();
         let c = Channel::estimate(&time, &line);
         assert_eq!(c.recording, Recording::Interpolated);
-        assert!((c.update_rate_hz() - 30.0).abs() < 1.0, "{}", c.update_rate_hz());
+        assert!((c.update_rate_hz() - 30.0).abs() < 0.01, "{}", c.update_rate_hz());
         let (t, v) = c.updates(&time, &line);
         // Every update inside the stretch where the line bends is found where it was, with its
         // value, and nothing else is.
@@ -579,5 +722,9 @@ mod tests {
         assert_eq!(significant(0.40), "0.4");
         assert_eq!(significant(123.4), "123");
         assert_eq!(significant(2.5e-8), "< 0.0001");
+        assert!((plausible_step(0.03) - 0.01).abs() < 1e-12);
+        assert!((plausible_step(0.01 / 3.6) - 0.01 / 3.6).abs() < 1e-12);
+        assert!((plausible_step(3.0 / 256.0 / 3.6) - 1.0 / 256.0 / 3.6).abs() < 1e-12);
+        assert_eq!(plausible_step(0.0123), 0.0123);
     }
 }
