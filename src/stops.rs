@@ -12,6 +12,7 @@ use std::borrow::Cow;
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::run::{Run, Signal, Source, Wheel};
+use crate::metrics::sensor::{without_hold, Channel};
 use crate::signal::{fall_time, interp, linear_fit_at, moving_average};
 use crate::units::kmh_to_mps;
 
@@ -41,7 +42,8 @@ impl OnsetSource {
 #[derive(Debug, Clone)]
 pub struct Reference<'r> {
     /// Raw reference speed, m/s, on the run's time base: integrated for distances. Borrowed
-    /// from the run when it is one channel.
+    /// from the run when it is one channel as recorded; a held channel is read as straight
+    /// lines through its sensor's updates (see [`without_hold`]).
     pub speed_mps: Cow<'r, [f64]>,
     /// The same, smoothed by a centred moving average (exact on constant deceleration): where it
     /// crosses a level is where the crossing of the stop's end, the MFDD and the 40→20 km/h
@@ -49,6 +51,8 @@ pub struct Reference<'r> {
     pub smooth_mps: Vec<f64>,
     /// What it is, for the notes: "vehicle_speed_mps" or "mean of drum_speed_{..}_mps".
     pub description: String,
+    /// The channels that were held in the log, and what was found of them.
+    pub held: Vec<(Signal, Channel)>,
 }
 
 impl<'r> Reference<'r> {
@@ -57,18 +61,29 @@ impl<'r> Reference<'r> {
     pub fn of(run: &'r Run, cfg: &MetricsConfig) -> Result<Reference<'r>> {
         let drums: Vec<(Wheel, &[f64])> =
             Wheel::ALL.iter().filter_map(|&w| run.get(Signal::DrumSpeed(w)).map(|v| (w, v))).collect();
+        let mut held = Vec::new();
+        let mut as_reported = |signal: Signal, values: &'r [f64]| -> Cow<'r, [f64]> {
+            match without_hold(&run.time_s, values) {
+                Some((lines, channel)) => {
+                    held.push((signal, channel));
+                    Cow::Owned(lines)
+                }
+                None => Cow::Borrowed(values),
+            }
+        };
         let (speed_mps, description) = if run.source() == Source::Bench && !drums.is_empty() {
+            let drums: Vec<(Wheel, Cow<[f64]>)> = drums.iter().map(|&(w, v)| (w, as_reported(Signal::DrumSpeed(w), v))).collect();
             let n = drums.len() as f64;
             let mean = (0..run.len()).map(|i| drums.iter().map(|(_, v)| v[i]).sum::<f64>() / n).collect();
             let names: Vec<&str> = drums.iter().map(|(w, _)| w.name()).collect();
             (Cow::Owned(mean), format!("mean of drum_speed_{{{}}}_mps", names.join(",")))
         } else if let Some(v) = run.get(Signal::VehicleSpeed) {
-            (Cow::Borrowed(v), "vehicle_speed_mps".to_string())
+            (as_reported(Signal::VehicleSpeed, v), "vehicle_speed_mps".to_string())
         } else {
             return Err(Error::input(&run.label, "no vehicle_speed_mps to measure a road run against; map the log's speed channel with --map"));
         };
         let smooth_mps = moving_average(&run.time_s, &speed_mps, cfg.smooth_half_width_s);
-        Ok(Reference { speed_mps, smooth_mps, description })
+        Ok(Reference { speed_mps, smooth_mps, description, held })
     }
 
     /// When the reference speed falls through `level` after `from_s` (see [`fall_time`]).

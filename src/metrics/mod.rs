@@ -126,6 +126,9 @@ pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
         let distance_m = cumulative_integral(t_w, v_w);
         let mut ctx = StopContext { run, reference: &reference, stop, cfg, window: lo..hi, distance_m, notes: BTreeMap::new() };
         ctx.note("reference", format!("vehicle figures against {}", reference.description));
+        for (signal, channel) in &reference.held {
+            ctx.note("reference", format!("{signal} is held in the log ({}): read as straight lines through its updates", channel.describe("m/s")));
+        }
         if stop.onset_uncertainty_s > 0.0 {
             ctx.note(
                 "onset",
