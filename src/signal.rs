@@ -243,29 +243,27 @@ pub fn local_line(time_s: &[f64], values: &[f64], centre_s: f64, half_width_s: f
     if range.len() < 3 {
         return None;
     }
-    let weight = |t: f64| {
-        let u = (t - centre_s) / half_width_s;
-        1.0 - u * u
-    };
-    let (mut sw, mut st, mut sv) = (0.0, 0.0, 0.0);
-    for i in range.clone() {
-        let (w, dt) = (weight(time_s[i]), time_s[i] - centre_s);
+    // One pass, in time from the centre and values from the window's first: small numbers whose
+    // products lose nothing to cancellation.
+    let origin = values[range.start];
+    let (mut sw, mut st, mut stt, mut sv, mut stv) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in range {
+        let dt = time_s[i] - centre_s;
+        let u = dt / half_width_s;
+        let w = 1.0 - u * u;
+        let dv = values[i] - origin;
         sw += w;
         st += w * dt;
-        sv += w * values[i];
-    }
-    let (t_mean, v_mean) = (st / sw, sv / sw);
-    let (mut stt, mut stv) = (0.0, 0.0);
-    for i in range {
-        let (w, dt) = (weight(time_s[i]), time_s[i] - centre_s - t_mean);
         stt += w * dt * dt;
-        stv += w * dt * (values[i] - v_mean);
+        sv += w * dv;
+        stv += w * dt * dv;
     }
-    if !(stt > 0.0) {
+    let det = sw * stt - st * st;
+    if !(det > 0.0) {
         return None;
     }
-    let slope = stv / stt;
-    Some((v_mean - slope * t_mean, slope))
+    let slope = (sw * stv - st * sv) / det;
+    Some((origin + (sv - slope * st) / sw, slope))
 }
 
 /// Weighted mean of the points within `half_width_s` of `centre_s`, weights (1 − u²)² (biweight):

@@ -137,9 +137,9 @@ fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
         description.push_str(&format!("; the window spans fewer than {MIN_UPDATES} updates"));
     }
 
-    // A grid fine enough for the smooth estimate (an eighth of the half width) and no coarser
-    // than the log.
-    let step = channel.sample_step_s.min(half_width / 8.0);
+    // A grid fine enough for the smooth estimate: a tenth of the half width (its maximum and
+    // its crossing, interpolated, are then off by well under 0.1 %).
+    let step = half_width / 10.0;
     let count = ((t_end - t0) / step).floor() as usize + 1;
     let (mut grid, mut decel) = (Vec::with_capacity(count + 1), Vec::with_capacity(count + 1));
     for t in (0..count).map(|k| t0 + k as f64 * step).chain(std::iter::once(t_end)) {

@@ -153,10 +153,17 @@ impl Channel {
 /// period on average, which every time, distance and crossing would carry). `None`, with the
 /// channel left as recorded, when it is not held.
 pub fn without_hold(time_s: &[f64], values: &[f64]) -> Option<(Vec<f64>, Channel)> {
-    let channel = Channel::estimate(time_s, values);
-    if channel.recording != Recording::Held {
+    // Whether it is held is cheap to tell (most samples repeat the one before); the rest of the
+    // estimate only when it is.
+    let repeats = values.windows(2).filter(|w| w[1] == w[0]).count();
+    if values.len() < 5 || (repeats as f64) < 0.4 * (values.len() - 1) as f64 {
         return None;
     }
+    let step = median_step(time_s);
+    if !(step > 0.0) || recording_of(time_s, values, step).0 != Recording::Held {
+        return None;
+    }
+    let channel = Channel::estimate(time_s, values);
     let (update_time, update_values) = channel.updates(time_s, values);
     let mut k = 0;
     let lines = time_s
@@ -431,22 +438,24 @@ fn lattice_step(values: &[f64], varied: bool) -> f64 {
     let mut g = steps[0];
     for &d in steps[1..].iter().chain(std::iter::once(&values[0].abs())).filter(|&&d| d > 0.0) {
         g = float_gcd(g, d, tolerance);
-        if g <= tolerance {
+        // A step within a hundred times the arithmetic's rounding is no step: unquantised values.
+        if g <= 100.0 * tolerance {
             return 0.0;
         }
     }
     let (mut num, mut den) = (0.0, 0.0);
-    let mut multiples = std::collections::BTreeSet::new();
+    let first = (steps[0] / g).round();
+    let mut all_alike = true;
     for &d in &steps {
         let k = (d / g).round();
         if !(1.0..=1e6).contains(&k) {
             return 0.0;
         }
-        multiples.insert(k as u64);
+        all_alike &= k == first;
         num += k * d;
         den += k * k;
     }
-    if varied && multiples.len() < 2 {
+    if varied && all_alike {
         return 0.0;
     }
     let g = num / den;
