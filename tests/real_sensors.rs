@@ -105,6 +105,28 @@ fn can_speeds_held_in_a_1_khz_log() {
 }
 
 #[test]
+fn a_jittered_30_hz_can_speed_reads_the_car() {
+    // CAN frames reach the logger up to 2 ms late: a centred 0.1 s difference then spans three
+    // updates or four, and reads up to a third high (8 m/s² for 6). The estimate reads the car.
+    let dir = scratch();
+    let p = one_stop();
+    for seed in 1..=3 {
+        let mut run = LogSpec::road(vec![p], 1000.0).run();
+        let can = Sensor { phase_s: 0.0123, jitter_s: 0.002, seed, ..Sensor::new(30.0, 0.01) };
+        can.record(&mut run, Signal::VehicleSpeed, &|t| p.speed(t), Logged::Held);
+        let speed = run.get(Signal::VehicleSpeed).unwrap();
+        let difference = brakeval::signal::window_slope(&run.time_s, speed, 0.05);
+        let old_peak = run.time_s.iter().zip(&difference).filter(|(&t, _)| t > p.t0_s && t < p.t_standstill()).map(|(_, &a)| -a).fold(0.0, f64::max);
+        assert!(old_peak > 1.25 * PEAK_DECEL_MPS2, "seed {seed}: the 0.1 s difference reads {old_peak}");
+        let stop = measure(&run, dir.path(), &format!("jitter_{seed}"), &[]);
+        let e = errors(&stop, &p);
+        eprintln!("jittered 30 Hz seed {seed}: 0.1 s difference {old_peak:.2} m/s²; peak {:+.2} %, coordination {:+.1} ms", 100.0 * e.peak_rel, 1e3 * e.coordination_s);
+        assert!(e.peak_rel.abs() <= 0.03, "seed {seed}: peak off by {:.2} %", 100.0 * e.peak_rel);
+        assert!(e.coordination_s.abs() <= 0.01, "seed {seed}: coordination off by {:.1} ms", 1e3 * e.coordination_s);
+    }
+}
+
+#[test]
 fn can_speeds_at_their_own_rate() {
     for (rate_hz, peak_tol, coordination_tol) in [(10.0, 0.025, 0.055), (30.0, 0.025, 0.008), (50.0, 0.025, 0.008)] {
         for quantum in [0.01, CENTI_KMH] {
@@ -118,9 +140,11 @@ fn can_speeds_at_their_own_rate() {
 
 #[test]
 fn can_speeds_drawn_as_lines_on_a_1_khz_time_base() {
-    // What ingest makes of a slower MCAP topic on a faster time base.
+    // What ingest makes of a slower MCAP topic on a faster time base. (With a little noise on
+    // the sensor: on a perfectly straight stretch the updates leave no corner to be found, and
+    // the line is then taken sample by sample, which fits it just as well.)
     for (rate_hz, coordination_tol) in [(10.0, 0.055), (30.0, 0.008)] {
-        let (peak, coordination, note) = can_speed(rate_hz, 0.01, Logged::Interpolated, 0.0);
+        let (peak, coordination, note) = can_speed(rate_hz, 0.01, Logged::Interpolated, 0.002);
         assert!(peak <= 0.025, "{rate_hz} Hz: peak off by {:.2} %", 100.0 * peak);
         assert!(coordination <= coordination_tol, "{rate_hz} Hz: coordination off by {:.1} ms", 1e3 * coordination);
         assert!(note.contains(&format!("updates at {rate_hz:.0} Hz, straight lines between them on a 1000 Hz time base")), "{note}");

@@ -247,10 +247,14 @@ fn recording_of(time_s: &[f64], values: &[f64], step: f64) -> (Recording, f64) {
 /// leave the lattice between them).
 fn on_corner_lattice(time_s: &[f64], values: &[f64], step: f64) -> bool {
     let (_, corner_values) = corner_points(time_s, values, step);
-    let q = quantum_of(&corner_values);
+    // Too few corners for a step of their own: the samples' step, if they have one.
+    let (q, origin) = match quantum_of(&corner_values) {
+        q if q > 0.0 => (q, corner_values[0]),
+        _ => (quantum_of(values), values[0]),
+    };
     q > 0.0
         && values.iter().all(|&v| {
-            let x = (v - corner_values[0]) / q;
+            let x = (v - origin) / q;
             (x - x.round()).abs() < 0.01
         })
 }
@@ -460,7 +464,10 @@ fn lattice_step(values: &[f64], varied: bool) -> f64 {
     }
     let g = num / den;
     let whole = steps.iter().all(|&d| ((d / g) - (d / g).round()).abs() <= 0.01);
-    if whole { plausible_step(g) } else { 0.0 }
+    match plausible_step(g) {
+        q if whole && q > 100.0 * tolerance => q,
+        _ => 0.0,
+    }
 }
 
 /// Sensors round to steps of 1, 2 or 5 times a power of ten (or of two) in their own unit: m/s,
@@ -628,9 +635,11 @@ mod tests {
     #[test]
     fn a_channel_at_its_own_rate_is_every_sample() {
         // At 50 Hz and 0.01 km/h the steps repeat a pattern of five (43, 43, 43, 43, 44 steps of
-        // 0.118 m/s): regular, but every sample is the sensor's.
-        for (rate_hz, q) in [(30.0, 0.01), (50.0, 0.01 / 3.6), (10.0, 0.01)] {
+        // 0.118 m/s): regular, but every sample is the sensor's. At 10 Hz and 3.8 m/s² nearly
+        // every step is 38 of 0.01 m/s: a bend only every 2.5 s.
+        for (rate_hz, q, decel) in [(30.0, 0.01, 5.9), (50.0, 0.01 / 3.6, 5.9), (10.0, 0.01, 5.9), (10.0, 0.01, 3.804)] {
             let (time, values, _) = held(rate_hz, 0.0, q, 0.0, rate_hz, 2.6);
+            let values: Vec<f64> = if decel == 5.9 { values } else { time.iter().map(|&t| quantise(14.0 - decel * t, q)).collect() };
             let c = Channel::estimate(&time, &values);
             assert_eq!(c.recording, Recording::Sampled, "{rate_hz} Hz");
             assert!((c.update_rate_hz() - rate_hz).abs() < 1e-6);

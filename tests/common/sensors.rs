@@ -20,6 +20,9 @@ pub struct Sensor {
     pub quantum: f64,
     /// White noise added before rounding (standard deviation; 0: none).
     pub noise: f64,
+    /// Each update reaches the log late by up to this, uniformly (a CAN frame waiting for the
+    /// bus), s.
+    pub jitter_s: f64,
     pub seed: u64,
 }
 
@@ -36,7 +39,7 @@ pub enum Logged {
 
 impl Sensor {
     pub fn new(rate_hz: f64, quantum: f64) -> Self {
-        Sensor { rate_hz, phase_s: 0.0, quantum, noise: 0.0, seed: 1 }
+        Sensor { rate_hz, phase_s: 0.0, quantum, noise: 0.0, jitter_s: 0.0, seed: 1 }
     }
 
     /// The sensor's updates of `truth` between `from_s` and `to_s`: (time, value).
@@ -44,16 +47,19 @@ impl Sensor {
         let mut rng = rand::rngs::StdRng::seed_from_u64(self.seed);
         let noise = Normal::new(0.0, self.noise.max(1e-300)).unwrap();
         let first = ((from_s - self.phase_s) * self.rate_hz).floor() as i64;
-        let times: Vec<f64> =
+        let measured: Vec<f64> =
             (first..).map(|k| self.phase_s + k as f64 / self.rate_hz).skip_while(|&t| t < from_s - 1.0 / self.rate_hz).take_while(|&t| t <= to_s).collect();
-        let values = times
+        let values = measured
             .iter()
             .map(|&t| {
                 let v = truth(t) + if self.noise > 0.0 { noise.sample(&mut rng) } else { 0.0 };
                 if self.quantum > 0.0 { (v / self.quantum).round() * self.quantum } else { v }
             })
             .collect();
-        (times, values)
+        // The value measured at t arrives at t + delay.
+        let late = rand_distr::Uniform::new_inclusive(0.0, self.jitter_s).unwrap();
+        let arrived = measured.iter().map(|&t| if self.jitter_s > 0.0 { t + late.sample(&mut rng) } else { t }).collect();
+        (arrived, values)
     }
 
     /// Replace `signal` in `run` by what this sensor reports of `truth`, recorded as `logged`.
