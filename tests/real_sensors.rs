@@ -5,13 +5,17 @@
 //! pressure build-up, a 0.15 s jerk ramp to 6 m/s², then constant to standstill), run through
 //! the `brakeval` binary.
 //!
-//! What the estimator can do, and so what is asserted (errors over the phases and seeds below):
-//! - peak deceleration within 3 % of the true 6 m/s² everywhere; within 1.5 % on clean CAN
-//!   channels at 30 and 50 Hz and the accelerometer. (A 0.1 s finite difference read 8 m/s²
-//!   on the held 30 Hz channel, +33 %, and +19 % with the white noise.)
+//! What the estimator can do, and so what is asserted (worst errors over the phases and seeds
+//! below; `cargo bench --bench accuracy` gives the spread over 200 stops per recording):
+//! - peak deceleration within 2.5 % of the true 6 m/s² on clean CAN channels, within 3 % with
+//!   noise (white 0.02 m/s at 1 kHz, 0.005 m/s on a CAN speed, CAN frames 2 ms late) and 1.5 %
+//!   from the accelerometer. The maximum of an estimate with noise σ reads about 2.5 σ high;
+//!   the window is sized for σ ≤ 0.75 % of the deceleration. (The 0.1 s finite difference of
+//!   the first release read 8 m/s² on the jittered 30 Hz channel, +33 %.)
 //! - coordination time (true 0.2325 s) within 8 ms at 30 and 50 Hz, with white noise and from
-//!   the accelerometer; at 10 Hz, where the 0.15 s rise of the deceleration lasts one and a half
-//!   updates and the window must span four (0.4 s), it comes out late by up to 55 ms.
+//!   the accelerometer, 10–12 ms with noise or jitter on a CAN speed; at 10 Hz, where the
+//!   0.15 s rise of the deceleration lasts one and a half updates and the window must span four
+//!   (0.4 s), it comes out 15–35 ms late (asserted within 55 ms).
 
 mod common;
 #[path = "common/sensors.rs"]
