@@ -1,5 +1,5 @@
 //! brakeval metrics LOG... [--map FILE.toml] [--mu K] [--wheel fl|fr|rl|rr|mean]
-//!                         [--stop-speed KMH] [--v-nom KMH] [--max-gap S]
+//!                         [--stop-speed KMH] [--v-nom KMH] [--max-gap S] [--decel-source speed|accel]
 //!                         [--format table|json|jsonl|csv|md] [-o FILE] [--events-csv FILE]
 //!
 //! Reads each log (CSV or MCAP, told apart by content), finds every stop in it and prints the

@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use brakeval::config::{MetricsConfig, WheelChoice};
+use brakeval::config::{DecelSource, MetricsConfig, WheelChoice};
 use brakeval::error::{Error, Result};
 use brakeval::ingest::{IngestOptions, Mapping};
 use brakeval::run::Wheel;
@@ -33,6 +33,12 @@ impl WheelArg {
             WheelArg::Rr => WheelChoice::One(Wheel::Rr),
         }
     }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DecelSourceArg {
+    Speed,
+    Accel,
 }
 
 /// The help heading of these options (and of a command's own that belong with them).
@@ -68,9 +74,14 @@ pub struct EvalArgs {
     /// Brake pressure marking brake onset, bar
     #[arg(long, value_name = "BAR", default_value_t = MetricsConfig::default().pressure_threshold_pa / 1e5, allow_negative_numbers = true, help_heading = HEADING)]
     pub pressure_threshold: f64,
-    /// Window over which deceleration is averaged for the peak and the coordination time, s
-    #[arg(long, value_name = "S", default_value_t = MetricsConfig::default().decel_window_s, allow_negative_numbers = true, help_heading = HEADING)]
-    pub decel_window: f64,
+    /// Width of the deceleration estimate behind the peak and the coordination time, s
+    /// (default: sized stop by stop from the channel's update rate and noise)
+    #[arg(long, value_name = "S", allow_negative_numbers = true, help_heading = HEADING)]
+    pub decel_window: Option<f64>,
+    /// Read peak deceleration and coordination time from the reference speed or from the
+    /// accelerometer (accel_x_mps2)
+    #[arg(long, value_enum, default_value = "speed", help_heading = HEADING)]
+    pub decel_source: DecelSourceArg,
     /// Longest gap in a channel a figure needs that is bridged (with a note); a longer one voids the figures that need it, s
     #[arg(long, value_name = "S", default_value_t = MetricsConfig::default().max_gap_s, allow_negative_numbers = true, help_heading = HEADING)]
     pub max_gap: f64,
@@ -126,7 +137,11 @@ impl EvalArgs {
             v_nom_kmh: self.v_nom.map(|v| positive("--v-nom", v)).transpose()?,
             mu: self.mu.map(|k| check_mu("--mu", k)).transpose()?,
             wheel: self.wheel.choice(),
-            decel_window_s: positive("--decel-window", self.decel_window)?,
+            decel_window_s: self.decel_window.map(|w| positive("--decel-window", w)).transpose()?,
+            decel_source: match self.decel_source {
+                DecelSourceArg::Speed => DecelSource::Speed,
+                DecelSourceArg::Accel => DecelSource::Accel,
+            },
             max_gap_s: positive("--max-gap", self.max_gap)?,
             ..MetricsConfig::default()
         })
@@ -162,7 +177,8 @@ impl EvalArgs {
         note(self.mfdd_window != d.mfdd_window, "--mfdd-window");
         note(self.pedal_threshold != d.pedal_threshold, "--pedal-threshold");
         note(self.pressure_threshold != d.pressure_threshold, "--pressure-threshold");
-        note(self.decel_window != d.decel_window, "--decel-window");
+        note(self.decel_window.is_some(), "--decel-window");
+        note(self.decel_source != d.decel_source, "--decel-source");
         note(self.max_gap != d.max_gap, "--max-gap");
         note(self.repair_time, "--repair-time");
         given

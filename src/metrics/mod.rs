@@ -9,16 +9,17 @@ pub mod distance_time;
 pub mod events;
 pub mod gaps;
 pub mod mfdd;
+pub mod sensor;
 pub mod slip;
 
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::config::{MetricsConfig, WheelChoice};
-use crate::error::Result;
+use crate::config::{DecelSource, MetricsConfig, WheelChoice};
+use crate::error::{Error, Result};
 use crate::run::{Run, Signal};
-use crate::signal::{cumulative_integral, integral_at, interp, window_slope};
+use crate::signal::{cumulative_integral, integral_at, interp};
 use crate::stops::{find_applications, Reference, Stop};
 use crate::units::mps_to_kmh;
 
@@ -113,8 +114,6 @@ pub struct StopContext<'a> {
     pub window: std::ops::Range<usize>,
     /// Distance travelled since the window's first sample, m.
     pub distance_m: Vec<f64>,
-    /// Deceleration (positive while braking), averaged over `cfg.decel_window_s`, m/s².
-    pub decel_mps2: Vec<f64>,
     pub notes: BTreeMap<String, String>,
 }
 
@@ -149,6 +148,12 @@ pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
 /// The figures of every stop and every brake event in a run.
 pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
     let reference = Reference::of(run, cfg)?;
+    if cfg.decel_source == DecelSource::Accel && !run.has(Signal::AccelX) {
+        return Err(Error::input(
+            &run.label,
+            "--decel-source accel: the log has no accel_x_mps2; map the longitudinal accelerometer with --map, or use --decel-source speed",
+        ));
+    }
     let found = find_applications(run, &reference, cfg)?;
     let time = &run.time_s;
 
@@ -158,9 +163,11 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
         let window = samples_around(time, stop.t0_s - 1.0, stop.t_end_s.unwrap_or(f64::INFINITY) + 1.0);
         let (t_w, v_w) = (&time[window.clone()], &reference.speed_mps[window.clone()]);
         let distance_m = cumulative_integral(t_w, v_w);
-        let decel_mps2 = window_slope(t_w, v_w, 0.5 * cfg.decel_window_s).into_iter().map(|a| -a).collect();
-        let mut ctx = StopContext { run, reference: &reference, stop, cfg, window, distance_m, decel_mps2, notes: BTreeMap::new() };
+        let mut ctx = StopContext { run, reference: &reference, stop, cfg, window, distance_m, notes: BTreeMap::new() };
         ctx.note("reference", format!("vehicle figures against {}", reference.description));
+        for (signal, channel) in &reference.held {
+            ctx.note("reference", format!("{signal} is held in the log ({}): read as straight lines through its updates", channel.describe("m/s")));
+        }
         if stop.onset_uncertainty_s > 0.0 {
             ctx.note(
                 "onset",
@@ -177,7 +184,7 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
         }
         let dt = distance_time::compute(&mut ctx);
         let mfdd = mfdd::compute(&mut ctx);
-        let decel_figures = coordination::compute(&mut ctx, mfdd);
+        let decel_figures = coordination::compute(&mut ctx, mfdd, mfdd.or(dt.mean_decel_mps2));
         let window = adhesion::window_40_20(&mut ctx);
         let (z_al, k, adhesion_utilization) = adhesion::compute(&mut ctx, window);
         let wheels = slip::compute(&mut ctx, window);
