@@ -3,7 +3,7 @@
 //! < 2 % for em), over the first 50 s and over the whole cycle, and the wall time of each run.
 //!
 //! `cargo bench --bench cycle`. The UDDS schedule is read from BRAKEVAL_UDDS, else from
-//! `../shared/data/udds.tsv` beside the repository; the EPA publishes it as uddscol.txt.
+//! `src/sim/udds.tsv` in the repository (the EPA's uddscol.txt, public domain) unless BRAKEVAL_UDDS names another.
 
 use std::time::Instant;
 
@@ -11,7 +11,7 @@ use brakeval::sim::scenario::torque_error_pct;
 use brakeval::sim::{cycle, simulate, InertiaMode, Rig, Scenario, SimParams};
 
 fn main() {
-    let path = std::env::var("BRAKEVAL_UDDS").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/udds.tsv").to_string());
+    let path = std::env::var("BRAKEVAL_UDDS").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/src/sim/udds.tsv").to_string());
     let Ok(text) = std::fs::read_to_string(&path) else {
         println!("no UDDS schedule at {path}: set BRAKEVAL_UDDS to the EPA's uddscol.txt");
         return;

@@ -224,9 +224,7 @@ fn single_wheel_test_sets_the_equivalent_adhesion_by_placement_angle() {
 }
 
 fn udds() -> Option<brakeval::sim::cycle::Schedule> {
-    let path = std::env::var("BRAKEVAL_UDDS").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/udds.tsv").to_string());
-    let text = std::fs::read_to_string(&path).ok()?;
-    Some(brakeval::sim::cycle::parse(&text, &path).expect("the UDDS parses"))
+    Some(brakeval::sim::cycle::udds())
 }
 
 #[test]
@@ -260,7 +258,7 @@ fn on_a_drive_cycle_em_needs_the_road_torque_and_mech_does_not() {
 }
 
 #[test]
-fn cli_follows_a_schedule_file_and_asks_for_the_udds_for_ftp75() {
+fn cli_follows_a_schedule_file_and_ftp75_gives_stops_and_brake_events() {
     let dir = scratch();
     let schedule = dir.path().join("ramp.csv");
     std::fs::write(&schedule, "time_s,speed_kmh\n0,0\n5,30\n10,30\n14,0\n16,0\n").unwrap();
@@ -269,9 +267,22 @@ fn cli_follows_a_schedule_file_and_asks_for_the_udds_for_ftp75() {
     assert_eq!(r.status, 0, "{}", r.stderr);
     let stops = metrics_json(&[&out], &["--start-speed", "25"]);
     assert_eq!(stops.len(), 1, "the schedule's one stop");
-    let r = brakeval(&["simulate", "--rig", "road", "--cycle", "ftp75", "-o", path_str(&out)]);
-    assert_eq!(r.status, 2);
-    assert!(r.stderr.contains("UDDS"), "{}", r.stderr);
+    // FTP-75 on the UDDS brakeval carries: the applications the driver releases before standstill
+    // are brake events, and only those held to standstill are stops (none lasting a minute).
+    let ftp75 = dir.path().join("ftp75.mcap");
+    let r = brakeval(&["simulate", "--rig", "road", "--cycle", "ftp75", "--rate", "20", "-o", path_str(&ftp75)]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let r = brakeval(&["metrics", path_str(&ftp75), "--format", "json"]);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    let doc: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let (stops, events) = (doc["stops"].as_array().unwrap(), doc["events"].as_array().unwrap());
+    assert!(stops.len() >= 10 && events.len() >= 10, "{} stops, {} events", stops.len(), events.len());
+    for stop in stops {
+        assert!(num(stop, "braking_time_s") < 30.0, "a stop of {} s", stop["braking_time_s"]);
+    }
+    for event in events {
+        assert!(num(event, "v_release_kmh") > 0.5 && num(event, "duration_s") > 0.0, "{event}");
+    }
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "time_s,speed_kmh\n0,0\n1,abc\n").unwrap();
     let r = brakeval(&["simulate", "--rig", "road", "--cycle-file", path_str(&bad), "-o", path_str(&out)]);

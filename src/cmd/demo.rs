@@ -2,8 +2,8 @@
 //!
 //! The paper's conditions, simulated, measured and compared, with no input files: the three
 //! surfaces on the road and on the bench (em), their figures (the analogues of Tables 3 and 2),
-//! the difference table (Table 4), the bench's inertia modes against the road, and — given the
-//! UDDS schedule — the FTP-75 wheel-torque comparison. Writes the CSV tables, report.md, a
+//! the difference table (Table 4), the bench's inertia modes against the road, and the FTP-75
+//! wheel-torque comparison on the UDDS schedule brakeval carries (or another given). Writes the CSV tables, report.md, a
 //! self-contained index.html and the plots (plots/*.svg, plots/*.png) into DIR.
 
 use std::path::PathBuf;
@@ -19,9 +19,8 @@ Examples:
   brakeval demo
   brakeval demo -o /tmp/demo --udds uddscol.txt
 
-The UDDS schedule (the US EPA's uddscol.txt) is taken from --udds, else from the BRAKEVAL_UDDS
-environment variable; without it the FTP-75 comparison is left out and the report says how to
-add it.";
+The UDDS schedule (the US EPA's uddscol.txt, public domain) is the one brakeval carries
+(src/sim/udds.tsv), unless --udds or the BRAKEVAL_UDDS environment variable names another.";
 
 const UDDS_HINT: &str = "Not run this time: give the UDDS schedule, which the US EPA publishes as a Dynamometer Drive Schedule (uddscol.txt), with `brakeval demo --udds uddscol.txt` or the BRAKEVAL_UDDS environment variable.\n";
 
@@ -44,7 +43,7 @@ pub fn run(args: Args) -> Result<i32> {
             let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read the UDDS schedule: {e}")))?;
             Some(cycle::parse(&text, &label).map_err(|m| Error::input(&label, m))?)
         }
-        None => None,
+        None => Some(cycle::udds()),
     };
     let dir = &args.output;
     // Fail before the simulations, not after, when the directory cannot be made.

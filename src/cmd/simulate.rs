@@ -22,9 +22,10 @@ Examples:
   brakeval simulate --rig bench --inertia mech --v0 60 --rate 500 -o mech.csv
   brakeval simulate --rig road --params truck.toml -o custom.mcap
   brakeval simulate --rig quarter --equivalent-mu 0.6 -o single_wheel.mcap
-  brakeval simulate --rig bench --inertia em --cycle ftp75 --cycle-file uddscol.txt -o ftp75_em.mcap
+  brakeval simulate --rig bench --inertia em --cycle ftp75 -o ftp75_em.mcap
 
-The UDDS schedule is published by the US EPA (Dynamometer Drive Schedules, uddscol.txt).
+The UDDS schedule is published by the US EPA (Dynamometer Drive Schedules, uddscol.txt); brakeval
+carries it (public domain) for --cycle ftp75.
 
 Surfaces: high φ = 0.78 (the drum), low φ = 0.27 (PTFE tape), split (left high, right low).
 The bench's placement angles are set for the paper's decelerations (0.61 g, 0.24 g, 0.21 g)
@@ -68,7 +69,8 @@ pub struct Args {
     /// Equivalent peak adhesion μ' of the single-wheel test (--rig quarter)
     #[arg(long, value_name = "MU", default_value_t = 0.5, allow_negative_numbers = true)]
     pub equivalent_mu: f64,
-    /// Follow a drive cycle instead of one stop: ftp75, built from the UDDS schedule given by --cycle-file
+    /// Follow a drive cycle instead of one stop: ftp75, built from the UDDS schedule brakeval
+    /// carries, or from the one given by --cycle-file
     #[arg(long, value_enum)]
     pub cycle: Option<CycleArg>,
     /// A speed schedule to follow (EPA text format, or CSV/TSV with time_s and speed_kmh|mph|mps);
@@ -109,10 +111,8 @@ pub fn load_params(path: Option<&std::path::Path>) -> Result<SimParams> {
 pub fn load_cycle(cycle: Option<CycleArg>, file: Option<&std::path::Path>) -> Result<Option<sim::cycle::Schedule>> {
     let Some(path) = file else {
         return match cycle {
-            Some(CycleArg::Ftp75) => Err(Error::usage(
-                "--cycle ftp75",
-                "needs the UDDS schedule: give --cycle-file uddscol.txt (published by the US EPA as a Dynamometer Drive Schedule)",
-            )),
+            // The UDDS brakeval carries (src/sim/udds.tsv).
+            Some(CycleArg::Ftp75) => Ok(Some(sim::cycle::ftp75(&sim::cycle::udds()).map_err(|m| Error::input("src/sim/udds.tsv", m))?)),
             None => Ok(None),
         };
     };

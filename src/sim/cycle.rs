@@ -437,19 +437,20 @@ pub fn ftp75(udds: &Schedule) -> Result<Schedule, String> {
     Ok(Schedule { time_s, speed_mps, name: "FTP-75".to_string() })
 }
 
-/// The UDDS schedule for tests: from `BRAKEVAL_UDDS`, else beside the repository (the project
-/// does not carry it). `None`, with a line saying so, when it is not there.
+/// The EPA Urban Dynamometer Driving Schedule (the first 1370 s of FTP-75), carried in the
+/// repository as `src/sim/udds.tsv`: the EPA's uddscol.txt, a US Government work in the public
+/// domain.
+pub const UDDS_TSV: &str = include_str!("udds.tsv");
+
+/// The UDDS schedule brakeval carries ([`UDDS_TSV`]).
+pub fn udds() -> Schedule {
+    parse(UDDS_TSV, "src/sim/udds.tsv").unwrap_or_else(|e| unreachable!("the shipped UDDS parses: {e}"))
+}
+
+/// The UDDS schedule for tests: the one brakeval carries.
 #[cfg(test)]
 pub(crate) fn test_udds() -> Option<Schedule> {
-    let path = std::env::var("BRAKEVAL_UDDS")
-        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/udds.tsv").to_string());
-    match std::fs::read_to_string(&path) {
-        Ok(text) => Some(parse(&text, &path).expect("the UDDS file parses")),
-        Err(e) => {
-            println!("skipped: no UDDS at {path} ({e})");
-            None
-        }
-    }
+    Some(udds())
 }
 
 #[cfg(test)]
