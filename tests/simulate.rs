@@ -223,16 +223,13 @@ fn single_wheel_test_sets_the_equivalent_adhesion_by_placement_angle() {
     }
 }
 
-fn udds() -> Option<brakeval::sim::cycle::Schedule> {
-    Some(brakeval::sim::cycle::udds())
+fn udds() -> brakeval::sim::cycle::Schedule {
+    brakeval::sim::cycle::udds()
 }
 
 #[test]
 fn on_a_drive_cycle_em_needs_the_road_torque_and_mech_does_not() {
-    let Some(udds) = udds() else {
-        eprintln!("skipped: no UDDS schedule (set BRAKEVAL_UDDS)");
-        return;
-    };
+    let udds = udds();
     // The first 120 s of the UDDS, as in the paper's comparison of its first 50 s.
     let n = 121;
     let first = brakeval::sim::cycle::Schedule::from_samples("UDDS 0-120 s", udds.time_s[..n].to_vec(), udds.speed_mps[..n].to_vec()).unwrap();

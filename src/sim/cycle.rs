@@ -447,19 +447,10 @@ pub fn udds() -> Schedule {
     parse(UDDS_TSV, "src/sim/udds.tsv").unwrap_or_else(|e| unreachable!("the shipped UDDS parses: {e}"))
 }
 
-/// The UDDS schedule for tests: the one brakeval carries.
-#[cfg(test)]
-pub(crate) fn test_udds() -> Option<Schedule> {
-    Some(udds())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn udds() -> Option<Schedule> {
-        test_udds()
-    }
 
     #[test]
     fn parses_epa_text_with_tabs_and_spaces() {
@@ -528,7 +519,7 @@ mod tests {
 
     #[test]
     fn real_udds() {
-        let Some(u) = udds() else { return };
+        let u = udds();
         let miles = u.distance_m() / M_PER_MILE;
         let max_mph = u.max_speed_mps() / MPS_PER_MPH;
         println!("UDDS: {} samples, {} s, {miles:.3} mi, max {max_mph:.1} mph", u.time_s.len(), u.duration_s());
@@ -540,7 +531,7 @@ mod tests {
 
     #[test]
     fn ftp75_from_the_udds() {
-        let Some(u) = udds() else { return };
+        let u = udds();
         let f = ftp75(&u).unwrap();
         let miles = f.distance_m() / M_PER_MILE;
         println!("FTP-75: {} samples, {} s, {miles:.3} mi = {:.2} km", f.time_s.len(), f.duration_s(), f.distance_m() / 1000.0);

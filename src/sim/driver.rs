@@ -303,8 +303,8 @@ mod tests {
         .unwrap()
     }
 
-    fn udds() -> Option<Schedule> {
-        super::super::cycle::test_udds()
+    fn udds() -> Schedule {
+        super::super::cycle::udds()
     }
 
     /// Pedal changes the trace itself asks for: the sign of the force it needs, m·a + F_res, read
@@ -342,7 +342,7 @@ mod tests {
 
     #[test]
     fn follows_the_udds() {
-        let Some(sc) = udds() else { return };
+        let sc = udds();
         let r = run(&DriverParams::default(), &TOY, &sc);
         let needed = needed_sign_changes(&DriverParams::default(), &sc);
         println!(
