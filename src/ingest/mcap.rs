@@ -333,6 +333,14 @@ fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
     };
     match header.compression.as_str() {
         "" => buf.extend_from_slice(&data),
+        // In one call, into the buffer reserved for the declared size, when that size is one the
+        // compressed data could plausibly expand to: zstd then fails rather than write past it.
+        "zstd" if buf.capacity() as u64 >= declared => {
+            let mut decompressor = zstd::bulk::Decompressor::new().map_err(|e| err(format!("cannot start zstd decompression: {e}")))?;
+            decompressor
+                .decompress_to_buffer(&data[..], &mut buf)
+                .map_err(|e| err(format!("zstd decompression failed: {e}; the chunk is damaged or decompresses to more than the {declared} bytes its header says")))?;
+        }
         "zstd" => {
             let mut decoder = zstd::stream::read::Decoder::with_buffer(&data[..])
                 .map_err(|e| err(format!("cannot start zstd decompression: {e}")))?;
