@@ -230,34 +230,43 @@ fn noisy_bench_stop_at_1_khz() {
     check_slip(stop, &one_stop(), 0.05, 1.0, "noisy bench");
 }
 
-#[test]
-fn python_written_mcap_reads_with_closed_form_figures() {
-    // Written by the PyPI `mcap` package (tests/fixtures/make_py_reference.py), not by brakeval.
+/// The closed-form stop of tests/fixtures/make_py_reference.py: its profile and truth.
+fn py_reference() -> (Profile, serde_json::Value) {
     let root = repo_root().join("tests/fixtures");
     let truth: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("py_reference.json")).unwrap()).unwrap();
     let f = |k: &str| truth[k].as_f64().unwrap();
     let p = Profile { v0_mps: f("v0_mps"), t0_s: f("t0_s"), delay_s: f("delay_s"), ramp_s: f("ramp_s"), decel_mps2: f("decel_mps2") };
+    (p, truth)
+}
+
+/// The reference stop's figures, slip included: mean + A·sin(2π·8 Hz·(t − t_b)) on every wheel,
+/// within `slip_pct` of its RMS over 40→20 km/h.
+fn check_reference_stop(stop: &serde_json::Value, p: &Profile, truth: &serde_json::Value, slip_pct: f64, name: &str) {
+    assert_eq!(num(stop, "k"), 0.78);
+    check_stop(stop, p, &DESIGN, name);
+    let f = |k: &str| truth[k].as_f64().unwrap();
+    let (a, b) = p.window_40_20();
+    for wheel in ["fl", "fr", "rl", "rr"] {
+        let trace = SlipTrace { mean_pct: truth["slip_mean"][wheel].as_f64().unwrap() * 100.0, amp_pct: f("slip_amplitude") * 100.0, freq_hz: f("slip_frequency_hz") };
+        let rms = stop["wheels"][wheel]["slip_rms_pct"].as_f64().unwrap();
+        let want = trace.rms_pct(a, b, p.t0_s + p.delay_s);
+        assert!((rms - want).abs() < slip_pct, "{name} {wheel}: {rms} vs {want}");
+    }
+}
+
+#[test]
+fn python_written_mcap_reads_with_closed_form_figures() {
+    // Written by the PyPI `mcap` package (tests/fixtures/make_py_reference.py), not by brakeval.
+    let root = repo_root().join("tests/fixtures");
+    let (p, truth) = py_reference();
     for name in ["py_reference_zstd.mcap", "py_reference_lz4.mcap"] {
         let stops = metrics_json(&[&root.join(name)], &[]);
         assert_eq!(stops.len(), 1);
         let stop = &stops[0];
         assert_eq!(stop["source"], "road");
         assert_eq!(stop["condition"], "high");
-        assert_eq!(num(stop, "k"), 0.78);
-        check_stop(stop, &p, &DESIGN, name);
-        // Slip: mean + A·sin(2π·8 Hz·(t − t_b)) on every wheel, sampled at 200 Hz and put on the
-        // 100 Hz /vehicle time base.
-        let (a, b) = p.window_40_20();
-        for wheel in ["fl", "fr", "rl", "rr"] {
-            let trace = SlipTrace {
-                mean_pct: truth["slip_mean"][wheel].as_f64().unwrap() * 100.0,
-                amp_pct: f("slip_amplitude") * 100.0,
-                freq_hz: f("slip_frequency_hz"),
-            };
-            let rms = stop["wheels"][wheel]["slip_rms_pct"].as_f64().unwrap();
-            let want = trace.rms_pct(a, b, p.t0_s + p.delay_s);
-            assert!((rms - want).abs() < 0.1, "{name} {wheel}: {rms} vs {want}");
-        }
+        // The wheels at 200 Hz, put on the 100 Hz /vehicle time base.
+        check_reference_stop(stop, &p, &truth, 0.1, name);
     }
 }
 
@@ -267,33 +276,19 @@ fn ros2_and_protobuf_mcap_written_by_python_read_with_closed_form_figures() {
     // header stamps, a float64[4] array) and as a protobuf log (mcap-protobuf-support: Timestamp,
     // nested and repeated fields, proto3 defaults), by tests/fixtures/make_stack_reference.py.
     let root = repo_root().join("tests/fixtures");
-    let truth: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("py_reference.json")).unwrap()).unwrap();
+    let (p, truth) = py_reference();
     let stack: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("stack_reference.json")).unwrap()).unwrap();
-    let f = |k: &str| truth[k].as_f64().unwrap();
     let epoch_s = stack["epoch_s"].as_f64().unwrap();
-    let p = Profile { v0_mps: f("v0_mps"), t0_s: f("t0_s"), delay_s: f("delay_s"), ramp_s: f("ramp_s"), decel_mps2: f("decel_mps2") };
     for name in ["ros2_reference", "protobuf_reference"] {
         let map = root.join(format!("{name}.toml"));
         let stops = metrics_json(&[&root.join(format!("{name}.mcap"))], &["--map", map.to_str().unwrap()]);
         assert_eq!(stops.len(), 1, "{name}");
         let stop = &stops[0];
         assert_eq!(stop["onset"], "trigger_event", "{name}");
-        // Timed by the stamps, not by the recorder's log time (2–7 ms late, jittering).
+        // Timed by the stamps, not by the recorder's log time (2–7 ms late, drifting).
         assert!((num(stop, "t0_s") - (epoch_s + p.t0_s)).abs() < 1e-6, "{name}: t0 {}", num(stop, "t0_s") - epoch_s);
-        assert_eq!(num(stop, "k"), 0.78);
-        check_stop(stop, &p, &DESIGN, name);
-        let (a, b) = p.window_40_20();
-        for wheel in ["fl", "fr", "rl", "rr"] {
-            let trace = SlipTrace {
-                mean_pct: truth["slip_mean"][wheel].as_f64().unwrap() * 100.0,
-                amp_pct: f("slip_amplitude") * 100.0,
-                freq_hz: f("slip_frequency_hz"),
-            };
-            let rms = stop["wheels"][wheel]["slip_rms_pct"].as_f64().unwrap();
-            let want = trace.rms_pct(a, b, p.t0_s + p.delay_s);
-            // The protobuf log has its wheels at 100 Hz, the bag at 200 Hz.
-            assert!((rms - want).abs() < 0.15, "{name} {wheel}: {rms} vs {want}");
-        }
+        // The protobuf log has its wheels at 100 Hz, the bag at 200 Hz.
+        check_reference_stop(stop, &p, &truth, 0.15, name);
     }
 }
 

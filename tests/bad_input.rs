@@ -7,21 +7,11 @@ use std::path::{Path, PathBuf};
 
 use brakeval::run::{Run, RunMeta, Signal, Source, SurfaceMu};
 use brakeval::write::mcap::{ChunkCompression, McapOptions};
-use common::{metrics, path_str, metrics_json, num, scratch, write_csv, write_mcap, LogSpec, Output, Profile};
+use common::{assert_bad, metrics, path_str, metrics_json, num, scratch, write_csv, write_mcap, LogSpec, Output, Profile};
 use rand::{RngCore, SeedableRng};
 
 // ---------------------------------------------------------------- helpers
 
-
-/// Status 2, no panic, nothing but whitespace on stderr lacking the fragments.
-#[track_caller]
-fn assert_bad(out: &Output, fragments: &[&str]) {
-    assert!(!out.stderr.contains("panicked"), "brakeval panicked:\n{}", out.stderr);
-    assert_eq!(out.status, 2, "expected exit status 2; stderr:\n{}\nstdout:\n{}", out.stderr, out.stdout);
-    for f in fragments {
-        assert!(out.stderr.contains(f), "stderr lacks {f:?}:\n{}", out.stderr);
-    }
-}
 
 #[track_caller]
 fn assert_ok(out: &Output) -> Vec<serde_json::Value> {

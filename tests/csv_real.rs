@@ -268,15 +268,6 @@ fn figures(stop: &serde_json::Value) -> Vec<(String, serde_json::Value)> {
     out
 }
 
-#[track_caller]
-fn assert_bad(out: &Output, fragments: &[&str]) {
-    assert!(!out.stderr.contains("panicked"), "brakeval panicked:\n{}", out.stderr);
-    assert_eq!(out.status, 2, "expected exit status 2; stderr:\n{}\nstdout:\n{}", out.stderr, out.stdout);
-    for f in fragments {
-        assert!(out.stderr.contains(f), "stderr lacks {f:?}:\n{}", out.stderr);
-    }
-}
-
 // ---------------------------------------------------------------- multi-rate
 
 /// The plot-tool export (rows interleaved, blank where a channel has no sample) reads with the

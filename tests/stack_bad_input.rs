@@ -7,16 +7,7 @@ mod common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use common::{metrics, scratch, Output};
-
-#[track_caller]
-fn assert_bad(out: &Output, fragments: &[&str]) {
-    assert!(!out.stderr.contains("panicked"), "brakeval panicked:\n{}", out.stderr);
-    assert_eq!(out.status, 2, "expected exit status 2; stderr:\n{}\nstdout:\n{}", out.stderr, out.stdout);
-    for f in fragments {
-        assert!(out.stderr.contains(f), "stderr lacks {f:?}:\n{}", out.stderr);
-    }
-}
+use common::{assert_bad, metrics, scratch, Output};
 
 /// An MCAP file with one channel on `/vehicle` and the given messages (log time = index ms).
 fn one_channel(dir: &Path, name: &str, encoding: &str, schema_encoding: &str, schema_name: &str, schema: &[u8], messages: &[Vec<u8>]) -> PathBuf {

@@ -221,7 +221,8 @@ struct KeySeed<'t>(&'t [(String, Node)]);
 impl<'de> DeserializeSeed<'de> for KeySeed<'_> {
     type Value = Key;
     fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Key, D::Error> {
-        d.deserialize_str(self)
+        // As bytes: a key is only compared, so it need not be checked as UTF-8 first.
+        d.deserialize_bytes(self)
     }
 }
 
@@ -230,15 +231,18 @@ impl<'de> Visitor<'de> for KeySeed<'_> {
     fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         f.write_str("a field name")
     }
-    fn visit_str<E: serde::de::Error>(self, key: &str) -> Result<Key, E> {
-        if let Some(i) = self.0.iter().position(|(k, _)| k == key) {
+    fn visit_bytes<E: serde::de::Error>(self, key: &[u8]) -> Result<Key, E> {
+        if let Some(i) = self.0.iter().position(|(k, _)| k.as_bytes() == key) {
             return Ok(Key::Child(i));
         }
         Ok(match key {
-            "sec" | "secs" | "seconds" => Key::Seconds,
-            "nanosec" | "nsec" | "nanos" => Key::Nanos,
+            b"sec" | b"secs" | b"seconds" => Key::Seconds,
+            b"nanosec" | b"nsec" | b"nanos" => Key::Nanos,
             _ => Key::Other,
         })
+    }
+    fn visit_str<E: serde::de::Error>(self, key: &str) -> Result<Key, E> {
+        self.visit_bytes(key.as_bytes())
     }
 }
 

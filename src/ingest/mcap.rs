@@ -203,6 +203,30 @@ fn build_plans(options: &IngestOptions, label: &str) -> Result<Vec<TopicPlan>> {
     Ok(plans)
 }
 
+/// The channels seen so far, by id: looked up for every message, so by index rather than hash.
+#[derive(Default)]
+struct ChannelTable {
+    slots: Vec<Option<Box<ChannelRead>>>,
+}
+
+impl ChannelTable {
+    fn get(&self, id: u16) -> Option<&ChannelRead> {
+        self.slots.get(id as usize)?.as_deref()
+    }
+
+    fn contains(&self, id: u16) -> bool {
+        self.get(id).is_some()
+    }
+
+    fn insert(&mut self, id: u16, channel: ChannelRead) {
+        let at = id as usize;
+        if self.slots.len() <= at {
+            self.slots.resize_with(at + 1, || None);
+        }
+        self.slots[at] = Some(Box::new(channel));
+    }
+}
+
 /// A schema record, until a channel refers to it.
 struct SchemaRecord {
     name: String,
@@ -217,7 +241,7 @@ struct Reader<'a> {
     plans: Vec<TopicPlan>,
     data: Vec<TopicData>,
     schemas: RwLock<HashMap<u16, SchemaRecord>>,
-    channels: RwLock<HashMap<u16, ChannelRead>>,
+    channels: RwLock<ChannelTable>,
     metadata: Mutex<BTreeMap<String, String>>,
     /// Every topic in the file, for messages.
     file_topics: Mutex<BTreeSet<String>>,
@@ -433,7 +457,7 @@ impl<'a> Reader<'a> {
             plans,
             data,
             schemas: RwLock::new(HashMap::new()),
-            channels: RwLock::new(HashMap::new()),
+            channels: RwLock::new(ChannelTable::default()),
             metadata: Mutex::new(BTreeMap::new()),
             file_topics: Mutex::new(BTreeSet::new()),
         })
@@ -617,7 +641,7 @@ impl<'a> Reader<'a> {
     fn channel(&self, channel: mcap::records::Channel, place: Place) -> Result<()> {
         lock(&self.file_topics).insert(channel.topic.clone());
         let mut channels = self.channels.write().unwrap_or_else(|e| e.into_inner());
-        if channels.contains_key(&channel.id) {
+        if channels.contains(channel.id) {
             return Ok(()); // a channel may be repeated (in every chunk, say); ids are unique
         }
         let Some(plan_idx) = self.plans.iter().position(|p| p.topic == channel.topic) else {
@@ -706,12 +730,12 @@ impl<'a> Reader<'a> {
             for record in chunk_records(&buf, self.label, chunk.place.offset) {
                 let (opcode, body, place) = record?;
                 all_known = match opcode {
-                    op::MESSAGE if id(body).is_some_and(|i| channels.contains_key(&i)) => {
+                    op::MESSAGE if id(body).is_some_and(|i| channels.contains(i)) => {
                         self.message(&channels, body, place, &mut parts, &mut scratch)?;
                         true
                     }
                     op::SCHEMA => id(body).is_some_and(|i| schemas.contains_key(&i)),
-                    op::CHANNEL => id(body).is_some_and(|i| channels.contains_key(&i)),
+                    op::CHANNEL => id(body).is_some_and(|i| channels.contains(i)),
                     op::MESSAGE => false,
                     _ => true,
                 };
@@ -748,12 +772,12 @@ impl<'a> Reader<'a> {
         }
     }
 
-    fn known_channel(&self, channels: &HashMap<u16, ChannelRead>, body: &[u8], place: Place) -> Result<()> {
+    fn known_channel(&self, channels: &ChannelTable, body: &[u8], place: Place) -> Result<()> {
         if body.len() < 22 {
             return Err(self.err(place, "a message record is shorter than its 22-byte header: the file is damaged"));
         }
         let channel_id = u16::from_le_bytes([body[0], body[1]]);
-        if channels.contains_key(&channel_id) {
+        if channels.contains(channel_id) {
             Ok(())
         } else {
             Err(self.err(place, format!("a message refers to channel {channel_id}, which no channel record defines before it")))
@@ -761,13 +785,13 @@ impl<'a> Reader<'a> {
     }
 
     /// Decode one message record into `parts` (one per plan).
-    fn message(&self, channels: &HashMap<u16, ChannelRead>, body: &[u8], place: Place, parts: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
+    fn message(&self, channels: &ChannelTable, body: &[u8], place: Place, parts: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
         // Message: channel_id u16, sequence u32, log_time u64, publish_time u64, then the payload.
         self.known_channel(channels, body, place)?;
         let channel_id = u16::from_le_bytes([body[0], body[1]]);
         let log_time_ns = read_u64(&body[6..]);
         let payload = &body[22..];
-        let Some(ChannelRead::Read(decoder)) = channels.get(&channel_id) else { return Ok(()) };
+        let Some(ChannelRead::Read(decoder)) = channels.get(channel_id) else { return Ok(()) };
         let plan = &self.plans[decoder.plan];
         scratch.clear();
         scratch.resize(decoder.time_slots + decoder.signal_of_slot.len(), f64::NAN);

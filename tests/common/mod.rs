@@ -290,6 +290,17 @@ pub struct Output {
     pub stderr: String,
 }
 
+/// Exit status 2, no panic, and a message on stderr holding every fragment (the file, the channel
+/// or byte offset, what is wrong).
+#[track_caller]
+pub fn assert_bad(out: &Output, fragments: &[&str]) {
+    assert!(!out.stderr.contains("panicked"), "brakeval panicked:\n{}", out.stderr);
+    assert_eq!(out.status, 2, "expected exit status 2; stderr:\n{}\nstdout:\n{}", out.stderr, out.stdout);
+    for f in fragments {
+        assert!(out.stderr.contains(f), "stderr lacks {f:?}:\n{}", out.stderr);
+    }
+}
+
 pub fn brakeval(args: &[&str]) -> Output {
     let out = Command::new(env!("CARGO_BIN_EXE_brakeval")).args(args).output().expect("brakeval runs");
     Output {
