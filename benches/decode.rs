@@ -32,36 +32,36 @@ fn main() {
         let mut bytes = std::io::Cursor::new(Vec::new());
         brakeval::write::mcap::write_to(&run, &mut bytes, McapOptions { encoding, ..Default::default() }).unwrap();
         let bytes = bytes.into_inner();
-        // The messages with their channel's extractor, compiled for the canonical field names
-        // (and the time field) the way ingest compiles them.
+        // Each channel's extractor, compiled for the canonical field names of its topic (and the
+        // time field) the way ingest compiles them; the messages with their channel.
+        let mut extractors = std::collections::HashMap::new();
         let mut prepared = Vec::new();
         for message in mcap::MessageStream::new(&bytes).unwrap() {
             let message = message.unwrap();
             let channel = &message.channel;
-            let s = channel.schema.as_ref().unwrap();
-            let schema = schema::open(&channel.message_encoding, &s.encoding, &s.name, &s.data).unwrap();
-            let mut paths: Vec<FieldPath> = Vec::new();
-            // A JSON schema takes any path: there, the time is time_s.
-            let times = if encoding == MessageEncoding::Json { vec!["time_s"] } else { vec!["header.stamp", "timestamp"] };
-            let signals = Signal::all().into_iter().filter(|s| default_topic(*s) == channel.topic).map(|s| s.canonical());
-            for field in times.into_iter().map(String::from).chain(signals) {
-                let path = FieldPath::parse(&field).unwrap();
-                if schema.compile(std::slice::from_ref(&path)).is_ok() {
-                    paths.push(path);
-                }
-            }
-            prepared.push((channel.id, paths, message.data.into_owned(), schema));
+            extractors.entry(channel.id).or_insert_with(|| {
+                let s = channel.schema.as_ref().unwrap();
+                let schema = schema::open(&channel.message_encoding, &s.encoding, &s.name, &s.data).unwrap();
+                // A JSON schema takes any path: there, the time is time_s.
+                let times = if encoding == MessageEncoding::Json { vec!["time_s"] } else { vec!["header.stamp", "timestamp"] };
+                let signals = Signal::all().into_iter().filter(|s| default_topic(*s) == channel.topic).map(|s| s.canonical());
+                let paths: Vec<FieldPath> = times
+                    .into_iter()
+                    .map(String::from)
+                    .chain(signals)
+                    .map(|field| FieldPath::parse(&field).unwrap())
+                    .filter(|path| schema.compile(std::slice::from_ref(path)).is_ok())
+                    .collect();
+                (schema.compile(&paths).unwrap(), paths.len())
+            });
+            prepared.push((channel.id, message.data.into_owned()));
         }
-        let mut extractors = std::collections::HashMap::new();
-        for (id, paths, _, schema) in &prepared {
-            extractors.entry(*id).or_insert_with(|| (schema.compile(paths).unwrap(), paths.len()));
-        }
-        let payload: usize = prepared.iter().map(|(_, _, data, _)| data.len()).sum();
+        let payload: usize = prepared.iter().map(|(_, data)| data.len()).sum();
         let mut out = vec![0.0; 64];
         let mut best = f64::INFINITY;
         for _ in 0..5 {
             let start = Instant::now();
-            for (id, _, data, _) in &prepared {
+            for (id, data) in &prepared {
                 let (extractor, n) = &extractors[id];
                 extractor.extract(data, &mut out[..*n]).unwrap();
             }
