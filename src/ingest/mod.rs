@@ -39,45 +39,71 @@ pub const TIME_GAP_STEPS: f64 = 3.0;
 /// How much of a file is read to tell its format (and, for CSV, to find the header row).
 const SNIFF_BYTES: usize = 64 * 1024;
 
-/// Read one log. The format is told by its content (MCAP magic bytes), not its extension.
-pub fn read_run(path: &Path, options: &IngestOptions) -> Result<Run> {
-    let label = path.display().to_string();
-    let mut file = std::fs::File::open(path).map_err(|e| Error::input(&label, format!("cannot open: {e}")))?;
-    let len = file.metadata().map_err(|e| Error::input(&label, format!("cannot stat: {e}")))?.len();
+/// The two kinds of log brakeval reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogFormat {
+    Csv,
+    Mcap,
+}
+
+/// An opened log: its format (told by its content, not its extension), its length, and its
+/// first bytes (up to 64 KiB: a CSV's header is found in them).
+pub struct Opened {
+    pub file: std::fs::File,
+    pub len: u64,
+    pub head: Vec<u8>,
+    pub format: LogFormat,
+}
+
+/// Open a log and tell its format from its first bytes: MCAP by its magic bytes, else CSV text.
+/// An empty file, one cut inside the magic bytes, a `.mcap` without them and binary content are
+/// errors saying so.
+pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
+    let mut file = std::fs::File::open(path).map_err(|e| Error::input(label, format!("cannot open: {e}")))?;
+    let len = file.metadata().map_err(|e| Error::input(label, format!("cannot stat: {e}")))?.len();
     if len == 0 {
-        return Err(Error::input(&label, "the file is empty (0 bytes); expected a CSV or MCAP log"));
+        return Err(Error::input(label, "the file is empty (0 bytes); expected a CSV or MCAP log"));
     }
-    // The first bytes tell the format.
     let mut head = Vec::with_capacity(SNIFF_BYTES);
     std::io::Read::by_ref(&mut file)
         .take(SNIFF_BYTES as u64)
         .read_to_end(&mut head)
-        .map_err(|e| Error::input(&label, format!("cannot read: {e}")))?;
+        .map_err(|e| Error::input(label, format!("cannot read: {e}")))?;
+    file.seek(SeekFrom::Start(0)).map_err(|e| Error::input(label, format!("cannot read: {e}")))?;
     if head.len() < mcap::MAGIC_PREFIX.len() && mcap::MAGIC_PREFIX.starts_with(&head) {
         return Err(Error::input(
-            &label,
+            label,
             format!("truncated at byte offset {}: the file ends inside the MCAP magic bytes", head.len()),
         ));
     }
-    let mut run = if head.starts_with(mcap::MAGIC_PREFIX) {
-        file.seek(SeekFrom::Start(0)).map_err(|e| Error::input(&label, format!("cannot read: {e}")))?;
-        mcap::read(std::io::BufReader::with_capacity(1 << 16, file), len, &label, options)?
-    } else {
-        let is_mcap_name = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
-        if is_mcap_name {
-            return Err(Error::input(
-                &label,
-                "not an MCAP file: it does not begin with the MCAP magic bytes (0x89 'MCAP0'); it may be damaged or another format",
-            ));
+    if head.starts_with(mcap::MAGIC_PREFIX) {
+        return Ok(Opened { file, len, head, format: LogFormat::Mcap });
+    }
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
+        return Err(Error::input(
+            label,
+            "not an MCAP file: it does not begin with the MCAP magic bytes (0x89 'MCAP0'); it may be damaged or another format",
+        ));
+    }
+    if head.iter().take(4096).any(|&b| b == 0) {
+        return Err(Error::input(
+            label,
+            "not a CSV or MCAP file: binary content (NUL bytes) near the start; brakeval reads CSV text with a header row, or MCAP",
+        ));
+    }
+    Ok(Opened { file, len, head, format: LogFormat::Csv })
+}
+
+/// Read one log. The format is told by its content (MCAP magic bytes), not its extension.
+pub fn read_run(path: &Path, options: &IngestOptions) -> Result<Run> {
+    let label = path.display().to_string();
+    let Opened { file, len, head, format } = open_log(path, &label)?;
+    let mut run = match format {
+        LogFormat::Mcap => mcap::read(std::io::BufReader::with_capacity(1 << 16, file), len, &label, options)?,
+        LogFormat::Csv => {
+            drop(file);
+            csv::read(&head, path, &label, options)?
         }
-        if head.iter().take(4096).any(|&b| b == 0) {
-            return Err(Error::input(
-                &label,
-                "not a CSV or MCAP file: binary content (NUL bytes) near the start; brakeval reads CSV text with a header row, or MCAP",
-            ));
-        }
-        drop(file);
-        csv::read(&head, path, &label, options)?
     };
     run.label = label;
     if let Some(m) = &options.mapping {

@@ -12,11 +12,11 @@ pub mod csv;
 pub mod mcap;
 pub mod suggest;
 
-use std::io::Read;
 use std::path::Path;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::run::{Quantity, Signal, Wheel};
+use crate::ingest::LogFormat;
 use crate::units::{time_unit_to_s, Unit};
 
 /// What `inspect` found in one log.
@@ -46,37 +46,11 @@ impl Contents {
 /// Look at one log: what it holds, and the mapping suggested for it.
 pub fn inspect(path: &Path) -> Result<Inspection> {
     let label = path.display().to_string();
-    let mut file = std::fs::File::open(path).map_err(|e| Error::input(&label, format!("cannot open: {e}")))?;
-    let bytes = file.metadata().map_err(|e| Error::input(&label, format!("cannot stat: {e}")))?.len();
-    if bytes == 0 {
-        return Err(Error::input(&label, "the file is empty (0 bytes); expected a CSV or MCAP log"));
-    }
-    let mut head = Vec::with_capacity(4096);
-    std::io::Read::by_ref(&mut file)
-        .take(4096)
-        .read_to_end(&mut head)
-        .map_err(|e| Error::input(&label, format!("cannot read: {e}")))?;
-    let magic = crate::ingest::mcap::MAGIC_PREFIX;
-    let contents = if head.starts_with(magic) {
-        let file = std::fs::File::open(path).map_err(|e| Error::input(&label, format!("cannot open: {e}")))?;
-        Contents::Mcap(mcap::inspect(std::io::BufReader::with_capacity(1 << 16, file), bytes, &label)?)
-    } else if head.len() < magic.len() && magic.starts_with(&head) {
-        return Err(Error::input(
-            &label,
-            format!("truncated at byte offset {}: the file ends inside the MCAP magic bytes", head.len()),
-        ));
-    } else if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
-        return Err(Error::input(
-            &label,
-            "not an MCAP file: it does not begin with the MCAP magic bytes (0x89 'MCAP0'); it may be damaged or another format",
-        ));
-    } else if head.contains(&0) {
-        return Err(Error::input(
-            &label,
-            "not a CSV or MCAP file: binary content (NUL bytes) near the start; brakeval reads CSV text with a header row, or MCAP",
-        ));
-    } else {
-        Contents::Csv(csv::inspect(path, &label)?)
+    let opened = crate::ingest::open_log(path, &label)?;
+    let bytes = opened.len;
+    let contents = match opened.format {
+        LogFormat::Mcap => Contents::Mcap(mcap::inspect(std::io::BufReader::with_capacity(1 << 16, opened.file), bytes, &label)?),
+        LogFormat::Csv => Contents::Csv(csv::inspect(path, &label)?),
     };
     let suggestion = suggest::suggest(&contents);
     Ok(Inspection { file: label, bytes, contents, suggestion })
