@@ -881,30 +881,44 @@ enum Given {
     Binary,
 }
 
+/// What a canonical column name (lower case) says, before its unit is checked.
+pub enum CanonicalName<'a> {
+    /// `time`, or `time_` and a unit suffix.
+    Time(Option<&'a str>),
+    /// `brake_trigger_time_s`.
+    TriggerTimes,
+    /// `brake_trigger`.
+    Trigger,
+    /// The longest canonical base that prefixes the name (`wheel_speed_fl`), and the suffix after it.
+    Signal(Signal, &'a str),
+}
+
+/// Parse a lower-case column name as a canonical one; `None` for a name brakeval does not know.
+pub fn canonical_name(lower: &str) -> Option<CanonicalName<'_>> {
+    match lower {
+        "brake_trigger_time_s" => return Some(CanonicalName::TriggerTimes),
+        "time" => return Some(CanonicalName::Time(None)),
+        "brake_trigger" => return Some(CanonicalName::Trigger),
+        _ => {}
+    }
+    if let Some(unit) = lower.strip_prefix("time_") {
+        return Some(CanonicalName::Time(Some(unit)));
+    }
+    let signal = Signal::all().into_iter().filter(|s| lower.starts_with(&format!("{}_", s.base()))).max_by_key(|s| s.base().len())?;
+    Some(CanonicalName::Signal(signal, &lower[signal.base().len() + 1..]))
+}
+
 /// A canonical column name with a unit suffix, or `None` for a column brakeval does not know.
 fn recognise(name: &str, radius_m: Option<f64>, label: &str) -> Result<Option<(Target, Given)>> {
     let lower = name.to_ascii_lowercase();
-    if lower == "brake_trigger_time_s" {
-        return Ok(Some((Target::TriggerTimes, Given::Time(Some(1.0)))));
-    }
-    if let Some(unit) = lower.strip_prefix("time_") {
-        return Ok(time_unit_to_s(unit).map(|f| (Target::Time, Given::Time(Some(f)))));
-    }
-    if lower == "time" {
-        return Ok(Some((Target::Time, Given::Time(None))));
-    }
-    if lower == "brake_trigger" {
-        return Ok(Some((Target::Signal(Signal::BrakeTrigger), Given::Binary)));
-    }
-    // The longest canonical base that prefixes the name, then its unit suffix.
-    let Some(signal) = Signal::all()
-        .into_iter()
-        .filter(|s| lower.starts_with(&format!("{}_", s.base())))
-        .max_by_key(|s| s.base().len())
-    else {
-        return Ok(None);
+    let (signal, suffix) = match canonical_name(&lower) {
+        None => return Ok(None),
+        Some(CanonicalName::TriggerTimes) => return Ok(Some((Target::TriggerTimes, Given::Time(Some(1.0))))),
+        Some(CanonicalName::Time(None)) => return Ok(Some((Target::Time, Given::Time(None)))),
+        Some(CanonicalName::Time(Some(unit))) => return Ok(time_unit_to_s(unit).map(|f| (Target::Time, Given::Time(Some(f))))),
+        Some(CanonicalName::Trigger) => return Ok(Some((Target::Signal(Signal::BrakeTrigger), Given::Binary))),
+        Some(CanonicalName::Signal(signal, suffix)) => (signal, suffix),
     };
-    let suffix = &lower[signal.base().len() + 1..];
     let unit = Unit::parse(suffix).ok_or_else(|| {
         Error::input(
             label,

@@ -181,25 +181,20 @@ impl Canonical {
 
 /// The canonical meaning of a column name, if it has one.
 pub fn canonical_column(name: &str) -> Option<Canonical> {
+    use crate::ingest::csv::{canonical_name, CanonicalName};
     let lower = name.trim().to_ascii_lowercase();
-    if lower == "brake_trigger_time_s" {
-        return Some(Canonical::TriggerTimes);
-    }
-    if lower == "time" {
-        return Some(Canonical::Time(1.0));
-    }
-    if let Some(unit) = lower.strip_prefix("time_") {
-        return time_unit_to_s(unit).map(Canonical::Time);
-    }
-    if lower == "brake_trigger" {
-        return Some(Canonical::Signal(Signal::BrakeTrigger));
-    }
-    let signal = Signal::all().into_iter().filter(|s| lower.starts_with(&format!("{}_", s.base()))).max_by_key(|s| s.base().len())?;
-    let suffix = &lower[signal.base().len() + 1..];
-    // Angular wheel speeds are understood too (they need the dynamic radius of a mapping file).
-    let understood = Unit::parse(suffix)
-        .is_some_and(|u| u.quantity == signal.quantity() || (signal.is_wheel_speed() && u.quantity == Quantity::AngularRate));
-    Some(if understood { Canonical::Signal(signal) } else { Canonical::BadSuffix(signal, suffix.to_string()) })
+    Some(match canonical_name(&lower)? {
+        CanonicalName::TriggerTimes => Canonical::TriggerTimes,
+        CanonicalName::Time(None) => Canonical::Time(1.0),
+        CanonicalName::Time(Some(unit)) => Canonical::Time(time_unit_to_s(unit)?),
+        CanonicalName::Trigger => Canonical::Signal(Signal::BrakeTrigger),
+        CanonicalName::Signal(signal, suffix) => {
+            // Angular wheel speeds are understood too (they need the dynamic radius of a mapping file).
+            let understood = Unit::parse(suffix)
+                .is_some_and(|u| u.quantity == signal.quantity() || (signal.is_wheel_speed() && u.quantity == Quantity::AngularRate));
+            if understood { Canonical::Signal(signal) } else { Canonical::BadSuffix(signal, suffix.to_string()) }
+        }
+    })
 }
 
 /// The words of a name, lower case: split at anything but letters and digits and where a lower
