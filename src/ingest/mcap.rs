@@ -888,6 +888,8 @@ impl<'a> Reader<'a> {
 
         for (i, data) in topics.iter_mut() {
             let plan = &self.plans[*i];
+            // The dropouts of the topic's own clock, found once for the fields every message carries.
+            let mut clock_gaps: Option<Vec<crate::run::Gap>> = None;
             for (k, signal) in plan.signals.iter().map(|w| &w.signal).enumerate() {
                 if data.seen[k] == 0 {
                     continue;
@@ -912,8 +914,13 @@ impl<'a> Reader<'a> {
                 } else {
                     // Dropouts on the channel's own clock, which interpolation would hide.
                     if *i != base_plan {
-                        let own: Vec<f64> = times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, _)| *t).collect();
-                        let gaps = super::step_gaps(Some(*signal), &own);
+                        let gaps: Vec<crate::run::Gap> = if data.seen[k] == times.len() {
+                            let clock = clock_gaps.get_or_insert_with(|| super::step_gaps(None, times));
+                            clock.iter().map(|g| crate::run::Gap { signal: Some(*signal), ..g.clone() }).collect()
+                        } else {
+                            let own: Vec<f64> = times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, _)| *t).collect();
+                            super::step_gaps(Some(*signal), &own)
+                        };
                         if !gaps.is_empty() {
                             run.ingest_notes.push(format!(
                                 "{signal}: {} on {}'s own clock; interpolated across",
