@@ -4,7 +4,9 @@
 //! CDR and protobuf carry them in fewer bytes than JSON text), so the per-message time is given
 //! too.
 //!
-//! `cargo bench --bench decode` (BENCH_SECONDS, default 60: the length of the log).
+//! `cargo bench --bench decode` (BENCH_SECONDS, default 60: the length of the log; the best of
+//! BENCH_REPEATS passes, default 5; BENCH_ENCODING=json|cdr|protobuf for one encoding alone,
+//! e.g. under a profiler).
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -20,6 +22,8 @@ use common::{LogSpec, Onset, Profile};
 
 fn main() {
     let seconds: f64 = std::env::var("BENCH_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(60.0);
+    let repeats: usize = std::env::var("BENCH_REPEATS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let only = std::env::var("BENCH_ENCODING").ok();
     let stops: Vec<Profile> = (0..)
         .map(|k| Profile::new(50.0 + (k % 5) as f64 * 10.0, 5.0 + 20.0 * k as f64, 4.0 + (k % 4) as f64))
         .take_while(|p| p.t_standstill() + 3.0 < seconds)
@@ -29,6 +33,9 @@ fn main() {
     println!("brakeval message decoding, one thread: {seconds} s at 1 kHz, the canonical fields of each topic and its time extracted");
     println!("{:<10} {:>10} {:>12} {:>10} {:>12}", "encoding", "messages", "payload MB", "MB/s", "ns/message");
     for (encoding, name) in [(MessageEncoding::Json, "json"), (MessageEncoding::Cdr, "cdr"), (MessageEncoding::Protobuf, "protobuf")] {
+        if only.as_deref().is_some_and(|only| only != name) {
+            continue;
+        }
         let mut bytes = std::io::Cursor::new(Vec::new());
         brakeval::write::mcap::write_to(&run, &mut bytes, McapOptions { encoding, ..Default::default() }).unwrap();
         let bytes = bytes.into_inner();
@@ -69,7 +76,7 @@ fn main() {
         let payload: usize = prepared.iter().map(|(_, data)| data.len()).sum();
         let mut out = vec![0.0; 64];
         let mut best = f64::INFINITY;
-        for _ in 0..5 {
+        for _ in 0..repeats {
             let start = Instant::now();
             for (at, data) in &prepared {
                 let (extractor, n) = &extractors[*at].1;

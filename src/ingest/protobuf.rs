@@ -197,7 +197,24 @@ impl WellKnown {
     /// `f64` bits), as protobuf merges: each part present overrides the one before.
     fn merge(self, bytes: &[u8], base: usize, depth: usize, parts: &mut [u64]) -> Result<(), Failure> {
         let mut reader = Reader::new(bytes, base);
+        let seconds_and_nanos = matches!(self, WellKnown::Timestamp | WellKnown::Duration);
         while !reader.at_end() {
+            // The usual bytes first: seconds (key 0x08) and nanos (key 0x10) as varints.
+            if seconds_and_nanos {
+                match reader.bytes[reader.pos] {
+                    0x08 => {
+                        reader.pos += 1;
+                        parts[0] = Scalar::Int64.number(reader.varint()?).to_bits();
+                        continue;
+                    }
+                    0x10 => {
+                        reader.pos += 1;
+                        parts[1] = Scalar::Int32.number(reader.varint()?).to_bits();
+                        continue;
+                    }
+                    _ => {}
+                }
+            }
             let at = reader.offset();
             let (number, wire) = reader.tag()?;
             let (part, ty) = match (self, number) {
@@ -823,12 +840,50 @@ struct Node {
     /// Bit n set when field number n (below 64) is wanted: most fields on the wire are not, and
     /// this tells so at once.
     below_64: u64,
+    /// What to do with a field whose key is one byte (numbers 1 to 15), indexed by that byte:
+    /// filled in when the extractor is complete.
+    by_key: [Quick; 128],
     /// For an element of a repeated message: the outputs below it that become their default
     /// (instead of NaN) when the element is there.
     defaults: Vec<(usize, f64)>,
 }
 
+/// The shortcut for one one-byte key: most messages are a few scalars with one-byte keys, and
+/// these are read without looking the field up.
+#[derive(Debug, Clone, Copy)]
+enum Quick {
+    /// Looked up among the wanted fields (a field wanted more than once, a key byte that is
+    /// no valid key, a group).
+    General,
+    /// Not wanted: its value is stepped over.
+    Skip,
+    /// A scalar with the key's wire type, wanted in exactly one output.
+    Scalar { ty: Scalar, output: u32 },
+    /// Wanted once, at this index of `wanted`.
+    Wanted(u32),
+}
+
 impl Node {
+    /// Fill `by_key` from `wanted`.
+    fn fill_by_key(&mut self) {
+        for key in 0x08u8..0x80 {
+            let (number, wire) = (u32::from(key >> 3), key & 7);
+            let mut wanted = self.wanted.iter().enumerate().filter(|(_, w)| w.number == number);
+            let quick = match (wanted.next(), wanted.next()) {
+                _ if !matches!(wire, WIRE_VARINT | WIRE_FIXED64 | WIRE_LEN | WIRE_FIXED32) => Quick::General,
+                (None, _) => Quick::Skip,
+                (Some((at, w)), None) => match &w.action {
+                    Action::Scalar { ty, outputs } if outputs.len() == 1 && ty.wire_type() == wire => {
+                        Quick::Scalar { ty: *ty, output: outputs[0] as u32 }
+                    }
+                    _ => Quick::Wanted(at as u32),
+                },
+                (Some(_), Some(_)) => Quick::General,
+            };
+            self.by_key[usize::from(key)] = quick;
+        }
+    }
+
     fn label(&self) -> &str {
         if self.path.is_empty() {
             &self.type_name
@@ -900,20 +955,7 @@ struct ProtobufExtractor {
 
 impl Schema for ProtobufSchema {
     fn compile(&self, paths: &[FieldPath]) -> Result<Box<dyn Extractor>, String> {
-        let root = Node {
-            path: String::new(),
-            type_name: self.message_name().to_string(),
-            wanted: Vec::new(),
-            numbers: Vec::new(),
-            below_64: 0,
-            defaults: Vec::new(),
-        };
-        let mut extractor = ProtobufExtractor { nodes: vec![root], initial: Vec::with_capacity(paths.len()), state_len: 0 };
-        for (output, path) in paths.iter().enumerate() {
-            let (steps, leaf) = self.resolve(path)?;
-            extractor.insert(&steps, &leaf, output);
-        }
-        Ok(Box::new(extractor))
+        Ok(Box::new(self.extractor(paths)?))
     }
 
     fn visit_numeric(&self, message: &[u8], visit: &mut dyn FnMut(&str, LeafKind, f64)) -> Result<(), DecodeError> {
@@ -923,6 +965,28 @@ impl Schema for ProtobufSchema {
 }
 
 impl ProtobufSchema {
+    /// The extractor of `paths`, with the one-byte-key shortcuts filled in.
+    fn extractor(&self, paths: &[FieldPath]) -> Result<ProtobufExtractor, String> {
+        let root = Node {
+            path: String::new(),
+            type_name: self.message_name().to_string(),
+            wanted: Vec::new(),
+            numbers: Vec::new(),
+            below_64: 0,
+            by_key: [Quick::General; 128],
+            defaults: Vec::new(),
+        };
+        let mut extractor = ProtobufExtractor { nodes: vec![root], initial: Vec::with_capacity(paths.len()), state_len: 0 };
+        for (output, path) in paths.iter().enumerate() {
+            let (steps, leaf) = self.resolve(path)?;
+            extractor.insert(&steps, &leaf, output);
+        }
+        for node in &mut extractor.nodes {
+            node.fill_by_key();
+        }
+        Ok(extractor)
+    }
+
     /// The fields a path goes through, and what it ends at.
     fn resolve<'s>(&'s self, path: &FieldPath) -> Result<(Vec<ResolvedStep<'s>>, Leaf), String> {
         let fail = |why: String| format!("field path \"{path}\": {why}");
@@ -996,7 +1060,7 @@ impl ProtobufSchema {
 impl ProtobufExtractor {
     fn new_node(&mut self, step: &ResolvedStep) -> usize {
         let (path, type_name) = (step.path.clone(), step.field.type_label.clone());
-        self.nodes.push(Node { path, type_name, wanted: Vec::new(), numbers: Vec::new(), below_64: 0, defaults: Vec::new() });
+        self.nodes.push(Node { path, type_name, wanted: Vec::new(), numbers: Vec::new(), below_64: 0, by_key: [Quick::General; 128], defaults: Vec::new() });
         self.nodes.len() - 1
     }
 
@@ -1207,6 +1271,36 @@ impl Walk<'_, '_> {
         }
         let mut reader = Reader::new(bytes, base);
         while !reader.at_end() {
+            let key = reader.bytes[reader.pos];
+            if key < 0x80 {
+                let at = reader.offset();
+                let (number, wire) = (u32::from(key >> 3), key & 7);
+                match this.by_key[usize::from(key)] {
+                    Quick::General => {}
+                    Quick::Skip => {
+                        reader.pos += 1;
+                        reader.skip(at, number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
+                        continue;
+                    }
+                    Quick::Scalar { ty, output } => {
+                        reader.pos += 1;
+                        let raw = match wire {
+                            WIRE_VARINT => reader.varint(),
+                            WIRE_FIXED64 => reader.fixed::<8>().map(u64::from_le_bytes),
+                            _ => reader.fixed::<4>().map(|b| u64::from(u32::from_le_bytes(b))),
+                        };
+                        let raw = raw.map_err(|e| in_field(e, || field_label(this, number)))?;
+                        self.out[output as usize] = ty.number(raw);
+                        continue;
+                    }
+                    Quick::Wanted(index) => {
+                        reader.pos += 1;
+                        let value = reader.value(at, number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
+                        self.apply(&this.wanted[index as usize], &value, at, depth)?;
+                        continue;
+                    }
+                }
+            }
             let at = reader.offset();
             let (number, wire) = reader.tag().map_err(|e| in_field(e, || this.label().to_string()))?;
             let maybe_wanted = number >= 64 || this.below_64 >> number & 1 != 0;
@@ -2148,6 +2242,44 @@ mod tests {
         fn below(&mut self, n: usize) -> usize {
             (self.next() % n as u64) as usize
         }
+    }
+
+    #[test]
+    fn one_byte_key_shortcuts_read_what_the_general_lookup_reads() {
+        let schema = vehicle();
+        let paths: Vec<FieldPath> =
+            ["stamp", "speeds.vehicle", "wheel_speeds[1]", "wheels[1].slip", "flags[0]", "pressure", "stamps[1]", "pressure", "mode", "counts", "latency"]
+                .iter()
+                .map(|p| FieldPath::parse(p).unwrap())
+                .collect();
+        let quick = schema.extractor(&paths).unwrap();
+        let mut general = schema.extractor(&paths).unwrap();
+        for node in &mut general.nodes {
+            node.by_key = [Quick::General; 128];
+        }
+        // The shortcuts are in use: not every key goes the general way.
+        let used = |f: fn(&Quick) -> bool| quick.nodes.iter().any(|n| n.by_key.iter().any(f));
+        assert!(used(|q| matches!(q, Quick::Scalar { .. })) && used(|q| matches!(q, Quick::Skip)));
+        assert!(used(|q| matches!(q, Quick::Wanted(_))) && used(|q| matches!(q, Quick::General)));
+        let (mut a, mut b) = (vec![0.0; paths.len()], vec![0.0; paths.len()]);
+        let mut random = Bytes(0x2545_f491_4f6c_dd1d);
+        let valid = full_vehicle();
+        let mut errors = 0;
+        for _ in 0..20_000 {
+            let mut bytes = valid.clone();
+            for _ in 0..random.below(4) {
+                let at = random.below(bytes.len());
+                bytes[at] = random.next() as u8;
+            }
+            bytes.truncate(random.below(bytes.len() + 8));
+            let (ra, rb) = (quick.extract(&bytes, &mut a), general.extract(&bytes, &mut b));
+            assert_eq!(ra, rb, "bytes {bytes:02x?}");
+            errors += usize::from(ra.is_err());
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "bytes {bytes:02x?}");
+        }
+        // Both the values and the errors were compared.
+        assert!(errors > 1_000 && errors < 19_000, "{errors} errors");
     }
 
     #[test]

@@ -788,6 +788,12 @@ impl Extractor for Ros2Extractor {
     }
 }
 
+#[cold]
+#[inline(never)]
+fn not_a_bool(at: usize, field: &str, byte: u8) -> DecodeError {
+    DecodeError::new(at, field, format!("a bool is 0x{byte:02x}, not 0 or 1 (does the schema match the message?)"))
+}
+
 /// A read position in one message. `pos` counts from the start of the message, header included;
 /// alignment counts from the end of the header.
 struct Cursor<'a> {
@@ -815,10 +821,12 @@ impl<'a> Cursor<'a> {
         Ok(Cursor { bytes: message, pos: 4, little })
     }
 
+    #[inline(always)]
     fn align(&mut self, size: usize) {
         self.pos += (size - (self.pos - 4) % size) % size;
     }
 
+    #[inline(always)]
     fn take(&mut self, n: usize, field: &str) -> Result<&'a [u8], DecodeError> {
         let len = self.bytes.len();
         match self.pos.checked_add(n).filter(|&end| end <= len) {
@@ -827,14 +835,23 @@ impl<'a> Cursor<'a> {
                 self.pos = end;
                 Ok(taken)
             }
-            None => Err(DecodeError::new(self.pos, field, format!("the message ends at byte {len}, but {n} more bytes are needed here"))),
+            None => Err(self.ends_early(n, field)),
         }
     }
 
+    #[cold]
+    #[inline(never)]
+    fn ends_early(&self, n: usize, field: &str) -> DecodeError {
+        let len = self.bytes.len();
+        DecodeError::new(self.pos, field, format!("the message ends at byte {len}, but {n} more bytes are needed here"))
+    }
+
+    #[inline(always)]
     fn advance(&mut self, n: usize, field: &str) -> Result<(), DecodeError> {
         self.take(n, field).map(|_| ())
     }
 
+    #[inline(always)]
     fn word<const N: usize>(&self, bytes: &[u8]) -> [u8; N] {
         let mut word = [0; N];
         word.copy_from_slice(bytes);
@@ -844,6 +861,7 @@ impl<'a> Cursor<'a> {
         word
     }
 
+    #[inline(always)]
     fn prim(&mut self, prim: Prim, field: &str) -> Result<f64, DecodeError> {
         let size = prim.size();
         self.align(size);
@@ -853,7 +871,7 @@ impl<'a> Cursor<'a> {
             Prim::Bool => match b[0] {
                 0 => 0.0,
                 1 => 1.0,
-                other => return Err(DecodeError::new(at, field, format!("a bool is 0x{other:02x}, not 0 or 1 (does the schema match the message?)"))),
+                other => return Err(not_a_bool(at, field, other)),
             },
             Prim::Byte | Prim::Char | Prim::UInt8 => b[0] as f64,
             Prim::Int8 => b[0] as i8 as f64,
