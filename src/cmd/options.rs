@@ -88,6 +88,9 @@ pub struct EvalArgs {
     /// Drop samples whose time does not increase instead of failing
     #[arg(long, help_heading = HEADING)]
     pub repair_time: bool,
+    /// Most memory the samples of one MCAP log may take, MiB (default: 64 MiB plus 32 bytes per byte of the file, which real logs stay far below and a decompression bomb exceeds)
+    #[arg(long, value_name = "MIB", help_heading = HEADING)]
+    pub memory_limit: Option<u64>,
 }
 
 /// How to read and measure a log: what [`EvalArgs`] turn into.
@@ -150,7 +153,8 @@ impl EvalArgs {
     /// How logs are read, with the mapping file `map` (a side's own, or `--map`) loaded.
     pub fn ingest(&self, map: Option<&std::path::Path>) -> Result<IngestOptions> {
         let mapping = map.or(self.map.as_deref()).map(Mapping::load).transpose()?;
-        Ok(IngestOptions { mapping, repair_time: self.repair_time })
+        let max_sample_bytes = self.memory_limit.map(|mib| mib.saturating_mul(1 << 20));
+        Ok(IngestOptions { mapping, repair_time: self.repair_time, max_sample_bytes })
     }
 
     /// Ingest and metrics options together, with `--map`.
@@ -181,6 +185,7 @@ impl EvalArgs {
         note(self.decel_source != d.decel_source, "--decel-source");
         note(self.max_gap != d.max_gap, "--max-gap");
         note(self.repair_time, "--repair-time");
+        note(self.memory_limit.is_some(), "--memory-limit");
         given
     }
 

@@ -57,6 +57,10 @@ struct ColumnPlan {
 /// columns and one slice rather than the whole file.
 const SLICE_BYTES: u64 = 16 << 20;
 
+/// The longest line a CSV log may have: a row of thousands of channels fits many times over; a
+/// file without line ends is refused before it fills memory.
+pub const MAX_LINE_BYTES: usize = 1 << 20;
+
 const BOM: &[u8] = b"\xEF\xBB\xBF";
 
 /// The cells of a row that is not data (header, units row, metadata line), with its row number.
@@ -304,10 +308,22 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
     let data_len = file_len.saturating_sub(data_offset);
     let mut columns: Vec<Parsed> = plan.iter().map(|_| Parsed { values: Vec::new(), blank: None }).collect();
     let mut pending: Vec<u8> = Vec::with_capacity(SLICE_BYTES as usize + (1 << 16));
+    // Where `pending` starts in the file.
+    let mut pending_at = data_offset;
     loop {
         let read = (&mut file).take(SLICE_BYTES).read_to_end(&mut pending).map_err(io_failed)?;
         let at_end = read == 0;
         let cut = if at_end { pending.len() } else { pending.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1) };
+        if pending.len() - cut > MAX_LINE_BYTES {
+            return Err(Error::input(
+                label,
+                format!(
+                    "the line at byte offset {} is longer than {} MiB: this is not a CSV log (or its line ends are not \\n or \\r\\n)",
+                    pending_at + cut as u64,
+                    MAX_LINE_BYTES >> 20
+                ),
+            ));
+        }
         let slice = &pending[..cut];
         if slice.iter().any(|b| !b.is_ascii_whitespace()) {
             let mut frame = CsvReadOptions::default()
@@ -330,6 +346,7 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
             }
         }
         pending.drain(..cut);
+        pending_at += cut as u64;
         if at_end {
             break;
         }

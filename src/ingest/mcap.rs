@@ -31,13 +31,32 @@ pub const RUN_METADATA: &str = "brakeval.run";
 /// Foxglove-style `timestamp`. With none of them, the message's log time is its time.
 pub const DEFAULT_TIME_FIELDS: [&str; 3] = ["time_s", "header.stamp", "timestamp"];
 
-/// A chunk claiming more than this many uncompressed bytes is refused before anything is
-/// allocated for it.
-pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+/// A chunk claiming more than this many uncompressed bytes (or a chunk record longer than this)
+/// is refused before anything is allocated for it. Writers chunk at a few MiB by default.
+pub const MAX_CHUNK_BYTES: u64 = 32 << 20;
+
+/// The longest chunk record: its compressed records (a little more than their uncompressed
+/// size when they do not compress) and its header.
+pub const MAX_CHUNK_RECORD_BYTES: u64 = MAX_CHUNK_BYTES + (MAX_CHUNK_BYTES >> 6) + 4096;
+
+/// A record outside a chunk that brakeval reads (a schema, a channel, a message, metadata) may
+/// be this long; records it does not need (attachments, indexes) are stepped over in pieces,
+/// whatever their length.
+pub const MAX_RECORD_BYTES: u64 = 32 << 20;
+
+/// The samples a file may decode to, in bytes of `f64`, are at most this floor plus
+/// [`MAX_SAMPLE_BYTES_PER_FILE_BYTE`] times the file's length (unless the options set another
+/// limit): far above what real logs reach (their samples take about as many bytes as the file),
+/// far below what a decompression bomb of honestly declared chunks would expand to.
+pub const MIN_SAMPLE_LIMIT_BYTES: u64 = 64 << 20;
+/// See [`MIN_SAMPLE_LIMIT_BYTES`].
+pub const MAX_SAMPLE_BYTES_PER_FILE_BYTE: u64 = 32;
 
 /// Chunks out with the decode workers at a time, per worker: enough to keep every core busy, few
 /// enough to bound memory (each chunk in flight is held compressed and decompressed).
 const IN_FLIGHT_PER_WORKER: usize = 4;
+/// And at most this many bytes of them (compressed plus declared uncompressed), beyond one chunk.
+const IN_FLIGHT_BYTES: u64 = 64 << 20;
 /// Files smaller than this are decoded by the thread that reads them.
 const PARALLEL_MIN_BYTES: u64 = 8 << 20;
 
@@ -245,6 +264,8 @@ struct Reader<'a> {
     metadata: Mutex<BTreeMap<String, String>>,
     /// Every topic in the file, for messages.
     file_topics: Mutex<BTreeSet<String>>,
+    /// The most bytes of samples the file may decode to.
+    sample_limit_bytes: u64,
 }
 
 /// Where a record sits, for error messages.
@@ -272,6 +293,8 @@ fn place_error(label: &str, place: Place, message: impl std::fmt::Display) -> Er
 struct PendingChunk {
     body: Vec<u8>,
     place: Place,
+    /// The uncompressed size its header declares.
+    declared_size: u64,
 }
 
 /// Read a run from an MCAP file of `len` bytes. The file is read front to back, one record at a
@@ -411,20 +434,32 @@ struct Pipeline {
     done: std::sync::mpsc::Receiver<(usize, u64, Result<ChunkOutcome>)>,
     sent: usize,
     applied: usize,
+    /// The bytes of each chunk not applied yet (compressed plus declared uncompressed), oldest
+    /// first, and their sum.
+    weights: std::collections::VecDeque<u64>,
+    in_flight_bytes: u64,
     /// Outcomes that arrived before those of earlier chunks.
     arrived: BTreeMap<usize, (u64, Result<ChunkOutcome>)>,
 }
 
 impl Pipeline {
     fn send(&mut self, chunk: PendingChunk) {
+        let weight = chunk.body.len() as u64 + chunk.declared_size;
+        self.weights.push_back(weight);
+        self.in_flight_bytes += weight;
         // A closed channel means the workers have stopped: the outcome missing below says so.
         let _ = self.work.send((self.sent, chunk));
         self.sent += 1;
     }
 
-    /// Apply outcomes in file order until at most `in_flight` chunks are still out.
+    /// Apply outcomes in file order until at most `in_flight` chunks are still out, and no more
+    /// than [`IN_FLIGHT_BYTES`] of them unless only one is.
     fn settle(&mut self, reader: &Reader, in_flight: usize, data: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
-        while self.sent - self.applied > in_flight {
+        loop {
+            let out = self.sent - self.applied;
+            if out <= in_flight && (out <= 1 || self.in_flight_bytes <= IN_FLIGHT_BYTES) {
+                break;
+            }
             let (offset, outcome) = match self.arrived.remove(&self.applied) {
                 Some(next) => next,
                 None => match self.done.recv() {
@@ -437,6 +472,7 @@ impl Pipeline {
             };
             reader.apply(outcome?, offset, data, scratch)?;
             self.applied += 1;
+            self.in_flight_bytes -= self.weights.pop_front().unwrap_or(0);
         }
         Ok(())
     }
@@ -460,6 +496,7 @@ impl<'a> Reader<'a> {
             channels: RwLock::new(ChannelTable::default()),
             metadata: Mutex::new(BTreeMap::new()),
             file_topics: Mutex::new(BTreeSet::new()),
+            sample_limit_bytes: options.max_sample_bytes.unwrap_or(u64::MAX),
         })
     }
 
@@ -469,6 +506,9 @@ impl<'a> Reader<'a> {
 
     /// Read the file with `workers` decode threads (0: decode here).
     fn walk(&mut self, mut file: impl Read, len: u64, workers: usize) -> Result<()> {
+        if self.sample_limit_bytes == u64::MAX {
+            self.sample_limit_bytes = MIN_SAMPLE_LIMIT_BYTES.saturating_add(len.saturating_mul(MAX_SAMPLE_BYTES_PER_FILE_BYTE));
+        }
         let mut data = std::mem::take(&mut self.data);
         let this = &*self;
         let (work_tx, work_rx) = std::sync::mpsc::sync_channel::<(usize, PendingChunk)>(IN_FLIGHT_PER_WORKER * workers.max(1));
@@ -492,7 +532,15 @@ impl<'a> Reader<'a> {
                 }
             }
             drop(done_tx);
-            let mut pipeline = Pipeline { work: work_tx, done: done_rx, sent: 0, applied: 0, arrived: BTreeMap::new() };
+            let mut pipeline = Pipeline {
+                work: work_tx,
+                done: done_rx,
+                sent: 0,
+                applied: 0,
+                weights: Default::default(),
+                in_flight_bytes: 0,
+                arrived: BTreeMap::new(),
+            };
             let walked = this.read_records(&mut file, len, workers, &mut pipeline, data);
             // Whatever happened, the workers stop when the work channel closes.
             drop(pipeline);
@@ -520,6 +568,7 @@ impl<'a> Reader<'a> {
         let mut body: Vec<u8> = Vec::new();
         let mut pos = MAGIC_PREFIX.len() as u64;
         let mut reserved = false;
+        let mut messages_outside_chunks = 0u64;
         loop {
             let place = Place { offset: pos, in_chunk: None };
             if pos + 9 > len {
@@ -538,18 +587,56 @@ impl<'a> Reader<'a> {
                     format!("a record (opcode {opcode:#04x}) claims {body_len} bytes but the file ends at byte {len}: the file is truncated or damaged"),
                 )
             })?;
-            body.clear();
-            body.resize(body_len as usize, 0);
-            file.read_exact(&mut body).map_err(|e| io_err(pos, e))?;
+            let needed = matches!(opcode, op::CHUNK | op::MESSAGE | op::CHANNEL | op::SCHEMA | op::METADATA | op::DATA_END | op::FOOTER);
+            let limit = if opcode == op::CHUNK { MAX_CHUNK_RECORD_BYTES } else { MAX_RECORD_BYTES };
+            if needed && body_len > limit {
+                return Err(self.err(
+                    place,
+                    format!(
+                        "a record (opcode {opcode:#04x}) claims {body_len} bytes, more than brakeval reads in one record ({} MiB): the file is damaged or was not written for reading record by record",
+                        limit >> 20
+                    ),
+                ));
+            }
             if opcode == op::DATA_END {
                 data_crc_done = Some(data_crc.clone().finalize());
             } else if data_crc_done.is_none() {
                 data_crc.update(&head);
-                data_crc.update(&body);
+            }
+            body.clear();
+            if needed {
+                body.resize(body_len as usize, 0);
+                file.read_exact(&mut body).map_err(|e| io_err(pos, e))?;
+                if opcode != op::DATA_END && data_crc_done.is_none() {
+                    data_crc.update(&body);
+                }
+            } else {
+                // Stepped over in pieces: what brakeval does not read takes no memory.
+                let mut piece = [0u8; 64 * 1024];
+                let mut left = body_len;
+                while left > 0 {
+                    let n = left.min(piece.len() as u64) as usize;
+                    file.read_exact(&mut piece[..n]).map_err(|e| io_err(pos, e))?;
+                    if data_crc_done.is_none() {
+                        data_crc.update(&piece[..n]);
+                    }
+                    left -= n as u64;
+                }
             }
             match opcode {
                 op::CHUNK => {
-                    let chunk = PendingChunk { body: std::mem::take(&mut body), place };
+                    // The uncompressed size follows the start and end times.
+                    let declared_size = body.get(16..24).map_or(0, read_u64);
+                    if declared_size > MAX_CHUNK_BYTES {
+                        return Err(self.err(
+                            place,
+                            format!(
+                                "the chunk claims {declared_size} uncompressed bytes, more than brakeval accepts ({} MiB); rewrite the file with smaller chunks",
+                                MAX_CHUNK_BYTES >> 20
+                            ),
+                        ));
+                    }
+                    let chunk = PendingChunk { body: std::mem::take(&mut body), place, declared_size };
                     if workers == 0 {
                         let outcome = self.chunk_outcome(&chunk)?;
                         self.apply(outcome, place.offset, data, &mut scratch)?;
@@ -575,6 +662,12 @@ impl<'a> Reader<'a> {
             }
             if opcode != op::CHUNK {
                 self.record(opcode, &body, place, data_crc_done, data, &mut scratch)?;
+                if opcode == op::MESSAGE {
+                    messages_outside_chunks += 1;
+                    if messages_outside_chunks % 1024 == 0 {
+                        self.check_sample_bytes(data, pos)?;
+                    }
+                }
             }
             pos = body_end;
             if !reserved && opcode == op::CHUNK && pos >= len.min(4 << 20) {
@@ -583,6 +676,10 @@ impl<'a> Reader<'a> {
                 pipeline.settle(self, 0, data, &mut scratch)?;
                 reserved = true;
                 let scale = len as f64 / pos as f64 * 1.1;
+                let samples: usize = data.iter().map(|d| d.time_s.len() * (1 + d.columns.iter().filter(|c| !c.is_empty()).count())).sum();
+                // Never more than the file may decode to.
+                let cap = (self.sample_limit_bytes / 8) as f64 / samples.max(1) as f64;
+                let scale = scale.min(cap.max(1.0));
                 for topic in data.iter_mut() {
                     let estimate = (topic.time_s.len() as f64 * scale) as usize;
                     topic.time_s.reserve_exact(estimate.saturating_sub(topic.time_s.len()));
@@ -758,7 +855,7 @@ impl<'a> Reader<'a> {
                 for (all, part) in data.iter_mut().zip(parts) {
                     all.append(part);
                 }
-                Ok(())
+                self.check_sample_bytes(data, offset)
             }
             ChunkOutcome::InOrder(buf) => {
                 for record in chunk_records(&buf, self.label, offset) {
@@ -767,9 +864,30 @@ impl<'a> Reader<'a> {
                         self.record(opcode, body, place, None, data, scratch)?;
                     }
                 }
-                Ok(())
+                self.check_sample_bytes(data, offset)
             }
         }
+    }
+
+    /// Fail once the samples read so far take more than the file may decode to: a small file
+    /// that expands without end (a decompression bomb of honestly declared chunks) stops here.
+    fn check_sample_bytes(&self, data: &[TopicData], offset: u64) -> Result<()> {
+        // What the columns hold, reserved room included: that is the memory they take.
+        let samples: usize = data.iter().map(|d| d.time_s.capacity() + d.columns.iter().map(Vec::capacity).sum::<usize>()).sum();
+        let bytes = samples as u64 * 8;
+        if bytes <= self.sample_limit_bytes {
+            return Ok(());
+        }
+        Err(self.err(
+            Place { offset, in_chunk: None },
+            format!(
+                "the file decodes to more than {} MiB of samples ({} MiB at this record), more than a file of its size may (--memory-limit, default {} MiB plus {} bytes per byte of file): it expands like a decompression bomb; raise --memory-limit if it is a real log",
+                self.sample_limit_bytes >> 20,
+                bytes >> 20,
+                MIN_SAMPLE_LIMIT_BYTES >> 20,
+                MAX_SAMPLE_BYTES_PER_FILE_BYTE
+            ),
+        ))
     }
 
     fn known_channel(&self, channels: &ChannelTable, body: &[u8], place: Place) -> Result<()> {

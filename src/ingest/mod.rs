@@ -24,6 +24,9 @@ pub struct IngestOptions {
     pub mapping: Option<Mapping>,
     /// Drop samples whose time does not increase, instead of failing.
     pub repair_time: bool,
+    /// The most bytes of samples an MCAP file may decode to; `None`: 64 MiB plus 32 bytes per
+    /// byte of file ([`mcap::MIN_SAMPLE_LIMIT_BYTES`]).
+    pub max_sample_bytes: Option<u64>,
 }
 
 /// The longest gap in a channel a figure needs that is bridged (with a note on the figure) by

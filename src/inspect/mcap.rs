@@ -146,7 +146,7 @@ pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
             .with_emit_chunks(true)
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true)
-            .with_record_length_limit(usize::try_from(len).unwrap_or(usize::MAX)),
+            .with_record_length_limit(usize::try_from(len.min(crate::ingest::mcap::MAX_CHUNK_RECORD_BYTES)).unwrap_or(usize::MAX)),
     );
     let mut walk = Walk::default();
     // The record being read starts here (the magic bytes come first).
