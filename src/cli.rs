@@ -31,6 +31,12 @@ pub enum Command {
 /// Exit status: 0 success, 1 a check outside tolerance, 2 bad input or usage.
 pub fn run() -> i32 {
     let cli = Cli::parse();
+    // Ctrl-C (or SIGTERM) removes the temporary files of outputs being written, so that no
+    // partial file is left; finished outputs are complete (they are renamed into place whole).
+    let _ = ctrlc::set_handler(|| {
+        let _no_more_outputs = brakeval::write::remove_unfinished();
+        std::process::exit(130);
+    });
     let result = match cli.command {
         Command::Metrics(args) => cmd::metrics::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
@@ -42,7 +48,7 @@ pub fn run() -> i32 {
     match result {
         Ok(status) => status,
         Err(e) => {
-            eprintln!("brakeval: error: {e}");
+            note!("brakeval: error: {e}");
             2
         }
     }

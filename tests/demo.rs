@@ -30,10 +30,28 @@ fn the_demo_reproduces_the_committed_tables() {
         assert!(drums.iter().any(|t| t == label), "drum plot lacks `{label}`: {drums:?}");
     }
     assert!(plots.iter().any(|p| p == "ftp75_torque"), "the FTP-75 plot: {plots:?}");
-    // The committed report is what the README's main command writes, to the byte.
-    for file in ["report.md", "index.html"] {
-        let committed = std::fs::read_to_string(golden.join(file)).unwrap();
-        let written = std::fs::read_to_string(dir.path().join(file)).unwrap();
-        assert!(committed == written, "{file} differs from the committed reports/paper-demo/{file}: rerun `cargo run --release -- demo`");
+    // The committed report is what the README's main command writes, to the byte: every file,
+    // tables, report, page and plots, and no other; so that running it leaves `git status` clean.
+    let (committed, written) = (files_under(&golden), files_under(dir.path()));
+    assert_eq!(committed.keys().collect::<Vec<_>>(), written.keys().collect::<Vec<_>>(), "the demo writes other files than are committed");
+    let differ: Vec<&String> = committed.iter().filter(|(name, bytes)| written[*name] != **bytes).map(|(name, _)| name).collect();
+    assert!(differ.is_empty(), "{differ:?} differ from the committed reports/paper-demo/: rerun `cargo run --release -- demo`");
+}
+
+/// Every file under `dir`, by its path relative to `dir`, with its bytes.
+fn files_under(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut files = std::collections::BTreeMap::new();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(at) = pending.pop() {
+        for entry in std::fs::read_dir(&at).unwrap().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                pending.push(path);
+            } else {
+                let name = path.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                files.insert(name, std::fs::read(&path).unwrap());
+            }
+        }
     }
+    files
 }

@@ -8,6 +8,7 @@
 
 use std::path::PathBuf;
 
+use brakeval::output::stdout::print;
 use brakeval::check::{self, Table, Tolerance, Tolerances};
 use brakeval::error::{Error, Result};
 use brakeval::export::{exporter, verdicts, Format};
@@ -100,8 +101,8 @@ pub fn run(args: Args) -> Result<i32> {
         atomic_write_text(path, &verdicts::junit(&verdicts, "brakeval check"))?;
     }
     match args.format {
-        Format::Json | Format::Jsonl => print!("{}", verdicts::json(&verdicts)),
-        _ => print!("{}", verdicts::text(&verdicts)),
+        Format::Json | Format::Jsonl => print(&verdicts::json(&verdicts))?,
+        _ => print(&verdicts::text(&verdicts))?,
     }
     Ok(if verdicts.iter().all(|v| v.pass) { 0 } else { 1 })
 }

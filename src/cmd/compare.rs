@@ -14,6 +14,7 @@ use std::path::PathBuf;
 
 use rayon::prelude::*;
 
+use brakeval::output::stdout::print;
 use brakeval::compare::{self, ConditionFigures, LogInfo};
 use brakeval::error::{Error, Result};
 use brakeval::export::compare_report::{self, CompareReport};
@@ -137,7 +138,7 @@ fn side(path: &std::path::Path, expected: Source, eval: &Settings, traced: bool)
             expected.name(),
             run.source().name()
         );
-        eprintln!("brakeval: warning: {warning}");
+        note!("brakeval: warning: {warning}");
         warnings.push(warning);
     }
     if stops.len() > 1 {
@@ -278,11 +279,11 @@ pub fn run(args: Args) -> Result<i32> {
             };
             let csv = [("differences.csv".to_string(), render(Format::Csv, &comparison))];
             write_report_dir(dir, &compare_report::report(&content), &csv)?;
-            print!("{text}");
-            eprintln!("brakeval: wrote the report to {} (report.md, index.html, plots/)", dir.display());
+            print(&text)?;
+            note!("brakeval: wrote the report to {} (report.md, index.html, plots/)", dir.display());
         }
         (None, Some(path)) => atomic_write_text(path, &text)?,
-        (None, None) => print!("{text}"),
+        (None, None) => print(&text)?,
     }
     Ok(0)
 }

@@ -62,13 +62,13 @@ pub fn run(args: Args) -> Result<i32> {
     match out::cycle_csv(&demo) {
         Some(text) => tables.push(("ftp75_torque.csv".to_string(), text)),
         None => {
-            eprintln!("brakeval: note: no UDDS schedule: the FTP-75 comparison is not rerun (give --udds FILE)");
+            note!("brakeval: note: no UDDS schedule: the FTP-75 comparison is not rerun (give --udds FILE)");
             let text = std::fs::read_to_string(dir.join("ftp75_torque.csv")).ok();
             let plot_kept = dir.join("plots/ftp75_torque.svg").exists() && dir.join("plots/ftp75_torque.png").exists();
             earlier = text.map(|csv| out::EarlierCycle { csv, plot_kept });
         }
     }
     write_report_dir(dir, &out::report(&demo, UDDS_HINT, earlier.as_ref()), &tables)?;
-    eprintln!("brakeval: wrote the demo report to {} (report.md, index.html, plots/)", dir.display());
+    note!("brakeval: wrote the demo report to {} (report.md, index.html, plots/)", dir.display());
     Ok(0)
 }

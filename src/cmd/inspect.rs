@@ -11,6 +11,7 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 
+use brakeval::output::stdout::print;
 use brakeval::error::Result;
 use brakeval::export::inspect as render;
 use brakeval::write::atomic_write_text;
@@ -52,11 +53,11 @@ pub fn run(args: Args) -> Result<i32> {
         atomic_write_text(path, &inspection.suggestion.toml)?;
     }
     match args.format {
-        InspectFormat::Table => print!("{}", render::table(&inspection)),
-        InspectFormat::Json => print!("{}", render::json(&inspection)),
+        InspectFormat::Table => print(&render::table(&inspection))?,
+        InspectFormat::Json => print(&render::json(&inspection))?,
     }
     if let Some(path) = &args.emit_map {
-        eprintln!("brakeval: wrote the suggested mapping to {}", path.display());
+        note!("brakeval: wrote the suggested mapping to {}", path.display());
     }
     Ok(0)
 }

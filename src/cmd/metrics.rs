@@ -14,10 +14,10 @@
 
 use std::path::PathBuf;
 
-use std::io::Write;
 
 use rayon::prelude::*;
 
+use brakeval::output::stdout::print;
 use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
 use brakeval::export::{exporter, Format};
@@ -101,11 +101,15 @@ pub fn run(args: Args) -> Result<i32> {
         .logs
         .par_iter()
         .map(|path| {
-            let result = evaluate_log(path, &ingest, &cfg).map(|(_, evaluation)| evaluation);
+            // Once the reader of streamed lines has gone, the logs left are not worth reading.
+            if streaming && brakeval::output::stdout::is_closed() {
+                return Ok(Evaluation::default());
+            }
+            let mut result = evaluate_log(path, &ingest, &cfg).map(|(_, evaluation)| evaluation);
             if let (true, Ok(evaluation)) = (streaming, &result) {
-                let text = exporter(Format::Jsonl).render_evaluation(evaluation);
-                let mut out = std::io::stdout().lock();
-                let _ = out.write_all(text.as_bytes()).and_then(|_| out.flush());
+                if let Err(e) = print(&exporter(Format::Jsonl).render_evaluation(evaluation)) {
+                    result = Err(e);
+                }
             }
             bar.inc(1);
             result
@@ -119,7 +123,7 @@ pub fn run(args: Args) -> Result<i32> {
             Ok(evaluation) => all.extend(evaluation),
             Err(e) => {
                 failed += 1;
-                eprintln!("brakeval: error: {e}");
+                note!("brakeval: error: {e}");
             }
         }
     }
@@ -129,12 +133,12 @@ pub fn run(args: Args) -> Result<i32> {
             let text = exporter(args.format).render_evaluation(&all);
             match &args.output {
                 Some(path) => atomic_write_text(path, &text)?,
-                None => print!("{text}"),
+                None => print(&text)?,
             }
         }
         match &args.events_csv {
             Some(path) => atomic_write_text(path, &render_events(&all.events))?,
-            None if args.format == Format::Csv && !all.events.is_empty() => eprintln!(
+            None if args.format == Format::Csv && !all.events.is_empty() => note!(
                 "brakeval: note: {} brake event(s) (applications released before standstill) are not rows of the CSV table of stops; write them with --events-csv FILE",
                 all.events.len()
             ),

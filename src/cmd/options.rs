@@ -204,7 +204,7 @@ impl EvalArgs {
 /// input they would apply to is a metrics table, whose figures are taken as they are.
 pub fn warn_unused(flags: &[&str], inputs: &str) {
     if !flags.is_empty() {
-        eprintln!(
+        note!(
             "brakeval: warning: {} applies to logs only; {inputs} metrics tables, whose figures are used as they are",
             flags.join(", ")
         );

@@ -161,7 +161,7 @@ pub fn run(args: Args) -> Result<i32> {
     let scenario = Scenario { cycle: load_cycle(args.cycle, args.cycle_file.as_deref())?, ..scenario };
     let outcome = sim::simulate(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
     for w in &outcome.warnings {
-        eprintln!("brakeval: warning: {w}");
+        note!("brakeval: warning: {w}");
     }
     match format {
         "mcap" => brakeval::write::mcap::write(

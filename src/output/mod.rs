@@ -1,3 +1,4 @@
-//! What the user sees while work runs.
+//! What the user sees while work runs, and the streams it is written to.
 
 pub mod progress;
+pub mod stdout;

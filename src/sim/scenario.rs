@@ -721,7 +721,9 @@ fn apply_sensors(p: &SimParams, sc: &Scenario, run: &mut Run) {
     if s.speed_noise_mps <= 0.0 && s.speed_quantum_mps <= 0.0 && s.latency_s <= 0.0 {
         return;
     }
-    let mut rng = rand::rngs::StdRng::seed_from_u64(sc.seed);
+    // ChaCha8: a generator whose stream is fixed by its algorithm, not by the rand version
+    // (StdRng may change between versions), so the same seed gives the same log.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sc.seed);
     let noise = Normal::new(0.0, s.speed_noise_mps.max(1e-300)).expect("finite sigma");
     let delay = (s.latency_s * sc.rate_hz).round() as usize;
     for (signal, values) in run.signals.iter_mut() {

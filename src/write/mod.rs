@@ -6,10 +6,31 @@ pub mod protobuf;
 pub mod ros2msg;
 pub mod report;
 
+use std::collections::BTreeSet;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use crate::error::{Error, Result};
+
+/// The temporary files of outputs being written now: removed by [`remove_unfinished`] when the
+/// process is interrupted, so that Ctrl-C leaves no partial file behind.
+static UNFINISHED: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
+
+fn unfinished() -> std::sync::MutexGuard<'static, BTreeSet<PathBuf>> {
+    UNFINISHED.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Remove the temporary files of every output not finished yet, and return holding the lock,
+/// so that none is moved into place (or started) before the process exits. For an interrupt
+/// handler that exits right after.
+pub fn remove_unfinished() -> std::sync::MutexGuard<'static, BTreeSet<PathBuf>> {
+    let mut pending = unfinished();
+    for path in std::mem::take(&mut *pending) {
+        let _ = std::fs::remove_file(path);
+    }
+    pending
+}
 
 /// Write a file atomically: into a temporary file beside it, then renamed over it, so a reader
 /// never sees half a file and a failed run leaves the old one in place.
@@ -27,15 +48,28 @@ pub fn atomic_write(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::R
         use std::os::unix::fs::PermissionsExt;
         builder.permissions(std::fs::Permissions::from_mode(0o644));
     }
-    let mut tmp = builder
-        .tempfile_in(dir)
-        .map_err(|e| Error::output(&label, format!("cannot create a file in {}: {e}", dir.display())))?;
-    {
+    let mut tmp = {
+        let mut pending = unfinished();
+        let tmp = builder
+            .tempfile_in(dir)
+            .map_err(|e| Error::output(&label, format!("cannot create a file in {}: {e}", dir.display())))?;
+        pending.insert(tmp.path().to_path_buf());
+        tmp
+    };
+    let tmp_path = tmp.path().to_path_buf();
+    let written = (|| {
         let mut buffered = std::io::BufWriter::with_capacity(1 << 20, tmp.as_file_mut());
-        fill(&mut buffered).map_err(|e| Error::output(&label, format!("cannot write: {e}")))?;
-        buffered.flush().map_err(|e| Error::output(&label, format!("cannot write: {e}")))?;
-    }
+        fill(&mut buffered).and_then(|()| buffered.flush()).map_err(|e| Error::output(&label, format!("cannot write: {e}")))?;
+        drop(buffered);
+        // On disk before it takes the output's name: a crash after the rename cannot leave an
+        // empty or partial file under it.
+        tmp.as_file().sync_all().map_err(|e| Error::output(&label, format!("cannot write to disk: {e}")))
+    })();
+    let mut pending = unfinished();
+    pending.remove(&tmp_path);
+    written?;
     tmp.persist(path).map_err(|e| Error::output(&label, format!("cannot move the finished file into place: {}", e.error)))?;
+    drop(pending);
     Ok(())
 }
 

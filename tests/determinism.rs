@@ -1,0 +1,53 @@
+//! The same seed gives the same bytes — across processes, machines of one kind and dependency
+//! updates. The SHA-256 of short simulated logs is pinned: a change of the generator (or of
+//! anything else that moves the simulated figures or the bytes written) fails here, and is
+//! then either a bug or a change to be made on purpose, with the new hashes.
+
+mod common;
+
+use sha2::{Digest, Sha256};
+
+use common::{brakeval, path_str, scratch};
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// `brakeval simulate ARGS -o NAME` in a fresh process; the file's SHA-256.
+fn simulated(args: &[&str], name: &str) -> String {
+    let dir = scratch();
+    let path = dir.path().join(name);
+    // Sensor noise on (it is off by default), so that the generator's stream is in the bytes.
+    let params = dir.path().join("noisy.toml");
+    std::fs::write(&params, "[sensors]\nspeed_noise_mps = 0.05\nspeed_quantum_mps = 0.01\n").unwrap();
+    let mut all = vec!["simulate", "--params", path_str(&params)];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["-o", path_str(&path)]);
+    let out = brakeval(&all);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    sha256_hex(&std::fs::read(&path).unwrap())
+}
+
+#[test]
+fn seeded_logs_have_pinned_bytes() {
+    let cases: [(&[&str], &str, &str); 3] = [
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "c40784424635a6f2136c1c2e5d3d2a0c823c71e3290e25f9423b41b2eff72ea5"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "e455d4a4ac79d7b5e21cd48040781f7dc871e6949e7dad4c7e030afba17b2735"),
+        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "2970f79c7f37d50af3aa3908347bf66fb215b0a59c387f3850a0223f0b6de829"),
+    ];
+    let mut moved = Vec::new();
+    for (args, name, pinned) in cases {
+        let first = simulated(args, name);
+        assert_eq!(first, simulated(args, name), "{args:?} {name}: two runs differ");
+        if first != pinned {
+            moved.push(format!("{args:?} -o {name}: sha256 {first}, pinned {pinned}"));
+        }
+    }
+    assert!(moved.is_empty(), "simulated bytes moved:\n{}", moved.join("\n"));
+}
+
+#[test]
+fn another_seed_gives_other_bytes() {
+    let args = |seed| ["--rig", "road", "--rate", "100", "--seed", seed];
+    assert_ne!(simulated(&args("7"), "a.csv"), simulated(&args("8"), "a.csv"));
+}
