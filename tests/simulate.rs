@@ -152,8 +152,8 @@ fn cli_rejects_bad_parameters() {
         (vec!["--v0".into(), "0".into()], "v0"),
         (vec!["--v0".into(), "-10".into()], "v0"),
         (vec!["--surface".into(), "ice".into()], "ice"),
-        (vec!["--params".into(), path_str(&params("mass.toml", "[vehicle]\nmass_kg = -5\n")).into()], "vehicle.mass_kg"),
-        (vec!["--params".into(), path_str(&params("mu.toml", "[surface]\nhigh_mu = 2.0\n")).into()], "surface.high_mu"),
+        (vec!["--params".into(), path_str(&params("mass.toml", "[vehicle]\nmass_kg = -5\n")).into()], "[vehicle] mass_kg"),
+        (vec!["--params".into(), path_str(&params("mu.toml", "[surface]\nhigh_mu = 2.0\n")).into()], "[surface] high_mu"),
         (vec!["--params".into(), path_str(&params("alpha.toml", "[bench]\nplacement_angles_deg = [70.0, 60.0, 30.0, 30.0]\n")).into()], "placement_angles_deg"),
         (vec!["--params".into(), path_str(&params("typo.toml", "[vehicle]\nmas_kg = 2000\n")).into()], "mas_kg"),
     ];

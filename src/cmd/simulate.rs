@@ -103,7 +103,8 @@ pub fn load_params(path: Option<&std::path::Path>) -> Result<SimParams> {
     let label = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the parameter file: {e}")))?;
     let params: SimParams = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid parameter file: {e}")))?;
-    params.validate().map_err(|m| Error::usage(&label, m))?;
+    // One problem per line, each prefixed with the file as the first one is.
+    params.validate().map_err(|m| Error::usage(&label, m.replace('\n', &format!("\n{label}: "))))?;
     Ok(params)
 }
 

@@ -86,6 +86,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::brake::Valve;
+use super::validate::{self, Check};
 
 /// Parameters of the ABS controller. Slip ratios are dimensionless
 /// fractions (0.2 = 20 %); accelerations are magnitudes in m/s².
@@ -194,6 +195,61 @@ impl Default for AbsParams {
             yaw_build_pulse_on_s: 0.004,
             yaw_build_pulse_period_s: 0.016,
         }
+    }
+}
+
+impl AbsParams {
+    /// Besides each field's range, the thresholds must be ordered as the wheel rules use them:
+    /// a hold comes before a dump (`decel_hold_mps2` ≤ `decel_dump_mps2`,
+    /// `slip_decel_hold_min_ratio` ≤ `slip_decel_dump_min_ratio`), a deceleration-triggered dump
+    /// needs no more slip than a slip-triggered one (`slip_decel_dump_min_ratio` ≤
+    /// `slip_dump_ratio`), rebuilding starts below the dump slip (`slip_rebuild_max_ratio` ≤
+    /// `slip_dump_ratio`), and the first deceleration estimate is one the reference may follow
+    /// (`reference_decel_initial_mps2` ≤ `reference_decel_max_mps2`).
+    pub fn validate(&self) -> Result<(), String> {
+        let mut c = Check::new("abs");
+        c.within("cutoff_speed_mps", self.cutoff_speed_mps, 0.0, 30.0, validate::SPEED)
+            .above("reference_decel_max_mps2", self.reference_decel_max_mps2, 0.0, 100.0, validate::ACCEL)
+            .within("reference_decel_initial_mps2", self.reference_decel_initial_mps2, 0.0, 100.0, validate::ACCEL)
+            .within("reference_decel_margin_mps2", self.reference_decel_margin_mps2, 0.0, 100.0, validate::ACCEL)
+            .within("reference_decel_ramp_mps3", self.reference_decel_ramp_mps3, 0.0, 1e4, validate::JERK)
+            .above("reference_decel_window_s", self.reference_decel_window_s, 0.0, 10.0, validate::TIME)
+            .above("reference_decel_steady_window_s", self.reference_decel_steady_window_s, 0.0, 10.0, validate::TIME)
+            .within("reference_decel_filter_s", self.reference_decel_filter_s, 0.0, 10.0, validate::TIME_CONSTANT)
+            .within("wheel_accel_filter_s", self.wheel_accel_filter_s, 0.0, 10.0, validate::TIME_CONSTANT)
+            .above("slip_dump_ratio", self.slip_dump_ratio, 0.0, 1.0, validate::RATIO)
+            .above("decel_dump_mps2", self.decel_dump_mps2, 0.0, 1e4, validate::ACCEL)
+            .within("slip_decel_dump_min_ratio", self.slip_decel_dump_min_ratio, 0.0, 1.0, validate::RATIO)
+            .above("decel_hold_mps2", self.decel_hold_mps2, 0.0, 1e4, validate::ACCEL)
+            .within("slip_decel_hold_min_ratio", self.slip_decel_hold_min_ratio, 0.0, 1.0, validate::RATIO)
+            .within("accel_recover_mps2", self.accel_recover_mps2, 0.0, 1e4, validate::ACCEL)
+            .within("slip_rebuild_max_ratio", self.slip_rebuild_max_ratio, 0.0, 1.0, validate::RATIO)
+            .within("stall_hold_max_s", self.stall_hold_max_s, 0.0, 10.0, validate::TIME)
+            .above("rebuild_pulse_on_s", self.rebuild_pulse_on_s, 0.0, 1.0, validate::TIME)
+            .above("rebuild_pulse_period_s", self.rebuild_pulse_period_s, 0.0, 1.0, validate::TIME)
+            .within("yaw_delay_time_s", self.yaw_delay_time_s, 0.0, 10.0, validate::TIME)
+            .above("yaw_build_pulse_on_s", self.yaw_build_pulse_on_s, 0.0, 1.0, validate::TIME)
+            .above("yaw_build_pulse_period_s", self.yaw_build_pulse_period_s, 0.0, 1.0, validate::TIME);
+        if !c.is_clean() {
+            return c.finish();
+        }
+        let not_above = |c: &mut Check, (a, x): (&str, f64), (b, y): (&str, f64)| {
+            c.require(x <= y, || format!("{a} = {}: must not exceed {b} = {}", validate::number(x), validate::number(y)));
+        };
+        not_above(&mut c, ("decel_hold_mps2", self.decel_hold_mps2), ("decel_dump_mps2", self.decel_dump_mps2));
+        not_above(
+            &mut c,
+            ("slip_decel_hold_min_ratio", self.slip_decel_hold_min_ratio),
+            ("slip_decel_dump_min_ratio", self.slip_decel_dump_min_ratio),
+        );
+        not_above(&mut c, ("slip_decel_dump_min_ratio", self.slip_decel_dump_min_ratio), ("slip_dump_ratio", self.slip_dump_ratio));
+        not_above(&mut c, ("slip_rebuild_max_ratio", self.slip_rebuild_max_ratio), ("slip_dump_ratio", self.slip_dump_ratio));
+        not_above(
+            &mut c,
+            ("reference_decel_initial_mps2", self.reference_decel_initial_mps2),
+            ("reference_decel_max_mps2", self.reference_decel_max_mps2),
+        );
+        c.finish()
     }
 }
 

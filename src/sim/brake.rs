@@ -22,6 +22,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::validate::{self, Check, Kind};
+
 /// Position of one wheel's ABS valve pair (inlet + outlet valve).
 ///
 /// Ordered by how critical the command is: a controller that has to merge
@@ -133,6 +135,27 @@ impl Default for BrakeParams {
             front_gain_nm_per_pa: 3.3e-4,
             rear_gain_nm_per_pa: 1.1e-4,
         }
+    }
+}
+
+impl BrakeParams {
+    /// Time constants and rates may be as short or fast as wanted (a first-order step shorter
+    /// than the integration step settles in one step); the brake gains may be 0, a circuit that
+    /// does not brake.
+    pub fn validate(&self) -> Result<(), String> {
+        const GAIN_PEDAL: Kind = Kind { noun: "a pedal gain", unit: "Pa/N" };
+        const GAIN_BRAKE: Kind = Kind { noun: "a brake gain", unit: "N·m/Pa" };
+        Check::new("brake")
+            .above("pedal_gain_pa_per_n", self.pedal_gain_pa_per_n, 0.0, 1e6, GAIN_PEDAL)
+            .above("master_pressure_max_pa", self.master_pressure_max_pa, 0.0, 1e8, validate::PRESSURE)
+            .above("master_time_constant_s", self.master_time_constant_s, 0.0, 10.0, validate::TIME_CONSTANT)
+            .above("master_rise_rate_max_pa_per_s", self.master_rise_rate_max_pa_per_s, 0.0, 1e11, validate::PRESSURE_RATE)
+            .above("master_fall_rate_max_pa_per_s", self.master_fall_rate_max_pa_per_s, 0.0, 1e11, validate::PRESSURE_RATE)
+            .above("build_time_constant_s", self.build_time_constant_s, 0.0, 10.0, validate::TIME_CONSTANT)
+            .above("dump_time_constant_s", self.dump_time_constant_s, 0.0, 10.0, validate::TIME_CONSTANT)
+            .within("front_gain_nm_per_pa", self.front_gain_nm_per_pa, 0.0, 0.1, GAIN_BRAKE)
+            .within("rear_gain_nm_per_pa", self.rear_gain_nm_per_pa, 0.0, 0.1, GAIN_BRAKE)
+            .finish()
     }
 }
 

@@ -26,6 +26,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::cycle::Schedule;
+use super::validate::{self, Check, Kind};
 
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
@@ -87,6 +88,28 @@ impl Default for DriverParams {
             standstill_speed_mps: 0.1,
             hold_demand: 0.3,
         }
+    }
+}
+
+impl DriverParams {
+    /// The gains, the preview, the dead band and the integral's bound may be 0 (that part of the
+    /// driver switched off), none of them negative.
+    pub fn validate(&self) -> Result<(), String> {
+        const KP: Kind = Kind { noun: "a gain", unit: "1/s" };
+        const KI: Kind = Kind { noun: "a gain", unit: "1/s²" };
+        Check::new("cycle_driver")
+            .within("mass_kg", self.mass_kg, 100.0, 1e5, validate::MASS)
+            .above("max_drive_force_n", self.max_drive_force_n, 0.0, 1e6, validate::FORCE)
+            .above("max_brake_decel_mps2", self.max_brake_decel_mps2, 0.0, 100.0, validate::ACCEL)
+            .within("kp_per_s", self.kp_per_s, 0.0, 1000.0, KP)
+            .within("ki_per_s2", self.ki_per_s2, 0.0, 1000.0, KI)
+            .within("preview_s", self.preview_s, 0.0, 60.0, validate::TIME)
+            .within("lag_compensation_s", self.lag_compensation_s, 0.0, 10.0, validate::TIME)
+            .within("pedal_dead_band_mps2", self.pedal_dead_band_mps2, 0.0, 10.0, validate::ACCEL)
+            .within("integral_limit_mps2", self.integral_limit_mps2, 0.0, 100.0, validate::ACCEL)
+            .within("standstill_speed_mps", self.standstill_speed_mps, 0.0, 5.0, validate::SPEED)
+            .within("hold_demand", self.hold_demand, 0.0, 1.0, validate::RATIO)
+            .finish()
     }
 }
 

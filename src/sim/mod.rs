@@ -13,6 +13,7 @@ pub mod integrate;
 pub mod params;
 pub mod scenario;
 pub mod tire;
+pub mod validate;
 pub mod vehicle;
 
 pub use bench::InertiaMode;

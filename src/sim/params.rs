@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::abs::AbsParams;
 use super::brake::BrakeParams;
 use super::tire::TireParams;
+use super::validate::{self, Check, Kind};
 
 /// Standard gravity, m/s².
 pub const G: f64 = crate::units::G_MPS2;
@@ -58,6 +59,41 @@ impl Default for VehicleParams {
 }
 
 impl VehicleParams {
+    /// Ranges: any road vehicle from a light quadricycle to a laden heavy truck. The yaw inertia is
+    /// checked against the mass and the wheelbase: its radius of gyration √(J/m) must lie between
+    /// 0.1 and 1 times the wheelbase (real vehicles: about 0.45), which keeps the yaw motion as
+    /// slow as a body's can be and the 1 ms integration step stable.
+    pub fn validate(&self) -> Result<(), String> {
+        let mut c = Check::new("vehicle");
+        c.within("mass_kg", self.mass_kg, 100.0, 1e5, validate::MASS)
+            .above("cg_height_m", self.cg_height_m, 0.0, 5.0, validate::LENGTH)
+            .above("cg_to_front_m", self.cg_to_front_m, 0.0, 10.0, validate::LENGTH)
+            .above("cg_to_rear_m", self.cg_to_rear_m, 0.0, 10.0, validate::LENGTH)
+            .within("track_m", self.track_m, 0.5, 5.0, validate::LENGTH)
+            .above("yaw_inertia_kgm2", self.yaw_inertia_kgm2, 0.0, 1e8, validate::INERTIA)
+            .within("wheel_radius_m", self.wheel_radius_m, 0.1, 2.0, validate::LENGTH)
+            .within("wheel_inertia_kgm2", self.wheel_inertia_kgm2, 0.1, 1000.0, validate::INERTIA)
+            .within("rolling_resistance", self.rolling_resistance, 0.0, 1.0, validate::FACTOR)
+            .within("drag_area_m2", self.drag_area_m2, 0.0, 50.0, validate::AREA)
+            .within("air_density_kgpm3", self.air_density_kgpm3, 0.0, 10.0, validate::DENSITY);
+        if c.is_clean() {
+            let l = self.wheelbase_m();
+            let (lo, hi) = (self.mass_kg * (0.1 * l).powi(2), self.mass_kg * l * l);
+            c.require((lo..=hi).contains(&self.yaw_inertia_kgm2), || {
+                format!(
+                    "yaw_inertia_kgm2 = {}: must be a moment of inertia in [{}, {}] kg·m² for mass_kg = {} and a wheelbase of {} m \
+                     (a radius of gyration √(J/m) of 0.1 to 1 times the wheelbase)",
+                    validate::number(self.yaw_inertia_kgm2),
+                    validate::number(lo.round()),
+                    validate::number(hi.round()),
+                    validate::number(self.mass_kg),
+                    validate::number(l)
+                )
+            });
+        }
+        c.finish()
+    }
+
     pub fn wheelbase_m(&self) -> f64 {
         self.cg_to_front_m + self.cg_to_rear_m
     }
@@ -149,6 +185,56 @@ impl Default for BenchParams {
     }
 }
 
+impl BenchParams {
+    /// The most flywheels the clutch choice considers: it tries every subset.
+    pub const MAX_FLYWHEELS: usize = 16;
+
+    /// Ranges: placement angles below 85°, where the drums press the tyre with at most 11.5 times
+    /// its static load (1/cos α); the motor lag and the deceleration filter no faster than the
+    /// 1 ms integration step resolves.
+    pub fn validate(&self) -> Result<(), String> {
+        const SPEED_GAIN: Kind = Kind { noun: "a speed gain", unit: "N·m per m/s" };
+        let mut c = Check::new("bench");
+        c.within("drum_radius_m", self.drum_radius_m, 0.05, 2.0, validate::LENGTH)
+            .within("alpha_min_deg", self.alpha_min_deg, 0.0, 85.0, validate::ANGLE_DEG)
+            .within("alpha_max_deg", self.alpha_max_deg, 0.0, 85.0, validate::ANGLE_DEG)
+            .within("drum_group_inertia_kgm2", self.drum_group_inertia_kgm2, 0.1, 1e4, validate::INERTIA)
+            .within("base_inertia_kgm2", self.base_inertia_kgm2, 0.0, 1e4, validate::INERTIA)
+            .within("gear_ratio", self.gear_ratio, 0.1, 100.0, validate::FACTOR)
+            .within("motor_inertia_kgm2", self.motor_inertia_kgm2, 0.0, 1e3, validate::INERTIA)
+            .above("motor_torque_max_nm", self.motor_torque_max_nm, 0.0, 1e5, validate::TORQUE)
+            .within("motor_lag_s", self.motor_lag_s, 1e-3, 10.0, validate::TIME_CONSTANT)
+            .within("decel_filter_s", self.decel_filter_s, 1e-3, 10.0, validate::TIME_CONSTANT)
+            .within("rotating_mass_factor", self.rotating_mass_factor, 0.0, 1.0, validate::FACTOR)
+            .within("coupled_speed_gain_nms", self.coupled_speed_gain_nms, 0.0, 1e5, SPEED_GAIN);
+        let n = self.flywheels_kgm2.len();
+        c.require(n <= Self::MAX_FLYWHEELS, || format!("flywheels_kgm2: {n} flywheels; at most {} can be fitted", Self::MAX_FLYWHEELS));
+        for (i, &j) in self.flywheels_kgm2.iter().enumerate() {
+            c.above(&format!("flywheels_kgm2[{i}]"), j, 0.0, 1e4, validate::INERTIA);
+        }
+        let (lo, hi) = (self.alpha_min_deg, self.alpha_max_deg);
+        if c.is_clean() {
+            c.require(lo <= hi, || {
+                format!("alpha_min_deg = {}: must not exceed alpha_max_deg = {}", validate::number(lo), validate::number(hi))
+            });
+        }
+        if let (true, Some(angles)) = (c.is_clean(), self.placement_angles_deg) {
+            for (w, a) in ["fl", "fr", "rl", "rr"].iter().zip(angles) {
+                // Given angles outside the range are an error, not a clamp.
+                c.require((lo..=hi).contains(&a), || {
+                    format!(
+                        "placement_angles_deg {w} = {}: must be an angle in [{}, {}]°, the bench's range alpha_min_deg..alpha_max_deg",
+                        validate::number(a),
+                        validate::number(lo),
+                        validate::number(hi)
+                    )
+                });
+            }
+        }
+        c.finish()
+    }
+}
+
 /// Sensor models of the written log.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
@@ -164,6 +250,16 @@ pub struct SensorParams {
 impl Default for SensorParams {
     fn default() -> Self {
         SensorParams { speed_noise_mps: 0.0, speed_quantum_mps: 0.0, latency_s: 0.0 }
+    }
+}
+
+impl SensorParams {
+    pub fn validate(&self) -> Result<(), String> {
+        Check::new("sensors")
+            .within("speed_noise_mps", self.speed_noise_mps, 0.0, 10.0, validate::SPEED)
+            .within("speed_quantum_mps", self.speed_quantum_mps, 0.0, 10.0, validate::SPEED)
+            .within("latency_s", self.latency_s, 0.0, 10.0, validate::TIME)
+            .finish()
     }
 }
 
@@ -186,6 +282,19 @@ impl Default for LaneKeepingParams {
     }
 }
 
+impl LaneKeepingParams {
+    /// The gains may be 0 (no correction) but not negative (a driver who steers into the yaw);
+    /// the steering limit is at most 0.7 rad (40°) at the road wheels.
+    pub fn validate(&self) -> Result<(), String> {
+        const STEER_PER_YAW_RATE: Kind = Kind { noun: "a gain", unit: "s" };
+        Check::new("driver")
+            .within("heading_gain", self.heading_gain, 0.0, 100.0, validate::FACTOR)
+            .within("yaw_rate_gain_s", self.yaw_rate_gain_s, 0.0, 100.0, STEER_PER_YAW_RATE)
+            .within("max_steer_rad", self.max_steer_rad, 0.0, 0.7, validate::ANGLE_RAD)
+            .finish()
+    }
+}
+
 /// Peak adhesion coefficients of the test surfaces.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
@@ -199,6 +308,19 @@ pub struct SurfaceParams {
 impl Default for SurfaceParams {
     fn default() -> Self {
         SurfaceParams { high_mu: 0.78, low_mu: 0.27 }
+    }
+}
+
+impl SurfaceParams {
+    pub fn validate(&self) -> Result<(), String> {
+        let mut c = Check::new("surface");
+        c.above("high_mu", self.high_mu, 0.0, 1.5, validate::FRICTION).above("low_mu", self.low_mu, 0.0, 1.5, validate::FRICTION);
+        if c.is_clean() {
+            c.require(self.low_mu <= self.high_mu, || {
+                format!("low_mu = {}: must not exceed high_mu = {}", validate::number(self.low_mu), validate::number(self.high_mu))
+            });
+        }
+        c.finish()
     }
 }
 
@@ -219,52 +341,102 @@ pub struct SimParams {
 }
 
 impl SimParams {
-    /// Refuse what cannot be simulated, naming the field.
+    /// Refuse what cannot be simulated: every field of every section is checked (finite, in its
+    /// physical range, consistent with the others), and every problem is reported, one per line,
+    /// each naming its section, field, value and allowed range.
     pub fn validate(&self) -> Result<(), String> {
-        let v = &self.vehicle;
-        let positive = [
-            ("vehicle.mass_kg", v.mass_kg),
-            ("vehicle.cg_height_m", v.cg_height_m),
-            ("vehicle.cg_to_front_m", v.cg_to_front_m),
-            ("vehicle.cg_to_rear_m", v.cg_to_rear_m),
-            ("vehicle.track_m", v.track_m),
-            ("vehicle.yaw_inertia_kgm2", v.yaw_inertia_kgm2),
-            ("vehicle.wheel_radius_m", v.wheel_radius_m),
-            ("vehicle.wheel_inertia_kgm2", v.wheel_inertia_kgm2),
-            ("bench.drum_radius_m", self.bench.drum_radius_m),
-            ("bench.gear_ratio", self.bench.gear_ratio),
-            ("bench.motor_lag_s", self.bench.motor_lag_s),
-            ("bench.decel_filter_s", self.bench.decel_filter_s),
+        let results = [
+            self.vehicle.validate(),
+            self.tire.validate(),
+            self.brake.validate(),
+            self.abs.validate(),
+            self.bench.validate(),
+            self.sensors.validate(),
+            self.surface.validate(),
+            self.driver.validate(),
+            self.cycle_driver.validate(),
         ];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(format!("{name} = {value} must be a positive number"));
-            }
+        let problems: Vec<String> = results.into_iter().filter_map(Result::err).collect();
+        if problems.is_empty() {
+            Ok(())
+        } else {
+            Err(problems.join("\n"))
         }
-        if !(0.0..90.0).contains(&self.bench.alpha_min_deg) || self.bench.alpha_max_deg <= self.bench.alpha_min_deg || self.bench.alpha_max_deg >= 90.0 {
-            return Err(format!(
-                "bench placement angle range {}°..{}° must satisfy 0 ≤ min < max < 90",
-                self.bench.alpha_min_deg, self.bench.alpha_max_deg
-            ));
-        }
-        for (name, mu) in [("surface.high_mu", self.surface.high_mu), ("surface.low_mu", self.surface.low_mu)] {
-            if !(mu > 0.0 && mu <= 1.5) {
-                return Err(format!("{name} = {mu} is not a friction coefficient in (0, 1.5]"));
-            }
-        }
-        if let Some(angles) = self.bench.placement_angles_deg {
-            for (w, a) in ["fl", "fr", "rl", "rr"].iter().zip(angles) {
-                if !(a >= self.bench.alpha_min_deg && a <= self.bench.alpha_max_deg) {
-                    return Err(format!(
-                        "bench.placement_angles_deg {w} = {a}° is outside the bench's range {}°..{}°",
-                        self.bench.alpha_min_deg, self.bench.alpha_max_deg
-                    ));
-                }
-            }
-        }
-        if v.rolling_resistance < 0.0 || v.drag_area_m2 < 0.0 {
-            return Err("vehicle.rolling_resistance and vehicle.drag_area_m2 must not be negative".into());
-        }
-        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn problems(p: &SimParams) -> String {
+        p.validate().expect_err("refused")
+    }
+
+    #[test]
+    fn defaults_are_valid() {
+        assert_eq!(SimParams::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn every_problem_is_reported_one_per_line() {
+        let mut p = SimParams::default();
+        p.brake.master_pressure_max_pa = -1.0;
+        p.driver.max_steer_rad = f64::NAN;
+        p.sensors.speed_noise_mps = f64::INFINITY;
+        assert_eq!(
+            problems(&p),
+            "[brake] master_pressure_max_pa = -1: must be a pressure in (0, 1e8] Pa\n\
+             [sensors] speed_noise_mps = inf: must be a speed in [0, 10] m/s\n\
+             [driver] max_steer_rad = NaN: must be an angle in [0, 0.7] rad"
+        );
+    }
+
+    #[test]
+    fn relations_between_fields_are_checked() {
+        let with = |f: &dyn Fn(&mut SimParams)| {
+            let mut p = SimParams::default();
+            f(&mut p);
+            problems(&p)
+        };
+        // A yaw inertia far too small for the mass: radius of gyration 0.06 m.
+        assert!(with(&|p| p.vehicle.yaw_inertia_kgm2 = 10.0).starts_with("[vehicle] yaw_inertia_kgm2 = 10: must be a moment of inertia in [278, 27772] kg·m²"));
+        assert_eq!(
+            with(&|p| (p.bench.alpha_min_deg, p.bench.alpha_max_deg) = (40.0, 30.0)),
+            "[bench] alpha_min_deg = 40: must not exceed alpha_max_deg = 30"
+        );
+        assert_eq!(
+            with(&|p| p.bench.placement_angles_deg = Some([70.0, 60.0, 30.0, 30.0])),
+            "[bench] placement_angles_deg fl = 70: must be an angle in [5, 65]°, the bench's range alpha_min_deg..alpha_max_deg"
+        );
+        assert!(with(&|p| p.bench.flywheels_kgm2 = vec![1.0; 17]).contains("[bench] flywheels_kgm2: 17 flywheels; at most 16"));
+        assert_eq!(with(&|p| p.bench.flywheels_kgm2[2] = 0.0), "[bench] flywheels_kgm2[2] = 0: must be a moment of inertia in (0, 10000] kg·m²");
+        assert_eq!(with(&|p| p.surface.low_mu = 0.9), "[surface] low_mu = 0.9: must not exceed high_mu = 0.78");
+        assert_eq!(with(&|p| p.abs.slip_rebuild_max_ratio = 0.3), "[abs] slip_rebuild_max_ratio = 0.3: must not exceed slip_dump_ratio = 0.2");
+        assert_eq!(with(&|p| p.abs.decel_hold_mps2 = 50.0), "[abs] decel_hold_mps2 = 50: must not exceed decel_dump_mps2 = 40");
+        assert_eq!(
+            with(&|p| p.abs.slip_decel_hold_min_ratio = 0.15),
+            "[abs] slip_decel_hold_min_ratio = 0.15: must not exceed slip_decel_dump_min_ratio = 0.1"
+        );
+        assert_eq!(
+            with(&|p| p.tire.nominal_load_n = 50.0),
+            "[tire] kx_n_per_unit_slip = 85000: must be 1 to 100 times nominal_load_n = 50 (it is 1700 times)\n\
+             [tire] ky_n_per_rad = 75000: must be 1 to 100 times nominal_load_n = 50 (it is 1500 times)"
+        );
+        // Relations are only judged between fields that are themselves valid.
+        assert_eq!(with(&|p| p.surface.high_mu = f64::NAN), "[surface] high_mu = NaN: must be a friction coefficient in (0, 1.5]");
+    }
+
+    #[test]
+    fn zero_is_allowed_where_it_means_none() {
+        let mut p = SimParams::default();
+        (p.vehicle.rolling_resistance, p.vehicle.drag_area_m2, p.vehicle.air_density_kgpm3) = (0.0, 0.0, 0.0);
+        p.brake.rear_gain_nm_per_pa = 0.0;
+        p.abs.yaw_delay_time_s = 0.0;
+        p.bench.flywheels_kgm2.clear();
+        p.sensors = SensorParams::default();
+        (p.driver.heading_gain, p.driver.yaw_rate_gain_s, p.driver.max_steer_rad) = (0.0, 0.0, 0.0);
+        (p.cycle_driver.ki_per_s2, p.cycle_driver.preview_s) = (0.0, 0.0);
+        assert_eq!(p.validate(), Ok(()));
     }
 }

@@ -73,6 +73,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::validate::{self, Check, Kind};
+
 /// Parameters of the tyre, with units in the names. Defaults: a 7.00R16LT light-truck tyre near
 /// its static load (5–7 kN); where no measurement is at hand, a typical value is assumed and
 /// says why.
@@ -143,33 +145,39 @@ impl Default for TireParams {
 }
 
 impl TireParams {
-    /// Refuse what the model cannot evaluate, naming the field.
+    /// Refuse what the model cannot evaluate, naming the field. The slip stiffnesses are checked
+    /// per unit of the nominal load (C/F_z from 1 to 100: radial tyres are about 10–20); the
+    /// relaxation lengths from 5 cm, below which the 1 ms integration step no longer resolves
+    /// the relaxation l/u at 250 km/h.
     pub fn validate(&self) -> Result<(), String> {
-        let positive = [
-            ("tire.kx_n_per_unit_slip", self.kx_n_per_unit_slip),
-            ("tire.ky_n_per_rad", self.ky_n_per_rad),
-            ("tire.nominal_load_n", self.nominal_load_n),
-            ("tire.stiffness_reference_mu", self.stiffness_reference_mu),
-            ("tire.friction_decay_speed_mps", self.friction_decay_speed_mps),
-            ("tire.reference_speed_mps", self.reference_speed_mps),
-            ("tire.relaxation_length_x_m", self.relaxation_length_x_m),
-            ("tire.relaxation_length_y_m", self.relaxation_length_y_m),
-            ("tire.min_speed_mps", self.min_speed_mps),
-        ];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(format!("{name} = {value} must be a positive number"));
+        const STIFFNESS_X: Kind = Kind { noun: "a slip stiffness", unit: "N per unit slip" };
+        const STIFFNESS_Y: Kind = Kind { noun: "a cornering stiffness", unit: "N/rad" };
+        let mut c = Check::new("tire");
+        c.above("kx_n_per_unit_slip", self.kx_n_per_unit_slip, 0.0, 1e8, STIFFNESS_X)
+            .above("ky_n_per_rad", self.ky_n_per_rad, 0.0, 1e8, STIFFNESS_Y)
+            .above("nominal_load_n", self.nominal_load_n, 0.0, 1e7, validate::FORCE)
+            .within("stiffness_reference_mu", self.stiffness_reference_mu, 0.1, 1.5, validate::FRICTION)
+            .within("curvature_e1", self.curvature_e1, -10.0, 10.0, validate::FACTOR)
+            .above("sliding_friction_ratio", self.sliding_friction_ratio, 0.0, 1.0, validate::RATIO)
+            .within("friction_decay_speed_mps", self.friction_decay_speed_mps, 0.1, 1000.0, validate::SPEED)
+            .above("reference_speed_mps", self.reference_speed_mps, 0.0, 100.0, validate::SPEED)
+            .within("relaxation_length_x_m", self.relaxation_length_x_m, 0.05, 5.0, validate::LENGTH)
+            .within("relaxation_length_y_m", self.relaxation_length_y_m, 0.05, 5.0, validate::LENGTH)
+            .above("min_speed_mps", self.min_speed_mps, 0.0, 5.0, validate::SPEED);
+        if c.is_clean() {
+            for (field, k) in [("kx_n_per_unit_slip", self.kx_n_per_unit_slip), ("ky_n_per_rad", self.ky_n_per_rad)] {
+                let per_load = k / self.nominal_load_n;
+                c.require((1.0..=100.0).contains(&per_load), || {
+                    format!(
+                        "{field} = {}: must be 1 to 100 times nominal_load_n = {} (it is {} times)",
+                        validate::number(k),
+                        validate::number(self.nominal_load_n),
+                        validate::number(per_load)
+                    )
+                });
             }
         }
-        let r = self.sliding_friction_ratio;
-        if !(r > 0.0 && r <= 1.0) {
-            return Err(format!("tire.sliding_friction_ratio = {r} must be in (0, 1]"));
-        }
-        let e1 = self.curvature_e1;
-        if !(e1.is_finite() && e1.abs() <= 10.0) {
-            return Err(format!("tire.curvature_e1 = {e1} must be a number in [-10, 10]"));
-        }
-        Ok(())
+        c.finish()
     }
 }
 
