@@ -392,6 +392,7 @@ fn update_reference(
         .copied()
         .fold(f64::NEG_INFINITY, f64::max)
         .max(0.0);
+    // ≥ 0 whatever the parameter (max ignores a NaN), so the clamps to [0, a_max] cannot panic.
     let a_max = p.reference_decel_max_mps2.max(0.0);
 
     // Deceleration estimate: slope of the fastest wheel between its

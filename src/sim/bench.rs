@@ -60,7 +60,9 @@ pub struct Placement {
 pub fn placement(p: &BenchParams, static_load_n: f64, dynamic_load_n: f64, phi_g: f64) -> Placement {
     let (lo, hi) = (p.alpha_min_deg.to_radians(), p.alpha_max_deg.to_radians());
     match placement_angle_rad(static_load_n, dynamic_load_n, phi_g) {
-        Some(a) => Placement { alpha_rad: a.clamp(lo, hi), wanted_rad: a, clamped: a < lo || a > hi },
+        // max/min rather than clamp: clamp panics on lo > hi or a NaN bound, which validation
+        // refuses but a caller of this function need not have run.
+        Some(a) => Placement { alpha_rad: a.max(lo).min(hi), wanted_rad: a, clamped: a < lo || a > hi },
         None => Placement { alpha_rad: lo, wanted_rad: f64::NAN, clamped: true },
     }
 }
@@ -120,6 +122,16 @@ mod tests {
         assert!(q.clamped && (q.alpha_rad - p.alpha_max_deg.to_radians()).abs() < 1e-12);
         let q = placement(&p, 6000.0, 3000.0, 0.78);
         assert!(q.clamped && q.wanted_rad.is_nan());
+    }
+
+    #[test]
+    fn a_crossed_or_nan_range_does_not_panic() {
+        // Validation refuses these; the placement itself stays total.
+        for (lo, hi) in [(65.0, 5.0), (5.0, f64::NAN), (f64::NAN, 65.0)] {
+            let p = BenchParams { alpha_min_deg: lo, alpha_max_deg: hi, ..BenchParams::default() };
+            assert!(p.validate().is_err());
+            let _ = placement(&p, 6000.0, 7500.0, 0.78);
+        }
     }
 
     #[test]

@@ -167,7 +167,9 @@ pub fn master_target_pa(p: &BrakeParams, pedal_force_n: f64) -> f64 {
     } else {
         0.0
     };
-    (p.pedal_gain_pa_per_n * force).clamp(0.0, p.master_pressure_max_pa)
+    // max/min rather than clamp, which panics on a negative or NaN p_max (refused by
+    // `BrakeParams::validate`, but this is a public function).
+    (p.pedal_gain_pa_per_n * force).max(0.0).min(p.master_pressure_max_pa)
 }
 
 /// Time derivative of the master-cylinder pressure (Pa/s).
@@ -177,10 +179,10 @@ pub fn master_target_pa(p: &BrakeParams, pedal_force_n: f64) -> f64 {
 /// at the rate limit (a ramp); close to it, it settles exponentially.
 pub fn master_pressure_rate(p: &BrakeParams, pedal_force_n: f64, master_pa: f64) -> f64 {
     let target = master_target_pa(p, pedal_force_n);
-    ((target - master_pa) / p.master_time_constant_s).clamp(
-        -p.master_fall_rate_max_pa_per_s,
-        p.master_rise_rate_max_pa_per_s,
-    )
+    // max/min rather than clamp, which panics on limits that cross or are NaN.
+    ((target - master_pa) / p.master_time_constant_s)
+        .max(-p.master_fall_rate_max_pa_per_s)
+        .min(p.master_rise_rate_max_pa_per_s)
 }
 
 /// Time derivative of one wheel-cylinder pressure (Pa/s).
@@ -238,6 +240,17 @@ mod tests {
 
     fn close(a: f64, b: f64, tol: f64) -> bool {
         (a - b).abs() <= tol * b.abs().max(1.0)
+    }
+
+    #[test]
+    fn limits_that_validation_refuses_do_not_panic() {
+        // Crossed or NaN limits would make `clamp` panic; the functions stay total.
+        let p = BrakeParams { master_pressure_max_pa: -1.0, master_fall_rate_max_pa_per_s: f64::NAN, ..BrakeParams::default() };
+        assert!(p.validate().is_err());
+        assert_eq!(master_target_pa(&p, 200.0), -1.0);
+        assert!(master_pressure_rate(&p, 200.0, 0.0) <= p.master_rise_rate_max_pa_per_s);
+        let q = BrakeParams { master_rise_rate_max_pa_per_s: -5.0, master_fall_rate_max_pa_per_s: -5.0, ..BrakeParams::default() };
+        assert_eq!(master_pressure_rate(&q, 200.0, 0.0), -5.0);
     }
 
     #[test]

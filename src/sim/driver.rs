@@ -210,7 +210,8 @@ pub fn demand(
     }
     if p.ki_per_s2 > 0.0 {
         let bound = p.integral_limit_mps2.max(0.0) / p.ki_per_s2;
-        s.speed_error_integral_m = s.speed_error_integral_m.clamp(-bound, bound);
+        // ∞/∞ is NaN, on which clamp panics; max/min keep the integral as it was.
+        s.speed_error_integral_m = s.speed_error_integral_m.max(-bound).min(bound);
     }
     u
 }

@@ -12,7 +12,11 @@ pub struct QuarterInertia {
     pub mechanical_kgm2: f64,
 }
 
-/// J_mech for a set of engaged flywheels.
+/// J_mech for a set of engaged flywheels: indices into `p.flywheels_kgm2`, as
+/// [`select_flywheels`] gives them.
+///
+/// # Panics
+/// If an index is not that of a flywheel.
 pub fn mechanical_inertia(p: &BenchParams, flywheels: &[usize]) -> f64 {
     let z2 = p.gear_ratio * p.gear_ratio;
     let flywheel_sum: f64 = flywheels.iter().map(|&i| p.flywheels_kgm2[i]).sum();
@@ -29,7 +33,8 @@ pub fn target_inertia(p: &BenchParams, load_n: f64) -> f64 {
 /// The clutches' choice: the flywheel subset whose J_mech comes closest to `target_kgm2` from
 /// below (the motor adds the rest, and it can add more easily than it can take away).
 pub fn select_flywheels(p: &BenchParams, target_kgm2: f64) -> QuarterInertia {
-    let n = p.flywheels_kgm2.len().min(16);
+    // Validation refuses more than this many; any beyond it are never engaged.
+    let n = p.flywheels_kgm2.len().min(BenchParams::MAX_FLYWHEELS);
     let mut best = QuarterInertia { flywheels: Vec::new(), mechanical_kgm2: mechanical_inertia(p, &[]) };
     for mask in 0u32..(1 << n) {
         let set: Vec<usize> = (0..n).filter(|i| mask & (1 << i) != 0).collect();
@@ -54,7 +59,8 @@ pub struct Eq28Check {
 pub fn check_eq28(p: &BenchParams, max_decel_mps2: f64) -> Eq28Check {
     let drum_decel_rps2 = max_decel_mps2 / p.drum_radius_m;
     let electric_inertia_max_kgm2 = p.gear_ratio * p.motor_torque_max_nm / drum_decel_rps2;
-    let smallest_step = p.flywheels_kgm2.iter().copied().fold(f64::INFINITY, f64::min);
+    // Without flywheels there are no steps, and so no holes.
+    let smallest_step = p.flywheels_kgm2.iter().copied().reduce(f64::min).unwrap_or(0.0);
     let half_smallest_step_kgm2 = 0.5 * p.gear_ratio * p.gear_ratio * smallest_step;
     Eq28Check { electric_inertia_max_kgm2, half_smallest_step_kgm2, satisfied: electric_inertia_max_kgm2 >= half_smallest_step_kgm2 }
 }
@@ -70,6 +76,16 @@ mod tests {
         let q = select_flywheels(&p, target);
         let step = p.gear_ratio * p.gear_ratio * 0.25;
         assert!(q.mechanical_kgm2 <= target && target - q.mechanical_kgm2 < step + 1e-9, "{q:?}");
+    }
+
+    #[test]
+    fn without_flywheels_the_motor_covers_everything() {
+        let p = BenchParams { flywheels_kgm2: Vec::new(), ..BenchParams::default() };
+        let q = select_flywheels(&p, 40.0);
+        assert!(q.flywheels.is_empty() && q.mechanical_kgm2 == mechanical_inertia(&p, &[]));
+        // No steps, so no holes for eq. (28) to fill.
+        let eq28 = check_eq28(&p, 0.8 * super::super::params::G);
+        assert!(eq28.satisfied && eq28.half_smallest_step_kgm2 == 0.0, "{eq28:?}");
     }
 
     #[test]

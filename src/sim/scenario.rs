@@ -277,6 +277,8 @@ impl Hydraulics {
         self.master_pa = (self.master_pa + dt * brake::master_pressure_rate(&p.brake, pedal_n, self.master_pa)).max(0.0);
         for w in 0..4 {
             let rate = brake::wheel_pressure_rate(&p.brake, self.master_pa, self.wheel_pa[w], self.valves[w]);
+            // The upper bound is never below 0 nor NaN (master_pa is kept ≥ 0 above, and max
+            // ignores a NaN), so this clamp cannot panic.
             self.wheel_pa[w] = (self.wheel_pa[w] + dt * rate).clamp(0.0, self.master_pa.max(self.wheel_pa[w]));
         }
     }
@@ -339,8 +341,10 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
             None => ([0.0; 4], command.drive_force_n),
         };
         // A driver holds the lane on split-μ: steering against heading and yaw rate, within ±6°.
+        // max/min rather than clamp, which panics on a negative or NaN limit.
         let steer = (-(p.driver.heading_gain * body.heading_rad + p.driver.yaw_rate_gain_s * body.yaw_rate_rps))
-            .clamp(-p.driver.max_steer_rad, p.driver.max_steer_rad);
+            .max(-p.driver.max_steer_rad)
+            .min(p.driver.max_steer_rad);
         let input = BodyInput { brake_torque_nm: hyd.torques(p), drive_torque_nm: drive, hold_force_n: hold, mu, steer_rad: steer, ax_mps2: ax, ay_mps2: ay };
         let (k1, out) = vehicle::derivatives(p, &tyre, &body, &input);
         if k % per_sample == 0 {
@@ -394,6 +398,11 @@ fn log_abs(log: &mut Log, hyd: &Hydraulics) {
         log.push_extra(&format!("abs_phase_{w}"), phases[w.index()]);
     }
     log.push_extra("abs_reference_speed_mps", hyd.abs.reference_speed_mps());
+}
+
+/// `x` within ±`limit`. Not `clamp`, which panics on a negative or NaN limit.
+fn limited(x: f64, limit: f64) -> f64 {
+    x.max(-limit).min(limit)
 }
 
 // Bench state layout: ω_g×4, ω_w×4, slip×4, T_motor×4, measured drum accel×4, virtual speed.
@@ -481,7 +490,7 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
                     // Needs every quarter's force: set below, after this loop.
                     InertiaMode::Coupled => 0.0,
                 };
-                d[12 + w] = (command.clamp(-torque_limit, torque_limit) - y[12 + w]) / b.motor_lag_s;
+                d[12 + w] = (limited(command, torque_limit) - y[12 + w]) / b.motor_lag_s;
             }
         }
         if braking {
@@ -495,7 +504,7 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
                 for w in 0..4 {
                     let error = v_virtual - y[w] * b.drum_radius_m;
                     let command = bench::coupled_torque_nm(b, j_mech[w], fx[w], accel_virtual, error);
-                    d[12 + w] = (command.clamp(-torque_limit, torque_limit) - y[12 + w]) / b.motor_lag_s;
+                    d[12 + w] = (limited(command, torque_limit) - y[12 + w]) / b.motor_lag_s;
                 }
             }
         }
@@ -722,24 +731,31 @@ fn apply_sensors(p: &SimParams, sc: &Scenario, run: &mut Run) {
         return;
     }
     let mut rng = rand::rngs::StdRng::seed_from_u64(sc.seed);
-    let noise = Normal::new(0.0, s.speed_noise_mps.max(1e-300)).expect("finite sigma");
+    // No noise model for a standard deviation that is 0 or not finite (validation refuses the
+    // latter); `Normal::new` would refuse it too.
+    let noise = Normal::new(0.0, s.speed_noise_mps).ok().filter(|_| s.speed_noise_mps > 0.0);
+    // Saturates: an enormous latency delays by the whole log.
     let delay = (s.latency_s * sc.rate_hz).round() as usize;
     for (signal, values) in run.signals.iter_mut() {
         if signal.quantity() != crate::run::Quantity::Speed {
             continue;
         }
-        if delay > 0 {
+        if let (true, Some(&first)) = (delay > 0, values.first()) {
             // The log shows each value `delay` samples late; the first value fills the start.
-            let (first, shift) = (values[0], delay.min(values.len()));
+            let shift = delay.min(values.len());
             values.rotate_right(shift);
             values[..shift].iter_mut().for_each(|v| *v = first);
         }
         for v in values.iter_mut() {
-            if s.speed_noise_mps > 0.0 {
+            if let Some(noise) = &noise {
                 *v += noise.sample(&mut rng);
             }
             if s.speed_quantum_mps > 0.0 {
-                *v = (*v / s.speed_quantum_mps).round() * s.speed_quantum_mps;
+                // A step so small that v/step overflows quantises nothing.
+                let quantised = (*v / s.speed_quantum_mps).round() * s.speed_quantum_mps;
+                if quantised.is_finite() {
+                    *v = quantised;
+                }
             }
             *v = v.max(0.0);
         }
