@@ -30,7 +30,8 @@ carries it (public domain) for --cycle ftp75.
 Surfaces: high φ = 0.78 (the drum), low φ = 0.27 (PTFE tape), split (left high, right low).
 The bench's placement angles are set for the paper's decelerations (0.61 g, 0.24 g, 0.21 g)
 unless --set-decel says otherwise; --params FILE.toml overrides any parameter, in sections
-[vehicle] [tire] [brake] [abs] [bench] [sensors] [surface] [driver].";
+[vehicle] [tire] [brake] [abs] [bench] [sensors] [surface] [driver] [cycle_driver]; every value
+is checked at load, and one out of its range is an error naming it (exit 2).";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RigArg {

@@ -1,7 +1,8 @@
 //! Parameters of the simulated vehicle and bench, with units in the names. Defaults are the
 //! paper's light truck (Table 1); what the paper does not give is assumed, and each assumption
 //! says why. Every field can be overridden from a TOML file (`--params FILE.toml`), in sections
-//! `[vehicle]`, `[tire]`, `[brake]`, `[abs]`, `[bench]`, `[sensors]`.
+//! `[vehicle]`, `[tire]`, `[brake]`, `[abs]`, `[bench]`, `[sensors]`, `[surface]`, `[driver]`,
+//! `[cycle_driver]`; [`SimParams::validate`] checks every field of every section at load.
 
 use serde::{Deserialize, Serialize};
 
