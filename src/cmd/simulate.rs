@@ -30,7 +30,8 @@ carries it (public domain) for --cycle ftp75.
 Surfaces: high φ = 0.78 (the drum), low φ = 0.27 (PTFE tape), split (left high, right low).
 The bench's placement angles are set for the paper's decelerations (0.61 g, 0.24 g, 0.21 g)
 unless --set-decel says otherwise; --params FILE.toml overrides any parameter, in sections
-[vehicle] [tire] [brake] [abs] [bench] [sensors] [surface] [driver].";
+[vehicle] [tire] [brake] [abs] [bench] [sensors] [surface] [driver] [cycle_driver]; every value
+is checked at load, and one out of its range is an error naming it (exit 2).";
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RigArg {
@@ -103,7 +104,8 @@ pub fn load_params(path: Option<&std::path::Path>) -> Result<SimParams> {
     let label = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the parameter file: {e}")))?;
     let params: SimParams = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid parameter file: {e}")))?;
-    params.validate().map_err(|m| Error::usage(&label, m))?;
+    // One problem per line, each prefixed with the file as the first one is.
+    params.validate().map_err(|m| Error::usage(&label, m.replace('\n', &format!("\n{label}: "))))?;
     Ok(params)
 }
 
