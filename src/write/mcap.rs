@@ -66,8 +66,8 @@ struct TopicPlan<'r> {
 
 /// The topics a run's signals go to, in a fixed order, each with its signals; the simulator's own
 /// channels (the ABS state on `/abs`, anything else on `/sim`) after them.
-/// Exact trigger times are written as extra `/brake` messages between the sampled ones; a run
-/// with several stops also needs its sampled `brake_trigger`, so that each edge rises from 0.
+/// Exact trigger times are written as extra `/brake` messages, between the sampled ones, on which
+/// the sampled `brake_trigger` turns on (see [`write_to`]).
 fn topics(run: &Run) -> Vec<TopicPlan<'_>> {
     fn topic_index(out: &mut Vec<TopicPlan<'_>>, topic: &'static str) -> usize {
         out.iter().position(|p| p.topic == topic).unwrap_or_else(|| {
@@ -82,15 +82,6 @@ fn topics(run: &Run) -> Vec<TopicPlan<'_>> {
         plan.fields.push(Field { name: signal.canonical(), binary: signal.quantity() == Quantity::Binary });
         plan.columns.push(values);
         if signal == Signal::BrakeTrigger {
-            plan.trigger_field = Some(plan.fields.len() - 1);
-        }
-    }
-    if !run.trigger_events_s.is_empty() {
-        let at = topic_index(&mut out, "/brake");
-        let plan = &mut out[at];
-        if plan.trigger_field.is_none() {
-            // Edges only: a field that no sampled message carries, so it comes last.
-            plan.fields.push(Field { name: Signal::BrakeTrigger.canonical(), binary: true });
             plan.trigger_field = Some(plan.fields.len() - 1);
         }
     }
@@ -283,7 +274,21 @@ pub fn write(run: &Run, path: &Path, options: McapOptions) -> Result<()> {
     })
 }
 
+/// Write `run` as MCAP. A reader tells exact trigger times from the `/brake` messages where the
+/// trigger turns on, and takes every message that carries the trigger for a sample of it, so the
+/// times need the sampled `brake_trigger` they are edges of: a run with trigger times and no
+/// sampled trigger is refused (its edge messages would read back as a trigger that never turns
+/// off, or, in CDR and protobuf, whose messages carry every field, as one that is always off).
 pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::io::Result<()> {
+    if !run.trigger_events_s.is_empty() && !run.has(Signal::BrakeTrigger) {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!(
+                "the run has {} exact trigger time(s) but no sampled brake_trigger, which MCAP carries them as the edges of; add the sampled trigger, or write CSV (brake_trigger_time_s)",
+                run.trigger_events_s.len()
+            ),
+        ));
+    }
     write_records(run, w, options).map_err(|e| match e {
         WriteError::Mcap(e) => std::io::Error::other(e),
         WriteError::Io(e) => e,
@@ -360,13 +365,8 @@ fn write_records<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std:
             }
         }
         for (k, topic) in plan.iter().enumerate() {
-            if topic.columns.is_empty() {
-                continue; // edges only
-            }
             values.clear();
             values.extend(topic.columns.iter().map(|c| c[i]));
-            // An edges-only trigger field has no sampled column.
-            values.resize(topic.fields.len(), f64::NAN);
             bytes.clear();
             encoders[k].encode(t, &values, &mut bytes);
             emit(&mut writer, channels[k], t, &bytes)?;
