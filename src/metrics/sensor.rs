@@ -265,14 +265,18 @@ fn bends(time_s: &[f64], values: &[f64], step: f64) -> Vec<usize> {
     let n = values.len();
     let tolerance = 1e-9 * scale(values) / step;
     // Times far from zero (a ROS log's epoch seconds) are stored to a few tenths of a
-    // microsecond: the slopes of a clean line then differ by that much over a sample step.
-    let time_precision_s = 4.0 * f64::EPSILON * time_s.iter().fold(1.0, |m: f64, t| m.max(t.abs()));
+    // microsecond: each is off by up to one unit in its last place (ε·|t| at most) for each time
+    // it was rounded, twice at most (a stamp made in floating point, then kept to whole
+    // nanoseconds), so the difference of two by 2·ε·|t|, and the slope over it by that fraction
+    // of its own length. Any more would also pass over the bends of a clean curve, whose slope
+    // changes little from one sample to the next in a fast log.
+    let time_precision_s = 2.0 * f64::EPSILON * time_s.iter().fold(1.0, |m: f64, t| m.max(t.abs()));
     let slope = |i: usize| (values[i + 1] - values[i]) / (time_s[i + 1] - time_s[i]);
+    let jitter = |i: usize, slope: f64| slope.abs() * time_precision_s / (time_s[i + 1] - time_s[i]);
     (1..n.saturating_sub(1))
         .filter(|&i| {
             let (a, b) = (slope(i - 1), slope(i));
-            let jitter = (a.abs() + b.abs()) * 2.0 * time_precision_s / step;
-            (b - a).abs() > tolerance + jitter
+            (b - a).abs() > tolerance + jitter(i - 1, a) + jitter(i, b)
         })
         .collect()
 }
