@@ -254,9 +254,9 @@ impl LogSpec {
                 }
             }
             Onset::Pedal => {
+                // Each stop's pedal ramp starts before its onset, inside the time of the stop before.
                 let force = time_s.iter().map(|&t| {
-                    let (p, _) = self.profile_at(t);
-                    if t < p.t_standstill() + 0.5 { p.pedal_force(t, 50.0) } else { 0.0 }
+                    self.stops.iter().map(|p| if t < p.t_standstill() + 0.5 { p.pedal_force(t, 50.0) } else { 0.0 }).fold(0.0, f64::max)
                 }).collect();
                 run.signals.insert(Signal::PedalForce, force);
             }
