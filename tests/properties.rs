@@ -10,11 +10,18 @@
 
 mod common;
 
+use std::io::Cursor;
+use std::path::Path;
+
 use brakeval::config::MetricsConfig;
-use brakeval::run::{Run, Signal};
+use brakeval::metrics::{Evaluation, StopMetrics};
+use brakeval::ingest::{self, IngestOptions};
+use brakeval::run::{Quantity, Run, RunMeta, Signal, Source, SurfaceMu};
 use brakeval::signal;
 use brakeval::stops::{find_applications, Reference};
+use brakeval::write::mcap::{ChunkCompression, McapOptions, MessageEncoding};
 use proptest::prelude::*;
+use common::{LogSpec, Onset, Profile, SLIPS};
 use proptest::test_runner::RngSeed;
 
 // ---------------------------------------------------------------- configuration
@@ -448,4 +455,528 @@ proptest! {
             prop_assert!((stop.t0_s - t0).abs() <= tol && stop.t_end_s.is_none(), "{stop:?} against onset {t0}");
         }
     }
+}
+
+// ---------------------------------------------------------------- 2. round trips
+
+/// A number as a log may hold it: mostly within ±1000, sometimes any finite double (subnormals,
+/// ±0, the largest magnitudes).
+fn any_value() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        4 => -1000.0..1000.0f64,
+        1 => prop::num::f64::POSITIVE | prop::num::f64::NEGATIVE | prop::num::f64::NORMAL | prop::num::f64::SUBNORMAL | prop::num::f64::ZERO,
+    ]
+}
+
+/// Metadata keys the MCAP reader gives a meaning to; any other key is a tag.
+fn is_meta_key(key: &str) -> bool {
+    matches!(key, "source" | "mu" | "condition" | "mu_fl" | "mu_fr" | "mu_rl" | "mu_rr")
+}
+
+fn any_meta() -> impl Strategy<Value = RunMeta> {
+    let source = prop_oneof![Just(None), Just(Some(Source::Road)), Just(Some(Source::Bench))];
+    // Friction coefficients within (0, 1.5], the range the readers accept.
+    let mu = prop_oneof![
+        Just(None),
+        (0.01..=1.5f64).prop_map(|k| Some(SurfaceMu::uniform(k))),
+        prop::array::uniform4(1u32..=30).prop_map(|k| Some(SurfaceMu(k.map(|k| f64::from(k) / 20.0)))),
+    ];
+    let condition = prop::option::of(any::<String>());
+    let tags = prop::collection::btree_map("[a-z_]{1,10}".prop_filter("not a key with a meaning", |k| !is_meta_key(k)), any::<String>(), 0..4);
+    (source, mu, condition, tags).prop_map(|(source, mu, condition, tags)| RunMeta { source, mu, condition, tags })
+}
+
+/// A run as brakeval's writers take it: 2 to 80 samples on a strictly increasing time base that
+/// starts at 0, anywhere within ±10⁴ s or at a Unix time (as ROS stamps are), steps of 0.1 ms to
+/// 0.5 s; `vehicle_speed_mps` and any other canonical signals, with any finite values (0/1 for
+/// the brake trigger); and exact trigger times where the sampled trigger rises, each anywhere in
+/// the sample interval that ends at the rise (the formats mark an edge on the sample at or after
+/// it), or a single one when the run has no sampled trigger (a second edge needs the trigger to
+/// have fallen in between, which only a sampled trigger shows).
+fn any_run() -> impl Strategy<Value = Run> {
+    let start = prop_oneof![Just(0.0), -1e4..1e4f64, 1.5e9..2.0e9f64];
+    (2usize..80, start, prop::collection::vec(any::<bool>(), Signal::all().len()), any_meta()).prop_flat_map(|(n, start, pick, meta)| {
+        let chosen: Vec<Signal> =
+            Signal::all().into_iter().zip(pick).filter(|(s, p)| *p || *s == Signal::VehicleSpeed).map(|(s, _)| s).collect();
+        let columns: Vec<BoxedStrategy<Vec<f64>>> = chosen
+            .iter()
+            .map(|s| {
+                if s.quantity() == Quantity::Binary {
+                    prop::collection::vec(prop_oneof![Just(0.0), Just(1.0)], n).boxed()
+                } else {
+                    prop::collection::vec(any_value(), n).boxed()
+                }
+            })
+            .collect();
+        (
+            prop::collection::vec(-4.0..-0.3f64, n - 1),
+            columns,
+            prop::collection::vec(0.0..1.0f64, n),
+            prop::option::of(0.0..1.0f64),
+        )
+            .prop_map(move |(steps, columns, edge_at, lone_event)| {
+                let mut time_s = vec![start];
+                for e in steps {
+                    let last = *time_s.last().unwrap();
+                    time_s.push(last + 10f64.powf(e));
+                }
+                let mut run = Run { time_s, meta: meta.clone(), ..Run::default() };
+                run.signals = chosen.iter().copied().zip(columns).collect();
+                let t = &run.time_s;
+                match run.signals.get(&Signal::BrakeTrigger) {
+                    Some(trigger) => {
+                        if trigger[0] >= 0.5 {
+                            run.trigger_events_s.push(t[0]);
+                        }
+                        for i in 1..t.len() {
+                            if trigger[i - 1] < 0.5 && trigger[i] >= 0.5 {
+                                // In (t[i-1], t[i]]: 1 − edge_at lies in (0, 1].
+                                let e = t[i - 1] + (1.0 - edge_at[i]) * (t[i] - t[i - 1]);
+                                run.trigger_events_s.push(e.min(t[i]).max(t[i - 1].next_up()));
+                            }
+                        }
+                    }
+                    None => {
+                        if let Some(at) = lone_event {
+                            run.trigger_events_s.push(t[0] + at * (t[t.len() - 1] - t[0]));
+                        }
+                    }
+                }
+                run
+            })
+    })
+}
+
+fn read_csv_file(path: &Path) -> brakeval::Result<Run> {
+    ingest::read_run(path, &IngestOptions::default())
+}
+
+/// An MCAP log in memory read as `brakeval metrics` reads a file.
+fn read_mcap_bytes(bytes: &[u8]) -> brakeval::Result<Run> {
+    let options = IngestOptions::default();
+    let mut run = ingest::mcap::read(bytes, bytes.len() as u64, "log.mcap", &options)?;
+    run.label = "log.mcap".into();
+    ingest::finish(&mut run, &options)?;
+    Ok(run)
+}
+
+fn mcap_bytes(run: &Run, options: McapOptions) -> Vec<u8> {
+    let mut out = Cursor::new(Vec::new());
+    brakeval::write::mcap::write_to(run, &mut out, options).expect("the run is written");
+    out.into_inner()
+}
+
+fn csv_bytes(run: &Run) -> Vec<u8> {
+    let mut out = Vec::new();
+    brakeval::write::csv::write_to(run, &mut out).expect("the run is written");
+    out
+}
+
+/// How far apart two readings of one time may be: 0 where the format keeps the double itself
+/// (CSV, JSON), else half a nanosecond (a stamp's whole nanoseconds, CDR and protobuf) and the
+/// rounding of seconds + nanoseconds to the nearest double.
+fn time_tolerance(exact: bool, t: f64) -> f64 {
+    if exact { 0.0 } else { 0.5e-9 + 2.0 * f64::EPSILON * t.abs() }
+}
+
+/// `read` holds what `written` held: the same time base, signals and trigger times, within
+/// `time_tolerance`; the values themselves exactly (every format keeps a double, or 0/1, as it is).
+fn assert_same_run(written: &Run, read: &Run, exact_time: bool) -> Result<(), TestCaseError> {
+    prop_assert_eq!(read.time_s.len(), written.time_s.len(), "samples");
+    for (i, (a, b)) in written.time_s.iter().zip(&read.time_s).enumerate() {
+        prop_assert!((a - b).abs() <= time_tolerance(exact_time, *a), "time at sample {i}: wrote {a}, read {b}");
+    }
+    prop_assert_eq!(read.signals.keys().collect::<Vec<_>>(), written.signals.keys().collect::<Vec<_>>(), "signals");
+    for (signal, values) in &written.signals {
+        let back = &read.signals[signal];
+        if let Some(i) = (0..values.len()).find(|&i| values[i] != back[i]) {
+            prop_assert!(false, "{signal} at sample {i}: wrote {:e}, read {:e}", values[i], back[i]);
+        }
+    }
+    prop_assert_eq!(read.trigger_events_s.len(), written.trigger_events_s.len(), "trigger times {:?}, read {:?}", written.trigger_events_s, read.trigger_events_s);
+    for (a, b) in written.trigger_events_s.iter().zip(&read.trigger_events_s) {
+        prop_assert!((a - b).abs() <= time_tolerance(exact_time, *a), "trigger time: wrote {a}, read {b}");
+    }
+    Ok(())
+}
+
+/// The metadata an MCAP log keeps (a CSV keeps none).
+fn assert_same_meta(written: &RunMeta, read: &RunMeta) -> Result<(), TestCaseError> {
+    prop_assert_eq!(read.source, written.source);
+    prop_assert_eq!(read.mu, written.mu);
+    prop_assert_eq!(&read.condition, &written.condition);
+    prop_assert_eq!(&read.tags, &written.tags);
+    Ok(())
+}
+
+fn any_mcap_options() -> impl Strategy<Value = McapOptions> {
+    let compression = prop_oneof![Just(ChunkCompression::Zstd), Just(ChunkCompression::Lz4), Just(ChunkCompression::None)];
+    let encoding = prop_oneof![Just(MessageEncoding::Json), Just(MessageEncoding::Cdr), Just(MessageEncoding::Protobuf)];
+    // Small chunks too, so that a log spans many of them.
+    (compression, 256u64..(1 << 16), encoding).prop_map(|(compression, chunk_size, encoding)| McapOptions { compression, chunk_size, encoding })
+}
+
+proptest! {
+    #![proptest_config(config(200))]
+
+    /// Run → CSV → Run → CSV: the run comes back exactly (the CSV writer prints the shortest
+    /// decimal that reads back to the same double), and the second CSV is the first, byte for byte.
+    #[test]
+    fn csv_round_trip(run in any_run()) {
+        let dir = common::scratch();
+        let path = dir.path().join("run.csv");
+        let first = csv_bytes(&run);
+        std::fs::write(&path, &first).unwrap();
+        let back = read_csv_file(&path).map_err(|e| TestCaseError::fail(format!("the CSV brakeval wrote does not read: {e}")))?;
+        assert_same_run(&run, &back, true)?;
+        let second = csv_bytes(&back);
+        prop_assert!(first == second, "the second CSV differs from the first");
+    }
+
+    /// Run → MCAP → Run → MCAP, in each message encoding and chunk compression: signals,
+    /// trigger times and metadata come back (times within `time_tolerance`), and one pass reaches
+    /// a fixed point — the log written from what was read reads back to the same run, and writes
+    /// the same bytes again (in JSON, which keeps the double itself, already the first log).
+    #[test]
+    fn mcap_round_trip(run in any_run(), options in any_mcap_options()) {
+        let exact = options.encoding == MessageEncoding::Json;
+        if !run.trigger_events_s.is_empty() && !run.has(Signal::BrakeTrigger) {
+            // Trigger times without the sampled trigger they are edges of: refused, with a reason.
+            let refused = brakeval::write::mcap::write_to(&run, Cursor::new(Vec::new()), options);
+            let error = refused.err().map(|e| e.to_string()).unwrap_or_default();
+            prop_assert!(error.contains("no sampled brake_trigger"), "writing trigger times without a sampled trigger: {error:?}");
+            return Ok(());
+        }
+        let first = mcap_bytes(&run, options);
+        let back = read_mcap_bytes(&first).map_err(|e| TestCaseError::fail(format!("the MCAP brakeval wrote does not read: {e}")))?;
+        assert_same_run(&run, &back, exact)?;
+        assert_same_meta(&run.meta, &back.meta)?;
+        let second = mcap_bytes(&back, options);
+        if exact {
+            prop_assert!(first == second, "the second JSON MCAP differs from the first");
+        }
+        let again = read_mcap_bytes(&second).map_err(|e| TestCaseError::fail(format!("the second MCAP does not read: {e}")))?;
+        assert_same_run(&back, &again, true)?;
+        prop_assert!(mcap_bytes(&again, options) == second, "the third MCAP differs from the second");
+    }
+}
+
+// ---------------------------------------------------------------- 3. figures under time shifts and resampling
+
+/// A log of one or two stops from 50–130 km/h at 3–10 m/s², with pressure-build delays of
+/// 0.05–0.3 s and jerk ramps of 0.05–0.25 s, on the road or the bench, timed by exact trigger
+/// times, a pedal force or a sampled trigger, at `rate_hz`. Within these bounds every level the
+/// figures are read at (0.8·v0, 40 km/h) lies at least 0.12 s past the jerk ramp, on the
+/// straight part of the speed, where the crossing refinement's 0.1 s line fit is exact.
+fn any_spec() -> impl Strategy<Value = LogSpec> {
+    let stop = (50.0..130.0f64, 3.0..10.0f64, 0.05..0.3f64, 0.05..0.25f64, 0.0..1.0f64);
+    let onset = prop_oneof![Just(Onset::Event), Just(Onset::Pedal), Just(Onset::Sampled)];
+    let source = prop_oneof![Just(brakeval::run::Source::Road), Just(brakeval::run::Source::Bench)];
+    (prop::collection::vec(stop, 1..=2), onset, source, 0.0..0.01f64, prop_oneof![Just(0.0), Just(0.01)], any::<u64>()).prop_map(
+        |(stops, onset, source, start_s, noise_mps, seed)| {
+            let mut profiles: Vec<Profile> = Vec::new();
+            for (v0_kmh, decel, delay_s, ramp_s, gap) in stops {
+                let t0 = match profiles.last() {
+                    None => start_s + 1.0 + 0.5 * gap,
+                    Some(p) => p.t_standstill() + 2.5 + gap,
+                };
+                profiles.push(Profile { delay_s, ramp_s, ..Profile::new(v0_kmh, t0, decel) });
+            }
+            let duration_s = profiles.last().unwrap().t_standstill() + 1.0 - start_s;
+            LogSpec { duration_s, source, noise_mps, seed, onset, start_s, ..LogSpec::road(profiles, 100.0) }
+        },
+    )
+}
+
+fn evaluate(run: &Run) -> Evaluation {
+    let cfg = MetricsConfig { v_nom_kmh: Some(100.0), ..MetricsConfig::default() };
+    brakeval::metrics::evaluate(run, &cfg).expect("a synthetic log evaluates")
+}
+
+/// Every figure of a stop, by name (the per-wheel slip figures as `wheels.fl.slip_rms_pct`, ...).
+fn figures(m: &StopMetrics) -> Vec<(String, Option<f64>)> {
+    let mut out: Vec<(String, Option<f64>)> = [
+        ("t0_s", Some(m.t0_s)),
+        ("t_end_s", m.t_end_s),
+        ("v0_kmh", m.v0_kmh),
+        ("braking_time_s", m.braking_time_s),
+        ("braking_distance_m", m.braking_distance_m),
+        ("corrected_distance_m", m.corrected_distance_m),
+        ("mfdd_mps2", m.mfdd_mps2),
+        ("mean_decel_mps2", m.mean_decel_mps2),
+        ("peak_decel_mps2", m.peak_decel_mps2),
+        ("coordination_time_s", m.coordination_time_s),
+        ("z_al", m.z_al),
+        ("k", m.k),
+        ("adhesion_utilization", m.adhesion_utilization),
+        ("slip_rms_pct", m.slip_rms_pct),
+        ("slip_optimal_pct", m.slip_optimal_pct),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    for (wheel, slip) in &m.wheels {
+        out.push((format!("wheels.{wheel}.slip_rms_pct"), slip.map(|s| s.slip_rms_pct)));
+        out.push((format!("wheels.{wheel}.slip_optimal_pct"), slip.map(|s| s.slip_optimal_pct)));
+    }
+    out
+}
+
+/// Each stop of `b` has the figures of the same stop of `a`: both present or both absent, and
+/// within `tol(stop of a, figure name)`; the times of `b` less `shift`.
+fn assert_figures_close(a: &Evaluation, b: &Evaluation, shift: f64, tol: impl Fn(&StopMetrics, &str) -> f64) -> Result<(), TestCaseError> {
+    prop_assert_eq!(a.stops.len(), b.stops.len(), "stops");
+    prop_assert_eq!(a.events.len(), b.events.len(), "brake events");
+    for (sa, sb) in a.stops.iter().zip(&b.stops) {
+        for ((name, x), (_, y)) in figures(sa).into_iter().zip(figures(sb)) {
+            let y = if name == "t0_s" || name == "t_end_s" { y.map(|y| y - shift) } else { y };
+            match (x, y) {
+                (None, None) => {}
+                (Some(x), Some(y)) => {
+                    let allowed = tol(sa, &name);
+                    prop_assert!((x - y).abs() <= allowed, "stop {}, {name}: {x} against {y} (|Δ| {:.3e} > {allowed:.3e})", sa.stop, (x - y).abs());
+                }
+                _ => prop_assert!(false, "stop {}, {name}: {x:?} against {y:?} (notes: {:?})", sa.stop, sb.notes),
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The figures' tolerance when every timestamp of a log is moved by at most `delta_s` (a clock
+/// rounded on being shifted, or a stamp kept to whole nanoseconds), on a stop from `v0` at
+/// `decel`:
+///
+/// - an interpolated or fitted time moves with the samples it is read from: 8·δ (the factor is
+///   the leverage of a straight-line fit through samples that each moved by up to δ, with room);
+/// - a distance integrates the speed over a window whose ends and inner widths move by δ: the
+///   ends by v0·8·δ each, the widths by the speed's total variation (v0) times δ;
+/// - a deceleration read from a slope over a 0.1 s window moves with its ends: decel · 8·δ/0.05;
+/// - a ratio of such figures (MFDD, mean deceleration, z_AL, ε) by the relative changes of its
+///   parts: 17·v0·δ over the MFDD's distance, 8·δ over the times;
+/// - slip figures integrate a trace whose points move by δ in time, on samples at least
+///   `step_s` apart: 4·δ/step_s of the figure, and for the 10–20 % share the window's ends too.
+///
+/// Plus 10⁻⁹ of each figure for the arithmetic.
+fn perturbation_tolerance(m: &StopMetrics, name: &str, delta_s: f64, step_s: f64) -> f64 {
+    let v0 = m.v0_kmh.unwrap_or(0.0) / 3.6;
+    let decel = m.mfdd_mps2.or(m.mean_decel_mps2).unwrap_or(10.0);
+    let time = 8.0 * delta_s;
+    let distance = 17.0 * v0 * delta_s;
+    let braking_time = m.braking_time_s.unwrap_or(1.0);
+    let window_40_20 = m.z_al.map_or(1.0, |z| 0.566 / z);
+    let value = figures(m).into_iter().find(|(n, _)| n == name).and_then(|(_, v)| v).unwrap_or(0.0).abs();
+    let mfdd_distance = (0.8f64.powi(2) - 0.1f64.powi(2)) * v0 * v0 / (2.0 * decel);
+    let own = match name {
+        "t0_s" | "t_end_s" | "braking_time_s" | "coordination_time_s" => time,
+        "v0_kmh" => 3.6 * decel * time,
+        "braking_distance_m" | "corrected_distance_m" => distance,
+        "mfdd_mps2" => value * (distance / mfdd_distance + 2.0 * time * 3.6 * decel / (v0 * 3.6).max(1.0)),
+        "mean_decel_mps2" => value * (2.0 * time / braking_time + 3.6 * decel * time / (v0 * 3.6).max(1.0)),
+        "peak_decel_mps2" => decel * 8.0 * time / 0.05,
+        "z_al" | "adhesion_utilization" => value * 2.0 * time / window_40_20,
+        "k" => 0.0,
+        slip => {
+            let shares = 4.0 * delta_s / step_s + 2.0 * time / window_40_20;
+            if slip.ends_with("slip_optimal_pct") { 100.0 * shares } else { value * shares }
+        }
+    };
+    own + 1e-9 * value.max(1.0)
+}
+
+proptest! {
+    #![proptest_config(config(48))]
+
+    /// Shifting every timestamp of a log by the same constant (a log that starts at 0 s, at a few
+    /// hours, or at a Unix time as ROS stamps do) changes no figure beyond what the rounding of
+    /// the shifted timestamps accounts for (`perturbation_tolerance`, with δ one unit in the last
+    /// place of the largest shifted time); onsets and ends move by the shift.
+    #[test]
+    fn figures_do_not_depend_on_where_the_clock_starts(
+        spec in any_spec(),
+        rate_hz in 100.0..1000.0f64,
+        shift in prop_oneof![-1e4..1e4f64, 1e5..1e7f64, 1.5e9..2.0e9f64],
+    ) {
+        let run = LogSpec { rate_hz, ..spec }.run();
+        let mut shifted = run.clone();
+        for t in shifted.time_s.iter_mut().chain(shifted.trigger_events_s.iter_mut()) {
+            *t += shift;
+        }
+        let last = shifted.time_s[shifted.time_s.len() - 1].abs().max(shifted.time_s[0].abs());
+        let delta_s = f64::EPSILON * last;
+        let step = signal::median_step(&run.time_s);
+        let (a, b) = (evaluate(&run), evaluate(&shifted));
+        prop_assert!(!a.stops.is_empty(), "the log has stops");
+        assert_figures_close(&a, &b, shift, |m, name| perturbation_tolerance(m, name, delta_s, step))?;
+    }
+}
+
+
+/// The figures' tolerance between two noise-free logs of the same stops sampled every `h1` and
+/// `h2` seconds. Every figure is read off the straight lines between samples (interpolated,
+/// integrated exactly, or fitted), so it differs from the one the continuous speed would give only
+/// where those lines leave the speed, and by at most what interpolation theory bounds:
+///
+/// - onset: exact trigger times and the pedal's straight ramp are exact (10⁻⁹); a sampled
+///   trigger is read at the first sample at or after the true onset, so within one period of
+///   the coarser log;
+/// - the end of the stop, the MFDD's and the 40→20 km/h window's levels lie on the straight part
+///   of the speed (`any_spec`), where the lines are the speed itself: those crossings, the MFDD
+///   (whose distance lies on that part too), z_AL and ε are exact (10⁻⁹);
+/// - braking time and distance start at the onset (v0 times its uncertainty); the distance
+///   integrates the lines over the jerk ramp, where the speed is a parabola of curvature a/r:
+///   a trapezoid of width h errs by (a/r)·h³/12, over the ramp's r/h intervals a·h²/12;
+/// - the peak deceleration lies on the plateau, where a fitted slope is exact;
+/// - the coordination time is read off a slope fitted over a window (0.1 s) that is the same at
+///   both rates, but whose samples fall differently: the fit weighs the samples of a ramp
+///   whose slope changes by (a/r)·h per sample, so the estimate differs by about that over the
+///   window's h/0.1 share of one sample, which moves the crossing by up to one period h;
+/// - slip: the piecewise-linear trace of a sinusoid of amplitude A at ω leaves it by at most
+///   A·ω²·h²/8; the RMS moves by no more than that; the 10–20 % share by the time the trace
+///   spends within that distance of a band edge: at most √2·h at each crossing (a tangent
+///   crossing is the worst case), with two edges crossed at most twice a period.
+fn resampling_tolerance(m: &StopMetrics, name: &str, spec: &LogSpec, h1: f64, h2: f64) -> f64 {
+    let h = h1.max(h2);
+    let p = spec.stops.iter().min_by(|a, b| (a.t0_s - m.t0_s).abs().total_cmp(&(b.t0_s - m.t0_s).abs())).expect("a profile per stop");
+    let onset = if spec.onset == Onset::Sampled { h } else { 1e-9 };
+    let ramp_distance = p.decel_mps2 * (h1 * h1 + h2 * h2) / 12.0;
+    let window = p.window_40_20();
+    let duration = window.1 - window.0;
+    let value = figures(m).into_iter().find(|(n, _)| n == name).and_then(|(_, v)| v).unwrap_or(0.0).abs();
+    let corrected = m.corrected_distance_m.zip(m.braking_distance_m).map_or(1.0, |(c, d)| c / d);
+    let slip_rms = SLIPS.iter().map(|s| s.amp_pct * (2.0 * std::f64::consts::PI * s.freq_hz).powi(2) * (h1 * h1 + h2 * h2) / 8.0).fold(0.0, f64::max);
+    let crossings = 2.0 * 2.0 * (SLIPS.iter().map(|s| s.freq_hz).fold(0.0, f64::max) * duration + 1.0);
+    let own = match name {
+        "t0_s" | "braking_time_s" => onset,
+        "v0_kmh" | "t_end_s" | "mfdd_mps2" | "z_al" | "k" | "adhesion_utilization" | "peak_decel_mps2" => 0.0,
+        "braking_distance_m" => p.v0_mps * onset + ramp_distance,
+        "corrected_distance_m" => corrected * (p.v0_mps * onset + ramp_distance),
+        "mean_decel_mps2" => value * onset / p.braking_time_s(0.5),
+        "coordination_time_s" => onset + h,
+        slip if slip.ends_with("slip_rms_pct") => slip_rms,
+        _ => 100.0 * crossings * std::f64::consts::SQRT_2 * h / duration,
+    };
+    own + 1e-9 * value.max(1.0)
+}
+
+proptest! {
+    #![proptest_config(config(32))]
+
+    /// The same noise-free stops sampled at two rates (200–1000 Hz, and 1.5 to 2.5 times that)
+    /// give the same figures within `resampling_tolerance`, derived from the sample periods.
+    #[test]
+    fn figures_agree_across_sample_rates_within_interpolation_error(
+        spec in any_spec(),
+        rate_hz in 200.0..1000.0f64,
+        factor in 1.5..2.5f64,
+    ) {
+        let spec = LogSpec { noise_mps: 0.0, ..spec };
+        let (r1, r2) = (rate_hz, rate_hz * factor);
+        let a = evaluate(&LogSpec { rate_hz: r1, ..spec.clone() }.run());
+        let b = evaluate(&LogSpec { rate_hz: r2, ..spec.clone() }.run());
+        prop_assert!(!a.stops.is_empty(), "the log has stops");
+        assert_figures_close(&a, &b, 0.0, |m, name| resampling_tolerance(m, name, &spec, 1.0 / r1, 1.0 / r2))?;
+    }
+}
+
+proptest! {
+    #![proptest_config(config(64))]
+
+    /// Synthetic stops (as `any_spec` makes them, with or without noise, 100–1000 Hz) written as
+    /// CSV or MCAP and read back give the figures of the run they were written from (its metadata
+    /// given to the CSV, which keeps none): the same figures where the format keeps every double (CSV, JSON), and within
+    /// `perturbation_tolerance` for stamps kept to whole nanoseconds (CDR, protobuf).
+    #[test]
+    fn logs_read_back_give_the_figures_of_the_run_written(
+        spec in any_spec(),
+        rate_hz in 100.0..1000.0f64,
+        format in prop::option::of(any_mcap_options()),
+    ) {
+        let run = LogSpec { rate_hz, ..spec }.run();
+        let (back, exact) = match format {
+            None => {
+                let dir = common::scratch();
+                let path = dir.path().join("run.csv");
+                std::fs::write(&path, csv_bytes(&run)).unwrap();
+                // A CSV keeps no metadata: the μ and the source come from the command line or a
+                // mapping file, as they would for `brakeval metrics`.
+                let back = Run { meta: run.meta.clone(), ..read_csv_file(&path).unwrap() };
+                (back, true)
+            }
+            Some(options) => (read_mcap_bytes(&mcap_bytes(&run, options)).unwrap(), options.encoding == MessageEncoding::Json),
+        };
+        let (a, b) = (evaluate(&run), evaluate(&back));
+        prop_assert!(!a.stops.is_empty(), "the log has stops");
+        let last = run.time_s[run.time_s.len() - 1];
+        let delta_s = time_tolerance(exact, last);
+        let step = signal::median_step(&run.time_s);
+        assert_figures_close(&a, &b, 0.0, |m, name| if exact { 0.0 } else { perturbation_tolerance(m, name, delta_s, step) })?;
+    }
+}
+
+// ---------------------------------------------------------------- regressions found by the properties
+
+/// Found by `mcap_round_trip`: a JSON message's number read back one unit in the last place off
+/// (`-190.45692228268726` as `-190.4569222826873`), because serde_json's default number parser is
+/// not exact; it now parses with `float_roundtrip`.
+#[test]
+fn regression_json_numbers_read_back_to_the_double_they_were_written_from() {
+    let values = [-190.45692228268726, 0.30000000000000004, 1e23, 2.2250738585072014e-308, 5e-324, 1.7976931348623157e308, 845.8753693756105];
+    let time_s: Vec<f64> = (0..values.len()).map(|i| i as f64 * 0.5011872336272722).collect();
+    let mut run = Run { time_s, ..Run::default() };
+    run.signals.insert(Signal::VehicleSpeed, values.to_vec());
+    let back = read_mcap_bytes(&mcap_bytes(&run, McapOptions::default())).unwrap();
+    for (wrote, read) in values.iter().zip(back.get(Signal::VehicleSpeed).unwrap()) {
+        assert_eq!(wrote.to_bits(), read.to_bits(), "wrote {wrote:e}, read {read:e}");
+    }
+    assert_eq!(back.time_s, run.time_s);
+}
+
+/// Found by `mcap_round_trip`: a run with an exact trigger time but no sampled brake_trigger was
+/// written with its edge as a `/brake` message, which every reader takes for a sample of the
+/// trigger; in CDR and protobuf the sampled `/brake` messages carried the trigger too, as 0. The
+/// run read back with a brake_trigger it never had (on from the edge to the end in JSON, never on
+/// in CDR and protobuf), which then gave the releases instead of the pedal force: a brake event
+/// read back as a stop. Such a run is now refused, with a reason.
+#[test]
+fn regression_trigger_times_without_a_sampled_trigger_are_refused() {
+    let time_s: Vec<f64> = (0..300).map(|i| i as f64 * 0.01).collect();
+    let mut run = Run { time_s: time_s.clone(), ..Run::default() };
+    run.signals.insert(Signal::VehicleSpeed, vec![20.0; time_s.len()]);
+    run.signals.insert(Signal::PedalForce, time_s.iter().map(|&t| if (1.0..2.0).contains(&t) { 100.0 } else { 0.0 }).collect());
+    run.trigger_events_s = vec![0.995];
+    for encoding in [MessageEncoding::Json, MessageEncoding::Cdr, MessageEncoding::Protobuf] {
+        let written = brakeval::write::mcap::write_to(&run, Cursor::new(Vec::new()), McapOptions { encoding, ..McapOptions::default() });
+        let error = written.expect_err("trigger times without a sampled trigger are refused").to_string();
+        assert!(error.contains("1 exact trigger time(s) but no sampled brake_trigger"), "{encoding:?}: {error}");
+    }
+    // With its sampled trigger the run is written, and reads back as it was.
+    run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| if (1.0..2.0).contains(&t) { 1.0 } else { 0.0 }).collect());
+    for encoding in [MessageEncoding::Json, MessageEncoding::Cdr, MessageEncoding::Protobuf] {
+        let back = read_mcap_bytes(&mcap_bytes(&run, McapOptions { encoding, ..McapOptions::default() })).unwrap();
+        assert_eq!(back.signals.keys().collect::<Vec<_>>(), run.signals.keys().collect::<Vec<_>>(), "{encoding:?}");
+        assert_eq!(back.trigger_events_s.len(), 1, "{encoding:?}");
+        assert!((back.trigger_events_s[0] - 0.995).abs() < 1e-9, "{encoding:?}: {:?}", back.trigger_events_s);
+    }
+}
+
+/// Found by `figures_do_not_depend_on_where_the_clock_starts`: a clean stop at 915 Hz on a clock
+/// shifted to Unix time (1.5·10⁹ s, where a time is stored to 0.24 µs) was taken for a 227 Hz
+/// channel interpolated onto the time base, and its coordination time moved by 1.3 ms: the
+/// allowance for that storage precision in telling straight stretches from bends was four times
+/// the error it allows for, and swallowed the bends of the jerk ramp.
+#[test]
+fn regression_a_clean_speed_on_a_unix_time_base_is_every_sample() {
+    let p = Profile { delay_s: 0.05, ramp_s: 0.23837613007742645, ..Profile::new(50.0, 1.0, 3.0) };
+    let spec = LogSpec { duration_s: 6.798817694668343, rate_hz: 915.441651487872, ..LogSpec::road(vec![p], 100.0) };
+    let run = spec.run();
+    let mut shifted = run.clone();
+    for t in shifted.time_s.iter_mut().chain(shifted.trigger_events_s.iter_mut()) {
+        *t += 1.5e9;
+    }
+    let (a, b) = (evaluate(&run), evaluate(&shifted));
+    let (a, b) = (&a.stops[0], &b.stops[0]);
+    assert!(b.notes["peak_decel_mps2"].contains("updated at every sample (915 Hz)"), "{}", b.notes["peak_decel_mps2"]);
+    let (ca, cb) = (a.coordination_time_s.unwrap(), b.coordination_time_s.unwrap());
+    assert!((ca - cb).abs() < 1e-5, "coordination time {ca} at 0 s, {cb} at 1.5e9 s");
 }
