@@ -138,13 +138,29 @@ fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
     }
 
     // A grid fine enough for the smooth estimate: a tenth of the half width (its maximum and
-    // its crossing, interpolated, are then off by well under 0.1 %).
+    // its crossing, interpolated, are then off by well under 0.1 %). Where the channel has no
+    // update within the window (a stretch where the log's clock jumped) there is no estimate:
+    // the grid goes on where the window reaches the next update, so that the work follows the
+    // updates, not the length of the stretch.
     let step = half_width / 10.0;
     let count = ((t_end - t0) / step).floor() as usize + 1;
-    let (mut grid, mut decel) = (Vec::with_capacity(count + 1), Vec::with_capacity(count + 1));
-    for t in (0..count).map(|k| t0 + k as f64 * step).chain(std::iter::once(t_end)) {
+    let (mut grid, mut decel) = (Vec::new(), Vec::new());
+    let mut k = 0;
+    while k <= count {
+        let t = if k < count { t0 + k as f64 * step } else { t_end };
+        k += 1;
         if grid.last().is_some_and(|&last| t <= last) {
             continue;
+        }
+        let next_update = update_time.partition_point(|&u| u <= t - half_width);
+        match update_time.get(next_update) {
+            Some(&u) if u >= t + half_width => {
+                // Nothing within ±half_width of t: skip to the first grid point whose window holds u.
+                k = k.max((((u - half_width - t0) / step).floor() as usize).min(count));
+                continue;
+            }
+            None => k = k.max(count),
+            _ => {}
         }
         let estimate = match ctx.cfg.decel_source {
             DecelSource::Speed => local_line(&update_time, &update_values, t, half_width).map(|(_, slope)| -slope),
