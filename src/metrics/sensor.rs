@@ -328,18 +328,21 @@ fn held_updates(time_s: &[f64], values: &[f64], period: f64) -> (Vec<f64>, Vec<f
     for (k, &s) in starts.iter().enumerate() {
         let e = starts.get(k + 1).copied().unwrap_or(n);
         let mut points: Vec<usize> = Vec::new();
+        // Each point is a sample of the stretch, so there are no more points than samples: a value
+        // held across a jump of the log's clock would otherwise ask for one per period of the jump.
+        let samples = e - s;
         if k == 0 && e < n {
             // Laid back from the change at e.
-            let count = ((time_s[e] - time_s[0]) / period + 1e-6).floor() as usize;
+            let count = (((time_s[e] - time_s[0]) / period + 1e-6).floor() as usize).min(samples);
             points.extend((1..=count).rev().map(|j| nearest(time_s[e] - j as f64 * period, s, e)));
         } else if e == n {
             points.push(s);
-            let count = ((time_s[n - 1] - time_s[s]) / period + 1e-6).floor() as usize;
+            let count = (((time_s[n - 1] - time_s[s]) / period + 1e-6).floor() as usize).min(samples);
             points.extend((1..=count).map(|j| nearest(time_s[s] + j as f64 * period, s, e)));
         } else {
             points.push(s);
             let duration = time_s[e] - time_s[s];
-            let count = ((duration / period).round() as usize).max(1);
+            let count = ((duration / period).round() as usize).clamp(1, samples.max(1));
             points.extend((1..count).map(|j| nearest(time_s[s] + duration * j as f64 / count as f64, s, e)));
         }
         let mut last = None;
@@ -379,7 +382,10 @@ fn corners(time_s: &[f64], values: &[f64], step: f64, period: f64) -> (Vec<f64>,
         t_all.push(t_out[k]);
         v_all.push(v_out[k]);
         if let (Some(&t_next), Some(&v_next)) = (t_out.get(k + 1), v_out.get(k + 1)) {
-            let count = ((t_next - t_out[k]) / period).round() as usize;
+            // No more points than the log has samples between the corners (corners across a jump
+            // of the log's clock would otherwise ask for one per period of the jump).
+            let between = time_s.partition_point(|&t| t < t_next) - time_s.partition_point(|&t| t <= t_out[k]);
+            let count = (((t_next - t_out[k]) / period).round() as usize).min(between + 1);
             for j in 1..count {
                 let f = j as f64 / count as f64;
                 t_all.push(t_out[k] + f * (t_next - t_out[k]));
