@@ -32,10 +32,18 @@ pub fn compute(ctx: &mut StopContext) -> DistanceTime {
             None
         }
     };
+    // A speed already at the stop speed at onset (v0, fitted to the samples before it, above it)
+    // ends the stop where it starts: no time to divide by.
+    let mean_decel = if time > 0.0 {
+        Some(ctx.stop.v0_mps / time)
+    } else {
+        ctx.note("mean_decel_mps2", "the braking time is 0 s: the speed was at the stop speed at onset already");
+        None
+    };
     DistanceTime {
         braking_time_s: Some(time),
         braking_distance_m: Some(distance),
         corrected_distance_m: corrected,
-        mean_decel_mps2: Some(ctx.stop.v0_mps / time),
+        mean_decel_mps2: mean_decel,
     }
 }
