@@ -10,6 +10,7 @@
 
 mod common;
 
+use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
 
@@ -914,6 +915,466 @@ proptest! {
     }
 }
 
+// ---------------------------------------------------------------- 4. hostile bytes
+
+/// Where a damage goes: within the first 64 bytes (headers, magic bytes, a CSV's header row), or
+/// anywhere.
+#[derive(Debug, Clone)]
+enum Place {
+    Head(usize),
+    Anywhere(f64),
+}
+
+impl Place {
+    fn at(&self, len: usize) -> usize {
+        match *self {
+            Place::Head(i) => i.min(len),
+            Place::Anywhere(f) => ((f * len as f64) as usize).min(len),
+        }
+    }
+}
+
+/// One way a file gets damaged.
+#[derive(Debug, Clone)]
+enum Damage {
+    Flip(Place, u8),
+    Set(Place, u8),
+    Insert(Place, Vec<u8>),
+    Delete(Place, usize),
+    Truncate(Place),
+}
+
+fn any_place() -> impl Strategy<Value = Place> {
+    prop_oneof![(0usize..64).prop_map(Place::Head), (0.0..1.0f64).prop_map(Place::Anywhere)]
+}
+
+fn any_damage() -> impl Strategy<Value = Damage> {
+    prop_oneof![
+        4 => (any_place(), 0u8..8).prop_map(|(p, bit)| Damage::Flip(p, bit)),
+        2 => (any_place(), any::<u8>()).prop_map(|(p, b)| Damage::Set(p, b)),
+        2 => (any_place(), prop::collection::vec(any::<u8>(), 1..16)).prop_map(|(p, b)| Damage::Insert(p, b)),
+        2 => (any_place(), 1usize..64).prop_map(|(p, n)| Damage::Delete(p, n)),
+        1 => any_place().prop_map(Damage::Truncate),
+    ]
+}
+
+fn damaged(bytes: &[u8], damages: &[Damage]) -> Vec<u8> {
+    let mut out = bytes.to_vec();
+    for d in damages {
+        let len = out.len();
+        match d {
+            Damage::Flip(p, bit) if len > 0 => {
+                let at = p.at(len - 1);
+                out[at] ^= 1 << bit;
+            }
+            Damage::Set(p, byte) if len > 0 => {
+                let at = p.at(len - 1);
+                out[at] = *byte;
+            }
+            Damage::Insert(p, bytes) => {
+                let at = p.at(len);
+                out.splice(at..at, bytes.iter().copied());
+            }
+            Damage::Delete(p, n) => {
+                let at = p.at(len);
+                out.drain(at..(at + n).min(len));
+            }
+            Damage::Truncate(p) => out.truncate(p.at(len)),
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Bytes as a CSV reader might meet them: often a header brakeval knows, then the characters of
+/// numbers, cells and rows; sometimes any bytes among them.
+fn csv_like_bytes() -> impl Strategy<Value = Vec<u8>> {
+    let text = prop::sample::select(b"0123456789.,;-+eE \t\n\r\"_abcdefghijklmnopqrstuvwxyz".to_vec());
+    let header = prop_oneof![
+        Just(&b""[..]),
+        Just(&b"time_s,vehicle_speed_mps,brake_trigger\n"[..]),
+        Just(&b"time_ms;vehicle_speed_kmh;pedal_force_n;brake_trigger_time_s\n"[..]),
+    ];
+    let body = prop_oneof![
+        4 => prop::collection::vec(text, 0..600),
+        1 => prop::collection::vec(prop_oneof![8 => prop::sample::select(b"0123456789.,\n".to_vec()), 1 => any::<u8>()], 0..600),
+    ];
+    (header, body).prop_map(|(header, body)| [header, &body[..]].concat())
+}
+
+/// What every reader promises of a run it returns: at least two samples, time finite and
+/// strictly increasing, every channel as long as the time base and finite (DESIGN §3.1); and the
+/// metrics take it, with figures or with an error, never a panic.
+fn check_run(run: &Run) -> Result<(), TestCaseError> {
+    prop_assert!(run.time_s.len() >= 2);
+    prop_assert!(run.time_s.iter().all(|t| t.is_finite()), "a time that is not finite");
+    prop_assert!(run.time_s.windows(2).all(|w| w[1] > w[0]), "time that does not increase");
+    for (signal, values) in &run.signals {
+        prop_assert_eq!(values.len(), run.time_s.len(), "{} is not on the time base", signal);
+        prop_assert!(values.iter().all(|v| v.is_finite()), "{} holds a value that is not finite", signal);
+    }
+    if let Ok(evaluation) = brakeval::metrics::evaluate(run, &MetricsConfig::default()) {
+        check_figures(&evaluation)?;
+    }
+    Ok(())
+}
+
+/// A figure is a number or absent (with a note saying why), never NaN or infinite.
+fn check_figures(evaluation: &Evaluation) -> Result<(), TestCaseError> {
+    for stop in &evaluation.stops {
+        for (name, value) in figures(stop) {
+            prop_assert!(value.is_none_or(f64::is_finite), "stop {}: {name} = {value:?}", stop.stop);
+        }
+    }
+    for e in &evaluation.events {
+        let values = [Some(e.t0_s), Some(e.t_release_s), e.v0_kmh, e.v_release_kmh, e.duration_s, e.distance_m, e.mean_decel_mps2, e.energy_j_per_kg];
+        prop_assert!(values.iter().all(|v| v.is_none_or(f64::is_finite)), "event {}: {values:?}", e.event);
+    }
+    Ok(())
+}
+
+/// A run as a reader could return it from a hostile log: 2 to 300 samples whose steps are
+/// mostly short but may be anything up to 10⁷ s (a clock that jumped), at any start within
+/// ±10⁹ s; speeds that stand, jump and stop; a trigger and a pedal force that come and go; wheel,
+/// drum and accelerometer channels or not; blank samples that ingest bridges; exact trigger
+/// times anywhere. Then ingest's own checks (`finish`) as a reader applies them.
+fn any_hostile_run() -> impl Strategy<Value = Run> {
+    let step = prop_oneof![9 => -4.0..-1.0f64, 1 => -1.0..7.0f64].prop_map(|e| 10f64.powf(e));
+    let speed = prop_oneof![2 => Just(0.0), 1 => Just(20.0), 3 => 0.0..60.0f64, 1 => Just(f64::NAN)];
+    let on = prop_oneof![3 => Just(0.0), 2 => Just(1.0), 1 => Just(f64::NAN)];
+    let force = prop_oneof![2 => Just(0.0), 2 => Just(100.0), 2 => 0.0..400.0f64, 1 => Just(f64::NAN)];
+    (2usize..300, -1e9..1e9f64).prop_flat_map(move |(n, start)| {
+        (
+            Just(start),
+            prop::collection::vec(step.clone(), n - 1),
+            prop::collection::vec(speed.clone(), n),
+            prop::collection::vec((any::<bool>(), speed.clone()), n),
+            prop::option::of(prop::collection::vec(on.clone(), n)),
+            prop::option::of(prop::collection::vec(force.clone(), n)),
+            prop::option::of(prop::collection::vec(-15.0..5.0f64, n)),
+            any::<bool>(),
+            prop::collection::vec(0.0..1.0f64, 0..4),
+        )
+    })
+    .prop_filter_map("a run ingest accepts", |(start, steps, speed, wheels, trigger, force, accel, bench, events)| {
+        let mut time_s = vec![start];
+        for step in steps {
+            time_s.push(time_s[time_s.len() - 1] + step);
+        }
+        let (first, last) = (time_s[0], time_s[time_s.len() - 1]);
+        let mut run = Run { label: "hostile".into(), ..Run::default() };
+        run.signals.insert(if bench { Signal::DrumSpeed(brakeval::run::Wheel::Fl) } else { Signal::VehicleSpeed }, speed.clone());
+        for w in brakeval::run::Wheel::ALL {
+            run.signals.insert(Signal::WheelSpeed(w), wheels.iter().map(|(keep, v)| if *keep { *v } else { 0.9 * v }).collect());
+        }
+        if let Some(t) = trigger {
+            run.signals.insert(Signal::BrakeTrigger, t);
+        }
+        if let Some(f) = force {
+            run.signals.insert(Signal::PedalForce, f);
+        }
+        if let Some(a) = accel {
+            run.signals.insert(Signal::AccelX, a);
+        }
+        run.trigger_events_s = events.iter().map(|f| first + f * (last - first)).collect();
+        run.time_s = time_s;
+        ingest::finish(&mut run, &IngestOptions::default()).ok().map(|_| run)
+    })
+}
+
+/// A fixture's bytes.
+fn fixture(path: &str) -> Vec<u8> {
+    std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(path)).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+fn fixture_mapping(path: &str) -> ingest::Mapping {
+    let text = String::from_utf8(fixture(path)).unwrap();
+    ingest::Mapping::parse(&text, path).unwrap()
+}
+
+/// Every CRC of an MCAP file set to 0 ("not computed"), so that damage reaches the records and
+/// messages behind them instead of stopping at a checksum.
+fn without_crcs(bytes: &[u8]) -> Vec<u8> {
+    let mut out = bytes.to_vec();
+    let mut pos = 8;
+    while pos + 9 <= out.len() {
+        let opcode = out[pos];
+        let len = u64::from_le_bytes(out[pos + 1..pos + 9].try_into().unwrap()) as usize;
+        let body = pos + 9;
+        match opcode {
+            // Chunk: start and end times, uncompressed size, then its CRC.
+            0x06 if len >= 28 => out[body + 24..body + 28].fill(0),
+            // Data end: the data section's CRC.
+            0x0F if len >= 4 => out[body..body + 4].fill(0),
+            0x02 => break,
+            _ => {}
+        }
+        pos = body + len;
+    }
+    out
+}
+
+/// A short road stop cut off by the log's end (a recording that stopped early), as the writers
+/// write it.
+fn short_run() -> Run {
+    let p = Profile::new(50.0, 0.3, 8.0);
+    LogSpec { duration_s: 1.2, rate_hz: 50.0, ..LogSpec::road(vec![p], 50.0) }.run()
+}
+
+/// The valid logs that get damaged: brakeval's own in every encoding, uncompressed and
+/// compressed, and logs written by other implementations with their mapping files.
+fn mcap_corpus() -> &'static [(Vec<u8>, Option<ingest::Mapping>)] {
+    static CORPUS: std::sync::OnceLock<Vec<(Vec<u8>, Option<ingest::Mapping>)>> = std::sync::OnceLock::new();
+    CORPUS.get_or_init(|| {
+        let run = short_run();
+        let mut out = Vec::new();
+        for encoding in [MessageEncoding::Json, MessageEncoding::Cdr, MessageEncoding::Protobuf] {
+            for compression in [ChunkCompression::None, ChunkCompression::Zstd, ChunkCompression::Lz4] {
+                out.push((mcap_bytes(&run, McapOptions { encoding, compression, chunk_size: 4096 }), None));
+            }
+        }
+        out.push((fixture("py_reference_lz4.mcap"), None));
+        out.push((fixture("ros2_reference.mcap"), Some(fixture_mapping("ros2_reference.toml"))));
+        out.push((fixture("protobuf_reference.mcap"), Some(fixture_mapping("protobuf_reference.toml"))));
+        out
+    })
+}
+
+fn read_mcap_with(bytes: &[u8], mapping: Option<&ingest::Mapping>) -> brakeval::Result<Run> {
+    let options = IngestOptions { mapping: mapping.cloned(), ..IngestOptions::default() };
+    let mut run = ingest::mcap::read(bytes, bytes.len() as u64, "log.mcap", &options)?;
+    ingest::finish(&mut run, &options)?;
+    Ok(run)
+}
+
+/// One channel of a valid log, for the decoders: its encodings, schema, a few messages and the
+/// paths of their numeric leaves.
+#[derive(Debug)]
+struct DecoderCase {
+    message_encoding: String,
+    schema_encoding: String,
+    schema_name: String,
+    schema: Vec<u8>,
+    messages: Vec<Vec<u8>>,
+    paths: Vec<String>,
+}
+
+fn decoder_corpus() -> &'static [DecoderCase] {
+    static CORPUS: std::sync::OnceLock<Vec<DecoderCase>> = std::sync::OnceLock::new();
+    CORPUS.get_or_init(|| {
+        let run = short_run();
+        let mut files: Vec<Vec<u8>> = [MessageEncoding::Json, MessageEncoding::Cdr, MessageEncoding::Protobuf]
+            .into_iter()
+            .map(|encoding| mcap_bytes(&run, McapOptions { encoding, ..McapOptions::default() }))
+            .collect();
+        for path in ["ros2/many_types.mcap", "ros2/many_types_be.mcap", "ros2/odom_zstd.mcap", "ros2/wheels_lz4.mcap", "protobuf/scalars_lz4.mcap", "protobuf/vehicle_zstd.mcap"] {
+            files.push(fixture(path));
+        }
+        let mut cases: Vec<DecoderCase> = Vec::new();
+        for file in &files {
+            let mut by_channel: BTreeMap<u16, DecoderCase> = BTreeMap::new();
+            for message in mcap::MessageStream::new(file).unwrap() {
+                let message = message.unwrap();
+                let channel = &message.channel;
+                let case = by_channel.entry(channel.id).or_insert_with(|| {
+                    let schema = channel.schema.as_ref();
+                    DecoderCase {
+                        message_encoding: channel.message_encoding.clone(),
+                        schema_encoding: schema.map(|s| s.encoding.clone()).unwrap_or_default(),
+                        schema_name: schema.map(|s| s.name.clone()).unwrap_or_default(),
+                        schema: schema.map(|s| s.data.to_vec()).unwrap_or_default(),
+                        messages: Vec::new(),
+                        paths: Vec::new(),
+                    }
+                });
+                if case.messages.len() < 4 {
+                    case.messages.push(message.data.to_vec());
+                }
+            }
+            for mut case in by_channel.into_values() {
+                let schema = brakeval::ingest::schema::open(&case.message_encoding, &case.schema_encoding, &case.schema_name, &case.schema).unwrap();
+                let mut paths = vec!["time_s".to_string(), "header.stamp".to_string(), "timestamp".to_string()];
+                schema.visit_numeric(&case.messages[0], &mut |path, _, _| paths.push(path.to_string())).unwrap();
+                paths.dedup();
+                // The time fields that the schema has, and every leaf.
+                paths.retain(|p| schema.compile(&[brakeval::ingest::decode::FieldPath::parse(p).unwrap()]).is_ok());
+                case.paths = paths;
+                cases.push(case);
+            }
+        }
+        cases
+    })
+}
+
+proptest! {
+    #![proptest_config(config(300))]
+
+    /// Any bytes into the MCAP reader: a run that keeps the readers' promises, or an error.
+    #[test]
+    fn mcap_reader_takes_any_bytes(bytes in prop::collection::vec(any::<u8>(), 0..2048), magic in 0usize..4) {
+        // Often with the magic bytes at the start (and the end), so that the records get read.
+        let mut file = Vec::new();
+        if magic > 0 {
+            file.extend_from_slice(ingest::mcap::MAGIC_PREFIX);
+        }
+        file.extend_from_slice(&bytes);
+        if magic > 1 {
+            file.extend_from_slice(ingest::mcap::MAGIC_PREFIX);
+        }
+        if let Ok(run) = read_mcap_with(&file, None) {
+            check_run(&run)?;
+        }
+    }
+
+    /// Valid MCAP logs damaged (bits flipped, bytes set, inserted, deleted, the file cut short),
+    /// with their CRCs zeroed or kept: a run that keeps the readers' promises, or an error.
+    #[test]
+    fn mcap_reader_takes_damaged_logs(
+        which in 0usize..12,
+        damages in prop::collection::vec(any_damage(), 1..4),
+        keep_crcs in any::<bool>(),
+    ) {
+        let corpus = mcap_corpus();
+        let (bytes, mapping) = &corpus[which % corpus.len()];
+        let bytes = if keep_crcs { bytes.clone() } else { without_crcs(bytes) };
+        let file = damaged(&bytes, &damages);
+        if let Ok(run) = read_mcap_with(&file, mapping.as_ref()) {
+            check_run(&run)?;
+        }
+    }
+
+    /// Any schema bytes, and damaged valid schemas, into every decoder: a decoder or an error;
+    /// and a decoder that was built compiles the channel's paths and takes its messages, with
+    /// values or errors.
+    #[test]
+    fn decoders_take_any_schema(
+        which in 0usize..64,
+        random in prop::option::of(prop::collection::vec(any::<u8>(), 0..512)),
+        damages in prop::collection::vec(any_damage(), 1..4),
+    ) {
+        let corpus = decoder_corpus();
+        let case = &corpus[which % corpus.len()];
+        let schema = match random {
+            Some(bytes) => bytes,
+            None => damaged(&case.schema, &damages),
+        };
+        let Ok(decoder) = brakeval::ingest::schema::open(&case.message_encoding, &case.schema_encoding, &case.schema_name, &schema) else {
+            return Ok(());
+        };
+        let paths: Vec<brakeval::ingest::decode::FieldPath> =
+            case.paths.iter().map(|p| brakeval::ingest::decode::FieldPath::parse(p).unwrap()).collect();
+        for path in &paths {
+            let _ = decoder.compile(std::slice::from_ref(path));
+        }
+        if let Ok(extractor) = decoder.compile(&paths) {
+            let mut out = vec![0.0; paths.len()];
+            for message in &case.messages {
+                let _ = extractor.extract(message, &mut out);
+            }
+        }
+        for message in &case.messages {
+            let _ = decoder.visit_numeric(message, &mut |_, _, _| {});
+        }
+    }
+
+    /// Any message bytes, and damaged valid messages, into every decoder's extractor and leaf
+    /// visitor: values or an error, never a panic.
+    #[test]
+    fn decoders_take_any_message(
+        which in 0usize..64,
+        random in prop::option::of(prop::collection::vec(any::<u8>(), 0..256)),
+        message in 0usize..4,
+        damages in prop::collection::vec(any_damage(), 1..4),
+    ) {
+        let corpus = decoder_corpus();
+        let case = &corpus[which % corpus.len()];
+        let bytes = match random {
+            Some(bytes) => bytes,
+            None => damaged(&case.messages[message % case.messages.len()], &damages),
+        };
+        let decoder = brakeval::ingest::schema::open(&case.message_encoding, &case.schema_encoding, &case.schema_name, &case.schema).unwrap();
+        let paths: Vec<brakeval::ingest::decode::FieldPath> =
+            case.paths.iter().map(|p| brakeval::ingest::decode::FieldPath::parse(p).unwrap()).collect();
+        let extractor = decoder.compile(&paths).unwrap();
+        let mut out = vec![0.0; paths.len()];
+        let _ = extractor.extract(&bytes, &mut out);
+        let _ = decoder.visit_numeric(&bytes, &mut |_, _, _| {});
+    }
+
+    /// Any text as a field path: parsed or refused.
+    #[test]
+    fn field_paths_parse_any_text(text in "[a-z0-9_.\\[\\]<>= -]{0,24}|\\PC{0,24}") {
+        if let Ok(path) = brakeval::ingest::decode::FieldPath::parse(&text) {
+            prop_assert!(!path.steps.is_empty());
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(config(300))]
+
+    /// The metrics take any run a reader can return: figures that are numbers or absent, or an
+    /// error; never a panic, and no work or memory in proportion to how long the log's clock ran
+    /// rather than to how many samples it holds.
+    #[test]
+    fn metrics_take_any_run_a_reader_returns(run in any_hostile_run()) {
+        check_run(&run)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(config(150))]
+
+    /// CSV-like bytes, and damaged valid CSV logs (brakeval's own; another tool's semicolon CSV
+    /// with decimal commas, through its mapping file), into the CSV reader: a run that keeps the
+    /// readers' promises, or an error.
+    #[test]
+    fn csv_reader_takes_any_bytes(
+        random in prop::option::of(csv_like_bytes()),
+        which in 0usize..2,
+        damages in prop::collection::vec(any_damage(), 1..4),
+    ) {
+        static SEMICOLON: std::sync::OnceLock<(Vec<u8>, ingest::Mapping)> = std::sync::OnceLock::new();
+        let (semicolon, mapping) = SEMICOLON.get_or_init(|| (fixture("csv/pandas_semicolon.csv"), fixture_mapping("csv/pandas_semicolon.toml")));
+        let (bytes, mapping) = match (random, which) {
+            (Some(bytes), _) => (bytes, None),
+            (None, 0) => (damaged(&csv_bytes(&short_run()), &damages), None),
+            (None, _) => (damaged(semicolon, &damages), Some(mapping.clone())),
+        };
+        let dir = common::scratch();
+        let path = dir.path().join("log.csv");
+        std::fs::write(&path, &bytes).unwrap();
+        if let Ok(run) = ingest::read_run(&path, &IngestOptions { mapping, ..IngestOptions::default() }) {
+            check_run(&run)?;
+        }
+    }
+
+    /// Any text, and damaged valid mapping files, into the mapping parser: a mapping or an error;
+    /// a mapping that parses then reads the log it was written for, to a run or an error.
+    #[test]
+    fn mapping_parser_takes_any_text(
+        random in prop::option::of("\\PC{0,200}|[a-z_\\[\\]=\". \n0-9]{0,200}"),
+        which in 0usize..3,
+        damages in prop::collection::vec(any_damage(), 1..4),
+    ) {
+        let (map, log) = [
+            ("ros2_reference.toml", "ros2_reference.mcap"),
+            ("protobuf_reference.toml", "protobuf_reference.mcap"),
+            ("csv/pandas_semicolon.toml", "csv/pandas_semicolon.csv"),
+        ][which];
+        let text = match random {
+            Some(text) => text,
+            None => String::from_utf8_lossy(&damaged(&fixture(map), &damages)).into_owned(),
+        };
+        let Ok(mapping) = ingest::Mapping::parse(&text, "map.toml") else { return Ok(()) };
+        let options = IngestOptions { mapping: Some(mapping), ..IngestOptions::default() };
+        let read = ingest::read_run(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(log), &options);
+        if let Ok(run) = read {
+            check_run(&run)?;
+        }
+    }
+}
+
 // ---------------------------------------------------------------- regressions found by the properties
 
 /// Found by `mcap_round_trip`: a JSON message's number read back one unit in the last place off
@@ -979,4 +1440,81 @@ fn regression_a_clean_speed_on_a_unix_time_base_is_every_sample() {
     assert!(b.notes["peak_decel_mps2"].contains("updated at every sample (915 Hz)"), "{}", b.notes["peak_decel_mps2"]);
     let (ca, cb) = (a.coordination_time_s.unwrap(), b.coordination_time_s.unwrap());
     assert!((ca - cb).abs() < 1e-5, "coordination time {ca} at 0 s, {cb} at 1.5e9 s");
+}
+
+
+
+/// A road log at 100 Hz: 20 m/s, braked at 5 m/s² from `onset_s` to standstill, a trigger on from
+/// the onset; its speed as `speed` makes it from the true one (held, say), and the clock jumping
+/// forward by `jump_s` after `jump_at_s`.
+fn jumping_log(onset_s: f64, jump_at_s: f64, jump_s: f64, speed: impl Fn(usize, f64) -> f64) -> Run {
+    let time_s: Vec<f64> = (0..600).map(|i| i as f64 * 0.01).collect();
+    let true_speed = |t: f64| if t < onset_s { 20.0 } else { (20.0 - 5.0 * (t - onset_s)).max(0.0) };
+    let mut run = Run { label: "jump".into(), ..Run::default() };
+    run.signals.insert(Signal::VehicleSpeed, time_s.iter().enumerate().map(|(i, &t)| speed(i, true_speed(t))).collect());
+    run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| if t >= onset_s { 1.0 } else { 0.0 }).collect());
+    run.time_s = time_s.iter().map(|&t| if t > jump_at_s { t + jump_s } else { t }).collect();
+    ingest::finish(&mut run, &IngestOptions::default()).unwrap();
+    run
+}
+
+/// Found by `metrics_take_any_run_a_reader_returns`: the clock jumping forward by 10⁷ s inside a
+/// stop made the deceleration estimate lay its grid (a point per 5 ms) over the whole jump: 16 GB
+/// asked for at once, and the process aborted. The grid now skips stretches without updates.
+#[test]
+fn regression_a_clock_jump_inside_a_stop_costs_no_memory() {
+    let run = jumping_log(1.0, 2.0, 1e7, |_, v| v);
+    let start = std::time::Instant::now();
+    let evaluation = brakeval::metrics::evaluate(&run, &MetricsConfig::default()).unwrap();
+    assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
+    assert_eq!(evaluation.stops.len(), 1);
+    check_figures(&evaluation).unwrap();
+}
+
+/// Found by `metrics_take_any_run_a_reader_returns`: a held channel (a sensor updated every fifth
+/// sample) across a jump of the clock was given one update per period of the jump, and a channel
+/// drawn as straight lines one point per period between its corners: 2·10⁸ points from 600
+/// samples. There are now never more updates than samples.
+#[test]
+fn regression_a_clock_jump_in_a_held_or_interpolated_channel_adds_no_updates() {
+    use brakeval::metrics::sensor::{Channel, Recording};
+    // Each update held for five samples; the updates off a lattice, as a sensor's are.
+    let held = jumping_log(1.0, 1.52, 1e7, |i, _| {
+        let k = (i / 5) as f64;
+        20.0 - 0.25 * k + 0.03 * (1.7 * k).sin()
+    });
+    // Straight lines between the same updates.
+    let lines = jumping_log(1.0, 1.52, 1e7, |i, _| {
+        let (k, f) = (i / 5, (i % 5) as f64 / 5.0);
+        let at = |k: usize| 20.0 - 0.25 * k as f64 + 0.03 * (1.7 * k as f64).sin();
+        at(k) + f * (at(k + 1) - at(k))
+    });
+    for (run, recording) in [(held, Recording::Held), (lines, Recording::Interpolated)] {
+        let (time, speed) = (&run.time_s, run.get(Signal::VehicleSpeed).unwrap());
+        let channel = Channel::estimate(time, speed);
+        assert_eq!(channel.recording, recording, "{channel:?}");
+        let (update_time, _) = channel.updates(time, speed);
+        assert!(update_time.len() <= time.len(), "{recording:?}: {} updates from {} samples", update_time.len(), time.len());
+        check_figures(&brakeval::metrics::evaluate(&run, &MetricsConfig::default()).unwrap()).unwrap();
+    }
+}
+
+/// Found by `metrics_take_any_run_a_reader_returns`: a speed at 0 but for one sample of 20 m/s
+/// just before a sampled trigger rose: v0, fitted to the samples before the onset, was above the
+/// stop speed, the speed at the onset was not, so the stop ended where it began, and the mean
+/// deceleration v0 / 0 s came out infinite. It is now absent, with a note.
+#[test]
+fn regression_a_stop_of_no_time_has_no_mean_deceleration() {
+    let mut time_s: Vec<f64> = (0..27).map(|i| i as f64 * 0.1).collect();
+    time_s.extend([2.6134885, 2.6159937, 2.616118, 2.6165764, 2.6172694]);
+    let mut run = Run { label: "spike".into(), time_s, ..Run::default() };
+    run.signals.insert(Signal::VehicleSpeed, (0..32).map(|i| if i == 28 { 20.0 } else { 0.0 }).collect());
+    run.signals.insert(Signal::BrakeTrigger, (0..32).map(|i| if i == 31 { 1.0 } else { 0.0 }).collect());
+    ingest::finish(&mut run, &IngestOptions::default()).unwrap();
+    let evaluation = brakeval::metrics::evaluate(&run, &MetricsConfig::default()).unwrap();
+    let stop = &evaluation.stops[0];
+    assert_eq!(stop.braking_time_s, Some(0.0), "{stop:?}");
+    assert_eq!(stop.mean_decel_mps2, None);
+    assert!(stop.notes["mean_decel_mps2"].contains("braking time is 0 s"), "{:?}", stop.notes);
+    check_figures(&evaluation).unwrap();
 }
