@@ -102,7 +102,9 @@ fn reference_for_slip(ctx: &mut StopContext, reference: &[f64], name: &str, samp
     let t_end = ctx.stop.t_end_s.unwrap_or(time[time.len() - 1]);
     let braking = time.partition_point(|&t| t < t0)..time.partition_point(|&t| t <= t_end);
     let channel = Channel::estimate(&time[braking.clone()], &reference[braking]);
-    let window = ctx.window.clone();
+    // The 40→20 km/h window may reach past the stop's own samples (a stop speed above 20 km/h,
+    // a speed that rose again after the stop's end): the reference is smoothed over both.
+    let window = ctx.window.start.min(samples.start)..ctx.window.end.max(samples.end);
     let inside = samples.start - window.start..samples.end - window.start;
     match smoothed_reference(&channel, &time[window.clone()], &reference[window], inside) {
         Some((values, half_width)) => {
