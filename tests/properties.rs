@@ -750,6 +750,10 @@ fn assert_figures_close(a: &Evaluation, b: &Evaluation, shift: f64, tol: impl Fn
 ///
 /// - an interpolated or fitted time moves with the samples it is read from: 8·δ (the factor is
 ///   the leverage of a straight-line fit through samples that each moved by up to δ, with room);
+/// - the coordination time besides is where a slope fitted over ±w crosses a level on the jerk
+///   ramp: the slope moves by its share δ/w (times 4, the fit's leverage), the crossing by that
+///   over the ramp's jerk a/r, so by 4·(r/w)·δ; r ≤ 0.25 s and w ≥ 0.05 s (`any_spec`, the
+///   narrowest window): 20·δ;
 /// - a distance integrates the speed over a window whose ends and inner widths move by δ: the
 ///   ends by v0·8·δ each, the widths by the speed's total variation (v0) times δ;
 /// - a deceleration read from a slope over a 0.1 s window moves with its ends: decel · 8·δ/0.05;
@@ -769,7 +773,8 @@ fn perturbation_tolerance(m: &StopMetrics, name: &str, delta_s: f64, step_s: f64
     let value = figures(m).into_iter().find(|(n, _)| n == name).and_then(|(_, v)| v).unwrap_or(0.0).abs();
     let mfdd_distance = (0.8f64.powi(2) - 0.1f64.powi(2)) * v0 * v0 / (2.0 * decel);
     let own = match name {
-        "t0_s" | "t_end_s" | "braking_time_s" | "coordination_time_s" => time,
+        "t0_s" | "t_end_s" | "braking_time_s" => time,
+        "coordination_time_s" => time + 20.0 * delta_s,
         "v0_kmh" => 3.6 * decel * time,
         "braking_distance_m" | "corrected_distance_m" => distance,
         "mfdd_mps2" => value * (distance / mfdd_distance + 2.0 * time * 3.6 * decel / (v0 * 3.6).max(1.0)),
@@ -1518,3 +1523,31 @@ fn regression_a_stop_of_no_time_has_no_mean_deceleration() {
     assert!(stop.notes["mean_decel_mps2"].contains("braking time is 0 s"), "{:?}", stop.notes);
     check_figures(&evaluation).unwrap();
 }
+
+
+/// Found by `metrics_take_any_run_a_reader_returns`: a speed that rose again after a stop's end
+/// (and a clock that jumped) put the 40→20 km/h window past the samples the stop's figures are
+/// computed on, and the slip reference was indexed past them: a panic. The same came of a stop
+/// speed above 20 km/h. The reference is now smoothed over the window's samples too.
+#[test]
+fn regression_a_40_20_window_past_the_stop_end_is_no_panic() {
+    const OOB_TIME: [f64; 63] = [992522224.6116283, 992522224.7116283, 992522224.8116283, 992522224.8140953, 992522224.9140953, 992522224.9142014, 992522224.9143555, 999841666.3937169, 999841666.3938493, 999841667.3938493, 999841667.4938493, 999841667.5938493, 999841667.6938493, 999841667.7245713, 999841667.7247099, 999841667.7299502, 999841667.7465012, 999841667.7644377, 999841667.7682743, 999841667.7684135, 999841668.7684135, 999841668.8684136, 999841668.9684136, 999841669.0684136, 999841669.1684136, 999841669.2684137, 999841669.3684137, 999841669.4684137, 999841669.5684137, 999841669.6684138, 999841669.7684138, 999841669.8684138, 999841669.9684138, 999841670.0684139, 999841670.1684139, 999841670.2684139, 999841670.3684139, 999841670.468414, 999841670.568414, 999841670.668414, 999841670.768414, 999841670.868414, 999841670.9684141, 999841671.0684141, 999841671.1684141, 999841671.2684141, 999841671.3684142, 999841671.4684142, 999841671.5684142, 999841671.6684142, 999841671.7684143, 999841671.8684143, 999841671.9684143, 999841672.0684143, 999841672.1684144, 999841672.2684144, 999841672.3684144, 999841672.4684144, 999841672.5684144, 999841672.6684145, 999841672.7684145, 999841672.8684145, 999841672.9684145];
+    const OOB_SPEED: [f64; 63] = [0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0, 44.60962843484207, 0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 15.09736567224647, 20.0, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    const OOB_EVENT: f64 = 996747562.0118603;
+    let mut run = Run { label: "rising".into(), time_s: OOB_TIME.to_vec(), trigger_events_s: vec![OOB_EVENT], ..Run::default() };
+    run.signals.insert(Signal::VehicleSpeed, OOB_SPEED.to_vec());
+    for w in brakeval::run::Wheel::ALL {
+        run.signals.insert(Signal::WheelSpeed(w), vec![0.0; OOB_TIME.len()]);
+    }
+    ingest::finish(&mut run, &IngestOptions::default()).unwrap();
+    let evaluation = brakeval::metrics::evaluate(&run, &MetricsConfig::default()).unwrap();
+    check_figures(&evaluation).unwrap();
+    // A clean stop with the stop speed at 25 km/h: its 40→20 km/h window ends 1.4 s past it.
+    let p = Profile::new(60.0, 1.0, 1.0);
+    let run = LogSpec { noise_mps: 0.02, ..LogSpec::road(vec![p], 100.0) }.run();
+    let cfg = MetricsConfig { stop_speed_kmh: 25.0, ..MetricsConfig::default() };
+    let evaluation = brakeval::metrics::evaluate(&run, &cfg).unwrap();
+    assert!(evaluation.stops[0].slip_rms_pct.is_some(), "{:?}", evaluation.stops[0].notes);
+    check_figures(&evaluation).unwrap();
+}
+
