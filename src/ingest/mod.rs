@@ -70,20 +70,11 @@ pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
         .read_to_end(&mut head)
         .map_err(|e| Error::input(label, format!("cannot read: {e}")))?;
     file.seek(SeekFrom::Start(0)).map_err(|e| Error::input(label, format!("cannot read: {e}")))?;
-    if head.len() < mcap::MAGIC_PREFIX.len() && mcap::MAGIC_PREFIX.starts_with(&head) {
-        return Err(Error::input(
-            label,
-            format!("truncated at byte offset {}: the file ends inside the MCAP magic bytes", head.len()),
-        ));
-    }
-    if head.starts_with(mcap::MAGIC_PREFIX) {
+    if has_mcap_magic(&head, label)? {
         return Ok(Opened { file, len, head, format: LogFormat::Mcap });
     }
     if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
-        return Err(Error::input(
-            label,
-            "not an MCAP file: it does not begin with the MCAP magic bytes (0x89 'MCAP0'); it may be damaged or another format",
-        ));
+        return Err(not_mcap(label));
     }
     if head.iter().take(4096).any(|&b| b == 0) {
         return Err(Error::input(
@@ -94,17 +85,52 @@ pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
     Ok(Opened { file, len, head, format: LogFormat::Csv })
 }
 
+/// Whether a file's first bytes are the MCAP magic bytes; a file that ends inside them is an error.
+fn has_mcap_magic(head: &[u8], label: &str) -> Result<bool> {
+    if head.len() < mcap::MAGIC_PREFIX.len() && mcap::MAGIC_PREFIX.starts_with(head) {
+        return Err(Error::input(
+            label,
+            format!("truncated at byte offset {}: the file ends inside the MCAP magic bytes", head.len()),
+        ));
+    }
+    Ok(head.starts_with(mcap::MAGIC_PREFIX))
+}
+
+fn not_mcap(label: &str) -> Error {
+    Error::input(label, "not an MCAP file: it does not begin with the MCAP magic bytes (0x89 'MCAP0'); it may be damaged or another format")
+}
+
 /// Read one log. The format is told by its content (MCAP magic bytes), not its extension.
 pub fn read_run(path: &Path, options: &IngestOptions) -> Result<Run> {
     let label = path.display().to_string();
     let Opened { file, len, head, format } = open_log(path, &label)?;
-    let mut run = match format {
+    let run = match format {
         LogFormat::Mcap => mcap::read(std::io::BufReader::with_capacity(1 << 16, file), len, &label, options)?,
         LogFormat::Csv => {
             drop(file);
             csv::read(&head, path, &label, options)?
         }
     };
+    complete(run, label, options)
+}
+
+/// Read an MCAP log held in memory as [`read_run`] reads one from a file: the same checks, errors
+/// and run, with `label` naming it in messages. For logs that do not come from a file (and for
+/// the fuzz targets, which hand the reader arbitrary bytes).
+pub fn read_mcap_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Result<Run> {
+    if bytes.is_empty() {
+        return Err(Error::input(label, "the file is empty (0 bytes); expected an MCAP log"));
+    }
+    if !has_mcap_magic(bytes, label)? {
+        return Err(not_mcap(label));
+    }
+    let run = mcap::read(bytes, bytes.len() as u64, label, options)?;
+    complete(run, label.to_string(), options)
+}
+
+/// What every log gets once its reader is done: its label, the mapping file's run metadata, and
+/// [`finish`]'s checks and repairs.
+fn complete(mut run: Run, label: String, options: &IngestOptions) -> Result<Run> {
     run.label = label;
     if let Some(m) = &options.mapping {
         apply_mapping_meta(&mut run, m);
