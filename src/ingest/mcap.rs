@@ -306,6 +306,97 @@ fn read_u64(b: &[u8]) -> u64 {
     u64::from_le_bytes(bytes)
 }
 
+/// How the length-prefixed parts of a record are laid out (MCAP specification, "Records").
+#[derive(Clone, Copy)]
+enum Part {
+    /// Fixed-size fields of this many bytes.
+    Fixed(usize),
+    /// A string: a u32 length, then its bytes.
+    Str(&'static str),
+    /// A map of strings to strings: a u32 length in bytes, then key and value strings.
+    StrMap(&'static str),
+    /// A map or array of fixed-size entries, or bytes: a u32 length in bytes, then those bytes.
+    Sized32(&'static str),
+    /// Bytes with a u64 length.
+    Sized64(&'static str),
+}
+
+/// Check that each string, map, array and byte string of a record fits in the record, before the
+/// record is given to the `mcap` crate: it reserves the length a string claims before reading it,
+/// so a damaged length (up to 4 GiB) would be allocated first. `Err` names the record, the field
+/// and the lengths. A record too short for its fixed fields is left to the crate, whose error says
+/// so without allocating.
+pub fn check_record_lengths(opcode: u8, body: &[u8]) -> std::result::Result<(), String> {
+    use Part::*;
+    let (record, parts): (&str, &[Part]) = match opcode {
+        op::HEADER => ("header", &[Str("profile"), Str("library")]),
+        op::SCHEMA => ("schema", &[Fixed(2), Str("name"), Str("encoding"), Sized32("data")]),
+        op::CHANNEL => ("channel", &[Fixed(4), Str("topic"), Str("message_encoding"), StrMap("metadata")]),
+        op::CHUNK => ("chunk", &[Fixed(28), Str("compression"), Sized64("records")]),
+        op::MESSAGE_INDEX => ("message index", &[Fixed(2), Sized32("records")]),
+        op::CHUNK_INDEX => ("chunk index", &[Fixed(32), Sized32("message_index_offsets"), Fixed(8), Str("compression")]),
+        op::ATTACHMENT => ("attachment", &[Fixed(16), Str("name"), Str("media_type"), Sized64("data")]),
+        op::ATTACHMENT_INDEX => ("attachment index", &[Fixed(40), Str("name"), Str("media_type")]),
+        op::STATISTICS => ("statistics", &[Fixed(42), Sized32("channel_message_counts")]),
+        op::METADATA => ("metadata", &[Str("name"), StrMap("metadata")]),
+        op::METADATA_INDEX => ("metadata index", &[Fixed(16), Str("name")]),
+        // Fixed-size records (footer, summary offset, data end), a message (its payload is the
+        // rest of the record), or an opcode the crate does not parse.
+        _ => return Ok(()),
+    };
+    let mut pos = 0usize;
+    // The length at `pos` (4 or 8 bytes), checked against the bytes after it; `None` when the
+    // record ends inside the length itself.
+    let sized = |pos: usize, width: usize, field: &str| -> std::result::Result<Option<usize>, String> {
+        let Some(bytes) = body.get(pos..pos + width) else { return Ok(None) };
+        let mut le = [0u8; 8];
+        le[..width].copy_from_slice(bytes);
+        let claimed = u64::from_le_bytes(le);
+        let left = body.len() - pos - width;
+        if claimed > left as u64 {
+            return Err(format!(
+                "the {record} record's {field} claims {claimed} bytes, but only {left} of the record's {} are left",
+                body.len()
+            ));
+        }
+        Ok(Some(width + claimed as usize))
+    };
+    for part in parts {
+        let step = match *part {
+            Fixed(n) => (pos + n <= body.len()).then_some(n),
+            Str(field) | Sized32(field) => sized(pos, 4, field)?,
+            Sized64(field) => sized(pos, 8, field)?,
+            StrMap(field) => match sized(pos, 4, field)? {
+                None => None,
+                Some(len) => {
+                    // Its keys and values, as the crate reads them: until the map's length is used.
+                    let end = pos + len;
+                    let mut at = pos + 4;
+                    let mut entry = 0usize;
+                    while at < end {
+                        let which = if entry % 2 == 0 { "key" } else { "value" };
+                        match sized(at, 4, &format!("{field} {which} {}", entry / 2))? {
+                            Some(n) => at += n,
+                            None => break,
+                        }
+                        entry += 1;
+                    }
+                    Some(len)
+                }
+            },
+        };
+        let Some(step) = step else { return Ok(()) };
+        pos += step;
+    }
+    Ok(())
+}
+
+/// [`mcap::parse_record`], once [`check_record_lengths`] has found the record's lengths sound.
+fn parse_record(opcode: u8, body: &[u8]) -> std::result::Result<Record<'_>, String> {
+    check_record_lengths(opcode, body).map_err(|e| format!("{e}: the file is damaged"))?;
+    mcap::parse_record(opcode, body).map_err(|e| e.to_string())
+}
+
 /// The records of a decompressed chunk: (opcode, body, offset in the chunk).
 fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl Iterator<Item = Result<(u8, &'b [u8], Place)>> + 'b {
     let len = buf.len() as u64;
@@ -340,7 +431,7 @@ fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl I
 /// chunk that decompresses to more than its header says fails at once instead of filling memory.
 fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
     let err = |m: String| place_error(label, chunk.place, m);
-    let record = mcap::parse_record(op::CHUNK, &chunk.body).map_err(|e| err(format!("cannot parse the chunk: {e}")))?;
+    let record = parse_record(op::CHUNK, &chunk.body).map_err(|e| err(format!("cannot parse the chunk: {e}")))?;
     let Record::Chunk { header, data } = record else { return Ok(Vec::new()) };
     if header.uncompressed_size > MAX_CHUNK_BYTES {
         return Err(err(format!(
@@ -600,7 +691,7 @@ impl<'a> Reader<'a> {
         match opcode {
             op::MESSAGE => self.message(&self.channels.read().unwrap_or_else(|e| e.into_inner()), body, place, data, scratch),
             op::CHANNEL | op::SCHEMA | op::METADATA => {
-                let record = mcap::parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the record: {e}")))?;
+                let record = parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the record: {e}")))?;
                 match record {
                     Record::Channel(channel) => self.channel(channel, place),
                     Record::Schema { header, data } => {
@@ -618,7 +709,7 @@ impl<'a> Reader<'a> {
                 }
             }
             op::DATA_END => {
-                let record = mcap::parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the data-end record: {e}")))?;
+                let record = parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the data-end record: {e}")))?;
                 if let (Record::DataEnd(end), Some(computed)) = (record, data_crc) {
                     // A stored CRC of 0 means "not computed".
                     if end.data_section_crc != 0 && computed != end.data_section_crc {
@@ -1064,6 +1155,64 @@ mod tests {
 
     fn read_bytes(bytes: &[u8], workers: usize) -> Result<Run> {
         read_with(bytes, bytes.len() as u64, "log.mcap", &IngestOptions::default(), workers)
+    }
+
+    fn string(s: &str) -> Vec<u8> {
+        let mut out = (s.len() as u32).to_le_bytes().to_vec();
+        out.extend_from_slice(s.as_bytes());
+        out
+    }
+
+    /// A channel record: id 1, schema 0, topic, encoding, metadata (its entries as bytes).
+    fn channel_body(topic: &[u8], metadata: &[u8]) -> Vec<u8> {
+        let mut body = vec![1, 0, 0, 0];
+        body.extend_from_slice(topic);
+        body.extend_from_slice(&string("json"));
+        body.extend_from_slice(&(metadata.len() as u32).to_le_bytes());
+        body.extend_from_slice(metadata);
+        body
+    }
+
+    #[test]
+    fn record_lengths_beyond_the_record_are_refused_before_parsing() {
+        let good = channel_body(&string("/vehicle"), &[string("k"), string("v")].concat());
+        assert!(check_record_lengths(op::CHANNEL, &good).is_ok());
+        assert!(parse_record(op::CHANNEL, &good).is_ok());
+
+        // A topic claiming 1.7 GB: the crate would reserve it before finding the record short.
+        let mut topic = 1_701_146_739u32.to_le_bytes().to_vec();
+        topic.extend_from_slice(b"/vehicle");
+        let e = check_record_lengths(op::CHANNEL, &channel_body(&topic, &[])).unwrap_err();
+        assert_eq!(e, "the channel record's topic claims 1701146739 bytes, but only 20 of the record's 28 are left");
+        // A metadata value, and the map's own length.
+        let mut value = u32::MAX.to_le_bytes().to_vec();
+        value.extend_from_slice(b"v");
+        let e = check_record_lengths(op::CHANNEL, &channel_body(&string("/t"), &[string("k"), value].concat())).unwrap_err();
+        assert!(e.starts_with("the channel record's metadata value 0 claims 4294967295 bytes, but only 1 of"), "{e}");
+        let mut body = channel_body(&string("/t"), &[]);
+        let at = body.len() - 4;
+        body[at..].copy_from_slice(&1000u32.to_le_bytes());
+        assert!(check_record_lengths(op::CHANNEL, &body).unwrap_err().starts_with("the channel record's metadata claims 1000 bytes"));
+
+        // Metadata (the record the fuzzer found it with), schema, chunk and header records.
+        let mut metadata = string(RUN_METADATA);
+        metadata.extend_from_slice(&9u32.to_le_bytes());
+        metadata.extend_from_slice(&string("k"));
+        metadata.extend_from_slice(&0x6572_6b61u32.to_le_bytes());
+        assert!(check_record_lengths(op::METADATA, &metadata).unwrap_err().starts_with("the metadata record's metadata value 0 claims 1701997409 bytes"));
+        let mut schema = vec![1, 0];
+        schema.extend_from_slice(&string("T"));
+        schema.extend_from_slice(&0x4000_0000u32.to_le_bytes());
+        assert!(check_record_lengths(op::SCHEMA, &schema).unwrap_err().starts_with("the schema record's encoding claims 1073741824 bytes"));
+        let mut chunk = vec![0; 28];
+        chunk.extend_from_slice(&0xFFFF_FFFFu32.to_le_bytes());
+        assert!(check_record_lengths(op::CHUNK, &chunk).unwrap_err().starts_with("the chunk record's compression claims 4294967295 bytes"));
+        let header = [string("x"), 99u32.to_le_bytes().to_vec()].concat();
+        assert!(check_record_lengths(op::HEADER, &header).unwrap_err().starts_with("the header record's library claims 99 bytes"));
+
+        // A record too short for its fixed fields is the crate's to refuse.
+        assert!(check_record_lengths(op::CHANNEL, &[1, 0]).is_ok());
+        assert!(parse_record(op::CHANNEL, &[1, 0]).is_err());
     }
 
     #[test]

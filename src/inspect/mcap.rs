@@ -170,7 +170,8 @@ pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
                 fed += got as u64;
             }
             Ok(LinearReadEvent::Record { opcode, data }) => {
-                let record = mcap::parse_record(opcode, data)
+                let record = crate::ingest::mcap::check_record_lengths(opcode, data)
+                    .and_then(|()| mcap::parse_record(opcode, data).map_err(|e| e.to_string()))
                     .map_err(|e| Error::input(label, format!("at byte offset {offset}: cannot parse the record (opcode {opcode:#04x}): {e}; the file is damaged")))?;
                 footer_at = (opcode == mcap::records::op::FOOTER).then_some(offset);
                 walk.record(record, Place::Top(offset), label)?;
