@@ -397,8 +397,9 @@ fn parse_record(opcode: u8, body: &[u8]) -> std::result::Result<Record<'_>, Stri
     mcap::parse_record(opcode, body).map_err(|e| e.to_string())
 }
 
-/// The records of a decompressed chunk: (opcode, body, offset in the chunk).
-fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl Iterator<Item = Result<(u8, &'b [u8], Place)>> + 'b {
+/// The records of a decompressed chunk, as they lie: (opcode, body, offset in the chunk). An
+/// error (a record header cut off, a record longer than the rest of the chunk) ends the walk.
+fn raw_chunk_records(buf: &[u8]) -> impl Iterator<Item = std::result::Result<(u8, &[u8], u64), (u64, String)>> + '_ {
     let len = buf.len() as u64;
     let mut pos = 0u64;
     let mut failed = false;
@@ -406,82 +407,115 @@ fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl I
         if pos >= len || failed {
             return None;
         }
-        let place = Place { offset: chunk_offset, in_chunk: Some(pos) };
         failed = true;
         if pos + 9 > len {
-            return Some(Err(place_error(label, place, "the chunk ends inside a record header: the chunk is damaged")));
+            return Some(Err((pos, "the chunk ends inside a record header: the chunk is damaged".to_string())));
         }
         let opcode = buf[pos as usize];
         let body_len = read_u64(&buf[pos as usize + 1..]);
         let Some(body_end) = (pos + 9).checked_add(body_len).filter(|&e| e <= len) else {
-            return Some(Err(place_error(
-                label,
-                place,
+            return Some(Err((
+                pos,
                 format!("a record (opcode {opcode:#04x}) claims {body_len} bytes, past the end of its chunk: the chunk is damaged"),
             )));
         };
         failed = false;
         let body = &buf[pos as usize + 9..body_end as usize];
+        let at = pos;
         pos = body_end;
-        Some(Ok((opcode, body, place)))
+        Some(Ok((opcode, body, at)))
     })
 }
 
-/// Decompress and check one chunk. The decoder is read through `take(declared + 1)`, so that a
-/// chunk that decompresses to more than its header says fails at once instead of filling memory.
+/// The records of a decompressed chunk: (opcode, body, place).
+fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl Iterator<Item = Result<(u8, &'b [u8], Place)>> + 'b {
+    let place = move |pos| Place { offset: chunk_offset, in_chunk: Some(pos) };
+    raw_chunk_records(buf).map(move |r| match r {
+        Ok((opcode, body, pos)) => Ok((opcode, body, place(pos))),
+        Err((pos, message)) => Err(place_error(label, place(pos), message)),
+    })
+}
+
+/// The records of a chunk decompressed by [`decompress_chunk`], each parsed by the `mcap` crate
+/// once [`check_record_lengths`] has found its lengths sound. An error is the message (which says
+/// the chunk is damaged); it ends the walk.
+pub fn parsed_chunk_records(buf: &[u8]) -> impl Iterator<Item = std::result::Result<Record<'_>, String>> + '_ {
+    let mut failed = false;
+    raw_chunk_records(buf).map_while(move |r| {
+        if failed {
+            return None;
+        }
+        let parsed = r.map_err(|(_, message)| message).and_then(|(opcode, body, _)| {
+            check_record_lengths(opcode, body).map_err(|e| format!("{e}: the chunk is damaged"))?;
+            mcap::parse_record(opcode, body).map_err(|e| format!("cannot parse the record (opcode {opcode:#04x}): {e}; the chunk is damaged"))
+        });
+        failed = parsed.is_err();
+        Some(parsed)
+    })
+}
+
+/// Decompress and check one chunk.
 fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
     let err = |m: String| place_error(label, chunk.place, m);
     let record = parse_record(op::CHUNK, &chunk.body).map_err(|e| err(format!("cannot parse the chunk: {e}")))?;
     let Record::Chunk { header, data } = record else { return Ok(Vec::new()) };
+    decompress_chunk(&header, &data).map_err(err)
+}
+
+/// A chunk's records decompressed (none, zstd, lz4) and checked against its header: no larger
+/// than [`MAX_CHUNK_BYTES`], the size and CRC the header gives. The decoder is read through
+/// `take(declared + 1)`, so that a chunk that decompresses to more than its header says fails at
+/// once instead of filling memory. An error is the message, without the place.
+pub fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> std::result::Result<Vec<u8>, String> {
     if header.uncompressed_size > MAX_CHUNK_BYTES {
-        return Err(err(format!(
+        return Err(format!(
             "the chunk claims {} uncompressed bytes, more than brakeval accepts ({} MiB)",
             header.uncompressed_size,
             MAX_CHUNK_BYTES >> 20
-        )));
+        ));
     }
     let declared = header.uncompressed_size;
     // Reserve no more than the compressed data could plausibly expand to, whatever the header claims.
     let mut buf = Vec::with_capacity(declared.min(data.len() as u64 * 64 + 4096) as usize);
     let read = |reader: &mut dyn Read, buf: &mut Vec<u8>, codec: &str| {
-        reader.take(declared + 1).read_to_end(buf).map(|_| ()).map_err(|e| err(format!("{codec} decompression failed: {e}; the chunk is damaged")))
+        reader.take(declared + 1).read_to_end(buf).map(|_| ()).map_err(|e| format!("{codec} decompression failed: {e}; the chunk is damaged"))
     };
     match header.compression.as_str() {
         "" => buf.extend_from_slice(&data),
         // In one call, into the buffer reserved for the declared size, when that size is one the
         // compressed data could plausibly expand to: zstd then fails rather than write past it.
         "zstd" if buf.capacity() as u64 >= declared => {
-            let mut decompressor = zstd::bulk::Decompressor::new().map_err(|e| err(format!("cannot start zstd decompression: {e}")))?;
+            let mut decompressor = zstd::bulk::Decompressor::new().map_err(|e| format!("cannot start zstd decompression: {e}"))?;
             decompressor
                 .decompress_to_buffer(&data[..], &mut buf)
-                .map_err(|e| err(format!("zstd decompression failed: {e}; the chunk is damaged or decompresses to more than the {declared} bytes its header says")))?;
+                .map_err(|e| format!("zstd decompression failed: {e}; the chunk is damaged or decompresses to more than the {declared} bytes its header says"))?;
         }
         "zstd" => {
             let mut decoder = zstd::stream::read::Decoder::with_buffer(&data[..])
-                .map_err(|e| err(format!("cannot start zstd decompression: {e}")))?;
+                .map_err(|e| format!("cannot start zstd decompression: {e}"))?;
             read(&mut decoder, &mut buf, "zstd")?;
         }
         "lz4" => {
-            let mut decoder = lz4::Decoder::new(&data[..]).map_err(|e| err(format!("cannot start lz4 decompression: {e}")))?;
+            let mut decoder = lz4::Decoder::new(&data[..]).map_err(|e| format!("cannot start lz4 decompression: {e}"))?;
             read(&mut decoder, &mut buf, "lz4")?;
         }
         other => {
-            return Err(err(format!("chunk compression \"{other}\" is not supported (brakeval reads none, zstd and lz4)")));
+            return Err(format!("chunk compression \"{other}\" is not supported (brakeval reads none, zstd and lz4)"));
         }
     }
     if buf.len() as u64 > declared {
-        return Err(err(format!("the chunk decompresses to more than the {declared} bytes its header says: the chunk is damaged")));
+        return Err(format!("the chunk decompresses to more than the {declared} bytes its header says: the chunk is damaged"));
     }
     if (buf.len() as u64) < declared {
-        return Err(err(format!("the chunk decompresses to {} bytes but its header says {declared}: the chunk is damaged", buf.len())));
+        return Err(format!("the chunk decompresses to {} bytes but its header says {declared}: the chunk is damaged", buf.len()));
     }
     if header.uncompressed_crc != 0 {
         let computed = crc32fast::hash(&buf);
         if computed != header.uncompressed_crc {
-            return Err(err(format!(
+            return Err(format!(
                 "chunk CRC mismatch (stored {:08X}, computed {computed:08X}): the chunk is damaged",
                 header.uncompressed_crc
-            )));
+            ));
         }
     }
     Ok(buf)

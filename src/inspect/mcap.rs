@@ -233,21 +233,14 @@ impl Walk {
             }
             Record::Chunk { header, data } => {
                 let Place::Top(chunk) = place else { return Err(err("a chunk inside a chunk".into())) };
-                if header.uncompressed_size > crate::ingest::mcap::MAX_CHUNK_BYTES {
-                    return Err(err(format!(
-                        "the chunk claims {} uncompressed bytes, more than brakeval accepts ({} MiB)",
-                        header.uncompressed_size,
-                        crate::ingest::mcap::MAX_CHUNK_BYTES >> 20
-                    )));
-                }
                 self.log.chunks += 1;
-                let compression = header.compression.clone();
-                let inner = mcap::read::ChunkReader::new(header, &data).map_err(|e| err(format!("cannot read the chunk (compression \"{compression}\"): {e}")))?;
-                for (k, record) in inner.enumerate() {
+                // Decompressed, checked and walked as `metrics` reads it (the mcap crate's chunk
+                // reader would parse a record before its lengths are checked).
+                let records = crate::ingest::mcap::decompress_chunk(&header, &data)
+                    .map_err(|e| Error::input(label, format!("at the chunk at byte offset {chunk}: {e}")))?;
+                for (k, record) in crate::ingest::mcap::parsed_chunk_records(&records).enumerate() {
                     let place = Place::InChunk { chunk, record: k as u64 };
-                    let record = record.map_err(|e| {
-                        Error::input(label, format!("at {}: {e}; the chunk is damaged", place.describe()))
-                    })?;
+                    let record = record.map_err(|e| Error::input(label, format!("at {}: {e}", place.describe())))?;
                     self.record(record, place, label)?;
                 }
             }
