@@ -329,8 +329,100 @@ fn read_u64(b: &[u8]) -> u64 {
     u64::from_le_bytes(bytes)
 }
 
-/// The records of a decompressed chunk: (opcode, body, offset in the chunk).
-fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl Iterator<Item = Result<(u8, &'b [u8], Place)>> + 'b {
+/// How the length-prefixed parts of a record are laid out (MCAP specification, "Records").
+#[derive(Clone, Copy)]
+enum Part {
+    /// Fixed-size fields of this many bytes.
+    Fixed(usize),
+    /// A string: a u32 length, then its bytes.
+    Str(&'static str),
+    /// A map of strings to strings: a u32 length in bytes, then key and value strings.
+    StrMap(&'static str),
+    /// A map or array of fixed-size entries, or bytes: a u32 length in bytes, then those bytes.
+    Sized32(&'static str),
+    /// Bytes with a u64 length.
+    Sized64(&'static str),
+}
+
+/// Check that each string, map, array and byte string of a record fits in the record, before the
+/// record is given to the `mcap` crate: it reserves the length a string claims before reading it,
+/// so a damaged length (up to 4 GiB) would be allocated first. `Err` names the record, the field
+/// and the lengths. A record too short for its fixed fields is left to the crate, whose error says
+/// so without allocating.
+pub fn check_record_lengths(opcode: u8, body: &[u8]) -> std::result::Result<(), String> {
+    use Part::*;
+    let (record, parts): (&str, &[Part]) = match opcode {
+        op::HEADER => ("header", &[Str("profile"), Str("library")]),
+        op::SCHEMA => ("schema", &[Fixed(2), Str("name"), Str("encoding"), Sized32("data")]),
+        op::CHANNEL => ("channel", &[Fixed(4), Str("topic"), Str("message_encoding"), StrMap("metadata")]),
+        op::CHUNK => ("chunk", &[Fixed(28), Str("compression"), Sized64("records")]),
+        op::MESSAGE_INDEX => ("message index", &[Fixed(2), Sized32("records")]),
+        op::CHUNK_INDEX => ("chunk index", &[Fixed(32), Sized32("message_index_offsets"), Fixed(8), Str("compression")]),
+        op::ATTACHMENT => ("attachment", &[Fixed(16), Str("name"), Str("media_type"), Sized64("data")]),
+        op::ATTACHMENT_INDEX => ("attachment index", &[Fixed(40), Str("name"), Str("media_type")]),
+        op::STATISTICS => ("statistics", &[Fixed(42), Sized32("channel_message_counts")]),
+        op::METADATA => ("metadata", &[Str("name"), StrMap("metadata")]),
+        op::METADATA_INDEX => ("metadata index", &[Fixed(16), Str("name")]),
+        // Fixed-size records (footer, summary offset, data end), a message (its payload is the
+        // rest of the record), or an opcode the crate does not parse.
+        _ => return Ok(()),
+    };
+    let mut pos = 0usize;
+    // The length at `pos` (4 or 8 bytes), checked against the bytes after it; `None` when the
+    // record ends inside the length itself.
+    let sized = |pos: usize, width: usize, field: &str| -> std::result::Result<Option<usize>, String> {
+        let Some(bytes) = body.get(pos..pos + width) else { return Ok(None) };
+        let mut le = [0u8; 8];
+        le[..width].copy_from_slice(bytes);
+        let claimed = u64::from_le_bytes(le);
+        let left = body.len() - pos - width;
+        if claimed > left as u64 {
+            return Err(format!(
+                "the {record} record's {field} claims {claimed} bytes, but only {left} of the record's {} are left",
+                body.len()
+            ));
+        }
+        Ok(Some(width + claimed as usize))
+    };
+    for part in parts {
+        let step = match *part {
+            Fixed(n) => (pos + n <= body.len()).then_some(n),
+            Str(field) | Sized32(field) => sized(pos, 4, field)?,
+            Sized64(field) => sized(pos, 8, field)?,
+            StrMap(field) => match sized(pos, 4, field)? {
+                None => None,
+                Some(len) => {
+                    // Its keys and values, as the crate reads them: until the map's length is used.
+                    let end = pos + len;
+                    let mut at = pos + 4;
+                    let mut entry = 0usize;
+                    while at < end {
+                        let which = if entry % 2 == 0 { "key" } else { "value" };
+                        match sized(at, 4, &format!("{field} {which} {}", entry / 2))? {
+                            Some(n) => at += n,
+                            None => break,
+                        }
+                        entry += 1;
+                    }
+                    Some(len)
+                }
+            },
+        };
+        let Some(step) = step else { return Ok(()) };
+        pos += step;
+    }
+    Ok(())
+}
+
+/// [`mcap::parse_record`], once [`check_record_lengths`] has found the record's lengths sound.
+fn parse_record(opcode: u8, body: &[u8]) -> std::result::Result<Record<'_>, String> {
+    check_record_lengths(opcode, body).map_err(|e| format!("{e}: the file is damaged"))?;
+    mcap::parse_record(opcode, body).map_err(|e| e.to_string())
+}
+
+/// The records of a decompressed chunk, as they lie: (opcode, body, offset in the chunk). An
+/// error (a record header cut off, a record longer than the rest of the chunk) ends the walk.
+fn raw_chunk_records(buf: &[u8]) -> impl Iterator<Item = std::result::Result<(u8, &[u8], u64), (u64, String)>> + '_ {
     let len = buf.len() as u64;
     let mut pos = 0u64;
     let mut failed = false;
@@ -338,82 +430,115 @@ fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl I
         if pos >= len || failed {
             return None;
         }
-        let place = Place { offset: chunk_offset, in_chunk: Some(pos) };
         failed = true;
         if pos + 9 > len {
-            return Some(Err(place_error(label, place, "the chunk ends inside a record header: the chunk is damaged")));
+            return Some(Err((pos, "the chunk ends inside a record header: the chunk is damaged".to_string())));
         }
         let opcode = buf[pos as usize];
         let body_len = read_u64(&buf[pos as usize + 1..]);
         let Some(body_end) = (pos + 9).checked_add(body_len).filter(|&e| e <= len) else {
-            return Some(Err(place_error(
-                label,
-                place,
+            return Some(Err((
+                pos,
                 format!("a record (opcode {opcode:#04x}) claims {body_len} bytes, past the end of its chunk: the chunk is damaged"),
             )));
         };
         failed = false;
         let body = &buf[pos as usize + 9..body_end as usize];
+        let at = pos;
         pos = body_end;
-        Some(Ok((opcode, body, place)))
+        Some(Ok((opcode, body, at)))
     })
 }
 
-/// Decompress and check one chunk. The decoder is read through `take(declared + 1)`, so that a
-/// chunk that decompresses to more than its header says fails at once instead of filling memory.
+/// The records of a decompressed chunk: (opcode, body, place).
+fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl Iterator<Item = Result<(u8, &'b [u8], Place)>> + 'b {
+    let place = move |pos| Place { offset: chunk_offset, in_chunk: Some(pos) };
+    raw_chunk_records(buf).map(move |r| match r {
+        Ok((opcode, body, pos)) => Ok((opcode, body, place(pos))),
+        Err((pos, message)) => Err(place_error(label, place(pos), message)),
+    })
+}
+
+/// The records of a chunk decompressed by [`decompress_chunk`], each parsed by the `mcap` crate
+/// once [`check_record_lengths`] has found its lengths sound. An error is the message (which says
+/// the chunk is damaged); it ends the walk.
+pub fn parsed_chunk_records(buf: &[u8]) -> impl Iterator<Item = std::result::Result<Record<'_>, String>> + '_ {
+    let mut failed = false;
+    raw_chunk_records(buf).map_while(move |r| {
+        if failed {
+            return None;
+        }
+        let parsed = r.map_err(|(_, message)| message).and_then(|(opcode, body, _)| {
+            check_record_lengths(opcode, body).map_err(|e| format!("{e}: the chunk is damaged"))?;
+            mcap::parse_record(opcode, body).map_err(|e| format!("cannot parse the record (opcode {opcode:#04x}): {e}; the chunk is damaged"))
+        });
+        failed = parsed.is_err();
+        Some(parsed)
+    })
+}
+
+/// Decompress and check one chunk.
 fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
     let err = |m: String| place_error(label, chunk.place, m);
-    let record = mcap::parse_record(op::CHUNK, &chunk.body).map_err(|e| err(format!("cannot parse the chunk: {e}")))?;
+    let record = parse_record(op::CHUNK, &chunk.body).map_err(|e| err(format!("cannot parse the chunk: {e}")))?;
     let Record::Chunk { header, data } = record else { return Ok(Vec::new()) };
+    decompress_chunk(&header, &data).map_err(err)
+}
+
+/// A chunk's records decompressed (none, zstd, lz4) and checked against its header: no larger
+/// than [`MAX_CHUNK_BYTES`], the size and CRC the header gives. The decoder is read through
+/// `take(declared + 1)`, so that a chunk that decompresses to more than its header says fails at
+/// once instead of filling memory. An error is the message, without the place.
+pub fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> std::result::Result<Vec<u8>, String> {
     if header.uncompressed_size > MAX_CHUNK_BYTES {
-        return Err(err(format!(
+        return Err(format!(
             "the chunk claims {} uncompressed bytes, more than brakeval accepts ({} MiB)",
             header.uncompressed_size,
             MAX_CHUNK_BYTES >> 20
-        )));
+        ));
     }
     let declared = header.uncompressed_size;
     // Reserve no more than the compressed data could plausibly expand to, whatever the header claims.
     let mut buf = Vec::with_capacity(declared.min(data.len() as u64 * 64 + 4096) as usize);
     let read = |reader: &mut dyn Read, buf: &mut Vec<u8>, codec: &str| {
-        reader.take(declared + 1).read_to_end(buf).map(|_| ()).map_err(|e| err(format!("{codec} decompression failed: {e}; the chunk is damaged")))
+        reader.take(declared + 1).read_to_end(buf).map(|_| ()).map_err(|e| format!("{codec} decompression failed: {e}; the chunk is damaged"))
     };
     match header.compression.as_str() {
         "" => buf.extend_from_slice(&data),
         // In one call, into the buffer reserved for the declared size, when that size is one the
         // compressed data could plausibly expand to: zstd then fails rather than write past it.
         "zstd" if buf.capacity() as u64 >= declared => {
-            let mut decompressor = zstd::bulk::Decompressor::new().map_err(|e| err(format!("cannot start zstd decompression: {e}")))?;
+            let mut decompressor = zstd::bulk::Decompressor::new().map_err(|e| format!("cannot start zstd decompression: {e}"))?;
             decompressor
                 .decompress_to_buffer(&data[..], &mut buf)
-                .map_err(|e| err(format!("zstd decompression failed: {e}; the chunk is damaged or decompresses to more than the {declared} bytes its header says")))?;
+                .map_err(|e| format!("zstd decompression failed: {e}; the chunk is damaged or decompresses to more than the {declared} bytes its header says"))?;
         }
         "zstd" => {
             let mut decoder = zstd::stream::read::Decoder::with_buffer(&data[..])
-                .map_err(|e| err(format!("cannot start zstd decompression: {e}")))?;
+                .map_err(|e| format!("cannot start zstd decompression: {e}"))?;
             read(&mut decoder, &mut buf, "zstd")?;
         }
         "lz4" => {
-            let mut decoder = lz4::Decoder::new(&data[..]).map_err(|e| err(format!("cannot start lz4 decompression: {e}")))?;
+            let mut decoder = lz4::Decoder::new(&data[..]).map_err(|e| format!("cannot start lz4 decompression: {e}"))?;
             read(&mut decoder, &mut buf, "lz4")?;
         }
         other => {
-            return Err(err(format!("chunk compression \"{other}\" is not supported (brakeval reads none, zstd and lz4)")));
+            return Err(format!("chunk compression \"{other}\" is not supported (brakeval reads none, zstd and lz4)"));
         }
     }
     if buf.len() as u64 > declared {
-        return Err(err(format!("the chunk decompresses to more than the {declared} bytes its header says: the chunk is damaged")));
+        return Err(format!("the chunk decompresses to more than the {declared} bytes its header says: the chunk is damaged"));
     }
     if (buf.len() as u64) < declared {
-        return Err(err(format!("the chunk decompresses to {} bytes but its header says {declared}: the chunk is damaged", buf.len())));
+        return Err(format!("the chunk decompresses to {} bytes but its header says {declared}: the chunk is damaged", buf.len()));
     }
     if header.uncompressed_crc != 0 {
         let computed = crc32fast::hash(&buf);
         if computed != header.uncompressed_crc {
-            return Err(err(format!(
+            return Err(format!(
                 "chunk CRC mismatch (stored {:08X}, computed {computed:08X}): the chunk is damaged",
                 header.uncompressed_crc
-            )));
+            ));
         }
     }
     Ok(buf)
@@ -697,7 +822,7 @@ impl<'a> Reader<'a> {
         match opcode {
             op::MESSAGE => self.message(&self.channels.read().unwrap_or_else(|e| e.into_inner()), body, place, data, scratch),
             op::CHANNEL | op::SCHEMA | op::METADATA => {
-                let record = mcap::parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the record: {e}")))?;
+                let record = parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the record: {e}")))?;
                 match record {
                     Record::Channel(channel) => self.channel(channel, place),
                     Record::Schema { header, data } => {
@@ -715,7 +840,7 @@ impl<'a> Reader<'a> {
                 }
             }
             op::DATA_END => {
-                let record = mcap::parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the data-end record: {e}")))?;
+                let record = parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the data-end record: {e}")))?;
                 if let (Record::DataEnd(end), Some(computed)) = (record, data_crc) {
                     // A stored CRC of 0 means "not computed".
                     if end.data_section_crc != 0 && computed != end.data_section_crc {
@@ -1182,6 +1307,64 @@ mod tests {
 
     fn read_bytes(bytes: &[u8], workers: usize) -> Result<Run> {
         read_with(bytes, bytes.len() as u64, "log.mcap", &IngestOptions::default(), workers)
+    }
+
+    fn string(s: &str) -> Vec<u8> {
+        let mut out = (s.len() as u32).to_le_bytes().to_vec();
+        out.extend_from_slice(s.as_bytes());
+        out
+    }
+
+    /// A channel record: id 1, schema 0, topic, encoding, metadata (its entries as bytes).
+    fn channel_body(topic: &[u8], metadata: &[u8]) -> Vec<u8> {
+        let mut body = vec![1, 0, 0, 0];
+        body.extend_from_slice(topic);
+        body.extend_from_slice(&string("json"));
+        body.extend_from_slice(&(metadata.len() as u32).to_le_bytes());
+        body.extend_from_slice(metadata);
+        body
+    }
+
+    #[test]
+    fn record_lengths_beyond_the_record_are_refused_before_parsing() {
+        let good = channel_body(&string("/vehicle"), &[string("k"), string("v")].concat());
+        assert!(check_record_lengths(op::CHANNEL, &good).is_ok());
+        assert!(parse_record(op::CHANNEL, &good).is_ok());
+
+        // A topic claiming 1.7 GB: the crate would reserve it before finding the record short.
+        let mut topic = 1_701_146_739u32.to_le_bytes().to_vec();
+        topic.extend_from_slice(b"/vehicle");
+        let e = check_record_lengths(op::CHANNEL, &channel_body(&topic, &[])).unwrap_err();
+        assert_eq!(e, "the channel record's topic claims 1701146739 bytes, but only 20 of the record's 28 are left");
+        // A metadata value, and the map's own length.
+        let mut value = u32::MAX.to_le_bytes().to_vec();
+        value.extend_from_slice(b"v");
+        let e = check_record_lengths(op::CHANNEL, &channel_body(&string("/t"), &[string("k"), value].concat())).unwrap_err();
+        assert!(e.starts_with("the channel record's metadata value 0 claims 4294967295 bytes, but only 1 of"), "{e}");
+        let mut body = channel_body(&string("/t"), &[]);
+        let at = body.len() - 4;
+        body[at..].copy_from_slice(&1000u32.to_le_bytes());
+        assert!(check_record_lengths(op::CHANNEL, &body).unwrap_err().starts_with("the channel record's metadata claims 1000 bytes"));
+
+        // Metadata (the record the fuzzer found it with), schema, chunk and header records.
+        let mut metadata = string(RUN_METADATA);
+        metadata.extend_from_slice(&9u32.to_le_bytes());
+        metadata.extend_from_slice(&string("k"));
+        metadata.extend_from_slice(&0x6572_6b61u32.to_le_bytes());
+        assert!(check_record_lengths(op::METADATA, &metadata).unwrap_err().starts_with("the metadata record's metadata value 0 claims 1701997409 bytes"));
+        let mut schema = vec![1, 0];
+        schema.extend_from_slice(&string("T"));
+        schema.extend_from_slice(&0x4000_0000u32.to_le_bytes());
+        assert!(check_record_lengths(op::SCHEMA, &schema).unwrap_err().starts_with("the schema record's encoding claims 1073741824 bytes"));
+        let mut chunk = vec![0; 28];
+        chunk.extend_from_slice(&0xFFFF_FFFFu32.to_le_bytes());
+        assert!(check_record_lengths(op::CHUNK, &chunk).unwrap_err().starts_with("the chunk record's compression claims 4294967295 bytes"));
+        let header = [string("x"), 99u32.to_le_bytes().to_vec()].concat();
+        assert!(check_record_lengths(op::HEADER, &header).unwrap_err().starts_with("the header record's library claims 99 bytes"));
+
+        // A record too short for its fixed fields is the crate's to refuse.
+        assert!(check_record_lengths(op::CHANNEL, &[1, 0]).is_ok());
+        assert!(parse_record(op::CHANNEL, &[1, 0]).is_err());
     }
 
     #[test]

@@ -170,7 +170,8 @@ pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
                 fed += got as u64;
             }
             Ok(LinearReadEvent::Record { opcode, data }) => {
-                let record = mcap::parse_record(opcode, data)
+                let record = crate::ingest::mcap::check_record_lengths(opcode, data)
+                    .and_then(|()| mcap::parse_record(opcode, data).map_err(|e| e.to_string()))
                     .map_err(|e| Error::input(label, format!("at byte offset {offset}: cannot parse the record (opcode {opcode:#04x}): {e}; the file is damaged")))?;
                 footer_at = (opcode == mcap::records::op::FOOTER).then_some(offset);
                 walk.record(record, Place::Top(offset), label)?;
@@ -232,21 +233,14 @@ impl Walk {
             }
             Record::Chunk { header, data } => {
                 let Place::Top(chunk) = place else { return Err(err("a chunk inside a chunk".into())) };
-                if header.uncompressed_size > crate::ingest::mcap::MAX_CHUNK_BYTES {
-                    return Err(err(format!(
-                        "the chunk claims {} uncompressed bytes, more than brakeval accepts ({} MiB)",
-                        header.uncompressed_size,
-                        crate::ingest::mcap::MAX_CHUNK_BYTES >> 20
-                    )));
-                }
                 self.log.chunks += 1;
-                let compression = header.compression.clone();
-                let inner = mcap::read::ChunkReader::new(header, &data).map_err(|e| err(format!("cannot read the chunk (compression \"{compression}\"): {e}")))?;
-                for (k, record) in inner.enumerate() {
+                // Decompressed, checked and walked as `metrics` reads it (the mcap crate's chunk
+                // reader would parse a record before its lengths are checked).
+                let records = crate::ingest::mcap::decompress_chunk(&header, &data)
+                    .map_err(|e| Error::input(label, format!("at the chunk at byte offset {chunk}: {e}")))?;
+                for (k, record) in crate::ingest::mcap::parsed_chunk_records(&records).enumerate() {
                     let place = Place::InChunk { chunk, record: k as u64 };
-                    let record = record.map_err(|e| {
-                        Error::input(label, format!("at {}: {e}; the chunk is damaged", place.describe()))
-                    })?;
+                    let record = record.map_err(|e| Error::input(label, format!("at {}: {e}", place.describe())))?;
                     self.record(record, place, label)?;
                 }
             }
