@@ -76,7 +76,8 @@ pub fn fall_time(time_s: &[f64], raw: &[f64], smooth: &[f64], level: f64, from_s
         return Some(t_c);
     }
     let offset = t_mean + (level - v_mean) / slope;
-    Some(if offset.abs() < fit_s { t_c + offset } else { t_c })
+    // A line that crosses before `from_s` says the signal was at the level there already.
+    Some(if offset.abs() < fit_s { (t_c + offset).max(from_s) } else { t_c })
 }
 
 /// The first time at or after `from_s` where `values` rises to or above `level`, interpolated.
