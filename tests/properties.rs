@@ -225,7 +225,8 @@ proptest! {
     }
 
     /// `fall_time` on a straight falling line that stands still after reaching 0, on an uneven
-    /// time base: exact, whatever the fit window (the refinement fits only samples on the line).
+    /// time base: exact, whatever the fit window (the refinement fits only samples on the line);
+    /// and never before the time it is looked for from.
     #[test]
     fn fall_time_is_exact_on_a_straight_line(
         time in (12usize..60).prop_flat_map(time_base),
@@ -234,6 +235,7 @@ proptest! {
         sample_at in 0.0..1.0f64,
         level_at in 0.0..1.0f64,
         fit_s in 0.0..0.5f64,
+        from_at in 0.0..1.0f64,
     ) {
         let t_start = time[0];
         let slope = v0 / (zero_at * (time[time.len() - 1] - t_start));
@@ -250,6 +252,11 @@ proptest! {
         let got = signal::fall_time(&time, &raw, &raw, level, t_start, fit_s);
         let got = got.expect("the line falls through the level");
         prop_assert!((got - exact).abs() <= 1e-9 * (1.0 + exact.abs()), "{got} against {exact}");
+        // Looked for from any later time, the crossing is never before it.
+        let from = t_start + from_at * (exact - t_start) * 1.5;
+        if let Some(later) = signal::fall_time(&time, &raw, &raw, level, from, fit_s) {
+            prop_assert!(later >= from, "from {from}: {later}");
+        }
     }
 
     /// The trapezoid integral of a quadratic v = c0 + c1·t + c2·t² on an uneven time base, in
@@ -1011,6 +1018,10 @@ fn csv_like_bytes() -> impl Strategy<Value = Vec<u8>> {
 /// strictly increasing, every channel as long as the time base and finite (DESIGN §3.1); and the
 /// metrics take it, with figures or with an error, never a panic.
 fn check_run(run: &Run) -> Result<(), TestCaseError> {
+    check_run_with(run, &MetricsConfig::default())
+}
+
+fn check_run_with(run: &Run, cfg: &MetricsConfig) -> Result<(), TestCaseError> {
     prop_assert!(run.time_s.len() >= 2);
     prop_assert!(run.time_s.iter().all(|t| t.is_finite()), "a time that is not finite");
     prop_assert!(run.time_s.windows(2).all(|w| w[1] > w[0]), "time that does not increase");
@@ -1018,7 +1029,7 @@ fn check_run(run: &Run) -> Result<(), TestCaseError> {
         prop_assert_eq!(values.len(), run.time_s.len(), "{} is not on the time base", signal);
         prop_assert!(values.iter().all(|v| v.is_finite()), "{} holds a value that is not finite", signal);
     }
-    if let Ok(evaluation) = brakeval::metrics::evaluate(run, &MetricsConfig::default()) {
+    if let Ok(evaluation) = brakeval::metrics::evaluate(run, cfg) {
         check_figures(&evaluation)?;
     }
     Ok(())
@@ -1036,6 +1047,36 @@ fn check_figures(evaluation: &Evaluation) -> Result<(), TestCaseError> {
         prop_assert!(values.iter().all(|v| v.is_none_or(f64::is_finite)), "event {}: {values:?}", e.event);
     }
     Ok(())
+}
+
+/// Settings as the command line accepts them (every number positive and finite, the MFDD window
+/// 0 < to < from ≤ 1), often the defaults.
+fn any_metrics_config() -> impl Strategy<Value = MetricsConfig> {
+    use brakeval::config::{DecelSource, WheelChoice};
+    let log_uniform = |lo: f64, hi: f64| (lo.log10()..hi.log10()).prop_map(|e| 10f64.powf(e));
+    let wheel = prop_oneof![Just(WheelChoice::Mean), prop::sample::select(brakeval::run::Wheel::ALL.to_vec()).prop_map(WheelChoice::One)];
+    let mfdd = (0.01..1.0f64, 0.01..0.99f64).prop_map(|(from, share)| (from, from * share));
+    let custom = (
+        (log_uniform(0.01, 100.0), prop::option::of(log_uniform(1.0, 300.0)), log_uniform(0.1, 1000.0), log_uniform(1e3, 1e7)),
+        (mfdd, prop::option::of(log_uniform(1.0, 300.0)), prop::option::of(0.05..1.5f64), wheel),
+        (prop::option::of(log_uniform(1e-6, 10.0)), prop_oneof![Just(DecelSource::Speed), Just(DecelSource::Accel)], log_uniform(1e-3, 100.0)),
+    )
+        .prop_map(|((stop, start, pedal, pressure), ((from, to), v_nom, mu, wheel), (decel_window, decel_source, max_gap))| MetricsConfig {
+            stop_speed_kmh: stop,
+            start_speed_kmh: start,
+            pedal_threshold_n: pedal,
+            pressure_threshold_pa: pressure,
+            mfdd_from: from,
+            mfdd_to: to,
+            v_nom_kmh: v_nom,
+            mu,
+            wheel,
+            decel_window_s: decel_window,
+            decel_source,
+            max_gap_s: max_gap,
+            ..MetricsConfig::default()
+        });
+    prop_oneof![1 => Just(MetricsConfig::default()), 2 => custom]
 }
 
 /// A run as a reader could return it from a hostile log: 2 to 300 samples whose steps are
@@ -1318,12 +1359,12 @@ proptest! {
 proptest! {
     #![proptest_config(config(300))]
 
-    /// The metrics take any run a reader can return: figures that are numbers or absent, or an
-    /// error; never a panic, and no work or memory in proportion to how long the log's clock ran
+    /// The metrics take any run a reader can return, with any settings the command line accepts:
+    /// figures that are numbers or absent, or an error; never a panic, and no work or memory in proportion to how long the log's clock ran
     /// rather than to how many samples it holds.
     #[test]
-    fn metrics_take_any_run_a_reader_returns(run in any_hostile_run()) {
-        check_run(&run)?;
+    fn metrics_take_any_run_a_reader_returns(run in any_hostile_run(), cfg in any_metrics_config()) {
+        check_run_with(&run, &cfg)?;
     }
 }
 
@@ -1551,3 +1592,20 @@ fn regression_a_40_20_window_past_the_stop_end_is_no_panic() {
     check_figures(&evaluation).unwrap();
 }
 
+
+/// Found by `metrics_take_any_run_a_reader_returns` (with `--stop-speed 85.5`): the straight line
+/// that refines a crossing was fitted to samples that had already fallen below the level, crossed
+/// it before the onset it was looked for from, and the stop ended before it began: a panic on
+/// slicing its braking part. A crossing is now never before the time it is looked for from.
+#[test]
+fn regression_a_stop_never_ends_before_its_onset() {
+    let time_s = vec![0.0, 0.004737672435606709, 0.004952540102370071, 0.007889129183897366];
+    let mut run = Run { label: "fast fall".into(), time_s, trigger_events_s: vec![0.0007189919588577109], ..Run::default() };
+    run.signals.insert(Signal::VehicleSpeed, vec![50.63870234497735, 20.0, 14.085184437198954, 14.085184437198954]);
+    ingest::finish(&mut run, &IngestOptions::default()).unwrap();
+    let cfg = MetricsConfig { stop_speed_kmh: 85.50205287072062, ..MetricsConfig::default() };
+    let evaluation = brakeval::metrics::evaluate(&run, &cfg).unwrap();
+    let stop = &evaluation.stops[0];
+    assert!(stop.t_end_s.unwrap() >= stop.t0_s, "{stop:?}");
+    check_figures(&evaluation).unwrap();
+}
