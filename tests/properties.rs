@@ -117,7 +117,7 @@ fn scan_first_reaching(time: &[f64], values: &[f64], from: f64, reached: impl Fn
 // ---------------------------------------------------------------- 1. interpolation, crossings, integrals
 
 proptest! {
-    #![proptest_config(config(400))]
+    #![proptest_config(config(5000))]
 
     /// `interp` is the scanned interpolation, reproduces every sample exactly, holds the end
     /// values beyond the ends and stays between the two samples around `t`.
@@ -408,7 +408,7 @@ fn bisect_crossing(time: &[f64], values: &[f64], i: usize, level: f64) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(config(300))]
+    #![proptest_config(config(3000))]
 
     /// Brake applications from a pedal force at constant speed: each onset is where the force
     /// rises through the threshold (50 N), each release where it then falls through half of it
@@ -625,7 +625,7 @@ fn any_mcap_options() -> impl Strategy<Value = McapOptions> {
 }
 
 proptest! {
-    #![proptest_config(config(200))]
+    #![proptest_config(config(1000))]
 
     /// Run → CSV → Run → CSV: the run comes back exactly (the CSV writer prints the shortest
     /// decimal that reads back to the same double), and the second CSV is the first, byte for byte.
@@ -798,7 +798,7 @@ fn perturbation_tolerance(m: &StopMetrics, name: &str, delta_s: f64, step_s: f64
 }
 
 proptest! {
-    #![proptest_config(config(48))]
+    #![proptest_config(config(500))]
 
     /// Shifting every timestamp of a log by the same constant (a log that starts at 0 s, at a few
     /// hours, or at a Unix time as ROS stamps do) changes no figure beyond what the rounding of
@@ -873,7 +873,7 @@ fn resampling_tolerance(m: &StopMetrics, name: &str, spec: &LogSpec, h1: f64, h2
 }
 
 proptest! {
-    #![proptest_config(config(32))]
+    #![proptest_config(config(400))]
 
     /// The same noise-free stops sampled at two rates (200–1000 Hz, and 1.5 to 2.5 times that)
     /// give the same figures within `resampling_tolerance`, derived from the sample periods.
@@ -893,7 +893,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(config(64))]
+    #![proptest_config(config(300))]
 
     /// Synthetic stops (as `any_spec` makes them, with or without noise, 100–1000 Hz) written as
     /// CSV or MCAP and read back give the figures of the run they were written from (its metadata
@@ -1253,7 +1253,7 @@ fn decoder_corpus() -> &'static [DecoderCase] {
 }
 
 proptest! {
-    #![proptest_config(config(300))]
+    #![proptest_config(config(3000))]
 
     /// Any bytes into the MCAP reader: a run that keeps the readers' promises, or an error.
     #[test]
@@ -1357,7 +1357,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(config(300))]
+    #![proptest_config(config(4000))]
 
     /// The metrics take any run a reader can return, with any settings the command line accepts:
     /// figures that are numbers or absent, or an error; never a panic, and no work or memory in proportion to how long the log's clock ran
@@ -1369,7 +1369,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(config(150))]
+    #![proptest_config(config(600))]
 
     /// CSV-like bytes, and damaged valid CSV logs (brakeval's own; another tool's semicolon CSV
     /// with decimal commas, through its mapping file), into the CSV reader: a run that keeps the
