@@ -31,6 +31,11 @@ pub const RUN_METADATA: &str = "brakeval.run";
 /// Foxglove-style `timestamp`. With none of them, the message's log time is its time.
 pub const DEFAULT_TIME_FIELDS: [&str; 3] = ["time_s", "header.stamp", "timestamp"];
 
+/// Whether the CRCs of chunks and of the data section are checked: always, except in the fuzz
+/// targets' build (`cfg(fuzzing)`, which cargo fuzz sets), where a mutated byte would fail its CRC
+/// before the fuzzer got to the code that reads the records.
+pub const CHECK_CRCS: bool = !cfg!(fuzzing);
+
 /// A chunk claiming more than this many uncompressed bytes (or a chunk record longer than this)
 /// is refused before anything is allocated for it. Writers chunk at a few MiB by default.
 pub const MAX_CHUNK_BYTES: u64 = 32 << 20;
@@ -532,7 +537,7 @@ pub fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> std
     if (buf.len() as u64) < declared {
         return Err(format!("the chunk decompresses to {} bytes but its header says {declared}: the chunk is damaged", buf.len()));
     }
-    if header.uncompressed_crc != 0 {
+    if header.uncompressed_crc != 0 && CHECK_CRCS {
         let computed = crc32fast::hash(&buf);
         if computed != header.uncompressed_crc {
             return Err(format!(
@@ -843,7 +848,7 @@ impl<'a> Reader<'a> {
                 let record = parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the data-end record: {e}")))?;
                 if let (Record::DataEnd(end), Some(computed)) = (record, data_crc) {
                     // A stored CRC of 0 means "not computed".
-                    if end.data_section_crc != 0 && computed != end.data_section_crc {
+                    if end.data_section_crc != 0 && computed != end.data_section_crc && CHECK_CRCS {
                         return Err(self.err(
                             place,
                             format!(

@@ -144,8 +144,8 @@ pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_emit_chunks(true)
-            .with_validate_data_section_crc(true)
-            .with_validate_summary_section_crc(true)
+            .with_validate_data_section_crc(crate::ingest::mcap::CHECK_CRCS)
+            .with_validate_summary_section_crc(crate::ingest::mcap::CHECK_CRCS)
             .with_record_length_limit(usize::try_from(len.min(crate::ingest::mcap::MAX_CHUNK_RECORD_BYTES)).unwrap_or(usize::MAX)),
     );
     let mut walk = Walk::default();

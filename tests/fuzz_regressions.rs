@@ -1,0 +1,123 @@
+// Inputs the fuzz targets (fuzz/, README "Fuzzing") crashed on once, replayed through the same
+// target code in the normal test run: tests/fixtures/fuzz/TARGET/ holds those of TARGET. Each
+// must now end in an error (or a result), not a panic. scripts/fuzz.sh also gives them to the
+// fuzzer as seeds.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::{Path, PathBuf};
+
+#[allow(dead_code)]
+#[path = "../fuzz/src/lib.rs"]
+mod targets;
+
+fn inputs(target: &str) -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz").join(target);
+    let mut files: Vec<PathBuf> = match std::fs::read_dir(&dir) {
+        Ok(entries) => entries.map(|e| e.unwrap().path()).filter(|p| p.is_file()).collect(),
+        Err(_) => Vec::new(),
+    };
+    files.sort();
+    files
+}
+
+/// Every kept input of `target` through the target; the test fails naming each input that panics.
+fn replay(target: &str) {
+    let (_, run) = targets::TARGETS.iter().find(|(name, _)| *name == target).expect("a fuzz target");
+    let mut panicked = Vec::new();
+    for path in inputs(target) {
+        let bytes = std::fs::read(&path).unwrap();
+        if catch_unwind(AssertUnwindSafe(|| run(&bytes))).is_err() {
+            panicked.push(path.display().to_string());
+        }
+    }
+    assert!(panicked.is_empty(), "{target}: panicked on {panicked:?}");
+}
+
+#[test]
+fn every_target_has_a_test_here() {
+    let source = include_str!("fuzz_regressions.rs");
+    for (name, _) in targets::TARGETS {
+        assert!(source.contains(&format!("fn {name}() {{")), "no regression test for fuzz target {name}");
+    }
+    // And every kept input belongs to a target.
+    for entry in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz")).into_iter().flatten() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(targets::TARGETS.iter().any(|(t, _)| *t == name), "tests/fixtures/fuzz/{name} is not a fuzz target");
+    }
+}
+
+#[test]
+fn mcap_ingest() {
+    replay("mcap_ingest");
+}
+
+#[test]
+fn mcap_inspect() {
+    replay("mcap_inspect");
+}
+
+#[test]
+fn csv_ingest() {
+    replay("csv_ingest");
+}
+
+#[test]
+fn mapping() {
+    replay("mapping");
+}
+
+#[test]
+fn params() {
+    replay("params");
+}
+
+#[test]
+fn ros2_cdr() {
+    replay("ros2_cdr");
+}
+
+#[test]
+fn ros2_message() {
+    replay("ros2_message");
+}
+
+#[test]
+fn protobuf() {
+    replay("protobuf");
+}
+
+#[test]
+fn protobuf_message() {
+    replay("protobuf_message");
+}
+
+// ---------------------------------------------------------------- what the fixes say
+
+/// The error of `brakeval metrics` on a kept input of mcap_ingest.
+fn mcap_error(name: &str) -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mcap_ingest").join(name);
+    let error = brakeval::ingest::read_run(&path, &Default::default()).expect_err("a damaged log").to_string();
+    assert!(error.contains(&path.display().to_string()), "the error names the file: {error}");
+    error
+}
+
+#[test]
+fn a_string_length_beyond_its_record_is_an_error_before_anything_is_allocated() {
+    // The mcap crate reserves the length a string claims before it reads the string: these logs
+    // had it reserve 1.5 and 1.9 GB.
+    // The first of them also claims an uncompressed size past the chunk limit, which is checked
+    // first, from the chunk's fixed fields.
+    let error = mcap_error("oom-chunk-compression-length.mcap");
+    assert!(error.contains("at byte offset 39: the chunk claims 13176042152279459937 uncompressed bytes, more than brakeval accepts (32 MiB)"), "{error}");
+    let error = mcap_error("oom-metadata-string-length.mcap");
+    assert!(error.contains("at byte offset 664: cannot parse the record: the metadata record's metadata value 2 claims 1919311716 bytes, but only 571 of the record's 658 are left: the file is damaged"), "{error}");
+}
+
+#[test]
+fn inspect_checks_the_records_inside_a_chunk_too() {
+    // An attachment index inside a chunk (with the chunk's CRC right) whose name claims 909 MB:
+    // the mcap crate's chunk reader parsed it, reserving that, before the CRC was checked.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mcap_inspect/oom-attachment-index-in-chunk.mcap");
+    let error = brakeval::inspect::inspect(&path).err().expect("a damaged log").to_string();
+    assert!(error.contains("at the chunk at byte offset 46, its record 1: the attachment index record's name claims 908722176 bytes, but only 6104 of the record's 6148 are left: the chunk is damaged"), "{error}");
+}
