@@ -121,3 +121,13 @@ fn inspect_checks_the_records_inside_a_chunk_too() {
     let error = brakeval::inspect::inspect(&path).err().expect("a damaged log").to_string();
     assert!(error.contains("at the chunk at byte offset 46, its record 1: the attachment index record's name claims 908722176 bytes, but only 6104 of the record's 6148 are left: the chunk is damaged"), "{error}");
 }
+
+#[test]
+fn a_metadata_map_is_checked_pair_by_pair_as_the_crate_reads_it() {
+    // A map whose last key ends past the map's end: the mcap crate still reads that key's value,
+    // whose length (the bytes "prot") claimed 1.95 GB, and reserved it. The check walked the map
+    // entry by entry and stopped at its end, before that value.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mcap_inspect/oom-metadata-value-after-the-map-end.mcap");
+    let error = brakeval::inspect::inspect(&path).err().expect("a damaged log").to_string();
+    assert!(error.contains("at byte offset 42: cannot parse the record (opcode 0x0c): the metadata record's metadata value 3 claims 1953460848 bytes"), "{error}");
+}

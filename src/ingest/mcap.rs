@@ -397,15 +397,18 @@ pub fn check_record_lengths(opcode: u8, body: &[u8]) -> std::result::Result<(), 
             StrMap(field) => match sized(pos, 4, field)? {
                 None => None,
                 Some(len) => {
-                    // Its keys and values, as the crate reads them: until the map's length is used.
+                    // Its keys and values, as the crate reads them: a key and then its value,
+                    // pair after pair, while the map's length is not used up. A key that ends
+                    // past the map's end is still followed by a value read.
                     let end = pos + len;
                     let mut at = pos + 4;
                     let mut entry = 0usize;
-                    while at < end {
-                        let which = if entry % 2 == 0 { "key" } else { "value" };
-                        match sized(at, 4, &format!("{field} {which} {}", entry / 2))? {
-                            Some(n) => at += n,
-                            None => break,
+                    'pairs: while at < end {
+                        for which in ["key", "value"] {
+                            match sized(at, 4, &format!("{field} {which} {entry}"))? {
+                                Some(n) => at += n,
+                                None => break 'pairs,
+                            }
                         }
                         entry += 1;
                     }
