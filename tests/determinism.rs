@@ -31,9 +31,9 @@ fn simulated(args: &[&str], name: &str) -> String {
 #[test]
 fn seeded_logs_have_pinned_bytes() {
     let cases: [(&[&str], &str, &str); 3] = [
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "c40784424635a6f2136c1c2e5d3d2a0c823c71e3290e25f9423b41b2eff72ea5"),
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "e455d4a4ac79d7b5e21cd48040781f7dc871e6949e7dad4c7e030afba17b2735"),
-        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "2970f79c7f37d50af3aa3908347bf66fb215b0a59c387f3850a0223f0b6de829"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "d39362bef33b5707d29d2acab479276d5881804b85f532cdb53bc29834064693"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "f62279ac0e7c22c3d94d5e7f085ebf222c65619d4353c3cb020a9d3ec972e2b0"),
+        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "63cd423be8640d6336f4bb65e4cba1c1b03072fc21bb8ff3412057ef9f54af24"),
     ];
     let mut moved = Vec::new();
     for (args, name, pinned) in cases {

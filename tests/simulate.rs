@@ -46,11 +46,18 @@ fn coupled_drums_follow_the_road_vehicle() {
     let coupled = simulate(&SimParams::default(), &sc).unwrap().run;
     let (tr, vr) = (&road.time_s, road.get(Signal::VehicleSpeed).unwrap());
     let vc = coupled.get(Signal::VehicleSpeed).unwrap();
-    let worst = braking_samples(&coupled, 5.0)
+    let differences: Vec<f64> = braking_samples(&coupled, 5.0)
         .map(|i| (vc[i] - brakeval::signal::interp(tr, vr, coupled.time_s[i])).abs() * 3.6)
-        .fold(0.0, f64::max);
-    eprintln!("coupled bench vs road vehicle speed: worst {worst:.3} km/h");
-    assert!(worst < 1.0, "coupled differs from the road by {worst} km/h");
+        .collect();
+    let worst = differences.iter().copied().fold(0.0, f64::max);
+    let mean = differences.iter().sum::<f64>() / differences.len() as f64;
+    eprintln!("coupled bench vs road vehicle speed: mean {mean:.3} km/h, worst {worst:.3} km/h");
+    // The ABS cycles on both rigs, each on its own tyre loads (the placement angle gives the
+    // road's normal load only at the locked-wheel utilisation), so the cycles drift out of
+    // phase and the speeds part by up to a cycle's worth of deceleration; on average they stay
+    // together.
+    assert!(mean < 1.0, "coupled differs from the road by {mean} km/h on average");
+    assert!(worst < 2.0, "coupled differs from the road by {worst} km/h");
 }
 
 #[test]
@@ -67,6 +74,104 @@ fn abs_holds_slip_in_band_and_no_wheel_locks_on_high_mu() {
         eprintln!("{w}: {:.0} % of the time at 5–30 % slip", inside * 100.0);
         assert!(inside > 0.6, "{w}: only {:.0} % inside 5–30 %", inside * 100.0);
     }
+}
+
+/// ABS cycles of one wheel over a stop: (cycles per second, mean slip %, slip standard
+/// deviation %, share of the time locked), from brake onset until the reference speed falls
+/// below 10 km/h (the controller lets go at 6 km/h). A cycle is a dump after at least one build
+/// since the dump before, as the valve phases logged in `abs_phase_WHEEL` (0 build, 1 hold,
+/// 2 dump) show it; slip is measured against the true speed (vehicle or drum), which the
+/// controller never sees.
+fn abs_cycles(run: &Run, w: Wheel) -> (f64, f64, f64, f64) {
+    let samples = braking_samples(run, 10.0);
+    let phase = &run.extra[&format!("abs_phase_{w}")];
+    let v = run.get(if run.get(Signal::DrumSpeed(w)).is_some() { Signal::DrumSpeed(w) } else { Signal::VehicleSpeed }).unwrap();
+    let ws = run.get(Signal::WheelSpeed(w)).unwrap();
+    let (mut cycles, mut built) = (0usize, true);
+    for i in samples.clone().skip(1) {
+        if phase[i] == 2.0 && phase[i - 1] != 2.0 {
+            cycles += usize::from(built);
+            built = false;
+        } else if phase[i] == 0.0 {
+            built = true;
+        }
+    }
+    let duration_s = run.time_s[samples.end - 1] - run.time_s[samples.start];
+    let slips: Vec<f64> = samples.map(|i| (v[i] - ws[i]) / v[i] * 100.0).collect();
+    let n = slips.len() as f64;
+    let mean = slips.iter().sum::<f64>() / n;
+    let sd = (slips.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let locked = slips.iter().filter(|s| **s > 50.0).count() as f64 / n;
+    (cycles as f64 / duration_s, mean, sd, locked)
+}
+
+#[test]
+fn abs_cycles_on_every_wheel_of_both_rigs_at_a_few_hertz() {
+    // A production ABS cycles build–hold–dump at a few hertz, the slip swinging through the
+    // friction peak (10–20 %) and back; a wheel held at one slip with no cycle, or locked, is not
+    // what a brake engineer sees in a real trace.
+    let mut failures = Vec::new();
+    for rig in [Rig::Road, Rig::Bench(InertiaMode::Em)] {
+        for surface in [Surface::High, Surface::Low, Surface::Split] {
+            let r = run(rig, surface);
+            for w in Wheel::ALL {
+                // On split μ the high side's build is limited (yaw-moment delay) and select-low
+                // sets the rear: only the low side's wheels are bound to cycle.
+                let bound_to_cycle = surface != Surface::Split || matches!(w, Wheel::Fr | Wheel::Rr);
+                let (hz, mean, sd, locked) = abs_cycles(&r, w);
+                eprintln!("{rig:?} {surface:?} {w}: {hz:.1} cycles/s, slip {mean:.1} ± {sd:.1} %, locked {:.1} %", locked * 100.0);
+                if bound_to_cycle && !(2.0..=15.0).contains(&hz) {
+                    failures.push(format!("{rig:?} {surface:?} {w}: {hz:.1} cycles/s, outside 2–15"));
+                }
+                if bound_to_cycle && !(5.0..=20.0).contains(&mean) {
+                    failures.push(format!("{rig:?} {surface:?} {w}: mean slip {mean:.1} %, outside 5–20 %"));
+                }
+                if bound_to_cycle && sd < 2.0 {
+                    failures.push(format!("{rig:?} {surface:?} {w}: slip sd {sd:.1} %: held, not cycling"));
+                }
+                if locked > 0.02 {
+                    failures.push(format!("{rig:?} {surface:?} {w}: locked {:.1} % of the time", locked * 100.0));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+#[test]
+fn k_is_the_peak_the_tyre_allows_over_40_to_20_kmh_so_adhesion_utilisation_stays_at_most_1() {
+    let p = SimParams::default();
+    // k by brute force, independent of the simulator's peak search: the largest −F_x/F_z of the
+    // tyre over a slip grid at speeds through the window, plus the resistance at 40 km/h over
+    // the weight (ECE R13 Annex 13 measures k on the moving vehicle).
+    let brute_k = |phi: f64| {
+        let fz = 5000.0;
+        let mut best = 0.0f64;
+        for kmh in (20..=40).map(f64::from) {
+            for i in 1..=4000 {
+                let slip = f64::from(i) * 2.5e-4;
+                best = best.max(-brakeval::sim::tire::forces(&p.tire, slip, 0.0, kmh / 3.6, fz, phi).fx_n / fz);
+            }
+        }
+        best + p.vehicle.resistance_n(40.0 / 3.6) / (p.vehicle.mass_kg * 9.80665)
+    };
+    let mut failures = Vec::new();
+    for rig in [Rig::Road, Rig::Bench(InertiaMode::Mech), Rig::Bench(InertiaMode::Em), Rig::Bench(InertiaMode::Coupled)] {
+        for surface in [Surface::High, Surface::Low] {
+            let sc = Scenario { rig, surface, ..Scenario::default() };
+            let r = simulate(&p, &sc).unwrap().run;
+            let k = r.meta.mu.unwrap().0[0];
+            let expected = brute_k(surface.mu(&p.surface)[0]);
+            assert!((k - expected).abs() < 1e-4 * expected, "{rig:?} {surface:?}: k {k}, brute force {expected}");
+            let stop = &brakeval::metrics::compute(&r, &MetricsConfig::default()).unwrap()[0];
+            let epsilon = stop.adhesion_utilization.unwrap();
+            eprintln!("{rig:?} {surface:?}: k {k:.4}, z_AL {:.4}, ε {epsilon:.4}", stop.z_al.unwrap());
+            if epsilon > 1.0 {
+                failures.push(format!("{rig:?} {surface:?}: ε = {epsilon}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
 #[test]
@@ -134,7 +239,10 @@ fn cli_writes_logs_that_metrics_reads() {
         if name.ends_with(".mcap") {
             // A CSV has no room for the run metadata; the MCAP carries it.
             assert_eq!(stops[0]["condition"], "low");
-            assert_eq!(num(&stops[0], "k"), 0.27);
+            // k is the tyre's peak over 40→20 km/h plus the resistance (the k test below).
+            let expected = brakeval::sim::scenario::peak_adhesion_k(&SimParams::default(), 0.27);
+            assert_eq!(num(&stops[0], "k"), expected);
+            assert!((0.29..0.31).contains(&expected), "k {expected}");
         }
     }
 }

@@ -14,8 +14,11 @@
 //! wheel is the best lower bound:
 //!
 //! * If the fastest wheel is at or above `v_ref − a_max·dt` the reference
-//!   follows it (up at once, down by at most `a_max·dt`, `a_max` = 1.2 g: no
-//!   road vehicle decelerates faster, so a wheel that does is slipping).
+//!   follows it (down by at most `a_max·dt`, `a_max` = 1.2 g: no road vehicle
+//!   decelerates faster, so a wheel that does is slipping; up at once while
+//!   the brake is off, and by at most `reference_rise_max_mps2·dt` while it is
+//!   on, for a braked vehicle does not speed up: a wheel that spins up past the
+//!   vehicle after a dump must not lift the reference with it).
 //! * Otherwise every wheel is slipping and the reference is extrapolated
 //!   downward at the estimated vehicle deceleration plus a margin plus a
 //!   ramp that grows with the time spent extrapolating, never faster than
@@ -44,23 +47,31 @@
 //!
 //! 1. Brake off, or `v_ref` below the cut-off speed: Build (no modulation)
 //!    and the wheel leaves ABS control.
-//! 2. Dump if `λ > slip_dump_ratio`, or `d_w > decel_dump_mps2` with
+//! 2. Dump if `λ > slip_dump_ratio` (unless the wheel already re-accelerates
+//!    faster than `accel_recover_mps2`), or `d_w > decel_dump_mps2` with
 //!    `λ > slip_decel_dump_min_ratio` (the tyre is past its friction peak).
+//!    A dump lasts at least `dump_min_s`, so that it takes a share of the
+//!    pressure and the wheel swings back onto the stable side of its curve.
 //!    The wheel is now in ABS control.
 //! 3. Hold if `d_w > decel_hold_mps2` with `λ > slip_decel_hold_min_ratio`:
 //!    the wheel decelerates faster than the vehicle can, so the tyre is
-//!    approaching its peak; stop adding pressure before it passes.
-//! 4. In ABS control, Hold while the wheel is recovering (it re-accelerates
-//!    faster than `accel_recover_mps2`).
-//! 5. In ABS control, slip still above `slip_rebuild_max_ratio` but the
-//!    wheel not recovering: Hold for up to `stall_hold_max_s`, then Dump for
-//!    one period and start over. Without this a wheel can sit at constant
-//!    pressure just beyond the friction peak, where slip creeps up slowly
-//!    and no threshold fires.
-//! 6. In ABS control and stable: rebuild in pulses, Build for
-//!    `rebuild_pulse_on_s` out of every `rebuild_pulse_period_s` (the rest
-//!    Hold), so the pressure creeps back toward the friction peak instead of
-//!    overshooting it.
+//!    approaching its peak; stop adding pressure before it passes (a
+//!    rebuild is paused, not ended).
+//! 4. In ABS control, after a dump, Hold while the wheel is recovering (it
+//!    re-accelerates faster than `accel_recover_mps2`).
+//! 5. In ABS control, after a dump, slip still above `slip_rebuild_max_ratio`
+//!    but the wheel not recovering: Hold for up to `stall_hold_max_s`, then
+//!    Dump again. Without this a wheel can sit at constant pressure just
+//!    beyond the friction peak, where slip creeps up slowly and no threshold
+//!    fires.
+//! 6. In ABS control and recovered: rebuild, first for
+//!    `rebuild_first_pulse_s`, then in pulses, Build for `rebuild_pulse_on_s`
+//!    out of every `rebuild_pulse_period_s` (the rest Hold), so the pressure
+//!    creeps back toward the friction peak instead of overshooting it. The
+//!    rebuild goes on until rule 2 dumps the wheel past its peak: that is the
+//!    build–hold–dump cycle of a production ABS, a few per second. (Ending the
+//!    rebuild at a slip threshold instead parks the wheel at that slip with no
+//!    cycle.)
 //! 7. Otherwise Build.
 //!
 //! # Axle rules
@@ -100,6 +111,12 @@ pub struct AbsParams {
     /// Largest plausible vehicle deceleration; the reference speed never
     /// falls faster. Default 1.2 g = 11.77 m/s².
     pub reference_decel_max_mps2: f64,
+    /// While the brake is on, the reference rises at most this fast. A vehicle under braking
+    /// does not speed up, so a rise only corrects an estimate that erred low; a wheel that
+    /// spins up past the vehicle speed after a deep dump (the tyre's force lags its slip by the
+    /// relaxation length) would otherwise lift the reference above the vehicle, and every wheel
+    /// would then look slipped and be dumped again. Default 10 m/s².
+    pub reference_rise_max_mps2: f64,
     /// Deceleration estimate used for extrapolation before the first
     /// measurement. Default 0.5 g = 4.905 m/s².
     pub reference_decel_initial_mps2: f64,
@@ -125,8 +142,15 @@ pub struct AbsParams {
     /// (the difference of successive speeds amplifies sensor noise).
     /// Default 0.003 s.
     pub wheel_accel_filter_s: f64,
-    /// Dump above this slip. Default 0.20.
+    /// Dump above this slip, unless the wheel is spinning back up faster than
+    /// `accel_recover_mps2` (it is recovering already). Default 0.20.
     pub slip_dump_ratio: f64,
+    /// Shortest dump: a dump, once begun, lasts at least this long, so that each one takes a
+    /// share of the pressure (1 − exp(−t/τ_dump)) and the wheel swings back well onto the stable
+    /// side of its force–slip curve, as in a production ABS cycle. Dumps that stop as soon as
+    /// the slip is back under its threshold leave the wheel at the peak with no cycle.
+    /// Default 0.002 s (two control periods; about 10 % of the pressure).
+    pub dump_min_s: f64,
     /// Dump above this wheel deceleration (together with
     /// `slip_decel_dump_min_ratio`). Default 40 m/s² (≈ 4 g).
     pub decel_dump_mps2: f64,
@@ -148,6 +172,10 @@ pub struct AbsParams {
     /// wheel does not spin up; then it is dumped for one period. Default
     /// 0.02 s.
     pub stall_hold_max_s: f64,
+    /// Build time of the first pulse of a rebuild, which restores most of the pressure the
+    /// dump took (a production ABS's fast first step); the pulses after it creep toward the
+    /// friction peak. Default 0.002 s.
+    pub rebuild_first_pulse_s: f64,
     /// Build time of one rebuild pulse. Default 0.002 s.
     pub rebuild_pulse_on_s: f64,
     /// Period of the rebuild pulses (Build for `rebuild_pulse_on_s`, Hold
@@ -173,6 +201,7 @@ impl Default for AbsParams {
         Self {
             cutoff_speed_mps: 6.0 / 3.6,
             reference_decel_max_mps2: 1.2 * G_MPS2,
+            reference_rise_max_mps2: 10.0,
             reference_decel_initial_mps2: 0.5 * G_MPS2,
             reference_decel_margin_mps2: 0.5,
             reference_decel_ramp_mps3: 4.0,
@@ -181,6 +210,7 @@ impl Default for AbsParams {
             reference_decel_filter_s: 0.15,
             wheel_accel_filter_s: 0.003,
             slip_dump_ratio: 0.20,
+            dump_min_s: 0.002,
             decel_dump_mps2: 40.0,
             slip_decel_dump_min_ratio: 0.10,
             decel_hold_mps2: 15.0,
@@ -188,6 +218,7 @@ impl Default for AbsParams {
             accel_recover_mps2: 10.0,
             slip_rebuild_max_ratio: 0.10,
             stall_hold_max_s: 0.02,
+            rebuild_first_pulse_s: 0.002,
             rebuild_pulse_on_s: 0.002,
             rebuild_pulse_period_s: 0.010,
             rear_select_low: true,
@@ -210,6 +241,7 @@ impl AbsParams {
         let mut c = Check::new("abs");
         c.within("cutoff_speed_mps", self.cutoff_speed_mps, 0.0, 30.0, validate::SPEED)
             .above("reference_decel_max_mps2", self.reference_decel_max_mps2, 0.0, 100.0, validate::ACCEL)
+            .above("reference_rise_max_mps2", self.reference_rise_max_mps2, 0.0, 1e4, validate::ACCEL)
             .within("reference_decel_initial_mps2", self.reference_decel_initial_mps2, 0.0, 100.0, validate::ACCEL)
             .within("reference_decel_margin_mps2", self.reference_decel_margin_mps2, 0.0, 100.0, validate::ACCEL)
             .within("reference_decel_ramp_mps3", self.reference_decel_ramp_mps3, 0.0, 1e4, validate::JERK)
@@ -218,6 +250,7 @@ impl AbsParams {
             .within("reference_decel_filter_s", self.reference_decel_filter_s, 0.0, 10.0, validate::TIME_CONSTANT)
             .within("wheel_accel_filter_s", self.wheel_accel_filter_s, 0.0, 10.0, validate::TIME_CONSTANT)
             .above("slip_dump_ratio", self.slip_dump_ratio, 0.0, 1.0, validate::RATIO)
+            .within("dump_min_s", self.dump_min_s, 0.0, 1.0, validate::TIME)
             .above("decel_dump_mps2", self.decel_dump_mps2, 0.0, 1e4, validate::ACCEL)
             .within("slip_decel_dump_min_ratio", self.slip_decel_dump_min_ratio, 0.0, 1.0, validate::RATIO)
             .above("decel_hold_mps2", self.decel_hold_mps2, 0.0, 1e4, validate::ACCEL)
@@ -225,6 +258,7 @@ impl AbsParams {
             .within("accel_recover_mps2", self.accel_recover_mps2, 0.0, 1e4, validate::ACCEL)
             .within("slip_rebuild_max_ratio", self.slip_rebuild_max_ratio, 0.0, 1.0, validate::RATIO)
             .within("stall_hold_max_s", self.stall_hold_max_s, 0.0, 10.0, validate::TIME)
+            .above("rebuild_first_pulse_s", self.rebuild_first_pulse_s, 0.0, 1.0, validate::TIME)
             .above("rebuild_pulse_on_s", self.rebuild_pulse_on_s, 0.0, 1.0, validate::TIME)
             .above("rebuild_pulse_period_s", self.rebuild_pulse_period_s, 0.0, 1.0, validate::TIME)
             .within("yaw_delay_time_s", self.yaw_delay_time_s, 0.0, 10.0, validate::TIME)
@@ -280,6 +314,9 @@ pub struct AbsState {
     slip_ratio: [f64; 4],
     /// Whether the wheel has been dumped during this stop.
     in_control: [bool; 4],
+    /// Whether the wheel is being dumped, and for how long.
+    dumping: [bool; 4],
+    dump_s: [f64; 4],
     /// Whether the wheel is in its pulsed rebuild, and where in the pulse.
     rebuilding: [bool; 4],
     rebuild_pulse_s: [f64; 4],
@@ -344,6 +381,8 @@ impl AbsState {
     /// Leaves ABS control on every wheel (end of a stop).
     fn release_control(&mut self) {
         self.in_control = [false; 4];
+        self.dumping = [false; 4];
+        self.dump_s = [0.0; 4];
         self.rebuilding = [false; 4];
         self.rebuild_pulse_s = [0.0; 4];
         self.stall_s = [0.0; 4];
@@ -386,6 +425,7 @@ fn update_reference(
     speeds_mps: &[f64; 4],
     dt_s: f64,
     first_sample: bool,
+    brake_on: bool,
 ) {
     let fastest = speeds_mps
         .iter()
@@ -435,7 +475,7 @@ fn update_reference(
     // Reference: carried by the fastest wheel, or extrapolated.
     let previous = s.reference_speed_mps;
     if fastest >= previous - a_max * dt_s {
-        s.reference_speed_mps = fastest;
+        s.reference_speed_mps = if brake_on { fastest.min(previous + p.reference_rise_max_mps2 * dt_s) } else { fastest };
         s.extrapolating_s = 0.0;
     } else {
         s.extrapolating_s += dt_s;
@@ -452,52 +492,68 @@ fn update_reference(
     }
 }
 
+/// A dump begins: the wheel is in ABS control and is dumped until it spins back up.
+fn start_dump(s: &mut AbsState, i: usize) -> Valve {
+    s.in_control[i] = true;
+    s.rebuilding[i] = false;
+    s.dumping[i] = true;
+    s.dump_s[i] = 0.0;
+    Valve::Dump
+}
+
 /// Rules 2–6 of the module documentation for one wheel.
 fn wheel_command(p: &AbsParams, s: &mut AbsState, i: usize, dt_s: f64) -> Valve {
     let slip = s.slip_ratio[i];
     let accel = s.wheel_accel_mps2[i];
     let decel = -accel;
-    let dump = slip > p.slip_dump_ratio
+    if s.dumping[i] {
+        s.dump_s[i] += dt_s;
+        // (A tolerance so that a minimum that is a multiple of the period counts exactly.)
+        if s.dump_s[i] < p.dump_min_s - 1e-9 {
+            return Valve::Dump;
+        }
+        s.dumping[i] = false;
+    }
+    // A wheel already spinning back up is not dumped for its slip: it is recovering.
+    let dump = (slip > p.slip_dump_ratio && accel <= p.accel_recover_mps2)
         || (decel > p.decel_dump_mps2 && slip > p.slip_decel_dump_min_ratio);
     if dump {
-        s.in_control[i] = true;
-        s.rebuilding[i] = false;
-        return Valve::Dump;
+        return start_dump(s, i);
     }
     if decel > p.decel_hold_mps2 && slip > p.slip_decel_hold_min_ratio {
-        s.rebuilding[i] = false;
+        // Decelerating faster than the vehicle can: hold. A rebuild is paused, not ended.
         return Valve::Hold;
     }
     if s.in_control[i] {
+        if s.rebuilding[i] {
+            // A rebuild goes on, pulse by pulse, until the wheel passes its friction peak and
+            // is dumped (above): that is what makes the cycle. Stopping it at a slip threshold
+            // instead would park the wheel at that slip, with no cycle, wherever the peak is.
+            return pulse(&mut s.rebuild_pulse_s[i], p.rebuild_pulse_on_s, p.rebuild_pulse_period_s, dt_s);
+        }
+        // After a dump: hold while the wheel spins back up.
         if accel > p.accel_recover_mps2 {
-            s.rebuilding[i] = false;
             s.stall_s[i] = 0.0;
             return Valve::Hold;
         }
         if slip > p.slip_rebuild_max_ratio {
             // Slip too high to rebuild, yet the wheel is not spinning up:
             // it may be sitting beyond the friction peak. Hold a while, then
-            // dump for one period to push it back onto the stable side.
-            s.rebuilding[i] = false;
+            // dump again to push it back onto the stable side.
             s.stall_s[i] += dt_s;
             if s.stall_s[i] > p.stall_hold_max_s {
                 s.stall_s[i] = 0.0;
-                return Valve::Dump;
+                return start_dump(s, i);
             }
             return Valve::Hold;
         }
         s.stall_s[i] = 0.0;
-        if !s.rebuilding[i] {
-            // Each rebuild starts with a Build pulse.
-            s.rebuilding[i] = true;
-            s.rebuild_pulse_s[i] = 0.0;
-        }
-        return pulse(
-            &mut s.rebuild_pulse_s[i],
-            p.rebuild_pulse_on_s,
-            p.rebuild_pulse_period_s,
-            dt_s,
-        );
+        // Recovered: each rebuild starts with a Build pulse, the first one
+        // `rebuild_first_pulse_s` long (the pulse timer starts that much before the usual
+        // on-time ends).
+        s.rebuilding[i] = true;
+        s.rebuild_pulse_s[i] = (p.rebuild_pulse_on_s - p.rebuild_first_pulse_s).min(0.0);
+        return pulse(&mut s.rebuild_pulse_s[i], p.rebuild_pulse_on_s, p.rebuild_pulse_period_s, dt_s);
     }
     Valve::Build
 }
@@ -543,7 +599,7 @@ pub fn step(
 
     let first_sample = !state.has_previous;
     state.has_previous = true;
-    update_reference(p, state, &speeds, dt_s, first_sample);
+    update_reference(p, state, &speeds, dt_s, first_sample, brake_on);
 
     let v_ref = state.reference_speed_mps;
     for (i, &v) in speeds.iter().enumerate() {
@@ -892,8 +948,10 @@ mod tests {
                 "fell {} m/s in one step at {k}",
                 prev - r
             );
+            // Up to the fastest wheel, but no faster than the rise limit.
             let fastest = speeds.iter().copied().fold(0.0, f64::max);
-            assert!(r >= fastest, "reference {r} below a wheel {fastest}");
+            let reachable = fastest.min(prev + p.reference_rise_max_mps2 * DT_S);
+            assert!(r >= reachable - 1e-12, "reference {r} below {reachable} (fastest wheel {fastest})");
             prev = r;
         }
         // Wheels rolling at 10 m/s for 1 s: the reference forgot the

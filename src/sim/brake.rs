@@ -79,14 +79,18 @@ impl Valve {
 ///                   Fzf · 1.0 · 0.37 m                            =  6 551 N·m
 ///                   per wheel 3 275 N·m at 10 MPa → K_front ≈ 3.3e-4 N·m/Pa
 ///                   (gives 2 · 3.3e-4 · 1e7 / 0.37 = 17 838 N = 1.01 · Fzf)
-/// rear: K_rear = 1.1e-4 N·m/Pa → 1 100 N·m per wheel at 10 MPa,
-///                   2 · 1.1e-4 · 1e7 / 0.37 = 5 946 N = 0.93 · Fzr
-/// whole vehicle:    17 838 N + 5 946 N = 23 784 N = 0.99 g
+/// rear: K_rear = 1.6e-4 N·m/Pa → 1 600 N·m per wheel at 10 MPa,
+///                   2 · 1.6e-4 · 1e7 / 0.37 = 8 649 N = 1.35 · Fzr
+/// whole vehicle:    17 838 N + 8 649 N = 26 487 N = 1.10 g
 /// ```
 ///
-/// The rear stays below its own 1.0 g capacity (front share 75 % against the
-/// ideal 73 % at 1.0 g) so that, without ABS, the front axle locks first,
-/// which keeps the vehicle directionally stable.
+/// Table 1's mass is the curb weight: the rear brakes of a light truck are sized for the laden
+/// rear axle, so the empty truck has rear brake to spare. A rear sized for the empty truck's
+/// 1.0 g (1.1e-4 N·m/Pa, 0.93 · Fzr) would fall short of its friction peak on the high-μ
+/// surface (at 0.78 g the rear wheels need about 1 140 N·m each at the peak) and would never
+/// come under ABS there, where the paper's rear wheels cycle. Without ABS this rear locks
+/// first on high μ (front share 67 % against the ideal 69 % at 0.78 g); with ABS, select-low
+/// keeps it stable.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BrakeParams {
@@ -118,7 +122,7 @@ pub struct BrakeParams {
     /// Brake gain of each front wheel: torque per wheel-cylinder pressure.
     /// Default 3.3e-4 N·m/Pa (see the sizing above).
     pub front_gain_nm_per_pa: f64,
-    /// Brake gain of each rear wheel. Default 1.1e-4 N·m/Pa.
+    /// Brake gain of each rear wheel. Default 1.6e-4 N·m/Pa.
     pub rear_gain_nm_per_pa: f64,
 }
 
@@ -133,7 +137,7 @@ impl Default for BrakeParams {
             build_time_constant_s: 0.03,
             dump_time_constant_s: 0.02,
             front_gain_nm_per_pa: 3.3e-4,
-            rear_gain_nm_per_pa: 1.1e-4,
+            rear_gain_nm_per_pa: 1.6e-4,
         }
     }
 }
@@ -428,8 +432,8 @@ mod tests {
         let p = BrakeParams::default();
         assert!(close(brake_torque_nm(&p, 0, 1e6), 330.0, 1e-12));
         assert!(close(brake_torque_nm(&p, 1, 1e6), 330.0, 1e-12));
-        assert!(close(brake_torque_nm(&p, 2, 1e6), 110.0, 1e-12));
-        assert!(close(brake_torque_nm(&p, 3, 1e6), 110.0, 1e-12));
+        assert!(close(brake_torque_nm(&p, 2, 1e6), 160.0, 1e-12));
+        assert!(close(brake_torque_nm(&p, 3, 1e6), 160.0, 1e-12));
         assert_eq!(brake_torque_nm(&p, 0, -1e6), 0.0);
 
         // The arithmetic of the BrakeParams documentation.
@@ -443,10 +447,15 @@ mod tests {
         let front_g = front_force / fzf;
         let rear_g = rear_force / fzr;
         assert!((0.97..1.05).contains(&front_g), "front {front_g} g");
-        assert!(rear_g < front_g && rear_g > 0.8, "rear {rear_g} g");
+        // The rear sized for the laden axle: 1.35 times the empty truck's rear at 1.0 g.
+        assert!((1.3..1.4).contains(&rear_g), "rear {rear_g} g");
         assert!(brake_torque_nm(&p, 2, pmax) < brake_torque_nm(&p, 0, pmax));
         let total_g = (front_force + rear_force) / weight;
-        assert!((0.95..1.05).contains(&total_g), "total {total_g} g");
+        assert!((1.05..1.15).contains(&total_g), "total {total_g} g");
+        // Enough at the rear to reach the friction peak on the high-μ surface at 0.78 g (peak
+        // F_x/F_z up to 1.05·φ at 20 km/h), so that the rear comes under ABS there.
+        let fzr_high = weight * (a - h * 0.78) / l / 2.0;
+        assert!(brake_torque_nm(&p, 2, pmax) > 1.05 * 0.78 * fzr_high * r * 1.2);
     }
 
     #[test]

@@ -212,10 +212,14 @@ impl<'a> Pilot<'a> {
         }
     }
 
-    /// The run is over: the cycle is driven, or the stop has stood for 0.5 s.
-    fn done(&self, t: f64, stopped_at: Option<f64>) -> bool {
+    /// The run is over: the cycle is driven and the vehicle has come to rest (a schedule ends
+    /// at standstill, which the driver reaches a little after it; a log cut off in the last
+    /// stop would leave that stop without figures), or the stop has stood for 0.5 s.
+    fn done(&self, t: f64, stopped_at: Option<f64>, speed_mps: f64) -> bool {
+        /// How long past the schedule's end the driver may take to come to rest.
+        const END_GRACE_S: f64 = 5.0;
         match &self.sc.cycle {
-            Some(schedule) => t >= schedule.end_s(),
+            Some(schedule) => t >= schedule.end_s() && (speed_mps < 0.01 || t >= schedule.end_s() + END_GRACE_S),
             None => stopped_at.is_some_and(|ts| t >= ts + 0.5) || t >= self.sc.max_time_s,
         }
     }
@@ -366,7 +370,7 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
         if stopped_at.is_none() && t >= sc.trigger_s && body.u_mps < 0.01 {
             stopped_at = Some(t);
         }
-        if pilot.done(t, stopped_at) {
+        if pilot.done(t, stopped_at, body.u_mps) {
             break;
         }
         let y = rk4_from(|y| pack_body(&vehicle::derivatives(p, &tyre, &unpack_body(y), &input).0), &pack_body(&body), &pack_body(&k1), dt);
@@ -471,8 +475,9 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
             let normal = bench::normal_sum_n(static_load[w], util[w], placements[w].alpha_rad);
             let f = tyre.forces(y[8 + w], 0.0, drum_speed, normal, mu[w]);
             fx[w] = f.fx_n;
-            let steady = tire::slip_ratio(drum_speed, y[4 + w] * v.wheel_radius_m);
-            d[8 + w] = tire::slip_rate(steady, y[8 + w], drum_speed, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
+            let circumferential = y[4 + w] * v.wheel_radius_m;
+            let steady = tire::slip_ratio(drum_speed, circumferential);
+            d[8 + w] = tire::slip_rate(steady, y[8 + w], tire::slip_reference_speed(drum_speed, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
             d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], f.fx_n, torques[w], drive[w]);
             if braking {
                 let accel = bench::drum_acceleration(b, j_mech[w], f.fx_n, y[12 + w]);
@@ -548,7 +553,7 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
         if stopped_at.is_none() && t >= sc.trigger_s && mean_drum < 0.01 {
             stopped_at = Some(t);
         }
-        if pilot.done(t, stopped_at) {
+        if pilot.done(t, stopped_at, mean_drum) {
             break;
         }
         let util_now = utilisation;
@@ -652,8 +657,9 @@ fn simulate_quarter(p: &SimParams, sc: &Scenario, equivalent_mu: f64) -> Result<
         let drum_speed = (y[0] * b.drum_radius_m).max(0.0);
         let normal = bench::normal_sum_n(load, util, alpha);
         let f = tyre.forces(y[2], 0.0, drum_speed, normal, phi_g);
-        let steady = tire::slip_ratio(drum_speed, y[1] * v.wheel_radius_m);
-        let d_slip = tire::slip_rate(steady, y[2], drum_speed, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
+        let circumferential = y[1] * v.wheel_radius_m;
+        let steady = tire::slip_ratio(drum_speed, circumferential);
+        let d_slip = tire::slip_rate(steady, y[2], tire::slip_reference_speed(drum_speed, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
         let d_wheel = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[1], f.fx_n, torque, 0.0);
         let d_drum = if braking && (y[0] > 0.0 || f.fx_n > 0.0) { f.fx_n * b.drum_radius_m / j_drum } else { 0.0 };
         ([d_drum, d_wheel, d_slip], f.fx_n)
@@ -702,6 +708,31 @@ fn simulate_quarter(p: &SimParams, sc: &Scenario, equivalent_mu: f64) -> Result<
     Ok(Outcome { simulated_s: k as f64 * dt, steps, run, bench: None, warnings: Vec::new() })
 }
 
+/// The peak adhesion coefficient k of ECE R13 Annex 13 that a simulated run carries as its `mu`:
+/// the tyre model's own peak F_x/F_z on a surface of peak coefficient φ_g, the highest it
+/// reaches over the 40→20 km/h window where z_AL is measured. φ_g is the peak at the tyre's
+/// reference speed (50 km/h); at lower speeds the sliding-speed decay lets the curve peak a
+/// little higher (1.05·φ_g at 20 km/h with the default tyre), so k = φ_g would let a stop brake
+/// harder than k over the window and read ε > 1, which ε cannot be.
+pub fn tyre_peak_adhesion_40_20(tire: &super::tire::TireParams, phi_g: f64) -> f64 {
+    // The peak moves smoothly with speed: 0.5 km/h steps find its largest value within 1e-5.
+    (0..=40)
+        .map(|i| super::tire::peak_slip_ratio(tire, (20.0 + 0.5 * f64::from(i)) / 3.6, phi_g).1)
+        .fold(0.0, f64::max)
+}
+
+/// The k a simulated run carries as its `mu`, as ECE R13 Annex 13 would measure it on the
+/// vehicle: the tyre's peak over the 40→20 km/h window ([`tyre_peak_adhesion_40_20`]) plus the
+/// rolling resistance and air drag that act while it is measured (at their largest in the
+/// window, at 40 km/h). The Annex measures k from the vehicle's deceleration with one axle
+/// braked and subtracts only the other axle's rolling resistance, so the braked axle's own
+/// resistance, and the drag, are in it; z_AL, measured with every wheel braked, has them all.
+/// Then ε = z_AL/k ≤ 1 for any controller on one surface.
+pub fn peak_adhesion_k(p: &SimParams, phi_g: f64) -> f64 {
+    let weight_n = p.vehicle.mass_kg * G;
+    tyre_peak_adhesion_40_20(&p.tire, phi_g) + p.vehicle.resistance_n(40.0 / 3.6) / weight_n
+}
+
 /// The log as a run, with the sensor models applied to the speeds.
 fn finish_run(p: &SimParams, sc: &Scenario, log: Log, source: Source, mut tags: BTreeMap<String, String>) -> Run {
     let mut run = Run { time_s: log.time_s, signals: log.signals, ..Default::default() };
@@ -719,7 +750,10 @@ fn finish_run(p: &SimParams, sc: &Scenario, log: Log, source: Source, mut tags: 
     );
     tags.insert("v0_kmh".into(), format!("{}", sc.v0_kmh));
     tags.insert("seed".into(), sc.seed.to_string());
-    run.meta = RunMeta { source: Some(source), mu: Some(SurfaceMu(sc.surface.mu(&p.surface))), condition: Some(sc.surface.name().into()), tags };
+    let phi = sc.surface.mu(&p.surface);
+    tags.insert("surface_phi".into(), phi.map(|x| x.to_string()).join(" "));
+    let k = phi.map(|phi_g| peak_adhesion_k(p, phi_g));
+    run.meta = RunMeta { source: Some(source), mu: Some(SurfaceMu(k)), condition: Some(sc.surface.name().into()), tags };
     apply_sensors(p, sc, &mut run);
     run.extra = log.extra;
     run

@@ -440,9 +440,21 @@ pub fn peak_slip_ratio(p: &TireParams, wheel_centre_speed_mps: f64, peak_mu: f64
 /// ds/dt = (max(u, u_min)/l)·(s_steady − s). The simulator applies it to the slip ratio s_i with
 /// l_x and to the slip angle with l_y. The speed floor keeps the time constant l/u finite at
 /// standstill, so a stopped wheel's slip still decays. `relaxation_length_m` must be positive.
+/// For the slip ratio the speed is [`slip_reference_speed`], the one s_i is normalised by.
 pub fn slip_rate(steady: f64, current: f64, speed_mps: f64, relaxation_length_m: f64, min_speed_mps: f64) -> f64 {
     speed_mps.max(min_speed_mps) / relaxation_length_m * (steady - current)
 }
+
+/// The speed the longitudinal slip relaxes with: the faster of the wheel centre and the tread,
+/// max(u, |ωR|), the speed s_i is normalised by. Then l·ds/dt = (u − ωR) − max(u, |ωR|)·s, the
+/// contact's deflection law, whichever moves: a braked wheel (u > ωR) relaxes with u as
+/// eqs. (16–17) have it, and a wheel that turns while its centre stands (the tyre unwinding
+/// after a stop) sheds its slip within l of tread instead of being pushed round by a force its
+/// standing centre cannot relax.
+pub fn slip_reference_speed(wheel_centre_speed_mps: f64, circumferential_speed_mps: f64) -> f64 {
+    wheel_centre_speed_mps.max(0.0).max(circumferential_speed_mps.abs())
+}
+
 
 #[cfg(test)]
 mod tests {

@@ -99,8 +99,9 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
         out.fy_n[w] = f.fx_n * sin + f.fy_n * cos;
         wheel_fx[w] = f.fx_n;
         // Relaxation of the slips toward their steady values (eqs. 16–17).
-        let steady_slip = tire::slip_ratio(u_w, s.omega_rps[w] * v.wheel_radius_m);
-        d.slip[w] = tire::slip_rate(steady_slip, s.slip[w], u_w, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
+        let circumferential = s.omega_rps[w] * v.wheel_radius_m;
+        let steady_slip = tire::slip_ratio(u_w, circumferential);
+        d.slip[w] = tire::slip_rate(steady_slip, s.slip[w], tire::slip_reference_speed(u_w, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
         let steady_angle = if u_w > p.tire.min_speed_mps { (v_w / u_w).atan() } else { 0.0 };
         d.slip_angle_rad[w] =
             tire::slip_rate(steady_angle, s.slip_angle_rad[w], u_w, p.tire.relaxation_length_y_m, p.tire.min_speed_mps);
