@@ -131,3 +131,17 @@ fn a_metadata_map_is_checked_pair_by_pair_as_the_crate_reads_it() {
     let error = brakeval::inspect::inspect(&path).err().expect("a damaged log").to_string();
     assert!(error.contains("at byte offset 42: cannot parse the record (opcode 0x0c): the metadata record's metadata value 3 claims 1953460848 bytes"), "{error}");
 }
+
+#[test]
+fn timestamps_decades_apart_do_not_make_a_time_base_of_them() {
+    // A ROS 2 log whose mutated stamps run from -658 152 109 s to 1.7e9 s (its chunk CRCs
+    // zeroed, "not computed", so that this build reads it as the fuzz build, which skips CRCs,
+    // did). Found when ingest could still size a time base by the span; now the gaps are
+    // bridged and noted, and the run holds about as many samples as the log has messages.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let mapping = brakeval::ingest::Mapping::load(&dir.join("ros2_reference.toml")).unwrap();
+    let options = brakeval::ingest::IngestOptions { mapping: Some(mapping), ..Default::default() };
+    let run = brakeval::ingest::read_run(&dir.join("fuzz/mcap_ingest/oom-timestamps-decades-apart.mcap"), &options).expect("a log with gaps");
+    assert!(run.len() < 10_000, "{} samples", run.len());
+    assert!(run.ingest_notes.iter().any(|n| n.contains("gap(s), longest 2358152108.830 s")), "{:?}", run.ingest_notes);
+}
