@@ -1,7 +1,7 @@
-//! Metric accuracy against closed-form answers (DESIGN §7): the worst and RMS error of braking
-//! time, braking distance and MFDD over many seeded logs, clean and noisy, at 100 Hz and 1 kHz,
-//! with the onset known between samples (trigger event); then peak deceleration and
-//! coordination time from speeds and an accelerometer as real sensors record them, against the
+//! Metric accuracy against closed-form answers (docs/targets.md, "Metric accuracy"): the worst and
+//! RMS error of braking time, braking distance and MFDD over many seeded logs, clean and noisy, at
+//! 100 Hz and 1 kHz, with the onset known between samples (trigger event); then peak deceleration
+//! and coordination time from speeds and an accelerometer as real sensors record them, against the
 //! 0.1 s finite difference of the first release.
 //!
 //! `cargo bench --bench accuracy` (BENCH_SEEDS, default 200).

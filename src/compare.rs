@@ -1,6 +1,7 @@
-//! Bench against road: the difference table of DESIGN §4, difference_pct = |bench − road| / |road|
-//! · 100 with the road run as the reference (signed values too), per condition and figure; and the
-//! audit of a printed difference table (the paper's Table 4) against the one computed.
+//! Bench against road: the difference table of docs/figures.md ("Difference tables"),
+//! difference_pct = |bench − road| / |road| · 100 with the road run as the reference (signed values
+//! too), per condition and figure; and the audit of a printed difference table (the paper's
+//! Table 4) against the one computed.
 
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -1,4 +1,4 @@
-//! Settings of the metric engine, with the defaults DESIGN §4 fixes.
+//! Settings of the metric engine, with the defaults of docs/figures.md ("Settings").
 
 use crate::run::Wheel;
 

@@ -104,7 +104,7 @@ impl Quantity {
     }
 }
 
-/// A canonical signal (DESIGN §3).
+/// A canonical signal (docs/signals.md, "Canonical signals").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Signal {
     VehicleSpeed,
@@ -225,7 +225,7 @@ pub struct RunMeta {
 /// A stretch where a channel had no sample: frames a logger dropped, blank CSV cells, a channel
 /// that starts late or ends early. Ingest bridges it on the time base (linearly for continuous
 /// signals, held for binary ones) so that every column stays finite, and records it here; the
-/// metrics decide, stop by stop, whether it matters (DESIGN §3.1).
+/// metrics decide, stop by stop, whether it matters (docs/figures.md, "Gaps").
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gap {
     /// The channel; `None` when the time base itself has the gap (the reference channel's own

@@ -1,11 +1,13 @@
 //! Finding every brake application in a run: onset t0, and how it ended. An application held to
 //! standstill (the reference speed falls below the stop speed before the brake is released) is a
-//! stop; one released before standstill is a brake event, which ends at its release (DESIGN §4.1).
+//! stop; one released before standstill is a brake event, which ends at its release
+//! (docs/figures.md, "Stops and brake events").
 //!
-//! Onset, best source first (DESIGN §4): trigger edges known at their own time (an MCAP `/brake`
-//! message, a `brake_trigger_time_s` column); the threshold crossing of the pedal force or of the
-//! highest brake pressure, interpolated between samples; the first sample of a sampled binary
-//! `brake_trigger` (known only to one sample period); the fall through a configured start speed.
+//! Onset, best source first (docs/figures.md, "Onset, best source first"): trigger edges known at
+//! their own time (an MCAP `/brake` message, a `brake_trigger_time_s` column); the threshold
+//! crossing of the pedal force or of the highest brake pressure, interpolated between samples; the
+//! first sample of a sampled binary `brake_trigger` (known only to one sample period); the fall
+//! through a configured start speed.
 //! One source serves a whole run, so that the stops in a log are measured alike.
 //!
 //! Release: the brake signal that gave the onset going off — a sampled trigger falling below 0.5,

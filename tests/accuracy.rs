@@ -1,6 +1,7 @@
-//! Figures against answers known in closed form (DESIGN §7): stops with a pressure-build delay, a
-//! jerk ramp and constant deceleration, at 100 Hz and 1 kHz, with and without noise, as CSV and
-//! MCAP, on the road and on the bench; slip traces with computable RMS and 10–20 % share.
+//! Figures against answers known in closed form (docs/targets.md, "Metric accuracy"): stops with a
+//! pressure-build delay, a jerk ramp and constant deceleration, at 100 Hz and 1 kHz, with and
+//! without noise, as CSV and MCAP, on the road and on the bench; slip traces with computable RMS
+//! and 10–20 % share.
 
 mod common;
 
@@ -32,13 +33,14 @@ struct Tol {
     coordination_s: f64,
 }
 
-/// DESIGN §7: distance within 1 cm, time within 1 ms, MFDD within 0.5 %. The coordination time
-/// (not among those targets) carries the bias of the 0.1 s deceleration window at the ramp's end.
-const DESIGN: Tol = Tol { distance_m: 0.01, time_s: 0.001, rel: 0.005, coordination_s: 0.002 };
+/// docs/targets.md ("Metric accuracy"): distance within 1 cm, time within 1 ms, MFDD within 0.5 %.
+/// The coordination time (not among those targets) carries the bias of the 0.1 s deceleration
+/// window at the ramp's end.
+const TARGETS: Tol = Tol { distance_m: 0.01, time_s: 0.001, rel: 0.005, coordination_s: 0.002 };
 
 /// With noise, the coordination time rests on a deceleration differentiated from a noisy speed:
 /// √2·σ/0.1 s ≈ 0.14 m/s² at σ = 0.01 m/s, crossed on a 40 m/s³ ramp: about 3.5 ms per sigma.
-const NOISY: Tol = Tol { coordination_s: 0.011, ..DESIGN };
+const NOISY: Tol = Tol { coordination_s: 0.011, ..TARGETS };
 
 fn check_stop(stop: &serde_json::Value, p: &Profile, tol: &Tol, what: &str) {
     let close = |key: &str, got: f64, want: f64, abs: f64| {
@@ -71,7 +73,7 @@ fn clean_road_stop_meets_the_design_targets_at_100_hz_and_1_khz() {
             let stop = &stops[0];
             assert_eq!(stop["onset"], "trigger_event");
             assert!((num(stop, "t0_s") - 1.23456).abs() < 1e-9);
-            check_stop(stop, &one_stop(), &DESIGN, &format!("{format:?} {rate} Hz"));
+            check_stop(stop, &one_stop(), &TARGETS, &format!("{format:?} {rate} Hz"));
             // The plateau is reached and held: the peak is the set deceleration.
             assert!((num(stop, "peak_decel_mps2") - 6.0).abs() < 0.01 * 6.0, "peak {}", stop["peak_decel_mps2"]);
             // k from the MCAP metadata (a CSV carries none), ε = z_AL / k.
@@ -120,7 +122,7 @@ fn other_decelerations_and_speeds() {
         let spec = LogSpec::road(vec![p], 1000.0);
         let path = write(&spec, Format::Csv, dir.path(), &format!("v{v0}_a{decel}"));
         let stops = metrics_json(&[&path], &[]);
-        check_stop(&stops[0], &p, &DESIGN, &format!("{v0} km/h at {decel} m/s²"));
+        check_stop(&stops[0], &p, &TARGETS, &format!("{v0} km/h at {decel} m/s²"));
     }
 }
 
@@ -134,8 +136,8 @@ fn two_stops_in_one_log_are_both_found() {
         let path = write(&spec, format, dir.path(), "two");
         let stops = metrics_json(&[&path], &[]);
         assert_eq!(stops.len(), 2, "{format:?}");
-        check_stop(&stops[0], &first, &DESIGN, "first stop");
-        check_stop(&stops[1], &second, &DESIGN, "second stop");
+        check_stop(&stops[0], &first, &TARGETS, "first stop");
+        check_stop(&stops[1], &second, &TARGETS, "second stop");
         assert_eq!(stops[1]["stop"], 2);
     }
 }
@@ -148,7 +150,7 @@ fn pedal_force_threshold_gives_the_onset_between_samples() {
     let stops = metrics_json(&[&path], &[]);
     assert_eq!(stops[0]["onset"], "pedal_force");
     assert!((num(&stops[0], "t0_s") - 1.23456).abs() < 1e-9, "t0 {}", stops[0]["t0_s"]);
-    check_stop(&stops[0], &one_stop(), &DESIGN, "pedal onset");
+    check_stop(&stops[0], &one_stop(), &TARGETS, "pedal onset");
 }
 
 #[test]
@@ -208,7 +210,7 @@ fn bench_slip_is_measured_against_each_wheels_own_drum() {
         let stop = &metrics_json(&[&path], &[])[0];
         assert_eq!(stop["source"], "bench");
         // The drums' mean is the profile (offsets sum to zero): vehicle figures are exact.
-        check_stop(stop, &one_stop(), &DESIGN, &format!("bench {format:?}"));
+        check_stop(stop, &one_stop(), &TARGETS, &format!("bench {format:?}"));
         check_slip(stop, &one_stop(), 0.01, 0.2, &format!("bench {format:?}"));
     }
     // The test can tell the references apart: against the drums' mean the fl wheel (drum +2 %)
@@ -243,7 +245,7 @@ fn py_reference() -> (Profile, serde_json::Value) {
 /// within `slip_pct` of its RMS over 40→20 km/h.
 fn check_reference_stop(stop: &serde_json::Value, p: &Profile, truth: &serde_json::Value, slip_pct: f64, name: &str) {
     assert_eq!(num(stop, "k"), 0.78);
-    check_stop(stop, p, &DESIGN, name);
+    check_stop(stop, p, &TARGETS, name);
     let f = |k: &str| truth[k].as_f64().unwrap();
     let (a, b) = p.window_40_20();
     for wheel in ["fl", "fr", "rl", "rr"] {

@@ -97,8 +97,8 @@ fn csv_format_matches_paper_columns_and_json() {
 
 // ---------------------------------------------------------------- json
 
-/// `--format json`: brakeval, schema, stops; every DESIGN §4 key, `wheels` keyed exactly
-/// fl, fr, rl, rr, and `notes`.
+/// `--format json`: brakeval, schema, stops; every key of docs/figures.md ("Figures of a stop"),
+/// `wheels` keyed exactly fl, fr, rl, rr, and `notes`.
 #[test]
 fn json_format_has_every_key() {
     let dir = scratch();

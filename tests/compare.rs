@@ -34,8 +34,9 @@ fn table_4_is_reproduced_and_its_three_inconsistent_cells_are_named() {
             )
         })
         .collect();
-    // DESIGN §4: 12 of 15 agree; high slip RMS computes 9.78 (printed 9.75); the low braking
-    // distance (5.83) and MFDD (3.65) match only with the bench as reference (5.51, 3.52).
+    // docs/figures.md ("The paper's Table 4, audited"): 12 of 15 agree; high slip RMS computes 9.78
+    // (printed 9.75); the low braking distance (5.83) and MFDD (3.65) match only with the bench as
+    // reference (5.51, 3.52).
     assert_eq!(cells.len(), 3, "{cells:?}");
     let find = |cond: &str, fig: &str| cells.iter().find(|c| c.0 == cond && c.1 == fig).unwrap_or_else(|| panic!("{cond} {fig} not named"));
     let c = find("high", "slip_rms_pct");

@@ -1,8 +1,8 @@
-//! CSV as DAQs and plot or export tools write them (DESIGN §3.1 "Multi-rate CSV"): one row per
-//! timestamp of any channel with blanks where a channel has no sample, quoted names holding
-//! commas, semicolons and decimal commas, AiM-style metadata and units rows; and one multi-rate
-//! export written by pandas (tests/fixtures/csv/make_csv_fixtures.py). Every fixture is made from
-//! a stop whose figures are known in closed form.
+//! CSV as DAQs and plot or export tools write them (docs/signals.md, "Multi-rate CSV with blank
+//! cells"): one row per timestamp of any channel with blanks where a channel has no sample, quoted
+//! names holding commas, semicolons and decimal commas, AiM-style metadata and units rows; and one
+//! multi-rate export written by pandas (tests/fixtures/csv/make_csv_fixtures.py). Every fixture is
+//! made from a stop whose figures are known in closed form.
 
 mod common;
 
@@ -188,9 +188,9 @@ fn full_span() -> (f64, f64) {
 
 // ---------------------------------------------------------------- checks
 
-/// The tolerances tests/accuracy.rs holds its coarsest rate (100 Hz) to: DESIGN §7, distance
-/// within 1 cm, time within 1 ms, MFDD within 0.5 %; coordination time within 2 ms, peak
-/// deceleration within 1 %; slip RMS within 0.1 and the 10–20 % share within 1 point.
+/// The tolerances tests/accuracy.rs holds its coarsest rate (100 Hz) to: docs/targets.md ("Metric
+/// accuracy"), distance within 1 cm, time within 1 ms, MFDD within 0.5 %; coordination time within
+/// 2 ms, peak deceleration within 1 %; slip RMS within 0.1 and the 10–20 % share within 1 point.
 const COORDINATION_S: f64 = 0.002;
 const DISTANCE_M: f64 = 0.01;
 const TIME_S: f64 = 0.001;

@@ -1,5 +1,6 @@
 //! Brake events (applications released before standstill) and gaps judged where they matter
-//! (DESIGN §3.1, §4.1), on synthetic logs whose answers are known in closed form.
+//! (docs/figures.md, "Stops and brake events" and "Gaps"), on synthetic logs whose answers are
+//! known in closed form.
 
 mod common;
 

@@ -1014,9 +1014,9 @@ fn csv_like_bytes() -> impl Strategy<Value = Vec<u8>> {
     (header, body).prop_map(|(header, body)| [header, &body[..]].concat())
 }
 
-/// What every reader promises of a run it returns: at least two samples, time finite and
-/// strictly increasing, every channel as long as the time base and finite (DESIGN §3.1); and the
-/// metrics take it, with figures or with an error, never a panic.
+/// What every reader promises of a run it returns: at least two samples, time finite and strictly
+/// increasing, every channel as long as the time base and finite (docs/signals.md, "The run"); and
+/// the metrics take it, with figures or with an error, never a panic.
 fn check_run(run: &Run) -> Result<(), TestCaseError> {
     check_run_with(run, &MetricsConfig::default())
 }

@@ -1,6 +1,7 @@
 //! One JSON document: `{"brakeval": VERSION, "schema": 1, "stops": [...], "events": [...]}`, one
-//! object per stop and one per brake event. Keys are those of [`StopMetrics`] (DESIGN §4) and
-//! [`EventMetrics`]; a figure that cannot be computed is `null` and `notes` says why.
+//! object per stop and one per brake event. Keys are those of [`StopMetrics`] (docs/figures.md,
+//! "Figures of a stop") and [`EventMetrics`]; a figure that cannot be computed is `null` and
+//! `notes` says why.
 
 use serde::Serialize;
 

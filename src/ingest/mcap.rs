@@ -1,6 +1,6 @@
-//! MCAP logs (DESIGN §3, §3.1): `json` messages (Foxglove, brakeval's own logs), `cdr` messages
-//! with `ros2msg` schemas (ROS 2 bags) and `protobuf` messages with `FileDescriptorSet` schemas
-//! (Foxglove SDK and most non-ROS stacks), each read through the decoder its channel names
+//! MCAP logs (docs/signals.md, "MCAP"): `json` messages (Foxglove, brakeval's own logs), `cdr`
+//! messages with `ros2msg` schemas (ROS 2 bags) and `protobuf` messages with `FileDescriptorSet`
+//! schemas (Foxglove SDK and most non-ROS stacks), each read through the decoder its channel names
 //! ([`super::schema::open`]).
 //!
 //! The file is read record by record, front to back, so that every error names its byte offset
@@ -65,7 +65,8 @@ const IN_FLIGHT_BYTES: u64 = 64 << 20;
 /// Files smaller than this are decoded by the thread that reads them.
 const PARALLEL_MIN_BYTES: u64 = 8 << 20;
 
-/// Default topic of each canonical signal (DESIGN §3); the field is the canonical name.
+/// Default topic of each canonical signal (docs/signals.md, "Default topics"); the field is the
+/// canonical name.
 pub fn default_topic(signal: Signal) -> &'static str {
     match signal {
         Signal::VehicleSpeed | Signal::AccelX | Signal::YawRate | Signal::Distance => "/vehicle",

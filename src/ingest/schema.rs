@@ -1,5 +1,5 @@
-//! From an MCAP channel's encodings and schema to a decoder (DESIGN §3.1): `json` (with a
-//! `jsonschema` or no schema), `cdr` with a `ros2msg` schema (ROS 2), `protobuf` with a
+//! From an MCAP channel's encodings and schema to a decoder (docs/signals.md, "MCAP"): `json` (with
+//! a `jsonschema` or no schema), `cdr` with a `ros2msg` schema (ROS 2), `protobuf` with a
 //! `protobuf` schema (a serialized `FileDescriptorSet`).
 
 use super::decode::Schema;

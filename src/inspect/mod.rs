@@ -155,7 +155,8 @@ pub fn unit_from_name(name: &str) -> Option<NamedUnit> {
     None
 }
 
-/// What a CSV column name means to brakeval without a mapping file (the names DESIGN §3 fixes).
+/// What a CSV column name means to brakeval without a mapping file (the names of docs/signals.md,
+/// "Canonical signals").
 #[derive(Debug, Clone, PartialEq)]
 pub enum Canonical {
     /// The time column (`time_s`, `time_ms`, ..., `time`), with its factor to seconds.

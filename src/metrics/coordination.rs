@@ -1,5 +1,5 @@
 //! Peak deceleration and coordination time, both read from one deceleration estimate per stop
-//! that follows the vehicle, not the sensor (DESIGN §4.1).
+//! that follows the vehicle, not the sensor (docs/figures.md, "Deceleration estimate").
 //!
 //! A short finite difference measures the sensor: on a 30 Hz CAN speed held in a 1 kHz log, a
 //! 0.1 s window holds three or four updates, and reads 6 or 8 m/s² where the car brakes at 6;

@@ -1,6 +1,7 @@
-//! The figures of a brake event, an application released before standstill (DESIGN §4.1): from
-//! onset to release, the speed at both, duration, distance, mean deceleration and the kinetic
-//! energy per unit mass taken out, ½·(v_on² − v_off²). No ECE figure: those are for stops.
+//! The figures of a brake event, an application released before standstill (docs/figures.md,
+//! "Figures of a brake event"): from onset to release, the speed at both, duration, distance, mean
+//! deceleration and the kinetic energy per unit mass taken out, ½·(v_on² − v_off²). No ECE figure:
+//! those are for stops.
 
 use std::collections::BTreeMap;
 

@@ -1,5 +1,5 @@
-//! Gaps judged where they matter (DESIGN §3.1). Ingest bridges every gap and records it in
-//! [`Run::gaps`]; here each stop and each brake event looks at the gaps in the channels its
+//! Gaps judged where they matter (docs/figures.md, "Gaps"). Ingest bridges every gap and records it
+//! in [`Run::gaps`]; here each stop and each brake event looks at the gaps in the channels its
 //! figures need, over the time they need them. A gap no longer than `MetricsConfig::max_gap_s` is
 //! bridged, with a note on each figure that needs the channel; a longer one voids those figures
 //! (null, the note saying which channel, from when to when). A gap in a channel no figure needs

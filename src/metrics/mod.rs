@@ -1,7 +1,7 @@
-//! The braking figures of every stop (DESIGN §4), one file per family, and the figures of every
-//! brake event (an application released before standstill, DESIGN §4.1). A figure that cannot be
-//! computed is `None` with a note saying why — never 0. Gaps in the channels a figure needs are
-//! judged stop by stop in [`gaps`].
+//! The braking figures of every stop (docs/figures.md), one file per family, and the figures of
+//! every brake event (an application released before standstill, docs/figures.md, "Figures of a
+//! brake event"). A figure that cannot be computed is `None` with a note saying why — never 0. Gaps
+//! in the channels a figure needs are judged stop by stop in [`gaps`].
 
 pub mod adhesion;
 pub mod coordination;
@@ -30,7 +30,7 @@ pub struct WheelSlip {
     pub slip_optimal_pct: f64,
 }
 
-/// Every figure of one stop. JSON keys are the field names (DESIGN §4).
+/// Every figure of one stop. JSON keys are the field names (docs/figures.md, "Figures of a stop").
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StopMetrics {
     pub file: String,

@@ -1,6 +1,6 @@
-//! A run as MCAP on the canonical topics (DESIGN §3), with JSON, ROS 2 CDR or protobuf messages
-//! and their schemas, which Foxglove opens and plots as is and which `metrics` reads without a
-//! mapping file.
+//! A run as MCAP on the canonical topics (docs/signals.md, "Default topics"), with JSON, ROS 2 CDR
+//! or protobuf messages and their schemas, which Foxglove opens and plots as is and which `metrics`
+//! reads without a mapping file.
 
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
