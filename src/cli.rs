@@ -24,6 +24,8 @@ pub enum Command {
     Demo(cmd::demo::Args),
     /// Simulate an ABS stop on the road or on the double-drum bench and write it as a log
     Simulate(cmd::simulate::Args),
+    /// Fit simulator parameters to road figures (a Table 3 layout or road logs), Levenberg–Marquardt
+    Calibrate(cmd::calibrate::Args),
     /// What a log holds (columns, or topics, schemas and fields), and a mapping file to start from
     Inspect(cmd::inspect::Args),
 }
@@ -44,6 +46,7 @@ pub fn run() -> i32 {
         Command::Check(args) => cmd::check::run(args),
         Command::Demo(args) => cmd::demo::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),
+        Command::Calibrate(args) => cmd::calibrate::run(args),
     };
     match result {
         Ok(status) => status,

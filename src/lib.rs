@@ -4,6 +4,7 @@
 //! [`export`]. [`write`] turns a `Run` back into a log; [`sim`] makes runs without a track. The `brakeval` binary only parses
 //! arguments and calls these.
 
+pub mod calibrate;
 pub mod check;
 pub mod compare;
 pub mod config;

@@ -1,23 +1,25 @@
-//! brakeval demo [-o DIR] [--udds FILE]
+//! brakeval demo [-o DIR] [--udds FILE] [--params FILE.toml]
 //!
 //! The paper's conditions, simulated, measured and compared, with no input files: the three
 //! surfaces on the road and on the bench (em), their figures (the analogues of Tables 3 and 2),
 //! the difference table (Table 4), the bench's inertia modes against the road, and the FTP-75
 //! wheel-torque comparison on the UDDS schedule brakeval carries (or another given). Writes the CSV tables, report.md, a
-//! self-contained index.html and the plots (plots/*.svg, plots/*.png) into DIR.
+//! self-contained index.html and the plots (plots/*.svg, plots/*.png) into DIR. With
+//! --params, a parameter file (such as `brakeval calibrate` writes) drives every simulation.
 
 use std::path::PathBuf;
 
 use brakeval::error::{Error, Result};
 use brakeval::export::differences::{render, Comparison};
 use brakeval::export::{demo as out, Format};
-use brakeval::sim::{cycle, SimParams};
+use brakeval::sim::cycle;
 use brakeval::write::report::write_report_dir;
 
 const EXAMPLES: &str = "\
 Examples:
   brakeval demo
   brakeval demo -o /tmp/demo --udds uddscol.txt
+  brakeval demo -o reports/calibrated --params tests/fixtures/calibrated/paper_truck.toml
 
 The UDDS schedule (the US EPA's uddscol.txt, public domain) is the one brakeval carries
 (src/sim/udds.tsv), unless --udds or the BRAKEVAL_UDDS environment variable names another.";
@@ -33,9 +35,14 @@ pub struct Args {
     /// The UDDS schedule, for the FTP-75 comparison
     #[arg(long, value_name = "FILE")]
     pub udds: Option<PathBuf>,
+    /// Parameter file for every simulation (default: the built-in paper truck)
+    #[arg(long, value_name = "FILE.toml")]
+    pub params: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<i32> {
+    // Read before anything is simulated or written: a bad file is exit 2 with nothing changed.
+    let params = super::simulate::load_params(args.params.as_deref())?;
     let udds_path = args.udds.clone().or_else(|| std::env::var_os("BRAKEVAL_UDDS").map(PathBuf::from));
     let udds = match &udds_path {
         Some(path) => {
@@ -48,7 +55,7 @@ pub fn run(args: Args) -> Result<i32> {
     let dir = &args.output;
     // Fail before the simulations, not after, when the directory cannot be made.
     std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")))?;
-    let demo = brakeval::demo::run(&SimParams::default(), udds.as_ref())?;
+    let demo = brakeval::demo::run(&params, udds.as_ref())?;
     let mut tables = vec![
         ("table3_road.csv".to_string(), out::figures_csv(&demo.road)),
         ("table2_bench.csv".to_string(), out::figures_csv(&demo.bench)),

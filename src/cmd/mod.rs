@@ -1,5 +1,6 @@
 //! One file per subcommand; each begins with its usage text.
 
+pub mod calibrate;
 pub mod check;
 pub mod compare;
 pub mod demo;
