@@ -17,9 +17,11 @@ use rayon::prelude::*;
 /// How the step ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stop {
-    /// The weighted SSR fell by less than `ftol` (relative) in an accepted step.
+    /// The weighted SSR fell by less than `ftol` (relative) in an accepted step, and the
+    /// linearised model predicted no more.
     SsrConverged,
-    /// The accepted step moved every scaled parameter by less than `xtol`.
+    /// The accepted step moved every scaled parameter by less than `xtol`, and the linearised
+    /// model predicted no gain beyond `ftol`.
     StepConverged,
     /// The projected gradient is below `gtol`: a (bounded) stationary point.
     GradientConverged,
@@ -295,16 +297,24 @@ where
         };
         let new_cost = ssr(&tr);
         let relative_drop = (cost - new_cost) / cost.max(f64::MIN_POSITIVE);
+        // The decrease the linearised model promised for the step taken, ‖r + J·d‖² against ‖r‖².
+        // A small actual decrease ends the fit only when this is small too (MINPACK's test): on a
+        // non-smooth objective a heavily damped step can gain little where the model still
+        // points a long way downhill.
+        let d = &trial - &u;
+        let predicted_drop = -(2.0 * grad.dot(&d) + d.dot(&(&jtj * &d))) / cost.max(f64::MIN_POSITIVE);
         u = trial;
         r = tr;
         cost = new_cost;
         lambda = (lambda / 10.0).max(1e-12);
         jac = jacobian(&eval, &check_len, &u, &r, &scales, options)?;
-        if relative_drop < options.ftol || cost == 0.0 {
+        if (relative_drop < options.ftol && predicted_drop < options.ftol) || cost == 0.0 {
             stop = Stop::SsrConverged;
             break;
         }
-        if moved < options.xtol {
+        // Likewise a short step: after rejected trials the damping makes steps short even where
+        // the model still predicts a real gain.
+        if moved < options.xtol && predicted_drop < options.ftol {
             stop = Stop::StepConverged;
             break;
         }
@@ -467,7 +477,7 @@ mod tests {
         // Only a + b is determined: JᵀJ is singular everywhere.
         let f = |p: &[f64]| Ok(vec![p[0] + p[1] - 2.0, 2.0 * (p[0] + p[1]) - 4.1, p[0] + p[1] - 1.9]);
         let out = fit(f, &[0.0, 0.0], &[-INF, -INF], &[INF, INF]);
-        assert!((out.x[0] + out.x[1] - 2.02).abs() < 1e-6, "{:?}", out.x);
+        assert!((out.x[0] + out.x[1] - 12.1 / 6.0).abs() < 1e-6, "{:?}", out.x);
         assert!(out.condition_number.is_infinite());
         assert!(out.standard_errors.is_none());
         // And a parameter with no effect at all (a zero column) does not stall the other.

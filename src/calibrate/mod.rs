@@ -30,22 +30,25 @@ pub struct ParamSpec {
 }
 
 /// The parameters fitted when the fit file names none: the brake gains (the deceleration the
-/// pedal can ask for), the ABS's dump threshold and rebuild (how deep into the slip curve the
-/// controller lets the wheel go and how fast it comes back: together, the adhesion used and the
-/// slip figures), the dump rate, the surfaces' peak friction and the slip stiffness (where on
-/// the slip axis the peak lies). Nine, fewer than the 15 figures of Table 3.
+/// pedal can ask for), the ABS's dump and rebuild slip thresholds (how deep into the slip curve
+/// the controller lets a wheel go before it dumps, and how far it must recover before pressure
+/// is rebuilt: together the adhesion used and the slip figures), the wheel-pressure build and
+/// dump time constants (how fast each ABS cycle moves the pressure), the surfaces' peak friction
+/// and the slip stiffness (where on the slip axis the peak lies). Nine, fewer than the 15
+/// figures of Table 3. The rebuild pulse times are left out on purpose: the ABS runs every 1 ms,
+/// so a pulse length acts in whole milliseconds and its finite difference would be zero or a jump.
 pub fn default_parameters() -> Vec<ParamSpec> {
     let p = |path: &str, min: f64, max: f64| ParamSpec { path: path.into(), min, max };
     vec![
         // Per wheel: 1e-4 brakes the front axle to about 0.3 g at 10 MPa, 1e-3 to about 3 g.
         p("brake.front_gain_nm_per_pa", 1.0e-4, 1.0e-3),
         p("brake.rear_gain_nm_per_pa", 2.0e-5, 4.0e-4),
-        // The dump slip may not fall below slip_decel_dump_min_ratio (0.10 by default).
-        p("abs.slip_dump_ratio", 0.10, 0.40),
-        // Rebuild below the dump slip: its upper bound is the lower bound of slip_dump_ratio.
-        p("abs.slip_rebuild_max_ratio", 0.02, 0.10),
-        // Build time of a rebuild pulse within its 10 ms period: 5 % to 80 % of the free rate.
-        p("abs.rebuild_pulse_on_s", 0.0005, 0.008),
+        // The rebuild slip may not exceed the dump slip: the two ranges meet at 0.12, so any pair
+        // inside the bounds is a valid parameter file (and both defaults lie inside).
+        p("abs.slip_dump_ratio", 0.12, 0.40),
+        p("abs.slip_rebuild_max_ratio", 0.03, 0.12),
+        // Wheel-cylinder build and dump time constants: 5 ms (a fast valve) to 100 ms.
+        p("brake.build_time_constant_s", 0.005, 0.1),
         p("brake.dump_time_constant_s", 0.005, 0.1),
         p("surface.high_mu", 0.4, 1.2),
         // low_mu ≤ high_mu is a rule of the parameter file: the bounds keep it.
@@ -331,9 +334,10 @@ pub fn calibrate(spec: &FitSpec, targets: &Targets, rate_hz: f64, on_iteration: 
         // the range spans many switching events, so the difference measures the trend of the
         // figure, not its staircase; it costs accuracy only where the figure curves within 2 %.
         fd_step_of_range: 0.02,
-        // Below the scatter the ABS switching leaves in the figures (about 0.1 % of SSR).
-        ftol: 1e-4,
-        xtol: 1e-3,
+        // A step that lowers the SSR by less than this is within the scatter the ABS switching
+        // leaves in the figures; more iterations would chase that noise.
+        ftol: 1e-5,
+        xtol: 1e-4,
         gtol: 1e-10,
         ..lm::Options::default()
     };
