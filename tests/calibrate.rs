@@ -34,10 +34,24 @@ fn write(path: &Path, text: &str) {
     std::fs::write(path, text).unwrap();
 }
 
-fn figures_of(p: &SimParams, condition: &str) -> std::collections::BTreeMap<&'static str, Option<f64>> {
-    let (name, surface) = CONDITIONS.iter().copied().find(|(c, _)| *c == condition).unwrap();
-    let t = Target { condition: name, surface, figures: Default::default(), stops: 1 };
-    simulate_figures(p, &t, RATE.parse().unwrap()).expect("simulates").values
+fn figures_of(
+    p: &SimParams,
+    condition: &str,
+) -> std::collections::BTreeMap<&'static str, Option<f64>> {
+    let (name, surface) = CONDITIONS
+        .iter()
+        .copied()
+        .find(|(c, _)| *c == condition)
+        .unwrap();
+    let t = Target {
+        condition: name,
+        surface,
+        figures: Default::default(),
+        stops: 1,
+    };
+    simulate_figures(p, &t, RATE.parse().unwrap())
+        .expect("simulates")
+        .values
 }
 
 fn load(path: &Path) -> SimParams {
@@ -62,21 +76,36 @@ fn assert_reproduces(report: &serde_json::Value, params: &SimParams, rms_tol: f6
     assert!(!rows.is_empty());
     let mut squares = 0.0;
     for row in rows {
-        let (condition, figure) = (row["condition"].as_str().unwrap(), row["figure"].as_str().unwrap());
+        let (condition, figure) = (
+            row["condition"].as_str().unwrap(),
+            row["figure"].as_str().unwrap(),
+        );
         let target = row["target"].as_f64().unwrap();
         let resimulated = figures_of(params, condition)[figure].expect("figure");
         let residual = (resimulated - target) / target;
         squares += residual * residual;
-        assert!(residual.abs() < max_tol, "{condition} {figure}: {resimulated} against {target}\n{report:#}");
+        assert!(
+            residual.abs() < max_tol,
+            "{condition} {figure}: {resimulated} against {target}\n{report:#}"
+        );
         let fitted = row["fitted"].as_f64().unwrap();
-        assert!((fitted - resimulated).abs() < 1e-9 * target.abs(), "the report's fitted {figure} is not the file's");
+        assert!(
+            (fitted - resimulated).abs() < 1e-9 * target.abs(),
+            "the report's fitted {figure} is not the file's"
+        );
     }
     let rms = (squares / rows.len() as f64).sqrt();
     assert!(rms < rms_tol, "RMS relative residual {rms}\n{report:#}");
 }
 
 fn param(report: &serde_json::Value, path: &str) -> serde_json::Value {
-    report["parameters"].as_array().unwrap().iter().find(|p| p["path"] == path).cloned().unwrap_or_else(|| panic!("{path}"))
+    report["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["path"] == path)
+        .cloned()
+        .unwrap_or_else(|| panic!("{path}"))
 }
 
 #[test]
@@ -84,63 +113,152 @@ fn recovers_known_parameters_from_a_target_table() {
     let dir = scratch();
     let truth = truth();
     // The target table: the truth's figures, time, distance, MFDD and ε (what the paper's table has).
-    let mut csv = String::from("condition,braking_time_s,braking_distance_m,mfdd_mps2,adhesion_utilization\n");
+    let mut csv = String::from(
+        "condition,braking_time_s,braking_distance_m,mfdd_mps2,adhesion_utilization\n",
+    );
     for c in ["high", "split", "low"] {
         let f = figures_of(&truth, c);
         let cell = |k: &str| f[k].map(|v| format!("{v:.6}")).unwrap_or_default();
-        csv.push_str(&format!("{c},{},{},{},{}\n", cell("braking_time_s"), cell("braking_distance_m"), cell("mfdd_mps2"), cell("adhesion_utilization")));
+        csv.push_str(&format!(
+            "{c},{},{},{},{}\n",
+            cell("braking_time_s"),
+            cell("braking_distance_m"),
+            cell("mfdd_mps2"),
+            cell("adhesion_utilization")
+        ));
     }
-    let (table, fit, out, report_md) =
-        (dir.path().join("target.csv"), dir.path().join("fit.toml"), dir.path().join("fitted.toml"), dir.path().join("fitted.fit.md"));
+    let (table, fit, out, report_md) = (
+        dir.path().join("target.csv"),
+        dir.path().join("fit.toml"),
+        dir.path().join("fitted.toml"),
+        dir.path().join("fitted.fit.md"),
+    );
     write(&table, &csv);
     write(&fit, FIT_MU);
     let start = figures_of(&SimParams::default(), "high")["braking_distance_m"].unwrap();
     let target = figures_of(&truth, "high")["braking_distance_m"].unwrap();
-    assert!(((start - target) / target).abs() > 0.05, "the defaults already meet the target: the test would prove nothing");
-    let r = brakeval(&["calibrate", "--target", path_str(&table), "--fit", path_str(&fit), "-o", path_str(&out), "--format", "json", "--rate", RATE]);
+    assert!(
+        ((start - target) / target).abs() > 0.05,
+        "the defaults already meet the target: the test would prove nothing"
+    );
+    let r = brakeval(&[
+        "calibrate",
+        "--target",
+        path_str(&table),
+        "--fit",
+        path_str(&fit),
+        "-o",
+        path_str(&out),
+        "--format",
+        "json",
+        "--rate",
+        RATE,
+    ]);
     let report = json(&r);
     let fitted = load(&out);
     assert_reproduces(&report, &fitted, 0.05, 0.08);
     // μ sets the deceleration on every surface and is identifiable; within 5 % of the truth.
     for (path, want, got) in [
-        ("surface.high_mu", truth.surface.high_mu, fitted.surface.high_mu),
-        ("surface.low_mu", truth.surface.low_mu, fitted.surface.low_mu),
+        (
+            "surface.high_mu",
+            truth.surface.high_mu,
+            fitted.surface.high_mu,
+        ),
+        (
+            "surface.low_mu",
+            truth.surface.low_mu,
+            fitted.surface.low_mu,
+        ),
     ] {
-        assert!(((got - want) / want).abs() < 0.05, "{path}: {got} against the truth {want}\n{report:#}");
+        assert!(
+            ((got - want) / want).abs() < 0.05,
+            "{path}: {got} against the truth {want}\n{report:#}"
+        );
         assert_eq!(param(&report, path)["fitted"].as_f64(), Some(got));
     }
-    assert!(report["weighted_ssr"].as_f64().unwrap() < report["weighted_ssr_start"].as_f64().unwrap() * 0.1, "{report:#}");
+    assert!(
+        report["weighted_ssr"].as_f64().unwrap()
+            < report["weighted_ssr_start"].as_f64().unwrap() * 0.1,
+        "{report:#}"
+    );
     // The fitted file starts with its header and the report beside it has every section.
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(text.starts_with("# brakeval parameter file, fitted by `brakeval calibrate`"), "{text}");
+    assert!(
+        text.starts_with("# brakeval parameter file, fitted by `brakeval calibrate`"),
+        "{text}"
+    );
     assert!(text.contains("target.csv") && text.contains("surface.high_mu"));
     let md = std::fs::read_to_string(&report_md).expect("the report beside the output");
-    for section in ["## Figures", "### Not reached", "## Parameters", "condition number of JᵀJ", "iterations:", "wall time:"] {
+    for section in [
+        "## Figures",
+        "### Not reached",
+        "## Parameters",
+        "condition number of JᵀJ",
+        "iterations:",
+        "wall time:",
+    ] {
         assert!(md.contains(section), "report lacks {section}:\n{md}");
     }
     // m = 11 residuals, n = 2: standard errors are determined.
     assert_eq!(report["residual_count"], 11);
-    assert!(param(&report, "surface.high_mu")["standard_error"].as_f64().is_some_and(|s| s > 0.0 && s < 0.1), "{report:#}");
+    assert!(
+        param(&report, "surface.high_mu")["standard_error"]
+            .as_f64()
+            .is_some_and(|s| s > 0.0 && s < 0.1),
+        "{report:#}"
+    );
 
     // (d) The file is what `simulate --params` and `demo --params` read.
     let log = dir.path().join("road_high.mcap");
-    let r = brakeval(&["simulate", "--rig", "road", "--surface", "high", "--params", path_str(&out), "--rate", RATE, "-o", path_str(&log)]);
+    let r = brakeval(&[
+        "simulate",
+        "--rig",
+        "road",
+        "--surface",
+        "high",
+        "--params",
+        path_str(&out),
+        "--rate",
+        RATE,
+        "-o",
+        path_str(&log),
+    ]);
     assert_eq!(r.status, 0, "{}", r.stderr);
     let stops = metrics_json(&[&log], &[]);
     let distance = stops[0]["braking_distance_m"].as_f64().unwrap();
     assert!((distance - figures_of(&fitted, "high")["braking_distance_m"].unwrap()).abs() < 1e-6);
     let demo_dir = dir.path().join("demo");
-    let r = brakeval(&["demo", "-o", path_str(&demo_dir), "--params", path_str(&out)]);
+    let r = brakeval(&[
+        "demo",
+        "-o",
+        path_str(&demo_dir),
+        "--params",
+        path_str(&out),
+    ]);
     assert_eq!(r.status, 0, "{}", r.stderr);
     let road = std::fs::read_to_string(demo_dir.join("table3_road.csv")).unwrap();
-    let high: Vec<&str> = road.lines().find(|l| l.starts_with("high,")).unwrap().split(',').collect();
+    let high: Vec<&str> = road
+        .lines()
+        .find(|l| l.starts_with("high,"))
+        .unwrap()
+        .split(',')
+        .collect();
     let header: Vec<&str> = road.lines().next().unwrap().split(',').collect();
-    let col = header.iter().position(|h| *h == "braking_distance_m").unwrap();
+    let col = header
+        .iter()
+        .position(|h| *h == "braking_distance_m")
+        .unwrap();
     let demo_distance: f64 = high[col].parse().unwrap();
     // The demo logs at 1000 Hz: the same stop, sampled finer.
-    assert!(((demo_distance - distance) / distance).abs() < 0.01, "demo {demo_distance} against {distance}");
+    assert!(
+        ((demo_distance - distance) / distance).abs() < 0.01,
+        "demo {demo_distance} against {distance}"
+    );
     let default_distance = figures_of(&SimParams::default(), "high")["braking_distance_m"].unwrap();
-    assert!(((demo_distance - default_distance) / default_distance).abs() > 0.03, "the demo ignored --params");
+    assert!(
+        ((demo_distance - default_distance) / default_distance).abs() > 0.03,
+        "the demo ignored --params"
+    );
 }
 
 #[test]
@@ -149,51 +267,131 @@ fn calibrates_against_road_logs() {
     let truth_file = dir.path().join("truth.toml");
     write(&truth_file, TRUTH_TOML);
     // Two seeds of high μ (averaged), and a CSV log whose condition comes from its file name.
-    let logs = [("road_high_1.mcap", "high", "1"), ("road_high_2.mcap", "high", "2"), ("road_low.csv", "low", "1")];
+    let logs = [
+        ("road_high_1.mcap", "high", "1"),
+        ("road_high_2.mcap", "high", "2"),
+        ("road_low.csv", "low", "1"),
+    ];
     for (name, surface, seed) in logs {
         let path = dir.path().join(name);
         let r = brakeval(&[
-            "simulate", "--rig", "road", "--surface", surface, "--params", path_str(&truth_file), "--seed", seed, "--rate", RATE, "-o", path_str(&path),
+            "simulate",
+            "--rig",
+            "road",
+            "--surface",
+            surface,
+            "--params",
+            path_str(&truth_file),
+            "--seed",
+            seed,
+            "--rate",
+            RATE,
+            "-o",
+            path_str(&path),
         ]);
         assert_eq!(r.status, 0, "{}", r.stderr);
     }
     let fit = dir.path().join("fit.toml");
     // The logs give the slip figures too; weighted 0 here, as the table test has none: their
     // staircase in μ leaves a local minimum near high_mu = 0.74 that a short fit can stop in.
-    write(&fit, &format!("{FIT_MU}[weights]\nslip_rms_pct = 0\nslip_optimal_pct = 0\n"));
+    write(
+        &fit,
+        &format!("{FIT_MU}[weights]\nslip_rms_pct = 0\nslip_optimal_pct = 0\n"),
+    );
     let out = dir.path().join("from_logs.toml");
     let report_file = dir.path().join("elsewhere.md");
     let mut args = vec!["calibrate", "--target"];
-    let paths: Vec<String> = logs.iter().map(|(n, _, _)| dir.path().join(n).display().to_string()).collect();
+    let paths: Vec<String> = logs
+        .iter()
+        .map(|(n, _, _)| dir.path().join(n).display().to_string())
+        .collect();
     args.extend(paths.iter().map(String::as_str));
-    args.extend(["--fit", path_str(&fit), "-o", path_str(&out), "--report", path_str(&report_file), "--format", "json", "--rate", RATE]);
+    args.extend([
+        "--fit",
+        path_str(&fit),
+        "-o",
+        path_str(&out),
+        "--report",
+        path_str(&report_file),
+        "--format",
+        "json",
+        "--rate",
+        RATE,
+    ]);
     let report = json(&brakeval(&args));
     assert!(report_file.exists() && !dir.path().join("from_logs.fit.md").exists());
-    let conditions: std::collections::BTreeSet<&str> = report["figures"].as_array().unwrap().iter().map(|r| r["condition"].as_str().unwrap()).collect();
+    let conditions: std::collections::BTreeSet<&str> = report["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["condition"].as_str().unwrap())
+        .collect();
     assert_eq!(conditions, ["high", "low"].into_iter().collect());
-    assert!(report["figures"].as_array().unwrap().iter().all(|r| !r["figure"].as_str().unwrap().starts_with("slip")), "weight 0 is no residual");
+    assert!(
+        report["figures"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| !r["figure"].as_str().unwrap().starts_with("slip")),
+        "weight 0 is no residual"
+    );
     let fitted = load(&out);
     // The high-μ braking time is the figure with the largest steps (it jumps by 10-20 % within
     // 1 % of μ, in the stop's last km/h): allowed 12 % here, and 8 % RMS over all (measured 6.8 %).
     assert_reproduces(&report, &fitted, 0.08, 0.12);
-    assert!((fitted.surface.high_mu - 0.70).abs() < 0.035, "{}", fitted.surface.high_mu);
-    // Measured: 0.280 against the truth 0.31 from the CSV log, where the table of the same
-    // figures recovers 0.309; why the log's low-μ target lands the fit 10 % low is not yet known.
-    assert!((fitted.surface.low_mu - 0.31).abs() < 0.035, "{}", fitted.surface.low_mu);
+    assert!(
+        (fitted.surface.high_mu - 0.70).abs() < 0.035,
+        "{}",
+        fitted.surface.high_mu
+    );
+    // Measured: 0.280 against the truth 0.31. The CSV and MCAP logs of one stop give the same
+    // figures; what differs from the table test (0.309) is the objective: no split stop and no
+    // low-μ ε (a CSV carries no μ), and with fewer figures the low-μ braking time's steps leave
+    // a local minimum 10 % below the truth that the fit stops in.
+    assert!(
+        (fitted.surface.low_mu - 0.31).abs() < 0.035,
+        "{}",
+        fitted.surface.low_mu
+    );
 }
 
 #[test]
 fn a_target_out_of_reach_is_said_plainly() {
     let dir = scratch();
     // A high-μ stop in 1 m cannot be had with μ ≤ 1: the bound holds and the miss is listed.
-    let (table, fit, out) = (dir.path().join("t.csv"), dir.path().join("fit.toml"), dir.path().join("p.toml"));
+    let (table, fit, out) = (
+        dir.path().join("t.csv"),
+        dir.path().join("fit.toml"),
+        dir.path().join("p.toml"),
+    );
     write(&table, "condition,braking_distance_m\nhigh,1.0\n");
-    write(&fit, "max_iterations = 4\n[parameters]\n\"surface.high_mu\" = { min = 0.5, max = 1.0 }\n");
-    let r = brakeval(&["calibrate", "--target", path_str(&table), "--fit", path_str(&fit), "-o", path_str(&out), "--rate", RATE]);
+    write(
+        &fit,
+        "max_iterations = 4\n[parameters]\n\"surface.high_mu\" = { min = 0.5, max = 1.0 }\n",
+    );
+    let r = brakeval(&[
+        "calibrate",
+        "--target",
+        path_str(&table),
+        "--fit",
+        path_str(&fit),
+        "-o",
+        path_str(&out),
+        "--rate",
+        RATE,
+    ]);
     assert_eq!(r.status, 0, "{}", r.stderr);
-    assert!(r.stdout.contains("not reached (|residual| > 10 %): high braking_distance_m"), "{}", r.stdout);
+    assert!(
+        r.stdout
+            .contains("not reached (|residual| > 10 %): high braking_distance_m"),
+        "{}",
+        r.stdout
+    );
     let md = std::fs::read_to_string(dir.path().join("p.fit.md")).unwrap();
-    assert!(md.contains("| `surface.high_mu` |") && md.contains("| max |"), "{md}");
+    assert!(
+        md.contains("| `surface.high_mu` |") && md.contains("| max |"),
+        "{md}"
+    );
     // m = n = 1: no residual variance, so no standard error.
     assert!(md.contains("not determined"), "{md}");
 }
@@ -207,36 +405,113 @@ fn bad_inputs_exit_2_naming_the_item() {
     let calibrate_with_fit = |name: &str, text: &str| {
         let fit = dir.path().join(name);
         write(&fit, text);
-        brakeval(&["calibrate", "--target", path_str(&table), "--fit", path_str(&fit), "-o", path_str(&out)])
+        brakeval(&[
+            "calibrate",
+            "--target",
+            path_str(&table),
+            "--fit",
+            path_str(&fit),
+            "-o",
+            path_str(&out),
+        ])
     };
     let fit_cases: [(&str, &str, &[&str]); 9] = [
-        ("unknown.toml", "[parameters]\n\"brake.no_such_gain\" = { min = 0, max = 1 }\n", &["unknown.toml", "brake.no_such_gain", "no such parameter"]),
-        ("section.toml", "[parameters]\n\"wheels.mu\" = { min = 0, max = 1 }\n", &["section.toml", "wheels.mu", "no section `wheels`"]),
-        ("bool.toml", "[parameters]\n\"abs.rear_select_low\" = { min = 0, max = 1 }\n", &["bool.toml", "abs.rear_select_low", "not a number"]),
-        ("order.toml", "[parameters]\n\"surface.high_mu\" = { min = 0.9, max = 0.5 }\n", &["order.toml", "surface.high_mu", "min = 0.9 must be below max = 0.5"]),
-        ("excl.toml", "[parameters]\n\"surface.high_mu\" = { min = 0.9, max = 1.2 }\n", &["excl.toml", "surface.high_mu", "start value 0.78", "outside [0.9, 1.2]"]),
-        ("nan.toml", "[parameters]\n\"surface.high_mu\" = { min = nan, max = 1.2 }\n", &["nan.toml", "surface.high_mu", "finite"]),
-        ("weight.toml", "[weights]\nmfdd_mps2 = inf\n", &["weight.toml", "[weights] mfdd_mps2", "finite"]),
-        ("figure.toml", "[weights]\nstopping_time = 1\n", &["figure.toml", "stopping_time", "not a figure"]),
-        ("key.toml", "max_iteration = 3\n", &["key.toml", "max_iteration"]),
+        (
+            "unknown.toml",
+            "[parameters]\n\"brake.no_such_gain\" = { min = 0, max = 1 }\n",
+            &["unknown.toml", "brake.no_such_gain", "no such parameter"],
+        ),
+        (
+            "section.toml",
+            "[parameters]\n\"wheels.mu\" = { min = 0, max = 1 }\n",
+            &["section.toml", "wheels.mu", "no section `wheels`"],
+        ),
+        (
+            "bool.toml",
+            "[parameters]\n\"abs.rear_select_low\" = { min = 0, max = 1 }\n",
+            &["bool.toml", "abs.rear_select_low", "not a number"],
+        ),
+        (
+            "order.toml",
+            "[parameters]\n\"surface.high_mu\" = { min = 0.9, max = 0.5 }\n",
+            &[
+                "order.toml",
+                "surface.high_mu",
+                "min = 0.9 must be below max = 0.5",
+            ],
+        ),
+        (
+            "excl.toml",
+            "[parameters]\n\"surface.high_mu\" = { min = 0.9, max = 1.2 }\n",
+            &[
+                "excl.toml",
+                "surface.high_mu",
+                "start value 0.78",
+                "outside [0.9, 1.2]",
+            ],
+        ),
+        (
+            "nan.toml",
+            "[parameters]\n\"surface.high_mu\" = { min = nan, max = 1.2 }\n",
+            &["nan.toml", "surface.high_mu", "finite"],
+        ),
+        (
+            "weight.toml",
+            "[weights]\nmfdd_mps2 = inf\n",
+            &["weight.toml", "[weights] mfdd_mps2", "finite"],
+        ),
+        (
+            "figure.toml",
+            "[weights]\nstopping_time = 1\n",
+            &["figure.toml", "stopping_time", "not a figure"],
+        ),
+        (
+            "key.toml",
+            "max_iteration = 3\n",
+            &["key.toml", "max_iteration"],
+        ),
     ];
     for (name, text, fragments) in fit_cases {
         assert_bad(&calibrate_with_fit(name, text), fragments);
     }
     // A start file that is not a valid parameter file is named too.
-    write(&dir.path().join("bad_start.toml"), "[surface]\nhigh_mu = 7\n");
-    assert_bad(&calibrate_with_fit("start.toml", "start = \"bad_start.toml\"\n"), &["bad_start.toml", "high_mu"]);
+    write(
+        &dir.path().join("bad_start.toml"),
+        "[surface]\nhigh_mu = 7\n",
+    );
+    assert_bad(
+        &calibrate_with_fit("start.toml", "start = \"bad_start.toml\"\n"),
+        &["bad_start.toml", "high_mu"],
+    );
 
     let calibrate_table = |name: &str, text: &str| {
         let t = dir.path().join(name);
         write(&t, text);
         brakeval(&["calibrate", "--target", path_str(&t), "-o", path_str(&out)])
     };
-    assert_bad(&calibrate_table("wet.csv", "condition,braking_time_s\nwet,2.5\n"), &["wet.csv", "unknown condition `wet`"]);
-    assert_bad(&calibrate_table("col.csv", "condition,stopping_time_s\nhigh,2.5\n"), &["col.csv", "unknown column `stopping_time_s`"]);
-    assert_bad(&calibrate_table("empty.csv", "condition,braking_time_s,mfdd_mps2\nhigh,,\nlow,,\n"), &["empty.csv", "no usable target"]);
-    assert_bad(&calibrate_table("text.csv", "condition,braking_time_s\nhigh,fast\n"), &["text.csv", "`fast` is not a number"]);
-    assert_bad(&calibrate_table("zero.csv", "condition,braking_time_s\nhigh,0\n"), &["zero.csv", "cannot be a target"]);
+    assert_bad(
+        &calibrate_table("wet.csv", "condition,braking_time_s\nwet,2.5\n"),
+        &["wet.csv", "unknown condition `wet`"],
+    );
+    assert_bad(
+        &calibrate_table("col.csv", "condition,stopping_time_s\nhigh,2.5\n"),
+        &["col.csv", "unknown column `stopping_time_s`"],
+    );
+    assert_bad(
+        &calibrate_table(
+            "empty.csv",
+            "condition,braking_time_s,mfdd_mps2\nhigh,,\nlow,,\n",
+        ),
+        &["empty.csv", "no usable target"],
+    );
+    assert_bad(
+        &calibrate_table("text.csv", "condition,braking_time_s\nhigh,fast\n"),
+        &["text.csv", "`fast` is not a number"],
+    );
+    assert_bad(
+        &calibrate_table("zero.csv", "condition,braking_time_s\nhigh,0\n"),
+        &["zero.csv", "cannot be a target"],
+    );
     // Every figure weighted 0: nothing left to fit.
     assert_bad(
         &calibrate_with_fit("zero_w.toml", "[weights]\nbraking_time_s = 0\n"),
@@ -244,17 +519,69 @@ fn bad_inputs_exit_2_naming_the_item() {
     );
     // A log with no condition anywhere.
     let log = dir.path().join("run.csv");
-    let r = brakeval(&["simulate", "--rig", "road", "--rate", RATE, "-o", path_str(&log)]);
+    let r = brakeval(&[
+        "simulate",
+        "--rig",
+        "road",
+        "--rate",
+        RATE,
+        "-o",
+        path_str(&log),
+    ]);
     assert_eq!(r.status, 0, "{}", r.stderr);
-    assert_bad(&brakeval(&["calibrate", "--target", path_str(&log), "-o", path_str(&out)]), &["run.csv", "names no condition"]);
+    assert_bad(
+        &brakeval(&[
+            "calibrate",
+            "--target",
+            path_str(&log),
+            "-o",
+            path_str(&out),
+        ]),
+        &["run.csv", "names no condition"],
+    );
     // A bench log is not a road target.
     let bench = dir.path().join("bench_high.mcap");
-    let r = brakeval(&["simulate", "--rig", "bench", "--rate", RATE, "-o", path_str(&bench)]);
+    let r = brakeval(&[
+        "simulate",
+        "--rig",
+        "bench",
+        "--rate",
+        RATE,
+        "-o",
+        path_str(&bench),
+    ]);
     assert_eq!(r.status, 0, "{}", r.stderr);
-    assert_bad(&brakeval(&["calibrate", "--target", path_str(&bench), "-o", path_str(&out)]), &["bench_high.mcap", "road runs"]);
+    assert_bad(
+        &brakeval(&[
+            "calibrate",
+            "--target",
+            path_str(&bench),
+            "-o",
+            path_str(&out),
+        ]),
+        &["bench_high.mcap", "road runs"],
+    );
     // The output must be a .toml, and nothing is written on an error.
-    assert_bad(&brakeval(&["calibrate", "--target", path_str(&table), "-o", path_str(&dir.path().join("p.json"))]), &["p.json", ".toml"]);
+    assert_bad(
+        &brakeval(&[
+            "calibrate",
+            "--target",
+            path_str(&table),
+            "-o",
+            path_str(&dir.path().join("p.json")),
+        ]),
+        &["p.json", ".toml"],
+    );
     assert!(!out.exists(), "an output was written despite the errors");
     // demo --params refuses a bad file before simulating.
-    assert_bad(&brakeval(&["demo", "-o", path_str(&dir.path().join("d")), "--params", path_str(&dir.path().join("bad_start.toml"))]), &["bad_start.toml", "high_mu"]);
+    assert_bad(
+        &brakeval(&[
+            "demo",
+            "-o",
+            path_str(&dir.path().join("d")),
+            "--params",
+            path_str(&dir.path().join("bad_start.toml")),
+        ]),
+        &["bad_start.toml", "high_mu"],
+    );
 }

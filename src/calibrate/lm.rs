@@ -197,7 +197,11 @@ where
 {
     let n = start.len();
     if n == 0 || lower.len() != n || upper.len() != n {
-        return Err(LmError::Setup(format!("{n} parameters, {} lower and {} upper bounds", lower.len(), upper.len())));
+        return Err(LmError::Setup(format!(
+            "{n} parameters, {} lower and {} upper bounds",
+            lower.len(),
+            upper.len()
+        )));
     }
     let mut scales = Vec::with_capacity(n);
     for i in 0..n {
@@ -205,10 +209,19 @@ where
         if lo.is_nan() || hi.is_nan() || !x.is_finite() || lo >= hi || x < lo || x > hi {
             return Err(LmError::Setup(format!("parameter {i}: start {x} is not inside bounds [{lo}, {hi}] (min < max, finite start)")));
         }
-        scales.push(Scale { lo, hi, range: hi - lo });
+        scales.push(Scale {
+            lo,
+            hi,
+            range: hi - lo,
+        });
     }
     let evaluations = std::sync::atomic::AtomicUsize::new(0);
-    let to_x = |u: &DVector<f64>| -> Vec<f64> { u.iter().zip(&scales).map(|(&u, s)| s.to_external(u)).collect() };
+    let to_x = |u: &DVector<f64>| -> Vec<f64> {
+        u.iter()
+            .zip(&scales)
+            .map(|(&u, s)| s.to_external(u))
+            .collect()
+    };
     let eval = |u: &DVector<f64>| -> Result<Vec<f64>, String> {
         evaluations.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let r = residuals(&to_x(u))?;
@@ -217,7 +230,8 @@ where
         }
         Ok(r)
     };
-    let mut u = DVector::from_iterator(n, start.iter().zip(&scales).map(|(&x, s)| s.to_internal(x)));
+    let mut u =
+        DVector::from_iterator(n, start.iter().zip(&scales).map(|(&x, s)| s.to_internal(x)));
     let mut r = eval(&u).map_err(|m| LmError::Residual(format!("at the start: {m}")))?;
     let m = r.len();
     let check_len = |v: Vec<f64>| -> Result<Vec<f64>, String> {
@@ -245,15 +259,26 @@ where
                 !((u[i] <= lo && grad[i] > 0.0) || (u[i] >= hi && grad[i] < 0.0))
             })
             .collect();
-        let projected_grad = (0..n).filter(|&i| free[i]).map(|i| grad[i].abs()).fold(0.0, f64::max);
-        on_iteration(Iteration { iteration: iterations, ssr: cost, evaluations: evaluations.load(std::sync::atomic::Ordering::Relaxed) });
+        let projected_grad = (0..n)
+            .filter(|&i| free[i])
+            .map(|i| grad[i].abs())
+            .fold(0.0, f64::max);
+        on_iteration(Iteration {
+            iteration: iterations,
+            ssr: cost,
+            evaluations: evaluations.load(std::sync::atomic::Ordering::Relaxed),
+        });
         if projected_grad <= options.gtol {
             stop = Stop::GradientConverged;
             break;
         }
         let idx: Vec<usize> = (0..n).filter(|&i| free[i]).collect();
         let k = idx.len();
-        let max_diag = idx.iter().map(|&i| jtj[(i, i)]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+        let max_diag = idx
+            .iter()
+            .map(|&i| jtj[(i, i)])
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
         let mut accepted = None;
         while lambda <= 1e12 {
             let mut a = DMatrix::<f64>::zeros(k, k);
@@ -302,7 +327,8 @@ where
         // non-smooth objective a heavily damped step can gain little where the model still
         // points a long way downhill.
         let d = &trial - &u;
-        let predicted_drop = -(2.0 * grad.dot(&d) + d.dot(&(&jtj * &d))) / cost.max(f64::MIN_POSITIVE);
+        let predicted_drop =
+            -(2.0 * grad.dot(&d) + d.dot(&(&jtj * &d))) / cost.max(f64::MIN_POSITIVE);
         u = trial;
         r = tr;
         cost = new_cost;
@@ -334,12 +360,21 @@ where
         .collect();
     let jtj = jac.transpose() * &jac;
     let eigen = SymmetricEigen::new(jtj.clone());
-    let (emin, emax) = eigen.eigenvalues.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| (lo.min(e), hi.max(e.abs())));
+    let (emin, emax) = eigen
+        .eigenvalues
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
+            (lo.min(e), hi.max(e.abs()))
+        });
     let singular = !(emax > 0.0) || emin <= SINGULAR_RCOND * emax;
     let condition_number = if singular { f64::INFINITY } else { emax / emin };
     let residual_variance = (m > n).then(|| cost / (m - n) as f64);
     let standard_errors = match (residual_variance, singular) {
-        (Some(s2), false) => jtj.try_inverse().map(|inv| (0..n).map(|i| (inv[(i, i)].max(0.0) * s2).sqrt() * scales[i].dx_du()).collect()),
+        (Some(s2), false) => jtj.try_inverse().map(|inv| {
+            (0..n)
+                .map(|i| (inv[(i, i)].max(0.0) * s2).sqrt() * scales[i].dx_du())
+                .collect()
+        }),
         _ => None,
     };
     Ok(Fit {
@@ -360,7 +395,14 @@ where
 /// Forward-difference Jacobian in the internal coordinates, its columns evaluated in parallel.
 /// The step goes inward from a bound (backward at the upper one), so every point evaluated lies
 /// in the box; where the forward point fails, the backward one is tried.
-fn jacobian<E, C>(eval: &E, check_len: &C, u: &DVector<f64>, r: &[f64], scales: &[Scale], options: &Options) -> Result<DMatrix<f64>, LmError>
+fn jacobian<E, C>(
+    eval: &E,
+    check_len: &C,
+    u: &DVector<f64>,
+    r: &[f64],
+    scales: &[Scale],
+    options: &Options,
+) -> Result<DMatrix<f64>, LmError>
 where
     E: Fn(&DVector<f64>) -> Result<Vec<f64>, String> + Sync,
     C: Fn(Vec<f64>) -> Result<Vec<f64>, String> + Sync,
@@ -371,7 +413,11 @@ where
         .into_par_iter()
         .map(|i| {
             let s = &scales[i];
-            let h = if s.bounded() { options.fd_step_of_range } else { options.fd_step_unbounded * u[i].abs().max(1.0) };
+            let h = if s.bounded() {
+                options.fd_step_of_range
+            } else {
+                options.fd_step_unbounded * u[i].abs().max(1.0)
+            };
             let (lo, hi) = s.internal_bounds();
             let first = if u[i] + h <= hi { h } else { -h };
             let mut last_error = String::new();
@@ -387,7 +433,9 @@ where
                     Err(e) => last_error = e,
                 }
             }
-            Err(LmError::Residual(format!("the finite difference of parameter {i} failed: {last_error}")))
+            Err(LmError::Residual(format!(
+                "the finite difference of parameter {i} failed: {last_error}"
+            )))
         })
         .collect();
     let mut jac = DMatrix::<f64>::zeros(m, n);
@@ -405,7 +453,12 @@ mod tests {
 
     const INF: f64 = f64::INFINITY;
 
-    fn fit(f: impl Fn(&[f64]) -> Result<Vec<f64>, String> + Sync, start: &[f64], lo: &[f64], hi: &[f64]) -> Fit {
+    fn fit(
+        f: impl Fn(&[f64]) -> Result<Vec<f64>, String> + Sync,
+        start: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+    ) -> Fit {
         minimize(f, start, lo, hi, &Options::default(), |_| {}).expect("fits")
     }
 
@@ -416,15 +469,27 @@ mod tests {
         let y = [1.0, 2.9, 5.2, 7.1, 8.8];
         // Closed form: b = Σ(t−t̄)(y−ȳ)/Σ(t−t̄)², a = ȳ − b·t̄.
         let (tm, ym) = (2.0, y.iter().sum::<f64>() / 5.0);
-        let b: f64 = t.iter().zip(&y).map(|(t, y)| (t - tm) * (y - ym)).sum::<f64>() / 10.0;
+        let b: f64 = t
+            .iter()
+            .zip(&y)
+            .map(|(t, y)| (t - tm) * (y - ym))
+            .sum::<f64>()
+            / 10.0;
         let a = ym - b * tm;
         let f = |p: &[f64]| Ok(t.iter().zip(&y).map(|(t, y)| p[0] + p[1] * t - y).collect());
         let out = fit(f, &[0.0, 0.0], &[-INF, -INF], &[INF, INF]);
-        assert!((out.x[0] - a).abs() < 1e-7 && (out.x[1] - b).abs() < 1e-7, "{:?} against {a}, {b}", out.x);
+        assert!(
+            (out.x[0] - a).abs() < 1e-7 && (out.x[1] - b).abs() < 1e-7,
+            "{:?} against {a}, {b}",
+            out.x
+        );
         // Standard errors of a straight-line fit: s²·Σt²/(n·Sxx) and s²/Sxx.
         let s2 = out.ssr / 3.0;
         let se = out.standard_errors.expect("determined");
-        assert!((se[0] - (s2 * 30.0 / (5.0 * 10.0)).sqrt()).abs() < 1e-6, "{se:?}");
+        assert!(
+            (se[0] - (s2 * 30.0 / (5.0 * 10.0)).sqrt()).abs() < 1e-6,
+            "{se:?}"
+        );
         assert!((se[1] - (s2 / 10.0).sqrt()).abs() < 1e-6, "{se:?}");
         assert!(out.condition_number.is_finite() && out.condition_number > 1.0);
         assert_eq!(out.at_bound, vec![0, 0]);
@@ -435,7 +500,12 @@ mod tests {
         // r = (10·(y − x²), 1 − x): minimum 0 at (1, 1), through the curved valley.
         let f = |p: &[f64]| Ok(vec![10.0 * (p[1] - p[0] * p[0]), 1.0 - p[0]]);
         let out = fit(f, &[-1.2, 1.0], &[-INF, -INF], &[INF, INF]);
-        assert!((out.x[0] - 1.0).abs() < 1e-5 && (out.x[1] - 1.0).abs() < 1e-5, "{:?} after {} iterations", out.x, out.iterations);
+        assert!(
+            (out.x[0] - 1.0).abs() < 1e-5 && (out.x[1] - 1.0).abs() < 1e-5,
+            "{:?} after {} iterations",
+            out.x,
+            out.iterations
+        );
         assert!(out.ssr < 1e-10);
         // m = n: no residual variance, so no standard errors.
         assert!(out.standard_errors.is_none());
@@ -446,9 +516,18 @@ mod tests {
         // y = A·e^(−k·t) sampled exactly, A = 2.5, k = 0.7.
         let t: Vec<f64> = (0..20).map(|i| i as f64 * 0.25).collect();
         let y: Vec<f64> = t.iter().map(|t| 2.5 * (-0.7 * t).exp()).collect();
-        let f = |p: &[f64]| Ok(t.iter().zip(&y).map(|(t, y)| p[0] * (-p[1] * t).exp() - y).collect());
+        let f = |p: &[f64]| {
+            Ok(t.iter()
+                .zip(&y)
+                .map(|(t, y)| p[0] * (-p[1] * t).exp() - y)
+                .collect())
+        };
         let out = fit(f, &[1.0, 0.1], &[0.0, 0.0], &[10.0, 5.0]);
-        assert!((out.x[0] - 2.5).abs() < 1e-6 && (out.x[1] - 0.7).abs() < 1e-6, "{:?}", out.x);
+        assert!(
+            (out.x[0] - 2.5).abs() < 1e-6 && (out.x[1] - 0.7).abs() < 1e-6,
+            "{:?}",
+            out.x
+        );
         assert_eq!(out.at_bound, vec![0, 0]);
     }
 
@@ -475,31 +554,66 @@ mod tests {
     #[test]
     fn singular_jacobian_gives_no_standard_errors() {
         // Only a + b is determined: JᵀJ is singular everywhere.
-        let f = |p: &[f64]| Ok(vec![p[0] + p[1] - 2.0, 2.0 * (p[0] + p[1]) - 4.1, p[0] + p[1] - 1.9]);
+        let f = |p: &[f64]| {
+            Ok(vec![
+                p[0] + p[1] - 2.0,
+                2.0 * (p[0] + p[1]) - 4.1,
+                p[0] + p[1] - 1.9,
+            ])
+        };
         let out = fit(f, &[0.0, 0.0], &[-INF, -INF], &[INF, INF]);
-        assert!((out.x[0] + out.x[1] - 12.1 / 6.0).abs() < 1e-6, "{:?}", out.x);
+        assert!(
+            (out.x[0] + out.x[1] - 12.1 / 6.0).abs() < 1e-6,
+            "{:?}",
+            out.x
+        );
         assert!(out.condition_number.is_infinite());
         assert!(out.standard_errors.is_none());
         // And a parameter with no effect at all (a zero column) does not stall the other.
         let g = |p: &[f64]| Ok(vec![p[0] - 1.0, 2.0 * (p[0] - 1.0)]);
         let out = fit(g, &[0.0, 0.3], &[-INF, -INF], &[INF, INF]);
-        assert!((out.x[0] - 1.0).abs() < 1e-7 && out.x[1] == 0.3, "{:?}", out.x);
+        assert!(
+            (out.x[0] - 1.0).abs() < 1e-7 && out.x[1] == 0.3,
+            "{:?}",
+            out.x
+        );
         assert!(out.standard_errors.is_none());
     }
 
     #[test]
     fn bad_setups_and_failing_residuals_are_errors() {
         let f = |p: &[f64]| Ok(vec![p[0]]);
-        let run = |start: &[f64], lo: &[f64], hi: &[f64]| minimize(f, start, lo, hi, &Options::default(), |_| {});
-        assert!(matches!(run(&[0.5], &[1.0], &[0.0]), Err(LmError::Setup(_))));
-        assert!(matches!(run(&[2.0], &[0.0], &[1.0]), Err(LmError::Setup(_))));
-        assert!(matches!(run(&[f64::NAN], &[0.0], &[1.0]), Err(LmError::Setup(_))));
+        let run = |start: &[f64], lo: &[f64], hi: &[f64]| {
+            minimize(f, start, lo, hi, &Options::default(), |_| {})
+        };
+        assert!(matches!(
+            run(&[0.5], &[1.0], &[0.0]),
+            Err(LmError::Setup(_))
+        ));
+        assert!(matches!(
+            run(&[2.0], &[0.0], &[1.0]),
+            Err(LmError::Setup(_))
+        ));
+        assert!(matches!(
+            run(&[f64::NAN], &[0.0], &[1.0]),
+            Err(LmError::Setup(_))
+        ));
         assert!(matches!(run(&[], &[], &[]), Err(LmError::Setup(_))));
         let failing = |_: &[f64]| Err::<Vec<f64>, _>("no".to_string());
-        assert!(matches!(minimize(failing, &[0.5], &[0.0], &[1.0], &Options::default(), |_| {}), Err(LmError::Residual(_))));
+        assert!(matches!(
+            minimize(failing, &[0.5], &[0.0], &[1.0], &Options::default(), |_| {}),
+            Err(LmError::Residual(_))
+        ));
         // A trial point that fails is a rejected step, not an error: the region x > 0.6 fails.
-        let walled = |p: &[f64]| if p[0] > 0.6 { Err("outside".to_string()) } else { Ok(vec![p[0] - 1.0]) };
-        let out = minimize(walled, &[0.0], &[0.0], &[1.0], &Options::default(), |_| {}).expect("fits");
+        let walled = |p: &[f64]| {
+            if p[0] > 0.6 {
+                Err("outside".to_string())
+            } else {
+                Ok(vec![p[0] - 1.0])
+            }
+        };
+        let out =
+            minimize(walled, &[0.0], &[0.0], &[1.0], &Options::default(), |_| {}).expect("fits");
         assert!(out.x[0] <= 0.6 && out.x[0] > 0.5, "{:?}", out.x);
     }
 }

@@ -38,7 +38,11 @@ pub struct ParamSpec {
 /// figures of Table 3. The rebuild pulse times are left out on purpose: the ABS runs every 1 ms,
 /// so a pulse length acts in whole milliseconds and its finite difference would be zero or a jump.
 pub fn default_parameters() -> Vec<ParamSpec> {
-    let p = |path: &str, min: f64, max: f64| ParamSpec { path: path.into(), min, max };
+    let p = |path: &str, min: f64, max: f64| ParamSpec {
+        path: path.into(),
+        min,
+        max,
+    };
     vec![
         // Per wheel: 1e-4 brakes the front axle to about 0.3 g at 10 MPa, 1e-3 to about 3 g.
         p("brake.front_gain_nm_per_pa", 1.0e-4, 1.0e-3),
@@ -62,7 +66,19 @@ pub fn default_parameters() -> Vec<ParamSpec> {
 /// the slip figures half (they depend on the slip estimate and μ, which the paper measured less
 /// directly than speed and distance).
 pub fn default_weights() -> BTreeMap<&'static str, f64> {
-    FIGURES.iter().map(|&f| (f, if matches!(f, "braking_time_s" | "braking_distance_m" | "mfdd_mps2") { 1.0 } else { 0.5 })).collect()
+    FIGURES
+        .iter()
+        .map(|&f| {
+            (
+                f,
+                if matches!(f, "braking_time_s" | "braking_distance_m" | "mfdd_mps2") {
+                    1.0
+                } else {
+                    0.5
+                },
+            )
+        })
+        .collect()
 }
 
 /// A residual above this (relative) is listed as a target not reached.
@@ -117,32 +133,57 @@ impl FitSpec {
     /// the item. `load_params` reads a `start` parameter file (relative to the fit file).
     pub fn load(path: &Path, load_params: impl Fn(&Path) -> Result<SimParams>) -> Result<FitSpec> {
         let label = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the fit file: {e}")))?;
-        let file: FitFile = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid fit file: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Error::usage(&label, format!("cannot read the fit file: {e}")))?;
+        let file: FitFile = toml::from_str(&text)
+            .map_err(|e| Error::usage(&label, format!("not a valid fit file: {e}")))?;
         let mut spec = FitSpec::defaults();
         if let Some(start) = &file.start {
-            let start = if start.is_relative() { path.parent().unwrap_or(Path::new(".")).join(start) } else { start.clone() };
+            let start = if start.is_relative() {
+                path.parent().unwrap_or(Path::new(".")).join(start)
+            } else {
+                start.clone()
+            };
             spec.start = load_params(&start)?;
             spec.start_label = start.display().to_string();
         }
         if let Some(n) = file.max_iterations {
             if !(1..=10_000).contains(&n) {
-                return Err(Error::usage(&label, format!("max_iterations = {n}: must be 1 to 10000")));
+                return Err(Error::usage(
+                    &label,
+                    format!("max_iterations = {n}: must be 1 to 10000"),
+                ));
             }
             spec.max_iterations = n as usize;
         }
         for (name, &w) in &file.weights {
             let figure = FIGURES.iter().copied().find(|f| f == name).ok_or_else(|| {
-                Error::usage(&label, format!("[weights] {name}: not a figure; weights are for {}", FIGURES.join(", ")))
+                Error::usage(
+                    &label,
+                    format!(
+                        "[weights] {name}: not a figure; weights are for {}",
+                        FIGURES.join(", ")
+                    ),
+                )
             })?;
             if !(w.is_finite() && w >= 0.0) {
-                return Err(Error::usage(&label, format!("[weights] {name} = {w}: must be a finite number ≥ 0")));
+                return Err(Error::usage(
+                    &label,
+                    format!("[weights] {name} = {w}: must be a finite number ≥ 0"),
+                ));
             }
             spec.weights.insert(figure, w);
         }
         if !file.parameters.is_empty() {
-            spec.parameters =
-                file.parameters.iter().map(|(path, b)| ParamSpec { path: path.clone(), min: b.min, max: b.max }).collect();
+            spec.parameters = file
+                .parameters
+                .iter()
+                .map(|(path, b)| ParamSpec {
+                    path: path.clone(),
+                    min: b.min,
+                    max: b.max,
+                })
+                .collect();
         }
         spec.check(&label)?;
         Ok(spec)
@@ -153,36 +194,64 @@ impl FitSpec {
     pub fn check(&self, label: &str) -> Result<()> {
         let value = to_value(&self.start)?;
         for p in &self.parameters {
-            let start = get_path(&value, &p.path).map_err(|m| Error::usage(label, format!("[parameters] {}: {m}", p.path)))?;
+            let start = get_path(&value, &p.path)
+                .map_err(|m| Error::usage(label, format!("[parameters] {}: {m}", p.path)))?;
             if !(p.min.is_finite() && p.max.is_finite()) {
-                return Err(Error::usage(label, format!("[parameters] {}: bounds {} .. {} must be finite numbers", p.path, p.min, p.max)));
+                return Err(Error::usage(
+                    label,
+                    format!(
+                        "[parameters] {}: bounds {} .. {} must be finite numbers",
+                        p.path, p.min, p.max
+                    ),
+                ));
             }
             if p.min >= p.max {
-                return Err(Error::usage(label, format!("[parameters] {}: min = {} must be below max = {}", p.path, p.min, p.max)));
+                return Err(Error::usage(
+                    label,
+                    format!(
+                        "[parameters] {}: min = {} must be below max = {}",
+                        p.path, p.min, p.max
+                    ),
+                ));
             }
             if !(p.min..=p.max).contains(&start) {
                 return Err(Error::usage(
                     label,
-                    format!("[parameters] {}: the start value {start} (from {}) is outside [{}, {}]", p.path, self.start_label, p.min, p.max),
+                    format!(
+                        "[parameters] {}: the start value {start} (from {}) is outside [{}, {}]",
+                        p.path, self.start_label, p.min, p.max
+                    ),
                 ));
             }
         }
-        if let Some((i, p)) = self.parameters.iter().enumerate().find(|(i, p)| self.parameters[..*i].iter().any(|q| q.path == p.path)) {
-            return Err(Error::usage(label, format!("[parameters] {}: named twice (entry {})", p.path, i + 1)));
+        if let Some((i, p)) = self
+            .parameters
+            .iter()
+            .enumerate()
+            .find(|(i, p)| self.parameters[..*i].iter().any(|q| q.path == p.path))
+        {
+            return Err(Error::usage(
+                label,
+                format!("[parameters] {}: named twice (entry {})", p.path, i + 1),
+            ));
         }
         Ok(())
     }
 }
 
 fn to_value(p: &SimParams) -> Result<toml::Value> {
-    toml::Value::try_from(p).map_err(|e| Error::usage("parameters", format!("cannot be represented as TOML: {e}")))
+    toml::Value::try_from(p)
+        .map_err(|e| Error::usage("parameters", format!("cannot be represented as TOML: {e}")))
 }
 
 fn walk<'a>(value: &'a toml::Value, path: &str) -> std::result::Result<&'a toml::Value, String> {
     let mut at = value;
     for (depth, key) in path.split('.').enumerate() {
         at = at.as_table().and_then(|t| t.get(key)).ok_or_else(|| {
-            let known = at.as_table().map(|t| t.keys().cloned().collect::<Vec<_>>().join(", ")).unwrap_or_default();
+            let known = at
+                .as_table()
+                .map(|t| t.keys().cloned().collect::<Vec<_>>().join(", "))
+                .unwrap_or_default();
             if depth == 0 {
                 format!("no such parameter: no section `{key}` (sections: {known})")
             } else {
@@ -197,11 +266,19 @@ fn walk<'a>(value: &'a toml::Value, path: &str) -> std::result::Result<&'a toml:
 pub fn get_path(value: &toml::Value, path: &str) -> std::result::Result<f64, String> {
     match walk(value, path)? {
         toml::Value::Float(x) => Ok(*x),
-        toml::Value::Integer(_) => Err("an integer field; only real-valued fields can be fitted".into()),
+        toml::Value::Integer(_) => {
+            Err("an integer field; only real-valued fields can be fitted".into())
+        }
         other => {
             let kind = other.type_str();
-            let article = if kind.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" };
-            Err(format!("not a number but {article} {kind}; only real-valued fields can be fitted"))
+            let article = if kind.starts_with(['a', 'e', 'i', 'o', 'u']) {
+                "an"
+            } else {
+                "a"
+            };
+            Err(format!(
+                "not a number but {article} {kind}; only real-valued fields can be fitted"
+            ))
         }
     }
 }
@@ -210,30 +287,54 @@ fn set_path(value: &mut toml::Value, path: &str, x: f64) -> std::result::Result<
     let mut at = value;
     let keys: Vec<&str> = path.split('.').collect();
     for key in &keys[..keys.len() - 1] {
-        at = at.as_table_mut().and_then(|t| t.get_mut(*key)).ok_or_else(|| format!("{path}: no such parameter"))?;
+        at = at
+            .as_table_mut()
+            .and_then(|t| t.get_mut(*key))
+            .ok_or_else(|| format!("{path}: no such parameter"))?;
     }
-    let slot = at.as_table_mut().and_then(|t| t.get_mut(keys[keys.len() - 1])).ok_or_else(|| format!("{path}: no such parameter"))?;
+    let slot = at
+        .as_table_mut()
+        .and_then(|t| t.get_mut(keys[keys.len() - 1]))
+        .ok_or_else(|| format!("{path}: no such parameter"))?;
     *slot = toml::Value::Float(x);
     Ok(())
 }
 
 /// `base` with each parameter set to its value, validated.
-pub fn apply(base: &toml::Value, parameters: &[ParamSpec], x: &[f64]) -> std::result::Result<SimParams, String> {
+pub fn apply(
+    base: &toml::Value,
+    parameters: &[ParamSpec],
+    x: &[f64],
+) -> std::result::Result<SimParams, String> {
     let mut value = base.clone();
     for (p, &v) in parameters.iter().zip(x) {
         set_path(&mut value, &p.path, v)?;
     }
-    let params: SimParams = value.try_into().map_err(|e: toml::de::Error| e.to_string())?;
+    let params: SimParams = value
+        .try_into()
+        .map_err(|e: toml::de::Error| e.to_string())?;
     params.validate()?;
     Ok(params)
 }
 
 /// The road figures the simulator gives for a condition, measured as `demo` measures them.
-pub fn simulate_figures(params: &SimParams, target: &Target, rate_hz: f64) -> std::result::Result<ConditionFigures, String> {
-    let sc = Scenario { rig: Rig::Road, surface: target.surface, rate_hz, ..Scenario::default() };
+pub fn simulate_figures(
+    params: &SimParams,
+    target: &Target,
+    rate_hz: f64,
+) -> std::result::Result<ConditionFigures, String> {
+    let sc = Scenario {
+        rig: Rig::Road,
+        surface: target.surface,
+        rate_hz,
+        ..Scenario::default()
+    };
     let outcome = sim::simulate(params, &sc)?;
-    let stops = crate::metrics::compute(&outcome.run, &MetricsConfig::default()).map_err(|e| e.to_string())?;
-    let stop = stops.first().ok_or_else(|| format!("the simulated {} stop has no stop", target.condition))?;
+    let stops = crate::metrics::compute(&outcome.run, &MetricsConfig::default())
+        .map_err(|e| e.to_string())?;
+    let stop = stops
+        .first()
+        .ok_or_else(|| format!("the simulated {} stop has no stop", target.condition))?;
     Ok(ConditionFigures::from_stop(stop))
 }
 
@@ -290,36 +391,66 @@ pub struct Report {
 impl Report {
     /// Figures whose residual exceeds [`NOT_REACHED`] (or that the fitted set does not produce).
     pub fn not_reached(&self) -> Vec<&FigureRow> {
-        self.figures.iter().filter(|r| r.weight > 0.0 && r.residual.is_none_or(|v| v.abs() > NOT_REACHED)).collect()
+        self.figures
+            .iter()
+            .filter(|r| r.weight > 0.0 && r.residual.is_none_or(|v| v.abs() > NOT_REACHED))
+            .collect()
     }
 }
 
 /// Fit `spec`'s parameters to `targets`. `on_iteration` sees each LM iteration (progress).
-pub fn calibrate(spec: &FitSpec, targets: &Targets, rate_hz: f64, on_iteration: impl FnMut(lm::Iteration)) -> Result<Report> {
+pub fn calibrate(
+    spec: &FitSpec,
+    targets: &Targets,
+    rate_hz: f64,
+    on_iteration: impl FnMut(lm::Iteration),
+) -> Result<Report> {
     let started = std::time::Instant::now();
     let base = to_value(&spec.start)?;
     let value_of = |p: &ParamSpec| get_path(&base, &p.path).map_err(|m| Error::usage(&p.path, m));
-    let x0: Vec<f64> = spec.parameters.iter().map(value_of).collect::<Result<_>>()?;
+    let x0: Vec<f64> = spec
+        .parameters
+        .iter()
+        .map(value_of)
+        .collect::<Result<_>>()?;
     // The residuals, in a fixed order: condition by condition, figure by figure, weight > 0.
     let rows: Vec<(usize, &'static str, f64, f64)> = targets
         .targets
         .iter()
         .enumerate()
         .flat_map(|(i, t)| t.figures.iter().map(move |(&f, &v)| (i, f, v)))
-        .filter_map(|(i, f, v)| spec.weights.get(f).copied().filter(|&w| w > 0.0).map(|w| (i, f, v, w)))
+        .filter_map(|(i, f, v)| {
+            spec.weights
+                .get(f)
+                .copied()
+                .filter(|&w| w > 0.0)
+                .map(|w| (i, f, v, w))
+        })
         .collect();
     if rows.is_empty() {
-        return Err(Error::usage(targets.sources.join(", "), "no usable target: every figure given has weight 0"));
+        return Err(Error::usage(
+            targets.sources.join(", "),
+            "no usable target: every figure given has weight 0",
+        ));
     }
     let simulate_all = |params: &SimParams| -> std::result::Result<Vec<ConditionFigures>, String> {
-        targets.targets.par_iter().map(|t| simulate_figures(params, t, rate_hz)).collect()
+        targets
+            .targets
+            .par_iter()
+            .map(|t| simulate_figures(params, t, rate_hz))
+            .collect()
     };
     let residuals = |x: &[f64]| -> std::result::Result<Vec<f64>, String> {
         let params = apply(&base, &spec.parameters, x)?;
         let sims = simulate_all(&params)?;
         rows.iter()
             .map(|&(i, f, target, w)| {
-                let sim = sims[i].values.get(f).copied().flatten().ok_or_else(|| format!("the simulated {} stop gives no {f}", targets.targets[i].condition))?;
+                let sim = sims[i].values.get(f).copied().flatten().ok_or_else(|| {
+                    format!(
+                        "the simulated {} stop gives no {f}",
+                        targets.targets[i].condition
+                    )
+                })?;
                 Ok(w.sqrt() * (sim - target) / target.abs())
             })
             .collect()
@@ -341,11 +472,17 @@ pub fn calibrate(spec: &FitSpec, targets: &Targets, rate_hz: f64, on_iteration: 
         gtol: 1e-10,
         ..lm::Options::default()
     };
-    let fit = lm::minimize(residuals, &x0, &lower, &upper, &options, on_iteration).map_err(|e| match e {
-        lm::LmError::Setup(m) => Error::usage("calibrate", m),
-        lm::LmError::Residual(m) => Error::usage(&spec.start_label, format!("the simulation cannot be evaluated {m}")),
-    })?;
-    let fitted = apply(&base, &spec.parameters, &fit.x).map_err(|m| Error::usage("calibrate", m))?;
+    let fit = lm::minimize(residuals, &x0, &lower, &upper, &options, on_iteration).map_err(
+        |e| match e {
+            lm::LmError::Setup(m) => Error::usage("calibrate", m),
+            lm::LmError::Residual(m) => Error::usage(
+                &spec.start_label,
+                format!("the simulation cannot be evaluated {m}"),
+            ),
+        },
+    )?;
+    let fitted =
+        apply(&base, &spec.parameters, &fit.x).map_err(|m| Error::usage("calibrate", m))?;
     let start_sims = simulate_all(&spec.start).map_err(|m| Error::usage(&spec.start_label, m))?;
     let end_sims = simulate_all(&fitted).map_err(|m| Error::usage("calibrate", m))?;
     let figures = rows
@@ -391,7 +528,10 @@ pub fn calibrate(spec: &FitSpec, targets: &Targets, rate_hz: f64, on_iteration: 
         weighted_ssr_start: fit.start_ssr,
         weighted_ssr: fit.ssr,
         residual_variance: fit.residual_variance,
-        condition_number: fit.condition_number.is_finite().then_some(fit.condition_number),
+        condition_number: fit
+            .condition_number
+            .is_finite()
+            .then_some(fit.condition_number),
         iterations: fit.iterations,
         evaluations: fit.evaluations,
         stop: fit.stop.describe(),
@@ -403,7 +543,12 @@ pub fn calibrate(spec: &FitSpec, targets: &Targets, rate_hz: f64, on_iteration: 
 
 /// The fitted parameter file: a comment header saying what it was fitted to, then every field.
 pub fn params_file(report: &Report, report_name: &str) -> Result<String> {
-    let body = toml::to_string(&report.fitted).map_err(|e| Error::usage("calibrate", format!("cannot write the parameters as TOML: {e}")))?;
+    let body = toml::to_string(&report.fitted).map_err(|e| {
+        Error::usage(
+            "calibrate",
+            format!("cannot write the parameters as TOML: {e}"),
+        )
+    })?;
     let names: Vec<&str> = report.parameters.iter().map(|p| p.path.as_str()).collect();
     let conditions: Vec<&str> = {
         let mut c: Vec<&str> = report.figures.iter().map(|r| r.condition).collect();
@@ -468,12 +613,22 @@ pub fn markdown(r: &Report) -> String {
         ));
     }
     let missed = r.not_reached();
-    s.push_str(&format!("\n### Not reached (|residual| > {:.0} %)\n\n", NOT_REACHED * 100.0));
+    s.push_str(&format!(
+        "\n### Not reached (|residual| > {:.0} %)\n\n",
+        NOT_REACHED * 100.0
+    ));
     if missed.is_empty() {
         s.push_str("None: every figure is within 10 % of its target.\n");
     } else {
         for f in missed {
-            s.push_str(&format!("- {} {}: target {}, fitted {} ({})\n", f.condition, f.figure, num(f.target), opt(f.fitted, num), opt(f.residual, pct)));
+            s.push_str(&format!(
+                "- {} {}: target {}, fitted {} ({})\n",
+                f.condition,
+                f.figure,
+                num(f.target),
+                opt(f.fitted, num),
+                opt(f.residual, pct)
+            ));
         }
     }
     s.push_str("\n## Parameters\n\nStandard error from (JᵀJ)⁻¹·s², s² = weighted SSR/(m − n), J the finite-difference Jacobian at the fit.\n\n");
@@ -484,28 +639,45 @@ pub fn markdown(r: &Report) -> String {
             p.path,
             num(p.start),
             num(p.fitted),
-            p.standard_error.map(num).unwrap_or_else(|| "not determined".into()),
+            p.standard_error
+                .map(num)
+                .unwrap_or_else(|| "not determined".into()),
             num(p.min),
             num(p.max),
             p.at_bound.unwrap_or("no")
         ));
     }
     s.push_str("\n## Fit\n\n");
-    s.push_str(&format!("- residuals m = {}, parameters n = {}\n", r.residual_count, r.parameter_count));
-    s.push_str(&format!("- weighted SSR: {:.6} at the start, {:.6} fitted\n", r.weighted_ssr_start, r.weighted_ssr));
+    s.push_str(&format!(
+        "- residuals m = {}, parameters n = {}\n",
+        r.residual_count, r.parameter_count
+    ));
+    s.push_str(&format!(
+        "- weighted SSR: {:.6} at the start, {:.6} fitted\n",
+        r.weighted_ssr_start, r.weighted_ssr
+    ));
     s.push_str(&format!(
         "- s² = {}\n",
-        r.residual_variance.map(|v| format!("{v:.6}")).unwrap_or_else(|| "not determined (m ≤ n)".into())
+        r.residual_variance
+            .map(|v| format!("{v:.6}"))
+            .unwrap_or_else(|| "not determined (m ≤ n)".into())
     ));
     s.push_str(&format!(
         "- condition number of JᵀJ (parameters scaled to their bound ranges): {}\n",
-        r.condition_number.map(|c| format!("{c:.3e}")).unwrap_or_else(|| "infinite (JᵀJ singular: standard errors not determined)".into())
+        r.condition_number
+            .map(|c| format!("{c:.3e}"))
+            .unwrap_or_else(|| "infinite (JᵀJ singular: standard errors not determined)".into())
     ));
-    s.push_str(&format!("- iterations: {}, residual evaluations: {} ({} simulated stops each)\n", r.iterations, r.evaluations, {
-        let mut c: Vec<&str> = r.figures.iter().map(|f| f.condition).collect();
-        c.dedup();
-        c.len()
-    }));
+    s.push_str(&format!(
+        "- iterations: {}, residual evaluations: {} ({} simulated stops each)\n",
+        r.iterations,
+        r.evaluations,
+        {
+            let mut c: Vec<&str> = r.figures.iter().map(|f| f.condition).collect();
+            c.dedup();
+            c.len()
+        }
+    ));
     s.push_str(&format!("- {}\n", r.stop));
     s.push_str(&format!("- wall time: {:.1} s\n", r.wall_time_s));
     s
@@ -514,7 +686,10 @@ pub fn markdown(r: &Report) -> String {
 /// The plain-text summary (`--format table`).
 pub fn table(r: &Report) -> String {
     let mut s = String::new();
-    s.push_str(&format!("{:<8} {:<22} {:>10} {:>10} {:>10} {:>9}\n", "condition", "figure", "target", "start", "fitted", "residual"));
+    s.push_str(&format!(
+        "{:<8} {:<22} {:>10} {:>10} {:>10} {:>9}\n",
+        "condition", "figure", "target", "start", "fitted", "residual"
+    ));
     for f in &r.figures {
         s.push_str(&format!(
             "{:<8} {:<22} {:>10} {:>10} {:>10} {:>9}\n",
@@ -527,22 +702,33 @@ pub fn table(r: &Report) -> String {
         ));
     }
     s.push('\n');
-    s.push_str(&format!("{:<30} {:>11} {:>11} {:>15} {:>6}\n", "parameter", "start", "fitted", "std error", "bound"));
+    s.push_str(&format!(
+        "{:<30} {:>11} {:>11} {:>15} {:>6}\n",
+        "parameter", "start", "fitted", "std error", "bound"
+    ));
     for p in &r.parameters {
         s.push_str(&format!(
             "{:<30} {:>11} {:>11} {:>15} {:>6}\n",
             p.path,
             num(p.start),
             num(p.fitted),
-            p.standard_error.map(num).unwrap_or_else(|| "not determined".into()),
+            p.standard_error
+                .map(num)
+                .unwrap_or_else(|| "not determined".into()),
             p.at_bound.unwrap_or("")
         ));
     }
     let missed = r.not_reached();
     s.push('\n');
     if !missed.is_empty() {
-        let names: Vec<String> = missed.iter().map(|f| format!("{} {} ({})", f.condition, f.figure, opt(f.residual, pct))).collect();
-        s.push_str(&format!("not reached (|residual| > 10 %): {}\n", names.join(", ")));
+        let names: Vec<String> = missed
+            .iter()
+            .map(|f| format!("{} {} ({})", f.condition, f.figure, opt(f.residual, pct)))
+            .collect();
+        s.push_str(&format!(
+            "not reached (|residual| > 10 %): {}\n",
+            names.join(", ")
+        ));
     }
     s.push_str(&format!(
         "weighted SSR {:.6} -> {:.6}; condition number of JᵀJ {}; {} iterations, {} evaluations, {:.1} s; {}\n",
@@ -565,14 +751,34 @@ mod tests {
     fn parameters_are_addressed_by_path() {
         let v = to_value(&SimParams::default()).unwrap();
         assert_eq!(get_path(&v, "brake.front_gain_nm_per_pa"), Ok(3.3e-4));
-        assert!(get_path(&v, "brake.no_such").unwrap_err().contains("no such parameter"));
-        assert!(get_path(&v, "nosection.x").unwrap_err().contains("no section `nosection`"));
-        assert!(get_path(&v, "abs.rear_select_low").unwrap_err().contains("not a number but a boolean"));
-        assert!(get_path(&v, "bench.flywheels_kgm2").unwrap_err().contains("not a number but an array"));
-        let specs = vec![ParamSpec { path: "tire.kx_n_per_unit_slip".into(), min: 1.0, max: 2e5 }];
-        assert_eq!(apply(&v, &specs, &[90_000.0]).unwrap().tire.kx_n_per_unit_slip, 90_000.0);
+        assert!(get_path(&v, "brake.no_such")
+            .unwrap_err()
+            .contains("no such parameter"));
+        assert!(get_path(&v, "nosection.x")
+            .unwrap_err()
+            .contains("no section `nosection`"));
+        assert!(get_path(&v, "abs.rear_select_low")
+            .unwrap_err()
+            .contains("not a number but a boolean"));
+        assert!(get_path(&v, "bench.flywheels_kgm2")
+            .unwrap_err()
+            .contains("not a number but an array"));
+        let specs = vec![ParamSpec {
+            path: "tire.kx_n_per_unit_slip".into(),
+            min: 1.0,
+            max: 2e5,
+        }];
+        assert_eq!(
+            apply(&v, &specs, &[90_000.0])
+                .unwrap()
+                .tire
+                .kx_n_per_unit_slip,
+            90_000.0
+        );
         // The result is validated: a stiffness below the nominal load is refused.
-        assert!(apply(&v, &specs, &[10.0]).unwrap_err().contains("kx_n_per_unit_slip"));
+        assert!(apply(&v, &specs, &[10.0])
+            .unwrap_err()
+            .contains("kx_n_per_unit_slip"));
     }
 
     #[test]

@@ -12,7 +12,11 @@ use crate::ingest::IngestOptions;
 use crate::sim::Surface;
 
 /// The conditions a road target can name, and the simulated surface of each.
-pub const CONDITIONS: [(&str, Surface); 3] = [("high", Surface::High), ("split", Surface::Split), ("low", Surface::Low)];
+pub const CONDITIONS: [(&str, Surface); 3] = [
+    ("high", Surface::High),
+    ("split", Surface::Split),
+    ("low", Surface::Low),
+];
 
 /// One condition's target figures (only those given).
 #[derive(Debug, Clone, PartialEq)]
@@ -47,21 +51,41 @@ fn condition_named(name: &str) -> Option<(&'static str, Surface)> {
 /// the file and the item; an empty cell is no target.
 pub fn read_table(path: &Path) -> Result<Targets> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read the target table: {e}")))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::input(&label, format!("cannot read the target table: {e}")))?;
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut reader = csv::Reader::from_reader(text.as_bytes());
-    let header = reader.headers().map_err(|e| Error::input(&label, format!("cannot read the header: {e}")))?.clone();
+    let header = reader
+        .headers()
+        .map_err(|e| Error::input(&label, format!("cannot read the header: {e}")))?
+        .clone();
     let columns: Vec<&str> = header.iter().map(str::trim).collect();
     if columns.first() != Some(&"condition") {
-        return Err(Error::input(&label, "a target table's first column must be `condition`"));
+        return Err(Error::input(
+            &label,
+            "a target table's first column must be `condition`",
+        ));
     }
     for c in &columns[1..] {
         if !FIGURES.contains(c) {
-            return Err(Error::input(&label, format!("unknown column `{c}`: a target table has condition and any of {}", FIGURES.join(", "))));
+            return Err(Error::input(
+                &label,
+                format!(
+                    "unknown column `{c}`: a target table has condition and any of {}",
+                    FIGURES.join(", ")
+                ),
+            ));
         }
     }
-    if let Some((i, c)) = columns.iter().enumerate().find(|(i, c)| columns[..*i].contains(c)) {
-        return Err(Error::input(&label, format!("column `{c}` appears twice (column {})", i + 1)));
+    if let Some((i, c)) = columns
+        .iter()
+        .enumerate()
+        .find(|(i, c)| columns[..*i].contains(c))
+    {
+        return Err(Error::input(
+            &label,
+            format!("column `{c}` appears twice (column {})", i + 1),
+        ));
     }
     let mut targets: Vec<Target> = Vec::new();
     for (i, record) in reader.records().enumerate() {
@@ -72,7 +96,10 @@ pub fn read_table(path: &Path) -> Result<Targets> {
             Error::input(&label, format!("row {row}: unknown condition `{name}`; a road target is one of high, split, low"))
         })?;
         if targets.iter().any(|t| t.condition == condition) {
-            return Err(Error::input(&label, format!("row {row}: condition {condition} appears twice")));
+            return Err(Error::input(
+                &label,
+                format!("row {row}: condition {condition} appears twice"),
+            ));
         }
         let mut figures = BTreeMap::new();
         for (column, cell) in columns.iter().zip(record.iter()).skip(1) {
@@ -80,10 +107,17 @@ pub fn read_table(path: &Path) -> Result<Targets> {
             if cell.is_empty() {
                 continue;
             }
-            let figure = FIGURES.iter().copied().find(|f| f == column).expect("checked above");
-            let value: f64 = cell
-                .parse()
-                .map_err(|_| Error::input(&label, format!("row {row} ({condition}), column {column}: `{cell}` is not a number")))?;
+            let figure = FIGURES
+                .iter()
+                .copied()
+                .find(|f| f == column)
+                .expect("checked above");
+            let value: f64 = cell.parse().map_err(|_| {
+                Error::input(
+                    &label,
+                    format!("row {row} ({condition}), column {column}: `{cell}` is not a number"),
+                )
+            })?;
             if !value.is_finite() || value == 0.0 {
                 return Err(Error::input(
                     &label,
@@ -92,7 +126,12 @@ pub fn read_table(path: &Path) -> Result<Targets> {
             }
             figures.insert(figure, value);
         }
-        targets.push(Target { condition, surface, figures, stops: 1 });
+        targets.push(Target {
+            condition,
+            surface,
+            figures,
+            stops: 1,
+        });
     }
     finish(targets, vec![label])
 }
@@ -103,12 +142,24 @@ fn condition_of_log(path: &Path, run: &crate::run::Run) -> Result<(&'static str,
     let label = path.display().to_string();
     if let Some(c) = &run.meta.condition {
         return condition_named(c).ok_or_else(|| {
-            Error::input(&label, format!("the log's condition is `{c}`; a road target is one of high, split, low"))
+            Error::input(
+                &label,
+                format!("the log's condition is `{c}`; a road target is one of high, split, low"),
+            )
         });
     }
-    let stem = path.file_stem().map(|s| s.to_string_lossy().to_ascii_lowercase()).unwrap_or_default();
-    let named: Vec<(&'static str, Surface)> =
-        CONDITIONS.iter().copied().filter(|(c, _)| stem.split(|ch: char| !ch.is_ascii_alphanumeric()).any(|w| w == *c)).collect();
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let named: Vec<(&'static str, Surface)> = CONDITIONS
+        .iter()
+        .copied()
+        .filter(|(c, _)| {
+            stem.split(|ch: char| !ch.is_ascii_alphanumeric())
+                .any(|w| w == *c)
+        })
+        .collect();
     match named.as_slice() {
         [one] => Ok(*one),
         _ => Err(Error::input(
@@ -120,19 +171,35 @@ fn condition_of_log(path: &Path, run: &crate::run::Run) -> Result<(&'static str,
 
 /// Measure road logs with the project's metrics and average each condition's stops.
 pub fn read_logs(paths: &[&Path], ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<Targets> {
-    let mut sums: BTreeMap<&'static str, (Surface, usize, BTreeMap<&'static str, (f64, usize)>)> = BTreeMap::new();
+    let mut sums: BTreeMap<&'static str, (Surface, usize, BTreeMap<&'static str, (f64, usize)>)> =
+        BTreeMap::new();
     for path in paths {
         let label = path.display().to_string();
         let run = crate::ingest::read_run(path, ingest)?;
-        if run.meta.source.is_some_and(|s| s != crate::run::Source::Road) {
-            return Err(Error::input(&label, format!("the log is a {} run; calibration targets are road runs", run.source().name())));
+        if run
+            .meta
+            .source
+            .is_some_and(|s| s != crate::run::Source::Road)
+        {
+            return Err(Error::input(
+                &label,
+                format!(
+                    "the log is a {} run; calibration targets are road runs",
+                    run.source().name()
+                ),
+            ));
         }
         let (condition, surface) = condition_of_log(path, &run)?;
         let stops = crate::metrics::compute(&run, cfg)?;
         if stops.is_empty() {
-            return Err(Error::input(&label, "no stop held to standstill in the log: nothing to take as a target"));
+            return Err(Error::input(
+                &label,
+                "no stop held to standstill in the log: nothing to take as a target",
+            ));
         }
-        let entry = sums.entry(condition).or_insert_with(|| (surface, 0, BTreeMap::new()));
+        let entry = sums
+            .entry(condition)
+            .or_insert_with(|| (surface, 0, BTreeMap::new()));
         for stop in &stops {
             entry.1 += 1;
             let figures = crate::compare::ConditionFigures::from_stop(stop);
@@ -151,18 +218,28 @@ pub fn read_logs(paths: &[&Path], ingest: &IngestOptions, cfg: &MetricsConfig) -
         .map(|(condition, (surface, stops, figures))| Target {
             condition,
             surface,
-            figures: figures.into_iter().filter(|(_, (sum, _))| *sum != 0.0).map(|(f, (sum, count))| (f, sum / count as f64)).collect(),
+            figures: figures
+                .into_iter()
+                .filter(|(_, (sum, _))| *sum != 0.0)
+                .map(|(f, (sum, count))| (f, sum / count as f64))
+                .collect(),
             stops,
         })
         .collect();
-    finish(targets, paths.iter().map(|p| p.display().to_string()).collect())
+    finish(
+        targets,
+        paths.iter().map(|p| p.display().to_string()).collect(),
+    )
 }
 
 fn finish(mut targets: Vec<Target>, sources: Vec<String>) -> Result<Targets> {
     targets.retain(|t| !t.figures.is_empty());
     targets.sort_by_key(|t| CONDITIONS.iter().position(|(c, _)| *c == t.condition));
     if targets.is_empty() {
-        return Err(Error::input(sources.join(", "), "no usable target: no condition has a figure to fit to"));
+        return Err(Error::input(
+            sources.join(", "),
+            "no usable target: no condition has a figure to fit to",
+        ));
     }
     Ok(Targets { targets, sources })
 }

@@ -65,7 +65,12 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "table")]
     pub format: FormatArg,
     /// Output rate of the simulated runs the figures are measured on, Hz
-    #[arg(long, value_name = "HZ", default_value_t = 1000.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 1000.0,
+        allow_negative_numbers = true
+    )]
     pub rate: f64,
     /// Most iterations (overrides the fit file's max_iterations)
     #[arg(long, value_name = "N")]
@@ -73,7 +78,10 @@ pub struct Args {
 }
 
 fn read_targets(paths: &[PathBuf]) -> Result<targets::Targets> {
-    let tables: Vec<&PathBuf> = paths.iter().filter(|p| brakeval::compare::is_table(p)).collect();
+    let tables: Vec<&PathBuf> = paths
+        .iter()
+        .filter(|p| brakeval::compare::is_table(p))
+        .collect();
     match (tables.len(), paths.len()) {
         (0, _) => {
             let logs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
@@ -85,17 +93,30 @@ fn read_targets(paths: &[PathBuf]) -> Result<targets::Targets> {
 }
 
 fn report_path(output: &Path) -> PathBuf {
-    let stem = output.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "params".into());
+    let stem = output
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "params".into());
     output.with_file_name(format!("{stem}.fit.md"))
 }
 
 pub fn run(args: Args) -> Result<i32> {
     let out_label = args.output.display().to_string();
-    if !args.output.extension().is_some_and(|e| e.eq_ignore_ascii_case("toml")) {
-        return Err(Error::usage(&out_label, "the output is a parameter file: its name must end in .toml"));
+    if !args
+        .output
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
+    {
+        return Err(Error::usage(
+            &out_label,
+            "the output is a parameter file: its name must end in .toml",
+        ));
     }
     if !(args.rate.is_finite() && (10.0..=10_000.0).contains(&args.rate)) {
-        return Err(Error::usage("--rate", format!("{} Hz: must be in [10, 10000]", args.rate)));
+        return Err(Error::usage(
+            "--rate",
+            format!("{} Hz: must be in [10, 10000]", args.rate),
+        ));
     }
     let mut spec = match &args.fit {
         Some(path) => FitSpec::load(path, |p| super::simulate::load_params(Some(p)))?,
@@ -108,32 +129,48 @@ pub fn run(args: Args) -> Result<i32> {
         spec.max_iterations = n;
     }
     let targets = read_targets(&args.target)?;
-    let report_file = args.report.clone().unwrap_or_else(|| report_path(&args.output));
+    let report_file = args
+        .report
+        .clone()
+        .unwrap_or_else(|| report_path(&args.output));
     let bar = brakeval::output::progress::bar(spec.max_iterations, "iterations");
     let report = calibrate::calibrate(&spec, &targets, args.rate, |it| {
         bar.set_position(it.iteration as u64);
         bar.set_message(format!("SSR {:.4}", it.ssr));
     })?;
     bar.finish_and_clear();
-    let report_name = report_file.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let report_name = report_file
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let md = calibrate::markdown(&report);
-    atomic_write_text(&args.output, &calibrate::params_file(&report, &report_name)?)?;
+    atomic_write_text(
+        &args.output,
+        &calibrate::params_file(&report, &report_name)?,
+    )?;
     atomic_write_text(&report_file, &md)?;
     let stdout = match args.format {
         FormatArg::Md => md,
         FormatArg::Table => calibrate::table(&report),
         FormatArg::Json => {
-            let mut value = serde_json::to_value(&report).map_err(|e| Error::output("standard output", e.to_string()))?;
+            let mut value = serde_json::to_value(&report)
+                .map_err(|e| Error::output("standard output", e.to_string()))?;
             let missed: Vec<&calibrate::FigureRow> = report.not_reached();
-            value["not_reached"] = serde_json::to_value(missed).map_err(|e| Error::output("standard output", e.to_string()))?;
+            value["not_reached"] = serde_json::to_value(missed)
+                .map_err(|e| Error::output("standard output", e.to_string()))?;
             value["params_file"] = serde_json::Value::String(out_label.clone());
             value["report_file"] = serde_json::Value::String(report_file.display().to_string());
-            let mut text = serde_json::to_string_pretty(&value).map_err(|e| Error::output("standard output", e.to_string()))?;
+            let mut text = serde_json::to_string_pretty(&value)
+                .map_err(|e| Error::output("standard output", e.to_string()))?;
             text.push('\n');
             text
         }
     };
     print(&stdout)?;
-    note!("brakeval: wrote {} and {}", out_label, report_file.display());
+    note!(
+        "brakeval: wrote {} and {}",
+        out_label,
+        report_file.display()
+    );
     Ok(0)
 }
