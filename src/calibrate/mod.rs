@@ -596,7 +596,7 @@ pub fn markdown(r: &Report) -> String {
         "Fitted to the road figures of {}, from {}; each simulated stop at {} Hz, measured as `brakeval metrics` measures a log.\n\n",
         r.targets.join(", "),
         r.start,
-        num(r.rate_hz)
+        r.rate_hz
     ));
     s.push_str("## Figures\n\nResidual = (fitted − target)/|target|; the weight multiplies its square in the fitted sum.\n\n");
     s.push_str("| condition | figure | target | start | fitted | residual | weight |\n|---|---|---:|---:|---:|---:|---:|\n");
