@@ -286,3 +286,23 @@ fn cli_follows_a_schedule_file_and_ftp75_gives_stops_and_brake_events() {
     assert_eq!(r.status, 2);
     assert!(r.stderr.contains("line 3"), "{}", r.stderr);
 }
+
+#[test]
+fn the_single_wheel_test_refuses_a_drive_cycle() {
+    let dir = scratch();
+    let out = dir.path().join("q.mcap");
+    let schedule = dir.path().join("ramp.csv");
+    std::fs::write(&schedule, "time_s,speed_kmh\n0,0\n5,30\n10,0\n").unwrap();
+    for cycle in [vec!["--cycle", "ftp75"], vec!["--cycle-file", path_str(&schedule)]] {
+        let mut args = vec!["simulate", "--rig", "quarter", "-o", path_str(&out)];
+        args.extend(cycle.iter().copied());
+        let r = brakeval(&args);
+        assert_eq!(r.status, 2, "{cycle:?}: {}", r.stderr);
+        assert!(r.stderr.contains("--rig quarter") && r.stderr.contains("no drive cycle"), "{}", r.stderr);
+        assert!(!r.stderr.contains("panicked"));
+    }
+    assert!(!out.exists(), "nothing is written on bad input");
+    // The library says the same to a caller that builds the scenario itself.
+    let sc = Scenario { rig: Rig::Quarter { equivalent_mu: 0.5 }, cycle: Some(udds()), ..Scenario::default() };
+    assert!(simulate(&SimParams::default(), &sc).unwrap_err().contains("no drive cycle"));
+}

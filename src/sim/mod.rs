@@ -12,6 +12,7 @@ pub mod inertia;
 pub mod integrate;
 pub mod params;
 pub mod scenario;
+pub mod stepper;
 pub mod tire;
 pub mod validate;
 pub mod vehicle;

@@ -12,11 +12,12 @@ use super::brake::{self, Valve};
 use super::cycle::Schedule;
 use super::driver::{self, DriverState};
 use super::inertia::{self, QuarterInertia};
-use super::integrate::rk4_from;
+use super::stepper::{self, Column, Plant};
 use super::params::{SimParams, SurfaceParams, G};
 use super::tire::{self, Tire};
-use super::vehicle::{self, BodyInput, BodyState};
+use super::vehicle::{self, BodyInput, BodyOutputs, BodyState};
 use crate::run::{Run, RunMeta, Signal, Source, SurfaceMu, Wheel};
+use crate::write::sink::{MemorySink, RowSink, RunHeader};
 
 /// Test surfaces of the paper: the drum (high), PTFE tape (low), and split-μ (left high, right low).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -128,31 +129,44 @@ pub struct Outcome {
     pub steps: u64,
 }
 
-/// The integration step: at most 1 ms, and a whole fraction of the output period.
-fn step_for(rate_hz: f64) -> (f64, usize) {
-    let period = 1.0 / rate_hz;
-    let per_sample = (period / 1e-3).ceil().max(1.0) as usize;
-    (period / per_sample as f64, per_sample)
-}
-
-/// The logged channels, sample by sample.
-#[derive(Default)]
-struct Log {
-    time_s: Vec<f64>,
-    signals: BTreeMap<Signal, Vec<f64>>,
-    extra: BTreeMap<String, Vec<f64>>,
-}
-
-impl Log {
-    fn push(&mut self, s: Signal, v: f64) {
-        self.signals.entry(s).or_default().push(v);
-    }
-    fn push_extra(&mut self, name: &str, v: f64) {
-        self.extra.entry(name.to_string()).or_default().push(v);
-    }
-}
-
+/// Simulate `sc` and keep the whole log in memory, as a [`Run`].
 pub fn simulate(p: &SimParams, sc: &Scenario) -> Result<Outcome, String> {
+    let prepared = prepare(p, sc)?;
+    let mut sink = MemorySink::new();
+    // Keeping rows in memory cannot fail.
+    let finished = prepared.run(&mut sink).map_err(|e| e.to_string())?;
+    let mut run = sink.into_run();
+    apply_sensors(p, sc, &mut run);
+    Ok(Outcome { run, bench: finished.bench, warnings: finished.warnings, simulated_s: finished.simulated_s, steps: finished.steps })
+}
+
+/// A run checked and set up, ready to feed a sink: the scenario's errors are found here, before
+/// any output is created.
+pub struct Prepared<'a> {
+    p: &'a SimParams,
+    sc: &'a Scenario,
+    plant: PlantKind<'a>,
+}
+
+enum PlantKind<'a> {
+    Road(RoadPlant<'a>),
+    Bench(Box<BenchPlant<'a>>),
+    Quarter(QuarterPlant<'a>),
+}
+
+/// What a run decided and noticed, once its rows are all out.
+#[derive(Debug, Clone)]
+pub struct Finished {
+    pub bench: Option<BenchSetup>,
+    pub warnings: Vec<String>,
+    /// Simulated seconds, integration steps taken, rows logged.
+    pub simulated_s: f64,
+    pub steps: u64,
+    pub rows: u64,
+}
+
+/// Check `sc` against `p` and set the rig up.
+pub fn prepare<'a>(p: &'a SimParams, sc: &'a Scenario) -> Result<Prepared<'a>, String> {
     p.validate()?;
     if !(sc.v0_kmh > 0.0 && sc.v0_kmh <= 250.0) {
         return Err(format!("v0 = {} km/h must be in (0, 250]", sc.v0_kmh));
@@ -160,10 +174,61 @@ pub fn simulate(p: &SimParams, sc: &Scenario) -> Result<Outcome, String> {
     if !(sc.rate_hz >= 10.0 && sc.rate_hz <= 100_000.0) {
         return Err(format!("rate = {} Hz must be in [10, 100000]", sc.rate_hz));
     }
-    match sc.rig {
-        Rig::Road => Ok(simulate_road(p, sc)),
-        Rig::Bench(mode) => Ok(simulate_bench(p, sc, mode)),
-        Rig::Quarter { equivalent_mu } => simulate_quarter(p, sc, equivalent_mu),
+    let plant = match sc.rig {
+        Rig::Road => PlantKind::Road(RoadPlant::new(p, sc)),
+        Rig::Bench(mode) => PlantKind::Bench(Box::new(BenchPlant::new(p, sc, mode))),
+        Rig::Quarter { equivalent_mu } => PlantKind::Quarter(QuarterPlant::new(p, sc, equivalent_mu)?),
+    };
+    Ok(Prepared { p, sc, plant })
+}
+
+impl Prepared<'_> {
+    /// The columns and metadata of the run's log, known before its first row.
+    pub fn header(&self) -> RunHeader {
+        let (columns, mut tags, source) = match &self.plant {
+            PlantKind::Road(r) => (r.columns(), BTreeMap::new(), Source::Road),
+            PlantKind::Bench(b) => (b.columns(), b.tags(), Source::Bench),
+            PlantKind::Quarter(q) => (q.columns(), q.tags(), Source::Bench),
+        };
+        let (p, sc) = (self.p, self.sc);
+        tags.insert("simulated".into(), "brakeval simulate".into());
+        tags.insert(
+            "rig".into(),
+            match sc.rig {
+                Rig::Road => "road".into(),
+                Rig::Bench(m) => format!("bench/{}", m.name()),
+                Rig::Quarter { .. } => "quarter".into(),
+            },
+        );
+        tags.insert("v0_kmh".into(), format!("{}", sc.v0_kmh));
+        tags.insert("seed".into(), sc.seed.to_string());
+        RunHeader {
+            columns: stepper::columns_of(&columns),
+            meta: RunMeta { source: Some(source), mu: Some(SurfaceMu(sc.surface.mu(&p.surface))), condition: Some(sc.surface.name().into()), tags },
+            trigger_events_s: if sc.cycle.is_none() { vec![sc.trigger_s] } else { Vec::new() },
+        }
+    }
+
+    /// Run to the end, every row into `sink`.
+    pub fn run(self, sink: &mut dyn RowSink) -> std::io::Result<Finished> {
+        let header = self.header();
+        sink.begin(&header)?;
+        let sc = self.sc;
+        let mut rows = 0u64;
+        let mut emit = |t: f64, row: &[f64]| {
+            rows += 1;
+            sink.row(t, row)
+        };
+        let (stepped, bench, warnings) = match self.plant {
+            PlantKind::Road(mut r) => (stepper::run(&mut r, sc, &mut emit)?, None, Vec::new()),
+            PlantKind::Bench(mut b) => {
+                let stepped = stepper::run(b.as_mut(), sc, &mut emit)?;
+                (stepped, Some(b.setup.clone()), b.warnings())
+            }
+            PlantKind::Quarter(mut q) => (stepper::run(&mut q, sc, &mut emit)?, None, Vec::new()),
+        };
+        sink.finish()?;
+        Ok(Finished { bench, warnings, simulated_s: stepped.simulated_s, steps: stepped.steps, rows })
     }
 }
 
@@ -209,14 +274,6 @@ impl<'a> Pilot<'a> {
                 let pedal_n = driver::pedal_force_n(demand, self.sc.pedal_force_n);
                 PilotCommand { pedal_n, drive_force_n: driver::drive_force_n(&p.cycle_driver, demand), triggered: pedal_n > 0.0 }
             }
-        }
-    }
-
-    /// The run is over: the cycle is driven, or the stop has stood for 0.5 s.
-    fn done(&self, t: f64, stopped_at: Option<f64>) -> bool {
-        match &self.sc.cycle {
-            Some(schedule) => t >= schedule.end_s(),
-            None => stopped_at.is_some_and(|ts| t >= ts + 0.5) || t >= self.sc.max_time_s,
         }
     }
 }
@@ -317,27 +374,74 @@ fn unpack_body(y: &[f64; ROAD_N]) -> BodyState {
     }
 }
 
-fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
-    let v = &p.vehicle;
-    let tyre = Tire::new(p.tire);
-    let v0 = initial_speed_mps(sc);
-    let mu = sc.surface.mu(&p.surface);
-    let (dt, per_sample) = step_for(sc.rate_hz);
-    let mut body = BodyState { u_mps: v0, omega_rps: [v0 / v.wheel_radius_m; 4], ..Default::default() };
-    let mut hyd = Hydraulics::new(v0, true);
-    let (mut ax, mut ay) = (0.0, 0.0);
-    let mut log = Log::default();
-    let mut steps = 0u64;
-    let mut stopped_at: Option<f64> = None;
-    let mut k = 0usize;
-    let mut pilot = Pilot::new(sc);
-    loop {
-        let t = k as f64 * dt;
-        let command = pilot.command(p, t, body.u_mps, dt);
-        let (pedal, braking) = (command.pedal_n, command.triggered);
+/// The road vehicle: body, wheels and tyre relaxation on the state vector; hydraulics, ABS and
+/// the measured accelerations the load transfer reads between steps.
+struct RoadPlant<'a> {
+    p: &'a SimParams,
+    sc: &'a Scenario,
+    tyre: Tire,
+    mu: [f64; 4],
+    v0_mps: f64,
+    hyd: Hydraulics,
+    pilot: Pilot<'a>,
+    /// The last step's accelerations, m/s²: the load transfer of eq. (7) reads them.
+    ax_mps2: f64,
+    ay_mps2: f64,
+}
+
+struct RoadInput {
+    body: BodyInput,
+    pedal_n: f64,
+    braking: bool,
+}
+
+impl<'a> RoadPlant<'a> {
+    fn new(p: &'a SimParams, sc: &'a Scenario) -> Self {
+        let v0_mps = initial_speed_mps(sc);
+        RoadPlant {
+            p,
+            sc,
+            tyre: Tire::new(p.tire),
+            mu: sc.surface.mu(&p.surface),
+            v0_mps,
+            hyd: Hydraulics::new(v0_mps, true),
+            pilot: Pilot::new(sc),
+            ax_mps2: 0.0,
+            ay_mps2: 0.0,
+        }
+    }
+}
+
+impl Plant<ROAD_N> for RoadPlant<'_> {
+    type Input = RoadInput;
+    type Eval = BodyOutputs;
+
+    fn columns(&self) -> Vec<Column> {
+        let mut c = vec![Column::Signal(Signal::VehicleSpeed), Column::Signal(Signal::AccelX), Column::Signal(Signal::YawRate)];
+        for w in Wheel::ALL {
+            c.push(Column::Signal(Signal::WheelSpeed(w)));
+            c.push(Column::Signal(Signal::BrakePressure(w)));
+            c.push(Column::Extra(format!("tire_force_x_{w}_n")));
+        }
+        c.push(Column::Signal(Signal::BrakeTrigger));
+        c.push(Column::Signal(Signal::PedalForce));
+        c.push(Column::Extra("steer_rad".into()));
+        c.push(Column::Extra("wheel_torque_nm".into()));
+        c.extend(abs_columns());
+        c
+    }
+
+    fn initial_state(&self) -> [f64; ROAD_N] {
+        let v0 = self.v0_mps;
+        pack_body(&BodyState { u_mps: v0, omega_rps: [v0 / self.p.vehicle.wheel_radius_m; 4], ..Default::default() })
+    }
+
+    fn input(&mut self, t: f64, y: &[f64; ROAD_N], dt: f64) -> RoadInput {
+        let (p, body) = (self.p, unpack_body(y));
+        let command = self.pilot.command(p, t, body.u_mps, dt);
         // A cycle drives through the rear wheels; before a stop the speed is simply held.
-        let (drive, hold) = match sc.cycle {
-            Some(_) => (rear_drive_torques(command.drive_force_n, v.wheel_radius_m), 0.0),
+        let (drive, hold) = match self.sc.cycle {
+            Some(_) => (rear_drive_torques(command.drive_force_n, p.vehicle.wheel_radius_m), 0.0),
             None => ([0.0; 4], command.drive_force_n),
         };
         // A driver holds the lane on split-μ: steering against heading and yaw rate, within ±6°.
@@ -345,41 +449,57 @@ fn simulate_road(p: &SimParams, sc: &Scenario) -> Outcome {
         let steer = (-(p.driver.heading_gain * body.heading_rad + p.driver.yaw_rate_gain_s * body.yaw_rate_rps))
             .max(-p.driver.max_steer_rad)
             .min(p.driver.max_steer_rad);
-        let input = BodyInput { brake_torque_nm: hyd.torques(p), drive_torque_nm: drive, hold_force_n: hold, mu, steer_rad: steer, ax_mps2: ax, ay_mps2: ay };
-        let (k1, out) = vehicle::derivatives(p, &tyre, &body, &input);
-        if k % per_sample == 0 {
-            log.time_s.push(t);
-            log.push(Signal::VehicleSpeed, body.u_mps);
-            log.push(Signal::AccelX, out.ax_mps2);
-            log.push(Signal::YawRate, body.yaw_rate_rps);
-            for w in Wheel::ALL {
-                log.push(Signal::WheelSpeed(w), body.omega_rps[w.index()] * v.wheel_radius_m);
-                log.push(Signal::BrakePressure(w), hyd.wheel_pa[w.index()]);
-                log.push_extra(&format!("tire_force_x_{w}_n"), out.wheel_fx_n[w.index()]);
-            }
-            log.push(Signal::BrakeTrigger, if braking { 1.0 } else { 0.0 });
-            log.push(Signal::PedalForce, pedal);
-            log.push_extra("steer_rad", steer);
-            log.push_extra("wheel_torque_nm", net_wheel_torque(&drive, &input.brake_torque_nm));
-            log_abs(&mut log, &hyd);
+        RoadInput {
+            body: BodyInput {
+                brake_torque_nm: self.hyd.torques(p),
+                drive_torque_nm: drive,
+                hold_force_n: hold,
+                mu: self.mu,
+                steer_rad: steer,
+                ax_mps2: self.ax_mps2,
+                ay_mps2: self.ay_mps2,
+            },
+            pedal_n: command.pedal_n,
+            braking: command.triggered,
         }
-        if stopped_at.is_none() && t >= sc.trigger_s && body.u_mps < 0.01 {
-            stopped_at = Some(t);
-        }
-        if pilot.done(t, stopped_at) {
-            break;
-        }
-        let y = rk4_from(|y| pack_body(&vehicle::derivatives(p, &tyre, &unpack_body(y), &input).0), &pack_body(&body), &pack_body(&k1), dt);
-        body = clamp_body(unpack_body(&y));
-        ax = out.ax_mps2;
-        ay = out.ay_mps2;
-        let wheel_speeds = body.omega_rps.map(|w| w * v.wheel_radius_m);
-        hyd.advance(p, pedal, wheel_speeds, dt);
-        steps += 1;
-        k += 1;
     }
-    let run = finish_run(p, sc, log, Source::Road, BTreeMap::new());
-    Outcome { simulated_s: k as f64 * dt, steps, run, bench: None, warnings: Vec::new() }
+
+    fn derivatives(&self, y: &[f64; ROAD_N], input: &RoadInput) -> ([f64; ROAD_N], BodyOutputs) {
+        let (d, out) = vehicle::derivatives(self.p, &self.tyre, &unpack_body(y), &input.body);
+        (pack_body(&d), out)
+    }
+
+    fn log(&self, y: &[f64; ROAD_N], input: &RoadInput, out: &BodyOutputs, row: &mut [f64]) {
+        let radius = self.p.vehicle.wheel_radius_m;
+        let mut row = row.iter_mut();
+        let mut put = |v: f64| *row.next().expect("a slot per declared column") = v;
+        put(y[0]);
+        put(out.ax_mps2);
+        put(y[2]);
+        for w in 0..4 {
+            put(y[4 + w] * radius);
+            put(self.hyd.wheel_pa[w]);
+            put(out.wheel_fx_n[w]);
+        }
+        put(if input.braking { 1.0 } else { 0.0 });
+        put(input.pedal_n);
+        put(input.body.steer_rad);
+        put(net_wheel_torque(&input.body.drive_torque_nm, &input.body.brake_torque_nm));
+        log_abs(&mut put, &self.hyd);
+    }
+
+    fn stop_speed_mps(&self, y: &[f64; ROAD_N]) -> f64 {
+        y[0]
+    }
+
+    fn end_step(&mut self, y: &mut [f64; ROAD_N], input: &RoadInput, out: &BodyOutputs, dt: f64) {
+        let body = clamp_body(unpack_body(y));
+        *y = pack_body(&body);
+        self.ax_mps2 = out.ax_mps2;
+        self.ay_mps2 = out.ay_mps2;
+        let wheel_speeds = body.omega_rps.map(|w| w * self.p.vehicle.wheel_radius_m);
+        self.hyd.advance(self.p, input.pedal_n, wheel_speeds, dt);
+    }
 }
 
 /// Speeds cannot turn negative through a stop: the brakes hold.
@@ -392,12 +512,18 @@ fn clamp_body(mut s: BodyState) -> BodyState {
     s
 }
 
-fn log_abs(log: &mut Log, hyd: &Hydraulics) {
-    let phases = hyd.abs.phase_codes();
-    for w in Wheel::ALL {
-        log.push_extra(&format!("abs_phase_{w}"), phases[w.index()]);
+/// The ABS state's columns, in the order [`log_abs`] fills them.
+fn abs_columns() -> Vec<Column> {
+    let mut c: Vec<Column> = Wheel::ALL.iter().map(|w| Column::Extra(format!("abs_phase_{w}"))).collect();
+    c.push(Column::Extra("abs_reference_speed_mps".into()));
+    c
+}
+
+fn log_abs(put: &mut impl FnMut(f64), hyd: &Hydraulics) {
+    for phase in hyd.abs.phase_codes() {
+        put(phase);
     }
-    log.push_extra("abs_reference_speed_mps", hyd.abs.reference_speed_mps());
+    put(hyd.abs.reference_speed_mps());
 }
 
 /// `x` within ±`limit`. Not `clamp`, which panics on a negative or NaN limit.
@@ -408,78 +534,181 @@ fn limited(x: f64, limit: f64) -> f64 {
 // Bench state layout: ω_g×4, ω_w×4, slip×4, T_motor×4, measured drum accel×4, virtual speed.
 const BENCH_N: usize = 21;
 
-fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
-    let v = &p.vehicle;
-    let tyre = Tire::new(p.tire);
-    let b = &p.bench;
-    let v0 = initial_speed_mps(sc);
-    let mu = sc.surface.mu(&p.surface);
-    let (dt, per_sample) = step_for(sc.rate_hz);
-    let set_decel = sc.set_decel_g.unwrap_or(sc.surface.paper_decel_g()) * G;
-    let mut warnings = Vec::new();
+/// The four-wheel double-drum bench, set up before the stop (placement angles, flywheels).
+struct BenchPlant<'a> {
+    p: &'a SimParams,
+    sc: &'a Scenario,
+    mode: InertiaMode,
+    tyre: Tire,
+    mu: [f64; 4],
+    v0_mps: f64,
+    static_load_n: [f64; 4],
+    placements: [Placement; 4],
+    j_mech_kgm2: [f64; 4],
+    torque_limit_nm: f64,
+    hyd: Hydraulics,
+    pilot: Pilot<'a>,
+    /// f = F_x/ΣN of the last step, per quarter, for this step's normal forces (eqs. 1–2).
+    utilisation: [f64; 4],
+    /// Quarter-steps with the motor at its torque limit, for the warning.
+    saturated: u64,
+    setup: BenchSetup,
+    set_decel_mps2: f64,
+    warnings: Vec<String>,
+}
 
-    // Before the stop: angles from the set deceleration, flywheels from the weighed static loads.
-    let static_load: [f64; 4] = std::array::from_fn(|w| v.static_load_n(w));
-    let road_load = v.dynamic_loads_n(-set_decel, 0.0);
-    let placements: [Placement; 4] = match b.placement_angles_deg {
-        Some(given) => std::array::from_fn(|w| Placement { alpha_rad: given[w].to_radians(), wanted_rad: given[w].to_radians(), clamped: false }),
-        None => std::array::from_fn(|w| bench::placement(b, static_load[w], road_load[w], mu[w])),
-    };
-    for (w, pl) in Wheel::ALL.iter().zip(&placements) {
-        if pl.clamped {
-            let wanted = if pl.wanted_rad.is_nan() {
-                "the load to emulate is below W/(1 + φ²), which no angle gives".to_string()
-            } else {
-                format!("{:.1}° is outside the bench's range {}°..{}°", pl.wanted_rad.to_degrees(), b.alpha_min_deg, b.alpha_max_deg)
-            };
-            warnings.push(format!("placement angle {w}: {wanted}; clamped to {:.1}°", pl.alpha_rad.to_degrees()));
+struct BenchInput {
+    pedal_n: f64,
+    triggered: bool,
+    /// The motors in torque mode: a cycle throughout, a stop from the trigger on.
+    braking: bool,
+    torques: [f64; 4],
+    drive: [f64; 4],
+    utilisation: [f64; 4],
+}
+
+impl<'a> BenchPlant<'a> {
+    fn new(p: &'a SimParams, sc: &'a Scenario, mode: InertiaMode) -> Self {
+        let v = &p.vehicle;
+        let b = &p.bench;
+        let v0 = initial_speed_mps(sc);
+        let mu = sc.surface.mu(&p.surface);
+        let set_decel = sc.set_decel_g.unwrap_or(sc.surface.paper_decel_g()) * G;
+        let mut warnings = Vec::new();
+
+        // Before the stop: angles from the set deceleration, flywheels from the weighed static loads.
+        let static_load: [f64; 4] = std::array::from_fn(|w| v.static_load_n(w));
+        let road_load = v.dynamic_loads_n(-set_decel, 0.0);
+        let placements: [Placement; 4] = match b.placement_angles_deg {
+            Some(given) => std::array::from_fn(|w| Placement { alpha_rad: given[w].to_radians(), wanted_rad: given[w].to_radians(), clamped: false }),
+            None => std::array::from_fn(|w| bench::placement(b, static_load[w], road_load[w], mu[w])),
+        };
+        for (w, pl) in Wheel::ALL.iter().zip(&placements) {
+            if pl.clamped {
+                let wanted = if pl.wanted_rad.is_nan() {
+                    "the load to emulate is below W/(1 + φ²), which no angle gives".to_string()
+                } else {
+                    format!("{:.1}° is outside the bench's range {}°..{}°", pl.wanted_rad.to_degrees(), b.alpha_min_deg, b.alpha_max_deg)
+                };
+                warnings.push(format!("placement angle {w}: {wanted}; clamped to {:.1}°", pl.alpha_rad.to_degrees()));
+            }
+        }
+        let inertias: [QuarterInertia; 4] = std::array::from_fn(|w| inertia::select_flywheels(b, inertia::target_inertia(b, static_load[w])));
+        let eq28 = inertia::check_eq28(b, set_decel.max(0.8 * G));
+        if !eq28.satisfied {
+            warnings.push(format!(
+                "eq. (28) not met: J_E,max = {:.2} kg·m² < z_f²·J_f,δmin/2 = {:.2} kg·m²",
+                eq28.electric_inertia_max_kgm2, eq28.half_smallest_step_kgm2
+            ));
+        }
+        let j_mech: [f64; 4] = std::array::from_fn(|w| inertias[w].mechanical_kgm2);
+        BenchPlant {
+            p,
+            sc,
+            mode,
+            tyre: Tire::new(p.tire),
+            mu,
+            v0_mps: v0,
+            static_load_n: static_load,
+            placements,
+            j_mech_kgm2: j_mech,
+            torque_limit_nm: b.motor_torque_max_nm,
+            hyd: Hydraulics::new(v0, true),
+            pilot: Pilot::new(sc),
+            utilisation: [0.0; 4],
+            saturated: 0,
+            setup: BenchSetup { placements, inertias, eq28 },
+            set_decel_mps2: set_decel,
+            warnings,
         }
     }
-    let inertias: [QuarterInertia; 4] = std::array::from_fn(|w| inertia::select_flywheels(b, inertia::target_inertia(b, static_load[w])));
-    let eq28 = inertia::check_eq28(b, set_decel.max(0.8 * G));
-    if !eq28.satisfied {
-        warnings.push(format!(
-            "eq. (28) not met: J_E,max = {:.2} kg·m² < z_f²·J_f,δmin/2 = {:.2} kg·m²",
-            eq28.electric_inertia_max_kgm2, eq28.half_smallest_step_kgm2
-        ));
-    }
-    let j_mech: [f64; 4] = std::array::from_fn(|w| inertias[w].mechanical_kgm2);
 
-    let mut y = [0.0; BENCH_N];
-    for w in 0..4 {
-        y[w] = v0 / b.drum_radius_m;
-        y[4 + w] = v0 / v.wheel_radius_m;
+    fn tags(&self) -> BTreeMap<String, String> {
+        let (placements, inertias) = (&self.setup.placements, &self.setup.inertias);
+        let mut tags = BTreeMap::new();
+        tags.insert("inertia".to_string(), self.mode.name().to_string());
+        tags.insert("set_decel_g".to_string(), format!("{}", self.set_decel_mps2 / G));
+        for w in Wheel::ALL {
+            let i = w.index();
+            tags.insert(format!("placement_angle_{w}_deg"), format!("{:.3}", placements[i].alpha_rad.to_degrees()));
+            tags.insert(format!("flywheels_{w}"), format!("{:?}", inertias[i].flywheels));
+            tags.insert(format!("mechanical_inertia_{w}_kgm2"), format!("{:.4}", inertias[i].mechanical_kgm2));
+        }
+        tags.insert("eq28_satisfied".to_string(), self.setup.eq28.satisfied.to_string());
+        tags
     }
-    y[20] = v0;
-    let mut hyd = Hydraulics::new(v0, true);
-    let mut utilisation = [0.0f64; 4];
-    let mut log = Log::default();
-    let mut steps = 0u64;
-    let mut stopped_at: Option<f64> = None;
-    let mut saturated = 0u64;
-    let mut k = 0usize;
-    let torque_limit = b.motor_torque_max_nm;
 
-    // The quarter dynamics, for the integrator; `braking` switches the motors from speed to torque mode.
-    let deriv = |y: &[f64; BENCH_N], braking: bool, torques: &[f64; 4], drive: &[f64; 4], util: &[f64; 4]| -> ([f64; BENCH_N], [f64; 4]) {
+    fn warnings(&self) -> Vec<String> {
+        let mut warnings = self.warnings.clone();
+        if self.saturated > 0 {
+            warnings.push(format!("motor torque limit ({} N·m) reached in {} quarter-steps", self.torque_limit_nm, self.saturated));
+        }
+        warnings
+    }
+}
+
+impl Plant<BENCH_N> for BenchPlant<'_> {
+    type Input = BenchInput;
+    /// The tyre force of each quarter, N.
+    type Eval = [f64; 4];
+
+    fn columns(&self) -> Vec<Column> {
+        let mut c = Vec::new();
+        for w in Wheel::ALL {
+            c.extend([Signal::DrumSpeed(w), Signal::WheelSpeed(w), Signal::DrumTorque(w), Signal::MotorTorque(w), Signal::BrakePressure(w)].map(Column::Signal));
+        }
+        c.extend([Signal::VehicleSpeed, Signal::AccelX, Signal::BrakeTrigger, Signal::PedalForce].map(Column::Signal));
+        c.push(Column::Extra("virtual_speed_mps".into()));
+        c.push(Column::Extra("wheel_torque_nm".into()));
+        c.extend(abs_columns());
+        c
+    }
+
+    fn initial_state(&self) -> [f64; BENCH_N] {
+        let (v, b, v0) = (&self.p.vehicle, &self.p.bench, self.v0_mps);
+        let mut y = [0.0; BENCH_N];
+        for w in 0..4 {
+            y[w] = v0 / b.drum_radius_m;
+            y[4 + w] = v0 / v.wheel_radius_m;
+        }
+        y[20] = v0;
+        y
+    }
+
+    fn input(&mut self, t: f64, y: &[f64; BENCH_N], dt: f64) -> BenchInput {
+        let (p, b) = (self.p, &self.p.bench);
+        // The driver reads the bench's speed, the drums' mean.
+        let mean_drum = (y[0] + y[1] + y[2] + y[3]) / 4.0 * b.drum_radius_m;
+        let command = self.pilot.command(p, t, mean_drum, dt);
+        // A cycle runs in torque mode throughout; a stop switches at the trigger.
+        let braking = self.sc.cycle.is_some() || command.triggered;
+        // In a stop the bench's motors hold the speed before the trigger; no one drives the wheels.
+        let drive = if self.sc.cycle.is_some() { rear_drive_torques(command.drive_force_n, p.vehicle.wheel_radius_m) } else { [0.0; 4] };
+        BenchInput { pedal_n: command.pedal_n, triggered: command.triggered, braking, torques: self.hyd.torques(p), drive, utilisation: self.utilisation }
+    }
+
+    // The quarter dynamics; `braking` switches the motors from speed to torque mode.
+    fn derivatives(&self, y: &[f64; BENCH_N], input: &BenchInput) -> ([f64; BENCH_N], [f64; 4]) {
+        let (p, v, b) = (self.p, &self.p.vehicle, &self.p.bench);
+        let (placements, j_mech, torque_limit, mu) = (&self.placements, &self.j_mech_kgm2, self.torque_limit_nm, &self.mu);
         let mut d = [0.0; BENCH_N];
         let mut fx = [0.0; 4];
         let measured_decel = -(y[16] + y[17] + y[18] + y[19]) / 4.0;
         let loads = v.dynamic_loads_n(-measured_decel, 0.0);
         for w in 0..4 {
             let drum_speed = (y[w] * b.drum_radius_m).max(0.0);
-            let normal = bench::normal_sum_n(static_load[w], util[w], placements[w].alpha_rad);
-            let f = tyre.forces(y[8 + w], 0.0, drum_speed, normal, mu[w]);
+            let normal = bench::normal_sum_n(self.static_load_n[w], input.utilisation[w], placements[w].alpha_rad);
+            let f = self.tyre.forces(y[8 + w], 0.0, drum_speed, normal, mu[w]);
             fx[w] = f.fx_n;
             let steady = tire::slip_ratio(drum_speed, y[4 + w] * v.wheel_radius_m);
             d[8 + w] = tire::slip_rate(steady, y[8 + w], drum_speed, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
-            d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], f.fx_n, torques[w], drive[w]);
-            if braking {
+            d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], f.fx_n, input.torques[w], input.drive[w]);
+            if input.braking {
                 let accel = bench::drum_acceleration(b, j_mech[w], f.fx_n, y[12 + w]);
                 d[w] = if y[w] > 0.0 || accel > 0.0 { accel } else { 0.0 };
                 // The compensation's measurement: the drum's surface acceleration, low-passed.
                 d[16 + w] = (d[w] * b.drum_radius_m - y[16 + w]) / b.decel_filter_s;
-                let command = match mode {
+                let command = match self.mode {
                     InertiaMode::Mech => 0.0,
                     InertiaMode::Em => {
                         let target = inertia::target_inertia(b, loads[w]);
@@ -493,14 +722,14 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
                 d[12 + w] = (limited(command, torque_limit) - y[12 + w]) / b.motor_lag_s;
             }
         }
-        if braking {
+        if input.braking {
             // The virtual vehicle of `coupled`: m·v̇ = ΣF_x − F_resist, from the measured drum forces.
             let v_virtual = y[20].max(0.0);
             let net = fx.iter().sum::<f64>() - v.resistance_n(v_virtual);
             // At rest it moves only when pushed forward; it never rolls backwards.
             let accel_virtual = if v_virtual > 0.0 || net > 0.0 { net / v.mass_kg } else { 0.0 };
             d[20] = accel_virtual;
-            if mode == InertiaMode::Coupled {
+            if self.mode == InertiaMode::Coupled {
                 for w in 0..4 {
                     let error = v_virtual - y[w] * b.drum_radius_m;
                     let command = bench::coupled_torque_nm(b, j_mech[w], fx[w], accel_virtual, error);
@@ -509,87 +738,51 @@ fn simulate_bench(p: &SimParams, sc: &Scenario, mode: InertiaMode) -> Outcome {
             }
         }
         (d, fx)
-    };
+    }
 
-    let mut pilot = Pilot::new(sc);
-    loop {
-        let t = k as f64 * dt;
-        let mean_drum = (y[0] + y[1] + y[2] + y[3]) / 4.0 * b.drum_radius_m;
-        // The driver reads the bench's speed, the drums' mean.
-        let command = pilot.command(p, t, mean_drum, dt);
-        let pedal = command.pedal_n;
-        // A cycle runs in torque mode throughout; a stop switches at the trigger.
-        let braking = sc.cycle.is_some() || command.triggered;
-        let torques = hyd.torques(p);
-        // In a stop the bench's motors hold the speed before the trigger; no one drives the wheels.
-        let drive = if sc.cycle.is_some() { rear_drive_torques(command.drive_force_n, v.wheel_radius_m) } else { [0.0; 4] };
-        let (k1, fx) = deriv(&y, braking, &torques, &drive, &utilisation);
-        if k % per_sample == 0 {
-            log.time_s.push(t);
-            let mut mean = 0.0;
-            for w in Wheel::ALL {
-                let i = w.index();
-                let drum = y[i] * b.drum_radius_m;
-                mean += drum / 4.0;
-                log.push(Signal::DrumSpeed(w), drum);
-                log.push(Signal::WheelSpeed(w), y[4 + i] * v.wheel_radius_m);
-                log.push(Signal::DrumTorque(w), -fx[i] * b.drum_radius_m);
-                log.push(Signal::MotorTorque(w), y[12 + i]);
-                log.push(Signal::BrakePressure(w), hyd.wheel_pa[i]);
-            }
-            log.push(Signal::VehicleSpeed, mean);
-            log.push(Signal::AccelX, (y[16] + y[17] + y[18] + y[19]) / 4.0);
-            log.push(Signal::BrakeTrigger, if command.triggered { 1.0 } else { 0.0 });
-            log.push(Signal::PedalForce, pedal);
-            log.push_extra("virtual_speed_mps", y[20]);
-            log.push_extra("wheel_torque_nm", net_wheel_torque(&drive, &torques));
-            log_abs(&mut log, &hyd);
+    fn log(&self, y: &[f64; BENCH_N], input: &BenchInput, fx: &[f64; 4], row: &mut [f64]) {
+        let (v, b) = (&self.p.vehicle, &self.p.bench);
+        let mut row = row.iter_mut();
+        let mut put = |x: f64| *row.next().expect("a slot per declared column") = x;
+        let mut mean = 0.0;
+        for i in 0..4 {
+            let drum = y[i] * b.drum_radius_m;
+            mean += drum / 4.0;
+            put(drum);
+            put(y[4 + i] * v.wheel_radius_m);
+            put(-fx[i] * b.drum_radius_m);
+            put(y[12 + i]);
+            put(self.hyd.wheel_pa[i]);
         }
-        if stopped_at.is_none() && t >= sc.trigger_s && mean_drum < 0.01 {
-            stopped_at = Some(t);
-        }
-        if pilot.done(t, stopped_at) {
-            break;
-        }
-        let util_now = utilisation;
-        y = rk4_from(|y| deriv(y, braking, &torques, &drive, &util_now).0, &y, &k1, dt);
+        put(mean);
+        put((y[16] + y[17] + y[18] + y[19]) / 4.0);
+        put(if input.triggered { 1.0 } else { 0.0 });
+        put(input.pedal_n);
+        put(y[20]);
+        put(net_wheel_torque(&input.drive, &input.torques));
+        log_abs(&mut put, &self.hyd);
+    }
+
+    fn stop_speed_mps(&self, y: &[f64; BENCH_N]) -> f64 {
+        (y[0] + y[1] + y[2] + y[3]) / 4.0 * self.p.bench.drum_radius_m
+    }
+
+    fn end_step(&mut self, y: &mut [f64; BENCH_N], input: &BenchInput, fx: &[f64; 4], dt: f64) {
         for w in 0..4 {
             y[w] = y[w].max(0.0);
             y[4 + w] = y[4 + w].max(0.0);
             y[8 + w] = y[8 + w].clamp(-1.0, 1.0);
-            if y[12 + w].abs() >= torque_limit * 0.999 {
-                saturated += 1;
+            if y[12 + w].abs() >= self.torque_limit_nm * 0.999 {
+                self.saturated += 1;
             }
             // f = F_x/ΣN for the next step's normal forces (eqs. 1–2).
-            let normal = bench::normal_sum_n(static_load[w], utilisation[w], placements[w].alpha_rad);
-            utilisation[w] = if normal > 0.0 { (fx[w].abs() / normal).min(1.5) } else { 0.0 };
+            let normal = bench::normal_sum_n(self.static_load_n[w], self.utilisation[w], self.placements[w].alpha_rad);
+            self.utilisation[w] = if normal > 0.0 { (fx[w].abs() / normal).min(1.5) } else { 0.0 };
         }
         y[20] = y[20].max(0.0);
-        let wheel_speeds = std::array::from_fn(|w| y[4 + w] * v.wheel_radius_m);
-        hyd.advance(p, pedal, wheel_speeds, dt);
-        steps += 1;
-        k += 1;
-    }
-    if saturated > 0 {
-        warnings.push(format!("motor torque limit ({torque_limit} N·m) reached in {saturated} quarter-steps"));
-    }
-    let mut tags = BTreeMap::new();
-    tags.insert("inertia".to_string(), mode.name().to_string());
-    tags.insert("set_decel_g".to_string(), format!("{}", set_decel / G));
-    for w in Wheel::ALL {
-        let i = w.index();
-        tags.insert(format!("placement_angle_{w}_deg"), format!("{:.3}", placements[i].alpha_rad.to_degrees()));
-        tags.insert(format!("flywheels_{w}"), format!("{:?}", inertias[i].flywheels));
-        tags.insert(format!("mechanical_inertia_{w}_kgm2"), format!("{:.4}", inertias[i].mechanical_kgm2));
-    }
-    tags.insert("eq28_satisfied".to_string(), eq28.satisfied.to_string());
-    let run = finish_run(p, sc, log, Source::Bench, tags);
-    Outcome {
-        simulated_s: k as f64 * dt,
-        steps,
-        run,
-        bench: Some(BenchSetup { placements, inertias, eq28 }),
-        warnings,
+        let radius = self.p.vehicle.wheel_radius_m;
+        let wheel_speeds = std::array::from_fn(|w| y[4 + w] * radius);
+        self.hyd.advance(self.p, input.pedal_n, wheel_speeds, dt);
     }
 }
 
@@ -618,111 +811,143 @@ pub fn quarter_angle_rad(phi_g: f64, equivalent_mu: f64) -> Option<f64> {
     (c > 0.0 && c <= 1.0).then(|| c.acos())
 }
 
-fn simulate_quarter(p: &SimParams, sc: &Scenario, equivalent_mu: f64) -> Result<Outcome, String> {
-    let (v, b) = (&p.vehicle, &p.bench);
-    let phi_g = sc.surface.mu(&p.surface)[0];
-    let alpha = quarter_angle_rad(phi_g, equivalent_mu).ok_or_else(|| {
-        format!(
-            "no placement angle gives μ' = {equivalent_mu} on a drum of φ_g = {phi_g}: eq. (3) reaches at least φ_g/(1 + φ_g²) = {:.3}",
-            phi_g / (1.0 + phi_g * phi_g)
-        )
-    })?;
-    let (lo, hi) = (b.alpha_min_deg.to_radians(), b.alpha_max_deg.to_radians());
-    if alpha < lo || alpha > hi {
-        return Err(format!(
-            "μ' = {equivalent_mu} needs a placement angle of {:.1}°, outside the bench's range {}°..{}°",
-            alpha.to_degrees(),
-            b.alpha_min_deg,
-            b.alpha_max_deg
-        ));
+/// The single-wheel test: the front-left wheel on its drum pair; state ω_g, ω_w, slip.
+struct QuarterPlant<'a> {
+    p: &'a SimParams,
+    sc: &'a Scenario,
+    equivalent_mu: f64,
+    tyre: Tire,
+    phi_g: f64,
+    alpha_rad: f64,
+    load_n: f64,
+    /// The drum's inertia: the wheel's static share of the vehicle, kg·m².
+    j_drum_kgm2: f64,
+    hyd: Hydraulics,
+    /// f = F_x/ΣN of the last step.
+    utilisation: f64,
+}
+
+struct QuarterInput {
+    braking: bool,
+    pedal_n: f64,
+    torque_nm: f64,
+    utilisation: f64,
+}
+
+impl<'a> QuarterPlant<'a> {
+    fn new(p: &'a SimParams, sc: &'a Scenario, equivalent_mu: f64) -> Result<Self, String> {
+        if sc.cycle.is_some() {
+            return Err("the single-wheel test (--rig quarter) is one stop braked to lock without ABS and follows no drive cycle: drop --cycle/--cycle-file, or use --rig road or --rig bench".into());
+        }
+        let (v, b) = (&p.vehicle, &p.bench);
+        let phi_g = sc.surface.mu(&p.surface)[0];
+        let alpha = quarter_angle_rad(phi_g, equivalent_mu).ok_or_else(|| {
+            format!(
+                "no placement angle gives μ' = {equivalent_mu} on a drum of φ_g = {phi_g}: eq. (3) reaches at least φ_g/(1 + φ_g²) = {:.3}",
+                phi_g / (1.0 + phi_g * phi_g)
+            )
+        })?;
+        let (lo, hi) = (b.alpha_min_deg.to_radians(), b.alpha_max_deg.to_radians());
+        if alpha < lo || alpha > hi {
+            return Err(format!(
+                "μ' = {equivalent_mu} needs a placement angle of {:.1}°, outside the bench's range {}°..{}°",
+                alpha.to_degrees(),
+                b.alpha_min_deg,
+                b.alpha_max_deg
+            ));
+        }
+        let load = v.static_load_n(0);
+        Ok(QuarterPlant {
+            p,
+            sc,
+            equivalent_mu,
+            tyre: Tire::new(p.tire),
+            phi_g,
+            alpha_rad: alpha,
+            load_n: load,
+            // The drum stands for the wheel's static share of the vehicle: flywheels plus the motor's rest.
+            j_drum_kgm2: inertia::target_inertia(b, load),
+            hyd: Hydraulics::new(sc.v0_kmh / 3.6, false),
+            utilisation: 0.0,
+        })
     }
-    let tyre = Tire::new(p.tire);
-    let v0 = sc.v0_kmh / 3.6;
-    let (dt, per_sample) = step_for(sc.rate_hz);
-    let load = v.static_load_n(0);
-    // The drum stands for the wheel's static share of the vehicle: flywheels plus the motor's rest.
-    let j_drum = inertia::target_inertia(b, load);
-    let mut hyd = Hydraulics::new(v0, false);
-    let mut utilisation = 0.0f64;
-    // State: drum ω_g, wheel ω, slip.
-    let mut y = [v0 / b.drum_radius_m, v0 / v.wheel_radius_m, 0.0];
-    let mut log = Log::default();
-    let (mut k, mut steps, mut stopped_at) = (0usize, 0u64, None::<f64>);
-    let deriv = |y: &[f64; 3], braking: bool, torque: f64, util: f64| -> ([f64; 3], f64) {
+
+    fn tags(&self) -> BTreeMap<String, String> {
+        let mut tags = BTreeMap::new();
+        tags.insert("placement_angle_fl_deg".to_string(), format!("{:.3}", self.alpha_rad.to_degrees()));
+        tags.insert("equivalent_mu".to_string(), self.equivalent_mu.to_string());
+        tags
+    }
+}
+
+impl Plant<3> for QuarterPlant<'_> {
+    type Input = QuarterInput;
+    /// The tyre force, N.
+    type Eval = f64;
+
+    fn columns(&self) -> Vec<Column> {
+        let mut c: Vec<Column> = [
+            Signal::VehicleSpeed,
+            Signal::DrumSpeed(Wheel::Fl),
+            Signal::WheelSpeed(Wheel::Fl),
+            Signal::DrumTorque(Wheel::Fl),
+            Signal::BrakePressure(Wheel::Fl),
+            Signal::BrakeTrigger,
+            Signal::PedalForce,
+        ]
+        .map(Column::Signal)
+        .into();
+        c.push(Column::Extra("braking_force_over_load".into()));
+        c
+    }
+
+    fn initial_state(&self) -> [f64; 3] {
+        let v0 = self.sc.v0_kmh / 3.6;
+        [v0 / self.p.bench.drum_radius_m, v0 / self.p.vehicle.wheel_radius_m, 0.0]
+    }
+
+    fn input(&mut self, t: f64, _: &[f64; 3], _: f64) -> QuarterInput {
+        QuarterInput { braking: t >= self.sc.trigger_s, pedal_n: pedal_at(self.sc, t), torque_nm: self.hyd.torques(self.p)[0], utilisation: self.utilisation }
+    }
+
+    fn derivatives(&self, y: &[f64; 3], input: &QuarterInput) -> ([f64; 3], f64) {
+        let (p, v, b) = (self.p, &self.p.vehicle, &self.p.bench);
         let drum_speed = (y[0] * b.drum_radius_m).max(0.0);
-        let normal = bench::normal_sum_n(load, util, alpha);
-        let f = tyre.forces(y[2], 0.0, drum_speed, normal, phi_g);
+        let normal = bench::normal_sum_n(self.load_n, input.utilisation, self.alpha_rad);
+        let f = self.tyre.forces(y[2], 0.0, drum_speed, normal, self.phi_g);
         let steady = tire::slip_ratio(drum_speed, y[1] * v.wheel_radius_m);
         let d_slip = tire::slip_rate(steady, y[2], drum_speed, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
-        let d_wheel = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[1], f.fx_n, torque, 0.0);
-        let d_drum = if braking && (y[0] > 0.0 || f.fx_n > 0.0) { f.fx_n * b.drum_radius_m / j_drum } else { 0.0 };
+        let d_wheel = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[1], f.fx_n, input.torque_nm, 0.0);
+        let d_drum = if input.braking && (y[0] > 0.0 || f.fx_n > 0.0) { f.fx_n * b.drum_radius_m / self.j_drum_kgm2 } else { 0.0 };
         ([d_drum, d_wheel, d_slip], f.fx_n)
-    };
-    loop {
-        let t = k as f64 * dt;
-        let braking = t >= sc.trigger_s;
-        let pedal = pedal_at(sc, t);
-        let torque = hyd.torques(p)[0];
-        let (k1, fx) = deriv(&y, braking, torque, utilisation);
-        if k % per_sample == 0 {
-            log.time_s.push(t);
-            log.push(Signal::VehicleSpeed, y[0] * b.drum_radius_m);
-            log.push(Signal::DrumSpeed(Wheel::Fl), y[0] * b.drum_radius_m);
-            log.push(Signal::WheelSpeed(Wheel::Fl), y[1] * v.wheel_radius_m);
-            log.push(Signal::DrumTorque(Wheel::Fl), -fx * b.drum_radius_m);
-            log.push(Signal::BrakePressure(Wheel::Fl), hyd.wheel_pa[0]);
-            log.push(Signal::BrakeTrigger, if braking { 1.0 } else { 0.0 });
-            log.push(Signal::PedalForce, pedal);
-            log.push_extra("braking_force_over_load", -fx / load);
-        }
-        if let Some(ts) = stopped_at {
-            if t >= ts + 0.5 {
-                break;
-            }
-        } else if braking && y[0] * b.drum_radius_m < 0.01 {
-            stopped_at = Some(t);
-        }
-        if t >= sc.max_time_s {
-            break;
-        }
-        y = rk4_from(|y| deriv(y, braking, torque, utilisation).0, &y, &k1, dt);
+    }
+
+    fn log(&self, y: &[f64; 3], input: &QuarterInput, fx: &f64, row: &mut [f64]) {
+        let (v, b) = (&self.p.vehicle, &self.p.bench);
+        row.copy_from_slice(&[
+            y[0] * b.drum_radius_m,
+            y[0] * b.drum_radius_m,
+            y[1] * v.wheel_radius_m,
+            -fx * b.drum_radius_m,
+            self.hyd.wheel_pa[0],
+            if input.braking { 1.0 } else { 0.0 },
+            input.pedal_n,
+            -fx / self.load_n,
+        ]);
+    }
+
+    fn stop_speed_mps(&self, y: &[f64; 3]) -> f64 {
+        y[0] * self.p.bench.drum_radius_m
+    }
+
+    fn end_step(&mut self, y: &mut [f64; 3], input: &QuarterInput, fx: &f64, dt: f64) {
         y[0] = y[0].max(0.0);
         y[1] = y[1].max(0.0);
         y[2] = y[2].clamp(-1.0, 1.0);
-        let normal = bench::normal_sum_n(load, utilisation, alpha);
-        utilisation = if normal > 0.0 { (fx.abs() / normal).min(1.5) } else { 0.0 };
-        hyd.advance(p, pedal, [y[1] * v.wheel_radius_m; 4], dt);
-        steps += 1;
-        k += 1;
+        let normal = bench::normal_sum_n(self.load_n, self.utilisation, self.alpha_rad);
+        self.utilisation = if normal > 0.0 { (fx.abs() / normal).min(1.5) } else { 0.0 };
+        self.hyd.advance(self.p, input.pedal_n, [y[1] * self.p.vehicle.wheel_radius_m; 4], dt);
     }
-    let mut tags = BTreeMap::new();
-    tags.insert("placement_angle_fl_deg".to_string(), format!("{:.3}", alpha.to_degrees()));
-    tags.insert("equivalent_mu".to_string(), equivalent_mu.to_string());
-    let run = finish_run(p, sc, log, Source::Bench, tags);
-    Ok(Outcome { simulated_s: k as f64 * dt, steps, run, bench: None, warnings: Vec::new() })
-}
-
-/// The log as a run, with the sensor models applied to the speeds.
-fn finish_run(p: &SimParams, sc: &Scenario, log: Log, source: Source, mut tags: BTreeMap<String, String>) -> Run {
-    let mut run = Run { time_s: log.time_s, signals: log.signals, ..Default::default() };
-    if sc.cycle.is_none() {
-        run.trigger_events_s = vec![sc.trigger_s];
-    }
-    tags.insert("simulated".into(), "brakeval simulate".into());
-    tags.insert(
-        "rig".into(),
-        match sc.rig {
-            Rig::Road => "road".into(),
-            Rig::Bench(m) => format!("bench/{}", m.name()),
-            Rig::Quarter { .. } => "quarter".into(),
-        },
-    );
-    tags.insert("v0_kmh".into(), format!("{}", sc.v0_kmh));
-    tags.insert("seed".into(), sc.seed.to_string());
-    run.meta = RunMeta { source: Some(source), mu: Some(SurfaceMu(sc.surface.mu(&p.surface))), condition: Some(sc.surface.name().into()), tags };
-    apply_sensors(p, sc, &mut run);
-    run.extra = log.extra;
-    run
 }
 
 fn apply_sensors(p: &SimParams, sc: &Scenario, run: &mut Run) {

@@ -4,6 +4,7 @@ pub mod csv;
 pub mod mcap;
 pub mod protobuf;
 pub mod ros2msg;
+pub mod sink;
 pub mod report;
 
 use std::collections::BTreeSet;

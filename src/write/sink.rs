@@ -1,0 +1,148 @@
+//! Rows of a run as they are produced: the columns and metadata known before the first row, then
+//! one row at a time. The simulator feeds a [`RowSink`]; the MCAP and CSV writers are sinks that
+//! write each row as it comes (memory does not grow with the run's length), and [`MemorySink`]
+//! keeps every row as a [`Run`] for the demo, the tests and the benchmarks.
+
+use std::collections::BTreeMap;
+
+use crate::run::{Run, RunMeta, Signal};
+
+/// The columns of a run's rows after `time_s`, in the order every writer lays them out: the
+/// canonical signals in their `Ord` order, then the extra channels by name (the order of a
+/// [`Run`]'s maps).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Columns {
+    pub signals: Vec<Signal>,
+    pub extra: Vec<String>,
+}
+
+impl Columns {
+    /// Sorted and without duplicates, as a run's maps hold them.
+    pub fn new(mut signals: Vec<Signal>, mut extra: Vec<String>) -> Self {
+        signals.sort();
+        signals.dedup();
+        extra.sort();
+        extra.dedup();
+        Columns { signals, extra }
+    }
+
+    pub fn of_run(run: &Run) -> Self {
+        Columns { signals: run.signals.keys().copied().collect(), extra: run.extra.keys().cloned().collect() }
+    }
+
+    /// Values in a row: one per signal, then one per extra channel.
+    pub fn len(&self) -> usize {
+        self.signals.len() + self.extra.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn signal_index(&self, signal: Signal) -> Option<usize> {
+        self.signals.binary_search(&signal).ok()
+    }
+
+    pub fn extra_index(&self, name: &str) -> Option<usize> {
+        self.extra.binary_search_by(|e| e.as_str().cmp(name)).ok().map(|i| self.signals.len() + i)
+    }
+}
+
+/// What a sink knows before the first row.
+#[derive(Debug, Clone, Default)]
+pub struct RunHeader {
+    pub columns: Columns,
+    pub meta: RunMeta,
+    /// Exact brake-trigger times (see [`Run::trigger_events_s`]), in time order.
+    pub trigger_events_s: Vec<f64>,
+}
+
+impl RunHeader {
+    pub fn of_run(run: &Run) -> Self {
+        RunHeader { columns: Columns::of_run(run), meta: run.meta.clone(), trigger_events_s: run.trigger_events_s.clone() }
+    }
+}
+
+/// A consumer of rows: `begin` once, `row` for every sample in time order, `finish` once.
+pub trait RowSink {
+    fn begin(&mut self, header: &RunHeader) -> std::io::Result<()>;
+    /// One sample: its time and a value for each column, in [`Columns`] order.
+    fn row(&mut self, time_s: f64, values: &[f64]) -> std::io::Result<()>;
+    fn finish(&mut self) -> std::io::Result<()>;
+}
+
+/// Feed a whole run to a sink, row by row: what the writers of a finished [`Run`] do.
+pub fn replay(run: &Run, sink: &mut dyn RowSink) -> std::io::Result<()> {
+    let header = RunHeader::of_run(run);
+    sink.begin(&header)?;
+    let columns: Vec<&[f64]> = run.signals.values().chain(run.extra.values()).map(|v| v.as_slice()).collect();
+    let mut row = vec![0.0; columns.len()];
+    for (i, &t) in run.time_s.iter().enumerate() {
+        for (slot, column) in row.iter_mut().zip(&columns) {
+            *slot = column[i];
+        }
+        sink.row(t, &row)?;
+    }
+    sink.finish()
+}
+
+/// Every row kept, as a [`Run`].
+#[derive(Debug, Default)]
+pub struct MemorySink {
+    header: RunHeader,
+    time_s: Vec<f64>,
+    values: Vec<Vec<f64>>,
+}
+
+impl MemorySink {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn into_run(self) -> Run {
+        let mut values = self.values.into_iter();
+        let signals: BTreeMap<Signal, Vec<f64>> = self.header.columns.signals.iter().map(|&s| (s, values.next().unwrap_or_default())).collect();
+        let extra: BTreeMap<String, Vec<f64>> = self.header.columns.extra.iter().map(|n| (n.clone(), values.next().unwrap_or_default())).collect();
+        Run { time_s: self.time_s, signals, extra, trigger_events_s: self.header.trigger_events_s, meta: self.header.meta, ..Default::default() }
+    }
+}
+
+impl RowSink for MemorySink {
+    fn begin(&mut self, header: &RunHeader) -> std::io::Result<()> {
+        self.header = header.clone();
+        self.time_s.clear();
+        self.values = vec![Vec::new(); header.columns.len()];
+        Ok(())
+    }
+    fn row(&mut self, time_s: f64, values: &[f64]) -> std::io::Result<()> {
+        self.time_s.push(time_s);
+        for (column, &v) in self.values.iter_mut().zip(values) {
+            column.push(v);
+        }
+        Ok(())
+    }
+    fn finish(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Counts rows and keeps nothing: the simulator's dry run, which learns a stop's length before
+/// the sensor noise is drawn (see `sim::sensors`).
+#[derive(Debug, Default)]
+pub struct CountingSink {
+    pub rows: u64,
+}
+
+impl RowSink for CountingSink {
+    fn begin(&mut self, _: &RunHeader) -> std::io::Result<()> {
+        self.rows = 0;
+        Ok(())
+    }
+    fn row(&mut self, _: f64, _: &[f64]) -> std::io::Result<()> {
+        self.rows += 1;
+        Ok(())
+    }
+    fn finish(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
