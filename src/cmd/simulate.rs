@@ -12,7 +12,8 @@ use std::path::PathBuf;
 
 use brakeval::error::{Error, Result};
 use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
-use brakeval::write::mcap::{ChunkCompression, McapOptions, MessageEncoding};
+use brakeval::write::csv::CsvSink;
+use brakeval::write::mcap::{ChunkCompression, McapOptions, McapSink, MessageEncoding};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -161,17 +162,26 @@ pub fn run(args: Args) -> Result<i32> {
         ..Scenario::default()
     };
     let scenario = Scenario { cycle: load_cycle(args.cycle, args.cycle_file.as_deref())?, ..scenario };
-    let outcome = sim::simulate(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
-    for w in &outcome.warnings {
-        note!("brakeval: warning: {w}");
-    }
+    // Every error of the scenario is found here, before the output is created.
+    let prepared = sim::prepare(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
+    // The log is written as it is simulated, row by row, into the temporary file that becomes the
+    // output (removed on Ctrl-C or on an error): memory does not grow with the run.
+    let mut finished = None;
     match format {
-        "mcap" => brakeval::write::mcap::write(
-            &outcome.run,
-            &args.output,
-            McapOptions { compression: args.compression, encoding: args.encoding, ..Default::default() },
-        )?,
-        _ => brakeval::write::csv::write(&outcome.run, &args.output)?,
+        "mcap" => {
+            let options = McapOptions { compression: args.compression, encoding: args.encoding, ..Default::default() };
+            brakeval::write::atomic_write_seekable(&args.output, |w| {
+                finished = Some(prepared.run(&mut McapSink::new(w, options))?);
+                Ok(())
+            })?
+        }
+        _ => brakeval::write::atomic_write(&args.output, |w| {
+            finished = Some(prepared.run(&mut CsvSink::new(w))?);
+            Ok(())
+        })?,
+    }
+    for w in finished.map(|f| f.warnings).unwrap_or_default() {
+        note!("brakeval: warning: {w}");
     }
     Ok(0)
 }

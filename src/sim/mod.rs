@@ -12,6 +12,7 @@ pub mod inertia;
 pub mod integrate;
 pub mod params;
 pub mod scenario;
+pub mod sensors;
 pub mod stepper;
 pub mod tire;
 pub mod validate;
@@ -19,4 +20,4 @@ pub mod vehicle;
 
 pub use bench::InertiaMode;
 pub use params::SimParams;
-pub use scenario::{simulate, Outcome, Rig, Scenario, Surface};
+pub use scenario::{prepare, simulate, Finished, Outcome, Prepared, Rig, Scenario, Surface};

@@ -3,9 +3,6 @@
 
 use std::collections::BTreeMap;
 
-use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
-
 use super::abs::{self, AbsState};
 use super::bench::{self, InertiaMode, Placement};
 use super::brake::{self, Valve};
@@ -17,7 +14,8 @@ use super::params::{SimParams, SurfaceParams, G};
 use super::tire::{self, Tire};
 use super::vehicle::{self, BodyInput, BodyOutputs, BodyState};
 use crate::run::{Run, RunMeta, Signal, Source, SurfaceMu, Wheel};
-use crate::write::sink::{MemorySink, RowSink, RunHeader};
+use super::sensors::{SensorSink, Sensors};
+use crate::write::sink::{CountingSink, MemorySink, RowSink, RunHeader};
 
 /// Test surfaces of the paper: the drum (high), PTFE tape (low), and split-μ (left high, right low).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -135,8 +133,7 @@ pub fn simulate(p: &SimParams, sc: &Scenario) -> Result<Outcome, String> {
     let mut sink = MemorySink::new();
     // Keeping rows in memory cannot fail.
     let finished = prepared.run(&mut sink).map_err(|e| e.to_string())?;
-    let mut run = sink.into_run();
-    apply_sensors(p, sc, &mut run);
+    let run = sink.into_run();
     Ok(Outcome { run, bench: finished.bench, warnings: finished.warnings, simulated_s: finished.simulated_s, steps: finished.steps })
 }
 
@@ -209,8 +206,18 @@ impl Prepared<'_> {
         }
     }
 
-    /// Run to the end, every row into `sink`.
+    /// Run to the end, every row read through the sensor model into `sink`.
     pub fn run(self, sink: &mut dyn RowSink) -> std::io::Result<Finished> {
+        let (p, sc) = (self.p, self.sc);
+        let columns = self.header().columns;
+        match Sensors::new(&p.sensors, sc.seed, sc.rate_hz, &columns, || expected_rows(p, sc))? {
+            None => self.run_raw(sink),
+            Some(sensors) => self.run_raw(&mut SensorSink::new(sensors, sink)),
+        }
+    }
+
+    /// Run to the end, every row as simulated into `sink`.
+    fn run_raw(self, sink: &mut dyn RowSink) -> std::io::Result<Finished> {
         let header = self.header();
         sink.begin(&header)?;
         let sc = self.sc;
@@ -230,6 +237,24 @@ impl Prepared<'_> {
         sink.finish()?;
         Ok(Finished { bench, warnings, simulated_s: stepped.simulated_s, steps: stepped.steps, rows })
     }
+}
+
+/// The number of rows `sc` logs: from the schedule for a cycle (which ends at a known time),
+/// by a dry run, which logs nothing, for a stop (whose end the simulation finds).
+fn expected_rows(p: &SimParams, sc: &Scenario) -> std::io::Result<u64> {
+    let (dt, per_sample) = stepper::step_for(sc.rate_hz);
+    if let Some(schedule) = &sc.cycle {
+        // The loop's own arithmetic: the last step is the first k with k·dt ≥ the end.
+        let end = schedule.end_s();
+        let mut k = ((end / dt).floor() as usize).saturating_sub(2);
+        while (k as f64 * dt) < end {
+            k += 1;
+        }
+        return Ok((k / per_sample) as u64 + 1);
+    }
+    let mut counter = CountingSink::default();
+    prepare(p, sc).map_err(std::io::Error::other)?.run_raw(&mut counter)?;
+    Ok(counter.rows)
 }
 
 /// The speed the run starts at: the stop's v0, or the cycle's first speed.
@@ -947,44 +972,5 @@ impl Plant<3> for QuarterPlant<'_> {
         let normal = bench::normal_sum_n(self.load_n, self.utilisation, self.alpha_rad);
         self.utilisation = if normal > 0.0 { (fx.abs() / normal).min(1.5) } else { 0.0 };
         self.hyd.advance(self.p, input.pedal_n, [y[1] * self.p.vehicle.wheel_radius_m; 4], dt);
-    }
-}
-
-fn apply_sensors(p: &SimParams, sc: &Scenario, run: &mut Run) {
-    let s = &p.sensors;
-    if s.speed_noise_mps <= 0.0 && s.speed_quantum_mps <= 0.0 && s.latency_s <= 0.0 {
-        return;
-    }
-    // ChaCha8: a generator whose stream is fixed by its algorithm, not by the rand version
-    // (StdRng may change between versions), so the same seed gives the same log.
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sc.seed);
-    // No noise model for a standard deviation that is 0 or not finite (validation refuses the
-    // latter); `Normal::new` would refuse it too.
-    let noise = Normal::new(0.0, s.speed_noise_mps).ok().filter(|_| s.speed_noise_mps > 0.0);
-    // Saturates: an enormous latency delays by the whole log.
-    let delay = (s.latency_s * sc.rate_hz).round() as usize;
-    for (signal, values) in run.signals.iter_mut() {
-        if signal.quantity() != crate::run::Quantity::Speed {
-            continue;
-        }
-        if let (true, Some(&first)) = (delay > 0, values.first()) {
-            // The log shows each value `delay` samples late; the first value fills the start.
-            let shift = delay.min(values.len());
-            values.rotate_right(shift);
-            values[..shift].iter_mut().for_each(|v| *v = first);
-        }
-        for v in values.iter_mut() {
-            if let Some(noise) = &noise {
-                *v += noise.sample(&mut rng);
-            }
-            if s.speed_quantum_mps > 0.0 {
-                // A step so small that v/step overflows quantises nothing.
-                let quantised = (*v / s.speed_quantum_mps).round() * s.speed_quantum_mps;
-                if quantised.is_finite() {
-                    *v = quantised;
-                }
-            }
-            *v = v.max(0.0);
-        }
     }
 }

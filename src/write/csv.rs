@@ -6,6 +6,7 @@ use std::path::Path;
 use super::atomic_write;
 use crate::error::Result;
 use crate::run::Run;
+use crate::write::sink::{RowSink, RunHeader};
 
 /// Columns: `time_s`, every signal of the run under its canonical name, the run's extra channels,
 /// and — when the run has
@@ -16,43 +17,68 @@ pub fn write(run: &Run, path: &Path) -> Result<()> {
 }
 
 pub fn write_to(run: &Run, w: &mut dyn Write) -> std::io::Result<()> {
-    let signals: Vec<(&crate::run::Signal, &Vec<f64>)> = run.signals.iter().collect();
-    let mut header = String::from("time_s");
-    for (s, _) in &signals {
-        header.push(',');
-        header.push_str(&s.canonical());
+    super::sink::replay(run, &mut CsvSink::new(w))
+}
+
+/// CSV written row by row, each line as its row comes (one line's text kept, reused); the same
+/// rows give the same bytes as a whole [`Run`] through [`write_to`].
+pub struct CsvSink<W: Write> {
+    w: W,
+    line: String,
+    events: Vec<f64>,
+    next_event: usize,
+}
+
+impl<W: Write> CsvSink<W> {
+    pub fn new(w: W) -> Self {
+        CsvSink { w, line: String::with_capacity(256), events: Vec::new(), next_event: 0 }
     }
-    for name in run.extra.keys() {
-        header.push(',');
-        header.push_str(name);
-    }
-    let with_events = !run.trigger_events_s.is_empty();
-    if with_events {
-        header.push_str(",brake_trigger_time_s");
-    }
-    writeln!(w, "{header}")?;
-    let mut events = run.trigger_events_s.iter().peekable();
-    let mut line = String::with_capacity(256);
-    for (i, t) in run.time_s.iter().enumerate() {
-        line.clear();
-        push_number(&mut line, *t);
-        for values in signals.iter().map(|(_, v)| *v).chain(run.extra.values()) {
-            line.push(',');
-            push_number(&mut line, values[i]);
+}
+
+impl<W: Write> RowSink for CsvSink<W> {
+    fn begin(&mut self, header: &RunHeader) -> std::io::Result<()> {
+        let mut text = String::from("time_s");
+        for s in &header.columns.signals {
+            text.push(',');
+            text.push_str(&s.canonical());
         }
-        if with_events {
+        for name in &header.columns.extra {
+            text.push(',');
+            text.push_str(name);
+        }
+        if !header.trigger_events_s.is_empty() {
+            text.push_str(",brake_trigger_time_s");
+        }
+        writeln!(self.w, "{text}")?;
+        self.events = header.trigger_events_s.clone();
+        self.next_event = 0;
+        Ok(())
+    }
+
+    fn row(&mut self, t: f64, values: &[f64]) -> std::io::Result<()> {
+        let line = &mut self.line;
+        line.clear();
+        push_number(line, t);
+        for &v in values {
             line.push(',');
-            if let Some(&&e) = events.peek() {
-                if e <= *t {
-                    push_number(&mut line, e);
-                    events.next();
+            push_number(line, v);
+        }
+        if !self.events.is_empty() {
+            line.push(',');
+            if let Some(&e) = self.events.get(self.next_event) {
+                if e <= t {
+                    push_number(line, e);
+                    self.next_event += 1;
                 }
             }
         }
         line.push('\n');
-        w.write_all(line.as_bytes())?;
+        self.w.write_all(line.as_bytes())
     }
-    Ok(())
+
+    fn finish(&mut self) -> std::io::Result<()> {
+        self.w.flush()
+    }
 }
 
 /// Shortest text that reads back to the same f64; NaN as a blank cell.

@@ -11,7 +11,8 @@ use mcap::{Compression, WriteOptions};
 
 use crate::error::Result;
 use crate::ingest::mcap::{default_topic, RUN_METADATA};
-use crate::run::{Quantity, Run, Signal};
+use crate::run::{Quantity, Run, RunMeta, Signal};
+use crate::write::sink::{Columns, RowSink, RunHeader};
 use crate::write::csv::push_number;
 use crate::write::ros2msg::FieldType as Ros2Type;
 
@@ -54,12 +55,13 @@ struct Field {
     binary: bool,
 }
 
-/// One topic: its schema name, fields, and where each field's samples come from.
-struct TopicPlan<'r> {
+/// One topic: its schema name, fields, and where each field's samples come from (a position in
+/// the row).
+struct TopicPlan {
     topic: &'static str,
     schema_name: &'static str,
     fields: Vec<Field>,
-    columns: Vec<&'r [f64]>,
+    columns: Vec<usize>,
     /// The topic's messages at trigger edges carry only this field (the others are absent).
     trigger_field: Option<usize>,
 }
@@ -68,27 +70,27 @@ struct TopicPlan<'r> {
 /// channels (the ABS state on `/abs`, anything else on `/sim`) after them.
 /// Exact trigger times are written as extra `/brake` messages, between the sampled ones, on which
 /// the sampled `brake_trigger` turns on (see [`write_to`]).
-fn topics(run: &Run) -> Vec<TopicPlan<'_>> {
-    fn topic_index(out: &mut Vec<TopicPlan<'_>>, topic: &'static str) -> usize {
+fn topics(columns: &Columns) -> Vec<TopicPlan> {
+    fn topic_index(out: &mut Vec<TopicPlan>, topic: &'static str) -> usize {
         out.iter().position(|p| p.topic == topic).unwrap_or_else(|| {
             out.push(TopicPlan { topic, schema_name: schema_name(topic), fields: Vec::new(), columns: Vec::new(), trigger_field: None });
             out.len() - 1
         })
     }
     let mut out: Vec<TopicPlan> = Vec::new();
-    for (&signal, values) in &run.signals {
+    for (i, &signal) in columns.signals.iter().enumerate() {
         let at = topic_index(&mut out, default_topic(signal));
         let plan = &mut out[at];
         plan.fields.push(Field { name: signal.canonical(), binary: signal.quantity() == Quantity::Binary });
-        plan.columns.push(values);
+        plan.columns.push(i);
         if signal == Signal::BrakeTrigger {
             plan.trigger_field = Some(plan.fields.len() - 1);
         }
     }
-    for (name, values) in &run.extra {
+    for (i, name) in columns.extra.iter().enumerate() {
         let at = topic_index(&mut out, if name.starts_with("abs_") { "/abs" } else { "/sim" });
         out[at].fields.push(Field { name: name.clone(), binary: false });
-        out[at].columns.push(values);
+        out[at].columns.push(columns.signals.len() + i);
     }
     out
 }
@@ -111,13 +113,14 @@ trait TopicEncoder {
     fn schema_name(&self) -> String;
     fn schema_data(&self) -> Vec<u8>;
     /// One message at `time_s`; `values` in field order, NaN where the message lacks a field.
-    fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>);
+    /// Writes into `out`, with no allocation once the buffers have grown.
+    fn encode(&mut self, time_s: f64, values: &[f64], out: &mut Vec<u8>);
 }
 
 /// The encoder of one topic; an error when a field name cannot be one in that encoding.
 fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> std::io::Result<Box<dyn TopicEncoder>> {
     Ok(match encoding {
-        MessageEncoding::Json => Box::new(JsonEncoder { name: schema_name.to_string(), fields: fields.to_vec() }),
+        MessageEncoding::Json => Box::new(JsonEncoder { name: schema_name.to_string(), fields: fields.to_vec(), text: String::new() }),
         MessageEncoding::Cdr => Box::new(CdrEncoder {
             name: ros2_type_name(schema_name),
             fields: fields.to_vec(),
@@ -155,7 +158,7 @@ impl TopicEncoder for CdrEncoder {
         let fields: Vec<(&str, Ros2Type)> = self.fields.iter().map(|f| f.name.as_str()).zip(self.types.iter().copied()).collect();
         super::ros2msg::definition(&fields).into_bytes()
     }
-    fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
+    fn encode(&mut self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
         super::ros2msg::encode(time_s, values, &self.types, out);
     }
 }
@@ -190,7 +193,7 @@ impl TopicEncoder for ProtobufEncoder {
     fn schema_data(&self) -> Vec<u8> {
         self.message.descriptor_set()
     }
-    fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
+    fn encode(&mut self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
         self.message.encode(time_s, values, out);
     }
 }
@@ -200,6 +203,8 @@ impl TopicEncoder for ProtobufEncoder {
 struct JsonEncoder {
     name: String,
     fields: Vec<Field>,
+    /// The message being written, reused from one message to the next.
+    text: String,
 }
 
 impl TopicEncoder for JsonEncoder {
@@ -220,10 +225,11 @@ impl TopicEncoder for JsonEncoder {
         }
         format!(r#"{{"title":"{}","type":"object","properties":{{{props}}},"required":["time_s"]}}"#, self.name).into_bytes()
     }
-    fn encode(&self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
-        let mut text = String::with_capacity(32 * (values.len() + 1));
+    fn encode(&mut self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
+        let text = &mut self.text;
+        text.clear();
         text.push_str(r#"{"time_s":"#);
-        push_number(&mut text, time_s);
+        push_number(text, time_s);
         for (f, &v) in self.fields.iter().zip(values) {
             if !v.is_finite() {
                 continue;
@@ -234,7 +240,7 @@ impl TopicEncoder for JsonEncoder {
             if f.binary {
                 text.push_str(if v >= 0.5 { "1" } else { "0" });
             } else {
-                push_number(&mut text, v);
+                push_number(text, v);
             }
         }
         text.push('}');
@@ -243,12 +249,12 @@ impl TopicEncoder for JsonEncoder {
 }
 
 /// The run's metadata as the `brakeval.run` record.
-fn metadata(run: &Run) -> BTreeMap<String, String> {
-    let mut m = run.meta.tags.clone();
-    if let Some(source) = run.meta.source {
+fn metadata(meta: &RunMeta) -> BTreeMap<String, String> {
+    let mut m = meta.tags.clone();
+    if let Some(source) = meta.source {
         m.insert("source".into(), source.name().into());
     }
-    if let Some(mu) = run.meta.mu {
+    if let Some(mu) = meta.mu {
         match mu.uniform_value() {
             Some(k) => {
                 m.insert("mu".into(), k.to_string());
@@ -260,18 +266,14 @@ fn metadata(run: &Run) -> BTreeMap<String, String> {
             }
         }
     }
-    if let Some(c) = &run.meta.condition {
+    if let Some(c) = &meta.condition {
         m.insert("condition".into(), c.clone());
     }
     m
 }
 
 pub fn write(run: &Run, path: &Path, options: McapOptions) -> Result<()> {
-    super::atomic_write(path, |w| {
-        let mut seekable = std::io::Cursor::new(Vec::new());
-        write_to(run, &mut seekable, options)?;
-        w.write_all(seekable.get_ref())
-    })
+    super::atomic_write_seekable(path, |w| write_to(run, w, options))
 }
 
 /// Write `run` as MCAP. A reader tells exact trigger times from the `/brake` messages where the
@@ -280,98 +282,133 @@ pub fn write(run: &Run, path: &Path, options: McapOptions) -> Result<()> {
 /// sampled trigger is refused (its edge messages would read back as a trigger that never turns
 /// off, or, in CDR and protobuf, whose messages carry every field, as one that is always off).
 pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::io::Result<()> {
-    if !run.trigger_events_s.is_empty() && !run.has(Signal::BrakeTrigger) {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            format!(
-                "the run has {} exact trigger time(s) but no sampled brake_trigger, which MCAP carries them as the edges of; add the sampled trigger, or write CSV (brake_trigger_time_s)",
-                run.trigger_events_s.len()
-            ),
-        ));
-    }
-    write_records(run, w, options).map_err(|e| match e {
-        WriteError::Mcap(e) => std::io::Error::other(e),
-        WriteError::Io(e) => e,
-    })
+    let mut sink = McapSink::new(w, options);
+    super::sink::replay(run, &mut sink)
 }
 
-enum WriteError {
-    Mcap(mcap::McapError),
-    Io(std::io::Error),
+fn mcap_error(e: mcap::McapError) -> std::io::Error {
+    std::io::Error::other(e)
 }
 
-impl From<mcap::McapError> for WriteError {
-    fn from(e: mcap::McapError) -> Self {
-        WriteError::Mcap(e)
-    }
+/// MCAP written row by row: the header, schemas, channels and run metadata at `begin`, each row's
+/// messages as it comes (the writer keeps only the open chunk, at most `chunk_size` bytes before
+/// compression, and one index entry per chunk), the summary at `finish`. The same rows give the
+/// same bytes as a whole [`Run`] through [`write_to`], which is this sink fed from the run.
+pub struct McapSink<W: Write + Seek> {
+    options: McapOptions,
+    out: Option<W>,
+    writer: Option<mcap::Writer<W>>,
+    plan: Vec<TopicPlan>,
+    channels: Vec<u16>,
+    encoders: Vec<Box<dyn TopicEncoder>>,
+    /// The topic that carries the trigger, for the exact trigger times' own messages.
+    brake: Option<usize>,
+    events: Vec<f64>,
+    next_event: usize,
+    sequence: u32,
+    /// One message's values and bytes, reused.
+    values: Vec<f64>,
+    bytes: Vec<u8>,
 }
 
-impl From<std::io::Error> for WriteError {
-    fn from(e: std::io::Error) -> Self {
-        WriteError::Io(e)
+impl<W: Write + Seek> McapSink<W> {
+    pub fn new(w: W, options: McapOptions) -> Self {
+        McapSink {
+            options,
+            out: Some(w),
+            writer: None,
+            plan: Vec::new(),
+            channels: Vec::new(),
+            encoders: Vec::new(),
+            brake: None,
+            events: Vec::new(),
+            next_event: 0,
+            sequence: 0,
+            values: Vec::with_capacity(32),
+            bytes: Vec::with_capacity(512),
+        }
     }
-}
 
-fn write_records<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::result::Result<(), WriteError> {
-    let compression = match options.compression {
-        ChunkCompression::Zstd => Some(Compression::Zstd),
-        ChunkCompression::Lz4 => Some(Compression::Lz4),
-        ChunkCompression::None => None,
-    };
-    let profile = if options.encoding == MessageEncoding::Cdr { "ros2" } else { "" };
-    let mut writer = WriteOptions::new()
-        .compression(compression)
-        .chunk_size(Some(options.chunk_size))
-        .profile(profile)
-        .library(concat!("brakeval ", env!("CARGO_PKG_VERSION")))
-        .create(w)?;
-    let plan = topics(run);
-    let mut channels = Vec::new();
-    let mut encoders = Vec::new();
-    for topic in &plan {
-        let encoder = encoder(options.encoding, topic.schema_name, &topic.fields)?;
-        let schema = writer.add_schema(&encoder.schema_name(), encoder.schema_encoding(), &encoder.schema_data())?;
-        channels.push(writer.add_channel(schema, topic.topic, encoder.message_encoding(), &BTreeMap::new())?);
-        encoders.push(encoder);
-    }
-    writer.write_metadata(&Metadata { name: RUN_METADATA.into(), metadata: metadata(run) })?;
-
-    let brake = plan.iter().position(|p| p.trigger_field.is_some());
-    let mut events = run.trigger_events_s.iter().copied().peekable();
-    let mut sequence = 0u32;
-    let mut bytes = Vec::with_capacity(512);
-    let mut values: Vec<f64> = Vec::new();
-    let mut emit = |writer: &mut mcap::Writer<W>, channel: u16, t: f64, bytes: &[u8]| {
-        sequence += 1;
+    fn emit(&mut self, topic: usize, t: f64) -> std::io::Result<()> {
+        let writer = self.writer.as_mut().ok_or_else(|| std::io::Error::other("MCAP rows before begin"))?;
+        self.sequence += 1;
         let ns = (t * 1e9).round().max(0.0) as u64;
-        let header = MessageHeader { channel_id: channel, sequence, log_time: ns, publish_time: ns };
-        writer.write_to_known_channel(&header, bytes)
-    };
-    for (i, &t) in run.time_s.iter().enumerate() {
+        let header = MessageHeader { channel_id: self.channels[topic], sequence: self.sequence, log_time: ns, publish_time: ns };
+        writer.write_to_known_channel(&header, &self.bytes).map_err(mcap_error)
+    }
+}
+
+impl<W: Write + Seek> RowSink for McapSink<W> {
+    fn begin(&mut self, header: &RunHeader) -> std::io::Result<()> {
+        if !header.trigger_events_s.is_empty() && !header.columns.signals.contains(&Signal::BrakeTrigger) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                format!(
+                    "the run has {} exact trigger time(s) but no sampled brake_trigger, which MCAP carries them as the edges of; add the sampled trigger, or write CSV (brake_trigger_time_s)",
+                    header.trigger_events_s.len()
+                ),
+            ));
+        }
+        let w = self.out.take().ok_or_else(|| std::io::Error::other("an MCAP sink is begun once"))?;
+        let options = self.options;
+        let compression = match options.compression {
+            ChunkCompression::Zstd => Some(Compression::Zstd),
+            ChunkCompression::Lz4 => Some(Compression::Lz4),
+            ChunkCompression::None => None,
+        };
+        let profile = if options.encoding == MessageEncoding::Cdr { "ros2" } else { "" };
+        let mut writer = WriteOptions::new()
+            .compression(compression)
+            .chunk_size(Some(options.chunk_size))
+            .profile(profile)
+            .library(concat!("brakeval ", env!("CARGO_PKG_VERSION")))
+            .create(w)
+            .map_err(mcap_error)?;
+        self.plan = topics(&header.columns);
+        for topic in &self.plan {
+            let encoder = encoder(options.encoding, topic.schema_name, &topic.fields)?;
+            let schema = writer.add_schema(&encoder.schema_name(), encoder.schema_encoding(), &encoder.schema_data()).map_err(mcap_error)?;
+            self.channels.push(writer.add_channel(schema, topic.topic, encoder.message_encoding(), &BTreeMap::new()).map_err(mcap_error)?);
+            self.encoders.push(encoder);
+        }
+        writer.write_metadata(&Metadata { name: RUN_METADATA.into(), metadata: metadata(&header.meta) }).map_err(mcap_error)?;
+        self.writer = Some(writer);
+        self.brake = self.plan.iter().position(|p| p.trigger_field.is_some());
+        self.events = header.trigger_events_s.clone();
+        self.next_event = 0;
+        Ok(())
+    }
+
+    fn row(&mut self, t: f64, row: &[f64]) -> std::io::Result<()> {
         // A trigger edge between samples gets a /brake message of its own, at its own time.
-        while let (Some(e), Some(b)) = (events.peek().copied(), brake) {
+        while let (Some(&e), Some(b)) = (self.events.get(self.next_event), self.brake) {
             if e > t {
                 break;
             }
-            events.next();
+            self.next_event += 1;
             if e < t {
-                let topic = &plan[b];
-                values.clear();
-                values.resize(topic.fields.len(), f64::NAN);
-                values[topic.trigger_field.unwrap_or_default()] = 1.0;
-                bytes.clear();
-                encoders[b].encode(e, &values, &mut bytes);
-                emit(&mut writer, channels[b], e, &bytes)?;
+                let topic = &self.plan[b];
+                self.values.clear();
+                self.values.resize(topic.fields.len(), f64::NAN);
+                self.values[topic.trigger_field.unwrap_or_default()] = 1.0;
+                self.bytes.clear();
+                self.encoders[b].encode(e, &self.values, &mut self.bytes);
+                self.emit(b, e)?;
             }
         }
-        for (k, topic) in plan.iter().enumerate() {
-            values.clear();
-            values.extend(topic.columns.iter().map(|c| c[i]));
-            bytes.clear();
-            encoders[k].encode(t, &values, &mut bytes);
-            emit(&mut writer, channels[k], t, &bytes)?;
+        for k in 0..self.plan.len() {
+            self.values.clear();
+            self.values.extend(self.plan[k].columns.iter().map(|&c| row[c]));
+            self.bytes.clear();
+            self.encoders[k].encode(t, &self.values, &mut self.bytes);
+            self.emit(k, t)?;
         }
+        Ok(())
     }
-    writer.finish()?;
-    Ok(())
+
+    fn finish(&mut self) -> std::io::Result<()> {
+        let mut writer = self.writer.take().ok_or_else(|| std::io::Error::other("an MCAP sink is finished once, after begin"))?;
+        writer.finish().map_err(mcap_error)?;
+        Ok(())
+    }
 }

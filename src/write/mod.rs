@@ -36,6 +36,13 @@ pub fn remove_unfinished() -> std::sync::MutexGuard<'static, BTreeSet<PathBuf>> 
 /// Write a file atomically: into a temporary file beside it, then renamed over it, so a reader
 /// never sees half a file and a failed run leaves the old one in place.
 pub fn atomic_write(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
+    atomic_write_seekable(path, |w| fill(w))
+}
+
+/// [`atomic_write`] for a writer that seeks, such as MCAP's, which goes back over each chunk to
+/// fill in its length: the temporary file behind a 1 MiB buffer, written as it is filled (a long
+/// output is never held in memory).
+pub fn atomic_write_seekable(path: &Path, fill: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> std::io::Result<()>) -> Result<()> {
     let label = path.display().to_string();
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
