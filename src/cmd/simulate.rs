@@ -13,6 +13,7 @@ use std::path::PathBuf;
 use brakeval::error::{Error, Result};
 use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
 use brakeval::write::csv::CsvSink;
+use brakeval::write::sink::with_writer_thread;
 use brakeval::write::mcap::{ChunkCompression, McapOptions, McapSink, MessageEncoding};
 
 const EXAMPLES: &str = "\
@@ -165,18 +166,21 @@ pub fn run(args: Args) -> Result<i32> {
     // Every error of the scenario is found here, before the output is created.
     let prepared = sim::prepare(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
     // The log is written as it is simulated, row by row, into the temporary file that becomes the
-    // output (removed on Ctrl-C or on an error): memory does not grow with the run.
+    // output (removed on Ctrl-C or on an error): memory does not grow with the run. The writing
+    // (encoding, compression) runs on a thread of its own beside the simulation.
     let mut finished = None;
     match format {
         "mcap" => {
             let options = McapOptions { compression: args.compression, encoding: args.encoding, ..Default::default() };
             brakeval::write::atomic_write_seekable(&args.output, |w| {
-                finished = Some(prepared.run(&mut McapSink::new(w, options))?);
+                let mut sink = McapSink::new(w, options);
+                finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
                 Ok(())
             })?
         }
-        _ => brakeval::write::atomic_write(&args.output, |w| {
-            finished = Some(prepared.run(&mut CsvSink::new(w))?);
+        _ => brakeval::write::atomic_write_seekable(&args.output, |w| {
+            let mut sink = CsvSink::new(w);
+            finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
             Ok(())
         })?,
     }

@@ -32,7 +32,13 @@ impl InertiaMode {
 
 /// Sum of the two drums' normal forces on the tyre, N.
 pub fn normal_sum_n(static_load_n: f64, utilisation: f64, alpha_rad: f64) -> f64 {
-    static_load_n / ((1.0 + utilisation * utilisation) * alpha_rad.cos())
+    normal_sum_from_cos_n(static_load_n, utilisation, alpha_rad.cos())
+}
+
+/// [`normal_sum_n`] from cos α, for a simulation that steps with a fixed angle (the same value).
+#[inline]
+pub fn normal_sum_from_cos_n(static_load_n: f64, utilisation: f64, cos_alpha: f64) -> f64 {
+    static_load_n / ((1.0 + utilisation * utilisation) * cos_alpha)
 }
 
 /// Equivalent peak adhesion of eq. (3).

@@ -568,7 +568,9 @@ struct BenchPlant<'a> {
     mu: [f64; 4],
     v0_mps: f64,
     static_load_n: [f64; 4],
-    placements: [Placement; 4],
+    /// cos α_i of the placement angles, worked out once: the normal forces need it at every
+    /// evaluation.
+    cos_alpha: [f64; 4],
     j_mech_kgm2: [f64; 4],
     torque_limit_nm: f64,
     hyd: Hydraulics,
@@ -635,7 +637,7 @@ impl<'a> BenchPlant<'a> {
             mu,
             v0_mps: v0,
             static_load_n: static_load,
-            placements,
+            cos_alpha: placements.map(|pl| pl.alpha_rad.cos()),
             j_mech_kgm2: j_mech,
             torque_limit_nm: b.motor_torque_max_nm,
             hyd: Hydraulics::new(v0, true),
@@ -715,14 +717,19 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
     // The quarter dynamics; `braking` switches the motors from speed to torque mode.
     fn derivatives(&self, y: &[f64; BENCH_N], input: &BenchInput) -> ([f64; BENCH_N], [f64; 4]) {
         let (p, v, b) = (self.p, &self.p.vehicle, &self.p.bench);
-        let (placements, j_mech, torque_limit, mu) = (&self.placements, &self.j_mech_kgm2, self.torque_limit_nm, &self.mu);
+        let (j_mech, torque_limit, mu) = (&self.j_mech_kgm2, self.torque_limit_nm, &self.mu);
         let mut d = [0.0; BENCH_N];
         let mut fx = [0.0; 4];
-        let measured_decel = -(y[16] + y[17] + y[18] + y[19]) / 4.0;
-        let loads = v.dynamic_loads_n(-measured_decel, 0.0);
+        // The dynamic loads only `em` needs, worked out once per evaluation when it does.
+        let loads = if input.braking && self.mode == InertiaMode::Em {
+            let measured_decel = -(y[16] + y[17] + y[18] + y[19]) / 4.0;
+            v.dynamic_loads_n(-measured_decel, 0.0)
+        } else {
+            [0.0; 4]
+        };
         for w in 0..4 {
             let drum_speed = (y[w] * b.drum_radius_m).max(0.0);
-            let normal = bench::normal_sum_n(self.static_load_n[w], input.utilisation[w], placements[w].alpha_rad);
+            let normal = bench::normal_sum_from_cos_n(self.static_load_n[w], input.utilisation[w], self.cos_alpha[w]);
             let f = self.tyre.forces(y[8 + w], 0.0, drum_speed, normal, mu[w]);
             fx[w] = f.fx_n;
             let steady = tire::slip_ratio(drum_speed, y[4 + w] * v.wheel_radius_m);
@@ -801,7 +808,7 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
                 self.saturated += 1;
             }
             // f = F_x/ΣN for the next step's normal forces (eqs. 1–2).
-            let normal = bench::normal_sum_n(self.static_load_n[w], self.utilisation[w], self.placements[w].alpha_rad);
+            let normal = bench::normal_sum_from_cos_n(self.static_load_n[w], self.utilisation[w], self.cos_alpha[w]);
             self.utilisation[w] = if normal > 0.0 { (fx[w].abs() / normal).min(1.5) } else { 0.0 };
         }
         y[20] = y[20].max(0.0);
@@ -844,6 +851,8 @@ struct QuarterPlant<'a> {
     tyre: Tire,
     phi_g: f64,
     alpha_rad: f64,
+    /// cos α, worked out once.
+    cos_alpha: f64,
     load_n: f64,
     /// The drum's inertia: the wheel's static share of the vehicle, kg·m².
     j_drum_kgm2: f64,
@@ -889,6 +898,7 @@ impl<'a> QuarterPlant<'a> {
             tyre: Tire::new(p.tire),
             phi_g,
             alpha_rad: alpha,
+            cos_alpha: alpha.cos(),
             load_n: load,
             // The drum stands for the wheel's static share of the vehicle: flywheels plus the motor's rest.
             j_drum_kgm2: inertia::target_inertia(b, load),
@@ -938,7 +948,7 @@ impl Plant<3> for QuarterPlant<'_> {
     fn derivatives(&self, y: &[f64; 3], input: &QuarterInput) -> ([f64; 3], f64) {
         let (p, v, b) = (self.p, &self.p.vehicle, &self.p.bench);
         let drum_speed = (y[0] * b.drum_radius_m).max(0.0);
-        let normal = bench::normal_sum_n(self.load_n, input.utilisation, self.alpha_rad);
+        let normal = bench::normal_sum_from_cos_n(self.load_n, input.utilisation, self.cos_alpha);
         let f = self.tyre.forces(y[2], 0.0, drum_speed, normal, self.phi_g);
         let steady = tire::slip_ratio(drum_speed, y[1] * v.wheel_radius_m);
         let d_slip = tire::slip_rate(steady, y[2], drum_speed, p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
@@ -969,7 +979,7 @@ impl Plant<3> for QuarterPlant<'_> {
         y[0] = y[0].max(0.0);
         y[1] = y[1].max(0.0);
         y[2] = y[2].clamp(-1.0, 1.0);
-        let normal = bench::normal_sum_n(self.load_n, self.utilisation, self.alpha_rad);
+        let normal = bench::normal_sum_from_cos_n(self.load_n, self.utilisation, self.cos_alpha);
         self.utilisation = if normal > 0.0 { (fx.abs() / normal).min(1.5) } else { 0.0 };
         self.hyd.advance(self.p, input.pedal_n, [y[1] * self.p.vehicle.wheel_radius_m; 4], dt);
     }

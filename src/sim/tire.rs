@@ -232,7 +232,28 @@ pub fn sliding_speed_mps(slip_ratio: f64, slip_angle_rad: f64, wheel_centre_spee
     } else {
         f64::INFINITY
     };
-    longitudinal.hypot(u * slip_angle_rad.tan())
+    hypot_exact(longitudinal, u * tan_exact(slip_angle_rad))
+}
+
+/// tan θ, without the call at θ = ±0, where tan is exactly ±0: the bench's and the single-wheel
+/// test's tyres never have a slip angle, and tan was a tenth of their simulation time.
+#[inline]
+fn tan_exact(theta_rad: f64) -> f64 {
+    if theta_rad == 0.0 {
+        theta_rad
+    } else {
+        theta_rad.tan()
+    }
+}
+
+/// √(x² + y²), without the call at y = ±0, where hypot is exactly |x| (NaN and ∞ included).
+#[inline]
+fn hypot_exact(x: f64, y: f64) -> f64 {
+    if y == 0.0 {
+        x.abs()
+    } else {
+        x.hypot(y)
+    }
 }
 
 /// μ(v_s)/μ_0: 1 at zero sliding speed, falling toward r.
@@ -245,14 +266,14 @@ fn friction_decay(p: &TireParams, sliding_speed_mps: f64) -> f64 {
 /// this is the whole shape of the model.
 fn unit_forces(p: &TireParams, slip_ratio: f64, slip_angle_rad: f64, wheel_centre_speed_mps: f64) -> (f64, f64) {
     let s = slip_ratio.clamp(-1.0, 1.0);
-    let tan_theta = slip_angle_rad.tan();
+    let tan_theta = tan_exact(slip_angle_rad);
     // S_x = n_x/d and S_y = n_y/d: d = ωR/u in braking, 0 at lock, kept apart so lock is a limit.
     let (n_x, n_y, d) = if s >= 0.0 { (-s, -tan_theta, 1.0 - s) } else { (-s, -tan_theta * (1.0 + s), 1.0) };
     // k/(μ_0·F_z) = k_nominal/(μ_ref·F_z,nominal): stiffness scales with both load and surface.
     let scale = p.stiffness_reference_mu * p.nominal_load_n;
     let w_x = p.kx_n_per_unit_slip * n_x / scale;
     let w_y = p.ky_n_per_rad * n_y / scale;
-    let w = w_x.hypot(w_y);
+    let w = hypot_exact(w_x, w_y);
     if w == 0.0 {
         return (0.0, 0.0); // no slip: no force, and no direction to divide by
     }
@@ -260,8 +281,10 @@ fn unit_forces(p: &TireParams, slip_ratio: f64, slip_angle_rad: f64, wheel_centr
     // φ = w/(d·μ/μ_0); at lock d = 0 and φ = ∞, which normalised_force caps.
     let phi = w / (d * decay);
     let resultant = normalised_force(phi, p.curvature_e1) * decay;
-    // φ_x/φ = w_x/w: the direction does not involve d, so it is finite at lock.
-    (resultant * w_x / w, resultant * w_y / w)
+    // φ_x/φ = w_x/w: the direction does not involve d, so it is finite at lock. With no slip
+    // angle (w_y = ±0, w > 0) the lateral share is resultant·w_y exactly, the division skipped.
+    let lateral = if w_y == 0.0 { resultant * w_y } else { resultant * w_y / w };
+    (resultant * w_x / w, lateral)
 }
 
 /// −F_x/(μ_0·F_z) at θ = 0 and its slope d/ds_i, for 0 ≤ s_i < 1: the same curve as

@@ -118,7 +118,7 @@ trait TopicEncoder {
 }
 
 /// The encoder of one topic; an error when a field name cannot be one in that encoding.
-fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> std::io::Result<Box<dyn TopicEncoder>> {
+fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> std::io::Result<Box<dyn TopicEncoder + Send>> {
     Ok(match encoding {
         MessageEncoding::Json => Box::new(JsonEncoder { name: schema_name.to_string(), fields: fields.to_vec(), text: String::new() }),
         MessageEncoding::Cdr => Box::new(CdrEncoder {
@@ -300,7 +300,7 @@ pub struct McapSink<W: Write + Seek> {
     writer: Option<mcap::Writer<W>>,
     plan: Vec<TopicPlan>,
     channels: Vec<u16>,
-    encoders: Vec<Box<dyn TopicEncoder>>,
+    encoders: Vec<Box<dyn TopicEncoder + Send>>,
     /// The topic that carries the trigger, for the exact trigger times' own messages.
     brake: Option<usize>,
     events: Vec<f64>,

@@ -146,3 +146,96 @@ impl RowSink for CountingSink {
         Ok(())
     }
 }
+
+/// Rows handed between threads in batches of this many, so that the channel costs little per row.
+const BATCH_ROWS: usize = 1024;
+
+enum Batch {
+    Begin(Box<RunHeader>),
+    /// Rows as `time_s` followed by the row's values, one after the other.
+    Rows(Vec<f64>),
+    Finish,
+}
+
+/// The sending half: batches rows and hands them over; buffers come back to be reused.
+struct Handover {
+    to_writer: std::sync::mpsc::SyncSender<Batch>,
+    returned: std::sync::mpsc::Receiver<Vec<f64>>,
+    batch: Vec<f64>,
+    width: usize,
+}
+
+impl Handover {
+    fn send(&mut self, batch: Batch) -> std::io::Result<()> {
+        // The writer has stopped (its error is reported by the caller, after the join).
+        self.to_writer.send(batch).map_err(|_| std::io::Error::other("the writer stopped"))
+    }
+    fn flush_rows(&mut self) -> std::io::Result<()> {
+        if self.batch.is_empty() {
+            return Ok(());
+        }
+        let next = self.returned.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH_ROWS * self.width));
+        let full = std::mem::replace(&mut self.batch, next);
+        self.batch.clear();
+        self.send(Batch::Rows(full))
+    }
+}
+
+impl RowSink for Handover {
+    fn begin(&mut self, header: &RunHeader) -> std::io::Result<()> {
+        self.width = header.columns.len() + 1;
+        self.batch = Vec::with_capacity(BATCH_ROWS * self.width);
+        self.send(Batch::Begin(Box::new(header.clone())))
+    }
+    fn row(&mut self, time_s: f64, values: &[f64]) -> std::io::Result<()> {
+        self.batch.push(time_s);
+        self.batch.extend_from_slice(values);
+        if self.batch.len() >= BATCH_ROWS * self.width {
+            self.flush_rows()?;
+        }
+        Ok(())
+    }
+    fn finish(&mut self) -> std::io::Result<()> {
+        self.flush_rows()?;
+        self.send(Batch::Finish)
+    }
+}
+
+/// Run `produce` (the simulation) on this thread while `sink` (encoding, compression, the file)
+/// takes its rows on another: on two cores a run costs the slower of the two rather than their
+/// sum. The rows reach `sink` in order, unchanged, so its output is what it would be on one
+/// thread. An error of the sink ends the production and is the one returned.
+pub fn with_writer_thread<R>(sink: &mut (dyn RowSink + Send), produce: impl FnOnce(&mut dyn RowSink) -> std::io::Result<R>) -> std::io::Result<R> {
+    // A few batches in flight: enough to ride out the writer's pauses at chunk ends, little memory.
+    let (to_writer, from_producer) = std::sync::mpsc::sync_channel::<Batch>(8);
+    let (give_back, returned) = std::sync::mpsc::channel::<Vec<f64>>();
+    std::thread::scope(|scope| {
+        let writer = scope.spawn(move || -> std::io::Result<()> {
+            let mut width = 1;
+            for batch in from_producer {
+                match batch {
+                    Batch::Begin(header) => {
+                        width = header.columns.len() + 1;
+                        sink.begin(&header)?;
+                    }
+                    Batch::Rows(rows) => {
+                        for row in rows.chunks_exact(width) {
+                            sink.row(row[0], &row[1..])?;
+                        }
+                        // The producer may have finished and gone: the buffer is then dropped.
+                        let _ = give_back.send(rows);
+                    }
+                    Batch::Finish => sink.finish()?,
+                }
+            }
+            Ok(())
+        });
+        let mut handover = Handover { to_writer, returned, batch: Vec::new(), width: 1 };
+        let produced = produce(&mut handover);
+        drop(handover);
+        let written = writer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        // The sink's own error first: a production error after it is only its consequence.
+        written?;
+        produced
+    })
+}
