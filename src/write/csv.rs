@@ -98,6 +98,16 @@ pub fn push_number(out: &mut String, v: f64) {
     }
     let mut buffer = ryu::Buffer::new();
     let text = buffer.format_finite(v);
+    // From 1e-5 to 1e16 Ryū writes what Display does, but for the `.0` of a whole number.
+    if !text.as_bytes().contains(&b'e') {
+        out.push_str(text.strip_suffix(".0").unwrap_or(text));
+        return;
+    }
+    push_without_exponent(out, text);
+}
+
+/// Ryū's `[-]d.ddde[-]x` without its exponent, as Display writes it.
+fn push_without_exponent(out: &mut String, text: &str) {
     // Ryū writes `[-]d.ddd`, `[-]0.000ddd` or `[-]d.ddde[-]x`: take its digits and the place of
     // the decimal point, then lay them out without an exponent.
     let (negative, text) = match text.strip_prefix('-') {
