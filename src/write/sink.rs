@@ -239,3 +239,75 @@ pub fn with_writer_thread<R>(sink: &mut (dyn RowSink + Send), produce: impl FnOn
         produced
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sink that fails at a given row, as a full disk would.
+    struct FailingAt {
+        row: u64,
+        seen: u64,
+    }
+
+    impl RowSink for FailingAt {
+        fn begin(&mut self, _: &RunHeader) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn row(&mut self, _: f64, _: &[f64]) -> std::io::Result<()> {
+            self.seen += 1;
+            if self.seen == self.row {
+                return Err(std::io::Error::other("no space left on device"));
+            }
+            Ok(())
+        }
+        fn finish(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    fn header() -> RunHeader {
+        RunHeader { columns: Columns::new(vec![Signal::VehicleSpeed, Signal::PedalForce], vec!["steer_rad".into()]), ..Default::default() }
+    }
+
+    #[test]
+    fn rows_cross_the_thread_in_order_and_unchanged() {
+        let mut kept = MemorySink::new();
+        let rows = 5 * BATCH_ROWS as u64 + 17;
+        with_writer_thread(&mut kept, |sink| {
+            sink.begin(&header())?;
+            for i in 0..rows {
+                let x = i as f64;
+                sink.row(x * 1e-3, &[x, -x, x * 0.5])?;
+            }
+            sink.finish()
+        })
+        .unwrap();
+        let run = kept.into_run();
+        assert_eq!(run.time_s.len() as u64, rows);
+        for (i, &t) in run.time_s.iter().enumerate() {
+            let x = i as f64;
+            assert_eq!(t, x * 1e-3);
+            assert_eq!(run.signals[&Signal::VehicleSpeed][i], x);
+            assert_eq!(run.signals[&Signal::PedalForce][i], -x);
+            assert_eq!(run.extra["steer_rad"][i], x * 0.5);
+        }
+    }
+
+    #[test]
+    fn the_writers_error_stops_the_producer_and_is_the_one_returned() {
+        let mut failing = FailingAt { row: 3000, seen: 0 };
+        let mut produced = 0u64;
+        let err = with_writer_thread(&mut failing, |sink| {
+            sink.begin(&header())?;
+            for i in 0..10_000_000u64 {
+                sink.row(i as f64, &[0.0; 3])?;
+                produced += 1;
+            }
+            sink.finish()
+        })
+        .unwrap_err();
+        assert_eq!(err.to_string(), "no space left on device");
+        assert!(produced < 1_000_000, "the producer went on for {produced} rows after the writer stopped");
+    }
+}
