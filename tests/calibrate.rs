@@ -226,7 +226,12 @@ fn recovers_known_parameters_from_a_target_table() {
     assert_eq!(r.status, 0, "{}", r.stderr);
     let stops = metrics_json(&[&log], &[]);
     let distance = stops[0]["braking_distance_m"].as_f64().unwrap();
-    assert!((distance - figures_of(&fitted, "high")["braking_distance_m"].unwrap()).abs() < 1e-6);
+    // The CLI's log is the library's stop with the fitted parameters (the calibration's figures
+    // are the mean over pedal-apply repeats; one stop is what `simulate` writes).
+    let sc = brakeval::sim::Scenario { surface: brakeval::sim::Surface::High, rate_hz: RATE.parse().unwrap(), ..Default::default() };
+    let one = brakeval::sim::simulate(&fitted, &sc).unwrap().run;
+    let expected = brakeval::metrics::compute(&one, &Default::default()).unwrap()[0].braking_distance_m.unwrap();
+    assert!((distance - expected).abs() < 1e-6, "{distance} against {expected}");
     let demo_dir = dir.path().join("demo");
     let r = brakeval(&[
         "demo",

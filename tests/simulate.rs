@@ -382,7 +382,15 @@ fn cli_follows_a_schedule_file_and_ftp75_gives_stops_and_brake_events() {
     let doc: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
     let (stops, events) = (doc["stops"].as_array().unwrap(), doc["events"].as_array().unwrap());
     assert!(stops.len() >= 10 && events.len() >= 10, "{} stops, {} events", stops.len(), events.len());
-    for stop in stops {
+    for (i, stop) in stops.iter().enumerate() {
+        if stop["braking_time_s"].is_null() {
+            // The schedule ends at standstill and the log with it; the driver, a few tenths of a
+            // second behind the trace, may still be rolling then: that last stop is cut off,
+            // and says so, rather than given figures it does not have.
+            let note = stop["notes"]["braking_time_s"].as_str().unwrap_or_default();
+            assert!(i == stops.len() - 1 && note.contains("the stop is cut off"), "stop {i}: {stop}");
+            continue;
+        }
         assert!(num(stop, "braking_time_s") < 30.0, "a stop of {} s", stop["braking_time_s"]);
     }
     for event in events {
@@ -393,4 +401,24 @@ fn cli_follows_a_schedule_file_and_ftp75_gives_stops_and_brake_events() {
     let r = brakeval(&["simulate", "--rig", "road", "--cycle-file", path_str(&bad), "-o", path_str(&out)]);
     assert_eq!(r.status, 2);
     assert!(r.stderr.contains("line 3"), "{}", r.stderr);
+}
+
+#[test]
+fn the_single_wheel_test_refuses_a_drive_cycle() {
+    let dir = scratch();
+    let out = dir.path().join("q.mcap");
+    let schedule = dir.path().join("ramp.csv");
+    std::fs::write(&schedule, "time_s,speed_kmh\n0,0\n5,30\n10,0\n").unwrap();
+    for cycle in [vec!["--cycle", "ftp75"], vec!["--cycle-file", path_str(&schedule)]] {
+        let mut args = vec!["simulate", "--rig", "quarter", "-o", path_str(&out)];
+        args.extend(cycle.iter().copied());
+        let r = brakeval(&args);
+        assert_eq!(r.status, 2, "{cycle:?}: {}", r.stderr);
+        assert!(r.stderr.contains("--rig quarter") && r.stderr.contains("no drive cycle"), "{}", r.stderr);
+        assert!(!r.stderr.contains("panicked"));
+    }
+    assert!(!out.exists(), "nothing is written on bad input");
+    // The library says the same to a caller that builds the scenario itself.
+    let sc = Scenario { rig: Rig::Quarter { equivalent_mu: 0.5 }, cycle: Some(udds()), ..Scenario::default() };
+    assert!(simulate(&SimParams::default(), &sc).unwrap_err().contains("no drive cycle"));
 }

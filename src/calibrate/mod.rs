@@ -317,25 +317,56 @@ pub fn apply(
     Ok(params)
 }
 
-/// The road figures the simulator gives for a condition, measured as `demo` measures them.
+/// How a condition's simulated figures are taken: the mean over this many stops whose pedal
+/// apply time is spread evenly over ±[`PEDAL_RAMP_SPREAD`] of the scenario's (as repeated real
+/// stops scatter). One stop's figures move by a few per cent, in steps, with the phase of its
+/// ABS cycles (a high-μ stop's MFDD moved 5 % between μ 0.70 and 0.7001), so a single stop is a
+/// jagged objective whose finite differences point anywhere; over four repeats the jumps
+/// average out, and the fit converges on the trend.
+pub const REPEATS: usize = 4;
+/// The relative spread of the pedal apply time over the repeats.
+pub const PEDAL_RAMP_SPREAD: f64 = 0.06;
+
+/// The road figures the simulator gives for a condition, measured as `demo` measures them: the
+/// mean over [`REPEATS`] stops (a figure missing from any repeat is missing).
 pub fn simulate_figures(
     params: &SimParams,
     target: &Target,
     rate_hz: f64,
 ) -> std::result::Result<ConditionFigures, String> {
-    let sc = Scenario {
+    let base = Scenario {
         rig: Rig::Road,
         surface: target.surface,
         rate_hz,
         ..Scenario::default()
     };
-    let outcome = sim::simulate(params, &sc)?;
-    let stops = crate::metrics::compute(&outcome.run, &MetricsConfig::default())
-        .map_err(|e| e.to_string())?;
-    let stop = stops
-        .first()
-        .ok_or_else(|| format!("the simulated {} stop has no stop", target.condition))?;
-    Ok(ConditionFigures::from_stop(stop))
+    let mut sum: Option<ConditionFigures> = None;
+    for i in 0..REPEATS {
+        // Evenly from −spread to +spread.
+        let offset = if REPEATS > 1 { -1.0 + 2.0 * i as f64 / (REPEATS - 1) as f64 } else { 0.0 };
+        let sc = Scenario { pedal_ramp_s: base.pedal_ramp_s * (1.0 + PEDAL_RAMP_SPREAD * offset), ..base.clone() };
+        let outcome = sim::simulate(params, &sc)?;
+        let stops = crate::metrics::compute(&outcome.run, &MetricsConfig::default())
+            .map_err(|e| e.to_string())?;
+        let stop = stops
+            .first()
+            .ok_or_else(|| format!("the simulated {} stop has no stop", target.condition))?;
+        let figures = ConditionFigures::from_stop(stop);
+        sum = Some(match sum {
+            None => figures,
+            Some(mut acc) => {
+                for (key, value) in acc.values.iter_mut() {
+                    *value = value.zip(figures.values.get(key).copied().flatten()).map(|(a, b)| a + b);
+                }
+                acc
+            }
+        });
+    }
+    let mut mean = sum.ok_or("no repeats")?;
+    for value in mean.values.values_mut() {
+        *value = value.map(|v| v / REPEATS as f64);
+    }
+    Ok(mean)
 }
 
 /// The residuals fitted: (simulated − target)/|target|, figure by figure.

@@ -115,7 +115,11 @@ pub struct AbsParams {
     /// does not speed up, so a rise only corrects an estimate that erred low; a wheel that
     /// spins up past the vehicle speed after a deep dump (the tyre's force lags its slip by the
     /// relaxation length) would otherwise lift the reference above the vehicle, and every wheel
-    /// would then look slipped and be dumped again. Default 10 m/s².
+    /// would then look slipped and be dumped again. Near standstill, where the tyre–wheel
+    /// oscillation is least damped (the relaxation's time constant l/u grows), the four
+    /// oscillating wheels would otherwise hold the reference above the vehicle, and the ABS
+    /// would dump until its cut-off: at 10 m/s² a 0.74 high-μ stop took 0.6 s longer so.
+    /// Default 4 m/s².
     pub reference_rise_max_mps2: f64,
     /// Deceleration estimate used for extrapolation before the first
     /// measurement. Default 0.5 g = 4.905 m/s².
@@ -201,7 +205,7 @@ impl Default for AbsParams {
         Self {
             cutoff_speed_mps: 6.0 / 3.6,
             reference_decel_max_mps2: 1.2 * G_MPS2,
-            reference_rise_max_mps2: 10.0,
+            reference_rise_max_mps2: 4.0,
             reference_decel_initial_mps2: 0.5 * G_MPS2,
             reference_decel_margin_mps2: 0.5,
             reference_decel_ramp_mps3: 4.0,
