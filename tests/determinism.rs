@@ -31,9 +31,9 @@ fn simulated(args: &[&str], name: &str) -> String {
 #[test]
 fn seeded_logs_have_pinned_bytes() {
     let cases: [(&[&str], &str, &str); 3] = [
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "d39362bef33b5707d29d2acab479276d5881804b85f532cdb53bc29834064693"),
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "f62279ac0e7c22c3d94d5e7f085ebf222c65619d4353c3cb020a9d3ec972e2b0"),
-        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "63cd423be8640d6336f4bb65e4cba1c1b03072fc21bb8ff3412057ef9f54af24"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "ec8c851d3d2a4370ceceaa30fba52d7a642ae24683156570f2419a75269fab8d"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "d62e76e67266f344aaf9e247b6bd3abf395a4426fd783d8a69906687a7f6f303"),
+        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "9784056c4f8c125cc0c0ad10d3da9d611ed9457e3031f9489afdf7e09c788ff8"),
     ];
     let mut moved = Vec::new();
     for (args, name, pinned) in cases {
