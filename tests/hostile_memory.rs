@@ -7,8 +7,7 @@ mod common;
 
 use std::io::Write;
 use std::path::Path;
-use std::os::unix::process::CommandExt;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 
 use common::{path_str, scratch};
 
@@ -25,24 +24,9 @@ struct Outcome {
 fn run_measured(args: &[&str], dir: &Path) -> Outcome {
     let stderr_path = dir.join("stderr.txt");
     let stderr = std::fs::File::create(&stderr_path).unwrap();
-    let mut command = Command::new(env!("CARGO_BIN_EXE_brakeval"));
-    command.args(args).stdout(Stdio::null()).stderr(stderr);
-    // A child started by vfork (std's default) reports the peak of the parent's memory as its
-    // own; after fork it starts from what the parent holds now, which is little (see `main`).
-    // SAFETY: the closure does nothing, so nothing unsafe runs between fork and exec.
-    unsafe { command.pre_exec(|| Ok(())) };
-    let child = command.spawn().unwrap();
-    let pid = child.id() as libc::pid_t;
-    let mut status: libc::c_int = 0;
-    // SAFETY: an all-zero rusage is a valid value for wait4 to overwrite.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    // SAFETY: pid is our own child, not waited for yet; the pointers are to live locals.
-    let waited = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
-    assert_eq!(waited, pid, "wait4 failed");
-    std::mem::forget(child); // reaped above
-    let status = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { -libc::WTERMSIG(status) };
-    // ru_maxrss is in KiB on Linux.
-    Outcome { status, stderr: std::fs::read_to_string(&stderr_path).unwrap(), peak_rss_bytes: usage.ru_maxrss as u64 * 1024 }
+    // Forked, not vforked (see common::run_measured), so the peak is the child's own.
+    let (status, peak_rss_bytes) = common::run_measured(args, Stdio::from(stderr));
+    Outcome { status, stderr: std::fs::read_to_string(&stderr_path).unwrap(), peak_rss_bytes }
 }
 
 fn assert_refused(out: &Outcome, fragments: &[&str]) {

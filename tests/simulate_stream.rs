@@ -4,8 +4,7 @@
 
 mod common;
 
-use std::os::unix::process::CommandExt;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 
 use brakeval::sim::{simulate, InertiaMode, Rig, Scenario, SimParams, Surface};
 use brakeval::write::mcap::{McapOptions, MessageEncoding};
@@ -70,26 +69,9 @@ fn the_streamed_file_is_the_in_memory_path_byte_for_byte() {
 /// The peak memory allowed to a simulation of any length.
 const PEAK_LIMIT_BYTES: u64 = 256 << 20;
 
-/// `brakeval ARGS` in a forked child (not vfork: a vforked child reports its parent's peak as its
-/// own); its exit status and peak resident set size from `wait4`.
+/// `brakeval ARGS`: exit status and peak resident memory, bytes.
 fn run_measured(args: &[&str]) -> (i32, u64) {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_brakeval"));
-    command.args(args).stdout(Stdio::null()).stderr(Stdio::null());
-    // SAFETY: the closure does nothing, so nothing unsafe runs between fork and exec; having one
-    // makes std fork rather than vfork.
-    unsafe { command.pre_exec(|| Ok(())) };
-    let child = command.spawn().unwrap();
-    let pid = child.id() as libc::pid_t;
-    let mut status: libc::c_int = 0;
-    // SAFETY: an all-zero rusage is a valid value for wait4 to overwrite.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    // SAFETY: pid is our own child, not waited for yet; the pointers are to live locals.
-    let waited = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
-    assert_eq!(waited, pid, "wait4 failed");
-    std::mem::forget(child); // reaped above
-    let status = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { -libc::WTERMSIG(status) };
-    // ru_maxrss is in KiB on Linux.
-    (status, usage.ru_maxrss as u64 * 1024)
+    common::run_measured(args, Stdio::null())
 }
 
 /// FTP-75 at 1 kHz on the em bench: 1.87 million rows of 31 columns, 465 MB as the in-memory

@@ -422,3 +422,28 @@ pub fn renamed_csv(from: &Path, to: &Path, renames: &[(&str, &str, f64)]) {
     }
     std::fs::write(to, out.join("\n") + "\n").unwrap();
 }
+
+/// `brakeval ARGS` in a forked child, its stderr to `stderr`; its exit status (the negated signal
+/// if one ended it) and peak resident set size in bytes, from `wait4`. A child started by vfork
+/// (std's default) reports the peak of the parent's memory as its own; after fork it starts from
+/// what the parent holds, which is little in a test binary.
+pub fn run_measured(args: &[&str], stderr: std::process::Stdio) -> (i32, u64) {
+    use std::os::unix::process::CommandExt;
+    let mut command = Command::new(env!("CARGO_BIN_EXE_brakeval"));
+    command.args(args).stdout(std::process::Stdio::null()).stderr(stderr);
+    // SAFETY: the closure does nothing, so nothing unsafe runs between fork and exec; having one
+    // makes std fork rather than vfork.
+    unsafe { command.pre_exec(|| Ok(())) };
+    let child = command.spawn().unwrap();
+    let pid = child.id() as libc::pid_t;
+    let mut status: libc::c_int = 0;
+    // SAFETY: an all-zero rusage is a valid value for wait4 to overwrite.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: pid is our own child, not waited for yet; the pointers are to live locals.
+    let waited = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    assert_eq!(waited, pid, "wait4 failed");
+    std::mem::forget(child); // reaped above
+    let status = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { -libc::WTERMSIG(status) };
+    // ru_maxrss is in KiB on Linux.
+    (status, usage.ru_maxrss as u64 * 1024)
+}
