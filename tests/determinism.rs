@@ -31,9 +31,9 @@ fn simulated(args: &[&str], name: &str) -> String {
 #[test]
 fn seeded_logs_have_pinned_bytes() {
     let cases: [(&[&str], &str, &str); 3] = [
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "ec8c851d3d2a4370ceceaa30fba52d7a642ae24683156570f2419a75269fab8d"),
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "d62e76e67266f344aaf9e247b6bd3abf395a4426fd783d8a69906687a7f6f303"),
-        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "9784056c4f8c125cc0c0ad10d3da9d611ed9457e3031f9489afdf7e09c788ff8"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "f21a3f7e1fd55bf43f747315fd1b6deee6bc64a6c822509db181e25ed1332b74"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "957494ed40a1fe566833c402095d0bcef24bd38bb54ff675762b21ebf9ce9236"),
+        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "7366a33b62e20e1deacb9631d99c23aaebff8e50e2d40a75382639b3fd848c14"),
     ];
     let mut moved = Vec::new();
     for (args, name, pinned) in cases {

@@ -80,12 +80,17 @@
 //!   the two rear commands (`Dump > Hold > Build`), so the rear pressures
 //!   stay equal and are set by the wheel on the lower friction. This keeps
 //!   rear side force (stability) at the cost of some rear braking.
-//! * Yaw-moment build-up delay on the front axle (split-μ): while exactly
-//!   one front wheel is in ABS control, the other (high-μ) front wheel may
-//!   only Build for `yaw_build_pulse_on_s` out of every
-//!   `yaw_build_pulse_period_s` (Hold otherwise). The limit applies for at
-//!   most `yaw_delay_time_s` of such split time per stop, and ends as soon
-//!   as the high-side wheel comes into ABS control itself. The braking
+//! * Yaw-moment build-up delay on the front axle (split-μ): when one front
+//!   wheel is first held or dumped while the other still builds, the other
+//!   is the high-μ side, and for `yaw_delay_time_s` from then on it takes the low
+//!   side's commands (select-low on the front axle) and builds beyond the
+//!   low side only for `yaw_build_pulse_on_s` out of every
+//!   `yaw_build_pulse_period_s`. Its pressure creeps above the low side's
+//!   instead of jumping to its own friction limit at its first cycle. The
+//!   delay ends early when the high side needs a dump of its own: at the
+//!   low side's pressure, that says its surface is no better (a uniform
+//!   surface, where one front wheel was merely dumped first), or that it
+//!   has reached its own limit. The braking
 //!   force difference across the front axle, and so the yaw moment, then
 //!   grows slowly enough for the driver to counter-steer.
 //!
@@ -149,6 +154,14 @@ pub struct AbsParams {
     /// Dump above this slip, unless the wheel is spinning back up faster than
     /// `accel_recover_mps2` (it is recovering already). Default 0.20.
     pub slip_dump_ratio: f64,
+    /// Slip speed v_ref − v_wheel that the slip thresholds ignore, m/s: every threshold λ is
+    /// crossed at v_ref − v_wheel > λ·v_ref + this tolerance, as production controllers combine
+    /// a slip ratio with a fixed speed difference. The reference is an estimate that errs by a
+    /// few tenths of a m/s, most near standstill, where a free-rolling wheel then looks slipped
+    /// by tens of per cent: without the tolerance the controller dumps a stable wheel there, and
+    /// a stop's last metres are driven at a fraction of the deceleration. Default 0.3 m/s
+    /// (≈ 1 km/h; 2 % of the slip at 50 km/h).
+    pub slip_speed_tolerance_mps: f64,
     /// Shortest dump: a dump, once begun, lasts at least this long, so that each one takes a
     /// share of the pressure (1 − exp(−t/τ_dump)) and the wheel swings back well onto the stable
     /// side of its force–slip curve, as in a production ABS cycle. Dumps that stop as soon as
@@ -187,15 +200,15 @@ pub struct AbsParams {
     pub rebuild_pulse_period_s: f64,
     /// Select-low on the rear axle. Default true.
     pub rear_select_low: bool,
-    /// Longest time per stop that the high-side front wheel's build is
-    /// limited on split-μ; 0 disables the yaw-moment build-up delay.
-    /// Default 0.6 s.
+    /// How long the high-side front wheel is held to the low side on split-μ
+    /// (the yaw-moment build-up delay), from the first hold or dump of the low
+    /// side; 0 disables it. Default 0.6 s.
     pub yaw_delay_time_s: f64,
-    /// Build time of one high-side pulse during the yaw delay. Default
-    /// 0.004 s.
+    /// Build time of one pulse by which the high side may build beyond the
+    /// low side during the yaw delay. Default 0.004 s.
     pub yaw_build_pulse_on_s: f64,
-    /// Period of the high-side pulses during the yaw delay. Default 0.016 s
-    /// (a quarter of the free build rate).
+    /// Period of those pulses. Default 0.016 s (a quarter of the free build
+    /// rate).
     pub yaw_build_pulse_period_s: f64,
 }
 
@@ -214,6 +227,7 @@ impl Default for AbsParams {
             reference_decel_filter_s: 0.15,
             wheel_accel_filter_s: 0.003,
             slip_dump_ratio: 0.20,
+            slip_speed_tolerance_mps: 0.3,
             dump_min_s: 0.002,
             decel_dump_mps2: 40.0,
             slip_decel_dump_min_ratio: 0.10,
@@ -254,6 +268,7 @@ impl AbsParams {
             .within("reference_decel_filter_s", self.reference_decel_filter_s, 0.0, 10.0, validate::TIME_CONSTANT)
             .within("wheel_accel_filter_s", self.wheel_accel_filter_s, 0.0, 10.0, validate::TIME_CONSTANT)
             .above("slip_dump_ratio", self.slip_dump_ratio, 0.0, 1.0, validate::RATIO)
+            .within("slip_speed_tolerance_mps", self.slip_speed_tolerance_mps, 0.0, 5.0, validate::SPEED)
             .within("dump_min_s", self.dump_min_s, 0.0, 1.0, validate::TIME)
             .above("decel_dump_mps2", self.decel_dump_mps2, 0.0, 1e4, validate::ACCEL)
             .within("slip_decel_dump_min_ratio", self.slip_decel_dump_min_ratio, 0.0, 1.0, validate::RATIO)
@@ -324,9 +339,12 @@ pub struct AbsState {
     /// Whether the wheel is in its pulsed rebuild, and where in the pulse.
     rebuilding: [bool; 4],
     rebuild_pulse_s: [f64; 4],
-    /// Time spent holding at too high a slip without recovering.
+    /// Time spent holding at too high a slip without recovering, and the slip when it began.
     stall_s: [f64; 4],
-    /// Split time used up by the yaw-moment build-up delay in this stop.
+    stall_slip: [f64; 4],
+    /// The front wheel found to be on the high-μ side in this stop (the one not in control
+    /// when the other first was), and the time since.
+    yaw_high_side: Option<usize>,
     yaw_split_s: f64,
     yaw_pulse_s: f64,
     /// Last commanded valves.
@@ -365,7 +383,8 @@ impl AbsState {
         self.valves
     }
 
-    /// Slip of each wheel against the reference speed at the last step.
+    /// Slip of each wheel against the reference speed at the last step, as the thresholds see
+    /// it: (v_ref − v_wheel − `slip_speed_tolerance_mps`)/v_ref.
     pub fn slip_ratios(&self) -> [f64; 4] {
         self.slip_ratio
     }
@@ -390,6 +409,8 @@ impl AbsState {
         self.rebuilding = [false; 4];
         self.rebuild_pulse_s = [0.0; 4];
         self.stall_s = [0.0; 4];
+        self.stall_slip = [0.0; 4];
+        self.yaw_high_side = None;
         self.yaw_split_s = 0.0;
         self.yaw_pulse_s = 0.0;
     }
@@ -478,21 +499,28 @@ fn update_reference(
 
     // Reference: carried by the fastest wheel, or extrapolated.
     let previous = s.reference_speed_mps;
-    if fastest >= previous - a_max * dt_s {
+    let estimate = s.reference_decel_mps2.unwrap_or(p.reference_decel_initial_mps2);
+    // While braking, the fastest wheel carries the reference only as long as it falls no faster
+    // than the vehicle can (the estimate, its margin and its ramp): four wheels sliding down
+    // together on low μ would otherwise take the reference with them, and no wheel would ever
+    // look slipped. Off the brake, any fall up to the hard limit is followed.
+    let follow_limit = if brake_on {
+        (estimate + p.reference_decel_margin_mps2 + p.reference_decel_ramp_mps3 * s.extrapolating_s).clamp(0.0, a_max)
+    } else {
+        a_max
+    };
+    if fastest >= previous - follow_limit * dt_s {
         s.reference_speed_mps = if brake_on { fastest.min(previous + p.reference_rise_max_mps2 * dt_s) } else { fastest };
         s.extrapolating_s = 0.0;
     } else {
         s.extrapolating_s += dt_s;
-        let estimate = s
-            .reference_decel_mps2
-            .unwrap_or(p.reference_decel_initial_mps2);
         let rate = (estimate
             + p.reference_decel_margin_mps2
             + p.reference_decel_ramp_mps3 * s.extrapolating_s)
             .clamp(0.0, a_max);
-        // `fastest < previous − a_max·dt ≤ previous − rate·dt`, so the
-        // extrapolated reference stays above every wheel.
-        s.reference_speed_mps = previous - rate * dt_s;
+        // Never below the fastest wheel: the rate may have grown by one step's ramp past the
+        // limit the wheel was compared with.
+        s.reference_speed_mps = (previous - rate * dt_s).max(fastest);
     }
 }
 
@@ -543,13 +571,22 @@ fn wheel_command(p: &AbsParams, s: &mut AbsState, i: usize, dt_s: f64) -> Valve 
         if slip > p.slip_rebuild_max_ratio {
             // Slip too high to rebuild, yet the wheel is not spinning up:
             // it may be sitting beyond the friction peak. Hold a while, then
-            // dump again to push it back onto the stable side.
+            // dump again to push it back onto the stable side, if its slip grew meanwhile
+            // (beyond the peak, at a held pressure, it does). A wheel whose slip held still
+            // is stable, and only looks slipped against a reference lifted by a faster wheel
+            // (on a bench, a drum braked less than the others): it rebuilds, below. Dumping
+            // it would let the whole brake run down to nothing.
+            if s.stall_s[i] == 0.0 {
+                s.stall_slip[i] = slip;
+            }
             s.stall_s[i] += dt_s;
-            if s.stall_s[i] > p.stall_hold_max_s {
-                s.stall_s[i] = 0.0;
+            if s.stall_s[i] <= p.stall_hold_max_s {
+                return Valve::Hold;
+            }
+            s.stall_s[i] = 0.0;
+            if slip > s.stall_slip[i] {
                 return start_dump(s, i);
             }
-            return Valve::Hold;
         }
         s.stall_s[i] = 0.0;
         // Recovered: each rebuild starts with a Build pulse, the first one
@@ -607,8 +644,9 @@ pub fn step(
 
     let v_ref = state.reference_speed_mps;
     for (i, &v) in speeds.iter().enumerate() {
+        // The slip the thresholds see: beyond the tolerance (see `slip_speed_tolerance_mps`).
         state.slip_ratio[i] = if v_ref > 0.0 {
-            (v_ref - v) / v_ref
+            (v_ref - v - p.slip_speed_tolerance_mps) / v_ref
         } else {
             0.0
         };
@@ -640,22 +678,40 @@ pub fn step(
     }
 
     // Yaw-moment build-up delay on the front axle.
-    let high_side = match (state.in_control[0], state.in_control[1]) {
-        (true, false) => Some(1),
-        (false, true) => Some(0),
-        _ => None,
-    };
-    match high_side {
+    if state.yaw_high_side.is_none() {
+        // The first hold or dump on one front wheel while the other still builds: holding
+        // back the high side from then on keeps both sides at the pressure they reached together.
+        let limited = |w: usize| state.in_control[w] || cmd[w] != Valve::Build;
+        state.yaw_high_side = match (limited(0), limited(1)) {
+            (true, false) => Some(1),
+            (false, true) => Some(0),
+            _ => None,
+        };
+    }
+    match state.yaw_high_side {
         Some(h) if state.yaw_split_s < p.yaw_delay_time_s => {
             state.yaw_split_s += dt_s;
-            if cmd[h] == Valve::Build {
-                cmd[h] = pulse(
-                    &mut state.yaw_pulse_s,
-                    p.yaw_build_pulse_on_s,
-                    p.yaw_build_pulse_period_s,
-                    dt_s,
-                );
+            // The high side takes the low side's command (select-low on the front axle: the
+            // same valve times from the same start give the same pressure) and builds beyond it
+            // only in the yaw pulses, so its pressure creeps above the low side's instead of
+            // jumping to its own friction limit. Its own dumps still go first. (Its own rebuild
+            // pulses would be out of phase with the low side's, and requiring both would drain
+            // it: it would follow every dump and rarely a build.)
+            let allowance = pulse(&mut state.yaw_pulse_s, p.yaw_build_pulse_on_s, p.yaw_build_pulse_period_s, dt_s);
+            let (own, low) = (cmd[h], cmd[1 - h]);
+            if own == Valve::Dump {
+                // A wheel held to the low side's pressure that needs a dump of its own is on no
+                // better a surface: not split-μ (on a uniform surface one front wheel is merely
+                // dumped first), or it has reached its own limit. The delay ends.
+                state.yaw_split_s = p.yaw_delay_time_s;
             }
+            cmd[h] = if own == Valve::Dump || low == Valve::Dump {
+                Valve::Dump
+            } else if low == Valve::Build || allowance == Valve::Build {
+                Valve::Build
+            } else {
+                Valve::Hold
+            };
         }
         _ => state.yaw_pulse_s = 0.0,
     }
@@ -704,7 +760,8 @@ mod tests {
         }
         assert_eq!(s.reference_speed_mps(), 20.0);
         assert_eq!(s.phase_codes(), [0.0; 4]);
-        assert_eq!(s.slip_ratios(), [0.0; 4]);
+        // No slip, less the tolerance the thresholds allow.
+        assert_eq!(s.slip_ratios(), [-p.slip_speed_tolerance_mps / 20.0; 4]);
     }
 
     #[test]
@@ -724,7 +781,9 @@ mod tests {
 
     #[test]
     fn locking_wheel_is_dumped_within_two_steps() {
-        let p = AbsParams::default();
+        // Each channel on its own: without the yaw delay, which would dump the other front
+        // wheel with the first (select-low on the front axle; tested below).
+        let p = AbsParams { yaw_delay_time_s: 0.0, ..AbsParams::default() };
         for wheel in 0..4 {
             let mut s = AbsState::new(20.0);
             for _ in 0..200 {
@@ -894,23 +953,32 @@ mod tests {
     }
 
     #[test]
-    fn split_mu_delay_ends_when_high_side_enters_control() {
+    fn split_mu_high_side_follows_the_low_side_until_it_needs_its_own_dump() {
         let p = AbsParams::default();
         let mut s = AbsState::new(20.0);
         for _ in 0..10 {
             step(&p, &mut s, [20.0; 4], true, DT_S);
         }
-        // fl locks: fr becomes the limited high side.
-        step(&p, &mut s, [5.0, 20.0, 20.0, 20.0], true, DT_S);
-        let mut limited = false;
-        for _ in 0..20 {
+        // fl locks: fr becomes the high side, and is dumped with it.
+        let v = step(&p, &mut s, [5.0, 20.0, 20.0, 20.0], true, DT_S);
+        assert_eq!((v[0], v[1]), (Valve::Dump, Valve::Dump));
+        // Both recover: fr builds whenever fl does, and beyond that only in its yaw pulses.
+        let (mut limited, mut extra) = (false, 0);
+        for _ in 0..40 {
             let v = step(&p, &mut s, [20.0; 4], true, DT_S);
+            if v[0] == Valve::Build {
+                assert_eq!(v[1], Valve::Build);
+            }
             limited |= v[1] == Valve::Hold;
+            extra += usize::from(v[0] != Valve::Build && v[1] == Valve::Build);
         }
         assert!(limited);
-        // fr locks too, then both recover: no more split, fr pulses only by
+        assert!(extra > 0, "fr never built beyond fl");
+        assert!(s.yaw_split_s < p.yaw_delay_time_s);
+        // fr locks too: a dump of its own ends the delay, and from then on fr pulses only by
         // its own rebuild rule (Build at the start of its pulse).
         step(&p, &mut s, [20.0, 5.0, 20.0, 20.0], true, DT_S);
+        assert!(s.yaw_split_s >= p.yaw_delay_time_s);
         let mut fr = Vec::new();
         for _ in 0..20 {
             fr.push(step(&p, &mut s, [20.0; 4], true, DT_S)[1]);

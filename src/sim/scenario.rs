@@ -733,11 +733,12 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
         for w in 0..4 {
             let drum_speed = (y[w] * b.drum_radius_m).max(0.0);
             let normal = bench::normal_sum_from_cos_n(self.static_load_n[w], input.utilisation[w], self.cos_alpha[w]);
-            let f = self.tyre.forces(y[8 + w], 0.0, drum_speed, normal, mu[w]);
-            fx[w] = f.fx_n;
+            let mut f = self.tyre.forces(y[8 + w], 0.0, drum_speed, normal, mu[w]);
             let circumferential = y[4 + w] * v.wheel_radius_m;
             let steady = tire::slip_ratio(drum_speed, circumferential);
             d[8 + w] = tire::slip_rate(steady, y[8 + w], tire::slip_reference_speed(drum_speed, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
+            f.fx_n = self.tyre.damped_fx_n(f.fx_n, d[8 + w], drum_speed, normal, mu[w]);
+            fx[w] = f.fx_n;
             d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], f.fx_n, input.torques[w], input.drive[w]);
             if input.braking {
                 let accel = bench::drum_acceleration(b, j_mech[w], f.fx_n, y[12 + w]);
@@ -978,10 +979,11 @@ impl Plant<3> for QuarterPlant<'_> {
         let (p, v, b) = (self.p, &self.p.vehicle, &self.p.bench);
         let drum_speed = (y[0] * b.drum_radius_m).max(0.0);
         let normal = bench::normal_sum_from_cos_n(self.load_n, input.utilisation, self.cos_alpha);
-        let f = self.tyre.forces(y[2], 0.0, drum_speed, normal, self.phi_g);
+        let mut f = self.tyre.forces(y[2], 0.0, drum_speed, normal, self.phi_g);
         let circumferential = y[1] * v.wheel_radius_m;
         let steady = tire::slip_ratio(drum_speed, circumferential);
         let d_slip = tire::slip_rate(steady, y[2], tire::slip_reference_speed(drum_speed, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
+        f.fx_n = self.tyre.damped_fx_n(f.fx_n, d_slip, drum_speed, normal, self.phi_g);
         let d_wheel = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[1], f.fx_n, input.torque_nm, 0.0);
         let d_drum = if input.braking && (y[0] > 0.0 || f.fx_n > 0.0) { f.fx_n * b.drum_radius_m / self.j_drum_kgm2 } else { 0.0 };
         ([d_drum, d_wheel, d_slip], f.fx_n)

@@ -107,6 +107,20 @@ pub struct TireParams {
     /// Floor on the speed in the relaxation rate, so the time constant l/u stays finite at
     /// standstill, m/s.
     pub min_speed_mps: f64,
+    /// Longitudinal carcass damping c at standstill, N·s/m: the contact patch's force is the
+    /// carcass spring's (the force–slip curve at the relaxed slip) plus c times the deflection
+    /// rate l_x·ds/dt, within the friction limit μ_0·F_z ([`Tire::damped_fx_n`]). Without it the
+    /// wheel's rotation on the tyre's carcass spring is a mode at ω_n = √(R²·C_κ/(J·l_x)) (about
+    /// 30 Hz here) damped only by the relaxation, ζ = u/(2·l_x·ω_n): 0.16 at 50 km/h and nearly
+    /// none at walking pace, so that every ABS pressure step near standstill set the wheel
+    /// swinging by metres per second about the vehicle speed. 0 turns it off.
+    pub carcass_damping_x_ns_per_m: f64,
+    /// Wheel-centre speed up to which the carcass damping fades out, linearly, m/s. As in the
+    /// low-speed damping of transient tyre models, it tops up the relaxation where that damps
+    /// too little and stays out of the way above: at speed, damping the slip's rise makes a
+    /// braked wheel on low μ glide into deep slip, slowly, instead of running away, and the ABS
+    /// (which sees wheel decelerations) catches it too late. Default 8 m/s.
+    pub carcass_damping_speed_mps: f64,
 }
 
 impl Default for TireParams {
@@ -140,6 +154,10 @@ impl Default for TireParams {
             // Below walking pace the true time constant l/u grows without bound; flooring u here
             // keeps it at most 0.2 s (x) and 0.6 s (y).
             min_speed_mps: 1.0,
+            // ζ ≈ 0.4 for that mode at standstill with the default stiffness and the truck's
+            // wheel (2ζω_n = c·R²/J): a tyre's rubber and carcass damp it within a few cycles.
+            carcass_damping_x_ns_per_m: 1800.0,
+            carcass_damping_speed_mps: 8.0,
         }
     }
 }
@@ -152,6 +170,7 @@ impl TireParams {
     pub fn validate(&self) -> Result<(), String> {
         const STIFFNESS_X: Kind = Kind { noun: "a slip stiffness", unit: "N per unit slip" };
         const STIFFNESS_Y: Kind = Kind { noun: "a cornering stiffness", unit: "N/rad" };
+        const DAMPING: Kind = Kind { noun: "a damping coefficient", unit: "N·s/m" };
         let mut c = Check::new("tire");
         c.above("kx_n_per_unit_slip", self.kx_n_per_unit_slip, 0.0, 1e8, STIFFNESS_X)
             .above("ky_n_per_rad", self.ky_n_per_rad, 0.0, 1e8, STIFFNESS_Y)
@@ -163,7 +182,9 @@ impl TireParams {
             .above("reference_speed_mps", self.reference_speed_mps, 0.0, 100.0, validate::SPEED)
             .within("relaxation_length_x_m", self.relaxation_length_x_m, 0.05, 5.0, validate::LENGTH)
             .within("relaxation_length_y_m", self.relaxation_length_y_m, 0.05, 5.0, validate::LENGTH)
-            .above("min_speed_mps", self.min_speed_mps, 0.0, 5.0, validate::SPEED);
+            .above("min_speed_mps", self.min_speed_mps, 0.0, 5.0, validate::SPEED)
+            .within("carcass_damping_x_ns_per_m", self.carcass_damping_x_ns_per_m, 0.0, 1e5, DAMPING)
+            .above("carcass_damping_speed_mps", self.carcass_damping_speed_mps, 0.0, 100.0, validate::SPEED);
         if c.is_clean() {
             for (field, k) in [("kx_n_per_unit_slip", self.kx_n_per_unit_slip), ("ky_n_per_rad", self.ky_n_per_rad)] {
                 let per_load = k / self.nominal_load_n;
@@ -448,6 +469,26 @@ impl Tire {
         let (fx, fy) = unit_forces(&self.params, slip_ratio, slip_angle_rad, wheel_centre_speed_mps);
         let mu_fz = self.static_per_peak * peak_mu * fz_n;
         TireForces { fx_n: mu_fz * fx, fy_n: mu_fz * fy }
+    }
+}
+
+impl Tire {
+    /// The longitudinal force with the carcass damping: `fx_n` from [`Tire::forces`] at the
+    /// relaxed slip, minus c·l_x·ds/dt (the deflection rate; braking slip is positive and its
+    /// force negative), within ±μ_0·F_z. `slip_rate_per_s` is ds/dt from [`slip_rate`]; the
+    /// damping fades out linearly up to `carcass_damping_speed_mps` of wheel-centre speed.
+    pub fn damped_fx_n(&self, fx_n: f64, slip_rate_per_s: f64, wheel_centre_speed_mps: f64, fz_n: f64, peak_mu: f64) -> f64 {
+        let p = &self.params;
+        let fade = 1.0 - wheel_centre_speed_mps.max(0.0) / p.carcass_damping_speed_mps;
+        if !(p.carcass_damping_x_ns_per_m > 0.0 && fade > 0.0 && fz_n > 0.0 && peak_mu > 0.0) {
+            return fx_n;
+        }
+        let limit = self.static_per_peak * peak_mu * fz_n;
+        // The damper acts through the part of the contact patch that adheres, the more of it
+        // the further the force is from the friction limit: a patch that slides transmits
+        // friction, not damping, and a saturated tyre must still fall to its sliding force.
+        let adhering = (1.0 - fx_n.abs() / limit).clamp(0.0, 1.0);
+        (fx_n - fade * adhering * p.carcass_damping_x_ns_per_m * p.relaxation_length_x_m * slip_rate_per_s).clamp(-limit, limit)
     }
 }
 

@@ -92,16 +92,17 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
         let steer = if w < 2 { input.steer_rad } else { 0.0 };
         let (u_w, v_w) = wheel_centre_speeds(v, s, w, steer);
         let u_w = u_w.max(0.0);
-        let f = tire.forces(s.slip[w], s.slip_angle_rad[w], u_w, fz[w], input.mu[w]);
+        let mut f = tire.forces(s.slip[w], s.slip_angle_rad[w], u_w, fz[w], input.mu[w]);
+        // Relaxation of the slips toward their steady values (eqs. 16–17).
+        let circumferential = s.omega_rps[w] * v.wheel_radius_m;
+        let steady_slip = tire::slip_ratio(u_w, circumferential);
+        d.slip[w] = tire::slip_rate(steady_slip, s.slip[w], tire::slip_reference_speed(u_w, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
+        f.fx_n = tire.damped_fx_n(f.fx_n, d.slip[w], u_w, fz[w], input.mu[w]);
         // Wheel frame to body frame.
         let (sin, cos) = steer.sin_cos();
         out.fx_n[w] = f.fx_n * cos - f.fy_n * sin;
         out.fy_n[w] = f.fx_n * sin + f.fy_n * cos;
         wheel_fx[w] = f.fx_n;
-        // Relaxation of the slips toward their steady values (eqs. 16–17).
-        let circumferential = s.omega_rps[w] * v.wheel_radius_m;
-        let steady_slip = tire::slip_ratio(u_w, circumferential);
-        d.slip[w] = tire::slip_rate(steady_slip, s.slip[w], tire::slip_reference_speed(u_w, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
         let steady_angle = if u_w > p.tire.min_speed_mps { (v_w / u_w).atan() } else { 0.0 };
         d.slip_angle_rad[w] =
             tire::slip_rate(steady_angle, s.slip_angle_rad[w], u_w, p.tire.relaxation_length_y_m, p.tire.min_speed_mps);
