@@ -590,3 +590,26 @@ fn bad_inputs_exit_2_naming_the_item() {
         &["bad_start.toml", "high_mu"],
     );
 }
+
+/// The demo's calibrated truck is what its committed fit file gives: the command in
+/// `docs/paper_truck_fit.toml`, run again, writes the same parameters.
+#[test]
+fn the_committed_paper_truck_is_reproduced_by_its_fit_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = repo_root();
+    let out_path = dir.path().join("truck.toml");
+    let out = brakeval(&[
+        "calibrate",
+        "--target",
+        path_str(&root.join("tests/fixtures/paper_tables/table3_road.csv")),
+        "--fit",
+        path_str(&root.join("docs/paper_truck_fit.toml")),
+        "-o",
+        path_str(&out_path),
+        "--report",
+        path_str(&dir.path().join("truck.fit.md")),
+    ]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    let refitted = load(&out_path);
+    assert_eq!(refitted, SimParams::paper_truck(), "rerun the command in docs/paper_truck_fit.toml");
+}

@@ -5,7 +5,8 @@
 //! the difference table (Table 4), the bench's inertia modes against the road, and the FTP-75
 //! wheel-torque comparison on the UDDS schedule brakeval carries (or another given). Writes the CSV tables, report.md, a
 //! self-contained index.html and the plots (plots/*.svg, plots/*.png) into DIR. With
-//! --params, a parameter file (such as `brakeval calibrate` writes) drives every simulation.
+//! --params, a parameter file (such as `brakeval calibrate` writes) drives every simulation; by
+//! default the paper truck calibrated to the paper's road figures (src/sim/paper_truck.toml).
 
 use std::path::PathBuf;
 
@@ -19,7 +20,7 @@ const EXAMPLES: &str = "\
 Examples:
   brakeval demo
   brakeval demo -o /tmp/demo --udds uddscol.txt
-  brakeval demo -o reports/calibrated --params tests/fixtures/calibrated/paper_truck.toml
+  brakeval demo -o reports/defaults --params empty.toml      # the model's design defaults
 
 The UDDS schedule (the US EPA's uddscol.txt, public domain) is the one brakeval carries
 (src/sim/udds.tsv), unless --udds or the BRAKEVAL_UDDS environment variable names another.";
@@ -35,14 +36,18 @@ pub struct Args {
     /// The UDDS schedule, for the FTP-75 comparison
     #[arg(long, value_name = "FILE")]
     pub udds: Option<PathBuf>,
-    /// Parameter file for every simulation (default: the built-in paper truck)
+    /// Parameter file for every simulation (default: the paper truck calibrated to the paper's
+    /// road figures, src/sim/paper_truck.toml; an empty file gives the model's design defaults)
     #[arg(long, value_name = "FILE.toml")]
     pub params: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<i32> {
     // Read before anything is simulated or written: a bad file is exit 2 with nothing changed.
-    let params = super::simulate::load_params(args.params.as_deref())?;
+    let params = match args.params.as_deref() {
+        Some(path) => super::simulate::load_params(Some(path))?,
+        None => brakeval::sim::params::SimParams::paper_truck(),
+    };
     let udds_path = args.udds.clone().or_else(|| std::env::var_os("BRAKEVAL_UDDS").map(PathBuf::from));
     let udds = match &udds_path {
         Some(path) => {

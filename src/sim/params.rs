@@ -325,6 +325,11 @@ impl SurfaceParams {
     }
 }
 
+/// The paper's light truck as `brakeval calibrate` fitted it to the paper's road figures
+/// (Table 3), the parameter file the demo runs by default: `docs/paper_truck_fit.toml` says how it
+/// was made, `docs/paper_truck.fit.md` how well it fits.
+pub const PAPER_TRUCK_TOML: &str = include_str!("paper_truck.toml");
+
 /// Everything a simulation is parameterised by.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
@@ -342,6 +347,12 @@ pub struct SimParams {
 }
 
 impl SimParams {
+    /// The calibrated paper truck ([`PAPER_TRUCK_TOML`]).
+    pub fn paper_truck() -> SimParams {
+        // A unit test parses and validates the embedded file, so this cannot fail at run time.
+        toml::from_str(PAPER_TRUCK_TOML).expect("the embedded paper truck is a valid parameter file")
+    }
+
     /// Refuse what cannot be simulated: every field of every section is checked (finite, in its
     /// physical range, consistent with the others), and every problem is reported, one per line,
     /// each naming its section, field, value and allowed range.
@@ -439,5 +450,17 @@ mod tests {
         (p.driver.heading_gain, p.driver.yaw_rate_gain_s, p.driver.max_steer_rad) = (0.0, 0.0, 0.0);
         (p.cycle_driver.ki_per_s2, p.cycle_driver.preview_s) = (0.0, 0.0);
         assert_eq!(p.validate(), Ok(()));
+    }
+}
+
+#[cfg(test)]
+mod paper_truck_tests {
+    use super::*;
+
+    #[test]
+    fn the_embedded_paper_truck_is_valid_and_differs_from_the_defaults() {
+        let truck = SimParams::paper_truck();
+        assert_eq!(truck.validate(), Ok(()));
+        assert_ne!(truck, SimParams::default());
     }
 }
