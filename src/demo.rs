@@ -33,11 +33,78 @@ pub struct ConditionTraces {
     pub road: StopTrace,
 }
 
+/// The paper's Tables 2 (bench), 3 (road) and 4 (their difference, %), as CSV.
+pub const PAPER_TABLE2: &str = include_str!("../tests/fixtures/paper_tables/table2_bench.csv");
+pub const PAPER_TABLE3: &str = include_str!("../tests/fixtures/paper_tables/table3_road.csv");
+pub const PAPER_TABLE4: &str = include_str!("../tests/fixtures/paper_tables/table4_difference_pct.csv");
+
+/// The figures the paper's prediction is judged on, and the limit it is judged by, %.
+pub const CHECKED_FIGURES: [&str; 3] = ["braking_time_s", "braking_distance_m", "mfdd_mps2"];
+pub const FIDELITY_LIMIT_PCT: f64 = 10.0;
+
+/// One figure of one condition against the paper: signed relative differences, %.
+#[derive(Debug, Clone)]
+pub struct PaperCheck {
+    pub condition: String,
+    pub figure: &'static str,
+    /// Simulated road against Table 3.
+    pub road_vs_table3_pct: Option<f64>,
+    /// Simulated bench (`em`) against Table 2: the model's prediction, never fitted.
+    pub bench_vs_table2_pct: Option<f64>,
+    /// Simulated bench against simulated road, the analogue of Table 4 (signed here).
+    pub bench_vs_road_pct: Option<f64>,
+    /// Table 4's printed |difference|.
+    pub table4_pct: Option<f64>,
+}
+
+/// A value of a paper table in the layout of `table3_road.csv`.
+pub fn paper_value(table: &str, condition: &str, figure: &str) -> Option<f64> {
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next()?.split(',').collect();
+    let column = header.iter().position(|h| *h == figure)?;
+    lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .find(|cells| cells.first() == Some(&condition))
+        .and_then(|cells| cells.get(column)?.parse().ok())
+}
+
+fn signed_pct(value: Option<f64>, reference: Option<f64>) -> Option<f64> {
+    match (value, reference) {
+        (Some(v), Some(r)) if r != 0.0 => Some((v - r) / r.abs() * 100.0),
+        _ => None,
+    }
+}
+
+/// Each checked figure of each condition against the paper's tables.
+pub fn paper_checks(road: &[ConditionFigures], bench: &[ConditionFigures]) -> Vec<PaperCheck> {
+    let mut checks = Vec::new();
+    for r in road {
+        let b = bench.iter().find(|b| b.condition == r.condition);
+        for figure in CHECKED_FIGURES {
+            let road_value = r.values.get(figure).copied().flatten();
+            let bench_value = b.and_then(|b| b.values.get(figure).copied().flatten());
+            checks.push(PaperCheck {
+                condition: r.condition.clone(),
+                figure,
+                road_vs_table3_pct: signed_pct(road_value, paper_value(PAPER_TABLE3, &r.condition, figure)),
+                bench_vs_table2_pct: signed_pct(bench_value, paper_value(PAPER_TABLE2, &r.condition, figure)),
+                bench_vs_road_pct: signed_pct(bench_value, road_value),
+                table4_pct: paper_value(PAPER_TABLE4, &r.condition, figure),
+            });
+        }
+    }
+    checks
+}
+
 /// The stretch of FTP-75 the paper compares wheel torque over, s.
 pub const CYCLE_PLOT_S: (f64, f64) = (0.0, 50.0);
 
 #[derive(Debug, Clone)]
 pub struct Demo {
+    /// What the simulations were parameterised by, in words.
+    pub parameters: String,
+    /// The surfaces' peak adhesion coefficients (high, low) the runs used.
+    pub surface_mu: (f64, f64),
     pub road: Vec<ConditionFigures>,
     pub bench: Vec<ConditionFigures>,
     pub differences: Vec<Difference>,
@@ -49,6 +116,8 @@ pub struct Demo {
     pub drums: Vec<DrumTrace>,
     /// Wheel torque over [`CYCLE_PLOT_S`]: the road, then each bench mode.
     pub cycle_torque: Option<Vec<Series>>,
+    /// The checked figures against the paper's tables.
+    pub paper_checks: Vec<PaperCheck>,
 }
 
 fn figures_of(run: &crate::run::Run, what: &str) -> Result<ConditionFigures> {
@@ -78,8 +147,9 @@ fn front_rear_gap_kmh(run: &crate::run::Run) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Run the demo. `udds` enables the FTP-75 comparison.
-pub fn run(params: &SimParams, udds: Option<&sim::cycle::Schedule>) -> Result<Demo> {
+/// Run the demo. `parameters` says in words what `params` is (for the report); `udds` enables
+/// the FTP-75 comparison.
+pub fn run(params: &SimParams, parameters: &str, udds: Option<&sim::cycle::Schedule>) -> Result<Demo> {
     let mut road = Vec::new();
     let mut bench = Vec::new();
     let mut warnings = Vec::new();
@@ -131,5 +201,19 @@ pub fn run(params: &SimParams, udds: Option<&sim::cycle::Schedule>) -> Result<De
             Some(rows)
         }
     };
-    Ok(Demo { road, bench, differences, modes, cycle, warnings, traces: condition_traces, drums, cycle_torque })
+    let paper_checks = paper_checks(&road, &bench);
+    Ok(Demo {
+        parameters: parameters.to_string(),
+        surface_mu: (params.surface.high_mu, params.surface.low_mu),
+        road,
+        bench,
+        differences,
+        modes,
+        cycle,
+        warnings,
+        traces: condition_traces,
+        drums,
+        cycle_torque,
+        paper_checks,
+    })
 }

@@ -44,9 +44,12 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<i32> {
     // Read before anything is simulated or written: a bad file is exit 2 with nothing changed.
-    let params = match args.params.as_deref() {
-        Some(path) => super::simulate::load_params(Some(path))?,
-        None => brakeval::sim::params::SimParams::paper_truck(),
+    let (params, parameters) = match args.params.as_deref() {
+        Some(path) => (super::simulate::load_params(Some(path))?, format!("the parameter file {}", path.display())),
+        None => (
+            brakeval::sim::params::SimParams::paper_truck(),
+            "the light truck of the paper's Table 1 calibrated to its road figures (Table 3): src/sim/paper_truck.toml".to_string(),
+        ),
     };
     let udds_path = args.udds.clone().or_else(|| std::env::var_os("BRAKEVAL_UDDS").map(PathBuf::from));
     let udds = match &udds_path {
@@ -60,7 +63,7 @@ pub fn run(args: Args) -> Result<i32> {
     let dir = &args.output;
     // Fail before the simulations, not after, when the directory cannot be made.
     std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")))?;
-    let demo = brakeval::demo::run(&params, udds.as_ref())?;
+    let demo = brakeval::demo::run(&params, &parameters, udds.as_ref())?;
     let mut tables = vec![
         ("table3_road.csv".to_string(), out::figures_csv(&demo.road)),
         ("table2_bench.csv".to_string(), out::figures_csv(&demo.bench)),
