@@ -1,12 +1,12 @@
-//! Fidelity of the simulator against the paper: the three surfaces on the road and on the bench
-//! (`em`, and `coupled`), run through `metrics`, next to the paper's Table 3 (road) and Table 2
-//! (bench), and simulated bench against simulated road.
+//! Fidelity of the simulator against the paper: the calibrated paper truck (the demo's default)
+//! on the three surfaces on the road and on the bench (`em`, and `coupled`), each condition the
+//! mean of the calibration's pedal-apply repeats run through `metrics`, next to the paper's
+//! Table 3 (road) and Table 2 (bench), and simulated bench against simulated road.
 //!
 //! `cargo bench --bench fidelity` prints the Markdown table kept in the README.
 
-use brakeval::config::MetricsConfig;
-use brakeval::metrics::{compute, StopMetrics};
-use brakeval::sim::{simulate, InertiaMode, Rig, Scenario, SimParams, Surface};
+use brakeval::calibrate::mean_figures;
+use brakeval::sim::{InertiaMode, Rig, Scenario, SimParams, Surface};
 
 /// The paper's Tables 2 (bench) and 3 (road): time s, distance m, MFDD m/s², per surface.
 fn paper(table: &str, surface: Surface) -> [f64; 3] {
@@ -19,10 +19,9 @@ fn paper(table: &str, surface: Surface) -> [f64; 3] {
 
 fn figures(rig: Rig, surface: Surface) -> [f64; 3] {
     let sc = Scenario { rig, surface, ..Scenario::default() };
-    let outcome = simulate(&SimParams::default(), &sc).expect("simulates");
-    let stops: Vec<StopMetrics> = compute(&outcome.run, &MetricsConfig::default()).expect("metrics");
-    let s = &stops[0];
-    [s.braking_time_s.unwrap_or(f64::NAN), s.braking_distance_m.unwrap_or(f64::NAN), s.mfdd_mps2.unwrap_or(f64::NAN)]
+    let mean = mean_figures(&SimParams::paper_truck(), &sc, surface.name()).expect("simulates");
+    let get = |f: &str| mean.values.get(f).copied().flatten().unwrap_or(f64::NAN);
+    [get("braking_time_s"), get("braking_distance_m"), get("mfdd_mps2")]
 }
 
 fn pct(a: f64, b: f64) -> String {

@@ -120,15 +120,23 @@ pub struct Demo {
     pub paper_checks: Vec<PaperCheck>,
 }
 
-fn figures_of(run: &crate::run::Run, what: &str) -> Result<ConditionFigures> {
-    Ok(figures_and_trace(run, what)?.0)
-}
-
-fn figures_and_trace(run: &crate::run::Run, what: &str) -> Result<(ConditionFigures, StopTrace)> {
+/// The nominal stop's traces, for the plots.
+fn trace_of(run: &crate::run::Run, what: &str) -> Result<StopTrace> {
     let cfg = MetricsConfig::default();
     let stops = crate::metrics::compute(run, &cfg)?;
     let stop = stops.first().ok_or_else(|| Error::input(what, "the simulated run has no stop"))?;
-    Ok((ConditionFigures::from_stop(stop), traces::of_stop(run, stop, &cfg)?))
+    traces::of_stop(run, stop, &cfg)
+}
+
+/// A condition's figures as the calibration takes them: the mean over
+/// [`crate::calibrate::REPEATS`] stops whose pedal apply time is spread by a few per cent, since
+/// one stop's figures move by a few per cent with the phase of its ABS cycles. The plots show
+/// the nominal stop.
+fn mean_figures(params: &SimParams, rig: Rig, surface: Surface) -> Result<ConditionFigures> {
+    let base = Scenario { rig, surface, ..Scenario::default() };
+    let mut figures = crate::calibrate::mean_figures(params, &base, surface.name()).map_err(|m| Error::usage("demo", m))?;
+    figures.condition = surface.name().to_string();
+    Ok(figures)
 }
 
 fn simulate_stop(params: &SimParams, rig: Rig, surface: Surface) -> Result<sim::Outcome> {
@@ -158,10 +166,10 @@ pub fn run(params: &SimParams, parameters: &str, udds: Option<&sim::cycle::Sched
         let r = simulate_stop(params, Rig::Road, surface)?;
         let b = simulate_stop(params, Rig::Bench(InertiaMode::Em), surface)?;
         warnings.extend(b.warnings.iter().map(|w| format!("bench {}: {w}", surface.name())));
-        let (road_figures, road_trace) = figures_and_trace(&r.run, "road")?;
-        let (bench_figures, bench_trace) = figures_and_trace(&b.run, "bench")?;
-        road.push(road_figures);
-        bench.push(bench_figures);
+        let road_trace = trace_of(&r.run, "road")?;
+        let bench_trace = trace_of(&b.run, "bench")?;
+        road.push(mean_figures(params, Rig::Road, surface)?);
+        bench.push(mean_figures(params, Rig::Bench(InertiaMode::Em), surface)?);
         condition_traces.push(ConditionTraces { bench: bench_trace, road: road_trace });
     }
     let differences = compare::differences(&bench, &road)?;
@@ -172,7 +180,7 @@ pub fn run(params: &SimParams, parameters: &str, udds: Option<&sim::cycle::Sched
     for mode in [InertiaMode::Mech, InertiaMode::Em, InertiaMode::Coupled] {
         let outcome = simulate_stop(params, Rig::Bench(mode), Surface::High)?;
         drums.extend(traces::drums_of(&outcome.run, mode.name()));
-        let mut figures = figures_of(&outcome.run, mode.name())?;
+        let mut figures = mean_figures(params, Rig::Bench(mode), Surface::High)?;
         figures.condition = "high".into();
         let differences = compare::differences(std::slice::from_ref(&figures), std::slice::from_ref(&road_high))?;
         figures.condition = mode.name().into();

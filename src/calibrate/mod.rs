@@ -340,6 +340,13 @@ pub fn simulate_figures(
         rate_hz,
         ..Scenario::default()
     };
+    mean_figures(params, &base, target.condition)
+}
+
+/// The figures of `base`'s stop as the mean over [`REPEATS`] stops whose pedal apply time is
+/// spread over ±[`PEDAL_RAMP_SPREAD`] (a figure missing from any repeat is missing). `what`
+/// names the stop in a message.
+pub fn mean_figures(params: &SimParams, base: &Scenario, what: &str) -> std::result::Result<ConditionFigures, String> {
     let mut sum: Option<ConditionFigures> = None;
     for i in 0..REPEATS {
         // Evenly from −spread to +spread.
@@ -350,7 +357,7 @@ pub fn simulate_figures(
             .map_err(|e| e.to_string())?;
         let stop = stops
             .first()
-            .ok_or_else(|| format!("the simulated {} stop has no stop", target.condition))?;
+            .ok_or_else(|| format!("the simulated {what} stop has no stop"))?;
         let figures = ConditionFigures::from_stop(stop);
         sum = Some(match sum {
             None => figures,

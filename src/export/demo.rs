@@ -131,12 +131,15 @@ pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>
         ],
         blocks: Vec::new(),
     };
-    r.push(Block::Text(
-        "Each run is simulated and measured through `brakeval metrics`. The CSV tables beside this report are its data; \
+    r.push(Block::Text(format!(
+        "Each run is simulated and measured through `brakeval metrics`. A condition's figures are the mean of {} stops whose \
+         pedal apply time is spread over ±{:.0} %, as the calibration takes them (one stop's figures move by a few per cent \
+         with the phase of its ABS cycles); the plots show the nominal stop. The CSV tables beside this report are its data; \
          the test suite regenerates them and checks them against these copies, so a change in the physics or the metrics \
-         shows up as a diff."
-            .into(),
-    ));
+         shows up as a diff.",
+        crate::calibrate::REPEATS,
+        crate::calibrate::PEDAL_RAMP_SPREAD * 100.0
+    )));
     r.push(Block::Heading("Road (the analogue of the paper's Table 3)".into()));
     r.push(Block::Table(figures_table(&demo.road, PAPER_TABLE3)));
     r.push(Block::Heading("Bench, em (the analogue of Table 2)".into()));
