@@ -26,6 +26,8 @@ struct Measured {
 }
 
 /// Run a command to completion; wall time and the child's peak resident memory.
+// The child is reaped by `wait4`, which `Child::wait` cannot replace: it also returns the rusage.
+#[allow(clippy::zombie_processes)]
 fn measure(cmd: &mut Command) -> Measured {
     let start = Instant::now();
     let child = cmd.stdout(std::process::Stdio::null()).spawn().expect("spawn");

@@ -403,8 +403,7 @@ fn blank_time_cell_is_rejected() {
 
 fn plain_run(speed_mps: impl Fn(f64) -> f64, trigger: impl Fn(f64) -> f64) -> Run {
     let time_s: Vec<f64> = (0..300).map(|i| i as f64 / 100.0).collect();
-    let mut run = Run::default();
-    run.meta = RunMeta { source: Some(Source::Road), mu: Some(SurfaceMu::uniform(0.8)), ..Default::default() };
+    let mut run = Run { meta: RunMeta { source: Some(Source::Road), mu: Some(SurfaceMu::uniform(0.8)), ..Default::default() }, ..Run::default() };
     run.signals.insert(Signal::VehicleSpeed, time_s.iter().map(|&t| speed_mps(t)).collect());
     run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| trigger(t)).collect());
     run.time_s = time_s;

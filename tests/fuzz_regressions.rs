@@ -118,7 +118,7 @@ fn inspect_checks_the_records_inside_a_chunk_too() {
     // An attachment index inside a chunk (with the chunk's CRC right) whose name claims 909 MB:
     // the mcap crate's chunk reader parsed it, reserving that, before the CRC was checked.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mcap_inspect/oom-attachment-index-in-chunk.mcap");
-    let error = brakeval::inspect::inspect(&path).err().expect("a damaged log").to_string();
+    let error = brakeval::inspect::inspect(&path).expect_err("a damaged log").to_string();
     assert!(error.contains("at the chunk at byte offset 46, its record 1: the attachment index record's name claims 908722176 bytes, but only 6104 of the record's 6148 are left: the chunk is damaged"), "{error}");
 }
 
@@ -128,7 +128,7 @@ fn a_metadata_map_is_checked_pair_by_pair_as_the_crate_reads_it() {
     // whose length (the bytes "prot") claimed 1.95 GB, and reserved it. The check walked the map
     // entry by entry and stopped at its end, before that value.
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mcap_inspect/oom-metadata-value-after-the-map-end.mcap");
-    let error = brakeval::inspect::inspect(&path).err().expect("a damaged log").to_string();
+    let error = brakeval::inspect::inspect(&path).expect_err("a damaged log").to_string();
     assert!(error.contains("at byte offset 42: cannot parse the record (opcode 0x0c): the metadata record's metadata value 3 claims 1953460848 bytes"), "{error}");
 }
 

@@ -231,7 +231,8 @@ fn csv_without_line_ends(dir: &Path) {
 #[test]
 fn hostile_inputs_fail_cleanly_within_bounded_memory() {
     let dir = scratch();
-    let cases: [(&str, fn(&Path)); 7] = [
+    type Case = (&'static str, fn(&Path));
+    let cases: [Case; 7] = [
         ("zstd bomb claiming a small chunk", zstd_bomb_claiming_a_small_chunk),
         ("zstd bomb claiming the largest chunk accepted", zstd_bomb_claiming_the_largest_chunk_accepted),
         ("lz4 bomb", lz4_bomb),

@@ -154,8 +154,11 @@ pub fn protobuf_message(data: &[u8]) {
     exercise_fixture(pick(schemas, name), message);
 }
 
+/// A fuzz target: its name and the function it runs on an input.
+pub type Target = (&'static str, fn(&[u8]));
+
 /// Every target, by name.
-pub const TARGETS: [(&str, fn(&[u8])); 9] = [
+pub const TARGETS: [Target; 9] = [
     ("mcap_ingest", mcap_ingest),
     ("mcap_inspect", mcap_inspect),
     ("csv_ingest", csv_ingest),

@@ -135,17 +135,17 @@ struct Scale {
 }
 
 impl Scale {
-    fn bounded(&self) -> bool {
+    fn bounded(self) -> bool {
         self.range.is_finite()
     }
-    fn to_internal(&self, x: f64) -> f64 {
+    fn to_internal(self, x: f64) -> f64 {
         if self.bounded() {
             (x - self.lo) / self.range
         } else {
             x
         }
     }
-    fn to_external(&self, u: f64) -> f64 {
+    fn to_external(self, u: f64) -> f64 {
         if self.bounded() {
             // Exactly on the bounds at u = 0 and u = 1, whatever the rounding.
             if u <= 0.0 {

@@ -171,8 +171,9 @@ fn condition_of_log(path: &Path, run: &crate::run::Run) -> Result<(&'static str,
 
 /// Measure road logs with the project's metrics and average each condition's stops.
 pub fn read_logs(paths: &[&Path], ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<Targets> {
-    let mut sums: BTreeMap<&'static str, (Surface, usize, BTreeMap<&'static str, (f64, usize)>)> =
-        BTreeMap::new();
+    // Per condition: its surface, the logs read, and per figure the sum and count of its values.
+    type FigureSums = BTreeMap<&'static str, (f64, usize)>;
+    let mut sums: BTreeMap<&'static str, (Surface, usize, FigureSums)> = BTreeMap::new();
     for path in paths {
         let label = path.display().to_string();
         let run = crate::ingest::read_run(path, ingest)?;

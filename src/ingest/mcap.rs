@@ -513,22 +513,22 @@ pub fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> std
         reader.take(declared + 1).read_to_end(buf).map(|_| ()).map_err(|e| format!("{codec} decompression failed: {e}; the chunk is damaged"))
     };
     match header.compression.as_str() {
-        "" => buf.extend_from_slice(&data),
+        "" => buf.extend_from_slice(data),
         // In one call, into the buffer reserved for the declared size, when that size is one the
         // compressed data could plausibly expand to: zstd then fails rather than write past it.
         "zstd" if buf.capacity() as u64 >= declared => {
             let mut decompressor = zstd::bulk::Decompressor::new().map_err(|e| format!("cannot start zstd decompression: {e}"))?;
             decompressor
-                .decompress_to_buffer(&data[..], &mut buf)
+                .decompress_to_buffer(data, &mut buf)
                 .map_err(|e| format!("zstd decompression failed: {e}; the chunk is damaged or decompresses to more than the {declared} bytes its header says"))?;
         }
         "zstd" => {
-            let mut decoder = zstd::stream::read::Decoder::with_buffer(&data[..])
+            let mut decoder = zstd::stream::read::Decoder::with_buffer(data)
                 .map_err(|e| format!("cannot start zstd decompression: {e}"))?;
             read(&mut decoder, &mut buf, "zstd")?;
         }
         "lz4" => {
-            let mut decoder = lz4::Decoder::new(&data[..]).map_err(|e| format!("cannot start lz4 decompression: {e}"))?;
+            let mut decoder = lz4::Decoder::new(data).map_err(|e| format!("cannot start lz4 decompression: {e}"))?;
             read(&mut decoder, &mut buf, "lz4")?;
         }
         other => {
@@ -1076,8 +1076,7 @@ impl<'a> Reader<'a> {
     }
 
     fn into_run(self, options: &IngestOptions) -> Result<Run> {
-        let mut run = Run::default();
-        run.meta = run_meta(&lock(&self.metadata), self.label)?;
+        let mut run = Run { meta: run_meta(&lock(&self.metadata), self.label)?, ..Run::default() };
         let mut topics: Vec<(usize, TopicData)> = self.data.into_iter().enumerate().collect();
         for (i, data) in topics.iter_mut() {
             let plan = &self.plans[*i];

@@ -221,8 +221,10 @@ impl LogSpec {
             let (p, braking) = self.profile_at(t);
             if braking && t < p.t_standstill() && p.speed(t) > 0.5 { SLIPS[w].at(t, p.t_b()) } else { 0.0 }
         };
-        let mut run = Run::default();
-        run.meta = RunMeta { source: Some(self.source), mu: self.mu.map(SurfaceMu::uniform), condition: Some("synthetic".into()), ..Default::default() };
+        let mut run = Run {
+            meta: RunMeta { source: Some(self.source), mu: self.mu.map(SurfaceMu::uniform), condition: Some("synthetic".into()), ..Default::default() },
+            ..Run::default()
+        };
         match self.source {
             Source::Road => {
                 run.signals.insert(Signal::VehicleSpeed, speed.iter().map(|&v| noisy(v)).collect());
