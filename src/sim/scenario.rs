@@ -594,7 +594,8 @@ struct BenchInput {
     braking: bool,
     torques: [f64; 4],
     drive: [f64; 4],
-    utilisation: [f64; 4],
+    /// ΣN of each quarter from the last step's utilisation (eqs. 1–2): fixed over the step.
+    normal: [f64; 4],
 }
 
 impl<'a> BenchPlant<'a> {
@@ -714,7 +715,8 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
         let braking = self.sc.cycle.is_some() || command.triggered;
         // In a stop the bench's motors hold the speed before the trigger; no one drives the wheels.
         let drive = if self.sc.cycle.is_some() { rear_drive_torques(command.drive_force_n, p.vehicle.wheel_radius_m) } else { [0.0; 4] };
-        BenchInput { pedal_n: command.pedal_n, triggered: command.triggered, braking, torques: self.hyd.torques(p), drive, utilisation: self.utilisation }
+        let normal = std::array::from_fn(|w| bench::normal_sum_from_cos_n(self.static_load_n[w], self.utilisation[w], self.cos_alpha[w]));
+        BenchInput { pedal_n: command.pedal_n, triggered: command.triggered, braking, torques: self.hyd.torques(p), drive, normal }
     }
 
     // The quarter dynamics; `braking` switches the motors from speed to torque mode.
@@ -722,7 +724,6 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
         let (p, v, b) = (self.p, &self.p.vehicle, &self.p.bench);
         let (j_mech, torque_limit, mu) = (&self.j_mech_kgm2, self.torque_limit_nm, &self.mu);
         let mut d = [0.0; BENCH_N];
-        let mut fx = [0.0; 4];
         // The dynamic loads only `em` needs, worked out once per evaluation when it does.
         let loads = if input.braking && self.mode == InertiaMode::Em {
             let measured_decel = -(y[16] + y[17] + y[18] + y[19]) / 4.0;
@@ -730,17 +731,17 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
         } else {
             [0.0; 4]
         };
+        let drum_speeds: [f64; 4] = std::array::from_fn(|w| (y[w] * b.drum_radius_m).max(0.0));
+        let slips = [y[8], y[9], y[10], y[11]];
+        let fx = self.tyre.fx_straight(&slips, &drum_speeds, &input.normal, mu);
         for w in 0..4 {
-            let drum_speed = (y[w] * b.drum_radius_m).max(0.0);
-            let normal = bench::normal_sum_from_cos_n(self.static_load_n[w], input.utilisation[w], self.cos_alpha[w]);
-            let f = self.tyre.forces(y[8 + w], 0.0, drum_speed, normal, mu[w]);
-            fx[w] = f.fx_n;
+            let drum_speed = drum_speeds[w];
             let circumferential = y[4 + w] * v.wheel_radius_m;
             let steady = tire::slip_ratio(drum_speed, circumferential);
             d[8 + w] = tire::slip_rate(steady, y[8 + w], tire::slip_reference_speed(drum_speed, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
-            d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], f.fx_n, input.torques[w], input.drive[w]);
+            d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], fx[w], input.torques[w], input.drive[w]);
             if input.braking {
-                let accel = bench::drum_acceleration(b, j_mech[w], f.fx_n, y[12 + w]);
+                let accel = bench::drum_acceleration(b, j_mech[w], fx[w], y[12 + w]);
                 d[w] = if y[w] > 0.0 || accel > 0.0 { accel } else { 0.0 };
                 // The compensation's measurement: the drum's surface acceleration, low-passed.
                 d[16 + w] = (d[w] * b.drum_radius_m - y[16 + w]) / b.decel_filter_s;
@@ -812,7 +813,7 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
                 self.saturated += 1;
             }
             // f = F_x/ΣN for the next step's normal forces (eqs. 1–2).
-            let normal = bench::normal_sum_from_cos_n(self.static_load_n[w], self.utilisation[w], self.cos_alpha[w]);
+            let normal = input.normal[w];
             self.utilisation[w] = if normal > 0.0 { (fx[w].abs() / normal).min(1.5) } else { 0.0 };
         }
         y[20] = y[20].max(0.0);

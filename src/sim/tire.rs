@@ -215,7 +215,7 @@ pub fn normalised_force(relative_slip: f64, curvature_e1: f64) -> f64 {
     let e1 = curvature_e1;
     let exponent = phi + e1 * phi * phi + (e1 * e1 + 1.0 / 12.0) * phi * phi * phi;
     // exp_m1 keeps F̄ ≈ φ accurate at small slip.
-    -(-exponent).exp_m1()
+    saturating_one_minus_exp(exponent)
 }
 
 /// Sliding speed of the contact, √((u − ωR)² + (u·tan θ)²), m/s, from the slip ratio (either sign)
@@ -448,6 +448,72 @@ impl Tire {
         let (fx, fy) = unit_forces(&self.params, slip_ratio, slip_angle_rad, wheel_centre_speed_mps);
         let mu_fz = self.static_per_peak * peak_mu * fz_n;
         TireForces { fx_n: mu_fz * fx, fy_n: mu_fz * fy }
+    }
+}
+
+impl Tire {
+    /// F_x of four tyres without slip angle (the bench's quarters), side by side: bit for bit
+    /// `self.forces(slip[i], 0.0, speed[i], fz[i], peak_mu[i]).fx_n`, the same operations in the
+    /// same order, but laid out lane by lane so that the four divisions of each stage issue
+    /// together instead of one tyre's chain of divisions and exponentials waiting on the last.
+    /// Without a slip angle the lateral slip is −0, its share of the resultant is ±0, and
+    /// [`sliding_speed_mps`] and the resultant's norm are |·| of the longitudinal ones.
+    pub fn fx_straight(&self, slip: &[f64; 4], speed: &[f64; 4], fz_n: &[f64; 4], peak_mu: &[f64; 4]) -> [f64; 4] {
+        let p = &self.params;
+        let scale = p.stiffness_reference_mu * p.nominal_load_n;
+        let r = p.sliding_friction_ratio;
+        let e1 = p.curvature_e1;
+        let cubic = e1 * e1 + 1.0 / 12.0;
+        let s: [f64; 4] = std::array::from_fn(|i| slip[i].clamp(-1.0, 1.0));
+        let u: [f64; 4] = std::array::from_fn(|i| speed[i].max(0.0));
+        // S_x = n_x/d: d = ωR/u in braking, 1 in driving (see `unit_forces`).
+        let d: [f64; 4] = std::array::from_fn(|i| if s[i] >= 0.0 { 1.0 - s[i] } else { 1.0 });
+        let w_x: [f64; 4] = std::array::from_fn(|i| p.kx_n_per_unit_slip * -s[i] / scale);
+        let w: [f64; 4] = std::array::from_fn(|i| w_x[i].abs());
+        let sliding: [f64; 4] = std::array::from_fn(|i| {
+            let (s, u) = (s[i], u[i]);
+            let longitudinal = if s >= 0.0 {
+                s * u
+            } else if s > -1.0 {
+                -s * u / (1.0 + s)
+            } else {
+                f64::INFINITY
+            };
+            // u·tan 0 is 0 but for an infinite speed, where `sliding_speed_mps` takes the hypot.
+            hypot_exact(longitudinal, u * 0.0)
+        });
+        let decay_exponent: [f64; 4] = std::array::from_fn(|i| -sliding[i].max(0.0) / p.friction_decay_speed_mps);
+        let mut decay = [0.0; 4];
+        for i in 0..4 {
+            decay[i] = r + (1.0 - r) * decay_exponent[i].exp();
+        }
+        let phi: [f64; 4] = std::array::from_fn(|i| (w[i] / (d[i] * decay[i])).clamp(0.0, PHI_SATURATED));
+        let exponent: [f64; 4] = std::array::from_fn(|i| phi[i] + e1 * phi[i] * phi[i] + cubic * phi[i] * phi[i] * phi[i]);
+        let mut resultant = [0.0; 4];
+        for i in 0..4 {
+            resultant[i] = saturating_one_minus_exp(exponent[i]) * decay[i];
+        }
+        std::array::from_fn(|i| {
+            if !(fz_n[i] > 0.0 && peak_mu[i] > 0.0) {
+                return 0.0;
+            }
+            let mu_fz = self.static_per_peak * peak_mu[i] * fz_n[i];
+            // No slip: no force (`unit_forces` returns before dividing by w = 0).
+            let unit = if w[i] == 0.0 { 0.0 } else { resultant[i] * w_x[i] / w[i] };
+            mu_fz * unit
+        })
+    }
+}
+
+/// 1 − e^(−x) as [`normalised_force`] computes it, −expm1(−x), without the call where the answer
+/// is exactly 1: for x > 40, e^(−x) < 2⁻⁵⁷ is below half an ulp of 1 (glibc's expm1 returns
+/// −1 from −56·ln 2 ≈ −38.8 on), as for every wheel near lock.
+#[inline]
+fn saturating_one_minus_exp(x: f64) -> f64 {
+    if x > 40.0 {
+        1.0
+    } else {
+        -(-x).exp_m1()
     }
 }
 
@@ -722,6 +788,47 @@ mod tests {
         for (s, a, u, mu) in [(0.1, 0.0, 13.9, 0.78), (0.5, 0.05, 8.0, 0.27), (1.0, -0.1, 3.0, 0.5), (-0.2, 0.0, 10.0, 0.78)] {
             let (a1, b1) = (forces(&p(), s, a, u, 6000.0, mu), tire.forces(s, a, u, 6000.0, mu));
             assert!(rel_close(a1.fx_n, b1.fx_n, 1e-12) && rel_close(a1.fy_n, b1.fy_n, 1e-12) || (a1.fx_n - b1.fx_n).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn the_four_lane_straight_tyre_is_the_scalar_one_bit_for_bit() {
+        let tire = Tire::new(p());
+        let mut slips: Vec<f64> = (0..=400).map(|i| -1.0 + i as f64 * 0.005).collect();
+        slips.extend([-1.5, 1.5, 1.0 - 1e-9, 1e-300, -1e-300, -0.0, 0.999_999, f64::NAN]);
+        let speeds = [0.0, -0.0, -3.0, 1e-9, 0.3, 5.0, 50.0 * KMH, 31.0, 80.0, f64::INFINITY];
+        let loads = [6000.0, 0.0, -10.0, 7200.5, 1e-3];
+        let mus = [0.78, 0.27, 0.0, 1.0];
+        let mut lanes = Vec::new();
+        for &s in &slips {
+            for &u in &speeds {
+                for (k, &fz) in loads.iter().enumerate() {
+                    lanes.push((s, u, fz, mus[(k + lanes.len()) % mus.len()]));
+                }
+            }
+        }
+        let mut checked = 0;
+        for four in lanes.chunks_exact(4) {
+            let slip = std::array::from_fn(|i| four[i].0);
+            let speed = std::array::from_fn(|i| four[i].1);
+            let fz = std::array::from_fn(|i| four[i].2);
+            let mu = std::array::from_fn(|i| four[i].3);
+            let fast = tire.fx_straight(&slip, &speed, &fz, &mu);
+            for i in 0..4 {
+                let scalar = tire.forces(slip[i], 0.0, speed[i], fz[i], mu[i]).fx_n;
+                let same = fast[i].to_bits() == scalar.to_bits() || (fast[i].is_nan() && scalar.is_nan());
+                assert!(same, "s {} u {} fz {} μ {}: {} vs {scalar}", slip[i], speed[i], fz[i], mu[i], fast[i]);
+                checked += 1;
+            }
+        }
+        assert!(checked > 10_000);
+    }
+
+    #[test]
+    fn one_minus_exp_saturates_where_expm1_does() {
+        for x in [0.0, 1e-300, 1e-8, 0.5, 3.0, 20.0, 38.0, 38.9, 39.99, 40.0, 40.01, 41.0, 1e3, 1e9, f64::INFINITY] {
+            let direct = -(-x).exp_m1();
+            assert_eq!(saturating_one_minus_exp(x).to_bits(), direct.to_bits(), "x = {x}");
         }
     }
 
