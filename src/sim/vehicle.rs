@@ -64,9 +64,13 @@ fn wheel_position(p: &VehicleParams, w: usize) -> (f64, f64) {
 /// Wheel-centre speed along the wheel (eq. 8) and across it, in the wheel's frame turned by
 /// `steer_rad`, m/s.
 pub fn wheel_centre_speeds(p: &VehicleParams, s: &BodyState, w: usize, steer_rad: f64) -> (f64, f64) {
+    wheel_centre_speeds_turned(p, s, w, steer_rad.sin_cos())
+}
+
+/// [`wheel_centre_speeds`] from (sin δ, cos δ), worked out once for the wheels that share δ.
+fn wheel_centre_speeds_turned(p: &VehicleParams, s: &BodyState, w: usize, (sin, cos): (f64, f64)) -> (f64, f64) {
     let (x, y) = wheel_position(p, w);
     let (along, across) = (s.u_mps - s.yaw_rate_rps * y, s.v_mps + s.yaw_rate_rps * x);
-    let (sin, cos) = steer_rad.sin_cos();
     (along * cos + across * sin, -along * sin + across * cos)
 }
 
@@ -88,13 +92,14 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
     let mut d = BodyState::default();
     let mut out = BodyOutputs { fz_n: fz, ..Default::default() };
     let mut wheel_fx = [0.0; 4];
+    // sin and cos of the front wheels' steering, once; the rear wheels' are those of 0, exactly.
+    let front_turn = input.steer_rad.sin_cos();
     for w in 0..4 {
-        let steer = if w < 2 { input.steer_rad } else { 0.0 };
-        let (u_w, v_w) = wheel_centre_speeds(v, s, w, steer);
+        let (sin, cos) = if w < 2 { front_turn } else { (0.0, 1.0) };
+        let (u_w, v_w) = wheel_centre_speeds_turned(v, s, w, (sin, cos));
         let u_w = u_w.max(0.0);
         let f = tire.forces(s.slip[w], s.slip_angle_rad[w], u_w, fz[w], input.mu[w]);
         // Wheel frame to body frame.
-        let (sin, cos) = steer.sin_cos();
         out.fx_n[w] = f.fx_n * cos - f.fy_n * sin;
         out.fy_n[w] = f.fx_n * sin + f.fy_n * cos;
         wheel_fx[w] = f.fx_n;
@@ -147,6 +152,12 @@ mod tests {
 
     fn no_brake() -> BodyInput {
         BodyInput { brake_torque_nm: [0.0; 4], drive_torque_nm: [0.0; 4], hold_force_n: 0.0, mu: [0.78; 4], steer_rad: 0.0, ax_mps2: 0.0, ay_mps2: 0.0 }
+    }
+
+    #[test]
+    fn sin_and_cos_of_no_steering_are_exactly_0_and_1() {
+        assert_eq!(0.0f64.sin_cos(), (0.0, 1.0));
+        assert_eq!(0.0f64.sin_cos().0.to_bits(), 0.0f64.to_bits());
     }
 
     #[test]
