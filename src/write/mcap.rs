@@ -6,14 +6,13 @@ use std::collections::BTreeMap;
 use std::io::{Seek, Write};
 use std::path::Path;
 
-use mcap::records::{MessageHeader, Metadata};
-use mcap::{Compression, WriteOptions};
 
 use crate::error::Result;
 use crate::ingest::mcap::{default_topic, RUN_METADATA};
 use crate::run::{Quantity, Run, RunMeta, Signal};
 use crate::write::sink::{Columns, RowSink, RunHeader};
 use crate::write::csv::push_number;
+use crate::write::mcap_writer::{Codec, McapWriter};
 use crate::write::ros2msg::FieldType as Ros2Type;
 
 /// Chunk compression of a written MCAP.
@@ -30,6 +29,10 @@ pub struct McapOptions {
     pub chunk_size: u64,
     pub encoding: MessageEncoding,
 }
+
+/// The level of zstd chunks: 1, zstd's fastest, whose chunks are a few percent larger than at
+/// zstd's default level 3 and take much less time to compress, the bulk of writing a 1 kHz log.
+pub const ZSTD_LEVEL: i32 = 1;
 
 impl Default for McapOptions {
     fn default() -> Self {
@@ -286,10 +289,6 @@ pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::
     super::sink::replay(run, &mut sink)
 }
 
-fn mcap_error(e: mcap::McapError) -> std::io::Error {
-    std::io::Error::other(e)
-}
-
 /// MCAP written row by row: the header, schemas, channels and run metadata at `begin`, each row's
 /// messages as it comes (the writer keeps only the open chunk, at most `chunk_size` bytes before
 /// compression, and one index entry per chunk), the summary at `finish`. The same rows give the
@@ -297,7 +296,7 @@ fn mcap_error(e: mcap::McapError) -> std::io::Error {
 pub struct McapSink<W: Write + Seek> {
     options: McapOptions,
     out: Option<W>,
-    writer: Option<mcap::Writer<W>>,
+    writer: Option<McapWriter<W>>,
     plan: Vec<TopicPlan>,
     channels: Vec<u16>,
     encoders: Vec<Box<dyn TopicEncoder + Send>>,
@@ -306,9 +305,8 @@ pub struct McapSink<W: Write + Seek> {
     events: Vec<f64>,
     next_event: usize,
     sequence: u32,
-    /// One message's values and bytes, reused.
+    /// One message's values, reused.
     values: Vec<f64>,
-    bytes: Vec<u8>,
 }
 
 impl<W: Write + Seek> McapSink<W> {
@@ -325,16 +323,16 @@ impl<W: Write + Seek> McapSink<W> {
             next_event: 0,
             sequence: 0,
             values: Vec::with_capacity(32),
-            bytes: Vec::with_capacity(512),
         }
     }
 
+    /// Topic `topic`'s message of `self.values` at `t`, encoded straight into the open chunk.
     fn emit(&mut self, topic: usize, t: f64) -> std::io::Result<()> {
         let writer = self.writer.as_mut().ok_or_else(|| std::io::Error::other("MCAP rows before begin"))?;
         self.sequence += 1;
         let ns = (t * 1e9).round().max(0.0) as u64;
-        let header = MessageHeader { channel_id: self.channels[topic], sequence: self.sequence, log_time: ns, publish_time: ns };
-        writer.write_to_known_channel(&header, &self.bytes).map_err(mcap_error)
+        let (encoder, values) = (&mut self.encoders[topic], &self.values);
+        writer.write_message(self.channels[topic], self.sequence, ns, |out| encoder.encode(t, values, out))
     }
 }
 
@@ -351,27 +349,21 @@ impl<W: Write + Seek> RowSink for McapSink<W> {
         }
         let w = self.out.take().ok_or_else(|| std::io::Error::other("an MCAP sink is begun once"))?;
         let options = self.options;
-        let compression = match options.compression {
-            ChunkCompression::Zstd => Some(Compression::Zstd),
-            ChunkCompression::Lz4 => Some(Compression::Lz4),
-            ChunkCompression::None => None,
+        let codec = match options.compression {
+            ChunkCompression::Zstd => Codec::Zstd(ZSTD_LEVEL),
+            ChunkCompression::Lz4 => Codec::Lz4,
+            ChunkCompression::None => Codec::None,
         };
         let profile = if options.encoding == MessageEncoding::Cdr { "ros2" } else { "" };
-        let mut writer = WriteOptions::new()
-            .compression(compression)
-            .chunk_size(Some(options.chunk_size))
-            .profile(profile)
-            .library(concat!("brakeval ", env!("CARGO_PKG_VERSION")))
-            .create(w)
-            .map_err(mcap_error)?;
+        let mut writer = McapWriter::new(w, profile, concat!("brakeval ", env!("CARGO_PKG_VERSION")), codec, options.chunk_size)?;
         self.plan = topics(&header.columns);
         for topic in &self.plan {
             let encoder = encoder(options.encoding, topic.schema_name, &topic.fields)?;
-            let schema = writer.add_schema(&encoder.schema_name(), encoder.schema_encoding(), &encoder.schema_data()).map_err(mcap_error)?;
-            self.channels.push(writer.add_channel(schema, topic.topic, encoder.message_encoding(), &BTreeMap::new()).map_err(mcap_error)?);
+            let schema = writer.add_schema(&encoder.schema_name(), encoder.schema_encoding(), &encoder.schema_data());
+            self.channels.push(writer.add_channel(schema, topic.topic, encoder.message_encoding()));
             self.encoders.push(encoder);
         }
-        writer.write_metadata(&Metadata { name: RUN_METADATA.into(), metadata: metadata(&header.meta) }).map_err(mcap_error)?;
+        writer.write_metadata(RUN_METADATA, &metadata(&header.meta))?;
         self.writer = Some(writer);
         self.brake = self.plan.iter().position(|p| p.trigger_field.is_some());
         self.events = header.trigger_events_s.clone();
@@ -391,16 +383,12 @@ impl<W: Write + Seek> RowSink for McapSink<W> {
                 self.values.clear();
                 self.values.resize(topic.fields.len(), f64::NAN);
                 self.values[topic.trigger_field.unwrap_or_default()] = 1.0;
-                self.bytes.clear();
-                self.encoders[b].encode(e, &self.values, &mut self.bytes);
                 self.emit(b, e)?;
             }
         }
         for k in 0..self.plan.len() {
             self.values.clear();
             self.values.extend(self.plan[k].columns.iter().map(|&c| row[c]));
-            self.bytes.clear();
-            self.encoders[k].encode(t, &self.values, &mut self.bytes);
             self.emit(k, t)?;
         }
         Ok(())
@@ -408,7 +396,6 @@ impl<W: Write + Seek> RowSink for McapSink<W> {
 
     fn finish(&mut self) -> std::io::Result<()> {
         let mut writer = self.writer.take().ok_or_else(|| std::io::Error::other("an MCAP sink is finished once, after begin"))?;
-        writer.finish().map_err(mcap_error)?;
-        Ok(())
+        writer.finish()
     }
 }

@@ -2,6 +2,7 @@
 
 pub mod csv;
 pub mod mcap;
+pub mod mcap_writer;
 pub mod protobuf;
 pub mod ros2msg;
 pub mod sink;

@@ -58,20 +58,21 @@ fn split_stamp(stamp_s: f64) -> (i32, u32) {
 }
 
 /// Pad `out` so that the next value of `size` bytes is aligned, counting from after the
-/// 4-byte encapsulation header.
-fn align(out: &mut Vec<u8>, size: usize) {
-    while (out.len() - 4) % size != 0 {
+/// 4-byte encapsulation header of the message that starts at `start`.
+fn align(out: &mut Vec<u8>, start: usize, size: usize) {
+    while (out.len() - start - 4) % size != 0 {
         out.push(0);
     }
 }
 
-/// Encode one message of the type [`definition`] describes into `out` (replacing its content):
+/// Encode one message of the type [`definition`] describes at the end of `out` (after what it
+/// holds, which the message's alignment does not count):
 /// the encapsulation header of little-endian CDR, the header with `stamp_s` as its stamp and an
 /// empty `frame_id`, then `values[i]` as `types[i]` (a `uint8` is the value rounded and held to
 /// 0..=255). `values` and `types` are paired in order and must be equally long.
 pub fn encode(stamp_s: f64, values: &[f64], types: &[FieldType], out: &mut Vec<u8>) {
     debug_assert_eq!(values.len(), types.len(), "one value for each field");
-    out.clear();
+    let start = out.len();
     out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
     let (sec, nanosec) = split_stamp(stamp_s);
     out.extend_from_slice(&sec.to_le_bytes());
@@ -82,7 +83,7 @@ pub fn encode(stamp_s: f64, values: &[f64], types: &[FieldType], out: &mut Vec<u
     for (&value, field_type) in values.iter().zip(types) {
         match field_type {
             FieldType::Float64 => {
-                align(out, 8);
+                align(out, start, 8);
                 out.extend_from_slice(&value.to_le_bytes());
             }
             FieldType::UInt8 => out.push(value.round().clamp(0.0, 255.0) as u8),
@@ -117,6 +118,7 @@ mod tests {
             (-1.7, [0.0, -0.5, 1e300, 0.0, f64::MIN_POSITIVE]),
             (12.9999999999, [1.0, 0.1, 0.2, 1.0, 0.3]),
         ] {
+            bytes.clear();
             encode(stamp, &values, &types, &mut bytes);
             extractor.extract(&bytes, &mut out).unwrap();
             assert!((out[0] - stamp).abs() < 1e-9, "stamp {stamp} came back as {}", out[0]);
@@ -142,5 +144,12 @@ mod tests {
         expected.extend_from_slice(&2.0f64.to_le_bytes());
         expected.push(255);
         assert_eq!(bytes, expected);
+        // After other bytes (a chunk's records) the message is the same: its alignment counts
+        // from its own start.
+        for before in 0..9 {
+            let mut appended = vec![0xAA; before];
+            encode(1.5, &[1.0, 2.0, 300.0], &[FieldType::UInt8, FieldType::Float64, FieldType::UInt8], &mut appended);
+            assert_eq!(&appended[before..], &expected[..], "after {before} bytes");
+        }
     }
 }
