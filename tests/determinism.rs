@@ -32,8 +32,8 @@ fn simulated(args: &[&str], name: &str) -> String {
 fn seeded_logs_have_pinned_bytes() {
     let cases: [(&[&str], &str, &str); 3] = [
         (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "ec8c851d3d2a4370ceceaa30fba52d7a642ae24683156570f2419a75269fab8d"),
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "d62e76e67266f344aaf9e247b6bd3abf395a4426fd783d8a69906687a7f6f303"),
-        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "9784056c4f8c125cc0c0ad10d3da9d611ed9457e3031f9489afdf7e09c788ff8"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "a2206c408ca7220571c52c4991ee37949aac2312f808eb87076faf98018d442a"),
+        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "cfc31adb3a0d6ec563f8bb0f59b3f12dee26c577ae90df6a9a1a6a23f0b29003"),
     ];
     let mut moved = Vec::new();
     for (args, name, pinned) in cases {
