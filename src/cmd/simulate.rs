@@ -89,8 +89,8 @@ pub struct Args {
     /// Parameter overrides (TOML)
     #[arg(long, value_name = "FILE.toml")]
     pub params: Option<PathBuf>,
-    /// Chunk compression of an MCAP output: zstd (at level 1, zstd's fastest; 1 MiB chunks),
-    /// lz4 or none
+    /// Chunk compression of an MCAP output: zstd (at level −1, `zstd --fast=1`, each 1 MiB chunk
+    /// compressed once), lz4 or none
     #[arg(long, value_enum, default_value = "zstd")]
     pub compression: ChunkCompression,
     /// Message encoding of an MCAP output: json (Foxglove), cdr (ROS 2, ros2msg schemas) or

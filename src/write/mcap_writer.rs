@@ -33,7 +33,8 @@ mod op {
 /// How each chunk is compressed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Codec {
-    /// zstd at this level (a zstd level: 1 fastest, 3 zstd's default, up to 22).
+    /// zstd at this level (3 is zstd's default, 22 its strongest; 1 the fastest of the normal
+    /// levels, and the negative levels faster still, `zstd --fast=N` being level −N).
     Zstd(i32),
     /// LZ4 frames (level 0: LZ4's default, fast).
     Lz4,
@@ -50,19 +51,24 @@ impl Codec {
     }
 }
 
+#[inline]
 fn put_u16(b: &mut Vec<u8>, v: u16) {
     b.extend_from_slice(&v.to_le_bytes());
 }
+#[inline]
 fn put_u32(b: &mut Vec<u8>, v: u32) {
     b.extend_from_slice(&v.to_le_bytes());
 }
+#[inline]
 fn put_u64(b: &mut Vec<u8>, v: u64) {
     b.extend_from_slice(&v.to_le_bytes());
 }
+#[inline]
 fn put_str(b: &mut Vec<u8>, s: &str) {
     put_u32(b, s.len() as u32);
     b.extend_from_slice(s.as_bytes());
 }
+#[inline]
 fn put_bytes(b: &mut Vec<u8>, data: &[u8]) {
     put_u32(b, data.len() as u32);
     b.extend_from_slice(data);
@@ -77,12 +83,14 @@ fn put_string_map<'a>(b: &mut Vec<u8>, map: impl Iterator<Item = (&'a str, &'a s
 }
 
 /// Appends a record: opcode, then a length to be filled in by [`end_record`].
+#[inline]
 fn begin_record(b: &mut Vec<u8>, opcode: u8) -> usize {
     b.push(opcode);
     let at = b.len();
     put_u64(b, 0);
     at
 }
+#[inline]
 fn end_record(b: &mut [u8], at: usize) {
     let len = (b.len() - at - 8) as u64;
     b[at..at + 8].copy_from_slice(&len.to_le_bytes());
@@ -524,7 +532,7 @@ mod tests {
 
     #[test]
     fn files_read_back_with_every_codec_and_many_chunks() {
-        for codec in [Codec::Zstd(1), Codec::Zstd(3), Codec::Lz4, Codec::None] {
+        for codec in [Codec::Zstd(-1), Codec::Zstd(1), Codec::Zstd(3), Codec::Lz4, Codec::None] {
             round_trip(codec, 1 << 20, 5000);
             round_trip(codec, 4096, 5000);
             round_trip(codec, 4096, 0);
