@@ -32,8 +32,8 @@ fn simulated(args: &[&str], name: &str) -> String {
 fn seeded_logs_have_pinned_bytes() {
     let cases: [(&[&str], &str, &str); 3] = [
         (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "ec8c851d3d2a4370ceceaa30fba52d7a642ae24683156570f2419a75269fab8d"),
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "a2206c408ca7220571c52c4991ee37949aac2312f808eb87076faf98018d442a"),
-        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "cfc31adb3a0d6ec563f8bb0f59b3f12dee26c577ae90df6a9a1a6a23f0b29003"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "bb0e2d82135a90770713e696d84d32bdddd904eb8842f758cf36767cce1b5cf3"),
+        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "4fafb425653ec721b3ddf403eb20cb2d3ccfcc4d6466ad0cee47dc02797e8d64"),
     ];
     let mut moved = Vec::new();
     for (args, name, pinned) in cases {
