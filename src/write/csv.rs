@@ -25,13 +25,41 @@ pub fn write_to(run: &Run, w: &mut dyn Write) -> std::io::Result<()> {
 pub struct CsvSink<W: Write> {
     w: W,
     line: String,
+    /// Each column's last number and its text.
+    last: Vec<LastNumber>,
     events: Vec<f64>,
     next_event: usize,
 }
 
 impl<W: Write> CsvSink<W> {
     pub fn new(w: W) -> Self {
-        CsvSink { w, line: String::with_capacity(256), events: Vec::new(), next_event: 0 }
+        CsvSink { w, line: String::with_capacity(256), last: Vec::new(), events: Vec::new(), next_event: 0 }
+    }
+}
+
+/// A column's last number and the text [`push_number`] wrote for it: in a log, many columns hold
+/// their value from one row to the next (phases, flags, a pedal at rest, a wheel standing), and
+/// the same bits need not be formatted again.
+#[derive(Debug, Clone, Default)]
+pub struct LastNumber {
+    bits: Option<u64>,
+    text: String,
+}
+
+impl LastNumber {
+    /// [`push_number`] of `v` onto `out`, the text reused when `v` is bit for bit the last value.
+    #[inline]
+    pub fn push(&mut self, out: &mut String, v: f64) {
+        let bits = v.to_bits();
+        if self.bits == Some(bits) {
+            out.push_str(&self.text);
+            return;
+        }
+        let start = out.len();
+        push_number(out, v);
+        self.text.clear();
+        self.text.push_str(&out[start..]);
+        self.bits = Some(bits);
     }
 }
 
@@ -59,9 +87,12 @@ impl<W: Write> RowSink for CsvSink<W> {
         let line = &mut self.line;
         line.clear();
         push_number(line, t);
-        for &v in values {
+        if self.last.len() != values.len() {
+            self.last = vec![LastNumber::default(); values.len()];
+        }
+        for (&v, last) in values.iter().zip(&mut self.last) {
             line.push(',');
-            push_number(line, v);
+            last.push(line, v);
         }
         if !self.events.is_empty() {
             line.push(',');
@@ -202,6 +233,21 @@ mod tests {
         } else {
             String::new()
         }
+    }
+
+    #[test]
+    fn a_kept_number_gives_the_text_of_a_new_one() {
+        let mut last = super::LastNumber::default();
+        let values = [0.0, 0.0, -0.0, -0.0, 1.5, 1.5, f64::NAN, f64::NAN, 0.1, 1e21, 1e21, 1e-7, 0.1, f64::INFINITY, 3.0];
+        let (mut kept, mut fresh) = (String::new(), String::new());
+        for v in values {
+            last.push(&mut kept, v);
+            kept.push(',');
+            push_number(&mut fresh, v);
+            fresh.push(',');
+        }
+        assert_eq!(kept, fresh);
+        assert!(kept.starts_with("0,0,-0,-0,1.5,1.5,,,0.1,"), "{kept}");
     }
 
     fn check(v: f64) {

@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::ingest::mcap::{default_topic, RUN_METADATA};
 use crate::run::{Quantity, Run, RunMeta, Signal};
 use crate::write::sink::{Columns, RowSink, RunHeader};
-use crate::write::csv::push_number;
+use crate::write::csv::{push_number, LastNumber};
 use crate::write::mcap_writer::{Codec, McapWriter};
 use crate::write::ros2msg::FieldType as Ros2Type;
 
@@ -125,7 +125,12 @@ trait TopicEncoder {
 /// The encoder of one topic; an error when a field name cannot be one in that encoding.
 fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> std::io::Result<Box<dyn TopicEncoder + Send>> {
     Ok(match encoding {
-        MessageEncoding::Json => Box::new(JsonEncoder { name: schema_name.to_string(), fields: fields.to_vec(), text: String::new() }),
+        MessageEncoding::Json => Box::new(JsonEncoder {
+            name: schema_name.to_string(),
+            fields: fields.to_vec(),
+            text: String::new(),
+            last: vec![LastNumber::default(); fields.len()],
+        }),
         MessageEncoding::Cdr => Box::new(CdrEncoder {
             name: ros2_type_name(schema_name),
             fields: fields.to_vec(),
@@ -210,6 +215,8 @@ struct JsonEncoder {
     fields: Vec<Field>,
     /// The message being written, reused from one message to the next.
     text: String,
+    /// Each field's last number and its text.
+    last: Vec<LastNumber>,
 }
 
 impl TopicEncoder for JsonEncoder {
@@ -235,7 +242,7 @@ impl TopicEncoder for JsonEncoder {
         text.clear();
         text.push_str(r#"{"time_s":"#);
         push_number(text, time_s);
-        for (f, &v) in self.fields.iter().zip(values) {
+        for ((f, &v), last) in self.fields.iter().zip(values).zip(&mut self.last) {
             if !v.is_finite() {
                 continue;
             }
@@ -245,7 +252,7 @@ impl TopicEncoder for JsonEncoder {
             if f.binary {
                 text.push_str(if v >= 0.5 { "1" } else { "0" });
             } else {
-                push_number(text, v);
+                last.push(text, v);
             }
         }
         text.push('}');
