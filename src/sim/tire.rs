@@ -505,6 +505,67 @@ impl Tire {
     }
 }
 
+impl Tire {
+    /// The forces of four tyres side by side, bit for bit `self.forces(slip[i], slip_angle[i],
+    /// speed[i], fz[i], peak_mu[i])` for each (the same operations in the same order, the tangent
+    /// of each slip angle taken once), laid out lane by lane as [`Tire::fx_straight`] is.
+    pub fn forces4(&self, slip: &[f64; 4], slip_angle_rad: &[f64; 4], speed: &[f64; 4], fz_n: &[f64; 4], peak_mu: &[f64; 4]) -> [TireForces; 4] {
+        let p = &self.params;
+        let scale = p.stiffness_reference_mu * p.nominal_load_n;
+        let r = p.sliding_friction_ratio;
+        let e1 = p.curvature_e1;
+        let cubic = e1 * e1 + 1.0 / 12.0;
+        let s: [f64; 4] = std::array::from_fn(|i| slip[i].clamp(-1.0, 1.0));
+        let mut tan_theta = [0.0; 4];
+        for i in 0..4 {
+            tan_theta[i] = tan_exact(slip_angle_rad[i]);
+        }
+        let u: [f64; 4] = std::array::from_fn(|i| speed[i].max(0.0));
+        let n_y: [f64; 4] = std::array::from_fn(|i| if s[i] >= 0.0 { -tan_theta[i] } else { -tan_theta[i] * (1.0 + s[i]) });
+        let d: [f64; 4] = std::array::from_fn(|i| if s[i] >= 0.0 { 1.0 - s[i] } else { 1.0 });
+        let w_x: [f64; 4] = std::array::from_fn(|i| p.kx_n_per_unit_slip * -s[i] / scale);
+        let w_y: [f64; 4] = std::array::from_fn(|i| p.ky_n_per_rad * n_y[i] / scale);
+        let mut w = [0.0; 4];
+        let mut sliding = [0.0; 4];
+        for i in 0..4 {
+            w[i] = hypot_exact(w_x[i], w_y[i]);
+            let (s, u) = (s[i], u[i]);
+            let longitudinal = if s >= 0.0 {
+                s * u
+            } else if s > -1.0 {
+                -s * u / (1.0 + s)
+            } else {
+                f64::INFINITY
+            };
+            sliding[i] = hypot_exact(longitudinal, u * tan_theta[i]);
+        }
+        let decay_exponent: [f64; 4] = std::array::from_fn(|i| -sliding[i].max(0.0) / p.friction_decay_speed_mps);
+        let mut decay = [0.0; 4];
+        for i in 0..4 {
+            decay[i] = r + (1.0 - r) * decay_exponent[i].exp();
+        }
+        let phi: [f64; 4] = std::array::from_fn(|i| (w[i] / (d[i] * decay[i])).clamp(0.0, PHI_SATURATED));
+        let exponent: [f64; 4] = std::array::from_fn(|i| phi[i] + e1 * phi[i] * phi[i] + cubic * phi[i] * phi[i] * phi[i]);
+        let mut resultant = [0.0; 4];
+        for i in 0..4 {
+            resultant[i] = saturating_one_minus_exp(exponent[i]) * decay[i];
+        }
+        std::array::from_fn(|i| {
+            if !(fz_n[i] > 0.0 && peak_mu[i] > 0.0) {
+                return TireForces { fx_n: 0.0, fy_n: 0.0 };
+            }
+            let mu_fz = self.static_per_peak * peak_mu[i] * fz_n[i];
+            let (fx, fy) = if w[i] == 0.0 {
+                (0.0, 0.0)
+            } else {
+                let lateral = if w_y[i] == 0.0 { resultant[i] * w_y[i] } else { resultant[i] * w_y[i] / w[i] };
+                (resultant[i] * w_x[i] / w[i], lateral)
+            };
+            TireForces { fx_n: mu_fz * fx, fy_n: mu_fz * fy }
+        })
+    }
+}
+
 /// 1 − e^(−x) as [`normalised_force`] computes it, −expm1(−x), without the call where the answer
 /// is exactly 1: for x > 40, e^(−x) < 2⁻⁵⁷ is below half an ulp of 1 (glibc's expm1 returns
 /// −1 from −56·ln 2 ≈ −38.8 on), as for every wheel near lock.
@@ -822,6 +883,38 @@ mod tests {
             }
         }
         assert!(checked > 10_000);
+    }
+
+    #[test]
+    fn the_four_lane_tyre_is_the_scalar_one_bit_for_bit() {
+        let tire = Tire::new(p());
+        let slips = [-1.5, -1.0, -0.6, -0.05, -1e-300, -0.0, 0.0, 1e-9, 0.02, 0.137, 0.4, 0.999_999, 1.0, 1.2, f64::NAN];
+        let angles = [0.0, -0.0, 1e-12, 0.003, -0.02, 0.1, -0.3, 1.4, f64::NAN];
+        let speeds = [0.0, -2.0, 1e-9, 0.7, 13.9, 30.0, f64::INFINITY];
+        let loads = [6000.0, 0.0, -1.0, 7300.25];
+        let mus = [0.78, 0.27, 0.0];
+        let mut lanes = Vec::new();
+        for &s in &slips {
+            for &a in &angles {
+                for &u in &speeds {
+                    let k = lanes.len();
+                    lanes.push((s, a, u, loads[k % loads.len()], mus[k % mus.len()]));
+                }
+            }
+        }
+        let same = |x: f64, y: f64| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan());
+        let mut checked = 0;
+        for four in lanes.chunks_exact(4) {
+            let pick = |f: fn(&(f64, f64, f64, f64, f64)) -> f64| -> [f64; 4] { std::array::from_fn(|i| f(&four[i])) };
+            let (slip, angle, speed, fz, mu) = (pick(|l| l.0), pick(|l| l.1), pick(|l| l.2), pick(|l| l.3), pick(|l| l.4));
+            let fast = tire.forces4(&slip, &angle, &speed, &fz, &mu);
+            for i in 0..4 {
+                let scalar = tire.forces(slip[i], angle[i], speed[i], fz[i], mu[i]);
+                assert!(same(fast[i].fx_n, scalar.fx_n) && same(fast[i].fy_n, scalar.fy_n), "{:?}: {:?} vs {scalar:?}", four[i], fast[i]);
+                checked += 1;
+            }
+        }
+        assert!(checked > 800);
     }
 
     #[test]

@@ -94,11 +94,15 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
     let mut wheel_fx = [0.0; 4];
     // sin and cos of the front wheels' steering, once; the rear wheels' are those of 0, exactly.
     let front_turn = input.steer_rad.sin_cos();
+    let turn = |w: usize| if w < 2 { front_turn } else { (0.0, 1.0) };
+    let centre: [(f64, f64); 4] = std::array::from_fn(|w| wheel_centre_speeds_turned(v, s, w, turn(w)));
+    let along: [f64; 4] = std::array::from_fn(|w| centre[w].0.max(0.0));
+    // The four tyres side by side (bit for bit each tyre's own `forces`).
+    let forces = tire.forces4(&s.slip, &s.slip_angle_rad, &along, &fz, &input.mu);
     for w in 0..4 {
-        let (sin, cos) = if w < 2 { front_turn } else { (0.0, 1.0) };
-        let (u_w, v_w) = wheel_centre_speeds_turned(v, s, w, (sin, cos));
-        let u_w = u_w.max(0.0);
-        let f = tire.forces(s.slip[w], s.slip_angle_rad[w], u_w, fz[w], input.mu[w]);
+        let (sin, cos) = turn(w);
+        let (u_w, v_w) = (along[w], centre[w].1);
+        let f = forces[w];
         // Wheel frame to body frame.
         out.fx_n[w] = f.fx_n * cos - f.fy_n * sin;
         out.fy_n[w] = f.fx_n * sin + f.fy_n * cos;
