@@ -66,10 +66,28 @@ pub fn atomic_write_seekable(path: &Path, fill: impl FnOnce(&mut std::io::BufWri
         tmp
     };
     let tmp_path = tmp.path().to_path_buf();
-    let written = (|| {
+    // While a long output is written, its pages are sent to the disk a quarter second at a time
+    // by a thread of its own, so that the final sync below waits for the last of them only (for
+    // a 2 GB log it waited a second). A second handle on the file; without one, no early sync.
+    let early = tmp.as_file().try_clone().ok();
+    let (stop, stopped) = std::sync::mpsc::channel::<()>();
+    let written = std::thread::scope(|scope| {
+        if let Some(file) = &early {
+            scope.spawn(move || {
+                while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = stopped.recv_timeout(std::time::Duration::from_millis(250)) {
+                    // An error here is the final sync's to report.
+                    let _ = file.sync_data();
+                }
+            });
+        }
         let mut buffered = std::io::BufWriter::with_capacity(1 << 20, tmp.as_file_mut());
-        fill(&mut buffered).and_then(|()| buffered.flush()).map_err(|e| Error::output(&label, format!("cannot write: {e}")))?;
+        let filled = fill(&mut buffered).and_then(|()| buffered.flush());
         drop(buffered);
+        drop(stop);
+        filled
+    });
+    let written = (|| {
+        written.map_err(|e| Error::output(&label, format!("cannot write: {e}")))?;
         // On disk before it takes the output's name: a crash after the rename cannot leave an
         // empty or partial file under it.
         tmp.as_file().sync_all().map_err(|e| Error::output(&label, format!("cannot write to disk: {e}")))
