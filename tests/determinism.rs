@@ -32,8 +32,8 @@ fn simulated(args: &[&str], name: &str) -> String {
 fn seeded_logs_have_pinned_bytes() {
     let cases: [(&[&str], &str, &str); 3] = [
         (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "f21a3f7e1fd55bf43f747315fd1b6deee6bc64a6c822509db181e25ed1332b74"),
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "957494ed40a1fe566833c402095d0bcef24bd38bb54ff675762b21ebf9ce9236"),
-        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "7366a33b62e20e1deacb9631d99c23aaebff8e50e2d40a75382639b3fd848c14"),
+        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "c96376807b21fdce179cd21a21caec0f0bb8a9922af846d554ddf460c02691b9"),
+        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "a04a5ca26146ad92f26748cc8394d8690a86ac48f2daa10d5d18d510dbb11889"),
     ];
     let mut moved = Vec::new();
     for (args, name, pinned) in cases {
