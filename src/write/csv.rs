@@ -217,7 +217,7 @@ fn may_be_a_tie(v: f64) -> bool {
     m >>= zeros;
     q += zeros as i32;
     // 5^26 > 10^18: a longer exact decimal than any tie.
-    if q >= 0 || q < -25 {
+    if !(-25..0).contains(&q) {
         return false;
     }
     (m as u128) * 5u128.pow((-q) as u32) < 10u128.pow(18)
@@ -258,7 +258,7 @@ mod tests {
 
     #[test]
     fn numbers_read_as_display_writes_them() {
-        for v in [0.0, -0.0, 1.0, -1.0, 0.1, 0.5, 123.0, 1e15, 1e16, 1e17, 1e21, 1e22, 1e-5, 1e-7, 1.5e-7, 123456789.125, f64::MAX, f64::MIN_POSITIVE, 5e-324, -5e-324, f64::EPSILON, 13.888888888888889, 1690060720831323.25, 0.25, 2.5, f64::NAN, f64::INFINITY] {
+        for v in [0.0, -0.0, 1.0, -1.0, 0.1, 0.5, 123.0, 1e15, 1e16, 1e17, 1e21, 1e22, 1e-5, 1e-7, 1.5e-7, 123456789.125, f64::MAX, f64::MIN_POSITIVE, 5e-324, -5e-324, f64::EPSILON, 50.0 / 3.6, 1_690_060_720_831_323.2, 0.25, 2.5, f64::NAN, f64::INFINITY] {
             check(v);
         }
         // Every bit pattern class: a fixed-seed xorshift over the whole range of doubles, and over
