@@ -275,7 +275,7 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
             misses.push(format!(
                 "{what}: the predicted bench is {} % off Table 2{}.",
                 signed(c.bench_vs_table2_pct),
-                if carried { format!(", the road's own {} % against Table 3 carried over", signed(c.road_vs_table3_pct)) } else { String::new() }
+                if carried { format!(" (the simulated road itself is {} % off Table 3, the same way)", signed(c.road_vs_table3_pct)) } else { String::new() }
             ));
         }
         if off(c.bench_vs_road_pct) {
