@@ -115,9 +115,43 @@ impl Schedule {
         Some(self.time_s.partition_point(|&tk| tk <= t) - 1)
     }
 
+    /// [`Schedule::segment`] starting from where `cursor` last landed: a run that asks at rising
+    /// times finds its segment in a step or two, where the binary search costs a dozen
+    /// comparisons (a twentieth of the em bench's time over FTP-75 at 1 kHz). The same segment
+    /// either way: the knots are strictly increasing, so only one holds `t`.
+    fn segment_from(&self, cursor: &mut Cursor, t: f64) -> Option<usize> {
+        let n = self.time_s.len();
+        if n < 2 || t.is_nan() || t < self.time_s[0] || t >= self.time_s[n - 1] {
+            return None;
+        }
+        let mut i = cursor.segment.min(n - 2);
+        if self.time_s[i] <= t {
+            // i ≤ n − 2 throughout: t < the last knot ends the walk at i = n − 2 at the latest.
+            for _ in 0..Cursor::WALK {
+                if t < self.time_s[i + 1] {
+                    cursor.segment = i;
+                    return Some(i);
+                }
+                i += 1;
+            }
+        }
+        let i = self.segment(t)?;
+        cursor.segment = i;
+        Some(i)
+    }
+
     /// Target speed at `t_s`, m/s: linear between knots, the end values held outside.
     pub fn speed_at(&self, t_s: f64) -> f64 {
-        match self.segment(t_s) {
+        self.speed_in(self.segment(t_s), t_s)
+    }
+
+    /// [`Schedule::speed_at`], the segment found from `cursor`.
+    pub fn speed_at_from(&self, cursor: &mut Cursor, t_s: f64) -> f64 {
+        self.speed_in(self.segment_from(cursor, t_s), t_s)
+    }
+
+    fn speed_in(&self, segment: Option<usize>, t_s: f64) -> f64 {
+        match segment {
             Some(i) => {
                 let (t0, t1) = (self.time_s[i], self.time_s[i + 1]);
                 let (v0, v1) = (self.speed_mps[i], self.speed_mps[i + 1]);
@@ -145,12 +179,29 @@ impl Schedule {
     /// by its length, the average of [`Schedule::accel_at`] over it. For an empty or reversed
     /// span it is the slope at `t0_s`.
     pub fn mean_accel(&self, t0_s: f64, t1_s: f64) -> f64 {
+        self.mean_accel_from(&mut Cursor::default(), &mut Cursor::default(), t0_s, t1_s)
+    }
+
+    /// [`Schedule::mean_accel`], each end's segment found from its own cursor.
+    pub fn mean_accel_from(&self, from: &mut Cursor, to: &mut Cursor, t0_s: f64, t1_s: f64) -> f64 {
         if t1_s > t0_s {
-            (self.speed_at(t1_s) - self.speed_at(t0_s)) / (t1_s - t0_s)
+            (self.speed_at_from(to, t1_s) - self.speed_at_from(from, t0_s)) / (t1_s - t0_s)
         } else {
             self.accel_at(t0_s)
         }
     }
+}
+
+/// Where in a [`Schedule`] the last lookup landed, for lookups at rising times
+/// ([`Schedule::speed_at_from`]); any cursor gives the same answers, a near one sooner.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Cursor {
+    segment: usize,
+}
+
+impl Cursor {
+    /// Segments walked forward before falling back to the binary search.
+    const WALK: usize = 4;
 }
 
 /// How the rows of a file are split into cells.
@@ -499,6 +550,27 @@ mod tests {
         assert!(e("0,0\n1,2\n").starts_with("f.csv: line 1: data before any header"));
         assert_eq!(e("time_s,speed_kmh\n0,x\n1,2\n"), "f.csv: line 2: row `0,x` does not hold a numeric time and speed");
         assert_eq!(e("time_s,speed_kmh\n0,0\n1\n"), "f.csv: line 3: 1 cell(s), expected at least 2");
+    }
+
+    #[test]
+    fn a_cursor_finds_the_segment_the_binary_search_finds() {
+        // Uneven knots; times rising in small and large steps, then falling, then jumping about,
+        // outside the trace and at the knots themselves.
+        let time_s: Vec<f64> = (0..60).map(|i| i as f64 + 0.3 * (i % 3) as f64).collect();
+        let speed_mps: Vec<f64> = (0..60).map(|i| ((i * 7) % 11) as f64).collect();
+        let s = Schedule::from_samples("t", time_s.clone(), speed_mps).unwrap();
+        let mut times: Vec<f64> = (-20..700).map(|k| k as f64 * 0.087).collect();
+        times.extend((0..300).rev().map(|k| k as f64 * 0.21));
+        times.extend((0..500).map(|k| ((k * 7919) % 6500) as f64 * 0.01 - 2.0));
+        times.extend(time_s.iter().copied());
+        times.extend([f64::NAN, 59.6, 1e9, -1e9]);
+        let mut cursor = Cursor::default();
+        let (mut from, mut to) = (Cursor::default(), Cursor::default());
+        for &t in &times {
+            assert_eq!(s.segment_from(&mut cursor, t), s.segment(t), "t = {t}");
+            assert_eq!(s.speed_at_from(&mut cursor, t).to_bits(), s.speed_at(t).to_bits(), "t = {t}");
+            assert_eq!(s.mean_accel_from(&mut from, &mut to, t - 0.4, t + 0.4).to_bits(), s.mean_accel(t - 0.4, t + 0.4).to_bits(), "t = {t}");
+        }
     }
 
     #[test]

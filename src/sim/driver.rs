@@ -25,7 +25,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::cycle::Schedule;
+use super::cycle::{Cursor, Schedule};
 use super::validate::{self, Check, Kind};
 
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
@@ -144,9 +144,26 @@ pub struct Target {
 
 /// The target speed and feed-forward acceleration at `t_s`.
 pub fn target(p: &DriverParams, schedule: &Schedule, t_s: f64) -> Target {
+    target_from(p, schedule, &mut TargetCursors::default(), t_s)
+}
+
+/// Where the driver's three lookups (now, the preview's start and its end) last landed in the
+/// schedule: a driver stepping through a cycle finds each in a step or two.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TargetCursors {
+    now: Cursor,
+    preview_start: Cursor,
+    preview_end: Cursor,
+}
+
+/// [`target`], each lookup started from its cursor (the same values).
+pub fn target_from(p: &DriverParams, schedule: &Schedule, cursors: &mut TargetCursors, t_s: f64) -> Target {
     let centre = t_s + p.lag_compensation_s.max(0.0);
     let half = p.preview_s.max(0.0);
-    Target { speed_mps: schedule.speed_at(t_s), accel_mps2: schedule.mean_accel(centre - half, centre + half) }
+    Target {
+        speed_mps: schedule.speed_at_from(&mut cursors.now, t_s),
+        accel_mps2: schedule.mean_accel_from(&mut cursors.preview_start, &mut cursors.preview_end, centre - half, centre + half),
+    }
 }
 
 /// One driver step: the demand u ∈ [−1, 1] for the next `dt_s`, updating the state.

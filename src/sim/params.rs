@@ -118,12 +118,41 @@ impl VehicleParams {
         [k * (front - lat_f), k * (front + lat_f), k * (rear - lat_r), k * (rear + lat_r)].map(|f| f.max(0.0))
     }
 
+    /// [`VehicleParams::dynamic_loads_n`] with no lateral acceleration, its constant factor
+    /// worked out once: for the em bench, which asks at every evaluation.
+    pub fn longitudinal_loads(&self) -> LongitudinalLoads {
+        LongitudinalLoads { scale_n_per_m: self.mass_kg * G / self.wheelbase_m(), half_cg_to_front_m: self.cg_to_front_m / 2.0, half_cg_to_rear_m: self.cg_to_rear_m / 2.0, cg_height_m: self.cg_height_m }
+    }
+
     /// Rolling and air resistance, eq. (5), N (opposing motion, zero at standstill).
     pub fn resistance_n(&self, speed_mps: f64) -> f64 {
         if speed_mps <= 0.0 {
             return 0.0;
         }
         self.mass_kg * G * self.rolling_resistance + 0.5 * self.air_density_kgpm3 * self.drag_area_m2 * speed_mps * speed_mps
+    }
+}
+
+/// Eq. (7) for straight-line braking (a_y = 0): the wheel loads under a longitudinal
+/// acceleration, the same values as [`VehicleParams::dynamic_loads_n`] gives (tested bit for bit).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LongitudinalLoads {
+    /// m·g/L, N/m.
+    scale_n_per_m: f64,
+    half_cg_to_front_m: f64,
+    half_cg_to_rear_m: f64,
+    cg_height_m: f64,
+}
+
+impl LongitudinalLoads {
+    /// The four wheel loads, N, at `ax_mps2` (< 0 while braking).
+    #[inline]
+    pub fn loads_n(&self, ax_mps2: f64) -> [f64; 4] {
+        let k = self.scale_n_per_m;
+        let transfer = self.cg_height_m * ax_mps2 / (2.0 * G);
+        let front = self.half_cg_to_rear_m - transfer;
+        let rear = self.half_cg_to_front_m + transfer;
+        [k * front, k * front, k * rear, k * rear].map(|f| f.max(0.0))
     }
 }
 
@@ -388,6 +417,18 @@ mod tests {
     #[test]
     fn defaults_are_valid() {
         assert_eq!(SimParams::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn longitudinal_loads_are_the_dynamic_loads_bit_for_bit() {
+        for v in [VehicleParams::default(), SimParams::paper_truck().vehicle, VehicleParams { cg_height_m: 1.7, cg_to_front_m: 0.9, mass_kg: 12345.6, ..VehicleParams::default() }] {
+            let loads = v.longitudinal_loads();
+            for k in -400..=400 {
+                let ax = k as f64 * 0.0371;
+                let (fast, full) = (loads.loads_n(ax), v.dynamic_loads_n(ax, 0.0));
+                assert_eq!(fast.map(f64::to_bits), full.map(f64::to_bits), "ax = {ax}");
+            }
+        }
     }
 
     #[test]

@@ -10,7 +10,7 @@ use super::cycle::Schedule;
 use super::driver::{self, DriverState};
 use super::inertia::{self, QuarterInertia};
 use super::stepper::{self, Column, Plant};
-use super::params::{SimParams, SurfaceParams, G};
+use super::params::{LongitudinalLoads, SimParams, SurfaceParams, G};
 use super::tire::{self, Tire};
 use super::vehicle::{self, BodyInput, BodyOutputs, BodyState};
 use crate::run::{Run, RunMeta, Signal, Source, SurfaceMu, Wheel};
@@ -273,6 +273,7 @@ fn initial_speed_mps(sc: &Scenario) -> f64 {
 struct Pilot<'a> {
     sc: &'a Scenario,
     state: DriverState,
+    cursors: driver::TargetCursors,
 }
 
 /// One step's pedal work.
@@ -286,7 +287,7 @@ struct PilotCommand {
 
 impl<'a> Pilot<'a> {
     fn new(sc: &'a Scenario) -> Self {
-        Pilot { sc, state: DriverState::default() }
+        Pilot { sc, state: DriverState::default(), cursors: driver::TargetCursors::default() }
     }
 
     fn command(&mut self, p: &SimParams, t: f64, speed_mps: f64, dt: f64) -> PilotCommand {
@@ -297,7 +298,7 @@ impl<'a> Pilot<'a> {
                 PilotCommand { pedal_n: pedal_at(self.sc, t), drive_force_n: if triggered { 0.0 } else { resistance }, triggered }
             }
             Some(schedule) => {
-                let target = driver::target(&p.cycle_driver, schedule, t);
+                let target = driver::target_from(&p.cycle_driver, schedule, &mut self.cursors, t);
                 let demand = driver::demand(&p.cycle_driver, &mut self.state, target.speed_mps, target.accel_mps2, speed_mps, resistance, dt);
                 let pedal_n = driver::pedal_force_n(demand, self.sc.pedal_force_n);
                 PilotCommand { pedal_n, drive_force_n: driver::drive_force_n(&p.cycle_driver, demand), triggered: pedal_n > 0.0 }
@@ -574,6 +575,8 @@ struct BenchPlant<'a> {
     /// cos α_i of the placement angles, worked out once: the normal forces need it at every
     /// evaluation.
     cos_alpha: [f64; 4],
+    /// Eq. (7) for the em compensation's target inertias, its constants worked out once.
+    longitudinal_loads: LongitudinalLoads,
     j_mech_kgm2: [f64; 4],
     torque_limit_nm: f64,
     hyd: Hydraulics,
@@ -642,6 +645,7 @@ impl<'a> BenchPlant<'a> {
             v0_mps: v0,
             static_load_n: static_load,
             cos_alpha: placements.map(|pl| pl.alpha_rad.cos()),
+            longitudinal_loads: v.longitudinal_loads(),
             j_mech_kgm2: j_mech,
             torque_limit_nm: b.motor_torque_max_nm,
             hyd: Hydraulics::new(v0, true),
@@ -727,40 +731,49 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
         // The dynamic loads only `em` needs, worked out once per evaluation when it does.
         let loads = if input.braking && self.mode == InertiaMode::Em {
             let measured_decel = -(y[16] + y[17] + y[18] + y[19]) / 4.0;
-            v.dynamic_loads_n(-measured_decel, 0.0)
+            self.longitudinal_loads.loads_n(-measured_decel)
         } else {
             [0.0; 4]
         };
         let drum_speeds: [f64; 4] = std::array::from_fn(|w| (y[w] * b.drum_radius_m).max(0.0));
         let slips = [y[8], y[9], y[10], y[11]];
-        let mut fx = self.tyre.fx_straight(&slips, &drum_speeds, &input.normal, mu);
+        let fx = self.tyre.fx_straight(&slips, &drum_speeds, &input.normal, mu);
+        // Lane by lane, each stage for the four quarters before the next (the same operations in
+        // the same order per quarter as one quarter at a time): the quarters' divisions issue
+        // together instead of waiting on each other's chains.
+        let circumferential: [f64; 4] = std::array::from_fn(|w| y[4 + w] * v.wheel_radius_m);
+        let slip_rates: [f64; 4] = std::array::from_fn(|w| {
+            let steady = tire::slip_ratio(drum_speeds[w], circumferential[w]);
+            tire::slip_rate(steady, y[8 + w], tire::slip_reference_speed(drum_speeds[w], circumferential[w]), p.tire.relaxation_length_x_m, p.tire.min_speed_mps)
+        });
+        let fx: [f64; 4] = std::array::from_fn(|w| self.tyre.damped_fx_n(fx[w], slip_rates[w], drum_speeds[w], input.normal[w], mu[w]));
         for w in 0..4 {
-            let drum_speed = drum_speeds[w];
-            let circumferential = y[4 + w] * v.wheel_radius_m;
-            let steady = tire::slip_ratio(drum_speed, circumferential);
-            d[8 + w] = tire::slip_rate(steady, y[8 + w], tire::slip_reference_speed(drum_speed, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
-            fx[w] = self.tyre.damped_fx_n(fx[w], d[8 + w], drum_speed, input.normal[w], mu[w]);
+            d[8 + w] = slip_rates[w];
             d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], fx[w], input.torques[w], input.drive[w]);
-            if input.braking {
-                let accel = bench::drum_acceleration(b, j_mech[w], fx[w], y[12 + w]);
-                d[w] = if y[w] > 0.0 || accel > 0.0 { accel } else { 0.0 };
-                // The compensation's measurement: the drum's surface acceleration, low-passed.
-                d[16 + w] = (d[w] * b.drum_radius_m - y[16 + w]) / b.decel_filter_s;
-                let command = match self.mode {
-                    InertiaMode::Mech => 0.0,
-                    InertiaMode::Em => {
-                        let target = inertia::target_inertia(b, loads[w]);
-                        // Plus the quarter's share of the road load, which the drum must feel too.
-                        let road_load = v.resistance_n(drum_speed) / 4.0 * b.drum_radius_m / b.gear_ratio;
-                        bench::em_torque_nm(b, target, j_mech[w], y[16 + w] / b.drum_radius_m) - road_load
-                    }
-                    // Needs every quarter's force: set below, after this loop.
-                    InertiaMode::Coupled => 0.0,
-                };
-                d[12 + w] = (limited(command, torque_limit) - y[12 + w]) / b.motor_lag_s;
-            }
         }
         if input.braking {
+            for w in 0..4 {
+                let accel = bench::drum_acceleration(b, j_mech[w], fx[w], y[12 + w]);
+                d[w] = if y[w] > 0.0 || accel > 0.0 { accel } else { 0.0 };
+            }
+            for w in 0..4 {
+                // The compensation's measurement: the drum's surface acceleration, low-passed.
+                d[16 + w] = (d[w] * b.drum_radius_m - y[16 + w]) / b.decel_filter_s;
+            }
+            let commands: [f64; 4] = match self.mode {
+                InertiaMode::Mech => [0.0; 4],
+                InertiaMode::Em => std::array::from_fn(|w| {
+                    let target = inertia::target_inertia(b, loads[w]);
+                    // Plus the quarter's share of the road load, which the drum must feel too.
+                    let road_load = v.resistance_n(drum_speeds[w]) / 4.0 * b.drum_radius_m / b.gear_ratio;
+                    bench::em_torque_nm(b, target, j_mech[w], y[16 + w] / b.drum_radius_m) - road_load
+                }),
+                // Needs every quarter's force: set below.
+                InertiaMode::Coupled => [0.0; 4],
+            };
+            for w in 0..4 {
+                d[12 + w] = (limited(commands[w], torque_limit) - y[12 + w]) / b.motor_lag_s;
+            }
             // The virtual vehicle of `coupled`: m·v̇ = ΣF_x − F_resist, from the measured drum forces.
             let v_virtual = y[20].max(0.0);
             let net = fx.iter().sum::<f64>() - v.resistance_n(v_virtual);

@@ -479,7 +479,13 @@ impl Tire {
     /// damping fades out linearly up to `carcass_damping_speed_mps` of wheel-centre speed.
     pub fn damped_fx_n(&self, fx_n: f64, slip_rate_per_s: f64, wheel_centre_speed_mps: f64, fz_n: f64, peak_mu: f64) -> f64 {
         let p = &self.params;
-        let fade = 1.0 - wheel_centre_speed_mps.max(0.0) / p.carcass_damping_speed_mps;
+        let speed = wheel_centre_speed_mps.max(0.0);
+        // At or above the fade speed the fade is ≤ 0 and the damping off: no division needed
+        // to know it (most of a drive cycle is driven there).
+        if !(speed < p.carcass_damping_speed_mps) {
+            return fx_n;
+        }
+        let fade = 1.0 - speed / p.carcass_damping_speed_mps;
         if !(p.carcass_damping_x_ns_per_m > 0.0 && fade > 0.0 && fz_n > 0.0 && peak_mu > 0.0) {
             return fx_n;
         }
