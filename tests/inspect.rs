@@ -426,6 +426,28 @@ fn messages_that_do_not_decode_are_counted_and_a_channel_without_a_decoder_is_na
 }
 
 #[test]
+fn a_stop_is_written_as_json_and_a_drive_cycle_as_cdr_unless_told() {
+    let dir = scratch();
+    let schedule = dir.path().join("ramp.csv");
+    std::fs::write(&schedule, "time_s,speed_kmh\n0,0\n5,30\n10,30\n14,0\n16,0\n").unwrap();
+    let cases: [(&[&str], &str); 3] = [
+        (&["--rig", "road", "--rate", "100"], "json"),
+        (&["--rig", "bench", "--cycle-file", path_str(&schedule), "--rate", "50"], "cdr"),
+        (&["--rig", "bench", "--cycle-file", path_str(&schedule), "--rate", "50", "--encoding", "json"], "json"),
+    ];
+    for (i, (args, expected)) in cases.iter().enumerate() {
+        let log = dir.path().join(format!("log_{i}.mcap"));
+        let mut all = vec!["simulate"];
+        all.extend(args.iter().copied());
+        all.extend(["-o", path_str(&log)]);
+        let r = brakeval(&all);
+        assert_eq!(r.status, 0, "{all:?}: {}", r.stderr);
+        let doc = inspect(&log, None);
+        assert_eq!(topic(&doc, "/vehicle")["message_encoding"].as_str(), Some(*expected), "{all:?}");
+    }
+}
+
+#[test]
 fn brakevals_own_logs_in_every_encoding_need_no_mapping() {
     let dir = scratch();
     for (encoding, time_field, schema_encoding) in [("json", "time_s", "jsonschema"), ("cdr", "header.stamp", "ros2msg"), ("protobuf", "timestamp", "protobuf")] {

@@ -94,9 +94,10 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "zstd")]
     pub compression: ChunkCompression,
     /// Message encoding of an MCAP output: json (Foxglove), cdr (ROS 2, ros2msg schemas) or
-    /// protobuf (FileDescriptorSet schemas)
-    #[arg(long, value_enum, default_value = "json")]
-    pub encoding: MessageEncoding,
+    /// protobuf (FileDescriptorSet schemas). Default: json for a stop, cdr for a drive cycle
+    /// (a long log: FTP-75 at 1 kHz is 3.8 GB of JSON text to format and compress, 0.4 GB of CDR)
+    #[arg(long, value_enum)]
+    pub encoding: Option<MessageEncoding>,
     /// The log to write: .mcap or .csv
     #[arg(short, long, value_name = "OUT.mcap|OUT.csv")]
     pub output: PathBuf,
@@ -136,7 +137,7 @@ pub fn run(args: Args) -> Result<i32> {
         Some("csv") => "csv",
         _ => return Err(Error::usage(args.output.display().to_string(), "the output must end in .mcap or .csv")),
     };
-    if format == "csv" && args.encoding != MessageEncoding::Json {
+    if format == "csv" && args.encoding.is_some_and(|e| e != MessageEncoding::Json) {
         return Err(Error::usage("--encoding", "a message encoding is for an MCAP output (.mcap); a CSV has none"));
     }
     let params = load_params(args.params.as_deref())?;
@@ -166,13 +167,17 @@ pub fn run(args: Args) -> Result<i32> {
     let scenario = Scenario { cycle: load_cycle(args.cycle, args.cycle_file.as_deref())?, ..scenario };
     // Every error of the scenario is found here, before the output is created.
     let prepared = sim::prepare(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
+    let scenario_is_cycle = scenario.cycle.is_some();
     // The log is written as it is simulated, row by row, into the temporary file that becomes the
     // output (removed on Ctrl-C or on an error): memory does not grow with the run. The writing
     // (encoding, compression) runs on a thread of its own beside the simulation.
     let mut finished = None;
     match format {
         "mcap" => {
-            let options = McapOptions { compression: args.compression, encoding: args.encoding, ..Default::default() };
+            // A drive cycle's log is long: written as JSON it costs several times the simulation
+            // (formatting and compressing the text), as CDR less than the simulation itself.
+            let default_encoding = if scenario_is_cycle { MessageEncoding::Cdr } else { MessageEncoding::Json };
+            let options = McapOptions { compression: args.compression, encoding: args.encoding.unwrap_or(default_encoding), ..Default::default() };
             brakeval::write::atomic_write_seekable(&args.output, |w| {
                 let mut sink = McapSink::new(w, options);
                 finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);

@@ -99,31 +99,29 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
     let along: [f64; 4] = std::array::from_fn(|w| centre[w].0.max(0.0));
     // The four tyres side by side (bit for bit each tyre's own `forces`).
     let forces = tire.forces4(&s.slip, &s.slip_angle_rad, &along, &fz, &input.mu);
+    // Lane by lane, each stage for the four wheels before the next (per wheel the same
+    // operations in the same order as one wheel at a time): the wheels' divisions, arctangents
+    // and exponentials issue together instead of waiting on each other's chains.
+    let circumferential: [f64; 4] = std::array::from_fn(|w| s.omega_rps[w] * v.wheel_radius_m);
+    // Relaxation of the slips toward their steady values (eqs. 16–17).
+    d.slip = std::array::from_fn(|w| {
+        let steady_slip = tire::slip_ratio(along[w], circumferential[w]);
+        tire::slip_rate(steady_slip, s.slip[w], tire::slip_reference_speed(along[w], circumferential[w]), p.tire.relaxation_length_x_m, p.tire.min_speed_mps)
+    });
     for w in 0..4 {
-        let (sin, cos) = turn(w);
-        let (u_w, v_w) = (along[w], centre[w].1);
-        let mut f = forces[w];
-        // Relaxation of the slips toward their steady values (eqs. 16–17).
-        let circumferential = s.omega_rps[w] * v.wheel_radius_m;
-        let steady_slip = tire::slip_ratio(u_w, circumferential);
-        d.slip[w] = tire::slip_rate(steady_slip, s.slip[w], tire::slip_reference_speed(u_w, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
-        f.fx_n = tire.damped_fx_n(f.fx_n, d.slip[w], u_w, fz[w], input.mu[w]);
-        // Wheel frame to body frame.
-        out.fx_n[w] = f.fx_n * cos - f.fy_n * sin;
-        out.fy_n[w] = f.fx_n * sin + f.fy_n * cos;
-        wheel_fx[w] = f.fx_n;
-        let steady_angle = if u_w > p.tire.min_speed_mps { (v_w / u_w).atan() } else { 0.0 };
-        d.slip_angle_rad[w] =
-            tire::slip_rate(steady_angle, s.slip_angle_rad[w], u_w, p.tire.relaxation_length_y_m, p.tire.min_speed_mps);
-        d.omega_rps[w] = wheel_acceleration(
-            v.wheel_inertia_kgm2,
-            v.wheel_radius_m,
-            s.omega_rps[w],
-            f.fx_n,
-            input.brake_torque_nm[w],
-            input.drive_torque_nm[w],
-        );
+        wheel_fx[w] = tire.damped_fx_n(forces[w].fx_n, d.slip[w], along[w], fz[w], input.mu[w]);
     }
+    for w in 0..4 {
+        // Wheel frame to body frame.
+        let (sin, cos) = turn(w);
+        out.fx_n[w] = wheel_fx[w] * cos - forces[w].fy_n * sin;
+        out.fy_n[w] = wheel_fx[w] * sin + forces[w].fy_n * cos;
+    }
+    let steady_angles: [f64; 4] = std::array::from_fn(|w| if along[w] > p.tire.min_speed_mps { (centre[w].1 / along[w]).atan() } else { 0.0 });
+    d.slip_angle_rad = std::array::from_fn(|w| tire::slip_rate(steady_angles[w], s.slip_angle_rad[w], along[w], p.tire.relaxation_length_y_m, p.tire.min_speed_mps));
+    d.omega_rps = std::array::from_fn(|w| {
+        wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, s.omega_rps[w], wheel_fx[w], input.brake_torque_nm[w], input.drive_torque_nm[w])
+    });
     out.wheel_fx_n = wheel_fx;
     let fx: f64 = out.fx_n.iter().sum();
     let fy: f64 = out.fy_n.iter().sum();
