@@ -178,13 +178,13 @@ pub fn run(args: Args) -> Result<i32> {
             // (formatting and compressing the text), as CDR less than the simulation itself.
             let default_encoding = if scenario_is_cycle { MessageEncoding::Cdr } else { MessageEncoding::Json };
             let options = McapOptions { compression: args.compression, encoding: args.encoding.unwrap_or(default_encoding), ..Default::default() };
-            brakeval::write::atomic_write_seekable(&args.output, |w| {
+            brakeval::write::atomic_write_streamed(&args.output, |w| {
                 let mut sink = McapSink::new(w, options);
                 finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
                 Ok(())
             })?
         }
-        _ => brakeval::write::atomic_write_seekable(&args.output, |w| {
+        _ => brakeval::write::atomic_write_streamed(&args.output, |w| {
             let mut sink = CsvSink::new(w);
             finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
             Ok(())

@@ -3,7 +3,7 @@
 //! reads without a mapping file.
 
 use std::collections::BTreeMap;
-use std::io::{Seek, Write};
+use std::io::Write;
 use std::path::Path;
 
 
@@ -285,7 +285,7 @@ fn metadata(meta: &RunMeta) -> BTreeMap<String, String> {
 }
 
 pub fn write(run: &Run, path: &Path, options: McapOptions) -> Result<()> {
-    super::atomic_write_seekable(path, |w| write_to(run, w, options))
+    super::atomic_write_streamed(path, |w| write_to(run, w, options))
 }
 
 /// Write `run` as MCAP. A reader tells exact trigger times from the `/brake` messages where the
@@ -293,7 +293,7 @@ pub fn write(run: &Run, path: &Path, options: McapOptions) -> Result<()> {
 /// times need the sampled `brake_trigger` they are edges of: a run with trigger times and no
 /// sampled trigger is refused (its edge messages would read back as a trigger that never turns
 /// off, or, in CDR and protobuf, whose messages carry every field, as one that is always off).
-pub fn write_to<W: Write + Seek>(run: &Run, w: W, options: McapOptions) -> std::io::Result<()> {
+pub fn write_to<W: Write>(run: &Run, w: W, options: McapOptions) -> std::io::Result<()> {
     let mut sink = McapSink::new(w, options);
     super::sink::replay(run, &mut sink)
 }
@@ -307,7 +307,7 @@ fn log_time_ns(t: f64) -> u64 {
 /// messages as it comes (the writer keeps only the open chunk, at most `chunk_size` bytes before
 /// compression, and one index entry per chunk), the summary at `finish`. The same rows give the
 /// same bytes as a whole [`Run`] through [`write_to`], which is this sink fed from the run.
-pub struct McapSink<W: Write + Seek> {
+pub struct McapSink<W: Write> {
     options: McapOptions,
     out: Option<W>,
     writer: Option<McapWriter<W>>,
@@ -323,7 +323,7 @@ pub struct McapSink<W: Write + Seek> {
     values: Vec<f64>,
 }
 
-impl<W: Write + Seek> McapSink<W> {
+impl<W: Write> McapSink<W> {
     pub fn new(w: W, options: McapOptions) -> Self {
         McapSink {
             options,
@@ -350,7 +350,7 @@ impl<W: Write + Seek> McapSink<W> {
     }
 }
 
-impl<W: Write + Seek> RowSink for McapSink<W> {
+impl<W: Write> RowSink for McapSink<W> {
     fn begin(&mut self, header: &RunHeader) -> std::io::Result<()> {
         if !header.trigger_events_s.is_empty() && !header.columns.signals.contains(&Signal::BrakeTrigger) {
             return Err(std::io::Error::new(
