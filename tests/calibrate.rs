@@ -193,7 +193,7 @@ fn recovers_known_parameters_from_a_target_table() {
         "## Figures",
         "### Not reached",
         "## Parameters",
-        "condition number of JᵀJ",
+        "condition number of the identified parameters' JᵀJ",
         "iterations:",
         "wall time:",
     ] {

@@ -93,15 +93,23 @@ pub struct Fit {
     pub iterations: usize,
     pub evaluations: usize,
     pub stop: Stop,
-    /// Per parameter: -1 at its lower bound, +1 at its upper bound, 0 inside.
+    /// Per parameter: -1 at its lower bound, +1 at its upper bound, 0 inside. Within
+    /// [`AT_BOUND`] of its bound range counts as at it: a fit pressing on a bound stops a hair
+    /// short of it, and reporting that parameter as free would hide where the fit wanted to go.
     pub at_bound: Vec<i8>,
-    /// Standard errors from (JᵀJ)⁻¹·s², s² = SSR/(m − n), in the parameters' own units; `None`
-    /// when m ≤ n or JᵀJ is singular.
-    pub standard_errors: Option<Vec<f64>>,
-    /// Condition number of JᵀJ with the parameters scaled to their bound ranges (infinite when
-    /// singular).
+    /// Per parameter: whether any residual moves with it (a non-zero Jacobian column). One that
+    /// none does is not identified by the data: it keeps its start and is left out of the
+    /// covariance, so that the others' standard errors and the conditioning describe what the
+    /// data do determine.
+    pub identified: Vec<bool>,
+    /// Per parameter, the standard error from (JᵀJ)⁻¹·s² over the identified parameters, in the
+    /// parameter's own units; `None` for one not identified, and for all when m ≤ k or the
+    /// identified parameters' JᵀJ is singular (k the identified parameters).
+    pub standard_errors: Vec<Option<f64>>,
+    /// Condition number of the identified parameters' JᵀJ, scaled to their bound ranges
+    /// (infinite when singular, or when none is identified).
     pub condition_number: f64,
-    /// s² = SSR/(m − n), when m > n.
+    /// s² = SSR/(m − k), when m > k.
     pub residual_variance: Option<f64>,
 }
 
@@ -121,6 +129,9 @@ impl std::fmt::Display for LmError {
         }
     }
 }
+
+/// The share of a parameter's bound range within which it counts as at the bound.
+pub const AT_BOUND: f64 = 1e-4;
 
 /// A relative eigenvalue below which JᵀJ counts as singular: its inverse would amplify the
 /// rounding of the finite differences beyond any meaning.
@@ -349,9 +360,12 @@ where
     let at_bound = (0..n)
         .map(|i| {
             let (lo, hi) = scales[i].internal_bounds();
-            if u[i] <= lo {
+            // Internal coordinates run over [0, 1] on a bounded parameter: the margin is a share
+            // of its range; on an unbounded side it is never reached.
+            let margin = if scales[i].bounded() { AT_BOUND } else { 0.0 };
+            if u[i] <= lo + margin {
                 -1
-            } else if u[i] >= hi {
+            } else if u[i] >= hi - margin {
                 1
             } else {
                 0
@@ -359,24 +373,28 @@ where
         })
         .collect();
     let jtj = jac.transpose() * &jac;
-    let eigen = SymmetricEigen::new(jtj.clone());
-    let (emin, emax) = eigen
+    let largest_diagonal = (0..n).map(|i| jtj[(i, i)]).fold(0.0, f64::max);
+    let identified: Vec<bool> = (0..n).map(|i| jtj[(i, i)] > SINGULAR_RCOND * largest_diagonal).collect();
+    let kept: Vec<usize> = (0..n).filter(|&i| identified[i]).collect();
+    let k = kept.len();
+    let jtj_kept = DMatrix::from_fn(k, k, |p, q| jtj[(kept[p], kept[q])]);
+    let (emin, emax) = SymmetricEigen::new(jtj_kept.clone())
         .eigenvalues
         .iter()
         .fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
             (lo.min(e), hi.max(e.abs()))
         });
-    let singular = !(emax > 0.0) || emin <= SINGULAR_RCOND * emax;
+    let singular = k == 0 || !(emax > 0.0) || emin <= SINGULAR_RCOND * emax;
     let condition_number = if singular { f64::INFINITY } else { emax / emin };
-    let residual_variance = (m > n).then(|| cost / (m - n) as f64);
-    let standard_errors = match (residual_variance, singular) {
-        (Some(s2), false) => jtj.try_inverse().map(|inv| {
-            (0..n)
-                .map(|i| (inv[(i, i)].max(0.0) * s2).sqrt() * scales[i].dx_du())
-                .collect()
-        }),
-        _ => None,
-    };
+    let residual_variance = (m > k).then(|| cost / (m - k) as f64);
+    let mut standard_errors = vec![None; n];
+    if let (Some(s2), false) = (residual_variance, singular) {
+        if let Some(inv) = jtj_kept.try_inverse() {
+            for (p, &i) in kept.iter().enumerate() {
+                standard_errors[i] = Some((inv[(p, p)].max(0.0) * s2).sqrt() * scales[i].dx_du());
+            }
+        }
+    }
     Ok(Fit {
         x,
         residuals: r,
@@ -386,6 +404,7 @@ where
         evaluations: evaluations.into_inner(),
         stop,
         at_bound,
+        identified,
         standard_errors,
         condition_number,
         residual_variance,
@@ -485,7 +504,7 @@ mod tests {
         );
         // Standard errors of a straight-line fit: s²·Σt²/(n·Sxx) and s²/Sxx.
         let s2 = out.ssr / 3.0;
-        let se = out.standard_errors.expect("determined");
+        let se: Vec<f64> = out.standard_errors.iter().map(|s| s.expect("determined")).collect();
         assert!(
             (se[0] - (s2 * 30.0 / (5.0 * 10.0)).sqrt()).abs() < 1e-6,
             "{se:?}"
@@ -508,7 +527,7 @@ mod tests {
         );
         assert!(out.ssr < 1e-10);
         // m = n: no residual variance, so no standard errors.
-        assert!(out.standard_errors.is_none());
+        assert!(out.standard_errors.iter().all(Option::is_none));
     }
 
     #[test]
@@ -540,6 +559,13 @@ mod tests {
         assert_eq!(out.at_bound, vec![1, -1]);
         // One free direction is never found where both are held: the SSR is that of the corner.
         assert!((out.ssr - (1.0 + 1.0 + 0.0)).abs() < 1e-12, "{}", out.ssr);
+        // A minimum a hair inside the bound (1e-6 of the range of 2) counts as at it; one 0.5 %
+        // inside does not.
+        for (minimum, expected) in [(2.0 - 2e-6, 1), (2.0 - 1e-2, 0), (2e-6, -1)] {
+            let out = fit(|p: &[f64]| Ok(vec![p[0] - minimum]), &[0.5], &[0.0], &[2.0]);
+            assert!((out.x[0] - minimum).abs() < 1e-7, "{:?} for {minimum}", out.x);
+            assert_eq!(out.at_bound, vec![expected], "minimum at {minimum}");
+        }
     }
 
     #[test]
@@ -568,7 +594,8 @@ mod tests {
             out.x
         );
         assert!(out.condition_number.is_infinite());
-        assert!(out.standard_errors.is_none());
+        assert!(out.standard_errors.iter().all(Option::is_none), "{:?}", out.standard_errors);
+        assert_eq!(out.identified, vec![true, true], "each moves the residuals; only their sum is determined");
         // And a parameter with no effect at all (a zero column) does not stall the other.
         let g = |p: &[f64]| Ok(vec![p[0] - 1.0, 2.0 * (p[0] - 1.0)]);
         let out = fit(g, &[0.0, 0.3], &[-INF, -INF], &[INF, INF]);
@@ -577,7 +604,30 @@ mod tests {
             "{:?}",
             out.x
         );
-        assert!(out.standard_errors.is_none());
+        assert_eq!(out.identified, vec![true, false]);
+        // Fitted exactly (s² ≈ 0): the identified parameter's standard error ≈ 0, the other's none.
+        assert!(out.standard_errors[0].is_some_and(|e| e < 1e-6) && out.standard_errors[1].is_none(), "{:?}", out.standard_errors);
+    }
+
+    #[test]
+    fn a_parameter_no_residual_depends_on_leaves_the_others_errors_as_without_it() {
+        // The straight line of the first test, with a third parameter that nothing depends on.
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let y = [1.0, 2.9, 5.2, 7.1, 8.8];
+        let line = |p: &[f64]| Ok(t.iter().zip(&y).map(|(t, y)| p[0] + p[1] * t - y).collect());
+        let with_idle = |p: &[f64]| line(&p[..2]);
+        let two = fit(line, &[0.0, 0.0], &[-INF, -INF], &[INF, INF]);
+        let three = fit(with_idle, &[0.0, 0.0, 0.7], &[-INF, -INF, 0.0], &[INF, INF, 1.0]);
+        assert_eq!(three.identified, vec![true, true, false]);
+        assert_eq!(three.x[2], 0.7, "an idle parameter keeps its start");
+        for i in 0..2 {
+            let (a, b) = (two.standard_errors[i].unwrap(), three.standard_errors[i].unwrap());
+            assert!((a - b).abs() < 1e-9 * a.max(1.0), "parameter {i}: {a} against {b}");
+        }
+        assert_eq!(three.standard_errors[2], None);
+        assert!((two.condition_number - three.condition_number).abs() < 1e-6 * two.condition_number);
+        let (s2_two, s2_three) = (two.residual_variance.unwrap(), three.residual_variance.unwrap());
+        assert!((s2_two - s2_three).abs() < 1e-9 * s2_two, "s² over the identified parameters: {s2_two} against {s2_three}");
     }
 
     #[test]

@@ -395,10 +395,21 @@ pub struct ParamRow {
     pub start: f64,
     pub fitted: f64,
     pub standard_error: Option<f64>,
+    /// Whether any fitted figure moves with it (see [`lm::Fit::identified`]).
+    pub identified: bool,
     pub min: f64,
     pub max: f64,
     /// "min", "max" or none.
     pub at_bound: Option<&'static str>,
+}
+
+/// A parameter's standard error as the reports write it.
+fn standard_error_text(p: &ParamRow) -> String {
+    match (p.identified, p.standard_error) {
+        (false, _) => "not identified".into(),
+        (true, Some(e)) => num(e),
+        (true, None) => "not determined".into(),
+    }
 }
 
 /// Everything a fit report says.
@@ -413,9 +424,9 @@ pub struct Report {
     pub parameter_count: usize,
     pub weighted_ssr_start: f64,
     pub weighted_ssr: f64,
-    /// s² = weighted SSR/(m − n), when m > n.
+    /// s² = weighted SSR/(m − k), k the identified parameters, when m > k.
     pub residual_variance: Option<f64>,
-    /// Of JᵀJ with the parameters scaled to their bound ranges; `null` when singular.
+    /// Of the identified parameters' JᵀJ, scaled to their bound ranges; `null` when singular.
     pub condition_number: Option<f64>,
     pub iterations: usize,
     pub evaluations: usize,
@@ -546,7 +557,8 @@ pub fn calibrate(
             path: p.path.clone(),
             start: x0[i],
             fitted: fit.x[i],
-            standard_error: fit.standard_errors.as_ref().map(|s| s[i]),
+            standard_error: fit.standard_errors[i],
+            identified: fit.identified[i],
             min: p.min,
             max: p.max,
             at_bound: match fit.at_bound[i] {
@@ -669,7 +681,7 @@ pub fn markdown(r: &Report) -> String {
             ));
         }
     }
-    s.push_str("\n## Parameters\n\nStandard error from (JᵀJ)⁻¹·s², s² = weighted SSR/(m − n), J the finite-difference Jacobian at the fit.\n\n");
+    s.push_str("\n## Parameters\n\nStandard error from (JᵀJ)⁻¹·s² over the k identified parameters (those some figure moves with), s² = weighted SSR/(m − k), J the finite-difference Jacobian at the fit. A parameter no figure moves with, within the Jacobian's step, is not identified: the targets say nothing about it, and it keeps its start.\n\n");
     s.push_str("| parameter | start | fitted | standard error | min | max | at a bound |\n|---|---:|---:|---:|---:|---:|---|\n");
     for p in &r.parameters {
         s.push_str(&format!(
@@ -677,9 +689,7 @@ pub fn markdown(r: &Report) -> String {
             p.path,
             num(p.start),
             num(p.fitted),
-            p.standard_error
-                .map(num)
-                .unwrap_or_else(|| "not determined".into()),
+            standard_error_text(p),
             num(p.min),
             num(p.max),
             p.at_bound.unwrap_or("no")
@@ -687,8 +697,10 @@ pub fn markdown(r: &Report) -> String {
     }
     s.push_str("\n## Fit\n\n");
     s.push_str(&format!(
-        "- residuals m = {}, parameters n = {}\n",
-        r.residual_count, r.parameter_count
+        "- residuals m = {}, parameters n = {}, identified k = {}\n",
+        r.residual_count,
+        r.parameter_count,
+        r.parameters.iter().filter(|p| p.identified).count()
     ));
     s.push_str(&format!(
         "- weighted SSR: {:.6} at the start, {:.6} fitted\n",
@@ -698,10 +710,10 @@ pub fn markdown(r: &Report) -> String {
         "- s² = {}\n",
         r.residual_variance
             .map(|v| format!("{v:.6}"))
-            .unwrap_or_else(|| "not determined (m ≤ n)".into())
+            .unwrap_or_else(|| "not determined (m ≤ k)".into())
     ));
     s.push_str(&format!(
-        "- condition number of JᵀJ (parameters scaled to their bound ranges): {}\n",
+        "- condition number of the identified parameters' JᵀJ (scaled to their bound ranges): {}\n",
         r.condition_number
             .map(|c| format!("{c:.3e}"))
             .unwrap_or_else(|| "infinite (JᵀJ singular: standard errors not determined)".into())
@@ -750,9 +762,7 @@ pub fn table(r: &Report) -> String {
             p.path,
             num(p.start),
             num(p.fitted),
-            p.standard_error
-                .map(num)
-                .unwrap_or_else(|| "not determined".into()),
+            standard_error_text(p),
             p.at_bound.unwrap_or("")
         ));
     }
