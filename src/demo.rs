@@ -7,6 +7,7 @@ use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
 use crate::traces::{self, DrumTrace, Series, StopTrace};
+use crate::units::mps_to_kmh;
 
 /// One bench mode's stop on high μ against the road's.
 #[derive(Debug, Clone)]
@@ -150,8 +151,8 @@ fn front_rear_gap_kmh(run: &crate::run::Run) -> f64 {
     let v = run.get(Signal::VehicleSpeed).unwrap_or(&[]);
     let t0 = run.trigger_events_s.first().copied().unwrap_or(0.0);
     (0..fl.len().min(v.len()))
-        .filter(|&i| run.time_s[i] >= t0 && v[i] * 3.6 > 5.0)
-        .map(|i| ((fl[i] + fr[i]) / 2.0 - (rl[i] + rr[i]) / 2.0).abs() * 3.6)
+        .filter(|&i| run.time_s[i] >= t0 && mps_to_kmh(v[i]) > 5.0)
+        .map(|i| mps_to_kmh(((fl[i] + fr[i]) / 2.0 - (rl[i] + rr[i]) / 2.0).abs()))
         .fold(0.0, f64::max)
 }
 

@@ -195,6 +195,16 @@ impl fmt::Display for Signal {
     }
 }
 
+/// The highest friction coefficient brakeval accepts anywhere (a log's `mu`, `--mu`, a mapping,
+/// a simulated surface, a friction utilisation): a racing tyre on dry asphalt reaches about 1.3;
+/// a larger value is a typing error, not a road.
+pub const MAX_FRICTION: f64 = 1.5;
+
+/// Whether `k` can be a friction coefficient: in (0, [`MAX_FRICTION`]] (NaN is not).
+pub fn is_friction_coefficient(k: f64) -> bool {
+    k > 0.0 && k <= MAX_FRICTION
+}
+
 /// Peak adhesion coefficient of the surface under each wheel (fl, fr, rl, rr).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfaceMu(pub [f64; 4]);

@@ -23,7 +23,7 @@ use crate::error::{Error, Result};
 use crate::run::{Run, Signal, Source, Wheel};
 use crate::metrics::sensor::{without_hold, Channel};
 use crate::signal::{fall_time, interp, linear_fit_at, moving_average};
-use crate::units::kmh_to_mps;
+use crate::units::{kmh_to_mps, mps_to_kmh};
 
 /// A pedal force or brake pressure application is released when the signal falls below this
 /// fraction of its onset threshold (25 N and 0.5 bar by default): the hysteresis keeps a signal
@@ -172,7 +172,7 @@ pub fn find_applications(run: &Run, reference: &Reference, cfg: &MetricsConfig) 
         let released = release.as_ref().and_then(|r| r.after(time, t0));
         let v0 = initial_speed(time, &reference.speed_mps, t0, cfg.v0_fit_s);
         if v0 <= stop_speed {
-            found.notes.push(format!("brake onset at {t0:.3} s ignored: the vehicle was already standing ({:.2} km/h)", v0 * 3.6));
+            found.notes.push(format!("brake onset at {t0:.3} s ignored: the vehicle was already standing ({:.2} km/h)", mps_to_kmh(v0)));
             if let Some((t_release, _)) = released {
                 busy_until = t_release;
             }

@@ -15,7 +15,11 @@ pub struct Unit {
     pub suffix: &'static str,
 }
 
-const KMH: f64 = 1.0 / 3.6;
+/// km/h per m/s: a speed in m/s times this is km/h (exact: 3600 s / 1000 m).
+pub const KMH_PER_MPS: f64 = 3.6;
+/// m/s per km/h, 1/3.6.
+pub const MPS_PER_KMH: f64 = 1.0 / KMH_PER_MPS;
+const KMH: f64 = MPS_PER_KMH;
 const MPH: f64 = 0.44704;
 const RPM: f64 = std::f64::consts::PI / 30.0;
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -96,12 +100,14 @@ pub fn time_unit_to_s(text: &str) -> Option<f64> {
     TIME_UNITS.iter().find(|(names, _)| names.contains(&lower.as_str())).map(|(_, f)| *f)
 }
 
+/// km/h to m/s, as ingest converts a `_kmh` column (× 1/3.6).
 pub fn kmh_to_mps(kmh: f64) -> f64 {
     kmh * KMH
 }
 
+/// m/s to km/h (× 3.6), for what is said in km/h.
 pub fn mps_to_kmh(mps: f64) -> f64 {
-    mps * 3.6
+    mps * KMH_PER_MPS
 }
 
 #[cfg(test)]

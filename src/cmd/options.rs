@@ -12,7 +12,7 @@ use clap::ValueEnum;
 use brakeval::config::{DecelSource, MetricsConfig, WheelChoice};
 use brakeval::error::{Error, Result};
 use brakeval::ingest::{IngestOptions, Mapping};
-use brakeval::run::Wheel;
+use brakeval::run::{is_friction_coefficient, Wheel, MAX_FRICTION};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum WheelArg {
@@ -112,10 +112,10 @@ fn parse_fractions(text: &str) -> std::result::Result<(f64, f64), String> {
 
 /// A friction coefficient given on the command line (`flag` names it in the error).
 pub fn check_mu(flag: &str, k: f64) -> Result<f64> {
-    if k > 0.0 && k <= 1.5 {
+    if is_friction_coefficient(k) {
         Ok(k)
     } else {
-        Err(Error::usage(flag, format!("k = {k} is not a friction coefficient in (0, 1.5]")))
+        Err(Error::usage(flag, format!("k = {k} is not a friction coefficient in (0, {MAX_FRICTION}]")))
     }
 }
 

@@ -11,6 +11,7 @@
 use std::path::PathBuf;
 
 use brakeval::error::{Error, Result};
+use brakeval::run::{is_friction_coefficient, MAX_FRICTION};
 use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
 use brakeval::write::csv::CsvSink;
 use brakeval::write::sink::with_writer_thread;
@@ -142,8 +143,9 @@ pub fn run(args: Args) -> Result<i32> {
     }
     let params = load_params(args.params.as_deref())?;
     if let Some(g) = args.set_decel {
-        if !(g > 0.0 && g <= 1.5) {
-            return Err(Error::usage("--set-decel", format!("{g} g must be in (0, 1.5]")));
+        // A deceleration in g is bounded by the friction that can give it.
+        if !is_friction_coefficient(g) {
+            return Err(Error::usage("--set-decel", format!("{g} g must be in (0, {MAX_FRICTION}]")));
         }
     }
     let scenario = Scenario {
@@ -151,8 +153,8 @@ pub fn run(args: Args) -> Result<i32> {
             RigArg::Road => Rig::Road,
             RigArg::Bench => Rig::Bench(args.inertia),
             RigArg::Quarter => {
-                if !(args.equivalent_mu > 0.0 && args.equivalent_mu <= 1.5) {
-                    return Err(Error::usage("--equivalent-mu", format!("{} is not a friction coefficient in (0, 1.5]", args.equivalent_mu)));
+                if !is_friction_coefficient(args.equivalent_mu) {
+                    return Err(Error::usage("--equivalent-mu", format!("{} is not a friction coefficient in (0, {MAX_FRICTION}]", args.equivalent_mu)));
                 }
                 Rig::Quarter { equivalent_mu: args.equivalent_mu }
             }

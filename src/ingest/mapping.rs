@@ -45,7 +45,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use crate::error::{Error, Result};
-use crate::run::{Quantity, Signal, Source, SurfaceMu};
+use crate::run::{is_friction_coefficient, Quantity, Signal, Source, SurfaceMu, MAX_FRICTION};
 use crate::units::{time_unit_to_s, Unit};
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -201,8 +201,8 @@ impl Mapping {
             MuSpec::PerWheel { fl, fr, rl, rr } => SurfaceMu([fl, fr, rl, rr]),
         });
         if let Some(SurfaceMu(values)) = mu {
-            if values.iter().any(|k| !(*k > 0.0 && *k <= 1.5)) {
-                return Err(bad(format!("[run] mu {values:?} must lie in (0, 1.5]")));
+            if !values.iter().all(|&k| is_friction_coefficient(k)) {
+                return Err(bad(format!("[run] mu {values:?} must lie in (0, {MAX_FRICTION}]")));
             }
         }
         if let Some(r) = file.run.dynamic_radius_m {

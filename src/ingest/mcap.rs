@@ -19,7 +19,7 @@ use super::decode::{Extractor, FieldPath};
 use super::timebase;
 use super::IngestOptions;
 use crate::error::{Error, Result};
-use crate::run::{Quantity, Run, Signal, Source, SurfaceMu, Wheel};
+use crate::run::{is_friction_coefficient, Quantity, Run, Signal, Source, SurfaceMu, Wheel, MAX_FRICTION};
 
 /// The MCAP magic bytes at both ends of a file.
 pub const MAGIC_PREFIX: &[u8] = b"\x89MCAP0\r\n";
@@ -1245,8 +1245,8 @@ fn run_meta(map: &BTreeMap<String, String>, label: &str) -> Result<crate::run::R
             .trim()
             .parse::<f64>()
             .ok()
-            .filter(|k| *k > 0.0 && *k <= 1.5)
-            .ok_or_else(|| bad(key, value, "is not a friction coefficient in (0, 1.5]"))
+            .filter(|&k| is_friction_coefficient(k))
+            .ok_or_else(|| bad(key, value, &format!("is not a friction coefficient in (0, {MAX_FRICTION}]")))
     };
     let mut per_wheel: [Option<f64>; 4] = [None; 4];
     for (key, value) in map {

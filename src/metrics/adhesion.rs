@@ -4,7 +4,7 @@
 use super::StopContext;
 use crate::config::MetricsConfig;
 use crate::stops::Reference;
-use crate::units::kmh_to_mps;
+use crate::units::{kmh_to_mps, mps_to_kmh};
 
 /// The window from 40 to 20 km/h, as times, shared by z_AL and the slip figures.
 #[derive(Debug, Clone, Copy)]
@@ -28,7 +28,7 @@ pub fn find_window(time_s: &[f64], reference: &Reference, t0_s: f64, v0_kmh: f64
 
 /// The stop's window; where there is none, the figures taken over it say why.
 pub fn window_40_20(ctx: &mut StopContext) -> Option<Window> {
-    match find_window(&ctx.run.time_s, ctx.reference, ctx.stop.t0_s, ctx.stop.v0_mps * 3.6, ctx.cfg) {
+    match find_window(&ctx.run.time_s, ctx.reference, ctx.stop.t0_s, mps_to_kmh(ctx.stop.v0_mps), ctx.cfg) {
         Ok(window) => Some(window),
         Err(why) => {
             for key in ["z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"] {

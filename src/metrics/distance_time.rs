@@ -1,7 +1,7 @@
 //! Braking time, braking distance, corrected distance and mean deceleration.
 
 use super::StopContext;
-use crate::units::kmh_to_mps;
+use crate::units::{kmh_to_mps, mps_to_kmh};
 
 pub struct DistanceTime {
     pub braking_time_s: Option<f64>,
@@ -13,7 +13,7 @@ pub struct DistanceTime {
 pub fn compute(ctx: &mut StopContext) -> DistanceTime {
     let Some(t_end) = ctx.stop.t_end_s else {
         let last = *ctx.run.time_s.last().expect("a run has samples");
-        let v_last = ctx.reference.smooth_mps.last().copied().unwrap_or(f64::NAN) * 3.6;
+        let v_last = mps_to_kmh(ctx.reference.smooth_mps.last().copied().unwrap_or(f64::NAN));
         let why = format!(
             "the log ends at {last:.3} s at {v_last:.2} km/h, before the speed fell below the stop speed ({} km/h): the stop is cut off",
             ctx.cfg.stop_speed_kmh

@@ -6,6 +6,7 @@
 //! follows the vehicle and not the sensor.
 
 use crate::signal::median_step;
+use crate::units::{mps_to_kmh, MPS_PER_KMH};
 
 /// How a log holds a channel between the sensor's updates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -134,7 +135,7 @@ impl Channel {
         if self.quantum > 0.0 {
             text.push_str(&format!(", quantised at {} {unit}", significant(self.quantum)));
             if unit == "m/s" {
-                text.push_str(&format!(" ({} km/h)", significant(self.quantum * 3.6)));
+                text.push_str(&format!(" ({} km/h)", significant(mps_to_kmh(self.quantum))));
             }
         }
         if self.quantum > 0.0 && self.update_sigma <= self.quantum {
@@ -494,7 +495,7 @@ fn lattice_step(values: &[f64], varied: bool) -> f64 {
 /// from a few dozen changes that happen to be multiples of three steps of 0.01 m/s) is taken
 /// for the largest such step that divides it up to ten times; otherwise it is kept as found.
 fn plausible_step(g: f64) -> f64 {
-    let units = [1.0, 1.0 / 3.6, 0.44704];
+    let units = [1.0, MPS_PER_KMH, 0.44704];
     let candidates = units.iter().flat_map(|&unit| {
         (-6..=1).flat_map(move |e| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(e) * unit)).chain((1..=12).map(move |k| unit / f64::powi(2.0, k)))
     });

@@ -103,6 +103,7 @@ use serde::{Deserialize, Serialize};
 
 use super::brake::Valve;
 use super::validate::{self, Check};
+use crate::units::KMH_PER_MPS;
 
 /// Parameters of the ABS controller. Slip ratios are dimensionless
 /// fractions (0.2 = 20 %); accelerations are magnitudes in m/s².
@@ -216,7 +217,7 @@ impl Default for AbsParams {
     fn default() -> Self {
         const G_MPS2: f64 = 9.81;
         Self {
-            cutoff_speed_mps: 6.0 / 3.6,
+            cutoff_speed_mps: 6.0 / KMH_PER_MPS,
             reference_decel_max_mps2: 1.2 * G_MPS2,
             reference_rise_max_mps2: 4.0,
             reference_decel_initial_mps2: 0.5 * G_MPS2,

@@ -17,7 +17,7 @@ pub const M_PER_MILE: f64 = 1609.344;
 /// Metres per second per mile per hour (exact: 1609.344 m / 3600 s).
 pub const MPS_PER_MPH: f64 = 0.44704;
 /// Metres per second per kilometre per hour.
-pub const MPS_PER_KMH: f64 = 1.0 / 3.6;
+pub const MPS_PER_KMH: f64 = crate::units::MPS_PER_KMH;
 
 /// Number of 1 Hz samples of the EPA UDDS (40 CFR 86, Appendix I(a)): t = 0, 1, …, 1369 s.
 pub const UDDS_SAMPLES: usize = 1370;

@@ -6,6 +6,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::run::MAX_FRICTION;
+
 use super::abs::AbsParams;
 use super::brake::BrakeParams;
 use super::tire::TireParams;
@@ -344,7 +346,7 @@ impl Default for SurfaceParams {
 impl SurfaceParams {
     pub fn validate(&self) -> Result<(), String> {
         let mut c = Check::new("surface");
-        c.above("high_mu", self.high_mu, 0.0, 1.5, validate::FRICTION).above("low_mu", self.low_mu, 0.0, 1.5, validate::FRICTION);
+        c.above("high_mu", self.high_mu, 0.0, MAX_FRICTION, validate::FRICTION).above("low_mu", self.low_mu, 0.0, MAX_FRICTION, validate::FRICTION);
         if c.is_clean() {
             c.require(self.low_mu <= self.high_mu, || {
                 format!("low_mu = {}: must not exceed high_mu = {}", validate::number(self.low_mu), validate::number(self.high_mu))

@@ -16,6 +16,8 @@ use super::vehicle::{self, BodyInput, BodyOutputs, BodyState};
 use crate::run::{Run, RunMeta, Signal, Source, SurfaceMu, Wheel};
 use super::sensors::{SensorSink, Sensors};
 use crate::write::sink::{CountingSink, MemorySink, RowSink, RunHeader};
+use crate::run::MAX_FRICTION;
+use crate::units::KMH_PER_MPS;
 
 /// Test surfaces of the paper: the drum (high), PTFE tape (low), and split-μ (left high, right low).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -264,7 +266,7 @@ fn expected_rows(p: &SimParams, sc: &Scenario) -> std::io::Result<u64> {
 fn initial_speed_mps(sc: &Scenario) -> f64 {
     match &sc.cycle {
         Some(schedule) => schedule.speed_at(schedule.start_s()),
-        None => sc.v0_kmh / 3.6,
+        None => sc.v0_kmh / KMH_PER_MPS,
     }
 }
 
@@ -828,7 +830,7 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
             }
             // f = F_x/ΣN for the next step's normal forces (eqs. 1–2).
             let normal = input.normal[w];
-            self.utilisation[w] = if normal > 0.0 { (fx[w].abs() / normal).min(1.5) } else { 0.0 };
+            self.utilisation[w] = if normal > 0.0 { (fx[w].abs() / normal).min(MAX_FRICTION) } else { 0.0 };
         }
         y[20] = y[20].max(0.0);
         let radius = self.p.vehicle.wheel_radius_m;
@@ -846,7 +848,7 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
 pub fn tyre_peak_adhesion_40_20(tire: &super::tire::TireParams, phi_g: f64) -> f64 {
     // The peak moves smoothly with speed: 0.5 km/h steps find its largest value within 1e-5.
     (0..=40)
-        .map(|i| super::tire::peak_slip_ratio(tire, (20.0 + 0.5 * f64::from(i)) / 3.6, phi_g).1)
+        .map(|i| super::tire::peak_slip_ratio(tire, (20.0 + 0.5 * f64::from(i)) / KMH_PER_MPS, phi_g).1)
         .fold(0.0, f64::max)
 }
 
@@ -859,7 +861,7 @@ pub fn tyre_peak_adhesion_40_20(tire: &super::tire::TireParams, phi_g: f64) -> f
 /// Then ε = z_AL/k ≤ 1 for any controller on one surface.
 pub fn peak_adhesion_k(p: &SimParams, phi_g: f64) -> f64 {
     let weight_n = p.vehicle.mass_kg * G;
-    tyre_peak_adhesion_40_20(&p.tire, phi_g) + p.vehicle.resistance_n(40.0 / 3.6) / weight_n
+    tyre_peak_adhesion_40_20(&p.tire, phi_g) + p.vehicle.resistance_n(40.0 / KMH_PER_MPS) / weight_n
 }
 
 /// The cycle comparison of the paper's §4.1: the mean absolute difference of the net wheel torque
@@ -946,7 +948,7 @@ impl<'a> QuarterPlant<'a> {
             load_n: load,
             // The drum stands for the wheel's static share of the vehicle: flywheels plus the motor's rest.
             j_drum_kgm2: inertia::target_inertia(b, load),
-            hyd: Hydraulics::new(sc.v0_kmh / 3.6, false),
+            hyd: Hydraulics::new(sc.v0_kmh / KMH_PER_MPS, false),
             utilisation: 0.0,
         })
     }
@@ -981,7 +983,7 @@ impl Plant<3> for QuarterPlant<'_> {
     }
 
     fn initial_state(&self) -> [f64; 3] {
-        let v0 = self.sc.v0_kmh / 3.6;
+        let v0 = self.sc.v0_kmh / KMH_PER_MPS;
         [v0 / self.p.bench.drum_radius_m, v0 / self.p.vehicle.wheel_radius_m, 0.0]
     }
 
@@ -1026,7 +1028,7 @@ impl Plant<3> for QuarterPlant<'_> {
         y[1] = y[1].max(0.0);
         y[2] = y[2].clamp(-1.0, 1.0);
         let normal = bench::normal_sum_from_cos_n(self.load_n, self.utilisation, self.cos_alpha);
-        self.utilisation = if normal > 0.0 { (fx.abs() / normal).min(1.5) } else { 0.0 };
+        self.utilisation = if normal > 0.0 { (fx.abs() / normal).min(MAX_FRICTION) } else { 0.0 };
         self.hyd.advance(self.p, input.pedal_n, [y[1] * self.p.vehicle.wheel_radius_m; 4], dt);
     }
 }

@@ -74,6 +74,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::validate::{self, Check, Kind};
+use crate::run::MAX_FRICTION;
+use crate::units::KMH_PER_MPS;
 
 /// Parameters of the tyre, with units in the names. Defaults: a 7.00R16LT light-truck tyre near
 /// its static load (5–7 kN); where no measurement is at hand, a typical value is assumed and
@@ -144,7 +146,7 @@ impl Default for TireParams {
             sliding_friction_ratio: 0.78,
             friction_decay_speed_mps: 4.0,
             // 50 km/h.
-            reference_speed_mps: 50.0 / 3.6,
+            reference_speed_mps: 50.0 / KMH_PER_MPS,
             // σ_κ = C_κ/c_x with an assumed longitudinal carcass stiffness c_x ≈ 425 kN/m; the
             // longitudinal relaxation length is much shorter than the lateral one.
             relaxation_length_x_m: 0.2,
@@ -175,7 +177,7 @@ impl TireParams {
         c.above("kx_n_per_unit_slip", self.kx_n_per_unit_slip, 0.0, 1e8, STIFFNESS_X)
             .above("ky_n_per_rad", self.ky_n_per_rad, 0.0, 1e8, STIFFNESS_Y)
             .above("nominal_load_n", self.nominal_load_n, 0.0, 1e7, validate::FORCE)
-            .within("stiffness_reference_mu", self.stiffness_reference_mu, 0.1, 1.5, validate::FRICTION)
+            .within("stiffness_reference_mu", self.stiffness_reference_mu, 0.1, MAX_FRICTION, validate::FRICTION)
             .within("curvature_e1", self.curvature_e1, -10.0, 10.0, validate::FACTOR)
             .above("sliding_friction_ratio", self.sliding_friction_ratio, 0.0, 1.0, validate::RATIO)
             .within("friction_decay_speed_mps", self.friction_decay_speed_mps, 0.1, 1000.0, validate::SPEED)
