@@ -3,6 +3,26 @@
 //! Data flows one way: [`ingest`] (CSV, MCAP) → [`run::Run`] → [`stops`] → [`metrics`] →
 //! [`export`]. [`write`] turns a `Run` back into a log; [`sim`] makes runs without a track. The `brakeval` binary only parses
 //! arguments and calls these.
+//!
+//! One log, read and measured, as `brakeval metrics` does it: here a road stop from the
+//! simulator, written as a CSV log first.
+//!
+//! ```
+//! use brakeval::sim::{simulate, Scenario, SimParams};
+//!
+//! let dir = tempfile::tempdir()?;
+//! let log = dir.path().join("road_high.csv");
+//! let stop = simulate(&SimParams::default(), &Scenario { rate_hz: 200.0, ..Scenario::default() })?;
+//! brakeval::write::csv::write(&stop.run, &log)?;
+//!
+//! let measured = brakeval::evaluate(&log, &brakeval::Options::default())?;
+//! let first = &measured.evaluation.stops[0];
+//! // From 50 km/h at 0.6–0.9 g on a dry road: 1.5–3 s and 10–20 m (1.9 s and 14.2 m here).
+//! assert!((first.v0_kmh.unwrap() - 50.0).abs() < 1.0);
+//! assert!(first.braking_time_s.unwrap() > 1.5 && first.braking_time_s.unwrap() < 3.0);
+//! assert!(first.braking_distance_m.unwrap() > 10.0 && first.braking_distance_m.unwrap() < 20.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod calibrate;
 pub mod check;
@@ -10,6 +30,7 @@ pub mod compare;
 pub mod config;
 pub mod demo;
 pub mod error;
+pub mod evaluate;
 pub mod export;
 pub mod ingest;
 pub mod inspect;
@@ -26,4 +47,5 @@ pub mod write;
 
 pub use config::{MetricsConfig, WheelChoice};
 pub use error::{Error, Result};
+pub use evaluate::{evaluate, Evaluated, Options};
 pub use run::{Run, Signal, Source, Wheel};

@@ -66,7 +66,7 @@ fn actual_rows(paths: &[PathBuf], eval: &Settings) -> Result<(Table, bool)> {
             check::read_table(path)?
         } else {
             any_log = true;
-            let stops = super::metrics::evaluate(path, &eval.ingest, &eval.metrics)?;
+            let stops = brakeval::evaluate::evaluate_stops(path, eval)?.evaluation.stops;
             // The CSV exporter names the figures; reading it back keeps one list of columns.
             check::parse_table(&exporter(Format::Csv).render(&stops), &path.display().to_string())?
         };

@@ -129,7 +129,8 @@ fn side(path: &std::path::Path, expected: Source, eval: &Settings, traced: bool)
         return Ok(Side { figures: compare::read_table(path)?, tables: vec![path.display().to_string()], ..Side::default() });
     }
     let cfg = &eval.metrics;
-    let (run, stops) = super::metrics::evaluate_run(path, &eval.ingest, cfg)?;
+    let brakeval::evaluate::Evaluated { run, evaluation } = brakeval::evaluate::evaluate_stops(path, eval)?;
+    let stops = evaluation.stops;
     let mut warnings = Vec::new();
     if run.meta.source.is_some_and(|s| s != expected) {
         let warning = format!(

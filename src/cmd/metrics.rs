@@ -18,12 +18,10 @@ use std::path::PathBuf;
 use rayon::prelude::*;
 
 use brakeval::output::stdout::print;
-use brakeval::config::MetricsConfig;
-use brakeval::error::{Error, Result};
+use brakeval::error::Result;
 use brakeval::export::{exporter, Format};
-use brakeval::ingest::{read_run, IngestOptions};
 use brakeval::export::csv::render_events;
-use brakeval::metrics::{Evaluation, StopMetrics};
+use brakeval::metrics::Evaluation;
 use brakeval::write::atomic_write_text;
 
 use super::options::{EvalArgs, Settings};
@@ -57,42 +55,8 @@ pub struct Args {
     pub events_csv: Option<PathBuf>,
 }
 
-/// The stops of one log, or why there are none: what `compare` and `check` read. A log with brake
-/// events but no stop is an error here, since those commands need stops held to standstill.
-pub fn evaluate(path: &std::path::Path, ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
-    evaluate_run(path, ingest, cfg).map(|(_, stops)| stops)
-}
-
-/// The same, with the run itself (its metadata), for the commands that look at it too.
-pub fn evaluate_run(path: &std::path::Path, ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<(brakeval::run::Run, Vec<StopMetrics>)> {
-    let (run, evaluation) = evaluate_log(path, ingest, cfg)?;
-    if evaluation.stops.is_empty() {
-        return Err(Error::input(
-            &run.label,
-            format!(
-                "no stop found: {} brake application(s) released before standstill (brake events), but bench-road comparison and golden checks need stops held to standstill; `brakeval metrics` lists the events",
-                evaluation.events.len()
-            ),
-        ));
-    }
-    Ok((run, evaluation.stops))
-}
-
-/// Stops and brake events of one log; an error when it holds neither.
-pub fn evaluate_log(path: &std::path::Path, ingest: &IngestOptions, cfg: &MetricsConfig) -> Result<(brakeval::run::Run, Evaluation)> {
-    let run = read_run(path, ingest)?;
-    let evaluation = brakeval::metrics::evaluate(&run, cfg)?;
-    if evaluation.is_empty() {
-        return Err(Error::input(
-            &run.label,
-            "no stop found: no brake onset while the vehicle was moving; check the trigger, pedal or pressure channel (and --pedal-threshold / --pressure-threshold), or time stops by speed with --start-speed KMH",
-        ));
-    }
-    Ok((run, evaluation))
-}
-
 pub fn run(args: Args) -> Result<i32> {
-    let Settings { ingest, metrics: cfg } = args.eval.settings()?;
+    let settings: Settings = args.eval.settings()?;
     // Logs are read and evaluated in parallel; results keep the order of the command line,
     // except JSON lines, which stream each log's stops and events as soon as it is done.
     let streaming = args.format == Format::Jsonl && args.output.is_none();
@@ -105,7 +69,7 @@ pub fn run(args: Args) -> Result<i32> {
             if streaming && brakeval::output::stdout::is_closed() {
                 return Ok(Evaluation::default());
             }
-            let mut result = evaluate_log(path, &ingest, &cfg).map(|(_, evaluation)| evaluation);
+            let mut result = brakeval::evaluate::evaluate(path, &settings).map(|evaluated| evaluated.evaluation);
             if let (true, Ok(evaluation)) = (streaming, &result) {
                 if let Err(e) = print(&exporter(Format::Jsonl).render_evaluation(evaluation)) {
                     result = Err(e);

@@ -93,12 +93,8 @@ pub struct EvalArgs {
     pub memory_limit: Option<u64>,
 }
 
-/// How to read and measure a log: what [`EvalArgs`] turn into.
-#[derive(Debug, Clone, Default)]
-pub struct Settings {
-    pub ingest: IngestOptions,
-    pub metrics: MetricsConfig,
-}
+/// How to read and measure a log: what [`EvalArgs`] turn into, the library's own options.
+pub type Settings = brakeval::evaluate::Options;
 
 fn parse_fractions(text: &str) -> std::result::Result<(f64, f64), String> {
     let parts: Vec<&str> = text.split(',').collect();
