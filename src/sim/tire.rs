@@ -247,15 +247,21 @@ pub fn normalised_force(relative_slip: f64, curvature_e1: f64) -> f64 {
 pub fn sliding_speed_mps(slip_ratio: f64, slip_angle_rad: f64, wheel_centre_speed_mps: f64) -> f64 {
     let u = wheel_centre_speed_mps.max(0.0);
     let s = slip_ratio.clamp(-1.0, 1.0);
-    let longitudinal = if s >= 0.0 {
+    hypot_exact(longitudinal_sliding_mps(s, u), u * tan_exact(slip_angle_rad))
+}
+
+/// |u − ωR| of a clamped slip ratio `s` at wheel-centre speed `u` ≥ 0, m/s: the longitudinal part
+/// of the sliding speed (infinite for a wheel spinning on the spot, s = −1).
+#[inline]
+fn longitudinal_sliding_mps(s: f64, u: f64) -> f64 {
+    if s >= 0.0 {
         s * u
     } else if s > -1.0 {
         // Driving: ωR = u/(1 + s_i), so ωR − u = −s_i·u/(1 + s_i).
         -s * u / (1.0 + s)
     } else {
         f64::INFINITY
-    };
-    hypot_exact(longitudinal, u * tan_exact(slip_angle_rad))
+    }
 }
 
 /// tan θ, without the call at θ = ±0, where tan is exactly ±0: the bench's and the single-wheel
@@ -501,37 +507,17 @@ impl Tire {
 }
 
 impl Tire {
-    /// F_x of four tyres without slip angle (the bench's quarters), side by side: bit for bit
-    /// `self.forces(slip[i], 0.0, speed[i], fz[i], peak_mu[i]).fx_n`, the same operations in the
-    /// same order, but laid out lane by lane so that the four divisions of each stage issue
-    /// together instead of one tyre's chain of divisions and exponentials waiting on the last.
-    /// Without a slip angle the lateral slip is −0, its share of the resultant is ±0, and
-    /// [`sliding_speed_mps`] and the resultant's norm are |·| of the longitudinal ones.
-    pub fn fx_straight(&self, slip: &[f64; 4], speed: &[f64; 4], fz_n: &[f64; 4], peak_mu: &[f64; 4]) -> [f64; 4] {
+    /// The resultant F̄ of four tyres lane by lane, what [`Tire::fx_straight`] and
+    /// [`Tire::forces4`] share: the friction's decay with each sliding speed, then the
+    /// normalised resultant of the relative slip φ = w/(d·decay), times the decay (each lane the
+    /// same operations in the same order as the scalar tyre).
+    #[inline]
+    fn resultant4(&self, sliding_mps: &[f64; 4], w: &[f64; 4], d: &[f64; 4]) -> [f64; 4] {
         let p = &self.params;
-        let scale = p.stiffness_reference_mu * p.nominal_load_n;
         let r = p.sliding_friction_ratio;
         let e1 = p.curvature_e1;
         let cubic = e1 * e1 + 1.0 / 12.0;
-        let s: [f64; 4] = std::array::from_fn(|i| slip[i].clamp(-1.0, 1.0));
-        let u: [f64; 4] = std::array::from_fn(|i| speed[i].max(0.0));
-        // S_x = n_x/d: d = ωR/u in braking, 1 in driving (see `unit_forces`).
-        let d: [f64; 4] = std::array::from_fn(|i| if s[i] >= 0.0 { 1.0 - s[i] } else { 1.0 });
-        let w_x: [f64; 4] = std::array::from_fn(|i| p.kx_n_per_unit_slip * -s[i] / scale);
-        let w: [f64; 4] = std::array::from_fn(|i| w_x[i].abs());
-        let sliding: [f64; 4] = std::array::from_fn(|i| {
-            let (s, u) = (s[i], u[i]);
-            let longitudinal = if s >= 0.0 {
-                s * u
-            } else if s > -1.0 {
-                -s * u / (1.0 + s)
-            } else {
-                f64::INFINITY
-            };
-            // u·tan 0 is 0 but for an infinite speed, where `sliding_speed_mps` takes the hypot.
-            hypot_exact(longitudinal, u * 0.0)
-        });
-        let decay_exponent: [f64; 4] = std::array::from_fn(|i| -sliding[i].max(0.0) / p.friction_decay_speed_mps);
+        let decay_exponent: [f64; 4] = std::array::from_fn(|i| -sliding_mps[i].max(0.0) / p.friction_decay_speed_mps);
         let mut decay = [0.0; 4];
         for i in 0..4 {
             decay[i] = r + (1.0 - r) * decay_exponent[i].exp();
@@ -542,6 +528,29 @@ impl Tire {
         for i in 0..4 {
             resultant[i] = saturating_one_minus_exp(exponent[i]) * decay[i];
         }
+        resultant
+    }
+}
+
+impl Tire {
+    /// F_x of four tyres without slip angle (the bench's quarters), side by side: bit for bit
+    /// `self.forces(slip[i], 0.0, speed[i], fz[i], peak_mu[i]).fx_n`, the same operations in the
+    /// same order, but laid out lane by lane so that the four divisions of each stage issue
+    /// together instead of one tyre's chain of divisions and exponentials waiting on the last.
+    /// Without a slip angle the lateral slip is −0, its share of the resultant is ±0, and
+    /// [`sliding_speed_mps`] and the resultant's norm are |·| of the longitudinal ones.
+    pub fn fx_straight(&self, slip: &[f64; 4], speed: &[f64; 4], fz_n: &[f64; 4], peak_mu: &[f64; 4]) -> [f64; 4] {
+        let p = &self.params;
+        let scale = p.stiffness_reference_mu * p.nominal_load_n;
+        let s: [f64; 4] = std::array::from_fn(|i| slip[i].clamp(-1.0, 1.0));
+        let u: [f64; 4] = std::array::from_fn(|i| speed[i].max(0.0));
+        // S_x = n_x/d: d = ωR/u in braking, 1 in driving (see `unit_forces`).
+        let d: [f64; 4] = std::array::from_fn(|i| if s[i] >= 0.0 { 1.0 - s[i] } else { 1.0 });
+        let w_x: [f64; 4] = std::array::from_fn(|i| p.kx_n_per_unit_slip * -s[i] / scale);
+        let w: [f64; 4] = std::array::from_fn(|i| w_x[i].abs());
+        // u·tan 0 is 0 but for an infinite speed, where `sliding_speed_mps` takes the hypot.
+        let sliding: [f64; 4] = std::array::from_fn(|i| hypot_exact(longitudinal_sliding_mps(s[i], u[i]), u[i] * 0.0));
+        let resultant = self.resultant4(&sliding, &w, &d);
         std::array::from_fn(|i| {
             if !(fz_n[i] > 0.0 && peak_mu[i] > 0.0) {
                 return 0.0;
@@ -561,9 +570,6 @@ impl Tire {
     pub fn forces4(&self, slip: &[f64; 4], slip_angle_rad: &[f64; 4], speed: &[f64; 4], fz_n: &[f64; 4], peak_mu: &[f64; 4]) -> [TireForces; 4] {
         let p = &self.params;
         let scale = p.stiffness_reference_mu * p.nominal_load_n;
-        let r = p.sliding_friction_ratio;
-        let e1 = p.curvature_e1;
-        let cubic = e1 * e1 + 1.0 / 12.0;
         let s: [f64; 4] = std::array::from_fn(|i| slip[i].clamp(-1.0, 1.0));
         let mut tan_theta = [0.0; 4];
         for i in 0..4 {
@@ -578,27 +584,9 @@ impl Tire {
         let mut sliding = [0.0; 4];
         for i in 0..4 {
             w[i] = hypot_exact(w_x[i], w_y[i]);
-            let (s, u) = (s[i], u[i]);
-            let longitudinal = if s >= 0.0 {
-                s * u
-            } else if s > -1.0 {
-                -s * u / (1.0 + s)
-            } else {
-                f64::INFINITY
-            };
-            sliding[i] = hypot_exact(longitudinal, u * tan_theta[i]);
+            sliding[i] = hypot_exact(longitudinal_sliding_mps(s[i], u[i]), u[i] * tan_theta[i]);
         }
-        let decay_exponent: [f64; 4] = std::array::from_fn(|i| -sliding[i].max(0.0) / p.friction_decay_speed_mps);
-        let mut decay = [0.0; 4];
-        for i in 0..4 {
-            decay[i] = r + (1.0 - r) * decay_exponent[i].exp();
-        }
-        let phi: [f64; 4] = std::array::from_fn(|i| (w[i] / (d[i] * decay[i])).clamp(0.0, PHI_SATURATED));
-        let exponent: [f64; 4] = std::array::from_fn(|i| phi[i] + e1 * phi[i] * phi[i] + cubic * phi[i] * phi[i] * phi[i]);
-        let mut resultant = [0.0; 4];
-        for i in 0..4 {
-            resultant[i] = saturating_one_minus_exp(exponent[i]) * decay[i];
-        }
+        let resultant = self.resultant4(&sliding, &w, &d);
         std::array::from_fn(|i| {
             if !(fz_n[i] > 0.0 && peak_mu[i] > 0.0) {
                 return TireForces { fx_n: 0.0, fy_n: 0.0 };
