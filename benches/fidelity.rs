@@ -5,12 +5,12 @@
 //!
 //! `cargo bench --bench fidelity` prints the Markdown table kept in the README.
 
-use brakeval::calibrate::mean_figures;
+use brakeval::analysis::calibrate::mean_figures;
 use brakeval::sim::{InertiaMode, Rig, Scenario, SimParams, Surface};
 
 /// The paper's Tables 2 (bench) and 3 (road): time s, distance m, MFDD m/s², per surface.
 fn paper(table: &str, surface: Surface) -> [f64; 3] {
-    let path = format!("{}/tests/fixtures/paper_tables/{table}", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/src/analysis/paper/{table}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).expect("paper table fixture");
     let row = text.lines().find(|l| l.starts_with(surface.name())).expect("surface row");
     let cells: Vec<f64> = row.split(',').skip(1).take(3).map(|c| c.parse().unwrap()).collect();

@@ -2,6 +2,11 @@
 
 use crate::run::Wheel;
 
+/// The longest gap in a channel a figure needs that is bridged (with a note on the figure) by
+/// default; a longer one voids the figures that need the channel, in the stops it falls in
+/// (`MetricsConfig::max_gap_s`, `--max-gap`). Ingest itself never fails on a gap.
+pub const MAX_GAP_S: f64 = 0.2;
+
 /// Which wheel the headline slip figures take.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WheelChoice {
@@ -88,7 +93,7 @@ impl Default for MetricsConfig {
             smooth_half_width_s: 0.02,
             crossing_fit_s: 0.1,
             v0_fit_s: 0.1,
-            max_gap_s: crate::ingest::MAX_GAP_S,
+            max_gap_s: MAX_GAP_S,
         }
     }
 }

@@ -1,8 +1,11 @@
 //! brakeval: braking-performance evaluation of bench and road brake-test logs.
 //!
-//! Data flows one way: [`ingest`] (CSV, MCAP) → [`run::Run`] → [`stops`] → [`metrics`] →
-//! [`export`]. [`write`] turns a `Run` back into a log; [`sim`] makes runs without a track. The `brakeval` binary only parses
-//! arguments and calls these.
+//! The modules are layered as the data flows, and each uses only its own layer and those below
+//! (`tests/layers.rs` holds them to it): [`ingest`] (CSV, MCAP) → [`run::Run`] → [`stops`] and
+//! [`metrics`] (the figures; [`evaluate()`] does the three for one log) → [`analysis`] (comparisons,
+//! checks, calibration: numbers only) → [`plot`] (drawing), [`export`] (tables) → [`report`]
+//! (documents). [`write`] turns a `Run` back into a log; [`sim`] makes runs without a track. The
+//! `brakeval` binary only parses arguments and calls these.
 //!
 //! One log, read and measured, as `brakeval metrics` does it: here a road stop from the
 //! simulator, written as a CSV log first.
@@ -24,11 +27,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod calibrate;
-pub mod check;
-pub mod compare;
+pub mod analysis;
 pub mod config;
-pub mod demo;
 pub mod error;
 pub mod evaluate;
 pub mod export;
@@ -37,11 +37,11 @@ pub mod inspect;
 pub mod metrics;
 pub mod output;
 pub mod plot;
+pub mod report;
 pub mod run;
 pub mod signal;
 pub mod sim;
 pub mod stops;
-pub mod traces;
 pub mod units;
 pub mod write;
 

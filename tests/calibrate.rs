@@ -6,7 +6,7 @@ mod common;
 
 use std::path::Path;
 
-use brakeval::calibrate::{simulate_figures, targets::CONDITIONS, Target};
+use brakeval::analysis::calibrate::{simulate_figures, targets::CONDITIONS, Target};
 use brakeval::sim::SimParams;
 use common::*;
 
@@ -601,7 +601,7 @@ fn the_committed_paper_truck_is_reproduced_by_its_fit_file() {
     let out = brakeval(&[
         "calibrate",
         "--target",
-        path_str(&root.join("tests/fixtures/paper_tables/table3_road.csv")),
+        path_str(&root.join("src/analysis/paper/table3_road.csv")),
         "--fit",
         path_str(&root.join("docs/paper_truck_fit.toml")),
         "-o",

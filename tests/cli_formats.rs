@@ -36,7 +36,7 @@ fn one_stop(dir: &Path, name: &str, v0_kmh: f64) -> (Profile, PathBuf) {
     (p, write_mcap(&LogSpec::road(vec![p], 1000.0).run(), dir, name))
 }
 
-const PAPER_TABLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/paper_tables/table2_bench.csv");
+const PAPER_TABLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/src/analysis/paper/table2_bench.csv");
 
 // ---------------------------------------------------------------- csv
 

@@ -6,7 +6,7 @@ mod common;
 use common::*;
 
 fn tables() -> (String, String, String) {
-    let dir = repo_root().join("tests/fixtures/paper_tables");
+    let dir = repo_root().join("src/analysis/paper");
     let p = |n: &str| dir.join(n).display().to_string();
     (p("table2_bench.csv"), p("table3_road.csv"), p("table4_difference_pct.csv"))
 }

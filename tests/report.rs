@@ -56,7 +56,7 @@ fn a_log_pair_gives_a_report_with_every_plot() {
 
 #[test]
 fn tables_give_a_report_with_the_audit_and_null_bars() {
-    let dir = repo_root().join("tests/fixtures/paper_tables");
+    let dir = repo_root().join("src/analysis/paper");
     let p = |n: &str| dir.join(n).display().to_string();
     let out = scratch();
     let out_dir = out.path().join("paper");
@@ -74,7 +74,7 @@ fn tables_give_a_report_with_the_audit_and_null_bars() {
 
 #[test]
 fn an_output_file_name_still_means_one_file() {
-    let dir = repo_root().join("tests/fixtures/paper_tables");
+    let dir = repo_root().join("src/analysis/paper");
     let p = |n: &str| dir.join(n).display().to_string();
     let out = scratch();
     let md = out.path().join("differences.md");
@@ -86,7 +86,7 @@ fn an_output_file_name_still_means_one_file() {
 
 #[test]
 fn an_unwritable_report_directory_is_exit_2() {
-    let dir = repo_root().join("tests/fixtures/paper_tables");
+    let dir = repo_root().join("src/analysis/paper");
     let p = |n: &str| dir.join(n).display().to_string();
     let out = scratch();
     let blocker = out.path().join("a-file");
@@ -175,7 +175,7 @@ fn a_second_report_into_the_same_directory_leaves_nothing_of_the_first() {
 
 #[test]
 fn kept_plots_stay_stale_plots_go_and_other_files_are_left() {
-    use brakeval::export::report::{Block, Report};
+    use brakeval::report::{Block, Report};
     let dir = scratch();
     let plots = dir.path().join("plots");
     std::fs::create_dir_all(&plots).unwrap();
@@ -184,7 +184,7 @@ fn kept_plots_stay_stale_plots_go_and_other_files_are_left() {
     }
     std::fs::write(dir.path().join("notes.txt"), "the user's").unwrap();
     let report = Report { title: "t".into(), metadata: vec![], blocks: vec![Block::KeptFigure { name: "kept".into(), caption: "earlier".into() }] };
-    brakeval::write::report::write_report_dir(dir.path(), &report, &[("a.csv".into(), "x\n".into())]).unwrap();
+    brakeval::report::files::write_report_dir(dir.path(), &report, &[("a.csv".into(), "x\n".into())]).unwrap();
     assert!(plots.join("kept.svg").exists() && plots.join("kept.png").exists());
     assert!(!plots.join("old.svg").exists() && !plots.join("old.png").exists());
     assert!(dir.path().join("notes.txt").exists() && dir.path().join("a.csv").exists());

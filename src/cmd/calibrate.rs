@@ -10,7 +10,7 @@
 
 use std::path::{Path, PathBuf};
 
-use brakeval::calibrate::{self, targets, FitSpec};
+use brakeval::analysis::calibrate::{self, targets, FitSpec};
 use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
 use brakeval::ingest::IngestOptions;
@@ -19,7 +19,7 @@ use brakeval::write::atomic_write_text;
 
 const EXAMPLES: &str = "\
 Examples:
-  brakeval calibrate --target tests/fixtures/paper_tables/table3_road.csv -o truck.toml
+  brakeval calibrate --target src/analysis/paper/table3_road.csv -o truck.toml
   brakeval calibrate --target road_high.mcap road_low.mcap road_low_2.mcap --fit fit.toml -o truck.toml --format md
   brakeval simulate --rig road --params truck.toml -o check.mcap
 
@@ -80,7 +80,7 @@ pub struct Args {
 fn read_targets(paths: &[PathBuf]) -> Result<targets::Targets> {
     let tables: Vec<&PathBuf> = paths
         .iter()
-        .filter(|p| brakeval::compare::is_table(p))
+        .filter(|p| brakeval::analysis::compare::is_table(p))
         .collect();
     match (tables.len(), paths.len()) {
         (0, _) => {

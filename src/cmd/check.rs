@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 
 use brakeval::output::stdout::print;
-use brakeval::check::{self, Table, Tolerance, Tolerances};
+use brakeval::analysis::check::{self, Table, Tolerance, Tolerances};
 use brakeval::error::{Error, Result};
 use brakeval::export::{exporter, verdicts, Format};
 use brakeval::write::atomic_write_text;
@@ -62,7 +62,7 @@ fn actual_rows(paths: &[PathBuf], eval: &Settings) -> Result<(Table, bool)> {
     let mut rows: Table = Vec::new();
     let mut any_log = false;
     for path in paths {
-        let table = if brakeval::compare::is_table(path) {
+        let table = if brakeval::analysis::compare::is_table(path) {
             check::read_table(path)?
         } else {
             any_log = true;

@@ -15,15 +15,15 @@ use std::path::PathBuf;
 use rayon::prelude::*;
 
 use brakeval::output::stdout::print;
-use brakeval::compare::{self, ConditionFigures, LogInfo};
+use brakeval::analysis::compare::{self, ConditionFigures, LogInfo};
 use brakeval::error::{Error, Result};
-use brakeval::export::compare_report::{self, CompareReport};
+use brakeval::report::compare::{self as compare_report, CompareReport};
 use brakeval::export::differences::{render, Comparison};
 use brakeval::export::Format;
 use brakeval::run::Source;
-use brakeval::traces::{self, StopTrace};
+use brakeval::analysis::traces::{self, StopTrace};
 use brakeval::write::atomic_write_text;
-use brakeval::write::report::write_report_dir;
+use brakeval::report::files::write_report_dir;
 
 use super::options::{check_mu, warn_unused, EvalArgs, Settings, HEADING};
 

@@ -12,9 +12,10 @@ use std::path::PathBuf;
 
 use brakeval::error::{Error, Result};
 use brakeval::export::differences::{render, Comparison};
-use brakeval::export::{demo as out, Format};
+use brakeval::export::Format;
+use brakeval::report::demo as out;
 use brakeval::sim::cycle;
-use brakeval::write::report::write_report_dir;
+use brakeval::report::files::write_report_dir;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -63,7 +64,7 @@ pub fn run(args: Args) -> Result<i32> {
     let dir = &args.output;
     // Fail before the simulations, not after, when the directory cannot be made.
     std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")))?;
-    let demo = brakeval::demo::run(&params, &parameters, udds.as_ref())?;
+    let demo = brakeval::analysis::demo::run(&params, &parameters, udds.as_ref())?;
     let mut tables = vec![
         ("table3_road.csv".to_string(), out::figures_csv(&demo.road)),
         ("table2_bench.csv".to_string(), out::figures_csv(&demo.bench)),

@@ -6,8 +6,8 @@
 //! have a table of their own ([`render_events`], `metrics --events-csv FILE`), whose header begins
 //! with `file,event,` so that it is never taken for a metrics table.
 
-use super::{event_condition, condition_of, Exporter};
-use crate::metrics::{EventMetrics, Evaluation};
+use super::Exporter;
+use crate::metrics::{condition_of, event_condition, EventMetrics, Evaluation};
 use crate::run::Wheel;
 
 pub struct CsvExporter;

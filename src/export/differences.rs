@@ -5,40 +5,13 @@
 use serde::Serialize;
 
 use super::{fmt_value, Format};
-use crate::compare::{AuditCell, Difference, FIGURES};
+use crate::analysis::compare::{cell, conditions, AuditCell, Difference, FIGURES};
 
 /// What `compare` reports.
 pub struct Comparison<'a> {
     pub differences: &'a [Difference],
     /// Cells compared with a printed table, and those that disagree.
     pub audit: Option<(usize, &'a [AuditCell])>,
-}
-
-/// The conditions of a difference table, in the order they first appear.
-pub fn conditions(d: &[Difference]) -> Vec<&str> {
-    let mut out: Vec<&str> = Vec::new();
-    for x in d {
-        if !out.contains(&x.condition.as_str()) {
-            out.push(&x.condition);
-        }
-    }
-    out
-}
-
-pub fn cell<'a>(d: &'a [Difference], condition: &str, figure: &str) -> Option<&'a Difference> {
-    d.iter().find(|x| x.condition == condition && x.figure == figure)
-}
-
-/// The paper's Table 4 layout for a report: a row per condition, |difference| in % per figure.
-pub fn report_table(differences: &[Difference]) -> super::report::Table {
-    let headers = ["braking time %", "braking distance %", "MFDD %", "adhesion utilisation %", "slip RMS %", "time at 10–20 % slip %"];
-    let mut t = super::report::Table::new(std::iter::once("condition").chain(headers).map(String::from).collect());
-    for c in conditions(differences) {
-        let mut row = vec![c.to_string()];
-        row.extend(FIGURES.iter().map(|f| fmt_value(cell(differences, c, f).and_then(|d| d.difference_pct), 2)));
-        t.row(row);
-    }
-    t
 }
 
 fn audit_lines(c: &Comparison) -> Vec<String> {

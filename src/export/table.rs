@@ -1,8 +1,8 @@
 //! Aligned text for a terminal: the stops, then the brake events (applications released before
 //! standstill) in a table of their own, then the notes.
 
-use super::{condition_of, event_condition, event_reader_notes, fmt_value, reader_notes_grouped, Exporter, EVENT_COLUMNS, SUMMARY_COLUMNS};
-use crate::metrics::Evaluation;
+use super::{fmt_value, Exporter, EVENT_COLUMNS, SUMMARY_COLUMNS};
+use crate::metrics::{condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation};
 
 pub struct TableExporter;
 

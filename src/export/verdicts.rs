@@ -3,7 +3,7 @@
 use super::escape_markup as escape;
 use serde::Serialize;
 
-use crate::check::Verdict;
+use crate::analysis::check::Verdict;
 
 fn number(v: Option<f64>) -> String {
     v.map(|v| format!("{v}")).unwrap_or_else(|| "null".into())

@@ -29,10 +29,7 @@ pub struct IngestOptions {
     pub max_sample_bytes: Option<u64>,
 }
 
-/// The longest gap in a channel a figure needs that is bridged (with a note on the figure) by
-/// default; a longer one voids the figures that need the channel, in the stops it falls in
-/// (`MetricsConfig::max_gap_s`, `--max-gap`). Ingest itself never fails on a gap.
-pub const MAX_GAP_S: f64 = 0.2;
+pub use crate::config::MAX_GAP_S;
 
 /// A step of the time base longer than this many median steps is a gap of the time base itself:
 /// more than two samples of the reference channel are missing there. Timestamp jitter stays well

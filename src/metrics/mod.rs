@@ -9,6 +9,7 @@ pub mod distance_time;
 pub mod events;
 pub mod gaps;
 pub mod mfdd;
+pub mod notes;
 pub mod sensor;
 pub mod slip;
 
@@ -22,6 +23,8 @@ use crate::run::{Run, Signal};
 use crate::signal::{cumulative_integral, integral_at, interp};
 use crate::stops::{find_applications, Reference, Stop};
 use crate::units::mps_to_kmh;
+
+pub use notes::{condition_of, event_condition, event_reader_notes, reader_notes, reader_notes_grouped};
 
 /// Slip figures of one wheel over the 40→20 km/h window.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

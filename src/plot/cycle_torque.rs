@@ -2,7 +2,7 @@
 //! stretch the paper compares (the first 50 s of FTP-75).
 
 use super::chart::{Figure, Legend, Line, Panel, BLUE, GREEN, GREY, ORANGE, PURPLE};
-use crate::traces::Series;
+use crate::analysis::traces::Series;
 
 /// `series[0]` is the road, the reference, drawn solid and last (on top); the others are bench
 /// modes, dashed.

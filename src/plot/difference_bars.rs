@@ -2,14 +2,13 @@
 //! bench that brakes too hard and one that brakes too softly look different.
 
 use super::chart::{Bars, Content, Figure, Panel, BLUE, GREEN, ORANGE, PURPLE, RED};
-use crate::compare::{Difference, FIGURES};
-use crate::export::differences::cell;
+use crate::analysis::compare::{cell, conditions, Difference, FIGURES};
 
 /// Short names of [`FIGURES`], for the axis.
 const SHORT: [&str; 6] = ["time", "distance", "MFDD", "ε", "slip RMS", "10–20 % slip"];
 
 pub fn figure(differences: &[Difference]) -> Figure {
-    let conditions = crate::export::differences::conditions(differences);
+    let conditions = conditions(differences);
     let palette = [ORANGE, BLUE, GREEN, PURPLE, RED];
     let series = conditions
         .iter()

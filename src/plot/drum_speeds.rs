@@ -3,7 +3,7 @@
 //! hold together, under `coupled` they follow the road.
 
 use super::chart::{Figure, Line, Panel, BLUE, GREY, ORANGE};
-use crate::traces::{DrumTrace, StopTrace};
+use crate::analysis::traces::{DrumTrace, StopTrace};
 
 pub fn figure(modes: &[DrumTrace], road: &StopTrace) -> Figure {
     let zip = |t: &[f64], v: &[f64]| t.iter().copied().zip(v.iter().copied()).collect::<Vec<_>>();

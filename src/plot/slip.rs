@@ -2,8 +2,8 @@
 //! 40→20 km/h window the slip figures are taken over.
 
 use super::chart::{Band, Figure, Line, Panel, BLUE, GREEN, GREY};
+use crate::analysis::traces::{StopTrace, SLIP_MIN_REFERENCE_KMH};
 use crate::metrics::slip::OPTIMAL_BAND_PCT;
-use crate::traces::{StopTrace, SLIP_MIN_REFERENCE_KMH};
 
 pub fn figure(trace: &StopTrace) -> Figure {
     let reference = trace.reference_name();

@@ -2,7 +2,7 @@
 //! how closely the bench reproduces the road's deceleration.
 
 use super::chart::{Figure, Line, Panel, BLUE, ORANGE};
-use crate::traces::StopTrace;
+use crate::analysis::traces::StopTrace;
 
 /// `pairs`: (bench, road) per condition.
 pub fn figure(pairs: &[(&StopTrace, &StopTrace)]) -> Figure {

@@ -2,7 +2,7 @@
 //! wheel's own drum, on the road the vehicle. Where the two part is where the wheel slips.
 
 use super::chart::{Band, Figure, Line, Panel, BLUE, GREY, ORANGE};
-use crate::traces::StopTrace;
+use crate::analysis::traces::StopTrace;
 
 pub fn figure(trace: &StopTrace) -> Figure {
     let reference = trace.reference_name();

@@ -6,7 +6,6 @@ pub mod mcap_writer;
 pub mod protobuf;
 pub mod ros2msg;
 pub mod sink;
-pub mod report;
 
 use std::collections::BTreeSet;
 use std::io::Write;

@@ -2,11 +2,11 @@
 //! and 4, the bench's three inertia modes against the road, and — with a UDDS schedule — the
 //! FTP-75 wheel-torque comparison of its §4.1.
 
-use crate::compare::{self, ConditionFigures, Difference};
+use crate::analysis::compare::{self, ConditionFigures, Difference};
+use crate::analysis::traces::{self, DrumTrace, Series, StopTrace};
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
-use crate::traces::{self, DrumTrace, Series, StopTrace};
 use crate::units::mps_to_kmh;
 
 /// One bench mode's stop on high μ against the road's.
@@ -35,9 +35,9 @@ pub struct ConditionTraces {
 }
 
 /// The paper's Tables 2 (bench), 3 (road) and 4 (their difference, %), as CSV.
-pub const PAPER_TABLE2: &str = include_str!("../tests/fixtures/paper_tables/table2_bench.csv");
-pub const PAPER_TABLE3: &str = include_str!("../tests/fixtures/paper_tables/table3_road.csv");
-pub const PAPER_TABLE4: &str = include_str!("../tests/fixtures/paper_tables/table4_difference_pct.csv");
+pub const PAPER_TABLE2: &str = include_str!("paper/table2_bench.csv");
+pub const PAPER_TABLE3: &str = include_str!("paper/table3_road.csv");
+pub const PAPER_TABLE4: &str = include_str!("paper/table4_difference_pct.csv");
 
 /// The figures the paper's prediction is judged on, and the limit it is judged by, %.
 pub const CHECKED_FIGURES: [&str; 3] = ["braking_time_s", "braking_distance_m", "mfdd_mps2"];
@@ -130,12 +130,12 @@ fn trace_of(run: &crate::run::Run, what: &str) -> Result<StopTrace> {
 }
 
 /// A condition's figures as the calibration takes them: the mean over
-/// [`crate::calibrate::REPEATS`] stops whose pedal apply time is spread by a few per cent, since
+/// [`crate::analysis::calibrate::REPEATS`] stops whose pedal apply time is spread by a few per cent, since
 /// one stop's figures move by a few per cent with the phase of its ABS cycles. The plots show
 /// the nominal stop.
 fn mean_figures(params: &SimParams, rig: Rig, surface: Surface) -> Result<ConditionFigures> {
     let base = Scenario { rig, surface, ..Scenario::default() };
-    let mut figures = crate::calibrate::mean_figures(params, &base, surface.name()).map_err(|m| Error::usage("demo", m))?;
+    let mut figures = crate::analysis::calibrate::mean_figures(params, &base, surface.name()).map_err(|m| Error::usage("demo", m))?;
     figures.condition = surface.name().to_string();
     Ok(figures)
 }

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::compare::{ConditionFigures, FIGURES};
+use crate::analysis::compare::{ConditionFigures, FIGURES};
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::sim::{self, Rig, Scenario, SimParams};

@@ -32,7 +32,7 @@ impl ConditionFigures {
             stop.slip_rms_pct,
             stop.slip_optimal_pct,
         ];
-        ConditionFigures { condition: crate::export::condition_of(stop), values: FIGURES.into_iter().zip(values).collect() }
+        ConditionFigures { condition: crate::metrics::condition_of(stop), values: FIGURES.into_iter().zip(values).collect() }
     }
 }
 
@@ -45,7 +45,7 @@ pub fn is_table(path: &Path) -> bool {
 
 /// Read a metrics table: a `condition` column and any of [`FIGURES`]; blank cells are nulls.
 pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
-    let table = crate::check::read_table(path)?;
+    let table = crate::analysis::check::read_table(path)?;
     let has_figures = table.iter().any(|(_, values)| FIGURES.iter().any(|f| values.contains_key(*f)));
     if !has_figures {
         return Err(Error::input(path.display().to_string(), format!("the table has none of the figure columns {}", FIGURES.join(", "))));
@@ -181,12 +181,28 @@ impl LogInfo {
             file: run.label.clone(),
             source: run.source(),
             metadata_source: run.meta.source,
-            conditions: stops.iter().map(crate::export::condition_of).collect(),
+            conditions: stops.iter().map(crate::metrics::condition_of).collect(),
             rate_hz: if period > 0.0 { 1.0 / period } else { f64::NAN },
             duration_s: run.time_s.last().zip(run.time_s.first()).map(|(b, a)| b - a).unwrap_or(0.0),
             stops: stops.len(),
             tags: run.meta.tags.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
-            notes: stops.iter().flat_map(crate::export::reader_notes).collect(),
+            notes: stops.iter().flat_map(crate::metrics::reader_notes).collect(),
         }
     }
 }
+/// The conditions of a difference table, in the order they first appear.
+pub fn conditions(d: &[Difference]) -> Vec<&str> {
+    let mut out: Vec<&str> = Vec::new();
+    for x in d {
+        if !out.contains(&x.condition.as_str()) {
+            out.push(&x.condition);
+        }
+    }
+    out
+}
+
+/// The cell of a difference table for one condition and figure.
+pub fn cell<'a>(d: &'a [Difference], condition: &str, figure: &str) -> Option<&'a Difference> {
+    d.iter().find(|x| x.condition == condition && x.figure == figure)
+}
+

@@ -1,16 +1,13 @@
 //! The demo's tables (CSV, in the layout of the paper's tables), its report and the plots the
 //! report shows.
 
-use super::report::{Block, Report, Table};
-use super::fmt_value;
-use super::differences::report_table;
-use crate::compare::{ConditionFigures, FIGURES};
-use crate::demo::{Demo, CYCLE_PLOT_S};
-use super::compare_report;
+use super::compare::{self as compare_report, report_table};
+use super::{Block, Report, Table};
+use crate::analysis::compare::{ConditionFigures, FIGURES};
+// The paper's own Tables 2 and 3, for the report's side-by-side view.
+use crate::analysis::demo::{Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3};
+use crate::export::fmt_value;
 use crate::plot;
-
-/// The paper's own Tables 2 and 3, for the report's side-by-side view.
-use crate::demo::{PaperCheck, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3};
 
 fn cell(v: Option<f64>) -> String {
     v.map(|v| v.to_string()).unwrap_or_default()
@@ -137,8 +134,8 @@ pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>
          with the phase of its ABS cycles); the plots show the nominal stop. The CSV tables beside this report are its data; \
          the test suite regenerates them and checks them against these copies, so a change in the physics or the metrics \
          shows up as a diff.",
-        crate::calibrate::REPEATS,
-        crate::calibrate::PEDAL_RAMP_SPREAD * 100.0
+        crate::analysis::calibrate::REPEATS,
+        crate::analysis::calibrate::PEDAL_RAMP_SPREAD * 100.0
     )));
     r.push(Block::Heading("Road (the analogue of the paper's Table 3)".into()));
     r.push(Block::Table(figures_table(&demo.road, PAPER_TABLE3)));

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::compare::FIGURES;
+use crate::analysis::compare::FIGURES;
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::ingest::IngestOptions;
@@ -46,7 +46,7 @@ fn condition_named(name: &str) -> Option<(&'static str, Surface)> {
     CONDITIONS.iter().copied().find(|(c, _)| *c == name)
 }
 
-/// Read a target table in the layout of `tests/fixtures/paper_tables/table3_road.csv`. An unknown
+/// Read a target table in the layout of `src/analysis/paper/table3_road.csv`. An unknown
 /// condition or column, a non-number or a target of 0 (no relative residual) is an error naming
 /// the file and the item; an empty cell is no target.
 pub fn read_table(path: &Path) -> Result<Targets> {
@@ -203,7 +203,7 @@ pub fn read_logs(paths: &[&Path], ingest: &IngestOptions, cfg: &MetricsConfig) -
             .or_insert_with(|| (surface, 0, BTreeMap::new()));
         for stop in &stops {
             entry.1 += 1;
-            let figures = crate::compare::ConditionFigures::from_stop(stop);
+            let figures = crate::analysis::compare::ConditionFigures::from_stop(stop);
             for (figure, value) in figures.values {
                 if let Some(v) = value.filter(|v| v.is_finite()) {
                     let s = entry.2.entry(figure).or_insert((0.0, 0));

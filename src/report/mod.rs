@@ -1,6 +1,11 @@
 //! A report as a document — metadata, headed sections of text, tables and figures — and its
-//! Markdown rendering. The HTML rendering is in `html.rs`; both show the same document, so the
+//! Markdown rendering. The HTML rendering is in [`html`]; both show the same document, so the
 //! two files of a report directory never say different things.
+
+pub mod compare;
+pub mod demo;
+pub mod files;
+pub mod html;
 
 use crate::plot::Figure;
 

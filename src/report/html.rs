@@ -4,8 +4,8 @@
 
 use std::collections::BTreeMap;
 
-use super::escape_markup as escape;
-use super::report::{Block, Report, Table};
+use super::{Block, Report, Table};
+use crate::export::escape_markup as escape;
 
 const STYLE: &str = "\
 body { font-family: 'DejaVu Sans', 'Segoe UI', Helvetica, Arial, sans-serif; color: #1d1d1d; margin: 2rem auto; max-width: 1180px; padding: 0 1.2rem; line-height: 1.45; }

@@ -4,8 +4,8 @@
 
 use crate::config::MetricsConfig;
 use crate::error::Result;
-use crate::metrics::adhesion::find_window;
 use crate::metrics::StopMetrics;
+use crate::metrics::adhesion::find_window;
 use crate::run::{Run, Signal, Source, Wheel};
 use crate::stops::Reference;
 use crate::units::mps_to_kmh;
@@ -107,7 +107,7 @@ pub fn of_stop(run: &Run, stop: &StopMetrics, cfg: &MetricsConfig) -> Result<Sto
     let window_40_20_s = find_window(time, &reference, t0, stop.v0_kmh.unwrap_or(0.0), cfg).ok().map(|w| (w.t40_s - t0, w.t20_s - t0));
     Ok(StopTrace {
         file: run.label.clone(),
-        condition: crate::export::condition_of(stop),
+        condition: crate::metrics::condition_of(stop),
         source: run.source(),
         time_s: idx.iter().map(|&i| time[i] - t0).collect(),
         reference_speed_kmh: kmh(&reference.speed_mps),

@@ -7,10 +7,10 @@ use std::path::Path;
 
 use rayon::prelude::*;
 
-use super::{atomic_write, atomic_write_text};
 use crate::error::{Error, Result};
-use crate::export::{html, report as md, report::Report};
 use crate::plot::{self, Figure};
+use crate::report::{self as md, html, Report};
+use crate::write::{atomic_write, atomic_write_text};
 
 /// Remove the plot files in `plots` that are not in `current`.
 fn remove_stale(plots: &Path, current: &BTreeMap<String, String>) -> Result<()> {

@@ -2,12 +2,11 @@
 //! figures side by side, the difference table in the paper's Table 4 layout, the audit of a
 //! printed table, the notes — and the plots that show the same.
 
-use super::differences::report_table;
-use super::fmt_value;
-use super::report::{Block, Report, Table};
-use crate::compare::{AuditCell, ConditionFigures, Difference, LogInfo};
+use super::{Block, Report, Table};
+use crate::analysis::compare::{cell, conditions, AuditCell, ConditionFigures, Difference, LogInfo, FIGURES};
+use crate::analysis::traces::StopTrace;
+use crate::export::fmt_value;
 use crate::plot;
-use crate::traces::StopTrace;
 
 /// Everything a compare report shows.
 pub struct CompareReport<'a> {
@@ -221,3 +220,15 @@ pub fn report(c: &CompareReport) -> Report {
     }
     r
 }
+/// The paper's Table 4 layout for a report: a row per condition, |difference| in % per figure.
+pub fn report_table(differences: &[Difference]) -> Table {
+    let headers = ["braking time %", "braking distance %", "MFDD %", "adhesion utilisation %", "slip RMS %", "time at 10–20 % slip %"];
+    let mut t = Table::new(std::iter::once("condition").chain(headers).map(String::from).collect());
+    for c in conditions(differences) {
+        let mut row = vec![c.to_string()];
+        row.extend(FIGURES.iter().map(|f| fmt_value(cell(differences, c, f).and_then(|d| d.difference_pct), 2)));
+        t.row(row);
+    }
+    t
+}
+

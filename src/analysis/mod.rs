@@ -1,0 +1,13 @@
+//! What is worked out from the figures of many stops: numbers only, no formatting.
+//!
+//! - [`compare`]: bench against road, the difference table and the audit of a printed one;
+//! - [`check`]: a metrics table against a golden one, within tolerances;
+//! - [`traces`]: the time series of a stop that the plots draw;
+//! - [`calibrate`]: simulator parameters fitted to target figures;
+//! - [`demo`]: the embedded default run, simulated, measured and compared.
+
+pub mod calibrate;
+pub mod check;
+pub mod compare;
+pub mod demo;
+pub mod traces;

@@ -1,0 +1,121 @@
+//! The figures of a stop, each described once: its key (the JSON key and CSV column), the names a
+//! reader sees, its unit, and how it is read from a [`StopMetrics`]. Every table, header, CSV
+//! column, plot axis and check is derived from [`FIGURES`], so they cannot fall out of step.
+
+use super::StopMetrics;
+
+/// One figure of a stop.
+#[derive(Debug, Clone, Copy)]
+pub struct Figure {
+    /// The JSON key and the CSV column: `braking_time_s`.
+    pub key: &'static str,
+    /// What it is, in words: `braking time`.
+    pub name: &'static str,
+    /// Its symbol or unit as a header shows it after the name (`s`, `m/s²`, `ε`; empty for none).
+    pub unit: &'static str,
+    /// The short header of the terminal and Markdown tables, unit included: `time s`.
+    pub short: &'static str,
+    /// The shortest name, for a plot's axis: `time`.
+    pub axis: &'static str,
+    /// Decimals shown in the human-readable tables (JSON and CSV keep every digit).
+    pub decimals: usize,
+    /// The figure of a stop; `None` when it cannot be computed (the stop's notes say why).
+    pub value: fn(&StopMetrics) -> Option<f64>,
+}
+
+impl Figure {
+    /// The name with its unit: `braking time s`, `adhesion utilisation ε`.
+    pub fn label(&self) -> String {
+        if self.unit.is_empty() {
+            self.name.to_string()
+        } else {
+            format!("{} {}", self.name, self.unit)
+        }
+    }
+}
+
+/// The figures of a stop as a metrics table carries them, in its column order. The first
+/// [`PAPER_FIGURE_COUNT`] are the columns of the paper's Tables 2–4, which bench and road are
+/// compared on.
+pub const FIGURES: [Figure; 15] = [
+    Figure { key: "braking_time_s", name: "braking time", unit: "s", short: "time s", axis: "time", decimals: 3, value: |s| s.braking_time_s },
+    Figure { key: "braking_distance_m", name: "braking distance", unit: "m", short: "dist m", axis: "distance", decimals: 3, value: |s| s.braking_distance_m },
+    Figure { key: "mfdd_mps2", name: "MFDD", unit: "m/s²", short: "MFDD m/s²", axis: "MFDD", decimals: 3, value: |s| s.mfdd_mps2 },
+    Figure { key: "adhesion_utilization", name: "adhesion utilisation", unit: "ε", short: "ε", axis: "ε", decimals: 3, value: |s| s.adhesion_utilization },
+    Figure { key: "slip_rms_pct", name: "slip RMS", unit: "%", short: "slip RMS %", axis: "slip RMS", decimals: 2, value: |s| s.slip_rms_pct },
+    Figure { key: "slip_optimal_pct", name: "time at 10–20 % slip", unit: "%", short: "slip 10–20 %", axis: "10–20 % slip", decimals: 2, value: |s| s.slip_optimal_pct },
+    Figure { key: "onset_uncertainty_s", name: "onset uncertainty", unit: "s", short: "u(t0) s", axis: "u(t0)", decimals: 4, value: |s| Some(s.onset_uncertainty_s) },
+    Figure { key: "t0_s", name: "onset", unit: "s", short: "t0 s", axis: "t0", decimals: 3, value: |s| Some(s.t0_s) },
+    Figure { key: "t_end_s", name: "end", unit: "s", short: "end s", axis: "end", decimals: 3, value: |s| s.t_end_s },
+    Figure { key: "v0_kmh", name: "initial speed", unit: "km/h", short: "v0 km/h", axis: "v0", decimals: 2, value: |s| s.v0_kmh },
+    Figure { key: "corrected_distance_m", name: "corrected braking distance", unit: "m", short: "corr m", axis: "corrected distance", decimals: 3, value: |s| s.corrected_distance_m },
+    Figure { key: "mean_decel_mps2", name: "mean deceleration", unit: "m/s²", short: "mean m/s²", axis: "mean decel", decimals: 3, value: |s| s.mean_decel_mps2 },
+    Figure { key: "peak_decel_mps2", name: "peak deceleration", unit: "m/s²", short: "peak m/s²", axis: "peak decel", decimals: 3, value: |s| s.peak_decel_mps2 },
+    Figure { key: "coordination_time_s", name: "coordination time", unit: "s", short: "coord s", axis: "coordination", decimals: 3, value: |s| s.coordination_time_s },
+    Figure { key: "z_al", name: "braking rate at locking", unit: "z_AL", short: "z_AL", axis: "z_AL", decimals: 3, value: |s| s.z_al },
+];
+
+/// How many of [`FIGURES`], from the first, are the paper's table columns.
+pub const PAPER_FIGURE_COUNT: usize = 6;
+
+/// The columns of the paper's Tables 2–4: what bench and road are compared on.
+pub fn paper_figures() -> &'static [Figure] {
+    &FIGURES[..PAPER_FIGURE_COUNT]
+}
+
+/// The keys of [`paper_figures`], for lookups by name.
+pub const PAPER_KEYS: [&str; PAPER_FIGURE_COUNT] = {
+    let mut keys = [""; PAPER_FIGURE_COUNT];
+    let mut i = 0;
+    while i < PAPER_FIGURE_COUNT {
+        keys[i] = FIGURES[i].key;
+        i += 1;
+    }
+    keys
+};
+
+/// The figure with this key.
+pub fn figure(key: &str) -> Option<&'static Figure> {
+    FIGURES.iter().find(|f| f.key == key)
+}
+
+/// The figures the terminal and Markdown tables show, in their order (JSON and CSV carry all).
+pub const SUMMARY_KEYS: [&str; 12] = [
+    "v0_kmh",
+    "braking_time_s",
+    "braking_distance_m",
+    "corrected_distance_m",
+    "mfdd_mps2",
+    "mean_decel_mps2",
+    "peak_decel_mps2",
+    "coordination_time_s",
+    "z_al",
+    "adhesion_utilization",
+    "slip_rms_pct",
+    "slip_optimal_pct",
+];
+
+/// The figures of [`SUMMARY_KEYS`].
+pub fn summary_figures() -> impl Iterator<Item = &'static Figure> {
+    SUMMARY_KEYS.iter().map(|k| figure(k).expect("every summary key is a figure"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_are_unique_and_the_summary_names_figures() {
+        for (i, f) in FIGURES.iter().enumerate() {
+            assert!(FIGURES[..i].iter().all(|g| g.key != f.key), "{} twice", f.key);
+        }
+        assert_eq!(summary_figures().count(), SUMMARY_KEYS.len());
+        assert_eq!(PAPER_KEYS, ["braking_time_s", "braking_distance_m", "mfdd_mps2", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"]);
+    }
+
+    #[test]
+    fn labels_carry_the_unit() {
+        assert_eq!(FIGURES[0].label(), "braking time s");
+        assert_eq!(figure("adhesion_utilization").unwrap().label(), "adhesion utilisation ε");
+    }
+}

@@ -1,0 +1,55 @@
+//! How a stop or a brake event is filed, and which of its notes a reader of a table should see.
+
+use super::{EventMetrics, StopMetrics};
+
+/// The condition a stop is filed under: the log's own, else the file's stem.
+pub fn condition_of(stop: &StopMetrics) -> String {
+    condition_or_stem(&stop.condition, &stop.file)
+}
+
+/// The condition a brake event is filed under, as for stops.
+pub fn event_condition(event: &EventMetrics) -> String {
+    condition_or_stem(&event.condition, &event.file)
+}
+
+fn condition_or_stem(condition: &Option<String>, file: &str) -> String {
+    condition.clone().unwrap_or_else(|| {
+        std::path::Path::new(file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| file.to_string())
+    })
+}
+
+/// What a reader of a table should know of a brake event: why figures are missing, gaps.
+pub fn event_reader_notes(event: &EventMetrics) -> Vec<String> {
+    grouped(event.notes.iter().filter(|(k, _)| !matches!(k.as_str(), "reference" | "release")))
+}
+
+/// A stop's [`reader_notes`], the figures that share a note on one line: a gap that voids every
+/// figure of a stop is said once, not sixteen times.
+pub fn reader_notes_grouped(stop: &StopMetrics) -> Vec<String> {
+    grouped(reader_note_pairs(stop))
+}
+
+/// "key: text" lines, one per distinct text, its keys in their first order.
+fn grouped<'a>(pairs: impl Iterator<Item = (&'a String, &'a String)>) -> Vec<String> {
+    let mut lines: Vec<(Vec<&str>, &str)> = Vec::new();
+    for (key, text) in pairs {
+        match lines.iter_mut().find(|(_, t)| *t == text.as_str()) {
+            Some((keys, _)) => keys.push(key),
+            None => lines.push((vec![key.as_str()], text.as_str())),
+        }
+    }
+    lines.into_iter().map(|(keys, text)| format!("{}: {text}", keys.join(", "))).collect()
+}
+
+/// Notes worth showing a reader next to a table: why figures are missing, how the onset is known.
+/// (Informational notes — the reference speed, the filter — stay in JSON and CSV.)
+pub fn reader_notes(stop: &StopMetrics) -> Vec<String> {
+    reader_note_pairs(stop).map(|(k, v)| format!("{k}: {v}")).collect()
+}
+
+fn reader_note_pairs(stop: &StopMetrics) -> impl Iterator<Item = (&String, &String)> {
+    stop.notes
+        .iter()
+        .filter(|(k, _)| !matches!(k.as_str(), "reference" | "peak_decel_mps2"))
+        .filter(|(k, _)| !(k.as_str() == "corrected_distance_m" && stop.corrected_distance_m.is_none()))
+}
