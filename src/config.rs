@@ -24,6 +24,37 @@ impl WheelChoice {
     }
 }
 
+impl std::fmt::Display for WheelChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for WheelChoice {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text {
+            "mean" => Ok(WheelChoice::Mean),
+            _ => Wheel::parse(text).map(WheelChoice::One).ok_or_else(|| format!("`{text}` is not mean, fl, fr, rl or rr")),
+        }
+    }
+}
+
+// As its name, `mean` or `fl`..`rr`, as the JSON and CSV show it.
+impl serde::Serialize for WheelChoice {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for WheelChoice {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 /// Which channel the peak deceleration and the coordination time are read from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DecelSource {

@@ -31,7 +31,8 @@ use crate::units::{kmh_to_mps, mps_to_kmh};
 pub const RELEASE_FRACTION: f64 = 0.5;
 
 /// Where a stop's onset time came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum OnsetSource {
     TriggerEvent,
     PedalForce,
@@ -49,6 +50,12 @@ impl OnsetSource {
             OnsetSource::TriggerSample => "trigger_sample",
             OnsetSource::StartSpeed => "start_speed",
         }
+    }
+}
+
+impl std::fmt::Display for OnsetSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

@@ -507,8 +507,8 @@ fn a_wheel_speed_gap_through_the_library() {
     let cfg = MetricsConfig { wheel: WheelChoice::One(Wheel::Rr), ..MetricsConfig::default() };
     let want = &brakeval::metrics::compute(&clean, &cfg).unwrap()[0];
     let got = &brakeval::metrics::compute(&gapped, &cfg).unwrap()[0];
-    assert_eq!(got.wheels["rl"], None);
-    assert_eq!(got.wheels["fl"], want.wheels["fl"]);
+    assert_eq!(got.wheels[&Wheel::Rl], None);
+    assert_eq!(got.wheels[&Wheel::Fl], want.wheels[&Wheel::Fl]);
     assert_eq!(got.slip_rms_pct, want.slip_rms_pct, "the rear-right headline does not need the rear left");
     assert_eq!(got.braking_distance_m, want.braking_distance_m);
     // A longer bridge allowed: the rear left has figures again, with a note.
@@ -516,8 +516,8 @@ fn a_wheel_speed_gap_through_the_library() {
     let bridged = &brakeval::metrics::compute(&gapped, &lenient).unwrap()[0];
     // (Bridged across 0.31 s of a 0.79 s window of 5 Hz slip oscillation, its figures are not
     // those of the clean log: that is what the note is for.)
-    assert!(bridged.wheels["rl"].is_some_and(|f| f.slip_rms_pct.is_finite()));
-    assert_eq!(bridged.wheels["fl"], want.wheels["fl"]);
+    assert!(bridged.wheels[&Wheel::Rl].is_some_and(|f| f.slip_rms_pct.is_finite()));
+    assert_eq!(bridged.wheels[&Wheel::Fl], want.wheels[&Wheel::Fl]);
     assert!(bridged.notes["wheels.rl"].contains("bridged across a 0.310 s gap"), "{}", bridged.notes["wheels.rl"]);
 }
 

@@ -7,6 +7,9 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::metrics::figure::FIGURES;
+use crate::metrics::{condition_of, StopMetrics};
+use crate::run::Wheel;
 
 /// A metrics table keyed by condition: every numeric column of each row.
 pub type Table = Vec<(String, BTreeMap<String, Option<f64>>)>;
@@ -43,6 +46,29 @@ pub fn parse_table(text: &str, label: &str) -> Result<Table> {
     }
     if rows.is_empty() {
         return Err(Error::input(label, "the table has no rows"));
+    }
+    Ok(rows)
+}
+
+/// The metrics table of measured stops, as read from the CSV a metrics run writes: every
+/// figure, the stop's index and each wheel's slip figures, by column name.
+pub fn table_of(stops: &[StopMetrics], label: &str) -> Result<Table> {
+    let mut rows: Table = Vec::new();
+    for s in stops {
+        let name = condition_of(s);
+        if rows.iter().any(|(c, _)| *c == name) {
+            return Err(Error::input(label, format!("stop {}: condition {name} appears twice; a golden table has one row per condition", s.stop)));
+        }
+        let mut values: BTreeMap<String, Option<f64>> = FIGURES.iter().map(|f| (f.key.to_string(), (f.value)(s))).collect();
+        values.insert("stop".into(), Some(s.stop as f64));
+        for w in Wheel::ALL {
+            let slip = s.wheels.get(&w).copied().flatten();
+            values.insert(format!("slip_rms_pct_{w}"), slip.map(|f| f.slip_rms_pct));
+            values.insert(format!("slip_optimal_pct_{w}"), slip.map(|f| f.slip_optimal_pct));
+        }
+        // A table holds no NaN or infinity: a cell that is not a number is a null.
+        values.values_mut().for_each(|v| *v = v.filter(|v| v.is_finite()));
+        rows.push((name, values));
     }
     Ok(rows)
 }

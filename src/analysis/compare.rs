@@ -9,11 +9,12 @@ use std::path::Path;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::metrics::figure::{paper_figures, PAPER_FIGURE_COUNT, PAPER_KEYS};
 use crate::metrics::StopMetrics;
 
-/// The figures a difference table carries: the columns of the paper's Tables 2–4.
-pub const FIGURES: [&str; 6] =
-    ["braking_time_s", "braking_distance_m", "mfdd_mps2", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"];
+/// The keys of the figures a difference table carries: the columns of the paper's Tables 2–4
+/// ([`paper_figures`]).
+pub const FIGURES: [&str; PAPER_FIGURE_COUNT] = PAPER_KEYS;
 
 /// One condition's figures, from a metrics table or from a log's first stop.
 #[derive(Debug, Clone, PartialEq)]
@@ -24,15 +25,8 @@ pub struct ConditionFigures {
 
 impl ConditionFigures {
     pub fn from_stop(stop: &StopMetrics) -> Self {
-        let values = [
-            stop.braking_time_s,
-            stop.braking_distance_m,
-            stop.mfdd_mps2,
-            stop.adhesion_utilization,
-            stop.slip_rms_pct,
-            stop.slip_optimal_pct,
-        ];
-        ConditionFigures { condition: crate::metrics::condition_of(stop), values: FIGURES.into_iter().zip(values).collect() }
+        let values = paper_figures().iter().map(|f| (f.key, (f.value)(stop))).collect();
+        ConditionFigures { condition: crate::metrics::condition_of(stop), values }
     }
 }
 

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use brakeval::output::stdout::print;
 use brakeval::analysis::check::{self, Table, Tolerance, Tolerances};
 use brakeval::error::{Error, Result};
-use brakeval::export::{exporter, verdicts, Format};
+use brakeval::export::{verdicts, Format};
 use brakeval::write::atomic_write_text;
 
 use super::options::{warn_unused, EvalArgs, Settings};
@@ -67,8 +67,7 @@ fn actual_rows(paths: &[PathBuf], eval: &Settings) -> Result<(Table, bool)> {
         } else {
             any_log = true;
             let stops = brakeval::evaluate::evaluate_stops(path, eval)?.evaluation.stops;
-            // The CSV exporter names the figures; reading it back keeps one list of columns.
-            check::parse_table(&exporter(Format::Csv).render(&stops), &path.display().to_string())?
+            check::table_of(&stops, &path.display().to_string())?
         };
         for (condition, figures) in table {
             if rows.iter().any(|(c, _)| *c == condition) {

@@ -7,20 +7,14 @@
 //! with `file,event,` so that it is never taken for a metrics table.
 
 use super::Exporter;
+use crate::metrics::figure::{FIGURES, PAPER_FIGURE_COUNT};
 use crate::metrics::{condition_of, event_condition, EventMetrics, Evaluation};
 use crate::run::Wheel;
 
 pub struct CsvExporter;
 
-pub const PAPER_COLUMNS: [&str; 7] = [
-    "condition",
-    "braking_time_s",
-    "braking_distance_m",
-    "mfdd_mps2",
-    "adhesion_utilization",
-    "slip_rms_pct",
-    "slip_optimal_pct",
-];
+/// The text columns between the paper's figures and the others.
+const TEXT_COLUMNS: [&str; 4] = ["file", "stop", "source", "onset"];
 
 fn cell(v: Option<f64>) -> String {
     match v {
@@ -32,15 +26,11 @@ fn cell(v: Option<f64>) -> String {
 impl Exporter for CsvExporter {
     fn render_evaluation(&self, evaluation: &Evaluation) -> String {
         let stops = &evaluation.stops;
-        let mut header: Vec<String> = PAPER_COLUMNS.iter().map(|s| s.to_string()).collect();
-        header.extend(
-            [
-                "file", "stop", "source", "onset", "onset_uncertainty_s", "t0_s", "t_end_s", "v0_kmh",
-                "corrected_distance_m", "mean_decel_mps2", "peak_decel_mps2", "coordination_time_s", "z_al", "k",
-                "slip_wheel",
-            ]
-            .map(String::from),
-        );
+        let (paper, rest) = FIGURES.split_at(PAPER_FIGURE_COUNT);
+        let mut header: Vec<String> = std::iter::once("condition").chain(paper.iter().map(|f| f.key)).map(String::from).collect();
+        header.extend(TEXT_COLUMNS.map(String::from));
+        header.extend(rest.iter().map(|f| f.key.to_string()));
+        header.push("slip_wheel".into());
         for w in Wheel::ALL {
             header.push(format!("slip_rms_pct_{w}"));
             header.push(format!("slip_optimal_pct_{w}"));
@@ -50,32 +40,13 @@ impl Exporter for CsvExporter {
         let mut writer = ::csv::Writer::from_writer(Vec::new());
         writer.write_record(&header).expect("writing to memory");
         for s in stops {
-            let mut row = vec![
-                condition_of(s),
-                cell(s.braking_time_s),
-                cell(s.braking_distance_m),
-                cell(s.mfdd_mps2),
-                cell(s.adhesion_utilization),
-                cell(s.slip_rms_pct),
-                cell(s.slip_optimal_pct),
-                s.file.clone(),
-                s.stop.to_string(),
-                s.source.to_string(),
-                s.onset.to_string(),
-                s.onset_uncertainty_s.to_string(),
-                s.t0_s.to_string(),
-                cell(s.t_end_s),
-                cell(s.v0_kmh),
-                cell(s.corrected_distance_m),
-                cell(s.mean_decel_mps2),
-                cell(s.peak_decel_mps2),
-                cell(s.coordination_time_s),
-                cell(s.z_al),
-                cell(s.k),
-                s.slip_wheel.to_string(),
-            ];
+            let mut row = vec![condition_of(s)];
+            row.extend(paper.iter().map(|f| cell((f.value)(s))));
+            row.extend([s.file.clone(), s.stop.to_string(), s.source.to_string(), s.onset.to_string()]);
+            row.extend(rest.iter().map(|f| cell((f.value)(s))));
+            row.push(s.slip_wheel.to_string());
             for w in Wheel::ALL {
-                let f = s.wheels.get(w.name()).copied().flatten();
+                let f = s.wheels.get(&w).copied().flatten();
                 row.push(cell(f.map(|f| f.slip_rms_pct)));
                 row.push(cell(f.map(|f| f.slip_optimal_pct)));
             }

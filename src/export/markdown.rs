@@ -1,7 +1,8 @@
 //! Markdown tables, for reports and pull requests: the stops, then the brake events
 //! (applications released before standstill), then the notes.
 
-use super::{fmt_value, Exporter, EVENT_COLUMNS, SUMMARY_COLUMNS};
+use super::{fmt_value, Exporter, EVENT_COLUMNS};
+use crate::metrics::figure::summary_figures;
 use crate::metrics::{condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation};
 
 pub struct MarkdownExporter;
@@ -12,16 +13,16 @@ impl Exporter for MarkdownExporter {
         let mut out = String::new();
         if !stops.is_empty() || events.is_empty() {
             out.push_str("| condition | stop | source |");
-            for c in SUMMARY_COLUMNS {
-                out.push_str(&format!(" {} |", c.header));
+            for f in summary_figures() {
+                out.push_str(&format!(" {} |", f.short));
             }
             out.push_str("\n|---|---:|---|");
-            out.push_str(&"---:|".repeat(SUMMARY_COLUMNS.len()));
+            out.push_str(&"---:|".repeat(summary_figures().count()));
             out.push('\n');
             for s in stops {
                 out.push_str(&format!("| {} | {} | {} |", condition_of(s), s.stop, s.source));
-                for c in SUMMARY_COLUMNS {
-                    out.push_str(&format!(" {} |", fmt_value((c.value)(s), c.decimals)));
+                for f in summary_figures() {
+                    out.push_str(&format!(" {} |", fmt_value((f.value)(s), f.decimals)));
                 }
                 out.push('\n');
             }

@@ -48,29 +48,6 @@ pub fn exporter(format: Format) -> Box<dyn Exporter> {
     }
 }
 
-/// A column of the human-readable tables: header, decimals, value.
-pub struct Column {
-    pub header: &'static str,
-    pub decimals: usize,
-    pub value: fn(&StopMetrics) -> Option<f64>,
-}
-
-/// The figures shown in the table and Markdown formats (the CSV and JSON carry everything).
-pub const SUMMARY_COLUMNS: &[Column] = &[
-    Column { header: "v0 km/h", decimals: 2, value: |s| s.v0_kmh },
-    Column { header: "time s", decimals: 3, value: |s| s.braking_time_s },
-    Column { header: "dist m", decimals: 3, value: |s| s.braking_distance_m },
-    Column { header: "corr m", decimals: 3, value: |s| s.corrected_distance_m },
-    Column { header: "MFDD m/s²", decimals: 3, value: |s| s.mfdd_mps2 },
-    Column { header: "mean m/s²", decimals: 3, value: |s| s.mean_decel_mps2 },
-    Column { header: "peak m/s²", decimals: 3, value: |s| s.peak_decel_mps2 },
-    Column { header: "coord s", decimals: 3, value: |s| s.coordination_time_s },
-    Column { header: "z_AL", decimals: 3, value: |s| s.z_al },
-    Column { header: "ε", decimals: 3, value: |s| s.adhesion_utilization },
-    Column { header: "slip RMS %", decimals: 2, value: |s| s.slip_rms_pct },
-    Column { header: "slip 10–20 %", decimals: 2, value: |s| s.slip_optimal_pct },
-];
-
 /// A column of the brake-event tables.
 pub struct EventColumn {
     pub header: &'static str,

@@ -1,7 +1,8 @@
 //! Aligned text for a terminal: the stops, then the brake events (applications released before
 //! standstill) in a table of their own, then the notes.
 
-use super::{fmt_value, Exporter, EVENT_COLUMNS, SUMMARY_COLUMNS};
+use super::{fmt_value, Exporter, EVENT_COLUMNS};
+use crate::metrics::figure::summary_figures;
 use crate::metrics::{condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation};
 
 pub struct TableExporter;
@@ -39,12 +40,12 @@ impl Exporter for TableExporter {
         let mut out = String::new();
         if !stops.is_empty() || events.is_empty() {
             let mut header: Vec<String> = vec!["file".into(), "condition".into(), "stop".into(), "source".into()];
-            header.extend(SUMMARY_COLUMNS.iter().map(|c| c.header.to_string()));
+            header.extend(summary_figures().map(|f| f.short.to_string()));
             let rows: Vec<Vec<String>> = stops
                 .iter()
                 .map(|s| {
                     let mut row = vec![s.file.clone(), condition_of(s), s.stop.to_string(), s.source.to_string()];
-                    row.extend(SUMMARY_COLUMNS.iter().map(|c| fmt_value((c.value)(s), c.decimals)));
+                    row.extend(summary_figures().map(|f| fmt_value((f.value)(s), f.decimals)));
                     row
                 })
                 .collect();

@@ -5,24 +5,24 @@
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{add_note, samples_around};
-use crate::run::{Run, Signal};
+use crate::run::{Run, Signal, Source};
 use crate::signal::{cumulative_integral, integral_at, interp};
-use crate::stops::{Applications, Event, Reference};
+use crate::stops::{Applications, Event, OnsetSource, Reference};
 use crate::units::mps_to_kmh;
 
 /// Every figure of one brake event. JSON keys are the field names (README, JSON output).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EventMetrics {
     pub file: String,
     /// 1-based index of the event in its file.
     pub event: usize,
-    pub source: &'static str,
+    pub source: Source,
     pub condition: Option<String>,
     /// How the onset was found (as for stops), and how well it is known (s).
-    pub onset: &'static str,
+    pub onset: OnsetSource,
     pub onset_uncertainty_s: f64,
     pub t0_s: f64,
     pub t_release_s: f64,
@@ -59,9 +59,9 @@ pub fn compute(run: &Run, reference: &Reference, event: &Event, index: usize, fo
     EventMetrics {
         file: run.label.clone(),
         event: index,
-        source: run.source().name(),
+        source: run.source(),
         condition: run.meta.condition.clone(),
-        onset: event.onset.name(),
+        onset: event.onset,
         onset_uncertainty_s: event.onset_uncertainty_s,
         t0_s: event.t0_s,
         t_release_s: event.release_s,

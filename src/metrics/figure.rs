@@ -37,7 +37,7 @@ impl Figure {
 /// The figures of a stop as a metrics table carries them, in its column order. The first
 /// [`PAPER_FIGURE_COUNT`] are the columns of the paper's Tables 2–4, which bench and road are
 /// compared on.
-pub const FIGURES: [Figure; 15] = [
+pub const FIGURES: [Figure; 16] = [
     Figure { key: "braking_time_s", name: "braking time", unit: "s", short: "time s", axis: "time", decimals: 3, value: |s| s.braking_time_s },
     Figure { key: "braking_distance_m", name: "braking distance", unit: "m", short: "dist m", axis: "distance", decimals: 3, value: |s| s.braking_distance_m },
     Figure { key: "mfdd_mps2", name: "MFDD", unit: "m/s²", short: "MFDD m/s²", axis: "MFDD", decimals: 3, value: |s| s.mfdd_mps2 },
@@ -53,6 +53,7 @@ pub const FIGURES: [Figure; 15] = [
     Figure { key: "peak_decel_mps2", name: "peak deceleration", unit: "m/s²", short: "peak m/s²", axis: "peak decel", decimals: 3, value: |s| s.peak_decel_mps2 },
     Figure { key: "coordination_time_s", name: "coordination time", unit: "s", short: "coord s", axis: "coordination", decimals: 3, value: |s| s.coordination_time_s },
     Figure { key: "z_al", name: "braking rate at locking", unit: "z_AL", short: "z_AL", axis: "z_AL", decimals: 3, value: |s| s.z_al },
+    Figure { key: "k", name: "peak adhesion coefficient", unit: "k", short: "k", axis: "k", decimals: 3, value: |s| s.k },
 ];
 
 /// How many of [`FIGURES`], from the first, are the paper's table columns.

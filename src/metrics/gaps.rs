@@ -285,7 +285,7 @@ impl Verdicts {
         let mut notes = std::mem::take(&mut m.notes);
         self.apply(&mut notes, |key| {
             if let Some(wheel) = key.strip_prefix("wheels.") {
-                return m.wheels.get_mut(wheel).is_some_and(|f| f.take().is_some());
+                return Wheel::parse(wheel).and_then(|w| m.wheels.get_mut(&w)).is_some_and(|f| f.take().is_some());
             }
             let slot = match key {
                 "v0_kmh" => &mut m.v0_kmh,

@@ -7,6 +7,7 @@ pub mod adhesion;
 pub mod coordination;
 pub mod distance_time;
 pub mod events;
+pub mod figure;
 pub mod gaps;
 pub mod mfdd;
 pub mod notes;
@@ -15,34 +16,34 @@ pub mod slip;
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::config::{DecelSource, MetricsConfig, WheelChoice};
 use crate::error::{Error, Result};
-use crate::run::{Run, Signal};
+use crate::run::{Run, Signal, Source, Wheel};
 use crate::signal::{cumulative_integral, integral_at, interp};
-use crate::stops::{find_applications, Reference, Stop};
+use crate::stops::{find_applications, OnsetSource, Reference, Stop};
 use crate::units::mps_to_kmh;
 
 pub use notes::{condition_of, event_condition, event_reader_notes, reader_notes, reader_notes_grouped};
 
 /// Slip figures of one wheel over the 40→20 km/h window.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WheelSlip {
     pub slip_rms_pct: f64,
     pub slip_optimal_pct: f64,
 }
 
 /// Every figure of one stop. JSON keys are the field names (docs/figures.md, "Figures of a stop").
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StopMetrics {
     pub file: String,
     /// 1-based index of the stop in its file.
     pub stop: usize,
-    pub source: &'static str,
+    pub source: Source,
     pub condition: Option<String>,
     /// How t0 was found, and how well it is known (s).
-    pub onset: &'static str,
+    pub onset: OnsetSource,
     pub onset_uncertainty_s: f64,
     pub t0_s: f64,
     pub t_end_s: Option<f64>,
@@ -59,11 +60,11 @@ pub struct StopMetrics {
     pub k: Option<f64>,
     pub adhesion_utilization: Option<f64>,
     /// Which wheel the headline slip figures are: `fl`..`rr` or `mean`.
-    pub slip_wheel: &'static str,
+    pub slip_wheel: WheelChoice,
     pub slip_rms_pct: Option<f64>,
     pub slip_optimal_pct: Option<f64>,
     /// Keyed fl, fr, rl, rr; `null` for a wheel whose figures cannot be computed.
-    pub wheels: BTreeMap<&'static str, Option<WheelSlip>>,
+    pub wheels: BTreeMap<Wheel, Option<WheelSlip>>,
     /// Why a figure is null, and what else is worth knowing, keyed by figure.
     pub notes: BTreeMap<String, String>,
 }
@@ -195,9 +196,9 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
         let mut metrics = StopMetrics {
             file: run.label.clone(),
             stop: i + 1,
-            source: run.source().name(),
+            source: run.source(),
             condition: run.meta.condition.clone(),
-            onset: stop.onset.name(),
+            onset: stop.onset,
             onset_uncertainty_s: stop.onset_uncertainty_s,
             t0_s: stop.t0_s,
             t_end_s: stop.t_end_s,
@@ -212,10 +213,7 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
             z_al,
             k,
             adhesion_utilization,
-            slip_wheel: match cfg.wheel {
-                WheelChoice::Mean => "mean",
-                WheelChoice::One(w) => w.name(),
-            },
+            slip_wheel: cfg.wheel,
             slip_rms_pct,
             slip_optimal_pct,
             wheels,

@@ -28,11 +28,11 @@ pub const MAX_REFERENCE_WINDOW_S: f64 = 0.5;
 /// The slip band ABS aims for, %.
 pub const OPTIMAL_BAND_PCT: (f64, f64) = (10.0, 20.0);
 
-pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> BTreeMap<&'static str, Option<WheelSlip>> {
+pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> BTreeMap<Wheel, Option<WheelSlip>> {
     let mut out = BTreeMap::new();
     let Some(window) = window else {
         for wheel in Wheel::ALL {
-            out.insert(wheel.name(), None);
+            out.insert(wheel, None);
         }
         return out;
     };
@@ -46,7 +46,7 @@ pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> BTreeMap<&'stat
         (run.source() == Source::Road).then(|| reference_for_slip(ctx, &reference.speed_mps, &reference.description, lo..hi));
     for wheel in Wheel::ALL {
         let figures = wheel_slip(ctx, wheel, window, lo..hi, road_reference.as_deref());
-        out.insert(wheel.name(), figures);
+        out.insert(wheel, figures);
     }
     out
 }
@@ -151,10 +151,10 @@ fn fraction_in_band(a: f64, b: f64, (lo, hi): (f64, f64)) -> f64 {
 }
 
 /// The headline figures: the chosen wheel, or the mean of the wheels that have figures.
-pub fn headline(ctx: &mut StopContext, wheels: &BTreeMap<&'static str, Option<WheelSlip>>) -> (Option<f64>, Option<f64>) {
+pub fn headline(ctx: &mut StopContext, wheels: &BTreeMap<Wheel, Option<WheelSlip>>) -> (Option<f64>, Option<f64>) {
     match ctx.cfg.wheel {
         WheelChoice::One(w) => {
-            let figures = wheels.get(w.name()).copied().flatten();
+            let figures = wheels.get(&w).copied().flatten();
             if figures.is_none() && !ctx.notes.contains_key("slip_rms_pct") {
                 ctx.note("slip_rms_pct", format!("no slip figures for the chosen wheel {w}"));
             }

@@ -3,9 +3,8 @@
 
 use super::chart::{Bars, Content, Figure, Panel, BLUE, GREEN, ORANGE, PURPLE, RED};
 use crate::analysis::compare::{cell, conditions, Difference, FIGURES};
+use crate::metrics::figure::paper_figures;
 
-/// Short names of [`FIGURES`], for the axis.
-const SHORT: [&str; 6] = ["time", "distance", "MFDD", "ε", "slip RMS", "10–20 % slip"];
 
 pub fn figure(differences: &[Difference]) -> Figure {
     let conditions = conditions(differences);
@@ -26,7 +25,7 @@ pub fn figure(differences: &[Difference]) -> Figure {
         y_range: None,
         x_bands: Vec::new(),
         y_bands: Vec::new(),
-        content: Content::Bars(Bars { categories: SHORT.iter().map(|s| s.to_string()).collect(), series }),
+        content: Content::Bars(Bars { categories: paper_figures().iter().map(|f| f.axis.to_string()).collect(), series }),
         legend: Default::default(),
     };
     Figure { title: "Bench against road: differences, road as reference".into(), columns: 1, panel_size: (900, 420), panels: vec![panel] }

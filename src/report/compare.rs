@@ -6,6 +6,7 @@ use super::{Block, Report, Table};
 use crate::analysis::compare::{cell, conditions, AuditCell, ConditionFigures, Difference, LogInfo, FIGURES};
 use crate::analysis::traces::StopTrace;
 use crate::export::fmt_value;
+use crate::metrics::figure::paper_figures;
 use crate::plot;
 
 /// Everything a compare report shows.
@@ -222,8 +223,8 @@ pub fn report(c: &CompareReport) -> Report {
 }
 /// The paper's Table 4 layout for a report: a row per condition, |difference| in % per figure.
 pub fn report_table(differences: &[Difference]) -> Table {
-    let headers = ["braking time %", "braking distance %", "MFDD %", "adhesion utilisation %", "slip RMS %", "time at 10–20 % slip %"];
-    let mut t = Table::new(std::iter::once("condition").chain(headers).map(String::from).collect());
+    let headers = paper_figures().iter().map(|f| format!("{} %", f.name));
+    let mut t = Table::new(std::iter::once("condition".to_string()).chain(headers).collect());
     for c in conditions(differences) {
         let mut row = vec![c.to_string()];
         row.extend(FIGURES.iter().map(|f| fmt_value(cell(differences, c, f).and_then(|d| d.difference_pct), 2)));

@@ -7,6 +7,7 @@ use crate::analysis::compare::{ConditionFigures, FIGURES};
 // The paper's own Tables 2 and 3, for the report's side-by-side view.
 use crate::analysis::demo::{Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3};
 use crate::export::fmt_value;
+use crate::metrics::figure::paper_figures;
 use crate::plot;
 
 fn cell(v: Option<f64>) -> String {
@@ -53,13 +54,11 @@ pub fn cycle_csv(demo: &Demo) -> Option<String> {
     Some(text)
 }
 
-/// Column headers of the six figures, with their units.
-const FIGURE_HEADERS: [&str; 6] = ["braking time s", "braking distance m", "MFDD m/s²", "adhesion utilisation ε", "slip RMS %", "time at 10–20 % slip %"];
 
 /// The layout of the paper's Tables 2 and 3, each condition's simulated row above the paper's.
 fn figures_table(rows: &[ConditionFigures], paper: &str) -> Table {
     let paper_rows: Vec<Vec<&str>> = paper.lines().skip(1).map(|l| l.split(',').collect()).collect();
-    let mut t = Table::new(["condition", ""].into_iter().chain(FIGURE_HEADERS).map(String::from).collect());
+    let mut t = Table::new(["condition", ""].map(String::from).into_iter().chain(paper_figures().iter().map(|f| f.label())).collect());
     t.numeric[1] = false;
     for r in rows {
         let mut simulated = vec![r.condition.clone(), "simulated".into()];
