@@ -35,11 +35,15 @@ pub mod export;
 pub mod ingest;
 pub mod inspect;
 pub mod metrics;
+#[cfg(feature = "cli")]
 pub mod output;
+#[cfg(feature = "report")]
 pub mod plot;
+#[cfg(feature = "report")]
 pub mod report;
 pub mod run;
 pub mod signal;
+#[cfg(feature = "sim")]
 pub mod sim;
 pub mod stops;
 pub mod units;

@@ -6,8 +6,10 @@
 //! - [`calibrate`]: simulator parameters fitted to target figures;
 //! - [`demo`]: the embedded default run, simulated, measured and compared.
 
+#[cfg(feature = "sim")]
 pub mod calibrate;
 pub mod check;
 pub mod compare;
+#[cfg(feature = "sim")]
 pub mod demo;
 pub mod traces;

@@ -15,6 +15,7 @@ use brakeval::export::{verdicts, Format};
 use brakeval::write::atomic_write_text;
 
 use super::options::{warn_unused, EvalArgs, Settings};
+use super::values::FormatArg;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -52,7 +53,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE.xml")]
     pub junit: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "table")]
-    pub format: Format,
+    pub format: FormatArg,
     #[command(flatten)]
     pub eval: EvalArgs,
 }
@@ -99,7 +100,7 @@ pub fn run(args: Args) -> Result<i32> {
     if let Some(path) = &args.junit {
         atomic_write_text(path, &verdicts::junit(&verdicts, "brakeval check"))?;
     }
-    match args.format {
+    match Format::from(args.format) {
         Format::Json | Format::Jsonl => print(&verdicts::json(&verdicts))?,
         _ => print(&verdicts::text(&verdicts))?,
     }

@@ -26,6 +26,7 @@ use brakeval::write::atomic_write_text;
 use brakeval::report::files::write_report_dir;
 
 use super::options::{check_mu, warn_unused, EvalArgs, Settings, HEADING};
+use super::values::FormatArg;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -86,7 +87,7 @@ pub struct Args {
     #[arg(long, value_name = "K", allow_negative_numbers = true, help_heading = HEADING)]
     pub road_mu: Option<f64>,
     #[arg(long, value_enum, default_value = "table")]
-    pub format: Format,
+    pub format: FormatArg,
     /// A report directory; or a file (a name with an extension) for the output, atomically
     #[arg(short, long, value_name = "DIR|FILE")]
     pub output: Option<PathBuf>,
@@ -256,7 +257,7 @@ pub fn run(args: Args) -> Result<i32> {
     let printed = args.printed.as_deref().map(compare::read_table).transpose()?;
     let audit = printed.as_ref().map(|p| compare::audit(&differences, p, 0.01));
     let comparison = Comparison { differences: &differences, audit: audit.as_ref().map(|(n, cells)| (*n, cells.as_slice())) };
-    let text = render(args.format, &comparison);
+    let text = render(args.format.into(), &comparison);
     match (report_dir, &args.output) {
         (Some(dir), _) => {
             // Each condition's bench trace beside its road trace.

@@ -25,6 +25,7 @@ use brakeval::metrics::Evaluation;
 use brakeval::write::atomic_write_text;
 
 use super::options::{EvalArgs, Settings};
+use super::values::FormatArg;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -46,7 +47,7 @@ pub struct Args {
     #[command(flatten)]
     pub eval: EvalArgs,
     #[arg(long, value_enum, default_value = "table")]
-    pub format: Format,
+    pub format: FormatArg,
     /// Write the output to this file (atomically) instead of stdout
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
@@ -59,7 +60,8 @@ pub fn run(args: Args) -> Result<i32> {
     let settings: Settings = args.eval.settings()?;
     // Logs are read and evaluated in parallel; results keep the order of the command line,
     // except JSON lines, which stream each log's stops and events as soon as it is done.
-    let streaming = args.format == Format::Jsonl && args.output.is_none();
+    let format = Format::from(args.format);
+    let streaming = format == Format::Jsonl && args.output.is_none();
     let bar = brakeval::output::progress::bar(args.logs.len(), "logs");
     let results: Vec<Result<Evaluation>> = args
         .logs
@@ -94,7 +96,7 @@ pub fn run(args: Args) -> Result<i32> {
     // With nothing to report, an earlier output file is left as it was.
     if !all.is_empty() {
         if !streaming {
-            let text = exporter(args.format).render_evaluation(&all);
+            let text = exporter(format).render_evaluation(&all);
             match &args.output {
                 Some(path) => atomic_write_text(path, &text)?,
                 None => print(&text)?,
@@ -102,7 +104,7 @@ pub fn run(args: Args) -> Result<i32> {
         }
         match &args.events_csv {
             Some(path) => atomic_write_text(path, &render_events(&all.events))?,
-            None if args.format == Format::Csv && !all.events.is_empty() => note!(
+            None if format == Format::Csv && !all.events.is_empty() => note!(
                 "brakeval: note: {} brake event(s) (applications released before standstill) are not rows of the CSV table of stops; write them with --events-csv FILE",
                 all.events.len()
             ),

@@ -8,3 +8,4 @@ pub mod inspect;
 pub mod metrics;
 pub mod options;
 pub mod simulate;
+pub mod values;

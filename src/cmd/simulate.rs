@@ -12,10 +12,12 @@ use std::path::PathBuf;
 
 use brakeval::error::{Error, Result};
 use brakeval::run::{is_friction_coefficient, MAX_FRICTION};
-use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
+use brakeval::sim::{self, Rig, Scenario, SimParams};
 use brakeval::write::csv::CsvSink;
 use brakeval::write::sink::with_writer_thread;
-use brakeval::write::mcap::{ChunkCompression, McapOptions, McapSink, MessageEncoding};
+use brakeval::write::mcap::{McapOptions, McapSink, MessageEncoding};
+
+use super::values::{CompressionArg, EncodingArg, InertiaArg, SurfaceArg};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -60,10 +62,10 @@ pub struct Args {
     pub rig: RigArg,
     /// How the bench emulates the vehicle's inertia
     #[arg(long, value_enum, default_value = "em")]
-    pub inertia: InertiaMode,
+    pub inertia: InertiaArg,
     /// Test surface
     #[arg(long, value_enum, default_value = "high")]
-    pub surface: Surface,
+    pub surface: SurfaceArg,
     /// Initial speed, km/h
     #[arg(long, value_name = "KMH", default_value_t = 50.0, allow_negative_numbers = true)]
     pub v0: f64,
@@ -93,12 +95,12 @@ pub struct Args {
     /// Chunk compression of an MCAP output: zstd (at level −1, `zstd --fast=1`, each 1 MiB chunk
     /// compressed once), lz4 or none
     #[arg(long, value_enum, default_value = "zstd")]
-    pub compression: ChunkCompression,
+    pub compression: CompressionArg,
     /// Message encoding of an MCAP output: json (Foxglove), cdr (ROS 2, ros2msg schemas) or
     /// protobuf (FileDescriptorSet schemas). Default: json for a stop, cdr for a drive cycle
     /// (a long log: FTP-75 at 1 kHz is 3.8 GB of JSON text to format and compress, 0.4 GB of CDR)
     #[arg(long, value_enum)]
-    pub encoding: Option<MessageEncoding>,
+    pub encoding: Option<EncodingArg>,
     /// The log to write: .mcap or .csv
     #[arg(short, long, value_name = "OUT.mcap|OUT.csv")]
     pub output: PathBuf,
@@ -138,7 +140,7 @@ pub fn run(args: Args) -> Result<i32> {
         Some("csv") => "csv",
         _ => return Err(Error::usage(args.output.display().to_string(), "the output must end in .mcap or .csv")),
     };
-    if format == "csv" && args.encoding.is_some_and(|e| e != MessageEncoding::Json) {
+    if format == "csv" && args.encoding.is_some_and(|e| e != EncodingArg::Json) {
         return Err(Error::usage("--encoding", "a message encoding is for an MCAP output (.mcap); a CSV has none"));
     }
     let params = load_params(args.params.as_deref())?;
@@ -151,7 +153,7 @@ pub fn run(args: Args) -> Result<i32> {
     let scenario = Scenario {
         rig: match args.rig {
             RigArg::Road => Rig::Road,
-            RigArg::Bench => Rig::Bench(args.inertia),
+            RigArg::Bench => Rig::Bench(args.inertia.into()),
             RigArg::Quarter => {
                 if !is_friction_coefficient(args.equivalent_mu) {
                     return Err(Error::usage("--equivalent-mu", format!("{} is not a friction coefficient in (0, {MAX_FRICTION}]", args.equivalent_mu)));
@@ -159,7 +161,7 @@ pub fn run(args: Args) -> Result<i32> {
                 Rig::Quarter { equivalent_mu: args.equivalent_mu }
             }
         },
-        surface: args.surface,
+        surface: args.surface.into(),
         v0_kmh: args.v0,
         set_decel_g: args.set_decel,
         rate_hz: args.rate,
@@ -179,7 +181,7 @@ pub fn run(args: Args) -> Result<i32> {
             // A drive cycle's log is long: written as JSON it costs several times the simulation
             // (formatting and compressing the text), as CDR less than the simulation itself.
             let default_encoding = if scenario_is_cycle { MessageEncoding::Cdr } else { MessageEncoding::Json };
-            let options = McapOptions { compression: args.compression, encoding: args.encoding.unwrap_or(default_encoding), ..Default::default() };
+            let options = McapOptions { compression: args.compression.into(), encoding: args.encoding.map_or(default_encoding, MessageEncoding::from), ..Default::default() };
             brakeval::write::atomic_write_streamed(&args.output, |w| {
                 let mut sink = McapSink::new(w, options);
                 finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);

@@ -11,18 +11,18 @@ pub mod verdicts;
 
 use crate::metrics::{EventMetrics, Evaluation, StopMetrics};
 
-/// `--format`
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// The formats of the metrics, one [`Exporter`] each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
-    /// Aligned text for a terminal
+    /// Columns aligned with spaces ([`table::TableExporter`]).
     Table,
-    /// One JSON document (stable keys, see README)
+    /// One JSON document of schema [`json::SCHEMA_VERSION`].
     Json,
-    /// One JSON object per stop or brake event per line, streamed as each log is done
+    /// JSON lines: one object per stop and per brake event.
     Jsonl,
-    /// One row per stop; the paper's table columns first (brake events: --events-csv)
+    /// A row per stop, the paper's columns first ([`csv::CsvExporter`]).
     Csv,
-    /// A Markdown table
+    /// Markdown ([`markdown::MarkdownExporter`]).
     Md,
 }
 

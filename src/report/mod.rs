@@ -3,6 +3,7 @@
 //! two files of a report directory never say different things.
 
 pub mod compare;
+#[cfg(feature = "sim")]
 pub mod demo;
 pub mod files;
 pub mod html;

@@ -9,14 +9,14 @@
 use super::params::{BenchParams, G};
 
 /// How the motors act during the stop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InertiaMode {
-    /// Flywheels only, motors free (the paper's Figs. 7a and 15a).
+    /// The flywheels alone; the motors run free.
     Mech,
-    /// Electromechanical compensation: each motor adds J_E = J_target − J_mech of its quarter's
-    /// dynamic load (the paper's method).
+    /// Each motor adds the inertia its quarter's flywheels lack, J_E = J_target − J_mech, for the
+    /// quarter's dynamic load: the paper's compensation.
     Em,
-    /// Every motor makes its drum follow one virtual vehicle driven by the measured drum forces.
+    /// The four drums follow one virtual vehicle, driven by the forces measured on them.
     Coupled,
 }
 

@@ -20,13 +20,13 @@ use crate::run::MAX_FRICTION;
 use crate::units::KMH_PER_MPS;
 
 /// Test surfaces of the paper: the drum (high), PTFE tape (low), and split-μ (left high, right low).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Surface {
-    /// φ = 0.78, the bare drum
+    /// The bare drum: `surface.high_mu` under every wheel.
     High,
-    /// φ = 0.27, PTFE tape
+    /// PTFE tape: `surface.low_mu` under every wheel.
     Low,
-    /// Left wheels high, right wheels low
+    /// The left wheels on the high surface, the right wheels on the low one.
     Split,
 }
 

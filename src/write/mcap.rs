@@ -16,7 +16,7 @@ use crate::write::mcap_writer::{Codec, McapWriter};
 use crate::write::ros2msg::FieldType as Ros2Type;
 
 /// Chunk compression of a written MCAP.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ChunkCompression {
     Zstd,
     Lz4,
@@ -44,7 +44,7 @@ impl Default for McapOptions {
 
 /// How each message is encoded: JSON (Foxglove's default), ROS 2 CDR with `ros2msg` schemas,
 /// or protobuf with a `FileDescriptorSet`. Foxglove opens all three as they are.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MessageEncoding {
     #[default]
     Json,
