@@ -4,7 +4,7 @@
 //! (`tests/layers.rs` holds them to it): [`ingest`] (CSV, MCAP) → [`run::Run`] → [`stops`] and
 //! [`metrics`] (the figures; [`evaluate()`] does the three for one log) → [`analysis`] (comparisons,
 //! checks, calibration: numbers only) → [`plot`] (drawing), [`export`] (tables) → [`report`]
-//! (documents). [`write`] turns a `Run` back into a log; [`sim`] makes runs without a track. The
+//! (documents). [`write`](mod@write) turns a `Run` back into a log; [`sim`] makes runs without a track. The
 //! `brakeval` binary only parses arguments and calls these.
 //!
 //! One log, read and measured, as `brakeval metrics` does it: here a road stop from the

@@ -20,7 +20,7 @@ const TEXT_COLUMNS: [&str; 6] = ["condition", "file", "source", "onset", "slip_w
 /// Parse a metrics table (CSV with a `condition` column) from text.
 pub fn parse_table(text: &str, label: &str) -> Result<Table> {
     let mut reader = csv::Reader::from_reader(text.as_bytes());
-    let header = reader.headers().map_err(|e| Error::input(label, format!("cannot read the header: {e}")))?.clone();
+    let header = reader.headers().map_err(|e| Error::input(label, format!("cannot read the header: {e}")).caused_by(e))?.clone();
     let condition = header.iter().position(|h| h.trim() == "condition").ok_or_else(|| Error::input(label, "the table has no condition column"))?;
     let mut rows: Table = Vec::new();
     for (i, record) in reader.records().enumerate() {
@@ -75,7 +75,7 @@ pub fn table_of(stops: &[StopMetrics], label: &str) -> Result<Table> {
 
 pub fn read_table(path: &Path) -> Result<Table> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
     parse_table(&text, &label)
 }
 
@@ -110,7 +110,7 @@ pub struct Tolerances {
 impl Tolerances {
     pub fn load(path: &Path) -> Result<Tolerances> {
         let label = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the tolerance file: {e}")))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the tolerance file: {e}")).caused_by(e))?;
         let t: Tolerances = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid tolerance file: {e}")))?;
         for (name, tol) in std::iter::once(("default", &t.default)).chain(t.figures.iter().map(|(k, v)| (k.as_str(), v))) {
             if !(tol.abs >= 0.0 && tol.rel >= 0.0) {

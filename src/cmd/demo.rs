@@ -56,14 +56,14 @@ pub fn run(args: Args) -> Result<i32> {
     let udds = match &udds_path {
         Some(path) => {
             let label = path.display().to_string();
-            let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read the UDDS schedule: {e}")))?;
+            let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read the UDDS schedule: {e}")).caused_by(e))?;
             Some(cycle::parse(&text, &label).map_err(|m| Error::input(&label, m))?)
         }
         None => Some(cycle::udds()),
     };
     let dir = &args.output;
     // Fail before the simulations, not after, when the directory cannot be made.
-    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")))?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")).caused_by(e))?;
     let demo = brakeval::analysis::demo::run(&params, &parameters, udds.as_ref())?;
     let mut tables = vec![
         ("table3_road.csv".to_string(), out::figures_csv(&demo.road)),

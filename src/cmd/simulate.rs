@@ -109,7 +109,7 @@ pub struct Args {
 pub fn load_params(path: Option<&std::path::Path>) -> Result<SimParams> {
     let Some(path) = path else { return Ok(SimParams::default()) };
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the parameter file: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the parameter file: {e}")).caused_by(e))?;
     let params: SimParams = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid parameter file: {e}")))?;
     // One problem per line, each prefixed with the file as the first one is.
     params.validate().map_err(|m| Error::usage(&label, m.replace('\n', &format!("\n{label}: "))))?;
@@ -126,7 +126,7 @@ pub fn load_cycle(cycle: Option<CycleArg>, file: Option<&std::path::Path>) -> Re
         };
     };
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read the schedule: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read the schedule: {e}")).caused_by(e))?;
     let schedule = sim::cycle::parse(&text, &label).map_err(|m| Error::input(&label, m))?;
     match cycle {
         Some(CycleArg::Ftp75) => Ok(Some(sim::cycle::ftp75(&schedule).map_err(|m| Error::input(&label, m))?)),

@@ -181,7 +181,7 @@ impl Mapping {
     pub fn load(path: &Path) -> Result<Mapping> {
         let label = path.display().to_string();
         let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::usage(&label, format!("cannot read the mapping file: {e}")))?;
+            .map_err(|e| Error::usage(&label, format!("cannot read the mapping file: {e}")).caused_by(e))?;
         Mapping::parse(&text, &label)
     }
 

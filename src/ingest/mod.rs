@@ -59,8 +59,8 @@ pub struct Opened {
 /// An empty file, one cut inside the magic bytes, a `.mcap` without them and binary content are
 /// errors saying so.
 pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
-    let mut file = std::fs::File::open(path).map_err(|e| Error::input(label, format!("cannot open: {e}")))?;
-    let len = file.metadata().map_err(|e| Error::input(label, format!("cannot stat: {e}")))?.len();
+    let mut file = std::fs::File::open(path).map_err(|e| Error::input(label, format!("cannot open: {e}")).caused_by(e))?;
+    let len = file.metadata().map_err(|e| Error::input(label, format!("cannot stat: {e}")).caused_by(e))?.len();
     if len == 0 {
         return Err(Error::input(label, "the file is empty (0 bytes); expected a CSV or MCAP log"));
     }
@@ -68,8 +68,8 @@ pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
     std::io::Read::by_ref(&mut file)
         .take(SNIFF_BYTES as u64)
         .read_to_end(&mut head)
-        .map_err(|e| Error::input(label, format!("cannot read: {e}")))?;
-    file.seek(SeekFrom::Start(0)).map_err(|e| Error::input(label, format!("cannot read: {e}")))?;
+        .map_err(|e| Error::input(label, format!("cannot read: {e}")).caused_by(e))?;
+    file.seek(SeekFrom::Start(0)).map_err(|e| Error::input(label, format!("cannot read: {e}")).caused_by(e))?;
     if has_mcap_magic(&head, label)? {
         return Ok(Opened { file, len, head, format: LogFormat::Mcap });
     }

@@ -93,8 +93,8 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
         .has_headers(true)
         .flexible(false)
         .from_path(path)
-        .map_err(|e| Error::input(label, format!("cannot open: {e}")))?;
-    let header = reader.byte_headers().map_err(|e| Error::input(label, format!("cannot read the header row: {e}")))?.clone();
+        .map_err(|e| Error::input(label, format!("cannot open: {e}")).caused_by(e))?;
+    let header = reader.byte_headers().map_err(|e| Error::input(label, format!("cannot read the header row: {e}")).caused_by(e))?.clone();
     let mut names = Vec::with_capacity(header.len());
     for (i, raw) in header.iter().enumerate() {
         let raw = if i == 0 { raw.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(raw) } else { raw };

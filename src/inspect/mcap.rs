@@ -165,7 +165,7 @@ pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
             Err(e) => return Err(walk_error(label, e, offset, fed, len)),
             Ok(LinearReadEvent::ReadRequest(need)) => {
                 let buf = reader.insert(need);
-                let got = read_up_to(&mut file, buf).map_err(|e| Error::input(label, format!("cannot read at byte {fed}: {e}")))?;
+                let got = read_up_to(&mut file, buf).map_err(|e| Error::input(label, format!("cannot read at byte {fed}: {e}")).caused_by(e))?;
                 reader.notify_read(got);
                 fed += got as u64;
             }

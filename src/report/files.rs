@@ -14,7 +14,7 @@ use crate::write::{atomic_write, atomic_write_text};
 
 /// Remove the plot files in `plots` that are not in `current`.
 fn remove_stale(plots: &Path, current: &BTreeMap<String, String>) -> Result<()> {
-    let entries = std::fs::read_dir(plots).map_err(|e| Error::output(plots.display().to_string(), format!("cannot list: {e}")))?;
+    let entries = std::fs::read_dir(plots).map_err(|e| Error::output(plots.display().to_string(), format!("cannot list: {e}")).caused_by(e))?;
     let stale: Vec<std::path::PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
@@ -24,13 +24,13 @@ fn remove_stale(plots: &Path, current: &BTreeMap<String, String>) -> Result<()> 
         })
         .collect();
     for path in stale {
-        std::fs::remove_file(&path).map_err(|e| Error::output(path.display().to_string(), format!("cannot remove the stale file: {e}")))?;
+        std::fs::remove_file(&path).map_err(|e| Error::output(path.display().to_string(), format!("cannot remove the stale file: {e}")).caused_by(e))?;
     }
     Ok(())
 }
 
 fn create_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")))
+    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")).caused_by(e))
 }
 
 /// Write `report` into `dir`, its plots drawn into `plots/`, with `tables` (file name, CSV text).
@@ -55,7 +55,7 @@ pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)]
     for name in report.kept_figures() {
         let file = plots.join(format!("{name}.svg"));
         let svg = std::fs::read_to_string(&file)
-            .map_err(|e| Error::output(file.display().to_string(), format!("cannot read the plot the report keeps: {e}")))?;
+            .map_err(|e| Error::output(file.display().to_string(), format!("cannot read the plot the report keeps: {e}")).caused_by(e))?;
         svgs.insert(name.to_string(), svg);
     }
     for (name, r) in rendered {

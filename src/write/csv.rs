@@ -117,7 +117,7 @@ impl<W: Write> RowSink for CsvSink<W> {
 /// shortest digits, which are Display's (both the shortest that read back, the nearest of them);
 /// the formatting machinery took a fifth of a log's writing time. They differ only where two
 /// shortest digit strings are equally near (Ryū rounds that tie to even, Display up); such a
-/// double is written through Display (see [`may_be_a_tie`]).
+/// double is written through Display (see `may_be_a_tie`).
 pub fn push_number(out: &mut String, v: f64) {
     if !v.is_finite() {
         return;

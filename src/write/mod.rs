@@ -85,10 +85,10 @@ pub fn atomic_write_streamed(path: &Path, fill: impl FnOnce(&mut HandOff) -> std
         filled
     });
     let written = (|| {
-        written.map_err(|e| Error::output(&label, format!("cannot write: {e}")))?;
+        written.map_err(|e| Error::output(&label, format!("cannot write: {e}")).caused_by(e))?;
         // On disk before it takes the output's name: a crash after the rename cannot leave an
         // empty or partial file under it.
-        tmp.as_file().sync_all().map_err(|e| Error::output(&label, format!("cannot write to disk: {e}")))
+        tmp.as_file().sync_all().map_err(|e| Error::output(&label, format!("cannot write to disk: {e}")).caused_by(e))
     })();
     let mut pending = unfinished();
     pending.remove(&tmp_path);

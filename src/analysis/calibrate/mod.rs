@@ -134,7 +134,7 @@ impl FitSpec {
     pub fn load(path: &Path, load_params: impl Fn(&Path) -> Result<SimParams>) -> Result<FitSpec> {
         let label = path.display().to_string();
         let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::usage(&label, format!("cannot read the fit file: {e}")))?;
+            .map_err(|e| Error::usage(&label, format!("cannot read the fit file: {e}")).caused_by(e))?;
         let file: FitFile = toml::from_str(&text)
             .map_err(|e| Error::usage(&label, format!("not a valid fit file: {e}")))?;
         let mut spec = FitSpec::defaults();
@@ -241,7 +241,7 @@ impl FitSpec {
 
 fn to_value(p: &SimParams) -> Result<toml::Value> {
     toml::Value::try_from(p)
-        .map_err(|e| Error::usage("parameters", format!("cannot be represented as TOML: {e}")))
+        .map_err(|e| Error::usage("parameters", format!("cannot be represented as TOML: {e}")).caused_by(e))
 }
 
 fn walk<'a>(value: &'a toml::Value, path: &str) -> std::result::Result<&'a toml::Value, String> {

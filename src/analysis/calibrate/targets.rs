@@ -52,12 +52,12 @@ fn condition_named(name: &str) -> Option<(&'static str, Surface)> {
 pub fn read_table(path: &Path) -> Result<Targets> {
     let label = path.display().to_string();
     let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::input(&label, format!("cannot read the target table: {e}")))?;
+        .map_err(|e| Error::input(&label, format!("cannot read the target table: {e}")).caused_by(e))?;
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut reader = csv::Reader::from_reader(text.as_bytes());
     let header = reader
         .headers()
-        .map_err(|e| Error::input(&label, format!("cannot read the header: {e}")))?
+        .map_err(|e| Error::input(&label, format!("cannot read the header: {e}")).caused_by(e))?
         .clone();
     let columns: Vec<&str> = header.iter().map(str::trim).collect();
     if columns.first() != Some(&"condition") {
