@@ -12,10 +12,12 @@ pub const MAX_GAP_S: f64 = 0.2;
 pub enum WheelChoice {
     /// The mean of the wheels present.
     Mean,
+    /// One wheel's own figures.
     One(Wheel),
 }
 
 impl WheelChoice {
+    /// The name as the command line and the outputs spell it: `mean` or `fl`..`rr`.
     pub fn name(self) -> &'static str {
         match self {
             WheelChoice::Mean => "mean",
@@ -65,6 +67,7 @@ pub enum DecelSource {
 }
 
 impl DecelSource {
+    /// The name as the command line and the notes spell it: `speed` or `accel`.
     pub fn name(self) -> &'static str {
         match self {
             DecelSource::Speed => "speed",
@@ -73,6 +76,7 @@ impl DecelSource {
     }
 }
 
+/// Settings of the metric engine; `Default` gives the defaults of docs/figures.md ("Settings").
 #[derive(Debug, Clone, PartialEq)]
 pub struct MetricsConfig {
     /// A stop ends when the reference speed falls below this, km/h.
@@ -85,16 +89,19 @@ pub struct MetricsConfig {
     pub pressure_threshold_pa: f64,
     /// MFDD window: from `v_b = mfdd_from · v0` to `v_e = mfdd_to · v0`.
     pub mfdd_from: f64,
+    /// End of the MFDD window, as a fraction of v0 (see `mfdd_from`).
     pub mfdd_to: f64,
     /// Nominal speed for the corrected distance, km/h.
     pub v_nom_kmh: Option<f64>,
     /// Peak adhesion coefficient k, overriding the run's metadata.
     pub mu: Option<f64>,
+    /// Which wheel the headline slip figures take.
     pub wheel: WheelChoice,
     /// Width of the centred window of the deceleration estimate behind the peak deceleration and
     /// the coordination time, s; `None`: chosen stop by stop from the channel's update rate and
     /// noise (see `metrics::coordination`).
     pub decel_window_s: Option<f64>,
+    /// Which channel the peak deceleration and the coordination time are read from.
     pub decel_source: DecelSource,
     /// Half width of the moving average that times level crossings of the speed, s.
     pub smooth_half_width_s: f64,

@@ -3,6 +3,7 @@
 use std::fmt;
 use std::sync::Arc;
 
+/// What an error is about: the input, the command line or configuration, or an output.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ErrorKind {
     /// The input file is unreadable, malformed or lacks what is needed.
@@ -18,9 +19,11 @@ pub enum ErrorKind {
 /// its [`source`](std::error::Error::source).
 #[derive(Debug, Clone)]
 pub struct Error {
+    /// What kind of error it is.
     pub kind: ErrorKind,
     /// The file (or flag) concerned.
     pub subject: String,
+    /// What is wrong, and what would fix it.
     pub message: String,
     cause: Option<Arc<dyn std::error::Error + Send + Sync>>,
 }
@@ -36,14 +39,17 @@ impl PartialEq for Error {
 impl Eq for Error {}
 
 impl Error {
+    /// An error in the input file `subject`: unreadable, malformed or lacking what is needed.
     pub fn input(subject: impl Into<String>, message: impl Into<String>) -> Self {
         Error { kind: ErrorKind::Input, subject: subject.into(), message: message.into(), cause: None }
     }
 
+    /// An error in the command line or a configuration file; `subject` names the flag or the file.
     pub fn usage(subject: impl Into<String>, message: impl Into<String>) -> Self {
         Error { kind: ErrorKind::Usage, subject: subject.into(), message: message.into(), cause: None }
     }
 
+    /// An error writing the output `subject`.
     pub fn output(subject: impl Into<String>, message: impl Into<String>) -> Self {
         Error { kind: ErrorKind::Output, subject: subject.into(), message: message.into(), cause: None }
     }
@@ -69,6 +75,7 @@ impl std::error::Error for Error {
     }
 }
 
+/// A result whose error is an [`Error`].
 pub type Result<T> = std::result::Result<T, Error>;
 
 #[cfg(test)]

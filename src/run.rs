@@ -9,15 +9,21 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Wheel {
+    /// Front left.
     Fl,
+    /// Front right.
     Fr,
+    /// Rear left.
     Rl,
+    /// Rear right.
     Rr,
 }
 
 impl Wheel {
+    /// Every wheel, in order.
     pub const ALL: [Wheel; 4] = [Wheel::Fl, Wheel::Fr, Wheel::Rl, Wheel::Rr];
 
+    /// The name in signal names, keys and flags: `fl`, `fr`, `rl` or `rr`.
     pub fn name(self) -> &'static str {
         match self {
             Wheel::Fl => "fl",
@@ -27,14 +33,17 @@ impl Wheel {
         }
     }
 
+    /// The wheel of a name as [`Wheel::name`] spells it, or `None`.
     pub fn parse(text: &str) -> Option<Wheel> {
         Wheel::ALL.into_iter().find(|w| w.name() == text)
     }
 
+    /// Position in [`Wheel::ALL`] and in a [`SurfaceMu`], 0..4.
     pub fn index(self) -> usize {
         self as usize
     }
 
+    /// Whether the wheel is on the left (fl, rl).
     pub fn is_left(self) -> bool {
         matches!(self, Wheel::Fl | Wheel::Rl)
     }
@@ -50,11 +59,14 @@ impl fmt::Display for Wheel {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Source {
+    /// On the road: the reference speed is the vehicle speed.
     Road,
+    /// On a double-drum test bench: the reference speed is the mean of the drum speeds.
     Bench,
 }
 
 impl Source {
+    /// The name in metadata and outputs: `road` or `bench`.
     pub fn name(self) -> &'static str {
         match self {
             Source::Road => "road",
@@ -62,6 +74,7 @@ impl Source {
         }
     }
 
+    /// The source of a name, in any case and with blanks around it, or `None`.
     pub fn parse(text: &str) -> Option<Source> {
         match text.trim().to_ascii_lowercase().as_str() {
             "road" => Some(Source::Road),
@@ -117,16 +130,29 @@ impl Quantity {
 /// A canonical signal (docs/signals.md, "Canonical signals").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Signal {
+    /// Vehicle speed over ground, m/s: the reference speed on the road.
     VehicleSpeed,
+    /// Linear speed of a wheel, ω·R_dyn, m/s.
     WheelSpeed(Wheel),
+    /// Surface speed of a wheel's main drum, m/s (bench only).
     DrumSpeed(Wheel),
+    /// Torque the tyre exerts on its main drum, N·m, positive while the wheel brakes the drum
+    /// (bench only).
     DrumTorque(Wheel),
+    /// Torque of a drum's compensation motor at its shaft, N·m, positive driving the drum forward
+    /// (bench only).
     MotorTorque(Wheel),
+    /// Brake pedal switch, 0/1, held between samples.
     BrakeTrigger,
+    /// Brake pedal force, N.
     PedalForce,
+    /// Gauge brake pressure at a wheel, Pa.
     BrakePressure(Wheel),
+    /// Longitudinal acceleration, m/s², positive forward (negative while braking).
     AccelX,
+    /// Yaw rate, rad/s, positive counter-clockwise seen from above.
     YawRate,
+    /// Distance travelled, m.
     Distance,
 }
 
@@ -170,6 +196,7 @@ impl Signal {
         }
     }
 
+    /// The quantity the signal measures, which fixes its SI unit.
     pub fn quantity(self) -> Quantity {
         match self {
             Signal::VehicleSpeed | Signal::WheelSpeed(_) | Signal::DrumSpeed(_) => Quantity::Speed,
@@ -220,6 +247,7 @@ pub fn is_friction_coefficient(k: f64) -> bool {
 pub struct SurfaceMu(pub [f64; 4]);
 
 impl SurfaceMu {
+    /// The same coefficient under every wheel.
     pub fn uniform(mu: f64) -> Self {
         SurfaceMu([mu; 4])
     }
@@ -234,7 +262,9 @@ impl SurfaceMu {
 /// What is known about a run besides its signals.
 #[derive(Debug, Clone, Default)]
 pub struct RunMeta {
+    /// Where the run was driven, when the log says; otherwise [`Run::source`] infers it.
     pub source: Option<Source>,
+    /// Peak adhesion coefficient under each wheel, when the log gives it.
     pub mu: Option<SurfaceMu>,
     /// The test condition (`high`, `split`, `low`, ...), when the log names it.
     pub condition: Option<String>,
@@ -254,10 +284,12 @@ pub struct Gap {
     /// The last sample before the gap and the first after it, s; the log's first or last time
     /// when the channel starts late or ends early.
     pub from_s: f64,
+    /// The first sample after the gap, s (the log's last time when the channel ends early).
     pub to_s: f64,
 }
 
 impl Gap {
+    /// Length of the gap, s.
     pub fn duration_s(&self) -> f64 {
         self.to_s - self.from_s
     }
@@ -268,11 +300,14 @@ impl Gap {
 pub struct Run {
     /// Where the run came from (a file path), for messages.
     pub label: String,
+    /// The common time base, s, strictly increasing.
     pub time_s: Vec<f64>,
+    /// Every signal the log has, one value per time sample, in SI units.
     pub signals: BTreeMap<Signal, Vec<f64>>,
     /// Brake-trigger rising edges known at their own timestamps (MCAP `/brake` messages,
     /// a `brake_trigger_time_s` column). Exact, unlike a sampled `brake_trigger`.
     pub trigger_events_s: Vec<f64>,
+    /// What is known about the run besides its signals.
     pub meta: RunMeta,
     /// Channels outside the canonical set (the simulator's ABS state, virtual speed), by name, on
     /// the same time base: written to logs, not read by the metrics.
@@ -284,18 +319,22 @@ pub struct Run {
 }
 
 impl Run {
+    /// A signal's samples, or `None` when the log lacks it.
     pub fn get(&self, signal: Signal) -> Option<&[f64]> {
         self.signals.get(&signal).map(|v| v.as_slice())
     }
 
+    /// Whether the log has the signal.
     pub fn has(&self, signal: Signal) -> bool {
         self.signals.contains_key(&signal)
     }
 
+    /// Number of samples.
     pub fn len(&self) -> usize {
         self.time_s.len()
     }
 
+    /// Whether the run has no samples.
     pub fn is_empty(&self) -> bool {
         self.time_s.is_empty()
     }

@@ -34,14 +34,22 @@ pub const RELEASE_FRACTION: f64 = 0.5;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum OnsetSource {
+    /// Trigger edges known at their own time (MCAP `/brake` messages, a `brake_trigger_time_s`
+    /// column): exact.
     TriggerEvent,
+    /// The pedal force rising through its threshold, interpolated.
     PedalForce,
+    /// The highest brake pressure rising through its threshold, interpolated.
     BrakePressure,
+    /// The first sample of a sampled `brake_trigger` at 0.5 or above: known to one sample period.
     TriggerSample,
+    /// The smoothed reference speed falling through the configured start speed, interpolated.
     StartSpeed,
 }
 
 impl OnsetSource {
+    /// The name in the outputs: `trigger_event`, `pedal_force`, `brake_pressure`, `trigger_sample`
+    /// or `start_speed`.
     pub fn name(self) -> &'static str {
         match self {
             OnsetSource::TriggerEvent => "trigger_event",
@@ -119,10 +127,14 @@ impl<'r> Reference<'r> {
 /// One stop: onset and end.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stop {
+    /// Onset, s.
     pub t0_s: f64,
+    /// Where t0 came from.
     pub onset: OnsetSource,
     /// How well t0 is known: 0 for interpolated or exact onsets, one sample period for a sampled trigger.
     pub onset_uncertainty_s: f64,
+    /// Reference speed at onset, m/s, from a straight line fitted to the samples before it
+    /// ([`initial_speed`]).
     pub v0_mps: f64,
     /// `None` when the log ends before the speed falls below the stop speed.
     pub t_end_s: Option<f64>,
@@ -131,12 +143,18 @@ pub struct Stop {
 /// One brake event: an application released before standstill, from onset to release.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Event {
+    /// Onset, s.
     pub t0_s: f64,
+    /// Where t0 came from.
     pub onset: OnsetSource,
+    /// How well t0 is known, s: as for a [`Stop`].
     pub onset_uncertainty_s: f64,
+    /// When the brake was released, s (see the module notes for which signal tells).
     pub release_s: f64,
     /// How well the release is known: 0 when interpolated, one sample period for a sampled trigger.
     pub release_uncertainty_s: f64,
+    /// Reference speed at onset, m/s, from a straight line fitted to the samples before it
+    /// ([`initial_speed`]).
     pub v0_mps: f64,
     /// The speed at release, from the same straight-line fit as v0.
     pub v_release_mps: f64,
@@ -145,7 +163,9 @@ pub struct Event {
 /// Every brake application of a run, with the channels its onsets and releases were read from.
 #[derive(Debug, Clone, Default)]
 pub struct Applications {
+    /// The stops, in time order.
     pub stops: Vec<Stop>,
+    /// The brake events, in time order.
     pub events: Vec<Event>,
     /// Onsets that were ignored, and why.
     pub notes: Vec<String>,

@@ -73,6 +73,7 @@ pub fn table_of(stops: &[StopMetrics], label: &str) -> Result<Table> {
     Ok(rows)
 }
 
+/// Read a metrics table from a CSV file ([`parse_table`]).
 pub fn read_table(path: &Path) -> Result<Table> {
     let label = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
@@ -83,11 +84,14 @@ pub fn read_table(path: &Path) -> Result<Table> {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Tolerance {
+    /// Absolute tolerance, in the figure's unit.
     pub abs: f64,
+    /// Relative tolerance, as a fraction of |golden| (0.01 is 1 %).
     pub rel: f64,
 }
 
 impl Tolerance {
+    /// Whether `actual` is within this tolerance of `golden` (plus 1e-12 for rounding).
     pub fn allows(&self, golden: f64, actual: f64) -> bool {
         (actual - golden).abs() <= self.abs.max(self.rel * golden.abs()) + 1e-12
     }
@@ -103,11 +107,14 @@ impl Tolerance {
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Tolerances {
+    /// For a figure not in `figures`; zero (an exact match) when not given.
     pub default: Tolerance,
+    /// Per figure key.
     pub figures: BTreeMap<String, Tolerance>,
 }
 
 impl Tolerances {
+    /// Read a tolerance file; an invalid or negative tolerance is an error naming the file.
     pub fn load(path: &Path) -> Result<Tolerances> {
         let label = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the tolerance file: {e}")).caused_by(e))?;
@@ -120,6 +127,7 @@ impl Tolerances {
         Ok(t)
     }
 
+    /// The figure's own tolerance, or the default.
     pub fn for_figure(&self, figure: &str) -> Tolerance {
         self.figures.get(figure).copied().unwrap_or(self.default)
     }
@@ -128,11 +136,17 @@ impl Tolerances {
 /// One figure checked.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Verdict {
+    /// The condition (row) of the golden table.
     pub condition: String,
+    /// The figure (column).
     pub figure: String,
+    /// The golden value; `None` for a null.
     pub golden: Option<f64>,
+    /// The value computed now; `None` for a null or a missing one.
     pub actual: Option<f64>,
+    /// The tolerance applied.
     pub tolerance: Tolerance,
+    /// Whether it passed: within the tolerance, or null on both sides.
     pub pass: bool,
     /// Why it failed, or what is worth knowing.
     pub note: Option<String>,

@@ -19,11 +19,15 @@ pub const FIGURES: [&str; PAPER_FIGURE_COUNT] = PAPER_KEYS;
 /// One condition's figures, from a metrics table or from a log's first stop.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConditionFigures {
+    /// The condition it is filed under: the table's condition column, or the stop's metadata
+    /// condition or file stem.
     pub condition: String,
+    /// Every figure of [`FIGURES`] by key, in its unit; `None` where missing.
     pub values: BTreeMap<&'static str, Option<f64>>,
 }
 
 impl ConditionFigures {
+    /// The paper's figures of one measured stop.
     pub fn from_stop(stop: &StopMetrics) -> Self {
         let values = paper_figures().iter().map(|f| (f.key, (f.value)(stop))).collect();
         ConditionFigures { condition: crate::metrics::condition_of(stop), values }
@@ -56,14 +60,19 @@ pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
 /// One cell of a difference table.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Difference {
+    /// The condition both sides share.
     pub condition: String,
+    /// The figure's key.
     pub figure: &'static str,
+    /// The bench value, in the figure's unit.
     pub bench: Option<f64>,
+    /// The road value (the reference).
     pub road: Option<f64>,
     /// (bench − road) / |road| · 100
     pub signed_pct: Option<f64>,
     /// |bench − road| / |road| · 100
     pub difference_pct: Option<f64>,
+    /// Why there is no difference: a value missing, or a road value of 0.
     pub note: Option<String>,
 }
 
@@ -119,9 +128,13 @@ pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Res
 /// A printed difference that does not match the one computed from the same two tables.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AuditCell {
+    /// The condition.
     pub condition: String,
+    /// The figure's key.
     pub figure: &'static str,
+    /// The printed |difference|, %.
     pub printed_pct: f64,
+    /// The computed |difference|, with the road as the reference, %.
     pub computed_pct: f64,
     /// The same difference with the bench value as the reference, which some printed cells match.
     pub bench_reference_pct: Option<f64>,
@@ -152,14 +165,19 @@ pub fn audit(computed: &[Difference], printed: &[ConditionFigures], tolerance_pc
 pub struct LogInfo {
     /// The side it was given as.
     pub side: crate::run::Source,
+    /// The log's path, as given.
     pub file: String,
     /// The rig its metadata names, or the one its channels suggest.
     pub source: crate::run::Source,
     /// The rig its metadata names, if it names one.
     pub metadata_source: Option<crate::run::Source>,
+    /// Each stop's condition, in order.
     pub conditions: Vec<String>,
+    /// Sample rate from the median sample period, Hz; NaN when that is 0.
     pub rate_hz: f64,
+    /// Time from the first sample to the last, s.
     pub duration_s: f64,
+    /// Stops found.
     pub stops: usize,
     /// The log's metadata besides source and condition.
     pub tags: Vec<(String, String)>,
@@ -168,6 +186,7 @@ pub struct LogInfo {
 }
 
 impl LogInfo {
+    /// Describe `run`, given as `side`, with its measured `stops`.
     pub fn of(side: crate::run::Source, run: &crate::run::Run, stops: &[StopMetrics]) -> Self {
         let period = run.sample_period_s();
         LogInfo {

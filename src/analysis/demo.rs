@@ -12,8 +12,11 @@ use crate::units::mps_to_kmh;
 /// One bench mode's stop on high μ against the road's.
 #[derive(Debug, Clone)]
 pub struct ModeRow {
+    /// The bench's inertia mode.
     pub mode: InertiaMode,
+    /// The mode's figures on high μ, filed under the mode's name.
     pub figures: ConditionFigures,
+    /// Those figures against the road's high-μ stop.
     pub differences: Vec<Difference>,
     /// Largest gap between the front and rear drums' mean speeds during the stop, km/h.
     pub front_rear_gap_kmh: f64,
@@ -22,31 +25,41 @@ pub struct ModeRow {
 /// FTP-75 wheel-torque errors of one bench mode against the road, %.
 #[derive(Debug, Clone)]
 pub struct CycleRow {
+    /// The bench's inertia mode.
     pub mode: InertiaMode,
+    /// Over the first 50 s; NaN when it cannot be computed.
     pub first_50_s_pct: f64,
+    /// Over the whole cycle; NaN when it cannot be computed.
     pub whole_cycle_pct: f64,
 }
 
 /// What the demo's plots show of one condition.
 #[derive(Debug, Clone)]
 pub struct ConditionTraces {
+    /// The nominal bench stop (`em` mode).
     pub bench: StopTrace,
+    /// The nominal road stop.
     pub road: StopTrace,
 }
 
 /// The paper's Tables 2 (bench), 3 (road) and 4 (their difference, %), as CSV.
 pub const PAPER_TABLE2: &str = include_str!("paper/table2_bench.csv");
+/// Table 3: the road figures.
 pub const PAPER_TABLE3: &str = include_str!("paper/table3_road.csv");
+/// Table 4: the printed |bench − road| differences, %.
 pub const PAPER_TABLE4: &str = include_str!("paper/table4_difference_pct.csv");
 
 /// The figures the paper's prediction is judged on, and the limit it is judged by, %.
 pub const CHECKED_FIGURES: [&str; 3] = ["braking_time_s", "braking_distance_m", "mfdd_mps2"];
+/// The largest |difference| from the paper at which a checked figure still holds, %.
 pub const FIDELITY_LIMIT_PCT: f64 = 10.0;
 
 /// One figure of one condition against the paper: signed relative differences, %.
 #[derive(Debug, Clone)]
 pub struct PaperCheck {
+    /// The condition: high, split or low.
     pub condition: String,
+    /// The figure's key.
     pub figure: &'static str,
     /// Simulated road against Table 3.
     pub road_vs_table3_pct: Option<f64>,
@@ -100,18 +113,26 @@ pub fn paper_checks(road: &[ConditionFigures], bench: &[ConditionFigures]) -> Ve
 /// The stretch of FTP-75 the paper compares wheel torque over, s.
 pub const CYCLE_PLOT_S: (f64, f64) = (0.0, 50.0);
 
+/// Everything the demo report shows.
 #[derive(Debug, Clone)]
 pub struct Demo {
     /// What the simulations were parameterised by, in words.
     pub parameters: String,
     /// The surfaces' peak adhesion coefficients (high, low) the runs used.
     pub surface_mu: (f64, f64),
+    /// Simulated road figures per condition (the mean over the repeats).
     pub road: Vec<ConditionFigures>,
+    /// Simulated bench figures (`em` mode) per condition.
     pub bench: Vec<ConditionFigures>,
+    /// Bench against road, per condition and figure.
     pub differences: Vec<Difference>,
+    /// Each inertia mode on high μ against the road.
     pub modes: Vec<ModeRow>,
+    /// The FTP-75 wheel-torque errors per mode; `None` without a UDDS schedule.
     pub cycle: Option<Vec<CycleRow>>,
+    /// The warnings of the `em` bench stops, per condition (e.g. a clamped placement angle).
     pub warnings: Vec<String>,
+    /// The nominal stops' traces, per condition.
     pub traces: Vec<ConditionTraces>,
     /// The high-μ stop's drum speeds under each inertia mode.
     pub drums: Vec<DrumTrace>,

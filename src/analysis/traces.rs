@@ -17,9 +17,12 @@ pub const SLIP_MIN_REFERENCE_KMH: f64 = 3.0;
 /// Points kept per trace.
 pub const MAX_POINTS: usize = 1000;
 
+/// One wheel's traces over a stop, on the stop's time axis.
 #[derive(Debug, Clone)]
 pub struct WheelTrace {
+    /// Which wheel.
     pub wheel: Wheel,
+    /// The wheel's speed, km/h.
     pub wheel_speed_kmh: Vec<f64>,
     /// The wheel's drum on the bench, the vehicle speed on the road.
     pub reference_speed_kmh: Vec<f64>,
@@ -27,10 +30,14 @@ pub struct WheelTrace {
     pub slip_pct: Vec<f64>,
 }
 
+/// The traces of one stop, for the plots.
 #[derive(Debug, Clone)]
 pub struct StopTrace {
+    /// The log's path; empty for a simulated run.
     pub file: String,
+    /// The condition it is filed under: the stop's metadata condition, or the file's stem.
     pub condition: String,
+    /// Bench or road.
     pub source: Source,
     /// Seconds since brake onset.
     pub time_s: Vec<f64>,
@@ -120,8 +127,11 @@ pub fn of_stop(run: &Run, stop: &StopMetrics, cfg: &MetricsConfig) -> Result<Sto
 /// One signal over time, for plots of runs that are not stops (a drive cycle's torque).
 #[derive(Debug, Clone)]
 pub struct Series {
+    /// The legend label.
     pub name: String,
+    /// Time of the run, s.
     pub time_s: Vec<f64>,
+    /// The channel's values, in its unit.
     pub values: Vec<f64>,
 }
 
@@ -141,12 +151,18 @@ pub fn series_of(run: &Run, channel: &str, name: &str, (from_s, to_s): (f64, f64
 /// (the first brake trigger), until the drums stand.
 #[derive(Debug, Clone)]
 pub struct DrumTrace {
+    /// The legend label (the inertia mode's name in the demo).
     pub label: String,
+    /// Seconds since onset.
     pub time_s: Vec<f64>,
+    /// Mean speed of the front drums, km/h.
     pub front_kmh: Vec<f64>,
+    /// Mean speed of the rear drums, km/h.
     pub rear_kmh: Vec<f64>,
 }
 
+/// The drum trace of a run that has all four drum channels, from half a second before onset to half
+/// a second after the drums stand; `None` without them.
 pub fn drums_of(run: &Run, label: &str) -> Option<DrumTrace> {
     let d = |w| run.get(Signal::DrumSpeed(w));
     let (fl, fr, rl, rr) = (d(Wheel::Fl)?, d(Wheel::Fr)?, d(Wheel::Rl)?, d(Wheel::Rr)?);

@@ -11,6 +11,7 @@ use crate::metrics::figure::{FIGURES, PAPER_FIGURE_COUNT};
 use crate::metrics::{condition_of, event_condition, EventMetrics, Evaluation};
 use crate::run::Wheel;
 
+/// One row per stop, the paper's columns first; brake events are left out (they have [`render_events`]).
 pub struct CsvExporter;
 
 /// The text columns between the paper's figures and the others.

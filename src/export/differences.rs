@@ -9,6 +9,7 @@ use crate::analysis::compare::{cell, conditions, AuditCell, Difference, FIGURES}
 
 /// What `compare` reports.
 pub struct Comparison<'a> {
+    /// The differences, one per condition and figure, road as reference.
     pub differences: &'a [Difference],
     /// Cells compared with a printed table, and those that disagree.
     pub audit: Option<(usize, &'a [AuditCell])>,
@@ -30,6 +31,9 @@ fn audit_lines(c: &Comparison) -> Vec<String> {
     lines
 }
 
+/// The comparison in `format`: table, Markdown and CSV in the wide layout of Table 4, JSON with every
+/// cell in full, JSON lines one [`Difference`] per line. The audit of a printed table follows in
+/// table, Markdown and JSON; CSV and JSON lines leave it out.
 pub fn render(format: Format, c: &Comparison) -> String {
     match format {
         Format::Json => json(c),

@@ -11,6 +11,7 @@ use crate::metrics::{EventMetrics, Evaluation, StopMetrics};
 /// Bumped only when a key changes meaning or disappears.
 pub const SCHEMA_VERSION: u32 = 1;
 
+/// One pretty-printed JSON document of schema [`SCHEMA_VERSION`], as the module doc shows it.
 pub struct JsonExporter;
 
 #[derive(Serialize)]

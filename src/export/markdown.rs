@@ -5,6 +5,7 @@ use super::{fmt_value, Exporter, EVENT_COLUMNS};
 use crate::metrics::figure::summary_figures;
 use crate::metrics::{condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation};
 
+/// Markdown tables of the stops and of the brake events, then the notes as a list.
 pub struct MarkdownExporter;
 
 impl Exporter for MarkdownExporter {

@@ -38,6 +38,7 @@ pub trait Exporter {
     }
 }
 
+/// The exporter of `format`.
 pub fn exporter(format: Format) -> Box<dyn Exporter> {
     match format {
         Format::Table => Box::new(table::TableExporter),
@@ -50,8 +51,11 @@ pub fn exporter(format: Format) -> Box<dyn Exporter> {
 
 /// A column of the brake-event tables.
 pub struct EventColumn {
+    /// The column's header, unit included (`v0 km/h`).
     pub header: &'static str,
+    /// Decimals the value is shown with.
     pub decimals: usize,
+    /// The event's value in this column; `None` shows as "—".
     pub value: fn(&EventMetrics) -> Option<f64>,
 }
 
@@ -72,6 +76,7 @@ pub fn escape_markup(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\'', "&apos;")
 }
 
+/// `value` with `decimals` decimals; "—" when it is `None` or not finite.
 pub fn fmt_value(value: Option<f64>, decimals: usize) -> String {
     match value {
         Some(v) if v.is_finite() => format!("{v:.decimals$}"),

@@ -5,6 +5,7 @@ use super::{fmt_value, Exporter, EVENT_COLUMNS};
 use crate::metrics::figure::summary_figures;
 use crate::metrics::{condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation};
 
+/// Aligned text tables of the stops and of the brake events, then the notes.
 pub struct TableExporter;
 
 /// Columns padded to their widest cell: the first left-aligned, the others right-aligned.

@@ -44,6 +44,7 @@ struct Document<'a> {
     verdicts: &'a [Verdict],
 }
 
+/// One JSON document: the brakeval version, how many verdicts passed and failed, then every verdict.
 pub fn json(verdicts: &[Verdict]) -> String {
     let failed = verdicts.iter().filter(|v| !v.pass).count();
     let doc = Document { brakeval: env!("CARGO_PKG_VERSION"), passed: verdicts.len() - failed, failed, verdicts };

@@ -278,6 +278,9 @@ impl Parsed {
     }
 }
 
+/// Read a CSV log into a run, before [`super::finish`]'s checks: the layout (header line, units
+/// row) is found in `head`, the file's first bytes as [`super::open_log`] read them, and the data
+/// is read from `path`; `label` names the file in messages.
 pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> Result<Run> {
     let io_failed = |e: std::io::Error| Error::input(label, format!("cannot read: {e}"));
     let mut file = std::fs::File::open(path).map_err(io_failed)?;

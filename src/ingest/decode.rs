@@ -27,6 +27,7 @@ pub enum PathStep {
 pub struct FieldPath {
     /// The path as written.
     pub text: String,
+    /// The path's steps, outermost first.
     pub steps: Vec<PathStep>,
 }
 
@@ -90,13 +91,16 @@ impl fmt::Display for FieldPath {
 /// the message payload, encapsulation header included), which field, and what is wrong.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DecodeError {
+    /// Byte offset from the start of the message payload, encapsulation header included.
     pub offset: usize,
     /// The field being read (a path such as `wheel_speeds[3]`, or a type name), or empty.
     pub field: String,
+    /// What is wrong.
     pub message: String,
 }
 
 impl DecodeError {
+    /// An error at byte `offset` of the message, reading `field` (empty: no field in particular).
     pub fn new(offset: usize, field: impl Into<String>, message: impl Into<String>) -> Self {
         DecodeError { offset, field: field.into(), message: message.into() }
     }

@@ -110,11 +110,13 @@ struct SignalSection {
 /// Where one canonical signal comes from and how to convert it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SignalSource {
+    /// The canonical signal (the `[signals.NAME]` key).
     pub signal: Signal,
     /// CSV column name.
     pub column: Option<String>,
     /// MCAP topic and field path.
     pub topic: Option<String>,
+    /// The field path in the topic's messages (`twist.linear_x`; dots descend into objects).
     pub field: Option<String>,
     /// Factor from the raw number to SI (unit × scale × radius for angular wheel speeds).
     pub to_si: f64,
@@ -123,6 +125,7 @@ pub struct SignalSource {
     /// The extra factor (`scale`), and the dynamic radius for angular wheel speeds, to convert a
     /// unit found elsewhere (a CSV units row).
     pub scale: f64,
+    /// The dynamic tyre radius, m: the signal's own, else the `[run]` one (`None`: neither given).
     pub dynamic_radius_m: Option<f64>,
 }
 
@@ -162,22 +165,34 @@ impl CsvFormat {
 /// A validated mapping file.
 #[derive(Debug, Clone, Default)]
 pub struct Mapping {
+    /// The mapping file's path (or the label it was parsed under), naming it in messages.
     pub path: String,
+    /// `[run] source`, road or bench, which overrides the log's own metadata (`None`: not given).
     pub source: Option<Source>,
+    /// `[run] mu`, the surface's friction coefficient, uniform or per wheel (`None`: not given).
     pub mu: Option<SurfaceMu>,
+    /// `[run] condition`, the test condition's name (`None`: not given).
     pub condition: Option<String>,
+    /// `[run] dynamic_radius_m`, the dynamic tyre radius in m, for angular wheel speeds without one of their own.
     pub dynamic_radius_m: Option<f64>,
+    /// `[run] tags`, added to the run's tags.
     pub tags: BTreeMap<String, String>,
+    /// `[time] column`, the CSV column holding time (`None`: found by its canonical name, `time_s`, `time_ms`, ...).
     pub time_column: Option<String>,
+    /// `[time] field`, the MCAP field holding time in every mapped message (`None`: [`super::mcap::DEFAULT_TIME_FIELDS`]).
     pub time_field: Option<String>,
+    /// The factor from the `[time]` unit to seconds; 1 when no unit is given.
     pub time_to_s: f64,
     /// The factor of the `[time]` unit when the file gives one.
     pub time_unit_to_s: Option<f64>,
+    /// The `[signals.*]` sections, one per mapped signal.
     pub signals: Vec<SignalSource>,
+    /// The `[csv]` section: how a CSV export is laid out.
     pub csv: CsvFormat,
 }
 
 impl Mapping {
+    /// Read and validate the mapping file at `path`.
     pub fn load(path: &Path) -> Result<Mapping> {
         let label = path.display().to_string();
         let text = std::fs::read_to_string(path)
@@ -185,6 +200,7 @@ impl Mapping {
         Mapping::parse(&text, &label)
     }
 
+    /// Parse and validate a mapping file's text; `label` names it in messages.
     pub fn parse(text: &str, label: &str) -> Result<Mapping> {
         let file: MappingFile = toml::from_str(text)
             .map_err(|e| Error::usage(label, format!("not a valid mapping file: {e}")))?;
@@ -240,6 +256,7 @@ impl Mapping {
         })
     }
 
+    /// Where `signal` comes from, if the file maps it.
     pub fn signal(&self, signal: Signal) -> Option<&SignalSource> {
         self.signals.iter().find(|s| s.signal == signal)
     }

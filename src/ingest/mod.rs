@@ -21,6 +21,7 @@ pub use mapping::Mapping;
 /// How to read a log.
 #[derive(Debug, Clone, Default)]
 pub struct IngestOptions {
+    /// The mapping file, for a log that does not use the canonical names (`None`: canonical names only).
     pub mapping: Option<Mapping>,
     /// Drop samples whose time does not increase, instead of failing.
     pub repair_time: bool,
@@ -42,16 +43,22 @@ const SNIFF_BYTES: usize = 64 * 1024;
 /// The two kinds of log brakeval reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LogFormat {
+    /// CSV text with a header row.
     Csv,
+    /// MCAP, told by its magic bytes.
     Mcap,
 }
 
 /// An opened log: its format (told by its content, not its extension), its length, and its
 /// first bytes (up to 64 KiB: a CSV's header is found in them).
 pub struct Opened {
+    /// The open file, positioned at its start.
     pub file: std::fs::File,
+    /// The file's length in bytes.
     pub len: u64,
+    /// Its first bytes, at most 64 KiB.
     pub head: Vec<u8>,
+    /// Its format, told by its content.
     pub format: LogFormat,
 }
 

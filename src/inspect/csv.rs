@@ -8,17 +8,21 @@ use std::path::Path;
 use super::{canonical_column, rate_hz, sampled, unit_from_name, words, Canonical, NamedUnit, Range};
 use crate::error::{Error, Result};
 
+/// What a CSV log holds: its rows, its columns and its time column.
 #[derive(Debug, Clone)]
 pub struct CsvLog {
     /// Data rows (the header not counted).
     pub rows: u64,
+    /// Every column, in the header's order.
     pub columns: Vec<CsvColumn>,
     /// The time column, if one was found, and how.
     pub time: Option<TimeColumn>,
 }
 
+/// The column taken as time, and how it reads.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TimeColumn {
+    /// Its position among the columns (0-based).
     pub index: usize,
     /// Factor to seconds.
     pub to_s: f64,
@@ -28,13 +32,16 @@ pub struct TimeColumn {
     pub why: &'static str,
 }
 
+/// One column: its name, counts, range, rate and what the name says.
 #[derive(Debug, Clone)]
 pub struct CsvColumn {
+    /// As the header writes it, trimmed.
     pub name: String,
     /// Cells that are not blank.
     pub non_blank: u64,
     /// Cells that are finite numbers.
     pub numbers: u64,
+    /// Range of its finite numbers.
     pub range: Range,
     /// 1 / (median step of the time column over this column's non-blank rows), Hz.
     pub rate_hz: Option<f64>,
@@ -88,6 +95,7 @@ fn number(cell: &[u8]) -> Option<f64> {
     std::str::from_utf8(cell).ok()?.trim().parse::<f64>().ok()
 }
 
+/// Read every row of the CSV file at `path` (`label` names it in errors).
 pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
     let mut reader = ::csv::ReaderBuilder::new()
         .has_headers(true)

@@ -24,54 +24,78 @@ pub const MAX_FIELDS: usize = 256;
 /// Leaves visited per topic, summed over its messages, before its fields are no longer visited.
 pub const LEAF_BUDGET: u64 = 2_000_000;
 
+/// What an MCAP log holds: its header, record counts, channels and metadata.
 #[derive(Debug, Clone, Default)]
 pub struct McapLog {
+    /// The header's profile (e.g. `ros2`); empty when it gives none.
     pub profile: String,
+    /// The header's library: what wrote the file.
     pub library: String,
+    /// Messages, over all channels.
     pub messages: u64,
+    /// Chunk records.
     pub chunks: u64,
+    /// Attachment records (counted, not read).
     pub attachments: u64,
     /// One per channel, in the order the channels appear.
     pub topics: Vec<Topic>,
+    /// The metadata records, in the order they appear.
     pub metadata: Vec<MetadataRecord>,
 }
 
+/// One metadata record.
 #[derive(Debug, Clone)]
 pub struct MetadataRecord {
+    /// Its name (e.g. `brakeval.run`).
     pub name: String,
+    /// Its key-value pairs.
     pub entries: BTreeMap<String, String>,
 }
 
+/// One channel: its topic, encodings, counts, times and the numeric fields of its messages.
 #[derive(Debug, Clone)]
 pub struct Topic {
+    /// The topic name.
     pub topic: String,
+    /// The channel id its messages carry.
     pub channel_id: u16,
+    /// How its messages are encoded (`cdr`, `protobuf`, `json`, ...).
     pub message_encoding: String,
     /// None: the channel has no schema (schema id 0).
     pub schema_name: Option<String>,
+    /// The schema's encoding (`ros2msg`, `protobuf`, ...); None: no schema.
     pub schema_encoding: Option<String>,
+    /// Messages on the channel.
     pub messages: u64,
+    /// Earliest log time, ns; None without messages.
     pub first_log_time_ns: Option<u64>,
+    /// Latest log time, ns; None without messages.
     pub last_log_time_ns: Option<u64>,
     /// 1 / (median step between consecutive log times), Hz.
     pub rate_hz: Option<f64>,
     /// Messages whose fields were visited.
     pub visited: u64,
+    /// Numeric field paths of the visited messages, in the order first seen; at most [`MAX_FIELDS`].
     pub fields: Vec<Field>,
     /// The most leaves one visited message had beyond the listed fields.
     pub leaves_not_listed: u64,
     /// Why the messages could not be decoded at all (no decoder for the encoding, a schema that
     /// does not parse).
     pub decoder_error: Option<String>,
+    /// Visited messages that did not decode.
     pub decode_errors: u64,
     /// The first message that did not decode: which one, and why.
     pub first_decode_error: Option<String>,
 }
 
+/// One numeric field path of a topic's messages.
 #[derive(Debug, Clone)]
 pub struct Field {
+    /// Its path in the message, e.g. `twist.twist.linear.x`, `wheels.speed_kmh[2]`.
     pub path: String,
+    /// A number, a boolean or a time.
     pub kind: LeafKind,
+    /// Range of its values in the visited messages (a time in seconds).
     pub range: Range,
     /// Visited messages that carried it.
     pub count: u64,

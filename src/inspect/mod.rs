@@ -22,19 +22,27 @@ use crate::units::{time_unit_to_s, Unit};
 /// What `inspect` found in one log.
 #[derive(Debug, Clone)]
 pub struct Inspection {
+    /// The log's path, as given.
     pub file: String,
+    /// Size of the file, bytes.
     pub bytes: u64,
+    /// What it holds.
     pub contents: Contents,
+    /// The mapping file suggested for it.
     pub suggestion: suggest::Suggestion,
 }
 
+/// What a log holds, by its format.
 #[derive(Debug, Clone)]
 pub enum Contents {
+    /// A CSV log's columns.
     Csv(csv::CsvLog),
+    /// An MCAP log's channels, fields and metadata.
     Mcap(mcap::McapLog),
 }
 
 impl Contents {
+    /// The format's name: `csv` or `mcap`.
     pub fn format_name(&self) -> &'static str {
         match self {
             Contents::Csv(_) => "csv",
@@ -86,11 +94,14 @@ fn rate_hz(steps_s: &mut [f64]) -> Option<f64> {
 /// Smallest and largest finite value seen.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Range {
+    /// Smallest finite value; None: none seen.
     pub min: Option<f64>,
+    /// Largest finite value; None: none seen.
     pub max: Option<f64>,
 }
 
 impl Range {
+    /// Take `v` in, if it is finite.
     pub fn add(&mut self, v: f64) {
         if v.is_finite() {
             self.min = Some(self.min.map_or(v, |m| m.min(v)));
@@ -108,7 +119,13 @@ impl Range {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum NamedUnit {
     /// A time unit (`s`, `ms`, `us`, `ns`) and its factor to seconds.
-    Time { spelling: &'static str, to_s: f64 },
+    Time {
+        /// As a mapping file writes it.
+        spelling: &'static str,
+        /// Factor to seconds.
+        to_s: f64,
+    },
+    /// A unit of a signal's quantity.
     Value(Unit),
 }
 
@@ -171,6 +188,7 @@ pub enum Canonical {
 }
 
 impl Canonical {
+    /// The canonical name: `time`, `brake_trigger_time_s`, or the signal's (e.g. `wheel_speed_fl_mps`).
     pub fn name(&self) -> String {
         match self {
             Canonical::Time(_) => "time".into(),

@@ -23,7 +23,9 @@ use crate::units::Unit;
 /// The suggested mapping: the guesses, and the file they make.
 #[derive(Debug, Clone, Default)]
 pub struct Suggestion {
+    /// The time column or field to map; None when the log is timed without a `[time]` section (a canonical time column, the messages' own stamps) or no time was found.
     pub time: Option<Guess>,
+    /// The signals guessed, each once.
     pub signals: Vec<Guess>,
     /// Canonical signals the log already names as brakeval reads them without a mapping.
     pub canonical: Vec<String>,
@@ -36,17 +38,23 @@ pub struct Suggestion {
 /// One guess: a canonical signal (or `time`) and where it comes from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Guess {
+    /// The canonical signal's name (e.g. `vehicle_speed_mps`), or `time`.
     pub signal: String,
+    /// The CSV column it is read from.
     pub column: Option<String>,
+    /// The MCAP topic it is read from; None for a time field, which every topic mapped has.
     pub topic: Option<String>,
+    /// The field path in the topic's messages (MCAP).
     pub field: Option<String>,
     /// As the mapping file writes it; none: the SI unit.
     pub unit: Option<String>,
+    /// Why it is guessed, as the comment above it in the file says.
     pub why: String,
     /// Left as a comment in the file: it needs what the log does not say.
     pub commented_out: bool,
 }
 
+/// The mapping suggested for what a log holds.
 pub fn suggest(contents: &Contents) -> Suggestion {
     match contents {
         Contents::Csv(log) => suggest_csv(log),

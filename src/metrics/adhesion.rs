@@ -9,7 +9,9 @@ use crate::units::{kmh_to_mps, mps_to_kmh};
 /// The window from 40 to 20 km/h, as times, shared by z_AL and the slip figures.
 #[derive(Debug, Clone, Copy)]
 pub struct Window {
+    /// When the reference speed falls through 40 km/h, s.
     pub t40_s: f64,
+    /// When it then falls through 20 km/h, s.
     pub t20_s: f64,
 }
 

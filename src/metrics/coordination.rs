@@ -38,12 +38,18 @@ pub const NOISE_FLOOR_MPS2: f64 = 0.02;
 /// The window's bounds, s: the narrowest is the conventional 0.1 s, which leaves the body's
 /// pitch and suspension oscillations out of the figure.
 pub const MIN_WINDOW_S: f64 = 0.1;
+/// The widest window, s.
 pub const MAX_WINDOW_S: f64 = 1.0;
 /// The window spans at least this many of the channel's update periods.
 pub const MIN_UPDATES: f64 = 4.0;
 
+/// The figures read from a stop's deceleration estimate.
 pub struct DecelFigures {
+    /// Maximum of the estimate over the stop, m/s²; `None` when the stop has too few updates for an
+    /// estimate.
     pub peak_decel_mps2: Option<f64>,
+    /// t0 to the first time the estimate reaches 75 % of the MFDD, s; `None` without the MFDD or
+    /// when it is never reached.
     pub coordination_time_s: Option<f64>,
 }
 

@@ -3,13 +3,21 @@
 use super::StopContext;
 use crate::units::{kmh_to_mps, mps_to_kmh};
 
+/// Time and distance figures of one stop; all `None` when the stop is cut off (no t_end).
 pub struct DistanceTime {
+    /// t_end − t0, s.
     pub braking_time_s: Option<f64>,
+    /// Distance from t0 to t_end, m.
     pub braking_distance_m: Option<f64>,
+    /// The braking distance scaled to the nominal speed, s · (v_nom / v0)², m; `None` without a
+    /// nominal speed.
     pub corrected_distance_m: Option<f64>,
+    /// v0 / braking time, m/s²; `None` when the braking time is 0.
     pub mean_decel_mps2: Option<f64>,
 }
 
+/// Braking time, braking distance, corrected distance and mean deceleration of the stop; each one
+/// that cannot be computed is `None`, with a note.
 pub fn compute(ctx: &mut StopContext) -> DistanceTime {
     let Some(t_end) = ctx.stop.t_end_s else {
         let last = *ctx.run.time_s.last().expect("a run has samples");

@@ -16,21 +16,33 @@ use crate::units::mps_to_kmh;
 /// Every figure of one brake event. JSON keys are the field names (README, JSON output).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EventMetrics {
+    /// The log the event is in (the run's label).
     pub file: String,
     /// 1-based index of the event in its file.
     pub event: usize,
+    /// Where the run was driven.
     pub source: Source,
+    /// The test condition (`high`, `split`, `low`, ...), when the log names it.
     pub condition: Option<String>,
     /// How the onset was found (as for stops), and how well it is known (s).
     pub onset: OnsetSource,
+    /// How well t0 is known, s: 0 for interpolated or exact onsets, one sample period for a sampled
+    /// trigger.
     pub onset_uncertainty_s: f64,
+    /// Onset, s.
     pub t0_s: f64,
+    /// Release, s.
     pub t_release_s: f64,
+    /// How well the release is known, s: 0 when interpolated, one sample period for a sampled
+    /// trigger.
     pub release_uncertainty_s: f64,
     /// Speed at onset and at release (each from a straight line fitted to the samples before it).
     pub v0_kmh: Option<f64>,
+    /// Speed at release, km/h.
     pub v_release_kmh: Option<f64>,
+    /// t_release − t0, s.
     pub duration_s: Option<f64>,
+    /// Distance travelled from t0 to the release, m.
     pub distance_m: Option<f64>,
     /// (v0 − v_release) / duration; negative when the vehicle gained speed under the brake.
     pub mean_decel_mps2: Option<f64>,
@@ -40,6 +52,8 @@ pub struct EventMetrics {
     pub notes: BTreeMap<String, String>,
 }
 
+/// The figures of `event`, the `index`-th (1-based) brake event of the run, before its gaps are
+/// judged.
 pub fn compute(run: &Run, reference: &Reference, event: &Event, index: usize, found: &Applications) -> EventMetrics {
     let duration = event.release_s - event.t0_s;
     let distance = distance_between(run, reference, event.t0_s, event.release_s);

@@ -281,6 +281,7 @@ impl Verdicts {
         }
     }
 
+    /// Null the stop's voided figures and write every verdict into its notes.
     pub fn apply_to_stop(self, m: &mut StopMetrics) {
         let mut notes = std::mem::take(&mut m.notes);
         self.apply(&mut notes, |key| {
@@ -308,6 +309,7 @@ impl Verdicts {
         m.notes = notes;
     }
 
+    /// Null the event's voided figures and write every verdict into its notes.
     pub fn apply_to_event(self, m: &mut EventMetrics) {
         let mut notes = std::mem::take(&mut m.notes);
         self.apply(&mut notes, |key| {

@@ -4,6 +4,8 @@
 use super::StopContext;
 use crate::units::mps_to_kmh;
 
+/// The stop's MFDD, m/s²; `None`, with a note, when the speed does not fall to v_b and then v_e or
+/// no distance is travelled between them.
 pub fn compute(ctx: &mut StopContext) -> Option<f64> {
     let (from, to) = (ctx.cfg.mfdd_from, ctx.cfg.mfdd_to);
     let v_b = from * ctx.stop.v0_mps;

@@ -30,38 +30,61 @@ pub use notes::{condition_of, event_condition, event_reader_notes, reader_notes,
 /// Slip figures of one wheel over the 40→20 km/h window.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WheelSlip {
+    /// RMS of the slip over the window, %.
     pub slip_rms_pct: f64,
+    /// Share of the window's time with the slip in the 10–20 % band, %.
     pub slip_optimal_pct: f64,
 }
 
 /// Every figure of one stop. JSON keys are the field names (docs/figures.md, "Figures of a stop").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StopMetrics {
+    /// The log the stop is in (the run's label).
     pub file: String,
     /// 1-based index of the stop in its file.
     pub stop: usize,
+    /// Where the run was driven.
     pub source: Source,
+    /// The test condition (`high`, `split`, `low`, ...), when the log names it.
     pub condition: Option<String>,
     /// How t0 was found, and how well it is known (s).
     pub onset: OnsetSource,
+    /// How well t0 is known, s: 0 for interpolated or exact onsets, one sample period for a sampled
+    /// trigger.
     pub onset_uncertainty_s: f64,
+    /// Onset, s.
     pub t0_s: f64,
+    /// End of the stop, where the reference speed falls below the stop speed, s; `None` when the
+    /// log ends first (the stop is cut off).
     pub t_end_s: Option<f64>,
+    /// Reference speed at onset, km/h.
     pub v0_kmh: Option<f64>,
+    /// t_end − t0, s.
     pub braking_time_s: Option<f64>,
+    /// Distance from t0 to t_end, m.
     pub braking_distance_m: Option<f64>,
+    /// The braking distance scaled to the nominal speed, s · (v_nom / v0)², m; `None` without a
+    /// nominal speed.
     pub corrected_distance_m: Option<f64>,
+    /// Mean fully developed deceleration between 0.8·v0 and 0.1·v0 (by default), m/s².
     pub mfdd_mps2: Option<f64>,
+    /// v0 / braking time, m/s².
     pub mean_decel_mps2: Option<f64>,
+    /// Maximum of the deceleration estimate over the stop, m/s².
     pub peak_decel_mps2: Option<f64>,
+    /// t0 to the first time the deceleration estimate reaches 75 % of the MFDD, s.
     pub coordination_time_s: Option<f64>,
+    /// Braking rate with ABS, 0.566 / t(40→20 km/h) (R13 Annex 13).
     pub z_al: Option<f64>,
     /// The peak adhesion coefficient k used for the adhesion utilisation.
     pub k: Option<f64>,
+    /// ε = z_AL / k; `None` on split-μ and without k.
     pub adhesion_utilization: Option<f64>,
     /// Which wheel the headline slip figures are: `fl`..`rr` or `mean`.
     pub slip_wheel: WheelChoice,
+    /// The headline wheel's RMS slip over the 40→20 km/h window, %.
     pub slip_rms_pct: Option<f64>,
+    /// The headline wheel's share of that window's time at 10–20 % slip, %.
     pub slip_optimal_pct: Option<f64>,
     /// Keyed fl, fr, rl, rr; `null` for a wheel whose figures cannot be computed.
     pub wheels: BTreeMap<Wheel, Option<WheelSlip>>,
@@ -74,15 +97,19 @@ pub use events::EventMetrics;
 /// What a run holds: its stops, with the ECE figures, and its brake events.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Evaluation {
+    /// The figures of every stop, in time order per file.
     pub stops: Vec<StopMetrics>,
+    /// The figures of every brake event, in time order per file.
     pub events: Vec<EventMetrics>,
 }
 
 impl Evaluation {
+    /// Whether there is neither a stop nor a brake event.
     pub fn is_empty(&self) -> bool {
         self.stops.is_empty() && self.events.is_empty()
     }
 
+    /// Append the stops and events of another evaluation (another file's, say).
     pub fn extend(&mut self, other: Evaluation) {
         self.stops.extend(other.stops);
         self.events.extend(other.events);
@@ -110,14 +137,19 @@ pub fn samples_around(time_s: &[f64], from_s: f64, to_s: f64) -> std::ops::Range
 
 /// Everything one stop's figures are computed from.
 pub struct StopContext<'a> {
+    /// The run the stop is in.
     pub run: &'a Run,
+    /// The run's reference speed.
     pub reference: &'a Reference<'a>,
+    /// The stop.
     pub stop: &'a Stop,
+    /// The settings.
     pub cfg: &'a MetricsConfig,
     /// The samples around this stop (onset − 1 s to end + 1 s): the arrays below cover them.
     pub window: std::ops::Range<usize>,
     /// Distance travelled since the window's first sample, m.
     pub distance_m: Vec<f64>,
+    /// The notes so far, keyed by figure: they become the stop's `notes`.
     pub notes: BTreeMap<String, String>,
 }
 
@@ -139,6 +171,7 @@ impl StopContext<'_> {
         at(t) - at(self.stop.t0_s)
     }
 
+    /// Add `text` to the note under `key` (see [`add_note`]).
     pub fn note(&mut self, key: &str, text: impl Into<String>) {
         add_note(&mut self.notes, key, text);
     }

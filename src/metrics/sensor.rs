@@ -22,6 +22,7 @@ pub enum Recording {
 /// What was learnt about one channel over a stretch of log.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Channel {
+    /// How the log holds the channel between the sensor's updates.
     pub recording: Recording,
     /// Median step between the log's samples, s.
     pub sample_step_s: f64,
@@ -87,6 +88,7 @@ impl Channel {
         }
     }
 
+    /// The sensor's update rate, Hz.
     pub fn update_rate_hz(&self) -> f64 {
         1.0 / self.update_period_s
     }

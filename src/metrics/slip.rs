@@ -28,6 +28,8 @@ pub const MAX_REFERENCE_WINDOW_S: f64 = 0.5;
 /// The slip band ABS aims for, %.
 pub const OPTIMAL_BAND_PCT: (f64, f64) = (10.0, 20.0);
 
+/// Each wheel's slip figures over the 40→20 km/h window: every wheel `None` without a window, and a
+/// wheel `None`, with a note, without its speed or its reference.
 pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> BTreeMap<Wheel, Option<WheelSlip>> {
     let mut out = BTreeMap::new();
     let Some(window) = window else {

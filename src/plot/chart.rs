@@ -13,10 +13,15 @@ pub type Rgb = (u8, u8, u8);
 
 /// A palette that stays apart in print and for the common colour-vision deficiencies.
 pub const BLUE: Rgb = (31, 119, 180);
+/// Orange, of the same palette.
 pub const ORANGE: Rgb = (230, 120, 10);
+/// Green, of the same palette.
 pub const GREEN: Rgb = (44, 160, 44);
+/// Red, of the same palette.
 pub const RED: Rgb = (214, 39, 40);
+/// Purple, of the same palette.
 pub const PURPLE: Rgb = (148, 103, 189);
+/// Grey, of the same palette: references and shaded windows.
 pub const GREY: Rgb = (110, 110, 110);
 
 /// The embedded font's family name: SVG text names it too, so that a browser with DejaVu Sans shows the
@@ -26,17 +31,23 @@ pub const FONT: &str = "DejaVu Sans";
 /// A polyline. Non-finite points break it (a gap, not a line to infinity).
 #[derive(Debug, Clone)]
 pub struct Line {
+    /// The legend entry.
     pub name: String,
+    /// The line's colour.
     pub color: Rgb,
+    /// (x, y) in the axes' units, in drawing order.
     pub points: Vec<(f64, f64)>,
+    /// Drawn dashed, its legend sample too.
     pub dashed: bool,
 }
 
 impl Line {
+    /// A solid line.
     pub fn new(name: impl Into<String>, color: Rgb, points: Vec<(f64, f64)>) -> Self {
         Line { name: name.into(), color, points, dashed: false }
     }
 
+    /// The same line, dashed.
     pub fn dashed(mut self) -> Self {
         self.dashed = true;
         self
@@ -46,9 +57,13 @@ impl Line {
 /// A shaded interval along one axis, with its legend entry.
 #[derive(Debug, Clone)]
 pub struct Band {
+    /// Where the band starts, in the axis' units.
     pub from: f64,
+    /// Where the band ends, in the axis' units.
     pub to: f64,
+    /// The legend entry.
     pub label: String,
+    /// The fill colour, drawn translucent.
     pub color: Rgb,
 }
 
@@ -56,40 +71,56 @@ pub struct Band {
 /// as the word "null" on the zero line, so that a missing figure is not mistaken for zero.
 #[derive(Debug, Clone)]
 pub struct Bars {
+    /// The groups' labels along x.
     pub categories: Vec<String>,
+    /// Each series' legend entry, colour and value per category.
     pub series: Vec<(String, Rgb, Vec<Option<f64>>)>,
 }
 
+/// What a panel draws.
 #[derive(Debug, Clone)]
 pub enum Content {
+    /// Lines over a continuous x axis.
     Lines(Vec<Line>),
+    /// Grouped bars over categories.
     Bars(Bars),
 }
 
+/// One chart of a figure: a title, labelled axes, shaded bands, lines or bars, and a legend.
 #[derive(Debug, Clone)]
 pub struct Panel {
+    /// The title above the chart.
     pub title: String,
+    /// The x axis' label, unit included (`time since brake onset (s)`).
     pub x_label: String,
+    /// The y axis' label, unit included (`speed (km/h)`).
     pub y_label: String,
     /// The axis ranges; the data's extent when `None`.
     pub x_range: Option<(f64, f64)>,
+    /// The y range; the data's extent, padded, when `None`.
     pub y_range: Option<(f64, f64)>,
     /// Shaded intervals of x (e.g. the 40→20 km/h window) and of y (e.g. the 10–20 % slip band).
     pub x_bands: Vec<Band>,
+    /// Shaded intervals of y.
     pub y_bands: Vec<Band>,
+    /// The lines or bars drawn.
     pub content: Content,
     /// Where the legend goes: a corner the data leaves free.
     pub legend: Legend,
 }
 
+/// Where a panel's legend goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Legend {
+    /// The upper right corner.
     #[default]
     UpperRight,
+    /// Halfway down the left side.
     MiddleLeft,
 }
 
 impl Panel {
+    /// A panel of lines without bands, its ranges the data's extent, its legend at the upper right.
     pub fn lines(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>, lines: Vec<Line>) -> Self {
         Panel {
             title: title.into(),
@@ -129,16 +160,20 @@ fn tick(value: &f64) -> String {
 /// Panels on a grid, `columns` wide, under one title.
 #[derive(Debug, Clone)]
 pub struct Figure {
+    /// The title above all panels.
     pub title: String,
+    /// Panels per row (0 is taken as 1).
     pub columns: usize,
     /// Pixels of one panel.
     pub panel_size: (u32, u32),
+    /// The panels, row by row.
     pub panels: Vec<Panel>,
 }
 
 const TITLE_HEIGHT: u32 = 40;
 
 impl Figure {
+    /// Width and height in pixels: the grid of panels and the title above it.
     pub fn size(&self) -> (u32, u32) {
         let columns = self.columns.max(1);
         let rows = self.panels.len().div_ceil(columns).max(1);
@@ -148,6 +183,8 @@ impl Figure {
 
 type DrawResult<E> = Result<(), DrawingAreaErrorKind<E>>;
 
+/// Draw `figure` onto `root`, an area of [`Figure::size`]: the title, then each panel in its cell
+/// of the grid.
 pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &Figure) -> DrawResult<DB::ErrorType> {
     root.fill(&WHITE)?;
     let (title_area, body) = root.split_vertically(TITLE_HEIGHT);

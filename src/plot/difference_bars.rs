@@ -6,6 +6,8 @@ use crate::analysis::compare::{cell, conditions, Difference, FIGURES};
 use crate::metrics::figure::paper_figures;
 
 
+/// The signed differences, (bench − road)/|road| · 100, as bars: a group per figure, a bar per
+/// condition.
 pub fn figure(differences: &[Difference]) -> Figure {
     let conditions = conditions(differences);
     let palette = [ORANGE, BLUE, GREEN, PURPLE, RED];

@@ -5,6 +5,8 @@
 use super::chart::{Figure, Line, Panel, BLUE, GREY, ORANGE};
 use crate::analysis::traces::{DrumTrace, StopTrace};
 
+/// A panel per inertia mode of `modes` (up to three to a row, one x axis for all): the mean front
+/// and mean rear drum speed, km/h, over the road vehicle's speed from `road`, dashed.
 pub fn figure(modes: &[DrumTrace], road: &StopTrace) -> Figure {
     let zip = |t: &[f64], v: &[f64]| t.iter().copied().zip(v.iter().copied()).collect::<Vec<_>>();
     let mut panels: Vec<Panel> = modes

@@ -29,7 +29,9 @@ fn register_font() -> Result<()> {
 /// One figure drawn both ways.
 #[derive(Debug, Clone)]
 pub struct Rendered {
+    /// The figure as an SVG document, its text left as text.
     pub svg: String,
+    /// The figure as a PNG file (8-bit RGB).
     pub png: Vec<u8>,
 }
 
@@ -37,6 +39,7 @@ fn drawing_error(what: &str, e: impl std::fmt::Display) -> Error {
     Error::output("plot", format!("drawing the {what} failed: {e}"))
 }
 
+/// Draw `figure` as SVG and as PNG, at [`Figure::size`], with the embedded font.
 pub fn render(figure: &Figure) -> Result<Rendered> {
     register_font()?;
     let size = figure.size();

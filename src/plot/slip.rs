@@ -5,6 +5,8 @@ use super::chart::{Band, Figure, Line, Panel, BLUE, GREEN, GREY};
 use crate::analysis::traces::{StopTrace, SLIP_MIN_REFERENCE_KMH};
 use crate::metrics::slip::OPTIMAL_BAND_PCT;
 
+/// A panel per wheel of `trace`: slip in % over seconds since brake onset, the 10–20 % band and the
+/// 40→20 km/h window shaded; the y range is the same in every panel.
 pub fn figure(trace: &StopTrace) -> Figure {
     let reference = trace.reference_name();
     // Locked wheels reach 100 %; otherwise keep the band readable.

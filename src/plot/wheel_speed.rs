@@ -4,6 +4,8 @@
 use super::chart::{Band, Figure, Line, Panel, BLUE, GREY, ORANGE};
 use crate::analysis::traces::StopTrace;
 
+/// A panel per wheel of `trace`: its speed and its reference speed, km/h, over seconds since brake
+/// onset, the 40→20 km/h window shaded.
 pub fn figure(trace: &StopTrace) -> Figure {
     let reference = trace.reference_name();
     let panels = trace

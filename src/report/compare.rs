@@ -11,9 +11,13 @@ use crate::plot;
 
 /// Everything a compare report shows.
 pub struct CompareReport<'a> {
+    /// The bench side's figures, one row per condition.
     pub bench: &'a [ConditionFigures],
+    /// The road side's figures, one row per condition.
     pub road: &'a [ConditionFigures],
+    /// The differences, one per condition and figure, road as reference.
     pub differences: &'a [Difference],
+    /// Cells compared with a printed table, and those that disagree (`None`: no printed table).
     pub audit: Option<(usize, &'a [AuditCell])>,
     /// The input logs (none when both sides are tables).
     pub logs: &'a [LogInfo],
@@ -21,6 +25,7 @@ pub struct CompareReport<'a> {
     pub tables: &'a [String],
     /// (bench, road) traces of each condition both sides have as logs.
     pub traces: &'a [(StopTrace, StopTrace)],
+    /// Warnings about the inputs (a log whose metadata names the other side), shown first.
     pub warnings: &'a [String],
 }
 
@@ -86,6 +91,7 @@ pub fn overlay_plot(traces: &[(&StopTrace, &StopTrace)]) -> Block {
     )
 }
 
+/// The signed differences as bars ([`plot::difference_bars`]), drawn as `plots/differences`.
 pub fn difference_plot(differences: &[Difference]) -> Block {
     Block::figure(
         "differences",
@@ -134,6 +140,8 @@ fn inputs(c: &CompareReport) -> Table {
     t
 }
 
+/// The compare report: warnings, inputs, the difference table and its plot, the audit, both sides'
+/// figures, the notes, and the traces of the conditions both sides have as logs.
 pub fn report(c: &CompareReport) -> Report {
     let files = |logs: &[&str]| logs.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", ");
     let bench_files: Vec<&str> = c.logs.iter().filter(|l| l.side == crate::run::Source::Bench).map(|l| l.file.as_str()).collect();

@@ -111,6 +111,10 @@ const CYCLE_DEFINITION: &str = "Mean |T_bench − T_road| / mean |T_road|, T the
 const CYCLE_CAPTION: &str = "Net wheel torque over the first 50 s of FTP-75: the road (solid, drawn last) and each bench mode \
      (dashed). The cycle starts with 20 s at idle, the brakes held; `coupled` lies under the road.";
 
+/// The demo report: road and bench figures beside the paper's Tables 3 and 2, the differences in
+/// the layout of Table 4, the checks against the paper, the plots, the inertia modes and the FTP-75
+/// torque comparison. Without the UDDS schedule that last is `udds_hint`, then `earlier_cycle`'s
+/// table (and plot) when an earlier run left one.
 pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>) -> Report {
     let mut r = Report {
         title: "The paper's conditions, simulated".into(),

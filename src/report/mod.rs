@@ -13,26 +13,47 @@ use crate::plot::Figure;
 /// A paragraph may hold `code` spans (back-ticks), nothing else of Markdown.
 #[derive(Debug, Clone)]
 pub enum Block {
+    /// A section heading.
     Heading(String),
+    /// A heading within a section.
     Subheading(String),
+    /// A paragraph.
     Text(String),
+    /// A bulleted list, an item per string.
     List(Vec<String>),
+    /// A table.
     Table(Table),
     /// A plot, by the name of its files in `plots/` (`NAME.svg`, `NAME.png`), and what to draw.
-    Figure { name: String, caption: String, figure: Box<Figure> },
+    Figure {
+        /// The plot's file name in `plots/`, without extension.
+        name: String,
+        /// The caption under the plot.
+        caption: String,
+        /// What to draw.
+        figure: Box<Figure>,
+    },
     /// A plot an earlier run drew and this one keeps as it is (`plots/NAME.svg`, `.png`).
-    KeptFigure { name: String, caption: String },
+    KeptFigure {
+        /// The kept plot's file name in `plots/`, without extension.
+        name: String,
+        /// The caption under the plot.
+        caption: String,
+    },
 }
 
 impl Block {
+    /// A [`Block::Figure`] of `figure`, its files named `name`.
     pub fn figure(name: impl Into<String>, caption: impl Into<String>, figure: Figure) -> Block {
         Block::Figure { name: name.into(), caption: caption.into(), figure: Box::new(figure) }
     }
 }
 
+/// A table of text cells: a header row, then rows.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Table {
+    /// The column headers.
     pub header: Vec<String>,
+    /// The rows, a cell per column.
     pub rows: Vec<Vec<String>>,
     /// Columns of numbers, aligned right.
     pub numeric: Vec<bool>,
@@ -45,20 +66,25 @@ impl Table {
         Table { header, rows: Vec::new(), numeric }
     }
 
+    /// Append a row.
     pub fn row(&mut self, cells: Vec<String>) {
         self.rows.push(cells);
     }
 }
 
+/// A report: title, metadata and blocks, rendered by [`markdown`] and [`html`].
 #[derive(Debug, Clone, Default)]
 pub struct Report {
+    /// The title, the report's one top-level heading.
     pub title: String,
     /// What the report is of: inputs, versions, settings.
     pub metadata: Vec<(String, String)>,
+    /// The body, in order.
     pub blocks: Vec<Block>,
 }
 
 impl Report {
+    /// Append a block.
     pub fn push(&mut self, block: Block) {
         self.blocks.push(block);
     }

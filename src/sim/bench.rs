@@ -21,6 +21,7 @@ pub enum InertiaMode {
 }
 
 impl InertiaMode {
+    /// The mode's name (`mech`, `em`, `coupled`), as the log's tags write it.
     pub fn name(self) -> &'static str {
         match self {
             InertiaMode::Mech => "mech",
@@ -57,12 +58,16 @@ pub fn placement_angle_rad(static_load_n: f64, dynamic_load_n: f64, phi_g: f64) 
 /// The angle for a quarter within the mechanism's range; `clamped` says it was out of range.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Placement {
+    /// The angle set, rad: the one asked for, within [α_min, α_max]; α_min when none could give the load.
     pub alpha_rad: f64,
     /// The angle the load asked for, before clamping (NaN when none could give it).
     pub wanted_rad: f64,
+    /// The angle asked for was outside the range, or there was none.
     pub clamped: bool,
 }
 
+/// The placement of a quarter whose static load W is to emulate the road's dynamic load F_z (both N)
+/// on a surface of peak adhesion φ_g: [`placement_angle_rad`] within the bench's range.
 pub fn placement(p: &BenchParams, static_load_n: f64, dynamic_load_n: f64, phi_g: f64) -> Placement {
     let (lo, hi) = (p.alpha_min_deg.to_radians(), p.alpha_max_deg.to_radians());
     match placement_angle_rad(static_load_n, dynamic_load_n, phi_g) {

@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 use super::cycle::{Cursor, Schedule};
 use super::validate::{self, Check, Kind};
 
+/// The driver that follows a drive cycle (the `[cycle_driver]` section).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DriverParams {
@@ -117,6 +118,7 @@ impl DriverParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Pedal {
+    /// The drive pedal; lifted within the dead band, the vehicle coasts.
     Drive,
     /// Where a test starts: at rest, on the brake.
     #[default]

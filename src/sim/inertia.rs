@@ -51,11 +51,15 @@ pub fn select_flywheels(p: &BenchParams, target_kgm2: f64) -> QuarterInertia {
 /// torque limit gives at `max_decel_mps2`: J_E,max = z_f·T_max / (a_max / r_g).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Eq28Check {
+    /// J_E,max = z_f·T_max / (a_max / r_g), on the drum shaft, kg·m².
     pub electric_inertia_max_kgm2: f64,
+    /// z_f²·J_f,δmin/2, on the drum shaft, kg·m² (0 without flywheels).
     pub half_smallest_step_kgm2: f64,
+    /// J_E,max covers the half step: eq. (28) holds.
     pub satisfied: bool,
 }
 
+/// Eq. (28) for the bench `p` at its largest deceleration `max_decel_mps2` (a magnitude, m/s²).
 pub fn check_eq28(p: &BenchParams, max_decel_mps2: f64) -> Eq28Check {
     let drum_decel_rps2 = max_decel_mps2 / p.drum_radius_m;
     let electric_inertia_max_kgm2 = p.gear_ratio * p.motor_torque_max_nm / drum_decel_rps2;

@@ -16,6 +16,7 @@ use super::validate::{self, Check, Kind};
 /// Standard gravity, m/s².
 pub const G: f64 = crate::units::G_MPS2;
 
+/// The road vehicle: mass, geometry, wheels and resistance.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VehicleParams {
@@ -97,6 +98,7 @@ impl VehicleParams {
         c.finish()
     }
 
+    /// Wheelbase L = l_a + l_b, m.
     pub fn wheelbase_m(&self) -> f64 {
         self.cg_to_front_m + self.cg_to_rear_m
     }
@@ -166,9 +168,11 @@ pub struct BenchParams {
     pub drum_radius_m: f64,
     /// Placement angle range the mechanism allows (drum spacing l_g from sin α = (l_g/2)/(r_g + R)).
     pub alpha_min_deg: f64,
+    /// Largest placement angle the mechanism allows, °.
     pub alpha_max_deg: f64,
     /// Drum group J_g and basic rotating parts J_0 on the drum shaft, kg·m².
     pub drum_group_inertia_kgm2: f64,
+    /// Basic rotating parts J_0 on the drum shaft, kg·m².
     pub base_inertia_kgm2: f64,
     /// Transmission ratio z_f from the drum shaft to the flywheel and motor shafts.
     pub gear_ratio: f64,
@@ -286,6 +290,7 @@ impl Default for SensorParams {
 }
 
 impl SensorParams {
+    /// Ranges: noise and quantum up to 10 m/s, latency up to 10 s; 0 switches each off.
     pub fn validate(&self) -> Result<(), String> {
         Check::new("sensors")
             .within("speed_noise_mps", self.speed_noise_mps, 0.0, 10.0, validate::SPEED)
@@ -344,6 +349,7 @@ impl Default for SurfaceParams {
 }
 
 impl SurfaceParams {
+    /// Both coefficients above 0 and at most [`MAX_FRICTION`], the low one not above the high one.
     pub fn validate(&self) -> Result<(), String> {
         let mut c = Check::new("surface");
         c.above("high_mu", self.high_mu, 0.0, MAX_FRICTION, validate::FRICTION).above("low_mu", self.low_mu, 0.0, MAX_FRICTION, validate::FRICTION);
@@ -365,13 +371,21 @@ pub const PAPER_TRUCK_TOML: &str = include_str!("paper_truck.toml");
 #[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SimParams {
+    /// `[vehicle]`: the road vehicle.
     pub vehicle: VehicleParams,
+    /// `[tire]`: the tyre model.
     pub tire: TireParams,
+    /// `[brake]`: pedal, hydraulics and brakes.
     pub brake: BrakeParams,
+    /// `[abs]`: the ABS controller.
     pub abs: AbsParams,
+    /// `[bench]`: the double-drum bench.
     pub bench: BenchParams,
+    /// `[sensors]`: the speed sensors of the written log.
     pub sensors: SensorParams,
+    /// `[surface]`: peak adhesion of the test surfaces.
     pub surface: SurfaceParams,
+    /// `[driver]`: lane keeping on the road.
     pub driver: LaneKeepingParams,
     /// The driver that follows a drive cycle.
     pub cycle_driver: super::driver::DriverParams,

@@ -31,6 +31,7 @@ pub enum Surface {
 }
 
 impl Surface {
+    /// The surface's name (`high`, `low`, `split`), the run's condition.
     pub fn name(self) -> &'static str {
         match self {
             Surface::High => "high",
@@ -59,21 +60,30 @@ impl Surface {
     }
 }
 
+/// Where the stop is driven.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Rig {
+    /// The vehicle on the road (eq. 6).
     Road,
+    /// The double-drum bench, all four wheels, its inertia emulated as the mode says.
     Bench(InertiaMode),
     /// The single-wheel test of paper §3.1.1: the front-left wheel alone on its drum pair, the
     /// placement angle set by eq. (3) for an equivalent peak adhesion μ', braked to lock without
     /// ABS; the drum carries the wheel's static share of the vehicle's inertia.
-    Quarter { equivalent_mu: f64 },
+    Quarter {
+        /// μ', the equivalent peak adhesion the placement angle is set for (eq. 3).
+        equivalent_mu: f64,
+    },
 }
 
 /// What to simulate.
 #[derive(Debug, Clone)]
 pub struct Scenario {
+    /// Where the stop is driven.
     pub rig: Rig,
+    /// Test surface.
     pub surface: Surface,
+    /// Initial speed, km/h, in (0, 250] (a cycle starts at its own first speed).
     pub v0_kmh: f64,
     /// Deceleration the placement angles are set for (bench), g; default from the surface.
     pub set_decel_g: Option<f64>,
@@ -81,9 +91,11 @@ pub struct Scenario {
     pub trigger_s: f64,
     /// Full-braking pedal force, N, reached over `pedal_ramp_s`.
     pub pedal_force_n: f64,
+    /// Time the pedal force takes to rise from 0 at the trigger to `pedal_force_n`, s.
     pub pedal_ramp_s: f64,
     /// Output rate of the log, Hz.
     pub rate_hz: f64,
+    /// Seed of the sensor noise: the same seed gives the same log.
     pub seed: u64,
     /// Longest simulated time, s.
     pub max_time_s: f64,
@@ -113,19 +125,26 @@ impl Default for Scenario {
 /// Setup of the bench, decided before the stop.
 #[derive(Debug, Clone)]
 pub struct BenchSetup {
+    /// Placement angle of each quarter (fl, fr, rl, rr).
     pub placements: [Placement; 4],
+    /// Flywheels engaged and J_mech of each quarter (fl, fr, rl, rr), for its static load.
     pub inertias: [QuarterInertia; 4],
+    /// Eq. (28) at the set deceleration, or at 0.8 g if that is more.
     pub eq28: inertia::Eq28Check,
 }
 
 /// A simulated run and what was decided and noticed along the way.
 #[derive(Debug, Clone)]
 pub struct Outcome {
+    /// The logged run.
     pub run: Run,
+    /// The bench's setup; None on the road and in the single-wheel test.
     pub bench: Option<BenchSetup>,
+    /// What the bench noticed: placement angles clamped, eq. (28) not met, the motor torque limit reached.
     pub warnings: Vec<String>,
     /// Simulated seconds, and integration steps taken.
     pub simulated_s: f64,
+    /// Integration steps taken.
     pub steps: u64,
 }
 
@@ -156,11 +175,15 @@ enum PlantKind<'a> {
 /// What a run decided and noticed, once its rows are all out.
 #[derive(Debug, Clone)]
 pub struct Finished {
+    /// The bench's setup; None on the road and in the single-wheel test.
     pub bench: Option<BenchSetup>,
+    /// What the bench noticed: placement angles clamped, eq. (28) not met, the motor torque limit reached.
     pub warnings: Vec<String>,
     /// Simulated seconds, integration steps taken, rows logged.
     pub simulated_s: f64,
+    /// Integration steps taken.
     pub steps: u64,
+    /// Rows logged.
     pub rows: u64,
 }
 

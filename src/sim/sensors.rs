@@ -16,6 +16,7 @@ use super::params::SensorParams;
 use crate::run::Quantity;
 use crate::write::sink::{Columns, RowSink, RunHeader};
 
+/// The speed sensors of one log, with what they carry from row to row.
 pub struct Sensors {
     /// The speed columns' positions in a row, in column order.
     speed_columns: Vec<usize>,
@@ -104,12 +105,15 @@ impl Sensors {
 
 /// A sink behind the sensors: rows read through them, then passed on.
 pub struct SensorSink<'s> {
+    /// The model the rows are read through.
     pub sensors: Sensors,
+    /// Where the rows go then.
     pub inner: &'s mut dyn RowSink,
     row: Vec<f64>,
 }
 
 impl<'s> SensorSink<'s> {
+    /// Rows through `sensors` into `inner`.
     pub fn new(sensors: Sensors, inner: &'s mut dyn RowSink) -> Self {
         SensorSink { sensors, inner, row: Vec::new() }
     }

@@ -10,7 +10,9 @@ use crate::write::sink::Columns;
 /// One logged column, as a plant declares it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Column {
+    /// A canonical signal.
     Signal(Signal),
+    /// An extra channel, by name (e.g. `virtual_speed_mps`).
     Extra(String),
 }
 
@@ -25,9 +27,11 @@ pub trait Plant<const N: usize> {
 
     /// The logged columns, in the order [`Plant::log`] fills them.
     fn columns(&self) -> Vec<Column>;
+    /// The state at t = 0.
     fn initial_state(&self) -> [f64; N];
     /// The step's inputs at time `t`, from the state at its start.
     fn input(&mut self, t: f64, y: &[f64; N], dt: f64) -> Self::Input;
+    /// dy/dt at `y` under the step's inputs, and what the evaluation yields besides.
     fn derivatives(&self, y: &[f64; N], input: &Self::Input) -> ([f64; N], Self::Eval);
     /// The row at the step's start, in [`Plant::columns`] order.
     fn log(&self, y: &[f64; N], input: &Self::Input, eval: &Self::Eval, row: &mut [f64]);
@@ -57,7 +61,9 @@ fn done(sc: &Scenario, t: f64, stopped_at: Option<f64>) -> bool {
 /// How a loop ended: simulated seconds, integration steps.
 #[derive(Debug, Clone, Copy)]
 pub struct Stepped {
+    /// Simulated time, s.
     pub simulated_s: f64,
+    /// Integration steps taken.
     pub steps: u64,
 }
 

@@ -460,16 +460,19 @@ pub fn forces(
 /// are those of [`forces`], without the peak search on every evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tire {
+    /// The tyre's parameters.
     pub params: TireParams,
     /// μ_0 per unit of the surface's peak coefficient (the curve's shape does not depend on it).
     static_per_peak: f64,
 }
 
 impl Tire {
+    /// The tyre of `params`, its normalisation worked out.
     pub fn new(params: TireParams) -> Self {
         Tire { params, static_per_peak: static_mu(&params, 1.0) }
     }
 
+    /// Steady-state forces in the wheel frame, N: those of [`forces`] for the same arguments.
     pub fn forces(&self, slip_ratio: f64, slip_angle_rad: f64, wheel_centre_speed_mps: f64, fz_n: f64, peak_mu: f64) -> TireForces {
         if !(fz_n > 0.0 && peak_mu > 0.0) {
             return TireForces { fx_n: 0.0, fy_n: 0.0 };

@@ -9,28 +9,49 @@
 /// What a field holds, for the message: "a mass" and "kg" read "must be a mass in [100, 1e5] kg".
 #[derive(Debug, Clone, Copy)]
 pub struct Kind {
+    /// What the value is, with its article ("a mass").
     pub noun: &'static str,
+    /// Its unit as the message writes it; empty for a pure number.
     pub unit: &'static str,
 }
 
+/// A mass, kg.
 pub const MASS: Kind = Kind { noun: "a mass", unit: "kg" };
+/// A length, m.
 pub const LENGTH: Kind = Kind { noun: "a length", unit: "m" };
+/// A moment of inertia, kg·m².
 pub const INERTIA: Kind = Kind { noun: "a moment of inertia", unit: "kg·m²" };
+/// A time, s.
 pub const TIME: Kind = Kind { noun: "a time", unit: "s" };
+/// A time constant, s.
 pub const TIME_CONSTANT: Kind = Kind { noun: "a time constant", unit: "s" };
+/// A speed, m/s.
 pub const SPEED: Kind = Kind { noun: "a speed", unit: "m/s" };
+/// An acceleration, m/s².
 pub const ACCEL: Kind = Kind { noun: "an acceleration", unit: "m/s²" };
+/// A rate of change of acceleration, m/s³.
 pub const JERK: Kind = Kind { noun: "a rate of change of acceleration", unit: "m/s³" };
+/// A force, N.
 pub const FORCE: Kind = Kind { noun: "a force", unit: "N" };
+/// A torque, N·m.
 pub const TORQUE: Kind = Kind { noun: "a torque", unit: "N·m" };
+/// A pressure, Pa.
 pub const PRESSURE: Kind = Kind { noun: "a pressure", unit: "Pa" };
+/// A pressure rate, Pa/s.
 pub const PRESSURE_RATE: Kind = Kind { noun: "a pressure rate", unit: "Pa/s" };
+/// An angle, °.
 pub const ANGLE_DEG: Kind = Kind { noun: "an angle", unit: "°" };
+/// An angle, rad.
 pub const ANGLE_RAD: Kind = Kind { noun: "an angle", unit: "rad" };
+/// A friction coefficient (no unit).
 pub const FRICTION: Kind = Kind { noun: "a friction coefficient", unit: "" };
+/// A ratio (no unit).
 pub const RATIO: Kind = Kind { noun: "a ratio", unit: "" };
+/// A factor (no unit).
 pub const FACTOR: Kind = Kind { noun: "a factor", unit: "" };
+/// A density, kg/m³.
 pub const DENSITY: Kind = Kind { noun: "a density", unit: "kg/m³" };
+/// An area, m².
 pub const AREA: Kind = Kind { noun: "an area", unit: "m²" };
 
 /// A number as the messages write it: plain in the usual range, in exponent form outside it
@@ -52,6 +73,7 @@ pub struct Check {
 }
 
 impl Check {
+    /// No problems yet, for the section `section` (as the messages name it, e.g. `brake`).
     pub fn new(section: &'static str) -> Self {
         Check { section, problems: Vec::new() }
     }

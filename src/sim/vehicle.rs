@@ -9,10 +9,15 @@ use super::tire::{self, Tire};
 /// Body and wheel states (the relaxed slips are the tyre's, eqs. 16–17).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct BodyState {
+    /// Longitudinal speed u of the body, m/s.
     pub u_mps: f64,
+    /// Lateral speed v of the body, m/s (left positive).
     pub v_mps: f64,
+    /// Yaw rate r, rad/s (counter-clockwise positive).
     pub yaw_rate_rps: f64,
+    /// Distance travelled, ∫u dt, m.
     pub distance_m: f64,
+    /// Angular speed of each wheel (fl, fr, rl, rr), rad/s.
     pub omega_rps: [f64; 4],
     /// Transient longitudinal slip ratio of each tyre.
     pub slip: [f64; 4],
@@ -38,6 +43,7 @@ pub struct BodyInput {
     pub steer_rad: f64,
     /// Accelerations of the last step, for the load transfer (an algebraic loop otherwise), m/s².
     pub ax_mps2: f64,
+    /// Lateral acceleration of the last step, m/s².
     pub ay_mps2: f64,
 }
 
@@ -46,11 +52,15 @@ pub struct BodyInput {
 pub struct BodyOutputs {
     /// Tyre forces on the body (body frame), N.
     pub fx_n: [f64; 4],
+    /// Lateral tyre forces on the body (body frame), N.
     pub fy_n: [f64; 4],
+    /// Normal loads, eq. (7), N.
     pub fz_n: [f64; 4],
     /// Longitudinal tyre force in each wheel's own frame (what turns the wheel), N.
     pub wheel_fx_n: [f64; 4],
+    /// Longitudinal acceleration of the body, u̇ − v·r, m/s².
     pub ax_mps2: f64,
+    /// Lateral acceleration of the body, v̇ + u·r, m/s².
     pub ay_mps2: f64,
 }
 
@@ -86,6 +96,8 @@ pub fn wheel_acceleration(inertia_kgm2: f64, radius_m: f64, omega_rps: f64, fx_n
     }
 }
 
+/// Eq. (6): the time derivative of every state (as a [`BodyState`]), and the forces and
+/// accelerations behind it.
 pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput) -> (BodyState, BodyOutputs) {
     let v = &p.vehicle;
     let fz = v.dynamic_loads_n(input.ax_mps2, input.ay_mps2);

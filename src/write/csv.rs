@@ -16,6 +16,7 @@ pub fn write(run: &Run, path: &Path) -> Result<()> {
     atomic_write(path, |w| write_to(run, w))
 }
 
+/// Write `run` as [`write`] does, onto `w` (not atomically).
 pub fn write_to(run: &Run, w: &mut dyn Write) -> std::io::Result<()> {
     super::sink::replay(run, &mut CsvSink::new(w))
 }
@@ -32,6 +33,7 @@ pub struct CsvSink<W: Write> {
 }
 
 impl<W: Write> CsvSink<W> {
+    /// A sink writing CSV to `w`; the header is written at `begin`.
     pub fn new(w: W) -> Self {
         CsvSink { w, line: String::with_capacity(256), last: Vec::new(), events: Vec::new(), next_event: 0 }
     }

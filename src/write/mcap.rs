@@ -18,15 +18,22 @@ use crate::write::ros2msg::FieldType as Ros2Type;
 /// Chunk compression of a written MCAP.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ChunkCompression {
+    /// zstd at [`ZSTD_LEVEL`] (the default).
     Zstd,
+    /// LZ4 frames.
     Lz4,
+    /// Uncompressed.
     None,
 }
 
+/// How a run is written as MCAP.
 #[derive(Debug, Clone, Copy)]
 pub struct McapOptions {
+    /// How each chunk is compressed.
     pub compression: ChunkCompression,
+    /// A chunk is closed once its records pass this many bytes, uncompressed (default 1 MiB).
     pub chunk_size: u64,
+    /// How each message is encoded.
     pub encoding: MessageEncoding,
 }
 
@@ -46,9 +53,12 @@ impl Default for McapOptions {
 /// or protobuf with a `FileDescriptorSet`. Foxglove opens all three as they are.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MessageEncoding {
+    /// JSON with a `jsonschema` (the default).
     #[default]
     Json,
+    /// ROS 2 CDR with `ros2msg` schemas.
     Cdr,
+    /// Protobuf with a `FileDescriptorSet`.
     Protobuf,
 }
 
@@ -284,6 +294,7 @@ fn metadata(meta: &RunMeta) -> BTreeMap<String, String> {
     m
 }
 
+/// Write `run` as MCAP to `path`, atomically ([`write_to`]).
 pub fn write(run: &Run, path: &Path, options: McapOptions) -> Result<()> {
     super::atomic_write_streamed(path, |w| write_to(run, w, options))
 }
@@ -324,6 +335,7 @@ pub struct McapSink<W: Write> {
 }
 
 impl<W: Write> McapSink<W> {
+    /// A sink writing MCAP to `w`; nothing is written before `begin`.
     pub fn new(w: W, options: McapOptions) -> Self {
         McapSink {
             options,

@@ -38,6 +38,7 @@ pub enum Codec {
     Zstd(i32),
     /// LZ4 frames (level 0: LZ4's default, fast).
     Lz4,
+    /// Uncompressed.
     None,
 }
 

@@ -12,7 +12,9 @@ use crate::run::{Run, RunMeta, Signal};
 /// [`Run`]'s maps).
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Columns {
+    /// The canonical signals, sorted.
     pub signals: Vec<Signal>,
+    /// The extra channels' names, sorted.
     pub extra: Vec<String>,
 }
 
@@ -26,6 +28,7 @@ impl Columns {
         Columns { signals, extra }
     }
 
+    /// The columns of `run`.
     pub fn of_run(run: &Run) -> Self {
         Columns { signals: run.signals.keys().copied().collect(), extra: run.extra.keys().cloned().collect() }
     }
@@ -35,14 +38,17 @@ impl Columns {
         self.signals.len() + self.extra.len()
     }
 
+    /// Whether a row holds no value (only its time).
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
 
+    /// Where `signal`'s value is in a row; `None` when it is not a column.
     pub fn signal_index(&self, signal: Signal) -> Option<usize> {
         self.signals.binary_search(&signal).ok()
     }
 
+    /// Where the extra channel `name`'s value is in a row; `None` when it is not a column.
     pub fn extra_index(&self, name: &str) -> Option<usize> {
         self.extra.binary_search_by(|e| e.as_str().cmp(name)).ok().map(|i| self.signals.len() + i)
     }
@@ -51,13 +57,16 @@ impl Columns {
 /// What a sink knows before the first row.
 #[derive(Debug, Clone, Default)]
 pub struct RunHeader {
+    /// The columns of every row.
     pub columns: Columns,
+    /// The run's metadata: source, surface, condition, tags.
     pub meta: RunMeta,
     /// Exact brake-trigger times (see [`Run::trigger_events_s`]), in time order.
     pub trigger_events_s: Vec<f64>,
 }
 
 impl RunHeader {
+    /// The header of `run`.
     pub fn of_run(run: &Run) -> Self {
         RunHeader { columns: Columns::of_run(run), meta: run.meta.clone(), trigger_events_s: run.trigger_events_s.clone() }
     }
@@ -65,9 +74,11 @@ impl RunHeader {
 
 /// A consumer of rows: `begin` once, `row` for every sample in time order, `finish` once.
 pub trait RowSink {
+    /// Before the first row: what the rows will hold.
     fn begin(&mut self, header: &RunHeader) -> std::io::Result<()>;
     /// One sample: its time and a value for each column, in [`Columns`] order.
     fn row(&mut self, time_s: f64, values: &[f64]) -> std::io::Result<()>;
+    /// After the last row: write what is left (an MCAP's summary) and flush.
     fn finish(&mut self) -> std::io::Result<()>;
 }
 
@@ -95,10 +106,12 @@ pub struct MemorySink {
 }
 
 impl MemorySink {
+    /// An empty sink.
     pub fn new() -> Self {
         Self::default()
     }
 
+    /// The rows kept, as a run with the header's metadata and trigger times.
     pub fn into_run(self) -> Run {
         let mut values = self.values.into_iter();
         let signals: BTreeMap<Signal, Vec<f64>> = self.header.columns.signals.iter().map(|&s| (s, values.next().unwrap_or_default())).collect();
@@ -130,6 +143,7 @@ impl RowSink for MemorySink {
 /// the sensor noise is drawn (see `sim::sensors`).
 #[derive(Debug, Default)]
 pub struct CountingSink {
+    /// Rows since the last `begin`.
     pub rows: u64,
 }
 

@@ -32,6 +32,7 @@ pub enum Stop {
 }
 
 impl Stop {
+    /// How the fit ended, in words (for reports).
     pub fn describe(self) -> &'static str {
         match self {
             Stop::SsrConverged => "converged: the weighted SSR stopped falling",
@@ -43,6 +44,8 @@ impl Stop {
     }
 }
 
+/// How a fit runs: its iteration limit, finite-difference steps, stopping tolerances and initial
+/// damping.
 #[derive(Debug, Clone, Copy)]
 pub struct Options {
     /// Most outer iterations (Jacobian evaluations).
@@ -78,20 +81,30 @@ impl Default for Options {
 /// What an iteration reports to a progress display.
 #[derive(Debug, Clone, Copy)]
 pub struct Iteration {
+    /// The iteration, from 1.
     pub iteration: usize,
+    /// Σ rᵢ² at the start of the iteration.
     pub ssr: f64,
+    /// Residual evaluations so far, the Jacobians' included.
     pub evaluations: usize,
 }
 
+/// A finished fit: where it ended, why, and how well the data determine each parameter.
 #[derive(Debug, Clone)]
 pub struct Fit {
+    /// The fitted parameters, in their own units, within the bounds.
     pub x: Vec<f64>,
+    /// The residuals at `x`.
     pub residuals: Vec<f64>,
     /// Σ rᵢ² at the start and at the end (the residuals as the closure returns them).
     pub start_ssr: f64,
+    /// Σ rᵢ² at `x`.
     pub ssr: f64,
+    /// Outer iterations run.
     pub iterations: usize,
+    /// Calls of the residual function, the Jacobians' included.
     pub evaluations: usize,
+    /// Why the fit ended.
     pub stop: Stop,
     /// Per parameter: -1 at its lower bound, +1 at its upper bound, 0 inside. Within
     /// [`AT_BOUND`] of its bound range counts as at it: a fit pressing on a bound stops a hair

@@ -24,8 +24,11 @@ pub use targets::{Target, Targets};
 /// A fitted parameter: its dotted path and bounds.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ParamSpec {
+    /// Dotted path of a [`SimParams`] field, e.g. `brake.front_gain_nm_per_pa`.
     pub path: String,
+    /// Lower bound, in the field's unit.
     pub min: f64,
+    /// Upper bound, in the field's unit.
     pub max: f64,
 }
 
@@ -106,11 +109,15 @@ struct Bounds {
 /// What to fit and how.
 #[derive(Debug, Clone)]
 pub struct FitSpec {
+    /// The parameter set the fit starts from; every field not fitted keeps its value.
     pub start: SimParams,
     /// Where the start came from (a file, or the defaults).
     pub start_label: String,
+    /// The fields fitted, with their bounds.
     pub parameters: Vec<ParamSpec>,
+    /// Weight of each figure's squared residual; a figure of weight 0 (or none) is not fitted.
     pub weights: BTreeMap<&'static str, f64>,
+    /// Most LM iterations (1 to 10 000 in a fit file).
     pub max_iterations: usize,
 }
 
@@ -119,6 +126,8 @@ pub struct FitSpec {
 pub const MAX_ITERATIONS: usize = 30;
 
 impl FitSpec {
+    /// The fit when the fit file says nothing: from the default parameters, [`default_parameters`]
+    /// with [`default_weights`], at most [`MAX_ITERATIONS`].
     pub fn defaults() -> FitSpec {
         FitSpec {
             start: SimParams::default(),
@@ -379,25 +388,39 @@ pub fn mean_figures(params: &SimParams, base: &Scenario, what: &str) -> std::res
 /// The residuals fitted: (simulated − target)/|target|, figure by figure.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FigureRow {
+    /// The road condition: high, split or low.
     pub condition: &'static str,
+    /// The figure's key (a column of Table 3).
     pub figure: &'static str,
+    /// The target value, in the figure's unit.
     pub target: f64,
+    /// The weight of its squared residual.
     pub weight: f64,
+    /// Simulated with the start parameters; `None` when the simulated stop gives no such figure.
     pub start: Option<f64>,
+    /// Simulated with the fitted parameters; `None` when the simulated stop gives no such figure.
     pub fitted: Option<f64>,
     /// (fitted − target)/|target|.
     pub residual: Option<f64>,
 }
 
+/// One fitted parameter: start, fitted value, standard error and bounds.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ParamRow {
+    /// Its dotted path.
     pub path: String,
+    /// Its start value, in the field's unit.
     pub start: f64,
+    /// Its fitted value.
     pub fitted: f64,
+    /// Standard error of the fitted value, in the field's unit; `None` when not identified or not
+    /// determined.
     pub standard_error: Option<f64>,
     /// Whether any fitted figure moves with it (see [`lm::Fit::identified`]).
     pub identified: bool,
+    /// Its lower bound.
     pub min: f64,
+    /// Its upper bound.
     pub max: f64,
     /// "min", "max" or none.
     pub at_bound: Option<&'static str>,
@@ -415,24 +438,37 @@ fn standard_error_text(p: &ParamRow) -> String {
 /// Everything a fit report says.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
+    /// The target files, as given.
     pub targets: Vec<String>,
+    /// Where the start parameters came from (a file, or the defaults).
     pub start: String,
+    /// Every residual fitted, condition by condition, figure by figure.
     pub figures: Vec<FigureRow>,
+    /// Every fitted parameter, in the fit spec's order.
     pub parameters: Vec<ParamRow>,
     /// Residuals (m) and parameters (n).
     pub residual_count: usize,
+    /// Parameters fitted (n).
     pub parameter_count: usize,
+    /// Σ wᵢ·rᵢ² at the start.
     pub weighted_ssr_start: f64,
+    /// Σ wᵢ·rᵢ² at the fit.
     pub weighted_ssr: f64,
     /// s² = weighted SSR/(m − k), k the identified parameters, when m > k.
     pub residual_variance: Option<f64>,
     /// Of the identified parameters' JᵀJ, scaled to their bound ranges; `null` when singular.
     pub condition_number: Option<f64>,
+    /// LM iterations run.
     pub iterations: usize,
+    /// Residual evaluations; each simulates [`REPEATS`] stops per target condition.
     pub evaluations: usize,
+    /// Why the fit ended, in words ([`lm::Stop::describe`]).
     pub stop: &'static str,
+    /// Wall-clock time of the fit, s.
     pub wall_time_s: f64,
+    /// Output rate of the simulated stops, Hz.
     pub rate_hz: f64,
+    /// The fitted parameter set (not serialised: [`params_file`] writes it).
     #[serde(skip)]
     pub fitted: SimParams,
 }

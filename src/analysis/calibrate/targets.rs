@@ -21,8 +21,11 @@ pub const CONDITIONS: [(&str, Surface); 3] = [
 /// One condition's target figures (only those given).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
+    /// The road condition: high, split or low.
     pub condition: &'static str,
+    /// The simulated surface of that condition.
     pub surface: Surface,
+    /// Target value per figure key, in the figure's unit; each finite and non-zero.
     pub figures: BTreeMap<&'static str, f64>,
     /// How many stops were averaged (1 for a table row).
     pub stops: usize,
@@ -31,12 +34,14 @@ pub struct Target {
 /// The targets and where they came from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Targets {
+    /// One per condition that has a figure, in the order high, split, low.
     pub targets: Vec<Target>,
     /// The files, as given.
     pub sources: Vec<String>,
 }
 
 impl Targets {
+    /// The number of target figures over all conditions.
     pub fn count(&self) -> usize {
         self.targets.iter().map(|t| t.figures.len()).sum()
     }
