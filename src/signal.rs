@@ -19,6 +19,13 @@ pub fn interval_index(time_s: &[f64], t: f64) -> usize {
     upper.saturating_sub(1).min(n - 2)
 }
 
+/// The straight line through `(t0, v0)` and `(t1, v1)`, at `t`. Every linear interpolation in
+/// brakeval is this one expression, so two of them never differ in the last bit.
+#[inline]
+pub fn lerp(t: f64, (t0, v0): (f64, f64), (t1, v1): (f64, f64)) -> f64 {
+    v0 + (t - t0) / (t1 - t0) * (v1 - v0)
+}
+
 /// Linear interpolation at `t` (values beyond the ends are held).
 pub fn interp(time_s: &[f64], values: &[f64], t: f64) -> f64 {
     let n = time_s.len();
@@ -29,8 +36,7 @@ pub fn interp(time_s: &[f64], values: &[f64], t: f64) -> f64 {
         return values[n - 1];
     }
     let i = interval_index(time_s, t);
-    let f = (t - time_s[i]) / (time_s[i + 1] - time_s[i]);
-    values[i] + f * (values[i + 1] - values[i])
+    lerp(t, (time_s[i], values[i]), (time_s[i + 1], values[i + 1]))
 }
 
 /// The first time at or after `from_s` where `values` falls to or below `level`, linearly

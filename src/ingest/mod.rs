@@ -15,6 +15,7 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::run::{Gap, Quantity, Run, Signal, Wheel};
+use crate::signal::lerp;
 
 pub use mapping::Mapping;
 
@@ -324,10 +325,7 @@ fn bridge_gaps(time_s: &[f64], values: &mut [f64]) {
         let after = (end < values.len()).then_some(end);
         for j in start..end {
             values[j] = match (before, after) {
-                (Some(b), Some(a)) => {
-                    let f = (time_s[j] - time_s[b]) / (time_s[a] - time_s[b]);
-                    values[b] + f * (values[a] - values[b])
-                }
+                (Some(b), Some(a)) => lerp(time_s[j], (time_s[b], values[b]), (time_s[a], values[a])),
                 (Some(b), None) => values[b],
                 (None, Some(a)) => values[a],
                 (None, None) => unreachable!("an all-missing channel is removed before"),

@@ -5,6 +5,8 @@
 //! result is NaN (the channel started late or ended early), never a value carried out to the
 //! ends. Ingest's `finish` decides what such stretches become.
 
+use crate::signal::lerp;
+
 /// Walks the valid (non-NaN) source samples in step with increasing destination times.
 struct ValidWalk<'a> {
     src_t: &'a [f64],
@@ -63,7 +65,7 @@ pub fn interpolate(src_t: &[f64], src_v: &[f64], dst_t: &[f64]) -> Vec<f64> {
             walk.advance_to(t);
             let (i, v_i) = (walk.at, src_v[walk.at]);
             match walk.next {
-                Some(n) if t > src_t[i] => v_i + (t - src_t[i]) / (src_t[n] - src_t[i]) * (src_v[n] - v_i),
+                Some(n) if t > src_t[i] => lerp(t, (src_t[i], v_i), (src_t[n], src_v[n])),
                 _ => v_i,
             }
         })

@@ -21,6 +21,9 @@ pub struct Figure {
     pub decimals: usize,
     /// The figure of a stop; `None` when it cannot be computed (the stop's notes say why).
     pub value: fn(&StopMetrics) -> Option<f64>,
+    /// The field a gap in a channel the figure needs sets to `None` (`metrics::gaps`); `None`
+    /// for the figures no gap voids: the onset, its uncertainty and k, which is given, not measured.
+    pub slot: Option<fn(&mut StopMetrics) -> &mut Option<f64>>,
 }
 
 impl Figure {
@@ -38,22 +41,22 @@ impl Figure {
 /// [`PAPER_FIGURE_COUNT`] are the columns of the paper's Tables 2–4, which bench and road are
 /// compared on.
 pub const FIGURES: [Figure; 16] = [
-    Figure { key: "braking_time_s", name: "braking time", unit: "s", short: "time s", axis: "time", decimals: 3, value: |s| s.braking_time_s },
-    Figure { key: "braking_distance_m", name: "braking distance", unit: "m", short: "dist m", axis: "distance", decimals: 3, value: |s| s.braking_distance_m },
-    Figure { key: "mfdd_mps2", name: "MFDD", unit: "m/s²", short: "MFDD m/s²", axis: "MFDD", decimals: 3, value: |s| s.mfdd_mps2 },
-    Figure { key: "adhesion_utilization", name: "adhesion utilisation", unit: "ε", short: "ε", axis: "ε", decimals: 3, value: |s| s.adhesion_utilization },
-    Figure { key: "slip_rms_pct", name: "slip RMS", unit: "%", short: "slip RMS %", axis: "slip RMS", decimals: 2, value: |s| s.slip_rms_pct },
-    Figure { key: "slip_optimal_pct", name: "time at 10–20 % slip", unit: "%", short: "slip 10–20 %", axis: "10–20 % slip", decimals: 2, value: |s| s.slip_optimal_pct },
-    Figure { key: "onset_uncertainty_s", name: "onset uncertainty", unit: "s", short: "u(t0) s", axis: "u(t0)", decimals: 4, value: |s| Some(s.onset_uncertainty_s) },
-    Figure { key: "t0_s", name: "onset", unit: "s", short: "t0 s", axis: "t0", decimals: 3, value: |s| Some(s.t0_s) },
-    Figure { key: "t_end_s", name: "end", unit: "s", short: "end s", axis: "end", decimals: 3, value: |s| s.t_end_s },
-    Figure { key: "v0_kmh", name: "initial speed", unit: "km/h", short: "v0 km/h", axis: "v0", decimals: 2, value: |s| s.v0_kmh },
-    Figure { key: "corrected_distance_m", name: "corrected braking distance", unit: "m", short: "corr m", axis: "corrected distance", decimals: 3, value: |s| s.corrected_distance_m },
-    Figure { key: "mean_decel_mps2", name: "mean deceleration", unit: "m/s²", short: "mean m/s²", axis: "mean decel", decimals: 3, value: |s| s.mean_decel_mps2 },
-    Figure { key: "peak_decel_mps2", name: "peak deceleration", unit: "m/s²", short: "peak m/s²", axis: "peak decel", decimals: 3, value: |s| s.peak_decel_mps2 },
-    Figure { key: "coordination_time_s", name: "coordination time", unit: "s", short: "coord s", axis: "coordination", decimals: 3, value: |s| s.coordination_time_s },
-    Figure { key: "z_al", name: "braking rate at locking", unit: "z_AL", short: "z_AL", axis: "z_AL", decimals: 3, value: |s| s.z_al },
-    Figure { key: "k", name: "peak adhesion coefficient", unit: "k", short: "k", axis: "k", decimals: 3, value: |s| s.k },
+    Figure { key: "braking_time_s", name: "braking time", unit: "s", short: "time s", axis: "time", decimals: 3, value: |s| s.braking_time_s, slot: Some(|s| &mut s.braking_time_s) },
+    Figure { key: "braking_distance_m", name: "braking distance", unit: "m", short: "dist m", axis: "distance", decimals: 3, value: |s| s.braking_distance_m, slot: Some(|s| &mut s.braking_distance_m) },
+    Figure { key: "mfdd_mps2", name: "MFDD", unit: "m/s²", short: "MFDD m/s²", axis: "MFDD", decimals: 3, value: |s| s.mfdd_mps2, slot: Some(|s| &mut s.mfdd_mps2) },
+    Figure { key: "adhesion_utilization", name: "adhesion utilisation", unit: "ε", short: "ε", axis: "ε", decimals: 3, value: |s| s.adhesion_utilization, slot: Some(|s| &mut s.adhesion_utilization) },
+    Figure { key: "slip_rms_pct", name: "slip RMS", unit: "%", short: "slip RMS %", axis: "slip RMS", decimals: 2, value: |s| s.slip_rms_pct, slot: Some(|s| &mut s.slip_rms_pct) },
+    Figure { key: "slip_optimal_pct", name: "time at 10–20 % slip", unit: "%", short: "slip 10–20 %", axis: "10–20 % slip", decimals: 2, value: |s| s.slip_optimal_pct, slot: Some(|s| &mut s.slip_optimal_pct) },
+    Figure { key: "onset_uncertainty_s", name: "onset uncertainty", unit: "s", short: "u(t0) s", axis: "u(t0)", decimals: 4, value: |s| Some(s.onset_uncertainty_s), slot: None },
+    Figure { key: "t0_s", name: "onset", unit: "s", short: "t0 s", axis: "t0", decimals: 3, value: |s| Some(s.t0_s), slot: None },
+    Figure { key: "t_end_s", name: "end", unit: "s", short: "end s", axis: "end", decimals: 3, value: |s| s.t_end_s, slot: Some(|s| &mut s.t_end_s) },
+    Figure { key: "v0_kmh", name: "initial speed", unit: "km/h", short: "v0 km/h", axis: "v0", decimals: 2, value: |s| s.v0_kmh, slot: Some(|s| &mut s.v0_kmh) },
+    Figure { key: "corrected_distance_m", name: "corrected braking distance", unit: "m", short: "corr m", axis: "corrected distance", decimals: 3, value: |s| s.corrected_distance_m, slot: Some(|s| &mut s.corrected_distance_m) },
+    Figure { key: "mean_decel_mps2", name: "mean deceleration", unit: "m/s²", short: "mean m/s²", axis: "mean decel", decimals: 3, value: |s| s.mean_decel_mps2, slot: Some(|s| &mut s.mean_decel_mps2) },
+    Figure { key: "peak_decel_mps2", name: "peak deceleration", unit: "m/s²", short: "peak m/s²", axis: "peak decel", decimals: 3, value: |s| s.peak_decel_mps2, slot: Some(|s| &mut s.peak_decel_mps2) },
+    Figure { key: "coordination_time_s", name: "coordination time", unit: "s", short: "coord s", axis: "coordination", decimals: 3, value: |s| s.coordination_time_s, slot: Some(|s| &mut s.coordination_time_s) },
+    Figure { key: "z_al", name: "braking rate at locking", unit: "z_AL", short: "z_AL", axis: "z_AL", decimals: 3, value: |s| s.z_al, slot: Some(|s| &mut s.z_al) },
+    Figure { key: "k", name: "peak adhesion coefficient", unit: "k", short: "k", axis: "k", decimals: 3, value: |s| s.k, slot: None },
 ];
 
 /// How many of [`FIGURES`], from the first, are the paper's table columns.

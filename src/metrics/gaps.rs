@@ -17,30 +17,18 @@
 use std::collections::BTreeMap;
 
 use super::adhesion::Window;
+use super::figure::{figure, FIGURES};
 use super::{add_note, EventMetrics, StopMetrics};
 use crate::config::{MetricsConfig, WheelChoice};
 use crate::run::{Gap, Run, Signal, Wheel};
 use crate::stops::{Applications, Event, Reference, Stop};
 
-/// Every figure of a stop but v0, as note keys.
-const STOP_FIGURES_BUT_V0: [&str; 16] = [
-    "t_end_s",
-    "braking_time_s",
-    "braking_distance_m",
-    "corrected_distance_m",
-    "mfdd_mps2",
-    "mean_decel_mps2",
-    "peak_decel_mps2",
-    "coordination_time_s",
-    "z_al",
-    "adhesion_utilization",
-    "slip_rms_pct",
-    "slip_optimal_pct",
-    "wheels.fl",
-    "wheels.fr",
-    "wheels.rl",
-    "wheels.rr",
-];
+/// Every figure of a stop a gap can void but v0, as note keys: the figures with a
+/// [`Figure::slot`](super::figure::Figure::slot) and each wheel's slip figures.
+fn stop_figures_but_v0() -> Vec<String> {
+    let figures = FIGURES.iter().filter(|f| f.slot.is_some() && f.key != "v0_kmh").map(|f| f.key.to_string());
+    figures.chain(Wheel::ALL.map(|w| format!("wheels.{w}"))).collect()
+}
 
 /// The figures of a stop measured from t0 or scaled by v0 = v(t0).
 const STOP_TIMING: [&str; 7] =
@@ -184,7 +172,7 @@ pub fn judge_stop(run: &Run, reference: &Reference, found: &Applications, stop: 
             channels: reference_channels(reference),
             during: During::Overlaps(span.0, span.1),
             role: "the reference speed".into(),
-            figures: strings(&STOP_FIGURES_BUT_V0),
+            figures: stop_figures_but_v0(),
         },
         Need {
             channels: found.onset_channels.iter().map(|&s| Some(s)).collect(),
@@ -288,23 +276,8 @@ impl Verdicts {
             if let Some(wheel) = key.strip_prefix("wheels.") {
                 return Wheel::parse(wheel).and_then(|w| m.wheels.get_mut(&w)).is_some_and(|f| f.take().is_some());
             }
-            let slot = match key {
-                "v0_kmh" => &mut m.v0_kmh,
-                "t_end_s" => &mut m.t_end_s,
-                "braking_time_s" => &mut m.braking_time_s,
-                "braking_distance_m" => &mut m.braking_distance_m,
-                "corrected_distance_m" => &mut m.corrected_distance_m,
-                "mfdd_mps2" => &mut m.mfdd_mps2,
-                "mean_decel_mps2" => &mut m.mean_decel_mps2,
-                "peak_decel_mps2" => &mut m.peak_decel_mps2,
-                "coordination_time_s" => &mut m.coordination_time_s,
-                "z_al" => &mut m.z_al,
-                "adhesion_utilization" => &mut m.adhesion_utilization,
-                "slip_rms_pct" => &mut m.slip_rms_pct,
-                "slip_optimal_pct" => &mut m.slip_optimal_pct,
-                other => unreachable!("no stop figure {other}"),
-            };
-            slot.take().is_some()
+            let slot = figure(key).and_then(|f| f.slot).unwrap_or_else(|| unreachable!("no stop figure {key}"));
+            slot(m).take().is_some()
         });
         m.notes = notes;
     }

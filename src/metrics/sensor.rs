@@ -5,7 +5,7 @@
 //! deceleration estimate and the slip reference size their windows from these, so that a figure
 //! follows the vehicle and not the sensor.
 
-use crate::signal::median_step;
+use crate::signal::{lerp, median_step};
 use crate::units::{mps_to_kmh, MPS_PER_KMH};
 
 /// How a log holds a channel between the sensor's updates.
@@ -176,9 +176,7 @@ pub fn without_hold(time_s: &[f64], values: &[f64]) -> Option<(Vec<f64>, Channel
                 k += 1;
             }
             match (update_time.get(k), update_time.get(k + 1)) {
-                (Some(&a), Some(&b)) if t >= a => {
-                    update_values[k] + (t - a) / (b - a) * (update_values[k + 1] - update_values[k])
-                }
+                (Some(&a), Some(&b)) if t >= a => lerp(t, (a, update_values[k]), (b, update_values[k + 1])),
                 _ => values_at_ends(&update_time, &update_values, t),
             }
         })

@@ -12,6 +12,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::signal::lerp;
+
 /// Metres per international mile.
 pub const M_PER_MILE: f64 = 1609.344;
 /// Metres per second per mile per hour (exact: 1609.344 m / 3600 s).
@@ -153,9 +155,7 @@ impl Schedule {
     fn speed_in(&self, segment: Option<usize>, t_s: f64) -> f64 {
         match segment {
             Some(i) => {
-                let (t0, t1) = (self.time_s[i], self.time_s[i + 1]);
-                let (v0, v1) = (self.speed_mps[i], self.speed_mps[i + 1]);
-                v0 + (v1 - v0) * (t_s - t0) / (t1 - t0)
+                lerp(t_s, (self.time_s[i], self.speed_mps[i]), (self.time_s[i + 1], self.speed_mps[i + 1]))
             }
             None if self.time_s.is_empty() => 0.0,
             None if t_s >= self.end_s() => *self.speed_mps.last().unwrap_or(&0.0),

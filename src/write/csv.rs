@@ -16,7 +16,7 @@ pub fn write(run: &Run, path: &Path) -> Result<()> {
     atomic_write(path, |w| write_to(run, w))
 }
 
-/// Write `run` as [`write`] does, onto `w` (not atomically).
+/// Write `run` as [`write`](fn@write) does, onto `w` (not atomically).
 pub fn write_to(run: &Run, w: &mut dyn Write) -> std::io::Result<()> {
     super::sink::replay(run, &mut CsvSink::new(w))
 }
