@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use brakeval::analysis::calibrate::{self, targets, FitSpec};
+use brakeval::report::calibration;
 use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
 use brakeval::ingest::IngestOptions;
@@ -143,7 +144,7 @@ pub fn run(args: Args) -> Result<i32> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let md = calibrate::markdown(&report);
+    let md = calibration::markdown(&report);
     atomic_write_text(
         &args.output,
         &calibrate::params_file(&report, &report_name)?,
@@ -151,7 +152,7 @@ pub fn run(args: Args) -> Result<i32> {
     atomic_write_text(&report_file, &md)?;
     let stdout = match args.format {
         FormatArg::Md => md,
-        FormatArg::Table => calibrate::table(&report),
+        FormatArg::Table => calibration::table(&report),
         FormatArg::Json => {
             let mut value = serde_json::to_value(&report)
                 .map_err(|e| Error::output("standard output", e.to_string()))?;

@@ -70,20 +70,16 @@ fn table(c: &Comparison) -> String {
 }
 
 fn markdown(c: &Comparison) -> String {
-    let mut out = String::from("| condition |");
-    for f in FIGURES {
-        out.push_str(&format!(" {f} % |"));
-    }
-    out.push_str("\n|---|");
-    out.push_str(&"---:|".repeat(FIGURES.len()));
-    out.push('\n');
-    for cond in conditions(c.differences) {
-        out.push_str(&format!("| {cond} |"));
-        for f in FIGURES {
-            out.push_str(&format!(" {} |", fmt_value(cell(c.differences, cond, f).and_then(|d| d.difference_pct), 2)));
-        }
-        out.push('\n');
-    }
+    let header: Vec<String> = std::iter::once("condition".to_string()).chain(FIGURES.iter().map(|f| format!("{f} %"))).collect();
+    let rows: Vec<Vec<String>> = conditions(c.differences)
+        .into_iter()
+        .map(|cond| {
+            let values = FIGURES.iter().map(|f| fmt_value(cell(c.differences, cond, f).and_then(|d| d.difference_pct), 2));
+            std::iter::once(cond.to_string()).chain(values).collect()
+        })
+        .collect();
+    let numeric: Vec<bool> = (0..header.len()).map(|i| i > 0).collect();
+    let mut out = super::markdown::table(&header, &numeric, &rows);
     let audit = audit_lines(c);
     if !audit.is_empty() {
         out.push('\n');

@@ -2,12 +2,15 @@
 //! Markdown rendering. The HTML rendering is in [`html`]; both show the same document, so the
 //! two files of a report directory never say different things.
 
+#[cfg(feature = "sim")]
+pub mod calibration;
 pub mod compare;
 #[cfg(feature = "sim")]
 pub mod demo;
 pub mod files;
 pub mod html;
 
+use crate::export::markdown::{table as markdown_table, text as markdown_text};
 use crate::plot::Figure;
 
 /// A paragraph may hold `code` spans (back-ticks), nothing else of Markdown.
@@ -112,36 +115,6 @@ impl Report {
     }
 }
 
-/// Text as Markdown shows it literally: no line breaks, and no `<` that could open raw HTML
-/// (one before a letter, `/`, `!` or `?`; "< 2 %" stays as it is).
-fn md_text(text: &str) -> String {
-    let mut out = String::with_capacity(text.len());
-    let mut chars = text.chars().peekable();
-    while let Some(c) = chars.next() {
-        match c {
-            '\r' | '\n' => out.push(' '),
-            '<' if chars.peek().is_some_and(|n| n.is_ascii_alphabetic() || matches!(n, '/' | '!' | '?')) => out.push_str("&lt;"),
-            c => out.push(c),
-        }
-    }
-    out
-}
-
-fn md_cell(text: &str) -> String {
-    md_text(text).replace('|', "\\|")
-}
-
-fn md_table(out: &mut String, t: &Table) {
-    out.push_str(&format!("| {} |\n|", t.header.iter().map(|h| md_cell(h)).collect::<Vec<_>>().join(" | ")));
-    for i in 0..t.header.len() {
-        out.push_str(if t.numeric.get(i).copied().unwrap_or(false) { "---:|" } else { "---|" });
-    }
-    out.push('\n');
-    for row in &t.rows {
-        out.push_str(&format!("| {} |\n", row.iter().map(|c| md_cell(c)).collect::<Vec<_>>().join(" | ")));
-    }
-}
-
 /// The report as Markdown; figures point at `plots/NAME.png`.
 pub fn markdown(report: &Report) -> String {
     let mut out = format!("# {}\n\n", report.title);
@@ -151,25 +124,25 @@ pub fn markdown(report: &Report) -> String {
         for (k, v) in &report.metadata {
             t.row(vec![format!("**{k}**"), v.clone()]);
         }
-        md_table(&mut out, &t);
+        out.push_str(&markdown_table(&t.header, &t.numeric, &t.rows));
         out.push('\n');
     }
     for block in &report.blocks {
         match block {
-            Block::Heading(h) => out.push_str(&format!("## {}\n\n", md_text(h))),
-            Block::Subheading(h) => out.push_str(&format!("### {}\n\n", md_text(h))),
-            Block::Text(p) => out.push_str(&format!("{}\n\n", md_text(p))),
+            Block::Heading(h) => out.push_str(&format!("## {}\n\n", markdown_text(h))),
+            Block::Subheading(h) => out.push_str(&format!("### {}\n\n", markdown_text(h))),
+            Block::Text(p) => out.push_str(&format!("{}\n\n", markdown_text(p))),
             Block::List(items) => {
                 for i in items {
-                    out.push_str(&format!("- {}\n", md_text(i)));
+                    out.push_str(&format!("- {}\n", markdown_text(i)));
                 }
                 out.push('\n');
             }
             Block::Table(t) => {
-                md_table(&mut out, t);
+                out.push_str(&markdown_table(&t.header, &t.numeric, &t.rows));
                 out.push('\n');
             }
-            Block::Figure { name, caption, .. } | Block::KeptFigure { name, caption } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{}*\n\n", md_text(caption))),
+            Block::Figure { name, caption, .. } | Block::KeptFigure { name, caption } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{}*\n\n", markdown_text(caption))),
         }
     }
     out
@@ -181,7 +154,7 @@ mod tests {
 
     #[test]
     fn markdown_shows_text_literally() {
-        assert_eq!(md_text("a\r\nb < 2 % <img src=x>"), "a  b < 2 % &lt;img src=x>");
+        assert_eq!(markdown_text("a\r\nb < 2 % <img src=x>"), "a  b < 2 % &lt;img src=x>");
     }
 
     #[test]
