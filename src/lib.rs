@@ -5,7 +5,9 @@
 //! [`metrics`] (the figures; [`evaluate()`] does the three for one log) → [`analysis`] (comparisons,
 //! checks, calibration: numbers only) → [`plot`] (drawing), [`export`] (tables) → [`report`]
 //! (documents). [`write`](mod@write) turns a `Run` back into a log; [`sim`] makes runs without a track. The
-//! `brakeval` binary only parses arguments and calls these.
+//! `brakeval` binary only parses arguments and calls these; its three entry points are at the
+//! crate's root: [`evaluate()`] (one log measured), [`compare()`] (bench against road) and
+//! `simulate` (a stop without a track, with the `sim` feature).
 //!
 //! One log, read and measured, as `brakeval metrics` does it: here a road stop from the
 //! simulator, written as a CSV log first.
@@ -53,5 +55,8 @@ pub mod write;
 
 pub use config::{MetricsConfig, WheelChoice};
 pub use error::{Error, Result};
+pub use analysis::compare::compare;
 pub use evaluate::{evaluate, Evaluated, Options};
+#[cfg(feature = "sim")]
+pub use sim::simulate;
 pub use run::{Run, Signal, Source, Wheel};

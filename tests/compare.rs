@@ -277,3 +277,29 @@ fn ingest_flags_given_with_tables_only_are_named_in_a_warning() {
     assert_eq!(plain.stdout, out.stdout, "the tables' figures are used as they are");
     assert!(!plain.stderr.contains("warning"), "{}", plain.stderr);
 }
+
+#[test]
+fn the_library_compares_two_logs_as_the_command_does() {
+    // Constant decelerations of 6 and 5 m/s² from 50 km/h: MFDD is the deceleration itself
+    // (docs/figures.md), so the bench's reads (6 − 5) / 5 = +20 % against the road's.
+    let dir = scratch();
+    let (bench, road) = (Profile::new(50.0, 1.0, 6.0), Profile::new(50.0, 1.0, 5.0));
+    let bench_log = write_mcap(&LogSpec::bench(vec![bench], 1000.0).run(), dir.path(), "bench.mcap");
+    let road_log = write_mcap(&LogSpec::road(vec![road], 1000.0).run(), dir.path(), "road.mcap");
+    let differences = brakeval::compare(&bench_log, &road_log, &brakeval::Options::default()).unwrap();
+    let cell = |figure: &str| differences.iter().find(|d| d.figure == figure).unwrap();
+    let mfdd = cell("mfdd_mps2");
+    assert!((mfdd.bench.unwrap() - bench.mfdd_mps2()).abs() < 0.01 && (mfdd.road.unwrap() - road.mfdd_mps2()).abs() < 0.01, "{mfdd:?}");
+    assert!((mfdd.signed_pct.unwrap() - 20.0).abs() < 0.2, "{mfdd:?}");
+    let distance = cell("braking_distance_m");
+    let stop_kmh = brakeval::MetricsConfig::default().stop_speed_kmh;
+    let want = (bench.braking_distance_m(stop_kmh) - road.braking_distance_m(stop_kmh)) / road.braking_distance_m(stop_kmh) * 100.0;
+    assert!((distance.signed_pct.unwrap() - want).abs() < 0.2, "{distance:?} against {want}");
+
+    // The command prints the same cells.
+    let out = brakeval(&["compare", path_str(&bench_log), path_str(&road_log), "--format", "json"]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    let doc: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    let printed = &doc["differences"].as_array().unwrap().iter().find(|d| d["figure"] == "mfdd_mps2").unwrap()["signed_pct"];
+    assert_eq!(printed.as_f64(), mfdd.signed_pct);
+}

@@ -8,9 +8,12 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crate::analysis::traces::{self, StopTrace};
 use crate::error::{Error, Result};
+use crate::evaluate::{evaluate_stops, Evaluated, Options};
 use crate::metrics::figure::{paper_figures, PAPER_FIGURE_COUNT, PAPER_KEYS};
 use crate::metrics::StopMetrics;
+use crate::run::Source;
 
 /// The keys of the figures a difference table carries: the columns of the paper's Tables 2–4
 /// ([`paper_figures`]).
@@ -217,5 +220,70 @@ pub fn conditions(d: &[Difference]) -> Vec<&str> {
 /// The cell of a difference table for one condition and figure.
 pub fn cell<'a>(d: &'a [Difference], condition: &str, figure: &str) -> Option<&'a Difference> {
     d.iter().find(|x| x.condition == condition && x.figure == figure)
+}
+
+/// One side of a comparison as read: its figures and, for logs, what a report shows of them.
+#[derive(Debug, Clone, Default)]
+pub struct Side {
+    /// Each condition's figures, in the order read.
+    pub figures: Vec<ConditionFigures>,
+    /// The logs read, as a report describes them.
+    pub logs: Vec<LogInfo>,
+    /// The metrics tables read, by path.
+    pub tables: Vec<String>,
+    /// Each stop's time series, when asked for (a report plots them).
+    pub traces: Vec<StopTrace>,
+    /// What a reader should be warned of: a log given as the other rig's.
+    pub warnings: Vec<String>,
+}
+
+impl Side {
+    /// Append another file's side after this one's.
+    pub fn extend(&mut self, other: Side) {
+        self.figures.extend(other.figures);
+        self.logs.extend(other.logs);
+        self.tables.extend(other.tables);
+        self.traces.extend(other.traces);
+        self.warnings.extend(other.warnings);
+    }
+}
+
+/// One side's figures from one file: a metrics table as it is, or the stop of a log (one stop
+/// per log; more is an error, since the pairing would be a guess). A log whose metadata says it
+/// comes from the other rig is compared all the same, with a warning. `traced`: keep the time
+/// series a report plots.
+pub fn read_side(path: &Path, expected: Source, options: &Options, traced: bool) -> Result<Side> {
+    if is_table(path) {
+        return Ok(Side { figures: read_table(path)?, tables: vec![path.display().to_string()], ..Side::default() });
+    }
+    let Evaluated { run, evaluation } = evaluate_stops(path, options)?;
+    let stops = evaluation.stops;
+    let mut warnings = Vec::new();
+    if run.meta.source.is_some_and(|s| s != expected) {
+        warnings.push(format!("{}: given as the {expected} side, but its metadata says it is a {} run", path.display(), run.source()));
+    }
+    if stops.len() > 1 {
+        return Err(Error::input(
+            path.display().to_string(),
+            format!("{} stops in one log: compare logs of one stop each, or metrics tables", stops.len()),
+        ));
+    }
+    let traces = if traced { stops.iter().map(|s| traces::of_stop(&run, s, &options.metrics)).collect::<Result<_>>()? } else { Vec::new() };
+    Ok(Side {
+        figures: stops.iter().map(ConditionFigures::from_stop).collect(),
+        logs: vec![LogInfo::of(expected, &run, &stops)],
+        tables: Vec::new(),
+        traces,
+        warnings,
+    })
+}
+
+/// Bench against road, one file each (a log of one stop, or a metrics table), both read and
+/// measured with `options`: the difference table, road as the reference. What
+/// `brakeval compare BENCH ROAD` computes before it formats.
+pub fn compare(bench: &Path, road: &Path, options: &Options) -> Result<Vec<Difference>> {
+    let bench = read_side(bench, Source::Bench, options, false)?;
+    let road = read_side(road, Source::Road, options, false)?;
+    differences(&bench.figures, &road.figures)
 }
 

@@ -15,13 +15,13 @@ use std::path::PathBuf;
 use rayon::prelude::*;
 
 use brakeval::output::stdout::print;
-use brakeval::analysis::compare::{self, ConditionFigures, LogInfo};
+use brakeval::analysis::compare::{self, LogInfo, Side};
 use brakeval::error::{Error, Result};
 use brakeval::report::compare::{self as compare_report, CompareReport};
 use brakeval::export::differences::{render, Comparison};
 use brakeval::export::Format;
 use brakeval::run::Source;
-use brakeval::analysis::traces::{self, StopTrace};
+use brakeval::analysis::traces::StopTrace;
 use brakeval::write::atomic_write_text;
 use brakeval::report::files::write_report_dir;
 
@@ -102,61 +102,13 @@ fn is_output_file(path: &std::path::Path) -> bool {
     }
 }
 
-/// One side as read: its figures, and, for logs, what a report shows of them.
-#[derive(Default)]
-struct Side {
-    figures: Vec<ConditionFigures>,
-    logs: Vec<LogInfo>,
-    tables: Vec<String>,
-    traces: Vec<StopTrace>,
-    warnings: Vec<String>,
-}
-
-impl Side {
-    fn extend(&mut self, other: Side) {
-        self.figures.extend(other.figures);
-        self.logs.extend(other.logs);
-        self.tables.extend(other.tables);
-        self.traces.extend(other.traces);
-        self.warnings.extend(other.warnings);
-    }
-}
-
-/// One side's figures: a table as it is, or every stop of a log. A log whose metadata says it
-/// comes from the other rig is compared all the same, with a warning. `traced`: keep the traces
-/// a report plots.
+/// One side's figures from one file ([`compare::read_side`]), its warning said on stderr.
 fn side(path: &std::path::Path, expected: Source, eval: &Settings, traced: bool) -> Result<Side> {
-    if compare::is_table(path) {
-        return Ok(Side { figures: compare::read_table(path)?, tables: vec![path.display().to_string()], ..Side::default() });
-    }
-    let cfg = &eval.metrics;
-    let brakeval::evaluate::Evaluated { run, evaluation } = brakeval::evaluate::evaluate_stops(path, eval)?;
-    let stops = evaluation.stops;
-    let mut warnings = Vec::new();
-    if run.meta.source.is_some_and(|s| s != expected) {
-        let warning = format!(
-            "{}: given as the {} side, but its metadata says it is a {} run",
-            path.display(),
-            expected.name(),
-            run.source().name()
-        );
+    let side = compare::read_side(path, expected, eval, traced)?;
+    for warning in &side.warnings {
         note!("brakeval: warning: {warning}");
-        warnings.push(warning);
     }
-    if stops.len() > 1 {
-        return Err(Error::input(
-            path.display().to_string(),
-            format!("{} stops in one log: compare logs of one stop each, or metrics tables", stops.len()),
-        ));
-    }
-    let traces = if traced { stops.iter().map(|s| traces::of_stop(&run, s, cfg)).collect::<Result<_>>()? } else { Vec::new() };
-    Ok(Side {
-        figures: stops.iter().map(ConditionFigures::from_stop).collect(),
-        logs: vec![LogInfo::of(expected, &run, &stops)],
-        tables: Vec::new(),
-        traces,
-        warnings,
-    })
+    Ok(side)
 }
 
 /// How one side's logs are read and measured: the shared options, with the side's own mapping
