@@ -4,6 +4,7 @@ use std::fmt;
 use std::sync::Arc;
 
 /// What an error is about: the input, the command line or configuration, or an output.
+#[non_exhaustive]
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ErrorKind {
     /// The input file is unreadable, malformed or lacks what is needed.

@@ -31,6 +31,7 @@ use crate::units::{kmh_to_mps, mps_to_kmh};
 pub const RELEASE_FRACTION: f64 = 0.5;
 
 /// Where a stop's onset time came from.
+#[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum OnsetSource {

@@ -12,6 +12,7 @@ pub mod verdicts;
 use crate::metrics::{EventMetrics, Evaluation, StopMetrics};
 
 /// The formats of the metrics, one [`Exporter`] each.
+#[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
     /// Columns aligned with spaces ([`table::TableExporter`]).

@@ -16,6 +16,7 @@ use crate::write::mcap_writer::{Codec, McapWriter};
 use crate::write::ros2msg::FieldType as Ros2Type;
 
 /// Chunk compression of a written MCAP.
+#[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ChunkCompression {
     /// zstd at [`ZSTD_LEVEL`] (the default).
@@ -51,6 +52,7 @@ impl Default for McapOptions {
 
 /// How each message is encoded: JSON (Foxglove's default), ROS 2 CDR with `ros2msg` schemas,
 /// or protobuf with a `FileDescriptorSet`. Foxglove opens all three as they are.
+#[non_exhaustive]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MessageEncoding {
     /// JSON with a `jsonschema` (the default).
