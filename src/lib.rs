@@ -39,6 +39,7 @@ pub mod export;
 pub mod ingest;
 pub mod inspect;
 pub mod metrics;
+pub mod names;
 #[cfg(feature = "cli")]
 pub mod output;
 #[cfg(feature = "report")]

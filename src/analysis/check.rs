@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::metrics::figure::FIGURES;
 use crate::metrics::{condition_of, StopMetrics};
+use crate::names::first_repeat;
 use crate::run::Wheel;
 
 /// A metrics table keyed by condition: every numeric column of each row.
@@ -38,11 +39,10 @@ pub fn parse_table(text: &str, label: &str) -> Result<Table> {
             };
             values.insert(h.to_string(), value);
         }
-        let name = record.get(condition).unwrap_or("").trim().to_string();
-        if rows.iter().any(|(c, _)| *c == name) {
-            return Err(Error::input(label, format!("row {}: condition {name} appears twice; a golden table has one row per condition", i + 2)));
-        }
-        rows.push((name, values));
+        rows.push((record.get(condition).unwrap_or("").trim().to_string(), values));
+    }
+    if let Some((i, name)) = first_repeat(&conditions(&rows)) {
+        return Err(Error::input(label, format!("row {}: condition {name} appears twice; a golden table has one row per condition", i + 2)));
     }
     if rows.is_empty() {
         return Err(Error::input(label, "the table has no rows"));
@@ -56,9 +56,6 @@ pub fn table_of(stops: &[StopMetrics], label: &str) -> Result<Table> {
     let mut rows: Table = Vec::new();
     for s in stops {
         let name = condition_of(s);
-        if rows.iter().any(|(c, _)| *c == name) {
-            return Err(Error::input(label, format!("stop {}: condition {name} appears twice; a golden table has one row per condition", s.stop)));
-        }
         let mut values: BTreeMap<String, Option<f64>> = FIGURES.iter().map(|f| (f.key.to_string(), (f.value)(s))).collect();
         values.insert("stop".into(), Some(s.stop as f64));
         for w in Wheel::ALL {
@@ -70,7 +67,15 @@ pub fn table_of(stops: &[StopMetrics], label: &str) -> Result<Table> {
         values.values_mut().for_each(|v| *v = v.filter(|v| v.is_finite()));
         rows.push((name, values));
     }
+    if let Some((i, name)) = first_repeat(&conditions(&rows)) {
+        return Err(Error::input(label, format!("stop {}: condition {name} appears twice; a golden table has one row per condition", stops[i].stop)));
+    }
     Ok(rows)
+}
+
+/// The conditions of a table, in its order.
+pub fn conditions(table: &Table) -> Vec<&str> {
+    table.iter().map(|(condition, _)| condition.as_str()).collect()
 }
 
 /// Read a metrics table from a CSV file ([`parse_table`]).

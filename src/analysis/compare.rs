@@ -13,6 +13,7 @@ use crate::error::{Error, Result};
 use crate::evaluate::{evaluate_stops, Evaluated, Options};
 use crate::metrics::figure::{paper_figures, PAPER_FIGURE_COUNT, PAPER_KEYS};
 use crate::metrics::StopMetrics;
+use crate::names::first_repeat;
 use crate::run::Source;
 
 /// The keys of the figures a difference table carries: the columns of the paper's Tables 2–4
@@ -83,11 +84,9 @@ pub struct Difference {
 /// one side only is an error: the pairing would be a guess.
 pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Result<Vec<Difference>> {
     for (side, rows) in [("bench", bench), ("road", road)] {
-        if let Some(twice) = rows.iter().enumerate().find(|(i, r)| rows[..*i].iter().any(|q| q.condition == r.condition)) {
-            return Err(Error::usage(
-                "compare",
-                format!("condition {} is on the {side} side twice; give each pair its own name (--conditions)", twice.1.condition),
-            ));
+        let conditions: Vec<&str> = rows.iter().map(|r| r.condition.as_str()).collect();
+        if let Some((_, twice)) = first_repeat(&conditions) {
+            return Err(Error::usage("compare", format!("condition {twice} is on the {side} side twice; give each pair its own name (--conditions)")));
         }
     }
     let unpaired: Vec<&str> = bench

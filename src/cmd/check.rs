@@ -11,6 +11,7 @@ use std::path::PathBuf;
 use brakeval::output::stdout::print;
 use brakeval::analysis::check::{self, Table, Tolerance, Tolerances};
 use brakeval::error::{Error, Result};
+use brakeval::names::first_repeat;
 use brakeval::export::{verdicts, Format};
 use brakeval::write::atomic_write_text;
 
@@ -70,11 +71,9 @@ fn actual_rows(paths: &[PathBuf], eval: &Settings) -> Result<(Table, bool)> {
             let stops = brakeval::evaluate::evaluate_stops(path, eval)?.evaluation.stops;
             check::table_of(&stops, &path.display().to_string())?
         };
-        for (condition, figures) in table {
-            if rows.iter().any(|(c, _)| *c == condition) {
-                return Err(Error::input(path.display().to_string(), format!("condition {condition} is given twice among the actual results")));
-            }
-            rows.push((condition, figures));
+        rows.extend(table);
+        if let Some((_, condition)) = first_repeat(&check::conditions(&rows)) {
+            return Err(Error::input(path.display().to_string(), format!("condition {condition} is given twice among the actual results")));
         }
     }
     Ok((rows, any_log))

@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::compare::{ConditionFigures, FIGURES};
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
+use crate::names::first_repeat;
 use crate::sim::{self, Rig, Scenario, SimParams};
 pub use targets::{Target, Targets};
 
@@ -233,16 +234,9 @@ impl FitSpec {
                 ));
             }
         }
-        if let Some((i, p)) = self
-            .parameters
-            .iter()
-            .enumerate()
-            .find(|(i, p)| self.parameters[..*i].iter().any(|q| q.path == p.path))
-        {
-            return Err(Error::usage(
-                label,
-                format!("[parameters] {}: named twice (entry {})", p.path, i + 1),
-            ));
+        let paths: Vec<&str> = self.parameters.iter().map(|p| p.path.as_str()).collect();
+        if let Some((i, path)) = first_repeat(&paths) {
+            return Err(Error::usage(label, format!("[parameters] {path}: named twice (entry {})", i + 1)));
         }
         Ok(())
     }

@@ -9,6 +9,7 @@ use crate::analysis::compare::FIGURES;
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::ingest::IngestOptions;
+use crate::names::first_repeat;
 use crate::sim::Surface;
 
 /// The conditions a road target can name, and the simulated surface of each.
@@ -82,11 +83,7 @@ pub fn read_table(path: &Path) -> Result<Targets> {
             ));
         }
     }
-    if let Some((i, c)) = columns
-        .iter()
-        .enumerate()
-        .find(|(i, c)| columns[..*i].contains(c))
-    {
+    if let Some((i, c)) = first_repeat(&columns) {
         return Err(Error::input(
             &label,
             format!("column `{c}` appears twice (column {})", i + 1),
