@@ -45,23 +45,16 @@ pub fn render(format: Format, c: &Comparison) -> String {
 }
 
 fn table(c: &Comparison) -> String {
-    let mut rows = vec![std::iter::once("condition".to_string()).chain(FIGURES.iter().map(|f| format!("{f} %"))).collect::<Vec<_>>()];
-    for cond in conditions(c.differences) {
-        let mut row = vec![cond.to_string()];
-        row.extend(FIGURES.iter().map(|f| fmt_value(cell(c.differences, cond, f).and_then(|d| d.difference_pct), 2)));
-        rows.push(row);
-    }
-    let widths: Vec<usize> = (0..rows[0].len()).map(|i| rows.iter().map(|r| r[i].chars().count()).max().unwrap_or(0)).collect();
+    let header: Vec<String> = std::iter::once("condition".to_string()).chain(FIGURES.iter().map(|f| format!("{f} %"))).collect();
+    let rows: Vec<Vec<String>> = conditions(c.differences)
+        .into_iter()
+        .map(|cond| {
+            let values = FIGURES.iter().map(|f| fmt_value(cell(c.differences, cond, f).and_then(|d| d.difference_pct), 2));
+            std::iter::once(cond.to_string()).chain(values).collect()
+        })
+        .collect();
     let mut out = String::from("difference_pct = |bench − road| / |road| · 100 (road as reference)\n");
-    for row in &rows {
-        let line: Vec<String> = row
-            .iter()
-            .enumerate()
-            .map(|(i, s)| if i == 0 { format!("{s:<w$}", w = widths[i]) } else { format!("{s:>w$}", w = widths[i]) })
-            .collect();
-        out.push_str(line.join("  ").trim_end());
-        out.push('\n');
-    }
+    out.push_str(&super::table::aligned(&header, &rows));
     for line in audit_lines(c) {
         out.push_str(&line);
         out.push('\n');

@@ -8,8 +8,9 @@ use crate::metrics::{condition_of, event_condition, event_reader_notes, reader_n
 /// Aligned text tables of the stops and of the brake events, then the notes.
 pub struct TableExporter;
 
-/// Columns padded to their widest cell: the first left-aligned, the others right-aligned.
-fn aligned(header: &[String], rows: &[Vec<String>]) -> String {
+/// Columns padded to their widest cell: the first left-aligned, the others right-aligned. The one
+/// aligned-text table writer (metrics, differences).
+pub fn aligned(header: &[String], rows: &[Vec<String>]) -> String {
     let widths: Vec<usize> = (0..header.len())
         .map(|i| rows.iter().map(|r| r[i].chars().count()).chain([header[i].chars().count()]).max().unwrap_or(0))
         .collect();
