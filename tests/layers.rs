@@ -117,6 +117,10 @@ fn imports_point_down_the_layers() {
     let mut seen = 0;
     for file in &files {
         let Some(module) = owner(file) else { continue };
+        // A module's tests in a file of their own are not the library.
+        if file.file_name().is_some_and(|n| n == "tests.rs") {
+            continue;
+        }
         let own = layer_of(&module).unwrap_or_else(|| panic!("{} is in no layer", file.display()));
         let code = library_code(&std::fs::read_to_string(file).unwrap());
         for (offset, used) in named_modules(&code) {

@@ -44,7 +44,9 @@ pub fn render(format: Format, c: &Comparison) -> String {
     }
 }
 
-fn table(c: &Comparison) -> String {
+/// The paper's Table 4 layout as text cells: a row per condition, |difference| in % to two
+/// decimals per figure.
+fn wide(c: &Comparison) -> (Vec<String>, Vec<Vec<String>>) {
     let header: Vec<String> = std::iter::once("condition".to_string()).chain(FIGURES.iter().map(|f| format!("{f} %"))).collect();
     let rows: Vec<Vec<String>> = conditions(c.differences)
         .into_iter()
@@ -53,6 +55,11 @@ fn table(c: &Comparison) -> String {
             std::iter::once(cond.to_string()).chain(values).collect()
         })
         .collect();
+    (header, rows)
+}
+
+fn table(c: &Comparison) -> String {
+    let (header, rows) = wide(c);
     let mut out = String::from("difference_pct = |bench − road| / |road| · 100 (road as reference)\n");
     out.push_str(&super::table::aligned(&header, &rows));
     for line in audit_lines(c) {
@@ -63,14 +70,7 @@ fn table(c: &Comparison) -> String {
 }
 
 fn markdown(c: &Comparison) -> String {
-    let header: Vec<String> = std::iter::once("condition".to_string()).chain(FIGURES.iter().map(|f| format!("{f} %"))).collect();
-    let rows: Vec<Vec<String>> = conditions(c.differences)
-        .into_iter()
-        .map(|cond| {
-            let values = FIGURES.iter().map(|f| fmt_value(cell(c.differences, cond, f).and_then(|d| d.difference_pct), 2));
-            std::iter::once(cond.to_string()).chain(values).collect()
-        })
-        .collect();
+    let (header, rows) = wide(c);
     let numeric: Vec<bool> = (0..header.len()).map(|i| i > 0).collect();
     let mut out = super::markdown::table(&header, &numeric, &rows);
     let audit = audit_lines(c);

@@ -1,7 +1,7 @@
 //! The fit report of `brakeval calibrate`: the Markdown file (and `--format md`) and the
 //! plain-text summary (`--format table`) of a [`Report`].
 
-use crate::analysis::calibrate::{ParamRow, Report, NOT_REACHED};
+use crate::analysis::calibrate::{ParamRow, Report, NOT_REACHED, REPEATS};
 use crate::export::markdown::table as markdown_table;
 
 /// A parameter's standard error as the reports write it.
@@ -105,15 +105,13 @@ pub fn markdown(r: &Report) -> String {
             .map(|c| format!("{c:.3e}"))
             .unwrap_or_else(|| "infinite (JᵀJ singular: standard errors not determined)".into())
     ));
+    let mut conditions: Vec<&str> = r.figures.iter().map(|f| f.condition).collect();
+    conditions.dedup();
     s.push_str(&format!(
-        "- iterations: {}, residual evaluations: {} ({} simulated stops each)\n",
+        "- iterations: {}, residual evaluations: {} ({} simulated stops each: {REPEATS} per condition, their pedal apply times spread)\n",
         r.iterations,
         r.evaluations,
-        {
-            let mut c: Vec<&str> = r.figures.iter().map(|f| f.condition).collect();
-            c.dedup();
-            c.len()
-        }
+        conditions.len() * REPEATS,
     ));
     s.push_str(&format!("- {}\n", r.stop));
     s.push_str(&format!("- wall time: {:.1} s\n", r.wall_time_s));

@@ -64,7 +64,7 @@ pub struct BodyOutputs {
     pub ay_mps2: f64,
 }
 
-/// Lateral position of each wheel (y, left positive) and longitudinal (x, forward from the CG).
+/// Position of each wheel from the CG, m: (x forward, y to the left).
 fn wheel_position(p: &VehicleParams, w: usize) -> (f64, f64) {
     let x = if w < 2 { p.cg_to_front_m } else { -p.cg_to_rear_m };
     let y = if w % 2 == 0 { p.track_m / 2.0 } else { -p.track_m / 2.0 };
