@@ -47,43 +47,107 @@ pub fn first_fall_below(time_s: &[f64], values: &[f64], level: f64, from_s: f64)
 
 /// The time a noisy falling signal passes through `level` after `from_s`: found first on the
 /// smoothed signal, then refined by a straight line fitted to the raw samples within `±fit_s`
-/// (those still above `level / 2`, so that a standstill right after the crossing does not bend the
-/// line). On a straight segment the refinement is exact, and it averages the noise of every
+/// (those above `level / 2`, and none after the smoothed signal falls below it, so that a
+/// standstill right after the crossing does not bend the line). On a straight segment the refinement is exact, and it averages the noise of every
 /// sample in the window instead of taking the first one to dip below.
 pub fn fall_time(time_s: &[f64], raw: &[f64], smooth: &[f64], level: f64, from_s: f64, fit_s: f64) -> Option<f64> {
+    fall_crossing(time_s, raw, smooth, level, from_s, fit_s).map(|c| c.t_s)
+}
+
+/// A level crossing found by [`fall_crossing`], with the straight line that placed it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Crossing {
+    /// When the signal passes through the level, s.
+    pub t_s: f64,
+    /// The line fitted to the raw samples around it (time from the smoothed crossing); `None`
+    /// when there were too few samples, the line did not fall, or it crossed outside its window,
+    /// and the smoothed crossing stands.
+    pub fit: Option<LineFit>,
+}
+
+/// [`fall_time`], with the line it was refined by (for its uncertainty).
+pub fn fall_crossing(time_s: &[f64], raw: &[f64], smooth: &[f64], level: f64, from_s: f64, fit_s: f64) -> Option<Crossing> {
     let t_c = first_fall_below(time_s, smooth, level, from_s)?;
+    let smoothed = Crossing { t_s: t_c, fit: None };
     if fit_s <= 0.0 {
-        return Some(t_c);
+        return Some(smoothed);
     }
     let lo = time_s.partition_point(|&t| t < (t_c - fit_s).max(from_s));
     let hi = time_s.partition_point(|&t| t <= t_c + fit_s);
-    let (mut n, mut st, mut sv) = (0.0, 0.0, 0.0);
-    for i in lo..hi {
-        if raw[i] >= 0.5 * level {
-            n += 1.0;
-            st += time_s[i] - t_c;
-            sv += raw[i];
-        }
+    // The samples still above half the level, and none after the smoothed signal falls below
+    // it: past a standstill right after the crossing, a raw sample that noise lifts above half
+    // the level would tilt the line.
+    let start = time_s.partition_point(|&t| t < t_c);
+    let hi = (start..hi).find(|&i| smooth[i] < 0.5 * level).unwrap_or(hi);
+    let points = (lo..hi).filter(|&i| raw[i] >= 0.5 * level).map(|i| (time_s[i] - t_c, raw[i]));
+    let Some(line) = LineFit::through(points).filter(|l| l.n >= 3) else {
+        return Some(smoothed);
+    };
+    if !(line.slope < 0.0) {
+        return Some(smoothed);
     }
-    if n < 3.0 {
-        return Some(t_c);
-    }
-    let (t_mean, v_mean) = (st / n, sv / n);
-    let (mut stt, mut stv) = (0.0, 0.0);
-    for i in lo..hi {
-        if raw[i] >= 0.5 * level {
-            let dt = time_s[i] - t_c - t_mean;
-            stt += dt * dt;
-            stv += dt * (raw[i] - v_mean);
-        }
-    }
-    let slope = stv / stt;
-    if !(slope < 0.0) {
-        return Some(t_c);
-    }
-    let offset = t_mean + (level - v_mean) / slope;
+    let offset = line.t_mean + (level - line.v_mean) / line.slope;
     // A line that crosses before `from_s` says the signal was at the level there already.
-    Some(if offset.abs() < fit_s { (t_c + offset).max(from_s) } else { t_c })
+    Some(if offset.abs() < fit_s { Crossing { t_s: (t_c + offset).max(from_s), fit: Some(LineFit { origin_s: t_c, ..line }) } } else { smoothed })
+}
+
+/// A least-squares straight line through points, and the sums its uncertainty is made of.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineFit {
+    /// The time the points' times are counted from, s.
+    pub origin_s: f64,
+    /// How many points.
+    pub n: usize,
+    /// Mean time of the points, from `origin_s`, s.
+    pub t_mean: f64,
+    /// Mean value of the points.
+    pub v_mean: f64,
+    /// Slope, value per second.
+    pub slope: f64,
+    /// Σ (t − t̄)², s².
+    pub stt: f64,
+    /// Standard deviation of the points about the line, √(Σ r² / (n − 2)); 0 with two points.
+    pub residual_sigma: f64,
+}
+
+impl LineFit {
+    /// The line through `(t, v)` points (two passes: means first, then centred sums, so that
+    /// nothing is lost to cancellation); `None` with fewer than two points or all at one time.
+    pub fn through(points: impl Iterator<Item = (f64, f64)> + Clone) -> Option<LineFit> {
+        let (mut n, mut st, mut sv) = (0usize, 0.0, 0.0);
+        for (t, v) in points.clone() {
+            n += 1;
+            st += t;
+            sv += v;
+        }
+        if n < 2 {
+            return None;
+        }
+        let (t_mean, v_mean) = (st / n as f64, sv / n as f64);
+        let (mut stt, mut stv, mut svv) = (0.0, 0.0, 0.0);
+        for (t, v) in points {
+            let (dt, dv) = (t - t_mean, v - v_mean);
+            stt += dt * dt;
+            stv += dt * dv;
+            svv += dv * dv;
+        }
+        if !(stt > 0.0) {
+            return None;
+        }
+        let slope = stv / stt;
+        let residual_sigma = if n > 2 { ((svv - slope * stv).max(0.0) / (n - 2) as f64).sqrt() } else { 0.0 };
+        Some(LineFit { origin_s: 0.0, n, t_mean, v_mean, slope, stt, residual_sigma })
+    }
+
+    /// The line's value at `t` (counted as the points' times were).
+    pub fn at(&self, t: f64) -> f64 {
+        self.v_mean + self.slope * (t - self.t_mean)
+    }
+
+    /// The leverage of `t`: the line's variance at `t` in units of one point's, 1/n + (t − t̄)²/Σ(t − t̄)².
+    pub fn leverage(&self, t: f64) -> f64 {
+        1.0 / self.n as f64 + (t - self.t_mean).powi(2) / self.stt
+    }
 }
 
 /// The first time at or after `from_s` where `values` rises to or above `level`, interpolated.
@@ -178,22 +242,19 @@ pub fn moving_average(time_s: &[f64], values: &[f64], half_width_s: f64) -> Vec<
 /// Least-squares straight line through the samples in `[t_from, t_to]`, evaluated at `t_eval`.
 /// `None` with fewer than two samples in the window.
 pub fn linear_fit_at(time_s: &[f64], values: &[f64], t_from: f64, t_to: f64, t_eval: f64) -> Option<f64> {
+    linear_fit(time_s, values, t_from, t_to).map(|line| line.at(t_eval)).or_else(|| {
+        // All points at one time: their mean.
+        let range = time_s.partition_point(|&x| x < t_from)..time_s.partition_point(|&x| x <= t_to);
+        (range.len() >= 2).then(|| values[range.clone()].iter().sum::<f64>() / range.len() as f64)
+    })
+}
+
+/// The least-squares line through the samples with `t_from <= t <= t_to` (absolute times);
+/// `None` with fewer than two samples.
+pub fn linear_fit(time_s: &[f64], values: &[f64], t_from: f64, t_to: f64) -> Option<LineFit> {
     let lo = time_s.partition_point(|&x| x < t_from);
     let hi = time_s.partition_point(|&x| x <= t_to);
-    if hi < lo + 2 {
-        return None;
-    }
-    let count = (hi - lo) as f64;
-    let t_mean = time_s[lo..hi].iter().sum::<f64>() / count;
-    let v_mean = values[lo..hi].iter().sum::<f64>() / count;
-    let (mut stt, mut stv) = (0.0, 0.0);
-    for i in lo..hi {
-        let dt = time_s[i] - t_mean;
-        stt += dt * dt;
-        stv += dt * (values[i] - v_mean);
-    }
-    let slope = if stt > 0.0 { stv / stt } else { 0.0 };
-    Some(v_mean + slope * (t_eval - t_mean))
+    LineFit::through((lo..hi).map(|i| (time_s[i], values[i])))
 }
 
 /// Mean slope over a centred window: `(v(t + h) − v(t − h)) / 2h` at every sample, with `v`

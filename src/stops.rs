@@ -290,6 +290,16 @@ fn onset_candidates(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Re
     ))
 }
 
+/// The signal an interpolated onset was read from: the pedal force, or the highest brake pressure
+/// at each sample; `None` for the other sources.
+pub fn onset_signal(run: &Run, onset: OnsetSource) -> Option<Cow<'_, [f64]>> {
+    match onset {
+        OnsetSource::PedalForce => run.get(Signal::PedalForce).map(Cow::Borrowed),
+        OnsetSource::BrakePressure => highest_pressure(run).map(|(highest, _)| Cow::Owned(highest)),
+        _ => None,
+    }
+}
+
 /// The highest of the brake pressures present at each sample, and which channels they are.
 fn highest_pressure(run: &Run) -> Option<(Vec<f64>, Vec<Signal>)> {
     let pressures: Vec<(Signal, &[f64])> =

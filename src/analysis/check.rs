@@ -63,6 +63,13 @@ pub fn table_of(stops: &[StopMetrics], label: &str) -> Result<Table> {
             values.insert(format!("slip_rms_pct_{w}"), slip.map(|f| f.slip_rms_pct));
             values.insert(format!("slip_optimal_pct_{w}"), slip.map(|f| f.slip_optimal_pct));
         }
+        for f in FIGURES.iter().filter(|f| f.u) {
+            values.insert(f.u_column(), f.uncertainty(s));
+        }
+        for w in Wheel::ALL {
+            values.insert(format!("u_slip_rms_pct_{w}"), s.uncertainty.get(&format!("wheels.{w}.slip_rms_pct")).copied());
+            values.insert(format!("u_slip_optimal_pct_{w}"), s.uncertainty.get(&format!("wheels.{w}.slip_optimal_pct")).copied());
+        }
         // A table holds no NaN or infinity: a cell that is not a number is a null.
         values.values_mut().for_each(|v| *v = v.filter(|v| v.is_finite()));
         rows.push((name, values));
@@ -157,12 +164,13 @@ pub struct Verdict {
     pub note: Option<String>,
 }
 
-/// Check every figure of every condition of the golden table against the actual one.
+/// Check every figure of every condition of the golden table against the actual one. The
+/// standard uncertainties (`u_` columns) are not figures and are not held to the golden table.
 pub fn check(golden: &Table, actual: &Table, tolerances: &Tolerances) -> Vec<Verdict> {
     let mut out = Vec::new();
     for (condition, figures) in golden {
         let found = actual.iter().find(|(c, _)| c == condition).map(|(_, f)| f);
-        for (figure, &g) in figures {
+        for (figure, &g) in figures.iter().filter(|(figure, _)| !figure.starts_with("u_")) {
             let tolerance = tolerances.for_figure(figure);
             let a = found.and_then(|f| f.get(figure).copied().flatten());
             let (pass, note) = match (found, g, a) {

@@ -28,13 +28,17 @@ pub struct ConditionFigures {
     pub condition: String,
     /// Every figure of [`FIGURES`] by key, in its unit; `None` where missing.
     pub values: BTreeMap<&'static str, Option<f64>>,
+    /// The standard uncertainty of those figures that have one (the stop's, or the table's `u_`
+    /// columns), in the figure's unit.
+    pub uncertainty: BTreeMap<&'static str, f64>,
 }
 
 impl ConditionFigures {
     /// The paper's figures of one measured stop.
     pub fn from_stop(stop: &StopMetrics) -> Self {
         let values = paper_figures().iter().map(|f| (f.key, (f.value)(stop))).collect();
-        ConditionFigures { condition: crate::metrics::condition_of(stop), values }
+        let uncertainty = paper_figures().iter().filter_map(|f| f.uncertainty(stop).map(|u| (f.key, u))).collect();
+        ConditionFigures { condition: crate::metrics::condition_of(stop), values, uncertainty }
     }
 }
 
@@ -57,6 +61,7 @@ pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
         .map(|(condition, values)| ConditionFigures {
             condition,
             values: FIGURES.iter().map(|&f| (f, values.get(f).copied().flatten())).collect(),
+            uncertainty: FIGURES.iter().filter_map(|&f| values.get(&format!("u_{f}")).copied().flatten().map(|u| (f, u))).collect(),
         })
         .collect())
 }
@@ -72,6 +77,12 @@ pub struct Difference {
     pub bench: Option<f64>,
     /// The road value (the reference).
     pub road: Option<f64>,
+    /// The bench value's standard uncertainty, when it has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bench_u: Option<f64>,
+    /// The road value's standard uncertainty, when it has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub road_u: Option<f64>,
     /// (bench − road) / |road| · 100
     pub signed_pct: Option<f64>,
     /// |bench − road| / |road| · 100
@@ -118,6 +129,8 @@ pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Res
                 figure,
                 bench: bv,
                 road: rv,
+                bench_u: bv.and(b.uncertainty.get(figure).copied()),
+                road_u: rv.and(r.uncertainty.get(figure).copied()),
                 signed_pct: signed,
                 difference_pct: signed.map(f64::abs),
                 note,

@@ -1,6 +1,7 @@
 //! One row per stop. The first columns are those of the paper's tables
 //! (`condition,braking_time_s,braking_distance_m,mfdd_mps2,adhesion_utilization,slip_rms_pct,slip_optimal_pct`),
-//! so a metrics table lines up with them; everything else follows. Blank cells are nulls.
+//! so a metrics table lines up with them; everything else follows, then the standard
+//! uncertainties (`u_` and the figure's column), then the notes. Blank cells are nulls.
 //!
 //! Brake events are not rows of that table, which `compare` and `check` read back as stops: they
 //! have a table of their own ([`render_events`], `metrics --events-csv FILE`), whose header begins
@@ -36,6 +37,11 @@ impl Exporter for CsvExporter {
             header.push(format!("slip_rms_pct_{w}"));
             header.push(format!("slip_optimal_pct_{w}"));
         }
+        header.extend(FIGURES.iter().filter(|f| f.u).map(|f| f.u_column()));
+        for w in Wheel::ALL {
+            header.push(format!("u_slip_rms_pct_{w}"));
+            header.push(format!("u_slip_optimal_pct_{w}"));
+        }
         header.push("notes".into());
 
         let mut writer = ::csv::Writer::from_writer(Vec::new());
@@ -50,6 +56,11 @@ impl Exporter for CsvExporter {
                 let f = s.wheels.get(&w).copied().flatten();
                 row.push(cell(f.map(|f| f.slip_rms_pct)));
                 row.push(cell(f.map(|f| f.slip_optimal_pct)));
+            }
+            row.extend(FIGURES.iter().filter(|f| f.u).map(|f| cell(f.uncertainty(s))));
+            for w in Wheel::ALL {
+                row.push(cell(s.uncertainty.get(&format!("wheels.{w}.slip_rms_pct")).copied()));
+                row.push(cell(s.uncertainty.get(&format!("wheels.{w}.slip_optimal_pct")).copied()));
             }
             row.push(s.notes.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join(" | "));
             writer.write_record(&row).expect("writing to memory");

@@ -1,7 +1,8 @@
-//! Markdown tables, for reports and pull requests: the stops, then the brake events
-//! (applications released before standstill), then the notes.
+//! Markdown tables, for reports and pull requests: the stops (each figure with ± its standard
+//! uncertainty where it has one), then the brake events (applications released before
+//! standstill), then the notes.
 
-use super::{fmt_value, Exporter, EVENT_COLUMNS};
+use super::{fmt_value, fmt_value_u, Exporter, EVENT_COLUMNS};
 use crate::metrics::figure::summary_figures;
 use crate::metrics::{condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation};
 
@@ -54,7 +55,7 @@ impl Exporter for MarkdownExporter {
                 .iter()
                 .map(|s| {
                     let mut row = vec![condition_of(s), s.stop.to_string(), s.source.to_string()];
-                    row.extend(summary_figures().map(|f| fmt_value((f.value)(s), f.decimals)));
+                    row.extend(summary_figures().map(|f| fmt_value_u((f.value)(s), f.uncertainty(s), f.decimals)));
                     row
                 })
                 .collect();

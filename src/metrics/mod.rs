@@ -13,6 +13,7 @@ pub mod mfdd;
 pub mod notes;
 pub mod sensor;
 pub mod slip;
+pub mod uncertainty;
 
 use std::collections::BTreeMap;
 
@@ -88,8 +89,31 @@ pub struct StopMetrics {
     pub slip_optimal_pct: Option<f64>,
     /// Keyed fl, fr, rl, rr; `null` for a wheel whose figures cannot be computed.
     pub wheels: BTreeMap<Wheel, Option<WheelSlip>>,
+    /// The standard uncertainty (k = 1) of the figures that have one, keyed like them (a wheel's
+    /// as `wheels.fl.slip_rms_pct`), in the figure's unit ([`uncertainty`]). A figure that is
+    /// `null`, or whose uncertainty is not estimated (peak deceleration, coordination time), has
+    /// no entry.
+    #[serde(default)]
+    pub uncertainty: BTreeMap<String, f64>,
     /// Why a figure is null, and what else is worth knowing, keyed by figure.
     pub notes: BTreeMap<String, String>,
+}
+
+impl StopMetrics {
+    /// Drop the uncertainty of every figure that is `null` (a gap voided it, say).
+    pub fn keep_uncertainty_of_figures(&mut self) {
+        let (wheels, present) = (&self.wheels, |key: &str| figure::figure(key).and_then(|f| (f.value)(self)).is_some());
+        let keep: Vec<bool> = self
+            .uncertainty
+            .keys()
+            .map(|key| match key.strip_prefix("wheels.").and_then(|k| k.split_once('.')) {
+                Some((wheel, _)) => wheels.iter().any(|(w, f)| w.name() == wheel && f.is_some()),
+                None => present(key),
+            })
+            .collect();
+        let mut keep = keep.into_iter();
+        self.uncertainty.retain(|_, _| keep.next().unwrap_or(false));
+    }
 }
 
 pub use events::EventMetrics;
@@ -224,8 +248,9 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
         let decel_figures = coordination::compute(&mut ctx, mfdd, mfdd.or(dt.mean_decel_mps2));
         let window = adhesion::window_40_20(&mut ctx);
         let (z_al, k, adhesion_utilization) = adhesion::compute(&mut ctx, window);
-        let wheels = slip::compute(&mut ctx, window);
+        let (wheels, wheels_u) = slip::compute(&mut ctx, window);
         let (slip_rms_pct, slip_optimal_pct) = slip::headline(&mut ctx, &wheels);
+        let slip_u = slip::headline_u(&ctx, &wheels, &wheels_u);
         let mut metrics = StopMetrics {
             file: run.label.clone(),
             stop: i + 1,
@@ -250,9 +275,13 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
             slip_rms_pct,
             slip_optimal_pct,
             wheels,
-            notes: ctx.notes,
+            uncertainty: BTreeMap::new(),
+            notes: BTreeMap::new(),
         };
+        metrics.uncertainty = uncertainty::of_stop(&ctx, &metrics, &wheels_u, slip_u);
+        metrics.notes = ctx.notes;
         gaps::judge_stop(run, &reference, &found, stop, window, cfg).apply_to_stop(&mut metrics);
+        metrics.keep_uncertainty_of_figures();
         stops.push(metrics);
     }
 

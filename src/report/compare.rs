@@ -5,7 +5,7 @@
 use super::{Block, Report, Table};
 use crate::analysis::compare::{cell, conditions, AuditCell, ConditionFigures, Difference, LogInfo, FIGURES};
 use crate::analysis::traces::StopTrace;
-use crate::export::fmt_value;
+use crate::export::{fmt_value, fmt_value_u};
 use crate::metrics::figure::paper_figures;
 use crate::plot;
 
@@ -107,12 +107,17 @@ fn side_by_side(c: &CompareReport) -> Table {
     t.numeric[1] = false;
     for d in c.differences {
         let delta = d.bench.zip(d.road).map(|(b, r)| b - r);
+        // The difference's uncertainty: both sides', independent; with one side's only, that.
+        let delta_u = match (d.bench_u, d.road_u) {
+            (Some(b), Some(r)) => Some(b.hypot(r)),
+            (b, r) => b.or(r),
+        };
         t.row(vec![
             d.condition.clone(),
             format!("`{}`", d.figure),
-            fmt_value(d.bench, 3),
-            fmt_value(d.road, 3),
-            fmt_value(delta, 3),
+            fmt_value_u(d.bench, d.bench_u, 3),
+            fmt_value_u(d.road, d.road_u, 3),
+            fmt_value_u(delta, delta_u, 3),
             fmt_value(d.signed_pct, 2),
             fmt_value(d.difference_pct, 2),
         ]);
@@ -205,6 +210,11 @@ pub fn report(c: &CompareReport) -> Report {
         }
     }
     r.push(Block::Heading("Both sides' figures".into()));
+    if c.differences.iter().any(|d| d.bench_u.is_some() || d.road_u.is_some()) {
+        r.push(Block::Text(
+            "± is the standard uncertainty (k = 1) a stop states for its figure from its log (docs/figures.md, \"Uncertainty\"); the difference's combines both sides'.".into(),
+        ));
+    }
     r.push(Block::Table(side_by_side(c)));
     let notes: Vec<String> =
         c.differences.iter().filter_map(|d| d.note.as_ref().map(|n| format!("{} `{}`: {n}", d.condition, d.figure))).collect();

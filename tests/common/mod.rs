@@ -123,7 +123,11 @@ impl SlipTrace {
 
     /// Share of [a, b] with 10 % ≤ s ≤ 20 %, by integrating the exact trace on a fine grid.
     pub fn optimal_pct(&self, a: f64, b: f64, t_b: f64) -> f64 {
-        let n = 2_000_000;
+        self.optimal_pct_on(a, b, t_b, 2_000_000)
+    }
+
+    /// The same on a grid of `n` points.
+    pub fn optimal_pct_on(&self, a: f64, b: f64, t_b: f64, n: usize) -> f64 {
         let inside = (0..n)
             .filter(|i| {
                 let t = a + (b - a) * (*i as f64 + 0.5) / n as f64;
