@@ -18,6 +18,8 @@ pub enum Command {
     Metrics(cmd::metrics::Args),
     /// Bench against road: both sides' figures and their difference table (the paper's Table 4)
     Compare(cmd::compare::Args),
+    /// Repeated stops grouped by condition (or --by): n, mean, sd, min, max, 95 % interval per figure
+    Summary(cmd::summary::Args),
     /// Golden-table check for CI: exit 0 when every figure is inside its tolerance, 1 when not
     Check(cmd::check::Args),
     /// The paper's conditions simulated, measured and compared, into reports/paper-demo (no input needed)
@@ -44,6 +46,7 @@ pub fn run() -> i32 {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Check(args) => cmd::check::run(args),
+        Command::Summary(args) => cmd::summary::run(args),
         Command::Demo(args) => cmd::demo::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),
         Command::Calibrate(args) => cmd::calibrate::run(args),

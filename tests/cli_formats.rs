@@ -208,8 +208,9 @@ fn markdown_format() {
     let rows: Vec<Vec<String>> = lines[2..].iter().take_while(|l| l.starts_with('|')).map(|l| cells(l)).collect();
     assert_eq!(rows.len(), 2, "one row per stop");
     let v0 = header.iter().position(|h| h == "v0 km/h").unwrap();
-    assert_eq!(rows[0][v0], "60.00");
-    assert_eq!(rows[1][v0], "50.00");
+    // A clean log: v0 exact, its uncertainty 0.
+    assert_eq!(rows[0][v0], "60.00 ± 0");
+    assert_eq!(rows[1][v0], "50.00 ± 0");
     assert!(rows.iter().all(|r| r.len() == header.len()));
 }
 

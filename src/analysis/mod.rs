@@ -2,6 +2,8 @@
 //!
 //! - [`compare`]: bench against road, the difference table and the audit of a printed one;
 //! - [`check`]: a metrics table against a golden one, within tolerances;
+//! - [`summary`]: repeated stops grouped, with n, mean, spread and the 95 % interval; [`inputs`]:
+//!   the logs, tables and directories a campaign command reads;
 //! - [`traces`]: the time series of a stop that the plots draw;
 //! - [`calibrate`]: simulator parameters fitted to target figures;
 //! - [`demo`]: the embedded default run, simulated, measured and compared.
@@ -10,6 +12,8 @@
 pub mod calibrate;
 pub mod check;
 pub mod compare;
+pub mod inputs;
 #[cfg(feature = "sim")]
 pub mod demo;
+pub mod summary;
 pub mod traces;

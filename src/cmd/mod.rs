@@ -8,4 +8,5 @@ pub mod inspect;
 pub mod metrics;
 pub mod options;
 pub mod simulate;
+pub mod summary;
 pub mod values;
