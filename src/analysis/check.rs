@@ -18,8 +18,17 @@ pub type Table = Vec<(String, BTreeMap<String, Option<f64>>)>;
 /// Columns that are text, not figures.
 const TEXT_COLUMNS: [&str; 6] = ["condition", "file", "source", "onset", "slip_wheel", "notes"];
 
-/// Parse a metrics table (CSV with a `condition` column) from text.
+/// Parse a golden metrics table (CSV with a `condition` column, one row per condition) from text.
 pub fn parse_table(text: &str, label: &str) -> Result<Table> {
+    let rows = parse_rows(text, label)?;
+    if let Some((i, name)) = first_repeat(&conditions(&rows)) {
+        return Err(Error::input(label, format!("row {}: condition {name} appears twice; a golden table has one row per condition", i + 2)));
+    }
+    Ok(rows)
+}
+
+/// Parse a metrics table's rows, a condition on several rows (repeated stops) allowed.
+pub fn parse_rows(text: &str, label: &str) -> Result<Table> {
     let mut reader = csv::Reader::from_reader(text.as_bytes());
     let header = reader.headers().map_err(|e| Error::input(label, format!("cannot read the header: {e}")).caused_by(e))?.clone();
     let condition = header.iter().position(|h| h.trim() == "condition").ok_or_else(|| Error::input(label, "the table has no condition column"))?;
@@ -40,9 +49,6 @@ pub fn parse_table(text: &str, label: &str) -> Result<Table> {
             values.insert(h.to_string(), value);
         }
         rows.push((record.get(condition).unwrap_or("").trim().to_string(), values));
-    }
-    if let Some((i, name)) = first_repeat(&conditions(&rows)) {
-        return Err(Error::input(label, format!("row {}: condition {name} appears twice; a golden table has one row per condition", i + 2)));
     }
     if rows.is_empty() {
         return Err(Error::input(label, "the table has no rows"));

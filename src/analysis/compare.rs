@@ -51,7 +51,9 @@ pub fn is_table(path: &Path) -> bool {
 
 /// Read a metrics table: a `condition` column and any of [`FIGURES`]; blank cells are nulls.
 pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
-    let table = crate::analysis::check::read_table(path)?;
+    let label = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
+    let table = crate::analysis::check::parse_rows(&text, &label)?;
     let has_figures = table.iter().any(|(_, values)| FIGURES.iter().any(|f| values.contains_key(*f)));
     if !has_figures {
         return Err(Error::input(path.display().to_string(), format!("the table has none of the figure columns {}", FIGURES.join(", "))));

@@ -1,6 +1,7 @@
 //! What is worked out from the figures of many stops: numbers only, no formatting.
 //!
 //! - [`compare`]: bench against road, the difference table and the audit of a printed one;
+//!   [`repeats`]: the same over repeated stops, with Welch's interval of each difference;
 //! - [`check`]: a metrics table against a golden one, within tolerances;
 //! - [`summary`]: repeated stops grouped, with n, mean, spread and the 95 % interval; [`inputs`]:
 //!   the logs, tables and directories a campaign command reads;
@@ -13,6 +14,7 @@ pub mod calibrate;
 pub mod check;
 pub mod compare;
 pub mod inputs;
+pub mod repeats;
 #[cfg(feature = "sim")]
 pub mod demo;
 pub mod summary;

@@ -16,9 +16,10 @@ use rayon::prelude::*;
 
 use brakeval::output::stdout::print;
 use brakeval::analysis::compare::{self, LogInfo, Side};
+use brakeval::analysis::repeats;
 use brakeval::error::{Error, Result};
 use brakeval::report::compare::{self as compare_report, CompareReport};
-use brakeval::export::differences::{render, Comparison};
+use brakeval::export::differences::{render, repeats_csv, Comparison};
 use brakeval::export::Format;
 use brakeval::run::Source;
 use brakeval::analysis::traces::StopTrace;
@@ -55,20 +56,23 @@ writes that one output instead.";
 #[command(after_help = EXAMPLES)]
 pub struct Args {
     /// The bench side: a log or a metrics table
-    #[arg(required_unless_present = "bench_logs", conflicts_with = "bench_logs")]
+    #[arg(required_unless_present_any = ["bench_logs", "manifest"], conflicts_with = "bench_logs")]
     pub bench: Option<PathBuf>,
     /// The road side (the reference): a log or a metrics table
-    #[arg(required_unless_present = "road_logs", conflicts_with = "road_logs")]
+    #[arg(required_unless_present_any = ["road_logs", "manifest"], conflicts_with = "road_logs")]
     pub road: Option<PathBuf>,
-    /// Several bench logs or tables, one per condition
+    /// Several bench logs or tables: one per condition, or repeats of conditions
     #[arg(long = "bench", value_name = "BENCH", num_args = 1.., requires = "road_logs")]
     pub bench_logs: Vec<PathBuf>,
-    /// The road logs or tables, in the same order
+    /// The road logs or tables (paired with --bench by position when --conditions names them)
     #[arg(long = "road", value_name = "ROAD", num_args = 1.., requires = "bench_logs")]
     pub road_logs: Vec<PathBuf>,
     /// Names of the conditions, in the order of --bench/--road (default: from the logs' metadata)
     #[arg(long, value_name = "NAME", num_args = 1..)]
     pub conditions: Vec<String>,
+    /// A manifest (CSV: side,condition,file) naming the files of both sides, instead of --bench/--road
+    #[arg(long, value_name = "FILE.csv", conflicts_with_all = ["bench", "road", "bench_logs", "road_logs"])]
+    pub manifest: Option<PathBuf>,
     /// A printed difference table (Table 4 layout) to audit against the computed one
     #[arg(long, value_name = "TABLE.csv")]
     pub printed: Option<PathBuf>,
@@ -121,58 +125,113 @@ fn side_settings(eval: &EvalArgs, map: Option<&std::path::Path>, mu: Option<f64>
     Ok(Settings { ingest: eval.ingest(map)?, metrics })
 }
 
-/// Several files per side, paired by position; the conditions named by --conditions or by the
-/// files themselves.
-fn sides(args: &Args, traced: bool) -> Result<(Side, Side)> {
-    let bench_settings = side_settings(&args.eval, args.bench_map.as_deref(), args.bench_mu, "--bench-mu")?;
-    let road_settings = side_settings(&args.eval, args.road_map.as_deref(), args.road_mu, "--road-mu")?;
-    let side_pair = |b: &std::path::Path, r: &std::path::Path| {
-        rayon::join(|| side(b, Source::Bench, &bench_settings, traced), || side(r, Source::Road, &road_settings, traced))
-    };
-    if let (Some(b), Some(r)) = (&args.bench, &args.road) {
-        let (bs, rs) = side_pair(b, r);
-        return Ok((bs?, rs?));
+/// The files of a campaign: each with its side and, when named, its condition.
+struct Job {
+    source: Source,
+    path: PathBuf,
+    condition: Option<String>,
+}
+
+/// The jobs of `--bench`/`--road` (paired by position when `--conditions` names them) or of a
+/// manifest.
+fn jobs(args: &Args) -> Result<Vec<Job>> {
+    if let Some(manifest) = &args.manifest {
+        return read_manifest(manifest);
     }
     let (bench_files, road_files) = (&args.bench_logs, &args.road_logs);
-    if bench_files.len() != road_files.len() {
-        return Err(Error::usage(
-            "--bench/--road",
-            format!("{} bench and {} road files: they pair up one to one", bench_files.len(), road_files.len()),
-        ));
+    if !args.conditions.is_empty() {
+        if bench_files.len() != road_files.len() {
+            return Err(Error::usage(
+                "--bench/--road",
+                format!("{} bench and {} road files: with --conditions they pair up one to one", bench_files.len(), road_files.len()),
+            ));
+        }
+        if args.conditions.len() != bench_files.len() {
+            return Err(Error::usage("--conditions", format!("{} names for {} pairs", args.conditions.len(), bench_files.len())));
+        }
     }
-    if !args.conditions.is_empty() && args.conditions.len() != bench_files.len() {
-        return Err(Error::usage("--conditions", format!("{} names for {} pairs", args.conditions.len(), bench_files.len())));
+    let side = |source: Source, files: &[PathBuf]| -> Vec<Job> {
+        files.iter().enumerate().map(|(i, p)| Job { source, path: p.clone(), condition: args.conditions.get(i).cloned() }).collect()
+    };
+    Ok(side(Source::Bench, bench_files).into_iter().chain(side(Source::Road, road_files)).collect())
+}
+
+/// A manifest: CSV with the columns `side` (bench or road), `file` (relative to the manifest)
+/// and optionally `condition` (blank: the log's own).
+fn read_manifest(path: &std::path::Path) -> Result<Vec<Job>> {
+    let label = path.display().to_string();
+    let mut reader = ::csv::Reader::from_path(path).map_err(|e| Error::usage(&label, format!("cannot read the manifest: {e}")))?;
+    let header: Vec<String> = reader.headers().map_err(|e| Error::usage(&label, format!("cannot read the manifest's header: {e}")))?.iter().map(|h| h.trim().to_string()).collect();
+    let column = |name: &str| header.iter().position(|h| h == name);
+    let (Some(side_col), Some(file_col)) = (column("side"), column("file")) else {
+        return Err(Error::usage(&label, "a manifest needs the columns side and file (and may have condition)"));
+    };
+    let condition_col = column("condition");
+    let base = path.parent().unwrap_or(std::path::Path::new(""));
+    let mut jobs = Vec::new();
+    for (i, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| Error::usage(&label, format!("row {}: {e}", i + 2)))?;
+        let source = match record.get(side_col).map(str::trim) {
+            Some("bench") => Source::Bench,
+            Some("road") => Source::Road,
+            other => return Err(Error::usage(&label, format!("row {}: side `{}` is neither bench nor road", i + 2, other.unwrap_or("")))),
+        };
+        let file = record.get(file_col).map(str::trim).unwrap_or("");
+        if file.is_empty() {
+            return Err(Error::usage(&label, format!("row {}: no file", i + 2)));
+        }
+        let condition = condition_col.and_then(|c| record.get(c)).map(str::trim).filter(|c| !c.is_empty()).map(String::from);
+        jobs.push(Job { source, path: base.join(file), condition });
     }
-    // Every file of every pair is read and evaluated in parallel; the pairs keep their order.
-    let bar = brakeval::output::progress::bar(2 * bench_files.len(), "logs");
-    let evaluated: Vec<Result<(Side, Side)>> = bench_files
+    if jobs.is_empty() {
+        return Err(Error::usage(&label, "the manifest names no files"));
+    }
+    Ok(jobs)
+}
+
+/// Both sides' figures: one file each, or a campaign of files (several per side, repeats of a
+/// condition included), read in parallel. A campaign file that cannot be read is returned as an
+/// error beside the others' figures, which are still compared.
+fn sides(args: &Args, traced: bool) -> Result<(Side, Side, Vec<Error>)> {
+    let bench_settings = side_settings(&args.eval, args.bench_map.as_deref(), args.bench_mu, "--bench-mu")?;
+    let road_settings = side_settings(&args.eval, args.road_map.as_deref(), args.road_mu, "--road-mu")?;
+    let settings = |source: Source| if source == Source::Bench { &bench_settings } else { &road_settings };
+    if let (Some(b), Some(r)) = (&args.bench, &args.road) {
+        let (bs, rs) = rayon::join(|| side(b, Source::Bench, &bench_settings, traced), || side(r, Source::Road, &road_settings, traced));
+        return Ok((bs?, rs?, Vec::new()));
+    }
+    let jobs = jobs(args)?;
+    // Every file is read and evaluated in parallel; each side keeps the order given.
+    let bar = brakeval::output::progress::bar(jobs.len(), "logs");
+    let evaluated: Vec<Result<Side>> = jobs
         .par_iter()
-        .zip(road_files.par_iter())
-        .map(|(b, r)| {
-            let (bs, rs) = side_pair(b, r);
-            bar.inc(2);
-            Ok((bs?, rs?))
+        .map(|job| {
+            let result = side(&job.path, job.source, settings(job.source), traced);
+            bar.inc(1);
+            result
         })
         .collect();
     bar.finish_and_clear();
-    let mut bench = Side::default();
-    let mut road = Side::default();
-    for (i, pair) in evaluated.into_iter().enumerate() {
-        let (mut bs, mut rs) = pair?;
-        if let Some(name) = args.conditions.get(i) {
-            if bs.figures.len() != 1 || rs.figures.len() != 1 {
+    let (mut bench, mut road, mut errors) = (Side::default(), Side::default(), Vec::new());
+    for (job, result) in jobs.iter().zip(evaluated) {
+        let mut s = match result {
+            Ok(s) => s,
+            Err(e) => {
+                errors.push(e);
+                continue;
+            }
+        };
+        if let Some(name) = &job.condition {
+            if s.figures.len() != 1 {
                 return Err(Error::usage("--conditions", "names conditions of logs (one stop each), not of tables"));
             }
-            for s in [&mut bs, &mut rs] {
-                s.figures[0].condition = name.clone();
-                s.traces.iter_mut().for_each(|t| t.condition = name.clone());
-                s.logs.iter_mut().for_each(|l| l.conditions = vec![name.clone()]);
-            }
+            s.figures[0].condition = name.clone();
+            s.traces.iter_mut().for_each(|t| t.condition = name.clone());
+            s.logs.iter_mut().for_each(|l| l.conditions = vec![name.clone()]);
         }
-        bench.extend(bs);
-        road.extend(rs);
+        if job.source == Source::Bench { bench.extend(s) } else { road.extend(s) }
     }
-    Ok((bench, road))
+    Ok((bench, road, errors))
 }
 
 /// The flags given that no log takes, when a side (or both) is metrics tables only.
@@ -196,7 +255,10 @@ fn unused_flags(args: &Args, bench_has_logs: bool, road_has_logs: bool) -> Vec<&
 
 pub fn run(args: Args) -> Result<i32> {
     let report_dir = args.output.as_deref().filter(|p| !is_output_file(p));
-    let (bench_side, road_side) = sides(&args, report_dir.is_some())?;
+    let (bench_side, road_side, failed) = sides(&args, report_dir.is_some())?;
+    for e in &failed {
+        note!("brakeval: error: {e}");
+    }
     let (bench_logs, road_logs) = (!bench_side.logs.is_empty(), !road_side.logs.is_empty());
     let tables_only = match (bench_logs, road_logs) {
         (false, false) => "both sides are",
@@ -204,11 +266,25 @@ pub fn run(args: Args) -> Result<i32> {
         _ => "the road side is",
     };
     warn_unused(&unused_flags(&args, bench_logs, road_logs), tables_only);
-    let (bench, road) = (&bench_side.figures, &road_side.figures);
+    // Repeats of a condition: each side's mean per condition, and Welch's interval of each
+    // difference over them.
+    let over_repeats = repeats::has_repeats(&bench_side.figures, &road_side.figures)
+        .then(|| repeats::differences(&bench_side.figures, &road_side.figures));
+    let (bench_means, road_means);
+    let (bench, road) = if over_repeats.is_some() {
+        (bench_means, road_means) = (repeats::means(&bench_side.figures), repeats::means(&road_side.figures));
+        (&bench_means, &road_means)
+    } else {
+        (&bench_side.figures, &road_side.figures)
+    };
     let differences = compare::differences(bench, road)?;
     let printed = args.printed.as_deref().map(compare::read_table).transpose()?;
     let audit = printed.as_ref().map(|p| compare::audit(&differences, p, 0.01));
-    let comparison = Comparison { differences: &differences, audit: audit.as_ref().map(|(n, cells)| (*n, cells.as_slice())) };
+    let comparison = Comparison {
+        differences: &differences,
+        audit: audit.as_ref().map(|(n, cells)| (*n, cells.as_slice())),
+        repeats: over_repeats.as_deref(),
+    };
     let text = render(args.format.into(), &comparison);
     match (report_dir, &args.output) {
         (Some(dir), _) => {
@@ -230,8 +306,12 @@ pub fn run(args: Args) -> Result<i32> {
                 tables: &tables,
                 traces: &traces,
                 warnings: &warnings,
+                repeats: over_repeats.as_deref().map(|r| (r, bench_side.figures.as_slice(), road_side.figures.as_slice())),
             };
-            let csv = [("differences.csv".to_string(), render(Format::Csv, &comparison))];
+            let mut csv = vec![("differences.csv".to_string(), render(Format::Csv, &comparison))];
+            if let Some(r) = &over_repeats {
+                csv.push(("repeats.csv".to_string(), repeats_csv(r)));
+            }
             write_report_dir(dir, &compare_report::report(&content), &csv)?;
             print(&text)?;
             note!("brakeval: wrote the report to {} (report.md, index.html, plots/)", dir.display());
@@ -239,5 +319,5 @@ pub fn run(args: Args) -> Result<i32> {
         (None, Some(path)) => atomic_write_text(path, &text)?,
         (None, None) => print(&text)?,
     }
-    Ok(0)
+    Ok(if failed.is_empty() { 0 } else { 2 })
 }

@@ -68,7 +68,7 @@ pub fn run(args: Args) -> Result<i32> {
     let mut tables = vec![
         ("table3_road.csv".to_string(), out::figures_csv(&demo.road)),
         ("table2_bench.csv".to_string(), out::figures_csv(&demo.bench)),
-        ("table4_difference_pct.csv".to_string(), render(Format::Csv, &Comparison { differences: &demo.differences, audit: None })),
+        ("table4_difference_pct.csv".to_string(), render(Format::Csv, &Comparison { differences: &demo.differences, audit: None, repeats: None })),
         ("inertia_modes.csv".to_string(), out::modes_csv(&demo)),
     ];
     // Without the schedule, an earlier run's FTP-75 table and plot are kept, and the report shows

@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use super::{fmt_value, Format};
 use crate::analysis::compare::{cell, conditions, AuditCell, Difference, FIGURES};
+use crate::analysis::repeats::RepeatDifference;
 
 /// What `compare` reports.
 pub struct Comparison<'a> {
@@ -13,6 +14,86 @@ pub struct Comparison<'a> {
     pub differences: &'a [Difference],
     /// Cells compared with a printed table, and those that disagree.
     pub audit: Option<(usize, &'a [AuditCell])>,
+    /// With repeated stops, each difference over them, with its interval (Welch).
+    pub repeats: Option<&'a [RepeatDifference]>,
+}
+
+/// The differences over repeats as text cells: condition, figure, n and mean of each side,
+/// bench − road, its 95 % interval and whether it excludes zero.
+pub fn repeat_cells(repeats: &[RepeatDifference]) -> (Vec<String>, Vec<Vec<String>>) {
+    let header = ["condition", "figure", "n bench", "n road", "bench mean", "road mean", "bench − road", "95 % interval", "excludes 0"];
+    let rows = repeats
+        .iter()
+        .filter(|d| d.bench.is_some() || d.road.is_some())
+        .map(|d| {
+            let decimals = crate::metrics::figure::figure(d.figure).map_or(3, |f| f.decimals + 1);
+            vec![
+                d.condition.clone(),
+                d.figure.to_string(),
+                d.bench.map_or("0".into(), |s| s.n.to_string()),
+                d.road.map_or("0".into(), |s| s.n.to_string()),
+                fmt_value(d.bench.map(|s| s.mean), decimals),
+                fmt_value(d.road.map(|s| s.mean), decimals),
+                fmt_value(d.difference, decimals),
+                d.ci95.map_or("—".to_string(), |(lo, hi)| format!("{lo:.decimals$} … {hi:.decimals$}")),
+                match d.excludes_zero {
+                    Some(true) => "yes".into(),
+                    Some(false) => "no".into(),
+                    None => "—".into(),
+                },
+            ]
+        })
+        .collect();
+    (header.map(String::from).to_vec(), rows)
+}
+
+/// What the text layouts say under the table of repeats: why an interval is missing.
+/// One line per condition and reason, naming the figures it holds for.
+pub fn repeat_notes(repeats: &[RepeatDifference]) -> Vec<String> {
+    let mut grouped: Vec<(&str, &str, Vec<&str>)> = Vec::new();
+    for d in repeats.iter().filter(|d| d.ci95.is_none()) {
+        let Some(note) = d.note.as_deref() else { continue };
+        match grouped.iter_mut().find(|(c, n, _)| *c == d.condition && *n == note) {
+            Some((_, _, figures)) => figures.push(d.figure),
+            None => grouped.push((&d.condition, note, vec![d.figure])),
+        }
+    }
+    grouped.into_iter().map(|(condition, note, figures)| format!("{condition} ({}): {note}", figures.join(", "))).collect()
+}
+
+const REPEATS_TITLE: &str = "Over repeats: each side's mean, and the 95 % interval of bench − road (Welch)";
+
+/// The differences over repeats as CSV: a row per condition and figure, both sides' n, mean and
+/// sd, the difference, its standard error, degrees of freedom and interval, and the note.
+pub fn repeats_csv(repeats: &[RepeatDifference]) -> String {
+    let mut w = ::csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "condition", "figure", "bench_n", "bench_mean", "bench_sd", "road_n", "road_mean", "road_sd", "difference", "standard_error", "dof", "ci95_low",
+        "ci95_high", "excludes_zero", "note",
+    ])
+    .expect("writing to memory");
+    let full = |v: Option<f64>| v.filter(|v| v.is_finite()).map(|v| v.to_string()).unwrap_or_default();
+    for d in repeats {
+        w.write_record([
+            d.condition.clone(),
+            d.figure.to_string(),
+            d.bench.map_or("0".into(), |s| s.n.to_string()),
+            full(d.bench.map(|s| s.mean)),
+            full(d.bench.and_then(|s| s.sd)),
+            d.road.map_or("0".into(), |s| s.n.to_string()),
+            full(d.road.map(|s| s.mean)),
+            full(d.road.and_then(|s| s.sd)),
+            full(d.difference),
+            full(d.standard_error),
+            full(d.dof),
+            full(d.ci95.map(|c| c.0)),
+            full(d.ci95.map(|c| c.1)),
+            d.excludes_zero.map(|e| e.to_string()).unwrap_or_default(),
+            d.note.clone().unwrap_or_default(),
+        ])
+        .expect("writing to memory");
+    }
+    String::from_utf8(w.into_inner().expect("flushing to memory")).expect("UTF-8")
 }
 
 fn audit_lines(c: &Comparison) -> Vec<String> {
@@ -66,6 +147,14 @@ fn table(c: &Comparison) -> String {
         out.push_str(&line);
         out.push('\n');
     }
+    if let Some(repeats) = c.repeats {
+        let (header, rows) = repeat_cells(repeats);
+        out.push_str(&format!("\n{REPEATS_TITLE}\n"));
+        out.push_str(&super::table::aligned(&header, &rows));
+        for note in repeat_notes(repeats) {
+            out.push_str(&format!("  {note}\n"));
+        }
+    }
     out
 }
 
@@ -78,6 +167,19 @@ fn markdown(c: &Comparison) -> String {
         out.push('\n');
         for line in audit {
             out.push_str(&format!("{}\n", line.trim_start().replace("  ", "")));
+        }
+    }
+    if let Some(repeats) = c.repeats {
+        let (header, rows) = repeat_cells(repeats);
+        let numeric: Vec<bool> = (0..header.len()).map(|i| (2..8).contains(&i)).collect();
+        out.push_str(&format!("\n{REPEATS_TITLE}:\n\n"));
+        out.push_str(&super::markdown::table(&header, &numeric, &rows));
+        let notes = repeat_notes(repeats);
+        if !notes.is_empty() {
+            out.push('\n');
+            for note in notes {
+                out.push_str(&format!("- {}\n", super::markdown::text(&note)));
+            }
         }
     }
     out
@@ -103,6 +205,8 @@ struct Document<'a> {
     differences: &'a [Difference],
     #[serde(skip_serializing_if = "Option::is_none")]
     audit: Option<AuditDocument<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    repeats: Option<&'a [RepeatDifference]>,
 }
 
 #[derive(Serialize)]
@@ -118,6 +222,7 @@ fn json(c: &Comparison) -> String {
         reference: "road",
         differences: c.differences,
         audit: c.audit.map(|(compared, disagreeing)| AuditDocument { compared, disagreeing }),
+        repeats: c.repeats,
     };
     let mut out = serde_json::to_string_pretty(&doc).expect("differences serialise");
     out.push('\n');

@@ -77,6 +77,16 @@ pub struct Bars {
     pub series: Vec<(String, Rgb, Vec<Option<f64>>)>,
 }
 
+/// Strips of points over categories: for each category, each series' values as dots side by
+/// side (a strip per series), with a short bar at their mean: the spread of repeats at a glance.
+#[derive(Debug, Clone)]
+pub struct Strips {
+    /// The categories' labels along x.
+    pub categories: Vec<String>,
+    /// Each series' legend entry, colour and values per category.
+    pub series: Vec<(String, Rgb, Vec<Vec<f64>>)>,
+}
+
 /// What a panel draws.
 #[derive(Debug, Clone)]
 pub enum Content {
@@ -84,6 +94,8 @@ pub enum Content {
     Lines(Vec<Line>),
     /// Grouped bars over categories.
     Bars(Bars),
+    /// Strips of points over categories.
+    Strips(Strips),
 }
 
 /// One chart of a figure: a title, labelled axes, shaded bands, lines or bars, and a legend.
@@ -141,7 +153,7 @@ impl Panel {
 pub fn share_x(panels: &mut [Panel]) {
     let xs = panels.iter().flat_map(|p| match &p.content {
         Content::Lines(lines) => lines.iter().flat_map(|l| l.points.iter().map(|q| q.0)).collect::<Vec<_>>(),
-        Content::Bars(_) => Vec::new(),
+        Content::Bars(_) | Content::Strips(_) => Vec::new(),
     });
     let range = extent(xs, 0.0);
     for p in panels {
@@ -199,6 +211,7 @@ pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &Figure) 
         match &panel.content {
             Content::Lines(lines) => draw_lines(&area, panel, lines)?,
             Content::Bars(bars) => draw_bars(&area, panel, bars)?,
+            Content::Strips(strips) => draw_strips(&area, panel, strips)?,
         }
     }
     Ok(())
@@ -353,6 +366,48 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, b
         chart.draw_series(nulls)?;
     }
     chart.draw_series(LineSeries::new([(-0.5, 0.0), (n - 0.5, 0.0)], &BLACK))?;
+    legend(&mut chart, panel.legend)
+}
+
+fn draw_strips<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, strips: &Strips) -> DrawResult<DB::ErrorType> {
+    let n = strips.categories.len().max(1) as f64;
+    let values = strips.series.iter().flat_map(|s| s.2.iter().flatten().copied());
+    let (y0, y1) = panel.y_range.unwrap_or_else(|| extent(values, 0.12));
+    let mut chart = ChartBuilder::on(area)
+        .caption(panel.title.as_str(), (FONT, 15))
+        .margin(10)
+        .x_label_area_size(42)
+        .y_label_area_size(58)
+        .build_cartesian_2d(-0.5..(n - 0.5), y0..y1)?;
+    style_mesh(&mut chart, panel, Some(&strips.categories))?;
+    let group_width = 0.7;
+    let width = group_width / strips.series.len().max(1) as f64;
+    for (k, (name, color, per_category)) in strips.series.iter().enumerate() {
+        let style = rgb(*color).filled();
+        let centre = |i: usize| i as f64 - group_width / 2.0 + (k as f64 + 0.5) * width;
+        // The dots of a strip spread a little across it, in their order, so that equal values stay apart.
+        let dots: Vec<_> = per_category
+            .iter()
+            .enumerate()
+            .flat_map(|(i, values)| {
+                let count = values.len().max(1) as f64;
+                values.iter().enumerate().filter(|(_, v)| v.is_finite()).map(move |(j, &v)| {
+                    let spread = if count > 1.0 { (j as f64 / (count - 1.0) - 0.5) * 0.5 * width } else { 0.0 };
+                    Circle::new((centre(i) + spread, v), 4, style)
+                })
+            })
+            .collect();
+        chart.draw_series(dots)?.label(name.as_str()).legend(move |(x, y)| Circle::new((x + 9, y), 4, style));
+        for (i, values) in per_category.iter().enumerate() {
+            let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+            if finite.is_empty() {
+                continue;
+            }
+            let mean = finite.iter().sum::<f64>() / finite.len() as f64;
+            let bar = ShapeStyle::from(&rgb(*color)).stroke_width(2);
+            chart.draw_series(LineSeries::new([(centre(i) - 0.4 * width, mean), (centre(i) + 0.4 * width, mean)], bar))?;
+        }
+    }
     legend(&mut chart, panel.legend)
 }
 

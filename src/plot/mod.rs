@@ -7,6 +7,7 @@ pub mod chart;
 pub mod cycle_torque;
 pub mod difference_bars;
 pub mod drum_speeds;
+pub mod repeats;
 pub mod slip;
 pub mod speed_overlay;
 pub mod wheel_speed;

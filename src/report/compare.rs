@@ -4,7 +4,9 @@
 
 use super::{Block, Report, Table};
 use crate::analysis::compare::{cell, conditions, AuditCell, ConditionFigures, Difference, LogInfo, FIGURES};
+use crate::analysis::repeats::RepeatDifference;
 use crate::analysis::traces::StopTrace;
+use crate::export::differences::{repeat_cells, repeat_notes};
 use crate::export::{fmt_value, fmt_value_u};
 use crate::metrics::figure::paper_figures;
 use crate::plot;
@@ -27,6 +29,9 @@ pub struct CompareReport<'a> {
     pub traces: &'a [(StopTrace, StopTrace)],
     /// Warnings about the inputs (a log whose metadata names the other side), shown first.
     pub warnings: &'a [String],
+    /// With repeated stops: each difference over them, and each side's stops (a row per stop)
+    /// that `bench` and `road` are the means of.
+    pub repeats: Option<(&'a [RepeatDifference], &'a [ConditionFigures], &'a [ConditionFigures])>,
 }
 
 /// File-name-safe, distinct names for conditions' plots: letters, digits and '-' kept, the rest
@@ -186,8 +191,30 @@ pub fn report(c: &CompareReport) -> Report {
         }
     }
     r.push(Block::Heading("Differences (the layout of the paper's Table 4)".into()));
+    if c.repeats.is_some() {
+        r.push(Block::Text("A condition was repeated: each side's figure is the mean of its repeats; their spread and the interval of each difference follow under \"Over repeats\".".into()));
+    }
     r.push(Block::Table(report_table(c.differences)));
     r.push(difference_plot(c.differences));
+    if let Some((repeats, bench, road)) = c.repeats {
+        r.push(Block::Heading("Over repeats".into()));
+        r.push(Block::Text(
+            "Each side's mean over its repeats of a condition, and the 95 % interval of bench − road by Welch's t (unequal variances). Where the interval leaves 0 out, the bench and the road differ by more than their stops scatter.".into(),
+        ));
+        let (header, rows) = repeat_cells(repeats);
+        let mut t = Table::new(header);
+        t.numeric = (0..t.numeric.len()).map(|i| (2..8).contains(&i)).collect();
+        for row in rows {
+            t.row(row);
+        }
+        r.push(Block::Table(t));
+        let notes = repeat_notes(repeats);
+        if !notes.is_empty() {
+            r.push(Block::List(notes));
+        }
+        let names: Vec<String> = conditions.iter().map(|c| c.to_string()).collect();
+        r.push(Block::figure("repeats", "Each stop's figure per side and condition; the bar is the side's mean.", plot::repeats::figure(&names, bench, road)));
+    }
     if let Some((compared, cells)) = c.audit {
         r.push(Block::Subheading("The printed difference table, audited".into()));
         r.push(Block::Text(format!(
