@@ -126,9 +126,14 @@ fn several_conditions_at_once_pair_by_position_and_take_their_names() {
     // Without names, the logs' own conditions pair them.
     let out = brakeval(&["compare", "--bench", f[0], f[1], "--road", f[2], f[3], "--format", "csv"]);
     assert_eq!(out.stdout.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect::<Vec<_>>(), ["high", "low"]);
-    let out = brakeval(&["compare", "--bench", f[0], "--road", f[2], f[3]]);
+    // Named, the files pair up one to one.
+    let out = brakeval(&["compare", "--bench", f[0], "--road", f[2], f[3], "--conditions", "dry", "ptfe"]);
     assert_eq!(out.status, 2);
     assert!(out.stderr.contains("pair up one to one"), "{}", out.stderr);
+    // Unnamed, a condition on one side only is named.
+    let out = brakeval(&["compare", "--bench", f[0], "--road", f[2], f[3]]);
+    assert_eq!(out.status, 2);
+    assert!(out.stderr.contains("conditions low are on one side only"), "{}", out.stderr);
     // Sides swapped: compared all the same, with a warning naming the file.
     let out = brakeval(&["compare", f[2], f[0]]);
     assert_eq!(out.status, 0, "{}", out.stderr);

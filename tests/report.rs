@@ -207,14 +207,15 @@ fn condition_names_that_clash_as_file_names_get_distinct_plots() {
     assert!(names.iter().any(|n| n == "slip_road_dry_a") && names.iter().any(|n| n == "slip_road_Dry_a-2"), "{names:?}");
 }
 
+/// Two pairs named alike are two repeats of one condition: compared over them, not refused.
 #[test]
-fn a_condition_named_twice_is_an_error() {
+fn a_condition_named_twice_is_compared_over_its_repeats() {
     let dir = scratch();
     let (b1, r1) = simulated_pair(dir.path(), "high");
     let (b2, r2) = simulated_pair(dir.path(), "low");
     let r = brakeval(&["compare", "--bench", path_str(&b1), path_str(&b2), "--road", path_str(&r1), path_str(&r2), "--conditions", "dry", "dry"]);
-    assert_eq!(r.status, 2, "{}", r.stderr);
-    assert!(r.stderr.contains("dry is on the bench side twice"), "{}", r.stderr);
+    assert_eq!(r.status, 0, "{}", r.stderr);
+    assert!(r.stdout.contains("Over repeats") && r.stdout.lines().filter(|l| l.starts_with("dry ")).count() >= 6, "{}", r.stdout);
 }
 
 #[test]

@@ -158,8 +158,8 @@ pub fn welch(condition: String, figure: &'static str, bench: Option<Stats>, road
 mod tests {
     use super::*;
 
-    /// Welch's test on a textbook pair: bench 27.5, 21.0, 19.0, 23.6, 17.0 and road 27.1, 22.0,
-    /// 20.8, 23.4, 23.4: difference −1.72, se 1.8657, dof 6.35 (worked here in full).
+    /// Welch's test on a textbook pair: bench 27.5, 21.0, 19.0, 23.6, 17.0 (variance 16.772) and
+    /// road 27.1, 22.0, 20.8, 23.4, 23.4 (variance 5.598): difference −1.72, se 2.1152, dof 6.40.
     #[test]
     fn welch_interval_of_known_samples() {
         let b = Stats::of(&[27.5, 21.0, 19.0, 23.6, 17.0]).unwrap();
@@ -171,7 +171,8 @@ mod tests {
         let dof = (vb + vr).powi(2) / (vb * vb / 4.0 + vr * vr / 4.0);
         assert!((d.difference.unwrap() - diff).abs() < 1e-12 && (diff + 1.72).abs() < 1e-9);
         assert!((d.standard_error.unwrap() - se).abs() < 1e-12);
-        assert!((d.dof.unwrap() - dof).abs() < 1e-9 && (dof - 6.35).abs() < 0.01, "dof {dof}");
+        assert!((d.dof.unwrap() - dof).abs() < 1e-9 && (dof - 6.4025).abs() < 1e-3, "dof {dof}");
+        assert!((se - 2.1152).abs() < 1e-4, "se {se}");
         // t(0.975, 6.35) ≈ 2.41 (between 2.447 at 6 and 2.365 at 7).
         let (lo, hi) = d.ci95.unwrap();
         let t = (hi - diff) / se;
