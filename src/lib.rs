@@ -51,6 +51,7 @@ pub mod signal;
 #[cfg(feature = "sim")]
 pub mod sim;
 pub mod stops;
+pub mod tables;
 pub mod units;
 pub mod write;
 

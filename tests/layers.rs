@@ -13,7 +13,7 @@ const LAYERS: &[&[&str]] = &[
     &["ingest", "inspect"],
     &["stops", "metrics"],
     &["evaluate"],
-    &["write"],
+    &["write", "tables"],
     &["sim"],
     &["analysis"],
     &["plot"],

@@ -56,6 +56,8 @@ pub enum InputKind {
     MetricsTable,
     /// `metrics --format json` or `--format jsonl` output.
     MetricsJson,
+    /// A stops table as Parquet (`metrics --format parquet`): a shard of a campaign.
+    StopTable,
     /// A log, measured as `metrics` does.
     Log,
 }
@@ -64,7 +66,9 @@ pub enum InputKind {
 pub fn kind_of(path: &Path) -> InputKind {
     let head = read_head(path);
     let head = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&head);
-    if head.starts_with(b"condition,") {
+    if crate::tables::is_parquet(head) {
+        InputKind::StopTable
+    } else if head.starts_with(b"condition,") {
         InputKind::MetricsTable
     } else if head.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{') {
         InputKind::MetricsJson
@@ -87,6 +91,7 @@ pub fn observations(path: &Path, options: &Options) -> Result<Vec<Observation>> 
     let label = path.display().to_string();
     match kind_of(path) {
         InputKind::MetricsTable => read_metrics_table(path),
+        InputKind::StopTable => read_stop_table(path),
         InputKind::MetricsJson => {
             let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
             Ok(stops_of_json(&text, &label)?.iter().map(|s| Observation::of_stop(s, &Default::default())).collect())
@@ -168,4 +173,68 @@ fn is_label_column(name: &str) -> bool {
         || name == "stop"
         || name == "notes";
     !numeric
+}
+
+/// The files a manifest names: a path per line (blank lines and `#` comments skipped), or a CSV
+/// whose header has a `file` column; relative paths are taken from the manifest's directory.
+pub fn read_manifest(path: &Path) -> Result<Vec<PathBuf>> {
+    let label = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the manifest: {e}")).caused_by(e))?;
+    let base = path.parent().unwrap_or(Path::new(""));
+    let first = text.lines().next().unwrap_or("");
+    let files: Vec<PathBuf> = if first.split(',').any(|h| h.trim() == "file") {
+        let mut reader = csv::Reader::from_reader(text.as_bytes());
+        let column = reader.headers().map_err(|e| Error::usage(&label, format!("cannot read the header: {e}")))?.iter().position(|h| h.trim() == "file").expect("seen above");
+        let mut files = Vec::new();
+        for (i, record) in reader.records().enumerate() {
+            let record = record.map_err(|e| Error::usage(&label, format!("row {}: {e}", i + 2)))?;
+            match record.get(column).map(str::trim).filter(|f| !f.is_empty()) {
+                Some(file) => files.push(base.join(file)),
+                None => return Err(Error::usage(&label, format!("row {}: no file", i + 2))),
+            }
+        }
+        files
+    } else {
+        text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(|l| base.join(l)).collect()
+    };
+    if files.is_empty() {
+        return Err(Error::usage(&label, "the manifest names no files"));
+    }
+    Ok(files)
+}
+
+/// A stops table written as Parquet (`metrics --format parquet`) as observations: its text
+/// columns and the keys of its `metadata` are labels, its figure columns values. A shard whose
+/// schema is not brakeval's stops table is an error naming the column.
+pub fn read_stop_table(path: &Path) -> Result<Vec<Observation>> {
+    let label = path.display().to_string();
+    let df = crate::tables::read_stops(path)?;
+    let bad = |e: polars::prelude::PolarsError| Error::input(&label, format!("cannot read the table: {e}"));
+    let texts: Vec<(&str, &polars::prelude::StringChunked)> = ["file", "source", "condition", "onset", "slip_wheel"]
+        .iter()
+        .map(|&name| Ok((name, df.column(name).map_err(bad)?.str().map_err(bad)?)))
+        .collect::<Result<_>>()?;
+    let metadata = df.column("metadata").map_err(bad)?.str().map_err(bad)?;
+    let figures: Vec<(&'static str, &polars::prelude::Float64Chunked)> = summary_figures()
+        .map(|f| Ok((f.key, df.column(f.key).map_err(bad)?.f64().map_err(bad)?)))
+        .collect::<Result<_>>()?;
+    let mut out = Vec::with_capacity(df.height());
+    for row in 0..df.height() {
+        let mut o = Observation::default();
+        if let Some(json) = metadata.get(row) {
+            let tags: std::collections::BTreeMap<String, String> =
+                serde_json::from_str(json).map_err(|e| Error::input(&label, format!("row {}: metadata is not a JSON object of text: {e}", row + 1)))?;
+            o.labels.extend(tags);
+        }
+        for (name, column) in &texts {
+            if let Some(value) = column.get(row) {
+                o.labels.insert(name.to_string(), value.to_string());
+            }
+        }
+        for (key, column) in &figures {
+            o.values.insert(key, column.get(row).filter(|v| v.is_finite()));
+        }
+        out.push(o);
+    }
+    Ok(out)
 }

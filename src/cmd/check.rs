@@ -80,6 +80,7 @@ fn actual_rows(paths: &[PathBuf], eval: &Settings) -> Result<(Table, bool)> {
 }
 
 pub fn run(args: Args) -> Result<i32> {
+    let format = args.format.text_for("check")?;
     let tolerances = match &args.tol {
         Some(path) => Tolerances::load(path)?,
         None => {
@@ -99,7 +100,7 @@ pub fn run(args: Args) -> Result<i32> {
     if let Some(path) = &args.junit {
         atomic_write_text(path, &verdicts::junit(&verdicts, "brakeval check"))?;
     }
-    match Format::from(args.format) {
+    match format {
         Format::Json | Format::Jsonl => print(&verdicts::json(&verdicts))?,
         _ => print(&verdicts::text(&verdicts))?,
     }

@@ -255,6 +255,9 @@ fn unused_flags(args: &Args, bench_has_logs: bool, road_has_logs: bool) -> Vec<&
 
 pub fn run(args: Args) -> Result<i32> {
     let report_dir = args.output.as_deref().filter(|p| !is_output_file(p));
+    if args.format == FormatArg::Parquet && (args.output.is_none() || report_dir.is_some()) {
+        return Err(Error::usage("--format parquet", "the difference table as Parquet is written to a file: give -o FILE.parquet"));
+    }
     let (bench_side, road_side, failed) = sides(&args, report_dir.is_some())?;
     for e in &failed {
         note!("brakeval: error: {e}");
@@ -285,7 +288,10 @@ pub fn run(args: Args) -> Result<i32> {
         audit: audit.as_ref().map(|(n, cells)| (*n, cells.as_slice())),
         repeats: over_repeats.as_deref(),
     };
-    let text = render(args.format.into(), &comparison);
+    let text = match args.format.text() {
+        Some(format) => render(format, &comparison),
+        None => String::new(),
+    };
     match (report_dir, &args.output) {
         (Some(dir), _) => {
             // Each condition's bench trace beside its road trace.
@@ -315,6 +321,9 @@ pub fn run(args: Args) -> Result<i32> {
             write_report_dir(dir, &compare_report::report(&content), &csv)?;
             print(&text)?;
             note!("brakeval: wrote the report to {} (report.md, index.html, plots/)", dir.display());
+        }
+        (None, Some(path)) if args.format == FormatArg::Parquet => {
+            brakeval::export::parquet::write_file(brakeval::export::parquet::differences_frame(&differences), path)?
         }
         (None, Some(path)) => atomic_write_text(path, &text)?,
         (None, None) => print(&text)?,

@@ -12,17 +12,19 @@
 //! the other logs are still reported. Several logs are evaluated in parallel, with a progress bar
 //! on a terminal; `--format jsonl` streams each log's stops and events as it is done.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
-
 
 use rayon::prelude::*;
 
-use brakeval::output::stdout::print;
-use brakeval::error::Result;
-use brakeval::export::{exporter, Format};
+use brakeval::analysis::inputs::{expand, read_manifest};
+use brakeval::error::{Error, Result};
 use brakeval::export::csv::render_events;
+use brakeval::export::{exporter, Format};
 use brakeval::metrics::Evaluation;
-use brakeval::write::atomic_write_text;
+use brakeval::output::stdout::print;
+use brakeval::tables::StopWriter;
+use brakeval::write::{atomic_write, atomic_write_text};
 
 use super::options::{EvalArgs, Settings};
 use super::values::FormatArg;
@@ -41,9 +43,12 @@ released before that is a brake event (the CSV table holds stops; --events-csv w
 #[derive(Debug, clap::Args)]
 #[command(after_help = EXAMPLES)]
 pub struct Args {
-    /// Logs to evaluate (CSV or MCAP)
-    #[arg(required = true, value_name = "LOG")]
+    /// Logs to evaluate (CSV or MCAP), or directories of them
+    #[arg(required_unless_present = "manifest", value_name = "LOG")]
     pub logs: Vec<PathBuf>,
+    /// A file naming the logs: a path per line, or a CSV with a `file` column (relative to it)
+    #[arg(long, value_name = "FILE")]
+    pub manifest: Option<PathBuf>,
     #[command(flatten)]
     pub eval: EvalArgs,
     #[arg(long, value_enum, default_value = "table")]
@@ -54,62 +59,178 @@ pub struct Args {
     /// Also write the brake events (applications released before standstill) as a CSV table to this file (atomically)
     #[arg(long, value_name = "FILE")]
     pub events_csv: Option<PathBuf>,
+    /// Also write the brake events as a Parquet table to this file (atomically)
+    #[arg(long, value_name = "FILE")]
+    pub events_parquet: Option<PathBuf>,
+}
+
+/// How many logs are read at once: enough to keep every core busy, few enough that memory is
+/// bounded by the logs in flight and not by the campaign.
+fn chunk_size() -> usize {
+    4 * rayon::current_num_threads().max(1)
+}
+
+/// What one log gave: its figures, and its run's metadata (for the Parquet table's `metadata`).
+struct Measured {
+    evaluation: Evaluation,
+    label: String,
+    tags: BTreeMap<String, String>,
+}
+
+/// Evaluate `files` a chunk at a time, in parallel within a chunk, handing each chunk's results to
+/// `each` in the command line's order; `done` is called as each log finishes (for streaming).
+fn evaluate_in_chunks(
+    files: &[PathBuf],
+    settings: &Settings,
+    done: &(dyn Fn(&Measured) -> Result<()> + Sync),
+    each: &mut dyn FnMut(Vec<Result<Measured>>) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let bar = brakeval::output::progress::bar(files.len(), "logs");
+    for chunk in files.chunks(chunk_size()) {
+        let results: Vec<Result<Measured>> = chunk
+            .par_iter()
+            .map(|path| {
+                // Once the reader of streamed lines has gone, the logs left are not worth reading.
+                if brakeval::output::stdout::is_closed() {
+                    return Ok(Measured { evaluation: Evaluation::default(), label: String::new(), tags: BTreeMap::new() });
+                }
+                let mut result = brakeval::evaluate::evaluate(path, settings).map(|evaluated| Measured {
+                    label: evaluated.run.label.clone(),
+                    tags: evaluated.run.meta.tags.clone(),
+                    evaluation: evaluated.evaluation,
+                });
+                if let Ok(measured) = &result {
+                    if let Err(e) = done(measured) {
+                        result = Err(e);
+                    }
+                }
+                bar.inc(1);
+                result
+            })
+            .collect();
+        each(results)?;
+    }
+    bar.finish_and_clear();
+    Ok(())
+}
+
+/// What the logs gave so far.
+#[derive(Default)]
+struct Tally {
+    stops: usize,
+    /// The brake events, when an events table is asked for.
+    events: Vec<brakeval::metrics::EventMetrics>,
+    keep_events: bool,
+    /// Every log's figures, for the outputs that are one document.
+    kept: Evaluation,
+    errors: Vec<Error>,
+}
+
+impl Tally {
+    /// Count one chunk's results, hand each log's to `out`, and keep what is asked for.
+    fn add(&mut self, results: Vec<Result<Measured>>, keep_stops: bool, out: &mut dyn FnMut(&Measured) -> std::io::Result<()>) -> std::io::Result<()> {
+        for result in results {
+            match result {
+                Ok(measured) => {
+                    self.stops += measured.evaluation.stops.len();
+                    out(&measured)?;
+                    if self.keep_events {
+                        self.events.extend(measured.evaluation.events.iter().cloned());
+                    }
+                    if keep_stops {
+                        self.kept.extend(measured.evaluation);
+                    } else {
+                        self.kept.events.extend(measured.evaluation.events);
+                    }
+                }
+                Err(e) => self.errors.push(e),
+            }
+        }
+        Ok(())
+    }
 }
 
 pub fn run(args: Args) -> Result<i32> {
     let settings: Settings = args.eval.settings()?;
-    // Logs are read and evaluated in parallel; results keep the order of the command line,
-    // except JSON lines, which stream each log's stops and events as soon as it is done.
-    let format = Format::from(args.format);
-    let streaming = format == Format::Jsonl && args.output.is_none();
-    let bar = brakeval::output::progress::bar(args.logs.len(), "logs");
-    let results: Vec<Result<Evaluation>> = args
-        .logs
-        .par_iter()
-        .map(|path| {
-            // Once the reader of streamed lines has gone, the logs left are not worth reading.
-            if streaming && brakeval::output::stdout::is_closed() {
-                return Ok(Evaluation::default());
-            }
-            let mut result = brakeval::evaluate::evaluate(path, &settings).map(|evaluated| evaluated.evaluation);
-            if let (true, Ok(evaluation)) = (streaming, &result) {
-                if let Err(e) = print(&exporter(Format::Jsonl).render_evaluation(evaluation)) {
-                    result = Err(e);
+    let (mut files, mut failed) = expand(&args.logs);
+    if let Some(manifest) = &args.manifest {
+        let (named, missing) = expand(&read_manifest(manifest)?);
+        files.extend(named);
+        failed.extend(missing);
+    }
+    let mut tally = Tally { keep_events: args.events_csv.is_some() || args.events_parquet.is_some(), ..Tally::default() };
+    let no_stream = |_: &Measured| Ok(());
+    let written = match (args.format.text(), &args.output) {
+        // Parquet: a row group per chunk of logs, written as it is made.
+        (None, output) => {
+            let path = FormatArg::parquet_file(output.as_deref())?;
+            atomic_write(path, |w| {
+                let mut writer = StopWriter::new(w)?;
+                evaluate_in_chunks(&files, &settings, &no_stream, &mut |results| {
+                    let (mut chunk_stops, mut tags) = (Vec::new(), BTreeMap::new());
+                    tally.add(results, false, &mut |m| {
+                        chunk_stops.extend(m.evaluation.stops.iter().cloned());
+                        tags.insert(m.label.clone(), m.tags.clone());
+                        Ok(())
+                    })?;
+                    writer.write(&chunk_stops, &tags)
+                })?;
+                if writer.finish()? == 0 { Err(std::io::Error::other(NOTHING)) } else { Ok(()) }
+            })
+        }
+        // JSON lines to a file: each chunk's lines as they come.
+        (Some(Format::Jsonl), Some(path)) => atomic_write(path, |w| {
+            evaluate_in_chunks(&files, &settings, &no_stream, &mut |results| {
+                tally.add(results, false, &mut |m| w.write_all(exporter(Format::Jsonl).render_evaluation(&m.evaluation).as_bytes()))
+            })?;
+            if tally.stops == 0 && tally.kept.events.is_empty() { Err(std::io::Error::other(NOTHING)) } else { Ok(()) }
+        }),
+        // JSON lines to stdout: each log's as soon as it is done.
+        (Some(Format::Jsonl), None) => {
+            let print_log = |m: &Measured| print(&exporter(Format::Jsonl).render_evaluation(&m.evaluation));
+            evaluate_in_chunks(&files, &settings, &print_log, &mut |results| tally.add(results, false, &mut |_| Ok(())))
+                .map_err(|e| Error::output("stdout", e.to_string()))
+        }
+        // One document: every log's figures, in the command line's order.
+        (Some(format), output) => {
+            evaluate_in_chunks(&files, &settings, &no_stream, &mut |results| tally.add(results, true, &mut |_| Ok(())))
+                .map_err(|e| Error::output("stdout", e.to_string()))?;
+            if tally.kept.is_empty() {
+                Ok(()) // with nothing to report, an earlier output file is left as it was
+            } else {
+                let text = exporter(format).render_evaluation(&tally.kept);
+                match output {
+                    Some(path) => atomic_write_text(path, &text),
+                    None => print(&text),
                 }
             }
-            bar.inc(1);
-            result
-        })
-        .collect();
-    bar.finish_and_clear();
-    let mut all = Evaluation::default();
-    let mut failed = 0;
-    for result in results {
-        match result {
-            Ok(evaluation) => all.extend(evaluation),
-            Err(e) => {
-                failed += 1;
-                note!("brakeval: error: {e}");
-            }
+        }
+    };
+    match written {
+        // Nothing to write: the output was not made, and an earlier file is left as it was.
+        Err(e) if e.to_string().contains(NOTHING) => {}
+        other => other?,
+    }
+    failed.extend(std::mem::take(&mut tally.errors));
+    for e in &failed {
+        note!("brakeval: error: {e}");
+    }
+    if tally.stops > 0 || !tally.kept.events.is_empty() {
+        if let Some(path) = &args.events_csv {
+            atomic_write_text(path, &render_events(&tally.events))?;
+        }
+        if let Some(path) = &args.events_parquet {
+            brakeval::tables::write_file(brakeval::tables::events_frame(&tally.events), path)?;
+        }
+        let left_out = tally.kept.events.len();
+        if args.format == FormatArg::Csv && !tally.keep_events && left_out > 0 {
+            note!(
+                "brakeval: note: {left_out} brake event(s) (applications released before standstill) are not rows of the CSV table of stops; write them with --events-csv FILE"
+            );
         }
     }
-    // With nothing to report, an earlier output file is left as it was.
-    if !all.is_empty() {
-        if !streaming {
-            let text = exporter(format).render_evaluation(&all);
-            match &args.output {
-                Some(path) => atomic_write_text(path, &text)?,
-                None => print(&text)?,
-            }
-        }
-        match &args.events_csv {
-            Some(path) => atomic_write_text(path, &render_events(&all.events))?,
-            None if format == Format::Csv && !all.events.is_empty() => note!(
-                "brakeval: note: {} brake event(s) (applications released before standstill) are not rows of the CSV table of stops; write them with --events-csv FILE",
-                all.events.len()
-            ),
-            None => {}
-        }
-    }
-    Ok(if failed > 0 { 2 } else { 0 })
+    Ok(if failed.is_empty() { 0 } else { 2 })
 }
+
+/// The message of the error that aborts an output with nothing in it (the earlier file is kept).
+const NOTHING: &str = "no stop or brake event to write";

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use brakeval::analysis::summary::{self, Observation};
 use brakeval::error::{Error, Result};
-use brakeval::export::{summary as render, Format};
+use brakeval::export::summary as render;
 use brakeval::output::stdout::print;
 use brakeval::write::atomic_write_text;
 
@@ -51,7 +51,11 @@ pub struct Args {
 
 pub fn run(args: Args) -> Result<i32> {
     let settings: Settings = args.eval.settings()?;
-    let format = Format::from(args.format);
+    let format = args.format.text();
+    let parquet = match format {
+        None => Some(FormatArg::parquet_file(args.output.as_deref())?),
+        Some(_) => None,
+    };
     let (files, mut failed) = brakeval::analysis::inputs::expand(&args.inputs);
     let bar = brakeval::output::progress::bar(files.len(), "inputs");
     let results: Vec<Result<Vec<Observation>>> = files
@@ -79,10 +83,16 @@ pub fn run(args: Args) -> Result<i32> {
         return Err(Error::usage("summary", "no stops to summarise in the inputs given"));
     }
     let groups = summary::summarise(&observations, &args.by)?;
-    let text = render::render(format, &groups);
-    match &args.output {
-        Some(path) => atomic_write_text(path, &text)?,
-        None => print(&text)?,
+    match (format, parquet) {
+        (Some(format), _) => {
+            let text = render::render(format, &groups);
+            match &args.output {
+                Some(path) => atomic_write_text(path, &text)?,
+                None => print(&text)?,
+            }
+        }
+        (None, Some(path)) => brakeval::export::parquet::write_file(brakeval::export::parquet::summary_frame(&groups), path)?,
+        (None, None) => unreachable!("Parquet has its file"),
     }
     Ok(if failed.is_empty() { 0 } else { 2 })
 }

@@ -25,19 +25,44 @@ macro_rules! value_enum {
     };
 }
 
-value_enum! {
-    /// `--format` of metrics, compare and check
-    FormatArg => Format {
-        /// Aligned text for a terminal
-        Table,
-        /// One JSON document (stable keys, see README)
-        Json,
-        /// One JSON object per stop or brake event per line, streamed as each log is done
-        Jsonl,
-        /// One row per stop; the paper's table columns first (brake events: --events-csv)
-        Csv,
-        /// A Markdown table
-        Md,
+/// `--format` of metrics, summary, compare and check: the library's text formats, and Parquet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FormatArg {
+    /// Aligned text for a terminal
+    Table,
+    /// One JSON document (stable keys, see README)
+    Json,
+    /// One JSON object per stop or brake event per line, streamed as each log is done
+    Jsonl,
+    /// One row per stop; the paper's table columns first (brake events: --events-csv)
+    Csv,
+    /// A Markdown table
+    Md,
+    /// A Parquet table, typed columns, for polars, pandas, DuckDB or Spark (needs -o FILE)
+    Parquet,
+}
+
+impl FormatArg {
+    /// The text format; `None` for Parquet, a binary table.
+    pub fn text(self) -> Option<Format> {
+        Some(match self {
+            FormatArg::Table => Format::Table,
+            FormatArg::Json => Format::Json,
+            FormatArg::Jsonl => Format::Jsonl,
+            FormatArg::Csv => Format::Csv,
+            FormatArg::Md => Format::Md,
+            FormatArg::Parquet => return None,
+        })
+    }
+
+    /// The text format, or a usage error for Parquet where `command` does not write it.
+    pub fn text_for(self, command: &str) -> brakeval::error::Result<Format> {
+        self.text().ok_or_else(|| brakeval::error::Error::usage("--format", format!("{command} writes no Parquet; use table, json, jsonl, csv or md")))
+    }
+
+    /// The Parquet file to write: `-o FILE`, required (Parquet is not for a terminal).
+    pub fn parquet_file<'p>(output: Option<&'p std::path::Path>) -> brakeval::error::Result<&'p std::path::Path> {
+        output.ok_or_else(|| brakeval::error::Error::usage("--format parquet", "a Parquet table is written to a file: give -o FILE.parquet"))
     }
 }
 

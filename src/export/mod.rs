@@ -6,6 +6,7 @@ pub mod differences;
 pub mod inspect;
 pub mod json;
 pub mod markdown;
+pub mod parquet;
 pub mod summary;
 pub mod table;
 pub mod verdicts;
