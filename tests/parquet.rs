@@ -100,7 +100,23 @@ fn shards_summarise_as_one_run() {
         doc["groups"].clone()
     };
     let paths: Vec<&str> = logs.iter().map(|p| path_str(p)).collect();
-    assert_eq!(summary(&[path_str(&shards)], "condition"), summary(&paths, "condition"));
+    let groups = summary(&[path_str(&shards)], "condition");
+    assert_eq!(groups, summary(&paths, "condition"));
+    // The reduce in another engine: pandas over the directory of shards, grouped by condition.
+    let script = "import sys, json, pandas as pd\n\
+df = pd.read_parquet(sys.argv[1])\n\
+g = df.groupby('condition')['braking_time_s']\n\
+print(json.dumps({c: [float(m), float(s), int(n)] for c, m, s, n in zip(g.mean().index, g.mean(), g.std(), g.count())}))\n";
+    let out = Command::new("python3").args(["-c", script, path_str(&shards)]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let pandas: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for g in groups.as_array().unwrap() {
+        let (condition, t) = (g["key"]["condition"].as_str().unwrap(), &g["figures"]["braking_time_s"]);
+        let p = &pandas[condition];
+        assert_eq!(p[2].as_u64(), t["n"].as_u64(), "{condition}");
+        assert!((p[0].as_f64().unwrap() - t["mean"].as_f64().unwrap()).abs() < 1e-12, "{condition}: pandas {p}, brakeval {t}");
+        assert!((p[1].as_f64().unwrap() - t["sd"].as_f64().unwrap()).abs() < 1e-12, "{condition}: pandas {p}, brakeval {t}");
+    }
     // The metadata travels in the shards: grouping by it works on them too.
     assert_eq!(summary(&[path_str(&shards)], "driver"), summary(&paths, "driver"));
 }

@@ -166,15 +166,23 @@ pub fn run(args: Args) -> Result<i32> {
             let path = FormatArg::parquet_file(output.as_deref())?;
             atomic_write(path, |w| {
                 let mut writer = StopWriter::new(w)?;
+                let (mut pending, mut tags) = (Vec::new(), BTreeMap::new());
                 evaluate_in_chunks(&files, &settings, &no_stream, &mut |results| {
-                    let (mut chunk_stops, mut tags) = (Vec::new(), BTreeMap::new());
                     tally.add(results, false, &mut |m| {
-                        chunk_stops.extend(m.evaluation.stops.iter().cloned());
+                        pending.extend(m.evaluation.stops.iter().cloned());
                         tags.insert(m.label.clone(), m.tags.clone());
                         Ok(())
                     })?;
-                    writer.write(&chunk_stops, &tags)
+                    // A row group per ROW_GROUP_STOPS stops: large enough that a group's own
+                    // cost (its metadata, kept to the footer) stays small beside its rows.
+                    if pending.len() >= ROW_GROUP_STOPS {
+                        writer.write(&pending, &tags)?;
+                        pending.clear();
+                        tags.clear();
+                    }
+                    Ok(())
                 })?;
+                writer.write(&pending, &tags)?;
                 if writer.finish()? == 0 { Err(std::io::Error::other(NOTHING)) } else { Ok(()) }
             })
         }
@@ -231,6 +239,9 @@ pub fn run(args: Args) -> Result<i32> {
     }
     Ok(if failed.is_empty() { 0 } else { 2 })
 }
+
+/// Stops per row group of a Parquet table.
+const ROW_GROUP_STOPS: usize = 4096;
 
 /// The message of the error that aborts an output with nothing in it (the earlier file is kept).
 const NOTHING: &str = "no stop or brake event to write";

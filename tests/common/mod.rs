@@ -434,9 +434,14 @@ pub fn renamed_csv(from: &Path, to: &Path, renames: &[(&str, &str, f64)]) {
 /// (std's default) reports the peak of the parent's memory as its own; after fork it starts from
 /// what the parent holds, which is little in a test binary.
 pub fn run_measured(args: &[&str], stderr: std::process::Stdio) -> (i32, u64) {
+    run_measured_with(args, &[], stderr)
+}
+
+/// [`run_measured`] with these environment variables set for the child.
+pub fn run_measured_with(args: &[&str], env: &[(&str, &str)], stderr: std::process::Stdio) -> (i32, u64) {
     use std::os::unix::process::CommandExt;
     let mut command = Command::new(env!("CARGO_BIN_EXE_brakeval"));
-    command.args(args).stdout(std::process::Stdio::null()).stderr(stderr);
+    command.args(args).envs(env.iter().copied()).stdout(std::process::Stdio::null()).stderr(stderr);
     // SAFETY: the closure does nothing, so nothing unsafe runs between fork and exec; having one
     // makes std fork rather than vfork.
     unsafe { command.pre_exec(|| Ok(())) };
