@@ -136,7 +136,7 @@ fn a_missing_input_is_reported_and_the_rest_summarised() {
     let missing = dir.path().join("high_4.mcap");
     let out = brakeval(&["summary", path_str(&logs[0]), path_str(&missing), path_str(&logs[1]), "--format", "csv"]);
     assert_eq!(out.status, 2, "{}", out.stderr);
-    assert!(out.stderr.contains("high_4.mcap") && out.stderr.contains("no such file"), "{}", out.stderr);
+    assert!(out.stderr.contains("high_4.mcap") && out.stderr.contains("No such file"), "{}", out.stderr);
     assert!(out.stdout.lines().any(|l| l.starts_with("high,2,braking_time_s,2,")), "{}", out.stdout);
 }
 

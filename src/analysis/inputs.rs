@@ -27,7 +27,7 @@ pub fn expand(inputs: &[PathBuf]) -> (Vec<PathBuf>, Vec<Error>) {
         } else if input.is_file() {
             files.push(input.clone());
         } else {
-            errors.push(Error::input(input.display().to_string(), "no such file or directory; check the path (and the manifest or shell glob that named it)"));
+            errors.push(Error::input(input.display().to_string(), "cannot open: No such file or directory; check the path (and the manifest or shell glob that named it)"));
         }
     }
     (files, errors)
