@@ -61,7 +61,7 @@ impl FormatArg {
     }
 
     /// The Parquet file to write: `-o FILE`, required (Parquet is not for a terminal).
-    pub fn parquet_file<'p>(output: Option<&'p std::path::Path>) -> brakeval::error::Result<&'p std::path::Path> {
+    pub fn parquet_file(output: Option<&std::path::Path>) -> brakeval::error::Result<&std::path::Path> {
         output.ok_or_else(|| brakeval::error::Error::usage("--format parquet", "a Parquet table is written to a file: give -o FILE.parquet"))
     }
 }

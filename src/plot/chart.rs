@@ -332,9 +332,14 @@ fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, 
     legend(&mut chart, panel.legend)
 }
 
-fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, bars: &Bars) -> DrawResult<DB::ErrorType> {
-    let n = bars.categories.len().max(1) as f64;
-    let values = bars.series.iter().flat_map(|s| s.2.iter().flatten().copied()).chain([0.0]);
+/// A chart over categories (at x = 0, 1, ...), its y range the panel's or that of `values`, padded.
+fn category_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    panel: &Panel,
+    categories: &[String],
+    values: impl Iterator<Item = f64>,
+) -> Result<ChartContext<'a, DB, Coords>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let n = categories.len().max(1) as f64;
     let (y0, y1) = panel.y_range.unwrap_or_else(|| extent(values, 0.12));
     let mut chart = ChartBuilder::on(area)
         .caption(panel.title.as_str(), (FONT, 15))
@@ -342,7 +347,14 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, b
         .x_label_area_size(42)
         .y_label_area_size(58)
         .build_cartesian_2d(-0.5..(n - 0.5), y0..y1)?;
-    style_mesh(&mut chart, panel, Some(&bars.categories))?;
+    style_mesh(&mut chart, panel, Some(categories))?;
+    Ok(chart)
+}
+
+fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, bars: &Bars) -> DrawResult<DB::ErrorType> {
+    let n = bars.categories.len().max(1) as f64;
+    let values = bars.series.iter().flat_map(|s| s.2.iter().flatten().copied()).chain([0.0]);
+    let mut chart = category_chart(area, panel, &bars.categories, values)?;
     let group_width = 0.8;
     let width = group_width / bars.series.len().max(1) as f64;
     for (k, (name, color, values)) in bars.series.iter().enumerate() {
@@ -370,16 +382,8 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, b
 }
 
 fn draw_strips<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, strips: &Strips) -> DrawResult<DB::ErrorType> {
-    let n = strips.categories.len().max(1) as f64;
     let values = strips.series.iter().flat_map(|s| s.2.iter().flatten().copied());
-    let (y0, y1) = panel.y_range.unwrap_or_else(|| extent(values, 0.12));
-    let mut chart = ChartBuilder::on(area)
-        .caption(panel.title.as_str(), (FONT, 15))
-        .margin(10)
-        .x_label_area_size(42)
-        .y_label_area_size(58)
-        .build_cartesian_2d(-0.5..(n - 0.5), y0..y1)?;
-    style_mesh(&mut chart, panel, Some(&strips.categories))?;
+    let mut chart = category_chart(area, panel, &strips.categories, values)?;
     let group_width = 0.7;
     let width = group_width / strips.series.len().max(1) as f64;
     for (k, (name, color, per_category)) in strips.series.iter().enumerate() {
