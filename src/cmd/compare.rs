@@ -1,5 +1,6 @@
-//! brakeval compare BENCH ROAD [--printed TABLE.csv] [--format table|json|csv|md] [-o DIR|FILE]
+//! brakeval compare BENCH ROAD [--printed TABLE.csv] [--format table|json|jsonl|csv|md|parquet] [-o DIR|FILE]
 //! brakeval compare --bench A B C --road X Y Z [--conditions high split low] [...]
+//! brakeval compare --manifest CAMPAIGN.csv [...]
 //!                  [--map FILE.toml | --bench-map FILE.toml --road-map FILE.toml]
 //!                  [--mu K | --bench-mu K --road-mu K] [the other options of `metrics`]
 //!
@@ -9,6 +10,8 @@
 //! Table 4. With --printed, a printed difference table is audited against the computed one and
 //! the cells that disagree are named, with both values. With -o DIR, a report directory:
 //! report.md, a self-contained index.html, the plots and the difference table as CSV.
+//! A condition measured more than once on a side is compared over its repeats: each side's mean,
+//! and the 95 % interval of bench − road by Welch's t, with a strip plot of the spread.
 
 use std::path::PathBuf;
 
@@ -38,6 +41,8 @@ Examples:
   brakeval compare --bench b_high.mcap b_split.mcap b_low.mcap --road r_high.mcap r_split.mcap r_low.mcap \
                    --conditions high split low
   brakeval compare rig.csv track.mcap --bench-map rig.toml --road-map track.toml --stop-speed 1
+  brakeval compare --bench b_high_1.mcap b_high_2.mcap b_high_3.mcap --road r_high_1.mcap r_high_2.mcap -o reports/high/
+  brakeval compare --manifest campaign.csv      # CSV: side,condition,file (relative to it)
 
 A side is a log (CSV or MCAP: its stops through `metrics`, filed under the log's condition) or a
 metrics table (a CSV whose header starts with `condition`, such as `brakeval metrics --format csv`

@@ -1,6 +1,7 @@
-//! brakeval metrics LOG... [--map FILE.toml] [--mu K] [--wheel fl|fr|rl|rr|mean]
+//! brakeval metrics LOG|DIR... [--manifest FILE] [--map FILE.toml] [--mu K] [--wheel fl|fr|rl|rr|mean]
 //!                         [--stop-speed KMH] [--v-nom KMH] [--max-gap S] [--decel-source speed|accel]
-//!                         [--format table|json|jsonl|csv|md] [-o FILE] [--events-csv FILE]
+//!                         [--format table|json|jsonl|csv|md|parquet] [-o FILE]
+//!                         [--events-csv FILE] [--events-parquet FILE]
 //!
 //! Reads each log (CSV or MCAP, told apart by content), finds every stop in it and prints the
 //! ECE braking figures of each: v0, braking time and distance, corrected distance, MFDD, mean and
@@ -10,7 +11,9 @@
 //! (a gap in a channel they need, among others) are null with a note. A log that cannot be read,
 //! or holds neither a stop nor a brake event, is reported on stderr and makes the exit status 2;
 //! the other logs are still reported. Several logs are evaluated in parallel, with a progress bar
-//! on a terminal; `--format jsonl` streams each log's stops and events as it is done.
+//! on a terminal; `--format jsonl` streams each log's stops and events as it is done, and
+//! `--format parquet` (to `-o FILE`) and `jsonl -o FILE` stream a chunk of logs at a time, so that
+//! a campaign of any size runs in the memory of the logs in flight.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
