@@ -190,3 +190,44 @@ fn metrics_from_a_manifest() {
     let lines = std::fs::read_to_string(&out).unwrap();
     assert_eq!(lines.lines().count(), logs.len(), "{lines}");
 }
+
+/// A shard another implementation wrote (pandas, through pyarrow) reads as brakeval's own; a
+/// file that only starts like Parquet, one cut short, and one whose metadata is not JSON are bad
+/// input naming the file, and the other shards are still summarised.
+#[test]
+fn shards_from_pandas_and_hostile_ones() {
+    let dir = scratch();
+    let logs = campaign(dir.path());
+    let ours = dir.path().join("ours.parquet");
+    let mut args = vec!["metrics"];
+    args.extend(logs.iter().map(|p| path_str(p)));
+    args.extend(["--format", "parquet", "-o", path_str(&ours)]);
+    run_ok(&args);
+    let theirs = dir.path().join("theirs.parquet");
+    let not_json = dir.path().join("not_json.parquet");
+    let script = "import sys, pandas as pd\n\
+df = pd.read_parquet(sys.argv[1])\n\
+df.to_parquet(sys.argv[2], index=False)\n\
+df['metadata'] = 'driver=anna'\n\
+df.to_parquet(sys.argv[3], index=False)\n";
+    let out = Command::new("python3").args(["-c", script, path_str(&ours), path_str(&theirs), path_str(&not_json)]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let groups = |path: &Path| {
+        let out = run_ok(&["summary", path_str(path), "--by", "driver", "--format", "json"]);
+        serde_json::from_str::<serde_json::Value>(&out.stdout).unwrap()["groups"].clone()
+    };
+    assert_eq!(groups(&theirs), groups(&ours), "pyarrow's copy of the table summarises as brakeval's own");
+
+    let bytes = std::fs::read(&ours).unwrap();
+    let cut = dir.path().join("cut.parquet");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let junk = dir.path().join("junk.parquet");
+    std::fs::write(&junk, [b"PAR1".as_slice(), &[0u8; 64]].concat()).unwrap();
+    for (bad, says) in [(&cut, "not a readable Parquet file"), (&junk, "not a readable Parquet file"), (&not_json, "metadata is not a JSON object")] {
+        let out = brakeval(&["summary", path_str(bad), path_str(&ours), "--format", "csv"]);
+        assert_eq!(out.status, 2, "{}: {}", bad.display(), out.stderr);
+        assert!(out.stderr.contains(path_str(bad)) && out.stderr.contains(says), "{}", out.stderr);
+        assert!(!out.stderr.contains("panicked"), "{}", out.stderr);
+        assert!(out.stdout.contains("high,3,braking_time_s,3,"), "the good shard is still summarised: {}", out.stdout);
+    }
+}
