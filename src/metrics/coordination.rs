@@ -109,7 +109,10 @@ fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
     };
     // The channel as it moves: from onset to the stop's end.
     let braking = time.partition_point(|&t| t < t0)..time.partition_point(|&t| t <= t_end);
-    let channel = Channel::estimate(&time[braking.clone()], &values[braking]);
+    let channel = match ctx.cfg.decel_source {
+        DecelSource::Speed => ctx.speed_channel,
+        DecelSource::Accel => Channel::estimate(&time[braking.clone()], &values[braking]),
+    };
     let (update_time, update_values) = channel.updates(time, &values);
 
     let target = level_mps2.map_or(NOISE_FLOOR_MPS2, |a| (NOISE_FRACTION * a).max(NOISE_FLOOR_MPS2));

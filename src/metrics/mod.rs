@@ -175,6 +175,10 @@ pub struct StopContext<'a> {
     pub distance_m: Vec<f64>,
     /// The notes so far, keyed by figure: they become the stop's `notes`.
     pub notes: BTreeMap<String, String>,
+    /// The reference speed's channel over the braking, from onset to the stop's end (or the
+    /// log's): examined once, for the deceleration estimate, the slip reference and the
+    /// uncertainties.
+    pub speed_channel: sensor::Channel,
 }
 
 impl StopContext<'_> {
@@ -224,7 +228,9 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
         let window = samples_around(time, stop.t0_s - 1.0, stop.t_end_s.unwrap_or(f64::INFINITY) + 1.0);
         let (t_w, v_w) = (&time[window.clone()], &reference.speed_mps[window.clone()]);
         let distance_m = cumulative_integral(t_w, v_w);
-        let mut ctx = StopContext { run, reference: &reference, stop, cfg, window, distance_m, notes: BTreeMap::new() };
+        let braking = time.partition_point(|&t| t < stop.t0_s)..time.partition_point(|&t| t <= stop.t_end_s.unwrap_or(time[time.len() - 1]));
+        let speed_channel = sensor::Channel::estimate(&time[braking.clone()], &reference.speed_mps[braking]);
+        let mut ctx = StopContext { run, reference: &reference, stop, cfg, window, distance_m, notes: BTreeMap::new(), speed_channel };
         ctx.note("reference", format!("vehicle figures against {}", reference.description));
         for (signal, channel) in &reference.held {
             ctx.note("reference", format!("{signal} is held in the log ({}): read as straight lines through its updates", channel.describe("m/s")));

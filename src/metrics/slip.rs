@@ -46,7 +46,7 @@ pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> (BTreeMap<Wheel
     // On the road the four wheels share one reference.
     let (run, reference) = (ctx.run, ctx.reference);
     let road_reference =
-        (run.source() == Source::Road).then(|| reference_for_slip(ctx, &reference.speed_mps, &reference.description, lo..hi));
+        (run.source() == Source::Road).then(|| reference_for_slip(ctx, &reference.speed_mps, &reference.description, lo..hi, Some(ctx.speed_channel)));
     for wheel in Wheel::ALL {
         let figures = wheel_slip(ctx, wheel, window, lo..hi, road_reference.as_ref());
         out.insert(wheel, figures.map(|(f, _)| f));
@@ -85,7 +85,7 @@ fn wheel_slip(
         Some(r) => r,
         None => match run.get(Signal::DrumSpeed(wheel)) {
             Some(d) => {
-                drum_reference = reference_for_slip(ctx, d, &Signal::DrumSpeed(wheel).canonical(), samples.clone());
+                drum_reference = reference_for_slip(ctx, d, &Signal::DrumSpeed(wheel).canonical(), samples.clone(), None);
                 &drum_reference
             }
             None => {
@@ -229,13 +229,14 @@ fn normal_share(mean: f64, sigma: f64, (lo, hi): (f64, f64)) -> f64 {
 
 /// The reference speed at the given samples, for slip: as recorded, or smoothed (see the module
 /// notes), with a note saying so.
-fn reference_for_slip(ctx: &mut StopContext, reference: &[f64], name: &str, samples: std::ops::Range<usize>) -> SlipReference {
+fn reference_for_slip(ctx: &mut StopContext, reference: &[f64], name: &str, samples: std::ops::Range<usize>, channel: Option<Channel>) -> SlipReference {
     let run = ctx.run;
     let time = &run.time_s;
     let t0 = ctx.stop.t0_s;
     let t_end = ctx.stop.t_end_s.unwrap_or(time[time.len() - 1]);
     let braking = time.partition_point(|&t| t < t0)..time.partition_point(|&t| t <= t_end);
-    let channel = Channel::estimate(&time[braking.clone()], &reference[braking]);
+    // The reference speed's channel is the stop's, examined already; a drum's is its own.
+    let channel = channel.unwrap_or_else(|| Channel::estimate(&time[braking.clone()], &reference[braking]));
     // The 40→20 km/h window may reach past the stop's own samples (a stop speed above 20 km/h,
     // a speed that rose again after the stop's end): the reference is smoothed over both.
     let window = ctx.window.start.min(samples.start)..ctx.window.end.max(samples.end);

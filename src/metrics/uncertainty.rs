@@ -43,7 +43,11 @@ impl Noise {
     /// The noise of `values` over the samples from `from_s` to `to_s`.
     pub fn of(time_s: &[f64], values: &[f64], from_s: f64, to_s: f64) -> Noise {
         let range = time_s.partition_point(|&t| t < from_s)..time_s.partition_point(|&t| t <= to_s);
-        let channel = Channel::estimate(&time_s[range.clone()], &values[range]);
+        Noise::of_channel(&Channel::estimate(&time_s[range.clone()], &values[range]))
+    }
+
+    /// The noise of a channel already examined.
+    pub fn of_channel(channel: &Channel) -> Noise {
         let samples_per_update =
             if channel.sample_step_s > 0.0 { (channel.update_period_s / channel.sample_step_s).max(1.0) } else { 1.0 };
         Noise { sigma: channel.update_sigma, update_period_s: channel.update_period_s, samples_per_update }
@@ -77,7 +81,7 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
     let step = run.sample_period_s();
     let t_last = time[time.len() - 1];
     let speed = &ctx.reference.speed_mps;
-    let noise = Noise::of(time, speed, stop.t0_s, stop.t_end_s.unwrap_or(t_last));
+    let noise = Noise::of_channel(&ctx.speed_channel);
     let crossing = |level: f64, from_s: f64| {
         fall_crossing(time, speed, &ctx.reference.smooth_mps, level, from_s, cfg.crossing_fit_s).map(|c| (c.t_s, noise.of_crossing(&c, step)))
     };
