@@ -112,7 +112,17 @@ pub struct MetricsConfig {
     /// The longest gap in a channel a figure needs that is bridged, with a note, s; a longer one
     /// voids the figures that need the channel in the stop or event it falls in.
     pub max_gap_s: f64,
+    /// An application released below this speed and followed by standstill without
+    /// re-acceleration is a stop, timed to standstill, km/h (a driver who lifts at 2 km/h).
+    pub release_speed_kmh: f64,
+    /// List sustained decelerations of at least this much, m/s², held at least
+    /// [`DECEL_EVENT_MIN_S`], outside every brake application as events with onset `speed`
+    /// (an ACC or engine-brake deceleration); `None`: not looked for.
+    pub decel_events_mps2: Option<f64>,
 }
+
+/// The shortest deceleration listed as an event by `MetricsConfig::decel_events_mps2`, s.
+pub const DECEL_EVENT_MIN_S: f64 = 1.0;
 
 impl Default for MetricsConfig {
     fn default() -> Self {
@@ -132,6 +142,8 @@ impl Default for MetricsConfig {
             crossing_fit_s: 0.1,
             v0_fit_s: 0.1,
             max_gap_s: MAX_GAP_S,
+            release_speed_kmh: 5.0,
+            decel_events_mps2: None,
         }
     }
 }

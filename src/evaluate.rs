@@ -29,25 +29,26 @@ pub struct Evaluated {
     pub evaluation: Evaluation,
 }
 
-/// Read the log at `path` (CSV or MCAP, told by its content) and measure it: its stops held to
-/// standstill and its brake events released before it. A log with neither is an error that says
-/// what to check.
+/// Read the log at `path` (CSV, MCAP, VBOX or MDF4, told by its content) and measure it: its
+/// stops held to standstill and its brake events released before it. A log with neither is a
+/// result, not an error: its evaluation lists it under `without_braking`, saying which channel
+/// never fired.
 pub fn evaluate(path: &Path, options: &Options) -> Result<Evaluated> {
     let run = read_run(path, &options.ingest)?;
     let evaluation = crate::metrics::evaluate(&run, &options.metrics)?;
-    if evaluation.is_empty() {
-        return Err(Error::input(
-            &run.label,
-            "no stop found: no brake onset while the vehicle was moving; check the trigger, pedal or pressure channel (and --pedal-threshold / --pressure-threshold), or time stops by speed with --start-speed KMH",
-        ));
-    }
     Ok(Evaluated { run, evaluation })
 }
 
 /// [`evaluate`] for what needs stops held to standstill (a bench-road comparison, a golden
-/// check): a log with brake events only is an error here.
+/// check): a log without braking, or with brake events only, is an error here.
 pub fn evaluate_stops(path: &Path, options: &Options) -> Result<Evaluated> {
     let evaluated = evaluate(path, options)?;
+    if let Some(quiet) = evaluated.evaluation.without_braking.first() {
+        return Err(Error::input(
+            &evaluated.run.label,
+            format!("no stop found: {}; check the trigger, pedal or pressure channel (and --pedal-threshold / --pressure-threshold), or time stops by speed with --start-speed KMH", quiet.note),
+        ));
+    }
     if evaluated.evaluation.stops.is_empty() {
         return Err(Error::input(
             &evaluated.run.label,

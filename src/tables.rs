@@ -37,8 +37,10 @@ pub fn count(name: &str, values: Vec<u32>) -> Column {
 }
 
 /// A stop's or event's notes in one cell, `key: text | key: text`.
-pub fn notes(notes: &BTreeMap<String, String>) -> Option<String> {
-    (!notes.is_empty()).then(|| notes.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join(" | "))
+pub fn notes(notes: &BTreeMap<String, String>, voided: &BTreeMap<String, Vec<String>>) -> Option<String> {
+    let mut cells = crate::metrics::notes::voided_lines(voided);
+    cells.extend(notes.iter().map(|(k, v)| format!("{k}: {v}")));
+    (!cells.is_empty()).then(|| cells.join(" | "))
 }
 
 /// Columns of one length as a table.
@@ -70,7 +72,7 @@ pub fn stops_frame(stops: &[StopMetrics], metadata: &BTreeMap<String, BTreeMap<S
             columns.push(number(&format!("u_{figure}_{w}"), stops.iter().map(|s| s.uncertainty.get(&key).copied()).collect()));
         }
     }
-    columns.push(text("notes", stops.iter().map(|s| notes(&s.notes)).collect()));
+    columns.push(text("notes", stops.iter().map(|s| notes(&s.notes, &s.voided)).collect()));
     columns.push(text(
         "metadata",
         stops.iter().map(|s| metadata.get(&s.file).filter(|m| !m.is_empty()).map(|m| serde_json::to_string(m).expect("text serialises"))).collect(),
@@ -98,7 +100,7 @@ pub fn events_frame(events: &[EventMetrics]) -> DataFrame {
         number("distance_m", f(|e| e.distance_m)),
         number("mean_decel_mps2", f(|e| e.mean_decel_mps2)),
         number("energy_j_per_kg", f(|e| e.energy_j_per_kg)),
-        text("notes", events.iter().map(|e| notes(&e.notes)).collect()),
+        text("notes", events.iter().map(|e| notes(&e.notes, &e.voided)).collect()),
     ];
     frame(n, columns)
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use brakeval::run::{Run, RunMeta, Signal, Source, SurfaceMu};
 use brakeval::write::mcap::{ChunkCompression, McapOptions};
-use common::{assert_bad, metrics, path_str, metrics_json, num, scratch, write_csv, write_mcap, LogSpec, Output, Profile};
+use common::{assert_bad, metrics, path_str, metrics_json, num, scratch, why, write_csv, write_mcap, LogSpec, Output, Profile};
 use rand::{RngCore, SeedableRng};
 
 // ---------------------------------------------------------------- helpers
@@ -302,11 +302,13 @@ fn time_going_backwards() {
     assert!(notes.contains("1 sample(s)") && notes.contains("--repair-time"), "{notes}");
 }
 
-/// A repeated time at data row k: exit 2 naming the row; --repair-time succeeds with a note.
+/// A repeated time at data row k, inside the braking (so the row's values differ from the row
+/// before): exit 2 naming the row; --repair-time succeeds with a note. (A row repeated exactly is
+/// dropped with a note: tests/driver_stops.rs.)
 #[test]
 fn time_duplicated() {
     let dir = scratch();
-    let k = 45;
+    let k = 145;
     let path = edited_csv(dir.path(), "duplicate.csv", |h, rows| {
         let t = col(h, "time_s");
         rows[k][t] = rows[k - 1][t].clone();
@@ -372,7 +374,7 @@ fn long_gap_in_speed_voids_the_stop_figures() {
     assert!((num(stop, "v0_kmh") - 60.0).abs() < 1e-6, "v0 comes from before the gap");
     for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "slip_rms_pct", "t_end_s"] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
-        let note = stop["notes"][key].as_str().unwrap_or_default();
+        let note = why(&stop, key);
         assert!(
             // Blank speed cells are rows without a speed sample: a gap of the time base itself.
             note.contains("reference speed") && note.contains("from 1.490 s to 1.800 s") && note.contains("0.310 s"),
@@ -384,7 +386,7 @@ fn long_gap_in_speed_voids_the_stop_figures() {
     let stops = assert_ok(&metrics(&[&path], &["--format", "json", "--max-gap", "0.5"]));
     let stop = &stops[0];
     assert!((num(stop, "braking_distance_m") - Profile::new(60.0, 1.0, 7.0).braking_distance_m(0.5)).abs() < 0.05);
-    assert!(stop["notes"]["braking_distance_m"].as_str().unwrap_or_default().contains("bridged across a 0.310 s gap"));
+    assert!(why(&stop, "braking_distance_m").contains("bridged across a 0.310 s gap"));
 }
 
 /// A blank time cell at data row k: exit 2, naming time and the row.
@@ -410,23 +412,38 @@ fn plain_run(speed_mps: impl Fn(f64) -> f64, trigger: impl Fn(f64) -> f64) -> Ru
     run
 }
 
-/// Moving at 50 km/h, the trigger never on: "no stop found", for a CSV and an MCAP.
+/// The note of a log without braking, from `metrics --format json` (exit 0).
+fn without_braking(path: &std::path::Path) -> String {
+    let out = metrics(&[path], &["--format", "json"]);
+    assert_eq!(out.status, 0, "a log without braking is a result: {}", out.stderr);
+    let doc: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    assert!(doc["stops"].as_array().unwrap().is_empty() && doc["events"].as_array().unwrap().is_empty(), "{doc}");
+    assert_eq!(doc["without_braking"][0]["file"], path_str(path));
+    doc["without_braking"][0]["note"].as_str().unwrap().to_string()
+}
+
+/// Moving at 50 km/h, the trigger never on: no stop, and a note naming the trigger, for a CSV and
+/// an MCAP; `compare` and `check` need stops and say "no stop found".
 #[test]
 fn no_stop_when_the_trigger_is_never_on() {
     let dir = scratch();
     let run = plain_run(|_| 50.0 / 3.6, |_| 0.0);
     for path in [write_csv(&run, dir.path(), "cruise.csv"), write_mcap(&run, dir.path(), "cruise.mcap")] {
-        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "no stop found"]);
+        let note = without_braking(&path);
+        assert!(note.contains("brake_trigger never switched on") && note.contains("50.0 to 50.0 km/h"), "{note}");
+        let out = common::brakeval(&["compare", path_str(&path), path_str(&path)]);
+        assert_bad(&out, &[path_str(&path), "no stop found"]);
     }
 }
 
-/// Standing still, the trigger pressed at 1 s: "no stop found".
+/// Standing still, the trigger pressed at 1 s: no stop, the note saying the onset came at rest.
 #[test]
 fn no_stop_when_the_trigger_is_on_only_at_standstill() {
     let dir = scratch();
     let run = plain_run(|_| 0.0, |t| if t >= 1.0 { 1.0 } else { 0.0 });
     let path = write_csv(&run, dir.path(), "standing.csv");
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "no stop found"]);
+    let note = without_braking(&path);
+    assert!(note.contains("brake onset at 1.000 s ignored: the vehicle was already standing"), "{note}");
 }
 
 // ---------------------------------------------------------------- 9. cut-off stop
@@ -446,9 +463,9 @@ fn stop_cut_off_before_standstill() {
     for key in ["braking_time_s", "braking_distance_m", "t_end_s", "mfdd_mps2"] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
     }
-    let why = stop["notes"]["braking_time_s"].as_str().expect("a note on braking_time_s");
-    assert!(why.contains("cut off") && why.contains("20.0"), "{why}");
-    assert!(stop["notes"]["mfdd_mps2"].as_str().is_some_and(|n| n.contains("6.00 km/h")), "{}", stop["notes"]);
+    let said = why(&stop, "braking_time_s");
+    assert!(said.contains("cut off") && said.contains("20.0"), "{said}");
+    assert!(why(&stop, "mfdd_mps2").contains("6.00 km/h"), "{}", stop["notes"]);
     assert!((num(stop, "v0_kmh") - 60.0).abs() < 0.01);
 }
 
@@ -462,7 +479,7 @@ fn stop_cut_off_after_v_e_keeps_the_mfdd() {
     let path = write_mcap(&spec.run(), dir.path(), "cut_3.mcap");
     let stop = &metrics_json(&[&path], &[])[0];
     assert!(stop["braking_time_s"].is_null() && stop["braking_distance_m"].is_null());
-    assert!(stop["notes"]["braking_time_s"].as_str().is_some_and(|n| n.contains("cut off")));
+    assert!(why(&stop, "braking_time_s").contains("cut off"));
     assert!((num(stop, "mfdd_mps2") - p.mfdd_mps2()).abs() < 0.03, "{}", stop["mfdd_mps2"]);
 }
 
@@ -477,7 +494,7 @@ fn stop_below_40_kmh() {
     let stop = &metrics_json(&[&path], &[])[0];
     for key in ["z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
-        let note = stop["notes"][key].as_str().unwrap_or_else(|| panic!("no note on {key}: {}", stop["notes"]));
+        let note = why(&stop, key);
         assert!(note.contains("below 40 km/h"), "{key}: {note}");
     }
     assert!((num(stop, "braking_time_s") - p.braking_time_s(0.5)).abs() < 0.005);

@@ -332,7 +332,7 @@ fn a_long_hole_in_a_channel_is_not_interpolated_across() {
     let stop = one_stop(&path, &[]);
     check_figures(&stop, &the_stop(), "wheel hole");
     assert!(stop["wheels"]["fl"].is_null(), "{}", stop["wheels"]);
-    let note = stop["notes"]["wheels.fl"].as_str().unwrap_or_default();
+    let note = why(&stop, "wheels.fl");
     assert!(note.contains("wheel_speed_fl_mps") && note.contains("40→20 km/h"), "{note}");
 }
 
@@ -347,7 +347,7 @@ fn a_long_hole_in_the_reference_speed_names_its_rows() {
     let stop = one_stop(&path, &[]);
     for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2"] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
-        let note = stop["notes"][key].as_str().unwrap_or_default();
+        let note = why(&stop, key);
         assert!(note.contains("reference speed") && note.contains("0.520 s"), "{key}: {note}");
     }
 }

@@ -393,7 +393,7 @@ fn a_long_gap_voids_only_the_stop_it_is_in() {
         "coordination_time_s", "z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct",
     ] {
         assert!(second[key].is_null(), "{key} = {}", second[key]);
-        let note = second["notes"][key].as_str().unwrap_or_default();
+        let note = why(&second, key);
         assert!(note.contains("the time base") && note.contains("from 6.800 s to 7.300 s") && note.contains("0.500 s"), "{key}: {note}");
     }
     for w in ["fl", "fr", "rl", "rr"] {
@@ -412,7 +412,7 @@ fn a_short_gap_is_bridged_with_a_note() {
     let stops = metrics_json(&[&log], &[]);
     check_exact(&stops[0], &p, "bridged stop");
     for key in ["braking_distance_m", "mfdd_mps2", "z_al"] {
-        let note = stops[0]["notes"][key].as_str().unwrap_or_default();
+        let note = why(&stops[0], key);
         assert!(note.contains("the time base") && note.contains("bridged across a 0.110 s gap from 2.000 s to 2.110 s"), "{key}: {note}");
     }
 }
@@ -432,11 +432,11 @@ fn speed_that_ends_mid_stop_leaves_the_stop_with_null_figures() {
     let stops = doc["stops"].as_array().unwrap();
     assert_eq!(stops.len(), 1);
     close("v0_kmh", num(&stops[0], "v0_kmh"), 60.0, 1e-6);
-    let cut = stops[0]["notes"]["braking_time_s"].as_str().unwrap_or_default();
+    let cut = why(&stops[0], "braking_time_s");
     assert!(cut.contains("the log ends at 2.000 s") && cut.contains("cut off"), "{cut}");
     for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al"] {
         assert!(stops[0][key].is_null(), "{key}");
-        let note = stops[0]["notes"][key].as_str().unwrap_or_default();
+        let note = why(&stops[0], key);
         // Blank speed cells are no samples: the speed's time base ends at 2 s, and so does the stop.
         assert!(!note.is_empty(), "{key}: no reason given (the other channels went on to {last:.3} s)");
     }
@@ -465,7 +465,7 @@ fn a_wheel_speed_gap_voids_only_that_wheels_slip() {
     let want = &metrics_json(&[&clean_log], &[])[0];
     let got = &metrics_json(&[&log], &[])[0];
     assert!(got["wheels"]["rl"].is_null());
-    let note = got["notes"]["wheels.rl"].as_str().unwrap_or_default();
+    let note = why(&got, "wheels.rl");
     assert!(note.contains("wheel_speed_rl_mps") && note.contains("40→20 km/h"), "{note}");
     for w in ["fl", "fr", "rr"] {
         assert_eq!(got["wheels"][w], want["wheels"][w], "{w}");
@@ -473,7 +473,7 @@ fn a_wheel_speed_gap_voids_only_that_wheels_slip() {
     for key in ["v0_kmh", "braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "adhesion_utilization"] {
         assert_eq!(got[key], want[key], "{key}");
     }
-    assert!(got["slip_rms_pct"].is_null() && got["notes"]["slip_rms_pct"].as_str().unwrap().contains("wheel_speed_rl_mps"));
+    assert!(got["slip_rms_pct"].is_null() && why(&got, "slip_rms_pct").contains("wheel_speed_rl_mps"));
     let front_left = &metrics_json(&[&log], &["--wheel", "fl"])[0];
     assert_eq!(front_left["slip_rms_pct"], want["wheels"]["fl"]["slip_rms_pct"]);
 }
@@ -487,7 +487,7 @@ fn a_wheel_speed_dropout_in_an_mcap_topic_voids_only_that_wheels_slip() {
     let want = &metrics_json(&[&write_mcap(&clean, dir.path(), "clean.mcap")], &[])[0];
     let got = &metrics_json(&[&write_mcap(&gapped, dir.path(), "wheel_gap.mcap")], &[])[0];
     assert!(got["wheels"]["rl"].is_null(), "{}", got["wheels"]);
-    assert!(got["notes"]["wheels.rl"].as_str().unwrap_or_default().contains("wheel_speed_rl_mps"));
+    assert!(why(&got, "wheels.rl").contains("wheel_speed_rl_mps"));
     for w in ["fl", "fr", "rr"] {
         assert_eq!(got["wheels"][w], want["wheels"][w], "{w}");
     }
@@ -537,7 +537,7 @@ fn an_onset_channel_gap_at_the_onset_voids_the_timing() {
     let got = &metrics_json(&[&log], &[])[0];
     for key in ["v0_kmh", "braking_time_s", "braking_distance_m", "mean_decel_mps2", "mfdd_mps2", "coordination_time_s"] {
         assert!(got[key].is_null(), "{key} = {}", got[key]);
-        assert!(got["notes"][key].as_str().unwrap_or_default().contains("pedal_force_n (the onset signal, at t0)"), "{key}");
+        assert!(why(&got, key).contains("pedal_force_n (the onset signal, at t0)"), "{key}");
     }
     for key in ["z_al", "slip_rms_pct", "t_end_s"] {
         assert_eq!(got[key], want[key], "{key}");

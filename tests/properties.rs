@@ -430,11 +430,14 @@ proptest! {
         let mut want_events = Vec::new();
         let mut want_stop = None;
         let mut busy = f64::NEG_INFINITY;
-        for i in 1..time.len() {
-            if !(force[i - 1] < on && force[i] >= on) {
+        for i in 0..time.len() {
+            // A pedal already on at the log's first sample is an onset there (the log starts
+            // inside an application).
+            let first_on = i == 0 && force[0] >= on;
+            if !first_on && !(i > 0 && force[i - 1] < on && force[i] >= on) {
                 continue;
             }
-            let t0 = if force[i] == on { time[i] } else { bisect_crossing(&time, &force, i, on) };
+            let t0 = if first_on || force[i] == on { time[i] } else { bisect_crossing(&time, &force, i, on) };
             if t0 < busy {
                 continue;
             }
@@ -631,6 +634,9 @@ proptest! {
     /// decimal that reads back to the same double), and the second CSV is the first, byte for byte.
     #[test]
     fn csv_round_trip(run in any_run()) {
+        // Ingest repairs speed dropouts (a spike no vehicle makes): the run as a reader returns it.
+        let mut run = run;
+        ingest::remove_speed_dropouts(&mut run);
         let dir = common::scratch();
         let path = dir.path().join("run.csv");
         let first = csv_bytes(&run);
@@ -647,6 +653,8 @@ proptest! {
     /// the same bytes again (in JSON, which keeps the double itself, already the first log).
     #[test]
     fn mcap_round_trip(run in any_run(), options in any_mcap_options()) {
+        let mut run = run;
+        ingest::remove_speed_dropouts(&mut run);
         let exact = options.encoding == MessageEncoding::Json;
         if !run.trigger_events_s.is_empty() && !run.has(Signal::BrakeTrigger) {
             // Trigger times without the sampled trigger they are edges of: refused, with a reason.
@@ -1556,7 +1564,8 @@ fn regression_a_stop_of_no_time_has_no_mean_deceleration() {
     let mut run = Run { label: "spike".into(), time_s, ..Run::default() };
     run.signals.insert(Signal::VehicleSpeed, (0..32).map(|i| if i == 28 { 20.0 } else { 0.0 }).collect());
     run.signals.insert(Signal::BrakeTrigger, (0..32).map(|i| if i == 31 { 1.0 } else { 0.0 }).collect());
-    ingest::finish(&mut run, &IngestOptions::default()).unwrap();
+    // Not through ingest's `finish`, which now removes such a spike as a dropout of the speed:
+    // the guard on a stop of no time is what is tested here.
     let evaluation = brakeval::metrics::evaluate(&run, &MetricsConfig::default()).unwrap();
     let stop = &evaluation.stops[0];
     assert_eq!(stop.braking_time_s, Some(0.0), "{stop:?}");

@@ -126,6 +126,8 @@ struct Tally {
     keep_events: bool,
     /// Every log's figures, for the outputs that are one document.
     kept: Evaluation,
+    /// The logs in which no brake application was found, with why.
+    without_braking: Vec<brakeval::metrics::WithoutBraking>,
     errors: Vec<Error>,
 }
 
@@ -136,6 +138,7 @@ impl Tally {
             match result {
                 Ok(measured) => {
                     self.stops += measured.evaluation.stops.len();
+                    self.without_braking.extend(measured.evaluation.without_braking.iter().cloned());
                     out(&measured)?;
                     if self.keep_events {
                         self.events.extend(measured.evaluation.events.iter().cloned());
@@ -186,7 +189,9 @@ pub fn run(args: Args) -> Result<i32> {
                     Ok(())
                 })?;
                 writer.write(&pending, &tags)?;
-                if writer.finish()? == 0 { Err(std::io::Error::other(NOTHING)) } else { Ok(()) }
+                // A table of no stops is written when the logs had no braking: that is their result.
+                let quiet = !tally.without_braking.is_empty();
+                if writer.finish()? == 0 && !quiet { Err(std::io::Error::other(NOTHING)) } else { Ok(()) }
             })
         }
         // JSON lines to a file: each chunk's lines as they come.
@@ -194,7 +199,11 @@ pub fn run(args: Args) -> Result<i32> {
             evaluate_in_chunks(&files, &settings, &no_stream, &mut |results| {
                 tally.add(results, false, &mut |m| w.write_all(exporter(Format::Jsonl).render_evaluation(&m.evaluation).as_bytes()))
             })?;
-            if tally.stops == 0 && tally.kept.events.is_empty() { Err(std::io::Error::other(NOTHING)) } else { Ok(()) }
+            if tally.stops == 0 && tally.kept.events.is_empty() && tally.without_braking.is_empty() {
+                Err(std::io::Error::other(NOTHING))
+            } else {
+                Ok(())
+            }
         }),
         // JSON lines to stdout: each log's as soon as it is done.
         (Some(Format::Jsonl), None) => {
@@ -225,6 +234,10 @@ pub fn run(args: Args) -> Result<i32> {
     failed.extend(std::mem::take(&mut tally.errors));
     for e in &failed {
         note!("brakeval: error: {e}");
+    }
+    // Said per file on every format, so that a batch shows which logs had no braking.
+    for quiet in &tally.without_braking {
+        note!("brakeval: note: {}: {}", quiet.file, quiet.note);
     }
     if tally.stops > 0 || !tally.kept.events.is_empty() {
         if let Some(path) = &args.events_csv {

@@ -59,6 +59,14 @@ pub struct EvalArgs {
     /// A stop ends when the reference speed falls below this, km/h
     #[arg(long, value_name = "KMH", default_value_t = MetricsConfig::default().stop_speed_kmh, allow_negative_numbers = true, help_heading = HEADING)]
     pub stop_speed: f64,
+    /// An application released below this speed and followed by standstill without
+    /// re-acceleration is a stop, timed to standstill, km/h
+    #[arg(long, value_name = "KMH", default_value_t = MetricsConfig::default().release_speed_kmh, allow_negative_numbers = true, help_heading = HEADING)]
+    pub release_speed: f64,
+    /// Also list sustained decelerations of at least A m/s² (held ≥ 1 s) outside every brake
+    /// application as events with onset `speed` (ACC, engine braking, a log without a brake signal)
+    #[arg(long, value_name = "A", allow_negative_numbers = true, help_heading = HEADING)]
+    pub decel_events: Option<f64>,
     /// Nominal test speed for the corrected distance s·(v_nom/v0)², km/h
     #[arg(long, value_name = "KMH", allow_negative_numbers = true, help_heading = HEADING)]
     pub v_nom: Option<f64>,
@@ -142,6 +150,8 @@ impl EvalArgs {
                 DecelSourceArg::Accel => DecelSource::Accel,
             },
             max_gap_s: positive("--max-gap", self.max_gap)?,
+            release_speed_kmh: positive("--release-speed", self.release_speed)?,
+            decel_events_mps2: self.decel_events.map(|a| positive("--decel-events", a)).transpose()?,
             ..MetricsConfig::default()
         })
     }
@@ -172,6 +182,8 @@ impl EvalArgs {
         note(self.mu.is_some(), "--mu");
         note(self.wheel != d.wheel, "--wheel");
         note(self.stop_speed != d.stop_speed, "--stop-speed");
+        note(self.release_speed != d.release_speed, "--release-speed");
+        note(self.decel_events.is_some(), "--decel-events");
         note(self.v_nom.is_some(), "--v-nom");
         note(self.start_speed.is_some(), "--start-speed");
         note(self.mfdd_window != d.mfdd_window, "--mfdd-window");

@@ -62,7 +62,7 @@ impl Exporter for CsvExporter {
                 row.push(cell(s.uncertainty.get(&format!("wheels.{w}.slip_rms_pct")).copied()));
                 row.push(cell(s.uncertainty.get(&format!("wheels.{w}.slip_optimal_pct")).copied()));
             }
-            row.push(s.notes.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join(" | "));
+            row.push(crate::tables::notes(&s.notes, &s.voided).unwrap_or_default());
             writer.write_record(&row).expect("writing to memory");
         }
         String::from_utf8(writer.into_inner().expect("flushing to memory")).expect("CSV of UTF-8 fields")
@@ -110,7 +110,7 @@ pub fn render_events(events: &[EventMetrics]) -> String {
             cell(e.distance_m),
             cell(e.mean_decel_mps2),
             cell(e.energy_j_per_kg),
-            e.notes.iter().map(|(k, v)| format!("{k}: {v}")).collect::<Vec<_>>().join(" | "),
+            crate::tables::notes(&e.notes, &e.voided).unwrap_or_default(),
         ];
         writer.write_record(&row).expect("writing to memory");
     }

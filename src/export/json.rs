@@ -1,12 +1,13 @@
 //! One JSON document: `{"brakeval": VERSION, "schema": 1, "stops": [...], "events": [...]}`, one
-//! object per stop and one per brake event. Keys are those of [`StopMetrics`] (docs/figures.md,
+//! object per stop and one per brake event, and `"without_braking": [{"file", "note"}]` for the
+//! logs in which no brake application was found (the key is left out when there are none). Keys are those of [`StopMetrics`] (docs/figures.md,
 //! "Figures of a stop") and [`EventMetrics`]; a figure that cannot be computed is `null` and
 //! `notes` says why.
 
 use serde::Serialize;
 
 use super::Exporter;
-use crate::metrics::{EventMetrics, Evaluation, StopMetrics};
+use crate::metrics::{EventMetrics, Evaluation, StopMetrics, WithoutBraking};
 
 /// Bumped only when a key changes meaning or disappears.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -20,6 +21,9 @@ struct Document<'a> {
     schema: u32,
     stops: &'a [StopMetrics],
     events: &'a [EventMetrics],
+    /// Logs in which no brake application was found, with why (left out when there are none).
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    without_braking: &'a [WithoutBraking],
 }
 
 impl Exporter for JsonExporter {
@@ -29,6 +33,7 @@ impl Exporter for JsonExporter {
             schema: SCHEMA_VERSION,
             stops: &evaluation.stops,
             events: &evaluation.events,
+            without_braking: &evaluation.without_braking,
         };
         let mut out = serde_json::to_string_pretty(&doc).expect("metrics serialise");
         out.push('\n');
@@ -56,6 +61,10 @@ impl Exporter for JsonLinesExporter {
         }
         for event in &evaluation.events {
             out.push_str(&serde_json::to_string(&Line { kind: "event", item: event }).expect("metrics serialise"));
+            out.push('\n');
+        }
+        for quiet in &evaluation.without_braking {
+            out.push_str(&serde_json::to_string(&Line { kind: "without_braking", item: quiet }).expect("metrics serialise"));
             out.push('\n');
         }
         out

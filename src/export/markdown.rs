@@ -81,6 +81,7 @@ impl Exporter for MarkdownExporter {
             .iter()
             .flat_map(|s| reader_notes_grouped(s).into_iter().map(move |n| format!("- {} stop {}: {}", s.file, s.stop, n)))
             .chain(events.iter().flat_map(|e| event_reader_notes(e).into_iter().map(move |n| format!("- {} event {}: {}", e.file, e.event, n))))
+            .chain(evaluation.without_braking.iter().map(|q| format!("- {}: {}", q.file, q.note)))
             .collect();
         if !notes.is_empty() {
             out.push_str("\nNotes:\n\n");

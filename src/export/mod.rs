@@ -37,7 +37,7 @@ pub trait Exporter {
 
     /// Stops alone, as `compare` and `check` read them.
     fn render(&self, stops: &[StopMetrics]) -> String {
-        self.render_evaluation(&Evaluation { stops: stops.to_vec(), events: Vec::new() })
+        self.render_evaluation(&Evaluation { stops: stops.to_vec(), ..Evaluation::default() })
     }
 }
 

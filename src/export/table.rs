@@ -81,6 +81,9 @@ impl Exporter for TableExporter {
                 notes.push_str(&format!("  {} event {}: {n}\n", e.file, e.event));
             }
         }
+        for quiet in &evaluation.without_braking {
+            notes.push_str(&format!("  {}: {}\n", quiet.file, quiet.note));
+        }
         if !notes.is_empty() {
             out.push_str("notes:\n");
             out.push_str(&notes);

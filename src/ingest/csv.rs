@@ -439,6 +439,35 @@ fn drop_empty_rows(columns: &mut [Parsed], series: &[usize], time_at: usize, row
     rows.kept = Some((0..n).filter(|&i| keep[i]).collect());
 }
 
+/// Drop the rows that repeat the row before them exactly: the same time and, in every used
+/// column, the same value or the same blank (loggers write a row twice when a buffer is flushed
+/// twice). Such a row is no new sample, so it is dropped with a note naming its row; the same time
+/// with another value anywhere stays an error for [`check_series_time`] (or `--repair-time`).
+fn drop_exact_duplicates(columns: &mut [Parsed], time_at: usize, rows: &mut Rows, notes: &mut Vec<String>) {
+    let n = columns[time_at].values.len();
+    let same = |c: &Parsed, i: usize| {
+        let (a, b) = (c.values[i], c.values[i - 1]);
+        c.has_sample(i) == c.has_sample(i - 1) && (a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()))
+    };
+    let time = &columns[time_at].values;
+    let repeats: Vec<usize> = (1..n).filter(|&i| time[i] == time[i - 1] && columns.iter().all(|c| same(c, i))).collect();
+    if repeats.is_empty() {
+        return;
+    }
+    let file_rows: Vec<usize> = repeats.iter().map(|&i| rows.row(i)).collect();
+    let mut keep = vec![true; n];
+    repeats.iter().for_each(|&i| keep[i] = false);
+    for column in columns.iter_mut() {
+        column.values = kept(&column.values, &keep);
+        if let Some(blank) = &column.blank {
+            column.blank = Some(kept(blank, &keep));
+        }
+    }
+    let parsed: Vec<usize> = (0..n).map(|i| rows.kept.as_ref().map_or(i, |k| k[i])).collect();
+    rows.kept = Some(kept(&parsed, &keep));
+    notes.push(super::exact_duplicates_note(&file_rows, "row"));
+}
+
 fn kept<T: Copy>(values: &[T], keep: &[bool]) -> Vec<T> {
     values.iter().zip(keep).filter(|(_, k)| **k).map(|(v, _)| *v).collect()
 }
@@ -457,6 +486,7 @@ fn onto_time_base(
     let series: Vec<usize> = (0..plan.len()).filter(|&k| matches!(plan[k].target, Target::Signal(_))).collect();
     let mut rows = Rows { first: data_row, kept: None };
     drop_empty_rows(&mut columns, &series, time_at, &mut rows);
+    drop_exact_duplicates(&mut columns, time_at, &mut rows, &mut run.ingest_notes);
     let mut time = std::mem::take(&mut columns[time_at].values);
     check_series_time(&time, plan, &mut columns, &series, &rows, repair_time, &mut run.ingest_notes, label)?;
 

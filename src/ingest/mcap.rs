@@ -1206,9 +1206,17 @@ fn sort_topic(data: &mut TopicData, topic: &str, label: &str, repair: bool, note
     let mut order: Vec<usize> = (0..data.time_s.len()).collect();
     order.sort_by(|&a, &b| data.time_s[a].total_cmp(&data.time_s[b]));
     let mut keep: Vec<usize> = Vec::with_capacity(order.len());
+    let mut exact = 0;
     for &i in &order {
         if let Some(&prev) = keep.last() {
             if data.time_s[i] == data.time_s[prev] {
+                // The same message written twice (the same time, every field the same): no new
+                // sample, dropped with a note whatever --repair-time says.
+                let same = |c: &Vec<f64>| c.is_empty() || c[i].to_bits() == c[prev].to_bits() || (c[i].is_nan() && c[prev].is_nan());
+                if data.columns.iter().all(same) {
+                    exact += 1;
+                    continue;
+                }
                 if !repair {
                     return Err(Error::input(
                         label,
@@ -1223,7 +1231,10 @@ fn sort_topic(data: &mut TopicData, topic: &str, label: &str, repair: bool, note
         }
         keep.push(i);
     }
-    let dropped = order.len() - keep.len();
+    let dropped = order.len() - keep.len() - exact;
+    if exact > 0 {
+        notes.push(format!("{topic}: {exact} exact duplicate message(s) dropped (the same time and the same value in every mapped field as the message before)"));
+    }
     if dropped > 0 {
         notes.push(format!("{topic}: {dropped} message(s) with a repeated time dropped (--repair-time)"));
     }

@@ -227,6 +227,8 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
         run.signals.remove(&signal);
         run.ingest_notes.push(format!("{signal}: every sample is blank or NaN; the channel is ignored"));
     }
+    // After the bridging, so that a second pass over a finished run finds nothing more.
+    gaps.extend(remove_speed_dropouts(run));
     // A reader may have recorded gaps of its own (samples a channel lacked on its own clock).
     for gap in gaps {
         if !run.gaps.contains(&gap) {
@@ -242,6 +244,100 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// No vehicle changes its speed faster than this, m/s² (1.5 g): a speed sample that steps away
+/// from its neighbours faster than this, and back, is a dropout of the sensor, not a speed.
+pub const MAX_SPEED_STEP_MPS2: f64 = 15.0;
+
+/// A dropout steps at least this far out of its neighbours' range, m/s (3.6 km/h), beyond what
+/// [`MAX_SPEED_STEP_MPS2`] allows over its duration: noise, quantisation and a held channel's
+/// staircase stay well inside it.
+pub const DROPOUT_MARGIN_MPS: f64 = 1.0;
+
+/// Passes of dropout removal over one channel at most (see [`remove_speed_dropouts`]).
+const MAX_DROPOUT_PASSES: usize = 64;
+
+/// The longest dropout removed, s: a CAN frame or two read as 0.0 (held across a few rows of a
+/// faster log). A longer excursion is left as it is.
+pub const MAX_DROPOUT_S: f64 = 0.3;
+
+/// Remove the dropouts of the speed channels a stop is measured against (vehicle and drum speeds):
+/// a short run of samples that leaves its neighbours faster than any vehicle can and comes back
+/// (a CAN speed that reads 0.0 for one frame at 8 km/h; a spike). They are bridged linearly from
+/// the samples around them and returned as gaps of their channel, with a note naming where they
+/// were. Wheel speeds are left alone: a wheel under ABS does leave the vehicle's speed that fast.
+/// [`finish`] calls it after bridging blank samples; a run that went through it once has none left.
+pub fn remove_speed_dropouts(run: &mut Run) -> Vec<Gap> {
+    let time = &run.time_s;
+    let mut gaps = Vec::new();
+    for (signal, values) in run.signals.iter_mut() {
+        if !matches!(signal, Signal::VehicleSpeed | Signal::DrumSpeed(_)) {
+            continue;
+        }
+        // Each pass repairs what it finds; a repair can bring the samples before it back in line
+        // with a later one, so passes go on until one finds nothing (a handful on real logs).
+        let mut found = Vec::new();
+        for _ in 0..MAX_DROPOUT_PASSES {
+            let pass = dropouts(time, values);
+            if pass.is_empty() {
+                break;
+            }
+            gaps.extend(pass.iter().map(|r| Gap { signal: Some(*signal), from_s: time[r.start - 1], to_s: time[r.end] }));
+            found.extend(pass);
+        }
+        if found.is_empty() {
+            continue;
+        }
+        let removed: usize = found.iter().map(|r| r.len()).sum();
+        let mut at: Vec<String> = found.iter().take(5).map(|r| format!("{:.3} s", time[r.start])).collect();
+        if found.len() > 5 {
+            at.push(format!("… ({} more)", found.len() - 5));
+        }
+        run.ingest_notes.push(format!(
+            "{signal}: {} dropout(s) removed ({removed} sample(s) that step out of line with their neighbours faster than {MAX_SPEED_STEP_MPS2} m/s² and back within {MAX_DROPOUT_S} s, a sensor's frame read as 0 or a spike), at {}; bridged from the samples around them",
+            found.len(),
+            at.join(", ")
+        ));
+    }
+    gaps
+}
+
+/// The index ranges of the dropouts in a speed channel, each bridged linearly as it is found (see
+/// [`remove_speed_dropouts`]).
+fn dropouts(time: &[f64], values: &mut [f64]) -> Vec<std::ops::Range<usize>> {
+    let allowed = |from: usize, to: usize| MAX_SPEED_STEP_MPS2 * (time[to] - time[from]) + DROPOUT_MARGIN_MPS;
+    let mut found = Vec::new();
+    let mut i = 1;
+    while i + 1 < values.len() {
+        let before = values[i - 1];
+        if !before.is_finite() || !values[i].is_finite() || (values[i] - before).abs() <= allowed(i - 1, i) {
+            i += 1;
+            continue;
+        }
+        // The first sample that is back in line with the one before the step.
+        let back = (i + 1..values.len())
+            .take_while(|&j| time[j] - time[i - 1] <= MAX_DROPOUT_S)
+            .find(|&j| values[j].is_finite() && (values[j] - before).abs() <= allowed(i - 1, j));
+        let Some(j) = back else {
+            i += 1;
+            continue;
+        };
+        // Every sample between lies outside the range of the two around it: a staircase that
+        // steps from one to the other (a held channel) is not a dropout.
+        let (lo, hi) = (before.min(values[j]) - DROPOUT_MARGIN_MPS, before.max(values[j]) + DROPOUT_MARGIN_MPS);
+        if values[i..j].iter().all(|v| !v.is_finite() || *v < lo || *v > hi) {
+            // Repaired at once, so that the samples after it are judged against the line.
+            for k in i..j {
+                values[k] = lerp(time[k], (time[i - 1], before), (time[j], values[j]));
+            }
+            found.push(i..j);
+            i = j;
+        } else {
+            i += 1;
+        }
+    }
+    found
 }
 
 /// The steps of a channel's own timestamps longer than [`TIME_GAP_STEPS`] × its median step, as
@@ -286,7 +382,47 @@ fn missing_runs(values: &[f64]) -> Vec<(usize, usize)> {
     runs
 }
 
+/// The note on exact duplicates dropped: "time: 2 exact duplicate sample(s) dropped (the same
+/// time and the same value in every channel as the sample before): rows 5, 90". `unit` says what
+/// the numbers are (a CSV's rows, a log's samples).
+pub fn exact_duplicates_note(at: &[usize], unit: &str) -> String {
+    const SHOWN: usize = 5;
+    let mut list: Vec<String> = at.iter().take(SHOWN).map(|i| i.to_string()).collect();
+    if at.len() > SHOWN {
+        list.push(format!("… ({} more)", at.len() - SHOWN));
+    }
+    format!(
+        "time: {} exact duplicate sample(s) dropped (the same time and the same value in every channel as the sample before): {unit}{} {}",
+        at.len(),
+        if at.len() == 1 { "" } else { "s" },
+        list.join(", ")
+    )
+}
+
+/// Drop the samples that repeat the one before exactly: the same time and the same value (or NaN)
+/// in every channel. A logger that writes a record twice adds no sample; the same time with another
+/// value stays an error for [`check_time`].
+fn drop_exact_duplicates(run: &mut Run) {
+    let same = |a: f64, b: f64| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+    let time = &run.time_s;
+    let repeats: Vec<usize> = (1..time.len())
+        .filter(|&i| time[i] == time[i - 1] && run.signals.values().all(|v| same(v[i], v[i - 1])))
+        .collect();
+    if repeats.is_empty() {
+        return;
+    }
+    let mut keep = vec![true; time.len()];
+    repeats.iter().for_each(|&i| keep[i] = false);
+    let filter = |v: &Vec<f64>| v.iter().zip(&keep).filter(|(_, k)| **k).map(|(x, _)| *x).collect::<Vec<f64>>();
+    run.time_s = filter(&run.time_s);
+    for values in run.signals.values_mut() {
+        *values = filter(values);
+    }
+    run.ingest_notes.push(exact_duplicates_note(&repeats, "sample"));
+}
+
 fn check_time(run: &mut Run, repair: bool) -> Result<()> {
+    drop_exact_duplicates(run);
     let bad = run.time_s.windows(2).position(|w| w[1] <= w[0]);
     let Some(first_bad) = bad else { return Ok(()) };
     if !repair {

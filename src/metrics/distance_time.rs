@@ -24,7 +24,10 @@ pub fn compute(ctx: &mut StopContext) -> DistanceTime {
         let v_last = mps_to_kmh(ctx.reference.smooth_mps.last().copied().unwrap_or(f64::NAN));
         let why = format!(
             "the log ends at {last:.3} s at {v_last:.2} km/h, before the speed fell below the stop speed ({} km/h): the stop is cut off",
-            ctx.cfg.stop_speed_kmh
+            {
+                let kmh = mps_to_kmh(ctx.stop.stop_speed_mps);
+                if (kmh - ctx.cfg.stop_speed_kmh).abs() < 1e-9 { ctx.cfg.stop_speed_kmh.to_string() } else { format!("{kmh:.2}") }
+            }
         );
         for key in ["braking_time_s", "braking_distance_m", "corrected_distance_m", "mean_decel_mps2"] {
             ctx.note(key, why.clone());

@@ -50,6 +50,24 @@ pub struct EventMetrics {
     pub energy_j_per_kg: Option<f64>,
     /// Why a figure is null, and what else is worth knowing, keyed by figure.
     pub notes: BTreeMap<String, String>,
+    /// Reasons that void several figures, each said once with the figures it voids.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub voided: BTreeMap<String, Vec<String>>,
+}
+
+impl EventMetrics {
+    /// The keys of the event's figures that are null.
+    pub fn null_figures(&self) -> Vec<String> {
+        let figures = [
+            ("v0_kmh", self.v0_kmh),
+            ("v_release_kmh", self.v_release_kmh),
+            ("duration_s", self.duration_s),
+            ("distance_m", self.distance_m),
+            ("mean_decel_mps2", self.mean_decel_mps2),
+            ("energy_j_per_kg", self.energy_j_per_kg),
+        ];
+        figures.iter().filter(|(_, v)| v.is_none()).map(|(k, _)| k.to_string()).collect()
+    }
 }
 
 /// The figures of `event`, the `index`-th (1-based) brake event of the run, before its gaps are
@@ -63,7 +81,9 @@ pub fn compute(run: &Run, reference: &Reference, event: &Event, index: usize, fo
     if let Some(rule) = &found.release_rule {
         add_note(&mut notes, "release", rule.clone());
     }
-    if event.onset_uncertainty_s > 0.0 {
+    if let Some(note) = &event.onset_note {
+        add_note(&mut notes, "onset", note.clone());
+    } else if event.onset_uncertainty_s > 0.0 {
         add_note(
             &mut notes,
             "onset",
@@ -87,6 +107,7 @@ pub fn compute(run: &Run, reference: &Reference, event: &Event, index: usize, fo
         mean_decel_mps2: (duration > 0.0).then(|| (v_on - v_off) / duration),
         energy_j_per_kg: Some(0.5 * (v_on * v_on - v_off * v_off)),
         notes,
+        voided: BTreeMap::new(),
     }
 }
 

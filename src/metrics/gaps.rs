@@ -174,13 +174,17 @@ pub fn judge_stop(run: &Run, reference: &Reference, found: &Applications, stop: 
             role: "the reference speed".into(),
             figures: stop_figures_but_v0(),
         },
-        Need {
+    ];
+    // An onset at the onset channel's first sample sits at the end of the gap its late start leaves:
+    // that gap is what the onset's uncertainty already says (see `Stop::onset_note`).
+    if stop.onset_note.is_none() {
+        needs.push(Need {
             channels: found.onset_channels.iter().map(|&s| Some(s)).collect(),
             during: During::Holds(t0),
             role: "the onset signal, at t0".into(),
             figures: strings(&STOP_TIMING),
-        },
-    ];
+        });
+    }
     if let Some(w) = window {
         for wheel in Wheel::ALL {
             let mut figures = vec![format!("wheels.{wheel}")];
@@ -219,7 +223,7 @@ pub fn judge_event(run: &Run, reference: &Reference, found: &Applications, event
             figures: strings(&EVENT_SPEED_FIGURES),
         },
         Need {
-            channels: found.onset_channels.iter().map(|&s| Some(s)).collect(),
+            channels: if event.onset_note.is_none() { found.onset_channels.iter().map(|&s| Some(s)).collect() } else { Vec::new() },
             during: During::Holds(t0),
             role: "the onset signal, at t0".into(),
             figures: strings(&["v0_kmh", "duration_s", "distance_m", "mean_decel_mps2", "energy_j_per_kg"]),
@@ -245,17 +249,19 @@ pub fn judge_event(run: &Run, reference: &Reference, found: &Applications, event
 impl Verdicts {
     /// Null the voided figures and write every verdict into the notes. `take(key)` nulls a figure
     /// and says whether it had a value.
-    fn apply(self, notes: &mut BTreeMap<String, String>, mut take: impl FnMut(&str) -> bool) {
+    fn apply(self, notes: &mut BTreeMap<String, String>, voided: &mut BTreeMap<String, Vec<String>>, mut take: impl FnMut(&str) -> bool) {
         for (key, reasons) in &self.void {
-            let reason = reasons.join("; ");
-            let had_value = take(key);
             // A figure that had a value loses the note on how it was computed; one that was null
-            // already keeps its earlier reason after this one.
-            let text = match notes.remove(key) {
-                Some(earlier) if !had_value => format!("{reason}; {earlier}"),
-                _ => reason,
-            };
-            notes.insert(key.clone(), text);
+            // already keeps its earlier reason. Each reason is said once, with the figures it voids.
+            if take(key) {
+                notes.remove(key);
+            }
+            for reason in reasons {
+                let figures = voided.entry(reason.clone()).or_default();
+                if !figures.contains(key) {
+                    figures.push(key.clone());
+                }
+            }
         }
         for (key, bridged) in &self.bridged {
             if !self.void.contains_key(key) {
@@ -271,8 +277,8 @@ impl Verdicts {
 
     /// Null the stop's voided figures and write every verdict into its notes.
     pub fn apply_to_stop(self, m: &mut StopMetrics) {
-        let mut notes = std::mem::take(&mut m.notes);
-        self.apply(&mut notes, |key| {
+        let (mut notes, mut voided) = (std::mem::take(&mut m.notes), std::mem::take(&mut m.voided));
+        self.apply(&mut notes, &mut voided, |key| {
             if let Some(wheel) = key.strip_prefix("wheels.") {
                 return Wheel::parse(wheel).and_then(|w| m.wheels.get_mut(&w)).is_some_and(|f| f.take().is_some());
             }
@@ -280,12 +286,13 @@ impl Verdicts {
             slot(m).take().is_some()
         });
         m.notes = notes;
+        m.voided = voided;
     }
 
     /// Null the event's voided figures and write every verdict into its notes.
     pub fn apply_to_event(self, m: &mut EventMetrics) {
-        let mut notes = std::mem::take(&mut m.notes);
-        self.apply(&mut notes, |key| {
+        let (mut notes, mut voided) = (std::mem::take(&mut m.notes), std::mem::take(&mut m.voided));
+        self.apply(&mut notes, &mut voided, |key| {
             let slot = match key {
                 "v0_kmh" => &mut m.v0_kmh,
                 "v_release_kmh" => &mut m.v_release_kmh,
@@ -298,6 +305,7 @@ impl Verdicts {
             slot.take().is_some()
         });
         m.notes = notes;
+        m.voided = voided;
     }
 }
 

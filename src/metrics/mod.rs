@@ -97,6 +97,10 @@ pub struct StopMetrics {
     pub uncertainty: BTreeMap<String, f64>,
     /// Why a figure is null, and what else is worth knowing, keyed by figure.
     pub notes: BTreeMap<String, String>,
+    /// Reasons that void several figures, each said once with the figures it voids (a gap in
+    /// the reference speed, the log ending inside the stop, a channel the log lacks).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub voided: BTreeMap<String, Vec<String>>,
 }
 
 impl StopMetrics {
@@ -125,19 +129,38 @@ pub struct Evaluation {
     pub stops: Vec<StopMetrics>,
     /// The figures of every brake event, in time order per file.
     pub events: Vec<EventMetrics>,
+    /// The logs in which no brake application was found, each with why: a result, not an error.
+    pub without_braking: Vec<WithoutBraking>,
+}
+
+/// A log in which no brake application was found (a highway segment, a drive with no stop).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WithoutBraking {
+    /// The log (the run's label).
+    pub file: String,
+    /// Which onset channel never fired and at what threshold, and the speeds the log covers.
+    pub note: String,
 }
 
 impl Evaluation {
-    /// Whether there is neither a stop nor a brake event.
+    /// Whether there is neither a stop nor a brake event nor a log without braking.
     pub fn is_empty(&self) -> bool {
-        self.stops.is_empty() && self.events.is_empty()
+        self.stops.is_empty() && self.events.is_empty() && self.without_braking.is_empty()
     }
 
-    /// Append the stops and events of another evaluation (another file's, say).
+    /// Append the stops, events and logs without braking of another evaluation (another file's).
     pub fn extend(&mut self, other: Evaluation) {
         self.stops.extend(other.stops);
         self.events.extend(other.events);
+        self.without_braking.extend(other.without_braking);
     }
+}
+
+/// The keys of a stop's figures that are null: the figures of [`figure::FIGURES`] and each
+/// wheel's slip (`wheels.fl`).
+fn null_figures(m: &StopMetrics) -> Vec<String> {
+    let figures = figure::FIGURES.iter().filter(|f| f.slot.is_some() && (f.value)(m).is_none()).map(|f| f.key.to_string());
+    figures.chain(m.wheels.iter().filter(|(_, f)| f.is_none()).map(|(w, _)| format!("wheels.{w}"))).collect()
 }
 
 /// Add `text` to the note under `key` (after a "; " when there is one already).
@@ -235,7 +258,9 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
         for (signal, channel) in &reference.held {
             ctx.note("reference", format!("{signal} is held in the log ({}): read as straight lines through its updates", channel.describe("m/s")));
         }
-        if stop.onset_uncertainty_s > 0.0 {
+        if let Some(note) = &stop.onset_note {
+            ctx.note("onset", note.clone());
+        } else if stop.onset_uncertainty_s > 0.0 {
             ctx.note(
                 "onset",
                 format!(
@@ -243,6 +268,20 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
                     stop.onset_uncertainty_s
                 ),
             );
+        }
+        if let (Some(release), Some(t_end)) = (&stop.early_release, stop.t_end_s) {
+            ctx.note(
+                "t_end_s",
+                format!(
+                    "released at {:.1} km/h, {:.1} s before standstill; a stop all the same (released below the release speed of {} km/h, no re-acceleration): timed to standstill",
+                    mps_to_kmh(release.v_release_mps),
+                    t_end - release.release_s,
+                    cfg.release_speed_kmh
+                ),
+            );
+        }
+        if let Some(note) = found.standstill.as_ref().and_then(|s| s.note.as_ref()) {
+            ctx.note("t_end_s", note.clone());
         }
         if i == 0 {
             for n in run.ingest_notes.iter().chain(&found.notes) {
@@ -283,24 +322,46 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
             wheels,
             uncertainty: BTreeMap::new(),
             notes: BTreeMap::new(),
+            voided: BTreeMap::new(),
         };
         metrics.uncertainty = uncertainty::of_stop(&ctx, &metrics, &wheels_u, slip_u);
         metrics.notes = ctx.notes;
         gaps::judge_stop(run, &reference, &found, stop, window, cfg).apply_to_stop(&mut metrics);
         metrics.keep_uncertainty_of_figures();
+        let null: Vec<String> = null_figures(&metrics);
+        notes::say_once(&mut metrics.notes, &mut metrics.voided, &null);
         stops.push(metrics);
     }
 
-    let mut events = Vec::with_capacity(found.events.len());
-    for (i, event) in found.events.iter().enumerate() {
-        let mut metrics = events::compute(run, &reference, event, i + 1, &found);
+    // Decelerations without a brake application, when asked for: events judged on the speed alone.
+    let decelerations = match cfg.decel_events_mps2 {
+        Some(level) => crate::stops::deceleration_events(run, &reference, &found, level, cfg),
+        None => Vec::new(),
+    };
+    let speed_only = crate::stops::Applications { standstill: found.standstill.clone(), ..Default::default() };
+    let mut all_events: Vec<(&crate::stops::Event, &crate::stops::Applications)> =
+        found.events.iter().map(|e| (e, &found)).chain(decelerations.iter().map(|e| (e, &speed_only))).collect();
+    all_events.sort_by(|a, b| a.0.t0_s.total_cmp(&b.0.t0_s));
+    let mut events = Vec::with_capacity(all_events.len());
+    for (i, (event, found)) in all_events.into_iter().enumerate() {
+        let mut metrics = events::compute(run, &reference, event, i + 1, found);
         if i == 0 && stops.is_empty() {
             for n in run.ingest_notes.iter().chain(&found.notes) {
                 add_note(&mut metrics.notes, "ingest", n.clone());
             }
         }
-        gaps::judge_event(run, &reference, &found, event, cfg).apply_to_event(&mut metrics);
+        gaps::judge_event(run, &reference, found, event, cfg).apply_to_event(&mut metrics);
+        let null = metrics.null_figures();
+        notes::say_once(&mut metrics.notes, &mut metrics.voided, &null);
         events.push(metrics);
     }
-    Ok(Evaluation { stops, events })
+    let mut without_braking = Vec::new();
+    if stops.is_empty() && found.events.is_empty() {
+        let mut note = crate::stops::no_braking_note(run, &reference, &found, cfg);
+        if !events.is_empty() {
+            note.push_str(&format!("; {} deceleration(s) without braking are listed as events (--decel-events)", events.len()));
+        }
+        without_braking.push(WithoutBraking { file: run.label.clone(), note });
+    }
+    Ok(Evaluation { stops, events, without_braking })
 }

@@ -77,7 +77,7 @@ fn wheel_slip(
     let run = ctx.run;
     let key = format!("wheels.{wheel}");
     let Some(wheel_speed) = run.get(Signal::WheelSpeed(wheel)) else {
-        ctx.note(&key, format!("no wheel_speed_{wheel}_mps"));
+        ctx.note(&key, missing_wheels(run).unwrap_or_else(|| format!("no wheel_speed_{wheel}_mps")));
         return None;
     };
     let drum_reference;
@@ -285,6 +285,13 @@ fn fraction_in_band(a: f64, b: f64, (lo, hi): (f64, f64)) -> f64 {
     (end - start).max(0.0)
 }
 
+/// "the log has no wheel speed (wheel_speed_{fl,fr,rl,rr}_mps)" when it has none at all: a channel
+/// the log lacks is named once, not once per wheel.
+fn missing_wheels(run: &crate::run::Run) -> Option<String> {
+    (!Wheel::ALL.iter().any(|&w| run.has(Signal::WheelSpeed(w))))
+        .then(|| "the log has no wheel speed (wheel_speed_{fl,fr,rl,rr}_mps): no slip figures".to_string())
+}
+
 /// The headline figures: the chosen wheel, or the mean of the wheels that have figures.
 pub fn headline(ctx: &mut StopContext, wheels: &BTreeMap<Wheel, Option<WheelSlip>>) -> (Option<f64>, Option<f64>) {
     match ctx.cfg.wheel {
@@ -299,7 +306,9 @@ pub fn headline(ctx: &mut StopContext, wheels: &BTreeMap<Wheel, Option<WheelSlip
             let present: Vec<WheelSlip> = wheels.values().flatten().copied().collect();
             if present.is_empty() {
                 if !ctx.notes.contains_key("slip_rms_pct") {
-                    ctx.note("slip_rms_pct", "no wheel has slip figures");
+                    let why = missing_wheels(ctx.run).unwrap_or_else(|| "no wheel has slip figures".to_string());
+                    ctx.note("slip_rms_pct", why.clone());
+                    ctx.note("slip_optimal_pct", why);
                 }
                 return (None, None);
             }

@@ -114,7 +114,7 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
         };
         ends.hypot(travelled)
     };
-    let stop_speed = kmh_to_mps(cfg.stop_speed_kmh);
+    let stop_speed = stop.stop_speed_mps;
     if let (Some(_), Some((t_end, u_end))) = (m.t_end_s, crossing(stop_speed, stop.t0_s)) {
         u.insert("t_end_s".to_string(), u_end);
         let u_time = u_t0.hypot(u_end);
@@ -179,6 +179,10 @@ fn onset_u(ctx: &StopContext, speed_noise: &Noise) -> f64 {
     let (run, stop) = (ctx.run, ctx.stop);
     let time = &run.time_s;
     let t0 = stop.t0_s;
+    if stop.onset_note.is_some() {
+        // On at the channel's first sample: the edge lies anywhere in the period before it.
+        return stop.onset_uncertainty_s / 3f64.sqrt();
+    }
     match stop.onset {
         OnsetSource::TriggerEvent => 0.0,
         // The edge lies anywhere in the sample period before the first sample that shows it.
@@ -189,6 +193,8 @@ fn onset_u(ctx: &StopContext, speed_noise: &Noise) -> f64 {
             let noise = Noise::of(time, &values, t0 - 0.25, t0 + 0.25);
             interpolated_u(time, &values, t0, noise.sigma)
         }
+        // Stops never start at a deceleration without a brake application.
+        OnsetSource::Speed => stop.onset_uncertainty_s,
         OnsetSource::StartSpeed => {
             // The smoothed speed's noise: the moving average over its window's updates.
             let half_width = ctx.cfg.smooth_half_width_s;

@@ -458,3 +458,18 @@ pub fn run_measured_with(args: &[&str], env: &[(&str, &str)], stderr: std::proce
     // ru_maxrss is in KiB on Linux.
     (status, usage.ru_maxrss as u64 * 1024)
 }
+
+/// What is said of one figure of a stop or event (JSON): its note, and every reason under
+/// `voided` that lists it (a reason that voids several figures is said once there), joined by
+/// "; ". Empty when nothing is said.
+pub fn why(item: &serde_json::Value, key: &str) -> String {
+    let mut said: Vec<String> = item["notes"][key].as_str().map(str::to_string).into_iter().collect();
+    if let Some(voided) = item["voided"].as_object() {
+        for (reason, figures) in voided {
+            if figures.as_array().is_some_and(|f| f.iter().any(|k| k == key)) {
+                said.push(reason.clone());
+            }
+        }
+    }
+    said.join("; ")
+}
