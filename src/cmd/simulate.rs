@@ -1,10 +1,10 @@
 //! brakeval simulate --rig road|bench|quarter [--inertia mech|em|coupled] [--surface high|low|split]
 //!                   [--v0 KMH] [--seed N] [--rate HZ] [--params FILE.toml] [--set-decel G]
-//!                   [--encoding json|cdr|protobuf] -o OUT.mcap|OUT.csv
+//!                   [--encoding json|cdr|protobuf] -o OUT.mcap|OUT.csv|OUT.mf4
 //!
 //! Simulates one ABS stop of the paper's light truck on the road or on the double-drum bench and
 //! writes it as a log in the formats `metrics` reads (MCAP with JSON, ROS 2 CDR or protobuf
-//! messages, or CSV), with the
+//! messages, CSV, or ASAM MDF 4.10), with the
 //! run metadata, the ABS state, the bench's placement angles and flywheel selection. The same
 //! seed gives the same bytes.
 
@@ -16,6 +16,7 @@ use brakeval::sim::{self, Rig, Scenario, SimParams};
 use brakeval::write::csv::CsvSink;
 use brakeval::write::sink::with_writer_thread;
 use brakeval::write::mcap::{McapOptions, McapSink, MessageEncoding};
+use brakeval::write::mdf4::Mdf4Sink;
 
 use super::values::{CompressionArg, EncodingArg, InertiaArg, SurfaceArg};
 
@@ -25,6 +26,7 @@ Examples:
   brakeval simulate --rig bench --inertia em --surface split -o bench_split.mcap
   brakeval simulate --rig road --surface low --encoding cdr -o road_low_ros2.mcap
   brakeval simulate --rig bench --inertia mech --v0 60 --rate 500 -o mech.csv
+  brakeval simulate --rig road --surface split -o road_split.mf4
   brakeval simulate --rig road --params truck.toml -o custom.mcap
   brakeval simulate --rig quarter --equivalent-mu 0.6 -o single_wheel.mcap
   brakeval simulate --rig bench --inertia em --cycle ftp75 -o ftp75_em.mcap
@@ -101,8 +103,8 @@ pub struct Args {
     /// (a long log: FTP-75 at 1 kHz is 3.8 GB of JSON text to format and compress, 0.4 GB of CDR)
     #[arg(long, value_enum)]
     pub encoding: Option<EncodingArg>,
-    /// The log to write: .mcap or .csv
-    #[arg(short, long, value_name = "OUT.mcap|OUT.csv")]
+    /// The log to write: .mcap, .csv or .mf4 (ASAM MDF 4.10)
+    #[arg(short, long, value_name = "OUT.mcap|OUT.csv|OUT.mf4")]
     pub output: PathBuf,
 }
 
@@ -138,10 +140,12 @@ pub fn run(args: Args) -> Result<i32> {
     let format = match args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
         Some("mcap") => "mcap",
         Some("csv") => "csv",
-        _ => return Err(Error::usage(args.output.display().to_string(), "the output must end in .mcap or .csv")),
+        Some("mf4") => "mf4",
+        _ => return Err(Error::usage(args.output.display().to_string(), "the output must end in .mcap, .csv or .mf4")),
     };
-    if format == "csv" && args.encoding.is_some_and(|e| e != EncodingArg::Json) {
-        return Err(Error::usage("--encoding", "a message encoding is for an MCAP output (.mcap); a CSV has none"));
+    if format != "mcap" && args.encoding.is_some_and(|e| e != EncodingArg::Json) {
+        let name = if format == "csv" { "a CSV" } else { "an MDF4 log" };
+        return Err(Error::usage("--encoding", format!("a message encoding is for an MCAP output (.mcap); {name} has none")));
     }
     let params = load_params(args.params.as_deref())?;
     if let Some(g) = args.set_decel {
@@ -184,6 +188,16 @@ pub fn run(args: Args) -> Result<i32> {
             let options = McapOptions { compression: args.compression.into(), encoding: args.encoding.map_or(default_encoding, MessageEncoding::from), ..Default::default() };
             brakeval::write::atomic_write_streamed(&args.output, |w| {
                 let mut sink = McapSink::new(w, options);
+                finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
+                Ok(())
+            })?
+        }
+        "mf4" => {
+            // The groups' records wait in temporary files beside the output until the end, when
+            // the data blocks' lengths are known (brakeval::write::mdf4).
+            let scratch = brakeval::write::mdf4::scratch_dir_of(&args.output);
+            brakeval::write::atomic_write_streamed(&args.output, |w| {
+                let mut sink = Mdf4Sink::new(w, &scratch);
                 finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
                 Ok(())
             })?

@@ -105,11 +105,20 @@ fn topics(columns: &Columns) -> Vec<TopicPlan> {
         }
     }
     for (i, name) in columns.extra.iter().enumerate() {
-        let at = topic_index(&mut out, if name.starts_with("abs_") { "/abs" } else { "/sim" });
+        let at = topic_index(&mut out, extra_topic(name));
         out[at].fields.push(Field { name: name.clone(), binary: false });
         out[at].columns.push(columns.signals.len() + i);
     }
     out
+}
+
+/// The topic of an extra (non-canonical) channel: the ABS state on `/abs`, anything else on `/sim`.
+pub(crate) fn extra_topic(name: &str) -> &'static str {
+    if name.starts_with("abs_") {
+        "/abs"
+    } else {
+        "/sim"
+    }
 }
 
 fn schema_name(topic: &str) -> &'static str {
@@ -272,8 +281,8 @@ impl TopicEncoder for JsonEncoder {
     }
 }
 
-/// The run's metadata as the `brakeval.run` record.
-fn metadata(meta: &RunMeta) -> BTreeMap<String, String> {
+/// The run's metadata as the `brakeval.run` record (and the MDF4 writer's `HDcomment`).
+pub(crate) fn run_metadata(meta: &RunMeta) -> BTreeMap<String, String> {
     let mut m = meta.tags.clone();
     if let Some(source) = meta.source {
         m.insert("source".into(), source.name().into());
@@ -391,7 +400,7 @@ impl<W: Write> RowSink for McapSink<W> {
             self.channels.push(writer.add_channel(schema, topic.topic, encoder.message_encoding()));
             self.encoders.push(encoder);
         }
-        writer.write_metadata(RUN_METADATA, &metadata(&header.meta))?;
+        writer.write_metadata(RUN_METADATA, &run_metadata(&header.meta))?;
         self.writer = Some(writer);
         self.brake = self.plan.iter().position(|p| p.trigger_field.is_some());
         self.events = header.trigger_events_s.clone();

@@ -1,8 +1,9 @@
-//! Writing runs as logs (MCAP, CSV) and writing any output atomically.
+//! Writing runs as logs (MCAP, CSV, MDF4) and writing any output atomically.
 
 pub mod csv;
 pub mod mcap;
 pub mod mcap_writer;
+pub mod mdf4;
 pub mod protobuf;
 pub mod ros2msg;
 pub mod sink;
