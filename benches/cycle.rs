@@ -6,7 +6,8 @@
 //! process per format, measured by `wait4`): wall and CPU seconds, the writing's cost over the
 //! simulation's (the same run in-process, its rows counted, not kept), and the peak resident
 //! memory. `BRAKEVAL_BASELINE=PATH` runs another `brakeval` binary on the same command beside it;
-//! `BENCH_WRITE_FORMATS=json,cdr,protobuf,csv` (the default) chooses the formats, `none` skips them.
+//! `BENCH_WRITE_FORMATS=json,cdr,protobuf,csv,mf4` (the default) chooses the formats (`mf4`: ASAM
+//! MDF 4.10), `none` skips them.
 //!
 //! `cargo bench --bench cycle`. The UDDS schedule is read from BRAKEVAL_UDDS, else from
 //! `src/sim/udds.tsv` in the repository (the EPA's uddscol.txt, public domain) unless BRAKEVAL_UDDS names another.
@@ -82,7 +83,7 @@ fn main() {
     println!();
     println!("torque error = mean |T_bench − T_road| / mean |T_road|, T the net wheel torque (driving minus braking, all wheels)");
 
-    let formats = std::env::var("BENCH_WRITE_FORMATS").unwrap_or_else(|_| "json,cdr,protobuf,csv".into());
+    let formats = std::env::var("BENCH_WRITE_FORMATS").unwrap_or_else(|_| "json,cdr,protobuf,csv,mf4".into());
     if formats == "none" {
         return;
     }
@@ -106,7 +107,10 @@ fn main() {
     let new = env!("CARGO_BIN_EXE_brakeval").to_string();
     let baseline = std::env::var("BRAKEVAL_BASELINE").ok();
     for format in formats.split(',') {
-        let (ext, encoding) = if format == "csv" { ("csv", None) } else { ("mcap", Some(format)) };
+        let (ext, encoding) = match format {
+            "csv" | "mf4" => (format, None),
+            _ => ("mcap", Some(format)),
+        };
         let out = dir.path().join(format!("ftp75_em.{ext}"));
         let out_str = out.to_str().expect("a UTF-8 path").to_string();
         let mut args = vec!["simulate", "--rig", "bench", "--inertia", "em", "--cycle", "ftp75", "--rate", "1000"];

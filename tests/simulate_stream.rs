@@ -18,6 +18,7 @@ fn in_memory_bytes(sc: &Scenario, params: &SimParams, format: &str, encoding: Me
     let mut bytes = std::io::Cursor::new(Vec::new());
     match format {
         "csv" => brakeval::write::csv::write_to(&run, bytes.get_mut()).unwrap(),
+        "mf4" => brakeval::write::mdf4::write_to(&run, bytes.get_mut(), &std::env::temp_dir()).unwrap(),
         _ => brakeval::write::mcap::write_to(&run, &mut bytes, McapOptions { encoding, ..Default::default() }).unwrap(),
     }
     bytes.into_inner()
@@ -44,7 +45,7 @@ fn the_streamed_file_is_the_in_memory_path_byte_for_byte() {
             Scenario { rig: Rig::Bench(InertiaMode::Coupled), rate_hz: 50.0, cycle: Some(cycle), ..Scenario::default() },
         ),
     ];
-    let formats = [("csv", MessageEncoding::Json, "json"), ("mcap", MessageEncoding::Json, "json"), ("mcap", MessageEncoding::Cdr, "cdr"), ("mcap", MessageEncoding::Protobuf, "protobuf")];
+    let formats = [("csv", MessageEncoding::Json, "json"), ("mf4", MessageEncoding::Json, "json"), ("mcap", MessageEncoding::Json, "json"), ("mcap", MessageEncoding::Cdr, "cdr"), ("mcap", MessageEncoding::Protobuf, "protobuf")];
     for (args, sc) in &cases {
         for (format, encoding, encoding_name) in formats {
             let out = dir.path().join(format!("streamed.{format}"));
@@ -94,4 +95,63 @@ fn a_whole_ftp75_at_1_khz_is_written_within_bounded_memory() {
     let r = brakeval(&["inspect", path_str(&out), "--format", "json"]);
     assert_eq!(r.status, 0, "{}", r.stderr);
     assert!(r.stdout.contains("/bench/drums"), "{}", &r.stdout[..r.stdout.len().min(2000)]);
+}
+
+/// The MDF4 case of the test above: the same FTP-75 at 1 kHz written as MDF 4.10, whose groups'
+/// records wait in temporary files until their data blocks' lengths are known, within the same
+/// limit. The file is whole: its first group's cycle count is every row, and each data block holds
+/// its cycle count's records.
+#[test]
+fn a_whole_ftp75_at_1_khz_is_written_as_mdf4_within_bounded_memory() {
+    let dir = scratch();
+    let out = dir.path().join("ftp75_em.mf4");
+    let started = std::time::Instant::now();
+    let (status, peak) = run_measured(&["simulate", "--rig", "bench", "--inertia", "em", "--cycle", "ftp75", "--rate", "1000", "-o", path_str(&out)]);
+    let elapsed_s = started.elapsed().as_secs_f64();
+    assert_eq!(status, 0);
+    let size = std::fs::metadata(&out).unwrap().len();
+    assert!(peak < PEAK_LIMIT_BYTES, "peak resident memory {} MiB ≥ {} MiB", peak >> 20, PEAK_LIMIT_BYTES >> 20);
+    eprintln!("FTP-75 em bench at 1 kHz as MDF4: {} MiB written in {elapsed_s:.1} s, peak resident memory {:.1} MiB", size >> 20, peak as f64 / (1u64 << 20) as f64);
+    let rows = walk_mdf4_groups(&out);
+    assert!(rows.len() >= 4, "{rows:?}");
+    let records = rows[0].0;
+    assert!(records as f64 >= 1874.0 * 1000.0, "{records} records: not the whole cycle");
+    assert!(rows.iter().all(|&(n, _)| n == records), "every group holds every row: {rows:?}");
+    let columns: u64 = rows.iter().map(|&(_, record_bytes)| record_bytes / 8).sum();
+    assert!((records * columns * 8) as f64 > PEAK_LIMIT_BYTES as f64, "the records would fit the limit held in memory; the test would prove nothing");
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().filter_map(|e| e.ok()).filter(|e| e.path() != out).collect();
+    assert!(leftovers.is_empty(), "temporary files left behind: {leftovers:?}");
+}
+
+/// Each data group's (cycle count, record bytes) of an MDF4 file, its DT block's length checked
+/// against them: the HD's data-group list walked by reading only the blocks' headers.
+fn walk_mdf4_groups(path: &std::path::Path) -> Vec<(u64, u64)> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut file = std::fs::File::open(path).unwrap();
+    let size = file.metadata().unwrap().len();
+    let mut block = |at: u64, id: &[u8; 4], bytes: usize| -> Vec<u8> {
+        assert!(at % 8 == 0 && at + bytes as u64 <= size, "{} at {at} outside the file", String::from_utf8_lossy(id));
+        file.seek(SeekFrom::Start(at)).unwrap();
+        let mut b = vec![0; bytes];
+        file.read_exact(&mut b).unwrap();
+        assert_eq!(&b[..4], id, "block at {at}");
+        b
+    };
+    let u64_at = |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().unwrap());
+    let hd = block(64, b"##HD", 104);
+    let mut out = Vec::new();
+    let mut dg_at = u64_at(&hd, 24);
+    while dg_at != 0 {
+        let dg = block(dg_at, b"##DG", 64);
+        let cg = block(u64_at(&dg, 32), b"##CG", 104);
+        let cycles = u64_at(&cg, 80);
+        let record_bytes = u32::from_le_bytes(cg[96..100].try_into().unwrap()) as u64;
+        let dt_at = u64_at(&dg, 40);
+        let dt = block(dt_at, b"##DT", 24);
+        assert_eq!(u64_at(&dt, 8), 24 + cycles * record_bytes, "the DT at {dt_at}: its length against the cycle count");
+        assert!(dt_at + 24 + cycles * record_bytes <= size);
+        out.push((cycles, record_bytes));
+        dg_at = u64_at(&dg, 24);
+    }
+    out
 }

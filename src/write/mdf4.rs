@@ -692,7 +692,9 @@ mod tests {
             found.push((text(&blocks, cg.links[CG_TX_ACQ_NAME]), channels, cycles, value(0, 0), value(cycles as usize - 1, 1)));
             dg_at = dg.links[DG_DG_NEXT];
         }
-        let names: Vec<(&str, Vec<(&str, Option<&str>)>)> = found
+        // Each group's name and its channels' names and units.
+        type Names<'a> = Vec<(&'a str, Vec<(&'a str, Option<&'a str>)>)>;
+        let names: Names = found
             .iter()
             .map(|(g, chs, ..)| (g.as_str(), chs.iter().map(|(n, u, ..)| (n.as_str(), u.as_deref())).collect()))
             .collect();
