@@ -9,6 +9,7 @@ pub mod protobuf;
 pub mod ros2msg;
 pub mod schema;
 pub mod timebase;
+pub mod vbo;
 
 use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
@@ -48,6 +49,8 @@ pub enum LogFormat {
     Csv,
     /// MCAP, told by its magic bytes.
     Mcap,
+    /// Racelogic VBOX text (`.vbo`), told by its `File created on` line or its `[header]` section.
+    Vbo,
 }
 
 /// An opened log: its format (told by its content, not its extension), its length, and its
@@ -90,6 +93,9 @@ pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
             "not a CSV or MCAP file: binary content (NUL bytes) near the start; brakeval reads CSV text with a header row, or MCAP",
         ));
     }
+    if vbo::is_vbo(&head) {
+        return Ok(Opened { file, len, head, format: LogFormat::Vbo });
+    }
     Ok(Opened { file, len, head, format: LogFormat::Csv })
 }
 
@@ -118,6 +124,7 @@ pub fn read_run(path: &Path, options: &IngestOptions) -> Result<Run> {
             drop(file);
             csv::read(&head, path, &label, options)?
         }
+        LogFormat::Vbo => vbo::read(std::io::BufReader::with_capacity(1 << 16, file), len, &label, options)?,
     };
     complete(run, label, options)
 }
@@ -133,6 +140,17 @@ pub fn read_mcap_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Re
         return Err(not_mcap(label));
     }
     let run = mcap::read(bytes, bytes.len() as u64, label, options)?;
+    complete(run, label.to_string(), options)
+}
+
+/// Read a VBOX log held in memory as [`read_run`] reads one from a file: the same checks, errors
+/// and run, with `label` naming it in messages (for the fuzz targets, which hand the reader
+/// arbitrary bytes).
+pub fn read_vbo_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Result<Run> {
+    if bytes.is_empty() {
+        return Err(Error::input(label, "the file is empty (0 bytes); expected a VBOX log"));
+    }
+    let run = vbo::read(bytes, bytes.len() as u64, label, options)?;
     complete(run, label.to_string(), options)
 }
 
