@@ -468,3 +468,65 @@ fn brakevals_own_logs_in_every_encoding_need_no_mapping() {
         same_figures(&one_stop(&log, &["--map", path_str(&map)]), &one_stop(&log, &[]), FIGURES);
     }
 }
+
+fn vbo_channel<'a>(doc: &'a Value, name: &str) -> &'a Value {
+    doc["vbo"]["channels"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap_or_else(|| panic!("no VBOX channel {name}"))
+}
+
+#[test]
+fn a_vbox_log_shows_its_channels_real_update_rates_and_steps_and_its_mapping_finds_the_stop() {
+    let dir = scratch();
+    let log = repo_root().join("tests/fixtures/vbo/synthetic_pitbox.vbo");
+    let map = dir.path().join("vbox.toml");
+    let doc = inspect(&log, Some(&map));
+    assert_eq!(doc["format"], "vbo");
+    assert_eq!(doc["vbo"]["rows"], 202, "every row, the repeated one too");
+    assert!((doc["vbo"]["rate_hz"].as_f64().unwrap() - 25.0).abs() < 1e-6);
+    // Header name, short name, unit (in the name, or from [channel units] for the last 22).
+    let speed = vbo_channel(&doc, "velocity kmh");
+    assert_eq!((speed["short_name"].as_str(), speed["unit"].as_str(), speed["signal"].as_str()), (Some("velocity"), Some("km/h"), Some("vehicle_speed_mps")));
+    assert!((speed["update_rate_hz"].as_f64().unwrap() - 25.0).abs() < 1e-6 && speed["held"] == false, "{speed}");
+    let pressure = vbo_channel(&doc, "Brake_Pressure_Front");
+    assert_eq!(pressure["unit"], "bar");
+    assert_eq!(pressure["standard"], false);
+    // The CAN pressure is held across the 25 Hz rows and updates at 10 Hz, in 0.01 bar steps.
+    assert_eq!(pressure["held"], true, "{pressure}");
+    let hz = pressure["update_rate_hz"].as_f64().unwrap();
+    assert!((hz - 10.0).abs() < 0.5, "{hz}");
+    assert_eq!(pressure["quantum"].as_f64(), Some(0.01));
+    assert_eq!(vbo_channel(&doc, "Engine_Speed")["unit"], "RPM");
+    assert_eq!(vbo_channel(&doc, "sampleperiod")["unit"], Value::Null);
+    assert_eq!(doc["vbo"]["tags"]["vbox.unit_info.type"], "VBVDHD2-V12 2cam HDMI 25Hz");
+    // The mapping: the CAN pressure by its VBOX name; the combined acceleration is left out.
+    let p = guess(&doc, "brake_pressure_fl_pa");
+    assert_eq!((p["column"].as_str(), p["unit"].as_str()), (Some("Brake_Pressure_Front"), Some("bar")));
+    let toml = doc["suggested_mapping"]["toml"].as_str().unwrap();
+    assert!(doc["suggested_mapping"]["signals"].as_array().unwrap().iter().all(|g| g["signal"] != "accel_x_mps2"), "{toml}");
+    assert!(toml.contains("\"ComboAcc\" is left out: it is never negative"), "{toml}");
+    assert!(doc["suggested_mapping"]["canonical"].as_array().unwrap().iter().any(|c| c == "vehicle_speed_mps (channel velocity kmh)"));
+    // The file it writes reads the log and finds the stop.
+    let stops = metrics_json(&[&log], &["--map", path_str(&map), "--stop-speed", "3", "--repair-time"]);
+    assert_eq!(stops.len(), 1);
+    assert!((num(&stops[0], "mfdd_mps2") - 6.0).abs() < 0.01, "{}", stops[0]["mfdd_mps2"]);
+}
+
+#[test]
+fn a_channel_that_is_never_negative_is_a_magnitude_not_the_longitudinal_acceleration() {
+    let dir = scratch();
+    let path = dir.path().join("log.csv");
+    let mut text = String::from("Time [s],Speed GPS (km/h),combo_acc_g,AccelY\n");
+    for i in 0..200 {
+        let t = i as f64 * 0.01;
+        text.push_str(&format!("{t},{},{},{}\n", 60.0 - 20.0 * t, 0.6 + 0.01 * (i % 7) as f64, -0.1 + 0.001 * i as f64));
+    }
+    std::fs::write(&path, text).unwrap();
+    let doc = inspect(&path, None);
+    let toml = doc["suggested_mapping"]["toml"].as_str().unwrap();
+    assert!(doc["suggested_mapping"]["signals"].as_array().unwrap().iter().all(|g| g["signal"] != "accel_x_mps2"), "{toml}");
+    assert!(toml.contains("column \"combo_acc_g\" is left out: it is never negative"), "{toml}");
+    // A signed one with the same name is mapped.
+    let signed = std::fs::read_to_string(&path).unwrap().replacen("0.6", "-0.6", 1);
+    std::fs::write(&path, signed).unwrap();
+    let doc = inspect(&path, None);
+    assert_eq!(guess(&doc, "accel_x_mps2")["column"], "combo_acc_g");
+}

@@ -9,6 +9,7 @@ use serde::Serialize;
 use crate::ingest::decode::LeafKind;
 use crate::inspect::csv::CsvLog;
 use crate::inspect::mcap::McapLog;
+use crate::inspect::vbo::VboLog;
 use crate::inspect::suggest::{Guess, Suggestion};
 use crate::inspect::{Canonical, Contents, Inspection};
 
@@ -85,6 +86,7 @@ pub fn table(inspection: &Inspection) -> String {
     match &inspection.contents {
         Contents::Csv(log) => csv_table(&mut out, &inspection.file, inspection.bytes, log),
         Contents::Mcap(log) => mcap_table(&mut out, &inspection.file, inspection.bytes, log),
+        Contents::Vbo(log) => vbo_table(&mut out, &inspection.file, inspection.bytes, log),
     }
     let s = &inspection.suggestion;
     out.push('\n');
@@ -222,6 +224,53 @@ fn mcap_table(out: &mut String, file: &str, bytes: u64, log: &McapLog) {
     }
 }
 
+fn vbo_table(out: &mut String, file: &str, bytes: u64, log: &VboLog) {
+    let _ = writeln!(
+        out,
+        "{file}: VBOX, {}, {} at {} Hz over {} s, {}",
+        count(log.channels.len() as u64, "channel"),
+        count(log.rows, "row"),
+        opt_number(log.rate_hz),
+        opt_number(log.duration_s),
+        size(bytes)
+    );
+    for (k, v) in &log.tags {
+        let _ = writeln!(out, "  {k} = {}", truncate(v, 60));
+    }
+    for n in &log.notes {
+        let _ = writeln!(out, "note: {n}");
+    }
+    out.push('\n');
+    let rows: Vec<Vec<String>> = log
+        .channels
+        .iter()
+        .map(|c| {
+            let rate = match (c.updates.update_rate_hz, c.updates.held) {
+                (Some(hz), true) => format!("{} held", number(hz)),
+                (Some(hz), false) => number(hz),
+                (None, _) => "—".into(),
+            };
+            vec![
+                c.name.clone(),
+                c.short.clone().unwrap_or_else(|| "—".into()),
+                c.unit.clone().unwrap_or_else(|| "—".into()),
+                opt_number(c.range.min),
+                opt_number(c.range.max),
+                rate,
+                opt_number(c.updates.quantum),
+                if c.standard { "standard".into() } else { "module/CAN".into() },
+                c.reads_as.unwrap_or("—").to_string(),
+            ]
+        })
+        .collect();
+    out.push_str(&aligned(
+        &["channel", "short name", "unit", "min", "max", "update Hz", "step", "kind", "brakeval reads it as"],
+        &rows,
+        "lllrrrrll",
+        "",
+    ));
+}
+
 fn truncate(s: &str, n: usize) -> String {
     if s.chars().count() <= n { s.to_string() } else { format!("{}…", s.chars().take(n).collect::<String>()) }
 }
@@ -237,7 +286,34 @@ struct Document<'a> {
     bytes: u64,
     csv: Option<CsvDoc<'a>>,
     mcap: Option<McapDoc<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    vbo: Option<VboDoc<'a>>,
     suggested_mapping: SuggestionDoc<'a>,
+}
+
+#[derive(Serialize)]
+struct VboDoc<'a> {
+    rows: u64,
+    rate_hz: Option<f64>,
+    duration_s: Option<f64>,
+    sections: &'a [String],
+    tags: &'a BTreeMap<String, String>,
+    notes: &'a [String],
+    channels: Vec<VboChannelDoc<'a>>,
+}
+
+#[derive(Serialize)]
+struct VboChannelDoc<'a> {
+    name: &'a str,
+    short_name: Option<&'a str>,
+    unit: Option<&'a str>,
+    standard: bool,
+    min: Option<f64>,
+    max: Option<f64>,
+    update_rate_hz: Option<f64>,
+    held: bool,
+    quantum: Option<f64>,
+    signal: Option<&'a str>,
 }
 
 #[derive(Serialize)]
@@ -410,7 +486,35 @@ fn mcap_doc(log: &McapLog) -> McapDoc<'_> {
 
 /// The document `inspect --format json` prints.
 pub fn json(inspection: &Inspection) -> String {
+    let vbo = match &inspection.contents {
+        Contents::Vbo(log) => Some(VboDoc {
+            rows: log.rows,
+            rate_hz: log.rate_hz,
+            duration_s: log.duration_s,
+            sections: &log.sections,
+            tags: &log.tags,
+            notes: &log.notes,
+            channels: log
+                .channels
+                .iter()
+                .map(|c| VboChannelDoc {
+                    name: &c.name,
+                    short_name: c.short.as_deref(),
+                    unit: c.unit.as_deref(),
+                    standard: c.standard,
+                    min: c.range.min,
+                    max: c.range.max,
+                    update_rate_hz: c.updates.update_rate_hz,
+                    held: c.updates.held,
+                    quantum: c.updates.quantum,
+                    signal: c.reads_as,
+                })
+                .collect(),
+        }),
+        _ => None,
+    };
     let (csv, mcap) = match &inspection.contents {
+        Contents::Vbo(_) => (None, None),
         Contents::Csv(log) => (Some(csv_doc(log)), None),
         Contents::Mcap(log) => (None, Some(mcap_doc(log))),
     };
@@ -422,6 +526,7 @@ pub fn json(inspection: &Inspection) -> String {
         bytes: inspection.bytes,
         csv,
         mcap,
+        vbo,
         suggested_mapping: suggestion_doc(&inspection.suggestion),
     };
     let mut text = serde_json::to_string_pretty(&doc).expect("the document serialises");

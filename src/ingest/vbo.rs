@@ -291,7 +291,9 @@ impl Layout {
                 group = Some(key(g));
                 continue;
             }
-            match line.split_once(':') {
+            // `Key : value`; a colon right after a digit is inside a time (`tod 19:00:31.320`).
+            let split = line.split_once(':').filter(|(k, _)| !k.ends_with(|c: char| c.is_ascii_digit()));
+            match split {
                 Some((k, v)) if !key(k).is_empty() && !v.trim().is_empty() => {
                     let k = match &group {
                         Some(g) => format!("vbox.{g}.{}", key(k)),
@@ -919,13 +921,13 @@ mod tests {
 
     #[test]
     fn comments_become_tags() {
-        let layout = layout_of("File created on 01/08/2025 @ 14:00:12\n[header]\ntime\n[comments]\n(c) Racelogic\n<Unit Info>\nType   : VBVDHD2-V12 2cam HDMI 25Hz\nSerial : 013449\n<GNSS>\nEngine   : uBlox fw:4.040\n[data]\n").unwrap();
+        let layout = layout_of("File created on 01/08/2025 @ 14:00:12\n[header]\ntime\n[comments]\n(c) Racelogic\n<Unit Info>\nType   : VBVDHD2-V12 2cam HDMI 25Hz\nSerial : 013449\n<GNSS>\nEngine   : uBlox fw:4.040\n<SYNC>\nsys ts 700990 at tod 19:00:31.320\n[data]\n").unwrap();
         let tags = layout.tags();
         assert_eq!(tags["vbox.created"], "01/08/2025 @ 14:00:12");
         assert_eq!(tags["vbox.unit_info.type"], "VBVDHD2-V12 2cam HDMI 25Hz");
         assert_eq!(tags["vbox.unit_info.serial"], "013449");
         assert_eq!(tags["vbox.gnss.engine"], "uBlox fw:4.040");
-        assert_eq!(tags["vbox.comments"], "(c) Racelogic");
+        assert_eq!(tags["vbox.comments"], "(c) Racelogic | sys ts 700990 at tod 19:00:31.320");
     }
 
     #[test]

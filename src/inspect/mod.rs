@@ -11,6 +11,8 @@
 pub mod csv;
 pub mod mcap;
 pub mod suggest;
+pub mod updates;
+pub mod vbo;
 
 use std::path::Path;
 
@@ -39,14 +41,17 @@ pub enum Contents {
     Csv(csv::CsvLog),
     /// An MCAP log's channels, fields and metadata.
     Mcap(mcap::McapLog),
+    /// A VBOX log's channels and metadata.
+    Vbo(vbo::VboLog),
 }
 
 impl Contents {
-    /// The format's name: `csv` or `mcap`.
+    /// The format's name: `csv`, `mcap` or `vbo`.
     pub fn format_name(&self) -> &'static str {
         match self {
             Contents::Csv(_) => "csv",
             Contents::Mcap(_) => "mcap",
+            Contents::Vbo(_) => "vbo",
         }
     }
 }
@@ -59,6 +64,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
     let contents = match opened.format {
         LogFormat::Mcap => Contents::Mcap(mcap::inspect(std::io::BufReader::with_capacity(1 << 16, opened.file), bytes, &label)?),
         LogFormat::Csv => Contents::Csv(csv::inspect(path, &label)?),
+        LogFormat::Vbo => Contents::Vbo(vbo::inspect(std::io::BufReader::with_capacity(1 << 16, opened.file), &label)?),
     };
     let suggestion = suggest::suggest(&contents);
     Ok(Inspection { file: label, bytes, contents, suggestion })

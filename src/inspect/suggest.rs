@@ -14,6 +14,7 @@ use std::fmt::Write as _;
 
 use super::csv::CsvLog;
 use super::mcap::McapLog;
+use super::vbo::VboLog;
 use super::{unit_from_name, wheel_of, words, Canonical, Contents, NamedUnit};
 use crate::ingest::decode::{FieldPath, LeafKind};
 use crate::ingest::mcap::{default_topic, DEFAULT_TIME_FIELDS, RUN_METADATA};
@@ -59,6 +60,7 @@ pub fn suggest(contents: &Contents) -> Suggestion {
     match contents {
         Contents::Csv(log) => suggest_csv(log),
         Contents::Mcap(log) => suggest_mcap(log),
+        Contents::Vbo(log) => suggest_vbo(log),
     }
 }
 
@@ -114,6 +116,8 @@ struct Candidate {
     schema_name: Option<String>,
     /// An element `[i]` of a 4-element array: the array's path and i.
     of_four: Option<(String, usize)>,
+    /// Never negative over the whole log: a magnitude, not a signed quantity.
+    never_negative: bool,
 }
 
 impl Candidate {
@@ -241,7 +245,9 @@ fn score(c: &Candidate, signal: Signal) -> Option<(i32, String)> {
             }
         }
         Signal::AccelX => {
-            if c.kind != LeafKind::Number || !c.unit_fits(Quantity::Acceleration) || any(&c.all, NOT_ACCEL_X) {
+            // A combined acceleration (√(ax² + ay²)) is never negative; a braking vehicle's
+            // longitudinal acceleration is (see [`magnitude_notes`]).
+            if c.kind != LeafKind::Number || !c.unit_fits(Quantity::Acceleration) || any(&c.all, NOT_ACCEL_X) || c.never_negative {
                 return None;
             }
             let path = c.field.as_deref().unwrap_or("");
@@ -397,6 +403,7 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
                     max_abs,
                     schema_name: None,
                     of_four: None,
+                    never_negative: c.range.min.is_some_and(|m| m >= 0.0),
                 },
             )
         })
@@ -429,7 +436,94 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
     let mut s = Suggestion { time, signals, canonical, not_found: Vec::new(), toml: String::new() };
     let time_found = log.time.is_some();
     s.not_found = not_found(&s.signals, &covered, time_found);
-    s.toml = render(&s, "columns of this CSV", RunHints::default(), &[]);
+    s.toml = render(&s, "columns of this CSV", RunHints::default(), &magnitude_notes(&candidates, &s.signals));
+    s
+}
+
+/// Why a channel that looks like the longitudinal acceleration by its name or unit was left out:
+/// it is never negative over the whole log, so it is a magnitude (a combined acceleration such
+/// as `combo_acc_g`), not the signed acceleration, which is negative while the vehicle brakes.
+fn magnitude_notes(candidates: &[Candidate], signals: &[Guess]) -> Vec<String> {
+    if signals.iter().any(|g| g.signal == Signal::AccelX.canonical()) {
+        return Vec::new();
+    }
+    candidates
+        .iter()
+        .filter(|c| c.never_negative)
+        .filter(|c| score(&Candidate { never_negative: false, ..(*c).clone() }, Signal::AccelX).is_some())
+        .map(|c| {
+            let name = match (&c.column, &c.topic, &c.field) {
+                (Some(col), _, _) => format!("column {}", quoted(col)),
+                (None, Some(t), Some(f)) => format!("{t} {f}"),
+                _ => "a channel".to_string(),
+            };
+            format!(
+                "accel_x_mps2: {name} is left out: it is never negative, a magnitude (a combined acceleration), not the signed longitudinal acceleration, which is negative while braking"
+            )
+        })
+        .collect()
+}
+
+// ---- VBOX ----
+
+fn suggest_vbo(log: &VboLog) -> Suggestion {
+    let mut covered = BTreeSet::new();
+    let mut canonical = Vec::new();
+    let mut notes = Vec::new();
+    for c in &log.channels {
+        match c.reads_as {
+            Some("time") => notes.push(format!("time: the VBOX time channel \"{}\" (UTC HHMMSS.SSS) times the rows; no [time] section is needed", c.name)),
+            Some(name) => {
+                if let Some(signal) = Signal::from_canonical(name) {
+                    covered.insert(signal);
+                    canonical.push(format!("{name} (channel {})", c.name));
+                }
+            }
+            None => {}
+        }
+    }
+    // The standard GNSS channels (position, heading, height, ...) are the logger's; the module
+    // and CAN channels are candidates, by their [header] names and [channel units].
+    let candidates: Vec<Candidate> = log
+        .channels
+        .iter()
+        .filter(|c| !c.standard && c.reads_as.is_none() && c.range.min.is_some())
+        .map(|c| {
+            let w = words(&c.name);
+            let zero_one = c.range.is_zero_one();
+            let max_abs = match (c.range.min, c.range.max) {
+                (Some(a), Some(b)) => Some(a.abs().max(b.abs())),
+                _ => None,
+            };
+            Candidate {
+                column: Some(c.name.clone()),
+                topic: None,
+                field: None,
+                own: w.clone(),
+                all: w,
+                kind: if zero_one { LeafKind::Bool } else { LeafKind::Number },
+                unit: c.unit.as_deref().and_then(crate::ingest::vbo::parse_unit),
+                unit_by_convention: false,
+                zero_one,
+                max_abs,
+                schema_name: None,
+                of_four: None,
+                never_negative: c.range.min.is_some_and(|m| m >= 0.0),
+            }
+        })
+        .collect();
+    let signals = guesses(&candidates, assign(&candidates, &covered));
+    notes.extend(magnitude_notes(&candidates, &signals));
+    for c in &log.channels {
+        if c.updates.held {
+            if let Some(hz) = c.updates.update_rate_hz {
+                notes.push(format!("{}: updates at about {} Hz, held across the {} Hz rows", c.name, format_number(hz), log.rate_hz.map_or("?".to_string(), format_number)));
+            }
+        }
+    }
+    let mut s = Suggestion { time: None, signals, canonical, not_found: Vec::new(), toml: String::new() };
+    s.not_found = not_found(&s.signals, &covered, true);
+    s.toml = render(&s, "channels of this VBOX log", RunHints::default(), &notes);
     s
 }
 
@@ -495,6 +589,7 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
                 max_abs,
                 schema_name: topic.schema_name.clone(),
                 of_four: element(&f.path).filter(|(a, _)| four.contains(a)),
+                never_negative: f.range.min.is_some_and(|m| m >= 0.0),
             });
         }
     }
@@ -564,6 +659,7 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
     }
     let mut s = Suggestion { time, signals, canonical, not_found: Vec::new(), toml: String::new() };
     s.not_found = not_found(&s.signals, &covered, true);
+    notes.extend(magnitude_notes(&candidates, &s.signals));
     s.toml = render(&s, "topics of this MCAP", hints, &notes);
     s
 }
