@@ -43,6 +43,7 @@ fn main() {
                 corpus.decoder_seeds(&name, &bytes, true);
             }
             Some("csv") => corpus.write("csv_ingest", &name, &bytes),
+            Some("vbo") => corpus.write("vbo_ingest", &name, &bytes),
             Some("toml") => corpus.write("mapping", &name, &bytes),
             _ => {}
         }

@@ -62,6 +62,11 @@ fn csv_ingest() {
 }
 
 #[test]
+fn vbo_ingest() {
+    replay("vbo_ingest");
+}
+
+#[test]
 fn mapping() {
     replay("mapping");
 }

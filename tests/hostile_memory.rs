@@ -226,13 +226,24 @@ fn csv_without_line_ends(dir: &Path) {
     assert_refused(&out, &[&format!("byte offset {at}"), "longer than 1 MiB"]);
 }
 
+fn vbo_without_line_ends(dir: &Path) {
+    let mut text = b"File created on 23/12/2026 @ 12:00:00\n[header]\ntime\nvelocity kmh\n[data]\n120000.00 010.000\n".to_vec();
+    let at = text.len();
+    text.extend(std::iter::repeat_n(b'1', 40 << 20));
+    let path = write(dir, "one_line.vbo", &text);
+    for command in ["metrics", "inspect"] {
+        let out = run_measured(&[command, &path], dir);
+        assert_refused(&out, &[&format!("byte offset {at}"), "longer than 1 MiB"]);
+    }
+}
+
 /// One test runs every case in turn, so that no other test's buffers are held when a case's
 /// process starts (a child's peak memory counts what its parent holds at the fork).
 #[test]
 fn hostile_inputs_fail_cleanly_within_bounded_memory() {
     let dir = scratch();
     type Case = (&'static str, fn(&Path));
-    let cases: [Case; 7] = [
+    let cases: [Case; 8] = [
         ("zstd bomb claiming a small chunk", zstd_bomb_claiming_a_small_chunk),
         ("zstd bomb claiming the largest chunk accepted", zstd_bomb_claiming_the_largest_chunk_accepted),
         ("lz4 bomb", lz4_bomb),
@@ -240,6 +251,7 @@ fn hostile_inputs_fail_cleanly_within_bounded_memory() {
         ("record claiming more than the file", record_claiming_more_than_the_file),
         ("honest chunks that expand without end", honest_chunks_that_expand_without_end),
         ("CSV without line ends", csv_without_line_ends),
+        ("VBOX without line ends", vbo_without_line_ends),
     ];
     for (name, case) in cases {
         eprintln!("{name}:");

@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
 use brakeval::ingest::decode::{Extractor, FieldPath, Schema};
-use brakeval::ingest::{read_mcap_bytes, read_run, IngestOptions, Mapping};
+use brakeval::ingest::{read_mcap_bytes, read_run, read_vbo_bytes, IngestOptions, Mapping};
 use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams};
 use brakeval::MetricsConfig;
 
@@ -72,6 +72,25 @@ pub fn csv_ingest(data: &[u8]) {
             let _ = brakeval::metrics::evaluate(&run, &MetricsConfig::default());
         }
     }
+}
+
+/// A VBOX log read whole, as `brakeval metrics` reads one, and its stops measured: without a
+/// mapping file (the GNSS speed), and with the mapping of the VBOX fixtures (the CAN brake
+/// pressure), time repair on; then read as `brakeval inspect` reads one.
+pub fn vbo_ingest(data: &[u8]) {
+    static OPTIONS: OnceLock<Vec<IngestOptions>> = OnceLock::new();
+    let options = OPTIONS.get_or_init(|| {
+        vec![
+            IngestOptions::default(),
+            IngestOptions { mapping: Some(fixture_mapping(VBO_MAPPING, "vbox.toml")), repair_time: true, ..Default::default() },
+        ]
+    });
+    for options in options {
+        if let Ok(run) = read_vbo_bytes(data, "fuzz.vbo", options) {
+            let _ = brakeval::metrics::evaluate(&run, &MetricsConfig::default());
+        }
+    }
+    let _ = brakeval::inspect::vbo::inspect(data, "fuzz.vbo");
 }
 
 /// A mapping file parsed as `--map FILE.toml` is; a valid one then reads the CSV and MCAP
@@ -158,10 +177,11 @@ pub fn protobuf_message(data: &[u8]) {
 pub type Target = (&'static str, fn(&[u8]));
 
 /// Every target, by name.
-pub const TARGETS: [Target; 9] = [
+pub const TARGETS: [Target; 10] = [
     ("mcap_ingest", mcap_ingest),
     ("mcap_inspect", mcap_inspect),
     ("csv_ingest", csv_ingest),
+    ("vbo_ingest", vbo_ingest),
     ("mapping", mapping),
     ("params", params),
     ("ros2_cdr", ros2_cdr),
@@ -177,6 +197,8 @@ pub const TARGETS: [Target; 9] = [
 const ROS2_MAPPING: &str = include_str!("../../tests/fixtures/ros2_reference.toml");
 const PROTOBUF_MAPPING: &str = include_str!("../../tests/fixtures/protobuf_reference.toml");
 const CSV_MAPPING: &str = include_str!("../../tests/fixtures/csv/pandas_semicolon.toml");
+/// The CAN brake pressure of the VBOX fixtures (tests/vbo.rs maps it the same way).
+const VBO_MAPPING: &str = "[signals.brake_pressure_fl_pa]\ncolumn = \"Brake_Pressure_Front\"\n";
 
 /// The MCAP fixtures whose schemas the fixed-schema targets decode with.
 const ROS2_FIXTURES: [&[u8]; 4] = [
