@@ -36,10 +36,10 @@ fn the_synthetic_stop_gives_its_closed_form_figures() {
     let dir = scratch();
     let map = write_map(dir.path(), PRESSURE_MAP);
     let log = fixture("synthetic_pitbox.vbo");
-    // The brake is released at 2.5 km/h: with a stop speed of 3 km/h the stop ends while it is on.
-    // The one exactly repeated row needs --repair-time until duplicates are dropped by default.
+    // The brake is released at 2.5 km/h: with a stop speed of 3 km/h the stop ends while it is on,
+    // which gives closed-form figures. The one exactly repeated row is dropped with a note.
     let stop_kmh = 3.0;
-    let stops = metrics_json(&[&log], &["--map", path_str(&map), "--stop-speed", "3", "--repair-time"]);
+    let stops = metrics_json(&[&log], &["--map", path_str(&map), "--stop-speed", "3"]);
     assert_eq!(stops.len(), 1, "{stops:?}");
     let s = &stops[0];
     // Onset: the held pressure steps from 0 to 30 bar between the rows at T0 - 1/25 s and T0;
@@ -63,14 +63,22 @@ fn the_synthetic_stop_gives_its_closed_form_figures() {
         "synthetic: MFDD {} (closed form {DECEL_MPS2}), braking time {} ({braking_time:.4}), distance {} ({distance:.4})",
         s["mfdd_mps2"], s["braking_time_s"], s["braking_distance_m"]
     );
+    assert!(s["notes"]["ingest"].as_str().unwrap().contains("1 exact duplicate sample(s) dropped"), "{}", s["notes"]);
+    // With the default stop speed, the application released at 2.5 km/h is still a stop, timed
+    // to standstill, and says when it was released.
+    let stops = metrics_json(&[&log], &["--map", path_str(&map)]);
+    assert_eq!(stops.len(), 1, "{stops:?}");
+    let end = stops[0]["notes"]["t_end_s"].as_str().unwrap_or_default();
+    assert!(end.contains("before standstill") && end.contains("released at"), "{}", stops[0]["notes"]);
+    assert!(num(&stops[0], "braking_time_s") > braking_time, "timed to standstill, past the 3 km/h crossing");
 }
 
 #[test]
 fn the_reader_keeps_the_rows_converts_units_and_tags_the_run() {
     let mapping = Mapping::parse(PRESSURE_MAP, "vbox.toml").unwrap();
-    let options = IngestOptions { mapping: Some(mapping), repair_time: true, ..Default::default() };
+    let options = IngestOptions { mapping: Some(mapping), ..Default::default() };
     let run = read_run(&fixture("synthetic_pitbox.vbo"), &options).unwrap();
-    // 201 rows, one of them written twice (dropped by --repair-time here).
+    // 201 rows, one of them written twice (an exact duplicate, dropped with a note).
     assert_eq!(run.len(), 201);
     // Through midnight: 23:59:55.00 to 00:00:03.00 is 8 s.
     assert!((run.time_s[run.len() - 1] - 8.0).abs() < 1e-6, "{}", run.time_s[run.len() - 1]);
@@ -95,11 +103,11 @@ fn the_reader_keeps_the_rows_converts_units_and_tags_the_run() {
 fn a_unit_the_mapping_gives_must_agree_with_the_files() {
     let dir = scratch();
     let map = write_map(dir.path(), &format!("{PRESSURE_MAP}unit = \"kPa\"\n"));
-    let out = metrics(&[&fixture("synthetic_pitbox.vbo")], &["--map", path_str(&map), "--repair-time"]);
+    let out = metrics(&[&fixture("synthetic_pitbox.vbo")], &["--map", path_str(&map)]);
     assert_bad(&out, &["unit = \"kpa\"", "Brake_Pressure_Front", "bar", "one of them is wrong"]);
     // The short name of [column names] names the channel as well; a name it lacks is refused.
     let map = write_map(dir.path(), "[signals.brake_pressure_fl_pa]\ncolumn = \"Brake_Pressure_Frnt\"\n");
-    let out = metrics(&[&fixture("synthetic_pitbox.vbo")], &["--map", path_str(&map), "--repair-time"]);
+    let out = metrics(&[&fixture("synthetic_pitbox.vbo")], &["--map", path_str(&map)]);
     assert_bad(&out, &["\"Brake_Pressure_Frnt\" is not a channel", "Brake_Pressure_Front"]);
 }
 
@@ -158,10 +166,11 @@ fn a_public_hd2_pit_box_stop_matches_an_independent_mfdd() {
 
     let dir = scratch();
     let map = write_map(dir.path(), PRESSURE_MAP);
-    // The driver lifts at 3.2 km/h; a stop speed of 4 km/h ends the stop before that.
-    let stops = metrics_json(&[&log], &["--map", path_str(&map), "--stop-speed", "4"]);
+    // The driver lifts at 3.2 km/h, below the release speed of 5 km/h: a stop all the same.
+    let stops = metrics_json(&[&log], &["--map", path_str(&map)]);
     assert_eq!(stops.len(), 1, "{stops:?}");
     let s = &stops[0];
+    assert!(s["notes"]["t_end_s"].as_str().unwrap_or_default().contains("released at"), "{}", s["notes"]);
     eprintln!("independent: v0 {v0:.3} km/h, MFDD {mfdd:.4} m/s²; brakeval: v0 {} km/h, MFDD {} m/s² (u {})", s["v0_kmh"], s["mfdd_mps2"], s["uncertainty"]["mfdd_mps2"]);
     assert!((num(s, "v0_kmh") - v0).abs() < 0.1, "v0 {} vs {v0}", s["v0_kmh"]);
     // Within 2 % (brakeval takes its crossings from a local fit on the 25 Hz GNSS speed).
