@@ -110,7 +110,7 @@ fn empty_file_is_rejected() {
 
 // ---------------------------------------------------------------- 2. neither CSV nor MCAP
 
-/// Random binary bytes (with NUL bytes) under any name: not a CSV or MCAP file.
+/// Random binary bytes (with NUL bytes) under any name: not a CSV, MCAP or MDF4 file.
 #[test]
 fn random_binary_is_neither_csv_nor_mcap() {
     let dir = scratch();
@@ -121,7 +121,7 @@ fn random_binary_is_neither_csv_nor_mcap() {
     for name in ["noise.csv", "noise.bin"] {
         let path = dir.path().join(name);
         std::fs::write(&path, &bytes).unwrap();
-        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not a CSV or MCAP file"]);
+        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not a CSV, MCAP or MDF4 file"]);
     }
     let path = dir.path().join("noise.mcap");
     std::fs::write(&path, &bytes).unwrap();
@@ -148,7 +148,7 @@ fn png_is_neither_csv_nor_mcap() {
     for name in ["plot.png", "plot.csv"] {
         let path = dir.path().join(name);
         std::fs::write(&path, &png).unwrap();
-        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not a CSV or MCAP file"]);
+        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not a CSV, MCAP or MDF4 file"]);
     }
     let path = dir.path().join("plot.mcap");
     std::fs::write(&path, &png).unwrap();

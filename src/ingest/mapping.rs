@@ -14,7 +14,9 @@
 //! unit = "ms"                # s | ms | us | ns (default s)
 //!
 //! [signals.vehicle_speed_mps]   # key: the canonical signal name
-//! column = "Speed_Correvit"     # CSV column ...
+//! column = "Speed_Correvit"     # CSV column (or MDF4 channel name) ...
+//! group = "GPS"                 # MDF4 only: of several channels of that name, the one whose
+//!                               # channel group has this acquisition or source name
 //! topic = "/gps/speed"          # ... or MCAP topic and field path (dots descend into objects)
 //! field = "twist.linear_x"
 //! unit = "km/h"                 # the column's unit; converted to SI at ingest
@@ -100,6 +102,7 @@ struct TimeSection {
 #[serde(deny_unknown_fields)]
 struct SignalSection {
     column: Option<String>,
+    group: Option<String>,
     topic: Option<String>,
     field: Option<String>,
     unit: Option<String>,
@@ -112,8 +115,11 @@ struct SignalSection {
 pub struct SignalSource {
     /// The canonical signal (the `[signals.NAME]` key).
     pub signal: Signal,
-    /// CSV column name.
+    /// CSV column name (an MDF4 log: the channel name).
     pub column: Option<String>,
+    /// MDF4: the channel group (its acquisition name or source name) of the channel `column`
+    /// names, when several channels have that name.
+    pub group: Option<String>,
     /// MCAP topic and field path.
     pub topic: Option<String>,
     /// The field path in the topic's messages (`twist.linear_x`; dots descend into objects).
@@ -317,11 +323,12 @@ fn resolve_signal(
         return Err(format!("[signals.{name}] scale = {scale} must be a finite, non-zero number"));
     }
     if section.column.is_none() && section.topic.is_none() {
-        return Err(format!("[signals.{name}] names neither a column (CSV) nor a topic (MCAP)"));
+        return Err(format!("[signals.{name}] names neither a column (CSV, or an MDF4 channel) nor a topic (MCAP)"));
     }
     Ok(SignalSource {
         signal,
         column: section.column.clone(),
+        group: section.group.clone(),
         topic: section.topic.clone(),
         field: section.field.clone(),
         to_si: to_si * scale,

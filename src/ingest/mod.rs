@@ -1,10 +1,12 @@
-//! Reading logs into a [`Run`]: CSV (with polars) and MCAP (JSON messages), sniffed by content.
+//! Reading logs into a [`Run`]: CSV (with polars), MCAP (JSON, CDR and protobuf messages) and ASAM
+//! MDF4, sniffed by content.
 
 pub mod csv;
 pub mod decode;
 pub mod json_msg;
 pub mod mapping;
 pub mod mcap;
+pub mod mdf4;
 pub mod protobuf;
 pub mod ros2msg;
 pub mod schema;
@@ -41,13 +43,15 @@ pub const TIME_GAP_STEPS: f64 = 3.0;
 /// How much of a file is read to tell its format (and, for CSV, to find the header row).
 const SNIFF_BYTES: usize = 64 * 1024;
 
-/// The two kinds of log brakeval reads.
+/// The kinds of log brakeval reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LogFormat {
     /// CSV text with a header row.
     Csv,
     /// MCAP, told by its magic bytes.
     Mcap,
+    /// ASAM MDF 4 (`.mf4`), told by its ID block (`MDF     `).
+    Mdf4,
 }
 
 /// An opened log: its format (told by its content, not its extension), its length, and its
@@ -63,14 +67,14 @@ pub struct Opened {
     pub format: LogFormat,
 }
 
-/// Open a log and tell its format from its first bytes: MCAP by its magic bytes, else CSV text.
-/// An empty file, one cut inside the magic bytes, a `.mcap` without them and binary content are
-/// errors saying so.
+/// Open a log and tell its format from its first bytes: MCAP by its magic bytes, MDF4 by its ID
+/// block, else CSV text. An empty file, one cut inside the magic bytes, a `.mcap` or `.mf4`/`.mdf`
+/// without them and binary content are errors saying so.
 pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
     let mut file = std::fs::File::open(path).map_err(|e| Error::input(label, format!("cannot open: {e}")).caused_by(e))?;
     let len = file.metadata().map_err(|e| Error::input(label, format!("cannot stat: {e}")).caused_by(e))?.len();
     if len == 0 {
-        return Err(Error::input(label, "the file is empty (0 bytes); expected a CSV or MCAP log"));
+        return Err(Error::input(label, "the file is empty (0 bytes); expected a CSV, MCAP or MDF4 log"));
     }
     let mut head = Vec::with_capacity(SNIFF_BYTES);
     std::io::Read::by_ref(&mut file)
@@ -81,13 +85,19 @@ pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
     if has_mcap_magic(&head, label)? {
         return Ok(Opened { file, len, head, format: LogFormat::Mcap });
     }
+    if mdf4::has_magic(&head) {
+        return Ok(Opened { file, len, head, format: LogFormat::Mdf4 });
+    }
     if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
         return Err(not_mcap(label));
+    }
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mf4") || e.eq_ignore_ascii_case("mdf")) {
+        return Err(not_mdf4(label));
     }
     if head.iter().take(4096).any(|&b| b == 0) {
         return Err(Error::input(
             label,
-            "not a CSV or MCAP file: binary content (NUL bytes) near the start; brakeval reads CSV text with a header row, or MCAP",
+            "not a CSV, MCAP or MDF4 file: binary content (NUL bytes) near the start; brakeval reads CSV text with a header row, MCAP, or MDF4",
         ));
     }
     Ok(Opened { file, len, head, format: LogFormat::Csv })
@@ -108,12 +118,18 @@ fn not_mcap(label: &str) -> Error {
     Error::input(label, "not an MCAP file: it does not begin with the MCAP magic bytes (0x89 'MCAP0'); it may be damaged or another format")
 }
 
-/// Read one log. The format is told by its content (MCAP magic bytes), not its extension.
+fn not_mdf4(label: &str) -> Error {
+    Error::input(label, "not an MDF4 file: it does not begin with the MDF identification \"MDF     \" (an .mf4 or .mdf file should); it may be damaged or another format")
+}
+
+/// Read one log. The format is told by its content (MCAP magic bytes, the MDF ID block), not its
+/// extension.
 pub fn read_run(path: &Path, options: &IngestOptions) -> Result<Run> {
     let label = path.display().to_string();
     let Opened { file, len, head, format } = open_log(path, &label)?;
     let run = match format {
         LogFormat::Mcap => mcap::read(std::io::BufReader::with_capacity(1 << 16, file), len, &label, options)?,
+        LogFormat::Mdf4 => mdf4::read(mdf4::FileSource::new(file, len), &label, options)?,
         LogFormat::Csv => {
             drop(file);
             csv::read(&head, path, &label, options)?
@@ -133,6 +149,19 @@ pub fn read_mcap_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Re
         return Err(not_mcap(label));
     }
     let run = mcap::read(bytes, bytes.len() as u64, label, options)?;
+    complete(run, label.to_string(), options)
+}
+
+/// Read an MDF4 log held in memory as [`read_run`] reads one from a file: the same checks, errors
+/// and run, with `label` naming it in messages (the fuzz targets hand the reader arbitrary bytes).
+pub fn read_mdf4_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Result<Run> {
+    if bytes.is_empty() {
+        return Err(Error::input(label, "the file is empty (0 bytes); expected an MDF4 log"));
+    }
+    if !mdf4::has_magic(bytes) {
+        return Err(not_mdf4(label));
+    }
+    let run = mdf4::read(mdf4::SliceSource(bytes), label, options)?;
     complete(run, label.to_string(), options)
 }
 

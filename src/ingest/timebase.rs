@@ -118,6 +118,93 @@ pub fn median_valid_step(src_t: &[f64], src_v: &[f64]) -> f64 {
     crate::signal::median_step(&valid)
 }
 
+/// Samples taken together on one clock: an MDF channel group, a topic. `signals` are on
+/// `time_s` (NaN: that sample is missing or invalid).
+#[derive(Debug, Clone, Default)]
+pub struct Clocked {
+    /// What the clock is, for notes (`channel group "Speed"`).
+    pub name: String,
+    /// Its timestamps, s, strictly increasing.
+    pub time_s: Vec<f64>,
+    /// Each signal's samples, one per timestamp.
+    pub signals: Vec<(crate::run::Signal, Vec<f64>)>,
+}
+
+/// Put signals sampled on their own clocks onto the reference time base, as the MCAP reader puts
+/// topics: the time base is the clock holding the reference speed (drum speeds on a bench, else
+/// the vehicle speed; `source` says which, `None`: a bench when there are drum speeds); signals on
+/// that clock are taken as they are (continuous ones) or held over their missing samples (binary
+/// ones); signals on other clocks are interpolated (continuous) or held (binary), after the
+/// dropouts of their own clock are recorded as gaps ([`super::step_gaps`]) with a note. A brake
+/// trigger's rising edges are kept at their own times in `run.trigger_events_s`. `None`: no clock
+/// has a reference speed (the caller says what the log lacks); `run` is then unchanged.
+pub fn onto_reference(clocks: Vec<Clocked>, source: Option<crate::run::Source>, run: &mut crate::run::Run) -> Option<crate::run::Signal> {
+    use crate::run::{Gap, Quantity, Signal, Source, Wheel};
+    let present = |s: Signal| clocks.iter().position(|c| c.signals.iter().any(|(x, v)| *x == s && v.iter().any(|v| !v.is_nan())));
+    let bench = source == Some(Source::Bench) || (source.is_none() && Wheel::ALL.iter().any(|&w| present(Signal::DrumSpeed(w)).is_some()));
+    let mut candidates: Vec<Signal> = Vec::new();
+    if bench {
+        candidates.extend(Wheel::ALL.map(Signal::DrumSpeed));
+    }
+    candidates.push(Signal::VehicleSpeed);
+    let (reference, base) = candidates.into_iter().find_map(|s| present(s).map(|c| (s, c)))?;
+    let mut clocks = clocks;
+    run.time_s = std::mem::take(&mut clocks[base].time_s);
+    for (i, clock) in clocks.into_iter().enumerate() {
+        let on_base = i == base;
+        let times: &[f64] = if on_base { &run.time_s } else { &clock.time_s };
+        // The dropouts of the clock itself, found once for the signals without missing samples.
+        let mut clock_gaps: Option<Vec<Gap>> = None;
+        let mut edges = Vec::new();
+        let mut notes = Vec::new();
+        let mut gaps = Vec::new();
+        let mut resampled = Vec::new();
+        for (signal, values) in clock.signals {
+            if signal == Signal::BrakeTrigger {
+                let mut last = 0.0;
+                for (t, &v) in times.iter().zip(&values) {
+                    if v.is_nan() {
+                        continue;
+                    }
+                    if v >= 0.5 && last < 0.5 {
+                        edges.push(*t);
+                    }
+                    last = v;
+                }
+            }
+            let binary = signal.quantity() == Quantity::Binary;
+            let values = if on_base && !binary {
+                values // already on the time base; missing samples are bridged by ingest's finish
+            } else {
+                if !on_base {
+                    let own: Vec<Gap> = if values.iter().all(|v| !v.is_nan()) {
+                        let clock = clock_gaps.get_or_insert_with(|| super::step_gaps(None, times));
+                        clock.iter().map(|g| Gap { signal: Some(signal), ..g.clone() }).collect()
+                    } else {
+                        let valid: Vec<f64> = times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, _)| *t).collect();
+                        super::step_gaps(Some(signal), &valid)
+                    };
+                    if !own.is_empty() {
+                        notes.push(format!("{signal}: {} on the own clock of {}; {} across", super::describe_gaps(&own), clock.name, if binary { "held" } else { "interpolated" }));
+                    }
+                    gaps.extend(own);
+                }
+                if binary {
+                    hold(times, &values, &run.time_s)
+                } else {
+                    interpolate(times, &values, &run.time_s)
+                }
+            };
+            resampled.push((signal, values));
+        }
+        run.trigger_events_s.extend(edges);
+        run.ingest_notes.extend(notes);
+        run.gaps.extend(gaps);
+        run.signals.extend(resampled);
+    }
+    Some(reference)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -59,6 +59,9 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
     let contents = match opened.format {
         LogFormat::Mcap => Contents::Mcap(mcap::inspect(std::io::BufReader::with_capacity(1 << 16, opened.file), bytes, &label)?),
         LogFormat::Csv => Contents::Csv(csv::inspect(path, &label)?),
+        LogFormat::Mdf4 => {
+            return Err(crate::error::Error::input(&label, "an MDF4 log: inspect does not list MDF4 channels yet; brakeval metrics reads it (channels named canonically, or through --map)"))
+        }
     };
     let suggestion = suggest::suggest(&contents);
     Ok(Inspection { file: label, bytes, contents, suggestion })
