@@ -3,7 +3,7 @@
 //!
 //!     cargo run --release --example fuzz_corpus -- fuzz/corpus
 //!
-//! writes `fuzz/corpus/<target>/` for each target: the MCAP, CSV and mapping fixtures as they are,
+//! writes `fuzz/corpus/<target>/` for each target: the MCAP, MDF4, CSV and mapping fixtures as they are,
 //! the default simulator parameters as a parameter file, and each CDR and protobuf message of the
 //! MCAP logs (the first few of each channel) in the layout of the decoder targets (documented in
 //! `fuzz/src/lib.rs`): with its schema and some of its leaves as field paths, or with its schema
@@ -42,6 +42,7 @@ fn main() {
                 corpus.write("mcap_inspect", &name, &bytes);
                 corpus.decoder_seeds(&name, &bytes, true);
             }
+            Some("mf4") => corpus.write("mdf4_ingest", &name, &bytes),
             Some("csv") => corpus.write("csv_ingest", &name, &bytes),
             Some("toml") => corpus.write("mapping", &name, &bytes),
             _ => {}

@@ -13,8 +13,8 @@
 #   4. runs each target for SECONDS_PER_TARGET on its corpus and on the inputs kept as regression
 #      tests in tests/fixtures/fuzz/TARGET/.
 #
-# Targets (fuzz/src/lib.rs): mcap_ingest, csv_ingest (whole logs read as `brakeval metrics`
-# reads them, then measured), mcap_inspect (as `brakeval inspect` reads one), mapping (mapping
+# Targets (fuzz/src/lib.rs): mcap_ingest, mdf4_ingest, csv_ingest (whole logs read as `brakeval
+# metrics` reads them, then measured), mcap_inspect (as `brakeval inspect` reads one), mapping (mapping
 # files), params (simulator parameter files, then a short simulation), ros2_cdr and protobuf (a
 # decoder with schema, field paths and message from the input), ros2_message and protobuf_message
 # (messages decoded with the fixtures' valid schemas).

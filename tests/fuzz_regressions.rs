@@ -52,6 +52,11 @@ fn mcap_ingest() {
 }
 
 #[test]
+fn mdf4_ingest() {
+    replay("mdf4_ingest");
+}
+
+#[test]
 fn mcap_inspect() {
     replay("mcap_inspect");
 }

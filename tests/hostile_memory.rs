@@ -4,6 +4,7 @@
 //! (from `wait4`) must stay under 256 MB.
 
 mod common;
+mod mdf4_build;
 
 use std::io::Write;
 use std::path::Path;
@@ -226,13 +227,88 @@ fn csv_without_line_ends(dir: &Path) {
     assert_refused(&out, &[&format!("byte offset {at}"), "longer than 1 MiB"]);
 }
 
+// --- MDF4 files, built by hand (tests/mdf4_build) -----------------------------------------
+
+/// A zlib stream of `bytes` zero bytes, made in pieces.
+fn zlib_zeros(bytes: u64) -> Vec<u8> {
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+    let zeros = vec![0u8; 1 << 20];
+    let mut left = bytes;
+    while left > 0 {
+        let n = left.min(zeros.len() as u64) as usize;
+        z.write_all(&zeros[..n]).unwrap();
+        left -= n as u64;
+    }
+    z.finish().unwrap()
+}
+
+/// One sorted data group of f64 time and f64 `vehicle_speed` (km/h) records.
+fn mdf4_speed_group(cycle_count: u64, data: mdf4_build::Data) -> mdf4_build::Dg {
+    let mut dg = mdf4_build::f64_group("Speed", &[("vehicle_speed", "km/h")], &[], |_| data);
+    dg.groups[0].cycle_count = cycle_count;
+    dg
+}
+
+/// The data section of a DZ block of `zipped` deflate data that states `claim` bytes.
+fn mdf4_dz(claim: u64, zipped: &[u8]) -> Vec<u8> {
+    let mut data = b"DT".to_vec();
+    data.extend_from_slice(&[0, 0, 0, 0, 0, 0]);
+    data.extend_from_slice(&claim.to_le_bytes());
+    data.extend_from_slice(&(zipped.len() as u64).to_le_bytes());
+    data.extend_from_slice(zipped);
+    data
+}
+
+fn mdf4_dz_claiming_a_small_size(dir: &Path) {
+    // A DZ block that states 160 bytes and inflates to 2 GiB, after the file's other blocks.
+    let (bytes, at) = mdf4_build::Builder::file("4.10", &[mdf4_speed_group(10, mdf4_build::Data::None)]);
+    let mut b = mdf4_build::Builder { bytes };
+    let dz = b.block(b"DZ", &[], &mdf4_dz(160, &zlib_zeros(2 << 30)));
+    b.patch_link(at.dg[0], 2, dz);
+    assert!(b.bytes.len() < 4 << 20, "the bomb is {} bytes", b.bytes.len());
+    let path = write(dir, "bomb.mf4", &b.bytes);
+    let out = run_measured(&["metrics", &path], dir);
+    assert_refused(&out, &[&format!("the DZ block at byte offset {dz}"), "inflates to more than the 160 bytes"]);
+}
+
+fn mdf4_cg_claiming_billions_of_records(dir: &Path) {
+    let records = mdf4_build::f64_records(&mdf4_build::stop_rows());
+    let (file, at) = mdf4_build::Builder::file("4.10", &[mdf4_speed_group(4_000_000_000, mdf4_build::Data::Dt(records))]);
+    let path = write(dir, "billions.mf4", &file);
+    let out = run_measured(&["metrics", &path], dir);
+    assert_refused(&out, &[&format!("the DG block at byte offset {}", at.dg[0]), "states 4000000000 records", "hold 301"]);
+}
+
+fn mdf4_honest_dz_blocks_that_expand_without_end(dir: &Path) {
+    // 100 DZ blocks in a DL list, each honestly inflating to 4 MiB of zero records: 400 MiB of
+    // samples from a file of a few hundred kB.
+    let block = 4u64 << 20;
+    let part = mdf4_dz(block, &zlib_zeros(block));
+    let (bytes, at) = mdf4_build::Builder::file("4.10", &[mdf4_speed_group(100 * block / 16, mdf4_build::Data::None)]);
+    let mut b = mdf4_build::Builder { bytes };
+    let dzs: Vec<u64> = (0..100).map(|_| b.block(b"DZ", &[], &part)).collect();
+    let mut links = vec![0u64];
+    links.extend(&dzs);
+    let mut dl = vec![0u8; 4];
+    dl.extend_from_slice(&(dzs.len() as u32).to_le_bytes());
+    for k in 0..dzs.len() as u64 {
+        dl.extend_from_slice(&(k * block).to_le_bytes());
+    }
+    let dl_at = b.block(b"DL", &links, &dl);
+    b.patch_link(at.dg[0], 2, dl_at);
+    assert!(b.bytes.len() < 2 << 20, "the file is {} bytes", b.bytes.len());
+    let path = write(dir, "expands.mf4", &b.bytes);
+    let out = run_measured(&["metrics", &path], dir);
+    assert_refused(&out, &["DZ block at byte offset", "decompression bomb"]);
+}
+
 /// One test runs every case in turn, so that no other test's buffers are held when a case's
 /// process starts (a child's peak memory counts what its parent holds at the fork).
 #[test]
 fn hostile_inputs_fail_cleanly_within_bounded_memory() {
     let dir = scratch();
     type Case = (&'static str, fn(&Path));
-    let cases: [Case; 7] = [
+    let cases: [Case; 10] = [
         ("zstd bomb claiming a small chunk", zstd_bomb_claiming_a_small_chunk),
         ("zstd bomb claiming the largest chunk accepted", zstd_bomb_claiming_the_largest_chunk_accepted),
         ("lz4 bomb", lz4_bomb),
@@ -240,6 +316,9 @@ fn hostile_inputs_fail_cleanly_within_bounded_memory() {
         ("record claiming more than the file", record_claiming_more_than_the_file),
         ("honest chunks that expand without end", honest_chunks_that_expand_without_end),
         ("CSV without line ends", csv_without_line_ends),
+        ("MDF4 DZ block claiming a small size", mdf4_dz_claiming_a_small_size),
+        ("MDF4 channel group claiming billions of records", mdf4_cg_claiming_billions_of_records),
+        ("MDF4 honest DZ blocks that expand without end", mdf4_honest_dz_blocks_that_expand_without_end),
     ];
     for (name, case) in cases {
         eprintln!("{name}:");

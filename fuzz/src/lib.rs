@@ -20,7 +20,7 @@ use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
 use brakeval::ingest::decode::{Extractor, FieldPath, Schema};
-use brakeval::ingest::{read_mcap_bytes, read_run, IngestOptions, Mapping};
+use brakeval::ingest::{read_mcap_bytes, read_mdf4_bytes, read_run, IngestOptions, Mapping};
 use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams};
 use brakeval::MetricsConfig;
 
@@ -42,6 +42,24 @@ pub fn mcap_ingest(data: &[u8]) {
     });
     for options in options {
         if let Ok(run) = read_mcap_bytes(data, "fuzz.mcap", options) {
+            let _ = brakeval::metrics::evaluate(&run, &MetricsConfig::default());
+        }
+    }
+}
+
+/// An MDF4 log read whole, as `brakeval metrics` reads one, and its stops measured: without a
+/// mapping file (channels named canonically) and with one that names channels by name and group,
+/// time repair on.
+pub fn mdf4_ingest(data: &[u8]) {
+    static OPTIONS: OnceLock<Vec<IngestOptions>> = OnceLock::new();
+    let options = OPTIONS.get_or_init(|| {
+        vec![
+            IngestOptions::default(),
+            IngestOptions { mapping: Some(fixture_mapping(MDF4_MAPPING, "mdf4.toml")), repair_time: true, ..Default::default() },
+        ]
+    });
+    for options in options {
+        if let Ok(run) = read_mdf4_bytes(data, "fuzz.mf4", options) {
             let _ = brakeval::metrics::evaluate(&run, &MetricsConfig::default());
         }
     }
@@ -158,8 +176,9 @@ pub fn protobuf_message(data: &[u8]) {
 pub type Target = (&'static str, fn(&[u8]));
 
 /// Every target, by name.
-pub const TARGETS: [Target; 9] = [
+pub const TARGETS: [Target; 10] = [
     ("mcap_ingest", mcap_ingest),
+    ("mdf4_ingest", mdf4_ingest),
     ("mcap_inspect", mcap_inspect),
     ("csv_ingest", csv_ingest),
     ("mapping", mapping),
@@ -177,6 +196,9 @@ pub const TARGETS: [Target; 9] = [
 const ROS2_MAPPING: &str = include_str!("../../tests/fixtures/ros2_reference.toml");
 const PROTOBUF_MAPPING: &str = include_str!("../../tests/fixtures/protobuf_reference.toml");
 const CSV_MAPPING: &str = include_str!("../../tests/fixtures/csv/pandas_semicolon.toml");
+/// MDF4 channels by name and group: the speed of the asammdf fixtures' "Speed" group, a pressure
+/// and a trigger of any group.
+const MDF4_MAPPING: &str = "[signals.vehicle_speed_mps]\ncolumn = \"vehicle_speed\"\ngroup = \"Speed\"\nunit = \"km/h\"\n[signals.brake_pressure_fl_pa]\ncolumn = \"brake_pressure_fl\"\nunit = \"bar\"\n[signals.brake_trigger]\ncolumn = \"brake_trigger\"\n";
 
 /// The MCAP fixtures whose schemas the fixed-schema targets decode with.
 const ROS2_FIXTURES: [&[u8]; 4] = [
