@@ -324,7 +324,7 @@ fn a_mapping_names_channels_and_picks_groups() {
 fn canonical_names_take_the_files_units() {
     let rows: Vec<Vec<f64>> = mdf4_build::stop_rows().into_iter().map(|r| vec![r[0], r[1], r[1] / 3.6, 1.0]).collect();
     let group = mdf4_build::f64_group("Vehicle", &[("vehicle_speed", "km/h"), ("wheel_speed_fl_mps", "m/s"), ("pedal_force", "")], &rows, Data::Dt);
-    let (bytes, _) = Builder::file("4.10", &[group.clone()]);
+    let (bytes, _) = Builder::file("4.10", std::slice::from_ref(&group));
     let err = read_mdf4_bytes(&bytes, "x.mf4", &IngestOptions::default()).unwrap_err();
     assert!(err.message.contains("pedal_force") && err.message.contains("no unit"), "{}", err.message);
 

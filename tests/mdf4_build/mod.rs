@@ -201,7 +201,7 @@ impl Builder {
         let hd = b.block(b"HD", &[0; 6], &[0; 32]);
         let mut offsets = Offsets { hd, ..Default::default() };
         let mut next_dg = 0u64;
-        let mut built: Vec<(u64, Vec<u64>, Vec<Vec<u64>>, Vec<u64>)> = Vec::new();
+
         for dg in dgs.iter().rev() {
             let mut written = Vec::new();
             let data = b.data(&dg.data, &mut written);
@@ -246,15 +246,16 @@ impl Builder {
             let mut data_bytes = vec![dg.record_id_bytes];
             data_bytes.extend_from_slice(&[0; 7]);
             next_dg = b.block(b"DG", &[next_dg, next_cg, data, 0], &data_bytes);
-            built.push((next_dg, cgs, cns_of, written));
-        }
-        built.reverse();
-        for (dg, cgs, cns, data) in built {
-            offsets.dg.push(dg);
+            offsets.dg.push(next_dg);
             offsets.cg.push(cgs);
-            offsets.cn.push(cns);
-            offsets.data.push(data);
+            offsets.cn.push(cns_of);
+            offsets.data.push(written);
         }
+        // Written last to first.
+        offsets.dg.reverse();
+        offsets.cg.reverse();
+        offsets.cn.reverse();
+        offsets.data.reverse();
         b.patch_link(hd, 0, next_dg);
         (b.bytes, offsets)
     }

@@ -12,7 +12,7 @@ use std::collections::{HashMap, HashSet};
 /// Where the blocks are read from.
 pub trait Source {
     /// The length of the file, bytes.
-    fn len(&self) -> u64;
+    fn file_len(&self) -> u64;
     /// Fill `buf` with the bytes at `offset`; the caller has checked that they lie in the file.
     fn read_at(&mut self, offset: u64, buf: &mut [u8]) -> std::io::Result<()>;
 }
@@ -31,7 +31,7 @@ impl FileSource {
 }
 
 impl Source for FileSource {
-    fn len(&self) -> u64 {
+    fn file_len(&self) -> u64 {
         self.len
     }
 
@@ -46,7 +46,7 @@ impl Source for FileSource {
 pub struct SliceSource<'a>(pub &'a [u8]);
 
 impl Source for SliceSource<'_> {
-    fn len(&self) -> u64 {
+    fn file_len(&self) -> u64 {
         self.0.len() as u64
     }
 
@@ -206,7 +206,7 @@ pub struct Reader<S: Source> {
 impl<S: Source> Reader<S> {
     /// A reader of `source`.
     pub fn new(source: S) -> Self {
-        let len = source.len();
+        let len = source.file_len();
         Reader { source, len, texts: HashMap::new() }
     }
 
@@ -309,8 +309,8 @@ impl<S: Source> Reader<S> {
         Ok(Block { header, data })
     }
 
-    /// The text of a TX or MD block (`link` 0: empty). An MD block is XML: its first `<TX>`
-    /// element's text, else all its text content.
+    /// The text of a TX or MD block (`link` 0: empty), cut to [`MAX_TEXT_BYTES`]. An MD block is
+    /// XML: its first `<TX>` element's text, else all its text content.
     pub fn text(&mut self, link: u64, from: &str) -> Result<String, Fault> {
         if link == 0 {
             return Ok(String::new());
@@ -320,7 +320,7 @@ impl<S: Source> Reader<S> {
         }
         let block = self.block(link, &[b"TX", b"MD"], from)?;
         let raw = String::from_utf8_lossy(until_nul(&block.data)).into_owned();
-        let text = if &block.header.kind == b"MD" { super::xml::main_text(&raw) } else { raw.trim().to_string() };
+        let text = short(if &block.header.kind == b"MD" { super::xml::main_text(&raw) } else { raw.trim().to_string() });
         self.texts.insert(link, text.clone());
         Ok(text)
     }
@@ -333,6 +333,7 @@ impl<S: Source> Reader<S> {
         let block = self.block(link, &[b"TX", b"MD"], from)?;
         Ok((String::from_utf8_lossy(until_nul(&block.data)).into_owned(), &block.header.kind == b"MD"))
     }
+
 }
 
 /// The bytes up to the first NUL.
@@ -343,7 +344,9 @@ fn until_nul(bytes: &[u8]) -> &[u8] {
     }
 }
 
-/// Walks a linked list of blocks, refusing one that loops back on itself.
+/// Walks a linked list of blocks, refusing one that loops back on itself or runs into a block of
+/// another list (every DG, CG, CN, FH and DL block belongs to one list: a file whose lists share
+/// blocks would have the reader go over them once per list that names them).
 pub struct ListWalk {
     what: &'static str,
     visited: HashSet<u64>,
@@ -355,16 +358,62 @@ impl ListWalk {
         ListWalk { what, visited: HashSet::new() }
     }
 
-    /// Admit the block at `offset`, reached from `from`; Err when it is in the list already.
-    pub fn visit(&mut self, offset: u64, from: &str) -> Result<(), Fault> {
+    /// Admit the block at `offset`, reached from `from`; Err when it is in this list already, or
+    /// in another (`in_lists`: every block of every list walked so far).
+    pub fn visit(&mut self, offset: u64, from: &str, in_lists: &mut HashSet<u64>) -> Result<(), Fault> {
         if !self.visited.insert(offset) {
             return Err(format!(
                 "the {} loops: {from} points back to byte offset {offset}, a block already in the list; the file is damaged",
                 self.what
             ));
         }
+        if !in_lists.insert(offset) {
+            return Err(format!(
+                "{from} points to byte offset {offset}, a block already in another list: a block of the {} cannot belong to two; the file is damaged",
+                self.what
+            ));
+        }
         Ok(())
     }
+}
+
+/// The byte ranges of the data blocks met so far: data blocks may not overlap (nor be named
+/// twice), so that no byte of the file is read as data more than once.
+#[derive(Debug, Default)]
+pub struct DataRanges {
+    /// Start → end of each block.
+    ranges: std::collections::BTreeMap<u64, u64>,
+}
+
+impl DataRanges {
+    /// Admit the block `header`; Err when it overlaps one admitted before.
+    pub fn admit(&mut self, header: &BlockHeader) -> Result<(), Fault> {
+        let (start, end) = (header.offset, header.offset + header.length.max(1));
+        let before = self.ranges.range(..=start).next_back().filter(|(_, &e)| e > start);
+        let after = self.ranges.range(start..).next().filter(|(&s, _)| s < end);
+        if let Some((&s, _)) = before.or(after) {
+            let what = if s == start { "is named as data more than once (by two lists, or twice by one)".to_string() } else { format!("overlaps the data block at byte offset {s}") };
+            return Err(format!("{} {what}; the file is damaged", header.describe()));
+        }
+        self.ranges.insert(start, end);
+        Ok(())
+    }
+}
+
+/// Texts of channels, groups, sources and conversions are kept up to this many bytes: a name or
+/// unit is far shorter, and a file whose many blocks all name one long text cannot multiply it.
+pub const MAX_TEXT_BYTES: usize = 1024;
+
+/// `text` cut to at most [`MAX_TEXT_BYTES`] bytes, at a character boundary.
+pub fn short(mut text: String) -> String {
+    if text.len() > MAX_TEXT_BYTES {
+        let mut end = MAX_TEXT_BYTES;
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        text.truncate(end);
+    }
+    text
 }
 
 /// The file's identification (the ID block).

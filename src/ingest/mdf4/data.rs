@@ -12,7 +12,7 @@
 use std::collections::HashSet;
 use std::io::Read;
 
-use super::blocks::{link_name, BlockHeader, Fault, ListWalk, Reader, Source};
+use super::blocks::{link_name, BlockHeader, DataRanges, Fault, ListWalk, Reader, Source};
 use super::tree::{Channel, ChannelGroup, DataGroup};
 
 /// A DZ block may inflate to this many bytes at most (writers use a few MiB).
@@ -46,9 +46,10 @@ impl DataBlock {
 }
 
 /// The data blocks of a data group, in stream order. `seen` holds every data block met so far in
-/// the file: a block that two lists (or one list twice) name is refused, so that no data is read
-/// twice and a small file cannot make the reader go over the same bytes without end.
-pub fn data_blocks<S: Source>(reader: &mut Reader<S>, dg: &DataGroup, seen: &mut HashSet<u64>) -> Result<Vec<DataBlock>, Fault> {
+/// the file: a block that two lists (or one list twice) name, or that overlaps another, is
+/// refused, so that no data is read twice and a small file cannot make the reader go over the
+/// same bytes without end.
+pub fn data_blocks<S: Source>(reader: &mut Reader<S>, dg: &DataGroup, seen: &mut DataRanges) -> Result<Vec<DataBlock>, Fault> {
     let mut out = Vec::new();
     if dg.data == 0 {
         return Ok(out);
@@ -59,6 +60,7 @@ pub fn data_blocks<S: Source>(reader: &mut Reader<S>, dg: &DataGroup, seen: &mut
         b"DT" | b"DZ" => out.push(leaf(reader, first, seen)?),
         b"DL" => list(reader, first, &from, seen, &mut out)?,
         b"HL" => {
+            seen.admit(&first)?;
             let dl_from = format!("the link hl_dl_first of {}", first.describe());
             if first.link(0) != 0 {
                 let dl = reader.header(first.link(0), &[b"DL"], &dl_from)?;
@@ -76,11 +78,13 @@ pub fn data_blocks<S: Source>(reader: &mut Reader<S>, dg: &DataGroup, seen: &mut
 }
 
 /// A DL list (and the DLs after it) and its DT or DZ blocks.
-fn list<S: Source>(reader: &mut Reader<S>, first: BlockHeader, from: &str, seen: &mut HashSet<u64>, out: &mut Vec<DataBlock>) -> Result<(), Fault> {
+fn list<S: Source>(reader: &mut Reader<S>, first: BlockHeader, from: &str, seen: &mut DataRanges, out: &mut Vec<DataBlock>) -> Result<(), Fault> {
     let mut walk = ListWalk::new("DL list");
-    walk.visit(first.offset, from)?;
+    let mut in_list = HashSet::new();
+    walk.visit(first.offset, from, &mut in_list)?;
     let mut dl = first;
     loop {
+        seen.admit(&dl)?;
         for (i, &link) in dl.links.iter().enumerate().skip(1) {
             if link == 0 {
                 continue;
@@ -94,16 +98,14 @@ fn list<S: Source>(reader: &mut Reader<S>, first: BlockHeader, from: &str, seen:
             return Ok(());
         }
         let from = format!("the link dl_dl_next of {}", dl.describe());
-        walk.visit(next, &from)?;
+        walk.visit(next, &from, &mut in_list)?;
         dl = reader.header(next, &[b"DL"], &from)?;
     }
 }
 
 /// A DT or DZ block, checked.
-fn leaf<S: Source>(reader: &mut Reader<S>, header: BlockHeader, seen: &mut HashSet<u64>) -> Result<DataBlock, Fault> {
-    if !seen.insert(header.offset) {
-        return Err(format!("{} is named as data more than once (by two lists, or twice by one); the file is damaged", header.describe()));
-    }
+fn leaf<S: Source>(reader: &mut Reader<S>, header: BlockHeader, seen: &mut DataRanges) -> Result<DataBlock, Fault> {
+    seen.admit(&header)?;
     if &header.kind == b"DT" {
         return Ok(DataBlock { data_offset: header.data_offset(), data_len: header.data_len(), zipped: None, header });
     }
@@ -125,6 +127,10 @@ fn leaf<S: Source>(reader: &mut Reader<S>, header: BlockHeader, seen: &mut HashS
             "{describe} holds a compressed {} block where the records of a data group (a DT block) belong; the file is damaged",
             String::from_utf8_lossy(&org_type)
         ));
+    }
+    // Deflate adds a few bytes per 64 KiB to what it cannot compress, no more.
+    if zipped_len > org_len + org_len / 64 + 4096 {
+        return Err(format!("{describe} claims {zipped_len} compressed bytes for {org_len} inflated ones; the file is damaged"));
     }
     if zipped_len > header.data_len() - 24 {
         return Err(format!(
@@ -399,7 +405,7 @@ pub fn decode(records: &[u8], stride: usize, spec: &ColumnSpec, first_index: u64
                     b.iter().rev().fold(0u128, |acc, &x| (acc << 8) | x as u128)
                 };
                 let v = ((raw >> bit_offset) & mask) as u64;
-                if signed && bit_count < 64 && v >> (bit_count - 1) & 1 == 1 {
+                if signed && bit_count < 64 && (v >> (bit_count - 1)) & 1 == 1 {
                     (v as i64 - (1i64 << bit_count)) as f64
                 } else if signed {
                     v as i64 as f64
@@ -516,7 +522,7 @@ pub fn read_records<S: Source>(
     reader: &mut Reader<S>,
     dg: &DataGroup,
     groups: &mut [GroupData],
-    seen: &mut HashSet<u64>,
+    seen: &mut DataRanges,
     budget: &Budget,
     taken_bytes: &mut u64,
 ) -> Result<StreamReport, Fault> {

@@ -40,7 +40,7 @@ pub mod data;
 pub mod tree;
 pub mod xml;
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::BTreeMap;
 
 use blocks::{Reader, Source};
 use conversion::Numeric;
@@ -166,6 +166,9 @@ struct GroupWanted {
     channels: Vec<(usize, ColumnSpec, Numeric)>,
 }
 
+/// A group's time (s) and its channels' physical values.
+type GroupColumns = (Vec<f64>, Vec<Vec<f64>>);
+
 /// Decode the wanted groups: per group, its time (s) and its channels' physical values.
 fn decode_groups<S: Source>(
     reader: &mut Reader<S>,
@@ -174,11 +177,11 @@ fn decode_groups<S: Source>(
     options: &IngestOptions,
     label: &str,
     notes: &mut Vec<String>,
-) -> Result<Vec<(Vec<f64>, Vec<Vec<f64>>)>> {
+) -> Result<Vec<GroupColumns>> {
     let budget = budget(options, reader.file_len());
-    let mut seen = HashSet::new();
+    let mut seen = blocks::DataRanges::default();
     let mut taken = 0u64;
-    let mut out: Vec<Option<(Vec<f64>, Vec<Vec<f64>>)>> = (0..wanted.len()).map(|_| None).collect();
+    let mut out: Vec<Option<GroupColumns>> = (0..wanted.len()).map(|_| None).collect();
     for (d, dg) in file.data_groups.iter().enumerate() {
         if !wanted.iter().any(|w| w.dg == d) {
             continue;

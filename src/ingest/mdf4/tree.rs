@@ -2,9 +2,10 @@
 //! file history), and the data groups (DG) with their channel groups (CG), channels (CN),
 //! conversions (CC) and sources (SI). Read by [`read`] with the checks of [`super::blocks`].
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
+use std::sync::Arc;
 
-use super::blocks::{identification, link_name, Block, Fault, Identification, ListWalk, Reader, Source};
+use super::blocks::{identification, link_name, short, Block, Fault, Identification, ListWalk, Reader, Source};
 use super::conversion::Conversion;
 use super::xml;
 
@@ -52,8 +53,8 @@ pub struct Channel {
     pub flags: u32,
     /// `cn_inval_bit_pos`: the invalidation bit, counted from the first invalidation byte.
     pub inval_bit_pos: u32,
-    /// `cn_cc_conversion` (`None`: identity).
-    pub conversion: Option<Conversion>,
+    /// `cn_cc_conversion` (`None`: identity); shared by the channels that name the same CC block.
+    pub conversion: Option<Arc<Conversion>>,
     /// The channel has a composition (`cn_composition`: a structure or an array), which brakeval
     /// does not read.
     pub composed: bool,
@@ -212,12 +213,19 @@ pub struct MdfFile {
     pub data_groups: Vec<DataGroup>,
 }
 
-/// Caches of blocks that several others may share.
+/// Caches of blocks that several others may share, and the blocks of every list walked.
 #[derive(Default)]
 struct Shared {
-    conversions: HashMap<u64, Conversion>,
+    conversions: HashMap<u64, Arc<Conversion>>,
     sources: HashMap<u64, SourceInfo>,
+    in_lists: HashSet<u64>,
 }
+
+/// Properties of the header's comment kept as the run's tags.
+const MAX_PROPERTIES: usize = 256;
+
+/// File history entries whose comments are read (the first is the file's writer).
+const HISTORY_READ: usize = 16;
 
 fn from(block: &Block, link: usize) -> String {
     format!("the link {} of {}", link_name(block.header.kind, link), block.header.describe())
@@ -236,20 +244,21 @@ pub fn read<S: Source>(reader: &mut Reader<S>) -> Result<MdfFile, Fault> {
         ..Default::default()
     };
     let (comment, is_md) = reader.xml(hd.header.link(5), &from(&hd, 5))?;
+    // Metadata for the run's tags: kept short, and no more than a few hundred entries.
     if is_md {
-        header.comment = xml::element_text(&comment, "TX").unwrap_or_default();
-        header.properties = xml::properties(&comment);
+        header.comment = short(xml::element_text(&comment, "TX").unwrap_or_default());
+        header.properties = xml::properties(&comment).into_iter().take(MAX_PROPERTIES).map(|(k, v)| (short(k), short(v))).collect();
     } else {
-        header.comment = comment.trim().to_string();
+        header.comment = short(comment.trim().to_string());
     }
-    header.history = history(reader, &hd)?;
-
     let mut shared = Shared::default();
+    header.history = history(reader, &hd, &mut shared.in_lists)?;
+
     let mut data_groups = Vec::new();
     let mut walk = ListWalk::new("DG list");
     let (mut next, mut came_from) = (hd.header.link(0), from(&hd, 0));
     while next != 0 {
-        walk.visit(next, &came_from)?;
+        walk.visit(next, &came_from, &mut shared.in_lists)?;
         let dg = reader.block(next, &[b"DG"], &came_from)?;
         dg.need(1, "the record ID size")?;
         let record_id_bytes = dg.u8(0);
@@ -267,15 +276,15 @@ pub fn read<S: Source>(reader: &mut Reader<S>) -> Result<MdfFile, Fault> {
     Ok(MdfFile { id, header, data_groups })
 }
 
-fn history<S: Source>(reader: &mut Reader<S>, hd: &Block) -> Result<Vec<History>, Fault> {
+fn history<S: Source>(reader: &mut Reader<S>, hd: &Block, in_lists: &mut HashSet<u64>) -> Result<Vec<History>, Fault> {
     let mut out = Vec::new();
     let mut walk = ListWalk::new("FH list (file history)");
     let (mut next, mut came_from) = (hd.header.link(1), from(hd, 1));
     while next != 0 {
-        walk.visit(next, &came_from)?;
+        walk.visit(next, &came_from, in_lists)?;
         let fh = reader.block(next, &[b"FH"], &came_from)?;
-        let (comment, _) = reader.xml(fh.header.link(1), &from(&fh, 1))?;
-        let field = |tag: &str| xml::element_text(&comment, tag).unwrap_or_default();
+        let (comment, _) = if out.len() < HISTORY_READ { reader.xml(fh.header.link(1), &from(&fh, 1))? } else { Default::default() };
+        let field = |tag: &str| short(xml::element_text(&comment, tag).unwrap_or_default());
         out.push(History {
             time_ns: fh.u64(0),
             tool_id: field("tool_id"),
@@ -295,7 +304,7 @@ fn channel_groups<S: Source>(reader: &mut Reader<S>, dg: &Block, shared: &mut Sh
     let mut walk = ListWalk::new("CG list");
     let (mut next, mut came_from) = (dg.header.link(1), from(dg, 1));
     while next != 0 {
-        walk.visit(next, &came_from)?;
+        walk.visit(next, &came_from, &mut shared.in_lists)?;
         let cg = reader.block(next, &[b"CG"], &came_from)?;
         cg.need(32, "the record layout")?;
         let acq_name = reader.text(cg.header.link(2), &from(&cg, 2))?;
@@ -325,7 +334,7 @@ fn channels<S: Source>(reader: &mut Reader<S>, cg: &Block, shared: &mut Shared) 
     let mut walk = ListWalk::new("CN list");
     let (mut next, mut came_from) = (cg.header.link(1), from(cg, 1));
     while next != 0 {
-        walk.visit(next, &came_from)?;
+        walk.visit(next, &came_from, &mut shared.in_lists)?;
         let cn = reader.block(next, &[b"CN"], &came_from)?;
         cn.need(24, "the channel's type and place in the record")?;
         let name = reader.text(cn.header.link(2), &from(&cn, 2))?;
@@ -377,7 +386,7 @@ fn source<S: Source>(reader: &mut Reader<S>, link: u64, came_from: &str, shared:
     Ok(Some(info))
 }
 
-fn conversion<S: Source>(reader: &mut Reader<S>, link: u64, came_from: &str, shared: &mut Shared) -> Result<Option<Conversion>, Fault> {
+fn conversion<S: Source>(reader: &mut Reader<S>, link: u64, came_from: &str, shared: &mut Shared) -> Result<Option<Arc<Conversion>>, Fault> {
     if link == 0 {
         return Ok(None);
     }
@@ -389,13 +398,13 @@ fn conversion<S: Source>(reader: &mut Reader<S>, link: u64, came_from: &str, sha
     let val_count = cc.u16(6) as usize;
     cc.need(24 + 8 * val_count, &format!("its {val_count} parameters"))?;
     let values = (0..val_count).map(|i| cc.f64(24 + 8 * i)).collect();
-    let conversion = Conversion {
+    let conversion = Arc::new(Conversion {
         offset: link,
         cc_type: cc.u8(0),
         values,
         unit: reader.text(cc.header.link(1), &from(&cc, 1))?,
         name: reader.text(cc.header.link(0), &from(&cc, 0))?,
-    };
+    });
     shared.conversions.insert(link, conversion.clone());
     Ok(Some(conversion))
 }

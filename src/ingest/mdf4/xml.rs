@@ -18,7 +18,7 @@ pub fn element_text(xml: &str, tag: &str) -> Option<String> {
     while let Some(found) = xml[at..].find(&format!("<{tag}")) {
         let start = at + found + 1 + tag.len();
         let rest = &xml[start..];
-        let Some(close) = rest.find('>') else { return None };
+        let close = rest.find('>')?;
         // `<TXfoo>` is another element.
         if !rest.starts_with(['>', ' ', '/', '\t', '\n', '\r']) {
             at = start;
