@@ -195,7 +195,7 @@ pub fn protobuf_message(data: &[u8]) {
 pub type Target = (&'static str, fn(&[u8]));
 
 /// Every target, by name.
-pub const TARGETS: [Target; 10] = [
+pub const TARGETS: [Target; 11] = [
     ("mcap_ingest", mcap_ingest),
     ("mdf4_ingest", mdf4_ingest),
     ("mcap_inspect", mcap_inspect),
