@@ -279,7 +279,7 @@ fn mdf4_dz_claiming_a_small_size(dir: &Path) {
     assert!(b.bytes.len() < 4 << 20, "the bomb is {} bytes", b.bytes.len());
     let path = write(dir, "bomb.mf4", &b.bytes);
     let out = run_measured(&["metrics", &path], dir);
-    assert_refused(&out, &[&format!("the DZ block at byte offset {dz}"), "inflates to more than the 160 bytes"]);
+    assert_refused(&out, &[&format!("the DZ block at byte offset {dz}"), "for 160 inflated ones"]);
 }
 
 fn mdf4_cg_claiming_billions_of_records(dir: &Path) {
