@@ -327,7 +327,10 @@ fn json_keys_are_stable() {
     }
     let doc = inspect(&csv, None);
     assert_eq!(keys(&doc["csv"]), ["columns", "rows", "time_column", "time_unit"]);
-    assert_eq!(keys(&doc["csv"]["columns"][0]), ["max", "min", "name", "non_blank", "note", "numbers", "rate_hz", "signal", "unit"]);
+    assert_eq!(
+        keys(&doc["csv"]["columns"][0]),
+        ["held", "max", "min", "name", "non_blank", "note", "numbers", "quantum", "rate_hz", "signal", "unit", "update_rate_hz"]
+    );
     let doc = inspect(&mcap, None);
     assert_eq!(keys(&doc["mcap"]), ["attachments", "chunks", "library", "messages", "metadata", "profile", "topics"]);
     assert_eq!(
@@ -337,7 +340,15 @@ fn json_keys_are_stable() {
             "leaves_not_listed", "message_encoding", "messages", "messages_visited", "rate_hz", "schema_encoding", "schema_name", "topic"
         ]
     );
-    assert_eq!(keys(&doc["mcap"]["topics"][0]["fields"][0]), ["count", "kind", "max", "min", "path", "unit"]);
+    assert_eq!(keys(&doc["mcap"]["topics"][0]["fields"][0]), ["count", "held", "kind", "max", "min", "path", "quantum", "unit", "update_rate_hz"]);
+    let doc = inspect(&repo_root().join("tests/fixtures/mdf4/named.mf4"), None);
+    assert_eq!(keys(&doc), ["brakeval", "bytes", "csv", "file", "format", "mcap", "mdf4", "schema", "suggested_mapping"]);
+    assert_eq!(keys(&doc["mdf4"]), ["groups", "notes", "program", "tags", "version"]);
+    assert_eq!(keys(&doc["mdf4"]["groups"][0]), ["acq_name", "channels", "first_s", "label", "last_s", "rate_hz", "records", "source"]);
+    assert_eq!(
+        keys(&doc["mdf4"]["groups"][0]["channels"][0]),
+        ["held", "max", "min", "name", "quantum", "readable", "signal", "source", "unit", "update_rate_hz"]
+    );
 }
 
 #[track_caller]
@@ -529,4 +540,57 @@ fn a_channel_that_is_never_negative_is_a_magnitude_not_the_longitudinal_accelera
     std::fs::write(&path, signed).unwrap();
     let doc = inspect(&path, None);
     assert_eq!(guess(&doc, "accel_x_mps2")["column"], "combo_acc_g");
+}
+
+fn mdf4_channel<'a>(doc: &'a Value, group: &str, name: &str) -> &'a Value {
+    let groups = doc["mdf4"]["groups"].as_array().unwrap();
+    let g = groups.iter().find(|g| g["acq_name"] == group).unwrap_or_else(|| panic!("no channel group {group}"));
+    g["channels"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap_or_else(|| panic!("no channel {name} in {group}"))
+}
+
+#[test]
+fn an_mdf4_log_from_asammdf_shows_its_groups_rates_and_steps_and_its_mapping_finds_the_stop() {
+    // tests/fixtures/mdf4/make_named.py: a stop from 80 km/h at 6 m/s², t0 = 1 s, channels named
+    // as a CAN logger names them, the vehicle speed in two groups.
+    let dir = scratch();
+    let log = repo_root().join("tests/fixtures/mdf4/named.mf4");
+    let map = dir.path().join("named.toml");
+    let doc = inspect(&log, Some(&map));
+    assert_eq!(doc["format"], "mdf4");
+    assert_eq!(doc["mdf4"]["version"], "4.10");
+    assert_eq!(doc["mdf4"]["tags"]["author"], "Test driver");
+    let groups = doc["mdf4"]["groups"].as_array().unwrap();
+    let rate = |name: &str| groups.iter().find(|g| g["acq_name"] == name).unwrap()["rate_hz"].as_f64().unwrap();
+    assert!((rate("ESP_01") - 50.0).abs() < 1e-6 && (rate("GPS") - 10.0).abs() < 1e-6 && (rate("Brake_01") - 100.0).abs() < 1e-6);
+    let speed = mdf4_channel(&doc, "ESP_01", "VehicleSpeed");
+    assert_eq!(speed["unit"], "km/h");
+    assert!((speed["max"].as_f64().unwrap() - 80.0).abs() < 1e-4 && speed["min"] == 0.0, "{speed}");
+    // The pressure: 0.1 bar counts of a 10 Hz CAN signal held across 100 Hz samples.
+    let pressure = mdf4_channel(&doc, "Brake_01", "BrkPrs_FL");
+    assert_eq!(pressure["held"], true, "{pressure}");
+    assert!((pressure["update_rate_hz"].as_f64().unwrap() - 10.0).abs() < 0.5, "{pressure}");
+    assert!((pressure["quantum"].as_f64().unwrap() - 0.1).abs() < 1e-9, "{pressure}");
+    // Nothing is read without a mapping; the suggestion maps the speed (naming its group, since
+    // two groups have a VehicleSpeed), the pressure and the switch, and leaves out the magnitude.
+    assert!(doc["suggested_mapping"]["canonical"].as_array().unwrap().is_empty());
+    let toml = doc["suggested_mapping"]["toml"].as_str().unwrap();
+    let v = guess(&doc, "vehicle_speed_mps");
+    assert_eq!((v["column"].as_str(), v["unit"].as_str()), (Some("VehicleSpeed"), Some("kmh")), "{toml}");
+    assert!(v["group"].as_str().is_some_and(|g| g == "ESP_01" || g == "GPS"), "{toml}");
+    let p = guess(&doc, "brake_pressure_fl_pa");
+    assert_eq!((p["column"].as_str(), p["unit"].as_str()), (Some("BrkPrs_FL"), Some("bar")), "{toml}");
+    assert_eq!(guess(&doc, "wheel_speed_rr_mps")["column"], "WhlSpd_RR", "{toml}");
+    assert!(toml.contains("\"AccMagnitude\" is left out: it is never negative"), "{toml}");
+    // The file it writes reads the log, and the stop's figures are the closed form's.
+    let stops = metrics_json(&[&log], &["--map", path_str(&map)]);
+    assert_eq!(stops.len(), 1, "{toml}");
+    let (v0, a, vs) = (80.0 / 3.6, 6.0, 0.5 / 3.6);
+    assert!((num(&stops[0], "mfdd_mps2") - a).abs() < 1e-3, "{}", stops[0]["mfdd_mps2"]);
+    assert!((num(&stops[0], "braking_time_s") - (v0 - vs) / a).abs() < 0.02, "{}", stops[0]["braking_time_s"]);
+    // The table names every group and its channels.
+    let out = brakeval(&["inspect", path_str(&log)]);
+    assert_eq!(out.status, 0, "{}", out.stderr);
+    for text in ["MDF 4.10", "group \"ESP_01\"", "group \"Brake_01\"", "BrkPrs_FL", "10 held"] {
+        assert!(out.stdout.contains(text), "{text} not in:\n{}", out.stdout);
+    }
 }

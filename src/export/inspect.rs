@@ -9,8 +9,10 @@ use serde::Serialize;
 use crate::ingest::decode::LeafKind;
 use crate::inspect::csv::CsvLog;
 use crate::inspect::mcap::McapLog;
+use crate::inspect::mdf4::Mdf4Log;
 use crate::inspect::vbo::VboLog;
 use crate::inspect::suggest::{Guess, Suggestion};
+use crate::inspect::updates::Updates;
 use crate::inspect::{Canonical, Contents, Inspection};
 
 fn kind_name(kind: LeafKind) -> &'static str {
@@ -67,6 +69,16 @@ fn aligned(header: &[&str], rows: &[Vec<String>], align: &str, indent: &str) -> 
     out
 }
 
+/// A channel's update rate as the tables show it: Hz, and "held" when the log repeats the value
+/// between updates.
+fn update_rate(u: &Updates) -> String {
+    match (u.update_rate_hz, u.held) {
+        (Some(hz), true) => format!("{} held", number(hz)),
+        (Some(hz), false) => number(hz),
+        (None, _) => "—".into(),
+    }
+}
+
 fn count(n: u64, what: &str) -> String {
     if n == 1 { format!("1 {what}") } else { format!("{n} {what}s") }
 }
@@ -87,6 +99,7 @@ pub fn table(inspection: &Inspection) -> String {
         Contents::Csv(log) => csv_table(&mut out, &inspection.file, inspection.bytes, log),
         Contents::Mcap(log) => mcap_table(&mut out, &inspection.file, inspection.bytes, log),
         Contents::Vbo(log) => vbo_table(&mut out, &inspection.file, inspection.bytes, log),
+        Contents::Mdf4(log) => mdf4_table(&mut out, &inspection.file, inspection.bytes, log),
     }
     let s = &inspection.suggestion;
     out.push('\n');
@@ -125,6 +138,8 @@ fn csv_table(out: &mut String, file: &str, bytes: u64, log: &CsvLog) {
                 c.name.clone(),
                 c.non_blank.to_string(),
                 if c.is_text() { "text".into() } else { opt_number(c.rate_hz) },
+                update_rate(&c.updates),
+                opt_number(c.updates.quantum),
                 opt_number(c.range.min),
                 opt_number(c.range.max),
                 c.unit.map_or("—", |u| u.spelling()).to_string(),
@@ -132,7 +147,12 @@ fn csv_table(out: &mut String, file: &str, bytes: u64, log: &CsvLog) {
             ]
         })
         .collect();
-    out.push_str(&aligned(&["column", "non-blank", "rate Hz", "min", "max", "unit", "brakeval reads it as"], &rows, "lrrrrll", ""));
+    out.push_str(&aligned(
+        &["column", "non-blank", "rate Hz", "update Hz", "step", "min", "max", "unit", "brakeval reads it as"],
+        &rows,
+        "lrrrrrrll",
+        "",
+    ));
 }
 
 fn unit_of_time(to_s: f64) -> &'static str {
@@ -201,12 +221,14 @@ fn mcap_table(out: &mut String, file: &str, bytes: u64, log: &McapLog) {
                     f.count.to_string(),
                     opt_number(f.range.min),
                     opt_number(f.range.max),
+                    update_rate(&f.updates),
+                    opt_number(f.updates.quantum),
                     f.unit_spelling().unwrap_or("—").to_string(),
                 ]
             })
             .collect();
         if !rows.is_empty() {
-            out.push_str(&aligned(&["field", "kind", "count", "min", "max", "unit"], &rows, "llrrrl", "  "));
+            out.push_str(&aligned(&["field", "kind", "count", "min", "max", "update Hz", "step", "unit"], &rows, "llrrrrrl", "  "));
         }
         if t.leaves_not_listed > 0 {
             let _ = writeln!(out, "  (up to {} more numeric leaves per message not listed)", t.leaves_not_listed);
@@ -245,18 +267,13 @@ fn vbo_table(out: &mut String, file: &str, bytes: u64, log: &VboLog) {
         .channels
         .iter()
         .map(|c| {
-            let rate = match (c.updates.update_rate_hz, c.updates.held) {
-                (Some(hz), true) => format!("{} held", number(hz)),
-                (Some(hz), false) => number(hz),
-                (None, _) => "—".into(),
-            };
             vec![
                 c.name.clone(),
                 c.short.clone().unwrap_or_else(|| "—".into()),
                 c.unit.clone().unwrap_or_else(|| "—".into()),
                 opt_number(c.range.min),
                 opt_number(c.range.max),
-                rate,
+                update_rate(&c.updates),
                 opt_number(c.updates.quantum),
                 if c.standard { "standard".into() } else { "module/CAN".into() },
                 c.reads_as.unwrap_or("—").to_string(),
@@ -269,6 +286,57 @@ fn vbo_table(out: &mut String, file: &str, bytes: u64, log: &VboLog) {
         "lllrrrrll",
         "",
     ));
+}
+
+fn mdf4_table(out: &mut String, file: &str, bytes: u64, log: &Mdf4Log) {
+    let channels: usize = log.groups.iter().map(|g| g.channels.len()).sum();
+    let program = if log.program.trim().is_empty() { String::new() } else { format!(", written by \"{}\"", log.program.trim()) };
+    let _ = writeln!(
+        out,
+        "{file}: MDF {}{program}, {} in {}, {}",
+        log.version,
+        count(channels as u64, "channel"),
+        count(log.groups.len() as u64, "channel group"),
+        size(bytes)
+    );
+    for (k, v) in &log.tags {
+        let _ = writeln!(out, "  {k} = {}", truncate(v, 60));
+    }
+    for n in &log.notes {
+        let _ = writeln!(out, "note: {n}");
+    }
+    for g in &log.groups {
+        out.push('\n');
+        let _ = writeln!(
+            out,
+            "group {}: {} at {} Hz, {} s to {} s",
+            g.label,
+            count(g.records, "record"),
+            opt_number(g.rate_hz),
+            opt_number(g.first_s),
+            opt_number(g.last_s)
+        );
+        let rows: Vec<Vec<String>> = g
+            .channels
+            .iter()
+            .map(|c| {
+                let dash = |t: &str| if t.is_empty() { "—".to_string() } else { t.to_string() };
+                vec![
+                    c.name.clone(),
+                    dash(&c.unit),
+                    if c.readable { opt_number(c.range.min) } else { "not read".into() },
+                    opt_number(c.range.max),
+                    update_rate(&c.updates),
+                    opt_number(c.updates.quantum),
+                    dash(&c.source),
+                    c.reads_as.clone().unwrap_or_else(|| "—".into()),
+                ]
+            })
+            .collect();
+        if !rows.is_empty() {
+            out.push_str(&aligned(&["channel", "unit", "min", "max", "update Hz", "step", "source", "brakeval reads it as"], &rows, "llrrrrll", "  "));
+        }
+    }
 }
 
 fn truncate(s: &str, n: usize) -> String {
@@ -288,6 +356,8 @@ struct Document<'a> {
     mcap: Option<McapDoc<'a>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     vbo: Option<VboDoc<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mdf4: Option<Mdf4Doc<'a>>,
     suggested_mapping: SuggestionDoc<'a>,
 }
 
@@ -317,6 +387,79 @@ struct VboChannelDoc<'a> {
 }
 
 #[derive(Serialize)]
+struct Mdf4Doc<'a> {
+    version: &'a str,
+    program: &'a str,
+    tags: &'a BTreeMap<String, String>,
+    notes: &'a [String],
+    groups: Vec<Mdf4GroupDoc<'a>>,
+}
+
+#[derive(Serialize)]
+struct Mdf4GroupDoc<'a> {
+    label: &'a str,
+    acq_name: &'a str,
+    source: &'a str,
+    records: u64,
+    rate_hz: Option<f64>,
+    first_s: Option<f64>,
+    last_s: Option<f64>,
+    channels: Vec<Mdf4ChannelDoc<'a>>,
+}
+
+#[derive(Serialize)]
+struct Mdf4ChannelDoc<'a> {
+    name: &'a str,
+    unit: &'a str,
+    source: &'a str,
+    readable: bool,
+    min: Option<f64>,
+    max: Option<f64>,
+    update_rate_hz: Option<f64>,
+    held: bool,
+    quantum: Option<f64>,
+    signal: Option<&'a str>,
+}
+
+fn mdf4_doc(log: &Mdf4Log) -> Mdf4Doc<'_> {
+    Mdf4Doc {
+        version: &log.version,
+        program: log.program.trim(),
+        tags: &log.tags,
+        notes: &log.notes,
+        groups: log
+            .groups
+            .iter()
+            .map(|g| Mdf4GroupDoc {
+                label: &g.label,
+                acq_name: &g.acq_name,
+                source: &g.source,
+                records: g.records,
+                rate_hz: g.rate_hz,
+                first_s: g.first_s,
+                last_s: g.last_s,
+                channels: g
+                    .channels
+                    .iter()
+                    .map(|c| Mdf4ChannelDoc {
+                        name: &c.name,
+                        unit: &c.unit,
+                        source: &c.source,
+                        readable: c.readable,
+                        min: c.range.min,
+                        max: c.range.max,
+                        update_rate_hz: c.updates.update_rate_hz,
+                        held: c.updates.held,
+                        quantum: c.updates.quantum,
+                        signal: c.reads_as.as_deref(),
+                    })
+                    .collect(),
+            })
+            .collect(),
+    }
+}
+
+#[derive(Serialize)]
 struct CsvDoc<'a> {
     rows: u64,
     time_column: Option<&'a str>,
@@ -332,6 +475,9 @@ struct ColumnDoc<'a> {
     min: Option<f64>,
     max: Option<f64>,
     rate_hz: Option<f64>,
+    update_rate_hz: Option<f64>,
+    held: bool,
+    quantum: Option<f64>,
     unit: Option<&'static str>,
     signal: Option<String>,
     note: Option<String>,
@@ -374,6 +520,9 @@ struct FieldDoc<'a> {
     count: u64,
     min: Option<f64>,
     max: Option<f64>,
+    update_rate_hz: Option<f64>,
+    held: bool,
+    quantum: Option<f64>,
     unit: Option<&'static str>,
 }
 
@@ -397,6 +546,8 @@ struct GuessDoc<'a> {
     signal: &'a str,
     column: Option<&'a str>,
     topic: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    group: Option<&'a str>,
     field: Option<&'a str>,
     unit: Option<&'a str>,
     why: &'a str,
@@ -408,6 +559,7 @@ fn guess_doc(g: &Guess) -> GuessDoc<'_> {
         signal: &g.signal,
         column: g.column.as_deref(),
         topic: g.topic.as_deref(),
+        group: g.group.as_deref(),
         field: g.field.as_deref(),
         unit: g.unit.as_deref(),
         why: &g.why,
@@ -434,6 +586,9 @@ fn csv_doc(log: &CsvLog) -> CsvDoc<'_> {
                 min: c.range.min,
                 max: c.range.max,
                 rate_hz: c.rate_hz,
+                update_rate_hz: c.updates.update_rate_hz,
+                held: c.updates.held,
+                quantum: c.updates.quantum,
                 unit: c.unit.map(|u| u.spelling()),
                 signal: match &c.canonical {
                     Some(Canonical::BadSuffix(..)) | None => None,
@@ -472,7 +627,17 @@ fn mcap_doc(log: &McapLog) -> McapDoc<'_> {
                 fields: t
                     .fields
                     .iter()
-                    .map(|f| FieldDoc { path: &f.path, kind: kind_name(f.kind), count: f.count, min: f.range.min, max: f.range.max, unit: f.unit_spelling() })
+                                        .map(|f| FieldDoc {
+                        path: &f.path,
+                        kind: kind_name(f.kind),
+                        count: f.count,
+                        min: f.range.min,
+                        max: f.range.max,
+                        update_rate_hz: f.updates.update_rate_hz,
+                        held: f.updates.held,
+                        quantum: f.updates.quantum,
+                        unit: f.unit_spelling(),
+                    })
                     .collect(),
                 leaves_not_listed: t.leaves_not_listed,
                 decoder_error: t.decoder_error.as_deref(),
@@ -513,8 +678,12 @@ pub fn json(inspection: &Inspection) -> String {
         }),
         _ => None,
     };
+    let mdf4 = match &inspection.contents {
+        Contents::Mdf4(log) => Some(mdf4_doc(log)),
+        _ => None,
+    };
     let (csv, mcap) = match &inspection.contents {
-        Contents::Vbo(_) => (None, None),
+        Contents::Vbo(_) | Contents::Mdf4(_) => (None, None),
         Contents::Csv(log) => (Some(csv_doc(log)), None),
         Contents::Mcap(log) => (None, Some(mcap_doc(log))),
     };
@@ -527,6 +696,7 @@ pub fn json(inspection: &Inspection) -> String {
         csv,
         mcap,
         vbo,
+        mdf4,
         suggested_mapping: suggestion_doc(&inspection.suggestion),
     };
     let mut text = serde_json::to_string_pretty(&doc).expect("the document serialises");

@@ -5,6 +5,7 @@
 
 use std::path::Path;
 
+use super::updates::{UpdateTally, Updates};
 use super::{canonical_column, rate_hz, sampled, unit_from_name, words, Canonical, NamedUnit, Range};
 use crate::error::{Error, Result};
 
@@ -45,6 +46,9 @@ pub struct CsvColumn {
     pub range: Range,
     /// 1 / (median step of the time column over this column's non-blank rows), Hz.
     pub rate_hz: Option<f64>,
+    /// Real update rate (a value held across rows updates less often than it is written) and
+    /// quantisation step of its numbers.
+    pub updates: Updates,
     /// The unit the name states.
     pub unit: Option<NamedUnit>,
     /// What the column is to brakeval without a mapping file.
@@ -89,6 +93,7 @@ struct Tally {
     range: Range,
     last_time_s: Option<f64>,
     steps_s: Vec<f64>,
+    updates: UpdateTally,
 }
 
 fn number(cell: &[u8]) -> Option<f64> {
@@ -167,6 +172,7 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
             if let Some(v) = number(cell).filter(|v| v.is_finite()) {
                 tally.numbers += 1;
                 tally.range.add(v);
+                tally.updates.add(time_s, v);
             }
         }
     }
@@ -174,14 +180,21 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
     let columns = names
         .into_iter()
         .zip(tallies)
-        .map(|(name, mut tally)| CsvColumn {
-            unit: unit_from_name(&name),
-            canonical: canonical_column(&name),
-            rate_hz: if time.is_some() { rate_hz(&mut tally.steps_s) } else { None },
-            name,
-            non_blank: tally.non_blank,
-            numbers: tally.numbers,
-            range: tally.range,
+        .map(|(name, mut tally)| {
+            let rate_hz = if time.is_some() { rate_hz(&mut tally.steps_s) } else { None };
+            // Held or not is told against the column's own rows (a 10 Hz column of a multi-rate
+            // log written only on its own rows is not held).
+            let updates = tally.updates.finish(rate_hz.map(|r| 1.0 / r));
+            CsvColumn {
+                unit: unit_from_name(&name),
+                canonical: canonical_column(&name),
+                rate_hz,
+                updates,
+                name,
+                non_blank: tally.non_blank,
+                numbers: tally.numbers,
+                range: tally.range,
+            }
         })
         .collect();
     Ok(CsvLog { rows, columns, time })
@@ -222,6 +235,27 @@ mod tests {
         assert_eq!(slow.non_blank, 100);
         assert!((slow.rate_hz.unwrap() - 25.0).abs() < 1e-9);
         assert!(log.columns[3].is_text());
+        // Every row of the speed is a new value in 0.1 steps; the slow column steps by 1.
+        assert!(!speed.updates.held);
+        assert_eq!(speed.updates.quantum, Some(0.1));
+        assert!((speed.updates.update_rate_hz.unwrap() - 100.0).abs() < 1e-9);
+        assert_eq!(slow.updates.quantum, Some(1.0));
+    }
+
+    #[test]
+    fn a_value_held_across_rows_updates_at_its_own_rate() {
+        // 100 Hz rows; a CAN speed in 0.01 km/h updated every 0.1 s and repeated in between.
+        let mut text = String::from("time_s,can_speed_kmh\n");
+        for i in 0..3000 {
+            let t = i as f64 * 0.01;
+            let held = 80.0 - 0.37 * (i / 10) as f64;
+            text.push_str(&format!("{t:.2},{:.2}\n", held));
+        }
+        let log = inspect_text(&text).unwrap();
+        let can = &log.columns[1];
+        assert!(can.updates.held, "{:?}", can.updates);
+        assert!((can.updates.update_rate_hz.unwrap() - 10.0).abs() < 0.1, "{:?}", can.updates);
+        assert_eq!(can.updates.quantum, Some(0.37));
     }
 
     #[test]

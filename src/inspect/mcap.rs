@@ -14,7 +14,8 @@ use std::io::Read;
 use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 
-use super::{rate_hz, sampled, unit_from_name, NamedUnit, Range};
+use super::updates::{UpdateTally, Updates};
+use super::{rate_hz, sampled, unit_from_name, NamedUnit, Range, SAMPLE_ALL};
 use crate::error::{Error, Result};
 use crate::ingest::decode::{LeafKind, Schema};
 use crate::units::Unit;
@@ -103,6 +104,9 @@ pub struct Field {
     pub unit: Option<NamedUnit>,
     /// The unit is the ROS convention's, not stated by the name.
     pub unit_by_convention: bool,
+    /// Real update rate (a value repeated in messages between its updates) and quantisation step,
+    /// told from the topic's first messages (up to [`SAMPLE_ALL`], each one visited).
+    pub updates: Updates,
 }
 
 impl Field {
@@ -131,6 +135,8 @@ struct ChannelState {
     leaves_seen: u64,
     last_log_time_ns: Option<u64>,
     steps_s: Vec<f64>,
+    /// One per field, fed while every message is visited.
+    tallies: Vec<UpdateTally>,
 }
 
 struct SchemaRecord {
@@ -325,6 +331,7 @@ impl Walk {
             leaves_seen: 0,
             last_log_time_ns: None,
             steps_s: Vec::new(),
+            tallies: Vec::new(),
         });
         Ok(())
     }
@@ -332,6 +339,10 @@ impl Walk {
     fn finish(mut self) -> McapLog {
         for mut c in self.channels {
             c.topic.rate_hz = rate_hz(&mut c.steps_s);
+            let step_s = c.topic.rate_hz.map(|r| 1.0 / r);
+            for (f, tally) in c.topic.fields.iter_mut().zip(c.tallies) {
+                f.updates = tally.finish(step_s);
+            }
             let ros = c.topic.schema_name.as_deref().is_some_and(is_ros_type);
             for f in &mut c.topic.fields {
                 f.unit = field_unit(&f.path, ros);
@@ -363,7 +374,10 @@ impl ChannelState {
             return;
         }
         t.visited += 1;
-        let (fields, map) = (&mut t.fields, &mut self.index);
+        let (fields, map, tallies) = (&mut t.fields, &mut self.index, &mut self.tallies);
+        // Updates are told from consecutive messages only: past SAMPLE_ALL the sample skips some.
+        let consecutive = index < SAMPLE_ALL;
+        let time_s = log_time_ns as f64 * 1e-9;
         let mut leaves = 0u64;
         let mut not_listed = 0u64;
         let result = schema.visit_numeric(payload, &mut |path, kind, value| {
@@ -372,7 +386,16 @@ impl ChannelState {
                 Some(&i) => i,
                 None if fields.len() < MAX_FIELDS => {
                     map.insert(path.to_string(), fields.len());
-                    fields.push(Field { path: path.to_string(), kind, range: Range::default(), count: 0, unit: None, unit_by_convention: false });
+                    fields.push(Field {
+                        path: path.to_string(),
+                        kind,
+                        range: Range::default(),
+                        count: 0,
+                        unit: None,
+                        unit_by_convention: false,
+                        updates: Updates::default(),
+                    });
+                    tallies.push(UpdateTally::default());
                     fields.len() - 1
                 }
                 None => {
@@ -382,6 +405,9 @@ impl ChannelState {
             };
             fields[i].count += 1;
             fields[i].range.add(value);
+            if consecutive {
+                tallies[i].add(Some(time_s), value);
+            }
         });
         self.leaves_seen += leaves;
         t.leaves_not_listed = t.leaves_not_listed.max(not_listed);

@@ -1,5 +1,5 @@
-//! What a log holds, for a user starting on a new log: its columns (CSV) or its topics, schemas
-//! and numeric fields (MCAP), each with counts, rates, ranges and units where they are known, and
+//! What a log holds, for a user starting on a new log: its columns (CSV), its topics, schemas
+//! and numeric fields (MCAP), its channels (VBOX) or its channel groups and channels (MDF4), each with counts, rates, ranges and units where they are known, and
 //! a mapping file to start from ([`suggest`]).
 //!
 //! Every row and every message is read: counts, rates and first and last times cover the whole
@@ -10,6 +10,7 @@
 
 pub mod csv;
 pub mod mcap;
+pub mod mdf4;
 pub mod suggest;
 pub mod updates;
 pub mod vbo;
@@ -43,15 +44,18 @@ pub enum Contents {
     Mcap(mcap::McapLog),
     /// A VBOX log's channels and metadata.
     Vbo(vbo::VboLog),
+    /// An MDF4 log's channel groups, channels and metadata.
+    Mdf4(mdf4::Mdf4Log),
 }
 
 impl Contents {
-    /// The format's name: `csv`, `mcap` or `vbo`.
+    /// The format's name: `csv`, `mcap`, `vbo` or `mdf4`.
     pub fn format_name(&self) -> &'static str {
         match self {
             Contents::Csv(_) => "csv",
             Contents::Mcap(_) => "mcap",
             Contents::Vbo(_) => "vbo",
+            Contents::Mdf4(_) => "mdf4",
         }
     }
 }
@@ -65,9 +69,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
         LogFormat::Mcap => Contents::Mcap(mcap::inspect(std::io::BufReader::with_capacity(1 << 16, opened.file), bytes, &label)?),
         LogFormat::Csv => Contents::Csv(csv::inspect(path, &label)?),
         LogFormat::Vbo => Contents::Vbo(vbo::inspect(std::io::BufReader::with_capacity(1 << 16, opened.file), &label)?),
-        LogFormat::Mdf4 => {
-            return Err(crate::error::Error::input(&label, "an MDF4 log: inspect does not list MDF4 channels yet; brakeval metrics reads it (channels named canonically, or through --map)"))
-        }
+        LogFormat::Mdf4 => Contents::Mdf4(mdf4::inspect(crate::ingest::mdf4::FileSource::new(opened.file, bytes), &label)?),
     };
     let suggestion = suggest::suggest(&contents);
     Ok(Inspection { file: label, bytes, contents, suggestion })

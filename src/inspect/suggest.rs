@@ -14,8 +14,9 @@ use std::fmt::Write as _;
 
 use super::csv::CsvLog;
 use super::mcap::McapLog;
+use super::mdf4::Mdf4Log;
 use super::vbo::VboLog;
-use super::{unit_from_name, wheel_of, words, Canonical, Contents, NamedUnit};
+use super::{unit_from_name, wheel_of, words, Canonical, Contents, NamedUnit, Range};
 use crate::ingest::decode::{FieldPath, LeafKind};
 use crate::ingest::mcap::{default_topic, DEFAULT_TIME_FIELDS, RUN_METADATA};
 use crate::run::{Quantity, Signal, Wheel};
@@ -45,6 +46,9 @@ pub struct Guess {
     pub column: Option<String>,
     /// The MCAP topic it is read from; None for a time field, which every topic mapped has.
     pub topic: Option<String>,
+    /// The MDF4 channel group (acquisition or source name) that picks one of several channels of
+    /// the same name.
+    pub group: Option<String>,
     /// The field path in the topic's messages (MCAP).
     pub field: Option<String>,
     /// As the mapping file writes it; none: the SI unit.
@@ -61,6 +65,7 @@ pub fn suggest(contents: &Contents) -> Suggestion {
         Contents::Csv(log) => suggest_csv(log),
         Contents::Mcap(log) => suggest_mcap(log),
         Contents::Vbo(log) => suggest_vbo(log),
+        Contents::Mdf4(log) => suggest_mdf4(log),
     }
 }
 
@@ -102,6 +107,7 @@ fn first(words: &[String], set: &[&str]) -> Option<String> {
 struct Candidate {
     column: Option<String>,
     topic: Option<String>,
+    group: Option<String>,
     field: Option<String>,
     /// Words of the column or field name.
     own: Vec<String>,
@@ -121,6 +127,32 @@ struct Candidate {
 }
 
 impl Candidate {
+    /// A CSV column, VBOX or MDF4 channel: its name, the range of its values and the unit it states.
+    fn named(name: &str, range: &Range, unit: Option<Unit>) -> Candidate {
+        let w = words(name);
+        let zero_one = range.is_zero_one();
+        let max_abs = match (range.min, range.max) {
+            (Some(a), Some(b)) => Some(a.abs().max(b.abs())),
+            _ => None,
+        };
+        Candidate {
+            column: Some(name.to_string()),
+            topic: None,
+            group: None,
+            field: None,
+            own: w.clone(),
+            all: w,
+            kind: if zero_one { LeafKind::Bool } else { LeafKind::Number },
+            unit,
+            unit_by_convention: false,
+            zero_one,
+            max_abs,
+            schema_name: None,
+            of_four: None,
+            never_negative: range.min.is_some_and(|m| m >= 0.0),
+        }
+    }
+
     fn unit_fits(&self, quantity: Quantity) -> bool {
         self.unit.is_none_or(|u| u.quantity == quantity)
     }
@@ -130,6 +162,7 @@ impl Candidate {
             signal: signal.canonical(),
             column: self.column.clone(),
             topic: self.topic.clone(),
+            group: self.group.clone(),
             field: self.field.clone(),
             unit: self.unit.map(|u| u.suffix.to_string()),
             why,
@@ -379,33 +412,11 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
         .enumerate()
         .filter(|(i, c)| Some(*i) != time_index && !used_columns.contains(i) && c.canonical.is_none() && c.numbers > 0)
         .map(|(i, c)| {
-            let w = words(&c.name);
             let unit = match c.unit {
                 Some(NamedUnit::Value(u)) => Some(u),
                 _ => None,
             };
-            let max_abs = match (c.range.min, c.range.max) {
-                (Some(a), Some(b)) => Some(a.abs().max(b.abs())),
-                _ => None,
-            };
-            (
-                i,
-                Candidate {
-                    column: Some(c.name.clone()),
-                    topic: None,
-                    field: None,
-                    own: w.clone(),
-                    all: w,
-                    kind: if c.range.is_zero_one() { LeafKind::Bool } else { LeafKind::Number },
-                    unit,
-                    unit_by_convention: false,
-                    zero_one: c.range.is_zero_one(),
-                    max_abs,
-                    schema_name: None,
-                    of_four: None,
-                    never_negative: c.range.min.is_some_and(|m| m >= 0.0),
-                },
-            )
+            (i, Candidate::named(&c.name, &c.range, unit))
         })
         .collect();
     let candidates: Vec<Candidate> = candidates_of.into_iter().map(|(_, c)| c).collect();
@@ -431,7 +442,7 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
                 }
             }
         }
-        Some(Guess { signal: "time".into(), column: Some(col.name.clone()), topic: None, field: None, unit, why, commented_out: false })
+        Some(Guess { signal: "time".into(), column: Some(col.name.clone()), topic: None, group: None, field: None, unit, why, commented_out: false })
     });
     let mut s = Suggestion { time, signals, canonical, not_found: Vec::new(), toml: String::new() };
     let time_found = log.time.is_some();
@@ -488,29 +499,7 @@ fn suggest_vbo(log: &VboLog) -> Suggestion {
         .channels
         .iter()
         .filter(|c| !c.standard && c.reads_as.is_none() && c.range.min.is_some())
-        .map(|c| {
-            let w = words(&c.name);
-            let zero_one = c.range.is_zero_one();
-            let max_abs = match (c.range.min, c.range.max) {
-                (Some(a), Some(b)) => Some(a.abs().max(b.abs())),
-                _ => None,
-            };
-            Candidate {
-                column: Some(c.name.clone()),
-                topic: None,
-                field: None,
-                own: w.clone(),
-                all: w,
-                kind: if zero_one { LeafKind::Bool } else { LeafKind::Number },
-                unit: c.unit.as_deref().and_then(crate::ingest::vbo::parse_unit),
-                unit_by_convention: false,
-                zero_one,
-                max_abs,
-                schema_name: None,
-                of_four: None,
-                never_negative: c.range.min.is_some_and(|m| m >= 0.0),
-            }
-        })
+        .map(|c| Candidate::named(&c.name, &c.range, c.unit.as_deref().and_then(crate::ingest::vbo::parse_unit)))
         .collect();
     let signals = guesses(&candidates, assign(&candidates, &covered));
     notes.extend(magnitude_notes(&candidates, &signals));
@@ -524,6 +513,53 @@ fn suggest_vbo(log: &VboLog) -> Suggestion {
     let mut s = Suggestion { time: None, signals, canonical, not_found: Vec::new(), toml: String::new() };
     s.not_found = not_found(&s.signals, &covered, true);
     s.toml = render(&s, "channels of this VBOX log", RunHints::default(), &notes);
+    s
+}
+
+// ---- MDF4 ----
+
+fn suggest_mdf4(log: &Mdf4Log) -> Suggestion {
+    let mut covered = BTreeSet::new();
+    let mut canonical = Vec::new();
+    let mut notes = vec!["time: every channel group is timed by its own master channel; no [time] section is needed".to_string()];
+    let mut candidates = Vec::new();
+    for g in &log.groups {
+        for c in &g.channels {
+            if let Some(name) = &c.reads_as {
+                if let Some(signal) = Signal::from_canonical(name) {
+                    covered.insert(signal);
+                    canonical.push(format!("{name} (channel {} of group {})", quoted(&c.name), g.label));
+                }
+                continue;
+            }
+            if !c.readable || c.range.min.is_none() {
+                continue;
+            }
+            let mut candidate = Candidate::named(&c.name, &c.range, Unit::parse(c.unit.trim()));
+            // A name that several groups carry (the same signal in two CAN messages) needs the
+            // group that picks it; the group's name also tells what the channel is.
+            let same_name = log.groups.iter().flat_map(|h| &h.channels).filter(|d| d.name == c.name).count();
+            let group_name = [g.acq_name.as_str(), g.source.as_str()].into_iter().find(|n| !n.is_empty());
+            if same_name > 1 {
+                candidate.group = group_name.map(str::to_string);
+            }
+            if let Some(n) = group_name {
+                candidate.all.extend(words(n));
+            }
+            candidates.push(candidate);
+            if c.updates.held {
+                if let (Some(hz), Some(rate)) = (c.updates.update_rate_hz, g.rate_hz) {
+                    notes.push(format!("{}: updates at about {} Hz, held across its group's {} Hz samples", c.name, format_number(hz), format_number(rate)));
+                }
+            }
+        }
+    }
+    let signals = guesses(&candidates, assign(&candidates, &covered));
+    notes.extend(magnitude_notes(&candidates, &signals));
+    notes.extend(log.notes.iter().cloned());
+    let mut s = Suggestion { time: None, signals, canonical, not_found: Vec::new(), toml: String::new() };
+    s.not_found = not_found(&s.signals, &covered, true);
+    s.toml = render(&s, "channels of this MDF4 log", RunHints::default(), &notes);
     s
 }
 
@@ -579,6 +615,7 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
             candidates.push(Candidate {
                 column: None,
                 topic: Some(topic.topic.clone()),
+                group: None,
                 field: Some(f.path.clone()),
                 own,
                 all,
@@ -636,7 +673,7 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
                     (_, Some(u)) => format!("a time field by its name in every message of the topics mapped; unit {u} as stated"),
                     _ => "a time field by its name in every message of the topics mapped; unit not stated: s assumed".to_string(),
                 };
-                Some(Guess { signal: "time".into(), column: None, topic: None, field: Some(f.path.clone()), unit, why, commented_out: false })
+                Some(Guess { signal: "time".into(), column: None, topic: None, group: None, field: Some(f.path.clone()), unit, why, commented_out: false })
             }
             None => {
                 notes.push(format!(
@@ -799,6 +836,9 @@ fn render(s: &Suggestion, what: &str, hints: RunHints, notes: &[String]) -> Stri
         if let Some(t) = &g.topic {
             let _ = writeln!(out, "{p}topic = {}", quoted(t));
         }
+        if let Some(group) = &g.group {
+            let _ = writeln!(out, "{p}group = {}", quoted(group));
+        }
         if let Some(f) = &g.field {
             let _ = writeln!(out, "{p}field = {}", quoted(f));
         }
@@ -829,7 +869,7 @@ mod tests {
         let mut range = Range::default();
         range.add(min);
         range.add(max);
-        CsvColumn { name: name.into(), non_blank: 10, numbers: 10, range, rate_hz: Some(100.0), unit: unit_from_name(name), canonical: canonical_column(name) }
+        CsvColumn { name: name.into(), non_blank: 10, numbers: 10, range, rate_hz: Some(100.0), updates: Default::default(), unit: unit_from_name(name), canonical: canonical_column(name) }
     }
 
     fn csv(columns: Vec<CsvColumn>) -> Suggestion {

@@ -235,17 +235,29 @@ fn decode_groups<S: Source>(
     Ok(out.into_iter().map(|o| o.unwrap_or_default()).collect())
 }
 
-/// Every channel of the file that brakeval can read and `select` keeps, on its group's own clock,
-/// with the conversion applied (the values asammdf's `MDF(path).get(name).samples` gives); and
-/// notes on the channels kept that cannot be read (skipped). For tests and `inspect`.
-pub fn channel_values<S: Source>(
-    source: S,
+/// One channel group's samples on its own clock: its time and the channels decoded from it,
+/// physical (conversion applied), in the file's units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroupValues {
+    /// Index of the data group in the DG list.
+    pub dg: usize,
+    /// Index of the channel group in its DG's CG list.
+    pub cg: usize,
+    /// The group's time, s.
+    pub time_s: Vec<f64>,
+    /// Each channel decoded: its index in the group's CN list and its values (NaN: invalid).
+    pub channels: Vec<(usize, Vec<f64>)>,
+}
+
+/// Decode the (non-master) channels `select` keeps, group by group, from a file whose structure
+/// was read ([`structure`]); with notes on what cannot be read (skipped). For `inspect` and tests.
+pub fn group_values<S: Source>(
+    reader: &mut Reader<S>,
+    file: &MdfFile,
     label: &str,
     options: &IngestOptions,
     select: impl Fn(&ChannelGroup, &Channel) -> bool,
-) -> Result<(Vec<ChannelValues>, Vec<String>)> {
-    let mut reader = Reader::new(source);
-    let file = structure(&mut reader, label)?;
+) -> Result<(Vec<GroupValues>, Vec<String>)> {
     let mut notes = Vec::new();
     let mut wanted: Vec<GroupWanted> = Vec::new();
     for (d, dg) in file.data_groups.iter().enumerate() {
@@ -271,21 +283,65 @@ pub fn channel_values<S: Source>(
             wanted.push(GroupWanted { dg: d, cg: c, clock, channels });
         }
     }
-    let decoded = decode_groups(&mut reader, &file, &wanted, options, label, &mut notes)?;
+    let decoded = decode_groups(reader, file, &wanted, options, label, &mut notes)?;
+    let groups = wanted
+        .iter()
+        .zip(decoded)
+        .map(|(w, (time_s, columns))| GroupValues {
+            dg: w.dg,
+            cg: w.cg,
+            time_s,
+            channels: w.channels.iter().map(|(n, _, _)| *n).zip(columns).collect(),
+        })
+        .collect();
+    Ok((groups, notes))
+}
+
+/// Every channel of the file that brakeval can read and `select` keeps, on its group's own clock,
+/// with the conversion applied (the values asammdf's `MDF(path).get(name).samples` gives); and
+/// notes on the channels kept that cannot be read (skipped). For tests.
+pub fn channel_values<S: Source>(
+    source: S,
+    label: &str,
+    options: &IngestOptions,
+    select: impl Fn(&ChannelGroup, &Channel) -> bool,
+) -> Result<(Vec<ChannelValues>, Vec<String>)> {
+    let mut reader = Reader::new(source);
+    let file = structure(&mut reader, label)?;
+    let (groups, notes) = group_values(&mut reader, &file, label, options, select)?;
     let mut out = Vec::new();
-    for (w, (time, columns)) in wanted.iter().zip(decoded) {
-        let cg = &file.data_groups[w.dg].channel_groups[w.cg];
-        for ((n, _, _), values) in w.channels.iter().zip(columns) {
+    for g in groups {
+        let cg = &file.data_groups[g.dg].channel_groups[g.cg];
+        for (n, values) in g.channels {
             out.push(ChannelValues {
-                at: ChannelRef { dg: w.dg, cg: w.cg, cn: *n },
-                name: cg.channels[*n].name.clone(),
-                unit: cg.channels[*n].unit.clone(),
-                time_s: time.clone(),
+                at: ChannelRef { dg: g.dg, cg: g.cg, cn: n },
+                name: cg.channels[n].name.clone(),
+                unit: cg.channels[n].unit.clone(),
+                time_s: g.time_s.clone(),
                 values,
             });
         }
     }
     Ok((out, notes))
+}
+
+/// Channels and the signals they give.
+pub type ByName = Vec<(ChannelRef, Signal)>;
+
+/// The channels brakeval reads without a mapping file (by their canonical names) and the signal
+/// each gives; `Err` when two give the same signal (the message `metrics` would give). With the
+/// notes on names that look canonical but are not read. For `inspect`.
+pub fn read_by_name(file: &MdfFile, label: &str) -> (std::result::Result<ByName, String>, Vec<String>) {
+    let mut notes = Vec::new();
+    let chosen = choose(file, &IngestOptions::default(), label, &mut notes).map(|c| c.iter().map(|c| (c.at, c.signal)).collect()).map_err(|e| e.message);
+    (chosen, notes)
+}
+
+/// The run tags and metadata the file's header gives, as `metrics` reads them.
+pub fn header_meta(file: &MdfFile, label: &str) -> (crate::run::RunMeta, Vec<String>) {
+    let mut notes = Vec::new();
+    let meta = run_meta(file, label, &mut notes);
+    (meta, notes)
 }
 
 /// A channel chosen for a signal.
