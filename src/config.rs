@@ -112,6 +112,10 @@ pub struct MetricsConfig {
     /// The longest gap in a channel a figure needs that is bridged, with a note, s; a longer one
     /// voids the figures that need the channel in the stop or event it falls in.
     pub max_gap_s: f64,
+    /// A longer gap in the reference speed during a braking is bridged all the same for a figure
+    /// whose worst-case error from it (`metrics::bridging`) is at most this share of the figure,
+    /// %; 0: never.
+    pub max_gap_error_pct: f64,
     /// An application released below this speed and followed by standstill without
     /// re-acceleration is a stop, timed to standstill, km/h (a driver who lifts at 2 km/h).
     pub release_speed_kmh: f64,
@@ -142,6 +146,7 @@ impl Default for MetricsConfig {
             crossing_fit_s: 0.1,
             v0_fit_s: 0.1,
             max_gap_s: MAX_GAP_S,
+            max_gap_error_pct: 1.0,
             release_speed_kmh: 5.0,
             decel_events_mps2: None,
         }

@@ -368,13 +368,15 @@ fn long_gap_in_speed_voids_the_stop_figures() {
             row[v].clear();
         }
     });
-    let stops = assert_ok(&metrics(&[&path], &["--format", "json"]));
+    // --max-gap-error 0: the plain rule, without bounding the gap by the braking around it
+    // (tests/gappy_reference.rs).
+    let stops = assert_ok(&metrics(&[&path], &["--format", "json", "--max-gap-error", "0"]));
     assert_eq!(stops.len(), 1);
     let stop = &stops[0];
     assert!((num(stop, "v0_kmh") - 60.0).abs() < 1e-6, "v0 comes from before the gap");
     for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "slip_rms_pct", "t_end_s"] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
-        let note = why(&stop, key);
+        let note = why(stop, key);
         assert!(
             // Blank speed cells are rows without a speed sample: a gap of the time base itself.
             note.contains("reference speed") && note.contains("from 1.490 s to 1.800 s") && note.contains("0.310 s"),
@@ -386,7 +388,7 @@ fn long_gap_in_speed_voids_the_stop_figures() {
     let stops = assert_ok(&metrics(&[&path], &["--format", "json", "--max-gap", "0.5"]));
     let stop = &stops[0];
     assert!((num(stop, "braking_distance_m") - Profile::new(60.0, 1.0, 7.0).braking_distance_m(0.5)).abs() < 0.05);
-    assert!(why(&stop, "braking_distance_m").contains("bridged across a 0.310 s gap"));
+    assert!(why(stop, "braking_distance_m").contains("bridged across a 0.310 s gap"));
 }
 
 /// A blank time cell at data row k: exit 2, naming time and the row.
@@ -463,9 +465,9 @@ fn stop_cut_off_before_standstill() {
     for key in ["braking_time_s", "braking_distance_m", "t_end_s", "mfdd_mps2"] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
     }
-    let said = why(&stop, "braking_time_s");
+    let said = why(stop, "braking_time_s");
     assert!(said.contains("cut off") && said.contains("20.0"), "{said}");
-    assert!(why(&stop, "mfdd_mps2").contains("6.00 km/h"), "{}", stop["notes"]);
+    assert!(why(stop, "mfdd_mps2").contains("6.00 km/h"), "{}", stop["notes"]);
     assert!((num(stop, "v0_kmh") - 60.0).abs() < 0.01);
 }
 
@@ -479,7 +481,7 @@ fn stop_cut_off_after_v_e_keeps_the_mfdd() {
     let path = write_mcap(&spec.run(), dir.path(), "cut_3.mcap");
     let stop = &metrics_json(&[&path], &[])[0];
     assert!(stop["braking_time_s"].is_null() && stop["braking_distance_m"].is_null());
-    assert!(why(&stop, "braking_time_s").contains("cut off"));
+    assert!(why(stop, "braking_time_s").contains("cut off"));
     assert!((num(stop, "mfdd_mps2") - p.mfdd_mps2()).abs() < 0.03, "{}", stop["mfdd_mps2"]);
 }
 
@@ -494,7 +496,7 @@ fn stop_below_40_kmh() {
     let stop = &metrics_json(&[&path], &[])[0];
     for key in ["z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
-        let note = why(&stop, key);
+        let note = why(stop, key);
         assert!(note.contains("below 40 km/h"), "{key}: {note}");
     }
     assert!((num(stop, "braking_time_s") - p.braking_time_s(0.5)).abs() < 0.005);

@@ -344,7 +344,8 @@ fn a_long_hole_in_the_reference_speed_names_its_rows() {
     let mut e = plot_tool_export(full_span());
     e.rows.retain(|(t, cells)| !(cells[0].is_some() && *t > 1.6 && *t < 2.1));
     let path = write(dir.path(), "speed_hole.csv", &render(&e, &Style::default()));
-    let stop = one_stop(&path, &[]);
+    // The plain rule, without bounding the gap by the braking around it (tests/gappy_reference.rs).
+    let stop = one_stop(&path, &["--max-gap-error", "0"]);
     for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2"] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
         let note = why(&stop, key);

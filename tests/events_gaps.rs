@@ -380,7 +380,8 @@ fn a_long_gap_voids_only_the_stop_it_is_in() {
     let log = write_csv(&run, dir.path(), "gap.csv");
 
     let clean_stops = metrics_json(&[&clean], &[]);
-    let stops = metrics_json(&[&log], &[]);
+    // The plain rule, without bounding the gap by the braking around it (tests/gappy_reference.rs).
+    let stops = metrics_json(&[&log], &["--max-gap-error", "0"]);
     assert_eq!(stops.len(), 2);
     check_exact(&stops[0], &profiles[0], "first stop");
     for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "coordination_time_s", "peak_decel_mps2"] {
@@ -393,7 +394,7 @@ fn a_long_gap_voids_only_the_stop_it_is_in() {
         "coordination_time_s", "z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct",
     ] {
         assert!(second[key].is_null(), "{key} = {}", second[key]);
-        let note = why(&second, key);
+        let note = why(second, key);
         assert!(note.contains("the time base") && note.contains("from 6.800 s to 7.300 s") && note.contains("0.500 s"), "{key}: {note}");
     }
     for w in ["fl", "fr", "rl", "rr"] {
@@ -465,7 +466,7 @@ fn a_wheel_speed_gap_voids_only_that_wheels_slip() {
     let want = &metrics_json(&[&clean_log], &[])[0];
     let got = &metrics_json(&[&log], &[])[0];
     assert!(got["wheels"]["rl"].is_null());
-    let note = why(&got, "wheels.rl");
+    let note = why(got, "wheels.rl");
     assert!(note.contains("wheel_speed_rl_mps") && note.contains("40→20 km/h"), "{note}");
     for w in ["fl", "fr", "rr"] {
         assert_eq!(got["wheels"][w], want["wheels"][w], "{w}");
@@ -473,7 +474,7 @@ fn a_wheel_speed_gap_voids_only_that_wheels_slip() {
     for key in ["v0_kmh", "braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "adhesion_utilization"] {
         assert_eq!(got[key], want[key], "{key}");
     }
-    assert!(got["slip_rms_pct"].is_null() && why(&got, "slip_rms_pct").contains("wheel_speed_rl_mps"));
+    assert!(got["slip_rms_pct"].is_null() && why(got, "slip_rms_pct").contains("wheel_speed_rl_mps"));
     let front_left = &metrics_json(&[&log], &["--wheel", "fl"])[0];
     assert_eq!(front_left["slip_rms_pct"], want["wheels"]["fl"]["slip_rms_pct"]);
 }
@@ -487,7 +488,7 @@ fn a_wheel_speed_dropout_in_an_mcap_topic_voids_only_that_wheels_slip() {
     let want = &metrics_json(&[&write_mcap(&clean, dir.path(), "clean.mcap")], &[])[0];
     let got = &metrics_json(&[&write_mcap(&gapped, dir.path(), "wheel_gap.mcap")], &[])[0];
     assert!(got["wheels"]["rl"].is_null(), "{}", got["wheels"]);
-    assert!(why(&got, "wheels.rl").contains("wheel_speed_rl_mps"));
+    assert!(why(got, "wheels.rl").contains("wheel_speed_rl_mps"));
     for w in ["fl", "fr", "rr"] {
         assert_eq!(got["wheels"][w], want["wheels"][w], "{w}");
     }
@@ -537,7 +538,7 @@ fn an_onset_channel_gap_at_the_onset_voids_the_timing() {
     let got = &metrics_json(&[&log], &[])[0];
     for key in ["v0_kmh", "braking_time_s", "braking_distance_m", "mean_decel_mps2", "mfdd_mps2", "coordination_time_s"] {
         assert!(got[key].is_null(), "{key} = {}", got[key]);
-        assert!(why(&got, key).contains("pedal_force_n (the onset signal, at t0)"), "{key}");
+        assert!(why(got, key).contains("pedal_force_n (the onset signal, at t0)"), "{key}");
     }
     for key in ["z_al", "slip_rms_pct", "t_end_s"] {
         assert_eq!(got[key], want[key], "{key}");

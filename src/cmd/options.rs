@@ -93,6 +93,9 @@ pub struct EvalArgs {
     /// Longest gap in a channel a figure needs that is bridged (with a note); a longer one voids the figures that need it, s
     #[arg(long, value_name = "S", default_value_t = MetricsConfig::default().max_gap_s, allow_negative_numbers = true, help_heading = HEADING)]
     pub max_gap: f64,
+    /// A longer gap in the reference speed during a braking is bridged all the same for a figure its worst case moves by at most this share, % (0: never)
+    #[arg(long, value_name = "PCT", default_value_t = MetricsConfig::default().max_gap_error_pct, allow_negative_numbers = true, help_heading = HEADING)]
+    pub max_gap_error: f64,
     /// Drop samples whose time does not increase instead of failing
     #[arg(long, help_heading = HEADING)]
     pub repair_time: bool,
@@ -131,6 +134,14 @@ fn positive(flag: &str, v: f64) -> Result<f64> {
     }
 }
 
+fn non_negative(flag: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::usage(flag, format!("must be a number of at least 0, got {v}")))
+    }
+}
+
 impl EvalArgs {
     /// The settings of the metric engine; every flag is checked.
     pub fn metrics_config(&self) -> Result<MetricsConfig> {
@@ -150,6 +161,7 @@ impl EvalArgs {
                 DecelSourceArg::Accel => DecelSource::Accel,
             },
             max_gap_s: positive("--max-gap", self.max_gap)?,
+            max_gap_error_pct: non_negative("--max-gap-error", self.max_gap_error)?,
             release_speed_kmh: positive("--release-speed", self.release_speed)?,
             decel_events_mps2: self.decel_events.map(|a| positive("--decel-events", a)).transpose()?,
             ..MetricsConfig::default()
@@ -192,6 +204,7 @@ impl EvalArgs {
         note(self.decel_window.is_some(), "--decel-window");
         note(self.decel_source != d.decel_source, "--decel-source");
         note(self.max_gap != d.max_gap, "--max-gap");
+        note(self.max_gap_error != d.max_gap_error, "--max-gap-error");
         note(self.repair_time, "--repair-time");
         note(self.memory_limit.is_some(), "--memory-limit");
         given

@@ -17,6 +17,7 @@
 use std::collections::BTreeMap;
 
 use super::adhesion::Window;
+use super::bridging::StopBounds;
 use super::figure::{figure, FIGURES};
 use super::{add_note, EventMetrics, StopMetrics};
 use crate::config::{MetricsConfig, WheelChoice};
@@ -63,6 +64,38 @@ struct Need {
     /// What the channel is to these figures, for the notes: "the reference speed".
     role: String,
     figures: Vec<String>,
+    /// The reference speed during the braking: a long gap here may be bridged within its worst
+    /// case ([`super::bridging`]).
+    bounded: bool,
+}
+
+/// What one gap is to one figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Length {
+    /// Not longer than `--max-gap`: bridged.
+    Short,
+    /// Longer, but the figure's worst case from it is within `--max-gap-error`: bridged.
+    Bounded,
+    /// Longer, with a worst case past `--max-gap-error`: voids the figure.
+    TooUncertain,
+    /// Longer, and not bounded: voids the figure.
+    Long,
+}
+
+/// The bounds of one stop's long reference gaps, and how to read its figures, for [`judge`].
+struct Bounding<'a> {
+    bounds: &'a StopBounds,
+    value: &'a dyn Fn(&str) -> Option<f64>,
+    max_error_pct: f64,
+}
+
+impl Bounding<'_> {
+    /// The figure's worst-case error from the bounded gaps, when it is within the share allowed.
+    fn within(&self, figure: &str) -> Option<f64> {
+        let error = *self.bounds.error.get(figure)?;
+        let value = (self.value)(share_of(figure))?;
+        (error <= self.max_error_pct / 100.0 * value.abs()).then_some(error)
+    }
 }
 
 /// What the gaps do to one stop's or event's figures.
@@ -74,6 +107,9 @@ pub struct Verdicts {
     bridged: BTreeMap<String, Vec<String>>,
     /// Gaps inside the stop or event in channels no figure needs there.
     unneeded: Vec<String>,
+    /// Figures bridged across long gaps within their worst case: that worst case, which joins
+    /// their uncertainty.
+    bounded: BTreeMap<String, f64>,
 }
 
 fn channel_name(signal: Option<Signal>) -> String {
@@ -90,10 +126,11 @@ fn say(gaps: &[&Gap], one: impl Fn(&Gap) -> String, several: impl Fn(usize, &Gap
     if gaps.len() == 1 { one(longest) } else { several(gaps.len(), longest) }
 }
 
-fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &MetricsConfig) -> Verdicts {
-    // (figure, channel, role, long) → the gaps; the channels no figure needs → their gaps.
-    let mut met: BTreeMap<(String, String, String, bool), Vec<&Gap>> = BTreeMap::new();
+fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &MetricsConfig, bounding: Option<&Bounding>) -> Verdicts {
+    // (figure, channel, role, length) → the gaps; the channels no figure needs → their gaps.
+    let mut met: BTreeMap<(String, String, String, Length), Vec<&Gap>> = BTreeMap::new();
     let mut unneeded: BTreeMap<String, Vec<&Gap>> = BTreeMap::new();
+    let mut bounded: BTreeMap<String, f64> = BTreeMap::new();
     for gap in gaps {
         let name = channel_name(gap.signal);
         let long = gap.duration_s() > cfg.max_gap_s;
@@ -101,7 +138,19 @@ fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &Metri
         for need in needs.iter().filter(|n| n.channels.contains(&gap.signal) && n.during.meets(gap)) {
             needed = true;
             for figure in &need.figures {
-                met.entry((figure.clone(), name.clone(), need.role.clone(), long)).or_default().push(gap);
+                let covered = bounding.filter(|b| need.bounded && b.bounds.covers(gap));
+                let length = match (long, covered) {
+                    (false, _) => Length::Short,
+                    (true, None) => Length::Long,
+                    (true, Some(b)) => match b.within(figure) {
+                        Some(error) => {
+                            bounded.insert(figure.clone(), error);
+                            Length::Bounded
+                        }
+                        None => Length::TooUncertain,
+                    },
+                };
+                met.entry((figure.clone(), name.clone(), need.role.clone(), length)).or_default().push(gap);
             }
         }
         if !needed && gap.from_s < span.1 && gap.to_s > span.0 {
@@ -110,38 +159,76 @@ fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &Metri
     }
     let max = cfg.max_gap_s;
     let mut verdicts = Verdicts::default();
-    for ((figure, name, role, long), gaps) in met {
-        let text = if long {
-            let why = if gaps[0].signal.is_none() { " (the reference channel's frames dropped out)" } else { "" };
-            say(
-                &gaps,
-                |g| {
+    // A figure voided by one gap is not bridged by another's bound.
+    let void_keys: Vec<String> = met.keys().filter(|k| matches!(k.3, Length::Long | Length::TooUncertain)).map(|k| k.0.clone()).collect();
+    for ((figure, name, role, length), gaps) in met {
+        let text = match length {
+            Length::Long | Length::TooUncertain => {
+                let why = if gaps[0].signal.is_none() { " (the reference channel's frames dropped out)" } else { "" };
+                let worst = if length == Length::TooUncertain {
                     format!(
-                        "{name} ({role}) has no samples from {:.3} s to {:.3} s{why}: a gap of {:.3} s, longer than the {max} s bridged (--max-gap)",
-                        g.from_s,
-                        g.to_s,
-                        g.duration_s()
+                        "; a braking across it that keeps to the deceleration around it can move the figure by more than the {} % bridged (--max-gap-error)",
+                        cfg.max_gap_error_pct
                     )
-                },
-                |n, g| {
+                } else {
+                    String::new()
+                };
+                say(
+                    &gaps,
+                    |g| {
+                        format!(
+                            "{name} ({role}) has no samples from {:.3} s to {:.3} s{why}: a gap of {:.3} s, longer than the {max} s bridged (--max-gap){worst}",
+                            g.from_s,
+                            g.to_s,
+                            g.duration_s()
+                        )
+                    },
+                    |n, g| {
+                        format!(
+                            "{name} ({role}) has {n} gaps longer than the {max} s bridged (--max-gap){why}, the longest {:.3} s from {:.3} s to {:.3} s{worst}",
+                            g.duration_s(),
+                            g.from_s,
+                            g.to_s
+                        )
+                    },
+                )
+            }
+            Length::Bounded => {
+                let b = bounding.expect("a bounded gap has bounds");
+                let hardest = b.bounds.gaps.iter().filter(|e| gaps.contains(&&e.gap)).map(|e| e.decel_max_mps2).fold(0.0, f64::max);
+                let error = verdicts_error(&bounded, &figure);
+                let unit = figure_unit(&figure);
+                let share = (b.value)(share_of(&figure)).map_or(String::new(), |v| format!(" ({:.2} % of it)", 100.0 * error / v.abs().max(1e-300)));
+                let what = say(
+                    &gaps,
+                    |g| format!("{name} ({role}) bridged across a {:.3} s gap from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
+                    |n, g| format!("{name} ({role}) bridged across {n} gaps, the longest {:.3} s from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
+                );
+                let moves = if error <= 1e-12 {
+                    "the figure is the same on every braking the gap allows".to_string()
+                } else {
                     format!(
-                        "{name} ({role}) has {n} gaps longer than the {max} s bridged (--max-gap){why}, the longest {:.3} s from {:.3} s to {:.3} s",
-                        g.duration_s(),
-                        g.from_s,
-                        g.to_s
+                        "the figure moves by at most {}{unit}{share}, within the {} % allowed (--max-gap-error); its uncertainty includes that bound / √3",
+                        format_error(error),
+                        cfg.max_gap_error_pct
                     )
-                },
-            )
-        } else {
-            say(
+                };
+                format!(
+                    "{what}, longer than {max} s (--max-gap) but within its worst case: braked at between 0 and {hardest:.2} m/s² inside ({} × the hardest around it), {moves}",
+                    super::bridging::DECEL_FACTOR
+                )
+            }
+            Length::Short => say(
                 &gaps,
                 |g| format!("{name} ({role}) bridged across a {:.3} s gap from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
                 |n, g| format!("{name} ({role}) bridged across {n} gaps, the longest {:.3} s from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
-            )
+            ),
         };
-        let target = if long { &mut verdicts.void } else { &mut verdicts.bridged };
+        let target = if matches!(length, Length::Long | Length::TooUncertain) { &mut verdicts.void } else { &mut verdicts.bridged };
         target.entry(figure).or_default().push(text);
     }
+    bounded.retain(|figure, _| !void_keys.contains(figure));
+    verdicts.bounded = bounded;
     for (name, gaps) in unneeded {
         let text = say(
             &gaps,
@@ -153,6 +240,34 @@ fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &Metri
     verdicts
 }
 
+/// The figure a figure's error is a share of: the end of a stop is a time on the log's clock,
+/// its error a share of the braking time.
+fn share_of(figure: &str) -> &str {
+    if figure == "t_end_s" { "braking_time_s" } else { figure }
+}
+
+fn verdicts_error(bounded: &BTreeMap<String, f64>, figure: &str) -> f64 {
+    bounded.get(figure).copied().unwrap_or(0.0)
+}
+
+/// A figure's unit after a number (` m`, ` s`; a wheel's slip ` %`).
+fn figure_unit(key: &str) -> String {
+    let unit = if key.starts_with("wheels.") { "%" } else { figure(key).map_or("", |f| f.unit) };
+    match unit {
+        "" | "ε" | "z_AL" | "k" => String::new(),
+        u => format!(" {u}"),
+    }
+}
+
+/// An error bound with three significant digits.
+fn format_error(e: f64) -> String {
+    if e == 0.0 {
+        return "0".into();
+    }
+    let digits = (2 - e.abs().log10().floor() as i32).max(0) as usize;
+    format!("{e:.digits$}")
+}
+
 fn reference_channels(reference: &Reference) -> Vec<Option<Signal>> {
     std::iter::once(None).chain(reference.channels.iter().map(|&s| Some(s))).collect()
 }
@@ -161,18 +276,36 @@ fn strings(keys: &[&str]) -> Vec<String> {
     keys.iter().map(|k| k.to_string()).collect()
 }
 
-/// The gaps that matter to one stop. `window` is its 40→20 km/h window, if it has one.
-pub fn judge_stop(run: &Run, reference: &Reference, found: &Applications, stop: &Stop, window: Option<Window>, cfg: &MetricsConfig) -> Verdicts {
+/// The gaps that matter to one stop. `window` is its 40→20 km/h window, if it has one; `bounds`
+/// the worst cases of its long reference gaps ([`super::bridging`]), with `metrics` its figures.
+#[allow(clippy::too_many_arguments)]
+pub fn judge_stop(
+    run: &Run,
+    reference: &Reference,
+    found: &Applications,
+    stop: &Stop,
+    window: Option<Window>,
+    cfg: &MetricsConfig,
+    bounds: Option<&StopBounds>,
+    metrics: &StopMetrics,
+) -> Verdicts {
     let t_last = run.time_s[run.time_s.len() - 1];
     let t0 = stop.t0_s;
     let span = (t0 - cfg.v0_fit_s, stop.t_end_s.map_or(t_last, |t| t + cfg.crossing_fit_s));
     let mut needs = vec![
-        Need { channels: reference_channels(reference), during: During::Overlaps(t0 - cfg.v0_fit_s, t0), role: "the reference speed".into(), figures: strings(&["v0_kmh"]) },
+        Need {
+            channels: reference_channels(reference),
+            during: During::Overlaps(t0 - cfg.v0_fit_s, t0),
+            role: "the reference speed".into(),
+            figures: strings(&["v0_kmh"]),
+            bounded: false,
+        },
         Need {
             channels: reference_channels(reference),
             during: During::Overlaps(span.0, span.1),
             role: "the reference speed".into(),
             figures: stop_figures_but_v0(),
+            bounded: true,
         },
     ];
     // An onset at the onset channel's first sample sits at the end of the gap its late start leaves:
@@ -183,6 +316,7 @@ pub fn judge_stop(run: &Run, reference: &Reference, found: &Applications, stop: 
             during: During::Holds(t0),
             role: "the onset signal, at t0".into(),
             figures: strings(&STOP_TIMING),
+            bounded: false,
         });
     }
     if let Some(w) = window {
@@ -196,6 +330,7 @@ pub fn judge_stop(run: &Run, reference: &Reference, found: &Applications, stop: 
                 during: During::Overlaps(w.t40_s, w.t20_s),
                 role: format!("wheel {wheel}'s speed, in the 40→20 km/h window"),
                 figures,
+                bounded: false,
             });
         }
     }
@@ -205,9 +340,17 @@ pub fn judge_stop(run: &Run, reference: &Reference, found: &Applications, stop: 
             during: During::Overlaps(span.0, span.1),
             role: "the distance channel".into(),
             figures: strings(&["braking_distance_m", "corrected_distance_m", "mfdd_mps2"]),
+            bounded: false,
         });
     }
-    judge(&run.gaps, &needs, span, "stop", cfg)
+    let value = |key: &str| -> Option<f64> {
+        match key.strip_prefix("wheels.") {
+            Some(w) => Wheel::parse(w).and_then(|w| metrics.wheels.get(&w)).and_then(|s| s.as_ref()).map(|s| s.slip_rms_pct),
+            None => figure(key).and_then(|f| (f.value)(metrics)),
+        }
+    };
+    let bounding = bounds.map(|bounds| Bounding { bounds, value: &value, max_error_pct: cfg.max_gap_error_pct });
+    judge(&run.gaps, &needs, span, "stop", cfg, bounding.as_ref())
 }
 
 /// The gaps that matter to one brake event.
@@ -215,24 +358,33 @@ pub fn judge_event(run: &Run, reference: &Reference, found: &Applications, event
     let (t0, t_release) = (event.t0_s, event.release_s);
     let span = (t0 - cfg.v0_fit_s, t_release);
     let mut needs = vec![
-        Need { channels: reference_channels(reference), during: During::Overlaps(span.0, t0), role: "the reference speed".into(), figures: strings(&["v0_kmh"]) },
+        Need {
+            channels: reference_channels(reference),
+            during: During::Overlaps(span.0, t0),
+            role: "the reference speed".into(),
+            figures: strings(&["v0_kmh"]),
+            bounded: false,
+        },
         Need {
             channels: reference_channels(reference),
             during: During::Overlaps(span.0, span.1),
             role: "the reference speed".into(),
             figures: strings(&EVENT_SPEED_FIGURES),
+            bounded: false,
         },
         Need {
             channels: if event.onset_note.is_none() { found.onset_channels.iter().map(|&s| Some(s)).collect() } else { Vec::new() },
             during: During::Holds(t0),
             role: "the onset signal, at t0".into(),
             figures: strings(&["v0_kmh", "duration_s", "distance_m", "mean_decel_mps2", "energy_j_per_kg"]),
+            bounded: false,
         },
         Need {
             channels: found.release_channels.iter().map(|&s| Some(s)).collect(),
             during: During::Holds(t_release),
             role: "the release signal, at the release".into(),
             figures: strings(&["v_release_kmh", "duration_s", "distance_m", "mean_decel_mps2", "energy_j_per_kg"]),
+            bounded: false,
         },
     ];
     if run.has(Signal::Distance) {
@@ -241,9 +393,10 @@ pub fn judge_event(run: &Run, reference: &Reference, found: &Applications, event
             during: During::Overlaps(span.0, span.1),
             role: "the distance channel".into(),
             figures: strings(&["distance_m"]),
+            bounded: false,
         });
     }
-    judge(&run.gaps, &needs, span, "brake event", cfg)
+    judge(&run.gaps, &needs, span, "brake event", cfg, None)
 }
 
 impl Verdicts {
@@ -275,8 +428,16 @@ impl Verdicts {
         }
     }
 
-    /// Null the stop's voided figures and write every verdict into its notes.
+    /// Null the stop's voided figures and write every verdict into its notes; a figure bridged
+    /// within its worst case takes that bound / √3 into its uncertainty (a uniform distribution
+    /// over ± the bound), in quadrature.
     pub fn apply_to_stop(self, m: &mut StopMetrics) {
+        for (key, error) in &self.bounded {
+            let key = if key.starts_with("wheels.") { format!("{key}.slip_rms_pct") } else { key.clone() };
+            if let Some(u) = m.uncertainty.get_mut(&key) {
+                *u = u.hypot(error / 3f64.sqrt());
+            }
+        }
         let (mut notes, mut voided) = (std::mem::take(&mut m.notes), std::mem::take(&mut m.voided));
         self.apply(&mut notes, &mut voided, |key| {
             if let Some(wheel) = key.strip_prefix("wheels.") {
@@ -318,7 +479,7 @@ mod tests {
     }
 
     fn need(channel: Signal, during: During, figures: &[&str]) -> Need {
-        Need { channels: vec![Some(channel)], during, role: "test".into(), figures: strings(figures) }
+        Need { channels: vec![Some(channel)], during, role: "test".into(), figures: strings(figures), bounded: false }
     }
 
     #[test]
@@ -336,7 +497,7 @@ mod tests {
             gap(Some(Signal::AccelX), 4.0, 6.0),        // no figure needs it: a note
             gap(Some(Signal::VehicleSpeed), 6.0, 9.0),  // outside the span: nothing
         ];
-        let v = judge(&gaps, &needs, (1.0, 5.0), "stop", &cfg);
+        let v = judge(&gaps, &needs, (1.0, 5.0), "stop", &cfg, None);
         assert_eq!(v.void.keys().collect::<Vec<_>>(), ["a", "b"]);
         assert!(v.void["a"][0].contains("from 2.000 s to 2.500 s") && v.void["a"][0].contains("0.500 s"), "{:?}", v.void);
         assert_eq!(v.bridged.keys().collect::<Vec<_>>(), ["a", "b", "c"]);
@@ -349,7 +510,7 @@ mod tests {
         let cfg = MetricsConfig::default();
         let needs = [need(Signal::VehicleSpeed, During::Overlaps(0.0, 10.0), &["a"])];
         let gaps: Vec<Gap> = (0..50).map(|i| gap(Some(Signal::VehicleSpeed), i as f64 * 0.1, i as f64 * 0.1 + 0.04 + 0.001 * i as f64)).collect();
-        let v = judge(&gaps, &needs, (0.0, 10.0), "stop", &cfg);
+        let v = judge(&gaps, &needs, (0.0, 10.0), "stop", &cfg, None);
         assert_eq!(v.bridged["a"], ["vehicle_speed_mps (test) bridged across 50 gaps, the longest 0.089 s from 4.900 s to 4.989 s"]);
     }
 
@@ -358,7 +519,7 @@ mod tests {
         let needs = [need(Signal::VehicleSpeed, During::Overlaps(0.0, 10.0), &["a"])];
         let gaps = [gap(Some(Signal::VehicleSpeed), 2.0, 2.3)];
         let lenient = MetricsConfig { max_gap_s: 0.5, ..MetricsConfig::default() };
-        assert!(judge(&gaps, &needs, (0.0, 10.0), "stop", &lenient).void.is_empty());
-        assert_eq!(judge(&gaps, &needs, (0.0, 10.0), "stop", &MetricsConfig::default()).void.len(), 1);
+        assert!(judge(&gaps, &needs, (0.0, 10.0), "stop", &lenient, None).void.is_empty());
+        assert_eq!(judge(&gaps, &needs, (0.0, 10.0), "stop", &MetricsConfig::default(), None).void.len(), 1);
     }
 }

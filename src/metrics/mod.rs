@@ -4,6 +4,7 @@
 //! in the channels a figure needs are judged stop by stop in [`gaps`].
 
 pub mod adhesion;
+pub mod bridging;
 pub mod coordination;
 pub mod distance_time;
 pub mod events;
@@ -235,6 +236,16 @@ pub fn compute(run: &Run, cfg: &MetricsConfig) -> Result<Vec<StopMetrics>> {
 
 /// The figures of every stop and every brake event in a run.
 pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
+    evaluate_with(run, cfg, true)
+}
+
+/// The same, without bounding long reference gaps (every such gap voids what needs it): how
+/// [`bridging`] evaluates its extreme traces.
+pub(crate) fn evaluate_plain(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
+    evaluate_with(run, cfg, false)
+}
+
+fn evaluate_with(run: &Run, cfg: &MetricsConfig, bound_gaps: bool) -> Result<Evaluation> {
     let reference = Reference::of(run, cfg)?;
     if cfg.decel_source == DecelSource::Accel && !run.has(Signal::AccelX) {
         return Err(Error::input(
@@ -244,6 +255,7 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
     }
     let found = find_applications(run, &reference, cfg)?;
     let time = &run.time_s;
+    let bounds = if bound_gaps && cfg.max_gap_error_pct > 0.0 { bridging::bounds(run, &reference, &found, cfg) } else { Vec::new() };
 
     let mut stops = Vec::with_capacity(found.stops.len());
     for (i, stop) in found.stops.iter().enumerate() {
@@ -326,7 +338,8 @@ pub fn evaluate(run: &Run, cfg: &MetricsConfig) -> Result<Evaluation> {
         };
         metrics.uncertainty = uncertainty::of_stop(&ctx, &metrics, &wheels_u, slip_u);
         metrics.notes = ctx.notes;
-        gaps::judge_stop(run, &reference, &found, stop, window, cfg).apply_to_stop(&mut metrics);
+        let bounds = bounds.iter().find(|b| b.t0_s == stop.t0_s);
+        gaps::judge_stop(run, &reference, &found, stop, window, cfg, bounds, &metrics).apply_to_stop(&mut metrics);
         metrics.keep_uncertainty_of_figures();
         let null: Vec<String> = null_figures(&metrics);
         notes::say_once(&mut metrics.notes, &mut metrics.voided, &null);
