@@ -434,7 +434,8 @@ proptest! {
             // A pedal already on at the log's first sample is an onset there (the log starts
             // inside an application).
             let first_on = i == 0 && force[0] >= on;
-            if !first_on && !(i > 0 && force[i - 1] < on && force[i] >= on) {
+            let rises = i > 0 && force[i - 1] < on && force[i] >= on;
+            if !(first_on || rises) {
                 continue;
             }
             let t0 = if first_on || force[i] == on { time[i] } else { bisect_crossing(&time, &force, i, on) };
@@ -634,9 +635,11 @@ proptest! {
     /// decimal that reads back to the same double), and the second CSV is the first, byte for byte.
     #[test]
     fn csv_round_trip(run in any_run()) {
-        // Ingest repairs speed dropouts (a spike no vehicle makes): the run as a reader returns it.
+        // Ingest repairs speed dropouts (a spike no vehicle makes) and extrapolates cuts to 0:
+        // the run as a reader returns it.
         let mut run = run;
         ingest::remove_speed_dropouts(&mut run);
+        ingest::extrapolate_speed_cuts(&mut run);
         let dir = common::scratch();
         let path = dir.path().join("run.csv");
         let first = csv_bytes(&run);
@@ -655,6 +658,7 @@ proptest! {
     fn mcap_round_trip(run in any_run(), options in any_mcap_options()) {
         let mut run = run;
         ingest::remove_speed_dropouts(&mut run);
+        ingest::extrapolate_speed_cuts(&mut run);
         let exact = options.encoding == MessageEncoding::Json;
         if !run.trigger_events_s.is_empty() && !run.has(Signal::BrakeTrigger) {
             // Trigger times without the sampled trigger they are edges of: refused, with a reason.

@@ -276,6 +276,7 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
     }
     // After the bridging, so that a second pass over a finished run finds nothing more.
     gaps.extend(remove_speed_dropouts(run));
+    gaps.extend(extrapolate_speed_cuts(run));
     // A reader may have recorded gaps of its own (samples a channel lacked on its own clock).
     for gap in gaps {
         if !run.gaps.contains(&gap) {
@@ -346,6 +347,74 @@ pub fn remove_speed_dropouts(run: &mut Run) -> Vec<Gap> {
             found.len(),
             at.join(", ")
         ));
+    }
+    gaps
+}
+
+/// A speed that cuts to 0 from at least this much, m/s (3.6 km/h), faster than any vehicle
+/// stops, has not stopped: its sensor reads 0 below a floor (a CAN vehicle speed below about
+/// 7 km/h).
+pub const CUT_FROM_MPS: f64 = 1.0;
+
+/// The deceleration before a cut is measured over this long, s.
+const CUT_DECEL_WINDOW_S: f64 = 0.5;
+
+/// The least deceleration before a cut that it is extrapolated at, m/s²: a vehicle that was not
+/// braking gives no rate to extrapolate.
+const CUT_MIN_DECEL_MPS2: f64 = 0.5;
+
+/// Extrapolate the speed channels a stop is measured against where they cut to 0 (see
+/// [`CUT_FROM_MPS`]): from the last sample before the cut, down to standstill at the
+/// deceleration of the [`CUT_DECEL_WINDOW_S`] before it. What the sensor did not see is a gap of
+/// the channel, from that sample to the first one at standstill, which the metrics judge as any
+/// other (bounded by the deceleration around it, `metrics::bridging`); a note says where.
+/// [`finish`] calls it after [`remove_speed_dropouts`]: a dropout comes back, a cut does not.
+pub fn extrapolate_speed_cuts(run: &mut Run) -> Vec<Gap> {
+    let time = &run.time_s;
+    let mut gaps = Vec::new();
+    for (signal, values) in run.signals.iter_mut() {
+        if !matches!(signal, Signal::VehicleSpeed | Signal::DrumSpeed(_)) {
+            continue;
+        }
+        let mut said = Vec::new();
+        let mut i = 1;
+        while i < values.len() {
+            let (before, now) = (values[i - 1], values[i]);
+            let dt = time[i] - time[i - 1];
+            let cut = before >= CUT_FROM_MPS && now.abs() < 1e-9 && before - now > MAX_SPEED_STEP_MPS2 * dt + DROPOUT_MARGIN_MPS;
+            if !cut {
+                i += 1;
+                continue;
+            }
+            let t1 = time[i - 1];
+            let earlier = crate::signal::interp(time, values, (t1 - CUT_DECEL_WINDOW_S).max(time[0]));
+            let decel = (earlier - before) / (t1 - (t1 - CUT_DECEL_WINDOW_S).max(time[0])).max(1e-9);
+            // A deceleration no vehicle makes is no rate to extrapolate at (and, past it, the
+            // last sample extrapolated could itself step to 0 like a cut).
+            if !(decel.is_finite() && (CUT_MIN_DECEL_MPS2..=MAX_SPEED_STEP_MPS2).contains(&decel)) {
+                i += 1;
+                continue;
+            }
+            let stop_s = t1 + before / decel;
+            let mut k = i;
+            while k < values.len() && time[k] < stop_s && values[k].abs() < 1e-9 {
+                values[k] = before - decel * (time[k] - t1);
+                k += 1;
+            }
+            let end = k.min(values.len() - 1);
+            gaps.push(Gap { signal: Some(*signal), from_s: t1, to_s: time[end] });
+            said.push(format!(
+                "{t1:.3} s (from {:.1} km/h, at the {decel:.2} m/s² of the {CUT_DECEL_WINDOW_S} s before, to standstill at {stop_s:.3} s)",
+                before * 3.6
+            ));
+            i = k.max(i + 1);
+        }
+        if !said.is_empty() {
+            run.ingest_notes.push(format!(
+                "{signal}: cut to 0 faster than any vehicle stops (a sensor that reads 0 below its floor) at {}; extrapolated to standstill and judged as a gap",
+                said.join(", ")
+            ));
+        }
     }
     gaps
 }
