@@ -387,7 +387,7 @@ fn cli_follows_a_schedule_file_and_ftp75_gives_stops_and_brake_events() {
             // The schedule ends at standstill and the log with it; the driver, a few tenths of a
             // second behind the trace, may still be rolling then: that last stop is cut off,
             // and says so, rather than given figures it does not have.
-            let note = why(&stop, "braking_time_s");
+            let note = why(stop, "braking_time_s");
             assert!(i == stops.len() - 1 && note.contains("the stop is cut off"), "stop {i}: {stop}");
             continue;
         }
