@@ -4,8 +4,12 @@
 //! `cargo bench --bench ingest` generates a 10-minute 1 kHz road log with a stop every 20 s
 //! (vehicle speed, four wheel speeds, brake trigger, pedal force, longitudinal acceleration and
 //! yaw rate, with sensor noise), writes it as CSV and as MCAP (zstd chunks; JSON, ROS 2 CDR and
-//! protobuf messages), and times `brakeval metrics` on each as a separate process, the way a user
-//! runs it, on one thread and on all cores. MB/s of MCAP are of decompressed message bytes.
+//! protobuf messages) and as ASAM MDF4 (brakeval's writer: plain DT blocks; and, with asammdf
+//! installed, the same file resaved by asammdf with transposed deflate), and times `brakeval
+//! metrics` on each as a separate process, the way a user runs it, on one thread and on all
+//! cores. MB/s of MCAP are of decompressed message bytes, of CSV and MDF4 of the file. The MDF4
+//! files are also read by asammdf, `MDF(path).to_dataframe()` (benches/asammdf_baseline.py),
+//! timed by itself without the interpreter's start-up, side by side.
 //! Environment: BENCH_MINUTES (default 10), BENCH_REPEATS (default 5), BENCH_PYTHON=0 to skip
 //! the Python side, BENCH_OUT=DIR to keep the generated logs in DIR.
 
@@ -89,6 +93,7 @@ fn main() {
     let dir_path = keep.as_deref().unwrap_or(temp.path()).to_path_buf();
     let csv = dir_path.join("bench.csv");
     let mcap = dir_path.join("bench.mcap");
+    brakeval::write::mdf4::write(&run, &dir_path.join("bench.mf4")).unwrap();
     brakeval::write::csv::write(&run, &csv).unwrap();
     brakeval::write::mcap::write(&run, &mcap, Default::default()).unwrap();
     let csv_bytes = std::fs::metadata(&csv).unwrap().len();
@@ -144,20 +149,7 @@ fn measure_phase(dir: &Path) {
     );
     println!("median of {repeats} runs, each a separate process (`brakeval metrics FILE --format json`)\n");
 
-    let exe = env!("CARGO_BIN_EXE_brakeval");
-    let brakeval = |file: &Path, threads: Option<&str>| {
-        let file = file.to_path_buf();
-        let threads = threads.map(str::to_string);
-        move || {
-            let mut c = Command::new(exe);
-            c.args(["metrics", file.to_str().unwrap(), "--format", "json"]);
-            if let Some(t) = &threads {
-                // polars' pool (CSV) and the global one (MCAP chunks, logs).
-                c.env("POLARS_MAX_THREADS", t).env("RAYON_NUM_THREADS", t);
-            }
-            c
-        }
-    };
+    let brakeval = metrics_command;
     println!("{:<34} {:>9} {:>10} {:>11} {:>12}", "job", "wall s", "MB/s", "peak MiB", "peak/decoded");
     let row = |name: &str, m: &Measured, bytes: u64| {
         println!(
@@ -182,6 +174,8 @@ fn measure_phase(dir: &Path) {
         row(&format!("brakeval MCAP {name}, 1 thread"), &best_of(repeats, brakeval(&file, Some("1"))), bytes);
         row(&format!("brakeval MCAP {name}, all cores"), &best_of(repeats, brakeval(&file, None)), bytes);
     }
+
+    let mdf4 = mdf4_rows(dir, repeats, &csv_one, csv_bytes, &row);
 
     if std::env::var("BENCH_PYTHON").as_deref() == Ok("0") {
         println!("\nPython baseline skipped (BENCH_PYTHON=0)");
@@ -209,6 +203,97 @@ fn measure_phase(dir: &Path) {
         );
     } else {
         println!("\npython3 with mcap, pandas and numpy not found: `pip install mcap pandas numpy` for the side-by-side baseline");
+    }
+    mdf4.report(repeats);
+}
+
+/// The MDF4 files and brakeval's times on them, for the asammdf comparison at the end.
+struct Mdf4Runs {
+    files: Vec<(String, std::path::PathBuf, u64, Measured)>,
+}
+
+/// brakeval on the MDF4 log it wrote and, with asammdf, on asammdf's deflated copy of it; and
+/// MB/s per byte against CSV's.
+fn mdf4_rows(
+    dir: &Path,
+    repeats: usize,
+    csv_one: &Measured,
+    csv_bytes: u64,
+    row: &dyn Fn(&str, &Measured, u64),
+) -> Mdf4Runs {
+    let plain = dir.join("bench.mf4");
+    let mut files = vec![("MDF4 DT".to_string(), plain.clone())];
+    if asammdf_available() {
+        let deflated = dir.join("bench_dz.mf4");
+        let status = Command::new("python3").args([ASAMMDF_SCRIPT, "--deflate", plain.to_str().unwrap(), deflated.to_str().unwrap()]).status();
+        if status.is_ok_and(|s| s.success()) {
+            files.push(("MDF4 DZ, asammdf".to_string(), deflated));
+        }
+    }
+    let mut out = Mdf4Runs { files: Vec::new() };
+    for (name, path) in files {
+        let bytes = std::fs::metadata(&path).unwrap().len();
+        let one = best_of(repeats, metrics_command(&path, Some("1")));
+        row(&format!("brakeval {name}, 1 thread"), &one, bytes);
+        row(&format!("brakeval {name}, all cores"), &best_of(repeats, metrics_command(&path, None)), bytes);
+        if out.files.is_empty() {
+            let per_byte = |m: &Measured, b: u64| b as f64 / m.wall_s;
+            println!("  MDF4 (DT) per byte against CSV, 1 thread: {:.2}×", per_byte(&one, bytes) / per_byte(csv_one, csv_bytes));
+        }
+        out.files.push((name, path, bytes, one));
+    }
+    out
+}
+
+const ASAMMDF_SCRIPT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/asammdf_baseline.py");
+
+fn asammdf_available() -> bool {
+    std::env::var("BENCH_PYTHON").as_deref() != Ok("0")
+        && Command::new("python3").args(["-c", "import asammdf"]).output().is_ok_and(|o| o.status.success())
+}
+
+impl Mdf4Runs {
+    /// asammdf's `MDF(path).to_dataframe()` on the same files: its own time for the call (median),
+    /// against brakeval's whole process on one thread.
+    fn report(&self, repeats: usize) {
+        if !asammdf_available() {
+            println!("\nasammdf not found (or BENCH_PYTHON=0): `pip install asammdf` for the MDF4 side-by-side baseline");
+            return;
+        }
+        println!("\nasammdf MDF(path).to_dataframe(), the call alone (no interpreter start-up, no import), median of {}:", repeats.min(3));
+        for (name, path, bytes, brakeval_one) in &self.files {
+            let mut seconds = Vec::new();
+            let mut shape = String::new();
+            for _ in 0..repeats.min(3) {
+                let out = Command::new("python3").args([ASAMMDF_SCRIPT, path.to_str().unwrap()]).output().expect("python3 runs");
+                assert!(out.status.success(), "asammdf failed: {}", String::from_utf8_lossy(&out.stderr));
+                let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+                seconds.push(doc["seconds"].as_f64().unwrap());
+                shape = format!("{} rows × {} columns", doc["rows"], doc["columns"]);
+            }
+            let s = median(seconds);
+            println!(
+                "  {name}: {s:.3} s ({:.1} MB/s; {shape}); brakeval metrics, whole process, 1 thread: {:.3} s: {:.1}× faster",
+                *bytes as f64 / 1e6 / s,
+                brakeval_one.wall_s,
+                s / brakeval_one.wall_s
+            );
+        }
+    }
+}
+
+/// `brakeval metrics FILE --format json`, on `threads` threads (all cores: None).
+fn metrics_command(file: &Path, threads: Option<&str>) -> impl FnMut() -> Command {
+    let file = file.to_path_buf();
+    let threads = threads.map(str::to_string);
+    move || {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_brakeval"));
+        c.args(["metrics", file.to_str().unwrap(), "--format", "json"]);
+        if let Some(t) = &threads {
+            // polars' pool (CSV) and the global one (MCAP chunks, logs).
+            c.env("POLARS_MAX_THREADS", t).env("RAYON_NUM_THREADS", t);
+        }
+        c
     }
 }
 
