@@ -209,7 +209,24 @@ fn measure_phase(dir: &Path) {
 
 /// The MDF4 files and brakeval's times on them, for the asammdf comparison at the end.
 struct Mdf4Runs {
-    files: Vec<(String, std::path::PathBuf, u64, Measured)>,
+    /// Name, path, bytes, brakeval metrics (whole process, 1 thread), brakeval's reader alone
+    /// (in this process, the median of the repeats), s.
+    files: Vec<(String, std::path::PathBuf, u64, Measured, f64)>,
+}
+
+/// brakeval's reader alone on `path`, in this process: `ingest::read_run`, median of `repeats`, s.
+fn read_alone_s(path: &Path, repeats: usize) -> f64 {
+    let options = brakeval::ingest::IngestOptions::default();
+    let runs = (0..repeats.max(1))
+        .map(|_| {
+            let start = Instant::now();
+            let run = brakeval::ingest::read_run(path, &options).expect("the MDF4 log reads");
+            let s = start.elapsed().as_secs_f64();
+            drop(run);
+            s
+        })
+        .collect();
+    median(runs)
 }
 
 /// brakeval on the MDF4 log it wrote and, with asammdf, on asammdf's deflated copy of it; and
@@ -240,7 +257,9 @@ fn mdf4_rows(
             let per_byte = |m: &Measured, b: u64| b as f64 / m.wall_s;
             println!("  MDF4 (DT) per byte against CSV, 1 thread: {:.2}×", per_byte(&one, bytes) / per_byte(csv_one, csv_bytes));
         }
-        out.files.push((name, path, bytes, one));
+        let alone = read_alone_s(&path, repeats);
+        println!("  {name}: brakeval's reader alone (ingest::read_run, in process): {alone:.3} s, {:.1} MB/s", bytes as f64 / 1e6 / alone);
+        out.files.push((name, path, bytes, one, alone));
     }
     out
 }
@@ -261,7 +280,7 @@ impl Mdf4Runs {
             return;
         }
         println!("\nasammdf MDF(path).to_dataframe(), the call alone (no interpreter start-up, no import), median of {}:", repeats.min(3));
-        for (name, path, bytes, brakeval_one) in &self.files {
+        for (name, path, bytes, brakeval_one, alone) in &self.files {
             let mut seconds = Vec::new();
             let mut shape = String::new();
             for _ in 0..repeats.min(3) {
@@ -273,8 +292,9 @@ impl Mdf4Runs {
             }
             let s = median(seconds);
             println!(
-                "  {name}: {s:.3} s ({:.1} MB/s; {shape}); brakeval metrics, whole process, 1 thread: {:.3} s: {:.1}× faster",
+                "  {name}: {s:.3} s ({:.1} MB/s; {shape}); brakeval's reader alone {alone:.3} s: {:.1}× faster; brakeval metrics, whole process with every figure, 1 thread: {:.3} s: {:.1}× faster",
                 *bytes as f64 / 1e6 / s,
+                s / alone,
                 brakeval_one.wall_s,
                 s / brakeval_one.wall_s
             );

@@ -150,11 +150,16 @@ pub fn onto_reference(clocks: Vec<Clocked>, source: Option<crate::run::Source>, 
     let (reference, base) = candidates.into_iter().find_map(|s| present(s).map(|c| (s, c)))?;
     let mut clocks = clocks;
     run.time_s = std::mem::take(&mut clocks[base].time_s);
+    // The dropouts of the time base's own clock, for the clocks that tick with it (a logger that
+    // writes several groups per sample): found once.
+    let mut base_clock_gaps: Option<Vec<Gap>> = None;
     for (i, clock) in clocks.into_iter().enumerate() {
         let on_base = i == base;
+        let same_clock = !on_base && clock.time_s == run.time_s;
         let times: &[f64] = if on_base { &run.time_s } else { &clock.time_s };
         // The dropouts of the clock itself, found once for the signals without missing samples.
-        let mut clock_gaps: Option<Vec<Gap>> = None;
+        let mut clock_gaps: Option<Vec<Gap>> =
+            if same_clock { Some(base_clock_gaps.get_or_insert_with(|| super::step_gaps(None, times)).clone()) } else { None };
         let mut edges = Vec::new();
         let mut notes = Vec::new();
         let mut gaps = Vec::new();
@@ -189,7 +194,9 @@ pub fn onto_reference(clocks: Vec<Clocked>, source: Option<crate::run::Source>, 
                     }
                     gaps.extend(own);
                 }
-                if binary {
+                if same_clock && values.iter().all(|v| !v.is_nan()) {
+                    values // sampled at the base's own times: interpolation or hold would return them
+                } else if binary {
                     hold(times, &values, &run.time_s)
                 } else {
                     interpolate(times, &values, &run.time_s)

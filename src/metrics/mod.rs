@@ -203,6 +203,8 @@ pub struct StopContext<'a> {
     /// log's): examined once, for the deceleration estimate, the slip reference and the
     /// uncertainties.
     pub speed_channel: sensor::Channel,
+    /// The run's sample period (its median time step), s: found once per log, not per stop.
+    pub sample_period_s: f64,
 }
 
 impl StopContext<'_> {
@@ -255,6 +257,7 @@ fn evaluate_with(run: &Run, cfg: &MetricsConfig, bound_gaps: bool) -> Result<Eva
     }
     let found = find_applications(run, &reference, cfg)?;
     let time = &run.time_s;
+    let sample_period_s = run.sample_period_s();
     let bounds = if bound_gaps && cfg.max_gap_error_pct > 0.0 { bridging::bounds(run, &reference, &found, cfg) } else { Vec::new() };
 
     let mut stops = Vec::with_capacity(found.stops.len());
@@ -265,7 +268,7 @@ fn evaluate_with(run: &Run, cfg: &MetricsConfig, bound_gaps: bool) -> Result<Eva
         let distance_m = cumulative_integral(t_w, v_w);
         let braking = time.partition_point(|&t| t < stop.t0_s)..time.partition_point(|&t| t <= stop.t_end_s.unwrap_or(time[time.len() - 1]));
         let speed_channel = sensor::Channel::estimate(&time[braking.clone()], &reference.speed_mps[braking]);
-        let mut ctx = StopContext { run, reference: &reference, stop, cfg, window, distance_m, notes: BTreeMap::new(), speed_channel };
+        let mut ctx = StopContext { run, reference: &reference, stop, cfg, window, distance_m, notes: BTreeMap::new(), speed_channel, sample_period_s };
         ctx.note("reference", format!("vehicle figures against {}", reference.description));
         for (signal, channel) in &reference.held {
             ctx.note("reference", format!("{signal} is held in the log ({}): read as straight lines through its updates", channel.describe("m/s")));

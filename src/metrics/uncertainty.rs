@@ -78,7 +78,7 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
     let mut u = BTreeMap::new();
     let (run, cfg, stop) = (ctx.run, ctx.cfg, ctx.stop);
     let time = &run.time_s;
-    let step = run.sample_period_s();
+    let step = ctx.sample_period_s;
     let t_last = time[time.len() - 1];
     let speed = &ctx.reference.speed_mps;
     let noise = Noise::of_channel(&ctx.speed_channel);

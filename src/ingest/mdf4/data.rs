@@ -186,9 +186,17 @@ pub fn untranspose(bytes: &[u8], columns: usize) -> Vec<u8> {
         return bytes.to_vec();
     }
     let mut out = vec![0u8; bytes.len()];
-    for (c, column) in bytes[..whole].chunks_exact(rows).enumerate() {
-        for (r, &b) in column.iter().enumerate() {
-            out[r * columns + c] = b;
+    // In tiles of rows, so that the records written stay in the cache while every column's bytes
+    // for them are put in (column by column over the whole block, each write would miss it).
+    const TILE_ROWS: usize = 256;
+    for first in (0..rows).step_by(TILE_ROWS) {
+        let last = (first + TILE_ROWS).min(rows);
+        let tile = &mut out[first * columns..last * columns];
+        for c in 0..columns {
+            let column = &bytes[c * rows + first..c * rows + last];
+            for (record, &b) in tile.chunks_exact_mut(columns).zip(column) {
+                record[c] = b;
+            }
         }
     }
     out[whole..].copy_from_slice(&bytes[whole..]);
