@@ -228,7 +228,7 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
     run.trigger_events_s.dedup();
 
     let step = run.sample_period_s();
-    let time_gaps = step_gaps(None, &run.time_s);
+    let time_gaps = step_gaps_of(None, &run.time_s, step);
     if !time_gaps.is_empty() {
         run.ingest_notes.push(format!(
             "time: {} (steps longer than {TIME_GAP_STEPS} × the median step of {step:.4} s); every channel is interpolated across them",
@@ -460,7 +460,11 @@ fn dropouts(time: &[f64], values: &mut [f64]) -> Vec<std::ops::Range<usize>> {
 /// gaps of `signal` (`None`: the time base). A reader that puts a channel sampled on its own clock
 /// onto the time base records its dropouts with this, before interpolation hides them.
 pub fn step_gaps(signal: Option<Signal>, time_s: &[f64]) -> Vec<Gap> {
-    let step = crate::signal::median_step(time_s);
+    step_gaps_of(signal, time_s, crate::signal::median_step(time_s))
+}
+
+/// [`step_gaps`] of timestamps whose median step is known.
+fn step_gaps_of(signal: Option<Signal>, time_s: &[f64], step: f64) -> Vec<Gap> {
     time_s
         .windows(2)
         .filter(|w| w[1] - w[0] > TIME_GAP_STEPS * step)
