@@ -49,7 +49,7 @@ pub fn mcap_ingest(data: &[u8]) {
 
 /// An MDF4 log read whole, as `brakeval metrics` reads one, and its stops measured: without a
 /// mapping file (channels named canonically) and with one that names channels by name and group,
-/// time repair on.
+/// time repair on; then read as `brakeval inspect` reads one.
 pub fn mdf4_ingest(data: &[u8]) {
     static OPTIONS: OnceLock<Vec<IngestOptions>> = OnceLock::new();
     let options = OPTIONS.get_or_init(|| {
@@ -63,6 +63,7 @@ pub fn mdf4_ingest(data: &[u8]) {
             let _ = brakeval::metrics::evaluate(&run, &MetricsConfig::default());
         }
     }
+    let _ = brakeval::inspect::mdf4::inspect(brakeval::ingest::mdf4::SliceSource(data), "fuzz.mf4");
 }
 
 /// An MCAP log read as `brakeval inspect` reads one: every record, every channel's messages
