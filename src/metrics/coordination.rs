@@ -152,7 +152,11 @@ fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
     // the grid goes on where the window reaches the next update, so that the work follows the
     // updates, not the length of the stretch.
     let step = half_width / 10.0;
-    let count = ((t_end - t0) / step).floor() as usize + 1;
+    // Grid points t0 + k·step for k < count, then t_end. The cast saturates (NaN: 0) and the
+    // count stays below usize::MAX, so that k, which runs to count + 1, cannot overflow. A stop
+    // of more steps than that (its clock jumped by 1e17 s or more) has its grid cut there, then
+    // its last point at t_end.
+    let count = (((t_end - t0) / step).floor() as usize).saturating_add(1).min(usize::MAX - 1);
     let (mut grid, mut decel) = (Vec::new(), Vec::new());
     let mut k = 0;
     while k <= count {
