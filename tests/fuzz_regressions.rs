@@ -155,3 +155,22 @@ fn timestamps_decades_apart_do_not_make_a_time_base_of_them() {
     assert!(run.len() < 10_000, "{} samples", run.len());
     assert!(run.ingest_notes.iter().any(|n| n.contains("gap(s), longest 2358152108.830 s")), "{:?}", run.ingest_notes);
 }
+
+#[test]
+fn an_mdf4_master_time_no_clock_reads_is_an_error() {
+    // A mutated master time: 6.5e170 s after 0.35 s in the 100 Hz "Speed" group. With
+    // --repair-time the samples after it were dropped as not advancing, and the stop's
+    // deceleration estimate then counted its grid points over 6.5e170 s: the count, cast to
+    // usize and one added, overflowed. The reader now refuses such a time.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mdf4_ingest/crash-master-time-6e170-s.mf4");
+    for repair_time in [false, true] {
+        let options = brakeval::ingest::IngestOptions { repair_time, ..Default::default() };
+        let error = brakeval::ingest::read_run(&path, &options).expect_err("a damaged log").to_string();
+        assert!(error.contains(&path.display().to_string()), "the error names the file: {error}");
+        assert!(
+            error.contains("channel group \"Speed\" (CG block at byte offset 8168): its time at sample 36 is 6.458632840178382e170 s")
+                && error.contains("master channel \"time\" (CN block at byte offset 7696)"),
+            "{error}"
+        );
+    }
+}

@@ -22,7 +22,8 @@
 //! base as MCAP topics are ([`super::timebase::onto_reference`]): the samples of the group
 //! holding the reference speed (drum speeds on a bench, else the vehicle speed), other groups'
 //! continuous signals interpolated and binary ones held, with the dropouts of their own clocks
-//! recorded as gaps.
+//! recorded as gaps. A time more than [`MAX_TIME_S`] from zero is an error: no log's clock reads
+//! that, a damaged record or a wrong time unit does.
 //!
 //! Metadata. The header's comment (`<common_properties>`: author, department, project,
 //! subject, ...), its start time and the tool of the file history become the run's tags;
@@ -537,6 +538,7 @@ pub fn read<S: Source>(source: S, label: &str, options: &IngestOptions) -> Resul
                 column.iter_mut().for_each(|v| *v *= to_si);
             }
         }
+        plausible_time(&time_s, cg, &name, label)?;
         increasing(&mut time_s, &mut columns, &name, label, options.repair_time, &mut run.ingest_notes)?;
         let signals = signals.iter().map(|(s, _)| *s).zip(columns).collect();
         clocks.push(Clocked { name, time_s, signals });
@@ -547,6 +549,28 @@ pub fn read<S: Source>(source: S, label: &str, options: &IngestOptions) -> Resul
         return Err(no_speed(&file, &chosen, options, label, &run.ingest_notes));
     }
     Ok(run)
+}
+
+/// A group's time may lie this far from zero at most, s (about 317 years): relative times start
+/// near 0, and times since 1970 stay below 4.2e9 s until the year 2100.
+pub const MAX_TIME_S: f64 = 1e10;
+
+/// A group's time must lie within ±[`MAX_TIME_S`]: further out it is a damaged record, or a
+/// master channel whose unit or conversion is wrong (nanoseconds read as seconds). Times that are
+/// not numbers are left to [`increasing`].
+fn plausible_time(time_s: &[f64], group: &ChannelGroup, name: &str, label: &str) -> Result<()> {
+    let Some(i) = time_s.iter().position(|t| t.is_finite() && t.abs() > MAX_TIME_S) else { return Ok(()) };
+    let master = match group.master() {
+        Some(m) => format!("its master channel \"{}\" (CN block at byte offset {})", m.name, m.offset),
+        None => "its master channel".to_string(),
+    };
+    Err(Error::input(
+        label,
+        format!(
+            "{name} (CG block at byte offset {}): its time at sample {i} is {:e} s, further from zero than any log's clock reads (at most {MAX_TIME_S:e} s, about 317 years); the record is damaged, or {master} has a wrong unit or conversion (nanoseconds read as seconds?): correct its unit (s, ms, us, ns) or, for a master without one, give the time unit in the mapping file ([time] unit = \"ns\")",
+            group.offset, time_s[i]
+        ),
+    ))
 }
 
 /// A group's time must increase strictly; with `repair`, samples that do not advance are dropped.
