@@ -174,3 +174,15 @@ fn an_mdf4_master_time_no_clock_reads_is_an_error() {
         );
     }
 }
+
+#[test]
+fn a_dz_block_stating_an_inflated_length_near_2_64_is_refused_by_the_dz_limit() {
+    // The bound on a DZ block's compressed length, computed from the inflated length it states
+    // (18 446 744 039 349 815 296 bytes here), overflowed before the 32 MiB limit was checked.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mdf4_ingest/crash-dz-inflated-length-near-2-64.mf4");
+    let error = brakeval::ingest::read_run(&path, &Default::default()).expect_err("a damaged log").to_string();
+    assert!(
+        error.contains("the DZ block at byte offset 3144 claims to inflate to 18446744039349815296 bytes, more than brakeval accepts for one DZ block (32 MiB)"),
+        "{error}"
+    );
+}

@@ -128,8 +128,9 @@ fn leaf<S: Source>(reader: &mut Reader<S>, header: BlockHeader, seen: &mut DataR
             String::from_utf8_lossy(&org_type)
         ));
     }
-    // Deflate adds a few bytes per 64 KiB to what it cannot compress, no more.
-    if zipped_len > org_len + org_len / 64 + 4096 {
+    // Deflate adds a few bytes per 64 KiB to what it cannot compress, no more. (Saturating: an
+    // inflated length near 2^64 is refused below, by the DZ limit.)
+    if zipped_len > org_len.saturating_add(org_len / 64).saturating_add(4096) {
         return Err(format!("{describe} claims {zipped_len} compressed bytes for {org_len} inflated ones; the file is damaged"));
     }
     if zipped_len > header.data_len() - 24 {
