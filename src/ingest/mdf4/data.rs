@@ -155,16 +155,28 @@ fn leaf<S: Source>(reader: &mut Reader<S>, header: BlockHeader, seen: &mut DataR
 }
 
 /// Inflate a DZ block: to exactly the length it states, never more.
-fn inflate<S: Source>(reader: &mut Reader<S>, block: &DataBlock) -> Result<Vec<u8>, Fault> {
+/// The buffers a data group's DZ blocks are inflated in, kept from block to block: the pages of
+/// fresh ones cost more than the inflating.
+#[derive(Default)]
+struct Inflating {
+    zipped: Vec<u8>,
+    inflated: Vec<u8>,
+    records: Vec<u8>,
+}
+
+fn inflate<'b, S: Source>(reader: &mut Reader<S>, block: &DataBlock, buffers: &'b mut Inflating) -> Result<&'b [u8], Fault> {
     let describe = block.header.describe();
     let Some((org_len, transposed)) = block.zipped else { return Err(format!("{describe} is not a DZ block")) };
-    let mut zipped = vec![0u8; block.data_len as usize];
-    reader.read_exact_at(block.data_offset, &mut zipped, &describe)?;
-    // Reserve what the compressed data can plausibly expand to, whatever the block claims.
-    let mut out = Vec::with_capacity(org_len.min(block.data_len.saturating_mul(64).saturating_add(4096)) as usize);
+    let zipped = &mut buffers.zipped;
+    zipped.resize(block.data_len as usize, 0);
+    reader.read_exact_at(block.data_offset, zipped, &describe)?;
+    // Room for what the compressed data can plausibly expand to, whatever the block claims.
+    let out = &mut buffers.inflated;
+    out.clear();
+    out.reserve(org_len.min(block.data_len.saturating_mul(64).saturating_add(4096)) as usize);
     flate2::read::ZlibDecoder::new(zipped.as_slice())
         .take(org_len + 1)
-        .read_to_end(&mut out)
+        .read_to_end(out)
         .map_err(|e| format!("{describe}: deflate failed: {e}; the block is damaged"))?;
     if out.len() as u64 > org_len {
         return Err(format!("{describe} inflates to more than the {org_len} bytes it states; the block is damaged"));
@@ -172,21 +184,33 @@ fn inflate<S: Source>(reader: &mut Reader<S>, block: &DataBlock) -> Result<Vec<u
     if (out.len() as u64) < org_len {
         return Err(format!("{describe} inflates to {} bytes, but states {org_len}; the block is damaged", out.len()));
     }
-    if let Some(columns) = transposed {
-        out = untranspose(&out, columns as usize);
+    match transposed {
+        Some(columns) => {
+            untranspose_into(out, columns as usize, &mut buffers.records);
+            Ok(&buffers.records)
+        }
+        None => Ok(out),
     }
-    Ok(out)
 }
 
 /// Undo the transposition of a DZ block: the first `rows × columns` bytes were written column by
 /// column (`rows` = length / columns); the bytes after them are as they were.
 pub fn untranspose(bytes: &[u8], columns: usize) -> Vec<u8> {
-    let rows = bytes.len() / columns;
+    let mut out = Vec::new();
+    untranspose_into(bytes, columns, &mut out);
+    out
+}
+
+/// [`untranspose`] into `out`, whose room is kept.
+fn untranspose_into(bytes: &[u8], columns: usize, out: &mut Vec<u8>) {
+    out.clear();
+    let rows = bytes.len() / columns.max(1);
     let whole = rows * columns;
     if rows <= 1 {
-        return bytes.to_vec();
+        out.extend_from_slice(bytes);
+        return;
     }
-    let mut out = vec![0u8; bytes.len()];
+    out.resize(bytes.len(), 0);
     // In tiles of rows, so that the records written stay in the cache while every column's bytes
     // for them are put in (column by column over the whole block, each write would miss it).
     const TILE_ROWS: usize = 256;
@@ -201,7 +225,6 @@ pub fn untranspose(bytes: &[u8], columns: usize) -> Vec<u8> {
         }
     }
     out[whole..].copy_from_slice(&bytes[whole..]);
-    out
 }
 
 /// How a channel's raw value lies in its record.
@@ -570,6 +593,7 @@ pub fn read_records<S: Source>(
     }
     let mut walk = Stream { id_bytes, groups, carry: Vec::new(), stream_offset: 0, report: StreamReport::default(), done: false };
     let mut last: Option<String> = None;
+    let mut inflating = Inflating::default();
     for block in &blocks {
         let describe = block.header.describe();
         if walk.done {
@@ -579,8 +603,8 @@ pub fn read_records<S: Source>(
         let at = |walk: &Stream, e: String| format!("{describe} (at byte {} of the records of {dg_describe}): {e}", walk.stream_offset);
         match block.zipped {
             Some(_) => {
-                let bytes = inflate(reader, block)?;
-                walk.feed(&bytes).map_err(|e| at(&walk, e))?;
+                let bytes = inflate(reader, block, &mut inflating)?;
+                walk.feed(bytes).map_err(|e| at(&walk, e))?;
             }
             None => {
                 let mut offset = 0u64;
