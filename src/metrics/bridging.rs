@@ -25,7 +25,7 @@ use std::collections::BTreeMap;
 use super::StopMetrics;
 use crate::config::MetricsConfig;
 use crate::run::{Gap, Quantity, Run, Wheel};
-use crate::signal::interp;
+use crate::signal::{interp, lerp};
 use crate::stops::{Applications, Reference};
 
 /// The deceleration inside a gap is at most this many times the hardest seen around it.
@@ -80,7 +80,7 @@ enum Trace {
 /// The reference channel's value inside a gap from `(t1, v1)` to `(t2, v2)` at `t`, on `trace`.
 fn trace_value(trace: Trace, t: f64, (t1, v1): (f64, f64), (t2, v2): (f64, f64), decel_max_mps2: f64) -> f64 {
     match trace {
-        Trace::Line => v1 + (v2 - v1) * (t - t1) / (t2 - t1),
+        Trace::Line => lerp(t, (t1, v1), (t2, v2)),
         Trace::Lower => (v1 - decel_max_mps2 * (t - t1)).max(v2),
         Trace::Upper => (v2 + decel_max_mps2 * (t2 - t)).min(v1),
     }
@@ -133,14 +133,10 @@ pub fn bounds(run: &Run, reference: &Reference, found: &Applications, cfg: &Metr
         let mut error = BTreeMap::new();
         let extremes: Vec<&StopMetrics> = [&lower, &upper].into_iter().flatten().collect();
         if extremes.len() == 2 {
-            for f in super::figure::FIGURES.iter().filter(|f| f.slot.is_some()) {
-                if let Some(e) = worst(&line, &extremes, |m| (f.value)(m)) {
-                    error.insert(f.key.to_string(), e);
-                }
-            }
-            for w in Wheel::ALL {
-                if let Some(e) = worst(&line, &extremes, |m| m.wheels.get(&w).and_then(|s| s.as_ref()).map(|s| s.slip_rms_pct)) {
-                    error.insert(format!("wheels.{w}"), e);
+            let figures = super::figure::FIGURES.iter().filter(|f| f.slot.is_some()).map(|f| f.key.to_string());
+            for key in figures.chain(Wheel::ALL.map(|w| format!("wheels.{w}"))) {
+                if let Some(e) = worst(&line, &extremes, |m| m.value_of(&key)) {
+                    error.insert(key, e);
                 }
             }
         }

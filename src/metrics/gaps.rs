@@ -126,6 +126,15 @@ fn say(gaps: &[&Gap], one: impl Fn(&Gap) -> String, several: impl Fn(usize, &Gap
     if gaps.len() == 1 { one(longest) } else { several(gaps.len(), longest) }
 }
 
+/// "… bridged across a 0.150 s gap from … to …", or across several.
+fn bridged(gaps: &[&Gap], name: &str, role: &str) -> String {
+    say(
+        gaps,
+        |g| format!("{name} ({role}) bridged across a {:.3} s gap from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
+        |n, g| format!("{name} ({role}) bridged across {n} gaps, the longest {:.3} s from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
+    )
+}
+
 fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &MetricsConfig, bounding: Option<&Bounding>) -> Verdicts {
     // (figure, channel, role, length) → the gaps; the channels no figure needs → their gaps.
     let mut met: BTreeMap<(String, String, String, Length), Vec<&Gap>> = BTreeMap::new();
@@ -196,14 +205,10 @@ fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &Metri
             Length::Bounded => {
                 let b = bounding.expect("a bounded gap has bounds");
                 let hardest = b.bounds.gaps.iter().filter(|e| gaps.contains(&&e.gap)).map(|e| e.decel_max_mps2).fold(0.0, f64::max);
-                let error = verdicts_error(&bounded, &figure);
+                let error = bounded.get(&figure).copied().unwrap_or(0.0);
                 let unit = figure_unit(&figure);
                 let share = (b.value)(share_of(&figure)).map_or(String::new(), |v| format!(" ({:.2} % of it)", 100.0 * error / v.abs().max(1e-300)));
-                let what = say(
-                    &gaps,
-                    |g| format!("{name} ({role}) bridged across a {:.3} s gap from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
-                    |n, g| format!("{name} ({role}) bridged across {n} gaps, the longest {:.3} s from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
-                );
+                let what = bridged(&gaps, &name, &role);
                 let moves = if error <= 1e-12 {
                     "the figure is the same on every braking the gap allows".to_string()
                 } else {
@@ -218,11 +223,7 @@ fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &Metri
                     super::bridging::DECEL_FACTOR
                 )
             }
-            Length::Short => say(
-                &gaps,
-                |g| format!("{name} ({role}) bridged across a {:.3} s gap from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
-                |n, g| format!("{name} ({role}) bridged across {n} gaps, the longest {:.3} s from {:.3} s to {:.3} s", g.duration_s(), g.from_s, g.to_s),
-            ),
+            Length::Short => bridged(&gaps, &name, &role),
         };
         let target = if matches!(length, Length::Long | Length::TooUncertain) { &mut verdicts.void } else { &mut verdicts.bridged };
         target.entry(figure).or_default().push(text);
@@ -244,10 +245,6 @@ fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &Metri
 /// its error a share of the braking time.
 fn share_of(figure: &str) -> &str {
     if figure == "t_end_s" { "braking_time_s" } else { figure }
-}
-
-fn verdicts_error(bounded: &BTreeMap<String, f64>, figure: &str) -> f64 {
-    bounded.get(figure).copied().unwrap_or(0.0)
 }
 
 /// A figure's unit after a number (` m`, ` s`; a wheel's slip ` %`).
@@ -343,12 +340,7 @@ pub fn judge_stop(
             bounded: false,
         });
     }
-    let value = |key: &str| -> Option<f64> {
-        match key.strip_prefix("wheels.") {
-            Some(w) => Wheel::parse(w).and_then(|w| metrics.wheels.get(&w)).and_then(|s| s.as_ref()).map(|s| s.slip_rms_pct),
-            None => figure(key).and_then(|f| (f.value)(metrics)),
-        }
-    };
+    let value = |key: &str| metrics.value_of(key);
     let bounding = bounds.map(|bounds| Bounding { bounds, value: &value, max_error_pct: cfg.max_gap_error_pct });
     judge(&run.gaps, &needs, span, "stop", cfg, bounding.as_ref())
 }

@@ -105,6 +105,15 @@ pub struct StopMetrics {
 }
 
 impl StopMetrics {
+    /// A figure by its key (`braking_time_s`), or a wheel's slip RMS by `wheels.fl` (the key its
+    /// gaps void it by); `None`: null, or no such figure.
+    pub fn value_of(&self, key: &str) -> Option<f64> {
+        match key.strip_prefix("wheels.") {
+            Some(w) => Wheel::parse(w).and_then(|w| self.wheels.get(&w)).and_then(|s| s.as_ref()).map(|s| s.slip_rms_pct),
+            None => figure::figure(key).and_then(|f| (f.value)(self)),
+        }
+    }
+
     /// Drop the uncertainty of every figure that is `null` (a gap voided it, say).
     pub fn keep_uncertainty_of_figures(&mut self) {
         let (wheels, present) = (&self.wheels, |key: &str| figure::figure(key).and_then(|f| (f.value)(self)).is_some());
