@@ -360,8 +360,10 @@ fn a_speed_dropout_while_parked_is_only_a_note() {
         assert_eq!(stops.len(), 1, "{name}");
         check_exact(&stops[0], &p, name);
         let note = stops[0]["notes"]["ingest"].as_str().unwrap_or_default();
-        // Blank speed cells in a CSV are rows without a speed sample: a gap of the time base too.
-        assert!(note.contains("time:") && note.contains("longest 1.400 s from 8.000 s to 9.400 s"), "{name}: {note}");
+        // Missing rows are a gap of the time base; blank speed cells in rows where the other
+        // channels have samples, a gap of the speed channel, those rows kept on the time base.
+        let what = if missing_rows { "time:" } else { "vehicle_speed_mps: 139 blank or NaN sample(s)" };
+        assert!(note.contains(what) && note.contains("longest 1.400 s from 8.000 s to 9.400 s"), "{name}: {note}");
         assert!(stops[0]["notes"].get("gaps").is_none(), "{name}: the gap is not in the stop");
     }
 }

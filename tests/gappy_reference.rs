@@ -150,3 +150,98 @@ fn a_speed_that_cuts_to_zero_below_its_floor_does_not_end_the_stop_early() {
     assert!(why(&strict, "braking_time_s").contains("--max-gap-error"), "{}", why(&strict, "braking_time_s"));
     assert!((num(&strict, "braking_distance_m") - closed_distance_m()).abs() < 0.01);
 }
+
+/// A braking whose deceleration swings, 6 ± 2 m/s² at 1.25 Hz, from `T0_S`: speed and distance in
+/// closed form, τ after the onset.
+fn swinging(tau: f64) -> (f64, f64) {
+    let (v0, omega) = (V0_KMH / 3.6, 2.0 * std::f64::consts::PI * 1.25);
+    let tau = tau.max(0.0);
+    let v = v0 - DECEL_MPS2 * tau - 2.0 / omega * (1.0 - (omega * tau).cos());
+    let s = v0 * tau - DECEL_MPS2 * tau * tau / 2.0 - 2.0 / omega * (tau - (omega * tau).sin() / omega);
+    (v, s)
+}
+
+/// The swinging braking's distance to the stop speed (0.5 km/h), by bisection on its speed.
+fn swinging_distance_m() -> f64 {
+    let (mut lo, mut hi) = (0.0, 10.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if swinging(mid).0 > 0.5 / 3.6 { lo = mid } else { hi = mid }
+    }
+    swinging(lo).1
+}
+
+/// A multi-rate CSV: a 10 Hz vehicle speed (km/h, 4 decimals) with the frames strictly inside
+/// each dropout missing, and, when `wheels`, four wheel speeds at 31.25 Hz rolling at 2 % slip
+/// (m/s, 4 decimals), which have samples inside the dropouts.
+fn covered_log(dir: &Path, name: &str, dropped: &[(f64, f64)], wheels: bool) -> PathBuf {
+    let speed = |t: f64| if t < T0_S { V0_KMH / 3.6 } else { swinging(t - T0_S).0.max(0.0) };
+    let mut rows: Vec<(f64, Option<f64>, Option<f64>)> = Vec::new();
+    for i in 0..=80 {
+        let t = i as f64 * 0.1;
+        if !dropped.iter().any(|&(a, b)| t > a + 1e-9 && t < b - 1e-9) {
+            rows.push((t, Some(speed(t) * 3.6), None));
+        }
+    }
+    if wheels {
+        for i in 0..=250 {
+            let t = i as f64 * 0.032;
+            rows.push((t, None, Some(0.98 * speed(t))));
+        }
+    }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut text = String::from("time_s,vehicle_speed_kmh,brake_trigger_time_s");
+    if wheels {
+        text.push_str(",wheel_speed_fl_mps,wheel_speed_fr_mps,wheel_speed_rl_mps,wheel_speed_rr_mps");
+    }
+    text.push('\n');
+    for (k, (t, kmh, wheel)) in rows.iter().enumerate() {
+        let kmh = kmh.map_or(String::new(), |v| format!("{v:.4}"));
+        let trigger = if k == 0 { format!("{T0_S}") } else { String::new() };
+        text.push_str(&format!("{t:.3},{kmh},{trigger}"));
+        if wheels {
+            let w = wheel.map_or(String::new(), |v| format!("{v:.4}"));
+            text.push_str(&format!(",{w},{w},{w},{w}"));
+        }
+        text.push('\n');
+    }
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The CAN speed misses 0.4 s three times while the deceleration swings: on its own, a straight
+/// line across each gap may be off by more than the 1 % allowed, and the distance is null; with
+/// wheel speeds that have samples inside the gaps, the gaps take the wheels' shape, the distance
+/// is within its (narrower) bound of the closed form, and the note names the channels.
+#[test]
+fn gaps_that_the_wheel_speeds_cover_take_their_shape() {
+    let dir = scratch();
+    // One period of the swing apart, each where the speed sags below the straight line.
+    let dropped = [(2.2, 2.6), (3.0, 3.4), (3.8, 4.2)];
+    let truth = swinging_distance_m();
+
+    let alone = one_stop(&covered_log(dir.path(), "alone.csv", &dropped, false), &[]);
+    assert!(alone["braking_distance_m"].is_null(), "{}", alone["braking_distance_m"]);
+    assert!(why(&alone, "braking_distance_m").contains("--max-gap-error"), "{}", why(&alone, "braking_distance_m"));
+
+    let covered = one_stop(&covered_log(dir.path(), "covered.csv", &dropped, true), &[]);
+    let distance = num(&covered, "braking_distance_m");
+    let u = covered["uncertainty"]["braking_distance_m"].as_f64().unwrap();
+    let note = why(&covered, "braking_distance_m");
+    assert!(
+        note.contains("with the shape of wheel_speed_fl_mps, wheel_speed_fr_mps, wheel_speed_rl_mps, wheel_speed_rr_mps") && note.contains("within its worst case"),
+        "{note}"
+    );
+    // The bound: the figure moves by at most `bound` (u holds bound/√3), and the truth is inside.
+    let bound = u * 3f64.sqrt();
+    assert!((distance - truth).abs() <= bound, "{distance} vs {truth}, bound {bound}");
+    assert!((distance - truth).abs() < 0.02, "the wheels' shape reads the distance to 2 cm: {distance} vs {truth}");
+    assert!(bound < 0.01 * truth, "{bound}");
+    // The same gaps bridged straight (no wheels, any error allowed) are each off by 4/ω² = 6.5 cm,
+    // the swing's sag below the chord.
+    let straight = one_stop(&covered_log(dir.path(), "straight.csv", &dropped, false), &["--max-gap-error", "100"]);
+    let straight_error = num(&straight, "braking_distance_m") - truth;
+    let sag_m = 3.0 * 4.0 / (2.0 * std::f64::consts::PI * 1.25f64).powi(2);
+    assert!((straight_error - sag_m).abs() < 0.02, "straight {straight_error} vs {sag_m}");
+}

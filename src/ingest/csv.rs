@@ -517,6 +517,17 @@ fn onto_time_base(
             run.time_s = on.iter().map(|&i| time[i]).collect();
             base = format!("the {} samples of {}, which is blank in {} row(s)", on.len(), plan[r].name, time.len() - on.len());
             columns[r].values = on.iter().map(|&i| columns[r].values[i]).collect();
+            // The rows where another speed channel has a sample, which may cover the reference's dropouts.
+            let covering: Vec<f64> = (0..time.len())
+                .filter(|&i| series.iter().any(|&k| k != r && matches!(plan[k].target, Target::Signal(s) if timebase::covers_speed(s)) && columns[k].has_sample(i)))
+                .map(|i| time[i])
+                .collect();
+            if let Some((time_s, own)) = timebase::fill_dropouts(&run.time_s, &[&covering]) {
+                run.ingest_notes.push(timebase::filled_note(&plan[r].name, &run.time_s, &own));
+                base.push_str(&format!(", and the {} row(s) inside its dropouts", own.iter().filter(|o| !**o).count()));
+                columns[r].values = timebase::spread(&columns[r].values, &own);
+                run.time_s = time_s;
+            }
             false
         }
     };

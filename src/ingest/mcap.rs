@@ -1136,6 +1136,24 @@ impl<'a> Reader<'a> {
             .expect("present() found it");
         run.time_s = std::mem::take(&mut topics[base_topic].1.time_s);
         let base_plan = topics[base_topic].0;
+        let filled = {
+            let others: Vec<&[f64]> = topics
+                .iter()
+                .enumerate()
+                .filter(|(k, (i, d))| {
+                    *k != base_topic && self.plans[*i].signals.iter().zip(&d.seen).any(|(w, &n)| n > 0 && timebase::covers_speed(w.signal))
+                })
+                .map(|(_, (_, d))| d.time_s.as_slice())
+                .collect();
+            timebase::fill_dropouts(&run.time_s, &others)
+        };
+        if let Some((time_s, own)) = filled {
+            run.ingest_notes.push(timebase::filled_note(&self.plans[base_plan].topic, &run.time_s, &own));
+            for column in topics[base_topic].1.columns.iter_mut().filter(|c| !c.is_empty()) {
+                *column = timebase::spread(column, &own);
+            }
+            run.time_s = time_s;
+        }
 
         for (i, data) in topics.iter_mut() {
             let plan = &self.plans[*i];

@@ -118,6 +118,71 @@ pub fn median_valid_step(src_t: &[f64], src_v: &[f64]) -> f64 {
     crate::signal::median_step(&valid)
 }
 
+/// Whether a signal is a speed that may cover a dropout of the reference speed's clock: a wheel's
+/// or a drum's (the metrics judge whether it does, stop by stop). Only their samples join the time
+/// base in [`fill_dropouts`], so that a clock of exact event times (a brake topic written at its
+/// edges) leaves the time base as it is.
+pub fn covers_speed(signal: crate::run::Signal) -> bool {
+    matches!(signal, crate::run::Signal::WheelSpeed(_) | crate::run::Signal::DrumSpeed(_))
+}
+
+/// The time base where the reference speed's own clock dropped frames: `base`, with the
+/// timestamps of `others` (clocks that carry a speed, [`covers_speed`]) that fall strictly inside its dropouts (steps longer than
+/// [`super::TIME_GAP_STEPS`] × its median step) merged in, and for each timestamp whether it is one
+/// of the base's own. Without them the samples that the other channels have inside a dropout
+/// (wheel speeds at 31 Hz while a 10 Hz CAN speed missed four frames) would be interpolated away;
+/// kept, the reference channel has a gap of its own there, which ingest's `finish` bridges and the
+/// metrics judge per stop, where another speed channel may cover it. `None`: no dropout, or no
+/// other sample inside one; the base is then the time base as it is.
+pub fn fill_dropouts(base: &[f64], others: &[&[f64]]) -> Option<(Vec<f64>, Vec<bool>)> {
+    let dropouts = super::step_gaps(None, base);
+    let mut inserted: Vec<f64> = Vec::new();
+    for gap in &dropouts {
+        for times in others {
+            let from = times.partition_point(|&t| t <= gap.from_s);
+            let to = times.partition_point(|&t| t < gap.to_s);
+            inserted.extend(times[from..to.max(from)].iter().copied().filter(|t| t.is_finite()));
+        }
+    }
+    if inserted.is_empty() {
+        return None;
+    }
+    inserted.sort_by(f64::total_cmp);
+    inserted.dedup();
+    let mut time_s = Vec::with_capacity(base.len() + inserted.len());
+    let mut own = Vec::with_capacity(base.len() + inserted.len());
+    let (mut i, mut k) = (0, 0);
+    while i < base.len() || k < inserted.len() {
+        if k == inserted.len() || (i < base.len() && base[i] <= inserted[k]) {
+            time_s.push(base[i]);
+            own.push(true);
+            i += 1;
+        } else {
+            time_s.push(inserted[k]);
+            own.push(false);
+            k += 1;
+        }
+    }
+    Some((time_s, own))
+}
+
+/// A base channel's samples spread onto the filled time base of [`fill_dropouts`]: NaN (no
+/// sample) at the timestamps that are not the base's own.
+pub fn spread(values: &[f64], own: &[bool]) -> Vec<f64> {
+    let mut source = values.iter();
+    own.iter().map(|&o| if o { source.next().copied().unwrap_or(f64::NAN) } else { f64::NAN }).collect()
+}
+
+/// The note on a filled time base: what the dropouts were and how many samples were kept.
+pub fn filled_note(base_name: &str, base: &[f64], own: &[bool]) -> String {
+    let dropouts = super::step_gaps(None, base);
+    format!(
+        "time base: the clock of the reference speed ({base_name}) has {}; the {} sample(s) other channels have inside them are kept on the time base, where the reference is a gap of its own",
+        super::describe_gaps(&dropouts),
+        own.iter().filter(|o| !**o).count()
+    )
+}
+
 /// Samples taken together on one clock: an MDF channel group, a topic. `signals` are on
 /// `time_s` (NaN: that sample is missing or invalid).
 #[derive(Debug, Clone, Default)]
@@ -137,7 +202,9 @@ pub struct Clocked {
 /// ones); signals on other clocks are interpolated (continuous) or held (binary), after the
 /// dropouts of their own clock are recorded as gaps ([`super::step_gaps`]) with a note. A brake
 /// trigger's rising edges are kept at their own times in `run.trigger_events_s`. `None`: no clock
-/// has a reference speed (the caller says what the log lacks); `run` is then unchanged.
+/// has a reference speed (the caller says what the log lacks); `run` is then unchanged. Where the
+/// base clock dropped frames, the other clocks' samples inside the dropouts join the time base
+/// ([`fill_dropouts`]).
 pub fn onto_reference(clocks: Vec<Clocked>, source: Option<crate::run::Source>, run: &mut crate::run::Run) -> Option<crate::run::Signal> {
     use crate::run::{Gap, Quantity, Signal, Source, Wheel};
     let present = |s: Signal| clocks.iter().position(|c| c.signals.iter().any(|(x, v)| *x == s && v.iter().any(|v| !v.is_nan())));
@@ -150,6 +217,22 @@ pub fn onto_reference(clocks: Vec<Clocked>, source: Option<crate::run::Source>, 
     let (reference, base) = candidates.into_iter().find_map(|s| present(s).map(|c| (s, c)))?;
     let mut clocks = clocks;
     run.time_s = std::mem::take(&mut clocks[base].time_s);
+    let filled = {
+        let others: Vec<&[f64]> = clocks
+            .iter()
+            .enumerate()
+            .filter(|(i, c)| *i != base && c.signals.iter().any(|(s, _)| covers_speed(*s)))
+            .map(|(_, c)| c.time_s.as_slice())
+            .collect();
+        fill_dropouts(&run.time_s, &others)
+    };
+    if let Some((time_s, own)) = filled {
+        run.ingest_notes.push(filled_note(&clocks[base].name, &run.time_s, &own));
+        for (_, values) in clocks[base].signals.iter_mut() {
+            *values = spread(values, &own);
+        }
+        run.time_s = time_s;
+    }
     // The dropouts of the time base's own clock, for the clocks that tick with it (a logger that
     // writes several groups per sample): found once.
     let mut base_clock_gaps: Option<Vec<Gap>> = None;
@@ -269,5 +352,40 @@ mod tests {
         blank_holes(&src_t, &src_v, &dst, &mut kept, 0.8);
         assert!(kept.iter().all(|v| v.is_finite()));
         assert!((median_valid_step(&src_t, &src_v) - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_dropout_of_the_base_clock_keeps_the_covering_samples_inside_it() {
+        use crate::run::{Run, Signal, Wheel};
+        // A 10 Hz vehicle speed that misses the frames from 0.3 to 0.7 s; a 25 Hz wheel speed.
+        let base_t: Vec<f64> = [0.0, 0.1, 0.2, 0.3, 0.7, 0.8, 0.9, 1.0].to_vec();
+        let wheel_t: Vec<f64> = (0..=25).map(|i| i as f64 * 0.04).collect();
+        let (filled, own) = fill_dropouts(&base_t, &[&wheel_t]).expect("one dropout with wheel samples inside");
+        let inside: Vec<f64> = filled.iter().zip(&own).filter(|(_, o)| !**o).map(|(t, _)| *t).collect();
+        assert_eq!(inside.len(), 10, "0.32 … 0.68 s: {inside:?}");
+        assert!(inside.iter().all(|&t| t > 0.3 && t < 0.7));
+        assert!(filled.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(spread(&[1.0, 2.0, 3.0], &[true, false, true, true]).iter().map(|v| v.is_nan()).collect::<Vec<_>>(), [false, true, false, false]);
+        // No dropout, or nothing inside it: the base as it is.
+        assert!(fill_dropouts(&wheel_t, &[&base_t]).is_none());
+        assert!(fill_dropouts(&base_t, &[&[0.05, 0.95][..]]).is_none());
+
+        // Through onto_reference: the speed is a gap of its own, the wheel keeps its samples.
+        let speed: Vec<f64> = base_t.iter().map(|t| 20.0 - 5.0 * t).collect();
+        let wheel: Vec<f64> = wheel_t.iter().map(|t| 19.0 - 5.0 * t).collect();
+        let clocks = vec![
+            Clocked { name: "speed".into(), time_s: base_t.clone(), signals: vec![(Signal::VehicleSpeed, speed)] },
+            Clocked { name: "wheels".into(), time_s: wheel_t.clone(), signals: vec![(Signal::WheelSpeed(Wheel::Fl), wheel)] },
+        ];
+        let mut run = Run::default();
+        assert_eq!(onto_reference(clocks, None, &mut run), Some(Signal::VehicleSpeed));
+        assert_eq!(run.time_s.len(), base_t.len() + 10);
+        let v = run.get(Signal::VehicleSpeed).unwrap();
+        let w = run.get(Signal::WheelSpeed(Wheel::Fl)).unwrap();
+        for (i, &t) in run.time_s.iter().enumerate() {
+            assert!((w[i] - (19.0 - 5.0 * t)).abs() < 1e-9, "the wheel at {t}");
+            assert_eq!(v[i].is_nan(), t > 0.3 && t < 0.7, "the speed at {t}");
+        }
+        assert!(run.ingest_notes.iter().any(|n| n.contains("time base: the clock of the reference speed (speed) has 1 gap(s)")), "{:?}", run.ingest_notes);
     }
 }

@@ -218,8 +218,25 @@ fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &Metri
                         cfg.max_gap_error_pct
                     )
                 };
+                let covered: Vec<&super::bridging::CoverShape> =
+                    b.bounds.gaps.iter().filter(|e| gaps.contains(&&e.gap)).filter_map(|e| e.cover.as_ref()).collect();
+                let (shape, inside) = match covered.first() {
+                    None => (String::new(), String::new()),
+                    Some(first) => {
+                        let channels: Vec<String> = first.channels.iter().map(|c| c.canonical()).collect();
+                        let spread = covered.iter().map(|c| c.spread_mps).fold(0.0, f64::max);
+                        (
+                            format!(
+                                "{} with the shape of {} (their mean, offset to meet it at both ends)",
+                                if covered.len() == gaps.len() { "" } else { " in part" },
+                                channels.join(", ")
+                            ),
+                            format!("within ±{spread:.3} m/s of that shape (the most their difference strayed around the gap) and "),
+                        )
+                    }
+                };
                 format!(
-                    "{what}, longer than {max} s (--max-gap) but within its worst case: braked at between 0 and {hardest:.2} m/s² inside ({} × the hardest around it), {moves}",
+                    "{what}{shape}, longer than {max} s (--max-gap) but within its worst case: {inside}braked at between 0 and {hardest:.2} m/s² inside ({} × the hardest around it), {moves}",
                     super::bridging::DECEL_FACTOR
                 )
             }

@@ -257,6 +257,13 @@ pub(crate) fn evaluate_plain(run: &Run, cfg: &MetricsConfig) -> Result<Evaluatio
 }
 
 fn evaluate_with(run: &Run, cfg: &MetricsConfig, bound_gaps: bool) -> Result<Evaluation> {
+    evaluate_covered(run, cfg, bound_gaps, None)
+}
+
+/// [`evaluate_with`]; `covers`: the long reference gaps whose values `run` already holds from
+/// other speed channels (`None`: not looked for yet). Where there are such gaps, the log is
+/// evaluated once more with their values ([`bridging::covers`]).
+fn evaluate_covered(run: &Run, cfg: &MetricsConfig, bound_gaps: bool, covers: Option<&[bridging::Cover]>) -> Result<Evaluation> {
     let reference = Reference::of(run, cfg)?;
     if cfg.decel_source == DecelSource::Accel && !run.has(Signal::AccelX) {
         return Err(Error::input(
@@ -267,7 +274,14 @@ fn evaluate_with(run: &Run, cfg: &MetricsConfig, bound_gaps: bool) -> Result<Eva
     let found = find_applications(run, &reference, cfg)?;
     let time = &run.time_s;
     let sample_period_s = run.sample_period_s();
-    let bounds = if bound_gaps && cfg.max_gap_error_pct > 0.0 { bridging::bounds(run, &reference, &found, cfg) } else { Vec::new() };
+    let bounding = bound_gaps && cfg.max_gap_error_pct > 0.0;
+    if bounding && covers.is_none() {
+        let covers = bridging::covers(run, &reference, &found, cfg);
+        if !covers.is_empty() {
+            return evaluate_covered(&bridging::filled(run, &covers), cfg, bound_gaps, Some(&covers));
+        }
+    }
+    let bounds = if bounding { bridging::bounds(run, &reference, &found, cfg, covers.unwrap_or_default()) } else { Vec::new() };
 
     let mut stops = Vec::with_capacity(found.stops.len());
     for (i, stop) in found.stops.iter().enumerate() {
