@@ -245,3 +245,21 @@ fn gaps_that_the_wheel_speeds_cover_take_their_shape() {
     let sag_m = 3.0 * 4.0 / (2.0 * std::f64::consts::PI * 1.25f64).powi(2);
     assert!((straight_error - sag_m).abs() < 0.02, "straight {straight_error} vs {sag_m}");
 }
+
+/// The same braking from an MCAP file the Python `mcap` writer wrote
+/// (tests/fixtures/make_gappy_mcap.py): the /vehicle topic misses its messages inside the three
+/// dropouts, /wheels at 31.25 Hz goes on. Their samples inside the dropouts join the time base,
+/// and the gaps take the wheels' shape.
+#[test]
+fn an_mcap_vehicle_topic_that_drops_messages_is_covered_by_the_wheels_topic() {
+    let log = repo_root().join("tests/fixtures/gappy_reference.mcap");
+    let stop = one_stop(&log, &[]);
+    let ingest = why(&stop, "ingest");
+    assert!(ingest.contains("time base: the clock of the reference speed (/vehicle) has 3 gap(s), longest 0.400 s"), "{ingest}");
+    let distance = num(&stop, "braking_distance_m");
+    let truth = swinging_distance_m();
+    assert!((distance - truth).abs() < 0.02, "{distance} vs {truth}");
+    let bound = stop["uncertainty"]["braking_distance_m"].as_f64().unwrap() * 3f64.sqrt();
+    assert!((distance - truth).abs() <= bound && bound < 0.01 * truth, "{distance} vs {truth}, bound {bound}");
+    assert!(why(&stop, "braking_distance_m").contains("with the shape of wheel_speed_fl_mps"), "{}", why(&stop, "braking_distance_m"));
+}
