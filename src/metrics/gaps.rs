@@ -175,8 +175,10 @@ fn judge(gaps: &[Gap], needs: &[Need], span: (f64, f64), what: &str, cfg: &Metri
             Length::Long | Length::TooUncertain => {
                 let why = if gaps[0].signal.is_none() { " (the reference channel's frames dropped out)" } else { "" };
                 let worst = if length == Length::TooUncertain {
+                    let covered = bounding.is_some_and(|b| b.bounds.gaps.iter().any(|e| gaps.contains(&&e.gap) && e.cover.is_some()));
+                    let keeps = if covered { "within the spread of the other speed channels' shape and " } else { "" };
                     format!(
-                        "; a braking across it that keeps to the deceleration around it can move the figure by more than the {} % bridged (--max-gap-error)",
+                        "; a braking across it that keeps {keeps}to the deceleration around it can move the figure by more than the {} % bridged (--max-gap-error)",
                         cfg.max_gap_error_pct
                     )
                 } else {
