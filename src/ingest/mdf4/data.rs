@@ -10,7 +10,6 @@
 //! groups) are stepped over.
 
 use std::collections::HashSet;
-use std::io::Read;
 
 use super::blocks::{link_name, BlockHeader, DataRanges, Fault, ListWalk, Reader, Source};
 use super::tree::{Channel, ChannelGroup, DataGroup};
@@ -154,43 +153,59 @@ fn leaf<S: Source>(reader: &mut Reader<S>, header: BlockHeader, seen: &mut DataR
     Ok(DataBlock { data_offset: header.data_offset() + 24, data_len: zipped_len, zipped: Some((org_len, transposed)), header })
 }
 
-/// Inflate a DZ block: to exactly the length it states, never more.
-/// The buffers a data group's DZ blocks are inflated in, kept from block to block: the pages of
-/// fresh ones cost more than the inflating.
+/// The buffers a data group's blocks are read in, kept from block to block: the pages of fresh
+/// ones cost more than the inflating, and so does zeroing them again for every block.
 #[derive(Default)]
 struct Inflating {
+    /// A DZ block's compressed bytes.
     zipped: Vec<u8>,
+    /// What it inflates to. Its length is kept between blocks (only the bytes a block inflates to
+    /// are read), so that growing it zeroes only the new bytes.
     inflated: Vec<u8>,
+    /// Records put back in order, for transposed blocks that cannot be decoded as they are; a
+    /// piece of a DT block.
     records: Vec<u8>,
 }
 
-fn inflate<'b, S: Source>(reader: &mut Reader<S>, block: &DataBlock, buffers: &'b mut Inflating) -> Result<&'b [u8], Fault> {
+/// Inflate a DZ block: to exactly the length it states, never more. The bytes as the block holds
+/// them (still transposed, for a transposed block).
+fn inflate<'b, S: Source>(reader: &mut Reader<S>, block: &DataBlock, zipped: &mut Vec<u8>, out: &'b mut Vec<u8>) -> Result<&'b [u8], Fault> {
     let describe = block.header.describe();
-    let Some((org_len, transposed)) = block.zipped else { return Err(format!("{describe} is not a DZ block")) };
-    let zipped = &mut buffers.zipped;
+    let Some((org_len, _)) = block.zipped else { return Err(format!("{describe} is not a DZ block")) };
     zipped.resize(block.data_len as usize, 0);
     reader.read_exact_at(block.data_offset, zipped, &describe)?;
-    // Room for what the compressed data can plausibly expand to, whatever the block claims.
-    let out = &mut buffers.inflated;
-    out.clear();
-    out.reserve(org_len.min(block.data_len.saturating_mul(64).saturating_add(4096)) as usize);
-    flate2::read::ZlibDecoder::new(zipped.as_slice())
-        .take(org_len + 1)
-        .read_to_end(out)
-        .map_err(|e| format!("{describe}: deflate failed: {e}; the block is damaged"))?;
-    if out.len() as u64 > org_len {
+    // One byte more than the block states, to tell a block that inflates to more. Room is given
+    // as the output grows, from what the compressed data can plausibly expand to, whatever the
+    // block claims.
+    let most = org_len as usize + 1;
+    let mut room = most.min(block.data_len.saturating_mul(64).saturating_add(4096) as usize);
+    let mut inflater = flate2::Decompress::new(true);
+    let ended = loop {
+        if out.len() < room {
+            out.resize(room, 0);
+        }
+        let (read, written) = (inflater.total_in() as usize, inflater.total_out() as usize);
+        let status = inflater
+            .decompress(&zipped[read..], &mut out[written..room], flate2::FlushDecompress::Finish)
+            .map_err(|e| format!("{describe}: deflate failed: {e}; the block is damaged"))?;
+        let full = inflater.total_out() as usize == room;
+        match status {
+            flate2::Status::StreamEnd => break true,
+            _ if full && room < most => room = room.saturating_mul(2).min(most),
+            _ => break false,
+        }
+    };
+    let len = inflater.total_out();
+    if len > org_len {
         return Err(format!("{describe} inflates to more than the {org_len} bytes it states; the block is damaged"));
     }
-    if (out.len() as u64) < org_len {
-        return Err(format!("{describe} inflates to {} bytes, but states {org_len}; the block is damaged", out.len()));
+    if len < org_len {
+        return Err(format!("{describe} inflates to {len} bytes, but states {org_len}; the block is damaged"));
     }
-    match transposed {
-        Some(columns) => {
-            untranspose_into(out, columns as usize, &mut buffers.records);
-            Ok(&buffers.records)
-        }
-        None => Ok(out),
+    if !ended {
+        return Err(format!("{describe}: deflate failed: the compressed data ends before its stream does; the block is damaged"));
     }
+    Ok(&out[..len as usize])
 }
 
 /// Undo the transposition of a DZ block: the first `rows × columns` bytes were written column by
@@ -203,13 +218,14 @@ pub fn untranspose(bytes: &[u8], columns: usize) -> Vec<u8> {
 
 /// [`untranspose`] into `out`, whose room is kept.
 fn untranspose_into(bytes: &[u8], columns: usize, out: &mut Vec<u8>) {
-    out.clear();
     let rows = bytes.len() / columns.max(1);
     let whole = rows * columns;
     if rows <= 1 {
+        out.clear();
         out.extend_from_slice(bytes);
         return;
     }
+    // Every byte is written below: what the buffer held is not zeroed again.
     out.resize(bytes.len(), 0);
     // In tiles of rows, so that the records written stay in the cache while every column's bytes
     // for them are put in (column by column over the whole block, each write would miss it).
@@ -390,73 +406,194 @@ pub fn column_spec(channel: &Channel, group: &ChannelGroup) -> Result<ColumnSpec
     Ok(ColumnSpec { start: channel.byte_offset as usize, layout, invalidation })
 }
 
-macro_rules! fixed {
-    ($records:expr, $stride:expr, $start:expr, $out:expr, $n:literal, $conv:expr) => {{
-        let conv = $conv;
-        $out.extend($records.chunks_exact($stride).map(|r| {
-            let mut a = [0u8; $n];
-            a.copy_from_slice(&r[$start..$start + $n]);
-            conv(a)
-        }));
-    }};
+/// The `W` bytes at byte `start` of each whole record of `stride` bytes, in record order.
+fn fields<const W: usize>(records: &[u8], stride: usize, start: usize) -> impl Iterator<Item = [u8; W]> + '_ {
+    // Checked once here, so that the records' slices below need no check of their own.
+    assert!(start + W <= stride, "a field lies within its record");
+    records.chunks_exact(stride).map(move |record| {
+        let mut field = [0u8; W];
+        field.copy_from_slice(&record[start..start + W]);
+        field
+    })
 }
 
 /// Decode one column from whole records of `stride` bytes, appending to `out`; `first_index` is
 /// the index of the first record (for virtual channels).
 pub fn decode(records: &[u8], stride: usize, spec: &ColumnSpec, first_index: u64, out: &mut Vec<f64>) {
+    let stride = stride.max(1);
     let before = out.len();
     let s = spec.start;
     match spec.layout {
-        Layout::U8 => out.extend(records.chunks_exact(stride).map(|r| r[s] as f64)),
-        Layout::I8 => out.extend(records.chunks_exact(stride).map(|r| r[s] as i8 as f64)),
-        Layout::U16(false) => fixed!(records, stride, s, out, 2, |a| u16::from_le_bytes(a) as f64),
-        Layout::U16(true) => fixed!(records, stride, s, out, 2, |a| u16::from_be_bytes(a) as f64),
-        Layout::I16(false) => fixed!(records, stride, s, out, 2, |a| i16::from_le_bytes(a) as f64),
-        Layout::I16(true) => fixed!(records, stride, s, out, 2, |a| i16::from_be_bytes(a) as f64),
-        Layout::U32(false) => fixed!(records, stride, s, out, 4, |a| u32::from_le_bytes(a) as f64),
-        Layout::U32(true) => fixed!(records, stride, s, out, 4, |a| u32::from_be_bytes(a) as f64),
-        Layout::I32(false) => fixed!(records, stride, s, out, 4, |a| i32::from_le_bytes(a) as f64),
-        Layout::I32(true) => fixed!(records, stride, s, out, 4, |a| i32::from_be_bytes(a) as f64),
-        Layout::U64(false) => fixed!(records, stride, s, out, 8, |a| u64::from_le_bytes(a) as f64),
-        Layout::U64(true) => fixed!(records, stride, s, out, 8, |a| u64::from_be_bytes(a) as f64),
-        Layout::I64(false) => fixed!(records, stride, s, out, 8, |a| i64::from_le_bytes(a) as f64),
-        Layout::I64(true) => fixed!(records, stride, s, out, 8, |a| i64::from_be_bytes(a) as f64),
-        Layout::F16(false) => fixed!(records, stride, s, out, 2, |a| half_to_f64(u16::from_le_bytes(a))),
-        Layout::F16(true) => fixed!(records, stride, s, out, 2, |a| half_to_f64(u16::from_be_bytes(a))),
-        Layout::F32(false) => fixed!(records, stride, s, out, 4, |a| f32::from_le_bytes(a) as f64),
-        Layout::F32(true) => fixed!(records, stride, s, out, 4, |a| f32::from_be_bytes(a) as f64),
-        Layout::F64(false) => fixed!(records, stride, s, out, 8, f64::from_le_bytes),
-        Layout::F64(true) => fixed!(records, stride, s, out, 8, f64::from_be_bytes),
+        Layout::U8 => out.extend(fields(records, stride, s).map(|[b]: [u8; 1]| b as f64)),
+        Layout::I8 => out.extend(fields(records, stride, s).map(|[b]: [u8; 1]| b as i8 as f64)),
+        Layout::U16(false) => out.extend(fields(records, stride, s).map(|a| u16::from_le_bytes(a) as f64)),
+        Layout::U16(true) => out.extend(fields(records, stride, s).map(|a| u16::from_be_bytes(a) as f64)),
+        Layout::I16(false) => out.extend(fields(records, stride, s).map(|a| i16::from_le_bytes(a) as f64)),
+        Layout::I16(true) => out.extend(fields(records, stride, s).map(|a| i16::from_be_bytes(a) as f64)),
+        Layout::U32(false) => out.extend(fields(records, stride, s).map(|a| u32::from_le_bytes(a) as f64)),
+        Layout::U32(true) => out.extend(fields(records, stride, s).map(|a| u32::from_be_bytes(a) as f64)),
+        Layout::I32(false) => out.extend(fields(records, stride, s).map(|a| i32::from_le_bytes(a) as f64)),
+        Layout::I32(true) => out.extend(fields(records, stride, s).map(|a| i32::from_be_bytes(a) as f64)),
+        Layout::U64(false) => out.extend(fields(records, stride, s).map(|a| u64::from_le_bytes(a) as f64)),
+        Layout::U64(true) => out.extend(fields(records, stride, s).map(|a| u64::from_be_bytes(a) as f64)),
+        Layout::I64(false) => out.extend(fields(records, stride, s).map(|a| i64::from_le_bytes(a) as f64)),
+        Layout::I64(true) => out.extend(fields(records, stride, s).map(|a| i64::from_be_bytes(a) as f64)),
+        Layout::F16(false) => out.extend(fields(records, stride, s).map(|a| half_to_f64(u16::from_le_bytes(a)))),
+        Layout::F16(true) => out.extend(fields(records, stride, s).map(|a| half_to_f64(u16::from_be_bytes(a)))),
+        Layout::F32(false) => out.extend(fields(records, stride, s).map(|a| f32::from_le_bytes(a) as f64)),
+        Layout::F32(true) => out.extend(fields(records, stride, s).map(|a| f32::from_be_bytes(a) as f64)),
+        Layout::F64(false) => out.extend(fields(records, stride, s).map(f64::from_le_bytes)),
+        Layout::F64(true) => out.extend(fields(records, stride, s).map(f64::from_be_bytes)),
         Layout::Bits { big_endian, signed, bit_offset, bit_count, bytes } => {
-            let mask: u128 = (1u128 << bit_count) - 1;
-            out.extend(records.chunks_exact(stride).map(|r| {
-                let b = &r[s..s + bytes];
-                let raw = if big_endian {
-                    b.iter().fold(0u128, |acc, &x| (acc << 8) | x as u128)
-                } else {
-                    b.iter().rev().fold(0u128, |acc, &x| (acc << 8) | x as u128)
-                };
-                let v = ((raw >> bit_offset) & mask) as u64;
-                if signed && bit_count < 64 && (v >> (bit_count - 1)) & 1 == 1 {
-                    (v as i64 - (1i64 << bit_count)) as f64
-                } else if signed {
-                    v as i64 as f64
-                } else {
-                    v as f64
-                }
-            }));
+            let bits = Bits { big_endian, signed, bit_offset, bit_count };
+            match bytes {
+                1 => bits.decode::<1>(records, stride, s, out),
+                2 => bits.decode::<2>(records, stride, s, out),
+                3 => bits.decode::<3>(records, stride, s, out),
+                4 => bits.decode::<4>(records, stride, s, out),
+                5 => bits.decode::<5>(records, stride, s, out),
+                6 => bits.decode::<6>(records, stride, s, out),
+                7 => bits.decode::<7>(records, stride, s, out),
+                8 => bits.decode::<8>(records, stride, s, out),
+                // ⌈(7 + 64) / 8⌉ at most.
+                _ => bits.decode::<9>(records, stride, s, out),
+            }
         }
         Layout::Index => {
-            let n = records.len() / stride.max(1);
+            let n = records.len() / stride;
             out.extend((0..n as u64).map(|i| (first_index + i) as f64));
         }
     }
     if let Some((byte, mask)) = spec.invalidation {
-        for (v, r) in out[before..].iter_mut().zip(records.chunks_exact(stride)) {
-            if r[byte] & mask != 0 {
+        for (v, [flags]) in out[before..].iter_mut().zip(fields::<1>(records, stride, byte)) {
+            if flags & mask != 0 {
                 *v = f64::NAN;
             }
         }
+    }
+}
+
+/// Records put back in order a tile at a time by [`decode_transposed`]: a tile stays in the L1
+/// cache between being written and being decoded.
+const TILE_RECORDS: usize = 512;
+
+/// Decode one column from the first `count` records of a transposed DZ block of `rows` records
+/// (the first byte of each record, then the second byte of each, and so on), appending to `out`;
+/// `first_index` is the index of the first record. Only the value's own byte columns (and its
+/// invalidation byte's) are read: the block's records are never put back in order whole.
+pub fn decode_transposed(bytes: &[u8], rows: usize, count: usize, spec: &ColumnSpec, first_index: u64, out: &mut Vec<f64>) {
+    let before = out.len();
+    let column = |c: usize| &bytes[c * rows..][..count];
+    // The value alone, as the first bytes of records of its own width.
+    let value = ColumnSpec { start: 0, invalidation: None, ..*spec };
+    let mut tile = [0u8; TILE_RECORDS * 9];
+    match spec.layout.bytes() {
+        0 => out.extend((0..count as u64).map(|i| (first_index + i) as f64)),
+        1 => decode(column(spec.start), 1, &value, first_index, out),
+        width => {
+            for first in (0..count).step_by(TILE_RECORDS) {
+                let n = TILE_RECORDS.min(count - first);
+                let tile = &mut tile[..n * width];
+                match width {
+                    2 => gather::<2>(bytes, rows, spec.start, first, tile),
+                    3 => gather::<3>(bytes, rows, spec.start, first, tile),
+                    4 => gather::<4>(bytes, rows, spec.start, first, tile),
+                    5 => gather::<5>(bytes, rows, spec.start, first, tile),
+                    6 => gather::<6>(bytes, rows, spec.start, first, tile),
+                    7 => gather::<7>(bytes, rows, spec.start, first, tile),
+                    8 => gather::<8>(bytes, rows, spec.start, first, tile),
+                    _ => gather::<9>(bytes, rows, spec.start, first, tile),
+                }
+                decode(tile, width, &value, first_index + first as u64, out);
+            }
+        }
+    }
+    if let Some((byte, mask)) = spec.invalidation {
+        for (v, &flags) in out[before..].iter_mut().zip(column(byte)) {
+            if flags & mask != 0 {
+                *v = f64::NAN;
+            }
+        }
+    }
+}
+
+/// Put the `W`-byte values at byte `start` of records `first..` of a transposed block of `rows`
+/// records back in order, into `tile` (`W` bytes a record, as many records as it holds).
+fn gather<const W: usize>(bytes: &[u8], rows: usize, start: usize, first: usize, tile: &mut [u8]) {
+    let n = tile.len() / W;
+    let columns: [&[u8]; W] = std::array::from_fn(|k| &bytes[(start + k) * rows + first..][..n]);
+    // Eight records at a time: eight bytes of each byte column, as words, are an 8 × 8 matrix of
+    // bytes; transposed, word j is record j's value (its first eight bytes, little-endian).
+    let low = W.min(8);
+    let mut records = tile.chunks_exact_mut(8 * W);
+    for (eight, block) in (&mut records).enumerate() {
+        let r = eight * 8;
+        let mut words = [0u64; 8];
+        for (word, column) in words.iter_mut().zip(&columns[..low]) {
+            *word = u64::from_le_bytes(column[r..r + 8].try_into().expect("8 bytes"));
+        }
+        transpose_8x8(&mut words);
+        for (j, (record, word)) in block.chunks_exact_mut(W).zip(words).enumerate() {
+            record[..low].copy_from_slice(&word.to_le_bytes()[..low]);
+            if W > 8 {
+                record[8] = columns[8][r + j];
+            }
+        }
+    }
+    // The last records, fewer than eight, byte by byte.
+    let done = n - n % 8;
+    for (j, record) in records.into_remainder().chunks_exact_mut(W).enumerate() {
+        for (k, b) in record.iter_mut().enumerate() {
+            *b = columns[k][done + j];
+        }
+    }
+}
+
+/// Transpose the 8 × 8 matrix of bytes whose row k is `words[k]` (byte j of it: column j): byte j
+/// of word k and byte k of word j change places. Blocks of 4 × 4, 2 × 2 and single bytes are
+/// swapped across the diagonal in three steps of masks and shifts.
+fn transpose_8x8(words: &mut [u64; 8]) {
+    for (shift, mask, pairs) in [
+        (8, 0x00FF_00FF_00FF_00FFu64, [(0, 1), (2, 3), (4, 5), (6, 7)]),
+        (16, 0x0000_FFFF_0000_FFFF, [(0, 2), (1, 3), (4, 6), (5, 7)]),
+        (32, 0x0000_0000_FFFF_FFFF, [(0, 4), (1, 5), (2, 6), (3, 7)]),
+    ] {
+        for (a, b) in pairs {
+            let swap = ((words[a] >> shift) ^ words[b]) & mask;
+            words[b] ^= swap;
+            words[a] ^= swap << shift;
+        }
+    }
+}
+
+/// An integer of any bit offset and length: [`Layout::Bits`] but its byte count.
+struct Bits {
+    big_endian: bool,
+    signed: bool,
+    bit_offset: u32,
+    bit_count: u32,
+}
+
+impl Bits {
+    /// Decode it from the `W` bytes at `start` of each record of `stride` bytes.
+    fn decode<const W: usize>(&self, records: &[u8], stride: usize, start: usize, out: &mut Vec<f64>) {
+        let Bits { big_endian, signed, bit_offset, bit_count } = *self;
+        let mask: u128 = (1u128 << bit_count) - 1;
+        out.extend(fields::<W>(records, stride, start).map(|b| {
+            let raw = if big_endian {
+                b.iter().fold(0u128, |acc, &x| (acc << 8) | x as u128)
+            } else {
+                b.iter().rev().fold(0u128, |acc, &x| (acc << 8) | x as u128)
+            };
+            let v = ((raw >> bit_offset) & mask) as u64;
+            if signed && bit_count < 64 && (v >> (bit_count - 1)) & 1 == 1 {
+                (v as i64 - (1i64 << bit_count)) as f64
+            } else if signed {
+                v as i64 as f64
+            } else {
+                v as f64
+            }
+        }));
     }
 }
 
@@ -521,6 +658,15 @@ impl GroupData {
             decode(records, stride, spec, first, column);
         }
         self.records += n;
+    }
+
+    /// Decode the first `count` records of a transposed block of `rows` records.
+    fn decode_transposed(&mut self, bytes: &[u8], rows: usize, count: usize) {
+        let first = self.records;
+        for (spec, column) in self.specs.iter().zip(self.columns.iter_mut()) {
+            decode_transposed(bytes, rows, count, spec, first, column);
+        }
+        self.records += count as u64;
     }
 
     fn flush(&mut self) {
@@ -602,19 +748,26 @@ pub fn read_records<S: Source>(
         }
         let at = |walk: &Stream, e: String| format!("{describe} (at byte {} of the records of {dg_describe}): {e}", walk.stream_offset);
         match block.zipped {
-            Some(_) => {
-                let bytes = inflate(reader, block, &mut inflating)?;
-                walk.feed(bytes).map_err(|e| at(&walk, e))?;
+            Some((_, transposed)) => {
+                let bytes = inflate(reader, block, &mut inflating.zipped, &mut inflating.inflated)?;
+                match transposed {
+                    Some(columns) if walk.takes_transposed(columns as usize) => walk.feed_transposed(bytes, columns as usize).map_err(|e| at(&walk, e))?,
+                    Some(columns) => {
+                        untranspose_into(bytes, columns as usize, &mut inflating.records);
+                        walk.feed(&inflating.records).map_err(|e| at(&walk, e))?;
+                    }
+                    None => walk.feed(bytes).map_err(|e| at(&walk, e))?,
+                }
             }
             None => {
                 let mut offset = 0u64;
                 let piece = PIECE_BYTES.max(walk.groups[0].record_bytes as u64);
-                let mut buf = Vec::new();
+                let buf = &mut inflating.records;
                 while offset < block.data_len && !walk.done {
                     let n = piece.min(block.data_len - offset);
                     buf.resize(n as usize, 0);
-                    reader.read_exact_at(block.data_offset + offset, &mut buf, &describe)?;
-                    walk.feed(&buf).map_err(|e| at(&walk, e))?;
+                    reader.read_exact_at(block.data_offset + offset, buf, &describe)?;
+                    walk.feed(buf).map_err(|e| at(&walk, e))?;
                     offset += n;
                 }
                 if walk.done {
@@ -724,6 +877,29 @@ impl Stream<'_> {
         }
     }
 
+    /// Whether a block transposed over `columns` bytes can be decoded as it is: records of one
+    /// group, no record IDs, `columns` bytes each, the block starting with a record.
+    fn takes_transposed(&self, columns: usize) -> bool {
+        self.id_bytes == 0 && self.carry.is_empty() && !self.done && columns == self.groups[0].record_bytes
+    }
+
+    /// A transposed block that [`Stream::takes_transposed`]: its whole records are decoded from
+    /// their byte columns (not put back in order first), the bytes after them fed as they are.
+    fn feed_transposed(&mut self, bytes: &[u8], columns: usize) -> Result<(), String> {
+        let rows = bytes.len() / columns;
+        let g = &mut self.groups[0];
+        let count = (rows as u64).min(g.cycle_count.saturating_sub(g.records)) as usize;
+        g.decode_transposed(bytes, rows, count);
+        let used = count * columns;
+        self.stream_offset += used as u64;
+        if g.records >= g.cycle_count {
+            self.done = true;
+            self.report.trailing_bytes += (bytes.len() - used) as u64;
+            return Ok(());
+        }
+        self.feed(&bytes[rows * columns..])
+    }
+
     /// The next piece of the stream.
     fn feed(&mut self, piece: &[u8]) -> Result<(), String> {
         let mut at = 0usize;
@@ -819,6 +995,67 @@ mod tests {
         transposed.extend_from_slice(&original[12..]);
         assert_eq!(untranspose(&transposed, 4), original);
         assert_eq!(untranspose(&original[..3], 4), &original[..3]);
+    }
+
+    #[test]
+    fn decodes_transposed_blocks_as_their_records() {
+        // Records of 23 bytes: values of every width at odd offsets, an invalidation byte last.
+        let stride = 23;
+        let rows = 37; // four tiles of eight records and five over
+        let records: Vec<u8> = (0..rows * stride).map(|i| (i * 7 + i / 5) as u8).collect();
+        let mut transposed = Vec::new();
+        for c in 0..stride {
+            transposed.extend((0..rows).map(|r| records[r * stride + c]));
+        }
+        transposed.extend_from_slice(&[1, 2, 3]); // bytes after the whole records
+        let bits = |bit_offset: u32, bit_count: u32| Layout::Bits {
+            big_endian: bit_offset % 2 == 1,
+            signed: bit_count % 2 == 0,
+            bit_offset,
+            bit_count,
+            bytes: (bit_offset + bit_count).div_ceil(8) as usize,
+        };
+        let layouts = [
+            Layout::U8,
+            Layout::I8,
+            Layout::U16(true),
+            Layout::I16(false),
+            Layout::F16(false),
+            Layout::U32(false),
+            Layout::I32(true),
+            Layout::F32(true),
+            Layout::U64(true),
+            Layout::I64(false),
+            Layout::F64(false),
+            Layout::F64(true),
+            Layout::Index,
+            bits(3, 5),
+            bits(1, 20),
+            bits(5, 50),
+            bits(0, 64),
+            bits(7, 64),
+        ];
+        for layout in layouts {
+            for start in [0, 1, 5, 13, 22 - layout.bytes()] {
+                let spec = ColumnSpec { start, layout, invalidation: Some((22, 0b100)) };
+                for count in [0, 1, 8, 30, rows] {
+                    let mut want = vec![f64::INFINITY];
+                    decode(&records[..count * stride], stride, &spec, 4, &mut want);
+                    let mut got = vec![f64::INFINITY];
+                    decode_transposed(&transposed, rows, count, &spec, 4, &mut got);
+                    assert_eq!(format!("{got:?}"), format!("{want:?}"), "{layout:?} at byte {start}, {count} records");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn transposes_8_by_8_bytes() {
+        let mut words: [u64; 8] = std::array::from_fn(|k| u64::from_le_bytes(std::array::from_fn(|j| (k * 8 + j) as u8)));
+        transpose_8x8(&mut words);
+        for (j, word) in words.iter().enumerate() {
+            assert_eq!(word.to_le_bytes(), std::array::from_fn(|k| (k * 8 + j) as u8));
+        }
     }
 
     #[test]
