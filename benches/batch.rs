@@ -16,7 +16,10 @@ fn time(repeats: usize, mut make: impl FnMut() -> Command) -> f64 {
     let mut walls: Vec<f64> = (0..repeats)
         .map(|_| {
             let start = Instant::now();
-            let status = make().stdout(std::process::Stdio::null()).status().expect("runs");
+            let status = make()
+                .stdout(std::process::Stdio::null())
+                .status()
+                .expect("runs");
             assert!(status.success(), "the command failed");
             start.elapsed().as_secs_f64()
         })
@@ -26,15 +29,29 @@ fn time(repeats: usize, mut make: impl FnMut() -> Command) -> f64 {
 }
 
 fn main() {
-    let repeats: usize = std::env::var("BENCH_REPEATS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let repeats: usize = std::env::var("BENCH_REPEATS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3);
     let dir = tempfile::tempdir().unwrap();
     let exe = env!("CARGO_BIN_EXE_brakeval");
 
     // One stop per log: compare pairs logs of one stop each.
     let long = |source_bench: bool, name: &str| {
         let p = Profile::new(50.0, 599.0 - 5.0, 6.0);
-        let base = LogSpec { duration_s: 600.0, noise_mps: 0.01, ..LogSpec::road(vec![p], 1000.0) };
-        let spec = if source_bench { LogSpec { source: brakeval::run::Source::Bench, ..base } } else { base };
+        let base = LogSpec {
+            duration_s: 600.0,
+            noise_mps: 0.01,
+            ..LogSpec::road(vec![p], 1000.0)
+        };
+        let spec = if source_bench {
+            LogSpec {
+                source: brakeval::run::Source::Bench,
+                ..base
+            }
+        } else {
+            base
+        };
         let mut run = spec.run();
         run.meta.condition = Some("long".into());
         let path = dir.path().join(name);
@@ -51,14 +68,27 @@ fn main() {
     let report_dir = dir.path().join("report");
     let report = time(repeats, || {
         let mut c = Command::new(exe);
-        c.args(["compare", bench.to_str().unwrap(), road.to_str().unwrap(), "-o", report_dir.to_str().unwrap()]);
+        c.args([
+            "compare",
+            bench.to_str().unwrap(),
+            road.to_str().unwrap(),
+            "-o",
+            report_dir.to_str().unwrap(),
+        ]);
         c
     });
 
     let mut logged_s = 0.0;
     let logs: Vec<String> = (0..100)
         .map(|i| {
-            let spec = LogSpec { noise_mps: 0.01, seed: i, ..LogSpec::road(vec![Profile::new(50.0 + (i % 5) as f64 * 5.0, 1.0, 6.0)], 1000.0) };
+            let spec = LogSpec {
+                noise_mps: 0.01,
+                seed: i,
+                ..LogSpec::road(
+                    vec![Profile::new(50.0 + (i % 5) as f64 * 5.0, 1.0, 6.0)],
+                    1000.0,
+                )
+            };
             let run = spec.run();
             logged_s += run.time_s.last().unwrap() - run.time_s[0];
             let path = dir.path().join(format!("log{i:03}.mcap"));
@@ -85,10 +115,27 @@ fn main() {
     let pair_logs = |bench: bool| -> Vec<String> {
         (0..40)
             .map(|i| {
-                let p = Profile::new(50.0 + (i % 5) as f64 * 5.0, 1.0, if bench { 6.2 } else { 6.0 });
-                let base = LogSpec { noise_mps: 0.01, seed: 1000 + i, ..LogSpec::road(vec![p], 1000.0) };
-                let spec = if bench { LogSpec { source: brakeval::run::Source::Bench, ..base } } else { base };
-                let path = dir.path().join(format!("{}{i:02}.mcap", if bench { "b" } else { "r" }));
+                let p = Profile::new(
+                    50.0 + (i % 5) as f64 * 5.0,
+                    1.0,
+                    if bench { 6.2 } else { 6.0 },
+                );
+                let base = LogSpec {
+                    noise_mps: 0.01,
+                    seed: 1000 + i,
+                    ..LogSpec::road(vec![p], 1000.0)
+                };
+                let spec = if bench {
+                    LogSpec {
+                        source: brakeval::run::Source::Bench,
+                        ..base
+                    }
+                } else {
+                    base
+                };
+                let path = dir
+                    .path()
+                    .join(format!("{}{i:02}.mcap", if bench { "b" } else { "r" }));
                 brakeval::write::mcap::write(&spec.run(), &path, Default::default()).unwrap();
                 path.display().to_string()
             })
@@ -101,7 +148,13 @@ fn main() {
         let threads = threads.map(str::to_string);
         move || {
             let mut c = Command::new(exe);
-            c.arg("compare").arg("--bench").args(&b).arg("--road").args(&r).arg("--conditions").args(&n);
+            c.arg("compare")
+                .arg("--bench")
+                .args(&b)
+                .arg("--road")
+                .args(&r)
+                .arg("--conditions")
+                .args(&n);
             if let Some(t) = &threads {
                 c.env("RAYON_NUM_THREADS", t).env("POLARS_MAX_THREADS", t);
             }
@@ -110,13 +163,18 @@ fn main() {
     };
     let pairs_one = time(repeats, pairs(Some("1")));
     let pairs_all = time(repeats, pairs(None));
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
     println!("brakeval compare and batch benchmark ({cores} cores), median of {repeats} runs\n");
     println!("| job | wall s |");
     println!("|---|---:|");
     println!("| compare, two 10-minute 1 kHz MCAP logs | {compare:.3} |");
     println!("| the same, writing the report directory (-o DIR: 6 plots, report.md, index.html) | {report:.3} |");
-    println!("| metrics, 100 logs ({:.1} s of 1 kHz data each on average), 1 thread | {one:.3} |", logged_s / 100.0);
+    println!(
+        "| metrics, 100 logs ({:.1} s of 1 kHz data each on average), 1 thread | {one:.3} |",
+        logged_s / 100.0
+    );
     println!("| metrics, 100 logs, all cores | {all:.3} |");
     println!("| compare, 40 pairs in one call, 1 thread | {pairs_one:.3} |");
     println!("| compare, 40 pairs in one call, all cores | {pairs_all:.3} |");

@@ -20,7 +20,10 @@ use brakeval::write::sink::CountingSink;
 
 /// CPU time of the calling thread, s.
 fn thread_cpu_s() -> f64 {
-    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: t is a live local for clock_gettime to fill in.
     unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
     t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
@@ -31,7 +34,10 @@ fn thread_cpu_s() -> f64 {
 fn run_measured(binary: &str, args: &[&str]) -> (f64, f64, f64, i32) {
     use std::os::unix::process::CommandExt;
     let mut command = std::process::Command::new(binary);
-    command.args(args).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null());
+    command
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null());
     // SAFETY: the closure does nothing between fork and exec; having one makes std fork.
     unsafe { command.pre_exec(|| Ok(())) };
     let start = Instant::now();
@@ -46,12 +52,17 @@ fn run_measured(binary: &str, args: &[&str]) -> (f64, f64, f64, i32) {
     let wall = start.elapsed().as_secs_f64();
     let tv = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
     let cpu = tv(usage.ru_utime) + tv(usage.ru_stime);
-    let status = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { -1 };
+    let status = if libc::WIFEXITED(status) {
+        libc::WEXITSTATUS(status)
+    } else {
+        -1
+    };
     (wall, cpu, usage.ru_maxrss as f64 / 1024.0, status)
 }
 
 fn main() {
-    let path = std::env::var("BRAKEVAL_UDDS").unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/src/sim/udds.tsv").to_string());
+    let path = std::env::var("BRAKEVAL_UDDS")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/src/sim/udds.tsv").to_string());
     let Ok(text) = std::fs::read_to_string(&path) else {
         println!("no UDDS schedule at {path}: set BRAKEVAL_UDDS to the EPA's uddscol.txt");
         return;
@@ -60,22 +71,40 @@ fn main() {
     let ftp75 = cycle::ftp75(&udds).expect("FTP-75 from the UDDS");
     let params = SimParams::default();
     let run = |rig: Rig| {
-        let sc = Scenario { rig, cycle: Some(ftp75.clone()), rate_hz: 100.0, ..Scenario::default() };
+        let sc = Scenario {
+            rig,
+            cycle: Some(ftp75.clone()),
+            rate_hz: 100.0,
+            ..Scenario::default()
+        };
         let start = Instant::now();
         let outcome = simulate(&params, &sc).expect("simulates");
         (outcome, start.elapsed().as_secs_f64())
     };
     let (road, road_wall) = run(Rig::Road);
-    println!("FTP-75 ({:.0} s, {:.2} km), 100 Hz log, 1 ms steps", ftp75.duration_s(), ftp75.distance_m() / 1e3);
+    println!(
+        "FTP-75 ({:.0} s, {:.2} km), 100 Hz log, 1 ms steps",
+        ftp75.duration_s(),
+        ftp75.distance_m() / 1e3
+    );
     println!();
-    println!("| run | wall s | real-time × | torque error, first 50 s | torque error, whole cycle |");
+    println!(
+        "| run | wall s | real-time × | torque error, first 50 s | torque error, whole cycle |"
+    );
     println!("|---|---:|---:|---:|---:|");
-    println!("| road | {road_wall:.2} | {:.0} | — | — |", road.simulated_s / road_wall);
+    println!(
+        "| road | {road_wall:.2} | {:.0} | — | — |",
+        road.simulated_s / road_wall
+    );
     for mode in [InertiaMode::Mech, InertiaMode::Em, InertiaMode::Coupled] {
         let (bench, wall) = run(Rig::Bench(mode));
         let first = torque_error_pct(&road.run, &bench.run, 0.0, 50.0).unwrap_or(f64::NAN);
         let whole = torque_error_pct(&road.run, &bench.run, 0.0, ftp75.end_s()).unwrap_or(f64::NAN);
-        println!("| bench {} | {wall:.2} | {:.0} | {first:.2} % | {whole:.2} % |", mode.name(), bench.simulated_s / wall);
+        println!(
+            "| bench {} | {wall:.2} | {:.0} | {first:.2} % | {whole:.2} % |",
+            mode.name(),
+            bench.simulated_s / wall
+        );
         for w in bench.warnings {
             println!("  warning: {w}");
         }
@@ -83,15 +112,24 @@ fn main() {
     println!();
     println!("torque error = mean |T_bench − T_road| / mean |T_road|, T the net wheel torque (driving minus braking, all wheels)");
 
-    let formats = std::env::var("BENCH_WRITE_FORMATS").unwrap_or_else(|_| "json,cdr,protobuf,csv,mf4".into());
+    let formats =
+        std::env::var("BENCH_WRITE_FORMATS").unwrap_or_else(|_| "json,cdr,protobuf,csv,mf4".into());
     if formats == "none" {
         return;
     }
     // The simulation alone: the em bench through FTP-75 at 1 kHz, its rows counted, not kept.
-    let sc = Scenario { rig: Rig::Bench(InertiaMode::Em), cycle: Some(ftp75.clone()), rate_hz: 1000.0, ..Scenario::default() };
+    let sc = Scenario {
+        rig: Rig::Bench(InertiaMode::Em),
+        cycle: Some(ftp75.clone()),
+        rate_hz: 1000.0,
+        ..Scenario::default()
+    };
     let (start, cpu_start) = (Instant::now(), thread_cpu_s());
     let mut counter = CountingSink::default();
-    let finished = prepare(&params, &sc).expect("a valid scenario").run(&mut counter).expect("counting cannot fail");
+    let finished = prepare(&params, &sc)
+        .expect("a valid scenario")
+        .run(&mut counter)
+        .expect("counting cannot fail");
     let (sim_wall, sim_cpu) = (start.elapsed().as_secs_f64(), thread_cpu_s() - cpu_start);
     println!();
     println!(
@@ -113,15 +151,29 @@ fn main() {
         };
         let out = dir.path().join(format!("ftp75_em.{ext}"));
         let out_str = out.to_str().expect("a UTF-8 path").to_string();
-        let mut args = vec!["simulate", "--rig", "bench", "--inertia", "em", "--cycle", "ftp75", "--rate", "1000"];
+        let mut args = vec![
+            "simulate",
+            "--rig",
+            "bench",
+            "--inertia",
+            "em",
+            "--cycle",
+            "ftp75",
+            "--rate",
+            "1000",
+        ];
         if let Some(e) = encoding {
             args.extend(["--encoding", e]);
         }
         args.extend(["-o", out_str.as_str()]);
-        let binaries: Vec<(&str, &str)> = std::iter::once(("this build", new.as_str())).chain(baseline.as_deref().map(|b| ("baseline", b))).collect();
+        let binaries: Vec<(&str, &str)> = std::iter::once(("this build", new.as_str()))
+            .chain(baseline.as_deref().map(|b| ("baseline", b)))
+            .collect();
         for (label, binary) in binaries {
             let (wall, cpu, peak, status) = run_measured(binary, &args);
-            let size = std::fs::metadata(&out).map(|m| m.len() as f64 / 1e6).unwrap_or(f64::NAN);
+            let size = std::fs::metadata(&out)
+                .map(|m| m.len() as f64 / 1e6)
+                .unwrap_or(f64::NAN);
             let _ = std::fs::remove_file(&out);
             if status != 0 {
                 println!("| {label} | {format} | — | — | — | — | — | exit {status} |");

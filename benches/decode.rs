@@ -21,23 +21,55 @@ use brakeval::write::mcap::{McapOptions, MessageEncoding};
 use common::{LogSpec, Onset, Profile};
 
 fn main() {
-    let seconds: f64 = std::env::var("BENCH_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(60.0);
-    let repeats: usize = std::env::var("BENCH_REPEATS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let seconds: f64 = std::env::var("BENCH_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60.0);
+    let repeats: usize = std::env::var("BENCH_REPEATS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
     let only = std::env::var("BENCH_ENCODING").ok();
     let stops: Vec<Profile> = (0..)
-        .map(|k| Profile::new(50.0 + (k % 5) as f64 * 10.0, 5.0 + 20.0 * k as f64, 4.0 + (k % 4) as f64))
+        .map(|k| {
+            Profile::new(
+                50.0 + (k % 5) as f64 * 10.0,
+                5.0 + 20.0 * k as f64,
+                4.0 + (k % 4) as f64,
+            )
+        })
         .take_while(|p| p.t_standstill() + 3.0 < seconds)
         .collect();
-    let spec = LogSpec { duration_s: seconds, noise_mps: 0.01, onset: Onset::Event, ..LogSpec::road(stops, 1000.0) };
+    let spec = LogSpec {
+        duration_s: seconds,
+        noise_mps: 0.01,
+        onset: Onset::Event,
+        ..LogSpec::road(stops, 1000.0)
+    };
     let run = spec.run();
     println!("brakeval message decoding, one thread: {seconds} s at 1 kHz, the canonical fields of each topic and its time extracted");
-    println!("{:<10} {:>10} {:>12} {:>10} {:>12}", "encoding", "messages", "payload MB", "MB/s", "ns/message");
-    for (encoding, name) in [(MessageEncoding::Json, "json"), (MessageEncoding::Cdr, "cdr"), (MessageEncoding::Protobuf, "protobuf")] {
+    println!(
+        "{:<10} {:>10} {:>12} {:>10} {:>12}",
+        "encoding", "messages", "payload MB", "MB/s", "ns/message"
+    );
+    for (encoding, name) in [
+        (MessageEncoding::Json, "json"),
+        (MessageEncoding::Cdr, "cdr"),
+        (MessageEncoding::Protobuf, "protobuf"),
+    ] {
         if only.as_deref().is_some_and(|only| only != name) {
             continue;
         }
         let mut bytes = std::io::Cursor::new(Vec::new());
-        brakeval::write::mcap::write_to(&run, &mut bytes, McapOptions { encoding, ..Default::default() }).unwrap();
+        brakeval::write::mcap::write_to(
+            &run,
+            &mut bytes,
+            McapOptions {
+                encoding,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let bytes = bytes.into_inner();
         // Each channel's extractor, compiled for the canonical field names of its topic (and the
         // time field) the way ingest compiles them; the messages with their channel.
@@ -48,10 +80,18 @@ fn main() {
             let channel = &message.channel;
             extractors.entry(channel.id).or_insert_with(|| {
                 let s = channel.schema.as_ref().unwrap();
-                let schema = schema::open(&channel.message_encoding, &s.encoding, &s.name, &s.data).unwrap();
+                let schema =
+                    schema::open(&channel.message_encoding, &s.encoding, &s.name, &s.data).unwrap();
                 // A JSON schema takes any path: there, the time is time_s.
-                let times = if encoding == MessageEncoding::Json { vec!["time_s"] } else { vec!["header.stamp", "timestamp"] };
-                let signals = Signal::all().into_iter().filter(|s| default_topic(*s) == channel.topic).map(|s| s.canonical());
+                let times = if encoding == MessageEncoding::Json {
+                    vec!["time_s"]
+                } else {
+                    vec!["header.stamp", "timestamp"]
+                };
+                let signals = Signal::all()
+                    .into_iter()
+                    .filter(|s| default_topic(*s) == channel.topic)
+                    .map(|s| s.canonical());
                 let paths: Vec<FieldPath> = times
                     .into_iter()
                     .map(String::from)

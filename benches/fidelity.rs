@@ -12,16 +12,32 @@ use brakeval::sim::{InertiaMode, Rig, Scenario, SimParams, Surface};
 fn paper(table: &str, surface: Surface) -> [f64; 3] {
     let path = format!("{}/src/analysis/paper/{table}", env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(&path).expect("paper table fixture");
-    let row = text.lines().find(|l| l.starts_with(surface.name())).expect("surface row");
-    let cells: Vec<f64> = row.split(',').skip(1).take(3).map(|c| c.parse().unwrap()).collect();
+    let row = text
+        .lines()
+        .find(|l| l.starts_with(surface.name()))
+        .expect("surface row");
+    let cells: Vec<f64> = row
+        .split(',')
+        .skip(1)
+        .take(3)
+        .map(|c| c.parse().unwrap())
+        .collect();
     [cells[0], cells[1], cells[2]]
 }
 
 fn figures(rig: Rig, surface: Surface) -> [f64; 3] {
-    let sc = Scenario { rig, surface, ..Scenario::default() };
+    let sc = Scenario {
+        rig,
+        surface,
+        ..Scenario::default()
+    };
     let mean = mean_figures(&SimParams::paper_truck(), &sc, surface.name()).expect("simulates");
     let get = |f: &str| mean.values.get(f).copied().flatten().unwrap_or(f64::NAN);
-    [get("braking_time_s"), get("braking_distance_m"), get("mfdd_mps2")]
+    [
+        get("braking_time_s"),
+        get("braking_distance_m"),
+        get("mfdd_mps2"),
+    ]
 }
 
 fn pct(a: f64, b: f64) -> String {
@@ -32,11 +48,17 @@ fn main() {
     println!("| surface | figure | paper road (T3) | sim road | vs T3 | paper bench (T2) | sim bench em | vs T2 | em vs sim road | sim bench coupled | coupled vs sim road |");
     println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for surface in [Surface::High, Surface::Split, Surface::Low] {
-        let (t3, t2) = (paper("table3_road.csv", surface), paper("table2_bench.csv", surface));
+        let (t3, t2) = (
+            paper("table3_road.csv", surface),
+            paper("table2_bench.csv", surface),
+        );
         let road = figures(Rig::Road, surface);
         let em = figures(Rig::Bench(InertiaMode::Em), surface);
         let coupled = figures(Rig::Bench(InertiaMode::Coupled), surface);
-        for (k, name) in ["braking time s", "braking distance m", "MFDD m/s²"].iter().enumerate() {
+        for (k, name) in ["braking time s", "braking distance m", "MFDD m/s²"]
+            .iter()
+            .enumerate()
+        {
             println!(
                 "| {} | {name} | {:.2} | {:.2} | {} | {:.2} | {:.2} | {} | {} | {:.2} | {} |",
                 surface.name(),

@@ -34,15 +34,24 @@ struct Measured {
 #[allow(clippy::zombie_processes)]
 fn measure(cmd: &mut Command) -> Measured {
     let start = Instant::now();
-    let child = cmd.stdout(std::process::Stdio::null()).spawn().expect("spawn");
+    let child = cmd
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
     let pid = child.id() as libc::pid_t;
     let mut status = 0;
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
     // SAFETY: waits for our own child; `usage` is a valid out-pointer.
     let rc = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
     let wall_s = start.elapsed().as_secs_f64();
-    assert!(rc == pid && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "{cmd:?} failed");
-    Measured { wall_s, peak_rss_bytes: usage.ru_maxrss as u64 * 1024 }
+    assert!(
+        rc == pid && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "{cmd:?} failed"
+    );
+    Measured {
+        wall_s,
+        peak_rss_bytes: usage.ru_maxrss as u64 * 1024,
+    }
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -53,11 +62,17 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn best_of(repeats: usize, mut make: impl FnMut() -> Command) -> Measured {
     let runs: Vec<Measured> = (0..repeats).map(|_| measure(&mut make())).collect();
     let peak = runs.iter().map(|m| m.peak_rss_bytes).max().unwrap();
-    Measured { wall_s: median(runs.iter().map(|m| m.wall_s).collect()), peak_rss_bytes: peak }
+    Measured {
+        wall_s: median(runs.iter().map(|m| m.wall_s).collect()),
+        peak_rss_bytes: peak,
+    }
 }
 
 fn python_available() -> bool {
-    Command::new("python3").args(["-c", "import mcap, pandas, numpy"]).output().is_ok_and(|o| o.status.success())
+    Command::new("python3")
+        .args(["-c", "import mcap, pandas, numpy"])
+        .output()
+        .is_ok_and(|o| o.status.success())
 }
 
 fn main() {
@@ -67,21 +82,47 @@ fn main() {
     if let Ok(dir) = std::env::var("BRAKEVAL_BENCH_DIR") {
         return measure_phase(Path::new(&dir));
     }
-    let minutes: f64 = std::env::var("BENCH_MINUTES").ok().and_then(|s| s.parse().ok()).unwrap_or(10.0);
-    let repeats: usize = std::env::var("BENCH_REPEATS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let minutes: f64 = std::env::var("BENCH_MINUTES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10.0);
+    let repeats: usize = std::env::var("BENCH_REPEATS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
     let duration_s = minutes * 60.0;
     let stops: Vec<Profile> = (0..)
-        .map(|k| Profile::new(50.0 + (k % 5) as f64 * 10.0, 5.0 + 20.0 * k as f64, 4.0 + (k % 4) as f64))
+        .map(|k| {
+            Profile::new(
+                50.0 + (k % 5) as f64 * 10.0,
+                5.0 + 20.0 * k as f64,
+                4.0 + (k % 4) as f64,
+            )
+        })
         .take_while(|p| p.t_standstill() + 3.0 < duration_s)
         .collect();
-    let spec = LogSpec { duration_s, noise_mps: 0.01, onset: Onset::Event, ..LogSpec::road(stops.clone(), 1000.0) };
+    let spec = LogSpec {
+        duration_s,
+        noise_mps: 0.01,
+        onset: Onset::Event,
+        ..LogSpec::road(stops.clone(), 1000.0)
+    };
     let mut run = spec.run();
     let n = run.len();
     // Two more channels a real log has, so the columns are not all speeds.
     let accel: Vec<f64> = (0..n).map(|i| -(run.time_s[i] * 0.7).sin() * 3.0).collect();
     run.signals.insert(Signal::AccelX, accel);
-    run.signals.insert(Signal::YawRate, (0..n).map(|i| 0.01 * (run.time_s[i] * 0.3).cos()).collect());
-    run.signals.insert(Signal::PedalForce, run.signals[&Signal::BrakeTrigger].iter().map(|b| b * 350.0).collect());
+    run.signals.insert(
+        Signal::YawRate,
+        (0..n).map(|i| 0.01 * (run.time_s[i] * 0.3).cos()).collect(),
+    );
+    run.signals.insert(
+        Signal::PedalForce,
+        run.signals[&Signal::BrakeTrigger]
+            .iter()
+            .map(|b| b * 350.0)
+            .collect(),
+    );
     assert_eq!(run.meta.source, Some(Source::Road));
 
     // BENCH_OUT keeps the generated logs in that directory, to rerun either side by hand.
@@ -100,14 +141,26 @@ fn main() {
     let mcap_bytes = std::fs::metadata(&mcap).unwrap().len();
     let message_bytes_of = |path: &Path| {
         let len = std::fs::metadata(path).unwrap().len();
-        brakeval::ingest::mcap::message_bytes(std::fs::File::open(path).unwrap(), len, "bench.mcap").unwrap()
+        brakeval::ingest::mcap::message_bytes(std::fs::File::open(path).unwrap(), len, "bench.mcap")
+            .unwrap()
     };
     let message_bytes = message_bytes_of(&mcap);
     // The same run with ROS 2 CDR and with protobuf messages.
     let mut encoded_bytes = Vec::new();
-    for (encoding, name) in [(MessageEncoding::Cdr, "bench_cdr.mcap"), (MessageEncoding::Protobuf, "bench_protobuf.mcap")] {
+    for (encoding, name) in [
+        (MessageEncoding::Cdr, "bench_cdr.mcap"),
+        (MessageEncoding::Protobuf, "bench_protobuf.mcap"),
+    ] {
         let path = dir_path.join(name);
-        brakeval::write::mcap::write(&run, &path, McapOptions { encoding, ..Default::default() }).unwrap();
+        brakeval::write::mcap::write(
+            &run,
+            &path,
+            McapOptions {
+                encoding,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         encoded_bytes.push(message_bytes_of(&path));
     }
     let columns = run.signals.len() + 1;
@@ -132,7 +185,8 @@ fn measure_phase(dir: &Path) {
     let info = std::fs::read_to_string(dir.join("info")).unwrap();
     let f: Vec<f64> = info.lines().map(|l| l.parse().unwrap()).collect();
     let (minutes, n, columns, stop_count) = (f[0], f[1] as usize, f[2] as usize, f[3] as usize);
-    let (csv_bytes, mcap_bytes, message_bytes, decoded_bytes) = (f[4] as u64, f[5] as u64, f[6] as u64, f[7] as u64);
+    let (csv_bytes, mcap_bytes, message_bytes, decoded_bytes) =
+        (f[4] as u64, f[5] as u64, f[6] as u64, f[7] as u64);
     let repeats = f[8] as usize;
     let (cdr_bytes, protobuf_bytes) = (f[9] as u64, f[10] as u64);
     let csv = dir.join("bench.csv");
@@ -150,7 +204,10 @@ fn measure_phase(dir: &Path) {
     println!("median of {repeats} runs, each a separate process (`brakeval metrics FILE --format json`)\n");
 
     let brakeval = metrics_command;
-    println!("{:<34} {:>9} {:>10} {:>11} {:>12}", "job", "wall s", "MB/s", "peak MiB", "peak/decoded");
+    println!(
+        "{:<34} {:>9} {:>10} {:>11} {:>12}",
+        "job", "wall s", "MB/s", "peak MiB", "peak/decoded"
+    );
     let row = |name: &str, m: &Measured, bytes: u64| {
         println!(
             "{:<34} {:>9.3} {:>10.1} {:>11.1} {:>12.2}",
@@ -171,8 +228,16 @@ fn measure_phase(dir: &Path) {
     row("brakeval MCAP json, all cores", &mcap_all, message_bytes);
     for (name, bytes) in [("cdr", cdr_bytes), ("protobuf", protobuf_bytes)] {
         let file = dir.join(format!("bench_{name}.mcap"));
-        row(&format!("brakeval MCAP {name}, 1 thread"), &best_of(repeats, brakeval(&file, Some("1"))), bytes);
-        row(&format!("brakeval MCAP {name}, all cores"), &best_of(repeats, brakeval(&file, None)), bytes);
+        row(
+            &format!("brakeval MCAP {name}, 1 thread"),
+            &best_of(repeats, brakeval(&file, Some("1"))),
+            bytes,
+        );
+        row(
+            &format!("brakeval MCAP {name}, all cores"),
+            &best_of(repeats, brakeval(&file, None)),
+            bytes,
+        );
     }
 
     let mdf4 = mdf4_rows(dir, repeats, &csv_one, csv_bytes, &row);
@@ -242,7 +307,14 @@ fn mdf4_rows(
     let mut files = vec![("MDF4 DT".to_string(), plain.clone())];
     if asammdf_available() {
         let deflated = dir.join("bench_dz.mf4");
-        let status = Command::new("python3").args([ASAMMDF_SCRIPT, "--deflate", plain.to_str().unwrap(), deflated.to_str().unwrap()]).status();
+        let status = Command::new("python3")
+            .args([
+                ASAMMDF_SCRIPT,
+                "--deflate",
+                plain.to_str().unwrap(),
+                deflated.to_str().unwrap(),
+            ])
+            .status();
         if status.is_ok_and(|s| s.success()) {
             files.push(("MDF4 DZ, asammdf".to_string(), deflated));
         }
@@ -252,10 +324,17 @@ fn mdf4_rows(
         let bytes = std::fs::metadata(&path).unwrap().len();
         let one = best_of(repeats, metrics_command(&path, Some("1")));
         row(&format!("brakeval {name}, 1 thread"), &one, bytes);
-        row(&format!("brakeval {name}, all cores"), &best_of(repeats, metrics_command(&path, None)), bytes);
+        row(
+            &format!("brakeval {name}, all cores"),
+            &best_of(repeats, metrics_command(&path, None)),
+            bytes,
+        );
         if out.files.is_empty() {
             let per_byte = |m: &Measured, b: u64| b as f64 / m.wall_s;
-            println!("  MDF4 (DT) per byte against CSV, 1 thread: {:.2}×", per_byte(&one, bytes) / per_byte(csv_one, csv_bytes));
+            println!(
+                "  MDF4 (DT) per byte against CSV, 1 thread: {:.2}×",
+                per_byte(&one, bytes) / per_byte(csv_one, csv_bytes)
+            );
         }
         let alone = read_alone_s(&path, repeats);
         println!("  {name}: brakeval's reader alone (ingest::read_run, in process): {alone:.3} s, {:.1} MB/s", bytes as f64 / 1e6 / alone);
@@ -268,7 +347,10 @@ const ASAMMDF_SCRIPT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/benches/asamm
 
 fn asammdf_available() -> bool {
     std::env::var("BENCH_PYTHON").as_deref() != Ok("0")
-        && Command::new("python3").args(["-c", "import asammdf"]).output().is_ok_and(|o| o.status.success())
+        && Command::new("python3")
+            .args(["-c", "import asammdf"])
+            .output()
+            .is_ok_and(|o| o.status.success())
 }
 
 impl Mdf4Runs {
@@ -284,9 +366,17 @@ impl Mdf4Runs {
             let mut seconds = Vec::new();
             let mut shape = String::new();
             for _ in 0..repeats.min(3) {
-                let out = Command::new("python3").args([ASAMMDF_SCRIPT, path.to_str().unwrap()]).output().expect("python3 runs");
-                assert!(out.status.success(), "asammdf failed: {}", String::from_utf8_lossy(&out.stderr));
-                let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON line");
+                let out = Command::new("python3")
+                    .args([ASAMMDF_SCRIPT, path.to_str().unwrap()])
+                    .output()
+                    .expect("python3 runs");
+                assert!(
+                    out.status.success(),
+                    "asammdf failed: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+                let doc: serde_json::Value =
+                    serde_json::from_slice(&out.stdout).expect("one JSON line");
                 seconds.push(doc["seconds"].as_f64().unwrap());
                 shape = format!("{} rows × {} columns", doc["rows"], doc["columns"]);
             }
@@ -320,8 +410,14 @@ fn metrics_command(file: &Path, threads: Option<&str>) -> impl FnMut() -> Comman
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into());
-    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
     format!("{cpu}, {cores} cores")
 }

@@ -10,26 +10,42 @@ use brakeval::sim::{simulate, InertiaMode, Rig, Scenario, SimParams, Surface};
 
 /// CPU time of the calling thread, s.
 fn thread_cpu_s() -> f64 {
-    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: t is a live local for clock_gettime to fill in.
     unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
     t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }
 
 fn main() {
-    let repeats: usize = std::env::var("BENCH_REPEATS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
+    let repeats: usize = std::env::var("BENCH_REPEATS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
     let params = SimParams::default();
     println!("brakeval simulator speed, 1 kHz output, median of {repeats} runs\n");
     println!(
         "{:<16} {:>8} {:>12} {:>9} {:>8} {:>8} {:>12} {:>11}",
         "run", "surface", "simulated s", "wall ms", "cpu ms", "steps", "real-time ×", "cpu-time ×"
     );
-    for rig in [Rig::Road, Rig::Bench(InertiaMode::Mech), Rig::Bench(InertiaMode::Em), Rig::Bench(InertiaMode::Coupled), Rig::Quarter { equivalent_mu: 0.5 }] {
+    for rig in [
+        Rig::Road,
+        Rig::Bench(InertiaMode::Mech),
+        Rig::Bench(InertiaMode::Em),
+        Rig::Bench(InertiaMode::Coupled),
+        Rig::Quarter { equivalent_mu: 0.5 },
+    ] {
         for surface in [Surface::High, Surface::Split, Surface::Low] {
             if matches!(rig, Rig::Quarter { .. }) && surface != Surface::High {
                 continue;
             }
-            let sc = Scenario { rig, surface, ..Scenario::default() };
+            let sc = Scenario {
+                rig,
+                surface,
+                ..Scenario::default()
+            };
             let mut walls = Vec::new();
             let mut cpus = Vec::new();
             let mut outcome = None;

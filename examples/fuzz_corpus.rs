@@ -22,15 +22,26 @@ const MESSAGES_PER_CHANNEL: usize = 3;
 const PATHS_PER_SEED: usize = 12;
 
 fn main() {
-    let out = PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "fuzz/corpus".into()));
+    let out = PathBuf::from(
+        std::env::args()
+            .nth(1)
+            .unwrap_or_else(|| "fuzz/corpus".into()),
+    );
     let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
-    let mut corpus = Corpus { out, written: Default::default() };
+    let mut corpus = Corpus {
+        out,
+        written: Default::default(),
+    };
 
     let mut files = Vec::new();
     walk(&fixtures, &mut files);
     files.sort();
     for path in &files {
-        let name = path.strip_prefix(&fixtures).unwrap().to_string_lossy().replace('/', "_");
+        let name = path
+            .strip_prefix(&fixtures)
+            .unwrap()
+            .to_string_lossy()
+            .replace('/', "_");
         // Regression inputs are passed to the fuzzer as a corpus of their own.
         if name.starts_with("fuzz_") {
             continue;
@@ -53,13 +64,33 @@ fn main() {
     // Logs brakeval writes itself: every message encoding and chunk compression, and a CSV.
     let params = SimParams::default();
     for (rig_name, rig) in [("road", Rig::Road), ("bench", Rig::Bench(InertiaMode::Em))] {
-        let scenario = Scenario { rig, v0_kmh: 20.0, rate_hz: 20.0, ..Scenario::default() };
-        let run = sim::simulate(&params, &scenario).expect("a simulated stop").run;
-        for (encoding_name, encoding) in [("json", MessageEncoding::Json), ("cdr", MessageEncoding::Cdr), ("protobuf", MessageEncoding::Protobuf)] {
-            for (compression_name, compression) in [("zstd", ChunkCompression::Zstd), ("lz4", ChunkCompression::Lz4), ("none", ChunkCompression::None)] {
+        let scenario = Scenario {
+            rig,
+            v0_kmh: 20.0,
+            rate_hz: 20.0,
+            ..Scenario::default()
+        };
+        let run = sim::simulate(&params, &scenario)
+            .expect("a simulated stop")
+            .run;
+        for (encoding_name, encoding) in [
+            ("json", MessageEncoding::Json),
+            ("cdr", MessageEncoding::Cdr),
+            ("protobuf", MessageEncoding::Protobuf),
+        ] {
+            for (compression_name, compression) in [
+                ("zstd", ChunkCompression::Zstd),
+                ("lz4", ChunkCompression::Lz4),
+                ("none", ChunkCompression::None),
+            ] {
                 let mut bytes = Cursor::new(Vec::new());
-                let options = McapOptions { compression, encoding, chunk_size: 16 << 10 };
-                brakeval::write::mcap::write_to(&run, &mut bytes, options).expect("writing a simulated log");
+                let options = McapOptions {
+                    compression,
+                    encoding,
+                    chunk_size: 16 << 10,
+                };
+                brakeval::write::mcap::write_to(&run, &mut bytes, options)
+                    .expect("writing a simulated log");
                 let name = format!("sim_{rig_name}_{encoding_name}_{compression_name}.mcap");
                 corpus.write("mcap_ingest", &name, bytes.get_ref());
                 corpus.write("mcap_inspect", &name, bytes.get_ref());
@@ -105,7 +136,8 @@ impl Corpus {
     fn write(&mut self, target: &'static str, name: &str, bytes: &[u8]) {
         let dir = self.out.join(target);
         std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
-        std::fs::write(dir.join(name), bytes).unwrap_or_else(|e| panic!("{}: {e}", dir.join(name).display()));
+        std::fs::write(dir.join(name), bytes)
+            .unwrap_or_else(|e| panic!("{}: {e}", dir.join(name).display()));
         *self.written.entry(target).or_default() += 1;
     }
 
@@ -116,21 +148,33 @@ impl Corpus {
         for message in mcap::MessageStream::new(bytes).expect("an MCAP log") {
             let message = message.expect("an MCAP message");
             let channel = &message.channel;
-            let Some(schema) = &channel.schema else { continue };
-            let (target, fixed_target) = match (channel.message_encoding.as_str(), schema.encoding.as_str()) {
-                ("cdr", "ros2msg") => ("ros2_cdr", "ros2_message"),
-                ("protobuf", "protobuf") => ("protobuf", "protobuf_message"),
-                _ => continue,
+            let Some(schema) = &channel.schema else {
+                continue;
             };
+            let (target, fixed_target) =
+                match (channel.message_encoding.as_str(), schema.encoding.as_str()) {
+                    ("cdr", "ros2msg") => ("ros2_cdr", "ros2_message"),
+                    ("protobuf", "protobuf") => ("protobuf", "protobuf_message"),
+                    _ => continue,
+                };
             let n = seen.entry(channel.id).or_default();
             if *n == MESSAGES_PER_CHANNEL {
                 continue;
             }
             *n += 1;
-            let decoder = brakeval::ingest::schema::open(&channel.message_encoding, &schema.encoding, &schema.name, &schema.data)
-                .unwrap_or_else(|e| panic!("{file}: {e}"));
+            let decoder = brakeval::ingest::schema::open(
+                &channel.message_encoding,
+                &schema.encoding,
+                &schema.name,
+                &schema.data,
+            )
+            .unwrap_or_else(|e| panic!("{file}: {e}"));
             let mut leaves = Vec::new();
-            decoder.visit_numeric(&message.data, &mut |path, _, _| leaves.push(path.to_string())).unwrap_or_else(|e| panic!("{file}: {e}"));
+            decoder
+                .visit_numeric(&message.data, &mut |path, _, _| {
+                    leaves.push(path.to_string())
+                })
+                .unwrap_or_else(|e| panic!("{file}: {e}"));
             let step = leaves.len().div_ceil(PATHS_PER_SEED).max(1);
             let paths: Vec<&str> = leaves.iter().step_by(step).map(String::as_str).collect();
 

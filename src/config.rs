@@ -38,20 +38,27 @@ impl std::str::FromStr for WheelChoice {
     fn from_str(text: &str) -> Result<Self, String> {
         match text {
             "mean" => Ok(WheelChoice::Mean),
-            _ => Wheel::parse(text).map(WheelChoice::One).ok_or_else(|| format!("`{text}` is not mean, fl, fr, rl or rr")),
+            _ => Wheel::parse(text)
+                .map(WheelChoice::One)
+                .ok_or_else(|| format!("`{text}` is not mean, fl, fr, rl or rr")),
         }
     }
 }
 
 // As its name, `mean` or `fl`..`rr`, as the JSON and CSV show it.
 impl serde::Serialize for WheelChoice {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
         serializer.serialize_str(self.name())
     }
 }
 
 impl<'de> serde::Deserialize<'de> for WheelChoice {
-    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+    fn deserialize<D: serde::Deserializer<'de>>(
+        deserializer: D,
+    ) -> std::result::Result<Self, D::Error> {
         let text = String::deserialize(deserializer)?;
         text.parse().map_err(serde::de::Error::custom)
     }

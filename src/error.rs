@@ -42,17 +42,32 @@ impl Eq for Error {}
 impl Error {
     /// An error in the input file `subject`: unreadable, malformed or lacking what is needed.
     pub fn input(subject: impl Into<String>, message: impl Into<String>) -> Self {
-        Error { kind: ErrorKind::Input, subject: subject.into(), message: message.into(), cause: None }
+        Error {
+            kind: ErrorKind::Input,
+            subject: subject.into(),
+            message: message.into(),
+            cause: None,
+        }
     }
 
     /// An error in the command line or a configuration file; `subject` names the flag or the file.
     pub fn usage(subject: impl Into<String>, message: impl Into<String>) -> Self {
-        Error { kind: ErrorKind::Usage, subject: subject.into(), message: message.into(), cause: None }
+        Error {
+            kind: ErrorKind::Usage,
+            subject: subject.into(),
+            message: message.into(),
+            cause: None,
+        }
     }
 
     /// An error writing the output `subject`.
     pub fn output(subject: impl Into<String>, message: impl Into<String>) -> Self {
-        Error { kind: ErrorKind::Output, subject: subject.into(), message: message.into(), cause: None }
+        Error {
+            kind: ErrorKind::Output,
+            subject: subject.into(),
+            message: message.into(),
+            cause: None,
+        }
     }
 }
 
@@ -72,7 +87,9 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        self.cause.as_deref().map(|cause| cause as &(dyn std::error::Error + 'static))
+        self.cause
+            .as_deref()
+            .map(|cause| cause as &(dyn std::error::Error + 'static))
     }
 }
 
@@ -89,8 +106,13 @@ mod tests {
         let io = std::fs::read("/nonexistent/brakeval/log.mcap").unwrap_err();
         let e = Error::input("log.mcap", format!("cannot read: {io}")).caused_by(io);
         let source = e.source().expect("a source");
-        assert_eq!(source.downcast_ref::<std::io::Error>().map(|io| io.kind()), Some(std::io::ErrorKind::NotFound));
+        assert_eq!(
+            source.downcast_ref::<std::io::Error>().map(|io| io.kind()),
+            Some(std::io::ErrorKind::NotFound)
+        );
         assert_eq!(e, Error::input("log.mcap", e.message.clone()));
-        assert!(Error::usage("--rate", "must be positive").source().is_none());
+        assert!(Error::usage("--rate", "must be positive")
+            .source()
+            .is_none());
     }
 }

@@ -55,10 +55,10 @@ pub mod tables;
 pub mod units;
 pub mod write;
 
+pub use analysis::compare::compare;
 pub use config::{MetricsConfig, WheelChoice};
 pub use error::{Error, Result};
-pub use analysis::compare::compare;
 pub use evaluate::{evaluate, Evaluated, Options};
+pub use run::{Run, Signal, Source, Wheel};
 #[cfg(feature = "sim")]
 pub use sim::simulate;
-pub use run::{Run, Signal, Source, Wheel};

@@ -3,7 +3,10 @@
 
 /// The first item equal to one before it, with its index: `None` when every item is distinct.
 pub fn first_repeat<T: PartialEq>(items: &[T]) -> Option<(usize, &T)> {
-    items.iter().enumerate().find(|(i, item)| items[..*i].contains(item))
+    items
+        .iter()
+        .enumerate()
+        .find(|(i, item)| items[..*i].contains(item))
 }
 
 #[cfg(test)]

@@ -255,7 +255,10 @@ impl SurfaceMu {
     /// The single k of the surface, or `None` on split-μ (left and right differ).
     pub fn uniform_value(&self) -> Option<f64> {
         let first = self.0[0];
-        self.0.iter().all(|&m| (m - first).abs() < 1e-9).then_some(first)
+        self.0
+            .iter()
+            .all(|&m| (m - first).abs() < 1e-9)
+            .then_some(first)
     }
 }
 

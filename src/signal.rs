@@ -50,7 +50,14 @@ pub fn first_fall_below(time_s: &[f64], values: &[f64], level: f64, from_s: f64)
 /// (those above `level / 2`, and none after the smoothed signal falls below it, so that a
 /// standstill right after the crossing does not bend the line). On a straight segment the refinement is exact, and it averages the noise of every
 /// sample in the window instead of taking the first one to dip below.
-pub fn fall_time(time_s: &[f64], raw: &[f64], smooth: &[f64], level: f64, from_s: f64, fit_s: f64) -> Option<f64> {
+pub fn fall_time(
+    time_s: &[f64],
+    raw: &[f64],
+    smooth: &[f64],
+    level: f64,
+    from_s: f64,
+    fit_s: f64,
+) -> Option<f64> {
     fall_crossing(time_s, raw, smooth, level, from_s, fit_s).map(|c| c.t_s)
 }
 
@@ -66,9 +73,19 @@ pub struct Crossing {
 }
 
 /// [`fall_time`], with the line it was refined by (for its uncertainty).
-pub fn fall_crossing(time_s: &[f64], raw: &[f64], smooth: &[f64], level: f64, from_s: f64, fit_s: f64) -> Option<Crossing> {
+pub fn fall_crossing(
+    time_s: &[f64],
+    raw: &[f64],
+    smooth: &[f64],
+    level: f64,
+    from_s: f64,
+    fit_s: f64,
+) -> Option<Crossing> {
     let t_c = first_fall_below(time_s, smooth, level, from_s)?;
-    let smoothed = Crossing { t_s: t_c, fit: None };
+    let smoothed = Crossing {
+        t_s: t_c,
+        fit: None,
+    };
     if fit_s <= 0.0 {
         return Some(smoothed);
     }
@@ -79,7 +96,9 @@ pub fn fall_crossing(time_s: &[f64], raw: &[f64], smooth: &[f64], level: f64, fr
     // the level would tilt the line.
     let start = time_s.partition_point(|&t| t < t_c);
     let hi = (start..hi).find(|&i| smooth[i] < 0.5 * level).unwrap_or(hi);
-    let points = (lo..hi).filter(|&i| raw[i] >= 0.5 * level).map(|i| (time_s[i] - t_c, raw[i]));
+    let points = (lo..hi)
+        .filter(|&i| raw[i] >= 0.5 * level)
+        .map(|i| (time_s[i] - t_c, raw[i]));
     let Some(line) = LineFit::through(points).filter(|l| l.n >= 3) else {
         return Some(smoothed);
     };
@@ -88,7 +107,17 @@ pub fn fall_crossing(time_s: &[f64], raw: &[f64], smooth: &[f64], level: f64, fr
     }
     let offset = line.t_mean + (level - line.v_mean) / line.slope;
     // A line that crosses before `from_s` says the signal was at the level there already.
-    Some(if offset.abs() < fit_s { Crossing { t_s: (t_c + offset).max(from_s), fit: Some(LineFit { origin_s: t_c, ..line }) } } else { smoothed })
+    Some(if offset.abs() < fit_s {
+        Crossing {
+            t_s: (t_c + offset).max(from_s),
+            fit: Some(LineFit {
+                origin_s: t_c,
+                ..line
+            }),
+        }
+    } else {
+        smoothed
+    })
 }
 
 /// A least-squares straight line through points, and the sums its uncertainty is made of.
@@ -135,8 +164,20 @@ impl LineFit {
             return None;
         }
         let slope = stv / stt;
-        let residual_sigma = if n > 2 { ((svv - slope * stv).max(0.0) / (n - 2) as f64).sqrt() } else { 0.0 };
-        Some(LineFit { origin_s: 0.0, n, t_mean, v_mean, slope, stt, residual_sigma })
+        let residual_sigma = if n > 2 {
+            ((svv - slope * stv).max(0.0) / (n - 2) as f64).sqrt()
+        } else {
+            0.0
+        };
+        Some(LineFit {
+            origin_s: 0.0,
+            n,
+            t_mean,
+            v_mean,
+            slope,
+            stt,
+            residual_sigma,
+        })
     }
 
     /// The line's value at `t` (counted as the points' times were).
@@ -157,7 +198,13 @@ pub fn first_rise_above(time_s: &[f64], values: &[f64], level: f64, from_s: f64)
 
 /// The first time at or after `from_s` where `reached(value)` holds, interpolated to `level`
 /// between the sample before and the sample where it first holds.
-fn first_crossing(time_s: &[f64], values: &[f64], level: f64, from_s: f64, reached: impl Fn(f64) -> bool) -> Option<f64> {
+fn first_crossing(
+    time_s: &[f64],
+    values: &[f64],
+    level: f64,
+    from_s: f64,
+    reached: impl Fn(f64) -> bool,
+) -> Option<f64> {
     let n = time_s.len();
     if n < 2 {
         return None;
@@ -219,7 +266,11 @@ pub fn integral_at(time_s: &[f64], values: &[f64], cumulative: &[f64], t: f64) -
 pub fn moving_average(time_s: &[f64], values: &[f64], half_width_s: f64) -> Vec<f64> {
     let n = values.len();
     let step = median_step(time_s);
-    let half = if step.is_finite() && step > 0.0 { (half_width_s / step).round() as usize } else { 0 };
+    let half = if step.is_finite() && step > 0.0 {
+        (half_width_s / step).round() as usize
+    } else {
+        0
+    };
     if half == 0 || n < 3 {
         return values.to_vec();
     }
@@ -241,12 +292,22 @@ pub fn moving_average(time_s: &[f64], values: &[f64], half_width_s: f64) -> Vec<
 
 /// Least-squares straight line through the samples in `[t_from, t_to]`, evaluated at `t_eval`.
 /// `None` with fewer than two samples in the window.
-pub fn linear_fit_at(time_s: &[f64], values: &[f64], t_from: f64, t_to: f64, t_eval: f64) -> Option<f64> {
-    linear_fit(time_s, values, t_from, t_to).map(|line| line.at(t_eval)).or_else(|| {
-        // All points at one time: their mean.
-        let range = time_s.partition_point(|&x| x < t_from)..time_s.partition_point(|&x| x <= t_to);
-        (range.len() >= 2).then(|| values[range.clone()].iter().sum::<f64>() / range.len() as f64)
-    })
+pub fn linear_fit_at(
+    time_s: &[f64],
+    values: &[f64],
+    t_from: f64,
+    t_to: f64,
+    t_eval: f64,
+) -> Option<f64> {
+    linear_fit(time_s, values, t_from, t_to)
+        .map(|line| line.at(t_eval))
+        .or_else(|| {
+            // All points at one time: their mean.
+            let range =
+                time_s.partition_point(|&x| x < t_from)..time_s.partition_point(|&x| x <= t_to);
+            (range.len() >= 2)
+                .then(|| values[range.clone()].iter().sum::<f64>() / range.len() as f64)
+        })
 }
 
 /// The least-squares line through the samples with `t_from <= t <= t_to` (absolute times);
@@ -306,7 +367,12 @@ fn kernel_window(time_s: &[f64], centre_s: f64, half_width_s: f64) -> std::ops::
 /// positively weighted mean of the true derivative over the window (on evenly spread points the
 /// weights are (1 − u²)², the biweight), so it never overshoots a kink. `None` with fewer than
 /// three points of positive weight.
-pub fn local_line(time_s: &[f64], values: &[f64], centre_s: f64, half_width_s: f64) -> Option<(f64, f64)> {
+pub fn local_line(
+    time_s: &[f64],
+    values: &[f64],
+    centre_s: f64,
+    half_width_s: f64,
+) -> Option<(f64, f64)> {
     let range = kernel_window(time_s, centre_s, half_width_s);
     if range.len() < 3 {
         return None;
@@ -365,7 +431,9 @@ pub fn segments<'a>(
     let first = (t_from, interp(time_s, values, t_from));
     let last = (t_to, interp(time_s, values, t_to));
     let inner = (lo..hi).map(move |i| (time_s[i], values[i]));
-    let points = std::iter::once(first).chain(inner).chain(std::iter::once(last));
+    let points = std::iter::once(first)
+        .chain(inner)
+        .chain(std::iter::once(last));
     points
         .scan(None, |prev: &mut Option<(f64, f64)>, p| {
             let out = prev.map(|(t0, x0)| (p.0 - t0, x0, p.1));
@@ -391,7 +459,8 @@ mod tests {
         let (t, v) = ramp();
         let tc = first_fall_below(&t, &v, 7.0, 0.0).unwrap();
         assert!((tc - 0.75).abs() < 1e-12);
-        let tr = first_rise_above(&t, &v.iter().map(|x| -x).collect::<Vec<_>>(), -7.0, 0.0).unwrap();
+        let tr =
+            first_rise_above(&t, &v.iter().map(|x| -x).collect::<Vec<_>>(), -7.0, 0.0).unwrap();
         assert!((tr - 0.75).abs() < 1e-12);
         assert!(first_fall_below(&t, &v, -1.0, 0.0).is_none());
     }
@@ -443,7 +512,9 @@ mod tests {
 
     #[test]
     fn local_line_is_exact_on_a_line_with_uneven_points() {
-        let t: Vec<f64> = (0..40).map(|i| 0.033 * i as f64 + 0.004 * ((i * 7) % 5) as f64).collect();
+        let t: Vec<f64> = (0..40)
+            .map(|i| 0.033 * i as f64 + 0.004 * ((i * 7) % 5) as f64)
+            .collect();
         let v: Vec<f64> = t.iter().map(|&t| 12.0 - 6.0 * t).collect();
         for c in [0.3, 0.5123, 0.9] {
             let (value, slope) = local_line(&t, &v, c, 0.2).unwrap();
@@ -458,7 +529,16 @@ mod tests {
     fn local_line_slope_never_overshoots_a_kink() {
         // Deceleration steps from 0 to 6 m/s² and back to 0 at standstill.
         let t: Vec<f64> = (0..3000).map(|i| i as f64 * 0.001).collect();
-        let v: Vec<f64> = t.iter().map(|&t| if t < 1.0 { 8.0 } else { (8.0 - 6.0 * (t - 1.0)).max(0.0) }).collect();
+        let v: Vec<f64> = t
+            .iter()
+            .map(|&t| {
+                if t < 1.0 {
+                    8.0
+                } else {
+                    (8.0 - 6.0 * (t - 1.0)).max(0.0)
+                }
+            })
+            .collect();
         for i in (100..2900).step_by(7) {
             let (_, slope) = local_line(&t, &v, t[i], 0.1).unwrap();
             assert!((-6.0 - 1e-9..=1e-9).contains(&slope), "{} s: {slope}", t[i]);

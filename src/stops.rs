@@ -30,8 +30,8 @@ use std::borrow::Cow;
 
 use crate::config::{MetricsConfig, DECEL_EVENT_MIN_S};
 use crate::error::{Error, Result};
-use crate::run::{Run, Signal, Source, Wheel};
 use crate::metrics::sensor::{without_hold, Channel};
+use crate::run::{Run, Signal, Source, Wheel};
 use crate::signal::{fall_time, interp, linear_fit_at, moving_average};
 use crate::units::{kmh_to_mps, mps_to_kmh};
 
@@ -105,8 +105,10 @@ impl<'r> Reference<'r> {
     /// Vehicle speed on the road; on the bench the mean of the drum speeds present (each drum is
     /// its wheel's road), falling back to the vehicle speed channel.
     pub fn of(run: &'r Run, cfg: &MetricsConfig) -> Result<Reference<'r>> {
-        let drums: Vec<(Wheel, &[f64])> =
-            Wheel::ALL.iter().filter_map(|&w| run.get(Signal::DrumSpeed(w)).map(|v| (w, v))).collect();
+        let drums: Vec<(Wheel, &[f64])> = Wheel::ALL
+            .iter()
+            .filter_map(|&w| run.get(Signal::DrumSpeed(w)).map(|v| (w, v)))
+            .collect();
         let mut held = Vec::new();
         let mut as_reported = |signal: Signal, values: &'r [f64]| -> Cow<'r, [f64]> {
             match without_hold(&run.time_s, values) {
@@ -117,25 +119,59 @@ impl<'r> Reference<'r> {
                 None => Cow::Borrowed(values),
             }
         };
-        let (speed_mps, description, channels) = if run.source() == Source::Bench && !drums.is_empty() {
-            let drums: Vec<(Wheel, Cow<[f64]>)> = drums.iter().map(|&(w, v)| (w, as_reported(Signal::DrumSpeed(w), v))).collect();
+        let (speed_mps, description, channels) = if run.source() == Source::Bench
+            && !drums.is_empty()
+        {
+            let drums: Vec<(Wheel, Cow<[f64]>)> = drums
+                .iter()
+                .map(|&(w, v)| (w, as_reported(Signal::DrumSpeed(w), v)))
+                .collect();
             let n = drums.len() as f64;
-            let mean = (0..run.len()).map(|i| drums.iter().map(|(_, v)| v[i]).sum::<f64>() / n).collect();
+            let mean = (0..run.len())
+                .map(|i| drums.iter().map(|(_, v)| v[i]).sum::<f64>() / n)
+                .collect();
             let names: Vec<&str> = drums.iter().map(|(w, _)| w.name()).collect();
             let channels = drums.iter().map(|(w, _)| Signal::DrumSpeed(*w)).collect();
-            (Cow::Owned(mean), format!("mean of drum_speed_{{{}}}_mps", names.join(",")), channels)
+            (
+                Cow::Owned(mean),
+                format!("mean of drum_speed_{{{}}}_mps", names.join(",")),
+                channels,
+            )
         } else if let Some(v) = run.get(Signal::VehicleSpeed) {
-            (as_reported(Signal::VehicleSpeed, v), "vehicle_speed_mps".to_string(), vec![Signal::VehicleSpeed])
+            (
+                as_reported(Signal::VehicleSpeed, v),
+                "vehicle_speed_mps".to_string(),
+                vec![Signal::VehicleSpeed],
+            )
         } else {
             return Err(Error::input(&run.label, "no vehicle_speed_mps to measure a road run against; map the log's speed channel with --map"));
         };
         let smooth_mps = moving_average(&run.time_s, &speed_mps, cfg.smooth_half_width_s);
-        Ok(Reference { speed_mps, smooth_mps, description, channels, held })
+        Ok(Reference {
+            speed_mps,
+            smooth_mps,
+            description,
+            channels,
+            held,
+        })
     }
 
     /// When the reference speed falls through `level` after `from_s` (see [`fall_time`]).
-    pub fn fall_time(&self, time_s: &[f64], level: f64, from_s: f64, cfg: &MetricsConfig) -> Option<f64> {
-        fall_time(time_s, &self.speed_mps, &self.smooth_mps, level, from_s, cfg.crossing_fit_s)
+    pub fn fall_time(
+        &self,
+        time_s: &[f64],
+        level: f64,
+        from_s: f64,
+        cfg: &MetricsConfig,
+    ) -> Option<f64> {
+        fall_time(
+            time_s,
+            &self.speed_mps,
+            &self.smooth_mps,
+            level,
+            from_s,
+            cfg.crossing_fit_s,
+        )
     }
 }
 
@@ -209,12 +245,24 @@ impl Standstill {
     pub fn of(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Standstill {
         let configured = kmh_to_mps(cfg.stop_speed_kmh);
         let probe = kmh_to_mps(REST_PROBE_KMH);
-        let plain = Standstill { speed_mps: configured, hysteresis_mps: configured, note: None };
+        let plain = Standstill {
+            speed_mps: configured,
+            hysteresis_mps: configured,
+            note: None,
+        };
         // At rest: slow, and not slowing down or speeding up (the last metres of a stop are not
         // noise at rest), judged over ±0.25 s so that the noise itself does not count as a slope.
-        let slope = crate::signal::window_slope(&run.time_s, &reference.smooth_mps, DECEL_EVENT_HALF_WIDTH_S);
+        let slope = crate::signal::window_slope(
+            &run.time_s,
+            &reference.smooth_mps,
+            DECEL_EVENT_HALF_WIDTH_S,
+        );
         let mut rest: Vec<f64> = (0..run.len())
-            .filter(|&i| reference.smooth_mps[i] < probe && slope[i].abs() < REST_MAX_SLOPE_MPS2 && reference.speed_mps[i].is_finite())
+            .filter(|&i| {
+                reference.smooth_mps[i] < probe
+                    && slope[i].abs() < REST_MAX_SLOPE_MPS2
+                    && reference.speed_mps[i].is_finite()
+            })
             .map(|i| reference.speed_mps[i])
             .collect();
         if rest.len() < 10 || rest.len() as f64 * run.sample_period_s() < REST_MIN_S {
@@ -228,7 +276,10 @@ impl Standstill {
         let sigma = 1.4826 * deviations[deviations.len() / 2];
         let noisy = level + REST_NOISE_SIGMAS * sigma;
         if noisy <= configured {
-            return Standstill { hysteresis_mps: configured.max(REST_NOISE_SIGMAS * sigma), ..plain };
+            return Standstill {
+                hysteresis_mps: configured.max(REST_NOISE_SIGMAS * sigma),
+                ..plain
+            };
         }
         let speed_mps = noisy.min(probe);
         Standstill {
@@ -290,7 +341,11 @@ pub struct Applications {
 }
 
 /// Every stop and brake event in the run, with what was noticed along the way.
-pub fn find_applications(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Result<Applications> {
+pub fn find_applications(
+    run: &Run,
+    reference: &Reference,
+    cfg: &MetricsConfig,
+) -> Result<Applications> {
     let onsets = onset_candidates(run, reference, cfg)?;
     let release = release_signal(run, onsets.source, cfg);
     let time = &run.time_s;
@@ -299,7 +354,10 @@ pub fn find_applications(run: &Run, reference: &Reference, cfg: &MetricsConfig) 
     let stop_speed = standstill.speed_mps;
     let mut found = Applications {
         onset_channels: onsets.channels,
-        release_channels: release.as_ref().map(|r| r.channels.clone()).unwrap_or_default(),
+        release_channels: release
+            .as_ref()
+            .map(|r| r.channels.clone())
+            .unwrap_or_default(),
         release_rule: release.as_ref().map(|r| r.rule.clone()),
         ..Applications::default()
     };
@@ -315,14 +373,18 @@ pub fn find_applications(run: &Run, reference: &Reference, cfg: &MetricsConfig) 
             if Some(t0) == first_on {
                 continue; // the log starts with the brake on at rest: no application to measure
             }
-            found.notes.push(format!("brake onset at {t0:.3} s ignored: the vehicle was already standing ({:.2} km/h)", mps_to_kmh(v0)));
+            found.notes.push(format!(
+                "brake onset at {t0:.3} s ignored: the vehicle was already standing ({:.2} km/h)",
+                mps_to_kmh(v0)
+            ));
             if let Some((t_release, _)) = released {
                 busy_until = t_release;
             }
             continue;
         }
         let t_end = reference.fall_time(time, stop_speed, t0, cfg);
-        let (onset, mut onset_uncertainty_s, mut onset_note) = (onsets.source, onsets.uncertainty_s, None);
+        let (onset, mut onset_uncertainty_s, mut onset_note) =
+            (onsets.source, onsets.uncertainty_s, None);
         if let Some(on) = onsets.first_on.as_ref().filter(|f| f.t_s == t0) {
             onset_uncertainty_s = on.uncertainty_s;
             onset_note = Some(format!(
@@ -340,25 +402,63 @@ pub fn find_applications(run: &Run, reference: &Reference, cfg: &MetricsConfig) 
             // long gap in it holds the release, or it has no sample after), the vehicle may have
             // stopped unseen: a stop, whose figures the gap voids.
             Some((release_s, release_uncertainty_s))
-                if t_end.is_none_or(|t| t > release_s) && !speed_unknown_at(run, reference, release_s, cfg) =>
+                if t_end.is_none_or(|t| t > release_s)
+                    && !speed_unknown_at(run, reference, release_s, cfg) =>
             {
-                let v_release_mps = initial_speed(time, &reference.speed_mps, release_s, cfg.v0_fit_s);
+                let v_release_mps =
+                    initial_speed(time, &reference.speed_mps, release_s, cfg.v0_fit_s);
                 let rolled_to_standstill = t_end.filter(|&t| {
                     v_release_mps <= kmh_to_mps(cfg.release_speed_kmh)
                         && t - release_s <= EARLY_RELEASE_MAX_ROLL_S
-                        && !accelerates(time, &reference.smooth_mps, release_s, t, v_release_mps + standstill.hysteresis_mps)
+                        && !accelerates(
+                            time,
+                            &reference.smooth_mps,
+                            release_s,
+                            t,
+                            v_release_mps + standstill.hysteresis_mps,
+                        )
                 });
                 if let Some(t) = rolled_to_standstill {
-                    let early_release = Some(EarlyRelease { release_s, v_release_mps });
-                    found.stops.push(Stop { t0_s: t0, onset, onset_uncertainty_s, v0_mps: v0, t_end_s: Some(t), stop_speed_mps: stop_speed, early_release, onset_note });
+                    let early_release = Some(EarlyRelease {
+                        release_s,
+                        v_release_mps,
+                    });
+                    found.stops.push(Stop {
+                        t0_s: t0,
+                        onset,
+                        onset_uncertainty_s,
+                        v0_mps: v0,
+                        t_end_s: Some(t),
+                        stop_speed_mps: stop_speed,
+                        early_release,
+                        onset_note,
+                    });
                     busy_until = t;
                     continue;
                 }
-                found.events.push(Event { t0_s: t0, onset, onset_uncertainty_s, release_s, release_uncertainty_s, v0_mps: v0, v_release_mps, onset_note });
+                found.events.push(Event {
+                    t0_s: t0,
+                    onset,
+                    onset_uncertainty_s,
+                    release_s,
+                    release_uncertainty_s,
+                    v0_mps: v0,
+                    v_release_mps,
+                    onset_note,
+                });
                 busy_until = release_s;
             }
             _ => {
-                found.stops.push(Stop { t0_s: t0, onset, onset_uncertainty_s, v0_mps: v0, t_end_s: t_end, stop_speed_mps: stop_speed, early_release: None, onset_note });
+                found.stops.push(Stop {
+                    t0_s: t0,
+                    onset,
+                    onset_uncertainty_s,
+                    v0_mps: v0,
+                    t_end_s: t_end,
+                    stop_speed_mps: stop_speed,
+                    early_release: None,
+                    onset_note,
+                });
                 match t_end {
                     Some(t) => busy_until = released.map_or(t, |(r, _)| r.max(t)),
                     None => break,
@@ -380,7 +480,13 @@ pub const DECEL_EVENT_HALF_WIDTH_S: f64 = 0.25;
 /// is at or above the level for the time asked; each end is where that slope passes half the
 /// median deceleration held in between (the middle of the ramp a box window makes of a step),
 /// and is known to the half width.
-pub fn deceleration_events(run: &Run, reference: &Reference, found: &Applications, level_mps2: f64, cfg: &MetricsConfig) -> Vec<Event> {
+pub fn deceleration_events(
+    run: &Run,
+    reference: &Reference,
+    found: &Applications,
+    level_mps2: f64,
+    cfg: &MetricsConfig,
+) -> Vec<Event> {
     let time = &run.time_s;
     let slope = crate::signal::window_slope(time, &reference.smooth_mps, DECEL_EVENT_HALF_WIDTH_S);
     let busy: Vec<(f64, f64)> = found
@@ -389,7 +495,10 @@ pub fn deceleration_events(run: &Run, reference: &Reference, found: &Application
         .map(|s| (s.t0_s, s.t_end_s.unwrap_or(f64::INFINITY)))
         .chain(found.events.iter().map(|e| (e.t0_s, e.release_s)))
         .collect();
-    let standing = found.standstill.as_ref().map_or(kmh_to_mps(cfg.stop_speed_kmh), |s| s.speed_mps);
+    let standing = found
+        .standstill
+        .as_ref()
+        .map_or(kmh_to_mps(cfg.stop_speed_kmh), |s| s.speed_mps);
     let mut events = Vec::new();
     let mut i = 0;
     while i < time.len() {
@@ -419,10 +528,18 @@ pub fn deceleration_events(run: &Run, reference: &Reference, found: &Application
         }
         let edge = |k: usize, outward: usize| {
             let (s0, s1) = (-slope[outward], -slope[k]);
-            if s1 == s0 { time[k] } else { time[outward] + (half - s0) / (s1 - s0) * (time[k] - time[outward]) }
+            if s1 == s0 {
+                time[k]
+            } else {
+                time[outward] + (half - s0) / (s1 - s0) * (time[k] - time[outward])
+            }
         };
         let t0 = if a > 0 { edge(a, a - 1) } else { time[a] };
-        let t1 = if b + 1 < time.len() { edge(b, b + 1) } else { time[b] };
+        let t1 = if b + 1 < time.len() {
+            edge(b, b + 1)
+        } else {
+            time[b]
+        };
         let overlaps = busy.iter().any(|&(a, b)| t0 < b && t1 > a);
         if overlaps {
             continue;
@@ -450,10 +567,23 @@ pub fn deceleration_events(run: &Run, reference: &Reference, found: &Application
 
 /// Why a run has no brake application: the onset channel and the threshold it never reached while
 /// the vehicle moved, and the speeds the log covers. For the note a log without braking gets.
-pub fn no_braking_note(run: &Run, reference: &Reference, found: &Applications, cfg: &MetricsConfig) -> String {
-    let highest = |v: &[f64]| v.iter().copied().filter(|x| x.is_finite()).fold(f64::NEG_INFINITY, f64::max);
+pub fn no_braking_note(
+    run: &Run,
+    reference: &Reference,
+    found: &Applications,
+    cfg: &MetricsConfig,
+) -> String {
+    let highest = |v: &[f64]| {
+        v.iter()
+            .copied()
+            .filter(|x| x.is_finite())
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
     let channel = if !run.trigger_events_s.is_empty() {
-        format!("none of the {} brake trigger time(s) falls where the vehicle moves", run.trigger_events_s.len())
+        format!(
+            "none of the {} brake trigger time(s) falls where the vehicle moves",
+            run.trigger_events_s.len()
+        )
     } else if let Some(force) = run.get(Signal::PedalForce) {
         format!("pedal_force_n never rose through the onset threshold of {} N (--pedal-threshold) while the vehicle moved; its highest is {:.1} N", cfg.pedal_threshold_n, highest(force))
     } else if let Some((p, channels)) = highest_pressure(run) {
@@ -471,8 +601,14 @@ pub fn no_braking_note(run: &Run, reference: &Reference, found: &Applications, c
     } else {
         "the log has no brake signal (brake_trigger, pedal_force_n, brake_pressure_*_pa); only decelerations were looked for".to_string()
     };
-    let speeds = reference.speed_mps.iter().copied().filter(|v| v.is_finite());
-    let (lo, hi) = speeds.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let speeds = reference
+        .speed_mps
+        .iter()
+        .copied()
+        .filter(|v| v.is_finite());
+    let (lo, hi) = speeds.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
     let mut note = format!(
         "no brake application: {channel}; {} reads {:.1} to {:.1} km/h over {:.1} s",
         reference.description,
@@ -489,7 +625,10 @@ pub fn no_braking_note(run: &Run, reference: &Reference, found: &Applications, c
 
 /// Whether the smoothed speed rises above `level` between `from_s` and `to_s`: a re-acceleration.
 fn accelerates(time: &[f64], smooth_mps: &[f64], from_s: f64, to_s: f64, level: f64) -> bool {
-    let (a, b) = (time.partition_point(|&t| t < from_s), time.partition_point(|&t| t <= to_s));
+    let (a, b) = (
+        time.partition_point(|&t| t < from_s),
+        time.partition_point(|&t| t <= to_s),
+    );
     smooth_mps[a..b].iter().any(|&v| v > level)
 }
 
@@ -497,7 +636,10 @@ fn accelerates(time: &[f64], smooth_mps: &[f64], from_s: f64, to_s: f64, level: 
 /// the bridged length holds `t`.
 fn speed_unknown_at(run: &Run, reference: &Reference, t: f64, cfg: &MetricsConfig) -> bool {
     run.gaps.iter().any(|g| {
-        g.signal.is_none_or(|s| reference.channels.contains(&s)) && g.duration_s() > cfg.max_gap_s && g.from_s < t && t <= g.to_s
+        g.signal.is_none_or(|s| reference.channels.contains(&s))
+            && g.duration_s() > cfg.max_gap_s
+            && g.from_s < t
+            && t <= g.to_s
     })
 }
 
@@ -531,11 +673,29 @@ struct FirstOn {
 
 /// Whether `values` (of the channels `channels`) is at or above `level` at the channel's first
 /// sample: the first sample after the gap a late start leaves at the log's beginning.
-fn first_on(run: &Run, channels: &[Signal], values: &[f64], level: f64, name: String) -> Option<FirstOn> {
+fn first_on(
+    run: &Run,
+    channels: &[Signal],
+    values: &[f64],
+    level: f64,
+    name: String,
+) -> Option<FirstOn> {
     let time = &run.time_s;
-    let late = run.gaps.iter().filter(|g| g.signal.is_some_and(|s| channels.contains(&s)) && g.from_s <= time[0]).map(|g| g.to_s).fold(None, |a: Option<f64>, t| Some(a.map_or(t, |a| a.max(t))));
-    let i = late.map_or(0, |t| time.partition_point(|&x| x < t)).min(time.len() - 1);
-    (values[i] >= level).then(|| FirstOn { t_s: time[i], uncertainty_s: run.sample_period_s(), channel: name, starts_late: late.is_some() })
+    let late = run
+        .gaps
+        .iter()
+        .filter(|g| g.signal.is_some_and(|s| channels.contains(&s)) && g.from_s <= time[0])
+        .map(|g| g.to_s)
+        .fold(None, |a: Option<f64>, t| Some(a.map_or(t, |a| a.max(t))));
+    let i = late
+        .map_or(0, |t| time.partition_point(|&x| x < t))
+        .min(time.len() - 1);
+    (values[i] >= level).then(|| FirstOn {
+        t_s: time[i],
+        uncertainty_s: run.sample_period_s(),
+        channel: name,
+        starts_late: late.is_some(),
+    })
 }
 
 fn onset_candidates(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Result<Onsets> {
@@ -552,19 +712,52 @@ fn onset_candidates(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Re
     if let Some(force) = run.get(Signal::PedalForce) {
         let times = rising_crossings(time, force, cfg.pedal_threshold_n);
         let channels = vec![Signal::PedalForce];
-        let first_on = first_on(run, &channels, force, cfg.pedal_threshold_n, "pedal_force_n".into());
-        return Ok(Onsets { source: OnsetSource::PedalForce, times, uncertainty_s: 0.0, channels, first_on });
+        let first_on = first_on(
+            run,
+            &channels,
+            force,
+            cfg.pedal_threshold_n,
+            "pedal_force_n".into(),
+        );
+        return Ok(Onsets {
+            source: OnsetSource::PedalForce,
+            times,
+            uncertainty_s: 0.0,
+            channels,
+            first_on,
+        });
     }
     if let Some((highest, channels)) = highest_pressure(run) {
         let times = rising_crossings(time, &highest, cfg.pressure_threshold_pa);
-        let first_on = first_on(run, &channels, &highest, cfg.pressure_threshold_pa, "the highest brake pressure".into());
-        return Ok(Onsets { source: OnsetSource::BrakePressure, times, uncertainty_s: 0.0, channels, first_on });
+        let first_on = first_on(
+            run,
+            &channels,
+            &highest,
+            cfg.pressure_threshold_pa,
+            "the highest brake pressure".into(),
+        );
+        return Ok(Onsets {
+            source: OnsetSource::BrakePressure,
+            times,
+            uncertainty_s: 0.0,
+            channels,
+            first_on,
+        });
     }
     if let Some(trigger) = run.get(Signal::BrakeTrigger) {
-        let times = (1..time.len()).filter(|&i| trigger[i - 1] < 0.5 && trigger[i] >= 0.5).map(|i| time[i]).collect();
+        let times = (1..time.len())
+            .filter(|&i| trigger[i - 1] < 0.5 && trigger[i] >= 0.5)
+            .map(|i| time[i])
+            .collect();
         let channels = vec![Signal::BrakeTrigger];
         let first_on = first_on(run, &channels, trigger, 0.5, "brake_trigger".into());
-        return Ok(Onsets { source: OnsetSource::TriggerSample, times, uncertainty_s: run.sample_period_s(), channels, first_on });
+        return Ok(Onsets {
+            source: OnsetSource::TriggerSample,
+            times,
+            uncertainty_s: run.sample_period_s(),
+            channels,
+            first_on,
+        });
     }
     if let Some(start_kmh) = cfg.start_speed_kmh {
         let level = kmh_to_mps(start_kmh);
@@ -573,11 +766,23 @@ fn onset_candidates(run: &Run, reference: &Reference, cfg: &MetricsConfig) -> Re
             .filter(|&i| s[i - 1] > level && s[i] <= level)
             .map(|i| time[i - 1] + (s[i - 1] - level) / (s[i - 1] - s[i]) * (time[i] - time[i - 1]))
             .collect();
-        return Ok(Onsets { source: OnsetSource::StartSpeed, times, uncertainty_s: 0.0, channels: Vec::new(), first_on: None });
+        return Ok(Onsets {
+            source: OnsetSource::StartSpeed,
+            times,
+            uncertainty_s: 0.0,
+            channels: Vec::new(),
+            first_on: None,
+        });
     }
     if cfg.decel_events_mps2.is_some() {
         // Decelerations are looked for without a brake signal: no application to find.
-        return Ok(Onsets { source: OnsetSource::Speed, times: Vec::new(), uncertainty_s: 0.0, channels: Vec::new(), first_on: None });
+        return Ok(Onsets {
+            source: OnsetSource::Speed,
+            times: Vec::new(),
+            uncertainty_s: 0.0,
+            channels: Vec::new(),
+            first_on: None,
+        });
     }
     Err(Error::input(
         &run.label,
@@ -597,12 +802,24 @@ pub fn onset_signal(run: &Run, onset: OnsetSource) -> Option<Cow<'_, [f64]>> {
 
 /// The highest of the brake pressures present at each sample, and which channels they are.
 fn highest_pressure(run: &Run) -> Option<(Vec<f64>, Vec<Signal>)> {
-    let pressures: Vec<(Signal, &[f64])> =
-        Wheel::ALL.iter().filter_map(|&w| run.get(Signal::BrakePressure(w)).map(|p| (Signal::BrakePressure(w), p))).collect();
+    let pressures: Vec<(Signal, &[f64])> = Wheel::ALL
+        .iter()
+        .filter_map(|&w| {
+            run.get(Signal::BrakePressure(w))
+                .map(|p| (Signal::BrakePressure(w), p))
+        })
+        .collect();
     if pressures.is_empty() {
         return None;
     }
-    let highest = (0..run.len()).map(|i| pressures.iter().map(|(_, p)| p[i]).fold(f64::NEG_INFINITY, f64::max)).collect();
+    let highest = (0..run.len())
+        .map(|i| {
+            pressures
+                .iter()
+                .map(|(_, p)| p[i])
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .collect();
     Some((highest, pressures.iter().map(|(s, _)| *s).collect()))
 }
 
@@ -623,7 +840,8 @@ impl ReleaseSignal<'_> {
     fn after(&self, time: &[f64], t0: f64) -> Option<(f64, f64)> {
         let start = time.partition_point(|&t| t <= t0).max(1);
         let v = &self.values;
-        let i = (start..time.len()).find(|&i| v[i - 1] >= self.off_level && v[i] < self.off_level)?;
+        let i =
+            (start..time.len()).find(|&i| v[i - 1] >= self.off_level && v[i] < self.off_level)?;
         Some(match self.binary_period_s {
             Some(period) => (time[i], period),
             None => {
@@ -634,7 +852,11 @@ impl ReleaseSignal<'_> {
     }
 }
 
-fn release_signal<'r>(run: &'r Run, onset: OnsetSource, cfg: &MetricsConfig) -> Option<ReleaseSignal<'r>> {
+fn release_signal<'r>(
+    run: &'r Run,
+    onset: OnsetSource,
+    cfg: &MetricsConfig,
+) -> Option<ReleaseSignal<'r>> {
     let trigger = || {
         run.get(Signal::BrakeTrigger).map(|v| ReleaseSignal {
             values: Cow::Borrowed(v),
@@ -684,7 +906,10 @@ fn release_signal<'r>(run: &'r Run, onset: OnsetSource, cfg: &MetricsConfig) -> 
 fn rising_crossings(time: &[f64], values: &[f64], level: f64) -> Vec<f64> {
     (1..time.len())
         .filter(|&i| values[i - 1] < level && values[i] >= level)
-        .map(|i| time[i - 1] + (level - values[i - 1]) / (values[i] - values[i - 1]) * (time[i] - time[i - 1]))
+        .map(|i| {
+            time[i - 1]
+                + (level - values[i - 1]) / (values[i] - values[i - 1]) * (time[i] - time[i - 1])
+        })
         .collect()
 }
 
@@ -702,10 +927,25 @@ mod tests {
             t if t < 5.0 => 15.0,
             t => (15.0 - 5.0 * (t - 5.0)).max(0.0),
         };
-        let pedal = |t: f64| if (1.0..2.0).contains(&t) || (5.0..9.0).contains(&t) { 100.0 } else { 0.0 };
-        let mut run = Run { label: "test".into(), ..Default::default() };
-        run.signals.insert(Signal::VehicleSpeed, time_s.iter().map(|&t| speed(t)).collect());
-        run.signals.insert(Signal::PedalForce, time_s.iter().map(|&t| pedal(t)).collect());
+        let pedal = |t: f64| {
+            if (1.0..2.0).contains(&t) || (5.0..9.0).contains(&t) {
+                100.0
+            } else {
+                0.0
+            }
+        };
+        let mut run = Run {
+            label: "test".into(),
+            ..Default::default()
+        };
+        run.signals.insert(
+            Signal::VehicleSpeed,
+            time_s.iter().map(|&t| speed(t)).collect(),
+        );
+        run.signals.insert(
+            Signal::PedalForce,
+            time_s.iter().map(|&t| pedal(t)).collect(),
+        );
         run.time_s = time_s;
         run
     }
@@ -722,8 +962,14 @@ mod tests {
         assert_eq!(found.stops.len(), 1);
         let event = &found.events[0];
         // The pedal steps between samples: onset and release are interpolated inside the step.
-        assert!((event.t0_s - 0.995).abs() < 1e-9 && (event.release_s - 1.9975).abs() < 1e-9, "{event:?}");
-        assert!((event.v_release_mps - (20.0 - 5.0 * 0.9975)).abs() < 1e-9, "{event:?}");
+        assert!(
+            (event.t0_s - 0.995).abs() < 1e-9 && (event.release_s - 1.9975).abs() < 1e-9,
+            "{event:?}"
+        );
+        assert!(
+            (event.v_release_mps - (20.0 - 5.0 * 0.9975)).abs() < 1e-9,
+            "{event:?}"
+        );
         assert_eq!(found.release_channels, [Signal::PedalForce]);
         assert!((found.stops[0].t0_s - 4.995).abs() < 1e-9);
     }
@@ -749,7 +995,10 @@ mod tests {
     fn the_start_speed_onset_has_no_release() {
         let mut run = run();
         run.signals.remove(&Signal::PedalForce);
-        let cfg = MetricsConfig { start_speed_kmh: Some(18.0 * 3.6), ..MetricsConfig::default() };
+        let cfg = MetricsConfig {
+            start_speed_kmh: Some(18.0 * 3.6),
+            ..MetricsConfig::default()
+        };
         let found = applications(&run, &cfg);
         assert!(found.events.is_empty());
         assert_eq!(found.stops.len(), 1, "{:?}", found.stops);

@@ -43,7 +43,11 @@ const UNITS: &[(&[&str], Quantity, f64)] = &[
     (&["mpa"], Quantity::Pressure, 1e6),
     (&["bar"], Quantity::Pressure, 1e5),
     (&["psi"], Quantity::Pressure, 6894.757293168),
-    (&["mps2", "m/s^2", "m/s2", "m/s²"], Quantity::Acceleration, 1.0),
+    (
+        &["mps2", "m/s^2", "m/s2", "m/s²"],
+        Quantity::Acceleration,
+        1.0,
+    ),
     (&["g"], Quantity::Acceleration, G_MPS2),
     (&["m"], Quantity::Distance, 1.0),
     (&["km"], Quantity::Distance, 1e3),
@@ -62,9 +66,14 @@ impl Unit {
     /// Parse a unit from a header suffix (`kmh`) or a mapping file (`km/h`), case-insensitive.
     pub fn parse(text: &str) -> Option<Unit> {
         let lower = text.trim().to_ascii_lowercase();
-        UNITS.iter().find(|(names, _, _)| names.contains(&lower.as_str())).map(
-            |(names, quantity, to_si)| Unit { quantity: *quantity, to_si: *to_si, suffix: names[0] },
-        )
+        UNITS
+            .iter()
+            .find(|(names, _, _)| names.contains(&lower.as_str()))
+            .map(|(names, quantity, to_si)| Unit {
+                quantity: *quantity,
+                to_si: *to_si,
+                suffix: names[0],
+            })
     }
 
     /// The SI unit of a quantity.
@@ -97,7 +106,10 @@ impl Unit {
 /// Factor to seconds of a time unit (`s`, `ms`, `us`, `ns`).
 pub fn time_unit_to_s(text: &str) -> Option<f64> {
     let lower = text.trim().to_ascii_lowercase();
-    TIME_UNITS.iter().find(|(names, _)| names.contains(&lower.as_str())).map(|(_, f)| *f)
+    TIME_UNITS
+        .iter()
+        .find(|(names, _)| names.contains(&lower.as_str()))
+        .map(|(_, f)| *f)
 }
 
 /// km/h to m/s, as ingest converts a `_kmh` column (× 1/3.6).
@@ -120,7 +132,9 @@ mod tests {
         assert_eq!(Unit::parse("km/h").unwrap().to_si, KMH);
         assert_eq!(Unit::parse("BAR").unwrap().to_si, 1e5);
         assert_eq!(Unit::parse("g").unwrap().to_si, G_MPS2);
-        assert!((Unit::parse("rpm").unwrap().to_si * 60.0 - 2.0 * std::f64::consts::PI).abs() < 1e-12);
+        assert!(
+            (Unit::parse("rpm").unwrap().to_si * 60.0 - 2.0 * std::f64::consts::PI).abs() < 1e-12
+        );
         assert!(Unit::parse("furlong").is_none());
         assert_eq!(time_unit_to_s("ms"), Some(1e-3));
     }

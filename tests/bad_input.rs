@@ -7,15 +7,21 @@ use std::path::{Path, PathBuf};
 
 use brakeval::run::{Run, RunMeta, Signal, Source, SurfaceMu};
 use brakeval::write::mcap::{ChunkCompression, McapOptions};
-use common::{assert_bad, metrics, path_str, metrics_json, num, scratch, why, write_csv, write_mcap, LogSpec, Output, Profile};
+use common::{
+    assert_bad, metrics, metrics_json, num, path_str, scratch, why, write_csv, write_mcap, LogSpec,
+    Output, Profile,
+};
 use rand::{RngCore, SeedableRng};
 
 // ---------------------------------------------------------------- helpers
 
-
 #[track_caller]
 fn assert_ok(out: &Output) -> Vec<serde_json::Value> {
-    assert!(!out.stderr.contains("panicked"), "brakeval panicked:\n{}", out.stderr);
+    assert!(
+        !out.stderr.contains("panicked"),
+        "brakeval panicked:\n{}",
+        out.stderr
+    );
     assert_eq!(out.status, 0, "expected success; stderr:\n{}", out.stderr);
     let doc: serde_json::Value = serde_json::from_str(&out.stdout).expect("JSON on stdout");
     doc["stops"].as_array().expect("stops").clone()
@@ -31,7 +37,9 @@ fn read_cells(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines.map(|l| l.split(',').map(String::from).collect()).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
     (header, rows)
 }
 
@@ -46,11 +54,18 @@ fn write_cells(path: &Path, header: &[String], rows: &[Vec<String>]) {
 }
 
 fn col(header: &[String], name: &str) -> usize {
-    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+    header
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
 /// A CSV of the 100 Hz road stop, edited by `edit` (header, rows).
-fn edited_csv(dir: &Path, name: &str, edit: impl FnOnce(&mut Vec<String>, &mut Vec<Vec<String>>)) -> PathBuf {
+fn edited_csv(
+    dir: &Path,
+    name: &str,
+    edit: impl FnOnce(&mut Vec<String>, &mut Vec<Vec<String>>),
+) -> PathBuf {
     let path = write_csv(&road_100hz(), dir, name);
     let (mut header, mut rows) = read_cells(&path);
     edit(&mut header, &mut rows);
@@ -72,7 +87,11 @@ fn records(bytes: &[u8]) -> Vec<Rec> {
     loop {
         let opcode = bytes[pos];
         let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
-        out.push(Rec { offset: pos, opcode, body: (pos + 9, pos + 9 + len) });
+        out.push(Rec {
+            offset: pos,
+            opcode,
+            body: (pos + 9, pos + 9 + len),
+        });
         pos += 9 + len;
         if opcode == 0x02 {
             return out;
@@ -83,7 +102,11 @@ fn records(bytes: &[u8]) -> Vec<Rec> {
 /// The largest chunk (the one holding the messages): the record and the range of its
 /// (compressed) records inside the file.
 fn message_chunk(bytes: &[u8]) -> (Rec, std::ops::Range<usize>) {
-    let chunk = records(bytes).into_iter().filter(|r| r.opcode == 0x06).max_by_key(|r| r.body.1 - r.body.0).expect("a chunk");
+    let chunk = records(bytes)
+        .into_iter()
+        .filter(|r| r.opcode == 0x06)
+        .max_by_key(|r| r.body.1 - r.body.0)
+        .expect("a chunk");
     let b = chunk.body.0;
     // start, end time, uncompressed size (u64 each), uncompressed crc (u32), compression (string)
     let clen = u32::from_le_bytes(bytes[b + 28..b + 32].try_into().unwrap()) as usize;
@@ -121,11 +144,17 @@ fn random_binary_is_neither_csv_nor_mcap() {
     for name in ["noise.csv", "noise.bin"] {
         let path = dir.path().join(name);
         std::fs::write(&path, &bytes).unwrap();
-        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not a CSV, MCAP or MDF4 file"]);
+        assert_bad(
+            &metrics(&[&path], &[]),
+            &[path_str(&path), "not a CSV, MCAP or MDF4 file"],
+        );
     }
     let path = dir.path().join("noise.mcap");
     std::fs::write(&path, &bytes).unwrap();
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not an MCAP file", "magic"]);
+    assert_bad(
+        &metrics(&[&path], &[]),
+        &[path_str(&path), "not an MCAP file", "magic"],
+    );
 }
 
 /// Binary bytes without a single NUL byte: still not taken for a CSV.
@@ -133,7 +162,9 @@ fn random_binary_is_neither_csv_nor_mcap() {
 fn binary_without_nul_bytes_is_not_a_csv() {
     let dir = scratch();
     let mut rng = rand::rngs::StdRng::seed_from_u64(9);
-    let bytes: Vec<u8> = (0..4096).map(|_| (rng.next_u32() % 255 + 1) as u8).collect();
+    let bytes: Vec<u8> = (0..4096)
+        .map(|_| (rng.next_u32() % 255 + 1) as u8)
+        .collect();
     let path = dir.path().join("noise.csv");
     std::fs::write(&path, &bytes).unwrap();
     assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "CSV"]);
@@ -144,15 +175,23 @@ fn binary_without_nul_bytes_is_not_a_csv() {
 fn png_is_neither_csv_nor_mcap() {
     let dir = scratch();
     let mut png = b"\x89PNG\r\n\x1a\n\x00\x00\x00\x0dIHDR\x00\x00\x01\x00\x00\x00\x01\x00\x08\x06\x00\x00\x00".to_vec();
-    png.extend_from_slice(&[0x5c, 0x72, 0xa8, 0x66, 0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xae, 0x42, 0x60, 0x82]);
+    png.extend_from_slice(&[
+        0x5c, 0x72, 0xa8, 0x66, 0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xae, 0x42, 0x60, 0x82,
+    ]);
     for name in ["plot.png", "plot.csv"] {
         let path = dir.path().join(name);
         std::fs::write(&path, &png).unwrap();
-        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not a CSV, MCAP or MDF4 file"]);
+        assert_bad(
+            &metrics(&[&path], &[]),
+            &[path_str(&path), "not a CSV, MCAP or MDF4 file"],
+        );
     }
     let path = dir.path().join("plot.mcap");
     std::fs::write(&path, &png).unwrap();
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "not an MCAP file"]);
+    assert_bad(
+        &metrics(&[&path], &[]),
+        &[path_str(&path), "not an MCAP file"],
+    );
 }
 
 // ---------------------------------------------------------------- 3. truncated MCAP
@@ -180,7 +219,10 @@ fn truncated_mcap_names_the_byte_offset() {
         let path = dir.path().join(format!("cut_{cut}.mcap"));
         std::fs::write(&path, &bytes[..cut]).unwrap();
         let out = metrics(&[&path], &[]);
-        assert_bad(&out, &[path_str(&path), &format!("byte offset {offset}"), what]);
+        assert_bad(
+            &out,
+            &[path_str(&path), &format!("byte offset {offset}"), what],
+        );
     }
 }
 
@@ -194,7 +236,10 @@ fn mcap_truncated_inside_the_magic_names_a_byte_offset() {
     for cut in [1, 4, 7] {
         let path = dir.path().join(format!("cut_{cut}.mcap"));
         std::fs::write(&path, &bytes[..cut]).unwrap();
-        assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "byte offset", "truncated"]);
+        assert_bad(
+            &metrics(&[&path], &[]),
+            &[path_str(&path), "byte offset", "truncated"],
+        );
     }
 }
 
@@ -232,7 +277,10 @@ fn flipped_byte_in_compressed_chunk_is_caught() {
             }
         }
     }
-    assert!(crc_cases > 0, "no flip left the chunk length intact ({other_cases} other cases)");
+    assert!(
+        crc_cases > 0,
+        "no flip left the chunk length intact ({other_cases} other cases)"
+    );
 }
 
 /// An uncompressed chunk with one digit of a JSON message changed: a chunk CRC mismatch at the
@@ -241,19 +289,33 @@ fn flipped_byte_in_compressed_chunk_is_caught() {
 fn flipped_byte_in_uncompressed_chunk_fails_the_crc() {
     let dir = scratch();
     let path = dir.path().join("plain.mcap");
-    let options = McapOptions { compression: ChunkCompression::None, chunk_size: 1 << 20, ..Default::default() };
+    let options = McapOptions {
+        compression: ChunkCompression::None,
+        chunk_size: 1 << 20,
+        ..Default::default()
+    };
     brakeval::write::mcap::write(&road_100hz(), &path, options).unwrap();
     let mut bytes = std::fs::read(&path).unwrap();
     let (chunk, payload) = message_chunk(&bytes);
     let needle = b"\"vehicle_speed_mps\":";
     let at = payload.start
-        + bytes[payload.clone()].windows(needle.len()).position(|w| w == needle).expect("a /vehicle message in the chunk")
+        + bytes[payload.clone()]
+            .windows(needle.len())
+            .position(|w| w == needle)
+            .expect("a /vehicle message in the chunk")
         + needle.len();
     assert!(bytes[at].is_ascii_digit(), "a number follows the key");
     bytes[at] = if bytes[at] == b'7' { b'8' } else { b'7' };
     std::fs::write(&path, &bytes).unwrap();
     let out = metrics(&[&path], &[]);
-    assert_bad(&out, &[path_str(&path), "CRC mismatch", &format!("byte offset {}", chunk.offset)]);
+    assert_bad(
+        &out,
+        &[
+            path_str(&path),
+            "CRC mismatch",
+            &format!("byte offset {}", chunk.offset),
+        ],
+    );
 }
 
 // ---------------------------------------------------------------- 5. no speed channel
@@ -268,7 +330,15 @@ fn csv_without_speed_channel() {
         text.push_str(&format!("{},{}\n", i as f64 / 100.0, u8::from(i >= 100)));
     }
     std::fs::write(&path, text).unwrap();
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "no speed channel", "vehicle_speed_mps", "--map"]);
+    assert_bad(
+        &metrics(&[&path], &[]),
+        &[
+            path_str(&path),
+            "no speed channel",
+            "vehicle_speed_mps",
+            "--map",
+        ],
+    );
 }
 
 /// An MCAP with wheels and brake but no /vehicle topic.
@@ -278,7 +348,10 @@ fn mcap_without_vehicle_topic() {
     let mut run = road_100hz();
     run.signals.remove(&Signal::VehicleSpeed);
     let path = write_mcap(&run, dir.path(), "no_vehicle.mcap");
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "no speed channel", "/vehicle", "--map"]);
+    assert_bad(
+        &metrics(&[&path], &[]),
+        &[path_str(&path), "no speed channel", "/vehicle", "--map"],
+    );
 }
 
 // ---------------------------------------------------------------- 6. time order
@@ -294,12 +367,25 @@ fn time_going_backwards() {
         rows[k][t] = "0.285".into(); // the row before is 0.29
     });
     let out = metrics(&[&path], &[]);
-    assert_bad(&out, &[path_str(&path), "goes backwards", &format!("row {}", k + 2), "--repair-time"]);
+    assert_bad(
+        &out,
+        &[
+            path_str(&path),
+            "goes backwards",
+            &format!("row {}", k + 2),
+            "--repair-time",
+        ],
+    );
 
     let stops = assert_ok(&metrics(&[&path], &["--repair-time", "--format", "json"]));
     assert_eq!(stops.len(), 1);
-    let notes = stops[0]["notes"]["ingest"].as_str().expect("an ingest note");
-    assert!(notes.contains("1 sample(s)") && notes.contains("--repair-time"), "{notes}");
+    let notes = stops[0]["notes"]["ingest"]
+        .as_str()
+        .expect("an ingest note");
+    assert!(
+        notes.contains("1 sample(s)") && notes.contains("--repair-time"),
+        "{notes}"
+    );
 }
 
 /// A repeated time at data row k, inside the braking (so the row's values differ from the row
@@ -314,11 +400,19 @@ fn time_duplicated() {
         rows[k][t] = rows[k - 1][t].clone();
     });
     let out = metrics(&[&path], &[]);
-    assert_bad(&out, &[path_str(&path), "is repeated", &format!("row {}", k + 2)]);
+    assert_bad(
+        &out,
+        &[path_str(&path), "is repeated", &format!("row {}", k + 2)],
+    );
 
     let stops = assert_ok(&metrics(&[&path], &["--repair-time", "--format", "json"]));
-    let notes = stops[0]["notes"]["ingest"].as_str().expect("an ingest note");
-    assert!(notes.contains("1 sample(s)") && notes.contains("--repair-time"), "{notes}");
+    let notes = stops[0]["notes"]["ingest"]
+        .as_str()
+        .expect("an ingest note");
+    assert!(
+        notes.contains("1 sample(s)") && notes.contains("--repair-time"),
+        "{notes}"
+    );
 }
 
 // ---------------------------------------------------------------- 7. NaN and blank cells
@@ -343,14 +437,26 @@ fn short_gaps_in_speed_are_bridged() {
         let stop = &stops[0];
         let note = stop["notes"]["ingest"].as_str().unwrap_or_default();
         let said = if cell.is_empty() {
-            note.contains("time base is the 455 samples of vehicle_speed_mps, which is blank in 3 row(s)")
+            note.contains(
+                "time base is the 455 samples of vehicle_speed_mps, which is blank in 3 row(s)",
+            )
         } else {
-            note.contains("vehicle_speed_mps") && note.contains("3 blank or NaN") && note.contains("bridged")
+            note.contains("vehicle_speed_mps")
+                && note.contains("3 blank or NaN")
+                && note.contains("bridged")
         };
         assert!(said, "{name}: {note}");
-        for (key, tol) in [("braking_time_s", 1e-3), ("braking_distance_m", 0.01), ("mfdd_mps2", 0.01), ("z_al", 0.005)] {
+        for (key, tol) in [
+            ("braking_time_s", 1e-3),
+            ("braking_distance_m", 0.01),
+            ("mfdd_mps2", 0.01),
+            ("z_al", 0.005),
+        ] {
             let (got, want) = (num(stop, key), num(reference, key));
-            assert!((got - want).abs() <= tol, "{name}: {key} = {got}, clean file {want}");
+            assert!(
+                (got - want).abs() <= tol,
+                "{name}: {key} = {got}, clean file {want}"
+            );
         }
     }
 }
@@ -370,24 +476,46 @@ fn long_gap_in_speed_voids_the_stop_figures() {
     });
     // --max-gap-error 0: the plain rule, without bounding the gap by the braking around it
     // (tests/gappy_reference.rs).
-    let stops = assert_ok(&metrics(&[&path], &["--format", "json", "--max-gap-error", "0"]));
+    let stops = assert_ok(&metrics(
+        &[&path],
+        &["--format", "json", "--max-gap-error", "0"],
+    ));
     assert_eq!(stops.len(), 1);
     let stop = &stops[0];
-    assert!((num(stop, "v0_kmh") - 60.0).abs() < 1e-6, "v0 comes from before the gap");
-    for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "slip_rms_pct", "t_end_s"] {
+    assert!(
+        (num(stop, "v0_kmh") - 60.0).abs() < 1e-6,
+        "v0 comes from before the gap"
+    );
+    for key in [
+        "braking_time_s",
+        "braking_distance_m",
+        "mfdd_mps2",
+        "z_al",
+        "slip_rms_pct",
+        "t_end_s",
+    ] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
         let note = why(stop, key);
         assert!(
             // Blank speed cells are rows without a speed sample: a gap of the time base itself.
-            note.contains("reference speed") && note.contains("from 1.490 s to 1.800 s") && note.contains("0.310 s"),
+            note.contains("reference speed")
+                && note.contains("from 1.490 s to 1.800 s")
+                && note.contains("0.310 s"),
             "{key}: {note}"
         );
     }
     assert!(stop["wheels"]["fl"].is_null());
 
-    let stops = assert_ok(&metrics(&[&path], &["--format", "json", "--max-gap", "0.5"]));
+    let stops = assert_ok(&metrics(
+        &[&path],
+        &["--format", "json", "--max-gap", "0.5"],
+    ));
     let stop = &stops[0];
-    assert!((num(stop, "braking_distance_m") - Profile::new(60.0, 1.0, 7.0).braking_distance_m(0.5)).abs() < 0.05);
+    assert!(
+        (num(stop, "braking_distance_m") - Profile::new(60.0, 1.0, 7.0).braking_distance_m(0.5))
+            .abs()
+            < 0.05
+    );
     assert!(why(stop, "braking_distance_m").contains("bridged across a 0.310 s gap"));
 }
 
@@ -400,16 +528,32 @@ fn blank_time_cell_is_rejected() {
         let t = col(h, "time_s");
         rows[k][t].clear();
     });
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "time is blank", &format!("row {}", k + 2)]);
+    assert_bad(
+        &metrics(&[&path], &[]),
+        &[path_str(&path), "time is blank", &format!("row {}", k + 2)],
+    );
 }
 
 // ---------------------------------------------------------------- 8. no stop
 
 fn plain_run(speed_mps: impl Fn(f64) -> f64, trigger: impl Fn(f64) -> f64) -> Run {
     let time_s: Vec<f64> = (0..300).map(|i| i as f64 / 100.0).collect();
-    let mut run = Run { meta: RunMeta { source: Some(Source::Road), mu: Some(SurfaceMu::uniform(0.8)), ..Default::default() }, ..Run::default() };
-    run.signals.insert(Signal::VehicleSpeed, time_s.iter().map(|&t| speed_mps(t)).collect());
-    run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| trigger(t)).collect());
+    let mut run = Run {
+        meta: RunMeta {
+            source: Some(Source::Road),
+            mu: Some(SurfaceMu::uniform(0.8)),
+            ..Default::default()
+        },
+        ..Run::default()
+    };
+    run.signals.insert(
+        Signal::VehicleSpeed,
+        time_s.iter().map(|&t| speed_mps(t)).collect(),
+    );
+    run.signals.insert(
+        Signal::BrakeTrigger,
+        time_s.iter().map(|&t| trigger(t)).collect(),
+    );
     run.time_s = time_s;
     run
 }
@@ -417,11 +561,21 @@ fn plain_run(speed_mps: impl Fn(f64) -> f64, trigger: impl Fn(f64) -> f64) -> Ru
 /// The note of a log without braking, from `metrics --format json` (exit 0).
 fn without_braking(path: &std::path::Path) -> String {
     let out = metrics(&[path], &["--format", "json"]);
-    assert_eq!(out.status, 0, "a log without braking is a result: {}", out.stderr);
+    assert_eq!(
+        out.status, 0,
+        "a log without braking is a result: {}",
+        out.stderr
+    );
     let doc: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
-    assert!(doc["stops"].as_array().unwrap().is_empty() && doc["events"].as_array().unwrap().is_empty(), "{doc}");
+    assert!(
+        doc["stops"].as_array().unwrap().is_empty() && doc["events"].as_array().unwrap().is_empty(),
+        "{doc}"
+    );
     assert_eq!(doc["without_braking"][0]["file"], path_str(path));
-    doc["without_braking"][0]["note"].as_str().unwrap().to_string()
+    doc["without_braking"][0]["note"]
+        .as_str()
+        .unwrap()
+        .to_string()
 }
 
 /// Moving at 50 km/h, the trigger never on: no stop, and a note naming the trigger, for a CSV and
@@ -430,9 +584,15 @@ fn without_braking(path: &std::path::Path) -> String {
 fn no_stop_when_the_trigger_is_never_on() {
     let dir = scratch();
     let run = plain_run(|_| 50.0 / 3.6, |_| 0.0);
-    for path in [write_csv(&run, dir.path(), "cruise.csv"), write_mcap(&run, dir.path(), "cruise.mcap")] {
+    for path in [
+        write_csv(&run, dir.path(), "cruise.csv"),
+        write_mcap(&run, dir.path(), "cruise.mcap"),
+    ] {
         let note = without_braking(&path);
-        assert!(note.contains("brake_trigger never switched on") && note.contains("50.0 to 50.0 km/h"), "{note}");
+        assert!(
+            note.contains("brake_trigger never switched on") && note.contains("50.0 to 50.0 km/h"),
+            "{note}"
+        );
         let out = common::brakeval(&["compare", path_str(&path), path_str(&path)]);
         assert_bad(&out, &[path_str(&path), "no stop found"]);
     }
@@ -445,7 +605,10 @@ fn no_stop_when_the_trigger_is_on_only_at_standstill() {
     let run = plain_run(|_| 0.0, |t| if t >= 1.0 { 1.0 } else { 0.0 });
     let path = write_csv(&run, dir.path(), "standing.csv");
     let note = without_braking(&path);
-    assert!(note.contains("brake onset at 1.000 s ignored: the vehicle was already standing"), "{note}");
+    assert!(
+        note.contains("brake onset at 1.000 s ignored: the vehicle was already standing"),
+        "{note}"
+    );
 }
 
 // ---------------------------------------------------------------- 9. cut-off stop
@@ -462,12 +625,21 @@ fn stop_cut_off_before_standstill() {
     let stops = metrics_json(&[&path], &[]);
     assert_eq!(stops.len(), 1);
     let stop = &stops[0];
-    for key in ["braking_time_s", "braking_distance_m", "t_end_s", "mfdd_mps2"] {
+    for key in [
+        "braking_time_s",
+        "braking_distance_m",
+        "t_end_s",
+        "mfdd_mps2",
+    ] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
     }
     let said = why(stop, "braking_time_s");
     assert!(said.contains("cut off") && said.contains("20.0"), "{said}");
-    assert!(why(stop, "mfdd_mps2").contains("6.00 km/h"), "{}", stop["notes"]);
+    assert!(
+        why(stop, "mfdd_mps2").contains("6.00 km/h"),
+        "{}",
+        stop["notes"]
+    );
     assert!((num(stop, "v0_kmh") - 60.0).abs() < 0.01);
 }
 
@@ -482,7 +654,11 @@ fn stop_cut_off_after_v_e_keeps_the_mfdd() {
     let stop = &metrics_json(&[&path], &[])[0];
     assert!(stop["braking_time_s"].is_null() && stop["braking_distance_m"].is_null());
     assert!(why(stop, "braking_time_s").contains("cut off"));
-    assert!((num(stop, "mfdd_mps2") - p.mfdd_mps2()).abs() < 0.03, "{}", stop["mfdd_mps2"]);
+    assert!(
+        (num(stop, "mfdd_mps2") - p.mfdd_mps2()).abs() < 0.03,
+        "{}",
+        stop["mfdd_mps2"]
+    );
 }
 
 // ---------------------------------------------------------------- 10. v0 below 40 km/h
@@ -492,9 +668,18 @@ fn stop_cut_off_after_v_e_keeps_the_mfdd() {
 fn stop_below_40_kmh() {
     let dir = scratch();
     let p = Profile::new(35.0, 1.0, 6.0);
-    let path = write_mcap(&LogSpec::road(vec![p], 1000.0).run(), dir.path(), "slow.mcap");
+    let path = write_mcap(
+        &LogSpec::road(vec![p], 1000.0).run(),
+        dir.path(),
+        "slow.mcap",
+    );
     let stop = &metrics_json(&[&path], &[])[0];
-    for key in ["z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"] {
+    for key in [
+        "z_al",
+        "adhesion_utilization",
+        "slip_rms_pct",
+        "slip_optimal_pct",
+    ] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
         let note = why(stop, key);
         assert!(note.contains("below 40 km/h"), "{key}: {note}");
@@ -514,7 +699,10 @@ fn unknown_unit_suffix() {
         let v = col(h, "vehicle_speed_mps");
         h[v] = "vehicle_speed_furlong".into();
     });
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "vehicle_speed_furlong", "_furlong", "_kmh"]);
+    assert_bad(
+        &metrics(&[&path], &[]),
+        &[path_str(&path), "vehicle_speed_furlong", "_furlong", "_kmh"],
+    );
 }
 
 // ---------------------------------------------------------------- 12. mapping files
@@ -525,9 +713,21 @@ fn mapping_names_a_missing_csv_column() {
     let dir = scratch();
     let log = write_csv(&road_100hz(), dir.path(), "log.csv");
     let map = dir.path().join("daq.toml");
-    std::fs::write(&map, "[signals.vehicle_speed_mps]\ncolumn = \"Speed_Correvit\"\nunit = \"km/h\"\n").unwrap();
+    std::fs::write(
+        &map,
+        "[signals.vehicle_speed_mps]\ncolumn = \"Speed_Correvit\"\nunit = \"km/h\"\n",
+    )
+    .unwrap();
     let out = metrics(&[&log], &["--map", path_str(&map)]);
-    assert_bad(&out, &[path_str(&log), path_str(&map), "\"Speed_Correvit\"", "no such column"]);
+    assert_bad(
+        &out,
+        &[
+            path_str(&log),
+            path_str(&map),
+            "\"Speed_Correvit\"",
+            "no such column",
+        ],
+    );
 }
 
 /// The mapping names an MCAP topic the file does not have: "no speed channel", and the message
@@ -537,7 +737,11 @@ fn mapping_names_a_missing_mcap_topic() {
     let dir = scratch();
     let log = write_mcap(&road_100hz(), dir.path(), "log.mcap");
     let map = dir.path().join("gps.toml");
-    std::fs::write(&map, "[signals.vehicle_speed_mps]\ntopic = \"/gps\"\nfield = \"speed\"\n").unwrap();
+    std::fs::write(
+        &map,
+        "[signals.vehicle_speed_mps]\ntopic = \"/gps\"\nfield = \"speed\"\n",
+    )
+    .unwrap();
     let out = metrics(&[&log], &["--map", path_str(&map)]);
     assert_bad(&out, &[path_str(&log), "no speed channel", "/gps"]);
     assert_bad(&out, &[path_str(&map)]);
@@ -552,7 +756,11 @@ fn malformed_mapping_file() {
     std::fs::write(&map, "[signals.vehicle_speed_mps\ncolumn = \n").unwrap();
     let out = metrics(&[&log], &["--map", path_str(&map)]);
     assert_bad(&out, &[path_str(&map), "not a valid mapping file"]);
-    assert!(out.stdout.is_empty(), "nothing is evaluated with a broken mapping: {}", out.stdout);
+    assert!(
+        out.stdout.is_empty(),
+        "nothing is evaluated with a broken mapping: {}",
+        out.stdout
+    );
 }
 
 // ---------------------------------------------------------------- 13. bad flags
@@ -616,7 +824,10 @@ fn flag_unknown() {
 fn nonexistent_input() {
     let dir = scratch();
     let path = dir.path().join("nope.mcap");
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "cannot open", "No such file"]);
+    assert_bad(
+        &metrics(&[&path], &[]),
+        &[path_str(&path), "cannot open", "No such file"],
+    );
 }
 
 /// A good and a bad file: the good one's stop is printed, the bad one reported, exit 2.
@@ -628,7 +839,11 @@ fn one_bad_file_among_good_ones() {
     std::fs::write(&bad, b"").unwrap();
     let out = metrics(&[&bad, &good], &["--format", "json"]);
     assert_bad(&out, &[path_str(&bad), "empty"]);
-    assert!(!out.stderr.contains(path_str(&good)), "the good file is not reported as an error: {}", out.stderr);
+    assert!(
+        !out.stderr.contains(path_str(&good)),
+        "the good file is not reported as an error: {}",
+        out.stderr
+    );
     let doc: serde_json::Value = serde_json::from_str(&out.stdout).expect("JSON on stdout");
     let stops = doc["stops"].as_array().unwrap();
     assert_eq!(stops.len(), 1);
@@ -652,15 +867,43 @@ fn inputs_are_never_modified() {
     let map = dir.path().join("m.toml");
     std::fs::write(&map, "[run]\nmu = 0.7\n").unwrap();
     let files = [&csv, &mcap, &broken, &map];
-    let before: Vec<(Vec<u8>, std::time::SystemTime)> =
-        files.iter().map(|p| (std::fs::read(p).unwrap(), std::fs::metadata(p).unwrap().modified().unwrap())).collect();
+    let before: Vec<(Vec<u8>, std::time::SystemTime)> = files
+        .iter()
+        .map(|p| {
+            (
+                std::fs::read(p).unwrap(),
+                std::fs::metadata(p).unwrap().modified().unwrap(),
+            )
+        })
+        .collect();
     let out_path = dir.path().join("out.json");
     metrics(&[&csv, &mcap], &["--format", "json"]);
     metrics(&[&broken], &[]);
-    metrics(&[&broken], &["--repair-time", "--map", path_str(&map), "-o", path_str(&out_path)]);
-    metrics(&[&csv, &mcap, &broken], &["--format", "csv", "-o", path_str(&out_path)]);
+    metrics(
+        &[&broken],
+        &[
+            "--repair-time",
+            "--map",
+            path_str(&map),
+            "-o",
+            path_str(&out_path),
+        ],
+    );
+    metrics(
+        &[&csv, &mcap, &broken],
+        &["--format", "csv", "-o", path_str(&out_path)],
+    );
     for (p, (bytes, mtime)) in files.iter().zip(&before) {
-        assert!(std::fs::read(p).unwrap() == *bytes, "{} changed", p.display());
-        assert_eq!(std::fs::metadata(p).unwrap().modified().unwrap(), *mtime, "{} touched", p.display());
+        assert!(
+            std::fs::read(p).unwrap() == *bytes,
+            "{} changed",
+            p.display()
+        );
+        assert_eq!(
+            std::fs::metadata(p).unwrap().modified().unwrap(),
+            *mtime,
+            "{} touched",
+            p.display()
+        );
     }
 }

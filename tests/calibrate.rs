@@ -228,10 +228,19 @@ fn recovers_known_parameters_from_a_target_table() {
     let distance = stops[0]["braking_distance_m"].as_f64().unwrap();
     // The CLI's log is the library's stop with the fitted parameters (the calibration's figures
     // are the mean over pedal-apply repeats; one stop is what `simulate` writes).
-    let sc = brakeval::sim::Scenario { surface: brakeval::sim::Surface::High, rate_hz: RATE.parse().unwrap(), ..Default::default() };
+    let sc = brakeval::sim::Scenario {
+        surface: brakeval::sim::Surface::High,
+        rate_hz: RATE.parse().unwrap(),
+        ..Default::default()
+    };
     let one = brakeval::sim::simulate(&fitted, &sc).unwrap().run;
-    let expected = brakeval::metrics::compute(&one, &Default::default()).unwrap()[0].braking_distance_m.unwrap();
-    assert!((distance - expected).abs() < 1e-6, "{distance} against {expected}");
+    let expected = brakeval::metrics::compute(&one, &Default::default()).unwrap()[0]
+        .braking_distance_m
+        .unwrap();
+    assert!(
+        (distance - expected).abs() < 1e-6,
+        "{distance} against {expected}"
+    );
     let demo_dir = dir.path().join("demo");
     let r = brakeval(&[
         "demo",
@@ -611,5 +620,9 @@ fn the_committed_paper_truck_is_reproduced_by_its_fit_file() {
     ]);
     assert_eq!(out.status, 0, "{}", out.stderr);
     let refitted = load(&out_path);
-    assert_eq!(refitted, SimParams::paper_truck(), "rerun the command in docs/paper_truck_fit.toml");
+    assert_eq!(
+        refitted,
+        SimParams::paper_truck(),
+        "rerun the command in docs/paper_truck_fit.toml"
+    );
 }

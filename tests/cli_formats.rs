@@ -5,12 +5,18 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{brakeval, metrics, path_str, metrics_json, num, scratch, write_csv, write_mcap, LogSpec, Output, Profile, SLIPS};
-
+use common::{
+    brakeval, metrics, metrics_json, num, path_str, scratch, write_csv, write_mcap, LogSpec,
+    Output, Profile, SLIPS,
+};
 
 #[track_caller]
 fn ok(out: Output) -> String {
-    assert!(!out.stderr.contains("panicked"), "brakeval panicked:\n{}", out.stderr);
+    assert!(
+        !out.stderr.contains("panicked"),
+        "brakeval panicked:\n{}",
+        out.stderr
+    );
     assert_eq!(out.status, 0, "brakeval failed:\n{}", out.stderr);
     out.stdout
 }
@@ -27,16 +33,25 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
 
 /// Two road stops (60 and 50 km/h) at 500 Hz, as MCAP (with metadata: condition, k = 0.78).
 fn two_stops(dir: &Path, name: &str) -> PathBuf {
-    let spec = LogSpec::road(vec![Profile::new(60.0, 1.0, 7.0), Profile::new(50.0, 6.0, 6.0)], 500.0);
+    let spec = LogSpec::road(
+        vec![Profile::new(60.0, 1.0, 7.0), Profile::new(50.0, 6.0, 6.0)],
+        500.0,
+    );
     write_mcap(&spec.run(), dir, name)
 }
 
 fn one_stop(dir: &Path, name: &str, v0_kmh: f64) -> (Profile, PathBuf) {
     let p = Profile::new(v0_kmh, 1.0, 6.5);
-    (p, write_mcap(&LogSpec::road(vec![p], 1000.0).run(), dir, name))
+    (
+        p,
+        write_mcap(&LogSpec::road(vec![p], 1000.0).run(), dir, name),
+    )
 }
 
-const PAPER_TABLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/src/analysis/paper/table2_bench.csv");
+const PAPER_TABLE: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/src/analysis/paper/table2_bench.csv"
+);
 
 // ---------------------------------------------------------------- csv
 
@@ -54,7 +69,13 @@ fn csv_format_matches_paper_columns_and_json() {
     );
 
     let paper = std::fs::read_to_string(PAPER_TABLE).expect("the paper's table 2");
-    let paper_header: Vec<&str> = paper.lines().next().unwrap().trim_end_matches('\r').split(',').collect();
+    let paper_header: Vec<&str> = paper
+        .lines()
+        .next()
+        .unwrap()
+        .trim_end_matches('\r')
+        .split(',')
+        .collect();
     let mut reader = csv::Reader::from_reader(text.as_bytes());
     let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
     assert_eq!(&header[..7], paper_header.as_slice());
@@ -63,20 +84,42 @@ fn csv_format_matches_paper_columns_and_json() {
     let stops = metrics_json(&[&log], &[]);
     assert_eq!(rows.len(), 2, "one row per stop");
     assert_eq!(stops.len(), 2);
-    let idx = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let idx = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+    };
     for (row, stop) in rows.iter().zip(&stops) {
         assert_eq!(&row[idx("condition")], stop["condition"].as_str().unwrap());
         assert_eq!(&row[idx("file")], stop["file"].as_str().unwrap());
-        assert_eq!(row[idx("stop")].parse::<u64>().unwrap(), stop["stop"].as_u64().unwrap());
+        assert_eq!(
+            row[idx("stop")].parse::<u64>().unwrap(),
+            stop["stop"].as_u64().unwrap()
+        );
         for key in [
-            "braking_time_s", "braking_distance_m", "mfdd_mps2", "adhesion_utilization", "slip_rms_pct",
-            "slip_optimal_pct", "v0_kmh", "t0_s", "t_end_s", "corrected_distance_m", "mean_decel_mps2",
-            "peak_decel_mps2", "coordination_time_s", "z_al", "k",
+            "braking_time_s",
+            "braking_distance_m",
+            "mfdd_mps2",
+            "adhesion_utilization",
+            "slip_rms_pct",
+            "slip_optimal_pct",
+            "v0_kmh",
+            "t0_s",
+            "t_end_s",
+            "corrected_distance_m",
+            "mean_decel_mps2",
+            "peak_decel_mps2",
+            "coordination_time_s",
+            "z_al",
+            "k",
         ] {
             let cell = &row[idx(key)];
             match stop[key].as_f64() {
                 Some(v) => {
-                    let c = cell.parse::<f64>().unwrap_or_else(|_| panic!("{key}: {cell:?}"));
+                    let c = cell
+                        .parse::<f64>()
+                        .unwrap_or_else(|_| panic!("{key}: {cell:?}"));
                     assert!(same_f64(c, v), "{key}: CSV {c}, JSON {v}");
                 }
                 None => assert_eq!(cell, "", "{key} is null in JSON"),
@@ -103,22 +146,41 @@ fn csv_format_matches_paper_columns_and_json() {
 fn json_format_has_every_key() {
     let dir = scratch();
     let log = two_stops(dir.path(), "two.mcap");
-    let doc: serde_json::Value = serde_json::from_str(&ok(metrics(&[&log], &["--format", "json"]))).expect("JSON");
+    let doc: serde_json::Value =
+        serde_json::from_str(&ok(metrics(&[&log], &["--format", "json"]))).expect("JSON");
     assert_eq!(doc["brakeval"], env!("CARGO_PKG_VERSION"));
     assert_eq!(doc["schema"], 1);
     let stops = doc["stops"].as_array().expect("stops");
     assert_eq!(stops.len(), 2);
     for stop in stops {
         for key in [
-            "v0_kmh", "braking_time_s", "braking_distance_m", "corrected_distance_m", "mfdd_mps2", "mean_decel_mps2",
-            "peak_decel_mps2", "coordination_time_s", "z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct",
+            "v0_kmh",
+            "braking_time_s",
+            "braking_distance_m",
+            "corrected_distance_m",
+            "mfdd_mps2",
+            "mean_decel_mps2",
+            "peak_decel_mps2",
+            "coordination_time_s",
+            "z_al",
+            "adhesion_utilization",
+            "slip_rms_pct",
+            "slip_optimal_pct",
         ] {
             let v = stop.get(key).unwrap_or_else(|| panic!("no key {key}"));
             assert!(v.is_number() || v.is_null(), "{key} = {v}");
         }
         // Every figure of this clean 60/50 km/h stop is a number, except the corrected distance
         // (no --v-nom), which is null with a note.
-        for key in ["v0_kmh", "braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "adhesion_utilization", "slip_rms_pct"] {
+        for key in [
+            "v0_kmh",
+            "braking_time_s",
+            "braking_distance_m",
+            "mfdd_mps2",
+            "z_al",
+            "adhesion_utilization",
+            "slip_rms_pct",
+        ] {
             assert!(stop[key].is_number(), "{key} = {}", stop[key]);
         }
         assert!(stop["corrected_distance_m"].is_null());
@@ -126,10 +188,16 @@ fn json_format_has_every_key() {
         let keys: Vec<&str> = wheels.keys().map(String::as_str).collect();
         assert_eq!(keys, ["fl", "fr", "rl", "rr"]);
         for (w, figures) in wheels {
-            assert!(figures["slip_rms_pct"].is_number() && figures["slip_optimal_pct"].is_number(), "{w}: {figures}");
+            assert!(
+                figures["slip_rms_pct"].is_number() && figures["slip_optimal_pct"].is_number(),
+                "{w}: {figures}"
+            );
         }
         let notes = stop["notes"].as_object().expect("notes object");
-        assert!(notes["corrected_distance_m"].as_str().unwrap().contains("--v-nom"));
+        assert!(notes["corrected_distance_m"]
+            .as_str()
+            .unwrap()
+            .contains("--v-nom"));
     }
 }
 
@@ -156,10 +224,18 @@ fn mu_flag_overrides_metadata() {
     let (_, log) = one_stop(dir.path(), "mu.mcap", 60.0);
     let meta = &metrics_json(&[&log], &[])[0];
     assert_eq!(num(meta, "k"), 0.78);
-    assert!(close(num(meta, "adhesion_utilization"), num(meta, "z_al") / 0.78, 1e-12));
+    assert!(close(
+        num(meta, "adhesion_utilization"),
+        num(meta, "z_al") / 0.78,
+        1e-12
+    ));
     let flagged = &metrics_json(&[&log], &["--mu", "0.5"])[0];
     assert_eq!(num(flagged, "k"), 0.5);
-    assert!(close(num(flagged, "adhesion_utilization"), num(flagged, "z_al") / 0.5, 1e-12));
+    assert!(close(
+        num(flagged, "adhesion_utilization"),
+        num(flagged, "z_al") / 0.5,
+        1e-12
+    ));
     assert_eq!(num(flagged, "z_al"), num(meta, "z_al"));
 }
 
@@ -171,21 +247,46 @@ fn wheel_flag_picks_the_headline_slip() {
     let (p, log) = one_stop(dir.path(), "wheel.mcap", 60.0);
     let rl = &metrics_json(&[&log], &["--wheel", "rl"])[0];
     assert_eq!(rl["slip_wheel"], "rl");
-    assert_eq!(num(rl, "slip_rms_pct"), num(&rl["wheels"]["rl"], "slip_rms_pct"));
-    assert_eq!(num(rl, "slip_optimal_pct"), num(&rl["wheels"]["rl"], "slip_optimal_pct"));
+    assert_eq!(
+        num(rl, "slip_rms_pct"),
+        num(&rl["wheels"]["rl"], "slip_rms_pct")
+    );
+    assert_eq!(
+        num(rl, "slip_optimal_pct"),
+        num(&rl["wheels"]["rl"], "slip_optimal_pct")
+    );
     let (t40, t20) = p.window_40_20();
     let t_b = p.t0_s + p.delay_s;
     let want_rms = SLIPS[2].rms_pct(t40, t20, t_b);
     let want_opt = SLIPS[2].optimal_pct(t40, t20, t_b);
-    assert!((num(rl, "slip_rms_pct") - want_rms).abs() < 0.02, "rl RMS {} vs {want_rms}", rl["slip_rms_pct"]);
-    assert!((num(rl, "slip_optimal_pct") - want_opt).abs() < 0.2, "rl optimal {} vs {want_opt}", rl["slip_optimal_pct"]);
+    assert!(
+        (num(rl, "slip_rms_pct") - want_rms).abs() < 0.02,
+        "rl RMS {} vs {want_rms}",
+        rl["slip_rms_pct"]
+    );
+    assert!(
+        (num(rl, "slip_optimal_pct") - want_opt).abs() < 0.2,
+        "rl optimal {} vs {want_opt}",
+        rl["slip_optimal_pct"]
+    );
 
     let mean = &metrics_json(&[&log], &["--wheel", "mean"])[0];
     assert_eq!(mean["slip_wheel"], "mean");
     for key in ["slip_rms_pct", "slip_optimal_pct"] {
-        let avg = ["fl", "fr", "rl", "rr"].iter().map(|w| num(&mean["wheels"][*w], key)).sum::<f64>() / 4.0;
-        assert!(close(num(mean, key), avg, 1e-12), "{key}: {} vs mean {avg}", mean[key]);
-        assert!((num(mean, key) - num(rl, key)).abs() > 0.1, "{key}: mean and rl should differ on this log");
+        let avg = ["fl", "fr", "rl", "rr"]
+            .iter()
+            .map(|w| num(&mean["wheels"][*w], key))
+            .sum::<f64>()
+            / 4.0;
+        assert!(
+            close(num(mean, key), avg, 1e-12),
+            "{key}: {} vs mean {avg}",
+            mean[key]
+        );
+        assert!(
+            (num(mean, key) - num(rl, key)).abs() > 0.1,
+            "{key}: mean and rl should differ on this log"
+        );
     }
 }
 
@@ -199,13 +300,30 @@ fn markdown_format() {
     let log = two_stops(dir.path(), "two.mcap");
     let text = ok(metrics(&[&log], &["--format", "md"]));
     let lines: Vec<&str> = text.lines().collect();
-    let cells = |l: &str| l.trim().trim_matches('|').split('|').map(|c| c.trim().to_string()).collect::<Vec<_>>();
-    assert!(lines[0].starts_with('|') && lines[0].ends_with('|'), "{}", lines[0]);
+    let cells = |l: &str| {
+        l.trim()
+            .trim_matches('|')
+            .split('|')
+            .map(|c| c.trim().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert!(
+        lines[0].starts_with('|') && lines[0].ends_with('|'),
+        "{}",
+        lines[0]
+    );
     assert!(lines[1].starts_with("|---"), "{}", lines[1]);
     let header = cells(lines[0]);
     assert_eq!(cells(lines[1]).len(), header.len());
-    assert!(header.contains(&"condition".to_string()) && header.contains(&"v0 km/h".to_string()), "{header:?}");
-    let rows: Vec<Vec<String>> = lines[2..].iter().take_while(|l| l.starts_with('|')).map(|l| cells(l)).collect();
+    assert!(
+        header.contains(&"condition".to_string()) && header.contains(&"v0 km/h".to_string()),
+        "{header:?}"
+    );
+    let rows: Vec<Vec<String>> = lines[2..]
+        .iter()
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| cells(l))
+        .collect();
     assert_eq!(rows.len(), 2, "one row per stop");
     let v0 = header.iter().position(|h| h == "v0 km/h").unwrap();
     // A clean log: v0 exact, its uncertainty 0.
@@ -220,9 +338,16 @@ fn markdown_format() {
 fn table_format_is_aligned() {
     let dir = scratch();
     let a = two_stops(dir.path(), "alpha.mcap");
-    let b = write_csv(&LogSpec::road(vec![Profile::new(55.0, 1.0, 6.0)], 500.0).run(), dir.path(), "beta.csv");
+    let b = write_csv(
+        &LogSpec::road(vec![Profile::new(55.0, 1.0, 6.0)], 500.0).run(),
+        dir.path(),
+        "beta.csv",
+    );
     let text = ok(metrics(&[&a, &b], &["--format", "table"]));
-    let lines: Vec<&str> = text.lines().take_while(|l| !l.starts_with("notes:")).collect();
+    let lines: Vec<&str> = text
+        .lines()
+        .take_while(|l| !l.starts_with("notes:"))
+        .collect();
     assert_eq!(lines.len(), 4, "header and three stops:\n{text}");
     let width = lines[0].chars().count();
     for l in &lines {
@@ -231,11 +356,20 @@ fn table_format_is_aligned() {
     // The v0 column: right-aligned under its header.
     let end = lines[0].find("v0 km/h").expect("v0 header") + "v0 km/h".len();
     let v0_at = |l: &str| l[..end].split_whitespace().last().unwrap().to_string();
-    assert_eq!([v0_at(lines[1]), v0_at(lines[2]), v0_at(lines[3])], ["60.00", "50.00", "55.00"]);
+    assert_eq!(
+        [v0_at(lines[1]), v0_at(lines[2]), v0_at(lines[3])],
+        ["60.00", "50.00", "55.00"]
+    );
     // The first column holds what its header says.
-    let first: Vec<&str> = lines.iter().map(|l| l.split_whitespace().next().unwrap()).collect();
+    let first: Vec<&str> = lines
+        .iter()
+        .map(|l| l.split_whitespace().next().unwrap())
+        .collect();
     match first[0] {
-        "file" => assert!(first[1].contains("alpha") && first[3].contains("beta"), "file column holds {first:?}"),
+        "file" => assert!(
+            first[1].contains("alpha") && first[3].contains("beta"),
+            "file column holds {first:?}"
+        ),
         "condition" => assert_eq!(&first[1..], ["synthetic", "synthetic", "beta"]),
         other => panic!("unexpected first column {other}"),
     }
@@ -250,11 +384,21 @@ fn several_files_in_input_order() {
     let dir = scratch();
     let two = two_stops(dir.path(), "b_two.mcap");
     let (_, one) = one_stop(dir.path(), "a_one.mcap", 45.0);
-    let csv = write_csv(&LogSpec::road(vec![Profile::new(70.0, 1.0, 7.5)], 500.0).run(), dir.path(), "c.csv");
+    let csv = write_csv(
+        &LogSpec::road(vec![Profile::new(70.0, 1.0, 7.5)], 500.0).run(),
+        dir.path(),
+        "c.csv",
+    );
     let stops = metrics_json(&[&two, &one, &csv], &[]);
     let got: Vec<(String, u64, i64)> = stops
         .iter()
-        .map(|st| (st["file"].as_str().unwrap().to_string(), st["stop"].as_u64().unwrap(), num(st, "v0_kmh").round() as i64))
+        .map(|st| {
+            (
+                st["file"].as_str().unwrap().to_string(),
+                st["stop"].as_u64().unwrap(),
+                num(st, "v0_kmh").round() as i64,
+            )
+        })
         .collect();
     let want = vec![
         (path_str(&two).to_string(), 1, 60),
@@ -276,18 +420,24 @@ fn output_file_is_written_atomically() {
     let out = metrics(&[&log], &["--format", "json", "-o", path_str(&out_path)]);
     assert_eq!(out.status, 0, "{}", out.stderr);
     assert!(out.stdout.is_empty(), "stdout: {}", out.stdout);
-    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
-    let printed: serde_json::Value = serde_json::from_str(&ok(metrics(&[&log], &["--format", "json"]))).unwrap();
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+    let printed: serde_json::Value =
+        serde_json::from_str(&ok(metrics(&[&log], &["--format", "json"]))).unwrap();
     assert_eq!(written, printed);
-    let mut names: Vec<String> =
-        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     names.sort();
     assert_eq!(names, ["out.json", "two.mcap"]);
 
     // Written again over an existing file: replaced, still nothing left behind.
     let out = metrics(&[&log], &["--format", "csv", "-o", path_str(&out_path)]);
     assert_eq!(out.status, 0, "{}", out.stderr);
-    assert!(std::fs::read_to_string(&out_path).unwrap().starts_with("condition,"));
+    assert!(std::fs::read_to_string(&out_path)
+        .unwrap()
+        .starts_with("condition,"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
 }
 
@@ -300,7 +450,11 @@ fn output_into_missing_directory() {
     let out = metrics(&[&log], &["-o", path_str(&target)]);
     assert!(!out.stderr.contains("panicked"), "{}", out.stderr);
     assert_eq!(out.status, 2, "{}", out.stderr);
-    assert!(out.stderr.contains(path_str(&target)) && out.stderr.contains("missing"), "{}", out.stderr);
+    assert!(
+        out.stderr.contains(path_str(&target)) && out.stderr.contains("missing"),
+        "{}",
+        out.stderr
+    );
     assert!(!dir.path().join("missing").exists());
 }
 
@@ -312,14 +466,30 @@ fn help_mentions_every_flag() {
     let out = brakeval(&["metrics", "--help"]);
     assert_eq!(out.status, 0, "{}", out.stderr);
     for flag in [
-        "--map", "--mu", "--wheel", "--stop-speed", "--v-nom", "--start-speed", "--mfdd-window", "--pedal-threshold",
-        "--pressure-threshold", "--decel-window", "--max-gap", "--repair-time", "--format", "-o, --output", "--events-csv",
+        "--map",
+        "--mu",
+        "--wheel",
+        "--stop-speed",
+        "--v-nom",
+        "--start-speed",
+        "--mfdd-window",
+        "--pedal-threshold",
+        "--pressure-threshold",
+        "--decel-window",
+        "--max-gap",
+        "--repair-time",
+        "--format",
+        "-o, --output",
+        "--events-csv",
         "--help",
     ] {
         assert!(out.stdout.contains(flag), "--help does not mention {flag}");
     }
     for choice in ["fl", "fr", "rl", "rr", "mean", "table", "json", "csv", "md"] {
-        assert!(out.stdout.contains(choice), "--help does not mention {choice}");
+        assert!(
+            out.stdout.contains(choice),
+            "--help does not mention {choice}"
+        );
     }
 }
 
@@ -329,14 +499,23 @@ fn jsonl_streams_one_object_per_stop() {
     let dir = scratch();
     let mut paths = Vec::new();
     for i in 0..6 {
-        let spec = LogSpec::road(vec![Profile::new(50.0 + i as f64, 1.0 + 0.01 * i as f64, 6.0)], 100.0);
+        let spec = LogSpec::road(
+            vec![Profile::new(50.0 + i as f64, 1.0 + 0.01 * i as f64, 6.0)],
+            100.0,
+        );
         paths.push(write_csv(&spec.run(), dir.path(), &format!("log{i}.csv")));
     }
     let refs: Vec<&std::path::Path> = paths.iter().map(|p| p.as_path()).collect();
     let out = ok(metrics(&refs, &["--format", "jsonl"]));
-    let lines: Vec<serde_json::Value> = out.lines().map(|l| serde_json::from_str(l).expect("each line is JSON")).collect();
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each line is JSON"))
+        .collect();
     assert_eq!(lines.len(), 6);
-    let mut files: Vec<String> = lines.iter().map(|l| l["file"].as_str().unwrap().to_string()).collect();
+    let mut files: Vec<String> = lines
+        .iter()
+        .map(|l| l["file"].as_str().unwrap().to_string())
+        .collect();
     files.sort();
     let mut want: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
     want.sort();

@@ -9,7 +9,11 @@ use common::*;
 
 fn log(dir: &Path, bench: bool, name: &str, condition: &str, decel: f64) -> PathBuf {
     let stops = vec![Profile::new(80.0, 1.0, decel)];
-    let spec = if bench { LogSpec::bench(stops, 500.0) } else { LogSpec::road(stops, 500.0) };
+    let spec = if bench {
+        LogSpec::bench(stops, 500.0)
+    } else {
+        LogSpec::road(stops, 500.0)
+    };
     let mut run = spec.run();
     run.meta.condition = Some(condition.to_string());
     write_mcap(&run, dir, name)
@@ -21,9 +25,18 @@ struct Campaign {
 }
 
 fn campaign(dir: &Path) -> Campaign {
-    let bench = [6.0, 6.3, 6.6].iter().enumerate().map(|(i, &a)| log(dir, true, &format!("b_high_{i}.mcap"), "high", a));
-    let road = [7.0, 7.1, 7.2, 7.3].iter().enumerate().map(|(i, &a)| log(dir, false, &format!("r_high_{i}.mcap"), "high", a));
-    let mut c = Campaign { bench: bench.collect(), road: road.collect() };
+    let bench = [6.0, 6.3, 6.6]
+        .iter()
+        .enumerate()
+        .map(|(i, &a)| log(dir, true, &format!("b_high_{i}.mcap"), "high", a));
+    let road = [7.0, 7.1, 7.2, 7.3]
+        .iter()
+        .enumerate()
+        .map(|(i, &a)| log(dir, false, &format!("r_high_{i}.mcap"), "high", a));
+    let mut c = Campaign {
+        bench: bench.collect(),
+        road: road.collect(),
+    };
     c.bench.push(log(dir, true, "b_low.mcap", "low", 3.0));
     c.road.push(log(dir, false, "r_low.mcap", "low", 3.1));
     c
@@ -44,7 +57,10 @@ fn compare_json(c: &Campaign, extra: &[&str]) -> serde_json::Value {
 fn mean_sd(v: &[f64]) -> (f64, f64) {
     let n = v.len() as f64;
     let mean = v.iter().sum::<f64>() / n;
-    (mean, (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
+    (
+        mean,
+        (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt(),
+    )
 }
 
 /// The means and Welch's interval are those of the stops' own figures, worked out here; the
@@ -55,7 +71,10 @@ fn welch_over_repeats_from_the_stops_figures() {
     let dir = scratch();
     let c = campaign(dir.path());
     let time_of = |files: &[PathBuf]| -> Vec<f64> {
-        metrics_json(&files.iter().map(PathBuf::as_path).collect::<Vec<_>>(), &[]).iter().map(|s| num(s, "braking_time_s")).collect()
+        metrics_json(&files.iter().map(PathBuf::as_path).collect::<Vec<_>>(), &[])
+            .iter()
+            .map(|s| num(s, "braking_time_s"))
+            .collect()
     };
     let (b, r) = (time_of(&c.bench[..3]), time_of(&c.road[..4]));
     let ((mb, sb), (mr, sr)) = (mean_sd(&b), mean_sd(&r));
@@ -65,27 +84,53 @@ fn welch_over_repeats_from_the_stops_figures() {
 
     let doc = compare_json(&c, &[]);
     let repeats = doc["repeats"].as_array().expect("repeats in the JSON");
-    let d = repeats.iter().find(|d| d["condition"] == "high" && d["figure"] == "braking_time_s").unwrap();
+    let d = repeats
+        .iter()
+        .find(|d| d["condition"] == "high" && d["figure"] == "braking_time_s")
+        .unwrap();
     assert_eq!(d["bench"]["n"], 3);
     assert_eq!(d["road"]["n"], 4);
     assert!((d["bench"]["mean"].as_f64().unwrap() - mb).abs() < 1e-12);
     assert!((d["difference"].as_f64().unwrap() - (mb - mr)).abs() < 1e-12);
     assert!((d["standard_error"].as_f64().unwrap() - se).abs() < 1e-12);
     assert!((d["dof"].as_f64().unwrap() - dof).abs() < 1e-9);
-    let (lo, hi) = (d["ci95"][0].as_f64().unwrap(), d["ci95"][1].as_f64().unwrap());
+    let (lo, hi) = (
+        d["ci95"][0].as_f64().unwrap(),
+        d["ci95"][1].as_f64().unwrap(),
+    );
     let t = (hi - (mb - mr)) / se;
     // t(0.975, dof) for dof between 2 and 5: 4.303 … 2.571.
-    assert!(t > 2.5 && t < 4.4 && ((mb - mr) - lo - t * se).abs() < 1e-9, "t {t}, dof {dof}");
-    assert_eq!(d["excludes_zero"], true, "bench at 6.3 m/s², road at 7.15: {d}");
+    assert!(
+        t > 2.5 && t < 4.4 && ((mb - mr) - lo - t * se).abs() < 1e-9,
+        "t {t}, dof {dof}"
+    );
+    assert_eq!(
+        d["excludes_zero"], true,
+        "bench at 6.3 m/s², road at 7.15: {d}"
+    );
     // The difference table is of the means.
-    let cell = doc["differences"].as_array().unwrap().iter().find(|d| d["condition"] == "high" && d["figure"] == "braking_time_s").unwrap();
-    assert!((cell["bench"].as_f64().unwrap() - mb).abs() < 1e-12 && (cell["road"].as_f64().unwrap() - mr).abs() < 1e-12);
+    let cell = doc["differences"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| d["condition"] == "high" && d["figure"] == "braking_time_s")
+        .unwrap();
+    assert!(
+        (cell["bench"].as_f64().unwrap() - mb).abs() < 1e-12
+            && (cell["road"].as_f64().unwrap() - mr).abs() < 1e-12
+    );
     // The uncertainty of a mean is its standard error.
     assert!((cell["bench_u"].as_f64().unwrap() - sb / 3f64.sqrt()).abs() < 1e-12);
 
-    let low = repeats.iter().find(|d| d["condition"] == "low" && d["figure"] == "braking_time_s").unwrap();
+    let low = repeats
+        .iter()
+        .find(|d| d["condition"] == "low" && d["figure"] == "braking_time_s")
+        .unwrap();
     assert!(low["ci95"].is_null() && low["excludes_zero"].is_null());
-    assert!(low["note"].as_str().unwrap().contains("one repeat"), "{low}");
+    assert!(
+        low["note"].as_str().unwrap().contains("one repeat"),
+        "{low}"
+    );
 }
 
 /// A manifest names the files; one that is missing is reported, the others compared, exit 2.
@@ -108,10 +153,17 @@ fn a_manifest_with_a_missing_file() {
     assert_eq!(out.status, 2, "{}", out.stderr);
     assert!(out.stderr.contains("r_high_9.mcap"), "{}", out.stderr);
     let doc: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
-    assert_eq!(doc["repeats"], compare_json(&c, &[])["repeats"], "the manifest's comparison is that of the same files on the command line");
+    assert_eq!(
+        doc["repeats"],
+        compare_json(&c, &[])["repeats"],
+        "the manifest's comparison is that of the same files on the command line"
+    );
 
     std::fs::write(&path, "side,file\nrig,a.mcap\n").unwrap();
-    assert_bad(&brakeval(&["compare", "--manifest", path_str(&path)]), &["campaign.csv", "row 2", "bench nor road"]);
+    assert_bad(
+        &brakeval(&["compare", "--manifest", path_str(&path)]),
+        &["campaign.csv", "row 2", "bench nor road"],
+    );
 }
 
 /// The report of a campaign has the repeats' table, their CSV and the spread plot; Markdown and
@@ -129,14 +181,27 @@ fn the_report_shows_the_spread() {
     with_report.extend(["-o", path_str(&report)]);
     assert_eq!(brakeval(&with_report).status, 0);
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
-    assert!(md.contains("## Over repeats") && md.contains("| high | braking_time_s | 3 | 4 |"), "{md}");
+    assert!(
+        md.contains("## Over repeats") && md.contains("| high | braking_time_s | 3 | 4 |"),
+        "{md}"
+    );
     let csv = std::fs::read_to_string(report.join("repeats.csv")).unwrap();
-    assert!(csv.starts_with("condition,figure,bench_n,bench_mean,bench_sd,road_n"), "{csv}");
+    assert!(
+        csv.starts_with("condition,figure,bench_n,bench_mean,bench_sd,road_n"),
+        "{csv}"
+    );
     assert!(check_report_dir(&report).iter().any(|p| p == "repeats"));
     let labels = svg_texts(&report.join("plots/repeats.svg"));
-    assert!(labels.iter().any(|t| t == "bench") && labels.iter().any(|t| t == "high"), "{labels:?}");
+    assert!(
+        labels.iter().any(|t| t == "bench") && labels.iter().any(|t| t == "high"),
+        "{labels:?}"
+    );
 
     args.extend(["--format", "md"]);
     let out = brakeval(&args);
-    assert!(out.stdout.contains("Over repeats") && out.stdout.contains("| excludes 0 |"), "{}", out.stdout);
+    assert!(
+        out.stdout.contains("Over repeats") && out.stdout.contains("| excludes 0 |"),
+        "{}",
+        out.stdout
+    );
 }

@@ -57,7 +57,10 @@ fn export(clocks: &[Clock]) -> Export {
         }
     }
     rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-    assert!(rows.windows(2).all(|w| w[0].0 < w[1].0), "the clocks must not share a timestamp");
+    assert!(
+        rows.windows(2).all(|w| w[0].0 < w[1].0),
+        "the clocks must not share a timestamp"
+    );
     Export { header, rows }
 }
 
@@ -80,15 +83,33 @@ struct Style<'a> {
 
 impl Default for Style<'_> {
     fn default() -> Self {
-        Style { delimiter: ',', decimal_comma: false, quote_all: false, line_end: "\n", preamble: &[], header: None, units: None, blank_lines_before_data: 0, bom: false }
+        Style {
+            delimiter: ',',
+            decimal_comma: false,
+            quote_all: false,
+            line_end: "\n",
+            preamble: &[],
+            header: None,
+            units: None,
+            blank_lines_before_data: 0,
+            bom: false,
+        }
     }
 }
 
 fn render(e: &Export, style: &Style) -> String {
     let number = |v: f64| {
         let text = format!("{v}");
-        let text = if style.decimal_comma { text.replace('.', ",") } else { text };
-        if style.quote_all { format!("\"{text}\"") } else { text }
+        let text = if style.decimal_comma {
+            text.replace('.', ",")
+        } else {
+            text
+        };
+        if style.quote_all {
+            format!("\"{text}\"")
+        } else {
+            text
+        }
     };
     let d = style.delimiter.to_string();
     let mut out = String::new();
@@ -136,13 +157,22 @@ fn the_stop() -> Profile {
 fn wheel_speed(p: &Profile, slip: &SlipTrace, t: f64) -> f64 {
     let v = p.speed(t);
     let slipping = t >= p.t0_s && t < p.t_standstill() && v > 0.5;
-    v * (1.0 - if slipping { slip.at(t, p.t0_s + p.delay_s) } else { 0.0 } / 100.0)
+    v * (1.0
+        - if slipping {
+            slip.at(t, p.t0_s + p.delay_s)
+        } else {
+            0.0
+        } / 100.0)
 }
 
 /// Pedal force as `LogSpec` makes it (threshold 50 N crossed exactly at t0), released 0.5 s
 /// after standstill.
 fn pedal_force(p: &Profile, t: f64) -> f64 {
-    if t < p.t_standstill() + 0.5 { p.pedal_force(t, 50.0) } else { 0.0 }
+    if t < p.t_standstill() + 0.5 {
+        p.pedal_force(t, 50.0)
+    } else {
+        0.0
+    }
 }
 
 const WHEELS: [&str; 4] = ["fl", "fr", "rl", "rr"];
@@ -172,7 +202,10 @@ fn plot_tool_export(wheels_from_to: (f64, f64)) -> Export {
             values: Box::new(move |t| vec![pedal_force(&p, t)]),
         },
         Clock {
-            columns: WHEELS.iter().map(|w| format!("wheel_speed_{w}_kmh")).collect(),
+            columns: WHEELS
+                .iter()
+                .map(|w| format!("wheel_speed_{w}_kmh"))
+                .collect(),
             rate_hz: 100.0,
             offset_s: 0.0013,
             from_s: wheels_from_to.0,
@@ -201,18 +234,30 @@ const SLIP_SHARE_PCT: f64 = 1.0;
 fn check_figures(stop: &serde_json::Value, p: &Profile, what: &str) {
     let close = |key: &str, want: f64, abs: f64| {
         let got = num(stop, key);
-        assert!((got - want).abs() <= abs, "{what}: {key} = {got}, closed form {want}, |error| {:.3e} > {abs:e}", (got - want).abs());
+        assert!(
+            (got - want).abs() <= abs,
+            "{what}: {key} = {got}, closed form {want}, |error| {:.3e} > {abs:e}",
+            (got - want).abs()
+        );
     };
     assert_eq!(stop["onset"], "pedal_force", "{what}");
     close("t0_s", p.t0_s, 1e-9);
     close("v0_kmh", p.v0_mps * 3.6, 0.05);
     close("braking_time_s", p.braking_time_s(STOP_SPEED_KMH), TIME_S);
-    close("braking_distance_m", p.braking_distance_m(STOP_SPEED_KMH), DISTANCE_M);
+    close(
+        "braking_distance_m",
+        p.braking_distance_m(STOP_SPEED_KMH),
+        DISTANCE_M,
+    );
     close("mfdd_mps2", p.mfdd_mps2(), REL * p.mfdd_mps2());
     close("z_al", p.z_al(), REL * p.z_al());
     let mean = p.v0_mps / p.braking_time_s(STOP_SPEED_KMH);
     close("mean_decel_mps2", mean, REL * mean);
-    close("coordination_time_s", p.coordination_time_s(), COORDINATION_S);
+    close(
+        "coordination_time_s",
+        p.coordination_time_s(),
+        COORDINATION_S,
+    );
     close("peak_decel_mps2", p.decel_mps2, 0.01 * p.decel_mps2);
 }
 
@@ -220,25 +265,48 @@ fn check_figures(stop: &serde_json::Value, p: &Profile, what: &str) {
 /// the 5–8 Hz slip traces are 6 to 10 samples a cycle and straight lines between samples cut
 /// their peaks (up to 5 points off the closed form, whatever the reader): it is held against the
 /// same stop logged densely at the time base's instants, which has that sampling and no other.
-fn check_slip(stop: &serde_json::Value, p: &Profile, slips: &[SlipTrace; 4], base: &[f64], dir: &Path, what: &str) {
+fn check_slip(
+    stop: &serde_json::Value,
+    p: &Profile,
+    slips: &[SlipTrace; 4],
+    base: &[f64],
+    dir: &Path,
+    what: &str,
+) {
     let (a, b) = p.window_40_20();
     let t_b = p.t0_s + p.delay_s;
     let dense = one_stop(&dense_at(base, p, slips, dir), &[]);
     for (i, wheel) in WHEELS.iter().enumerate() {
         let figures = &stop["wheels"][wheel];
-        let rms = figures["slip_rms_pct"].as_f64().unwrap_or_else(|| panic!("{what}: no slip for {wheel}: {}", stop["notes"]));
+        let rms = figures["slip_rms_pct"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{what}: no slip for {wheel}: {}", stop["notes"]));
         let share = figures["slip_optimal_pct"].as_f64().unwrap();
         let want_rms = slips[i].rms_pct(a, b, t_b);
         let want_share = dense["wheels"][wheel]["slip_optimal_pct"].as_f64().unwrap();
-        assert!((rms - want_rms).abs() < SLIP_RMS_PCT, "{what} {wheel}: RMS {rms} vs {want_rms}");
-        assert!((share - want_share).abs() < SLIP_SHARE_PCT, "{what} {wheel}: share {share} vs {want_share} logged densely");
+        assert!(
+            (rms - want_rms).abs() < SLIP_RMS_PCT,
+            "{what} {wheel}: RMS {rms} vs {want_rms}"
+        );
+        assert!(
+            (share - want_share).abs() < SLIP_SHARE_PCT,
+            "{what} {wheel}: share {share} vs {want_share} logged densely"
+        );
     }
 }
 
 /// The time base a log is read onto.
 fn time_base(log: &Path, map: Option<&Path>) -> Vec<f64> {
     let mapping = map.map(|m| Mapping::load(m).unwrap());
-    read_run(log, &IngestOptions { mapping, ..Default::default() }).unwrap().time_s
+    read_run(
+        log,
+        &IngestOptions {
+            mapping,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .time_s
 }
 
 /// The stop of `p` with slip traces `slips`, every channel sampled at the instants `base`, as a
@@ -246,8 +314,16 @@ fn time_base(log: &Path, map: Option<&Path>) -> Vec<f64> {
 fn dense_at(base: &[f64], p: &Profile, slips: &[SlipTrace; 4], dir: &Path) -> PathBuf {
     let mut text = String::from("time_s,vehicle_speed_mps,pedal_force_n,wheel_speed_fl_mps,wheel_speed_fr_mps,wheel_speed_rl_mps,wheel_speed_rr_mps\n");
     for &t in base {
-        let wheels: Vec<String> = slips.iter().map(|s| wheel_speed(p, s, t).to_string()).collect();
-        text += &format!("{t},{},{},{}\n", p.speed(t), pedal_force(p, t), wheels.join(","));
+        let wheels: Vec<String> = slips
+            .iter()
+            .map(|s| wheel_speed(p, s, t).to_string())
+            .collect();
+        text += &format!(
+            "{t},{},{},{}\n",
+            p.speed(t),
+            pedal_force(p, t),
+            wheels.join(",")
+        );
     }
     write(dir, "dense_at_the_time_base.csv", &text)
 }
@@ -260,10 +336,25 @@ fn one_stop(path: &Path, extra: &[&str]) -> serde_json::Value {
 
 /// The figures brakeval reports for a stop, for comparing two readings of one log.
 fn figures(stop: &serde_json::Value) -> Vec<(String, serde_json::Value)> {
-    let keys = ["t0_s", "v0_kmh", "braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "peak_decel_mps2", "coordination_time_s"];
-    let mut out: Vec<(String, serde_json::Value)> = keys.iter().map(|k| (k.to_string(), stop[k].clone())).collect();
+    let keys = [
+        "t0_s",
+        "v0_kmh",
+        "braking_time_s",
+        "braking_distance_m",
+        "mfdd_mps2",
+        "z_al",
+        "peak_decel_mps2",
+        "coordination_time_s",
+    ];
+    let mut out: Vec<(String, serde_json::Value)> = keys
+        .iter()
+        .map(|k| (k.to_string(), stop[k].clone()))
+        .collect();
     for w in WHEELS {
-        out.push((format!("slip_rms_pct {w}"), stop["wheels"][w]["slip_rms_pct"].clone()));
+        out.push((
+            format!("slip_rms_pct {w}"),
+            stop["wheels"][w]["slip_rms_pct"].clone(),
+        ));
     }
     out
 }
@@ -278,15 +369,35 @@ fn plot_tool_multi_rate_export_gives_the_closed_form_figures() {
     let dir = scratch();
     let e = plot_tool_export(full_span());
     // Every row holds the cells of one clock only.
-    assert!(e.rows.iter().all(|(_, cells)| cells.iter().filter(|c| c.is_some()).count() <= 4));
-    let path = write(dir.path(), "plot_export.csv", &render(&e, &Style::default()));
+    assert!(e
+        .rows
+        .iter()
+        .all(|(_, cells)| cells.iter().filter(|c| c.is_some()).count() <= 4));
+    let path = write(
+        dir.path(),
+        "plot_export.csv",
+        &render(&e, &Style::default()),
+    );
     let stop = one_stop(&path, &[]);
     let p = the_stop();
     check_figures(&stop, &p, "plot-tool export");
-    check_slip(&stop, &p, &SLIPS, &time_base(&path, None), dir.path(), "plot-tool export");
+    check_slip(
+        &stop,
+        &p,
+        &SLIPS,
+        &time_base(&path, None),
+        dir.path(),
+        "plot-tool export",
+    );
     let note = stop["notes"]["ingest"].as_str().unwrap_or_default();
-    assert!(note.contains("multi-rate CSV") && note.contains("samples of vehicle_speed_kmh"), "{note}");
-    assert!(note.contains("pedal_force_n (") && note.contains("wheel_speed_rl_kmh ("), "{note}");
+    assert!(
+        note.contains("multi-rate CSV") && note.contains("samples of vehicle_speed_kmh"),
+        "{note}"
+    );
+    assert!(
+        note.contains("pedal_force_n (") && note.contains("wheel_speed_rl_kmh ("),
+        "{note}"
+    );
 
     // The time base is the speed's own 50 Hz clock.
     let run = read_run(&path, &IngestOptions::default()).unwrap();
@@ -304,20 +415,42 @@ fn a_channel_that_starts_late_or_ends_early_is_not_an_error() {
     let dir = scratch();
     let p = the_stop();
     let e = plot_tool_export((0.6, p.t_standstill() + 0.3));
-    let path = write(dir.path(), "late_wheels.csv", &render(&e, &Style::default()));
+    let path = write(
+        dir.path(),
+        "late_wheels.csv",
+        &render(&e, &Style::default()),
+    );
     let stop = one_stop(&path, &[]);
     check_figures(&stop, &p, "late wheels");
-    check_slip(&stop, &p, &SLIPS, &time_base(&path, None), dir.path(), "late wheels");
+    check_slip(
+        &stop,
+        &p,
+        &SLIPS,
+        &time_base(&path, None),
+        dir.path(),
+        "late wheels",
+    );
     let note = stop["notes"]["ingest"].as_str().unwrap_or_default();
     for w in WHEELS {
-        assert!(note.contains(&format!("wheel_speed_{w}_mps: ")) && note.contains("held from the nearest sample at the log's ends"), "{note}");
+        assert!(
+            note.contains(&format!("wheel_speed_{w}_mps: "))
+                && note.contains("held from the nearest sample at the log's ends"),
+            "{note}"
+        );
     }
     // Recorded as gaps of the wheels, before 0.6 s and after standstill + 0.3 s: outside the window.
     let run = read_run(&path, &IngestOptions::default()).unwrap();
     for w in brakeval::run::Wheel::ALL {
-        let gaps: Vec<_> = run.gaps.iter().filter(|g| g.signal == Some(brakeval::run::Signal::WheelSpeed(w))).collect();
+        let gaps: Vec<_> = run
+            .gaps
+            .iter()
+            .filter(|g| g.signal == Some(brakeval::run::Signal::WheelSpeed(w)))
+            .collect();
         assert_eq!(gaps.len(), 2, "{w}: {gaps:?}");
-        assert!(gaps[0].from_s < 0.01 && (gaps[0].to_s - 0.6).abs() < 0.011, "{gaps:?}");
+        assert!(
+            gaps[0].from_s < 0.01 && (gaps[0].to_s - 0.6).abs() < 0.011,
+            "{gaps:?}"
+        );
     }
 }
 
@@ -327,13 +460,17 @@ fn a_channel_that_starts_late_or_ends_early_is_not_an_error() {
 fn a_long_hole_in_a_channel_is_not_interpolated_across() {
     let dir = scratch();
     let mut e = plot_tool_export(full_span());
-    e.rows.retain(|(t, cells)| !(cells[2].is_some() && *t > 1.6 && *t < 2.1));
+    e.rows
+        .retain(|(t, cells)| !(cells[2].is_some() && *t > 1.6 && *t < 2.1));
     let path = write(dir.path(), "hole.csv", &render(&e, &Style::default()));
     let stop = one_stop(&path, &[]);
     check_figures(&stop, &the_stop(), "wheel hole");
     assert!(stop["wheels"]["fl"].is_null(), "{}", stop["wheels"]);
     let note = why(&stop, "wheels.fl");
-    assert!(note.contains("wheel_speed_fl_mps") && note.contains("40→20 km/h"), "{note}");
+    assert!(
+        note.contains("wheel_speed_fl_mps") && note.contains("40→20 km/h"),
+        "{note}"
+    );
 }
 
 /// A gap in the reference speed's own samples is a gap in the time base: it voids the stop's speed
@@ -342,14 +479,18 @@ fn a_long_hole_in_a_channel_is_not_interpolated_across() {
 fn a_long_hole_in_the_reference_speed_names_its_rows() {
     let dir = scratch();
     let mut e = plot_tool_export(full_span());
-    e.rows.retain(|(t, cells)| !(cells[0].is_some() && *t > 1.6 && *t < 2.1));
+    e.rows
+        .retain(|(t, cells)| !(cells[0].is_some() && *t > 1.6 && *t < 2.1));
     let path = write(dir.path(), "speed_hole.csv", &render(&e, &Style::default()));
     // The plain rule, without bounding the gap by the braking around it (tests/gappy_reference.rs).
     let stop = one_stop(&path, &["--max-gap-error", "0"]);
     for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2"] {
         assert!(stop[key].is_null(), "{key} = {}", stop[key]);
         let note = why(&stop, key);
-        assert!(note.contains("reference speed") && note.contains("0.520 s"), "{key}: {note}");
+        assert!(
+            note.contains("reference speed") && note.contains("0.520 s"),
+            "{key}: {note}"
+        );
     }
 }
 
@@ -362,8 +503,15 @@ fn a_dense_csv_has_every_row_on_the_time_base() {
     let path = write_csv(&run, dir.path(), "dense.csv");
     let read = read_run(&path, &IngestOptions::default()).unwrap();
     assert_eq!(read.time_s, run.time_s);
-    assert_eq!(read.get(brakeval::run::Signal::VehicleSpeed), run.get(brakeval::run::Signal::VehicleSpeed));
-    assert!(!read.ingest_notes.iter().any(|n| n.contains("multi-rate")), "{:?}", read.ingest_notes);
+    assert_eq!(
+        read.get(brakeval::run::Signal::VehicleSpeed),
+        run.get(brakeval::run::Signal::VehicleSpeed)
+    );
+    assert!(
+        !read.ingest_notes.iter().any(|n| n.contains("multi-rate")),
+        "{:?}",
+        read.ingest_notes
+    );
 }
 
 // ---------------------------------------------------------------- layout options
@@ -371,12 +519,29 @@ fn a_dense_csv_has_every_row_on_the_time_base() {
 /// The mapping file of the hand-named exports below: names only, units from the names' own
 /// spelling in `unit`, or from a units row.
 fn mapping_text(names: [&str; 7], with_units: bool, csv: &str) -> String {
-    let unit = |u: &str| if with_units { format!("unit = \"{u}\"\n") } else { String::new() };
-    let mut text = format!("[run]\nsource = \"road\"\n\n{csv}\n[time]\ncolumn = {:?}\n\n", names[0]);
-    text += &format!("[signals.vehicle_speed_mps]\ncolumn = {:?}\n{}\n", names[1], unit("km/h"));
+    let unit = |u: &str| {
+        if with_units {
+            format!("unit = \"{u}\"\n")
+        } else {
+            String::new()
+        }
+    };
+    let mut text = format!(
+        "[run]\nsource = \"road\"\n\n{csv}\n[time]\ncolumn = {:?}\n\n",
+        names[0]
+    );
+    text += &format!(
+        "[signals.vehicle_speed_mps]\ncolumn = {:?}\n{}\n",
+        names[1],
+        unit("km/h")
+    );
     text += &format!("[signals.pedal_force_n]\ncolumn = {:?}\n\n", names[2]);
     for (i, w) in WHEELS.iter().enumerate() {
-        text += &format!("[signals.wheel_speed_{w}_mps]\ncolumn = {:?}\n{}\n", names[3 + i], unit("km/h"));
+        text += &format!(
+            "[signals.wheel_speed_{w}_mps]\ncolumn = {:?}\n{}\n",
+            names[3 + i],
+            unit("km/h")
+        );
     }
     text
 }
@@ -387,7 +552,10 @@ fn mapping_text(names: [&str; 7], with_units: bool, csv: &str) -> String {
 fn quoted_names_with_commas_and_escaped_quotes_are_mapped() {
     let dir = scratch();
     let e = plot_tool_export(full_span());
-    let reference = one_stop(&write(dir.path(), "canonical.csv", &render(&e, &Style::default())), &[]);
+    let reference = one_stop(
+        &write(dir.path(), "canonical.csv", &render(&e, &Style::default())),
+        &[],
+    );
     let header = [
         "\"Time, s\"",
         "\"Speed, km/h\"",
@@ -397,9 +565,22 @@ fn quoted_names_with_commas_and_escaped_quotes_are_mapped() {
         "\"Wheel RL, km/h\"",
         "\"Wheel RR, km/h\"",
     ];
-    let style = Style { header: Some(&header), line_end: "\r\n", bom: true, ..Style::default() };
+    let style = Style {
+        header: Some(&header),
+        line_end: "\r\n",
+        bom: true,
+        ..Style::default()
+    };
     let path = write(dir.path(), "quoted.csv", &render(&e, &style));
-    let names = ["Time, s", "Speed, km/h", "Pedal \"F\", N", "Wheel FL, km/h", "Wheel FR, km/h", "Wheel RL, km/h", "Wheel RR, km/h"];
+    let names = [
+        "Time, s",
+        "Speed, km/h",
+        "Pedal \"F\", N",
+        "Wheel FL, km/h",
+        "Wheel FR, km/h",
+        "Wheel RL, km/h",
+        "Wheel RR, km/h",
+    ];
     let map = write(dir.path(), "quoted.toml", &mapping_text(names, true, ""));
     let stop = one_stop(&path, &["--map", path_str(&map)]);
     assert_eq!(figures(&stop), figures(&reference));
@@ -412,19 +593,48 @@ fn quoted_names_with_commas_and_escaped_quotes_are_mapped() {
 fn semicolons_and_decimal_commas() {
     let dir = scratch();
     let e = plot_tool_export(full_span());
-    let reference = one_stop(&write(dir.path(), "canonical.csv", &render(&e, &Style::default())), &[]);
-    let style = Style { delimiter: ';', decimal_comma: true, ..Style::default() };
+    let reference = one_stop(
+        &write(dir.path(), "canonical.csv", &render(&e, &Style::default())),
+        &[],
+    );
+    let style = Style {
+        delimiter: ';',
+        decimal_comma: true,
+        ..Style::default()
+    };
     let text = render(&e, &style);
     assert!(text.contains(";13,8"), "decimal commas are written");
     let path = write(dir.path(), "semicolon.csv", &text);
-    let map = write(dir.path(), "de.toml", "[csv]\ndelimiter = \";\"\ndecimal_comma = true\n");
+    let map = write(
+        dir.path(),
+        "de.toml",
+        "[csv]\ndelimiter = \";\"\ndecimal_comma = true\n",
+    );
     let stop = one_stop(&path, &["--map", path_str(&map)]);
     assert_eq!(figures(&stop), figures(&reference));
     // Tabs and pipes are delimiters too.
     for (delimiter, spelling) in [('\t', "\\t"), ('|', "|")] {
-        let path = write(dir.path(), "other.csv", &render(&e, &Style { delimiter, ..Style::default() }));
-        let map = write(dir.path(), "other.toml", &format!("[csv]\ndelimiter = \"{spelling}\"\n"));
-        assert_eq!(figures(&one_stop(&path, &["--map", path_str(&map)])), figures(&reference), "{spelling:?}");
+        let path = write(
+            dir.path(),
+            "other.csv",
+            &render(
+                &e,
+                &Style {
+                    delimiter,
+                    ..Style::default()
+                },
+            ),
+        );
+        let map = write(
+            dir.path(),
+            "other.toml",
+            &format!("[csv]\ndelimiter = \"{spelling}\"\n"),
+        );
+        assert_eq!(
+            figures(&one_stop(&path, &["--map", path_str(&map)])),
+            figures(&reference),
+            "{spelling:?}"
+        );
     }
 }
 
@@ -435,7 +645,10 @@ fn semicolons_and_decimal_commas() {
 fn aim_style_export_with_metadata_and_units_row() {
     let dir = scratch();
     let e = plot_tool_export(full_span());
-    let reference = one_stop(&write(dir.path(), "canonical.csv", &render(&e, &Style::default())), &[]);
+    let reference = one_stop(
+        &write(dir.path(), "canonical.csv", &render(&e, &Style::default())),
+        &[],
+    );
     let preamble = [
         "\"Format\",\"AiM CSV File\"",
         "\"Session\",\"Brake test 3\"",
@@ -445,24 +658,69 @@ fn aim_style_export_with_metadata_and_units_row() {
         "\"Beacon Markers\",\"12.345\",\"45.678\"",
         "",
     ];
-    let header = ["\"Time\"", "\"GPS Speed\"", "\"Pedal Force\"", "\"WheelSpd FL\"", "\"WheelSpd FR\"", "\"WheelSpd RL\"", "\"WheelSpd RR\""];
-    let units = ["\"s\"", "\"km/h\"", "\"N\"", "\"km/h\"", "\"km/h\"", "\"km/h\"", "\"km/h\""];
-    let style = Style { quote_all: true, preamble: &preamble, header: Some(&header), units: Some(&units), blank_lines_before_data: 1, line_end: "\r\n", ..Style::default() };
+    let header = [
+        "\"Time\"",
+        "\"GPS Speed\"",
+        "\"Pedal Force\"",
+        "\"WheelSpd FL\"",
+        "\"WheelSpd FR\"",
+        "\"WheelSpd RL\"",
+        "\"WheelSpd RR\"",
+    ];
+    let units = [
+        "\"s\"", "\"km/h\"", "\"N\"", "\"km/h\"", "\"km/h\"", "\"km/h\"", "\"km/h\"",
+    ];
+    let style = Style {
+        quote_all: true,
+        preamble: &preamble,
+        header: Some(&header),
+        units: Some(&units),
+        blank_lines_before_data: 1,
+        line_end: "\r\n",
+        ..Style::default()
+    };
     let path = write(dir.path(), "aim.csv", &render(&e, &style));
-    let names = ["Time", "GPS Speed", "Pedal Force", "WheelSpd FL", "WheelSpd FR", "WheelSpd RL", "WheelSpd RR"];
+    let names = [
+        "Time",
+        "GPS Speed",
+        "Pedal Force",
+        "WheelSpd FL",
+        "WheelSpd FR",
+        "WheelSpd RL",
+        "WheelSpd RR",
+    ];
     let map = write(dir.path(), "aim.toml", &mapping_text(names, false, ""));
     let stop = one_stop(&path, &["--map", path_str(&map)]);
     assert_eq!(figures(&stop), figures(&reference));
 
     let mapping = Mapping::load(&map).unwrap();
-    let run = read_run(&path, &IngestOptions { mapping: Some(mapping.clone()), ..Default::default() }).unwrap();
-    assert_eq!(run.meta.tags.get("Format").map(String::as_str), Some("AiM CSV File"));
-    assert_eq!(run.meta.tags.get("Vehicle").map(String::as_str), Some("Test truck"));
-    assert_eq!(run.meta.tags.get("Beacon Markers").map(String::as_str), Some("12.345, 45.678"));
+    let run = read_run(
+        &path,
+        &IngestOptions {
+            mapping: Some(mapping.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(
+        run.meta.tags.get("Format").map(String::as_str),
+        Some("AiM CSV File")
+    );
+    assert_eq!(
+        run.meta.tags.get("Vehicle").map(String::as_str),
+        Some("Test truck")
+    );
+    assert_eq!(
+        run.meta.tags.get("Beacon Markers").map(String::as_str),
+        Some("12.345, 45.678")
+    );
 
     // The same units given in the mapping file too: they agree, the same figures.
     let both = write(dir.path(), "aim_units.toml", &mapping_text(names, true, ""));
-    assert_eq!(figures(&one_stop(&path, &["--map", path_str(&both)])), figures(&reference));
+    assert_eq!(
+        figures(&one_stop(&path, &["--map", path_str(&both)])),
+        figures(&reference)
+    );
 }
 
 /// `header_line` for an export with metadata lines that no rule could tell from a header; the
@@ -471,15 +729,39 @@ fn aim_style_export_with_metadata_and_units_row() {
 fn header_line_and_units_row_given_in_the_mapping() {
     let dir = scratch();
     let e = plot_tool_export(full_span());
-    let reference = one_stop(&write(dir.path(), "canonical.csv", &render(&e, &Style::default())), &[]);
-    let mut in_ms = Export { header: e.header.clone(), rows: e.rows.iter().map(|(t, c)| (t * 1000.0, c.clone())).collect() };
+    let reference = one_stop(
+        &write(dir.path(), "canonical.csv", &render(&e, &Style::default())),
+        &[],
+    );
+    let mut in_ms = Export {
+        header: e.header.clone(),
+        rows: e
+            .rows
+            .iter()
+            .map(|(t, c)| (t * 1000.0, c.clone()))
+            .collect(),
+    };
     in_ms.header[0] = "t".into();
-    let preamble = ["DAQ export v2, channels 1-7, 3 groups", "operator;A. N. Other"];
+    let preamble = [
+        "DAQ export v2, channels 1-7, 3 groups",
+        "operator;A. N. Other",
+    ];
     let header = ["t", "v", "F", "n1", "n2", "n3", "n4"];
-    let units = ["[ms]", "[km/h]", "[N]", "[km/h]", "[km/h]", "[km/h]", "[km/h]"];
-    let style = Style { preamble: &preamble, header: Some(&header), units: Some(&units), ..Style::default() };
+    let units = [
+        "[ms]", "[km/h]", "[N]", "[km/h]", "[km/h]", "[km/h]", "[km/h]",
+    ];
+    let style = Style {
+        preamble: &preamble,
+        header: Some(&header),
+        units: Some(&units),
+        ..Style::default()
+    };
     let path = write(dir.path(), "daq.csv", &render(&in_ms, &style));
-    let map = write(dir.path(), "daq.toml", &mapping_text(header, false, "[csv]\nheader_line = 3\nunits_row = true\n"));
+    let map = write(
+        dir.path(),
+        "daq.toml",
+        &mapping_text(header, false, "[csv]\nheader_line = 3\nunits_row = true\n"),
+    );
     let stop = one_stop(&path, &["--map", path_str(&map)]);
     for ((k, a), (_, b)) in figures(&stop).iter().zip(figures(&reference)) {
         let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
@@ -496,11 +778,27 @@ fn header_line_and_units_row_given_in_the_mapping() {
 #[test]
 fn pandas_written_multi_rate_exports_read_with_the_expected_answers() {
     let root = repo_root().join("tests/fixtures/csv");
-    let truth: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("pandas_expected.json")).unwrap()).unwrap();
-    let f = |k: &str| truth[k].as_f64().unwrap_or_else(|| panic!("{k} in pandas_expected.json"));
-    let p = Profile { v0_mps: f("v0_mps"), t0_s: f("t0_s"), delay_s: f("delay_s"), ramp_s: f("ramp_s"), decel_mps2: f("decel_mps2") };
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("pandas_expected.json")).unwrap())
+            .unwrap();
+    let f = |k: &str| {
+        truth[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{k} in pandas_expected.json"))
+    };
+    let p = Profile {
+        v0_mps: f("v0_mps"),
+        t0_s: f("t0_s"),
+        delay_s: f("delay_s"),
+        ramp_s: f("ramp_s"),
+        decel_mps2: f("decel_mps2"),
+    };
     let expected = &truth["expected"];
-    let e = |k: &str| expected[k].as_f64().unwrap_or_else(|| panic!("expected.{k} in pandas_expected.json"));
+    let e = |k: &str| {
+        expected[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("expected.{k} in pandas_expected.json"))
+    };
     // The script's answers are the closed forms.
     assert!((e("braking_time_s") - p.braking_time_s(STOP_SPEED_KMH)).abs() < 1e-9);
     assert!((e("braking_distance_m") - p.braking_distance_m(STOP_SPEED_KMH)).abs() < 1e-9);
@@ -508,12 +806,19 @@ fn pandas_written_multi_rate_exports_read_with_the_expected_answers() {
     assert!((e("z_al") - p.z_al()).abs() < 1e-12);
     let slips: [SlipTrace; 4] = std::array::from_fn(|i| {
         let s = &truth["slip"][WHEELS[i]];
-        SlipTrace { mean_pct: s["mean_pct"].as_f64().unwrap(), amp_pct: s["amp_pct"].as_f64().unwrap(), freq_hz: s["freq_hz"].as_f64().unwrap() }
+        SlipTrace {
+            mean_pct: s["mean_pct"].as_f64().unwrap(),
+            amp_pct: s["amp_pct"].as_f64().unwrap(),
+            freq_hz: s["freq_hz"].as_f64().unwrap(),
+        }
     });
     let (a, b) = p.window_40_20();
     for (i, w) in WHEELS.iter().enumerate() {
         let want = expected["slip_rms_pct"][w].as_f64().unwrap();
-        assert!((want - slips[i].rms_pct(a, b, p.t0_s + p.delay_s)).abs() < 1e-9, "{w}");
+        assert!(
+            (want - slips[i].rms_pct(a, b, p.t0_s + p.delay_s)).abs() < 1e-9,
+            "{w}"
+        );
     }
 
     let comma = root.join("pandas_multirate.csv");
@@ -524,12 +829,32 @@ fn pandas_written_multi_rate_exports_read_with_the_expected_answers() {
     let dir = scratch();
     for (stop, base, what) in [
         (&from_comma, time_base(&comma, None), "pandas, comma"),
-        (&from_semicolon, time_base(&semicolon, Some(&map)), "pandas, semicolon"),
+        (
+            &from_semicolon,
+            time_base(&semicolon, Some(&map)),
+            "pandas, semicolon",
+        ),
     ] {
-        assert!((num(stop, "braking_time_s") - e("braking_time_s")).abs() <= TIME_S, "{what}: {}", stop["braking_time_s"]);
-        assert!((num(stop, "braking_distance_m") - e("braking_distance_m")).abs() <= DISTANCE_M, "{what}: {}", stop["braking_distance_m"]);
-        assert!((num(stop, "mfdd_mps2") - e("mfdd_mps2")).abs() <= REL * e("mfdd_mps2"), "{what}: {}", stop["mfdd_mps2"]);
-        assert!((num(stop, "z_al") - e("z_al")).abs() <= REL * e("z_al"), "{what}: {}", stop["z_al"]);
+        assert!(
+            (num(stop, "braking_time_s") - e("braking_time_s")).abs() <= TIME_S,
+            "{what}: {}",
+            stop["braking_time_s"]
+        );
+        assert!(
+            (num(stop, "braking_distance_m") - e("braking_distance_m")).abs() <= DISTANCE_M,
+            "{what}: {}",
+            stop["braking_distance_m"]
+        );
+        assert!(
+            (num(stop, "mfdd_mps2") - e("mfdd_mps2")).abs() <= REL * e("mfdd_mps2"),
+            "{what}: {}",
+            stop["mfdd_mps2"]
+        );
+        assert!(
+            (num(stop, "z_al") - e("z_al")).abs() <= REL * e("z_al"),
+            "{what}: {}",
+            stop["z_al"]
+        );
         check_figures(stop, &p, what);
         check_slip(stop, &p, &slips, &base, dir.path(), what);
     }
@@ -543,8 +868,15 @@ fn pandas_written_multi_rate_exports_read_with_the_expected_answers() {
 #[test]
 fn unterminated_quote_in_the_header() {
     let dir = scratch();
-    let path = write(dir.path(), "open_quote.csv", "time_s,\"Speed, km/h,brake_trigger\n0,1,0\n0.01,1,0\n");
-    assert_bad(&metrics(&[&path], &[]), &[path_str(&path), "row 1, column 2", "quote", "not closed"]);
+    let path = write(
+        dir.path(),
+        "open_quote.csv",
+        "time_s,\"Speed, km/h,brake_trigger\n0,1,0\n0.01,1,0\n",
+    );
+    assert_bad(
+        &metrics(&[&path], &[]),
+        &[path_str(&path), "row 1, column 2", "quote", "not closed"],
+    );
 }
 
 /// A semicolon file read with the default delimiter: one column found, and the message says so
@@ -553,13 +885,36 @@ fn unterminated_quote_in_the_header() {
 fn a_delimiter_that_does_not_match() {
     let dir = scratch();
     let e = plot_tool_export(full_span());
-    let path = write(dir.path(), "semicolon.csv", &render(&e, &Style { delimiter: ';', decimal_comma: true, ..Style::default() }));
+    let path = write(
+        dir.path(),
+        "semicolon.csv",
+        &render(
+            &e,
+            &Style {
+                delimiter: ';',
+                decimal_comma: true,
+                ..Style::default()
+            },
+        ),
+    );
     let out = metrics(&[&path], &[]);
-    assert_bad(&out, &[path_str(&path), "row 1, column 1", "one column", "[csv] delimiter = \";\"", "--map"]);
+    assert_bad(
+        &out,
+        &[
+            path_str(&path),
+            "row 1, column 1",
+            "one column",
+            "[csv] delimiter = \";\"",
+            "--map",
+        ],
+    );
     // And a comma file read with `delimiter = ";"`.
     let comma = write(dir.path(), "comma.csv", &render(&e, &Style::default()));
     let map = write(dir.path(), "semi.toml", "[csv]\ndelimiter = \";\"\n");
-    assert_bad(&metrics(&[&comma], &["--map", path_str(&map)]), &[path_str(&comma), "row 1, column 1", "delimiter = \",\""]);
+    assert_bad(
+        &metrics(&[&comma], &["--map", path_str(&map)]),
+        &[path_str(&comma), "row 1, column 1", "delimiter = \",\""],
+    );
 }
 
 /// A units row with a unit brakeval does not know, for a used column: exit 2 naming the row, the
@@ -570,9 +925,28 @@ fn units_row_with_an_unknown_unit() {
     let e = plot_tool_export(full_span());
     let header = ["Time", "Speed", "Pedal", "FL", "FR", "RL", "RR"];
     let units = ["s", "furlong/h", "N", "km/h", "km/h", "km/h", "km/h"];
-    let path = write(dir.path(), "furlong.csv", &render(&e, &Style { header: Some(&header), units: Some(&units), ..Style::default() }));
+    let path = write(
+        dir.path(),
+        "furlong.csv",
+        &render(
+            &e,
+            &Style {
+                header: Some(&header),
+                units: Some(&units),
+                ..Style::default()
+            },
+        ),
+    );
     let map = write(dir.path(), "m.toml", &mapping_text(header, false, ""));
-    assert_bad(&metrics(&[&path], &["--map", path_str(&map)]), &[path_str(&path), "row 2, column Speed", "`furlong/h`", "km/h"]);
+    assert_bad(
+        &metrics(&[&path], &["--map", path_str(&map)]),
+        &[
+            path_str(&path),
+            "row 2, column Speed",
+            "`furlong/h`",
+            "km/h",
+        ],
+    );
 }
 
 /// The mapping file and the units row disagree on a unit: exit 2 naming both.
@@ -582,9 +956,29 @@ fn units_row_contradicting_the_mapping_file() {
     let e = plot_tool_export(full_span());
     let header = ["Time", "Speed", "Pedal", "FL", "FR", "RL", "RR"];
     let units = ["s", "m/s", "N", "km/h", "km/h", "km/h", "km/h"];
-    let path = write(dir.path(), "conflict.csv", &render(&e, &Style { header: Some(&header), units: Some(&units), ..Style::default() }));
+    let path = write(
+        dir.path(),
+        "conflict.csv",
+        &render(
+            &e,
+            &Style {
+                header: Some(&header),
+                units: Some(&units),
+                ..Style::default()
+            },
+        ),
+    );
     let map = write(dir.path(), "m.toml", &mapping_text(header, true, ""));
-    assert_bad(&metrics(&[&path], &["--map", path_str(&map)]), &[path_str(&path), "column Speed", path_str(&map), "row 2", "`m/s`"]);
+    assert_bad(
+        &metrics(&[&path], &["--map", path_str(&map)]),
+        &[
+            path_str(&path),
+            "column Speed",
+            path_str(&map),
+            "row 2",
+            "`m/s`",
+        ],
+    );
 }
 
 /// `1.234,5` (a thousands point and a decimal comma) in a semicolon file read without
@@ -593,10 +987,18 @@ fn units_row_contradicting_the_mapping_file() {
 fn a_number_with_a_thousands_separator() {
     let dir = scratch();
     let e = plot_tool_export(full_span());
-    let mut text = render(&e, &Style { delimiter: ';', ..Style::default() });
+    let mut text = render(
+        &e,
+        &Style {
+            delimiter: ';',
+            ..Style::default()
+        },
+    );
     // The first row from row 41 on with a pedal force gets a thousands separator in it.
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
-    let at = (40..lines.len()).find(|&i| !lines[i].split(';').nth(2).unwrap().is_empty()).unwrap();
+    let at = (40..lines.len())
+        .find(|&i| !lines[i].split(';').nth(2).unwrap().is_empty())
+        .unwrap();
     let row = at + 1;
     let mut cells: Vec<String> = lines[at].split(';').map(String::from).collect();
     cells[2] = "1.234,5".into();
@@ -605,24 +1007,60 @@ fn a_number_with_a_thousands_separator() {
     let path = write(dir.path(), "thousands.csv", &text);
     let map = write(dir.path(), "semi.toml", "[csv]\ndelimiter = \";\"\n");
     let out = metrics(&[&path], &["--map", path_str(&map)]);
-    assert_bad(&out, &[path_str(&path), &format!("row {row}, column pedal_force_n"), "`1.234,5` is not a number", "thousands separator"]);
+    assert_bad(
+        &out,
+        &[
+            path_str(&path),
+            &format!("row {row}, column pedal_force_n"),
+            "`1.234,5` is not a number",
+            "thousands separator",
+        ],
+    );
     // Decimal commas without `decimal_comma = true`: the hint names it.
-    let path = write(dir.path(), "decimal_comma.csv", &render(&e, &Style { delimiter: ';', decimal_comma: true, ..Style::default() }));
-    assert_bad(&metrics(&[&path], &["--map", path_str(&map)]), &[path_str(&path), "row 2, column time_s", "decimal_comma = true"]);
+    let path = write(
+        dir.path(),
+        "decimal_comma.csv",
+        &render(
+            &e,
+            &Style {
+                delimiter: ';',
+                decimal_comma: true,
+                ..Style::default()
+            },
+        ),
+    );
+    assert_bad(
+        &metrics(&[&path], &["--map", path_str(&map)]),
+        &[
+            path_str(&path),
+            "row 2, column time_s",
+            "decimal_comma = true",
+        ],
+    );
 }
 
 /// Layout options the mapping file cannot hold: exit 2 naming the mapping file.
 #[test]
 fn bad_csv_sections_in_the_mapping_file() {
     let dir = scratch();
-    let log = write(dir.path(), "log.csv", &render(&plot_tool_export(full_span()), &Style::default()));
+    let log = write(
+        dir.path(),
+        "log.csv",
+        &render(&plot_tool_export(full_span()), &Style::default()),
+    );
     for (text, needle) in [
         ("[csv]\ndelimiter = \",;\"\n", "is not one of"),
-        ("[csv]\ndecimal_comma = true\n", "needs a delimiter other than"),
+        (
+            "[csv]\ndecimal_comma = true\n",
+            "needs a delimiter other than",
+        ),
         ("[csv]\nheader_line = 0\n", "counted from 1"),
         ("[csv]\nquote = \"'\"\n", "not a valid mapping file"),
     ] {
         let map = write(dir.path(), "bad.toml", text);
-        assert_bad(&metrics(&[&log], &["--map", path_str(&map)]), &[path_str(&map), needle]);
+        assert_bad(
+            &metrics(&[&log], &["--map", path_str(&map)]),
+            &[path_str(&map), needle],
+        );
     }
 }

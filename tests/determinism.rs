@@ -10,7 +10,10 @@ use sha2::{Digest, Sha256};
 use common::{brakeval, path_str, scratch};
 
 fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// `brakeval simulate ARGS -o NAME` in a fresh process; the file's SHA-256.
@@ -19,7 +22,11 @@ fn simulated(args: &[&str], name: &str) -> String {
     let path = dir.path().join(name);
     // Sensor noise on (it is off by default), so that the generator's stream is in the bytes.
     let params = dir.path().join("noisy.toml");
-    std::fs::write(&params, "[sensors]\nspeed_noise_mps = 0.05\nspeed_quantum_mps = 0.01\n").unwrap();
+    std::fs::write(
+        &params,
+        "[sensors]\nspeed_noise_mps = 0.05\nspeed_quantum_mps = 0.01\n",
+    )
+    .unwrap();
     let mut all = vec!["simulate", "--params", path_str(&params)];
     all.extend_from_slice(args);
     all.extend_from_slice(&["-o", path_str(&path)]);
@@ -31,23 +38,59 @@ fn simulated(args: &[&str], name: &str) -> String {
 #[test]
 fn seeded_logs_have_pinned_bytes() {
     let cases: [(&[&str], &str, &str); 3] = [
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.csv", "f21a3f7e1fd55bf43f747315fd1b6deee6bc64a6c822509db181e25ed1332b74"),
-        (&["--rig", "road", "--rate", "100", "--seed", "7"], "road.mcap", "c96376807b21fdce179cd21a21caec0f0bb8a9922af846d554ddf460c02691b9"),
-        (&["--rig", "bench", "--surface", "split", "--rate", "100", "--seed", "7", "--encoding", "cdr"], "bench.mcap", "a04a5ca26146ad92f26748cc8394d8690a86ac48f2daa10d5d18d510dbb11889"),
+        (
+            &["--rig", "road", "--rate", "100", "--seed", "7"],
+            "road.csv",
+            "f21a3f7e1fd55bf43f747315fd1b6deee6bc64a6c822509db181e25ed1332b74",
+        ),
+        (
+            &["--rig", "road", "--rate", "100", "--seed", "7"],
+            "road.mcap",
+            "c96376807b21fdce179cd21a21caec0f0bb8a9922af846d554ddf460c02691b9",
+        ),
+        (
+            &[
+                "--rig",
+                "bench",
+                "--surface",
+                "split",
+                "--rate",
+                "100",
+                "--seed",
+                "7",
+                "--encoding",
+                "cdr",
+            ],
+            "bench.mcap",
+            "a04a5ca26146ad92f26748cc8394d8690a86ac48f2daa10d5d18d510dbb11889",
+        ),
     ];
     let mut moved = Vec::new();
     for (args, name, pinned) in cases {
         let first = simulated(args, name);
-        assert_eq!(first, simulated(args, name), "{args:?} {name}: two runs differ");
+        assert_eq!(
+            first,
+            simulated(args, name),
+            "{args:?} {name}: two runs differ"
+        );
         if first != pinned {
-            moved.push(format!("{args:?} -o {name}: sha256 {first}, pinned {pinned}"));
+            moved.push(format!(
+                "{args:?} -o {name}: sha256 {first}, pinned {pinned}"
+            ));
         }
     }
-    assert!(moved.is_empty(), "simulated bytes moved:\n{}", moved.join("\n"));
+    assert!(
+        moved.is_empty(),
+        "simulated bytes moved:\n{}",
+        moved.join("\n")
+    );
 }
 
 #[test]
 fn another_seed_gives_other_bytes() {
     let args = |seed| ["--rig", "road", "--rate", "100", "--seed", seed];
-    assert_ne!(simulated(&args("7"), "a.csv"), simulated(&args("8"), "a.csv"));
+    assert_ne!(
+        simulated(&args("7"), "a.csv"),
+        simulated(&args("8"), "a.csv")
+    );
 }

@@ -17,7 +17,16 @@ const KMH: f64 = 1.0 / 3.6;
 fn csv(dir: &Path, name: &str, header: &str, rows: &[Vec<f64>]) -> PathBuf {
     let mut text = format!("{header}\n");
     for row in rows {
-        let cells: Vec<String> = row.iter().map(|v| if v.is_nan() { String::new() } else { format!("{v}") }).collect();
+        let cells: Vec<String> = row
+            .iter()
+            .map(|v| {
+                if v.is_nan() {
+                    String::new()
+                } else {
+                    format!("{v}")
+                }
+            })
+            .collect();
         writeln!(text, "{}", cells.join(",")).unwrap();
     }
     let path = dir.join(name);
@@ -103,8 +112,16 @@ impl PitStop {
 #[test]
 fn a_brake_released_just_before_standstill_is_a_stop_timed_to_standstill() {
     let dir = scratch();
-    let pit = PitStop { rate_hz: 25.0, t0_s: 2.0 };
-    let path = csv(dir.path(), "pit.csv", "time_s,vehicle_speed_kmh,pedal_force_n", &pit.rows());
+    let pit = PitStop {
+        rate_hz: 25.0,
+        t0_s: 2.0,
+    };
+    let path = csv(
+        dir.path(),
+        "pit.csv",
+        "time_s,vehicle_speed_kmh,pedal_force_n",
+        &pit.rows(),
+    );
     let doc = json(&metrics(&[&path], &["--format", "json"]));
     let stops = doc["stops"].as_array().unwrap();
     assert_eq!(stops.len(), 1, "one stop, not a brake event: {doc}");
@@ -113,7 +130,12 @@ fn a_brake_released_just_before_standstill_is_a_stop_timed_to_standstill() {
     let end_note = stop["notes"]["t_end_s"].as_str().unwrap();
     // Released between two samples: the interpolated release is within a sample period (0.24 m/s
     // of speed at 6 m/s²) after the true one at 2.4 km/h.
-    let released: f64 = end_note.split("released at ").nth(1).and_then(|r| r.split(' ').next()).and_then(|v| v.parse().ok()).unwrap();
+    let released: f64 = end_note
+        .split("released at ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap();
     assert!((1.4..=2.4).contains(&released), "{end_note}");
     assert!(end_note.contains("before standstill"), "{end_note}");
     // Standstill is judged against the noise at rest: the GNSS speed at rest reads 0.4 ± 0.15 km/h,
@@ -124,19 +146,32 @@ fn a_brake_released_just_before_standstill_is_a_stop_timed_to_standstill() {
     let t_end = pit.t_release() + (PitStop::V_RELEASE - threshold) / PitStop::ROLL;
     let braking_time = num(stop, "braking_time_s");
     // The threshold is measured from the log's own samples: within a sample period of the nominal.
-    assert!((braking_time - (t_end - pit.t0_s)).abs() < 0.06, "braking time {braking_time} vs {}", t_end - pit.t0_s);
+    assert!(
+        (braking_time - (t_end - pit.t0_s)).abs() < 0.06,
+        "braking time {braking_time} vs {}",
+        t_end - pit.t0_s
+    );
     // MFDD lies wholly in the 6 m/s² phase.
     let mfdd = num(stop, "mfdd_mps2");
     assert!((mfdd / PitStop::DECEL - 1.0).abs() < 0.005, "MFDD {mfdd}");
     // With a release speed below 2.4 km/h the same application is a brake event, as before.
-    let doc = json(&metrics(&[&path], &["--format", "json", "--release-speed", "2"]));
-    assert!(doc["stops"].as_array().unwrap().is_empty() && doc["events"].as_array().unwrap().len() == 1, "{doc}");
+    let doc = json(&metrics(
+        &[&path],
+        &["--format", "json", "--release-speed", "2"],
+    ));
+    assert!(
+        doc["stops"].as_array().unwrap().is_empty() && doc["events"].as_array().unwrap().len() == 1,
+        "{doc}"
+    );
 }
 
 #[test]
 fn a_re_acceleration_after_the_release_keeps_the_application_an_event() {
     let dir = scratch();
-    let pit = PitStop { rate_hz: 25.0, t0_s: 2.0 };
+    let pit = PitStop {
+        rate_hz: 25.0,
+        t0_s: 2.0,
+    };
     // After the release at 2.4 km/h the driver drives off again: 1 m/s² up to 20 km/h.
     let rows: Vec<Vec<f64>> = pit
         .rows()
@@ -148,7 +183,12 @@ fn a_re_acceleration_after_the_release_keeps_the_application_an_event() {
             r
         })
         .collect();
-    let path = csv(dir.path(), "drive_off.csv", "time_s,vehicle_speed_kmh,pedal_force_n", &rows);
+    let path = csv(
+        dir.path(),
+        "drive_off.csv",
+        "time_s,vehicle_speed_kmh,pedal_force_n",
+        &rows,
+    );
     let doc = json(&metrics(&[&path], &["--format", "json"]));
     assert!(doc["stops"].as_array().unwrap().is_empty(), "{doc}");
     assert_eq!(doc["events"].as_array().unwrap().len(), 1, "{doc}");
@@ -161,7 +201,13 @@ fn a_speed_frame_that_drops_to_zero_is_removed_and_does_not_end_the_stop() {
     let dir = scratch();
     let (t0, v0, decel) = (1.0, 50.0 * KMH, 5.0);
     let t_stop = t0 + v0 / decel;
-    let speed = |t: f64| if t <= t0 { v0 } else { (v0 - decel * (t - t0)).max(0.0) };
+    let speed = |t: f64| {
+        if t <= t0 {
+            v0
+        } else {
+            (v0 - decel * (t - t0)).max(0.0)
+        }
+    };
     let t_drop = t0 + (v0 - 8.0 * KMH) / decel;
     let rows: Vec<Vec<f64>> = (0..((t_stop + 3.0) * 25.0) as usize)
         .map(|k| {
@@ -171,38 +217,75 @@ fn a_speed_frame_that_drops_to_zero_is_removed_and_does_not_end_the_stop() {
             if (frame_t - (t_drop * 10.0).floor() / 10.0).abs() < 1e-9 {
                 v = 0.0;
             }
-            let pedal = if t >= t0 - 1e-9 && t < t_stop + 1.0 { if t < t0 + 1e-9 { 50.0 } else { 300.0 } } else { 0.0 };
+            let pedal = if t >= t0 - 1e-9 && t < t_stop + 1.0 {
+                if t < t0 + 1e-9 {
+                    50.0
+                } else {
+                    300.0
+                }
+            } else {
+                0.0
+            };
             vec![t, v / KMH, pedal]
         })
         .collect();
-    let path = csv(dir.path(), "can.csv", "time_s,vehicle_speed_kmh,pedal_force_n", &rows);
+    let path = csv(
+        dir.path(),
+        "can.csv",
+        "time_s,vehicle_speed_kmh,pedal_force_n",
+        &rows,
+    );
     let doc = json(&metrics(&[&path], &["--format", "json"]));
     let stop = &doc["stops"][0];
     let notes = stop["notes"]["ingest"].as_str().unwrap();
-    assert!(notes.contains("vehicle_speed_mps: 1 dropout(s) removed"), "{notes}");
+    assert!(
+        notes.contains("vehicle_speed_mps: 1 dropout(s) removed"),
+        "{notes}"
+    );
     let braking_time = num(stop, "braking_time_s");
     // The stop ends at standstill (less the 0.5 km/h stop speed), not at the dropout 1.6 s before.
     let expected = (v0 - 0.5 * KMH) / decel;
-    assert!((braking_time - expected).abs() < 0.1, "braking time {braking_time}, expected {expected}");
+    assert!(
+        (braking_time - expected).abs() < 0.1,
+        "braking time {braking_time}, expected {expected}"
+    );
 }
 
 #[test]
 fn an_exactly_repeated_row_is_dropped_and_a_repeated_time_with_other_values_is_an_error() {
     let dir = scratch();
     let p = Profile::new(60.0, 1.0, 6.0);
-    let mut rows: Vec<Vec<f64>> =
-        (0..((p.t_standstill() + 1.0) * 100.0) as usize).map(|k| k as f64 / 100.0).map(|t| vec![t, p.speed(t), p.pedal_force(t, 50.0)]).collect();
+    let mut rows: Vec<Vec<f64>> = (0..((p.t_standstill() + 1.0) * 100.0) as usize)
+        .map(|k| k as f64 / 100.0)
+        .map(|t| vec![t, p.speed(t), p.pedal_force(t, 50.0)])
+        .collect();
     rows.insert(4, rows[3].clone());
-    let path = csv(dir.path(), "repeat.csv", "time_s,vehicle_speed_mps,pedal_force_n", &rows);
+    let path = csv(
+        dir.path(),
+        "repeat.csv",
+        "time_s,vehicle_speed_mps,pedal_force_n",
+        &rows,
+    );
     let doc = json(&metrics(&[&path], &["--format", "json"]));
     let stop = &doc["stops"][0];
     let ingest = stop["notes"]["ingest"].as_str().unwrap();
-    assert!(ingest.contains("1 exact duplicate sample(s) dropped") && ingest.contains("row 6"), "{ingest}");
+    assert!(
+        ingest.contains("1 exact duplicate sample(s) dropped") && ingest.contains("row 6"),
+        "{ingest}"
+    );
     assert!((num(stop, "braking_time_s") - p.braking_time_s(0.5)).abs() < 1e-3);
 
     rows[4][1] += 0.5;
-    let path = csv(dir.path(), "clash.csv", "time_s,vehicle_speed_mps,pedal_force_n", &rows);
-    assert_bad(&metrics(&[&path], &[]), &["clash.csv", "time is repeated at row 6", "--repair-time"]);
+    let path = csv(
+        dir.path(),
+        "clash.csv",
+        "time_s,vehicle_speed_mps,pedal_force_n",
+        &rows,
+    );
+    assert_bad(
+        &metrics(&[&path], &[]),
+        &["clash.csv", "time is repeated at row 6", "--repair-time"],
+    );
 }
 
 #[test]
@@ -218,7 +301,10 @@ fn an_exact_duplicate_sample_of_an_mcap_log_is_dropped() {
     let path = write_mcap(&run, dir.path(), "dup.mcap");
     let doc = json(&metrics(&[&path], &["--format", "json"]));
     let ingest = doc["stops"][0]["notes"]["ingest"].as_str().unwrap();
-    assert!(ingest.contains("/vehicle: 1 exact duplicate message(s) dropped"), "{ingest}");
+    assert!(
+        ingest.contains("/vehicle: 1 exact duplicate message(s) dropped"),
+        "{ingest}"
+    );
     assert!(!ingest.contains("--repair-time"), "{ingest}");
 }
 
@@ -227,23 +313,49 @@ fn an_exact_duplicate_sample_of_an_mcap_log_is_dropped() {
 #[test]
 fn an_onset_channel_that_starts_on_gives_the_onset_at_its_first_sample() {
     let dir = scratch();
-    let p = Profile { v0_mps: 64.0 * KMH, t0_s: 3.0, delay_s: 0.0, ramp_s: 0.0, decel_mps2: 6.0 };
+    let p = Profile {
+        v0_mps: 64.0 * KMH,
+        t0_s: 3.0,
+        delay_s: 0.0,
+        ramp_s: 0.0,
+        decel_mps2: 6.0,
+    };
     let rows: Vec<Vec<f64>> = (0..((p.t_standstill() + 1.0) * 100.0) as usize)
         .map(|k| k as f64 / 100.0)
-        .map(|t| vec![t, p.speed(t), if t >= p.t0_s - 1e-9 { 1.0 } else { f64::NAN }])
+        .map(|t| {
+            vec![
+                t,
+                p.speed(t),
+                if t >= p.t0_s - 1e-9 { 1.0 } else { f64::NAN },
+            ]
+        })
         .collect();
-    let path = csv(dir.path(), "command.csv", "time_s,vehicle_speed_mps,brake_trigger", &rows);
+    let path = csv(
+        dir.path(),
+        "command.csv",
+        "time_s,vehicle_speed_mps,brake_trigger",
+        &rows,
+    );
     let doc = json(&metrics(&[&path], &["--format", "json"]));
     let stops = doc["stops"].as_array().unwrap();
     assert_eq!(stops.len(), 1, "{doc}");
     let stop = &stops[0];
     assert!((num(stop, "t0_s") - p.t0_s).abs() < 1e-9);
-    assert!((num(stop, "onset_uncertainty_s") - 0.01).abs() < 1e-12, "one sample period");
+    assert!(
+        (num(stop, "onset_uncertainty_s") - 0.01).abs() < 1e-12,
+        "one sample period"
+    );
     let onset = stop["notes"]["onset"].as_str().unwrap();
-    assert!(onset.contains("brake_trigger is already on at its first sample (3.000 s)"), "{onset}");
+    assert!(
+        onset.contains("brake_trigger is already on at its first sample (3.000 s)"),
+        "{onset}"
+    );
     assert!(onset.contains("published only while braking"), "{onset}");
     // The gap before the channel's first sample does not void the timing: its cost is the onset's u.
-    assert!((num(stop, "braking_time_s") - p.braking_time_s(0.5)).abs() < 2e-3, "{stop}");
+    assert!(
+        (num(stop, "braking_time_s") - p.braking_time_s(0.5)).abs() < 2e-3,
+        "{stop}"
+    );
     assert!(stop["uncertainty"]["braking_time_s"].as_f64().unwrap() >= 0.01 / 3f64.sqrt() - 1e-12);
 }
 
@@ -251,9 +363,25 @@ fn an_onset_channel_that_starts_on_gives_the_onset_at_its_first_sample() {
 fn highway(dir: &Path) -> PathBuf {
     let (v0, v1, decel, t0) = (62.0 * KMH, 41.0 * KMH, 2.3, 5.0);
     let t1 = t0 + (v0 - v1) / decel;
-    let speed = |t: f64| if t <= t0 { v0 } else if t <= t1 { v0 - decel * (t - t0) } else { v1 };
-    let rows: Vec<Vec<f64>> = (0..((t1 + 5.0) * 50.0) as usize).map(|k| k as f64 / 50.0).map(|t| vec![t, speed(t), 0.0]).collect();
-    csv(dir, "highway.csv", "time_s,vehicle_speed_mps,pedal_force_n", &rows)
+    let speed = |t: f64| {
+        if t <= t0 {
+            v0
+        } else if t <= t1 {
+            v0 - decel * (t - t0)
+        } else {
+            v1
+        }
+    };
+    let rows: Vec<Vec<f64>> = (0..((t1 + 5.0) * 50.0) as usize)
+        .map(|k| k as f64 / 50.0)
+        .map(|t| vec![t, speed(t), 0.0])
+        .collect();
+    csv(
+        dir,
+        "highway.csv",
+        "time_s,vehicle_speed_mps,pedal_force_n",
+        &rows,
+    )
 }
 
 #[test]
@@ -262,11 +390,20 @@ fn a_log_without_braking_is_a_result_not_an_error() {
     let quiet = highway(dir.path());
     let out = metrics(&[&quiet], &["--format", "json"]);
     let doc = json(&out);
-    assert!(doc["stops"].as_array().unwrap().is_empty() && doc["events"].as_array().unwrap().is_empty());
+    assert!(
+        doc["stops"].as_array().unwrap().is_empty() && doc["events"].as_array().unwrap().is_empty()
+    );
     let note = doc["without_braking"][0]["note"].as_str().unwrap();
-    assert!(note.contains("pedal_force_n never rose through the onset threshold of 50 N"), "{note}");
+    assert!(
+        note.contains("pedal_force_n never rose through the onset threshold of 50 N"),
+        "{note}"
+    );
     assert!(note.contains("41.0 to 62.0 km/h"), "{note}");
-    assert!(out.stderr.contains("note: ") && out.stderr.contains("highway.csv: no brake application"), "{}", out.stderr);
+    assert!(
+        out.stderr.contains("note: ") && out.stderr.contains("highway.csv: no brake application"),
+        "{}",
+        out.stderr
+    );
 
     // Every format says so; a batch with a good log exits 0 and names the quiet one.
     for format in ["table", "md", "jsonl", "csv"] {
@@ -275,21 +412,34 @@ fn a_log_without_braking_is_a_result_not_an_error() {
         let said = format!("{}{}", out.stdout, out.stderr);
         assert!(said.contains("no brake application"), "{format}: {said}");
     }
-    let good = write_csv(&common::LogSpec::road(vec![Profile::new(80.0, 1.0, 7.0)], 100.0).run(), dir.path(), "good.csv");
+    let good = write_csv(
+        &common::LogSpec::road(vec![Profile::new(80.0, 1.0, 7.0)], 100.0).run(),
+        dir.path(),
+        "good.csv",
+    );
     let out = metrics(&[&good, &quiet], &["--format", "json"]);
     let doc = json(&out);
     assert_eq!(doc["stops"].as_array().unwrap().len(), 1);
-    assert!(doc["without_braking"][0]["file"].as_str().unwrap().ends_with("highway.csv"));
+    assert!(doc["without_braking"][0]["file"]
+        .as_str()
+        .unwrap()
+        .ends_with("highway.csv"));
     // What needs stops (a comparison, a golden check) still refuses it, saying why.
     let out = brakeval(&["compare", path_str(&good), path_str(&quiet)]);
-    assert_bad(&out, &["highway.csv", "no stop found", "pedal_force_n never rose"]);
+    assert_bad(
+        &out,
+        &["highway.csv", "no stop found", "pedal_force_n never rose"],
+    );
 }
 
 #[test]
 fn decelerations_without_a_brake_are_listed_when_asked_for() {
     let dir = scratch();
     let quiet = highway(dir.path());
-    let doc = json(&metrics(&[&quiet], &["--format", "json", "--decel-events", "2"]));
+    let doc = json(&metrics(
+        &[&quiet],
+        &["--format", "json", "--decel-events", "2"],
+    ));
     let events = doc["events"].as_array().unwrap();
     assert_eq!(events.len(), 1, "{doc}");
     let e = &events[0];
@@ -298,10 +448,22 @@ fn decelerations_without_a_brake_are_listed_when_asked_for() {
     // profile's corners, and the mean deceleration between them is the profile's.
     assert!((num(e, "t0_s") - 5.0).abs() <= 0.26, "{e}");
     assert!((num(e, "mean_decel_mps2") - 2.3).abs() < 0.05, "{e}");
-    assert!((num(e, "v0_kmh") - 62.0).abs() < 1.0 && (num(e, "v_release_kmh") - 41.0).abs() < 1.0, "{e}");
-    assert!(e["notes"]["onset"].as_str().unwrap().contains("no brake application"), "{e}");
+    assert!(
+        (num(e, "v0_kmh") - 62.0).abs() < 1.0 && (num(e, "v_release_kmh") - 41.0).abs() < 1.0,
+        "{e}"
+    );
+    assert!(
+        e["notes"]["onset"]
+            .as_str()
+            .unwrap()
+            .contains("no brake application"),
+        "{e}"
+    );
     // A deceleration that is too gentle, or too short, is not listed.
-    let doc = json(&metrics(&[&quiet], &["--format", "json", "--decel-events", "3"]));
+    let doc = json(&metrics(
+        &[&quiet],
+        &["--format", "json", "--decel-events", "3"],
+    ));
     assert!(doc["events"].as_array().unwrap().is_empty(), "{doc}");
 }
 
@@ -311,18 +473,50 @@ fn a_reason_is_said_once_with_the_figures_it_voids() {
     // A road log without wheel speeds, cut off at 10 km/h.
     let p = Profile::new(80.0, 1.0, 7.0);
     let t_cut = p.time_at(10.0 * KMH);
-    let rows: Vec<Vec<f64>> = (0..(t_cut * 100.0) as usize).map(|k| k as f64 / 100.0).map(|t| vec![t, p.speed(t), p.pedal_force(t, 50.0)]).collect();
-    let path = csv(dir.path(), "cut.csv", "time_s,vehicle_speed_mps,pedal_force_n", &rows);
+    let rows: Vec<Vec<f64>> = (0..(t_cut * 100.0) as usize)
+        .map(|k| k as f64 / 100.0)
+        .map(|t| vec![t, p.speed(t), p.pedal_force(t, 50.0)])
+        .collect();
+    let path = csv(
+        dir.path(),
+        "cut.csv",
+        "time_s,vehicle_speed_mps,pedal_force_n",
+        &rows,
+    );
     let doc = json(&metrics(&[&path], &["--format", "json"]));
     let stop = &doc["stops"][0];
     let voided = stop["voided"].as_object().expect("a voided map");
-    let cut: Vec<(&String, &serde_json::Value)> = voided.iter().filter(|(reason, _)| reason.contains("the stop is cut off")).collect();
+    let cut: Vec<(&String, &serde_json::Value)> = voided
+        .iter()
+        .filter(|(reason, _)| reason.contains("the stop is cut off"))
+        .collect();
     assert_eq!(cut.len(), 1, "{voided:?}");
-    let figures: Vec<&str> = cut[0].1.as_array().unwrap().iter().map(|f| f.as_str().unwrap()).collect();
-    assert_eq!(figures, ["braking_time_s", "braking_distance_m", "corrected_distance_m", "mean_decel_mps2"]);
-    let wheels: Vec<(&String, &serde_json::Value)> = voided.iter().filter(|(reason, _)| reason.contains("no wheel speed")).collect();
+    let figures: Vec<&str> = cut[0]
+        .1
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        figures,
+        [
+            "braking_time_s",
+            "braking_distance_m",
+            "corrected_distance_m",
+            "mean_decel_mps2"
+        ]
+    );
+    let wheels: Vec<(&String, &serde_json::Value)> = voided
+        .iter()
+        .filter(|(reason, _)| reason.contains("no wheel speed"))
+        .collect();
     assert_eq!(wheels.len(), 1, "{voided:?}");
-    assert_eq!(wheels[0].1.as_array().unwrap().len(), 6, "four wheels and the two headline figures: {voided:?}");
+    assert_eq!(
+        wheels[0].1.as_array().unwrap().len(),
+        6,
+        "four wheels and the two headline figures: {voided:?}"
+    );
     let text = serde_json::to_string(stop).unwrap();
     assert_eq!(text.matches("the stop is cut off").count(), 1, "{text}");
     assert_eq!(text.matches("no wheel speed").count(), 1, "{text}");

@@ -52,10 +52,22 @@ impl Application {
 /// 60 km/h and a stretch of cruising, then a full stop at 6 m/s² held for 1 s after standstill.
 /// Onsets fall between samples.
 fn drive() -> (Vec<Application>, f64) {
-    let first = Application { onset_s: 2.003_7, decel_mps2: 3.0, release_mps: RELEASE_MPS };
+    let first = Application {
+        onset_s: 2.003_7,
+        decel_mps2: 3.0,
+        release_mps: RELEASE_MPS,
+    };
     let back = |a: &Application| a.end_s() + (CRUISE_MPS - a.release_mps) / ACCEL_MPS2 + 1.5;
-    let second = Application { onset_s: back(&first) + 0.004_1, decel_mps2: 4.0, release_mps: RELEASE_MPS };
-    let stop = Application { onset_s: back(&second) + 0.002_3, decel_mps2: 6.0, release_mps: 0.0 };
+    let second = Application {
+        onset_s: back(&first) + 0.004_1,
+        decel_mps2: 4.0,
+        release_mps: RELEASE_MPS,
+    };
+    let stop = Application {
+        onset_s: back(&second) + 0.002_3,
+        decel_mps2: 6.0,
+        release_mps: 0.0,
+    };
     let hold_s = 1.0;
     (vec![first, second, stop], hold_s)
 }
@@ -79,7 +91,11 @@ fn drive_speed(apps: &[Application], t: f64) -> f64 {
 
 /// The release time of an application: its end, or `hold_s` after a full stop.
 fn release_s(a: &Application, hold_s: f64) -> f64 {
-    if a.release_mps == 0.0 { a.end_s() + hold_s } else { a.end_s() }
+    if a.release_mps == 0.0 {
+        a.end_s() + hold_s
+    } else {
+        a.end_s()
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,9 +111,20 @@ fn drive_run(brake: Brake, rate_hz: f64) -> (Run, Vec<Application>, f64) {
     let end_s = release_s(apps.last().unwrap(), hold_s) + 1.0;
     let n = (end_s * rate_hz) as usize + 1;
     let time_s: Vec<f64> = (0..n).map(|i| i as f64 / rate_hz).collect();
-    let mut run = Run { time_s: time_s.clone(), ..Default::default() };
-    run.meta = RunMeta { source: Some(Source::Road), mu: Some(SurfaceMu::uniform(0.8)), condition: Some("drive".into()), ..Default::default() };
-    run.signals.insert(Signal::VehicleSpeed, time_s.iter().map(|&t| drive_speed(&apps, t)).collect());
+    let mut run = Run {
+        time_s: time_s.clone(),
+        ..Default::default()
+    };
+    run.meta = RunMeta {
+        source: Some(Source::Road),
+        mu: Some(SurfaceMu::uniform(0.8)),
+        condition: Some("drive".into()),
+        ..Default::default()
+    };
+    run.signals.insert(
+        Signal::VehicleSpeed,
+        time_s.iter().map(|&t| drive_speed(&apps, t)).collect(),
+    );
     match brake {
         Brake::Pedal => {
             let force = |t: f64| {
@@ -109,11 +136,23 @@ fn drive_run(brake: Brake, rate_hz: f64) -> (Run, Vec<Application>, f64) {
                     })
                     .fold(0.0, f64::max)
             };
-            run.signals.insert(Signal::PedalForce, time_s.iter().map(|&t| force(t)).collect());
+            run.signals.insert(
+                Signal::PedalForce,
+                time_s.iter().map(|&t| force(t)).collect(),
+            );
         }
         Brake::Trigger => {
-            let on = |t: f64| apps.iter().any(|a| t >= a.onset_s && t < release_s(a, hold_s));
-            run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| if on(t) { 1.0 } else { 0.0 }).collect());
+            let on = |t: f64| {
+                apps.iter()
+                    .any(|a| t >= a.onset_s && t < release_s(a, hold_s))
+            };
+            run.signals.insert(
+                Signal::BrakeTrigger,
+                time_s
+                    .iter()
+                    .map(|&t| if on(t) { 1.0 } else { 0.0 })
+                    .collect(),
+            );
             run.trigger_events_s = apps.iter().map(|a| a.onset_s).collect();
         }
     }
@@ -128,7 +167,11 @@ fn document(out: &Output) -> serde_json::Value {
 
 #[track_caller]
 fn close(what: &str, got: f64, want: f64, abs: f64) {
-    assert!((got - want).abs() <= abs, "{what} = {got}, expected {want} (|error| {:.2e} > {abs:e})", (got - want).abs());
+    assert!(
+        (got - want).abs() <= abs,
+        "{what} = {got}, expected {want} (|error| {:.2e} > {abs:e})",
+        (got - want).abs()
+    );
 }
 
 /// Two applications released at 30 km/h, then a full stop: two brake events with the closed-form
@@ -141,7 +184,10 @@ fn released_applications_are_events_and_the_full_stop_is_a_stop() {
     let log = write_csv(&run, dir.path(), "drive.csv");
     let doc = document(&metrics(&[&log], &["--format", "json"]));
     assert_eq!(doc["schema"], 1);
-    let (stops, events) = (doc["stops"].as_array().unwrap(), doc["events"].as_array().unwrap());
+    let (stops, events) = (
+        doc["stops"].as_array().unwrap(),
+        doc["events"].as_array().unwrap(),
+    );
     assert_eq!(events.len(), 2, "{events:#?}");
     assert_eq!(stops.len(), 1, "{stops:#?}");
 
@@ -150,14 +196,48 @@ fn released_applications_are_events_and_the_full_stop_is_a_stop() {
         assert_eq!(event["event"], i as u64 + 1);
         assert_eq!(event["onset"], "pedal_force");
         close(&what("t0_s"), num(event, "t0_s"), app.onset_s, 1e-9);
-        close(&what("t_release_s"), num(event, "t_release_s"), app.end_s(), 1e-9);
+        close(
+            &what("t_release_s"),
+            num(event, "t_release_s"),
+            app.end_s(),
+            1e-9,
+        );
         close(&what("v0_kmh"), num(event, "v0_kmh"), 60.0, 1e-6);
-        close(&what("v_release_kmh"), num(event, "v_release_kmh"), 30.0, 1e-6);
-        close(&what("duration_s"), num(event, "duration_s"), app.duration_s(), 1e-9);
-        close(&what("distance_m"), num(event, "distance_m"), app.distance_m(), 1e-3);
-        close(&what("mean_decel_mps2"), num(event, "mean_decel_mps2"), app.decel_mps2, 1e-6);
-        close(&what("energy_j_per_kg"), num(event, "energy_j_per_kg"), app.energy_j_per_kg(), 1e-4);
-        assert!(event["notes"]["release"].as_str().unwrap().contains("25 N"), "{}", event["notes"]);
+        close(
+            &what("v_release_kmh"),
+            num(event, "v_release_kmh"),
+            30.0,
+            1e-6,
+        );
+        close(
+            &what("duration_s"),
+            num(event, "duration_s"),
+            app.duration_s(),
+            1e-9,
+        );
+        close(
+            &what("distance_m"),
+            num(event, "distance_m"),
+            app.distance_m(),
+            1e-3,
+        );
+        close(
+            &what("mean_decel_mps2"),
+            num(event, "mean_decel_mps2"),
+            app.decel_mps2,
+            1e-6,
+        );
+        close(
+            &what("energy_j_per_kg"),
+            num(event, "energy_j_per_kg"),
+            app.energy_j_per_kg(),
+            1e-4,
+        );
+        assert!(
+            event["notes"]["release"].as_str().unwrap().contains("25 N"),
+            "{}",
+            event["notes"]
+        );
     }
 
     let stop = &stops[0];
@@ -165,10 +245,30 @@ fn released_applications_are_events_and_the_full_stop_is_a_stop() {
     let l = STOP_SPEED_KMH / 3.6;
     close("stop t0_s", num(stop, "t0_s"), full.onset_s, 1e-9);
     close("stop v0_kmh", num(stop, "v0_kmh"), 60.0, 1e-6);
-    close("stop braking_time_s", num(stop, "braking_time_s"), (CRUISE_MPS - l) / full.decel_mps2, 1e-3);
-    close("stop braking_distance_m", num(stop, "braking_distance_m"), (CRUISE_MPS.powi(2) - l * l) / (2.0 * full.decel_mps2), 0.01);
-    close("stop mfdd_mps2", num(stop, "mfdd_mps2"), full.decel_mps2, 0.005 * full.decel_mps2);
-    close("stop z_al", num(stop, "z_al"), 0.566 / ((20.0 / 3.6) / full.decel_mps2), 0.005);
+    close(
+        "stop braking_time_s",
+        num(stop, "braking_time_s"),
+        (CRUISE_MPS - l) / full.decel_mps2,
+        1e-3,
+    );
+    close(
+        "stop braking_distance_m",
+        num(stop, "braking_distance_m"),
+        (CRUISE_MPS.powi(2) - l * l) / (2.0 * full.decel_mps2),
+        0.01,
+    );
+    close(
+        "stop mfdd_mps2",
+        num(stop, "mfdd_mps2"),
+        full.decel_mps2,
+        0.005 * full.decel_mps2,
+    );
+    close(
+        "stop z_al",
+        num(stop, "z_al"),
+        0.566 / ((20.0 / 3.6) / full.decel_mps2),
+        0.005,
+    );
 }
 
 /// With exact trigger times, the release is where the sampled brake_trigger falls: known to one
@@ -179,17 +279,33 @@ fn trigger_events_release_where_the_sampled_trigger_falls() {
     let (run, apps, _) = drive_run(Brake::Trigger, 100.0);
     let log = write_mcap(&run, dir.path(), "drive.mcap");
     let doc = document(&metrics(&[&log], &["--format", "json"]));
-    let (stops, events) = (doc["stops"].as_array().unwrap(), doc["events"].as_array().unwrap());
+    let (stops, events) = (
+        doc["stops"].as_array().unwrap(),
+        doc["events"].as_array().unwrap(),
+    );
     assert_eq!((events.len(), stops.len()), (2, 1), "{doc:#}");
     for (event, app) in events.iter().zip(&apps) {
         assert_eq!(event["onset"], "trigger_event");
         close("t0_s", num(event, "t0_s"), app.onset_s, 1e-9);
         let late = num(event, "t_release_s") - app.end_s();
-        assert!((0.0..=0.01 + 1e-9).contains(&late), "released {late} s after the trigger fell");
-        close("release_uncertainty_s", num(event, "release_uncertainty_s"), 0.01, 1e-9);
+        assert!(
+            (0.0..=0.01 + 1e-9).contains(&late),
+            "released {late} s after the trigger fell"
+        );
+        close(
+            "release_uncertainty_s",
+            num(event, "release_uncertainty_s"),
+            0.01,
+            1e-9,
+        );
         // Past the release the speed rises at 2 m/s²: one sample period of it.
         close("v_release_kmh", num(event, "v_release_kmh"), 30.0, 0.1);
-        close("distance_m", num(event, "distance_m"), app.distance_m(), RELEASE_MPS * 0.01 + 1e-3);
+        close(
+            "distance_m",
+            num(event, "distance_m"),
+            app.distance_m(),
+            RELEASE_MPS * 0.01 + 1e-3,
+        );
     }
 }
 
@@ -205,32 +321,71 @@ fn every_format_shows_stops_and_events() {
 
     let out = metrics(&[&log], &["--format", "jsonl"]);
     assert_eq!(out.status, 0, "{}", out.stderr);
-    let lines: Vec<serde_json::Value> = out.stdout.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let lines: Vec<serde_json::Value> = out
+        .stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
     let kinds: Vec<&str> = lines.iter().map(|l| l["kind"].as_str().unwrap()).collect();
     assert_eq!(kinds, ["stop", "event", "event"]);
     assert_eq!(lines[1]["distance_m"], doc["events"][0]["distance_m"]);
 
     let table = metrics(&[&log], &["--format", "table"]).stdout;
-    let at = table.find("brake events (released before standstill):").unwrap_or_else(|| panic!("{table}"));
-    let events_table: Vec<&str> = table[at..].lines().skip(1).take_while(|l| !l.starts_with("notes:")).collect();
+    let at = table
+        .find("brake events (released before standstill):")
+        .unwrap_or_else(|| panic!("{table}"));
+    let events_table: Vec<&str> = table[at..]
+        .lines()
+        .skip(1)
+        .take_while(|l| !l.starts_with("notes:"))
+        .collect();
     assert_eq!(events_table.len(), 3, "a header and two events:\n{table}");
-    assert!(events_table[0].contains("energy J/kg") && events_table[1].contains("30.00"), "{table}");
-    assert_eq!(table[..at].lines().filter(|l| !l.is_empty()).count(), 2, "a header and one stop:\n{table}");
+    assert!(
+        events_table[0].contains("energy J/kg") && events_table[1].contains("30.00"),
+        "{table}"
+    );
+    assert_eq!(
+        table[..at].lines().filter(|l| !l.is_empty()).count(),
+        2,
+        "a header and one stop:\n{table}"
+    );
 
     let md = metrics(&[&log], &["--format", "md"]).stdout;
-    let at = md.find("Brake events (released before standstill):").unwrap_or_else(|| panic!("{md}"));
+    let at = md
+        .find("Brake events (released before standstill):")
+        .unwrap_or_else(|| panic!("{md}"));
     let rows: Vec<&str> = md[at..].lines().filter(|l| l.starts_with('|')).collect();
     assert_eq!(rows.len(), 4, "header, separator, two events:\n{md}");
-    assert_eq!(md[..at].lines().filter(|l| l.starts_with('|')).count(), 3, "header, separator, one stop:\n{md}");
+    assert_eq!(
+        md[..at].lines().filter(|l| l.starts_with('|')).count(),
+        3,
+        "header, separator, one stop:\n{md}"
+    );
 
     let out = metrics(&[&log], &["--format", "csv"]);
     assert_eq!(out.status, 0, "{}", out.stderr);
-    assert!(out.stdout.starts_with("condition,braking_time_s,"), "{}", out.stdout);
-    assert_eq!(out.stdout.lines().count(), 2, "the header and the one stop:\n{}", out.stdout);
-    assert!(out.stderr.contains("2 brake event(s)") && out.stderr.contains("--events-csv"), "{}", out.stderr);
+    assert!(
+        out.stdout.starts_with("condition,braking_time_s,"),
+        "{}",
+        out.stdout
+    );
+    assert_eq!(
+        out.stdout.lines().count(),
+        2,
+        "the header and the one stop:\n{}",
+        out.stdout
+    );
+    assert!(
+        out.stderr.contains("2 brake event(s)") && out.stderr.contains("--events-csv"),
+        "{}",
+        out.stderr
+    );
 
     let events_path = dir.path().join("events.csv");
-    let out = metrics(&[&log], &["--format", "csv", "--events-csv", path_str(&events_path)]);
+    let out = metrics(
+        &[&log],
+        &["--format", "csv", "--events-csv", path_str(&events_path)],
+    );
     assert_eq!(out.status, 0, "{}", out.stderr);
     assert!(!out.stderr.contains("--events-csv"), "{}", out.stderr);
     let mut reader = csv::Reader::from_path(&events_path).unwrap();
@@ -238,17 +393,37 @@ fn every_format_shows_stops_and_events() {
     assert!(header[0] == "file" && header[1] == "event", "{header:?}");
     let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
     assert_eq!(rows.len(), 2);
-    let idx = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let idx = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+    };
     for (row, event) in rows.iter().zip(doc["events"].as_array().unwrap()) {
-        for key in ["t0_s", "t_release_s", "v0_kmh", "v_release_kmh", "duration_s", "distance_m", "mean_decel_mps2", "energy_j_per_kg"] {
+        for key in [
+            "t0_s",
+            "t_release_s",
+            "v0_kmh",
+            "v_release_kmh",
+            "duration_s",
+            "distance_m",
+            "mean_decel_mps2",
+            "energy_j_per_kg",
+        ] {
             // JSON numbers are read back to within an ulp or two.
             let (cell, json) = (row[idx(key)].parse::<f64>().unwrap(), num(event, key));
-            assert!((cell - json).abs() <= 1e-12 * json.abs().max(1.0), "{key}: CSV {cell}, JSON {json}");
+            assert!(
+                (cell - json).abs() <= 1e-12 * json.abs().max(1.0),
+                "{key}: CSV {cell}, JSON {json}"
+            );
         }
     }
     // The stops table still reads as a metrics table, stop for stop.
     let table_path = dir.path().join("stops.csv");
-    assert_eq!(metrics(&[&log], &["--format", "csv", "-o", path_str(&table_path)]).status, 0);
+    assert_eq!(
+        metrics(&[&log], &["--format", "csv", "-o", path_str(&table_path)]).status,
+        0
+    );
     let out = brakeval(&["check", path_str(&table_path), path_str(&log)]);
     assert_eq!(out.status, 0, "{}{}", out.stdout, out.stderr);
 }
@@ -260,7 +435,11 @@ fn events_without_a_stop() {
     let dir = scratch();
     let (mut run, apps, _) = drive_run(Brake::Pedal, 100.0);
     // End the log while cruising after the second release.
-    let keep = run.time_s.iter().filter(|&&t| t < apps[2].onset_s - 0.5).count();
+    let keep = run
+        .time_s
+        .iter()
+        .filter(|&&t| t < apps[2].onset_s - 0.5)
+        .count();
     run.time_s.truncate(keep);
     run.signals.values_mut().for_each(|v| v.truncate(keep));
     let log = write_csv(&run, dir.path(), "events_only.csv");
@@ -275,11 +454,24 @@ fn events_without_a_stop() {
     std::fs::write(&golden, "condition,braking_time_s\ndrive,2.0\n").unwrap();
     for out in [
         brakeval(&["check", path_str(&golden), path_str(&log)]),
-        brakeval(&["compare", "--bench", path_str(&log), "--road", path_str(&log)]),
+        brakeval(&[
+            "compare",
+            "--bench",
+            path_str(&log),
+            "--road",
+            path_str(&log),
+        ]),
     ] {
         assert!(!out.stderr.contains("panicked"), "{}", out.stderr);
         assert_eq!(out.status, 2, "{}", out.stderr);
-        assert!(out.stderr.contains("no stop found") && out.stderr.contains("2 brake application(s) released before standstill"), "{}", out.stderr);
+        assert!(
+            out.stderr.contains("no stop found")
+                && out
+                    .stderr
+                    .contains("2 brake application(s) released before standstill"),
+            "{}",
+            out.stderr
+        );
     }
 }
 
@@ -299,7 +491,12 @@ fn a_pedal_hovering_at_the_threshold_is_one_application() {
     let log = write_csv(&run, dir.path(), "hover.csv");
     let doc = document(&metrics(&[&log], &["--format", "json"]));
     assert_eq!(doc["events"].as_array().unwrap().len(), 2, "{doc:#}");
-    close("release", num(&doc["events"][0], "t_release_s"), first.end_s(), 1e-9);
+    close(
+        "release",
+        num(&doc["events"][0], "t_release_s"),
+        first.end_s(),
+        1e-9,
+    );
 }
 
 // ---------------------------------------------------------------- gaps
@@ -307,13 +504,20 @@ fn a_pedal_hovering_at_the_threshold_is_one_application() {
 /// A road stop from 60 km/h at 7 m/s², onset at 1.0 s, 100 Hz; the log runs on to `end_s`.
 fn parked_after(end_s: f64) -> (Profile, Run) {
     let p = Profile::new(60.0, 1.0, 7.0);
-    let spec = LogSpec { duration_s: end_s, ..LogSpec::road(vec![p], 100.0) };
+    let spec = LogSpec {
+        duration_s: end_s,
+        ..LogSpec::road(vec![p], 100.0)
+    };
     (p, spec.run())
 }
 
 /// Drop every sample strictly inside (from, to): the reference channel's frames did not come.
 fn drop_samples(run: &mut Run, from_s: f64, to_s: f64) {
-    let keep: Vec<bool> = run.time_s.iter().map(|&t| !(t > from_s && t < to_s)).collect();
+    let keep: Vec<bool> = run
+        .time_s
+        .iter()
+        .map(|&t| !(t > from_s && t < to_s))
+        .collect();
     let filter = |v: &mut Vec<f64>| {
         let mut k = keep.iter();
         v.retain(|_| *k.next().unwrap());
@@ -334,11 +538,36 @@ fn blank(run: &mut Run, signal: Signal, from_s: f64, to_s: f64) {
 }
 
 fn check_exact(stop: &serde_json::Value, p: &Profile, what: &str) {
-    close(&format!("{what} v0_kmh"), num(stop, "v0_kmh"), p.v0_mps * 3.6, 0.05);
-    close(&format!("{what} braking_time_s"), num(stop, "braking_time_s"), p.braking_time_s(STOP_SPEED_KMH), 1e-3);
-    close(&format!("{what} braking_distance_m"), num(stop, "braking_distance_m"), p.braking_distance_m(STOP_SPEED_KMH), 0.01);
-    close(&format!("{what} mfdd_mps2"), num(stop, "mfdd_mps2"), p.mfdd_mps2(), 0.005 * p.mfdd_mps2());
-    close(&format!("{what} z_al"), num(stop, "z_al"), p.z_al(), 0.005 * p.z_al());
+    close(
+        &format!("{what} v0_kmh"),
+        num(stop, "v0_kmh"),
+        p.v0_mps * 3.6,
+        0.05,
+    );
+    close(
+        &format!("{what} braking_time_s"),
+        num(stop, "braking_time_s"),
+        p.braking_time_s(STOP_SPEED_KMH),
+        1e-3,
+    );
+    close(
+        &format!("{what} braking_distance_m"),
+        num(stop, "braking_distance_m"),
+        p.braking_distance_m(STOP_SPEED_KMH),
+        0.01,
+    );
+    close(
+        &format!("{what} mfdd_mps2"),
+        num(stop, "mfdd_mps2"),
+        p.mfdd_mps2(),
+        0.005 * p.mfdd_mps2(),
+    );
+    close(
+        &format!("{what} z_al"),
+        num(stop, "z_al"),
+        p.z_al(),
+        0.005 * p.z_al(),
+    );
 }
 
 /// A CAN log whose speed frames drop out for 1.4 s while the car is parked, long after the stop:
@@ -362,9 +591,19 @@ fn a_speed_dropout_while_parked_is_only_a_note() {
         let note = stops[0]["notes"]["ingest"].as_str().unwrap_or_default();
         // Missing rows are a gap of the time base; blank speed cells in rows where the other
         // channels have samples, a gap of the speed channel, those rows kept on the time base.
-        let what = if missing_rows { "time:" } else { "vehicle_speed_mps: 139 blank or NaN sample(s)" };
-        assert!(note.contains(what) && note.contains("longest 1.400 s from 8.000 s to 9.400 s"), "{name}: {note}");
-        assert!(stops[0]["notes"].get("gaps").is_none(), "{name}: the gap is not in the stop");
+        let what = if missing_rows {
+            "time:"
+        } else {
+            "vehicle_speed_mps: 139 blank or NaN sample(s)"
+        };
+        assert!(
+            note.contains(what) && note.contains("longest 1.400 s from 8.000 s to 9.400 s"),
+            "{name}: {note}"
+        );
+        assert!(
+            stops[0]["notes"].get("gaps").is_none(),
+            "{name}: the gap is not in the stop"
+        );
     }
 }
 
@@ -378,7 +617,7 @@ fn a_long_gap_voids_only_the_stop_it_is_in() {
     let spec = LogSpec::road(profiles.clone(), 100.0);
     let clean = write_csv(&spec.run(), dir.path(), "clean.csv");
     let mut run = spec.run();
-    drop_samples(&mut run, 6.8, 7.3);  // the samples at 6.80 s and 7.30 s stay
+    drop_samples(&mut run, 6.8, 7.3); // the samples at 6.80 s and 7.30 s stay
     let log = write_csv(&run, dir.path(), "gap.csv");
 
     let clean_stops = metrics_json(&[&clean], &[]);
@@ -386,18 +625,39 @@ fn a_long_gap_voids_only_the_stop_it_is_in() {
     let stops = metrics_json(&[&log], &["--max-gap-error", "0"]);
     assert_eq!(stops.len(), 2);
     check_exact(&stops[0], &profiles[0], "first stop");
-    for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "coordination_time_s", "peak_decel_mps2"] {
+    for key in [
+        "braking_time_s",
+        "braking_distance_m",
+        "mfdd_mps2",
+        "z_al",
+        "coordination_time_s",
+        "peak_decel_mps2",
+    ] {
         assert_eq!(stops[0][key], clean_stops[0][key], "{key}");
     }
     let second = &stops[1];
     close("second v0_kmh", num(second, "v0_kmh"), 50.0, 0.05);
     for key in [
-        "t_end_s", "braking_time_s", "braking_distance_m", "mfdd_mps2", "mean_decel_mps2", "peak_decel_mps2",
-        "coordination_time_s", "z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct",
+        "t_end_s",
+        "braking_time_s",
+        "braking_distance_m",
+        "mfdd_mps2",
+        "mean_decel_mps2",
+        "peak_decel_mps2",
+        "coordination_time_s",
+        "z_al",
+        "adhesion_utilization",
+        "slip_rms_pct",
+        "slip_optimal_pct",
     ] {
         assert!(second[key].is_null(), "{key} = {}", second[key]);
         let note = why(second, key);
-        assert!(note.contains("the time base") && note.contains("from 6.800 s to 7.300 s") && note.contains("0.500 s"), "{key}: {note}");
+        assert!(
+            note.contains("the time base")
+                && note.contains("from 6.800 s to 7.300 s")
+                && note.contains("0.500 s"),
+            "{key}: {note}"
+        );
     }
     for w in ["fl", "fr", "rl", "rr"] {
         assert!(second["wheels"][w].is_null(), "{w}");
@@ -416,7 +676,11 @@ fn a_short_gap_is_bridged_with_a_note() {
     check_exact(&stops[0], &p, "bridged stop");
     for key in ["braking_distance_m", "mfdd_mps2", "z_al"] {
         let note = why(&stops[0], key);
-        assert!(note.contains("the time base") && note.contains("bridged across a 0.110 s gap from 2.000 s to 2.110 s"), "{key}: {note}");
+        assert!(
+            note.contains("the time base")
+                && note.contains("bridged across a 0.110 s gap from 2.000 s to 2.110 s"),
+            "{key}: {note}"
+        );
     }
 }
 
@@ -436,12 +700,18 @@ fn speed_that_ends_mid_stop_leaves_the_stop_with_null_figures() {
     assert_eq!(stops.len(), 1);
     close("v0_kmh", num(&stops[0], "v0_kmh"), 60.0, 1e-6);
     let cut = why(&stops[0], "braking_time_s");
-    assert!(cut.contains("the log ends at 2.000 s") && cut.contains("cut off"), "{cut}");
+    assert!(
+        cut.contains("the log ends at 2.000 s") && cut.contains("cut off"),
+        "{cut}"
+    );
     for key in ["braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al"] {
         assert!(stops[0][key].is_null(), "{key}");
         let note = why(&stops[0], key);
         // Blank speed cells are no samples: the speed's time base ends at 2 s, and so does the stop.
-        assert!(!note.is_empty(), "{key}: no reason given (the other channels went on to {last:.3} s)");
+        assert!(
+            !note.is_empty(),
+            "{key}: no reason given (the other channels went on to {last:.3} s)"
+        );
     }
 }
 
@@ -452,7 +722,12 @@ fn wheel_gap_run() -> (Run, Run) {
     let (t40, t20) = p.window_40_20();
     let mut gapped = clean.clone();
     let mid = 0.5 * (t40 + t20);
-    blank(&mut gapped, Signal::WheelSpeed(Wheel::Rl), mid - 0.15, mid + 0.15);
+    blank(
+        &mut gapped,
+        Signal::WheelSpeed(Wheel::Rl),
+        mid - 0.15,
+        mid + 0.15,
+    );
     (clean, gapped)
 }
 
@@ -469,16 +744,31 @@ fn a_wheel_speed_gap_voids_only_that_wheels_slip() {
     let got = &metrics_json(&[&log], &[])[0];
     assert!(got["wheels"]["rl"].is_null());
     let note = why(got, "wheels.rl");
-    assert!(note.contains("wheel_speed_rl_mps") && note.contains("40→20 km/h"), "{note}");
+    assert!(
+        note.contains("wheel_speed_rl_mps") && note.contains("40→20 km/h"),
+        "{note}"
+    );
     for w in ["fl", "fr", "rr"] {
         assert_eq!(got["wheels"][w], want["wheels"][w], "{w}");
     }
-    for key in ["v0_kmh", "braking_time_s", "braking_distance_m", "mfdd_mps2", "z_al", "adhesion_utilization"] {
+    for key in [
+        "v0_kmh",
+        "braking_time_s",
+        "braking_distance_m",
+        "mfdd_mps2",
+        "z_al",
+        "adhesion_utilization",
+    ] {
         assert_eq!(got[key], want[key], "{key}");
     }
-    assert!(got["slip_rms_pct"].is_null() && why(got, "slip_rms_pct").contains("wheel_speed_rl_mps"));
+    assert!(
+        got["slip_rms_pct"].is_null() && why(got, "slip_rms_pct").contains("wheel_speed_rl_mps")
+    );
     let front_left = &metrics_json(&[&log], &["--wheel", "fl"])[0];
-    assert_eq!(front_left["slip_rms_pct"], want["wheels"]["fl"]["slip_rms_pct"]);
+    assert_eq!(
+        front_left["slip_rms_pct"],
+        want["wheels"]["fl"]["slip_rms_pct"]
+    );
 }
 
 /// The same from an MCAP log, where the dropped samples are /wheels messages without the field:
@@ -506,22 +796,39 @@ fn a_wheel_speed_gap_through_the_library() {
     finish(&mut gapped, &IngestOptions::default()).unwrap();
     assert_eq!(gapped.gaps.len(), 1, "{:?}", gapped.gaps);
     assert_eq!(gapped.gaps[0].signal, Some(Signal::WheelSpeed(Wheel::Rl)));
-    assert!((gapped.gaps[0].duration_s() - 0.31).abs() < 1e-9, "{:?}", gapped.gaps[0]);
-    let cfg = MetricsConfig { wheel: WheelChoice::One(Wheel::Rr), ..MetricsConfig::default() };
+    assert!(
+        (gapped.gaps[0].duration_s() - 0.31).abs() < 1e-9,
+        "{:?}",
+        gapped.gaps[0]
+    );
+    let cfg = MetricsConfig {
+        wheel: WheelChoice::One(Wheel::Rr),
+        ..MetricsConfig::default()
+    };
     let want = &brakeval::metrics::compute(&clean, &cfg).unwrap()[0];
     let got = &brakeval::metrics::compute(&gapped, &cfg).unwrap()[0];
     assert_eq!(got.wheels[&Wheel::Rl], None);
     assert_eq!(got.wheels[&Wheel::Fl], want.wheels[&Wheel::Fl]);
-    assert_eq!(got.slip_rms_pct, want.slip_rms_pct, "the rear-right headline does not need the rear left");
+    assert_eq!(
+        got.slip_rms_pct, want.slip_rms_pct,
+        "the rear-right headline does not need the rear left"
+    );
     assert_eq!(got.braking_distance_m, want.braking_distance_m);
     // A longer bridge allowed: the rear left has figures again, with a note.
-    let lenient = MetricsConfig { max_gap_s: 0.5, ..cfg };
+    let lenient = MetricsConfig {
+        max_gap_s: 0.5,
+        ..cfg
+    };
     let bridged = &brakeval::metrics::compute(&gapped, &lenient).unwrap()[0];
     // (Bridged across 0.31 s of a 0.79 s window of 5 Hz slip oscillation, its figures are not
     // those of the clean log: that is what the note is for.)
     assert!(bridged.wheels[&Wheel::Rl].is_some_and(|f| f.slip_rms_pct.is_finite()));
     assert_eq!(bridged.wheels[&Wheel::Fl], want.wheels[&Wheel::Fl]);
-    assert!(bridged.notes["wheels.rl"].contains("bridged across a 0.310 s gap"), "{}", bridged.notes["wheels.rl"]);
+    assert!(
+        bridged.notes["wheels.rl"].contains("bridged across a 0.310 s gap"),
+        "{}",
+        bridged.notes["wheels.rl"]
+    );
 }
 
 /// A 0.4 s gap in the pedal force around the onset: t0 is only known to lie in the gap, so the
@@ -531,19 +838,31 @@ fn a_wheel_speed_gap_through_the_library() {
 fn an_onset_channel_gap_at_the_onset_voids_the_timing() {
     let dir = scratch();
     let p = Profile::new(60.0, 1.0, 7.0);
-    let spec = LogSpec { onset: Onset::Pedal, ..LogSpec::road(vec![p], 100.0) };
+    let spec = LogSpec {
+        onset: Onset::Pedal,
+        ..LogSpec::road(vec![p], 100.0)
+    };
     let clean = write_csv(&spec.run(), dir.path(), "clean.csv");
     let mut run = spec.run();
     blank(&mut run, Signal::PedalForce, 0.8, 1.2);
     let log = write_csv(&run, dir.path(), "pedal_gap.csv");
     let want = &metrics_json(&[&clean], &[])[0];
     let got = &metrics_json(&[&log], &[])[0];
-    for key in ["v0_kmh", "braking_time_s", "braking_distance_m", "mean_decel_mps2", "mfdd_mps2", "coordination_time_s"] {
+    for key in [
+        "v0_kmh",
+        "braking_time_s",
+        "braking_distance_m",
+        "mean_decel_mps2",
+        "mfdd_mps2",
+        "coordination_time_s",
+    ] {
         assert!(got[key].is_null(), "{key} = {}", got[key]);
-        assert!(why(got, key).contains("pedal_force_n (the onset signal, at t0)"), "{key}");
+        assert!(
+            why(got, key).contains("pedal_force_n (the onset signal, at t0)"),
+            "{key}"
+        );
     }
     for key in ["z_al", "slip_rms_pct", "t_end_s"] {
         assert_eq!(got[key], want[key], "{key}");
     }
 }
-

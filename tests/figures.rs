@@ -13,10 +13,17 @@ use brakeval::MetricsConfig;
 fn stops() -> Vec<StopMetrics> {
     let mut out = Vec::new();
     for (rig, condition) in [(Rig::Road, "road"), (Rig::Bench(InertiaMode::Em), "bench")] {
-        let scenario = Scenario { rig, surface: Surface::High, rate_hz: 500.0, ..Scenario::default() };
+        let scenario = Scenario {
+            rig,
+            surface: Surface::High,
+            rate_hz: 500.0,
+            ..Scenario::default()
+        };
         let run = simulate(&SimParams::default(), &scenario).unwrap().run;
         let mut stops = metrics::compute(&run, &MetricsConfig::default()).unwrap();
-        stops.iter_mut().for_each(|s| s.condition = Some(condition.to_string()));
+        stops
+            .iter_mut()
+            .for_each(|s| s.condition = Some(condition.to_string()));
         out.extend(stops);
     }
     out
@@ -31,19 +38,32 @@ fn the_golden_check_reads_a_stop_as_its_csv_row_says() {
     assert_eq!(direct, from_csv);
     // Every figure is a column of both, and there is something in it.
     for f in FIGURES {
-        assert!(direct[0].1.contains_key(f.key), "{} is not in the table", f.key);
+        assert!(
+            direct[0].1.contains_key(f.key),
+            "{} is not in the table",
+            f.key
+        );
     }
-    assert!(direct.iter().all(|(_, v)| v["braking_distance_m"].is_some() && v["slip_rms_pct_fl"].is_some()));
+    assert!(direct
+        .iter()
+        .all(|(_, v)| v["braking_distance_m"].is_some() && v["slip_rms_pct_fl"].is_some()));
 }
 
 #[test]
 fn the_csv_header_begins_with_the_paper_columns_and_names_every_figure() {
     let csv = exporter(Format::Csv).render(&stops());
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let paper: Vec<&str> = std::iter::once("condition").chain(paper_figures().iter().map(|f| f.key)).collect();
+    let paper: Vec<&str> = std::iter::once("condition")
+        .chain(paper_figures().iter().map(|f| f.key))
+        .collect();
     assert_eq!(header[..paper.len()], paper[..]);
     for f in FIGURES {
-        assert_eq!(header.iter().filter(|h| **h == f.key).count(), 1, "{}", f.key);
+        assert_eq!(
+            header.iter().filter(|h| **h == f.key).count(),
+            1,
+            "{}",
+            f.key
+        );
     }
 }
 
@@ -55,7 +75,10 @@ fn a_stop_reads_back_from_its_json_as_the_same_values() {
         assert_eq!(back, stop);
         // The enums are written as the names the documents use.
         let value: serde_json::Value = serde_json::from_str(&json).unwrap();
-        assert!(matches!(value["source"].as_str(), Some("road" | "bench")), "{json}");
+        assert!(
+            matches!(value["source"].as_str(), Some("road" | "bench")),
+            "{json}"
+        );
         assert_eq!(value["slip_wheel"], "mean");
         assert!(value["wheels"].get("fl").is_some(), "{json}");
     }

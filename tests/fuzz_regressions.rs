@@ -11,9 +11,14 @@ use std::path::{Path, PathBuf};
 mod targets;
 
 fn inputs(target: &str) -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz").join(target);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/fuzz")
+        .join(target);
     let mut files: Vec<PathBuf> = match std::fs::read_dir(&dir) {
-        Ok(entries) => entries.map(|e| e.unwrap().path()).filter(|p| p.is_file()).collect(),
+        Ok(entries) => entries
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_file())
+            .collect(),
         Err(_) => Vec::new(),
     };
     files.sort();
@@ -22,7 +27,10 @@ fn inputs(target: &str) -> Vec<PathBuf> {
 
 /// Every kept input of `target` through the target; the test fails naming each input that panics.
 fn replay(target: &str) {
-    let (_, run) = targets::TARGETS.iter().find(|(name, _)| *name == target).expect("a fuzz target");
+    let (_, run) = targets::TARGETS
+        .iter()
+        .find(|(name, _)| *name == target)
+        .expect("a fuzz target");
     let mut panicked = Vec::new();
     for path in inputs(target) {
         let bytes = std::fs::read(&path).unwrap();
@@ -37,12 +45,22 @@ fn replay(target: &str) {
 fn every_target_has_a_test_here() {
     let source = include_str!("fuzz_regressions.rs");
     for (name, _) in targets::TARGETS {
-        assert!(source.contains(&format!("fn {name}() {{")), "no regression test for fuzz target {name}");
+        assert!(
+            source.contains(&format!("fn {name}() {{")),
+            "no regression test for fuzz target {name}"
+        );
     }
     // And every kept input belongs to a target.
-    for entry in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz")).into_iter().flatten() {
+    for entry in
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz"))
+            .into_iter()
+            .flatten()
+    {
         let name = entry.unwrap().file_name().to_string_lossy().into_owned();
-        assert!(targets::TARGETS.iter().any(|(t, _)| *t == name), "tests/fixtures/fuzz/{name} is not a fuzz target");
+        assert!(
+            targets::TARGETS.iter().any(|(t, _)| *t == name),
+            "tests/fixtures/fuzz/{name} is not a fuzz target"
+        );
     }
 }
 
@@ -105,9 +123,16 @@ fn protobuf_message() {
 
 /// The error of `brakeval metrics` on a kept input of mcap_ingest.
 fn mcap_error(name: &str) -> String {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mcap_ingest").join(name);
-    let error = brakeval::ingest::read_run(&path, &Default::default()).expect_err("a damaged log").to_string();
-    assert!(error.contains(&path.display().to_string()), "the error names the file: {error}");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/fuzz/mcap_ingest")
+        .join(name);
+    let error = brakeval::ingest::read_run(&path, &Default::default())
+        .expect_err("a damaged log")
+        .to_string();
+    assert!(
+        error.contains(&path.display().to_string()),
+        "the error names the file: {error}"
+    );
     error
 }
 
@@ -127,8 +152,11 @@ fn a_string_length_beyond_its_record_is_an_error_before_anything_is_allocated() 
 fn inspect_checks_the_records_inside_a_chunk_too() {
     // An attachment index inside a chunk (with the chunk's CRC right) whose name claims 909 MB:
     // the mcap crate's chunk reader parsed it, reserving that, before the CRC was checked.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mcap_inspect/oom-attachment-index-in-chunk.mcap");
-    let error = brakeval::inspect::inspect(&path).expect_err("a damaged log").to_string();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/fuzz/mcap_inspect/oom-attachment-index-in-chunk.mcap");
+    let error = brakeval::inspect::inspect(&path)
+        .expect_err("a damaged log")
+        .to_string();
     assert!(error.contains("at the chunk at byte offset 46, its record 1: the attachment index record's name claims 908722176 bytes, but only 6104 of the record's 6148 are left: the chunk is damaged"), "{error}");
 }
 
@@ -137,8 +165,11 @@ fn a_metadata_map_is_checked_pair_by_pair_as_the_crate_reads_it() {
     // A map whose last key ends past the map's end: the mcap crate still reads that key's value,
     // whose length (the bytes "prot") claimed 1.95 GB, and reserved it. The check walked the map
     // entry by entry and stopped at its end, before that value.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mcap_inspect/oom-metadata-value-after-the-map-end.mcap");
-    let error = brakeval::inspect::inspect(&path).expect_err("a damaged log").to_string();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/fuzz/mcap_inspect/oom-metadata-value-after-the-map-end.mcap");
+    let error = brakeval::inspect::inspect(&path)
+        .expect_err("a damaged log")
+        .to_string();
     assert!(error.contains("at byte offset 42: cannot parse the record (opcode 0x0c): the metadata record's metadata value 3 claims 1953460848 bytes"), "{error}");
 }
 
@@ -150,10 +181,23 @@ fn timestamps_decades_apart_do_not_make_a_time_base_of_them() {
     // bridged and noted, and the run holds about as many samples as the log has messages.
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
     let mapping = brakeval::ingest::Mapping::load(&dir.join("ros2_reference.toml")).unwrap();
-    let options = brakeval::ingest::IngestOptions { mapping: Some(mapping), ..Default::default() };
-    let run = brakeval::ingest::read_run(&dir.join("fuzz/mcap_ingest/oom-timestamps-decades-apart.mcap"), &options).expect("a log with gaps");
+    let options = brakeval::ingest::IngestOptions {
+        mapping: Some(mapping),
+        ..Default::default()
+    };
+    let run = brakeval::ingest::read_run(
+        &dir.join("fuzz/mcap_ingest/oom-timestamps-decades-apart.mcap"),
+        &options,
+    )
+    .expect("a log with gaps");
     assert!(run.len() < 10_000, "{} samples", run.len());
-    assert!(run.ingest_notes.iter().any(|n| n.contains("gap(s), longest 2358152108.830 s")), "{:?}", run.ingest_notes);
+    assert!(
+        run.ingest_notes
+            .iter()
+            .any(|n| n.contains("gap(s), longest 2358152108.830 s")),
+        "{:?}",
+        run.ingest_notes
+    );
 }
 
 #[test]
@@ -162,11 +206,20 @@ fn an_mdf4_master_time_no_clock_reads_is_an_error() {
     // --repair-time the samples after it were dropped as not advancing, and the stop's
     // deceleration estimate then counted its grid points over 6.5e170 s: the count, cast to
     // usize and one added, overflowed. The reader now refuses such a time.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mdf4_ingest/crash-master-time-6e170-s.mf4");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/fuzz/mdf4_ingest/crash-master-time-6e170-s.mf4");
     for repair_time in [false, true] {
-        let options = brakeval::ingest::IngestOptions { repair_time, ..Default::default() };
-        let error = brakeval::ingest::read_run(&path, &options).expect_err("a damaged log").to_string();
-        assert!(error.contains(&path.display().to_string()), "the error names the file: {error}");
+        let options = brakeval::ingest::IngestOptions {
+            repair_time,
+            ..Default::default()
+        };
+        let error = brakeval::ingest::read_run(&path, &options)
+            .expect_err("a damaged log")
+            .to_string();
+        assert!(
+            error.contains(&path.display().to_string()),
+            "the error names the file: {error}"
+        );
         assert!(
             error.contains("channel group \"Speed\" (CG block at byte offset 8168): its time at sample 36 is 6.458632840178382e170 s")
                 && error.contains("master channel \"time\" (CN block at byte offset 7696)"),
@@ -179,8 +232,11 @@ fn an_mdf4_master_time_no_clock_reads_is_an_error() {
 fn a_dz_block_stating_an_inflated_length_near_2_64_is_refused_by_the_dz_limit() {
     // The bound on a DZ block's compressed length, computed from the inflated length it states
     // (18 446 744 039 349 815 296 bytes here), overflowed before the 32 MiB limit was checked.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/fuzz/mdf4_ingest/crash-dz-inflated-length-near-2-64.mf4");
-    let error = brakeval::ingest::read_run(&path, &Default::default()).expect_err("a damaged log").to_string();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/fuzz/mdf4_ingest/crash-dz-inflated-length-near-2-64.mf4");
+    let error = brakeval::ingest::read_run(&path, &Default::default())
+        .expect_err("a damaged log")
+        .to_string();
     assert!(
         error.contains("the DZ block at byte offset 3144 claims to inflate to 18446744039349815296 bytes, more than brakeval accepts for one DZ block (32 MiB)"),
         "{error}"

@@ -27,14 +27,30 @@ fn run_measured(args: &[&str], dir: &Path) -> Outcome {
     let stderr = std::fs::File::create(&stderr_path).unwrap();
     // Forked, not vforked (see common::run_measured), so the peak is the child's own.
     let (status, peak_rss_bytes) = common::run_measured(args, Stdio::from(stderr));
-    Outcome { status, stderr: std::fs::read_to_string(&stderr_path).unwrap(), peak_rss_bytes }
+    Outcome {
+        status,
+        stderr: std::fs::read_to_string(&stderr_path).unwrap(),
+        peak_rss_bytes,
+    }
 }
 
 fn assert_refused(out: &Outcome, fragments: &[&str]) {
-    assert!(!out.stderr.contains("panicked"), "brakeval panicked:\n{}", out.stderr);
-    assert_eq!(out.status, 2, "expected exit status 2; stderr:\n{}", out.stderr);
+    assert!(
+        !out.stderr.contains("panicked"),
+        "brakeval panicked:\n{}",
+        out.stderr
+    );
+    assert_eq!(
+        out.status, 2,
+        "expected exit status 2; stderr:\n{}",
+        out.stderr
+    );
     for f in fragments {
-        assert!(out.stderr.contains(f), "stderr lacks {f:?}:\n{}", out.stderr);
+        assert!(
+            out.stderr.contains(f),
+            "stderr lacks {f:?}:\n{}",
+            out.stderr
+        );
     }
     assert!(
         out.peak_rss_bytes < PEAK_LIMIT_BYTES,
@@ -43,7 +59,11 @@ fn assert_refused(out: &Outcome, fragments: &[&str]) {
         PEAK_LIMIT_BYTES >> 20,
         out.stderr
     );
-    eprintln!("peak memory {:.1} MB: {}", out.peak_rss_bytes as f64 / 1e6, out.stderr.lines().next().unwrap_or(""));
+    eprintln!(
+        "peak memory {:.1} MB: {}",
+        out.peak_rss_bytes as f64 / 1e6,
+        out.stderr.lines().next().unwrap_or("")
+    );
 }
 
 // --- MCAP records, written by hand so that they can lie ---------------------------------------
@@ -122,18 +142,29 @@ fn zstd_bomb_claiming_a_small_chunk(dir: &Path) {
     assert!(file.len() < 200_000, "the bomb is {} bytes", file.len());
     let path = write(dir, "bomb.mcap", &file);
     let out = run_measured(&["metrics", &path], dir);
-    assert_refused(&out, &[&format!("byte offset {at}"), "100 bytes its header says"]);
+    assert_refused(
+        &out,
+        &[&format!("byte offset {at}"), "100 bytes its header says"],
+    );
 }
 
 fn zstd_bomb_claiming_the_largest_chunk_accepted(dir: &Path) {
     let mut file = Vec::new();
     header(&mut file);
     let at = file.len();
-    chunk(brakeval::ingest::mcap::MAX_CHUNK_BYTES, "zstd", &zstd_zeros(1 << 30), &mut file);
+    chunk(
+        brakeval::ingest::mcap::MAX_CHUNK_BYTES,
+        "zstd",
+        &zstd_zeros(1 << 30),
+        &mut file,
+    );
     footer(&mut file);
     let path = write(dir, "bomb.mcap", &file);
     let out = run_measured(&["metrics", &path], dir);
-    assert_refused(&out, &[&format!("byte offset {at}"), "decompresses to more than"]);
+    assert_refused(
+        &out,
+        &[&format!("byte offset {at}"), "decompresses to more than"],
+    );
 }
 
 fn lz4_bomb(dir: &Path) {
@@ -144,7 +175,10 @@ fn lz4_bomb(dir: &Path) {
     footer(&mut file);
     let path = write(dir, "bomb.mcap", &file);
     let out = run_measured(&["metrics", &path], dir);
-    assert_refused(&out, &[&format!("byte offset {at}"), "decompresses to more than"]);
+    assert_refused(
+        &out,
+        &[&format!("byte offset {at}"), "decompresses to more than"],
+    );
 }
 
 fn chunk_claiming_a_terabyte(dir: &Path) {
@@ -156,7 +190,14 @@ fn chunk_claiming_a_terabyte(dir: &Path) {
     let path = write(dir, "big.mcap", &file);
     for command in ["metrics", "inspect"] {
         let out = run_measured(&[command, &path], dir);
-        assert_refused(&out, &[&format!("byte offset {at}"), "1099511627776 uncompressed bytes", "32 MiB"]);
+        assert_refused(
+            &out,
+            &[
+                &format!("byte offset {at}"),
+                "1099511627776 uncompressed bytes",
+                "32 MiB",
+            ],
+        );
     }
 }
 
@@ -212,10 +253,24 @@ fn honest_chunks_that_expand_without_end(dir: &Path) {
     let path = write(dir, "expands.mcap", &file);
     drop(file);
     let out = run_measured(&["metrics", &path], dir);
-    assert_refused(&out, &["byte offset", "decompression bomb", "--memory-limit"]);
+    assert_refused(
+        &out,
+        &["byte offset", "decompression bomb", "--memory-limit"],
+    );
     // The error comes before the end: the chunks after it are never decoded.
-    let offset: u64 = out.stderr.split("byte offset ").nth(1).and_then(|s| s.split(':').next()).unwrap().parse().unwrap();
-    assert!(offset > first as u64 && offset < first as u64 + 59 * compressed.len() as u64, "{}", out.stderr);
+    let offset: u64 = out
+        .stderr
+        .split("byte offset ")
+        .nth(1)
+        .and_then(|s| s.split(':').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        offset > first as u64 && offset < first as u64 + 59 * compressed.len() as u64,
+        "{}",
+        out.stderr
+    );
 }
 
 fn csv_without_line_ends(dir: &Path) {
@@ -272,22 +327,46 @@ fn mdf4_dz(claim: u64, zipped: &[u8]) -> Vec<u8> {
 
 fn mdf4_dz_claiming_a_small_size(dir: &Path) {
     // A DZ block that states 160 bytes and inflates to 2 GiB, after the file's other blocks.
-    let (bytes, at) = mdf4_build::Builder::file("4.10", &[mdf4_speed_group(10, mdf4_build::Data::None)]);
+    let (bytes, at) =
+        mdf4_build::Builder::file("4.10", &[mdf4_speed_group(10, mdf4_build::Data::None)]);
     let mut b = mdf4_build::Builder { bytes };
     let dz = b.block(b"DZ", &[], &mdf4_dz(160, &zlib_zeros(2 << 30)));
     b.patch_link(at.dg[0], 2, dz);
-    assert!(b.bytes.len() < 4 << 20, "the bomb is {} bytes", b.bytes.len());
+    assert!(
+        b.bytes.len() < 4 << 20,
+        "the bomb is {} bytes",
+        b.bytes.len()
+    );
     let path = write(dir, "bomb.mf4", &b.bytes);
     let out = run_measured(&["metrics", &path], dir);
-    assert_refused(&out, &[&format!("the DZ block at byte offset {dz}"), "for 160 inflated ones"]);
+    assert_refused(
+        &out,
+        &[
+            &format!("the DZ block at byte offset {dz}"),
+            "for 160 inflated ones",
+        ],
+    );
 }
 
 fn mdf4_cg_claiming_billions_of_records(dir: &Path) {
     let records = mdf4_build::f64_records(&mdf4_build::stop_rows());
-    let (file, at) = mdf4_build::Builder::file("4.10", &[mdf4_speed_group(4_000_000_000, mdf4_build::Data::Dt(records))]);
+    let (file, at) = mdf4_build::Builder::file(
+        "4.10",
+        &[mdf4_speed_group(
+            4_000_000_000,
+            mdf4_build::Data::Dt(records),
+        )],
+    );
     let path = write(dir, "billions.mf4", &file);
     let out = run_measured(&["metrics", &path], dir);
-    assert_refused(&out, &[&format!("the DG block at byte offset {}", at.dg[0]), "states 4000000000 records", "hold 301"]);
+    assert_refused(
+        &out,
+        &[
+            &format!("the DG block at byte offset {}", at.dg[0]),
+            "states 4000000000 records",
+            "hold 301",
+        ],
+    );
 }
 
 fn mdf4_honest_dz_blocks_that_expand_without_end(dir: &Path) {
@@ -295,7 +374,10 @@ fn mdf4_honest_dz_blocks_that_expand_without_end(dir: &Path) {
     // samples from a file of a few hundred kB.
     let block = 4u64 << 20;
     let part = mdf4_dz(block, &zlib_zeros(block));
-    let (bytes, at) = mdf4_build::Builder::file("4.10", &[mdf4_speed_group(100 * block / 16, mdf4_build::Data::None)]);
+    let (bytes, at) = mdf4_build::Builder::file(
+        "4.10",
+        &[mdf4_speed_group(100 * block / 16, mdf4_build::Data::None)],
+    );
     let mut b = mdf4_build::Builder { bytes };
     let dzs: Vec<u64> = (0..100).map(|_| b.block(b"DZ", &[], &part)).collect();
     let mut links = vec![0u64];
@@ -307,7 +389,11 @@ fn mdf4_honest_dz_blocks_that_expand_without_end(dir: &Path) {
     }
     let dl_at = b.block(b"DL", &links, &dl);
     b.patch_link(at.dg[0], 2, dl_at);
-    assert!(b.bytes.len() < 2 << 20, "the file is {} bytes", b.bytes.len());
+    assert!(
+        b.bytes.len() < 2 << 20,
+        "the file is {} bytes",
+        b.bytes.len()
+    );
     let path = write(dir, "expands.mf4", &b.bytes);
     let out = run_measured(&["metrics", &path], dir);
     assert_refused(&out, &["DZ block at byte offset", "decompression bomb"]);
@@ -320,17 +406,38 @@ fn hostile_inputs_fail_cleanly_within_bounded_memory() {
     let dir = scratch();
     type Case = (&'static str, fn(&Path));
     let cases: [Case; 11] = [
-        ("zstd bomb claiming a small chunk", zstd_bomb_claiming_a_small_chunk),
-        ("zstd bomb claiming the largest chunk accepted", zstd_bomb_claiming_the_largest_chunk_accepted),
+        (
+            "zstd bomb claiming a small chunk",
+            zstd_bomb_claiming_a_small_chunk,
+        ),
+        (
+            "zstd bomb claiming the largest chunk accepted",
+            zstd_bomb_claiming_the_largest_chunk_accepted,
+        ),
         ("lz4 bomb", lz4_bomb),
         ("chunk claiming a terabyte", chunk_claiming_a_terabyte),
-        ("record claiming more than the file", record_claiming_more_than_the_file),
-        ("honest chunks that expand without end", honest_chunks_that_expand_without_end),
+        (
+            "record claiming more than the file",
+            record_claiming_more_than_the_file,
+        ),
+        (
+            "honest chunks that expand without end",
+            honest_chunks_that_expand_without_end,
+        ),
         ("CSV without line ends", csv_without_line_ends),
         ("VBOX without line ends", vbo_without_line_ends),
-        ("MDF4 DZ block claiming a small size", mdf4_dz_claiming_a_small_size),
-        ("MDF4 channel group claiming billions of records", mdf4_cg_claiming_billions_of_records),
-        ("MDF4 honest DZ blocks that expand without end", mdf4_honest_dz_blocks_that_expand_without_end),
+        (
+            "MDF4 DZ block claiming a small size",
+            mdf4_dz_claiming_a_small_size,
+        ),
+        (
+            "MDF4 channel group claiming billions of records",
+            mdf4_cg_claiming_billions_of_records,
+        ),
+        (
+            "MDF4 honest DZ blocks that expand without end",
+            mdf4_honest_dz_blocks_that_expand_without_end,
+        ),
     ];
     for (name, case) in cases {
         eprintln!("{name}:");

@@ -44,7 +44,12 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 /// The top-level module a library file belongs to; `None` for the binary's files.
 fn owner(file: &Path) -> Option<String> {
     let relative = file.strip_prefix(src()).unwrap();
-    let first = relative.components().next()?.as_os_str().to_string_lossy().into_owned();
+    let first = relative
+        .components()
+        .next()?
+        .as_os_str()
+        .to_string_lossy()
+        .into_owned();
     let module = first.strip_suffix(".rs").unwrap_or(&first).to_string();
     (!matches!(module.as_str(), "main" | "cli" | "cmd" | "lib")).then_some(module)
 }
@@ -82,14 +87,20 @@ fn named_modules(code: &str) -> Vec<(usize, String)> {
 }
 
 fn leading_name(text: &str) -> String {
-    text.trim_start().chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect()
+    text.trim_start()
+        .chars()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect()
 }
 
 /// The part of a file compiled into the library, line for line: comments blanked, the test
 /// module (from `#[cfg(test)]` on) left out.
 fn library_code(text: &str) -> String {
     let mut code = String::new();
-    for line in text.lines().take_while(|line| line.trim() != "#[cfg(test)]") {
+    for line in text
+        .lines()
+        .take_while(|line| line.trim() != "#[cfg(test)]")
+    {
         if !line.trim_start().starts_with("//") {
             code.push_str(line);
         }
@@ -101,11 +112,19 @@ fn library_code(text: &str) -> String {
 #[test]
 fn every_library_module_has_a_layer() {
     let lib = std::fs::read_to_string(src().join("lib.rs")).unwrap();
-    let modules: BTreeSet<&str> =
-        lib.lines().filter_map(|l| l.strip_prefix("pub mod ").and_then(|m| m.strip_suffix(';'))).collect();
-    assert!(modules.len() > 10, "lib.rs declares its modules as `pub mod name;`");
+    let modules: BTreeSet<&str> = lib
+        .lines()
+        .filter_map(|l| l.strip_prefix("pub mod ").and_then(|m| m.strip_suffix(';')))
+        .collect();
+    assert!(
+        modules.len() > 10,
+        "lib.rs declares its modules as `pub mod name;`"
+    );
     let missing: Vec<&&str> = modules.iter().filter(|m| layer_of(m).is_none()).collect();
-    assert!(missing.is_empty(), "modules without a layer in tests/layers.rs: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "modules without a layer in tests/layers.rs: {missing:?}"
+    );
 }
 
 #[test]
@@ -125,25 +144,57 @@ fn imports_point_down_the_layers() {
         let code = library_code(&std::fs::read_to_string(file).unwrap());
         for (offset, used) in named_modules(&code) {
             seen += 1;
-            let Some(theirs) = layer_of(&used) else { continue };
+            let Some(theirs) = layer_of(&used) else {
+                continue;
+            };
             if theirs > own {
                 let number = code[..offset].matches('\n').count() + 1;
                 let line = code.lines().nth(number - 1).unwrap_or_default().trim();
-                upward.push(format!("{}:{number}: {module} uses {used}: {line}", file.display()));
+                upward.push(format!(
+                    "{}:{number}: {module} uses {used}: {line}",
+                    file.display()
+                ));
             }
         }
     }
-    assert!(seen > 150, "the scan found only {seen} crate paths: is it reading the source?");
-    assert!(upward.is_empty(), "imports that point up the layers:\n{}", upward.join("\n"));
+    assert!(
+        seen > 150,
+        "the scan found only {seen} crate paths: is it reading the source?"
+    );
+    assert!(
+        upward.is_empty(),
+        "imports that point up the layers:\n{}",
+        upward.join("\n")
+    );
 }
 
 #[test]
 fn the_scanner_reads_grouped_imports() {
-    let names = |code: &str| named_modules(code).into_iter().map(|(_, m)| m).collect::<Vec<_>>();
+    let names = |code: &str| {
+        named_modules(code)
+            .into_iter()
+            .map(|(_, m)| m)
+            .collect::<Vec<_>>()
+    };
     assert_eq!(names("use crate::run::{Run, Signal};"), ["run"]);
-    assert_eq!(names("use crate::{error::Result, report::{self, Table}, plot};"), ["error", "report", "plot"]);
-    assert_eq!(names("use crate::{\n    error::Result,\n    sim::{self, Rig},\n};"), ["error", "sim"]);
-    assert_eq!(names("    let x = crate::export::fmt(crate::units::mps_to_kmh(v));"), ["export", "units"]);
+    assert_eq!(
+        names("use crate::{error::Result, report::{self, Table}, plot};"),
+        ["error", "report", "plot"]
+    );
+    assert_eq!(
+        names("use crate::{\n    error::Result,\n    sim::{self, Rig},\n};"),
+        ["error", "sim"]
+    );
+    assert_eq!(
+        names("    let x = crate::export::fmt(crate::units::mps_to_kmh(v));"),
+        ["export", "units"]
+    );
     let code = library_code("use crate::run::Run;\n// crate::report in a comment\nfn f() {}\n#[cfg(test)]\nuse crate::report;\n");
-    assert_eq!(named_modules(&code).into_iter().map(|(_, m)| m).collect::<Vec<_>>(), ["run"]);
+    assert_eq!(
+        named_modules(&code)
+            .into_iter()
+            .map(|(_, m)| m)
+            .collect::<Vec<_>>(),
+        ["run"]
+    );
 }

@@ -21,22 +21,67 @@ fn closed_pipe() -> Stdio {
 }
 
 fn run_into_closed_pipe(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_brakeval")).args(args).stdout(closed_pipe()).stderr(Stdio::piped()).output().unwrap();
-    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    let out = Command::new(env!("CARGO_BIN_EXE_brakeval"))
+        .args(args)
+        .stdout(closed_pipe())
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
 fn a_reader_that_goes_away_ends_the_output_quietly() {
     let dir = scratch();
     let stops = vec![Profile::new(60.0, 2.0, 6.0), Profile::new(50.0, 20.0, 5.0)];
-    let logs: Vec<_> =
-        (0..4).map(|k| write_mcap(&LogSpec { duration_s: 35.0, ..LogSpec::road(stops.clone(), 200.0) }.run(), dir.path(), &format!("r{k}.mcap"))).collect();
+    let logs: Vec<_> = (0..4)
+        .map(|k| {
+            write_mcap(
+                &LogSpec {
+                    duration_s: 35.0,
+                    ..LogSpec::road(stops.clone(), 200.0)
+                }
+                .run(),
+                dir.path(),
+                &format!("r{k}.mcap"),
+            )
+        })
+        .collect();
     let a = path_str(&logs[0]);
     let one = vec![Profile::new(50.0, 2.0, 6.0)];
-    let bench = write_mcap(&LogSpec { duration_s: 15.0, ..LogSpec::bench(one.clone(), 200.0) }.run(), dir.path(), "bench.mcap");
-    let road = write_mcap(&LogSpec { duration_s: 15.0, ..LogSpec::road(one, 200.0) }.run(), dir.path(), "road.mcap");
+    let bench = write_mcap(
+        &LogSpec {
+            duration_s: 15.0,
+            ..LogSpec::bench(one.clone(), 200.0)
+        }
+        .run(),
+        dir.path(),
+        "bench.mcap",
+    );
+    let road = write_mcap(
+        &LogSpec {
+            duration_s: 15.0,
+            ..LogSpec::road(one, 200.0)
+        }
+        .run(),
+        dir.path(),
+        "road.mcap",
+    );
     let golden = dir.path().join("golden.csv");
-    let made = Command::new(env!("CARGO_BIN_EXE_brakeval")).args(["metrics", path_str(&road), "--format", "csv", "-o", path_str(&golden)]).status().unwrap();
+    let made = Command::new(env!("CARGO_BIN_EXE_brakeval"))
+        .args([
+            "metrics",
+            path_str(&road),
+            "--format",
+            "csv",
+            "-o",
+            path_str(&golden),
+        ])
+        .status()
+        .unwrap();
     assert!(made.success());
     let all: Vec<&str> = logs.iter().map(|p| path_str(p)).collect();
     let mut cases: Vec<Vec<&str>> = vec![
@@ -62,7 +107,12 @@ fn stderr_closed_is_no_panic() {
     let dir = scratch();
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "nothing useful\n").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_brakeval")).args(["metrics", path_str(&bad)]).stdout(Stdio::null()).stderr(closed_pipe()).status().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_brakeval"))
+        .args(["metrics", path_str(&bad)])
+        .stdout(Stdio::null())
+        .stderr(closed_pipe())
+        .status()
+        .unwrap();
     assert_eq!(out.code(), Some(2));
 }
 
@@ -71,7 +121,17 @@ fn an_interrupt_while_writing_leaves_no_partial_file() {
     let dir = scratch();
     let output = dir.path().join("ftp75.mcap");
     let mut child = Command::new(env!("CARGO_BIN_EXE_brakeval"))
-        .args(["simulate", "--rig", "road", "--cycle", "ftp75", "--rate", "200", "-o", path_str(&output)])
+        .args([
+            "simulate",
+            "--rig",
+            "road",
+            "--cycle",
+            "ftp75",
+            "--rate",
+            "200",
+            "-o",
+            path_str(&output),
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -79,20 +139,40 @@ fn an_interrupt_while_writing_leaves_no_partial_file() {
     // Wait for the output's temporary file to appear: the write has begun.
     let started = Instant::now();
     let temporary = loop {
-        let found = std::fs::read_dir(dir.path()).unwrap().flatten().find(|e| e.file_name().to_string_lossy().starts_with(".brakeval-"));
+        let found = std::fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .find(|e| e.file_name().to_string_lossy().starts_with(".brakeval-"));
         if let Some(entry) = found {
             break entry.path();
         }
-        assert!(child.try_wait().unwrap().is_none(), "simulate ended before it began writing");
-        assert!(started.elapsed() < Duration::from_secs(300), "no temporary file appeared");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "simulate ended before it began writing"
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(300),
+            "no temporary file appeared"
+        );
         std::thread::sleep(Duration::from_millis(2));
     };
     // SAFETY: sending a signal to our own child.
-    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) }, 0);
+    assert_eq!(
+        unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) },
+        0
+    );
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130), "interrupted simulate exits 130");
-    assert!(!temporary.exists(), "the temporary file {} is left", temporary.display());
+    assert!(
+        !temporary.exists(),
+        "the temporary file {} is left",
+        temporary.display()
+    );
     assert!(!output.exists(), "a partial output is left");
-    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().flatten().map(|e| e.file_name()).collect();
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
     assert!(left.is_empty(), "files left: {left:?}");
 }

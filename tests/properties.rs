@@ -15,14 +15,14 @@ use std::io::Cursor;
 use std::path::Path;
 
 use brakeval::config::MetricsConfig;
-use brakeval::metrics::{Evaluation, StopMetrics};
 use brakeval::ingest::{self, IngestOptions};
+use brakeval::metrics::{Evaluation, StopMetrics};
 use brakeval::run::{Quantity, Run, RunMeta, Signal, Source, SurfaceMu};
 use brakeval::signal;
 use brakeval::stops::{find_applications, Reference};
 use brakeval::write::mcap::{ChunkCompression, McapOptions, MessageEncoding};
-use proptest::prelude::*;
 use common::{LogSpec, Onset, Profile, SLIPS};
+use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
 // ---------------------------------------------------------------- configuration
@@ -34,7 +34,11 @@ const SEED: u64 = 0x6272_616b_6576_616c;
 fn config(cases: u32) -> ProptestConfig {
     let from_env = ProptestConfig::default();
     ProptestConfig {
-        cases: if std::env::var_os("PROPTEST_CASES").is_some() { from_env.cases } else { cases },
+        cases: if std::env::var_os("PROPTEST_CASES").is_some() {
+            from_env.cases
+        } else {
+            cases
+        },
         rng_seed: match from_env.rng_seed {
             RngSeed::Random => RngSeed::Fixed(SEED),
             fixed => fixed,
@@ -50,14 +54,18 @@ fn config(cases: u32) -> ProptestConfig {
 /// from 1 ms to 1 s, spread evenly in their logarithm (so that a log mixes dense and sparse
 /// stretches, as a dropout does).
 fn time_base(n: usize) -> impl Strategy<Value = Vec<f64>> {
-    (-1000.0..1000.0f64, prop::collection::vec(-3.0..0.0f64, n - 1)).prop_map(|(start, exponents)| {
-        let mut t = vec![start];
-        for e in exponents {
-            let last = *t.last().unwrap();
-            t.push(last + 10f64.powf(e));
-        }
-        t
-    })
+    (
+        -1000.0..1000.0f64,
+        prop::collection::vec(-3.0..0.0f64, n - 1),
+    )
+        .prop_map(|(start, exponents)| {
+            let mut t = vec![start];
+            for e in exponents {
+                let last = *t.last().unwrap();
+                t.push(last + 10f64.powf(e));
+            }
+            t
+        })
 }
 
 /// A time base and values on it (within ±100), 2 to 40 samples.
@@ -93,7 +101,12 @@ fn scan_interp(time: &[f64], values: &[f64], t: f64) -> f64 {
 /// Where the first segment of the piecewise-linear signal from `from` on reaches `reached`:
 /// `(segment start, segment end)`, or `Some((from, from))` when it holds at `from` already.
 /// Every segment is looked at, from the one that holds `from` to the last.
-fn scan_first_reaching(time: &[f64], values: &[f64], from: f64, reached: impl Fn(f64) -> bool) -> Option<(f64, f64)> {
+fn scan_first_reaching(
+    time: &[f64],
+    values: &[f64],
+    from: f64,
+    reached: impl Fn(f64) -> bool,
+) -> Option<(f64, f64)> {
     let n = time.len();
     if from > time[n - 1] {
         return None;
@@ -381,8 +394,13 @@ proptest! {
 /// A road run at a constant 20 m/s whose pedal force takes the given values, for the onset and
 /// release finders.
 fn pedal_run(time: &[f64], force: &[f64]) -> Run {
-    let mut run = Run { label: "pedal".into(), time_s: time.to_vec(), ..Run::default() };
-    run.signals.insert(Signal::VehicleSpeed, vec![20.0; time.len()]);
+    let mut run = Run {
+        label: "pedal".into(),
+        time_s: time.to_vec(),
+        ..Run::default()
+    };
+    run.signals
+        .insert(Signal::VehicleSpeed, vec![20.0; time.len()]);
     run.signals.insert(Signal::PedalForce, force.to_vec());
     run
 }
@@ -482,20 +500,37 @@ fn any_value() -> impl Strategy<Value = f64> {
 
 /// Metadata keys the MCAP reader gives a meaning to; any other key is a tag.
 fn is_meta_key(key: &str) -> bool {
-    matches!(key, "source" | "mu" | "condition" | "mu_fl" | "mu_fr" | "mu_rl" | "mu_rr")
+    matches!(
+        key,
+        "source" | "mu" | "condition" | "mu_fl" | "mu_fr" | "mu_rl" | "mu_rr"
+    )
 }
 
 fn any_meta() -> impl Strategy<Value = RunMeta> {
-    let source = prop_oneof![Just(None), Just(Some(Source::Road)), Just(Some(Source::Bench))];
+    let source = prop_oneof![
+        Just(None),
+        Just(Some(Source::Road)),
+        Just(Some(Source::Bench))
+    ];
     // Friction coefficients within (0, 1.5], the range the readers accept.
     let mu = prop_oneof![
         Just(None),
         (0.01..=1.5f64).prop_map(|k| Some(SurfaceMu::uniform(k))),
-        prop::array::uniform4(1u32..=30).prop_map(|k| Some(SurfaceMu(k.map(|k| f64::from(k) / 20.0)))),
+        prop::array::uniform4(1u32..=30)
+            .prop_map(|k| Some(SurfaceMu(k.map(|k| f64::from(k) / 20.0)))),
     ];
     let condition = prop::option::of(any::<String>());
-    let tags = prop::collection::btree_map("[a-z_]{1,10}".prop_filter("not a key with a meaning", |k| !is_meta_key(k)), any::<String>(), 0..4);
-    (source, mu, condition, tags).prop_map(|(source, mu, condition, tags)| RunMeta { source, mu, condition, tags })
+    let tags = prop::collection::btree_map(
+        "[a-z_]{1,10}".prop_filter("not a key with a meaning", |k| !is_meta_key(k)),
+        any::<String>(),
+        0..4,
+    );
+    (source, mu, condition, tags).prop_map(|(source, mu, condition, tags)| RunMeta {
+        source,
+        mu,
+        condition,
+        tags,
+    })
 }
 
 /// A run as brakeval's writers take it: 2 to 80 samples on a strictly increasing time base that
@@ -507,56 +542,72 @@ fn any_meta() -> impl Strategy<Value = RunMeta> {
 /// have fallen in between, which only a sampled trigger shows).
 fn any_run() -> impl Strategy<Value = Run> {
     let start = prop_oneof![Just(0.0), -1e4..1e4f64, 1.5e9..2.0e9f64];
-    (2usize..80, start, prop::collection::vec(any::<bool>(), Signal::all().len()), any_meta()).prop_flat_map(|(n, start, pick, meta)| {
-        let chosen: Vec<Signal> =
-            Signal::all().into_iter().zip(pick).filter(|(s, p)| *p || *s == Signal::VehicleSpeed).map(|(s, _)| s).collect();
-        let columns: Vec<BoxedStrategy<Vec<f64>>> = chosen
-            .iter()
-            .map(|s| {
-                if s.quantity() == Quantity::Binary {
-                    prop::collection::vec(prop_oneof![Just(0.0), Just(1.0)], n).boxed()
-                } else {
-                    prop::collection::vec(any_value(), n).boxed()
-                }
-            })
-            .collect();
-        (
-            prop::collection::vec(-4.0..-0.3f64, n - 1),
-            columns,
-            prop::collection::vec(0.0..1.0f64, n),
-            prop::option::of(0.0..1.0f64),
-        )
-            .prop_map(move |(steps, columns, edge_at, lone_event)| {
-                let mut time_s = vec![start];
-                for e in steps {
-                    let last = *time_s.last().unwrap();
-                    time_s.push(last + 10f64.powf(e));
-                }
-                let mut run = Run { time_s, meta: meta.clone(), ..Run::default() };
-                run.signals = chosen.iter().copied().zip(columns).collect();
-                let t = &run.time_s;
-                match run.signals.get(&Signal::BrakeTrigger) {
-                    Some(trigger) => {
-                        if trigger[0] >= 0.5 {
-                            run.trigger_events_s.push(t[0]);
+    (
+        2usize..80,
+        start,
+        prop::collection::vec(any::<bool>(), Signal::all().len()),
+        any_meta(),
+    )
+        .prop_flat_map(|(n, start, pick, meta)| {
+            let chosen: Vec<Signal> = Signal::all()
+                .into_iter()
+                .zip(pick)
+                .filter(|(s, p)| *p || *s == Signal::VehicleSpeed)
+                .map(|(s, _)| s)
+                .collect();
+            let columns: Vec<BoxedStrategy<Vec<f64>>> = chosen
+                .iter()
+                .map(|s| {
+                    if s.quantity() == Quantity::Binary {
+                        prop::collection::vec(prop_oneof![Just(0.0), Just(1.0)], n).boxed()
+                    } else {
+                        prop::collection::vec(any_value(), n).boxed()
+                    }
+                })
+                .collect();
+            (
+                prop::collection::vec(-4.0..-0.3f64, n - 1),
+                columns,
+                prop::collection::vec(0.0..1.0f64, n),
+                prop::option::of(0.0..1.0f64),
+            )
+                .prop_map(move |(steps, columns, edge_at, lone_event)| {
+                    let mut time_s = vec![start];
+                    for e in steps {
+                        let last = *time_s.last().unwrap();
+                        time_s.push(last + 10f64.powf(e));
+                    }
+                    let mut run = Run {
+                        time_s,
+                        meta: meta.clone(),
+                        ..Run::default()
+                    };
+                    run.signals = chosen.iter().copied().zip(columns).collect();
+                    let t = &run.time_s;
+                    match run.signals.get(&Signal::BrakeTrigger) {
+                        Some(trigger) => {
+                            if trigger[0] >= 0.5 {
+                                run.trigger_events_s.push(t[0]);
+                            }
+                            for i in 1..t.len() {
+                                if trigger[i - 1] < 0.5 && trigger[i] >= 0.5 {
+                                    // In (t[i-1], t[i]]: 1 − edge_at lies in (0, 1].
+                                    let e = t[i - 1] + (1.0 - edge_at[i]) * (t[i] - t[i - 1]);
+                                    run.trigger_events_s
+                                        .push(e.min(t[i]).max(t[i - 1].next_up()));
+                                }
+                            }
                         }
-                        for i in 1..t.len() {
-                            if trigger[i - 1] < 0.5 && trigger[i] >= 0.5 {
-                                // In (t[i-1], t[i]]: 1 − edge_at lies in (0, 1].
-                                let e = t[i - 1] + (1.0 - edge_at[i]) * (t[i] - t[i - 1]);
-                                run.trigger_events_s.push(e.min(t[i]).max(t[i - 1].next_up()));
+                        None => {
+                            if let Some(at) = lone_event {
+                                run.trigger_events_s
+                                    .push(t[0] + at * (t[t.len() - 1] - t[0]));
                             }
                         }
                     }
-                    None => {
-                        if let Some(at) = lone_event {
-                            run.trigger_events_s.push(t[0] + at * (t[t.len() - 1] - t[0]));
-                        }
-                    }
-                }
-                run
-            })
-    })
+                    run
+                })
+        })
 }
 
 fn read_csv_file(path: &Path) -> brakeval::Result<Run> {
@@ -588,7 +639,11 @@ fn csv_bytes(run: &Run) -> Vec<u8> {
 /// (CSV, JSON), else half a nanosecond (a stamp's whole nanoseconds, CDR and protobuf) and the
 /// rounding of seconds + nanoseconds to the nearest double.
 fn time_tolerance(exact: bool, t: f64) -> f64 {
-    if exact { 0.0 } else { 0.5e-9 + 2.0 * f64::EPSILON * t.abs() }
+    if exact {
+        0.0
+    } else {
+        0.5e-9 + 2.0 * f64::EPSILON * t.abs()
+    }
 }
 
 /// `read` holds what `written` held: the same time base, signals and trigger times, within
@@ -596,18 +651,39 @@ fn time_tolerance(exact: bool, t: f64) -> f64 {
 fn assert_same_run(written: &Run, read: &Run, exact_time: bool) -> Result<(), TestCaseError> {
     prop_assert_eq!(read.time_s.len(), written.time_s.len(), "samples");
     for (i, (a, b)) in written.time_s.iter().zip(&read.time_s).enumerate() {
-        prop_assert!((a - b).abs() <= time_tolerance(exact_time, *a), "time at sample {i}: wrote {a}, read {b}");
+        prop_assert!(
+            (a - b).abs() <= time_tolerance(exact_time, *a),
+            "time at sample {i}: wrote {a}, read {b}"
+        );
     }
-    prop_assert_eq!(read.signals.keys().collect::<Vec<_>>(), written.signals.keys().collect::<Vec<_>>(), "signals");
+    prop_assert_eq!(
+        read.signals.keys().collect::<Vec<_>>(),
+        written.signals.keys().collect::<Vec<_>>(),
+        "signals"
+    );
     for (signal, values) in &written.signals {
         let back = &read.signals[signal];
         if let Some(i) = (0..values.len()).find(|&i| values[i] != back[i]) {
-            prop_assert!(false, "{signal} at sample {i}: wrote {:e}, read {:e}", values[i], back[i]);
+            prop_assert!(
+                false,
+                "{signal} at sample {i}: wrote {:e}, read {:e}",
+                values[i],
+                back[i]
+            );
         }
     }
-    prop_assert_eq!(read.trigger_events_s.len(), written.trigger_events_s.len(), "trigger times {:?}, read {:?}", written.trigger_events_s, read.trigger_events_s);
+    prop_assert_eq!(
+        read.trigger_events_s.len(),
+        written.trigger_events_s.len(),
+        "trigger times {:?}, read {:?}",
+        written.trigger_events_s,
+        read.trigger_events_s
+    );
     for (a, b) in written.trigger_events_s.iter().zip(&read.trigger_events_s) {
-        prop_assert!((a - b).abs() <= time_tolerance(exact_time, *a), "trigger time: wrote {a}, read {b}");
+        prop_assert!(
+            (a - b).abs() <= time_tolerance(exact_time, *a),
+            "trigger time: wrote {a}, read {b}"
+        );
     }
     Ok(())
 }
@@ -622,10 +698,24 @@ fn assert_same_meta(written: &RunMeta, read: &RunMeta) -> Result<(), TestCaseErr
 }
 
 fn any_mcap_options() -> impl Strategy<Value = McapOptions> {
-    let compression = prop_oneof![Just(ChunkCompression::Zstd), Just(ChunkCompression::Lz4), Just(ChunkCompression::None)];
-    let encoding = prop_oneof![Just(MessageEncoding::Json), Just(MessageEncoding::Cdr), Just(MessageEncoding::Protobuf)];
+    let compression = prop_oneof![
+        Just(ChunkCompression::Zstd),
+        Just(ChunkCompression::Lz4),
+        Just(ChunkCompression::None)
+    ];
+    let encoding = prop_oneof![
+        Just(MessageEncoding::Json),
+        Just(MessageEncoding::Cdr),
+        Just(MessageEncoding::Protobuf)
+    ];
     // Small chunks too, so that a log spans many of them.
-    (compression, 256u64..(1 << 16), encoding).prop_map(|(compression, chunk_size, encoding)| McapOptions { compression, chunk_size, encoding })
+    (compression, 256u64..(1 << 16), encoding).prop_map(|(compression, chunk_size, encoding)| {
+        McapOptions {
+            compression,
+            chunk_size,
+            encoding,
+        }
+    })
 }
 
 proptest! {
@@ -689,27 +779,57 @@ proptest! {
 /// figures are read at (0.8·v0, 40 km/h) lies at least 0.12 s past the jerk ramp, on the
 /// straight part of the speed, where the crossing refinement's 0.1 s line fit is exact.
 fn any_spec() -> impl Strategy<Value = LogSpec> {
-    let stop = (50.0..130.0f64, 3.0..10.0f64, 0.05..0.3f64, 0.05..0.25f64, 0.0..1.0f64);
+    let stop = (
+        50.0..130.0f64,
+        3.0..10.0f64,
+        0.05..0.3f64,
+        0.05..0.25f64,
+        0.0..1.0f64,
+    );
     let onset = prop_oneof![Just(Onset::Event), Just(Onset::Pedal), Just(Onset::Sampled)];
-    let source = prop_oneof![Just(brakeval::run::Source::Road), Just(brakeval::run::Source::Bench)];
-    (prop::collection::vec(stop, 1..=2), onset, source, 0.0..0.01f64, prop_oneof![Just(0.0), Just(0.01)], any::<u64>()).prop_map(
-        |(stops, onset, source, start_s, noise_mps, seed)| {
+    let source = prop_oneof![
+        Just(brakeval::run::Source::Road),
+        Just(brakeval::run::Source::Bench)
+    ];
+    (
+        prop::collection::vec(stop, 1..=2),
+        onset,
+        source,
+        0.0..0.01f64,
+        prop_oneof![Just(0.0), Just(0.01)],
+        any::<u64>(),
+    )
+        .prop_map(|(stops, onset, source, start_s, noise_mps, seed)| {
             let mut profiles: Vec<Profile> = Vec::new();
             for (v0_kmh, decel, delay_s, ramp_s, gap) in stops {
                 let t0 = match profiles.last() {
                     None => start_s + 1.0 + 0.5 * gap,
                     Some(p) => p.t_standstill() + 2.5 + gap,
                 };
-                profiles.push(Profile { delay_s, ramp_s, ..Profile::new(v0_kmh, t0, decel) });
+                profiles.push(Profile {
+                    delay_s,
+                    ramp_s,
+                    ..Profile::new(v0_kmh, t0, decel)
+                });
             }
             let duration_s = profiles.last().unwrap().t_standstill() + 1.0 - start_s;
-            LogSpec { duration_s, source, noise_mps, seed, onset, start_s, ..LogSpec::road(profiles, 100.0) }
-        },
-    )
+            LogSpec {
+                duration_s,
+                source,
+                noise_mps,
+                seed,
+                onset,
+                start_s,
+                ..LogSpec::road(profiles, 100.0)
+            }
+        })
 }
 
 fn evaluate(run: &Run) -> Evaluation {
-    let cfg = MetricsConfig { v_nom_kmh: Some(100.0), ..MetricsConfig::default() };
+    let cfg = MetricsConfig {
+        v_nom_kmh: Some(100.0),
+        ..MetricsConfig::default()
+    };
     brakeval::metrics::evaluate(run, &cfg).expect("a synthetic log evaluates")
 }
 
@@ -736,27 +856,52 @@ fn figures(m: &StopMetrics) -> Vec<(String, Option<f64>)> {
     .map(|(k, v)| (k.to_string(), v))
     .collect();
     for (wheel, slip) in &m.wheels {
-        out.push((format!("wheels.{wheel}.slip_rms_pct"), slip.map(|s| s.slip_rms_pct)));
-        out.push((format!("wheels.{wheel}.slip_optimal_pct"), slip.map(|s| s.slip_optimal_pct)));
+        out.push((
+            format!("wheels.{wheel}.slip_rms_pct"),
+            slip.map(|s| s.slip_rms_pct),
+        ));
+        out.push((
+            format!("wheels.{wheel}.slip_optimal_pct"),
+            slip.map(|s| s.slip_optimal_pct),
+        ));
     }
     out
 }
 
 /// Each stop of `b` has the figures of the same stop of `a`: both present or both absent, and
 /// within `tol(stop of a, figure name)`; the times of `b` less `shift`.
-fn assert_figures_close(a: &Evaluation, b: &Evaluation, shift: f64, tol: impl Fn(&StopMetrics, &str) -> f64) -> Result<(), TestCaseError> {
+fn assert_figures_close(
+    a: &Evaluation,
+    b: &Evaluation,
+    shift: f64,
+    tol: impl Fn(&StopMetrics, &str) -> f64,
+) -> Result<(), TestCaseError> {
     prop_assert_eq!(a.stops.len(), b.stops.len(), "stops");
     prop_assert_eq!(a.events.len(), b.events.len(), "brake events");
     for (sa, sb) in a.stops.iter().zip(&b.stops) {
         for ((name, x), (_, y)) in figures(sa).into_iter().zip(figures(sb)) {
-            let y = if name == "t0_s" || name == "t_end_s" { y.map(|y| y - shift) } else { y };
+            let y = if name == "t0_s" || name == "t_end_s" {
+                y.map(|y| y - shift)
+            } else {
+                y
+            };
             match (x, y) {
                 (None, None) => {}
                 (Some(x), Some(y)) => {
                     let allowed = tol(sa, &name);
-                    prop_assert!((x - y).abs() <= allowed, "stop {}, {name}: {x} against {y} (|Δ| {:.3e} > {allowed:.3e})", sa.stop, (x - y).abs());
+                    prop_assert!(
+                        (x - y).abs() <= allowed,
+                        "stop {}, {name}: {x} against {y} (|Δ| {:.3e} > {allowed:.3e})",
+                        sa.stop,
+                        (x - y).abs()
+                    );
                 }
-                _ => prop_assert!(false, "stop {}, {name}: {x:?} against {y:?} (notes: {:?})", sa.stop, sb.notes),
+                _ => prop_assert!(
+                    false,
+                    "stop {}, {name}: {x:?} against {y:?} (notes: {:?})",
+                    sa.stop,
+                    sb.notes
+                ),
             }
         }
     }
@@ -789,21 +934,34 @@ fn perturbation_tolerance(m: &StopMetrics, name: &str, delta_s: f64, step_s: f64
     let distance = 17.0 * v0 * delta_s;
     let braking_time = m.braking_time_s.unwrap_or(1.0);
     let window_40_20 = m.z_al.map_or(1.0, |z| 0.566 / z);
-    let value = figures(m).into_iter().find(|(n, _)| n == name).and_then(|(_, v)| v).unwrap_or(0.0).abs();
+    let value = figures(m)
+        .into_iter()
+        .find(|(n, _)| n == name)
+        .and_then(|(_, v)| v)
+        .unwrap_or(0.0)
+        .abs();
     let mfdd_distance = (0.8f64.powi(2) - 0.1f64.powi(2)) * v0 * v0 / (2.0 * decel);
     let own = match name {
         "t0_s" | "t_end_s" | "braking_time_s" => time,
         "coordination_time_s" => time + 20.0 * delta_s,
         "v0_kmh" => 3.6 * decel * time,
         "braking_distance_m" | "corrected_distance_m" => distance,
-        "mfdd_mps2" => value * (distance / mfdd_distance + 2.0 * time * 3.6 * decel / (v0 * 3.6).max(1.0)),
-        "mean_decel_mps2" => value * (2.0 * time / braking_time + 3.6 * decel * time / (v0 * 3.6).max(1.0)),
+        "mfdd_mps2" => {
+            value * (distance / mfdd_distance + 2.0 * time * 3.6 * decel / (v0 * 3.6).max(1.0))
+        }
+        "mean_decel_mps2" => {
+            value * (2.0 * time / braking_time + 3.6 * decel * time / (v0 * 3.6).max(1.0))
+        }
         "peak_decel_mps2" => decel * 8.0 * time / 0.05,
         "z_al" | "adhesion_utilization" => value * 2.0 * time / window_40_20,
         "k" => 0.0,
         slip => {
             let shares = 4.0 * delta_s / step_s + 2.0 * time / window_40_20;
-            if slip.ends_with("slip_optimal_pct") { 100.0 * shares } else { value * shares }
+            if slip.ends_with("slip_optimal_pct") {
+                100.0 * shares
+            } else {
+                value * shares
+            }
         }
     };
     own + 1e-9 * value.max(1.0)
@@ -836,7 +994,6 @@ proptest! {
     }
 }
 
-
 /// The figures' tolerance between two noise-free logs of the same stops sampled every `h1` and
 /// `h2` seconds. Every figure is read off the straight lines between samples (interpolated,
 /// integrated exactly, or fitted), so it differs from the one the continuous speed would give only
@@ -862,18 +1019,46 @@ proptest! {
 ///   crossing is the worst case), with two edges crossed at most twice a period.
 fn resampling_tolerance(m: &StopMetrics, name: &str, spec: &LogSpec, h1: f64, h2: f64) -> f64 {
     let h = h1.max(h2);
-    let p = spec.stops.iter().min_by(|a, b| (a.t0_s - m.t0_s).abs().total_cmp(&(b.t0_s - m.t0_s).abs())).expect("a profile per stop");
-    let onset = if spec.onset == Onset::Sampled { h } else { 1e-9 };
+    let p = spec
+        .stops
+        .iter()
+        .min_by(|a, b| (a.t0_s - m.t0_s).abs().total_cmp(&(b.t0_s - m.t0_s).abs()))
+        .expect("a profile per stop");
+    let onset = if spec.onset == Onset::Sampled {
+        h
+    } else {
+        1e-9
+    };
     let ramp_distance = p.decel_mps2 * (h1 * h1 + h2 * h2) / 12.0;
     let window = p.window_40_20();
     let duration = window.1 - window.0;
-    let value = figures(m).into_iter().find(|(n, _)| n == name).and_then(|(_, v)| v).unwrap_or(0.0).abs();
-    let corrected = m.corrected_distance_m.zip(m.braking_distance_m).map_or(1.0, |(c, d)| c / d);
-    let slip_rms = SLIPS.iter().map(|s| s.amp_pct * (2.0 * std::f64::consts::PI * s.freq_hz).powi(2) * (h1 * h1 + h2 * h2) / 8.0).fold(0.0, f64::max);
-    let crossings = 2.0 * 2.0 * (SLIPS.iter().map(|s| s.freq_hz).fold(0.0, f64::max) * duration + 1.0);
+    let value = figures(m)
+        .into_iter()
+        .find(|(n, _)| n == name)
+        .and_then(|(_, v)| v)
+        .unwrap_or(0.0)
+        .abs();
+    let corrected = m
+        .corrected_distance_m
+        .zip(m.braking_distance_m)
+        .map_or(1.0, |(c, d)| c / d);
+    let slip_rms = SLIPS
+        .iter()
+        .map(|s| {
+            s.amp_pct * (2.0 * std::f64::consts::PI * s.freq_hz).powi(2) * (h1 * h1 + h2 * h2) / 8.0
+        })
+        .fold(0.0, f64::max);
+    let crossings =
+        2.0 * 2.0 * (SLIPS.iter().map(|s| s.freq_hz).fold(0.0, f64::max) * duration + 1.0);
     let own = match name {
         "t0_s" | "braking_time_s" => onset,
-        "v0_kmh" | "t_end_s" | "mfdd_mps2" | "z_al" | "k" | "adhesion_utilization" | "peak_decel_mps2" => 0.0,
+        "v0_kmh"
+        | "t_end_s"
+        | "mfdd_mps2"
+        | "z_al"
+        | "k"
+        | "adhesion_utilization"
+        | "peak_decel_mps2" => 0.0,
         "braking_distance_m" => p.v0_mps * onset + ramp_distance,
         "corrected_distance_m" => corrected * (p.v0_mps * onset + ramp_distance),
         "mean_decel_mps2" => value * onset / p.braking_time_s(0.5),
@@ -969,7 +1154,10 @@ enum Damage {
 }
 
 fn any_place() -> impl Strategy<Value = Place> {
-    prop_oneof![(0usize..64).prop_map(Place::Head), (0.0..1.0f64).prop_map(Place::Anywhere)]
+    prop_oneof![
+        (0usize..64).prop_map(Place::Head),
+        (0.0..1.0f64).prop_map(Place::Anywhere)
+    ]
 }
 
 fn any_damage() -> impl Strategy<Value = Damage> {
@@ -1013,7 +1201,8 @@ fn damaged(bytes: &[u8], damages: &[Damage]) -> Vec<u8> {
 /// Bytes as a CSV reader might meet them: often a header brakeval knows, then the characters of
 /// numbers, cells and rows; sometimes any bytes among them.
 fn csv_like_bytes() -> impl Strategy<Value = Vec<u8>> {
-    let text = prop::sample::select(b"0123456789.,;-+eE \t\n\r\"_abcdefghijklmnopqrstuvwxyz".to_vec());
+    let text =
+        prop::sample::select(b"0123456789.,;-+eE \t\n\r\"_abcdefghijklmnopqrstuvwxyz".to_vec());
     let header = prop_oneof![
         Just(&b""[..]),
         Just(&b"time_s,vehicle_speed_mps,brake_trigger\n"[..]),
@@ -1035,11 +1224,26 @@ fn check_run(run: &Run) -> Result<(), TestCaseError> {
 
 fn check_run_with(run: &Run, cfg: &MetricsConfig) -> Result<(), TestCaseError> {
     prop_assert!(run.time_s.len() >= 2);
-    prop_assert!(run.time_s.iter().all(|t| t.is_finite()), "a time that is not finite");
-    prop_assert!(run.time_s.windows(2).all(|w| w[1] > w[0]), "time that does not increase");
+    prop_assert!(
+        run.time_s.iter().all(|t| t.is_finite()),
+        "a time that is not finite"
+    );
+    prop_assert!(
+        run.time_s.windows(2).all(|w| w[1] > w[0]),
+        "time that does not increase"
+    );
     for (signal, values) in &run.signals {
-        prop_assert_eq!(values.len(), run.time_s.len(), "{} is not on the time base", signal);
-        prop_assert!(values.iter().all(|v| v.is_finite()), "{} holds a value that is not finite", signal);
+        prop_assert_eq!(
+            values.len(),
+            run.time_s.len(),
+            "{} is not on the time base",
+            signal
+        );
+        prop_assert!(
+            values.iter().all(|v| v.is_finite()),
+            "{} holds a value that is not finite",
+            signal
+        );
     }
     if let Ok(evaluation) = brakeval::metrics::evaluate(run, cfg) {
         check_figures(&evaluation)?;
@@ -1051,12 +1255,29 @@ fn check_run_with(run: &Run, cfg: &MetricsConfig) -> Result<(), TestCaseError> {
 fn check_figures(evaluation: &Evaluation) -> Result<(), TestCaseError> {
     for stop in &evaluation.stops {
         for (name, value) in figures(stop) {
-            prop_assert!(value.is_none_or(f64::is_finite), "stop {}: {name} = {value:?}", stop.stop);
+            prop_assert!(
+                value.is_none_or(f64::is_finite),
+                "stop {}: {name} = {value:?}",
+                stop.stop
+            );
         }
     }
     for e in &evaluation.events {
-        let values = [Some(e.t0_s), Some(e.t_release_s), e.v0_kmh, e.v_release_kmh, e.duration_s, e.distance_m, e.mean_decel_mps2, e.energy_j_per_kg];
-        prop_assert!(values.iter().all(|v| v.is_none_or(f64::is_finite)), "event {}: {values:?}", e.event);
+        let values = [
+            Some(e.t0_s),
+            Some(e.t_release_s),
+            e.v0_kmh,
+            e.v_release_kmh,
+            e.duration_s,
+            e.distance_m,
+            e.mean_decel_mps2,
+            e.energy_j_per_kg,
+        ];
+        prop_assert!(
+            values.iter().all(|v| v.is_none_or(f64::is_finite)),
+            "event {}: {values:?}",
+            e.event
+        );
     }
     Ok(())
 }
@@ -1066,28 +1287,51 @@ fn check_figures(evaluation: &Evaluation) -> Result<(), TestCaseError> {
 fn any_metrics_config() -> impl Strategy<Value = MetricsConfig> {
     use brakeval::config::{DecelSource, WheelChoice};
     let log_uniform = |lo: f64, hi: f64| (lo.log10()..hi.log10()).prop_map(|e| 10f64.powf(e));
-    let wheel = prop_oneof![Just(WheelChoice::Mean), prop::sample::select(brakeval::run::Wheel::ALL.to_vec()).prop_map(WheelChoice::One)];
+    let wheel = prop_oneof![
+        Just(WheelChoice::Mean),
+        prop::sample::select(brakeval::run::Wheel::ALL.to_vec()).prop_map(WheelChoice::One)
+    ];
     let mfdd = (0.01..1.0f64, 0.01..0.99f64).prop_map(|(from, share)| (from, from * share));
     let custom = (
-        (log_uniform(0.01, 100.0), prop::option::of(log_uniform(1.0, 300.0)), log_uniform(0.1, 1000.0), log_uniform(1e3, 1e7)),
-        (mfdd, prop::option::of(log_uniform(1.0, 300.0)), prop::option::of(0.05..1.5f64), wheel),
-        (prop::option::of(log_uniform(1e-6, 10.0)), prop_oneof![Just(DecelSource::Speed), Just(DecelSource::Accel)], log_uniform(1e-3, 100.0)),
-    )
-        .prop_map(|((stop, start, pedal, pressure), ((from, to), v_nom, mu, wheel), (decel_window, decel_source, max_gap))| MetricsConfig {
-            stop_speed_kmh: stop,
-            start_speed_kmh: start,
-            pedal_threshold_n: pedal,
-            pressure_threshold_pa: pressure,
-            mfdd_from: from,
-            mfdd_to: to,
-            v_nom_kmh: v_nom,
-            mu,
+        (
+            log_uniform(0.01, 100.0),
+            prop::option::of(log_uniform(1.0, 300.0)),
+            log_uniform(0.1, 1000.0),
+            log_uniform(1e3, 1e7),
+        ),
+        (
+            mfdd,
+            prop::option::of(log_uniform(1.0, 300.0)),
+            prop::option::of(0.05..1.5f64),
             wheel,
-            decel_window_s: decel_window,
-            decel_source,
-            max_gap_s: max_gap,
-            ..MetricsConfig::default()
-        });
+        ),
+        (
+            prop::option::of(log_uniform(1e-6, 10.0)),
+            prop_oneof![Just(DecelSource::Speed), Just(DecelSource::Accel)],
+            log_uniform(1e-3, 100.0),
+        ),
+    )
+        .prop_map(
+            |(
+                (stop, start, pedal, pressure),
+                ((from, to), v_nom, mu, wheel),
+                (decel_window, decel_source, max_gap),
+            )| MetricsConfig {
+                stop_speed_kmh: stop,
+                start_speed_kmh: start,
+                pedal_threshold_n: pedal,
+                pressure_threshold_pa: pressure,
+                mfdd_from: from,
+                mfdd_to: to,
+                v_nom_kmh: v_nom,
+                mu,
+                wheel,
+                decel_window_s: decel_window,
+                decel_source,
+                max_gap_s: max_gap,
+                ..MetricsConfig::default()
+            },
+        );
     prop_oneof![1 => Just(MetricsConfig::default()), 2 => custom]
 }
 
@@ -1098,51 +1342,80 @@ fn any_metrics_config() -> impl Strategy<Value = MetricsConfig> {
 /// times anywhere. Then ingest's own checks (`finish`) as a reader applies them.
 fn any_hostile_run() -> impl Strategy<Value = Run> {
     let step = prop_oneof![9 => -4.0..-1.0f64, 1 => -1.0..7.0f64].prop_map(|e| 10f64.powf(e));
-    let speed = prop_oneof![2 => Just(0.0), 1 => Just(20.0), 3 => 0.0..60.0f64, 1 => Just(f64::NAN)];
+    let speed =
+        prop_oneof![2 => Just(0.0), 1 => Just(20.0), 3 => 0.0..60.0f64, 1 => Just(f64::NAN)];
     let on = prop_oneof![3 => Just(0.0), 2 => Just(1.0), 1 => Just(f64::NAN)];
-    let force = prop_oneof![2 => Just(0.0), 2 => Just(100.0), 2 => 0.0..400.0f64, 1 => Just(f64::NAN)];
-    (2usize..300, -1e9..1e9f64).prop_flat_map(move |(n, start)| {
-        (
-            Just(start),
-            prop::collection::vec(step.clone(), n - 1),
-            prop::collection::vec(speed.clone(), n),
-            prop::collection::vec((any::<bool>(), speed.clone()), n),
-            prop::option::of(prop::collection::vec(on.clone(), n)),
-            prop::option::of(prop::collection::vec(force.clone(), n)),
-            prop::option::of(prop::collection::vec(-15.0..5.0f64, n)),
-            any::<bool>(),
-            prop::collection::vec(0.0..1.0f64, 0..4),
+    let force =
+        prop_oneof![2 => Just(0.0), 2 => Just(100.0), 2 => 0.0..400.0f64, 1 => Just(f64::NAN)];
+    (2usize..300, -1e9..1e9f64)
+        .prop_flat_map(move |(n, start)| {
+            (
+                Just(start),
+                prop::collection::vec(step.clone(), n - 1),
+                prop::collection::vec(speed.clone(), n),
+                prop::collection::vec((any::<bool>(), speed.clone()), n),
+                prop::option::of(prop::collection::vec(on.clone(), n)),
+                prop::option::of(prop::collection::vec(force.clone(), n)),
+                prop::option::of(prop::collection::vec(-15.0..5.0f64, n)),
+                any::<bool>(),
+                prop::collection::vec(0.0..1.0f64, 0..4),
+            )
+        })
+        .prop_filter_map(
+            "a run ingest accepts",
+            |(start, steps, speed, wheels, trigger, force, accel, bench, events)| {
+                let mut time_s = vec![start];
+                for step in steps {
+                    time_s.push(time_s[time_s.len() - 1] + step);
+                }
+                let (first, last) = (time_s[0], time_s[time_s.len() - 1]);
+                let mut run = Run {
+                    label: "hostile".into(),
+                    ..Run::default()
+                };
+                run.signals.insert(
+                    if bench {
+                        Signal::DrumSpeed(brakeval::run::Wheel::Fl)
+                    } else {
+                        Signal::VehicleSpeed
+                    },
+                    speed.clone(),
+                );
+                for w in brakeval::run::Wheel::ALL {
+                    run.signals.insert(
+                        Signal::WheelSpeed(w),
+                        wheels
+                            .iter()
+                            .map(|(keep, v)| if *keep { *v } else { 0.9 * v })
+                            .collect(),
+                    );
+                }
+                if let Some(t) = trigger {
+                    run.signals.insert(Signal::BrakeTrigger, t);
+                }
+                if let Some(f) = force {
+                    run.signals.insert(Signal::PedalForce, f);
+                }
+                if let Some(a) = accel {
+                    run.signals.insert(Signal::AccelX, a);
+                }
+                run.trigger_events_s = events.iter().map(|f| first + f * (last - first)).collect();
+                run.time_s = time_s;
+                ingest::finish(&mut run, &IngestOptions::default())
+                    .ok()
+                    .map(|_| run)
+            },
         )
-    })
-    .prop_filter_map("a run ingest accepts", |(start, steps, speed, wheels, trigger, force, accel, bench, events)| {
-        let mut time_s = vec![start];
-        for step in steps {
-            time_s.push(time_s[time_s.len() - 1] + step);
-        }
-        let (first, last) = (time_s[0], time_s[time_s.len() - 1]);
-        let mut run = Run { label: "hostile".into(), ..Run::default() };
-        run.signals.insert(if bench { Signal::DrumSpeed(brakeval::run::Wheel::Fl) } else { Signal::VehicleSpeed }, speed.clone());
-        for w in brakeval::run::Wheel::ALL {
-            run.signals.insert(Signal::WheelSpeed(w), wheels.iter().map(|(keep, v)| if *keep { *v } else { 0.9 * v }).collect());
-        }
-        if let Some(t) = trigger {
-            run.signals.insert(Signal::BrakeTrigger, t);
-        }
-        if let Some(f) = force {
-            run.signals.insert(Signal::PedalForce, f);
-        }
-        if let Some(a) = accel {
-            run.signals.insert(Signal::AccelX, a);
-        }
-        run.trigger_events_s = events.iter().map(|f| first + f * (last - first)).collect();
-        run.time_s = time_s;
-        ingest::finish(&mut run, &IngestOptions::default()).ok().map(|_| run)
-    })
 }
 
 /// A fixture's bytes.
 fn fixture(path: &str) -> Vec<u8> {
-    std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(path)).unwrap_or_else(|e| panic!("{path}: {e}"))
+    std::fs::read(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures")
+            .join(path),
+    )
+    .unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
 fn fixture_mapping(path: &str) -> ingest::Mapping {
@@ -1176,30 +1449,63 @@ fn without_crcs(bytes: &[u8]) -> Vec<u8> {
 /// write it.
 fn short_run() -> Run {
     let p = Profile::new(50.0, 0.3, 8.0);
-    LogSpec { duration_s: 1.2, rate_hz: 50.0, ..LogSpec::road(vec![p], 50.0) }.run()
+    LogSpec {
+        duration_s: 1.2,
+        rate_hz: 50.0,
+        ..LogSpec::road(vec![p], 50.0)
+    }
+    .run()
 }
 
 /// The valid logs that get damaged: brakeval's own in every encoding, uncompressed and
 /// compressed, and logs written by other implementations with their mapping files.
 fn mcap_corpus() -> &'static [(Vec<u8>, Option<ingest::Mapping>)] {
-    static CORPUS: std::sync::OnceLock<Vec<(Vec<u8>, Option<ingest::Mapping>)>> = std::sync::OnceLock::new();
+    static CORPUS: std::sync::OnceLock<Vec<(Vec<u8>, Option<ingest::Mapping>)>> =
+        std::sync::OnceLock::new();
     CORPUS.get_or_init(|| {
         let run = short_run();
         let mut out = Vec::new();
-        for encoding in [MessageEncoding::Json, MessageEncoding::Cdr, MessageEncoding::Protobuf] {
-            for compression in [ChunkCompression::None, ChunkCompression::Zstd, ChunkCompression::Lz4] {
-                out.push((mcap_bytes(&run, McapOptions { encoding, compression, chunk_size: 4096 }), None));
+        for encoding in [
+            MessageEncoding::Json,
+            MessageEncoding::Cdr,
+            MessageEncoding::Protobuf,
+        ] {
+            for compression in [
+                ChunkCompression::None,
+                ChunkCompression::Zstd,
+                ChunkCompression::Lz4,
+            ] {
+                out.push((
+                    mcap_bytes(
+                        &run,
+                        McapOptions {
+                            encoding,
+                            compression,
+                            chunk_size: 4096,
+                        },
+                    ),
+                    None,
+                ));
             }
         }
         out.push((fixture("py_reference_lz4.mcap"), None));
-        out.push((fixture("ros2_reference.mcap"), Some(fixture_mapping("ros2_reference.toml"))));
-        out.push((fixture("protobuf_reference.mcap"), Some(fixture_mapping("protobuf_reference.toml"))));
+        out.push((
+            fixture("ros2_reference.mcap"),
+            Some(fixture_mapping("ros2_reference.toml")),
+        ));
+        out.push((
+            fixture("protobuf_reference.mcap"),
+            Some(fixture_mapping("protobuf_reference.toml")),
+        ));
         out
     })
 }
 
 fn read_mcap_with(bytes: &[u8], mapping: Option<&ingest::Mapping>) -> brakeval::Result<Run> {
-    let options = IngestOptions { mapping: mapping.cloned(), ..IngestOptions::default() };
+    let options = IngestOptions {
+        mapping: mapping.cloned(),
+        ..IngestOptions::default()
+    };
     let mut run = ingest::mcap::read(bytes, bytes.len() as u64, "log.mcap", &options)?;
     ingest::finish(&mut run, &options)?;
     Ok(run)
@@ -1221,11 +1527,30 @@ fn decoder_corpus() -> &'static [DecoderCase] {
     static CORPUS: std::sync::OnceLock<Vec<DecoderCase>> = std::sync::OnceLock::new();
     CORPUS.get_or_init(|| {
         let run = short_run();
-        let mut files: Vec<Vec<u8>> = [MessageEncoding::Json, MessageEncoding::Cdr, MessageEncoding::Protobuf]
-            .into_iter()
-            .map(|encoding| mcap_bytes(&run, McapOptions { encoding, ..McapOptions::default() }))
-            .collect();
-        for path in ["ros2/many_types.mcap", "ros2/many_types_be.mcap", "ros2/odom_zstd.mcap", "ros2/wheels_lz4.mcap", "protobuf/scalars_lz4.mcap", "protobuf/vehicle_zstd.mcap"] {
+        let mut files: Vec<Vec<u8>> = [
+            MessageEncoding::Json,
+            MessageEncoding::Cdr,
+            MessageEncoding::Protobuf,
+        ]
+        .into_iter()
+        .map(|encoding| {
+            mcap_bytes(
+                &run,
+                McapOptions {
+                    encoding,
+                    ..McapOptions::default()
+                },
+            )
+        })
+        .collect();
+        for path in [
+            "ros2/many_types.mcap",
+            "ros2/many_types_be.mcap",
+            "ros2/odom_zstd.mcap",
+            "ros2/wheels_lz4.mcap",
+            "protobuf/scalars_lz4.mcap",
+            "protobuf/vehicle_zstd.mcap",
+        ] {
             files.push(fixture(path));
         }
         let mut cases: Vec<DecoderCase> = Vec::new();
@@ -1250,12 +1575,30 @@ fn decoder_corpus() -> &'static [DecoderCase] {
                 }
             }
             for mut case in by_channel.into_values() {
-                let schema = brakeval::ingest::schema::open(&case.message_encoding, &case.schema_encoding, &case.schema_name, &case.schema).unwrap();
-                let mut paths = vec!["time_s".to_string(), "header.stamp".to_string(), "timestamp".to_string()];
-                schema.visit_numeric(&case.messages[0], &mut |path, _, _| paths.push(path.to_string())).unwrap();
+                let schema = brakeval::ingest::schema::open(
+                    &case.message_encoding,
+                    &case.schema_encoding,
+                    &case.schema_name,
+                    &case.schema,
+                )
+                .unwrap();
+                let mut paths = vec![
+                    "time_s".to_string(),
+                    "header.stamp".to_string(),
+                    "timestamp".to_string(),
+                ];
+                schema
+                    .visit_numeric(&case.messages[0], &mut |path, _, _| {
+                        paths.push(path.to_string())
+                    })
+                    .unwrap();
                 paths.dedup();
                 // The time fields that the schema has, and every leaf.
-                paths.retain(|p| schema.compile(&[brakeval::ingest::decode::FieldPath::parse(p).unwrap()]).is_ok());
+                paths.retain(|p| {
+                    schema
+                        .compile(&[brakeval::ingest::decode::FieldPath::parse(p).unwrap()])
+                        .is_ok()
+                });
                 case.paths = paths;
                 cases.push(case);
             }
@@ -1440,13 +1783,30 @@ proptest! {
 /// not exact; it now parses with `float_roundtrip`.
 #[test]
 fn regression_json_numbers_read_back_to_the_double_they_were_written_from() {
-    let values = [-190.45692228268726, 0.30000000000000004, 1e23, 2.2250738585072014e-308, 5e-324, 1.7976931348623157e308, 845.8753693756105];
-    let time_s: Vec<f64> = (0..values.len()).map(|i| i as f64 * 0.5011872336272722).collect();
-    let mut run = Run { time_s, ..Run::default() };
+    let values = [
+        -190.45692228268726,
+        0.30000000000000004,
+        1e23,
+        2.2250738585072014e-308,
+        5e-324,
+        1.7976931348623157e308,
+        845.8753693756105,
+    ];
+    let time_s: Vec<f64> = (0..values.len())
+        .map(|i| i as f64 * 0.5011872336272722)
+        .collect();
+    let mut run = Run {
+        time_s,
+        ..Run::default()
+    };
     run.signals.insert(Signal::VehicleSpeed, values.to_vec());
     let back = read_mcap_bytes(&mcap_bytes(&run, McapOptions::default())).unwrap();
     for (wrote, read) in values.iter().zip(back.get(Signal::VehicleSpeed).unwrap()) {
-        assert_eq!(wrote.to_bits(), read.to_bits(), "wrote {wrote:e}, read {read:e}");
+        assert_eq!(
+            wrote.to_bits(),
+            read.to_bits(),
+            "wrote {wrote:e}, read {read:e}"
+        );
     }
     assert_eq!(back.time_s, run.time_s);
 }
@@ -1460,22 +1820,73 @@ fn regression_json_numbers_read_back_to_the_double_they_were_written_from() {
 #[test]
 fn regression_trigger_times_without_a_sampled_trigger_are_refused() {
     let time_s: Vec<f64> = (0..300).map(|i| i as f64 * 0.01).collect();
-    let mut run = Run { time_s: time_s.clone(), ..Run::default() };
-    run.signals.insert(Signal::VehicleSpeed, vec![20.0; time_s.len()]);
-    run.signals.insert(Signal::PedalForce, time_s.iter().map(|&t| if (1.0..2.0).contains(&t) { 100.0 } else { 0.0 }).collect());
+    let mut run = Run {
+        time_s: time_s.clone(),
+        ..Run::default()
+    };
+    run.signals
+        .insert(Signal::VehicleSpeed, vec![20.0; time_s.len()]);
+    run.signals.insert(
+        Signal::PedalForce,
+        time_s
+            .iter()
+            .map(|&t| if (1.0..2.0).contains(&t) { 100.0 } else { 0.0 })
+            .collect(),
+    );
     run.trigger_events_s = vec![0.995];
-    for encoding in [MessageEncoding::Json, MessageEncoding::Cdr, MessageEncoding::Protobuf] {
-        let written = brakeval::write::mcap::write_to(&run, Cursor::new(Vec::new()), McapOptions { encoding, ..McapOptions::default() });
-        let error = written.expect_err("trigger times without a sampled trigger are refused").to_string();
-        assert!(error.contains("1 exact trigger time(s) but no sampled brake_trigger"), "{encoding:?}: {error}");
+    for encoding in [
+        MessageEncoding::Json,
+        MessageEncoding::Cdr,
+        MessageEncoding::Protobuf,
+    ] {
+        let written = brakeval::write::mcap::write_to(
+            &run,
+            Cursor::new(Vec::new()),
+            McapOptions {
+                encoding,
+                ..McapOptions::default()
+            },
+        );
+        let error = written
+            .expect_err("trigger times without a sampled trigger are refused")
+            .to_string();
+        assert!(
+            error.contains("1 exact trigger time(s) but no sampled brake_trigger"),
+            "{encoding:?}: {error}"
+        );
     }
     // With its sampled trigger the run is written, and reads back as it was.
-    run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| if (1.0..2.0).contains(&t) { 1.0 } else { 0.0 }).collect());
-    for encoding in [MessageEncoding::Json, MessageEncoding::Cdr, MessageEncoding::Protobuf] {
-        let back = read_mcap_bytes(&mcap_bytes(&run, McapOptions { encoding, ..McapOptions::default() })).unwrap();
-        assert_eq!(back.signals.keys().collect::<Vec<_>>(), run.signals.keys().collect::<Vec<_>>(), "{encoding:?}");
+    run.signals.insert(
+        Signal::BrakeTrigger,
+        time_s
+            .iter()
+            .map(|&t| if (1.0..2.0).contains(&t) { 1.0 } else { 0.0 })
+            .collect(),
+    );
+    for encoding in [
+        MessageEncoding::Json,
+        MessageEncoding::Cdr,
+        MessageEncoding::Protobuf,
+    ] {
+        let back = read_mcap_bytes(&mcap_bytes(
+            &run,
+            McapOptions {
+                encoding,
+                ..McapOptions::default()
+            },
+        ))
+        .unwrap();
+        assert_eq!(
+            back.signals.keys().collect::<Vec<_>>(),
+            run.signals.keys().collect::<Vec<_>>(),
+            "{encoding:?}"
+        );
         assert_eq!(back.trigger_events_s.len(), 1, "{encoding:?}");
-        assert!((back.trigger_events_s[0] - 0.995).abs() < 1e-9, "{encoding:?}: {:?}", back.trigger_events_s);
+        assert!(
+            (back.trigger_events_s[0] - 0.995).abs() < 1e-9,
+            "{encoding:?}: {:?}",
+            back.trigger_events_s
+        );
     }
 }
 
@@ -1486,32 +1897,82 @@ fn regression_trigger_times_without_a_sampled_trigger_are_refused() {
 /// the error it allows for, and swallowed the bends of the jerk ramp.
 #[test]
 fn regression_a_clean_speed_on_a_unix_time_base_is_every_sample() {
-    let p = Profile { delay_s: 0.05, ramp_s: 0.23837613007742645, ..Profile::new(50.0, 1.0, 3.0) };
-    let spec = LogSpec { duration_s: 6.798817694668343, rate_hz: 915.441651487872, ..LogSpec::road(vec![p], 100.0) };
+    let p = Profile {
+        delay_s: 0.05,
+        ramp_s: 0.23837613007742645,
+        ..Profile::new(50.0, 1.0, 3.0)
+    };
+    let spec = LogSpec {
+        duration_s: 6.798817694668343,
+        rate_hz: 915.441651487872,
+        ..LogSpec::road(vec![p], 100.0)
+    };
     let run = spec.run();
     let mut shifted = run.clone();
-    for t in shifted.time_s.iter_mut().chain(shifted.trigger_events_s.iter_mut()) {
+    for t in shifted
+        .time_s
+        .iter_mut()
+        .chain(shifted.trigger_events_s.iter_mut())
+    {
         *t += 1.5e9;
     }
     let (a, b) = (evaluate(&run), evaluate(&shifted));
     let (a, b) = (&a.stops[0], &b.stops[0]);
-    assert!(b.notes["peak_decel_mps2"].contains("updated at every sample (915 Hz)"), "{}", b.notes["peak_decel_mps2"]);
-    let (ca, cb) = (a.coordination_time_s.unwrap(), b.coordination_time_s.unwrap());
-    assert!((ca - cb).abs() < 1e-5, "coordination time {ca} at 0 s, {cb} at 1.5e9 s");
+    assert!(
+        b.notes["peak_decel_mps2"].contains("updated at every sample (915 Hz)"),
+        "{}",
+        b.notes["peak_decel_mps2"]
+    );
+    let (ca, cb) = (
+        a.coordination_time_s.unwrap(),
+        b.coordination_time_s.unwrap(),
+    );
+    assert!(
+        (ca - cb).abs() < 1e-5,
+        "coordination time {ca} at 0 s, {cb} at 1.5e9 s"
+    );
 }
-
-
 
 /// A road log at 100 Hz: 20 m/s, braked at 5 m/s² from `onset_s` to standstill, a trigger on from
 /// the onset; its speed as `speed` makes it from the true one (held, say), and the clock jumping
 /// forward by `jump_s` after `jump_at_s`.
-fn jumping_log(onset_s: f64, jump_at_s: f64, jump_s: f64, speed: impl Fn(usize, f64) -> f64) -> Run {
+fn jumping_log(
+    onset_s: f64,
+    jump_at_s: f64,
+    jump_s: f64,
+    speed: impl Fn(usize, f64) -> f64,
+) -> Run {
     let time_s: Vec<f64> = (0..600).map(|i| i as f64 * 0.01).collect();
-    let true_speed = |t: f64| if t < onset_s { 20.0 } else { (20.0 - 5.0 * (t - onset_s)).max(0.0) };
-    let mut run = Run { label: "jump".into(), ..Run::default() };
-    run.signals.insert(Signal::VehicleSpeed, time_s.iter().enumerate().map(|(i, &t)| speed(i, true_speed(t))).collect());
-    run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| if t >= onset_s { 1.0 } else { 0.0 }).collect());
-    run.time_s = time_s.iter().map(|&t| if t > jump_at_s { t + jump_s } else { t }).collect();
+    let true_speed = |t: f64| {
+        if t < onset_s {
+            20.0
+        } else {
+            (20.0 - 5.0 * (t - onset_s)).max(0.0)
+        }
+    };
+    let mut run = Run {
+        label: "jump".into(),
+        ..Run::default()
+    };
+    run.signals.insert(
+        Signal::VehicleSpeed,
+        time_s
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| speed(i, true_speed(t)))
+            .collect(),
+    );
+    run.signals.insert(
+        Signal::BrakeTrigger,
+        time_s
+            .iter()
+            .map(|&t| if t >= onset_s { 1.0 } else { 0.0 })
+            .collect(),
+    );
+    run.time_s = time_s
+        .iter()
+        .map(|&t| if t > jump_at_s { t + jump_s } else { t })
+        .collect();
     ingest::finish(&mut run, &IngestOptions::default()).unwrap();
     run
 }
@@ -1552,8 +2013,14 @@ fn regression_a_clock_jump_in_a_held_or_interpolated_channel_adds_no_updates() {
         let channel = Channel::estimate(time, speed);
         assert_eq!(channel.recording, recording, "{channel:?}");
         let (update_time, _) = channel.updates(time, speed);
-        assert!(update_time.len() <= time.len(), "{recording:?}: {} updates from {} samples", update_time.len(), time.len());
-        check_figures(&brakeval::metrics::evaluate(&run, &MetricsConfig::default()).unwrap()).unwrap();
+        assert!(
+            update_time.len() <= time.len(),
+            "{recording:?}: {} updates from {} samples",
+            update_time.len(),
+            time.len()
+        );
+        check_figures(&brakeval::metrics::evaluate(&run, &MetricsConfig::default()).unwrap())
+            .unwrap();
     }
 }
 
@@ -1565,19 +2032,32 @@ fn regression_a_clock_jump_in_a_held_or_interpolated_channel_adds_no_updates() {
 fn regression_a_stop_of_no_time_has_no_mean_deceleration() {
     let mut time_s: Vec<f64> = (0..27).map(|i| i as f64 * 0.1).collect();
     time_s.extend([2.6134885, 2.6159937, 2.616118, 2.6165764, 2.6172694]);
-    let mut run = Run { label: "spike".into(), time_s, ..Run::default() };
-    run.signals.insert(Signal::VehicleSpeed, (0..32).map(|i| if i == 28 { 20.0 } else { 0.0 }).collect());
-    run.signals.insert(Signal::BrakeTrigger, (0..32).map(|i| if i == 31 { 1.0 } else { 0.0 }).collect());
+    let mut run = Run {
+        label: "spike".into(),
+        time_s,
+        ..Run::default()
+    };
+    run.signals.insert(
+        Signal::VehicleSpeed,
+        (0..32).map(|i| if i == 28 { 20.0 } else { 0.0 }).collect(),
+    );
+    run.signals.insert(
+        Signal::BrakeTrigger,
+        (0..32).map(|i| if i == 31 { 1.0 } else { 0.0 }).collect(),
+    );
     // Not through ingest's `finish`, which now removes such a spike as a dropout of the speed:
     // the guard on a stop of no time is what is tested here.
     let evaluation = brakeval::metrics::evaluate(&run, &MetricsConfig::default()).unwrap();
     let stop = &evaluation.stops[0];
     assert_eq!(stop.braking_time_s, Some(0.0), "{stop:?}");
     assert_eq!(stop.mean_decel_mps2, None);
-    assert!(stop.notes["mean_decel_mps2"].contains("braking time is 0 s"), "{:?}", stop.notes);
+    assert!(
+        stop.notes["mean_decel_mps2"].contains("braking time is 0 s"),
+        "{:?}",
+        stop.notes
+    );
     check_figures(&evaluation).unwrap();
 }
-
 
 /// Found by `metrics_take_any_run_a_reader_returns`: a speed that rose again after a stop's end
 /// (and a clock that jumped) put the 40→20 km/h window past the samples the stop's figures are
@@ -1585,26 +2065,170 @@ fn regression_a_stop_of_no_time_has_no_mean_deceleration() {
 /// speed above 20 km/h. The reference is now smoothed over the window's samples too.
 #[test]
 fn regression_a_40_20_window_past_the_stop_end_is_no_panic() {
-    const OOB_TIME: [f64; 63] = [992522224.6116283, 992522224.7116283, 992522224.8116283, 992522224.8140953, 992522224.9140953, 992522224.9142014, 992522224.9143555, 999841666.3937169, 999841666.3938493, 999841667.3938493, 999841667.4938493, 999841667.5938493, 999841667.6938493, 999841667.7245713, 999841667.7247099, 999841667.7299502, 999841667.7465012, 999841667.7644377, 999841667.7682743, 999841667.7684135, 999841668.7684135, 999841668.8684136, 999841668.9684136, 999841669.0684136, 999841669.1684136, 999841669.2684137, 999841669.3684137, 999841669.4684137, 999841669.5684137, 999841669.6684138, 999841669.7684138, 999841669.8684138, 999841669.9684138, 999841670.0684139, 999841670.1684139, 999841670.2684139, 999841670.3684139, 999841670.468414, 999841670.568414, 999841670.668414, 999841670.768414, 999841670.868414, 999841670.9684141, 999841671.0684141, 999841671.1684141, 999841671.2684141, 999841671.3684142, 999841671.4684142, 999841671.5684142, 999841671.6684142, 999841671.7684143, 999841671.8684143, 999841671.9684143, 999841672.0684143, 999841672.1684144, 999841672.2684144, 999841672.3684144, 999841672.4684144, 999841672.5684144, 999841672.6684145, 999841672.7684145, 999841672.8684145, 999841672.9684145];
-    const OOB_SPEED: [f64; 63] = [0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0, 44.60962843484207, 0.0, 0.0, 0.0, 0.0, 0.0, 20.0, 15.09736567224647, 20.0, 20.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    const OOB_TIME: [f64; 63] = [
+        992522224.6116283,
+        992522224.7116283,
+        992522224.8116283,
+        992522224.8140953,
+        992522224.9140953,
+        992522224.9142014,
+        992522224.9143555,
+        999841666.3937169,
+        999841666.3938493,
+        999841667.3938493,
+        999841667.4938493,
+        999841667.5938493,
+        999841667.6938493,
+        999841667.7245713,
+        999841667.7247099,
+        999841667.7299502,
+        999841667.7465012,
+        999841667.7644377,
+        999841667.7682743,
+        999841667.7684135,
+        999841668.7684135,
+        999841668.8684136,
+        999841668.9684136,
+        999841669.0684136,
+        999841669.1684136,
+        999841669.2684137,
+        999841669.3684137,
+        999841669.4684137,
+        999841669.5684137,
+        999841669.6684138,
+        999841669.7684138,
+        999841669.8684138,
+        999841669.9684138,
+        999841670.0684139,
+        999841670.1684139,
+        999841670.2684139,
+        999841670.3684139,
+        999841670.468414,
+        999841670.568414,
+        999841670.668414,
+        999841670.768414,
+        999841670.868414,
+        999841670.9684141,
+        999841671.0684141,
+        999841671.1684141,
+        999841671.2684141,
+        999841671.3684142,
+        999841671.4684142,
+        999841671.5684142,
+        999841671.6684142,
+        999841671.7684143,
+        999841671.8684143,
+        999841671.9684143,
+        999841672.0684143,
+        999841672.1684144,
+        999841672.2684144,
+        999841672.3684144,
+        999841672.4684144,
+        999841672.5684144,
+        999841672.6684145,
+        999841672.7684145,
+        999841672.8684145,
+        999841672.9684145,
+    ];
+    const OOB_SPEED: [f64; 63] = [
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        20.0,
+        20.0,
+        20.0,
+        20.0,
+        20.0,
+        20.0,
+        20.0,
+        44.60962843484207,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        20.0,
+        15.09736567224647,
+        20.0,
+        20.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    ];
     const OOB_EVENT: f64 = 996747562.0118603;
-    let mut run = Run { label: "rising".into(), time_s: OOB_TIME.to_vec(), trigger_events_s: vec![OOB_EVENT], ..Run::default() };
+    let mut run = Run {
+        label: "rising".into(),
+        time_s: OOB_TIME.to_vec(),
+        trigger_events_s: vec![OOB_EVENT],
+        ..Run::default()
+    };
     run.signals.insert(Signal::VehicleSpeed, OOB_SPEED.to_vec());
     for w in brakeval::run::Wheel::ALL {
-        run.signals.insert(Signal::WheelSpeed(w), vec![0.0; OOB_TIME.len()]);
+        run.signals
+            .insert(Signal::WheelSpeed(w), vec![0.0; OOB_TIME.len()]);
     }
     ingest::finish(&mut run, &IngestOptions::default()).unwrap();
     let evaluation = brakeval::metrics::evaluate(&run, &MetricsConfig::default()).unwrap();
     check_figures(&evaluation).unwrap();
     // A clean stop with the stop speed at 25 km/h: its 40→20 km/h window ends 1.4 s past it.
     let p = Profile::new(60.0, 1.0, 1.0);
-    let run = LogSpec { noise_mps: 0.02, ..LogSpec::road(vec![p], 100.0) }.run();
-    let cfg = MetricsConfig { stop_speed_kmh: 25.0, ..MetricsConfig::default() };
+    let run = LogSpec {
+        noise_mps: 0.02,
+        ..LogSpec::road(vec![p], 100.0)
+    }
+    .run();
+    let cfg = MetricsConfig {
+        stop_speed_kmh: 25.0,
+        ..MetricsConfig::default()
+    };
     let evaluation = brakeval::metrics::evaluate(&run, &cfg).unwrap();
-    assert!(evaluation.stops[0].slip_rms_pct.is_some(), "{:?}", evaluation.stops[0].notes);
+    assert!(
+        evaluation.stops[0].slip_rms_pct.is_some(),
+        "{:?}",
+        evaluation.stops[0].notes
+    );
     check_figures(&evaluation).unwrap();
 }
-
 
 /// Found by `metrics_take_any_run_a_reader_returns` (with `--stop-speed 85.5`): the straight line
 /// that refines a crossing was fitted to samples that had already fallen below the level, crossed
@@ -1612,11 +2236,32 @@ fn regression_a_40_20_window_past_the_stop_end_is_no_panic() {
 /// slicing its braking part. A crossing is now never before the time it is looked for from.
 #[test]
 fn regression_a_stop_never_ends_before_its_onset() {
-    let time_s = vec![0.0, 0.004737672435606709, 0.004952540102370071, 0.007889129183897366];
-    let mut run = Run { label: "fast fall".into(), time_s, trigger_events_s: vec![0.0007189919588577109], ..Run::default() };
-    run.signals.insert(Signal::VehicleSpeed, vec![50.63870234497735, 20.0, 14.085184437198954, 14.085184437198954]);
+    let time_s = vec![
+        0.0,
+        0.004737672435606709,
+        0.004952540102370071,
+        0.007889129183897366,
+    ];
+    let mut run = Run {
+        label: "fast fall".into(),
+        time_s,
+        trigger_events_s: vec![0.0007189919588577109],
+        ..Run::default()
+    };
+    run.signals.insert(
+        Signal::VehicleSpeed,
+        vec![
+            50.63870234497735,
+            20.0,
+            14.085184437198954,
+            14.085184437198954,
+        ],
+    );
     ingest::finish(&mut run, &IngestOptions::default()).unwrap();
-    let cfg = MetricsConfig { stop_speed_kmh: 85.50205287072062, ..MetricsConfig::default() };
+    let cfg = MetricsConfig {
+        stop_speed_kmh: 85.50205287072062,
+        ..MetricsConfig::default()
+    };
     let evaluation = brakeval::metrics::evaluate(&run, &cfg).unwrap();
     let stop = &evaluation.stops[0];
     assert!(stop.t_end_s.unwrap() >= stop.t0_s, "{stop:?}");

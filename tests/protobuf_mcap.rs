@@ -19,7 +19,8 @@ fn fixtures() -> PathBuf {
 }
 
 fn expected() -> Value {
-    let text = std::fs::read_to_string(fixtures().join("expected.json")).expect("tests/fixtures/protobuf/expected.json");
+    let text = std::fs::read_to_string(fixtures().join("expected.json"))
+        .expect("tests/fixtures/protobuf/expected.json");
     serde_json::from_str(&text).expect("expected.json is JSON")
 }
 
@@ -27,7 +28,9 @@ fn expected() -> Value {
 fn number(value: &Value) -> f64 {
     match value {
         Value::Null => f64::NAN,
-        Value::String(text) => text.parse().unwrap_or_else(|_| panic!("{text:?} is not a number")),
+        Value::String(text) => text
+            .parse()
+            .unwrap_or_else(|_| panic!("{text:?} is not a number")),
         other => panic!("{other} is neither a decimal string nor null"),
     }
 }
@@ -56,13 +59,38 @@ struct Channel<'a> {
 }
 
 impl<'a> Channel<'a> {
-    fn open(file: &str, topic: &str, spec: &'a Value, schema_name: &str, schema_data: &[u8]) -> Channel<'a> {
-        assert_eq!(schema_name, spec["schema"].as_str().unwrap(), "{file} {topic}: schema name");
-        let schema = parse_schema(schema_name, schema_data).unwrap_or_else(|e| panic!("{file} {topic}: {e}"));
-        let paths: Vec<String> = spec["paths"].as_array().unwrap().iter().map(|p| p.as_str().unwrap().to_string()).collect();
+    fn open(
+        file: &str,
+        topic: &str,
+        spec: &'a Value,
+        schema_name: &str,
+        schema_data: &[u8],
+    ) -> Channel<'a> {
+        assert_eq!(
+            schema_name,
+            spec["schema"].as_str().unwrap(),
+            "{file} {topic}: schema name"
+        );
+        let schema = parse_schema(schema_name, schema_data)
+            .unwrap_or_else(|e| panic!("{file} {topic}: {e}"));
+        let paths: Vec<String> = spec["paths"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p.as_str().unwrap().to_string())
+            .collect();
         let parsed: Vec<FieldPath> = paths.iter().map(|p| FieldPath::parse(p).unwrap()).collect();
-        let extractor = schema.compile(&parsed).unwrap_or_else(|e| panic!("{file} {topic}: {e}"));
-        Channel { topic: topic.to_string(), spec, paths, schema, extractor, seen: 0 }
+        let extractor = schema
+            .compile(&parsed)
+            .unwrap_or_else(|e| panic!("{file} {topic}: {e}"));
+        Channel {
+            topic: topic.to_string(),
+            spec,
+            paths,
+            schema,
+            extractor,
+            seen: 0,
+        }
     }
 
     fn check(&mut self, file: &str, log_time: u64, data: &[u8]) {
@@ -70,36 +98,76 @@ impl<'a> Channel<'a> {
         self.seen += 1;
         let what = format!("{file} {} message {index}", self.topic);
         let recorded = &self.spec["messages"][index];
-        assert_eq!(recorded["log_time"].as_u64(), Some(log_time), "{what}: log time");
+        assert_eq!(
+            recorded["log_time"].as_u64(),
+            Some(log_time),
+            "{what}: log time"
+        );
 
         let mut out = vec![0.0; self.paths.len()];
-        self.extractor.extract(data, &mut out).unwrap_or_else(|e| panic!("{what}: {e}"));
-        for ((path, &got), want) in self.paths.iter().zip(&out).zip(recorded["values"].as_array().unwrap()) {
+        self.extractor
+            .extract(data, &mut out)
+            .unwrap_or_else(|e| panic!("{what}: {e}"));
+        for ((path, &got), want) in self
+            .paths
+            .iter()
+            .zip(&out)
+            .zip(recorded["values"].as_array().unwrap())
+        {
             let want = number(want);
-            assert!(same(got, want), "{what}, {path}: read {got:?}, Python wrote {want:?}");
+            assert!(
+                same(got, want),
+                "{what}, {path}: read {got:?}, Python wrote {want:?}"
+            );
         }
 
         let mut leaves: Vec<(String, LeafKind, f64)> = Vec::new();
         self.schema
-            .visit_numeric(data, &mut |path, kind, value| leaves.push((path.to_string(), kind, value)))
+            .visit_numeric(data, &mut |path, kind, value| {
+                leaves.push((path.to_string(), kind, value))
+            })
             .unwrap_or_else(|e| panic!("{what}: {e}"));
         if let Some(recorded) = self.spec["leaves"].get(index) {
             let recorded = recorded.as_array().unwrap();
-            let names = |l: &[(String, LeafKind, f64)]| l.iter().map(|(p, _, _)| p.clone()).collect::<Vec<_>>();
-            let recorded_names: Vec<String> = recorded.iter().map(|l| l[0].as_str().unwrap().to_string()).collect();
+            let names = |l: &[(String, LeafKind, f64)]| {
+                l.iter().map(|(p, _, _)| p.clone()).collect::<Vec<_>>()
+            };
+            let recorded_names: Vec<String> = recorded
+                .iter()
+                .map(|l| l[0].as_str().unwrap().to_string())
+                .collect();
             assert_eq!(names(&leaves), recorded_names, "{what}: the leaves visited");
             for ((path, kind, value), want) in leaves.iter().zip(recorded) {
-                assert_eq!(kind_name(*kind), want[1].as_str().unwrap(), "{what}, {path}: kind");
-                assert!(same(*value, number(&want[2])), "{what}, {path}: visited {value:?}, Python wrote {}", want[2]);
+                assert_eq!(
+                    kind_name(*kind),
+                    want[1].as_str().unwrap(),
+                    "{what}, {path}: kind"
+                );
+                assert!(
+                    same(*value, number(&want[2])),
+                    "{what}, {path}: visited {value:?}, Python wrote {}",
+                    want[2]
+                );
             }
         }
         // Whatever is visited reads the same through an extractor compiled for it.
-        let paths: Vec<FieldPath> = leaves.iter().map(|(p, _, _)| FieldPath::parse(p).unwrap()).collect();
-        let extractor = self.schema.compile(&paths).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let paths: Vec<FieldPath> = leaves
+            .iter()
+            .map(|(p, _, _)| FieldPath::parse(p).unwrap())
+            .collect();
+        let extractor = self
+            .schema
+            .compile(&paths)
+            .unwrap_or_else(|e| panic!("{what}: {e}"));
         let mut out = vec![0.0; paths.len()];
-        extractor.extract(data, &mut out).unwrap_or_else(|e| panic!("{what}: {e}"));
+        extractor
+            .extract(data, &mut out)
+            .unwrap_or_else(|e| panic!("{what}: {e}"));
         for ((path, _, visited), extracted) in leaves.iter().zip(out) {
-            assert!(same(*visited, extracted), "{what}, {path}: visited {visited:?}, extracted {extracted:?}");
+            assert!(
+                same(*visited, extracted),
+                "{what}, {path}: visited {visited:?}, extracted {extracted:?}"
+            );
         }
     }
 }
@@ -111,10 +179,18 @@ fn every_message_reads_as_python_wrote_it() {
     assert_eq!(files.len(), 2);
     for (file, spec) in files {
         let bytes = std::fs::read(fixtures().join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
-        let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary section");
+        let summary = mcap::Summary::read(&bytes)
+            .unwrap()
+            .expect("a summary section");
         let compression = spec["compression"].as_str().unwrap();
         assert!(summary.chunk_indexes.len() > 1, "{file}: several chunks");
-        assert!(summary.chunk_indexes.iter().all(|c| c.compression == compression), "{file}: {compression} chunks");
+        assert!(
+            summary
+                .chunk_indexes
+                .iter()
+                .all(|c| c.compression == compression),
+            "{file}: {compression} chunks"
+        );
 
         let topics = spec["topics"].as_object().unwrap();
         let mut channels: HashMap<u16, Channel> = HashMap::new();
@@ -122,15 +198,25 @@ fn every_message_reads_as_python_wrote_it() {
             let message = message.unwrap_or_else(|e| panic!("{file}: {e}"));
             let channel = &message.channel;
             let channel = channels.entry(channel.id).or_insert_with(|| {
-                assert_eq!(channel.message_encoding, "protobuf", "{file} {}", channel.topic);
+                assert_eq!(
+                    channel.message_encoding, "protobuf",
+                    "{file} {}",
+                    channel.topic
+                );
                 let schema = channel.schema.as_ref().expect("a schema");
                 assert_eq!(schema.encoding, "protobuf", "{file} {}", channel.topic);
-                let spec = topics.get(&channel.topic).unwrap_or_else(|| panic!("{file}: topic {} not recorded", channel.topic));
+                let spec = topics
+                    .get(&channel.topic)
+                    .unwrap_or_else(|| panic!("{file}: topic {} not recorded", channel.topic));
                 Channel::open(file, &channel.topic, spec, &schema.name, &schema.data)
             });
             channel.check(file, message.log_time, &message.data);
         }
-        assert_eq!(channels.len(), topics.len(), "{file}: every recorded topic is in the file");
+        assert_eq!(
+            channels.len(),
+            topics.len(),
+            "{file}: every recorded topic is in the file"
+        );
         for channel in channels.values() {
             let count = channel.spec["messages"].as_array().unwrap().len();
             assert_eq!(channel.seen, count, "{file} {}: messages", channel.topic);
@@ -142,9 +228,16 @@ fn every_message_reads_as_python_wrote_it() {
 fn a_schema_name_the_set_lacks_lists_the_messages_it_has() {
     let bytes = std::fs::read(fixtures().join("vehicle_zstd.mcap")).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let schema = summary.schemas.values().find(|s| s.name == "foxglove.LocationFix").expect("the /gps schema");
+    let schema = summary
+        .schemas
+        .values()
+        .find(|s| s.name == "foxglove.LocationFix")
+        .expect("the /gps schema");
     let error = parse_schema("foxglove.LocationFx", &schema.data).unwrap_err();
-    assert!(error.contains("foxglove.LocationFix") && error.contains("google.protobuf.Timestamp"), "{error}");
+    assert!(
+        error.contains("foxglove.LocationFix") && error.contains("google.protobuf.Timestamp"),
+        "{error}"
+    );
     // The leading dot is optional.
     assert!(parse_schema(".foxglove.LocationFix", &schema.data).is_ok());
 }

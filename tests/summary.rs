@@ -39,7 +39,12 @@ fn summary_json(args: &[&str]) -> serde_json::Value {
 }
 
 fn group<'a>(doc: &'a serde_json::Value, label: &str, value: &str) -> &'a serde_json::Value {
-    doc["groups"].as_array().unwrap().iter().find(|g| g["key"][label] == value).unwrap_or_else(|| panic!("no group {label}={value}: {doc}"))
+    doc["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|g| g["key"][label] == value)
+        .unwrap_or_else(|| panic!("no group {label}={value}: {doc}"))
 }
 
 /// The summary's statistics are those of the stops' own figures, worked out here: mean, sample
@@ -49,7 +54,11 @@ fn statistics_are_those_of_the_stops() {
     let dir = scratch();
     let logs = campaign(dir.path());
     let stops = metrics_json(&logs.iter().map(PathBuf::as_path).collect::<Vec<_>>(), &[]);
-    let times: Vec<f64> = stops.iter().filter(|s| s["condition"] == "high").map(|s| num(s, "braking_time_s")).collect();
+    let times: Vec<f64> = stops
+        .iter()
+        .filter(|s| s["condition"] == "high")
+        .map(|s| num(s, "braking_time_s"))
+        .collect();
     assert_eq!(times.len(), 3);
     let mean = times.iter().sum::<f64>() / 3.0;
     let sd = (times.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
@@ -63,12 +72,22 @@ fn statistics_are_those_of_the_stops() {
     assert_eq!(t["n"], 3);
     assert!((t["mean"].as_f64().unwrap() - mean).abs() < 1e-12, "{t}");
     assert!((t["sd"].as_f64().unwrap() - sd).abs() < 1e-12, "{t}");
-    assert!((t["ci95"][0].as_f64().unwrap() - (mean - half)).abs() < 1e-9, "{t}");
-    assert!((t["ci95"][1].as_f64().unwrap() - (mean + half)).abs() < 1e-9, "{t}");
+    assert!(
+        (t["ci95"][0].as_f64().unwrap() - (mean - half)).abs() < 1e-9,
+        "{t}"
+    );
+    assert!(
+        (t["ci95"][1].as_f64().unwrap() - (mean + half)).abs() < 1e-9,
+        "{t}"
+    );
     let min = times.iter().copied().fold(f64::INFINITY, f64::min);
     assert_eq!(t["min"].as_f64().unwrap(), min);
     // The closed form agrees: a stop from 80 km/h at a = 7, 7.5, 8 m/s².
-    let closed: f64 = [7.0, 7.5, 8.0].iter().map(|&a| Profile::new(80.0, 1.0, a).braking_time_s(0.5)).sum::<f64>() / 3.0;
+    let closed: f64 = [7.0, 7.5, 8.0]
+        .iter()
+        .map(|&a| Profile::new(80.0, 1.0, a).braking_time_s(0.5))
+        .sum::<f64>()
+        / 3.0;
     assert!((t["mean"].as_f64().unwrap() - closed).abs() < 1e-3);
 }
 
@@ -82,7 +101,10 @@ fn one_repeat_has_no_interval() {
     assert_eq!(split["figures"]["braking_time_s"]["n"], 1);
     assert!(split["figures"]["braking_time_s"]["sd"].is_null());
     assert!(split["figures"]["braking_time_s"]["ci95"].is_null());
-    assert!(split["notes"][0].as_str().unwrap().contains("one stop"), "{split}");
+    assert!(
+        split["notes"][0].as_str().unwrap().contains("one stop"),
+        "{split}"
+    );
 }
 
 /// Logs, the metrics table made of them, metrics JSON and JSON lines, and the directory holding
@@ -101,9 +123,16 @@ fn every_input_gives_the_same_summary() {
         args.extend(["--format", format, "-o", path_str(&file)]);
         assert_eq!(brakeval(&args).status, 0);
         let from_file = summary_json(&[path_str(&file)]);
-        assert_eq!(from_file["groups"], from_logs["groups"], "summary of the {format} output differs from that of the logs");
+        assert_eq!(
+            from_file["groups"], from_logs["groups"],
+            "summary of the {format} output differs from that of the logs"
+        );
     }
-    assert_eq!(summary_json(&[path_str(dir.path())])["groups"], from_logs["groups"], "a directory of the logs");
+    assert_eq!(
+        summary_json(&[path_str(dir.path())])["groups"],
+        from_logs["groups"],
+        "a directory of the logs"
+    );
 }
 
 /// `--by` groups on any label, a metadata tag included, and several labels at once.
@@ -134,10 +163,27 @@ fn a_missing_input_is_reported_and_the_rest_summarised() {
     let dir = scratch();
     let logs = campaign(dir.path());
     let missing = dir.path().join("high_4.mcap");
-    let out = brakeval(&["summary", path_str(&logs[0]), path_str(&missing), path_str(&logs[1]), "--format", "csv"]);
+    let out = brakeval(&[
+        "summary",
+        path_str(&logs[0]),
+        path_str(&missing),
+        path_str(&logs[1]),
+        "--format",
+        "csv",
+    ]);
     assert_eq!(out.status, 2, "{}", out.stderr);
-    assert!(out.stderr.contains("high_4.mcap") && out.stderr.contains("No such file"), "{}", out.stderr);
-    assert!(out.stdout.lines().any(|l| l.starts_with("high,2,braking_time_s,2,")), "{}", out.stdout);
+    assert!(
+        out.stderr.contains("high_4.mcap") && out.stderr.contains("No such file"),
+        "{}",
+        out.stderr
+    );
+    assert!(
+        out.stdout
+            .lines()
+            .any(|l| l.starts_with("high,2,braking_time_s,2,")),
+        "{}",
+        out.stdout
+    );
 }
 
 /// Table, Markdown, CSV and JSON lines carry the same groups.
@@ -156,13 +202,35 @@ fn every_format() {
     };
     let csv = run("csv");
     let mut reader = ::csv::Reader::from_reader(csv.as_bytes());
-    assert_eq!(reader.headers().unwrap().iter().collect::<Vec<_>>(), ["condition", "stops", "figure", "n", "mean", "sd", "min", "max", "ci95_low", "ci95_high", "notes"]);
-    assert_eq!(reader.records().count(), 3 * 12, "a row per condition and figure");
+    assert_eq!(
+        reader.headers().unwrap().iter().collect::<Vec<_>>(),
+        [
+            "condition",
+            "stops",
+            "figure",
+            "n",
+            "mean",
+            "sd",
+            "min",
+            "max",
+            "ci95_low",
+            "ci95_high",
+            "notes"
+        ]
+    );
+    assert_eq!(
+        reader.records().count(),
+        3 * 12,
+        "a row per condition and figure"
+    );
     let md = run("md");
     assert!(md.starts_with("| condition | stops | figure |"), "{md}");
     assert!(md.contains("| low | 2 | braking time s | 2 |"), "{md}");
     let table = run("table");
-    assert!(table.lines().next().unwrap().starts_with("condition"), "{table}");
+    assert!(
+        table.lines().next().unwrap().starts_with("condition"),
+        "{table}"
+    );
     assert!(table.contains("split: one stop"), "{table}");
     let jsonl = run("jsonl");
     assert_eq!(jsonl.lines().count(), 3);

@@ -20,7 +20,9 @@ use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
 use brakeval::ingest::decode::{Extractor, FieldPath, Schema};
-use brakeval::ingest::{read_mcap_bytes, read_mdf4_bytes, read_run, read_vbo_bytes, IngestOptions, Mapping};
+use brakeval::ingest::{
+    read_mcap_bytes, read_mdf4_bytes, read_run, read_vbo_bytes, IngestOptions, Mapping,
+};
 use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams};
 use brakeval::MetricsConfig;
 
@@ -36,8 +38,16 @@ pub fn mcap_ingest(data: &[u8]) {
     let options = OPTIONS.get_or_init(|| {
         vec![
             IngestOptions::default(),
-            IngestOptions { mapping: Some(fixture_mapping(ROS2_MAPPING, "ros2_reference.toml")), repair_time: true, ..Default::default() },
-            IngestOptions { mapping: Some(fixture_mapping(PROTOBUF_MAPPING, "protobuf_reference.toml")), repair_time: true, ..Default::default() },
+            IngestOptions {
+                mapping: Some(fixture_mapping(ROS2_MAPPING, "ros2_reference.toml")),
+                repair_time: true,
+                ..Default::default()
+            },
+            IngestOptions {
+                mapping: Some(fixture_mapping(PROTOBUF_MAPPING, "protobuf_reference.toml")),
+                repair_time: true,
+                ..Default::default()
+            },
         ]
     });
     for options in options {
@@ -55,7 +65,11 @@ pub fn mdf4_ingest(data: &[u8]) {
     let options = OPTIONS.get_or_init(|| {
         vec![
             IngestOptions::default(),
-            IngestOptions { mapping: Some(fixture_mapping(MDF4_MAPPING, "mdf4.toml")), repair_time: true, ..Default::default() },
+            IngestOptions {
+                mapping: Some(fixture_mapping(MDF4_MAPPING, "mdf4.toml")),
+                repair_time: true,
+                ..Default::default()
+            },
         ]
     });
     for options in options {
@@ -80,7 +94,11 @@ pub fn csv_ingest(data: &[u8]) {
     let options = OPTIONS.get_or_init(|| {
         vec![
             IngestOptions::default(),
-            IngestOptions { mapping: Some(fixture_mapping(CSV_MAPPING, "pandas_semicolon.toml")), repair_time: true, ..Default::default() },
+            IngestOptions {
+                mapping: Some(fixture_mapping(CSV_MAPPING, "pandas_semicolon.toml")),
+                repair_time: true,
+                ..Default::default()
+            },
         ]
     });
     let dir = scratch_dir();
@@ -101,7 +119,11 @@ pub fn vbo_ingest(data: &[u8]) {
     let options = OPTIONS.get_or_init(|| {
         vec![
             IngestOptions::default(),
-            IngestOptions { mapping: Some(fixture_mapping(VBO_MAPPING, "vbox.toml")), repair_time: true, ..Default::default() },
+            IngestOptions {
+                mapping: Some(fixture_mapping(VBO_MAPPING, "vbox.toml")),
+                repair_time: true,
+                ..Default::default()
+            },
         ]
     });
     for options in options {
@@ -116,8 +138,14 @@ pub fn vbo_ingest(data: &[u8]) {
 /// fixtures, as `brakeval metrics --map FILE.toml` would.
 pub fn mapping(data: &[u8]) {
     const CSV_LOGS: [(&str, &[u8]); 2] = [
-        ("pandas_semicolon.csv", include_bytes!("../../tests/fixtures/csv/pandas_semicolon.csv")),
-        ("pandas_multirate.csv", include_bytes!("../../tests/fixtures/csv/pandas_multirate.csv")),
+        (
+            "pandas_semicolon.csv",
+            include_bytes!("../../tests/fixtures/csv/pandas_semicolon.csv"),
+        ),
+        (
+            "pandas_multirate.csv",
+            include_bytes!("../../tests/fixtures/csv/pandas_multirate.csv"),
+        ),
     ];
     const MCAP_LOGS: [&[u8]; 3] = [
         include_bytes!("../../tests/fixtures/ros2_reference.mcap"),
@@ -125,9 +153,17 @@ pub fn mapping(data: &[u8]) {
         include_bytes!("../../tests/fixtures/py_reference_lz4.mcap"),
     ];
     // A mapping file is read as UTF-8 text.
-    let Ok(text) = std::str::from_utf8(data) else { return };
-    let Ok(mapping) = Mapping::parse(text, "fuzz.toml") else { return };
-    let options = IngestOptions { mapping: Some(mapping), repair_time: false, ..Default::default() };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let Ok(mapping) = Mapping::parse(text, "fuzz.toml") else {
+        return;
+    };
+    let options = IngestOptions {
+        mapping: Some(mapping),
+        repair_time: false,
+        ..Default::default()
+    };
     let dir = scratch_dir();
     for (name, bytes) in CSV_LOGS {
         let path = dir.path().join(name);
@@ -142,14 +178,24 @@ pub fn mapping(data: &[u8]) {
 /// A simulator parameter file parsed and validated as `brakeval simulate --params FILE.toml` does
 /// it; a valid one is then simulated briefly on the road and on the bench.
 pub fn params(data: &[u8]) {
-    let Ok(text) = std::str::from_utf8(data) else { return };
-    let Ok(params) = toml::from_str::<SimParams>(text) else { return };
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let Ok(params) = toml::from_str::<SimParams>(text) else {
+        return;
+    };
     if params.validate().is_err() {
         return;
     }
     for rig in [Rig::Road, Rig::Bench(InertiaMode::Em)] {
         // A short stop at a low rate: a few thousand integration steps.
-        let scenario = Scenario { rig, v0_kmh: 20.0, rate_hz: 100.0, max_time_s: 2.0, ..Scenario::default() };
+        let scenario = Scenario {
+            rig,
+            v0_kmh: 20.0,
+            rate_hz: 100.0,
+            max_time_s: 2.0,
+            ..Scenario::default()
+        };
         let _ = sim::simulate(&params, &scenario);
     }
 }
@@ -160,7 +206,9 @@ pub fn ros2_cdr(data: &[u8]) {
     let (header, body) = split_nul(data);
     let (schema_text, message) = split_nul(body);
     let (name, paths) = name_and_paths(header);
-    let Ok(schema) = brakeval::ingest::schema::open("cdr", "ros2msg", &name, schema_text) else { return };
+    let Ok(schema) = brakeval::ingest::schema::open("cdr", "ros2msg", &name, schema_text) else {
+        return;
+    };
     exercise(schema.as_ref(), &paths, message);
 }
 
@@ -179,7 +227,10 @@ pub fn protobuf(data: &[u8]) {
     let (header, body) = split_nul(data);
     let (descriptor, message) = descriptor_and_message(body);
     let (name, paths) = name_and_paths(header);
-    let Ok(schema) = brakeval::ingest::schema::open("protobuf", "protobuf", &name, descriptor) else { return };
+    let Ok(schema) = brakeval::ingest::schema::open("protobuf", "protobuf", &name, descriptor)
+    else {
+        return;
+    };
     exercise(schema.as_ref(), &paths, message);
 }
 
@@ -245,7 +296,10 @@ const MAX_COMPARED: usize = 1024;
 /// A directory for the files a target reads by path (the CSV reader reads a file), removed when
 /// the input is done.
 fn scratch_dir() -> tempfile::TempDir {
-    tempfile::Builder::new().prefix("brakeval-fuzz-").tempdir().expect("a scratch directory")
+    tempfile::Builder::new()
+        .prefix("brakeval-fuzz-")
+        .tempdir()
+        .expect("a scratch directory")
 }
 
 fn fixture_mapping(text: &str, label: &str) -> Mapping {
@@ -265,7 +319,11 @@ fn name_and_paths(header: &[u8]) -> (String, Vec<String>) {
     let text = String::from_utf8_lossy(header);
     let mut lines = text.lines();
     let name = lines.next().unwrap_or("").to_string();
-    let paths = lines.filter(|l| !l.trim().is_empty()).take(MAX_PATHS).map(str::to_string).collect();
+    let paths = lines
+        .filter(|l| !l.trim().is_empty())
+        .take(MAX_PATHS)
+        .map(str::to_string)
+        .collect();
     (name, paths)
 }
 
@@ -284,9 +342,15 @@ fn descriptor_and_message(body: &[u8]) -> (&[u8], &[u8]) {
 /// alone (as the MCAP reader does); extract them from `message`; list the message's numeric
 /// leaves.
 fn exercise(schema: &dyn Schema, paths: &[String], message: &[u8]) {
-    let parsed: Vec<FieldPath> = paths.iter().filter_map(|p| FieldPath::parse(p).ok()).collect();
+    let parsed: Vec<FieldPath> = paths
+        .iter()
+        .filter_map(|p| FieldPath::parse(p).ok())
+        .collect();
     let _ = schema.compile(&parsed);
-    let compiled: Vec<FieldPath> = parsed.into_iter().filter(|p| schema.compile(std::slice::from_ref(p)).is_ok()).collect();
+    let compiled: Vec<FieldPath> = parsed
+        .into_iter()
+        .filter(|p| schema.compile(std::slice::from_ref(p)).is_ok())
+        .collect();
     if let Ok(extractor) = schema.compile(&compiled) {
         let mut out = vec![0.0; compiled.len()];
         let _ = extractor.extract(message, &mut out);
@@ -310,12 +374,26 @@ fn fixture_schemas(files: &[&[u8]], message_encoding: &str) -> BTreeMap<String, 
         for message in mcap::MessageStream::new(file).expect("an MCAP fixture") {
             let message = message.expect("an MCAP fixture's message");
             let channel = &message.channel;
-            let Some(s) = channel.schema.as_ref().filter(|_| channel.message_encoding == message_encoding) else { continue };
-            let entry = schemas.entry(s.name.clone()).or_insert_with(|| FixtureSchema {
-                schema: brakeval::ingest::schema::open(&channel.message_encoding, &s.encoding, &s.name, &s.data).expect("a fixture's schema"),
-                paths: Vec::new(),
-                extractor: None,
-            });
+            let Some(s) = channel
+                .schema
+                .as_ref()
+                .filter(|_| channel.message_encoding == message_encoding)
+            else {
+                continue;
+            };
+            let entry = schemas
+                .entry(s.name.clone())
+                .or_insert_with(|| FixtureSchema {
+                    schema: brakeval::ingest::schema::open(
+                        &channel.message_encoding,
+                        &s.encoding,
+                        &s.name,
+                        &s.data,
+                    )
+                    .expect("a fixture's schema"),
+                    paths: Vec::new(),
+                    extractor: None,
+                });
             let paths = &mut entry.paths;
             entry
                 .schema
@@ -328,8 +406,17 @@ fn fixture_schemas(files: &[&[u8]], message_encoding: &str) -> BTreeMap<String, 
         }
     }
     for fixture in schemas.values_mut() {
-        let paths: Vec<FieldPath> = fixture.paths.iter().map(|p| FieldPath::parse(p).expect("a fixture's leaf path")).collect();
-        fixture.extractor = Some(fixture.schema.compile(&paths).expect("a fixture's leaves compile"));
+        let paths: Vec<FieldPath> = fixture
+            .paths
+            .iter()
+            .map(|p| FieldPath::parse(p).expect("a fixture's leaf path"))
+            .collect();
+        fixture.extractor = Some(
+            fixture
+                .schema
+                .compile(&paths)
+                .expect("a fixture's leaves compile"),
+        );
     }
     schemas
 }
@@ -346,30 +433,46 @@ fn pick<'a>(schemas: &'a BTreeMap<String, FixtureSchema>, name: &[u8]) -> &'a Fi
 /// the message's numeric leaves listed, and, when that succeeds, each of them (up to
 /// [`MAX_COMPARED`]) extracted too: the two ways of reading a message must agree on every value.
 fn exercise_fixture(fixture: &FixtureSchema, message: &[u8]) {
-    let extractor = fixture.extractor.as_ref().expect("compiled by fixture_schemas");
+    let extractor = fixture
+        .extractor
+        .as_ref()
+        .expect("compiled by fixture_schemas");
     let mut out = vec![0.0; fixture.paths.len()];
     let _ = extractor.extract(message, &mut out);
 
     let mut leaves: Vec<(String, f64)> = Vec::new();
-    let listed = fixture.schema.visit_numeric(message, &mut |path, _, value| {
-        if leaves.len() < MAX_COMPARED {
-            leaves.push((path.to_string(), value));
-        }
-    });
+    let listed = fixture
+        .schema
+        .visit_numeric(message, &mut |path, _, value| {
+            if leaves.len() < MAX_COMPARED {
+                leaves.push((path.to_string(), value));
+            }
+        });
     if listed.is_err() {
         return;
     }
     let paths: Vec<FieldPath> = leaves
         .iter()
-        .map(|(path, _)| FieldPath::parse(path).unwrap_or_else(|e| panic!("visit_numeric lists a leaf whose path does not parse: {e}")))
+        .map(|(path, _)| {
+            FieldPath::parse(path).unwrap_or_else(|e| {
+                panic!("visit_numeric lists a leaf whose path does not parse: {e}")
+            })
+        })
         .collect();
-    let extractor = fixture.schema.compile(&paths).unwrap_or_else(|e| panic!("the leaves visit_numeric lists do not compile: {e}"));
+    let extractor = fixture
+        .schema
+        .compile(&paths)
+        .unwrap_or_else(|e| panic!("the leaves visit_numeric lists do not compile: {e}"));
     let mut out = vec![0.0; paths.len()];
     if let Err(e) = extractor.extract(message, &mut out) {
         panic!("visit_numeric reads the message, but extracting its leaves fails: {e}");
     }
     for ((path, listed), extracted) in leaves.iter().zip(&out) {
-        let same = listed.to_bits() == extracted.to_bits() || (listed.is_nan() && extracted.is_nan());
-        assert!(same, "{path}: visit_numeric reads {listed:?}, extract reads {extracted:?}");
+        let same =
+            listed.to_bits() == extracted.to_bits() || (listed.is_nan() && extracted.is_nan());
+        assert!(
+            same,
+            "{path}: visit_numeric reads {listed:?}, extract reads {extracted:?}"
+        );
     }
 }

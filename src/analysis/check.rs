@@ -16,13 +16,26 @@ use crate::run::Wheel;
 pub type Table = Vec<(String, BTreeMap<String, Option<f64>>)>;
 
 /// Columns that are text, not figures.
-const TEXT_COLUMNS: [&str; 6] = ["condition", "file", "source", "onset", "slip_wheel", "notes"];
+const TEXT_COLUMNS: [&str; 6] = [
+    "condition",
+    "file",
+    "source",
+    "onset",
+    "slip_wheel",
+    "notes",
+];
 
 /// Parse a golden metrics table (CSV with a `condition` column, one row per condition) from text.
 pub fn parse_table(text: &str, label: &str) -> Result<Table> {
     let rows = parse_rows(text, label)?;
     if let Some((i, name)) = first_repeat(&conditions(&rows)) {
-        return Err(Error::input(label, format!("row {}: condition {name} appears twice; a golden table has one row per condition", i + 2)));
+        return Err(Error::input(
+            label,
+            format!(
+                "row {}: condition {name} appears twice; a golden table has one row per condition",
+                i + 2
+            ),
+        ));
     }
     Ok(rows)
 }
@@ -30,8 +43,14 @@ pub fn parse_table(text: &str, label: &str) -> Result<Table> {
 /// Parse a metrics table's rows, a condition on several rows (repeated stops) allowed.
 pub fn parse_rows(text: &str, label: &str) -> Result<Table> {
     let mut reader = csv::Reader::from_reader(text.as_bytes());
-    let header = reader.headers().map_err(|e| Error::input(label, format!("cannot read the header: {e}")).caused_by(e))?.clone();
-    let condition = header.iter().position(|h| h.trim() == "condition").ok_or_else(|| Error::input(label, "the table has no condition column"))?;
+    let header = reader
+        .headers()
+        .map_err(|e| Error::input(label, format!("cannot read the header: {e}")).caused_by(e))?
+        .clone();
+    let condition = header
+        .iter()
+        .position(|h| h.trim() == "condition")
+        .ok_or_else(|| Error::input(label, "the table has no condition column"))?;
     let mut rows: Table = Vec::new();
     for (i, record) in reader.records().enumerate() {
         let record = record.map_err(|e| Error::input(label, format!("row {}: {e}", i + 2)))?;
@@ -44,11 +63,19 @@ pub fn parse_rows(text: &str, label: &str) -> Result<Table> {
             let value = if cell.is_empty() {
                 None
             } else {
-                Some(cell.parse::<f64>().map_err(|_| Error::input(label, format!("row {}, column {h}: `{cell}` is not a number", i + 2)))?)
+                Some(cell.parse::<f64>().map_err(|_| {
+                    Error::input(
+                        label,
+                        format!("row {}, column {h}: `{cell}` is not a number", i + 2),
+                    )
+                })?)
             };
             values.insert(h.to_string(), value);
         }
-        rows.push((record.get(condition).unwrap_or("").trim().to_string(), values));
+        rows.push((
+            record.get(condition).unwrap_or("").trim().to_string(),
+            values,
+        ));
     }
     if rows.is_empty() {
         return Err(Error::input(label, "the table has no rows"));
@@ -62,39 +89,67 @@ pub fn table_of(stops: &[StopMetrics], label: &str) -> Result<Table> {
     let mut rows: Table = Vec::new();
     for s in stops {
         let name = condition_of(s);
-        let mut values: BTreeMap<String, Option<f64>> = FIGURES.iter().map(|f| (f.key.to_string(), (f.value)(s))).collect();
+        let mut values: BTreeMap<String, Option<f64>> = FIGURES
+            .iter()
+            .map(|f| (f.key.to_string(), (f.value)(s)))
+            .collect();
         values.insert("stop".into(), Some(s.stop as f64));
         for w in Wheel::ALL {
             let slip = s.wheels.get(&w).copied().flatten();
             values.insert(format!("slip_rms_pct_{w}"), slip.map(|f| f.slip_rms_pct));
-            values.insert(format!("slip_optimal_pct_{w}"), slip.map(|f| f.slip_optimal_pct));
+            values.insert(
+                format!("slip_optimal_pct_{w}"),
+                slip.map(|f| f.slip_optimal_pct),
+            );
         }
         for f in FIGURES.iter().filter(|f| f.u) {
             values.insert(f.u_column(), f.uncertainty(s));
         }
         for w in Wheel::ALL {
-            values.insert(format!("u_slip_rms_pct_{w}"), s.uncertainty.get(&format!("wheels.{w}.slip_rms_pct")).copied());
-            values.insert(format!("u_slip_optimal_pct_{w}"), s.uncertainty.get(&format!("wheels.{w}.slip_optimal_pct")).copied());
+            values.insert(
+                format!("u_slip_rms_pct_{w}"),
+                s.uncertainty
+                    .get(&format!("wheels.{w}.slip_rms_pct"))
+                    .copied(),
+            );
+            values.insert(
+                format!("u_slip_optimal_pct_{w}"),
+                s.uncertainty
+                    .get(&format!("wheels.{w}.slip_optimal_pct"))
+                    .copied(),
+            );
         }
         // A table holds no NaN or infinity: a cell that is not a number is a null.
-        values.values_mut().for_each(|v| *v = v.filter(|v| v.is_finite()));
+        values
+            .values_mut()
+            .for_each(|v| *v = v.filter(|v| v.is_finite()));
         rows.push((name, values));
     }
     if let Some((i, name)) = first_repeat(&conditions(&rows)) {
-        return Err(Error::input(label, format!("stop {}: condition {name} appears twice; a golden table has one row per condition", stops[i].stop)));
+        return Err(Error::input(
+            label,
+            format!(
+                "stop {}: condition {name} appears twice; a golden table has one row per condition",
+                stops[i].stop
+            ),
+        ));
     }
     Ok(rows)
 }
 
 /// The conditions of a table, in its order.
 pub fn conditions(table: &Table) -> Vec<&str> {
-    table.iter().map(|(condition, _)| condition.as_str()).collect()
+    table
+        .iter()
+        .map(|(condition, _)| condition.as_str())
+        .collect()
 }
 
 /// Read a metrics table from a CSV file ([`parse_table`]).
 pub fn read_table(path: &Path) -> Result<Table> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
     parse_table(&text, &label)
 }
 
@@ -135,11 +190,19 @@ impl Tolerances {
     /// Read a tolerance file; an invalid or negative tolerance is an error naming the file.
     pub fn load(path: &Path) -> Result<Tolerances> {
         let label = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the tolerance file: {e}")).caused_by(e))?;
-        let t: Tolerances = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid tolerance file: {e}")))?;
-        for (name, tol) in std::iter::once(("default", &t.default)).chain(t.figures.iter().map(|(k, v)| (k.as_str(), v))) {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Error::usage(&label, format!("cannot read the tolerance file: {e}")).caused_by(e)
+        })?;
+        let t: Tolerances = toml::from_str(&text)
+            .map_err(|e| Error::usage(&label, format!("not a valid tolerance file: {e}")))?;
+        for (name, tol) in std::iter::once(("default", &t.default))
+            .chain(t.figures.iter().map(|(k, v)| (k.as_str(), v)))
+        {
             if !(tol.abs >= 0.0 && tol.rel >= 0.0) {
-                return Err(Error::usage(&label, format!("tolerance {name}: abs and rel must not be negative")));
+                return Err(Error::usage(
+                    &label,
+                    format!("tolerance {name}: abs and rel must not be negative"),
+                ));
             }
         }
         Ok(t)
@@ -176,18 +239,37 @@ pub fn check(golden: &Table, actual: &Table, tolerances: &Tolerances) -> Vec<Ver
     let mut out = Vec::new();
     for (condition, figures) in golden {
         let found = actual.iter().find(|(c, _)| c == condition).map(|(_, f)| f);
-        for (figure, &g) in figures.iter().filter(|(figure, _)| !figure.starts_with("u_")) {
+        for (figure, &g) in figures
+            .iter()
+            .filter(|(figure, _)| !figure.starts_with("u_"))
+        {
             let tolerance = tolerances.for_figure(figure);
             let a = found.and_then(|f| f.get(figure).copied().flatten());
             let (pass, note) = match (found, g, a) {
-                (None, _, _) => (false, Some(format!("condition {condition} is missing from the actual results"))),
-                (Some(f), _, _) if !f.contains_key(figure) => (false, Some(format!("{figure} is missing from the actual results"))),
+                (None, _, _) => (
+                    false,
+                    Some(format!(
+                        "condition {condition} is missing from the actual results"
+                    )),
+                ),
+                (Some(f), _, _) if !f.contains_key(figure) => (
+                    false,
+                    Some(format!("{figure} is missing from the actual results")),
+                ),
                 (_, None, None) => (true, None),
                 (_, Some(_), None) => (false, Some("the figure is null now".to_string())),
                 (_, None, Some(_)) => (false, Some("the golden figure is null".to_string())),
                 (_, Some(g), Some(a)) => (tolerance.allows(g, a), None),
             };
-            out.push(Verdict { condition: condition.clone(), figure: figure.clone(), golden: g, actual: a, tolerance, pass, note });
+            out.push(Verdict {
+                condition: condition.clone(),
+                figure: figure.clone(),
+                golden: g,
+                actual: a,
+                tolerance,
+                pass,
+                note,
+            });
         }
     }
     out

@@ -36,34 +36,69 @@ pub struct ConditionFigures {
 impl ConditionFigures {
     /// The paper's figures of one measured stop.
     pub fn from_stop(stop: &StopMetrics) -> Self {
-        let values = paper_figures().iter().map(|f| (f.key, (f.value)(stop))).collect();
-        let uncertainty = paper_figures().iter().filter_map(|f| f.uncertainty(stop).map(|u| (f.key, u))).collect();
-        ConditionFigures { condition: crate::metrics::condition_of(stop), values, uncertainty }
+        let values = paper_figures()
+            .iter()
+            .map(|f| (f.key, (f.value)(stop)))
+            .collect();
+        let uncertainty = paper_figures()
+            .iter()
+            .filter_map(|f| f.uncertainty(stop).map(|u| (f.key, u)))
+            .collect();
+        ConditionFigures {
+            condition: crate::metrics::condition_of(stop),
+            values,
+            uncertainty,
+        }
     }
 }
 
 /// Is this file a metrics table (a CSV whose header starts with `condition`)?
 pub fn is_table(path: &Path) -> bool {
     std::fs::read(path)
-        .map(|b| b.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&b).starts_with(b"condition,"))
+        .map(|b| {
+            b.strip_prefix(b"\xEF\xBB\xBF")
+                .unwrap_or(&b)
+                .starts_with(b"condition,")
+        })
         .unwrap_or(false)
 }
 
 /// Read a metrics table: a `condition` column and any of [`FIGURES`]; blank cells are nulls.
 pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
     let table = crate::analysis::check::parse_rows(&text, &label)?;
-    let has_figures = table.iter().any(|(_, values)| FIGURES.iter().any(|f| values.contains_key(*f)));
+    let has_figures = table
+        .iter()
+        .any(|(_, values)| FIGURES.iter().any(|f| values.contains_key(*f)));
     if !has_figures {
-        return Err(Error::input(path.display().to_string(), format!("the table has none of the figure columns {}", FIGURES.join(", "))));
+        return Err(Error::input(
+            path.display().to_string(),
+            format!(
+                "the table has none of the figure columns {}",
+                FIGURES.join(", ")
+            ),
+        ));
     }
     Ok(table
         .into_iter()
         .map(|(condition, values)| ConditionFigures {
             condition,
-            values: FIGURES.iter().map(|&f| (f, values.get(f).copied().flatten())).collect(),
-            uncertainty: FIGURES.iter().filter_map(|&f| values.get(&format!("u_{f}")).copied().flatten().map(|u| (f, u))).collect(),
+            values: FIGURES
+                .iter()
+                .map(|&f| (f, values.get(f).copied().flatten()))
+                .collect(),
+            uncertainty: FIGURES
+                .iter()
+                .filter_map(|&f| {
+                    values
+                        .get(&format!("u_{f}"))
+                        .copied()
+                        .flatten()
+                        .map(|u| (f, u))
+                })
+                .collect(),
         })
         .collect())
 }
@@ -95,7 +130,10 @@ pub struct Difference {
 
 /// Differences for every condition both sides have, in the bench side's order. A condition on
 /// one side only is an error: the pairing would be a guess.
-pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Result<Vec<Difference>> {
+pub fn differences(
+    bench: &[ConditionFigures],
+    road: &[ConditionFigures],
+) -> Result<Vec<Difference>> {
     for (side, rows) in [("bench", bench), ("road", road)] {
         let conditions: Vec<&str> = rows.iter().map(|r| r.condition.as_str()).collect();
         if let Some((_, twice)) = first_repeat(&conditions) {
@@ -106,7 +144,11 @@ pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Res
         .iter()
         .map(|b| b.condition.as_str())
         .filter(|c| !road.iter().any(|r| r.condition == *c))
-        .chain(road.iter().map(|r| r.condition.as_str()).filter(|c| !bench.iter().any(|b| b.condition == *c)))
+        .chain(
+            road.iter()
+                .map(|r| r.condition.as_str())
+                .filter(|c| !bench.iter().any(|b| b.condition == *c)),
+        )
         .collect();
     if !unpaired.is_empty() {
         return Err(Error::usage(
@@ -116,12 +158,21 @@ pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Res
     }
     let mut out = Vec::new();
     for b in bench {
-        let r = road.iter().find(|r| r.condition == b.condition).expect("paired above");
+        let r = road
+            .iter()
+            .find(|r| r.condition == b.condition)
+            .expect("paired above");
         for figure in FIGURES {
-            let (bv, rv) = (b.values.get(figure).copied().flatten(), r.values.get(figure).copied().flatten());
+            let (bv, rv) = (
+                b.values.get(figure).copied().flatten(),
+                r.values.get(figure).copied().flatten(),
+            );
             let (signed, note) = match (bv, rv) {
                 (Some(bv), Some(rv)) if rv != 0.0 => (Some((bv - rv) / rv.abs() * 100.0), None),
-                (Some(_), Some(_)) => (None, Some("the road value is 0: no relative difference".to_string())),
+                (Some(_), Some(_)) => (
+                    None,
+                    Some("the road value is 0: no relative difference".to_string()),
+                ),
                 (None, None) => (None, Some("missing on both sides".to_string())),
                 (None, Some(_)) => (None, Some("missing on the bench side".to_string())),
                 (Some(_), None) => (None, Some("missing on the road side".to_string())),
@@ -160,18 +211,36 @@ pub struct AuditCell {
 /// Compare a printed difference table with the computed one, cell by cell: a cell agrees when it
 /// is within `tolerance_pct` (0.01 for a table printed to two decimals, allowing for its
 /// rounding). Returns the number of cells compared and those that disagree.
-pub fn audit(computed: &[Difference], printed: &[ConditionFigures], tolerance_pct: f64) -> (usize, Vec<AuditCell>) {
+pub fn audit(
+    computed: &[Difference],
+    printed: &[ConditionFigures],
+    tolerance_pct: f64,
+) -> (usize, Vec<AuditCell>) {
     let mut compared = 0;
     let mut disagreeing = Vec::new();
     for d in computed {
-        let Some(p) = printed.iter().find(|p| p.condition == d.condition).and_then(|p| p.values.get(d.figure).copied().flatten()) else {
+        let Some(p) = printed
+            .iter()
+            .find(|p| p.condition == d.condition)
+            .and_then(|p| p.values.get(d.figure).copied().flatten())
+        else {
             continue;
         };
         let Some(c) = d.difference_pct else { continue };
         compared += 1;
         if (c - p).abs() > tolerance_pct + 1e-9 {
-            let bench_reference_pct = d.bench.zip(d.road).filter(|(b, _)| *b != 0.0).map(|(b, r)| (b - r).abs() / b.abs() * 100.0);
-            disagreeing.push(AuditCell { condition: d.condition.clone(), figure: d.figure, printed_pct: p, computed_pct: c, bench_reference_pct });
+            let bench_reference_pct = d
+                .bench
+                .zip(d.road)
+                .filter(|(b, _)| *b != 0.0)
+                .map(|(b, r)| (b - r).abs() / b.abs() * 100.0);
+            disagreeing.push(AuditCell {
+                condition: d.condition.clone(),
+                figure: d.figure,
+                printed_pct: p,
+                computed_pct: c,
+                bench_reference_pct,
+            });
         }
     }
     (compared, disagreeing)
@@ -213,10 +282,23 @@ impl LogInfo {
             metadata_source: run.meta.source,
             conditions: stops.iter().map(crate::metrics::condition_of).collect(),
             rate_hz: if period > 0.0 { 1.0 / period } else { f64::NAN },
-            duration_s: run.time_s.last().zip(run.time_s.first()).map(|(b, a)| b - a).unwrap_or(0.0),
+            duration_s: run
+                .time_s
+                .last()
+                .zip(run.time_s.first())
+                .map(|(b, a)| b - a)
+                .unwrap_or(0.0),
             stops: stops.len(),
-            tags: run.meta.tags.iter().map(|(k, v)| (k.clone(), v.clone())).collect(),
-            notes: stops.iter().flat_map(crate::metrics::reader_notes).collect(),
+            tags: run
+                .meta
+                .tags
+                .iter()
+                .map(|(k, v)| (k.clone(), v.clone()))
+                .collect(),
+            notes: stops
+                .iter()
+                .flat_map(crate::metrics::reader_notes)
+                .collect(),
         }
     }
 }
@@ -233,7 +315,8 @@ pub fn conditions(d: &[Difference]) -> Vec<&str> {
 
 /// The cell of a difference table for one condition and figure.
 pub fn cell<'a>(d: &'a [Difference], condition: &str, figure: &str) -> Option<&'a Difference> {
-    d.iter().find(|x| x.condition == condition && x.figure == figure)
+    d.iter()
+        .find(|x| x.condition == condition && x.figure == figure)
 }
 
 /// One side of a comparison as read: its figures and, for logs, what a report shows of them.
@@ -268,21 +351,39 @@ impl Side {
 /// series a report plots.
 pub fn read_side(path: &Path, expected: Source, options: &Options, traced: bool) -> Result<Side> {
     if is_table(path) {
-        return Ok(Side { figures: read_table(path)?, tables: vec![path.display().to_string()], ..Side::default() });
+        return Ok(Side {
+            figures: read_table(path)?,
+            tables: vec![path.display().to_string()],
+            ..Side::default()
+        });
     }
     let Evaluated { run, evaluation } = evaluate_stops(path, options)?;
     let stops = evaluation.stops;
     let mut warnings = Vec::new();
     if run.meta.source.is_some_and(|s| s != expected) {
-        warnings.push(format!("{}: given as the {expected} side, but its metadata says it is a {} run", path.display(), run.source()));
+        warnings.push(format!(
+            "{}: given as the {expected} side, but its metadata says it is a {} run",
+            path.display(),
+            run.source()
+        ));
     }
     if stops.len() > 1 {
         return Err(Error::input(
             path.display().to_string(),
-            format!("{} stops in one log: compare logs of one stop each, or metrics tables", stops.len()),
+            format!(
+                "{} stops in one log: compare logs of one stop each, or metrics tables",
+                stops.len()
+            ),
         ));
     }
-    let traces = if traced { stops.iter().map(|s| traces::of_stop(&run, s, &options.metrics)).collect::<Result<_>>()? } else { Vec::new() };
+    let traces = if traced {
+        stops
+            .iter()
+            .map(|s| traces::of_stop(&run, s, &options.metrics))
+            .collect::<Result<_>>()?
+    } else {
+        Vec::new()
+    };
     Ok(Side {
         figures: stops.iter().map(ConditionFigures::from_stop).collect(),
         logs: vec![LogInfo::of(expected, &run, &stops)],
@@ -300,4 +401,3 @@ pub fn compare(bench: &Path, road: &Path, options: &Options) -> Result<Vec<Diffe
     let road = read_side(road, Source::Road, options, false)?;
     differences(&bench.figures, &road.figures)
 }
-

@@ -100,8 +100,14 @@ pub fn paper_checks(road: &[ConditionFigures], bench: &[ConditionFigures]) -> Ve
             checks.push(PaperCheck {
                 condition: r.condition.clone(),
                 figure,
-                road_vs_table3_pct: signed_pct(road_value, paper_value(PAPER_TABLE3, &r.condition, figure)),
-                bench_vs_table2_pct: signed_pct(bench_value, paper_value(PAPER_TABLE2, &r.condition, figure)),
+                road_vs_table3_pct: signed_pct(
+                    road_value,
+                    paper_value(PAPER_TABLE3, &r.condition, figure),
+                ),
+                bench_vs_table2_pct: signed_pct(
+                    bench_value,
+                    paper_value(PAPER_TABLE2, &r.condition, figure),
+                ),
                 bench_vs_road_pct: signed_pct(bench_value, road_value),
                 table4_pct: paper_value(PAPER_TABLE4, &r.condition, figure),
             });
@@ -146,7 +152,9 @@ pub struct Demo {
 fn trace_of(run: &crate::run::Run, what: &str) -> Result<StopTrace> {
     let cfg = MetricsConfig::default();
     let stops = crate::metrics::compute(run, &cfg)?;
-    let stop = stops.first().ok_or_else(|| Error::input(what, "the simulated run has no stop"))?;
+    let stop = stops
+        .first()
+        .ok_or_else(|| Error::input(what, "the simulated run has no stop"))?;
     traces::of_stop(run, stop, &cfg)
 }
 
@@ -155,14 +163,27 @@ fn trace_of(run: &crate::run::Run, what: &str) -> Result<StopTrace> {
 /// one stop's figures move by a few per cent with the phase of its ABS cycles. The plots show
 /// the nominal stop.
 fn mean_figures(params: &SimParams, rig: Rig, surface: Surface) -> Result<ConditionFigures> {
-    let base = Scenario { rig, surface, ..Scenario::default() };
-    let mut figures = crate::analysis::calibrate::mean_figures(params, &base, surface.name()).map_err(|m| Error::usage("demo", m))?;
+    let base = Scenario {
+        rig,
+        surface,
+        ..Scenario::default()
+    };
+    let mut figures = crate::analysis::calibrate::mean_figures(params, &base, surface.name())
+        .map_err(|m| Error::usage("demo", m))?;
     figures.condition = surface.name().to_string();
     Ok(figures)
 }
 
 fn simulate_stop(params: &SimParams, rig: Rig, surface: Surface) -> Result<sim::Outcome> {
-    sim::simulate(params, &Scenario { rig, surface, ..Scenario::default() }).map_err(|m| Error::usage("demo", m))
+    sim::simulate(
+        params,
+        &Scenario {
+            rig,
+            surface,
+            ..Scenario::default()
+        },
+    )
+    .map_err(|m| Error::usage("demo", m))
 }
 
 fn front_rear_gap_kmh(run: &crate::run::Run) -> f64 {
@@ -179,7 +200,11 @@ fn front_rear_gap_kmh(run: &crate::run::Run) -> f64 {
 
 /// Run the demo. `parameters` says in words what `params` is (for the report); `udds` enables
 /// the FTP-75 comparison.
-pub fn run(params: &SimParams, parameters: &str, udds: Option<&sim::cycle::Schedule>) -> Result<Demo> {
+pub fn run(
+    params: &SimParams,
+    parameters: &str,
+    udds: Option<&sim::cycle::Schedule>,
+) -> Result<Demo> {
     let mut road = Vec::new();
     let mut bench = Vec::new();
     let mut warnings = Vec::new();
@@ -187,16 +212,27 @@ pub fn run(params: &SimParams, parameters: &str, udds: Option<&sim::cycle::Sched
     for surface in [Surface::High, Surface::Split, Surface::Low] {
         let r = simulate_stop(params, Rig::Road, surface)?;
         let b = simulate_stop(params, Rig::Bench(InertiaMode::Em), surface)?;
-        warnings.extend(b.warnings.iter().map(|w| format!("bench {}: {w}", surface.name())));
+        warnings.extend(
+            b.warnings
+                .iter()
+                .map(|w| format!("bench {}: {w}", surface.name())),
+        );
         let road_trace = trace_of(&r.run, "road")?;
         let bench_trace = trace_of(&b.run, "bench")?;
         road.push(mean_figures(params, Rig::Road, surface)?);
         bench.push(mean_figures(params, Rig::Bench(InertiaMode::Em), surface)?);
-        condition_traces.push(ConditionTraces { bench: bench_trace, road: road_trace });
+        condition_traces.push(ConditionTraces {
+            bench: bench_trace,
+            road: road_trace,
+        });
     }
     let differences = compare::differences(&bench, &road)?;
 
-    let road_high = road.iter().find(|f| f.condition == "high").cloned().expect("high was simulated");
+    let road_high = road
+        .iter()
+        .find(|f| f.condition == "high")
+        .cloned()
+        .expect("high was simulated");
     let mut modes = Vec::new();
     let mut drums = Vec::new();
     for mode in [InertiaMode::Mech, InertiaMode::Em, InertiaMode::Coupled] {
@@ -204,9 +240,17 @@ pub fn run(params: &SimParams, parameters: &str, udds: Option<&sim::cycle::Sched
         drums.extend(traces::drums_of(&outcome.run, mode.name()));
         let mut figures = mean_figures(params, Rig::Bench(mode), Surface::High)?;
         figures.condition = "high".into();
-        let differences = compare::differences(std::slice::from_ref(&figures), std::slice::from_ref(&road_high))?;
+        let differences = compare::differences(
+            std::slice::from_ref(&figures),
+            std::slice::from_ref(&road_high),
+        )?;
         figures.condition = mode.name().into();
-        modes.push(ModeRow { mode, figures, differences, front_rear_gap_kmh: front_rear_gap_kmh(&outcome.run) });
+        modes.push(ModeRow {
+            mode,
+            figures,
+            differences,
+            front_rear_gap_kmh: front_rear_gap_kmh(&outcome.run),
+        });
     }
 
     let mut cycle_torque = None;
@@ -215,17 +259,37 @@ pub fn run(params: &SimParams, parameters: &str, udds: Option<&sim::cycle::Sched
         Some(udds) => {
             let ftp75 = sim::cycle::ftp75(udds).map_err(|m| Error::input("UDDS schedule", m))?;
             let drive = |rig| {
-                let sc = Scenario { rig, cycle: Some(ftp75.clone()), rate_hz: 100.0, ..Scenario::default() };
+                let sc = Scenario {
+                    rig,
+                    cycle: Some(ftp75.clone()),
+                    rate_hz: 100.0,
+                    ..Scenario::default()
+                };
                 sim::simulate(params, &sc).map_err(|m| Error::usage("demo", m))
             };
             let road_run = drive(Rig::Road)?.run;
             let mut rows = Vec::new();
-            let mut torque: Vec<Series> = traces::series_of(&road_run, "wheel_torque_nm", "road", CYCLE_PLOT_S).into_iter().collect();
+            let mut torque: Vec<Series> =
+                traces::series_of(&road_run, "wheel_torque_nm", "road", CYCLE_PLOT_S)
+                    .into_iter()
+                    .collect();
             for mode in [InertiaMode::Mech, InertiaMode::Em, InertiaMode::Coupled] {
                 let bench_run = drive(Rig::Bench(mode))?.run;
-                torque.extend(traces::series_of(&bench_run, "wheel_torque_nm", &format!("bench {}", mode.name()), CYCLE_PLOT_S));
-                let error = |from, to| sim::scenario::torque_error_pct(&road_run, &bench_run, from, to).unwrap_or(f64::NAN);
-                rows.push(CycleRow { mode, first_50_s_pct: error(0.0, 50.0), whole_cycle_pct: error(0.0, ftp75.end_s()) });
+                torque.extend(traces::series_of(
+                    &bench_run,
+                    "wheel_torque_nm",
+                    &format!("bench {}", mode.name()),
+                    CYCLE_PLOT_S,
+                ));
+                let error = |from, to| {
+                    sim::scenario::torque_error_pct(&road_run, &bench_run, from, to)
+                        .unwrap_or(f64::NAN)
+                };
+                rows.push(CycleRow {
+                    mode,
+                    first_50_s_pct: error(0.0, 50.0),
+                    whole_cycle_pct: error(0.0, ftp75.end_s()),
+                });
             }
             cycle_torque = Some(torque);
             Some(rows)

@@ -20,9 +20,18 @@ pub fn expand(inputs: &[PathBuf]) -> (Vec<PathBuf>, Vec<Error>) {
         if input.is_dir() {
             let before = files.len();
             if let Err(e) = walk(input, &mut files) {
-                errors.push(Error::input(input.display().to_string(), format!("cannot list the directory: {e}")).caused_by(e));
+                errors.push(
+                    Error::input(
+                        input.display().to_string(),
+                        format!("cannot list the directory: {e}"),
+                    )
+                    .caused_by(e),
+                );
             } else if files.len() == before {
-                errors.push(Error::input(input.display().to_string(), "the directory holds no files"));
+                errors.push(Error::input(
+                    input.display().to_string(),
+                    "the directory holds no files",
+                ));
             }
         } else if input.is_file() {
             files.push(input.clone());
@@ -36,7 +45,11 @@ pub fn expand(inputs: &[PathBuf]) -> (Vec<PathBuf>, Vec<Error>) {
 fn walk(dir: &Path, files: &mut Vec<PathBuf>) -> std::io::Result<()> {
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| !p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.')))
+        .filter(|p| {
+            !p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with('.'))
+        })
         .collect();
     entries.sort();
     for path in entries {
@@ -93,12 +106,21 @@ pub fn observations(path: &Path, options: &Options) -> Result<Vec<Observation>> 
         InputKind::MetricsTable => read_metrics_table(path),
         InputKind::StopTable => read_stop_table(path),
         InputKind::MetricsJson => {
-            let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
-            Ok(stops_of_json(&text, &label)?.iter().map(|s| Observation::of_stop(s, &Default::default())).collect())
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| Error::input(&label, format!("cannot read: {e}")).caused_by(e))?;
+            Ok(stops_of_json(&text, &label)?
+                .iter()
+                .map(|s| Observation::of_stop(s, &Default::default()))
+                .collect())
         }
         InputKind::Log => {
             let evaluated = evaluate(path, options)?;
-            Ok(evaluated.evaluation.stops.iter().map(|s| Observation::of_stop(s, &evaluated.run.meta.tags)).collect())
+            Ok(evaluated
+                .evaluation
+                .stops
+                .iter()
+                .map(|s| Observation::of_stop(s, &evaluated.run.meta.tags))
+                .collect())
         }
     }
 }
@@ -114,15 +136,32 @@ pub fn stops_of_json(text: &str, label: &str) -> Result<Vec<StopMetrics>> {
         return Ok(doc.stops);
     }
     let mut stops = Vec::new();
-    for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+    for (i, line) in text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
         let value: serde_json::Value = serde_json::from_str(line).map_err(|e| {
-            Error::input(label, format!("line {}: neither a metrics JSON document nor JSON lines of stops: {e}", i + 1))
+            Error::input(
+                label,
+                format!(
+                    "line {}: neither a metrics JSON document nor JSON lines of stops: {e}",
+                    i + 1
+                ),
+            )
         })?;
         if value.get("kind").and_then(|k| k.as_str()) != Some("stop") {
             continue; // a brake event, or another kind of line
         }
-        let stop: StopMetrics = serde_json::from_value(value)
-            .map_err(|e| Error::input(label, format!("line {}: not a stop as `metrics --format jsonl` writes it: {e}", i + 1)))?;
+        let stop: StopMetrics = serde_json::from_value(value).map_err(|e| {
+            Error::input(
+                label,
+                format!(
+                    "line {}: not a stop as `metrics --format jsonl` writes it: {e}",
+                    i + 1
+                ),
+            )
+        })?;
         stops.push(stop);
     }
     Ok(stops)
@@ -132,14 +171,23 @@ pub fn stops_of_json(text: &str, label: &str) -> Result<Vec<StopMetrics>> {
 /// values (blank for null).
 pub fn read_metrics_table(path: &Path) -> Result<Vec<Observation>> {
     let label = path.display().to_string();
-    let mut reader = csv::Reader::from_path(path).map_err(|e| Error::input(&label, format!("cannot read: {e}")))?;
-    let header: Vec<String> = reader.headers().map_err(|e| Error::input(&label, format!("cannot read the header: {e}")))?.iter().map(|h| h.trim().to_string()).collect();
-    let figures: Vec<(usize, &'static str)> =
-        summary_figures().filter_map(|f| header.iter().position(|h| h == f.key).map(|i| (i, f.key))).collect();
+    let mut reader = csv::Reader::from_path(path)
+        .map_err(|e| Error::input(&label, format!("cannot read: {e}")))?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| Error::input(&label, format!("cannot read the header: {e}")))?
+        .iter()
+        .map(|h| h.trim().to_string())
+        .collect();
+    let figures: Vec<(usize, &'static str)> = summary_figures()
+        .filter_map(|f| header.iter().position(|h| h == f.key).map(|i| (i, f.key)))
+        .collect();
     if figures.is_empty() {
         return Err(Error::input(&label, "the table has none of the figure columns; is it a metrics table (`metrics --format csv`)?"));
     }
-    let text_columns: Vec<usize> = (0..header.len()).filter(|&i| is_label_column(&header[i])).collect();
+    let text_columns: Vec<usize> = (0..header.len())
+        .filter(|&i| is_label_column(&header[i]))
+        .collect();
     let mut out = Vec::new();
     for (row, record) in reader.records().enumerate() {
         let record = record.map_err(|e| Error::input(&label, format!("row {}: {e}", row + 2)))?;
@@ -154,7 +202,12 @@ pub fn read_metrics_table(path: &Path) -> Result<Vec<Observation>> {
             let value = if cell.is_empty() {
                 None
             } else {
-                Some(cell.parse::<f64>().map_err(|_| Error::input(&label, format!("row {}, column {key}: `{cell}` is not a number", row + 2)))?)
+                Some(cell.parse::<f64>().map_err(|_| {
+                    Error::input(
+                        &label,
+                        format!("row {}, column {key}: `{cell}` is not a number", row + 2),
+                    )
+                })?)
             };
             o.values.insert(key, value.filter(|v| v.is_finite()));
         }
@@ -179,12 +232,18 @@ fn is_label_column(name: &str) -> bool {
 /// whose header has a `file` column; relative paths are taken from the manifest's directory.
 pub fn read_manifest(path: &Path) -> Result<Vec<PathBuf>> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the manifest: {e}")).caused_by(e))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::usage(&label, format!("cannot read the manifest: {e}")).caused_by(e))?;
     let base = path.parent().unwrap_or(Path::new(""));
     let first = text.lines().next().unwrap_or("");
     let files: Vec<PathBuf> = if first.split(',').any(|h| h.trim() == "file") {
         let mut reader = csv::Reader::from_reader(text.as_bytes());
-        let column = reader.headers().map_err(|e| Error::usage(&label, format!("cannot read the header: {e}")))?.iter().position(|h| h.trim() == "file").expect("seen above");
+        let column = reader
+            .headers()
+            .map_err(|e| Error::usage(&label, format!("cannot read the header: {e}")))?
+            .iter()
+            .position(|h| h.trim() == "file")
+            .expect("seen above");
         let mut files = Vec::new();
         for (i, record) in reader.records().enumerate() {
             let record = record.map_err(|e| Error::usage(&label, format!("row {}: {e}", i + 2)))?;
@@ -195,7 +254,11 @@ pub fn read_manifest(path: &Path) -> Result<Vec<PathBuf>> {
         }
         files
     } else {
-        text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#')).map(|l| base.join(l)).collect()
+        text.lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with('#'))
+            .map(|l| base.join(l))
+            .collect()
     };
     if files.is_empty() {
         return Err(Error::usage(&label, "the manifest names no files"));
@@ -209,11 +272,14 @@ pub fn read_manifest(path: &Path) -> Result<Vec<PathBuf>> {
 pub fn read_stop_table(path: &Path) -> Result<Vec<Observation>> {
     let label = path.display().to_string();
     let df = crate::tables::read_stops(path)?;
-    let bad = |e: polars::prelude::PolarsError| Error::input(&label, format!("cannot read the table: {e}"));
-    let texts: Vec<(&str, &polars::prelude::StringChunked)> = ["file", "source", "condition", "onset", "slip_wheel"]
-        .iter()
-        .map(|&name| Ok((name, df.column(name).map_err(bad)?.str().map_err(bad)?)))
-        .collect::<Result<_>>()?;
+    let bad = |e: polars::prelude::PolarsError| {
+        Error::input(&label, format!("cannot read the table: {e}"))
+    };
+    let texts: Vec<(&str, &polars::prelude::StringChunked)> =
+        ["file", "source", "condition", "onset", "slip_wheel"]
+            .iter()
+            .map(|&name| Ok((name, df.column(name).map_err(bad)?.str().map_err(bad)?)))
+            .collect::<Result<_>>()?;
     let metadata = df.column("metadata").map_err(bad)?.str().map_err(bad)?;
     let figures: Vec<(&'static str, &polars::prelude::Float64Chunked)> = summary_figures()
         .map(|f| Ok((f.key, df.column(f.key).map_err(bad)?.f64().map_err(bad)?)))
@@ -222,8 +288,16 @@ pub fn read_stop_table(path: &Path) -> Result<Vec<Observation>> {
     for row in 0..df.height() {
         let mut o = Observation::default();
         if let Some(json) = metadata.get(row) {
-            let tags: std::collections::BTreeMap<String, String> =
-                serde_json::from_str(json).map_err(|e| Error::input(&label, format!("row {}: metadata is not a JSON object of text: {e}", row + 1)))?;
+            let tags: std::collections::BTreeMap<String, String> = serde_json::from_str(json)
+                .map_err(|e| {
+                    Error::input(
+                        &label,
+                        format!(
+                            "row {}: metadata is not a JSON object of text: {e}",
+                            row + 1
+                        ),
+                    )
+                })?;
             o.labels.extend(tags);
         }
         for (name, column) in &texts {
@@ -232,7 +306,8 @@ pub fn read_stop_table(path: &Path) -> Result<Vec<Observation>> {
             }
         }
         for (key, column) in &figures {
-            o.values.insert(key, column.get(row).filter(|v| v.is_finite()));
+            o.values
+                .insert(key, column.get(row).filter(|v| v.is_finite()));
         }
         out.push(o);
     }

@@ -13,9 +13,9 @@
 pub mod calibrate;
 pub mod check;
 pub mod compare;
-pub mod inputs;
-pub mod repeats;
 #[cfg(feature = "sim")]
 pub mod demo;
+pub mod inputs;
+pub mod repeats;
 pub mod summary;
 pub mod traces;

@@ -39,7 +39,11 @@ pub struct RepeatDifference {
 /// Whether some condition is measured more than once on a side: then the sides are compared
 /// over repeats.
 pub fn has_repeats(bench: &[ConditionFigures], road: &[ConditionFigures]) -> bool {
-    let repeated = |side: &[ConditionFigures]| side.iter().enumerate().any(|(i, c)| side[..i].iter().any(|d| d.condition == c.condition));
+    let repeated = |side: &[ConditionFigures]| {
+        side.iter()
+            .enumerate()
+            .any(|(i, c)| side[..i].iter().any(|d| d.condition == c.condition))
+    };
     repeated(bench) || repeated(road)
 }
 
@@ -56,7 +60,10 @@ fn by_condition(side: &[ConditionFigures]) -> Vec<(String, Vec<&ConditionFigures
 }
 
 fn stats(members: &[&ConditionFigures], figure: &str) -> Option<Stats> {
-    let values: Vec<f64> = members.iter().filter_map(|c| c.values.get(figure).copied().flatten()).collect();
+    let values: Vec<f64> = members
+        .iter()
+        .filter_map(|c| c.values.get(figure).copied().flatten())
+        .collect();
     Stats::of(&values)
 }
 
@@ -72,7 +79,12 @@ pub fn means(side: &[ConditionFigures]) -> Vec<ConditionFigures> {
                 let s = stats(&members, figure);
                 values.insert(figure, s.map(|s| s.mean));
                 match (s, members.as_slice()) {
-                    (Some(Stats { sd: Some(sd), n, .. }), _) => {
+                    (
+                        Some(Stats {
+                            sd: Some(sd), n, ..
+                        }),
+                        _,
+                    ) => {
                         uncertainty.insert(figure, sd / (n as f64).sqrt());
                     }
                     (Some(_), [one]) => {
@@ -83,7 +95,11 @@ pub fn means(side: &[ConditionFigures]) -> Vec<ConditionFigures> {
                     _ => {}
                 }
             }
-            ConditionFigures { condition, values, uncertainty }
+            ConditionFigures {
+                condition,
+                values,
+                uncertainty,
+            }
         })
         .collect()
 }
@@ -95,7 +111,9 @@ pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Vec
     let road_groups = by_condition(road);
     let mut out = Vec::new();
     for (condition, bench_members) in by_condition(bench) {
-        let Some((_, road_members)) = road_groups.iter().find(|(c, _)| *c == condition) else { continue };
+        let Some((_, road_members)) = road_groups.iter().find(|(c, _)| *c == condition) else {
+            continue;
+        };
         for &figure in FIGURES.iter() {
             let (b, r) = (stats(&bench_members, figure), stats(road_members, figure));
             out.push(welch(condition.clone(), figure, b, r));
@@ -105,7 +123,12 @@ pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Vec
 }
 
 /// Welch's interval of the difference of two means.
-pub fn welch(condition: String, figure: &'static str, bench: Option<Stats>, road: Option<Stats>) -> RepeatDifference {
+pub fn welch(
+    condition: String,
+    figure: &'static str,
+    bench: Option<Stats>,
+    road: Option<Stats>,
+) -> RepeatDifference {
     let mut d = RepeatDifference {
         condition,
         figure,
@@ -119,16 +142,23 @@ pub fn welch(condition: String, figure: &'static str, bench: Option<Stats>, road
         note: None,
     };
     let (Some(b), Some(r)) = (bench, road) else {
-        d.note = Some(match (bench, road) {
-            (None, None) => "missing on both sides",
-            (None, _) => "missing on the bench side",
-            _ => "missing on the road side",
-        }.to_string());
+        d.note = Some(
+            match (bench, road) {
+                (None, None) => "missing on both sides",
+                (None, _) => "missing on the bench side",
+                _ => "missing on the road side",
+            }
+            .to_string(),
+        );
         return d;
     };
     d.difference = Some(b.mean - r.mean);
     let (Some(sb), Some(sr)) = (b.sd, r.sd) else {
-        let sides: Vec<&str> = [("bench", b.n), ("road", r.n)].iter().filter(|(_, n)| *n < 2).map(|(s, _)| *s).collect();
+        let sides: Vec<&str> = [("bench", b.n), ("road", r.n)]
+            .iter()
+            .filter(|(_, n)| *n < 2)
+            .map(|(s, _)| *s)
+            .collect();
         d.note = Some(format!(
             "one repeat on the {} side: no spread to estimate, so no interval; repeat the condition",
             sides.join(" and the ")
@@ -142,7 +172,8 @@ pub fn welch(condition: String, figure: &'static str, bench: Option<Stats>, road
         // Repeats that agree to the last digit: the difference is known exactly.
         d.ci95 = Some((b.mean - r.mean, b.mean - r.mean));
         d.excludes_zero = Some(b.mean != r.mean);
-        d.note = Some("no scatter on either side: the interval is the difference itself".to_string());
+        d.note =
+            Some("no scatter on either side: the interval is the difference itself".to_string());
         return d;
     }
     let dof = (vb + vr).powi(2) / (vb * vb / (b.n - 1) as f64 + vr * vr / (r.n - 1) as f64);
@@ -171,7 +202,10 @@ mod tests {
         let dof = (vb + vr).powi(2) / (vb * vb / 4.0 + vr * vr / 4.0);
         assert!((d.difference.unwrap() - diff).abs() < 1e-12 && (diff + 1.72).abs() < 1e-9);
         assert!((d.standard_error.unwrap() - se).abs() < 1e-12);
-        assert!((d.dof.unwrap() - dof).abs() < 1e-9 && (dof - 6.4025).abs() < 1e-3, "dof {dof}");
+        assert!(
+            (d.dof.unwrap() - dof).abs() < 1e-9 && (dof - 6.4025).abs() < 1e-3,
+            "dof {dof}"
+        );
         assert!((se - 2.1152).abs() < 1e-4, "se {se}");
         // t(0.975, 6.35) ≈ 2.41 (between 2.447 at 6 and 2.365 at 7).
         let (lo, hi) = d.ci95.unwrap();

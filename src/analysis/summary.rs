@@ -30,7 +30,9 @@ impl Observation {
         labels.insert("source".into(), stop.source.to_string());
         labels.insert("onset".into(), stop.onset.to_string());
         labels.insert("slip_wheel".into(), stop.slip_wheel.to_string());
-        let values = summary_figures().map(|f| (f.key, (f.value)(stop).filter(|v| v.is_finite()))).collect();
+        let values = summary_figures()
+            .map(|f| (f.key, (f.value)(stop).filter(|v| v.is_finite())))
+            .collect();
         Observation { labels, values }
     }
 }
@@ -62,12 +64,21 @@ impl Stats {
         let mean = values.iter().sum::<f64>() / n as f64;
         let min = values.iter().copied().fold(f64::INFINITY, f64::min);
         let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let sd = (n > 1).then(|| (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt());
+        let sd = (n > 1).then(|| {
+            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+        });
         let ci95 = sd.map(|sd| {
             let half = t_quantile_975(n - 1) * sd / (n as f64).sqrt();
             (mean - half, mean + half)
         });
-        Some(Stats { n, mean, sd, min, max, ci95 })
+        Some(Stats {
+            n,
+            mean,
+            sd,
+            min,
+            max,
+            ci95,
+        })
     }
 }
 
@@ -78,7 +89,9 @@ pub fn t_quantile_975(dof: usize) -> f64 {
 
 /// The `p` quantile of Student's t with `dof` (possibly fractional, as Welch's) degrees of freedom.
 pub fn t_quantile(p: f64, dof: f64) -> f64 {
-    StudentsT::new(0.0, 1.0, dof).map(|t| t.inverse_cdf(p)).unwrap_or(f64::NAN)
+    StudentsT::new(0.0, 1.0, dof)
+        .map(|t| t.inverse_cdf(p))
+        .unwrap_or(f64::NAN)
 }
 
 /// One group of stops and the statistics of each figure over it.
@@ -101,21 +114,43 @@ pub const NO_LABEL: &str = "(none)";
 /// A label no stop carries is an error naming the labels there are.
 pub fn summarise(observations: &[Observation], by: &[String]) -> Result<Vec<Group>> {
     if by.is_empty() {
-        return Err(Error::usage("summary", "--by names no label; give one, e.g. --by condition"));
+        return Err(Error::usage(
+            "summary",
+            "--by names no label; give one, e.g. --by condition",
+        ));
     }
     for label in by {
         if !observations.iter().any(|o| o.labels.contains_key(label)) {
-            let mut known: Vec<&str> = observations.iter().flat_map(|o| o.labels.keys().map(String::as_str)).collect();
+            let mut known: Vec<&str> = observations
+                .iter()
+                .flat_map(|o| o.labels.keys().map(String::as_str))
+                .collect();
             known.sort_unstable();
             known.dedup();
-            return Err(Error::usage("summary", format!("no stop has the label `{label}` to group by; the stops have {}", known.join(", "))));
+            return Err(Error::usage(
+                "summary",
+                format!(
+                    "no stop has the label `{label}` to group by; the stops have {}",
+                    known.join(", ")
+                ),
+            ));
         }
     }
     let mut order: Vec<Vec<(String, String)>> = Vec::new();
     let mut members: BTreeMap<Vec<(String, String)>, Vec<&Observation>> = BTreeMap::new();
     for o in observations {
-        let key: Vec<(String, String)> =
-            by.iter().map(|l| (l.clone(), o.labels.get(l).cloned().unwrap_or_else(|| NO_LABEL.to_string()))).collect();
+        let key: Vec<(String, String)> = by
+            .iter()
+            .map(|l| {
+                (
+                    l.clone(),
+                    o.labels
+                        .get(l)
+                        .cloned()
+                        .unwrap_or_else(|| NO_LABEL.to_string()),
+                )
+            })
+            .collect();
         if !members.contains_key(&key) {
             order.push(key.clone());
         }
@@ -158,7 +193,10 @@ mod tests {
         // t(0.975, 3) = 3.182446305284263
         let half = 3.182446305284263 * sd / 2.0;
         let (lo, hi) = s.ci95.unwrap();
-        assert!((lo - (2.5 - half)).abs() < 1e-9 && (hi - (2.5 + half)).abs() < 1e-9, "{lo} {hi}");
+        assert!(
+            (lo - (2.5 - half)).abs() < 1e-9 && (hi - (2.5 + half)).abs() < 1e-9,
+            "{lo} {hi}"
+        );
         let one = Stats::of(&[7.0]).unwrap();
         assert_eq!((one.sd, one.ci95), (None, None));
         assert!(Stats::of(&[]).is_none());
@@ -174,23 +212,46 @@ mod tests {
 
     fn obs(condition: &str, time: Option<f64>) -> Observation {
         Observation {
-            labels: [("condition".to_string(), condition.to_string())].into_iter().collect(),
+            labels: [("condition".to_string(), condition.to_string())]
+                .into_iter()
+                .collect(),
             values: [("braking_time_s", time)].into_iter().collect(),
         }
     }
 
     #[test]
     fn groups_in_the_order_met_with_notes() {
-        let observations = [obs("high", Some(2.0)), obs("low", Some(6.0)), obs("high", Some(2.2)), obs("high", None)];
+        let observations = [
+            obs("high", Some(2.0)),
+            obs("low", Some(6.0)),
+            obs("high", Some(2.2)),
+            obs("high", None),
+        ];
         let groups = summarise(&observations, &["condition".to_string()]).unwrap();
         assert_eq!(groups.len(), 2);
-        assert_eq!(groups[0].key, [("condition".to_string(), "high".to_string())]);
+        assert_eq!(
+            groups[0].key,
+            [("condition".to_string(), "high".to_string())]
+        );
         assert_eq!(groups[0].stops, 3);
-        let time = groups[0].figures.iter().find(|(f, _)| f.key == "braking_time_s").unwrap().1.unwrap();
+        let time = groups[0]
+            .figures
+            .iter()
+            .find(|(f, _)| f.key == "braking_time_s")
+            .unwrap()
+            .1
+            .unwrap();
         assert_eq!(time.n, 2);
         assert!((time.mean - 2.1).abs() < 1e-12);
-        assert!(groups[0].notes.iter().any(|n| n.contains("null on 1 of 3")), "{:?}", groups[0].notes);
+        assert!(
+            groups[0].notes.iter().any(|n| n.contains("null on 1 of 3")),
+            "{:?}",
+            groups[0].notes
+        );
         assert!(groups[1].notes.iter().any(|n| n.starts_with("one stop")));
-        assert!(summarise(&observations, &["driver".to_string()]).unwrap_err().to_string().contains("the stops have condition"));
+        assert!(summarise(&observations, &["driver".to_string()])
+            .unwrap_err()
+            .to_string()
+            .contains("the stops have condition"));
     }
 }

@@ -4,8 +4,8 @@
 
 use crate::config::MetricsConfig;
 use crate::error::Result;
-use crate::metrics::StopMetrics;
 use crate::metrics::adhesion::find_window;
+use crate::metrics::StopMetrics;
 use crate::run::{Run, Signal, Source, Wheel};
 use crate::stops::Reference;
 use crate::units::mps_to_kmh;
@@ -63,7 +63,10 @@ impl StopTrace {
 
     /// "bench high", with the log's file name when there is one: for titles.
     pub fn describe(&self) -> String {
-        let file = std::path::Path::new(&self.file).file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+        let file = std::path::Path::new(&self.file)
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default();
         if file.is_empty() {
             format!("{} {}", self.source.name(), self.condition)
         } else {
@@ -86,13 +89,18 @@ pub fn of_stop(run: &Run, stop: &StopMetrics, cfg: &MetricsConfig) -> Result<Sto
     let t0 = stop.t0_s;
     let end = stop.t_end_s.unwrap_or(time[time.len() - 1]);
     let lo = time.partition_point(|&t| t < t0 - 0.5);
-    let hi = time.partition_point(|&t| t <= end + 0.5).max(lo + 1).min(time.len());
+    let hi = time
+        .partition_point(|&t| t <= end + 0.5)
+        .max(lo + 1)
+        .min(time.len());
     let idx: Vec<usize> = thinned(lo, hi, MAX_POINTS).collect();
 
     let kmh = |v: &[f64]| idx.iter().map(|&i| mps_to_kmh(v[i])).collect::<Vec<_>>();
     let mut wheels = Vec::new();
     for wheel in Wheel::ALL {
-        let Some(speed) = run.get(Signal::WheelSpeed(wheel)) else { continue };
+        let Some(speed) = run.get(Signal::WheelSpeed(wheel)) else {
+            continue;
+        };
         let wheel_reference: &[f64] = match run.source() {
             Source::Bench => match run.get(Signal::DrumSpeed(wheel)) {
                 Some(d) => d,
@@ -104,21 +112,36 @@ pub fn of_stop(run: &Run, stop: &StopMetrics, cfg: &MetricsConfig) -> Result<Sto
             .iter()
             .map(|&i| {
                 let r = wheel_reference[i];
-                if mps_to_kmh(r) >= SLIP_MIN_REFERENCE_KMH { (r - speed[i]) / r * 100.0 } else { f64::NAN }
+                if mps_to_kmh(r) >= SLIP_MIN_REFERENCE_KMH {
+                    (r - speed[i]) / r * 100.0
+                } else {
+                    f64::NAN
+                }
             })
             .collect();
-        wheels.push(WheelTrace { wheel, wheel_speed_kmh: kmh(speed), reference_speed_kmh: kmh(wheel_reference), slip_pct });
+        wheels.push(WheelTrace {
+            wheel,
+            wheel_speed_kmh: kmh(speed),
+            reference_speed_kmh: kmh(wheel_reference),
+            slip_pct,
+        });
     }
 
     // The same window the slip and adhesion figures are taken over.
-    let window_40_20_s = find_window(time, &reference, t0, stop.v0_kmh.unwrap_or(0.0), cfg).ok().map(|w| (w.t40_s - t0, w.t20_s - t0));
+    let window_40_20_s = find_window(time, &reference, t0, stop.v0_kmh.unwrap_or(0.0), cfg)
+        .ok()
+        .map(|w| (w.t40_s - t0, w.t20_s - t0));
     Ok(StopTrace {
         file: run.label.clone(),
         condition: crate::metrics::condition_of(stop),
         source: run.source(),
         time_s: idx.iter().map(|&i| time[i] - t0).collect(),
         reference_speed_kmh: kmh(&reference.speed_mps),
-        reference_label: if reference.description.starts_with("mean of drum_speed") { "mean drum speed" } else { "vehicle speed" },
+        reference_label: if reference.description.starts_with("mean of drum_speed") {
+            "mean drum speed"
+        } else {
+            "vehicle speed"
+        },
         wheels,
         window_40_20_s,
     })
@@ -136,14 +159,23 @@ pub struct Series {
 }
 
 /// An extra channel of `run` between `from_s` and `to_s`, thinned.
-pub fn series_of(run: &Run, channel: &str, name: &str, (from_s, to_s): (f64, f64)) -> Option<Series> {
+pub fn series_of(
+    run: &Run,
+    channel: &str,
+    name: &str,
+    (from_s, to_s): (f64, f64),
+) -> Option<Series> {
     let values = run.extra.get(channel)?;
     let time = &run.time_s;
     let lo = time.partition_point(|&t| t < from_s);
     let hi = time.partition_point(|&t| t <= to_s);
     (hi > lo).then(|| {
         let idx: Vec<usize> = thinned(lo, hi, 4 * MAX_POINTS).collect();
-        Series { name: name.into(), time_s: idx.iter().map(|&i| time[i]).collect(), values: idx.iter().map(|&i| values[i]).collect() }
+        Series {
+            name: name.into(),
+            time_s: idx.iter().map(|&i| time[i]).collect(),
+            values: idx.iter().map(|&i| values[i]).collect(),
+        }
     })
 }
 
@@ -167,15 +199,28 @@ pub fn drums_of(run: &Run, label: &str) -> Option<DrumTrace> {
     let d = |w| run.get(Signal::DrumSpeed(w));
     let (fl, fr, rl, rr) = (d(Wheel::Fl)?, d(Wheel::Fr)?, d(Wheel::Rl)?, d(Wheel::Rr)?);
     let time = &run.time_s;
-    let t0 = run.trigger_events_s.first().copied().or(time.first().copied())?;
+    let t0 = run
+        .trigger_events_s
+        .first()
+        .copied()
+        .or(time.first().copied())?;
     if time.is_empty() || t0 > time[time.len() - 1] {
         return None;
     }
-    let front: Vec<f64> = (0..time.len()).map(|i| mps_to_kmh((fl[i] + fr[i]) / 2.0)).collect();
-    let rear: Vec<f64> = (0..time.len()).map(|i| mps_to_kmh((rl[i] + rr[i]) / 2.0)).collect();
+    let front: Vec<f64> = (0..time.len())
+        .map(|i| mps_to_kmh((fl[i] + fr[i]) / 2.0))
+        .collect();
+    let rear: Vec<f64> = (0..time.len())
+        .map(|i| mps_to_kmh((rl[i] + rr[i]) / 2.0))
+        .collect();
     let lo = time.partition_point(|&t| t < t0 - 0.5);
-    let standing = (lo..time.len()).find(|&i| time[i] > t0 && front[i].max(rear[i]) < 0.5).unwrap_or(time.len() - 1);
-    let hi = time.partition_point(|&t| t <= time[standing] + 0.5).max(lo + 1).min(time.len());
+    let standing = (lo..time.len())
+        .find(|&i| time[i] > t0 && front[i].max(rear[i]) < 0.5)
+        .unwrap_or(time.len() - 1);
+    let hi = time
+        .partition_point(|&t| t <= time[standing] + 0.5)
+        .max(lo + 1)
+        .min(time.len());
     let idx: Vec<usize> = thinned(lo, hi, MAX_POINTS).collect();
     Some(DrumTrace {
         label: label.into(),

@@ -11,11 +11,11 @@
 use std::path::{Path, PathBuf};
 
 use brakeval::analysis::calibrate::{self, targets, FitSpec};
-use brakeval::report::calibration;
 use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
 use brakeval::ingest::IngestOptions;
 use brakeval::output::stdout::print;
+use brakeval::report::calibration;
 use brakeval::write::atomic_write_text;
 
 const EXAMPLES: &str = "\

@@ -8,11 +8,11 @@
 
 use std::path::PathBuf;
 
-use brakeval::output::stdout::print;
 use brakeval::analysis::check::{self, Table, Tolerance, Tolerances};
 use brakeval::error::{Error, Result};
-use brakeval::names::first_repeat;
 use brakeval::export::{verdicts, Format};
+use brakeval::names::first_repeat;
+use brakeval::output::stdout::print;
 use brakeval::write::atomic_write_text;
 
 use super::options::{warn_unused, EvalArgs, Settings};
@@ -45,10 +45,20 @@ pub struct Args {
     #[arg(long, value_name = "FILE.toml")]
     pub tol: Option<PathBuf>,
     /// Default absolute tolerance (when no --tol file)
-    #[arg(long, value_name = "X", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "X",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub abs: f64,
     /// Default relative tolerance (when no --tol file)
-    #[arg(long, value_name = "Y", default_value_t = 1e-9, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "Y",
+        default_value_t = 1e-9,
+        allow_negative_numbers = true
+    )]
     pub rel: f64,
     /// Also write the verdicts as JUnit XML
     #[arg(long, value_name = "FILE.xml")]
@@ -68,12 +78,17 @@ fn actual_rows(paths: &[PathBuf], eval: &Settings) -> Result<(Table, bool)> {
             check::read_table(path)?
         } else {
             any_log = true;
-            let stops = brakeval::evaluate::evaluate_stops(path, eval)?.evaluation.stops;
+            let stops = brakeval::evaluate::evaluate_stops(path, eval)?
+                .evaluation
+                .stops;
             check::table_of(&stops, &path.display().to_string())?
         };
         rows.extend(table);
         if let Some((_, condition)) = first_repeat(&check::conditions(&rows)) {
-            return Err(Error::input(path.display().to_string(), format!("condition {condition} is given twice among the actual results")));
+            return Err(Error::input(
+                path.display().to_string(),
+                format!("condition {condition} is given twice among the actual results"),
+            ));
         }
     }
     Ok((rows, any_log))
@@ -85,9 +100,18 @@ pub fn run(args: Args) -> Result<i32> {
         Some(path) => Tolerances::load(path)?,
         None => {
             if !(args.abs >= 0.0 && args.rel >= 0.0) {
-                return Err(Error::usage("--abs/--rel", "tolerances must not be negative"));
+                return Err(Error::usage(
+                    "--abs/--rel",
+                    "tolerances must not be negative",
+                ));
             }
-            Tolerances { default: Tolerance { abs: args.abs, rel: args.rel }, ..Default::default() }
+            Tolerances {
+                default: Tolerance {
+                    abs: args.abs,
+                    rel: args.rel,
+                },
+                ..Default::default()
+            }
         }
     };
     let eval = args.eval.settings()?;
@@ -104,5 +128,9 @@ pub fn run(args: Args) -> Result<i32> {
         Format::Json | Format::Jsonl => print(&verdicts::json(&verdicts))?,
         _ => print(&verdicts::text(&verdicts))?,
     }
-    Ok(if verdicts.iter().all(|v| v.pass) { 0 } else { 1 })
+    Ok(if verdicts.iter().all(|v| v.pass) {
+        0
+    } else {
+        1
+    })
 }

@@ -17,17 +17,17 @@ use std::path::PathBuf;
 
 use rayon::prelude::*;
 
-use brakeval::output::stdout::print;
 use brakeval::analysis::compare::{self, LogInfo, Side};
 use brakeval::analysis::repeats;
+use brakeval::analysis::traces::StopTrace;
 use brakeval::error::{Error, Result};
-use brakeval::report::compare::{self as compare_report, CompareReport};
 use brakeval::export::differences::{render, repeats_csv, Comparison};
 use brakeval::export::Format;
-use brakeval::run::Source;
-use brakeval::analysis::traces::StopTrace;
-use brakeval::write::atomic_write_text;
+use brakeval::output::stdout::print;
+use brakeval::report::compare::{self as compare_report, CompareReport};
 use brakeval::report::files::write_report_dir;
+use brakeval::run::Source;
+use brakeval::write::atomic_write_text;
 
 use super::options::{check_mu, warn_unused, EvalArgs, Settings, HEADING};
 use super::values::FormatArg;
@@ -122,12 +122,20 @@ fn side(path: &std::path::Path, expected: Source, eval: &Settings, traced: bool)
 
 /// How one side's logs are read and measured: the shared options, with the side's own mapping
 /// file and k where given.
-fn side_settings(eval: &EvalArgs, map: Option<&std::path::Path>, mu: Option<f64>, mu_flag: &str) -> Result<Settings> {
+fn side_settings(
+    eval: &EvalArgs,
+    map: Option<&std::path::Path>,
+    mu: Option<f64>,
+    mu_flag: &str,
+) -> Result<Settings> {
     let mut metrics = eval.metrics_config()?;
     if let Some(k) = mu {
         metrics.mu = Some(check_mu(mu_flag, k)?);
     }
-    Ok(Settings { ingest: eval.ingest(map)?, metrics })
+    Ok(Settings {
+        ingest: eval.ingest(map)?,
+        metrics,
+    })
 }
 
 /// The files of a campaign: each with its side and, when named, its condition.
@@ -148,28 +156,59 @@ fn jobs(args: &Args) -> Result<Vec<Job>> {
         if bench_files.len() != road_files.len() {
             return Err(Error::usage(
                 "--bench/--road",
-                format!("{} bench and {} road files: with --conditions they pair up one to one", bench_files.len(), road_files.len()),
+                format!(
+                    "{} bench and {} road files: with --conditions they pair up one to one",
+                    bench_files.len(),
+                    road_files.len()
+                ),
             ));
         }
         if args.conditions.len() != bench_files.len() {
-            return Err(Error::usage("--conditions", format!("{} names for {} pairs", args.conditions.len(), bench_files.len())));
+            return Err(Error::usage(
+                "--conditions",
+                format!(
+                    "{} names for {} pairs",
+                    args.conditions.len(),
+                    bench_files.len()
+                ),
+            ));
         }
     }
     let side = |source: Source, files: &[PathBuf]| -> Vec<Job> {
-        files.iter().enumerate().map(|(i, p)| Job { source, path: p.clone(), condition: args.conditions.get(i).cloned() }).collect()
+        files
+            .iter()
+            .enumerate()
+            .map(|(i, p)| Job {
+                source,
+                path: p.clone(),
+                condition: args.conditions.get(i).cloned(),
+            })
+            .collect()
     };
-    Ok(side(Source::Bench, bench_files).into_iter().chain(side(Source::Road, road_files)).collect())
+    Ok(side(Source::Bench, bench_files)
+        .into_iter()
+        .chain(side(Source::Road, road_files))
+        .collect())
 }
 
 /// A manifest: CSV with the columns `side` (bench or road), `file` (relative to the manifest)
 /// and optionally `condition` (blank: the log's own).
 fn read_manifest(path: &std::path::Path) -> Result<Vec<Job>> {
     let label = path.display().to_string();
-    let mut reader = ::csv::Reader::from_path(path).map_err(|e| Error::usage(&label, format!("cannot read the manifest: {e}")))?;
-    let header: Vec<String> = reader.headers().map_err(|e| Error::usage(&label, format!("cannot read the manifest's header: {e}")))?.iter().map(|h| h.trim().to_string()).collect();
+    let mut reader = ::csv::Reader::from_path(path)
+        .map_err(|e| Error::usage(&label, format!("cannot read the manifest: {e}")))?;
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| Error::usage(&label, format!("cannot read the manifest's header: {e}")))?
+        .iter()
+        .map(|h| h.trim().to_string())
+        .collect();
     let column = |name: &str| header.iter().position(|h| h == name);
     let (Some(side_col), Some(file_col)) = (column("side"), column("file")) else {
-        return Err(Error::usage(&label, "a manifest needs the columns side and file (and may have condition)"));
+        return Err(Error::usage(
+            &label,
+            "a manifest needs the columns side and file (and may have condition)",
+        ));
     };
     let condition_col = column("condition");
     let base = path.parent().unwrap_or(std::path::Path::new(""));
@@ -179,14 +218,31 @@ fn read_manifest(path: &std::path::Path) -> Result<Vec<Job>> {
         let source = match record.get(side_col).map(str::trim) {
             Some("bench") => Source::Bench,
             Some("road") => Source::Road,
-            other => return Err(Error::usage(&label, format!("row {}: side `{}` is neither bench nor road", i + 2, other.unwrap_or("")))),
+            other => {
+                return Err(Error::usage(
+                    &label,
+                    format!(
+                        "row {}: side `{}` is neither bench nor road",
+                        i + 2,
+                        other.unwrap_or("")
+                    ),
+                ))
+            }
         };
         let file = record.get(file_col).map(str::trim).unwrap_or("");
         if file.is_empty() {
             return Err(Error::usage(&label, format!("row {}: no file", i + 2)));
         }
-        let condition = condition_col.and_then(|c| record.get(c)).map(str::trim).filter(|c| !c.is_empty()).map(String::from);
-        jobs.push(Job { source, path: base.join(file), condition });
+        let condition = condition_col
+            .and_then(|c| record.get(c))
+            .map(str::trim)
+            .filter(|c| !c.is_empty())
+            .map(String::from);
+        jobs.push(Job {
+            source,
+            path: base.join(file),
+            condition,
+        });
     }
     if jobs.is_empty() {
         return Err(Error::usage(&label, "the manifest names no files"));
@@ -198,11 +254,30 @@ fn read_manifest(path: &std::path::Path) -> Result<Vec<Job>> {
 /// condition included), read in parallel. A campaign file that cannot be read is returned as an
 /// error beside the others' figures, which are still compared.
 fn sides(args: &Args, traced: bool) -> Result<(Side, Side, Vec<Error>)> {
-    let bench_settings = side_settings(&args.eval, args.bench_map.as_deref(), args.bench_mu, "--bench-mu")?;
-    let road_settings = side_settings(&args.eval, args.road_map.as_deref(), args.road_mu, "--road-mu")?;
-    let settings = |source: Source| if source == Source::Bench { &bench_settings } else { &road_settings };
+    let bench_settings = side_settings(
+        &args.eval,
+        args.bench_map.as_deref(),
+        args.bench_mu,
+        "--bench-mu",
+    )?;
+    let road_settings = side_settings(
+        &args.eval,
+        args.road_map.as_deref(),
+        args.road_mu,
+        "--road-mu",
+    )?;
+    let settings = |source: Source| {
+        if source == Source::Bench {
+            &bench_settings
+        } else {
+            &road_settings
+        }
+    };
     if let (Some(b), Some(r)) = (&args.bench, &args.road) {
-        let (bs, rs) = rayon::join(|| side(b, Source::Bench, &bench_settings, traced), || side(r, Source::Road, &road_settings, traced));
+        let (bs, rs) = rayon::join(
+            || side(b, Source::Bench, &bench_settings, traced),
+            || side(r, Source::Road, &road_settings, traced),
+        );
         return Ok((bs?, rs?, Vec::new()));
     }
     let jobs = jobs(args)?;
@@ -228,13 +303,22 @@ fn sides(args: &Args, traced: bool) -> Result<(Side, Side, Vec<Error>)> {
         };
         if let Some(name) = &job.condition {
             if s.figures.len() != 1 {
-                return Err(Error::usage("--conditions", "names conditions of logs (one stop each), not of tables"));
+                return Err(Error::usage(
+                    "--conditions",
+                    "names conditions of logs (one stop each), not of tables",
+                ));
             }
             s.figures[0].condition = name.clone();
             s.traces.iter_mut().for_each(|t| t.condition = name.clone());
-            s.logs.iter_mut().for_each(|l| l.conditions = vec![name.clone()]);
+            s.logs
+                .iter_mut()
+                .for_each(|l| l.conditions = vec![name.clone()]);
         }
-        if job.source == Source::Bench { bench.extend(s) } else { road.extend(s) }
+        if job.source == Source::Bench {
+            bench.extend(s)
+        } else {
+            road.extend(s)
+        }
     }
     Ok((bench, road, errors))
 }
@@ -261,7 +345,10 @@ fn unused_flags(args: &Args, bench_has_logs: bool, road_has_logs: bool) -> Vec<&
 pub fn run(args: Args) -> Result<i32> {
     let report_dir = args.output.as_deref().filter(|p| !is_output_file(p));
     if args.format == FormatArg::Parquet && (args.output.is_none() || report_dir.is_some()) {
-        return Err(Error::usage("--format parquet", "the difference table as Parquet is written to a file: give -o FILE.parquet"));
+        return Err(Error::usage(
+            "--format parquet",
+            "the difference table as Parquet is written to a file: give -o FILE.parquet",
+        ));
     }
     let (bench_side, road_side, failed) = sides(&args, report_dir.is_some())?;
     for e in &failed {
@@ -280,14 +367,23 @@ pub fn run(args: Args) -> Result<i32> {
         .then(|| repeats::differences(&bench_side.figures, &road_side.figures));
     let (bench_means, road_means);
     let (bench, road) = if over_repeats.is_some() {
-        (bench_means, road_means) = (repeats::means(&bench_side.figures), repeats::means(&road_side.figures));
+        (bench_means, road_means) = (
+            repeats::means(&bench_side.figures),
+            repeats::means(&road_side.figures),
+        );
         (&bench_means, &road_means)
     } else {
         (&bench_side.figures, &road_side.figures)
     };
     let differences = compare::differences(bench, road)?;
-    let printed = args.printed.as_deref().map(compare::read_table).transpose()?;
-    let audit = printed.as_ref().map(|p| compare::audit(&differences, p, 0.01));
+    let printed = args
+        .printed
+        .as_deref()
+        .map(compare::read_table)
+        .transpose()?;
+    let audit = printed
+        .as_ref()
+        .map(|p| compare::audit(&differences, p, 0.01));
     let comparison = Comparison {
         differences: &differences,
         audit: audit.as_ref().map(|(n, cells)| (*n, cells.as_slice())),
@@ -303,11 +399,32 @@ pub fn run(args: Args) -> Result<i32> {
             let traces: Vec<(StopTrace, StopTrace)> = bench_side
                 .traces
                 .iter()
-                .filter_map(|b| road_side.traces.iter().find(|r| r.condition == b.condition).map(|r| (b.clone(), r.clone())))
+                .filter_map(|b| {
+                    road_side
+                        .traces
+                        .iter()
+                        .find(|r| r.condition == b.condition)
+                        .map(|r| (b.clone(), r.clone()))
+                })
                 .collect();
-            let logs: Vec<LogInfo> = bench_side.logs.iter().chain(&road_side.logs).cloned().collect();
-            let tables: Vec<String> = bench_side.tables.iter().chain(&road_side.tables).cloned().collect();
-            let warnings: Vec<String> = bench_side.warnings.iter().chain(&road_side.warnings).cloned().collect();
+            let logs: Vec<LogInfo> = bench_side
+                .logs
+                .iter()
+                .chain(&road_side.logs)
+                .cloned()
+                .collect();
+            let tables: Vec<String> = bench_side
+                .tables
+                .iter()
+                .chain(&road_side.tables)
+                .cloned()
+                .collect();
+            let warnings: Vec<String> = bench_side
+                .warnings
+                .iter()
+                .chain(&road_side.warnings)
+                .cloned()
+                .collect();
             let content = CompareReport {
                 bench,
                 road,
@@ -317,18 +434,33 @@ pub fn run(args: Args) -> Result<i32> {
                 tables: &tables,
                 traces: &traces,
                 warnings: &warnings,
-                repeats: over_repeats.as_deref().map(|r| (r, bench_side.figures.as_slice(), road_side.figures.as_slice())),
+                repeats: over_repeats.as_deref().map(|r| {
+                    (
+                        r,
+                        bench_side.figures.as_slice(),
+                        road_side.figures.as_slice(),
+                    )
+                }),
             };
-            let mut csv = vec![("differences.csv".to_string(), render(Format::Csv, &comparison))];
+            let mut csv = vec![(
+                "differences.csv".to_string(),
+                render(Format::Csv, &comparison),
+            )];
             if let Some(r) = &over_repeats {
                 csv.push(("repeats.csv".to_string(), repeats_csv(r)));
             }
             write_report_dir(dir, &compare_report::report(&content), &csv)?;
             print(&text)?;
-            note!("brakeval: wrote the report to {} (report.md, index.html, plots/)", dir.display());
+            note!(
+                "brakeval: wrote the report to {} (report.md, index.html, plots/)",
+                dir.display()
+            );
         }
         (None, Some(path)) if args.format == FormatArg::Parquet => {
-            brakeval::export::parquet::write_file(brakeval::export::parquet::differences_frame(&differences), path)?
+            brakeval::export::parquet::write_file(
+                brakeval::export::parquet::differences_frame(&differences),
+                path,
+            )?
         }
         (None, Some(path)) => atomic_write_text(path, &text)?,
         (None, None) => print(&text)?,

@@ -14,8 +14,8 @@ use brakeval::error::{Error, Result};
 use brakeval::export::differences::{render, Comparison};
 use brakeval::export::Format;
 use brakeval::report::demo as out;
-use brakeval::sim::cycle;
 use brakeval::report::files::write_report_dir;
+use brakeval::sim::cycle;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -52,23 +52,47 @@ pub fn run(args: Args) -> Result<i32> {
             "the light truck of the paper's Table 1 calibrated to its road figures (Table 3): src/sim/paper_truck.toml".to_string(),
         ),
     };
-    let udds_path = args.udds.clone().or_else(|| std::env::var_os("BRAKEVAL_UDDS").map(PathBuf::from));
+    let udds_path = args
+        .udds
+        .clone()
+        .or_else(|| std::env::var_os("BRAKEVAL_UDDS").map(PathBuf::from));
     let udds = match &udds_path {
         Some(path) => {
             let label = path.display().to_string();
-            let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read the UDDS schedule: {e}")).caused_by(e))?;
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                Error::input(&label, format!("cannot read the UDDS schedule: {e}")).caused_by(e)
+            })?;
             Some(cycle::parse(&text, &label).map_err(|m| Error::input(&label, m))?)
         }
         None => Some(cycle::udds()),
     };
     let dir = &args.output;
     // Fail before the simulations, not after, when the directory cannot be made.
-    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")).caused_by(e))?;
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Error::output(
+            dir.display().to_string(),
+            format!("cannot create the directory: {e}"),
+        )
+        .caused_by(e)
+    })?;
     let demo = brakeval::analysis::demo::run(&params, &parameters, udds.as_ref())?;
     let mut tables = vec![
         ("table3_road.csv".to_string(), out::figures_csv(&demo.road)),
-        ("table2_bench.csv".to_string(), out::figures_csv(&demo.bench)),
-        ("table4_difference_pct.csv".to_string(), render(Format::Csv, &Comparison { differences: &demo.differences, audit: None, repeats: None })),
+        (
+            "table2_bench.csv".to_string(),
+            out::figures_csv(&demo.bench),
+        ),
+        (
+            "table4_difference_pct.csv".to_string(),
+            render(
+                Format::Csv,
+                &Comparison {
+                    differences: &demo.differences,
+                    audit: None,
+                    repeats: None,
+                },
+            ),
+        ),
         ("inertia_modes.csv".to_string(), out::modes_csv(&demo)),
     ];
     // Without the schedule, an earlier run's FTP-75 table and plot are kept, and the report shows
@@ -80,11 +104,19 @@ pub fn run(args: Args) -> Result<i32> {
         None => {
             note!("brakeval: note: no UDDS schedule: the FTP-75 comparison is not rerun (give --udds FILE)");
             let text = std::fs::read_to_string(dir.join("ftp75_torque.csv")).ok();
-            let plot_kept = dir.join("plots/ftp75_torque.svg").exists() && dir.join("plots/ftp75_torque.png").exists();
+            let plot_kept = dir.join("plots/ftp75_torque.svg").exists()
+                && dir.join("plots/ftp75_torque.png").exists();
             earlier = text.map(|csv| out::EarlierCycle { csv, plot_kept });
         }
     }
-    write_report_dir(dir, &out::report(&demo, UDDS_HINT, earlier.as_ref()), &tables)?;
-    note!("brakeval: wrote the demo report to {} (report.md, index.html, plots/)", dir.display());
+    write_report_dir(
+        dir,
+        &out::report(&demo, UDDS_HINT, earlier.as_ref()),
+        &tables,
+    )?;
+    note!(
+        "brakeval: wrote the demo report to {} (report.md, index.html, plots/)",
+        dir.display()
+    );
     Ok(0)
 }

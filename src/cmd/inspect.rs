@@ -11,9 +11,9 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use brakeval::output::stdout::print;
 use brakeval::error::Result;
 use brakeval::export::inspect as render;
+use brakeval::output::stdout::print;
 use brakeval::write::atomic_write_text;
 
 const EXAMPLES: &str = "\
@@ -57,7 +57,10 @@ pub fn run(args: Args) -> Result<i32> {
         InspectFormat::Json => print(&render::json(&inspection))?,
     }
     if let Some(path) = &args.emit_map {
-        note!("brakeval: wrote the suggested mapping to {}", path.display());
+        note!(
+            "brakeval: wrote the suggested mapping to {}",
+            path.display()
+        );
     }
     Ok(0)
 }

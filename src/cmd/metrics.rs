@@ -95,13 +95,18 @@ fn evaluate_in_chunks(
             .map(|path| {
                 // Once the reader of streamed lines has gone, the logs left are not worth reading.
                 if brakeval::output::stdout::is_closed() {
-                    return Ok(Measured { evaluation: Evaluation::default(), label: String::new(), tags: BTreeMap::new() });
+                    return Ok(Measured {
+                        evaluation: Evaluation::default(),
+                        label: String::new(),
+                        tags: BTreeMap::new(),
+                    });
                 }
-                let mut result = brakeval::evaluate::evaluate(path, settings).map(|evaluated| Measured {
-                    label: evaluated.run.label.clone(),
-                    tags: evaluated.run.meta.tags.clone(),
-                    evaluation: evaluated.evaluation,
-                });
+                let mut result =
+                    brakeval::evaluate::evaluate(path, settings).map(|evaluated| Measured {
+                        label: evaluated.run.label.clone(),
+                        tags: evaluated.run.meta.tags.clone(),
+                        evaluation: evaluated.evaluation,
+                    });
                 if let Ok(measured) = &result {
                     if let Err(e) = done(measured) {
                         result = Err(e);
@@ -133,15 +138,22 @@ struct Tally {
 
 impl Tally {
     /// Count one chunk's results, hand each log's to `out`, and keep what is asked for.
-    fn add(&mut self, results: Vec<Result<Measured>>, keep_stops: bool, out: &mut dyn FnMut(&Measured) -> std::io::Result<()>) -> std::io::Result<()> {
+    fn add(
+        &mut self,
+        results: Vec<Result<Measured>>,
+        keep_stops: bool,
+        out: &mut dyn FnMut(&Measured) -> std::io::Result<()>,
+    ) -> std::io::Result<()> {
         for result in results {
             match result {
                 Ok(measured) => {
                     self.stops += measured.evaluation.stops.len();
-                    self.without_braking.extend(measured.evaluation.without_braking.iter().cloned());
+                    self.without_braking
+                        .extend(measured.evaluation.without_braking.iter().cloned());
                     out(&measured)?;
                     if self.keep_events {
-                        self.events.extend(measured.evaluation.events.iter().cloned());
+                        self.events
+                            .extend(measured.evaluation.events.iter().cloned());
                     }
                     if keep_stops {
                         self.kept.extend(measured.evaluation);
@@ -164,7 +176,10 @@ pub fn run(args: Args) -> Result<i32> {
         files.extend(named);
         failed.extend(missing);
     }
-    let mut tally = Tally { keep_events: args.events_csv.is_some() || args.events_parquet.is_some(), ..Tally::default() };
+    let mut tally = Tally {
+        keep_events: args.events_csv.is_some() || args.events_parquet.is_some(),
+        ..Tally::default()
+    };
     let no_stream = |_: &Measured| Ok(());
     let written = match (args.format.text(), &args.output) {
         // Parquet: a row group per chunk of logs, written as it is made.
@@ -191,15 +206,26 @@ pub fn run(args: Args) -> Result<i32> {
                 writer.write(&pending, &tags)?;
                 // A table of no stops is written when the logs had no braking: that is their result.
                 let quiet = !tally.without_braking.is_empty();
-                if writer.finish()? == 0 && !quiet { Err(std::io::Error::other(NOTHING)) } else { Ok(()) }
+                if writer.finish()? == 0 && !quiet {
+                    Err(std::io::Error::other(NOTHING))
+                } else {
+                    Ok(())
+                }
             })
         }
         // JSON lines to a file: each chunk's lines as they come.
         (Some(Format::Jsonl), Some(path)) => atomic_write(path, |w| {
             evaluate_in_chunks(&files, &settings, &no_stream, &mut |results| {
-                tally.add(results, false, &mut |m| w.write_all(exporter(Format::Jsonl).render_evaluation(&m.evaluation).as_bytes()))
+                tally.add(results, false, &mut |m| {
+                    w.write_all(
+                        exporter(Format::Jsonl)
+                            .render_evaluation(&m.evaluation)
+                            .as_bytes(),
+                    )
+                })
             })?;
-            if tally.stops == 0 && tally.kept.events.is_empty() && tally.without_braking.is_empty() {
+            if tally.stops == 0 && tally.kept.events.is_empty() && tally.without_braking.is_empty()
+            {
                 Err(std::io::Error::other(NOTHING))
             } else {
                 Ok(())
@@ -207,14 +233,19 @@ pub fn run(args: Args) -> Result<i32> {
         }),
         // JSON lines to stdout: each log's as soon as it is done.
         (Some(Format::Jsonl), None) => {
-            let print_log = |m: &Measured| print(&exporter(Format::Jsonl).render_evaluation(&m.evaluation));
-            evaluate_in_chunks(&files, &settings, &print_log, &mut |results| tally.add(results, false, &mut |_| Ok(())))
-                .map_err(|e| Error::output("stdout", e.to_string()))
+            let print_log =
+                |m: &Measured| print(&exporter(Format::Jsonl).render_evaluation(&m.evaluation));
+            evaluate_in_chunks(&files, &settings, &print_log, &mut |results| {
+                tally.add(results, false, &mut |_| Ok(()))
+            })
+            .map_err(|e| Error::output("stdout", e.to_string()))
         }
         // One document: every log's figures, in the command line's order.
         (Some(format), output) => {
-            evaluate_in_chunks(&files, &settings, &no_stream, &mut |results| tally.add(results, true, &mut |_| Ok(())))
-                .map_err(|e| Error::output("stdout", e.to_string()))?;
+            evaluate_in_chunks(&files, &settings, &no_stream, &mut |results| {
+                tally.add(results, true, &mut |_| Ok(()))
+            })
+            .map_err(|e| Error::output("stdout", e.to_string()))?;
             if tally.kept.is_empty() {
                 Ok(()) // with nothing to report, an earlier output file is left as it was
             } else {

@@ -109,8 +109,13 @@ pub type Settings = brakeval::evaluate::Options;
 
 fn parse_fractions(text: &str) -> std::result::Result<(f64, f64), String> {
     let parts: Vec<&str> = text.split(',').collect();
-    let [a, b] = parts.as_slice() else { return Err("expected two fractions, e.g. 0.8,0.1".into()) };
-    let (a, b) = (a.trim().parse::<f64>().map_err(|e| e.to_string())?, b.trim().parse::<f64>().map_err(|e| e.to_string())?);
+    let [a, b] = parts.as_slice() else {
+        return Err("expected two fractions, e.g. 0.8,0.1".into());
+    };
+    let (a, b) = (
+        a.trim().parse::<f64>().map_err(|e| e.to_string())?,
+        b.trim().parse::<f64>().map_err(|e| e.to_string())?,
+    );
     if !(0.0 < b && b < a && a <= 1.0) {
         return Err(format!("need 0 < TO < FROM <= 1, got {a},{b}"));
     }
@@ -122,7 +127,10 @@ pub fn check_mu(flag: &str, k: f64) -> Result<f64> {
     if is_friction_coefficient(k) {
         Ok(k)
     } else {
-        Err(Error::usage(flag, format!("k = {k} is not a friction coefficient in (0, {MAX_FRICTION}]")))
+        Err(Error::usage(
+            flag,
+            format!("k = {k} is not a friction coefficient in (0, {MAX_FRICTION}]"),
+        ))
     }
 }
 
@@ -130,7 +138,10 @@ fn positive(flag: &str, v: f64) -> Result<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(Error::usage(flag, format!("must be a positive number, got {v}")))
+        Err(Error::usage(
+            flag,
+            format!("must be a positive number, got {v}"),
+        ))
     }
 }
 
@@ -138,7 +149,10 @@ fn non_negative(flag: &str, v: f64) -> Result<f64> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
-        Err(Error::usage(flag, format!("must be a number of at least 0, got {v}")))
+        Err(Error::usage(
+            flag,
+            format!("must be a number of at least 0, got {v}"),
+        ))
     }
 }
 
@@ -147,7 +161,10 @@ impl EvalArgs {
     pub fn metrics_config(&self) -> Result<MetricsConfig> {
         Ok(MetricsConfig {
             stop_speed_kmh: positive("--stop-speed", self.stop_speed)?,
-            start_speed_kmh: self.start_speed.map(|v| positive("--start-speed", v)).transpose()?,
+            start_speed_kmh: self
+                .start_speed
+                .map(|v| positive("--start-speed", v))
+                .transpose()?,
             pedal_threshold_n: positive("--pedal-threshold", self.pedal_threshold)?,
             pressure_threshold_pa: positive("--pressure-threshold", self.pressure_threshold)? * 1e5,
             mfdd_from: self.mfdd_window.0,
@@ -155,7 +172,10 @@ impl EvalArgs {
             v_nom_kmh: self.v_nom.map(|v| positive("--v-nom", v)).transpose()?,
             mu: self.mu.map(|k| check_mu("--mu", k)).transpose()?,
             wheel: self.wheel.choice(),
-            decel_window_s: self.decel_window.map(|w| positive("--decel-window", w)).transpose()?,
+            decel_window_s: self
+                .decel_window
+                .map(|w| positive("--decel-window", w))
+                .transpose()?,
             decel_source: match self.decel_source {
                 DecelSourceArg::Speed => DecelSource::Speed,
                 DecelSourceArg::Accel => DecelSource::Accel,
@@ -163,7 +183,10 @@ impl EvalArgs {
             max_gap_s: positive("--max-gap", self.max_gap)?,
             max_gap_error_pct: non_negative("--max-gap-error", self.max_gap_error)?,
             release_speed_kmh: positive("--release-speed", self.release_speed)?,
-            decel_events_mps2: self.decel_events.map(|a| positive("--decel-events", a)).transpose()?,
+            decel_events_mps2: self
+                .decel_events
+                .map(|a| positive("--decel-events", a))
+                .transpose()?,
             ..MetricsConfig::default()
         })
     }
@@ -172,12 +195,19 @@ impl EvalArgs {
     pub fn ingest(&self, map: Option<&std::path::Path>) -> Result<IngestOptions> {
         let mapping = map.or(self.map.as_deref()).map(Mapping::load).transpose()?;
         let max_sample_bytes = self.memory_limit.map(|mib| mib.saturating_mul(1 << 20));
-        Ok(IngestOptions { mapping, repair_time: self.repair_time, max_sample_bytes })
+        Ok(IngestOptions {
+            mapping,
+            repair_time: self.repair_time,
+            max_sample_bytes,
+        })
     }
 
     /// Ingest and metrics options together, with `--map`.
     pub fn settings(&self) -> Result<Settings> {
-        Ok(Settings { metrics: self.metrics_config()?, ingest: self.ingest(None)? })
+        Ok(Settings {
+            metrics: self.metrics_config()?,
+            ingest: self.ingest(None)?,
+        })
     }
 
     /// The flags given that change how a log is evaluated (a value other than the default), for
@@ -199,8 +229,14 @@ impl EvalArgs {
         note(self.v_nom.is_some(), "--v-nom");
         note(self.start_speed.is_some(), "--start-speed");
         note(self.mfdd_window != d.mfdd_window, "--mfdd-window");
-        note(self.pedal_threshold != d.pedal_threshold, "--pedal-threshold");
-        note(self.pressure_threshold != d.pressure_threshold, "--pressure-threshold");
+        note(
+            self.pedal_threshold != d.pedal_threshold,
+            "--pedal-threshold",
+        );
+        note(
+            self.pressure_threshold != d.pressure_threshold,
+            "--pressure-threshold",
+        );
         note(self.decel_window.is_some(), "--decel-window");
         note(self.decel_source != d.decel_source, "--decel-source");
         note(self.max_gap != d.max_gap, "--max-gap");
@@ -244,7 +280,9 @@ mod tests {
     }
 
     fn parse(argv: &[&str]) -> EvalArgs {
-        Cmd::try_parse_from(std::iter::once("brakeval").chain(argv.iter().copied())).unwrap().args
+        Cmd::try_parse_from(std::iter::once("brakeval").chain(argv.iter().copied()))
+            .unwrap()
+            .args
     }
 
     #[test]
@@ -257,7 +295,19 @@ mod tests {
 
     #[test]
     fn flags_reach_the_config_and_are_named_when_changed() {
-        let args = parse(&["--stop-speed", "1", "--mu", "0.4", "--wheel", "rl", "--pressure-threshold", "2", "--mfdd-window", "0.9,0.2", "--repair-time"]);
+        let args = parse(&[
+            "--stop-speed",
+            "1",
+            "--mu",
+            "0.4",
+            "--wheel",
+            "rl",
+            "--pressure-threshold",
+            "2",
+            "--mfdd-window",
+            "0.9,0.2",
+            "--repair-time",
+        ]);
         let cfg = args.metrics_config().unwrap();
         assert_eq!(cfg.stop_speed_kmh, 1.0);
         assert_eq!(cfg.mu, Some(0.4));
@@ -265,7 +315,17 @@ mod tests {
         assert_eq!(cfg.pressure_threshold_pa, 2e5);
         assert_eq!((cfg.mfdd_from, cfg.mfdd_to), (0.9, 0.2));
         assert!(args.ingest(None).unwrap().repair_time);
-        assert_eq!(args.changed_flags(), ["--mu", "--wheel", "--stop-speed", "--mfdd-window", "--pressure-threshold", "--repair-time"]);
+        assert_eq!(
+            args.changed_flags(),
+            [
+                "--mu",
+                "--wheel",
+                "--stop-speed",
+                "--mfdd-window",
+                "--pressure-threshold",
+                "--repair-time"
+            ]
+        );
         // The default given explicitly changes nothing.
         assert!(parse(&["--stop-speed", "0.5"]).changed_flags().is_empty());
     }

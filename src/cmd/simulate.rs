@@ -14,9 +14,9 @@ use brakeval::error::{Error, Result};
 use brakeval::run::{is_friction_coefficient, MAX_FRICTION};
 use brakeval::sim::{self, Rig, Scenario, SimParams};
 use brakeval::write::csv::CsvSink;
-use brakeval::write::sink::with_writer_thread;
 use brakeval::write::mcap::{McapOptions, McapSink, MessageEncoding};
 use brakeval::write::mdf4::Mdf4Sink;
+use brakeval::write::sink::with_writer_thread;
 
 use super::values::{CompressionArg, EncodingArg, InertiaArg, SurfaceArg};
 
@@ -69,13 +69,23 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "high")]
     pub surface: SurfaceArg,
     /// Initial speed, km/h
-    #[arg(long, value_name = "KMH", default_value_t = 50.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "KMH",
+        default_value_t = 50.0,
+        allow_negative_numbers = true
+    )]
     pub v0: f64,
     /// Deceleration the bench's placement angles are set for, g (default: the paper's for the surface)
     #[arg(long, value_name = "G", allow_negative_numbers = true)]
     pub set_decel: Option<f64>,
     /// Equivalent peak adhesion μ' of the single-wheel test (--rig quarter)
-    #[arg(long, value_name = "MU", default_value_t = 0.5, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "MU",
+        default_value_t = 0.5,
+        allow_negative_numbers = true
+    )]
     pub equivalent_mu: f64,
     /// Follow a drive cycle instead of one stop: ftp75, built from the UDDS schedule brakeval
     /// carries, or from the one given by --cycle-file
@@ -89,7 +99,12 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Output rate of the log, Hz
-    #[arg(long, value_name = "HZ", default_value_t = 1000.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 1000.0,
+        allow_negative_numbers = true
+    )]
     pub rate: f64,
     /// Parameter overrides (TOML)
     #[arg(long, value_name = "FILE.toml")]
@@ -109,49 +124,86 @@ pub struct Args {
 }
 
 pub fn load_params(path: Option<&std::path::Path>) -> Result<SimParams> {
-    let Some(path) = path else { return Ok(SimParams::default()) };
+    let Some(path) = path else {
+        return Ok(SimParams::default());
+    };
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::usage(&label, format!("cannot read the parameter file: {e}")).caused_by(e))?;
-    let params: SimParams = toml::from_str(&text).map_err(|e| Error::usage(&label, format!("not a valid parameter file: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Error::usage(&label, format!("cannot read the parameter file: {e}")).caused_by(e)
+    })?;
+    let params: SimParams = toml::from_str(&text)
+        .map_err(|e| Error::usage(&label, format!("not a valid parameter file: {e}")))?;
     // One problem per line, each prefixed with the file as the first one is.
-    params.validate().map_err(|m| Error::usage(&label, m.replace('\n', &format!("\n{label}: "))))?;
+    params
+        .validate()
+        .map_err(|m| Error::usage(&label, m.replace('\n', &format!("\n{label}: "))))?;
     Ok(params)
 }
 
 /// The schedule to follow, if any.
-pub fn load_cycle(cycle: Option<CycleArg>, file: Option<&std::path::Path>) -> Result<Option<sim::cycle::Schedule>> {
+pub fn load_cycle(
+    cycle: Option<CycleArg>,
+    file: Option<&std::path::Path>,
+) -> Result<Option<sim::cycle::Schedule>> {
     let Some(path) = file else {
         return match cycle {
             // The UDDS brakeval carries (src/sim/udds.tsv).
-            Some(CycleArg::Ftp75) => Ok(Some(sim::cycle::ftp75(&sim::cycle::udds()).map_err(|m| Error::input("src/sim/udds.tsv", m))?)),
+            Some(CycleArg::Ftp75) => Ok(Some(
+                sim::cycle::ftp75(&sim::cycle::udds())
+                    .map_err(|m| Error::input("src/sim/udds.tsv", m))?,
+            )),
             None => Ok(None),
         };
     };
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&label, format!("cannot read the schedule: {e}")).caused_by(e))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::input(&label, format!("cannot read the schedule: {e}")).caused_by(e))?;
     let schedule = sim::cycle::parse(&text, &label).map_err(|m| Error::input(&label, m))?;
     match cycle {
-        Some(CycleArg::Ftp75) => Ok(Some(sim::cycle::ftp75(&schedule).map_err(|m| Error::input(&label, m))?)),
+        Some(CycleArg::Ftp75) => Ok(Some(
+            sim::cycle::ftp75(&schedule).map_err(|m| Error::input(&label, m))?,
+        )),
         None => Ok(Some(schedule)),
     }
 }
 
 pub fn run(args: Args) -> Result<i32> {
-    let format = match args.output.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+    let format = match args
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
         Some("mcap") => "mcap",
         Some("csv") => "csv",
         Some("mf4") => "mf4",
-        _ => return Err(Error::usage(args.output.display().to_string(), "the output must end in .mcap, .csv or .mf4")),
+        _ => {
+            return Err(Error::usage(
+                args.output.display().to_string(),
+                "the output must end in .mcap, .csv or .mf4",
+            ))
+        }
     };
     if format != "mcap" && args.encoding.is_some_and(|e| e != EncodingArg::Json) {
-        let name = if format == "csv" { "a CSV" } else { "an MDF4 log" };
-        return Err(Error::usage("--encoding", format!("a message encoding is for an MCAP output (.mcap); {name} has none")));
+        let name = if format == "csv" {
+            "a CSV"
+        } else {
+            "an MDF4 log"
+        };
+        return Err(Error::usage(
+            "--encoding",
+            format!("a message encoding is for an MCAP output (.mcap); {name} has none"),
+        ));
     }
     let params = load_params(args.params.as_deref())?;
     if let Some(g) = args.set_decel {
         // A deceleration in g is bounded by the friction that can give it.
         if !is_friction_coefficient(g) {
-            return Err(Error::usage("--set-decel", format!("{g} g must be in (0, {MAX_FRICTION}]")));
+            return Err(Error::usage(
+                "--set-decel",
+                format!("{g} g must be in (0, {MAX_FRICTION}]"),
+            ));
         }
     }
     let scenario = Scenario {
@@ -160,9 +212,17 @@ pub fn run(args: Args) -> Result<i32> {
             RigArg::Bench => Rig::Bench(args.inertia.into()),
             RigArg::Quarter => {
                 if !is_friction_coefficient(args.equivalent_mu) {
-                    return Err(Error::usage("--equivalent-mu", format!("{} is not a friction coefficient in (0, {MAX_FRICTION}]", args.equivalent_mu)));
+                    return Err(Error::usage(
+                        "--equivalent-mu",
+                        format!(
+                            "{} is not a friction coefficient in (0, {MAX_FRICTION}]",
+                            args.equivalent_mu
+                        ),
+                    ));
                 }
-                Rig::Quarter { equivalent_mu: args.equivalent_mu }
+                Rig::Quarter {
+                    equivalent_mu: args.equivalent_mu,
+                }
             }
         },
         surface: args.surface.into(),
@@ -172,7 +232,10 @@ pub fn run(args: Args) -> Result<i32> {
         seed: args.seed,
         ..Scenario::default()
     };
-    let scenario = Scenario { cycle: load_cycle(args.cycle, args.cycle_file.as_deref())?, ..scenario };
+    let scenario = Scenario {
+        cycle: load_cycle(args.cycle, args.cycle_file.as_deref())?,
+        ..scenario
+    };
     // Every error of the scenario is found here, before the output is created.
     let prepared = sim::prepare(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
     let scenario_is_cycle = scenario.cycle.is_some();
@@ -184,8 +247,18 @@ pub fn run(args: Args) -> Result<i32> {
         "mcap" => {
             // A drive cycle's log is long: written as JSON it costs several times the simulation
             // (formatting and compressing the text), as CDR less than the simulation itself.
-            let default_encoding = if scenario_is_cycle { MessageEncoding::Cdr } else { MessageEncoding::Json };
-            let options = McapOptions { compression: args.compression.into(), encoding: args.encoding.map_or(default_encoding, MessageEncoding::from), ..Default::default() };
+            let default_encoding = if scenario_is_cycle {
+                MessageEncoding::Cdr
+            } else {
+                MessageEncoding::Json
+            };
+            let options = McapOptions {
+                compression: args.compression.into(),
+                encoding: args
+                    .encoding
+                    .map_or(default_encoding, MessageEncoding::from),
+                ..Default::default()
+            };
             brakeval::write::atomic_write_streamed(&args.output, |w| {
                 let mut sink = McapSink::new(w, options);
                 finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);

@@ -38,7 +38,12 @@ pub struct Args {
     #[arg(required = true, value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
     /// The labels to group the stops by, comma-separated, in order
-    #[arg(long, value_name = "LABEL,...", value_delimiter = ',', default_value = "condition")]
+    #[arg(
+        long,
+        value_name = "LABEL,...",
+        value_delimiter = ',',
+        default_value = "condition"
+    )]
     pub by: Vec<String>,
     #[arg(long, value_enum, default_value = "table")]
     pub format: FormatArg,
@@ -80,7 +85,10 @@ pub fn run(args: Args) -> Result<i32> {
         note!("brakeval: error: {e}");
     }
     if observations.is_empty() {
-        return Err(Error::usage("summary", "no stops to summarise in the inputs given"));
+        return Err(Error::usage(
+            "summary",
+            "no stops to summarise in the inputs given",
+        ));
     }
     let groups = summary::summarise(&observations, &args.by)?;
     match (format, parquet) {
@@ -91,7 +99,10 @@ pub fn run(args: Args) -> Result<i32> {
                 None => print(&text)?,
             }
         }
-        (None, Some(path)) => brakeval::export::parquet::write_file(brakeval::export::parquet::summary_frame(&groups), path)?,
+        (None, Some(path)) => brakeval::export::parquet::write_file(
+            brakeval::export::parquet::summary_frame(&groups),
+            path,
+        )?,
         (None, None) => unreachable!("Parquet has its file"),
     }
     Ok(if failed.is_empty() { 0 } else { 2 })

@@ -57,12 +57,24 @@ impl FormatArg {
 
     /// The text format, or a usage error for Parquet where `command` does not write it.
     pub fn text_for(self, command: &str) -> brakeval::error::Result<Format> {
-        self.text().ok_or_else(|| brakeval::error::Error::usage("--format", format!("{command} writes no Parquet; use table, json, jsonl, csv or md")))
+        self.text().ok_or_else(|| {
+            brakeval::error::Error::usage(
+                "--format",
+                format!("{command} writes no Parquet; use table, json, jsonl, csv or md"),
+            )
+        })
     }
 
     /// The Parquet file to write: `-o FILE`, required (Parquet is not for a terminal).
-    pub fn parquet_file(output: Option<&std::path::Path>) -> brakeval::error::Result<&std::path::Path> {
-        output.ok_or_else(|| brakeval::error::Error::usage("--format parquet", "a Parquet table is written to a file: give -o FILE.parquet"))
+    pub fn parquet_file(
+        output: Option<&std::path::Path>,
+    ) -> brakeval::error::Result<&std::path::Path> {
+        output.ok_or_else(|| {
+            brakeval::error::Error::usage(
+                "--format parquet",
+                "a Parquet table is written to a file: give -o FILE.parquet",
+            )
+        })
     }
 }
 

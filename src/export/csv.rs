@@ -9,7 +9,7 @@
 
 use super::Exporter;
 use crate::metrics::figure::{FIGURES, PAPER_FIGURE_COUNT};
-use crate::metrics::{condition_of, event_condition, EventMetrics, Evaluation};
+use crate::metrics::{condition_of, event_condition, Evaluation, EventMetrics};
 use crate::run::Wheel;
 
 /// One row per stop, the paper's columns first; brake events are left out (they have [`render_events`]).
@@ -29,7 +29,10 @@ impl Exporter for CsvExporter {
     fn render_evaluation(&self, evaluation: &Evaluation) -> String {
         let stops = &evaluation.stops;
         let (paper, rest) = FIGURES.split_at(PAPER_FIGURE_COUNT);
-        let mut header: Vec<String> = std::iter::once("condition").chain(paper.iter().map(|f| f.key)).map(String::from).collect();
+        let mut header: Vec<String> = std::iter::once("condition")
+            .chain(paper.iter().map(|f| f.key))
+            .map(String::from)
+            .collect();
         header.extend(TEXT_COLUMNS.map(String::from));
         header.extend(rest.iter().map(|f| f.key.to_string()));
         header.push("slip_wheel".into());
@@ -49,7 +52,12 @@ impl Exporter for CsvExporter {
         for s in stops {
             let mut row = vec![condition_of(s)];
             row.extend(paper.iter().map(|f| cell((f.value)(s))));
-            row.extend([s.file.clone(), s.stop.to_string(), s.source.to_string(), s.onset.to_string()]);
+            row.extend([
+                s.file.clone(),
+                s.stop.to_string(),
+                s.source.to_string(),
+                s.onset.to_string(),
+            ]);
             row.extend(rest.iter().map(|f| cell((f.value)(s))));
             row.push(s.slip_wheel.to_string());
             for w in Wheel::ALL {
@@ -57,15 +65,29 @@ impl Exporter for CsvExporter {
                 row.push(cell(f.map(|f| f.slip_rms_pct)));
                 row.push(cell(f.map(|f| f.slip_optimal_pct)));
             }
-            row.extend(FIGURES.iter().filter(|f| f.u).map(|f| cell(f.uncertainty(s))));
+            row.extend(
+                FIGURES
+                    .iter()
+                    .filter(|f| f.u)
+                    .map(|f| cell(f.uncertainty(s))),
+            );
             for w in Wheel::ALL {
-                row.push(cell(s.uncertainty.get(&format!("wheels.{w}.slip_rms_pct")).copied()));
-                row.push(cell(s.uncertainty.get(&format!("wheels.{w}.slip_optimal_pct")).copied()));
+                row.push(cell(
+                    s.uncertainty
+                        .get(&format!("wheels.{w}.slip_rms_pct"))
+                        .copied(),
+                ));
+                row.push(cell(
+                    s.uncertainty
+                        .get(&format!("wheels.{w}.slip_optimal_pct"))
+                        .copied(),
+                ));
             }
             row.push(crate::tables::notes(&s.notes, &s.voided).unwrap_or_default());
             writer.write_record(&row).expect("writing to memory");
         }
-        String::from_utf8(writer.into_inner().expect("flushing to memory")).expect("CSV of UTF-8 fields")
+        String::from_utf8(writer.into_inner().expect("flushing to memory"))
+            .expect("CSV of UTF-8 fields")
     }
 }
 
@@ -92,7 +114,9 @@ pub const EVENT_COLUMNS: [&str; 16] = [
 /// One row per brake event (header only when there is none).
 pub fn render_events(events: &[EventMetrics]) -> String {
     let mut writer = ::csv::Writer::from_writer(Vec::new());
-    writer.write_record(EVENT_COLUMNS).expect("writing to memory");
+    writer
+        .write_record(EVENT_COLUMNS)
+        .expect("writing to memory");
     for e in events {
         let row = [
             e.file.clone(),
@@ -114,5 +138,6 @@ pub fn render_events(events: &[EventMetrics]) -> String {
         ];
         writer.write_record(&row).expect("writing to memory");
     }
-    String::from_utf8(writer.into_inner().expect("flushing to memory")).expect("CSV of UTF-8 fields")
+    String::from_utf8(writer.into_inner().expect("flushing to memory"))
+        .expect("CSV of UTF-8 fields")
 }

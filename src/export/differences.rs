@@ -21,7 +21,17 @@ pub struct Comparison<'a> {
 /// The differences over repeats as text cells: condition, figure, n and mean of each side,
 /// bench − road, its 95 % interval and whether it excludes zero.
 pub fn repeat_cells(repeats: &[RepeatDifference]) -> (Vec<String>, Vec<Vec<String>>) {
-    let header = ["condition", "figure", "n bench", "n road", "bench mean", "road mean", "bench − road", "95 % interval", "excludes 0"];
+    let header = [
+        "condition",
+        "figure",
+        "n bench",
+        "n road",
+        "bench mean",
+        "road mean",
+        "bench − road",
+        "95 % interval",
+        "excludes 0",
+    ];
     let rows = repeats
         .iter()
         .filter(|d| d.bench.is_some() || d.road.is_some())
@@ -35,7 +45,9 @@ pub fn repeat_cells(repeats: &[RepeatDifference]) -> (Vec<String>, Vec<Vec<Strin
                 fmt_value(d.bench.map(|s| s.mean), decimals),
                 fmt_value(d.road.map(|s| s.mean), decimals),
                 fmt_value(d.difference, decimals),
-                d.ci95.map_or("—".to_string(), |(lo, hi)| format!("{lo:.decimals$} … {hi:.decimals$}")),
+                d.ci95.map_or("—".to_string(), |(lo, hi)| {
+                    format!("{lo:.decimals$} … {hi:.decimals$}")
+                }),
                 match d.excludes_zero {
                     Some(true) => "yes".into(),
                     Some(false) => "no".into(),
@@ -52,27 +64,53 @@ pub fn repeat_cells(repeats: &[RepeatDifference]) -> (Vec<String>, Vec<Vec<Strin
 pub fn repeat_notes(repeats: &[RepeatDifference]) -> Vec<String> {
     let mut grouped: Vec<(&str, &str, Vec<&str>)> = Vec::new();
     for d in repeats.iter().filter(|d| d.ci95.is_none()) {
-        let Some(note) = d.note.as_deref() else { continue };
-        match grouped.iter_mut().find(|(c, n, _)| *c == d.condition && *n == note) {
+        let Some(note) = d.note.as_deref() else {
+            continue;
+        };
+        match grouped
+            .iter_mut()
+            .find(|(c, n, _)| *c == d.condition && *n == note)
+        {
             Some((_, _, figures)) => figures.push(d.figure),
             None => grouped.push((&d.condition, note, vec![d.figure])),
         }
     }
-    grouped.into_iter().map(|(condition, note, figures)| format!("{condition} ({}): {note}", figures.join(", "))).collect()
+    grouped
+        .into_iter()
+        .map(|(condition, note, figures)| format!("{condition} ({}): {note}", figures.join(", ")))
+        .collect()
 }
 
-const REPEATS_TITLE: &str = "Over repeats: each side's mean, and the 95 % interval of bench − road (Welch)";
+const REPEATS_TITLE: &str =
+    "Over repeats: each side's mean, and the 95 % interval of bench − road (Welch)";
 
 /// The differences over repeats as CSV: a row per condition and figure, both sides' n, mean and
 /// sd, the difference, its standard error, degrees of freedom and interval, and the note.
 pub fn repeats_csv(repeats: &[RepeatDifference]) -> String {
     let mut w = ::csv::Writer::from_writer(Vec::new());
     w.write_record([
-        "condition", "figure", "bench_n", "bench_mean", "bench_sd", "road_n", "road_mean", "road_sd", "difference", "standard_error", "dof", "ci95_low",
-        "ci95_high", "excludes_zero", "note",
+        "condition",
+        "figure",
+        "bench_n",
+        "bench_mean",
+        "bench_sd",
+        "road_n",
+        "road_mean",
+        "road_sd",
+        "difference",
+        "standard_error",
+        "dof",
+        "ci95_low",
+        "ci95_high",
+        "excludes_zero",
+        "note",
     ])
     .expect("writing to memory");
-    let full = |v: Option<f64>| v.filter(|v| v.is_finite()).map(|v| v.to_string()).unwrap_or_default();
+    let full = |v: Option<f64>| {
+        v.filter(|v| v.is_finite())
+            .map(|v| v.to_string())
+            .unwrap_or_default()
+    };
     for d in repeats {
         w.write_record([
             d.condition.clone(),
@@ -97,13 +135,18 @@ pub fn repeats_csv(repeats: &[RepeatDifference]) -> String {
 }
 
 fn audit_lines(c: &Comparison) -> Vec<String> {
-    let Some((compared, cells)) = c.audit else { return Vec::new() };
+    let Some((compared, cells)) = c.audit else {
+        return Vec::new();
+    };
     let mut lines = vec![format!(
         "printed table: {} of {compared} cells agree with the computed differences within 0.01",
         compared - cells.len()
     )];
     for a in cells {
-        let bench_ref = a.bench_reference_pct.map(|b| format!(", {b:.2} with the bench value as reference")).unwrap_or_default();
+        let bench_ref = a
+            .bench_reference_pct
+            .map(|b| format!(", {b:.2} with the bench value as reference"))
+            .unwrap_or_default();
         lines.push(format!(
             "  {} {}: printed {:.2}, computed {:.2} (road as reference){bench_ref}",
             a.condition, a.figure, a.printed_pct, a.computed_pct
@@ -118,7 +161,11 @@ fn audit_lines(c: &Comparison) -> Vec<String> {
 pub fn render(format: Format, c: &Comparison) -> String {
     match format {
         Format::Json => json(c),
-        Format::Jsonl => c.differences.iter().map(|d| serde_json::to_string(d).expect("serialise") + "\n").collect(),
+        Format::Jsonl => c
+            .differences
+            .iter()
+            .map(|d| serde_json::to_string(d).expect("serialise") + "\n")
+            .collect(),
         Format::Csv => csv(c),
         Format::Md => markdown(c),
         Format::Table => table(c),
@@ -128,11 +175,18 @@ pub fn render(format: Format, c: &Comparison) -> String {
 /// The paper's Table 4 layout as text cells: a row per condition, |difference| in % to two
 /// decimals per figure.
 fn wide(c: &Comparison) -> (Vec<String>, Vec<Vec<String>>) {
-    let header: Vec<String> = std::iter::once("condition".to_string()).chain(FIGURES.iter().map(|f| format!("{f} %"))).collect();
+    let header: Vec<String> = std::iter::once("condition".to_string())
+        .chain(FIGURES.iter().map(|f| format!("{f} %")))
+        .collect();
     let rows: Vec<Vec<String>> = conditions(c.differences)
         .into_iter()
         .map(|cond| {
-            let values = FIGURES.iter().map(|f| fmt_value(cell(c.differences, cond, f).and_then(|d| d.difference_pct), 2));
+            let values = FIGURES.iter().map(|f| {
+                fmt_value(
+                    cell(c.differences, cond, f).and_then(|d| d.difference_pct),
+                    2,
+                )
+            });
             std::iter::once(cond.to_string()).chain(values).collect()
         })
         .collect();
@@ -141,7 +195,8 @@ fn wide(c: &Comparison) -> (Vec<String>, Vec<Vec<String>>) {
 
 fn table(c: &Comparison) -> String {
     let (header, rows) = wide(c);
-    let mut out = String::from("difference_pct = |bench − road| / |road| · 100 (road as reference)\n");
+    let mut out =
+        String::from("difference_pct = |bench − road| / |road| · 100 (road as reference)\n");
     out.push_str(&super::table::aligned(&header, &rows));
     for line in audit_lines(c) {
         out.push_str(&line);
@@ -191,7 +246,12 @@ fn csv(c: &Comparison) -> String {
     w.write_record(&header).expect("writing to memory");
     for cond in conditions(c.differences) {
         let mut row = vec![cond.to_string()];
-        row.extend(FIGURES.iter().map(|f| cell(c.differences, cond, f).and_then(|d| d.difference_pct).map(|v| v.to_string()).unwrap_or_default()));
+        row.extend(FIGURES.iter().map(|f| {
+            cell(c.differences, cond, f)
+                .and_then(|d| d.difference_pct)
+                .map(|v| v.to_string())
+                .unwrap_or_default()
+        }));
         w.write_record(&row).expect("writing to memory");
     }
     String::from_utf8(w.into_inner().expect("flushing to memory")).expect("UTF-8")
@@ -221,7 +281,10 @@ fn json(c: &Comparison) -> String {
         schema: super::json::SCHEMA_VERSION,
         reference: "road",
         differences: c.differences,
-        audit: c.audit.map(|(compared, disagreeing)| AuditDocument { compared, disagreeing }),
+        audit: c.audit.map(|(compared, disagreeing)| AuditDocument {
+            compared,
+            disagreeing,
+        }),
         repeats: c.repeats,
     };
     let mut out = serde_json::to_string_pretty(&doc).expect("differences serialise");

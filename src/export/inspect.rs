@@ -10,9 +10,9 @@ use crate::ingest::decode::LeafKind;
 use crate::inspect::csv::CsvLog;
 use crate::inspect::mcap::McapLog;
 use crate::inspect::mdf4::Mdf4Log;
-use crate::inspect::vbo::VboLog;
 use crate::inspect::suggest::{Guess, Suggestion};
 use crate::inspect::updates::Updates;
+use crate::inspect::vbo::VboLog;
 use crate::inspect::{Canonical, Contents, Inspection};
 
 fn kind_name(kind: LeafKind) -> &'static str {
@@ -37,7 +37,11 @@ fn number(v: f64) -> String {
     }
     let decimals = (5 - magnitude).clamp(0, 9) as usize;
     let text = format!("{v:.decimals$}");
-    if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_string() } else { text }
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
 }
 
 fn opt_number(v: Option<f64>) -> String {
@@ -48,7 +52,13 @@ fn opt_number(v: Option<f64>) -> String {
 fn aligned(header: &[&str], rows: &[Vec<String>], align: &str, indent: &str) -> String {
     let left: Vec<bool> = align.chars().map(|c| c == 'l').collect();
     let widths: Vec<usize> = (0..header.len())
-        .map(|i| rows.iter().map(|r| r[i].chars().count()).chain([header[i].chars().count()]).max().unwrap_or(0))
+        .map(|i| {
+            rows.iter()
+                .map(|r| r[i].chars().count())
+                .chain([header[i].chars().count()])
+                .max()
+                .unwrap_or(0)
+        })
         .collect();
     let line = |cells: Vec<&str>| {
         let text = cells
@@ -56,7 +66,11 @@ fn aligned(header: &[&str], rows: &[Vec<String>], align: &str, indent: &str) -> 
             .enumerate()
             .map(|(i, c)| {
                 let pad = " ".repeat(widths[i] - c.chars().count());
-                if left[i] { format!("{c}{pad}") } else { format!("{pad}{c}") }
+                if left[i] {
+                    format!("{c}{pad}")
+                } else {
+                    format!("{pad}{c}")
+                }
             })
             .collect::<Vec<_>>()
             .join("  ");
@@ -80,7 +94,11 @@ fn update_rate(u: &Updates) -> String {
 }
 
 fn count(n: u64, what: &str) -> String {
-    if n == 1 { format!("1 {what}") } else { format!("{n} {what}s") }
+    if n == 1 {
+        format!("1 {what}")
+    } else {
+        format!("{n} {what}s")
+    }
 }
 
 fn size(bytes: u64) -> String {
@@ -113,17 +131,33 @@ pub fn table(inspection: &Inspection) -> String {
 fn canonical_text(c: &Option<Canonical>) -> String {
     match c {
         None => "—".into(),
-        Some(Canonical::BadSuffix(s, suffix)) => format!("{} (suffix _{suffix} not understood)", s.base()),
+        Some(Canonical::BadSuffix(s, suffix)) => {
+            format!("{} (suffix _{suffix} not understood)", s.base())
+        }
         Some(c) => c.name(),
     }
 }
 
 fn csv_table(out: &mut String, file: &str, bytes: u64, log: &CsvLog) {
-    let _ = writeln!(out, "{file}: CSV, {}, {}, {}", count(log.columns.len() as u64, "column"), count(log.rows, "row"), size(bytes));
+    let _ = writeln!(
+        out,
+        "{file}: CSV, {}, {}, {}",
+        count(log.columns.len() as u64, "column"),
+        count(log.rows, "row"),
+        size(bytes)
+    );
     match &log.time {
         Some(t) => {
-            let unit = if t.unit_stated { format!("unit {}", unit_of_time(t.to_s)) } else { "unit not stated: s assumed".into() };
-            let _ = writeln!(out, "time: column \"{}\" ({}; {unit})", log.columns[t.index].name, t.why);
+            let unit = if t.unit_stated {
+                format!("unit {}", unit_of_time(t.to_s))
+            } else {
+                "unit not stated: s assumed".into()
+            };
+            let _ = writeln!(
+                out,
+                "time: column \"{}\" ({}; {unit})",
+                log.columns[t.index].name, t.why
+            );
         }
         None => {
             let _ = writeln!(out, "time: no time column found by name, and the first column does not increase; rates are not known");
@@ -137,7 +171,11 @@ fn csv_table(out: &mut String, file: &str, bytes: u64, log: &CsvLog) {
             vec![
                 c.name.clone(),
                 c.non_blank.to_string(),
-                if c.is_text() { "text".into() } else { opt_number(c.rate_hz) },
+                if c.is_text() {
+                    "text".into()
+                } else {
+                    opt_number(c.rate_hz)
+                },
                 update_rate(&c.updates),
                 opt_number(c.updates.quantum),
                 opt_number(c.range.min),
@@ -148,7 +186,17 @@ fn csv_table(out: &mut String, file: &str, bytes: u64, log: &CsvLog) {
         })
         .collect();
     out.push_str(&aligned(
-        &["column", "non-blank", "rate Hz", "update Hz", "step", "min", "max", "unit", "brakeval reads it as"],
+        &[
+            "column",
+            "non-blank",
+            "rate Hz",
+            "update Hz",
+            "step",
+            "min",
+            "max",
+            "unit",
+            "brakeval reads it as",
+        ],
         &rows,
         "lrrrrrrll",
         "",
@@ -156,7 +204,10 @@ fn csv_table(out: &mut String, file: &str, bytes: u64, log: &CsvLog) {
 }
 
 fn unit_of_time(to_s: f64) -> &'static str {
-    ["s", "ms", "us", "ns"].into_iter().find(|u| crate::units::time_unit_to_s(u) == Some(to_s)).unwrap_or("s")
+    ["s", "ms", "us", "ns"]
+        .into_iter()
+        .find(|u| crate::units::time_unit_to_s(u) == Some(to_s))
+        .unwrap_or("s")
 }
 
 fn seconds(ns: Option<u64>) -> String {
@@ -195,11 +246,22 @@ fn mcap_table(out: &mut String, file: &str, bytes: u64, log: &McapLog) {
             ]
         })
         .collect();
-    out.push_str(&aligned(&["channel", "topic", "messages", "rate Hz", "first s", "last s", "encoding", "schema"], &rows, "rlrrrrll", ""));
+    out.push_str(&aligned(
+        &[
+            "channel", "topic", "messages", "rate Hz", "first s", "last s", "encoding", "schema",
+        ],
+        &rows,
+        "rlrrrrll",
+        "",
+    ));
     for t in &log.topics {
         out.push('\n');
         if let Some(e) = &t.decoder_error {
-            let _ = writeln!(out, "{} (channel {}): not decoded: {e}", t.topic, t.channel_id);
+            let _ = writeln!(
+                out,
+                "{} (channel {}): not decoded: {e}",
+                t.topic, t.channel_id
+            );
             continue;
         }
         let _ = writeln!(
@@ -228,20 +290,55 @@ fn mcap_table(out: &mut String, file: &str, bytes: u64, log: &McapLog) {
             })
             .collect();
         if !rows.is_empty() {
-            out.push_str(&aligned(&["field", "kind", "count", "min", "max", "update Hz", "step", "unit"], &rows, "llrrrrrl", "  "));
+            out.push_str(&aligned(
+                &[
+                    "field",
+                    "kind",
+                    "count",
+                    "min",
+                    "max",
+                    "update Hz",
+                    "step",
+                    "unit",
+                ],
+                &rows,
+                "llrrrrrl",
+                "  ",
+            ));
         }
         if t.leaves_not_listed > 0 {
-            let _ = writeln!(out, "  (up to {} more numeric leaves per message not listed)", t.leaves_not_listed);
+            let _ = writeln!(
+                out,
+                "  (up to {} more numeric leaves per message not listed)",
+                t.leaves_not_listed
+            );
         }
         if let Some(e) = &t.first_decode_error {
-            let _ = writeln!(out, "  {} message(s) did not decode; the first: {e}", t.decode_errors);
+            let _ = writeln!(
+                out,
+                "  {} message(s) did not decode; the first: {e}",
+                t.decode_errors
+            );
         }
     }
     if !log.metadata.is_empty() {
         out.push('\n');
         for m in &log.metadata {
-            let entries: Vec<String> = m.entries.iter().map(|(k, v)| format!("{k} = {}", truncate(v, 40))).collect();
-            let _ = writeln!(out, "metadata {}: {}", m.name, if entries.is_empty() { "(empty)".to_string() } else { entries.join(", ") });
+            let entries: Vec<String> = m
+                .entries
+                .iter()
+                .map(|(k, v)| format!("{k} = {}", truncate(v, 40)))
+                .collect();
+            let _ = writeln!(
+                out,
+                "metadata {}: {}",
+                m.name,
+                if entries.is_empty() {
+                    "(empty)".to_string()
+                } else {
+                    entries.join(", ")
+                }
+            );
         }
     }
 }
@@ -275,13 +372,27 @@ fn vbo_table(out: &mut String, file: &str, bytes: u64, log: &VboLog) {
                 opt_number(c.range.max),
                 update_rate(&c.updates),
                 opt_number(c.updates.quantum),
-                if c.standard { "standard".into() } else { "module/CAN".into() },
+                if c.standard {
+                    "standard".into()
+                } else {
+                    "module/CAN".into()
+                },
                 c.reads_as.unwrap_or("—").to_string(),
             ]
         })
         .collect();
     out.push_str(&aligned(
-        &["channel", "short name", "unit", "min", "max", "update Hz", "step", "kind", "brakeval reads it as"],
+        &[
+            "channel",
+            "short name",
+            "unit",
+            "min",
+            "max",
+            "update Hz",
+            "step",
+            "kind",
+            "brakeval reads it as",
+        ],
         &rows,
         "lllrrrrll",
         "",
@@ -290,7 +401,11 @@ fn vbo_table(out: &mut String, file: &str, bytes: u64, log: &VboLog) {
 
 fn mdf4_table(out: &mut String, file: &str, bytes: u64, log: &Mdf4Log) {
     let channels: usize = log.groups.iter().map(|g| g.channels.len()).sum();
-    let program = if log.program.trim().is_empty() { String::new() } else { format!(", written by \"{}\"", log.program.trim()) };
+    let program = if log.program.trim().is_empty() {
+        String::new()
+    } else {
+        format!(", written by \"{}\"", log.program.trim())
+    };
     let _ = writeln!(
         out,
         "{file}: MDF {}{program}, {} in {}, {}",
@@ -320,11 +435,21 @@ fn mdf4_table(out: &mut String, file: &str, bytes: u64, log: &Mdf4Log) {
             .channels
             .iter()
             .map(|c| {
-                let dash = |t: &str| if t.is_empty() { "—".to_string() } else { t.to_string() };
+                let dash = |t: &str| {
+                    if t.is_empty() {
+                        "—".to_string()
+                    } else {
+                        t.to_string()
+                    }
+                };
                 vec![
                     c.name.clone(),
                     dash(&c.unit),
-                    if c.readable { opt_number(c.range.min) } else { "not read".into() },
+                    if c.readable {
+                        opt_number(c.range.min)
+                    } else {
+                        "not read".into()
+                    },
                     opt_number(c.range.max),
                     update_rate(&c.updates),
                     opt_number(c.updates.quantum),
@@ -334,13 +459,31 @@ fn mdf4_table(out: &mut String, file: &str, bytes: u64, log: &Mdf4Log) {
             })
             .collect();
         if !rows.is_empty() {
-            out.push_str(&aligned(&["channel", "unit", "min", "max", "update Hz", "step", "source", "brakeval reads it as"], &rows, "llrrrrll", "  "));
+            out.push_str(&aligned(
+                &[
+                    "channel",
+                    "unit",
+                    "min",
+                    "max",
+                    "update Hz",
+                    "step",
+                    "source",
+                    "brakeval reads it as",
+                ],
+                &rows,
+                "llrrrrll",
+                "  ",
+            ));
         }
     }
 }
 
 fn truncate(s: &str, n: usize) -> String {
-    if s.chars().count() <= n { s.to_string() } else { format!("{}…", s.chars().take(n).collect::<String>()) }
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        format!("{}…", s.chars().take(n).collect::<String>())
+    }
 }
 
 // ---- JSON ----
@@ -568,7 +711,13 @@ fn guess_doc(g: &Guess) -> GuessDoc<'_> {
 }
 
 fn suggestion_doc(s: &Suggestion) -> SuggestionDoc<'_> {
-    SuggestionDoc { time: s.time.as_ref().map(guess_doc), signals: s.signals.iter().map(guess_doc).collect(), canonical: &s.canonical, not_found: &s.not_found, toml: &s.toml }
+    SuggestionDoc {
+        time: s.time.as_ref().map(guess_doc),
+        signals: s.signals.iter().map(guess_doc).collect(),
+        canonical: &s.canonical,
+        not_found: &s.not_found,
+        toml: &s.toml,
+    }
 }
 
 fn csv_doc(log: &CsvLog) -> CsvDoc<'_> {
@@ -627,7 +776,7 @@ fn mcap_doc(log: &McapLog) -> McapDoc<'_> {
                 fields: t
                     .fields
                     .iter()
-                                        .map(|f| FieldDoc {
+                    .map(|f| FieldDoc {
                         path: &f.path,
                         kind: kind_name(f.kind),
                         count: f.count,
@@ -645,7 +794,14 @@ fn mcap_doc(log: &McapLog) -> McapDoc<'_> {
                 first_decode_error: t.first_decode_error.as_deref(),
             })
             .collect(),
-        metadata: log.metadata.iter().map(|m| MetadataDoc { name: &m.name, entries: &m.entries }).collect(),
+        metadata: log
+            .metadata
+            .iter()
+            .map(|m| MetadataDoc {
+                name: &m.name,
+                entries: &m.entries,
+            })
+            .collect(),
     }
 }
 

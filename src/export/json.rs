@@ -7,7 +7,7 @@
 use serde::Serialize;
 
 use super::Exporter;
-use crate::metrics::{EventMetrics, Evaluation, StopMetrics, WithoutBraking};
+use crate::metrics::{Evaluation, EventMetrics, StopMetrics, WithoutBraking};
 
 /// Bumped only when a key changes meaning or disappears.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -56,15 +56,33 @@ impl Exporter for JsonLinesExporter {
     fn render_evaluation(&self, evaluation: &Evaluation) -> String {
         let mut out = String::new();
         for stop in &evaluation.stops {
-            out.push_str(&serde_json::to_string(&Line { kind: "stop", item: stop }).expect("metrics serialise"));
+            out.push_str(
+                &serde_json::to_string(&Line {
+                    kind: "stop",
+                    item: stop,
+                })
+                .expect("metrics serialise"),
+            );
             out.push('\n');
         }
         for event in &evaluation.events {
-            out.push_str(&serde_json::to_string(&Line { kind: "event", item: event }).expect("metrics serialise"));
+            out.push_str(
+                &serde_json::to_string(&Line {
+                    kind: "event",
+                    item: event,
+                })
+                .expect("metrics serialise"),
+            );
             out.push('\n');
         }
         for quiet in &evaluation.without_braking {
-            out.push_str(&serde_json::to_string(&Line { kind: "without_braking", item: quiet }).expect("metrics serialise"));
+            out.push_str(
+                &serde_json::to_string(&Line {
+                    kind: "without_braking",
+                    item: quiet,
+                })
+                .expect("metrics serialise"),
+            );
             out.push('\n');
         }
         out

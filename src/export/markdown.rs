@@ -4,7 +4,9 @@
 
 use super::{fmt_value, fmt_value_u, Exporter, EVENT_COLUMNS};
 use crate::metrics::figure::summary_figures;
-use crate::metrics::{condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation};
+use crate::metrics::{
+    condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation,
+};
 
 /// Text as Markdown shows it literally: no line breaks, and no `<` that could open raw HTML
 /// (one before a letter, `/`, `!` or `?`; "< 2 %" stays as it is).
@@ -14,7 +16,12 @@ pub fn text(text: &str) -> String {
     while let Some(c) = chars.next() {
         match c {
             '\r' | '\n' => out.push(' '),
-            '<' if chars.peek().is_some_and(|n| n.is_ascii_alphabetic() || matches!(n, '/' | '!' | '?')) => out.push_str("&lt;"),
+            '<' if chars
+                .peek()
+                .is_some_and(|n| n.is_ascii_alphabetic() || matches!(n, '/' | '!' | '?')) =>
+            {
+                out.push_str("&lt;")
+            }
             c => out.push(c),
         }
     }
@@ -29,11 +36,17 @@ fn cell(text: &str) -> String {
 /// A Markdown table: the header, a column right-aligned where `numeric` says so, the rows. The
 /// one table writer of every Markdown brakeval writes (metrics, differences, reports, fit reports).
 pub fn table<S: AsRef<str>>(header: &[S], numeric: &[bool], rows: &[Vec<String>]) -> String {
-    let line = |cells: &mut dyn Iterator<Item = &str>| format!("| {} |\n", cells.map(cell).collect::<Vec<_>>().join(" | "));
+    let line = |cells: &mut dyn Iterator<Item = &str>| {
+        format!("| {} |\n", cells.map(cell).collect::<Vec<_>>().join(" | "))
+    };
     let mut out = line(&mut header.iter().map(|h| h.as_ref()));
     out.push('|');
     for i in 0..header.len() {
-        out.push_str(if numeric.get(i).copied().unwrap_or(false) { "---:|" } else { "---|" });
+        out.push_str(if numeric.get(i).copied().unwrap_or(false) {
+            "---:|"
+        } else {
+            "---|"
+        });
     }
     out.push('\n');
     for row in rows {
@@ -50,12 +63,18 @@ impl Exporter for MarkdownExporter {
         let (stops, events) = (&evaluation.stops, &evaluation.events);
         let mut out = String::new();
         if !stops.is_empty() || events.is_empty() {
-            let header: Vec<&str> = ["condition", "stop", "source"].into_iter().chain(summary_figures().map(|f| f.short)).collect();
+            let header: Vec<&str> = ["condition", "stop", "source"]
+                .into_iter()
+                .chain(summary_figures().map(|f| f.short))
+                .collect();
             let rows: Vec<Vec<String>> = stops
                 .iter()
                 .map(|s| {
                     let mut row = vec![condition_of(s), s.stop.to_string(), s.source.to_string()];
-                    row.extend(summary_figures().map(|f| fmt_value_u((f.value)(s), f.uncertainty(s), f.decimals)));
+                    row.extend(
+                        summary_figures()
+                            .map(|f| fmt_value_u((f.value)(s), f.uncertainty(s), f.decimals)),
+                    );
                     row
                 })
                 .collect();
@@ -66,12 +85,23 @@ impl Exporter for MarkdownExporter {
                 out.push('\n');
             }
             out.push_str("Brake events (released before standstill):\n\n");
-            let header: Vec<&str> = ["condition", "event", "source"].into_iter().chain(EVENT_COLUMNS.iter().map(|c| c.header)).collect();
+            let header: Vec<&str> = ["condition", "event", "source"]
+                .into_iter()
+                .chain(EVENT_COLUMNS.iter().map(|c| c.header))
+                .collect();
             let rows: Vec<Vec<String>> = events
                 .iter()
                 .map(|e| {
-                    let mut row = vec![event_condition(e), e.event.to_string(), e.source.to_string()];
-                    row.extend(EVENT_COLUMNS.iter().map(|c| fmt_value((c.value)(e), c.decimals)));
+                    let mut row = vec![
+                        event_condition(e),
+                        e.event.to_string(),
+                        e.source.to_string(),
+                    ];
+                    row.extend(
+                        EVENT_COLUMNS
+                            .iter()
+                            .map(|c| fmt_value((c.value)(e), c.decimals)),
+                    );
                     row
                 })
                 .collect();
@@ -79,9 +109,22 @@ impl Exporter for MarkdownExporter {
         }
         let notes: Vec<String> = stops
             .iter()
-            .flat_map(|s| reader_notes_grouped(s).into_iter().map(move |n| format!("- {} stop {}: {}", s.file, s.stop, n)))
-            .chain(events.iter().flat_map(|e| event_reader_notes(e).into_iter().map(move |n| format!("- {} event {}: {}", e.file, e.event, n))))
-            .chain(evaluation.without_braking.iter().map(|q| format!("- {}: {}", q.file, q.note)))
+            .flat_map(|s| {
+                reader_notes_grouped(s)
+                    .into_iter()
+                    .map(move |n| format!("- {} stop {}: {}", s.file, s.stop, n))
+            })
+            .chain(events.iter().flat_map(|e| {
+                event_reader_notes(e)
+                    .into_iter()
+                    .map(move |n| format!("- {} event {}: {}", e.file, e.event, n))
+            }))
+            .chain(
+                evaluation
+                    .without_braking
+                    .iter()
+                    .map(|q| format!("- {}: {}", q.file, q.note)),
+            )
             .collect();
         if !notes.is_empty() {
             out.push_str("\nNotes:\n\n");

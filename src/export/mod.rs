@@ -11,7 +11,7 @@ pub mod summary;
 pub mod table;
 pub mod verdicts;
 
-use crate::metrics::{EventMetrics, Evaluation, StopMetrics};
+use crate::metrics::{Evaluation, EventMetrics, StopMetrics};
 
 /// The formats of the metrics, one [`Exporter`] each.
 #[non_exhaustive]
@@ -37,7 +37,10 @@ pub trait Exporter {
 
     /// Stops alone, as `compare` and `check` read them.
     fn render(&self, stops: &[StopMetrics]) -> String {
-        self.render_evaluation(&Evaluation { stops: stops.to_vec(), ..Evaluation::default() })
+        self.render_evaluation(&Evaluation {
+            stops: stops.to_vec(),
+            ..Evaluation::default()
+        })
     }
 }
 
@@ -64,26 +67,64 @@ pub struct EventColumn {
 
 /// The figures of a brake event shown in the table and Markdown formats.
 pub const EVENT_COLUMNS: &[EventColumn] = &[
-    EventColumn { header: "t0 s", decimals: 3, value: |e| Some(e.t0_s) },
-    EventColumn { header: "release s", decimals: 3, value: |e| Some(e.t_release_s) },
-    EventColumn { header: "v0 km/h", decimals: 2, value: |e| e.v0_kmh },
-    EventColumn { header: "v release km/h", decimals: 2, value: |e| e.v_release_kmh },
-    EventColumn { header: "duration s", decimals: 3, value: |e| e.duration_s },
-    EventColumn { header: "dist m", decimals: 3, value: |e| e.distance_m },
-    EventColumn { header: "mean m/s²", decimals: 3, value: |e| e.mean_decel_mps2 },
-    EventColumn { header: "energy J/kg", decimals: 1, value: |e| e.energy_j_per_kg },
+    EventColumn {
+        header: "t0 s",
+        decimals: 3,
+        value: |e| Some(e.t0_s),
+    },
+    EventColumn {
+        header: "release s",
+        decimals: 3,
+        value: |e| Some(e.t_release_s),
+    },
+    EventColumn {
+        header: "v0 km/h",
+        decimals: 2,
+        value: |e| e.v0_kmh,
+    },
+    EventColumn {
+        header: "v release km/h",
+        decimals: 2,
+        value: |e| e.v_release_kmh,
+    },
+    EventColumn {
+        header: "duration s",
+        decimals: 3,
+        value: |e| e.duration_s,
+    },
+    EventColumn {
+        header: "dist m",
+        decimals: 3,
+        value: |e| e.distance_m,
+    },
+    EventColumn {
+        header: "mean m/s²",
+        decimals: 3,
+        value: |e| e.mean_decel_mps2,
+    },
+    EventColumn {
+        header: "energy J/kg",
+        decimals: 1,
+        value: |e| e.energy_j_per_kg,
+    },
 ];
 
 /// Text as XML and HTML show it literally (JUnit files, the HTML report).
 pub fn escape_markup(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\'', "&apos;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+        .replace('\'', "&apos;")
 }
 
 /// A figure with its standard uncertainty for a table, `2.268 ± 0.00027`; without one, as
 /// [`fmt_value`].
 pub fn fmt_value_u(value: Option<f64>, u: Option<f64>, decimals: usize) -> String {
     match (value, u) {
-        (Some(v), Some(u)) if v.is_finite() && u.is_finite() => format!("{v:.decimals$} ± {}", fmt_u(u)),
+        (Some(v), Some(u)) if v.is_finite() && u.is_finite() => {
+            format!("{v:.decimals$} ± {}", fmt_u(u))
+        }
         _ => fmt_value(value, decimals),
     }
 }

@@ -13,22 +13,59 @@ pub use crate::tables::{write_file, write_frame};
 /// A summary as a table: the grouping labels, `stops`, `figure`, `n`, `mean`, `sd`, `min`,
 /// `max`, `ci95_low`, `ci95_high`, `notes` (a row per group and figure, as the CSV).
 pub fn summary_frame(groups: &[Group]) -> DataFrame {
-    let labels: Vec<String> = groups.first().map(|g| g.key.iter().map(|(l, _)| l.clone()).collect()).unwrap_or_default();
-    let rows: Vec<(&Group, &Figure, Option<Stats>)> =
-        groups.iter().flat_map(|g| g.figures.iter().map(move |(f, s)| (g, *f, *s))).collect();
-    let mut columns: Vec<Column> =
-        labels.iter().enumerate().map(|(i, l)| text(l, rows.iter().map(|(g, _, _)| g.key.get(i).map(|(_, v)| v.clone())).collect())).collect();
-    columns.push(count("stops", rows.iter().map(|(g, _, _)| g.stops as u32).collect()));
-    columns.push(text("figure", rows.iter().map(|(_, f, _)| Some(f.key.to_string())).collect()));
-    columns.push(count("n", rows.iter().map(|(_, _, s)| s.map_or(0, |s| s.n as u32)).collect()));
-    let stat = |get: fn(&Stats) -> Option<f64>| rows.iter().map(|(_, _, s)| s.as_ref().and_then(get)).collect::<Vec<_>>();
+    let labels: Vec<String> = groups
+        .first()
+        .map(|g| g.key.iter().map(|(l, _)| l.clone()).collect())
+        .unwrap_or_default();
+    let rows: Vec<(&Group, &Figure, Option<Stats>)> = groups
+        .iter()
+        .flat_map(|g| g.figures.iter().map(move |(f, s)| (g, *f, *s)))
+        .collect();
+    let mut columns: Vec<Column> = labels
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            text(
+                l,
+                rows.iter()
+                    .map(|(g, _, _)| g.key.get(i).map(|(_, v)| v.clone()))
+                    .collect(),
+            )
+        })
+        .collect();
+    columns.push(count(
+        "stops",
+        rows.iter().map(|(g, _, _)| g.stops as u32).collect(),
+    ));
+    columns.push(text(
+        "figure",
+        rows.iter()
+            .map(|(_, f, _)| Some(f.key.to_string()))
+            .collect(),
+    ));
+    columns.push(count(
+        "n",
+        rows.iter()
+            .map(|(_, _, s)| s.map_or(0, |s| s.n as u32))
+            .collect(),
+    ));
+    let stat = |get: fn(&Stats) -> Option<f64>| {
+        rows.iter()
+            .map(|(_, _, s)| s.as_ref().and_then(get))
+            .collect::<Vec<_>>()
+    };
     columns.push(number("mean", stat(|s| Some(s.mean))));
     columns.push(number("sd", stat(|s| s.sd)));
     columns.push(number("min", stat(|s| Some(s.min))));
     columns.push(number("max", stat(|s| Some(s.max))));
     columns.push(number("ci95_low", stat(|s| s.ci95.map(|c| c.0))));
     columns.push(number("ci95_high", stat(|s| s.ci95.map(|c| c.1))));
-    columns.push(text("notes", rows.iter().map(|(g, _, _)| (!g.notes.is_empty()).then(|| g.notes.join(" | "))).collect()));
+    columns.push(text(
+        "notes",
+        rows.iter()
+            .map(|(g, _, _)| (!g.notes.is_empty()).then(|| g.notes.join(" | ")))
+            .collect(),
+    ));
     frame(rows.len(), columns)
 }
 
@@ -37,8 +74,20 @@ pub fn summary_frame(groups: &[Group]) -> DataFrame {
 pub fn differences_frame(differences: &[Difference]) -> DataFrame {
     let d = |get: fn(&Difference) -> Option<f64>| differences.iter().map(get).collect::<Vec<_>>();
     let columns = vec![
-        text("condition", differences.iter().map(|d| Some(d.condition.clone())).collect()),
-        text("figure", differences.iter().map(|d| Some(d.figure.to_string())).collect()),
+        text(
+            "condition",
+            differences
+                .iter()
+                .map(|d| Some(d.condition.clone()))
+                .collect(),
+        ),
+        text(
+            "figure",
+            differences
+                .iter()
+                .map(|d| Some(d.figure.to_string()))
+                .collect(),
+        ),
         number("bench", d(|d| d.bench)),
         number("road", d(|d| d.road)),
         number("u_bench", d(|d| d.bench_u)),
@@ -49,4 +98,3 @@ pub fn differences_frame(differences: &[Difference]) -> DataFrame {
     ];
     frame(differences.len(), columns)
 }
-

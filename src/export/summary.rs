@@ -12,14 +12,24 @@ use crate::analysis::summary::{Group, Stats};
 pub fn render(format: Format, groups: &[Group]) -> String {
     match format {
         Format::Json => {
-            let doc = Document { brakeval: env!("CARGO_PKG_VERSION"), schema: super::json::SCHEMA_VERSION, groups: groups.iter().map(json_group).collect() };
+            let doc = Document {
+                brakeval: env!("CARGO_PKG_VERSION"),
+                schema: super::json::SCHEMA_VERSION,
+                groups: groups.iter().map(json_group).collect(),
+            };
             serde_json::to_string_pretty(&doc).expect("a summary serialises") + "\n"
         }
-        Format::Jsonl => groups.iter().map(|g| serde_json::to_string(&json_group(g)).expect("a summary serialises") + "\n").collect(),
+        Format::Jsonl => groups
+            .iter()
+            .map(|g| serde_json::to_string(&json_group(g)).expect("a summary serialises") + "\n")
+            .collect(),
         Format::Csv => csv(groups),
         Format::Md => {
             let (header, rows) = cells(groups);
-            let numeric: Vec<bool> = header.iter().map(|h| NUMERIC.contains(&h.as_str())).collect();
+            let numeric: Vec<bool> = header
+                .iter()
+                .map(|h| NUMERIC.contains(&h.as_str()))
+                .collect();
             let mut out = super::markdown::table(&header, &numeric, &rows);
             push_notes(&mut out, groups, "- ");
             out
@@ -38,8 +48,23 @@ const NUMERIC: [&str; 7] = ["stops", "n", "mean", "sd", "min", "max", "95 % inte
 
 /// The text layouts: a row per group and figure that some stop of the group has.
 fn cells(groups: &[Group]) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut header: Vec<String> = groups.first().map(|g| g.key.iter().map(|(label, _)| label.clone()).collect()).unwrap_or_default();
-    header.extend(["stops", "figure", "n", "mean", "sd", "min", "max", "95 % interval"].map(String::from));
+    let mut header: Vec<String> = groups
+        .first()
+        .map(|g| g.key.iter().map(|(label, _)| label.clone()).collect())
+        .unwrap_or_default();
+    header.extend(
+        [
+            "stops",
+            "figure",
+            "n",
+            "mean",
+            "sd",
+            "min",
+            "max",
+            "95 % interval",
+        ]
+        .map(String::from),
+    );
     let mut rows = Vec::new();
     for g in groups {
         for (figure, stats) in &g.figures {
@@ -54,7 +79,8 @@ fn cells(groups: &[Group]) -> (Vec<String>, Vec<Vec<String>>) {
                 fmt_value(s.sd, d),
                 fmt_value(Some(s.min), d),
                 fmt_value(Some(s.max), d),
-                s.ci95.map_or("—".to_string(), |(lo, hi)| format!("{lo:.d$} … {hi:.d$}")),
+                s.ci95
+                    .map_or("—".to_string(), |(lo, hi)| format!("{lo:.d$} … {hi:.d$}")),
             ]);
             rows.push(row);
         }
@@ -66,7 +92,12 @@ fn push_notes(out: &mut String, groups: &[Group], bullet: &str) {
     let notes: Vec<String> = groups
         .iter()
         .flat_map(|g| {
-            let name = g.key.iter().map(|(_, v)| v.as_str()).collect::<Vec<_>>().join(" / ");
+            let name = g
+                .key
+                .iter()
+                .map(|(_, v)| v.as_str())
+                .collect::<Vec<_>>()
+                .join(" / ");
             g.notes.iter().map(move |n| format!("{name}: {n}"))
         })
         .collect();
@@ -82,10 +113,31 @@ fn push_notes(out: &mut String, groups: &[Group], bullet: &str) {
 /// ci95_high, notes; blank cells are nulls, numbers in full precision.
 fn csv(groups: &[Group]) -> String {
     let mut writer = ::csv::Writer::from_writer(Vec::new());
-    let mut header: Vec<String> = groups.first().map(|g| g.key.iter().map(|(label, _)| label.clone()).collect()).unwrap_or_default();
-    header.extend(["stops", "figure", "n", "mean", "sd", "min", "max", "ci95_low", "ci95_high", "notes"].map(String::from));
+    let mut header: Vec<String> = groups
+        .first()
+        .map(|g| g.key.iter().map(|(label, _)| label.clone()).collect())
+        .unwrap_or_default();
+    header.extend(
+        [
+            "stops",
+            "figure",
+            "n",
+            "mean",
+            "sd",
+            "min",
+            "max",
+            "ci95_low",
+            "ci95_high",
+            "notes",
+        ]
+        .map(String::from),
+    );
     writer.write_record(&header).expect("writing to memory");
-    let full = |v: Option<f64>| v.filter(|v| v.is_finite()).map(|v| v.to_string()).unwrap_or_default();
+    let full = |v: Option<f64>| {
+        v.filter(|v| v.is_finite())
+            .map(|v| v.to_string())
+            .unwrap_or_default()
+    };
     for g in groups {
         let notes = g.notes.join(" | ");
         for (figure, stats) in &g.figures {
@@ -102,13 +154,22 @@ fn csv(groups: &[Group]) -> String {
                     full(s.ci95.map(|c| c.0)),
                     full(s.ci95.map(|c| c.1)),
                 ]),
-                None => row.extend(["0".to_string(), String::new(), String::new(), String::new(), String::new(), String::new(), String::new()]),
+                None => row.extend([
+                    "0".to_string(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                    String::new(),
+                ]),
             }
             row.push(notes.clone());
             writer.write_record(&row).expect("writing to memory");
         }
     }
-    String::from_utf8(writer.into_inner().expect("flushing to memory")).expect("CSV of UTF-8 fields")
+    String::from_utf8(writer.into_inner().expect("flushing to memory"))
+        .expect("CSV of UTF-8 fields")
 }
 
 #[derive(Serialize)]
@@ -129,11 +190,27 @@ struct JsonGroup {
 }
 
 fn json_group(g: &Group) -> JsonGroup {
-    let key = g.key.iter().map(|(label, value)| (label.clone(), serde_json::Value::String(value.clone()))).collect();
+    let key = g
+        .key
+        .iter()
+        .map(|(label, value)| (label.clone(), serde_json::Value::String(value.clone())))
+        .collect();
     let figures = g
         .figures
         .iter()
-        .map(|(f, s)| (f.key.to_string(), s.as_ref().map_or(serde_json::Value::Null, |s: &Stats| serde_json::to_value(s).expect("stats serialise"))))
+        .map(|(f, s)| {
+            (
+                f.key.to_string(),
+                s.as_ref().map_or(serde_json::Value::Null, |s: &Stats| {
+                    serde_json::to_value(s).expect("stats serialise")
+                }),
+            )
+        })
         .collect();
-    JsonGroup { key, stops: g.stops, figures, notes: g.notes.clone() }
+    JsonGroup {
+        key,
+        stops: g.stops,
+        figures,
+        notes: g.notes.clone(),
+    }
 }

@@ -3,7 +3,9 @@
 
 use super::{fmt_value, Exporter, EVENT_COLUMNS};
 use crate::metrics::figure::summary_figures;
-use crate::metrics::{condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation};
+use crate::metrics::{
+    condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation,
+};
 
 /// Aligned text tables of the stops and of the brake events, then the notes.
 pub struct TableExporter;
@@ -12,7 +14,13 @@ pub struct TableExporter;
 /// aligned-text table writer (metrics, differences).
 pub fn aligned(header: &[String], rows: &[Vec<String>]) -> String {
     let widths: Vec<usize> = (0..header.len())
-        .map(|i| rows.iter().map(|r| r[i].chars().count()).chain([header[i].chars().count()]).max().unwrap_or(0))
+        .map(|i| {
+            rows.iter()
+                .map(|r| r[i].chars().count())
+                .chain([header[i].chars().count()])
+                .max()
+                .unwrap_or(0)
+        })
         .collect();
     let line = |cells: &[String]| {
         cells
@@ -20,7 +28,11 @@ pub fn aligned(header: &[String], rows: &[Vec<String>]) -> String {
             .enumerate()
             .map(|(i, c)| {
                 let pad = widths[i] - c.chars().count();
-                if i == 0 { format!("{c}{}", " ".repeat(pad)) } else { format!("{}{c}", " ".repeat(pad)) }
+                if i == 0 {
+                    format!("{c}{}", " ".repeat(pad))
+                } else {
+                    format!("{}{c}", " ".repeat(pad))
+                }
             })
             .collect::<Vec<_>>()
             .join("  ")
@@ -41,12 +53,22 @@ impl Exporter for TableExporter {
         let (stops, events) = (&evaluation.stops, &evaluation.events);
         let mut out = String::new();
         if !stops.is_empty() || events.is_empty() {
-            let mut header: Vec<String> = vec!["file".into(), "condition".into(), "stop".into(), "source".into()];
+            let mut header: Vec<String> = vec![
+                "file".into(),
+                "condition".into(),
+                "stop".into(),
+                "source".into(),
+            ];
             header.extend(summary_figures().map(|f| f.short.to_string()));
             let rows: Vec<Vec<String>> = stops
                 .iter()
                 .map(|s| {
-                    let mut row = vec![s.file.clone(), condition_of(s), s.stop.to_string(), s.source.to_string()];
+                    let mut row = vec![
+                        s.file.clone(),
+                        condition_of(s),
+                        s.stop.to_string(),
+                        s.source.to_string(),
+                    ];
                     row.extend(summary_figures().map(|f| fmt_value((f.value)(s), f.decimals)));
                     row
                 })
@@ -58,13 +80,27 @@ impl Exporter for TableExporter {
                 out.push('\n');
             }
             out.push_str("brake events (released before standstill):\n");
-            let mut header: Vec<String> = vec!["file".into(), "condition".into(), "event".into(), "source".into()];
+            let mut header: Vec<String> = vec![
+                "file".into(),
+                "condition".into(),
+                "event".into(),
+                "source".into(),
+            ];
             header.extend(EVENT_COLUMNS.iter().map(|c| c.header.to_string()));
             let rows: Vec<Vec<String>> = events
                 .iter()
                 .map(|e| {
-                    let mut row = vec![e.file.clone(), event_condition(e), e.event.to_string(), e.source.to_string()];
-                    row.extend(EVENT_COLUMNS.iter().map(|c| fmt_value((c.value)(e), c.decimals)));
+                    let mut row = vec![
+                        e.file.clone(),
+                        event_condition(e),
+                        e.event.to_string(),
+                        e.source.to_string(),
+                    ];
+                    row.extend(
+                        EVENT_COLUMNS
+                            .iter()
+                            .map(|c| fmt_value((c.value)(e), c.decimals)),
+                    );
                     row
                 })
                 .collect();

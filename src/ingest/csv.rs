@@ -112,7 +112,12 @@ fn split_lines(bytes: &[u8], offset: usize, whole_file: bool) -> Vec<Line<'_>> {
         };
         let text = &bytes[start..end];
         let text = text.strip_suffix(b"\r").unwrap_or(text);
-        lines.push(Line { number: lines.len() + 1, text, complete, end: (offset + next) as u64 });
+        lines.push(Line {
+            number: lines.len() + 1,
+            text,
+            complete,
+            end: (offset + next) as u64,
+        });
         start = next;
     }
     lines
@@ -125,13 +130,20 @@ fn split_cells(line: &[u8], delimiter: u8) -> std::result::Result<Vec<String>, u
     // and the line reads as one record holding a line break.
     let mut bytes = line.to_vec();
     bytes.extend_from_slice(b"\nx\n");
-    let mut reader = ::csv::ReaderBuilder::new().has_headers(false).flexible(true).delimiter(delimiter).from_reader(bytes.as_slice());
+    let mut reader = ::csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .delimiter(delimiter)
+        .from_reader(bytes.as_slice());
     let mut record = ::csv::ByteRecord::new();
     let mut records = 0;
     let mut first = Vec::new();
     while reader.read_byte_record(&mut record).unwrap_or(false) {
         if records == 0 {
-            first = record.iter().map(|c| String::from_utf8_lossy(c).trim().to_string()).collect();
+            first = record
+                .iter()
+                .map(|c| String::from_utf8_lossy(c).trim().to_string())
+                .collect();
         }
         records += 1;
     }
@@ -155,7 +167,11 @@ impl Layout {
     fn find(head: &[u8], whole_file: bool, format: &CsvFormat, label: &str) -> Result<Layout> {
         let bom = if head.starts_with(BOM) { BOM.len() } else { 0 };
         let lines = split_lines(&head[bom..], bom, whole_file);
-        let within = if whole_file { "in the file".to_string() } else { format!("in the first {} KiB", head.len() >> 10) };
+        let within = if whole_file {
+            "in the file".to_string()
+        } else {
+            format!("in the first {} KiB", head.len() >> 10)
+        };
         let cells = |line: &Line, what: &str| -> Result<Vec<String>> {
             std::str::from_utf8(line.text)
                 .map_err(|_| Error::input(label, format!("row {}: the {what} is not UTF-8 text; brakeval reads CSV text with a header row", line.number)))?;
@@ -174,18 +190,26 @@ impl Layout {
         let header_at = match format.header_line {
             Some(n) => {
                 let line = lines.get(n - 1).ok_or_else(|| {
-                    Error::input(label, format!("[csv] header_line = {n}, but there are only {} lines {within}", lines.len()))
+                    Error::input(
+                        label,
+                        format!(
+                            "[csv] header_line = {n}, but there are only {} lines {within}",
+                            lines.len()
+                        ),
+                    )
                 })?;
                 if line.is_blank() {
-                    return Err(Error::input(label, format!("[csv] header_line = {n}, but row {n} is blank")));
+                    return Err(Error::input(
+                        label,
+                        format!("[csv] header_line = {n}, but row {n} is blank"),
+                    ));
                 }
                 n - 1
             }
             None => {
-                let first = lines
-                    .iter()
-                    .position(|l| !l.is_blank())
-                    .ok_or_else(|| Error::input(label, format!("no header row: only blank lines {within}")))?;
+                let first = lines.iter().position(|l| !l.is_blank()).ok_or_else(|| {
+                    Error::input(label, format!("no header row: only blank lines {within}"))
+                })?;
                 match metadata_block(&lines[first..], format) {
                     Some((block, header)) => {
                         metadata = block;
@@ -197,20 +221,38 @@ impl Layout {
         };
         let line = &lines[header_at];
         if !line.complete {
-            return Err(Error::input(label, format!("the header row (row {}) does not end {within}", line.number)));
+            return Err(Error::input(
+                label,
+                format!("the header row (row {}) does not end {within}", line.number),
+            ));
         }
         let names = cells(line, "header row")?;
         if names.len() < 2 || names.iter().all(String::is_empty) {
             return Err(Error::input(label, one_column_message(line, format)));
         }
-        let header = TextRow { row: line.number, cells: names };
+        let header = TextRow {
+            row: line.number,
+            cells: names,
+        };
         let after_header = (line.end, line.number + 1);
         // Read as a units row only if it is one: a data row need not parse here.
         let (next, after_next) = match lines[header_at + 1..].iter().find(|l| !l.is_blank()) {
-            Some(l) if l.complete => (Some(TextRow { row: l.number, cells: cells(l, "units row").ok() }), (l.end, l.number + 1)),
+            Some(l) if l.complete => (
+                Some(TextRow {
+                    row: l.number,
+                    cells: cells(l, "units row").ok(),
+                }),
+                (l.end, l.number + 1),
+            ),
             _ => (None, after_header),
         };
-        Ok(Layout { header, next, after_header, after_next, metadata })
+        Ok(Layout {
+            header,
+            next,
+            after_header,
+            after_next,
+            metadata,
+        })
     }
 }
 
@@ -230,7 +272,10 @@ fn metadata_block(lines: &[Line], format: &CsvFormat) -> Option<(Vec<(String, St
     }
     let header = blank + lines[blank..].iter().position(|l| !l.is_blank())?;
     let names = split_cells(lines[header].text, format.delimiter).ok()?;
-    let all_names = names.len() >= 3 && names.iter().all(|n| !n.is_empty() && !is_number(n, format.decimal_comma));
+    let all_names = names.len() >= 3
+        && names
+            .iter()
+            .all(|n| !n.is_empty() && !is_number(n, format.decimal_comma));
     all_names.then_some((block, header))
 }
 
@@ -274,7 +319,9 @@ impl Parsed {
     }
 
     fn samples(&self) -> usize {
-        self.blank.as_ref().map_or(self.values.len(), |b| b.iter().filter(|x| !**x).count())
+        self.blank
+            .as_ref()
+            .map_or(self.values.len(), |b| b.iter().filter(|x| !**x).count())
     }
 }
 
@@ -291,32 +338,58 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
     let layout = Layout::find(head, head.len() as u64 >= file_len, &format, label)?;
     let units = units_row(&layout, &format, mapping, label)?;
     let plan = plan_columns(&layout.header, units.as_ref(), mapping, label)?;
-    let (data_offset, data_row) = if units.is_some() { layout.after_next } else { layout.after_header };
+    let (data_offset, data_row) = if units.is_some() {
+        layout.after_next
+    } else {
+        layout.after_header
+    };
 
     // Positional names: header names may repeat or be blank.
     let polars_name = |i: usize| PlSmallStr::from(format!("c{i}"));
     let mut schema = Schema::with_capacity(layout.header.cells.len());
     for i in 0..layout.header.cells.len() {
-        let dtype = if plan.iter().any(|p| p.index == i) { DataType::Float64 } else { DataType::String };
+        let dtype = if plan.iter().any(|p| p.index == i) {
+            DataType::Float64
+        } else {
+            DataType::String
+        };
         schema.with_column(polars_name(i), dtype);
     }
     let schema = Arc::new(schema);
     let selected: Arc<[PlSmallStr]> = plan.iter().map(|p| polars_name(p.index)).collect();
-    let parse_failed = |e: PolarsError| match first_bad_cell(path, &layout, &plan, &format, data_offset, data_row) {
-        Some(found) => Error::input(label, found),
-        None => Error::input(label, format!("cannot parse as CSV: {e}")),
-    };
+    let parse_failed =
+        |e: PolarsError| match first_bad_cell(path, &layout, &plan, &format, data_offset, data_row)
+        {
+            Some(found) => Error::input(label, found),
+            None => Error::input(label, format!("cannot parse as CSV: {e}")),
+        };
 
     file.seek(SeekFrom::Start(data_offset)).map_err(io_failed)?;
     let data_len = file_len.saturating_sub(data_offset);
-    let mut columns: Vec<Parsed> = plan.iter().map(|_| Parsed { values: Vec::new(), blank: None }).collect();
+    let mut columns: Vec<Parsed> = plan
+        .iter()
+        .map(|_| Parsed {
+            values: Vec::new(),
+            blank: None,
+        })
+        .collect();
     let mut pending: Vec<u8> = Vec::with_capacity(SLICE_BYTES as usize + (1 << 16));
     // Where `pending` starts in the file.
     let mut pending_at = data_offset;
     loop {
-        let read = (&mut file).take(SLICE_BYTES).read_to_end(&mut pending).map_err(io_failed)?;
+        let read = (&mut file)
+            .take(SLICE_BYTES)
+            .read_to_end(&mut pending)
+            .map_err(io_failed)?;
         let at_end = read == 0;
-        let cut = if at_end { pending.len() } else { pending.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1) };
+        let cut = if at_end {
+            pending.len()
+        } else {
+            pending
+                .iter()
+                .rposition(|&b| b == b'\n')
+                .map_or(0, |i| i + 1)
+        };
         if pending.len() - cut > MAX_LINE_BYTES {
             return Err(Error::input(
                 label,
@@ -333,18 +406,26 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
                 .with_has_header(false)
                 .with_schema(Some(schema.clone()))
                 .with_columns(Some(selected.clone()))
-                .map_parse_options(|o| o.with_separator(format.delimiter).with_decimal_comma(format.decimal_comma))
+                .map_parse_options(|o| {
+                    o.with_separator(format.delimiter)
+                        .with_decimal_comma(format.decimal_comma)
+                })
                 .into_reader_with_file_handle(std::io::Cursor::new(slice))
                 .finish()
                 .map_err(parse_failed)?;
             if columns[0].values.is_empty() {
                 // Size the columns once from the first slice's rows per byte (with a margin):
                 // growing them slice by slice would copy them and fragment the heap.
-                let estimate = (frame.height() as f64 * data_len as f64 / cut as f64 * 1.05) as usize;
-                columns.iter_mut().for_each(|c| c.values.reserve_exact(estimate));
+                let estimate =
+                    (frame.height() as f64 * data_len as f64 / cut as f64 * 1.05) as usize;
+                columns
+                    .iter_mut()
+                    .for_each(|c| c.values.reserve_exact(estimate));
             }
             for (p, out) in plan.iter().zip(columns.iter_mut()) {
-                let column = frame.drop_in_place(&polars_name(p.index)).map_err(|e| Error::input(label, format!("column {}: {e}", p.name)))?;
+                let column = frame
+                    .drop_in_place(&polars_name(p.index))
+                    .map_err(|e| Error::input(label, format!("column {}: {e}", p.name)))?;
                 append_f64(&column, p, out, label)?;
             }
         }
@@ -370,17 +451,28 @@ pub fn read(head: &[u8], path: &Path, label: &str, options: &IngestOptions) -> R
         .collect();
     skipped.sort_unstable();
     if !skipped.is_empty() {
-        run.ingest_notes.push(format!("columns not used: {}", skipped.join(", ")));
+        run.ingest_notes
+            .push(format!("columns not used: {}", skipped.join(", ")));
     }
     let source = mapping.and_then(|m| m.source);
-    onto_time_base(&mut run, &plan, columns, source, data_row, options.repair_time, label)?;
+    onto_time_base(
+        &mut run,
+        &plan,
+        columns,
+        source,
+        data_row,
+        options.repair_time,
+        label,
+    )?;
     Ok(run)
 }
 
 /// Append a parsed column, converted to SI, to `out`; blank cells (nulls) become NaN, and are
 /// marked as blank in a signal column (time and trigger-time columns need no mask).
 fn append_f64(column: &Column, p: &ColumnPlan, out: &mut Parsed, label: &str) -> Result<()> {
-    let ca = column.f64().map_err(|e| Error::input(label, format!("column {}: {e}", p.name)))?;
+    let ca = column
+        .f64()
+        .map_err(|e| Error::input(label, format!("column {}: {e}", p.name)))?;
     let to_si = p.to_si;
     let start = out.values.len();
     if ca.null_count() == 0 {
@@ -392,7 +484,8 @@ fn append_f64(column: &Column, p: &ColumnPlan, out: &mut Parsed, label: &str) ->
         }
         return Ok(());
     }
-    out.values.extend(ca.iter().map(|v| v.map_or(f64::NAN, |v| v * to_si)));
+    out.values
+        .extend(ca.iter().map(|v| v.map_or(f64::NAN, |v| v * to_si)));
     if matches!(p.target, Target::Signal(_)) {
         let blank = out.blank.get_or_insert_with(|| vec![false; start]);
         blank.extend(ca.iter().map(|v| v.is_none()));
@@ -422,7 +515,9 @@ fn drop_empty_rows(columns: &mut [Parsed], series: &[usize], time_at: usize, row
         return;
     }
     let n = columns[time_at].values.len();
-    let keep: Vec<bool> = (0..n).map(|i| series.iter().any(|&k| columns[k].has_sample(i))).collect();
+    let keep: Vec<bool> = (0..n)
+        .map(|i| series.iter().any(|&k| columns[k].has_sample(i)))
+        .collect();
     if keep.iter().all(|k| *k) {
         return;
     }
@@ -443,14 +538,22 @@ fn drop_empty_rows(columns: &mut [Parsed], series: &[usize], time_at: usize, row
 /// column, the same value or the same blank (loggers write a row twice when a buffer is flushed
 /// twice). Such a row is no new sample, so it is dropped with a note naming its row; the same time
 /// with another value anywhere stays an error for [`check_series_time`] (or `--repair-time`).
-fn drop_exact_duplicates(columns: &mut [Parsed], time_at: usize, rows: &mut Rows, notes: &mut Vec<String>) {
+fn drop_exact_duplicates(
+    columns: &mut [Parsed],
+    time_at: usize,
+    rows: &mut Rows,
+    notes: &mut Vec<String>,
+) {
     let n = columns[time_at].values.len();
     let same = |c: &Parsed, i: usize| {
         let (a, b) = (c.values[i], c.values[i - 1]);
-        c.has_sample(i) == c.has_sample(i - 1) && (a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()))
+        c.has_sample(i) == c.has_sample(i - 1)
+            && (a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()))
     };
     let time = &columns[time_at].values;
-    let repeats: Vec<usize> = (1..n).filter(|&i| time[i] == time[i - 1] && columns.iter().all(|c| same(c, i))).collect();
+    let repeats: Vec<usize> = (1..n)
+        .filter(|&i| time[i] == time[i - 1] && columns.iter().all(|c| same(c, i)))
+        .collect();
     if repeats.is_empty() {
         return;
     }
@@ -463,13 +566,20 @@ fn drop_exact_duplicates(columns: &mut [Parsed], time_at: usize, rows: &mut Rows
             column.blank = Some(kept(blank, &keep));
         }
     }
-    let parsed: Vec<usize> = (0..n).map(|i| rows.kept.as_ref().map_or(i, |k| k[i])).collect();
+    let parsed: Vec<usize> = (0..n)
+        .map(|i| rows.kept.as_ref().map_or(i, |k| k[i]))
+        .collect();
     rows.kept = Some(kept(&parsed, &keep));
     notes.push(super::exact_duplicates_note(&file_rows, "row"));
 }
 
 fn kept<T: Copy>(values: &[T], keep: &[bool]) -> Vec<T> {
-    values.iter().zip(keep).filter(|(_, k)| **k).map(|(v, _)| *v).collect()
+    values
+        .iter()
+        .zip(keep)
+        .filter(|(_, k)| **k)
+        .map(|(v, _)| *v)
+        .collect()
 }
 
 /// Turn the parsed columns into the run's time base and signals (see the module doc).
@@ -482,17 +592,43 @@ fn onto_time_base(
     repair_time: bool,
     label: &str,
 ) -> Result<()> {
-    let time_at = plan.iter().position(|p| p.target == Target::Time).expect("the plan has a time column");
-    let series: Vec<usize> = (0..plan.len()).filter(|&k| matches!(plan[k].target, Target::Signal(_))).collect();
-    let mut rows = Rows { first: data_row, kept: None };
+    let time_at = plan
+        .iter()
+        .position(|p| p.target == Target::Time)
+        .expect("the plan has a time column");
+    let series: Vec<usize> = (0..plan.len())
+        .filter(|&k| matches!(plan[k].target, Target::Signal(_)))
+        .collect();
+    let mut rows = Rows {
+        first: data_row,
+        kept: None,
+    };
     drop_empty_rows(&mut columns, &series, time_at, &mut rows);
     drop_exact_duplicates(&mut columns, time_at, &mut rows, &mut run.ingest_notes);
     let mut time = std::mem::take(&mut columns[time_at].values);
-    check_series_time(&time, plan, &mut columns, &series, &rows, repair_time, &mut run.ingest_notes, label)?;
+    check_series_time(
+        &time,
+        plan,
+        &mut columns,
+        &series,
+        &rows,
+        repair_time,
+        &mut run.ingest_notes,
+        label,
+    )?;
 
     // The reference speed, chosen as for MCAP: the drums on a bench, else the vehicle.
-    let present = |s: Signal| series.iter().copied().find(|&k| plan[k].target == Target::Signal(s) && columns[k].samples() > 0);
-    let bench = source == Some(Source::Bench) || (source.is_none() && Wheel::ALL.iter().any(|&w| present(Signal::DrumSpeed(w)).is_some()));
+    let present = |s: Signal| {
+        series
+            .iter()
+            .copied()
+            .find(|&k| plan[k].target == Target::Signal(s) && columns[k].samples() > 0)
+    };
+    let bench = source == Some(Source::Bench)
+        || (source.is_none()
+            && Wheel::ALL
+                .iter()
+                .any(|&w| present(Signal::DrumSpeed(w)).is_some()));
     let mut candidates: Vec<Signal> = Vec::new();
     if bench {
         candidates.extend(Wheel::ALL.map(Signal::DrumSpeed));
@@ -508,14 +644,23 @@ fn onto_time_base(
             if let Some(r) = reference {
                 base = format!("every row (a sample of {})", plan[r].name);
             }
-            run.time_s = if multi_rate { time.clone() } else { std::mem::take(&mut time) };
+            run.time_s = if multi_rate {
+                time.clone()
+            } else {
+                std::mem::take(&mut time)
+            };
             true
         }
         Some(r) => {
             let blank = columns[r].blank.take().expect("checked");
             let on: Vec<usize> = (0..time.len()).filter(|&i| !blank[i]).collect();
             run.time_s = on.iter().map(|&i| time[i]).collect();
-            base = format!("the {} samples of {}, which is blank in {} row(s)", on.len(), plan[r].name, time.len() - on.len());
+            base = format!(
+                "the {} samples of {}, which is blank in {} row(s)",
+                on.len(),
+                plan[r].name,
+                time.len() - on.len()
+            );
             columns[r].values = on.iter().map(|&i| columns[r].values[i]).collect();
             // The rows where another speed channel has a sample, which may cover the reference's dropouts.
             let covering: Vec<f64> = (0..time.len())
@@ -523,8 +668,12 @@ fn onto_time_base(
                 .map(|i| time[i])
                 .collect();
             if let Some((time_s, own)) = timebase::fill_dropouts(&run.time_s, &[&covering]) {
-                run.ingest_notes.push(timebase::filled_note(&plan[r].name, &run.time_s, &own));
-                base.push_str(&format!(", and the {} row(s) inside its dropouts", own.iter().filter(|o| !**o).count()));
+                run.ingest_notes
+                    .push(timebase::filled_note(&plan[r].name, &run.time_s, &own));
+                base.push_str(&format!(
+                    ", and the {} row(s) inside its dropouts",
+                    own.iter().filter(|o| !**o).count()
+                ));
                 columns[r].values = timebase::spread(&columns[r].values, &own);
                 run.time_s = time_s;
             }
@@ -533,21 +682,39 @@ fn onto_time_base(
     };
     let mut resampled: Vec<String> = Vec::new();
     for &k in &series {
-        let Target::Signal(signal) = plan[k].target else { unreachable!("series are signals") };
-        let Parsed { values, blank } = std::mem::replace(&mut columns[k], Parsed { values: Vec::new(), blank: None });
+        let Target::Signal(signal) = plan[k].target else {
+            unreachable!("series are signals")
+        };
+        let Parsed { values, blank } = std::mem::replace(
+            &mut columns[k],
+            Parsed {
+                values: Vec::new(),
+                blank: None,
+            },
+        );
         let on_base = Some(k) == reference || (blank.is_none() && every_row);
         let values = if on_base {
             values // already on the time base: NaN cells are left for ingest's finish
         } else {
             if let Some(blank) = &blank {
-                resampled.push(format!("{} ({} samples)", plan[k].name, blank.iter().filter(|x| !**x).count()));
+                resampled.push(format!(
+                    "{} ({} samples)",
+                    plan[k].name,
+                    blank.iter().filter(|x| !**x).count()
+                ));
             }
             if signal.quantity() == Quantity::Binary {
                 timebase::hold(&time, &values, &run.time_s)
             } else {
                 let mut on = timebase::interpolate(&time, &values, &run.time_s);
                 let own_step_s = timebase::median_valid_step(&time, &values);
-                timebase::blank_holes(&time, &values, &run.time_s, &mut on, MAX_GAP_S.max(1.5 * own_step_s));
+                timebase::blank_holes(
+                    &time,
+                    &values,
+                    &run.time_s,
+                    &mut on,
+                    MAX_GAP_S.max(1.5 * own_step_s),
+                );
                 on
             }
         };
@@ -557,12 +724,22 @@ fn onto_time_base(
         let own = if resampled.is_empty() {
             String::new()
         } else {
-            format!("; put on it from their own samples (continuous linearly, binary held): {}", resampled.join(", "))
+            format!(
+                "; put on it from their own samples (continuous linearly, binary held): {}",
+                resampled.join(", ")
+            )
         };
-        run.ingest_notes.push(format!("multi-rate CSV (a blank cell is no sample): the time base is {base}{own}"));
+        run.ingest_notes.push(format!(
+            "multi-rate CSV (a blank cell is no sample): the time base is {base}{own}"
+        ));
     }
     if let Some(k) = plan.iter().position(|p| p.target == Target::TriggerTimes) {
-        run.trigger_events_s = columns[k].values.iter().copied().filter(|t| t.is_finite()).collect();
+        run.trigger_events_s = columns[k]
+            .values
+            .iter()
+            .copied()
+            .filter(|t| t.is_finite())
+            .collect();
     }
     Ok(())
 }
@@ -585,8 +762,14 @@ fn check_series_time(
         return Ok(());
     }
     let row = |i: usize| rows.row(i);
-    if let Some(i) = (0..time.len()).find(|&i| !time[i].is_finite() && series.iter().any(|&k| columns[k].has_sample(i))) {
-        let k = series.iter().copied().find(|&k| columns[k].has_sample(i)).expect("found above");
+    if let Some(i) = (0..time.len())
+        .find(|&i| !time[i].is_finite() && series.iter().any(|&k| columns[k].has_sample(i)))
+    {
+        let k = series
+            .iter()
+            .copied()
+            .find(|&k| columns[k].has_sample(i))
+            .expect("found above");
         return Err(Error::input(
             label,
             format!("time is blank or not a number at row {} (column {} has a sample there); every row with a sample needs its time", row(i), plan[k].name),
@@ -604,7 +787,9 @@ fn check_series_time(
             match latest {
                 Some(p) if time[i] <= time[p] => {
                     if repair {
-                        let blank = columns[k].blank.get_or_insert_with(|| vec![false; time.len()]);
+                        let blank = columns[k]
+                            .blank
+                            .get_or_insert_with(|| vec![false; time.len()]);
                         blank[i] = true;
                         columns[k].values[i] = f64::NAN;
                         dropped_rows[i] = true;
@@ -626,8 +811,14 @@ fn check_series_time(
         }
         return Ok(());
     }
-    let Some((i, p, k)) = first_bad else { return Ok(()) };
-    let what = if time[i] == time[p] { "is repeated" } else { "goes backwards" };
+    let Some((i, p, k)) = first_bad else {
+        return Ok(());
+    };
+    let what = if time[i] == time[p] {
+        "is repeated"
+    } else {
+        "goes backwards"
+    };
     Err(Error::input(
         label,
         format!(
@@ -643,7 +834,14 @@ fn check_series_time(
 
 /// After a parse failure, find the first cell of a used column that is not a number (blank and
 /// NaN cells are allowed), to name its row and column; reading again costs nothing on the good path.
-fn first_bad_cell(path: &Path, layout: &Layout, plan: &[ColumnPlan], format: &CsvFormat, data_offset: u64, data_row: usize) -> Option<String> {
+fn first_bad_cell(
+    path: &Path,
+    layout: &Layout,
+    plan: &[ColumnPlan],
+    format: &CsvFormat,
+    data_offset: u64,
+    data_row: usize,
+) -> Option<String> {
     let mut file = std::fs::File::open(path).ok()?;
     file.seek(SeekFrom::Start(data_offset)).ok()?;
     let mut reader = ::csv::ReaderBuilder::new()
@@ -657,11 +855,20 @@ fn first_bad_cell(path: &Path, layout: &Layout, plan: &[ColumnPlan], format: &Cs
         match reader.read_byte_record(&mut record) {
             Ok(true) => {}
             Ok(false) => return None,
-            Err(e) => return Some(format!("row {}: {e}", data_row + reader.position().line() as usize - 1)),
+            Err(e) => {
+                return Some(format!(
+                    "row {}: {e}",
+                    data_row + reader.position().line() as usize - 1
+                ))
+            }
         }
         let row = data_row + record.position().map_or(0, |p| p.line() as usize) - 1;
         if record.len() > columns {
-            return Some(format!("row {row} has {} cells but the header (row {}) has {columns}; fix the row", record.len(), layout.header.row));
+            return Some(format!(
+                "row {row} has {} cells but the header (row {}) has {columns}; fix the row",
+                record.len(),
+                layout.header.row
+            ));
         }
         for p in plan {
             let cell = String::from_utf8_lossy(record.get(p.index).unwrap_or_default());
@@ -680,7 +887,9 @@ fn first_bad_cell(path: &Path, layout: &Layout, plan: &[ColumnPlan], format: &Cs
 
 /// What a cell that is almost a number probably means.
 fn number_hint(cell: &str, decimal_comma: bool) -> &'static str {
-    let numeric = cell.chars().all(|c| c.is_ascii_digit() || "+-.,eE".contains(c));
+    let numeric = cell
+        .chars()
+        .all(|c| c.is_ascii_digit() || "+-.,eE".contains(c));
     if !numeric || !cell.contains(',') {
         return "";
     }
@@ -703,8 +912,16 @@ fn truncate(s: &str, n: usize) -> String {
 
 /// The units row, if the file has one: as the mapping says, else when the row after the header
 /// has a time unit in the time column.
-fn units_row(layout: &Layout, format: &CsvFormat, mapping: Option<&Mapping>, label: &str) -> Result<Option<TextRow>> {
-    let next = layout.next.as_ref().and_then(|n| n.cells.clone().map(|cells| TextRow { row: n.row, cells }));
+fn units_row(
+    layout: &Layout,
+    format: &CsvFormat,
+    mapping: Option<&Mapping>,
+    label: &str,
+) -> Result<Option<TextRow>> {
+    let next = layout
+        .next
+        .as_ref()
+        .and_then(|n| n.cells.clone().map(|cells| TextRow { row: n.row, cells }));
     match format.units_row {
         Some(false) => Ok(None),
         Some(true) => match (&layout.next, next) {
@@ -757,7 +974,13 @@ impl GivenBy<'_> {
 
 /// The factor to seconds of a time column: from its name or the mapping, else the units row,
 /// else seconds; the two must agree when both are given.
-fn time_factor(given: Option<(f64, GivenBy)>, units: Option<&TextRow>, index: usize, column: &str, label: &str) -> Result<f64> {
+fn time_factor(
+    given: Option<(f64, GivenBy)>,
+    units: Option<&TextRow>,
+    index: usize,
+    column: &str,
+    label: &str,
+) -> Result<f64> {
     let from_row = match units.and_then(|u| unit_cell(u, index).map(|c| (u.row, c))) {
         None => None,
         Some((row, cell)) => Some((
@@ -831,18 +1054,30 @@ fn signal_factor(
         }
         (None, None) => Unit::si(signal.quantity()),
     };
-    unit_factor(signal, unit, radius_m).map(|f| f * scale).map_err(|m| Error::input(label, format!("column {column}: {m}")))
+    unit_factor(signal, unit, radius_m)
+        .map(|f| f * scale)
+        .map_err(|m| Error::input(label, format!("column {column}: {m}")))
 }
 
 /// Decide, column by column, what each becomes: the mapping file first, then canonical names.
-fn plan_columns(header: &TextRow, units: Option<&TextRow>, mapping: Option<&Mapping>, label: &str) -> Result<Vec<ColumnPlan>> {
+fn plan_columns(
+    header: &TextRow,
+    units: Option<&TextRow>,
+    mapping: Option<&Mapping>,
+    label: &str,
+) -> Result<Vec<ColumnPlan>> {
     let names = &header.cells;
     let mut plan: Vec<ColumnPlan> = Vec::new();
     let push = |plan: &mut Vec<ColumnPlan>, p: ColumnPlan| -> Result<()> {
         if let Some(other) = plan.iter().find(|q| q.target == p.target) {
             return Err(Error::input(
                 label,
-                format!("columns {} and {} both give {}; keep one, or map one explicitly with --map", other.name, p.name, target_name(&p.target)),
+                format!(
+                    "columns {} and {} both give {}; keep one, or map one explicitly with --map",
+                    other.name,
+                    p.name,
+                    target_name(&p.target)
+                ),
             ));
         }
         plan.push(p);
@@ -854,17 +1089,42 @@ fn plan_columns(header: &TextRow, units: Option<&TextRow>, mapping: Option<&Mapp
         if let Some(col) = &m.time_column {
             let index = require_column(header, col, "time", m, label)?;
             let to_si = time_factor(m.time_unit_to_s.map(|f| (f, by)), units, index, col, label)?;
-            push(&mut plan, ColumnPlan { index, name: col.clone(), target: Target::Time, to_si })?;
+            push(
+                &mut plan,
+                ColumnPlan {
+                    index,
+                    name: col.clone(),
+                    target: Target::Time,
+                    to_si,
+                },
+            )?;
         }
         for s in &m.signals {
             if let Some(col) = &s.column {
                 let index = require_column(header, col, &s.signal.canonical(), m, label)?;
                 let to_si = if units.is_some() {
-                    signal_factor(s.signal, s.unit.map(|u| (u, by)), units, index, col, s.dynamic_radius_m, s.scale, label)?
+                    signal_factor(
+                        s.signal,
+                        s.unit.map(|u| (u, by)),
+                        units,
+                        index,
+                        col,
+                        s.dynamic_radius_m,
+                        s.scale,
+                        label,
+                    )?
                 } else {
                     s.to_si
                 };
-                push(&mut plan, ColumnPlan { index, name: col.clone(), target: Target::Signal(s.signal), to_si })?;
+                push(
+                    &mut plan,
+                    ColumnPlan {
+                        index,
+                        name: col.clone(),
+                        target: Target::Signal(s.signal),
+                        to_si,
+                    },
+                )?;
             }
         }
     }
@@ -873,17 +1133,38 @@ fn plan_columns(header: &TextRow, units: Option<&TextRow>, mapping: Option<&Mapp
         if name.is_empty() || plan.iter().any(|p| p.index == index || &p.name == name) {
             continue;
         }
-        let Some((target, given)) = recognise(name, radius, label)? else { continue };
+        let Some((target, given)) = recognise(name, radius, label)? else {
+            continue;
+        };
         if plan.iter().any(|p| p.target == target) {
             continue; // the mapping file names another column for it
         }
         let to_si = match (&target, given) {
-            (Target::Signal(s), Given::Unit(u)) => signal_factor(*s, Some((u, GivenBy::Name)), units, index, name, radius, 1.0, label)?,
-            (_, Given::Time(f)) => time_factor(f.map(|f| (f, GivenBy::Name)), units, index, name, label)?,
+            (Target::Signal(s), Given::Unit(u)) => signal_factor(
+                *s,
+                Some((u, GivenBy::Name)),
+                units,
+                index,
+                name,
+                radius,
+                1.0,
+                label,
+            )?,
+            (_, Given::Time(f)) => {
+                time_factor(f.map(|f| (f, GivenBy::Name)), units, index, name, label)?
+            }
             (_, Given::Unit(u)) => u.to_si,
             (_, Given::Binary) => 1.0,
         };
-        push(&mut plan, ColumnPlan { index, name: name.clone(), target, to_si })?;
+        push(
+            &mut plan,
+            ColumnPlan {
+                index,
+                name: name.clone(),
+                target,
+                to_si,
+            },
+        )?;
     }
     if !plan.iter().any(|p| p.target == Target::Time) {
         return Err(Error::input(
@@ -907,8 +1188,20 @@ fn target_name(t: &Target) -> String {
 }
 
 /// The position of a column the mapping names; it must be there, once.
-fn require_column(header: &TextRow, col: &str, what: &str, m: &Mapping, label: &str) -> Result<usize> {
-    let found: Vec<usize> = header.cells.iter().enumerate().filter(|(_, h)| *h == col).map(|(i, _)| i).collect();
+fn require_column(
+    header: &TextRow,
+    col: &str,
+    what: &str,
+    m: &Mapping,
+    label: &str,
+) -> Result<usize> {
+    let found: Vec<usize> = header
+        .cells
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| *h == col)
+        .map(|(i, _)| i)
+        .collect();
     match found.as_slice() {
         [index] => Ok(*index),
         [] => Err(Error::input(
@@ -965,8 +1258,14 @@ pub fn canonical_name(lower: &str) -> Option<CanonicalName<'_>> {
     if let Some(unit) = lower.strip_prefix("time_") {
         return Some(CanonicalName::Time(Some(unit)));
     }
-    let signal = Signal::all().into_iter().filter(|s| lower.starts_with(&format!("{}_", s.base()))).max_by_key(|s| s.base().len())?;
-    Some(CanonicalName::Signal(signal, &lower[signal.base().len() + 1..]))
+    let signal = Signal::all()
+        .into_iter()
+        .filter(|s| lower.starts_with(&format!("{}_", s.base())))
+        .max_by_key(|s| s.base().len())?;
+    Some(CanonicalName::Signal(
+        signal,
+        &lower[signal.base().len() + 1..],
+    ))
 }
 
 /// A canonical column name with a unit suffix, or `None` for a column brakeval does not know.
@@ -974,10 +1273,16 @@ fn recognise(name: &str, radius_m: Option<f64>, label: &str) -> Result<Option<(T
     let lower = name.to_ascii_lowercase();
     let (signal, suffix) = match canonical_name(&lower) {
         None => return Ok(None),
-        Some(CanonicalName::TriggerTimes) => return Ok(Some((Target::TriggerTimes, Given::Time(Some(1.0))))),
+        Some(CanonicalName::TriggerTimes) => {
+            return Ok(Some((Target::TriggerTimes, Given::Time(Some(1.0)))))
+        }
         Some(CanonicalName::Time(None)) => return Ok(Some((Target::Time, Given::Time(None)))),
-        Some(CanonicalName::Time(Some(unit))) => return Ok(time_unit_to_s(unit).map(|f| (Target::Time, Given::Time(Some(f))))),
-        Some(CanonicalName::Trigger) => return Ok(Some((Target::Signal(Signal::BrakeTrigger), Given::Binary))),
+        Some(CanonicalName::Time(Some(unit))) => {
+            return Ok(time_unit_to_s(unit).map(|f| (Target::Time, Given::Time(Some(f)))))
+        }
+        Some(CanonicalName::Trigger) => {
+            return Ok(Some((Target::Signal(Signal::BrakeTrigger), Given::Binary)))
+        }
         Some(CanonicalName::Signal(signal, suffix)) => (signal, suffix),
     };
     let unit = Unit::parse(suffix).ok_or_else(|| {
@@ -993,7 +1298,8 @@ fn recognise(name: &str, radius_m: Option<f64>, label: &str) -> Result<Option<(T
         )
     })?;
     // Checked here, so that an angular wheel speed without a radius is named at once.
-    unit_factor(signal, unit, radius_m).map_err(|m| Error::input(label, format!("column {name}: {m}")))?;
+    unit_factor(signal, unit, radius_m)
+        .map_err(|m| Error::input(label, format!("column {name}: {m}")))?;
     Ok(Some((Target::Signal(signal), Given::Unit(unit))))
 }
 
@@ -1003,10 +1309,30 @@ mod tests {
 
     fn factor(name: &str, radius_m: Option<f64>) -> (Target, f64) {
         let (target, given) = recognise(name, radius_m, "x").unwrap().unwrap();
-        let header = TextRow { row: 1, cells: vec![name.to_string()] };
+        let header = TextRow {
+            row: 1,
+            cells: vec![name.to_string()],
+        };
         let f = match (&target, given) {
-            (Target::Signal(s), Given::Unit(u)) => signal_factor(*s, Some((u, GivenBy::Name)), None, 0, name, radius_m, 1.0, "x").unwrap(),
-            (_, Given::Time(f)) => time_factor(f.map(|f| (f, GivenBy::Name)), None, 0, &header.cells[0], "x").unwrap(),
+            (Target::Signal(s), Given::Unit(u)) => signal_factor(
+                *s,
+                Some((u, GivenBy::Name)),
+                None,
+                0,
+                name,
+                radius_m,
+                1.0,
+                "x",
+            )
+            .unwrap(),
+            (_, Given::Time(f)) => time_factor(
+                f.map(|f| (f, GivenBy::Name)),
+                None,
+                0,
+                &header.cells[0],
+                "x",
+            )
+            .unwrap(),
             _ => 1.0,
         };
         (target, f)
@@ -1018,14 +1344,21 @@ mod tests {
         assert_eq!(t, Target::Signal(Signal::VehicleSpeed));
         assert!((f - 1.0 / 3.6).abs() < 1e-15);
         let (t, f) = factor("brake_pressure_rl_bar", None);
-        assert_eq!(t, Target::Signal(Signal::BrakePressure(crate::run::Wheel::Rl)));
+        assert_eq!(
+            t,
+            Target::Signal(Signal::BrakePressure(crate::run::Wheel::Rl))
+        );
         assert_eq!(f, 1e5);
         assert_eq!(factor("time_ms", None), (Target::Time, 1e-3));
         assert!(recognise("gps_latitude", None, "x").unwrap().is_none());
         let err = recognise("vehicle_speed_furlong", None, "x").unwrap_err();
         assert!(err.message.contains("_furlong"), "{}", err.message);
         let err = recognise("wheel_speed_fl_rpm", None, "x").unwrap_err();
-        assert!(err.message.contains("dynamic tyre radius"), "{}", err.message);
+        assert!(
+            err.message.contains("dynamic tyre radius"),
+            "{}",
+            err.message
+        );
         let (_, f) = factor("wheel_speed_fl_rpm", Some(0.37));
         assert!((f - 0.37 * std::f64::consts::PI / 30.0).abs() < 1e-15);
     }
@@ -1036,11 +1369,18 @@ mod tests {
 
     #[test]
     fn header_cells_are_parsed_as_csv() {
-        let text = "\u{feff}\"Time [s]\",\"Speed, km/h\",\"Pedal \"\"F\"\", N\", Brake \r\n0,1,2,3\r\n";
+        let text =
+            "\u{feff}\"Time [s]\",\"Speed, km/h\",\"Pedal \"\"F\"\", N\", Brake \r\n0,1,2,3\r\n";
         let l = layout(text, &CsvFormat::default()).unwrap();
-        assert_eq!(l.header.cells, ["Time [s]", "Speed, km/h", "Pedal \"F\", N", "Brake"]);
+        assert_eq!(
+            l.header.cells,
+            ["Time [s]", "Speed, km/h", "Pedal \"F\", N", "Brake"]
+        );
         assert_eq!(l.header.row, 1);
-        assert_eq!(l.next.as_ref().unwrap().cells.as_deref().unwrap(), ["0", "1", "2", "3"]);
+        assert_eq!(
+            l.next.as_ref().unwrap().cells.as_deref().unwrap(),
+            ["0", "1", "2", "3"]
+        );
         // The data start right after the header line (the BOM counts as bytes of the first line).
         assert_eq!(l.after_header, (text.find("0,1").unwrap() as u64, 2));
     }
@@ -1048,14 +1388,29 @@ mod tests {
     #[test]
     fn an_unterminated_quote_in_the_header_names_row_and_column() {
         let err = layout("time_s,\"Speed, km/h,brake\n0,1,2\n", &CsvFormat::default()).unwrap_err();
-        assert!(err.message.contains("row 1, column 2") && err.message.contains("not closed"), "{}", err.message);
+        assert!(
+            err.message.contains("row 1, column 2") && err.message.contains("not closed"),
+            "{}",
+            err.message
+        );
     }
 
     #[test]
     fn one_column_suggests_the_delimiter() {
-        let err = layout("time_s;vehicle_speed_kmh;brake_trigger\n0;1;0\n", &CsvFormat::default()).unwrap_err();
-        assert!(err.message.contains("delimiter = \";\"") && err.message.contains("row 1, column 1"), "{}", err.message);
-        let semicolon = CsvFormat { delimiter: b';', ..CsvFormat::default() };
+        let err = layout(
+            "time_s;vehicle_speed_kmh;brake_trigger\n0;1;0\n",
+            &CsvFormat::default(),
+        )
+        .unwrap_err();
+        assert!(
+            err.message.contains("delimiter = \";\"") && err.message.contains("row 1, column 1"),
+            "{}",
+            err.message
+        );
+        let semicolon = CsvFormat {
+            delimiter: b';',
+            ..CsvFormat::default()
+        };
         let err = layout("time_s,vehicle_speed_kmh\n0,1\n", &semicolon).unwrap_err();
         assert!(err.message.contains("delimiter = \",\""), "{}", err.message);
     }
@@ -1066,47 +1421,120 @@ mod tests {
         let l = layout(text, &CsvFormat::default()).unwrap();
         assert_eq!(l.header.row, 6);
         assert_eq!(l.header.cells, ["Time", "Speed", "Pedal"]);
-        assert_eq!(l.next.as_ref().unwrap(), &TextRow { row: 7, cells: Some(vec!["s".into(), "km/h".into(), "N".into()]) });
+        assert_eq!(
+            l.next.as_ref().unwrap(),
+            &TextRow {
+                row: 7,
+                cells: Some(vec!["s".into(), "km/h".into(), "N".into()])
+            }
+        );
         assert_eq!(l.after_next.1, 8);
-        assert_eq!(l.metadata[0], ("Format".to_string(), "AiM CSV File".to_string()));
-        assert_eq!(l.metadata[3], ("Beacon Markers".to_string(), "12.5, 30.1".to_string()));
-        assert!(matches!(units_row(&l, &CsvFormat::default(), None, "x").unwrap(), Some(r) if r.row == 7));
+        assert_eq!(
+            l.metadata[0],
+            ("Format".to_string(), "AiM CSV File".to_string())
+        );
+        assert_eq!(
+            l.metadata[3],
+            ("Beacon Markers".to_string(), "12.5, 30.1".to_string())
+        );
+        assert!(
+            matches!(units_row(&l, &CsvFormat::default(), None, "x").unwrap(), Some(r) if r.row == 7)
+        );
     }
 
     #[test]
     fn a_plain_header_is_not_taken_for_metadata() {
         // Two columns, then data: the first line is the header.
-        let l = layout("time_s,vehicle_speed_mps\n0,1\n\n1,2\n", &CsvFormat::default()).unwrap();
+        let l = layout(
+            "time_s,vehicle_speed_mps\n0,1\n\n1,2\n",
+            &CsvFormat::default(),
+        )
+        .unwrap();
         assert_eq!(l.header.row, 1);
         assert!(l.metadata.is_empty());
         // A numeric row after a blank line is not a header either.
         let l = layout("Format,x\n\n0,1,2\n", &CsvFormat::default()).unwrap();
         assert_eq!(l.header.row, 1);
-        assert!(units_row(&l, &CsvFormat::default(), None, "x").unwrap().is_none());
+        assert!(units_row(&l, &CsvFormat::default(), None, "x")
+            .unwrap()
+            .is_none());
     }
 
     #[test]
     fn header_line_is_taken_as_given() {
-        let format = CsvFormat { header_line: Some(3), ..CsvFormat::default() };
-        let l = layout("logger X\nexported 2024\ntime_s,vehicle_speed_kmh\n0,1\n", &format).unwrap();
+        let format = CsvFormat {
+            header_line: Some(3),
+            ..CsvFormat::default()
+        };
+        let l = layout(
+            "logger X\nexported 2024\ntime_s,vehicle_speed_kmh\n0,1\n",
+            &format,
+        )
+        .unwrap();
         assert_eq!((l.header.row, l.header.cells.len()), (3, 2));
-        let far = CsvFormat { header_line: Some(9), ..CsvFormat::default() };
-        assert!(layout("a,b\n0,1\n", &far).unwrap_err().message.contains("only 2 lines"));
+        let far = CsvFormat {
+            header_line: Some(9),
+            ..CsvFormat::default()
+        };
+        assert!(layout("a,b\n0,1\n", &far)
+            .unwrap_err()
+            .message
+            .contains("only 2 lines"));
     }
 
     #[test]
     fn units_row_units_and_conflicts() {
-        let header = TextRow { row: 1, cells: vec!["Time".into(), "v".into(), "vehicle_speed_kmh".into()] };
-        let units = TextRow { row: 2, cells: vec!["[ms]".into(), "km/h".into(), "m/s".into()] };
-        assert_eq!(time_factor(None, Some(&units), 0, "Time", "x").unwrap(), 1e-3);
-        let v = signal_factor(Signal::VehicleSpeed, None, Some(&units), 1, "v", None, 2.0, "x").unwrap();
+        let header = TextRow {
+            row: 1,
+            cells: vec!["Time".into(), "v".into(), "vehicle_speed_kmh".into()],
+        };
+        let units = TextRow {
+            row: 2,
+            cells: vec!["[ms]".into(), "km/h".into(), "m/s".into()],
+        };
+        assert_eq!(
+            time_factor(None, Some(&units), 0, "Time", "x").unwrap(),
+            1e-3
+        );
+        let v = signal_factor(
+            Signal::VehicleSpeed,
+            None,
+            Some(&units),
+            1,
+            "v",
+            None,
+            2.0,
+            "x",
+        )
+        .unwrap();
         assert!((v - 2.0 / 3.6).abs() < 1e-15);
         // The name says km/h, the units row m/s: an error naming both.
         let err = plan_columns(&header, Some(&units), None, "x").unwrap_err();
-        assert!(err.message.contains("vehicle_speed_kmh") && err.message.contains("row 2"), "{}", err.message);
-        let unknown = TextRow { row: 2, cells: vec!["s".into(), "furlong/fortnight".into(), "km/h".into()] };
-        let err = signal_factor(Signal::VehicleSpeed, None, Some(&unknown), 1, "v", None, 1.0, "x").unwrap_err();
-        assert!(err.message.contains("row 2, column v") && err.message.contains("furlong"), "{}", err.message);
+        assert!(
+            err.message.contains("vehicle_speed_kmh") && err.message.contains("row 2"),
+            "{}",
+            err.message
+        );
+        let unknown = TextRow {
+            row: 2,
+            cells: vec!["s".into(), "furlong/fortnight".into(), "km/h".into()],
+        };
+        let err = signal_factor(
+            Signal::VehicleSpeed,
+            None,
+            Some(&unknown),
+            1,
+            "v",
+            None,
+            1.0,
+            "x",
+        )
+        .unwrap_err();
+        assert!(
+            err.message.contains("row 2, column v") && err.message.contains("furlong"),
+            "{}",
+            err.message
+        );
     }
 
     #[test]

@@ -35,7 +35,9 @@ impl FieldPath {
     /// Parse `a.b[2].c`. A path starts with a name; names are non-empty and hold no `.`, `[`
     /// or `]`; an index is a decimal number.
     pub fn parse(text: &str) -> Result<FieldPath, String> {
-        let bad = |why: &str| format!("field path \"{text}\": {why} (write it as a.b.c, with [i] for an array element, e.g. wheel_speeds[2])");
+        let bad = |why: &str| {
+            format!("field path \"{text}\": {why} (write it as a.b.c, with [i] for an array element, e.g. wheel_speeds[2])")
+        };
         let mut steps = Vec::new();
         let mut rest = text.trim();
         if rest.is_empty() {
@@ -45,7 +47,9 @@ impl FieldPath {
         while !rest.is_empty() {
             if let Some(after) = rest.strip_prefix('[') {
                 if steps.is_empty() {
-                    return Err(bad("it starts with an index; it must start with a field name"));
+                    return Err(bad(
+                        "it starts with an index; it must start with a field name",
+                    ));
                 }
                 let close = after.find(']').ok_or_else(|| bad("an [ is not closed"))?;
                 let digits = &after[..close];
@@ -60,7 +64,9 @@ impl FieldPath {
                 continue;
             }
             if !expect_name {
-                rest = rest.strip_prefix('.').ok_or_else(|| bad("expected . or [ after a name or an index"))?;
+                rest = rest
+                    .strip_prefix('.')
+                    .ok_or_else(|| bad("expected . or [ after a name or an index"))?;
             }
             let end = rest.find(['.', '[', ']']).unwrap_or(rest.len());
             let name = &rest[..end];
@@ -77,7 +83,10 @@ impl FieldPath {
         if text.trim().ends_with('.') {
             return Err(bad("it ends with a ."));
         }
-        Ok(FieldPath { text: text.trim().to_string(), steps })
+        Ok(FieldPath {
+            text: text.trim().to_string(),
+            steps,
+        })
     }
 }
 
@@ -102,16 +111,28 @@ pub struct DecodeError {
 impl DecodeError {
     /// An error at byte `offset` of the message, reading `field` (empty: no field in particular).
     pub fn new(offset: usize, field: impl Into<String>, message: impl Into<String>) -> Self {
-        DecodeError { offset, field: field.into(), message: message.into() }
+        DecodeError {
+            offset,
+            field: field.into(),
+            message: message.into(),
+        }
     }
 }
 
 impl fmt::Display for DecodeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.field.is_empty() {
-            write!(f, "at byte {} of the message: {}", self.offset, self.message)
+            write!(
+                f,
+                "at byte {} of the message: {}",
+                self.offset, self.message
+            )
         } else {
-            write!(f, "at byte {} of the message, field {}: {}", self.offset, self.field, self.message)
+            write!(
+                f,
+                "at byte {} of the message, field {}: {}",
+                self.offset, self.field, self.message
+            )
         }
     }
 }
@@ -140,7 +161,11 @@ pub trait Schema: Send + Sync {
 
     /// Every numeric leaf of one message, depth first in schema order, with its path (arrays as
     /// `name[i]`; a time as one leaf, not as its two parts).
-    fn visit_numeric(&self, message: &[u8], visit: &mut dyn FnMut(&str, LeafKind, f64)) -> Result<(), DecodeError>;
+    fn visit_numeric(
+        &self,
+        message: &[u8],
+        visit: &mut dyn FnMut(&str, LeafKind, f64),
+    ) -> Result<(), DecodeError>;
 }
 
 /// Pulls the compiled paths out of one message at a time.
@@ -161,12 +186,28 @@ mod tests {
     #[test]
     fn parses_paths() {
         let p = FieldPath::parse("wheels[1].speed").unwrap();
-        assert_eq!(p.steps, vec![PathStep::Field("wheels".into()), PathStep::Index(1), PathStep::Field("speed".into())]);
+        assert_eq!(
+            p.steps,
+            vec![
+                PathStep::Field("wheels".into()),
+                PathStep::Index(1),
+                PathStep::Field("speed".into())
+            ]
+        );
         let p = FieldPath::parse("header.stamp").unwrap();
         assert_eq!(p.steps.len(), 2);
         let p = FieldPath::parse("m[0][2]").unwrap();
-        assert_eq!(p.steps, vec![PathStep::Field("m".into()), PathStep::Index(0), PathStep::Index(2)]);
-        for bad in ["", "[0]", "a..b", "a.", "a[", "a[x]", "a[-1]", "a]", "a[1]b", ".a"] {
+        assert_eq!(
+            p.steps,
+            vec![
+                PathStep::Field("m".into()),
+                PathStep::Index(0),
+                PathStep::Index(2)
+            ]
+        );
+        for bad in [
+            "", "[0]", "a..b", "a.", "a[", "a[x]", "a[-1]", "a]", "a[1]b", ".a",
+        ] {
             assert!(FieldPath::parse(bad).is_err(), "{bad:?} should not parse");
         }
     }

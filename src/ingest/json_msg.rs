@@ -21,8 +21,13 @@ impl Schema for JsonSchema {
         Ok(Box::new(JsonExtractor { tree }))
     }
 
-    fn visit_numeric(&self, message: &[u8], visit: &mut dyn FnMut(&str, LeafKind, f64)) -> Result<(), DecodeError> {
-        let value: serde_json::Value = serde_json::from_slice(message).map_err(|e| decode_error(&e))?;
+    fn visit_numeric(
+        &self,
+        message: &[u8],
+        visit: &mut dyn FnMut(&str, LeafKind, f64),
+    ) -> Result<(), DecodeError> {
+        let value: serde_json::Value =
+            serde_json::from_slice(message).map_err(|e| decode_error(&e))?;
         let mut path = String::new();
         visit_value(&value, &mut path, visit);
         Ok(())
@@ -32,7 +37,11 @@ impl Schema for JsonSchema {
 /// Leaves of an array beyond this many elements are not listed (a point cloud is not a signal).
 const MAX_ARRAY_LEAVES: usize = 64;
 
-fn visit_value(value: &serde_json::Value, path: &mut String, visit: &mut dyn FnMut(&str, LeafKind, f64)) {
+fn visit_value(
+    value: &serde_json::Value,
+    path: &mut String,
+    visit: &mut dyn FnMut(&str, LeafKind, f64),
+) {
     use serde_json::Value;
     match value {
         Value::Number(n) => visit(path, LeafKind::Number, n.as_f64().unwrap_or(f64::NAN)),
@@ -69,14 +78,22 @@ fn time_of_object(map: &serde_json::Map<String, serde_json::Value>) -> Option<f6
     if map.len() != 2 {
         return None;
     }
-    let seconds = ["sec", "secs", "seconds"].iter().find_map(|k| map.get(*k)?.as_f64())?;
-    let nanos = ["nanosec", "nsec", "nanos"].iter().find_map(|k| map.get(*k)?.as_f64())?;
+    let seconds = ["sec", "secs", "seconds"]
+        .iter()
+        .find_map(|k| map.get(*k)?.as_f64())?;
+    let nanos = ["nanosec", "nsec", "nanos"]
+        .iter()
+        .find_map(|k| map.get(*k)?.as_f64())?;
     Some(seconds + nanos * 1e-9)
 }
 
 fn decode_error(e: &serde_json::Error) -> DecodeError {
     // The messages brakeval reads are one line; the column is then the byte position.
-    DecodeError::new(e.column().saturating_sub(1), "", format!("not the JSON object expected: {e}"))
+    DecodeError::new(
+        e.column().saturating_sub(1),
+        "",
+        format!("not the JSON object expected: {e}"),
+    )
 }
 
 /// The wanted paths as a tree: object keys and array indexes below, output slots where a path ends.
@@ -126,7 +143,12 @@ impl Extractor for JsonExtractor {
     fn extract(&self, message: &[u8], out: &mut [f64]) -> Result<(), DecodeError> {
         out.fill(f64::NAN);
         let mut de = serde_json::Deserializer::from_slice(message);
-        NodeSeed { node: &self.tree, out }.deserialize(&mut de).map_err(|e| decode_error(&e))?;
+        NodeSeed {
+            node: &self.tree,
+            out,
+        }
+        .deserialize(&mut de)
+        .map_err(|e| decode_error(&e))?;
         de.end().map_err(|e| decode_error(&e))
     }
 }
@@ -172,16 +194,26 @@ impl<'de> Visitor<'de> for NodeSeed<'_, '_> {
         if self.node.slots.is_empty() {
             return Ok(());
         }
-        Err(E::custom(format!("a string (\"{}\") where a number belongs", v.chars().take(40).collect::<String>())))
+        Err(E::custom(format!(
+            "a string (\"{}\") where a number belongs",
+            v.chars().take(40).collect::<String>()
+        )))
     }
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
         // Where a wanted path ends at an object, it is a time {sec, nanosec}.
         let (mut seconds, mut nanos) = (None, None);
         while let Some(key) = map.next_key_seed(KeySeed(&self.node.keys))? {
             match key {
-                Key::Child(i) => map.next_value_seed(NodeSeed { node: &self.node.keys[i].1, out: &mut *self.out })?,
-                Key::Seconds if !self.node.slots.is_empty() => seconds = Some(map.next_value_seed(NumberSeed)?),
-                Key::Nanos if !self.node.slots.is_empty() => nanos = Some(map.next_value_seed(NumberSeed)?),
+                Key::Child(i) => map.next_value_seed(NodeSeed {
+                    node: &self.node.keys[i].1,
+                    out: &mut *self.out,
+                })?,
+                Key::Seconds if !self.node.slots.is_empty() => {
+                    seconds = Some(map.next_value_seed(NumberSeed)?)
+                }
+                Key::Nanos if !self.node.slots.is_empty() => {
+                    nanos = Some(map.next_value_seed(NumberSeed)?)
+                }
                 _ => {
                     map.next_value::<IgnoredAny>()?;
                 }
@@ -195,9 +227,19 @@ impl<'de> Visitor<'de> for NodeSeed<'_, '_> {
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
         let mut index = 0usize;
         loop {
-            let wanted = self.node.indexes.iter().find(|(i, _)| *i == index).map(|(_, n)| n);
+            let wanted = self
+                .node
+                .indexes
+                .iter()
+                .find(|(i, _)| *i == index)
+                .map(|(_, n)| n);
             let more = match wanted {
-                Some(node) => seq.next_element_seed(NodeSeed { node, out: &mut *self.out })?.is_some(),
+                Some(node) => seq
+                    .next_element_seed(NodeSeed {
+                        node,
+                        out: &mut *self.out,
+                    })?
+                    .is_some(),
                 None => seq.next_element::<IgnoredAny>()?.is_some(),
             };
             if !more {
@@ -321,9 +363,10 @@ mod tests {
     fn visits_every_numeric_leaf() {
         let mut leaves = Vec::new();
         JsonSchema
-            .visit_numeric(br#"{"t": {"sec": 1, "nsec": 0}, "a": {"b": 2, "s": "x"}, "w": [3, true]}"#, &mut |p, k, v| {
-                leaves.push((p.to_string(), k, v))
-            })
+            .visit_numeric(
+                br#"{"t": {"sec": 1, "nsec": 0}, "a": {"b": 2, "s": "x"}, "w": [3, true]}"#,
+                &mut |p, k, v| leaves.push((p.to_string(), k, v)),
+            )
             .unwrap();
         assert_eq!(
             leaves,

@@ -151,7 +151,12 @@ pub struct CsvFormat {
 
 impl Default for CsvFormat {
     fn default() -> Self {
-        CsvFormat { delimiter: b',', decimal_comma: false, header_line: None, units_row: None }
+        CsvFormat {
+            delimiter: b',',
+            decimal_comma: false,
+            header_line: None,
+            units_row: None,
+        }
     }
 }
 
@@ -201,8 +206,9 @@ impl Mapping {
     /// Read and validate the mapping file at `path`.
     pub fn load(path: &Path) -> Result<Mapping> {
         let label = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::usage(&label, format!("cannot read the mapping file: {e}")).caused_by(e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Error::usage(&label, format!("cannot read the mapping file: {e}")).caused_by(e)
+        })?;
         Mapping::parse(&text, &label)
     }
 
@@ -215,7 +221,9 @@ impl Mapping {
         let source = match &file.run.source {
             None => None,
             Some(s) => Some(Source::parse(s).ok_or_else(|| {
-                bad(format!("[run] source = \"{s}\" is neither \"road\" nor \"bench\""))
+                bad(format!(
+                    "[run] source = \"{s}\" is neither \"road\" nor \"bench\""
+                ))
             })?),
         };
         let mu = file.run.mu.as_ref().map(|m| match *m {
@@ -224,7 +232,9 @@ impl Mapping {
         });
         if let Some(SurfaceMu(values)) = mu {
             if !values.iter().all(|&k| is_friction_coefficient(k)) {
-                return Err(bad(format!("[run] mu {values:?} must lie in (0, {MAX_FRICTION}]")));
+                return Err(bad(format!(
+                    "[run] mu {values:?} must lie in (0, {MAX_FRICTION}]"
+                )));
             }
         }
         if let Some(r) = file.run.dynamic_radius_m {
@@ -233,7 +243,8 @@ impl Mapping {
         let time_unit = match &file.time.unit {
             None => None,
             Some(u) => Some(
-                time_unit_to_s(u).ok_or_else(|| bad(format!("[time] unit = \"{u}\": use s, ms, us or ns")))?,
+                time_unit_to_s(u)
+                    .ok_or_else(|| bad(format!("[time] unit = \"{u}\": use s, ms, us or ns")))?,
             ),
         };
         let csv = csv_format(&file.csv).map_err(bad)?;
@@ -242,7 +253,10 @@ impl Mapping {
         for (name, section) in &file.signals {
             let signal = Signal::from_canonical(name).ok_or_else(|| {
                 let names: Vec<String> = Signal::all().iter().map(|s| s.canonical()).collect();
-                bad(format!("[signals.{name}] is not a canonical signal; use one of {}", names.join(", ")))
+                bad(format!(
+                    "[signals.{name}] is not a canonical signal; use one of {}",
+                    names.join(", ")
+                ))
             })?;
             signals.push(resolve_signal(signal, section, file.run.dynamic_radius_m).map_err(bad)?);
         }
@@ -276,7 +290,11 @@ fn csv_format(section: &CsvSection) -> std::result::Result<CsvFormat, String> {
             ";" => b';',
             "\t" | "tab" => b'\t',
             "|" => b'|',
-            _ => return Err(format!("[csv] delimiter = {d:?} is not one of \",\", \";\", \"\\t\" (tab), \"|\"")),
+            _ => {
+                return Err(format!(
+                    "[csv] delimiter = {d:?} is not one of \",\", \";\", \"\\t\" (tab), \"|\""
+                ))
+            }
         };
     }
     format.decimal_comma = section.decimal_comma.unwrap_or(false);
@@ -297,7 +315,9 @@ fn check_radius(r: f64) -> std::result::Result<(), String> {
     if r > 0.05 && r < 2.0 {
         Ok(())
     } else {
-        Err(format!("{r} m is not a plausible tyre radius (0.05 to 2 m)"))
+        Err(format!(
+            "{r} m is not a plausible tyre radius (0.05 to 2 m)"
+        ))
     }
 }
 
@@ -320,10 +340,14 @@ fn resolve_signal(
     let to_si = unit_factor(signal, unit, radius).map_err(|m| format!("[signals.{name}] {m}"))?;
     let scale = section.scale.unwrap_or(1.0);
     if !(scale.is_finite() && scale != 0.0) {
-        return Err(format!("[signals.{name}] scale = {scale} must be a finite, non-zero number"));
+        return Err(format!(
+            "[signals.{name}] scale = {scale} must be a finite, non-zero number"
+        ));
     }
     if section.column.is_none() && section.topic.is_none() {
-        return Err(format!("[signals.{name}] names neither a column (CSV, or an MDF4 channel) nor a topic (MCAP)"));
+        return Err(format!(
+            "[signals.{name}] names neither a column (CSV, or an MDF4 channel) nor a topic (MCAP)"
+        ));
     }
     Ok(SignalSource {
         signal,
@@ -340,16 +364,27 @@ fn resolve_signal(
 
 /// The factor from a number in `unit` to the SI value of `signal`; angular wheel speeds need the
 /// dynamic radius (v = ω·R_dyn).
-pub fn unit_factor(signal: Signal, unit: Unit, radius_m: Option<f64>) -> std::result::Result<f64, String> {
+pub fn unit_factor(
+    signal: Signal,
+    unit: Unit,
+    radius_m: Option<f64>,
+) -> std::result::Result<f64, String> {
     let quantity = signal.quantity();
-    if !unit.fits(quantity) || (unit.quantity == Quantity::AngularRate && quantity == Quantity::Speed && !signal.is_wheel_speed()) {
+    if !unit.fits(quantity)
+        || (unit.quantity == Quantity::AngularRate
+            && quantity == Quantity::Speed
+            && !signal.is_wheel_speed())
+    {
         return Err(format!(
             "unit {} does not measure what {} is; use one of {}",
             unit.suffix,
             signal.canonical(),
             Unit::spellings_for(quantity)
                 .into_iter()
-                .filter(|s| signal.is_wheel_speed() || Unit::parse(s).map(|u| u.quantity == quantity).unwrap_or(false))
+                .filter(|s| signal.is_wheel_speed()
+                    || Unit::parse(s)
+                        .map(|u| u.quantity == quantity)
+                        .unwrap_or(false))
                 .collect::<Vec<_>>()
                 .join(", ")
         ));
@@ -409,13 +444,22 @@ mod tests {
             "m.toml",
         )
         .unwrap();
-        assert_eq!(m.csv, CsvFormat { delimiter: b';', decimal_comma: true, header_line: Some(14), units_row: Some(true) });
+        assert_eq!(
+            m.csv,
+            CsvFormat {
+                delimiter: b';',
+                decimal_comma: true,
+                header_line: Some(14),
+                units_row: Some(true)
+            }
+        );
         // No unit given: SI, and a units row may give one.
         let f = m.signal(Signal::PedalForce).unwrap();
         assert_eq!((f.unit, f.scale, f.to_si), (None, -1.0, -1.0));
         assert_eq!(m.time_unit_to_s, None);
         for spelling in ["\\t", "tab"] {
-            let m = Mapping::parse(&format!("[csv]\ndelimiter = \"{spelling}\"\n"), "m.toml").unwrap();
+            let m =
+                Mapping::parse(&format!("[csv]\ndelimiter = \"{spelling}\"\n"), "m.toml").unwrap();
             assert_eq!(m.csv.delimiter, b'\t', "{spelling}");
         }
         let m = Mapping::parse("", "m.toml").unwrap();
@@ -427,13 +471,22 @@ mod tests {
     fn rejects_what_it_cannot_use() {
         for (text, needle) in [
             ("[signals.speed]\ncolumn='v'", "not a canonical signal"),
-            ("[signals.vehicle_speed_mps]\ncolumn='v'\nunit='bar'", "does not measure"),
-            ("[signals.wheel_speed_fl_mps]\ncolumn='v'\nunit='rpm'", "dynamic tyre radius"),
+            (
+                "[signals.vehicle_speed_mps]\ncolumn='v'\nunit='bar'",
+                "does not measure",
+            ),
+            (
+                "[signals.wheel_speed_fl_mps]\ncolumn='v'\nunit='rpm'",
+                "dynamic tyre radius",
+            ),
             ("[run]\nsource='track'", "neither"),
             ("[run]\nmu=3.0", "(0, 1.5]"),
             ("[bogus]\nx=1", "not a valid mapping file"),
             ("[csv]\ndelimiter = \"::\"", "is not one of"),
-            ("[csv]\ndecimal_comma = true", "needs a delimiter other than"),
+            (
+                "[csv]\ndecimal_comma = true",
+                "needs a delimiter other than",
+            ),
             ("[csv]\nheader_line = 0", "counted from 1"),
         ] {
             let err = Mapping::parse(text, "m.toml").unwrap_err();

@@ -19,7 +19,9 @@ use super::decode::{Extractor, FieldPath};
 use super::timebase;
 use super::IngestOptions;
 use crate::error::{Error, Result};
-use crate::run::{is_friction_coefficient, Quantity, Run, Signal, Source, SurfaceMu, Wheel, MAX_FRICTION};
+use crate::run::{
+    is_friction_coefficient, Quantity, Run, Signal, Source, SurfaceMu, Wheel, MAX_FRICTION,
+};
 
 /// The MCAP magic bytes at both ends of a file.
 pub const MAGIC_PREFIX: &[u8] = b"\x89MCAP0\r\n";
@@ -138,7 +140,11 @@ struct TopicData {
 
 impl TopicData {
     fn new(signals: usize) -> Self {
-        TopicData { columns: vec![Vec::new(); signals], seen: vec![0; signals], ..Default::default() }
+        TopicData {
+            columns: vec![Vec::new(); signals],
+            seen: vec![0; signals],
+            ..Default::default()
+        }
     }
 
     /// One message: its time, and `value(i)` for each plan signal (NaN: absent).
@@ -200,7 +206,10 @@ fn build_plans(options: &IngestOptions, label: &str) -> Result<Vec<TopicPlan>> {
     let mapped_time = mapping.and_then(|m| m.time_field.clone());
     let time_paths: Vec<FieldPath> = match &mapped_time {
         Some(field) => vec![parse(field, "[time] field")?],
-        None => DEFAULT_TIME_FIELDS.iter().map(|f| parse(f, "time")).collect::<Result<_>>()?,
+        None => DEFAULT_TIME_FIELDS
+            .iter()
+            .map(|f| parse(f, "time"))
+            .collect::<Result<_>>()?,
     };
     let time_to_s = mapping.map_or(1.0, |m| m.time_to_s);
     let mut plans: Vec<TopicPlan> = Vec::new();
@@ -209,21 +218,33 @@ fn build_plans(options: &IngestOptions, label: &str) -> Result<Vec<TopicPlan>> {
         if mapped.is_some_and(|s| s.topic.is_none()) {
             continue; // mapped to a CSV column only
         }
-        let topic = mapped.and_then(|s| s.topic.clone()).unwrap_or_else(|| default_topic(signal).to_string());
-        let field = mapped.and_then(|s| s.field.clone()).unwrap_or_else(|| signal.canonical());
+        let topic = mapped
+            .and_then(|s| s.topic.clone())
+            .unwrap_or_else(|| default_topic(signal).to_string());
+        let field = mapped
+            .and_then(|s| s.field.clone())
+            .unwrap_or_else(|| signal.canonical());
         let path = parse(&field, &format!("[signals.{}] field", signal.canonical()))?;
         let to_si = mapped.map_or(1.0, |s| s.to_si);
-        let idx = plans.iter().position(|p| p.topic == topic).unwrap_or_else(|| {
-            plans.push(TopicPlan {
-                topic: topic.clone(),
-                signals: Vec::new(),
-                time_paths: time_paths.clone(),
-                time_mapped: mapped_time.is_some(),
-                time_to_s,
+        let idx = plans
+            .iter()
+            .position(|p| p.topic == topic)
+            .unwrap_or_else(|| {
+                plans.push(TopicPlan {
+                    topic: topic.clone(),
+                    signals: Vec::new(),
+                    time_paths: time_paths.clone(),
+                    time_mapped: mapped_time.is_some(),
+                    time_to_s,
+                });
+                plans.len() - 1
             });
-            plans.len() - 1
+        plans[idx].signals.push(WantedSignal {
+            signal,
+            path,
+            to_si,
+            mapped: mapped.is_some(),
         });
-        plans[idx].signals.push(WantedSignal { signal, path, to_si, mapped: mapped.is_some() });
     }
     Ok(plans)
 }
@@ -286,7 +307,10 @@ impl Place {
     fn describe(&self) -> String {
         match self.in_chunk {
             None => format!("byte offset {}", self.offset),
-            Some(inner) => format!("the chunk at byte offset {}, record at offset {inner} of its decompressed data", self.offset),
+            Some(inner) => format!(
+                "the chunk at byte offset {}, record at offset {inner} of its decompressed data",
+                self.offset
+            ),
         }
     }
 }
@@ -313,10 +337,20 @@ pub fn read(file: impl Read, len: u64, label: &str, options: &IngestOptions) -> 
 /// are read; a long one by one worker per core, so that reading, decompressing and decoding overlap.
 fn decode_workers(len: u64) -> usize {
     let threads = rayon::current_num_threads();
-    if threads > 1 && len >= PARALLEL_MIN_BYTES { threads } else { 0 }
+    if threads > 1 && len >= PARALLEL_MIN_BYTES {
+        threads
+    } else {
+        0
+    }
 }
 
-fn read_with(file: impl Read, len: u64, label: &str, options: &IngestOptions, workers: usize) -> Result<Run> {
+fn read_with(
+    file: impl Read,
+    len: u64,
+    label: &str,
+    options: &IngestOptions,
+    workers: usize,
+) -> Result<Run> {
     let mut reader = Reader::new(label, options)?;
     reader.walk(file, len, workers)?;
     reader.into_run(options)
@@ -359,14 +393,45 @@ pub fn check_record_lengths(opcode: u8, body: &[u8]) -> std::result::Result<(), 
     use Part::*;
     let (record, parts): (&str, &[Part]) = match opcode {
         op::HEADER => ("header", &[Str("profile"), Str("library")]),
-        op::SCHEMA => ("schema", &[Fixed(2), Str("name"), Str("encoding"), Sized32("data")]),
-        op::CHANNEL => ("channel", &[Fixed(4), Str("topic"), Str("message_encoding"), StrMap("metadata")]),
-        op::CHUNK => ("chunk", &[Fixed(28), Str("compression"), Sized64("records")]),
+        op::SCHEMA => (
+            "schema",
+            &[Fixed(2), Str("name"), Str("encoding"), Sized32("data")],
+        ),
+        op::CHANNEL => (
+            "channel",
+            &[
+                Fixed(4),
+                Str("topic"),
+                Str("message_encoding"),
+                StrMap("metadata"),
+            ],
+        ),
+        op::CHUNK => (
+            "chunk",
+            &[Fixed(28), Str("compression"), Sized64("records")],
+        ),
         op::MESSAGE_INDEX => ("message index", &[Fixed(2), Sized32("records")]),
-        op::CHUNK_INDEX => ("chunk index", &[Fixed(32), Sized32("message_index_offsets"), Fixed(8), Str("compression")]),
-        op::ATTACHMENT => ("attachment", &[Fixed(16), Str("name"), Str("media_type"), Sized64("data")]),
-        op::ATTACHMENT_INDEX => ("attachment index", &[Fixed(40), Str("name"), Str("media_type")]),
-        op::STATISTICS => ("statistics", &[Fixed(42), Sized32("channel_message_counts")]),
+        op::CHUNK_INDEX => (
+            "chunk index",
+            &[
+                Fixed(32),
+                Sized32("message_index_offsets"),
+                Fixed(8),
+                Str("compression"),
+            ],
+        ),
+        op::ATTACHMENT => (
+            "attachment",
+            &[Fixed(16), Str("name"), Str("media_type"), Sized64("data")],
+        ),
+        op::ATTACHMENT_INDEX => (
+            "attachment index",
+            &[Fixed(40), Str("name"), Str("media_type")],
+        ),
+        op::STATISTICS => (
+            "statistics",
+            &[Fixed(42), Sized32("channel_message_counts")],
+        ),
         op::METADATA => ("metadata", &[Str("name"), StrMap("metadata")]),
         op::METADATA_INDEX => ("metadata index", &[Fixed(16), Str("name")]),
         // Fixed-size records (footer, summary offset, data end), a message (its payload is the
@@ -376,8 +441,13 @@ pub fn check_record_lengths(opcode: u8, body: &[u8]) -> std::result::Result<(), 
     let mut pos = 0usize;
     // The length at `pos` (4 or 8 bytes), checked against the bytes after it; `None` when the
     // record ends inside the length itself.
-    let sized = |pos: usize, width: usize, field: &str| -> std::result::Result<Option<usize>, String> {
-        let Some(bytes) = body.get(pos..pos + width) else { return Ok(None) };
+    let sized = |pos: usize,
+                 width: usize,
+                 field: &str|
+     -> std::result::Result<Option<usize>, String> {
+        let Some(bytes) = body.get(pos..pos + width) else {
+            return Ok(None);
+        };
         let mut le = [0u8; 8];
         le[..width].copy_from_slice(bytes);
         let claimed = u64::from_le_bytes(le);
@@ -431,7 +501,9 @@ fn parse_record(opcode: u8, body: &[u8]) -> std::result::Result<Record<'_>, Stri
 
 /// The records of a decompressed chunk, as they lie: (opcode, body, offset in the chunk). An
 /// error (a record header cut off, a record longer than the rest of the chunk) ends the walk.
-fn raw_chunk_records(buf: &[u8]) -> impl Iterator<Item = std::result::Result<(u8, &[u8], u64), (u64, String)>> + '_ {
+fn raw_chunk_records(
+    buf: &[u8],
+) -> impl Iterator<Item = std::result::Result<(u8, &[u8], u64), (u64, String)>> + '_ {
     let len = buf.len() as u64;
     let mut pos = 0u64;
     let mut failed = false;
@@ -441,7 +513,10 @@ fn raw_chunk_records(buf: &[u8]) -> impl Iterator<Item = std::result::Result<(u8
         }
         failed = true;
         if pos + 9 > len {
-            return Some(Err((pos, "the chunk ends inside a record header: the chunk is damaged".to_string())));
+            return Some(Err((
+                pos,
+                "the chunk ends inside a record header: the chunk is damaged".to_string(),
+            )));
         }
         let opcode = buf[pos as usize];
         let body_len = read_u64(&buf[pos as usize + 1..]);
@@ -460,8 +535,15 @@ fn raw_chunk_records(buf: &[u8]) -> impl Iterator<Item = std::result::Result<(u8
 }
 
 /// The records of a decompressed chunk: (opcode, body, place).
-fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl Iterator<Item = Result<(u8, &'b [u8], Place)>> + 'b {
-    let place = move |pos| Place { offset: chunk_offset, in_chunk: Some(pos) };
+fn chunk_records<'b>(
+    buf: &'b [u8],
+    label: &'b str,
+    chunk_offset: u64,
+) -> impl Iterator<Item = Result<(u8, &'b [u8], Place)>> + 'b {
+    let place = move |pos| Place {
+        offset: chunk_offset,
+        in_chunk: Some(pos),
+    };
     raw_chunk_records(buf).map(move |r| match r {
         Ok((opcode, body, pos)) => Ok((opcode, body, place(pos))),
         Err((pos, message)) => Err(place_error(label, place(pos), message)),
@@ -471,16 +553,25 @@ fn chunk_records<'b>(buf: &'b [u8], label: &'b str, chunk_offset: u64) -> impl I
 /// The records of a chunk decompressed by [`decompress_chunk`], each parsed by the `mcap` crate
 /// once [`check_record_lengths`] has found its lengths sound. An error is the message (which says
 /// the chunk is damaged); it ends the walk.
-pub fn parsed_chunk_records(buf: &[u8]) -> impl Iterator<Item = std::result::Result<Record<'_>, String>> + '_ {
+pub fn parsed_chunk_records(
+    buf: &[u8],
+) -> impl Iterator<Item = std::result::Result<Record<'_>, String>> + '_ {
     let mut failed = false;
     raw_chunk_records(buf).map_while(move |r| {
         if failed {
             return None;
         }
-        let parsed = r.map_err(|(_, message)| message).and_then(|(opcode, body, _)| {
-            check_record_lengths(opcode, body).map_err(|e| format!("{e}: the chunk is damaged"))?;
-            mcap::parse_record(opcode, body).map_err(|e| format!("cannot parse the record (opcode {opcode:#04x}): {e}; the chunk is damaged"))
-        });
+        let parsed = r
+            .map_err(|(_, message)| message)
+            .and_then(|(opcode, body, _)| {
+                check_record_lengths(opcode, body)
+                    .map_err(|e| format!("{e}: the chunk is damaged"))?;
+                mcap::parse_record(opcode, body).map_err(|e| {
+                    format!(
+                        "cannot parse the record (opcode {opcode:#04x}): {e}; the chunk is damaged"
+                    )
+                })
+            });
         failed = parsed.is_err();
         Some(parsed)
     })
@@ -489,8 +580,11 @@ pub fn parsed_chunk_records(buf: &[u8]) -> impl Iterator<Item = std::result::Res
 /// Decompress and check one chunk.
 fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
     let err = |m: String| place_error(label, chunk.place, m);
-    let record = parse_record(op::CHUNK, &chunk.body).map_err(|e| err(format!("cannot parse the chunk: {e}")))?;
-    let Record::Chunk { header, data } = record else { return Ok(Vec::new()) };
+    let record = parse_record(op::CHUNK, &chunk.body)
+        .map_err(|e| err(format!("cannot parse the chunk: {e}")))?;
+    let Record::Chunk { header, data } = record else {
+        return Ok(Vec::new());
+    };
     decompress_chunk(&header, &data).map_err(err)
 }
 
@@ -498,7 +592,10 @@ fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
 /// than [`MAX_CHUNK_BYTES`], the size and CRC the header gives. The decoder is read through
 /// `take(declared + 1)`, so that a chunk that decompresses to more than its header says fails at
 /// once instead of filling memory. An error is the message, without the place.
-pub fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> std::result::Result<Vec<u8>, String> {
+pub fn decompress_chunk(
+    header: &mcap::records::ChunkHeader,
+    data: &[u8],
+) -> std::result::Result<Vec<u8>, String> {
     if header.uncompressed_size > MAX_CHUNK_BYTES {
         return Err(format!(
             "the chunk claims {} uncompressed bytes, more than brakeval accepts ({} MiB)",
@@ -510,14 +607,19 @@ pub fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> std
     // Reserve no more than the compressed data could plausibly expand to, whatever the header claims.
     let mut buf = Vec::with_capacity(declared.min(data.len() as u64 * 64 + 4096) as usize);
     let read = |reader: &mut dyn Read, buf: &mut Vec<u8>, codec: &str| {
-        reader.take(declared + 1).read_to_end(buf).map(|_| ()).map_err(|e| format!("{codec} decompression failed: {e}; the chunk is damaged"))
+        reader
+            .take(declared + 1)
+            .read_to_end(buf)
+            .map(|_| ())
+            .map_err(|e| format!("{codec} decompression failed: {e}; the chunk is damaged"))
     };
     match header.compression.as_str() {
         "" => buf.extend_from_slice(data),
         // In one call, into the buffer reserved for the declared size, when that size is one the
         // compressed data could plausibly expand to: zstd then fails rather than write past it.
         "zstd" if buf.capacity() as u64 >= declared => {
-            let mut decompressor = zstd::bulk::Decompressor::new().map_err(|e| format!("cannot start zstd decompression: {e}"))?;
+            let mut decompressor = zstd::bulk::Decompressor::new()
+                .map_err(|e| format!("cannot start zstd decompression: {e}"))?;
             decompressor
                 .decompress_to_buffer(data, &mut buf)
                 .map_err(|e| format!("zstd decompression failed: {e}; the chunk is damaged or decompresses to more than the {declared} bytes its header says"))?;
@@ -528,7 +630,8 @@ pub fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> std
             read(&mut decoder, &mut buf, "zstd")?;
         }
         "lz4" => {
-            let mut decoder = lz4::Decoder::new(data).map_err(|e| format!("cannot start lz4 decompression: {e}"))?;
+            let mut decoder = lz4::Decoder::new(data)
+                .map_err(|e| format!("cannot start lz4 decompression: {e}"))?;
             read(&mut decoder, &mut buf, "lz4")?;
         }
         other => {
@@ -588,7 +691,13 @@ impl Pipeline {
 
     /// Apply outcomes in file order until at most `in_flight` chunks are still out, and no more
     /// than [`IN_FLIGHT_BYTES`] of them unless only one is.
-    fn settle(&mut self, reader: &Reader, in_flight: usize, data: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
+    fn settle(
+        &mut self,
+        reader: &Reader,
+        in_flight: usize,
+        data: &mut [TopicData],
+        scratch: &mut Vec<f64>,
+    ) -> Result<()> {
         loop {
             let out = self.sent - self.applied;
             if out <= in_flight && (out <= 1 || self.in_flight_bytes <= IN_FLIGHT_BYTES) {
@@ -601,7 +710,12 @@ impl Pipeline {
                         self.arrived.insert(seq, (offset, outcome));
                         continue;
                     }
-                    Err(_) => return Err(Error::input(reader.label, "the chunk decoders stopped before the end of the file")),
+                    Err(_) => {
+                        return Err(Error::input(
+                            reader.label,
+                            "the chunk decoders stopped before the end of the file",
+                        ))
+                    }
                 },
             };
             reader.apply(outcome?, offset, data, scratch)?;
@@ -621,7 +735,10 @@ fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 impl<'a> Reader<'a> {
     fn new(label: &'a str, options: &IngestOptions) -> Result<Self> {
         let plans = build_plans(options, label)?;
-        let data = plans.iter().map(|p| TopicData::new(p.signals.len())).collect();
+        let data = plans
+            .iter()
+            .map(|p| TopicData::new(p.signals.len()))
+            .collect();
         Ok(Reader {
             label,
             plans,
@@ -641,11 +758,14 @@ impl<'a> Reader<'a> {
     /// Read the file with `workers` decode threads (0: decode here).
     fn walk(&mut self, mut file: impl Read, len: u64, workers: usize) -> Result<()> {
         if self.sample_limit_bytes == u64::MAX {
-            self.sample_limit_bytes = MIN_SAMPLE_LIMIT_BYTES.saturating_add(len.saturating_mul(MAX_SAMPLE_BYTES_PER_FILE_BYTE));
+            self.sample_limit_bytes = MIN_SAMPLE_LIMIT_BYTES
+                .saturating_add(len.saturating_mul(MAX_SAMPLE_BYTES_PER_FILE_BYTE));
         }
         let mut data = std::mem::take(&mut self.data);
         let this = &*self;
-        let (work_tx, work_rx) = std::sync::mpsc::sync_channel::<(usize, PendingChunk)>(IN_FLIGHT_PER_WORKER * workers.max(1));
+        let (work_tx, work_rx) = std::sync::mpsc::sync_channel::<(usize, PendingChunk)>(
+            IN_FLIGHT_PER_WORKER * workers.max(1),
+        );
         let work_rx = Mutex::new(work_rx);
         let (done_tx, done_rx) = std::sync::mpsc::channel::<(usize, u64, Result<ChunkOutcome>)>();
         let data = &mut data;
@@ -660,9 +780,15 @@ impl<'a> Reader<'a> {
                         break;
                     }
                 };
-                if let Err(e) = std::thread::Builder::new().name("mcap-decode".into()).spawn_scoped(scope, worker) {
+                if let Err(e) = std::thread::Builder::new()
+                    .name("mcap-decode".into())
+                    .spawn_scoped(scope, worker)
+                {
                     // Without its workers the pipeline cannot go on; say why instead of waiting.
-                    return Err(Error::input(this.label, format!("cannot start a decode thread: {e}")));
+                    return Err(Error::input(
+                        this.label,
+                        format!("cannot start a decode thread: {e}"),
+                    ));
                 }
             }
             drop(done_tx);
@@ -687,12 +813,33 @@ impl<'a> Reader<'a> {
 
     /// The file's records front to back; chunks go to the workers (or are decoded here when there
     /// are none) and their outcomes are applied in file order.
-    fn read_records(&self, file: &mut impl Read, len: u64, workers: usize, pipeline: &mut Pipeline, data: &mut [TopicData]) -> Result<()> {
+    fn read_records(
+        &self,
+        file: &mut impl Read,
+        len: u64,
+        workers: usize,
+        pipeline: &mut Pipeline,
+        data: &mut [TopicData],
+    ) -> Result<()> {
         let mut scratch = Vec::new();
-        let io_err = |pos: u64, e: std::io::Error| self.err(Place { offset: pos, in_chunk: None }, format!("cannot read: {e}"));
+        let io_err = |pos: u64, e: std::io::Error| {
+            self.err(
+                Place {
+                    offset: pos,
+                    in_chunk: None,
+                },
+                format!("cannot read: {e}"),
+            )
+        };
         let mut magic = [0u8; 8];
         if len < 8 {
-            return Err(self.err(Place { offset: 0, in_chunk: None }, "the file is shorter than the MCAP magic bytes"));
+            return Err(self.err(
+                Place {
+                    offset: 0,
+                    in_chunk: None,
+                },
+                "the file is shorter than the MCAP magic bytes",
+            ));
         }
         file.read_exact(&mut magic).map_err(|e| io_err(0, e))?;
         // The data-section CRC covers every byte before the data-end record.
@@ -704,7 +851,10 @@ impl<'a> Reader<'a> {
         let mut reserved = false;
         let mut messages_outside_chunks = 0u64;
         loop {
-            let place = Place { offset: pos, in_chunk: None };
+            let place = Place {
+                offset: pos,
+                in_chunk: None,
+            };
             if pos + 9 > len {
                 return Err(self.err(
                     place,
@@ -721,8 +871,21 @@ impl<'a> Reader<'a> {
                     format!("a record (opcode {opcode:#04x}) claims {body_len} bytes but the file ends at byte {len}: the file is truncated or damaged"),
                 )
             })?;
-            let needed = matches!(opcode, op::CHUNK | op::MESSAGE | op::CHANNEL | op::SCHEMA | op::METADATA | op::DATA_END | op::FOOTER);
-            let limit = if opcode == op::CHUNK { MAX_CHUNK_RECORD_BYTES } else { MAX_RECORD_BYTES };
+            let needed = matches!(
+                opcode,
+                op::CHUNK
+                    | op::MESSAGE
+                    | op::CHANNEL
+                    | op::SCHEMA
+                    | op::METADATA
+                    | op::DATA_END
+                    | op::FOOTER
+            );
+            let limit = if opcode == op::CHUNK {
+                MAX_CHUNK_RECORD_BYTES
+            } else {
+                MAX_RECORD_BYTES
+            };
             if needed && body_len > limit {
                 return Err(self.err(
                     place,
@@ -750,7 +913,8 @@ impl<'a> Reader<'a> {
                 let mut left = body_len;
                 while left > 0 {
                     let n = left.min(piece.len() as u64) as usize;
-                    file.read_exact(&mut piece[..n]).map_err(|e| io_err(pos, e))?;
+                    file.read_exact(&mut piece[..n])
+                        .map_err(|e| io_err(pos, e))?;
                     if data_crc_done.is_none() {
                         data_crc.update(&piece[..n]);
                     }
@@ -770,22 +934,34 @@ impl<'a> Reader<'a> {
                             ),
                         ));
                     }
-                    let chunk = PendingChunk { body: std::mem::take(&mut body), place, declared_size };
+                    let chunk = PendingChunk {
+                        body: std::mem::take(&mut body),
+                        place,
+                        declared_size,
+                    };
                     if workers == 0 {
                         let outcome = self.chunk_outcome(&chunk)?;
                         self.apply(outcome, place.offset, data, &mut scratch)?;
                     } else {
                         pipeline.send(chunk);
-                        pipeline.settle(self, IN_FLIGHT_PER_WORKER * workers, data, &mut scratch)?;
+                        pipeline.settle(
+                            self,
+                            IN_FLIGHT_PER_WORKER * workers,
+                            data,
+                            &mut scratch,
+                        )?;
                     }
                 }
                 // Records whose order matters to the chunks before them.
-                op::MESSAGE | op::CHANNEL | op::SCHEMA | op::DATA_END | op::FOOTER => pipeline.settle(self, 0, data, &mut scratch)?,
+                op::MESSAGE | op::CHANNEL | op::SCHEMA | op::DATA_END | op::FOOTER => {
+                    pipeline.settle(self, 0, data, &mut scratch)?
+                }
                 _ => {}
             }
             if opcode == op::FOOTER {
                 let mut tail = Vec::new();
-                file.read_to_end(&mut tail).map_err(|e| io_err(body_end, e))?;
+                file.read_to_end(&mut tail)
+                    .map_err(|e| io_err(body_end, e))?;
                 if tail != MAGIC_PREFIX {
                     return Err(self.err(
                         Place { offset: body_end, in_chunk: None },
@@ -810,13 +986,20 @@ impl<'a> Reader<'a> {
                 pipeline.settle(self, 0, data, &mut scratch)?;
                 reserved = true;
                 let scale = len as f64 / pos as f64 * 1.1;
-                let samples: usize = data.iter().map(|d| d.time_s.len() * (1 + d.columns.iter().filter(|c| !c.is_empty()).count())).sum();
+                let samples: usize = data
+                    .iter()
+                    .map(|d| {
+                        d.time_s.len() * (1 + d.columns.iter().filter(|c| !c.is_empty()).count())
+                    })
+                    .sum();
                 // Never more than the file may decode to.
                 let cap = (self.sample_limit_bytes / 8) as f64 / samples.max(1) as f64;
                 let scale = scale.min(cap.max(1.0));
                 for topic in data.iter_mut() {
                     let estimate = (topic.time_s.len() as f64 * scale) as usize;
-                    topic.time_s.reserve_exact(estimate.saturating_sub(topic.time_s.len()));
+                    topic
+                        .time_s
+                        .reserve_exact(estimate.saturating_sub(topic.time_s.len()));
                     for column in topic.columns.iter_mut().filter(|c| !c.is_empty()) {
                         column.reserve_exact(estimate.saturating_sub(column.len()));
                     }
@@ -827,16 +1010,38 @@ impl<'a> Reader<'a> {
 
     /// A record outside a chunk, or inside one that the reader goes through itself. `data_crc` is
     /// the CRC of everything before the data-end record, once that record is reached.
-    fn record(&self, opcode: u8, body: &[u8], place: Place, data_crc: Option<u32>, data: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
+    fn record(
+        &self,
+        opcode: u8,
+        body: &[u8],
+        place: Place,
+        data_crc: Option<u32>,
+        data: &mut [TopicData],
+        scratch: &mut Vec<f64>,
+    ) -> Result<()> {
         match opcode {
-            op::MESSAGE => self.message(&self.channels.read().unwrap_or_else(|e| e.into_inner()), body, place, data, scratch),
+            op::MESSAGE => self.message(
+                &self.channels.read().unwrap_or_else(|e| e.into_inner()),
+                body,
+                place,
+                data,
+                scratch,
+            ),
             op::CHANNEL | op::SCHEMA | op::METADATA => {
-                let record = parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the record: {e}")))?;
+                let record = parse_record(opcode, body)
+                    .map_err(|e| self.err(place, format!("cannot parse the record: {e}")))?;
                 match record {
                     Record::Channel(channel) => self.channel(channel, place),
                     Record::Schema { header, data } => {
-                        let schema = SchemaRecord { name: header.name, encoding: header.encoding, data: data.into_owned() };
-                        self.schemas.write().unwrap_or_else(|e| e.into_inner()).insert(header.id, schema);
+                        let schema = SchemaRecord {
+                            name: header.name,
+                            encoding: header.encoding,
+                            data: data.into_owned(),
+                        };
+                        self.schemas
+                            .write()
+                            .unwrap_or_else(|e| e.into_inner())
+                            .insert(header.id, schema);
                         Ok(())
                     }
                     Record::Metadata(meta) => {
@@ -849,7 +1054,9 @@ impl<'a> Reader<'a> {
                 }
             }
             op::DATA_END => {
-                let record = parse_record(opcode, body).map_err(|e| self.err(place, format!("cannot parse the data-end record: {e}")))?;
+                let record = parse_record(opcode, body).map_err(|e| {
+                    self.err(place, format!("cannot parse the data-end record: {e}"))
+                })?;
                 if let (Record::DataEnd(end), Some(computed)) = (record, data_crc) {
                     // A stored CRC of 0 means "not computed".
                     if end.data_section_crc != 0 && computed != end.data_section_crc && CHECK_CRCS {
@@ -890,8 +1097,13 @@ impl<'a> Reader<'a> {
                 (s.name.as_str(), s.encoding.as_str(), s.data.as_slice())
             }
         };
-        let schema = super::schema::open(&channel.message_encoding, schema_encoding, schema_name, schema_data)
-            .map_err(|e| self.err(place, format!("topic {topic}: {e}")))?;
+        let schema = super::schema::open(
+            &channel.message_encoding,
+            schema_encoding,
+            schema_name,
+            schema_data,
+        )
+        .map_err(|e| self.err(place, format!("topic {topic}: {e}")))?;
         let plan = &self.plans[plan_idx];
         // Each path is tried alone first: a default the schema lacks is simply not there, a
         // mapped one that it lacks is the user's to fix.
@@ -930,7 +1142,9 @@ impl<'a> Reader<'a> {
         for (k, &i) in signal_of_slot.iter().enumerate() {
             slot_of_signal[i] = Some(time_slots + k);
         }
-        let extractor = schema.compile(&paths).map_err(|e| self.err(place, format!("topic {topic} (schema {schema_name}): {e}")))?;
+        let extractor = schema
+            .compile(&paths)
+            .map_err(|e| self.err(place, format!("topic {topic} (schema {schema_name}): {e}")))?;
         channels.insert(
             channel.id,
             ChannelRead::Read(ChannelDecoder {
@@ -954,8 +1168,13 @@ impl<'a> Reader<'a> {
         let decoded = {
             let channels = self.channels.read().unwrap_or_else(|e| e.into_inner());
             let schemas = self.schemas.read().unwrap_or_else(|e| e.into_inner());
-            let id = |body: &[u8]| (body.len() >= 2).then(|| u16::from_le_bytes([body[0], body[1]]));
-            let mut parts: Vec<TopicData> = self.plans.iter().map(|p| TopicData::new(p.signals.len())).collect();
+            let id =
+                |body: &[u8]| (body.len() >= 2).then(|| u16::from_le_bytes([body[0], body[1]]));
+            let mut parts: Vec<TopicData> = self
+                .plans
+                .iter()
+                .map(|p| TopicData::new(p.signals.len()))
+                .collect();
             let mut scratch = Vec::new();
             let mut all_known = true;
             for record in chunk_records(&buf, self.label, chunk.place.offset) {
@@ -983,7 +1202,13 @@ impl<'a> Reader<'a> {
     }
 
     /// Apply one chunk's outcome, in file order.
-    fn apply(&self, outcome: ChunkOutcome, offset: u64, data: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
+    fn apply(
+        &self,
+        outcome: ChunkOutcome,
+        offset: u64,
+        data: &mut [TopicData],
+        scratch: &mut Vec<f64>,
+    ) -> Result<()> {
         match outcome {
             ChunkOutcome::Decoded(parts) => {
                 for (all, part) in data.iter_mut().zip(parts) {
@@ -1007,7 +1232,10 @@ impl<'a> Reader<'a> {
     /// that expands without end (a decompression bomb of honestly declared chunks) stops here.
     fn check_sample_bytes(&self, data: &[TopicData], offset: u64) -> Result<()> {
         // What the columns hold, reserved room included: that is the memory they take.
-        let samples: usize = data.iter().map(|d| d.time_s.capacity() + d.columns.iter().map(Vec::capacity).sum::<usize>()).sum();
+        let samples: usize = data
+            .iter()
+            .map(|d| d.time_s.capacity() + d.columns.iter().map(Vec::capacity).sum::<usize>())
+            .sum();
         let bytes = samples as u64 * 8;
         if bytes <= self.sample_limit_bytes {
             return Ok(());
@@ -1026,7 +1254,10 @@ impl<'a> Reader<'a> {
 
     fn known_channel(&self, channels: &ChannelTable, body: &[u8], place: Place) -> Result<()> {
         if body.len() < 22 {
-            return Err(self.err(place, "a message record is shorter than its 22-byte header: the file is damaged"));
+            return Err(self.err(
+                place,
+                "a message record is shorter than its 22-byte header: the file is damaged",
+            ));
         }
         let channel_id = u16::from_le_bytes([body[0], body[1]]);
         if channels.contains(channel_id) {
@@ -1037,18 +1268,31 @@ impl<'a> Reader<'a> {
     }
 
     /// Decode one message record into `parts` (one per plan).
-    fn message(&self, channels: &ChannelTable, body: &[u8], place: Place, parts: &mut [TopicData], scratch: &mut Vec<f64>) -> Result<()> {
+    fn message(
+        &self,
+        channels: &ChannelTable,
+        body: &[u8],
+        place: Place,
+        parts: &mut [TopicData],
+        scratch: &mut Vec<f64>,
+    ) -> Result<()> {
         // Message: channel_id u16, sequence u32, log_time u64, publish_time u64, then the payload.
         self.known_channel(channels, body, place)?;
         let channel_id = u16::from_le_bytes([body[0], body[1]]);
         let log_time_ns = read_u64(&body[6..]);
         let payload = &body[22..];
-        let Some(ChannelRead::Read(decoder)) = channels.get(channel_id) else { return Ok(()) };
+        let Some(ChannelRead::Read(decoder)) = channels.get(channel_id) else {
+            return Ok(());
+        };
         let plan = &self.plans[decoder.plan];
         scratch.clear();
         scratch.resize(decoder.time_slots + decoder.signal_of_slot.len(), f64::NAN);
         decoder.extractor.extract(payload, scratch).map_err(|e| {
-            let schema = if decoder.schema_name.is_empty() { String::new() } else { format!(" (schema {})", decoder.schema_name) };
+            let schema = if decoder.schema_name.is_empty() {
+                String::new()
+            } else {
+                format!(" (schema {})", decoder.schema_name)
+            };
             self.err(place, format!("message on {}{schema}: {e}", plan.topic))
         })?;
         let data = &mut parts[decoder.plan];
@@ -1061,7 +1305,10 @@ impl<'a> Reader<'a> {
         let time_s = match found {
             Some(k) => {
                 if !plan.time_mapped && decoder.time_names[k] != "time_s" {
-                    *data.timed_by.entry(decoder.time_names[k].clone()).or_default() += 1;
+                    *data
+                        .timed_by
+                        .entry(decoder.time_names[k].clone())
+                        .or_default() += 1;
                 }
                 scratch[k] * plan.time_to_s
             }
@@ -1071,12 +1318,17 @@ impl<'a> Reader<'a> {
             }
         };
         let signals = &plan.signals;
-        data.push(time_s, |i| decoder.slot_of_signal[i].map_or(f64::NAN, |k| scratch[k] * signals[i].to_si));
+        data.push(time_s, |i| {
+            decoder.slot_of_signal[i].map_or(f64::NAN, |k| scratch[k] * signals[i].to_si)
+        });
         Ok(())
     }
 
     fn into_run(self, options: &IngestOptions) -> Result<Run> {
-        let mut run = Run { meta: run_meta(&lock(&self.metadata), self.label)?, ..Run::default() };
+        let mut run = Run {
+            meta: run_meta(&lock(&self.metadata), self.label)?,
+            ..Run::default()
+        };
         let mut topics: Vec<(usize, TopicData)> = self.data.into_iter().enumerate().collect();
         for (i, data) in topics.iter_mut() {
             let plan = &self.plans[*i];
@@ -1090,7 +1342,10 @@ impl<'a> Reader<'a> {
                 ));
             }
             for (field, n) in &data.timed_by {
-                run.ingest_notes.push(format!("{}: {n} message(s) timed by their {field} (when the sensor measured)", plan.topic));
+                run.ingest_notes.push(format!(
+                    "{}: {n} message(s) timed by their {field} (when the sensor measured)",
+                    plan.topic
+                ));
             }
             // A field that stopped appearing is missing to the end.
             let count = data.time_s.len();
@@ -1099,14 +1354,27 @@ impl<'a> Reader<'a> {
                     column.resize(count, f64::NAN);
                 }
             }
-            sort_topic(data, &plan.topic, self.label, options.repair_time, &mut run.ingest_notes)?;
+            sort_topic(
+                data,
+                &plan.topic,
+                self.label,
+                options.repair_time,
+                &mut run.ingest_notes,
+            )?;
         }
         let present = |s: Signal| {
-            topics.iter().any(|(i, d)| self.plans[*i].signals.iter().zip(&d.seen).any(|(w, &n)| w.signal == s && n > 0))
+            topics.iter().any(|(i, d)| {
+                self.plans[*i]
+                    .signals
+                    .iter()
+                    .zip(&d.seen)
+                    .any(|(w, &n)| w.signal == s && n > 0)
+            })
         };
         // The time base is the topic of the reference speed: drums on a bench, else the vehicle.
         let bench = run.meta.source == Some(Source::Bench)
-            || (run.meta.source.is_none() && Wheel::ALL.iter().any(|&w| present(Signal::DrumSpeed(w))));
+            || (run.meta.source.is_none()
+                && Wheel::ALL.iter().any(|&w| present(Signal::DrumSpeed(w))));
         let mut base_candidates: Vec<Signal> = Vec::new();
         if bench {
             base_candidates.extend(Wheel::ALL.map(Signal::DrumSpeed));
@@ -1132,7 +1400,13 @@ impl<'a> Reader<'a> {
         })?;
         let base_topic = topics
             .iter()
-            .position(|(i, d)| self.plans[*i].signals.iter().zip(&d.seen).any(|(w, &n)| w.signal == base && n > 0))
+            .position(|(i, d)| {
+                self.plans[*i]
+                    .signals
+                    .iter()
+                    .zip(&d.seen)
+                    .any(|(w, &n)| w.signal == base && n > 0)
+            })
             .expect("present() found it");
         run.time_s = std::mem::take(&mut topics[base_topic].1.time_s);
         let base_plan = topics[base_topic].0;
@@ -1141,15 +1415,29 @@ impl<'a> Reader<'a> {
                 .iter()
                 .enumerate()
                 .filter(|(k, (i, d))| {
-                    *k != base_topic && self.plans[*i].signals.iter().zip(&d.seen).any(|(w, &n)| n > 0 && timebase::covers_speed(w.signal))
+                    *k != base_topic
+                        && self.plans[*i]
+                            .signals
+                            .iter()
+                            .zip(&d.seen)
+                            .any(|(w, &n)| n > 0 && timebase::covers_speed(w.signal))
                 })
                 .map(|(_, (_, d))| d.time_s.as_slice())
                 .collect();
             timebase::fill_dropouts(&run.time_s, &others)
         };
         if let Some((time_s, own)) = filled {
-            run.ingest_notes.push(timebase::filled_note(&self.plans[base_plan].topic, &run.time_s, &own));
-            for column in topics[base_topic].1.columns.iter_mut().filter(|c| !c.is_empty()) {
+            run.ingest_notes.push(timebase::filled_note(
+                &self.plans[base_plan].topic,
+                &run.time_s,
+                &own,
+            ));
+            for column in topics[base_topic]
+                .1
+                .columns
+                .iter_mut()
+                .filter(|c| !c.is_empty())
+            {
                 *column = timebase::spread(column, &own);
             }
             run.time_s = time_s;
@@ -1163,7 +1451,11 @@ impl<'a> Reader<'a> {
                 if data.seen[k] == 0 {
                     continue;
                 }
-                let times: &[f64] = if *i == base_plan { &run.time_s } else { &data.time_s };
+                let times: &[f64] = if *i == base_plan {
+                    &run.time_s
+                } else {
+                    &data.time_s
+                };
                 let values = std::mem::take(&mut data.columns[k]);
                 if *signal == Signal::BrakeTrigger {
                     // The /brake message where the trigger turns on marks the edge at its own time.
@@ -1184,10 +1476,22 @@ impl<'a> Reader<'a> {
                     // Dropouts on the channel's own clock, which interpolation would hide.
                     if *i != base_plan {
                         let gaps: Vec<crate::run::Gap> = if data.seen[k] == times.len() {
-                            let clock = clock_gaps.get_or_insert_with(|| super::step_gaps(None, times));
-                            clock.iter().map(|g| crate::run::Gap { signal: Some(*signal), ..g.clone() }).collect()
+                            let clock =
+                                clock_gaps.get_or_insert_with(|| super::step_gaps(None, times));
+                            clock
+                                .iter()
+                                .map(|g| crate::run::Gap {
+                                    signal: Some(*signal),
+                                    ..g.clone()
+                                })
+                                .collect()
                         } else {
-                            let own: Vec<f64> = times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, _)| *t).collect();
+                            let own: Vec<f64> = times
+                                .iter()
+                                .zip(&values)
+                                .filter(|(_, v)| !v.is_nan())
+                                .map(|(t, _)| *t)
+                                .collect();
                             super::step_gaps(Some(*signal), &own)
                         };
                         if !gaps.is_empty() {
@@ -1213,10 +1517,15 @@ impl<'a> Reader<'a> {
     }
 }
 
-
 /// Sort a topic's messages by time (files need not be in order across chunks); repeated
 /// timestamps are an error unless repair was asked for.
-fn sort_topic(data: &mut TopicData, topic: &str, label: &str, repair: bool, notes: &mut Vec<String>) -> Result<()> {
+fn sort_topic(
+    data: &mut TopicData,
+    topic: &str,
+    label: &str,
+    repair: bool,
+    notes: &mut Vec<String>,
+) -> Result<()> {
     let sorted = data.time_s.windows(2).all(|w| w[0] < w[1]);
     if sorted {
         return Ok(());
@@ -1230,7 +1539,11 @@ fn sort_topic(data: &mut TopicData, topic: &str, label: &str, repair: bool, note
             if data.time_s[i] == data.time_s[prev] {
                 // The same message written twice (the same time, every field the same): no new
                 // sample, dropped with a note whatever --repair-time says.
-                let same = |c: &Vec<f64>| c.is_empty() || c[i].to_bits() == c[prev].to_bits() || (c[i].is_nan() && c[prev].is_nan());
+                let same = |c: &Vec<f64>| {
+                    c.is_empty()
+                        || c[i].to_bits() == c[prev].to_bits()
+                        || (c[i].is_nan() && c[prev].is_nan())
+                };
                 if data.columns.iter().all(same) {
                     exact += 1;
                     continue;
@@ -1254,7 +1567,9 @@ fn sort_topic(data: &mut TopicData, topic: &str, label: &str, repair: bool, note
         notes.push(format!("{topic}: {exact} exact duplicate message(s) dropped (the same time and the same value in every mapped field as the message before)"));
     }
     if dropped > 0 {
-        notes.push(format!("{topic}: {dropped} message(s) with a repeated time dropped (--repair-time)"));
+        notes.push(format!(
+            "{topic}: {dropped} message(s) with a repeated time dropped (--repair-time)"
+        ));
     }
     data.time_s = keep.iter().map(|&i| data.time_s[i]).collect();
     for column in data.columns.iter_mut().filter(|c| !c.is_empty()) {
@@ -1267,7 +1582,10 @@ fn sort_topic(data: &mut TopicData, topic: &str, label: &str, repair: bool, note
 fn run_meta(map: &BTreeMap<String, String>, label: &str) -> Result<crate::run::RunMeta> {
     let mut meta = crate::run::RunMeta::default();
     let bad = |key: &str, value: &str, what: &str| {
-        Error::input(label, format!("metadata {RUN_METADATA}: {key} = \"{value}\" {what}"))
+        Error::input(
+            label,
+            format!("metadata {RUN_METADATA}: {key} = \"{value}\" {what}"),
+        )
     };
     let number = |key: &str, value: &str| -> Result<f64> {
         value
@@ -1275,12 +1593,23 @@ fn run_meta(map: &BTreeMap<String, String>, label: &str) -> Result<crate::run::R
             .parse::<f64>()
             .ok()
             .filter(|&k| is_friction_coefficient(k))
-            .ok_or_else(|| bad(key, value, &format!("is not a friction coefficient in (0, {MAX_FRICTION}]")))
+            .ok_or_else(|| {
+                bad(
+                    key,
+                    value,
+                    &format!("is not a friction coefficient in (0, {MAX_FRICTION}]"),
+                )
+            })
     };
     let mut per_wheel: [Option<f64>; 4] = [None; 4];
     for (key, value) in map {
         match key.as_str() {
-            "source" => meta.source = Some(Source::parse(value).ok_or_else(|| bad(key, value, "is neither road nor bench"))?),
+            "source" => {
+                meta.source = Some(
+                    Source::parse(value)
+                        .ok_or_else(|| bad(key, value, "is neither road nor bench"))?,
+                )
+            }
             "mu" => meta.mu = Some(SurfaceMu::uniform(number(key, value)?)),
             "condition" => meta.condition = Some(value.clone()),
             k if k.starts_with("mu_") && Wheel::parse(&k[3..]).is_some() => {
@@ -1294,7 +1623,12 @@ fn run_meta(map: &BTreeMap<String, String>, label: &str) -> Result<crate::run::R
     if per_wheel.iter().all(Option::is_some) {
         meta.mu = Some(SurfaceMu(per_wheel.map(|m| m.unwrap())));
     } else if per_wheel.iter().any(Option::is_some) {
-        return Err(Error::input(label, format!("metadata {RUN_METADATA}: give mu_fl, mu_fr, mu_rl and mu_rr together, or one mu")));
+        return Err(Error::input(
+            label,
+            format!(
+                "metadata {RUN_METADATA}: give mu_fl, mu_fr, mu_rl and mu_rr together, or one mu"
+            ),
+        ));
     }
     Ok(meta)
 }

@@ -74,27 +74,51 @@ pub struct Opened {
 /// block, else CSV text. An empty file, one cut inside the magic bytes, a `.mcap` or `.mf4`/`.mdf`
 /// without them and binary content are errors saying so.
 pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
-    let mut file = std::fs::File::open(path).map_err(|e| Error::input(label, format!("cannot open: {e}")).caused_by(e))?;
-    let len = file.metadata().map_err(|e| Error::input(label, format!("cannot stat: {e}")).caused_by(e))?.len();
+    let mut file = std::fs::File::open(path)
+        .map_err(|e| Error::input(label, format!("cannot open: {e}")).caused_by(e))?;
+    let len = file
+        .metadata()
+        .map_err(|e| Error::input(label, format!("cannot stat: {e}")).caused_by(e))?
+        .len();
     if len == 0 {
-        return Err(Error::input(label, "the file is empty (0 bytes); expected a CSV, MCAP or MDF4 log"));
+        return Err(Error::input(
+            label,
+            "the file is empty (0 bytes); expected a CSV, MCAP or MDF4 log",
+        ));
     }
     let mut head = Vec::with_capacity(SNIFF_BYTES);
     std::io::Read::by_ref(&mut file)
         .take(SNIFF_BYTES as u64)
         .read_to_end(&mut head)
         .map_err(|e| Error::input(label, format!("cannot read: {e}")).caused_by(e))?;
-    file.seek(SeekFrom::Start(0)).map_err(|e| Error::input(label, format!("cannot read: {e}")).caused_by(e))?;
+    file.seek(SeekFrom::Start(0))
+        .map_err(|e| Error::input(label, format!("cannot read: {e}")).caused_by(e))?;
     if has_mcap_magic(&head, label)? {
-        return Ok(Opened { file, len, head, format: LogFormat::Mcap });
+        return Ok(Opened {
+            file,
+            len,
+            head,
+            format: LogFormat::Mcap,
+        });
     }
     if mdf4::has_magic(&head) {
-        return Ok(Opened { file, len, head, format: LogFormat::Mdf4 });
+        return Ok(Opened {
+            file,
+            len,
+            head,
+            format: LogFormat::Mdf4,
+        });
     }
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mcap")) {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
+    {
         return Err(not_mcap(label));
     }
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("mf4") || e.eq_ignore_ascii_case("mdf")) {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mf4") || e.eq_ignore_ascii_case("mdf"))
+    {
         return Err(not_mdf4(label));
     }
     if head.iter().take(4096).any(|&b| b == 0) {
@@ -104,9 +128,19 @@ pub fn open_log(path: &Path, label: &str) -> Result<Opened> {
         ));
     }
     if vbo::is_vbo(&head) {
-        return Ok(Opened { file, len, head, format: LogFormat::Vbo });
+        return Ok(Opened {
+            file,
+            len,
+            head,
+            format: LogFormat::Vbo,
+        });
     }
-    Ok(Opened { file, len, head, format: LogFormat::Csv })
+    Ok(Opened {
+        file,
+        len,
+        head,
+        format: LogFormat::Csv,
+    })
 }
 
 /// Whether a file's first bytes are the MCAP magic bytes; a file that ends inside them is an error.
@@ -114,7 +148,10 @@ fn has_mcap_magic(head: &[u8], label: &str) -> Result<bool> {
     if head.len() < mcap::MAGIC_PREFIX.len() && mcap::MAGIC_PREFIX.starts_with(head) {
         return Err(Error::input(
             label,
-            format!("truncated at byte offset {}: the file ends inside the MCAP magic bytes", head.len()),
+            format!(
+                "truncated at byte offset {}: the file ends inside the MCAP magic bytes",
+                head.len()
+            ),
         ));
     }
     Ok(head.starts_with(mcap::MAGIC_PREFIX))
@@ -132,15 +169,30 @@ fn not_mdf4(label: &str) -> Error {
 /// extension.
 pub fn read_run(path: &Path, options: &IngestOptions) -> Result<Run> {
     let label = path.display().to_string();
-    let Opened { file, len, head, format } = open_log(path, &label)?;
+    let Opened {
+        file,
+        len,
+        head,
+        format,
+    } = open_log(path, &label)?;
     let run = match format {
-        LogFormat::Mcap => mcap::read(std::io::BufReader::with_capacity(1 << 16, file), len, &label, options)?,
+        LogFormat::Mcap => mcap::read(
+            std::io::BufReader::with_capacity(1 << 16, file),
+            len,
+            &label,
+            options,
+        )?,
         LogFormat::Mdf4 => mdf4::read(mdf4::FileSource::new(file, len), &label, options)?,
         LogFormat::Csv => {
             drop(file);
             csv::read(&head, path, &label, options)?
         }
-        LogFormat::Vbo => vbo::read(std::io::BufReader::with_capacity(1 << 16, file), len, &label, options)?,
+        LogFormat::Vbo => vbo::read(
+            std::io::BufReader::with_capacity(1 << 16, file),
+            len,
+            &label,
+            options,
+        )?,
     };
     complete(run, label, options)
 }
@@ -150,7 +202,10 @@ pub fn read_run(path: &Path, options: &IngestOptions) -> Result<Run> {
 /// the fuzz targets, which hand the reader arbitrary bytes).
 pub fn read_mcap_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Result<Run> {
     if bytes.is_empty() {
-        return Err(Error::input(label, "the file is empty (0 bytes); expected an MCAP log"));
+        return Err(Error::input(
+            label,
+            "the file is empty (0 bytes); expected an MCAP log",
+        ));
     }
     if !has_mcap_magic(bytes, label)? {
         return Err(not_mcap(label));
@@ -164,7 +219,10 @@ pub fn read_mcap_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Re
 /// arbitrary bytes).
 pub fn read_vbo_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Result<Run> {
     if bytes.is_empty() {
-        return Err(Error::input(label, "the file is empty (0 bytes); expected a VBOX log"));
+        return Err(Error::input(
+            label,
+            "the file is empty (0 bytes); expected a VBOX log",
+        ));
     }
     let run = vbo::read(bytes, bytes.len() as u64, label, options)?;
     complete(run, label.to_string(), options)
@@ -174,7 +232,10 @@ pub fn read_vbo_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Res
 /// and run, with `label` naming it in messages (the fuzz targets hand the reader arbitrary bytes).
 pub fn read_mdf4_bytes(bytes: &[u8], label: &str, options: &IngestOptions) -> Result<Run> {
     if bytes.is_empty() {
-        return Err(Error::input(label, "the file is empty (0 bytes); expected an MDF4 log"));
+        return Err(Error::input(
+            label,
+            "the file is empty (0 bytes); expected an MDF4 log",
+        ));
     }
     if !mdf4::has_magic(bytes) {
         return Err(not_mdf4(label));
@@ -216,10 +277,23 @@ fn apply_mapping_meta(run: &mut Run, m: &Mapping) {
 pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
     let label = run.label.clone();
     if run.time_s.len() < 2 {
-        return Err(Error::input(&label, format!("only {} sample(s); a stop needs a log of at least two", run.time_s.len())));
+        return Err(Error::input(
+            &label,
+            format!(
+                "only {} sample(s); a stop needs a log of at least two",
+                run.time_s.len()
+            ),
+        ));
     }
     if let Some(i) = run.time_s.iter().position(|t| !t.is_finite()) {
-        return Err(Error::input(&label, format!("time is blank or not a number at sample {} (row {} of a CSV)", i, i + 2)));
+        return Err(Error::input(
+            &label,
+            format!(
+                "time is blank or not a number at sample {} (row {} of a CSV)",
+                i,
+                i + 2
+            ),
+        ));
     }
     check_time(run, options.repair_time)?;
     // Trigger events are exact times; keep them sorted and distinct.
@@ -247,7 +321,9 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
             continue;
         }
         let runs = missing_runs(values);
-        let at_ends = runs.iter().any(|&(start, end)| start == 0 || end == values.len());
+        let at_ends = runs
+            .iter()
+            .any(|&(start, end)| start == 0 || end == values.len());
         let channel_gaps: Vec<Gap> = runs
             .into_iter()
             .map(|(start, end)| Gap {
@@ -265,14 +341,20 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
         };
         run.ingest_notes.push(format!(
             "{signal}: {missing} blank or NaN sample(s) {how}{}; {}",
-            if at_ends { " (held from the nearest sample at the log's ends)" } else { "" },
+            if at_ends {
+                " (held from the nearest sample at the log's ends)"
+            } else {
+                ""
+            },
             describe_gaps(&channel_gaps)
         ));
         gaps.extend(channel_gaps);
     }
     for signal in empty {
         run.signals.remove(&signal);
-        run.ingest_notes.push(format!("{signal}: every sample is blank or NaN; the channel is ignored"));
+        run.ingest_notes.push(format!(
+            "{signal}: every sample is blank or NaN; the channel is ignored"
+        ));
     }
     // After the bridging, so that a second pass over a finished run finds nothing more.
     gaps.extend(remove_speed_dropouts(run));
@@ -284,7 +366,8 @@ pub fn finish(run: &mut Run, options: &IngestOptions) -> Result<()> {
         }
     }
 
-    let has_speed = run.has(Signal::VehicleSpeed) || Wheel::ALL.iter().any(|&w| run.has(Signal::DrumSpeed(w)));
+    let has_speed =
+        run.has(Signal::VehicleSpeed) || Wheel::ALL.iter().any(|&w| run.has(Signal::DrumSpeed(w)));
     if !has_speed {
         return Err(Error::input(
             &label,
@@ -331,14 +414,22 @@ pub fn remove_speed_dropouts(run: &mut Run) -> Vec<Gap> {
             if pass.is_empty() {
                 break;
             }
-            gaps.extend(pass.iter().map(|r| Gap { signal: Some(*signal), from_s: time[r.start - 1], to_s: time[r.end] }));
+            gaps.extend(pass.iter().map(|r| Gap {
+                signal: Some(*signal),
+                from_s: time[r.start - 1],
+                to_s: time[r.end],
+            }));
             found.extend(pass);
         }
         if found.is_empty() {
             continue;
         }
         let removed: usize = found.iter().map(|r| r.len()).sum();
-        let mut at: Vec<String> = found.iter().take(5).map(|r| format!("{:.3} s", time[r.start])).collect();
+        let mut at: Vec<String> = found
+            .iter()
+            .take(5)
+            .map(|r| format!("{:.3} s", time[r.start]))
+            .collect();
         if found.len() > 5 {
             at.push(format!("… ({} more)", found.len() - 5));
         }
@@ -381,14 +472,18 @@ pub fn extrapolate_speed_cuts(run: &mut Run) -> Vec<Gap> {
         while i < values.len() {
             let (before, now) = (values[i - 1], values[i]);
             let dt = time[i] - time[i - 1];
-            let cut = before >= CUT_FROM_MPS && now.abs() < 1e-9 && before - now > MAX_SPEED_STEP_MPS2 * dt + DROPOUT_MARGIN_MPS;
+            let cut = before >= CUT_FROM_MPS
+                && now.abs() < 1e-9
+                && before - now > MAX_SPEED_STEP_MPS2 * dt + DROPOUT_MARGIN_MPS;
             if !cut {
                 i += 1;
                 continue;
             }
             let t1 = time[i - 1];
-            let earlier = crate::signal::interp(time, values, (t1 - CUT_DECEL_WINDOW_S).max(time[0]));
-            let decel = (earlier - before) / (t1 - (t1 - CUT_DECEL_WINDOW_S).max(time[0])).max(1e-9);
+            let earlier =
+                crate::signal::interp(time, values, (t1 - CUT_DECEL_WINDOW_S).max(time[0]));
+            let decel =
+                (earlier - before) / (t1 - (t1 - CUT_DECEL_WINDOW_S).max(time[0])).max(1e-9);
             // A deceleration no vehicle makes is no rate to extrapolate at (and, past it, the
             // last sample extrapolated could itself step to 0 like a cut).
             if !(decel.is_finite() && (CUT_MIN_DECEL_MPS2..=MAX_SPEED_STEP_MPS2).contains(&decel)) {
@@ -402,7 +497,11 @@ pub fn extrapolate_speed_cuts(run: &mut Run) -> Vec<Gap> {
                 k += 1;
             }
             let end = k.min(values.len() - 1);
-            gaps.push(Gap { signal: Some(*signal), from_s: t1, to_s: time[end] });
+            gaps.push(Gap {
+                signal: Some(*signal),
+                from_s: t1,
+                to_s: time[end],
+            });
             said.push(format!(
                 "{t1:.3} s (from {:.1} km/h, at the {decel:.2} m/s² of the {CUT_DECEL_WINDOW_S} s before, to standstill at {stop_s:.3} s)",
                 before * 3.6
@@ -422,12 +521,16 @@ pub fn extrapolate_speed_cuts(run: &mut Run) -> Vec<Gap> {
 /// The index ranges of the dropouts in a speed channel, each bridged linearly as it is found (see
 /// [`remove_speed_dropouts`]).
 fn dropouts(time: &[f64], values: &mut [f64]) -> Vec<std::ops::Range<usize>> {
-    let allowed = |from: usize, to: usize| MAX_SPEED_STEP_MPS2 * (time[to] - time[from]) + DROPOUT_MARGIN_MPS;
+    let allowed =
+        |from: usize, to: usize| MAX_SPEED_STEP_MPS2 * (time[to] - time[from]) + DROPOUT_MARGIN_MPS;
     let mut found = Vec::new();
     let mut i = 1;
     while i + 1 < values.len() {
         let before = values[i - 1];
-        if !before.is_finite() || !values[i].is_finite() || (values[i] - before).abs() <= allowed(i - 1, i) {
+        if !before.is_finite()
+            || !values[i].is_finite()
+            || (values[i] - before).abs() <= allowed(i - 1, i)
+        {
             i += 1;
             continue;
         }
@@ -441,8 +544,14 @@ fn dropouts(time: &[f64], values: &mut [f64]) -> Vec<std::ops::Range<usize>> {
         };
         // Every sample between lies outside the range of the two around it: a staircase that
         // steps from one to the other (a held channel) is not a dropout.
-        let (lo, hi) = (before.min(values[j]) - DROPOUT_MARGIN_MPS, before.max(values[j]) + DROPOUT_MARGIN_MPS);
-        if values[i..j].iter().all(|v| !v.is_finite() || *v < lo || *v > hi) {
+        let (lo, hi) = (
+            before.min(values[j]) - DROPOUT_MARGIN_MPS,
+            before.max(values[j]) + DROPOUT_MARGIN_MPS,
+        );
+        if values[i..j]
+            .iter()
+            .all(|v| !v.is_finite() || *v < lo || *v > hi)
+        {
             // Repaired at once, so that the samples after it are judged against the line.
             for k in i..j {
                 values[k] = lerp(time[k], (time[i - 1], before), (time[j], values[j]));
@@ -468,13 +577,20 @@ fn step_gaps_of(signal: Option<Signal>, time_s: &[f64], step: f64) -> Vec<Gap> {
     time_s
         .windows(2)
         .filter(|w| w[1] - w[0] > TIME_GAP_STEPS * step)
-        .map(|w| Gap { signal, from_s: w[0], to_s: w[1] })
+        .map(|w| Gap {
+            signal,
+            from_s: w[0],
+            to_s: w[1],
+        })
         .collect()
 }
 
 /// "2 gap(s), longest 1.400 s from 12.300 s to 13.700 s", for the notes.
 pub fn describe_gaps(gaps: &[Gap]) -> String {
-    let longest = gaps.iter().max_by(|a, b| a.duration_s().total_cmp(&b.duration_s())).expect("at least one gap");
+    let longest = gaps
+        .iter()
+        .max_by(|a, b| a.duration_s().total_cmp(&b.duration_s()))
+        .expect("at least one gap");
     format!(
         "{} gap(s), longest {:.3} s from {:.3} s to {:.3} s",
         gaps.len(),
@@ -533,12 +649,19 @@ fn drop_exact_duplicates(run: &mut Run) {
     }
     let mut keep = vec![true; time.len()];
     repeats.iter().for_each(|&i| keep[i] = false);
-    let filter = |v: &Vec<f64>| v.iter().zip(&keep).filter(|(_, k)| **k).map(|(x, _)| *x).collect::<Vec<f64>>();
+    let filter = |v: &Vec<f64>| {
+        v.iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(x, _)| *x)
+            .collect::<Vec<f64>>()
+    };
     run.time_s = filter(&run.time_s);
     for values in run.signals.values_mut() {
         *values = filter(values);
     }
-    run.ingest_notes.push(exact_duplicates_note(&repeats, "sample"));
+    run.ingest_notes
+        .push(exact_duplicates_note(&repeats, "sample"));
 }
 
 fn check_time(run: &mut Run, repair: bool) -> Result<()> {
@@ -547,7 +670,11 @@ fn check_time(run: &mut Run, repair: bool) -> Result<()> {
     let Some(first_bad) = bad else { return Ok(()) };
     if !repair {
         let (a, b) = (run.time_s[first_bad], run.time_s[first_bad + 1]);
-        let what = if a == b { "is repeated" } else { "goes backwards" };
+        let what = if a == b {
+            "is repeated"
+        } else {
+            "goes backwards"
+        };
         return Err(Error::input(
             &run.label,
             format!(
@@ -565,12 +692,20 @@ fn check_time(run: &mut Run, repair: bool) -> Result<()> {
         latest = latest.max(t);
     }
     let dropped = keep.iter().filter(|k| !**k).count();
-    let filter = |v: &Vec<f64>| v.iter().zip(&keep).filter(|(_, k)| **k).map(|(x, _)| *x).collect::<Vec<f64>>();
+    let filter = |v: &Vec<f64>| {
+        v.iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(x, _)| *x)
+            .collect::<Vec<f64>>()
+    };
     run.time_s = filter(&run.time_s);
     for values in run.signals.values_mut() {
         *values = filter(values);
     }
-    run.ingest_notes.push(format!("time: {dropped} sample(s) that did not advance in time were dropped (--repair-time)"));
+    run.ingest_notes.push(format!(
+        "time: {dropped} sample(s) that did not advance in time were dropped (--repair-time)"
+    ));
     Ok(())
 }
 
@@ -581,7 +716,9 @@ fn bridge_gaps(time_s: &[f64], values: &mut [f64]) {
         let after = (end < values.len()).then_some(end);
         for j in start..end {
             values[j] = match (before, after) {
-                (Some(b), Some(a)) => lerp(time_s[j], (time_s[b], values[b]), (time_s[a], values[a])),
+                (Some(b), Some(a)) => {
+                    lerp(time_s[j], (time_s[b], values[b]), (time_s[a], values[a]))
+                }
                 (Some(b), None) => values[b],
                 (None, Some(a)) => values[a],
                 (None, None) => unreachable!("an all-missing channel is removed before"),
@@ -591,7 +728,11 @@ fn bridge_gaps(time_s: &[f64], values: &mut [f64]) {
 }
 
 fn hold_gaps(values: &mut [f64]) {
-    let first = values.iter().copied().find(|v| v.is_finite()).unwrap_or(0.0);
+    let first = values
+        .iter()
+        .copied()
+        .find(|v| v.is_finite())
+        .unwrap_or(0.0);
     let mut last = first;
     for v in values.iter_mut() {
         if v.is_finite() {
@@ -609,9 +750,21 @@ mod tests {
     /// 0..1 s at 100 Hz, a steady speed of 10 m/s, a trigger on from 0.5 s.
     fn run() -> Run {
         let time_s: Vec<f64> = (0..=100).map(|i| i as f64 / 100.0).collect();
-        let mut run = Run { label: "test".into(), ..Default::default() };
-        run.signals.insert(Signal::VehicleSpeed, time_s.iter().map(|&t| 10.0 - t).collect());
-        run.signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| if t >= 0.5 { 1.0 } else { 0.0 }).collect());
+        let mut run = Run {
+            label: "test".into(),
+            ..Default::default()
+        };
+        run.signals.insert(
+            Signal::VehicleSpeed,
+            time_s.iter().map(|&t| 10.0 - t).collect(),
+        );
+        run.signals.insert(
+            Signal::BrakeTrigger,
+            time_s
+                .iter()
+                .map(|&t| if t >= 0.5 { 1.0 } else { 0.0 })
+                .collect(),
+        );
         run.time_s = time_s;
         run
     }
@@ -628,7 +781,11 @@ mod tests {
             *v = f64::NAN;
         }
         finish(&mut run, &IngestOptions::default()).unwrap();
-        let gap = |signal, from_s, to_s| Gap { signal: Some(signal), from_s, to_s };
+        let gap = |signal, from_s, to_s| Gap {
+            signal: Some(signal),
+            from_s,
+            to_s,
+        };
         assert_eq!(
             run.gaps,
             [
@@ -643,30 +800,67 @@ mod tests {
         assert!((speed[55] - (10.0 - 0.55)).abs() < 1e-12, "linear inside");
         assert_eq!(speed[100], 10.0 - 0.94, "held from the last sample");
         let trigger = run.get(Signal::BrakeTrigger).unwrap();
-        assert_eq!(&trigger[47..54], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], "held, never interpolated");
+        assert_eq!(
+            &trigger[47..54],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            "held, never interpolated"
+        );
         let notes = run.ingest_notes.join("\n");
         assert!(notes.contains("vehicle_speed_mps: 41 blank or NaN sample(s) bridged by linear interpolation (held from the nearest sample at the log's ends); 3 gap(s), longest 0.310 s from 0.390 s to 0.700 s"), "{notes}");
-        assert!(notes.contains("brake_trigger: 5 blank or NaN sample(s) held at the previous value; 1 gap(s)"), "{notes}");
+        assert!(
+            notes.contains(
+                "brake_trigger: 5 blank or NaN sample(s) held at the previous value; 1 gap(s)"
+            ),
+            "{notes}"
+        );
     }
 
     #[test]
     fn long_steps_are_gaps_of_the_time_base() {
         let mut run = run();
         // Three frames missing after 0.6 s (a step of 4 median steps), then 1.4 s of them after 0.7 s.
-        let keep: Vec<bool> = run.time_s.iter().map(|&t| !(t > 0.6 && t < 0.635)).collect();
+        let keep: Vec<bool> = run
+            .time_s
+            .iter()
+            .map(|&t| !(t > 0.6 && t < 0.635))
+            .collect();
         let mut k = keep.iter();
         run.time_s.retain(|_| *k.next().unwrap());
         for values in run.signals.values_mut() {
             let mut k = keep.iter();
             values.retain(|_| *k.next().unwrap());
         }
-        let late: Vec<f64> = run.time_s.iter().map(|&t| if t > 0.7 { t + 1.4 } else { t }).collect();
+        let late: Vec<f64> = run
+            .time_s
+            .iter()
+            .map(|&t| if t > 0.7 { t + 1.4 } else { t })
+            .collect();
         run.time_s = late;
         finish(&mut run, &IngestOptions::default()).unwrap();
         assert_eq!(run.gaps.len(), 2, "{:?}", run.gaps);
-        assert_eq!(run.gaps[0], Gap { signal: None, from_s: 0.6, to_s: 0.64 });
-        assert!(run.gaps[1].signal.is_none() && (run.gaps[1].duration_s() - 1.41).abs() < 1e-9, "{:?}", run.gaps[1]);
-        assert!(run.ingest_notes[0].starts_with("time: 2 gap(s), longest 1.410 s from 0.700 s to 2.110 s"), "{:?}", run.ingest_notes);
-        assert_eq!(step_gaps(None, &[0.0, 0.01, 0.02, 0.045, 0.055]), [], "2.5 median steps are jitter");
+        assert_eq!(
+            run.gaps[0],
+            Gap {
+                signal: None,
+                from_s: 0.6,
+                to_s: 0.64
+            }
+        );
+        assert!(
+            run.gaps[1].signal.is_none() && (run.gaps[1].duration_s() - 1.41).abs() < 1e-9,
+            "{:?}",
+            run.gaps[1]
+        );
+        assert!(
+            run.ingest_notes[0]
+                .starts_with("time: 2 gap(s), longest 1.410 s from 0.700 s to 2.110 s"),
+            "{:?}",
+            run.ingest_notes
+        );
+        assert_eq!(
+            step_gaps(None, &[0.0, 0.01, 0.02, 0.045, 0.055]),
+            [],
+            "2.5 median steps are jitter"
+        );
     }
 }

@@ -134,7 +134,9 @@ impl Scalar {
     #[inline(always)]
     fn read(self, value: &Value) -> Option<f64> {
         match (*value, self.wire_type()) {
-            (Value::Varint(raw), WIRE_VARINT) | (Value::Fixed64(raw), WIRE_FIXED64) => Some(self.number(raw)),
+            (Value::Varint(raw), WIRE_VARINT) | (Value::Fixed64(raw), WIRE_FIXED64) => {
+                Some(self.number(raw))
+            }
             (Value::Fixed32(raw), WIRE_FIXED32) => Some(self.number(u64::from(raw))),
             _ => None,
         }
@@ -187,7 +189,10 @@ impl WellKnown {
         };
         match self {
             WellKnown::Timestamp | WellKnown::Duration => {
-                vec![scalar("seconds", 1, Scalar::Int64, "int64"), scalar("nanos", 2, Scalar::Int32, "int32")]
+                vec![
+                    scalar("seconds", 1, Scalar::Int64, "int64"),
+                    scalar("nanos", 2, Scalar::Int32, "int32"),
+                ]
             }
             WellKnown::Wrapper(ty) => vec![scalar("value", 1, ty, scalar_label(ty))],
         }
@@ -195,7 +200,13 @@ impl WellKnown {
 
     /// Merge one occurrence of the message into `parts` (seconds and nanos, or the value, as
     /// `f64` bits), as protobuf merges: each part present overrides the one before.
-    fn merge(self, bytes: &[u8], base: usize, depth: usize, parts: &mut [u64]) -> Result<(), Failure> {
+    fn merge(
+        self,
+        bytes: &[u8],
+        base: usize,
+        depth: usize,
+        parts: &mut [u64],
+    ) -> Result<(), Failure> {
         let mut reader = Reader::new(bytes, base);
         let seconds_and_nanos = matches!(self, WellKnown::Timestamp | WellKnown::Duration);
         while !reader.at_end() {
@@ -243,7 +254,9 @@ impl WellKnown {
     /// The leaf's number from its merged parts.
     fn value(self, parts: &[u64]) -> f64 {
         match self {
-            WellKnown::Timestamp | WellKnown::Duration => f64::from_bits(parts[0]) + f64::from_bits(parts[1]) / 1e9,
+            WellKnown::Timestamp | WellKnown::Duration => {
+                f64::from_bits(parts[0]) + f64::from_bits(parts[1]) / 1e9
+            }
             WellKnown::Wrapper(_) => f64::from_bits(parts[0]),
         }
     }
@@ -298,7 +311,10 @@ impl MessageDef {
     }
 
     fn field_numbered(&self, number: u32) -> Option<usize> {
-        self.by_number.binary_search_by_key(&number, |&(n, _)| n).ok().map(|at| self.by_number[at].1)
+        self.by_number
+            .binary_search_by_key(&number, |&(n, _)| n)
+            .ok()
+            .map(|at| self.by_number[at].1)
     }
 
     /// `name (type), ...`, or `none`.
@@ -306,7 +322,11 @@ impl MessageDef {
         if self.fields.is_empty() {
             return "none".to_string();
         }
-        let fields: Vec<String> = self.fields.iter().map(|f| format!("{} ({})", f.name, f.describe())).collect();
+        let fields: Vec<String> = self
+            .fields
+            .iter()
+            .map(|f| format!("{} ({})", f.name, f.describe()))
+            .collect();
         fields.join(", ")
     }
 }
@@ -390,10 +410,14 @@ fn qualify(scope: &str, name: &str) -> String {
 /// type it uses. The well-known types Timestamp, Duration and the wrappers are known by name
 /// even if the set does not carry their files.
 pub fn parse_schema(schema_name: &str, descriptor_set: &[u8]) -> Result<ProtobufSchema, String> {
-    let set = FileDescriptorSet::decode(descriptor_set)
-        .map_err(|e| format!("the protobuf schema is not a serialized google.protobuf.FileDescriptorSet: {e}"))?;
+    let set = FileDescriptorSet::decode(descriptor_set).map_err(|e| {
+        format!("the protobuf schema is not a serialized google.protobuf.FileDescriptorSet: {e}")
+    })?;
     let declared = Declarations::of(&set);
-    let root_name = schema_name.trim().strip_prefix('.').unwrap_or(schema_name.trim());
+    let root_name = schema_name
+        .trim()
+        .strip_prefix('.')
+        .unwrap_or(schema_name.trim());
     if !declared.messages.contains_key(root_name) {
         let mut names: Vec<&str> = declared.messages.keys().map(String::as_str).collect();
         names.sort_unstable();
@@ -401,7 +425,11 @@ pub fn parse_schema(schema_name: &str, descriptor_set: &[u8]) -> Result<Protobuf
         let listed = if names.is_empty() {
             "it declares no message types".to_string()
         } else if names.len() > LISTED_NAMES {
-            format!("it declares {} and {} more", names[..LISTED_NAMES].join(", "), names.len() - LISTED_NAMES)
+            format!(
+                "it declares {} and {} more",
+                names[..LISTED_NAMES].join(", "),
+                names.len() - LISTED_NAMES
+            )
         } else {
             format!("it declares {}", names.join(", "))
         };
@@ -427,11 +455,24 @@ pub fn parse_schema(schema_name: &str, descriptor_set: &[u8]) -> Result<Protobuf
             }
             (None, Some(builtin)) => builtin.builtin_fields(),
             // Only declared or well-known names are queued.
-            (None, None) => return Err(format!("the protobuf schema uses message type {name}, which it does not declare")),
+            (None, None) => {
+                return Err(format!(
+                    "the protobuf schema uses message type {name}, which it does not declare"
+                ))
+            }
         };
-        let mut by_number: Vec<(u32, usize)> = fields.iter().enumerate().map(|(i, f)| (f.number, i)).collect();
+        let mut by_number: Vec<(u32, usize)> = fields
+            .iter()
+            .enumerate()
+            .map(|(i, f)| (f.number, i))
+            .collect();
         by_number.sort_unstable();
-        messages.push(MessageDef { name, fields, by_number, well_known });
+        messages.push(MessageDef {
+            name,
+            fields,
+            by_number,
+            well_known,
+        });
     }
     Ok(ProtobufSchema { messages })
 }
@@ -448,7 +489,13 @@ fn field_def(
     let number = u32::try_from(field.number())
         .ok()
         .filter(|&n| n >= 1 && u64::from(n) <= MAX_FIELD_NUMBER)
-        .ok_or_else(|| format!("{} has field number {}, outside 1..=536870911", where_(), field.number()))?;
+        .ok_or_else(|| {
+            format!(
+                "{} has field number {}, outside 1..=536870911",
+                where_(),
+                field.number()
+            )
+        })?;
     let repeated = field.label == Some(Label::Repeated as i32);
     let declared_type = field.r#type.and_then(|t| Type::try_from(t).ok());
     let scalar = |ty: Scalar| (FieldType::Scalar(ty), scalar_label(ty).to_string());
@@ -473,8 +520,9 @@ fn field_def(
         Some(Type::Message | Type::Enum) | None => {
             let type_name = field.type_name();
             let full = declared.resolve(type_name, scope);
-            let known_message =
-                full.as_ref().filter(|f| declared.messages.contains_key(*f) || WellKnown::of(f).is_some());
+            let known_message = full
+                .as_ref()
+                .filter(|f| declared.messages.contains_key(*f) || WellKnown::of(f).is_some());
             let known_enum = full.as_ref().filter(|f| declared.enums.contains_key(*f));
             match (declared_type, known_message, known_enum) {
                 (Some(Type::Message) | None, Some(full), _) => {
@@ -496,11 +544,21 @@ fn field_def(
         }
     };
     let default = match ty {
-        FieldType::Scalar(Scalar::Enum) => enum_default(field, declared, scope).map_err(|e| format!("{}: {e}", where_()))?,
-        FieldType::Scalar(s) => scalar_default(field.default_value.as_deref(), s).map_err(|e| format!("{}: {e}", where_()))?,
+        FieldType::Scalar(Scalar::Enum) => {
+            enum_default(field, declared, scope).map_err(|e| format!("{}: {e}", where_()))?
+        }
+        FieldType::Scalar(s) => scalar_default(field.default_value.as_deref(), s)
+            .map_err(|e| format!("{}: {e}", where_()))?,
         _ => 0.0,
     };
-    Ok(FieldDef { name, number, repeated, ty, default, type_label })
+    Ok(FieldDef {
+        name,
+        number,
+        repeated,
+        ty,
+        default,
+        type_label,
+    })
 }
 
 fn scalar_label(ty: Scalar) -> &'static str {
@@ -525,7 +583,9 @@ fn scalar_label(ty: Scalar) -> &'static str {
 /// A proto2 `[default = x]` (in a descriptor: decimal text, `inf`, `-inf`, `nan`, `true`,
 /// `false`), or 0.
 fn scalar_default(text: Option<&str>, ty: Scalar) -> Result<f64, String> {
-    let Some(text) = text.filter(|t| !t.is_empty()) else { return Ok(0.0) };
+    let Some(text) = text.filter(|t| !t.is_empty()) else {
+        return Ok(0.0);
+    };
     let parsed = match (ty, text) {
         (Scalar::Bool, "true") => Some(1.0),
         (Scalar::Bool, "false") => Some(0.0),
@@ -537,17 +597,33 @@ fn scalar_default(text: Option<&str>, ty: Scalar) -> Result<f64, String> {
 
 /// An enum field's default: the value its `[default = NAME]` names, or else the enum's first
 /// value (which proto3 requires to be 0).
-fn enum_default(field: &FieldDescriptorProto, declared: &Declarations, scope: &str) -> Result<f64, String> {
-    let enum_type = declared.resolve(field.type_name(), scope).and_then(|full| declared.enums.get(&full).copied());
-    let Some(enum_type) = enum_type else { return Ok(0.0) };
+fn enum_default(
+    field: &FieldDescriptorProto,
+    declared: &Declarations,
+    scope: &str,
+) -> Result<f64, String> {
+    let enum_type = declared
+        .resolve(field.type_name(), scope)
+        .and_then(|full| declared.enums.get(&full).copied());
+    let Some(enum_type) = enum_type else {
+        return Ok(0.0);
+    };
     match field.default_value.as_deref().filter(|t| !t.is_empty()) {
-        None => Ok(enum_type.value.first().map_or(0.0, |v| f64::from(v.number()))),
+        None => Ok(enum_type
+            .value
+            .first()
+            .map_or(0.0, |v| f64::from(v.number()))),
         Some(name) => enum_type
             .value
             .iter()
             .find(|v| v.name() == name)
             .map(|v| f64::from(v.number()))
-            .ok_or_else(|| format!("its default value \"{name}\" is not a value of enum {}", enum_type.name())),
+            .ok_or_else(|| {
+                format!(
+                    "its default value \"{name}\" is not a value of enum {}",
+                    enum_type.name()
+                )
+            }),
     }
 }
 
@@ -639,7 +715,11 @@ struct Reader<'a> {
 
 impl<'a> Reader<'a> {
     fn new(bytes: &'a [u8], base: usize) -> Self {
-        Reader { bytes, pos: 0, base }
+        Reader {
+            bytes,
+            pos: 0,
+            base,
+        }
     }
 
     #[inline(always)]
@@ -673,7 +753,8 @@ impl<'a> Reader<'a> {
             if ends != 0 {
                 let len = (ends.trailing_zeros() as usize + 1) / 8;
                 let groups = word & (u64::MAX >> (64 - 8 * len)) & 0x7f7f_7f7f_7f7f_7f7f;
-                let pairs = (groups & 0x007f_007f_007f_007f) | (groups & 0x7f00_7f00_7f00_7f00) >> 1;
+                let pairs =
+                    (groups & 0x007f_007f_007f_007f) | (groups & 0x7f00_7f00_7f00_7f00) >> 1;
                 let quads = (pairs & 0x0000_3fff_0000_3fff) | (pairs & 0x3fff_0000_3fff_0000) >> 2;
                 self.pos = start + len;
                 return Ok((quads & 0x0fff_ffff) | (quads & 0x0fff_ffff_0000_0000) >> 4);
@@ -684,7 +765,10 @@ impl<'a> Reader<'a> {
             value |= u64::from(byte & 0x7f) << (7 * i);
             if byte < 0x80 {
                 if i == 9 && byte > 1 {
-                    return Err(malformed(self.base + start, "a varint overflows 64 bits".to_string()));
+                    return Err(malformed(
+                        self.base + start,
+                        "a varint overflows 64 bits".to_string(),
+                    ));
                 }
                 self.pos = start + i + 1;
                 return Ok(value);
@@ -714,7 +798,13 @@ impl<'a> Reader<'a> {
 
     #[cold]
     fn cut_off(&self, width: usize) -> Failure {
-        malformed(self.offset(), format!("a {width}-byte value is cut off: {} byte(s) left", self.bytes.len() - self.pos))
+        malformed(
+            self.offset(),
+            format!(
+                "a {width}-byte value is cut off: {} byte(s) left",
+                self.bytes.len() - self.pos
+            ),
+        )
     }
 
     /// A field's key: its number and wire type.
@@ -735,7 +825,10 @@ impl<'a> Reader<'a> {
         let key = self.varint()?;
         let number = key >> 3;
         if number == 0 || number > MAX_FIELD_NUMBER {
-            return Err(malformed(at, format!("field number {number} is not valid (protobuf numbers are 1 to 536870911)")));
+            return Err(malformed(
+                at,
+                format!("field number {number} is not valid (protobuf numbers are 1 to 536870911)"),
+            ));
         }
         Ok((number as u32, (key & 7) as u8))
     }
@@ -747,7 +840,12 @@ impl<'a> Reader<'a> {
         let len = self.varint()?;
         let left = self.bytes.len() - self.pos;
         if len > left as u64 {
-            return Err(malformed(at, format!("a length-delimited field of {len} bytes, but only {left} byte(s) are left")));
+            return Err(malformed(
+                at,
+                format!(
+                    "a length-delimited field of {len} bytes, but only {left} byte(s) are left"
+                ),
+            ));
         }
         Ok(len as usize)
     }
@@ -755,18 +853,30 @@ impl<'a> Reader<'a> {
     /// The value of field `number` with wire type `wire`, whose tag is at `tag_at`; a group is
     /// skipped. `depth` is the nesting of the message being read.
     #[inline(always)]
-    fn value(&mut self, tag_at: usize, number: u32, wire: u8, depth: usize) -> Result<Value<'a>, Failure> {
+    fn value(
+        &mut self,
+        tag_at: usize,
+        number: u32,
+        wire: u8,
+        depth: usize,
+    ) -> Result<Value<'a>, Failure> {
         match wire {
             WIRE_VARINT => self.varint().map(Value::Varint),
-            WIRE_FIXED64 => self.fixed::<8>().map(|b| Value::Fixed64(u64::from_le_bytes(b))),
-            WIRE_FIXED32 => self.fixed::<4>().map(|b| Value::Fixed32(u32::from_le_bytes(b))),
+            WIRE_FIXED64 => self
+                .fixed::<8>()
+                .map(|b| Value::Fixed64(u64::from_le_bytes(b))),
+            WIRE_FIXED32 => self
+                .fixed::<4>()
+                .map(|b| Value::Fixed32(u32::from_le_bytes(b))),
             WIRE_LEN => {
                 let len = self.length()?;
                 let start = self.pos;
                 self.pos += len;
                 Ok(Value::Len(&self.bytes[start..self.pos], self.base + start))
             }
-            _ => self.group_or_invalid(tag_at, number, wire, depth).map(|()| Value::Group),
+            _ => self
+                .group_or_invalid(tag_at, number, wire, depth)
+                .map(|()| Value::Group),
         }
     }
 
@@ -790,7 +900,13 @@ impl<'a> Reader<'a> {
     /// Skip a group (its start tag, of field `number`, is at `tag_at`), or fail on an end-group
     /// tag without its start or a wire type that does not exist.
     #[inline(never)]
-    fn group_or_invalid(&mut self, tag_at: usize, number: u32, wire: u8, depth: usize) -> Result<(), Failure> {
+    fn group_or_invalid(
+        &mut self,
+        tag_at: usize,
+        number: u32,
+        wire: u8,
+        depth: usize,
+    ) -> Result<(), Failure> {
         match wire {
             WIRE_START_GROUP => self.skip_group(tag_at, number, depth + 1),
             WIRE_END_GROUP => Err(malformed(tag_at, format!("an end-group tag for field {number} without its start"))),
@@ -802,11 +918,17 @@ impl<'a> Reader<'a> {
     /// at `start`).
     fn skip_group(&mut self, start: usize, number: u32, depth: usize) -> Result<(), Failure> {
         if depth > MAX_DEPTH {
-            return Err(malformed(start, format!("groups and messages are nested deeper than {MAX_DEPTH} levels")));
+            return Err(malformed(
+                start,
+                format!("groups and messages are nested deeper than {MAX_DEPTH} levels"),
+            ));
         }
         loop {
             if self.at_end() {
-                return Err(malformed(start, format!("the group of field {number} has no end tag")));
+                return Err(malformed(
+                    start,
+                    format!("the group of field {number} has no end tag"),
+                ));
             }
             let at = self.offset();
             let (inner, wire) = self.tag()?;
@@ -814,7 +936,12 @@ impl<'a> Reader<'a> {
                 if inner == number {
                     return Ok(());
                 }
-                return Err(malformed(at, format!("an end-group tag for field {inner} inside the group of field {number}")));
+                return Err(malformed(
+                    at,
+                    format!(
+                        "an end-group tag for field {inner} inside the group of field {number}"
+                    ),
+                ));
             }
             self.skip(at, inner, wire, depth)?;
         }
@@ -868,13 +995,24 @@ impl Node {
     fn fill_by_key(&mut self) {
         for key in 0x08u8..0x80 {
             let (number, wire) = (u32::from(key >> 3), key & 7);
-            let mut wanted = self.wanted.iter().enumerate().filter(|(_, w)| w.number == number);
+            let mut wanted = self
+                .wanted
+                .iter()
+                .enumerate()
+                .filter(|(_, w)| w.number == number);
             let quick = match (wanted.next(), wanted.next()) {
-                _ if !matches!(wire, WIRE_VARINT | WIRE_FIXED64 | WIRE_LEN | WIRE_FIXED32) => Quick::General,
+                _ if !matches!(wire, WIRE_VARINT | WIRE_FIXED64 | WIRE_LEN | WIRE_FIXED32) => {
+                    Quick::General
+                }
                 (None, _) => Quick::Skip,
                 (Some((at, w)), None) => match &w.action {
-                    Action::Scalar { ty, outputs } if outputs.len() == 1 && ty.wire_type() == wire => {
-                        Quick::Scalar { ty: *ty, output: outputs[0] as u32 }
+                    Action::Scalar { ty, outputs }
+                        if outputs.len() == 1 && ty.wire_type() == wire =>
+                    {
+                        Quick::Scalar {
+                            ty: *ty,
+                            output: outputs[0] as u32,
+                        }
                     }
                     _ => Quick::Wanted(at as u32),
                 },
@@ -911,10 +1049,17 @@ enum Action {
     /// Descend into the sub-message (a node index).
     Message(usize),
     /// Count the elements (in state slot `counter`); write the wanted ones, by index.
-    RepeatedScalar { ty: Scalar, counter: usize, elements: Vec<(usize, Vec<usize>)> },
+    RepeatedScalar {
+        ty: Scalar,
+        counter: usize,
+        elements: Vec<(usize, Vec<usize>)>,
+    },
     /// Count the elements; descend into, or read as a leaf, the wanted ones. An index may appear
     /// twice (as a leaf and as a message).
-    RepeatedMessage { counter: usize, elements: Vec<(usize, Element)> },
+    RepeatedMessage {
+        counter: usize,
+        elements: Vec<(usize, Element)>,
+    },
 }
 
 #[derive(Debug)]
@@ -958,9 +1103,14 @@ impl Schema for ProtobufSchema {
         Ok(Box::new(self.extractor(paths)?))
     }
 
-    fn visit_numeric(&self, message: &[u8], visit: &mut dyn FnMut(&str, LeafKind, f64)) -> Result<(), DecodeError> {
+    fn visit_numeric(
+        &self,
+        message: &[u8],
+        visit: &mut dyn FnMut(&str, LeafKind, f64),
+    ) -> Result<(), DecodeError> {
         let mut path = String::new();
-        self.visit_message(0, &[(message, 0)], &mut path, 0, visit).map_err(|e| *e)
+        self.visit_message(0, &[(message, 0)], &mut path, 0, visit)
+            .map_err(|e| *e)
     }
 }
 
@@ -976,7 +1126,11 @@ impl ProtobufSchema {
             by_key: [Quick::General; 128],
             defaults: Vec::new(),
         };
-        let mut extractor = ProtobufExtractor { nodes: vec![root], initial: Vec::with_capacity(paths.len()), state_len: 0 };
+        let mut extractor = ProtobufExtractor {
+            nodes: vec![root],
+            initial: Vec::with_capacity(paths.len()),
+            state_len: 0,
+        };
         for (output, path) in paths.iter().enumerate() {
             let (steps, leaf) = self.resolve(path)?;
             extractor.insert(&steps, &leaf, output);
@@ -1001,12 +1155,20 @@ impl ProtobufSchema {
                 PathStep::Field(name) => name,
                 PathStep::Index(_) => {
                     let before = resolved.last().map_or("", |s| s.path.as_str());
-                    return Err(fail(format!("{before} is one element of a repeated field, not an array")));
+                    return Err(fail(format!(
+                        "{before} is one element of a repeated field, not an array"
+                    )));
                 }
             };
             let Some(field) = message.field_named(name) else {
-                let at = resolved.last().map_or(String::new(), |s| format!(" (at {})", s.path));
-                return Err(fail(format!("message {}{at} has no field \"{name}\"; its fields: {}", message.name, message.list_fields())));
+                let at = resolved
+                    .last()
+                    .map_or(String::new(), |s| format!(" (at {})", s.path));
+                return Err(fail(format!(
+                    "message {}{at} has no field \"{name}\"; its fields: {}",
+                    message.name,
+                    message.list_fields()
+                )));
             };
             let mut text = match resolved.last() {
                 Some(parent) => format!("{}.{name}", parent.path),
@@ -1019,16 +1181,32 @@ impl ProtobufSchema {
                     steps.next();
                     Some(i)
                 }
-                Some(PathStep::Index(_)) => return Err(fail(format!("{text} is a {}, not a repeated field", field.describe()))),
+                Some(PathStep::Index(_)) => {
+                    return Err(fail(format!(
+                        "{text} is a {}, not a repeated field",
+                        field.describe()
+                    )))
+                }
                 _ if field.repeated => {
-                    return Err(fail(format!("{text} is a {}: name one element, e.g. {text}[0]", field.describe())))
+                    return Err(fail(format!(
+                        "{text} is a {}: name one element, e.g. {text}[0]",
+                        field.describe()
+                    )))
                 }
                 _ => None,
             };
             let last = steps.peek().is_none();
             let leaf = match field.ty {
-                FieldType::Scalar(ty) if last => Some(Leaf::Scalar { ty, default: field.default }),
-                FieldType::Scalar(_) => return Err(fail(format!("{text} is a {}, which has no fields", field.describe()))),
+                FieldType::Scalar(ty) if last => Some(Leaf::Scalar {
+                    ty,
+                    default: field.default,
+                }),
+                FieldType::Scalar(_) => {
+                    return Err(fail(format!(
+                        "{text} is a {}, which has no fields",
+                        field.describe()
+                    )))
+                }
                 FieldType::Message(m) if last => match self.messages[m].well_known {
                     Some(kind) => Some(Leaf::WellKnown(kind)),
                     None => {
@@ -1044,11 +1222,20 @@ impl ProtobufSchema {
                     None
                 }
                 FieldType::Text | FieldType::Bytes => {
-                    return Err(fail(format!("{text} is a {}, not a number", field.describe())));
+                    return Err(fail(format!(
+                        "{text} is a {}, not a number",
+                        field.describe()
+                    )));
                 }
-                FieldType::Group => return Err(fail(format!("{text} is a proto2 group, which is not read"))),
+                FieldType::Group => {
+                    return Err(fail(format!("{text} is a proto2 group, which is not read")))
+                }
             };
-            resolved.push(ResolvedStep { field, index, path: text });
+            resolved.push(ResolvedStep {
+                field,
+                index,
+                path: text,
+            });
             if let Some(leaf) = leaf {
                 return Ok((resolved, leaf));
             }
@@ -1060,7 +1247,15 @@ impl ProtobufSchema {
 impl ProtobufExtractor {
     fn new_node(&mut self, step: &ResolvedStep) -> usize {
         let (path, type_name) = (step.path.clone(), step.field.type_label.clone());
-        self.nodes.push(Node { path, type_name, wanted: Vec::new(), numbers: Vec::new(), below_64: 0, by_key: [Quick::General; 128], defaults: Vec::new() });
+        self.nodes.push(Node {
+            path,
+            type_name,
+            wanted: Vec::new(),
+            numbers: Vec::new(),
+            below_64: 0,
+            by_key: [Quick::General; 128],
+            defaults: Vec::new(),
+        });
         self.nodes.len() - 1
     }
 
@@ -1077,7 +1272,14 @@ impl ProtobufExtractor {
             Some(_) => step.path[..step.path.rfind('[').unwrap_or(step.path.len())].to_string(),
             None => step.path.clone(),
         };
-        wanted.insert(at, Wanted { number: step.field.number, path, action });
+        wanted.insert(
+            at,
+            Wanted {
+                number: step.field.number,
+                path,
+                action,
+            },
+        );
         let this = &mut self.nodes[node];
         this.numbers.insert(at, step.field.number);
         if step.field.number < 64 {
@@ -1096,7 +1298,11 @@ impl ProtobufExtractor {
         make: impl FnOnce(&mut Self) -> Action,
     ) -> usize {
         let number = step.field.number;
-        match self.nodes[node].wanted.iter().position(|w| w.number == number && fits(&w.action)) {
+        match self.nodes[node]
+            .wanted
+            .iter()
+            .position(|w| w.number == number && fits(&w.action))
+        {
             Some(at) => at,
             None => {
                 let action = make(self);
@@ -1120,8 +1326,17 @@ impl ProtobufExtractor {
             let number = step.field.number;
             match (step.index, is_leaf, leaf) {
                 (None, true, &Leaf::Scalar { ty, .. }) => {
-                    let at = self.wanted_at(node, step, |a| matches!(a, Action::Scalar { .. }), |_| Action::Scalar { ty, outputs: Vec::new() });
-                    if let Action::Scalar { outputs, .. } = &mut self.nodes[node].wanted[at].action {
+                    let at = self.wanted_at(
+                        node,
+                        step,
+                        |a| matches!(a, Action::Scalar { .. }),
+                        |_| Action::Scalar {
+                            ty,
+                            outputs: Vec::new(),
+                        },
+                    );
+                    if let Action::Scalar { outputs, .. } = &mut self.nodes[node].wanted[at].action
+                    {
                         outputs.push(output);
                     }
                 }
@@ -1130,7 +1345,13 @@ impl ProtobufExtractor {
                         node,
                         step,
                         |a| matches!(a, Action::WellKnown(_)),
-                        |x| Action::WellKnown(WellKnownLeaf { kind, outputs: Vec::new(), parts: x.new_state(2) }),
+                        |x| {
+                            Action::WellKnown(WellKnownLeaf {
+                                kind,
+                                outputs: Vec::new(),
+                                parts: x.new_state(2),
+                            })
+                        },
                     );
                     if let Action::WellKnown(leaf) = &mut self.nodes[node].wanted[at].action {
                         leaf.outputs.push(output);
@@ -1141,9 +1362,15 @@ impl ProtobufExtractor {
                         node,
                         step,
                         |a| matches!(a, Action::RepeatedScalar { .. }),
-                        |x| Action::RepeatedScalar { ty, counter: x.new_state(1), elements: Vec::new() },
+                        |x| Action::RepeatedScalar {
+                            ty,
+                            counter: x.new_state(1),
+                            elements: Vec::new(),
+                        },
                     );
-                    if let Action::RepeatedScalar { elements, .. } = &mut self.nodes[node].wanted[at].action {
+                    if let Action::RepeatedScalar { elements, .. } =
+                        &mut self.nodes[node].wanted[at].action
+                    {
                         match elements.iter_mut().find(|(i, _)| *i == index) {
                             Some((_, outputs)) => outputs.push(output),
                             None => {
@@ -1157,7 +1384,9 @@ impl ProtobufExtractor {
                     let at = self.repeated_message_at(node, step);
                     let free_parts = self.state_len;
                     let mut created = false;
-                    if let Action::RepeatedMessage { elements, .. } = &mut self.nodes[node].wanted[at].action {
+                    if let Action::RepeatedMessage { elements, .. } =
+                        &mut self.nodes[node].wanted[at].action
+                    {
                         let existing = elements.iter_mut().find_map(|(i, e)| match e {
                             Element::WellKnown(leaf) if *i == index => Some(leaf),
                             _ => None,
@@ -1165,7 +1394,11 @@ impl ProtobufExtractor {
                         match existing {
                             Some(leaf) => leaf.outputs.push(output),
                             None => {
-                                let leaf = WellKnownLeaf { kind, outputs: vec![output], parts: free_parts };
+                                let leaf = WellKnownLeaf {
+                                    kind,
+                                    outputs: vec![output],
+                                    parts: free_parts,
+                                };
                                 let pos = elements.partition_point(|(i, _)| *i <= index);
                                 elements.insert(pos, (index, Element::WellKnown(leaf)));
                                 created = true;
@@ -1193,17 +1426,21 @@ impl ProtobufExtractor {
                 (Some(index), false, _) => {
                     let at = self.repeated_message_at(node, step);
                     let existing = match &self.nodes[node].wanted[at].action {
-                        Action::RepeatedMessage { elements, .. } => elements.iter().find_map(|(i, e)| match e {
-                            Element::Message(child) if *i == index => Some(*child),
-                            _ => None,
-                        }),
+                        Action::RepeatedMessage { elements, .. } => {
+                            elements.iter().find_map(|(i, e)| match e {
+                                Element::Message(child) if *i == index => Some(*child),
+                                _ => None,
+                            })
+                        }
                         _ => None,
                     };
                     let child = match existing {
                         Some(child) => child,
                         None => {
                             let child = self.new_node(step);
-                            if let Action::RepeatedMessage { elements, .. } = &mut self.nodes[node].wanted[at].action {
+                            if let Action::RepeatedMessage { elements, .. } =
+                                &mut self.nodes[node].wanted[at].action
+                            {
                                 let pos = elements.partition_point(|(i, _)| *i <= index);
                                 elements.insert(pos, (index, Element::Message(child)));
                             }
@@ -1226,7 +1463,10 @@ impl ProtobufExtractor {
             node,
             step,
             |a| matches!(a, Action::RepeatedMessage { .. }),
-            |x| Action::RepeatedMessage { counter: x.new_state(1), elements: Vec::new() },
+            |x| Action::RepeatedMessage {
+                counter: x.new_state(1),
+                elements: Vec::new(),
+            },
         )
     }
 }
@@ -1237,7 +1477,11 @@ impl Extractor for ProtobufExtractor {
             return Err(DecodeError::new(
                 0,
                 "",
-                format!("{} output slot(s) given for {} compiled field path(s)", out.len(), self.initial.len()),
+                format!(
+                    "{} output slot(s) given for {} compiled field path(s)",
+                    out.len(),
+                    self.initial.len()
+                ),
             ));
         }
         out.copy_from_slice(&self.initial);
@@ -1249,7 +1493,11 @@ impl Extractor for ProtobufExtractor {
             heap.resize(self.state_len, 0);
             &mut heap
         };
-        let mut walk = Walk { nodes: &self.nodes, out, state };
+        let mut walk = Walk {
+            nodes: &self.nodes,
+            out,
+            state,
+        };
         walk.message(0, message, 0, 0).map_err(|e| *e)
     }
 }
@@ -1263,11 +1511,21 @@ struct Walk<'x, 'o> {
 }
 
 impl Walk<'_, '_> {
-    fn message(&mut self, node: usize, bytes: &[u8], base: usize, depth: usize) -> Result<(), Failure> {
+    fn message(
+        &mut self,
+        node: usize,
+        bytes: &[u8],
+        base: usize,
+        depth: usize,
+    ) -> Result<(), Failure> {
         let nodes = self.nodes;
         let this = &nodes[node];
         if depth > MAX_DEPTH {
-            return Err(Box::new(DecodeError::new(base, this.label(), format!("messages are nested deeper than {MAX_DEPTH} levels"))));
+            return Err(Box::new(DecodeError::new(
+                base,
+                this.label(),
+                format!("messages are nested deeper than {MAX_DEPTH} levels"),
+            )));
         }
         let mut reader = Reader::new(bytes, base);
         while !reader.at_end() {
@@ -1279,7 +1537,9 @@ impl Walk<'_, '_> {
                     Quick::General => {}
                     Quick::Skip => {
                         reader.pos += 1;
-                        reader.skip(at, number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
+                        reader
+                            .skip(at, number, wire, depth)
+                            .map_err(|e| in_field(e, || field_label(this, number)))?;
                         continue;
                     }
                     Quick::Scalar { ty, output } => {
@@ -1287,7 +1547,9 @@ impl Walk<'_, '_> {
                         let raw = match wire {
                             WIRE_VARINT => reader.varint(),
                             WIRE_FIXED64 => reader.fixed::<8>().map(u64::from_le_bytes),
-                            _ => reader.fixed::<4>().map(|b| u64::from(u32::from_le_bytes(b))),
+                            _ => reader
+                                .fixed::<4>()
+                                .map(|b| u64::from(u32::from_le_bytes(b))),
                         };
                         let raw = raw.map_err(|e| in_field(e, || field_label(this, number)))?;
                         self.out[output as usize] = ty.number(raw);
@@ -1295,32 +1557,55 @@ impl Walk<'_, '_> {
                     }
                     Quick::Wanted(index) => {
                         reader.pos += 1;
-                        let value = reader.value(at, number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
+                        let value = reader
+                            .value(at, number, wire, depth)
+                            .map_err(|e| in_field(e, || field_label(this, number)))?;
                         self.apply(&this.wanted[index as usize], &value, at, depth)?;
                         continue;
                     }
                 }
             }
             let at = reader.offset();
-            let (number, wire) = reader.tag().map_err(|e| in_field(e, || this.label().to_string()))?;
+            let (number, wire) = reader
+                .tag()
+                .map_err(|e| in_field(e, || this.label().to_string()))?;
             let maybe_wanted = number >= 64 || this.below_64 >> number & 1 != 0;
-            let first = if maybe_wanted { this.numbers.iter().position(|&n| n == number) } else { None };
+            let first = if maybe_wanted {
+                this.numbers.iter().position(|&n| n == number)
+            } else {
+                None
+            };
             let Some(first) = first else {
-                reader.skip(at, number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
+                reader
+                    .skip(at, number, wire, depth)
+                    .map_err(|e| in_field(e, || field_label(this, number)))?;
                 continue;
             };
-            let value = reader.value(at, number, wire, depth).map_err(|e| in_field(e, || field_label(this, number)))?;
-            for wanted in this.wanted[first..].iter().take_while(|w| w.number == number) {
+            let value = reader
+                .value(at, number, wire, depth)
+                .map_err(|e| in_field(e, || field_label(this, number)))?;
+            for wanted in this.wanted[first..]
+                .iter()
+                .take_while(|w| w.number == number)
+            {
                 self.apply(wanted, &value, at, depth)?;
             }
         }
         Ok(())
     }
 
-    fn apply(&mut self, wanted: &Wanted, value: &Value, at: usize, depth: usize) -> Result<(), Failure> {
+    fn apply(
+        &mut self,
+        wanted: &Wanted,
+        value: &Value,
+        at: usize,
+        depth: usize,
+    ) -> Result<(), Failure> {
         match &wanted.action {
             Action::Scalar { ty, outputs } => {
-                let number = ty.read(value).ok_or_else(|| wire_mismatch(at, &wanted.path, value, scalar_label(*ty)))?;
+                let number = ty
+                    .read(value)
+                    .ok_or_else(|| wire_mismatch(at, &wanted.path, value, scalar_label(*ty)))?;
                 for &o in outputs {
                     self.out[o] = number;
                 }
@@ -1329,7 +1614,8 @@ impl Walk<'_, '_> {
                 let Value::Len(bytes, base) = *value else {
                     return Err(wire_mismatch(at, &wanted.path, value, "a message"));
                 };
-                self.well_known(leaf, bytes, base, depth).map_err(|e| in_field(e, || wanted.path.clone()))?;
+                self.well_known(leaf, bytes, base, depth)
+                    .map_err(|e| in_field(e, || wanted.path.clone()))?;
             }
             Action::Message(child) => {
                 let Value::Len(bytes, base) = *value else {
@@ -1337,12 +1623,18 @@ impl Walk<'_, '_> {
                 };
                 self.message(*child, bytes, base, depth + 1)?;
             }
-            Action::RepeatedScalar { ty, counter, elements } => match *value {
+            Action::RepeatedScalar {
+                ty,
+                counter,
+                elements,
+            } => match *value {
                 Value::Len(bytes, base) => self
                     .packed(*ty, *counter, elements, bytes, base)
                     .map_err(|e| in_field(e, || wanted.path.clone()))?,
                 _ => {
-                    let number = ty.read(value).ok_or_else(|| wire_mismatch(at, &wanted.path, value, scalar_label(*ty)))?;
+                    let number = ty
+                        .read(value)
+                        .ok_or_else(|| wire_mismatch(at, &wanted.path, value, scalar_label(*ty)))?;
                     let index = self.next_index(*counter);
                     if let Some((_, outputs)) = elements.iter().find(|(i, _)| *i == index) {
                         for &o in outputs {
@@ -1383,7 +1675,14 @@ impl Walk<'_, '_> {
     }
 
     /// A packed run of elements of a repeated scalar.
-    fn packed(&mut self, ty: Scalar, counter: usize, elements: &[(usize, Vec<usize>)], bytes: &[u8], base: usize) -> Result<(), Failure> {
+    fn packed(
+        &mut self,
+        ty: Scalar,
+        counter: usize,
+        elements: &[(usize, Vec<usize>)],
+        bytes: &[u8],
+        base: usize,
+    ) -> Result<(), Failure> {
         let first_index = self.state[counter] as usize;
         let mut wanted = &elements[elements.partition_point(|(i, _)| *i < first_index)..];
         let width = match ty.wire_type() {
@@ -1393,7 +1692,13 @@ impl Walk<'_, '_> {
         };
         if width > 0 {
             if bytes.len() % width != 0 {
-                return Err(malformed(base, format!("a packed run of {} bytes is not a whole number of {width}-byte values", bytes.len())));
+                return Err(malformed(
+                    base,
+                    format!(
+                        "a packed run of {} bytes is not a whole number of {width}-byte values",
+                        bytes.len()
+                    ),
+                ));
             }
             let count = bytes.len() / width;
             for (index, outputs) in wanted.iter().take_while(|(i, _)| *i < first_index + count) {
@@ -1429,7 +1734,13 @@ impl Walk<'_, '_> {
         Ok(())
     }
 
-    fn well_known(&mut self, leaf: &WellKnownLeaf, bytes: &[u8], base: usize, depth: usize) -> Result<(), Failure> {
+    fn well_known(
+        &mut self,
+        leaf: &WellKnownLeaf,
+        bytes: &[u8],
+        base: usize,
+        depth: usize,
+    ) -> Result<(), Failure> {
         let parts = &mut self.state[leaf.parts..leaf.parts + 2];
         leaf.kind.merge(bytes, base, depth + 1, parts)?;
         let number = leaf.kind.value(parts);
@@ -1474,7 +1785,13 @@ impl ProtobufSchema {
         visit: &mut dyn FnMut(&str, LeafKind, f64),
     ) -> Result<(), Failure> {
         let def = &self.messages[ty];
-        let label = || if path.is_empty() { def.name.clone() } else { path.clone() };
+        let label = || {
+            if path.is_empty() {
+                def.name.clone()
+            } else {
+                path.clone()
+            }
+        };
         let field_name = |number: u32| match def.field_numbered(number) {
             Some(i) if path.is_empty() => def.fields[i].name.clone(),
             Some(i) => format!("{path}.{}", def.fields[i].name),
@@ -1482,7 +1799,11 @@ impl ProtobufSchema {
         };
         if depth > MAX_DEPTH {
             let at = occurrences.first().map_or(0, |o| o.1);
-            return Err(Box::new(DecodeError::new(at, label(), format!("messages are nested deeper than {MAX_DEPTH} levels"))));
+            return Err(Box::new(DecodeError::new(
+                at,
+                label(),
+                format!("messages are nested deeper than {MAX_DEPTH} levels"),
+            )));
         }
         let mut gathered: Vec<Gathered> = def.fields.iter().map(|_| Gathered::default()).collect();
         for &(bytes, base) in occurrences {
@@ -1490,17 +1811,24 @@ impl ProtobufSchema {
             while !reader.at_end() {
                 let at = reader.offset();
                 let (number, wire) = reader.tag().map_err(|e| in_field(e, label))?;
-                let value = reader.value(at, number, wire, depth).map_err(|e| in_field(e, || field_name(number)))?;
-                let Some(i) = def.field_numbered(number) else { continue };
+                let value = reader
+                    .value(at, number, wire, depth)
+                    .map_err(|e| in_field(e, || field_name(number)))?;
+                let Some(i) = def.field_numbered(number) else {
+                    continue;
+                };
                 let field = &def.fields[i];
                 let name = || field_name(number);
                 let into = &mut gathered[i];
                 match (field.ty, field.repeated, value) {
                     (FieldType::Scalar(ty), true, Value::Len(bytes, base)) => {
-                        gather_packed(ty, bytes, base, &mut into.numbers).map_err(|e| in_field(e, name))?
+                        gather_packed(ty, bytes, base, &mut into.numbers)
+                            .map_err(|e| in_field(e, name))?
                     }
                     (FieldType::Scalar(ty), repeated, _) => {
-                        let number = ty.read(&value).ok_or_else(|| wire_mismatch(at, &name(), &value, scalar_label(ty)))?;
+                        let number = ty
+                            .read(&value)
+                            .ok_or_else(|| wire_mismatch(at, &name(), &value, scalar_label(ty)))?;
                         if !repeated {
                             into.numbers.clear();
                         }
@@ -1513,7 +1841,9 @@ impl ProtobufSchema {
                             into.messages.push((bytes, base));
                         }
                     }
-                    (FieldType::Message(_), _, _) => return Err(wire_mismatch(at, &name(), &value, "a message")),
+                    (FieldType::Message(_), _, _) => {
+                        return Err(wire_mismatch(at, &name(), &value, "a message"))
+                    }
                     (FieldType::Text | FieldType::Bytes | FieldType::Group, _, _) => {}
                 }
             }
@@ -1534,13 +1864,23 @@ impl ProtobufSchema {
                         path.truncate(name_len);
                     }
                 }
-                FieldType::Scalar(ty) => visit(path, ty.leaf_kind(), found.numbers.last().copied().unwrap_or(field.default)),
+                FieldType::Scalar(ty) => visit(
+                    path,
+                    ty.leaf_kind(),
+                    found.numbers.last().copied().unwrap_or(field.default),
+                ),
                 FieldType::Message(m) if !found.messages.is_empty() => {
                     if field.repeated {
                         let name_len = path.len();
                         for (i, occurrence) in found.messages.iter().enumerate() {
                             path.push_str(&format!("[{i}]"));
-                            self.visit_field_message(m, std::slice::from_ref(occurrence), path, depth, visit)?;
+                            self.visit_field_message(
+                                m,
+                                std::slice::from_ref(occurrence),
+                                path,
+                                depth,
+                                visit,
+                            )?;
                             path.truncate(name_len);
                         }
                     } else {
@@ -1567,7 +1907,8 @@ impl ProtobufSchema {
             Some(kind) => {
                 let mut parts = [0u64; 2];
                 for &(bytes, base) in occurrences {
-                    kind.merge(bytes, base, depth + 1, &mut parts).map_err(|e| in_field(e, || path.clone()))?;
+                    kind.merge(bytes, base, depth + 1, &mut parts)
+                        .map_err(|e| in_field(e, || path.clone()))?;
                 }
                 visit(path, kind.leaf_kind(), kind.value(&parts));
                 Ok(())
@@ -1578,7 +1919,12 @@ impl ProtobufSchema {
 }
 
 /// The elements of a packed run, appended to `numbers` up to the cap (all are checked).
-fn gather_packed(ty: Scalar, bytes: &[u8], base: usize, numbers: &mut Vec<f64>) -> Result<(), Failure> {
+fn gather_packed(
+    ty: Scalar,
+    bytes: &[u8],
+    base: usize,
+    numbers: &mut Vec<f64>,
+) -> Result<(), Failure> {
     let mut reader = Reader::new(bytes, base);
     while !reader.at_end() {
         let raw = match ty.wire_type() {

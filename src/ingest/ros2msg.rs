@@ -202,7 +202,10 @@ struct RawField {
 enum RawElement {
     Known(Element),
     /// `pkg/Type`; a bare `Header` falls back to `std_msgs/Header` when its package has none.
-    Named { name: String, header: bool },
+    Named {
+        name: String,
+        header: bool,
+    },
 }
 
 struct Section {
@@ -213,33 +216,48 @@ struct Section {
 
 impl Section {
     fn new(name: String) -> Section {
-        let package = name.rsplit_once('/').map_or("", |(package, _)| package).to_string();
-        Section { name, package, fields: Vec::new() }
+        let package = name
+            .rsplit_once('/')
+            .map_or("", |(package, _)| package)
+            .to_string();
+        Section {
+            name,
+            package,
+            fields: Vec::new(),
+        }
     }
 }
 
 fn is_name(s: &str) -> bool {
     let mut chars = s.chars();
-    chars.next().is_some_and(|c| c.is_ascii_alphabetic()) && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+    chars.next().is_some_and(|c| c.is_ascii_alphabetic())
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
 /// `pkg/Type` or `pkg/msg/Type` as `pkg/Type`.
 fn type_name(text: &str) -> Result<String, String> {
     match text.split('/').collect::<Vec<_>>()[..] {
         [pkg, ty] | [pkg, "msg", ty] if is_name(pkg) && is_name(ty) => Ok(format!("{pkg}/{ty}")),
-        _ => Err(format!("\"{text}\" is not a message type name (pkg/Type or pkg/msg/Type)")),
+        _ => Err(format!(
+            "\"{text}\" is not a message type name (pkg/Type or pkg/msg/Type)"
+        )),
     }
 }
 
 fn parse_size(text: &str) -> Result<u32, String> {
-    text.parse::<u32>().ok().filter(|&n| n > 0).ok_or_else(|| format!("\"{text}\" is not an array or string bound (1 or more)"))
+    text.parse::<u32>()
+        .ok()
+        .filter(|&n| n > 0)
+        .ok_or_else(|| format!("\"{text}\" is not an array or string bound (1 or more)"))
 }
 
 fn parse_type(token: &str, package: &str) -> Result<(RawElement, Arity), String> {
     let (base, arity) = match token.find('[') {
         None => (token, Arity::Single),
         Some(open) => {
-            let inner = token[open + 1..].strip_suffix(']').ok_or_else(|| format!("\"{token}\": an array type ends with ]"))?;
+            let inner = token[open + 1..]
+                .strip_suffix(']')
+                .ok_or_else(|| format!("\"{token}\": an array type ends with ]"))?;
             let arity = match inner.strip_prefix("<=") {
                 _ if inner.is_empty() => Arity::Unbounded,
                 Some(bound) => Arity::Bounded(parse_size(bound)?),
@@ -248,7 +266,11 @@ fn parse_type(token: &str, package: &str) -> Result<(RawElement, Arity), String>
             (&token[..open], arity)
         }
     };
-    let bounded = |kind: &str| base.strip_prefix(kind).and_then(|b| b.strip_prefix("<=")).map(parse_size);
+    let bounded = |kind: &str| {
+        base.strip_prefix(kind)
+            .and_then(|b| b.strip_prefix("<="))
+            .map(parse_size)
+    };
     let element = if let Some(prim) = Prim::from_name(base) {
         RawElement::Known(Element::Prim(prim))
     } else if base == "string" || bounded("string").transpose()?.is_some() {
@@ -256,9 +278,15 @@ fn parse_type(token: &str, package: &str) -> Result<(RawElement, Arity), String>
     } else if base == "wstring" || bounded("wstring").transpose()?.is_some() {
         RawElement::Known(Element::WString)
     } else if is_name(base) {
-        RawElement::Named { name: format!("{package}/{base}"), header: base == "Header" }
+        RawElement::Named {
+            name: format!("{package}/{base}"),
+            header: base == "Header",
+        }
     } else {
-        RawElement::Named { name: type_name(base)?, header: false }
+        RawElement::Named {
+            name: type_name(base)?,
+            header: false,
+        }
     };
     Ok((element, arity))
 }
@@ -266,30 +294,52 @@ fn parse_type(token: &str, package: &str) -> Result<(RawElement, Arity), String>
 /// One line of a definition, comment removed: a field, or `None` for a constant (not on the
 /// wire). A default value after the name is not on the wire either, and is ignored.
 fn parse_line(line: &str, package: &str, number: usize) -> Result<Option<RawField>, String> {
-    let (type_token, rest) = line.split_once(char::is_whitespace).ok_or("a field needs a type and a name")?;
+    let (type_token, rest) = line
+        .split_once(char::is_whitespace)
+        .ok_or("a field needs a type and a name")?;
     let rest = rest.trim_start();
-    let name_end = rest.find(|c: char| c.is_whitespace() || c == '=').unwrap_or(rest.len());
+    let name_end = rest
+        .find(|c: char| c.is_whitespace() || c == '=')
+        .unwrap_or(rest.len());
     let (name, after) = rest.split_at(name_end);
     if !is_name(name) {
-        return Err(format!("\"{name}\" is not a field name (letters, digits and _, starting with a letter)"));
+        return Err(format!(
+            "\"{name}\" is not a field name (letters, digits and _, starting with a letter)"
+        ));
     }
     let (element, arity) = parse_type(type_token, package)?;
     if let Some(value) = after.trim_start().strip_prefix('=') {
         if arity != Arity::Single || matches!(element, RawElement::Named { .. }) {
-            return Err(format!("constant {name} must have a primitive type, not {type_token}"));
+            return Err(format!(
+                "constant {name} must have a primitive type, not {type_token}"
+            ));
         }
         if value.trim().is_empty() {
             return Err(format!("constant {name} has no value"));
         }
         return Ok(None);
     }
-    Ok(Some(RawField { name: name.to_string(), element, arity, line: number }))
+    Ok(Some(RawField {
+        name: name.to_string(),
+        element,
+        arity,
+        line: number,
+    }))
 }
 
 /// `builtin_interfaces/Time` and `Duration`, for schemas that use them without defining them.
 fn builtin_time(name: &str) -> Option<Section> {
-    let field = |name: &str, prim| RawField { name: name.into(), element: RawElement::Known(Element::Prim(prim)), arity: Arity::Single, line: 0 };
-    matches!(name, "builtin_interfaces/Time" | "builtin_interfaces/Duration").then(|| Section {
+    let field = |name: &str, prim| RawField {
+        name: name.into(),
+        element: RawElement::Known(Element::Prim(prim)),
+        arity: Arity::Single,
+        line: 0,
+    };
+    matches!(
+        name,
+        "builtin_interfaces/Time" | "builtin_interfaces/Duration"
+    )
+    .then(|| Section {
         fields: vec![field("sec", Prim::Int32), field("nanosec", Prim::UInt32)],
         ..Section::new(name.to_string())
     })
@@ -302,9 +352,15 @@ fn time_kind(name: &str, fields: &[Field]) -> Option<(LeafKind, Prim)> {
         _ => return None,
     };
     match fields {
-        [Field { name: s, element: Element::Prim(sec @ (Prim::Int32 | Prim::UInt32)), arity: Arity::Single },
-         Field { name: n, element: Element::Prim(Prim::UInt32), arity: Arity::Single }]
-            if s == "sec" && n == "nanosec" => Some((kind, *sec)),
+        [Field {
+            name: s,
+            element: Element::Prim(sec @ (Prim::Int32 | Prim::UInt32)),
+            arity: Arity::Single,
+        }, Field {
+            name: n,
+            element: Element::Prim(Prim::UInt32),
+            arity: Arity::Single,
+        }] if s == "sec" && n == "nanosec" => Some((kind, *sec)),
         _ => None,
     }
 }
@@ -323,11 +379,18 @@ pub fn parse_schema(schema_name: &str, text: &str) -> Result<Ros2Schema, String>
         if line.is_empty() {
             continue;
         }
-        let at_line = |why: String| format!("schema {schema_name}, line {number} (\"{}\"): {why}", raw.trim());
+        let at_line = |why: String| {
+            format!(
+                "schema {schema_name}, line {number} (\"{}\"): {why}",
+                raw.trim()
+            )
+        };
         if line.len() >= 3 && line.bytes().all(|b| b == b'=') {
             after_separator = true;
         } else if after_separator {
-            let name = line.strip_prefix("MSG:").ok_or_else(|| at_line("expected MSG: pkg/Type after the line of =".into()))?;
+            let name = line
+                .strip_prefix("MSG:")
+                .ok_or_else(|| at_line("expected MSG: pkg/Type after the line of =".into()))?;
             let next = Section::new(type_name(name.trim()).map_err(at_line)?);
             sections.push(std::mem::replace(&mut current, next));
             after_separator = false;
@@ -337,7 +400,9 @@ pub fn parse_schema(schema_name: &str, text: &str) -> Result<Ros2Schema, String>
     }
     sections.push(current);
     if after_separator {
-        return Err(format!("schema {schema_name}: it ends with a line of = and no MSG: pkg/Type after it"));
+        return Err(format!(
+            "schema {schema_name}: it ends with a line of = and no MSG: pkg/Type after it"
+        ));
     }
     resolve(schema_name, sections)
 }
@@ -357,8 +422,14 @@ fn resolve(schema_name: &str, mut sections: Vec<Section>) -> Result<Ros2Schema, 
             let element = match raw.element {
                 RawElement::Known(element) => element,
                 RawElement::Named { name, header } => {
-                    let name = if header && !index.contains_key(&name) { "std_msgs/Header".to_string() } else { name };
-                    if let Some(builtin) = builtin_time(&name).filter(|_| !index.contains_key(&name)) {
+                    let name = if header && !index.contains_key(&name) {
+                        "std_msgs/Header".to_string()
+                    } else {
+                        name
+                    };
+                    if let Some(builtin) =
+                        builtin_time(&name).filter(|_| !index.contains_key(&name))
+                    {
                         index.insert(name.clone(), sections.len());
                         sections.push(builtin);
                     }
@@ -371,15 +442,28 @@ fn resolve(schema_name: &str, mut sections: Vec<Section>) -> Result<Ros2Schema, 
                     Element::Message(*found)
                 }
             };
-            fields.push(Field { name: raw.name, element, arity: raw.arity });
+            fields.push(Field {
+                name: raw.name,
+                element,
+                arity: raw.arity,
+            });
         }
         let name = sections[i].name.clone();
-        types.push(MessageType { time: time_kind(&name, &fields), name, fields, skip: Vec::new(), min_size: 0, has_wstring: false });
+        types.push(MessageType {
+            time: time_kind(&name, &fields),
+            name,
+            fields,
+            skip: Vec::new(),
+            min_size: 0,
+            has_wstring: false,
+        });
         i += 1;
     }
     let mut state = vec![Layout::Pending; types.len()];
     lay_out(&mut types, 0, &mut state, 0)?;
-    Ok(Ros2Schema { types: Arc::new(types) })
+    Ok(Ros2Schema {
+        types: Arc::new(types),
+    })
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -392,16 +476,32 @@ enum Layout {
 
 /// Work out how to skip type `i` and its dependencies, depth first, and return its height. A
 /// type that contains itself, or types nested more than [`MAX_NESTING`] deep, are errors.
-fn lay_out(types: &mut [MessageType], i: usize, state: &mut [Layout], depth: usize) -> Result<usize, String> {
+fn lay_out(
+    types: &mut [MessageType],
+    i: usize,
+    state: &mut [Layout],
+    depth: usize,
+) -> Result<usize, String> {
     let too_deep = || format!("message types nest more than {MAX_NESTING} deep");
     match state[i] {
         Layout::Done(height) => return Ok(height),
-        Layout::InProgress => return Err(format!("message type {} contains itself", types[i].name)),
+        Layout::InProgress => {
+            return Err(format!("message type {} contains itself", types[i].name))
+        }
         Layout::Pending if depth > MAX_NESTING => return Err(too_deep()),
         Layout::Pending => state[i] = Layout::InProgress,
     }
-    let dependencies: Vec<usize> =
-        types[i].fields.iter().filter_map(|f| if let Element::Message(j) = f.element { Some(j) } else { None }).collect();
+    let dependencies: Vec<usize> = types[i]
+        .fields
+        .iter()
+        .filter_map(|f| {
+            if let Element::Message(j) = f.element {
+                Some(j)
+            } else {
+                None
+            }
+        })
+        .collect();
     let mut height = 1;
     for j in dependencies {
         height = height.max(1 + lay_out(types, j, state, depth + 1)?);
@@ -419,7 +519,14 @@ fn lay_out(types: &mut [MessageType], i: usize, state: &mut [Layout], depth: usi
         }
     }
     let fields = &types[i].fields;
-    let min_size = if fields.is_empty() { 1 } else { fields.iter().map(|f| field_min_size(types, f)).fold(0, usize::saturating_add) };
+    let min_size = if fields.is_empty() {
+        1
+    } else {
+        fields
+            .iter()
+            .map(|f| field_min_size(types, f))
+            .fold(0, usize::saturating_add)
+    };
     let has_wstring = fields.iter().any(|f| element_has_wstring(types, f.element));
     let t = &mut types[i];
     (t.skip, t.min_size, t.has_wstring) = (skip, min_size, has_wstring);
@@ -455,14 +562,20 @@ fn element_has_wstring(types: &[MessageType], element: Element) -> bool {
 fn field_skip(types: &[MessageType], field: &Field) -> Vec<Skip> {
     match (field.element, field.arity.count()) {
         (Element::Prim(p), Count::Fixed(n)) => vec![Skip::Fixed(prim_advance(p.size(), n))],
-        (Element::Prim(p), Count::Sequence(bound)) => vec![Skip::PrimSequence { size: p.size(), bound }],
+        (Element::Prim(p), Count::Sequence(bound)) => vec![Skip::PrimSequence {
+            size: p.size(),
+            bound,
+        }],
         (Element::String, Count::Fixed(1)) => vec![Skip::String],
         (Element::WString, Count::Fixed(1)) => vec![Skip::WString],
         (Element::String | Element::WString, count) => vec![Skip::Strings(count)],
         (Element::Message(j), Count::Fixed(1)) => types[j].skip.clone(),
         (Element::Message(j), Count::Fixed(n)) => match types[j].skip.as_slice() {
             [Skip::Fixed(one)] => vec![Skip::Fixed(repeat(one, n))],
-            _ => vec![Skip::Messages { count: Count::Fixed(n), element: j }],
+            _ => vec![Skip::Messages {
+                count: Count::Fixed(n),
+                element: j,
+            }],
         },
         (Element::Message(j), count) => vec![Skip::Messages { count, element: j }],
     }
@@ -486,15 +599,43 @@ struct Need {
 }
 
 enum Op {
-    Skip { skip: Skip, field: Box<str> },
-    Read { prim: Prim, targets: Box<[Target]>, field: Box<str> },
-    PrimArray { prim: Prim, count: Count, picks: Box<[(u32, Box<[Target]>)]>, skip_rest: bool, field: Box<str> },
-    MessageArray { element: usize, count: Count, picks: Box<[(u32, Box<[Op]>)]>, skip_rest: bool, field: Box<str> },
+    Skip {
+        skip: Skip,
+        field: Box<str>,
+    },
+    Read {
+        prim: Prim,
+        targets: Box<[Target]>,
+        field: Box<str>,
+    },
+    PrimArray {
+        prim: Prim,
+        count: Count,
+        picks: Box<[(u32, Box<[Target]>)]>,
+        skip_rest: bool,
+        field: Box<str>,
+    },
+    MessageArray {
+        element: usize,
+        count: Count,
+        picks: Box<[(u32, Box<[Op]>)]>,
+        skip_rest: bool,
+        field: Box<str>,
+    },
 }
 
 fn push_op(ops: &mut Vec<Op>, op: Op) {
     match (ops.last_mut(), op) {
-        (Some(Op::Skip { skip: Skip::Fixed(before), .. }), Op::Skip { skip: Skip::Fixed(next), .. }) => *before = compose(before, &next),
+        (
+            Some(Op::Skip {
+                skip: Skip::Fixed(before),
+                ..
+            }),
+            Op::Skip {
+                skip: Skip::Fixed(next),
+                ..
+            },
+        ) => *before = compose(before, &next),
         (_, op) => ops.push(op),
     }
 }
@@ -504,7 +645,11 @@ fn behind_wstring(path: &str) -> String {
 }
 
 fn join(prefix: &str, name: &str) -> String {
-    if prefix.is_empty() { name.to_string() } else { format!("{prefix}.{name}") }
+    if prefix.is_empty() {
+        name.to_string()
+    } else {
+        format!("{prefix}.{name}")
+    }
 }
 
 impl Ros2Schema {
@@ -517,25 +662,40 @@ impl Ros2Schema {
             let t = &self.types[ty];
             let name = match steps.next() {
                 None => return self.add_time(ty, need, out).map_err(bad),
-                Some(PathStep::Index(_)) => return Err(bad(format!("{at} is a {}, not an array", t.name))),
+                Some(PathStep::Index(_)) => {
+                    return Err(bad(format!("{at} is a {}, not an array", t.name)))
+                }
                 Some(PathStep::Field(name)) => name,
             };
             let Some(index) = t.fields.iter().position(|f| &f.name == name) else {
                 let names: Vec<&str> = t.fields.iter().map(|f| f.name.as_str()).collect();
-                let level = if at.is_empty() { String::new() } else { format!(" (at {at})") };
-                return Err(bad(format!("{} has no field \"{name}\"{level}; its fields are: {}", t.name, names.join(", "))));
+                let level = if at.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (at {at})")
+                };
+                return Err(bad(format!(
+                    "{} has no field \"{name}\"{level}; its fields are: {}",
+                    t.name,
+                    names.join(", ")
+                )));
             };
             let field = &t.fields[index];
             at = join(&at, name);
             need = need.fields.entry(index).or_default();
             if field.arity != Arity::Single {
                 let Some(PathStep::Index(i)) = steps.peek() else {
-                    return Err(bad(format!("{at} is an array; name an element, e.g. {at}[0]")));
+                    return Err(bad(format!(
+                        "{at} is an array; name an element, e.g. {at}[0]"
+                    )));
                 };
-                let i = u32::try_from(*i).map_err(|_| bad(format!("{at}[{i}] is beyond any array's length")))?;
+                let i = u32::try_from(*i)
+                    .map_err(|_| bad(format!("{at}[{i}] is beyond any array's length")))?;
                 if let Arity::Fixed(n) | Arity::Bounded(n) = field.arity {
                     if i >= n {
-                        return Err(bad(format!("{at} has at most {n} elements, so [{i}] is never there")));
+                        return Err(bad(format!(
+                            "{at} has at most {n} elements, so [{i}] is never there"
+                        )));
                     }
                 }
                 steps.next();
@@ -550,7 +710,9 @@ impl Ros2Schema {
                 }
                 Element::Prim(_) => return Err(bad(format!("{at} is a number and has no fields"))),
                 Element::String | Element::WString => {
-                    return Err(bad(format!("{at} is a string; only numbers, bools and times can be extracted")))
+                    return Err(bad(format!(
+                        "{at} is a string; only numbers, bools and times can be extracted"
+                    )))
                 }
             }
         }
@@ -560,26 +722,59 @@ impl Ros2Schema {
     fn add_time(&self, ty: usize, need: &mut Need, out: usize) -> Result<(), String> {
         let t = &self.types[ty];
         if t.time.is_some() {
-            need.fields.entry(0).or_default().targets.push(Target { out, nanos: false });
-            need.fields.entry(1).or_default().targets.push(Target { out, nanos: true });
+            need.fields
+                .entry(0)
+                .or_default()
+                .targets
+                .push(Target { out, nanos: false });
+            need.fields
+                .entry(1)
+                .or_default()
+                .targets
+                .push(Target { out, nanos: true });
             return Ok(());
         }
-        let stamp = t.fields.iter().enumerate().find_map(|(i, f)| match f.element {
-            Element::Message(j) if f.name == "stamp" && f.arity == Arity::Single && self.types[j].time.is_some_and(|(kind, _)| kind == LeafKind::Time) => Some((i, j)),
-            _ => None,
-        });
+        let stamp = t
+            .fields
+            .iter()
+            .enumerate()
+            .find_map(|(i, f)| match f.element {
+                Element::Message(j)
+                    if f.name == "stamp"
+                        && f.arity == Arity::Single
+                        && self.types[j]
+                            .time
+                            .is_some_and(|(kind, _)| kind == LeafKind::Time) =>
+                {
+                    Some((i, j))
+                }
+                _ => None,
+            });
         match stamp {
-            Some((i, j)) if t.name == "std_msgs/Header" => self.add_time(j, need.fields.entry(i).or_default(), out),
+            Some((i, j)) if t.name == "std_msgs/Header" => {
+                self.add_time(j, need.fields.entry(i).or_default(), out)
+            }
             _ => {
                 let names: Vec<&str> = t.fields.iter().map(|f| f.name.as_str()).collect();
-                Err(format!("it ends at a {} message (fields: {}); name one of its fields", t.name, names.join(", ")))
+                Err(format!(
+                    "it ends at a {} message (fields: {}); name one of its fields",
+                    t.name,
+                    names.join(", ")
+                ))
             }
         }
     }
 
     /// Append the plan for the fields of type `ty` that `need` wants; `more_after` says whether
     /// anything after this value is wanted, so the value must be read to its end.
-    fn plan_fields(&self, ty: usize, need: &Need, prefix: &str, more_after: bool, ops: &mut Vec<Op>) -> Result<(), String> {
+    fn plan_fields(
+        &self,
+        ty: usize,
+        need: &Need,
+        prefix: &str,
+        more_after: bool,
+        ops: &mut Vec<Op>,
+    ) -> Result<(), String> {
         let last_wanted = need.fields.keys().next_back().copied();
         for (i, field) in self.types[ty].fields.iter().enumerate() {
             let later = more_after || last_wanted.is_some_and(|last| i < last);
@@ -601,44 +796,108 @@ impl Ros2Schema {
         // fixed-size fields are merged all the same.
         if let (Element::Message(j), Arity::Single) = (field.element, field.arity) {
             if !self.types[j].fields.is_empty() {
-                return self.types[j].fields.iter().try_for_each(|f| self.plan_skip(f, &join(path, &f.name), ops));
+                return self.types[j]
+                    .fields
+                    .iter()
+                    .try_for_each(|f| self.plan_skip(f, &join(path, &f.name), ops));
             }
         }
         for skip in field_skip(&self.types, field) {
-            push_op(ops, Op::Skip { skip, field: path.into() });
+            push_op(
+                ops,
+                Op::Skip {
+                    skip,
+                    field: path.into(),
+                },
+            );
         }
         Ok(())
     }
 
-    fn plan_field(&self, field: &Field, need: &Need, path: &str, more_after: bool, ops: &mut Vec<Op>) -> Result<(), String> {
+    fn plan_field(
+        &self,
+        field: &Field,
+        need: &Need,
+        path: &str,
+        more_after: bool,
+        ops: &mut Vec<Op>,
+    ) -> Result<(), String> {
         let count = field.arity.count();
         match (field.element, field.arity) {
-            (Element::Prim(prim), Arity::Single) => push_op(ops, Op::Read { prim, targets: need.targets.clone().into(), field: path.into() }),
-            (Element::Message(j), Arity::Single) => self.plan_fields(j, need, path, more_after, ops)?,
+            (Element::Prim(prim), Arity::Single) => push_op(
+                ops,
+                Op::Read {
+                    prim,
+                    targets: need.targets.clone().into(),
+                    field: path.into(),
+                },
+            ),
+            (Element::Message(j), Arity::Single) => {
+                self.plan_fields(j, need, path, more_after, ops)?
+            }
             (Element::Prim(prim), _) => {
-                let picks = need.elements.iter().map(|(&i, n)| (i, n.targets.clone().into())).collect();
-                push_op(ops, Op::PrimArray { prim, count, picks, skip_rest: more_after, field: path.into() });
+                let picks = need
+                    .elements
+                    .iter()
+                    .map(|(&i, n)| (i, n.targets.clone().into()))
+                    .collect();
+                push_op(
+                    ops,
+                    Op::PrimArray {
+                        prim,
+                        count,
+                        picks,
+                        skip_rest: more_after,
+                        field: path.into(),
+                    },
+                );
             }
             (Element::Message(j), _) => {
                 let last = need.elements.keys().next_back().copied();
                 let mut picks = Vec::new();
                 for (&i, wanted) in &need.elements {
                     let mut element_ops = Vec::new();
-                    self.plan_fields(j, wanted, &format!("{path}[{i}]"), more_after || Some(i) != last, &mut element_ops)?;
+                    self.plan_fields(
+                        j,
+                        wanted,
+                        &format!("{path}[{i}]"),
+                        more_after || Some(i) != last,
+                        &mut element_ops,
+                    )?;
                     picks.push((i, element_ops.into()));
                 }
-                let skips_elements = more_after || need.elements.keys().enumerate().any(|(k, &i)| k as u32 != i);
+                let skips_elements = more_after
+                    || need
+                        .elements
+                        .keys()
+                        .enumerate()
+                        .any(|(k, &i)| k as u32 != i);
                 if skips_elements && self.types[j].has_wstring {
                     return Err(behind_wstring(path));
                 }
-                push_op(ops, Op::MessageArray { element: j, count, picks: picks.into(), skip_rest: more_after, field: path.into() });
+                push_op(
+                    ops,
+                    Op::MessageArray {
+                        element: j,
+                        count,
+                        picks: picks.into(),
+                        skip_rest: more_after,
+                        field: path.into(),
+                    },
+                );
             }
             (Element::String | Element::WString, _) => self.plan_skip(field, path, ops)?,
         }
         Ok(())
     }
 
-    fn visit_message(&self, ty: usize, cursor: &mut Cursor, path: &mut String, visit: &mut dyn FnMut(&str, LeafKind, f64)) -> Result<(), DecodeError> {
+    fn visit_message(
+        &self,
+        ty: usize,
+        cursor: &mut Cursor,
+        path: &mut String,
+        visit: &mut dyn FnMut(&str, LeafKind, f64),
+    ) -> Result<(), DecodeError> {
         let t = &self.types[ty];
         if let Some((kind, sec)) = t.time {
             // As the extractor computes it: seconds, then the nanoseconds added.
@@ -659,7 +918,11 @@ impl Ros2Schema {
             if field.arity == Arity::Single {
                 self.visit_value(field.element, cursor, path, visit)?;
             } else {
-                let n = cursor.count(field.arity.count(), element_min_size(&self.types, field.element), path)?;
+                let n = cursor.count(
+                    field.arity.count(),
+                    element_min_size(&self.types, field.element),
+                    path,
+                )?;
                 let listed = n.min(VISITED_ELEMENTS);
                 for i in 0..listed {
                     let len = path.len();
@@ -674,11 +937,25 @@ impl Ros2Schema {
         Ok(())
     }
 
-    fn visit_value(&self, element: Element, cursor: &mut Cursor, path: &mut String, visit: &mut dyn FnMut(&str, LeafKind, f64)) -> Result<(), DecodeError> {
+    fn visit_value(
+        &self,
+        element: Element,
+        cursor: &mut Cursor,
+        path: &mut String,
+        visit: &mut dyn FnMut(&str, LeafKind, f64),
+    ) -> Result<(), DecodeError> {
         match element {
             Element::Prim(prim) => {
                 let value = cursor.prim(prim, path)?;
-                visit(path, if prim == Prim::Bool { LeafKind::Bool } else { LeafKind::Number }, value);
+                visit(
+                    path,
+                    if prim == Prim::Bool {
+                        LeafKind::Bool
+                    } else {
+                        LeafKind::Number
+                    },
+                    value,
+                );
                 Ok(())
             }
             Element::String => cursor.skip(&Skip::String, &self.types, path),
@@ -687,13 +964,23 @@ impl Ros2Schema {
         }
     }
 
-    fn skip_elements(&self, element: Element, n: usize, cursor: &mut Cursor, field: &str) -> Result<(), DecodeError> {
+    fn skip_elements(
+        &self,
+        element: Element,
+        n: usize,
+        cursor: &mut Cursor,
+        field: &str,
+    ) -> Result<(), DecodeError> {
         match element {
             Element::Prim(p) => cursor.advance(p.size().saturating_mul(n), field),
-            Element::String => (0..n).try_for_each(|_| cursor.skip(&Skip::String, &self.types, field)),
+            Element::String => {
+                (0..n).try_for_each(|_| cursor.skip(&Skip::String, &self.types, field))
+            }
             Element::WString if n > 0 => cursor.skip(&Skip::WString, &self.types, field),
             Element::WString => Ok(()),
-            Element::Message(j) => (0..n).try_for_each(|_| cursor.skip_all(&self.types[j].skip, &self.types, field)),
+            Element::Message(j) => {
+                (0..n).try_for_each(|_| cursor.skip_all(&self.types[j].skip, &self.types, field))
+            }
         }
     }
 }
@@ -706,10 +993,18 @@ impl Schema for Ros2Schema {
         }
         let mut ops = Vec::new();
         self.plan_fields(0, &need, "", false, &mut ops)?;
-        Ok(Box::new(Ros2Extractor { types: Arc::clone(&self.types), ops, paths: paths.len() }))
+        Ok(Box::new(Ros2Extractor {
+            types: Arc::clone(&self.types),
+            ops,
+            paths: paths.len(),
+        }))
     }
 
-    fn visit_numeric(&self, message: &[u8], visit: &mut dyn FnMut(&str, LeafKind, f64)) -> Result<(), DecodeError> {
+    fn visit_numeric(
+        &self,
+        message: &[u8],
+        visit: &mut dyn FnMut(&str, LeafKind, f64),
+    ) -> Result<(), DecodeError> {
         let mut cursor = Cursor::new(message)?;
         self.visit_message(0, &mut cursor, &mut String::new(), visit)
     }
@@ -736,8 +1031,18 @@ impl Ros2Extractor {
         for op in ops {
             match op {
                 Op::Skip { skip, field } => cursor.skip(skip, &self.types, field)?,
-                Op::Read { prim, targets, field } => store(out, targets, cursor.prim(*prim, field)?),
-                Op::PrimArray { prim, count, picks, skip_rest, field } => {
+                Op::Read {
+                    prim,
+                    targets,
+                    field,
+                } => store(out, targets, cursor.prim(*prim, field)?),
+                Op::PrimArray {
+                    prim,
+                    count,
+                    picks,
+                    skip_rest,
+                    field,
+                } => {
                     let size = prim.size();
                     let n = cursor.count(*count, size, field)?;
                     if n == 0 {
@@ -754,7 +1059,13 @@ impl Ros2Extractor {
                         cursor.advance(n * size, field)?;
                     }
                 }
-                Op::MessageArray { element, count, picks, skip_rest, field } => {
+                Op::MessageArray {
+                    element,
+                    count,
+                    picks,
+                    skip_rest,
+                    field,
+                } => {
                     let t = &self.types[*element];
                     let n = cursor.count(*count, t.min_size, field)?;
                     let mut next = 0;
@@ -780,7 +1091,15 @@ impl Ros2Extractor {
 impl Extractor for Ros2Extractor {
     fn extract(&self, message: &[u8], out: &mut [f64]) -> Result<(), DecodeError> {
         if out.len() != self.paths {
-            return Err(DecodeError::new(0, "", format!("{} output slots for {} compiled paths", out.len(), self.paths)));
+            return Err(DecodeError::new(
+                0,
+                "",
+                format!(
+                    "{} output slots for {} compiled paths",
+                    out.len(),
+                    self.paths
+                ),
+            ));
         }
         out.fill(f64::NAN);
         let mut cursor = Cursor::new(message)?;
@@ -791,7 +1110,11 @@ impl Extractor for Ros2Extractor {
 #[cold]
 #[inline(never)]
 fn not_a_bool(at: usize, field: &str, byte: u8) -> DecodeError {
-    DecodeError::new(at, field, format!("a bool is 0x{byte:02x}, not 0 or 1 (does the schema match the message?)"))
+    DecodeError::new(
+        at,
+        field,
+        format!("a bool is 0x{byte:02x}, not 0 or 1 (does the schema match the message?)"),
+    )
 }
 
 /// A read position in one message. `pos` counts from the start of the message, header included;
@@ -818,7 +1141,11 @@ impl<'a> Cursor<'a> {
                 )))
             }
         };
-        Ok(Cursor { bytes: message, pos: 4, little })
+        Ok(Cursor {
+            bytes: message,
+            pos: 4,
+            little,
+        })
     }
 
     #[inline(always)]
@@ -843,7 +1170,11 @@ impl<'a> Cursor<'a> {
     #[inline(never)]
     fn ends_early(&self, n: usize, field: &str) -> DecodeError {
         let len = self.bytes.len();
-        DecodeError::new(self.pos, field, format!("the message ends at byte {len}, but {n} more bytes are needed here"))
+        DecodeError::new(
+            self.pos,
+            field,
+            format!("the message ends at byte {len}, but {n} more bytes are needed here"),
+        )
     }
 
     #[inline(always)]
@@ -901,7 +1232,11 @@ impl<'a> Cursor<'a> {
             Count::Sequence(bound) => {
                 let n = self.u32(field)?;
                 if let Some(bound) = bound.filter(|&b| n > b as usize) {
-                    return Err(DecodeError::new(at, field, format!("the sequence holds {n} elements, more than its bound of {bound}")));
+                    return Err(DecodeError::new(
+                        at,
+                        field,
+                        format!("the sequence holds {n} elements, more than its bound of {bound}"),
+                    ));
                 }
                 n
             }
@@ -940,7 +1275,12 @@ impl<'a> Cursor<'a> {
         }
     }
 
-    fn skip_all(&mut self, skips: &[Skip], types: &[MessageType], field: &str) -> Result<(), DecodeError> {
+    fn skip_all(
+        &mut self,
+        skips: &[Skip],
+        types: &[MessageType],
+        field: &str,
+    ) -> Result<(), DecodeError> {
         skips.iter().try_for_each(|s| self.skip(s, types, field))
     }
 }
@@ -957,7 +1297,10 @@ mod tests {
 
     impl Cdr {
         fn new(little: bool) -> Cdr {
-            Cdr { bytes: vec![0, little as u8, 0, 0], little }
+            Cdr {
+                bytes: vec![0, little as u8, 0, 0],
+                little,
+            }
         }
 
         /// One primitive, given as its little-endian bytes: aligned to its size, in the stream's
@@ -998,15 +1341,24 @@ mod tests {
         list.iter().map(|p| FieldPath::parse(p).unwrap()).collect()
     }
 
-    fn extract(schema: &Ros2Schema, list: &[&str], message: &[u8]) -> Result<Vec<f64>, DecodeError> {
+    fn extract(
+        schema: &Ros2Schema,
+        list: &[&str],
+        message: &[u8],
+    ) -> Result<Vec<f64>, DecodeError> {
         let extractor = schema.compile(&paths(list)).unwrap();
         let mut out = vec![0.0; list.len()];
         extractor.extract(message, &mut out).map(|_| out)
     }
 
-    fn leaves(schema: &Ros2Schema, message: &[u8]) -> Result<Vec<(String, LeafKind, f64)>, DecodeError> {
+    fn leaves(
+        schema: &Ros2Schema,
+        message: &[u8],
+    ) -> Result<Vec<(String, LeafKind, f64)>, DecodeError> {
         let mut found = Vec::new();
-        schema.visit_numeric(message, &mut |path, kind, value| found.push((path.to_string(), kind, value)))?;
+        schema.visit_numeric(message, &mut |path, kind, value| {
+            found.push((path.to_string(), kind, value))
+        })?;
         Ok(found)
     }
 
@@ -1019,14 +1371,21 @@ mod tests {
     #[test]
     fn reads_every_primitive_in_both_byte_orders() {
         let schema = parse_schema("test_msgs/msg/Primitives", PRIMITIVES).unwrap();
-        let names = ["a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "m"];
-        let expected = [1.0, 171.0, 200.0, -5.0, 250.0, -30000.0, 60000.0, -2e9, 4e9, -9e18, 1.8e19, 1.5, -2.25e-300];
+        let names = [
+            "a", "b", "c", "d", "e", "f", "g", "h", "i", "j", "k", "l", "m",
+        ];
+        let expected = [
+            1.0, 171.0, 200.0, -5.0, 250.0, -30000.0, 60000.0, -2e9, 4e9, -9e18, 1.8e19, 1.5,
+            -2.25e-300,
+        ];
         for little in [true, false] {
             let mut m = Cdr::new(little);
             m.u8(1).u8(171).u8(200).put(&(-5i8).to_le_bytes()).u8(250);
-            m.put(&(-30000i16).to_le_bytes()).put(&60000u16.to_le_bytes());
+            m.put(&(-30000i16).to_le_bytes())
+                .put(&60000u16.to_le_bytes());
             m.put(&(-2_000_000_000i32).to_le_bytes()).u32(4_000_000_000);
-            m.put(&(-9_000_000_000_000_000_000i64).to_le_bytes()).put(&18_000_000_000_000_000_000u64.to_le_bytes());
+            m.put(&(-9_000_000_000_000_000_000i64).to_le_bytes())
+                .put(&18_000_000_000_000_000_000u64.to_le_bytes());
             m.put(&1.5f32.to_le_bytes()).f64(-2.25e-300);
             // 5 one-byte fields, a pad byte, 2+2, 4+4, 64-bit aligned at 24: 8+8, 4, pad 4, 8.
             assert_eq!(m.bytes.len(), 4 + 56);
@@ -1042,17 +1401,35 @@ mod tests {
 
     #[test]
     fn aligns_after_strings_of_every_length() {
-        let schema = parse_schema("test_msgs/Mixed", "string s\nfloat64 x\nuint8 u\nint32 y\nstring t\nint16 z\n").unwrap();
+        let schema = parse_schema(
+            "test_msgs/Mixed",
+            "string s\nfloat64 x\nuint8 u\nint32 y\nstring t\nint16 z\n",
+        )
+        .unwrap();
         for len in 0..12 {
             let s = "abcdefghijkl".get(..len).unwrap();
             let mut m = Cdr::new(true);
-            m.str(s).f64(len as f64 + 0.5).u8(7).put(&(-(len as i32)).to_le_bytes()).str(&s[..len / 2]).put(&(len as i16 * 3).to_le_bytes());
+            m.str(s)
+                .f64(len as f64 + 0.5)
+                .u8(7)
+                .put(&(-(len as i32)).to_le_bytes())
+                .str(&s[..len / 2])
+                .put(&(len as i16 * 3).to_le_bytes());
             let got = extract(&schema, &["x", "u", "y", "z"], &m.bytes).unwrap();
-            assert_eq!(got, [len as f64 + 0.5, 7.0, -(len as f64), len as f64 * 3.0], "string of {len} bytes");
+            assert_eq!(
+                got,
+                [len as f64 + 0.5, 7.0, -(len as f64), len as f64 * 3.0],
+                "string of {len} bytes"
+            );
         }
         // A writer may give an empty string the length 0, with no NUL.
         let mut m = Cdr::new(true);
-        m.u32(0).f64(2.5).u8(1).put(&3i32.to_le_bytes()).u32(0).put(&4i16.to_le_bytes());
+        m.u32(0)
+            .f64(2.5)
+            .u8(1)
+            .put(&3i32.to_le_bytes())
+            .u32(0)
+            .put(&4i16.to_le_bytes());
         assert_eq!(extract(&schema, &["x", "z"], &m.bytes).unwrap(), [2.5, 4.0]);
     }
 
@@ -1097,7 +1474,17 @@ string frame_id
     #[test]
     fn reads_nested_types_and_arrays_of_them() {
         let schema = parse_schema("pkg/msg/Outer", NESTED).unwrap();
-        let wanted = ["header.stamp", "header", "inner.v", "other.id", "pair[1].v", "many[0].v", "many[2].v", "few[1].id", "tail"];
+        let wanted = [
+            "header.stamp",
+            "header",
+            "inner.v",
+            "other.id",
+            "pair[1].v",
+            "many[0].v",
+            "many[2].v",
+            "few[1].id",
+            "tail",
+        ];
         for little in [true, false] {
             let got = extract(&schema, &wanted, &nested_message(little, 3)).unwrap();
             assert_eq!(got, [12.25, 12.25, 0.25, 2.0, 1.0, 2.5, 3.0, 21.0, -1.0]);
@@ -1113,8 +1500,22 @@ string frame_id
         assert_eq!(
             listed,
             [
-                "header.stamp", "inner.id", "inner.v", "other.id", "other.v", "pair[0].id", "pair[0].v", "pair[1].id", "pair[1].v",
-                "many[0].id", "many[0].v", "few[0].id", "few[0].v", "few[1].id", "few[1].v", "tail"
+                "header.stamp",
+                "inner.id",
+                "inner.v",
+                "other.id",
+                "other.v",
+                "pair[0].id",
+                "pair[0].v",
+                "pair[1].id",
+                "pair[1].v",
+                "many[0].id",
+                "many[0].v",
+                "few[0].id",
+                "few[0].v",
+                "few[1].id",
+                "few[1].v",
+                "tail"
             ]
         );
         assert_eq!((found[0].1, found[0].2), (LeafKind::Time, 12.25));
@@ -1122,39 +1523,73 @@ string frame_id
 
     #[test]
     fn reads_fixed_bounded_and_unbounded_arrays() {
-        let schema =
-            parse_schema("pkg/Arrays", "float64[4] w\nint16[] s\nuint8[<=3] b\nfloat32[] f\nbool[2] flags\nint32 after\n").unwrap();
+        let schema = parse_schema(
+            "pkg/Arrays",
+            "float64[4] w\nint16[] s\nuint8[<=3] b\nfloat32[] f\nbool[2] flags\nint32 after\n",
+        )
+        .unwrap();
         let mut m = Cdr::new(true);
         for w in [1.0, 2.0, 3.0, 4.0] {
             m.f64(w);
         }
-        m.u32(2).put(&(-1i16).to_le_bytes()).put(&(-2i16).to_le_bytes());
+        m.u32(2)
+            .put(&(-1i16).to_le_bytes())
+            .put(&(-2i16).to_le_bytes());
         m.u32(3).u8(7).u8(8).u8(9);
         m.u32(0);
         m.u8(1).u8(0);
         m.put(&77i32.to_le_bytes());
-        let wanted = ["w[3]", "s[1]", "s[5]", "b[2]", "f[0]", "flags[0]", "after", "w[0]"];
+        let wanted = [
+            "w[3]", "s[1]", "s[5]", "b[2]", "f[0]", "flags[0]", "after", "w[0]",
+        ];
         let got = extract(&schema, &wanted, &m.bytes).unwrap();
         assert_eq!(got[..2], [4.0, -2.0]);
         assert!(got[2].is_nan() && got[4].is_nan());
         assert_eq!(got[5..], [1.0, 77.0, 1.0]);
         assert_eq!(got[3], 9.0);
-        let listed: Vec<String> = leaves(&schema, &m.bytes).unwrap().into_iter().map(|l| l.0).collect();
-        assert_eq!(listed, ["w[0]", "w[1]", "w[2]", "w[3]", "s[0]", "s[1]", "b[0]", "b[1]", "b[2]", "flags[0]", "flags[1]", "after"]);
+        let listed: Vec<String> = leaves(&schema, &m.bytes)
+            .unwrap()
+            .into_iter()
+            .map(|l| l.0)
+            .collect();
+        assert_eq!(
+            listed,
+            [
+                "w[0]", "w[1]", "w[2]", "w[3]", "s[0]", "s[1]", "b[0]", "b[1]", "b[2]", "flags[0]",
+                "flags[1]", "after"
+            ]
+        );
         assert!(compile_error(&schema, "w[4]").contains("at most 4"));
         assert!(compile_error(&schema, "b[3]").contains("at most 3"));
         assert!(compile_error(&schema, "w").contains("is an array"));
         assert!(compile_error(&schema, "after[0]").contains("is a number"));
         // More elements than a bounded sequence's bound.
         let mut over = Cdr::new(true);
-        over.f64(0.0).f64(0.0).f64(0.0).f64(0.0).u32(0).u32(4).u8(1).u8(2).u8(3).u8(4).u32(0).u8(0).u8(0).put(&0i32.to_le_bytes());
+        over.f64(0.0)
+            .f64(0.0)
+            .f64(0.0)
+            .f64(0.0)
+            .u32(0)
+            .u32(4)
+            .u8(1)
+            .u8(2)
+            .u8(3)
+            .u8(4)
+            .u32(0)
+            .u8(0)
+            .u8(0)
+            .put(&0i32.to_le_bytes());
         let e = extract(&schema, &["after"], &over.bytes).unwrap_err();
-        assert!(e.message.contains("bound of 3") && e.field == "b" && e.offset == 40, "{e}");
+        assert!(
+            e.message.contains("bound of 3") && e.field == "b" && e.offset == 40,
+            "{e}"
+        );
     }
 
     #[test]
     fn lists_at_most_the_first_elements_of_long_arrays() {
-        let schema = parse_schema("pkg/Long", "uint8[] data\nstring[] names\nfloat64 after\n").unwrap();
+        let schema =
+            parse_schema("pkg/Long", "uint8[] data\nstring[] names\nfloat64 after\n").unwrap();
         let mut m = Cdr::new(true);
         m.u32(1000);
         m.bytes.extend((0..1000).map(|i| i as u8));
@@ -1165,9 +1600,18 @@ string frame_id
         m.f64(9.0);
         let found = leaves(&schema, &m.bytes).unwrap();
         assert_eq!(found.len(), VISITED_ELEMENTS + 1);
-        assert_eq!(found[VISITED_ELEMENTS - 1].0, format!("data[{}]", VISITED_ELEMENTS - 1));
-        assert_eq!(found.last().unwrap(), &("after".to_string(), LeafKind::Number, 9.0));
-        assert_eq!(extract(&schema, &["data[999]", "after"], &m.bytes).unwrap(), [(999 % 256) as f64, 9.0]);
+        assert_eq!(
+            found[VISITED_ELEMENTS - 1].0,
+            format!("data[{}]", VISITED_ELEMENTS - 1)
+        );
+        assert_eq!(
+            found.last().unwrap(),
+            &("after".to_string(), LeafKind::Number, 9.0)
+        );
+        assert_eq!(
+            extract(&schema, &["data[999]", "after"], &m.bytes).unwrap(),
+            [(999 % 256) as f64, 9.0]
+        );
     }
 
     #[test]
@@ -1186,10 +1630,27 @@ string[2] pair
 ";
         let schema = parse_schema("pkg/msg/Defaults", text).unwrap();
         let mut m = Cdr::new(false);
-        m.f64(3.5).u32(2).put(&1i32.to_le_bytes()).put(&2i32.to_le_bytes()).str("abc");
-        m.u32(3).str("a").str("").str("abcdefg").str("p").str("q").f64(-7.0);
-        assert_eq!(extract(&schema, &["y", "x", "a[1]"], &m.bytes).unwrap(), [-7.0, 3.5, 2.0]);
-        let listed: Vec<String> = leaves(&schema, &m.bytes).unwrap().into_iter().map(|l| l.0).collect();
+        m.f64(3.5)
+            .u32(2)
+            .put(&1i32.to_le_bytes())
+            .put(&2i32.to_le_bytes())
+            .str("abc");
+        m.u32(3)
+            .str("a")
+            .str("")
+            .str("abcdefg")
+            .str("p")
+            .str("q")
+            .f64(-7.0);
+        assert_eq!(
+            extract(&schema, &["y", "x", "a[1]"], &m.bytes).unwrap(),
+            [-7.0, 3.5, 2.0]
+        );
+        let listed: Vec<String> = leaves(&schema, &m.bytes)
+            .unwrap()
+            .into_iter()
+            .map(|l| l.0)
+            .collect();
         assert_eq!(listed, ["x", "a[0]", "a[1]", "y"]);
         assert!(compile_error(&schema, "s").contains("is a string"));
         assert!(compile_error(&schema, "FOO").contains("its fields are: x, a, s, tags, pair, y"));
@@ -1212,17 +1673,37 @@ uint32 nanosec
 ";
         let schema = parse_schema("pkg/msg/Times", text).unwrap();
         let mut m = Cdr::new(true);
-        m.put(&(-2i32).to_le_bytes()).u32(300_000_000).str("base_link");
+        m.put(&(-2i32).to_le_bytes())
+            .u32(300_000_000)
+            .str("base_link");
         m.put(&5i32.to_le_bytes()).u32(500_000_000);
-        m.put(&1i32.to_le_bytes()).u32(1).put(&2i32.to_le_bytes()).u32(999_999_999);
-        let wanted = ["header", "header.stamp", "header.stamp.sec", "header.stamp.nanosec", "elapsed", "marks[1]"];
+        m.put(&1i32.to_le_bytes())
+            .u32(1)
+            .put(&2i32.to_le_bytes())
+            .u32(999_999_999);
+        let wanted = [
+            "header",
+            "header.stamp",
+            "header.stamp.sec",
+            "header.stamp.nanosec",
+            "elapsed",
+            "marks[1]",
+        ];
         let got = extract(&schema, &wanted, &m.bytes).unwrap();
-        assert_eq!(got, [-1.7, -1.7, -2.0, 3e8, 5.5, 2.0 + 999_999_999.0 * 1e-9]);
+        assert_eq!(
+            got,
+            [-1.7, -1.7, -2.0, 3e8, 5.5, 2.0 + 999_999_999.0 * 1e-9]
+        );
         let found = leaves(&schema, &m.bytes).unwrap();
         let kinds: Vec<(&str, LeafKind)> = found.iter().map(|l| (l.0.as_str(), l.1)).collect();
         assert_eq!(
             kinds,
-            [("header.stamp", LeafKind::Time), ("elapsed", LeafKind::Number), ("marks[0]", LeafKind::Time), ("marks[1]", LeafKind::Time)]
+            [
+                ("header.stamp", LeafKind::Time),
+                ("elapsed", LeafKind::Number),
+                ("marks[0]", LeafKind::Time),
+                ("marks[1]", LeafKind::Time)
+            ]
         );
         assert!(compile_error(&schema, "header.frame_id").contains("is a string"));
     }
@@ -1338,7 +1819,10 @@ float64 z
 
     fn odometry_message(little: bool, frame: &str, vx: f64) -> Vec<u8> {
         let mut m = Cdr::new(little);
-        m.put(&1_700_000_000i32.to_le_bytes()).u32(20_000_000).str(frame).str("base_link");
+        m.put(&1_700_000_000i32.to_le_bytes())
+            .u32(20_000_000)
+            .str(frame)
+            .str("base_link");
         for v in [10.0, 0.5, 0.0, 0.0, 0.0, 0.0, 1.0] {
             m.f64(v);
         }
@@ -1357,19 +1841,41 @@ float64 z
     #[test]
     fn reads_nav_msgs_odometry() {
         let schema = parse_schema("nav_msgs/msg/Odometry", ODOMETRY).unwrap();
-        let wanted = ["header.stamp", "twist.twist.linear.x", "pose.pose.position.x", "pose.pose.orientation.w", "pose.covariance[35]", "twist.twist.angular.z"];
+        let wanted = [
+            "header.stamp",
+            "twist.twist.linear.x",
+            "pose.pose.position.x",
+            "pose.pose.orientation.w",
+            "pose.covariance[35]",
+            "twist.twist.angular.z",
+        ];
         for little in [true, false] {
             for frame in ["", "odom", "odom_corrected"] {
-                let got = extract(&schema, &wanted, &odometry_message(little, frame, 13.25)).unwrap();
-                assert_eq!(got, [1_700_000_000.0 + 20_000_000.0 * 1e-9, 13.25, 10.0, 1.0, 35.0, 0.1]);
+                let got =
+                    extract(&schema, &wanted, &odometry_message(little, frame, 13.25)).unwrap();
+                assert_eq!(
+                    got,
+                    [
+                        1_700_000_000.0 + 20_000_000.0 * 1e-9,
+                        13.25,
+                        10.0,
+                        1.0,
+                        35.0,
+                        0.1
+                    ]
+                );
             }
         }
         let found = leaves(&schema, &odometry_message(true, "odom", 1.0)).unwrap();
         assert_eq!(found.len(), 1 + 7 + 36 + 6 + 36);
         assert_eq!(found[0].0, "header.stamp");
         assert_eq!(found[8].0, "pose.covariance[0]");
-        assert_eq!(found[44], ("twist.twist.linear.x".to_string(), LeafKind::Number, 1.0));
-        assert!(compile_error(&schema, "twist.twist.linear").contains("geometry_msgs/Vector3 message (fields: x, y, z)"));
+        assert_eq!(
+            found[44],
+            ("twist.twist.linear.x".to_string(), LeafKind::Number, 1.0)
+        );
+        assert!(compile_error(&schema, "twist.twist.linear")
+            .contains("geometry_msgs/Vector3 message (fields: x, y, z)"));
         assert!(compile_error(&schema, "pose.pose.speed").contains("geometry_msgs/Pose has no field \"speed\" (at pose.pose); its fields are: position, orientation"));
         assert!(compile_error(&schema, "child_frame_id").contains("is a string"));
         assert!(compile_error(&schema, "header[0]").contains("not an array"));
@@ -1377,7 +1883,11 @@ float64 z
 
     #[test]
     fn an_empty_message_type_is_one_byte() {
-        let schema = parse_schema("pkg/WithEmpty", "Empty e\nfloat64 x\n===\nMSG: pkg/Empty\n# nothing\n").unwrap();
+        let schema = parse_schema(
+            "pkg/WithEmpty",
+            "Empty e\nfloat64 x\n===\nMSG: pkg/Empty\n# nothing\n",
+        )
+        .unwrap();
         let mut m = Cdr::new(true);
         m.u8(0).f64(4.0);
         assert_eq!(m.bytes.len(), 4 + 16);
@@ -1395,8 +1905,13 @@ float64 z
         assert_eq!(extract(&schema, &["a"], &m.bytes).unwrap(), [1.0]);
         assert!(compile_error(&schema, "b").contains("wstring"));
         let mut seen = Vec::new();
-        let e = schema.visit_numeric(&m.bytes, &mut |p, _, _| seen.push(p.to_string())).unwrap_err();
-        assert_eq!((seen, e.field.as_str(), e.offset), (vec!["a".to_string()], "w", 12));
+        let e = schema
+            .visit_numeric(&m.bytes, &mut |p, _, _| seen.push(p.to_string()))
+            .unwrap_err();
+        assert_eq!(
+            (seen, e.field.as_str(), e.offset),
+            (vec!["a".to_string()], "w", 12)
+        );
     }
 
     #[test]
@@ -1410,8 +1925,18 @@ float64 z
             (vec![1, 0, 0, 0, 0, 0, 0, 0], 0, "", "unknown encapsulation"),
             (vec![0, 3, 0, 0, 0, 0, 0, 0], 1, "", "parameter-list CDR"),
             (vec![0, 7, 0, 0, 0, 0, 0, 0], 1, "", "XCDR2"),
-            (good[..good.len() - 3].to_vec(), good.len() - 8, "tail", "the message ends"),
-            (good[..14].to_vec(), 12, "header.frame_id", "the message ends"),
+            (
+                good[..good.len() - 3].to_vec(),
+                good.len() - 8,
+                "tail",
+                "the message ends",
+            ),
+            (
+                good[..14].to_vec(),
+                12,
+                "header.frame_id",
+                "the message ends",
+            ),
         ] {
             let e = extract(&schema, &wanted, &bytes).unwrap_err();
             assert_eq!((e.offset, e.field.as_str()), (offset, field), "{e}");
@@ -1442,17 +1967,32 @@ float64 z
     #[test]
     fn schema_errors_name_the_line() {
         for (text, says) in [
-            ("float64 x\nfloat64\n", "line 2 (\"float64\"): a field needs a type and a name"),
-            ("float64 x\n# c\nfloat64[0] y\n", "line 3 (\"float64[0] y\")"),
+            (
+                "float64 x\nfloat64\n",
+                "line 2 (\"float64\"): a field needs a type and a name",
+            ),
+            (
+                "float64 x\n# c\nfloat64[0] y\n",
+                "line 3 (\"float64[0] y\")",
+            ),
             ("float64[ y\n", "line 1"),
             ("float64 x-y\n", "\"x-y\" is not a field name"),
-            ("float64 x\n=====\nfloat64 y\n", "line 3 (\"float64 y\"): expected MSG:"),
+            (
+                "float64 x\n=====\nfloat64 y\n",
+                "line 3 (\"float64 y\"): expected MSG:",
+            ),
             ("float64 x\n=====\n", "ends with a line of ="),
             ("int32[] FOO=1\n", "constant FOO must have a primitive type"),
             ("int32 FOO=\n", "constant FOO has no value"),
-            ("Missing m\n", "line 1: field m of pkg/Top has type pkg/Missing, which the schema does not define"),
+            (
+                "Missing m\n",
+                "line 1: field m of pkg/Top has type pkg/Missing, which the schema does not define",
+            ),
             ("a/b/c/D d\n", "not a message type name"),
-            ("Loop l\n===\nMSG: pkg/Loop\nLoop[] again\n", "pkg/Loop contains itself"),
+            (
+                "Loop l\n===\nMSG: pkg/Loop\nLoop[] again\n",
+                "pkg/Loop contains itself",
+            ),
         ] {
             let e = parse_schema("pkg/msg/Top", text).unwrap_err();
             assert!(e.contains(says), "{text:?}: {e}");
@@ -1462,13 +2002,20 @@ float64 z
             deep.push_str(&format!("===\nMSG: pkg/T{i}\nT{} t\n", i + 1));
         }
         deep.push_str("===\nMSG: pkg/T150\nfloat64 x\n");
-        assert!(parse_schema("pkg/Top", &deep).unwrap_err().contains("nest more than"));
+        assert!(parse_schema("pkg/Top", &deep)
+            .unwrap_err()
+            .contains("nest more than"));
     }
 
     #[test]
     fn repeated_paths_all_get_their_value() {
         let schema = parse_schema("pkg/msg/Outer", NESTED).unwrap();
-        let got = extract(&schema, &["tail", "tail", "pair[0].v", "pair[0].v"], &nested_message(true, 1)).unwrap();
+        let got = extract(
+            &schema,
+            &["tail", "tail", "pair[0].v", "pair[0].v"],
+            &nested_message(true, 1),
+        )
+        .unwrap();
         assert_eq!(got, [-1.0, -1.0, 0.75, 0.75]);
     }
 
@@ -1487,9 +2034,28 @@ float64 z
     #[test]
     fn random_and_damaged_bytes_never_panic() {
         let cases: [(&str, &str, &[&str], Vec<u8>); 4] = [
-            ("pkg/msg/Outer", NESTED, &["header", "many[1].v", "few[2].id", "tail"], nested_message(true, 3)),
-            ("nav_msgs/msg/Odometry", ODOMETRY, &["header.stamp", "twist.twist.linear.x", "twist.covariance[35]"], odometry_message(false, "odom", 2.0)),
-            ("pkg/Arrays", "float64[4] w\nint16[] s\nuint8[<=3] b\nstring[] t\nbool[2] f\nint32 z\n", &["s[3]", "b[1]", "f[1]", "z"], vec![0, 1, 0, 0]),
+            (
+                "pkg/msg/Outer",
+                NESTED,
+                &["header", "many[1].v", "few[2].id", "tail"],
+                nested_message(true, 3),
+            ),
+            (
+                "nav_msgs/msg/Odometry",
+                ODOMETRY,
+                &[
+                    "header.stamp",
+                    "twist.twist.linear.x",
+                    "twist.covariance[35]",
+                ],
+                odometry_message(false, "odom", 2.0),
+            ),
+            (
+                "pkg/Arrays",
+                "float64[4] w\nint16[] s\nuint8[<=3] b\nstring[] t\nbool[2] f\nint32 z\n",
+                &["s[3]", "b[1]", "f[1]", "z"],
+                vec![0, 1, 0, 0],
+            ),
             ("test_msgs/P", PRIMITIVES, &["a", "m"], vec![0, 0, 0, 0]),
         ];
         let mut random = Random(0x9e37_79b9_7f4a_7c15);
@@ -1499,7 +2065,9 @@ float64 z
             let mut out = vec![0.0; wanted.len()];
             for round in 0..3000 {
                 let mut bytes = match round % 3 {
-                    0 => (0..random.next() % 160).map(|_| random.next() as u8).collect(),
+                    0 => (0..random.next() % 160)
+                        .map(|_| random.next() as u8)
+                        .collect(),
                     1 => valid[..(random.next() as usize % (valid.len() + 1))].to_vec(),
                     _ => valid.clone(),
                 };

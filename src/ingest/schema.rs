@@ -6,9 +6,17 @@ use super::decode::Schema;
 use super::json_msg::JsonSchema;
 
 /// The decoder of a channel's messages, or why brakeval cannot read them.
-pub fn open(message_encoding: &str, schema_encoding: &str, schema_name: &str, schema_data: &[u8]) -> Result<Box<dyn Schema>, String> {
-    let schema_kind =
-        if schema_encoding.is_empty() { "no schema".to_string() } else { format!("schema encoding \"{schema_encoding}\"") };
+pub fn open(
+    message_encoding: &str,
+    schema_encoding: &str,
+    schema_name: &str,
+    schema_data: &[u8],
+) -> Result<Box<dyn Schema>, String> {
+    let schema_kind = if schema_encoding.is_empty() {
+        "no schema".to_string()
+    } else {
+        format!("schema encoding \"{schema_encoding}\"")
+    };
     match message_encoding {
         "json" => Ok(Box::new(JsonSchema)),
         "cdr" if schema_encoding == "ros2msg" => {

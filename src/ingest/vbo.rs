@@ -110,8 +110,14 @@ pub fn is_vbo(head: &[u8]) -> bool {
 }
 
 fn trim_ascii(bytes: &[u8]) -> &[u8] {
-    let start = bytes.iter().position(|b| !b.is_ascii_whitespace()).unwrap_or(bytes.len());
-    let end = bytes.iter().rposition(|b| !b.is_ascii_whitespace()).map_or(start, |i| i + 1);
+    let start = bytes
+        .iter()
+        .position(|b| !b.is_ascii_whitespace())
+        .unwrap_or(bytes.len());
+    let end = bytes
+        .iter()
+        .rposition(|b| !b.is_ascii_whitespace())
+        .map_or(start, |i| i + 1);
     &bytes[start..end]
 }
 
@@ -196,10 +202,17 @@ pub fn standard(name: &str) -> Option<Standard> {
         };
         return factor.map(Standard::Velocity);
     }
-    if lower == "long accel g" || lower == "longitudinal acceleration" || lower == "longitudinal acceleration g" || lower == "longacc g" {
+    if lower == "long accel g"
+        || lower == "longitudinal acceleration"
+        || lower == "longitudinal acceleration g"
+        || lower == "longacc g"
+    {
         return Some(Standard::LongAccel);
     }
-    if lower.starts_with("vertical velocity") || lower.starts_with("avisync") || STANDARD_NAMES.contains(&lower) {
+    if lower.starts_with("vertical velocity")
+        || lower.starts_with("avisync")
+        || STANDARD_NAMES.contains(&lower)
+    {
         return Some(Standard::Other);
     }
     None
@@ -292,7 +305,9 @@ impl Layout {
                 continue;
             }
             // `Key : value`; a colon right after a digit is inside a time (`tod 19:00:31.320`).
-            let split = line.split_once(':').filter(|(k, _)| !k.ends_with(|c: char| c.is_ascii_digit()));
+            let split = line
+                .split_once(':')
+                .filter(|(k, _)| !k.ends_with(|c: char| c.is_ascii_digit()));
             match split {
                 Some((k, v)) if !key(k).is_empty() && !v.trim().is_empty() => {
                     let k = match &group {
@@ -350,7 +365,13 @@ pub struct Line<'a> {
 impl<R: BufRead> Lines<R> {
     /// Lines of `reader`, from its start; `label` names the file in errors.
     pub fn new(reader: R, label: &str) -> Self {
-        Lines { reader, offset: 0, number: 1, buf: Vec::with_capacity(4096), label: label.to_string() }
+        Lines {
+            reader,
+            offset: 0,
+            number: 1,
+            buf: Vec::with_capacity(4096),
+            label: label.to_string(),
+        }
     }
 
     /// The next line, or `None` at the end of the file.
@@ -360,7 +381,13 @@ impl<R: BufRead> Lines<R> {
         let read = (&mut self.reader)
             .take(limit)
             .read_until(b'\n', &mut self.buf)
-            .map_err(|e| Error::input(&self.label, format!("cannot read at byte offset {}: {e}", self.offset)).caused_by(e))?;
+            .map_err(|e| {
+                Error::input(
+                    &self.label,
+                    format!("cannot read at byte offset {}: {e}", self.offset),
+                )
+                .caused_by(e)
+            })?;
         if read == 0 {
             return Ok(None);
         }
@@ -384,8 +411,17 @@ impl<R: BufRead> Lines<R> {
             text = &text[..text.len() - 1];
         }
         let text = text.strip_suffix(b"\r").unwrap_or(text);
-        let text = if number == 1 { text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text) } else { text };
-        Ok(Some(Line { number, offset, text, complete }))
+        let text = if number == 1 {
+            text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text)
+        } else {
+            text
+        };
+        Ok(Some(Line {
+            number,
+            offset,
+            text,
+            complete,
+        }))
     }
 }
 
@@ -403,7 +439,11 @@ enum Section {
 fn section_name(text: &[u8]) -> Option<String> {
     let t = trim_ascii(text);
     if t.len() >= 2 && t[0] == b'[' && t[t.len() - 1] == b']' {
-        Some(String::from_utf8_lossy(&t[1..t.len() - 1]).trim().to_ascii_lowercase())
+        Some(
+            String::from_utf8_lossy(&t[1..t.len() - 1])
+                .trim()
+                .to_ascii_lowercase(),
+        )
     } else {
         None
     }
@@ -415,7 +455,13 @@ fn text_of(line: &Line, label: &str, what: &str) -> Result<String> {
         if line.text.iter().all(|&b| b != 0) {
             Ok(line.text.iter().map(|&b| b as char).collect())
         } else {
-            Err(Error::input(label, format!("line {} (byte offset {}): the {what} is not text", line.number, line.offset)))
+            Err(Error::input(
+                label,
+                format!(
+                    "line {} (byte offset {}): the {what} is not text",
+                    line.number, line.offset
+                ),
+            ))
         }
     })
 }
@@ -492,14 +538,20 @@ pub fn read_layout<R: BufRead>(lines: &mut Lines<R>, label: &str) -> Result<Layo
             }
             Section::Comments => {
                 if !blank && layout.comments.len() < MAX_COMMENT_LINES {
-                    layout.comments.push(text_of(&line, label, "comment")?.trim().to_string());
+                    layout
+                        .comments
+                        .push(text_of(&line, label, "comment")?.trim().to_string());
                 }
             }
             Section::ColumnNames => {
                 if blank {
                     continue;
                 }
-                let count = line.text.split(|b| b.is_ascii_whitespace()).filter(|w| !w.is_empty()).count();
+                let count = line
+                    .text
+                    .split(|b| b.is_ascii_whitespace())
+                    .filter(|w| !w.is_empty())
+                    .count();
                 let (list, _) = short.get_or_insert_with(|| (Vec::new(), line.number));
                 if list.len() + count > MAX_CHANNELS {
                     return Err(Error::input(
@@ -510,7 +562,11 @@ pub fn read_layout<R: BufRead>(lines: &mut Lines<R>, label: &str) -> Result<Layo
                         ),
                     ));
                 }
-                list.extend(text_of(&line, label, "column name")?.split_whitespace().map(str::to_string));
+                list.extend(
+                    text_of(&line, label, "column name")?
+                        .split_whitespace()
+                        .map(str::to_string),
+                );
             }
         }
     }
@@ -527,7 +583,10 @@ pub fn read_layout<R: BufRead>(lines: &mut Lines<R>, label: &str) -> Result<Layo
         ));
     }
     if names.is_empty() {
-        return Err(Error::input(label, format!("[header] (line {header_line}) lists no channels")));
+        return Err(Error::input(
+            label,
+            format!("[header] (line {header_line}) lists no channels"),
+        ));
     }
     if let Some((list, at)) = &short {
         if list.len() != names.len() {
@@ -554,7 +613,9 @@ pub fn read_layout<R: BufRead>(lines: &mut Lines<R>, label: &str) -> Result<Layo
         .map(|(i, name)| Channel {
             name: name.clone(),
             short: short.as_ref().map(|(list, _)| list[i].clone()),
-            unit: unit_in_name(name).map(str::to_string).or_else(|| file_units[i].clone()),
+            unit: unit_in_name(name)
+                .map(str::to_string)
+                .or_else(|| file_units[i].clone()),
             standard: is_standard(name),
         })
         .collect();
@@ -566,7 +627,12 @@ pub fn read_layout<R: BufRead>(lines: &mut Lines<R>, label: &str) -> Result<Layo
 }
 
 /// Each channel's `[channel units]` entry under the rule of the module docs (`None`: no unit).
-fn align_units(names: &[String], mut units: Vec<String>, trailing_blank: usize, notes: &mut Vec<String>) -> Vec<Option<String>> {
+fn align_units(
+    names: &[String],
+    mut units: Vec<String>,
+    trailing_blank: usize,
+    notes: &mut Vec<String>,
+) -> Vec<Option<String>> {
     let n = names.len();
     let mut out = vec![None; n];
     let entry = |u: &String| {
@@ -630,7 +696,12 @@ pub struct Row<'a> {
 
 /// Read every row after `[data]`, handing each to `on_row`; returns the number of rows.
 /// Blank lines are skipped.
-pub fn for_each_row<R: BufRead>(lines: &mut Lines<R>, layout: &Layout, label: &str, mut on_row: impl FnMut(&Row) -> Result<()>) -> Result<u64> {
+pub fn for_each_row<R: BufRead>(
+    lines: &mut Lines<R>,
+    layout: &Layout,
+    label: &str,
+    mut on_row: impl FnMut(&Row) -> Result<()>,
+) -> Result<u64> {
     let n = layout.channels.len();
     let mut values = vec![0.0; n];
     let mut rows = 0u64;
@@ -643,7 +714,11 @@ pub fn for_each_row<R: BufRead>(lines: &mut Lines<R>, layout: &Layout, label: &s
         }
         let (number, offset, complete) = (line.number, line.offset, line.complete);
         let mut count = 0;
-        for field in line.text.split(|b| b.is_ascii_whitespace()).filter(|f| !f.is_empty()) {
+        for field in line
+            .text
+            .split(|b| b.is_ascii_whitespace())
+            .filter(|f| !f.is_empty())
+        {
             if count < n {
                 values[count] = number_of(field).ok_or_else(|| {
                     let cut = if complete { String::new() } else { " (the file ends in this row: it may be cut short)".to_string() };
@@ -687,7 +762,12 @@ pub fn for_each_row<R: BufRead>(lines: &mut Lines<R>, layout: &Layout, label: &s
         }
         last_of_day = of_day;
         let time_s = day_s + of_day - first;
-        on_row(&Row { line: number, offset, time_s, values: &values })?;
+        on_row(&Row {
+            line: number,
+            offset,
+            time_s,
+            values: &values,
+        })?;
         rows += 1;
     }
     Ok(rows)
@@ -696,7 +776,10 @@ pub fn for_each_row<R: BufRead>(lines: &mut Lines<R>, layout: &Layout, label: &s
 /// A field as a number: fixed or exponent notation with an optional sign (`+012.345`,
 /// `-1.2E+03`); not `inf`, `nan` or hexadecimal.
 fn number_of(field: &[u8]) -> Option<f64> {
-    if !field.iter().all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E')) {
+    if !field
+        .iter()
+        .all(|b| b.is_ascii_digit() || matches!(b, b'+' | b'-' | b'.' | b'e' | b'E'))
+    {
         return None;
     }
     let text = std::str::from_utf8(field).ok()?;
@@ -725,7 +808,12 @@ struct Source {
 }
 
 /// Which channel each signal is read from, and its factor to SI.
-fn plan(layout: &Layout, mapping: Option<&Mapping>, label: &str, notes: &mut Vec<String>) -> Result<Vec<Source>> {
+fn plan(
+    layout: &Layout,
+    mapping: Option<&Mapping>,
+    label: &str,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Source>> {
     let mut sources: Vec<Source> = Vec::new();
     if let Some(m) = mapping {
         for s in &m.signals {
@@ -746,7 +834,11 @@ fn plan(layout: &Layout, mapping: Option<&Mapping>, label: &str, notes: &mut Vec
             let channel = &layout.channels[index];
             let file_unit = channel.unit.as_deref().map(|u| (u, parse_unit(u)));
             let to_si = match (s.unit, file_unit) {
-                (Some(given), Some((text, Some(found)))) if given.fits(s.signal.quantity()) && found.fits(s.signal.quantity()) && (given.to_si - found.to_si).abs() > 1e-12 * given.to_si.abs() => {
+                (Some(given), Some((text, Some(found))))
+                    if given.fits(s.signal.quantity())
+                        && found.fits(s.signal.quantity())
+                        && (given.to_si - found.to_si).abs() > 1e-12 * given.to_si.abs() =>
+                {
                     return Err(Error::usage(
                         &m.path,
                         format!(
@@ -788,20 +880,32 @@ fn plan(layout: &Layout, mapping: Option<&Mapping>, label: &str, notes: &mut Vec
                     s.to_si
                 }
             };
-            sources.push(Source { signal: s.signal, index, to_si });
+            sources.push(Source {
+                signal: s.signal,
+                index,
+                to_si,
+            });
         }
     }
     // The standard channels read without a mapping, unless the mapping names the signal.
     for (index, channel) in layout.channels.iter().enumerate() {
         let (signal, to_si) = match standard(&channel.name) {
-            Some(Standard::Velocity(factor)) if !channel.name.trim().starts_with('_') => (Signal::VehicleSpeed, factor),
-            Some(Standard::LongAccel) if !channel.name.trim().starts_with('_') => (Signal::AccelX, G_MPS2),
+            Some(Standard::Velocity(factor)) if !channel.name.trim().starts_with('_') => {
+                (Signal::VehicleSpeed, factor)
+            }
+            Some(Standard::LongAccel) if !channel.name.trim().starts_with('_') => {
+                (Signal::AccelX, G_MPS2)
+            }
             _ => continue,
         };
         if sources.iter().any(|s| s.signal == signal) {
             continue;
         }
-        sources.push(Source { signal, index, to_si });
+        sources.push(Source {
+            signal,
+            index,
+            to_si,
+        });
     }
     Ok(sources)
 }
@@ -811,7 +915,11 @@ fn plan(layout: &Layout, mapping: Option<&Mapping>, label: &str, notes: &mut Vec
 pub fn parse_unit(text: &str) -> Option<Unit> {
     let t = text.trim().replace('²', "2");
     if t.eq_ignore_ascii_case("knots") || t.eq_ignore_ascii_case("kn") {
-        return Some(Unit { quantity: Quantity::Speed, to_si: MPS_PER_KNOT, suffix: "knots" });
+        return Some(Unit {
+            quantity: Quantity::Speed,
+            to_si: MPS_PER_KNOT,
+            suffix: "knots",
+        });
     }
     Unit::parse(&t).filter(|u| u.quantity != Quantity::Binary)
 }
@@ -823,13 +931,22 @@ pub fn read<R: BufRead>(reader: R, len: u64, label: &str, options: &IngestOption
     let layout = read_layout(&mut lines, label)?;
     let mut run = Run::default();
     run.ingest_notes.extend(layout.notes.iter().cloned());
-    let sources = plan(&layout, options.mapping.as_ref(), label, &mut run.ingest_notes)?;
+    let sources = plan(
+        &layout,
+        options.mapping.as_ref(),
+        label,
+        &mut run.ingest_notes,
+    )?;
     // Sized once from the file's length and the header's channel count (a row holds at least two
     // bytes per field), and never above the rows the file can hold.
-    let max_rows = (len.saturating_sub(layout.data_offset) / (2 * layout.channels.len() as u64).max(1)) as usize;
+    let max_rows = (len.saturating_sub(layout.data_offset)
+        / (2 * layout.channels.len() as u64).max(1)) as usize;
     let reserve = max_rows.min(1 << 20);
     let mut time_s: Vec<f64> = Vec::with_capacity(reserve);
-    let mut columns: Vec<Vec<f64>> = sources.iter().map(|_| Vec::with_capacity(reserve)).collect();
+    let mut columns: Vec<Vec<f64>> = sources
+        .iter()
+        .map(|_| Vec::with_capacity(reserve))
+        .collect();
     let rows = for_each_row(&mut lines, &layout, label, |row| {
         time_s.push(row.time_s);
         for (s, column) in sources.iter().zip(columns.iter_mut()) {
@@ -838,7 +955,10 @@ pub fn read<R: BufRead>(reader: R, len: u64, label: &str, options: &IngestOption
         Ok(())
     })?;
     if rows == 0 {
-        return Err(Error::input(label, format!("[data] (line {}) has no rows", layout.data_line - 1)));
+        return Err(Error::input(
+            label,
+            format!("[data] (line {}) has no rows", layout.data_line - 1),
+        ));
     }
     let used: Vec<usize> = sources.iter().map(|s| s.index).collect();
     let mut unused: Vec<&str> = layout
@@ -850,11 +970,24 @@ pub fn read<R: BufRead>(reader: R, len: u64, label: &str, options: &IngestOption
         .collect();
     unused.sort_unstable();
     if !unused.is_empty() {
-        run.ingest_notes.push(format!("VBOX channels not used: {}", unused.join(", ")));
+        run.ingest_notes
+            .push(format!("VBOX channels not used: {}", unused.join(", ")));
     }
-    let read: Vec<String> = sources.iter().map(|s| format!("{} ← {}", s.signal.canonical(), layout.channels[s.index].name)).collect();
+    let read: Vec<String> = sources
+        .iter()
+        .map(|s| {
+            format!(
+                "{} ← {}",
+                s.signal.canonical(),
+                layout.channels[s.index].name
+            )
+        })
+        .collect();
     if !read.is_empty() {
-        run.ingest_notes.push(format!("VBOX: {rows} rows, every row a sample; read {}", read.join(", ")));
+        run.ingest_notes.push(format!(
+            "VBOX: {rows} rows, every row a sample; read {}",
+            read.join(", ")
+        ));
     }
     run.meta.tags.extend(layout.tags());
     run.time_s = time_s;
@@ -875,7 +1008,10 @@ mod tests {
 
     #[test]
     fn times_of_day() {
-        assert_eq!(seconds_of_day(123456.78).map(|s| (s * 1000.0).round()), Some(((12.0 * 3600.0 + 34.0 * 60.0 + 56.78) * 1000.0_f64).round()));
+        assert_eq!(
+            seconds_of_day(123456.78).map(|s| (s * 1000.0).round()),
+            Some(((12.0 * 3600.0 + 34.0 * 60.0 + 56.78) * 1000.0_f64).round())
+        );
         assert_eq!(seconds_of_day(0.0), Some(0.0));
         assert!((seconds_of_day(235959.96).unwrap() - 86399.96).abs() < 1e-6);
         assert_eq!(seconds_of_day(126000.0), None, "60 minutes");
@@ -895,7 +1031,9 @@ mod tests {
 
     #[test]
     fn sniffing() {
-        assert!(is_vbo(b"File created on 31/07/2006 at 09:55:20\n[header]\n"));
+        assert!(is_vbo(
+            b"File created on 31/07/2006 at 09:55:20\n[header]\n"
+        ));
         assert!(is_vbo(b"\xEF\xBB\xBFFile created on x"));
         assert!(is_vbo(b"[header]\ntime\n"));
         assert!(is_vbo(b"something\n[header]\ntime\n[data]\n1\n"));
@@ -908,15 +1046,42 @@ mod tests {
         let text = "File created on x\n[header]\nsatellites\ntime\nvelocity kmh\nsampleperiod\navisynctime\nBrake_Pressure_Front\nVehicle_Speed\nGear\n\n[channel units]\ns\nbar\nkmh\n(null)\n\n[column names]\nsats time velocity Tsample avitime Brake_Pressure_Front Vehicle_Speed Gear\n[data]\n";
         let layout = layout_of(text).unwrap();
         let units: Vec<Option<&str>> = layout.channels.iter().map(|c| c.unit.as_deref()).collect();
-        assert_eq!(units, [None, None, Some("km/h"), None, Some("s"), Some("bar"), Some("kmh"), None]);
-        assert!(layout.notes[0].contains("4 units for 8 channels"), "{:?}", layout.notes);
-        assert_eq!(layout.channels[5].short.as_deref(), Some("Brake_Pressure_Front"));
+        assert_eq!(
+            units,
+            [
+                None,
+                None,
+                Some("km/h"),
+                None,
+                Some("s"),
+                Some("bar"),
+                Some("kmh"),
+                None
+            ]
+        );
+        assert!(
+            layout.notes[0].contains("4 units for 8 channels"),
+            "{:?}",
+            layout.notes
+        );
+        assert_eq!(
+            layout.channels[5].short.as_deref(),
+            Some("Brake_Pressure_Front")
+        );
         assert!(layout.channels[0].standard && !layout.channels[4].standard);
         // The same list, one unit longer: its first would fall on a standard channel.
         let longer = text.replace("[channel units]\ns\n", "[channel units]\nms\ns\n");
         let layout = layout_of(&longer).unwrap();
-        assert!(layout.channels.iter().all(|c| c.unit.is_none() || c.name == "velocity kmh"));
-        assert!(layout.notes[0].contains("does not line up") && layout.notes[0].contains("\"sampleperiod\""), "{:?}", layout.notes);
+        assert!(layout
+            .channels
+            .iter()
+            .all(|c| c.unit.is_none() || c.name == "velocity kmh"));
+        assert!(
+            layout.notes[0].contains("does not line up")
+                && layout.notes[0].contains("\"sampleperiod\""),
+            "{:?}",
+            layout.notes
+        );
     }
 
     #[test]
@@ -927,17 +1092,28 @@ mod tests {
         assert_eq!(tags["vbox.unit_info.type"], "VBVDHD2-V12 2cam HDMI 25Hz");
         assert_eq!(tags["vbox.unit_info.serial"], "013449");
         assert_eq!(tags["vbox.gnss.engine"], "uBlox fw:4.040");
-        assert_eq!(tags["vbox.comments"], "(c) Racelogic | sys ts 700990 at tod 19:00:31.320");
+        assert_eq!(
+            tags["vbox.comments"],
+            "(c) Racelogic | sys ts 700990 at tod 19:00:31.320"
+        );
     }
 
     #[test]
     fn bad_layouts() {
         let err = layout_of("[header]\ntime\nv\n[column names]\ntime v x\n[data]\n").unwrap_err();
-        assert!(err.message.contains("names 3 columns") && err.message.contains("lists 2 channels"), "{}", err.message);
+        assert!(
+            err.message.contains("names 3 columns") && err.message.contains("lists 2 channels"),
+            "{}",
+            err.message
+        );
         let err = layout_of("File created on x\n[header]\ntime\n").unwrap_err();
         assert!(err.message.contains("no [data] section"), "{}", err.message);
         let err = layout_of("File created on x\n[data]\n1\n").unwrap_err();
-        assert!(err.message.contains("no [header] section"), "{}", err.message);
+        assert!(
+            err.message.contains("no [header] section"),
+            "{}",
+            err.message
+        );
         let err = layout_of("[header]\nspeed\n[data]\n").unwrap_err();
         assert!(err.message.contains("no time channel"), "{}", err.message);
     }
@@ -955,10 +1131,22 @@ mod tests {
         .unwrap();
         assert_eq!(times, [0.0, 0.04, 0.08]);
         for (text, needle) in [
-            ("[header]\ntime\nv\n[data]\n000000.00 1\n000000.04 1 2\n", "row at line 6 (byte offset 35) has 3 fields"),
-            ("[header]\ntime\nv\n[data]\n000000.00 1\n000000.04 x\n", "field 2 (v): `x` is not a number"),
-            ("[header]\ntime\nv\n[data]\n000000.00 1\n000000.04", "ends in the middle of the row at line 6 (byte offset 35): 1 of its 2 fields"),
-            ("[header]\ntime\nv\n[data]\n006100.00 1\n", "not a UTC time of day"),
+            (
+                "[header]\ntime\nv\n[data]\n000000.00 1\n000000.04 1 2\n",
+                "row at line 6 (byte offset 35) has 3 fields",
+            ),
+            (
+                "[header]\ntime\nv\n[data]\n000000.00 1\n000000.04 x\n",
+                "field 2 (v): `x` is not a number",
+            ),
+            (
+                "[header]\ntime\nv\n[data]\n000000.00 1\n000000.04",
+                "ends in the middle of the row at line 6 (byte offset 35): 1 of its 2 fields",
+            ),
+            (
+                "[header]\ntime\nv\n[data]\n006100.00 1\n",
+                "not a UTC time of day",
+            ),
         ] {
             let mut lines = Lines::new(text.as_bytes(), "t.vbo");
             let layout = read_layout(&mut lines, "t.vbo").unwrap();

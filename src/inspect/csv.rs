@@ -6,7 +6,9 @@
 use std::path::Path;
 
 use super::updates::{UpdateTally, Updates};
-use super::{canonical_column, rate_hz, sampled, unit_from_name, words, Canonical, NamedUnit, Range};
+use super::{
+    canonical_column, rate_hz, sampled, unit_from_name, words, Canonical, NamedUnit, Range,
+};
 use crate::error::{Error, Result};
 
 /// What a CSV log holds: its rows, its columns and its time column.
@@ -64,25 +66,55 @@ impl CsvColumn {
 
 /// Words of a name that make it a time column when it has no others (`Time [s]`, `Zeit`, `t`,
 /// `timestamp_ns`).
-const TIME_WORDS: &[&str] = &["t", "time", "timestamp", "stamp", "zeit", "elapsed", "s", "ms", "us", "ns", "sec", "secs", "seconds"];
+const TIME_WORDS: &[&str] = &[
+    "t",
+    "time",
+    "timestamp",
+    "stamp",
+    "zeit",
+    "elapsed",
+    "s",
+    "ms",
+    "us",
+    "ns",
+    "sec",
+    "secs",
+    "seconds",
+];
 
 /// The time column by its name: a canonical one first, else a name of time words only.
 fn time_by_name(names: &[String]) -> Option<TimeColumn> {
-    if let Some((index, to_s)) = names.iter().enumerate().find_map(|(i, n)| match canonical_column(n) {
-        Some(Canonical::Time(f)) => Some((i, f)),
-        _ => None,
-    }) {
-        return Some(TimeColumn { index, to_s, unit_stated: names[index].contains('_'), why: "the canonical time column" });
+    if let Some((index, to_s)) = names
+        .iter()
+        .enumerate()
+        .find_map(|(i, n)| match canonical_column(n) {
+            Some(Canonical::Time(f)) => Some((i, f)),
+            _ => None,
+        })
+    {
+        return Some(TimeColumn {
+            index,
+            to_s,
+            unit_stated: names[index].contains('_'),
+            why: "the canonical time column",
+        });
     }
     let index = names.iter().position(|n| {
         let w = words(n);
-        !w.is_empty() && w.iter().all(|x| TIME_WORDS.contains(&x.as_str())) && !matches!(unit_from_name(n), Some(NamedUnit::Value(_)))
+        !w.is_empty()
+            && w.iter().all(|x| TIME_WORDS.contains(&x.as_str()))
+            && !matches!(unit_from_name(n), Some(NamedUnit::Value(_)))
     })?;
     let (to_s, unit_stated) = match unit_from_name(&names[index]) {
         Some(NamedUnit::Time { to_s, .. }) => (to_s, true),
         _ => (1.0, false),
     };
-    Some(TimeColumn { index, to_s, unit_stated, why: "a time column by its name" })
+    Some(TimeColumn {
+        index,
+        to_s,
+        unit_stated,
+        why: "a time column by its name",
+    })
 }
 
 /// Per-column state while the rows go by.
@@ -107,12 +139,23 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
         .flexible(false)
         .from_path(path)
         .map_err(|e| Error::input(label, format!("cannot open: {e}")).caused_by(e))?;
-    let header = reader.byte_headers().map_err(|e| Error::input(label, format!("cannot read the header row: {e}")).caused_by(e))?.clone();
+    let header = reader
+        .byte_headers()
+        .map_err(|e| Error::input(label, format!("cannot read the header row: {e}")).caused_by(e))?
+        .clone();
     let mut names = Vec::with_capacity(header.len());
     for (i, raw) in header.iter().enumerate() {
-        let raw = if i == 0 { raw.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(raw) } else { raw };
-        let name = std::str::from_utf8(raw)
-            .map_err(|_| Error::input(label, "the header row is not UTF-8 text; brakeval reads CSV with one header row"))?;
+        let raw = if i == 0 {
+            raw.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(raw)
+        } else {
+            raw
+        };
+        let name = std::str::from_utf8(raw).map_err(|_| {
+            Error::input(
+                label,
+                "the header row is not UTF-8 text; brakeval reads CSV with one header row",
+            )
+        })?;
         names.push(name.trim().to_string());
     }
     if names.len() < 2 || names.iter().any(String::is_empty) {
@@ -128,7 +171,12 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
 
     // Without a time column by name, the first column stands in, if it turns out to increase.
     let by_name = time_by_name(&names);
-    let provisional = by_name.clone().unwrap_or(TimeColumn { index: 0, to_s: 1.0, unit_stated: false, why: "the first column, which increases" });
+    let provisional = by_name.clone().unwrap_or(TimeColumn {
+        index: 0,
+        to_s: 1.0,
+        unit_stated: false,
+        why: "the first column, which increases",
+    });
     let mut increasing = true;
     let mut last_time = f64::NEG_INFINITY;
 
@@ -140,9 +188,14 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
             Ok(true) => {}
             Ok(false) => break,
             Err(e) => {
-                let row = e.position().map(|p| format!("row {}", p.line())).unwrap_or_else(|| format!("after row {}", rows + 1));
+                let row = e
+                    .position()
+                    .map(|p| format!("row {}", p.line()))
+                    .unwrap_or_else(|| format!("after row {}", rows + 1));
                 let what = match e.kind() {
-                    ::csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+                    ::csv::ErrorKind::UnequalLengths {
+                        expected_len, len, ..
+                    } => {
                         format!("{len} cells but the header has {expected_len}; fix the row (a blank cell is written as nothing between two commas)")
                     }
                     _ => e.to_string(),
@@ -151,7 +204,11 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
             }
         }
         rows += 1;
-        let time_s = record.get(provisional.index).and_then(number).filter(|t| t.is_finite()).map(|t| t * provisional.to_s);
+        let time_s = record
+            .get(provisional.index)
+            .and_then(number)
+            .filter(|t| t.is_finite())
+            .map(|t| t * provisional.to_s);
         match time_s {
             Some(t) if t > last_time => last_time = t,
             _ => increasing = false,
@@ -176,12 +233,20 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
             }
         }
     }
-    let time = if by_name.is_some() || (increasing && rows >= 2) { Some(provisional) } else { None };
+    let time = if by_name.is_some() || (increasing && rows >= 2) {
+        Some(provisional)
+    } else {
+        None
+    };
     let columns = names
         .into_iter()
         .zip(tallies)
         .map(|(name, mut tally)| {
-            let rate_hz = if time.is_some() { rate_hz(&mut tally.steps_s) } else { None };
+            let rate_hz = if time.is_some() {
+                rate_hz(&mut tally.steps_s)
+            } else {
+                None
+            };
             // Held or not is told against the column's own rows (a 10 Hz column of a multi-rate
             // log written only on its own rows is not held).
             let updates = tally.updates.finish(rate_hz.map(|r| 1.0 / r));
@@ -197,7 +262,11 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
             }
         })
         .collect();
-    Ok(CsvLog { rows, columns, time })
+    Ok(CsvLog {
+        rows,
+        columns,
+        time,
+    })
 }
 
 #[cfg(test)]
@@ -216,7 +285,11 @@ mod tests {
         // 100 Hz time; "fast" on every row, "slow" on every 4th, "note" text.
         let mut text = String::from("\"Time [ms]\",\"Speed, GPS (km/h)\",slow,note\n");
         for i in 0..400 {
-            let slow = if i % 4 == 0 { format!("{}", i / 4) } else { String::new() };
+            let slow = if i % 4 == 0 {
+                format!("{}", i / 4)
+            } else {
+                String::new()
+            };
             text.push_str(&format!("{},{},{slow},x\n", i * 10, 50.0 + i as f64 * 0.1));
         }
         let log = inspect_text(&text).unwrap();
@@ -254,7 +327,11 @@ mod tests {
         let log = inspect_text(&text).unwrap();
         let can = &log.columns[1];
         assert!(can.updates.held, "{:?}", can.updates);
-        assert!((can.updates.update_rate_hz.unwrap() - 10.0).abs() < 0.1, "{:?}", can.updates);
+        assert!(
+            (can.updates.update_rate_hz.unwrap() - 10.0).abs() < 0.1,
+            "{:?}",
+            can.updates
+        );
         assert_eq!(can.updates.quantum, Some(0.37));
     }
 
@@ -271,8 +348,16 @@ mod tests {
     #[test]
     fn a_row_of_the_wrong_length_or_no_header_is_an_error() {
         let err = inspect_text("time_s,v\n0,1\n1,2,3\n").unwrap_err();
-        assert!(err.message.contains("row 3") && err.message.contains("3 cells but the header has 2"), "{}", err.message);
+        assert!(
+            err.message.contains("row 3") && err.message.contains("3 cells but the header has 2"),
+            "{}",
+            err.message
+        );
         let err = inspect_text("hello world\n").unwrap_err();
-        assert!(err.message.contains("not a CSV header row"), "{}", err.message);
+        assert!(
+            err.message.contains("not a CSV header row"),
+            "{}",
+            err.message
+        );
     }
 }

@@ -164,7 +164,9 @@ impl Place {
     fn describe(self) -> String {
         match self {
             Place::Top(offset) => format!("byte offset {offset}"),
-            Place::InChunk { chunk, record } => format!("the chunk at byte offset {chunk}, its record {record}"),
+            Place::InChunk { chunk, record } => {
+                format!("the chunk at byte offset {chunk}, its record {record}")
+            }
         }
     }
 }
@@ -176,7 +178,10 @@ pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
             .with_emit_chunks(true)
             .with_validate_data_section_crc(crate::ingest::mcap::CHECK_CRCS)
             .with_validate_summary_section_crc(crate::ingest::mcap::CHECK_CRCS)
-            .with_record_length_limit(usize::try_from(len.min(crate::ingest::mcap::MAX_CHUNK_RECORD_BYTES)).unwrap_or(usize::MAX)),
+            .with_record_length_limit(
+                usize::try_from(len.min(crate::ingest::mcap::MAX_CHUNK_RECORD_BYTES))
+                    .unwrap_or(usize::MAX),
+            ),
     );
     let mut walk = Walk::default();
     // The record being read starts here (the magic bytes come first).
@@ -195,7 +200,9 @@ pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
             Err(e) => return Err(walk_error(label, e, offset, fed, len)),
             Ok(LinearReadEvent::ReadRequest(need)) => {
                 let buf = reader.insert(need);
-                let got = read_up_to(&mut file, buf).map_err(|e| Error::input(label, format!("cannot read at byte {fed}: {e}")).caused_by(e))?;
+                let got = read_up_to(&mut file, buf).map_err(|e| {
+                    Error::input(label, format!("cannot read at byte {fed}: {e}")).caused_by(e)
+                })?;
                 reader.notify_read(got);
                 fed += got as u64;
             }
@@ -251,37 +258,61 @@ impl Walk {
                 self.log.library = h.library;
             }
             Record::Schema { header, data } => {
-                self.schemas.entry(header.id).or_insert(SchemaRecord { name: header.name, encoding: header.encoding, data: data.into_owned() });
+                self.schemas.entry(header.id).or_insert(SchemaRecord {
+                    name: header.name,
+                    encoding: header.encoding,
+                    data: data.into_owned(),
+                });
             }
             Record::Channel(channel) => self.channel(channel, place, label)?,
             Record::Message { header, data } => {
                 let Some(&i) = self.channel_of_id.get(&header.channel_id) else {
-                    return Err(err(format!("a message refers to channel {}, which no channel record defines before it", header.channel_id)));
+                    return Err(err(format!(
+                        "a message refers to channel {}, which no channel record defines before it",
+                        header.channel_id
+                    )));
                 };
                 self.log.messages += 1;
                 self.channels[i].message(header.log_time, &data);
             }
             Record::Chunk { header, data } => {
-                let Place::Top(chunk) = place else { return Err(err("a chunk inside a chunk".into())) };
+                let Place::Top(chunk) = place else {
+                    return Err(err("a chunk inside a chunk".into()));
+                };
                 self.log.chunks += 1;
                 // Decompressed, checked and walked as `metrics` reads it (the mcap crate's chunk
                 // reader would parse a record before its lengths are checked).
-                let records = crate::ingest::mcap::decompress_chunk(&header, &data)
-                    .map_err(|e| Error::input(label, format!("at the chunk at byte offset {chunk}: {e}")))?;
+                let records =
+                    crate::ingest::mcap::decompress_chunk(&header, &data).map_err(|e| {
+                        Error::input(label, format!("at the chunk at byte offset {chunk}: {e}"))
+                    })?;
                 for (k, record) in crate::ingest::mcap::parsed_chunk_records(&records).enumerate() {
-                    let place = Place::InChunk { chunk, record: k as u64 };
-                    let record = record.map_err(|e| Error::input(label, format!("at {}: {e}", place.describe())))?;
+                    let place = Place::InChunk {
+                        chunk,
+                        record: k as u64,
+                    };
+                    let record = record.map_err(|e| {
+                        Error::input(label, format!("at {}: {e}", place.describe()))
+                    })?;
                     self.record(record, place, label)?;
                 }
             }
             Record::Attachment { .. } => self.log.attachments += 1,
-            Record::Metadata(m) => self.log.metadata.push(MetadataRecord { name: m.name, entries: m.metadata }),
+            Record::Metadata(m) => self.log.metadata.push(MetadataRecord {
+                name: m.name,
+                entries: m.metadata,
+            }),
             _ => {}
         }
         Ok(())
     }
 
-    fn channel(&mut self, channel: mcap::records::Channel, place: Place, label: &str) -> Result<()> {
+    fn channel(
+        &mut self,
+        channel: mcap::records::Channel,
+        place: Place,
+        label: &str,
+    ) -> Result<()> {
         if self.channel_of_id.contains_key(&channel.id) {
             return Ok(()); // repeated in every chunk, say
         }
@@ -294,7 +325,11 @@ impl Walk {
                         format!("at {}: channel {} ({}) refers to schema {id}, which no schema record defines before it", place.describe(), channel.id, channel.topic),
                     )
                 })?;
-                (Some(s.name.clone()), Some(s.encoding.clone()), s.data.as_slice())
+                (
+                    Some(s.name.clone()),
+                    Some(s.encoding.clone()),
+                    s.data.as_slice(),
+                )
             }
         };
         let opened = crate::ingest::schema::open(
@@ -359,8 +394,14 @@ impl ChannelState {
         let t = &mut self.topic;
         let index = t.messages;
         t.messages += 1;
-        t.first_log_time_ns = Some(t.first_log_time_ns.map_or(log_time_ns, |f| f.min(log_time_ns)));
-        t.last_log_time_ns = Some(t.last_log_time_ns.map_or(log_time_ns, |l| l.max(log_time_ns)));
+        t.first_log_time_ns = Some(
+            t.first_log_time_ns
+                .map_or(log_time_ns, |f| f.min(log_time_ns)),
+        );
+        t.last_log_time_ns = Some(
+            t.last_log_time_ns
+                .map_or(log_time_ns, |l| l.max(log_time_ns)),
+        );
         if !sampled(index) {
             self.last_log_time_ns = Some(log_time_ns);
             return;
@@ -414,7 +455,11 @@ impl ChannelState {
         if let Err(e) = result {
             t.decode_errors += 1;
             if t.first_decode_error.is_none() {
-                t.first_decode_error = Some(format!("message {} (log time {} ns): {e}", index + 1, log_time_ns));
+                t.first_decode_error = Some(format!(
+                    "message {} (log time {} ns): {e}",
+                    index + 1,
+                    log_time_ns
+                ));
             }
         }
     }
@@ -423,7 +468,8 @@ impl ChannelState {
 /// `pkg/msg/Type` or `pkg/Type`: a ROS message type, whose fields are in SI units (ROS REP 103).
 fn is_ros_type(name: &str) -> bool {
     let parts: Vec<&str> = name.split('/').collect();
-    (parts.len() == 2 || (parts.len() == 3 && parts[1] == "msg")) && parts.iter().all(|p| !p.is_empty())
+    (parts.len() == 2 || (parts.len() == 3 && parts[1] == "msg"))
+        && parts.iter().all(|p| !p.is_empty())
 }
 
 /// The unit of a field: stated by its last name (`speed_kmh`, `vehicle_speed_mps`), or, in a ROS

@@ -77,13 +77,21 @@ pub fn inspect<S: Source>(source: S, label: &str) -> Result<Mdf4Log> {
     let by_name = match by_name {
         Ok(list) => list,
         Err(message) => {
-            notes.push(format!("metrics refuses this log without a mapping file: {message}"));
+            notes.push(format!(
+                "metrics refuses this log without a mapping file: {message}"
+            ));
             Vec::new()
         }
     };
     let (meta, meta_notes) = mdf4::header_meta(&file, label);
     notes.extend(meta_notes);
-    let (decoded, decode_notes) = mdf4::group_values(&mut reader, &file, label, &IngestOptions::default(), |_, _| true)?;
+    let (decoded, decode_notes) = mdf4::group_values(
+        &mut reader,
+        &file,
+        label,
+        &IngestOptions::default(),
+        |_, _| true,
+    )?;
     notes.extend(decode_notes);
 
     let mut groups = Vec::new();
@@ -94,7 +102,12 @@ pub fn inspect<S: Source>(source: S, label: &str) -> Result<Mdf4Log> {
             }
             let values = decoded.iter().find(|g| g.dg == d && g.cg == c);
             let time_s = values.map(|g| g.time_s.as_slice()).unwrap_or(&[]);
-            let mut steps_s: Vec<f64> = time_s.windows(2).enumerate().filter(|(i, _)| sampled(*i as u64)).map(|(_, w)| w[1] - w[0]).collect();
+            let mut steps_s: Vec<f64> = time_s
+                .windows(2)
+                .enumerate()
+                .filter(|(i, _)| sampled(*i as u64))
+                .map(|(_, w)| w[1] - w[0])
+                .collect();
             let rate = rate_hz(&mut steps_s);
             let channels = cg
                 .channels
@@ -102,8 +115,14 @@ pub fn inspect<S: Source>(source: S, label: &str) -> Result<Mdf4Log> {
                 .enumerate()
                 .filter(|(_, cn)| !cn.is_master())
                 .map(|(n, cn)| {
-                    let at = ChannelRef { dg: d, cg: c, cn: n };
-                    let samples = values.and_then(|g| g.channels.iter().find(|(k, _)| *k == n)).map(|(_, v)| v.as_slice());
+                    let at = ChannelRef {
+                        dg: d,
+                        cg: c,
+                        cn: n,
+                    };
+                    let samples = values
+                        .and_then(|g| g.channels.iter().find(|(k, _)| *k == n))
+                        .map(|(_, v)| v.as_slice());
                     let mut range = Range::default();
                     let mut tally = UpdateTally::default();
                     for (&t, &v) in time_s.iter().zip(samples.unwrap_or(&[])) {
@@ -113,8 +132,15 @@ pub fn inspect<S: Source>(source: S, label: &str) -> Result<Mdf4Log> {
                     Mdf4Channel {
                         name: cn.name.clone(),
                         unit: cn.unit.clone(),
-                        source: cn.source.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
-                        reads_as: by_name.iter().find(|(a, _)| *a == at).map(|(_, s)| s.canonical()),
+                        source: cn
+                            .source
+                            .as_ref()
+                            .map(|s| s.name.clone())
+                            .unwrap_or_default(),
+                        reads_as: by_name
+                            .iter()
+                            .find(|(a, _)| *a == at)
+                            .map(|(_, s)| s.canonical()),
                         readable: samples.is_some(),
                         range,
                         updates: tally.finish(rate.map(|r| 1.0 / r)),
@@ -124,7 +150,11 @@ pub fn inspect<S: Source>(source: S, label: &str) -> Result<Mdf4Log> {
             groups.push(Mdf4Group {
                 label: cg.label(d, c),
                 acq_name: cg.acq_name.clone(),
-                source: cg.source.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+                source: cg
+                    .source
+                    .as_ref()
+                    .map(|s| s.name.clone())
+                    .unwrap_or_default(),
                 records: cg.cycle_count,
                 rate_hz: rate,
                 first_s: time_s.first().copied(),
@@ -133,5 +163,11 @@ pub fn inspect<S: Source>(source: S, label: &str) -> Result<Mdf4Log> {
             });
         }
     }
-    Ok(Mdf4Log { version: file.id.version_text.clone(), program: file.id.program.clone(), groups, tags: meta.tags, notes })
+    Ok(Mdf4Log {
+        version: file.id.version_text.clone(),
+        program: file.id.program.clone(),
+        groups,
+        tags: meta.tags,
+        notes,
+    })
 }

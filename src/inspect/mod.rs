@@ -18,8 +18,8 @@ pub mod vbo;
 use std::path::Path;
 
 use crate::error::Result;
-use crate::run::{Quantity, Signal, Wheel};
 use crate::ingest::LogFormat;
+use crate::run::{Quantity, Signal, Wheel};
 use crate::units::{time_unit_to_s, Unit};
 
 /// What `inspect` found in one log.
@@ -66,13 +66,28 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
     let opened = crate::ingest::open_log(path, &label)?;
     let bytes = opened.len;
     let contents = match opened.format {
-        LogFormat::Mcap => Contents::Mcap(mcap::inspect(std::io::BufReader::with_capacity(1 << 16, opened.file), bytes, &label)?),
+        LogFormat::Mcap => Contents::Mcap(mcap::inspect(
+            std::io::BufReader::with_capacity(1 << 16, opened.file),
+            bytes,
+            &label,
+        )?),
         LogFormat::Csv => Contents::Csv(csv::inspect(path, &label)?),
-        LogFormat::Vbo => Contents::Vbo(vbo::inspect(std::io::BufReader::with_capacity(1 << 16, opened.file), &label)?),
-        LogFormat::Mdf4 => Contents::Mdf4(mdf4::inspect(crate::ingest::mdf4::FileSource::new(opened.file, bytes), &label)?),
+        LogFormat::Vbo => Contents::Vbo(vbo::inspect(
+            std::io::BufReader::with_capacity(1 << 16, opened.file),
+            &label,
+        )?),
+        LogFormat::Mdf4 => Contents::Mdf4(mdf4::inspect(
+            crate::ingest::mdf4::FileSource::new(opened.file, bytes),
+            &label,
+        )?),
     };
     let suggestion = suggest::suggest(&contents);
-    Ok(Inspection { file: label, bytes, contents, suggestion })
+    Ok(Inspection {
+        file: label,
+        bytes,
+        contents,
+        suggestion,
+    })
 }
 
 /// How many items of a stream (rows of a column, messages of a topic) are all looked at closely
@@ -93,7 +108,11 @@ pub fn sampled(index: u64) -> bool {
 
 /// The median of sampled time steps, as a rate (Hz); none without positive steps.
 fn rate_hz(steps_s: &mut [f64]) -> Option<f64> {
-    let mut positive: Vec<f64> = steps_s.iter().copied().filter(|s| *s > 0.0 && s.is_finite()).collect();
+    let mut positive: Vec<f64> = steps_s
+        .iter()
+        .copied()
+        .filter(|s| *s > 0.0 && s.is_finite())
+        .collect();
     if positive.is_empty() {
         return None;
     }
@@ -150,9 +169,16 @@ impl NamedUnit {
     }
 
     fn parse(text: &str) -> Option<NamedUnit> {
-        let text = text.trim().replace('²', "2").replace('°', "deg").replace(' ', "");
+        let text = text
+            .trim()
+            .replace('²', "2")
+            .replace('°', "deg")
+            .replace(' ', "");
         if let Some(to_s) = time_unit_to_s(&text) {
-            let spelling = ["s", "ms", "us", "ns"].into_iter().find(|s| time_unit_to_s(s) == Some(to_s)).expect("a time unit");
+            let spelling = ["s", "ms", "us", "ns"]
+                .into_iter()
+                .find(|s| time_unit_to_s(s) == Some(to_s))
+                .expect("a time unit");
             return Some(NamedUnit::Time { spelling, to_s });
         }
         let unit = Unit::parse(&text)?;
@@ -166,7 +192,10 @@ impl NamedUnit {
 pub fn unit_from_name(name: &str) -> Option<NamedUnit> {
     let trimmed = name.trim();
     for (open, close) in [('[', ']'), ('(', ')'), ('{', '}')] {
-        if let Some(inner) = trimmed.strip_suffix(close).and_then(|s| s.rfind(open).map(|i| &s[i + 1..])) {
+        if let Some(inner) = trimmed
+            .strip_suffix(close)
+            .and_then(|s| s.rfind(open).map(|i| &s[i + 1..]))
+        {
             return NamedUnit::parse(inner);
         }
     }
@@ -220,9 +249,15 @@ pub fn canonical_column(name: &str) -> Option<Canonical> {
         CanonicalName::Trigger => Canonical::Signal(Signal::BrakeTrigger),
         CanonicalName::Signal(signal, suffix) => {
             // Angular wheel speeds are understood too (they need the dynamic radius of a mapping file).
-            let understood = Unit::parse(suffix)
-                .is_some_and(|u| u.quantity == signal.quantity() || (signal.is_wheel_speed() && u.quantity == Quantity::AngularRate));
-            if understood { Canonical::Signal(signal) } else { Canonical::BadSuffix(signal, suffix.to_string()) }
+            let understood = Unit::parse(suffix).is_some_and(|u| {
+                u.quantity == signal.quantity()
+                    || (signal.is_wheel_speed() && u.quantity == Quantity::AngularRate)
+            });
+            if understood {
+                Canonical::Signal(signal)
+            } else {
+                Canonical::BadSuffix(signal, suffix.to_string())
+            }
         }
     })
 }
@@ -256,7 +291,12 @@ pub fn words(name: &str) -> Vec<String> {
 /// The wheel a name's words point at: `fl`, `front_left`, `FrontLeft`, `lf`, `vl` (vorne links).
 pub fn wheel_of(words: &[String]) -> Option<Wheel> {
     let has = |w: &str| words.iter().any(|x| x == w);
-    for (wheel, short) in [(Wheel::Fl, ["fl", "lf", "vl"]), (Wheel::Fr, ["fr", "rf", "vr"]), (Wheel::Rl, ["rl", "lr", "hl"]), (Wheel::Rr, ["rr", "hr", "rr"])] {
+    for (wheel, short) in [
+        (Wheel::Fl, ["fl", "lf", "vl"]),
+        (Wheel::Fr, ["fr", "rf", "vr"]),
+        (Wheel::Rl, ["rl", "lr", "hl"]),
+        (Wheel::Rr, ["rr", "hr", "rr"]),
+    ] {
         if short.iter().any(|s| has(s)) {
             return Some(wheel);
         }
@@ -283,7 +323,11 @@ mod tests {
         let taken = |n: u64| (0..n).filter(|&i| sampled(i)).count() as u64;
         assert_eq!(taken(SAMPLE_ALL), SAMPLE_ALL);
         // Every doubling of the count adds about SAMPLE_ALL items.
-        let (a, b, c) = (taken(8 * SAMPLE_ALL), taken(16 * SAMPLE_ALL), taken(32 * SAMPLE_ALL));
+        let (a, b, c) = (
+            taken(8 * SAMPLE_ALL),
+            taken(16 * SAMPLE_ALL),
+            taken(32 * SAMPLE_ALL),
+        );
         assert!(b - a > SAMPLE_ALL / 2 && b - a < 2 * SAMPLE_ALL, "{a} {b}");
         assert!(c - b > SAMPLE_ALL / 2 && c - b < 2 * SAMPLE_ALL, "{b} {c}");
         // Late stretches are still seen.
@@ -311,16 +355,28 @@ mod tests {
     #[test]
     fn canonical_columns() {
         assert_eq!(canonical_column("time_ms"), Some(Canonical::Time(1e-3)));
-        assert_eq!(canonical_column("vehicle_speed_kmh"), Some(Canonical::Signal(Signal::VehicleSpeed)));
-        assert_eq!(canonical_column("brake_pressure_rl_bar"), Some(Canonical::Signal(Signal::BrakePressure(Wheel::Rl))));
-        assert_eq!(canonical_column("vehicle_speed_furlong"), Some(Canonical::BadSuffix(Signal::VehicleSpeed, "furlong".into())));
+        assert_eq!(
+            canonical_column("vehicle_speed_kmh"),
+            Some(Canonical::Signal(Signal::VehicleSpeed))
+        );
+        assert_eq!(
+            canonical_column("brake_pressure_rl_bar"),
+            Some(Canonical::Signal(Signal::BrakePressure(Wheel::Rl)))
+        );
+        assert_eq!(
+            canonical_column("vehicle_speed_furlong"),
+            Some(Canonical::BadSuffix(Signal::VehicleSpeed, "furlong".into()))
+        );
         assert_eq!(canonical_column("GPS speed"), None);
     }
 
     #[test]
     fn words_and_wheels() {
         assert_eq!(words("WheelSpd_FL"), ["wheel", "spd", "fl"]);
-        assert_eq!(words("twist.twist.linear.x"), ["twist", "twist", "linear", "x"]);
+        assert_eq!(
+            words("twist.twist.linear.x"),
+            ["twist", "twist", "linear", "x"]
+        );
         assert_eq!(words("wheel_speeds[2]"), ["wheel", "speeds", "2"]);
         let wheel = |n: &str| wheel_of(&words(n));
         assert_eq!(wheel("WheelSpd_FL"), Some(Wheel::Fl));

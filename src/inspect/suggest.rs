@@ -72,26 +72,96 @@ pub fn suggest(contents: &Contents) -> Suggestion {
 // ---- the words that tell what a channel is ----
 
 const SPEED: &[&str] = &["speed", "velocity", "vel", "spd", "geschwindigkeit"];
-const VEHICLE: &[&str] = &["vehicle", "veh", "fzg", "gps", "gnss", "ref", "reference", "ground", "correvit", "odom", "odometry", "car"];
+const VEHICLE: &[&str] = &[
+    "vehicle",
+    "veh",
+    "fzg",
+    "gps",
+    "gnss",
+    "ref",
+    "reference",
+    "ground",
+    "correvit",
+    "odom",
+    "odometry",
+    "car",
+];
 const NOT_VEHICLE_SPEED: &[&str] = &[
-    "angular", "yaw", "rot", "rpm", "engine", "motor", "wind", "fan", "target", "set", "setpoint", "cmd", "command", "desired",
-    "limit", "max", "min", "sound",
+    "angular", "yaw", "rot", "rpm", "engine", "motor", "wind", "fan", "target", "set", "setpoint",
+    "cmd", "command", "desired", "limit", "max", "min", "sound",
 ];
 const WHEEL: &[&str] = &["wheel", "wheels", "rad", "whl", "ws", "wss", "tire", "tyre"];
-const DRUM: &[&str] = &["drum", "drums", "roller", "rollers", "rolle", "rollen", "trommel"];
-const NOT_A_SPEED: &[&str] =
-    &["torque", "moment", "drehmoment", "temp", "temperature", "slip", "load", "angle", "force", "pressure", "druck", "brake", "current"];
+const DRUM: &[&str] = &[
+    "drum", "drums", "roller", "rollers", "rolle", "rollen", "trommel",
+];
+const NOT_A_SPEED: &[&str] = &[
+    "torque",
+    "moment",
+    "drehmoment",
+    "temp",
+    "temperature",
+    "slip",
+    "load",
+    "angle",
+    "force",
+    "pressure",
+    "druck",
+    "brake",
+    "current",
+];
 const PRESSURE: &[&str] = &["pressure", "press", "druck", "bremsdruck"];
-const NOT_BRAKE_PRESSURE: &[&str] = &["tire", "tyre", "tpms", "reifen", "oil", "air", "boost", "fuel", "baro", "atm", "atmospheric", "intake"];
+const NOT_BRAKE_PRESSURE: &[&str] = &[
+    "tire",
+    "tyre",
+    "tpms",
+    "reifen",
+    "oil",
+    "air",
+    "boost",
+    "fuel",
+    "baro",
+    "atm",
+    "atmospheric",
+    "intake",
+];
 const BRAKE: &[&str] = &["brake", "brakes", "bremse", "brems", "brk", "bremslicht"];
-const SWITCH: &[&str] = &["switch", "sw", "trigger", "trig", "light", "lamp", "on", "active", "flag", "state", "status", "bls", "pressed", "bool"];
-const NOT_TRIGGER: &[&str] = &["torque", "temp", "temperature", "wear", "pad", "disc", "travel", "position", "angle", "speed"];
+const SWITCH: &[&str] = &[
+    "switch", "sw", "trigger", "trig", "light", "lamp", "on", "active", "flag", "state", "status",
+    "bls", "pressed", "bool",
+];
+const NOT_TRIGGER: &[&str] = &[
+    "torque",
+    "temp",
+    "temperature",
+    "wear",
+    "pad",
+    "disc",
+    "travel",
+    "position",
+    "angle",
+    "speed",
+];
 const PEDAL: &[&str] = &["pedal"];
 const FORCE: &[&str] = &["force", "kraft"];
-const NOT_PEDAL_FORCE: &[&str] = &["travel", "position", "pos", "weg", "stroke", "angle", "accelerator", "gas", "throttle", "switch", "sw"];
+const NOT_PEDAL_FORCE: &[&str] = &[
+    "travel",
+    "position",
+    "pos",
+    "weg",
+    "stroke",
+    "angle",
+    "accelerator",
+    "gas",
+    "throttle",
+    "switch",
+    "sw",
+];
 const ACCEL: &[&str] = &["accel", "acc", "acceleration", "beschleunigung", "ax"];
 const LONGITUDINAL: &[&str] = &["x", "long", "longitudinal", "lon", "ax"];
-const NOT_ACCEL_X: &[&str] = &["y", "z", "lat", "lateral", "vert", "vertical", "pedal", "throttle", "gas", "angular", "ay", "az"];
+const NOT_ACCEL_X: &[&str] = &[
+    "y", "z", "lat", "lateral", "vert", "vertical", "pedal", "throttle", "gas", "angular", "ay",
+    "az",
+];
 
 fn any(words: &[String], set: &[&str]) -> bool {
     words.iter().any(|w| set.contains(&w.as_str()))
@@ -142,7 +212,11 @@ impl Candidate {
             field: None,
             own: w.clone(),
             all: w,
-            kind: if zero_one { LeafKind::Bool } else { LeafKind::Number },
+            kind: if zero_one {
+                LeafKind::Bool
+            } else {
+                LeafKind::Number
+            },
             unit,
             unit_by_convention: false,
             zero_one,
@@ -187,30 +261,46 @@ fn score(c: &Candidate, signal: Signal) -> Option<(i32, String)> {
             if schema.contains("Twist") && path.ends_with("twist.linear.x") {
                 return Some((90, format!("the forward speed of a {schema} message")));
             }
-            if position.is_some() || any(&c.all, WHEEL) || any(&c.all, DRUM) || any(&c.all, NOT_VEHICLE_SPEED) || any(&c.all, NOT_A_SPEED) {
+            if position.is_some()
+                || any(&c.all, WHEEL)
+                || any(&c.all, DRUM)
+                || any(&c.all, NOT_VEHICLE_SPEED)
+                || any(&c.all, NOT_A_SPEED)
+            {
                 return None;
             }
-            let word = first(&c.own, SPEED).or_else(|| (c.own.first().map(String::as_str) == Some("v")).then(|| "v".to_string()));
+            let word = first(&c.own, SPEED).or_else(|| {
+                (c.own.first().map(String::as_str) == Some("v")).then(|| "v".to_string())
+            });
             let (mut points, why) = match (word, first(&c.all, SPEED)) {
                 (Some(w), _) => (40, format!("a speed by its name ({w})")),
                 (None, Some(w)) => (30, format!("a speed by its topic ({w})")),
-                _ if c.unit.is_some() => (20, "the only kind of channel measured in a speed unit".to_string()),
+                _ if c.unit.is_some() => (
+                    20,
+                    "the only kind of channel measured in a speed unit".to_string(),
+                ),
                 _ => return None,
             };
             if let Some(w) = first(&c.all, VEHICLE) {
                 points += 10;
-                return Some((points + 10 * c.unit.is_some() as i32, format!("{why}, of the vehicle ({w})")));
+                return Some((
+                    points + 10 * c.unit.is_some() as i32,
+                    format!("{why}, of the vehicle ({w})"),
+                ));
             }
             Some((points + 10 * c.unit.is_some() as i32, why))
         }
         Signal::WheelSpeed(w) | Signal::DrumSpeed(w) => {
             let drum = matches!(signal, Signal::DrumSpeed(_));
             let family = if drum { DRUM } else { WHEEL };
-            if c.kind != LeafKind::Number || any(&c.all, NOT_A_SPEED) || (drum != any(&c.all, DRUM)) {
+            if c.kind != LeafKind::Number || any(&c.all, NOT_A_SPEED) || (drum != any(&c.all, DRUM))
+            {
                 return None;
             }
             // Angular speeds fit wheels (with the dynamic radius), not drums.
-            let fits = c.unit.is_none_or(|u| u.quantity == Quantity::Speed || (!drum && u.quantity == Quantity::AngularRate));
+            let fits = c.unit.is_none_or(|u| {
+                u.quantity == Quantity::Speed || (!drum && u.quantity == Quantity::AngularRate)
+            });
             if !fits {
                 return None;
             }
@@ -228,19 +318,28 @@ fn score(c: &Candidate, signal: Signal) -> Option<(i32, String)> {
             match first(&c.all, family) {
                 Some(word) => Some((points, format!("a {what} speed by its name ({word}, {w})"))),
                 // A position and a speed, without a wheel word: a wheel, unless it is a drum.
-                None if !drum && any(&c.all, SPEED) => Some((points - 15, format!("a speed at wheel {w} by its name"))),
+                None if !drum && any(&c.all, SPEED) => {
+                    Some((points - 15, format!("a speed at wheel {w} by its name")))
+                }
                 None => None,
             }
         }
         Signal::BrakePressure(w) => {
-            if c.kind != LeafKind::Number || !c.unit_fits(Quantity::Pressure) || any(&c.all, NOT_BRAKE_PRESSURE) {
+            if c.kind != LeafKind::Number
+                || !c.unit_fits(Quantity::Pressure)
+                || any(&c.all, NOT_BRAKE_PRESSURE)
+            {
                 return None;
             }
             let by_unit = c.unit.is_some_and(|u| u.quantity == Quantity::Pressure);
             if !any(&c.all, PRESSURE) && !by_unit {
                 return None;
             }
-            let why = if any(&c.all, PRESSURE) { "a pressure by its name" } else { "measured in a pressure unit" };
+            let why = if any(&c.all, PRESSURE) {
+                "a pressure by its name"
+            } else {
+                "measured in a pressure unit"
+            };
             match position {
                 Some(p) if p == w => Some((45 + 10 * any(&c.all, BRAKE) as i32, format!("{why}, at wheel {w}"))),
                 Some(_) => None,
@@ -253,7 +352,11 @@ fn score(c: &Candidate, signal: Signal) -> Option<(i32, String)> {
             }
         }
         Signal::PedalForce => {
-            if c.kind != LeafKind::Number || !any(&c.all, PEDAL) || any(&c.all, NOT_PEDAL_FORCE) || !c.unit_fits(Quantity::Force) {
+            if c.kind != LeafKind::Number
+                || !any(&c.all, PEDAL)
+                || any(&c.all, NOT_PEDAL_FORCE)
+                || !c.unit_fits(Quantity::Force)
+            {
                 return None;
             }
             if any(&c.all, FORCE) || c.unit.is_some() {
@@ -265,36 +368,54 @@ fn score(c: &Candidate, signal: Signal) -> Option<(i32, String)> {
             }
         }
         Signal::BrakeTrigger => {
-            if c.unit.is_some() || any(&c.all, PRESSURE) || any(&c.all, FORCE) || any(&c.all, NOT_TRIGGER) {
+            if c.unit.is_some()
+                || any(&c.all, PRESSURE)
+                || any(&c.all, FORCE)
+                || any(&c.all, NOT_TRIGGER)
+            {
                 return None;
             }
             let binary = c.kind == LeafKind::Bool || c.zero_one;
             let brake = first(&c.all, BRAKE).or_else(|| first(&c.own, &["bls"]));
             match (brake, binary, first(&c.own, SWITCH)) {
                 (Some(b), true, _) => Some((60, format!("a 0/1 channel of the brake ({b})"))),
-                (Some(b), false, Some(s)) if c.kind == LeafKind::Number => Some((30, format!("a brake {s} by its name ({b}), though not 0/1: check it"))),
-                (None, true, Some(_)) if any(&c.all, PEDAL) => Some((40, "a 0/1 pedal switch".to_string())),
+                (Some(b), false, Some(s)) if c.kind == LeafKind::Number => Some((
+                    30,
+                    format!("a brake {s} by its name ({b}), though not 0/1: check it"),
+                )),
+                (None, true, Some(_)) if any(&c.all, PEDAL) => {
+                    Some((40, "a 0/1 pedal switch".to_string()))
+                }
                 _ => None,
             }
         }
         Signal::AccelX => {
             // A combined acceleration (√(ax² + ay²)) is never negative; a braking vehicle's
             // longitudinal acceleration is (see [`magnitude_notes`]).
-            if c.kind != LeafKind::Number || !c.unit_fits(Quantity::Acceleration) || any(&c.all, NOT_ACCEL_X) || c.never_negative {
+            if c.kind != LeafKind::Number
+                || !c.unit_fits(Quantity::Acceleration)
+                || any(&c.all, NOT_ACCEL_X)
+                || c.never_negative
+            {
                 return None;
             }
             let path = c.field.as_deref().unwrap_or("");
             if path.ends_with("linear_acceleration.x") {
                 return Some((60, "the forward acceleration of an IMU message".to_string()));
             }
-            let accel = any(&c.all, ACCEL) || c.unit.is_some_and(|u| u.quantity == Quantity::Acceleration);
+            let accel =
+                any(&c.all, ACCEL) || c.unit.is_some_and(|u| u.quantity == Quantity::Acceleration);
             if !accel {
                 return None;
             }
             if any(&c.own, LONGITUDINAL) {
                 Some((45, "a longitudinal acceleration by its name".to_string()))
             } else if any(&c.own, ACCEL) {
-                Some((20, "an acceleration by its name, of no stated axis: longitudinal assumed".to_string()))
+                Some((
+                    20,
+                    "an acceleration by its name, of no stated axis: longitudinal assumed"
+                        .to_string(),
+                ))
             } else {
                 None
             }
@@ -382,7 +503,11 @@ fn unit_hint(signal: Signal, max_abs: Option<f64>) -> String {
         _ => None,
     };
     if let Some((unit, reading)) = likely {
-        let _ = write!(hint, " — its values reach {} {si}; if they are {reading}, write unit = \"{unit}\"", format_number(max));
+        let _ = write!(
+            hint,
+            " — its values reach {} {si}; if they are {reading}, write unit = \"{unit}\"",
+            format_number(max)
+        );
     }
     hint
 }
@@ -410,7 +535,12 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
         .columns
         .iter()
         .enumerate()
-        .filter(|(i, c)| Some(*i) != time_index && !used_columns.contains(i) && c.canonical.is_none() && c.numbers > 0)
+        .filter(|(i, c)| {
+            Some(*i) != time_index
+                && !used_columns.contains(i)
+                && c.canonical.is_none()
+                && c.numbers > 0
+        })
         .map(|(i, c)| {
             let unit = match c.unit {
                 Some(NamedUnit::Value(u)) => Some(u),
@@ -444,10 +574,21 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
         }
         Some(Guess { signal: "time".into(), column: Some(col.name.clone()), topic: None, group: None, field: None, unit, why, commented_out: false })
     });
-    let mut s = Suggestion { time, signals, canonical, not_found: Vec::new(), toml: String::new() };
+    let mut s = Suggestion {
+        time,
+        signals,
+        canonical,
+        not_found: Vec::new(),
+        toml: String::new(),
+    };
     let time_found = log.time.is_some();
     s.not_found = not_found(&s.signals, &covered, time_found);
-    s.toml = render(&s, "columns of this CSV", RunHints::default(), &magnitude_notes(&candidates, &s.signals));
+    s.toml = render(
+        &s,
+        "columns of this CSV",
+        RunHints::default(),
+        &magnitude_notes(&candidates, &s.signals),
+    );
     s
 }
 
@@ -455,7 +596,10 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
 /// it is never negative over the whole log, so it is a magnitude (a combined acceleration such
 /// as `combo_acc_g`), not the signed acceleration, which is negative while the vehicle brakes.
 fn magnitude_notes(candidates: &[Candidate], signals: &[Guess]) -> Vec<String> {
-    if signals.iter().any(|g| g.signal == Signal::AccelX.canonical()) {
+    if signals
+        .iter()
+        .any(|g| g.signal == Signal::AccelX.canonical())
+    {
         return Vec::new();
     }
     candidates
@@ -499,18 +643,35 @@ fn suggest_vbo(log: &VboLog) -> Suggestion {
         .channels
         .iter()
         .filter(|c| !c.standard && c.reads_as.is_none() && c.range.min.is_some())
-        .map(|c| Candidate::named(&c.name, &c.range, c.unit.as_deref().and_then(crate::ingest::vbo::parse_unit)))
+        .map(|c| {
+            Candidate::named(
+                &c.name,
+                &c.range,
+                c.unit.as_deref().and_then(crate::ingest::vbo::parse_unit),
+            )
+        })
         .collect();
     let signals = guesses(&candidates, assign(&candidates, &covered));
     notes.extend(magnitude_notes(&candidates, &signals));
     for c in &log.channels {
         if c.updates.held {
             if let Some(hz) = c.updates.update_rate_hz {
-                notes.push(format!("{}: updates at about {} Hz, held across the {} Hz rows", c.name, format_number(hz), log.rate_hz.map_or("?".to_string(), format_number)));
+                notes.push(format!(
+                    "{}: updates at about {} Hz, held across the {} Hz rows",
+                    c.name,
+                    format_number(hz),
+                    log.rate_hz.map_or("?".to_string(), format_number)
+                ));
             }
         }
     }
-    let mut s = Suggestion { time: None, signals, canonical, not_found: Vec::new(), toml: String::new() };
+    let mut s = Suggestion {
+        time: None,
+        signals,
+        canonical,
+        not_found: Vec::new(),
+        toml: String::new(),
+    };
     s.not_found = not_found(&s.signals, &covered, true);
     s.toml = render(&s, "channels of this VBOX log", RunHints::default(), &notes);
     s
@@ -521,14 +682,21 @@ fn suggest_vbo(log: &VboLog) -> Suggestion {
 fn suggest_mdf4(log: &Mdf4Log) -> Suggestion {
     let mut covered = BTreeSet::new();
     let mut canonical = Vec::new();
-    let mut notes = vec!["time: every channel group is timed by its own master channel; no [time] section is needed".to_string()];
+    let mut notes = vec![
+        "time: every channel group is timed by its own master channel; no [time] section is needed"
+            .to_string(),
+    ];
     let mut candidates = Vec::new();
     for g in &log.groups {
         for c in &g.channels {
             if let Some(name) = &c.reads_as {
                 if let Some(signal) = Signal::from_canonical(name) {
                     covered.insert(signal);
-                    canonical.push(format!("{name} (channel {} of group {})", quoted(&c.name), g.label));
+                    canonical.push(format!(
+                        "{name} (channel {} of group {})",
+                        quoted(&c.name),
+                        g.label
+                    ));
                 }
                 continue;
             }
@@ -538,8 +706,15 @@ fn suggest_mdf4(log: &Mdf4Log) -> Suggestion {
             let mut candidate = Candidate::named(&c.name, &c.range, Unit::parse(c.unit.trim()));
             // A name that several groups carry (the same signal in two CAN messages) needs the
             // group that picks it; the group's name also tells what the channel is.
-            let same_name = log.groups.iter().flat_map(|h| &h.channels).filter(|d| d.name == c.name).count();
-            let group_name = [g.acq_name.as_str(), g.source.as_str()].into_iter().find(|n| !n.is_empty());
+            let same_name = log
+                .groups
+                .iter()
+                .flat_map(|h| &h.channels)
+                .filter(|d| d.name == c.name)
+                .count();
+            let group_name = [g.acq_name.as_str(), g.source.as_str()]
+                .into_iter()
+                .find(|n| !n.is_empty());
             if same_name > 1 {
                 candidate.group = group_name.map(str::to_string);
             }
@@ -549,7 +724,12 @@ fn suggest_mdf4(log: &Mdf4Log) -> Suggestion {
             candidates.push(candidate);
             if c.updates.held {
                 if let (Some(hz), Some(rate)) = (c.updates.update_rate_hz, g.rate_hz) {
-                    notes.push(format!("{}: updates at about {} Hz, held across its group's {} Hz samples", c.name, format_number(hz), format_number(rate)));
+                    notes.push(format!(
+                        "{}: updates at about {} Hz, held across its group's {} Hz samples",
+                        c.name,
+                        format_number(hz),
+                        format_number(rate)
+                    ));
                 }
             }
         }
@@ -557,7 +737,13 @@ fn suggest_mdf4(log: &Mdf4Log) -> Suggestion {
     let signals = guesses(&candidates, assign(&candidates, &covered));
     notes.extend(magnitude_notes(&candidates, &signals));
     notes.extend(log.notes.iter().cloned());
-    let mut s = Suggestion { time: None, signals, canonical, not_found: Vec::new(), toml: String::new() };
+    let mut s = Suggestion {
+        time: None,
+        signals,
+        canonical,
+        not_found: Vec::new(),
+        toml: String::new(),
+    };
     s.not_found = not_found(&s.signals, &covered, true);
     s.toml = render(&s, "channels of this MDF4 log", RunHints::default(), &notes);
     s
@@ -571,9 +757,16 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
     let mut canonical = Vec::new();
     for topic in &log.topics {
         for f in &topic.fields {
-            if let Some(signal) = Signal::from_canonical(&f.path).filter(|s| default_topic(*s) == topic.topic) {
+            if let Some(signal) =
+                Signal::from_canonical(&f.path).filter(|s| default_topic(*s) == topic.topic)
+            {
                 if covered.insert(signal) {
-                    canonical.push(format!("{} ({} {})", signal.canonical(), topic.topic, f.path));
+                    canonical.push(format!(
+                        "{} ({} {})",
+                        signal.canonical(),
+                        topic.topic,
+                        f.path
+                    ));
                 }
             }
         }
@@ -593,13 +786,20 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
             .filter_map(|f| element(&f.path))
             .map(|(a, _)| a)
             .filter(|a| {
-                let n = topic.fields.iter().filter(|f| element(&f.path).is_some_and(|(b, _)| &b == a)).count();
+                let n = topic
+                    .fields
+                    .iter()
+                    .filter(|f| element(&f.path).is_some_and(|(b, _)| &b == a))
+                    .count();
                 n == 4 && (0..4).all(|i| topic.fields.iter().any(|f| f.path == format!("{a}[{i}]")))
             })
             .collect();
         let topic_words = words(&topic.topic);
         for f in &topic.fields {
-            if f.kind == LeafKind::Time || FieldPath::parse(&f.path).is_err() || !seen.insert((topic.topic.clone(), f.path.clone())) {
+            if f.kind == LeafKind::Time
+                || FieldPath::parse(&f.path).is_err()
+                || !seen.insert((topic.topic.clone(), f.path.clone()))
+            {
                 continue;
             }
             if Signal::from_canonical(&f.path).is_some_and(|s| default_topic(s) == topic.topic) {
@@ -619,7 +819,11 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
                 field: Some(f.path.clone()),
                 own,
                 all,
-                kind: if f.kind == LeafKind::Bool { LeafKind::Bool } else { LeafKind::Number },
+                kind: if f.kind == LeafKind::Bool {
+                    LeafKind::Bool
+                } else {
+                    LeafKind::Number
+                },
                 unit: f.value_unit(),
                 unit_by_convention: f.unit_by_convention,
                 zero_one: f.kind == LeafKind::Bool || f.range.is_zero_one(),
@@ -634,23 +838,49 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
 
     // The [time] field applies to every topic the mapping reads: the mapped ones and the
     // default topics in the file.
-    let mut read: BTreeSet<&str> = signals.iter().filter(|g| !g.commented_out).filter_map(|g| g.topic.as_deref()).collect();
+    let mut read: BTreeSet<&str> = signals
+        .iter()
+        .filter(|g| !g.commented_out)
+        .filter_map(|g| g.topic.as_deref())
+        .collect();
     for s in Signal::all() {
         if log.topics.iter().any(|t| t.topic == default_topic(s)) {
             read.insert(default_topic(s));
         }
     }
     let time_like = |f: &super::mcap::Field| {
-        f.kind == LeafKind::Time || (f.kind == LeafKind::Number && words(&f.path).iter().all(|w| ["time", "timestamp", "stamp", "t", "s", "ms", "us", "ns", "sec"].contains(&w.as_str())))
+        f.kind == LeafKind::Time
+            || (f.kind == LeafKind::Number
+                && words(&f.path).iter().all(|w| {
+                    [
+                        "time",
+                        "timestamp",
+                        "stamp",
+                        "t",
+                        "s",
+                        "ms",
+                        "us",
+                        "ns",
+                        "sec",
+                    ]
+                    .contains(&w.as_str())
+                }))
     };
     let mut notes = Vec::new();
-    let defaults_everywhere = read.iter().all(|t| fields_of(log, t).any(|f| DEFAULT_TIME_FIELDS.contains(&f.path.as_str())));
+    let defaults_everywhere = read
+        .iter()
+        .all(|t| fields_of(log, t).any(|f| DEFAULT_TIME_FIELDS.contains(&f.path.as_str())));
     let time = if read.is_empty() {
         None
     } else if defaults_everywhere {
         let used: BTreeSet<&str> = read
             .iter()
-            .filter_map(|t| DEFAULT_TIME_FIELDS.iter().copied().find(|d| fields_of(log, t).any(|f| f.path == *d)))
+            .filter_map(|t| {
+                DEFAULT_TIME_FIELDS
+                    .iter()
+                    .copied()
+                    .find(|d| fields_of(log, t).any(|f| f.path == *d))
+            })
             .collect();
         notes.push(format!(
             "time: each message's {} is its time, which brakeval reads without a [time] section",
@@ -661,11 +891,16 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
         let first_topic = read.iter().next().copied().unwrap_or_default();
         let common = fields_of(log, first_topic)
             .filter(|f| time_like(f))
-            .find(|f| read.iter().all(|t| fields_of(log, t).any(|g| g.path == f.path && time_like(g))));
+            .find(|f| {
+                read.iter()
+                    .all(|t| fields_of(log, t).any(|g| g.path == f.path && time_like(g)))
+            });
         match common {
             Some(f) => {
                 let unit = match (f.kind, unit_from_name(&f.path)) {
-                    (LeafKind::Number, Some(NamedUnit::Time { spelling, .. })) => Some(spelling.to_string()),
+                    (LeafKind::Number, Some(NamedUnit::Time { spelling, .. })) => {
+                        Some(spelling.to_string())
+                    }
                     _ => None,
                 };
                 let why = match (f.kind, &unit) {
@@ -673,7 +908,16 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
                     (_, Some(u)) => format!("a time field by its name in every message of the topics mapped; unit {u} as stated"),
                     _ => "a time field by its name in every message of the topics mapped; unit not stated: s assumed".to_string(),
                 };
-                Some(Guess { signal: "time".into(), column: None, topic: None, group: None, field: Some(f.path.clone()), unit, why, commented_out: false })
+                Some(Guess {
+                    signal: "time".into(),
+                    column: None,
+                    topic: None,
+                    group: None,
+                    field: Some(f.path.clone()),
+                    unit,
+                    why,
+                    commented_out: false,
+                })
             }
             None => {
                 notes.push(format!(
@@ -687,14 +931,23 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
     };
     for t in &log.topics {
         if let Some(e) = &t.decoder_error {
-            notes.push(format!("{} (channel {}) is not decoded: {e}", t.topic, t.channel_id));
+            notes.push(format!(
+                "{} (channel {}) is not decoded: {e}",
+                t.topic, t.channel_id
+            ));
         }
     }
     let mut hints = RunHints::default();
     if let Some(m) = log.metadata.iter().find(|m| m.name == RUN_METADATA) {
         hints.from_metadata = m.entries.keys().cloned().collect();
     }
-    let mut s = Suggestion { time, signals, canonical, not_found: Vec::new(), toml: String::new() };
+    let mut s = Suggestion {
+        time,
+        signals,
+        canonical,
+        not_found: Vec::new(),
+        toml: String::new(),
+    };
     s.not_found = not_found(&s.signals, &covered, true);
     notes.extend(magnitude_notes(&candidates, &s.signals));
     s.toml = render(&s, "topics of this MCAP", hints, &notes);
@@ -702,28 +955,54 @@ fn suggest_mcap(log: &McapLog) -> Suggestion {
 }
 
 /// The fields of every channel on `topic`.
-fn fields_of<'a>(log: &'a McapLog, topic: &'a str) -> impl Iterator<Item = &'a super::mcap::Field> + 'a {
-    log.topics.iter().filter(move |t| t.topic == topic).flat_map(|t| t.fields.iter())
+fn fields_of<'a>(
+    log: &'a McapLog,
+    topic: &'a str,
+) -> impl Iterator<Item = &'a super::mcap::Field> + 'a {
+    log.topics
+        .iter()
+        .filter(move |t| t.topic == topic)
+        .flat_map(|t| t.fields.iter())
 }
 
 // ---- what was not found, and the file ----
 
 fn not_found(signals: &[Guess], covered: &BTreeSet<Signal>, time_found: bool) -> Vec<String> {
-    let found = |s: Signal| covered.contains(&s) || signals.iter().any(|g| g.signal == s.canonical());
+    let found =
+        |s: Signal| covered.contains(&s) || signals.iter().any(|g| g.signal == s.canonical());
     let mut out = Vec::new();
     if !time_found {
         out.push("time".to_string());
     }
     let families: [(&str, Vec<Signal>); 6] = [
         ("vehicle_speed_mps", vec![Signal::VehicleSpeed]),
-        ("wheel_speed_{w}_mps", Wheel::ALL.map(Signal::WheelSpeed).to_vec()),
-        ("drum_speed_{w}_mps", Wheel::ALL.map(Signal::DrumSpeed).to_vec()),
+        (
+            "wheel_speed_{w}_mps",
+            Wheel::ALL.map(Signal::WheelSpeed).to_vec(),
+        ),
+        (
+            "drum_speed_{w}_mps",
+            Wheel::ALL.map(Signal::DrumSpeed).to_vec(),
+        ),
         ("brake_trigger", vec![Signal::BrakeTrigger]),
         ("pedal_force_n", vec![Signal::PedalForce]),
-        ("brake_pressure_{w}_pa", Wheel::ALL.map(Signal::BrakePressure).to_vec()),
+        (
+            "brake_pressure_{w}_pa",
+            Wheel::ALL.map(Signal::BrakePressure).to_vec(),
+        ),
     ];
     for (name, members) in families.iter() {
-        let missing: Vec<&str> = members.iter().filter(|s| !found(**s)).map(|s| if members.len() == 4 { wheel_name(*s) } else { "" }).collect();
+        let missing: Vec<&str> = members
+            .iter()
+            .filter(|s| !found(**s))
+            .map(|s| {
+                if members.len() == 4 {
+                    wheel_name(*s)
+                } else {
+                    ""
+                }
+            })
+            .collect();
         if missing.len() == members.len() {
             out.push(name.replace("{w}", if members.len() == 4 { "*" } else { "" }));
         } else if !missing.is_empty() {
@@ -780,17 +1059,29 @@ fn comment(out: &mut String, prefix: &str, text: &str) {
 
 fn render(s: &Suggestion, what: &str, hints: RunHints, notes: &[String]) -> String {
     let mut out = String::new();
-    let _ = writeln!(out, "# A mapping file to start from, guessed by `brakeval inspect` from the {what}.");
-    let _ = writeln!(out, "# Each guess says why: check it, fill in what is missing, then run");
+    let _ = writeln!(
+        out,
+        "# A mapping file to start from, guessed by `brakeval inspect` from the {what}."
+    );
+    let _ = writeln!(
+        out,
+        "# Each guess says why: check it, fill in what is missing, then run"
+    );
     let _ = writeln!(out, "#   brakeval metrics LOG --map THIS_FILE.toml");
     out.push('\n');
     out.push_str("[run]\n");
     if hints.from_metadata.is_empty() {
         out.push_str("# source = \"road\"            # road | bench: the log does not say\n");
         out.push_str("# mu = 0.8                   # peak adhesion coefficient k of the surface\n");
-        out.push_str("# condition = \"high\"         # the test condition, for compare and check\n");
+        out.push_str(
+            "# condition = \"high\"         # the test condition, for compare and check\n",
+        );
     } else {
-        let _ = writeln!(out, "# The log's own {RUN_METADATA} metadata gives: {}", hints.from_metadata.join(", "));
+        let _ = writeln!(
+            out,
+            "# The log's own {RUN_METADATA} metadata gives: {}",
+            hints.from_metadata.join(", ")
+        );
     }
     if s.signals.iter().any(|g| g.commented_out) {
         out.push_str("# dynamic_radius_m = 0.3     # needed: wheel speeds below are angular\n");
@@ -827,7 +1118,11 @@ fn render(s: &Suggestion, what: &str, hints: RunHints, notes: &[String]) -> Stri
             (None, Some(t), Some(f)) => format!("{t} {f}"),
             _ => String::new(),
         };
-        comment(&mut out, "# ", &format!("{} ← {source}: {}", g.signal, g.why));
+        comment(
+            &mut out,
+            "# ",
+            &format!("{} ← {source}: {}", g.signal, g.why),
+        );
         let p = if g.commented_out { "# " } else { "" };
         let _ = writeln!(out, "{p}[signals.{}]", g.signal);
         if let Some(c) = &g.column {
@@ -846,7 +1141,12 @@ fn render(s: &Suggestion, what: &str, hints: RunHints, notes: &[String]) -> Stri
             let _ = writeln!(out, "{p}unit = {}", quoted(u));
         }
     }
-    let speed = |name: &str| s.canonical.iter().any(|c| c.starts_with(name)) || s.signals.iter().any(|g| g.signal.starts_with(name) && !g.commented_out);
+    let speed = |name: &str| {
+        s.canonical.iter().any(|c| c.starts_with(name))
+            || s.signals
+                .iter()
+                .any(|g| g.signal.starts_with(name) && !g.commented_out)
+    };
     if !speed("vehicle_speed") && !speed("drum_speed") {
         out.push('\n');
         out.push_str("# No speed found: a stop needs vehicle_speed_mps (or drum_speed_*_mps on a bench); map the log's speed here.\n");
@@ -869,12 +1169,30 @@ mod tests {
         let mut range = Range::default();
         range.add(min);
         range.add(max);
-        CsvColumn { name: name.into(), non_blank: 10, numbers: 10, range, rate_hz: Some(100.0), updates: Default::default(), unit: unit_from_name(name), canonical: canonical_column(name) }
+        CsvColumn {
+            name: name.into(),
+            non_blank: 10,
+            numbers: 10,
+            range,
+            rate_hz: Some(100.0),
+            updates: Default::default(),
+            unit: unit_from_name(name),
+            canonical: canonical_column(name),
+        }
     }
 
     fn csv(columns: Vec<CsvColumn>) -> Suggestion {
-        let time = TimeColumn { index: 0, to_s: 1e-3, unit_stated: true, why: "a time column by its name" };
-        suggest_csv(&CsvLog { rows: 10, columns, time: Some(time) })
+        let time = TimeColumn {
+            index: 0,
+            to_s: 1e-3,
+            unit_stated: true,
+            why: "a time column by its name",
+        };
+        suggest_csv(&CsvLog {
+            rows: 10,
+            columns,
+            time: Some(time),
+        })
     }
 
     fn signal<'a>(s: &'a Suggestion, name: &str) -> Option<&'a Guess> {
@@ -899,38 +1217,103 @@ mod tests {
             column("Engine speed", 800.0, 3000.0),
         ]);
         let t = s.time.as_ref().unwrap();
-        assert_eq!((t.column.as_deref(), t.unit.as_deref()), (Some("Time [ms]"), Some("ms")));
+        assert_eq!(
+            (t.column.as_deref(), t.unit.as_deref()),
+            (Some("Time [ms]"), Some("ms"))
+        );
         let v = signal(&s, "vehicle_speed_mps").unwrap();
-        assert_eq!((v.column.as_deref(), v.unit.as_deref()), (Some("Speed GPS (km/h)"), Some("kmh")));
-        assert_eq!(signal(&s, "wheel_speed_fl_mps").unwrap().column.as_deref(), Some("WheelSpd_FL"));
-        assert!(signal(&s, "wheel_speed_fl_mps").unwrap().why.contains("m/s") || signal(&s, "wheel_speed_fl_mps").unwrap().why.contains("mps assumed"));
+        assert_eq!(
+            (v.column.as_deref(), v.unit.as_deref()),
+            (Some("Speed GPS (km/h)"), Some("kmh"))
+        );
+        assert_eq!(
+            signal(&s, "wheel_speed_fl_mps").unwrap().column.as_deref(),
+            Some("WheelSpd_FL")
+        );
+        assert!(
+            signal(&s, "wheel_speed_fl_mps")
+                .unwrap()
+                .why
+                .contains("m/s")
+                || signal(&s, "wheel_speed_fl_mps")
+                    .unwrap()
+                    .why
+                    .contains("mps assumed")
+        );
         let rl = signal(&s, "wheel_speed_rl_mps").unwrap();
-        assert!(rl.commented_out && rl.why.contains("dynamic_radius_m"), "{rl:?}");
-        assert_eq!(signal(&s, "wheel_speed_rr_mps").unwrap().unit.as_deref(), Some("kmh"));
-        assert_eq!(signal(&s, "brake_trigger").unwrap().column.as_deref(), Some("BrakeSwitch"));
+        assert!(
+            rl.commented_out && rl.why.contains("dynamic_radius_m"),
+            "{rl:?}"
+        );
+        assert_eq!(
+            signal(&s, "wheel_speed_rr_mps").unwrap().unit.as_deref(),
+            Some("kmh")
+        );
+        assert_eq!(
+            signal(&s, "brake_trigger").unwrap().column.as_deref(),
+            Some("BrakeSwitch")
+        );
         let p = signal(&s, "brake_pressure_fl_pa").unwrap();
-        assert_eq!((p.column.as_deref(), p.unit.as_deref()), (Some("p_brake_master [bar]"), Some("bar")));
-        assert_eq!(signal(&s, "pedal_force_n").unwrap().unit.as_deref(), Some("n"));
-        assert_eq!(signal(&s, "accel_x_mps2").unwrap().column.as_deref(), Some("AccelX"));
-        assert!(s.signals.iter().all(|g| g.column.as_deref() != Some("Tyre pressure FL [bar]") && g.column.as_deref() != Some("Engine speed")));
-        assert!(s.not_found.contains(&"drum_speed_*_mps".to_string()), "{:?}", s.not_found);
+        assert_eq!(
+            (p.column.as_deref(), p.unit.as_deref()),
+            (Some("p_brake_master [bar]"), Some("bar"))
+        );
+        assert_eq!(
+            signal(&s, "pedal_force_n").unwrap().unit.as_deref(),
+            Some("n")
+        );
+        assert_eq!(
+            signal(&s, "accel_x_mps2").unwrap().column.as_deref(),
+            Some("AccelX")
+        );
+        assert!(s
+            .signals
+            .iter()
+            .all(|g| g.column.as_deref() != Some("Tyre pressure FL [bar]")
+                && g.column.as_deref() != Some("Engine speed")));
+        assert!(
+            s.not_found.contains(&"drum_speed_*_mps".to_string()),
+            "{:?}",
+            s.not_found
+        );
         // The file is a mapping brakeval loads, and it maps what was guessed.
-        let m = Mapping::parse(&s.toml, "suggested.toml").unwrap_or_else(|e| panic!("{e}\n{}", s.toml));
+        let m =
+            Mapping::parse(&s.toml, "suggested.toml").unwrap_or_else(|e| panic!("{e}\n{}", s.toml));
         assert_eq!(m.time_column.as_deref(), Some("Time [ms]"));
         assert_eq!(m.time_to_s, 1e-3);
         assert!((m.signal(Signal::VehicleSpeed).unwrap().to_si - 1.0 / 3.6).abs() < 1e-15);
-        assert!(m.signal(Signal::WheelSpeed(Wheel::Rl)).is_none(), "commented out");
-        assert_eq!(m.signal(Signal::BrakePressure(Wheel::Fl)).unwrap().to_si, 1e5);
+        assert!(
+            m.signal(Signal::WheelSpeed(Wheel::Rl)).is_none(),
+            "commented out"
+        );
+        assert_eq!(
+            m.signal(Signal::BrakePressure(Wheel::Fl)).unwrap().to_si,
+            1e5
+        );
     }
 
     #[test]
     fn canonical_columns_need_no_mapping_and_units_not_stated_are_flagged() {
-        let s = csv(vec![column("time_s", 0.0, 9.0), column("vehicle_speed_kmh", 0.0, 80.0), column("Wheel FL", 0.0, 120.0)]);
+        let s = csv(vec![
+            column("time_s", 0.0, 9.0),
+            column("vehicle_speed_kmh", 0.0, 80.0),
+            column("Wheel FL", 0.0, 120.0),
+        ]);
         assert!(s.time.is_none());
-        assert_eq!(s.canonical, ["time (column time_s)", "vehicle_speed_mps (column vehicle_speed_kmh)"]);
+        assert_eq!(
+            s.canonical,
+            [
+                "time (column time_s)",
+                "vehicle_speed_mps (column vehicle_speed_kmh)"
+            ]
+        );
         let fl = signal(&s, "wheel_speed_fl_mps").unwrap();
         assert_eq!(fl.unit, None);
-        assert!(fl.why.contains("mps assumed") && fl.why.contains("unit = \"kmh\""), "{}", fl.why);
+        assert!(
+            fl.why.contains("mps assumed") && fl.why.contains("unit = \"kmh\""),
+            "{}",
+            fl.why
+        );
         assert!(s.toml.contains("Read without a mapping"));
         Mapping::parse(&s.toml, "x.toml").unwrap();
     }
@@ -938,8 +1321,14 @@ mod tests {
     #[test]
     fn quoting_keeps_any_name() {
         assert_eq!(quoted(r#"a "b" \c"#), r#""a \"b\" \\c""#);
-        let s = csv(vec![column("Time [ms]", 0.0, 1.0), column("Speed \"GPS\", m/s", 0.0, 30.0)]);
+        let s = csv(vec![
+            column("Time [ms]", 0.0, 1.0),
+            column("Speed \"GPS\", m/s", 0.0, 30.0),
+        ]);
         let m = Mapping::parse(&s.toml, "x.toml").unwrap();
-        assert_eq!(m.signal(Signal::VehicleSpeed).unwrap().column.as_deref(), Some("Speed \"GPS\", m/s"));
+        assert_eq!(
+            m.signal(Signal::VehicleSpeed).unwrap().column.as_deref(),
+            Some("Speed \"GPS\", m/s")
+        );
     }
 }

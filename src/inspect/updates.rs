@@ -78,8 +78,14 @@ impl UpdateTally {
     /// that repeated the value does not halve the rate.
     pub fn finish(mut self, log_step_s: Option<f64>) -> Updates {
         let quantum = (self.changes > 0).then(|| round_significant(self.min_change, 6));
-        let mut updates = Updates { update_rate_hz: None, held: false, quantum };
-        let Some(step) = log_step_s.filter(|s| *s > 0.0 && s.is_finite()) else { return updates };
+        let mut updates = Updates {
+            update_rate_hz: None,
+            held: false,
+            quantum,
+        };
+        let Some(step) = log_step_s.filter(|s| *s > 0.0 && s.is_finite()) else {
+            return updates;
+        };
         if self.samples < 2 || self.changes == 0 {
             return updates;
         }
@@ -99,7 +105,11 @@ impl UpdateTally {
             updates.update_rate_hz = Some(1.0 / step);
             return updates;
         }
-        let single: Vec<f64> = intervals.iter().copied().filter(|&i| i <= lower_quartile + 1.5 * step).collect();
+        let single: Vec<f64> = intervals
+            .iter()
+            .copied()
+            .filter(|&i| i <= lower_quartile + 1.5 * step)
+            .collect();
         let period = single.iter().sum::<f64>() / single.len() as f64;
         updates.held = true;
         updates.update_rate_hz = Some(1.0 / period);
@@ -134,7 +144,11 @@ mod tests {
     fn a_10_hz_value_held_in_25_hz_rows_updates_at_10_hz() {
         let time_s: Vec<f64> = (0..2500).map(|i| i as f64 * 0.04).collect();
         // Updated every 0.1 s (a new value each update, in 0.01 steps), held in between.
-        let values: Vec<f64> = time_s.iter().map(|t| ((t / 0.1 + 1e-9).floor() * 0.37).rem_euclid(50.0)).map(|v| (v * 100.0).round() / 100.0).collect();
+        let values: Vec<f64> = time_s
+            .iter()
+            .map(|t| ((t / 0.1 + 1e-9).floor() * 0.37).rem_euclid(50.0))
+            .map(|v| (v * 100.0).round() / 100.0)
+            .collect();
         let u = tally(&time_s, &values);
         assert!(u.held, "{u:?}");
         let hz = u.update_rate_hz.unwrap();
@@ -144,11 +158,18 @@ mod tests {
     #[test]
     fn a_sampled_channel_updates_at_the_log_rate_and_its_step_is_found() {
         let time_s: Vec<f64> = (0..1000).map(|i| i as f64 * 0.01).collect();
-        let values: Vec<f64> = time_s.iter().map(|t| ((60.0 - 5.0 * t) * 100.0).round() / 100.0).collect();
+        let values: Vec<f64> = time_s
+            .iter()
+            .map(|t| ((60.0 - 5.0 * t) * 100.0).round() / 100.0)
+            .collect();
         let u = tally(&time_s, &values);
         assert!(!u.held);
         assert!((u.update_rate_hz.unwrap() - 100.0).abs() < 1e-6);
-        assert_eq!(u.quantum, Some(0.05), "5 m/s² at 100 Hz in 0.01 steps changes by 0.05 each sample");
+        assert_eq!(
+            u.quantum,
+            Some(0.05),
+            "5 m/s² at 100 Hz in 0.01 steps changes by 0.05 each sample"
+        );
         let constant = tally(&time_s, &vec![3.0; 1000]);
         assert_eq!((constant.update_rate_hz, constant.quantum), (None, None));
     }

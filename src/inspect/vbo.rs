@@ -67,7 +67,11 @@ pub fn inspect<R: BufRead>(reader: R, label: &str) -> Result<VboLog> {
         }
         last_time = Some(row.time_s);
         for (i, &v) in row.values.iter().enumerate() {
-            let v = if i == layout.time_index { row.time_s } else { v };
+            let v = if i == layout.time_index {
+                row.time_s
+            } else {
+                v
+            };
             ranges[i].add(v);
             tallies[i].add(Some(row.time_s), v);
         }
@@ -84,11 +88,17 @@ pub fn inspect<R: BufRead>(reader: R, label: &str) -> Result<VboLog> {
         .map(|(i, ((c, range), tally))| VboChannel {
             name: c.name.clone(),
             short: c.short.clone(),
-            unit: if i == layout.time_index { Some("s".to_string()) } else { c.unit.clone() },
+            unit: if i == layout.time_index {
+                Some("s".to_string())
+            } else {
+                c.unit.clone()
+            },
             standard: c.standard,
             reads_as: match standard(&c.name) {
                 _ if i == layout.time_index => Some("time"),
-                Some(Standard::Velocity(_)) if !c.name.starts_with('_') => Some("vehicle_speed_mps"),
+                Some(Standard::Velocity(_)) if !c.name.starts_with('_') => {
+                    Some("vehicle_speed_mps")
+                }
                 Some(Standard::LongAccel) if !c.name.starts_with('_') => Some("accel_x_mps2"),
                 _ => None,
             },

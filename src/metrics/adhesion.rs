@@ -16,9 +16,17 @@ pub struct Window {
 }
 
 /// The 40→20 km/h window of a stop from `v0_kmh` with onset `t0_s`, or why there is none.
-pub fn find_window(time_s: &[f64], reference: &Reference, t0_s: f64, v0_kmh: f64, cfg: &MetricsConfig) -> Result<Window, String> {
+pub fn find_window(
+    time_s: &[f64],
+    reference: &Reference,
+    t0_s: f64,
+    v0_kmh: f64,
+    cfg: &MetricsConfig,
+) -> Result<Window, String> {
     if v0_kmh < 40.0 {
-        return Err(format!("v0 = {v0_kmh:.1} km/h is below 40 km/h: the 40→20 km/h window is not covered"));
+        return Err(format!(
+            "v0 = {v0_kmh:.1} km/h is below 40 km/h: the 40→20 km/h window is not covered"
+        ));
     }
     let t40 = reference.fall_time(time_s, kmh_to_mps(40.0), t0_s, cfg);
     let t20 = t40.and_then(|t| reference.fall_time(time_s, kmh_to_mps(20.0), t, cfg));
@@ -30,10 +38,21 @@ pub fn find_window(time_s: &[f64], reference: &Reference, t0_s: f64, v0_kmh: f64
 
 /// The stop's window; where there is none, the figures taken over it say why.
 pub fn window_40_20(ctx: &mut StopContext) -> Option<Window> {
-    match find_window(&ctx.run.time_s, ctx.reference, ctx.stop.t0_s, mps_to_kmh(ctx.stop.v0_mps), ctx.cfg) {
+    match find_window(
+        &ctx.run.time_s,
+        ctx.reference,
+        ctx.stop.t0_s,
+        mps_to_kmh(ctx.stop.v0_mps),
+        ctx.cfg,
+    ) {
         Ok(window) => Some(window),
         Err(why) => {
-            for key in ["z_al", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"] {
+            for key in [
+                "z_al",
+                "adhesion_utilization",
+                "slip_rms_pct",
+                "slip_optimal_pct",
+            ] {
                 ctx.note(key, why.clone());
             }
             None
@@ -42,7 +61,10 @@ pub fn window_40_20(ctx: &mut StopContext) -> Option<Window> {
 }
 
 /// (z_AL, k, ε)
-pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> (Option<f64>, Option<f64>, Option<f64>) {
+pub fn compute(
+    ctx: &mut StopContext,
+    window: Option<Window>,
+) -> (Option<f64>, Option<f64>, Option<f64>) {
     let z_al = window.map(|w| 0.566 / (w.t20_s - w.t40_s));
     let meta_mu = ctx.run.meta.mu;
     let k = match (ctx.cfg.mu, meta_mu) {
@@ -58,7 +80,10 @@ pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> (Option<f64>, O
             }
         },
         (None, None) => {
-            ctx.note("adhesion_utilization", "no peak adhesion coefficient k: give --mu K, or put mu in the run metadata");
+            ctx.note(
+                "adhesion_utilization",
+                "no peak adhesion coefficient k: give --mu K, or put mu in the run metadata",
+            );
             return (z_al, None, None);
         }
     };

@@ -105,7 +105,9 @@ impl StopBounds {
 pub fn filled(run: &Run, covers: &[Cover]) -> Run {
     let mut out = run.clone();
     for cover in covers {
-        let Some(signal) = cover.gap.signal else { continue };
+        let Some(signal) = cover.gap.signal else {
+            continue;
+        };
         if let Some(values) = out.signals.get_mut(&signal) {
             for &(i, v) in &cover.fill {
                 values[i] = v;
@@ -135,7 +137,10 @@ impl GapIndex {
             latest = latest.max(s.1);
             latest
         });
-        GapIndex { max_to_s: max_to_s.collect(), from_s: spans.iter().map(|s| s.0).collect() }
+        GapIndex {
+            max_to_s: max_to_s.collect(),
+            from_s: spans.iter().map(|s| s.0).collect(),
+        }
     }
 
     /// Whether a gap starts before `hi` and ends after `lo` (with `lo == hi`: holds `t` strictly inside).
@@ -154,7 +159,16 @@ struct GapIndexes<'g> {
 impl GapIndexes<'_> {
     fn of(&self, signal: Signal) -> std::rc::Rc<GapIndex> {
         let mut built = self.built.borrow_mut();
-        built.entry(signal).or_insert_with(|| std::rc::Rc::new(GapIndex::of(self.gaps.iter().filter(|g| g.signal.is_none_or(|x| x == signal))))).clone()
+        built
+            .entry(signal)
+            .or_insert_with(|| {
+                std::rc::Rc::new(GapIndex::of(
+                    self.gaps
+                        .iter()
+                        .filter(|g| g.signal.is_none_or(|x| x == signal)),
+                ))
+            })
+            .clone()
     }
 }
 
@@ -166,37 +180,70 @@ impl GapIndexes<'_> {
 /// spread, and its band (the shape ± the spread, inside the envelope) must be narrower than the
 /// envelope. A wheel that slips changes the difference, and with it the spread: under ABS
 /// cycling the band may be no narrower, and the straight line stays.
-pub fn covers(run: &Run, reference: &Reference, found: &Applications, cfg: &MetricsConfig) -> Vec<Cover> {
+pub fn covers(
+    run: &Run,
+    reference: &Reference,
+    found: &Applications,
+    cfg: &MetricsConfig,
+) -> Vec<Cover> {
     let time = &run.time_s;
     let mut out = Vec::new();
     let in_stops = long_gaps_in_stops(run, reference, found, cfg);
     if in_stops.len() > MAX_COVERED_GAPS {
         return out;
     }
-    let index = GapIndexes { gaps: &run.gaps, built: std::cell::RefCell::new(BTreeMap::new()) };
+    let index = GapIndexes {
+        gaps: &run.gaps,
+        built: std::cell::RefCell::new(BTreeMap::new()),
+    };
     for (_, gap) in in_stops {
         let Some(signal) = gap.signal else { continue }; // the time base has no samples inside
         let Some(own) = run.get(signal) else { continue };
-        let Some(decel_max_mps2) = envelope(run, reference, gap) else { continue };
+        let Some(decel_max_mps2) = envelope(run, reference, gap) else {
+            continue;
+        };
         let (t1, t2) = (gap.from_s, gap.to_s);
         let around_s = (t2 - t1).max(AROUND_S);
-        let clear = |s: Signal| s != signal && run.has(s) && !index.of(s).overlaps(t1 - around_s, t2 + around_s);
-        let mut channels: Vec<Signal> = reference.channels.iter().copied().filter(|&s| clear(s)).collect();
+        let clear = |s: Signal| {
+            s != signal && run.has(s) && !index.of(s).overlaps(t1 - around_s, t2 + around_s)
+        };
+        let mut channels: Vec<Signal> = reference
+            .channels
+            .iter()
+            .copied()
+            .filter(|&s| clear(s))
+            .collect();
         if channels.is_empty() {
-            channels = Wheel::ALL.map(Signal::WheelSpeed).into_iter().filter(|&s| clear(s)).collect();
+            channels = Wheel::ALL
+                .map(Signal::WheelSpeed)
+                .into_iter()
+                .filter(|&s| clear(s))
+                .collect();
         }
         if channels.is_empty() {
             continue;
         }
-        let shape = |t: f64| channels.iter().map(|&c| interp(time, run.get(c).expect("present"), t)).sum::<f64>() / channels.len() as f64;
+        let shape = |t: f64| {
+            channels
+                .iter()
+                .map(|&c| interp(time, run.get(c).expect("present"), t))
+                .sum::<f64>()
+                / channels.len() as f64
+        };
         let difference = |t: f64| interp(time, own, t) - shape(t);
         let (d1, d2) = (difference(t1), difference(t2));
         // How far the difference strays from its value at each end, on the channel's own samples.
         let own_gaps = index.of(signal);
         let measured = |t: f64| !own_gaps.overlaps(t, t);
         let side = |from: f64, to: f64, at_end: f64| {
-            let (a, b) = (time.partition_point(|&t| t < from), time.partition_point(|&t| t <= to));
-            (a..b).filter(|&i| measured(time[i])).map(|i| (own[i] - shape(time[i]) - at_end).abs()).fold(0.0, f64::max)
+            let (a, b) = (
+                time.partition_point(|&t| t < from),
+                time.partition_point(|&t| t <= to),
+            );
+            (a..b)
+                .filter(|&i| measured(time[i]))
+                .map(|i| (own[i] - shape(time[i]) - at_end).abs())
+                .fold(0.0, f64::max)
         };
         let spread_mps = side(t1 - around_s, t1, d1).max(side(t2, t2 + around_s, d2));
         let ends = ((t1, interp(time, own, t1)), (t2, interp(time, own, t2)));
@@ -209,16 +256,29 @@ pub fn covers(run: &Run, reference: &Reference, found: &Applications, cfg: &Metr
         for i in inside {
             let t = time[i];
             let estimate = shape(t) + lerp(t, (t1, d1), (t2, d2));
-            let (lower, upper) = (trace_value(Trace::Lower, t, ends.0, ends.1, decel_max_mps2), trace_value(Trace::Upper, t, ends.0, ends.1, decel_max_mps2));
-            agrees &= estimate.is_finite() && estimate - spread_mps <= upper + 1e-9 && estimate + spread_mps >= lower - 1e-9;
+            let (lower, upper) = (
+                trace_value(Trace::Lower, t, ends.0, ends.1, decel_max_mps2),
+                trace_value(Trace::Upper, t, ends.0, ends.1, decel_max_mps2),
+            );
+            agrees &= estimate.is_finite()
+                && estimate - spread_mps <= upper + 1e-9
+                && estimate + spread_mps >= lower - 1e-9;
             let v = estimate.clamp(lower, upper.max(lower));
-            band_mps = band_mps.max((v - (v - spread_mps).max(lower)).max((v + spread_mps).min(upper) - v));
+            band_mps = band_mps
+                .max((v - (v - spread_mps).max(lower)).max((v + spread_mps).min(upper) - v));
             let line = trace_value(Trace::Line, t, ends.0, ends.1, decel_max_mps2);
             envelope_mps = envelope_mps.max((line - lower).max(upper - line));
             fill.push((i, v));
         }
         if agrees && band_mps < envelope_mps {
-            out.push(Cover { gap: gap.clone(), shape: CoverShape { channels, spread_mps }, fill });
+            out.push(Cover {
+                gap: gap.clone(),
+                shape: CoverShape {
+                    channels,
+                    spread_mps,
+                },
+                fill,
+            });
         }
     }
     out
@@ -226,17 +286,31 @@ pub fn covers(run: &Run, reference: &Reference, found: &Applications, cfg: &Metr
 
 /// The long gaps of the reference channels that start inside a stop's braking (from its onset to
 /// its end and the crossing fit after it), with their stop's onset.
-fn long_gaps_in_stops<'r>(run: &'r Run, reference: &Reference, found: &Applications, cfg: &MetricsConfig) -> Vec<(f64, &'r Gap)> {
-    let Some(&t_last) = run.time_s.last() else { return Vec::new() };
+fn long_gaps_in_stops<'r>(
+    run: &'r Run,
+    reference: &Reference,
+    found: &Applications,
+    cfg: &MetricsConfig,
+) -> Vec<(f64, &'r Gap)> {
+    let Some(&t_last) = run.time_s.last() else {
+        return Vec::new();
+    };
     let long: Vec<&Gap> = run
         .gaps
         .iter()
-        .filter(|g| g.duration_s() > cfg.max_gap_s && g.signal.is_none_or(|s| reference.channels.contains(&s)))
+        .filter(|g| {
+            g.duration_s() > cfg.max_gap_s
+                && g.signal.is_none_or(|s| reference.channels.contains(&s))
+        })
         .collect();
     let mut out = Vec::new();
     for stop in &found.stops {
         let end = stop.t_end_s.map_or(t_last, |t| t + cfg.crossing_fit_s);
-        out.extend(long.iter().filter(|g| g.from_s >= stop.t0_s && g.from_s < end).map(|g| (stop.t0_s, *g)));
+        out.extend(
+            long.iter()
+                .filter(|g| g.from_s >= stop.t0_s && g.from_s < end)
+                .map(|g| (stop.t0_s, *g)),
+        );
     }
     out
 }
@@ -255,7 +329,10 @@ fn envelope(run: &Run, reference: &Reference, gap: &Gap) -> Option<f64> {
     let before = (speed((t1 - AROUND_S).max(first)) - v1) / AROUND_S;
     let after = (v2 - speed((t2 + AROUND_S).min(last))) / AROUND_S;
     let across = (v1 - v2) / (t2 - t1);
-    let hardest = [before, after, across].into_iter().filter(|a| a.is_finite()).fold(0.0, f64::max);
+    let hardest = [before, after, across]
+        .into_iter()
+        .filter(|a| a.is_finite())
+        .fold(0.0, f64::max);
     Some(DECEL_FACTOR * hardest)
 }
 
@@ -268,7 +345,13 @@ enum Trace {
 }
 
 /// The reference channel's value inside a gap from `(t1, v1)` to `(t2, v2)` at `t`, on `trace`.
-fn trace_value(trace: Trace, t: f64, (t1, v1): (f64, f64), (t2, v2): (f64, f64), decel_max_mps2: f64) -> f64 {
+fn trace_value(
+    trace: Trace,
+    t: f64,
+    (t1, v1): (f64, f64),
+    (t2, v2): (f64, f64),
+    decel_max_mps2: f64,
+) -> f64 {
     match trace {
         Trace::Line => lerp(t, (t1, v1), (t2, v2)),
         Trace::Lower => (v1 - decel_max_mps2 * (t - t1)).max(v2),
@@ -280,7 +363,13 @@ fn trace_value(trace: Trace, t: f64, (t1, v1): (f64, f64), (t2, v2): (f64, f64),
 /// error from them (see the module doc). Stops without such gaps are left out. `covers` are the
 /// gaps whose values `run` already holds from other speed channels ([`covers`], [`filled`]):
 /// their extremes are that shape ± its spread, inside the envelope.
-pub fn bounds(run: &Run, reference: &Reference, found: &Applications, cfg: &MetricsConfig, covers: &[Cover]) -> Vec<StopBounds> {
+pub fn bounds(
+    run: &Run,
+    reference: &Reference,
+    found: &Applications,
+    cfg: &MetricsConfig,
+    covers: &[Cover],
+) -> Vec<StopBounds> {
     if run.len() < 2 {
         return Vec::new();
     }
@@ -295,49 +384,92 @@ pub fn bounds(run: &Run, reference: &Reference, found: &Applications, cfg: &Metr
                 gaps.clear();
                 break;
             };
-            let cover = covers.iter().find(|c| c.gap == **gap).map(|c| c.shape.clone());
-            gaps.push(Enveloped { gap: (*gap).clone(), decel_max_mps2, cover });
+            let cover = covers
+                .iter()
+                .find(|c| c.gap == **gap)
+                .map(|c| c.shape.clone());
+            gaps.push(Enveloped {
+                gap: (*gap).clone(),
+                decel_max_mps2,
+                cover,
+            });
         }
         if gaps.is_empty() {
             continue;
         }
         let from = (stop.t0_s - CONTEXT_S).max(run.time_s[0]);
         let to = (end + CONTEXT_S).min(t_last);
-        let relaxed = MetricsConfig { max_gap_s: f64::INFINITY, decel_events_mps2: None, ..cfg.clone() };
+        let relaxed = MetricsConfig {
+            max_gap_s: f64::INFINITY,
+            decel_events_mps2: None,
+            ..cfg.clone()
+        };
         let figures_on = |trace: Trace| -> Option<StopMetrics> {
             let run = with_trace(run, reference, &gaps, trace, from, to);
             let stops = super::evaluate_plain(&run, &relaxed).ok()?.stops;
-            stops.into_iter().min_by(|a, b| (a.t0_s - stop.t0_s).abs().total_cmp(&(b.t0_s - stop.t0_s).abs())).filter(|s| (s.t0_s - stop.t0_s).abs() < 0.5)
+            stops
+                .into_iter()
+                .min_by(|a, b| {
+                    (a.t0_s - stop.t0_s)
+                        .abs()
+                        .total_cmp(&(b.t0_s - stop.t0_s).abs())
+                })
+                .filter(|s| (s.t0_s - stop.t0_s).abs() < 0.5)
         };
-        let (Some(line), lower, upper) = (figures_on(Trace::Line), figures_on(Trace::Lower), figures_on(Trace::Upper)) else {
+        let (Some(line), lower, upper) = (
+            figures_on(Trace::Line),
+            figures_on(Trace::Lower),
+            figures_on(Trace::Upper),
+        ) else {
             continue;
         };
         let mut error = BTreeMap::new();
         let extremes: Vec<&StopMetrics> = [&lower, &upper].into_iter().flatten().collect();
         if extremes.len() == 2 {
-            let figures = super::figure::FIGURES.iter().filter(|f| f.slot.is_some()).map(|f| f.key.to_string());
+            let figures = super::figure::FIGURES
+                .iter()
+                .filter(|f| f.slot.is_some())
+                .map(|f| f.key.to_string());
             for key in figures.chain(Wheel::ALL.map(|w| format!("wheels.{w}"))) {
                 if let Some(e) = worst(&line, &extremes, |m| m.value_of(&key)) {
                     error.insert(key, e);
                 }
             }
         }
-        out.push(StopBounds { t0_s: stop.t0_s, gaps, error });
+        out.push(StopBounds {
+            t0_s: stop.t0_s,
+            gaps,
+            error,
+        });
     }
     out
 }
 
 /// The largest difference of a figure between the straight-line trace and the extremes; none
 /// when it is null on any of them.
-fn worst(line: &StopMetrics, extremes: &[&StopMetrics], value: impl Fn(&StopMetrics) -> Option<f64>) -> Option<f64> {
+fn worst(
+    line: &StopMetrics,
+    extremes: &[&StopMetrics],
+    value: impl Fn(&StopMetrics) -> Option<f64>,
+) -> Option<f64> {
     let at = value(line)?;
-    extremes.iter().map(|m| value(m).map(|v| (v - at).abs())).try_fold(0.0, |acc: f64, e| e.map(|e| acc.max(e)))
+    extremes
+        .iter()
+        .map(|m| value(m).map(|v| (v - at).abs()))
+        .try_fold(0.0, |acc: f64, e| e.map(|e| acc.max(e)))
 }
 
 /// The stretch `[from, to]` of the run, with the reference channels inside the bounded gaps on
 /// `trace`; where the time base itself has the gap, points are put into it at the log's sample
 /// period (the other channels interpolated there, binary ones held).
-fn with_trace(run: &Run, reference: &Reference, gaps: &[Enveloped], trace: Trace, from: f64, to: f64) -> Run {
+fn with_trace(
+    run: &Run,
+    reference: &Reference,
+    gaps: &[Enveloped],
+    trace: Trace,
+    from: f64,
+    to: f64,
+) -> Run {
     let first = run.time_s.partition_point(|&t| t < from);
     let last = run.time_s.partition_point(|&t| t <= to);
     let step = run.sample_period_s();
@@ -348,12 +480,17 @@ fn with_trace(run: &Run, reference: &Reference, gaps: &[Enveloped], trace: Trace
         let t = run.time_s[i];
         time_s.push(t);
         is_original.push(true);
-        let Some(next) = run.time_s.get(i + 1).copied().filter(|_| i + 1 < last) else { continue };
-        let in_time_base_gap = gaps.iter().any(|e| e.gap.signal.is_none() && e.gap.from_s == t && e.gap.to_s == next);
+        let Some(next) = run.time_s.get(i + 1).copied().filter(|_| i + 1 < last) else {
+            continue;
+        };
+        let in_time_base_gap = gaps
+            .iter()
+            .any(|e| e.gap.signal.is_none() && e.gap.from_s == t && e.gap.to_s == next);
         if in_time_base_gap && step > 0.0 && step.is_finite() {
             // At least MIN_POINTS_PER_GAP, so that the extremes' corners are resolved: the
             // trapezoid rule rounds a corner off by about A h² / 8 over a step h.
-            let n = (((next - t) / step).ceil() as usize).clamp(MIN_POINTS_PER_GAP, MAX_POINTS_PER_GAP);
+            let n =
+                (((next - t) / step).ceil() as usize).clamp(MIN_POINTS_PER_GAP, MAX_POINTS_PER_GAP);
             for k in 1..n {
                 time_s.push(t + (next - t) * k as f64 / n as f64);
                 is_original.push(false);
@@ -374,13 +511,23 @@ fn with_trace(run: &Run, reference: &Reference, gaps: &[Enveloped], trace: Trace
                     k += 1;
                     return original[k - 1];
                 }
-                if binary { original[k - 1] } else { interp(window, original, t) }
+                if binary {
+                    original[k - 1]
+                } else {
+                    interp(window, original, t)
+                }
             })
             .collect();
         if reference.channels.contains(signal) {
-            for e in gaps.iter().filter(|e| e.gap.signal.is_none() || e.gap.signal == Some(*signal)) {
+            for e in gaps
+                .iter()
+                .filter(|e| e.gap.signal.is_none() || e.gap.signal == Some(*signal))
+            {
                 let (t1, t2) = (e.gap.from_s, e.gap.to_s);
-                let ends = ((t1, interp(window, original, t1)), (t2, interp(window, original, t2)));
+                let ends = (
+                    (t1, interp(window, original, t1)),
+                    (t2, interp(window, original, t2)),
+                );
                 let lo = time_s.partition_point(|&t| t <= t1);
                 let hi = time_s.partition_point(|&t| t < t2);
                 for j in lo..hi {
@@ -402,7 +549,12 @@ fn with_trace(run: &Run, reference: &Reference, gaps: &[Enveloped], trace: Trace
         label: run.label.clone(),
         time_s,
         signals,
-        trigger_events_s: run.trigger_events_s.iter().copied().filter(|t| (from..=to).contains(t)).collect(),
+        trigger_events_s: run
+            .trigger_events_s
+            .iter()
+            .copied()
+            .filter(|t| (from..=to).contains(t))
+            .collect(),
         meta: run.meta.clone(),
         extra,
         ingest_notes: Vec::new(),
@@ -416,10 +568,24 @@ mod tests {
 
     #[test]
     fn the_gap_index_finds_overlaps_of_nested_and_overlapping_gaps() {
-        let gap = |from_s, to_s| Gap { signal: None, from_s, to_s };
+        let gap = |from_s, to_s| Gap {
+            signal: None,
+            from_s,
+            to_s,
+        };
         let gaps = [gap(5.0, 6.0), gap(1.0, 4.0), gap(2.0, 2.5)];
         let index = GapIndex::of(gaps.iter());
-        for (t, inside) in [(0.5, false), (1.0, false), (1.5, true), (2.2, true), (3.0, true), (4.0, false), (4.5, false), (5.5, true), (6.5, false)] {
+        for (t, inside) in [
+            (0.5, false),
+            (1.0, false),
+            (1.5, true),
+            (2.2, true),
+            (3.0, true),
+            (4.0, false),
+            (4.5, false),
+            (5.5, true),
+            (6.5, false),
+        ] {
             assert_eq!(index.overlaps(t, t), inside, "{t}");
         }
         assert!(index.overlaps(4.2, 5.1) && !index.overlaps(4.2, 4.9) && index.overlaps(3.9, 4.5));
@@ -440,9 +606,17 @@ mod tests {
         assert!((trace_value(Trace::Upper, 1.1, a, b, limit) - 20.0).abs() < 1e-12);
         assert!((trace_value(Trace::Upper, 1.3, a, b, limit) - 18.5).abs() < 1e-12);
         // The distance between the extremes and the line is (g²/2)(A − ā)ā/A each way.
-        let area = |trace: Trace| (0..4000).map(|i| trace_value(trace, 1.0 + (i as f64 + 0.5) * 1e-4, a, b, limit) * 1e-4).sum::<f64>();
+        let area = |trace: Trace| {
+            (0..4000)
+                .map(|i| trace_value(trace, 1.0 + (i as f64 + 0.5) * 1e-4, a, b, limit) * 1e-4)
+                .sum::<f64>()
+        };
         let closed = 0.4f64.powi(2) / 2.0 * (limit - 6.0) * 6.0 / limit;
-        assert!((area(Trace::Upper) - area(Trace::Line) - closed).abs() < 1e-6, "{} vs {closed}", area(Trace::Upper) - area(Trace::Line));
+        assert!(
+            (area(Trace::Upper) - area(Trace::Line) - closed).abs() < 1e-6,
+            "{} vs {closed}",
+            area(Trace::Upper) - area(Trace::Line)
+        );
         assert!((area(Trace::Line) - area(Trace::Lower) - closed).abs() < 1e-6);
     }
 }

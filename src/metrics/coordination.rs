@@ -64,25 +64,51 @@ struct DecelTrace {
 /// Peak deceleration over the stop, and the coordination time: t0 to the first time the
 /// deceleration reaches 75 % of the MFDD. `level_mps2` (the MFDD, else the mean deceleration)
 /// sizes the estimate's window.
-pub fn compute(ctx: &mut StopContext, mfdd_mps2: Option<f64>, level_mps2: Option<f64>) -> DecelFigures {
+pub fn compute(
+    ctx: &mut StopContext,
+    mfdd_mps2: Option<f64>,
+    level_mps2: Option<f64>,
+) -> DecelFigures {
     let trace = decel_trace(ctx, level_mps2);
     let t0 = ctx.stop.t0_s;
-    let peak = trace.decel_mps2.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let peak = trace
+        .decel_mps2
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
     let peak = peak.is_finite().then_some(peak);
     match peak {
-        Some(_) => ctx.note("peak_decel_mps2", format!("{}; the coordination time is read from the same estimate", trace.description)),
-        None => ctx.note("peak_decel_mps2", format!("{}: too few updates in the stop for an estimate", trace.description)),
+        Some(_) => ctx.note(
+            "peak_decel_mps2",
+            format!(
+                "{}; the coordination time is read from the same estimate",
+                trace.description
+            ),
+        ),
+        None => ctx.note(
+            "peak_decel_mps2",
+            format!(
+                "{}: too few updates in the stop for an estimate",
+                trace.description
+            ),
+        ),
     }
     let coordination = match (mfdd_mps2, peak) {
         (Some(mfdd), Some(_)) => {
             let t = first_rise_above(&trace.time_s, &trace.decel_mps2, 0.75 * mfdd, t0);
             if t.is_none() {
-                ctx.note("coordination_time_s", "the deceleration never reached 75 % of the MFDD");
+                ctx.note(
+                    "coordination_time_s",
+                    "the deceleration never reached 75 % of the MFDD",
+                );
             }
             t.map(|t| t - t0)
         }
         (Some(_), None) => {
-            ctx.note("coordination_time_s", "no deceleration estimate (see peak_decel_mps2)");
+            ctx.note(
+                "coordination_time_s",
+                "no deceleration estimate (see peak_decel_mps2)",
+            );
             None
         }
         (None, _) => {
@@ -90,7 +116,10 @@ pub fn compute(ctx: &mut StopContext, mfdd_mps2: Option<f64>, level_mps2: Option
             None
         }
     };
-    DecelFigures { peak_decel_mps2: peak, coordination_time_s: coordination }
+    DecelFigures {
+        peak_decel_mps2: peak,
+        coordination_time_s: coordination,
+    }
 }
 
 fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
@@ -100,7 +129,11 @@ fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
     let t0 = ctx.stop.t0_s;
     let t_end = ctx.stop.t_end_s.unwrap_or(time[time.len() - 1]);
     let (name, values, unit): (&str, Cow<[f64]>, &str) = match ctx.cfg.decel_source {
-        DecelSource::Speed => (&ctx.reference.description, Cow::Borrowed(&ctx.reference.speed_mps[w.clone()]), "m/s"),
+        DecelSource::Speed => (
+            &ctx.reference.description,
+            Cow::Borrowed(&ctx.reference.speed_mps[w.clone()]),
+            "m/s",
+        ),
         DecelSource::Accel => {
             // Checked for the whole run before any stop is measured.
             let accel = run.get(Signal::AccelX).expect("accel_x_mps2 present");
@@ -115,17 +148,24 @@ fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
     };
     let (update_time, update_values) = channel.updates(time, &values);
 
-    let target = level_mps2.map_or(NOISE_FLOOR_MPS2, |a| (NOISE_FRACTION * a).max(NOISE_FLOOR_MPS2));
-    let (half_width, noise) = match ctx.cfg.decel_source {
-        DecelSource::Speed => {
-            let h = ctx.cfg.decel_window_s.map(|w| 0.5 * w).unwrap_or_else(|| bounded_half_width(&channel, channel.slope_half_width(target)));
-            (h, channel.slope_sigma(h))
-        }
-        DecelSource::Accel => {
-            let h = ctx.cfg.decel_window_s.map(|w| 0.5 * w).unwrap_or_else(|| bounded_half_width(&channel, channel.mean_half_width(target)));
-            (h, channel.mean_sigma(h))
-        }
-    };
+    let target = level_mps2.map_or(NOISE_FLOOR_MPS2, |a| {
+        (NOISE_FRACTION * a).max(NOISE_FLOOR_MPS2)
+    });
+    let (half_width, noise) =
+        match ctx.cfg.decel_source {
+            DecelSource::Speed => {
+                let h = ctx.cfg.decel_window_s.map(|w| 0.5 * w).unwrap_or_else(|| {
+                    bounded_half_width(&channel, channel.slope_half_width(target))
+                });
+                (h, channel.slope_sigma(h))
+            }
+            DecelSource::Accel => {
+                let h = ctx.cfg.decel_window_s.map(|w| 0.5 * w).unwrap_or_else(|| {
+                    bounded_half_width(&channel, channel.mean_half_width(target))
+                });
+                (h, channel.mean_sigma(h))
+            }
+        };
     let width = 2.0 * half_width;
     let estimator = match ctx.cfg.decel_source {
         DecelSource::Speed => format!("local linear fit to {name} over {} s", significant(width)),
@@ -143,7 +183,9 @@ fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
     };
     let mut description = format!("{estimator} ({why}); {name}: {}", channel.describe(unit));
     if width < MIN_UPDATES * channel.update_period_s {
-        description.push_str(&format!("; the window spans fewer than {MIN_UPDATES} updates"));
+        description.push_str(&format!(
+            "; the window spans fewer than {MIN_UPDATES} updates"
+        ));
     }
 
     // A grid fine enough for the smooth estimate: a tenth of the half width (its maximum and
@@ -156,11 +198,17 @@ fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
     // count stays below usize::MAX, so that k, which runs to count + 1, cannot overflow. A stop
     // of more steps than that (its clock jumped by 1e17 s or more) has its grid cut there, then
     // its last point at t_end.
-    let count = (((t_end - t0) / step).floor() as usize).saturating_add(1).min(usize::MAX - 1);
+    let count = (((t_end - t0) / step).floor() as usize)
+        .saturating_add(1)
+        .min(usize::MAX - 1);
     let (mut grid, mut decel) = (Vec::new(), Vec::new());
     let mut k = 0;
     while k <= count {
-        let t = if k < count { t0 + k as f64 * step } else { t_end };
+        let t = if k < count {
+            t0 + k as f64 * step
+        } else {
+            t_end
+        };
         k += 1;
         if grid.last().is_some_and(|&last| t <= last) {
             continue;
@@ -176,15 +224,23 @@ fn decel_trace(ctx: &StopContext, level_mps2: Option<f64>) -> DecelTrace {
             _ => {}
         }
         let estimate = match ctx.cfg.decel_source {
-            DecelSource::Speed => local_line(&update_time, &update_values, t, half_width).map(|(_, slope)| -slope),
-            DecelSource::Accel => local_mean(&update_time, &update_values, t, half_width).map(|a| -a),
+            DecelSource::Speed => {
+                local_line(&update_time, &update_values, t, half_width).map(|(_, slope)| -slope)
+            }
+            DecelSource::Accel => {
+                local_mean(&update_time, &update_values, t, half_width).map(|a| -a)
+            }
         };
         if let Some(d) = estimate {
             grid.push(t);
             decel.push(d);
         }
     }
-    DecelTrace { time_s: grid, decel_mps2: decel, description }
+    DecelTrace {
+        time_s: grid,
+        decel_mps2: decel,
+        description,
+    }
 }
 
 /// The noise-sized half width within the bounds: at least [`MIN_UPDATES`] update periods and

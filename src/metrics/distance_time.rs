@@ -29,10 +29,20 @@ pub fn compute(ctx: &mut StopContext) -> DistanceTime {
                 if (kmh - ctx.cfg.stop_speed_kmh).abs() < 1e-9 { ctx.cfg.stop_speed_kmh.to_string() } else { format!("{kmh:.2}") }
             }
         );
-        for key in ["braking_time_s", "braking_distance_m", "corrected_distance_m", "mean_decel_mps2"] {
+        for key in [
+            "braking_time_s",
+            "braking_distance_m",
+            "corrected_distance_m",
+            "mean_decel_mps2",
+        ] {
             ctx.note(key, why.clone());
         }
-        return DistanceTime { braking_time_s: None, braking_distance_m: None, corrected_distance_m: None, mean_decel_mps2: None };
+        return DistanceTime {
+            braking_time_s: None,
+            braking_distance_m: None,
+            corrected_distance_m: None,
+            mean_decel_mps2: None,
+        };
     };
     let time = t_end - ctx.stop.t0_s;
     let distance = ctx.distance_since_onset(t_end);
@@ -48,7 +58,10 @@ pub fn compute(ctx: &mut StopContext) -> DistanceTime {
     let mean_decel = if time > 0.0 {
         Some(ctx.stop.v0_mps / time)
     } else {
-        ctx.note("mean_decel_mps2", "the braking time is 0 s: the speed was at the stop speed at onset already");
+        ctx.note(
+            "mean_decel_mps2",
+            "the braking time is 0 s: the speed was at the stop speed at onset already",
+        );
         None
     };
     DistanceTime {

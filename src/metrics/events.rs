@@ -66,18 +66,32 @@ impl EventMetrics {
             ("mean_decel_mps2", self.mean_decel_mps2),
             ("energy_j_per_kg", self.energy_j_per_kg),
         ];
-        figures.iter().filter(|(_, v)| v.is_none()).map(|(k, _)| k.to_string()).collect()
+        figures
+            .iter()
+            .filter(|(_, v)| v.is_none())
+            .map(|(k, _)| k.to_string())
+            .collect()
     }
 }
 
 /// The figures of `event`, the `index`-th (1-based) brake event of the run, before its gaps are
 /// judged.
-pub fn compute(run: &Run, reference: &Reference, event: &Event, index: usize, found: &Applications) -> EventMetrics {
+pub fn compute(
+    run: &Run,
+    reference: &Reference,
+    event: &Event,
+    index: usize,
+    found: &Applications,
+) -> EventMetrics {
     let duration = event.release_s - event.t0_s;
     let distance = distance_between(run, reference, event.t0_s, event.release_s);
     let (v_on, v_off) = (event.v0_mps, event.v_release_mps);
     let mut notes = BTreeMap::new();
-    add_note(&mut notes, "reference", format!("speeds and distance against {}", reference.description));
+    add_note(
+        &mut notes,
+        "reference",
+        format!("speeds and distance against {}", reference.description),
+    );
     if let Some(rule) = &found.release_rule {
         add_note(&mut notes, "release", rule.clone());
     }
@@ -87,7 +101,10 @@ pub fn compute(run: &Run, reference: &Reference, event: &Event, index: usize, fo
         add_note(
             &mut notes,
             "onset",
-            format!("t0 from a sampled brake_trigger: known only to one sample period ({:.4} s)", event.onset_uncertainty_s),
+            format!(
+                "t0 from a sampled brake_trigger: known only to one sample period ({:.4} s)",
+                event.onset_uncertainty_s
+            ),
         );
     }
     EventMetrics {

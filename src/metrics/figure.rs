@@ -33,7 +33,11 @@ impl Figure {
     /// The figure's standard uncertainty in a stop, in its unit; `None` when the figure has none
     /// there (it is null, or not one whose uncertainty is estimated).
     pub fn uncertainty(&self, s: &StopMetrics) -> Option<f64> {
-        if self.u { s.uncertainty.get(self.key).copied() } else { None }
+        if self.u {
+            s.uncertainty.get(self.key).copied()
+        } else {
+            None
+        }
     }
 
     /// The CSV column of its uncertainty: `u_braking_time_s`.
@@ -55,22 +59,182 @@ impl Figure {
 /// [`PAPER_FIGURE_COUNT`] are the columns of the paper's Tables 2–4, which bench and road are
 /// compared on.
 pub const FIGURES: [Figure; 16] = [
-    Figure { key: "braking_time_s", name: "braking time", unit: "s", short: "time s", axis: "time", decimals: 3, u: true, value: |s| s.braking_time_s, slot: Some(|s| &mut s.braking_time_s) },
-    Figure { key: "braking_distance_m", name: "braking distance", unit: "m", short: "dist m", axis: "distance", decimals: 3, u: true, value: |s| s.braking_distance_m, slot: Some(|s| &mut s.braking_distance_m) },
-    Figure { key: "mfdd_mps2", name: "MFDD", unit: "m/s²", short: "MFDD m/s²", axis: "MFDD", decimals: 3, u: true, value: |s| s.mfdd_mps2, slot: Some(|s| &mut s.mfdd_mps2) },
-    Figure { key: "adhesion_utilization", name: "adhesion utilisation", unit: "ε", short: "ε", axis: "ε", decimals: 3, u: true, value: |s| s.adhesion_utilization, slot: Some(|s| &mut s.adhesion_utilization) },
-    Figure { key: "slip_rms_pct", name: "slip RMS", unit: "%", short: "slip RMS %", axis: "slip RMS", decimals: 2, u: true, value: |s| s.slip_rms_pct, slot: Some(|s| &mut s.slip_rms_pct) },
-    Figure { key: "slip_optimal_pct", name: "time at 10–20 % slip", unit: "%", short: "slip 10–20 %", axis: "10–20 % slip", decimals: 2, u: true, value: |s| s.slip_optimal_pct, slot: Some(|s| &mut s.slip_optimal_pct) },
-    Figure { key: "onset_uncertainty_s", name: "onset uncertainty", unit: "s", short: "u(t0) s", axis: "u(t0)", decimals: 4, u: false, value: |s| Some(s.onset_uncertainty_s), slot: None },
-    Figure { key: "t0_s", name: "onset", unit: "s", short: "t0 s", axis: "t0", decimals: 3, u: true, value: |s| Some(s.t0_s), slot: None },
-    Figure { key: "t_end_s", name: "end", unit: "s", short: "end s", axis: "end", decimals: 3, u: true, value: |s| s.t_end_s, slot: Some(|s| &mut s.t_end_s) },
-    Figure { key: "v0_kmh", name: "initial speed", unit: "km/h", short: "v0 km/h", axis: "v0", decimals: 2, u: true, value: |s| s.v0_kmh, slot: Some(|s| &mut s.v0_kmh) },
-    Figure { key: "corrected_distance_m", name: "corrected braking distance", unit: "m", short: "corr m", axis: "corrected distance", decimals: 3, u: true, value: |s| s.corrected_distance_m, slot: Some(|s| &mut s.corrected_distance_m) },
-    Figure { key: "mean_decel_mps2", name: "mean deceleration", unit: "m/s²", short: "mean m/s²", axis: "mean decel", decimals: 3, u: true, value: |s| s.mean_decel_mps2, slot: Some(|s| &mut s.mean_decel_mps2) },
-    Figure { key: "peak_decel_mps2", name: "peak deceleration", unit: "m/s²", short: "peak m/s²", axis: "peak decel", decimals: 3, u: false, value: |s| s.peak_decel_mps2, slot: Some(|s| &mut s.peak_decel_mps2) },
-    Figure { key: "coordination_time_s", name: "coordination time", unit: "s", short: "coord s", axis: "coordination", decimals: 3, u: false, value: |s| s.coordination_time_s, slot: Some(|s| &mut s.coordination_time_s) },
-    Figure { key: "z_al", name: "braking rate at locking", unit: "z_AL", short: "z_AL", axis: "z_AL", decimals: 3, u: true, value: |s| s.z_al, slot: Some(|s| &mut s.z_al) },
-    Figure { key: "k", name: "peak adhesion coefficient", unit: "k", short: "k", axis: "k", decimals: 3, u: false, value: |s| s.k, slot: None },
+    Figure {
+        key: "braking_time_s",
+        name: "braking time",
+        unit: "s",
+        short: "time s",
+        axis: "time",
+        decimals: 3,
+        u: true,
+        value: |s| s.braking_time_s,
+        slot: Some(|s| &mut s.braking_time_s),
+    },
+    Figure {
+        key: "braking_distance_m",
+        name: "braking distance",
+        unit: "m",
+        short: "dist m",
+        axis: "distance",
+        decimals: 3,
+        u: true,
+        value: |s| s.braking_distance_m,
+        slot: Some(|s| &mut s.braking_distance_m),
+    },
+    Figure {
+        key: "mfdd_mps2",
+        name: "MFDD",
+        unit: "m/s²",
+        short: "MFDD m/s²",
+        axis: "MFDD",
+        decimals: 3,
+        u: true,
+        value: |s| s.mfdd_mps2,
+        slot: Some(|s| &mut s.mfdd_mps2),
+    },
+    Figure {
+        key: "adhesion_utilization",
+        name: "adhesion utilisation",
+        unit: "ε",
+        short: "ε",
+        axis: "ε",
+        decimals: 3,
+        u: true,
+        value: |s| s.adhesion_utilization,
+        slot: Some(|s| &mut s.adhesion_utilization),
+    },
+    Figure {
+        key: "slip_rms_pct",
+        name: "slip RMS",
+        unit: "%",
+        short: "slip RMS %",
+        axis: "slip RMS",
+        decimals: 2,
+        u: true,
+        value: |s| s.slip_rms_pct,
+        slot: Some(|s| &mut s.slip_rms_pct),
+    },
+    Figure {
+        key: "slip_optimal_pct",
+        name: "time at 10–20 % slip",
+        unit: "%",
+        short: "slip 10–20 %",
+        axis: "10–20 % slip",
+        decimals: 2,
+        u: true,
+        value: |s| s.slip_optimal_pct,
+        slot: Some(|s| &mut s.slip_optimal_pct),
+    },
+    Figure {
+        key: "onset_uncertainty_s",
+        name: "onset uncertainty",
+        unit: "s",
+        short: "u(t0) s",
+        axis: "u(t0)",
+        decimals: 4,
+        u: false,
+        value: |s| Some(s.onset_uncertainty_s),
+        slot: None,
+    },
+    Figure {
+        key: "t0_s",
+        name: "onset",
+        unit: "s",
+        short: "t0 s",
+        axis: "t0",
+        decimals: 3,
+        u: true,
+        value: |s| Some(s.t0_s),
+        slot: None,
+    },
+    Figure {
+        key: "t_end_s",
+        name: "end",
+        unit: "s",
+        short: "end s",
+        axis: "end",
+        decimals: 3,
+        u: true,
+        value: |s| s.t_end_s,
+        slot: Some(|s| &mut s.t_end_s),
+    },
+    Figure {
+        key: "v0_kmh",
+        name: "initial speed",
+        unit: "km/h",
+        short: "v0 km/h",
+        axis: "v0",
+        decimals: 2,
+        u: true,
+        value: |s| s.v0_kmh,
+        slot: Some(|s| &mut s.v0_kmh),
+    },
+    Figure {
+        key: "corrected_distance_m",
+        name: "corrected braking distance",
+        unit: "m",
+        short: "corr m",
+        axis: "corrected distance",
+        decimals: 3,
+        u: true,
+        value: |s| s.corrected_distance_m,
+        slot: Some(|s| &mut s.corrected_distance_m),
+    },
+    Figure {
+        key: "mean_decel_mps2",
+        name: "mean deceleration",
+        unit: "m/s²",
+        short: "mean m/s²",
+        axis: "mean decel",
+        decimals: 3,
+        u: true,
+        value: |s| s.mean_decel_mps2,
+        slot: Some(|s| &mut s.mean_decel_mps2),
+    },
+    Figure {
+        key: "peak_decel_mps2",
+        name: "peak deceleration",
+        unit: "m/s²",
+        short: "peak m/s²",
+        axis: "peak decel",
+        decimals: 3,
+        u: false,
+        value: |s| s.peak_decel_mps2,
+        slot: Some(|s| &mut s.peak_decel_mps2),
+    },
+    Figure {
+        key: "coordination_time_s",
+        name: "coordination time",
+        unit: "s",
+        short: "coord s",
+        axis: "coordination",
+        decimals: 3,
+        u: false,
+        value: |s| s.coordination_time_s,
+        slot: Some(|s| &mut s.coordination_time_s),
+    },
+    Figure {
+        key: "z_al",
+        name: "braking rate at locking",
+        unit: "z_AL",
+        short: "z_AL",
+        axis: "z_AL",
+        decimals: 3,
+        u: true,
+        value: |s| s.z_al,
+        slot: Some(|s| &mut s.z_al),
+    },
+    Figure {
+        key: "k",
+        name: "peak adhesion coefficient",
+        unit: "k",
+        short: "k",
+        axis: "k",
+        decimals: 3,
+        u: false,
+        value: |s| s.k,
+        slot: None,
+    },
 ];
 
 /// How many of [`FIGURES`], from the first, are the paper's table columns.
@@ -115,7 +279,9 @@ pub const SUMMARY_KEYS: [&str; 12] = [
 
 /// The figures of [`SUMMARY_KEYS`].
 pub fn summary_figures() -> impl Iterator<Item = &'static Figure> {
-    SUMMARY_KEYS.iter().map(|k| figure(k).expect("every summary key is a figure"))
+    SUMMARY_KEYS
+        .iter()
+        .map(|k| figure(k).expect("every summary key is a figure"))
 }
 
 #[cfg(test)]
@@ -125,22 +291,47 @@ mod tests {
     #[test]
     fn keys_are_unique_and_the_summary_names_figures() {
         for (i, f) in FIGURES.iter().enumerate() {
-            assert!(FIGURES[..i].iter().all(|g| g.key != f.key), "{} twice", f.key);
+            assert!(
+                FIGURES[..i].iter().all(|g| g.key != f.key),
+                "{} twice",
+                f.key
+            );
         }
         assert_eq!(summary_figures().count(), SUMMARY_KEYS.len());
-        assert_eq!(PAPER_KEYS, ["braking_time_s", "braking_distance_m", "mfdd_mps2", "adhesion_utilization", "slip_rms_pct", "slip_optimal_pct"]);
+        assert_eq!(
+            PAPER_KEYS,
+            [
+                "braking_time_s",
+                "braking_distance_m",
+                "mfdd_mps2",
+                "adhesion_utilization",
+                "slip_rms_pct",
+                "slip_optimal_pct"
+            ]
+        );
     }
 
     #[test]
     fn the_figures_with_an_uncertainty_are_those_the_stops_state() {
         // Peak deceleration and coordination time are the ones without (docs/figures.md).
         let without: Vec<&str> = FIGURES.iter().filter(|f| !f.u).map(|f| f.key).collect();
-        assert_eq!(without, ["onset_uncertainty_s", "peak_decel_mps2", "coordination_time_s", "k"]);
+        assert_eq!(
+            without,
+            [
+                "onset_uncertainty_s",
+                "peak_decel_mps2",
+                "coordination_time_s",
+                "k"
+            ]
+        );
     }
 
     #[test]
     fn labels_carry_the_unit() {
         assert_eq!(FIGURES[0].label(), "braking time s");
-        assert_eq!(figure("adhesion_utilization").unwrap().label(), "adhesion utilisation ε");
+        assert_eq!(
+            figure("adhesion_utilization").unwrap().label(),
+            "adhesion utilisation ε"
+        );
     }
 }

@@ -12,11 +12,23 @@ pub fn compute(ctx: &mut StopContext) -> Option<f64> {
     let v_e = to * ctx.stop.v0_mps;
     let time = &ctx.run.time_s;
     let Some(t_b) = ctx.reference.fall_time(time, v_b, ctx.stop.t0_s, ctx.cfg) else {
-        ctx.note("mfdd_mps2", format!("the speed never fell to {from}·v0 = {:.2} km/h", mps_to_kmh(v_b)));
+        ctx.note(
+            "mfdd_mps2",
+            format!(
+                "the speed never fell to {from}·v0 = {:.2} km/h",
+                mps_to_kmh(v_b)
+            ),
+        );
         return None;
     };
     let Some(t_e) = ctx.reference.fall_time(time, v_e, t_b, ctx.cfg) else {
-        ctx.note("mfdd_mps2", format!("the speed never fell to {to}·v0 = {:.2} km/h (stop cut off?)", mps_to_kmh(v_e)));
+        ctx.note(
+            "mfdd_mps2",
+            format!(
+                "the speed never fell to {to}·v0 = {:.2} km/h (stop cut off?)",
+                mps_to_kmh(v_e)
+            ),
+        );
         return None;
     };
     let ds = ctx.distance_since_onset(t_e) - ctx.distance_since_onset(t_b);

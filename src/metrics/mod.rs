@@ -27,7 +27,9 @@ use crate::signal::{cumulative_integral, integral_at, interp};
 use crate::stops::{find_applications, OnsetSource, Reference, Stop};
 use crate::units::mps_to_kmh;
 
-pub use notes::{condition_of, event_condition, event_reader_notes, reader_notes, reader_notes_grouped};
+pub use notes::{
+    condition_of, event_condition, event_reader_notes, reader_notes, reader_notes_grouped,
+};
 
 /// Slip figures of one wheel over the 40→20 km/h window.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -109,21 +111,30 @@ impl StopMetrics {
     /// gaps void it by); `None`: null, or no such figure.
     pub fn value_of(&self, key: &str) -> Option<f64> {
         match key.strip_prefix("wheels.") {
-            Some(w) => Wheel::parse(w).and_then(|w| self.wheels.get(&w)).and_then(|s| s.as_ref()).map(|s| s.slip_rms_pct),
+            Some(w) => Wheel::parse(w)
+                .and_then(|w| self.wheels.get(&w))
+                .and_then(|s| s.as_ref())
+                .map(|s| s.slip_rms_pct),
             None => figure::figure(key).and_then(|f| (f.value)(self)),
         }
     }
 
     /// Drop the uncertainty of every figure that is `null` (a gap voided it, say).
     pub fn keep_uncertainty_of_figures(&mut self) {
-        let (wheels, present) = (&self.wheels, |key: &str| figure::figure(key).and_then(|f| (f.value)(self)).is_some());
+        let (wheels, present) = (&self.wheels, |key: &str| {
+            figure::figure(key).and_then(|f| (f.value)(self)).is_some()
+        });
         let keep: Vec<bool> = self
             .uncertainty
             .keys()
-            .map(|key| match key.strip_prefix("wheels.").and_then(|k| k.split_once('.')) {
-                Some((wheel, _)) => wheels.iter().any(|(w, f)| w.name() == wheel && f.is_some()),
-                None => present(key),
-            })
+            .map(
+                |key| match key.strip_prefix("wheels.").and_then(|k| k.split_once('.')) {
+                    Some((wheel, _)) => {
+                        wheels.iter().any(|(w, f)| w.name() == wheel && f.is_some())
+                    }
+                    None => present(key),
+                },
+            )
             .collect();
         let mut keep = keep.into_iter();
         self.uncertainty.retain(|_, _| keep.next().unwrap_or(false));
@@ -169,8 +180,18 @@ impl Evaluation {
 /// The keys of a stop's figures that are null: the figures of [`figure::FIGURES`] and each
 /// wheel's slip (`wheels.fl`).
 fn null_figures(m: &StopMetrics) -> Vec<String> {
-    let figures = figure::FIGURES.iter().filter(|f| f.slot.is_some() && (f.value)(m).is_none()).map(|f| f.key.to_string());
-    figures.chain(m.wheels.iter().filter(|(_, f)| f.is_none()).map(|(w, _)| format!("wheels.{w}"))).collect()
+    let figures = figure::FIGURES
+        .iter()
+        .filter(|f| f.slot.is_some() && (f.value)(m).is_none())
+        .map(|f| f.key.to_string());
+    figures
+        .chain(
+            m.wheels
+                .iter()
+                .filter(|(_, f)| f.is_none())
+                .map(|(w, _)| format!("wheels.{w}")),
+        )
+        .collect()
 }
 
 /// Add `text` to the note under `key` (after a "; " when there is one already).
@@ -229,7 +250,12 @@ impl StopContext<'_> {
         let time = &self.run.time_s[w.clone()];
         let at = |t: f64| match self.run.get(Signal::Distance) {
             Some(d) => interp(time, &d[w.clone()], t),
-            None => integral_at(time, &self.reference.speed_mps[w.clone()], &self.distance_m, t),
+            None => integral_at(
+                time,
+                &self.reference.speed_mps[w.clone()],
+                &self.distance_m,
+                t,
+            ),
         };
         at(t) - at(self.stop.t0_s)
     }
@@ -263,7 +289,12 @@ fn evaluate_with(run: &Run, cfg: &MetricsConfig, bound_gaps: bool) -> Result<Eva
 /// [`evaluate_with`]; `covers`: the long reference gaps whose values `run` already holds from
 /// other speed channels (`None`: not looked for yet). Where there are such gaps, the log is
 /// evaluated once more with their values ([`bridging::covers`]).
-fn evaluate_covered(run: &Run, cfg: &MetricsConfig, bound_gaps: bool, covers: Option<&[bridging::Cover]>) -> Result<Evaluation> {
+fn evaluate_covered(
+    run: &Run,
+    cfg: &MetricsConfig,
+    bound_gaps: bool,
+    covers: Option<&[bridging::Cover]>,
+) -> Result<Evaluation> {
     let reference = Reference::of(run, cfg)?;
     if cfg.decel_source == DecelSource::Accel && !run.has(Signal::AccelX) {
         return Err(Error::input(
@@ -278,23 +309,57 @@ fn evaluate_covered(run: &Run, cfg: &MetricsConfig, bound_gaps: bool, covers: Op
     if bounding && covers.is_none() {
         let covers = bridging::covers(run, &reference, &found, cfg);
         if !covers.is_empty() {
-            return evaluate_covered(&bridging::filled(run, &covers), cfg, bound_gaps, Some(&covers));
+            return evaluate_covered(
+                &bridging::filled(run, &covers),
+                cfg,
+                bound_gaps,
+                Some(&covers),
+            );
         }
     }
-    let bounds = if bounding { bridging::bounds(run, &reference, &found, cfg, covers.unwrap_or_default()) } else { Vec::new() };
+    let bounds = if bounding {
+        bridging::bounds(run, &reference, &found, cfg, covers.unwrap_or_default())
+    } else {
+        Vec::new()
+    };
 
     let mut stops = Vec::with_capacity(found.stops.len());
     for (i, stop) in found.stops.iter().enumerate() {
         // Distance and deceleration are worked out around each stop only, not over the whole log.
-        let window = samples_around(time, stop.t0_s - 1.0, stop.t_end_s.unwrap_or(f64::INFINITY) + 1.0);
+        let window = samples_around(
+            time,
+            stop.t0_s - 1.0,
+            stop.t_end_s.unwrap_or(f64::INFINITY) + 1.0,
+        );
         let (t_w, v_w) = (&time[window.clone()], &reference.speed_mps[window.clone()]);
         let distance_m = cumulative_integral(t_w, v_w);
-        let braking = time.partition_point(|&t| t < stop.t0_s)..time.partition_point(|&t| t <= stop.t_end_s.unwrap_or(time[time.len() - 1]));
-        let speed_channel = sensor::Channel::estimate(&time[braking.clone()], &reference.speed_mps[braking]);
-        let mut ctx = StopContext { run, reference: &reference, stop, cfg, window, distance_m, notes: BTreeMap::new(), speed_channel, sample_period_s };
-        ctx.note("reference", format!("vehicle figures against {}", reference.description));
+        let braking = time.partition_point(|&t| t < stop.t0_s)
+            ..time.partition_point(|&t| t <= stop.t_end_s.unwrap_or(time[time.len() - 1]));
+        let speed_channel =
+            sensor::Channel::estimate(&time[braking.clone()], &reference.speed_mps[braking]);
+        let mut ctx = StopContext {
+            run,
+            reference: &reference,
+            stop,
+            cfg,
+            window,
+            distance_m,
+            notes: BTreeMap::new(),
+            speed_channel,
+            sample_period_s,
+        };
+        ctx.note(
+            "reference",
+            format!("vehicle figures against {}", reference.description),
+        );
         for (signal, channel) in &reference.held {
-            ctx.note("reference", format!("{signal} is held in the log ({}): read as straight lines through its updates", channel.describe("m/s")));
+            ctx.note(
+                "reference",
+                format!(
+                    "{signal} is held in the log ({}): read as straight lines through its updates",
+                    channel.describe("m/s")
+                ),
+            );
         }
         if let Some(note) = &stop.onset_note {
             ctx.note("onset", note.clone());
@@ -365,7 +430,8 @@ fn evaluate_covered(run: &Run, cfg: &MetricsConfig, bound_gaps: bool, covers: Op
         metrics.uncertainty = uncertainty::of_stop(&ctx, &metrics, &wheels_u, slip_u);
         metrics.notes = ctx.notes;
         let bounds = bounds.iter().find(|b| b.t0_s == stop.t0_s);
-        gaps::judge_stop(run, &reference, &found, stop, window, cfg, bounds, &metrics).apply_to_stop(&mut metrics);
+        gaps::judge_stop(run, &reference, &found, stop, window, cfg, bounds, &metrics)
+            .apply_to_stop(&mut metrics);
         metrics.keep_uncertainty_of_figures();
         let null: Vec<String> = null_figures(&metrics);
         notes::say_once(&mut metrics.notes, &mut metrics.voided, &null);
@@ -377,9 +443,16 @@ fn evaluate_covered(run: &Run, cfg: &MetricsConfig, bound_gaps: bool, covers: Op
         Some(level) => crate::stops::deceleration_events(run, &reference, &found, level, cfg),
         None => Vec::new(),
     };
-    let speed_only = crate::stops::Applications { standstill: found.standstill.clone(), ..Default::default() };
-    let mut all_events: Vec<(&crate::stops::Event, &crate::stops::Applications)> =
-        found.events.iter().map(|e| (e, &found)).chain(decelerations.iter().map(|e| (e, &speed_only))).collect();
+    let speed_only = crate::stops::Applications {
+        standstill: found.standstill.clone(),
+        ..Default::default()
+    };
+    let mut all_events: Vec<(&crate::stops::Event, &crate::stops::Applications)> = found
+        .events
+        .iter()
+        .map(|e| (e, &found))
+        .chain(decelerations.iter().map(|e| (e, &speed_only)))
+        .collect();
     all_events.sort_by(|a, b| a.0.t0_s.total_cmp(&b.0.t0_s));
     let mut events = Vec::with_capacity(all_events.len());
     for (i, (event, found)) in all_events.into_iter().enumerate() {
@@ -398,9 +471,19 @@ fn evaluate_covered(run: &Run, cfg: &MetricsConfig, bound_gaps: bool, covers: Op
     if stops.is_empty() && found.events.is_empty() {
         let mut note = crate::stops::no_braking_note(run, &reference, &found, cfg);
         if !events.is_empty() {
-            note.push_str(&format!("; {} deceleration(s) without braking are listed as events (--decel-events)", events.len()));
+            note.push_str(&format!(
+                "; {} deceleration(s) without braking are listed as events (--decel-events)",
+                events.len()
+            ));
         }
-        without_braking.push(WithoutBraking { file: run.label.clone(), note });
+        without_braking.push(WithoutBraking {
+            file: run.label.clone(),
+            note,
+        });
     }
-    Ok(Evaluation { stops, events, without_braking })
+    Ok(Evaluation {
+        stops,
+        events,
+        without_braking,
+    })
 }

@@ -16,14 +16,21 @@ pub fn event_condition(event: &EventMetrics) -> String {
 
 fn condition_or_stem(condition: &Option<String>, file: &str) -> String {
     condition.clone().unwrap_or_else(|| {
-        std::path::Path::new(file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| file.to_string())
+        std::path::Path::new(file)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| file.to_string())
     })
 }
 
 /// Say each reason once: a note that stands under two or more of the null figures `null` (the log
 /// ends inside the stop; a channel the log lacks) moves to `voided`, reason → figures, beside the
 /// reasons the gaps put there. Notes of one figure, and notes on figures that have a value, stay.
-pub fn say_once(notes: &mut BTreeMap<String, String>, voided: &mut BTreeMap<String, Vec<String>>, null: &[String]) {
+pub fn say_once(
+    notes: &mut BTreeMap<String, String>,
+    voided: &mut BTreeMap<String, Vec<String>>,
+    null: &[String],
+) {
     let mut by_text: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for key in null {
         if let Some(text) = notes.get(key) {
@@ -46,13 +53,21 @@ pub fn say_once(notes: &mut BTreeMap<String, String>, voided: &mut BTreeMap<Stri
 
 /// The voided reasons as "figure, figure: reason" lines, for tables and cells.
 pub fn voided_lines(voided: &BTreeMap<String, Vec<String>>) -> Vec<String> {
-    voided.iter().map(|(reason, figures)| format!("{}: {reason}", figures.join(", "))).collect()
+    voided
+        .iter()
+        .map(|(reason, figures)| format!("{}: {reason}", figures.join(", ")))
+        .collect()
 }
 
 /// What a reader of a table should know of a brake event: why figures are missing, gaps.
 pub fn event_reader_notes(event: &EventMetrics) -> Vec<String> {
     let mut lines = voided_lines(&event.voided);
-    lines.extend(grouped(event.notes.iter().filter(|(k, _)| !matches!(k.as_str(), "reference" | "release"))));
+    lines.extend(grouped(
+        event
+            .notes
+            .iter()
+            .filter(|(k, _)| !matches!(k.as_str(), "reference" | "release")),
+    ));
     lines
 }
 
@@ -73,7 +88,10 @@ fn grouped<'a>(pairs: impl Iterator<Item = (&'a String, &'a String)>) -> Vec<Str
             None => lines.push((vec![key.as_str()], text.as_str())),
         }
     }
-    lines.into_iter().map(|(keys, text)| format!("{}: {text}", keys.join(", "))).collect()
+    lines
+        .into_iter()
+        .map(|(keys, text)| format!("{}: {text}", keys.join(", ")))
+        .collect()
 }
 
 /// Notes worth showing a reader next to a table: why figures are missing, how the onset is known.
@@ -88,5 +106,7 @@ fn reader_note_pairs(stop: &StopMetrics) -> impl Iterator<Item = (&String, &Stri
     stop.notes
         .iter()
         .filter(|(k, _)| !matches!(k.as_str(), "reference" | "peak_decel_mps2"))
-        .filter(|(k, _)| !(k.as_str() == "corrected_distance_m" && stop.corrected_distance_m.is_none()))
+        .filter(|(k, _)| {
+            !(k.as_str() == "corrected_distance_m" && stop.corrected_distance_m.is_none())
+        })
 }

@@ -84,7 +84,9 @@ impl Channel {
         match self.recording {
             Recording::Sampled => (time_s.to_vec(), values.to_vec()),
             Recording::Held => held_updates(time_s, values, self.update_period_s),
-            Recording::Interpolated => corners(time_s, values, self.sample_step_s, self.update_period_s),
+            Recording::Interpolated => {
+                corners(time_s, values, self.sample_step_s, self.update_period_s)
+            }
         }
     }
 
@@ -129,23 +131,41 @@ impl Channel {
         let log_hz = rate(1.0 / self.sample_step_s);
         let mut text = match self.recording {
             Recording::Sampled => format!("updated at every sample ({log_hz} Hz)"),
-            Recording::Held => format!("updates at {} Hz, held in a {log_hz} Hz log", rate(self.update_rate_hz())),
+            Recording::Held => format!(
+                "updates at {} Hz, held in a {log_hz} Hz log",
+                rate(self.update_rate_hz())
+            ),
             Recording::Interpolated => {
-                format!("updates at {} Hz, straight lines between them on a {log_hz} Hz time base", rate(self.update_rate_hz()))
+                format!(
+                    "updates at {} Hz, straight lines between them on a {log_hz} Hz time base",
+                    rate(self.update_rate_hz())
+                )
             }
         };
         if self.quantum > 0.0 {
-            text.push_str(&format!(", quantised at {} {unit}", significant(self.quantum)));
+            text.push_str(&format!(
+                ", quantised at {} {unit}",
+                significant(self.quantum)
+            ));
             if unit == "m/s" {
-                text.push_str(&format!(" ({} km/h)", significant(mps_to_kmh(self.quantum))));
+                text.push_str(&format!(
+                    " ({} km/h)",
+                    significant(mps_to_kmh(self.quantum))
+                ));
             }
         }
         if self.quantum > 0.0 && self.update_sigma <= self.quantum {
             // Rounding alone scatters the updates by up to about one step about a smooth curve:
             // noise that small cannot be told from it.
-            text.push_str(&format!(", scatter {} {unit}, no more than rounding", significant(self.update_sigma)));
+            text.push_str(&format!(
+                ", scatter {} {unit}, no more than rounding",
+                significant(self.update_sigma)
+            ));
         } else {
-            text.push_str(&format!(", noise σ {} {unit}", significant(self.noise_sigma)));
+            text.push_str(&format!(
+                ", noise σ {} {unit}",
+                significant(self.noise_sigma)
+            ));
         }
         text
     }
@@ -176,7 +196,9 @@ pub fn without_hold(time_s: &[f64], values: &[f64]) -> Option<(Vec<f64>, Channel
                 k += 1;
             }
             match (update_time.get(k), update_time.get(k + 1)) {
-                (Some(&a), Some(&b)) if t >= a => lerp(t, (a, update_values[k]), (b, update_values[k + 1])),
+                (Some(&a), Some(&b)) if t >= a => {
+                    lerp(t, (a, update_values[k]), (b, update_values[k + 1]))
+                }
                 _ => values_at_ends(&update_time, &update_values, t),
             }
         })
@@ -186,12 +208,20 @@ pub fn without_hold(time_s: &[f64], values: &[f64]) -> Option<(Vec<f64>, Channel
 
 /// Before the first update its value, after the last one its value.
 fn values_at_ends(update_time: &[f64], update_values: &[f64], t: f64) -> f64 {
-    if t < update_time[0] { update_values[0] } else { update_values[update_values.len() - 1] }
+    if t < update_time[0] {
+        update_values[0]
+    } else {
+        update_values[update_values.len() - 1]
+    }
 }
 
 /// A rate for the notes: whole hertz from 10 Hz up, one decimal below.
 fn rate(hz: f64) -> String {
-    if hz >= 9.95 { format!("{hz:.0}") } else { format!("{hz:.1}") }
+    if hz >= 9.95 {
+        format!("{hz:.0}")
+    } else {
+        format!("{hz:.1}")
+    }
 }
 
 /// Three significant digits, trailing zeros dropped: 0.0027778 → "0.00278", 0.0100 → "0.01";
@@ -205,7 +235,11 @@ pub fn significant(x: f64) -> String {
     }
     let decimals = (2 - x.abs().log10().floor() as i32).max(0) as usize;
     let text = format!("{x:.decimals$}");
-    if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_string() } else { text }
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
 }
 
 /// Held when most samples repeat the one before, the values change at most every 1.5 samples,
@@ -218,8 +252,15 @@ fn recording_of(time_s: &[f64], values: &[f64], step: f64) -> (Recording, f64) {
     let changes: Vec<usize> = (1..n).filter(|&i| values[i] != values[i - 1]).collect();
     if (changes.len() as f64) <= 0.6 * (n - 1) as f64 {
         if changes.len() >= 3 {
-            let period = fundamental_period(changes.windows(2).map(|w| time_s[w[1]] - time_s[w[0]]).collect());
-            let changed: Vec<f64> = std::iter::once(values[0]).chain(changes.iter().map(|&i| values[i])).collect();
+            let period = fundamental_period(
+                changes
+                    .windows(2)
+                    .map(|w| time_s[w[1]] - time_s[w[0]])
+                    .collect(),
+            );
+            let changed: Vec<f64> = std::iter::once(values[0])
+                .chain(changes.iter().map(|&i| values[i]))
+                .collect();
             // These values were each repeated: a step of their own even if every change is the same.
             let quantum = lattice_step(&changed, false);
             let typical_change = median(changed.windows(2).map(|w| (w[1] - w[0]).abs()).collect());
@@ -232,9 +273,19 @@ fn recording_of(time_s: &[f64], values: &[f64], step: f64) -> (Recording, f64) {
     let bends = bends(time_s, values, step);
     if (bends.len() as f64) <= 0.5 * (n - 2) as f64 && !on_corner_lattice(time_s, values, step) {
         // A corner between two samples bends the line at both: count each run of bends once.
-        let corners: Vec<usize> = bends.iter().enumerate().filter(|&(k, &i)| k == 0 || bends[k - 1] + 1 != i).map(|(_, &i)| i).collect();
+        let corners: Vec<usize> = bends
+            .iter()
+            .enumerate()
+            .filter(|&(k, &i)| k == 0 || bends[k - 1] + 1 != i)
+            .map(|(_, &i)| i)
+            .collect();
         if corners.len() >= 3 {
-            let period = fundamental_period(corners.windows(2).map(|w| time_s[w[1]] - time_s[w[0]]).collect());
+            let period = fundamental_period(
+                corners
+                    .windows(2)
+                    .map(|w| time_s[w[1]] - time_s[w[0]])
+                    .collect(),
+            );
             if period > 1.5 * step {
                 return (Recording::Interpolated, period);
             }
@@ -273,7 +324,8 @@ fn bends(time_s: &[f64], values: &[f64], step: f64) -> Vec<usize> {
     // changes little from one sample to the next in a fast log.
     let time_precision_s = 2.0 * f64::EPSILON * time_s.iter().fold(1.0, |m: f64, t| m.max(t.abs()));
     let slope = |i: usize| (values[i + 1] - values[i]) / (time_s[i + 1] - time_s[i]);
-    let jitter = |i: usize, slope: f64| slope.abs() * time_precision_s / (time_s[i + 1] - time_s[i]);
+    let jitter =
+        |i: usize, slope: f64| slope.abs() * time_precision_s / (time_s[i + 1] - time_s[i]);
     (1..n.saturating_sub(1))
         .filter(|&i| {
             let (a, b) = (slope(i - 1), slope(i));
@@ -317,7 +369,10 @@ fn held_updates(time_s: &[f64], values: &[f64], period: f64) -> (Vec<f64>, Vec<f
     let n = values.len();
     let mut starts: Vec<usize> = vec![0];
     starts.extend((1..n).filter(|&i| values[i] != values[i - 1]));
-    let (mut t_out, mut v_out) = (Vec::with_capacity(starts.len() * 2), Vec::with_capacity(starts.len() * 2));
+    let (mut t_out, mut v_out) = (
+        Vec::with_capacity(starts.len() * 2),
+        Vec::with_capacity(starts.len() * 2),
+    );
     let nearest = |target: f64, lo: usize, hi: usize| {
         let p = lo + time_s[lo..hi].partition_point(|&t| t < target);
         match p {
@@ -335,16 +390,23 @@ fn held_updates(time_s: &[f64], values: &[f64], period: f64) -> (Vec<f64>, Vec<f
         if k == 0 && e < n {
             // Laid back from the change at e.
             let count = (((time_s[e] - time_s[0]) / period + 1e-6).floor() as usize).min(samples);
-            points.extend((1..=count).rev().map(|j| nearest(time_s[e] - j as f64 * period, s, e)));
+            points.extend(
+                (1..=count)
+                    .rev()
+                    .map(|j| nearest(time_s[e] - j as f64 * period, s, e)),
+            );
         } else if e == n {
             points.push(s);
-            let count = (((time_s[n - 1] - time_s[s]) / period + 1e-6).floor() as usize).min(samples);
+            let count =
+                (((time_s[n - 1] - time_s[s]) / period + 1e-6).floor() as usize).min(samples);
             points.extend((1..=count).map(|j| nearest(time_s[s] + j as f64 * period, s, e)));
         } else {
             points.push(s);
             let duration = time_s[e] - time_s[s];
             let count = ((duration / period).round() as usize).clamp(1, samples.max(1));
-            points.extend((1..count).map(|j| nearest(time_s[s] + duration * j as f64 / count as f64, s, e)));
+            points.extend(
+                (1..count).map(|j| nearest(time_s[s] + duration * j as f64 / count as f64, s, e)),
+            );
         }
         let mut last = None;
         for i in points {
@@ -378,14 +440,18 @@ fn corners(time_s: &[f64], values: &[f64], step: f64, period: f64) -> (Vec<f64>,
         t_out.push(time_s[n - 1]);
         v_out.push(values[n - 1]);
     }
-    let (mut t_all, mut v_all) = (Vec::with_capacity(t_out.len()), Vec::with_capacity(v_out.len()));
+    let (mut t_all, mut v_all) = (
+        Vec::with_capacity(t_out.len()),
+        Vec::with_capacity(v_out.len()),
+    );
     for k in 0..t_out.len() {
         t_all.push(t_out[k]);
         v_all.push(v_out[k]);
         if let (Some(&t_next), Some(&v_next)) = (t_out.get(k + 1), v_out.get(k + 1)) {
             // No more points than the log has samples between the corners (corners across a jump
             // of the log's clock would otherwise ask for one per period of the jump).
-            let between = time_s.partition_point(|&t| t < t_next) - time_s.partition_point(|&t| t <= t_out[k]);
+            let between = time_s.partition_point(|&t| t < t_next)
+                - time_s.partition_point(|&t| t <= t_out[k]);
             let count = (((t_next - t_out[k]) / period).round() as usize).min(between + 1);
             for j in 1..count {
                 let f = j as f64 / count as f64;
@@ -418,7 +484,8 @@ fn corner_points(time_s: &[f64], values: &[f64], step: f64) -> (Vec<f64>, Vec<f6
             }
             1 => {
                 let (left, right) = (slope(a - 1), slope(b));
-                let t = (values[b] - values[a] + left * time_s[a] - right * time_s[b]) / (left - right);
+                let t =
+                    (values[b] - values[a] + left * time_s[a] - right * time_s[b]) / (left - right);
                 if t.is_finite() && t >= time_s[a] && t <= time_s[b] {
                     t_out.push(t);
                     v_out.push(values[a] + left * (t - time_s[a]));
@@ -447,20 +514,30 @@ fn corner_points(time_s: &[f64], values: &[f64], step: f64) -> (Vec<f64>, Vec<f6
 fn quantum_of(values: &[f64]) -> f64 {
     // A value repeated between two changes is evidence of rounding by itself (a constant
     // stretch at the start or the end is not: a clean cruise or standstill).
-    let changes: Vec<usize> = (1..values.len()).filter(|&i| values[i] != values[i - 1]).collect();
+    let changes: Vec<usize> = (1..values.len())
+        .filter(|&i| values[i] != values[i - 1])
+        .collect();
     let repeats = changes.windows(2).any(|w| w[1] - w[0] >= 2);
     lattice_step(values, !repeats)
 }
 
 /// [`quantum_of`], optionally accepting changes that are all the same number of steps.
 fn lattice_step(values: &[f64], varied: bool) -> f64 {
-    let steps: Vec<f64> = values.windows(2).map(|w| (w[1] - w[0]).abs()).filter(|&d| d > 0.0).collect();
+    let steps: Vec<f64> = values
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .filter(|&d| d > 0.0)
+        .collect();
     if steps.len() < 8 {
         return 0.0;
     }
     let tolerance = 1e-7 * scale(values);
     let mut g = steps[0];
-    for &d in steps[1..].iter().chain(std::iter::once(&values[0].abs())).filter(|&&d| d > 0.0) {
+    for &d in steps[1..]
+        .iter()
+        .chain(std::iter::once(&values[0].abs()))
+        .filter(|&&d| d > 0.0)
+    {
         g = float_gcd(g, d, tolerance);
         // A step within a hundred times the arithmetic's rounding is no step: unquantised values.
         if g <= 100.0 * tolerance {
@@ -483,7 +560,9 @@ fn lattice_step(values: &[f64], varied: bool) -> f64 {
         return 0.0;
     }
     let g = num / den;
-    let whole = steps.iter().all(|&d| ((d / g) - (d / g).round()).abs() <= 0.01);
+    let whole = steps
+        .iter()
+        .all(|&d| ((d / g) - (d / g).round()).abs() <= 0.01);
     match plausible_step(g) {
         q if whole && q > 100.0 * tolerance => q,
         _ => 0.0,
@@ -497,13 +576,20 @@ fn lattice_step(values: &[f64], varied: bool) -> f64 {
 fn plausible_step(g: f64) -> f64 {
     let units = [1.0, MPS_PER_KMH, 0.44704];
     let candidates = units.iter().flat_map(|&unit| {
-        (-6..=1).flat_map(move |e| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(e) * unit)).chain((1..=12).map(move |k| unit / f64::powi(2.0, k)))
+        (-6..=1)
+            .flat_map(move |e| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(e) * unit))
+            .chain((1..=12).map(move |k| unit / f64::powi(2.0, k)))
     });
     let divides = |d: f64| {
         let k = g / d;
         (1.0 - 1e-6..=10.0).contains(&k) && (k - k.round()).abs() < 1e-4
     };
-    candidates.filter(|&d| divides(d)).fold(None, |best: Option<f64>, d| Some(best.map_or(d, |b| b.max(d)))).unwrap_or(g)
+    candidates
+        .filter(|&d| divides(d))
+        .fold(None, |best: Option<f64>, d| {
+            Some(best.map_or(d, |b| b.max(d)))
+        })
+        .unwrap_or(g)
 }
 
 /// Euclid's algorithm on non-negative numbers, a remainder within `tolerance` of 0 or of the
@@ -537,7 +623,11 @@ fn scatter_of(time_s: &[f64], values: &[f64]) -> f64 {
             let mut predicted = 0.0;
             let mut gain = 1.0;
             for &j in &others {
-                let l: f64 = others.iter().filter(|&&m| m != j).map(|&m| (time_s[k] - time_s[m]) / (time_s[j] - time_s[m])).product();
+                let l: f64 = others
+                    .iter()
+                    .filter(|&&m| m != j)
+                    .map(|&m| (time_s[k] - time_s[m]) / (time_s[j] - time_s[m]))
+                    .product();
                 predicted += l * values[j];
                 gain += l * l;
             }
@@ -554,11 +644,18 @@ fn scatter_of(time_s: &[f64], values: &[f64]) -> f64 {
     let quantile = |p: f64| residuals[((residuals.len() - 1) as f64 * p) as usize];
     // (Zero up to the rounding of the arithmetic.)
     let zero = 1e-9 * scale(values);
-    let robust = if quantile(0.5) > zero { quantile(0.5) / 0.6745 } else { quantile(0.8) / 1.2816 };
+    let robust = if quantile(0.5) > zero {
+        quantile(0.5) / 0.6745
+    } else {
+        quantile(0.8) / 1.2816
+    };
     if robust <= zero {
         return 0.0;
     }
-    let kept: Vec<f64> = residuals.into_iter().filter(|&r| r <= 3.5 * robust).collect();
+    let kept: Vec<f64> = residuals
+        .into_iter()
+        .filter(|&r| r <= 3.5 * robust)
+        .collect();
     (kept.iter().map(|r| r * r).sum::<f64>() / kept.len() as f64).sqrt()
 }
 
@@ -571,7 +668,11 @@ mod tests {
     /// A stop's speed: 14 m/s, falling at 5.9 m/s² from 0.3 s to standstill (not a whole number
     /// of quantisation steps per update, so the rounding differs from one update to the next).
     fn speed(t: f64) -> f64 {
-        if t < 0.3 { 14.0 } else { (14.0 - 5.9 * (t - 0.3)).max(0.0) }
+        if t < 0.3 {
+            14.0
+        } else {
+            (14.0 - 5.9 * (t - 0.3)).max(0.0)
+        }
     }
 
     fn quantise(v: f64, q: f64) -> f64 {
@@ -580,13 +681,42 @@ mod tests {
 
     /// A sensor updating at `rate_hz` (first update at `phase_s`), quantised at `q` and with
     /// white noise `sigma`, logged at `log_hz` holding each update.
-    fn held(rate_hz: f64, phase_s: f64, q: f64, sigma: f64, log_hz: f64, until_s: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    fn held(
+        rate_hz: f64,
+        phase_s: f64,
+        q: f64,
+        sigma: f64,
+        log_hz: f64,
+        until_s: f64,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let mut rng = rand::rngs::StdRng::seed_from_u64(3);
         let noise = Normal::new(0.0, sigma.max(1e-300)).unwrap();
-        let updates: Vec<f64> = (0..).map(|k| phase_s + k as f64 / rate_hz).take_while(|&t| t < until_s).collect();
-        let values: Vec<f64> = updates.iter().map(|&t| quantise(speed(t) + if sigma > 0.0 { noise.sample(&mut rng) } else { 0.0 }, q)).collect();
-        let time: Vec<f64> = (0..).map(|i| i as f64 / log_hz).take_while(|&t| t < until_s).collect();
-        let logged = time.iter().map(|&t| values[updates.partition_point(|&u| u <= t).max(1) - 1]).collect();
+        let updates: Vec<f64> = (0..)
+            .map(|k| phase_s + k as f64 / rate_hz)
+            .take_while(|&t| t < until_s)
+            .collect();
+        let values: Vec<f64> = updates
+            .iter()
+            .map(|&t| {
+                quantise(
+                    speed(t)
+                        + if sigma > 0.0 {
+                            noise.sample(&mut rng)
+                        } else {
+                            0.0
+                        },
+                    q,
+                )
+            })
+            .collect();
+        let time: Vec<f64> = (0..)
+            .map(|i| i as f64 / log_hz)
+            .take_while(|&t| t < until_s)
+            .collect();
+        let logged = time
+            .iter()
+            .map(|&t| values[updates.partition_point(|&u| u <= t).max(1) - 1])
+            .collect();
         (time, logged, updates)
     }
 
@@ -596,17 +726,33 @@ mod tests {
             let (time, values, updates) = held(rate_hz, 0.0123, q, 0.0, 1000.0, 2.6);
             let c = Channel::estimate(&time, &values);
             assert_eq!(c.recording, Recording::Held, "{rate_hz} Hz");
-            assert!((c.update_rate_hz() - rate_hz).abs() < 0.002 * rate_hz, "{rate_hz} Hz: {}", c.update_rate_hz());
-            assert!((c.quantum - q).abs() < 1e-9, "{rate_hz} Hz: quantum {} for {q}", c.quantum);
+            assert!(
+                (c.update_rate_hz() - rate_hz).abs() < 0.002 * rate_hz,
+                "{rate_hz} Hz: {}",
+                c.update_rate_hz()
+            );
+            assert!(
+                (c.quantum - q).abs() < 1e-9,
+                "{rate_hz} Hz: quantum {} for {q}",
+                c.quantum
+            );
             // Clean but for the log's 1 ms timing of each change (up to 6 m/s² · 0.29 ms) and a
             // rounding that repeats every few updates.
             assert!(c.noise_sigma < 0.005, "{rate_hz} Hz: σ {}", c.noise_sigma);
             // Each update is found within one log sample of when it was made.
             let (t, _) = c.updates(&time, &values);
-            let moving: Vec<f64> = updates.iter().copied().filter(|&u| u > 0.31 && u < 2.5).collect();
+            let moving: Vec<f64> = updates
+                .iter()
+                .copied()
+                .filter(|&u| u > 0.31 && u < 2.5)
+                .collect();
             for u in moving {
                 let i = t.partition_point(|&x| x < u - 1e-9);
-                assert!(i < t.len() && t[i] - u < 0.001 + 1e-9, "{rate_hz} Hz: update at {u} found at {}", t[i]);
+                assert!(
+                    i < t.len() && t[i] - u < 0.001 + 1e-9,
+                    "{rate_hz} Hz: update at {u} found at {}",
+                    t[i]
+                );
             }
         }
     }
@@ -619,9 +765,18 @@ mod tests {
         // Within rounding and the log's 1 ms of the true speed while it falls (the held values
         // lag by up to 33 ms: 0.2 m/s).
         for (&t, &v) in time.iter().zip(&lines).filter(|(&t, _)| t > 0.4 && t < 2.5) {
-            assert!((v - speed(t)).abs() < 0.005 + 5.9 * 0.001, "{t}: {v} vs {}", speed(t));
+            assert!(
+                (v - speed(t)).abs() < 0.005 + 5.9 * 0.001,
+                "{t}: {v} vs {}",
+                speed(t)
+            );
         }
-        let worst_held = time.iter().zip(&values).filter(|(&t, _)| t > 0.4 && t < 2.5).map(|(&t, &v)| (v - speed(t)).abs()).fold(0.0, f64::max);
+        let worst_held = time
+            .iter()
+            .zip(&values)
+            .filter(|(&t, _)| t > 0.4 && t < 2.5)
+            .map(|(&t, &v)| (v - speed(t)).abs())
+            .fold(0.0, f64::max);
         assert!(worst_held > 0.15, "{worst_held}");
         // A channel that is not held is left alone.
         let clean: Vec<f64> = time.iter().map(|&t| speed(t)).collect();
@@ -639,14 +794,21 @@ mod tests {
         for (got, want) in before.iter().zip([0.05, 0.15, 0.25]) {
             assert!((got - want).abs() <= 0.0015, "{before:?}");
         }
-        assert!(t.windows(2).all(|w| w[1] - w[0] > 0.09 && w[1] - w[0] < 0.11 + 1e-9), "{t:?}");
+        assert!(
+            t.windows(2)
+                .all(|w| w[1] - w[0] > 0.09 && w[1] - w[0] < 0.11 + 1e-9),
+            "{t:?}"
+        );
     }
 
     #[test]
     fn a_fast_channel_rounded_coarsely_is_not_taken_for_held() {
         // 1 kHz at 1 m/s², rounded to 0.01 m/s: each value lasts 10 samples, one step at a time.
         let time: Vec<f64> = (0..3000).map(|i| i as f64 * 0.001).collect();
-        let values: Vec<f64> = time.iter().map(|&t| quantise(14.0 - 1.0 * t, 0.01)).collect();
+        let values: Vec<f64> = time
+            .iter()
+            .map(|&t| quantise(14.0 - 1.0 * t, 0.01))
+            .collect();
         let c = Channel::estimate(&time, &values);
         assert_eq!(c.recording, Recording::Sampled);
         assert!((c.quantum - 0.01).abs() < 1e-9, "{}", c.quantum);
@@ -657,9 +819,20 @@ mod tests {
         // At 50 Hz and 0.01 km/h the steps repeat a pattern of five (43, 43, 43, 43, 44 steps of
         // 0.118 m/s): regular, but every sample is the sensor's. At 10 Hz and 3.8 m/s² nearly
         // every step is 38 of 0.01 m/s: a bend only every 2.5 s.
-        for (rate_hz, q, decel) in [(30.0, 0.01, 5.9), (50.0, 0.01 / 3.6, 5.9), (10.0, 0.01, 5.9), (10.0, 0.01, 3.804)] {
+        for (rate_hz, q, decel) in [
+            (30.0, 0.01, 5.9),
+            (50.0, 0.01 / 3.6, 5.9),
+            (10.0, 0.01, 5.9),
+            (10.0, 0.01, 3.804),
+        ] {
             let (time, values, _) = held(rate_hz, 0.0, q, 0.0, rate_hz, 2.6);
-            let values: Vec<f64> = if decel == 5.9 { values } else { time.iter().map(|&t| quantise(14.0 - decel * t, q)).collect() };
+            let values: Vec<f64> = if decel == 5.9 {
+                values
+            } else {
+                time.iter()
+                    .map(|&t| quantise(14.0 - decel * t, q))
+                    .collect()
+            };
             let c = Channel::estimate(&time, &values);
             assert_eq!(c.recording, Recording::Sampled, "{rate_hz} Hz");
             assert!((c.update_rate_hz() - rate_hz).abs() < 1e-6);
@@ -678,13 +851,25 @@ mod tests {
                 .iter()
                 .map(|&t| {
                     let v = speed(t) + noise.sample(&mut rng);
-                    if q > 0.0 { quantise(v, q) } else { v }
+                    if q > 0.0 {
+                        quantise(v, q)
+                    } else {
+                        v
+                    }
                 })
                 .collect();
             let c = Channel::estimate(&time, &values);
             assert_eq!(c.recording, Recording::Sampled);
-            assert!((c.quantum - q).abs() < 1e-9, "quantum {} for {q}", c.quantum);
-            assert!((c.noise_sigma - 0.02).abs() < 0.002, "σ {} (q {q})", c.noise_sigma);
+            assert!(
+                (c.quantum - q).abs() < 1e-9,
+                "quantum {} for {q}",
+                c.quantum
+            );
+            assert!(
+                (c.noise_sigma - 0.02).abs() < 0.002,
+                "σ {} (q {q})",
+                c.noise_sigma
+            );
         }
     }
 
@@ -700,8 +885,16 @@ mod tests {
         assert!((c.quantum - 0.01 / 3.6).abs() < 1e-9, "{}", c.quantum);
         // Rounding scatters the samples by up to about a step (a slow sawtooth counts more than
         // its q/√12), and says so rather than calling it noise.
-        assert!(c.update_sigma >= c.quantum / 12f64.sqrt() && c.update_sigma <= c.quantum, "{:?}", c);
-        assert!(c.describe("m/s").ends_with("no more than rounding"), "{}", c.describe("m/s"));
+        assert!(
+            c.update_sigma >= c.quantum / 12f64.sqrt() && c.update_sigma <= c.quantum,
+            "{:?}",
+            c
+        );
+        assert!(
+            c.describe("m/s").ends_with("no more than rounding"),
+            "{}",
+            c.describe("m/s")
+        );
     }
 
     #[test]
@@ -710,18 +903,33 @@ mod tests {
         let updates: Vec<f64> = (0..78).map(|k| 0.0071 + k as f64 / 30.0).collect();
         let values: Vec<f64> = updates.iter().map(|&t| quantise(speed(t), 0.01)).collect();
         let time: Vec<f64> = (0..2560).map(|i| 0.01 + i as f64 * 0.001).collect();
-        let line: Vec<f64> = time.iter().map(|&t| crate::signal::interp(&updates, &values, t)).collect();
+        let line: Vec<f64> = time
+            .iter()
+            .map(|&t| crate::signal::interp(&updates, &values, t))
+            .collect();
         let c = Channel::estimate(&time, &line);
         assert_eq!(c.recording, Recording::Interpolated);
-        assert!((c.update_rate_hz() - 30.0).abs() < 0.01, "{}", c.update_rate_hz());
+        assert!(
+            (c.update_rate_hz() - 30.0).abs() < 0.01,
+            "{}",
+            c.update_rate_hz()
+        );
         let (t, v) = c.updates(&time, &line);
         // Every update inside the stretch where the line bends is found where it was, with its
         // value, and nothing else is.
         let moving = |t: f64| t > 0.35 && t < 2.3;
-        assert_eq!(t.iter().filter(|&&t| moving(t)).count(), updates.iter().filter(|&&u| moving(u)).count());
+        assert_eq!(
+            t.iter().filter(|&&t| moving(t)).count(),
+            updates.iter().filter(|&&u| moving(u)).count()
+        );
         for (k, &u) in updates.iter().enumerate().filter(|&(_, &u)| moving(u)) {
             let i = t.partition_point(|&x| x < u - 1e-6);
-            assert!((t[i] - u).abs() < 1e-6 && (v[i] - values[k]).abs() < 1e-6, "update {u}: found {} {}", t[i], v[i]);
+            assert!(
+                (t[i] - u).abs() < 1e-6 && (v[i] - values[k]).abs() < 1e-6,
+                "update {u}: found {} {}",
+                t[i],
+                v[i]
+            );
         }
         assert!((c.quantum - 0.01).abs() < 1e-6, "{}", c.quantum);
     }
@@ -734,16 +942,33 @@ mod tests {
         let time: Vec<f64> = (0..400).map(|i| i as f64 * 0.0025).collect();
         let (mut slopes, mut levels, mut means) = (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..400 {
-            let values: Vec<f64> = time.iter().map(|&t| 3.0 - 2.0 * t + noise.sample(&mut rng)).collect();
+            let values: Vec<f64> = time
+                .iter()
+                .map(|&t| 3.0 - 2.0 * t + noise.sample(&mut rng))
+                .collect();
             let (level, slope) = crate::signal::local_line(&time, &values, 0.5, 0.1).unwrap();
             slopes.push(slope + 2.0);
             levels.push(level - 2.0);
             means.push(crate::signal::local_mean(&time, &values, 0.5, 0.1).unwrap() - 2.0);
         }
         let rms = |x: &[f64]| (x.iter().map(|e| e * e).sum::<f64>() / x.len() as f64).sqrt();
-        let c = Channel { recording: Recording::Sampled, sample_step_s: 0.0025, update_period_s: 0.0025, quantum: 0.0, noise_sigma: 0.01, update_sigma: 0.01 };
-        for (what, got, want) in [("slope", rms(&slopes), c.slope_sigma(0.1)), ("level", rms(&levels), c.level_sigma(0.1)), ("mean", rms(&means), c.mean_sigma(0.1))] {
-            assert!((got / want - 1.0).abs() < 0.12, "{what}: {got} measured, {want} predicted");
+        let c = Channel {
+            recording: Recording::Sampled,
+            sample_step_s: 0.0025,
+            update_period_s: 0.0025,
+            quantum: 0.0,
+            noise_sigma: 0.01,
+            update_sigma: 0.01,
+        };
+        for (what, got, want) in [
+            ("slope", rms(&slopes), c.slope_sigma(0.1)),
+            ("level", rms(&levels), c.level_sigma(0.1)),
+            ("mean", rms(&means), c.mean_sigma(0.1)),
+        ] {
+            assert!(
+                (got / want - 1.0).abs() < 0.12,
+                "{what}: {got} measured, {want} predicted"
+            );
         }
         // And the half widths invert them.
         assert!((c.slope_sigma(c.slope_half_width(0.05)) - 0.05).abs() < 1e-12);

@@ -13,9 +13,9 @@
 
 use std::collections::BTreeMap;
 
-use super::{StopContext, WheelSlip};
 use super::adhesion::Window;
 use super::sensor::{significant, Channel, Recording};
+use super::{StopContext, WheelSlip};
 use crate::config::WheelChoice;
 use crate::run::{Signal, Source, Wheel};
 use crate::signal::{local_line, segments};
@@ -31,7 +31,10 @@ pub const OPTIMAL_BAND_PCT: (f64, f64) = (10.0, 20.0);
 /// Each wheel's slip figures over the 40→20 km/h window: every wheel `None` without a window, and a
 /// wheel `None`, with a note, without its speed or its reference. With them, the standard
 /// uncertainty of each wheel's figures (see [`uncertainty`]).
-pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> (BTreeMap<Wheel, Option<WheelSlip>>, BTreeMap<Wheel, SlipU>) {
+pub fn compute(
+    ctx: &mut StopContext,
+    window: Option<Window>,
+) -> (BTreeMap<Wheel, Option<WheelSlip>>, BTreeMap<Wheel, SlipU>) {
     let (mut out, mut u) = (BTreeMap::new(), BTreeMap::new());
     let Some(window) = window else {
         for wheel in Wheel::ALL {
@@ -41,12 +44,21 @@ pub fn compute(ctx: &mut StopContext, window: Option<Window>) -> (BTreeMap<Wheel
     };
     let time = &ctx.run.time_s;
     // Only the samples of the window (and one either side) are turned into slip.
-    let lo = time.partition_point(|&t| t < window.t40_s).saturating_sub(1);
+    let lo = time
+        .partition_point(|&t| t < window.t40_s)
+        .saturating_sub(1);
     let hi = (time.partition_point(|&t| t <= window.t20_s) + 1).min(time.len());
     // On the road the four wheels share one reference.
     let (run, reference) = (ctx.run, ctx.reference);
-    let road_reference =
-        (run.source() == Source::Road).then(|| reference_for_slip(ctx, &reference.speed_mps, &reference.description, lo..hi, Some(ctx.speed_channel)));
+    let road_reference = (run.source() == Source::Road).then(|| {
+        reference_for_slip(
+            ctx,
+            &reference.speed_mps,
+            &reference.description,
+            lo..hi,
+            Some(ctx.speed_channel),
+        )
+    });
     for wheel in Wheel::ALL {
         let figures = wheel_slip(ctx, wheel, window, lo..hi, road_reference.as_ref());
         out.insert(wheel, figures.map(|(f, _)| f));
@@ -77,7 +89,10 @@ fn wheel_slip(
     let run = ctx.run;
     let key = format!("wheels.{wheel}");
     let Some(wheel_speed) = run.get(Signal::WheelSpeed(wheel)) else {
-        ctx.note(&key, missing_wheels(run).unwrap_or_else(|| format!("no wheel_speed_{wheel}_mps")));
+        ctx.note(
+            &key,
+            missing_wheels(run).unwrap_or_else(|| format!("no wheel_speed_{wheel}_mps")),
+        );
         return None;
     };
     let drum_reference;
@@ -85,11 +100,20 @@ fn wheel_slip(
         Some(r) => r,
         None => match run.get(Signal::DrumSpeed(wheel)) {
             Some(d) => {
-                drum_reference = reference_for_slip(ctx, d, &Signal::DrumSpeed(wheel).canonical(), samples.clone(), None);
+                drum_reference = reference_for_slip(
+                    ctx,
+                    d,
+                    &Signal::DrumSpeed(wheel).canonical(),
+                    samples.clone(),
+                    None,
+                );
                 &drum_reference
             }
             None => {
-                ctx.note(&key, format!("bench run without drum_speed_{wheel}_mps, the wheel's slip reference"));
+                ctx.note(
+                    &key,
+                    format!("bench run without drum_speed_{wheel}_mps, the wheel's slip reference"),
+                );
                 return None;
             }
         },
@@ -99,7 +123,11 @@ fn wheel_slip(
     let slip: Vec<f64> = (lo..hi)
         .map(|i| {
             let r = reference.values[i - lo];
-            if r > 0.0 { (r - wheel_speed[i]) / r * 100.0 } else { f64::NAN }
+            if r > 0.0 {
+                (r - wheel_speed[i]) / r * 100.0
+            } else {
+                f64::NAN
+            }
         })
         .collect();
     let (mut duration, mut square, mut inside) = (0.0, 0.0, 0.0);
@@ -109,13 +137,31 @@ fn wheel_slip(
         inside += dt * fraction_in_band(a, b, OPTIMAL_BAND_PCT);
     }
     if !(duration > 0.0) || !square.is_finite() {
-        ctx.note(&key, "the reference speed is not positive inside the 40→20 km/h window");
+        ctx.note(
+            &key,
+            "the reference speed is not positive inside the 40→20 km/h window",
+        );
         return None;
     }
-    let figures = WheelSlip { slip_rms_pct: (square / duration).sqrt(), slip_optimal_pct: inside / duration * 100.0 };
+    let figures = WheelSlip {
+        slip_rms_pct: (square / duration).sqrt(),
+        slip_optimal_pct: inside / duration * 100.0,
+    };
     let wheel_channel = Channel::estimate(&time[samples.clone()], &wheel_speed[samples]);
-    let noise = SlipNoise { wheel: wheel_channel, reference_update_sigma: reference.channel.update_sigma, reference_update_period_s: reference.channel.update_period_s, reference_sigma: reference.sigma_mps };
-    let u = uncertainty(&time[lo..hi], &slip, &reference.values, window, figures, &noise);
+    let noise = SlipNoise {
+        wheel: wheel_channel,
+        reference_update_sigma: reference.channel.update_sigma,
+        reference_update_period_s: reference.channel.update_period_s,
+        reference_sigma: reference.sigma_mps,
+    };
+    let u = uncertainty(
+        &time[lo..hi],
+        &slip,
+        &reference.values,
+        window,
+        figures,
+        &noise,
+    );
     Some((figures, u))
 }
 
@@ -139,17 +185,32 @@ struct SlipNoise {
 /// rather than subtracted). Share at 10–20 %: each piece of the window is inside the band with
 /// probability p from a normal σ_s about the measured slip, and the share's variance is
 /// Σ p(1 − p)·dt·Δ / T².
-fn uncertainty(time_s: &[f64], slip: &[f64], reference: &[f64], window: Window, figures: WheelSlip, noise: &SlipNoise) -> SlipU {
+fn uncertainty(
+    time_s: &[f64],
+    slip: &[f64],
+    reference: &[f64],
+    window: Window,
+    figures: WheelSlip,
+    noise: &SlipNoise,
+) -> SlipU {
     let sigma_w = noise.wheel.update_sigma;
     let per_sample = |i: usize| {
         let (s, r) = (slip[i], reference[i]);
         let wheel = 100.0 * sigma_w / r;
         let reference_raw = (100.0 - s) * noise.reference_update_sigma / r;
         let reference_left = (100.0 - s) * noise.reference_sigma / r;
-        (wheel * wheel, reference_raw * reference_raw, reference_left * reference_left)
+        (
+            wheel * wheel,
+            reference_raw * reference_raw,
+            reference_left * reference_left,
+        )
     };
     let (wheel_var, reference_var, left_var): (Vec<f64>, Vec<f64>, Vec<f64>) = {
-        let mut out = (Vec::with_capacity(slip.len()), Vec::with_capacity(slip.len()), Vec::with_capacity(slip.len()));
+        let mut out = (
+            Vec::with_capacity(slip.len()),
+            Vec::with_capacity(slip.len()),
+            Vec::with_capacity(slip.len()),
+        );
         for i in 0..slip.len() {
             let (a, b, c) = per_sample(i);
             out.0.push(a);
@@ -158,12 +219,29 @@ fn uncertainty(time_s: &[f64], slip: &[f64], reference: &[f64], window: Window, 
         }
         out
     };
-    let pieces = |values: &[f64]| segments(time_s, values, window.t40_s, window.t20_s).collect::<Vec<_>>();
-    let (s_pieces, w_pieces, r_pieces, l_pieces) = (pieces(slip), pieces(&wheel_var), pieces(&reference_var), pieces(&left_var));
-    let correlation_s = noise.wheel.update_period_s.max(noise.reference_update_period_s);
-    let (mut duration, mut wheel_term, mut reference_term, mut mean_var, mut share_var) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for (((&(dt, a, b), &(_, wa, wb)), &(_, ra, rb)), &(_, la, lb)) in s_pieces.iter().zip(&w_pieces).zip(&r_pieces).zip(&l_pieces) {
-        let (s, var_w, var_r, var_left) = (0.5 * (a + b), 0.5 * (wa + wb), 0.5 * (ra + rb), 0.5 * (la + lb));
+    let pieces =
+        |values: &[f64]| segments(time_s, values, window.t40_s, window.t20_s).collect::<Vec<_>>();
+    let (s_pieces, w_pieces, r_pieces, l_pieces) = (
+        pieces(slip),
+        pieces(&wheel_var),
+        pieces(&reference_var),
+        pieces(&left_var),
+    );
+    let correlation_s = noise
+        .wheel
+        .update_period_s
+        .max(noise.reference_update_period_s);
+    let (mut duration, mut wheel_term, mut reference_term, mut mean_var, mut share_var) =
+        (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (((&(dt, a, b), &(_, wa, wb)), &(_, ra, rb)), &(_, la, lb)) in
+        s_pieces.iter().zip(&w_pieces).zip(&r_pieces).zip(&l_pieces)
+    {
+        let (s, var_w, var_r, var_left) = (
+            0.5 * (a + b),
+            0.5 * (wa + wb),
+            0.5 * (ra + rb),
+            0.5 * (la + lb),
+        );
         duration += dt;
         wheel_term += dt * s * s * var_w;
         reference_term += dt * s * s * var_r;
@@ -175,7 +253,14 @@ fn uncertainty(time_s: &[f64], slip: &[f64], reference: &[f64], window: Window, 
         }
     }
     if !(duration > 0.0) {
-        return SlipU { figures: WheelSlip { slip_rms_pct: f64::NAN, slip_optimal_pct: f64::NAN }, rms_from_reference_pct: 0.0, rms_bias_pct: 0.0 };
+        return SlipU {
+            figures: WheelSlip {
+                slip_rms_pct: f64::NAN,
+                slip_optimal_pct: f64::NAN,
+            },
+            rms_from_reference_pct: 0.0,
+            rms_bias_pct: 0.0,
+        };
     }
     let r = figures.slip_rms_pct;
     let mean_var = mean_var / duration;
@@ -187,21 +272,30 @@ fn uncertainty(time_s: &[f64], slip: &[f64], reference: &[f64], window: Window, 
         .map(|i| {
             let (h1, h2) = (time_s[i] - time_s[i - 1], time_s[i + 1] - time_s[i]);
             // Δ²·s'' from the three samples around i, on their own spacing.
-            let second = 2.0 * (h1 * slip[i + 1] - (h1 + h2) * slip[i] + h2 * slip[i - 1]) / (h1 + h2);
+            let second =
+                2.0 * (h1 * slip[i + 1] - (h1 + h2) * slip[i] + h2 * slip[i - 1]) / (h1 + h2);
             slip[i] * second * 0.5 * (h1 + h2)
         })
         .sum::<f64>()
         / (6.0 * duration);
     let (rms_u, rms_u_reference, rms_bias_pct) = if r > 0.0 {
         let own = 4.0 / (duration * duration) * noise.wheel.update_period_s * wheel_term;
-        let reference = 4.0 / (duration * duration) * noise.reference_update_period_s * reference_term;
+        let reference =
+            4.0 / (duration * duration) * noise.reference_update_period_s * reference_term;
         let bias = (mean_var + curvature) / (2.0 * r);
-        (((own + reference).sqrt() / (2.0 * r)).hypot(bias), reference.sqrt() / (2.0 * r), bias)
+        (
+            ((own + reference).sqrt() / (2.0 * r)).hypot(bias),
+            reference.sqrt() / (2.0 * r),
+            bias,
+        )
     } else {
         (mean_var.sqrt(), 0.0, 0.0)
     };
     SlipU {
-        figures: WheelSlip { slip_rms_pct: rms_u, slip_optimal_pct: 100.0 * share_var.sqrt() / duration },
+        figures: WheelSlip {
+            slip_rms_pct: rms_u,
+            slip_optimal_pct: 100.0 * share_var.sqrt() / duration,
+        },
         rms_from_reference_pct: rms_u_reference,
         rms_bias_pct,
     }
@@ -223,20 +317,29 @@ pub struct SlipU {
 
 /// The probability that a normal value of mean `mean` and deviation `sigma` lies in `[lo, hi]`.
 fn normal_share(mean: f64, sigma: f64, (lo, hi): (f64, f64)) -> f64 {
-    let cdf = |x: f64| 0.5 * statrs::function::erf::erfc(-(x - mean) / (sigma * std::f64::consts::SQRT_2));
+    let cdf = |x: f64| {
+        0.5 * statrs::function::erf::erfc(-(x - mean) / (sigma * std::f64::consts::SQRT_2))
+    };
     (cdf(hi) - cdf(lo)).clamp(0.0, 1.0)
 }
 
 /// The reference speed at the given samples, for slip: as recorded, or smoothed (see the module
 /// notes), with a note saying so.
-fn reference_for_slip(ctx: &mut StopContext, reference: &[f64], name: &str, samples: std::ops::Range<usize>, channel: Option<Channel>) -> SlipReference {
+fn reference_for_slip(
+    ctx: &mut StopContext,
+    reference: &[f64],
+    name: &str,
+    samples: std::ops::Range<usize>,
+    channel: Option<Channel>,
+) -> SlipReference {
     let run = ctx.run;
     let time = &run.time_s;
     let t0 = ctx.stop.t0_s;
     let t_end = ctx.stop.t_end_s.unwrap_or(time[time.len() - 1]);
     let braking = time.partition_point(|&t| t < t0)..time.partition_point(|&t| t <= t_end);
     // The reference speed's channel is the stop's, examined already; a drum's is its own.
-    let channel = channel.unwrap_or_else(|| Channel::estimate(&time[braking.clone()], &reference[braking]));
+    let channel =
+        channel.unwrap_or_else(|| Channel::estimate(&time[braking.clone()], &reference[braking]));
     // The 40→20 km/h window may reach past the stop's own samples (a stop speed above 20 km/h,
     // a speed that rose again after the stop's end): the reference is smoothed over both.
     let window = ctx.window.start.min(samples.start)..ctx.window.end.max(samples.end);
@@ -252,9 +355,17 @@ fn reference_for_slip(ctx: &mut StopContext, reference: &[f64], name: &str, samp
                     channel.describe("m/s")
                 ),
             );
-            SlipReference { values, channel, sigma_mps: channel.level_sigma(half_width) }
+            SlipReference {
+                values,
+                channel,
+                sigma_mps: channel.level_sigma(half_width),
+            }
         }
-        None => SlipReference { values: reference[samples].to_vec(), channel, sigma_mps: channel.update_sigma },
+        None => SlipReference {
+            values: reference[samples].to_vec(),
+            channel,
+            sigma_mps: channel.update_sigma,
+        },
     }
 }
 
@@ -262,16 +373,32 @@ fn reference_for_slip(ctx: &mut StopContext, reference: &[f64], name: &str, samp
 /// updated at every sample and its noise is already below [`REFERENCE_NOISE_MPS`], so that it is
 /// used as recorded. The window spans at least four updates of a held or interpolated channel
 /// and two samples otherwise, and at most [`MAX_REFERENCE_WINDOW_S`].
-pub fn smoothed_reference(channel: &Channel, time_s: &[f64], values: &[f64], at: std::ops::Range<usize>) -> Option<(Vec<f64>, f64)> {
+pub fn smoothed_reference(
+    channel: &Channel,
+    time_s: &[f64],
+    values: &[f64],
+    at: std::ops::Range<usize>,
+) -> Option<(Vec<f64>, f64)> {
     let held = channel.recording == Recording::Held;
     if !held && channel.update_sigma <= REFERENCE_NOISE_MPS {
         return None;
     }
-    let least = if channel.recording == Recording::Sampled { 2.0 * channel.sample_step_s } else { 2.0 * channel.update_period_s };
-    let half_width = channel.level_half_width(REFERENCE_NOISE_MPS).max(least).min(0.5 * MAX_REFERENCE_WINDOW_S);
+    let least = if channel.recording == Recording::Sampled {
+        2.0 * channel.sample_step_s
+    } else {
+        2.0 * channel.update_period_s
+    };
+    let half_width = channel
+        .level_half_width(REFERENCE_NOISE_MPS)
+        .max(least)
+        .min(0.5 * MAX_REFERENCE_WINDOW_S);
     let (update_time, update_values) = channel.updates(time_s, values);
-    let smooth =
-        at.map(|i| local_line(&update_time, &update_values, time_s[i], half_width).map_or(values[i], |(level, _)| level)).collect();
+    let smooth = at
+        .map(|i| {
+            local_line(&update_time, &update_values, time_s[i], half_width)
+                .map_or(values[i], |(level, _)| level)
+        })
+        .collect();
     Some((smooth, half_width))
 }
 
@@ -288,25 +415,36 @@ fn fraction_in_band(a: f64, b: f64, (lo, hi): (f64, f64)) -> f64 {
 /// "the log has no wheel speed (wheel_speed_{fl,fr,rl,rr}_mps)" when it has none at all: a channel
 /// the log lacks is named once, not once per wheel.
 fn missing_wheels(run: &crate::run::Run) -> Option<String> {
-    (!Wheel::ALL.iter().any(|&w| run.has(Signal::WheelSpeed(w))))
-        .then(|| "the log has no wheel speed (wheel_speed_{fl,fr,rl,rr}_mps): no slip figures".to_string())
+    (!Wheel::ALL.iter().any(|&w| run.has(Signal::WheelSpeed(w)))).then(|| {
+        "the log has no wheel speed (wheel_speed_{fl,fr,rl,rr}_mps): no slip figures".to_string()
+    })
 }
 
 /// The headline figures: the chosen wheel, or the mean of the wheels that have figures.
-pub fn headline(ctx: &mut StopContext, wheels: &BTreeMap<Wheel, Option<WheelSlip>>) -> (Option<f64>, Option<f64>) {
+pub fn headline(
+    ctx: &mut StopContext,
+    wheels: &BTreeMap<Wheel, Option<WheelSlip>>,
+) -> (Option<f64>, Option<f64>) {
     match ctx.cfg.wheel {
         WheelChoice::One(w) => {
             let figures = wheels.get(&w).copied().flatten();
             if figures.is_none() && !ctx.notes.contains_key("slip_rms_pct") {
-                ctx.note("slip_rms_pct", format!("no slip figures for the chosen wheel {w}"));
+                ctx.note(
+                    "slip_rms_pct",
+                    format!("no slip figures for the chosen wheel {w}"),
+                );
             }
-            (figures.map(|f| f.slip_rms_pct), figures.map(|f| f.slip_optimal_pct))
+            (
+                figures.map(|f| f.slip_rms_pct),
+                figures.map(|f| f.slip_optimal_pct),
+            )
         }
         WheelChoice::Mean => {
             let present: Vec<WheelSlip> = wheels.values().flatten().copied().collect();
             if present.is_empty() {
                 if !ctx.notes.contains_key("slip_rms_pct") {
-                    let why = missing_wheels(ctx.run).unwrap_or_else(|| "no wheel has slip figures".to_string());
+                    let why = missing_wheels(ctx.run)
+                        .unwrap_or_else(|| "no wheel has slip figures".to_string());
                     ctx.note("slip_rms_pct", why.clone());
                     ctx.note("slip_optimal_pct", why);
                 }
@@ -324,24 +462,52 @@ pub fn headline(ctx: &mut StopContext, wheels: &BTreeMap<Wheel, Option<WheelSlip
 /// The standard uncertainty of the headline figures: the chosen wheel's, or that of the mean of
 /// the wheels that have figures: their own noise averages over them, and on the road the part
 /// of their shared reference does not; `None` without figures.
-pub fn headline_u(ctx: &StopContext, wheels: &BTreeMap<Wheel, Option<WheelSlip>>, u: &BTreeMap<Wheel, SlipU>) -> Option<WheelSlip> {
+pub fn headline_u(
+    ctx: &StopContext,
+    wheels: &BTreeMap<Wheel, Option<WheelSlip>>,
+    u: &BTreeMap<Wheel, SlipU>,
+) -> Option<WheelSlip> {
     match ctx.cfg.wheel {
         WheelChoice::One(w) => u.get(&w).map(|u| u.figures),
         WheelChoice::Mean => {
-            let present: Vec<SlipU> = wheels.iter().filter(|(_, f)| f.is_some()).filter_map(|(w, _)| u.get(w).copied()).collect();
+            let present: Vec<SlipU> = wheels
+                .iter()
+                .filter(|(_, f)| f.is_some())
+                .filter_map(|(w, _)| u.get(w).copied())
+                .collect();
             if present.is_empty() {
                 return None;
             }
             let n = present.len() as f64;
             let shared = ctx.run.source() == Source::Road;
             // Each wheel's own noise averages out; the shared reference's and the offsets do not.
-            let reference = |w: &SlipU| if shared { w.rms_from_reference_pct } else { 0.0 };
-            let own = present.iter().map(|w| (w.figures.slip_rms_pct.powi(2) - reference(w).powi(2) - w.rms_bias_pct.powi(2)).max(0.0)).sum::<f64>();
+            let reference = |w: &SlipU| {
+                if shared {
+                    w.rms_from_reference_pct
+                } else {
+                    0.0
+                }
+            };
+            let own = present
+                .iter()
+                .map(|w| {
+                    (w.figures.slip_rms_pct.powi(2) - reference(w).powi(2) - w.rms_bias_pct.powi(2))
+                        .max(0.0)
+                })
+                .sum::<f64>();
             let common = present.iter().map(reference).sum::<f64>() / n;
             let bias = present.iter().map(|w| w.rms_bias_pct).sum::<f64>() / n;
             let rms = (own.sqrt() / n).hypot(common).hypot(bias);
-            let optimal = present.iter().map(|w| w.figures.slip_optimal_pct.powi(2)).sum::<f64>().sqrt() / n;
-            Some(WheelSlip { slip_rms_pct: rms, slip_optimal_pct: optimal })
+            let optimal = present
+                .iter()
+                .map(|w| w.figures.slip_optimal_pct.powi(2))
+                .sum::<f64>()
+                .sqrt()
+                / n;
+            Some(WheelSlip {
+                slip_rms_pct: rms,
+                slip_optimal_pct: optimal,
+            })
         }
     }
 }

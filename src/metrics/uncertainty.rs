@@ -48,9 +48,16 @@ impl Noise {
 
     /// The noise of a channel already examined.
     pub fn of_channel(channel: &Channel) -> Noise {
-        let samples_per_update =
-            if channel.sample_step_s > 0.0 { (channel.update_period_s / channel.sample_step_s).max(1.0) } else { 1.0 };
-        Noise { sigma: channel.update_sigma, update_period_s: channel.update_period_s, samples_per_update }
+        let samples_per_update = if channel.sample_step_s > 0.0 {
+            (channel.update_period_s / channel.sample_step_s).max(1.0)
+        } else {
+            1.0
+        };
+        Noise {
+            sigma: channel.update_sigma,
+            update_period_s: channel.update_period_s,
+            samples_per_update,
+        }
     }
 
     /// The standard uncertainty of the time a crossing was placed at, s: the noise at the
@@ -59,7 +66,8 @@ impl Noise {
     pub fn of_crossing(&self, crossing: &Crossing, sample_step_s: f64) -> f64 {
         match crossing.fit {
             Some(line) => {
-                let leverage = line.leverage(crossing.t_s - line.origin_s) * self.samples_per_update;
+                let leverage =
+                    line.leverage(crossing.t_s - line.origin_s) * self.samples_per_update;
                 self.sigma * leverage.sqrt() / line.slope.abs()
             }
             None => sample_step_s / 12f64.sqrt(),
@@ -74,7 +82,12 @@ impl Noise {
 
 /// The uncertainty of every figure of `m` that has one, keyed like the figures; the headline
 /// and per-wheel slip figures' from `slip_u` (keys `slip_rms_pct` and `wheels.fl.slip_rms_pct`).
-pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, SlipU>, headline_u: Option<WheelSlip>) -> BTreeMap<String, f64> {
+pub fn of_stop(
+    ctx: &StopContext,
+    m: &StopMetrics,
+    slip_u: &BTreeMap<Wheel, SlipU>,
+    headline_u: Option<WheelSlip>,
+) -> BTreeMap<String, f64> {
     let mut u = BTreeMap::new();
     let (run, cfg, stop) = (ctx.run, ctx.cfg, ctx.stop);
     let time = &run.time_s;
@@ -83,7 +96,15 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
     let speed = &ctx.reference.speed_mps;
     let noise = Noise::of_channel(&ctx.speed_channel);
     let crossing = |level: f64, from_s: f64| {
-        fall_crossing(time, speed, &ctx.reference.smooth_mps, level, from_s, cfg.crossing_fit_s).map(|c| (c.t_s, noise.of_crossing(&c, step)))
+        fall_crossing(
+            time,
+            speed,
+            &ctx.reference.smooth_mps,
+            level,
+            from_s,
+            cfg.crossing_fit_s,
+        )
+        .map(|c| (c.t_s, noise.of_crossing(&c, step)))
     };
 
     // Onset, and v0 from the line fitted to the samples before it.
@@ -92,7 +113,8 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
     let v0 = stop.v0_mps;
     let u_v0 = match linear_fit(time, speed, stop.t0_s - cfg.v0_fit_s, stop.t0_s) {
         Some(line) => {
-            let from_noise = noise.sigma * (line.leverage(stop.t0_s) * noise.samples_per_update).sqrt();
+            let from_noise =
+                noise.sigma * (line.leverage(stop.t0_s) * noise.samples_per_update).sqrt();
             from_noise.hypot(line.slope * u_t0)
         }
         None => noise.sigma,
@@ -101,7 +123,9 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
 
     // End, time, distance and what is scaled from them.
     let decel_mps2 = m.mfdd_mps2.or(m.mean_decel_mps2).unwrap_or(0.0);
-    let distance_noise = run.get(Signal::Distance).map(|d| Noise::of(time, d, stop.t0_s, stop.t_end_s.unwrap_or(t_last)));
+    let distance_noise = run
+        .get(Signal::Distance)
+        .map(|d| Noise::of(time, d, stop.t0_s, stop.t_end_s.unwrap_or(t_last)));
     let distance_u = |from: (f64, f64, f64), to: (f64, f64, f64)| {
         // (time, its uncertainty, the speed there) at either end of the distance.
         let ends = (from.2 * from.1).hypot(to.2 * to.1);
@@ -110,7 +134,9 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
             // The noise integrated, and the trapezoid rule's own error on a speed whose slope
             // goes from about 0 to the deceleration: Δ²/12 · a, Δ the spacing of the points
             // integrated (the sensor's updates).
-            None => noise.of_integral(to.0 - from.0).hypot(noise.update_period_s.powi(2) / 12.0 * decel_mps2),
+            None => noise
+                .of_integral(to.0 - from.0)
+                .hypot(noise.update_period_s.powi(2) / 12.0 * decel_mps2),
         };
         ends.hypot(travelled)
     };
@@ -125,11 +151,17 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
         if let Some(s) = m.braking_distance_m {
             u.insert("braking_distance_m".to_string(), u_distance);
             if let Some(c) = m.corrected_distance_m {
-                u.insert("corrected_distance_m".to_string(), c * (u_distance / s).hypot(2.0 * u_v0 / v0));
+                u.insert(
+                    "corrected_distance_m".to_string(),
+                    c * (u_distance / s).hypot(2.0 * u_v0 / v0),
+                );
             }
         }
         if let (Some(a), Some(t)) = (m.mean_decel_mps2, m.braking_time_s) {
-            u.insert("mean_decel_mps2".to_string(), a * (u_v0 / v0).hypot(u_time / t));
+            u.insert(
+                "mean_decel_mps2".to_string(),
+                a * (u_v0 / v0).hypot(u_time / t),
+            );
         }
     }
 
@@ -139,7 +171,10 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
         if let Some((t_b, u_b)) = crossing(v_b, stop.t0_s) {
             if let Some((t_e, u_e)) = crossing(v_e, t_b) {
                 let ds = ctx.distance_since_onset(t_e) - ctx.distance_since_onset(t_b);
-                u.insert("mfdd_mps2".to_string(), mfdd * distance_u((t_b, u_b, v_b), (t_e, u_e, v_e)) / ds);
+                u.insert(
+                    "mfdd_mps2".to_string(),
+                    mfdd * distance_u((t_b, u_b, v_b), (t_e, u_e, v_e)) / ds,
+                );
             }
         }
     }
@@ -160,8 +195,14 @@ pub fn of_stop(ctx: &StopContext, m: &StopMetrics, slip_u: &BTreeMap<Wheel, Slip
     // Slip, as the slip module found it.
     for (wheel, w) in slip_u {
         if m.wheels.get(wheel).copied().flatten().is_some() {
-            u.insert(format!("wheels.{wheel}.slip_rms_pct"), w.figures.slip_rms_pct);
-            u.insert(format!("wheels.{wheel}.slip_optimal_pct"), w.figures.slip_optimal_pct);
+            u.insert(
+                format!("wheels.{wheel}.slip_rms_pct"),
+                w.figures.slip_rms_pct,
+            );
+            u.insert(
+                format!("wheels.{wheel}.slip_optimal_pct"),
+                w.figures.slip_optimal_pct,
+            );
         }
     }
     if let Some(h) = headline_u {
@@ -188,7 +229,9 @@ fn onset_u(ctx: &StopContext, speed_noise: &Noise) -> f64 {
         // The edge lies anywhere in the sample period before the first sample that shows it.
         OnsetSource::TriggerSample => stop.onset_uncertainty_s / 3f64.sqrt(),
         OnsetSource::PedalForce | OnsetSource::BrakePressure => {
-            let Some(values) = onset_signal(run, stop.onset) else { return f64::NAN };
+            let Some(values) = onset_signal(run, stop.onset) else {
+                return f64::NAN;
+            };
             // The signal's own noise, over the quarter second either side of the crossing.
             let noise = Noise::of(time, &values, t0 - 0.25, t0 + 0.25);
             interpolated_u(time, &values, t0, noise.sigma)
@@ -199,7 +242,12 @@ fn onset_u(ctx: &StopContext, speed_noise: &Noise) -> f64 {
             // The smoothed speed's noise: the moving average over its window's updates.
             let half_width = ctx.cfg.smooth_half_width_s;
             let averaged = (2.0 * half_width / speed_noise.update_period_s).max(1.0);
-            interpolated_u(time, &ctx.reference.smooth_mps, t0, speed_noise.sigma / averaged.sqrt())
+            interpolated_u(
+                time,
+                &ctx.reference.smooth_mps,
+                t0,
+                speed_noise.sigma / averaged.sqrt(),
+            )
         }
     }
 }

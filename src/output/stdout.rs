@@ -24,7 +24,10 @@ pub fn print(text: &str) -> Result<()> {
             CLOSED.store(true, Ordering::Relaxed);
             Ok(())
         }
-        Err(e) => Err(Error::output("standard output", format!("cannot write: {e}"))),
+        Err(e) => Err(Error::output(
+            "standard output",
+            format!("cannot write: {e}"),
+        )),
     }
 }
 
@@ -36,5 +39,7 @@ pub fn is_closed() -> bool {
 /// One line to stderr (`brakeval: note: …`); a closed stderr loses it rather than panic.
 pub fn eprint_line(line: &str) {
     let mut err = std::io::stderr().lock();
-    let _ = err.write_all(line.as_bytes()).and_then(|()| err.write_all(b"\n"));
+    let _ = err
+        .write_all(line.as_bytes())
+        .and_then(|()| err.write_all(b"\n"));
 }

@@ -44,7 +44,12 @@ pub struct Line {
 impl Line {
     /// A solid line.
     pub fn new(name: impl Into<String>, color: Rgb, points: Vec<(f64, f64)>) -> Self {
-        Line { name: name.into(), color, points, dashed: false }
+        Line {
+            name: name.into(),
+            color,
+            points,
+            dashed: false,
+        }
     }
 
     /// The same line, dashed.
@@ -133,7 +138,12 @@ pub enum Legend {
 
 impl Panel {
     /// A panel of lines without bands, its ranges the data's extent, its legend at the upper right.
-    pub fn lines(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>, lines: Vec<Line>) -> Self {
+    pub fn lines(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+        lines: Vec<Line>,
+    ) -> Self {
         Panel {
             title: title.into(),
             x_label: x_label.into(),
@@ -152,7 +162,10 @@ impl Panel {
 /// side can be read against each other.
 pub fn share_x(panels: &mut [Panel]) {
     let xs = panels.iter().flat_map(|p| match &p.content {
-        Content::Lines(lines) => lines.iter().flat_map(|l| l.points.iter().map(|q| q.0)).collect::<Vec<_>>(),
+        Content::Lines(lines) => lines
+            .iter()
+            .flat_map(|l| l.points.iter().map(|q| q.0))
+            .collect::<Vec<_>>(),
         Content::Bars(_) | Content::Strips(_) => Vec::new(),
     });
     let range = extent(xs, 0.0);
@@ -166,7 +179,11 @@ pub fn share_x(panels: &mut [Panel]) {
 fn tick(value: &f64) -> String {
     let text = format!("{value:.6}");
     let text = text.trim_end_matches('0').trim_end_matches('.');
-    if text == "-0" { "0".into() } else { text.into() }
+    if text == "-0" {
+        "0".into()
+    } else {
+        text.into()
+    }
 }
 
 /// Panels on a grid, `columns` wide, under one title.
@@ -189,7 +206,10 @@ impl Figure {
     pub fn size(&self) -> (u32, u32) {
         let columns = self.columns.max(1);
         let rows = self.panels.len().div_ceil(columns).max(1);
-        (self.panel_size.0 * columns as u32, self.panel_size.1 * rows as u32 + TITLE_HEIGHT)
+        (
+            self.panel_size.0 * columns as u32,
+            self.panel_size.1 * rows as u32 + TITLE_HEIGHT,
+        )
     }
 }
 
@@ -197,7 +217,10 @@ type DrawResult<E> = Result<(), DrawingAreaErrorKind<E>>;
 
 /// Draw `figure` onto `root`, an area of [`Figure::size`]: the title, then each panel in its cell
 /// of the grid.
-pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, figure: &Figure) -> DrawResult<DB::ErrorType> {
+pub fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    figure: &Figure,
+) -> DrawResult<DB::ErrorType> {
     root.fill(&WHITE)?;
     let (title_area, body) = root.split_vertically(TITLE_HEIGHT);
     title_area.draw(&Text::new(
@@ -224,7 +247,11 @@ fn rgb(c: Rgb) -> RGBColor {
 /// The extent of the finite values, widened by `pad` of its span on both sides (and to a unit
 /// span when all values are equal).
 fn extent(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
-    let (lo, hi) = values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
@@ -249,7 +276,8 @@ fn finite_runs(points: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
     runs
 }
 
-type Coords = Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>;
+type Coords =
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>;
 
 fn style_mesh<'a, DB: DrawingBackend + 'a>(
     chart: &mut ChartContext<'a, DB, Coords>,
@@ -269,16 +297,25 @@ fn style_mesh<'a, DB: DrawingBackend + 'a>(
     if let Some(names) = categories {
         formatter = move |x: &f64| {
             let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 { names.get(i as usize).cloned().unwrap_or_default() } else { String::new() }
+            if (x - i).abs() < 1e-6 && i >= 0.0 {
+                names.get(i as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
         };
-        mesh.disable_x_mesh().x_labels(names.len() + 1).x_label_formatter(&formatter);
+        mesh.disable_x_mesh()
+            .x_labels(names.len() + 1)
+            .x_label_formatter(&formatter);
         mesh.draw()
     } else {
         mesh.x_label_formatter(&tick).draw()
     }
 }
 
-fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut ChartContext<'a, DB, Coords>, at: Legend) -> DrawResult<DB::ErrorType> {
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Coords>,
+    at: Legend,
+) -> DrawResult<DB::ErrorType> {
     let position = match at {
         Legend::UpperRight => SeriesLabelPosition::UpperRight,
         Legend::MiddleLeft => SeriesLabelPosition::MiddleLeft,
@@ -292,9 +329,20 @@ fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut ChartContext<'a, DB, Coords>,
         .draw()
 }
 
-fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, lines: &[Line]) -> DrawResult<DB::ErrorType> {
-    let (x0, x1) = panel.x_range.unwrap_or_else(|| extent(lines.iter().flat_map(|l| l.points.iter().map(|p| p.0)), 0.0));
-    let (y0, y1) = panel.y_range.unwrap_or_else(|| extent(lines.iter().flat_map(|l| l.points.iter().map(|p| p.1)), 0.05));
+fn draw_lines<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    lines: &[Line],
+) -> DrawResult<DB::ErrorType> {
+    let (x0, x1) = panel
+        .x_range
+        .unwrap_or_else(|| extent(lines.iter().flat_map(|l| l.points.iter().map(|p| p.0)), 0.0));
+    let (y0, y1) = panel.y_range.unwrap_or_else(|| {
+        extent(
+            lines.iter().flat_map(|l| l.points.iter().map(|p| p.1)),
+            0.05,
+        )
+    });
     let mut chart = ChartBuilder::on(area)
         .caption(panel.title.as_str(), (FONT, 15))
         .margin(10)
@@ -303,8 +351,20 @@ fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, 
         .build_cartesian_2d(x0..x1, y0..y1)?;
     style_mesh(&mut chart, panel, None)?;
     // x bands span the plot's height, y bands its width.
-    let x_bands = panel.x_bands.iter().map(|b| (b, 0.13, [(b.from.clamp(x0, x1), y0), (b.to.clamp(x0, x1), y1)]));
-    let y_bands = panel.y_bands.iter().map(|b| (b, 0.18, [(x0, b.from.clamp(y0, y1)), (x1, b.to.clamp(y0, y1))]));
+    let x_bands = panel.x_bands.iter().map(|b| {
+        (
+            b,
+            0.13,
+            [(b.from.clamp(x0, x1), y0), (b.to.clamp(x0, x1), y1)],
+        )
+    });
+    let y_bands = panel.y_bands.iter().map(|b| {
+        (
+            b,
+            0.18,
+            [(x0, b.from.clamp(y0, y1)), (x1, b.to.clamp(y0, y1))],
+        )
+    });
     for (band, alpha, corners) in x_bands.chain(y_bands) {
         let fill = rgb(band.color).mix(alpha).filled();
         chart
@@ -324,7 +384,9 @@ fn draw_lines<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, 
                 // A dashed line's legend sample is dashed too.
                 let gap = if line.dashed { 5 } else { 0 };
                 annotation.label(line.name.as_str()).legend(move |(x, y)| {
-                    EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (7, 0)], style) + PathElement::new(vec![(7 + gap, 0), (18, 0)], style)
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (7, 0)], style)
+                        + PathElement::new(vec![(7 + gap, 0), (18, 0)], style)
                 });
             }
         }
@@ -351,9 +413,17 @@ fn category_chart<'a, DB: DrawingBackend>(
     Ok(chart)
 }
 
-fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, bars: &Bars) -> DrawResult<DB::ErrorType> {
+fn draw_bars<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    bars: &Bars,
+) -> DrawResult<DB::ErrorType> {
     let n = bars.categories.len().max(1) as f64;
-    let values = bars.series.iter().flat_map(|s| s.2.iter().flatten().copied()).chain([0.0]);
+    let values = bars
+        .series
+        .iter()
+        .flat_map(|s| s.2.iter().flatten().copied())
+        .chain([0.0]);
     let mut chart = category_chart(area, panel, &bars.categories, values)?;
     let group_width = 0.8;
     let width = group_width / bars.series.len().max(1) as f64;
@@ -363,7 +433,9 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, b
         let rects: Vec<_> = values
             .iter()
             .enumerate()
-            .filter_map(|(i, v)| v.map(|v| Rectangle::new([(left(i), 0.0), (left(i) + width * 0.92, v)], fill)))
+            .filter_map(|(i, v)| {
+                v.map(|v| Rectangle::new([(left(i), 0.0), (left(i) + width * 0.92, v)], fill))
+            })
             .collect();
         chart
             .draw_series(rects)?
@@ -373,7 +445,13 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, b
             .iter()
             .enumerate()
             .filter(|(_, v)| v.is_none())
-            .map(|(i, _)| Text::new("null", (left(i), 0.0), (FONT, 11).into_font().color(&rgb(GREY))))
+            .map(|(i, _)| {
+                Text::new(
+                    "null",
+                    (left(i), 0.0),
+                    (FONT, 11).into_font().color(&rgb(GREY)),
+                )
+            })
             .collect();
         chart.draw_series(nulls)?;
     }
@@ -381,8 +459,15 @@ fn draw_bars<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, b
     legend(&mut chart, panel.legend)
 }
 
-fn draw_strips<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, strips: &Strips) -> DrawResult<DB::ErrorType> {
-    let values = strips.series.iter().flat_map(|s| s.2.iter().flatten().copied());
+fn draw_strips<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    strips: &Strips,
+) -> DrawResult<DB::ErrorType> {
+    let values = strips
+        .series
+        .iter()
+        .flat_map(|s| s.2.iter().flatten().copied());
     let mut chart = category_chart(area, panel, &strips.categories, values)?;
     let group_width = 0.7;
     let width = group_width / strips.series.len().max(1) as f64;
@@ -395,13 +480,24 @@ fn draw_strips<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel,
             .enumerate()
             .flat_map(|(i, values)| {
                 let count = values.len().max(1) as f64;
-                values.iter().enumerate().filter(|(_, v)| v.is_finite()).map(move |(j, &v)| {
-                    let spread = if count > 1.0 { (j as f64 / (count - 1.0) - 0.5) * 0.5 * width } else { 0.0 };
-                    Circle::new((centre(i) + spread, v), 4, style)
-                })
+                values
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| v.is_finite())
+                    .map(move |(j, &v)| {
+                        let spread = if count > 1.0 {
+                            (j as f64 / (count - 1.0) - 0.5) * 0.5 * width
+                        } else {
+                            0.0
+                        };
+                        Circle::new((centre(i) + spread, v), 4, style)
+                    })
             })
             .collect();
-        chart.draw_series(dots)?.label(name.as_str()).legend(move |(x, y)| Circle::new((x + 9, y), 4, style));
+        chart
+            .draw_series(dots)?
+            .label(name.as_str())
+            .legend(move |(x, y)| Circle::new((x + 9, y), 4, style));
         for (i, values) in per_category.iter().enumerate() {
             let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
             if finite.is_empty() {
@@ -409,7 +505,13 @@ fn draw_strips<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel,
             }
             let mean = finite.iter().sum::<f64>() / finite.len() as f64;
             let bar = ShapeStyle::from(&rgb(*color)).stroke_width(2);
-            chart.draw_series(LineSeries::new([(centre(i) - 0.4 * width, mean), (centre(i) + 0.4 * width, mean)], bar))?;
+            chart.draw_series(LineSeries::new(
+                [
+                    (centre(i) - 0.4 * width, mean),
+                    (centre(i) + 0.4 * width, mean),
+                ],
+                bar,
+            ))?;
         }
     }
     legend(&mut chart, panel.legend)
@@ -421,7 +523,13 @@ mod tests {
 
     #[test]
     fn non_finite_points_split_a_line() {
-        let runs = finite_runs(&[(0.0, 1.0), (1.0, f64::NAN), (2.0, 2.0), (3.0, 3.0), (4.0, f64::INFINITY)]);
+        let runs = finite_runs(&[
+            (0.0, 1.0),
+            (1.0, f64::NAN),
+            (2.0, 2.0),
+            (3.0, 3.0),
+            (4.0, f64::INFINITY),
+        ]);
         assert_eq!(runs, vec![vec![(0.0, 1.0)], vec![(2.0, 2.0), (3.0, 3.0)]]);
     }
 

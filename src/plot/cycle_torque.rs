@@ -12,16 +12,38 @@ pub fn figure(title: &str, series: &[Series]) -> Figure {
         .iter()
         .enumerate()
         .map(|(k, s)| {
-            let line = Line::new(s.name.clone(), palette[k % palette.len()], s.time_s.iter().copied().zip(s.values.iter().copied()).collect());
-            if k == 0 { line } else { line.dashed() }
+            let line = Line::new(
+                s.name.clone(),
+                palette[k % palette.len()],
+                s.time_s
+                    .iter()
+                    .copied()
+                    .zip(s.values.iter().copied())
+                    .collect(),
+            );
+            if k == 0 {
+                line
+            } else {
+                line.dashed()
+            }
         })
         .collect();
     if !lines.is_empty() {
         let road = lines.remove(0);
         lines.push(road);
     }
-    let mut panel = Panel::lines("net wheel torque, all wheels (driving − braking)", "cycle time (s)", "torque (N·m)", lines);
+    let mut panel = Panel::lines(
+        "net wheel torque, all wheels (driving − braking)",
+        "cycle time (s)",
+        "torque (N·m)",
+        lines,
+    );
     // The cycle starts at idle, brakes held: the space above that stretch is free.
     panel.legend = Legend::MiddleLeft;
-    Figure { title: title.into(), columns: 1, panel_size: (1000, 420), panels: vec![panel] }
+    Figure {
+        title: title.into(),
+        columns: 1,
+        panel_size: (1000, 420),
+        panels: vec![panel],
+    }
 }

@@ -5,7 +5,6 @@ use super::chart::{Bars, Content, Figure, Panel, BLUE, GREEN, ORANGE, PURPLE, RE
 use crate::analysis::compare::{cell, conditions, Difference, FIGURES};
 use crate::metrics::figure::paper_figures;
 
-
 /// The signed differences, (bench − road)/|road| · 100, as bars: a group per figure, a bar per
 /// condition.
 pub fn figure(differences: &[Difference]) -> Figure {
@@ -15,7 +14,10 @@ pub fn figure(differences: &[Difference]) -> Figure {
         .iter()
         .enumerate()
         .map(|(k, c)| {
-            let values = FIGURES.iter().map(|f| cell(differences, c, f).and_then(|d| d.signed_pct)).collect();
+            let values = FIGURES
+                .iter()
+                .map(|f| cell(differences, c, f).and_then(|d| d.signed_pct))
+                .collect();
             (c.to_string(), palette[k % palette.len()], values)
         })
         .collect();
@@ -27,8 +29,16 @@ pub fn figure(differences: &[Difference]) -> Figure {
         y_range: None,
         x_bands: Vec::new(),
         y_bands: Vec::new(),
-        content: Content::Bars(Bars { categories: paper_figures().iter().map(|f| f.axis.to_string()).collect(), series }),
+        content: Content::Bars(Bars {
+            categories: paper_figures().iter().map(|f| f.axis.to_string()).collect(),
+            series,
+        }),
         legend: Default::default(),
     };
-    Figure { title: "Bench against road: differences, road as reference".into(), columns: 1, panel_size: (900, 420), panels: vec![panel] }
+    Figure {
+        title: "Bench against road: differences, road as reference".into(),
+        columns: 1,
+        panel_size: (900, 420),
+        panels: vec![panel],
+    }
 }

@@ -17,7 +17,12 @@ pub fn figure(modes: &[DrumTrace], road: &StopTrace) -> Figure {
                 "time since brake onset (s)",
                 "speed (km/h)",
                 vec![
-                    Line::new("road vehicle", GREY, zip(&road.time_s, &road.reference_speed_kmh)).dashed(),
+                    Line::new(
+                        "road vehicle",
+                        GREY,
+                        zip(&road.time_s, &road.reference_speed_kmh),
+                    )
+                    .dashed(),
                     Line::new("front drums (mean)", BLUE, zip(&m.time_s, &m.front_kmh)),
                     Line::new("rear drums (mean)", ORANGE, zip(&m.time_s, &m.rear_kmh)),
                 ],
@@ -26,7 +31,10 @@ pub fn figure(modes: &[DrumTrace], road: &StopTrace) -> Figure {
         .collect();
     super::chart::share_x(&mut panels);
     Figure {
-        title: format!("Bench inertia modes, condition {}: front and rear drum speeds", road.condition),
+        title: format!(
+            "Bench inertia modes, condition {}: front and rear drum speeds",
+            road.condition
+        ),
         columns: modes.len().clamp(1, 3),
         panel_size: (460, 340),
         panels,

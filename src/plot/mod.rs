@@ -23,8 +23,17 @@ const DEJAVU_SANS: &[u8] = include_bytes!("fonts/DejaVuSans.ttf");
 
 fn register_font() -> Result<()> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| plotters::style::register_font(chart::FONT, FontStyle::Normal, DEJAVU_SANS).is_ok());
-    if ok { Ok(()) } else { Err(Error::output("plot", "the embedded font could not be loaded")) }
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font(chart::FONT, FontStyle::Normal, DEJAVU_SANS).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::output(
+            "plot",
+            "the embedded font could not be loaded",
+        ))
+    }
 }
 
 /// One figure drawn both ways.
@@ -56,7 +65,10 @@ pub fn render(figure: &Figure) -> Result<Rendered> {
         chart::draw(&root, figure).map_err(|e| drawing_error("PNG", e))?;
         root.present().map_err(|e| drawing_error("PNG", e))?;
     }
-    Ok(Rendered { svg, png: encode_png(&rgb, size)? })
+    Ok(Rendered {
+        svg,
+        png: encode_png(&rgb, size)?,
+    })
 }
 
 fn encode_png(rgb: &[u8], (width, height): (u32, u32)) -> Result<Vec<u8>> {
@@ -66,7 +78,9 @@ fn encode_png(rgb: &[u8], (width, height): (u32, u32)) -> Result<Vec<u8>> {
     encoder.set_depth(png::BitDepth::Eight);
     encoder.set_compression(png::Compression::Best);
     encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
-    let encoded = encoder.write_header().and_then(|mut w| w.write_image_data(rgb));
+    let encoded = encoder
+        .write_header()
+        .and_then(|mut w| w.write_image_data(rgb));
     encoded.map_err(|e| drawing_error("PNG", e))?;
     Ok(out)
 }

@@ -10,17 +10,44 @@ use crate::metrics::slip::OPTIMAL_BAND_PCT;
 pub fn figure(trace: &StopTrace) -> Figure {
     let reference = trace.reference_name();
     // Locked wheels reach 100 %; otherwise keep the band readable.
-    let highest = trace.wheels.iter().flat_map(|w| w.slip_pct.iter().copied()).filter(|s| s.is_finite()).fold(0.0, f64::max);
-    let lowest = trace.wheels.iter().flat_map(|w| w.slip_pct.iter().copied()).filter(|s| s.is_finite()).fold(0.0, f64::min);
-    let y_range = (lowest.clamp(-20.0, -2.0), (highest.min(100.0) + 5.0).max(35.0));
+    let highest = trace
+        .wheels
+        .iter()
+        .flat_map(|w| w.slip_pct.iter().copied())
+        .filter(|s| s.is_finite())
+        .fold(0.0, f64::max);
+    let lowest = trace
+        .wheels
+        .iter()
+        .flat_map(|w| w.slip_pct.iter().copied())
+        .filter(|s| s.is_finite())
+        .fold(0.0, f64::min);
+    let y_range = (
+        lowest.clamp(-20.0, -2.0),
+        (highest.min(100.0) + 5.0).max(35.0),
+    );
     let panels = trace
         .wheels
         .iter()
         .map(|w| {
-            let points = trace.time_s.iter().copied().zip(w.slip_pct.iter().copied()).collect();
-            let mut panel = Panel::lines(w.wheel.name(), "time since brake onset (s)", "slip (%)", vec![Line::new("slip", BLUE, points)]);
+            let points = trace
+                .time_s
+                .iter()
+                .copied()
+                .zip(w.slip_pct.iter().copied())
+                .collect();
+            let mut panel = Panel::lines(
+                w.wheel.name(),
+                "time since brake onset (s)",
+                "slip (%)",
+                vec![Line::new("slip", BLUE, points)],
+            );
             panel.y_range = Some(y_range);
-            panel.x_range = trace.time_s.first().zip(trace.time_s.last()).map(|(a, b)| (*a, *b));
+            panel.x_range = trace
+                .time_s
+                .first()
+                .zip(trace.time_s.last())
+                .map(|(a, b)| (*a, *b));
             panel.y_bands.push(Band {
                 from: OPTIMAL_BAND_PCT.0,
                 to: OPTIMAL_BAND_PCT.1,
@@ -28,7 +55,12 @@ pub fn figure(trace: &StopTrace) -> Figure {
                 color: GREEN,
             });
             if let Some((a, b)) = trace.window_40_20_s {
-                panel.x_bands.push(Band { from: a, to: b, label: "40→20 km/h".into(), color: GREY });
+                panel.x_bands.push(Band {
+                    from: a,
+                    to: b,
+                    label: "40→20 km/h".into(),
+                    color: GREY,
+                });
             }
             panel
         })

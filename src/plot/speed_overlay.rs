@@ -6,7 +6,13 @@ use crate::analysis::traces::StopTrace;
 
 /// `pairs`: (bench, road) per condition.
 pub fn figure(pairs: &[(&StopTrace, &StopTrace)]) -> Figure {
-    let points = |t: &StopTrace| t.time_s.iter().copied().zip(t.reference_speed_kmh.iter().copied()).collect();
+    let points = |t: &StopTrace| {
+        t.time_s
+            .iter()
+            .copied()
+            .zip(t.reference_speed_kmh.iter().copied())
+            .collect()
+    };
     let mut panels: Vec<Panel> = pairs
         .iter()
         .map(|(bench, road)| {
@@ -15,8 +21,17 @@ pub fn figure(pairs: &[(&StopTrace, &StopTrace)]) -> Figure {
                 "time since brake onset (s)",
                 "speed (km/h)",
                 vec![
-                    Line::new(format!("road: {}", road.reference_label), ORANGE, points(road)),
-                    Line::new(format!("bench: {}", bench.reference_label), BLUE, points(bench)).dashed(),
+                    Line::new(
+                        format!("road: {}", road.reference_label),
+                        ORANGE,
+                        points(road),
+                    ),
+                    Line::new(
+                        format!("bench: {}", bench.reference_label),
+                        BLUE,
+                        points(bench),
+                    )
+                    .dashed(),
                 ],
             )
         })
@@ -26,7 +41,11 @@ pub fn figure(pairs: &[(&StopTrace, &StopTrace)]) -> Figure {
         title: "Bench against road: reference speed from brake onset".into(),
         columns: pairs.len().clamp(1, 3),
         // One condition gets the width three would share.
-        panel_size: if pairs.len() == 1 { (900, 420) } else { (460, 340) },
+        panel_size: if pairs.len() == 1 {
+            (900, 420)
+        } else {
+            (460, 340)
+        },
         panels,
     }
 }

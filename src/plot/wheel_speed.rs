@@ -12,24 +12,43 @@ pub fn figure(trace: &StopTrace) -> Figure {
         .wheels
         .iter()
         .map(|w| {
-            let points = |v: &[f64]| trace.time_s.iter().copied().zip(v.iter().copied()).collect();
+            let points = |v: &[f64]| {
+                trace
+                    .time_s
+                    .iter()
+                    .copied()
+                    .zip(v.iter().copied())
+                    .collect()
+            };
             let mut panel = Panel::lines(
                 w.wheel.name(),
                 "time since brake onset (s)",
                 "speed (km/h)",
                 vec![
-                    Line::new(format!("{reference} speed"), ORANGE, points(&w.reference_speed_kmh)),
+                    Line::new(
+                        format!("{reference} speed"),
+                        ORANGE,
+                        points(&w.reference_speed_kmh),
+                    ),
                     Line::new("wheel speed", BLUE, points(&w.wheel_speed_kmh)),
                 ],
             );
             if let Some((a, b)) = trace.window_40_20_s {
-                panel.x_bands.push(Band { from: a, to: b, label: "40→20 km/h".into(), color: GREY });
+                panel.x_bands.push(Band {
+                    from: a,
+                    to: b,
+                    label: "40→20 km/h".into(),
+                    color: GREY,
+                });
             }
             panel
         })
         .collect();
     Figure {
-        title: format!("{}: wheel speed against {reference} speed", trace.describe()),
+        title: format!(
+            "{}: wheel speed against {reference} speed",
+            trace.describe()
+        ),
         columns: 2,
         panel_size: (560, 330),
         panels,

@@ -46,12 +46,33 @@ pub fn markdown(r: &Report) -> String {
         .figures
         .iter()
         .map(|f| {
-            let (start, fitted, residual) = (opt(f.start, num), opt(f.fitted, num), opt(f.residual, pct));
-            vec![f.condition.to_string(), f.figure.to_string(), num(f.target), start, fitted, residual, f.weight.to_string()]
+            let (start, fitted, residual) =
+                (opt(f.start, num), opt(f.fitted, num), opt(f.residual, pct));
+            vec![
+                f.condition.to_string(),
+                f.figure.to_string(),
+                num(f.target),
+                start,
+                fitted,
+                residual,
+                f.weight.to_string(),
+            ]
         })
         .collect();
-    let header = ["condition", "figure", "target", "start", "fitted", "residual", "weight"];
-    s.push_str(&markdown_table(&header, &[false, false, true, true, true, true, true], &rows));
+    let header = [
+        "condition",
+        "figure",
+        "target",
+        "start",
+        "fitted",
+        "residual",
+        "weight",
+    ];
+    s.push_str(&markdown_table(
+        &header,
+        &[false, false, true, true, true, true, true],
+        &rows,
+    ));
     let missed = r.not_reached();
     s.push_str(&format!(
         "\n### Not reached (|residual| > {:.0} %)\n\n",
@@ -77,11 +98,31 @@ pub fn markdown(r: &Report) -> String {
         .iter()
         .map(|p| {
             let at_bound = p.at_bound.unwrap_or("no").to_string();
-            vec![format!("`{}`", p.path), num(p.start), num(p.fitted), standard_error_text(p), num(p.min), num(p.max), at_bound]
+            vec![
+                format!("`{}`", p.path),
+                num(p.start),
+                num(p.fitted),
+                standard_error_text(p),
+                num(p.min),
+                num(p.max),
+                at_bound,
+            ]
         })
         .collect();
-    let header = ["parameter", "start", "fitted", "standard error", "min", "max", "at a bound"];
-    s.push_str(&markdown_table(&header, &[false, true, true, true, true, true, false], &rows));
+    let header = [
+        "parameter",
+        "start",
+        "fitted",
+        "standard error",
+        "min",
+        "max",
+        "at a bound",
+    ];
+    s.push_str(&markdown_table(
+        &header,
+        &[false, true, true, true, true, true, false],
+        &rows,
+    ));
     s.push_str("\n## Fit\n\n");
     s.push_str(&format!(
         "- residuals m = {}, parameters n = {}, identified k = {}\n",
@@ -175,4 +216,3 @@ pub fn table(r: &Report) -> String {
     ));
     s
 }
-

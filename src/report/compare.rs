@@ -3,7 +3,9 @@
 //! printed table, the notes — and the plots that show the same.
 
 use super::{Block, Report, Table};
-use crate::analysis::compare::{cell, conditions, AuditCell, ConditionFigures, Difference, LogInfo, FIGURES};
+use crate::analysis::compare::{
+    cell, conditions, AuditCell, ConditionFigures, Difference, LogInfo, FIGURES,
+};
 use crate::analysis::repeats::RepeatDifference;
 use crate::analysis::traces::StopTrace;
 use crate::export::differences::{repeat_cells, repeat_notes};
@@ -31,7 +33,11 @@ pub struct CompareReport<'a> {
     pub warnings: &'a [String],
     /// With repeated stops: each difference over them, and each side's stops (a row per stop)
     /// that `bench` and `road` are the means of.
-    pub repeats: Option<(&'a [RepeatDifference], &'a [ConditionFigures], &'a [ConditionFigures])>,
+    pub repeats: Option<(
+        &'a [RepeatDifference],
+        &'a [ConditionFigures],
+        &'a [ConditionFigures],
+    )>,
 }
 
 /// File-name-safe, distinct names for conditions' plots: letters, digits and '-' kept, the rest
@@ -42,7 +48,16 @@ pub fn plot_slugs(conditions: &[&str]) -> Vec<String> {
     conditions
         .iter()
         .map(|c| {
-            let base: String = c.chars().map(|ch| if ch.is_alphanumeric() || ch == '-' { ch } else { '_' }).collect();
+            let base: String = c
+                .chars()
+                .map(|ch| {
+                    if ch.is_alphanumeric() || ch == '-' {
+                        ch
+                    } else {
+                        '_'
+                    }
+                })
+                .collect();
             let mut slug = base.clone();
             let mut k = 1;
             while taken.contains(&slug.to_lowercase()) {
@@ -56,7 +71,11 @@ pub fn plot_slugs(conditions: &[&str]) -> Vec<String> {
 }
 
 fn window_note(trace: &StopTrace) -> &'static str {
-    if trace.window_40_20_s.is_some() { "; the 40→20 km/h window shaded" } else { "; no 40→20 km/h window in this stop" }
+    if trace.window_40_20_s.is_some() {
+        "; the 40→20 km/h window shaded"
+    } else {
+        "; no 40→20 km/h window in this stop"
+    }
 }
 
 /// The plots of one condition, a side's only when it has wheel speeds: each wheel against its
@@ -70,7 +89,11 @@ pub fn condition_plots(bench: &StopTrace, road: &StopTrace, slug: &str) -> Vec<B
         if !trace.wheels.is_empty() {
             out.push(Block::figure(
                 format!("wheel_speed_{side}_{slug}"),
-                format!("{title}, {cond}: each wheel's speed against the {} speed{}.", trace.reference_name(), window_note(trace)),
+                format!(
+                    "{title}, {cond}: each wheel's speed against the {} speed{}.",
+                    trace.reference_name(),
+                    window_note(trace)
+                ),
                 plot::wheel_speed::figure(trace),
             ));
         }
@@ -107,7 +130,17 @@ pub fn difference_plot(differences: &[Difference]) -> Block {
 
 fn side_by_side(c: &CompareReport) -> Table {
     let mut t = Table::new(
-        ["condition", "figure", "bench", "road", "bench − road", "signed %", "|difference| %"].map(String::from).to_vec(),
+        [
+            "condition",
+            "figure",
+            "bench",
+            "road",
+            "bench − road",
+            "signed %",
+            "|difference| %",
+        ]
+        .map(String::from)
+        .to_vec(),
     );
     t.numeric[1] = false;
     for d in c.differences {
@@ -131,7 +164,19 @@ fn side_by_side(c: &CompareReport) -> Table {
 }
 
 fn inputs(c: &CompareReport) -> Table {
-    let mut t = Table::new(["side", "file", "rig (metadata)", "condition", "rate Hz", "duration s", "stops"].map(String::from).to_vec());
+    let mut t = Table::new(
+        [
+            "side",
+            "file",
+            "rig (metadata)",
+            "condition",
+            "rate Hz",
+            "duration s",
+            "stops",
+        ]
+        .map(String::from)
+        .to_vec(),
+    );
     t.numeric = vec![false, false, false, false, true, true, true];
     for log in c.logs {
         t.row(vec![
@@ -153,21 +198,49 @@ fn inputs(c: &CompareReport) -> Table {
 /// The compare report: warnings, inputs, the difference table and its plot, the audit, both sides'
 /// figures, the notes, and the traces of the conditions both sides have as logs.
 pub fn report(c: &CompareReport) -> Report {
-    let files = |logs: &[&str]| logs.iter().map(|f| format!("`{f}`")).collect::<Vec<_>>().join(", ");
-    let bench_files: Vec<&str> = c.logs.iter().filter(|l| l.side == crate::run::Source::Bench).map(|l| l.file.as_str()).collect();
-    let road_files: Vec<&str> = c.logs.iter().filter(|l| l.side == crate::run::Source::Road).map(|l| l.file.as_str()).collect();
+    let files = |logs: &[&str]| {
+        logs.iter()
+            .map(|f| format!("`{f}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let bench_files: Vec<&str> = c
+        .logs
+        .iter()
+        .filter(|l| l.side == crate::run::Source::Bench)
+        .map(|l| l.file.as_str())
+        .collect();
+    let road_files: Vec<&str> = c
+        .logs
+        .iter()
+        .filter(|l| l.side == crate::run::Source::Road)
+        .map(|l| l.file.as_str())
+        .collect();
     let conditions: Vec<&str> = c.bench.iter().map(|b| b.condition.as_str()).collect();
-    let mut metadata = vec![("generated by".to_string(), format!("`brakeval compare` {}", env!("CARGO_PKG_VERSION")))];
+    let mut metadata = vec![(
+        "generated by".to_string(),
+        format!("`brakeval compare` {}", env!("CARGO_PKG_VERSION")),
+    )];
     if !bench_files.is_empty() {
         metadata.push(("bench".into(), files(&bench_files)));
         metadata.push(("road".into(), files(&road_files)));
     }
     if !c.tables.is_empty() {
-        metadata.push(("tables".into(), files(&c.tables.iter().map(String::as_str).collect::<Vec<_>>())));
+        metadata.push((
+            "tables".into(),
+            files(&c.tables.iter().map(String::as_str).collect::<Vec<_>>()),
+        ));
     }
     metadata.push(("conditions".into(), conditions.join(", ")));
-    metadata.push(("reference".into(), "the road: difference_pct = |bench − road| / |road| · 100".into()));
-    let mut r = Report { title: "Bench against road".into(), metadata, blocks: Vec::new() };
+    metadata.push((
+        "reference".into(),
+        "the road: difference_pct = |bench − road| / |road| · 100".into(),
+    ));
+    let mut r = Report {
+        title: "Bench against road".into(),
+        metadata,
+        blocks: Vec::new(),
+    };
 
     if !c.warnings.is_empty() {
         r.push(Block::Heading("Warnings".into()));
@@ -190,7 +263,9 @@ pub fn report(c: &CompareReport) -> Report {
             r.push(Block::List(metadata));
         }
     }
-    r.push(Block::Heading("Differences (the layout of the paper's Table 4)".into()));
+    r.push(Block::Heading(
+        "Differences (the layout of the paper's Table 4)".into(),
+    ));
     if c.repeats.is_some() {
         r.push(Block::Text("A condition was repeated: each side's figure is the mean of its repeats; their spread and the interval of each difference follow under \"Over repeats\".".into()));
     }
@@ -213,16 +288,32 @@ pub fn report(c: &CompareReport) -> Report {
             r.push(Block::List(notes));
         }
         let names: Vec<String> = conditions.iter().map(|c| c.to_string()).collect();
-        r.push(Block::figure("repeats", "Each stop's figure per side and condition; the bar is the side's mean.", plot::repeats::figure(&names, bench, road)));
+        r.push(Block::figure(
+            "repeats",
+            "Each stop's figure per side and condition; the bar is the side's mean.",
+            plot::repeats::figure(&names, bench, road),
+        ));
     }
     if let Some((compared, cells)) = c.audit {
-        r.push(Block::Subheading("The printed difference table, audited".into()));
+        r.push(Block::Subheading(
+            "The printed difference table, audited".into(),
+        ));
         r.push(Block::Text(format!(
             "{} of {compared} printed cells agree with the differences computed from the two sides within 0.01.",
             compared - cells.len()
         )));
         if !cells.is_empty() {
-            let mut t = Table::new(["condition", "figure", "printed %", "computed % (road reference)", "with bench as reference %"].map(String::from).to_vec());
+            let mut t = Table::new(
+                [
+                    "condition",
+                    "figure",
+                    "printed %",
+                    "computed % (road reference)",
+                    "with bench as reference %",
+                ]
+                .map(String::from)
+                .to_vec(),
+            );
             t.numeric[1] = false;
             for a in cells {
                 t.row(vec![
@@ -237,19 +328,39 @@ pub fn report(c: &CompareReport) -> Report {
         }
     }
     r.push(Block::Heading("Both sides' figures".into()));
-    if c.differences.iter().any(|d| d.bench_u.is_some() || d.road_u.is_some()) {
+    if c.differences
+        .iter()
+        .any(|d| d.bench_u.is_some() || d.road_u.is_some())
+    {
         r.push(Block::Text(
             "± is the standard uncertainty (k = 1) a stop states for its figure from its log (docs/figures.md, \"Uncertainty\"); the difference's combines both sides'.".into(),
         ));
     }
     r.push(Block::Table(side_by_side(c)));
-    let notes: Vec<String> =
-        c.differences.iter().filter_map(|d| d.note.as_ref().map(|n| format!("{} `{}`: {n}", d.condition, d.figure))).collect();
+    let notes: Vec<String> = c
+        .differences
+        .iter()
+        .filter_map(|d| {
+            d.note
+                .as_ref()
+                .map(|n| format!("{} `{}`: {n}", d.condition, d.figure))
+        })
+        .collect();
     if !notes.is_empty() {
-        r.push(Block::Subheading("Differences that cannot be computed".into()));
+        r.push(Block::Subheading(
+            "Differences that cannot be computed".into(),
+        ));
         r.push(Block::List(notes));
     }
-    let log_notes: Vec<String> = c.logs.iter().flat_map(|l| l.notes.iter().map(move |n| format!("{} `{}`: {n}", l.side.name(), l.file))).collect();
+    let log_notes: Vec<String> = c
+        .logs
+        .iter()
+        .flat_map(|l| {
+            l.notes
+                .iter()
+                .map(move |n| format!("{} `{}`: {n}", l.side.name(), l.file))
+        })
+        .collect();
     if !log_notes.is_empty() {
         r.push(Block::Subheading("Notes on the logs".into()));
         r.push(Block::List(log_notes));
@@ -258,7 +369,11 @@ pub fn report(c: &CompareReport) -> Report {
         r.push(Block::Heading("Traces".into()));
         let pairs: Vec<_> = c.traces.iter().map(|(b, r)| (b, r)).collect();
         r.push(overlay_plot(&pairs));
-        let conditions: Vec<&str> = c.traces.iter().map(|(_, road)| road.condition.as_str()).collect();
+        let conditions: Vec<&str> = c
+            .traces
+            .iter()
+            .map(|(_, road)| road.condition.as_str())
+            .collect();
         for ((bench, road), slug) in c.traces.iter().zip(plot_slugs(&conditions)) {
             r.push(Block::Subheading(format!("Condition {}", road.condition)));
             r.blocks.extend(condition_plots(bench, road, &slug));
@@ -269,12 +384,19 @@ pub fn report(c: &CompareReport) -> Report {
 /// The paper's Table 4 layout for a report: a row per condition, |difference| in % per figure.
 pub fn report_table(differences: &[Difference]) -> Table {
     let headers = paper_figures().iter().map(|f| format!("{} %", f.name));
-    let mut t = Table::new(std::iter::once("condition".to_string()).chain(headers).collect());
+    let mut t = Table::new(
+        std::iter::once("condition".to_string())
+            .chain(headers)
+            .collect(),
+    );
     for c in conditions(differences) {
         let mut row = vec![c.to_string()];
-        row.extend(FIGURES.iter().map(|f| fmt_value(cell(differences, c, f).and_then(|d| d.difference_pct), 2)));
+        row.extend(
+            FIGURES
+                .iter()
+                .map(|f| fmt_value(cell(differences, c, f).and_then(|d| d.difference_pct), 2)),
+        );
         t.row(row);
     }
     t
 }
-

@@ -5,7 +5,9 @@ use super::compare::{self as compare_report, report_table};
 use super::{Block, Report, Table};
 use crate::analysis::compare::{ConditionFigures, FIGURES};
 // The paper's own Tables 2 and 3, for the report's side-by-side view.
-use crate::analysis::demo::{Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3};
+use crate::analysis::demo::{
+    Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3,
+};
 use crate::export::fmt_value;
 use crate::metrics::figure::paper_figures;
 use crate::plot;
@@ -17,10 +19,15 @@ fn cell(v: Option<f64>) -> String {
 /// Rows of figures in the layout of the paper's Tables 2 and 3: condition, then the six figures.
 pub fn figures_csv(rows: &[ConditionFigures]) -> String {
     let mut w = ::csv::Writer::from_writer(Vec::new());
-    w.write_record(std::iter::once("condition").chain(FIGURES)).expect("memory");
+    w.write_record(std::iter::once("condition").chain(FIGURES))
+        .expect("memory");
     for r in rows {
         let mut record = vec![r.condition.clone()];
-        record.extend(FIGURES.iter().map(|f| cell(r.values.get(f).copied().flatten())));
+        record.extend(
+            FIGURES
+                .iter()
+                .map(|f| cell(r.values.get(f).copied().flatten())),
+        );
         w.write_record(&record).expect("memory");
     }
     String::from_utf8(w.into_inner().expect("memory")).expect("UTF-8")
@@ -30,15 +37,28 @@ pub fn figures_csv(rows: &[ConditionFigures]) -> String {
 /// front and rear drums and the differences against the road.
 pub fn modes_csv(demo: &Demo) -> String {
     let mut w = ::csv::Writer::from_writer(Vec::new());
-    let mut header: Vec<String> = std::iter::once("condition".to_string()).chain(FIGURES.iter().map(|f| f.to_string())).collect();
+    let mut header: Vec<String> = std::iter::once("condition".to_string())
+        .chain(FIGURES.iter().map(|f| f.to_string()))
+        .collect();
     header.push("front_rear_gap_kmh".into());
     header.extend(FIGURES.iter().map(|f| format!("{f}_difference_pct")));
     w.write_record(&header).expect("memory");
     for m in &demo.modes {
         let mut record = vec![m.figures.condition.clone()];
-        record.extend(FIGURES.iter().map(|f| cell(m.figures.values.get(f).copied().flatten())));
+        record.extend(
+            FIGURES
+                .iter()
+                .map(|f| cell(m.figures.values.get(f).copied().flatten())),
+        );
         record.push(m.front_rear_gap_kmh.to_string());
-        record.extend(FIGURES.iter().map(|f| cell(m.differences.iter().find(|d| d.figure == *f).and_then(|d| d.difference_pct))));
+        record.extend(FIGURES.iter().map(|f| {
+            cell(
+                m.differences
+                    .iter()
+                    .find(|d| d.figure == *f)
+                    .and_then(|d| d.difference_pct),
+            )
+        }));
         w.write_record(&record).expect("memory");
     }
     String::from_utf8(w.into_inner().expect("memory")).expect("UTF-8")
@@ -47,27 +67,53 @@ pub fn modes_csv(demo: &Demo) -> String {
 /// FTP-75 wheel-torque errors, % (condition = bench mode).
 pub fn cycle_csv(demo: &Demo) -> Option<String> {
     let rows = demo.cycle.as_ref()?;
-    let mut text = String::from("condition,torque_error_first_50_s_pct,torque_error_whole_cycle_pct\n");
+    let mut text =
+        String::from("condition,torque_error_first_50_s_pct,torque_error_whole_cycle_pct\n");
     for r in rows {
-        text.push_str(&format!("{},{},{}\n", r.mode.name(), r.first_50_s_pct, r.whole_cycle_pct));
+        text.push_str(&format!(
+            "{},{},{}\n",
+            r.mode.name(),
+            r.first_50_s_pct,
+            r.whole_cycle_pct
+        ));
     }
     Some(text)
 }
 
-
 /// The layout of the paper's Tables 2 and 3, each condition's simulated row above the paper's.
 fn figures_table(rows: &[ConditionFigures], paper: &str) -> Table {
-    let paper_rows: Vec<Vec<&str>> = paper.lines().skip(1).map(|l| l.split(',').collect()).collect();
-    let mut t = Table::new(["condition", ""].map(String::from).into_iter().chain(paper_figures().iter().map(|f| f.label())).collect());
+    let paper_rows: Vec<Vec<&str>> = paper
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let mut t = Table::new(
+        ["condition", ""]
+            .map(String::from)
+            .into_iter()
+            .chain(paper_figures().iter().map(|f| f.label()))
+            .collect(),
+    );
     t.numeric[1] = false;
     for r in rows {
         let mut simulated = vec![r.condition.clone(), "simulated".into()];
-        simulated.extend(FIGURES.iter().map(|f| fmt_value(r.values.get(f).copied().flatten(), 2)));
+        simulated.extend(
+            FIGURES
+                .iter()
+                .map(|f| fmt_value(r.values.get(f).copied().flatten(), 2)),
+        );
         t.row(simulated);
-        let paper_row = paper_rows.iter().find(|p| p.first() == Some(&r.condition.as_str()));
+        let paper_row = paper_rows
+            .iter()
+            .find(|p| p.first() == Some(&r.condition.as_str()));
         let mut printed = vec![String::new(), "paper".into()];
         printed.extend((0..FIGURES.len()).map(|k| {
-            paper_row.and_then(|p| p.get(k + 1)).copied().filter(|s| !s.is_empty()).unwrap_or("—").to_string()
+            paper_row
+                .and_then(|p| p.get(k + 1))
+                .copied()
+                .filter(|s| !s.is_empty())
+                .unwrap_or("—")
+                .to_string()
         }));
         t.row(printed);
     }
@@ -83,9 +129,17 @@ pub struct EarlierCycle {
 }
 
 fn cycle_table<'a>(rows: impl Iterator<Item = (&'a str, f64, f64)>) -> Table {
-    let mut t = Table::new(["mode", "first 50 s %", "whole cycle %"].map(String::from).to_vec());
+    let mut t = Table::new(
+        ["mode", "first 50 s %", "whole cycle %"]
+            .map(String::from)
+            .to_vec(),
+    );
     for (mode, first, whole) in rows {
-        t.row(vec![mode.into(), format!("{first:.2}"), format!("{whole:.2}")]);
+        t.row(vec![
+            mode.into(),
+            format!("{first:.2}"),
+            format!("{whole:.2}"),
+        ]);
     }
     t
 }
@@ -99,7 +153,11 @@ fn parse_cycle_csv(csv: &str) -> Option<Vec<(&str, f64, f64)>> {
     lines
         .map(|l| {
             let mut cells = l.split(',');
-            let (mode, first, whole) = (cells.next()?, cells.next()?.parse().ok()?, cells.next()?.parse().ok()?);
+            let (mode, first, whole) = (
+                cells.next()?,
+                cells.next()?.parse().ok()?,
+                cells.next()?.parse().ok()?,
+            );
             Some((mode, first, whole))
         })
         .collect()
@@ -140,32 +198,61 @@ pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>
         crate::analysis::calibrate::REPEATS,
         crate::analysis::calibrate::PEDAL_RAMP_SPREAD * 100.0
     )));
-    r.push(Block::Heading("Road (the analogue of the paper's Table 3)".into()));
+    r.push(Block::Heading(
+        "Road (the analogue of the paper's Table 3)".into(),
+    ));
     r.push(Block::Table(figures_table(&demo.road, PAPER_TABLE3)));
     r.push(Block::Heading("Bench, em (the analogue of Table 2)".into()));
     r.push(Block::Table(figures_table(&demo.bench, PAPER_TABLE2)));
-    r.push(Block::Heading("Bench against road, % (the analogue of Table 4; road as reference)".into()));
-    r.push(Block::Text("difference_pct = |bench − road| / |road| · 100.".into()));
+    r.push(Block::Heading(
+        "Bench against road, % (the analogue of Table 4; road as reference)".into(),
+    ));
+    r.push(Block::Text(
+        "difference_pct = |bench − road| / |road| · 100.".into(),
+    ));
     r.push(Block::Table(report_table(&demo.differences)));
     r.push(compare_report::difference_plot(&demo.differences));
     push_paper_checks(&mut r, &demo.paper_checks);
     let pairs: Vec<_> = demo.traces.iter().map(|c| (&c.bench, &c.road)).collect();
     r.push(compare_report::overlay_plot(&pairs));
-    let conditions: Vec<&str> = demo.traces.iter().map(|c| c.road.condition.as_str()).collect();
-    for (c, slug) in demo.traces.iter().zip(compare_report::plot_slugs(&conditions)) {
+    let conditions: Vec<&str> = demo
+        .traces
+        .iter()
+        .map(|c| c.road.condition.as_str())
+        .collect();
+    for (c, slug) in demo
+        .traces
+        .iter()
+        .zip(compare_report::plot_slugs(&conditions))
+    {
         r.push(Block::Subheading(format!("Condition {}", c.road.condition)));
-        r.blocks.extend(compare_report::condition_plots(&c.bench, &c.road, &slug));
+        r.blocks
+            .extend(compare_report::condition_plots(&c.bench, &c.road, &slug));
     }
 
     r.push(Block::Heading("The bench's inertia modes on high μ".into()));
     let mut t = Table::new(
-        ["mode", "braking time s", "distance m", "MFDD m/s²", "front–rear drum gap km/h", "time vs road %", "distance vs road %", "MFDD vs road %"]
-            .map(String::from)
-            .to_vec(),
+        [
+            "mode",
+            "braking time s",
+            "distance m",
+            "MFDD m/s²",
+            "front–rear drum gap km/h",
+            "time vs road %",
+            "distance vs road %",
+            "MFDD vs road %",
+        ]
+        .map(String::from)
+        .to_vec(),
     );
     for m in &demo.modes {
         let v = |f: &str| m.figures.values.get(f).copied().flatten();
-        let d = |f: &str| m.differences.iter().find(|x| x.figure == f).and_then(|x| x.signed_pct);
+        let d = |f: &str| {
+            m.differences
+                .iter()
+                .find(|x| x.figure == f)
+                .and_then(|x| x.signed_pct)
+        };
         t.row(vec![
             m.mode.name().into(),
             fmt_value(v("braking_time_s"), 2),
@@ -183,7 +270,12 @@ pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>
          `coupled`: all four drums follow one virtual vehicle."
             .into(),
     ));
-    if let Some(high) = demo.traces.iter().find(|c| c.road.condition == "high").filter(|_| !demo.drums.is_empty()) {
+    if let Some(high) = demo
+        .traces
+        .iter()
+        .find(|c| c.road.condition == "high")
+        .filter(|_| !demo.drums.is_empty())
+    {
         r.push(Block::figure(
             "drum_speeds_modes",
             "Mean front and mean rear drum speed under each mode, with the road vehicle's speed (dashed).",
@@ -191,19 +283,32 @@ pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>
         ));
     }
 
-    r.push(Block::Heading("FTP-75 wheel torque, bench against road".into()));
+    r.push(Block::Heading(
+        "FTP-75 wheel torque, bench against road".into(),
+    ));
     match &demo.cycle {
         Some(rows) => {
             r.push(Block::Text(CYCLE_DEFINITION.into()));
-            r.push(Block::Table(cycle_table(rows.iter().map(|row| (row.mode.name(), row.first_50_s_pct, row.whole_cycle_pct)))));
+            r.push(Block::Table(cycle_table(rows.iter().map(|row| {
+                (row.mode.name(), row.first_50_s_pct, row.whole_cycle_pct)
+            }))));
             if let Some(series) = &demo.cycle_torque {
-                let title = format!("FTP-75, first {} s: wheel torque on the road and on the bench", CYCLE_PLOT_S.1);
-                r.push(Block::figure("ftp75_torque", CYCLE_CAPTION, plot::cycle_torque::figure(&title, series)));
+                let title = format!(
+                    "FTP-75, first {} s: wheel torque on the road and on the bench",
+                    CYCLE_PLOT_S.1
+                );
+                r.push(Block::figure(
+                    "ftp75_torque",
+                    CYCLE_CAPTION,
+                    plot::cycle_torque::figure(&title, series),
+                ));
             }
         }
         None => {
             r.push(Block::Text(udds_hint.trim().into()));
-            if let Some((earlier, rows)) = earlier_cycle.and_then(|e| parse_cycle_csv(&e.csv).map(|rows| (e, rows))) {
+            if let Some((earlier, rows)) =
+                earlier_cycle.and_then(|e| parse_cycle_csv(&e.csv).map(|rows| (e, rows)))
+            {
                 r.push(Block::Text(format!(
                     "The table{} below {} from an earlier run with the schedule, kept beside this report as {} written. {CYCLE_DEFINITION}",
                     if earlier.plot_kept { " and the plot" } else { "" },
@@ -212,7 +317,10 @@ pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>
                 )));
                 r.push(Block::Table(cycle_table(rows.into_iter())));
                 if earlier.plot_kept {
-                    r.push(Block::KeptFigure { name: "ftp75_torque".into(), caption: CYCLE_CAPTION.into() });
+                    r.push(Block::KeptFigure {
+                        name: "ftp75_torque".into(),
+                        caption: CYCLE_CAPTION.into(),
+                    });
                 }
             }
         }
@@ -240,13 +348,24 @@ fn signed(v: Option<f64>) -> String {
 /// Where the prediction holds and where not: the table of the checked figures against the
 /// paper, then each miss in words, with what is known of its cause.
 fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
-    r.push(Block::Heading("Against the paper: where the prediction holds".into()));
+    r.push(Block::Heading(
+        "Against the paper: where the prediction holds".into(),
+    ));
     r.push(Block::Text(format!(
         "The road is calibrated to Table 3; the bench is never fitted, so its figures are the model's prediction. \
          Signed differences, %; a cell holds within {FIDELITY_LIMIT_PCT:.0} % (the paper's own Table 4 reaches 10.3 %)."
     )));
     let mut t = Table::new(
-        ["condition", "figure", "road vs Table 3 %", "bench vs Table 2 %", "bench vs road %", "paper's Table 4 %"].map(String::from).to_vec(),
+        [
+            "condition",
+            "figure",
+            "road vs Table 3 %",
+            "bench vs Table 2 %",
+            "bench vs road %",
+            "paper's Table 4 %",
+        ]
+        .map(String::from)
+        .to_vec(),
     );
     t.numeric[1] = false;
     for c in checks {
@@ -271,11 +390,21 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
             ));
         }
         if off(c.bench_vs_table2_pct) {
-            let carried = c.road_vs_table3_pct.zip(c.bench_vs_table2_pct).is_some_and(|(road, bench)| road.signum() == bench.signum());
+            let carried = c
+                .road_vs_table3_pct
+                .zip(c.bench_vs_table2_pct)
+                .is_some_and(|(road, bench)| road.signum() == bench.signum());
             misses.push(format!(
                 "{what}: the predicted bench is {} % off Table 2{}.",
                 signed(c.bench_vs_table2_pct),
-                if carried { format!(" (the simulated road itself is {} % off Table 3, the same way)", signed(c.road_vs_table3_pct)) } else { String::new() }
+                if carried {
+                    format!(
+                        " (the simulated road itself is {} % off Table 3, the same way)",
+                        signed(c.road_vs_table3_pct)
+                    )
+                } else {
+                    String::new()
+                }
             ));
         }
         if off(c.bench_vs_road_pct) {
@@ -286,11 +415,16 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
             } else {
                 ""
             };
-            misses.push(format!("{what}: the bench is {} % off the road{why}.", signed(c.bench_vs_road_pct)));
+            misses.push(format!(
+                "{what}: the bench is {} % off the road{why}.",
+                signed(c.bench_vs_road_pct)
+            ));
         }
     }
     if misses.is_empty() {
-        r.push(Block::Text(format!("Every cell holds within {FIDELITY_LIMIT_PCT:.0} %.")));
+        r.push(Block::Text(format!(
+            "Every cell holds within {FIDELITY_LIMIT_PCT:.0} %."
+        )));
     } else {
         r.push(Block::Text("Where it does not hold:".into()));
         r.push(Block::List(misses));

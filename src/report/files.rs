@@ -14,7 +14,9 @@ use crate::write::{atomic_write, atomic_write_text};
 
 /// Remove the plot files in `plots` that are not in `current`.
 fn remove_stale(plots: &Path, current: &BTreeMap<String, String>) -> Result<()> {
-    let entries = std::fs::read_dir(plots).map_err(|e| Error::output(plots.display().to_string(), format!("cannot list: {e}")).caused_by(e))?;
+    let entries = std::fs::read_dir(plots).map_err(|e| {
+        Error::output(plots.display().to_string(), format!("cannot list: {e}")).caused_by(e)
+    })?;
     let stale: Vec<std::path::PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
@@ -24,13 +26,25 @@ fn remove_stale(plots: &Path, current: &BTreeMap<String, String>) -> Result<()> 
         })
         .collect();
     for path in stale {
-        std::fs::remove_file(&path).map_err(|e| Error::output(path.display().to_string(), format!("cannot remove the stale file: {e}")).caused_by(e))?;
+        std::fs::remove_file(&path).map_err(|e| {
+            Error::output(
+                path.display().to_string(),
+                format!("cannot remove the stale file: {e}"),
+            )
+            .caused_by(e)
+        })?;
     }
     Ok(())
 }
 
 fn create_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::output(dir.display().to_string(), format!("cannot create the directory: {e}")).caused_by(e))
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Error::output(
+            dir.display().to_string(),
+            format!("cannot create the directory: {e}"),
+        )
+        .caused_by(e)
+    })
 }
 
 /// Write `report` into `dir`, its plots drawn into `plots/`, with `tables` (file name, CSV text).
@@ -38,8 +52,15 @@ fn create_dir(dir: &Path) -> Result<()> {
 /// keeps are removed, so the directory never shows plots its report does not.
 pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)]) -> Result<()> {
     let figures: Vec<(&str, &Figure)> = report.figures();
-    if let Some(name) = figures.iter().enumerate().find_map(|(i, (n, _))| figures[..i].iter().any(|(m, _)| m == n).then_some(n)) {
-        return Err(Error::output(dir.display().to_string(), format!("two plots are named `{name}`")));
+    if let Some(name) = figures
+        .iter()
+        .enumerate()
+        .find_map(|(i, (n, _))| figures[..i].iter().any(|(m, _)| m == n).then_some(n))
+    {
+        return Err(Error::output(
+            dir.display().to_string(),
+            format!("two plots are named `{name}`"),
+        ));
     }
     let plots = dir.join("plots");
     create_dir(&plots)?;
@@ -48,14 +69,21 @@ pub fn write_report_dir(dir: &Path, report: &Report, tables: &[(String, String)]
         .par_iter()
         .map(|(name, figure)| {
             let file = plots.join(format!("{name}.svg"));
-            plot::render(figure).map(|r| (name.to_string(), r)).map_err(|e| Error::output(file.display().to_string(), e.message))
+            plot::render(figure)
+                .map(|r| (name.to_string(), r))
+                .map_err(|e| Error::output(file.display().to_string(), e.message))
         })
         .collect::<Result<_>>()?;
     let mut svgs = BTreeMap::new();
     for name in report.kept_figures() {
         let file = plots.join(format!("{name}.svg"));
-        let svg = std::fs::read_to_string(&file)
-            .map_err(|e| Error::output(file.display().to_string(), format!("cannot read the plot the report keeps: {e}")).caused_by(e))?;
+        let svg = std::fs::read_to_string(&file).map_err(|e| {
+            Error::output(
+                file.display().to_string(),
+                format!("cannot read the plot the report keeps: {e}"),
+            )
+            .caused_by(e)
+        })?;
         svgs.insert(name.to_string(), svg);
     }
     for (name, r) in rendered {

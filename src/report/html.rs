@@ -32,7 +32,13 @@ fn inline(text: &str) -> String {
     escape(text)
         .split('`')
         .enumerate()
-        .map(|(i, part)| if i % 2 == 1 { format!("<code>{part}</code>") } else { part.to_string() })
+        .map(|(i, part)| {
+            if i % 2 == 1 {
+                format!("<code>{part}</code>")
+            } else {
+                part.to_string()
+            }
+        })
         .collect()
 }
 
@@ -45,7 +51,11 @@ fn table(out: &mut String, t: &Table) {
     for row in &t.rows {
         out.push_str("<tr>");
         for (i, c) in row.iter().enumerate() {
-            let class = if t.numeric.get(i).copied().unwrap_or(false) { " class=\"num\"" } else { "" };
+            let class = if t.numeric.get(i).copied().unwrap_or(false) {
+                " class=\"num\""
+            } else {
+                ""
+            };
             out.push_str(&format!("<td{class}>{}</td>", inline(c)));
         }
         out.push_str("</tr>\n");
@@ -70,15 +80,33 @@ pub fn render(report: &Report, svgs: &BTreeMap<String, String>) -> String {
     if !report.metadata.is_empty() {
         out.push_str("<table class=\"meta\">\n");
         for (k, v) in &report.metadata {
-            out.push_str(&format!("<tr><th>{}</th><td>{}</td></tr>\n", inline(k), inline(v)));
+            out.push_str(&format!(
+                "<tr><th>{}</th><td>{}</td></tr>\n",
+                inline(k),
+                inline(v)
+            ));
         }
         out.push_str("</table>\n");
     }
-    let headings: Vec<&String> = report.blocks.iter().filter_map(|b| if let Block::Heading(h) = b { Some(h) } else { None }).collect();
+    let headings: Vec<&String> = report
+        .blocks
+        .iter()
+        .filter_map(|b| {
+            if let Block::Heading(h) = b {
+                Some(h)
+            } else {
+                None
+            }
+        })
+        .collect();
     if headings.len() > 2 {
         out.push_str("<nav>\n<ol>\n");
         for (k, h) in headings.iter().enumerate() {
-            out.push_str(&format!("<li><a href=\"#{}\">{}</a></li>\n", section_id(k), inline(h)));
+            out.push_str(&format!(
+                "<li><a href=\"#{}\">{}</a></li>\n",
+                section_id(k),
+                inline(h)
+            ));
         }
         out.push_str("</ol>\n</nav>\n");
     }
@@ -86,7 +114,11 @@ pub fn render(report: &Report, svgs: &BTreeMap<String, String>) -> String {
     for block in &report.blocks {
         match block {
             Block::Heading(h) => {
-                out.push_str(&format!("<h2 id=\"{}\">{}</h2>\n", section_id(section), inline(h)));
+                out.push_str(&format!(
+                    "<h2 id=\"{}\">{}</h2>\n",
+                    section_id(section),
+                    inline(h)
+                ));
                 section += 1;
             }
             Block::Subheading(h) => out.push_str(&format!("<h3>{}</h3>\n", inline(h))),
@@ -100,12 +132,22 @@ pub fn render(report: &Report, svgs: &BTreeMap<String, String>) -> String {
             }
             Block::Table(t) => table(&mut out, t),
             Block::Figure { name, caption, .. } | Block::KeptFigure { name, caption } => {
-                let body = svgs.get(name).cloned().unwrap_or_else(|| format!("<p>(plot {} missing)</p>", escape(name)));
-                out.push_str(&format!("<figure id=\"{}\">\n{body}\n<figcaption>{}</figcaption>\n</figure>\n", escape(name), inline(caption)));
+                let body = svgs
+                    .get(name)
+                    .cloned()
+                    .unwrap_or_else(|| format!("<p>(plot {} missing)</p>", escape(name)));
+                out.push_str(&format!(
+                    "<figure id=\"{}\">\n{body}\n<figcaption>{}</figcaption>\n</figure>\n",
+                    escape(name),
+                    inline(caption)
+                ));
             }
         }
     }
-    out.push_str(&format!("<footer>brakeval {}</footer>\n</body>\n</html>\n", env!("CARGO_PKG_VERSION")));
+    out.push_str(&format!(
+        "<footer>brakeval {}</footer>\n</body>\n</html>\n",
+        env!("CARGO_PKG_VERSION")
+    ));
     out
 }
 
@@ -115,7 +157,10 @@ mod tests {
 
     #[test]
     fn text_is_escaped_and_code_spans_kept() {
-        assert_eq!(inline("a < b & `c>d`"), "a &lt; b &amp; <code>c&gt;d</code>");
+        assert_eq!(
+            inline("a < b & `c>d`"),
+            "a &lt; b &amp; <code>c&gt;d</code>"
+        );
     }
 
     #[test]
@@ -123,11 +168,23 @@ mod tests {
         let report = Report {
             title: "R".into(),
             metadata: vec![("bench".into(), "b.mcap".into())],
-            blocks: vec![Block::figure("f", "cap", crate::plot::Figure { title: "t".into(), columns: 1, panel_size: (10, 10), panels: vec![] })],
+            blocks: vec![Block::figure(
+                "f",
+                "cap",
+                crate::plot::Figure {
+                    title: "t".into(),
+                    columns: 1,
+                    panel_size: (10, 10),
+                    panels: vec![],
+                },
+            )],
         };
         let svgs = BTreeMap::from([("f".to_string(), "<svg></svg>".to_string())]);
         let html = render(&report, &svgs);
-        assert!(html.contains("<figure id=\"f\">\n<svg></svg>\n<figcaption>cap</figcaption>"), "{html}");
+        assert!(
+            html.contains("<figure id=\"f\">\n<svg></svg>\n<figcaption>cap</figcaption>"),
+            "{html}"
+        );
         assert!(html.contains("<th>bench</th><td>b.mcap</td>"));
     }
 }

@@ -47,7 +47,11 @@ pub enum Block {
 impl Block {
     /// A [`Block::Figure`] of `figure`, its files named `name`.
     pub fn figure(name: impl Into<String>, caption: impl Into<String>, figure: Figure) -> Block {
-        Block::Figure { name: name.into(), caption: caption.into(), figure: Box::new(figure) }
+        Block::Figure {
+            name: name.into(),
+            caption: caption.into(),
+            figure: Box::new(figure),
+        }
     }
 }
 
@@ -66,7 +70,11 @@ impl Table {
     /// A table whose first column is text and the others numbers.
     pub fn new(header: Vec<String>) -> Self {
         let numeric = (0..header.len()).map(|i| i > 0).collect();
-        Table { header, rows: Vec::new(), numeric }
+        Table {
+            header,
+            rows: Vec::new(),
+            numeric,
+        }
     }
 
     /// Append a row.
@@ -142,7 +150,11 @@ pub fn markdown(report: &Report) -> String {
                 out.push_str(&markdown_table(&t.header, &t.numeric, &t.rows));
                 out.push('\n');
             }
-            Block::Figure { name, caption, .. } | Block::KeptFigure { name, caption } => out.push_str(&format!("![{name}](plots/{name}.png)\n\n*{}*\n\n", markdown_text(caption))),
+            Block::Figure { name, caption, .. } | Block::KeptFigure { name, caption } => out
+                .push_str(&format!(
+                    "![{name}](plots/{name}.png)\n\n*{}*\n\n",
+                    markdown_text(caption)
+                )),
         }
     }
     out
@@ -154,15 +166,25 @@ mod tests {
 
     #[test]
     fn markdown_shows_text_literally() {
-        assert_eq!(markdown_text("a\r\nb < 2 % <img src=x>"), "a  b < 2 % &lt;img src=x>");
+        assert_eq!(
+            markdown_text("a\r\nb < 2 % <img src=x>"),
+            "a  b < 2 % &lt;img src=x>"
+        );
     }
 
     #[test]
     fn markdown_escapes_pipes_and_aligns_numbers() {
         let mut t = Table::new(vec!["condition".into(), "time s".into()]);
         t.row(vec!["a|b".into(), "1.00".into()]);
-        let report = Report { title: "T".into(), metadata: vec![], blocks: vec![Block::Table(t)] };
+        let report = Report {
+            title: "T".into(),
+            metadata: vec![],
+            blocks: vec![Block::Table(t)],
+        };
         let md = markdown(&report);
-        assert!(md.contains("| condition | time s |\n|---|---:|\n| a\\|b | 1.00 |\n"), "{md}");
+        assert!(
+            md.contains("| condition | time s |\n|---|---:|\n| a\\|b | 1.00 |\n"),
+            "{md}"
+        );
     }
 }

@@ -258,49 +258,220 @@ impl AbsParams {
     /// (`reference_decel_initial_mps2` ≤ `reference_decel_max_mps2`).
     pub fn validate(&self) -> Result<(), String> {
         let mut c = Check::new("abs");
-        c.within("cutoff_speed_mps", self.cutoff_speed_mps, 0.0, 30.0, validate::SPEED)
-            .above("reference_decel_max_mps2", self.reference_decel_max_mps2, 0.0, 100.0, validate::ACCEL)
-            .above("reference_rise_max_mps2", self.reference_rise_max_mps2, 0.0, 1e4, validate::ACCEL)
-            .within("reference_decel_initial_mps2", self.reference_decel_initial_mps2, 0.0, 100.0, validate::ACCEL)
-            .within("reference_decel_margin_mps2", self.reference_decel_margin_mps2, 0.0, 100.0, validate::ACCEL)
-            .within("reference_decel_ramp_mps3", self.reference_decel_ramp_mps3, 0.0, 1e4, validate::JERK)
-            .above("reference_decel_window_s", self.reference_decel_window_s, 0.0, 10.0, validate::TIME)
-            .above("reference_decel_steady_window_s", self.reference_decel_steady_window_s, 0.0, 10.0, validate::TIME)
-            .within("reference_decel_filter_s", self.reference_decel_filter_s, 0.0, 10.0, validate::TIME_CONSTANT)
-            .within("wheel_accel_filter_s", self.wheel_accel_filter_s, 0.0, 10.0, validate::TIME_CONSTANT)
-            .above("slip_dump_ratio", self.slip_dump_ratio, 0.0, 1.0, validate::RATIO)
-            .within("slip_speed_tolerance_mps", self.slip_speed_tolerance_mps, 0.0, 5.0, validate::SPEED)
-            .within("dump_min_s", self.dump_min_s, 0.0, 1.0, validate::TIME)
-            .above("decel_dump_mps2", self.decel_dump_mps2, 0.0, 1e4, validate::ACCEL)
-            .within("slip_decel_dump_min_ratio", self.slip_decel_dump_min_ratio, 0.0, 1.0, validate::RATIO)
-            .above("decel_hold_mps2", self.decel_hold_mps2, 0.0, 1e4, validate::ACCEL)
-            .within("slip_decel_hold_min_ratio", self.slip_decel_hold_min_ratio, 0.0, 1.0, validate::RATIO)
-            .within("accel_recover_mps2", self.accel_recover_mps2, 0.0, 1e4, validate::ACCEL)
-            .within("slip_rebuild_max_ratio", self.slip_rebuild_max_ratio, 0.0, 1.0, validate::RATIO)
-            .within("stall_hold_max_s", self.stall_hold_max_s, 0.0, 10.0, validate::TIME)
-            .above("rebuild_first_pulse_s", self.rebuild_first_pulse_s, 0.0, 1.0, validate::TIME)
-            .above("rebuild_pulse_on_s", self.rebuild_pulse_on_s, 0.0, 1.0, validate::TIME)
-            .above("rebuild_pulse_period_s", self.rebuild_pulse_period_s, 0.0, 1.0, validate::TIME)
-            .within("yaw_delay_time_s", self.yaw_delay_time_s, 0.0, 10.0, validate::TIME)
-            .above("yaw_build_pulse_on_s", self.yaw_build_pulse_on_s, 0.0, 1.0, validate::TIME)
-            .above("yaw_build_pulse_period_s", self.yaw_build_pulse_period_s, 0.0, 1.0, validate::TIME);
+        c.within(
+            "cutoff_speed_mps",
+            self.cutoff_speed_mps,
+            0.0,
+            30.0,
+            validate::SPEED,
+        )
+        .above(
+            "reference_decel_max_mps2",
+            self.reference_decel_max_mps2,
+            0.0,
+            100.0,
+            validate::ACCEL,
+        )
+        .above(
+            "reference_rise_max_mps2",
+            self.reference_rise_max_mps2,
+            0.0,
+            1e4,
+            validate::ACCEL,
+        )
+        .within(
+            "reference_decel_initial_mps2",
+            self.reference_decel_initial_mps2,
+            0.0,
+            100.0,
+            validate::ACCEL,
+        )
+        .within(
+            "reference_decel_margin_mps2",
+            self.reference_decel_margin_mps2,
+            0.0,
+            100.0,
+            validate::ACCEL,
+        )
+        .within(
+            "reference_decel_ramp_mps3",
+            self.reference_decel_ramp_mps3,
+            0.0,
+            1e4,
+            validate::JERK,
+        )
+        .above(
+            "reference_decel_window_s",
+            self.reference_decel_window_s,
+            0.0,
+            10.0,
+            validate::TIME,
+        )
+        .above(
+            "reference_decel_steady_window_s",
+            self.reference_decel_steady_window_s,
+            0.0,
+            10.0,
+            validate::TIME,
+        )
+        .within(
+            "reference_decel_filter_s",
+            self.reference_decel_filter_s,
+            0.0,
+            10.0,
+            validate::TIME_CONSTANT,
+        )
+        .within(
+            "wheel_accel_filter_s",
+            self.wheel_accel_filter_s,
+            0.0,
+            10.0,
+            validate::TIME_CONSTANT,
+        )
+        .above(
+            "slip_dump_ratio",
+            self.slip_dump_ratio,
+            0.0,
+            1.0,
+            validate::RATIO,
+        )
+        .within(
+            "slip_speed_tolerance_mps",
+            self.slip_speed_tolerance_mps,
+            0.0,
+            5.0,
+            validate::SPEED,
+        )
+        .within("dump_min_s", self.dump_min_s, 0.0, 1.0, validate::TIME)
+        .above(
+            "decel_dump_mps2",
+            self.decel_dump_mps2,
+            0.0,
+            1e4,
+            validate::ACCEL,
+        )
+        .within(
+            "slip_decel_dump_min_ratio",
+            self.slip_decel_dump_min_ratio,
+            0.0,
+            1.0,
+            validate::RATIO,
+        )
+        .above(
+            "decel_hold_mps2",
+            self.decel_hold_mps2,
+            0.0,
+            1e4,
+            validate::ACCEL,
+        )
+        .within(
+            "slip_decel_hold_min_ratio",
+            self.slip_decel_hold_min_ratio,
+            0.0,
+            1.0,
+            validate::RATIO,
+        )
+        .within(
+            "accel_recover_mps2",
+            self.accel_recover_mps2,
+            0.0,
+            1e4,
+            validate::ACCEL,
+        )
+        .within(
+            "slip_rebuild_max_ratio",
+            self.slip_rebuild_max_ratio,
+            0.0,
+            1.0,
+            validate::RATIO,
+        )
+        .within(
+            "stall_hold_max_s",
+            self.stall_hold_max_s,
+            0.0,
+            10.0,
+            validate::TIME,
+        )
+        .above(
+            "rebuild_first_pulse_s",
+            self.rebuild_first_pulse_s,
+            0.0,
+            1.0,
+            validate::TIME,
+        )
+        .above(
+            "rebuild_pulse_on_s",
+            self.rebuild_pulse_on_s,
+            0.0,
+            1.0,
+            validate::TIME,
+        )
+        .above(
+            "rebuild_pulse_period_s",
+            self.rebuild_pulse_period_s,
+            0.0,
+            1.0,
+            validate::TIME,
+        )
+        .within(
+            "yaw_delay_time_s",
+            self.yaw_delay_time_s,
+            0.0,
+            10.0,
+            validate::TIME,
+        )
+        .above(
+            "yaw_build_pulse_on_s",
+            self.yaw_build_pulse_on_s,
+            0.0,
+            1.0,
+            validate::TIME,
+        )
+        .above(
+            "yaw_build_pulse_period_s",
+            self.yaw_build_pulse_period_s,
+            0.0,
+            1.0,
+            validate::TIME,
+        );
         if !c.is_clean() {
             return c.finish();
         }
         let not_above = |c: &mut Check, (a, x): (&str, f64), (b, y): (&str, f64)| {
-            c.require(x <= y, || format!("{a} = {}: must not exceed {b} = {}", validate::number(x), validate::number(y)));
+            c.require(x <= y, || {
+                format!(
+                    "{a} = {}: must not exceed {b} = {}",
+                    validate::number(x),
+                    validate::number(y)
+                )
+            });
         };
-        not_above(&mut c, ("decel_hold_mps2", self.decel_hold_mps2), ("decel_dump_mps2", self.decel_dump_mps2));
+        not_above(
+            &mut c,
+            ("decel_hold_mps2", self.decel_hold_mps2),
+            ("decel_dump_mps2", self.decel_dump_mps2),
+        );
         not_above(
             &mut c,
             ("slip_decel_hold_min_ratio", self.slip_decel_hold_min_ratio),
             ("slip_decel_dump_min_ratio", self.slip_decel_dump_min_ratio),
         );
-        not_above(&mut c, ("slip_decel_dump_min_ratio", self.slip_decel_dump_min_ratio), ("slip_dump_ratio", self.slip_dump_ratio));
-        not_above(&mut c, ("slip_rebuild_max_ratio", self.slip_rebuild_max_ratio), ("slip_dump_ratio", self.slip_dump_ratio));
         not_above(
             &mut c,
-            ("reference_decel_initial_mps2", self.reference_decel_initial_mps2),
+            ("slip_decel_dump_min_ratio", self.slip_decel_dump_min_ratio),
+            ("slip_dump_ratio", self.slip_dump_ratio),
+        );
+        not_above(
+            &mut c,
+            ("slip_rebuild_max_ratio", self.slip_rebuild_max_ratio),
+            ("slip_dump_ratio", self.slip_dump_ratio),
+        );
+        not_above(
+            &mut c,
+            (
+                "reference_decel_initial_mps2",
+                self.reference_decel_initial_mps2,
+            ),
             ("reference_decel_max_mps2", self.reference_decel_max_mps2),
         );
         c.finish()
@@ -500,18 +671,25 @@ fn update_reference(
 
     // Reference: carried by the fastest wheel, or extrapolated.
     let previous = s.reference_speed_mps;
-    let estimate = s.reference_decel_mps2.unwrap_or(p.reference_decel_initial_mps2);
+    let estimate = s
+        .reference_decel_mps2
+        .unwrap_or(p.reference_decel_initial_mps2);
     // While braking, the fastest wheel carries the reference only as long as it falls no faster
     // than the vehicle can (the estimate, its margin and its ramp): four wheels sliding down
     // together on low μ would otherwise take the reference with them, and no wheel would ever
     // look slipped. Off the brake, any fall up to the hard limit is followed.
     let follow_limit = if brake_on {
-        (estimate + p.reference_decel_margin_mps2 + p.reference_decel_ramp_mps3 * s.extrapolating_s).clamp(0.0, a_max)
+        (estimate + p.reference_decel_margin_mps2 + p.reference_decel_ramp_mps3 * s.extrapolating_s)
+            .clamp(0.0, a_max)
     } else {
         a_max
     };
     if fastest >= previous - follow_limit * dt_s {
-        s.reference_speed_mps = if brake_on { fastest.min(previous + p.reference_rise_max_mps2 * dt_s) } else { fastest };
+        s.reference_speed_mps = if brake_on {
+            fastest.min(previous + p.reference_rise_max_mps2 * dt_s)
+        } else {
+            fastest
+        };
         s.extrapolating_s = 0.0;
     } else {
         s.extrapolating_s += dt_s;
@@ -562,7 +740,12 @@ fn wheel_command(p: &AbsParams, s: &mut AbsState, i: usize, dt_s: f64) -> Valve 
             // A rebuild goes on, pulse by pulse, until the wheel passes its friction peak and
             // is dumped (above): that is what makes the cycle. Stopping it at a slip threshold
             // instead would park the wheel at that slip, with no cycle, wherever the peak is.
-            return pulse(&mut s.rebuild_pulse_s[i], p.rebuild_pulse_on_s, p.rebuild_pulse_period_s, dt_s);
+            return pulse(
+                &mut s.rebuild_pulse_s[i],
+                p.rebuild_pulse_on_s,
+                p.rebuild_pulse_period_s,
+                dt_s,
+            );
         }
         // After a dump: hold while the wheel spins back up.
         if accel > p.accel_recover_mps2 {
@@ -595,7 +778,12 @@ fn wheel_command(p: &AbsParams, s: &mut AbsState, i: usize, dt_s: f64) -> Valve 
         // on-time ends).
         s.rebuilding[i] = true;
         s.rebuild_pulse_s[i] = (p.rebuild_pulse_on_s - p.rebuild_first_pulse_s).min(0.0);
-        return pulse(&mut s.rebuild_pulse_s[i], p.rebuild_pulse_on_s, p.rebuild_pulse_period_s, dt_s);
+        return pulse(
+            &mut s.rebuild_pulse_s[i],
+            p.rebuild_pulse_on_s,
+            p.rebuild_pulse_period_s,
+            dt_s,
+        );
     }
     Valve::Build
 }
@@ -670,7 +858,11 @@ pub fn step(
     // the pulses of the wheel with more slip instead.
     if p.rear_select_low {
         let rear = if state.rebuilding[2] && state.rebuilding[3] {
-            if state.slip_ratio[2] >= state.slip_ratio[3] { cmd[2] } else { cmd[3] }
+            if state.slip_ratio[2] >= state.slip_ratio[3] {
+                cmd[2]
+            } else {
+                cmd[3]
+            }
         } else {
             cmd[2].most_critical(cmd[3])
         };
@@ -698,7 +890,12 @@ pub fn step(
             // jumping to its own friction limit. Its own dumps still go first. (Its own rebuild
             // pulses would be out of phase with the low side's, and requiring both would drain
             // it: it would follow every dump and rarely a build.)
-            let allowance = pulse(&mut state.yaw_pulse_s, p.yaw_build_pulse_on_s, p.yaw_build_pulse_period_s, dt_s);
+            let allowance = pulse(
+                &mut state.yaw_pulse_s,
+                p.yaw_build_pulse_on_s,
+                p.yaw_build_pulse_period_s,
+                dt_s,
+            );
             let (own, low) = (cmd[h], cmd[1 - h]);
             if own == Valve::Dump {
                 // A wheel held to the low side's pressure that needs a dump of its own is on no

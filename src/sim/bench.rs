@@ -68,32 +68,63 @@ pub struct Placement {
 
 /// The placement of a quarter whose static load W is to emulate the road's dynamic load F_z (both N)
 /// on a surface of peak adhesion φ_g: [`placement_angle_rad`] within the bench's range.
-pub fn placement(p: &BenchParams, static_load_n: f64, dynamic_load_n: f64, phi_g: f64) -> Placement {
+pub fn placement(
+    p: &BenchParams,
+    static_load_n: f64,
+    dynamic_load_n: f64,
+    phi_g: f64,
+) -> Placement {
     let (lo, hi) = (p.alpha_min_deg.to_radians(), p.alpha_max_deg.to_radians());
     match placement_angle_rad(static_load_n, dynamic_load_n, phi_g) {
         // max/min rather than clamp: clamp panics on lo > hi or a NaN bound, which validation
         // refuses but a caller of this function need not have run.
-        Some(a) => Placement { alpha_rad: a.max(lo).min(hi), wanted_rad: a, clamped: a < lo || a > hi },
-        None => Placement { alpha_rad: lo, wanted_rad: f64::NAN, clamped: true },
+        Some(a) => Placement {
+            alpha_rad: a.max(lo).min(hi),
+            wanted_rad: a,
+            clamped: a < lo || a > hi,
+        },
+        None => Placement {
+            alpha_rad: lo,
+            wanted_rad: f64::NAN,
+            clamped: true,
+        },
     }
 }
 
 /// Drum-shaft angular acceleration: J_mech·ω̇_g = F_x·r_g + z_f·T_motor (F_x < 0 brakes the drum).
-pub fn drum_acceleration(p: &BenchParams, mechanical_inertia_kgm2: f64, fx_n: f64, motor_torque_nm: f64) -> f64 {
+pub fn drum_acceleration(
+    p: &BenchParams,
+    mechanical_inertia_kgm2: f64,
+    fx_n: f64,
+    motor_torque_nm: f64,
+) -> f64 {
     (fx_n * p.drum_radius_m + p.gear_ratio * motor_torque_nm) / mechanical_inertia_kgm2
 }
 
 /// The motor torque the compensation asks for, before the torque limit and the lag:
 /// T_E = −J_E·ω̇_g/z_f with J_E = J_target − J_mech (eq. 26; the sign makes the drum behave as if
 /// it had J_target).
-pub fn em_torque_nm(p: &BenchParams, target_inertia_kgm2: f64, mechanical_inertia_kgm2: f64, measured_drum_accel_rps2: f64) -> f64 {
+pub fn em_torque_nm(
+    p: &BenchParams,
+    target_inertia_kgm2: f64,
+    mechanical_inertia_kgm2: f64,
+    measured_drum_accel_rps2: f64,
+) -> f64 {
     -(target_inertia_kgm2 - mechanical_inertia_kgm2) * measured_drum_accel_rps2 / p.gear_ratio
 }
 
 /// `coupled`: the torque that makes the drum follow the virtual vehicle — feed-forward of its
 /// deceleration and of the measured tyre force, plus a speed loop for what the lag leaves.
-pub fn coupled_torque_nm(p: &BenchParams, mechanical_inertia_kgm2: f64, fx_n: f64, virtual_accel_mps2: f64, speed_error_mps: f64) -> f64 {
-    let feed_forward = (mechanical_inertia_kgm2 * virtual_accel_mps2 / p.drum_radius_m - fx_n * p.drum_radius_m) / p.gear_ratio;
+pub fn coupled_torque_nm(
+    p: &BenchParams,
+    mechanical_inertia_kgm2: f64,
+    fx_n: f64,
+    virtual_accel_mps2: f64,
+    speed_error_mps: f64,
+) -> f64 {
+    let feed_forward = (mechanical_inertia_kgm2 * virtual_accel_mps2 / p.drum_radius_m
+        - fx_n * p.drum_radius_m)
+        / p.gear_ratio;
     feed_forward + p.coupled_speed_gain_nms * speed_error_mps
 }
 
@@ -111,8 +142,12 @@ mod tests {
     fn placement_angles_at_0_61_g_are_60_and_32_degrees() {
         let v = VehicleParams::default();
         let loads = v.dynamic_loads_n(-0.61 * G, 0.0);
-        let front = placement_angle_rad(v.static_load_n(0), loads[0], 0.78).unwrap().to_degrees();
-        let rear = placement_angle_rad(v.static_load_n(2), loads[2], 0.78).unwrap().to_degrees();
+        let front = placement_angle_rad(v.static_load_n(0), loads[0], 0.78)
+            .unwrap()
+            .to_degrees();
+        let rear = placement_angle_rad(v.static_load_n(2), loads[2], 0.78)
+            .unwrap()
+            .to_degrees();
         assert!((front - 60.0).abs() < 0.5, "front {front}");
         assert!((rear - 32.0).abs() < 0.5, "rear {rear}");
     }
@@ -139,7 +174,11 @@ mod tests {
     fn a_crossed_or_nan_range_does_not_panic() {
         // Validation refuses these; the placement itself stays total.
         for (lo, hi) in [(65.0, 5.0), (5.0, f64::NAN), (f64::NAN, 65.0)] {
-            let p = BenchParams { alpha_min_deg: lo, alpha_max_deg: hi, ..BenchParams::default() };
+            let p = BenchParams {
+                alpha_min_deg: lo,
+                alpha_max_deg: hi,
+                ..BenchParams::default()
+            };
             assert!(p.validate().is_err());
             let _ = placement(&p, 6000.0, 7500.0, 0.78);
         }

@@ -147,18 +147,78 @@ impl BrakeParams {
     /// than the integration step settles in one step); the brake gains may be 0, a circuit that
     /// does not brake.
     pub fn validate(&self) -> Result<(), String> {
-        const GAIN_PEDAL: Kind = Kind { noun: "a pedal gain", unit: "Pa/N" };
-        const GAIN_BRAKE: Kind = Kind { noun: "a brake gain", unit: "N·m/Pa" };
+        const GAIN_PEDAL: Kind = Kind {
+            noun: "a pedal gain",
+            unit: "Pa/N",
+        };
+        const GAIN_BRAKE: Kind = Kind {
+            noun: "a brake gain",
+            unit: "N·m/Pa",
+        };
         Check::new("brake")
-            .above("pedal_gain_pa_per_n", self.pedal_gain_pa_per_n, 0.0, 1e6, GAIN_PEDAL)
-            .above("master_pressure_max_pa", self.master_pressure_max_pa, 0.0, 1e8, validate::PRESSURE)
-            .above("master_time_constant_s", self.master_time_constant_s, 0.0, 10.0, validate::TIME_CONSTANT)
-            .above("master_rise_rate_max_pa_per_s", self.master_rise_rate_max_pa_per_s, 0.0, 1e11, validate::PRESSURE_RATE)
-            .above("master_fall_rate_max_pa_per_s", self.master_fall_rate_max_pa_per_s, 0.0, 1e11, validate::PRESSURE_RATE)
-            .above("build_time_constant_s", self.build_time_constant_s, 0.0, 10.0, validate::TIME_CONSTANT)
-            .above("dump_time_constant_s", self.dump_time_constant_s, 0.0, 10.0, validate::TIME_CONSTANT)
-            .within("front_gain_nm_per_pa", self.front_gain_nm_per_pa, 0.0, 0.1, GAIN_BRAKE)
-            .within("rear_gain_nm_per_pa", self.rear_gain_nm_per_pa, 0.0, 0.1, GAIN_BRAKE)
+            .above(
+                "pedal_gain_pa_per_n",
+                self.pedal_gain_pa_per_n,
+                0.0,
+                1e6,
+                GAIN_PEDAL,
+            )
+            .above(
+                "master_pressure_max_pa",
+                self.master_pressure_max_pa,
+                0.0,
+                1e8,
+                validate::PRESSURE,
+            )
+            .above(
+                "master_time_constant_s",
+                self.master_time_constant_s,
+                0.0,
+                10.0,
+                validate::TIME_CONSTANT,
+            )
+            .above(
+                "master_rise_rate_max_pa_per_s",
+                self.master_rise_rate_max_pa_per_s,
+                0.0,
+                1e11,
+                validate::PRESSURE_RATE,
+            )
+            .above(
+                "master_fall_rate_max_pa_per_s",
+                self.master_fall_rate_max_pa_per_s,
+                0.0,
+                1e11,
+                validate::PRESSURE_RATE,
+            )
+            .above(
+                "build_time_constant_s",
+                self.build_time_constant_s,
+                0.0,
+                10.0,
+                validate::TIME_CONSTANT,
+            )
+            .above(
+                "dump_time_constant_s",
+                self.dump_time_constant_s,
+                0.0,
+                10.0,
+                validate::TIME_CONSTANT,
+            )
+            .within(
+                "front_gain_nm_per_pa",
+                self.front_gain_nm_per_pa,
+                0.0,
+                0.1,
+                GAIN_BRAKE,
+            )
+            .within(
+                "rear_gain_nm_per_pa",
+                self.rear_gain_nm_per_pa,
+                0.0,
+                0.1,
+                GAIN_BRAKE,
+            )
             .finish()
     }
 }
@@ -173,7 +233,9 @@ pub fn master_target_pa(p: &BrakeParams, pedal_force_n: f64) -> f64 {
     };
     // max/min rather than clamp, which panics on a negative or NaN p_max (refused by
     // `BrakeParams::validate`, but this is a public function).
-    (p.pedal_gain_pa_per_n * force).max(0.0).min(p.master_pressure_max_pa)
+    (p.pedal_gain_pa_per_n * force)
+        .max(0.0)
+        .min(p.master_pressure_max_pa)
 }
 
 /// Time derivative of the master-cylinder pressure (Pa/s).
@@ -249,11 +311,19 @@ mod tests {
     #[test]
     fn limits_that_validation_refuses_do_not_panic() {
         // Crossed or NaN limits would make `clamp` panic; the functions stay total.
-        let p = BrakeParams { master_pressure_max_pa: -1.0, master_fall_rate_max_pa_per_s: f64::NAN, ..BrakeParams::default() };
+        let p = BrakeParams {
+            master_pressure_max_pa: -1.0,
+            master_fall_rate_max_pa_per_s: f64::NAN,
+            ..BrakeParams::default()
+        };
         assert!(p.validate().is_err());
         assert_eq!(master_target_pa(&p, 200.0), -1.0);
         assert!(master_pressure_rate(&p, 200.0, 0.0) <= p.master_rise_rate_max_pa_per_s);
-        let q = BrakeParams { master_rise_rate_max_pa_per_s: -5.0, master_fall_rate_max_pa_per_s: -5.0, ..BrakeParams::default() };
+        let q = BrakeParams {
+            master_rise_rate_max_pa_per_s: -5.0,
+            master_fall_rate_max_pa_per_s: -5.0,
+            ..BrakeParams::default()
+        };
         assert_eq!(master_pressure_rate(&q, 200.0, 0.0), -5.0);
     }
 

@@ -38,8 +38,11 @@ pub const FTP75_DURATION_S: f64 = UDDS_DURATION_S + FTP75_TRANSIENT_S;
 pub const FTP75_DISTANCE_M: f64 = 11.04 * M_PER_MILE;
 /// The three phases of the driven FTP-75 schedule, (start, end) in s of its own time axis:
 /// cold-start transient, stabilized, hot-start transient.
-pub const FTP75_PHASES_S: [(f64, f64); 3] =
-    [(0.0, FTP75_TRANSIENT_S), (FTP75_TRANSIENT_S, UDDS_DURATION_S), (UDDS_DURATION_S, FTP75_DURATION_S)];
+pub const FTP75_PHASES_S: [(f64, f64); 3] = [
+    (0.0, FTP75_TRANSIENT_S),
+    (FTP75_TRANSIENT_S, UDDS_DURATION_S),
+    (UDDS_DURATION_S, FTP75_DURATION_S),
+];
 
 /// A target-speed trace: knots at strictly increasing times, speeds ≥ 0, at least two of them.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -55,25 +58,45 @@ pub struct Schedule {
 impl Schedule {
     /// A schedule from knots, checked the way [`parse`] checks a file (same length, at least two
     /// knots, finite, times strictly increasing, speeds ≥ 0); the error names the knot index.
-    pub fn from_samples(name: &str, time_s: Vec<f64>, speed_mps: Vec<f64>) -> Result<Schedule, String> {
+    pub fn from_samples(
+        name: &str,
+        time_s: Vec<f64>,
+        speed_mps: Vec<f64>,
+    ) -> Result<Schedule, String> {
         if time_s.len() != speed_mps.len() {
-            return Err(format!("{name}: {} times but {} speeds", time_s.len(), speed_mps.len()));
+            return Err(format!(
+                "{name}: {} times but {} speeds",
+                time_s.len(),
+                speed_mps.len()
+            ));
         }
         if time_s.len() < 2 {
-            return Err(format!("{name}: {} knot(s); a schedule needs at least two", time_s.len()));
+            return Err(format!(
+                "{name}: {} knot(s); a schedule needs at least two",
+                time_s.len()
+            ));
         }
         for (i, (&t, &v)) in time_s.iter().zip(&speed_mps).enumerate() {
             if !t.is_finite() || !v.is_finite() {
-                return Err(format!("{name}: knot {i}: time {t} s / speed {v} m/s is not a finite number"));
+                return Err(format!(
+                    "{name}: knot {i}: time {t} s / speed {v} m/s is not a finite number"
+                ));
             }
             if v < 0.0 {
                 return Err(format!("{name}: knot {i}: negative speed {v} m/s"));
             }
             if i > 0 && t <= time_s[i - 1] {
-                return Err(format!("{name}: knot {i}: time {t} s is not after the previous {} s", time_s[i - 1]));
+                return Err(format!(
+                    "{name}: knot {i}: time {t} s is not after the previous {} s",
+                    time_s[i - 1]
+                ));
             }
         }
-        Ok(Schedule { time_s, speed_mps, name: name.to_string() })
+        Ok(Schedule {
+            time_s,
+            speed_mps,
+            name: name.to_string(),
+        })
     }
 
     /// Time of the first knot, s.
@@ -154,9 +177,11 @@ impl Schedule {
 
     fn speed_in(&self, segment: Option<usize>, t_s: f64) -> f64 {
         match segment {
-            Some(i) => {
-                lerp(t_s, (self.time_s[i], self.speed_mps[i]), (self.time_s[i + 1], self.speed_mps[i + 1]))
-            }
+            Some(i) => lerp(
+                t_s,
+                (self.time_s[i], self.speed_mps[i]),
+                (self.time_s[i + 1], self.speed_mps[i + 1]),
+            ),
             None if self.time_s.is_empty() => 0.0,
             None if t_s >= self.end_s() => *self.speed_mps.last().unwrap_or(&0.0),
             None => self.speed_mps[0], // before the start, or NaN
@@ -244,7 +269,9 @@ fn number(cell: &str, sep: Separator) -> Option<f64> {
     let cell = cell.trim();
     let x = match cell.parse::<f64>() {
         Ok(x) => x,
-        Err(_) if sep == Separator::Semicolon && cell.contains(',') => cell.replace(',', ".").parse().ok()?,
+        Err(_) if sep == Separator::Semicolon && cell.contains(',') => {
+            cell.replace(',', ".").parse().ok()?
+        }
         Err(_) => return None,
     };
     // Rust reads "NaN" and "inf" as numbers; a speed trace has no use for either.
@@ -253,8 +280,14 @@ fn number(cell: &str, sep: Separator) -> Option<f64> {
 
 /// Whether a line starts with two numbers, split on any separator: the first data row.
 fn starts_numeric(line: &str) -> bool {
-    let cells: Vec<&str> = line.split(|c: char| c == ',' || c == ';' || c.is_whitespace()).filter(|c| !c.is_empty()).collect();
-    cells.len() >= 2 && cells[..2].iter().all(|c| number(c, Separator::Whitespace).is_some())
+    let cells: Vec<&str> = line
+        .split(|c: char| c == ',' || c == ';' || c.is_whitespace())
+        .filter(|c| !c.is_empty())
+        .collect();
+    cells.len() >= 2
+        && cells[..2]
+            .iter()
+            .all(|c| number(c, Separator::Whitespace).is_some())
 }
 
 /// The speed unit a suffix names, as (canonical name, factor to m/s).
@@ -279,9 +312,14 @@ fn layout(header: &str, n: usize) -> Result<Layout, String> {
     } else {
         Separator::Whitespace
     };
-    let cells: Vec<String> = sep.split(header).iter().map(|c| c.to_ascii_lowercase()).collect();
+    let cells: Vec<String> = sep
+        .split(header)
+        .iter()
+        .map(|c| c.to_ascii_lowercase())
+        .collect();
     // `time`, `time_<unit>`, `speed`, `speed_<unit>`; free text such as `Time (s)` is EPA's style.
-    let is = |c: &str, base: &str| c == base || c.strip_prefix(base).is_some_and(|r| r.starts_with('_'));
+    let is =
+        |c: &str, base: &str| c == base || c.strip_prefix(base).is_some_and(|r| r.starts_with('_'));
     let named = cells.iter().any(|c| is(c, "time") || is(c, "speed"));
     if named {
         let mut time = None;
@@ -290,8 +328,16 @@ fn layout(header: &str, n: usize) -> Result<Layout, String> {
             if time.is_none() && is(c, "time") {
                 match c.as_str() {
                     "time_s" => time = Some(i),
-                    "time" => return Err(format!("line {n}: column `time` carries no unit (expected `time_s`)")),
-                    _ => return Err(format!("line {n}: unknown time unit in column `{c}` (expected `time_s`)")),
+                    "time" => {
+                        return Err(format!(
+                            "line {n}: column `time` carries no unit (expected `time_s`)"
+                        ))
+                    }
+                    _ => {
+                        return Err(format!(
+                            "line {n}: unknown time unit in column `{c}` (expected `time_s`)"
+                        ))
+                    }
                 }
             } else if speed.is_none() && is(c, "speed") {
                 let suffix = c["speed".len()..].trim_start_matches('_');
@@ -311,8 +357,9 @@ fn layout(header: &str, n: usize) -> Result<Layout, String> {
             }
         }
         let time_col = time.ok_or_else(|| format!("line {n}: header has no `time_s` column"))?;
-        let (speed_col, (unit, to_mps)) =
-            speed.ok_or_else(|| format!("line {n}: header has no speed column (speed_kmh, speed_mph or speed_mps)"))?;
+        let (speed_col, (unit, to_mps)) = speed.ok_or_else(|| {
+            format!("line {n}: header has no speed column (speed_kmh, speed_mph or speed_mps)")
+        })?;
         return Ok(Layout {
             sep,
             time_col,
@@ -402,7 +449,9 @@ pub fn parse(text: &str, label: &str) -> Result<Schedule, String> {
         .next()
         .is_some_and(|c| number(c, Separator::Whitespace).is_some())
     {
-        return Err(err(format!("line {header_n}: row `{header}` does not hold a numeric time and speed")));
+        return Err(err(format!(
+            "line {header_n}: row `{header}` does not hold a numeric time and speed"
+        )));
     }
     let lay = layout(header, header_n).map_err(err)?;
     let need = lay.time_col.max(lay.speed_col) + 1;
@@ -412,30 +461,50 @@ pub fn parse(text: &str, label: &str) -> Result<Schedule, String> {
     for &(n, line) in &lines[header_at + 1..] {
         let cells = lay.sep.split(line);
         if cells.len() < need {
-            return Err(err(format!("line {n}: {} cell(s), expected at least {need}", cells.len())));
+            return Err(err(format!(
+                "line {n}: {} cell(s), expected at least {need}",
+                cells.len()
+            )));
         }
         let cell = |col: usize, name: &str| {
-            number(cells[col], lay.sep)
-                .ok_or_else(|| err(format!("line {n}: non-numeric cell `{}` in column `{name}`", cells[col])))
+            number(cells[col], lay.sep).ok_or_else(|| {
+                err(format!(
+                    "line {n}: non-numeric cell `{}` in column `{name}`",
+                    cells[col]
+                ))
+            })
         };
         let t = cell(lay.time_col, &lay.time_name)?;
         let v = cell(lay.speed_col, &lay.speed_name)?;
         if let Some(&prev) = time_s.last() {
             if t <= prev {
-                return Err(err(format!("line {n}: time {t} s is not after the previous row's {prev} s")));
+                return Err(err(format!(
+                    "line {n}: time {t} s is not after the previous row's {prev} s"
+                )));
             }
         }
         if v < 0.0 {
-            return Err(err(format!("line {n}: negative speed {v} {}", lay.speed_unit)));
+            return Err(err(format!(
+                "line {n}: negative speed {v} {}",
+                lay.speed_unit
+            )));
         }
         time_s.push(t);
         // + 0.0 turns a written "-0" into 0.
         speed_mps.push(v * lay.to_mps + 0.0);
     }
     match time_s.len() {
-        0 => Err(err(format!("no data rows after the header on line {header_n}"))),
-        1 => Err(err(format!("only one data row after the header on line {header_n}; a schedule needs at least two"))),
-        _ => Ok(Schedule { time_s, speed_mps, name: label.to_string() }),
+        0 => Err(err(format!(
+            "no data rows after the header on line {header_n}"
+        ))),
+        1 => Err(err(format!(
+            "only one data row after the header on line {header_n}; a schedule needs at least two"
+        ))),
+        _ => Ok(Schedule {
+            time_s,
+            speed_mps,
+            name: label.to_string(),
+        }),
     }
 }
 
@@ -467,7 +536,11 @@ pub fn ftp75(udds: &Schedule) -> Result<Schedule, String> {
         return bad(format!("{n} rows"));
     }
     if let Some(i) = (0..n).find(|&i| (udds.time_s[i] - i as f64).abs() > 1e-6) {
-        return bad(format!("row {} is at {} s, not {i} s", i + 1, udds.time_s[i]));
+        return bad(format!(
+            "row {} is at {} s, not {i} s",
+            i + 1,
+            udds.time_s[i]
+        ));
     }
     let miles = udds.distance_m() / M_PER_MILE;
     if (udds.distance_m() / UDDS_DISTANCE_M - 1.0).abs() > 0.01 {
@@ -476,7 +549,10 @@ pub fn ftp75(udds: &Schedule) -> Result<Schedule, String> {
     let transient = FTP75_TRANSIENT_S as usize;
     for t in [0, transient, n - 1] {
         if udds.speed_mps[t] > 1e-9 {
-            return bad(format!("it is not at rest at {t} s ({:.2} m/s)", udds.speed_mps[t]));
+            return bad(format!(
+                "it is not at rest at {t} s ({:.2} m/s)",
+                udds.speed_mps[t]
+            ));
         }
     }
     let mut time_s = udds.time_s.clone();
@@ -485,7 +561,11 @@ pub fn ftp75(udds: &Schedule) -> Result<Schedule, String> {
         time_s.push(UDDS_DURATION_S + udds.time_s[k]);
         speed_mps.push(udds.speed_mps[k]);
     }
-    Ok(Schedule { time_s, speed_mps, name: "FTP-75".to_string() })
+    Ok(Schedule {
+        time_s,
+        speed_mps,
+        name: "FTP-75".to_string(),
+    })
 }
 
 /// The EPA Urban Dynamometer Driving Schedule (the first 1370 s of FTP-75), carried in the
@@ -495,13 +575,13 @@ pub const UDDS_TSV: &str = include_str!("udds.tsv");
 
 /// The UDDS schedule brakeval carries ([`UDDS_TSV`]).
 pub fn udds() -> Schedule {
-    parse(UDDS_TSV, "src/sim/udds.tsv").unwrap_or_else(|e| unreachable!("the shipped UDDS parses: {e}"))
+    parse(UDDS_TSV, "src/sim/udds.tsv")
+        .unwrap_or_else(|e| unreachable!("the shipped UDDS parses: {e}"))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
 
     #[test]
     fn parses_epa_text_with_tabs_and_spaces() {
@@ -520,7 +600,11 @@ mod tests {
 
     #[test]
     fn parses_named_columns_in_all_units_and_separators() {
-        let kmh = parse("# a comment\ntime_s,speed_kmh\n0,0\n1,36\n# between rows\n3,72\n", "a.csv").unwrap();
+        let kmh = parse(
+            "# a comment\ntime_s,speed_kmh\n0,0\n1,36\n# between rows\n3,72\n",
+            "a.csv",
+        )
+        .unwrap();
         assert_eq!(kmh.time_s, vec![0.0, 1.0, 3.0]);
         assert!((kmh.speed_mps[1] - 10.0).abs() < 1e-12 && (kmh.speed_mps[2] - 20.0).abs() < 1e-12);
 
@@ -528,7 +612,11 @@ mod tests {
         assert!((mph.speed_mps[1] - 4.4704).abs() < 1e-12);
 
         // Extra columns in any order, a semicolon file with decimal commas.
-        let mps = parse("Title line\nSPEED_MPS; grade_pct; time_s\n0,5;0;0\n1,25;0;0,5\n", "c.csv").unwrap();
+        let mps = parse(
+            "Title line\nSPEED_MPS; grade_pct; time_s\n0,5;0;0\n1,25;0;0,5\n",
+            "c.csv",
+        )
+        .unwrap();
         assert_eq!(mps.time_s, vec![0.0, 0.5]);
         assert_eq!(mps.speed_mps, vec![0.5, 1.25]);
     }
@@ -536,20 +624,48 @@ mod tests {
     #[test]
     fn errors_name_the_line_and_the_fault() {
         let e = |text: &str| parse(text, "f.csv").unwrap_err();
-        assert_eq!(e("time_s,speed_kmh\n0,0\n1,abc\n"), "f.csv: line 3: non-numeric cell `abc` in column `speed_kmh`");
-        assert_eq!(e("time_s,speed_kmh\n0,0\n1,nan\n"), "f.csv: line 3: non-numeric cell `nan` in column `speed_kmh`");
-        assert_eq!(e("# c\ntime_s,speed_kmh\n0,0\n2,1\n2,3\n"), "f.csv: line 5: time 2 s is not after the previous row's 2 s");
-        assert_eq!(e("time_s,speed_kmh\n0,0\n1,-4\n"), "f.csv: line 3: negative speed -4 km/h");
-        assert_eq!(e("# only\ntime_s,speed_kmh\n"), "f.csv: no data rows (the last line, 2, is not followed by any)");
+        assert_eq!(
+            e("time_s,speed_kmh\n0,0\n1,abc\n"),
+            "f.csv: line 3: non-numeric cell `abc` in column `speed_kmh`"
+        );
+        assert_eq!(
+            e("time_s,speed_kmh\n0,0\n1,nan\n"),
+            "f.csv: line 3: non-numeric cell `nan` in column `speed_kmh`"
+        );
+        assert_eq!(
+            e("# c\ntime_s,speed_kmh\n0,0\n2,1\n2,3\n"),
+            "f.csv: line 5: time 2 s is not after the previous row's 2 s"
+        );
+        assert_eq!(
+            e("time_s,speed_kmh\n0,0\n1,-4\n"),
+            "f.csv: line 3: negative speed -4 km/h"
+        );
+        assert_eq!(
+            e("# only\ntime_s,speed_kmh\n"),
+            "f.csv: no data rows (the last line, 2, is not followed by any)"
+        );
         assert_eq!(e(""), "f.csv: no data rows: the text is empty");
-        assert_eq!(e("time_s,speed_kmh\n0,0\n"), "f.csv: only one data row after the header on line 1; a schedule needs at least two");
-        assert!(e("time_s,speed_knots\n0,0\n1,2\n").starts_with("f.csv: line 1: unknown speed unit `knots` in column `speed_knots`"));
-        assert!(e("time_s,speed\n0,0\n1,2\n").starts_with("f.csv: line 1: column `speed` carries no unit"));
-        assert!(e("time_min,speed_kmh\n0,0\n1,2\n").starts_with("f.csv: line 1: unknown time unit in column `time_min`"));
-        assert!(e("Title\nseconds\tknots\n0\t0\n1\t2\n").starts_with("f.csv: line 2: header `seconds\tknots` names no speed unit"));
+        assert_eq!(
+            e("time_s,speed_kmh\n0,0\n"),
+            "f.csv: only one data row after the header on line 1; a schedule needs at least two"
+        );
+        assert!(e("time_s,speed_knots\n0,0\n1,2\n")
+            .starts_with("f.csv: line 1: unknown speed unit `knots` in column `speed_knots`"));
+        assert!(e("time_s,speed\n0,0\n1,2\n")
+            .starts_with("f.csv: line 1: column `speed` carries no unit"));
+        assert!(e("time_min,speed_kmh\n0,0\n1,2\n")
+            .starts_with("f.csv: line 1: unknown time unit in column `time_min`"));
+        assert!(e("Title\nseconds\tknots\n0\t0\n1\t2\n")
+            .starts_with("f.csv: line 2: header `seconds\tknots` names no speed unit"));
         assert!(e("0,0\n1,2\n").starts_with("f.csv: line 1: data before any header"));
-        assert_eq!(e("time_s,speed_kmh\n0,x\n1,2\n"), "f.csv: line 2: row `0,x` does not hold a numeric time and speed");
-        assert_eq!(e("time_s,speed_kmh\n0,0\n1\n"), "f.csv: line 3: 1 cell(s), expected at least 2");
+        assert_eq!(
+            e("time_s,speed_kmh\n0,x\n1,2\n"),
+            "f.csv: line 2: row `0,x` does not hold a numeric time and speed"
+        );
+        assert_eq!(
+            e("time_s,speed_kmh\n0,0\n1\n"),
+            "f.csv: line 3: 1 cell(s), expected at least 2"
+        );
     }
 
     #[test]
@@ -568,8 +684,17 @@ mod tests {
         let (mut from, mut to) = (Cursor::default(), Cursor::default());
         for &t in &times {
             assert_eq!(s.segment_from(&mut cursor, t), s.segment(t), "t = {t}");
-            assert_eq!(s.speed_at_from(&mut cursor, t).to_bits(), s.speed_at(t).to_bits(), "t = {t}");
-            assert_eq!(s.mean_accel_from(&mut from, &mut to, t - 0.4, t + 0.4).to_bits(), s.mean_accel(t - 0.4, t + 0.4).to_bits(), "t = {t}");
+            assert_eq!(
+                s.speed_at_from(&mut cursor, t).to_bits(),
+                s.speed_at(t).to_bits(),
+                "t = {t}"
+            );
+            assert_eq!(
+                s.mean_accel_from(&mut from, &mut to, t - 0.4, t + 0.4)
+                    .to_bits(),
+                s.mean_accel(t - 0.4, t + 0.4).to_bits(),
+                "t = {t}"
+            );
         }
     }
 
@@ -594,7 +719,11 @@ mod tests {
         let u = udds();
         let miles = u.distance_m() / M_PER_MILE;
         let max_mph = u.max_speed_mps() / MPS_PER_MPH;
-        println!("UDDS: {} samples, {} s, {miles:.3} mi, max {max_mph:.1} mph", u.time_s.len(), u.duration_s());
+        println!(
+            "UDDS: {} samples, {} s, {miles:.3} mi, max {max_mph:.1} mph",
+            u.time_s.len(),
+            u.duration_s()
+        );
         assert_eq!(u.time_s.len(), 1370);
         assert_eq!(u.duration_s(), 1369.0);
         assert!((miles / 7.45 - 1.0).abs() < 0.01, "{miles} mi");
@@ -606,7 +735,12 @@ mod tests {
         let u = udds();
         let f = ftp75(&u).unwrap();
         let miles = f.distance_m() / M_PER_MILE;
-        println!("FTP-75: {} samples, {} s, {miles:.3} mi = {:.2} km", f.time_s.len(), f.duration_s(), f.distance_m() / 1000.0);
+        println!(
+            "FTP-75: {} samples, {} s, {miles:.3} mi = {:.2} km",
+            f.time_s.len(),
+            f.duration_s(),
+            f.distance_m() / 1000.0
+        );
         assert_eq!(f.duration_s(), 1874.0);
         assert_eq!(f.time_s.len(), 1875);
         assert!((miles / 11.04 - 1.0).abs() < 0.01, "{miles} mi");
@@ -615,14 +749,21 @@ mod tests {
         assert_eq!(&f.speed_mps[1369..], &u.speed_mps[..506]);
         for k in 0..=5050 {
             let t = k as f64 * 0.1;
-            assert!((f.speed_at(1369.0 + t) - u.speed_at(t)).abs() < 1e-9, "t = {t}");
+            assert!(
+                (f.speed_at(1369.0 + t) - u.speed_at(t)).abs() < 1e-9,
+                "t = {t}"
+            );
         }
         assert!(f.time_s.windows(2).all(|w| w[1] - w[0] == 1.0));
         let (p3_start, p3_end) = FTP75_PHASES_S[2];
         assert_eq!((p3_start, p3_end), (1369.0, 1874.0));
 
         // Anything but the UDDS is refused, saying why.
-        let short = Schedule { time_s: u.time_s[..1000].to_vec(), speed_mps: u.speed_mps[..1000].to_vec(), name: "x".into() };
+        let short = Schedule {
+            time_s: u.time_s[..1000].to_vec(),
+            speed_mps: u.speed_mps[..1000].to_vec(),
+            name: "x".into(),
+        };
         assert!(ftp75(&short).unwrap_err().contains("1000 rows"));
         let mut fast = u.clone();
         fast.speed_mps.iter_mut().for_each(|v| *v *= 1.1);

@@ -96,19 +96,61 @@ impl DriverParams {
     /// The gains, the preview, the dead band and the integral's bound may be 0 (that part of the
     /// driver switched off), none of them negative.
     pub fn validate(&self) -> Result<(), String> {
-        const KP: Kind = Kind { noun: "a gain", unit: "1/s" };
-        const KI: Kind = Kind { noun: "a gain", unit: "1/s²" };
+        const KP: Kind = Kind {
+            noun: "a gain",
+            unit: "1/s",
+        };
+        const KI: Kind = Kind {
+            noun: "a gain",
+            unit: "1/s²",
+        };
         Check::new("cycle_driver")
             .within("mass_kg", self.mass_kg, 100.0, 1e5, validate::MASS)
-            .above("max_drive_force_n", self.max_drive_force_n, 0.0, 1e6, validate::FORCE)
-            .above("max_brake_decel_mps2", self.max_brake_decel_mps2, 0.0, 100.0, validate::ACCEL)
+            .above(
+                "max_drive_force_n",
+                self.max_drive_force_n,
+                0.0,
+                1e6,
+                validate::FORCE,
+            )
+            .above(
+                "max_brake_decel_mps2",
+                self.max_brake_decel_mps2,
+                0.0,
+                100.0,
+                validate::ACCEL,
+            )
             .within("kp_per_s", self.kp_per_s, 0.0, 1000.0, KP)
             .within("ki_per_s2", self.ki_per_s2, 0.0, 1000.0, KI)
             .within("preview_s", self.preview_s, 0.0, 60.0, validate::TIME)
-            .within("lag_compensation_s", self.lag_compensation_s, 0.0, 10.0, validate::TIME)
-            .within("pedal_dead_band_mps2", self.pedal_dead_band_mps2, 0.0, 10.0, validate::ACCEL)
-            .within("integral_limit_mps2", self.integral_limit_mps2, 0.0, 100.0, validate::ACCEL)
-            .within("standstill_speed_mps", self.standstill_speed_mps, 0.0, 5.0, validate::SPEED)
+            .within(
+                "lag_compensation_s",
+                self.lag_compensation_s,
+                0.0,
+                10.0,
+                validate::TIME,
+            )
+            .within(
+                "pedal_dead_band_mps2",
+                self.pedal_dead_band_mps2,
+                0.0,
+                10.0,
+                validate::ACCEL,
+            )
+            .within(
+                "integral_limit_mps2",
+                self.integral_limit_mps2,
+                0.0,
+                100.0,
+                validate::ACCEL,
+            )
+            .within(
+                "standstill_speed_mps",
+                self.standstill_speed_mps,
+                0.0,
+                5.0,
+                validate::SPEED,
+            )
             .within("hold_demand", self.hold_demand, 0.0, 1.0, validate::RATIO)
             .finish()
     }
@@ -159,12 +201,22 @@ pub struct TargetCursors {
 }
 
 /// [`target`], each lookup started from its cursor (the same values).
-pub fn target_from(p: &DriverParams, schedule: &Schedule, cursors: &mut TargetCursors, t_s: f64) -> Target {
+pub fn target_from(
+    p: &DriverParams,
+    schedule: &Schedule,
+    cursors: &mut TargetCursors,
+    t_s: f64,
+) -> Target {
     let centre = t_s + p.lag_compensation_s.max(0.0);
     let half = p.preview_s.max(0.0);
     Target {
         speed_mps: schedule.speed_at_from(&mut cursors.now, t_s),
-        accel_mps2: schedule.mean_accel_from(&mut cursors.preview_start, &mut cursors.preview_end, centre - half, centre + half),
+        accel_mps2: schedule.mean_accel_from(
+            &mut cursors.preview_start,
+            &mut cursors.preview_end,
+            centre - half,
+            centre + half,
+        ),
     }
 }
 
@@ -183,7 +235,13 @@ pub fn demand(
     resistance_n: f64,
     dt_s: f64,
 ) -> f64 {
-    let inputs = [target_speed_mps, target_accel_mps2, actual_speed_mps, resistance_n, dt_s];
+    let inputs = [
+        target_speed_mps,
+        target_accel_mps2,
+        actual_speed_mps,
+        resistance_n,
+        dt_s,
+    ];
     if inputs.iter().any(|x| !x.is_finite()) {
         return 0.0;
     }
@@ -280,7 +338,8 @@ mod tests {
         /// Acceleration at speed `v` with the effective demand `u`; at rest, resistance and
         /// brakes hold the vehicle rather than push it backwards.
         fn accel(&self, v: f64, u: f64) -> f64 {
-            let a = (u.max(0.0) * 8000.0 - Self::resistance_n(v)) / self.mass_kg - (-u).max(0.0) * 9.0;
+            let a =
+                (u.max(0.0) * 8000.0 - Self::resistance_n(v)) / self.mass_kg - (-u).max(0.0) * 9.0;
             if v <= 0.0 && a < 0.0 {
                 0.0
             } else {
@@ -309,8 +368,19 @@ mod tests {
         let steps = (sc.duration_s() / DT_S).round() as usize;
         for _ in 0..steps {
             let tg = target(p, sc, t);
-            let u = demand(p, &mut s, tg.speed_mps, tg.accel_mps2, v, Toy::resistance_n(v), DT_S);
-            assert!(u.is_finite() && (-1.0..=1.0).contains(&u), "demand {u} at t = {t}");
+            let u = demand(
+                p,
+                &mut s,
+                tg.speed_mps,
+                tg.accel_mps2,
+                v,
+                Toy::resistance_n(v),
+                DT_S,
+            );
+            assert!(
+                u.is_finite() && (-1.0..=1.0).contains(&u),
+                "demand {u} at t = {t}"
+            );
             if u != 0.0 && u.signum() != last_sign {
                 if last_sign != 0.0 {
                     sign_changes += 1;
@@ -319,7 +389,11 @@ mod tests {
                 }
                 last_sign = u.signum();
             }
-            u_eff = if toy.lag_s > 0.0 { u_eff + (u - u_eff) * DT_S / toy.lag_s } else { u };
+            u_eff = if toy.lag_s > 0.0 {
+                u_eff + (u - u_eff) * DT_S / toy.lag_s
+            } else {
+                u
+            };
             v = (v + toy.accel(v, u_eff) * DT_S).max(0.0);
             t += DT_S;
             assert!(v.is_finite(), "speed {v} at t = {t}");
@@ -333,7 +407,13 @@ mod tests {
             }
             at_rest = rest;
         }
-        Run { rms_kmh: (sum_sq / n as f64).sqrt(), max_kmh: max_err, sign_changes, min_dwell_s, stops }
+        Run {
+            rms_kmh: (sum_sq / n as f64).sqrt(),
+            max_kmh: max_err,
+            sign_changes,
+            min_dwell_s,
+            stops,
+        }
     }
 
     fn trapezoid() -> Schedule {
@@ -361,7 +441,15 @@ mod tests {
             let tg = target(p, sc, t);
             // With no error and no integral the driver's demand is the feed-forward alone.
             s.speed_error_integral_m = 0.0;
-            let u = demand(p, &mut s, tg.speed_mps, tg.accel_mps2, tg.speed_mps, Toy::resistance_n(tg.speed_mps), DT_S);
+            let u = demand(
+                p,
+                &mut s,
+                tg.speed_mps,
+                tg.accel_mps2,
+                tg.speed_mps,
+                Toy::resistance_n(tg.speed_mps),
+                DT_S,
+            );
             if u != 0.0 && u.signum() != last {
                 changes += usize::from(last != 0.0);
                 last = u.signum();
@@ -370,7 +458,10 @@ mod tests {
         changes
     }
 
-    const TOY: Toy = Toy { mass_kg: 2460.0, lag_s: 0.0 };
+    const TOY: Toy = Toy {
+        mass_kg: 2460.0,
+        lag_s: 0.0,
+    };
 
     #[test]
     fn follows_a_trapezoid() {
@@ -380,7 +471,10 @@ mod tests {
         assert!(r.max_kmh < 1.0, "{r:?}");
         // Drive up, brake down, drive never again: one change, plus the launch from the hold.
         assert!(r.sign_changes <= 2, "{r:?}");
-        assert_eq!(r.sign_changes, needed_sign_changes(&DriverParams::default(), &trapezoid()));
+        assert_eq!(
+            r.sign_changes,
+            needed_sign_changes(&DriverParams::default(), &trapezoid())
+        );
     }
 
     #[test]
@@ -403,22 +497,40 @@ mod tests {
     #[test]
     fn tolerates_a_wrong_mass_and_uses_the_lag_compensation() {
         let sc = trapezoid();
-        let heavy = Toy { mass_kg: 2460.0 * 1.2, lag_s: 0.0 };
+        let heavy = Toy {
+            mass_kg: 2460.0 * 1.2,
+            lag_s: 0.0,
+        };
         let r = run(&DriverParams::default(), &heavy, &sc);
         println!("trapezoid, vehicle 20 % heavier than assumed: {r:?}");
         assert!(r.max_kmh < 2.0, "{r:?}");
 
-        let lagged = Toy { mass_kg: 2460.0, lag_s: 0.2 };
+        let lagged = Toy {
+            mass_kg: 2460.0,
+            lag_s: 0.2,
+        };
         let plain = run(&DriverParams::default(), &lagged, &sc);
-        let compensated = run(&DriverParams { lag_compensation_s: 0.2, ..Default::default() }, &lagged, &sc);
-        println!("trapezoid, 0.2 s plant lag: {plain:?} uncompensated, {compensated:?} compensated");
+        let compensated = run(
+            &DriverParams {
+                lag_compensation_s: 0.2,
+                ..Default::default()
+            },
+            &lagged,
+            &sc,
+        );
+        println!(
+            "trapezoid, 0.2 s plant lag: {plain:?} uncompensated, {compensated:?} compensated"
+        );
         assert!(compensated.max_kmh < plain.max_kmh && compensated.rms_kmh < plain.rms_kmh);
     }
 
     #[test]
     fn standstill_holds_the_brake_without_nan() {
         let p = DriverParams::default();
-        let mut s = DriverState { speed_error_integral_m: 3.0, pedal: Pedal::Drive };
+        let mut s = DriverState {
+            speed_error_integral_m: 3.0,
+            pedal: Pedal::Drive,
+        };
         for _ in 0..1000 {
             let u = demand(&p, &mut s, 0.0, 0.0, 0.0, Toy::resistance_n(0.0), DT_S);
             assert_eq!(u, -p.hold_demand);

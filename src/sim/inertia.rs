@@ -26,7 +26,11 @@ pub fn mechanical_inertia(p: &BenchParams, flywheels: &[usize]) -> f64 {
 /// Target inertia on the drum shaft of a wheel load, eq. (25): J = (1 + δ)·m_Z·r_g², with δ only
 /// when asked for (the wheels really rotate on the bench).
 pub fn target_inertia(p: &BenchParams, load_n: f64) -> f64 {
-    let delta = if p.include_rotating_mass_factor { p.rotating_mass_factor } else { 0.0 };
+    let delta = if p.include_rotating_mass_factor {
+        p.rotating_mass_factor
+    } else {
+        0.0
+    };
     (1.0 + delta) * load_n / super::params::G * p.drum_radius_m * p.drum_radius_m
 }
 
@@ -35,12 +39,18 @@ pub fn target_inertia(p: &BenchParams, load_n: f64) -> f64 {
 pub fn select_flywheels(p: &BenchParams, target_kgm2: f64) -> QuarterInertia {
     // Validation refuses more than this many; any beyond it are never engaged.
     let n = p.flywheels_kgm2.len().min(BenchParams::MAX_FLYWHEELS);
-    let mut best = QuarterInertia { flywheels: Vec::new(), mechanical_kgm2: mechanical_inertia(p, &[]) };
+    let mut best = QuarterInertia {
+        flywheels: Vec::new(),
+        mechanical_kgm2: mechanical_inertia(p, &[]),
+    };
     for mask in 0u32..(1 << n) {
         let set: Vec<usize> = (0..n).filter(|i| mask & (1 << i) != 0).collect();
         let j = mechanical_inertia(p, &set);
         if j <= target_kgm2 && j > best.mechanical_kgm2 {
-            best = QuarterInertia { flywheels: set, mechanical_kgm2: j };
+            best = QuarterInertia {
+                flywheels: set,
+                mechanical_kgm2: j,
+            };
         }
     }
     best
@@ -64,9 +74,18 @@ pub fn check_eq28(p: &BenchParams, max_decel_mps2: f64) -> Eq28Check {
     let drum_decel_rps2 = max_decel_mps2 / p.drum_radius_m;
     let electric_inertia_max_kgm2 = p.gear_ratio * p.motor_torque_max_nm / drum_decel_rps2;
     // Without flywheels there are no steps, and so no holes.
-    let smallest_step = p.flywheels_kgm2.iter().copied().reduce(f64::min).unwrap_or(0.0);
+    let smallest_step = p
+        .flywheels_kgm2
+        .iter()
+        .copied()
+        .reduce(f64::min)
+        .unwrap_or(0.0);
     let half_smallest_step_kgm2 = 0.5 * p.gear_ratio * p.gear_ratio * smallest_step;
-    Eq28Check { electric_inertia_max_kgm2, half_smallest_step_kgm2, satisfied: electric_inertia_max_kgm2 >= half_smallest_step_kgm2 }
+    Eq28Check {
+        electric_inertia_max_kgm2,
+        half_smallest_step_kgm2,
+        satisfied: electric_inertia_max_kgm2 >= half_smallest_step_kgm2,
+    }
 }
 
 #[cfg(test)]
@@ -79,17 +98,26 @@ mod tests {
         let target = 40.0;
         let q = select_flywheels(&p, target);
         let step = p.gear_ratio * p.gear_ratio * 0.25;
-        assert!(q.mechanical_kgm2 <= target && target - q.mechanical_kgm2 < step + 1e-9, "{q:?}");
+        assert!(
+            q.mechanical_kgm2 <= target && target - q.mechanical_kgm2 < step + 1e-9,
+            "{q:?}"
+        );
     }
 
     #[test]
     fn without_flywheels_the_motor_covers_everything() {
-        let p = BenchParams { flywheels_kgm2: Vec::new(), ..BenchParams::default() };
+        let p = BenchParams {
+            flywheels_kgm2: Vec::new(),
+            ..BenchParams::default()
+        };
         let q = select_flywheels(&p, 40.0);
         assert!(q.flywheels.is_empty() && q.mechanical_kgm2 == mechanical_inertia(&p, &[]));
         // No steps, so no holes for eq. (28) to fill.
         let eq28 = check_eq28(&p, 0.8 * super::super::params::G);
-        assert!(eq28.satisfied && eq28.half_smallest_step_kgm2 == 0.0, "{eq28:?}");
+        assert!(
+            eq28.satisfied && eq28.half_smallest_step_kgm2 == 0.0,
+            "{eq28:?}"
+        );
     }
 
     #[test]

@@ -7,7 +7,12 @@ pub fn rk4<const N: usize>(f: impl Fn(&[f64; N]) -> [f64; N], y: &[f64; N], dt: 
 }
 
 /// The same step when the derivative at `y` (k1) is already known, e.g. from logging it.
-pub fn rk4_from<const N: usize>(f: impl Fn(&[f64; N]) -> [f64; N], y: &[f64; N], k1: &[f64; N], dt: f64) -> [f64; N] {
+pub fn rk4_from<const N: usize>(
+    f: impl Fn(&[f64; N]) -> [f64; N],
+    y: &[f64; N],
+    k1: &[f64; N],
+    dt: f64,
+) -> [f64; N] {
     let add = |a: &[f64; N], k: &[f64; N], h: f64| std::array::from_fn(|i| a[i] + h * k[i]);
     let k1 = *k1;
     let k2 = f(&add(y, &k1, 0.5 * dt));

@@ -71,15 +71,57 @@ impl VehicleParams {
         let mut c = Check::new("vehicle");
         c.within("mass_kg", self.mass_kg, 100.0, 1e5, validate::MASS)
             .above("cg_height_m", self.cg_height_m, 0.0, 5.0, validate::LENGTH)
-            .above("cg_to_front_m", self.cg_to_front_m, 0.0, 10.0, validate::LENGTH)
-            .above("cg_to_rear_m", self.cg_to_rear_m, 0.0, 10.0, validate::LENGTH)
+            .above(
+                "cg_to_front_m",
+                self.cg_to_front_m,
+                0.0,
+                10.0,
+                validate::LENGTH,
+            )
+            .above(
+                "cg_to_rear_m",
+                self.cg_to_rear_m,
+                0.0,
+                10.0,
+                validate::LENGTH,
+            )
             .within("track_m", self.track_m, 0.5, 5.0, validate::LENGTH)
-            .above("yaw_inertia_kgm2", self.yaw_inertia_kgm2, 0.0, 1e8, validate::INERTIA)
-            .within("wheel_radius_m", self.wheel_radius_m, 0.1, 2.0, validate::LENGTH)
-            .within("wheel_inertia_kgm2", self.wheel_inertia_kgm2, 0.1, 1000.0, validate::INERTIA)
-            .within("rolling_resistance", self.rolling_resistance, 0.0, 1.0, validate::FACTOR)
+            .above(
+                "yaw_inertia_kgm2",
+                self.yaw_inertia_kgm2,
+                0.0,
+                1e8,
+                validate::INERTIA,
+            )
+            .within(
+                "wheel_radius_m",
+                self.wheel_radius_m,
+                0.1,
+                2.0,
+                validate::LENGTH,
+            )
+            .within(
+                "wheel_inertia_kgm2",
+                self.wheel_inertia_kgm2,
+                0.1,
+                1000.0,
+                validate::INERTIA,
+            )
+            .within(
+                "rolling_resistance",
+                self.rolling_resistance,
+                0.0,
+                1.0,
+                validate::FACTOR,
+            )
             .within("drag_area_m2", self.drag_area_m2, 0.0, 50.0, validate::AREA)
-            .within("air_density_kgpm3", self.air_density_kgpm3, 0.0, 10.0, validate::DENSITY);
+            .within(
+                "air_density_kgpm3",
+                self.air_density_kgpm3,
+                0.0,
+                10.0,
+                validate::DENSITY,
+            );
         if c.is_clean() {
             let l = self.wheelbase_m();
             let (lo, hi) = (self.mass_kg * (0.1 * l).powi(2), self.mass_kg * l * l);
@@ -106,26 +148,47 @@ impl VehicleParams {
     /// Static wheel load, N: each front wheel carries m·g·l_b/(2L), each rear m·g·l_a/(2L).
     pub fn static_load_n(&self, wheel: usize) -> f64 {
         let l = self.wheelbase_m();
-        let axle = if wheel < 2 { self.cg_to_rear_m } else { self.cg_to_front_m };
+        let axle = if wheel < 2 {
+            self.cg_to_rear_m
+        } else {
+            self.cg_to_front_m
+        };
         self.mass_kg * G * axle / (2.0 * l)
     }
 
     /// Dynamic wheel loads, eq. (7) with the sign of the lateral term per side (the paper prints
     /// l_b in the rear-right term; it is l_a), N. `ax_mps2` < 0 while braking.
     pub fn dynamic_loads_n(&self, ax_mps2: f64, ay_mps2: f64) -> [f64; 4] {
-        let (m, h, la, lb, d) = (self.mass_kg, self.cg_height_m, self.cg_to_front_m, self.cg_to_rear_m, self.track_m);
+        let (m, h, la, lb, d) = (
+            self.mass_kg,
+            self.cg_height_m,
+            self.cg_to_front_m,
+            self.cg_to_rear_m,
+            self.track_m,
+        );
         let k = m * G / self.wheelbase_m();
         let front = lb / 2.0 - h * ax_mps2 / (2.0 * G);
         let rear = la / 2.0 + h * ax_mps2 / (2.0 * G);
         let lat_f = lb * h * ay_mps2 / (G * d);
         let lat_r = la * h * ay_mps2 / (G * d);
-        [k * (front - lat_f), k * (front + lat_f), k * (rear - lat_r), k * (rear + lat_r)].map(|f| f.max(0.0))
+        [
+            k * (front - lat_f),
+            k * (front + lat_f),
+            k * (rear - lat_r),
+            k * (rear + lat_r),
+        ]
+        .map(|f| f.max(0.0))
     }
 
     /// [`VehicleParams::dynamic_loads_n`] with no lateral acceleration, its constant factor
     /// worked out once: for the em bench, which asks at every evaluation.
     pub fn longitudinal_loads(&self) -> LongitudinalLoads {
-        LongitudinalLoads { scale_n_per_m: self.mass_kg * G / self.wheelbase_m(), half_cg_to_front_m: self.cg_to_front_m / 2.0, half_cg_to_rear_m: self.cg_to_rear_m / 2.0, cg_height_m: self.cg_height_m }
+        LongitudinalLoads {
+            scale_n_per_m: self.mass_kg * G / self.wheelbase_m(),
+            half_cg_to_front_m: self.cg_to_front_m / 2.0,
+            half_cg_to_rear_m: self.cg_to_rear_m / 2.0,
+            cg_height_m: self.cg_height_m,
+        }
     }
 
     /// Rolling and air resistance, eq. (5), N (opposing motion, zero at standstill).
@@ -133,7 +196,8 @@ impl VehicleParams {
         if speed_mps <= 0.0 {
             return 0.0;
         }
-        self.mass_kg * G * self.rolling_resistance + 0.5 * self.air_density_kgpm3 * self.drag_area_m2 * speed_mps * speed_mps
+        self.mass_kg * G * self.rolling_resistance
+            + 0.5 * self.air_density_kgpm3 * self.drag_area_m2 * speed_mps * speed_mps
     }
 }
 
@@ -229,29 +293,113 @@ impl BenchParams {
     /// its static load (1/cos α); the motor lag and the deceleration filter no faster than the
     /// 1 ms integration step resolves.
     pub fn validate(&self) -> Result<(), String> {
-        const SPEED_GAIN: Kind = Kind { noun: "a speed gain", unit: "N·m per m/s" };
+        const SPEED_GAIN: Kind = Kind {
+            noun: "a speed gain",
+            unit: "N·m per m/s",
+        };
         let mut c = Check::new("bench");
-        c.within("drum_radius_m", self.drum_radius_m, 0.05, 2.0, validate::LENGTH)
-            .within("alpha_min_deg", self.alpha_min_deg, 0.0, 85.0, validate::ANGLE_DEG)
-            .within("alpha_max_deg", self.alpha_max_deg, 0.0, 85.0, validate::ANGLE_DEG)
-            .within("drum_group_inertia_kgm2", self.drum_group_inertia_kgm2, 0.1, 1e4, validate::INERTIA)
-            .within("base_inertia_kgm2", self.base_inertia_kgm2, 0.0, 1e4, validate::INERTIA)
-            .within("gear_ratio", self.gear_ratio, 0.1, 100.0, validate::FACTOR)
-            .within("motor_inertia_kgm2", self.motor_inertia_kgm2, 0.0, 1e3, validate::INERTIA)
-            .above("motor_torque_max_nm", self.motor_torque_max_nm, 0.0, 1e5, validate::TORQUE)
-            .within("motor_lag_s", self.motor_lag_s, 1e-3, 10.0, validate::TIME_CONSTANT)
-            .within("decel_filter_s", self.decel_filter_s, 1e-3, 10.0, validate::TIME_CONSTANT)
-            .within("rotating_mass_factor", self.rotating_mass_factor, 0.0, 1.0, validate::FACTOR)
-            .within("coupled_speed_gain_nms", self.coupled_speed_gain_nms, 0.0, 1e5, SPEED_GAIN);
+        c.within(
+            "drum_radius_m",
+            self.drum_radius_m,
+            0.05,
+            2.0,
+            validate::LENGTH,
+        )
+        .within(
+            "alpha_min_deg",
+            self.alpha_min_deg,
+            0.0,
+            85.0,
+            validate::ANGLE_DEG,
+        )
+        .within(
+            "alpha_max_deg",
+            self.alpha_max_deg,
+            0.0,
+            85.0,
+            validate::ANGLE_DEG,
+        )
+        .within(
+            "drum_group_inertia_kgm2",
+            self.drum_group_inertia_kgm2,
+            0.1,
+            1e4,
+            validate::INERTIA,
+        )
+        .within(
+            "base_inertia_kgm2",
+            self.base_inertia_kgm2,
+            0.0,
+            1e4,
+            validate::INERTIA,
+        )
+        .within("gear_ratio", self.gear_ratio, 0.1, 100.0, validate::FACTOR)
+        .within(
+            "motor_inertia_kgm2",
+            self.motor_inertia_kgm2,
+            0.0,
+            1e3,
+            validate::INERTIA,
+        )
+        .above(
+            "motor_torque_max_nm",
+            self.motor_torque_max_nm,
+            0.0,
+            1e5,
+            validate::TORQUE,
+        )
+        .within(
+            "motor_lag_s",
+            self.motor_lag_s,
+            1e-3,
+            10.0,
+            validate::TIME_CONSTANT,
+        )
+        .within(
+            "decel_filter_s",
+            self.decel_filter_s,
+            1e-3,
+            10.0,
+            validate::TIME_CONSTANT,
+        )
+        .within(
+            "rotating_mass_factor",
+            self.rotating_mass_factor,
+            0.0,
+            1.0,
+            validate::FACTOR,
+        )
+        .within(
+            "coupled_speed_gain_nms",
+            self.coupled_speed_gain_nms,
+            0.0,
+            1e5,
+            SPEED_GAIN,
+        );
         let n = self.flywheels_kgm2.len();
-        c.require(n <= Self::MAX_FLYWHEELS, || format!("flywheels_kgm2: {n} flywheels; at most {} can be fitted", Self::MAX_FLYWHEELS));
+        c.require(n <= Self::MAX_FLYWHEELS, || {
+            format!(
+                "flywheels_kgm2: {n} flywheels; at most {} can be fitted",
+                Self::MAX_FLYWHEELS
+            )
+        });
         for (i, &j) in self.flywheels_kgm2.iter().enumerate() {
-            c.above(&format!("flywheels_kgm2[{i}]"), j, 0.0, 1e4, validate::INERTIA);
+            c.above(
+                &format!("flywheels_kgm2[{i}]"),
+                j,
+                0.0,
+                1e4,
+                validate::INERTIA,
+            );
         }
         let (lo, hi) = (self.alpha_min_deg, self.alpha_max_deg);
         if c.is_clean() {
             c.require(lo <= hi, || {
-                format!("alpha_min_deg = {}: must not exceed alpha_max_deg = {}", validate::number(lo), validate::number(hi))
+                format!(
+                    "alpha_min_deg = {}: must not exceed alpha_max_deg = {}",
+                    validate::number(lo),
+                    validate::number(hi)
+                )
             });
         }
         if let (true, Some(angles)) = (c.is_clean(), self.placement_angles_deg) {
@@ -285,7 +433,11 @@ pub struct SensorParams {
 
 impl Default for SensorParams {
     fn default() -> Self {
-        SensorParams { speed_noise_mps: 0.0, speed_quantum_mps: 0.0, latency_s: 0.0 }
+        SensorParams {
+            speed_noise_mps: 0.0,
+            speed_quantum_mps: 0.0,
+            latency_s: 0.0,
+        }
     }
 }
 
@@ -293,8 +445,20 @@ impl SensorParams {
     /// Ranges: noise and quantum up to 10 m/s, latency up to 10 s; 0 switches each off.
     pub fn validate(&self) -> Result<(), String> {
         Check::new("sensors")
-            .within("speed_noise_mps", self.speed_noise_mps, 0.0, 10.0, validate::SPEED)
-            .within("speed_quantum_mps", self.speed_quantum_mps, 0.0, 10.0, validate::SPEED)
+            .within(
+                "speed_noise_mps",
+                self.speed_noise_mps,
+                0.0,
+                10.0,
+                validate::SPEED,
+            )
+            .within(
+                "speed_quantum_mps",
+                self.speed_quantum_mps,
+                0.0,
+                10.0,
+                validate::SPEED,
+            )
             .within("latency_s", self.latency_s, 0.0, 10.0, validate::TIME)
             .finish()
     }
@@ -315,7 +479,11 @@ pub struct LaneKeepingParams {
 
 impl Default for LaneKeepingParams {
     fn default() -> Self {
-        LaneKeepingParams { heading_gain: 1.0, yaw_rate_gain_s: 0.3, max_steer_rad: 0.1 }
+        LaneKeepingParams {
+            heading_gain: 1.0,
+            yaw_rate_gain_s: 0.3,
+            max_steer_rad: 0.1,
+        }
     }
 }
 
@@ -323,11 +491,32 @@ impl LaneKeepingParams {
     /// The gains may be 0 (no correction) but not negative (a driver who steers into the yaw);
     /// the steering limit is at most 0.7 rad (40°) at the road wheels.
     pub fn validate(&self) -> Result<(), String> {
-        const STEER_PER_YAW_RATE: Kind = Kind { noun: "a gain", unit: "s" };
+        const STEER_PER_YAW_RATE: Kind = Kind {
+            noun: "a gain",
+            unit: "s",
+        };
         Check::new("driver")
-            .within("heading_gain", self.heading_gain, 0.0, 100.0, validate::FACTOR)
-            .within("yaw_rate_gain_s", self.yaw_rate_gain_s, 0.0, 100.0, STEER_PER_YAW_RATE)
-            .within("max_steer_rad", self.max_steer_rad, 0.0, 0.7, validate::ANGLE_RAD)
+            .within(
+                "heading_gain",
+                self.heading_gain,
+                0.0,
+                100.0,
+                validate::FACTOR,
+            )
+            .within(
+                "yaw_rate_gain_s",
+                self.yaw_rate_gain_s,
+                0.0,
+                100.0,
+                STEER_PER_YAW_RATE,
+            )
+            .within(
+                "max_steer_rad",
+                self.max_steer_rad,
+                0.0,
+                0.7,
+                validate::ANGLE_RAD,
+            )
             .finish()
     }
 }
@@ -344,7 +533,10 @@ pub struct SurfaceParams {
 
 impl Default for SurfaceParams {
     fn default() -> Self {
-        SurfaceParams { high_mu: 0.78, low_mu: 0.27 }
+        SurfaceParams {
+            high_mu: 0.78,
+            low_mu: 0.27,
+        }
     }
 }
 
@@ -352,10 +544,21 @@ impl SurfaceParams {
     /// Both coefficients above 0 and at most [`MAX_FRICTION`], the low one not above the high one.
     pub fn validate(&self) -> Result<(), String> {
         let mut c = Check::new("surface");
-        c.above("high_mu", self.high_mu, 0.0, MAX_FRICTION, validate::FRICTION).above("low_mu", self.low_mu, 0.0, MAX_FRICTION, validate::FRICTION);
+        c.above(
+            "high_mu",
+            self.high_mu,
+            0.0,
+            MAX_FRICTION,
+            validate::FRICTION,
+        )
+        .above("low_mu", self.low_mu, 0.0, MAX_FRICTION, validate::FRICTION);
         if c.is_clean() {
             c.require(self.low_mu <= self.high_mu, || {
-                format!("low_mu = {}: must not exceed high_mu = {}", validate::number(self.low_mu), validate::number(self.high_mu))
+                format!(
+                    "low_mu = {}: must not exceed high_mu = {}",
+                    validate::number(self.low_mu),
+                    validate::number(self.high_mu)
+                )
             });
         }
         c.finish()
@@ -395,7 +598,8 @@ impl SimParams {
     /// The calibrated paper truck ([`PAPER_TRUCK_TOML`]).
     pub fn paper_truck() -> SimParams {
         // A unit test parses and validates the embedded file, so this cannot fail at run time.
-        toml::from_str(PAPER_TRUCK_TOML).expect("the embedded paper truck is a valid parameter file")
+        toml::from_str(PAPER_TRUCK_TOML)
+            .expect("the embedded paper truck is a valid parameter file")
     }
 
     /// Refuse what cannot be simulated: every field of every section is checked (finite, in its
@@ -437,7 +641,16 @@ mod tests {
 
     #[test]
     fn longitudinal_loads_are_the_dynamic_loads_bit_for_bit() {
-        for v in [VehicleParams::default(), SimParams::paper_truck().vehicle, VehicleParams { cg_height_m: 1.7, cg_to_front_m: 0.9, mass_kg: 12345.6, ..VehicleParams::default() }] {
+        for v in [
+            VehicleParams::default(),
+            SimParams::paper_truck().vehicle,
+            VehicleParams {
+                cg_height_m: 1.7,
+                cg_to_front_m: 0.9,
+                mass_kg: 12345.6,
+                ..VehicleParams::default()
+            },
+        ] {
             let loads = v.longitudinal_loads();
             for k in -400..=400 {
                 let ax = k as f64 * 0.0371;
@@ -469,7 +682,9 @@ mod tests {
             problems(&p)
         };
         // A yaw inertia far too small for the mass: radius of gyration 0.06 m.
-        assert!(with(&|p| p.vehicle.yaw_inertia_kgm2 = 10.0).starts_with("[vehicle] yaw_inertia_kgm2 = 10: must be a moment of inertia in [278, 27772] kg·m²"));
+        assert!(with(&|p| p.vehicle.yaw_inertia_kgm2 = 10.0).starts_with(
+            "[vehicle] yaw_inertia_kgm2 = 10: must be a moment of inertia in [278, 27772] kg·m²"
+        ));
         assert_eq!(
             with(&|p| (p.bench.alpha_min_deg, p.bench.alpha_max_deg) = (40.0, 30.0)),
             "[bench] alpha_min_deg = 40: must not exceed alpha_max_deg = 30"
@@ -478,11 +693,24 @@ mod tests {
             with(&|p| p.bench.placement_angles_deg = Some([70.0, 60.0, 30.0, 30.0])),
             "[bench] placement_angles_deg fl = 70: must be an angle in [5, 65]°, the bench's range alpha_min_deg..alpha_max_deg"
         );
-        assert!(with(&|p| p.bench.flywheels_kgm2 = vec![1.0; 17]).contains("[bench] flywheels_kgm2: 17 flywheels; at most 16"));
-        assert_eq!(with(&|p| p.bench.flywheels_kgm2[2] = 0.0), "[bench] flywheels_kgm2[2] = 0: must be a moment of inertia in (0, 10000] kg·m²");
-        assert_eq!(with(&|p| p.surface.low_mu = 0.9), "[surface] low_mu = 0.9: must not exceed high_mu = 0.78");
-        assert_eq!(with(&|p| p.abs.slip_rebuild_max_ratio = 0.3), "[abs] slip_rebuild_max_ratio = 0.3: must not exceed slip_dump_ratio = 0.2");
-        assert_eq!(with(&|p| p.abs.decel_hold_mps2 = 50.0), "[abs] decel_hold_mps2 = 50: must not exceed decel_dump_mps2 = 40");
+        assert!(with(&|p| p.bench.flywheels_kgm2 = vec![1.0; 17])
+            .contains("[bench] flywheels_kgm2: 17 flywheels; at most 16"));
+        assert_eq!(
+            with(&|p| p.bench.flywheels_kgm2[2] = 0.0),
+            "[bench] flywheels_kgm2[2] = 0: must be a moment of inertia in (0, 10000] kg·m²"
+        );
+        assert_eq!(
+            with(&|p| p.surface.low_mu = 0.9),
+            "[surface] low_mu = 0.9: must not exceed high_mu = 0.78"
+        );
+        assert_eq!(
+            with(&|p| p.abs.slip_rebuild_max_ratio = 0.3),
+            "[abs] slip_rebuild_max_ratio = 0.3: must not exceed slip_dump_ratio = 0.2"
+        );
+        assert_eq!(
+            with(&|p| p.abs.decel_hold_mps2 = 50.0),
+            "[abs] decel_hold_mps2 = 50: must not exceed decel_dump_mps2 = 40"
+        );
         assert_eq!(
             with(&|p| p.abs.slip_decel_hold_min_ratio = 0.15),
             "[abs] slip_decel_hold_min_ratio = 0.15: must not exceed slip_decel_dump_min_ratio = 0.1"
@@ -493,18 +721,29 @@ mod tests {
              [tire] ky_n_per_rad = 75000: must be 1 to 100 times nominal_load_n = 50 (it is 1500 times)"
         );
         // Relations are only judged between fields that are themselves valid.
-        assert_eq!(with(&|p| p.surface.high_mu = f64::NAN), "[surface] high_mu = NaN: must be a friction coefficient in (0, 1.5]");
+        assert_eq!(
+            with(&|p| p.surface.high_mu = f64::NAN),
+            "[surface] high_mu = NaN: must be a friction coefficient in (0, 1.5]"
+        );
     }
 
     #[test]
     fn zero_is_allowed_where_it_means_none() {
         let mut p = SimParams::default();
-        (p.vehicle.rolling_resistance, p.vehicle.drag_area_m2, p.vehicle.air_density_kgpm3) = (0.0, 0.0, 0.0);
+        (
+            p.vehicle.rolling_resistance,
+            p.vehicle.drag_area_m2,
+            p.vehicle.air_density_kgpm3,
+        ) = (0.0, 0.0, 0.0);
         p.brake.rear_gain_nm_per_pa = 0.0;
         p.abs.yaw_delay_time_s = 0.0;
         p.bench.flywheels_kgm2.clear();
         p.sensors = SensorParams::default();
-        (p.driver.heading_gain, p.driver.yaw_rate_gain_s, p.driver.max_steer_rad) = (0.0, 0.0, 0.0);
+        (
+            p.driver.heading_gain,
+            p.driver.yaw_rate_gain_s,
+            p.driver.max_steer_rad,
+        ) = (0.0, 0.0, 0.0);
         (p.cycle_driver.ki_per_s2, p.cycle_driver.preview_s) = (0.0, 0.0);
         assert_eq!(p.validate(), Ok(()));
     }

@@ -9,15 +9,15 @@ use super::brake::{self, Valve};
 use super::cycle::Schedule;
 use super::driver::{self, DriverState};
 use super::inertia::{self, QuarterInertia};
-use super::stepper::{self, Column, Plant};
 use super::params::{LongitudinalLoads, SimParams, SurfaceParams, G};
+use super::sensors::{SensorSink, Sensors};
+use super::stepper::{self, Column, Plant};
 use super::tire::{self, Tire};
 use super::vehicle::{self, BodyInput, BodyOutputs, BodyState};
-use crate::run::{Run, RunMeta, Signal, Source, SurfaceMu, Wheel};
-use super::sensors::{SensorSink, Sensors};
-use crate::write::sink::{CountingSink, MemorySink, RowSink, RunHeader};
 use crate::run::MAX_FRICTION;
+use crate::run::{Run, RunMeta, Signal, Source, SurfaceMu, Wheel};
 use crate::units::KMH_PER_MPS;
+use crate::write::sink::{CountingSink, MemorySink, RowSink, RunHeader};
 
 /// Test surfaces of the paper: the drum (high), PTFE tape (low), and split-μ (left high, right low).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -155,7 +155,13 @@ pub fn simulate(p: &SimParams, sc: &Scenario) -> Result<Outcome, String> {
     // Keeping rows in memory cannot fail.
     let finished = prepared.run(&mut sink).map_err(|e| e.to_string())?;
     let run = sink.into_run();
-    Ok(Outcome { run, bench: finished.bench, warnings: finished.warnings, simulated_s: finished.simulated_s, steps: finished.steps })
+    Ok(Outcome {
+        run,
+        bench: finished.bench,
+        warnings: finished.warnings,
+        simulated_s: finished.simulated_s,
+        steps: finished.steps,
+    })
 }
 
 /// A run checked and set up, ready to feed a sink: the scenario's errors are found here, before
@@ -199,7 +205,9 @@ pub fn prepare<'a>(p: &'a SimParams, sc: &'a Scenario) -> Result<Prepared<'a>, S
     let plant = match sc.rig {
         Rig::Road => PlantKind::Road(RoadPlant::new(p, sc)),
         Rig::Bench(mode) => PlantKind::Bench(Box::new(BenchPlant::new(p, sc, mode))),
-        Rig::Quarter { equivalent_mu } => PlantKind::Quarter(QuarterPlant::new(p, sc, equivalent_mu)?),
+        Rig::Quarter { equivalent_mu } => {
+            PlantKind::Quarter(QuarterPlant::new(p, sc, equivalent_mu)?)
+        }
     };
     Ok(Prepared { p, sc, plant })
 }
@@ -229,8 +237,17 @@ impl Prepared<'_> {
         let k = phi.map(|phi_g| peak_adhesion_k(p, phi_g));
         RunHeader {
             columns: stepper::columns_of(&columns),
-            meta: RunMeta { source: Some(source), mu: Some(SurfaceMu(k)), condition: Some(sc.surface.name().into()), tags },
-            trigger_events_s: if sc.cycle.is_none() { vec![sc.trigger_s] } else { Vec::new() },
+            meta: RunMeta {
+                source: Some(source),
+                mu: Some(SurfaceMu(k)),
+                condition: Some(sc.surface.name().into()),
+                tags,
+            },
+            trigger_events_s: if sc.cycle.is_none() {
+                vec![sc.trigger_s]
+            } else {
+                Vec::new()
+            },
         }
     }
 
@@ -238,7 +255,9 @@ impl Prepared<'_> {
     pub fn run(self, sink: &mut dyn RowSink) -> std::io::Result<Finished> {
         let (p, sc) = (self.p, self.sc);
         let columns = self.header().columns;
-        match Sensors::new(&p.sensors, sc.seed, sc.rate_hz, &columns, || expected_rows(p, sc))? {
+        match Sensors::new(&p.sensors, sc.seed, sc.rate_hz, &columns, || {
+            expected_rows(p, sc)
+        })? {
             None => self.run_raw(sink),
             Some(sensors) => self.run_raw(&mut SensorSink::new(sensors, sink)),
         }
@@ -263,7 +282,13 @@ impl Prepared<'_> {
             PlantKind::Quarter(mut q) => (stepper::run(&mut q, sc, &mut emit)?, None, Vec::new()),
         };
         sink.finish()?;
-        Ok(Finished { bench, warnings, simulated_s: stepped.simulated_s, steps: stepped.steps, rows })
+        Ok(Finished {
+            bench,
+            warnings,
+            simulated_s: stepped.simulated_s,
+            steps: stepped.steps,
+            rows,
+        })
     }
 }
 
@@ -281,7 +306,9 @@ fn expected_rows(p: &SimParams, sc: &Scenario) -> std::io::Result<u64> {
         return Ok((k / per_sample) as u64 + 1);
     }
     let mut counter = CountingSink::default();
-    prepare(p, sc).map_err(std::io::Error::other)?.run_raw(&mut counter)?;
+    prepare(p, sc)
+        .map_err(std::io::Error::other)?
+        .run_raw(&mut counter)?;
     Ok(counter.rows)
 }
 
@@ -312,7 +339,11 @@ struct PilotCommand {
 
 impl<'a> Pilot<'a> {
     fn new(sc: &'a Scenario) -> Self {
-        Pilot { sc, state: DriverState::default(), cursors: driver::TargetCursors::default() }
+        Pilot {
+            sc,
+            state: DriverState::default(),
+            cursors: driver::TargetCursors::default(),
+        }
     }
 
     fn command(&mut self, p: &SimParams, t: f64, speed_mps: f64, dt: f64) -> PilotCommand {
@@ -320,13 +351,29 @@ impl<'a> Pilot<'a> {
         match &self.sc.cycle {
             None => {
                 let triggered = t >= self.sc.trigger_s;
-                PilotCommand { pedal_n: pedal_at(self.sc, t), drive_force_n: if triggered { 0.0 } else { resistance }, triggered }
+                PilotCommand {
+                    pedal_n: pedal_at(self.sc, t),
+                    drive_force_n: if triggered { 0.0 } else { resistance },
+                    triggered,
+                }
             }
             Some(schedule) => {
                 let target = driver::target_from(&p.cycle_driver, schedule, &mut self.cursors, t);
-                let demand = driver::demand(&p.cycle_driver, &mut self.state, target.speed_mps, target.accel_mps2, speed_mps, resistance, dt);
+                let demand = driver::demand(
+                    &p.cycle_driver,
+                    &mut self.state,
+                    target.speed_mps,
+                    target.accel_mps2,
+                    speed_mps,
+                    resistance,
+                    dt,
+                );
                 let pedal_n = driver::pedal_force_n(demand, self.sc.pedal_force_n);
-                PilotCommand { pedal_n, drive_force_n: driver::drive_force_n(&p.cycle_driver, demand), triggered: pedal_n > 0.0 }
+                PilotCommand {
+                    pedal_n,
+                    drive_force_n: driver::drive_force_n(&p.cycle_driver, demand),
+                    triggered: pedal_n > 0.0,
+                }
             }
         }
     }
@@ -382,15 +429,29 @@ impl Hydraulics {
     fn advance(&mut self, p: &SimParams, pedal_n: f64, wheel_speeds_mps: [f64; 4], dt: f64) {
         self.since_abs_s += dt;
         if self.abs_enabled && self.since_abs_s >= self.abs_period_s {
-            self.valves = abs::step(&p.abs, &mut self.abs, wheel_speeds_mps, pedal_n > 0.0, self.since_abs_s);
+            self.valves = abs::step(
+                &p.abs,
+                &mut self.abs,
+                wheel_speeds_mps,
+                pedal_n > 0.0,
+                self.since_abs_s,
+            );
             self.since_abs_s = 0.0;
         }
-        self.master_pa = (self.master_pa + dt * brake::master_pressure_rate(&p.brake, pedal_n, self.master_pa)).max(0.0);
+        self.master_pa = (self.master_pa
+            + dt * brake::master_pressure_rate(&p.brake, pedal_n, self.master_pa))
+        .max(0.0);
         for w in 0..4 {
-            let rate = brake::wheel_pressure_rate(&p.brake, self.master_pa, self.wheel_pa[w], self.valves[w]);
+            let rate = brake::wheel_pressure_rate(
+                &p.brake,
+                self.master_pa,
+                self.wheel_pa[w],
+                self.valves[w],
+            );
             // The upper bound is never below 0 nor NaN (master_pa is kept ≥ 0 above, and max
             // ignores a NaN), so this clamp cannot panic.
-            self.wheel_pa[w] = (self.wheel_pa[w] + dt * rate).clamp(0.0, self.master_pa.max(self.wheel_pa[w]));
+            self.wheel_pa[w] =
+                (self.wheel_pa[w] + dt * rate).clamp(0.0, self.master_pa.max(self.wheel_pa[w]));
         }
     }
 
@@ -471,7 +532,11 @@ impl Plant<ROAD_N> for RoadPlant<'_> {
     type Eval = BodyOutputs;
 
     fn columns(&self) -> Vec<Column> {
-        let mut c = vec![Column::Signal(Signal::VehicleSpeed), Column::Signal(Signal::AccelX), Column::Signal(Signal::YawRate)];
+        let mut c = vec![
+            Column::Signal(Signal::VehicleSpeed),
+            Column::Signal(Signal::AccelX),
+            Column::Signal(Signal::YawRate),
+        ];
         for w in Wheel::ALL {
             c.push(Column::Signal(Signal::WheelSpeed(w)));
             c.push(Column::Signal(Signal::BrakePressure(w)));
@@ -487,7 +552,11 @@ impl Plant<ROAD_N> for RoadPlant<'_> {
 
     fn initial_state(&self) -> [f64; ROAD_N] {
         let v0 = self.v0_mps;
-        pack_body(&BodyState { u_mps: v0, omega_rps: [v0 / self.p.vehicle.wheel_radius_m; 4], ..Default::default() })
+        pack_body(&BodyState {
+            u_mps: v0,
+            omega_rps: [v0 / self.p.vehicle.wheel_radius_m; 4],
+            ..Default::default()
+        })
     }
 
     fn input(&mut self, t: f64, y: &[f64; ROAD_N], dt: f64) -> RoadInput {
@@ -495,12 +564,16 @@ impl Plant<ROAD_N> for RoadPlant<'_> {
         let command = self.pilot.command(p, t, body.u_mps, dt);
         // A cycle drives through the rear wheels; before a stop the speed is simply held.
         let (drive, hold) = match self.sc.cycle {
-            Some(_) => (rear_drive_torques(command.drive_force_n, p.vehicle.wheel_radius_m), 0.0),
+            Some(_) => (
+                rear_drive_torques(command.drive_force_n, p.vehicle.wheel_radius_m),
+                0.0,
+            ),
             None => ([0.0; 4], command.drive_force_n),
         };
         // A driver holds the lane on split-μ: steering against heading and yaw rate, within ±6°.
         // max/min rather than clamp, which panics on a negative or NaN limit.
-        let steer = (-(p.driver.heading_gain * body.heading_rad + p.driver.yaw_rate_gain_s * body.yaw_rate_rps))
+        let steer = (-(p.driver.heading_gain * body.heading_rad
+            + p.driver.yaw_rate_gain_s * body.yaw_rate_rps))
             .max(-p.driver.max_steer_rad)
             .min(p.driver.max_steer_rad);
         RoadInput {
@@ -538,7 +611,10 @@ impl Plant<ROAD_N> for RoadPlant<'_> {
         put(if input.braking { 1.0 } else { 0.0 });
         put(input.pedal_n);
         put(input.body.steer_rad);
-        put(net_wheel_torque(&input.body.drive_torque_nm, &input.body.brake_torque_nm));
+        put(net_wheel_torque(
+            &input.body.drive_torque_nm,
+            &input.body.brake_torque_nm,
+        ));
         log_abs(&mut put, &self.hyd);
     }
 
@@ -568,7 +644,10 @@ fn clamp_body(mut s: BodyState) -> BodyState {
 
 /// The ABS state's columns, in the order [`log_abs`] fills them.
 fn abs_columns() -> Vec<Column> {
-    let mut c: Vec<Column> = Wheel::ALL.iter().map(|w| Column::Extra(format!("abs_phase_{w}"))).collect();
+    let mut c: Vec<Column> = Wheel::ALL
+        .iter()
+        .map(|w| Column::Extra(format!("abs_phase_{w}")))
+        .collect();
     c.push(Column::Extra("abs_reference_speed_mps".into()));
     c
 }
@@ -639,20 +718,36 @@ impl<'a> BenchPlant<'a> {
         let static_load: [f64; 4] = std::array::from_fn(|w| v.static_load_n(w));
         let road_load = v.dynamic_loads_n(-set_decel, 0.0);
         let placements: [Placement; 4] = match b.placement_angles_deg {
-            Some(given) => std::array::from_fn(|w| Placement { alpha_rad: given[w].to_radians(), wanted_rad: given[w].to_radians(), clamped: false }),
-            None => std::array::from_fn(|w| bench::placement(b, static_load[w], road_load[w], mu[w])),
+            Some(given) => std::array::from_fn(|w| Placement {
+                alpha_rad: given[w].to_radians(),
+                wanted_rad: given[w].to_radians(),
+                clamped: false,
+            }),
+            None => {
+                std::array::from_fn(|w| bench::placement(b, static_load[w], road_load[w], mu[w]))
+            }
         };
         for (w, pl) in Wheel::ALL.iter().zip(&placements) {
             if pl.clamped {
                 let wanted = if pl.wanted_rad.is_nan() {
                     "the load to emulate is below W/(1 + φ²), which no angle gives".to_string()
                 } else {
-                    format!("{:.1}° is outside the bench's range {}°..{}°", pl.wanted_rad.to_degrees(), b.alpha_min_deg, b.alpha_max_deg)
+                    format!(
+                        "{:.1}° is outside the bench's range {}°..{}°",
+                        pl.wanted_rad.to_degrees(),
+                        b.alpha_min_deg,
+                        b.alpha_max_deg
+                    )
                 };
-                warnings.push(format!("placement angle {w}: {wanted}; clamped to {:.1}°", pl.alpha_rad.to_degrees()));
+                warnings.push(format!(
+                    "placement angle {w}: {wanted}; clamped to {:.1}°",
+                    pl.alpha_rad.to_degrees()
+                ));
             }
         }
-        let inertias: [QuarterInertia; 4] = std::array::from_fn(|w| inertia::select_flywheels(b, inertia::target_inertia(b, static_load[w])));
+        let inertias: [QuarterInertia; 4] = std::array::from_fn(|w| {
+            inertia::select_flywheels(b, inertia::target_inertia(b, static_load[w]))
+        });
         let eq28 = inertia::check_eq28(b, set_decel.max(0.8 * G));
         if !eq28.satisfied {
             warnings.push(format!(
@@ -677,7 +772,11 @@ impl<'a> BenchPlant<'a> {
             pilot: Pilot::new(sc),
             utilisation: [0.0; 4],
             saturated: 0,
-            setup: BenchSetup { placements, inertias, eq28 },
+            setup: BenchSetup {
+                placements,
+                inertias,
+                eq28,
+            },
             set_decel_mps2: set_decel,
             warnings,
         }
@@ -687,21 +786,39 @@ impl<'a> BenchPlant<'a> {
         let (placements, inertias) = (&self.setup.placements, &self.setup.inertias);
         let mut tags = BTreeMap::new();
         tags.insert("inertia".to_string(), self.mode.name().to_string());
-        tags.insert("set_decel_g".to_string(), format!("{}", self.set_decel_mps2 / G));
+        tags.insert(
+            "set_decel_g".to_string(),
+            format!("{}", self.set_decel_mps2 / G),
+        );
         for w in Wheel::ALL {
             let i = w.index();
-            tags.insert(format!("placement_angle_{w}_deg"), format!("{:.3}", placements[i].alpha_rad.to_degrees()));
-            tags.insert(format!("flywheels_{w}"), format!("{:?}", inertias[i].flywheels));
-            tags.insert(format!("mechanical_inertia_{w}_kgm2"), format!("{:.4}", inertias[i].mechanical_kgm2));
+            tags.insert(
+                format!("placement_angle_{w}_deg"),
+                format!("{:.3}", placements[i].alpha_rad.to_degrees()),
+            );
+            tags.insert(
+                format!("flywheels_{w}"),
+                format!("{:?}", inertias[i].flywheels),
+            );
+            tags.insert(
+                format!("mechanical_inertia_{w}_kgm2"),
+                format!("{:.4}", inertias[i].mechanical_kgm2),
+            );
         }
-        tags.insert("eq28_satisfied".to_string(), self.setup.eq28.satisfied.to_string());
+        tags.insert(
+            "eq28_satisfied".to_string(),
+            self.setup.eq28.satisfied.to_string(),
+        );
         tags
     }
 
     fn warnings(&self) -> Vec<String> {
         let mut warnings = self.warnings.clone();
         if self.saturated > 0 {
-            warnings.push(format!("motor torque limit ({} N·m) reached in {} quarter-steps", self.torque_limit_nm, self.saturated));
+            warnings.push(format!(
+                "motor torque limit ({} N·m) reached in {} quarter-steps",
+                self.torque_limit_nm, self.saturated
+            ));
         }
         warnings
     }
@@ -715,9 +832,26 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
     fn columns(&self) -> Vec<Column> {
         let mut c = Vec::new();
         for w in Wheel::ALL {
-            c.extend([Signal::DrumSpeed(w), Signal::WheelSpeed(w), Signal::DrumTorque(w), Signal::MotorTorque(w), Signal::BrakePressure(w)].map(Column::Signal));
+            c.extend(
+                [
+                    Signal::DrumSpeed(w),
+                    Signal::WheelSpeed(w),
+                    Signal::DrumTorque(w),
+                    Signal::MotorTorque(w),
+                    Signal::BrakePressure(w),
+                ]
+                .map(Column::Signal),
+            );
         }
-        c.extend([Signal::VehicleSpeed, Signal::AccelX, Signal::BrakeTrigger, Signal::PedalForce].map(Column::Signal));
+        c.extend(
+            [
+                Signal::VehicleSpeed,
+                Signal::AccelX,
+                Signal::BrakeTrigger,
+                Signal::PedalForce,
+            ]
+            .map(Column::Signal),
+        );
         c.push(Column::Extra("virtual_speed_mps".into()));
         c.push(Column::Extra("wheel_torque_nm".into()));
         c.extend(abs_columns());
@@ -743,9 +877,26 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
         // A cycle runs in torque mode throughout; a stop switches at the trigger.
         let braking = self.sc.cycle.is_some() || command.triggered;
         // In a stop the bench's motors hold the speed before the trigger; no one drives the wheels.
-        let drive = if self.sc.cycle.is_some() { rear_drive_torques(command.drive_force_n, p.vehicle.wheel_radius_m) } else { [0.0; 4] };
-        let normal = std::array::from_fn(|w| bench::normal_sum_from_cos_n(self.static_load_n[w], self.utilisation[w], self.cos_alpha[w]));
-        BenchInput { pedal_n: command.pedal_n, triggered: command.triggered, braking, torques: self.hyd.torques(p), drive, normal }
+        let drive = if self.sc.cycle.is_some() {
+            rear_drive_torques(command.drive_force_n, p.vehicle.wheel_radius_m)
+        } else {
+            [0.0; 4]
+        };
+        let normal = std::array::from_fn(|w| {
+            bench::normal_sum_from_cos_n(
+                self.static_load_n[w],
+                self.utilisation[w],
+                self.cos_alpha[w],
+            )
+        });
+        BenchInput {
+            pedal_n: command.pedal_n,
+            triggered: command.triggered,
+            braking,
+            torques: self.hyd.torques(p),
+            drive,
+            normal,
+        }
     }
 
     // The quarter dynamics; `braking` switches the motors from speed to torque mode.
@@ -762,24 +913,46 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
         };
         let drum_speeds: [f64; 4] = std::array::from_fn(|w| (y[w] * b.drum_radius_m).max(0.0));
         let slips = [y[8], y[9], y[10], y[11]];
-        let fx = self.tyre.fx_straight(&slips, &drum_speeds, &input.normal, mu);
+        let fx = self
+            .tyre
+            .fx_straight(&slips, &drum_speeds, &input.normal, mu);
         // Lane by lane, each stage for the four quarters before the next (the same operations in
         // the same order per quarter as one quarter at a time): the quarters' divisions issue
         // together instead of waiting on each other's chains.
         let circumferential: [f64; 4] = std::array::from_fn(|w| y[4 + w] * v.wheel_radius_m);
         let slip_rates: [f64; 4] = std::array::from_fn(|w| {
             let steady = tire::slip_ratio(drum_speeds[w], circumferential[w]);
-            tire::slip_rate(steady, y[8 + w], tire::slip_reference_speed(drum_speeds[w], circumferential[w]), p.tire.relaxation_length_x_m, p.tire.min_speed_mps)
+            tire::slip_rate(
+                steady,
+                y[8 + w],
+                tire::slip_reference_speed(drum_speeds[w], circumferential[w]),
+                p.tire.relaxation_length_x_m,
+                p.tire.min_speed_mps,
+            )
         });
-        let fx: [f64; 4] = std::array::from_fn(|w| self.tyre.damped_fx_n(fx[w], slip_rates[w], drum_speeds[w], input.normal[w], mu[w]));
+        let fx: [f64; 4] = std::array::from_fn(|w| {
+            self.tyre
+                .damped_fx_n(fx[w], slip_rates[w], drum_speeds[w], input.normal[w], mu[w])
+        });
         for w in 0..4 {
             d[8 + w] = slip_rates[w];
-            d[4 + w] = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[4 + w], fx[w], input.torques[w], input.drive[w]);
+            d[4 + w] = vehicle::wheel_acceleration(
+                v.wheel_inertia_kgm2,
+                v.wheel_radius_m,
+                y[4 + w],
+                fx[w],
+                input.torques[w],
+                input.drive[w],
+            );
         }
         if input.braking {
             for w in 0..4 {
                 let accel = bench::drum_acceleration(b, j_mech[w], fx[w], y[12 + w]);
-                d[w] = if y[w] > 0.0 || accel > 0.0 { accel } else { 0.0 };
+                d[w] = if y[w] > 0.0 || accel > 0.0 {
+                    accel
+                } else {
+                    0.0
+                };
             }
             for w in 0..4 {
                 // The compensation's measurement: the drum's surface acceleration, low-passed.
@@ -790,8 +963,10 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
                 InertiaMode::Em => std::array::from_fn(|w| {
                     let target = inertia::target_inertia(b, loads[w]);
                     // Plus the quarter's share of the road load, which the drum must feel too.
-                    let road_load = v.resistance_n(drum_speeds[w]) / 4.0 * b.drum_radius_m / b.gear_ratio;
-                    bench::em_torque_nm(b, target, j_mech[w], y[16 + w] / b.drum_radius_m) - road_load
+                    let road_load =
+                        v.resistance_n(drum_speeds[w]) / 4.0 * b.drum_radius_m / b.gear_ratio;
+                    bench::em_torque_nm(b, target, j_mech[w], y[16 + w] / b.drum_radius_m)
+                        - road_load
                 }),
                 // Needs every quarter's force: set below.
                 InertiaMode::Coupled => [0.0; 4],
@@ -803,12 +978,17 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
             let v_virtual = y[20].max(0.0);
             let net = fx.iter().sum::<f64>() - v.resistance_n(v_virtual);
             // At rest it moves only when pushed forward; it never rolls backwards.
-            let accel_virtual = if v_virtual > 0.0 || net > 0.0 { net / v.mass_kg } else { 0.0 };
+            let accel_virtual = if v_virtual > 0.0 || net > 0.0 {
+                net / v.mass_kg
+            } else {
+                0.0
+            };
             d[20] = accel_virtual;
             if self.mode == InertiaMode::Coupled {
                 for w in 0..4 {
                     let error = v_virtual - y[w] * b.drum_radius_m;
-                    let command = bench::coupled_torque_nm(b, j_mech[w], fx[w], accel_virtual, error);
+                    let command =
+                        bench::coupled_torque_nm(b, j_mech[w], fx[w], accel_virtual, error);
                     d[12 + w] = (limited(command, torque_limit) - y[12 + w]) / b.motor_lag_s;
                 }
             }
@@ -853,7 +1033,11 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
             }
             // f = F_x/ΣN for the next step's normal forces (eqs. 1–2).
             let normal = input.normal[w];
-            self.utilisation[w] = if normal > 0.0 { (fx[w].abs() / normal).min(MAX_FRICTION) } else { 0.0 };
+            self.utilisation[w] = if normal > 0.0 {
+                (fx[w].abs() / normal).min(MAX_FRICTION)
+            } else {
+                0.0
+            };
         }
         y[20] = y[20].max(0.0);
         let radius = self.p.vehicle.wheel_radius_m;
@@ -871,7 +1055,9 @@ impl Plant<BENCH_N> for BenchPlant<'_> {
 pub fn tyre_peak_adhesion_40_20(tire: &super::tire::TireParams, phi_g: f64) -> f64 {
     // The peak moves smoothly with speed: 0.5 km/h steps find its largest value within 1e-5.
     (0..=40)
-        .map(|i| super::tire::peak_slip_ratio(tire, (20.0 + 0.5 * f64::from(i)) / KMH_PER_MPS, phi_g).1)
+        .map(|i| {
+            super::tire::peak_slip_ratio(tire, (20.0 + 0.5 * f64::from(i)) / KMH_PER_MPS, phi_g).1
+        })
         .fold(0.0, f64::max)
 }
 
@@ -892,7 +1078,10 @@ pub fn peak_adhesion_k(p: &SimParams, phi_g: f64) -> f64 {
 /// `[from_s, to_s]`, as a percentage of the road run's mean absolute wheel torque there. Both runs
 /// must follow the same schedule at the same output rate.
 pub fn torque_error_pct(road: &Run, bench: &Run, from_s: f64, to_s: f64) -> Option<f64> {
-    let (tr, tb) = (road.extra.get("wheel_torque_nm")?, bench.extra.get("wheel_torque_nm")?);
+    let (tr, tb) = (
+        road.extra.get("wheel_torque_nm")?,
+        bench.extra.get("wheel_torque_nm")?,
+    );
     let (mut diff, mut reference) = (0.0, 0.0);
     for (i, &t) in road.time_s.iter().enumerate() {
         if t < from_s || t > to_s {
@@ -978,7 +1167,10 @@ impl<'a> QuarterPlant<'a> {
 
     fn tags(&self) -> BTreeMap<String, String> {
         let mut tags = BTreeMap::new();
-        tags.insert("placement_angle_fl_deg".to_string(), format!("{:.3}", self.alpha_rad.to_degrees()));
+        tags.insert(
+            "placement_angle_fl_deg".to_string(),
+            format!("{:.3}", self.alpha_rad.to_degrees()),
+        );
         tags.insert("equivalent_mu".to_string(), self.equivalent_mu.to_string());
         tags
     }
@@ -1007,11 +1199,20 @@ impl Plant<3> for QuarterPlant<'_> {
 
     fn initial_state(&self) -> [f64; 3] {
         let v0 = self.sc.v0_kmh / KMH_PER_MPS;
-        [v0 / self.p.bench.drum_radius_m, v0 / self.p.vehicle.wheel_radius_m, 0.0]
+        [
+            v0 / self.p.bench.drum_radius_m,
+            v0 / self.p.vehicle.wheel_radius_m,
+            0.0,
+        ]
     }
 
     fn input(&mut self, t: f64, _: &[f64; 3], _: f64) -> QuarterInput {
-        QuarterInput { braking: t >= self.sc.trigger_s, pedal_n: pedal_at(self.sc, t), torque_nm: self.hyd.torques(self.p)[0], utilisation: self.utilisation }
+        QuarterInput {
+            braking: t >= self.sc.trigger_s,
+            pedal_n: pedal_at(self.sc, t),
+            torque_nm: self.hyd.torques(self.p)[0],
+            utilisation: self.utilisation,
+        }
     }
 
     fn derivatives(&self, y: &[f64; 3], input: &QuarterInput) -> ([f64; 3], f64) {
@@ -1021,10 +1222,29 @@ impl Plant<3> for QuarterPlant<'_> {
         let mut f = self.tyre.forces(y[2], 0.0, drum_speed, normal, self.phi_g);
         let circumferential = y[1] * v.wheel_radius_m;
         let steady = tire::slip_ratio(drum_speed, circumferential);
-        let d_slip = tire::slip_rate(steady, y[2], tire::slip_reference_speed(drum_speed, circumferential), p.tire.relaxation_length_x_m, p.tire.min_speed_mps);
-        f.fx_n = self.tyre.damped_fx_n(f.fx_n, d_slip, drum_speed, normal, self.phi_g);
-        let d_wheel = vehicle::wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, y[1], f.fx_n, input.torque_nm, 0.0);
-        let d_drum = if input.braking && (y[0] > 0.0 || f.fx_n > 0.0) { f.fx_n * b.drum_radius_m / self.j_drum_kgm2 } else { 0.0 };
+        let d_slip = tire::slip_rate(
+            steady,
+            y[2],
+            tire::slip_reference_speed(drum_speed, circumferential),
+            p.tire.relaxation_length_x_m,
+            p.tire.min_speed_mps,
+        );
+        f.fx_n = self
+            .tyre
+            .damped_fx_n(f.fx_n, d_slip, drum_speed, normal, self.phi_g);
+        let d_wheel = vehicle::wheel_acceleration(
+            v.wheel_inertia_kgm2,
+            v.wheel_radius_m,
+            y[1],
+            f.fx_n,
+            input.torque_nm,
+            0.0,
+        );
+        let d_drum = if input.braking && (y[0] > 0.0 || f.fx_n > 0.0) {
+            f.fx_n * b.drum_radius_m / self.j_drum_kgm2
+        } else {
+            0.0
+        };
         ([d_drum, d_wheel, d_slip], f.fx_n)
     }
 
@@ -1051,7 +1271,16 @@ impl Plant<3> for QuarterPlant<'_> {
         y[1] = y[1].max(0.0);
         y[2] = y[2].clamp(-1.0, 1.0);
         let normal = bench::normal_sum_from_cos_n(self.load_n, self.utilisation, self.cos_alpha);
-        self.utilisation = if normal > 0.0 { (fx.abs() / normal).min(MAX_FRICTION) } else { 0.0 };
-        self.hyd.advance(self.p, input.pedal_n, [y[1] * self.p.vehicle.wheel_radius_m; 4], dt);
+        self.utilisation = if normal > 0.0 {
+            (fx.abs() / normal).min(MAX_FRICTION)
+        } else {
+            0.0
+        };
+        self.hyd.advance(
+            self.p,
+            input.pedal_n,
+            [y[1] * self.p.vehicle.wheel_radius_m; 4],
+            dt,
+        );
     }
 }

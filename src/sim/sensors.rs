@@ -34,15 +34,28 @@ pub struct Sensors {
 impl Sensors {
     /// The model for `columns`, or `None` when it changes nothing. `rows` gives the log's length;
     /// it is called only when the noise of more than one speed column needs it.
-    pub fn new(s: &SensorParams, seed: u64, rate_hz: f64, columns: &Columns, rows: impl FnOnce() -> std::io::Result<u64>) -> std::io::Result<Option<Sensors>> {
+    pub fn new(
+        s: &SensorParams,
+        seed: u64,
+        rate_hz: f64,
+        columns: &Columns,
+        rows: impl FnOnce() -> std::io::Result<u64>,
+    ) -> std::io::Result<Option<Sensors>> {
         if s.speed_noise_mps <= 0.0 && s.speed_quantum_mps <= 0.0 && s.latency_s <= 0.0 {
             return Ok(None);
         }
-        let speed_columns: Vec<usize> =
-            columns.signals.iter().enumerate().filter(|(_, signal)| signal.quantity() == Quantity::Speed).map(|(i, _)| i).collect();
+        let speed_columns: Vec<usize> = columns
+            .signals
+            .iter()
+            .enumerate()
+            .filter(|(_, signal)| signal.quantity() == Quantity::Speed)
+            .map(|(i, _)| i)
+            .collect();
         // No noise model for a standard deviation that is 0 or not finite (validation refuses the
         // latter); `Normal::new` would refuse it too.
-        let noise = Normal::new(0.0, s.speed_noise_mps).ok().filter(|_| s.speed_noise_mps > 0.0);
+        let noise = Normal::new(0.0, s.speed_noise_mps)
+            .ok()
+            .filter(|_| s.speed_noise_mps > 0.0);
         // ChaCha8: a generator whose stream is fixed by its algorithm, not by the rand version
         // (StdRng may change between versions), so the same seed gives the same log.
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -115,7 +128,11 @@ pub struct SensorSink<'s> {
 impl<'s> SensorSink<'s> {
     /// Rows through `sensors` into `inner`.
     pub fn new(sensors: Sensors, inner: &'s mut dyn RowSink) -> Self {
-        SensorSink { sensors, inner, row: Vec::new() }
+        SensorSink {
+            sensors,
+            inner,
+            row: Vec::new(),
+        }
     }
 }
 
@@ -141,9 +158,17 @@ mod tests {
 
     /// The model as it was first written, on whole columns: latency by rotating each speed
     /// column, then noise drawn from one stream column after column, quantisation, floor at 0.
-    fn on_whole_columns(s: &SensorParams, seed: u64, rate_hz: f64, columns: &mut [Vec<f64>], is_speed: &[bool]) {
+    fn on_whole_columns(
+        s: &SensorParams,
+        seed: u64,
+        rate_hz: f64,
+        columns: &mut [Vec<f64>],
+        is_speed: &[bool],
+    ) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let noise = Normal::new(0.0, s.speed_noise_mps).ok().filter(|_| s.speed_noise_mps > 0.0);
+        let noise = Normal::new(0.0, s.speed_noise_mps)
+            .ok()
+            .filter(|_| s.speed_noise_mps > 0.0);
         let delay = (s.latency_s * rate_hz).round() as usize;
         for (values, _) in columns.iter_mut().zip(is_speed).filter(|(_, &speed)| speed) {
             if let (true, Some(&first)) = (delay > 0, values.first()) {
@@ -166,19 +191,44 @@ mod tests {
     #[test]
     fn row_by_row_reads_as_the_whole_columns_did() {
         let columns = Columns::new(
-            vec![Signal::VehicleSpeed, Signal::WheelSpeed(Wheel::Fl), Signal::PedalForce, Signal::DrumSpeed(Wheel::Rr)],
+            vec![
+                Signal::VehicleSpeed,
+                Signal::WheelSpeed(Wheel::Fl),
+                Signal::PedalForce,
+                Signal::DrumSpeed(Wheel::Rr),
+            ],
             vec!["abs_phase_fl".into()],
         );
-        let is_speed: Vec<bool> = (0..columns.len()).map(|i| i < columns.signals.len() && columns.signals[i].quantity() == Quantity::Speed).collect();
+        let is_speed: Vec<bool> = (0..columns.len())
+            .map(|i| i < columns.signals.len() && columns.signals[i].quantity() == Quantity::Speed)
+            .collect();
         let rows = 500usize;
-        let raw: Vec<Vec<f64>> = (0..columns.len()).map(|c| (0..rows).map(|i| 10.0 + (c as f64) + (i as f64 * 0.01).sin()).collect()).collect();
+        let raw: Vec<Vec<f64>> = (0..columns.len())
+            .map(|c| {
+                (0..rows)
+                    .map(|i| 10.0 + (c as f64) + (i as f64 * 0.01).sin())
+                    .collect()
+            })
+            .collect();
         let rate_hz = 1000.0;
         // No latency, a few rows, more rows than the log; with and without noise.
-        for (latency_s, noise_mps, quantum_mps) in [(0.0, 0.05, 0.01), (0.003, 0.05, 0.0), (0.0, 0.0, 0.02), (0.7, 0.1, 0.01), (0.0125, 0.02, 0.005)] {
-            let s = SensorParams { speed_noise_mps: noise_mps, speed_quantum_mps: quantum_mps, latency_s };
+        for (latency_s, noise_mps, quantum_mps) in [
+            (0.0, 0.05, 0.01),
+            (0.003, 0.05, 0.0),
+            (0.0, 0.0, 0.02),
+            (0.7, 0.1, 0.01),
+            (0.0125, 0.02, 0.005),
+        ] {
+            let s = SensorParams {
+                speed_noise_mps: noise_mps,
+                speed_quantum_mps: quantum_mps,
+                latency_s,
+            };
             let mut expected = raw.clone();
             on_whole_columns(&s, 9, rate_hz, &mut expected, &is_speed);
-            let mut sensors = Sensors::new(&s, 9, rate_hz, &columns, || Ok(rows as u64)).unwrap().expect("a model that changes something");
+            let mut sensors = Sensors::new(&s, 9, rate_hz, &columns, || Ok(rows as u64))
+                .unwrap()
+                .expect("a model that changes something");
             let mut row = vec![0.0; columns.len()];
             for i in 0..rows {
                 for (c, slot) in row.iter_mut().enumerate() {
@@ -186,7 +236,11 @@ mod tests {
                 }
                 sensors.apply(&mut row);
                 for (c, &v) in row.iter().enumerate() {
-                    assert_eq!(v.to_bits(), expected[c][i].to_bits(), "latency {latency_s} s, noise {noise_mps}: column {c}, row {i}");
+                    assert_eq!(
+                        v.to_bits(),
+                        expected[c][i].to_bits(),
+                        "latency {latency_s} s, noise {noise_mps}: column {c}, row {i}"
+                    );
                 }
             }
         }
@@ -194,12 +248,28 @@ mod tests {
 
     #[test]
     fn a_model_that_changes_nothing_is_none_and_needs_no_length() {
-        let columns = Columns::new(vec![Signal::VehicleSpeed, Signal::WheelSpeed(Wheel::Fl)], Vec::new());
-        let s = SensorParams { speed_noise_mps: 0.0, speed_quantum_mps: 0.0, latency_s: 0.0 };
-        assert!(Sensors::new(&s, 1, 1000.0, &columns, || panic!("not asked")).unwrap().is_none());
+        let columns = Columns::new(
+            vec![Signal::VehicleSpeed, Signal::WheelSpeed(Wheel::Fl)],
+            Vec::new(),
+        );
+        let s = SensorParams {
+            speed_noise_mps: 0.0,
+            speed_quantum_mps: 0.0,
+            latency_s: 0.0,
+        };
+        assert!(
+            Sensors::new(&s, 1, 1000.0, &columns, || panic!("not asked"))
+                .unwrap()
+                .is_none()
+        );
         // One speed column: its noise starts at the stream's start, whatever the length.
         let one = Columns::new(vec![Signal::VehicleSpeed], Vec::new());
-        let s = SensorParams { speed_noise_mps: 0.1, ..s };
-        assert!(Sensors::new(&s, 1, 1000.0, &one, || panic!("not asked")).unwrap().is_some());
+        let s = SensorParams {
+            speed_noise_mps: 0.1,
+            ..s
+        };
+        assert!(Sensors::new(&s, 1, 1000.0, &one, || panic!("not asked"))
+            .unwrap()
+            .is_some());
     }
 }

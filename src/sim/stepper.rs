@@ -131,5 +131,8 @@ pub fn run<const N: usize, P: Plant<N>, E>(
         steps += 1;
         k += 1;
     }
-    Ok(Stepped { simulated_s: k as f64 * dt, steps })
+    Ok(Stepped {
+        simulated_s: k as f64 * dt,
+        steps,
+    })
 }

@@ -170,25 +170,109 @@ impl TireParams {
     /// relaxation lengths from 5 cm, below which the 1 ms integration step no longer resolves
     /// the relaxation l/u at 250 km/h.
     pub fn validate(&self) -> Result<(), String> {
-        const STIFFNESS_X: Kind = Kind { noun: "a slip stiffness", unit: "N per unit slip" };
-        const STIFFNESS_Y: Kind = Kind { noun: "a cornering stiffness", unit: "N/rad" };
-        const DAMPING: Kind = Kind { noun: "a damping coefficient", unit: "N·s/m" };
+        const STIFFNESS_X: Kind = Kind {
+            noun: "a slip stiffness",
+            unit: "N per unit slip",
+        };
+        const STIFFNESS_Y: Kind = Kind {
+            noun: "a cornering stiffness",
+            unit: "N/rad",
+        };
+        const DAMPING: Kind = Kind {
+            noun: "a damping coefficient",
+            unit: "N·s/m",
+        };
         let mut c = Check::new("tire");
-        c.above("kx_n_per_unit_slip", self.kx_n_per_unit_slip, 0.0, 1e8, STIFFNESS_X)
-            .above("ky_n_per_rad", self.ky_n_per_rad, 0.0, 1e8, STIFFNESS_Y)
-            .above("nominal_load_n", self.nominal_load_n, 0.0, 1e7, validate::FORCE)
-            .within("stiffness_reference_mu", self.stiffness_reference_mu, 0.1, MAX_FRICTION, validate::FRICTION)
-            .within("curvature_e1", self.curvature_e1, -10.0, 10.0, validate::FACTOR)
-            .above("sliding_friction_ratio", self.sliding_friction_ratio, 0.0, 1.0, validate::RATIO)
-            .within("friction_decay_speed_mps", self.friction_decay_speed_mps, 0.1, 1000.0, validate::SPEED)
-            .above("reference_speed_mps", self.reference_speed_mps, 0.0, 100.0, validate::SPEED)
-            .within("relaxation_length_x_m", self.relaxation_length_x_m, 0.05, 5.0, validate::LENGTH)
-            .within("relaxation_length_y_m", self.relaxation_length_y_m, 0.05, 5.0, validate::LENGTH)
-            .above("min_speed_mps", self.min_speed_mps, 0.0, 5.0, validate::SPEED)
-            .within("carcass_damping_x_ns_per_m", self.carcass_damping_x_ns_per_m, 0.0, 1e5, DAMPING)
-            .above("carcass_damping_speed_mps", self.carcass_damping_speed_mps, 0.0, 100.0, validate::SPEED);
+        c.above(
+            "kx_n_per_unit_slip",
+            self.kx_n_per_unit_slip,
+            0.0,
+            1e8,
+            STIFFNESS_X,
+        )
+        .above("ky_n_per_rad", self.ky_n_per_rad, 0.0, 1e8, STIFFNESS_Y)
+        .above(
+            "nominal_load_n",
+            self.nominal_load_n,
+            0.0,
+            1e7,
+            validate::FORCE,
+        )
+        .within(
+            "stiffness_reference_mu",
+            self.stiffness_reference_mu,
+            0.1,
+            MAX_FRICTION,
+            validate::FRICTION,
+        )
+        .within(
+            "curvature_e1",
+            self.curvature_e1,
+            -10.0,
+            10.0,
+            validate::FACTOR,
+        )
+        .above(
+            "sliding_friction_ratio",
+            self.sliding_friction_ratio,
+            0.0,
+            1.0,
+            validate::RATIO,
+        )
+        .within(
+            "friction_decay_speed_mps",
+            self.friction_decay_speed_mps,
+            0.1,
+            1000.0,
+            validate::SPEED,
+        )
+        .above(
+            "reference_speed_mps",
+            self.reference_speed_mps,
+            0.0,
+            100.0,
+            validate::SPEED,
+        )
+        .within(
+            "relaxation_length_x_m",
+            self.relaxation_length_x_m,
+            0.05,
+            5.0,
+            validate::LENGTH,
+        )
+        .within(
+            "relaxation_length_y_m",
+            self.relaxation_length_y_m,
+            0.05,
+            5.0,
+            validate::LENGTH,
+        )
+        .above(
+            "min_speed_mps",
+            self.min_speed_mps,
+            0.0,
+            5.0,
+            validate::SPEED,
+        )
+        .within(
+            "carcass_damping_x_ns_per_m",
+            self.carcass_damping_x_ns_per_m,
+            0.0,
+            1e5,
+            DAMPING,
+        )
+        .above(
+            "carcass_damping_speed_mps",
+            self.carcass_damping_speed_mps,
+            0.0,
+            100.0,
+            validate::SPEED,
+        );
         if c.is_clean() {
-            for (field, k) in [("kx_n_per_unit_slip", self.kx_n_per_unit_slip), ("ky_n_per_rad", self.ky_n_per_rad)] {
+            for (field, k) in [
+                ("kx_n_per_unit_slip", self.kx_n_per_unit_slip),
+                ("ky_n_per_rad", self.ky_n_per_rad),
+            ] {
                 let per_load = k / self.nominal_load_n;
                 c.require((1.0..=100.0).contains(&per_load), || {
                     format!(
@@ -247,7 +331,10 @@ pub fn normalised_force(relative_slip: f64, curvature_e1: f64) -> f64 {
 pub fn sliding_speed_mps(slip_ratio: f64, slip_angle_rad: f64, wheel_centre_speed_mps: f64) -> f64 {
     let u = wheel_centre_speed_mps.max(0.0);
     let s = slip_ratio.clamp(-1.0, 1.0);
-    hypot_exact(longitudinal_sliding_mps(s, u), u * tan_exact(slip_angle_rad))
+    hypot_exact(
+        longitudinal_sliding_mps(s, u),
+        u * tan_exact(slip_angle_rad),
+    )
 }
 
 /// |u − ωR| of a clamped slip ratio `s` at wheel-centre speed `u` ≥ 0, m/s: the longitudinal part
@@ -293,11 +380,20 @@ fn friction_decay(p: &TireParams, sliding_speed_mps: f64) -> f64 {
 
 /// Forces divided by μ_0·F_z. Neither the load nor the surface enters (see the module docs), so
 /// this is the whole shape of the model.
-fn unit_forces(p: &TireParams, slip_ratio: f64, slip_angle_rad: f64, wheel_centre_speed_mps: f64) -> (f64, f64) {
+fn unit_forces(
+    p: &TireParams,
+    slip_ratio: f64,
+    slip_angle_rad: f64,
+    wheel_centre_speed_mps: f64,
+) -> (f64, f64) {
     let s = slip_ratio.clamp(-1.0, 1.0);
     let tan_theta = tan_exact(slip_angle_rad);
     // S_x = n_x/d and S_y = n_y/d: d = ωR/u in braking, 0 at lock, kept apart so lock is a limit.
-    let (n_x, n_y, d) = if s >= 0.0 { (-s, -tan_theta, 1.0 - s) } else { (-s, -tan_theta * (1.0 + s), 1.0) };
+    let (n_x, n_y, d) = if s >= 0.0 {
+        (-s, -tan_theta, 1.0 - s)
+    } else {
+        (-s, -tan_theta * (1.0 + s), 1.0)
+    };
     // k/(μ_0·F_z) = k_nominal/(μ_ref·F_z,nominal): stiffness scales with both load and surface.
     let scale = p.stiffness_reference_mu * p.nominal_load_n;
     let w_x = p.kx_n_per_unit_slip * n_x / scale;
@@ -306,13 +402,20 @@ fn unit_forces(p: &TireParams, slip_ratio: f64, slip_angle_rad: f64, wheel_centr
     if w == 0.0 {
         return (0.0, 0.0); // no slip: no force, and no direction to divide by
     }
-    let decay = friction_decay(p, sliding_speed_mps(s, slip_angle_rad, wheel_centre_speed_mps));
+    let decay = friction_decay(
+        p,
+        sliding_speed_mps(s, slip_angle_rad, wheel_centre_speed_mps),
+    );
     // φ = w/(d·μ/μ_0); at lock d = 0 and φ = ∞, which normalised_force caps.
     let phi = w / (d * decay);
     let resultant = normalised_force(phi, p.curvature_e1) * decay;
     // φ_x/φ = w_x/w: the direction does not involve d, so it is finite at lock. With no slip
     // angle (w_y = ±0, w > 0) the lateral share is resultant·w_y exactly, the division skipped.
-    let lateral = if w_y == 0.0 { resultant * w_y } else { resultant * w_y / w };
+    let lateral = if w_y == 0.0 {
+        resultant * w_y
+    } else {
+        resultant * w_y / w
+    };
     (resultant * w_x / w, lateral)
 }
 
@@ -337,7 +440,11 @@ fn unit_curve(p: &TireParams, slip_ratio: f64, wheel_centre_speed_mps: f64) -> (
     let c = e1 * e1 + 1.0 / 12.0;
     let remainder = (-(phi + e1 * phi * phi + c * phi * phi * phi)).exp();
     let f = 1.0 - remainder;
-    let df = if phi < PHI_SATURATED { remainder * (1.0 + 2.0 * e1 * phi + 3.0 * c * phi * phi) * dphi } else { 0.0 };
+    let df = if phi < PHI_SATURATED {
+        remainder * (1.0 + 2.0 * e1 * phi + 3.0 * c * phi * phi) * dphi
+    } else {
+        0.0
+    };
     (g * f, dg * f + g * df)
 }
 
@@ -408,7 +515,10 @@ fn unit_peak(p: &TireParams, wheel_centre_speed_mps: f64) -> (f64, f64) {
             break; // s is the peak
         }
     }
-    (estimate, -unit_forces(p, estimate, 0.0, wheel_centre_speed_mps).0)
+    (
+        estimate,
+        -unit_forces(p, estimate, 0.0, wheel_centre_speed_mps).0,
+    )
 }
 
 /// μ_0, the friction coefficient at zero sliding speed, that makes the peak of F_x/F_z at the
@@ -444,7 +554,10 @@ pub fn forces(
     fz_n: f64,
     peak_mu: f64,
 ) -> TireForces {
-    let zero = TireForces { fx_n: 0.0, fy_n: 0.0 };
+    let zero = TireForces {
+        fx_n: 0.0,
+        fy_n: 0.0,
+    };
     if !(fz_n > 0.0 && peak_mu > 0.0) {
         return zero;
     }
@@ -453,7 +566,10 @@ pub fn forces(
         return zero; // free rolling: skip the peak search
     }
     let mu_fz = static_mu(p, peak_mu) * fz_n;
-    TireForces { fx_n: mu_fz * fx, fy_n: mu_fz * fy }
+    TireForces {
+        fx_n: mu_fz * fx,
+        fy_n: mu_fz * fy,
+    }
 }
 
 /// A tyre with the peak normalisation worked out once: what a simulation steps with. Its forces
@@ -469,17 +585,38 @@ pub struct Tire {
 impl Tire {
     /// The tyre of `params`, its normalisation worked out.
     pub fn new(params: TireParams) -> Self {
-        Tire { params, static_per_peak: static_mu(&params, 1.0) }
+        Tire {
+            params,
+            static_per_peak: static_mu(&params, 1.0),
+        }
     }
 
     /// Steady-state forces in the wheel frame, N: those of [`forces`] for the same arguments.
-    pub fn forces(&self, slip_ratio: f64, slip_angle_rad: f64, wheel_centre_speed_mps: f64, fz_n: f64, peak_mu: f64) -> TireForces {
+    pub fn forces(
+        &self,
+        slip_ratio: f64,
+        slip_angle_rad: f64,
+        wheel_centre_speed_mps: f64,
+        fz_n: f64,
+        peak_mu: f64,
+    ) -> TireForces {
         if !(fz_n > 0.0 && peak_mu > 0.0) {
-            return TireForces { fx_n: 0.0, fy_n: 0.0 };
+            return TireForces {
+                fx_n: 0.0,
+                fy_n: 0.0,
+            };
         }
-        let (fx, fy) = unit_forces(&self.params, slip_ratio, slip_angle_rad, wheel_centre_speed_mps);
+        let (fx, fy) = unit_forces(
+            &self.params,
+            slip_ratio,
+            slip_angle_rad,
+            wheel_centre_speed_mps,
+        );
         let mu_fz = self.static_per_peak * peak_mu * fz_n;
-        TireForces { fx_n: mu_fz * fx, fy_n: mu_fz * fy }
+        TireForces {
+            fx_n: mu_fz * fx,
+            fy_n: mu_fz * fy,
+        }
     }
 }
 
@@ -488,7 +625,14 @@ impl Tire {
     /// relaxed slip, minus c·l_x·ds/dt (the deflection rate; braking slip is positive and its
     /// force negative), within ±μ_0·F_z. `slip_rate_per_s` is ds/dt from [`slip_rate`]; the
     /// damping fades out linearly up to `carcass_damping_speed_mps` of wheel-centre speed.
-    pub fn damped_fx_n(&self, fx_n: f64, slip_rate_per_s: f64, wheel_centre_speed_mps: f64, fz_n: f64, peak_mu: f64) -> f64 {
+    pub fn damped_fx_n(
+        &self,
+        fx_n: f64,
+        slip_rate_per_s: f64,
+        wheel_centre_speed_mps: f64,
+        fz_n: f64,
+        peak_mu: f64,
+    ) -> f64 {
         let p = &self.params;
         let speed = wheel_centre_speed_mps.max(0.0);
         // At or above the fade speed the fade is ≤ 0 and the damping off: no division needed
@@ -505,7 +649,13 @@ impl Tire {
         // the further the force is from the friction limit: a patch that slides transmits
         // friction, not damping, and a saturated tyre must still fall to its sliding force.
         let adhering = (1.0 - fx_n.abs() / limit).clamp(0.0, 1.0);
-        (fx_n - fade * adhering * p.carcass_damping_x_ns_per_m * p.relaxation_length_x_m * slip_rate_per_s).clamp(-limit, limit)
+        (fx_n
+            - fade
+                * adhering
+                * p.carcass_damping_x_ns_per_m
+                * p.relaxation_length_x_m
+                * slip_rate_per_s)
+            .clamp(-limit, limit)
     }
 }
 
@@ -520,13 +670,17 @@ impl Tire {
         let r = p.sliding_friction_ratio;
         let e1 = p.curvature_e1;
         let cubic = e1 * e1 + 1.0 / 12.0;
-        let decay_exponent: [f64; 4] = std::array::from_fn(|i| -sliding_mps[i].max(0.0) / p.friction_decay_speed_mps);
+        let decay_exponent: [f64; 4] =
+            std::array::from_fn(|i| -sliding_mps[i].max(0.0) / p.friction_decay_speed_mps);
         let mut decay = [0.0; 4];
         for i in 0..4 {
             decay[i] = r + (1.0 - r) * decay_exponent[i].exp();
         }
-        let phi: [f64; 4] = std::array::from_fn(|i| (w[i] / (d[i] * decay[i])).clamp(0.0, PHI_SATURATED));
-        let exponent: [f64; 4] = std::array::from_fn(|i| phi[i] + e1 * phi[i] * phi[i] + cubic * phi[i] * phi[i] * phi[i]);
+        let phi: [f64; 4] =
+            std::array::from_fn(|i| (w[i] / (d[i] * decay[i])).clamp(0.0, PHI_SATURATED));
+        let exponent: [f64; 4] = std::array::from_fn(|i| {
+            phi[i] + e1 * phi[i] * phi[i] + cubic * phi[i] * phi[i] * phi[i]
+        });
         let mut resultant = [0.0; 4];
         for i in 0..4 {
             resultant[i] = saturating_one_minus_exp(exponent[i]) * decay[i];
@@ -542,7 +696,13 @@ impl Tire {
     /// together instead of one tyre's chain of divisions and exponentials waiting on the last.
     /// Without a slip angle the lateral slip is −0, its share of the resultant is ±0, and
     /// [`sliding_speed_mps`] and the resultant's norm are |·| of the longitudinal ones.
-    pub fn fx_straight(&self, slip: &[f64; 4], speed: &[f64; 4], fz_n: &[f64; 4], peak_mu: &[f64; 4]) -> [f64; 4] {
+    pub fn fx_straight(
+        &self,
+        slip: &[f64; 4],
+        speed: &[f64; 4],
+        fz_n: &[f64; 4],
+        peak_mu: &[f64; 4],
+    ) -> [f64; 4] {
         let p = &self.params;
         let scale = p.stiffness_reference_mu * p.nominal_load_n;
         let s: [f64; 4] = std::array::from_fn(|i| slip[i].clamp(-1.0, 1.0));
@@ -552,7 +712,8 @@ impl Tire {
         let w_x: [f64; 4] = std::array::from_fn(|i| p.kx_n_per_unit_slip * -s[i] / scale);
         let w: [f64; 4] = std::array::from_fn(|i| w_x[i].abs());
         // u·tan 0 is 0 but for an infinite speed, where `sliding_speed_mps` takes the hypot.
-        let sliding: [f64; 4] = std::array::from_fn(|i| hypot_exact(longitudinal_sliding_mps(s[i], u[i]), u[i] * 0.0));
+        let sliding: [f64; 4] =
+            std::array::from_fn(|i| hypot_exact(longitudinal_sliding_mps(s[i], u[i]), u[i] * 0.0));
         let resultant = self.resultant4(&sliding, &w, &d);
         std::array::from_fn(|i| {
             if !(fz_n[i] > 0.0 && peak_mu[i] > 0.0) {
@@ -560,7 +721,11 @@ impl Tire {
             }
             let mu_fz = self.static_per_peak * peak_mu[i] * fz_n[i];
             // No slip: no force (`unit_forces` returns before dividing by w = 0).
-            let unit = if w[i] == 0.0 { 0.0 } else { resultant[i] * w_x[i] / w[i] };
+            let unit = if w[i] == 0.0 {
+                0.0
+            } else {
+                resultant[i] * w_x[i] / w[i]
+            };
             mu_fz * unit
         })
     }
@@ -570,7 +735,14 @@ impl Tire {
     /// The forces of four tyres side by side, bit for bit `self.forces(slip[i], slip_angle[i],
     /// speed[i], fz[i], peak_mu[i])` for each (the same operations in the same order, the tangent
     /// of each slip angle taken once), laid out lane by lane as [`Tire::fx_straight`] is.
-    pub fn forces4(&self, slip: &[f64; 4], slip_angle_rad: &[f64; 4], speed: &[f64; 4], fz_n: &[f64; 4], peak_mu: &[f64; 4]) -> [TireForces; 4] {
+    pub fn forces4(
+        &self,
+        slip: &[f64; 4],
+        slip_angle_rad: &[f64; 4],
+        speed: &[f64; 4],
+        fz_n: &[f64; 4],
+        peak_mu: &[f64; 4],
+    ) -> [TireForces; 4] {
         let p = &self.params;
         let scale = p.stiffness_reference_mu * p.nominal_load_n;
         let s: [f64; 4] = std::array::from_fn(|i| slip[i].clamp(-1.0, 1.0));
@@ -579,7 +751,13 @@ impl Tire {
             tan_theta[i] = tan_exact(slip_angle_rad[i]);
         }
         let u: [f64; 4] = std::array::from_fn(|i| speed[i].max(0.0));
-        let n_y: [f64; 4] = std::array::from_fn(|i| if s[i] >= 0.0 { -tan_theta[i] } else { -tan_theta[i] * (1.0 + s[i]) });
+        let n_y: [f64; 4] = std::array::from_fn(|i| {
+            if s[i] >= 0.0 {
+                -tan_theta[i]
+            } else {
+                -tan_theta[i] * (1.0 + s[i])
+            }
+        });
         let d: [f64; 4] = std::array::from_fn(|i| if s[i] >= 0.0 { 1.0 - s[i] } else { 1.0 });
         let w_x: [f64; 4] = std::array::from_fn(|i| p.kx_n_per_unit_slip * -s[i] / scale);
         let w_y: [f64; 4] = std::array::from_fn(|i| p.ky_n_per_rad * n_y[i] / scale);
@@ -592,16 +770,26 @@ impl Tire {
         let resultant = self.resultant4(&sliding, &w, &d);
         std::array::from_fn(|i| {
             if !(fz_n[i] > 0.0 && peak_mu[i] > 0.0) {
-                return TireForces { fx_n: 0.0, fy_n: 0.0 };
+                return TireForces {
+                    fx_n: 0.0,
+                    fy_n: 0.0,
+                };
             }
             let mu_fz = self.static_per_peak * peak_mu[i] * fz_n[i];
             let (fx, fy) = if w[i] == 0.0 {
                 (0.0, 0.0)
             } else {
-                let lateral = if w_y[i] == 0.0 { resultant[i] * w_y[i] } else { resultant[i] * w_y[i] / w[i] };
+                let lateral = if w_y[i] == 0.0 {
+                    resultant[i] * w_y[i]
+                } else {
+                    resultant[i] * w_y[i] / w[i]
+                };
                 (resultant[i] * w_x[i] / w[i], lateral)
             };
-            TireForces { fx_n: mu_fz * fx, fy_n: mu_fz * fy }
+            TireForces {
+                fx_n: mu_fz * fx,
+                fy_n: mu_fz * fy,
+            }
         })
     }
 }
@@ -622,7 +810,11 @@ fn saturating_one_minus_exp(x: f64) -> f64 {
 /// peak F_x/F_z). The load does not enter: the curve's shape is load-independent.
 pub fn peak_slip_ratio(p: &TireParams, wheel_centre_speed_mps: f64, peak_mu: f64) -> (f64, f64) {
     let (slip, unit) = unit_peak(p, wheel_centre_speed_mps);
-    let mu0 = if peak_mu > 0.0 { static_mu(p, peak_mu) } else { 0.0 };
+    let mu0 = if peak_mu > 0.0 {
+        static_mu(p, peak_mu)
+    } else {
+        0.0
+    };
     (slip, mu0 * unit)
 }
 
@@ -631,7 +823,13 @@ pub fn peak_slip_ratio(p: &TireParams, wheel_centre_speed_mps: f64, peak_mu: f64
 /// l_x and to the slip angle with l_y. The speed floor keeps the time constant l/u finite at
 /// standstill, so a stopped wheel's slip still decays. `relaxation_length_m` must be positive.
 /// For the slip ratio the speed is [`slip_reference_speed`], the one s_i is normalised by.
-pub fn slip_rate(steady: f64, current: f64, speed_mps: f64, relaxation_length_m: f64, min_speed_mps: f64) -> f64 {
+pub fn slip_rate(
+    steady: f64,
+    current: f64,
+    speed_mps: f64,
+    relaxation_length_m: f64,
+    min_speed_mps: f64,
+) -> f64 {
     speed_mps.max(min_speed_mps) / relaxation_length_m * (steady - current)
 }
 
@@ -642,9 +840,10 @@ pub fn slip_rate(steady: f64, current: f64, speed_mps: f64, relaxation_length_m:
 /// after a stop) sheds its slip within l of tread instead of being pushed round by a force its
 /// standing centre cannot relax.
 pub fn slip_reference_speed(wheel_centre_speed_mps: f64, circumferential_speed_mps: f64) -> f64 {
-    wheel_centre_speed_mps.max(0.0).max(circumferential_speed_mps.abs())
+    wheel_centre_speed_mps
+        .max(0.0)
+        .max(circumferential_speed_mps.abs())
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -680,11 +879,26 @@ mod tests {
     fn defaults_are_valid_and_bad_values_are_named() {
         assert_eq!(p().validate(), Ok(()));
         let bad = [
-            TireParams { kx_n_per_unit_slip: 0.0, ..p() },
-            TireParams { friction_decay_speed_mps: -1.0, ..p() },
-            TireParams { relaxation_length_x_m: f64::NAN, ..p() },
-            TireParams { sliding_friction_ratio: 1.2, ..p() },
-            TireParams { curvature_e1: f64::INFINITY, ..p() },
+            TireParams {
+                kx_n_per_unit_slip: 0.0,
+                ..p()
+            },
+            TireParams {
+                friction_decay_speed_mps: -1.0,
+                ..p()
+            },
+            TireParams {
+                relaxation_length_x_m: f64::NAN,
+                ..p()
+            },
+            TireParams {
+                sliding_friction_ratio: 1.2,
+                ..p()
+            },
+            TireParams {
+                curvature_e1: f64::INFINITY,
+                ..p()
+            },
         ];
         let names = [
             "kx_n_per_unit_slip",
@@ -702,9 +916,16 @@ mod tests {
     #[test]
     fn serde_fills_defaults_and_refuses_unknown_fields() {
         use serde::de::value::{Error, MapDeserializer};
-        let partial = MapDeserializer::<_, Error>::new(vec![("kx_n_per_unit_slip", 90_000.0)].into_iter());
+        let partial =
+            MapDeserializer::<_, Error>::new(vec![("kx_n_per_unit_slip", 90_000.0)].into_iter());
         let params = TireParams::deserialize(partial).unwrap();
-        assert_eq!(params, TireParams { kx_n_per_unit_slip: 90_000.0, ..p() });
+        assert_eq!(
+            params,
+            TireParams {
+                kx_n_per_unit_slip: 90_000.0,
+                ..p()
+            }
+        );
         let unknown = MapDeserializer::<_, Error>::new(vec![("kx", 90_000.0)].into_iter());
         assert!(TireParams::deserialize(unknown).is_err());
     }
@@ -719,7 +940,10 @@ mod tests {
         // the brush model's φ − φ²/3 to second order.
         for phi in [0.05, 0.1, 0.2] {
             let series = phi - phi * phi / 3.0 + phi * phi * phi / 9.0;
-            assert!((normalised_force(phi, 1.0 / 6.0) - series).abs() < 0.1 * phi.powi(4), "φ = {phi}");
+            assert!(
+                (normalised_force(phi, 1.0 / 6.0) - series).abs() < 0.1 * phi.powi(4),
+                "φ = {phi}"
+            );
         }
         assert_eq!(normalised_force(0.0, 1.0 / 6.0), 0.0);
         assert_eq!(normalised_force(f64::INFINITY, -3.0), 1.0);
@@ -742,7 +966,11 @@ mod tests {
         }
         // Hand value of the law at the lock of a 50 km/h wheel: r + (1 − r)·e^(−13.889/4).
         let g = 0.78 + 0.22 * (-(50.0 * KMH) / 4.0f64).exp();
-        assert!(rel_close(friction_coefficient(&p(), 50.0 * KMH, 0.78), 0.78 * STATIC_PER_PEAK * g, 1e-7));
+        assert!(rel_close(
+            friction_coefficient(&p(), 50.0 * KMH, 0.78),
+            0.78 * STATIC_PER_PEAK * g,
+            1e-7
+        ));
     }
 
     #[test]
@@ -758,7 +986,11 @@ mod tests {
         // F̄ = φ(1 − φ/3 + φ²/9 + …) and φ·μ·F_z = k_x·S_x.
         let expected = -kx * sx * (1.0 - phi / 3.0 + phi * phi / 9.0);
         let f = forces(&p(), s, 0.0, u, fz, mu);
-        assert!(rel_close(f.fx_n, expected, 1e-5), "{} vs {expected}", f.fx_n);
+        assert!(
+            rel_close(f.fx_n, expected, 1e-5),
+            "{} vs {expected}",
+            f.fx_n
+        );
         assert!(rel_close(f.fx_n, -kx * sx, 0.01));
         assert_eq!(f.fy_n, 0.0);
         // Lateral: S_y = −tan θ, k_y = 75 kN/rad·μ_0.
@@ -768,7 +1000,11 @@ mod tests {
         let phi = 75_000.0 / 6000.0 * theta.tan() / decay;
         let expected = -ky * theta.tan() * (1.0 - phi / 3.0 + phi * phi / 9.0);
         let f = forces(&p(), 0.0, theta, u, fz, mu);
-        assert!(rel_close(f.fy_n, expected, 1e-5), "{} vs {expected}", f.fy_n);
+        assert!(
+            rel_close(f.fy_n, expected, 1e-5),
+            "{} vs {expected}",
+            f.fy_n
+        );
         assert_eq!(f.fx_n, 0.0);
     }
 
@@ -777,10 +1013,17 @@ mod tests {
         for u in [0.0, 20.0 * KMH, 50.0 * KMH, 30.0] {
             for s in [0.001, 0.05, 0.137, 0.3, 0.9, 0.999] {
                 let (value, slope) = unit_curve(&p(), s, u);
-                assert!(rel_close(value, -unit_forces(&p(), s, 0.0, u).0, 1e-9), "u {u} s {s}");
+                assert!(
+                    rel_close(value, -unit_forces(&p(), s, 0.0, u).0, 1e-9),
+                    "u {u} s {s}"
+                );
                 let h = 1e-6;
-                let numeric = (unit_curve(&p(), s + h, u).0 - unit_curve(&p(), s - h, u).0) / (2.0 * h);
-                assert!((slope - numeric).abs() < 1e-5 * (1.0 + slope.abs()), "u {u} s {s}: {slope} vs {numeric}");
+                let numeric =
+                    (unit_curve(&p(), s + h, u).0 - unit_curve(&p(), s - h, u).0) / (2.0 * h);
+                assert!(
+                    (slope - numeric).abs() < 1e-5 * (1.0 + slope.abs()),
+                    "u {u} s {s}: {slope} vs {numeric}"
+                );
             }
         }
         // Without friction decay (at standstill) the curve only rises: the peak is the lock.
@@ -790,7 +1033,10 @@ mod tests {
 
     #[test]
     fn no_slip_no_load_or_no_friction_gives_no_force() {
-        let zero = TireForces { fx_n: 0.0, fy_n: 0.0 };
+        let zero = TireForces {
+            fx_n: 0.0,
+            fy_n: 0.0,
+        };
         for u in [0.0, 0.01, 1.0, 14.0, 30.0] {
             assert_eq!(forces(&p(), 0.0, 0.0, u, 6000.0, 0.78), zero);
             assert_eq!(forces(&p(), slip_ratio(u, u), 0.0, u, 6000.0, 0.78), zero);
@@ -799,7 +1045,10 @@ mod tests {
             }
             assert_eq!(forces(&p(), 0.2, 0.1, u, 6000.0, 0.0), zero);
         }
-        assert_eq!(forces(&p(), slip_ratio(0.0, 0.0), 0.0, 0.0, 6000.0, 0.78), zero);
+        assert_eq!(
+            forces(&p(), slip_ratio(0.0, 0.0), 0.0, 0.0, 6000.0, 0.78),
+            zero
+        );
     }
 
     #[test]
@@ -817,7 +1066,10 @@ mod tests {
             }
             // Locked/peak at 50 km/h: hand value 0.78683/0.91111 = 0.8636, in the dry 0.8–0.9.
             let ratio = friction_coefficient(&p(), 50.0 * KMH, mu) / mu;
-            assert!((ratio - 0.8636).abs() < 1e-3 && (0.8..=0.9).contains(&ratio), "{ratio}");
+            assert!(
+                (ratio - 0.8636).abs() < 1e-3 && (0.8..=0.9).contains(&ratio),
+                "{ratio}"
+            );
         }
         // With a slip angle: resultant μ(u/cos θ)·F_z, direction (−k_x, −k_y·tan θ).
         let (u, theta, mu) = (50.0 * KMH, 0.2f64, 0.78);
@@ -841,7 +1093,10 @@ mod tests {
                 for u in [0.0, 0.01, 1.0, 14.0, 30.0] {
                     for fz in [0.0, 6000.0] {
                         let f = forces(&p(), s, theta, u, fz, 0.78);
-                        assert!(f.fx_n.is_finite() && f.fy_n.is_finite(), "s {s} θ {theta} u {u} fz {fz}: {f:?}");
+                        assert!(
+                            f.fx_n.is_finite() && f.fy_n.is_finite(),
+                            "s {s} θ {theta} u {u} fz {fz}: {f:?}"
+                        );
                         let limit = friction_coefficient(&p(), 0.0, 0.78) * fz;
                         assert!(f.fx_n.hypot(f.fy_n) <= limit * (1.0 + 1e-12));
                         assert!(sliding_speed_mps(s, theta, u).is_finite() || s == -1.0);
@@ -870,12 +1125,20 @@ mod tests {
     #[test]
     fn peak_stays_in_band_from_20_to_80_kmh_and_mu_02_to_1() {
         // (speed, documented peak slip, documented peak/φ_g, from the independent search).
-        for (kmh, slip_doc, ratio_doc) in [(20.0, 0.1515, 1.04869), (50.0, 0.1370, 1.0), (80.0, 0.1299, 0.96573)] {
+        for (kmh, slip_doc, ratio_doc) in [
+            (20.0, 0.1515, 1.04869),
+            (50.0, 0.1370, 1.0),
+            (80.0, 0.1299, 0.96573),
+        ] {
             for mu in [0.2, 0.27, 0.5, 0.78, 1.0] {
                 let (slip, peak) = brute_peak(kmh * KMH, 6000.0, mu);
                 assert!((0.10..=0.20).contains(&slip), "{kmh} km/h μ {mu}: {slip}");
                 assert!((slip - slip_doc).abs() < 5e-4, "{kmh} km/h μ {mu}: {slip}");
-                assert!(rel_close(peak / mu, ratio_doc, 1e-4), "{kmh} km/h μ {mu}: {}", peak / mu);
+                assert!(
+                    rel_close(peak / mu, ratio_doc, 1e-4),
+                    "{kmh} km/h μ {mu}: {}",
+                    peak / mu
+                );
                 // After the peak the curve falls toward the sliding level.
                 let locked = -forces(&p(), 1.0, 0.0, kmh * KMH, 6000.0, mu).fx_n / 6000.0;
                 assert!(locked < 0.95 * peak);
@@ -886,9 +1149,20 @@ mod tests {
     #[test]
     fn the_cached_tyre_gives_the_same_forces() {
         let tire = Tire::new(p());
-        for (s, a, u, mu) in [(0.1, 0.0, 13.9, 0.78), (0.5, 0.05, 8.0, 0.27), (1.0, -0.1, 3.0, 0.5), (-0.2, 0.0, 10.0, 0.78)] {
-            let (a1, b1) = (forces(&p(), s, a, u, 6000.0, mu), tire.forces(s, a, u, 6000.0, mu));
-            assert!(rel_close(a1.fx_n, b1.fx_n, 1e-12) && rel_close(a1.fy_n, b1.fy_n, 1e-12) || (a1.fx_n - b1.fx_n).abs() < 1e-9);
+        for (s, a, u, mu) in [
+            (0.1, 0.0, 13.9, 0.78),
+            (0.5, 0.05, 8.0, 0.27),
+            (1.0, -0.1, 3.0, 0.5),
+            (-0.2, 0.0, 10.0, 0.78),
+        ] {
+            let (a1, b1) = (
+                forces(&p(), s, a, u, 6000.0, mu),
+                tire.forces(s, a, u, 6000.0, mu),
+            );
+            assert!(
+                rel_close(a1.fx_n, b1.fx_n, 1e-12) && rel_close(a1.fy_n, b1.fy_n, 1e-12)
+                    || (a1.fx_n - b1.fx_n).abs() < 1e-9
+            );
         }
     }
 
@@ -896,8 +1170,28 @@ mod tests {
     fn the_four_lane_straight_tyre_is_the_scalar_one_bit_for_bit() {
         let tire = Tire::new(p());
         let mut slips: Vec<f64> = (0..=400).map(|i| -1.0 + i as f64 * 0.005).collect();
-        slips.extend([-1.5, 1.5, 1.0 - 1e-9, 1e-300, -1e-300, -0.0, 0.999_999, f64::NAN]);
-        let speeds = [0.0, -0.0, -3.0, 1e-9, 0.3, 5.0, 50.0 * KMH, 31.0, 80.0, f64::INFINITY];
+        slips.extend([
+            -1.5,
+            1.5,
+            1.0 - 1e-9,
+            1e-300,
+            -1e-300,
+            -0.0,
+            0.999_999,
+            f64::NAN,
+        ]);
+        let speeds = [
+            0.0,
+            -0.0,
+            -3.0,
+            1e-9,
+            0.3,
+            5.0,
+            50.0 * KMH,
+            31.0,
+            80.0,
+            f64::INFINITY,
+        ];
         let loads = [6000.0, 0.0, -10.0, 7200.5, 1e-3];
         let mus = [0.78, 0.27, 0.0, 1.0];
         let mut lanes = Vec::new();
@@ -917,8 +1211,13 @@ mod tests {
             let fast = tire.fx_straight(&slip, &speed, &fz, &mu);
             for i in 0..4 {
                 let scalar = tire.forces(slip[i], 0.0, speed[i], fz[i], mu[i]).fx_n;
-                let same = fast[i].to_bits() == scalar.to_bits() || (fast[i].is_nan() && scalar.is_nan());
-                assert!(same, "s {} u {} fz {} μ {}: {} vs {scalar}", slip[i], speed[i], fz[i], mu[i], fast[i]);
+                let same =
+                    fast[i].to_bits() == scalar.to_bits() || (fast[i].is_nan() && scalar.is_nan());
+                assert!(
+                    same,
+                    "s {} u {} fz {} μ {}: {} vs {scalar}",
+                    slip[i], speed[i], fz[i], mu[i], fast[i]
+                );
                 checked += 1;
             }
         }
@@ -928,7 +1227,23 @@ mod tests {
     #[test]
     fn the_four_lane_tyre_is_the_scalar_one_bit_for_bit() {
         let tire = Tire::new(p());
-        let slips = [-1.5, -1.0, -0.6, -0.05, -1e-300, -0.0, 0.0, 1e-9, 0.02, 0.137, 0.4, 0.999_999, 1.0, 1.2, f64::NAN];
+        let slips = [
+            -1.5,
+            -1.0,
+            -0.6,
+            -0.05,
+            -1e-300,
+            -0.0,
+            0.0,
+            1e-9,
+            0.02,
+            0.137,
+            0.4,
+            0.999_999,
+            1.0,
+            1.2,
+            f64::NAN,
+        ];
         let angles = [0.0, -0.0, 1e-12, 0.003, -0.02, 0.1, -0.3, 1.4, f64::NAN];
         let speeds = [0.0, -2.0, 1e-9, 0.7, 13.9, 30.0, f64::INFINITY];
         let loads = [6000.0, 0.0, -1.0, 7300.25];
@@ -945,12 +1260,25 @@ mod tests {
         let same = |x: f64, y: f64| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan());
         let mut checked = 0;
         for four in lanes.chunks_exact(4) {
-            let pick = |f: fn(&(f64, f64, f64, f64, f64)) -> f64| -> [f64; 4] { std::array::from_fn(|i| f(&four[i])) };
-            let (slip, angle, speed, fz, mu) = (pick(|l| l.0), pick(|l| l.1), pick(|l| l.2), pick(|l| l.3), pick(|l| l.4));
+            let pick = |f: fn(&(f64, f64, f64, f64, f64)) -> f64| -> [f64; 4] {
+                std::array::from_fn(|i| f(&four[i]))
+            };
+            let (slip, angle, speed, fz, mu) = (
+                pick(|l| l.0),
+                pick(|l| l.1),
+                pick(|l| l.2),
+                pick(|l| l.3),
+                pick(|l| l.4),
+            );
             let fast = tire.forces4(&slip, &angle, &speed, &fz, &mu);
             for i in 0..4 {
                 let scalar = tire.forces(slip[i], angle[i], speed[i], fz[i], mu[i]);
-                assert!(same(fast[i].fx_n, scalar.fx_n) && same(fast[i].fy_n, scalar.fy_n), "{:?}: {:?} vs {scalar:?}", four[i], fast[i]);
+                assert!(
+                    same(fast[i].fx_n, scalar.fx_n) && same(fast[i].fy_n, scalar.fy_n),
+                    "{:?}: {:?} vs {scalar:?}",
+                    four[i],
+                    fast[i]
+                );
                 checked += 1;
             }
         }
@@ -959,9 +1287,29 @@ mod tests {
 
     #[test]
     fn one_minus_exp_saturates_where_expm1_does() {
-        for x in [0.0, 1e-300, 1e-8, 0.5, 3.0, 20.0, 38.0, 38.9, 39.99, 40.0, 40.01, 41.0, 1e3, 1e9, f64::INFINITY] {
+        for x in [
+            0.0,
+            1e-300,
+            1e-8,
+            0.5,
+            3.0,
+            20.0,
+            38.0,
+            38.9,
+            39.99,
+            40.0,
+            40.01,
+            41.0,
+            1e3,
+            1e9,
+            f64::INFINITY,
+        ] {
             let direct = -(-x).exp_m1();
-            assert_eq!(saturating_one_minus_exp(x).to_bits(), direct.to_bits(), "x = {x}");
+            assert_eq!(
+                saturating_one_minus_exp(x).to_bits(),
+                direct.to_bits(),
+                "x = {x}"
+            );
         }
     }
 
@@ -972,8 +1320,14 @@ mod tests {
                 for u in [0.0, 14.0] {
                     let a = forces(&p(), s, theta, u, 6000.0, 0.78);
                     let b = forces(&p(), s, -theta, u, 6000.0, 0.78);
-                    assert!((a.fy_n + b.fy_n).abs() <= 1e-12 * a.fy_n.abs(), "{a:?} {b:?}");
-                    assert!((a.fx_n - b.fx_n).abs() <= 1e-12 * a.fx_n.abs().max(1.0), "{a:?} {b:?}");
+                    assert!(
+                        (a.fy_n + b.fy_n).abs() <= 1e-12 * a.fy_n.abs(),
+                        "{a:?} {b:?}"
+                    );
+                    assert!(
+                        (a.fx_n - b.fx_n).abs() <= 1e-12 * a.fx_n.abs().max(1.0),
+                        "{a:?} {b:?}"
+                    );
                     if theta > 0.0 && s < 1.0 && s > -1.0 {
                         assert!(a.fy_n < 0.0, "the lateral force opposes the slip angle");
                     }
@@ -988,7 +1342,10 @@ mod tests {
         for s in [0.02, 0.137, 0.5, 1.0] {
             let pure = forces(&p(), s, 0.0, u, fz, mu);
             let combined = forces(&p(), s, 0.1, u, fz, mu);
-            assert!(combined.fx_n.abs() < pure.fx_n.abs(), "s {s}: {combined:?} vs {pure:?}");
+            assert!(
+                combined.fx_n.abs() < pure.fx_n.abs(),
+                "s {s}: {combined:?} vs {pure:?}"
+            );
             let limit = friction_coefficient(&p(), sliding_speed_mps(s, 0.1, u), mu) * fz;
             assert!(combined.fx_n.hypot(combined.fy_n) <= limit * (1.0 + 1e-12));
         }
@@ -1012,7 +1369,10 @@ mod tests {
         let s = slip_ratio(0.0, 5.0);
         assert_eq!(s, -1.0);
         let f = forces(&p(), s, 0.0, 0.0, fz, mu);
-        assert!(rel_close(f.fx_n, 0.78 * mu * STATIC_PER_PEAK * fz, 1e-7), "{f:?}");
+        assert!(
+            rel_close(f.fx_n, 0.78 * mu * STATIC_PER_PEAK * fz, 1e-7),
+            "{f:?}"
+        );
     }
 
     #[test]

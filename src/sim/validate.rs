@@ -16,43 +16,100 @@ pub struct Kind {
 }
 
 /// A mass, kg.
-pub const MASS: Kind = Kind { noun: "a mass", unit: "kg" };
+pub const MASS: Kind = Kind {
+    noun: "a mass",
+    unit: "kg",
+};
 /// A length, m.
-pub const LENGTH: Kind = Kind { noun: "a length", unit: "m" };
+pub const LENGTH: Kind = Kind {
+    noun: "a length",
+    unit: "m",
+};
 /// A moment of inertia, kg·m².
-pub const INERTIA: Kind = Kind { noun: "a moment of inertia", unit: "kg·m²" };
+pub const INERTIA: Kind = Kind {
+    noun: "a moment of inertia",
+    unit: "kg·m²",
+};
 /// A time, s.
-pub const TIME: Kind = Kind { noun: "a time", unit: "s" };
+pub const TIME: Kind = Kind {
+    noun: "a time",
+    unit: "s",
+};
 /// A time constant, s.
-pub const TIME_CONSTANT: Kind = Kind { noun: "a time constant", unit: "s" };
+pub const TIME_CONSTANT: Kind = Kind {
+    noun: "a time constant",
+    unit: "s",
+};
 /// A speed, m/s.
-pub const SPEED: Kind = Kind { noun: "a speed", unit: "m/s" };
+pub const SPEED: Kind = Kind {
+    noun: "a speed",
+    unit: "m/s",
+};
 /// An acceleration, m/s².
-pub const ACCEL: Kind = Kind { noun: "an acceleration", unit: "m/s²" };
+pub const ACCEL: Kind = Kind {
+    noun: "an acceleration",
+    unit: "m/s²",
+};
 /// A rate of change of acceleration, m/s³.
-pub const JERK: Kind = Kind { noun: "a rate of change of acceleration", unit: "m/s³" };
+pub const JERK: Kind = Kind {
+    noun: "a rate of change of acceleration",
+    unit: "m/s³",
+};
 /// A force, N.
-pub const FORCE: Kind = Kind { noun: "a force", unit: "N" };
+pub const FORCE: Kind = Kind {
+    noun: "a force",
+    unit: "N",
+};
 /// A torque, N·m.
-pub const TORQUE: Kind = Kind { noun: "a torque", unit: "N·m" };
+pub const TORQUE: Kind = Kind {
+    noun: "a torque",
+    unit: "N·m",
+};
 /// A pressure, Pa.
-pub const PRESSURE: Kind = Kind { noun: "a pressure", unit: "Pa" };
+pub const PRESSURE: Kind = Kind {
+    noun: "a pressure",
+    unit: "Pa",
+};
 /// A pressure rate, Pa/s.
-pub const PRESSURE_RATE: Kind = Kind { noun: "a pressure rate", unit: "Pa/s" };
+pub const PRESSURE_RATE: Kind = Kind {
+    noun: "a pressure rate",
+    unit: "Pa/s",
+};
 /// An angle, °.
-pub const ANGLE_DEG: Kind = Kind { noun: "an angle", unit: "°" };
+pub const ANGLE_DEG: Kind = Kind {
+    noun: "an angle",
+    unit: "°",
+};
 /// An angle, rad.
-pub const ANGLE_RAD: Kind = Kind { noun: "an angle", unit: "rad" };
+pub const ANGLE_RAD: Kind = Kind {
+    noun: "an angle",
+    unit: "rad",
+};
 /// A friction coefficient (no unit).
-pub const FRICTION: Kind = Kind { noun: "a friction coefficient", unit: "" };
+pub const FRICTION: Kind = Kind {
+    noun: "a friction coefficient",
+    unit: "",
+};
 /// A ratio (no unit).
-pub const RATIO: Kind = Kind { noun: "a ratio", unit: "" };
+pub const RATIO: Kind = Kind {
+    noun: "a ratio",
+    unit: "",
+};
 /// A factor (no unit).
-pub const FACTOR: Kind = Kind { noun: "a factor", unit: "" };
+pub const FACTOR: Kind = Kind {
+    noun: "a factor",
+    unit: "",
+};
 /// A density, kg/m³.
-pub const DENSITY: Kind = Kind { noun: "a density", unit: "kg/m³" };
+pub const DENSITY: Kind = Kind {
+    noun: "a density",
+    unit: "kg/m³",
+};
 /// An area, m².
-pub const AREA: Kind = Kind { noun: "an area", unit: "m²" };
+pub const AREA: Kind = Kind {
+    noun: "an area",
+    unit: "m²",
+};
 
 /// A number as the messages write it: plain in the usual range, in exponent form outside it
 /// (`1e8`, not `100000000`), NaN and ±∞ as Rust spells them.
@@ -75,10 +132,21 @@ pub struct Check {
 impl Check {
     /// No problems yet, for the section `section` (as the messages name it, e.g. `brake`).
     pub fn new(section: &'static str) -> Self {
-        Check { section, problems: Vec::new() }
+        Check {
+            section,
+            problems: Vec::new(),
+        }
     }
 
-    fn range(&mut self, field: &str, value: f64, lo: f64, hi: f64, open_below: bool, kind: Kind) -> &mut Self {
+    fn range(
+        &mut self,
+        field: &str,
+        value: f64,
+        lo: f64,
+        hi: f64,
+        open_below: bool,
+        kind: Kind,
+    ) -> &mut Self {
         let inside = if open_below { value > lo } else { value >= lo } && value <= hi;
         if !inside {
             let (open, lo_s, hi_s) = (if open_below { "(" } else { "[" }, number(lo), number(hi));
@@ -87,8 +155,12 @@ impl Check {
                 "°" => "°".to_string(),
                 u => format!(" {u}"),
             };
-            self.problems
-                .push(format!("[{}] {field} = {}: must be {} in {open}{lo_s}, {hi_s}]{unit}", self.section, number(value), kind.noun));
+            self.problems.push(format!(
+                "[{}] {field} = {}: must be {} in {open}{lo_s}, {hi_s}]{unit}",
+                self.section,
+                number(value),
+                kind.noun
+            ));
         }
         self
     }
@@ -106,7 +178,8 @@ impl Check {
     /// A relation between fields; `message` (without the section) names them and their values.
     pub fn require(&mut self, holds: bool, message: impl FnOnce() -> String) -> &mut Self {
         if !holds {
-            self.problems.push(format!("[{}] {}", self.section, message()));
+            self.problems
+                .push(format!("[{}] {}", self.section, message()));
         }
         self
     }
@@ -133,15 +206,29 @@ mod tests {
     #[test]
     fn messages_name_section_field_value_and_range() {
         let mut c = Check::new("brake");
-        c.above("master_pressure_max_pa", -1.0, 0.0, 1e8, PRESSURE).within("x", 0.5, 0.0, 1.0, RATIO);
-        assert_eq!(c.finish(), Err("[brake] master_pressure_max_pa = -1: must be a pressure in (0, 1e8] Pa".to_string()));
+        c.above("master_pressure_max_pa", -1.0, 0.0, 1e8, PRESSURE)
+            .within("x", 0.5, 0.0, 1.0, RATIO);
+        assert_eq!(
+            c.finish(),
+            Err(
+                "[brake] master_pressure_max_pa = -1: must be a pressure in (0, 1e8] Pa"
+                    .to_string()
+            )
+        );
         let mut c = Check::new("abs");
-        c.within("slip_dump_ratio", f64::NAN, 0.0, 1.0, RATIO).within("y", f64::INFINITY, 0.0, 1e300, RATIO);
+        c.within("slip_dump_ratio", f64::NAN, 0.0, 1.0, RATIO)
+            .within("y", f64::INFINITY, 0.0, 1e300, RATIO);
         assert_eq!(
             c.finish(),
             Err("[abs] slip_dump_ratio = NaN: must be a ratio in [0, 1]\n[abs] y = inf: must be a ratio in [0, 1e300]".to_string())
         );
-        assert_eq!(Check::new("s").within("z", 0.0, 0.0, 1.0, RATIO).above("w", 1e-300, 0.0, 1.0, RATIO).finish(), Ok(()));
+        assert_eq!(
+            Check::new("s")
+                .within("z", 0.0, 0.0, 1.0, RATIO)
+                .above("w", 1e-300, 0.0, 1.0, RATIO)
+                .finish(),
+            Ok(())
+        );
         assert_eq!(number(0.02), "0.02");
         assert_eq!(number(-1e300), "-1e300");
         assert_eq!(number(f64::NEG_INFINITY), "-inf");

@@ -66,19 +66,37 @@ pub struct BodyOutputs {
 
 /// Position of each wheel from the CG, m: (x forward, y to the left).
 fn wheel_position(p: &VehicleParams, w: usize) -> (f64, f64) {
-    let x = if w < 2 { p.cg_to_front_m } else { -p.cg_to_rear_m };
-    let y = if w % 2 == 0 { p.track_m / 2.0 } else { -p.track_m / 2.0 };
+    let x = if w < 2 {
+        p.cg_to_front_m
+    } else {
+        -p.cg_to_rear_m
+    };
+    let y = if w % 2 == 0 {
+        p.track_m / 2.0
+    } else {
+        -p.track_m / 2.0
+    };
     (x, y)
 }
 
 /// Wheel-centre speed along the wheel (eq. 8) and across it, in the wheel's frame turned by
 /// `steer_rad`, m/s.
-pub fn wheel_centre_speeds(p: &VehicleParams, s: &BodyState, w: usize, steer_rad: f64) -> (f64, f64) {
+pub fn wheel_centre_speeds(
+    p: &VehicleParams,
+    s: &BodyState,
+    w: usize,
+    steer_rad: f64,
+) -> (f64, f64) {
     wheel_centre_speeds_turned(p, s, w, steer_rad.sin_cos())
 }
 
 /// [`wheel_centre_speeds`] from (sin δ, cos δ), worked out once for the wheels that share δ.
-fn wheel_centre_speeds_turned(p: &VehicleParams, s: &BodyState, w: usize, (sin, cos): (f64, f64)) -> (f64, f64) {
+fn wheel_centre_speeds_turned(
+    p: &VehicleParams,
+    s: &BodyState,
+    w: usize,
+    (sin, cos): (f64, f64),
+) -> (f64, f64) {
     let (x, y) = wheel_position(p, w);
     let (along, across) = (s.u_mps - s.yaw_rate_rps * y, s.v_mps + s.yaw_rate_rps * x);
     (along * cos + across * sin, -along * sin + across * cos)
@@ -86,7 +104,14 @@ fn wheel_centre_speeds_turned(p: &VehicleParams, s: &BodyState, w: usize, (sin, 
 
 /// Wheel rotation: J·ω̇ = T_d − F_x·R − T_b, the brake a friction torque that can hold a stopped
 /// wheel but never turn it backwards.
-pub fn wheel_acceleration(inertia_kgm2: f64, radius_m: f64, omega_rps: f64, fx_n: f64, brake_torque_nm: f64, drive_torque_nm: f64) -> f64 {
+pub fn wheel_acceleration(
+    inertia_kgm2: f64,
+    radius_m: f64,
+    omega_rps: f64,
+    fx_n: f64,
+    brake_torque_nm: f64,
+    drive_torque_nm: f64,
+) -> f64 {
     let drive = drive_torque_nm - fx_n * radius_m;
     // A turning wheel, or a stopped one that the net torque overcomes the brake on.
     if omega_rps > 1e-6 || drive > brake_torque_nm {
@@ -98,16 +123,25 @@ pub fn wheel_acceleration(inertia_kgm2: f64, radius_m: f64, omega_rps: f64, fx_n
 
 /// Eq. (6): the time derivative of every state (as a [`BodyState`]), and the forces and
 /// accelerations behind it.
-pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput) -> (BodyState, BodyOutputs) {
+pub fn derivatives(
+    p: &SimParams,
+    tire: &Tire,
+    s: &BodyState,
+    input: &BodyInput,
+) -> (BodyState, BodyOutputs) {
     let v = &p.vehicle;
     let fz = v.dynamic_loads_n(input.ax_mps2, input.ay_mps2);
     let mut d = BodyState::default();
-    let mut out = BodyOutputs { fz_n: fz, ..Default::default() };
+    let mut out = BodyOutputs {
+        fz_n: fz,
+        ..Default::default()
+    };
     let mut wheel_fx = [0.0; 4];
     // sin and cos of the front wheels' steering, once; the rear wheels' are those of 0, exactly.
     let front_turn = input.steer_rad.sin_cos();
     let turn = |w: usize| if w < 2 { front_turn } else { (0.0, 1.0) };
-    let centre: [(f64, f64); 4] = std::array::from_fn(|w| wheel_centre_speeds_turned(v, s, w, turn(w)));
+    let centre: [(f64, f64); 4] =
+        std::array::from_fn(|w| wheel_centre_speeds_turned(v, s, w, turn(w)));
     let along: [f64; 4] = std::array::from_fn(|w| centre[w].0.max(0.0));
     // The four tyres side by side (bit for bit each tyre's own `forces`).
     let forces = tire.forces4(&s.slip, &s.slip_angle_rad, &along, &fz, &input.mu);
@@ -118,7 +152,13 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
     // Relaxation of the slips toward their steady values (eqs. 16–17).
     d.slip = std::array::from_fn(|w| {
         let steady_slip = tire::slip_ratio(along[w], circumferential[w]);
-        tire::slip_rate(steady_slip, s.slip[w], tire::slip_reference_speed(along[w], circumferential[w]), p.tire.relaxation_length_x_m, p.tire.min_speed_mps)
+        tire::slip_rate(
+            steady_slip,
+            s.slip[w],
+            tire::slip_reference_speed(along[w], circumferential[w]),
+            p.tire.relaxation_length_x_m,
+            p.tire.min_speed_mps,
+        )
     });
     for w in 0..4 {
         wheel_fx[w] = tire.damped_fx_n(forces[w].fx_n, d.slip[w], along[w], fz[w], input.mu[w]);
@@ -129,10 +169,31 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
         out.fx_n[w] = wheel_fx[w] * cos - forces[w].fy_n * sin;
         out.fy_n[w] = wheel_fx[w] * sin + forces[w].fy_n * cos;
     }
-    let steady_angles: [f64; 4] = std::array::from_fn(|w| if along[w] > p.tire.min_speed_mps { (centre[w].1 / along[w]).atan() } else { 0.0 });
-    d.slip_angle_rad = std::array::from_fn(|w| tire::slip_rate(steady_angles[w], s.slip_angle_rad[w], along[w], p.tire.relaxation_length_y_m, p.tire.min_speed_mps));
+    let steady_angles: [f64; 4] = std::array::from_fn(|w| {
+        if along[w] > p.tire.min_speed_mps {
+            (centre[w].1 / along[w]).atan()
+        } else {
+            0.0
+        }
+    });
+    d.slip_angle_rad = std::array::from_fn(|w| {
+        tire::slip_rate(
+            steady_angles[w],
+            s.slip_angle_rad[w],
+            along[w],
+            p.tire.relaxation_length_y_m,
+            p.tire.min_speed_mps,
+        )
+    });
     d.omega_rps = std::array::from_fn(|w| {
-        wheel_acceleration(v.wheel_inertia_kgm2, v.wheel_radius_m, s.omega_rps[w], wheel_fx[w], input.brake_torque_nm[w], input.drive_torque_nm[w])
+        wheel_acceleration(
+            v.wheel_inertia_kgm2,
+            v.wheel_radius_m,
+            s.omega_rps[w],
+            wheel_fx[w],
+            input.brake_torque_nm[w],
+            input.drive_torque_nm[w],
+        )
     });
     out.wheel_fx_n = wheel_fx;
     let fx: f64 = out.fx_n.iter().sum();
@@ -141,14 +202,26 @@ pub fn derivatives(p: &SimParams, tire: &Tire, s: &BodyState, input: &BodyInput)
     let resistance = if moving { v.resistance_n(s.u_mps) } else { 0.0 };
     let ax = (fx + input.hold_force_n - resistance) / v.mass_kg;
     // Eq. (6): m(u̇ − v·r) = ΣF_x, m(v̇ + u·r) = ΣF_y, J_z·ṙ = moments of the tyre forces.
-    d.u_mps = if moving || ax > 0.0 { ax + s.v_mps * s.yaw_rate_rps } else { 0.0 };
-    d.v_mps = if moving { fy / v.mass_kg - s.u_mps * s.yaw_rate_rps } else { 0.0 };
+    d.u_mps = if moving || ax > 0.0 {
+        ax + s.v_mps * s.yaw_rate_rps
+    } else {
+        0.0
+    };
+    d.v_mps = if moving {
+        fy / v.mass_kg - s.u_mps * s.yaw_rate_rps
+    } else {
+        0.0
+    };
     let mut yaw_moment = 0.0;
     for w in 0..4 {
         let (x, y) = wheel_position(v, w);
         yaw_moment += x * out.fy_n[w] - y * out.fx_n[w];
     }
-    d.yaw_rate_rps = if moving { yaw_moment / v.yaw_inertia_kgm2 } else { 0.0 };
+    d.yaw_rate_rps = if moving {
+        yaw_moment / v.yaw_inertia_kgm2
+    } else {
+        0.0
+    };
     d.distance_m = s.u_mps;
     d.heading_rad = s.yaw_rate_rps;
     out.ax_mps2 = d.u_mps - s.v_mps * s.yaw_rate_rps;
@@ -162,11 +235,23 @@ mod tests {
 
     fn rolling(speed: f64) -> BodyState {
         let r = VehicleParams::default().wheel_radius_m;
-        BodyState { u_mps: speed, omega_rps: [speed / r; 4], ..Default::default() }
+        BodyState {
+            u_mps: speed,
+            omega_rps: [speed / r; 4],
+            ..Default::default()
+        }
     }
 
     fn no_brake() -> BodyInput {
-        BodyInput { brake_torque_nm: [0.0; 4], drive_torque_nm: [0.0; 4], hold_force_n: 0.0, mu: [0.78; 4], steer_rad: 0.0, ax_mps2: 0.0, ay_mps2: 0.0 }
+        BodyInput {
+            brake_torque_nm: [0.0; 4],
+            drive_torque_nm: [0.0; 4],
+            hold_force_n: 0.0,
+            mu: [0.78; 4],
+            steer_rad: 0.0,
+            ax_mps2: 0.0,
+            ay_mps2: 0.0,
+        }
     }
 
     #[test]
@@ -181,7 +266,10 @@ mod tests {
         p.vehicle.rolling_resistance = 0.0;
         p.vehicle.drag_area_m2 = 0.0;
         let (d, out) = derivatives(&p, &Tire::new(p.tire), &rolling(13.9), &no_brake());
-        assert!(d.u_mps.abs() < 1e-9 && d.yaw_rate_rps.abs() < 1e-12, "{d:?}");
+        assert!(
+            d.u_mps.abs() < 1e-9 && d.yaw_rate_rps.abs() < 1e-12,
+            "{d:?}"
+        );
         assert!(out.fx_n.iter().all(|f| f.abs() < 1e-9));
         assert!(d.omega_rps.iter().all(|w| w.abs() < 1e-9));
     }
@@ -191,16 +279,26 @@ mod tests {
         let p = SimParams::default();
         let (d, _) = derivatives(&p, &Tire::new(p.tire), &rolling(20.0), &no_brake());
         let v = &p.vehicle;
-        let want = -(v.mass_kg * super::super::params::G * v.rolling_resistance + 0.5 * 1.2 * v.drag_area_m2 * 400.0) / v.mass_kg;
+        let want = -(v.mass_kg * super::super::params::G * v.rolling_resistance
+            + 0.5 * 1.2 * v.drag_area_m2 * 400.0)
+            / v.mass_kg;
         assert!((d.u_mps - want).abs() < 1e-9, "{} vs {want}", d.u_mps);
     }
 
     #[test]
     fn zero_speed_stays_finite_and_at_rest() {
         let p = SimParams::default();
-        let input = BodyInput { brake_torque_nm: [500.0; 4], ..no_brake() };
+        let input = BodyInput {
+            brake_torque_nm: [500.0; 4],
+            ..no_brake()
+        };
         let (d, out) = derivatives(&p, &Tire::new(p.tire), &BodyState::default(), &input);
-        for x in [d.u_mps, d.v_mps, d.yaw_rate_rps].into_iter().chain(d.omega_rps).chain(d.slip).chain(out.fx_n) {
+        for x in [d.u_mps, d.v_mps, d.yaw_rate_rps]
+            .into_iter()
+            .chain(d.omega_rps)
+            .chain(d.slip)
+            .chain(out.fx_n)
+        {
             assert!(x.is_finite() && x.abs() < 1e-9, "{d:?} {out:?}");
         }
     }
@@ -220,9 +318,15 @@ mod tests {
     #[test]
     fn a_braked_wheel_decelerates_and_a_held_wheel_stays_held() {
         assert!(wheel_acceleration(1.6, 0.37, 30.0, 0.0, 800.0, 0.0) < 0.0);
-        assert_eq!(wheel_acceleration(1.6, 0.37, 0.0, -3000.0, 2000.0, 0.0), 0.0);
+        assert_eq!(
+            wheel_acceleration(1.6, 0.37, 0.0, -3000.0, 2000.0, 0.0),
+            0.0
+        );
         assert!(wheel_acceleration(1.6, 0.37, 0.0, -3000.0, 500.0, 0.0) > 0.0);
         // Drive torque against the tyre's reaction: J·ω̇ = T_d − F_x·R.
-        assert!((wheel_acceleration(1.6, 0.37, 30.0, 1000.0, 0.0, 500.0) - (500.0 - 370.0) / 1.6).abs() < 1e-12);
+        assert!(
+            (wheel_acceleration(1.6, 0.37, 30.0, 1000.0, 0.0, 500.0) - (500.0 - 370.0) / 1.6).abs()
+                < 1e-12
+        );
     }
 }

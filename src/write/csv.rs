@@ -35,7 +35,13 @@ pub struct CsvSink<W: Write> {
 impl<W: Write> CsvSink<W> {
     /// A sink writing CSV to `w`; the header is written at `begin`.
     pub fn new(w: W) -> Self {
-        CsvSink { w, line: String::with_capacity(256), last: Vec::new(), events: Vec::new(), next_event: 0 }
+        CsvSink {
+            w,
+            line: String::with_capacity(256),
+            last: Vec::new(),
+            events: Vec::new(),
+            next_event: 0,
+        }
     }
 }
 
@@ -211,7 +217,11 @@ fn may_be_a_tie(v: f64) -> bool {
     let bits = v.to_bits();
     let biased = ((bits >> 52) & 0x7ff) as i32;
     let fraction = bits & ((1u64 << 52) - 1);
-    let (mut m, mut q) = if biased == 0 { (fraction, -1074) } else { (fraction | (1u64 << 52), biased - 1075) };
+    let (mut m, mut q) = if biased == 0 {
+        (fraction, -1074)
+    } else {
+        (fraction | (1u64 << 52), biased - 1075)
+    };
     if m == 0 {
         return false;
     }
@@ -240,7 +250,23 @@ mod tests {
     #[test]
     fn a_kept_number_gives_the_text_of_a_new_one() {
         let mut last = super::LastNumber::default();
-        let values = [0.0, 0.0, -0.0, -0.0, 1.5, 1.5, f64::NAN, f64::NAN, 0.1, 1e21, 1e21, 1e-7, 0.1, f64::INFINITY, 3.0];
+        let values = [
+            0.0,
+            0.0,
+            -0.0,
+            -0.0,
+            1.5,
+            1.5,
+            f64::NAN,
+            f64::NAN,
+            0.1,
+            1e21,
+            1e21,
+            1e-7,
+            0.1,
+            f64::INFINITY,
+            3.0,
+        ];
         let (mut kept, mut fresh) = (String::new(), String::new());
         for v in values {
             last.push(&mut kept, v);
@@ -260,7 +286,35 @@ mod tests {
 
     #[test]
     fn numbers_read_as_display_writes_them() {
-        for v in [0.0, -0.0, 1.0, -1.0, 0.1, 0.5, 123.0, 1e15, 1e16, 1e17, 1e21, 1e22, 1e-5, 1e-7, 1.5e-7, 123456789.125, f64::MAX, f64::MIN_POSITIVE, 5e-324, -5e-324, f64::EPSILON, 50.0 / 3.6, 1_690_060_720_831_323.2, 0.25, 2.5, f64::NAN, f64::INFINITY] {
+        for v in [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.1,
+            0.5,
+            123.0,
+            1e15,
+            1e16,
+            1e17,
+            1e21,
+            1e22,
+            1e-5,
+            1e-7,
+            1.5e-7,
+            123456789.125,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            5e-324,
+            -5e-324,
+            f64::EPSILON,
+            50.0 / 3.6,
+            1_690_060_720_831_323.2,
+            0.25,
+            2.5,
+            f64::NAN,
+            f64::INFINITY,
+        ] {
             check(v);
         }
         // Every bit pattern class: a fixed-seed xorshift over the whole range of doubles, and over

@@ -6,14 +6,13 @@ use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
-
 use crate::error::Result;
 use crate::ingest::mcap::{default_topic, RUN_METADATA};
 use crate::run::{Quantity, Run, RunMeta, Signal};
-use crate::write::sink::{Columns, RowSink, RunHeader};
 use crate::write::csv::{push_number, LastNumber};
 use crate::write::mcap_writer::{Codec, McapWriter};
 use crate::write::ros2msg::FieldType as Ros2Type;
+use crate::write::sink::{Columns, RowSink, RunHeader};
 
 /// Chunk compression of a written MCAP.
 #[non_exhaustive]
@@ -46,7 +45,11 @@ pub const ZSTD_LEVEL: i32 = -1;
 
 impl Default for McapOptions {
     fn default() -> Self {
-        McapOptions { compression: ChunkCompression::Zstd, chunk_size: 1 << 20, encoding: MessageEncoding::Json }
+        McapOptions {
+            compression: ChunkCompression::Zstd,
+            chunk_size: 1 << 20,
+            encoding: MessageEncoding::Json,
+        }
     }
 }
 
@@ -89,16 +92,27 @@ struct TopicPlan {
 /// the sampled `brake_trigger` turns on (see [`write_to`]).
 fn topics(columns: &Columns) -> Vec<TopicPlan> {
     fn topic_index(out: &mut Vec<TopicPlan>, topic: &'static str) -> usize {
-        out.iter().position(|p| p.topic == topic).unwrap_or_else(|| {
-            out.push(TopicPlan { topic, schema_name: schema_name(topic), fields: Vec::new(), columns: Vec::new(), trigger_field: None });
-            out.len() - 1
-        })
+        out.iter()
+            .position(|p| p.topic == topic)
+            .unwrap_or_else(|| {
+                out.push(TopicPlan {
+                    topic,
+                    schema_name: schema_name(topic),
+                    fields: Vec::new(),
+                    columns: Vec::new(),
+                    trigger_field: None,
+                });
+                out.len() - 1
+            })
     }
     let mut out: Vec<TopicPlan> = Vec::new();
     for (i, &signal) in columns.signals.iter().enumerate() {
         let at = topic_index(&mut out, default_topic(signal));
         let plan = &mut out[at];
-        plan.fields.push(Field { name: signal.canonical(), binary: signal.quantity() == Quantity::Binary });
+        plan.fields.push(Field {
+            name: signal.canonical(),
+            binary: signal.quantity() == Quantity::Binary,
+        });
         plan.columns.push(i);
         if signal == Signal::BrakeTrigger {
             plan.trigger_field = Some(plan.fields.len() - 1);
@@ -106,7 +120,10 @@ fn topics(columns: &Columns) -> Vec<TopicPlan> {
     }
     for (i, name) in columns.extra.iter().enumerate() {
         let at = topic_index(&mut out, extra_topic(name));
-        out[at].fields.push(Field { name: name.clone(), binary: false });
+        out[at].fields.push(Field {
+            name: name.clone(),
+            binary: false,
+        });
         out[at].columns.push(columns.signals.len() + i);
     }
     out
@@ -144,7 +161,11 @@ trait TopicEncoder {
 }
 
 /// The encoder of one topic; an error when a field name cannot be one in that encoding.
-fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> std::io::Result<Box<dyn TopicEncoder + Send>> {
+fn encoder(
+    encoding: MessageEncoding,
+    schema_name: &str,
+    fields: &[Field],
+) -> std::io::Result<Box<dyn TopicEncoder + Send>> {
     Ok(match encoding {
         MessageEncoding::Json => Box::new(JsonEncoder {
             name: schema_name.to_string(),
@@ -155,7 +176,16 @@ fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> st
         MessageEncoding::Cdr => Box::new(CdrEncoder {
             name: ros2_type_name(schema_name),
             fields: fields.to_vec(),
-            types: fields.iter().map(|f| if f.binary { Ros2Type::UInt8 } else { Ros2Type::Float64 }).collect(),
+            types: fields
+                .iter()
+                .map(|f| {
+                    if f.binary {
+                        Ros2Type::UInt8
+                    } else {
+                        Ros2Type::Float64
+                    }
+                })
+                .collect(),
         }),
         MessageEncoding::Protobuf => Box::new(ProtobufEncoder::new(schema_name, fields)?),
     })
@@ -163,7 +193,9 @@ fn encoder(encoding: MessageEncoding, schema_name: &str, fields: &[Field]) -> st
 
 /// `brakeval.Vehicle` as a ROS 2 type name: `brakeval_msgs/msg/Vehicle`.
 fn ros2_type_name(schema_name: &str) -> String {
-    let (package, name) = schema_name.split_once('.').unwrap_or(("brakeval", schema_name));
+    let (package, name) = schema_name
+        .split_once('.')
+        .unwrap_or(("brakeval", schema_name));
     format!("{package}_msgs/msg/{name}")
 }
 
@@ -186,7 +218,12 @@ impl TopicEncoder for CdrEncoder {
         self.name.clone()
     }
     fn schema_data(&self) -> Vec<u8> {
-        let fields: Vec<(&str, Ros2Type)> = self.fields.iter().map(|f| f.name.as_str()).zip(self.types.iter().copied()).collect();
+        let fields: Vec<(&str, Ros2Type)> = self
+            .fields
+            .iter()
+            .map(|f| f.name.as_str())
+            .zip(self.types.iter().copied())
+            .collect();
         super::ros2msg::definition(&fields).into_bytes()
     }
     fn encode(&mut self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
@@ -204,9 +241,21 @@ struct ProtobufEncoder {
 impl ProtobufEncoder {
     fn new(schema_name: &str, fields: &[Field]) -> std::io::Result<Self> {
         use super::protobuf::{FieldKind, ProtobufMessage};
-        let kinds: Vec<(&str, FieldKind)> =
-            fields.iter().map(|f| (f.name.as_str(), if f.binary { FieldKind::Flag } else { FieldKind::Double })).collect();
-        let message = ProtobufMessage::new(schema_name, &kinds).map_err(|e| std::io::Error::other(format!("message {schema_name}: {e}")))?;
+        let kinds: Vec<(&str, FieldKind)> = fields
+            .iter()
+            .map(|f| {
+                (
+                    f.name.as_str(),
+                    if f.binary {
+                        FieldKind::Flag
+                    } else {
+                        FieldKind::Double
+                    },
+                )
+            })
+            .collect();
+        let message = ProtobufMessage::new(schema_name, &kinds)
+            .map_err(|e| std::io::Error::other(format!("message {schema_name}: {e}")))?;
         Ok(ProtobufEncoder { message })
     }
 }
@@ -256,7 +305,11 @@ impl TopicEncoder for JsonEncoder {
             let ty = if f.binary { "integer" } else { "number" };
             props.push_str(&format!(r#","{}":{{"type":"{ty}"}}"#, f.name));
         }
-        format!(r#"{{"title":"{}","type":"object","properties":{{{props}}},"required":["time_s"]}}"#, self.name).into_bytes()
+        format!(
+            r#"{{"title":"{}","type":"object","properties":{{{props}}},"required":["time_s"]}}"#,
+            self.name
+        )
+        .into_bytes()
     }
     fn encode(&mut self, time_s: f64, values: &[f64], out: &mut Vec<u8>) {
         let text = &mut self.text;
@@ -366,16 +419,23 @@ impl<W: Write> McapSink<W> {
     /// Topic `topic`'s message of `self.values` at `t` ([`log_time_ns`] `ns`), encoded straight
     /// into the open chunk.
     fn emit(&mut self, topic: usize, t: f64, ns: u64) -> std::io::Result<()> {
-        let writer = self.writer.as_mut().ok_or_else(|| std::io::Error::other("MCAP rows before begin"))?;
+        let writer = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| std::io::Error::other("MCAP rows before begin"))?;
         self.sequence += 1;
         let (encoder, values) = (&mut self.encoders[topic], &self.values);
-        writer.write_message(self.channels[topic], self.sequence, ns, |out| encoder.encode(t, values, out))
+        writer.write_message(self.channels[topic], self.sequence, ns, |out| {
+            encoder.encode(t, values, out)
+        })
     }
 }
 
 impl<W: Write> RowSink for McapSink<W> {
     fn begin(&mut self, header: &RunHeader) -> std::io::Result<()> {
-        if !header.trigger_events_s.is_empty() && !header.columns.signals.contains(&Signal::BrakeTrigger) {
+        if !header.trigger_events_s.is_empty()
+            && !header.columns.signals.contains(&Signal::BrakeTrigger)
+        {
             return Err(std::io::Error::new(
                 std::io::ErrorKind::InvalidInput,
                 format!(
@@ -384,20 +444,38 @@ impl<W: Write> RowSink for McapSink<W> {
                 ),
             ));
         }
-        let w = self.out.take().ok_or_else(|| std::io::Error::other("an MCAP sink is begun once"))?;
+        let w = self
+            .out
+            .take()
+            .ok_or_else(|| std::io::Error::other("an MCAP sink is begun once"))?;
         let options = self.options;
         let codec = match options.compression {
             ChunkCompression::Zstd => Codec::Zstd(ZSTD_LEVEL),
             ChunkCompression::Lz4 => Codec::Lz4,
             ChunkCompression::None => Codec::None,
         };
-        let profile = if options.encoding == MessageEncoding::Cdr { "ros2" } else { "" };
-        let mut writer = McapWriter::new(w, profile, concat!("brakeval ", env!("CARGO_PKG_VERSION")), codec, options.chunk_size)?;
+        let profile = if options.encoding == MessageEncoding::Cdr {
+            "ros2"
+        } else {
+            ""
+        };
+        let mut writer = McapWriter::new(
+            w,
+            profile,
+            concat!("brakeval ", env!("CARGO_PKG_VERSION")),
+            codec,
+            options.chunk_size,
+        )?;
         self.plan = topics(&header.columns);
         for topic in &self.plan {
             let encoder = encoder(options.encoding, topic.schema_name, &topic.fields)?;
-            let schema = writer.add_schema(&encoder.schema_name(), encoder.schema_encoding(), &encoder.schema_data());
-            self.channels.push(writer.add_channel(schema, topic.topic, encoder.message_encoding()));
+            let schema = writer.add_schema(
+                &encoder.schema_name(),
+                encoder.schema_encoding(),
+                &encoder.schema_data(),
+            );
+            self.channels
+                .push(writer.add_channel(schema, topic.topic, encoder.message_encoding()));
             self.encoders.push(encoder);
         }
         writer.write_metadata(RUN_METADATA, &run_metadata(&header.meta))?;
@@ -427,14 +505,18 @@ impl<W: Write> RowSink for McapSink<W> {
         let ns = log_time_ns(t);
         for k in 0..self.plan.len() {
             self.values.clear();
-            self.values.extend(self.plan[k].columns.iter().map(|&c| row[c]));
+            self.values
+                .extend(self.plan[k].columns.iter().map(|&c| row[c]));
             self.emit(k, t, ns)?;
         }
         Ok(())
     }
 
     fn finish(&mut self) -> std::io::Result<()> {
-        let mut writer = self.writer.take().ok_or_else(|| std::io::Error::other("an MCAP sink is finished once, after begin"))?;
+        let mut writer = self
+            .writer
+            .take()
+            .ok_or_else(|| std::io::Error::other("an MCAP sink is finished once, after begin"))?;
         writer.finish()
     }
 }

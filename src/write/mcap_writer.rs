@@ -150,7 +150,13 @@ pub struct McapWriter<W: Write> {
 impl<W: Write> McapWriter<W> {
     /// The magic and the header record. `chunk_size`: a chunk is closed once its records pass
     /// this many bytes, uncompressed.
-    pub fn new(out: W, profile: &str, library: &str, codec: Codec, chunk_size: u64) -> io::Result<Self> {
+    pub fn new(
+        out: W,
+        profile: &str,
+        library: &str,
+        codec: Codec,
+        chunk_size: u64,
+    ) -> io::Result<Self> {
         let zstd = match codec {
             Codec::Zstd(level) => Some(zstd::bulk::Compressor::new(level)?),
             _ => None,
@@ -197,7 +203,12 @@ impl<W: Write> McapWriter<W> {
     /// A schema, into the open chunk; its id (from 1).
     pub fn add_schema(&mut self, name: &str, encoding: &str, data: &[u8]) -> u16 {
         let id = self.schemas.len() as u16 + 1;
-        let schema = Schema { id, name: name.into(), encoding: encoding.into(), data: data.to_vec() };
+        let schema = Schema {
+            id,
+            name: name.into(),
+            encoding: encoding.into(),
+            data: data.to_vec(),
+        };
         write_schema(&mut self.chunk, &schema);
         self.schemas.push(schema);
         id
@@ -206,7 +217,12 @@ impl<W: Write> McapWriter<W> {
     /// A channel without metadata, into the open chunk; its id (from 1).
     pub fn add_channel(&mut self, schema_id: u16, topic: &str, message_encoding: &str) -> u16 {
         let id = self.channels.len() as u16 + 1;
-        let channel = Channel { id, schema_id, topic: topic.into(), message_encoding: message_encoding.into() };
+        let channel = Channel {
+            id,
+            schema_id,
+            topic: topic.into(),
+            message_encoding: message_encoding.into(),
+        };
         write_channel(&mut self.chunk, &channel);
         self.channels.push(channel);
         self.chunk_messages.push(Vec::new());
@@ -215,27 +231,43 @@ impl<W: Write> McapWriter<W> {
     }
 
     /// A metadata record, after the open chunk (which it closes).
-    pub fn write_metadata(&mut self, name: &str, metadata: &std::collections::BTreeMap<String, String>) -> io::Result<()> {
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        metadata: &std::collections::BTreeMap<String, String>,
+    ) -> io::Result<()> {
         self.finish_chunk()?;
         let mut b = std::mem::take(&mut self.record);
         b.clear();
         let at = begin_record(&mut b, op::METADATA);
         put_str(&mut b, name);
-        put_string_map(&mut b, metadata.iter().map(|(k, v)| (k.as_str(), v.as_str())));
+        put_string_map(
+            &mut b,
+            metadata.iter().map(|(k, v)| (k.as_str(), v.as_str())),
+        );
         end_record(&mut b, at);
         let offset = self.position;
         let written = self.write_raw(&b);
-        self.metadata_indexes.push((offset, b.len() as u64, name.to_string()));
+        self.metadata_indexes
+            .push((offset, b.len() as u64, name.to_string()));
         self.record = b;
         written
     }
 
     /// A message on `channel` (an id [`McapWriter::add_channel`] gave) at `time_ns` (its log
     /// and publish time), its data appended to the buffer by `encode`.
-    pub fn write_message(&mut self, channel: u16, sequence: u32, time_ns: u64, encode: impl FnOnce(&mut Vec<u8>)) -> io::Result<()> {
+    pub fn write_message(
+        &mut self,
+        channel: u16,
+        sequence: u32,
+        time_ns: u64,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) -> io::Result<()> {
         let slot = usize::from(channel).wrapping_sub(1);
         if slot >= self.channels.len() {
-            return Err(io::Error::other(format!("MCAP message on channel {channel}, which was never added")));
+            return Err(io::Error::other(format!(
+                "MCAP message on channel {channel}, which was never added"
+            )));
         }
         if self.chunk.len() > self.chunk_size {
             self.finish_chunk()?;
@@ -250,7 +282,11 @@ impl<W: Write> McapWriter<W> {
         end_record(&mut self.chunk, at);
         self.chunk_messages[slot].push((time_ns, start as u64));
         self.message_counts[slot] += 1;
-        let widen = |b: Option<(u64, u64)>| Some(b.map_or((time_ns, time_ns), |(lo, hi)| (lo.min(time_ns), hi.max(time_ns))));
+        let widen = |b: Option<(u64, u64)>| {
+            Some(b.map_or((time_ns, time_ns), |(lo, hi)| {
+                (lo.min(time_ns), hi.max(time_ns))
+            }))
+        };
         self.chunk_bounds = widen(self.chunk_bounds);
         self.bounds = widen(self.bounds);
         Ok(())
@@ -267,7 +303,10 @@ impl<W: Write> McapWriter<W> {
         let data: &[u8] = match self.codec {
             Codec::Zstd(_) => {
                 compressed.reserve(zstd::zstd_safe::compress_bound(self.chunk.len()));
-                let compressor = self.zstd.as_mut().expect("a zstd writer has its compressor");
+                let compressor = self
+                    .zstd
+                    .as_mut()
+                    .expect("a zstd writer has its compressor");
                 compressor.compress_to_buffer(&self.chunk, &mut compressed)?;
                 &compressed
             }
@@ -303,10 +342,12 @@ impl<W: Write> McapWriter<W> {
         let (compressed_size, uncompressed_size) = (data.len() as u64, self.chunk.len() as u64);
         let header_written = {
             let (out, crc) = (&mut self.out, &mut self.crc);
-            out.write_all(&b).and_then(|()| out.write_all(data)).map(|()| {
-                crc.update(&b);
-                crc.update(data);
-            })
+            out.write_all(&b)
+                .and_then(|()| out.write_all(data))
+                .map(|()| {
+                    crc.update(&b);
+                    crc.update(data);
+                })
         };
         self.position += (b.len() + data.len()) as u64;
         self.compressed = compressed;
@@ -361,7 +402,9 @@ impl<W: Write> McapWriter<W> {
         let summary_start = self.position;
         b.clear();
         let mut groups: Vec<(u8, u64, u64)> = Vec::new();
-        let mut group = |b: &Vec<u8>, opcode: u8, from: usize| groups.push((opcode, summary_start + from as u64, (b.len() - from) as u64));
+        let mut group = |b: &Vec<u8>, opcode: u8, from: usize| {
+            groups.push((opcode, summary_start + from as u64, (b.len() - from) as u64))
+        };
         let from = b.len();
         for s in &self.schemas {
             write_schema(&mut b, s);
@@ -387,7 +430,13 @@ impl<W: Write> McapWriter<W> {
         put_u32(&mut b, self.chunk_indexes.len() as u32);
         put_u64(&mut b, start_time);
         put_u64(&mut b, end_time);
-        let counted: Vec<(u16, u64)> = self.channels.iter().zip(&self.message_counts).filter(|(_, &n)| n > 0).map(|(c, &n)| (c.id, n)).collect();
+        let counted: Vec<(u16, u64)> = self
+            .channels
+            .iter()
+            .zip(&self.message_counts)
+            .filter(|(_, &n)| n > 0)
+            .map(|(c, &n)| (c.id, n))
+            .collect();
         put_u32(&mut b, (counted.len() * 10) as u32);
         for (id, n) in counted {
             put_u16(&mut b, id);
@@ -486,20 +535,35 @@ mod tests {
         w.write_metadata("brakeval.run", &meta).unwrap();
         for i in 0..messages {
             let channel = if i % 3 == 0 { b } else { a };
-            w.write_message(channel, i, u64::from(i) * 1_000_000, |buf| buf.extend_from_slice(format!("{{\"i\":{i}}}").as_bytes())).unwrap();
+            w.write_message(channel, i, u64::from(i) * 1_000_000, |buf| {
+                buf.extend_from_slice(format!("{{\"i\":{i}}}").as_bytes())
+            })
+            .unwrap();
         }
         w.finish().unwrap();
         assert!(w.write_message(9, 0, 0, |_| {}).is_err());
 
         // The CRCs: chunks' as the reader decompresses them, the data section's and the summary's.
         let footer = file.len() - MAGIC.len() - 29;
-        let summary_start = u64::from_le_bytes(file[footer + 9..footer + 17].try_into().unwrap()) as usize;
+        let summary_start =
+            u64::from_le_bytes(file[footer + 9..footer + 17].try_into().unwrap()) as usize;
         let data_end = summary_start - 13;
         assert_eq!(file[data_end], op::DATA_END);
-        assert_eq!(crc32fast::hash(&file[..data_end]).to_le_bytes(), file[data_end + 9..data_end + 13]);
-        assert_eq!(crc32fast::hash(&file[summary_start..footer + 25]).to_le_bytes(), file[footer + 25..footer + 29]);
-        let read: Vec<_> =
-            mcap::MessageStream::new_with_options(&file, mcap::read::Options::ValidateChunkCrcs.into()).unwrap().map(|m| m.unwrap()).collect();
+        assert_eq!(
+            crc32fast::hash(&file[..data_end]).to_le_bytes(),
+            file[data_end + 9..data_end + 13]
+        );
+        assert_eq!(
+            crc32fast::hash(&file[summary_start..footer + 25]).to_le_bytes(),
+            file[footer + 25..footer + 29]
+        );
+        let read: Vec<_> = mcap::MessageStream::new_with_options(
+            &file,
+            mcap::read::Options::ValidateChunkCrcs.into(),
+        )
+        .unwrap()
+        .map(|m| m.unwrap())
+        .collect();
         assert_eq!(read.len(), messages as usize);
         for (i, m) in read.iter().enumerate() {
             assert_eq!(m.sequence, i as u32);
@@ -511,13 +575,24 @@ mod tests {
         let summary = mcap::Summary::read(&file).unwrap().expect("a summary");
         let stats = summary.stats.as_ref().unwrap();
         assert_eq!(stats.message_count, u64::from(messages));
-        assert_eq!((stats.channel_count, stats.schema_count, stats.metadata_count), (2, 1, 1));
+        assert_eq!(
+            (
+                stats.channel_count,
+                stats.schema_count,
+                stats.metadata_count
+            ),
+            (2, 1, 1)
+        );
         assert_eq!(stats.chunk_count as usize, summary.chunk_indexes.len());
         assert_eq!(summary.metadata_indexes.len(), 1);
         // Every chunk's messages through its index, as an indexed reader finds them.
         let mut indexed = 0;
         // (The first chunk holds the schemas and channels only: no message index to read.)
-        for chunk in summary.chunk_indexes.iter().filter(|c| !c.message_index_offsets.is_empty()) {
+        for chunk in summary
+            .chunk_indexes
+            .iter()
+            .filter(|c| !c.message_index_offsets.is_empty())
+        {
             for (_, entries) in summary.read_message_indexes(&file, chunk).unwrap() {
                 for e in entries {
                     let m = summary.seek_message(&file, chunk, &e).unwrap();
@@ -533,7 +608,13 @@ mod tests {
 
     #[test]
     fn files_read_back_with_every_codec_and_many_chunks() {
-        for codec in [Codec::Zstd(-1), Codec::Zstd(1), Codec::Zstd(3), Codec::Lz4, Codec::None] {
+        for codec in [
+            Codec::Zstd(-1),
+            Codec::Zstd(1),
+            Codec::Zstd(3),
+            Codec::Lz4,
+            Codec::None,
+        ] {
             round_trip(codec, 1 << 20, 5000);
             round_trip(codec, 4096, 5000);
             round_trip(codec, 4096, 0);

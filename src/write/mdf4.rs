@@ -132,7 +132,9 @@ fn extra_unit_text(name: &str) -> Option<&'static str> {
         _ => {}
     }
     // Only an SI suffix: a name says `_kmh` of a value in km/h, which would need a conversion.
-    Unit::parse(suffix).filter(|u| u.to_si == 1.0 && u.quantity != Quantity::Binary).map(|u| si_unit_text(u.quantity))
+    Unit::parse(suffix)
+        .filter(|u| u.to_si == 1.0 && u.quantity != Quantity::Binary)
+        .map(|u| si_unit_text(u.quantity))
 }
 
 /// One channel of a group: its name, unit and place in the row.
@@ -162,18 +164,29 @@ impl GroupPlan {
 fn groups(columns: &Columns) -> Vec<GroupPlan> {
     fn group_index(out: &mut Vec<GroupPlan>, name: &'static str) -> usize {
         out.iter().position(|g| g.name == name).unwrap_or_else(|| {
-            out.push(GroupPlan { name, channels: Vec::new() });
+            out.push(GroupPlan {
+                name,
+                channels: Vec::new(),
+            });
             out.len() - 1
         })
     }
     let mut out = Vec::new();
     for (i, &signal) in columns.signals.iter().enumerate() {
         let at = group_index(&mut out, default_topic(signal));
-        out[at].channels.push(ChannelPlan { name: signal.canonical(), unit: Some(si_unit_text(signal.quantity())), column: i });
+        out[at].channels.push(ChannelPlan {
+            name: signal.canonical(),
+            unit: Some(si_unit_text(signal.quantity())),
+            column: i,
+        });
     }
     for (i, name) in columns.extra.iter().enumerate() {
         let at = group_index(&mut out, super::mcap::extra_topic(name));
-        out[at].channels.push(ChannelPlan { name: name.clone(), unit: extra_unit_text(name), column: columns.signals.len() + i });
+        out[at].channels.push(ChannelPlan {
+            name: name.clone(),
+            unit: extra_unit_text(name),
+            column: columns.signals.len() + i,
+        });
     }
     out
 }
@@ -221,9 +234,19 @@ impl<W: Write> RowSink for Mdf4Sink<W> {
         }
         self.groups.clear();
         for plan in groups(&header.columns) {
-            let file = tempfile::tempfile_in(&self.scratch_dir)
-                .map_err(|e| std::io::Error::new(e.kind(), format!("cannot create a temporary file in {}: {e}", self.scratch_dir.display())))?;
-            self.groups.push(OpenGroup { plan, records: BufWriter::with_capacity(SCRATCH_BUFFER_BYTES, file) });
+            let file = tempfile::tempfile_in(&self.scratch_dir).map_err(|e| {
+                std::io::Error::new(
+                    e.kind(),
+                    format!(
+                        "cannot create a temporary file in {}: {e}",
+                        self.scratch_dir.display()
+                    ),
+                )
+            })?;
+            self.groups.push(OpenGroup {
+                plan,
+                records: BufWriter::with_capacity(SCRATCH_BUFFER_BYTES, file),
+            });
         }
         self.metadata = super::mcap::run_metadata(&header.meta);
         self.trigger_events_s = header.trigger_events_s.clone();
@@ -246,7 +269,10 @@ impl<W: Write> RowSink for Mdf4Sink<W> {
     }
 
     fn finish(&mut self) -> std::io::Result<()> {
-        let mut w = self.out.take().ok_or_else(|| std::io::Error::other("an MDF4 sink is finished once"))?;
+        let mut w = self
+            .out
+            .take()
+            .ok_or_else(|| std::io::Error::other("an MDF4 sink is finished once"))?;
         let groups = std::mem::take(&mut self.groups);
         let mut files = Vec::with_capacity(groups.len());
         let mut plans = Vec::with_capacity(groups.len());
@@ -300,7 +326,11 @@ struct Layout {
 
 impl Layout {
     fn add(&mut self, id: &[u8; 2], links: usize, body: Body) -> BlockRef {
-        self.blocks.push(Block { id: [b'#', b'#', id[0], id[1]], links: vec![None; links], body });
+        self.blocks.push(Block {
+            id: [b'#', b'#', id[0], id[1]],
+            links: vec![None; links],
+            body,
+        });
         BlockRef(self.blocks.len() - 1)
     }
 
@@ -352,11 +382,16 @@ impl Layout {
                 }
                 Body::Records { file, len } => {
                     w.write_all(&head)?;
-                    let file = files.get_mut(*file).ok_or_else(|| std::io::Error::other("an MDF4 data block without its records"))?;
-                    let mut reader = BufReader::with_capacity(SCRATCH_BUFFER_BYTES, file).take(*len);
+                    let file = files.get_mut(*file).ok_or_else(|| {
+                        std::io::Error::other("an MDF4 data block without its records")
+                    })?;
+                    let mut reader =
+                        BufReader::with_capacity(SCRATCH_BUFFER_BYTES, file).take(*len);
                     let copied = std::io::copy(&mut reader, w)?;
                     if copied != *len {
-                        return Err(std::io::Error::other(format!("a group's temporary file held {copied} bytes of records, not {len}")));
+                        return Err(std::io::Error::other(format!(
+                            "a group's temporary file held {copied} bytes of records, not {len}"
+                        )));
                     }
                 }
             }
@@ -396,9 +431,15 @@ fn xml_escape(text: &str) -> String {
 
 /// The HD block's comment: the run metadata as `<common_properties>` (see the module's doc).
 fn hd_comment(metadata: &BTreeMap<String, String>) -> String {
-    let mut xml = String::from(r#"<HDcomment xmlns="http://www.asam.net/mdf/v4"><TX>brakeval run</TX><common_properties>"#);
+    let mut xml = String::from(
+        r#"<HDcomment xmlns="http://www.asam.net/mdf/v4"><TX>brakeval run</TX><common_properties>"#,
+    );
     for (key, value) in metadata {
-        xml.push_str(&format!(r#"<e name="{}">{}</e>"#, xml_escape(key), xml_escape(value)));
+        xml.push_str(&format!(
+            r#"<e name="{}">{}</e>"#,
+            xml_escape(key),
+            xml_escape(value)
+        ));
     }
     xml.push_str("</common_properties></HDcomment>");
     xml
@@ -454,7 +495,12 @@ struct GroupBlocks<'a> {
 }
 
 /// Every block of the file (see the module's doc), the DT blocks last.
-fn build_layout(plans: &[GroupPlan], rows: u64, metadata: &BTreeMap<String, String>, trigger_events_s: &[f64]) -> Layout {
+fn build_layout(
+    plans: &[GroupPlan],
+    rows: u64,
+    metadata: &BTreeMap<String, String>,
+    trigger_events_s: &[f64],
+) -> Layout {
     let mut layout = Layout::default();
     // HD: start time 0 ns, no time zone offsets, flags none.
     let hd = layout.add(b"HD", 6, Body::Bytes(vec![0; 32]));
@@ -469,13 +515,24 @@ fn build_layout(plans: &[GroupPlan], rows: u64, metadata: &BTreeMap<String, Stri
         .enumerate()
         .map(|(i, plan)| GroupBlocks {
             name: plan.name,
-            channels: plan.channels.iter().map(|c| (c.name.as_str(), c.unit)).collect(),
+            channels: plan
+                .channels
+                .iter()
+                .map(|c| (c.name.as_str(), c.unit))
+                .collect(),
             cycles: rows,
-            data: Body::Records { file: i, len: rows * plan.record_bytes() },
+            data: Body::Records {
+                file: i,
+                len: rows * plan.record_bytes(),
+            },
         })
         .collect();
     if !trigger_events_s.is_empty() {
-        let data: Vec<u8> = trigger_events_s.iter().flat_map(|t| [t.to_le_bytes(), t.to_le_bytes()]).flatten().collect();
+        let data: Vec<u8> = trigger_events_s
+            .iter()
+            .flat_map(|t| [t.to_le_bytes(), t.to_le_bytes()])
+            .flatten()
+            .collect();
         groups.push(GroupBlocks {
             name: TRIGGER_TIMES_GROUP,
             channels: vec![(TRIGGER_TIME_CHANNEL, Some("s"))],
@@ -524,7 +581,11 @@ fn build_layout(plans: &[GroupPlan], rows: u64, metadata: &BTreeMap<String, Stri
         let mut previous_cn: Option<BlockRef> = None;
         for (k, (name, unit)) in master.chain(group.channels.iter().copied()).enumerate() {
             let (channel_type, sync_type) = if k == 0 { (2, 1) } else { (0, 0) };
-            let cn = layout.add(b"CN", 8, Body::Bytes(cn_data(channel_type, sync_type, 8 * k as u32)));
+            let cn = layout.add(
+                b"CN",
+                8,
+                Body::Bytes(cn_data(channel_type, sync_type, 8 * k as u32)),
+            );
             match previous_cn {
                 None => layout.link(cg, CG_CN_FIRST, cn),
                 Some(p) => layout.link(p, CN_CN_NEXT, cn),
@@ -572,26 +633,46 @@ mod tests {
         assert_eq!(&bytes[8..16], b"4.10    ");
         assert_eq!(&bytes[16..24], b"brakeval");
         assert_eq!(u16::from_le_bytes([bytes[28], bytes[29]]), 410);
-        assert!(bytes[24..28].iter().chain(&bytes[30..64]).all(|&b| b == 0), "reserved and unfinalized bytes of the ID block are zero");
+        assert!(
+            bytes[24..28].iter().chain(&bytes[30..64]).all(|&b| b == 0),
+            "reserved and unfinalized bytes of the ID block are zero"
+        );
         let mut blocks = BTreeMap::new();
         let mut pending = vec![(64u64, "HD".to_string())];
         while let Some((at, want)) = pending.pop() {
             assert!(at % 8 == 0, "block at {at} not 8-byte aligned");
-            assert!(at + 24 <= bytes.len() as u64, "link to {at} outside the file of {} bytes", bytes.len());
+            assert!(
+                at + 24 <= bytes.len() as u64,
+                "link to {at} outside the file of {} bytes",
+                bytes.len()
+            );
             let start = at as usize;
-            let id = std::str::from_utf8(&bytes[start..start + 4]).unwrap().to_string();
+            let id = std::str::from_utf8(&bytes[start..start + 4])
+                .unwrap()
+                .to_string();
             if let Some(seen) = blocks.get(&at) {
                 let seen: &Walked = seen;
                 assert_eq!(seen.id, format!("##{want}"));
                 continue;
             }
             assert_eq!(id, format!("##{want}"), "block at {at}");
-            assert!(bytes[start + 4..start + 8].iter().all(|&b| b == 0), "reserved bytes of the block at {at}");
+            assert!(
+                bytes[start + 4..start + 8].iter().all(|&b| b == 0),
+                "reserved bytes of the block at {at}"
+            );
             let len = u64_at(bytes, start + 8);
             let link_count = u64_at(bytes, start + 16);
-            assert!(len % 8 == 0 && at + len <= bytes.len() as u64, "block at {at}: length {len}");
-            assert!(24 + 8 * link_count <= len, "block at {at}: {link_count} links in {len} bytes");
-            let links: Vec<u64> = (0..link_count as usize).map(|k| u64_at(bytes, start + 24 + 8 * k)).collect();
+            assert!(
+                len % 8 == 0 && at + len <= bytes.len() as u64,
+                "block at {at}: length {len}"
+            );
+            assert!(
+                24 + 8 * link_count <= len,
+                "block at {at}: {link_count} links in {len} bytes"
+            );
+            let links: Vec<u64> = (0..link_count as usize)
+                .map(|k| u64_at(bytes, start + 24 + 8 * k))
+                .collect();
             let data = bytes[start + 24 + 8 * link_count as usize..start + len as usize].to_vec();
             // What each link slot points to, as MDF 4.1 says (None: not written here).
             let expect: &[Option<&str>] = match want.as_str() {
@@ -599,14 +680,31 @@ mod tests {
                 "FH" => &[Some("FH"), Some("MD")],
                 "SI" => &[Some("TX"), Some("TX"), Some("MD")],
                 "DG" => &[Some("DG"), Some("CG"), Some("DT"), Some("MD")],
-                "CG" => &[Some("CG"), Some("CN"), Some("TX"), Some("SI"), None, Some("MD")],
-                "CN" => &[Some("CN"), None, Some("TX"), Some("SI"), None, None, Some("TX"), Some("MD")],
+                "CG" => &[
+                    Some("CG"),
+                    Some("CN"),
+                    Some("TX"),
+                    Some("SI"),
+                    None,
+                    Some("MD"),
+                ],
+                "CN" => &[
+                    Some("CN"),
+                    None,
+                    Some("TX"),
+                    Some("SI"),
+                    None,
+                    None,
+                    Some("TX"),
+                    Some("MD"),
+                ],
                 _ => &[],
             };
             assert_eq!(links.len(), expect.len(), "{want} at {at}: link count");
             for (&link, &kind) in links.iter().zip(expect) {
                 if link != 0 {
-                    let kind = kind.unwrap_or_else(|| panic!("{want} at {at}: a link where none is written"));
+                    let kind = kind
+                        .unwrap_or_else(|| panic!("{want} at {at}: a link where none is written"));
                     pending.push((link, kind.to_string()));
                 }
             }
@@ -624,7 +722,10 @@ mod tests {
 
     fn text(blocks: &BTreeMap<u64, Walked>, at: u64) -> String {
         let data = &blocks[&at].data;
-        let end = data.iter().position(|&b| b == 0).expect("a NUL-terminated text");
+        let end = data
+            .iter()
+            .position(|&b| b == 0)
+            .expect("a NUL-terminated text");
         assert!(data[end..].iter().all(|&b| b == 0), "padding is zero");
         String::from_utf8(data[..end].to_vec()).unwrap()
     }
@@ -634,9 +735,21 @@ mod tests {
         let speed: Vec<f64> = time_s.iter().map(|t| 13.9 - 6.0 * t).collect();
         let mut signals = BTreeMap::new();
         signals.insert(Signal::VehicleSpeed, speed.clone());
-        signals.insert(Signal::WheelSpeed(Wheel::Fl), speed.iter().map(|v| v * 0.97).collect());
-        signals.insert(Signal::BrakeTrigger, time_s.iter().map(|&t| if t >= 0.1 { 1.0 } else { 0.0 }).collect());
-        signals.insert(Signal::BrakePressure(Wheel::Rr), time_s.iter().map(|t| 4e6 * t).collect());
+        signals.insert(
+            Signal::WheelSpeed(Wheel::Fl),
+            speed.iter().map(|v| v * 0.97).collect(),
+        );
+        signals.insert(
+            Signal::BrakeTrigger,
+            time_s
+                .iter()
+                .map(|&t| if t >= 0.1 { 1.0 } else { 0.0 })
+                .collect(),
+        );
+        signals.insert(
+            Signal::BrakePressure(Wheel::Rr),
+            time_s.iter().map(|t| 4e6 * t).collect(),
+        );
         let mut extra = BTreeMap::new();
         extra.insert("abs_phase_fl".to_string(), vec![2.0; 50]);
         extra.insert("steer_rad".to_string(), vec![f64::NAN; 50]);
@@ -647,7 +760,12 @@ mod tests {
             signals,
             extra,
             trigger_events_s: vec![0.0937],
-            meta: RunMeta { mu: Some(SurfaceMu::uniform(0.78)), condition: Some("high".into()), tags, ..Default::default() },
+            meta: RunMeta {
+                mu: Some(SurfaceMu::uniform(0.78)),
+                condition: Some("high".into()),
+                tags,
+                ..Default::default()
+            },
             ..Default::default()
         }
     }
@@ -661,9 +779,15 @@ mod tests {
         let blocks = walk(&bytes);
         let hd = &blocks[&64];
         let comment = text(&blocks, hd.links[HD_MD_COMMENT]);
-        assert!(comment.contains(r#"<e name="condition">high</e>"#), "{comment}");
+        assert!(
+            comment.contains(r#"<e name="condition">high</e>"#),
+            "{comment}"
+        );
         assert!(comment.contains(r#"<e name="mu">0.78</e>"#), "{comment}");
-        assert!(comment.contains(r#"<e name="note">a &lt; b &amp; &quot;c&quot;</e>"#), "{comment}");
+        assert!(
+            comment.contains(r#"<e name="note">a &lt; b &amp; &quot;c&quot;</e>"#),
+            "{comment}"
+        );
         // The data groups in order, with their channels, units and records.
         let mut found = Vec::new();
         let mut dg_at = hd.links[HD_DG_FIRST];
@@ -682,37 +806,93 @@ mod tests {
                 let offset = u32::from_le_bytes(cn.data[4..8].try_into().unwrap());
                 assert_eq!(cn.data[2], 4, "float64 little endian");
                 assert_eq!(u32::from_le_bytes(cn.data[8..12].try_into().unwrap()), 64);
-                channels.push((text(&blocks, cn.links[CN_TX_NAME]), unit, cn.data[0], cn.data[1], offset));
+                channels.push((
+                    text(&blocks, cn.links[CN_TX_NAME]),
+                    unit,
+                    cn.data[0],
+                    cn.data[1],
+                    offset,
+                ));
                 cn_at = cn.links[CN_CN_NEXT];
             }
             let dt = &blocks[&dg.links[DG_DATA]];
-            assert_eq!(dt.data.len() as u64, cycles * record_bytes, "the DT holds the cycle count's records");
+            assert_eq!(
+                dt.data.len() as u64,
+                cycles * record_bytes,
+                "the DT holds the cycle count's records"
+            );
             assert_eq!(record_bytes, 8 * channels.len() as u64);
-            let value = |row: usize, k: usize| f64::from_le_bytes(dt.data[row * record_bytes as usize + 8 * k..][..8].try_into().unwrap());
-            found.push((text(&blocks, cg.links[CG_TX_ACQ_NAME]), channels, cycles, value(0, 0), value(cycles as usize - 1, 1)));
+            let value = |row: usize, k: usize| {
+                f64::from_le_bytes(
+                    dt.data[row * record_bytes as usize + 8 * k..][..8]
+                        .try_into()
+                        .unwrap(),
+                )
+            };
+            found.push((
+                text(&blocks, cg.links[CG_TX_ACQ_NAME]),
+                channels,
+                cycles,
+                value(0, 0),
+                value(cycles as usize - 1, 1),
+            ));
             dg_at = dg.links[DG_DG_NEXT];
         }
         // Each group's name and its channels' names and units.
         type Names<'a> = Vec<(&'a str, Vec<(&'a str, Option<&'a str>)>)>;
         let names: Names = found
             .iter()
-            .map(|(g, chs, ..)| (g.as_str(), chs.iter().map(|(n, u, ..)| (n.as_str(), u.as_deref())).collect()))
+            .map(|(g, chs, ..)| {
+                (
+                    g.as_str(),
+                    chs.iter()
+                        .map(|(n, u, ..)| (n.as_str(), u.as_deref()))
+                        .collect(),
+                )
+            })
             .collect();
         assert_eq!(
             names,
             vec![
-                ("/vehicle", vec![("time_s", Some("s")), ("vehicle_speed_mps", Some("m/s"))]),
-                ("/wheels", vec![("time_s", Some("s")), ("wheel_speed_fl_mps", Some("m/s"))]),
-                ("/brake", vec![("time_s", Some("s")), ("brake_trigger", Some("1")), ("brake_pressure_rr_pa", Some("Pa"))]),
+                (
+                    "/vehicle",
+                    vec![("time_s", Some("s")), ("vehicle_speed_mps", Some("m/s"))]
+                ),
+                (
+                    "/wheels",
+                    vec![("time_s", Some("s")), ("wheel_speed_fl_mps", Some("m/s"))]
+                ),
+                (
+                    "/brake",
+                    vec![
+                        ("time_s", Some("s")),
+                        ("brake_trigger", Some("1")),
+                        ("brake_pressure_rr_pa", Some("Pa"))
+                    ]
+                ),
                 ("/abs", vec![("time_s", Some("s")), ("abs_phase_fl", None)]),
-                ("/sim", vec![("time_s", Some("s")), ("steer_rad", Some("rad"))]),
-                ("/brake/trigger_times", vec![("time_s", Some("s")), ("brake_trigger_time_s", Some("s"))]),
+                (
+                    "/sim",
+                    vec![("time_s", Some("s")), ("steer_rad", Some("rad"))]
+                ),
+                (
+                    "/brake/trigger_times",
+                    vec![("time_s", Some("s")), ("brake_trigger_time_s", Some("s"))]
+                ),
             ]
         );
         for (group, channels, cycles, first_time, last_value) in &found {
             // Master first: channel type 2, sync type 1 (time), at byte 0; the others after it.
             for (k, (_, _, channel_type, sync_type, offset)) in channels.iter().enumerate() {
-                assert_eq!((*channel_type, *sync_type, *offset), if k == 0 { (2, 1, 0) } else { (0, 0, 8 * k as u32) }, "{group}");
+                assert_eq!(
+                    (*channel_type, *sync_type, *offset),
+                    if k == 0 {
+                        (2, 1, 0)
+                    } else {
+                        (0, 0, 8 * k as u32)
+                    },
+                    "{group}"
+                );
             }
             if group == "/brake/trigger_times" {
                 assert_eq!((*cycles, *first_time, *last_value), (1, 0.0937, 0.0937));
@@ -720,7 +900,13 @@ mod tests {
             }
             assert_eq!((*cycles, *first_time), (50, 0.0), "{group}");
             let column = &channels[1].0;
-            let want = run.signals.iter().find(|(s, _)| &s.canonical() == column).map(|(_, v)| v).or_else(|| run.extra.get(column)).unwrap();
+            let want = run
+                .signals
+                .iter()
+                .find(|(s, _)| &s.canonical() == column)
+                .map(|(_, v)| v)
+                .or_else(|| run.extra.get(column))
+                .unwrap();
             assert_eq!(last_value.to_bits(), want[49].to_bits(), "{group} {column}");
         }
     }
@@ -728,7 +914,13 @@ mod tests {
     #[test]
     fn a_run_without_rows_or_channels_is_still_a_valid_file() {
         let dir = tempfile::tempdir().unwrap();
-        for run in [Run::default(), Run { signals: [(Signal::VehicleSpeed, Vec::new())].into(), ..Default::default() }] {
+        for run in [
+            Run::default(),
+            Run {
+                signals: [(Signal::VehicleSpeed, Vec::new())].into(),
+                ..Default::default()
+            },
+        ] {
             let mut bytes = Vec::new();
             write_to(&run, &mut bytes, dir.path()).unwrap();
             let blocks = walk(&bytes);
@@ -742,8 +934,13 @@ mod tests {
     fn every_unit_written_reads_back_as_its_signals_quantity() {
         for signal in Signal::all() {
             let text = si_unit_text(signal.quantity());
-            let unit = Unit::parse(text).unwrap_or_else(|| panic!("{signal}: unit {text} is not one brakeval reads"));
-            assert_eq!((unit.quantity, unit.to_si), (signal.quantity(), 1.0), "{signal}: {text}");
+            let unit = Unit::parse(text)
+                .unwrap_or_else(|| panic!("{signal}: unit {text} is not one brakeval reads"));
+            assert_eq!(
+                (unit.quantity, unit.to_si),
+                (signal.quantity(), 1.0),
+                "{signal}: {text}"
+            );
         }
     }
 

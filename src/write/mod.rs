@@ -36,7 +36,10 @@ pub fn remove_unfinished() -> std::sync::MutexGuard<'static, BTreeSet<PathBuf>> 
 
 /// Write a file atomically: into a temporary file beside it, then renamed over it, so a reader
 /// never sees half a file and a failed run leaves the old one in place.
-pub fn atomic_write(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
+pub fn atomic_write(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
     atomic_write_streamed(path, |w| fill(w))
 }
 
@@ -44,7 +47,10 @@ pub fn atomic_write(path: &Path, fill: impl FnOnce(&mut dyn Write) -> std::io::R
 /// that a thread of its own writes to the file as each fills, so that the kernel's copy of the
 /// bytes (about as much CPU as formatting them) runs beside the code that makes them. A long
 /// output is never held in memory: at most [`HandOff::IN_FLIGHT`] buffers are.
-pub fn atomic_write_streamed(path: &Path, fill: impl FnOnce(&mut HandOff) -> std::io::Result<()>) -> Result<()> {
+pub fn atomic_write_streamed(
+    path: &Path,
+    fill: impl FnOnce(&mut HandOff) -> std::io::Result<()>,
+) -> Result<()> {
     let label = path.display().to_string();
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
@@ -60,9 +66,12 @@ pub fn atomic_write_streamed(path: &Path, fill: impl FnOnce(&mut HandOff) -> std
     }
     let mut tmp = {
         let mut pending = unfinished();
-        let tmp = builder
-            .tempfile_in(dir)
-            .map_err(|e| Error::output(&label, format!("cannot create a file in {}: {e}", dir.display())))?;
+        let tmp = builder.tempfile_in(dir).map_err(|e| {
+            Error::output(
+                &label,
+                format!("cannot create a file in {}: {e}", dir.display()),
+            )
+        })?;
         pending.insert(tmp.path().to_path_buf());
         tmp
     };
@@ -75,7 +84,9 @@ pub fn atomic_write_streamed(path: &Path, fill: impl FnOnce(&mut HandOff) -> std
     let written = std::thread::scope(|scope| {
         if let Some(file) = &early {
             scope.spawn(move || {
-                while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) = stopped.recv_timeout(std::time::Duration::from_millis(250)) {
+                while let Err(std::sync::mpsc::RecvTimeoutError::Timeout) =
+                    stopped.recv_timeout(std::time::Duration::from_millis(250))
+                {
                     // An error here is the final sync's to report.
                     let _ = file.sync_data();
                 }
@@ -89,12 +100,19 @@ pub fn atomic_write_streamed(path: &Path, fill: impl FnOnce(&mut HandOff) -> std
         written.map_err(|e| Error::output(&label, format!("cannot write: {e}")).caused_by(e))?;
         // On disk before it takes the output's name: a crash after the rename cannot leave an
         // empty or partial file under it.
-        tmp.as_file().sync_all().map_err(|e| Error::output(&label, format!("cannot write to disk: {e}")).caused_by(e))
+        tmp.as_file()
+            .sync_all()
+            .map_err(|e| Error::output(&label, format!("cannot write to disk: {e}")).caused_by(e))
     })();
     let mut pending = unfinished();
     pending.remove(&tmp_path);
     written?;
-    tmp.persist(path).map_err(|e| Error::output(&label, format!("cannot move the finished file into place: {}", e.error)))?;
+    tmp.persist(path).map_err(|e| {
+        Error::output(
+            &label,
+            format!("cannot move the finished file into place: {}", e.error),
+        )
+    })?;
     drop(pending);
     Ok(())
 }
@@ -115,7 +133,10 @@ impl HandOff {
 
     /// `fill` writing into `file` through a hand-off, the file written on a thread of its own.
     /// The file's own error (a full disk) is the one returned, before any of `fill`'s.
-    fn run(file: &mut std::fs::File, fill: impl FnOnce(&mut HandOff) -> std::io::Result<()>) -> std::io::Result<()> {
+    fn run(
+        file: &mut std::fs::File,
+        fill: impl FnOnce(&mut HandOff) -> std::io::Result<()>,
+    ) -> std::io::Result<()> {
         let (full, to_write) = std::sync::mpsc::sync_channel::<Vec<u8>>(Self::IN_FLIGHT);
         let (give_back, empty) = std::sync::mpsc::channel::<Vec<u8>>();
         std::thread::scope(|scope| {
@@ -128,11 +149,17 @@ impl HandOff {
                 }
                 Ok(())
             });
-            let mut hand_off = HandOff { buffer: Vec::with_capacity(Self::BUFFER_BYTES), full: Some(full), empty };
+            let mut hand_off = HandOff {
+                buffer: Vec::with_capacity(Self::BUFFER_BYTES),
+                full: Some(full),
+                empty,
+            };
             let filled = fill(&mut hand_off).and_then(|()| hand_off.flush());
             // No more buffers: the writer ends once it has written those queued.
             hand_off.full = None;
-            let written = writer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            let written = writer
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
             written.and(filled)
         })
     }
@@ -142,11 +169,18 @@ impl HandOff {
         if self.buffer.is_empty() {
             return Ok(());
         }
-        let next = self.empty.try_recv().unwrap_or_else(|_| Vec::with_capacity(Self::BUFFER_BYTES));
+        let next = self
+            .empty
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(Self::BUFFER_BYTES));
         let buffer = std::mem::replace(&mut self.buffer, next);
-        let full = self.full.as_ref().ok_or_else(|| std::io::Error::other("the output is already finished"))?;
+        let full = self
+            .full
+            .as_ref()
+            .ok_or_else(|| std::io::Error::other("the output is already finished"))?;
         // A closed channel means the file's thread failed; its error is the one `run` returns.
-        full.send(buffer).map_err(|_| std::io::Error::other("the output file's writer stopped"))
+        full.send(buffer)
+            .map_err(|_| std::io::Error::other("the output file's writer stopped"))
     }
 }
 
@@ -184,7 +218,16 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("out.bin");
         // Pieces of every size around the buffer's: small, one more than fits, larger than a buffer.
-        let sizes = [1usize, 7, 1000, HandOff::BUFFER_BYTES - 3, 5, HandOff::BUFFER_BYTES + 11, 3 * HandOff::BUFFER_BYTES, 2];
+        let sizes = [
+            1usize,
+            7,
+            1000,
+            HandOff::BUFFER_BYTES - 3,
+            5,
+            HandOff::BUFFER_BYTES + 11,
+            3 * HandOff::BUFFER_BYTES,
+            2,
+        ];
         let mut expected = Vec::new();
         for (i, &n) in sizes.iter().enumerate() {
             expected.extend((0..n).map(|k| (k * 31 + i * 7) as u8));
@@ -205,7 +248,10 @@ mod tests {
     #[test]
     fn the_files_own_error_is_the_one_returned() {
         // /dev/full fails every write with "no space left on device", as a full disk does.
-        let mut full = std::fs::File::options().write(true).open("/dev/full").unwrap();
+        let mut full = std::fs::File::options()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
         let result = HandOff::run(&mut full, |w| {
             for _ in 0..64 {
                 w.write_all(&[0u8; 1 << 16])?;

@@ -45,14 +45,21 @@ impl ProtobufMessage {
         let mut seen = vec![TIMESTAMP_FIELD];
         for &(field, _) in fields {
             if !is_identifier(field) {
-                return Err(format!("message {name}: \"{field}\" is not a protobuf field name"));
+                return Err(format!(
+                    "message {name}: \"{field}\" is not a protobuf field name"
+                ));
             }
             if seen.contains(&field) {
-                return Err(format!("message {name}: field \"{field}\" is named twice (or is the timestamp's name)"));
+                return Err(format!(
+                    "message {name}: field \"{field}\" is named twice (or is the timestamp's name)"
+                ));
             }
             seen.push(field);
         }
-        Ok(ProtobufMessage { name: name.to_string(), fields: fields.iter().map(|&(n, k)| (n.to_string(), k)).collect() })
+        Ok(ProtobufMessage {
+            name: name.to_string(),
+            fields: fields.iter().map(|&(n, k)| (n.to_string(), k)).collect(),
+        })
     }
 
     /// The fully-qualified message name: the MCAP schema name.
@@ -67,7 +74,12 @@ impl ProtobufMessage {
             Some((package, message)) => (Some(package.to_string()), message),
             None => (None, self.name.as_str()),
         };
-        let mut fields = vec![field(TIMESTAMP_FIELD, 1, Type::Message, Some(".google.protobuf.Timestamp"))];
+        let mut fields = vec![field(
+            TIMESTAMP_FIELD,
+            1,
+            Type::Message,
+            Some(".google.protobuf.Timestamp"),
+        )];
         for (number, (name, kind)) in (2..).zip(&self.fields) {
             let ty = match kind {
                 FieldKind::Double => Type::Double,
@@ -79,11 +91,18 @@ impl ProtobufMessage {
             name: Some(format!("{}.proto", self.name.replace('.', "/"))),
             package,
             dependency: vec![TIMESTAMP_FILE.to_string()],
-            message_type: vec![DescriptorProto { name: Some(message.to_string()), field: fields, ..Default::default() }],
+            message_type: vec![DescriptorProto {
+                name: Some(message.to_string()),
+                field: fields,
+                ..Default::default()
+            }],
             syntax: Some("proto3".to_string()),
             ..Default::default()
         };
-        FileDescriptorSet { file: vec![timestamp_file(), own] }.encode_to_vec()
+        FileDescriptorSet {
+            file: vec![timestamp_file(), own],
+        }
+        .encode_to_vec()
     }
 
     /// Append the message with time `stamp_s` (seconds; a time that is not finite is left out,
@@ -91,7 +110,12 @@ impl ProtobufMessage {
     ///
     /// Panics if `values` does not have one value per field.
     pub fn encode(&self, stamp_s: f64, values: &[f64], out: &mut Vec<u8>) {
-        assert_eq!(values.len(), self.fields.len(), "message {}: one value per field", self.name);
+        assert_eq!(
+            values.len(),
+            self.fields.len(),
+            "message {}: one value per field",
+            self.name
+        );
         if stamp_s.is_finite() {
             let mut seconds = stamp_s.floor();
             let mut nanos = ((stamp_s - seconds) * 1e9).round();
@@ -139,7 +163,10 @@ fn push_varint(out: &mut Vec<u8>, mut value: u64) {
 
 fn is_identifier(name: &str) -> bool {
     let mut chars = name.chars();
-    chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_') && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+    chars
+        .next()
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
 fn field(name: &str, number: i32, ty: Type, type_name: Option<&str>) -> FieldDescriptorProto {
@@ -160,7 +187,10 @@ fn timestamp_file() -> FileDescriptorProto {
         package: Some("google.protobuf".to_string()),
         message_type: vec![DescriptorProto {
             name: Some("Timestamp".to_string()),
-            field: vec![field("seconds", 1, Type::Int64, None), field("nanos", 2, Type::Int32, None)],
+            field: vec![
+                field("seconds", 1, Type::Int64, None),
+                field("nanos", 2, Type::Int32, None),
+            ],
             ..Default::default()
         }],
         syntax: Some("proto3".to_string()),
@@ -177,17 +207,26 @@ mod tests {
     fn vehicle() -> ProtobufMessage {
         ProtobufMessage::new(
             "brakeval.Vehicle",
-            &[("vehicle_speed_mps", FieldKind::Double), ("accel_x_mps2", FieldKind::Double), ("brake_trigger", FieldKind::Flag)],
+            &[
+                ("vehicle_speed_mps", FieldKind::Double),
+                ("accel_x_mps2", FieldKind::Double),
+                ("brake_trigger", FieldKind::Flag),
+            ],
         )
         .unwrap()
     }
 
     fn extract(message: &ProtobufMessage, bytes: &[u8]) -> Vec<f64> {
         let schema = parse_schema(message.name(), &message.descriptor_set()).unwrap();
-        let paths: Vec<FieldPath> = ["timestamp", "vehicle_speed_mps", "accel_x_mps2", "brake_trigger"]
-            .iter()
-            .map(|p| FieldPath::parse(p).unwrap())
-            .collect();
+        let paths: Vec<FieldPath> = [
+            "timestamp",
+            "vehicle_speed_mps",
+            "accel_x_mps2",
+            "brake_trigger",
+        ]
+        .iter()
+        .map(|p| FieldPath::parse(p).unwrap())
+        .collect();
         let extractor = schema.compile(&paths).unwrap();
         let mut out = vec![0.0; paths.len()];
         extractor.extract(bytes, &mut out).unwrap();
@@ -207,7 +246,11 @@ mod tests {
             let mut bytes = Vec::new();
             message.encode(stamp, &values, &mut bytes);
             let out = extract(&message, &bytes);
-            assert!((out[0] - stamp).abs() <= 1e-9 * stamp.abs().max(1.0), "{stamp} read as {}", out[0]);
+            assert!(
+                (out[0] - stamp).abs() <= 1e-9 * stamp.abs().max(1.0),
+                "{stamp} read as {}",
+                out[0]
+            );
             assert_eq!(out[1].to_bits(), values[0].to_bits());
             assert_eq!(out[2].to_bits(), values[1].to_bits());
             assert_eq!(out[3], values[2]);
@@ -243,7 +286,11 @@ mod tests {
         let mut bytes = Vec::new();
         message.encode(2.5, &[3.0, 4.0, 0.7], &mut bytes);
         let mut leaves = Vec::new();
-        schema.visit_numeric(&bytes, &mut |path, kind, value| leaves.push((path.to_string(), kind, value))).unwrap();
+        schema
+            .visit_numeric(&bytes, &mut |path, kind, value| {
+                leaves.push((path.to_string(), kind, value))
+            })
+            .unwrap();
         assert_eq!(
             leaves,
             vec![
@@ -261,7 +308,11 @@ mod tests {
         let names: Vec<&str> = set.file.iter().map(|f| f.name()).collect();
         assert_eq!(names, vec![TIMESTAMP_FILE, "brakeval/Vehicle.proto"]);
         assert_eq!(set.file[1].dependency, vec![TIMESTAMP_FILE.to_string()]);
-        let numbers: Vec<i32> = set.file[1].message_type[0].field.iter().map(|f| f.number()).collect();
+        let numbers: Vec<i32> = set.file[1].message_type[0]
+            .field
+            .iter()
+            .map(|f| f.number())
+            .collect();
         assert_eq!(numbers, vec![1, 2, 3, 4]);
     }
 
@@ -270,8 +321,14 @@ mod tests {
         assert!(ProtobufMessage::new("brakeval.", &[]).is_err());
         assert!(ProtobufMessage::new("brake val", &[]).is_err());
         assert!(ProtobufMessage::new("brakeval.Brake", &[("1st", FieldKind::Double)]).is_err());
-        assert!(ProtobufMessage::new("brakeval.Brake", &[("timestamp", FieldKind::Double)]).is_err());
-        assert!(ProtobufMessage::new("brakeval.Brake", &[("a", FieldKind::Double), ("a", FieldKind::Flag)]).is_err());
+        assert!(
+            ProtobufMessage::new("brakeval.Brake", &[("timestamp", FieldKind::Double)]).is_err()
+        );
+        assert!(ProtobufMessage::new(
+            "brakeval.Brake",
+            &[("a", FieldKind::Double), ("a", FieldKind::Flag)]
+        )
+        .is_err());
         assert!(ProtobufMessage::new("Brake", &[("pedal_force_n", FieldKind::Double)]).is_ok());
     }
 }

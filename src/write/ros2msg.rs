@@ -40,8 +40,12 @@ pub fn definition(fields: &[(&str, FieldType)]) -> String {
     for (name, field_type) in fields {
         text.push_str(&format!("{} {name}\n", field_type.name()));
     }
-    text.push_str(&format!("\n{separator}\nMSG: std_msgs/Header\n{HEADER_DEFINITION}"));
-    text.push_str(&format!("\n{separator}\nMSG: builtin_interfaces/Time\n{TIME_DEFINITION}"));
+    text.push_str(&format!(
+        "\n{separator}\nMSG: std_msgs/Header\n{HEADER_DEFINITION}"
+    ));
+    text.push_str(&format!(
+        "\n{separator}\nMSG: builtin_interfaces/Time\n{TIME_DEFINITION}"
+    ));
     text
 }
 
@@ -108,7 +112,11 @@ mod tests {
         ];
         let schema = parse_schema("brakeval_msgs/msg/Vehicle", &definition(&fields)).unwrap();
         let mut paths = vec![FieldPath::parse("header.stamp").unwrap()];
-        paths.extend(fields.iter().map(|(name, _)| FieldPath::parse(name).unwrap()));
+        paths.extend(
+            fields
+                .iter()
+                .map(|(name, _)| FieldPath::parse(name).unwrap()),
+        );
         let extractor = schema.compile(&paths).unwrap();
         let types: Vec<FieldType> = fields.iter().map(|f| f.1).collect();
         let (mut bytes, mut out) = (Vec::new(), vec![0.0; paths.len()]);
@@ -121,13 +129,27 @@ mod tests {
             bytes.clear();
             encode(stamp, &values, &types, &mut bytes);
             extractor.extract(&bytes, &mut out).unwrap();
-            assert!((out[0] - stamp).abs() < 1e-9, "stamp {stamp} came back as {}", out[0]);
+            assert!(
+                (out[0] - stamp).abs() < 1e-9,
+                "stamp {stamp} came back as {}",
+                out[0]
+            );
             assert_eq!(&out[1..], &values[..]);
             let mut leaves = Vec::new();
-            schema.visit_numeric(&bytes, &mut |path, kind, value| leaves.push((path.to_string(), kind, value))).unwrap();
+            schema
+                .visit_numeric(&bytes, &mut |path, kind, value| {
+                    leaves.push((path.to_string(), kind, value))
+                })
+                .unwrap();
             assert_eq!(leaves.len(), 1 + fields.len());
-            assert_eq!((leaves[0].0.as_str(), leaves[0].1), ("header.stamp", LeafKind::Time));
-            assert_eq!((leaves[1].0.as_str(), leaves[1].1), ("brake_trigger", LeafKind::Number));
+            assert_eq!(
+                (leaves[0].0.as_str(), leaves[0].1),
+                ("header.stamp", LeafKind::Time)
+            );
+            assert_eq!(
+                (leaves[1].0.as_str(), leaves[1].1),
+                ("brake_trigger", LeafKind::Number)
+            );
         }
         assert_eq!(split_stamp(-1.7), (-2, 300_000_000));
         assert_eq!(split_stamp(1.7), (1, 700_000_000));
@@ -137,10 +159,17 @@ mod tests {
     #[test]
     fn lays_fields_out_as_cdr_does() {
         let mut bytes = Vec::new();
-        encode(1.5, &[1.0, 2.0, 300.0], &[FieldType::UInt8, FieldType::Float64, FieldType::UInt8], &mut bytes);
+        encode(
+            1.5,
+            &[1.0, 2.0, 300.0],
+            &[FieldType::UInt8, FieldType::Float64, FieldType::UInt8],
+            &mut bytes,
+        );
         // header, sec, nanosec, frame_id length and NUL, the uint8, then padding to 8 (relative
         // offset 14 → 16), the float64, the last uint8 held to 255.
-        let mut expected = vec![0, 1, 0, 0, 1, 0, 0, 0, 0x00, 0x65, 0xcd, 0x1d, 1, 0, 0, 0, 0, 1, 0, 0];
+        let mut expected = vec![
+            0, 1, 0, 0, 1, 0, 0, 0, 0x00, 0x65, 0xcd, 0x1d, 1, 0, 0, 0, 0, 1, 0, 0,
+        ];
         expected.extend_from_slice(&2.0f64.to_le_bytes());
         expected.push(255);
         assert_eq!(bytes, expected);
@@ -148,7 +177,12 @@ mod tests {
         // from its own start.
         for before in 0..9 {
             let mut appended = vec![0xAA; before];
-            encode(1.5, &[1.0, 2.0, 300.0], &[FieldType::UInt8, FieldType::Float64, FieldType::UInt8], &mut appended);
+            encode(
+                1.5,
+                &[1.0, 2.0, 300.0],
+                &[FieldType::UInt8, FieldType::Float64, FieldType::UInt8],
+                &mut appended,
+            );
             assert_eq!(&appended[before..], &expected[..], "after {before} bytes");
         }
     }

@@ -30,7 +30,10 @@ impl Columns {
 
     /// The columns of `run`.
     pub fn of_run(run: &Run) -> Self {
-        Columns { signals: run.signals.keys().copied().collect(), extra: run.extra.keys().cloned().collect() }
+        Columns {
+            signals: run.signals.keys().copied().collect(),
+            extra: run.extra.keys().cloned().collect(),
+        }
     }
 
     /// Values in a row: one per signal, then one per extra channel.
@@ -50,7 +53,10 @@ impl Columns {
 
     /// Where the extra channel `name`'s value is in a row; `None` when it is not a column.
     pub fn extra_index(&self, name: &str) -> Option<usize> {
-        self.extra.binary_search_by(|e| e.as_str().cmp(name)).ok().map(|i| self.signals.len() + i)
+        self.extra
+            .binary_search_by(|e| e.as_str().cmp(name))
+            .ok()
+            .map(|i| self.signals.len() + i)
     }
 }
 
@@ -68,7 +74,11 @@ pub struct RunHeader {
 impl RunHeader {
     /// The header of `run`.
     pub fn of_run(run: &Run) -> Self {
-        RunHeader { columns: Columns::of_run(run), meta: run.meta.clone(), trigger_events_s: run.trigger_events_s.clone() }
+        RunHeader {
+            columns: Columns::of_run(run),
+            meta: run.meta.clone(),
+            trigger_events_s: run.trigger_events_s.clone(),
+        }
     }
 }
 
@@ -86,7 +96,12 @@ pub trait RowSink {
 pub fn replay(run: &Run, sink: &mut dyn RowSink) -> std::io::Result<()> {
     let header = RunHeader::of_run(run);
     sink.begin(&header)?;
-    let columns: Vec<&[f64]> = run.signals.values().chain(run.extra.values()).map(|v| v.as_slice()).collect();
+    let columns: Vec<&[f64]> = run
+        .signals
+        .values()
+        .chain(run.extra.values())
+        .map(|v| v.as_slice())
+        .collect();
     let mut row = vec![0.0; columns.len()];
     for (i, &t) in run.time_s.iter().enumerate() {
         for (slot, column) in row.iter_mut().zip(&columns) {
@@ -114,9 +129,28 @@ impl MemorySink {
     /// The rows kept, as a run with the header's metadata and trigger times.
     pub fn into_run(self) -> Run {
         let mut values = self.values.into_iter();
-        let signals: BTreeMap<Signal, Vec<f64>> = self.header.columns.signals.iter().map(|&s| (s, values.next().unwrap_or_default())).collect();
-        let extra: BTreeMap<String, Vec<f64>> = self.header.columns.extra.iter().map(|n| (n.clone(), values.next().unwrap_or_default())).collect();
-        Run { time_s: self.time_s, signals, extra, trigger_events_s: self.header.trigger_events_s, meta: self.header.meta, ..Default::default() }
+        let signals: BTreeMap<Signal, Vec<f64>> = self
+            .header
+            .columns
+            .signals
+            .iter()
+            .map(|&s| (s, values.next().unwrap_or_default()))
+            .collect();
+        let extra: BTreeMap<String, Vec<f64>> = self
+            .header
+            .columns
+            .extra
+            .iter()
+            .map(|n| (n.clone(), values.next().unwrap_or_default()))
+            .collect();
+        Run {
+            time_s: self.time_s,
+            signals,
+            extra,
+            trigger_events_s: self.header.trigger_events_s,
+            meta: self.header.meta,
+            ..Default::default()
+        }
     }
 }
 
@@ -182,13 +216,18 @@ struct Handover {
 impl Handover {
     fn send(&mut self, batch: Batch) -> std::io::Result<()> {
         // The writer has stopped (its error is reported by the caller, after the join).
-        self.to_writer.send(batch).map_err(|_| std::io::Error::other("the writer stopped"))
+        self.to_writer
+            .send(batch)
+            .map_err(|_| std::io::Error::other("the writer stopped"))
     }
     fn flush_rows(&mut self) -> std::io::Result<()> {
         if self.batch.is_empty() {
             return Ok(());
         }
-        let next = self.returned.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH_ROWS * self.width));
+        let next = self
+            .returned
+            .try_recv()
+            .unwrap_or_else(|_| Vec::with_capacity(BATCH_ROWS * self.width));
         let full = std::mem::replace(&mut self.batch, next);
         self.batch.clear();
         self.send(Batch::Rows(full))
@@ -219,7 +258,10 @@ impl RowSink for Handover {
 /// takes its rows on another: on two cores a run costs the slower of the two rather than their
 /// sum. The rows reach `sink` in order, unchanged, so its output is what it would be on one
 /// thread. An error of the sink ends the production and is the one returned.
-pub fn with_writer_thread<R>(sink: &mut (dyn RowSink + Send), produce: impl FnOnce(&mut dyn RowSink) -> std::io::Result<R>) -> std::io::Result<R> {
+pub fn with_writer_thread<R>(
+    sink: &mut (dyn RowSink + Send),
+    produce: impl FnOnce(&mut dyn RowSink) -> std::io::Result<R>,
+) -> std::io::Result<R> {
     // A few batches in flight: enough to ride out the writer's pauses at chunk ends, little memory.
     let (to_writer, from_producer) = std::sync::mpsc::sync_channel::<Batch>(8);
     let (give_back, returned) = std::sync::mpsc::channel::<Vec<f64>>();
@@ -244,10 +286,17 @@ pub fn with_writer_thread<R>(sink: &mut (dyn RowSink + Send), produce: impl FnOn
             }
             Ok(())
         });
-        let mut handover = Handover { to_writer, returned, batch: Vec::new(), width: 1 };
+        let mut handover = Handover {
+            to_writer,
+            returned,
+            batch: Vec::new(),
+            width: 1,
+        };
         let produced = produce(&mut handover);
         drop(handover);
-        let written = writer.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        let written = writer
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
         // The sink's own error first: a production error after it is only its consequence.
         written?;
         produced
@@ -281,7 +330,13 @@ mod tests {
     }
 
     fn header() -> RunHeader {
-        RunHeader { columns: Columns::new(vec![Signal::VehicleSpeed, Signal::PedalForce], vec!["steer_rad".into()]), ..Default::default() }
+        RunHeader {
+            columns: Columns::new(
+                vec![Signal::VehicleSpeed, Signal::PedalForce],
+                vec!["steer_rad".into()],
+            ),
+            ..Default::default()
+        }
     }
 
     #[test]
@@ -322,6 +377,9 @@ mod tests {
         })
         .unwrap_err();
         assert_eq!(err.to_string(), "no space left on device");
-        assert!(produced < 1_000_000, "the producer went on for {produced} rows after the writer stopped");
+        assert!(
+            produced < 1_000_000,
+            "the producer went on for {produced} rows after the writer stopped"
+        );
     }
 }

@@ -62,11 +62,19 @@ fn truth(p: &Profile, key: &str, mu: f64, slip_wheels: &[usize]) -> f64 {
         "adhesion_utilization" => p.z_al() / mu,
         "slip_rms_pct" => {
             let (a, b) = p.window_40_20();
-            slip_wheels.iter().map(|&w| SLIPS[w].rms_pct(a, b, t_b)).sum::<f64>() / slip_wheels.len() as f64
+            slip_wheels
+                .iter()
+                .map(|&w| SLIPS[w].rms_pct(a, b, t_b))
+                .sum::<f64>()
+                / slip_wheels.len() as f64
         }
         "slip_optimal_pct" => {
             let (a, b) = p.window_40_20();
-            slip_wheels.iter().map(|&w| SLIPS[w].optimal_pct_on(a, b, t_b, 100_000)).sum::<f64>() / slip_wheels.len() as f64
+            slip_wheels
+                .iter()
+                .map(|&w| SLIPS[w].optimal_pct_on(a, b, t_b, 100_000))
+                .sum::<f64>()
+                / slip_wheels.len() as f64
         }
         _ => unreachable!("no closed form for {key}"),
     }
@@ -82,19 +90,40 @@ pub fn measure(rec: Recording, seeds: u64, keys: &[&'static str]) -> Vec<Coverag
     };
     let mut out: Vec<(Coverage, Vec<f64>, f64)> = keys
         .iter()
-        .map(|&key| (Coverage { key, n: 0, within: [0; 3], median_u: f64::NAN, rms_error: f64::NAN }, Vec::new(), 0.0))
+        .map(|&key| {
+            (
+                Coverage {
+                    key,
+                    n: 0,
+                    within: [0; 3],
+                    median_u: f64::NAN,
+                    rms_error: f64::NAN,
+                },
+                Vec::new(),
+                0.0,
+            )
+        })
         .collect();
     for seed in 0..seeds {
         // The accuracy benchmark's spread of conditions.
         let u = |k: u64| ((seed * 7919 + k * 104729) % 1000) as f64 / 1000.0;
         let p = Profile::new(50.0 + 50.0 * u(1), 1.0 + 0.1 * u(2), 3.0 + 6.0 * u(3));
-        let spec = LogSpec { noise_mps: rec.noise_mps, seed, onset: rec.onset, start_s: 0.000_37 * (seed % 29) as f64, ..LogSpec::road(vec![p], rec.rate_hz) };
+        let spec = LogSpec {
+            noise_mps: rec.noise_mps,
+            seed,
+            onset: rec.onset,
+            start_s: 0.000_37 * (seed % 29) as f64,
+            ..LogSpec::road(vec![p], rec.rate_hz)
+        };
         let mu = spec.mu.unwrap();
         let stops = brakeval::metrics::compute(&spec.run(), &cfg).expect("figures");
         let s = &stops[0];
         let json = serde_json::to_value(s).unwrap();
         for (cov, us, sq) in out.iter_mut() {
-            let (Some(value), Some(&stated)) = (json[cov.key].as_f64(), s.uncertainty.get(cov.key)) else { continue };
+            let (Some(value), Some(&stated)) = (json[cov.key].as_f64(), s.uncertainty.get(cov.key))
+            else {
+                continue;
+            };
             let error = value - truth(&p, cov.key, mu, &slip_wheels);
             cov.n += 1;
             for k in 1..=3 {

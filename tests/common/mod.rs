@@ -23,7 +23,13 @@ pub struct Profile {
 
 impl Profile {
     pub fn new(v0_kmh: f64, t0_s: f64, decel_mps2: f64) -> Self {
-        Profile { v0_mps: v0_kmh / 3.6, t0_s, delay_s: 0.12, ramp_s: 0.15, decel_mps2 }
+        Profile {
+            v0_mps: v0_kmh / 3.6,
+            t0_s,
+            delay_s: 0.12,
+            ramp_s: 0.15,
+            decel_mps2,
+        }
     }
 
     fn t_b(&self) -> f64 {
@@ -59,7 +65,10 @@ impl Profile {
 
     /// Time at which the speed falls to `level` (on the constant-deceleration part).
     pub fn time_at(&self, level_mps: f64) -> f64 {
-        assert!(level_mps < self.v1(), "closed forms assume the level is past the jerk ramp");
+        assert!(
+            level_mps < self.v1(),
+            "closed forms assume the level is past the jerk ramp"
+        );
         self.t_standstill() - level_mps / self.decel_mps2
     }
 
@@ -107,13 +116,18 @@ impl SlipTrace {
         if t <= t_b {
             0.0
         } else {
-            self.mean_pct + self.amp_pct * (2.0 * std::f64::consts::PI * self.freq_hz * (t - t_b)).sin()
+            self.mean_pct
+                + self.amp_pct * (2.0 * std::f64::consts::PI * self.freq_hz * (t - t_b)).sin()
         }
     }
 
     /// RMS over [a, b], in closed form.
     pub fn rms_pct(&self, a: f64, b: f64, t_b: f64) -> f64 {
-        let (m, amp, w) = (self.mean_pct, self.amp_pct, 2.0 * std::f64::consts::PI * self.freq_hz);
+        let (m, amp, w) = (
+            self.mean_pct,
+            self.amp_pct,
+            2.0 * std::f64::consts::PI * self.freq_hz,
+        );
         let (u1, u2) = (a - t_b, b - t_b);
         let int_sin = ((w * u1).cos() - (w * u2).cos()) / w;
         let int_sin2 = 0.5 * (u2 - u1) - ((2.0 * w * u2).sin() - (2.0 * w * u1).sin()) / (4.0 * w);
@@ -140,10 +154,26 @@ impl SlipTrace {
 
 /// The slip traces used on the four wheels (different on each, so a mix-up shows).
 pub const SLIPS: [SlipTrace; 4] = [
-    SlipTrace { mean_pct: 12.0, amp_pct: 5.0, freq_hz: 8.0 },
-    SlipTrace { mean_pct: 14.0, amp_pct: 7.0, freq_hz: 6.0 },
-    SlipTrace { mean_pct: 16.0, amp_pct: 9.0, freq_hz: 5.0 },
-    SlipTrace { mean_pct: 9.0, amp_pct: 4.0, freq_hz: 7.0 },
+    SlipTrace {
+        mean_pct: 12.0,
+        amp_pct: 5.0,
+        freq_hz: 8.0,
+    },
+    SlipTrace {
+        mean_pct: 14.0,
+        amp_pct: 7.0,
+        freq_hz: 6.0,
+    },
+    SlipTrace {
+        mean_pct: 16.0,
+        amp_pct: 9.0,
+        freq_hz: 5.0,
+    },
+    SlipTrace {
+        mean_pct: 9.0,
+        amp_pct: 4.0,
+        freq_hz: 7.0,
+    },
 ];
 
 /// Drum speed offsets on a bench, per wheel (they sum to zero, so the drums' mean is the profile).
@@ -178,11 +208,24 @@ pub enum Onset {
 impl LogSpec {
     pub fn road(stops: Vec<Profile>, rate_hz: f64) -> Self {
         let end = stops.last().map(|p| p.t_standstill() + 1.0).unwrap_or(5.0);
-        LogSpec { stops, rate_hz, duration_s: end, source: Source::Road, noise_mps: 0.0, seed: 7, onset: Onset::Event, mu: Some(0.78), start_s: 0.0 }
+        LogSpec {
+            stops,
+            rate_hz,
+            duration_s: end,
+            source: Source::Road,
+            noise_mps: 0.0,
+            seed: 7,
+            onset: Onset::Event,
+            mu: Some(0.78),
+            start_s: 0.0,
+        }
     }
 
     pub fn bench(stops: Vec<Profile>, rate_hz: f64) -> Self {
-        LogSpec { source: Source::Bench, ..LogSpec::road(stops, rate_hz) }
+        LogSpec {
+            source: Source::Bench,
+            ..LogSpec::road(stops, rate_hz)
+        }
     }
 
     /// The profile in force at `t` (each stop owns the time from its onset to the next).
@@ -215,45 +258,89 @@ impl LogSpec {
 
     pub fn run(&self) -> Run {
         let n = (self.duration_s * self.rate_hz).floor() as usize + 1;
-        let time_s: Vec<f64> = (0..n).map(|i| self.start_s + i as f64 / self.rate_hz).collect();
+        let time_s: Vec<f64> = (0..n)
+            .map(|i| self.start_s + i as f64 / self.rate_hz)
+            .collect();
         let mut rng = rand::rngs::StdRng::seed_from_u64(self.seed);
         let noise = Normal::new(0.0, self.noise_mps.max(1e-300)).unwrap();
-        let mut noisy = |v: f64| if self.noise_mps > 0.0 { v + noise.sample(&mut rng) } else { v };
+        let mut noisy = |v: f64| {
+            if self.noise_mps > 0.0 {
+                v + noise.sample(&mut rng)
+            } else {
+                v
+            }
+        };
 
         let speed: Vec<f64> = time_s.iter().map(|&t| self.speed(t)).collect();
         let slip = |w: usize, t: f64| {
             let (p, braking) = self.profile_at(t);
-            if braking && t < p.t_standstill() && p.speed(t) > 0.5 { SLIPS[w].at(t, p.t_b()) } else { 0.0 }
+            if braking && t < p.t_standstill() && p.speed(t) > 0.5 {
+                SLIPS[w].at(t, p.t_b())
+            } else {
+                0.0
+            }
         };
         let mut run = Run {
-            meta: RunMeta { source: Some(self.source), mu: self.mu.map(SurfaceMu::uniform), condition: Some("synthetic".into()), ..Default::default() },
+            meta: RunMeta {
+                source: Some(self.source),
+                mu: self.mu.map(SurfaceMu::uniform),
+                condition: Some("synthetic".into()),
+                ..Default::default()
+            },
             ..Run::default()
         };
         match self.source {
             Source::Road => {
-                run.signals.insert(Signal::VehicleSpeed, speed.iter().map(|&v| noisy(v)).collect());
+                run.signals.insert(
+                    Signal::VehicleSpeed,
+                    speed.iter().map(|&v| noisy(v)).collect(),
+                );
                 for w in Wheel::ALL {
-                    let values = time_s.iter().zip(&speed).map(|(&t, &v)| noisy(v * (1.0 - slip(w.index(), t) / 100.0))).collect();
+                    let values = time_s
+                        .iter()
+                        .zip(&speed)
+                        .map(|(&t, &v)| noisy(v * (1.0 - slip(w.index(), t) / 100.0)))
+                        .collect();
                     run.signals.insert(Signal::WheelSpeed(w), values);
                 }
             }
             Source::Bench => {
-                run.signals.insert(Signal::VehicleSpeed, speed.iter().map(|&v| noisy(v)).collect());
+                run.signals.insert(
+                    Signal::VehicleSpeed,
+                    speed.iter().map(|&v| noisy(v)).collect(),
+                );
                 for w in Wheel::ALL {
-                    let drum: Vec<f64> = speed.iter().map(|&v| v * (1.0 + DRUM_OFFSETS[w.index()])).collect();
-                    let wheel = time_s.iter().zip(&drum).map(|(&t, &d)| noisy(d * (1.0 - slip(w.index(), t) / 100.0))).collect();
+                    let drum: Vec<f64> = speed
+                        .iter()
+                        .map(|&v| v * (1.0 + DRUM_OFFSETS[w.index()]))
+                        .collect();
+                    let wheel = time_s
+                        .iter()
+                        .zip(&drum)
+                        .map(|(&t, &d)| noisy(d * (1.0 - slip(w.index(), t) / 100.0)))
+                        .collect();
                     run.signals.insert(Signal::WheelSpeed(w), wheel);
-                    run.signals.insert(Signal::DrumSpeed(w), drum.into_iter().map(&mut noisy).collect());
+                    run.signals.insert(
+                        Signal::DrumSpeed(w),
+                        drum.into_iter().map(&mut noisy).collect(),
+                    );
                 }
             }
         }
         let released = |p: &Profile, t: f64| t >= p.t0_s && t < p.t_standstill() + 0.5;
         match self.onset {
             Onset::Event | Onset::Sampled => {
-                let trigger = time_s.iter().map(|&t| {
-                    let (p, _) = self.profile_at(t);
-                    if released(p, t) { 1.0 } else { 0.0 }
-                }).collect();
+                let trigger = time_s
+                    .iter()
+                    .map(|&t| {
+                        let (p, _) = self.profile_at(t);
+                        if released(p, t) {
+                            1.0
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
                 run.signals.insert(Signal::BrakeTrigger, trigger);
                 if self.onset == Onset::Event {
                     run.trigger_events_s = self.stops.iter().map(|p| p.t0_s).collect();
@@ -261,9 +348,21 @@ impl LogSpec {
             }
             Onset::Pedal => {
                 // Each stop's pedal ramp starts before its onset, inside the time of the stop before.
-                let force = time_s.iter().map(|&t| {
-                    self.stops.iter().map(|p| if t < p.t_standstill() + 0.5 { p.pedal_force(t, 50.0) } else { 0.0 }).fold(0.0, f64::max)
-                }).collect();
+                let force = time_s
+                    .iter()
+                    .map(|&t| {
+                        self.stops
+                            .iter()
+                            .map(|p| {
+                                if t < p.t_standstill() + 0.5 {
+                                    p.pedal_force(t, 50.0)
+                                } else {
+                                    0.0
+                                }
+                            })
+                            .fold(0.0, f64::max)
+                    })
+                    .collect();
                 run.signals.insert(Signal::PedalForce, force);
             }
         }
@@ -274,7 +373,10 @@ impl LogSpec {
 
 /// A scratch directory that is removed at the end of the test.
 pub fn scratch() -> tempfile::TempDir {
-    tempfile::Builder::new().prefix("brakeval-test-").tempdir().unwrap()
+    tempfile::Builder::new()
+        .prefix("brakeval-test-")
+        .tempdir()
+        .unwrap()
 }
 
 pub fn write_csv(run: &Run, dir: &Path, name: &str) -> PathBuf {
@@ -300,15 +402,30 @@ pub struct Output {
 /// or byte offset, what is wrong).
 #[track_caller]
 pub fn assert_bad(out: &Output, fragments: &[&str]) {
-    assert!(!out.stderr.contains("panicked"), "brakeval panicked:\n{}", out.stderr);
-    assert_eq!(out.status, 2, "expected exit status 2; stderr:\n{}\nstdout:\n{}", out.stderr, out.stdout);
+    assert!(
+        !out.stderr.contains("panicked"),
+        "brakeval panicked:\n{}",
+        out.stderr
+    );
+    assert_eq!(
+        out.status, 2,
+        "expected exit status 2; stderr:\n{}\nstdout:\n{}",
+        out.stderr, out.stdout
+    );
     for f in fragments {
-        assert!(out.stderr.contains(f), "stderr lacks {f:?}:\n{}", out.stderr);
+        assert!(
+            out.stderr.contains(f),
+            "stderr lacks {f:?}:\n{}",
+            out.stderr
+        );
     }
 }
 
 pub fn brakeval(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_brakeval")).args(args).output().expect("brakeval runs");
+    let out = Command::new(env!("CARGO_BIN_EXE_brakeval"))
+        .args(args)
+        .output()
+        .expect("brakeval runs");
     Output {
         status: out.status.code().unwrap_or(-1),
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -342,7 +459,9 @@ pub fn metrics_json(files: &[&Path], extra: &[&str]) -> Vec<serde_json::Value> {
 }
 
 pub fn num(stop: &serde_json::Value, key: &str) -> f64 {
-    stop[key].as_f64().unwrap_or_else(|| panic!("{key} is {} (notes: {})", stop[key], stop["notes"]))
+    stop[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is {} (notes: {})", stop[key], stop["notes"]))
 }
 
 pub fn repo_root() -> PathBuf {
@@ -356,38 +475,78 @@ pub fn repo_root() -> PathBuf {
 pub fn check_report_dir(dir: &Path) -> Vec<String> {
     let md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
     let html = std::fs::read_to_string(dir.join("index.html")).expect("index.html");
-    let names: Vec<String> =
-        md.match_indices("](plots/").map(|(i, _)| md[i + 8..].split(".png)").next().unwrap().to_string()).collect();
+    let names: Vec<String> = md
+        .match_indices("](plots/")
+        .map(|(i, _)| md[i + 8..].split(".png)").next().unwrap().to_string())
+        .collect();
     assert!(!names.is_empty(), "the report shows no plot");
     for name in &names {
         let png_path = dir.join("plots").join(format!("{name}.png"));
-        let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png_path).expect("plot PNG")));
+        let decoder = png::Decoder::new(std::io::BufReader::new(
+            std::fs::File::open(&png_path).expect("plot PNG"),
+        ));
         let mut reader = decoder.read_info().expect("a PNG");
         let mut pixels = vec![0; reader.output_buffer_size()];
         let info = reader.next_frame(&mut pixels).expect("PNG pixels");
-        assert!(info.width >= 600 && info.height >= 300, "{name}: {}×{}", info.width, info.height);
-        let drawn = pixels[..info.buffer_size()].chunks(3).filter(|p| p.iter().any(|&c| c < 200)).count();
+        assert!(
+            info.width >= 600 && info.height >= 300,
+            "{name}: {}×{}",
+            info.width,
+            info.height
+        );
+        let drawn = pixels[..info.buffer_size()]
+            .chunks(3)
+            .filter(|p| p.iter().any(|&c| c < 200))
+            .count();
         let share = drawn as f64 / (info.width * info.height) as f64;
-        assert!(share > 0.01 && share < 0.6, "{name}: {:.1} % of the pixels drawn", share * 100.0);
-        let svg = std::fs::read_to_string(dir.join("plots").join(format!("{name}.svg"))).expect("plot SVG");
-        roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{name}.svg does not parse: {e}"));
-        assert!(html.contains(&format!("<figure id=\"{name}\">\n<svg")), "{name} is not inlined in index.html");
+        assert!(
+            share > 0.01 && share < 0.6,
+            "{name}: {:.1} % of the pixels drawn",
+            share * 100.0
+        );
+        let svg = std::fs::read_to_string(dir.join("plots").join(format!("{name}.svg")))
+            .expect("plot SVG");
+        roxmltree::Document::parse(&svg)
+            .unwrap_or_else(|e| panic!("{name}.svg does not parse: {e}"));
+        assert!(
+            html.contains(&format!("<figure id=\"{name}\">\n<svg")),
+            "{name} is not inlined in index.html"
+        );
     }
-    assert_eq!(html.matches("<svg").count(), names.len(), "one inline SVG per plot");
-    let mut on_disk: Vec<String> =
-        std::fs::read_dir(dir.join("plots")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(
+        html.matches("<svg").count(),
+        names.len(),
+        "one inline SVG per plot"
+    );
+    let mut on_disk: Vec<String> = std::fs::read_dir(dir.join("plots"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     on_disk.sort();
-    let mut expected: Vec<String> = names.iter().flat_map(|n| [format!("{n}.png"), format!("{n}.svg")]).collect();
+    let mut expected: Vec<String> = names
+        .iter()
+        .flat_map(|n| [format!("{n}.png"), format!("{n}.svg")])
+        .collect();
     expected.sort();
     assert_eq!(on_disk, expected, "plots/ holds exactly the report's plots");
-    for external in ["<script", "<link", "<img", "<iframe", "<object", "<embed", "src=", "url(", "@import"] {
-        assert!(!html.contains(external), "index.html holds `{external}`: it must not fetch anything");
+    for external in [
+        "<script", "<link", "<img", "<iframe", "<object", "<embed", "src=", "url(", "@import",
+    ] {
+        assert!(
+            !html.contains(external),
+            "index.html holds `{external}`: it must not fetch anything"
+        );
     }
     // Links stay within the page, and each points at an element that is there.
     for (i, _) in html.match_indices("href=") {
         let target = html[i + 6..].split('"').next().unwrap();
-        let id = target.strip_prefix('#').unwrap_or_else(|| panic!("index.html links out: {target}"));
-        assert!(html.contains(&format!(" id=\"{id}\"")), "the link {target} points at nothing");
+        let id = target
+            .strip_prefix('#')
+            .unwrap_or_else(|| panic!("index.html links out: {target}"));
+        assert!(
+            html.contains(&format!(" id=\"{id}\"")),
+            "the link {target} points at nothing"
+        );
     }
     names
 }
@@ -396,7 +555,11 @@ pub fn check_report_dir(dir: &Path) -> Vec<String> {
 pub fn svg_texts(svg_path: &Path) -> Vec<String> {
     let svg = std::fs::read_to_string(svg_path).expect("SVG");
     let doc = roxmltree::Document::parse(&svg).expect("SVG parses");
-    doc.descendants().filter(|n| n.has_tag_name("text")).filter_map(|n| n.text()).map(|t| t.trim().to_string()).collect()
+    doc.descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .map(|t| t.trim().to_string())
+        .collect()
 }
 
 /// A copy of a CSV brakeval wrote, under other column names and units: each `(canonical, new,
@@ -408,13 +571,29 @@ pub fn renamed_csv(from: &Path, to: &Path, renames: &[(&str, &str, f64)]) {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let plan: Vec<Option<(&str, f64)>> = header
         .iter()
-        .map(|h| renames.iter().find(|(c, _, _)| c == h).map(|(_, n, f)| (*n, *f)))
+        .map(|h| {
+            renames
+                .iter()
+                .find(|(c, _, _)| c == h)
+                .map(|(_, n, f)| (*n, *f))
+        })
         .collect();
     for (c, _, _) in renames {
         assert!(header.contains(c), "no column {c} in {header:?}");
     }
-    let quote = |name: &str| if name.contains([',', '"']) { format!("\"{}\"", name.replace('"', "\"\"")) } else { name.to_string() };
-    let mut out: Vec<String> = vec![header.iter().zip(&plan).map(|(h, p)| quote(p.map_or(h, |(n, _)| n))).collect::<Vec<_>>().join(",")];
+    let quote = |name: &str| {
+        if name.contains([',', '"']) {
+            format!("\"{}\"", name.replace('"', "\"\""))
+        } else {
+            name.to_string()
+        }
+    };
+    let mut out: Vec<String> = vec![header
+        .iter()
+        .zip(&plan)
+        .map(|(h, p)| quote(p.map_or(h, |(n, _)| n)))
+        .collect::<Vec<_>>()
+        .join(",")];
     for line in lines {
         let cells: Vec<String> = line
             .split(',')
@@ -438,10 +617,18 @@ pub fn run_measured(args: &[&str], stderr: std::process::Stdio) -> (i32, u64) {
 }
 
 /// [`run_measured`] with these environment variables set for the child.
-pub fn run_measured_with(args: &[&str], env: &[(&str, &str)], stderr: std::process::Stdio) -> (i32, u64) {
+pub fn run_measured_with(
+    args: &[&str],
+    env: &[(&str, &str)],
+    stderr: std::process::Stdio,
+) -> (i32, u64) {
     use std::os::unix::process::CommandExt;
     let mut command = Command::new(env!("CARGO_BIN_EXE_brakeval"));
-    command.args(args).envs(env.iter().copied()).stdout(std::process::Stdio::null()).stderr(stderr);
+    command
+        .args(args)
+        .envs(env.iter().copied())
+        .stdout(std::process::Stdio::null())
+        .stderr(stderr);
     // SAFETY: the closure does nothing, so nothing unsafe runs between fork and exec; having one
     // makes std fork rather than vfork.
     unsafe { command.pre_exec(|| Ok(())) };
@@ -454,7 +641,11 @@ pub fn run_measured_with(args: &[&str], env: &[(&str, &str)], stderr: std::proce
     let waited = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
     assert_eq!(waited, pid, "wait4 failed");
     std::mem::forget(child); // reaped above
-    let status = if libc::WIFEXITED(status) { libc::WEXITSTATUS(status) } else { -libc::WTERMSIG(status) };
+    let status = if libc::WIFEXITED(status) {
+        libc::WEXITSTATUS(status)
+    } else {
+        -libc::WTERMSIG(status)
+    };
     // ru_maxrss is in KiB on Linux.
     (status, usage.ru_maxrss as u64 * 1024)
 }
@@ -463,10 +654,17 @@ pub fn run_measured_with(args: &[&str], env: &[(&str, &str)], stderr: std::proce
 /// `voided` that lists it (a reason that voids several figures is said once there), joined by
 /// "; ". Empty when nothing is said.
 pub fn why(item: &serde_json::Value, key: &str) -> String {
-    let mut said: Vec<String> = item["notes"][key].as_str().map(str::to_string).into_iter().collect();
+    let mut said: Vec<String> = item["notes"][key]
+        .as_str()
+        .map(str::to_string)
+        .into_iter()
+        .collect();
     if let Some(voided) = item["voided"].as_object() {
         for (reason, figures) in voided {
-            if figures.as_array().is_some_and(|f| f.iter().any(|k| k == key)) {
+            if figures
+                .as_array()
+                .is_some_and(|f| f.iter().any(|k| k == key))
+            {
                 said.push(reason.clone());
             }
         }

@@ -23,7 +23,13 @@ pub struct Cn {
 impl Cn {
     /// A float64 little-endian time master at byte 0, unit s.
     pub fn time() -> Cn {
-        Cn { name: "time".into(), unit: "s".into(), channel_type: 2, sync_type: 1, ..Cn::data("", "", 4, 0, 64) }
+        Cn {
+            name: "time".into(),
+            unit: "s".into(),
+            channel_type: 2,
+            sync_type: 1,
+            ..Cn::data("", "", 4, 0, 64)
+        }
     }
 
     /// A data channel of `data_type` at `byte_offset`, `bit_count` bits.
@@ -63,7 +69,11 @@ pub enum Data {
     Dt(Vec<u8>),
     /// A DZ block of `bytes` (deflated; transposed over `columns` first when given), stating
     /// `claim` as its original length (`None`: the truth).
-    Dz { bytes: Vec<u8>, columns: Option<u32>, claim: Option<u64> },
+    Dz {
+        bytes: Vec<u8>,
+        columns: Option<u32>,
+        claim: Option<u64>,
+    },
     /// A DL list of blocks (DT or DZ).
     Dl(Vec<Data>),
     /// An HL block over a DL list.
@@ -123,7 +133,8 @@ impl Builder {
         self.bytes.extend_from_slice(&[0; 4]);
         let length = 24 + 8 * links.len() as u64 + data.len() as u64;
         self.bytes.extend_from_slice(&length.to_le_bytes());
-        self.bytes.extend_from_slice(&(links.len() as u64).to_le_bytes());
+        self.bytes
+            .extend_from_slice(&(links.len() as u64).to_le_bytes());
         for l in links {
             self.bytes.extend_from_slice(&l.to_le_bytes());
         }
@@ -153,7 +164,11 @@ impl Builder {
                 written.push(at);
                 at
             }
-            Data::Dz { bytes, columns, claim } => {
+            Data::Dz {
+                bytes,
+                columns,
+                claim,
+            } => {
                 let at = self.block(b"DZ", &[], &dz_data(bytes, *columns, *claim));
                 written.push(at);
                 at
@@ -199,7 +214,10 @@ impl Builder {
     pub fn file(version: &str, dgs: &[Dg]) -> (Vec<u8>, Offsets) {
         let mut b = Builder::new(version);
         let hd = b.block(b"HD", &[0; 6], &[0; 32]);
-        let mut offsets = Offsets { hd, ..Default::default() };
+        let mut offsets = Offsets {
+            hd,
+            ..Default::default()
+        };
         let mut next_dg = 0u64;
 
         for dg in dgs.iter().rev() {
@@ -302,11 +320,18 @@ pub fn transpose(bytes: &[u8], columns: usize) -> Vec<u8> {
 
 /// Records of f64 time and f64 values, little-endian, one row per time.
 pub fn f64_records(rows: &[Vec<f64>]) -> Vec<u8> {
-    rows.iter().flat_map(|r| r.iter().flat_map(|v| v.to_le_bytes())).collect()
+    rows.iter()
+        .flat_map(|r| r.iter().flat_map(|v| v.to_le_bytes()))
+        .collect()
 }
 
 /// A sorted data group of `rows` of f64 time and f64 channels (named, with units).
-pub fn f64_group(acq_name: &str, channels: &[(&str, &str)], rows: &[Vec<f64>], data: impl FnOnce(Vec<u8>) -> Data) -> Dg {
+pub fn f64_group(
+    acq_name: &str,
+    channels: &[(&str, &str)],
+    rows: &[Vec<f64>],
+    data: impl FnOnce(Vec<u8>) -> Data,
+) -> Dg {
     let mut cns = vec![Cn::time()];
     for (k, (name, unit)) in channels.iter().enumerate() {
         cns.push(Cn::data(name, unit, 4, 8 * (k as u32 + 1), 64));
@@ -332,7 +357,11 @@ pub fn stop_rows() -> Vec<Vec<f64>> {
     (0..=300)
         .map(|i| {
             let t = i as f64 / 100.0;
-            let v = if t < 0.5 { 20.0 } else { (20.0 - 5.0 * (t - 0.5)).max(0.0) };
+            let v = if t < 0.5 {
+                20.0
+            } else {
+                (20.0 - 5.0 * (t - 0.5)).max(0.0)
+            };
             vec![t, v * 3.6]
         })
         .collect()

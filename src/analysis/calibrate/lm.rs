@@ -387,7 +387,9 @@ where
         .collect();
     let jtj = jac.transpose() * &jac;
     let largest_diagonal = (0..n).map(|i| jtj[(i, i)]).fold(0.0, f64::max);
-    let identified: Vec<bool> = (0..n).map(|i| jtj[(i, i)] > SINGULAR_RCOND * largest_diagonal).collect();
+    let identified: Vec<bool> = (0..n)
+        .map(|i| jtj[(i, i)] > SINGULAR_RCOND * largest_diagonal)
+        .collect();
     let kept: Vec<usize> = (0..n).filter(|&i| identified[i]).collect();
     let k = kept.len();
     let jtj_kept = DMatrix::from_fn(k, k, |p, q| jtj[(kept[p], kept[q])]);
@@ -517,7 +519,11 @@ mod tests {
         );
         // Standard errors of a straight-line fit: s²·Σt²/(n·Sxx) and s²/Sxx.
         let s2 = out.ssr / 3.0;
-        let se: Vec<f64> = out.standard_errors.iter().map(|s| s.expect("determined")).collect();
+        let se: Vec<f64> = out
+            .standard_errors
+            .iter()
+            .map(|s| s.expect("determined"))
+            .collect();
         assert!(
             (se[0] - (s2 * 30.0 / (5.0 * 10.0)).sqrt()).abs() < 1e-6,
             "{se:?}"
@@ -576,7 +582,11 @@ mod tests {
         // inside does not.
         for (minimum, expected) in [(2.0 - 2e-6, 1), (2.0 - 1e-2, 0), (2e-6, -1)] {
             let out = fit(|p: &[f64]| Ok(vec![p[0] - minimum]), &[0.5], &[0.0], &[2.0]);
-            assert!((out.x[0] - minimum).abs() < 1e-7, "{:?} for {minimum}", out.x);
+            assert!(
+                (out.x[0] - minimum).abs() < 1e-7,
+                "{:?} for {minimum}",
+                out.x
+            );
             assert_eq!(out.at_bound, vec![expected], "minimum at {minimum}");
         }
     }
@@ -607,8 +617,16 @@ mod tests {
             out.x
         );
         assert!(out.condition_number.is_infinite());
-        assert!(out.standard_errors.iter().all(Option::is_none), "{:?}", out.standard_errors);
-        assert_eq!(out.identified, vec![true, true], "each moves the residuals; only their sum is determined");
+        assert!(
+            out.standard_errors.iter().all(Option::is_none),
+            "{:?}",
+            out.standard_errors
+        );
+        assert_eq!(
+            out.identified,
+            vec![true, true],
+            "each moves the residuals; only their sum is determined"
+        );
         // And a parameter with no effect at all (a zero column) does not stall the other.
         let g = |p: &[f64]| Ok(vec![p[0] - 1.0, 2.0 * (p[0] - 1.0)]);
         let out = fit(g, &[0.0, 0.3], &[-INF, -INF], &[INF, INF]);
@@ -619,7 +637,11 @@ mod tests {
         );
         assert_eq!(out.identified, vec![true, false]);
         // Fitted exactly (s² ≈ 0): the identified parameter's standard error ≈ 0, the other's none.
-        assert!(out.standard_errors[0].is_some_and(|e| e < 1e-6) && out.standard_errors[1].is_none(), "{:?}", out.standard_errors);
+        assert!(
+            out.standard_errors[0].is_some_and(|e| e < 1e-6) && out.standard_errors[1].is_none(),
+            "{:?}",
+            out.standard_errors
+        );
     }
 
     #[test]
@@ -630,17 +652,36 @@ mod tests {
         let line = |p: &[f64]| Ok(t.iter().zip(&y).map(|(t, y)| p[0] + p[1] * t - y).collect());
         let with_idle = |p: &[f64]| line(&p[..2]);
         let two = fit(line, &[0.0, 0.0], &[-INF, -INF], &[INF, INF]);
-        let three = fit(with_idle, &[0.0, 0.0, 0.7], &[-INF, -INF, 0.0], &[INF, INF, 1.0]);
+        let three = fit(
+            with_idle,
+            &[0.0, 0.0, 0.7],
+            &[-INF, -INF, 0.0],
+            &[INF, INF, 1.0],
+        );
         assert_eq!(three.identified, vec![true, true, false]);
         assert_eq!(three.x[2], 0.7, "an idle parameter keeps its start");
         for i in 0..2 {
-            let (a, b) = (two.standard_errors[i].unwrap(), three.standard_errors[i].unwrap());
-            assert!((a - b).abs() < 1e-9 * a.max(1.0), "parameter {i}: {a} against {b}");
+            let (a, b) = (
+                two.standard_errors[i].unwrap(),
+                three.standard_errors[i].unwrap(),
+            );
+            assert!(
+                (a - b).abs() < 1e-9 * a.max(1.0),
+                "parameter {i}: {a} against {b}"
+            );
         }
         assert_eq!(three.standard_errors[2], None);
-        assert!((two.condition_number - three.condition_number).abs() < 1e-6 * two.condition_number);
-        let (s2_two, s2_three) = (two.residual_variance.unwrap(), three.residual_variance.unwrap());
-        assert!((s2_two - s2_three).abs() < 1e-9 * s2_two, "s² over the identified parameters: {s2_two} against {s2_three}");
+        assert!(
+            (two.condition_number - three.condition_number).abs() < 1e-6 * two.condition_number
+        );
+        let (s2_two, s2_three) = (
+            two.residual_variance.unwrap(),
+            three.residual_variance.unwrap(),
+        );
+        assert!(
+            (s2_two - s2_three).abs() < 1e-9 * s2_two,
+            "s² over the identified parameters: {s2_two} against {s2_three}"
+        );
     }
 
     #[test]

@@ -143,8 +143,9 @@ impl FitSpec {
     /// the item. `load_params` reads a `start` parameter file (relative to the fit file).
     pub fn load(path: &Path, load_params: impl Fn(&Path) -> Result<SimParams>) -> Result<FitSpec> {
         let label = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::usage(&label, format!("cannot read the fit file: {e}")).caused_by(e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Error::usage(&label, format!("cannot read the fit file: {e}")).caused_by(e)
+        })?;
         let file: FitFile = toml::from_str(&text)
             .map_err(|e| Error::usage(&label, format!("not a valid fit file: {e}")))?;
         let mut spec = FitSpec::defaults();
@@ -236,15 +237,19 @@ impl FitSpec {
         }
         let paths: Vec<&str> = self.parameters.iter().map(|p| p.path.as_str()).collect();
         if let Some((i, path)) = first_repeat(&paths) {
-            return Err(Error::usage(label, format!("[parameters] {path}: named twice (entry {})", i + 1)));
+            return Err(Error::usage(
+                label,
+                format!("[parameters] {path}: named twice (entry {})", i + 1),
+            ));
         }
         Ok(())
     }
 }
 
 fn to_value(p: &SimParams) -> Result<toml::Value> {
-    toml::Value::try_from(p)
-        .map_err(|e| Error::usage("parameters", format!("cannot be represented as TOML: {e}")).caused_by(e))
+    toml::Value::try_from(p).map_err(|e| {
+        Error::usage("parameters", format!("cannot be represented as TOML: {e}")).caused_by(e)
+    })
 }
 
 fn walk<'a>(value: &'a toml::Value, path: &str) -> std::result::Result<&'a toml::Value, String> {
@@ -349,12 +354,23 @@ pub fn simulate_figures(
 /// The figures of `base`'s stop as the mean over [`REPEATS`] stops whose pedal apply time is
 /// spread over ±[`PEDAL_RAMP_SPREAD`] (a figure missing from any repeat is missing). `what`
 /// names the stop in a message.
-pub fn mean_figures(params: &SimParams, base: &Scenario, what: &str) -> std::result::Result<ConditionFigures, String> {
+pub fn mean_figures(
+    params: &SimParams,
+    base: &Scenario,
+    what: &str,
+) -> std::result::Result<ConditionFigures, String> {
     let mut sum: Option<ConditionFigures> = None;
     for i in 0..REPEATS {
         // Evenly from −spread to +spread.
-        let offset = if REPEATS > 1 { -1.0 + 2.0 * i as f64 / (REPEATS - 1) as f64 } else { 0.0 };
-        let sc = Scenario { pedal_ramp_s: base.pedal_ramp_s * (1.0 + PEDAL_RAMP_SPREAD * offset), ..base.clone() };
+        let offset = if REPEATS > 1 {
+            -1.0 + 2.0 * i as f64 / (REPEATS - 1) as f64
+        } else {
+            0.0
+        };
+        let sc = Scenario {
+            pedal_ramp_s: base.pedal_ramp_s * (1.0 + PEDAL_RAMP_SPREAD * offset),
+            ..base.clone()
+        };
         let outcome = sim::simulate(params, &sc)?;
         let stops = crate::metrics::compute(&outcome.run, &MetricsConfig::default())
             .map_err(|e| e.to_string())?;
@@ -366,7 +382,9 @@ pub fn mean_figures(params: &SimParams, base: &Scenario, what: &str) -> std::res
             None => figures,
             Some(mut acc) => {
                 for (key, value) in acc.values.iter_mut() {
-                    *value = value.zip(figures.values.get(key).copied().flatten()).map(|(a, b)| a + b);
+                    *value = value
+                        .zip(figures.values.get(key).copied().flatten())
+                        .map(|(a, b)| a + b);
                 }
                 acc
             }

@@ -57,8 +57,9 @@ fn condition_named(name: &str) -> Option<(&'static str, Surface)> {
 /// the file and the item; an empty cell is no target.
 pub fn read_table(path: &Path) -> Result<Targets> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::input(&label, format!("cannot read the target table: {e}")).caused_by(e))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Error::input(&label, format!("cannot read the target table: {e}")).caused_by(e)
+    })?;
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut reader = csv::Reader::from_reader(text.as_bytes());
     let header = reader

@@ -52,7 +52,10 @@ impl Source for SliceSource<'_> {
 
     fn read_at(&mut self, offset: u64, buf: &mut [u8]) -> std::io::Result<()> {
         let start = usize::try_from(offset).map_err(|_| std::io::ErrorKind::UnexpectedEof)?;
-        let bytes = self.0.get(start..start + buf.len()).ok_or(std::io::ErrorKind::UnexpectedEof)?;
+        let bytes = self
+            .0
+            .get(start..start + buf.len())
+            .ok_or(std::io::ErrorKind::UnexpectedEof)?;
         buf.copy_from_slice(bytes);
         Ok(())
     }
@@ -102,17 +105,45 @@ impl BlockHeader {
 
     /// "the CN block at byte offset 1234", for messages.
     pub fn describe(&self) -> String {
-        format!("the {} block at byte offset {}", self.kind_str(), self.offset)
+        format!(
+            "the {} block at byte offset {}",
+            self.kind_str(),
+            self.offset
+        )
     }
 }
 
 /// The name of link `i` of a block of `kind`, as the MDF 4 specification calls it.
 pub fn link_name(kind: [u8; 2], i: usize) -> String {
     let names: &[&str] = match &kind {
-        b"HD" => &["hd_dg_first", "hd_fh_first", "hd_ch_first", "hd_at_first", "hd_ev_first", "hd_md_comment"],
+        b"HD" => &[
+            "hd_dg_first",
+            "hd_fh_first",
+            "hd_ch_first",
+            "hd_at_first",
+            "hd_ev_first",
+            "hd_md_comment",
+        ],
         b"DG" => &["dg_dg_next", "dg_cg_first", "dg_data", "dg_md_comment"],
-        b"CG" => &["cg_cg_next", "cg_cn_first", "cg_tx_acq_name", "cg_si_acq_source", "cg_sr_first", "cg_md_comment", "cg_cg_master"],
-        b"CN" => &["cn_cn_next", "cn_composition", "cn_tx_name", "cn_si_source", "cn_cc_conversion", "cn_data", "cn_md_unit", "cn_md_comment"],
+        b"CG" => &[
+            "cg_cg_next",
+            "cg_cn_first",
+            "cg_tx_acq_name",
+            "cg_si_acq_source",
+            "cg_sr_first",
+            "cg_md_comment",
+            "cg_cg_master",
+        ],
+        b"CN" => &[
+            "cn_cn_next",
+            "cn_composition",
+            "cn_tx_name",
+            "cn_si_source",
+            "cn_cc_conversion",
+            "cn_data",
+            "cn_md_unit",
+            "cn_md_comment",
+        ],
         b"CC" => &["cc_tx_name", "cc_md_unit", "cc_md_comment", "cc_cc_inverse"],
         b"SI" => &["si_tx_name", "si_tx_path", "si_md_comment"],
         b"FH" => &["fh_fh_next", "fh_md_comment"],
@@ -207,7 +238,11 @@ impl<S: Source> Reader<S> {
     /// A reader of `source`.
     pub fn new(source: S) -> Self {
         let len = source.file_len();
-        Reader { source, len, texts: HashMap::new() }
+        Reader {
+            source,
+            len,
+            texts: HashMap::new(),
+        }
     }
 
     /// The file's length, bytes.
@@ -217,7 +252,9 @@ impl<S: Source> Reader<S> {
 
     /// Read `buf.len()` bytes at `offset`, which must lie in the file.
     pub fn read_exact_at(&mut self, offset: u64, buf: &mut [u8], what: &str) -> Result<(), Fault> {
-        let end = offset.checked_add(buf.len() as u64).filter(|&e| e <= self.len);
+        let end = offset
+            .checked_add(buf.len() as u64)
+            .filter(|&e| e <= self.len);
         if end.is_none() {
             return Err(format!(
                 "{what}: bytes {offset} to {} lie past the end of the file ({} bytes); the file is truncated or damaged",
@@ -225,14 +262,32 @@ impl<S: Source> Reader<S> {
                 self.len
             ));
         }
-        self.source.read_at(offset, buf).map_err(|e| format!("{what}: cannot read {} bytes at byte offset {offset}: {e}", buf.len()))
+        self.source.read_at(offset, buf).map_err(|e| {
+            format!(
+                "{what}: cannot read {} bytes at byte offset {offset}: {e}",
+                buf.len()
+            )
+        })
     }
 
     /// The header of the block at `offset`, which `from` (e.g. "the link dg_cg_first of the DG
     /// block at byte offset 4904") points to; it must be one of `kinds`.
-    pub fn header(&mut self, offset: u64, kinds: &[&[u8; 2]], from: &str) -> Result<BlockHeader, Fault> {
-        let want = kinds.iter().map(|k| String::from_utf8_lossy(&k[..]).into_owned()).collect::<Vec<_>>().join(" or ");
-        if offset < ID_BLOCK_BYTES || offset.checked_add(HEADER_BYTES).is_none_or(|e| e > self.len) {
+    pub fn header(
+        &mut self,
+        offset: u64,
+        kinds: &[&[u8; 2]],
+        from: &str,
+    ) -> Result<BlockHeader, Fault> {
+        let want = kinds
+            .iter()
+            .map(|k| String::from_utf8_lossy(&k[..]).into_owned())
+            .collect::<Vec<_>>()
+            .join(" or ");
+        if offset < ID_BLOCK_BYTES
+            || offset
+                .checked_add(HEADER_BYTES)
+                .is_none_or(|e| e > self.len)
+        {
             return Err(format!(
                 "{from} points to byte offset {offset}, where no {want} block can be: outside the file ({} bytes){}",
                 self.len,
@@ -240,7 +295,11 @@ impl<S: Source> Reader<S> {
             ));
         }
         let mut head = [0u8; HEADER_BYTES as usize];
-        self.read_exact_at(offset, &mut head, &format!("the block header at byte offset {offset}"))?;
+        self.read_exact_at(
+            offset,
+            &mut head,
+            &format!("the block header at byte offset {offset}"),
+        )?;
         if &head[..2] != b"##" {
             return Err(format!(
                 "{from} points to byte offset {offset}, but no block starts there (it reads {:?}, not \"##{want}\"); the file is damaged",
@@ -256,8 +315,13 @@ impl<S: Source> Reader<S> {
         }
         let length = u64::from_le_bytes(head[8..16].try_into().expect("8 bytes"));
         let link_count = u64::from_le_bytes(head[16..24].try_into().expect("8 bytes"));
-        let describe = format!("the {} block at byte offset {offset}", String::from_utf8_lossy(&kind));
-        let links_end = link_count.checked_mul(8).and_then(|l| l.checked_add(HEADER_BYTES));
+        let describe = format!(
+            "the {} block at byte offset {offset}",
+            String::from_utf8_lossy(&kind)
+        );
+        let links_end = link_count
+            .checked_mul(8)
+            .and_then(|l| l.checked_add(HEADER_BYTES));
         match links_end {
             Some(needed) if needed <= length => {}
             _ => {
@@ -277,10 +341,21 @@ impl<S: Source> Reader<S> {
         }
         let mut raw = vec![0u8; link_count as usize * 8];
         self.read_exact_at(offset + HEADER_BYTES, &mut raw, &describe)?;
-        let links: Vec<u64> = raw.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
-        let header = BlockHeader { kind, offset, length, links };
+        let links: Vec<u64> = raw
+            .chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes")))
+            .collect();
+        let header = BlockHeader {
+            kind,
+            offset,
+            length,
+            links,
+        };
         for (i, &link) in header.links.iter().enumerate() {
-            if link != 0 && (link < ID_BLOCK_BYTES || link.checked_add(HEADER_BYTES).is_none_or(|e| e > self.len)) {
+            if link != 0
+                && (link < ID_BLOCK_BYTES
+                    || link.checked_add(HEADER_BYTES).is_none_or(|e| e > self.len))
+            {
                 return Err(format!(
                     "{}: its link {} points to byte offset {link}, outside the file ({} bytes); the file is truncated or damaged",
                     header.describe(),
@@ -320,7 +395,11 @@ impl<S: Source> Reader<S> {
         }
         let block = self.block(link, &[b"TX", b"MD"], from)?;
         let raw = String::from_utf8_lossy(until_nul(&block.data)).into_owned();
-        let text = short(if &block.header.kind == b"MD" { super::xml::main_text(&raw) } else { raw.trim().to_string() });
+        let text = short(if &block.header.kind == b"MD" {
+            super::xml::main_text(&raw)
+        } else {
+            raw.trim().to_string()
+        });
         self.texts.insert(link, text.clone());
         Ok(text)
     }
@@ -331,9 +410,11 @@ impl<S: Source> Reader<S> {
             return Ok((String::new(), false));
         }
         let block = self.block(link, &[b"TX", b"MD"], from)?;
-        Ok((String::from_utf8_lossy(until_nul(&block.data)).into_owned(), &block.header.kind == b"MD"))
+        Ok((
+            String::from_utf8_lossy(until_nul(&block.data)).into_owned(),
+            &block.header.kind == b"MD",
+        ))
     }
-
 }
 
 /// The bytes up to the first NUL.
@@ -355,12 +436,20 @@ pub struct ListWalk {
 impl ListWalk {
     /// A walk of the list `what` (e.g. "DG list").
     pub fn new(what: &'static str) -> Self {
-        ListWalk { what, visited: HashSet::new() }
+        ListWalk {
+            what,
+            visited: HashSet::new(),
+        }
     }
 
     /// Admit the block at `offset`, reached from `from`; Err when it is in this list already, or
     /// in another (`in_lists`: every block of every list walked so far).
-    pub fn visit(&mut self, offset: u64, from: &str, in_lists: &mut HashSet<u64>) -> Result<(), Fault> {
+    pub fn visit(
+        &mut self,
+        offset: u64,
+        from: &str,
+        in_lists: &mut HashSet<u64>,
+    ) -> Result<(), Fault> {
         if !self.visited.insert(offset) {
             return Err(format!(
                 "the {} loops: {from} points back to byte offset {offset}, a block already in the list; the file is damaged",
@@ -389,10 +478,18 @@ impl DataRanges {
     /// Admit the block `header`; Err when it overlaps one admitted before.
     pub fn admit(&mut self, header: &BlockHeader) -> Result<(), Fault> {
         let (start, end) = (header.offset, header.offset + header.length.max(1));
-        let before = self.ranges.range(..=start).next_back().filter(|(_, &e)| e > start);
+        let before = self
+            .ranges
+            .range(..=start)
+            .next_back()
+            .filter(|(_, &e)| e > start);
         let after = self.ranges.range(start..).next().filter(|(&s, _)| s < end);
         if let Some((&s, _)) = before.or(after) {
-            let what = if s == start { "is named as data more than once (by two lists, or twice by one)".to_string() } else { format!("overlaps the data block at byte offset {s}") };
+            let what = if s == start {
+                "is named as data more than once (by two lists, or twice by one)".to_string()
+            } else {
+                format!("overlaps the data block at byte offset {s}")
+            };
             return Err(format!("{} {what}; the file is damaged", header.describe()));
         }
         self.ranges.insert(start, end);
@@ -442,8 +539,14 @@ pub fn identification<S: Source>(reader: &mut Reader<S>) -> Result<Identificatio
     }
     let mut id = [0u8; ID_BLOCK_BYTES as usize];
     reader.read_exact_at(0, &mut id, "the ID block at byte offset 0")?;
-    let version_text = String::from_utf8_lossy(&id[8..16]).trim().trim_end_matches('\0').to_string();
-    let program = String::from_utf8_lossy(&id[16..24]).trim().trim_end_matches('\0').to_string();
+    let version_text = String::from_utf8_lossy(&id[8..16])
+        .trim()
+        .trim_end_matches('\0')
+        .to_string();
+    let program = String::from_utf8_lossy(&id[16..24])
+        .trim()
+        .trim_end_matches('\0')
+        .to_string();
     let version = u16::from_le_bytes([id[28], id[29]]);
     if &id[..8] == MAGIC_UNFINISHED {
         return Err(format!(
@@ -451,9 +554,15 @@ pub fn identification<S: Source>(reader: &mut Reader<S>) -> Result<Identificatio
         ));
     }
     if &id[..8] != MAGIC {
-        return Err("the ID block at byte offset 0 does not begin with \"MDF     \": not an MDF file".to_string());
+        return Err(
+            "the ID block at byte offset 0 does not begin with \"MDF     \": not an MDF file"
+                .to_string(),
+        );
     }
-    let major = version_text.split('.').next().and_then(|m| m.trim().parse::<u32>().ok());
+    let major = version_text
+        .split('.')
+        .next()
+        .and_then(|m| m.trim().parse::<u32>().ok());
     match major {
         Some(4) => {}
         Some(m) if m < 4 => {
@@ -467,5 +576,9 @@ pub fn identification<S: Source>(reader: &mut Reader<S>) -> Result<Identificatio
             ))
         }
     }
-    Ok(Identification { version_text, version, program })
+    Ok(Identification {
+        version_text,
+        version,
+        program,
+    })
 }

@@ -161,10 +161,18 @@ impl Numeric {
                     });
                 }
             }
-            Numeric::Table { keys, values: phys, interpolate: true } => {
+            Numeric::Table {
+                keys,
+                values: phys,
+                interpolate: true,
+            } => {
                 values.iter_mut().for_each(|x| *x = interp(*x, keys, phys));
             }
-            Numeric::Table { keys, values: phys, interpolate: false } => {
+            Numeric::Table {
+                keys,
+                values: phys,
+                interpolate: false,
+            } => {
                 values.iter_mut().for_each(|x| *x = nearest(*x, keys, phys));
             }
         }
@@ -215,7 +223,15 @@ mod tests {
     use super::*;
 
     fn conv(cc_type: u8, values: &[f64]) -> Numeric {
-        Conversion { offset: 0, cc_type, values: values.to_vec(), unit: String::new(), name: String::new() }.numeric().unwrap()
+        Conversion {
+            offset: 0,
+            cc_type,
+            values: values.to_vec(),
+            unit: String::new(),
+            name: String::new(),
+        }
+        .numeric()
+        .unwrap()
     }
 
     fn apply(n: &Numeric, raw: &[f64]) -> Vec<f64> {
@@ -226,20 +242,43 @@ mod tests {
 
     #[test]
     fn evaluates_the_numeric_conversions() {
-        assert_eq!(apply(&conv(1, &[5.0, 0.1]), &[0.0, 10.0]), [5.0, 10.0 * 0.1 + 5.0]);
+        assert_eq!(
+            apply(&conv(1, &[5.0, 0.1]), &[0.0, 10.0]),
+            [5.0, 10.0 * 0.1 + 5.0]
+        );
         // (x + 3) / (0.5 x + 4) at 2: 5 / 5.
-        assert_eq!(apply(&conv(2, &[0.0, 1.0, 3.0, 0.0, 0.5, 4.0]), &[2.0]), [1.0]);
-        assert_eq!(apply(&conv(2, &[0.0, 2.0, 0.0, 0.0, 0.0, 4.0]), &[3.0]), [1.5]);
+        assert_eq!(
+            apply(&conv(2, &[0.0, 1.0, 3.0, 0.0, 0.5, 4.0]), &[2.0]),
+            [1.0]
+        );
+        assert_eq!(
+            apply(&conv(2, &[0.0, 2.0, 0.0, 0.0, 0.0, 4.0]), &[3.0]),
+            [1.5]
+        );
         let tabi = conv(4, &[0.0, 0.0, 100.0, 50.0, 255.0, 60.0]);
-        assert_eq!(apply(&tabi, &[-1.0, 0.0, 50.0, 100.0, 177.5, 300.0]), [0.0, 0.0, 25.0, 50.0, 55.0, 60.0]);
+        assert_eq!(
+            apply(&tabi, &[-1.0, 0.0, 50.0, 100.0, 177.5, 300.0]),
+            [0.0, 0.0, 25.0, 50.0, 55.0, 60.0]
+        );
         let tab = conv(5, &[10.0, 1.0, 100.0, 2.0, 200.0, 3.0]);
-        assert_eq!(apply(&tab, &[0.0, 10.0, 55.0, 56.0, 150.0, 151.0, 999.0]), [1.0, 1.0, 1.0, 2.0, 2.0, 3.0, 3.0]);
+        assert_eq!(
+            apply(&tab, &[0.0, 10.0, 55.0, 56.0, 150.0, 151.0, 999.0]),
+            [1.0, 1.0, 1.0, 2.0, 2.0, 3.0, 3.0]
+        );
     }
 
     #[test]
     fn refuses_what_it_does_not_evaluate() {
         let refuse = |cc_type: u8, values: &[f64]| {
-            Conversion { offset: 77, cc_type, values: values.to_vec(), unit: String::new(), name: String::new() }.numeric().unwrap_err()
+            Conversion {
+                offset: 77,
+                cc_type,
+                values: values.to_vec(),
+                unit: String::new(),
+                name: String::new(),
+            }
+            .numeric()
+            .unwrap_err()
         };
         assert!(refuse(3, &[]).contains("algebraic"), "{}", refuse(3, &[]));
         assert!(refuse(7, &[1.0]).contains("value-to-text"));

@@ -48,13 +48,26 @@ impl DataBlock {
 /// the file: a block that two lists (or one list twice) name, or that overlaps another, is
 /// refused, so that no data is read twice and a small file cannot make the reader go over the
 /// same bytes without end.
-pub fn data_blocks<S: Source>(reader: &mut Reader<S>, dg: &DataGroup, seen: &mut DataRanges) -> Result<Vec<DataBlock>, Fault> {
+pub fn data_blocks<S: Source>(
+    reader: &mut Reader<S>,
+    dg: &DataGroup,
+    seen: &mut DataRanges,
+) -> Result<Vec<DataBlock>, Fault> {
     let mut out = Vec::new();
     if dg.data == 0 {
         return Ok(out);
     }
-    let from = format!("the link dg_data of the DG block at byte offset {}", dg.offset);
-    let first = reader.header(dg.data, &[b"DT", b"DZ", b"DL", b"HL", b"DV", b"DI", b"RD", b"RV", b"RI", b"SD"], &from)?;
+    let from = format!(
+        "the link dg_data of the DG block at byte offset {}",
+        dg.offset
+    );
+    let first = reader.header(
+        dg.data,
+        &[
+            b"DT", b"DZ", b"DL", b"HL", b"DV", b"DI", b"RD", b"RV", b"RI", b"SD",
+        ],
+        &from,
+    )?;
     match &first.kind {
         b"DT" | b"DZ" => out.push(leaf(reader, first, seen)?),
         b"DL" => list(reader, first, &from, seen, &mut out)?,
@@ -77,7 +90,13 @@ pub fn data_blocks<S: Source>(reader: &mut Reader<S>, dg: &DataGroup, seen: &mut
 }
 
 /// A DL list (and the DLs after it) and its DT or DZ blocks.
-fn list<S: Source>(reader: &mut Reader<S>, first: BlockHeader, from: &str, seen: &mut DataRanges, out: &mut Vec<DataBlock>) -> Result<(), Fault> {
+fn list<S: Source>(
+    reader: &mut Reader<S>,
+    first: BlockHeader,
+    from: &str,
+    seen: &mut DataRanges,
+    out: &mut Vec<DataBlock>,
+) -> Result<(), Fault> {
     let mut walk = ListWalk::new("DL list");
     let mut in_list = HashSet::new();
     walk.visit(first.offset, from, &mut in_list)?;
@@ -103,16 +122,28 @@ fn list<S: Source>(reader: &mut Reader<S>, first: BlockHeader, from: &str, seen:
 }
 
 /// A DT or DZ block, checked.
-fn leaf<S: Source>(reader: &mut Reader<S>, header: BlockHeader, seen: &mut DataRanges) -> Result<DataBlock, Fault> {
+fn leaf<S: Source>(
+    reader: &mut Reader<S>,
+    header: BlockHeader,
+    seen: &mut DataRanges,
+) -> Result<DataBlock, Fault> {
     seen.admit(&header)?;
     if &header.kind == b"DT" {
-        return Ok(DataBlock { data_offset: header.data_offset(), data_len: header.data_len(), zipped: None, header });
+        return Ok(DataBlock {
+            data_offset: header.data_offset(),
+            data_len: header.data_len(),
+            zipped: None,
+            header,
+        });
     }
     // DZ: original block type (2), zip type, reserved, zip parameter (u32), original length
     // (u64), compressed length (u64), then the compressed bytes.
     let describe = header.describe();
     if header.data_len() < 24 {
-        return Err(format!("{describe} is too short for a DZ block's fields ({} bytes); the file is damaged", header.length));
+        return Err(format!(
+            "{describe} is too short for a DZ block's fields ({} bytes); the file is damaged",
+            header.length
+        ));
     }
     let mut fields = [0u8; 24];
     reader.read_exact_at(header.data_offset(), &mut fields, &describe)?;
@@ -150,7 +181,12 @@ fn leaf<S: Source>(reader: &mut Reader<S>, header: BlockHeader, seen: &mut DataR
         1 => return Err(format!("{describe} is transposed over 0 columns (dz_zip_parameter 0); the file is damaged")),
         t => return Err(format!("{describe} uses compression {t}; brakeval reads 0 (deflate) and 1 (transposition and deflate)")),
     };
-    Ok(DataBlock { data_offset: header.data_offset() + 24, data_len: zipped_len, zipped: Some((org_len, transposed)), header })
+    Ok(DataBlock {
+        data_offset: header.data_offset() + 24,
+        data_len: zipped_len,
+        zipped: Some((org_len, transposed)),
+        header,
+    })
 }
 
 /// The buffers a data group's blocks are read in, kept from block to block: the pages of fresh
@@ -169,9 +205,16 @@ struct Inflating {
 
 /// Inflate a DZ block: to exactly the length it states, never more. The bytes as the block holds
 /// them (still transposed, for a transposed block).
-fn inflate<'b, S: Source>(reader: &mut Reader<S>, block: &DataBlock, zipped: &mut Vec<u8>, out: &'b mut Vec<u8>) -> Result<&'b [u8], Fault> {
+fn inflate<'b, S: Source>(
+    reader: &mut Reader<S>,
+    block: &DataBlock,
+    zipped: &mut Vec<u8>,
+    out: &'b mut Vec<u8>,
+) -> Result<&'b [u8], Fault> {
     let describe = block.header.describe();
-    let Some((org_len, _)) = block.zipped else { return Err(format!("{describe} is not a DZ block")) };
+    let Some((org_len, _)) = block.zipped else {
+        return Err(format!("{describe} is not a DZ block"));
+    };
     zipped.resize(block.data_len as usize, 0);
     reader.read_exact_at(block.data_offset, zipped, &describe)?;
     // One byte more than the block states, to tell a block that inflates to more. Room is given
@@ -186,7 +229,11 @@ fn inflate<'b, S: Source>(reader: &mut Reader<S>, block: &DataBlock, zipped: &mu
         }
         let (read, written) = (inflater.total_in() as usize, inflater.total_out() as usize);
         let status = inflater
-            .decompress(&zipped[read..], &mut out[written..room], flate2::FlushDecompress::Finish)
+            .decompress(
+                &zipped[read..],
+                &mut out[written..room],
+                flate2::FlushDecompress::Finish,
+            )
             .map_err(|e| format!("{describe}: deflate failed: {e}; the block is damaged"))?;
         let full = inflater.total_out() as usize == room;
         match status {
@@ -197,10 +244,14 @@ fn inflate<'b, S: Source>(reader: &mut Reader<S>, block: &DataBlock, zipped: &mu
     };
     let len = inflater.total_out();
     if len > org_len {
-        return Err(format!("{describe} inflates to more than the {org_len} bytes it states; the block is damaged"));
+        return Err(format!(
+            "{describe} inflates to more than the {org_len} bytes it states; the block is damaged"
+        ));
     }
     if len < org_len {
-        return Err(format!("{describe} inflates to {len} bytes, but states {org_len}; the block is damaged"));
+        return Err(format!(
+            "{describe} inflates to {len} bytes, but states {org_len}; the block is damaged"
+        ));
     }
     if !ended {
         return Err(format!("{describe}: deflate failed: the compressed data ends before its stream does; the block is damaged"));
@@ -351,18 +402,28 @@ pub fn column_spec(channel: &Channel, group: &ChannelGroup) -> Result<ColumnSpec
         None
     };
     if matches!(channel.channel_type, 3 | 6) {
-        return Ok(ColumnSpec { start: 0, layout: Layout::Index, invalidation });
+        return Ok(ColumnSpec {
+            start: 0,
+            layout: Layout::Index,
+            invalidation,
+        });
     }
     if !matches!(channel.channel_type, 0 | 2 | 4 | 5) {
         return Err(format!(
             "it is a channel of type {} (cn_type; {}), whose values are not in the record",
             channel.channel_type,
-            if channel.channel_type == 1 { "variable-length signal data" } else { "unknown" }
+            if channel.channel_type == 1 {
+                "variable-length signal data"
+            } else {
+                "unknown"
+            }
         ));
     }
     let (bits, bit_offset) = (channel.bit_count, channel.bit_offset as u32);
     if bit_offset > 7 {
-        return Err(format!("its bit offset is {bit_offset}; MDF4 allows 0 to 7; the file is damaged"));
+        return Err(format!(
+            "its bit offset is {bit_offset}; MDF4 allows 0 to 7; the file is damaged"
+        ));
     }
     let big_endian = matches!(channel.data_type, 1 | 3 | 5);
     let layout = match channel.data_type {
@@ -403,11 +464,19 @@ pub fn column_spec(channel: &Channel, group: &ChannelGroup) -> Result<ColumnSpec
             channel.byte_offset
         ));
     }
-    Ok(ColumnSpec { start: channel.byte_offset as usize, layout, invalidation })
+    Ok(ColumnSpec {
+        start: channel.byte_offset as usize,
+        layout,
+        invalidation,
+    })
 }
 
 /// The `W` bytes at byte `start` of each whole record of `stride` bytes, in record order.
-fn fields<const W: usize>(records: &[u8], stride: usize, start: usize) -> impl Iterator<Item = [u8; W]> + '_ {
+fn fields<const W: usize>(
+    records: &[u8],
+    stride: usize,
+    start: usize,
+) -> impl Iterator<Item = [u8; W]> + '_ {
     // Checked once here, so that the records' slices below need no check of their own.
     assert!(start + W <= stride, "a field lies within its record");
     records.chunks_exact(stride).map(move |record| {
@@ -419,33 +488,82 @@ fn fields<const W: usize>(records: &[u8], stride: usize, start: usize) -> impl I
 
 /// Decode one column from whole records of `stride` bytes, appending to `out`; `first_index` is
 /// the index of the first record (for virtual channels).
-pub fn decode(records: &[u8], stride: usize, spec: &ColumnSpec, first_index: u64, out: &mut Vec<f64>) {
+pub fn decode(
+    records: &[u8],
+    stride: usize,
+    spec: &ColumnSpec,
+    first_index: u64,
+    out: &mut Vec<f64>,
+) {
     let stride = stride.max(1);
     let before = out.len();
     let s = spec.start;
     match spec.layout {
         Layout::U8 => out.extend(fields(records, stride, s).map(|[b]: [u8; 1]| b as f64)),
         Layout::I8 => out.extend(fields(records, stride, s).map(|[b]: [u8; 1]| b as i8 as f64)),
-        Layout::U16(false) => out.extend(fields(records, stride, s).map(|a| u16::from_le_bytes(a) as f64)),
-        Layout::U16(true) => out.extend(fields(records, stride, s).map(|a| u16::from_be_bytes(a) as f64)),
-        Layout::I16(false) => out.extend(fields(records, stride, s).map(|a| i16::from_le_bytes(a) as f64)),
-        Layout::I16(true) => out.extend(fields(records, stride, s).map(|a| i16::from_be_bytes(a) as f64)),
-        Layout::U32(false) => out.extend(fields(records, stride, s).map(|a| u32::from_le_bytes(a) as f64)),
-        Layout::U32(true) => out.extend(fields(records, stride, s).map(|a| u32::from_be_bytes(a) as f64)),
-        Layout::I32(false) => out.extend(fields(records, stride, s).map(|a| i32::from_le_bytes(a) as f64)),
-        Layout::I32(true) => out.extend(fields(records, stride, s).map(|a| i32::from_be_bytes(a) as f64)),
-        Layout::U64(false) => out.extend(fields(records, stride, s).map(|a| u64::from_le_bytes(a) as f64)),
-        Layout::U64(true) => out.extend(fields(records, stride, s).map(|a| u64::from_be_bytes(a) as f64)),
-        Layout::I64(false) => out.extend(fields(records, stride, s).map(|a| i64::from_le_bytes(a) as f64)),
-        Layout::I64(true) => out.extend(fields(records, stride, s).map(|a| i64::from_be_bytes(a) as f64)),
-        Layout::F16(false) => out.extend(fields(records, stride, s).map(|a| half_to_f64(u16::from_le_bytes(a)))),
-        Layout::F16(true) => out.extend(fields(records, stride, s).map(|a| half_to_f64(u16::from_be_bytes(a)))),
-        Layout::F32(false) => out.extend(fields(records, stride, s).map(|a| f32::from_le_bytes(a) as f64)),
-        Layout::F32(true) => out.extend(fields(records, stride, s).map(|a| f32::from_be_bytes(a) as f64)),
+        Layout::U16(false) => {
+            out.extend(fields(records, stride, s).map(|a| u16::from_le_bytes(a) as f64))
+        }
+        Layout::U16(true) => {
+            out.extend(fields(records, stride, s).map(|a| u16::from_be_bytes(a) as f64))
+        }
+        Layout::I16(false) => {
+            out.extend(fields(records, stride, s).map(|a| i16::from_le_bytes(a) as f64))
+        }
+        Layout::I16(true) => {
+            out.extend(fields(records, stride, s).map(|a| i16::from_be_bytes(a) as f64))
+        }
+        Layout::U32(false) => {
+            out.extend(fields(records, stride, s).map(|a| u32::from_le_bytes(a) as f64))
+        }
+        Layout::U32(true) => {
+            out.extend(fields(records, stride, s).map(|a| u32::from_be_bytes(a) as f64))
+        }
+        Layout::I32(false) => {
+            out.extend(fields(records, stride, s).map(|a| i32::from_le_bytes(a) as f64))
+        }
+        Layout::I32(true) => {
+            out.extend(fields(records, stride, s).map(|a| i32::from_be_bytes(a) as f64))
+        }
+        Layout::U64(false) => {
+            out.extend(fields(records, stride, s).map(|a| u64::from_le_bytes(a) as f64))
+        }
+        Layout::U64(true) => {
+            out.extend(fields(records, stride, s).map(|a| u64::from_be_bytes(a) as f64))
+        }
+        Layout::I64(false) => {
+            out.extend(fields(records, stride, s).map(|a| i64::from_le_bytes(a) as f64))
+        }
+        Layout::I64(true) => {
+            out.extend(fields(records, stride, s).map(|a| i64::from_be_bytes(a) as f64))
+        }
+        Layout::F16(false) => {
+            out.extend(fields(records, stride, s).map(|a| half_to_f64(u16::from_le_bytes(a))))
+        }
+        Layout::F16(true) => {
+            out.extend(fields(records, stride, s).map(|a| half_to_f64(u16::from_be_bytes(a))))
+        }
+        Layout::F32(false) => {
+            out.extend(fields(records, stride, s).map(|a| f32::from_le_bytes(a) as f64))
+        }
+        Layout::F32(true) => {
+            out.extend(fields(records, stride, s).map(|a| f32::from_be_bytes(a) as f64))
+        }
         Layout::F64(false) => out.extend(fields(records, stride, s).map(f64::from_le_bytes)),
         Layout::F64(true) => out.extend(fields(records, stride, s).map(f64::from_be_bytes)),
-        Layout::Bits { big_endian, signed, bit_offset, bit_count, bytes } => {
-            let bits = Bits { big_endian, signed, bit_offset, bit_count };
+        Layout::Bits {
+            big_endian,
+            signed,
+            bit_offset,
+            bit_count,
+            bytes,
+        } => {
+            let bits = Bits {
+                big_endian,
+                signed,
+                bit_offset,
+                bit_count,
+            };
             match bytes {
                 1 => bits.decode::<1>(records, stride, s, out),
                 2 => bits.decode::<2>(records, stride, s, out),
@@ -465,7 +583,10 @@ pub fn decode(records: &[u8], stride: usize, spec: &ColumnSpec, first_index: u64
         }
     }
     if let Some((byte, mask)) = spec.invalidation {
-        for (v, [flags]) in out[before..].iter_mut().zip(fields::<1>(records, stride, byte)) {
+        for (v, [flags]) in out[before..]
+            .iter_mut()
+            .zip(fields::<1>(records, stride, byte))
+        {
             if flags & mask != 0 {
                 *v = f64::NAN;
             }
@@ -481,11 +602,22 @@ const TILE_RECORDS: usize = 512;
 /// (the first byte of each record, then the second byte of each, and so on), appending to `out`;
 /// `first_index` is the index of the first record. Only the value's own byte columns (and its
 /// invalidation byte's) are read: the block's records are never put back in order whole.
-pub fn decode_transposed(bytes: &[u8], rows: usize, count: usize, spec: &ColumnSpec, first_index: u64, out: &mut Vec<f64>) {
+pub fn decode_transposed(
+    bytes: &[u8],
+    rows: usize,
+    count: usize,
+    spec: &ColumnSpec,
+    first_index: u64,
+    out: &mut Vec<f64>,
+) {
     let before = out.len();
     let column = |c: usize| &bytes[c * rows..][..count];
     // The value alone, as the first bytes of records of its own width.
-    let value = ColumnSpec { start: 0, invalidation: None, ..*spec };
+    let value = ColumnSpec {
+        start: 0,
+        invalidation: None,
+        ..*spec
+    };
     let mut tile = [0u8; TILE_RECORDS * 9];
     match spec.layout.bytes() {
         0 => out.extend((0..count as u64).map(|i| (first_index + i) as f64)),
@@ -554,7 +686,11 @@ fn gather<const W: usize>(bytes: &[u8], rows: usize, start: usize, first: usize,
 /// swapped across the diagonal in three steps of masks and shifts.
 fn transpose_8x8(words: &mut [u64; 8]) {
     for (shift, mask, pairs) in [
-        (8, 0x00FF_00FF_00FF_00FFu64, [(0, 1), (2, 3), (4, 5), (6, 7)]),
+        (
+            8,
+            0x00FF_00FF_00FF_00FFu64,
+            [(0, 1), (2, 3), (4, 5), (6, 7)],
+        ),
         (16, 0x0000_FFFF_0000_FFFF, [(0, 2), (1, 3), (4, 6), (5, 7)]),
         (32, 0x0000_0000_FFFF_FFFF, [(0, 4), (1, 5), (2, 6), (3, 7)]),
     ] {
@@ -576,8 +712,19 @@ struct Bits {
 
 impl Bits {
     /// Decode it from the `W` bytes at `start` of each record of `stride` bytes.
-    fn decode<const W: usize>(&self, records: &[u8], stride: usize, start: usize, out: &mut Vec<f64>) {
-        let Bits { big_endian, signed, bit_offset, bit_count } = *self;
+    fn decode<const W: usize>(
+        &self,
+        records: &[u8],
+        stride: usize,
+        start: usize,
+        out: &mut Vec<f64>,
+    ) {
+        let Bits {
+            big_endian,
+            signed,
+            bit_offset,
+            bit_count,
+        } = *self;
         let mask: u128 = (1u128 << bit_count) - 1;
         out.extend(fields::<W>(records, stride, start).map(|b| {
             let raw = if big_endian {
@@ -729,15 +876,30 @@ pub fn read_records<S: Source>(
     let stream_bytes: u64 = blocks.iter().map(DataBlock::stream_len).sum();
     let reserve: u64 = groups
         .iter()
-        .map(|g| g.cycle_count.min(stream_bytes / (id_bytes + g.record_bytes).max(1) as u64) * g.specs.len() as u64 * 8)
+        .map(|g| {
+            g.cycle_count
+                .min(stream_bytes / (id_bytes + g.record_bytes).max(1) as u64)
+                * g.specs.len() as u64
+                * 8
+        })
         .sum();
     if taken_bytes.saturating_add(reserve) <= budget.limit_bytes / 2 {
         for g in groups.iter_mut() {
-            let n = g.cycle_count.min(stream_bytes / (id_bytes + g.record_bytes).max(1) as u64) as usize;
+            let n = g
+                .cycle_count
+                .min(stream_bytes / (id_bytes + g.record_bytes).max(1) as u64)
+                as usize;
             g.columns.iter_mut().for_each(|c| c.reserve_exact(n));
         }
     }
-    let mut walk = Stream { id_bytes, groups, carry: Vec::new(), stream_offset: 0, report: StreamReport::default(), done: false };
+    let mut walk = Stream {
+        id_bytes,
+        groups,
+        carry: Vec::new(),
+        stream_offset: 0,
+        report: StreamReport::default(),
+        done: false,
+    };
     let mut last: Option<String> = None;
     let mut inflating = Inflating::default();
     for block in &blocks {
@@ -746,12 +908,24 @@ pub fn read_records<S: Source>(
             walk.report.trailing_bytes += block.stream_len();
             continue;
         }
-        let at = |walk: &Stream, e: String| format!("{describe} (at byte {} of the records of {dg_describe}): {e}", walk.stream_offset);
+        let at = |walk: &Stream, e: String| {
+            format!(
+                "{describe} (at byte {} of the records of {dg_describe}): {e}",
+                walk.stream_offset
+            )
+        };
         match block.zipped {
             Some((_, transposed)) => {
-                let bytes = inflate(reader, block, &mut inflating.zipped, &mut inflating.inflated)?;
+                let bytes = inflate(
+                    reader,
+                    block,
+                    &mut inflating.zipped,
+                    &mut inflating.inflated,
+                )?;
                 match transposed {
-                    Some(columns) if walk.takes_transposed(columns as usize) => walk.feed_transposed(bytes, columns as usize).map_err(|e| at(&walk, e))?,
+                    Some(columns) if walk.takes_transposed(columns as usize) => walk
+                        .feed_transposed(bytes, columns as usize)
+                        .map_err(|e| at(&walk, e))?,
                     Some(columns) => {
                         untranspose_into(bytes, columns as usize, &mut inflating.records);
                         walk.feed(&inflating.records).map_err(|e| at(&walk, e))?;
@@ -776,7 +950,11 @@ pub fn read_records<S: Source>(
             }
         }
         walk.flush_all();
-        let samples: u64 = walk.groups.iter().map(|g| g.columns.iter().map(|c| c.capacity() as u64).sum::<u64>()).sum();
+        let samples: u64 = walk
+            .groups
+            .iter()
+            .map(|g| g.columns.iter().map(|c| c.capacity() as u64).sum::<u64>())
+            .sum();
         if taken_bytes.saturating_add(samples * 8) > budget.limit_bytes {
             return Err(format!(
                 "{describe}: the records decode to more than {} MiB of samples, more than a file of this size may (--memory-limit): it expands like a decompression bomb; raise --memory-limit if it is a real log",
@@ -804,7 +982,11 @@ pub fn read_records<S: Source>(
             ));
         }
     }
-    let samples: u64 = walk.groups.iter().map(|g| g.columns.iter().map(|c| c.len() as u64).sum::<u64>()).sum();
+    let samples: u64 = walk
+        .groups
+        .iter()
+        .map(|g| g.columns.iter().map(|c| c.len() as u64).sum::<u64>())
+        .sum();
     *taken_bytes += samples * 8;
     Ok(walk.report)
 }
@@ -880,7 +1062,10 @@ impl Stream<'_> {
     /// Whether a block transposed over `columns` bytes can be decoded as it is: records of one
     /// group, no record IDs, `columns` bytes each, the block starting with a record.
     fn takes_transposed(&self, columns: usize) -> bool {
-        self.id_bytes == 0 && self.carry.is_empty() && !self.done && columns == self.groups[0].record_bytes
+        self.id_bytes == 0
+            && self.carry.is_empty()
+            && !self.done
+            && columns == self.groups[0].record_bytes
     }
 
     /// A transposed block that [`Stream::takes_transposed`]: its whole records are decoded from
@@ -967,7 +1152,8 @@ impl Stream<'_> {
             } else if g.specs.is_empty() {
                 g.records += 1;
             } else {
-                g.batch.extend_from_slice(&bytes[at + self.id_bytes..at + n]);
+                g.batch
+                    .extend_from_slice(&bytes[at + self.id_bytes..at + n]);
                 if g.batch.len() >= BATCH_BYTES {
                     g.flush();
                 }
@@ -1037,13 +1223,21 @@ mod tests {
         ];
         for layout in layouts {
             for start in [0, 1, 5, 13, 22 - layout.bytes()] {
-                let spec = ColumnSpec { start, layout, invalidation: Some((22, 0b100)) };
+                let spec = ColumnSpec {
+                    start,
+                    layout,
+                    invalidation: Some((22, 0b100)),
+                };
                 for count in [0, 1, 8, 30, rows] {
                     let mut want = vec![f64::INFINITY];
                     decode(&records[..count * stride], stride, &spec, 4, &mut want);
                     let mut got = vec![f64::INFINITY];
                     decode_transposed(&transposed, rows, count, &spec, 4, &mut got);
-                    assert_eq!(format!("{got:?}"), format!("{want:?}"), "{layout:?} at byte {start}, {count} records");
+                    assert_eq!(
+                        format!("{got:?}"),
+                        format!("{want:?}"),
+                        "{layout:?} at byte {start}, {count} records"
+                    );
                 }
             }
         }
@@ -1051,10 +1245,14 @@ mod tests {
 
     #[test]
     fn transposes_8_by_8_bytes() {
-        let mut words: [u64; 8] = std::array::from_fn(|k| u64::from_le_bytes(std::array::from_fn(|j| (k * 8 + j) as u8)));
+        let mut words: [u64; 8] =
+            std::array::from_fn(|k| u64::from_le_bytes(std::array::from_fn(|j| (k * 8 + j) as u8)));
         transpose_8x8(&mut words);
         for (j, word) in words.iter().enumerate() {
-            assert_eq!(word.to_le_bytes(), std::array::from_fn(|k| (k * 8 + j) as u8));
+            assert_eq!(
+                word.to_le_bytes(),
+                std::array::from_fn(|k| (k * 8 + j) as u8)
+            );
         }
     }
 
@@ -1062,7 +1260,13 @@ mod tests {
     fn decodes_bits_of_either_byte_order() {
         let spec = |big_endian, signed, bit_offset, bit_count| ColumnSpec {
             start: 1,
-            layout: Layout::Bits { big_endian, signed, bit_offset, bit_count, bytes: (bit_offset + bit_count).div_ceil(8) as usize },
+            layout: Layout::Bits {
+                big_endian,
+                signed,
+                bit_offset,
+                bit_count,
+                bytes: (bit_offset + bit_count).div_ceil(8) as usize,
+            },
             invalidation: None,
         };
         let one = |record: &[u8], s: ColumnSpec| {
@@ -1071,11 +1275,20 @@ mod tests {
             out[0]
         };
         // 12 bits at bit offset 4 of 0x..., little-endian: bytes 0xAB 0xCD → 0xCDAB >> 4 = 0xCDA.
-        assert_eq!(one(&[0, 0xAB, 0xCD], spec(false, false, 4, 12)), 0xCDA as f64);
+        assert_eq!(
+            one(&[0, 0xAB, 0xCD], spec(false, false, 4, 12)),
+            0xCDA as f64
+        );
         // Big-endian: 0xABCD >> 4 = 0xABC.
-        assert_eq!(one(&[0, 0xAB, 0xCD], spec(true, false, 4, 12)), 0xABC as f64);
+        assert_eq!(
+            one(&[0, 0xAB, 0xCD], spec(true, false, 4, 12)),
+            0xABC as f64
+        );
         // Signed 12 bits 0xCDA is negative: 0xCDA - 4096.
-        assert_eq!(one(&[0, 0xAB, 0xCD], spec(false, true, 4, 12)), (0xCDA - 4096) as f64);
+        assert_eq!(
+            one(&[0, 0xAB, 0xCD], spec(false, true, 4, 12)),
+            (0xCDA - 4096) as f64
+        );
         // 64 bits at bit offset 3 take 9 bytes.
         let mut record = vec![0u8; 10];
         let value: u64 = 0x8123_4567_89AB_CDEF;

@@ -53,7 +53,9 @@ use super::mapping::{unit_factor, SignalSource};
 use super::timebase::{self, Clocked};
 use super::IngestOptions;
 use crate::error::{Error, Result};
-use crate::run::{is_friction_coefficient, Quantity, Run, Signal, Source as RunSource, SurfaceMu, Wheel};
+use crate::run::{
+    is_friction_coefficient, Quantity, Run, Signal, Source as RunSource, SurfaceMu, Wheel,
+};
 use crate::units::{time_unit_to_s, Unit};
 
 pub use blocks::{FileSource, SliceSource, MAGIC, MAGIC_UNFINISHED};
@@ -94,7 +96,9 @@ pub struct ChannelValues {
 /// The decoded samples' limit for a file of `len` bytes.
 fn budget(options: &IngestOptions, len: u64) -> Budget {
     use super::mcap::{MAX_SAMPLE_BYTES_PER_FILE_BYTE, MIN_SAMPLE_LIMIT_BYTES};
-    let limit_bytes = options.max_sample_bytes.unwrap_or_else(|| MIN_SAMPLE_LIMIT_BYTES.saturating_add(len.saturating_mul(MAX_SAMPLE_BYTES_PER_FILE_BYTE)));
+    let limit_bytes = options.max_sample_bytes.unwrap_or_else(|| {
+        MIN_SAMPLE_LIMIT_BYTES.saturating_add(len.saturating_mul(MAX_SAMPLE_BYTES_PER_FILE_BYTE))
+    });
     Budget { limit_bytes }
 }
 
@@ -111,14 +115,19 @@ struct Clock {
 }
 
 /// How a group's time is read, or why it cannot be.
-fn clock(group: &ChannelGroup, mapped_time_to_s: Option<f64>) -> std::result::Result<Clock, String> {
+fn clock(
+    group: &ChannelGroup,
+    mapped_time_to_s: Option<f64>,
+) -> std::result::Result<Clock, String> {
     if group.is_vlsd() {
         return Err("it holds variable-length signal data, not samples".into());
     }
     if group.has_remote_master() {
         return Err("its master channel lies in another channel group (an MDF 4.2 remote master), which brakeval does not read".into());
     }
-    let master = group.master().ok_or("it has no master channel (cn_type 2): its samples have no time")?;
+    let master = group
+        .master()
+        .ok_or("it has no master channel (cn_type 2): its samples have no time")?;
     if master.sync_type != 1 {
         let what = match master.sync_type {
             2 => "an angle",
@@ -126,27 +135,47 @@ fn clock(group: &ChannelGroup, mapped_time_to_s: Option<f64>) -> std::result::Re
             4 => "an index",
             _ => "not a time",
         };
-        return Err(format!("its master channel \"{}\" is {what} (cn_sync_type {}), not time", master.name, master.sync_type));
+        return Err(format!(
+            "its master channel \"{}\" is {what} (cn_sync_type {}), not time",
+            master.name, master.sync_type
+        ));
     }
     if master.channel_type == 3 && master.conversion.is_none() {
         return Err(format!("its master channel \"{}\" is virtual without a conversion: it counts records, it gives no time", master.name));
     }
-    let spec = data::column_spec(master, group).map_err(|e| format!("its master channel \"{}\": {e}", master.name))?;
+    let spec = data::column_spec(master, group)
+        .map_err(|e| format!("its master channel \"{}\": {e}", master.name))?;
     let conversion = match &master.conversion {
         None => Numeric::Identity,
-        Some(c) => c.numeric().map_err(|e| format!("its master channel \"{}\": {e}", master.name))?,
+        Some(c) => c
+            .numeric()
+            .map_err(|e| format!("its master channel \"{}\": {e}", master.name))?,
     };
     let to_s = match master.unit.trim() {
         "" => mapped_time_to_s.unwrap_or(1.0),
-        unit => time_unit_to_s(unit).ok_or_else(|| format!("its master channel \"{}\" has unit `{unit}`, not a time unit (s, ms, us, ns)", master.name))?,
+        unit => time_unit_to_s(unit).ok_or_else(|| {
+            format!(
+                "its master channel \"{}\" has unit `{unit}`, not a time unit (s, ms, us, ns)",
+                master.name
+            )
+        })?,
     };
-    Ok(Clock { spec, conversion, to_s })
+    Ok(Clock {
+        spec,
+        conversion,
+        to_s,
+    })
 }
 
 /// How a channel's values are read, or why they cannot be.
-fn channel_reading(channel: &Channel, group: &ChannelGroup) -> std::result::Result<(ColumnSpec, Numeric), String> {
+fn channel_reading(
+    channel: &Channel,
+    group: &ChannelGroup,
+) -> std::result::Result<(ColumnSpec, Numeric), String> {
     if channel.composed {
-        return Err("it is a structure or an array (cn_composition), which brakeval does not read".into());
+        return Err(
+            "it is a structure or an array (cn_composition), which brakeval does not read".into(),
+        );
     }
     if channel.all_invalid() {
         return Err("the file marks every value of it invalid (cn_flags bit 0)".into());
@@ -193,13 +222,16 @@ fn decode_groups<S: Source>(
             .enumerate()
             .map(|(c, cg)| {
                 let specs = match wanted.iter().find(|w| w.dg == d && w.cg == c) {
-                    Some(w) => std::iter::once(w.clock.spec).chain(w.channels.iter().map(|(_, s, _)| *s)).collect(),
+                    Some(w) => std::iter::once(w.clock.spec)
+                        .chain(w.channels.iter().map(|(_, s, _)| *s))
+                        .collect(),
                     None => Vec::new(),
                 };
                 GroupData::new(cg, specs)
             })
             .collect();
-        let report = data::read_records(reader, dg, &mut groups, &mut seen, &budget, &mut taken).map_err(|e| Error::input(label, e))?;
+        let report = data::read_records(reader, dg, &mut groups, &mut seen, &budget, &mut taken)
+            .map_err(|e| Error::input(label, e))?;
         if report.vlsd_records > 0 {
             notes.push(format!(
                 "data group {d} (DG block at byte offset {}): {} record(s) of variable-length signal data skipped",
@@ -207,7 +239,9 @@ fn decode_groups<S: Source>(
             ));
         }
         for (c, g) in groups.into_iter().enumerate() {
-            let Some(k) = wanted.iter().position(|w| w.dg == d && w.cg == c) else { continue };
+            let Some(k) = wanted.iter().position(|w| w.dg == d && w.cg == c) else {
+                continue;
+            };
             let w = &wanted[k];
             if g.extra_records > 0 {
                 notes.push(format!(
@@ -263,7 +297,9 @@ pub fn group_values<S: Source>(
     let mut wanted: Vec<GroupWanted> = Vec::new();
     for (d, dg) in file.data_groups.iter().enumerate() {
         for (c, cg) in dg.channel_groups.iter().enumerate() {
-            let picked: Vec<usize> = (0..cg.channels.len()).filter(|&n| !cg.channels[n].is_master() && select(cg, &cg.channels[n])).collect();
+            let picked: Vec<usize> = (0..cg.channels.len())
+                .filter(|&n| !cg.channels[n].is_master() && select(cg, &cg.channels[n]))
+                .collect();
             if picked.is_empty() {
                 continue;
             }
@@ -278,10 +314,19 @@ pub fn group_values<S: Source>(
             for n in picked {
                 match channel_reading(&cg.channels[n], cg) {
                     Ok((spec, conversion)) => channels.push((n, spec, conversion)),
-                    Err(e) => notes.push(format!("channel \"{}\" of group {}: {e}; skipped", cg.channels[n].name, cg.label(d, c))),
+                    Err(e) => notes.push(format!(
+                        "channel \"{}\" of group {}: {e}; skipped",
+                        cg.channels[n].name,
+                        cg.label(d, c)
+                    )),
                 }
             }
-            wanted.push(GroupWanted { dg: d, cg: c, clock, channels });
+            wanted.push(GroupWanted {
+                dg: d,
+                cg: c,
+                clock,
+                channels,
+            });
         }
     }
     let decoded = decode_groups(reader, file, &wanted, options, label, &mut notes)?;
@@ -315,7 +360,11 @@ pub fn channel_values<S: Source>(
         let cg = &file.data_groups[g.dg].channel_groups[g.cg];
         for (n, values) in g.channels {
             out.push(ChannelValues {
-                at: ChannelRef { dg: g.dg, cg: g.cg, cn: n },
+                at: ChannelRef {
+                    dg: g.dg,
+                    cg: g.cg,
+                    cn: n,
+                },
                 name: cg.channels[n].name.clone(),
                 unit: cg.channels[n].unit.clone(),
                 time_s: g.time_s.clone(),
@@ -332,9 +381,14 @@ pub type ByName = Vec<(ChannelRef, Signal)>;
 /// The channels brakeval reads without a mapping file (by their canonical names) and the signal
 /// each gives; `Err` when two give the same signal (the message `metrics` would give). With the
 /// notes on names that look canonical but are not read. For `inspect`.
-pub fn read_by_name(file: &MdfFile, label: &str) -> (std::result::Result<ByName, String>, Vec<String>) {
+pub fn read_by_name(
+    file: &MdfFile,
+    label: &str,
+) -> (std::result::Result<ByName, String>, Vec<String>) {
     let mut notes = Vec::new();
-    let chosen = choose(file, &IngestOptions::default(), label, &mut notes).map(|c| c.iter().map(|c| (c.at, c.signal)).collect()).map_err(|e| e.message);
+    let chosen = choose(file, &IngestOptions::default(), label, &mut notes)
+        .map(|c| c.iter().map(|c| (c.at, c.signal)).collect())
+        .map_err(|e| e.message);
     (chosen, notes)
 }
 
@@ -358,15 +412,37 @@ struct Chosen {
 fn describe(file: &MdfFile, at: ChannelRef) -> String {
     let cg = &file.data_groups[at.dg].channel_groups[at.cg];
     let cn = &cg.channels[at.cn];
-    format!("channel \"{}\" of group {} (CN block at byte offset {})", cn.name, cg.label(at.dg, at.cg), cn.offset)
+    format!(
+        "channel \"{}\" of group {} (CN block at byte offset {})",
+        cn.name,
+        cg.label(at.dg, at.cg),
+        cn.offset
+    )
 }
 
 /// Every (non-master) channel, with where it is.
 fn all_channels(file: &MdfFile) -> impl Iterator<Item = (ChannelRef, &ChannelGroup, &Channel)> {
     file.data_groups.iter().enumerate().flat_map(|(d, dg)| {
-        dg.channel_groups.iter().enumerate().flat_map(move |(c, cg)| {
-            cg.channels.iter().enumerate().filter(|(_, cn)| !cn.is_master()).map(move |(n, cn)| (ChannelRef { dg: d, cg: c, cn: n }, cg, cn))
-        })
+        dg.channel_groups
+            .iter()
+            .enumerate()
+            .flat_map(move |(c, cg)| {
+                cg.channels
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, cn)| !cn.is_master())
+                    .map(move |(n, cn)| {
+                        (
+                            ChannelRef {
+                                dg: d,
+                                cg: c,
+                                cn: n,
+                            },
+                            cg,
+                            cn,
+                        )
+                    })
+            })
     })
 }
 
@@ -391,21 +467,38 @@ fn recognise(name: &str) -> std::result::Result<Option<(Signal, Option<Unit>)>, 
 }
 
 /// Choose the channel of each signal: the mapping file's first, then canonical names.
-fn choose(file: &MdfFile, options: &IngestOptions, label: &str, notes: &mut Vec<String>) -> Result<Vec<Chosen>> {
+fn choose(
+    file: &MdfFile,
+    options: &IngestOptions,
+    label: &str,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Chosen>> {
     let mut chosen: Vec<Chosen> = Vec::new();
     if let Some(m) = &options.mapping {
         for s in m.signals.iter().filter(|s| s.column.is_some()) {
             let column = s.column.as_deref().unwrap_or_default();
-            let named: Vec<(ChannelRef, &ChannelGroup, &Channel)> = all_channels(file).filter(|(_, _, cn)| cn.name == column).collect();
+            let named: Vec<(ChannelRef, &ChannelGroup, &Channel)> = all_channels(file)
+                .filter(|(_, _, cn)| cn.name == column)
+                .collect();
             let in_group = |cg: &ChannelGroup, cn: &Channel, group: &str| {
-                cg.names().contains(&group) || cn.source.as_ref().is_some_and(|src| src.name == group)
+                cg.names().contains(&group)
+                    || cn.source.as_ref().is_some_and(|src| src.name == group)
             };
-            let matching: Vec<&(ChannelRef, &ChannelGroup, &Channel)> =
-                named.iter().filter(|(_, cg, cn)| s.group.as_deref().is_none_or(|g| in_group(cg, cn, g))).collect();
+            let matching: Vec<&(ChannelRef, &ChannelGroup, &Channel)> = named
+                .iter()
+                .filter(|(_, cg, cn)| s.group.as_deref().is_none_or(|g| in_group(cg, cn, g)))
+                .collect();
             let groups_of = |list: &[&(ChannelRef, &ChannelGroup, &Channel)]| {
-                list.iter().map(|(at, cg, _)| cg.label(at.dg, at.cg)).collect::<Vec<_>>().join(", ")
+                list.iter()
+                    .map(|(at, cg, _)| cg.label(at.dg, at.cg))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             };
-            let what = format!("the mapping file {} names channel \"{column}\" for {}", m.path, s.signal.canonical());
+            let what = format!(
+                "the mapping file {} names channel \"{column}\" for {}",
+                m.path,
+                s.signal.canonical()
+            );
             match matching.as_slice() {
                 [(at, _, _)] => chosen.push(Chosen { at: *at, signal: s.signal, mapped: Some(s.clone()), name_unit: None }),
                 [] if !named.is_empty() => {
@@ -476,22 +569,39 @@ fn choose(file: &MdfFile, options: &IngestOptions, label: &str, notes: &mut Vec<
                 ),
             ));
         }
-        by_name.push(Chosen { at, signal, mapped: None, name_unit });
+        by_name.push(Chosen {
+            at,
+            signal,
+            mapped: None,
+            name_unit,
+        });
     }
     chosen.extend(by_name);
     Ok(chosen)
 }
 
 /// The factor from a channel's physical values (in the file's unit) to the signal's SI unit.
-fn factor(chosen: &Chosen, channel: &Channel, options: &IngestOptions) -> std::result::Result<f64, String> {
+fn factor(
+    chosen: &Chosen,
+    channel: &Channel,
+    options: &IngestOptions,
+) -> std::result::Result<f64, String> {
     let signal = chosen.signal;
     let scale = chosen.mapped.as_ref().map_or(1.0, |m| m.scale);
     if signal.quantity() == Quantity::Binary {
         return Ok(scale);
     }
-    let radius = chosen.mapped.as_ref().and_then(|m| m.dynamic_radius_m).or_else(|| options.mapping.as_ref().and_then(|m| m.dynamic_radius_m));
+    let radius = chosen
+        .mapped
+        .as_ref()
+        .and_then(|m| m.dynamic_radius_m)
+        .or_else(|| options.mapping.as_ref().and_then(|m| m.dynamic_radius_m));
     let file_text = channel.unit.trim();
-    let file_unit = if file_text.is_empty() { None } else { Some((file_text, Unit::parse(file_text))) };
+    let file_unit = if file_text.is_empty() {
+        None
+    } else {
+        Some((file_text, Unit::parse(file_text)))
+    };
     if let Some(m) = &chosen.mapped {
         if let Some(unit) = m.unit {
             if let Some((text, Some(file))) = file_unit {
@@ -550,9 +660,20 @@ pub fn read<S: Source>(source: S, label: &str, options: &IngestOptions) -> Resul
         // A channel that cannot be read is skipped with a note, unless the mapping asks for it.
         let mut refuse = |reason: String| -> Result<()> {
             if c.mapped.is_some() {
-                return Err(Error::input(label, format!("{}, mapped to {}: {reason}", describe(&file, c.at), c.signal.canonical())));
+                return Err(Error::input(
+                    label,
+                    format!(
+                        "{}, mapped to {}: {reason}",
+                        describe(&file, c.at),
+                        c.signal.canonical()
+                    ),
+                ));
             }
-            run.ingest_notes.push(format!("{}, which would give {}: {reason}; skipped", describe(&file, c.at), c.signal.canonical()));
+            run.ingest_notes.push(format!(
+                "{}, which would give {}: {reason}; skipped",
+                describe(&file, c.at),
+                c.signal.canonical()
+            ));
             Ok(())
         };
         let clock = match clock(cg, time_unit) {
@@ -571,11 +692,20 @@ pub fn read<S: Source>(source: S, label: &str, options: &IngestOptions) -> Resul
         };
         // A unit that is not understood or contradicts itself is an error, as in a CSV header:
         // a guess would give wrong figures.
-        let to_si = factor(c, channel, options).map_err(|e| Error::input(label, format!("{}: {e}", describe(&file, c.at))))?;
-        let k = match wanted.iter().position(|w| w.dg == c.at.dg && w.cg == c.at.cg) {
+        let to_si = factor(c, channel, options)
+            .map_err(|e| Error::input(label, format!("{}: {e}", describe(&file, c.at))))?;
+        let k = match wanted
+            .iter()
+            .position(|w| w.dg == c.at.dg && w.cg == c.at.cg)
+        {
             Some(k) => k,
             None => {
-                wanted.push(GroupWanted { dg: c.at.dg, cg: c.at.cg, clock, channels: Vec::new() });
+                wanted.push(GroupWanted {
+                    dg: c.at.dg,
+                    cg: c.at.cg,
+                    clock,
+                    channels: Vec::new(),
+                });
                 signals_of.push(Vec::new());
                 wanted.len() - 1
             }
@@ -584,7 +714,14 @@ pub fn read<S: Source>(source: S, label: &str, options: &IngestOptions) -> Resul
         signals_of[k].push((c.signal, to_si));
     }
 
-    let decoded = decode_groups(&mut reader, &file, &wanted, options, label, &mut run.ingest_notes)?;
+    let decoded = decode_groups(
+        &mut reader,
+        &file,
+        &wanted,
+        options,
+        label,
+        &mut run.ingest_notes,
+    )?;
     let mut clocks = Vec::new();
     for ((w, signals), (mut time_s, mut columns)) in wanted.iter().zip(&signals_of).zip(decoded) {
         let cg = &file.data_groups[w.dg].channel_groups[w.cg];
@@ -595,12 +732,27 @@ pub fn read<S: Source>(source: S, label: &str, options: &IngestOptions) -> Resul
             }
         }
         plausible_time(&time_s, cg, &name, label)?;
-        increasing(&mut time_s, &mut columns, &name, label, options.repair_time, &mut run.ingest_notes)?;
+        increasing(
+            &mut time_s,
+            &mut columns,
+            &name,
+            label,
+            options.repair_time,
+            &mut run.ingest_notes,
+        )?;
         let signals = signals.iter().map(|(s, _)| *s).zip(columns).collect();
-        clocks.push(Clocked { name, time_s, signals });
+        clocks.push(Clocked {
+            name,
+            time_s,
+            signals,
+        });
     }
     run.meta = run_meta(&file, label, &mut run.ingest_notes);
-    let source = options.mapping.as_ref().and_then(|m| m.source).or(run.meta.source);
+    let source = options
+        .mapping
+        .as_ref()
+        .and_then(|m| m.source)
+        .or(run.meta.source);
     if timebase::onto_reference(clocks, source, &mut run).is_none() {
         return Err(no_speed(&file, &chosen, options, label, &run.ingest_notes));
     }
@@ -615,9 +767,17 @@ pub const MAX_TIME_S: f64 = 1e10;
 /// master channel whose unit or conversion is wrong (nanoseconds read as seconds). Times that are
 /// not numbers are left to [`increasing`].
 fn plausible_time(time_s: &[f64], group: &ChannelGroup, name: &str, label: &str) -> Result<()> {
-    let Some(i) = time_s.iter().position(|t| t.is_finite() && t.abs() > MAX_TIME_S) else { return Ok(()) };
+    let Some(i) = time_s
+        .iter()
+        .position(|t| t.is_finite() && t.abs() > MAX_TIME_S)
+    else {
+        return Ok(());
+    };
     let master = match group.master() {
-        Some(m) => format!("its master channel \"{}\" (CN block at byte offset {})", m.name, m.offset),
+        Some(m) => format!(
+            "its master channel \"{}\" (CN block at byte offset {})",
+            m.name, m.offset
+        ),
         None => "its master channel".to_string(),
     };
     Err(Error::input(
@@ -630,14 +790,33 @@ fn plausible_time(time_s: &[f64], group: &ChannelGroup, name: &str, label: &str)
 }
 
 /// A group's time must increase strictly; with `repair`, samples that do not advance are dropped.
-fn increasing(time_s: &mut Vec<f64>, columns: &mut [Vec<f64>], name: &str, label: &str, repair: bool, notes: &mut Vec<String>) -> Result<()> {
+fn increasing(
+    time_s: &mut Vec<f64>,
+    columns: &mut [Vec<f64>],
+    name: &str,
+    label: &str,
+    repair: bool,
+    notes: &mut Vec<String>,
+) -> Result<()> {
     if let Some(i) = time_s.iter().position(|t| !t.is_finite()) {
-        return Err(Error::input(label, format!("{name}: its time at sample {i} is not a number ({})", time_s[i])));
+        return Err(Error::input(
+            label,
+            format!(
+                "{name}: its time at sample {i} is not a number ({})",
+                time_s[i]
+            ),
+        ));
     }
-    let Some(bad) = time_s.windows(2).position(|w| w[1] <= w[0]) else { return Ok(()) };
+    let Some(bad) = time_s.windows(2).position(|w| w[1] <= w[0]) else {
+        return Ok(());
+    };
     if !repair {
         let (a, b) = (time_s[bad], time_s[bad + 1]);
-        let what = if a == b { "is repeated" } else { "goes backwards" };
+        let what = if a == b {
+            "is repeated"
+        } else {
+            "goes backwards"
+        };
         return Err(Error::input(
             label,
             format!("{name}: time {what} at sample {}: {b} s after {a} s; time must increase strictly. Fix the log, or pass --repair-time to drop such samples", bad + 1),
@@ -650,20 +829,46 @@ fn increasing(time_s: &mut Vec<f64>, columns: &mut [Vec<f64>], name: &str, label
         latest = latest.max(t);
     }
     let dropped = keep.iter().filter(|k| !**k).count();
-    let filter = |v: &[f64]| v.iter().zip(&keep).filter(|(_, k)| **k).map(|(x, _)| *x).collect::<Vec<f64>>();
+    let filter = |v: &[f64]| {
+        v.iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(x, _)| *x)
+            .collect::<Vec<f64>>()
+    };
     *time_s = filter(time_s);
     for c in columns.iter_mut() {
         *c = filter(c);
     }
-    notes.push(format!("{name}: {dropped} sample(s) that did not advance in time were dropped (--repair-time)"));
+    notes.push(format!(
+        "{name}: {dropped} sample(s) that did not advance in time were dropped (--repair-time)"
+    ));
     Ok(())
 }
 
-fn no_speed(file: &MdfFile, chosen: &[Chosen], options: &IngestOptions, label: &str, notes: &[String]) -> Error {
-    let mapped = options.mapping.as_ref().and_then(|m| m.signal(Signal::VehicleSpeed).filter(|s| s.column.is_some()).map(|s| (m, s)));
+fn no_speed(
+    file: &MdfFile,
+    chosen: &[Chosen],
+    options: &IngestOptions,
+    label: &str,
+    notes: &[String],
+) -> Error {
+    let mapped = options.mapping.as_ref().and_then(|m| {
+        m.signal(Signal::VehicleSpeed)
+            .filter(|s| s.column.is_some())
+            .map(|s| (m, s))
+    });
     let read: Vec<String> = chosen.iter().map(|c| c.signal.canonical()).collect();
-    let skipped = notes.iter().filter(|n| n.ends_with("; skipped")).cloned().collect::<Vec<_>>();
-    let skipped = if skipped.is_empty() { String::new() } else { format!(" ({})", skipped.join("; ")) };
+    let skipped = notes
+        .iter()
+        .filter(|n| n.ends_with("; skipped"))
+        .cloned()
+        .collect::<Vec<_>>();
+    let skipped = if skipped.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", skipped.join("; "))
+    };
     let message = match mapped {
         Some((m, s)) => format!(
             "no speed channel: the mapping file {} maps vehicle_speed_mps to channel \"{}\", but it gives no sample{skipped}",
@@ -702,7 +907,11 @@ fn run_meta(file: &MdfFile, label: &str, notes: &mut Vec<String>) -> crate::run:
             text.push('Z');
             if offsets_valid {
                 let offset = header.tz_offset_min as i32 + header.dst_offset_min as i32;
-                text.push_str(&format!(" (local offset {:+03}:{:02})", offset / 60, (offset % 60).abs()));
+                text.push_str(&format!(
+                    " (local offset {:+03}:{:02})",
+                    offset / 60,
+                    (offset % 60).abs()
+                ));
             }
         }
         tags.insert("start_time".into(), text);
@@ -711,7 +920,12 @@ fn run_meta(file: &MdfFile, label: &str, notes: &mut Vec<String>) -> crate::run:
         tags.insert("comment".into(), header.comment.clone());
     }
     if let Some(h) = header.history.first() {
-        let tool = [h.tool_id.as_str(), h.tool_version.as_str()].iter().filter(|s| !s.is_empty()).copied().collect::<Vec<_>>().join(" ");
+        let tool = [h.tool_id.as_str(), h.tool_version.as_str()]
+            .iter()
+            .filter(|s| !s.is_empty())
+            .copied()
+            .collect::<Vec<_>>()
+            .join(" ");
         if !tool.is_empty() {
             tags.insert("written_by".into(), tool);
         }
@@ -722,9 +936,15 @@ fn run_meta(file: &MdfFile, label: &str, notes: &mut Vec<String>) -> crate::run:
         properties.insert(k.as_str(), v.as_str());
     }
     for (key, value) in properties {
-        let number = value.trim().parse::<f64>().ok().filter(|&k| is_friction_coefficient(k));
+        let number = value
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|&k| is_friction_coefficient(k));
         let mut keep_as_tag = |why: &str| {
-            notes.push(format!("{label}: header property {key} = \"{value}\" {why}; kept as a tag"));
+            notes.push(format!(
+                "{label}: header property {key} = \"{value}\" {why}; kept as a tag"
+            ));
         };
         match key {
             "source" => match RunSource::parse(value) {
@@ -745,13 +965,15 @@ fn run_meta(file: &MdfFile, label: &str, notes: &mut Vec<String>) -> crate::run:
                 meta.condition = Some(value.to_string());
                 continue;
             }
-            k if k.starts_with("mu_") && Wheel::parse(&k[3..]).is_some() => match (number, Wheel::parse(&k[3..])) {
-                (Some(m), Some(w)) => {
-                    per_wheel[w.index()] = Some(m);
-                    continue;
+            k if k.starts_with("mu_") && Wheel::parse(&k[3..]).is_some() => {
+                match (number, Wheel::parse(&k[3..])) {
+                    (Some(m), Some(w)) => {
+                        per_wheel[w.index()] = Some(m);
+                        continue;
+                    }
+                    _ => keep_as_tag("is not a friction coefficient"),
                 }
-                _ => keep_as_tag("is not a friction coefficient"),
-            },
+            }
             _ => {}
         }
         if !value.is_empty() {
@@ -782,7 +1004,12 @@ fn iso_time(ns: u64) -> String {
     let day = doy - (153 * mp + 2) / 5 + 1;
     let month = if mp < 10 { mp + 3 } else { mp - 9 };
     let year = yoe + era * 400 + i64::from(month <= 2);
-    let mut text = format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}", rem / 3600, rem / 60 % 60, rem % 60);
+    let mut text = format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}",
+        rem / 3600,
+        rem / 60 % 60,
+        rem % 60
+    );
     if frac > 0 {
         let digits = format!("{frac:09}");
         text.push('.');
@@ -799,16 +1026,30 @@ mod tests {
     fn formats_start_times() {
         assert_eq!(iso_time(0), "1970-01-01T00:00:00");
         assert_eq!(iso_time(951_782_400_000_000_000), "2000-02-29T00:00:00");
-        assert_eq!(iso_time(1_798_054_676_250_000_000), "2026-12-23T19:37:56.25");
+        assert_eq!(
+            iso_time(1_798_054_676_250_000_000),
+            "2026-12-23T19:37:56.25"
+        );
     }
 
     #[test]
     fn recognises_canonical_channel_names() {
-        assert_eq!(recognise("vehicle_speed").unwrap(), Some((Signal::VehicleSpeed, None)));
-        assert_eq!(recognise("Vehicle_Speed_kmh").unwrap(), Some((Signal::VehicleSpeed, Unit::parse("kmh"))));
-        assert_eq!(recognise("brake_trigger").unwrap(), Some((Signal::BrakeTrigger, None)));
+        assert_eq!(
+            recognise("vehicle_speed").unwrap(),
+            Some((Signal::VehicleSpeed, None))
+        );
+        assert_eq!(
+            recognise("Vehicle_Speed_kmh").unwrap(),
+            Some((Signal::VehicleSpeed, Unit::parse("kmh")))
+        );
+        assert_eq!(
+            recognise("brake_trigger").unwrap(),
+            Some((Signal::BrakeTrigger, None))
+        );
         assert_eq!(recognise("time").unwrap(), None);
         assert_eq!(recognise("EngineSpeed").unwrap(), None);
-        assert!(recognise("wheel_speed_fl_raw").unwrap_err().contains("_raw"));
+        assert!(recognise("wheel_speed_fl_raw")
+            .unwrap_err()
+            .contains("_raw"));
     }
 }

@@ -5,7 +5,9 @@
 use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
 
-use super::blocks::{identification, link_name, short, Block, Fault, Identification, ListWalk, Reader, Source};
+use super::blocks::{
+    identification, link_name, short, Block, Fault, Identification, ListWalk, Reader, Source,
+};
 use super::conversion::Conversion;
 use super::xml;
 
@@ -228,13 +230,21 @@ const MAX_PROPERTIES: usize = 256;
 const HISTORY_READ: usize = 16;
 
 fn from(block: &Block, link: usize) -> String {
-    format!("the link {} of {}", link_name(block.header.kind, link), block.header.describe())
+    format!(
+        "the link {} of {}",
+        link_name(block.header.kind, link),
+        block.header.describe()
+    )
 }
 
 /// Read the ID block, the header and every DG, CG, CN, CC and SI block.
 pub fn read<S: Source>(reader: &mut Reader<S>) -> Result<MdfFile, Fault> {
     let id = identification(reader)?;
-    let hd = reader.block(64, &[b"HD"], "the file header (HD block), which follows the ID block")?;
+    let hd = reader.block(
+        64,
+        &[b"HD"],
+        "the file header (HD block), which follows the ID block",
+    )?;
     hd.need(14, "the header's start time")?;
     let mut header = Header {
         start_time_ns: hd.u64(0),
@@ -247,7 +257,11 @@ pub fn read<S: Source>(reader: &mut Reader<S>) -> Result<MdfFile, Fault> {
     // Metadata for the run's tags: kept short, and no more than a few hundred entries.
     if is_md {
         header.comment = short(xml::element_text(&comment, "TX").unwrap_or_default());
-        header.properties = xml::properties(&comment).into_iter().take(MAX_PROPERTIES).map(|(k, v)| (short(k), short(v))).collect();
+        header.properties = xml::properties(&comment)
+            .into_iter()
+            .take(MAX_PROPERTIES)
+            .map(|(k, v)| (short(k), short(v)))
+            .collect();
     } else {
         header.comment = short(comment.trim().to_string());
     }
@@ -269,21 +283,38 @@ pub fn read<S: Source>(reader: &mut Reader<S>) -> Result<MdfFile, Fault> {
             ));
         }
         let channel_groups = channel_groups(reader, &dg, &mut shared)?;
-        data_groups.push(DataGroup { offset: next, record_id_bytes, data: dg.header.link(2), channel_groups });
+        data_groups.push(DataGroup {
+            offset: next,
+            record_id_bytes,
+            data: dg.header.link(2),
+            channel_groups,
+        });
         came_from = from(&dg, 0);
         next = dg.header.link(0);
     }
-    Ok(MdfFile { id, header, data_groups })
+    Ok(MdfFile {
+        id,
+        header,
+        data_groups,
+    })
 }
 
-fn history<S: Source>(reader: &mut Reader<S>, hd: &Block, in_lists: &mut HashSet<u64>) -> Result<Vec<History>, Fault> {
+fn history<S: Source>(
+    reader: &mut Reader<S>,
+    hd: &Block,
+    in_lists: &mut HashSet<u64>,
+) -> Result<Vec<History>, Fault> {
     let mut out = Vec::new();
     let mut walk = ListWalk::new("FH list (file history)");
     let (mut next, mut came_from) = (hd.header.link(1), from(hd, 1));
     while next != 0 {
         walk.visit(next, &came_from, in_lists)?;
         let fh = reader.block(next, &[b"FH"], &came_from)?;
-        let (comment, _) = if out.len() < HISTORY_READ { reader.xml(fh.header.link(1), &from(&fh, 1))? } else { Default::default() };
+        let (comment, _) = if out.len() < HISTORY_READ {
+            reader.xml(fh.header.link(1), &from(&fh, 1))?
+        } else {
+            Default::default()
+        };
         let field = |tag: &str| short(xml::element_text(&comment, tag).unwrap_or_default());
         out.push(History {
             time_ns: fh.u64(0),
@@ -299,7 +330,11 @@ fn history<S: Source>(reader: &mut Reader<S>, hd: &Block, in_lists: &mut HashSet
     Ok(out)
 }
 
-fn channel_groups<S: Source>(reader: &mut Reader<S>, dg: &Block, shared: &mut Shared) -> Result<Vec<ChannelGroup>, Fault> {
+fn channel_groups<S: Source>(
+    reader: &mut Reader<S>,
+    dg: &Block,
+    shared: &mut Shared,
+) -> Result<Vec<ChannelGroup>, Fault> {
     let mut out = Vec::new();
     let mut walk = ListWalk::new("CG list");
     let (mut next, mut came_from) = (dg.header.link(1), from(dg, 1));
@@ -329,7 +364,11 @@ fn channel_groups<S: Source>(reader: &mut Reader<S>, dg: &Block, shared: &mut Sh
     Ok(out)
 }
 
-fn channels<S: Source>(reader: &mut Reader<S>, cg: &Block, shared: &mut Shared) -> Result<Vec<Channel>, Fault> {
+fn channels<S: Source>(
+    reader: &mut Reader<S>,
+    cg: &Block,
+    shared: &mut Shared,
+) -> Result<Vec<Channel>, Fault> {
     let mut out = Vec::new();
     let mut walk = ListWalk::new("CN list");
     let (mut next, mut came_from) = (cg.header.link(1), from(cg, 1));
@@ -342,7 +381,10 @@ fn channels<S: Source>(reader: &mut Reader<S>, cg: &Block, shared: &mut Shared) 
         let conversion = conversion(reader, cn.header.link(4), &from(&cn, 4), shared)?;
         let mut unit = reader.text(cn.header.link(6), &from(&cn, 6))?;
         if unit.is_empty() {
-            unit = conversion.as_ref().map(|c| c.unit.clone()).unwrap_or_default();
+            unit = conversion
+                .as_ref()
+                .map(|c| c.unit.clone())
+                .unwrap_or_default();
         }
         let comment = reader.text(cn.header.link(7), &from(&cn, 7))?;
         out.push(Channel {
@@ -368,7 +410,12 @@ fn channels<S: Source>(reader: &mut Reader<S>, cg: &Block, shared: &mut Shared) 
     Ok(out)
 }
 
-fn source<S: Source>(reader: &mut Reader<S>, link: u64, came_from: &str, shared: &mut Shared) -> Result<Option<SourceInfo>, Fault> {
+fn source<S: Source>(
+    reader: &mut Reader<S>,
+    link: u64,
+    came_from: &str,
+    shared: &mut Shared,
+) -> Result<Option<SourceInfo>, Fault> {
     if link == 0 {
         return Ok(None);
     }
@@ -386,7 +433,12 @@ fn source<S: Source>(reader: &mut Reader<S>, link: u64, came_from: &str, shared:
     Ok(Some(info))
 }
 
-fn conversion<S: Source>(reader: &mut Reader<S>, link: u64, came_from: &str, shared: &mut Shared) -> Result<Option<Arc<Conversion>>, Fault> {
+fn conversion<S: Source>(
+    reader: &mut Reader<S>,
+    link: u64,
+    came_from: &str,
+    shared: &mut Shared,
+) -> Result<Option<Arc<Conversion>>, Fault> {
     if link == 0 {
         return Ok(None);
     }

@@ -44,14 +44,19 @@ pub fn properties(xml: &str) -> Vec<(String, String)> {
         let Some(close) = rest.find('>') else { break };
         let attrs = &rest[..close];
         at = start + close + 1;
-        let Some(name) = attribute(attrs, "name") else { continue };
+        let Some(name) = attribute(attrs, "name") else {
+            continue;
+        };
         if attrs.ends_with('/') {
             out.push((name, String::new()));
             continue;
         }
         let body = &xml[at..];
         let end = body.find("</e>").unwrap_or(body.len());
-        out.push((name, unescape(&strip_cdata(&body[..end])).trim().to_string()));
+        out.push((
+            name,
+            unescape(&strip_cdata(&body[..end])).trim().to_string(),
+        ));
         at += end;
     }
     out
@@ -68,7 +73,9 @@ fn attribute(attrs: &str, name: &str) -> Option<String> {
         if !before_ok {
             continue;
         }
-        let Some(rest) = rest.strip_prefix('=') else { continue };
+        let Some(rest) = rest.strip_prefix('=') else {
+            continue;
+        };
         let rest = rest.trim_start();
         let quote = rest.chars().next()?;
         if quote != '"' && quote != '\'' {
@@ -82,7 +89,11 @@ fn attribute(attrs: &str, name: &str) -> Option<String> {
 }
 
 fn strip_cdata(text: &str) -> String {
-    match text.trim().strip_prefix("<![CDATA[").and_then(|t| t.strip_suffix("]]>")) {
+    match text
+        .trim()
+        .strip_prefix("<![CDATA[")
+        .and_then(|t| t.strip_suffix("]]>"))
+    {
         Some(inner) => escape_amp(inner),
         None => text.to_string(),
     }
@@ -121,7 +132,10 @@ pub fn unescape(text: &str) -> String {
         out.push_str(&rest[..i]);
         rest = &rest[i..];
         // An entity is short; the `;` is looked for among the next bytes only.
-        let Some(end) = rest.as_bytes()[..rest.len().min(12)].iter().position(|&b| b == b';') else {
+        let Some(end) = rest.as_bytes()[..rest.len().min(12)]
+            .iter()
+            .position(|&b| b == b';')
+        else {
             out.push('&');
             rest = &rest[1..];
             continue;
@@ -165,16 +179,40 @@ mod tests {
         assert_eq!(main_text(hd), "brake & test");
         assert_eq!(
             properties(hd),
-            [("author".to_string(), "A. N. Other".to_string()), ("project".into(), "Päd".into()), ("empty".into(), String::new())]
+            [
+                ("author".to_string(), "A. N. Other".to_string()),
+                ("project".into(), "Päd".into()),
+                ("empty".into(), String::new())
+            ]
         );
         assert_eq!(main_text("<CNcomment><TX/></CNcomment>"), "");
-        assert_eq!(main_text("<CNunit><TXx>no</TXx><TX><![CDATA[km/h & more]]></TX></CNunit>"), "km/h & more");
+        assert_eq!(
+            main_text("<CNunit><TXx>no</TXx><TX><![CDATA[km/h & more]]></TX></CNunit>"),
+            "km/h & more"
+        );
         assert_eq!(main_text("<X>a <b>bold</b> word</X>"), "a bold word");
-        assert_eq!(element_text("<FHcomment><tool_id>asammdf</tool_id></FHcomment>", "tool_id").as_deref(), Some("asammdf"));
+        assert_eq!(
+            element_text(
+                "<FHcomment><tool_id>asammdf</tool_id></FHcomment>",
+                "tool_id"
+            )
+            .as_deref(),
+            Some("asammdf")
+        );
         // Not well-formed: what can be found, no panic.
-        for bad in ["<TX", "<e name=", "<e name=\"x\">unclosed", "&#xFFFFFFFFF;", "&", "<e  name='q'>v</e>"] {
+        for bad in [
+            "<TX",
+            "<e name=",
+            "<e name=\"x\">unclosed",
+            "&#xFFFFFFFFF;",
+            "&",
+            "<e  name='q'>v</e>",
+        ] {
             let _ = (main_text(bad), properties(bad));
         }
-        assert_eq!(properties("<e  name='q'>v</e>"), [("q".to_string(), "v".to_string())]);
+        assert_eq!(
+            properties("<e  name='q'>v</e>"),
+            [("q".to_string(), "v".to_string())]
+        );
     }
 }

@@ -22,11 +22,18 @@ fn repeated(mut f: FieldDescriptorProto) -> FieldDescriptorProto {
 }
 
 fn typed(name: &str, number: i32, ty: Type, type_name: &str) -> FieldDescriptorProto {
-    FieldDescriptorProto { type_name: Some(type_name.into()), ..field(name, number, ty) }
+    FieldDescriptorProto {
+        type_name: Some(type_name.into()),
+        ..field(name, number, ty)
+    }
 }
 
 fn message(name: &str, fields: Vec<FieldDescriptorProto>) -> DescriptorProto {
-    DescriptorProto { name: Some(name.into()), field: fields, ..Default::default() }
+    DescriptorProto {
+        name: Some(name.into()),
+        field: fields,
+        ..Default::default()
+    }
 }
 
 fn file(name: &str, package: &str, messages: Vec<DescriptorProto>) -> FileDescriptorProto {
@@ -40,11 +47,23 @@ fn file(name: &str, package: &str, messages: Vec<DescriptorProto>) -> FileDescri
 }
 
 fn well_known_file() -> FileDescriptorProto {
-    let time = |name: &str| message(name, vec![field("seconds", 1, Type::Int64), field("nanos", 2, Type::Int32)]);
+    let time = |name: &str| {
+        message(
+            name,
+            vec![
+                field("seconds", 1, Type::Int64),
+                field("nanos", 2, Type::Int32),
+            ],
+        )
+    };
     file(
         "google/protobuf/well_known.proto",
         "google.protobuf",
-        vec![time("Timestamp"), time("Duration"), message("DoubleValue", vec![field("value", 1, Type::Double)])],
+        vec![
+            time("Timestamp"),
+            time("Duration"),
+            message("DoubleValue", vec![field("value", 1, Type::Double)]),
+        ],
     )
 }
 
@@ -81,22 +100,50 @@ fn vehicle_set() -> Vec<u8> {
             field("frame", 7, Type::String),
             typed("latency", 8, Type::Message, ".google.protobuf.Duration"),
             typed("pressure", 9, Type::Message, ".google.protobuf.DoubleValue"),
-            repeated(typed("stamps", 10, Type::Message, ".google.protobuf.Timestamp")),
+            repeated(typed(
+                "stamps",
+                10,
+                Type::Message,
+                ".google.protobuf.Timestamp",
+            )),
             repeated(field("flags", 11, Type::Int32)),
         ],
     );
-    vehicle.nested_type.push(message("Speeds", vec![field("vehicle", 1, Type::Double), field("ground", 2, Type::Float)]));
-    let wheel = message("Wheel", vec![field("speed", 1, Type::Double), field("slip", 2, Type::Sint32)]);
+    vehicle.nested_type.push(message(
+        "Speeds",
+        vec![
+            field("vehicle", 1, Type::Double),
+            field("ground", 2, Type::Float),
+        ],
+    ));
+    let wheel = message(
+        "Wheel",
+        vec![
+            field("speed", 1, Type::Double),
+            field("slip", 2, Type::Sint32),
+        ],
+    );
     let mut own = file("t/vehicle.proto", "t", vec![wheel, vehicle]);
     own.enum_type.push(prost_types::EnumDescriptorProto {
         name: Some("Mode".into()),
         value: vec![
-            EnumValueDescriptorProto { name: Some("MODE_IDLE".into()), number: Some(0), options: None },
-            EnumValueDescriptorProto { name: Some("MODE_BRAKING".into()), number: Some(1), options: None },
+            EnumValueDescriptorProto {
+                name: Some("MODE_IDLE".into()),
+                number: Some(0),
+                options: None,
+            },
+            EnumValueDescriptorProto {
+                name: Some("MODE_BRAKING".into()),
+                number: Some(1),
+                options: None,
+            },
         ],
         ..Default::default()
     });
-    FileDescriptorSet { file: vec![well_known_file(), own] }.encode_to_vec()
+    FileDescriptorSet {
+        file: vec![well_known_file(), own],
+    }
+    .encode_to_vec()
 }
 
 fn schema_of(set: &[u8], name: &str) -> ProtobufSchema {
@@ -123,13 +170,18 @@ fn compile_error(schema: &ProtobufSchema, path: &str) -> String {
 
 fn leaves(schema: &ProtobufSchema, bytes: &[u8]) -> Vec<(String, LeafKind, f64)> {
     let mut leaves = Vec::new();
-    schema.visit_numeric(bytes, &mut |p, k, v| leaves.push((p.to_string(), k, v))).unwrap();
+    schema
+        .visit_numeric(bytes, &mut |p, k, v| leaves.push((p.to_string(), k, v)))
+        .unwrap();
     leaves
 }
 
 /// NaN-aware equality of outputs.
 fn same(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
 }
 
 // --- Messages, encoded with prost's encoding functions ------------------------------------
@@ -162,7 +214,15 @@ fn full_vehicle() -> Vec<u8> {
     encoding::int32::encode(5, &1, &mut m);
     encoding::int32::encode(6, &-42, &mut m);
     encoding::string::encode(7, &"base_link".to_string(), &mut m);
-    sub(8, &prost_types::Duration { seconds: 2, nanos: 500_000_000 }.encode_to_vec(), &mut m);
+    sub(
+        8,
+        &prost_types::Duration {
+            seconds: 2,
+            nanos: 500_000_000,
+        }
+        .encode_to_vec(),
+        &mut m,
+    );
     let mut pressure = Vec::new();
     encoding::double::encode(1, &3.5e5, &mut pressure);
     sub(9, &pressure, &mut m);
@@ -196,7 +256,21 @@ fn reads_a_full_message() {
     .unwrap();
     assert_eq!(
         out,
-        vec![1_700_000_000.25, 13.5, 12.25, 3.0, 11.5, -3.0, 1.0, -42.0, 2.5, 3.5e5, 2.5, -6.0, 250_000_000.0]
+        vec![
+            1_700_000_000.25,
+            13.5,
+            12.25,
+            3.0,
+            11.5,
+            -3.0,
+            1.0,
+            -42.0,
+            2.5,
+            3.5e5,
+            2.5,
+            -6.0,
+            250_000_000.0
+        ]
     );
 }
 
@@ -217,8 +291,14 @@ fn every_scalar_type() {
         ("f_sfixed64", Type::Sfixed64),
         ("f_bool", Type::Bool),
     ];
-    let fields = (1..).zip(types).map(|(n, (name, ty))| field(name, n, ty)).collect();
-    let set = FileDescriptorSet { file: vec![file("s.proto", "s", vec![message("Scalars", fields)])] }.encode_to_vec();
+    let fields = (1..)
+        .zip(types)
+        .map(|(n, (name, ty))| field(name, n, ty))
+        .collect();
+    let set = FileDescriptorSet {
+        file: vec![file("s.proto", "s", vec![message("Scalars", fields)])],
+    }
+    .encode_to_vec();
     let schema = schema_of(&set, "s.Scalars");
     let mut m = Vec::new();
     encoding::double::encode(1, &-1.5e-7, &mut m);
@@ -256,10 +336,16 @@ fn every_scalar_type() {
     ];
     assert_eq!(out, expected);
     // Nothing on the wire: every one is 0.
-    assert_eq!(extract(&schema, &paths, &[]).unwrap(), vec![0.0; types.len()]);
+    assert_eq!(
+        extract(&schema, &paths, &[]).unwrap(),
+        vec![0.0; types.len()]
+    );
     let kinds: Vec<LeafKind> = leaves(&schema, &m).iter().map(|l| l.1).collect();
     assert_eq!(kinds.last(), Some(&LeafKind::Bool));
-    assert_eq!(kinds.iter().filter(|k| **k == LeafKind::Number).count(), types.len() - 1);
+    assert_eq!(
+        kinds.iter().filter(|k| **k == LeafKind::Number).count(),
+        types.len() - 1
+    );
 }
 
 #[test]
@@ -281,7 +367,14 @@ fn zigzag_and_sign_extension_at_the_limits() {
 #[test]
 fn repeated_scalars_packed_or_not_and_mixed() {
     let schema = vehicle();
-    let paths = ["wheel_speeds[0]", "wheel_speeds[3]", "wheel_speeds[4]", "flags[0]", "flags[2]", "flags[3]"];
+    let paths = [
+        "wheel_speeds[0]",
+        "wheel_speeds[3]",
+        "wheel_speeds[4]",
+        "flags[0]",
+        "flags[2]",
+        "flags[3]",
+    ];
     let mut packed = Vec::new();
     encoding::double::encode_packed(3, &[1.0, 2.0, 3.0, 4.0], &mut packed);
     encoding::int32::encode_packed(11, &[-1, 300, -70_000], &mut packed);
@@ -300,7 +393,11 @@ fn repeated_scalars_packed_or_not_and_mixed() {
         assert!(same(&extract(&schema, &paths, bytes).unwrap(), &expected));
     }
     // Every element of the field is visited, named by index.
-    let visited: Vec<String> = leaves(&schema, &mixed).into_iter().map(|l| l.0).filter(|p| p.starts_with("flags")).collect();
+    let visited: Vec<String> = leaves(&schema, &mixed)
+        .into_iter()
+        .map(|l| l.0)
+        .filter(|p| p.starts_with("flags"))
+        .collect();
     assert_eq!(visited, vec!["flags[0]", "flags[1]", "flags[2]"]);
     // A packed run that is not a whole number of values.
     let mut bad = Vec::new();
@@ -312,11 +409,35 @@ fn repeated_scalars_packed_or_not_and_mixed() {
 #[test]
 fn absent_fields_take_their_defaults_and_missing_elements_are_nan() {
     let schema = vehicle();
-    let paths =
-        ["speeds.vehicle", "counts", "mode", "wheels[0].speed", "wheels[1].slip", "wheels[2].speed", "stamp", "pressure", "latency", "stamps[0]"];
+    let paths = [
+        "speeds.vehicle",
+        "counts",
+        "mode",
+        "wheels[0].speed",
+        "wheels[1].slip",
+        "wheels[2].speed",
+        "stamp",
+        "pressure",
+        "latency",
+        "stamps[0]",
+    ];
     // Nothing at all.
     let out = extract(&schema, &paths, &[]).unwrap();
-    assert!(same(&out, &[0.0, 0.0, 0.0, f64::NAN, f64::NAN, f64::NAN, f64::NAN, f64::NAN, f64::NAN, f64::NAN]));
+    assert!(same(
+        &out,
+        &[
+            0.0,
+            0.0,
+            0.0,
+            f64::NAN,
+            f64::NAN,
+            f64::NAN,
+            f64::NAN,
+            f64::NAN,
+            f64::NAN,
+            f64::NAN
+        ]
+    ));
     // Two wheels, both empty; an empty timestamp (the epoch) and an empty wrapper.
     let mut m = Vec::new();
     sub(4, &[], &mut m);
@@ -325,7 +446,21 @@ fn absent_fields_take_their_defaults_and_missing_elements_are_nan() {
     sub(9, &[], &mut m);
     sub(2, &[], &mut m);
     let out = extract(&schema, &paths, &m).unwrap();
-    assert!(same(&out, &[0.0, 0.0, 0.0, 0.0, 0.0, f64::NAN, 0.0, 0.0, f64::NAN, f64::NAN]));
+    assert!(same(
+        &out,
+        &[
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            f64::NAN,
+            0.0,
+            0.0,
+            f64::NAN,
+            f64::NAN
+        ]
+    ));
 }
 
 #[test]
@@ -336,22 +471,61 @@ fn proto2_defaults() {
     enum_default.default_value = Some("SECOND".into());
     let mut flag = field("armed", 3, Type::Bool);
     flag.default_value = Some("true".into());
-    let mut set_file = file("p.proto", "p", vec![message("Config", vec![with_default, enum_default, flag, typed("first", 4, Type::Enum, ".p.Gear")])]);
+    let mut set_file = file(
+        "p.proto",
+        "p",
+        vec![message(
+            "Config",
+            vec![
+                with_default,
+                enum_default,
+                flag,
+                typed("first", 4, Type::Enum, ".p.Gear"),
+            ],
+        )],
+    );
     set_file.syntax = Some("proto2".into());
     set_file.enum_type.push(prost_types::EnumDescriptorProto {
         name: Some("Gear".into()),
         value: vec![
-            EnumValueDescriptorProto { name: Some("FIRST".into()), number: Some(1), options: None },
-            EnumValueDescriptorProto { name: Some("SECOND".into()), number: Some(2), options: None },
+            EnumValueDescriptorProto {
+                name: Some("FIRST".into()),
+                number: Some(1),
+                options: None,
+            },
+            EnumValueDescriptorProto {
+                name: Some("SECOND".into()),
+                number: Some(2),
+                options: None,
+            },
         ],
         ..Default::default()
     });
-    let schema = schema_of(&FileDescriptorSet { file: vec![set_file.clone()] }.encode_to_vec(), "p.Config");
-    assert_eq!(extract(&schema, &["limit", "gear", "armed", "first"], &[]).unwrap(), vec![-2.5, 2.0, 1.0, 1.0]);
+    let schema = schema_of(
+        &FileDescriptorSet {
+            file: vec![set_file.clone()],
+        }
+        .encode_to_vec(),
+        "p.Config",
+    );
+    assert_eq!(
+        extract(&schema, &["limit", "gear", "armed", "first"], &[]).unwrap(),
+        vec![-2.5, 2.0, 1.0, 1.0]
+    );
 
     set_file.message_type[0].field[0].default_value = Some("fast".into());
-    let e = parse_schema("p.Config", &FileDescriptorSet { file: vec![set_file] }.encode_to_vec()).unwrap_err();
-    assert!(e.contains("p.Config.limit") && e.contains("\"fast\""), "{e}");
+    let e = parse_schema(
+        "p.Config",
+        &FileDescriptorSet {
+            file: vec![set_file],
+        }
+        .encode_to_vec(),
+    )
+    .unwrap_err();
+    assert!(
+        e.contains("p.Config.limit") && e.contains("\"fast\""),
+        "{e}"
+    );
 }
 
 #[test]
@@ -374,10 +548,20 @@ fn protobuf_merge_rules() {
     encoding::int64::encode(1, &200, &mut seconds_only);
     sub(1, &seconds_only, &mut m);
     let paths = ["counts", "speeds.vehicle", "speeds.ground", "stamp"];
-    assert_eq!(extract(&schema, &paths, &m).unwrap(), vec![2.0, 7.0, 6.0, 200.000_000_005]);
+    assert_eq!(
+        extract(&schema, &paths, &m).unwrap(),
+        vec![2.0, 7.0, 6.0, 200.000_000_005]
+    );
     let visited = leaves(&schema, &m);
     let value = |path: &str| visited.iter().find(|l| l.0 == path).map(|l| l.2);
-    assert_eq!((value("counts"), value("speeds.vehicle"), value("speeds.ground")), (Some(2.0), Some(7.0), Some(6.0)));
+    assert_eq!(
+        (
+            value("counts"),
+            value("speeds.vehicle"),
+            value("speeds.ground")
+        ),
+        (Some(2.0), Some(7.0), Some(6.0))
+    );
     assert_eq!(value("stamp"), Some(200.000_000_005));
 }
 
@@ -397,7 +581,13 @@ fn unknown_fields_and_groups_are_skipped() {
     encode_key(104, WireType::EndGroup, &mut m);
     encoding::int32::encode(6, &7, &mut m);
     assert_eq!(extract(&schema, &["counts"], &m).unwrap(), vec![7.0]);
-    assert_eq!(leaves(&schema, &m).iter().find(|l| l.0 == "counts").map(|l| l.2), Some(7.0));
+    assert_eq!(
+        leaves(&schema, &m)
+            .iter()
+            .find(|l| l.0 == "counts")
+            .map(|l| l.2),
+        Some(7.0)
+    );
 }
 
 #[test]
@@ -449,10 +639,22 @@ fn huge_repeated_fields_are_visited_up_to_the_cap() {
         sub(4, &wheel(1.0, 1), &mut m);
     }
     let visited = leaves(&vehicle(), &m);
-    assert_eq!(visited.iter().filter(|l| l.0.starts_with("wheel_speeds[")).count(), MAX_VISITED_ELEMENTS);
-    assert_eq!(visited.iter().filter(|l| l.0.ends_with("].speed")).count(), MAX_VISITED_ELEMENTS);
+    assert_eq!(
+        visited
+            .iter()
+            .filter(|l| l.0.starts_with("wheel_speeds["))
+            .count(),
+        MAX_VISITED_ELEMENTS
+    );
+    assert_eq!(
+        visited.iter().filter(|l| l.0.ends_with("].speed")).count(),
+        MAX_VISITED_ELEMENTS
+    );
     // The extractor still reaches past the cap.
-    assert_eq!(extract(&vehicle(), &["wheel_speeds[999]", "wheels[99].slip"], &m).unwrap(), vec![1.5, 1.0]);
+    assert_eq!(
+        extract(&vehicle(), &["wheel_speeds[999]", "wheels[99].slip"], &m).unwrap(),
+        vec![1.5, 1.0]
+    );
 }
 
 #[test]
@@ -472,20 +674,49 @@ fn many_repeated_leaves_outgrow_the_inline_state() {
 #[test]
 fn duplicate_and_overlapping_paths() {
     let schema = vehicle();
-    let out = extract(&schema, &["stamp", "stamp.seconds", "stamp", "wheels[1].speed", "wheels[1].speed", "wheels[0].speed"], &full_vehicle())
-        .unwrap();
-    assert_eq!(out, vec![1_700_000_000.25, 1_700_000_000.0, 1_700_000_000.25, 11.5, 11.5, 10.5]);
+    let out = extract(
+        &schema,
+        &[
+            "stamp",
+            "stamp.seconds",
+            "stamp",
+            "wheels[1].speed",
+            "wheels[1].speed",
+            "wheels[0].speed",
+        ],
+        &full_vehicle(),
+    )
+    .unwrap();
+    assert_eq!(
+        out,
+        vec![
+            1_700_000_000.25,
+            1_700_000_000.0,
+            1_700_000_000.25,
+            11.5,
+            11.5,
+            10.5
+        ]
+    );
 }
 
 #[test]
 fn schema_errors_name_what_is_there() {
     let schema = vehicle();
     let e = compile_error(&schema, "speeds.sped");
-    assert!(e.contains("t.Vehicle.Speeds") && e.contains("vehicle (double)") && e.contains("ground (float)"), "{e}");
+    assert!(
+        e.contains("t.Vehicle.Speeds")
+            && e.contains("vehicle (double)")
+            && e.contains("ground (float)"),
+        "{e}"
+    );
     let e = compile_error(&schema, "frame");
     assert!(e.contains("frame") && e.contains("string"), "{e}");
     let e = compile_error(&schema, "speeds");
-    assert!(e.contains("message") && e.contains("vehicle (double)"), "{e}");
+    assert!(
+        e.contains("message") && e.contains("vehicle (double)"),
+        "{e}"
+    );
     let e = compile_error(&schema, "wheel_speeds");
     assert!(e.contains("wheel_speeds[0]"), "{e}");
     let e = compile_error(&schema, "counts[1]");
@@ -496,13 +727,23 @@ fn schema_errors_name_what_is_there() {
     assert!(e.contains("wheels[0]"), "{e}");
 
     let e = parse_schema("t.Vehicel", &vehicle_set()).unwrap_err();
-    assert!(e.contains("t.Vehicle") && e.contains("t.Wheel") && e.contains("google.protobuf.Timestamp"), "{e}");
+    assert!(
+        e.contains("t.Vehicle") && e.contains("t.Wheel") && e.contains("google.protobuf.Timestamp"),
+        "{e}"
+    );
     assert!(parse_schema(".t.Vehicle.Speeds", &vehicle_set()).is_ok());
     assert!(parse_schema("t.Vehicle", b"\xff\xff").is_err());
 
     // A type the set does not declare.
     let set = FileDescriptorSet {
-        file: vec![file("m.proto", "m", vec![message("M", vec![typed("pose", 1, Type::Message, ".geo.Pose")])])],
+        file: vec![file(
+            "m.proto",
+            "m",
+            vec![message(
+                "M",
+                vec![typed("pose", 1, Type::Message, ".geo.Pose")],
+            )],
+        )],
     };
     let e = parse_schema("m.M", &set.encode_to_vec()).unwrap_err();
     assert!(e.contains("m.M.pose") && e.contains(".geo.Pose"), "{e}");
@@ -519,7 +760,10 @@ fn well_known_types_need_not_be_in_the_set() {
                 vec![
                     typed("stamp", 1, Type::Message, ".google.protobuf.Timestamp"),
                     // The type may be left out of a descriptor when the name is given.
-                    FieldDescriptorProto { r#type: None, ..typed("ok", 2, Type::Message, ".google.protobuf.BoolValue") },
+                    FieldDescriptorProto {
+                        r#type: None,
+                        ..typed("ok", 2, Type::Message, ".google.protobuf.BoolValue")
+                    },
                 ],
             )],
         )],
@@ -528,7 +772,10 @@ fn well_known_types_need_not_be_in_the_set() {
     let mut m = Vec::new();
     sub(1, &timestamp(3, 0), &mut m);
     sub(2, &[8, 1], &mut m);
-    assert_eq!(extract(&schema, &["stamp", "ok", "stamp.seconds"], &m).unwrap(), vec![3.0, 1.0, 3.0]);
+    assert_eq!(
+        extract(&schema, &["stamp", "ok", "stamp.seconds"], &m).unwrap(),
+        vec![3.0, 1.0, 3.0]
+    );
     assert_eq!(leaves(&schema, &m)[1].1, LeafKind::Bool);
 }
 
@@ -566,7 +813,9 @@ fn malformed_messages_are_errors_with_offset_and_field() {
     assert!(e.message.contains("4-byte"), "{e}");
     let mut cut_wheel = Vec::new();
     sub(4, &wheel(1.0, -1)[..5], &mut cut_wheel);
-    let e = schema.visit_numeric(&cut_wheel, &mut |_, _, _| {}).unwrap_err();
+    let e = schema
+        .visit_numeric(&cut_wheel, &mut |_, _, _| {})
+        .unwrap_err();
     assert_eq!((e.offset, e.field.as_str()), (3, "wheels[0].speed"));
 
     // counts as a 64-bit value: the wire type does not fit an int32.
@@ -607,7 +856,13 @@ fn deep_nesting_is_an_error_not_a_stack_overflow() {
         file: vec![file(
             "r.proto",
             "r",
-            vec![message("Tree", vec![typed("child", 1, Type::Message, ".r.Tree"), field("x", 2, Type::Double)])],
+            vec![message(
+                "Tree",
+                vec![
+                    typed("child", 1, Type::Message, ".r.Tree"),
+                    field("x", 2, Type::Double),
+                ],
+            )],
         )],
     }
     .encode_to_vec();
@@ -629,7 +884,10 @@ fn deep_nesting_is_an_error_not_a_stack_overflow() {
     // Groups nested a million deep, in a field nobody wants.
     let mut groups = vec![15u8 << 3 | 3; 1_000_000];
     groups.extend(vec![15u8 << 3 | 4; 1_000_000]);
-    assert!(extract(&schema, &["x"], &groups).unwrap_err().message.contains("deeper than 64"));
+    assert!(extract(&schema, &["x"], &groups)
+        .unwrap_err()
+        .message
+        .contains("deeper than 64"));
     assert!(schema.visit_numeric(&groups, &mut sink).is_err());
 }
 
@@ -652,11 +910,22 @@ impl Bytes {
 #[test]
 fn one_byte_key_shortcuts_read_what_the_general_lookup_reads() {
     let schema = vehicle();
-    let paths: Vec<FieldPath> =
-        ["stamp", "speeds.vehicle", "wheel_speeds[1]", "wheels[1].slip", "flags[0]", "pressure", "stamps[1]", "pressure", "mode", "counts", "latency"]
-            .iter()
-            .map(|p| FieldPath::parse(p).unwrap())
-            .collect();
+    let paths: Vec<FieldPath> = [
+        "stamp",
+        "speeds.vehicle",
+        "wheel_speeds[1]",
+        "wheels[1].slip",
+        "flags[0]",
+        "pressure",
+        "stamps[1]",
+        "pressure",
+        "mode",
+        "counts",
+        "latency",
+    ]
+    .iter()
+    .map(|p| FieldPath::parse(p).unwrap())
+    .collect();
     let quick = schema.extractor(&paths).unwrap();
     let mut general = schema.extractor(&paths).unwrap();
     for node in &mut general.nodes {
@@ -677,7 +946,10 @@ fn one_byte_key_shortcuts_read_what_the_general_lookup_reads() {
             bytes[at] = random.next() as u8;
         }
         bytes.truncate(random.below(bytes.len() + 8));
-        let (ra, rb) = (quick.extract(&bytes, &mut a), general.extract(&bytes, &mut b));
+        let (ra, rb) = (
+            quick.extract(&bytes, &mut a),
+            general.extract(&bytes, &mut b),
+        );
         assert_eq!(ra, rb, "bytes {bytes:02x?}");
         errors += usize::from(ra.is_err());
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -690,10 +962,18 @@ fn one_byte_key_shortcuts_read_what_the_general_lookup_reads() {
 #[test]
 fn random_bytes_never_panic() {
     let schema = vehicle();
-    let paths: Vec<FieldPath> = ["stamp", "speeds.vehicle", "wheel_speeds[1]", "wheels[1].slip", "flags[0]", "pressure", "stamps[1]"]
-        .iter()
-        .map(|p| FieldPath::parse(p).unwrap())
-        .collect();
+    let paths: Vec<FieldPath> = [
+        "stamp",
+        "speeds.vehicle",
+        "wheel_speeds[1]",
+        "wheels[1].slip",
+        "flags[0]",
+        "pressure",
+        "stamps[1]",
+    ]
+    .iter()
+    .map(|p| FieldPath::parse(p).unwrap())
+    .collect();
     let extractor = schema.compile(&paths).unwrap();
     let mut out = vec![0.0; paths.len()];
     let mut sink = |_: &str, _: LeafKind, _: f64| {};
@@ -719,7 +999,9 @@ fn random_bytes_never_panic() {
     let set = vehicle_set();
     for round in 0..5_000 {
         let bytes: Vec<u8> = if round % 2 == 0 {
-            (0..random.below(256)).map(|_| random.next() as u8).collect()
+            (0..random.below(256))
+                .map(|_| random.next() as u8)
+                .collect()
         } else {
             let mut bytes = set.clone();
             for _ in 0..1 + random.below(4) {
@@ -740,6 +1022,8 @@ fn random_bytes_never_panic() {
 
 #[test]
 fn wrong_number_of_outputs_is_an_error() {
-    let extractor = vehicle().compile(&[FieldPath::parse("counts").unwrap()]).unwrap();
+    let extractor = vehicle()
+        .compile(&[FieldPath::parse("counts").unwrap()])
+        .unwrap();
     assert!(extractor.extract(&[], &mut [0.0, 0.0]).is_err());
 }

@@ -24,8 +24,13 @@ fn rear_wheels_rebuilding_out_of_phase_still_rebuild() {
             step(&p, &mut s, speeds, true, DT_S);
         }
     }
-    let builds = (0..200).filter(|_| step(&p, &mut s, [20.0; 4], true, DT_S)[2] == Valve::Build).count();
-    assert!(builds >= 20, "the rear axle rebuilt in only {builds} of 200 periods");
+    let builds = (0..200)
+        .filter(|_| step(&p, &mut s, [20.0; 4], true, DT_S)[2] == Valve::Build)
+        .count();
+    assert!(
+        builds >= 20,
+        "the rear axle rebuilt in only {builds} of 200 periods"
+    );
 }
 
 #[test]
@@ -61,7 +66,10 @@ fn steady_deceleration_builds_everywhere() {
 fn locking_wheel_is_dumped_within_two_steps() {
     // Each channel on its own: without the yaw delay, which would dump the other front
     // wheel with the first (select-low on the front axle; tested below).
-    let p = AbsParams { yaw_delay_time_s: 0.0, ..AbsParams::default() };
+    let p = AbsParams {
+        yaw_delay_time_s: 0.0,
+        ..AbsParams::default()
+    };
     for wheel in 0..4 {
         let mut s = AbsState::new(20.0);
         for _ in 0..200 {
@@ -301,7 +309,10 @@ fn reference_never_falls_faster_than_limit() {
         // Up to the fastest wheel, but no faster than the rise limit.
         let fastest = speeds.iter().copied().fold(0.0, f64::max);
         let reachable = fastest.min(prev + p.reference_rise_max_mps2 * DT_S);
-        assert!(r >= reachable - 1e-12, "reference {r} below {reachable} (fastest wheel {fastest})");
+        assert!(
+            r >= reachable - 1e-12,
+            "reference {r} below {reachable} (fastest wheel {fastest})"
+        );
         prev = r;
     }
     // Wheels rolling at 10 m/s for 1 s: the reference forgot the
