@@ -24,7 +24,14 @@ impl<'a> ValidWalk<'a> {
     fn new(src_t: &'a [f64], src_v: &'a [f64]) -> Option<Self> {
         let first = src_v.iter().position(|v| !v.is_nan())?;
         let last = src_v.iter().rposition(|v| !v.is_nan())?;
-        let mut walk = ValidWalk { src_t, src_v, at: first, next: None, first_s: src_t[first], last_s: src_t[last] };
+        let mut walk = ValidWalk {
+            src_t,
+            src_v,
+            at: first,
+            next: None,
+            first_s: src_t[first],
+            last_s: src_t[last],
+        };
         walk.next = walk.valid_from(first + 1);
         Some(walk)
     }
@@ -95,7 +102,13 @@ pub fn hold(src_t: &[f64], src_v: &[f64], dst_t: &[f64]) -> Vec<f64> {
 /// two consecutive valid source samples further apart than `longer_than_s`. Interpolation would
 /// bridge such a hole with a straight line that was never measured; NaN leaves the decision to
 /// ingest's `finish`, as for any other stretch without samples.
-pub fn blank_holes(src_t: &[f64], src_v: &[f64], dst_t: &[f64], values: &mut [f64], longer_than_s: f64) {
+pub fn blank_holes(
+    src_t: &[f64],
+    src_v: &[f64],
+    dst_t: &[f64],
+    values: &mut [f64],
+    longer_than_s: f64,
+) {
     let mut prev: Option<f64> = None;
     let mut k = 0;
     for (&t, _) in src_t.iter().zip(src_v).filter(|(_, v)| !v.is_nan()) {
@@ -114,7 +127,12 @@ pub fn blank_holes(src_t: &[f64], src_v: &[f64], dst_t: &[f64], values: &mut [f6
 
 /// Median spacing of the valid samples, s (NaN with fewer than two).
 pub fn median_valid_step(src_t: &[f64], src_v: &[f64]) -> f64 {
-    let valid: Vec<f64> = src_t.iter().zip(src_v).filter(|(_, v)| !v.is_nan()).map(|(t, _)| *t).collect();
+    let valid: Vec<f64> = src_t
+        .iter()
+        .zip(src_v)
+        .filter(|(_, v)| !v.is_nan())
+        .map(|(t, _)| *t)
+        .collect();
     crate::signal::median_step(&valid)
 }
 
@@ -123,7 +141,10 @@ pub fn median_valid_step(src_t: &[f64], src_v: &[f64]) -> f64 {
 /// base in [`fill_dropouts`], so that a clock of exact event times (a brake topic written at its
 /// edges) leaves the time base as it is.
 pub fn covers_speed(signal: crate::run::Signal) -> bool {
-    matches!(signal, crate::run::Signal::WheelSpeed(_) | crate::run::Signal::DrumSpeed(_))
+    matches!(
+        signal,
+        crate::run::Signal::WheelSpeed(_) | crate::run::Signal::DrumSpeed(_)
+    )
 }
 
 /// The time base where the reference speed's own clock dropped frames: `base`, with the
@@ -135,13 +156,29 @@ pub fn covers_speed(signal: crate::run::Signal) -> bool {
 /// metrics judge per stop, where another speed channel may cover it. `None`: no dropout, or no
 /// other sample inside one; the base is then the time base as it is.
 pub fn fill_dropouts(base: &[f64], others: &[&[f64]]) -> Option<(Vec<f64>, Vec<bool>)> {
-    let dropouts = super::step_gaps(None, base);
+    fill_dropouts_of(base, &super::step_gaps(None, base), others)
+}
+
+/// [`fill_dropouts`] of a base whose dropouts are known.
+fn fill_dropouts_of(
+    base: &[f64],
+    dropouts: &[crate::run::Gap],
+    others: &[&[f64]],
+) -> Option<(Vec<f64>, Vec<bool>)> {
+    if dropouts.is_empty() || others.is_empty() {
+        return None;
+    }
     let mut inserted: Vec<f64> = Vec::new();
-    for gap in &dropouts {
+    for gap in dropouts {
         for times in others {
             let from = times.partition_point(|&t| t <= gap.from_s);
             let to = times.partition_point(|&t| t < gap.to_s);
-            inserted.extend(times[from..to.max(from)].iter().copied().filter(|t| t.is_finite()));
+            inserted.extend(
+                times[from..to.max(from)]
+                    .iter()
+                    .copied()
+                    .filter(|t| t.is_finite()),
+            );
         }
     }
     if inserted.is_empty() {
@@ -170,7 +207,15 @@ pub fn fill_dropouts(base: &[f64], others: &[&[f64]]) -> Option<(Vec<f64>, Vec<b
 /// sample) at the timestamps that are not the base's own.
 pub fn spread(values: &[f64], own: &[bool]) -> Vec<f64> {
     let mut source = values.iter();
-    own.iter().map(|&o| if o { source.next().copied().unwrap_or(f64::NAN) } else { f64::NAN }).collect()
+    own.iter()
+        .map(|&o| {
+            if o {
+                source.next().copied().unwrap_or(f64::NAN)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
 }
 
 /// The note on a filled time base: what the dropouts were and how many samples were kept.
@@ -205,18 +250,37 @@ pub struct Clocked {
 /// has a reference speed (the caller says what the log lacks); `run` is then unchanged. Where the
 /// base clock dropped frames, the other clocks' samples inside the dropouts join the time base
 /// ([`fill_dropouts`]).
-pub fn onto_reference(clocks: Vec<Clocked>, source: Option<crate::run::Source>, run: &mut crate::run::Run) -> Option<crate::run::Signal> {
+pub fn onto_reference(
+    clocks: Vec<Clocked>,
+    source: Option<crate::run::Source>,
+    run: &mut crate::run::Run,
+) -> Option<crate::run::Signal> {
     use crate::run::{Gap, Quantity, Signal, Source, Wheel};
-    let present = |s: Signal| clocks.iter().position(|c| c.signals.iter().any(|(x, v)| *x == s && v.iter().any(|v| !v.is_nan())));
-    let bench = source == Some(Source::Bench) || (source.is_none() && Wheel::ALL.iter().any(|&w| present(Signal::DrumSpeed(w)).is_some()));
+    let present = |s: Signal| {
+        clocks.iter().position(|c| {
+            c.signals
+                .iter()
+                .any(|(x, v)| *x == s && v.iter().any(|v| !v.is_nan()))
+        })
+    };
+    let bench = source == Some(Source::Bench)
+        || (source.is_none()
+            && Wheel::ALL
+                .iter()
+                .any(|&w| present(Signal::DrumSpeed(w)).is_some()));
     let mut candidates: Vec<Signal> = Vec::new();
     if bench {
         candidates.extend(Wheel::ALL.map(Signal::DrumSpeed));
     }
     candidates.push(Signal::VehicleSpeed);
-    let (reference, base) = candidates.into_iter().find_map(|s| present(s).map(|c| (s, c)))?;
+    let (reference, base) = candidates
+        .into_iter()
+        .find_map(|s| present(s).map(|c| (s, c)))?;
     let mut clocks = clocks;
     run.time_s = std::mem::take(&mut clocks[base].time_s);
+    // The dropouts of the time base's own clock: where other clocks' samples may join it, and
+    // the gaps of the clocks that tick with it (a logger that writes several groups per sample).
+    let base_dropouts = super::step_gaps(None, &run.time_s);
     let filled = {
         let others: Vec<&[f64]> = clocks
             .iter()
@@ -224,25 +288,26 @@ pub fn onto_reference(clocks: Vec<Clocked>, source: Option<crate::run::Source>, 
             .filter(|(i, c)| *i != base && c.signals.iter().any(|(s, _)| covers_speed(*s)))
             .map(|(_, c)| c.time_s.as_slice())
             .collect();
-        fill_dropouts(&run.time_s, &others)
+        fill_dropouts_of(&run.time_s, &base_dropouts, &others)
     };
     if let Some((time_s, own)) = filled {
-        run.ingest_notes.push(filled_note(&clocks[base].name, &run.time_s, &own));
+        run.ingest_notes
+            .push(filled_note(&clocks[base].name, &run.time_s, &own));
         for (_, values) in clocks[base].signals.iter_mut() {
             *values = spread(values, &own);
         }
         run.time_s = time_s;
     }
-    // The dropouts of the time base's own clock, for the clocks that tick with it (a logger that
-    // writes several groups per sample): found once.
-    let mut base_clock_gaps: Option<Vec<Gap>> = None;
     for (i, clock) in clocks.into_iter().enumerate() {
         let on_base = i == base;
         let same_clock = !on_base && clock.time_s == run.time_s;
         let times: &[f64] = if on_base { &run.time_s } else { &clock.time_s };
         // The dropouts of the clock itself, found once for the signals without missing samples.
-        let mut clock_gaps: Option<Vec<Gap>> =
-            if same_clock { Some(base_clock_gaps.get_or_insert_with(|| super::step_gaps(None, times)).clone()) } else { None };
+        let mut clock_gaps: Option<Vec<Gap>> = if same_clock {
+            Some(base_dropouts.clone())
+        } else {
+            None
+        };
         let mut edges = Vec::new();
         let mut notes = Vec::new();
         let mut gaps = Vec::new();
@@ -267,13 +332,29 @@ pub fn onto_reference(clocks: Vec<Clocked>, source: Option<crate::run::Source>, 
                 if !on_base {
                     let own: Vec<Gap> = if values.iter().all(|v| !v.is_nan()) {
                         let clock = clock_gaps.get_or_insert_with(|| super::step_gaps(None, times));
-                        clock.iter().map(|g| Gap { signal: Some(signal), ..g.clone() }).collect()
+                        clock
+                            .iter()
+                            .map(|g| Gap {
+                                signal: Some(signal),
+                                ..g.clone()
+                            })
+                            .collect()
                     } else {
-                        let valid: Vec<f64> = times.iter().zip(&values).filter(|(_, v)| !v.is_nan()).map(|(t, _)| *t).collect();
+                        let valid: Vec<f64> = times
+                            .iter()
+                            .zip(&values)
+                            .filter(|(_, v)| !v.is_nan())
+                            .map(|(t, _)| *t)
+                            .collect();
                         super::step_gaps(Some(signal), &valid)
                     };
                     if !own.is_empty() {
-                        notes.push(format!("{signal}: {} on the own clock of {}; {} across", super::describe_gaps(&own), clock.name, if binary { "held" } else { "interpolated" }));
+                        notes.push(format!(
+                            "{signal}: {} on the own clock of {}; {} across",
+                            super::describe_gaps(&own),
+                            clock.name,
+                            if binary { "held" } else { "interpolated" }
+                        ));
                     }
                     gaps.extend(own);
                 }
@@ -300,7 +381,10 @@ mod tests {
     use super::*;
 
     fn same(a: &[f64], b: &[f64]) -> bool {
-        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y || (x.is_nan() && y.is_nan()))
+        a.len() == b.len()
+            && a.iter()
+                .zip(b)
+                .all(|(x, y)| x == y || (x.is_nan() && y.is_nan()))
     }
 
     #[test]
@@ -308,7 +392,10 @@ mod tests {
         let src_t = [0.0, 1.0, 2.0];
         let src_v = [0.0, 10.0, 20.0];
         let dst = [0.0, 0.5, 1.0, 1.25, 2.0];
-        assert_eq!(interpolate(&src_t, &src_v, &dst), vec![0.0, 5.0, 10.0, 12.5, 20.0]);
+        assert_eq!(
+            interpolate(&src_t, &src_v, &dst),
+            vec![0.0, 5.0, 10.0, 12.5, 20.0]
+        );
         assert_eq!(hold(&src_t, &src_v, &dst), vec![0.0, 0.0, 10.0, 10.0, 20.0]);
     }
 
@@ -318,8 +405,14 @@ mod tests {
         let src_v = [10.0, 20.0, 30.0];
         let dst = [0.0, 0.999, 1.0, 2.5, 3.0, 3.001, 4.0];
         let nan = f64::NAN;
-        assert!(same(&interpolate(&src_t, &src_v, &dst), &[nan, nan, 10.0, 25.0, 30.0, nan, nan]));
-        assert!(same(&hold(&src_t, &src_v, &dst), &[nan, nan, 10.0, 20.0, 30.0, nan, nan]));
+        assert!(same(
+            &interpolate(&src_t, &src_v, &dst),
+            &[nan, nan, 10.0, 25.0, 30.0, nan, nan]
+        ));
+        assert!(same(
+            &hold(&src_t, &src_v, &dst),
+            &[nan, nan, 10.0, 20.0, 30.0, nan, nan]
+        ));
     }
 
     #[test]
@@ -329,10 +422,20 @@ mod tests {
         let dst = [0.0, 1.0, 1.5, 2.0, 3.0, 4.0];
         let nan = f64::NAN;
         // The span is that of the valid samples (1 to 3 s), not of the rows.
-        assert!(same(&interpolate(&src_t, &src_v, &dst), &[nan, 10.0, 15.0, 20.0, 30.0, nan]));
-        assert!(same(&hold(&src_t, &src_v, &dst), &[nan, 10.0, 10.0, 10.0, 30.0, nan]));
-        assert!(interpolate(&src_t, &[f64::NAN; 5], &dst).iter().all(|v| v.is_nan()));
-        assert!(hold(&src_t, &[f64::NAN; 5], &dst).iter().all(|v| v.is_nan()));
+        assert!(same(
+            &interpolate(&src_t, &src_v, &dst),
+            &[nan, 10.0, 15.0, 20.0, 30.0, nan]
+        ));
+        assert!(same(
+            &hold(&src_t, &src_v, &dst),
+            &[nan, 10.0, 10.0, 10.0, 30.0, nan]
+        ));
+        assert!(interpolate(&src_t, &[f64::NAN; 5], &dst)
+            .iter()
+            .all(|v| v.is_nan()));
+        assert!(hold(&src_t, &[f64::NAN; 5], &dst)
+            .iter()
+            .all(|v| v.is_nan()));
     }
 
     #[test]
@@ -345,7 +448,9 @@ mod tests {
         blank_holes(&src_t, &src_v, &dst, &mut values, 0.25);
         let defined: Vec<bool> = values.iter().map(|v| v.is_finite()).collect();
         // 0.3 and 1.0 s are samples; 0.4–0.9 s lie inside the hole.
-        let want = [true, true, true, true, false, false, false, false, false, false, true, true];
+        let want = [
+            true, true, true, true, false, false, false, false, false, false, true, true,
+        ];
         assert_eq!(defined, want);
         // A limit above the hole leaves the interpolation alone.
         let mut kept = interpolate(&src_t, &src_v, &dst);
@@ -360,12 +465,24 @@ mod tests {
         // A 10 Hz vehicle speed that misses the frames from 0.3 to 0.7 s; a 25 Hz wheel speed.
         let base_t: Vec<f64> = [0.0, 0.1, 0.2, 0.3, 0.7, 0.8, 0.9, 1.0].to_vec();
         let wheel_t: Vec<f64> = (0..=25).map(|i| i as f64 * 0.04).collect();
-        let (filled, own) = fill_dropouts(&base_t, &[&wheel_t]).expect("one dropout with wheel samples inside");
-        let inside: Vec<f64> = filled.iter().zip(&own).filter(|(_, o)| !**o).map(|(t, _)| *t).collect();
+        let (filled, own) =
+            fill_dropouts(&base_t, &[&wheel_t]).expect("one dropout with wheel samples inside");
+        let inside: Vec<f64> = filled
+            .iter()
+            .zip(&own)
+            .filter(|(_, o)| !**o)
+            .map(|(t, _)| *t)
+            .collect();
         assert_eq!(inside.len(), 10, "0.32 … 0.68 s: {inside:?}");
         assert!(inside.iter().all(|&t| t > 0.3 && t < 0.7));
         assert!(filled.windows(2).all(|w| w[0] < w[1]));
-        assert_eq!(spread(&[1.0, 2.0, 3.0], &[true, false, true, true]).iter().map(|v| v.is_nan()).collect::<Vec<_>>(), [false, true, false, false]);
+        assert_eq!(
+            spread(&[1.0, 2.0, 3.0], &[true, false, true, true])
+                .iter()
+                .map(|v| v.is_nan())
+                .collect::<Vec<_>>(),
+            [false, true, false, false]
+        );
         // No dropout, or nothing inside it: the base as it is.
         assert!(fill_dropouts(&wheel_t, &[&base_t]).is_none());
         assert!(fill_dropouts(&base_t, &[&[0.05, 0.95][..]]).is_none());
@@ -374,11 +491,22 @@ mod tests {
         let speed: Vec<f64> = base_t.iter().map(|t| 20.0 - 5.0 * t).collect();
         let wheel: Vec<f64> = wheel_t.iter().map(|t| 19.0 - 5.0 * t).collect();
         let clocks = vec![
-            Clocked { name: "speed".into(), time_s: base_t.clone(), signals: vec![(Signal::VehicleSpeed, speed)] },
-            Clocked { name: "wheels".into(), time_s: wheel_t.clone(), signals: vec![(Signal::WheelSpeed(Wheel::Fl), wheel)] },
+            Clocked {
+                name: "speed".into(),
+                time_s: base_t.clone(),
+                signals: vec![(Signal::VehicleSpeed, speed)],
+            },
+            Clocked {
+                name: "wheels".into(),
+                time_s: wheel_t.clone(),
+                signals: vec![(Signal::WheelSpeed(Wheel::Fl), wheel)],
+            },
         ];
         let mut run = Run::default();
-        assert_eq!(onto_reference(clocks, None, &mut run), Some(Signal::VehicleSpeed));
+        assert_eq!(
+            onto_reference(clocks, None, &mut run),
+            Some(Signal::VehicleSpeed)
+        );
         assert_eq!(run.time_s.len(), base_t.len() + 10);
         let v = run.get(Signal::VehicleSpeed).unwrap();
         let w = run.get(Signal::WheelSpeed(Wheel::Fl)).unwrap();
@@ -386,6 +514,13 @@ mod tests {
             assert!((w[i] - (19.0 - 5.0 * t)).abs() < 1e-9, "the wheel at {t}");
             assert_eq!(v[i].is_nan(), t > 0.3 && t < 0.7, "the speed at {t}");
         }
-        assert!(run.ingest_notes.iter().any(|n| n.contains("time base: the clock of the reference speed (speed) has 1 gap(s)")), "{:?}", run.ingest_notes);
+        assert!(
+            run.ingest_notes
+                .iter()
+                .any(|n| n
+                    .contains("time base: the clock of the reference speed (speed) has 1 gap(s)")),
+            "{:?}",
+            run.ingest_notes
+        );
     }
 }
