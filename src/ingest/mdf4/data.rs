@@ -7,7 +7,10 @@
 //! A sorted data group (one channel group, no record IDs) is decoded straight from each piece; an
 //! unsorted one (record IDs of 1, 2, 4 or 8 bytes, several channel groups) has its records sorted
 //! into a small buffer per channel group first. Records of variable-length signal data (VLSD
-//! groups) are stepped over.
+//! groups) are stepped over. A transposed DZ block of a sorted group that starts on a record
+//! (asammdf's usual case) is decoded as it is: each channel from its own byte columns, put back
+//! in record order a cache-sized tile at a time ([`decode_transposed`]), so the block is never
+//! untransposed whole; any other transposed block is untransposed first.
 
 use std::collections::HashSet;
 
