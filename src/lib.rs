@@ -47,6 +47,7 @@ pub mod plot;
 #[cfg(feature = "report")]
 pub mod report;
 pub mod run;
+pub mod sensor;
 pub mod signal;
 #[cfg(feature = "sim")]
 pub mod sim;

@@ -9,7 +9,9 @@ use std::path::{Path, PathBuf};
 /// written back or simulated (`write`, `sim`), analysed over many stops (`analysis`), drawn
 /// (`plot`), tabled (`export`) and put into documents (`report`); `output` is the terminal's.
 const LAYERS: &[&[&str]] = &[
-    &["error", "units", "signal", "names", "run", "config"],
+    &[
+        "error", "units", "signal", "sensor", "names", "run", "config",
+    ],
     &["ingest", "inspect"],
     &["stops", "metrics"],
     &["evaluate"],

@@ -1996,7 +1996,7 @@ fn regression_a_clock_jump_inside_a_stop_costs_no_memory() {
 /// samples. There are now never more updates than samples.
 #[test]
 fn regression_a_clock_jump_in_a_held_or_interpolated_channel_adds_no_updates() {
-    use brakeval::metrics::sensor::{Channel, Recording};
+    use brakeval::sensor::{Channel, Recording};
     // Each update held for five samples; the updates off a lattice, as a sensor's are.
     let held = jumping_log(1.0, 1.52, 1e7, |i, _| {
         let k = (i / 5) as f64;

@@ -23,7 +23,7 @@
 //! Rows are dense: every row is a sample of every channel, and the rows are the time base. CAN
 //! and module channels that update slower than the rows are written held (the same value row
 //! after row); they are kept as they are, for the metrics to see the hold
-//! (`metrics::sensor::without_hold`). Rows are not dropped or repaired here: an exactly repeated
+//! (`sensor::without_hold`). Rows are not dropped or repaired here: an exactly repeated
 //! row goes to ingest's `finish` as it is.
 //!
 //! **Time** is the UTC time of day, `HHMMSS.SSS` (`190013.040` is 19:00:13.04); the run's time

@@ -3,8 +3,8 @@
 //! many rows repeat it) and the step its values come in (the smallest change between two
 //! successive distinct values, 0.01 for a CAN speed in 0.01 km/h).
 //!
-//! The metrics learn the same of a channel over each stop (`metrics::sensor`, a layer above
-//! this one); here it is counted in one pass over the whole log, with bounded memory.
+//! The metrics learn the same of a channel over each stop from its samples in memory
+//! (`sensor`); here it is counted in one pass over the whole log, with bounded memory.
 
 use super::sampled;
 

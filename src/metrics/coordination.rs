@@ -25,10 +25,10 @@
 
 use std::borrow::Cow;
 
-use super::sensor::{significant, Channel};
 use super::StopContext;
 use crate::config::DecelSource;
 use crate::run::Signal;
+use crate::sensor::{significant, Channel};
 use crate::signal::{first_rise_above, local_line, local_mean};
 
 /// The estimate's noise (standard deviation), as a fraction of the stop's deceleration level.

@@ -12,7 +12,6 @@ pub mod figure;
 pub mod gaps;
 pub mod mfdd;
 pub mod notes;
-pub mod sensor;
 pub mod slip;
 pub mod uncertainty;
 
@@ -232,7 +231,7 @@ pub struct StopContext<'a> {
     /// The reference speed's channel over the braking, from onset to the stop's end (or the
     /// log's): examined once, for the deceleration estimate, the slip reference and the
     /// uncertainties.
-    pub speed_channel: sensor::Channel,
+    pub speed_channel: crate::sensor::Channel,
     /// The run's sample period (its median time step), s: found once per log, not per stop.
     pub sample_period_s: f64,
 }
@@ -336,7 +335,7 @@ fn evaluate_covered(
         let braking = time.partition_point(|&t| t < stop.t0_s)
             ..time.partition_point(|&t| t <= stop.t_end_s.unwrap_or(time[time.len() - 1]));
         let speed_channel =
-            sensor::Channel::estimate(&time[braking.clone()], &reference.speed_mps[braking]);
+            crate::sensor::Channel::estimate(&time[braking.clone()], &reference.speed_mps[braking]);
         let mut ctx = StopContext {
             run,
             reference: &reference,

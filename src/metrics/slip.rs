@@ -14,10 +14,10 @@
 use std::collections::BTreeMap;
 
 use super::adhesion::Window;
-use super::sensor::{significant, Channel, Recording};
 use super::{StopContext, WheelSlip};
 use crate::config::WheelChoice;
 use crate::run::{Signal, Source, Wheel};
+use crate::sensor::{significant, Channel, Recording};
 use crate::signal::{local_line, segments};
 
 /// The noise (standard deviation) left on a slip reference, m/s: 0.1 % slip at 20 km/h.

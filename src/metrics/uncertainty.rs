@@ -20,10 +20,10 @@
 
 use std::collections::BTreeMap;
 
-use super::sensor::Channel;
 use super::slip::SlipU;
 use super::{StopContext, StopMetrics, WheelSlip};
 use crate::run::{Signal, Wheel};
+use crate::sensor::Channel;
 use crate::signal::{fall_crossing, linear_fit, Crossing};
 use crate::stops::{onset_signal, OnsetSource};
 use crate::units::kmh_to_mps;
