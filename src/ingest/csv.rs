@@ -667,15 +667,15 @@ fn onto_time_base(
                 .filter(|&i| series.iter().any(|&k| k != r && matches!(plan[k].target, Target::Signal(s) if timebase::covers_speed(s)) && columns[k].has_sample(i)))
                 .map(|i| time[i])
                 .collect();
-            if let Some((time_s, own)) = timebase::fill_dropouts(&run.time_s, &[&covering]) {
-                run.ingest_notes
-                    .push(timebase::filled_note(&plan[r].name, &run.time_s, &own));
+            if let Some(filled) = timebase::fill_dropouts(&plan[r].name, &run.time_s, &[&covering])
+            {
                 base.push_str(&format!(
                     ", and the {} row(s) inside its dropouts",
-                    own.iter().filter(|o| !**o).count()
+                    filled.inserted()
                 ));
-                columns[r].values = timebase::spread(&columns[r].values, &own);
-                run.time_s = time_s;
+                columns[r].values = filled.spread(&columns[r].values);
+                run.ingest_notes.push(filled.note);
+                run.time_s = filled.time_s;
             }
             false
         }

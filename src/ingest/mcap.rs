@@ -1424,23 +1424,19 @@ impl<'a> Reader<'a> {
                 })
                 .map(|(_, (_, d))| d.time_s.as_slice())
                 .collect();
-            timebase::fill_dropouts(&run.time_s, &others)
+            timebase::fill_dropouts(&self.plans[base_plan].topic, &run.time_s, &others)
         };
-        if let Some((time_s, own)) = filled {
-            run.ingest_notes.push(timebase::filled_note(
-                &self.plans[base_plan].topic,
-                &run.time_s,
-                &own,
-            ));
+        if let Some(filled) = filled {
             for column in topics[base_topic]
                 .1
                 .columns
                 .iter_mut()
                 .filter(|c| !c.is_empty())
             {
-                *column = timebase::spread(column, &own);
+                *column = filled.spread(column);
             }
-            run.time_s = time_s;
+            run.ingest_notes.push(filled.note);
+            run.time_s = filled.time_s;
         }
 
         for (i, data) in topics.iter_mut() {

@@ -147,24 +147,59 @@ pub fn covers_speed(signal: crate::run::Signal) -> bool {
     )
 }
 
-/// The time base where the reference speed's own clock dropped frames: `base`, with the
-/// timestamps of `others` (clocks that carry a speed, [`covers_speed`]) that fall strictly inside its dropouts (steps longer than
-/// [`super::TIME_GAP_STEPS`] × its median step) merged in, and for each timestamp whether it is one
-/// of the base's own. Without them the samples that the other channels have inside a dropout
+/// The time base where the reference speed's own clock dropped frames ([`fill_dropouts`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Filled {
+    /// The base's timestamps with the others' inside its dropouts merged in.
+    pub time_s: Vec<f64>,
+    /// For each timestamp, whether it is one of the base's own.
+    pub own: Vec<bool>,
+    /// What the dropouts were and how many samples were kept, for the ingest notes.
+    pub note: String,
+}
+
+impl Filled {
+    /// A base channel's samples spread onto the filled time base: NaN (no sample) at the
+    /// timestamps that are not the base's own.
+    pub fn spread(&self, values: &[f64]) -> Vec<f64> {
+        let mut source = values.iter();
+        self.own
+            .iter()
+            .map(|&o| {
+                if o {
+                    source.next().copied().unwrap_or(f64::NAN)
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect()
+    }
+
+    /// How many timestamps were put into the dropouts.
+    pub fn inserted(&self) -> usize {
+        self.own.iter().filter(|o| !**o).count()
+    }
+}
+
+/// The time base where the reference speed's own clock (`base`, named `base_name` in the note)
+/// dropped frames: the timestamps of `others` (clocks that carry a speed, [`covers_speed`]) that
+/// fall strictly inside its dropouts (steps longer than [`super::TIME_GAP_STEPS`] × its median
+/// step) merged in. Without them the samples that the other channels have inside a dropout
 /// (wheel speeds at 31 Hz while a 10 Hz CAN speed missed four frames) would be interpolated away;
 /// kept, the reference channel has a gap of its own there, which ingest's `finish` bridges and the
 /// metrics judge per stop, where another speed channel may cover it. `None`: no dropout, or no
 /// other sample inside one; the base is then the time base as it is.
-pub fn fill_dropouts(base: &[f64], others: &[&[f64]]) -> Option<(Vec<f64>, Vec<bool>)> {
-    fill_dropouts_of(base, &super::step_gaps(None, base), others)
+pub fn fill_dropouts(base_name: &str, base: &[f64], others: &[&[f64]]) -> Option<Filled> {
+    fill_dropouts_of(base_name, base, &super::step_gaps(None, base), others)
 }
 
 /// [`fill_dropouts`] of a base whose dropouts are known.
 fn fill_dropouts_of(
+    base_name: &str,
     base: &[f64],
     dropouts: &[crate::run::Gap],
     others: &[&[f64]],
-) -> Option<(Vec<f64>, Vec<bool>)> {
+) -> Option<Filled> {
     if dropouts.is_empty() || others.is_empty() {
         return None;
     }
@@ -200,32 +235,12 @@ fn fill_dropouts_of(
             k += 1;
         }
     }
-    Some((time_s, own))
-}
-
-/// A base channel's samples spread onto the filled time base of [`fill_dropouts`]: NaN (no
-/// sample) at the timestamps that are not the base's own.
-pub fn spread(values: &[f64], own: &[bool]) -> Vec<f64> {
-    let mut source = values.iter();
-    own.iter()
-        .map(|&o| {
-            if o {
-                source.next().copied().unwrap_or(f64::NAN)
-            } else {
-                f64::NAN
-            }
-        })
-        .collect()
-}
-
-/// The note on a filled time base: what the dropouts were and how many samples were kept.
-pub fn filled_note(base_name: &str, base: &[f64], own: &[bool]) -> String {
-    let dropouts = super::step_gaps(None, base);
-    format!(
+    let note = format!(
         "time base: the clock of the reference speed ({base_name}) has {}; the {} sample(s) other channels have inside them are kept on the time base, where the reference is a gap of its own",
-        super::describe_gaps(&dropouts),
-        own.iter().filter(|o| !**o).count()
-    )
+        super::describe_gaps(dropouts),
+        inserted.len()
+    );
+    Some(Filled { time_s, own, note })
 }
 
 /// Samples taken together on one clock: an MDF channel group, a topic. `signals` are on
@@ -288,15 +303,14 @@ pub fn onto_reference(
             .filter(|(i, c)| *i != base && c.signals.iter().any(|(s, _)| covers_speed(*s)))
             .map(|(_, c)| c.time_s.as_slice())
             .collect();
-        fill_dropouts_of(&run.time_s, &base_dropouts, &others)
+        fill_dropouts_of(&clocks[base].name, &run.time_s, &base_dropouts, &others)
     };
-    if let Some((time_s, own)) = filled {
-        run.ingest_notes
-            .push(filled_note(&clocks[base].name, &run.time_s, &own));
+    if let Some(filled) = filled {
         for (_, values) in clocks[base].signals.iter_mut() {
-            *values = spread(values, &own);
+            *values = filled.spread(values);
         }
-        run.time_s = time_s;
+        run.ingest_notes.push(filled.note);
+        run.time_s = filled.time_s;
     }
     for (i, clock) in clocks.into_iter().enumerate() {
         let on_base = i == base;
@@ -465,27 +479,36 @@ mod tests {
         // A 10 Hz vehicle speed that misses the frames from 0.3 to 0.7 s; a 25 Hz wheel speed.
         let base_t: Vec<f64> = [0.0, 0.1, 0.2, 0.3, 0.7, 0.8, 0.9, 1.0].to_vec();
         let wheel_t: Vec<f64> = (0..=25).map(|i| i as f64 * 0.04).collect();
-        let (filled, own) =
-            fill_dropouts(&base_t, &[&wheel_t]).expect("one dropout with wheel samples inside");
+        let filled = fill_dropouts("speed", &base_t, &[&wheel_t])
+            .expect("one dropout with wheel samples inside");
         let inside: Vec<f64> = filled
+            .time_s
             .iter()
-            .zip(&own)
+            .zip(&filled.own)
             .filter(|(_, o)| !**o)
             .map(|(t, _)| *t)
             .collect();
         assert_eq!(inside.len(), 10, "0.32 … 0.68 s: {inside:?}");
+        assert_eq!(filled.inserted(), 10);
         assert!(inside.iter().all(|&t| t > 0.3 && t < 0.7));
-        assert!(filled.windows(2).all(|w| w[0] < w[1]));
-        assert_eq!(
-            spread(&[1.0, 2.0, 3.0], &[true, false, true, true])
-                .iter()
-                .map(|v| v.is_nan())
-                .collect::<Vec<_>>(),
-            [false, true, false, false]
+        assert!(filled.time_s.windows(2).all(|w| w[0] < w[1]));
+        // The base's own samples where its timestamps are, NaN where the others' are.
+        let spread = filled.spread(&base_t);
+        for ((v, t), own) in spread.iter().zip(&filled.time_s).zip(&filled.own) {
+            assert_eq!(v.is_nan(), !own, "at {t}");
+            assert!(!own || v == t, "at {t}: {v}");
+        }
+        assert!(
+            filled
+                .note
+                .contains("(speed) has 1 gap(s), longest 0.400 s")
+                && filled.note.contains("the 10 sample(s)"),
+            "{}",
+            filled.note
         );
         // No dropout, or nothing inside it: the base as it is.
-        assert!(fill_dropouts(&wheel_t, &[&base_t]).is_none());
-        assert!(fill_dropouts(&base_t, &[&[0.05, 0.95][..]]).is_none());
+        assert!(fill_dropouts("wheel", &wheel_t, &[&base_t]).is_none());
+        assert!(fill_dropouts("speed", &base_t, &[&[0.05, 0.95][..]]).is_none());
 
         // Through onto_reference: the speed is a gap of its own, the wheel keeps its samples.
         let speed: Vec<f64> = base_t.iter().map(|t| 20.0 - 5.0 * t).collect();

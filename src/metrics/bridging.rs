@@ -98,6 +98,11 @@ impl StopBounds {
     pub fn covers(&self, gap: &Gap) -> bool {
         self.gaps.iter().any(|e| e.gap == *gap)
     }
+
+    /// The bounded gaps among `gaps`.
+    pub fn among<'a>(&'a self, gaps: &'a [&Gap]) -> impl Iterator<Item = &'a Enveloped> + 'a {
+        self.gaps.iter().filter(move |e| gaps.contains(&&e.gap))
+    }
 }
 
 /// The reference channel's values inside the covered gaps, in place of the straight lines ingest

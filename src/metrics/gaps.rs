@@ -232,12 +232,8 @@ fn judge(
                     ""
                 };
                 let worst = if length == Length::TooUncertain {
-                    let covered = bounding.is_some_and(|b| {
-                        b.bounds
-                            .gaps
-                            .iter()
-                            .any(|e| gaps.contains(&&e.gap) && e.cover.is_some())
-                    });
+                    let covered =
+                        bounding.is_some_and(|b| b.bounds.among(&gaps).any(|e| e.cover.is_some()));
                     let keeps = if covered {
                         "within the spread of the other speed channels' shape and "
                     } else {
@@ -274,9 +270,7 @@ fn judge(
                 let b = bounding.expect("a bounded gap has bounds");
                 let hardest = b
                     .bounds
-                    .gaps
-                    .iter()
-                    .filter(|e| gaps.contains(&&e.gap))
+                    .among(&gaps)
                     .map(|e| e.decel_max_mps2)
                     .fold(0.0, f64::max);
                 let error = bounded.get(&figure).copied().unwrap_or(0.0);
@@ -296,9 +290,7 @@ fn judge(
                 };
                 let covered: Vec<&super::bridging::CoverShape> = b
                     .bounds
-                    .gaps
-                    .iter()
-                    .filter(|e| gaps.contains(&&e.gap))
+                    .among(&gaps)
                     .filter_map(|e| e.cover.as_ref())
                     .collect();
                 let (shape, inside) = match covered.first() {
