@@ -207,6 +207,42 @@ fn channel_groups_go_onto_the_speed_groups_clock() {
     );
 }
 
+/// The data groups of a file are decoded in parallel when what their blocks can hold is well
+/// within the memory budget, one after another otherwise: both give the same run. At the
+/// tightest limit that admits the file (the decoded columns, 3 groups × 2 columns × 513
+/// records × 8 bytes, no more than twice) the groups go one after another.
+#[test]
+fn data_groups_decoded_in_parallel_and_in_turn_give_the_same_run() {
+    let path = fixture("multirate.mf4");
+    let parallel = read_run(&path, &IngestOptions::default()).unwrap();
+    let limited = |bytes: u64| {
+        let options = IngestOptions {
+            max_sample_bytes: Some(bytes),
+            ..IngestOptions::default()
+        };
+        read_run(&path, &options)
+    };
+    let (mut refused, mut admitted) = (0u64, 1u64 << 20);
+    assert!(limited(admitted).is_ok());
+    while admitted - refused > 1 {
+        let mid = (refused + admitted) / 2;
+        if limited(mid).is_ok() {
+            admitted = mid;
+        } else {
+            refused = mid;
+        }
+    }
+    let decoded_bytes = (301 + 151 + 61) * 2 * 8;
+    assert!(
+        (decoded_bytes..2 * decoded_bytes).contains(&admitted),
+        "tightest limit {admitted} bytes, decoded columns {decoded_bytes}"
+    );
+    let err = limited(refused).unwrap_err().to_string();
+    assert!(err.contains("--memory-limit"), "{err}");
+    let in_turn = limited(admitted).unwrap();
+    assert_eq!(format!("{in_turn:?}"), format!("{parallel:?}"));
+}
+
 /// `brakeval metrics` on the asammdf-written stop gives its closed-form figures.
 #[test]
 fn metrics_of_the_stop_match_the_closed_form() {

@@ -9,15 +9,16 @@
 
 use std::collections::{HashMap, HashSet};
 
-/// Where the blocks are read from.
-pub trait Source {
+/// Where the blocks are read from. Reads are positional and take `&self`, so that the data
+/// groups of one file can be decoded on several threads at once.
+pub trait Source: Sync {
     /// The length of the file, bytes.
     fn file_len(&self) -> u64;
     /// Fill `buf` with the bytes at `offset`; the caller has checked that they lie in the file.
-    fn read_at(&mut self, offset: u64, buf: &mut [u8]) -> std::io::Result<()>;
+    fn read_at(&self, offset: u64, buf: &mut [u8]) -> std::io::Result<()>;
 }
 
-/// A file read by seeking to each block.
+/// A file read block by block, each at its offset (no shared seek position).
 pub struct FileSource {
     file: std::fs::File,
     len: u64,
@@ -35,10 +36,25 @@ impl Source for FileSource {
         self.len
     }
 
-    fn read_at(&mut self, offset: u64, buf: &mut [u8]) -> std::io::Result<()> {
-        use std::io::{Read, Seek, SeekFrom};
-        self.file.seek(SeekFrom::Start(offset))?;
-        self.file.read_exact(buf)
+    #[cfg(unix)]
+    fn read_at(&self, offset: u64, buf: &mut [u8]) -> std::io::Result<()> {
+        std::os::unix::fs::FileExt::read_exact_at(&self.file, buf, offset)
+    }
+
+    #[cfg(windows)]
+    fn read_at(&self, mut offset: u64, mut buf: &mut [u8]) -> std::io::Result<()> {
+        while !buf.is_empty() {
+            match std::os::windows::fs::FileExt::seek_read(&self.file, buf, offset) {
+                Ok(0) => return Err(std::io::ErrorKind::UnexpectedEof.into()),
+                Ok(n) => {
+                    buf = &mut std::mem::take(&mut buf)[n..];
+                    offset += n as u64;
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(())
     }
 }
 
@@ -50,7 +66,7 @@ impl Source for SliceSource<'_> {
         self.0.len() as u64
     }
 
-    fn read_at(&mut self, offset: u64, buf: &mut [u8]) -> std::io::Result<()> {
+    fn read_at(&self, offset: u64, buf: &mut [u8]) -> std::io::Result<()> {
         let start = usize::try_from(offset).map_err(|_| std::io::ErrorKind::UnexpectedEof)?;
         let bytes = self
             .0
@@ -251,7 +267,7 @@ impl<S: Source> Reader<S> {
     }
 
     /// Read `buf.len()` bytes at `offset`, which must lie in the file.
-    pub fn read_exact_at(&mut self, offset: u64, buf: &mut [u8], what: &str) -> Result<(), Fault> {
+    pub fn read_exact_at(&self, offset: u64, buf: &mut [u8], what: &str) -> Result<(), Fault> {
         let end = offset
             .checked_add(buf.len() as u64)
             .filter(|&e| e <= self.len);

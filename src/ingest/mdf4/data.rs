@@ -209,7 +209,7 @@ struct Inflating {
 /// Inflate a DZ block: to exactly the length it states, never more. The bytes as the block holds
 /// them (still transposed, for a transposed block).
 fn inflate<'b, S: Source>(
-    reader: &mut Reader<S>,
+    reader: &Reader<S>,
     block: &DataBlock,
     zipped: &mut Vec<u8>,
     out: &'b mut Vec<u8>,
@@ -844,17 +844,43 @@ pub struct Budget {
     pub limit_bytes: u64,
 }
 
-/// Decode the records of data group `dg` into `groups` (one per channel group of the DG, in
-/// order). `Err` names the data block and the byte offset.
-pub fn read_records<S: Source>(
-    reader: &mut Reader<S>,
+/// Records of `group` the blocks can give: those its CG block states, or as many as the blocks'
+/// bytes can hold, whichever is fewer (records after the stated count are not decoded).
+fn most_records(group: &GroupData, stream_bytes: u64, id_bytes: usize) -> u64 {
+    group
+        .cycle_count
+        .min(stream_bytes / (id_bytes + group.record_bytes).max(1) as u64)
+}
+
+/// The most bytes of samples that decoding `blocks` into `groups` can give, whatever the
+/// records hold: the columns never grow past it.
+pub fn most_sample_bytes(dg: &DataGroup, blocks: &[DataBlock], groups: &[GroupData]) -> u64 {
+    let stream_bytes = blocks
+        .iter()
+        .map(DataBlock::stream_len)
+        .fold(0u64, u64::saturating_add);
+    groups
+        .iter()
+        .map(|g| {
+            most_records(g, stream_bytes, dg.record_id_bytes as usize)
+                .saturating_mul(g.specs.len() as u64)
+                .saturating_mul(8)
+        })
+        .fold(0, u64::saturating_add)
+}
+
+/// Decode the records of data group `dg`, held by `blocks` (its [`data_blocks`]), into `groups`
+/// (one per channel group of the DG, in order). `taken_bytes` counts the samples decoded so far in
+/// the file, against `budget`. Reads only: data groups may be decoded on several threads at once.
+/// `Err` names the data block and the byte offset.
+pub fn decode_records<S: Source>(
+    reader: &Reader<S>,
     dg: &DataGroup,
+    blocks: &[DataBlock],
     groups: &mut [GroupData],
-    seen: &mut DataRanges,
     budget: &Budget,
     taken_bytes: &mut u64,
 ) -> Result<StreamReport, Fault> {
-    let blocks = data_blocks(reader, dg, seen)?;
     let id_bytes = dg.record_id_bytes as usize;
     let dg_describe = format!("the DG block at byte offset {}", dg.offset);
     if id_bytes == 0 && groups.len() > 1 {
@@ -876,22 +902,14 @@ pub fn read_records<S: Source>(
         }
     }
     // Room for the columns, when what the blocks can hold says it is not a claim beyond the budget.
-    let stream_bytes: u64 = blocks.iter().map(DataBlock::stream_len).sum();
-    let reserve: u64 = groups
-        .iter()
-        .map(|g| {
-            g.cycle_count
-                .min(stream_bytes / (id_bytes + g.record_bytes).max(1) as u64)
-                * g.specs.len() as u64
-                * 8
-        })
-        .sum();
+    let reserve = most_sample_bytes(dg, blocks, groups);
     if taken_bytes.saturating_add(reserve) <= budget.limit_bytes / 2 {
+        let stream_bytes = blocks
+            .iter()
+            .map(DataBlock::stream_len)
+            .fold(0u64, u64::saturating_add);
         for g in groups.iter_mut() {
-            let n = g
-                .cycle_count
-                .min(stream_bytes / (id_bytes + g.record_bytes).max(1) as u64)
-                as usize;
+            let n = most_records(g, stream_bytes, id_bytes) as usize;
             g.columns.iter_mut().for_each(|c| c.reserve_exact(n));
         }
     }
@@ -905,7 +923,7 @@ pub fn read_records<S: Source>(
     };
     let mut last: Option<String> = None;
     let mut inflating = Inflating::default();
-    for block in &blocks {
+    for block in blocks {
         let describe = block.header.describe();
         if walk.done {
             walk.report.trailing_bytes += block.stream_len();

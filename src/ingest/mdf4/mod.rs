@@ -200,6 +200,13 @@ struct GroupWanted {
 type GroupColumns = (Vec<f64>, Vec<Vec<f64>>);
 
 /// Decode the wanted groups: per group, its time (s) and its channels' physical values.
+///
+/// The block lists of the data groups are walked first, one after another, in file order: they
+/// share the check that no data block is named twice. The data groups are then decoded on
+/// several threads when, together, what their blocks can hold stays within half the memory
+/// budget, so that no group can reach the budget; otherwise one after another, each counted
+/// against what the groups before it took. Faults are reported as a serial read would meet them:
+/// the first data group's first.
 fn decode_groups<S: Source>(
     reader: &mut Reader<S>,
     file: &MdfFile,
@@ -208,15 +215,16 @@ fn decode_groups<S: Source>(
     label: &str,
     notes: &mut Vec<String>,
 ) -> Result<Vec<GroupColumns>> {
+    use rayon::prelude::*;
     let budget = budget(options, reader.file_len());
     let mut seen = blocks::DataRanges::default();
-    let mut taken = 0u64;
-    let mut out: Vec<Option<GroupColumns>> = (0..wanted.len()).map(|_| None).collect();
+    let mut listed: Vec<(usize, Vec<GroupData>, Vec<data::DataBlock>)> = Vec::new();
+    let mut list_fault = None;
     for (d, dg) in file.data_groups.iter().enumerate() {
         if !wanted.iter().any(|w| w.dg == d) {
             continue;
         }
-        let mut groups: Vec<GroupData> = dg
+        let groups: Vec<GroupData> = dg
             .channel_groups
             .iter()
             .enumerate()
@@ -230,8 +238,53 @@ fn decode_groups<S: Source>(
                 GroupData::new(cg, specs)
             })
             .collect();
-        let report = data::read_records(reader, dg, &mut groups, &mut seen, &budget, &mut taken)
-            .map_err(|e| Error::input(label, e))?;
+        match data::data_blocks(reader, dg, &mut seen) {
+            Ok(blocks) => listed.push((d, groups, blocks)),
+            Err(e) => {
+                list_fault = Some(e);
+                break;
+            }
+        }
+    }
+    let most = listed
+        .iter()
+        .map(|(d, groups, blocks)| data::most_sample_bytes(&file.data_groups[*d], blocks, groups))
+        .fold(0u64, u64::saturating_add);
+    let reader = &*reader;
+    let decode = |(d, mut groups, blocks): (usize, Vec<GroupData>, Vec<data::DataBlock>),
+                  taken: &mut u64| {
+        let report = data::decode_records(
+            reader,
+            &file.data_groups[d],
+            &blocks,
+            &mut groups,
+            &budget,
+            taken,
+        );
+        (d, groups, report)
+    };
+    let decoded: Vec<_> = if listed.len() > 1 && most <= budget.limit_bytes / 2 {
+        listed
+            .into_par_iter()
+            .map(|one| decode(one, &mut 0))
+            .collect()
+    } else {
+        let mut taken = 0u64;
+        let mut out = Vec::new();
+        for one in listed {
+            let done = decode(one, &mut taken);
+            let failed = done.2.is_err();
+            out.push(done);
+            if failed {
+                break;
+            }
+        }
+        out
+    };
+    let mut out: Vec<Option<GroupColumns>> = (0..wanted.len()).map(|_| None).collect();
+    for (d, groups, report) in decoded {
+        let dg = &file.data_groups[d];
+        let report = report.map_err(|e| Error::input(label, e))?;
         if report.vlsd_records > 0 {
             notes.push(format!(
                 "data group {d} (DG block at byte offset {}): {} record(s) of variable-length signal data skipped",
@@ -266,6 +319,9 @@ fn decode_groups<S: Source>(
                 .collect();
             out[k] = Some((time, values));
         }
+    }
+    if let Some(e) = list_fault {
+        return Err(Error::input(label, e));
     }
     Ok(out.into_iter().map(|o| o.unwrap_or_default()).collect())
 }
