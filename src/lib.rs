@@ -1,12 +1,24 @@
 //! brakeval: braking-performance evaluation of bench and road brake-test logs.
 //!
-//! The modules are layered as the data flows, and each uses only its own layer and those below
-//! (`tests/layers.rs` holds them to it): [`ingest`] (CSV, MCAP) → [`run::Run`] → [`stops`] and
-//! [`metrics`] (the figures; [`evaluate()`] does the three for one log) → [`analysis`] (comparisons,
-//! checks, calibration: numbers only) → [`plot`] (drawing), [`export`] (tables) → [`report`]
-//! (documents). [`write`](mod@write) turns a `Run` back into a log; [`sim`] makes runs without a track. The
-//! `brakeval` binary only parses arguments and calls these; its three entry points are at the
-//! crate's root: [`evaluate()`] (one log measured), [`compare()`] (bench against road) and
+//! The modules are layered as the data flows. Each uses only its own layer and those below it,
+//! with `crate::` paths (`tests/layers.rs` reads this list and holds the source to it; no two
+//! modules of one layer, and no two files of one module, use each other in a circle):
+//!
+//! 1. [`error`], [`units`], [`signal`], [`sensor`], [`names`], [`run`], [`config`]: errors, units,
+//!    the signal arithmetic, what a recorded channel is, the run and the settings of measuring
+//! 2. [`ingest`], [`inspect`]: logs read (CSV, MCAP, VBOX, MDF4) into a [`run::Run`], and what a
+//!    log holds
+//! 3. [`stops`], [`metrics`]: every brake application found, and the figures of each
+//! 4. [`evaluate`](mod@evaluate): one log read and measured ([`evaluate()`])
+//! 5. [`write`](mod@write), [`tables`]: a `Run` written back as a log; stops as typed tables
+//! 6. [`sim`]: runs made without a track
+//! 7. [`analysis`]: comparisons, checks, calibration, campaigns: numbers only
+//! 8. [`plot`], [`export`]: drawing; tables in every format
+//! 9. [`report`]: documents
+//! 10. [`output`]: the terminal (progress, closed pipes)
+//!
+//! The `brakeval` binary only parses arguments and calls these; its three entry points are at
+//! the crate's root: [`evaluate()`] (one log measured), [`compare()`] (bench against road) and
 //! `simulate` (a stop without a track, with the `sim` feature).
 //!
 //! One log, read and measured, as `brakeval metrics` does it: here a road stop from the

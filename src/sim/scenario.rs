@@ -122,6 +122,24 @@ impl Default for Scenario {
     }
 }
 
+impl Scenario {
+    /// When the stepping loop logs and what ends it.
+    pub fn timing(&self) -> stepper::Timing {
+        stepper::Timing {
+            rate_hz: self.rate_hz,
+            trigger_s: self.trigger_s,
+            end: match &self.cycle {
+                Some(schedule) => stepper::End::CycleDriven {
+                    end_s: schedule.end_s(),
+                },
+                None => stepper::End::Stopped {
+                    max_time_s: self.max_time_s,
+                },
+            },
+        }
+    }
+}
+
 /// Setup of the bench, decided before the stop.
 #[derive(Debug, Clone)]
 pub struct BenchSetup {
@@ -274,12 +292,20 @@ impl Prepared<'_> {
             sink.row(t, row)
         };
         let (stepped, bench, warnings) = match self.plant {
-            PlantKind::Road(mut r) => (stepper::run(&mut r, sc, &mut emit)?, None, Vec::new()),
+            PlantKind::Road(mut r) => (
+                stepper::run(&mut r, sc.timing(), &mut emit)?,
+                None,
+                Vec::new(),
+            ),
             PlantKind::Bench(mut b) => {
-                let stepped = stepper::run(b.as_mut(), sc, &mut emit)?;
+                let stepped = stepper::run(b.as_mut(), sc.timing(), &mut emit)?;
                 (stepped, Some(b.setup.clone()), b.warnings())
             }
-            PlantKind::Quarter(mut q) => (stepper::run(&mut q, sc, &mut emit)?, None, Vec::new()),
+            PlantKind::Quarter(mut q) => (
+                stepper::run(&mut q, sc.timing(), &mut emit)?,
+                None,
+                Vec::new(),
+            ),
         };
         sink.finish()?;
         Ok(Finished {

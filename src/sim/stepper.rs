@@ -3,7 +3,6 @@
 //! differs between the road, the bench and the single-wheel test is a [`Plant`].
 
 use super::integrate::rk4_from;
-use super::scenario::Scenario;
 use crate::run::Signal;
 use crate::write::sink::Columns;
 
@@ -49,12 +48,41 @@ pub fn step_for(rate_hz: f64) -> (f64, usize) {
     (period / per_sample as f64, per_sample)
 }
 
-/// The run is over: the cycle is driven, or the stop has stood for 0.5 s (or lasted the longest
-/// time allowed).
-fn done(sc: &Scenario, t: f64, stopped_at: Option<f64>) -> bool {
-    match &sc.cycle {
-        Some(schedule) => t >= schedule.end_s(),
-        None => stopped_at.is_some_and(|ts| t >= ts + 0.5) || t >= sc.max_time_s,
+/// When the loop logs and when it ends; the scenario says (`Scenario::timing`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// Output rate of the log, Hz.
+    pub rate_hz: f64,
+    /// Brake onset, s: a stop is looked for only after it.
+    pub trigger_s: f64,
+    /// What ends the run.
+    pub end: End,
+}
+
+/// What ends a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum End {
+    /// A drive cycle, driven to its last point.
+    CycleDriven {
+        /// The cycle's last point, s.
+        end_s: f64,
+    },
+    /// A stop that has stood for 0.5 s, or the longest time allowed.
+    Stopped {
+        /// The longest simulated time, s.
+        max_time_s: f64,
+    },
+}
+
+impl Timing {
+    /// The run is over at `t`, the stop (if any) having come at `stopped_at`.
+    fn done(&self, t: f64, stopped_at: Option<f64>) -> bool {
+        match self.end {
+            End::CycleDriven { end_s } => t >= end_s,
+            End::Stopped { max_time_s } => {
+                stopped_at.is_some_and(|ts| t >= ts + 0.5) || t >= max_time_s
+            }
+        }
     }
 }
 
@@ -92,14 +120,14 @@ pub fn columns_of(declared: &[Column]) -> Columns {
     Columns::new(signals, extra)
 }
 
-/// Run `plant` to the end of `sc`, handing each logged row (time, values in [`Columns`] order)
-/// to `emit`.
+/// Run `plant` to the end `timing` sets, handing each logged row (time, values in [`Columns`]
+/// order) to `emit`.
 pub fn run<const N: usize, P: Plant<N>, E>(
     plant: &mut P,
-    sc: &Scenario,
+    timing: Timing,
     mut emit: impl FnMut(f64, &[f64]) -> Result<(), E>,
 ) -> Result<Stepped, E> {
-    let (dt, per_sample) = step_for(sc.rate_hz);
+    let (dt, per_sample) = step_for(timing.rate_hz);
     let declared = plant.columns();
     let columns = columns_of(&declared);
     let to_layout = placement(&declared, &columns);
@@ -119,10 +147,10 @@ pub fn run<const N: usize, P: Plant<N>, E>(
             }
             emit(t, &row)?;
         }
-        if stopped_at.is_none() && t >= sc.trigger_s && plant.stop_speed_mps(&y) < 0.01 {
+        if stopped_at.is_none() && t >= timing.trigger_s && plant.stop_speed_mps(&y) < 0.01 {
             stopped_at = Some(t);
         }
-        if done(sc, t, stopped_at) {
+        if timing.done(t, stopped_at) {
             break;
         }
         let mut next = rk4_from(|y| plant.derivatives(y, &input).0, &y, &k1, dt);
