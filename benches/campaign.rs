@@ -1,7 +1,8 @@
-//! Campaign scale on one machine (README, "Speed"): `brakeval metrics` over a directory of
-//! 10 000 short logs, streamed to a Parquet table (a row group per chunk of logs) and to JSON
-//! lines, on 1 and on 2 threads: logs per second, and the peak memory, which the streaming keeps
-//! to the logs in flight — the same for a tenth of the campaign as for all of it.
+//! Campaign scale on one machine (docs/compare.md, "Parquet tables, campaign scale, and past one
+//! machine"): `brakeval metrics` over a directory of 10 000 short logs, streamed to a Parquet
+//! table (a row group per chunk of logs) and to JSON lines, on 1 and on 2 threads: logs per
+//! second, and the peak memory, which the streaming keeps to the logs in flight — the same for a
+//! tenth of the campaign as for all of it.
 //!
 //! `cargo bench --bench campaign` (BENCH_LOGS, default 10000).
 

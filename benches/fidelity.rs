@@ -3,7 +3,8 @@
 //! mean of the calibration's pedal-apply repeats run through `metrics`, next to the paper's
 //! Table 3 (road) and Table 2 (bench), and simulated bench against simulated road.
 //!
-//! `cargo bench --bench fidelity` prints the Markdown table kept in the README.
+//! `cargo bench --bench fidelity` prints the Markdown table kept in docs/simulator-usage.md,
+//! "Fidelity".
 
 use brakeval::analysis::calibrate::mean_figures;
 use brakeval::sim::{InertiaMode, Rig, Scenario, SimParams, Surface};

@@ -1,4 +1,4 @@
-//! Writes the seed corpus of the fuzz targets (`fuzz/`, README "Fuzzing") from the fixtures in
+//! Writes the seed corpus of the fuzz targets (`fuzz/`, docs/fuzzing.md) from the fixtures in
 //! `tests/fixtures/` and from short simulated logs; `scripts/fuzz.sh` runs it before fuzzing.
 //!
 //!     cargo run --release --example fuzz_corpus -- fuzz/corpus

@@ -8,7 +8,7 @@ use common::*;
 #[test]
 fn the_demo_reproduces_the_committed_tables() {
     let dir = scratch();
-    // The README's main command: no input, the UDDS schedule brakeval carries.
+    // The README's main command ("The two commands"): no input, the UDDS schedule brakeval carries.
     let args = vec!["demo", "-o", path_str(dir.path())];
     let r = brakeval(&args);
     assert_eq!(r.status, 0, "{}", r.stderr);
@@ -66,8 +66,9 @@ fn the_demo_reproduces_the_committed_tables() {
         plots.iter().any(|p| p == "ftp75_torque"),
         "the FTP-75 plot: {plots:?}"
     );
-    // The committed report is what the README's main command writes, to the byte: every file,
-    // tables, report, page and plots, and no other; so that running it leaves `git status` clean.
+    // The committed report is what the README's main command ("The two commands") writes, to
+    // the byte: every file, tables, report, page and plots, and no other; so that running it
+    // leaves `git status` clean.
     let (committed, written) = (files_under(&golden), files_under(dir.path()));
     assert_eq!(
         committed.keys().collect::<Vec<_>>(),

@@ -1,4 +1,4 @@
-// Inputs the fuzz targets (fuzz/, README "Fuzzing") crashed on once, replayed through the same
+// Inputs the fuzz targets (fuzz/, docs/fuzzing.md) crashed on once, replayed through the same
 // target code in the normal test run: tests/fixtures/fuzz/TARGET/ holds those of TARGET. Each
 // must now end in an error (or a result), not a panic. scripts/fuzz.sh also gives them to the
 // fuzzer as seeds.

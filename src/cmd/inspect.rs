@@ -30,7 +30,7 @@ every stretch of it is seen.";
 pub enum InspectFormat {
     /// Aligned text, then the suggested mapping
     Table,
-    /// One JSON document (stable keys, see README)
+    /// One JSON document (stable keys, see docs/input.md)
     Json,
 }
 

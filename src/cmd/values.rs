@@ -30,7 +30,7 @@ macro_rules! value_enum {
 pub enum FormatArg {
     /// Aligned text for a terminal
     Table,
-    /// One JSON document (stable keys, see README)
+    /// One JSON document (stable keys, see docs/output.md and docs/compare.md)
     Json,
     /// One JSON object per stop or brake event per line, streamed as each log is done
     Jsonl,

@@ -1,5 +1,5 @@
 //! What `inspect` found, as aligned text for a terminal or as one JSON document (stable keys,
-//! documented in the README).
+//! documented in docs/input.md, "Starting on a new log").
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

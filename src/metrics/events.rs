@@ -13,7 +13,7 @@ use crate::signal::{cumulative_integral, integral_at, interp};
 use crate::stops::{Applications, Event, OnsetSource, Reference};
 use crate::units::mps_to_kmh;
 
-/// Every figure of one brake event. JSON keys are the field names (README, JSON output).
+/// Every figure of one brake event. JSON keys are the field names (docs/output.md, "JSON output").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EventMetrics {
     /// The log the event is in (the run's label).
