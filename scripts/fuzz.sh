@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fuzz brakeval's readers of hostile input with cargo fuzz (libFuzzer, AddressSanitizer).
 #
-#   scripts/fuzz.sh [SECONDS_PER_TARGET]        (default 60; CI runs scripts/fuzz.sh 30)
+#   scripts/fuzz.sh [SECONDS_PER_TARGET]        (default 60; run by hand, CI replays the finds)
 #   FUZZ_TARGETS="mcap_ingest protobuf" scripts/fuzz.sh 600     (some targets only)
 #
 # What it does:
