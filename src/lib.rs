@@ -4,18 +4,19 @@
 //! with `crate::` paths (`tests/layers.rs` reads this list and holds the source to it; no two
 //! modules of one layer, and no two files of one module, use each other in a circle):
 //!
-//! 1. [`error`], [`units`], [`signal`], [`sensor`], [`names`], [`run`], [`config`]: errors, units,
-//!    the signal arithmetic, what a recorded channel is, the run and the settings of measuring
-//! 2. [`ingest`], [`inspect`]: logs read (CSV, MCAP, VBOX, MDF4) into a [`run::Run`], and what a
+//! 1. [`error`], [`units`], [`number`], [`signal`], [`sensor`], [`names`], [`run`], [`config`] —
+//!    errors, units, numbers as text, the signal arithmetic, what a recorded channel is, the run
+//!    and the settings of measuring
+//! 2. [`ingest`], [`inspect`] — logs read (CSV, MCAP, VBOX, MDF4) into a [`run::Run`], and what a
 //!    log holds
-//! 3. [`stops`], [`metrics`]: every brake application found, and the figures of each
-//! 4. [`evaluate`](mod@evaluate): one log read and measured ([`evaluate()`])
-//! 5. [`write`](mod@write), [`tables`]: a `Run` written back as a log; stops as typed tables
-//! 6. [`sim`]: runs made without a track
-//! 7. [`analysis`]: comparisons, checks, calibration, campaigns: numbers only
-//! 8. [`plot`], [`export`]: drawing; tables in every format
-//! 9. [`report`]: documents
-//! 10. [`output`]: the terminal (progress, closed pipes)
+//! 3. [`stops`], [`metrics`] — every brake application found, and the figures of each
+//! 4. [`evaluate`](mod@evaluate) — one log read and measured ([`evaluate()`])
+//! 5. [`write`](mod@write), [`tables`] — a `Run` written back as a log; stops as typed tables
+//! 6. [`sim`] — runs made without a track
+//! 7. [`analysis`] — comparisons, checks, calibration, campaigns: numbers only
+//! 8. [`plot`], [`export`] — drawing; tables in every format
+//! 9. [`report`] — documents
+//! 10. [`output`] — the terminal (progress, closed pipes)
 //!
 //! The `brakeval` binary only parses arguments and calls these; its three entry points are at
 //! the crate's root: [`evaluate()`] (one log measured), [`compare()`] (bench against road) and
@@ -52,6 +53,7 @@ pub mod ingest;
 pub mod inspect;
 pub mod metrics;
 pub mod names;
+pub mod number;
 #[cfg(feature = "cli")]
 pub mod output;
 #[cfg(feature = "report")]

@@ -217,29 +217,16 @@ fn values_at_ends(update_time: &[f64], update_values: &[f64], t: f64) -> f64 {
 
 /// A rate for the notes: whole hertz from 10 Hz up, one decimal below.
 fn rate(hz: f64) -> String {
-    if hz >= 9.95 {
-        format!("{hz:.0}")
-    } else {
-        format!("{hz:.1}")
-    }
+    crate::number::fixed(Some(hz), if hz >= 9.95 { 0 } else { 1 })
 }
 
-/// Three significant digits, trailing zeros dropped: 0.0027778 → "0.00278", 0.0100 → "0.01";
+/// A step or a scatter for the notes: three significant digits ([`crate::number::significant`]);
 /// below 0.0001, "< 0.0001" (a clean channel's scatter is rounding, not noise).
 pub fn significant(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    if x.abs() < 1e-4 {
+    if x != 0.0 && x.abs() < 1e-4 {
         return "< 0.0001".to_string();
     }
-    let decimals = (2 - x.abs().log10().floor() as i32).max(0) as usize;
-    let text = format!("{x:.decimals$}");
-    if text.contains('.') {
-        text.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        text
-    }
+    crate::number::significant(x, 3)
 }
 
 /// Held when most samples repeat the one before, the values change at most every 1.5 samples,

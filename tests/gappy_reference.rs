@@ -81,7 +81,7 @@ fn a_dropout_inside_the_braking_is_bridged_within_its_worst_case_and_that_joins_
         note.contains("within its worst case") && note.contains("between 0 and 9.00 m/s²"),
         "{note}"
     );
-    assert!(note.contains("at most 0.160 m"), "{note}");
+    assert!(note.contains("at most 0.16 m"), "{note}");
     let u = stop["uncertainty"]["braking_distance_m"].as_f64().unwrap();
     assert!(
         u >= bound / 3f64.sqrt() - 1e-9,

@@ -15,7 +15,7 @@ fn src() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("src")
 }
 
-/// The layers, lowest first, as lib.rs's documentation lists them: lines `//! N. [`a`], [`b`]: …`.
+/// The layers, lowest first, as lib.rs's documentation lists them: lines `//! N. [`a`], [`b`] — …`.
 fn layers() -> Vec<Vec<String>> {
     let lib = std::fs::read_to_string(src().join("lib.rs")).unwrap();
     layers_of(&lib)
@@ -33,7 +33,7 @@ fn layers_of(lib: &str) -> Vec<Vec<String>> {
         if number.parse::<usize>() != Ok(out.len() + 1) {
             continue;
         }
-        let names_part = rest.split_once(':').map_or(rest, |(names, _)| names);
+        let names_part = rest.split_once(" — ").map_or(rest, |(names, _)| names);
         let names: Vec<String> = names_part
             .split("[`")
             .skip(1)
@@ -278,7 +278,7 @@ fn every_library_module_has_one_layer() {
     let layers = layers();
     assert!(
         layers.len() >= 8,
-        "lib.rs lists its layers as `//! N. [`module`], …: what they do`: found {layers:?}"
+        "lib.rs lists its layers as `//! N. [`module`], … — what they do`: found {layers:?}"
     );
     let declared = declared_modules();
     assert!(
@@ -455,7 +455,7 @@ fn the_scanner_reads_paths_and_layers() {
     );
     assert_eq!(chains_of(&code), [c("run::Run")]);
 
-    let lib = "//! 1. [`error`], [`units`]: errors, units\n//! 2. [`ingest`](mod@ingest): logs\n//! 4. [`x`]: out of order, not a layer\n";
+    let lib = "//! 1. [`error`], [`units`] — errors, [`units::KMH_PER_MPS`]\n//! 2. [`ingest`](mod@ingest) — logs\n//! 4. [`x`] — out of order, not a layer\n";
     assert_eq!(layers_of(lib), [vec!["error", "units"], vec!["ingest"]]);
 
     let mut edges = BTreeMap::new();

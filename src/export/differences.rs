@@ -4,9 +4,10 @@
 
 use serde::Serialize;
 
-use super::{fmt_value, Format};
+use super::Format;
 use crate::analysis::compare::{cell, conditions, AuditCell, Difference, FIGURES};
 use crate::analysis::repeats::RepeatDifference;
+use crate::number;
 
 /// What `compare` reports.
 pub struct Comparison<'a> {
@@ -42,9 +43,9 @@ pub fn repeat_cells(repeats: &[RepeatDifference]) -> (Vec<String>, Vec<Vec<Strin
                 d.figure.to_string(),
                 d.bench.map_or("0".into(), |s| s.n.to_string()),
                 d.road.map_or("0".into(), |s| s.n.to_string()),
-                fmt_value(d.bench.map(|s| s.mean), decimals),
-                fmt_value(d.road.map(|s| s.mean), decimals),
-                fmt_value(d.difference, decimals),
+                number::fixed(d.bench.map(|s| s.mean), decimals),
+                number::fixed(d.road.map(|s| s.mean), decimals),
+                number::fixed(d.difference, decimals),
                 d.ci95.map_or("—".to_string(), |(lo, hi)| {
                     format!("{lo:.decimals$} … {hi:.decimals$}")
                 }),
@@ -182,7 +183,7 @@ fn wide(c: &Comparison) -> (Vec<String>, Vec<Vec<String>>) {
         .into_iter()
         .map(|cond| {
             let values = FIGURES.iter().map(|f| {
-                fmt_value(
+                number::fixed(
                     cell(c.differences, cond, f).and_then(|d| d.difference_pct),
                     2,
                 )

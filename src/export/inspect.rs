@@ -23,29 +23,13 @@ fn kind_name(kind: LeafKind) -> &'static str {
     }
 }
 
-/// A number for a reader: up to six significant digits, no trailing zeros.
+/// A number for a reader: six significant digits, no trailing zeros.
 fn number(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    if !v.is_finite() {
-        return format!("{v}");
-    }
-    let magnitude = v.abs().log10().floor() as i32;
-    if !(-4..15).contains(&magnitude) {
-        return format!("{v:.4e}");
-    }
-    let decimals = (5 - magnitude).clamp(0, 9) as usize;
-    let text = format!("{v:.decimals$}");
-    if text.contains('.') {
-        text.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        text
-    }
+    crate::number::significant(v, 6)
 }
 
 fn opt_number(v: Option<f64>) -> String {
-    v.map_or_else(|| "—".to_string(), number)
+    v.map_or_else(|| crate::number::MISSING.to_string(), number)
 }
 
 /// Columns of text, each aligned as `align` says: `l` left, `r` right.
@@ -871,6 +855,6 @@ mod tests {
         assert_eq!(number(0.0012), "0.0012");
         assert_eq!(number(-9.5), "-9.5");
         assert_eq!(number(1.7e9), "1700000000");
-        assert_eq!(number(1.5e-7), "1.5000e-7");
+        assert_eq!(number(1.5e-7), "1.5e-7");
     }
 }

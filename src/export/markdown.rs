@@ -2,11 +2,12 @@
 //! uncertainty where it has one), then the brake events (applications released before
 //! standstill), then the notes.
 
-use super::{fmt_value, fmt_value_u, Exporter, EVENT_COLUMNS};
+use super::{Exporter, EVENT_COLUMNS};
 use crate::metrics::figure::summary_figures;
 use crate::metrics::{
     condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation,
 };
+use crate::number;
 
 /// Text as Markdown shows it literally: no line breaks, and no `<` that could open raw HTML
 /// (one before a letter, `/`, `!` or `?`; "< 2 %" stays as it is).
@@ -71,10 +72,9 @@ impl Exporter for MarkdownExporter {
                 .iter()
                 .map(|s| {
                     let mut row = vec![condition_of(s), s.stop.to_string(), s.source.to_string()];
-                    row.extend(
-                        summary_figures()
-                            .map(|f| fmt_value_u((f.value)(s), f.uncertainty(s), f.decimals)),
-                    );
+                    row.extend(summary_figures().map(|f| {
+                        number::with_uncertainty((f.value)(s), f.uncertainty(s), f.decimals)
+                    }));
                     row
                 })
                 .collect();
@@ -100,7 +100,7 @@ impl Exporter for MarkdownExporter {
                     row.extend(
                         EVENT_COLUMNS
                             .iter()
-                            .map(|c| fmt_value((c.value)(e), c.decimals)),
+                            .map(|c| number::fixed((c.value)(e), c.decimals)),
                     );
                     row
                 })

@@ -117,31 +117,3 @@ pub fn escape_markup(s: &str) -> String {
         .replace('"', "&quot;")
         .replace('\'', "&apos;")
 }
-
-/// A figure with its standard uncertainty for a table, `2.268 ± 0.00027`; without one, as
-/// [`fmt_value`].
-pub fn fmt_value_u(value: Option<f64>, u: Option<f64>, decimals: usize) -> String {
-    match (value, u) {
-        (Some(v), Some(u)) if v.is_finite() && u.is_finite() => {
-            format!("{v:.decimals$} ± {}", fmt_u(u))
-        }
-        _ => fmt_value(value, decimals),
-    }
-}
-
-/// A standard uncertainty to two significant digits (0 as `0`): `0.00027`, `1.2`, `35`.
-pub fn fmt_u(u: f64) -> String {
-    if u == 0.0 || !u.is_finite() {
-        return "0".to_string();
-    }
-    let decimals = (1 - u.abs().log10().floor() as i32).max(0) as usize;
-    format!("{u:.decimals$}")
-}
-
-/// `value` with `decimals` decimals; "—" when it is `None` or not finite.
-pub fn fmt_value(value: Option<f64>, decimals: usize) -> String {
-    match value {
-        Some(v) if v.is_finite() => format!("{v:.decimals$}"),
-        _ => "—".to_string(),
-    }
-}

@@ -5,8 +5,9 @@
 
 use serde::Serialize;
 
-use super::{fmt_value, Format};
+use super::Format;
 use crate::analysis::summary::{Group, Stats};
+use crate::number;
 
 /// The summary in `format`.
 pub fn render(format: Format, groups: &[Group]) -> String {
@@ -75,10 +76,10 @@ fn cells(groups: &[Group]) -> (Vec<String>, Vec<Vec<String>>) {
                 g.stops.to_string(),
                 figure.label(),
                 s.n.to_string(),
-                fmt_value(Some(s.mean), d),
-                fmt_value(s.sd, d),
-                fmt_value(Some(s.min), d),
-                fmt_value(Some(s.max), d),
+                number::fixed(Some(s.mean), d),
+                number::fixed(s.sd, d),
+                number::fixed(Some(s.min), d),
+                number::fixed(Some(s.max), d),
                 s.ci95
                     .map_or("—".to_string(), |(lo, hi)| format!("{lo:.d$} … {hi:.d$}")),
             ]);

@@ -1,11 +1,12 @@
 //! Aligned text for a terminal: the stops, then the brake events (applications released before
 //! standstill) in a table of their own, then the notes.
 
-use super::{fmt_value, Exporter, EVENT_COLUMNS};
+use super::{Exporter, EVENT_COLUMNS};
 use crate::metrics::figure::summary_figures;
 use crate::metrics::{
     condition_of, event_condition, event_reader_notes, reader_notes_grouped, Evaluation,
 };
+use crate::number;
 
 /// Aligned text tables of the stops and of the brake events, then the notes.
 pub struct TableExporter;
@@ -69,7 +70,7 @@ impl Exporter for TableExporter {
                         s.stop.to_string(),
                         s.source.to_string(),
                     ];
-                    row.extend(summary_figures().map(|f| fmt_value((f.value)(s), f.decimals)));
+                    row.extend(summary_figures().map(|f| number::fixed((f.value)(s), f.decimals)));
                     row
                 })
                 .collect();
@@ -99,7 +100,7 @@ impl Exporter for TableExporter {
                     row.extend(
                         EVENT_COLUMNS
                             .iter()
-                            .map(|c| fmt_value((c.value)(e), c.decimals)),
+                            .map(|c| number::fixed((c.value)(e), c.decimals)),
                     );
                     row
                 })

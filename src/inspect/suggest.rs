@@ -506,15 +506,10 @@ fn unit_hint(signal: Signal, max_abs: Option<f64>) -> String {
         let _ = write!(
             hint,
             " — its values reach {} {si}; if they are {reading}, write unit = \"{unit}\"",
-            format_number(max)
+            crate::number::trimmed(max, 3)
         );
     }
     hint
-}
-
-fn format_number(v: f64) -> String {
-    let text = format!("{v:.3}");
-    text.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 // ---- CSV ----
@@ -568,7 +563,7 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
             None => {
                 why.push_str("; unit not stated: s assumed");
                 if let Some(hz) = col.rate_hz {
-                    why.push_str(&format!(" (its median step is then {} s, {} Hz; if that is ms, write unit = \"ms\")", format_number(1.0 / hz), format_number(hz)));
+                    why.push_str(&format!(" (its median step is then {} s, {} Hz; if that is ms, write unit = \"ms\")", crate::number::trimmed(1.0 / hz, 3), crate::number::trimmed(hz, 3)));
                 }
             }
         }
@@ -659,8 +654,9 @@ fn suggest_vbo(log: &VboLog) -> Suggestion {
                 notes.push(format!(
                     "{}: updates at about {} Hz, held across the {} Hz rows",
                     c.name,
-                    format_number(hz),
-                    log.rate_hz.map_or("?".to_string(), format_number)
+                    crate::number::trimmed(hz, 3),
+                    log.rate_hz
+                        .map_or("?".to_string(), |v| crate::number::trimmed(v, 3))
                 ));
             }
         }
@@ -727,8 +723,8 @@ fn suggest_mdf4(log: &Mdf4Log) -> Suggestion {
                     notes.push(format!(
                         "{}: updates at about {} Hz, held across its group's {} Hz samples",
                         c.name,
-                        format_number(hz),
-                        format_number(rate)
+                        crate::number::trimmed(hz, 3),
+                        crate::number::trimmed(rate, 3)
                     ));
                 }
             }

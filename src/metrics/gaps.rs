@@ -284,7 +284,7 @@ fn judge(
                 } else {
                     format!(
                         "the figure moves by at most {}{unit}{share}, within the {} % allowed (--max-gap-error); its uncertainty includes that bound / √3",
-                        format_error(error),
+                        crate::number::significant(error, 3),
                         cfg.max_gap_error_pct
                     )
                 };
@@ -368,15 +368,6 @@ fn figure_unit(key: &str) -> String {
         "" | "ε" | "z_AL" | "k" => String::new(),
         u => format!(" {u}"),
     }
-}
-
-/// An error bound with three significant digits.
-fn format_error(e: f64) -> String {
-    if e == 0.0 {
-        return "0".into();
-    }
-    let digits = (2 - e.abs().log10().floor() as i32).max(0) as usize;
-    format!("{e:.digits$}")
 }
 
 fn reference_channels(reference: &Reference) -> Vec<Option<Signal>> {

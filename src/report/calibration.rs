@@ -13,22 +13,19 @@ fn standard_error_text(p: &ParamRow) -> String {
     }
 }
 
+/// A parameter or figure of the fit tables: four decimals, or the exponent form outside
+/// [0.01, 10 000).
 fn num(v: f64) -> String {
-    if v == 0.0 {
-        "0".into()
-    } else if v.abs() >= 1e4 || v.abs() < 1e-2 {
-        format!("{v:.4e}")
-    } else {
-        format!("{v:.4}")
-    }
+    crate::number::fixed_or_exponent(v, 4, 1e-2..1e4)
 }
 
 fn opt(v: Option<f64>, f: impl Fn(f64) -> String) -> String {
-    v.map(f).unwrap_or_else(|| "—".into())
+    v.map(f)
+        .unwrap_or_else(|| crate::number::MISSING.to_string())
 }
 
 fn pct(v: f64) -> String {
-    format!("{:+.1} %", v * 100.0)
+    format!("{} %", crate::number::signed(Some(v * 100.0), 1))
 }
 
 /// The fit report as Markdown (the report file, and `--format md`).

@@ -9,8 +9,8 @@ use crate::analysis::compare::{
 use crate::analysis::repeats::RepeatDifference;
 use crate::analysis::traces::StopTrace;
 use crate::export::differences::{repeat_cells, repeat_notes};
-use crate::export::{fmt_value, fmt_value_u};
 use crate::metrics::figure::paper_figures;
+use crate::number;
 use crate::plot;
 
 /// Everything a compare report shows.
@@ -153,11 +153,11 @@ fn side_by_side(c: &CompareReport) -> Table {
         t.row(vec![
             d.condition.clone(),
             format!("`{}`", d.figure),
-            fmt_value_u(d.bench, d.bench_u, 3),
-            fmt_value_u(d.road, d.road_u, 3),
-            fmt_value_u(delta, delta_u, 3),
-            fmt_value(d.signed_pct, 2),
-            fmt_value(d.difference_pct, 2),
+            number::with_uncertainty(d.bench, d.bench_u, 3),
+            number::with_uncertainty(d.road, d.road_u, 3),
+            number::with_uncertainty(delta, delta_u, 3),
+            number::fixed(d.signed_pct, 2),
+            number::fixed(d.difference_pct, 2),
         ]);
     }
     t
@@ -321,7 +321,7 @@ pub fn report(c: &CompareReport) -> Report {
                     format!("`{}`", a.figure),
                     format!("{:.2}", a.printed_pct),
                     format!("{:.2}", a.computed_pct),
-                    fmt_value(a.bench_reference_pct, 2),
+                    number::fixed(a.bench_reference_pct, 2),
                 ]);
             }
             r.push(Block::Table(t));
@@ -394,7 +394,7 @@ pub fn report_table(differences: &[Difference]) -> Table {
         row.extend(
             FIGURES
                 .iter()
-                .map(|f| fmt_value(cell(differences, c, f).and_then(|d| d.difference_pct), 2)),
+                .map(|f| number::fixed(cell(differences, c, f).and_then(|d| d.difference_pct), 2)),
         );
         t.row(row);
     }

@@ -8,8 +8,8 @@ use crate::analysis::compare::{ConditionFigures, FIGURES};
 use crate::analysis::demo::{
     Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3,
 };
-use crate::export::fmt_value;
 use crate::metrics::figure::paper_figures;
+use crate::number;
 use crate::plot;
 
 fn cell(v: Option<f64>) -> String {
@@ -100,7 +100,7 @@ fn figures_table(rows: &[ConditionFigures], paper: &str) -> Table {
         simulated.extend(
             FIGURES
                 .iter()
-                .map(|f| fmt_value(r.values.get(f).copied().flatten(), 2)),
+                .map(|f| number::fixed(r.values.get(f).copied().flatten(), 2)),
         );
         t.row(simulated);
         let paper_row = paper_rows
@@ -255,13 +255,13 @@ pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>
         };
         t.row(vec![
             m.mode.name().into(),
-            fmt_value(v("braking_time_s"), 2),
-            fmt_value(v("braking_distance_m"), 2),
-            fmt_value(v("mfdd_mps2"), 2),
+            number::fixed(v("braking_time_s"), 2),
+            number::fixed(v("braking_distance_m"), 2),
+            number::fixed(v("mfdd_mps2"), 2),
             format!("{:.2}", m.front_rear_gap_kmh),
-            fmt_value(d("braking_time_s"), 1),
-            fmt_value(d("braking_distance_m"), 1),
-            fmt_value(d("mfdd_mps2"), 1),
+            number::fixed(d("braking_time_s"), 1),
+            number::fixed(d("braking_distance_m"), 1),
+            number::fixed(d("mfdd_mps2"), 1),
         ]);
     }
     r.push(Block::Table(t));
@@ -341,10 +341,6 @@ fn figure_label(figure: &str) -> &str {
     }
 }
 
-fn signed(v: Option<f64>) -> String {
-    v.map_or("—".into(), |v| format!("{v:+.1}"))
-}
-
 /// Where the prediction holds and where not: the table of the checked figures against the
 /// paper, then each miss in words, with what is known of its cause.
 fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
@@ -372,9 +368,9 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
         t.row(vec![
             c.condition.clone(),
             figure_label(c.figure).into(),
-            signed(c.road_vs_table3_pct),
-            signed(c.bench_vs_table2_pct),
-            signed(c.bench_vs_road_pct),
+            number::signed(c.road_vs_table3_pct, 1),
+            number::signed(c.bench_vs_table2_pct, 1),
+            number::signed(c.bench_vs_road_pct, 1),
             c.table4_pct.map_or("—".into(), |v| format!("{v:.2}")),
         ]);
     }
@@ -386,7 +382,7 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
         if off(c.road_vs_table3_pct) {
             misses.push(format!(
                 "{what}: the simulated road is {} % off Table 3 (for the calibrated truck, the nearest its fit came: docs/paper_truck.fit.md).",
-                signed(c.road_vs_table3_pct)
+                number::signed(c.road_vs_table3_pct, 1)
             ));
         }
         if off(c.bench_vs_table2_pct) {
@@ -396,11 +392,11 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
                 .is_some_and(|(road, bench)| road.signum() == bench.signum());
             misses.push(format!(
                 "{what}: the predicted bench is {} % off Table 2{}.",
-                signed(c.bench_vs_table2_pct),
+                number::signed(c.bench_vs_table2_pct, 1),
                 if carried {
                     format!(
                         " (the simulated road itself is {} % off Table 3, the same way)",
-                        signed(c.road_vs_table3_pct)
+                        number::signed(c.road_vs_table3_pct, 1)
                     )
                 } else {
                     String::new()
@@ -417,7 +413,7 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
             };
             misses.push(format!(
                 "{what}: the bench is {} % off the road{why}.",
-                signed(c.bench_vs_road_pct)
+                number::signed(c.bench_vs_road_pct, 1)
             ));
         }
     }

@@ -111,16 +111,9 @@ pub const AREA: Kind = Kind {
     unit: "m²",
 };
 
-/// A number as the messages write it: plain in the usual range, in exponent form outside it
-/// (`1e8`, not `100000000`), NaN and ±∞ as Rust spells them.
-pub fn number(x: f64) -> String {
-    let a = x.abs();
-    if x == 0.0 || !x.is_finite() || (1e-3..1e6).contains(&a) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
+/// A number as the messages write it ([`crate::number::shortest`]): plain in the usual range,
+/// in exponent form outside it (`1e8`, not `100000000`), NaN and ±∞ as Rust spells them.
+pub use crate::number::shortest as number;
 
 /// The problems found in one section.
 #[derive(Debug)]
