@@ -157,7 +157,8 @@ fn inspect_checks_the_records_inside_a_chunk_too() {
     let error = brakeval::inspect::inspect(&path)
         .expect_err("a damaged log")
         .to_string();
-    assert!(error.contains("at the chunk at byte offset 46, its record 1: the attachment index record's name claims 908722176 bytes, but only 6104 of the record's 6148 are left: the chunk is damaged"), "{error}");
+    // Named as `metrics` names it: inspect walks the records with the reader's walk.
+    assert!(error.contains("at the chunk at byte offset 46, record at offset 2441 of its decompressed data: cannot parse the record: the attachment index record's name claims 908722176 bytes, but only 6104 of the record's 6148 are left"), "{error}");
 }
 
 #[test]
@@ -170,7 +171,7 @@ fn a_metadata_map_is_checked_pair_by_pair_as_the_crate_reads_it() {
     let error = brakeval::inspect::inspect(&path)
         .expect_err("a damaged log")
         .to_string();
-    assert!(error.contains("at byte offset 42: cannot parse the record (opcode 0x0c): the metadata record's metadata value 3 claims 1953460848 bytes"), "{error}");
+    assert!(error.contains("at byte offset 42: cannot parse the record: the metadata record's metadata value 3 claims 1953460848 bytes"), "{error}");
 }
 
 #[test]

@@ -11,13 +11,13 @@
 use std::collections::{BTreeMap, HashMap};
 use std::io::Read;
 
-use mcap::records::Record;
-use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use mcap::records::{op, Record};
 
 use super::updates::{UpdateTally, Updates};
 use super::{rate_hz, sampled, unit_from_name, NamedUnit, Range, SAMPLE_ALL};
 use crate::error::{Error, Result};
 use crate::ingest::decode::{LeafKind, Schema};
+use crate::ingest::mcap::records::{self, Place};
 use crate::units::Unit;
 
 /// Field paths listed per topic; leaves beyond are counted, not listed.
@@ -153,105 +153,35 @@ struct Walk {
     channel_of_id: HashMap<u16, usize>,
 }
 
-/// Where a record sits, for messages.
-#[derive(Clone, Copy)]
-enum Place {
-    Top(u64),
-    InChunk { chunk: u64, record: u64 },
-}
-
-impl Place {
-    fn describe(self) -> String {
-        match self {
-            Place::Top(offset) => format!("byte offset {offset}"),
-            Place::InChunk { chunk, record } => {
-                format!("the chunk at byte offset {chunk}, its record {record}")
-            }
-        }
-    }
-}
-
-/// Read every record of an MCAP file of `len` bytes.
+/// Read every record of an MCAP file of `len` bytes, with the walk `metrics` reads it with
+/// ([`records::walk`]): attachments are counted and stepped over, not held.
 pub fn inspect(mut file: impl Read, len: u64, label: &str) -> Result<McapLog> {
-    let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default()
-            .with_emit_chunks(true)
-            .with_validate_data_section_crc(crate::ingest::mcap::CHECK_CRCS)
-            .with_validate_summary_section_crc(crate::ingest::mcap::CHECK_CRCS)
-            .with_record_length_limit(
-                usize::try_from(len.min(crate::ingest::mcap::MAX_CHUNK_RECORD_BYTES))
-                    .unwrap_or(usize::MAX),
-            ),
-    );
     let mut walk = Walk::default();
-    // The record being read starts here (the magic bytes come first).
-    let mut offset = crate::ingest::mcap::MAGIC_PREFIX.len() as u64;
-    let mut fed = 0u64;
-    let mut footer_at: Option<u64> = None;
-    while let Some(event) = reader.next_event() {
-        match event {
-            Err(mcap::McapError::UnexpectedEof) if footer_at.is_some() => {
-                let footer = footer_at.unwrap_or_default();
-                return Err(Error::input(
-                    label,
-                    format!("truncated at byte offset {len}: the file ends inside the closing magic bytes, after the footer at byte offset {footer}"),
-                ));
-            }
-            Err(e) => return Err(walk_error(label, e, offset, fed, len)),
-            Ok(LinearReadEvent::ReadRequest(need)) => {
-                let buf = reader.insert(need);
-                let got = read_up_to(&mut file, buf).map_err(|e| {
-                    Error::input(label, format!("cannot read at byte {fed}: {e}")).caused_by(e)
-                })?;
-                reader.notify_read(got);
-                fed += got as u64;
-            }
-            Ok(LinearReadEvent::Record { opcode, data }) => {
-                let record = crate::ingest::mcap::check_record_lengths(opcode, data)
-                    .and_then(|()| mcap::parse_record(opcode, data).map_err(|e| e.to_string()))
-                    .map_err(|e| Error::input(label, format!("at byte offset {offset}: cannot parse the record (opcode {opcode:#04x}): {e}; the file is damaged")))?;
-                footer_at = (opcode == mcap::records::op::FOOTER).then_some(offset);
-                walk.record(record, Place::Top(offset), label)?;
-                offset += 9 + data.len() as u64;
-            }
-        }
-    }
-    Ok(walk.finish())
-}
-
-/// Fill `buf` as far as the file goes.
-fn read_up_to(file: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
-    let mut filled = 0;
-    while filled < buf.len() {
-        match file.read(&mut buf[filled..]) {
-            Ok(0) => break,
-            Ok(n) => filled += n,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(filled)
-}
-
-fn walk_error(label: &str, e: mcap::McapError, offset: u64, fed: u64, len: u64) -> Error {
-    use mcap::McapError as E;
-    let message = match e {
-        E::UnexpectedEof if offset >= len => format!("the file ends at byte {len} without a footer: it is truncated, e.g. a recording that was not closed; re-export or recover it (mcap recover)"),
-        E::UnexpectedEof => format!(
-            "at byte offset {offset}: the file ends (at byte {len}) inside this record: it is truncated, e.g. a recording that was not closed; re-export or recover it (mcap recover)"
-        ),
-        E::BadMagic => format!("near byte {fed}: the MCAP magic bytes are not where they belong: the file is damaged or has trailing data"),
-        E::RecordTooLarge { opcode, len: claimed } => format!(
-            "at byte offset {offset}: a record (opcode {opcode:#04x}) claims {claimed} bytes but the file has {len}: the file is truncated or damaged"
-        ),
-        other => format!("at byte offset {offset}: {other}; the file is damaged"),
+    let holds = |opcode| {
+        matches!(
+            opcode,
+            op::HEADER | op::SCHEMA | op::CHANNEL | op::MESSAGE | op::CHUNK | op::METADATA
+        )
     };
-    Error::input(label, message)
+    records::walk(&mut file, len, label, holds, |top| {
+        if top.opcode == op::ATTACHMENT {
+            walk.log.attachments += 1;
+            return Ok(());
+        }
+        if !holds(top.opcode) {
+            return Ok(());
+        }
+        let record = records::parse_record(top.opcode, top.body).map_err(|e| {
+            records::place_error(label, top.place, format!("cannot parse the record: {e}"))
+        })?;
+        walk.record(record, top.place, label)
+    })?;
+    Ok(walk.finish())
 }
 
 impl Walk {
     fn record(&mut self, record: Record<'_>, place: Place, label: &str) -> Result<()> {
-        let err = |msg: String| Error::input(label, format!("at {}: {msg}", place.describe()));
+        let err = |msg: String| records::place_error(label, place, msg);
         match record {
             Record::Header(h) => {
                 self.log.profile = h.profile;
@@ -276,28 +206,25 @@ impl Walk {
                 self.channels[i].message(header.log_time, &data);
             }
             Record::Chunk { header, data } => {
-                let Place::Top(chunk) = place else {
+                if place.in_chunk.is_some() {
                     return Err(err("a chunk inside a chunk".into()));
-                };
+                }
+                let chunk = place.offset;
                 self.log.chunks += 1;
                 // Decompressed, checked and walked as `metrics` reads it (the mcap crate's chunk
                 // reader would parse a record before its lengths are checked).
-                let records =
+                let decompressed =
                     crate::ingest::mcap::decompress_chunk(&header, &data).map_err(|e| {
                         Error::input(label, format!("at the chunk at byte offset {chunk}: {e}"))
                     })?;
-                for (k, record) in crate::ingest::mcap::parsed_chunk_records(&records).enumerate() {
-                    let place = Place::InChunk {
-                        chunk,
-                        record: k as u64,
-                    };
-                    let record = record.map_err(|e| {
-                        Error::input(label, format!("at {}: {e}", place.describe()))
+                for item in records::chunk_records(&decompressed, label, chunk) {
+                    let (opcode, body, place) = item?;
+                    let record = records::parse_record(opcode, body).map_err(|e| {
+                        records::place_error(label, place, format!("cannot parse the record: {e}"))
                     })?;
                     self.record(record, place, label)?;
                 }
             }
-            Record::Attachment { .. } => self.log.attachments += 1,
             Record::Metadata(m) => self.log.metadata.push(MetadataRecord {
                 name: m.name,
                 entries: m.metadata,

@@ -15,6 +15,14 @@ use std::sync::{Mutex, RwLock};
 
 use mcap::records::{op, Record};
 
+pub mod records;
+
+pub use records::{
+    check_record_lengths, decompress_chunk, CHECK_CRCS, MAGIC_PREFIX, MAX_CHUNK_BYTES,
+    MAX_CHUNK_RECORD_BYTES, MAX_RECORD_BYTES,
+};
+use records::{chunk_records, parse_record, place_error, read_u64, Place};
+
 use super::decode::{Extractor, FieldPath};
 use super::timebase;
 use super::IngestOptions;
@@ -23,8 +31,6 @@ use crate::run::{
     is_friction_coefficient, Quantity, Run, Signal, Source, SurfaceMu, Wheel, MAX_FRICTION,
 };
 
-/// The MCAP magic bytes at both ends of a file.
-pub const MAGIC_PREFIX: &[u8] = b"\x89MCAP0\r\n";
 /// The metadata record that carries a run's metadata.
 pub const RUN_METADATA: &str = "brakeval.run";
 
@@ -32,24 +38,6 @@ pub const RUN_METADATA: &str = "brakeval.run";
 /// brakeval's own `time_s`, a ROS `std_msgs/Header`'s stamp (when the sensor measured), a
 /// Foxglove-style `timestamp`. With none of them, the message's log time is its time.
 pub const DEFAULT_TIME_FIELDS: [&str; 3] = ["time_s", "header.stamp", "timestamp"];
-
-/// Whether the CRCs of chunks and of the data section are checked: always, except in the fuzz
-/// targets' build (`cfg(fuzzing)`, which cargo fuzz sets), where a mutated byte would fail its CRC
-/// before the fuzzer got to the code that reads the records.
-pub const CHECK_CRCS: bool = !cfg!(fuzzing);
-
-/// A chunk claiming more than this many uncompressed bytes (or a chunk record longer than this)
-/// is refused before anything is allocated for it. Writers chunk at a few MiB by default.
-pub const MAX_CHUNK_BYTES: u64 = 32 << 20;
-
-/// The longest chunk record: its compressed records (a little more than their uncompressed
-/// size when they do not compress) and its header.
-pub const MAX_CHUNK_RECORD_BYTES: u64 = MAX_CHUNK_BYTES + (MAX_CHUNK_BYTES >> 6) + 4096;
-
-/// A record outside a chunk that brakeval reads (a schema, a channel, a message, metadata) may
-/// be this long; records it does not need (attachments, indexes) are stepped over in pieces,
-/// whatever their length.
-pub const MAX_RECORD_BYTES: u64 = 32 << 20;
 
 /// The samples a file may decode to, in bytes of `f64`, are at most this floor plus
 /// [`MAX_SAMPLE_BYTES_PER_FILE_BYTE`] times the file's length (unless the options set another
@@ -295,30 +283,6 @@ struct Reader<'a> {
     sample_limit_bytes: u64,
 }
 
-/// Where a record sits, for error messages.
-#[derive(Clone, Copy)]
-struct Place {
-    offset: u64,
-    /// Offset inside the decompressed chunk, when the record is inside one.
-    in_chunk: Option<u64>,
-}
-
-impl Place {
-    fn describe(&self) -> String {
-        match self.in_chunk {
-            None => format!("byte offset {}", self.offset),
-            Some(inner) => format!(
-                "the chunk at byte offset {}, record at offset {inner} of its decompressed data",
-                self.offset
-            ),
-        }
-    }
-}
-
-fn place_error(label: &str, place: Place, message: impl std::fmt::Display) -> Error {
-    Error::input(label, format!("at {}: {message}", place.describe()))
-}
-
 /// A chunk record read from the file, not yet decompressed.
 struct PendingChunk {
     body: Vec<u8>,
@@ -363,220 +327,6 @@ pub fn message_bytes(file: impl Read, len: u64, label: &str) -> Result<u64> {
     Ok(reader.data.iter().map(|d| d.message_bytes).sum())
 }
 
-fn read_u64(b: &[u8]) -> u64 {
-    let mut bytes = [0u8; 8];
-    bytes.copy_from_slice(&b[..8]);
-    u64::from_le_bytes(bytes)
-}
-
-/// How the length-prefixed parts of a record are laid out (MCAP specification, "Records").
-#[derive(Clone, Copy)]
-enum Part {
-    /// Fixed-size fields of this many bytes.
-    Fixed(usize),
-    /// A string: a u32 length, then its bytes.
-    Str(&'static str),
-    /// A map of strings to strings: a u32 length in bytes, then key and value strings.
-    StrMap(&'static str),
-    /// A map or array of fixed-size entries, or bytes: a u32 length in bytes, then those bytes.
-    Sized32(&'static str),
-    /// Bytes with a u64 length.
-    Sized64(&'static str),
-}
-
-/// Check that each string, map, array and byte string of a record fits in the record, before the
-/// record is given to the `mcap` crate: it reserves the length a string claims before reading it,
-/// so a damaged length (up to 4 GiB) would be allocated first. `Err` names the record, the field
-/// and the lengths. A record too short for its fixed fields is left to the crate, whose error says
-/// so without allocating.
-pub fn check_record_lengths(opcode: u8, body: &[u8]) -> std::result::Result<(), String> {
-    use Part::*;
-    let (record, parts): (&str, &[Part]) = match opcode {
-        op::HEADER => ("header", &[Str("profile"), Str("library")]),
-        op::SCHEMA => (
-            "schema",
-            &[Fixed(2), Str("name"), Str("encoding"), Sized32("data")],
-        ),
-        op::CHANNEL => (
-            "channel",
-            &[
-                Fixed(4),
-                Str("topic"),
-                Str("message_encoding"),
-                StrMap("metadata"),
-            ],
-        ),
-        op::CHUNK => (
-            "chunk",
-            &[Fixed(28), Str("compression"), Sized64("records")],
-        ),
-        op::MESSAGE_INDEX => ("message index", &[Fixed(2), Sized32("records")]),
-        op::CHUNK_INDEX => (
-            "chunk index",
-            &[
-                Fixed(32),
-                Sized32("message_index_offsets"),
-                Fixed(8),
-                Str("compression"),
-            ],
-        ),
-        op::ATTACHMENT => (
-            "attachment",
-            &[Fixed(16), Str("name"), Str("media_type"), Sized64("data")],
-        ),
-        op::ATTACHMENT_INDEX => (
-            "attachment index",
-            &[Fixed(40), Str("name"), Str("media_type")],
-        ),
-        op::STATISTICS => (
-            "statistics",
-            &[Fixed(42), Sized32("channel_message_counts")],
-        ),
-        op::METADATA => ("metadata", &[Str("name"), StrMap("metadata")]),
-        op::METADATA_INDEX => ("metadata index", &[Fixed(16), Str("name")]),
-        // Fixed-size records (footer, summary offset, data end), a message (its payload is the
-        // rest of the record), or an opcode the crate does not parse.
-        _ => return Ok(()),
-    };
-    let mut pos = 0usize;
-    // The length at `pos` (4 or 8 bytes), checked against the bytes after it; `None` when the
-    // record ends inside the length itself.
-    let sized = |pos: usize,
-                 width: usize,
-                 field: &str|
-     -> std::result::Result<Option<usize>, String> {
-        let Some(bytes) = body.get(pos..pos + width) else {
-            return Ok(None);
-        };
-        let mut le = [0u8; 8];
-        le[..width].copy_from_slice(bytes);
-        let claimed = u64::from_le_bytes(le);
-        let left = body.len() - pos - width;
-        if claimed > left as u64 {
-            return Err(format!(
-                "the {record} record's {field} claims {claimed} bytes, but only {left} of the record's {} are left",
-                body.len()
-            ));
-        }
-        Ok(Some(width + claimed as usize))
-    };
-    for part in parts {
-        let step = match *part {
-            Fixed(n) => (pos + n <= body.len()).then_some(n),
-            Str(field) | Sized32(field) => sized(pos, 4, field)?,
-            Sized64(field) => sized(pos, 8, field)?,
-            StrMap(field) => match sized(pos, 4, field)? {
-                None => None,
-                Some(len) => {
-                    // Its keys and values, as the crate reads them: a key and then its value,
-                    // pair after pair, while the map's length is not used up. A key that ends
-                    // past the map's end is still followed by a value read.
-                    let end = pos + len;
-                    let mut at = pos + 4;
-                    let mut entry = 0usize;
-                    'pairs: while at < end {
-                        for which in ["key", "value"] {
-                            match sized(at, 4, &format!("{field} {which} {entry}"))? {
-                                Some(n) => at += n,
-                                None => break 'pairs,
-                            }
-                        }
-                        entry += 1;
-                    }
-                    Some(len)
-                }
-            },
-        };
-        let Some(step) = step else { return Ok(()) };
-        pos += step;
-    }
-    Ok(())
-}
-
-/// [`mcap::parse_record`], once [`check_record_lengths`] has found the record's lengths sound.
-fn parse_record(opcode: u8, body: &[u8]) -> std::result::Result<Record<'_>, String> {
-    check_record_lengths(opcode, body).map_err(|e| format!("{e}: the file is damaged"))?;
-    mcap::parse_record(opcode, body).map_err(|e| e.to_string())
-}
-
-/// The records of a decompressed chunk, as they lie: (opcode, body, offset in the chunk). An
-/// error (a record header cut off, a record longer than the rest of the chunk) ends the walk.
-fn raw_chunk_records(
-    buf: &[u8],
-) -> impl Iterator<Item = std::result::Result<(u8, &[u8], u64), (u64, String)>> + '_ {
-    let len = buf.len() as u64;
-    let mut pos = 0u64;
-    let mut failed = false;
-    std::iter::from_fn(move || {
-        if pos >= len || failed {
-            return None;
-        }
-        failed = true;
-        if pos + 9 > len {
-            return Some(Err((
-                pos,
-                "the chunk ends inside a record header: the chunk is damaged".to_string(),
-            )));
-        }
-        let opcode = buf[pos as usize];
-        let body_len = read_u64(&buf[pos as usize + 1..]);
-        let Some(body_end) = (pos + 9).checked_add(body_len).filter(|&e| e <= len) else {
-            return Some(Err((
-                pos,
-                format!("a record (opcode {opcode:#04x}) claims {body_len} bytes, past the end of its chunk: the chunk is damaged"),
-            )));
-        };
-        failed = false;
-        let body = &buf[pos as usize + 9..body_end as usize];
-        let at = pos;
-        pos = body_end;
-        Some(Ok((opcode, body, at)))
-    })
-}
-
-/// The records of a decompressed chunk: (opcode, body, place).
-fn chunk_records<'b>(
-    buf: &'b [u8],
-    label: &'b str,
-    chunk_offset: u64,
-) -> impl Iterator<Item = Result<(u8, &'b [u8], Place)>> + 'b {
-    let place = move |pos| Place {
-        offset: chunk_offset,
-        in_chunk: Some(pos),
-    };
-    raw_chunk_records(buf).map(move |r| match r {
-        Ok((opcode, body, pos)) => Ok((opcode, body, place(pos))),
-        Err((pos, message)) => Err(place_error(label, place(pos), message)),
-    })
-}
-
-/// The records of a chunk decompressed by [`decompress_chunk`], each parsed by the `mcap` crate
-/// once [`check_record_lengths`] has found its lengths sound. An error is the message (which says
-/// the chunk is damaged); it ends the walk.
-pub fn parsed_chunk_records(
-    buf: &[u8],
-) -> impl Iterator<Item = std::result::Result<Record<'_>, String>> + '_ {
-    let mut failed = false;
-    raw_chunk_records(buf).map_while(move |r| {
-        if failed {
-            return None;
-        }
-        let parsed = r
-            .map_err(|(_, message)| message)
-            .and_then(|(opcode, body, _)| {
-                check_record_lengths(opcode, body)
-                    .map_err(|e| format!("{e}: the chunk is damaged"))?;
-                mcap::parse_record(opcode, body).map_err(|e| {
-                    format!(
-                        "cannot parse the record (opcode {opcode:#04x}): {e}; the chunk is damaged"
-                    )
-                })
-            });
-        failed = parsed.is_err();
-        Some(parsed)
-    })
-}
-
 /// Decompress and check one chunk.
 fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
     let err = |m: String| place_error(label, chunk.place, m);
@@ -586,74 +336,6 @@ fn decompress(chunk: &PendingChunk, label: &str) -> Result<Vec<u8>> {
         return Ok(Vec::new());
     };
     decompress_chunk(&header, &data).map_err(err)
-}
-
-/// A chunk's records decompressed (none, zstd, lz4) and checked against its header: no larger
-/// than [`MAX_CHUNK_BYTES`], the size and CRC the header gives. The decoder is read through
-/// `take(declared + 1)`, so that a chunk that decompresses to more than its header says fails at
-/// once instead of filling memory. An error is the message, without the place.
-pub fn decompress_chunk(
-    header: &mcap::records::ChunkHeader,
-    data: &[u8],
-) -> std::result::Result<Vec<u8>, String> {
-    if header.uncompressed_size > MAX_CHUNK_BYTES {
-        return Err(format!(
-            "the chunk claims {} uncompressed bytes, more than brakeval accepts ({} MiB)",
-            header.uncompressed_size,
-            MAX_CHUNK_BYTES >> 20
-        ));
-    }
-    let declared = header.uncompressed_size;
-    // Reserve no more than the compressed data could plausibly expand to, whatever the header claims.
-    let mut buf = Vec::with_capacity(declared.min(data.len() as u64 * 64 + 4096) as usize);
-    let read = |reader: &mut dyn Read, buf: &mut Vec<u8>, codec: &str| {
-        reader
-            .take(declared + 1)
-            .read_to_end(buf)
-            .map(|_| ())
-            .map_err(|e| format!("{codec} decompression failed: {e}; the chunk is damaged"))
-    };
-    match header.compression.as_str() {
-        "" => buf.extend_from_slice(data),
-        // In one call, into the buffer reserved for the declared size, when that size is one the
-        // compressed data could plausibly expand to: zstd then fails rather than write past it.
-        "zstd" if buf.capacity() as u64 >= declared => {
-            let mut decompressor = zstd::bulk::Decompressor::new()
-                .map_err(|e| format!("cannot start zstd decompression: {e}"))?;
-            decompressor
-                .decompress_to_buffer(data, &mut buf)
-                .map_err(|e| format!("zstd decompression failed: {e}; the chunk is damaged or decompresses to more than the {declared} bytes its header says"))?;
-        }
-        "zstd" => {
-            let mut decoder = zstd::stream::read::Decoder::with_buffer(data)
-                .map_err(|e| format!("cannot start zstd decompression: {e}"))?;
-            read(&mut decoder, &mut buf, "zstd")?;
-        }
-        "lz4" => {
-            let mut decoder = lz4::Decoder::new(data)
-                .map_err(|e| format!("cannot start lz4 decompression: {e}"))?;
-            read(&mut decoder, &mut buf, "lz4")?;
-        }
-        other => {
-            return Err(format!("chunk compression \"{other}\" is not supported (brakeval reads none, zstd and lz4)"));
-        }
-    }
-    if buf.len() as u64 > declared {
-        return Err(format!("the chunk decompresses to more than the {declared} bytes its header says: the chunk is damaged"));
-    }
-    if (buf.len() as u64) < declared {
-        return Err(format!("the chunk decompresses to {} bytes but its header says {declared}: the chunk is damaged", buf.len()));
-    }
-    if header.uncompressed_crc != 0 && CHECK_CRCS {
-        let computed = crc32fast::hash(&buf);
-        if computed != header.uncompressed_crc {
-            return Err(format!(
-                "chunk CRC mismatch (stored {:08X}, computed {computed:08X}): the chunk is damaged",
-                header.uncompressed_crc
-            ));
-        }
-    }
-    Ok(buf)
 }
 
 /// What a decode worker made of a chunk.
@@ -811,8 +493,8 @@ impl<'a> Reader<'a> {
         result
     }
 
-    /// The file's records front to back; chunks go to the workers (or are decoded here when there
-    /// are none) and their outcomes are applied in file order.
+    /// The file's records front to back ([`records::walk`]); chunks go to the workers (or are
+    /// decoded here when there are none) and their outcomes are applied in file order.
     fn read_records(
         &self,
         file: &mut impl Read,
@@ -822,120 +504,23 @@ impl<'a> Reader<'a> {
         data: &mut [TopicData],
     ) -> Result<()> {
         let mut scratch = Vec::new();
-        let io_err = |pos: u64, e: std::io::Error| {
-            self.err(
-                Place {
-                    offset: pos,
-                    in_chunk: None,
-                },
-                format!("cannot read: {e}"),
-            )
-        };
-        let mut magic = [0u8; 8];
-        if len < 8 {
-            return Err(self.err(
-                Place {
-                    offset: 0,
-                    in_chunk: None,
-                },
-                "the file is shorter than the MCAP magic bytes",
-            ));
-        }
-        file.read_exact(&mut magic).map_err(|e| io_err(0, e))?;
-        // The data-section CRC covers every byte before the data-end record.
-        let mut data_crc = crc32fast::Hasher::new();
-        data_crc.update(&magic);
-        let mut data_crc_done: Option<u32> = None;
-        let mut body: Vec<u8> = Vec::new();
-        let mut pos = MAGIC_PREFIX.len() as u64;
         let mut reserved = false;
         let mut messages_outside_chunks = 0u64;
-        loop {
-            let place = Place {
-                offset: pos,
-                in_chunk: None,
-            };
-            if pos + 9 > len {
-                return Err(self.err(
-                    place,
-                    format!("the file ends (at byte {len}) before a footer record: it is truncated, e.g. a recording that was not closed; re-export or recover it (mcap recover)"),
-                ));
-            }
-            let mut head = [0u8; 9];
-            file.read_exact(&mut head).map_err(|e| io_err(pos, e))?;
-            let opcode = head[0];
-            let body_len = read_u64(&head[1..]);
-            let body_end = (pos + 9).checked_add(body_len).filter(|&e| e <= len).ok_or_else(|| {
-                self.err(
-                    place,
-                    format!("a record (opcode {opcode:#04x}) claims {body_len} bytes but the file ends at byte {len}: the file is truncated or damaged"),
-                )
-            })?;
-            let needed = matches!(
+        let holds = |opcode| {
+            matches!(
                 opcode,
-                op::CHUNK
-                    | op::MESSAGE
-                    | op::CHANNEL
-                    | op::SCHEMA
-                    | op::METADATA
-                    | op::DATA_END
-                    | op::FOOTER
-            );
-            let limit = if opcode == op::CHUNK {
-                MAX_CHUNK_RECORD_BYTES
-            } else {
-                MAX_RECORD_BYTES
-            };
-            if needed && body_len > limit {
-                return Err(self.err(
-                    place,
-                    format!(
-                        "a record (opcode {opcode:#04x}) claims {body_len} bytes, more than brakeval reads in one record ({} MiB): the file is damaged or was not written for reading record by record",
-                        limit >> 20
-                    ),
-                ));
-            }
-            if opcode == op::DATA_END {
-                data_crc_done = Some(data_crc.clone().finalize());
-            } else if data_crc_done.is_none() {
-                data_crc.update(&head);
-            }
-            body.clear();
-            if needed {
-                body.resize(body_len as usize, 0);
-                file.read_exact(&mut body).map_err(|e| io_err(pos, e))?;
-                if opcode != op::DATA_END && data_crc_done.is_none() {
-                    data_crc.update(&body);
-                }
-            } else {
-                // Stepped over in pieces: what brakeval does not read takes no memory.
-                let mut piece = [0u8; 64 * 1024];
-                let mut left = body_len;
-                while left > 0 {
-                    let n = left.min(piece.len() as u64) as usize;
-                    file.read_exact(&mut piece[..n])
-                        .map_err(|e| io_err(pos, e))?;
-                    if data_crc_done.is_none() {
-                        data_crc.update(&piece[..n]);
-                    }
-                    left -= n as u64;
-                }
-            }
+                op::CHUNK | op::MESSAGE | op::CHANNEL | op::SCHEMA | op::METADATA
+            )
+        };
+        records::walk(file, len, self.label, holds, |record| {
+            let (opcode, place) = (record.opcode, record.place);
             match opcode {
                 op::CHUNK => {
-                    // The uncompressed size follows the start and end times.
-                    let declared_size = body.get(16..24).map_or(0, read_u64);
-                    if declared_size > MAX_CHUNK_BYTES {
-                        return Err(self.err(
-                            place,
-                            format!(
-                                "the chunk claims {declared_size} uncompressed bytes, more than brakeval accepts ({} MiB); rewrite the file with smaller chunks",
-                                MAX_CHUNK_BYTES >> 20
-                            ),
-                        ));
-                    }
+                    // The uncompressed size follows the start and end times (the walk has
+                    // checked it against the limit).
+                    let declared_size = record.body.get(16..24).map_or(0, read_u64);
                     let chunk = PendingChunk {
-                        body: std::mem::take(&mut body),
+                        body: std::mem::take(record.body),
                         place,
                         declared_size,
                     };
@@ -958,28 +543,16 @@ impl<'a> Reader<'a> {
                 }
                 _ => {}
             }
-            if opcode == op::FOOTER {
-                let mut tail = Vec::new();
-                file.read_to_end(&mut tail)
-                    .map_err(|e| io_err(body_end, e))?;
-                if tail != MAGIC_PREFIX {
-                    return Err(self.err(
-                        Place { offset: body_end, in_chunk: None },
-                        "the footer is not followed by the closing magic bytes: the file is truncated or has trailing data",
-                    ));
-                }
-                return Ok(());
-            }
             if opcode != op::CHUNK {
-                self.record(opcode, &body, place, data_crc_done, data, &mut scratch)?;
+                self.record(opcode, record.body, place, data, &mut scratch)?;
                 if opcode == op::MESSAGE {
                     messages_outside_chunks += 1;
                     if messages_outside_chunks % 1024 == 0 {
-                        self.check_sample_bytes(data, pos)?;
+                        self.check_sample_bytes(data, place.offset)?;
                     }
                 }
             }
-            pos = body_end;
+            let pos = record.end;
             if !reserved && opcode == op::CHUNK && pos >= len.min(4 << 20) {
                 // Size every column once from the messages per byte seen so far (with a margin):
                 // growing them message by message would copy them and fragment the heap.
@@ -1005,17 +578,16 @@ impl<'a> Reader<'a> {
                     }
                 }
             }
-        }
+            Ok(())
+        })
     }
 
-    /// A record outside a chunk, or inside one that the reader goes through itself. `data_crc` is
-    /// the CRC of everything before the data-end record, once that record is reached.
+    /// A record outside a chunk, or inside one that the reader goes through itself.
     fn record(
         &self,
         opcode: u8,
         body: &[u8],
         place: Place,
-        data_crc: Option<u32>,
         data: &mut [TopicData],
         scratch: &mut Vec<f64>,
     ) -> Result<()> {
@@ -1052,24 +624,6 @@ impl<'a> Reader<'a> {
                     }
                     _ => Ok(()),
                 }
-            }
-            op::DATA_END => {
-                let record = parse_record(opcode, body).map_err(|e| {
-                    self.err(place, format!("cannot parse the data-end record: {e}"))
-                })?;
-                if let (Record::DataEnd(end), Some(computed)) = (record, data_crc) {
-                    // A stored CRC of 0 means "not computed".
-                    if end.data_section_crc != 0 && computed != end.data_section_crc && CHECK_CRCS {
-                        return Err(self.err(
-                            place,
-                            format!(
-                                "data section CRC mismatch (stored {:08X}, computed {computed:08X}): the file is damaged",
-                                end.data_section_crc
-                            ),
-                        ));
-                    }
-                }
-                Ok(())
             }
             _ => Ok(()), // indexes, statistics, attachments: not needed to read the signals
         }
@@ -1220,7 +774,7 @@ impl<'a> Reader<'a> {
                 for record in chunk_records(&buf, self.label, offset) {
                     let (opcode, body, place) = record?;
                     if matches!(opcode, op::MESSAGE | op::CHANNEL | op::SCHEMA) {
-                        self.record(opcode, body, place, None, data, scratch)?;
+                        self.record(opcode, body, place, data, scratch)?;
                     }
                 }
                 self.check_sample_bytes(data, offset)
