@@ -61,8 +61,6 @@ const SLICE_BYTES: u64 = 16 << 20;
 /// file without line ends is refused before it fills memory.
 pub const MAX_LINE_BYTES: usize = 1 << 20;
 
-const BOM: &[u8] = b"\xEF\xBB\xBF";
-
 /// The cells of a row that is not data (header, units row, metadata line), with its row number.
 #[derive(Debug, Clone, PartialEq)]
 struct TextRow<C = Vec<String>> {
@@ -165,7 +163,7 @@ fn is_number(cell: &str, decimal_comma: bool) -> bool {
 impl Layout {
     /// Find the header, the row after it and any metadata block in the first bytes of the file.
     fn find(head: &[u8], whole_file: bool, format: &CsvFormat, label: &str) -> Result<Layout> {
-        let bom = if head.starts_with(BOM) { BOM.len() } else { 0 };
+        let bom = head.len() - super::without_bom(head).len();
         let lines = split_lines(&head[bom..], bom, whole_file);
         let within = if whole_file {
             "in the file".to_string()

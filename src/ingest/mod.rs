@@ -41,6 +41,20 @@ pub use crate::config::MAX_GAP_S;
 /// below it, and no floor hides a dropout of a fast log.
 pub const TIME_GAP_STEPS: f64 = 3.0;
 
+/// The UTF-8 byte-order mark some editors and exports put before a text file's first line.
+pub const UTF8_BOM: &[u8] = b"\xEF\xBB\xBF";
+
+/// `text` without the byte-order mark it may begin with ([`UTF8_BOM`]): the one place the CSV,
+/// VBOX, manifest and schedule readers strip it.
+pub fn without_bom(text: &[u8]) -> &[u8] {
+    text.strip_prefix(UTF8_BOM).unwrap_or(text)
+}
+
+/// [`without_bom`] for text already decoded.
+pub fn str_without_bom(text: &str) -> &str {
+    text.strip_prefix('\u{feff}').unwrap_or(text)
+}
+
 /// How much of a file is read to tell its format (and, for CSV, to find the header row).
 const SNIFF_BYTES: usize = 64 * 1024;
 

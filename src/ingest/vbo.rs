@@ -85,7 +85,7 @@ const MPS_PER_KNOT: f64 = 1852.0 / 3600.0;
 /// Whether a file's first bytes are a VBOX log: it opens with `File created on`, or a
 /// `[header]` line comes before a `[data]` line (or opens the file).
 pub fn is_vbo(head: &[u8]) -> bool {
-    let head = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(head);
+    let head = super::without_bom(head);
     if head.starts_with(b"File created on") || head.starts_with(b"File created") {
         return true;
     }
@@ -412,7 +412,7 @@ impl<R: BufRead> Lines<R> {
         }
         let text = text.strip_suffix(b"\r").unwrap_or(text);
         let text = if number == 1 {
-            text.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(text)
+            super::without_bom(text)
         } else {
             text
         };

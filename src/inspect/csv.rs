@@ -146,7 +146,7 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
     let mut names = Vec::with_capacity(header.len());
     for (i, raw) in header.iter().enumerate() {
         let raw = if i == 0 {
-            raw.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(raw)
+            crate::ingest::without_bom(raw)
         } else {
             raw
         };

@@ -60,7 +60,7 @@ pub fn read_table(path: &Path) -> Result<Targets> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         Error::input(&label, format!("cannot read the target table: {e}")).caused_by(e)
     })?;
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
+    let text = crate::ingest::str_without_bom(&text);
     let mut reader = csv::Reader::from_reader(text.as_bytes());
     let header = reader
         .headers()
