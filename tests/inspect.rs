@@ -94,6 +94,30 @@ const FIGURES: &[&str] = &[
     "slip_rms_pct",
 ];
 
+/// A CSV as a German-locale export writes it (pandas' `sep=";"`, `decimal=","`): inspect finds
+/// the delimiter and the decimal comma as the reader would read them, and its mapping, with the
+/// `[csv]` section it writes, gives the figures the hand-written mapping gives.
+#[test]
+fn a_semicolon_csv_with_decimal_commas_is_found_and_its_mapping_reads_it() {
+    let dir = scratch();
+    let log = repo_root().join("tests/fixtures/csv/pandas_semicolon.csv");
+    let map = dir.path().join("semicolon.toml");
+    let doc = inspect(&log, Some(&map));
+    assert_eq!(doc["csv"]["delimiter"], ";");
+    assert_eq!(doc["csv"]["decimal_comma"], true);
+    assert_eq!(doc["csv"]["header_row"], 1);
+    assert_eq!(column(&doc, "Pedalkraft; Fahrer [N]")["max"], 400.0);
+    let emitted = std::fs::read_to_string(&map).unwrap();
+    assert!(
+        emitted.contains("[csv]\ndelimiter = \";\"\ndecimal_comma = true\n"),
+        "{emitted}"
+    );
+    let by_hand = repo_root().join("tests/fixtures/csv/pandas_semicolon.toml");
+    let with_emitted = one_stop(&log, &["--map", path_str(&map)]);
+    let with_hand = one_stop(&log, &["--map", path_str(&by_hand)]);
+    same_figures(&with_emitted, &with_hand, FIGURES);
+}
+
 #[test]
 fn a_canonical_csv_is_read_as_is_and_its_mapping_maps_nothing() {
     let dir = scratch();
@@ -637,7 +661,16 @@ fn json_keys_are_stable() {
     let doc = inspect(&csv, None);
     assert_eq!(
         keys(&doc["csv"]),
-        ["columns", "rows", "time_column", "time_unit"]
+        [
+            "columns",
+            "decimal_comma",
+            "delimiter",
+            "header_row",
+            "rows",
+            "time_column",
+            "time_unit",
+            "units_row"
+        ]
     );
     assert_eq!(
         keys(&doc["csv"]["columns"][0]),

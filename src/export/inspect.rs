@@ -130,6 +130,24 @@ fn csv_table(out: &mut String, file: &str, bytes: u64, log: &CsvLog) {
         count(log.rows, "row"),
         size(bytes)
     );
+    let written = [
+        (log.format.delimiter != b',').then(|| {
+            format!(
+                "columns separated by {}",
+                crate::ingest::mapping::CsvFormat::delimiter_name(log.format.delimiter)
+            )
+        }),
+        log.format
+            .decimal_comma
+            .then(|| "decimal comma".to_string()),
+        (log.header_row > 1).then(|| format!("header on row {}", log.header_row)),
+        log.units_row
+            .then(|| "a units row under the header".to_string()),
+    ];
+    let written: Vec<String> = written.into_iter().flatten().collect();
+    if !written.is_empty() {
+        let _ = writeln!(out, "written with: {}", written.join(", "));
+    }
     match &log.time {
         Some(t) => {
             let unit = if t.unit_stated {
@@ -588,6 +606,10 @@ fn mdf4_doc(log: &Mdf4Log) -> Mdf4Doc<'_> {
 
 #[derive(Serialize)]
 struct CsvDoc<'a> {
+    delimiter: String,
+    decimal_comma: bool,
+    header_row: usize,
+    units_row: bool,
     rows: u64,
     time_column: Option<&'a str>,
     time_unit: Option<&'static str>,
@@ -706,6 +728,10 @@ fn suggestion_doc(s: &Suggestion) -> SuggestionDoc<'_> {
 
 fn csv_doc(log: &CsvLog) -> CsvDoc<'_> {
     CsvDoc {
+        delimiter: (log.format.delimiter as char).to_string(),
+        decimal_comma: log.format.decimal_comma,
+        header_row: log.header_row,
+        units_row: log.units_row,
         rows: log.rows,
         time_column: log.time.as_ref().map(|t| log.columns[t.index].name.as_str()),
         time_unit: log.time.as_ref().filter(|t| t.unit_stated).map(|t| unit_of_time(t.to_s)),

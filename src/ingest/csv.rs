@@ -254,6 +254,84 @@ impl Layout {
     }
 }
 
+/// A CSV log's layout as the reader finds it, for `inspect`: how it is written (delimiter,
+/// decimal comma, units row), its header, and where its data start.
+#[derive(Debug, Clone)]
+pub struct FoundLayout {
+    /// The `[csv]` settings that read it.
+    pub format: CsvFormat,
+    /// The header's column names, trimmed.
+    pub names: Vec<String>,
+    /// The header's row (1-based).
+    pub header_row: usize,
+    /// The units row's cells, when the file has one.
+    pub units: Option<Vec<String>>,
+    /// Byte offset and row number (1-based) of the first data row.
+    pub data_offset: u64,
+    /// See `data_offset`.
+    pub data_row: usize,
+    /// `key, value` lines of a metadata block before the header.
+    pub metadata: Vec<(String, String)>,
+}
+
+/// Find the layout of a CSV log from its first bytes (`whole_file`: they are the whole file) as
+/// [`read`] finds it, with the delimiter and decimal comma found instead of given: the first of
+/// `,` `;` tab `|` that splits the header into columns, and a decimal comma when the delimiter
+/// is not a comma and the first data row's cells read as numbers only with one. `Err` is what
+/// [`read`] says of the file with the default settings (its hint names the delimiter to set).
+pub fn find_layout(head: &[u8], whole_file: bool, label: &str) -> Result<FoundLayout> {
+    let mut first_error = None;
+    for delimiter in [b',', b';', b'\t', b'|'] {
+        let mut format = CsvFormat {
+            delimiter,
+            ..CsvFormat::default()
+        };
+        let layout = match Layout::find(head, whole_file, &format, label) {
+            Ok(layout) => layout,
+            Err(e) => {
+                first_error.get_or_insert(e);
+                continue;
+            }
+        };
+        let units = units_row(&layout, &format, None, label)?;
+        let (data_offset, data_row) = if units.is_some() {
+            layout.after_next
+        } else {
+            layout.after_header
+        };
+        if delimiter != b',' {
+            let data = if units.is_some() {
+                let lines = split_lines(
+                    &head[data_offset as usize..],
+                    data_offset as usize,
+                    whole_file,
+                );
+                lines
+                    .iter()
+                    .find(|l| !l.is_blank() && l.complete)
+                    .and_then(|l| split_cells(l.text, delimiter).ok())
+            } else {
+                layout.next.as_ref().and_then(|n| n.cells.clone())
+            };
+            format.decimal_comma = data.is_some_and(|cells| {
+                cells
+                    .iter()
+                    .any(|c| !is_number(c, false) && is_number(c, true))
+            });
+        }
+        return Ok(FoundLayout {
+            format,
+            names: layout.header.cells,
+            header_row: layout.header.row,
+            units: units.map(|u| u.cells),
+            data_offset,
+            data_row,
+            metadata: layout.metadata,
+        });
+    }
+    Err(first_error.expect("at least one delimiter was tried"))
+}
+
 /// An AiM-style metadata block at the start: lines whose first cell is text (the first line
 /// with at most two cells), a blank line, then a line of at least three names. Returns the
 /// block's `key, value` pairs and the index of the header line (relative to `lines`).
@@ -936,15 +1014,16 @@ fn units_row(
                 Some(name) => layout.header.cells.iter().position(|h| h == name),
                 None => layout.header.cells.iter().position(|h| matches!(recognise(h, None, label), Ok(Some((Target::Time, _))))),
             };
-            let is_unit = time_column.and_then(|i| unit_cell(&next, i)).is_some_and(|u| time_unit_to_s(u).is_some());
+            let is_unit = time_column.and_then(|i| unit_in_units_row(&next.cells, i)).is_some_and(|u| time_unit_to_s(u).is_some());
             Ok(is_unit.then_some(next))
         }
     }
 }
 
-/// The unit written in a units row for a column (brackets around it dropped), if not blank.
-fn unit_cell(units: &TextRow, index: usize) -> Option<&str> {
-    let cell = units.cells.get(index)?.trim();
+/// The unit a units row (its cells) writes for column `index` (brackets around it dropped), if
+/// not blank.
+pub fn unit_in_units_row(units: &[String], index: usize) -> Option<&str> {
+    let cell = units.get(index)?.trim();
     let cell = cell
         .strip_prefix('[')
         .and_then(|c| c.strip_suffix(']'))
@@ -979,7 +1058,7 @@ fn time_factor(
     column: &str,
     label: &str,
 ) -> Result<f64> {
-    let from_row = match units.and_then(|u| unit_cell(u, index).map(|c| (u.row, c))) {
+    let from_row = match units.and_then(|u| unit_in_units_row(&u.cells, index).map(|c| (u.row, c))) {
         None => None,
         Some((row, cell)) => Some((
             row,
@@ -1016,7 +1095,7 @@ fn signal_factor(
     if signal.quantity() == Quantity::Binary {
         return Ok(scale);
     }
-    let from_row = match units.and_then(|u| unit_cell(u, index).map(|c| (u.row, c))) {
+    let from_row = match units.and_then(|u| unit_in_units_row(&u.cells, index).map(|c| (u.row, c))) {
         None => None,
         Some((row, cell)) => Some((
             row,

@@ -1,5 +1,6 @@
-//! A CSV log's columns: the header parsed as CSV (quoted names, commas inside quotes), then every
-//! row, column by column: non-blank cells, numbers, range, and the column's own rate — the median
+//! A CSV log's columns: its layout found as the reader finds it ([`crate::ingest::csv::find_layout`]:
+//! the delimiter, a decimal comma, title or metadata lines before the header, a units row under
+//! it), then every row, column by column: non-blank cells, numbers, range, and the column's own rate — the median
 //! step of the time column over the rows where that column has a value, which tells the channels
 //! of a multi-rate log apart.
 
@@ -10,10 +11,18 @@ use super::{
     canonical_column, rate_hz, sampled, unit_from_name, words, Canonical, NamedUnit, Range,
 };
 use crate::error::{Error, Result};
+use crate::ingest::csv::{find_layout, unit_in_units_row};
+use crate::ingest::mapping::CsvFormat;
 
 /// What a CSV log holds: its rows, its columns and its time column.
 #[derive(Debug, Clone)]
 pub struct CsvLog {
+    /// How it is written (the `[csv]` settings that read it), as found.
+    pub format: CsvFormat,
+    /// The header's row (1-based; title or metadata lines may come first).
+    pub header_row: usize,
+    /// Whether a units row follows the header.
+    pub units_row: bool,
     /// Data rows (the header not counted).
     pub rows: u64,
     /// Every column, in the header's order.
@@ -128,49 +137,50 @@ struct Tally {
     updates: UpdateTally,
 }
 
-fn number(cell: &[u8]) -> Option<f64> {
-    std::str::from_utf8(cell).ok()?.trim().parse::<f64>().ok()
+fn number(cell: &[u8], decimal_comma: bool) -> Option<f64> {
+    let text = std::str::from_utf8(cell).ok()?.trim();
+    if decimal_comma {
+        text.replace(',', ".").parse::<f64>().ok()
+    } else {
+        text.parse::<f64>().ok()
+    }
 }
 
-/// Read every row of the CSV file at `path` (`label` names it in errors).
-pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
-    let mut reader = ::csv::ReaderBuilder::new()
-        .has_headers(true)
-        .flexible(false)
-        .from_path(path)
+/// Read every row of the CSV file at `path`, whose first bytes are `head` and whose length is
+/// `len` (`label` names it in errors).
+pub fn inspect(path: &Path, head: &[u8], len: u64, label: &str) -> Result<CsvLog> {
+    let layout = find_layout(head, head.len() as u64 >= len, label)?;
+    let mut file = std::fs::File::open(path)
         .map_err(|e| Error::input(label, format!("cannot open: {e}")).caused_by(e))?;
-    let header = reader
-        .byte_headers()
-        .map_err(|e| Error::input(label, format!("cannot read the header row: {e}")).caused_by(e))?
-        .clone();
-    let mut names = Vec::with_capacity(header.len());
-    for (i, raw) in header.iter().enumerate() {
-        let raw = if i == 0 {
-            crate::ingest::without_bom(raw)
-        } else {
-            raw
-        };
-        let name = std::str::from_utf8(raw).map_err(|_| {
-            Error::input(
-                label,
-                "the header row is not UTF-8 text; brakeval reads CSV with one header row",
-            )
-        })?;
-        names.push(name.trim().to_string());
-    }
-    if names.len() < 2 || names.iter().any(String::is_empty) {
-        return Err(Error::input(
-            label,
-            format!(
-                "the first line ({} field(s): {}) is not a CSV header row: expected comma-separated column names such as time_s,vehicle_speed_kmh",
-                names.len(),
-                names.iter().map(|n| format!("\"{n}\"")).collect::<Vec<_>>().join(", ")
-            ),
-        ));
-    }
+    std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(layout.data_offset))
+        .map_err(|e| Error::input(label, format!("cannot read: {e}")).caused_by(e))?;
+    let mut reader = ::csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(false)
+        .delimiter(layout.format.delimiter)
+        .from_reader(std::io::BufReader::with_capacity(1 << 16, file));
+    // The header's cells are the reader's: a unit in the units row is read as if the name said it.
+    let names: Vec<String> = layout.names.clone();
+    let named_with_unit: Vec<String> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            match layout
+                .units
+                .as_deref()
+                .and_then(|u| unit_in_units_row(u, i))
+            {
+                Some(unit) if unit_from_name(n).is_none() => format!("{n} [{unit}]"),
+                _ => n.clone(),
+            }
+        })
+        .collect();
+    let decimal_comma = layout.format.decimal_comma;
+    // Rows of the file before the first data row, for messages.
+    let rows_before = layout.data_row - 1;
 
     // Without a time column by name, the first column stands in, if it turns out to increase.
-    let by_name = time_by_name(&names);
+    let by_name = time_by_name(&named_with_unit);
     let provisional = by_name.clone().unwrap_or(TimeColumn {
         index: 0,
         to_s: 1.0,
@@ -190,12 +200,11 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
             Err(e) => {
                 let row = e
                     .position()
-                    .map(|p| format!("row {}", p.line()))
-                    .unwrap_or_else(|| format!("after row {}", rows + 1));
+                    .map(|p| format!("row {}", p.line() as usize + rows_before))
+                    .unwrap_or_else(|| format!("after row {}", rows as usize + rows_before + 1));
                 let what = match e.kind() {
-                    ::csv::ErrorKind::UnequalLengths {
-                        expected_len, len, ..
-                    } => {
+                    ::csv::ErrorKind::UnequalLengths { len, .. } => {
+                        let expected_len = names.len();
                         format!("{len} cells but the header has {expected_len}; fix the row (a blank cell is written as nothing between two commas)")
                     }
                     _ => e.to_string(),
@@ -204,9 +213,22 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
             }
         }
         rows += 1;
+        if record.len() != names.len() {
+            let row = record.position().map_or(rows as usize + rows_before, |p| {
+                p.line() as usize + rows_before
+            });
+            return Err(Error::input(
+                label,
+                format!(
+                    "row {row}: {} cells but the header has {}; fix the row (a blank cell is written as nothing between two commas)",
+                    record.len(),
+                    names.len()
+                ),
+            ));
+        }
         let time_s = record
             .get(provisional.index)
-            .and_then(number)
+            .and_then(|c| number(c, decimal_comma))
             .filter(|t| t.is_finite())
             .map(|t| t * provisional.to_s);
         match time_s {
@@ -226,7 +248,7 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
             if time_s.is_some() {
                 tally.last_time_s = time_s;
             }
-            if let Some(v) = number(cell).filter(|v| v.is_finite()) {
+            if let Some(v) = number(cell, decimal_comma).filter(|v| v.is_finite()) {
                 tally.numbers += 1;
                 tally.range.add(v);
                 tally.updates.add(time_s, v);
@@ -240,8 +262,9 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
     };
     let columns = names
         .into_iter()
+        .zip(named_with_unit)
         .zip(tallies)
-        .map(|(name, mut tally)| {
+        .map(|((name, named), mut tally)| {
             let rate_hz = if time.is_some() {
                 rate_hz(&mut tally.steps_s)
             } else {
@@ -251,7 +274,7 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
             // log written only on its own rows is not held).
             let updates = tally.updates.finish(rate_hz.map(|r| 1.0 / r));
             CsvColumn {
-                unit: unit_from_name(&name),
+                unit: unit_from_name(&named),
                 canonical: canonical_column(&name),
                 rate_hz,
                 updates,
@@ -263,6 +286,9 @@ pub fn inspect(path: &Path, label: &str) -> Result<CsvLog> {
         })
         .collect();
     Ok(CsvLog {
+        format: layout.format,
+        header_row: layout.header_row,
+        units_row: layout.units.is_some(),
         rows,
         columns,
         time,
@@ -277,7 +303,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("log.csv");
         std::fs::write(&path, text).unwrap();
-        inspect(&path, "log.csv")
+        let head = &text.as_bytes()[..text.len().min(64 << 10)];
+        inspect(&path, head, text.len() as u64, "log.csv")
     }
 
     #[test]

@@ -18,6 +18,7 @@ use super::mdf4::Mdf4Log;
 use super::vbo::VboLog;
 use super::{unit_from_name, wheel_of, words, Canonical, Contents, NamedUnit, Range};
 use crate::ingest::decode::{FieldPath, LeafKind};
+use crate::ingest::mapping::CsvFormat;
 use crate::ingest::mcap::{default_topic, DEFAULT_TIME_FIELDS, RUN_METADATA};
 use crate::run::{Quantity, Signal, Wheel};
 use crate::units::Unit;
@@ -70,8 +71,19 @@ pub fn suggest(contents: &Contents) -> Suggestion {
 }
 
 // ---- the words that tell what a channel is ----
+//
+// German names are often compounds written as one word (Raddrehzahl, wheel speed; Pedalkraft,
+// pedal force): such a compound stands in each set one of its parts belongs to.
 
-const SPEED: &[&str] = &["speed", "velocity", "vel", "spd", "geschwindigkeit"];
+const SPEED: &[&str] = &[
+    "speed",
+    "velocity",
+    "vel",
+    "spd",
+    "geschwindigkeit",
+    "raddrehzahl",
+    "radgeschwindigkeit",
+];
 const VEHICLE: &[&str] = &[
     "vehicle",
     "veh",
@@ -90,7 +102,18 @@ const NOT_VEHICLE_SPEED: &[&str] = &[
     "angular", "yaw", "rot", "rpm", "engine", "motor", "wind", "fan", "target", "set", "setpoint",
     "cmd", "command", "desired", "limit", "max", "min", "sound",
 ];
-const WHEEL: &[&str] = &["wheel", "wheels", "rad", "whl", "ws", "wss", "tire", "tyre"];
+const WHEEL: &[&str] = &[
+    "wheel",
+    "wheels",
+    "rad",
+    "whl",
+    "ws",
+    "wss",
+    "tire",
+    "tyre",
+    "raddrehzahl",
+    "radgeschwindigkeit",
+];
 const DRUM: &[&str] = &[
     "drum", "drums", "roller", "rollers", "rolle", "rollen", "trommel",
 ];
@@ -141,8 +164,8 @@ const NOT_TRIGGER: &[&str] = &[
     "angle",
     "speed",
 ];
-const PEDAL: &[&str] = &["pedal"];
-const FORCE: &[&str] = &["force", "kraft"];
+const PEDAL: &[&str] = &["pedal", "pedalkraft"];
+const FORCE: &[&str] = &["force", "kraft", "pedalkraft"];
 const NOT_PEDAL_FORCE: &[&str] = &[
     "travel",
     "position",
@@ -578,10 +601,23 @@ fn suggest_csv(log: &CsvLog) -> Suggestion {
     };
     let time_found = log.time.is_some();
     s.not_found = not_found(&s.signals, &covered, time_found);
+    let mut csv = Vec::new();
+    if log.format.delimiter != b',' {
+        csv.push(format!(
+            "delimiter = {}",
+            CsvFormat::delimiter_name(log.format.delimiter)
+        ));
+    }
+    if log.format.decimal_comma {
+        csv.push("decimal_comma = true".to_string());
+    }
     s.toml = render(
         &s,
         "columns of this CSV",
-        RunHints::default(),
+        RunHints {
+            csv,
+            ..RunHints::default()
+        },
         &magnitude_notes(&candidates, &s.signals),
     );
     s
@@ -1023,6 +1059,8 @@ fn wheel_name(s: Signal) -> &'static str {
 struct RunHints {
     /// Keys of the log's own `brakeval.run` metadata.
     from_metadata: Vec<String>,
+    /// The `[csv]` lines that read a CSV log not written with the defaults.
+    csv: Vec<String>,
 }
 
 /// A TOML basic string.
@@ -1081,6 +1119,12 @@ fn render(s: &Suggestion, what: &str, hints: RunHints, notes: &[String]) -> Stri
     }
     if s.signals.iter().any(|g| g.commented_out) {
         out.push_str("# dynamic_radius_m = 0.3     # needed: wheel speeds below are angular\n");
+    }
+    if !hints.csv.is_empty() {
+        out.push_str("\n# How the file is written, as inspect found it:\n[csv]\n");
+        for line in &hints.csv {
+            let _ = writeln!(out, "{line}");
+        }
     }
     if !s.canonical.is_empty() {
         out.push('\n');
@@ -1185,6 +1229,9 @@ mod tests {
             why: "a time column by its name",
         };
         suggest_csv(&CsvLog {
+            format: CsvFormat::default(),
+            header_row: 1,
+            units_row: false,
             rows: 10,
             columns,
             time: Some(time),
