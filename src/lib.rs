@@ -4,8 +4,9 @@
 //! with `crate::` paths (`tests/layers.rs` reads this list and holds the source to it; no two
 //! modules of one layer, and no two files of one module, use each other in a circle):
 //!
-//! 1. [`error`], [`units`], [`signal`], [`sensor`], [`names`], [`run`], [`config`]: errors, units,
-//!    the signal arithmetic, what a recorded channel is, the run and the settings of measuring
+//! 1. [`error`], [`units`], [`signal`], [`sensor`], [`names`], [`text`], [`run`], [`config`]:
+//!    errors, units, the signal arithmetic, what a recorded channel is, the byte-order mark of a
+//!    text file, the run and the settings of measuring
 //! 2. [`ingest`], [`inspect`]: logs read (CSV, MCAP, VBOX, MDF4) into a [`run::Run`], and what a
 //!    log holds
 //! 3. [`stops`], [`metrics`]: every brake application found, and the figures of each
@@ -65,6 +66,7 @@ pub mod signal;
 pub mod sim;
 pub mod stops;
 pub mod tables;
+pub mod text;
 pub mod units;
 pub mod write;
 

@@ -8,6 +8,7 @@ use std::path::Path;
 
 use serde::Serialize;
 
+use crate::analysis::inputs::is_metrics_table;
 use crate::analysis::traces::{self, StopTrace};
 use crate::error::{Error, Result};
 use crate::evaluate::{evaluate_stops, Evaluated, Options};
@@ -50,17 +51,6 @@ impl ConditionFigures {
             uncertainty,
         }
     }
-}
-
-/// Is this file a metrics table (a CSV whose header starts with `condition`)?
-pub fn is_table(path: &Path) -> bool {
-    std::fs::read(path)
-        .map(|b| {
-            b.strip_prefix(b"\xEF\xBB\xBF")
-                .unwrap_or(&b)
-                .starts_with(b"condition,")
-        })
-        .unwrap_or(false)
 }
 
 /// Read a metrics table: a `condition` column and any of [`FIGURES`]; blank cells are nulls.
@@ -350,7 +340,7 @@ impl Side {
 /// comes from the other rig is compared all the same, with a warning. `traced`: keep the time
 /// series a report plots.
 pub fn read_side(path: &Path, expected: Source, options: &Options, traced: bool) -> Result<Side> {
-    if is_table(path) {
+    if is_metrics_table(path) {
         return Ok(Side {
             figures: read_table(path)?,
             tables: vec![path.display().to_string()],

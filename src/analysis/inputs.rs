@@ -78,7 +78,7 @@ pub enum InputKind {
 /// The kind of the file at `path` (a log when it is neither metrics table nor metrics JSON).
 pub fn kind_of(path: &Path) -> InputKind {
     let head = read_head(path);
-    let head = head.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&head);
+    let head = crate::text::without_bom_bytes(&head);
     if crate::tables::is_parquet(head) {
         InputKind::StopTable
     } else if head.starts_with(b"condition,") {
@@ -88,6 +88,11 @@ pub fn kind_of(path: &Path) -> InputKind {
     } else {
         InputKind::Log
     }
+}
+
+/// Is the file at `path` a metrics table (a CSV whose header starts with `condition`)?
+pub fn is_metrics_table(path: &Path) -> bool {
+    kind_of(path) == InputKind::MetricsTable
 }
 
 fn read_head(path: &Path) -> Vec<u8> {

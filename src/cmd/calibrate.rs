@@ -81,7 +81,7 @@ pub struct Args {
 fn read_targets(paths: &[PathBuf]) -> Result<targets::Targets> {
     let tables: Vec<&PathBuf> = paths
         .iter()
-        .filter(|p| brakeval::analysis::compare::is_table(p))
+        .filter(|p| brakeval::analysis::inputs::is_metrics_table(p))
         .collect();
     match (tables.len(), paths.len()) {
         (0, _) => {

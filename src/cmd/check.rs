@@ -74,7 +74,7 @@ fn actual_rows(paths: &[PathBuf], eval: &Settings) -> Result<(Table, bool)> {
     let mut rows: Table = Vec::new();
     let mut any_log = false;
     for path in paths {
-        let table = if brakeval::analysis::compare::is_table(path) {
+        let table = if brakeval::analysis::inputs::is_metrics_table(path) {
             check::read_table(path)?
         } else {
             any_log = true;

@@ -409,7 +409,7 @@ fn layout(header: &str, n: usize) -> Result<Layout, String> {
 /// The header is the line just before the first row that starts with two numbers. Rows must have
 /// finite numbers, strictly increasing times and speeds ≥ 0; at least two rows are needed.
 pub fn parse(text: &str, label: &str) -> Result<Schedule, String> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let text = crate::text::without_bom(text);
     let lines: Vec<(usize, &str)> = text
         .lines()
         .enumerate()

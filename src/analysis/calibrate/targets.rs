@@ -60,7 +60,6 @@ pub fn read_table(path: &Path) -> Result<Targets> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         Error::input(&label, format!("cannot read the target table: {e}")).caused_by(e)
     })?;
-    let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let mut reader = csv::Reader::from_reader(text.as_bytes());
     let header = reader
         .headers()
@@ -246,4 +245,21 @@ fn finish(mut targets: Vec<Target>, sources: Vec<String>) -> Result<Targets> {
         ));
     }
     Ok(Targets { targets, sources })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A table saved with a byte-order mark (a spreadsheet's "CSV UTF-8") reads as one without:
+    /// the csv reader skips the mark, so the first column is `condition`.
+    #[test]
+    fn a_byte_order_mark_is_no_part_of_the_first_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("targets.csv");
+        std::fs::write(&path, "\u{feff}condition,braking_time_s\nhigh,2.5\n").unwrap();
+        let targets = read_table(&path).unwrap();
+        assert_eq!(targets.targets.len(), 1);
+        assert_eq!(targets.targets[0].figures["braking_time_s"], 2.5);
+    }
 }
