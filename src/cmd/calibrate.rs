@@ -120,7 +120,7 @@ pub fn run(args: Args) -> Result<i32> {
         ));
     }
     let mut spec = match &args.fit {
-        Some(path) => FitSpec::load(path, |p| super::simulate::load_params(Some(p)))?,
+        Some(path) => FitSpec::load(path)?,
         None => FitSpec::defaults(),
     };
     if let Some(n) = args.max_iterations {

@@ -46,7 +46,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<i32> {
     // Read before anything is simulated or written: a bad file is exit 2 with nothing changed.
     let (params, parameters) = match args.params.as_deref() {
-        Some(path) => (super::simulate::load_params(Some(path))?, format!("the parameter file {}", path.display())),
+        Some(path) => (brakeval::sim::SimParams::load(path)?, format!("the parameter file {}", path.display())),
         None => (
             brakeval::sim::params::SimParams::paper_truck(),
             "the light truck of the paper's Table 1 calibrated to its road figures (Table 3): src/sim/paper_truck.toml".to_string(),

@@ -123,23 +123,6 @@ pub struct Args {
     pub output: PathBuf,
 }
 
-pub fn load_params(path: Option<&std::path::Path>) -> Result<SimParams> {
-    let Some(path) = path else {
-        return Ok(SimParams::default());
-    };
-    let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Error::usage(&label, format!("cannot read the parameter file: {e}")).caused_by(e)
-    })?;
-    let params: SimParams = toml::from_str(&text)
-        .map_err(|e| Error::usage(&label, format!("not a valid parameter file: {e}")))?;
-    // One problem per line, each prefixed with the file as the first one is.
-    params
-        .validate()
-        .map_err(|m| Error::usage(&label, m.replace('\n', &format!("\n{label}: "))))?;
-    Ok(params)
-}
-
 /// The schedule to follow, if any.
 pub fn load_cycle(
     cycle: Option<CycleArg>,
@@ -196,7 +179,10 @@ pub fn run(args: Args) -> Result<i32> {
             format!("a message encoding is for an MCAP output (.mcap); {name} has none"),
         ));
     }
-    let params = load_params(args.params.as_deref())?;
+    let params = match &args.params {
+        Some(path) => SimParams::load(path)?,
+        None => SimParams::default(),
+    };
     if let Some(g) = args.set_decel {
         // A deceleration in g is bounded by the friction that can give it.
         if !is_friction_coefficient(g) {

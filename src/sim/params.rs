@@ -4,8 +4,11 @@
 //! `[vehicle]`, `[tire]`, `[brake]`, `[abs]`, `[bench]`, `[sensors]`, `[surface]`, `[driver]`,
 //! `[cycle_driver]`; [`SimParams::validate`] checks every field of every section at load.
 
+use std::path::Path;
+
 use serde::{Deserialize, Serialize};
 
+use crate::error::Error;
 use crate::run::MAX_FRICTION;
 
 use super::abs::AbsParams;
@@ -602,6 +605,24 @@ impl SimParams {
             .expect("the embedded paper truck is a valid parameter file")
     }
 
+    /// Read a parameter file (TOML, in the sections of [`SimParams`]; a field it leaves out keeps
+    /// its default) and check it ([`SimParams::validate`]). An unreadable file, one that is not
+    /// a parameter file, and every value out of its range are errors naming the file (each
+    /// problem on a line of its own, prefixed with the file).
+    pub fn load(path: &Path) -> crate::error::Result<SimParams> {
+        let label = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            Error::usage(&label, format!("cannot read the parameter file: {e}")).caused_by(e)
+        })?;
+        let params: SimParams = toml::from_str(&text)
+            .map_err(|e| Error::usage(&label, format!("not a valid parameter file: {e}")))?;
+        // One problem per line, each prefixed with the file as the first one is.
+        params
+            .validate()
+            .map_err(|m| Error::usage(&label, m.replace('\n', &format!("\n{label}: "))))?;
+        Ok(params)
+    }
+
     /// Refuse what cannot be simulated: every field of every section is checked (finite, in its
     /// physical range, consistent with the others), and every problem is reported, one per line,
     /// each naming its section, field, value and allowed range.
@@ -637,6 +658,44 @@ mod tests {
     #[test]
     fn defaults_are_valid() {
         assert_eq!(SimParams::default().validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_file_sets_what_it_names_and_its_problems_name_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("truck.toml");
+        std::fs::write(&path, "[vehicle]\nmass_kg = 3000.0\n").unwrap();
+        let params = SimParams::load(&path).unwrap();
+        assert_eq!(params.vehicle.mass_kg, 3000.0);
+        assert_eq!(params.tire, SimParams::default().tire);
+
+        std::fs::write(&path, "[vehicle]\nmass_kg = -1.0\ntrack_m = 9.0\n").unwrap();
+        let err = SimParams::load(&path).unwrap_err();
+        let label = path.display().to_string();
+        assert_eq!(err.subject, label);
+        assert_eq!(
+            err.message
+                .lines()
+                .filter(|l| l.starts_with(&format!("{label}: ")))
+                .count(),
+            1,
+            "the second problem is prefixed with the file, as the first is by the subject: {err}"
+        );
+        assert!(
+            err.message.contains("mass_kg") && err.message.contains("track_m"),
+            "{err}"
+        );
+
+        std::fs::write(&path, "[vehicle]\nmass = 3000.0\n").unwrap();
+        assert!(SimParams::load(&path)
+            .unwrap_err()
+            .message
+            .starts_with("not a valid parameter file"));
+        let missing = dir.path().join("missing.toml");
+        assert!(SimParams::load(&missing)
+            .unwrap_err()
+            .message
+            .starts_with("cannot read the parameter file"));
     }
 
     #[test]

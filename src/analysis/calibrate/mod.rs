@@ -140,8 +140,8 @@ impl FitSpec {
     }
 
     /// Read a fit file; every item is checked, and a wrong one is an error naming the file and
-    /// the item. `load_params` reads a `start` parameter file (relative to the fit file).
-    pub fn load(path: &Path, load_params: impl Fn(&Path) -> Result<SimParams>) -> Result<FitSpec> {
+    /// the item. A `start` parameter file (relative to the fit file) is read by [`SimParams::load`].
+    pub fn load(path: &Path) -> Result<FitSpec> {
         let label = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| {
             Error::usage(&label, format!("cannot read the fit file: {e}")).caused_by(e)
@@ -155,7 +155,7 @@ impl FitSpec {
             } else {
                 start.clone()
             };
-            spec.start = load_params(&start)?;
+            spec.start = SimParams::load(&start)?;
             spec.start_label = start.display().to_string();
         }
         if let Some(n) = file.max_iterations {
