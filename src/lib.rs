@@ -10,7 +10,8 @@
 //! 2. [`ingest`], [`inspect`]: logs read (CSV, MCAP, VBOX, MDF4) into a [`run::Run`], and what a
 //!    log holds
 //! 3. [`stops`], [`metrics`]: every brake application found, and the figures of each
-//! 4. [`evaluate`](mod@evaluate): one log read and measured ([`evaluate()`])
+//! 4. [`evaluate`](mod@evaluate), [`batch`]: one log read and measured ([`evaluate()`]); many
+//!    inputs worked through in parallel, in order, each failure in its place
 //! 5. [`write`](mod@write), [`tables`]: a `Run` written back as a log; stops as typed tables
 //! 6. [`sim`]: runs made without a track
 //! 7. [`analysis`]: comparisons, checks, calibration, campaigns: numbers only
@@ -45,6 +46,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod batch;
 pub mod config;
 pub mod error;
 pub mod evaluate;

@@ -18,9 +18,8 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use rayon::prelude::*;
-
 use brakeval::analysis::inputs::{expand, read_manifest};
+use brakeval::batch;
 use brakeval::error::{Error, Result};
 use brakeval::export::csv::render_events;
 use brakeval::export::{exporter, Format};
@@ -67,21 +66,17 @@ pub struct Args {
     pub events_parquet: Option<PathBuf>,
 }
 
-/// How many logs are read at once: enough to keep every core busy, few enough that memory is
-/// bounded by the logs in flight and not by the campaign.
-fn chunk_size() -> usize {
-    4 * rayon::current_num_threads().max(1)
-}
-
 /// What one log gave: its figures, and its run's metadata (for the Parquet table's `metadata`).
+#[derive(Default)]
 struct Measured {
     evaluation: Evaluation,
     label: String,
     tags: BTreeMap<String, String>,
 }
 
-/// Evaluate `files` a chunk at a time, in parallel within a chunk, handing each chunk's results to
-/// `each` in the command line's order; `done` is called as each log finishes (for streaming).
+/// Evaluate `files` a chunk at a time ([`batch::for_each_chunk`]: bounded memory), handing each
+/// chunk's results to `each` in the command line's order; `done` is called as each log finishes
+/// (for streaming).
 fn evaluate_in_chunks(
     files: &[PathBuf],
     settings: &Settings,
@@ -89,35 +84,21 @@ fn evaluate_in_chunks(
     each: &mut dyn FnMut(Vec<Result<Measured>>) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
     let bar = brakeval::output::progress::bar(files.len(), "logs");
-    for chunk in files.chunks(chunk_size()) {
-        let results: Vec<Result<Measured>> = chunk
-            .par_iter()
-            .map(|path| {
-                // Once the reader of streamed lines has gone, the logs left are not worth reading.
-                if brakeval::output::stdout::is_closed() {
-                    return Ok(Measured {
-                        evaluation: Evaluation::default(),
-                        label: String::new(),
-                        tags: BTreeMap::new(),
-                    });
-                }
-                let mut result =
-                    brakeval::evaluate::evaluate(path, settings).map(|evaluated| Measured {
-                        label: evaluated.run.label.clone(),
-                        tags: evaluated.run.meta.tags.clone(),
-                        evaluation: evaluated.evaluation,
-                    });
-                if let Ok(measured) = &result {
-                    if let Err(e) = done(measured) {
-                        result = Err(e);
-                    }
-                }
-                bar.inc(1);
-                result
-            })
-            .collect();
-        each(results)?;
-    }
+    let measure = |path: &PathBuf| -> Result<Measured> {
+        // Once the reader of streamed lines has gone, the logs left are not worth reading.
+        if brakeval::output::stdout::is_closed() {
+            return Ok(Measured::default());
+        }
+        let evaluated = brakeval::evaluate::evaluate(path, settings)?;
+        let measured = Measured {
+            label: evaluated.run.label,
+            tags: evaluated.run.meta.tags,
+            evaluation: evaluated.evaluation,
+        };
+        done(&measured)?;
+        Ok(measured)
+    };
+    batch::for_each_chunk(files, batch::chunk_len(), &|| bar.inc(1), measure, each)?;
     bar.finish_and_clear();
     Ok(())
 }

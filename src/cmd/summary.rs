@@ -10,9 +10,9 @@
 
 use std::path::PathBuf;
 
-use rayon::prelude::*;
-
+use brakeval::analysis::inputs;
 use brakeval::analysis::summary::{self, Observation};
+use brakeval::batch;
 use brakeval::error::{Error, Result};
 use brakeval::export::summary as render;
 use brakeval::output::stdout::print;
@@ -61,26 +61,14 @@ pub fn run(args: Args) -> Result<i32> {
         None => Some(FormatArg::parquet_file(args.output.as_deref())?),
         Some(_) => None,
     };
-    let (files, mut failed) = brakeval::analysis::inputs::expand(&args.inputs);
+    let (files, mut failed) = inputs::expand(&args.inputs);
     let bar = brakeval::output::progress::bar(files.len(), "inputs");
-    let results: Vec<Result<Vec<Observation>>> = files
-        .par_iter()
-        .map(|path| {
-            let result = brakeval::analysis::inputs::observations(path, &settings);
-            bar.inc(1);
-            result
-        })
-        .collect();
+    let (observations, errors) = batch::split(batch::map(&files, &|| bar.inc(1), |path| {
+        inputs::observations(path, &settings)
+    }));
     bar.finish_and_clear();
-    let mut observations = Vec::new();
-    for result in results {
-        match result {
-            Ok(o) => observations.extend(o),
-            Err(e) => {
-                failed.push(e);
-            }
-        }
-    }
+    failed.extend(errors);
+    let observations: Vec<Observation> = observations.into_iter().flatten().collect();
     for e in &failed {
         note!("brakeval: error: {e}");
     }
