@@ -1,5 +1,7 @@
-//! The inputs of a campaign command (`summary`): logs, metrics tables, metrics JSON or JSON
-//! lines, told apart by their content, and directories of them.
+//! The inputs of the commands that read files, resolved in one place: files, directories of them
+//! ([`expand`]), manifests in each of their forms ([`read_manifest`], [`read_side_manifest`]),
+//! both together ([`resolve`]); what each file is, told by its first bytes ([`kind_of`]); and the
+//! stops a summary takes from each kind ([`observations`]).
 
 use std::path::{Path, PathBuf};
 
@@ -10,6 +12,7 @@ use crate::error::{Error, Result};
 use crate::evaluate::{evaluate, Options};
 use crate::metrics::figure::summary_figures;
 use crate::metrics::StopMetrics;
+use crate::run::Source;
 
 /// The files named, a directory standing for every file under it (recursively, in name order,
 /// hidden ones left out), and an error for each input that is neither a file nor a directory
@@ -233,42 +236,152 @@ fn is_label_column(name: &str) -> bool {
     !numeric
 }
 
+/// A file of a comparison: the side it is given as and, when named, the condition it is filed
+/// under (instead of its own).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SideFile {
+    /// Bench or road.
+    pub side: Source,
+    /// The file.
+    pub path: PathBuf,
+    /// The condition it is compared under; `None`: the log's own (or the table's rows').
+    pub condition: Option<String>,
+}
+
 /// The files a manifest names: a path per line (blank lines and `#` comments skipped), or a CSV
-/// whose header has a `file` column; relative paths are taken from the manifest's directory.
+/// whose header has a `file` column (other columns are ignored); relative paths are taken from
+/// the manifest's directory. The manifest of `metrics --manifest`.
 pub fn read_manifest(path: &Path) -> Result<Vec<PathBuf>> {
+    Ok(manifest_rows(path, false)?
+        .into_iter()
+        .map(|row| row.path)
+        .collect())
+}
+
+/// The files of a comparison a manifest names: a CSV with the columns `side` (bench or road),
+/// `file` (relative to the manifest) and optionally `condition` (blank: the log's own). The
+/// manifest of `compare --manifest`.
+pub fn read_side_manifest(path: &Path) -> Result<Vec<SideFile>> {
+    Ok(manifest_rows(path, true)?
+        .into_iter()
+        .map(|row| SideFile {
+            side: row
+                .side
+                .expect("a side on every row of a manifest read for sides"),
+            path: row.path,
+            condition: row.condition,
+        })
+        .collect())
+}
+
+/// One row of a manifest.
+struct Row {
+    path: PathBuf,
+    side: Option<Source>,
+    condition: Option<String>,
+}
+
+/// The one reader of manifests, in either form: a CSV when the header has a `file` column,
+/// otherwise a path per line. With `sides`, the CSV form with a `side` column is required and
+/// each row's side is read (the row's side is checked before its file, as a reader of the row
+/// would); without, the other columns are ignored.
+fn manifest_rows(path: &Path, sides: bool) -> Result<Vec<Row>> {
     let label = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|e| Error::usage(&label, format!("cannot read the manifest: {e}")).caused_by(e))?;
+    let text = crate::text::without_bom(&text);
     let base = path.parent().unwrap_or(Path::new(""));
-    let first = text.lines().next().unwrap_or("");
-    let files: Vec<PathBuf> = if first.split(',').any(|h| h.trim() == "file") {
-        let mut reader = csv::Reader::from_reader(text.as_bytes());
-        let column = reader
-            .headers()
-            .map_err(|e| Error::usage(&label, format!("cannot read the header: {e}")))?
-            .iter()
-            .position(|h| h.trim() == "file")
-            .expect("seen above");
-        let mut files = Vec::new();
-        for (i, record) in reader.records().enumerate() {
-            let record = record.map_err(|e| Error::usage(&label, format!("row {}: {e}", i + 2)))?;
-            match record.get(column).map(str::trim).filter(|f| !f.is_empty()) {
-                Some(file) => files.push(base.join(file)),
-                None => return Err(Error::usage(&label, format!("row {}: no file", i + 2))),
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let header: Vec<String> = reader
+        .headers()
+        .map_err(|e| Error::usage(&label, format!("cannot read the manifest's header: {e}")))?
+        .iter()
+        .map(|h| h.trim().to_string())
+        .collect();
+    let column = |name: &str| header.iter().position(|h| h == name);
+    let (file_col, side_col, condition_col) = (column("file"), column("side"), column("condition"));
+    if sides && (file_col.is_none() || side_col.is_none()) {
+        return Err(Error::usage(
+            &label,
+            "a manifest needs the columns side and file (and may have condition)",
+        ));
+    }
+    let mut rows = Vec::new();
+    match file_col {
+        None => rows.extend(
+            text.lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty() && !l.starts_with('#'))
+                .map(|l| Row {
+                    path: base.join(l),
+                    side: None,
+                    condition: None,
+                }),
+        ),
+        Some(file_col) => {
+            for (i, record) in reader.records().enumerate() {
+                let row = i + 2;
+                let record = record.map_err(|e| Error::usage(&label, format!("row {row}: {e}")))?;
+                let cell = |c: Option<usize>| {
+                    c.and_then(|c| record.get(c))
+                        .map(str::trim)
+                        .filter(|cell| !cell.is_empty())
+                };
+                let side = if sides {
+                    Some(match cell(side_col) {
+                        Some("bench") => Source::Bench,
+                        Some("road") => Source::Road,
+                        other => {
+                            return Err(Error::usage(
+                                &label,
+                                format!(
+                                    "row {row}: side `{}` is neither bench nor road",
+                                    other.unwrap_or("")
+                                ),
+                            ))
+                        }
+                    })
+                } else {
+                    None
+                };
+                let Some(file) = cell(Some(file_col)) else {
+                    return Err(Error::usage(&label, format!("row {row}: no file")));
+                };
+                rows.push(Row {
+                    path: base.join(file),
+                    side,
+                    condition: cell(condition_col).map(String::from),
+                });
             }
         }
-        files
-    } else {
-        text.lines()
-            .map(str::trim)
-            .filter(|l| !l.is_empty() && !l.starts_with('#'))
-            .map(|l| base.join(l))
-            .collect()
-    };
-    if files.is_empty() {
+    }
+    if rows.is_empty() {
         return Err(Error::usage(&label, "the manifest names no files"));
     }
-    Ok(files)
+    Ok(rows)
+}
+
+/// The files of a batch, and why each input that gave none gave none.
+#[derive(Debug, Default)]
+pub struct Resolved {
+    /// The files, in the order named.
+    pub files: Vec<PathBuf>,
+    /// An error for each input that is neither a file nor a directory with files in it.
+    pub errors: Vec<Error>,
+}
+
+/// The files that `inputs` and the manifest, if any, name: the command line's first, then the
+/// manifest's, each in order, a directory standing for the files under it ([`expand`]). An input
+/// that names no file is an error in [`Resolved::errors`], beside the others' files; a manifest
+/// that cannot be read is the error returned.
+pub fn resolve(inputs: &[PathBuf], manifest: Option<&Path>) -> Result<Resolved> {
+    let (mut files, mut errors) = expand(inputs);
+    if let Some(manifest) = manifest {
+        let (named, missing) = expand(&read_manifest(manifest)?);
+        files.extend(named);
+        errors.extend(missing);
+    }
+    Ok(Resolved { files, errors })
 }
 
 /// A stops table written as Parquet (`metrics --format parquet`) as observations: its text
@@ -317,4 +430,152 @@ pub fn read_stop_table(path: &Path) -> Result<Vec<Observation>> {
         out.push(o);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn manifest(text: &str) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("campaign.csv");
+        std::fs::write(&path, text).unwrap();
+        (dir, path)
+    }
+
+    fn message(e: Error) -> String {
+        e.message
+    }
+
+    #[test]
+    fn a_path_per_line_or_a_file_column_relative_to_the_manifest() {
+        let (dir, path) = manifest("\u{feff}# the campaign\na.mcap\n\n  sub/b.csv  \n");
+        assert_eq!(
+            read_manifest(&path).unwrap(),
+            [dir.path().join("a.mcap"), dir.path().join("sub/b.csv")],
+            "the byte-order mark is not part of the first line, nor is the comment a file"
+        );
+        let (dir, path) = manifest("\u{feff}file,side,note\na.mcap,rig,x\n\"b,c.mcap\",,\n");
+        assert_eq!(
+            read_manifest(&path).unwrap(),
+            [dir.path().join("a.mcap"), dir.path().join("b,c.mcap")],
+            "a manifest of files ignores the side column"
+        );
+        let (_dir, path) = manifest("file\na.mcap\n\n");
+        assert_eq!(
+            read_manifest(&path).unwrap().len(),
+            1,
+            "a blank line is no row"
+        );
+        let (_dir, path) = manifest("file,condition\na.mcap,high\n,low\n");
+        assert_eq!(message(read_manifest(&path).unwrap_err()), "row 3: no file");
+        let (_dir, path) = manifest("# nothing yet\n\n");
+        assert_eq!(
+            message(read_manifest(&path).unwrap_err()),
+            "the manifest names no files"
+        );
+    }
+
+    #[test]
+    fn a_manifest_of_sides_names_each_files_side() {
+        let (dir, path) = manifest("side, condition ,file\nbench,,b.mcap\nroad, high ,r.mcap\n");
+        assert_eq!(
+            read_side_manifest(&path).unwrap(),
+            [
+                SideFile {
+                    side: Source::Bench,
+                    path: dir.path().join("b.mcap"),
+                    condition: None,
+                },
+                SideFile {
+                    side: Source::Road,
+                    path: dir.path().join("r.mcap"),
+                    condition: Some("high".into()),
+                },
+            ]
+        );
+        for text in ["b.mcap\nr.mcap\n", "file,condition\nb.mcap,high\n"] {
+            let (_dir, path) = manifest(text);
+            assert_eq!(
+                message(read_side_manifest(&path).unwrap_err()),
+                "a manifest needs the columns side and file (and may have condition)",
+                "{text:?}"
+            );
+        }
+        // A row's side is read before its file.
+        let (_dir, path) = manifest("side,file\nbench,b.mcap\nrig,\n");
+        assert_eq!(
+            message(read_side_manifest(&path).unwrap_err()),
+            "row 3: side `rig` is neither bench nor road"
+        );
+        let (_dir, path) = manifest("side,file\nroad,\n");
+        assert_eq!(
+            message(read_side_manifest(&path).unwrap_err()),
+            "row 2: no file"
+        );
+        let (_dir, path) = manifest("side,file\n");
+        assert_eq!(
+            message(read_side_manifest(&path).unwrap_err()),
+            "the manifest names no files"
+        );
+    }
+
+    #[test]
+    fn the_command_lines_files_come_before_the_manifests() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["a.csv", "logs/b.csv", "logs/c.csv"] {
+            let path = dir.path().join(name);
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(path, "x").unwrap();
+        }
+        let manifest = dir.path().join("logs.txt");
+        std::fs::write(&manifest, "logs\nmissing.csv\n").unwrap();
+        let resolved = resolve(
+            &[dir.path().join("a.csv"), dir.path().join("nowhere")],
+            Some(&manifest),
+        )
+        .unwrap();
+        assert_eq!(
+            resolved.files,
+            [
+                dir.path().join("a.csv"),
+                dir.path().join("logs/b.csv"),
+                dir.path().join("logs/c.csv")
+            ]
+        );
+        let subjects: Vec<String> = resolved.errors.into_iter().map(|e| e.subject).collect();
+        assert_eq!(
+            subjects,
+            [
+                dir.path().join("nowhere").display().to_string(),
+                dir.path().join("missing.csv").display().to_string()
+            ]
+        );
+        assert!(resolve(&[], Some(&dir.path().join("none.txt"))).is_err());
+    }
+
+    #[test]
+    fn kinds_are_told_by_the_first_bytes() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = |name: &str, bytes: &[u8]| {
+            let path = dir.path().join(name);
+            std::fs::write(&path, bytes).unwrap();
+            path
+        };
+        assert_eq!(
+            kind_of(&file("t.csv", b"\xEF\xBB\xBFcondition,mfdd_mps2\n")),
+            InputKind::MetricsTable
+        );
+        assert!(is_metrics_table(&file("u.csv", b"condition,x\n")));
+        assert!(!is_metrics_table(&file("log.csv", b"time_s,condition\n")));
+        assert_eq!(
+            kind_of(&file("m.json", b"\n  {\"stops\": []}")),
+            InputKind::MetricsJson
+        );
+        assert_eq!(
+            kind_of(&file("log.csv", b"time_s,speed_kmh\n")),
+            InputKind::Log
+        );
+        assert_eq!(kind_of(&dir.path().join("missing")), InputKind::Log);
+    }
 }

@@ -18,6 +18,7 @@ use std::path::PathBuf;
 use rayon::prelude::*;
 
 use brakeval::analysis::compare::{self, LogInfo, Side};
+use brakeval::analysis::inputs::{read_side_manifest, SideFile};
 use brakeval::analysis::repeats;
 use brakeval::analysis::traces::StopTrace;
 use brakeval::error::{Error, Result};
@@ -138,18 +139,11 @@ fn side_settings(
     })
 }
 
-/// The files of a campaign: each with its side and, when named, its condition.
-struct Job {
-    source: Source,
-    path: PathBuf,
-    condition: Option<String>,
-}
-
 /// The jobs of `--bench`/`--road` (paired by position when `--conditions` names them) or of a
 /// manifest.
-fn jobs(args: &Args) -> Result<Vec<Job>> {
+fn jobs(args: &Args) -> Result<Vec<SideFile>> {
     if let Some(manifest) = &args.manifest {
-        return read_manifest(manifest);
+        return read_side_manifest(manifest);
     }
     let (bench_files, road_files) = (&args.bench_logs, &args.road_logs);
     if !args.conditions.is_empty() {
@@ -174,12 +168,12 @@ fn jobs(args: &Args) -> Result<Vec<Job>> {
             ));
         }
     }
-    let side = |source: Source, files: &[PathBuf]| -> Vec<Job> {
+    let side = |source: Source, files: &[PathBuf]| -> Vec<SideFile> {
         files
             .iter()
             .enumerate()
-            .map(|(i, p)| Job {
-                source,
+            .map(|(i, p)| SideFile {
+                side: source,
                 path: p.clone(),
                 condition: args.conditions.get(i).cloned(),
             })
@@ -189,65 +183,6 @@ fn jobs(args: &Args) -> Result<Vec<Job>> {
         .into_iter()
         .chain(side(Source::Road, road_files))
         .collect())
-}
-
-/// A manifest: CSV with the columns `side` (bench or road), `file` (relative to the manifest)
-/// and optionally `condition` (blank: the log's own).
-fn read_manifest(path: &std::path::Path) -> Result<Vec<Job>> {
-    let label = path.display().to_string();
-    let mut reader = ::csv::Reader::from_path(path)
-        .map_err(|e| Error::usage(&label, format!("cannot read the manifest: {e}")))?;
-    let header: Vec<String> = reader
-        .headers()
-        .map_err(|e| Error::usage(&label, format!("cannot read the manifest's header: {e}")))?
-        .iter()
-        .map(|h| h.trim().to_string())
-        .collect();
-    let column = |name: &str| header.iter().position(|h| h == name);
-    let (Some(side_col), Some(file_col)) = (column("side"), column("file")) else {
-        return Err(Error::usage(
-            &label,
-            "a manifest needs the columns side and file (and may have condition)",
-        ));
-    };
-    let condition_col = column("condition");
-    let base = path.parent().unwrap_or(std::path::Path::new(""));
-    let mut jobs = Vec::new();
-    for (i, record) in reader.records().enumerate() {
-        let record = record.map_err(|e| Error::usage(&label, format!("row {}: {e}", i + 2)))?;
-        let source = match record.get(side_col).map(str::trim) {
-            Some("bench") => Source::Bench,
-            Some("road") => Source::Road,
-            other => {
-                return Err(Error::usage(
-                    &label,
-                    format!(
-                        "row {}: side `{}` is neither bench nor road",
-                        i + 2,
-                        other.unwrap_or("")
-                    ),
-                ))
-            }
-        };
-        let file = record.get(file_col).map(str::trim).unwrap_or("");
-        if file.is_empty() {
-            return Err(Error::usage(&label, format!("row {}: no file", i + 2)));
-        }
-        let condition = condition_col
-            .and_then(|c| record.get(c))
-            .map(str::trim)
-            .filter(|c| !c.is_empty())
-            .map(String::from);
-        jobs.push(Job {
-            source,
-            path: base.join(file),
-            condition,
-        });
-    }
-    if jobs.is_empty() {
-        return Err(Error::usage(&label, "the manifest names no files"));
-    }
-    Ok(jobs)
 }
 
 /// Both sides' figures: one file each, or a campaign of files (several per side, repeats of a
@@ -286,7 +221,7 @@ fn sides(args: &Args, traced: bool) -> Result<(Side, Side, Vec<Error>)> {
     let evaluated: Vec<Result<Side>> = jobs
         .par_iter()
         .map(|job| {
-            let result = side(&job.path, job.source, settings(job.source), traced);
+            let result = side(&job.path, job.side, settings(job.side), traced);
             bar.inc(1);
             result
         })
@@ -314,7 +249,7 @@ fn sides(args: &Args, traced: bool) -> Result<(Side, Side, Vec<Error>)> {
                 .iter_mut()
                 .for_each(|l| l.conditions = vec![name.clone()]);
         }
-        if job.source == Source::Bench {
+        if job.side == Source::Bench {
             bench.extend(s)
         } else {
             road.extend(s)

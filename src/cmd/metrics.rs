@@ -18,7 +18,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use brakeval::analysis::inputs::{expand, read_manifest};
+use brakeval::analysis::inputs::{resolve, Resolved};
 use brakeval::batch;
 use brakeval::error::{Error, Result};
 use brakeval::export::csv::render_events;
@@ -151,12 +151,10 @@ impl Tally {
 
 pub fn run(args: Args) -> Result<i32> {
     let settings: Settings = args.eval.settings()?;
-    let (mut files, mut failed) = expand(&args.logs);
-    if let Some(manifest) = &args.manifest {
-        let (named, missing) = expand(&read_manifest(manifest)?);
-        files.extend(named);
-        failed.extend(missing);
-    }
+    let Resolved {
+        files,
+        errors: mut failed,
+    } = resolve(&args.logs, args.manifest.as_deref())?;
     let mut tally = Tally {
         keep_events: args.events_csv.is_some() || args.events_parquet.is_some(),
         ..Tally::default()

@@ -61,7 +61,10 @@ pub fn run(args: Args) -> Result<i32> {
         None => Some(FormatArg::parquet_file(args.output.as_deref())?),
         Some(_) => None,
     };
-    let (files, mut failed) = inputs::expand(&args.inputs);
+    let inputs::Resolved {
+        files,
+        errors: mut failed,
+    } = inputs::resolve(&args.inputs, None)?;
     let bar = brakeval::output::progress::bar(files.len(), "inputs");
     let (observations, errors) = batch::split(batch::map(&files, &|| bar.inc(1), |path| {
         inputs::observations(path, &settings)
