@@ -72,7 +72,7 @@ pub mod text;
 pub mod units;
 pub mod write;
 
-pub use analysis::compare::compare;
+pub use analysis::comparison::compare;
 pub use config::{MetricsConfig, WheelChoice};
 pub use error::{Error, Result};
 pub use evaluate::{evaluate, Evaluated, Options};

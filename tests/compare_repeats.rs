@@ -1,5 +1,6 @@
 //! `brakeval compare` over repeated stops: each side's mean per condition, Welch's interval of
-//! each difference, a manifest of the campaign's files, and the report's spread plot.
+//! each difference, a manifest of the campaign's files, the report's spread plot, and the
+//! library's comparison of the same files, which is the command's.
 
 mod common;
 
@@ -204,4 +205,169 @@ fn the_report_shows_the_spread() {
         "{}",
         out.stdout
     );
+}
+
+/// `brakeval compare … --format json`, with its exit status.
+fn compare_doc(args: &[&str]) -> (i32, serde_json::Value) {
+    let mut argv = vec!["compare"];
+    argv.extend(args);
+    argv.extend(["--format", "json"]);
+    let out = brakeval(&argv);
+    let doc = serde_json::from_str(&out.stdout)
+        .unwrap_or_else(|e| panic!("{e}: no JSON on stdout; stderr:\n{}", out.stderr));
+    (out.status, doc)
+}
+
+/// The library's comparison is the command's, cell by cell and figure by figure: every value,
+/// uncertainty, difference and note of the difference table, and every statistic of the
+/// differences over repeats (as JSON, whose numbers read back as the doubles written).
+#[track_caller]
+fn assert_agree(doc: &serde_json::Value, compared: &brakeval::analysis::comparison::Compared) {
+    let cells = doc["differences"].as_array().expect("a difference table");
+    assert_eq!(cells.len(), compared.differences.len());
+    for (printed, computed) in cells.iter().zip(&compared.differences) {
+        assert_eq!(
+            *printed,
+            serde_json::to_value(computed).unwrap(),
+            "{} {}",
+            computed.condition,
+            computed.figure
+        );
+    }
+    match &compared.repeats {
+        Some(repeats) => {
+            let printed = doc["repeats"].as_array().expect("repeats in the JSON");
+            assert_eq!(printed.len(), repeats.len());
+            for (printed, computed) in printed.iter().zip(repeats) {
+                assert_eq!(
+                    *printed,
+                    serde_json::to_value(computed).unwrap(),
+                    "{} {} over repeats",
+                    computed.condition,
+                    computed.figure
+                );
+            }
+        }
+        None => assert!(doc["repeats"].is_null(), "{}", doc["repeats"]),
+    }
+}
+
+/// What the command prints for repeated runs, the library returns for the same inputs: lists of
+/// logs with repeats, the same paired by position and named by --conditions, a manifest with a
+/// missing file and a condition of its own, and two metrics tables that give a condition more
+/// than once (compared over repeats by both, where `brakeval::compare` once refused them).
+#[test]
+fn the_library_compares_repeats_as_the_command_does() {
+    use brakeval::analysis::comparison::{compare_files, Files, SideOptions};
+    let dir = scratch();
+    let c = campaign(dir.path());
+    let options = SideOptions::default();
+    let paths = |files: &[PathBuf]| -> Vec<String> {
+        files.iter().map(|p| path_str(p).to_string()).collect()
+    };
+
+    // --bench … --road …: three and four repeats of high, one of low.
+    let mut args = vec!["--bench".to_string()];
+    args.extend(paths(&c.bench));
+    args.push("--road".into());
+    args.extend(paths(&c.road));
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (status, doc) = compare_doc(&argv);
+    assert_eq!(status, 0);
+    let (sides, compared) =
+        compare_files(&Files::lists(&c.bench, &c.road, &[]).unwrap(), &options).unwrap();
+    assert!(sides.errors.is_empty());
+    let repeats = compared.repeats.as_ref().expect("compared over repeats");
+    let high = repeats
+        .iter()
+        .find(|d| d.condition == "high" && d.figure == "braking_time_s")
+        .unwrap();
+    assert_eq!((high.bench.unwrap().n, high.road.unwrap().n), (3, 4));
+    assert_eq!(
+        compared
+            .bench
+            .iter()
+            .map(|c| c.condition.as_str())
+            .collect::<Vec<_>>(),
+        ["high", "low"],
+        "one row per condition: the means"
+    );
+    assert_agree(&doc, &compared);
+
+    // Four pairs by position, named so that the first three are repeats of one condition.
+    let (bench, road) = (
+        [&c.bench[..3], &c.bench[3..]].concat(),
+        [&c.road[..3], &c.road[4..]].concat(),
+    );
+    let conditions: Vec<String> = ["dry", "dry", "dry", "wet"].map(String::from).to_vec();
+    let mut args = vec!["--bench".to_string()];
+    args.extend(paths(&bench));
+    args.push("--road".into());
+    args.extend(paths(&road));
+    args.push("--conditions".into());
+    args.extend(conditions.iter().cloned());
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (status, doc) = compare_doc(&argv);
+    assert_eq!(status, 0);
+    let (_, compared) =
+        compare_files(&Files::lists(&bench, &road, &conditions).unwrap(), &options).unwrap();
+    assert!(compared.differences.iter().any(|d| d.condition == "dry"));
+    assert!(compared.repeats.is_some());
+    assert_agree(&doc, &compared);
+
+    // A manifest: the low pair renamed, a road file missing (exit 2, the rest compared).
+    let name = |p: &PathBuf| p.file_name().unwrap().to_str().unwrap().to_string();
+    let mut manifest = String::from("side,condition,file\n");
+    for p in &c.bench[..3] {
+        manifest.push_str(&format!("bench,,{}\n", name(p)));
+    }
+    manifest.push_str(&format!("bench,cold,{}\n", name(&c.bench[3])));
+    for p in &c.road[..4] {
+        manifest.push_str(&format!("road,,{}\n", name(p)));
+    }
+    manifest.push_str(&format!(
+        "road,cold,{}\nroad,high,r_high_9.mcap\n",
+        name(&c.road[4])
+    ));
+    let path = dir.path().join("campaign.csv");
+    std::fs::write(&path, manifest).unwrap();
+    let (status, doc) = compare_doc(&["--manifest", path_str(&path)]);
+    assert_eq!(status, 2, "a missing file");
+    let (sides, compared) = compare_files(&Files::manifest(&path).unwrap(), &options).unwrap();
+    assert_eq!(sides.errors.len(), 1);
+    assert!(
+        sides.errors[0].subject.ends_with("r_high_9.mcap"),
+        "{}",
+        sides.errors[0]
+    );
+    assert!(compared.differences.iter().any(|d| d.condition == "cold"));
+    assert_agree(&doc, &compared);
+
+    // Metrics tables, one a side, whose rows repeat the conditions.
+    let table = |files: &[PathBuf], name: &str| -> PathBuf {
+        let out = dir.path().join(name);
+        let mut args = vec!["metrics".to_string()];
+        args.extend(paths(files));
+        args.extend(["--format", "csv", "-o", path_str(&out)].map(String::from));
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let run = brakeval(&argv);
+        assert_eq!(run.status, 0, "{}", run.stderr);
+        out
+    };
+    let (bench_table, road_table) = (table(&c.bench, "bench.csv"), table(&c.road, "road.csv"));
+    let (status, doc) = compare_doc(&[path_str(&bench_table), path_str(&road_table)]);
+    assert_eq!(status, 0);
+    let differences =
+        brakeval::compare(&bench_table, &road_table, &brakeval::Options::default()).unwrap();
+    let (_, compared) = compare_files(
+        &Files::Pair {
+            bench: bench_table.clone(),
+            road: road_table.clone(),
+        },
+        &options,
+    )
+    .unwrap();
+    assert!(compared.repeats.is_some(), "the tables' repeats are pooled");
+    assert_eq!(differences, compared.differences);
+    assert_agree(&doc, &compared);
 }

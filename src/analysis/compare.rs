@@ -382,12 +382,3 @@ pub fn read_side(path: &Path, expected: Source, options: &Options, traced: bool)
         warnings,
     })
 }
-
-/// Bench against road, one file each (a log of one stop, or a metrics table), both read and
-/// measured with `options`: the difference table, road as the reference. What
-/// `brakeval compare BENCH ROAD` computes before it formats.
-pub fn compare(bench: &Path, road: &Path, options: &Options) -> Result<Vec<Difference>> {
-    let bench = read_side(bench, Source::Bench, options, false)?;
-    let road = read_side(road, Source::Road, options, false)?;
-    differences(&bench.figures, &road.figures)
-}

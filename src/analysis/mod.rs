@@ -2,9 +2,10 @@
 //!
 //! - [`compare`]: bench against road, the difference table and the audit of a printed one;
 //!   [`repeats`]: the same over repeated stops, with Welch's interval of each difference;
+//!   [`comparison`]: both from the files of each side, as `brakeval compare` takes them;
 //! - [`check`]: a metrics table against a golden one, within tolerances;
 //! - [`summary`]: repeated stops grouped, with n, mean, spread and the 95 % interval; [`inputs`]:
-//!   the logs, tables and directories a campaign command reads;
+//!   the files, directories and manifests the commands read, and what each file is;
 //! - [`traces`]: the time series of a stop that the plots draw;
 //! - [`calibrate`]: simulator parameters fitted to target figures;
 //! - [`demo`]: the embedded default run, simulated, measured and compared.
@@ -13,6 +14,7 @@
 pub mod calibrate;
 pub mod check;
 pub mod compare;
+pub mod comparison;
 #[cfg(feature = "sim")]
 pub mod demo;
 pub mod inputs;

@@ -15,19 +15,14 @@
 
 use std::path::PathBuf;
 
-use rayon::prelude::*;
-
-use brakeval::analysis::compare::{self, LogInfo, Side};
-use brakeval::analysis::inputs::{read_side_manifest, SideFile};
-use brakeval::analysis::repeats;
-use brakeval::analysis::traces::StopTrace;
+use brakeval::analysis::compare::{self, LogInfo};
+use brakeval::analysis::comparison::{self, Compared, Files, SideOptions};
 use brakeval::error::{Error, Result};
 use brakeval::export::differences::{render, repeats_csv, Comparison};
 use brakeval::export::Format;
 use brakeval::output::stdout::print;
 use brakeval::report::compare::{self as compare_report, CompareReport};
 use brakeval::report::files::write_report_dir;
-use brakeval::run::Source;
 use brakeval::write::atomic_write_text;
 
 use super::options::{check_mu, warn_unused, EvalArgs, Settings, HEADING};
@@ -112,15 +107,6 @@ fn is_output_file(path: &std::path::Path) -> bool {
     }
 }
 
-/// One side's figures from one file ([`compare::read_side`]), its warning said on stderr.
-fn side(path: &std::path::Path, expected: Source, eval: &Settings, traced: bool) -> Result<Side> {
-    let side = compare::read_side(path, expected, eval, traced)?;
-    for warning in &side.warnings {
-        note!("brakeval: warning: {warning}");
-    }
-    Ok(side)
-}
-
 /// How one side's logs are read and measured: the shared options, with the side's own mapping
 /// file and k where given.
 fn side_settings(
@@ -139,123 +125,16 @@ fn side_settings(
     })
 }
 
-/// The jobs of `--bench`/`--road` (paired by position when `--conditions` names them) or of a
-/// manifest.
-fn jobs(args: &Args) -> Result<Vec<SideFile>> {
-    if let Some(manifest) = &args.manifest {
-        return read_side_manifest(manifest);
+/// The files of the command line: a pair, the lists of --bench and --road, or a manifest.
+fn files(args: &Args) -> Result<Files> {
+    match (&args.bench, &args.road, &args.manifest) {
+        (Some(bench), Some(road), _) => Ok(Files::Pair {
+            bench: bench.clone(),
+            road: road.clone(),
+        }),
+        (_, _, Some(manifest)) => Files::manifest(manifest),
+        _ => Files::lists(&args.bench_logs, &args.road_logs, &args.conditions),
     }
-    let (bench_files, road_files) = (&args.bench_logs, &args.road_logs);
-    if !args.conditions.is_empty() {
-        if bench_files.len() != road_files.len() {
-            return Err(Error::usage(
-                "--bench/--road",
-                format!(
-                    "{} bench and {} road files: with --conditions they pair up one to one",
-                    bench_files.len(),
-                    road_files.len()
-                ),
-            ));
-        }
-        if args.conditions.len() != bench_files.len() {
-            return Err(Error::usage(
-                "--conditions",
-                format!(
-                    "{} names for {} pairs",
-                    args.conditions.len(),
-                    bench_files.len()
-                ),
-            ));
-        }
-    }
-    let side = |source: Source, files: &[PathBuf]| -> Vec<SideFile> {
-        files
-            .iter()
-            .enumerate()
-            .map(|(i, p)| SideFile {
-                side: source,
-                path: p.clone(),
-                condition: args.conditions.get(i).cloned(),
-            })
-            .collect()
-    };
-    Ok(side(Source::Bench, bench_files)
-        .into_iter()
-        .chain(side(Source::Road, road_files))
-        .collect())
-}
-
-/// Both sides' figures: one file each, or a campaign of files (several per side, repeats of a
-/// condition included), read in parallel. A campaign file that cannot be read is returned as an
-/// error beside the others' figures, which are still compared.
-fn sides(args: &Args, traced: bool) -> Result<(Side, Side, Vec<Error>)> {
-    let bench_settings = side_settings(
-        &args.eval,
-        args.bench_map.as_deref(),
-        args.bench_mu,
-        "--bench-mu",
-    )?;
-    let road_settings = side_settings(
-        &args.eval,
-        args.road_map.as_deref(),
-        args.road_mu,
-        "--road-mu",
-    )?;
-    let settings = |source: Source| {
-        if source == Source::Bench {
-            &bench_settings
-        } else {
-            &road_settings
-        }
-    };
-    if let (Some(b), Some(r)) = (&args.bench, &args.road) {
-        let (bs, rs) = rayon::join(
-            || side(b, Source::Bench, &bench_settings, traced),
-            || side(r, Source::Road, &road_settings, traced),
-        );
-        return Ok((bs?, rs?, Vec::new()));
-    }
-    let jobs = jobs(args)?;
-    // Every file is read and evaluated in parallel; each side keeps the order given.
-    let bar = brakeval::output::progress::bar(jobs.len(), "logs");
-    let evaluated: Vec<Result<Side>> = jobs
-        .par_iter()
-        .map(|job| {
-            let result = side(&job.path, job.side, settings(job.side), traced);
-            bar.inc(1);
-            result
-        })
-        .collect();
-    bar.finish_and_clear();
-    let (mut bench, mut road, mut errors) = (Side::default(), Side::default(), Vec::new());
-    for (job, result) in jobs.iter().zip(evaluated) {
-        let mut s = match result {
-            Ok(s) => s,
-            Err(e) => {
-                errors.push(e);
-                continue;
-            }
-        };
-        if let Some(name) = &job.condition {
-            if s.figures.len() != 1 {
-                return Err(Error::usage(
-                    "--conditions",
-                    "names conditions of logs (one stop each), not of tables",
-                ));
-            }
-            s.figures[0].condition = name.clone();
-            s.traces.iter_mut().for_each(|t| t.condition = name.clone());
-            s.logs
-                .iter_mut()
-                .for_each(|l| l.conditions = vec![name.clone()]);
-        }
-        if job.side == Source::Bench {
-            bench.extend(s)
-        } else {
-            road.extend(s)
-        }
-    }
-    Ok((bench, road, errors))
 }
 
 /// The flags given that no log takes, when a side (or both) is metrics tables only.
@@ -285,10 +164,41 @@ pub fn run(args: Args) -> Result<i32> {
             "the difference table as Parquet is written to a file: give -o FILE.parquet",
         ));
     }
-    let (bench_side, road_side, failed) = sides(&args, report_dir.is_some())?;
-    for e in &failed {
+    let options = SideOptions {
+        bench: side_settings(
+            &args.eval,
+            args.bench_map.as_deref(),
+            args.bench_mu,
+            "--bench-mu",
+        )?,
+        road: side_settings(
+            &args.eval,
+            args.road_map.as_deref(),
+            args.road_mu,
+            "--road-mu",
+        )?,
+        traces: report_dir.is_some(),
+    };
+    let files = files(&args)?;
+    // A bar for a campaign; a pair is two files read side by side.
+    let bar = brakeval::output::progress::bar(
+        match &files {
+            Files::Pair { .. } => 0,
+            Files::Campaign(list) => list.len(),
+        },
+        "logs",
+    );
+    let sides = comparison::read_sides(&files, &options, &|| bar.inc(1));
+    bar.finish_and_clear();
+    for warning in &sides.warnings {
+        note!("brakeval: warning: {warning}");
+    }
+    sides.ready()?;
+    let failed = &sides.errors;
+    for e in failed {
         note!("brakeval: error: {e}");
     }
+    let (bench_side, road_side) = (&sides.bench, &sides.road);
     let (bench_logs, road_logs) = (!bench_side.logs.is_empty(), !road_side.logs.is_empty());
     let tables_only = match (bench_logs, road_logs) {
         (false, false) => "both sides are",
@@ -296,21 +206,12 @@ pub fn run(args: Args) -> Result<i32> {
         _ => "the road side is",
     };
     warn_unused(&unused_flags(&args, bench_logs, road_logs), tables_only);
-    // Repeats of a condition: each side's mean per condition, and Welch's interval of each
-    // difference over them.
-    let over_repeats = repeats::has_repeats(&bench_side.figures, &road_side.figures)
-        .then(|| repeats::differences(&bench_side.figures, &road_side.figures));
-    let (bench_means, road_means);
-    let (bench, road) = if over_repeats.is_some() {
-        (bench_means, road_means) = (
-            repeats::means(&bench_side.figures),
-            repeats::means(&road_side.figures),
-        );
-        (&bench_means, &road_means)
-    } else {
-        (&bench_side.figures, &road_side.figures)
-    };
-    let differences = compare::differences(bench, road)?;
+    let Compared {
+        bench,
+        road,
+        differences,
+        repeats: over_repeats,
+    } = sides.compare()?;
     let printed = args
         .printed
         .as_deref()
@@ -330,18 +231,7 @@ pub fn run(args: Args) -> Result<i32> {
     };
     match (report_dir, &args.output) {
         (Some(dir), _) => {
-            // Each condition's bench trace beside its road trace.
-            let traces: Vec<(StopTrace, StopTrace)> = bench_side
-                .traces
-                .iter()
-                .filter_map(|b| {
-                    road_side
-                        .traces
-                        .iter()
-                        .find(|r| r.condition == b.condition)
-                        .map(|r| (b.clone(), r.clone()))
-                })
-                .collect();
+            let traces = sides.paired_traces();
             let logs: Vec<LogInfo> = bench_side
                 .logs
                 .iter()
@@ -361,8 +251,8 @@ pub fn run(args: Args) -> Result<i32> {
                 .cloned()
                 .collect();
             let content = CompareReport {
-                bench,
-                road,
+                bench: &bench,
+                road: &road,
                 differences: &differences,
                 audit: comparison.audit,
                 logs: &logs,
