@@ -2,11 +2,13 @@
 //! now, within a tolerance per figure (absolute or relative). What CI pipelines run.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use crate::analysis::inputs::is_metrics_table;
 use crate::error::{Error, Result};
+use crate::evaluate::{evaluate_stops, Options};
 use crate::metrics::figure::FIGURES;
 use crate::metrics::{condition_of, StopMetrics};
 use crate::names::first_repeat;
@@ -153,6 +155,47 @@ pub fn read_table(path: &Path) -> Result<Table> {
     parse_table(&text, &label)
 }
 
+/// The actual figures of a check, and whether any came from a log (else the options of reading
+/// and measuring logs had nothing to act on).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Actual {
+    /// Every file's rows, in the order the files are given.
+    pub rows: Table,
+    /// Whether a file was a log, measured, rather than a metrics table.
+    pub from_logs: bool,
+}
+
+/// The actual figures of a check: each file a metrics table, taken as it is, or a log, whose stops
+/// (held to standstill) are measured with `options`. The files are read in parallel and taken in
+/// the order given; the first that cannot be read, in that order, is the error, as is a
+/// condition that a file gives again.
+pub fn read_actual(paths: &[PathBuf], options: &Options) -> Result<Actual> {
+    let tables = crate::batch::map(paths, &crate::batch::no_progress, |path| {
+        if is_metrics_table(path) {
+            Ok((read_table(path)?, false))
+        } else {
+            let stops = evaluate_stops(path, options)?.evaluation.stops;
+            Ok((table_of(&stops, &path.display().to_string())?, true))
+        }
+    });
+    let mut actual = Actual {
+        rows: Vec::new(),
+        from_logs: false,
+    };
+    for (path, table) in paths.iter().zip(tables) {
+        let (rows, from_log) = table?;
+        actual.rows.extend(rows);
+        actual.from_logs |= from_log;
+        if let Some((_, condition)) = first_repeat(&conditions(&actual.rows)) {
+            return Err(Error::input(
+                path.display().to_string(),
+                format!("condition {condition} is given twice among the actual results"),
+            ));
+        }
+    }
+    Ok(actual)
+}
+
 /// How far a figure may move: it passes when |actual − golden| ≤ max(abs, rel·|golden|).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
@@ -273,4 +316,38 @@ pub fn check(golden: &Table, actual: &Table, tolerances: &Tolerances) -> Vec<Ver
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn actual_results_in_the_order_given_and_a_condition_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let table = |name: &str, text: &str| {
+            let path = dir.path().join(name);
+            std::fs::write(&path, text).unwrap();
+            path
+        };
+        let high = table("high.csv", "condition,mfdd_mps2\nhigh,6.1\n");
+        let low = table("low.csv", "condition,mfdd_mps2\nlow,2.4\n");
+        let again = table("again.csv", "condition,mfdd_mps2\nhigh,6.2\n");
+        let missing = dir.path().join("missing.mcap");
+        let options = Options::default();
+
+        let actual = read_actual(&[low.clone(), high.clone()], &options).unwrap();
+        assert_eq!(conditions(&actual.rows), ["low", "high"]);
+        assert!(!actual.from_logs, "metrics tables only");
+
+        let twice = read_actual(&[high.clone(), low.clone(), again.clone()], &options).unwrap_err();
+        assert_eq!(twice.subject, again.display().to_string());
+        assert_eq!(
+            twice.message,
+            "condition high is given twice among the actual results"
+        );
+        // The first file in the order given that fails is the error, whatever else follows.
+        let unreadable = read_actual(&[high, missing.clone(), again], &options).unwrap_err();
+        assert_eq!(unreadable.subject, missing.display().to_string());
+    }
 }

@@ -8,14 +8,13 @@
 
 use std::path::PathBuf;
 
-use brakeval::analysis::check::{self, Table, Tolerance, Tolerances};
+use brakeval::analysis::check::{self, Tolerance, Tolerances};
 use brakeval::error::{Error, Result};
 use brakeval::export::{verdicts, Format};
-use brakeval::names::first_repeat;
 use brakeval::output::stdout::print;
 use brakeval::write::atomic_write_text;
 
-use super::options::{warn_unused, EvalArgs, Settings};
+use super::options::{warn_unused, EvalArgs};
 use super::values::FormatArg;
 
 const EXAMPLES: &str = "\
@@ -69,31 +68,6 @@ pub struct Args {
     pub eval: EvalArgs,
 }
 
-/// The actual figures, and whether any came from a log.
-fn actual_rows(paths: &[PathBuf], eval: &Settings) -> Result<(Table, bool)> {
-    let mut rows: Table = Vec::new();
-    let mut any_log = false;
-    for path in paths {
-        let table = if brakeval::analysis::inputs::is_metrics_table(path) {
-            check::read_table(path)?
-        } else {
-            any_log = true;
-            let stops = brakeval::evaluate::evaluate_stops(path, eval)?
-                .evaluation
-                .stops;
-            check::table_of(&stops, &path.display().to_string())?
-        };
-        rows.extend(table);
-        if let Some((_, condition)) = first_repeat(&check::conditions(&rows)) {
-            return Err(Error::input(
-                path.display().to_string(),
-                format!("condition {condition} is given twice among the actual results"),
-            ));
-        }
-    }
-    Ok((rows, any_log))
-}
-
 pub fn run(args: Args) -> Result<i32> {
     let format = args.format.text_for("check")?;
     let tolerances = match &args.tol {
@@ -116,11 +90,11 @@ pub fn run(args: Args) -> Result<i32> {
     };
     let eval = args.eval.settings()?;
     let golden = check::read_table(&args.golden)?;
-    let (actual, any_log) = actual_rows(&args.actual, &eval)?;
-    if !any_log {
+    let actual = check::read_actual(&args.actual, &eval)?;
+    if !actual.from_logs {
         warn_unused(&args.eval.changed_flags(), "the actual results are all");
     }
-    let verdicts = check::check(&golden, &actual, &tolerances);
+    let verdicts = check::check(&golden, &actual.rows, &tolerances);
     if let Some(path) = &args.junit {
         atomic_write_text(path, &verdicts::junit(&verdicts, "brakeval check"))?;
     }
