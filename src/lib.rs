@@ -16,7 +16,7 @@
 //! 6. [`sim`]: runs made without a track
 //! 7. [`analysis`]: comparisons, checks, calibration, campaigns: numbers only
 //! 8. [`plot`], [`export`]: drawing; tables in every format
-//! 9. [`report`]: documents
+//! 9. [`report`]: documents in Markdown and HTML
 //! 10. [`output`]: the terminal (progress, closed pipes)
 //!
 //! The `brakeval` binary only parses arguments and calls these; its three entry points are at
