@@ -1,7 +1,7 @@
 //! Bench against road from files, all that `brakeval compare` works out before it formats: each
 //! side's files (one a side, lists paired by position, or a manifest) read in parallel, the
 //! conditions named, a condition's repeats pooled (each side's mean, and Welch's interval of each
-//! difference: [`repeats`](crate::analysis::repeats)), and the difference table
+//! difference: [`repeats`]), and the difference table
 //! ([`compare::differences`]). A library caller given the command's inputs gets the command's
 //! answer: [`compare_files`], or [`compare()`] for one file a side.
 
