@@ -4,18 +4,19 @@
 //! with `crate::` paths (`tests/layers.rs` reads this list and holds the source to it; no two
 //! modules of one layer, and no two files of one module, use each other in a circle):
 //!
-//! 1. [`error`], [`units`], [`number`], [`signal`], [`sensor`], [`names`], [`run`], [`config`] —
-//!    errors, units, numbers as text, the signal arithmetic, what a recorded channel is, the run
-//!    and the settings of measuring
+//! 1. [`error`], [`units`], [`number`], [`text`], [`signal`], [`sensor`], [`names`], [`run`],
+//!    [`config`] — errors, units, numbers as text, the byte-order mark of a text file, the signal
+//!    arithmetic, what a recorded channel is, the run and the settings of measuring
 //! 2. [`ingest`], [`inspect`] — logs read (CSV, MCAP, VBOX, MDF4) into a [`run::Run`], and what a
 //!    log holds
 //! 3. [`stops`], [`metrics`] — every brake application found, and the figures of each
-//! 4. [`evaluate`](mod@evaluate) — one log read and measured ([`evaluate()`])
+//! 4. [`evaluate`](mod@evaluate), [`batch`] — one log read and measured ([`evaluate()`]); many
+//!    inputs worked through in parallel, in order, each failure in its place
 //! 5. [`write`](mod@write), [`tables`] — a `Run` written back as a log; stops as typed tables
 //! 6. [`sim`] — runs made without a track
 //! 7. [`analysis`] — comparisons, checks, calibration, campaigns: numbers only
 //! 8. [`plot`], [`export`] — drawing; tables in every format
-//! 9. [`report`] — documents
+//! 9. [`report`] — documents in Markdown and HTML
 //! 10. [`output`] — the terminal (progress, closed pipes)
 //!
 //! The `brakeval` binary only parses arguments and calls these; its three entry points are at
@@ -45,6 +46,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod batch;
 pub mod config;
 pub mod error;
 pub mod evaluate;
@@ -67,10 +69,11 @@ pub mod signal;
 pub mod sim;
 pub mod stops;
 pub mod tables;
+pub mod text;
 pub mod units;
 pub mod write;
 
-pub use analysis::compare::compare;
+pub use analysis::comparison::compare;
 pub use config::{MetricsConfig, WheelChoice};
 pub use error::{Error, Result};
 pub use evaluate::{evaluate, Evaluated, Options};

@@ -22,26 +22,40 @@ fn layers() -> Vec<Vec<String>> {
 }
 
 fn layers_of(lib: &str) -> Vec<Vec<String>> {
-    let mut out = Vec::new();
+    // Each numbered item with its continuation lines (indented), as one text.
+    let mut items: Vec<String> = Vec::new();
+    let mut open = false;
     for line in lib.lines() {
         let Some(doc) = line.strip_prefix("//! ") else {
+            open = false;
             continue;
         };
-        let Some((number, rest)) = doc.split_once(". ") else {
-            continue;
-        };
-        if number.parse::<usize>() != Ok(out.len() + 1) {
-            continue;
+        match doc.split_once(". ") {
+            Some((number, rest)) if number.parse::<usize>() == Ok(items.len() + 1) => {
+                items.push(rest.to_string());
+                open = true;
+            }
+            _ if open && doc.starts_with("   ") => {
+                let last = items.last_mut().expect("an item is open");
+                last.push(' ');
+                last.push_str(doc.trim());
+            }
+            _ => open = false,
         }
-        let names_part = rest.split_once(" — ").map_or(rest, |(names, _)| names);
-        let names: Vec<String> = names_part
-            .split("[`")
-            .skip(1)
-            .filter_map(|piece| piece.split_once('`').map(|(name, _)| name.to_string()))
-            .collect();
-        out.push(names);
     }
-    out
+    items
+        .iter()
+        .map(|item| {
+            let names_part = item
+                .split_once(" — ")
+                .map_or(item.as_str(), |(names, _)| names);
+            names_part
+                .split("[`")
+                .skip(1)
+                .filter_map(|piece| piece.split_once('`').map(|(name, _)| name.to_string()))
+                .collect()
+        })
+        .collect()
 }
 
 /// The modules lib.rs declares (`mod name;`, whatever its visibility or `cfg`).
@@ -455,8 +469,11 @@ fn the_scanner_reads_paths_and_layers() {
     );
     assert_eq!(chains_of(&code), [c("run::Run")]);
 
-    let lib = "//! 1. [`error`], [`units`] — errors, [`units::KMH_PER_MPS`]\n//! 2. [`ingest`](mod@ingest) — logs\n//! 4. [`x`] — out of order, not a layer\n";
-    assert_eq!(layers_of(lib), [vec!["error", "units"], vec!["ingest"]]);
+    let lib = "//! 1. [`error`], [`units`],\n//!    [`run`] — errors, [`units::KMH_PER_MPS`]\n//! 2. [`ingest`](mod@ingest) — logs\n//! 4. [`x`] — out of order, not a layer\n";
+    assert_eq!(
+        layers_of(lib),
+        [vec!["error", "units", "run"], vec!["ingest"]]
+    );
 
     let mut edges = BTreeMap::new();
     edges.insert(("a".to_string(), "b".to_string()), "a.rs:1".to_string());

@@ -81,7 +81,7 @@ pub struct Args {
 fn read_targets(paths: &[PathBuf]) -> Result<targets::Targets> {
     let tables: Vec<&PathBuf> = paths
         .iter()
-        .filter(|p| brakeval::analysis::compare::is_table(p))
+        .filter(|p| brakeval::analysis::inputs::is_metrics_table(p))
         .collect();
     match (tables.len(), paths.len()) {
         (0, _) => {
@@ -120,7 +120,7 @@ pub fn run(args: Args) -> Result<i32> {
         ));
     }
     let mut spec = match &args.fit {
-        Some(path) => FitSpec::load(path, |p| super::simulate::load_params(Some(p)))?,
+        Some(path) => FitSpec::load(path)?,
         None => FitSpec::defaults(),
     };
     if let Some(n) = args.max_iterations {

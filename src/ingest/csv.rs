@@ -163,7 +163,7 @@ fn is_number(cell: &str, decimal_comma: bool) -> bool {
 impl Layout {
     /// Find the header, the row after it and any metadata block in the first bytes of the file.
     fn find(head: &[u8], whole_file: bool, format: &CsvFormat, label: &str) -> Result<Layout> {
-        let bom = head.len() - super::without_bom(head).len();
+        let bom = head.len() - crate::text::without_bom_bytes(head).len();
         let lines = split_lines(&head[bom..], bom, whole_file);
         let within = if whole_file {
             "in the file".to_string()
