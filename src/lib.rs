@@ -4,15 +4,17 @@
 //! with `crate::` paths (`tests/layers.rs` reads this list and holds the source to it; no two
 //! modules of one layer, and no two files of one module, use each other in a circle):
 //!
-//! 1. [`error`], [`units`], [`number`], [`text`], [`signal`], [`sensor`], [`names`], [`run`],
-//!    [`config`] — errors, units, numbers as text, the byte-order mark of a text file, the signal
-//!    arithmetic, what a recorded channel is, the run and the settings of measuring
+//! 1. [`error`], [`units`], [`number`], [`text`], [`signal`], [`sensor`], [`run`],
+//!    [`config`] — errors, units, numbers as text, text read from files (the byte-order mark, a
+//!    name given twice), the signal arithmetic, what a recorded channel is, the run and the
+//!    settings of measuring
 //! 2. [`ingest`], [`inspect`] — logs read (CSV, MCAP, VBOX, MDF4) into a [`run::Run`], and what a
 //!    log holds
 //! 3. [`stops`], [`metrics`] — every brake application found, and the figures of each
 //! 4. [`evaluate`](mod@evaluate), [`batch`] — one log read and measured ([`evaluate()`]); many
 //!    inputs worked through in parallel, in order, each failure in its place
-//! 5. [`write`](mod@write), [`tables`] — a `Run` written back as a log; stops as typed tables
+//! 5. [`write`](mod@write), [`stop_tables`] — a `Run` written back as a log; the stops and brake
+//!    events as typed tables (Parquet)
 //! 6. [`sim`] — runs made without a track
 //! 7. [`analysis`] — comparisons, checks, calibration, campaigns: numbers only
 //! 8. [`plot`], [`export`] — drawing; tables in every format
@@ -54,7 +56,6 @@ pub mod export;
 pub mod ingest;
 pub mod inspect;
 pub mod metrics;
-pub mod names;
 pub mod number;
 #[cfg(feature = "cli")]
 pub mod output;
@@ -67,8 +68,8 @@ pub mod sensor;
 pub mod signal;
 #[cfg(feature = "sim")]
 pub mod sim;
+pub mod stop_tables;
 pub mod stops;
-pub mod tables;
 pub mod text;
 pub mod units;
 pub mod write;

@@ -11,8 +11,8 @@ use crate::error::{Error, Result};
 use crate::evaluate::{evaluate_stops, Options};
 use crate::metrics::figure::FIGURES;
 use crate::metrics::{condition_of, StopMetrics};
-use crate::names::first_repeat;
 use crate::run::Wheel;
+use crate::text::first_repeat;
 
 /// A metrics table keyed by condition: every numeric column of each row.
 pub type Table = Vec<(String, BTreeMap<String, Option<f64>>)>;

@@ -12,14 +12,10 @@ use crate::analysis::inputs::is_metrics_table;
 use crate::analysis::traces::{self, StopTrace};
 use crate::error::{Error, Result};
 use crate::evaluate::{evaluate_stops, Evaluated, Options};
-use crate::metrics::figure::{paper_figures, PAPER_FIGURE_COUNT, PAPER_KEYS};
+use crate::metrics::figure::{paper_figures, PAPER_KEYS};
 use crate::metrics::StopMetrics;
-use crate::names::first_repeat;
 use crate::run::Source;
-
-/// The keys of the figures a difference table carries: the columns of the paper's Tables 2–4
-/// ([`paper_figures`]).
-pub const FIGURES: [&str; PAPER_FIGURE_COUNT] = PAPER_KEYS;
+use crate::text::first_repeat;
 
 /// One condition's figures, from a metrics table or from a log's first stop.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,7 +23,7 @@ pub struct ConditionFigures {
     /// The condition it is filed under: the table's condition column, or the stop's metadata
     /// condition or file stem.
     pub condition: String,
-    /// Every figure of [`FIGURES`] by key, in its unit; `None` where missing.
+    /// Every figure of [`PAPER_KEYS`] by key, in its unit; `None` where missing.
     pub values: BTreeMap<&'static str, Option<f64>>,
     /// The standard uncertainty of those figures that have one (the stop's, or the table's `u_`
     /// columns), in the figure's unit.
@@ -53,7 +49,7 @@ impl ConditionFigures {
     }
 }
 
-/// Read a metrics table: a `condition` column and any of [`FIGURES`]; blank cells are nulls.
+/// Read a metrics table: a `condition` column and any of [`PAPER_KEYS`]; blank cells are nulls.
 pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
     let label = path.display().to_string();
     let text = std::fs::read_to_string(path)
@@ -61,13 +57,13 @@ pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
     let table = crate::analysis::check::parse_rows(&text, &label)?;
     let has_figures = table
         .iter()
-        .any(|(_, values)| FIGURES.iter().any(|f| values.contains_key(*f)));
+        .any(|(_, values)| PAPER_KEYS.iter().any(|f| values.contains_key(*f)));
     if !has_figures {
         return Err(Error::input(
             path.display().to_string(),
             format!(
                 "the table has none of the figure columns {}",
-                FIGURES.join(", ")
+                PAPER_KEYS.join(", ")
             ),
         ));
     }
@@ -75,11 +71,11 @@ pub fn read_table(path: &Path) -> Result<Vec<ConditionFigures>> {
         .into_iter()
         .map(|(condition, values)| ConditionFigures {
             condition,
-            values: FIGURES
+            values: PAPER_KEYS
                 .iter()
                 .map(|&f| (f, values.get(f).copied().flatten()))
                 .collect(),
-            uncertainty: FIGURES
+            uncertainty: PAPER_KEYS
                 .iter()
                 .filter_map(|&f| {
                     values
@@ -152,7 +148,7 @@ pub fn differences(
             .iter()
             .find(|r| r.condition == b.condition)
             .expect("paired above");
-        for figure in FIGURES {
+        for figure in PAPER_KEYS {
             let (bv, rv) = (
                 b.values.get(figure).copied().flatten(),
                 r.values.get(figure).copied().flatten(),

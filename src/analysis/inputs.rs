@@ -82,7 +82,7 @@ pub enum InputKind {
 pub fn kind_of(path: &Path) -> InputKind {
     let head = read_head(path);
     let head = crate::text::without_bom_bytes(&head);
-    if crate::tables::is_parquet(head) {
+    if crate::stop_tables::is_parquet(head) {
         InputKind::StopTable
     } else if head.starts_with(b"condition,") {
         InputKind::MetricsTable
@@ -389,7 +389,7 @@ pub fn resolve(inputs: &[PathBuf], manifest: Option<&Path>) -> Result<Resolved> 
 /// schema is not brakeval's stops table is an error naming the column.
 pub fn read_stop_table(path: &Path) -> Result<Vec<Observation>> {
     let label = path.display().to_string();
-    let df = crate::tables::read_stops(path)?;
+    let df = crate::stop_tables::read_stops(path)?;
     let bad = |e: polars::prelude::PolarsError| {
         Error::input(&label, format!("cannot read the table: {e}"))
     };

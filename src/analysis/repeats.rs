@@ -3,11 +3,12 @@
 //! repeats, and each difference carries the 95 % interval of bench − road by Welch's t (unequal
 //! variances, Welch–Satterthwaite degrees of freedom) and whether it excludes zero.
 
+use crate::metrics::figure::PAPER_KEYS;
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::compare::{ConditionFigures, FIGURES};
+use super::compare::ConditionFigures;
 use super::summary::{t_quantile, Stats};
 
 /// One figure of one condition, compared over its repeats.
@@ -75,7 +76,7 @@ pub fn means(side: &[ConditionFigures]) -> Vec<ConditionFigures> {
         .map(|(condition, members)| {
             let mut values = BTreeMap::new();
             let mut uncertainty = BTreeMap::new();
-            for &figure in FIGURES.iter() {
+            for &figure in PAPER_KEYS.iter() {
                 let s = stats(&members, figure);
                 values.insert(figure, s.map(|s| s.mean));
                 match (s, members.as_slice()) {
@@ -114,7 +115,7 @@ pub fn differences(bench: &[ConditionFigures], road: &[ConditionFigures]) -> Vec
         let Some((_, road_members)) = road_groups.iter().find(|(c, _)| *c == condition) else {
             continue;
         };
-        for &figure in FIGURES.iter() {
+        for &figure in PAPER_KEYS.iter() {
             let (b, r) = (stats(&bench_members, figure), stats(road_members, figure));
             out.push(welch(condition.clone(), figure, b, r));
         }

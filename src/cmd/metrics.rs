@@ -25,7 +25,7 @@ use brakeval::export::csv::render_events;
 use brakeval::export::{exporter, Format};
 use brakeval::metrics::Evaluation;
 use brakeval::output::stdout::print;
-use brakeval::tables::StopWriter;
+use brakeval::stop_tables::StopWriter;
 use brakeval::write::{atomic_write, atomic_write_text};
 
 use super::options::{EvalArgs, Settings};
@@ -254,7 +254,10 @@ pub fn run(args: Args) -> Result<i32> {
             atomic_write_text(path, &render_events(&tally.events))?;
         }
         if let Some(path) = &args.events_parquet {
-            brakeval::tables::write_file(brakeval::tables::events_frame(&tally.events), path)?;
+            brakeval::stop_tables::write_file(
+                brakeval::stop_tables::events_frame(&tally.events),
+                path,
+            )?;
         }
         let left_out = tally.kept.events.len();
         if args.format == FormatArg::Csv && !tally.keep_events && left_out > 0 {

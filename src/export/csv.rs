@@ -83,7 +83,7 @@ impl Exporter for CsvExporter {
                         .copied(),
                 ));
             }
-            row.push(crate::tables::notes(&s.notes, &s.voided).unwrap_or_default());
+            row.push(crate::stop_tables::notes(&s.notes, &s.voided).unwrap_or_default());
             writer.write_record(&row).expect("writing to memory");
         }
         String::from_utf8(writer.into_inner().expect("flushing to memory"))
@@ -134,7 +134,7 @@ pub fn render_events(events: &[EventMetrics]) -> String {
             cell(e.distance_m),
             cell(e.mean_decel_mps2),
             cell(e.energy_j_per_kg),
-            crate::tables::notes(&e.notes, &e.voided).unwrap_or_default(),
+            crate::stop_tables::notes(&e.notes, &e.voided).unwrap_or_default(),
         ];
         writer.write_record(&row).expect("writing to memory");
     }

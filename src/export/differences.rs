@@ -2,10 +2,11 @@
 //! CSV) are the paper's Table 4: a row per condition, a column per figure, |difference| in %.
 //! JSON carries every cell in full: both values, signed and absolute differences, notes.
 
+use crate::metrics::figure::PAPER_KEYS;
 use serde::Serialize;
 
 use super::Format;
-use crate::analysis::compare::{cell, conditions, AuditCell, Difference, FIGURES};
+use crate::analysis::compare::{cell, conditions, AuditCell, Difference};
 use crate::analysis::repeats::RepeatDifference;
 use crate::number;
 
@@ -177,12 +178,12 @@ pub fn render(format: Format, c: &Comparison) -> String {
 /// decimals per figure.
 fn wide(c: &Comparison) -> (Vec<String>, Vec<Vec<String>>) {
     let header: Vec<String> = std::iter::once("condition".to_string())
-        .chain(FIGURES.iter().map(|f| format!("{f} %")))
+        .chain(PAPER_KEYS.iter().map(|f| format!("{f} %")))
         .collect();
     let rows: Vec<Vec<String>> = conditions(c.differences)
         .into_iter()
         .map(|cond| {
-            let values = FIGURES.iter().map(|f| {
+            let values = PAPER_KEYS.iter().map(|f| {
                 number::fixed(
                     cell(c.differences, cond, f).and_then(|d| d.difference_pct),
                     2,
@@ -243,11 +244,11 @@ fn markdown(c: &Comparison) -> String {
 
 fn csv(c: &Comparison) -> String {
     let mut w = ::csv::Writer::from_writer(Vec::new());
-    let header: Vec<&str> = std::iter::once("condition").chain(FIGURES).collect();
+    let header: Vec<&str> = std::iter::once("condition").chain(PAPER_KEYS).collect();
     w.write_record(&header).expect("writing to memory");
     for cond in conditions(c.differences) {
         let mut row = vec![cond.to_string()];
-        row.extend(FIGURES.iter().map(|f| {
+        row.extend(PAPER_KEYS.iter().map(|f| {
             cell(c.differences, cond, f)
                 .and_then(|d| d.difference_pct)
                 .map(|v| v.to_string())

@@ -1,4 +1,4 @@
-//! Summaries and difference tables as Parquet (the stops and brake events: [`crate::tables`]),
+//! Summaries and difference tables as Parquet (the stops and brake events: [`crate::stop_tables`]),
 //! with the columns of their CSV tables.
 
 use polars::prelude::*;
@@ -6,9 +6,9 @@ use polars::prelude::*;
 use crate::analysis::compare::Difference;
 use crate::analysis::summary::{Group, Stats};
 use crate::metrics::figure::Figure;
-use crate::tables::{count, frame, number, text};
+use crate::stop_tables::{count, frame, number, text};
 
-pub use crate::tables::{write_file, write_frame};
+pub use crate::stop_tables::{write_file, write_frame};
 
 /// A summary as a table: the grouping labels, `stops`, `figure`, `n`, `mean`, `sd`, `min`,
 /// `max`, `ci95_low`, `ci95_high`, `notes` (a row per group and figure, as the CSV).

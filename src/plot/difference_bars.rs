@@ -2,8 +2,9 @@
 //! bench that brakes too hard and one that brakes too softly look different.
 
 use super::chart::{Bars, Content, Figure, Panel, BLUE, GREEN, ORANGE, PURPLE, RED};
-use crate::analysis::compare::{cell, conditions, Difference, FIGURES};
+use crate::analysis::compare::{cell, conditions, Difference};
 use crate::metrics::figure::paper_figures;
+use crate::metrics::figure::PAPER_KEYS;
 
 /// The signed differences, (bench − road)/|road| · 100, as bars: a group per figure, a bar per
 /// condition.
@@ -14,7 +15,7 @@ pub fn figure(differences: &[Difference]) -> Figure {
         .iter()
         .enumerate()
         .map(|(k, c)| {
-            let values = FIGURES
+            let values = PAPER_KEYS
                 .iter()
                 .map(|f| cell(differences, c, f).and_then(|d| d.signed_pct))
                 .collect();

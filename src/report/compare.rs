@@ -4,12 +4,13 @@
 
 use super::{Block, Report, Table};
 use crate::analysis::compare::{
-    cell, conditions, AuditCell, ConditionFigures, Difference, LogInfo, FIGURES,
+    cell, conditions, AuditCell, ConditionFigures, Difference, LogInfo,
 };
 use crate::analysis::repeats::RepeatDifference;
 use crate::analysis::traces::StopTrace;
 use crate::export::differences::{repeat_cells, repeat_notes};
 use crate::metrics::figure::paper_figures;
+use crate::metrics::figure::PAPER_KEYS;
 use crate::number;
 use crate::plot;
 
@@ -392,7 +393,7 @@ pub fn report_table(differences: &[Difference]) -> Table {
     for c in conditions(differences) {
         let mut row = vec![c.to_string()];
         row.extend(
-            FIGURES
+            PAPER_KEYS
                 .iter()
                 .map(|f| number::fixed(cell(differences, c, f).and_then(|d| d.difference_pct), 2)),
         );

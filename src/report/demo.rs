@@ -3,7 +3,8 @@
 
 use super::compare::{self as compare_report, report_table};
 use super::{Block, Report, Table};
-use crate::analysis::compare::{ConditionFigures, FIGURES};
+use crate::analysis::compare::ConditionFigures;
+use crate::metrics::figure::PAPER_KEYS;
 // The paper's own Tables 2 and 3, for the report's side-by-side view.
 use crate::analysis::demo::{
     Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3,
@@ -19,12 +20,12 @@ fn cell(v: Option<f64>) -> String {
 /// Rows of figures in the layout of the paper's Tables 2 and 3: condition, then the six figures.
 pub fn figures_csv(rows: &[ConditionFigures]) -> String {
     let mut w = ::csv::Writer::from_writer(Vec::new());
-    w.write_record(std::iter::once("condition").chain(FIGURES))
+    w.write_record(std::iter::once("condition").chain(PAPER_KEYS))
         .expect("memory");
     for r in rows {
         let mut record = vec![r.condition.clone()];
         record.extend(
-            FIGURES
+            PAPER_KEYS
                 .iter()
                 .map(|f| cell(r.values.get(f).copied().flatten())),
         );
@@ -38,20 +39,20 @@ pub fn figures_csv(rows: &[ConditionFigures]) -> String {
 pub fn modes_csv(demo: &Demo) -> String {
     let mut w = ::csv::Writer::from_writer(Vec::new());
     let mut header: Vec<String> = std::iter::once("condition".to_string())
-        .chain(FIGURES.iter().map(|f| f.to_string()))
+        .chain(PAPER_KEYS.iter().map(|f| f.to_string()))
         .collect();
     header.push("front_rear_gap_kmh".into());
-    header.extend(FIGURES.iter().map(|f| format!("{f}_difference_pct")));
+    header.extend(PAPER_KEYS.iter().map(|f| format!("{f}_difference_pct")));
     w.write_record(&header).expect("memory");
     for m in &demo.modes {
         let mut record = vec![m.figures.condition.clone()];
         record.extend(
-            FIGURES
+            PAPER_KEYS
                 .iter()
                 .map(|f| cell(m.figures.values.get(f).copied().flatten())),
         );
         record.push(m.front_rear_gap_kmh.to_string());
-        record.extend(FIGURES.iter().map(|f| {
+        record.extend(PAPER_KEYS.iter().map(|f| {
             cell(
                 m.differences
                     .iter()
@@ -98,7 +99,7 @@ fn figures_table(rows: &[ConditionFigures], paper: &str) -> Table {
     for r in rows {
         let mut simulated = vec![r.condition.clone(), "simulated".into()];
         simulated.extend(
-            FIGURES
+            PAPER_KEYS
                 .iter()
                 .map(|f| number::fixed(r.values.get(f).copied().flatten(), 2)),
         );
@@ -107,7 +108,7 @@ fn figures_table(rows: &[ConditionFigures], paper: &str) -> Table {
             .iter()
             .find(|p| p.first() == Some(&r.condition.as_str()));
         let mut printed = vec![String::new(), "paper".into()];
-        printed.extend((0..FIGURES.len()).map(|k| {
+        printed.extend((0..PAPER_KEYS.len()).map(|k| {
             paper_row
                 .and_then(|p| p.get(k + 1))
                 .copied()

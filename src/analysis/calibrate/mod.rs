@@ -9,17 +9,18 @@
 pub mod lm;
 pub mod targets;
 
+use crate::metrics::figure::PAPER_KEYS;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::compare::{ConditionFigures, FIGURES};
+use crate::analysis::compare::ConditionFigures;
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
-use crate::names::first_repeat;
 use crate::sim::{self, Rig, Scenario, SimParams};
+use crate::text::first_repeat;
 pub use targets::{Target, Targets};
 
 /// A fitted parameter: its dotted path and bounds.
@@ -70,7 +71,7 @@ pub fn default_parameters() -> Vec<ParamSpec> {
 /// the slip figures half (they depend on the slip estimate and μ, which the paper measured less
 /// directly than speed and distance).
 pub fn default_weights() -> BTreeMap<&'static str, f64> {
-    FIGURES
+    PAPER_KEYS
         .iter()
         .map(|&f| {
             (
@@ -168,15 +169,19 @@ impl FitSpec {
             spec.max_iterations = n as usize;
         }
         for (name, &w) in &file.weights {
-            let figure = FIGURES.iter().copied().find(|f| f == name).ok_or_else(|| {
-                Error::usage(
-                    &label,
-                    format!(
-                        "[weights] {name}: not a figure; weights are for {}",
-                        FIGURES.join(", ")
-                    ),
-                )
-            })?;
+            let figure = PAPER_KEYS
+                .iter()
+                .copied()
+                .find(|f| f == name)
+                .ok_or_else(|| {
+                    Error::usage(
+                        &label,
+                        format!(
+                            "[weights] {name}: not a figure; weights are for {}",
+                            PAPER_KEYS.join(", ")
+                        ),
+                    )
+                })?;
             if !(w.is_finite() && w >= 0.0) {
                 return Err(Error::usage(
                     &label,

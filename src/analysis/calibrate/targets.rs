@@ -2,15 +2,15 @@
 //! paper's Table 3 — from a metrics table in that layout, or measured on road logs with the
 //! project's metrics (several logs of one condition averaged).
 
+use crate::metrics::figure::PAPER_KEYS;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::analysis::compare::FIGURES;
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::ingest::IngestOptions;
-use crate::names::first_repeat;
 use crate::sim::Surface;
+use crate::text::first_repeat;
 
 /// The conditions a road target can name, and the simulated surface of each.
 pub const CONDITIONS: [(&str, Surface); 3] = [
@@ -73,12 +73,12 @@ pub fn read_table(path: &Path) -> Result<Targets> {
         ));
     }
     for c in &columns[1..] {
-        if !FIGURES.contains(c) {
+        if !PAPER_KEYS.contains(c) {
             return Err(Error::input(
                 &label,
                 format!(
                     "unknown column `{c}`: a target table has condition and any of {}",
-                    FIGURES.join(", ")
+                    PAPER_KEYS.join(", ")
                 ),
             ));
         }
@@ -109,7 +109,7 @@ pub fn read_table(path: &Path) -> Result<Targets> {
             if cell.is_empty() {
                 continue;
             }
-            let figure = FIGURES
+            let figure = PAPER_KEYS
                 .iter()
                 .copied()
                 .find(|f| f == column)
