@@ -3,13 +3,13 @@
 //! repeats, and each difference carries the 95 % interval of bench − road by Welch's t (unequal
 //! variances, Welch–Satterthwaite degrees of freedom) and whether it excludes zero.
 
-use crate::metrics::figure::PAPER_KEYS;
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
 use super::compare::ConditionFigures;
 use super::summary::{t_quantile, Stats};
+use crate::metrics::figure::PAPER_KEYS;
 
 /// One figure of one condition, compared over its repeats.
 #[derive(Debug, Clone, PartialEq, Serialize)]

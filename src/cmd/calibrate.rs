@@ -11,9 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use brakeval::analysis::calibrate::{self, targets, FitSpec};
-use brakeval::config::MetricsConfig;
 use brakeval::error::{Error, Result};
-use brakeval::ingest::IngestOptions;
 use brakeval::output::stdout::print;
 use brakeval::report::calibration;
 use brakeval::write::atomic_write_text;
@@ -78,21 +76,6 @@ pub struct Args {
     pub max_iterations: Option<usize>,
 }
 
-fn read_targets(paths: &[PathBuf]) -> Result<targets::Targets> {
-    let tables: Vec<&PathBuf> = paths
-        .iter()
-        .filter(|p| brakeval::analysis::inputs::is_metrics_table(p))
-        .collect();
-    match (tables.len(), paths.len()) {
-        (0, _) => {
-            let logs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
-            targets::read_logs(&logs, &IngestOptions::default(), &MetricsConfig::default())
-        }
-        (1, 1) => targets::read_table(tables[0]),
-        _ => Err(Error::usage("--target", "give one target table, or road logs only (a table and logs, or two tables, are not combined)")),
-    }
-}
-
 fn report_path(output: &Path) -> PathBuf {
     let stem = output
         .file_stem()
@@ -129,7 +112,7 @@ pub fn run(args: Args) -> Result<i32> {
         }
         spec.max_iterations = n;
     }
-    let targets = read_targets(&args.target)?;
+    let targets = targets::read_targets(&args.target)?;
     let report_file = args
         .report
         .clone()

@@ -57,13 +57,7 @@ pub fn run(args: Args) -> Result<i32> {
         .clone()
         .or_else(|| std::env::var_os("BRAKEVAL_UDDS").map(PathBuf::from));
     let udds = match &udds_path {
-        Some(path) => {
-            let label = path.display().to_string();
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                Error::input(&label, format!("cannot read the UDDS schedule: {e}")).caused_by(e)
-            })?;
-            Some(cycle::parse(&text, &label).map_err(|m| Error::input(&label, m))?)
-        }
+        Some(path) => Some(cycle::load(path)?),
         None => Some(cycle::udds()),
     };
     let dir = &args.output;

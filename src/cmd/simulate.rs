@@ -139,9 +139,7 @@ pub fn load_cycle(
         };
     };
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::input(&label, format!("cannot read the schedule: {e}")).caused_by(e))?;
-    let schedule = sim::cycle::parse(&text, &label).map_err(|m| Error::input(&label, m))?;
+    let schedule = sim::cycle::load(path)?;
     match cycle {
         Some(CycleArg::Ftp75) => Ok(Some(
             sim::cycle::ftp75(&schedule).map_err(|m| Error::input(&label, m))?,

@@ -2,12 +2,12 @@
 //! CSV) are the paper's Table 4: a row per condition, a column per figure, |difference| in %.
 //! JSON carries every cell in full: both values, signed and absolute differences, notes.
 
-use crate::metrics::figure::PAPER_KEYS;
 use serde::Serialize;
 
 use super::Format;
 use crate::analysis::compare::{cell, conditions, AuditCell, Difference};
 use crate::analysis::repeats::RepeatDifference;
+use crate::metrics::figure::PAPER_KEYS;
 use crate::number;
 
 /// What `compare` reports.

@@ -4,12 +4,12 @@
 use super::compare::{self as compare_report, report_table};
 use super::{Block, Report, Table};
 use crate::analysis::compare::ConditionFigures;
-use crate::metrics::figure::PAPER_KEYS;
 // The paper's own Tables 2 and 3, for the report's side-by-side view.
 use crate::analysis::demo::{
     Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3,
 };
 use crate::metrics::figure::paper_figures;
+use crate::metrics::figure::PAPER_KEYS;
 use crate::number;
 use crate::plot;
 

@@ -7,8 +7,9 @@
 //! (a vehicle at rest before and after the cycle), so a caller that looks ahead of the end, as a
 //! driver with preview does, never reads anything made up.
 //!
-//! Everything here is a pure function of its inputs; parse errors are returned as messages that
-//! name the source, the line and what is wrong, fit to print before exiting with status 2.
+//! Everything here but [`load`] (which reads a schedule file) is a pure function of its inputs;
+//! parse errors are returned as messages that name the source, the line and what is wrong, fit to
+//! print before exiting with status 2.
 
 use serde::{Deserialize, Serialize};
 
@@ -393,7 +394,7 @@ fn layout(header: &str, n: usize) -> Result<Layout, String> {
     })
 }
 
-/// Reads a speed schedule; `label` (a file name) names it and prefixes every error.
+/// Read a speed schedule file; its path names it and prefixes every error.
 ///
 /// Accepted, after an optional byte-order mark, with `#` comment lines and blank lines anywhere:
 ///
@@ -408,6 +409,16 @@ fn layout(header: &str, n: usize) -> Result<Layout, String> {
 ///
 /// The header is the line just before the first row that starts with two numbers. Rows must have
 /// finite numbers, strictly increasing times and speeds ≥ 0; at least two rows are needed.
+pub fn load(path: &std::path::Path) -> crate::error::Result<Schedule> {
+    use crate::error::Error;
+    let label = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::input(&label, format!("cannot read the schedule: {e}")).caused_by(e))?;
+    parse(&text, &label).map_err(|m| Error::input(&label, m))
+}
+
+/// A speed schedule's text (the formats of [`load`]); `label` (a file name) names it and
+/// prefixes every error.
 pub fn parse(text: &str, label: &str) -> Result<Schedule, String> {
     let text = crate::text::without_bom(text);
     let lines: Vec<(usize, &str)> = text

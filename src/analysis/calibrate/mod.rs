@@ -9,7 +9,6 @@
 pub mod lm;
 pub mod targets;
 
-use crate::metrics::figure::PAPER_KEYS;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -19,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::compare::ConditionFigures;
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
+use crate::metrics::figure::PAPER_KEYS;
 use crate::sim::{self, Rig, Scenario, SimParams};
 use crate::text::first_repeat;
 pub use targets::{Target, Targets};

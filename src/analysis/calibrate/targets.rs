@@ -2,13 +2,13 @@
 //! paper's Table 3 — from a metrics table in that layout, or measured on road logs with the
 //! project's metrics (several logs of one condition averaged).
 
-use crate::metrics::figure::PAPER_KEYS;
 use std::collections::BTreeMap;
 use std::path::Path;
 
 use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::ingest::IngestOptions;
+use crate::metrics::figure::PAPER_KEYS;
 use crate::sim::Surface;
 use crate::text::first_repeat;
 
@@ -50,6 +50,27 @@ impl Targets {
 
 fn condition_named(name: &str) -> Option<(&'static str, Surface)> {
     CONDITIONS.iter().copied().find(|(c, _)| *c == name)
+}
+
+/// The targets of a fit from `paths`: one target table (a metrics table, told by its content), or
+/// road logs only, measured with the default settings. A table and logs, or two tables, are a
+/// usage error: they are not combined.
+pub fn read_targets(paths: &[std::path::PathBuf]) -> Result<Targets> {
+    let tables: Vec<&std::path::PathBuf> = paths
+        .iter()
+        .filter(|p| crate::analysis::inputs::is_metrics_table(p))
+        .collect();
+    match (tables.len(), paths.len()) {
+        (0, _) => {
+            let logs: Vec<&Path> = paths.iter().map(std::path::PathBuf::as_path).collect();
+            read_logs(&logs, &IngestOptions::default(), &MetricsConfig::default())
+        }
+        (1, 1) => read_table(tables[0]),
+        _ => Err(Error::usage(
+            "--target",
+            "give one target table, or road logs only (a table and logs, or two tables, are not combined)",
+        )),
+    }
 }
 
 /// Read a target table in the layout of `src/analysis/paper/table3_road.csv`. An unknown
