@@ -11,7 +11,7 @@ mod common;
 #[path = "../tests/common/sensors.rs"]
 mod sensors;
 
-use brakeval::config::{DecelSource, MetricsConfig};
+use brakeval::metrics_config::{DecelSource, MetricsConfig};
 use brakeval::run::{Run, Signal};
 use brakeval::signal::window_slope;
 use common::{LogSpec, Profile};

@@ -4,10 +4,10 @@
 
 use std::path::Path;
 
-use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::ingest::{read_run, IngestOptions};
 use crate::metrics::Evaluation;
+use crate::metrics_config::MetricsConfig;
 use crate::run::Run;
 
 /// How a log is read and measured: the same settings the command line's reading and measuring

@@ -5,9 +5,9 @@
 //! modules of one layer, and no two files of one module, use each other in a circle):
 //!
 //! 1. [`error`], [`units`], [`number`], [`text`], [`signal`], [`sensor`], [`run`],
-//!    [`config`] — errors, units, numbers as text, text read from files (the byte-order mark, a
-//!    name given twice), the signal arithmetic, what a recorded channel is, the run and the
-//!    settings of measuring
+//!    [`metrics_config`] — errors, units, numbers as text, text read from files (the byte-order
+//!    mark, a name given twice), the signal arithmetic, what a recorded channel is, the run and
+//!    the settings of measuring
 //! 2. [`ingest`], [`inspect`] — logs read (CSV, MCAP, VBOX, MDF4) into a [`run::Run`], and what a
 //!    log holds
 //! 3. [`stops`], [`metrics`] — every brake application found, and the figures of each
@@ -49,13 +49,13 @@
 
 pub mod analysis;
 pub mod batch;
-pub mod config;
 pub mod error;
 pub mod evaluate;
 pub mod export;
 pub mod ingest;
 pub mod inspect;
 pub mod metrics;
+pub mod metrics_config;
 pub mod number;
 #[cfg(feature = "cli")]
 pub mod output;
@@ -75,9 +75,9 @@ pub mod units;
 pub mod write;
 
 pub use analysis::comparison::compare;
-pub use config::{MetricsConfig, WheelChoice};
 pub use error::{Error, Result};
 pub use evaluate::{evaluate, Evaluated, Options};
+pub use metrics_config::{MetricsConfig, WheelChoice};
 pub use run::{Run, Signal, Source, Wheel};
 #[cfg(feature = "sim")]
 pub use sim::simulate;

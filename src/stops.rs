@@ -28,8 +28,8 @@
 
 use std::borrow::Cow;
 
-use crate::config::{MetricsConfig, DECEL_EVENT_MIN_S};
 use crate::error::{Error, Result};
+use crate::metrics_config::{MetricsConfig, DECEL_EVENT_MIN_S};
 use crate::run::{Run, Signal, Source, Wheel};
 use crate::sensor::{without_hold, Channel};
 use crate::signal::{fall_time, interp, linear_fit_at, moving_average};

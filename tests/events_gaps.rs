@@ -4,8 +4,8 @@
 
 mod common;
 
-use brakeval::config::{MetricsConfig, WheelChoice};
 use brakeval::ingest::{finish, IngestOptions};
+use brakeval::metrics_config::{MetricsConfig, WheelChoice};
 use brakeval::run::{Run, RunMeta, Signal, Source, SurfaceMu, Wheel};
 use common::*;
 

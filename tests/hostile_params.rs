@@ -9,7 +9,7 @@ mod common;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use brakeval::config::MetricsConfig;
+use brakeval::metrics_config::MetricsConfig;
 use brakeval::run::Run;
 use brakeval::sim::cycle::Schedule;
 use brakeval::sim::{simulate, InertiaMode, Rig, Scenario, SimParams, Surface};

@@ -14,9 +14,9 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
 
-use brakeval::config::MetricsConfig;
 use brakeval::ingest::{self, IngestOptions};
 use brakeval::metrics::{Evaluation, StopMetrics};
+use brakeval::metrics_config::MetricsConfig;
 use brakeval::run::{Quantity, Run, RunMeta, Signal, Source, SurfaceMu};
 use brakeval::signal;
 use brakeval::stops::{find_applications, Reference};
@@ -1285,7 +1285,7 @@ fn check_figures(evaluation: &Evaluation) -> Result<(), TestCaseError> {
 /// Settings as the command line accepts them (every number positive and finite, the MFDD window
 /// 0 < to < from ≤ 1), often the defaults.
 fn any_metrics_config() -> impl Strategy<Value = MetricsConfig> {
-    use brakeval::config::{DecelSource, WheelChoice};
+    use brakeval::metrics_config::{DecelSource, WheelChoice};
     let log_uniform = |lo: f64, hi: f64| (lo.log10()..hi.log10()).prop_map(|e| 10f64.powf(e));
     let wheel = prop_oneof![
         Just(WheelChoice::Mean),

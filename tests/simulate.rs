@@ -2,7 +2,7 @@
 
 mod common;
 
-use brakeval::config::MetricsConfig;
+use brakeval::metrics_config::MetricsConfig;
 use brakeval::run::{Run, Signal, Wheel};
 use brakeval::sim::{simulate, InertiaMode, Rig, Scenario, SimParams, Surface};
 use common::*;

@@ -4,8 +4,8 @@
 
 use crate::analysis::compare::{self, ConditionFigures, Difference};
 use crate::analysis::traces::{self, DrumTrace, Series, StopTrace};
-use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
+use crate::metrics_config::MetricsConfig;
 use crate::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
 use crate::units::mps_to_kmh;
 

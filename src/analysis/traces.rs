@@ -2,10 +2,10 @@
 //! own reference (its drum on the bench, the vehicle on the road), and its slip, on a time axis
 //! that starts at brake onset, thinned to what a plot can show. Computed here, drawn in `plot/`.
 
-use crate::config::MetricsConfig;
 use crate::error::Result;
 use crate::metrics::adhesion::find_window;
 use crate::metrics::StopMetrics;
+use crate::metrics_config::MetricsConfig;
 use crate::run::{Run, Signal, Source, Wheel};
 use crate::stops::Reference;
 use crate::units::mps_to_kmh;

@@ -9,9 +9,9 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use brakeval::config::{DecelSource, MetricsConfig, WheelChoice};
 use brakeval::error::{Error, Result};
 use brakeval::ingest::{IngestOptions, Mapping};
+use brakeval::metrics_config::{DecelSource, MetricsConfig, WheelChoice};
 use brakeval::run::{is_friction_coefficient, Wheel, MAX_FRICTION};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -34,7 +34,7 @@ pub struct IngestOptions {
     pub max_sample_bytes: Option<u64>,
 }
 
-pub use crate::config::MAX_GAP_S;
+pub use crate::metrics_config::MAX_GAP_S;
 
 /// A step of the time base longer than this many median steps is a gap of the time base itself:
 /// more than two samples of the reference channel are missing there. Timestamp jitter stays well

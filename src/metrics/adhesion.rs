@@ -2,7 +2,7 @@
 //! z_AL = 0.566 / t(40→20 km/h), ε = z_AL / k.
 
 use super::StopContext;
-use crate::config::MetricsConfig;
+use crate::metrics_config::MetricsConfig;
 use crate::stops::Reference;
 use crate::units::{kmh_to_mps, mps_to_kmh};
 

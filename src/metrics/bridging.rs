@@ -28,7 +28,7 @@
 use std::collections::BTreeMap;
 
 use super::StopMetrics;
-use crate::config::MetricsConfig;
+use crate::metrics_config::MetricsConfig;
 use crate::run::{Gap, Quantity, Run, Signal, Wheel};
 use crate::signal::{interp, lerp};
 use crate::stops::{Applications, Reference};

@@ -26,7 +26,7 @@
 use std::borrow::Cow;
 
 use super::StopContext;
-use crate::config::DecelSource;
+use crate::metrics_config::DecelSource;
 use crate::run::Signal;
 use crate::sensor::{significant, Channel};
 use crate::signal::{first_rise_above, local_line, local_mean};

@@ -20,7 +20,7 @@ use super::adhesion::Window;
 use super::bridging::StopBounds;
 use super::figure::{figure, FIGURES};
 use super::{add_note, EventMetrics, StopMetrics};
-use crate::config::{MetricsConfig, WheelChoice};
+use crate::metrics_config::{MetricsConfig, WheelChoice};
 use crate::run::{Gap, Run, Signal, Wheel};
 use crate::stops::{Applications, Event, Reference, Stop};
 

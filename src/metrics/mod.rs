@@ -19,8 +19,8 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{DecelSource, MetricsConfig, WheelChoice};
 use crate::error::{Error, Result};
+use crate::metrics_config::{DecelSource, MetricsConfig, WheelChoice};
 use crate::run::{Run, Signal, Source, Wheel};
 use crate::signal::{cumulative_integral, integral_at, interp};
 use crate::stops::{find_applications, OnsetSource, Reference, Stop};

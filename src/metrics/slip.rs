@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 
 use super::adhesion::Window;
 use super::{StopContext, WheelSlip};
-use crate::config::WheelChoice;
+use crate::metrics_config::WheelChoice;
 use crate::run::{Signal, Source, Wheel};
 use crate::sensor::{significant, Channel, Recording};
 use crate::signal::{local_line, segments};

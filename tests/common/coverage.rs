@@ -2,7 +2,7 @@
 //! seeded noisy logs whose answers are known in closed form (the accuracy benchmark's generator):
 //! shared by the coverage benchmark and its test.
 
-use brakeval::config::MetricsConfig;
+use brakeval::metrics_config::MetricsConfig;
 use brakeval::run::Wheel;
 
 use crate::common::{LogSpec, Onset, Profile, SLIPS};
@@ -85,8 +85,10 @@ pub fn measure(rec: Recording, seeds: u64, keys: &[&'static str]) -> Vec<Coverag
     let cfg = MetricsConfig::default();
     // The headline slip: one wheel's, or the mean of the four.
     let slip_wheels: Vec<usize> = match cfg.wheel {
-        brakeval::config::WheelChoice::One(w) => vec![w.index()],
-        brakeval::config::WheelChoice::Mean => Wheel::ALL.iter().map(|w| w.index()).collect(),
+        brakeval::metrics_config::WheelChoice::One(w) => vec![w.index()],
+        brakeval::metrics_config::WheelChoice::Mean => {
+            Wheel::ALL.iter().map(|w| w.index()).collect()
+        }
     };
     let mut out: Vec<(Coverage, Vec<f64>, f64)> = keys
         .iter()

@@ -16,9 +16,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::analysis::compare::ConditionFigures;
-use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::metrics::figure::PAPER_KEYS;
+use crate::metrics_config::MetricsConfig;
 use crate::sim::{self, Rig, Scenario, SimParams};
 use crate::text::first_repeat;
 pub use targets::{Target, Targets};

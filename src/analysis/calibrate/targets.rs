@@ -5,10 +5,10 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::config::MetricsConfig;
 use crate::error::{Error, Result};
 use crate::ingest::IngestOptions;
 use crate::metrics::figure::PAPER_KEYS;
+use crate::metrics_config::MetricsConfig;
 use crate::sim::Surface;
 use crate::text::first_repeat;
 
