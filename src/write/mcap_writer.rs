@@ -12,23 +12,9 @@
 
 use std::io::{self, Write};
 
-const MAGIC: &[u8] = b"\x89MCAP0\r\n";
-
-mod op {
-    pub const HEADER: u8 = 0x01;
-    pub const FOOTER: u8 = 0x02;
-    pub const SCHEMA: u8 = 0x03;
-    pub const CHANNEL: u8 = 0x04;
-    pub const MESSAGE: u8 = 0x05;
-    pub const CHUNK: u8 = 0x06;
-    pub const MESSAGE_INDEX: u8 = 0x07;
-    pub const CHUNK_INDEX: u8 = 0x08;
-    pub const STATISTICS: u8 = 0x0B;
-    pub const METADATA: u8 = 0x0C;
-    pub const METADATA_INDEX: u8 = 0x0D;
-    pub const SUMMARY_OFFSET: u8 = 0x0E;
-    pub const DATA_END: u8 = 0x0F;
-}
+// The opcodes and magic bytes the reader reads (crate::ingest::mcap::records): one definition.
+use crate::ingest::mcap::MAGIC_PREFIX as MAGIC;
+use mcap::records::op;
 
 /// How each chunk is compressed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
