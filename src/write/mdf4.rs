@@ -81,10 +81,8 @@ pub const MASTER_CHANNEL: &str = "time_s";
 const PROGRAM_ID: &[u8; 8] = b"brakeval";
 /// Every block starts at a multiple of this, as MDF 4 requires.
 const ALIGN: usize = 8;
-/// Block header: id, reserved, length, link count.
-const HEADER_BYTES: u64 = 24;
-/// The ID block, which has no block header, is the file's first 64 bytes.
-const ID_BYTES: u64 = 64;
+// The block header's and the ID block's lengths, and the file identifier, are the reader's.
+use crate::ingest::mdf4::blocks::{HEADER_BYTES, ID_BLOCK_BYTES as ID_BYTES, MAGIC};
 /// Temporary files are buffered by this much each.
 const SCRATCH_BUFFER_BYTES: usize = 256 << 10;
 
@@ -403,7 +401,7 @@ impl Layout {
 /// The 64-byte ID block: file id, format version, program id, version number 410, finalized.
 fn id_block() -> [u8; 64] {
     let mut id = [0u8; 64];
-    id[0..8].copy_from_slice(b"MDF     ");
+    id[0..8].copy_from_slice(MAGIC);
     id[8..16].copy_from_slice(b"4.10    ");
     id[16..24].copy_from_slice(PROGRAM_ID);
     // 24..28 reserved; the version number; 30..60 reserved; unfinalized flags (none) 60..64.
