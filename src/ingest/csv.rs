@@ -151,13 +151,19 @@ fn split_cells(line: &[u8], delimiter: u8) -> std::result::Result<Vec<String>, u
     Ok(first)
 }
 
-fn is_number(cell: &str, decimal_comma: bool) -> bool {
+/// A cell's number, its spaces trimmed (`12,5` is 12.5 with `decimal_comma`); `None` when it is
+/// not one.
+pub fn parse_number(cell: &str, decimal_comma: bool) -> Option<f64> {
     let cell = cell.trim();
     if decimal_comma {
-        cell.replace(',', ".").parse::<f64>().is_ok()
+        cell.replace(',', ".").parse::<f64>().ok()
     } else {
-        cell.parse::<f64>().is_ok()
+        cell.parse::<f64>().ok()
     }
+}
+
+fn is_number(cell: &str, decimal_comma: bool) -> bool {
+    parse_number(cell, decimal_comma).is_some()
 }
 
 impl Layout {
@@ -270,8 +276,6 @@ pub struct FoundLayout {
     pub data_offset: u64,
     /// See `data_offset`.
     pub data_row: usize,
-    /// `key, value` lines of a metadata block before the header.
-    pub metadata: Vec<(String, String)>,
 }
 
 /// Find the layout of a CSV log from its first bytes (`whole_file`: they are the whole file) as
@@ -326,7 +330,6 @@ pub fn find_layout(head: &[u8], whole_file: bool, label: &str) -> Result<FoundLa
             units: units.map(|u| u.cells),
             data_offset,
             data_row,
-            metadata: layout.metadata,
         });
     }
     Err(first_error.expect("at least one delimiter was tried"))

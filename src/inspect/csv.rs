@@ -4,14 +4,12 @@
 //! step of the time column over the rows where that column has a value, which tells the channels
 //! of a multi-rate log apart.
 
-use std::path::Path;
-
 use super::updates::{UpdateTally, Updates};
 use super::{
     canonical_column, rate_hz, sampled, unit_from_name, words, Canonical, NamedUnit, Range,
 };
 use crate::error::{Error, Result};
-use crate::ingest::csv::{find_layout, unit_in_units_row};
+use crate::ingest::csv::{find_layout, parse_number, unit_in_units_row};
 use crate::ingest::mapping::CsvFormat;
 
 /// What a CSV log holds: its rows, its columns and its time column.
@@ -138,20 +136,13 @@ struct Tally {
 }
 
 fn number(cell: &[u8], decimal_comma: bool) -> Option<f64> {
-    let text = std::str::from_utf8(cell).ok()?.trim();
-    if decimal_comma {
-        text.replace(',', ".").parse::<f64>().ok()
-    } else {
-        text.parse::<f64>().ok()
-    }
+    parse_number(std::str::from_utf8(cell).ok()?, decimal_comma)
 }
 
-/// Read every row of the CSV file at `path`, whose first bytes are `head` and whose length is
-/// `len` (`label` names it in errors).
-pub fn inspect(path: &Path, head: &[u8], len: u64, label: &str) -> Result<CsvLog> {
+/// Read every row of the CSV log open as `file`, whose first bytes are `head` and whose length
+/// is `len` (`label` names it in errors).
+pub fn inspect(mut file: std::fs::File, head: &[u8], len: u64, label: &str) -> Result<CsvLog> {
     let layout = find_layout(head, head.len() as u64 >= len, label)?;
-    let mut file = std::fs::File::open(path)
-        .map_err(|e| Error::input(label, format!("cannot open: {e}")).caused_by(e))?;
     std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(layout.data_offset))
         .map_err(|e| Error::input(label, format!("cannot read: {e}")).caused_by(e))?;
     let mut reader = ::csv::ReaderBuilder::new()
@@ -304,7 +295,8 @@ mod tests {
         let path = dir.path().join("log.csv");
         std::fs::write(&path, text).unwrap();
         let head = &text.as_bytes()[..text.len().min(64 << 10)];
-        inspect(&path, head, text.len() as u64, "log.csv")
+        let file = std::fs::File::open(&path).unwrap();
+        inspect(file, head, text.len() as u64, "log.csv")
     }
 
     #[test]

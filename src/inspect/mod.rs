@@ -71,7 +71,7 @@ pub fn inspect(path: &Path) -> Result<Inspection> {
             bytes,
             &label,
         )?),
-        LogFormat::Csv => Contents::Csv(csv::inspect(path, &opened.head, bytes, &label)?),
+        LogFormat::Csv => Contents::Csv(csv::inspect(opened.file, &opened.head, bytes, &label)?),
         LogFormat::Vbo => Contents::Vbo(vbo::inspect(
             std::io::BufReader::with_capacity(1 << 16, opened.file),
             &label,
