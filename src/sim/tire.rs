@@ -362,13 +362,19 @@ fn tan_exact(theta_rad: f64) -> f64 {
     }
 }
 
-/// √(x² + y²), without the call at y = ±0, where hypot is exactly |x| (NaN and ∞ included).
+/// √(x² + y²): |x| at y = ±0 (NaN and ∞ included), ∞ if either is infinite, else the square
+/// root of the sum of squares. libm's `hypot` guards against overflow and rounds to the last
+/// bit, and took as long as the rest of the tyre model on the road's split-μ stop; the
+/// arguments here (relative slips of at most a few hundred, sliding speeds of m/s) are far from
+/// overflow, and the plain form differs from `hypot` by at most an ulp.
 #[inline]
 fn hypot_exact(x: f64, y: f64) -> f64 {
     if y == 0.0 {
         x.abs()
+    } else if x.is_infinite() || y.is_infinite() {
+        f64::INFINITY
     } else {
-        x.hypot(y)
+        (x * x + y * y).sqrt()
     }
 }
 
