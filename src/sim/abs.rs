@@ -211,6 +211,18 @@ pub struct AbsParams {
     /// Period of those pulses. Default 0.016 s (a quarter of the free build
     /// rate).
     pub yaw_build_pulse_period_s: f64,
+    /// The slip window on a slippery surface, as a factor on every slip threshold (dump,
+    /// deceleration dump and hold, rebuild): production controllers judge the surface by the
+    /// vehicle deceleration they measure and, on low μ, where the tyre's force falls past its
+    /// peak too slowly for the wheel-deceleration thresholds to fire early, dump at a smaller
+    /// slip. Applied in full while the reference deceleration is at most `low_mu_decel_mps2`,
+    /// not at all from twice that on, linearly between, and not before a first deceleration
+    /// has been measured (the first cycle finds the surface). Default 1 (one window on every
+    /// surface).
+    pub low_mu_slip_scale: f64,
+    /// The reference deceleration at and below which the low-μ slip window applies in full.
+    /// Default 3 m/s².
+    pub low_mu_decel_mps2: f64,
 }
 
 impl Default for AbsParams {
@@ -244,6 +256,8 @@ impl Default for AbsParams {
             yaw_delay_time_s: 0.6,
             yaw_build_pulse_on_s: 0.004,
             yaw_build_pulse_period_s: 0.016,
+            low_mu_slip_scale: 1.0,
+            low_mu_decel_mps2: 3.0,
         }
     }
 }
@@ -433,6 +447,20 @@ impl AbsParams {
             0.0,
             1.0,
             validate::TIME,
+        )
+        .above(
+            "low_mu_slip_scale",
+            self.low_mu_slip_scale,
+            0.0,
+            2.0,
+            validate::FACTOR,
+        )
+        .above(
+            "low_mu_decel_mps2",
+            self.low_mu_decel_mps2,
+            0.0,
+            100.0,
+            validate::ACCEL,
         );
         if !c.is_clean() {
             return c.finish();
@@ -703,6 +731,20 @@ fn update_reference(
     }
 }
 
+/// The factor on the slip thresholds for the surface the reference deceleration says the
+/// vehicle is on (see `AbsParams::low_mu_slip_scale`).
+fn slip_window_scale(p: &AbsParams, s: &AbsState) -> f64 {
+    let Some(decel) = s.reference_decel_mps2 else {
+        return 1.0;
+    };
+    let a_low = p.low_mu_decel_mps2;
+    if !(a_low > 0.0) || decel >= 2.0 * a_low {
+        return 1.0;
+    }
+    let full = ((2.0 * a_low - decel) / a_low).clamp(0.0, 1.0);
+    1.0 + (p.low_mu_slip_scale - 1.0) * full
+}
+
 /// A dump begins: the wheel is in ABS control and is dumped until it spins back up.
 fn start_dump(s: &mut AbsState, i: usize) -> Valve {
     s.in_control[i] = true;
@@ -713,7 +755,14 @@ fn start_dump(s: &mut AbsState, i: usize) -> Valve {
 }
 
 /// Rules 2–6 of the module documentation for one wheel.
-fn wheel_command(p: &AbsParams, s: &mut AbsState, i: usize, dt_s: f64) -> Valve {
+fn wheel_command(p: &AbsParams, s: &mut AbsState, i: usize, dt_s: f64, window: f64) -> Valve {
+    // The slip window's thresholds for this surface.
+    let (slip_dump, slip_decel_dump_min, slip_decel_hold_min, slip_rebuild_max) = (
+        p.slip_dump_ratio * window,
+        p.slip_decel_dump_min_ratio * window,
+        p.slip_decel_hold_min_ratio * window,
+        p.slip_rebuild_max_ratio * window,
+    );
     let slip = s.slip_ratio[i];
     let accel = s.wheel_accel_mps2[i];
     let decel = -accel;
@@ -726,12 +775,12 @@ fn wheel_command(p: &AbsParams, s: &mut AbsState, i: usize, dt_s: f64) -> Valve 
         s.dumping[i] = false;
     }
     // A wheel already spinning back up is not dumped for its slip: it is recovering.
-    let dump = (slip > p.slip_dump_ratio && accel <= p.accel_recover_mps2)
-        || (decel > p.decel_dump_mps2 && slip > p.slip_decel_dump_min_ratio);
+    let dump = (slip > slip_dump && accel <= p.accel_recover_mps2)
+        || (decel > p.decel_dump_mps2 && slip > slip_decel_dump_min);
     if dump {
         return start_dump(s, i);
     }
-    if decel > p.decel_hold_mps2 && slip > p.slip_decel_hold_min_ratio {
+    if decel > p.decel_hold_mps2 && slip > slip_decel_hold_min {
         // Decelerating faster than the vehicle can: hold. A rebuild is paused, not ended.
         return Valve::Hold;
     }
@@ -752,7 +801,7 @@ fn wheel_command(p: &AbsParams, s: &mut AbsState, i: usize, dt_s: f64) -> Valve 
             s.stall_s[i] = 0.0;
             return Valve::Hold;
         }
-        if slip > p.slip_rebuild_max_ratio {
+        if slip > slip_rebuild_max {
             // Slip too high to rebuild, yet the wheel is not spinning up:
             // it may be sitting beyond the friction peak. Hold a while, then
             // dump again to push it back onto the stable side, if its slip grew meanwhile
@@ -848,9 +897,10 @@ pub fn step(
         return state.valves;
     }
 
+    let window = slip_window_scale(p, state);
     let mut cmd = [Valve::Build; 4];
     for (i, c) in cmd.iter_mut().enumerate() {
-        *c = wheel_command(p, state, i, dt_s);
+        *c = wheel_command(p, state, i, dt_s, window);
     }
 
     // Select-low on the rear axle. When both rear wheels are rebuilding, their pulse trains may

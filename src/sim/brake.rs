@@ -124,6 +124,13 @@ pub struct BrakeParams {
     pub front_gain_nm_per_pa: f64,
     /// Brake gain of each rear wheel. Default 1.6e-4 N·m/Pa.
     pub rear_gain_nm_per_pa: f64,
+    /// Response time of the brake system: the master cylinder acts on the pedal force of this
+    /// long ago (a pure delay, linearly interpolated between steps, so that a fit can move it
+    /// by less than a step). The brake light switch sits on the pedal and is not delayed, so
+    /// the delay is part of the braking time, as the response time of UN R13 is (its Annex 6
+    /// allows a compressed-air system 0.6 s to 75 % of the cylinder pressure; a hydraulic one
+    /// responds within a few tenths). Default 0 s.
+    pub response_delay_s: f64,
 }
 
 impl Default for BrakeParams {
@@ -138,6 +145,7 @@ impl Default for BrakeParams {
             dump_time_constant_s: 0.02,
             front_gain_nm_per_pa: 3.3e-4,
             rear_gain_nm_per_pa: 1.6e-4,
+            response_delay_s: 0.0,
         }
     }
 }
@@ -219,7 +227,54 @@ impl BrakeParams {
                 0.1,
                 GAIN_BRAKE,
             )
+            .within(
+                "response_delay_s",
+                self.response_delay_s,
+                0.0,
+                2.0,
+                validate::TIME,
+            )
             .finish()
+    }
+}
+
+/// The pedal force the master cylinder acts on, `response_delay_s` behind the pedal: the pedal's
+/// samples over the delay, read back linearly interpolated. Before the first sample of the
+/// delay has passed, the pedal was at rest (0 N). With no delay it is the pedal itself.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ResponseDelay {
+    /// (time, pedal force N) of the samples not yet passed, oldest first.
+    samples: std::collections::VecDeque<(f64, f64)>,
+    elapsed_s: f64,
+}
+
+impl ResponseDelay {
+    /// Records the pedal force `dt_s` after the previous sample and returns the force
+    /// `delay_s` earlier.
+    pub fn push(&mut self, pedal_force_n: f64, dt_s: f64, delay_s: f64) -> f64 {
+        if !(delay_s > 0.0) {
+            return pedal_force_n;
+        }
+        self.elapsed_s += dt_s;
+        self.samples.push_back((self.elapsed_s, pedal_force_n));
+        let wanted_s = self.elapsed_s - delay_s;
+        // Keep one sample at or before the wanted time, to interpolate from.
+        while self.samples.len() >= 2 && self.samples[1].0 <= wanted_s {
+            self.samples.pop_front();
+        }
+        let (t0, f0) = self.samples[0];
+        if wanted_s < t0 {
+            // Earlier than anything recorded: between rest (0 N at time 0) and the first sample.
+            return if t0 > 0.0 && wanted_s > 0.0 {
+                f0 * wanted_s / t0
+            } else {
+                0.0
+            };
+        }
+        match self.samples.get(1) {
+            Some(&(t1, f1)) if t1 > t0 => f0 + (f1 - f0) * (wanted_s - t0) / (t1 - t0),
+            _ => f0,
+        }
     }
 }
 
@@ -325,6 +380,39 @@ mod tests {
             ..BrakeParams::default()
         };
         assert_eq!(master_pressure_rate(&q, 200.0, 0.0), -5.0);
+    }
+
+    #[test]
+    fn the_response_delay_passes_the_pedal_through_late_and_interpolated() {
+        // Without a delay the pedal is the acting force.
+        let mut none = ResponseDelay::default();
+        assert_eq!(none.push(123.0, 0.001, 0.0), 123.0);
+        // A ramp of 1 N per step of 1 ms (at 1 ms, 2 ms, …): 25 ms behind, the acting force at
+        // the k-th step is the ramp's value 25 steps earlier, 0 before the ramp began.
+        let (dt, delay) = (0.001, 0.025);
+        let mut d = ResponseDelay::default();
+        for k in 1..=200 {
+            let acting = d.push(k as f64, dt, delay);
+            let want = (k as f64 - 25.0).max(0.0);
+            assert!((acting - want).abs() < 1e-9, "step {k}: {acting} against {want}");
+        }
+        // A delay between samples reads the pedal linearly between them: 2.5 ms behind a ramp
+        // of 1 N per ms is 2.5 N less.
+        let mut half = ResponseDelay::default();
+        let mut last = 0.0;
+        for k in 1..=20 {
+            last = half.push(k as f64, dt, 0.0025);
+        }
+        assert!((last - 17.5).abs() < 1e-9, "{last}");
+        // A step of the pedal arrives whole after the delay, not before.
+        let mut step = ResponseDelay::default();
+        let forces: Vec<f64> = (0..100)
+            .map(|k| step.push(if k >= 10 { 500.0 } else { 0.0 }, dt, 0.05))
+            .collect();
+        assert!(forces[..59].iter().all(|&f| f == 0.0), "{forces:?}");
+        assert_eq!(forces[60], 500.0);
+        // Only the delay's samples are kept.
+        assert!(step.samples.len() <= 52, "{}", step.samples.len());
     }
 
     #[test]

@@ -435,6 +435,8 @@ struct Hydraulics {
     since_abs_s: f64,
     /// Off for the single-wheel test, which locks the wheel on purpose.
     abs_enabled: bool,
+    /// The brake system's response time between the pedal and the master cylinder.
+    delay: brake::ResponseDelay,
 }
 
 impl Hydraulics {
@@ -447,6 +449,7 @@ impl Hydraulics {
             abs_period_s: 1e-3,
             since_abs_s: 1e9,
             abs_enabled,
+            delay: brake::ResponseDelay::default(),
         }
     }
 
@@ -464,8 +467,10 @@ impl Hydraulics {
             );
             self.since_abs_s = 0.0;
         }
+        // The brake light switch (the ABS's brake-on) is on the pedal; the pressure follows later.
+        let acting_n = self.delay.push(pedal_n, dt, p.brake.response_delay_s);
         self.master_pa = (self.master_pa
-            + dt * brake::master_pressure_rate(&p.brake, pedal_n, self.master_pa))
+            + dt * brake::master_pressure_rate(&p.brake, acting_n, self.master_pa))
         .max(0.0);
         for w in 0..4 {
             let rate = brake::wheel_pressure_rate(

@@ -503,3 +503,65 @@ fn closed_loop_quarter_car_high_and_low_mu() {
         }
     }
 }
+
+#[test]
+fn the_low_mu_slip_window_follows_the_measured_deceleration() {
+    let p = AbsParams {
+        low_mu_slip_scale: 0.5,
+        low_mu_decel_mps2: 3.0,
+        ..AbsParams::default()
+    };
+    let mut s = AbsState::new(20.0);
+    // Before a deceleration is measured the controller does not know the surface.
+    assert_eq!(slip_window_scale(&p, &s), 1.0);
+    for (decel, want) in [(1.0, 0.5), (3.0, 0.5), (4.5, 0.75), (6.0, 1.0), (9.0, 1.0)] {
+        s.reference_decel_mps2 = Some(decel);
+        assert!((slip_window_scale(&p, &s) - want).abs() < 1e-12, "{decel} m/s²");
+    }
+    // Off by default: one window on every surface.
+    s.reference_decel_mps2 = Some(1.0);
+    assert_eq!(slip_window_scale(&AbsParams::default(), &s), 1.0);
+}
+
+/// Decelerates all four wheels together at `decel_mps2` from 20 m/s for `steps` periods (the
+/// reference learns the deceleration), then lets wheel 0 fall `slip` below the others without
+/// a sharp deceleration, and returns its valve after a few periods.
+fn slipped_wheel_valve(p: &AbsParams, decel_mps2: f64, slip: f64) -> Valve {
+    let mut s = AbsState::new(20.0);
+    let mut v = 20.0;
+    for _ in 0..600 {
+        step(p, &mut s, [v; 4], true, DT_S);
+        v -= decel_mps2 * DT_S;
+    }
+    // The slip is reached gradually (0.02 % per period: under 4 m/s² on top of the vehicle's
+    // deceleration), under every wheel-deceleration threshold.
+    let (mut valve, mut lag) = (Valve::Build, 0.0);
+    while lag < slip * v {
+        lag = (lag + 0.0002 * v).min(slip * v);
+        valve = step(p, &mut s, [v - lag, v, v, v], true, DT_S)[0];
+        v -= decel_mps2 * DT_S;
+        if valve == Valve::Dump {
+            break;
+        }
+    }
+    valve
+}
+
+#[test]
+fn on_low_mu_the_wheel_is_dumped_at_a_smaller_slip() {
+    // 14 % of slip (about 12 % as the thresholds see it, less the speed tolerance, against a
+    // dump slip of 20 %): not dumped with one window on every surface; dumped on low μ
+    // (2 m/s²) when its window is half as wide, but not on high μ (8 m/s²), where the window
+    // is whole.
+    let one = AbsParams {
+        yaw_delay_time_s: 0.0,
+        ..AbsParams::default()
+    };
+    let adaptive = AbsParams {
+        low_mu_slip_scale: 0.5,
+        ..one
+    };
+    assert_ne!(slipped_wheel_valve(&one, 2.0, 0.14), Valve::Dump);
+    assert_eq!(slipped_wheel_valve(&adaptive, 2.0, 0.14), Valve::Dump);
+    assert_ne!(slipped_wheel_valve(&adaptive, 8.0, 0.14), Valve::Dump);
+}
