@@ -117,11 +117,26 @@ pub fn run(args: Args) -> Result<i32> {
         .report
         .clone()
         .unwrap_or_else(|| report_path(&args.output));
+    let search_bar = brakeval::output::progress::bar(
+        spec.search.map_or(0, |s| s.evaluations),
+        "search candidates",
+    );
     let bar = brakeval::output::progress::bar(spec.max_iterations, "iterations");
-    let report = calibrate::calibrate(&spec, &targets, args.rate, |it| {
-        bar.set_position(it.iteration as u64);
-        bar.set_message(format!("SSR {:.4}", it.ssr));
-    })?;
+    let report = calibrate::calibrate(
+        &spec,
+        &targets,
+        args.rate,
+        |evaluated, ssr| {
+            search_bar.set_position(evaluated as u64);
+            search_bar.set_message(format!("SSR {ssr:.4}"));
+        },
+        |it| {
+            search_bar.finish_and_clear();
+            bar.set_position(it.iteration as u64);
+            bar.set_message(format!("SSR {:.4}", it.ssr));
+        },
+    )?;
+    search_bar.finish_and_clear();
     bar.finish_and_clear();
     let report_name = report_file
         .file_name()

@@ -1,7 +1,7 @@
 //! The fit report of `brakeval calibrate`: the Markdown file (and `--format md`) and the
 //! plain-text summary (`--format table`) of a [`Report`].
 
-use crate::analysis::calibrate::{ParamRow, Report, NOT_REACHED, REPEATS};
+use crate::analysis::calibrate::{ParamRow, Report, SearchReport, NOT_REACHED, REPEATS};
 use crate::export::markdown::table as markdown_table;
 
 /// A parameter's standard error as the reports write it.
@@ -26,6 +26,19 @@ fn opt(v: Option<f64>, f: impl Fn(f64) -> String) -> String {
 
 fn pct(v: f64) -> String {
     format!("{} %", crate::number::signed(Some(v * 100.0), 1))
+}
+
+/// One line on the global search.
+fn search_text(search: &SearchReport) -> String {
+    format!(
+        "global search before the local fit: {} candidates in rounds of {} (seed {}), {} rounds improved, weighted SSR {:.6} -> {:.6}",
+        search.evaluations,
+        search.batch,
+        search.seed,
+        search.improvements,
+        search.weighted_ssr_start,
+        search.weighted_ssr
+    )
 }
 
 /// The fit report as Markdown (the report file, and `--format md`).
@@ -131,6 +144,9 @@ pub fn markdown(r: &Report) -> String {
         "- weighted SSR: {:.6} at the start, {:.6} fitted\n",
         r.weighted_ssr_start, r.weighted_ssr
     ));
+    if let Some(search) = &r.search {
+        s.push_str(&format!("- {}\n", search_text(search)));
+    }
     s.push_str(&format!(
         "- s² = {}\n",
         r.residual_variance
@@ -200,6 +216,9 @@ pub fn table(r: &Report) -> String {
             "not reached (|residual| > 10 %): {}\n",
             names.join(", ")
         ));
+    }
+    if let Some(search) = &r.search {
+        s.push_str(&format!("{}\n", search_text(search)));
     }
     s.push_str(&format!(
         "weighted SSR {:.6} -> {:.6}; condition number of JᵀJ {}; {} iterations, {} evaluations, {:.1} s; {}\n",

@@ -5,8 +5,11 @@
 //! A parameter is set generically: the parameter set is serialised to a TOML value, the path is
 //! set there, and the value is read back and validated, so any real-valued field of any section
 //! can be fitted without a list of fields here.
+//!
+//! A fit file may ask for a global [`search`] first, whose best point the local fit starts from.
 
 pub mod lm;
+pub mod search;
 pub mod targets;
 
 use std::collections::BTreeMap;
@@ -37,11 +40,14 @@ pub struct ParamSpec {
 /// The parameters fitted when the fit file names none: the brake gains (the deceleration the
 /// pedal can ask for), the ABS's dump and rebuild slip thresholds (how deep into the slip curve
 /// the controller lets a wheel go before it dumps, and how far it must recover before pressure
-/// is rebuilt: together the adhesion used and the slip figures), the wheel-pressure build and
-/// dump time constants (how fast each ABS cycle moves the pressure), the surfaces' peak friction
-/// and the slip stiffness (where on the slip axis the peak lies). Nine, fewer than the 15
-/// figures of Table 3. The rebuild pulse times are left out on purpose: the ABS runs every 1 ms,
-/// so a pulse length acts in whole milliseconds and its finite difference would be zero or a jump.
+/// is rebuilt: together the adhesion used and the slip figures) and its low-μ slip window (how
+/// much narrower that is on a slippery surface), the wheel-pressure build and dump time
+/// constants (how fast each ABS cycle moves the pressure), the brake system's response delay
+/// (the time at the initial speed before the brakes act), the split-μ yaw-moment build-up (how
+/// fast the high side may follow above the low side), the surfaces' peak friction and the slip
+/// stiffness (where on the slip axis the peak lies). Twelve, fewer than the 15 figures of
+/// Table 3. The rebuild pulse times are left out on purpose: the ABS runs every 1 ms, so a
+/// pulse length acts in whole milliseconds and its finite difference would be zero or a jump.
 pub fn default_parameters() -> Vec<ParamSpec> {
     let p = |path: &str, min: f64, max: f64| ParamSpec {
         path: path.into(),
@@ -56,9 +62,17 @@ pub fn default_parameters() -> Vec<ParamSpec> {
         // inside the bounds is a valid parameter file (and both defaults lie inside).
         p("abs.slip_dump_ratio", 0.12, 0.40),
         p("abs.slip_rebuild_max_ratio", 0.03, 0.12),
+        // The low-μ window: from a third of the slip window to all of it (off, the default).
+        p("abs.low_mu_slip_scale", 0.3, 1.0),
         // Wheel-cylinder build and dump time constants: 5 ms (a fast valve) to 100 ms.
         p("brake.build_time_constant_s", 0.005, 0.1),
         p("brake.dump_time_constant_s", 0.005, 0.1),
+        // Up to 0.4 s: a hydraulic system responds within a few tenths of a second (UN R13,
+        // Annex 6, allows a compressed-air system 0.6 s to 75 % of its cylinder pressure).
+        p("brake.response_delay_s", 0.0, 0.4),
+        // The high side's allowance above the low side on split μ: one pulse every 8 ms (half
+        // the free build rate) to one a second.
+        p("abs.yaw_build_pulse_period_s", 0.008, 1.0),
         p("surface.high_mu", 0.4, 1.2),
         // low_mu ≤ high_mu is a rule of the parameter file: the bounds keep it.
         p("surface.low_mu", 0.1, 0.4),
@@ -99,7 +113,21 @@ struct FitFile {
     parameters: BTreeMap<String, Bounds>,
     #[serde(default)]
     weights: BTreeMap<String, f64>,
+    search: Option<SearchFile>,
 }
+
+/// `[search]` of a fit file.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SearchFile {
+    evaluations: i64,
+    batch: Option<i64>,
+    seed: Option<i64>,
+}
+
+/// Candidates per round of the search when the fit file does not say: six rounds of two
+/// cores' work, few enough that the step size adapts often.
+pub const SEARCH_BATCH: usize = 12;
 
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -121,9 +149,11 @@ pub struct FitSpec {
     pub weights: BTreeMap<&'static str, f64>,
     /// Most LM iterations (1 to 10 000 in a fit file).
     pub max_iterations: usize,
+    /// The global search before the local fit, if any.
+    pub search: Option<search::SearchOptions>,
 }
 
-/// The default iteration limit: enough for the nine default parameters to settle from the
+/// The default iteration limit: enough for the default parameters to settle from the
 /// defaults (the paper's truck: about 10), with room.
 pub const MAX_ITERATIONS: usize = 30;
 
@@ -137,6 +167,7 @@ impl FitSpec {
             parameters: default_parameters(),
             weights: default_weights(),
             max_iterations: MAX_ITERATIONS,
+            search: None,
         }
     }
 
@@ -167,6 +198,24 @@ impl FitSpec {
                 ));
             }
             spec.max_iterations = n as usize;
+        }
+        if let Some(sf) = file.search {
+            let within = |what: &str, n: i64, lo: i64, hi: i64| {
+                if (lo..=hi).contains(&n) {
+                    Ok(n)
+                } else {
+                    Err(Error::usage(
+                        &label,
+                        format!("[search] {what} = {n}: must be {lo} to {hi}"),
+                    ))
+                }
+            };
+            spec.search = Some(search::SearchOptions {
+                evaluations: within("evaluations", sf.evaluations, 1, 1_000_000)? as usize,
+                batch: within("batch", sf.batch.unwrap_or(SEARCH_BATCH as i64), 1, 10_000)?
+                    as usize,
+                seed: within("seed", sf.seed.unwrap_or(1), 0, i64::MAX)? as u64,
+            });
         }
         for (name, &w) in &file.weights {
             let figure = PAPER_KEYS
@@ -443,6 +492,23 @@ pub struct ParamRow {
     pub at_bound: Option<&'static str>,
 }
 
+/// What the global search did.
+#[derive(Debug, Clone, Serialize)]
+pub struct SearchReport {
+    /// Candidates evaluated (each simulates [`REPEATS`] stops per target condition).
+    pub evaluations: usize,
+    /// Candidates per round.
+    pub batch: usize,
+    /// The generator's seed.
+    pub seed: u64,
+    /// Rounds that improved on the best point so far.
+    pub improvements: usize,
+    /// Σ wᵢ·rᵢ² at the start and at the point the local fit started from.
+    pub weighted_ssr_start: f64,
+    /// Σ wᵢ·rᵢ² at the search's best point.
+    pub weighted_ssr: f64,
+}
+
 /// Everything a fit report says.
 #[derive(Debug, Clone, Serialize)]
 pub struct Report {
@@ -466,6 +532,8 @@ pub struct Report {
     pub residual_variance: Option<f64>,
     /// Of the identified parameters' JᵀJ, scaled to their bound ranges; `null` when singular.
     pub condition_number: Option<f64>,
+    /// The global search before the local fit, if the fit file asked for one.
+    pub search: Option<SearchReport>,
     /// LM iterations run.
     pub iterations: usize,
     /// Residual evaluations; each simulates [`REPEATS`] stops per target condition.
@@ -496,6 +564,7 @@ pub fn calibrate(
     spec: &FitSpec,
     targets: &Targets,
     rate_hz: f64,
+    on_search: impl FnMut(usize, f64),
     on_iteration: impl FnMut(lm::Iteration),
 ) -> Result<Report> {
     let started = std::time::Instant::now();
@@ -565,13 +634,36 @@ pub fn calibrate(
         gtol: 1e-10,
         ..lm::Options::default()
     };
-    let fit = lm::minimize(residuals, &x0, &lower, &upper, &options, on_iteration).map_err(
+    let cannot_evaluate = |m: String| {
+        Error::usage(
+            &spec.start_label,
+            format!("the simulation cannot be evaluated {m}"),
+        )
+    };
+    // The global search, if asked for: the local fit starts where it ends.
+    let (x_local, search) = match &spec.search {
+        Some(options) => {
+            let cost = |x: &[f64]| -> std::result::Result<f64, String> {
+                Ok(residuals(x)?.iter().map(|r| r * r).sum())
+            };
+            let found = search::search(cost, &x0, &lower, &upper, options, on_search)
+                .map_err(cannot_evaluate)?;
+            let summary = SearchReport {
+                evaluations: found.evaluations,
+                batch: options.batch,
+                seed: options.seed,
+                improvements: found.improvements,
+                weighted_ssr_start: found.start_cost,
+                weighted_ssr: found.cost,
+            };
+            (found.x, Some(summary))
+        }
+        None => (x0.clone(), None),
+    };
+    let fit = lm::minimize(residuals, &x_local, &lower, &upper, &options, on_iteration).map_err(
         |e| match e {
             lm::LmError::Setup(m) => Error::usage("calibrate", m),
-            lm::LmError::Residual(m) => Error::usage(
-                &spec.start_label,
-                format!("the simulation cannot be evaluated {m}"),
-            ),
+            lm::LmError::Residual(m) => cannot_evaluate(m),
         },
     )?;
     let fitted =
@@ -619,13 +711,17 @@ pub fn calibrate(
         parameters,
         residual_count: rows.len(),
         parameter_count: spec.parameters.len(),
-        weighted_ssr_start: fit.start_ssr,
+        // The start's, not the point the local fit began at after a search.
+        weighted_ssr_start: search
+            .as_ref()
+            .map_or(fit.start_ssr, |s| s.weighted_ssr_start),
         weighted_ssr: fit.ssr,
         residual_variance: fit.residual_variance,
         condition_number: fit
             .condition_number
             .is_finite()
             .then_some(fit.condition_number),
+        search,
         iterations: fit.iterations,
         evaluations: fit.evaluations,
         stop: fit.stop.describe(),
@@ -651,7 +747,7 @@ pub fn params_file(report: &Report, report_name: &str) -> Result<String> {
     };
     Ok(format!(
         "# brakeval parameter file, fitted by `brakeval calibrate` to the road figures of {} (conditions {}),\n\
-         # from {}: {} fitted ({}), weighted SSR {:.4} -> {:.4} in {} iterations.\n\
+         # from {}: {} fitted ({}), weighted SSR {:.4} -> {:.4}{} in {} iterations.\n\
          # The fit report: {report_name}. Every other field is the start's.\n\n{body}",
         report.targets.join(", "),
         conditions.join(", "),
@@ -660,6 +756,10 @@ pub fn params_file(report: &Report, report_name: &str) -> Result<String> {
         names.join(", "),
         report.weighted_ssr_start,
         report.weighted_ssr,
+        report.search.as_ref().map_or(String::new(), |s| format!(
+            " (a search of {} candidates, seed {}, then the local fit)",
+            s.evaluations, s.seed
+        )),
         report.iterations,
     ))
 }
