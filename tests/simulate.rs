@@ -652,3 +652,71 @@ fn the_single_wheel_test_refuses_a_drive_cycle() {
         .unwrap_err()
         .contains("no drive cycle"));
 }
+
+/// The largest front–rear drum gap of a moderate `em` stop (pedal 150 N, about 0.45 g) on high
+/// μ, and the gap eq. (26) predicts: each drum decelerates at its own tyre's utilisation of its
+/// quarter's dynamic load, F_x,i/F_z,i·g (plus its share of the road load), so the front and
+/// rear axles' drums part at g·(u_rear − u_front), integrated over the stop. (Whatever the
+/// ABS does to the torques, the prediction integrates the torques the drums measured.)
+fn em_gap_and_prediction_kmh(params: &SimParams) -> (f64, f64, f64) {
+    let sc = Scenario {
+        rig: Rig::Bench(InertiaMode::Em),
+        pedal_force_n: 150.0,
+        ..Scenario::default()
+    };
+    let run = simulate(params, &sc).expect("simulates").run;
+    let (v, b) = (&params.vehicle, &params.bench);
+    let drum = |w| run.get(Signal::DrumSpeed(w)).unwrap();
+    let torque = |w| run.get(Signal::DrumTorque(w)).unwrap();
+    let accel = run.get(Signal::AccelX).unwrap();
+    let (mut predicted, mut worst_gap, mut worst_predicted) = (0.0f64, 0.0f64, 0.0f64);
+    let samples = braking_samples(&run, 5.0);
+    let mean_decel = -samples.clone().map(|i| accel[i]).sum::<f64>() / samples.len() as f64;
+    let mut previous_t = run.time_s[samples.start];
+    for i in samples {
+        let t = run.time_s[i];
+        let loads = v.dynamic_loads_n(accel[i], 0.0);
+        let speed = Wheel::ALL.iter().map(|&w| drum(w)[i]).sum::<f64>() / 4.0;
+        let share = v.resistance_n(speed) / 4.0;
+        let u = |w: Wheel| (torque(w)[i] / b.drum_radius_m + share) / loads[w.index()];
+        let front = (u(Wheel::Fl) + u(Wheel::Fr)) / 2.0;
+        let rear = (u(Wheel::Rl) + u(Wheel::Rr)) / 2.0;
+        predicted += 9.80665 * (rear - front) * (t - previous_t);
+        previous_t = t;
+        let gap = (drum(Wheel::Fl)[i] + drum(Wheel::Fr)[i]) / 2.0
+            - (drum(Wheel::Rl)[i] + drum(Wheel::Rr)[i]) / 2.0;
+        worst_gap = worst_gap.max(gap.abs());
+        worst_predicted = worst_predicted.max(predicted.abs());
+    }
+    (worst_gap * 3.6, worst_predicted * 3.6, mean_decel)
+}
+
+#[test]
+fn em_drums_part_by_the_difference_of_their_axles_utilisation() {
+    // The default truck's brake balance (front 3.3e-4, rear 1.6e-4 N·m/Pa) does not follow its
+    // load transfer, so one axle uses more of its load than the other and the em drums part, by
+    // as much as eq. (26) predicts.
+    let defaults = SimParams::default();
+    let (gap, predicted, decel) = em_gap_and_prediction_kmh(&defaults);
+    eprintln!("default balance: gap {gap:.2} km/h, predicted {predicted:.2} km/h");
+    assert!(gap > 1.0, "gap {gap} km/h");
+    assert!(
+        (gap - predicted).abs() < 0.15 * gap,
+        "gap {gap} km/h against the predicted {predicted} km/h"
+    );
+    // A balance that follows the dynamic loads at the stop's deceleration keeps them together:
+    // the rear gain set to the front's times the ratio of the rear and front loads, at the
+    // deceleration the stop reaches (found by running it twice).
+    let balanced = |decel_mps2: f64| {
+        let mut p = defaults.clone();
+        let loads = defaults.vehicle.dynamic_loads_n(-decel_mps2, 0.0);
+        p.brake.rear_gain_nm_per_pa = defaults.brake.front_gain_nm_per_pa * loads[2] / loads[0];
+        p
+    };
+    let (_, _, decel) = em_gap_and_prediction_kmh(&balanced(decel));
+    let (ideal_gap, ideal_predicted, _) = em_gap_and_prediction_kmh(&balanced(decel));
+    eprintln!(
+        "balance after the loads at {decel:.2} m/s²: gap {ideal_gap:.2} km/h, predicted {ideal_predicted:.2} km/h"
+    );
+    assert!(ideal_gap < 0.3 * gap, "{ideal_gap} km/h against {gap} km/h");
+}
