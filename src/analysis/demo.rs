@@ -56,6 +56,11 @@ pub const PAPER_TABLE4: &str = include_str!("paper/table4_difference_pct.csv");
 pub const CHECKED_FIGURES: [&str; 3] = ["braking_time_s", "braking_distance_m", "mfdd_mps2"];
 /// The largest |difference| from the paper at which a checked figure still holds, %.
 pub const FIDELITY_LIMIT_PCT: f64 = 10.0;
+/// The slip figures the prediction is judged on too, with their own limit: they rest on the
+/// controller's cycle, which the paper's truck's ABS and the model's share only in kind.
+pub const CHECKED_SLIP_FIGURES: [&str; 2] = ["slip_rms_pct", "slip_optimal_pct"];
+/// The largest |difference| from the paper at which a slip figure still holds, %.
+pub const SLIP_LIMIT_PCT: f64 = 25.0;
 
 /// One figure of one condition against the paper: signed relative differences, %.
 #[derive(Debug, Clone)]
@@ -72,6 +77,8 @@ pub struct PaperCheck {
     pub bench_vs_road_pct: Option<f64>,
     /// Table 4's printed |difference|.
     pub table4_pct: Option<f64>,
+    /// The paper's own bench against its road, Table 2 against Table 3 (signed).
+    pub paper_bench_vs_road_pct: Option<f64>,
 }
 
 /// A value of a paper table in the layout of `table3_road.csv`.
@@ -92,27 +99,34 @@ fn signed_pct(value: Option<f64>, reference: Option<f64>) -> Option<f64> {
     }
 }
 
-/// Each checked figure of each condition against the paper's tables.
-pub fn paper_checks(road: &[ConditionFigures], bench: &[ConditionFigures]) -> Vec<PaperCheck> {
+/// Each of `figures` of each condition against the paper's tables (a condition the paper gives
+/// no value of a figure for, as split μ's slip, is left out).
+pub fn paper_checks(
+    road: &[ConditionFigures],
+    bench: &[ConditionFigures],
+    figures: &[&'static str],
+) -> Vec<PaperCheck> {
     let mut checks = Vec::new();
     for r in road {
         let b = bench.iter().find(|b| b.condition == r.condition);
-        for figure in CHECKED_FIGURES {
+        for &figure in figures {
+            let (table3, table2) = (
+                paper_value(PAPER_TABLE3, &r.condition, figure),
+                paper_value(PAPER_TABLE2, &r.condition, figure),
+            );
+            if table3.is_none() && table2.is_none() {
+                continue;
+            }
             let road_value = r.values.get(figure).copied().flatten();
             let bench_value = b.and_then(|b| b.values.get(figure).copied().flatten());
             checks.push(PaperCheck {
                 condition: r.condition.clone(),
                 figure,
-                road_vs_table3_pct: signed_pct(
-                    road_value,
-                    paper_value(PAPER_TABLE3, &r.condition, figure),
-                ),
-                bench_vs_table2_pct: signed_pct(
-                    bench_value,
-                    paper_value(PAPER_TABLE2, &r.condition, figure),
-                ),
+                road_vs_table3_pct: signed_pct(road_value, table3),
+                bench_vs_table2_pct: signed_pct(bench_value, table2),
                 bench_vs_road_pct: signed_pct(bench_value, road_value),
                 table4_pct: paper_value(PAPER_TABLE4, &r.condition, figure),
+                paper_bench_vs_road_pct: signed_pct(table2, table3),
             });
         }
     }
@@ -149,6 +163,8 @@ pub struct Demo {
     pub cycle_torque: Option<Vec<Series>>,
     /// The checked figures against the paper's tables.
     pub paper_checks: Vec<PaperCheck>,
+    /// The slip figures against the paper's tables.
+    pub paper_slip_checks: Vec<PaperCheck>,
     /// The paper truck held to [`VERDICT_PROCEDURE`]'s [`VERDICT_TEST`]: on the road, then on
     /// the `em` bench.
     pub verdicts: Vec<(String, Judgement)>,
@@ -350,7 +366,8 @@ pub fn run(
             Some(rows)
         }
     };
-    let paper_checks = paper_checks(&road, &bench);
+    let paper_slip_checks = paper_checks(&road, &bench, &CHECKED_SLIP_FIGURES);
+    let paper_checks = paper_checks(&road, &bench, &CHECKED_FIGURES);
     let verdicts = verdicts(params)?;
     Ok(Demo {
         parameters: parameters.to_string(),
@@ -365,6 +382,7 @@ pub fn run(
         drums,
         cycle_torque,
         paper_checks,
+        paper_slip_checks,
         verdicts,
     })
 }

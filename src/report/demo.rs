@@ -6,7 +6,7 @@ use super::{Block, Report, Table};
 use crate::analysis::compare::ConditionFigures;
 // The paper's own Tables 2 and 3, for the report's side-by-side view.
 use crate::analysis::demo::{
-    Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3, VERDICT_LOAD,
+    Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, SLIP_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3, VERDICT_LOAD,
     VERDICT_PROCEDURE, VERDICT_TEST, VERDICT_V0_KMH,
 };
 use crate::metrics::figure::paper_figures;
@@ -214,7 +214,7 @@ pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>
     ));
     r.push(Block::Table(report_table(&demo.differences)));
     r.push(compare_report::difference_plot(&demo.differences));
-    push_paper_checks(&mut r, &demo.paper_checks);
+    push_paper_checks(&mut r, &demo.paper_checks, &demo.paper_slip_checks);
     let pairs: Vec<_> = demo.traces.iter().map(|c| (&c.bench, &c.road)).collect();
     r.push(compare_report::overlay_plot(&pairs));
     let conditions: Vec<&str> = demo
@@ -351,13 +351,15 @@ fn figure_label(figure: &str) -> &str {
         "braking_time_s" => "braking time",
         "braking_distance_m" => "braking distance",
         "mfdd_mps2" => "MFDD",
+        "slip_rms_pct" => "slip RMS",
+        "slip_optimal_pct" => "10–20 % slip share",
         other => other,
     }
 }
 
 /// Where the prediction holds and where not: the table of the checked figures against the
-/// paper, then each miss in words, with what is known of its cause.
-fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
+/// paper, then each miss in words, with what is known of its cause; then the slip figures.
+fn push_paper_checks(r: &mut Report, checks: &[PaperCheck], slip_checks: &[PaperCheck]) {
     r.push(Block::Heading(
         "Against the paper: where the prediction holds".into(),
     ));
@@ -365,6 +367,16 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
         "The road is calibrated to Table 3; the bench is never fitted, so its figures are the model's prediction. \
          Signed differences, %; a cell holds within {FIDELITY_LIMIT_PCT:.0} % (the paper's own Table 4 reaches 10.3 %)."
     )));
+    push_check_table(r, checks, FIDELITY_LIMIT_PCT);
+    r.push(Block::Text(format!(
+        "The slip figures over 40→20 km/h (split μ has none in the paper), which rest on the controller's cycle: \
+         the paper's truck's ABS and the model's share it only in kind, so a cell holds within {SLIP_LIMIT_PCT:.0} %."
+    )));
+    push_check_table(r, slip_checks, SLIP_LIMIT_PCT);
+}
+
+/// One table of checks and, below it, each cell beyond `limit_pct` in words.
+fn push_check_table(r: &mut Report, checks: &[PaperCheck], limit_pct: f64) {
     let mut t = Table::new(
         [
             "condition",
@@ -389,7 +401,7 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
         ]);
     }
     r.push(Block::Table(t));
-    let off = |v: Option<f64>| v.is_some_and(|v| v.abs() > FIDELITY_LIMIT_PCT);
+    let off = |v: Option<f64>| v.is_some_and(|v| v.abs() > limit_pct);
     let mut misses = Vec::new();
     for c in checks {
         let what = format!("{} {}", c.condition, figure_label(c.figure));
@@ -400,21 +412,10 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
             ));
         }
         if off(c.bench_vs_table2_pct) {
-            let carried = c
-                .road_vs_table3_pct
-                .zip(c.bench_vs_table2_pct)
-                .is_some_and(|(road, bench)| road.signum() == bench.signum());
             misses.push(format!(
-                "{what}: the predicted bench is {} % off Table 2{}.",
+                "{what}: the predicted bench is {} % off Table 2.{}",
                 number::signed(c.bench_vs_table2_pct, 1),
-                if carried {
-                    format!(
-                        " (the simulated road itself is {} % off Table 3, the same way)",
-                        number::signed(c.road_vs_table3_pct, 1)
-                    )
-                } else {
-                    String::new()
-                }
+                bench_miss_cause(c)
             ));
         }
         if off(c.bench_vs_road_pct) {
@@ -432,11 +433,40 @@ fn push_paper_checks(r: &mut Report, checks: &[PaperCheck]) {
         }
     }
     if misses.is_empty() {
-        r.push(Block::Text(format!(
-            "Every cell holds within {FIDELITY_LIMIT_PCT:.0} %."
-        )));
+        r.push(Block::Text(format!("Every cell holds within {limit_pct:.0} %.")));
     } else {
         r.push(Block::Text("Where it does not hold:".into()));
         r.push(Block::List(misses));
     }
+}
+
+/// Why a predicted bench cell misses Table 2, from the three differences it is made of: the
+/// bench against Table 2 is the simulated road against Table 3, times the simulated bench
+/// against the simulated road, over the paper's bench against its road.
+fn bench_miss_cause(c: &PaperCheck) -> String {
+    let (Some(road), Some(sim), Some(paper)) = (
+        c.road_vs_table3_pct,
+        c.bench_vs_road_pct,
+        c.paper_bench_vs_road_pct,
+    ) else {
+        return String::new();
+    };
+    let closer = if sim.abs() < paper.abs() {
+        ": the model's bench reproduces its road more closely than the paper's bench did its own, so a bench cell \
+         misses Table 2 by about the paper's bench–road difference, plus what the road misses Table 3 by"
+    } else if c.condition == "split" {
+        ": here the simulated bench departs from its road more than the paper's did. With `em` each drum emulates its \
+         own quarter of the vehicle, so the four drums run at four speeds where the road vehicle has one; the low-side \
+         drums, braked by the little friction their slipping tyres transmit, end the stop in a tail (`coupled`, which \
+         ties the drums to one vehicle, has none)"
+    } else {
+        ": here the simulated bench departs from its road more than the paper's did"
+    };
+    format!(
+        " The paper's own bench was {} % off its road (Table 2 against Table 3), the simulated bench is {} % off the \
+         simulated road, and the simulated road {} % off Table 3{closer}.",
+        number::signed(Some(paper), 1),
+        number::signed(Some(sim), 1),
+        number::signed(Some(road), 1),
+    )
 }
