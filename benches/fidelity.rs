@@ -7,10 +7,29 @@
 //! "Fidelity": the braking figures; the slip figures against Tables 2 and 3; how far apart the
 //! bench's front and rear drums run (mech, em, coupled); and the road and bench stops' speed,
 //! as real time over wall time (the median of [`SPEED_RUNS`] runs).
+//!
+//! `FIDELITY_TABLES=speed` (or a comma-separated list of figures, slip, drums, speed) prints
+//! only those tables; `FIDELITY_PARAMS=FILE.toml` runs another parameter file than the
+//! calibrated truck.
 
 use brakeval::analysis::calibrate::mean_figures;
 use brakeval::run::{Signal, Wheel};
 use brakeval::sim::{InertiaMode, Rig, Scenario, SimParams, Surface};
+
+/// The parameters: the calibrated paper truck, or the file `FIDELITY_PARAMS` names (to time
+/// two builds on the same truck).
+fn params() -> SimParams {
+    match std::env::var_os("FIDELITY_PARAMS") {
+        Some(path) => SimParams::load(std::path::Path::new(&path)).expect("a parameter file"),
+        None => SimParams::paper_truck(),
+    }
+}
+
+/// Whether to print `table` (figures, slip, drums, speed): every table unless
+/// `FIDELITY_TABLES` lists some, comma-separated.
+fn wanted(table: &str) -> bool {
+    std::env::var("FIDELITY_TABLES").map_or(true, |v| v.split(',').any(|t| t.trim() == table))
+}
 
 /// Runs of each stop timed for its speed; the median is reported.
 const SPEED_RUNS: usize = 15;
@@ -58,7 +77,7 @@ fn figures(rig: Rig, surface: Surface) -> [f64; 5] {
         surface,
         ..Scenario::default()
     };
-    let mean = mean_figures(&SimParams::paper_truck(), &sc, surface.name()).expect("simulates");
+    let mean = mean_figures(&params(), &sc, surface.name()).expect("simulates");
     let get = |f: &str| mean.values.get(f).copied().flatten().unwrap_or(f64::NAN);
     [
         get("braking_time_s"),
@@ -78,7 +97,7 @@ fn drum_spread(mode: InertiaMode, surface: Surface) -> [f64; 3] {
         surface,
         ..Scenario::default()
     };
-    let out = brakeval::sim::simulate(&SimParams::paper_truck(), &sc).expect("simulates");
+    let out = brakeval::sim::simulate(&params(), &sc).expect("simulates");
     let drum = |w: Wheel| out.run.get(Signal::DrumSpeed(w)).expect("drum speed");
     let (fl, fr, rl, rr) = (drum(Wheel::Fl), drum(Wheel::Fr), drum(Wheel::Rl), drum(Wheel::Rr));
     let trigger = out.run.get(Signal::BrakeTrigger).expect("trigger");
@@ -108,7 +127,7 @@ fn speed(rig: Rig, surface: Surface) -> f64 {
         surface,
         ..Scenario::default()
     };
-    let p = SimParams::paper_truck();
+    let p = params();
     let mut ratios: Vec<f64> = (0..SPEED_RUNS)
         .map(|_| {
             let start = std::time::Instant::now();
@@ -125,10 +144,18 @@ fn pct(a: f64, b: f64) -> String {
 }
 
 fn main() {
-    braking_figures();
-    slip_figures();
-    drum_spreads();
-    speeds();
+    if wanted("figures") {
+        braking_figures();
+    }
+    if wanted("slip") {
+        slip_figures();
+    }
+    if wanted("drums") {
+        drum_spreads();
+    }
+    if wanted("speed") {
+        speeds();
+    }
 }
 
 fn braking_figures() {

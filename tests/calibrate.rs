@@ -74,7 +74,7 @@ fn json(out: &Output) -> serde_json::Value {
 fn assert_reproduces(report: &serde_json::Value, params: &SimParams, rms_tol: f64, max_tol: f64) {
     let rows = report["figures"].as_array().unwrap();
     assert!(!rows.is_empty());
-    let mut squares = 0.0;
+    let (mut squares, mut worst) = (0.0, 0.0f64);
     for row in rows {
         let (condition, figure) = (
             row["condition"].as_str().unwrap(),
@@ -84,6 +84,7 @@ fn assert_reproduces(report: &serde_json::Value, params: &SimParams, rms_tol: f6
         let resimulated = figures_of(params, condition)[figure].expect("figure");
         let residual = (resimulated - target) / target;
         squares += residual * residual;
+        worst = worst.max(residual.abs());
         assert!(
             residual.abs() < max_tol,
             "{condition} {figure}: {resimulated} against {target}\n{report:#}"
@@ -95,6 +96,11 @@ fn assert_reproduces(report: &serde_json::Value, params: &SimParams, rms_tol: f6
         );
     }
     let rms = (squares / rows.len() as f64).sqrt();
+    eprintln!(
+        "re-simulated: RMS relative residual {:.2} %, worst {:.2} %",
+        rms * 100.0,
+        worst * 100.0
+    );
     assert!(rms < rms_tol, "RMS relative residual {rms}\n{report:#}");
 }
 
@@ -429,7 +435,7 @@ fn bad_inputs_exit_2_naming_the_item() {
             path_str(&out),
         ])
     };
-    let fit_cases: [(&str, &str, &[&str]); 9] = [
+    let fit_cases: [(&str, &str, &[&str]); 12] = [
         (
             "unknown.toml",
             "[parameters]\n\"brake.no_such_gain\" = { min = 0, max = 1 }\n",
@@ -483,6 +489,21 @@ fn bad_inputs_exit_2_naming_the_item() {
             "key.toml",
             "max_iteration = 3\n",
             &["key.toml", "max_iteration"],
+        ),
+        (
+            "search0.toml",
+            "[search]\nevaluations = 0\n",
+            &["search0.toml", "[search] evaluations = 0", "must be 1 to"],
+        ),
+        (
+            "batch.toml",
+            "[search]\nevaluations = 100\nbatch = -2\n",
+            &["batch.toml", "[search] batch = -2"],
+        ),
+        (
+            "searchkey.toml",
+            "[search]\nevaluation = 100\n",
+            &["searchkey.toml", "evaluation"],
         ),
     ];
     for (name, text, fragments) in fit_cases {
