@@ -99,7 +99,12 @@ fn drum_spread(mode: InertiaMode, surface: Surface) -> [f64; 3] {
     };
     let out = brakeval::sim::simulate(&params(), &sc).expect("simulates");
     let drum = |w: Wheel| out.run.get(Signal::DrumSpeed(w)).expect("drum speed");
-    let (fl, fr, rl, rr) = (drum(Wheel::Fl), drum(Wheel::Fr), drum(Wheel::Rl), drum(Wheel::Rr));
+    let (fl, fr, rl, rr) = (
+        drum(Wheel::Fl),
+        drum(Wheel::Fr),
+        drum(Wheel::Rl),
+        drum(Wheel::Rr),
+    );
     let trigger = out.run.get(Signal::BrakeTrigger).expect("trigger");
     let (mut sum, mut n, mut worst_high, mut worst_low) = (0.0, 0usize, 0.0f64, 0.0f64);
     for i in 0..fl.len() {
@@ -240,7 +245,11 @@ fn speeds() {
     println!("| stop | real time × (median of {SPEED_RUNS}) |");
     println!("|---|---:|");
     for surface in [Surface::High, Surface::Split, Surface::Low] {
-        println!("| road {} | {:.0} |", surface.name(), speed(Rig::Road, surface));
+        println!(
+            "| road {} | {:.0} |",
+            surface.name(),
+            speed(Rig::Road, surface)
+        );
     }
     for surface in [Surface::High, Surface::Split, Surface::Low] {
         println!(

@@ -6,8 +6,8 @@ use super::{Block, Report, Table};
 use crate::analysis::compare::ConditionFigures;
 // The paper's own Tables 2 and 3, for the report's side-by-side view.
 use crate::analysis::demo::{
-    Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, SLIP_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3, VERDICT_LOAD,
-    VERDICT_PROCEDURE, VERDICT_TEST, VERDICT_V0_KMH,
+    Demo, PaperCheck, CYCLE_PLOT_S, FIDELITY_LIMIT_PCT, PAPER_TABLE2, PAPER_TABLE3, SLIP_LIMIT_PCT,
+    VERDICT_LOAD, VERDICT_PROCEDURE, VERDICT_TEST, VERDICT_V0_KMH,
 };
 use crate::metrics::figure::paper_figures;
 use crate::metrics::figure::PAPER_KEYS;
@@ -435,7 +435,9 @@ fn push_check_table(r: &mut Report, checks: &[PaperCheck], limit_pct: f64) {
         }
     }
     if misses.is_empty() {
-        r.push(Block::Text(format!("Every cell holds within {limit_pct:.0} %.")));
+        r.push(Block::Text(format!(
+            "Every cell holds within {limit_pct:.0} %."
+        )));
     } else {
         r.push(Block::Text("Where it does not hold:".into()));
         r.push(Block::List(misses));

@@ -394,7 +394,10 @@ mod tests {
         for k in 1..=200 {
             let acting = d.push(k as f64, dt, delay);
             let want = (k as f64 - 25.0).max(0.0);
-            assert!((acting - want).abs() < 1e-9, "step {k}: {acting} against {want}");
+            assert!(
+                (acting - want).abs() < 1e-9,
+                "step {k}: {acting} against {want}"
+            );
         }
         // A delay between samples reads the pedal linearly between them: 2.5 ms behind a ramp
         // of 1 N per ms is 2.5 N less.

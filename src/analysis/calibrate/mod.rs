@@ -660,12 +660,13 @@ pub fn calibrate(
         }
         None => (x0.clone(), None),
     };
-    let fit = lm::minimize(residuals, &x_local, &lower, &upper, &options, on_iteration).map_err(
-        |e| match e {
-            lm::LmError::Setup(m) => Error::usage("calibrate", m),
-            lm::LmError::Residual(m) => cannot_evaluate(m),
-        },
-    )?;
+    let fit =
+        lm::minimize(residuals, &x_local, &lower, &upper, &options, on_iteration).map_err(|e| {
+            match e {
+                lm::LmError::Setup(m) => Error::usage("calibrate", m),
+                lm::LmError::Residual(m) => cannot_evaluate(m),
+            }
+        })?;
     let fitted =
         apply(&base, &spec.parameters, &fit.x).map_err(|m| Error::usage("calibrate", m))?;
     let start_sims = simulate_all(&spec.start).map_err(|m| Error::usage(&spec.start_label, m))?;

@@ -167,9 +167,33 @@ mod tests {
     #[test]
     fn the_same_seed_gives_the_same_search_and_another_seed_another() {
         let (lo, hi) = ([-5.0, -5.0], [5.0, 5.0]);
-        let a = search(rastrigin, &[4.0, 3.0], &lo, &hi, &options(400, 7), |_, _| {}).unwrap();
-        let b = search(rastrigin, &[4.0, 3.0], &lo, &hi, &options(400, 7), |_, _| {}).unwrap();
-        let c = search(rastrigin, &[4.0, 3.0], &lo, &hi, &options(400, 8), |_, _| {}).unwrap();
+        let a = search(
+            rastrigin,
+            &[4.0, 3.0],
+            &lo,
+            &hi,
+            &options(400, 7),
+            |_, _| {},
+        )
+        .unwrap();
+        let b = search(
+            rastrigin,
+            &[4.0, 3.0],
+            &lo,
+            &hi,
+            &options(400, 7),
+            |_, _| {},
+        )
+        .unwrap();
+        let c = search(
+            rastrigin,
+            &[4.0, 3.0],
+            &lo,
+            &hi,
+            &options(400, 8),
+            |_, _| {},
+        )
+        .unwrap();
         assert_eq!(a, b);
         assert_ne!(a.x, c.x);
     }
@@ -185,7 +209,15 @@ mod tests {
                 Ok(-x[0])
             }
         };
-        let found = search(refusing, &[0.0], &[-1.0], &[1.0], &options(400, 3), |_, _| {}).unwrap();
+        let found = search(
+            refusing,
+            &[0.0],
+            &[-1.0],
+            &[1.0],
+            &options(400, 3),
+            |_, _| {},
+        )
+        .unwrap();
         assert!(found.x[0] <= 0.5 && found.x[0] > 0.3, "{found:?}");
         // A start the cost refuses is an error, not a search.
         assert!(search(refusing, &[0.9], &[-1.0], &[1.0], &options(8, 3), |_, _| {}).is_err());
@@ -194,9 +226,14 @@ mod tests {
     #[test]
     fn reports_each_round() {
         let mut rounds = Vec::new();
-        search(rastrigin, &[4.0, 3.0], &[-5.0; 2], &[5.0; 2], &options(20, 1), |n, c| {
-            rounds.push((n, c))
-        })
+        search(
+            rastrigin,
+            &[4.0, 3.0],
+            &[-5.0; 2],
+            &[5.0; 2],
+            &options(20, 1),
+            |n, c| rounds.push((n, c)),
+        )
         .unwrap();
         // 20 candidates in rounds of 8: three rounds, the last one whole.
         assert_eq!(rounds.iter().map(|r| r.0).collect::<Vec<_>>(), [8, 16, 24]);

@@ -516,7 +516,10 @@ fn the_low_mu_slip_window_follows_the_measured_deceleration() {
     assert_eq!(slip_window_scale(&p, &s), 1.0);
     for (decel, want) in [(1.0, 0.5), (3.0, 0.5), (4.5, 0.75), (6.0, 1.0), (9.0, 1.0)] {
         s.reference_decel_mps2 = Some(decel);
-        assert!((slip_window_scale(&p, &s) - want).abs() < 1e-12, "{decel} m/s²");
+        assert!(
+            (slip_window_scale(&p, &s) - want).abs() < 1e-12,
+            "{decel} m/s²"
+        );
     }
     // Off by default: one window on every surface.
     s.reference_decel_mps2 = Some(1.0);
