@@ -720,3 +720,49 @@ fn em_drums_part_by_the_difference_of_their_axles_utilisation() {
     );
     assert!(ideal_gap < 0.3 * gap, "{ideal_gap} km/h against {gap} km/h");
 }
+
+#[test]
+fn a_response_delay_adds_its_time_at_the_initial_speed() {
+    // The brake switch is on the pedal, the pressure follows `response_delay_s` later: a stop
+    // below the ABS (pedal 150 N, about 0.45 g on high μ) is the undelayed one, begun that much
+    // later, after coasting at the initial speed (which rolling resistance and drag slow by
+    // under 0.02 m/s in 0.1 s). (Under ABS the stops differ more: the controller measures the
+    // coasting's deceleration as its first estimate.)
+    let stop_of = |delay_s: f64| {
+        let mut p = SimParams::default();
+        p.brake.response_delay_s = delay_s;
+        let sc = Scenario {
+            pedal_force_n: 150.0,
+            ..Scenario::default()
+        };
+        let run = simulate(&p, &sc).expect("simulates").run;
+        let dumps = run.extra["abs_phase_fl"]
+            .iter()
+            .filter(|&&v| v == 2.0)
+            .count();
+        assert_eq!(dumps, 0, "the stop must stay below the ABS");
+        let stops = brakeval::metrics::compute(&run, &MetricsConfig::default()).unwrap();
+        (
+            stops[0].braking_time_s.unwrap(),
+            stops[0].braking_distance_m.unwrap(),
+        )
+    };
+    let (t0, d0) = stop_of(0.0);
+    let (t1, d1) = stop_of(0.1);
+    let v0_mps = Scenario::default().v0_kmh / 3.6;
+    // The coasting's 0.1 s at v0, less what its small deceleration a_c (rolling resistance and
+    // drag) saves of the stop after it: it begins a_c·0.1 s slower, so at the stop's mean
+    // deceleration a_b it is shorter by v0·a_c·0.1/a_b.
+    let p = SimParams::default();
+    let coast_mps2 = p.vehicle.resistance_n(v0_mps) / p.vehicle.mass_kg;
+    let brake_mps2 = v0_mps * v0_mps / (2.0 * d0);
+    let more_m = v0_mps * 0.1 * (1.0 - coast_mps2 / brake_mps2);
+    eprintln!(
+        "no delay: {t0:.3} s, {d0:.2} m; 0.1 s: {t1:.3} s, {d1:.2} m (expected {more_m:.3} m more)"
+    );
+    assert!((t1 - t0 - 0.1).abs() < 0.01, "{t0} s -> {t1} s");
+    assert!(
+        ((d1 - d0) - more_m).abs() < 0.03 * more_m,
+        "{d0} m -> {d1} m, against {more_m} m more"
+    );
+}

@@ -125,8 +125,8 @@ struct SearchFile {
     seed: Option<i64>,
 }
 
-/// Candidates per round of the search when the fit file does not say: six rounds of two
-/// cores' work, few enough that the step size adapts often.
+/// Candidates per round of the search when the fit file does not say: six for each of two
+/// cores, and few enough that the step size adapts every few seconds.
 pub const SEARCH_BATCH: usize = 12;
 
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -503,9 +503,9 @@ pub struct SearchReport {
     pub seed: u64,
     /// Rounds that improved on the best point so far.
     pub improvements: usize,
-    /// Σ wᵢ·rᵢ² at the start and at the point the local fit started from.
+    /// Σ wᵢ·rᵢ² at the start.
     pub weighted_ssr_start: f64,
-    /// Σ wᵢ·rᵢ² at the search's best point.
+    /// Σ wᵢ·rᵢ² at the search's best point, where the local fit starts.
     pub weighted_ssr: f64,
 }
 
