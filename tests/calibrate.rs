@@ -502,8 +502,8 @@ fn bad_inputs_exit_2_naming_the_item() {
         ),
         (
             "searchkey.toml",
-            "[search]\nevaluation = 100\n",
-            &["searchkey.toml", "evaluation"],
+            "[search]\nevaluations = 100\nevaluation = 100\n",
+            &["searchkey.toml", "unknown field", "evaluation"],
         ),
     ];
     for (name, text, fragments) in fit_cases {

@@ -736,11 +736,13 @@ fn a_response_delay_adds_its_time_at_the_initial_speed() {
             ..Scenario::default()
         };
         let run = simulate(&p, &sc).expect("simulates").run;
-        let dumps = run.extra["abs_phase_fl"]
-            .iter()
-            .filter(|&&v| v == 2.0)
-            .count();
-        assert_eq!(dumps, 0, "the stop must stay below the ABS");
+        for w in Wheel::ALL {
+            let dumps = run.extra[&format!("abs_phase_{}", w.name())]
+                .iter()
+                .filter(|&&v| v == 2.0)
+                .count();
+            assert_eq!(dumps, 0, "the stop must stay below the ABS ({})", w.name());
+        }
         let stops = brakeval::metrics::compute(&run, &MetricsConfig::default()).unwrap();
         (
             stops[0].braking_time_s.unwrap(),

@@ -118,7 +118,9 @@ pub fn run(args: Args) -> Result<i32> {
         .clone()
         .unwrap_or_else(|| report_path(&args.output));
     let search_bar = brakeval::output::progress::bar(
-        spec.search.map_or(0, |s| s.evaluations),
+        // Whole rounds: the search rounds its count up to them.
+        spec.search
+            .map_or(0, |s| s.evaluations.div_ceil(s.batch) * s.batch),
         "search candidates",
     );
     let bar = brakeval::output::progress::bar(spec.max_iterations, "iterations");

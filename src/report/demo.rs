@@ -270,8 +270,8 @@ pub fn report(demo: &Demo, udds_hint: &str, earlier_cycle: Option<&EarlierCycle>
     r.push(Block::Text(
         "`mech`: flywheels only, motors free — front and rear drums drift apart. `em`: the paper's compensation; each \
          motor compensates its own drum from that drum's deceleration (eq. 26), so a drum slows at its own tyre's share of \
-         its quarter's dynamic load, and the drums part as far as the front and rear axles use different shares (here \
-         the rear slightly more: the front drums run ahead). `coupled`: all four drums follow one virtual vehicle."
+         its quarter's dynamic load, and the drums part as far as the front and rear axles use different shares. \
+         `coupled`: all four drums follow one virtual vehicle."
             .into(),
     ));
     if let Some(high) = demo

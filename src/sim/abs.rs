@@ -217,8 +217,10 @@ pub struct AbsParams {
     /// peak too slowly for the wheel-deceleration thresholds to fire early, dump at a smaller
     /// slip. Applied in full while the reference deceleration is at most `low_mu_decel_mps2`,
     /// not at all from twice that on, linearly between, and not before a first deceleration
-    /// has been measured (the first cycle finds the surface). Default 1 (one window on every
-    /// surface).
+    /// has been measured. The estimate is measured before the brake too, so in a stop from a
+    /// steady speed it starts near 0 and the window is narrow at the first cycle on any surface,
+    /// until the braking deceleration has been measured (within a few tenths of a second).
+    /// Default 1 (one window on every surface).
     pub low_mu_slip_scale: f64,
     /// The reference deceleration at and below which the low-μ slip window applies in full.
     /// Default 3 m/s².

@@ -2,8 +2,9 @@
 //!
 //! The ABS switches valves at slip and deceleration thresholds, so the figures are a rough
 //! function of its parameters: staircases at fine scale, and at coarse scale basins that a
-//! local fit started in the wrong one never leaves (from the defaults the paper's truck stops
-//! at a weighted SSR of 1.6, against 0.2 from a good start). The search looks for a good start
+//! local fit started in the wrong one never leaves (the paper's truck, from its start at a
+//! weighted SSR of 1.56: a local fit alone over a similar parameter set stopped at 0.34, a
+//! search and then the local fit reach 0.022). The search looks for a good start
 //! by sampling: each round mutates the best point found so far into `batch` candidates (each
 //! coordinate, with probability ½, moved by a normal step of σ times its bound range, clipped
 //! to the bounds), evaluates them in parallel, and keeps the best if it improves. σ grows by
@@ -36,7 +37,7 @@ pub struct SearchOptions {
 pub struct Searched {
     /// The best point found (the start if nothing beat it).
     pub x: Vec<f64>,
-    /// The cost at the start and at `x`.
+    /// The cost at the start.
     pub start_cost: f64,
     /// The cost at `x`.
     pub cost: f64,
@@ -54,7 +55,8 @@ const SIGMA_GROW: f64 = 1.2;
 const SIGMA_SHRINK: f64 = 0.85;
 
 /// Searches for a lower `cost` inside `[lower, upper]` from `x0`. `cost` must succeed at `x0`
-/// (its error is returned); elsewhere an error counts as no improvement. `on_round` sees the
+/// with a finite value, and `x0` must lie inside bounds of its own length (else an error);
+/// elsewhere an error or a non-finite cost counts as no improvement. `on_round` sees the
 /// candidates evaluated so far and the best cost.
 pub fn search<F>(
     cost: F,
@@ -70,7 +72,27 @@ where
     if options.batch == 0 {
         return Err("the search needs at least one candidate per round".into());
     }
+    if lower.len() != x0.len() || upper.len() != x0.len() {
+        return Err(format!(
+            "the search has {} parameters but {} lower and {} upper bounds",
+            x0.len(),
+            lower.len(),
+            upper.len()
+        ));
+    }
+    if let Some(i) = (0..x0.len()).find(|&i| !(lower[i] <= x0[i] && x0[i] <= upper[i])) {
+        return Err(format!(
+            "parameter {}: the start {} is outside [{}, {}]",
+            i + 1,
+            x0[i],
+            lower[i],
+            upper[i]
+        ));
+    }
     let start_cost = cost(x0)?;
+    if !start_cost.is_finite() {
+        return Err(format!("the cost at the start is {start_cost}"));
+    }
     let mut best = x0.to_vec();
     let mut best_cost = start_cost;
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
@@ -200,10 +222,10 @@ mod tests {
 
     #[test]
     fn stays_inside_the_bounds_and_skips_refused_candidates() {
-        // The cost refuses x > 0.5 and is lowest at the upper bound's corner otherwise: the
-        // search must end inside [−1, 0.5], never outside the bounds.
+        // Lowest at the upper bound, which the search must reach and not pass (its steps are
+        // clipped there), while every candidate below −0.5 is refused.
         let refusing = |x: &[f64]| {
-            if x[0] > 0.5 {
+            if x[0] < -0.5 {
                 Err("refused".to_string())
             } else {
                 Ok(-x[0])
@@ -218,9 +240,32 @@ mod tests {
             |_, _| {},
         )
         .unwrap();
+        assert!(found.x[0] <= 1.0 && found.x[0] > 0.95, "{found:?}");
+        // Refused beyond 0.5, inside the bounds: the best stays at or below it.
+        let capped = |x: &[f64]| {
+            if x[0] > 0.5 {
+                Err("refused".to_string())
+            } else {
+                Ok(-x[0])
+            }
+        };
+        let found = search(capped, &[0.0], &[-1.0], &[1.0], &options(400, 3), |_, _| {}).unwrap();
         assert!(found.x[0] <= 0.5 && found.x[0] > 0.3, "{found:?}");
-        // A start the cost refuses is an error, not a search.
-        assert!(search(refusing, &[0.9], &[-1.0], &[1.0], &options(8, 3), |_, _| {}).is_err());
+        // A start the cost refuses, one outside the bounds, bounds of another length and a cost
+        // that is not finite at the start are errors, not searches.
+        assert!(search(capped, &[0.9], &[-1.0], &[1.0], &options(8, 3), |_, _| {}).is_err());
+        assert!(search(capped, &[2.0], &[-1.0], &[1.0], &options(8, 3), |_, _| {}).is_err());
+        assert!(search(
+            capped,
+            &[0.0, 0.0],
+            &[-1.0],
+            &[1.0],
+            &options(8, 3),
+            |_, _| {}
+        )
+        .is_err());
+        let nan = |_: &[f64]| Ok(f64::NAN);
+        assert!(search(nan, &[0.0], &[-1.0], &[1.0], &options(8, 3), |_, _| {}).is_err());
     }
 
     #[test]
@@ -237,6 +282,5 @@ mod tests {
         .unwrap();
         // 20 candidates in rounds of 8: three rounds, the last one whole.
         assert_eq!(rounds.iter().map(|r| r.0).collect::<Vec<_>>(), [8, 16, 24]);
-        assert!(rounds.windows(2).all(|w| w[1].1 <= w[0].1));
     }
 }

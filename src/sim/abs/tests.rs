@@ -527,8 +527,8 @@ fn the_low_mu_slip_window_follows_the_measured_deceleration() {
 }
 
 /// Decelerates all four wheels together at `decel_mps2` from 20 m/s for `steps` periods (the
-/// reference learns the deceleration), then lets wheel 0 fall `slip` below the others without
-/// a sharp deceleration, and returns its valve after a few periods.
+/// reference learns the deceleration), then lets wheel 0 fall behind the others, gradually, until
+/// it is `slip` behind or dumped, and returns its last valve.
 fn slipped_wheel_valve(p: &AbsParams, decel_mps2: f64, slip: f64) -> Valve {
     let mut s = AbsState::new(20.0);
     let mut v = 20.0;
