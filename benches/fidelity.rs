@@ -13,6 +13,7 @@
 //! calibrated truck.
 
 use brakeval::analysis::calibrate::mean_figures;
+use brakeval::analysis::demo::{paper_value, PAPER_TABLE2, PAPER_TABLE3};
 use brakeval::run::{Signal, Wheel};
 use brakeval::sim::{InertiaMode, Rig, Scenario, SimParams, Surface};
 
@@ -34,40 +35,15 @@ fn wanted(table: &str) -> bool {
 /// Runs of each stop timed for its speed; the median is reported.
 const SPEED_RUNS: usize = 15;
 
-/// The paper's slip figures, slip RMS % and 10–20 % share, from `table` for a surface.
-fn paper_slip(table: &str, surface: Surface) -> [f64; 2] {
-    let path = format!("{}/src/analysis/paper/{table}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).expect("paper table fixture");
-    let header: Vec<&str> = text.lines().next().expect("header").split(',').collect();
-    let row: Vec<&str> = text
-        .lines()
-        .find(|l| l.starts_with(surface.name()))
-        .expect("surface row")
-        .split(',')
-        .collect();
-    let cell = |key: &str| {
-        let i = header.iter().position(|h| *h == key).expect("column");
-        row[i].parse().unwrap_or(f64::NAN)
-    };
-    [cell("slip_rms_pct"), cell("slip_optimal_pct")]
+/// The cells `figures` of a paper table (`PAPER_TABLE2`, `PAPER_TABLE3`) for a surface.
+fn paper<const N: usize>(table: &str, surface: Surface, figures: [&str; N]) -> [f64; N] {
+    figures.map(|f| paper_value(table, surface.name(), f).expect("a cell of the paper's table"))
 }
 
-/// The paper's Tables 2 (bench) and 3 (road): time s, distance m, MFDD m/s², per surface.
-fn paper(table: &str, surface: Surface) -> [f64; 3] {
-    let path = format!("{}/src/analysis/paper/{table}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).expect("paper table fixture");
-    let row = text
-        .lines()
-        .find(|l| l.starts_with(surface.name()))
-        .expect("surface row");
-    let cells: Vec<f64> = row
-        .split(',')
-        .skip(1)
-        .take(3)
-        .map(|c| c.parse().unwrap())
-        .collect();
-    [cells[0], cells[1], cells[2]]
-}
+/// Time s, distance m, MFDD m/s², as the braking-figure table reads them.
+const BRAKING: [&str; 3] = ["braking_time_s", "braking_distance_m", "mfdd_mps2"];
+/// Slip RMS % and 10–20 % share.
+const SLIP: [&str; 2] = ["slip_rms_pct", "slip_optimal_pct"];
 
 /// Time s, distance m, MFDD m/s², slip RMS %, 10–20 % share: the mean of the calibration's
 /// pedal-apply repeats.
@@ -168,8 +144,8 @@ fn braking_figures() {
     println!("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for surface in [Surface::High, Surface::Split, Surface::Low] {
         let (t3, t2) = (
-            paper("table3_road.csv", surface),
-            paper("table2_bench.csv", surface),
+            paper(PAPER_TABLE3, surface, BRAKING),
+            paper(PAPER_TABLE2, surface, BRAKING),
         );
         let road = figures(Rig::Road, surface);
         let em = figures(Rig::Bench(InertiaMode::Em), surface);
@@ -201,8 +177,8 @@ fn slip_figures() {
     println!("|---|---|---:|---:|---:|---:|---:|---:|");
     for surface in [Surface::High, Surface::Low] {
         let (t3, t2) = (
-            paper_slip("table3_road.csv", surface),
-            paper_slip("table2_bench.csv", surface),
+            paper(PAPER_TABLE3, surface, SLIP),
+            paper(PAPER_TABLE2, surface, SLIP),
         );
         let road = figures(Rig::Road, surface);
         let em = figures(Rig::Bench(InertiaMode::Em), surface);

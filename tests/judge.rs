@@ -888,6 +888,19 @@ fn the_yaw_angle_of_every_stop_is_held_to_15_degrees_and_the_path_to_an_in_house
     );
 }
 
+/// `judge r13h LOG --test split-mu --load unladen`, as JSON.
+fn judge_split_mu(log: &std::path::Path) -> serde_json::Value {
+    judge_json(&[
+        "r13h",
+        path_str(log),
+        "--test",
+        "split-mu",
+        "--load",
+        "unladen",
+    ])
+    .1
+}
+
 #[test]
 fn a_simulated_split_mu_stop_is_judged_on_its_own_path_and_steering() {
     use brakeval::sim::{simulate, Scenario, SimParams, Surface};
@@ -948,14 +961,7 @@ fn a_simulated_split_mu_stop_is_judged_on_its_own_path_and_steering() {
 
     let dir = scratch();
     let log = write(dir.path(), "split.csv", &run);
-    let (_, json) = judge_json(&[
-        "r13h",
-        path_str(&log),
-        "--test",
-        "split-mu",
-        "--load",
-        "unladen",
-    ]);
+    let json = judge_split_mu(&log);
     let d = &json["runs"][0]["directional"];
     assert_eq!(d["yaw_from"], "heading", "{d:#}");
     assert_eq!(d["lateral_from"], "lateral position");
@@ -991,14 +997,7 @@ fn a_simulated_split_mu_stop_is_judged_on_its_own_path_and_steering() {
     yaw_only.signals.remove(&Signal::Heading);
     yaw_only.signals.remove(&Signal::LateralPosition);
     let log = write(dir.path(), "split_yaw.csv", &yaw_only);
-    let (_, json) = judge_json(&[
-        "r13h",
-        path_str(&log),
-        "--test",
-        "split-mu",
-        "--load",
-        "unladen",
-    ]);
+    let json = judge_split_mu(&log);
     let d = &json["runs"][0]["directional"];
     assert_eq!(d["yaw_from"], "yaw rate");
     assert!(

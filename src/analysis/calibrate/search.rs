@@ -188,34 +188,23 @@ mod tests {
 
     #[test]
     fn the_same_seed_gives_the_same_search_and_another_seed_another() {
-        let (lo, hi) = ([-5.0, -5.0], [5.0, 5.0]);
-        let a = search(
-            rastrigin,
-            &[4.0, 3.0],
-            &lo,
-            &hi,
-            &options(400, 7),
-            |_, _| {},
-        )
-        .unwrap();
-        let b = search(
-            rastrigin,
-            &[4.0, 3.0],
-            &lo,
-            &hi,
-            &options(400, 7),
-            |_, _| {},
-        )
-        .unwrap();
-        let c = search(
-            rastrigin,
-            &[4.0, 3.0],
-            &lo,
-            &hi,
-            &options(400, 8),
-            |_, _| {},
-        )
-        .unwrap();
+        let from_the_local_minimum = |seed| {
+            let bounds = ([-5.0, -5.0], [5.0, 5.0]);
+            search(
+                rastrigin,
+                &[4.0, 3.0],
+                &bounds.0,
+                &bounds.1,
+                &options(400, seed),
+                |_, _| {},
+            )
+            .unwrap()
+        };
+        let (a, b, c) = (
+            from_the_local_minimum(7),
+            from_the_local_minimum(7),
+            from_the_local_minimum(8),
+        );
         assert_eq!(a, b);
         assert_ne!(a.x, c.x);
     }

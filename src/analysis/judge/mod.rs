@@ -775,6 +775,18 @@ fn measure(rule: &Rule, speed_kmh: f64, f: &StopFigures) -> Measure {
         limit_max: None,
         why_not: Some(why.to_string()),
     };
+    // A figure against its limits, or, where the stop has none, why.
+    let held =
+        |value: Option<f64>, limit_min: Option<f64>, limit_max: Option<f64>, why: &str| match value
+        {
+            Some(x) => Measure {
+                value: Some(x),
+                limit_min,
+                limit_max,
+                why_not: None,
+            },
+            None => none(why),
+        };
     match *rule {
         Rule::StoppingDistance { a, b, correction } => {
             let limit = a * speed_kmh + b * speed_kmh * speed_kmh;
@@ -795,88 +807,58 @@ fn measure(rule: &Rule, speed_kmh: f64, f: &StopFigures) -> Measure {
                     0.1 * speed_kmh + (s - 0.1 * va) * speed_kmh * speed_kmh / (va * va)
                 }
             };
-            Measure {
-                value: Some(value),
-                limit_min: None,
-                limit_max: Some(limit),
-                why_not: None,
-            }
+            held(Some(value), None, Some(limit), "")
         }
-        Rule::Mfdd { min_mps2 } => match f.mfdd_mps2 {
-            Some(d) => Measure {
-                value: Some(d),
-                limit_min: Some(min_mps2),
-                limit_max: None,
-                why_not: None,
+        Rule::Mfdd { min_mps2 } => held(f.mfdd_mps2, Some(min_mps2), None, "no MFDD"),
+        Rule::ControlForce { min_n, max_n } => held(
+            f.control_force_max_n,
+            min_n,
+            max_n,
+            "no control force logged",
+        ),
+        Rule::YawAngle { max_deg } => held(
+            f.directional.map(|d| d.yaw_angle_max_deg),
+            None,
+            Some(max_deg),
+            "no yaw rate logged",
+        ),
+        Rule::LateralDeviation { max_m } => held(
+            f.directional.map(|d| d.lateral_deviation_max_m),
+            None,
+            Some(max_m),
+            "no yaw rate logged",
+        ),
+        Rule::Lane { width_m } => held(
+            f.directional.and_then(|d| d.corner_reach_max_m),
+            None,
+            Some(0.5 * width_m),
+            if f.directional.is_none() {
+                "no yaw rate or heading logged"
+            } else {
+                "the vehicle's size is not given: --vehicle-width M --vehicle-length M"
             },
-            None => none("no MFDD"),
-        },
-        Rule::ControlForce { min_n, max_n } => match f.control_force_max_n {
-            Some(x) => Measure {
-                value: Some(x),
-                limit_min: min_n,
-                limit_max: max_n,
-                why_not: None,
-            },
-            None => none("no control force logged"),
-        },
-        Rule::YawAngle { max_deg } => match &f.directional {
-            Some(d) => Measure {
-                value: Some(d.yaw_angle_max_deg),
-                limit_min: None,
-                limit_max: Some(max_deg),
-                why_not: None,
-            },
-            None => none("no yaw rate logged"),
-        },
-        Rule::LateralDeviation { max_m } => match &f.directional {
-            Some(d) => Measure {
-                value: Some(d.lateral_deviation_max_m),
-                limit_min: None,
-                limit_max: Some(max_m),
-                why_not: None,
-            },
-            None => none("no yaw rate logged"),
-        },
-        Rule::Lane { width_m } => match f.directional.and_then(|d| d.corner_reach_max_m) {
-            Some(x) => Measure {
-                value: Some(x),
-                limit_min: None,
-                limit_max: Some(0.5 * width_m),
-                why_not: None,
-            },
-            None if f.directional.is_none() => none("no yaw rate or heading logged"),
-            None => none("the vehicle's size is not given: --vehicle-width M --vehicle-length M"),
-        },
-        Rule::SteeringCorrection { max_deg, first_2s } => {
-            let value = f.directional.and_then(|d| {
+        ),
+        Rule::SteeringCorrection { max_deg, first_2s } => held(
+            f.directional.and_then(|d| {
                 if first_2s {
                     d.steering_correction_first_2s_deg
                 } else {
                     d.steering_correction_deg
                 }
-            });
-            match value {
-                Some(x) => Measure {
-                    value: Some(x),
-                    limit_min: None,
-                    limit_max: Some(max_deg),
-                    why_not: None,
-                },
-                None => none("no steering-wheel angle logged"),
-            }
-        }
-        Rule::WheelLock { max_s, above_kmh } => {
-            match f.wheel_lock_s.iter().find(|(a, _)| *a == above_kmh) {
-                Some((_, Some(t))) => Measure {
-                    value: Some(*t),
-                    limit_min: None,
-                    limit_max: Some(max_s),
-                    why_not: None,
-                },
-                _ => none("no wheel speeds logged"),
-            }
-        }
+            }),
+            None,
+            Some(max_deg),
+            "no steering-wheel angle logged",
+        ),
+        Rule::WheelLock { max_s, above_kmh } => held(
+            f.wheel_lock_s
+                .iter()
+                .find(|(a, _)| *a == above_kmh)
+                .and_then(|(_, t)| *t),
+            None,
+            Some(max_s),
+            "no wheel speeds logged",
+        ),
     }
 }
 
