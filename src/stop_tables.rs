@@ -191,6 +191,22 @@ pub fn events_frame(events: &[EventMetrics]) -> DataFrame {
 fn io_error(e: PolarsError) -> std::io::Error {
     std::io::Error::other(e.to_string())
 }
+/// A run's samples as a table: `time_s`, then each signal by its canonical name (in SI units,
+/// `speed_mps`), then the channels outside the canonical set by their own names; one row per
+/// sample of the common time base, as the metrics see it (a gap in a channel bridged on it).
+pub fn run_frame(run: &crate::run::Run) -> DataFrame {
+    let column =
+        |name: &str, values: &[f64]| number(name, values.iter().map(|&v| Some(v)).collect());
+    let mut columns = vec![column("time_s", &run.time_s)];
+    columns.extend(
+        run.signals
+            .iter()
+            .map(|(signal, values)| column(&signal.canonical(), values)),
+    );
+    columns.extend(run.extra.iter().map(|(name, values)| column(name, values)));
+    frame(run.time_s.len(), columns)
+}
+
 /// Write one table to `w` as Parquet (zstd compressed, one row group per 64 Ki rows).
 pub fn write_frame(mut df: DataFrame, w: &mut dyn Write) -> std::io::Result<()> {
     ParquetWriter::new(w)

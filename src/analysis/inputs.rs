@@ -432,6 +432,44 @@ pub fn read_stop_table(path: &Path) -> Result<Vec<Observation>> {
     Ok(out)
 }
 
+/// A summary of inputs: the groups, and every input that could not be read (the others are
+/// summarised all the same).
+#[derive(Debug, Clone)]
+pub struct Summarised {
+    /// The stops grouped by the labels asked for, each figure summarised.
+    pub groups: Vec<crate::analysis::summary::Group>,
+    /// The inputs that could not be read, in input order.
+    pub errors: Vec<Error>,
+}
+
+/// Summarise the stops of `files` (logs, measured with `options`; metrics tables; JSON;
+/// Parquet shards: what [`resolve`] found) grouped by `by`, as `brakeval summary` does; the files
+/// are read in parallel, `progress` called as each is done. With no stop among them the groups
+/// are none ([`NO_STOPS`] says so).
+pub fn summarise(
+    files: &[PathBuf],
+    by: &[String],
+    options: &Options,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Summarised> {
+    let (observations, failed) = crate::batch::split(crate::batch::map(files, progress, |path| {
+        observations(path, options)
+    }));
+    let observations: Vec<Observation> = observations.into_iter().flatten().collect();
+    let groups = if observations.is_empty() {
+        Vec::new()
+    } else {
+        crate::analysis::summary::summarise(&observations, by)?
+    };
+    Ok(Summarised {
+        groups,
+        errors: failed,
+    })
+}
+
+/// What a summary of inputs without a stop says.
+pub const NO_STOPS: &str = "no stops to summarise in the inputs given";
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -25,7 +25,7 @@ use brakeval::report::compare::{self as compare_report, CompareReport};
 use brakeval::report::files::write_report_dir;
 use brakeval::write::atomic_write_text;
 
-use super::options::{check_mu, is_output_file, warn_unused, EvalArgs, Settings, HEADING};
+use super::options::{is_output_file, warn_unused, EvalArgs, HEADING};
 use super::values::FormatArg;
 
 const EXAMPLES: &str = "\
@@ -98,24 +98,6 @@ pub struct Args {
     pub output: Option<PathBuf>,
 }
 
-/// How one side's logs are read and measured: the shared options, with the side's own mapping
-/// file and k where given.
-fn side_settings(
-    eval: &EvalArgs,
-    map: Option<&std::path::Path>,
-    mu: Option<f64>,
-    mu_flag: &str,
-) -> Result<Settings> {
-    let mut metrics = eval.metrics_config()?;
-    if let Some(k) = mu {
-        metrics.mu = Some(check_mu(mu_flag, k)?);
-    }
-    Ok(Settings {
-        ingest: eval.ingest(map)?,
-        metrics,
-    })
-}
-
 /// The files of the command line: a pair, the lists of --bench and --road, or a manifest.
 fn files(args: &Args) -> Result<Files> {
     match (&args.bench, &args.road, &args.manifest) {
@@ -155,19 +137,10 @@ pub fn run(args: Args) -> Result<i32> {
             "the difference table as Parquet is written to a file: give -o FILE.parquet",
         ));
     }
+    let flags = args.eval.flags();
     let options = SideOptions {
-        bench: side_settings(
-            &args.eval,
-            args.bench_map.as_deref(),
-            args.bench_mu,
-            "--bench-mu",
-        )?,
-        road: side_settings(
-            &args.eval,
-            args.road_map.as_deref(),
-            args.road_mu,
-            "--road-mu",
-        )?,
+        bench: flags.side(args.bench_map.as_deref(), args.bench_mu, "--bench-mu")?,
+        road: flags.side(args.road_map.as_deref(), args.road_mu, "--road-mu")?,
         traces: report_dir.is_some(),
     };
     let files = files(&args)?;

@@ -12,8 +12,8 @@
 use std::path::PathBuf;
 
 use brakeval::analysis::judge::procedure::Procedure;
-use brakeval::analysis::judge::{self, Assignment, JudgeOptions};
-use brakeval::error::{Error, Result};
+use brakeval::analysis::judge::{self, JudgeOptions};
+use brakeval::error::Result;
 use brakeval::export::{judgement, Format};
 use brakeval::output::stdout::print;
 use brakeval::report::files::write_report_dir;
@@ -89,81 +89,29 @@ pub fn run(args: Args) -> Result<i32> {
     }
     let format = args.format.text().unwrap_or(Format::Table);
     let procedure = Procedure::load(args.procedure.as_deref().expect("clap requires it"))?;
-    if let Some(v) = args.vmax {
-        if !(v > 0.0 && v.is_finite()) {
-            return Err(Error::usage(
-                "--vmax",
-                "the maximum speed must be positive, km/h",
-            ));
-        }
-    }
-    let vehicle_size_m = match (args.vehicle_width, args.vehicle_length) {
-        (Some(w), Some(l)) if w > 0.0 && l > 0.0 && w.is_finite() && l.is_finite() => Some((w, l)),
-        (None, None) => None,
-        _ => {
-            return Err(Error::usage(
-                "--vehicle-width/--vehicle-length",
-                "the vehicle's width and length must both be positive, m",
-            ))
-        }
-    };
-    let mut assignments: Vec<Assignment> = match &args.manifest {
-        Some(m) => judge::read_manifest(m)?,
-        None => Vec::new(),
-    };
-    if let Some(test) = &args.test {
-        if procedure.test(test).is_none() {
-            return Err(Error::usage(
-                "--test",
-                format!(
-                    "{} has no test {test:?}; its tests are {}",
-                    procedure.id,
-                    procedure.test_names()
-                ),
-            ));
-        }
-    }
-    assignments.extend(args.logs.iter().map(|path| Assignment {
-        path: path.clone(),
-        test: args.test.clone(),
-        load: args.load.clone(),
-        order: None,
-    }));
-    if assignments.is_empty() {
-        return Err(Error::usage(
-            "judge",
-            "no logs given: name them, or give --manifest FILE.csv",
-        ));
-    }
+    let judge_options = JudgeOptions::checked(args.vmax, args.vehicle_width, args.vehicle_length)?;
+    let assignments = judge::series(
+        &procedure,
+        &args.logs,
+        args.test.as_deref(),
+        args.load.as_deref(),
+        args.manifest.as_deref(),
+    )?;
     let settings = args.eval.settings()?;
     let bar = brakeval::output::progress::bar(assignments.len(), "logs");
-    let judged = judge::judge_files(
-        &procedure,
-        &assignments,
-        &settings,
-        &JudgeOptions {
-            vmax_kmh: args.vmax,
-            vehicle_size_m,
-        },
-        &|| bar.inc(1),
-    );
+    let judged = judge::judge_files(&procedure, &assignments, &settings, &judge_options, &|| {
+        bar.inc(1)
+    });
     bar.finish_and_clear();
     let judgement = match judged {
         Ok(j) => j,
-        Err(errors) if errors.len() == 1 => {
-            return Err(errors.into_iter().next().expect("one error"));
-        }
         Err(errors) => {
-            for e in &errors {
-                note!("brakeval: error: {e}");
+            if errors.len() > 1 {
+                for e in &errors {
+                    note!("brakeval: error: {e}");
+                }
             }
-            return Err(Error::input(
-                "judge",
-                format!(
-                    "{} logs could not be read: no verdict is given for a series with runs missing",
-                    errors.len()
-                ),
-            ));
+            return Err(judge::one_error(&errors));
         }
     };
     if let Some(path) = &args.junit {

@@ -1,18 +1,19 @@
 //! The options of how a log is read and measured, shared by every command that evaluates logs
 //! (`metrics`, `compare`, `check`): [`EvalArgs`] is flattened into each command's arguments and
-//! turns into an [`Settings`] — the [`IngestOptions`] and the [`MetricsConfig`].
+//! turns into the library's [`Flags`], which check themselves into the [`Settings`].
 //!
-//! To add a flag: a field here, its check and its place in `ingest()` or `metrics_config()`, and
-//! its name in `changed_flags()` when it changes how a log is evaluated.
+//! To add a flag: a field here and in [`Flags`] (its check and its place in the options there),
+//! its name in the Python package's options (python/src/options.rs), and its name in
+//! `changed_flags()` when it changes how a log is evaluated.
 
 use std::path::PathBuf;
 
 use clap::ValueEnum;
 
-use brakeval::error::{Error, Result};
-use brakeval::ingest::{IngestOptions, Mapping};
+use brakeval::error::Result;
+use brakeval::evaluate::Flags;
 use brakeval::metrics_config::{DecelSource, MetricsConfig, WheelChoice};
-use brakeval::run::{is_friction_coefficient, Wheel, MAX_FRICTION};
+use brakeval::run::Wheel;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum WheelArg {
@@ -116,98 +117,40 @@ fn parse_fractions(text: &str) -> std::result::Result<(f64, f64), String> {
         a.trim().parse::<f64>().map_err(|e| e.to_string())?,
         b.trim().parse::<f64>().map_err(|e| e.to_string())?,
     );
-    if !(0.0 < b && b < a && a <= 1.0) {
-        return Err(format!("need 0 < TO < FROM <= 1, got {a},{b}"));
-    }
+    brakeval::evaluate::check_mfdd_window(a, b)?;
     Ok((a, b))
 }
 
-/// A friction coefficient given on the command line (`flag` names it in the error).
-pub fn check_mu(flag: &str, k: f64) -> Result<f64> {
-    if is_friction_coefficient(k) {
-        Ok(k)
-    } else {
-        Err(Error::usage(
-            flag,
-            format!("k = {k} is not a friction coefficient in (0, {MAX_FRICTION}]"),
-        ))
-    }
-}
-
-fn positive(flag: &str, v: f64) -> Result<f64> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::usage(
-            flag,
-            format!("must be a positive number, got {v}"),
-        ))
-    }
-}
-
-fn non_negative(flag: &str, v: f64) -> Result<f64> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::usage(
-            flag,
-            format!("must be a number of at least 0, got {v}"),
-        ))
-    }
-}
-
 impl EvalArgs {
-    /// The settings of the metric engine; every flag is checked.
-    pub fn metrics_config(&self) -> Result<MetricsConfig> {
-        Ok(MetricsConfig {
-            stop_speed_kmh: positive("--stop-speed", self.stop_speed)?,
-            start_speed_kmh: self
-                .start_speed
-                .map(|v| positive("--start-speed", v))
-                .transpose()?,
-            pedal_threshold_n: positive("--pedal-threshold", self.pedal_threshold)?,
-            pressure_threshold_pa: positive("--pressure-threshold", self.pressure_threshold)? * 1e5,
-            mfdd_from: self.mfdd_window.0,
-            mfdd_to: self.mfdd_window.1,
-            v_nom_kmh: self.v_nom.map(|v| positive("--v-nom", v)).transpose()?,
-            mu: self.mu.map(|k| check_mu("--mu", k)).transpose()?,
+    /// The options as the library takes them, unchecked ([`Flags::options`] checks them).
+    pub fn flags(&self) -> Flags {
+        Flags {
+            map: self.map.clone(),
+            mu: self.mu,
             wheel: self.wheel.choice(),
-            decel_window_s: self
-                .decel_window
-                .map(|w| positive("--decel-window", w))
-                .transpose()?,
+            stop_speed_kmh: self.stop_speed,
+            release_speed_kmh: self.release_speed,
+            decel_events_mps2: self.decel_events,
+            v_nom_kmh: self.v_nom,
+            start_speed_kmh: self.start_speed,
+            mfdd_window: self.mfdd_window,
+            pedal_threshold_n: self.pedal_threshold,
+            pressure_threshold_bar: self.pressure_threshold,
+            decel_window_s: self.decel_window,
             decel_source: match self.decel_source {
                 DecelSourceArg::Speed => DecelSource::Speed,
                 DecelSourceArg::Accel => DecelSource::Accel,
             },
-            max_gap_s: positive("--max-gap", self.max_gap)?,
-            max_gap_error_pct: non_negative("--max-gap-error", self.max_gap_error)?,
-            release_speed_kmh: positive("--release-speed", self.release_speed)?,
-            decel_events_mps2: self
-                .decel_events
-                .map(|a| positive("--decel-events", a))
-                .transpose()?,
-            ..MetricsConfig::default()
-        })
-    }
-
-    /// How logs are read, with the mapping file `map` (a side's own, or `--map`) loaded.
-    pub fn ingest(&self, map: Option<&std::path::Path>) -> Result<IngestOptions> {
-        let mapping = map.or(self.map.as_deref()).map(Mapping::load).transpose()?;
-        let max_sample_bytes = self.memory_limit.map(|mib| mib.saturating_mul(1 << 20));
-        Ok(IngestOptions {
-            mapping,
+            max_gap_s: self.max_gap,
+            max_gap_error_pct: self.max_gap_error,
             repair_time: self.repair_time,
-            max_sample_bytes,
-        })
+            memory_limit_mib: self.memory_limit,
+        }
     }
 
-    /// Ingest and metrics options together, with `--map`.
+    /// Ingest and metrics options together, with `--map`; every flag is checked.
     pub fn settings(&self) -> Result<Settings> {
-        Ok(Settings {
-            metrics: self.metrics_config()?,
-            ingest: self.ingest(None)?,
-        })
+        self.flags().options()
     }
 
     /// The flags given that change how a log is evaluated (a value other than the default), for
@@ -297,9 +240,13 @@ mod tests {
     #[test]
     fn defaults_are_the_engines() {
         let args = EvalArgs::defaults();
-        assert_eq!(args.metrics_config().unwrap(), MetricsConfig::default());
+        assert_eq!(
+            args.flags().metrics_config().unwrap(),
+            MetricsConfig::default()
+        );
+        assert_eq!(args.flags(), Flags::default());
         assert!(args.changed_flags().is_empty());
-        assert!(args.ingest(None).unwrap().mapping.is_none());
+        assert!(args.settings().unwrap().ingest.mapping.is_none());
     }
 
     #[test]
@@ -317,13 +264,13 @@ mod tests {
             "0.9,0.2",
             "--repair-time",
         ]);
-        let cfg = args.metrics_config().unwrap();
+        let cfg = args.settings().unwrap().metrics;
         assert_eq!(cfg.stop_speed_kmh, 1.0);
         assert_eq!(cfg.mu, Some(0.4));
         assert_eq!(cfg.wheel, WheelChoice::One(Wheel::Rl));
         assert_eq!(cfg.pressure_threshold_pa, 2e5);
         assert_eq!((cfg.mfdd_from, cfg.mfdd_to), (0.9, 0.2));
-        assert!(args.ingest(None).unwrap().repair_time);
+        assert!(args.settings().unwrap().ingest.repair_time);
         assert_eq!(
             args.changed_flags(),
             [
@@ -347,7 +294,7 @@ mod tests {
             (&["--v-nom", "0"], "--v-nom"),
             (&["--decel-window", "nan"], "--decel-window"),
         ] {
-            let err = parse(argv).metrics_config().unwrap_err();
+            let err = parse(argv).settings().unwrap_err();
             assert_eq!(err.subject, flag, "{argv:?}: {err}");
         }
         assert!(Cmd::try_parse_from(["brakeval", "--mfdd-window", "0.1,0.8"]).is_err());

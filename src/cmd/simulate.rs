@@ -11,11 +11,9 @@
 use std::path::PathBuf;
 
 use brakeval::error::{Error, Result};
-use brakeval::ingest::csv::write::CsvSink;
-use brakeval::ingest::mcap::write::{McapOptions, McapSink, MessageEncoding};
-use brakeval::ingest::mdf4::write::Mdf4Sink;
-use brakeval::ingest::sink::with_writer_thread;
-use brakeval::run::{is_friction_coefficient, MAX_FRICTION};
+use brakeval::evaluate::check_friction;
+use brakeval::ingest::mcap::write::MessageEncoding;
+use brakeval::sim::log::{check_output, LogOptions};
 use brakeval::sim::{self, Rig, Scenario, SimParams};
 
 use super::values::{CompressionArg, EncodingArg, InertiaArg, SurfaceArg};
@@ -123,149 +121,45 @@ pub struct Args {
     pub output: PathBuf,
 }
 
-/// The schedule to follow, if any.
-pub fn load_cycle(
-    cycle: Option<CycleArg>,
-    file: Option<&std::path::Path>,
-) -> Result<Option<sim::cycle::Schedule>> {
-    let Some(path) = file else {
-        return match cycle {
-            // The UDDS brakeval carries (src/sim/udds.tsv).
-            Some(CycleArg::Ftp75) => Ok(Some(
-                sim::cycle::ftp75(&sim::cycle::udds())
-                    .map_err(|m| Error::input("src/sim/udds.tsv", m))?,
-            )),
-            None => Ok(None),
-        };
-    };
-    let label = path.display().to_string();
-    let schedule = sim::cycle::load(path)?;
-    match cycle {
-        Some(CycleArg::Ftp75) => Ok(Some(
-            sim::cycle::ftp75(&schedule).map_err(|m| Error::input(&label, m))?,
-        )),
-        None => Ok(Some(schedule)),
-    }
-}
-
 pub fn run(args: Args) -> Result<i32> {
-    let format = match args
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("mcap") => "mcap",
-        Some("csv") => "csv",
-        Some("mf4") => "mf4",
-        _ => {
-            return Err(Error::usage(
-                args.output.display().to_string(),
-                "the output must end in .mcap, .csv or .mf4",
-            ))
-        }
+    let log_options = LogOptions {
+        encoding: args.encoding.map(MessageEncoding::from),
+        compression: args.compression.into(),
     };
-    if format != "mcap" && args.encoding.is_some_and(|e| e != EncodingArg::Json) {
-        let name = if format == "csv" {
-            "a CSV"
-        } else {
-            "an MDF4 log"
-        };
-        return Err(Error::usage(
-            "--encoding",
-            format!("a message encoding is for an MCAP output (.mcap); {name} has none"),
-        ));
-    }
+    check_output(&args.output, &log_options)?;
     let params = match &args.params {
         Some(path) => SimParams::load(path)?,
         None => SimParams::default(),
     };
     if let Some(g) = args.set_decel {
         // A deceleration in g is bounded by the friction that can give it.
-        if !is_friction_coefficient(g) {
-            return Err(Error::usage(
-                "--set-decel",
-                format!("{g} g must be in (0, {MAX_FRICTION}]"),
-            ));
-        }
+        check_friction("--set-decel", g)?;
     }
     let scenario = Scenario {
         rig: match args.rig {
             RigArg::Road => Rig::Road,
             RigArg::Bench => Rig::Bench(args.inertia.into()),
-            RigArg::Quarter => {
-                if !is_friction_coefficient(args.equivalent_mu) {
-                    return Err(Error::usage(
-                        "--equivalent-mu",
-                        format!(
-                            "{} is not a friction coefficient in (0, {MAX_FRICTION}]",
-                            args.equivalent_mu
-                        ),
-                    ));
-                }
-                Rig::Quarter {
-                    equivalent_mu: args.equivalent_mu,
-                }
-            }
+            RigArg::Quarter => Rig::Quarter {
+                equivalent_mu: check_friction("--equivalent-mu", args.equivalent_mu)?,
+            },
         },
         surface: args.surface.into(),
         v0_kmh: args.v0,
         set_decel_g: args.set_decel,
         rate_hz: args.rate,
         seed: args.seed,
+        cycle: sim::cycle::schedule(args.cycle.is_some(), args.cycle_file.as_deref())?,
         ..Scenario::default()
-    };
-    let scenario = Scenario {
-        cycle: load_cycle(args.cycle, args.cycle_file.as_deref())?,
-        ..scenario
     };
     // Every error of the scenario is found here, before the output is created.
     let prepared = sim::prepare(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
-    let scenario_is_cycle = scenario.cycle.is_some();
-    // The log is written as it is simulated, row by row, into the temporary file that becomes the
-    // output (removed on Ctrl-C or on an error): memory does not grow with the run. The writing
-    // (encoding, compression) runs on a thread of its own beside the simulation.
-    let mut finished = None;
-    match format {
-        "mcap" => {
-            // A drive cycle's log is long: written as JSON it costs several times the simulation
-            // (formatting and compressing the text), as CDR less than the simulation itself.
-            let default_encoding = if scenario_is_cycle {
-                MessageEncoding::Cdr
-            } else {
-                MessageEncoding::Json
-            };
-            let options = McapOptions {
-                compression: args.compression.into(),
-                encoding: args
-                    .encoding
-                    .map_or(default_encoding, MessageEncoding::from),
-                ..Default::default()
-            };
-            brakeval::write::atomic_write_streamed(&args.output, |w| {
-                let mut sink = McapSink::new(w, options);
-                finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
-                Ok(())
-            })?
-        }
-        "mf4" => {
-            // The groups' records wait in temporary files beside the output until the end, when
-            // the data blocks' lengths are known (brakeval::ingest::mdf4::write).
-            let scratch = brakeval::ingest::mdf4::write::scratch_dir_of(&args.output);
-            brakeval::write::atomic_write_streamed(&args.output, |w| {
-                let mut sink = Mdf4Sink::new(w, &scratch);
-                finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
-                Ok(())
-            })?
-        }
-        _ => brakeval::write::atomic_write_streamed(&args.output, |w| {
-            let mut sink = CsvSink::new(w);
-            finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
-            Ok(())
-        })?,
-    }
-    for w in finished.map(|f| f.warnings).unwrap_or_default() {
+    let finished = sim::log::write(
+        &args.output,
+        prepared,
+        scenario.cycle.is_some(),
+        &log_options,
+    )?;
+    for w in finished.warnings {
         note!("brakeval: warning: {w}");
     }
     Ok(0)

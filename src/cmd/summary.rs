@@ -11,8 +11,6 @@
 use std::path::PathBuf;
 
 use brakeval::analysis::inputs;
-use brakeval::analysis::summary::{self, Observation};
-use brakeval::batch;
 use brakeval::error::{Error, Result};
 use brakeval::export::summary as render;
 use brakeval::output::stdout::print;
@@ -66,22 +64,16 @@ pub fn run(args: Args) -> Result<i32> {
         errors: mut failed,
     } = inputs::resolve(&args.inputs, None)?;
     let bar = brakeval::output::progress::bar(files.len(), "inputs");
-    let (observations, errors) = batch::split(batch::map(&files, &|| bar.inc(1), |path| {
-        inputs::observations(path, &settings)
-    }));
+    let inputs::Summarised { groups, errors } =
+        inputs::summarise(&files, &args.by, &settings, &|| bar.inc(1))?;
     bar.finish_and_clear();
     failed.extend(errors);
-    let observations: Vec<Observation> = observations.into_iter().flatten().collect();
     for e in &failed {
         note!("brakeval: error: {e}");
     }
-    if observations.is_empty() {
-        return Err(Error::usage(
-            "summary",
-            "no stops to summarise in the inputs given",
-        ));
+    if groups.is_empty() {
+        return Err(Error::usage("summary", inputs::NO_STOPS));
     }
-    let groups = summary::summarise(&observations, &args.by)?;
     match (format, parquet) {
         (Some(format), _) => {
             let text = render::render(format, &groups);

@@ -519,6 +519,32 @@ pub fn parse(text: &str, label: &str) -> Result<Schedule, String> {
     }
 }
 
+/// The schedule a simulation follows, if any: FTP-75 (`ftp75`) built from the UDDS brakeval
+/// carries or from `file`; or `file` itself; or none.
+pub fn schedule(
+    build_ftp75: bool,
+    file: Option<&std::path::Path>,
+) -> crate::error::Result<Option<Schedule>> {
+    use crate::error::Error;
+    let Some(path) = file else {
+        return if build_ftp75 {
+            // The UDDS brakeval carries (src/sim/udds.tsv).
+            Ok(Some(
+                ftp75(&udds()).map_err(|m| Error::input("src/sim/udds.tsv", m))?,
+            ))
+        } else {
+            Ok(None)
+        };
+    };
+    let loaded = load(path)?;
+    if build_ftp75 {
+        let label = path.display().to_string();
+        Ok(Some(ftp75(&loaded).map_err(|m| Error::input(&label, m))?))
+    } else {
+        Ok(Some(loaded))
+    }
+}
+
 /// FTP-75, the Federal Test Procedure's driving schedule, built from the EPA UDDS
 /// (40 CFR 86, Appendix I(a); 40 CFR 1066.801(c)(1)):
 ///
@@ -742,7 +768,7 @@ mod tests {
     }
 
     #[test]
-    fn ftp75_from_the_udds() {
+    fn build_ftp75_the_udds() {
         let u = udds();
         let f = ftp75(&u).unwrap();
         let miles = f.distance_m() / M_PER_MILE;

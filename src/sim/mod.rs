@@ -10,6 +10,7 @@ pub mod cycle;
 pub mod driver;
 pub mod inertia;
 pub mod integrate;
+pub mod log;
 pub mod params;
 pub mod scenario;
 pub mod sensors;

@@ -91,6 +91,47 @@ pub fn read_manifest(path: &Path) -> Result<Vec<Assignment>> {
     Ok(out)
 }
 
+/// The runs of a series as the command line names them: a manifest's (if any), then `logs`, each
+/// put into `test` (with `load`) when given, else assigned by its own tags. A test the procedure
+/// lacks (`--test` in the error, with the tests it has) and a series of no logs are refused.
+pub fn series(
+    procedure: &Procedure,
+    logs: &[PathBuf],
+    test: Option<&str>,
+    load: Option<&str>,
+    manifest: Option<&Path>,
+) -> Result<Vec<Assignment>> {
+    if let Some(test) = test {
+        if procedure.test(test).is_none() {
+            return Err(Error::usage(
+                "--test",
+                format!(
+                    "{} has no test {test:?}; its tests are {}",
+                    procedure.id,
+                    procedure.test_names()
+                ),
+            ));
+        }
+    }
+    let mut assignments = match manifest {
+        Some(m) => read_manifest(m)?,
+        None => Vec::new(),
+    };
+    assignments.extend(logs.iter().map(|path| Assignment {
+        path: path.clone(),
+        test: test.map(str::to_string),
+        load: load.map(str::to_string),
+        order: None,
+    }));
+    if assignments.is_empty() {
+        return Err(Error::usage(
+            "judge",
+            "no logs given: name them, or give --manifest FILE.csv",
+        ));
+    }
+    Ok(assignments)
+}
+
 /// How a series is judged beyond the procedure.
 #[derive(Debug, Clone, Default)]
 pub struct JudgeOptions {
@@ -98,6 +139,56 @@ pub struct JudgeOptions {
     pub vmax_kmh: Option<f64>,
     /// The vehicle's width and length, m, for a lane rule.
     pub vehicle_size_m: Option<(f64, f64)>,
+}
+
+impl JudgeOptions {
+    /// The options as `--vmax`, `--vehicle-width` and `--vehicle-length` give them, checked:
+    /// positive, and the width and length both or neither.
+    pub fn checked(
+        vmax_kmh: Option<f64>,
+        width_m: Option<f64>,
+        length_m: Option<f64>,
+    ) -> Result<JudgeOptions> {
+        if let Some(v) = vmax_kmh {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(Error::usage(
+                    "--vmax",
+                    "the maximum speed must be positive, km/h",
+                ));
+            }
+        }
+        let vehicle_size_m = match (width_m, length_m) {
+            (Some(w), Some(l)) if w > 0.0 && l > 0.0 && w.is_finite() && l.is_finite() => {
+                Some((w, l))
+            }
+            (None, None) => None,
+            _ => {
+                return Err(Error::usage(
+                    "--vehicle-width/--vehicle-length",
+                    "the vehicle's width and length must both be positive, m",
+                ))
+            }
+        };
+        Ok(JudgeOptions {
+            vmax_kmh,
+            vehicle_size_m,
+        })
+    }
+}
+
+/// The errors of [`judge_files`] as one: the error itself when there is one, else one saying
+/// how many logs could not be read (each is in `errors`, for the caller to name).
+pub fn one_error(errors: &[Error]) -> Error {
+    match errors {
+        [one] => one.clone(),
+        _ => Error::input(
+            "judge",
+            format!(
+                "{} logs could not be read: no verdict is given for a series with runs missing",
+                errors.len()
+            ),
+        ),
+    }
 }
 
 /// What a requirement came to.

@@ -1,0 +1,131 @@
+//! A simulated run written as a log while it is simulated: the format chosen by the output's
+//! extension (MCAP, CSV or MDF4), row by row into the temporary file that becomes the output, so
+//! that memory does not grow with the run. What `brakeval simulate` and the Python package's
+//! `simulate` do.
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::ingest::csv::write::CsvSink;
+use crate::ingest::mcap::write::{ChunkCompression, McapOptions, McapSink, MessageEncoding};
+use crate::ingest::mdf4::write::Mdf4Sink;
+use crate::ingest::sink::with_writer_thread;
+use crate::sim::{Finished, Prepared};
+
+/// The formats a simulated run is written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogFormat {
+    /// MCAP, with JSON, ROS 2 CDR or protobuf messages.
+    Mcap,
+    /// CSV, one row per sample.
+    Csv,
+    /// ASAM MDF 4.10.
+    Mf4,
+}
+
+impl LogFormat {
+    /// The format an output's extension names (`.mcap`, `.csv`, `.mf4`, in any case).
+    pub fn of_path(path: &Path) -> Result<LogFormat> {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
+            Some("mcap") => Ok(LogFormat::Mcap),
+            Some("csv") => Ok(LogFormat::Csv),
+            Some("mf4") => Ok(LogFormat::Mf4),
+            _ => Err(Error::usage(
+                path.display().to_string(),
+                "the output must end in .mcap, .csv or .mf4",
+            )),
+        }
+    }
+}
+
+/// How an MCAP output is written; a CSV or MDF4 output takes neither.
+#[derive(Debug, Clone, Copy)]
+pub struct LogOptions {
+    /// The message encoding; `None`: JSON for a stop, CDR for a drive cycle.
+    pub encoding: Option<MessageEncoding>,
+    /// The chunk compression.
+    pub compression: ChunkCompression,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        LogOptions {
+            encoding: None,
+            compression: McapOptions::default().compression,
+        }
+    }
+}
+
+/// Check that `options` suit the output `path` before anything is simulated: its format, and a
+/// message encoding only for MCAP (`--encoding` in the error).
+pub fn check_output(path: &Path, options: &LogOptions) -> Result<LogFormat> {
+    let format = LogFormat::of_path(path)?;
+    if format != LogFormat::Mcap && options.encoding.is_some_and(|e| e != MessageEncoding::Json) {
+        let name = if format == LogFormat::Csv {
+            "a CSV"
+        } else {
+            "an MDF4 log"
+        };
+        return Err(Error::usage(
+            "--encoding",
+            format!("a message encoding is for an MCAP output (.mcap); {name} has none"),
+        ));
+    }
+    Ok(format)
+}
+
+/// Simulate `prepared` into the log `path`, written atomically (removed on an error); the
+/// writing (encoding, compression) runs on a thread of its own beside the simulation.
+/// `is_cycle` says whether it follows a drive cycle (for the default encoding).
+pub fn write(
+    path: &Path,
+    prepared: Prepared<'_>,
+    is_cycle: bool,
+    options: &LogOptions,
+) -> Result<Finished> {
+    let format = check_output(path, options)?;
+    let mut finished = None;
+    match format {
+        LogFormat::Mcap => {
+            // A drive cycle's log is long: written as JSON it costs several times the simulation
+            // (formatting and compressing the text), as CDR less than the simulation itself.
+            let default_encoding = if is_cycle {
+                MessageEncoding::Cdr
+            } else {
+                MessageEncoding::Json
+            };
+            let mcap = McapOptions {
+                compression: options.compression,
+                encoding: options.encoding.unwrap_or(default_encoding),
+                ..Default::default()
+            };
+            crate::write::atomic_write_streamed(path, |w| {
+                let mut sink = McapSink::new(w, mcap);
+                finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
+                Ok(())
+            })?
+        }
+        LogFormat::Mf4 => {
+            // The groups' records wait in temporary files beside the output until the end, when
+            // the data blocks' lengths are known (crate::ingest::mdf4::write).
+            let scratch = crate::ingest::mdf4::write::scratch_dir_of(path);
+            crate::write::atomic_write_streamed(path, |w| {
+                let mut sink = Mdf4Sink::new(w, &scratch);
+                finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
+                Ok(())
+            })?
+        }
+        LogFormat::Csv => crate::write::atomic_write_streamed(path, |w| {
+            let mut sink = CsvSink::new(w);
+            finished = Some(with_writer_thread(&mut sink, |rows| prepared.run(rows))?);
+            Ok(())
+        })?,
+    }
+    finished
+        .ok_or_else(|| Error::output(path.display().to_string(), "the simulation wrote nothing"))
+}
