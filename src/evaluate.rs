@@ -237,3 +237,89 @@ pub fn evaluate_stops(path: &Path, options: &Options) -> Result<Evaluated> {
     }
     Ok(evaluated)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_default_flags_are_the_engines_defaults() {
+        let options = Flags::default().options().unwrap();
+        assert_eq!(options.metrics, MetricsConfig::default());
+        assert!(options.ingest.mapping.is_none() && !options.ingest.repair_time);
+        assert_eq!(options.ingest.max_sample_bytes, None);
+    }
+
+    #[test]
+    fn flags_reach_the_options_in_the_engines_units() {
+        let flags = Flags {
+            pressure_threshold_bar: 2.0,
+            memory_limit_mib: Some(3),
+            mu: Some(0.4),
+            mfdd_window: (0.9, 0.2),
+            ..Flags::default()
+        };
+        let options = flags.options().unwrap();
+        assert_eq!(options.metrics.pressure_threshold_pa, 2e5);
+        assert_eq!(options.ingest.max_sample_bytes, Some(3 << 20));
+        assert_eq!(options.metrics.mu, Some(0.4));
+        assert_eq!(
+            (options.metrics.mfdd_from, options.metrics.mfdd_to),
+            (0.9, 0.2)
+        );
+        // A side's own k stands in for --mu, and is checked under its own flag.
+        assert_eq!(
+            flags.side(None, Some(0.3), "--road-mu").unwrap().metrics.mu,
+            Some(0.3)
+        );
+        let err = flags.side(None, Some(2.0), "--road-mu").unwrap_err();
+        assert_eq!(err.subject, "--road-mu");
+    }
+
+    #[test]
+    fn a_bad_value_names_its_flag() {
+        for (flags, flag) in [
+            (
+                Flags {
+                    stop_speed_kmh: -1.0,
+                    ..Flags::default()
+                },
+                "--stop-speed",
+            ),
+            (
+                Flags {
+                    mu: Some(3.0),
+                    ..Flags::default()
+                },
+                "--mu",
+            ),
+            (
+                Flags {
+                    mfdd_window: (0.1, 0.8),
+                    ..Flags::default()
+                },
+                "--mfdd-window",
+            ),
+            (
+                Flags {
+                    max_gap_error_pct: f64::NAN,
+                    ..Flags::default()
+                },
+                "--max-gap-error",
+            ),
+            (
+                Flags {
+                    decel_events_mps2: Some(0.0),
+                    ..Flags::default()
+                },
+                "--decel-events",
+            ),
+        ] {
+            let err = flags.options().unwrap_err();
+            assert_eq!(err.subject, flag, "{err}");
+        }
+        assert!(check_mfdd_window(1.0, 0.5).is_ok());
+        assert!(check_mfdd_window(1.1, 0.5).is_err());
+        assert!(check_mfdd_window(0.5, 0.5).is_err());
+    }
+}

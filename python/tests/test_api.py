@@ -263,3 +263,35 @@ def test_a_dataframe_of_10000_stops(simulated):
     assert len(frame) == 10_000
     assert (frame["braking_distance_m"] == one["braking_distance_m"].iloc[0]).all()
     assert frame["file"].nunique() == 1
+
+
+def test_a_bad_series_raises_as_the_cli_refuses_it(simulated, tmp_path):
+    log = simulated[("road", "high")]
+    with pytest.raises(BrakevalError) as raised:
+        brakeval.judge("fmvss135", [log], test="cold")
+    done = cli("judge", "fmvss135", log, "--test", "cold", check=False)
+    assert done.returncode == 2
+    assert f"brakeval: error: --{raised.value}" in done.stderr.splitlines()
+    assert raised.value.file == "test" and "cold-effectiveness" in raised.value.detail
+    with pytest.raises(BrakevalError, match="vmax"):
+        brakeval.judge("r13", [log], test="type0-n1", vmax=-5.0)
+    with pytest.raises(BrakevalError, match="vehicle_width/vehicle_length"):
+        brakeval.judge("fmvss135", [log], test="cold-effectiveness", vehicle_width=1.8)
+    with pytest.raises(BrakevalError, match="no such procedure|r99"):
+        brakeval.judge("r99", [log])
+    with pytest.raises(BrakevalError) as raised:
+        brakeval.judge("r13", [log, tmp_path / "gone.mcap"], test="type0-n1", load="unladen")
+    assert raised.value.file == str(tmp_path / "gone.mcap")
+
+
+def test_bad_simulation_settings_raise_before_a_file_is_made(tmp_path):
+    with pytest.raises(BrakevalError) as raised:
+        brakeval.simulate(tmp_path / "a.mcap", set_decel=3.0)
+    assert raised.value.file == "set_decel" and "friction coefficient" in raised.value.detail
+    with pytest.raises(BrakevalError, match="encoding"):
+        brakeval.simulate(tmp_path / "a.csv", encoding="cdr")
+    with pytest.raises(BrakevalError, match=r"\.mcap, \.csv or \.mf4"):
+        brakeval.simulate(tmp_path / "a.parquet")
+    with pytest.raises(BrakevalError, match="v0"):
+        brakeval.simulate(tmp_path / "a.mcap", v0=-10.0)
+    assert list(tmp_path.iterdir()) == []

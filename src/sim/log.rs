@@ -129,3 +129,54 @@ pub fn write(
     finished
         .ok_or_else(|| Error::output(path.display().to_string(), "the simulation wrote nothing"))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_extension_names_the_format_in_any_case() {
+        assert_eq!(
+            LogFormat::of_path(Path::new("a.MCAP")).unwrap(),
+            LogFormat::Mcap
+        );
+        assert_eq!(
+            LogFormat::of_path(Path::new("dir/a.csv")).unwrap(),
+            LogFormat::Csv
+        );
+        assert_eq!(
+            LogFormat::of_path(Path::new("a.Mf4")).unwrap(),
+            LogFormat::Mf4
+        );
+        let err = LogFormat::of_path(Path::new("a.parquet")).unwrap_err();
+        assert_eq!(err.subject, "a.parquet");
+        assert!(err.message.contains(".mcap, .csv or .mf4"), "{err}");
+        assert!(LogFormat::of_path(Path::new("mcap")).is_err());
+    }
+
+    #[test]
+    fn a_message_encoding_is_for_mcap_only() {
+        let cdr = LogOptions {
+            encoding: Some(MessageEncoding::Cdr),
+            ..LogOptions::default()
+        };
+        assert_eq!(
+            check_output(Path::new("a.mcap"), &cdr).unwrap(),
+            LogFormat::Mcap
+        );
+        for (path, name) in [("a.csv", "a CSV"), ("a.mf4", "an MDF4 log")] {
+            let err = check_output(Path::new(path), &cdr).unwrap_err();
+            assert_eq!(err.subject, "--encoding");
+            assert!(err.message.ends_with(&format!("{name} has none")), "{err}");
+        }
+        // JSON, the default, is no choice to refuse.
+        let json = LogOptions {
+            encoding: Some(MessageEncoding::Json),
+            ..LogOptions::default()
+        };
+        assert_eq!(
+            check_output(Path::new("a.csv"), &json).unwrap(),
+            LogFormat::Csv
+        );
+    }
+}
