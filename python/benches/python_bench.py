@@ -41,6 +41,20 @@ def import_time(statement: str, repeats: int = 9) -> float:
     )
 
 
+def own_import_time(module: str, repeats: int = 9) -> float:
+    """The module's own import, cumulative over what it imports, from `python -X importtime`."""
+    times = []
+    for _ in range(repeats):
+        done = subprocess.run(
+            [sys.executable, "-X", "importtime", "-c", f"import {module}"],
+            check=True, capture_output=True, text=True,
+        )
+        # "import time: self [us] | cumulative | imported package"; the module's own line is last.
+        line = [l for l in done.stderr.splitlines() if l.rstrip().endswith(f"| {module}")][-1]
+        times.append(int(line.split("|")[1]) / 1e6)
+    return statistics.median(times)
+
+
 def main() -> int:
     import brakeval
     from brakeval import _native
@@ -57,7 +71,9 @@ def main() -> int:
         print("\nimport, fresh interpreter (median of 9):")
         print(f"  python -c 'import json'            {base * 1e3:7.1f} ms")
         print(f"  python -c 'import pyarrow.parquet' {arrow * 1e3:7.1f} ms")
-        print(f"  python -c 'import brakeval'        {ours * 1e3:7.1f} ms   ({(ours - base) * 1e3:.1f} ms over the interpreter's start)")
+        print(f"  python -c 'import brakeval'        {ours * 1e3:7.1f} ms")
+        print(f"  brakeval's own import (-X importtime, cumulative) {own_import_time('brakeval') * 1e3:6.1f} ms;"
+              f" pyarrow.parquet's {own_import_time('pyarrow.parquet') * 1e3:6.1f} ms (loaded at the first table)")
 
         # 2. A 10 000-stop DataFrame.
         log = brakeval.simulate(work / "stop.mcap", rig="road", surface="split", rate=100.0)

@@ -163,6 +163,10 @@ fn measure(
     Ok(measured)
 }
 
+/// What `compare` hands back: the JSON document, the difference table as Parquet, the warnings
+/// and the files that could not be read.
+type ComparedSides = (String, Py<PyBytes>, Vec<String>, Vec<ErrorRow>);
+
 /// Bench against road: the JSON `brakeval compare --format json` prints, the difference table
 /// `--format parquet` writes (Parquet bytes), the warnings, and the
 /// files of a campaign that could not be read. `pair` says that `bench` and `road` are one file
@@ -183,7 +187,7 @@ fn compare(
     bench_mu: Option<f64>,
     road_mu: Option<f64>,
     options: Option<&Bound<'_, PyDict>>,
-) -> PyResult<(String, Py<PyBytes>, Vec<String>, Vec<ErrorRow>)> {
+) -> PyResult<ComparedSides> {
     let flags = options::flags(options)?;
     let side_options = SideOptions {
         bench: raise(py, flags.side(bench_map.as_deref(), bench_mu, "--bench-mu"))?,
