@@ -163,14 +163,14 @@ pub fn check_mfdd_window(from: f64, to: f64) -> std::result::Result<(), String> 
     }
 }
 
-/// A friction coefficient (or a deceleration in g, which friction bounds) given as `flag`.
+/// A friction coefficient k given as `flag` (`--mu`, `--bench-mu`, `--road-mu`).
 pub fn check_friction(flag: &str, k: f64) -> Result<f64> {
     if is_friction_coefficient(k) {
         Ok(k)
     } else {
         Err(Error::usage(
             flag,
-            format!("{k} is not a friction coefficient in (0, {MAX_FRICTION}]"),
+            format!("k = {k} is not a friction coefficient in (0, {MAX_FRICTION}]"),
         ))
     }
 }

@@ -774,7 +774,7 @@ fn good_log(dir: &Path) -> PathBuf {
 fn flag_mu_out_of_range() {
     let dir = scratch();
     let out = metrics(&[&good_log(dir.path())], &["--mu", "3"]);
-    assert_bad(&out, &["--mu: 3 is not a friction coefficient", "(0, 1.5]"]);
+    assert_bad(&out, &["--mu", "k = 3", "(0, 1.5]"]);
     assert!(out.stdout.is_empty());
 }
 

@@ -6,7 +6,8 @@
    pyarrow, then pandas or polars), against the same stops' JSON document parsed and flattened
    row by row (`pandas.json_normalize`), the way a wrapper of the command line would;
 3. a campaign on Dask distributed (a LocalCluster of two worker processes, one thread each)
-   against one local `brakeval.metrics` over the same logs (the library's own two threads).
+   against one local `brakeval.metrics` over the same logs (the library's own threads, one per
+   core).
 
     python3 python/benches/python_bench.py            # BENCH_STOPS=10000 BENCH_LOGS=2000
 

@@ -83,7 +83,7 @@ class EvalOptions(TypedDict, total=False):
     stop_speed: float
     """A stop ends when the reference speed falls below this, km/h (default 0.5)."""
     release_speed: float
-    """An application released below this speed and followed by standstill is a stop, km/h (default 2)."""
+    """An application released below this speed and followed by standstill is a stop, km/h (default 5)."""
     decel_events: float
     """Also list sustained decelerations of at least this much outside brake applications, m/s²."""
     v_nom: float
@@ -118,6 +118,17 @@ def _paths(paths: Optional[Paths]) -> List[str]:
     return [os.fspath(p) for p in paths]
 
 
+_TABLES = ("pandas", "polars", "arrow")
+
+
+def _check(table: TableKind, on_error: OnError = "raise") -> None:
+    """Refuse a table kind or error mode that does not exist before any log is read."""
+    if table not in _TABLES:
+        raise ValueError(f"table={table!r}: expected 'pandas', 'polars' or 'arrow'")
+    if on_error not in ("raise", "warn"):
+        raise ValueError(f"on_error={on_error!r}: expected 'raise' or 'warn'")
+
+
 def _table(parquet: bytes, kind: TableKind) -> Any:
     """A table the library wrote as Parquet, as the frame asked for."""
     import pyarrow as pa
@@ -128,11 +139,9 @@ def _table(parquet: bytes, kind: TableKind) -> Any:
         return arrow
     if kind == "pandas":
         return arrow.to_pandas()
-    if kind == "polars":
-        import polars as pl
+    import polars as pl
 
-        return pl.from_arrow(arrow)
-    raise ValueError(f"table={kind!r}: expected 'pandas', 'polars' or 'arrow'")
+    return pl.from_arrow(arrow)
 
 
 def _failed(errors: Sequence[Tuple[str, str, str]], on_error: OnError) -> None:
@@ -142,8 +151,6 @@ def _failed(errors: Sequence[Tuple[str, str, str]], on_error: OnError) -> None:
     if on_error == "raise":
         kind, file, detail = errors[0]
         raise BrakevalError(kind, file, detail, errors[1:])
-    if on_error != "warn":
-        raise ValueError(f"on_error={on_error!r}: expected 'raise' or 'warn'")
     for kind, file, detail in errors:
         warnings.warn(f"{file}: {detail}", BrakevalWarning, stacklevel=3)
 
@@ -180,6 +187,7 @@ def metrics(
     A log that cannot be read raises :class:`BrakevalError` (every failed log in its
     ``errors``) unless ``on_error="warn"``, which warns for each and returns the others.
     """
+    _check(table, on_error)
     measured = _native.measure(_paths(paths), _fspath(manifest), options)
     _failed(measured.errors, on_error)
     for file, why in measured.without_braking:
@@ -228,6 +236,7 @@ def compare(
     printed difference table. ``bench_map``/``road_map`` and ``bench_mu``/``road_mu`` set one
     side's mapping and k instead of ``map`` and ``mu``.
     """
+    _check(table, on_error)
     bench_paths, road_paths = _paths(bench), _paths(road)
     pair = isinstance(bench, (str, os.PathLike)) and isinstance(road, (str, os.PathLike))
     document, differences, noticed, errors = _native.compare(
@@ -257,6 +266,7 @@ def compare_manifest(
 ) -> Comparison:
     """Bench against road over a campaign manifest (CSV ``side,condition,file``), as
     ``brakeval compare --manifest FILE``."""
+    _check(table, on_error)
     document, differences, noticed, errors = _native.compare(
         [], [], False, [], os.fspath(manifest), _fspath(printed), None, None, None, None, options
     )
@@ -278,7 +288,10 @@ def summary(
     :func:`metrics` or a campaign writes), or directories of them. The stops are grouped by
     ``by`` (``condition`` by default; any label or metadata key), and each figure of each group
     has n, mean, standard deviation, min, max and the 95 % interval of the mean (Student t).
+    With no stop in any input there is no table to give: that raises, whatever ``on_error``
+    says, naming the first input that could not be read if one could not.
     """
+    _check(table, on_error)
     labels = [by] if isinstance(by, str) else list(by)
     parquet, errors = _native.summary(_paths(inputs), labels, options)
     _failed(errors, on_error)
@@ -294,8 +307,8 @@ class Judgement:
     exit_code: int
     """What ``brakeval judge`` exits with: 0 pass, 1 fail or incomplete."""
     document: Dict[str, Any]
-    """What ``--format json`` prints: ``tests``, ``requirements`` (each with its clause, limit,
-    value and status), ``runs`` (each stop's validity and why)."""
+    """What ``--format json`` prints: ``tests``, ``requirements`` (each with its clause, rule,
+    ``measured``, ``limit``, ``margin`` and ``status``), ``runs`` (each stop's validity and why)."""
 
     @property
     def passed(self) -> bool:
@@ -304,7 +317,7 @@ class Judgement:
 
     @property
     def requirements(self) -> List[Dict[str, Any]]:
-        """Each requirement: its test, clause, rule, value, limit and status."""
+        """Each requirement: its test, clause, rule, ``measured``, ``limit`` and ``status``."""
         return self.document["requirements"]
 
     @property
@@ -359,7 +372,7 @@ def procedures() -> Dict[str, Dict[str, Any]]:
 def inspect(path: PathLike) -> Dict[str, Any]:
     """What a log holds, as ``brakeval inspect LOG --format json``: its format, channels or
     columns (rate, range, unit, the canonical signal each already is) and a suggested mapping
-    (``suggestion``, with the TOML to start from)."""
+    (``suggested_mapping``, with the TOML to start from)."""
     return json.loads(_native.inspect(os.fspath(path)))
 
 
@@ -368,6 +381,7 @@ def read(path: PathLike, *, table: TableKind = "pandas", **options: Unpack[EvalO
     units (``vehicle_speed_mps``, ``wheel_speed_fl_mps``, ``brake_pressure_fl_pa``), on the log's common
     time base, as the metrics read it (with ``map`` and ``repair_time`` applied). For plotting a
     stop from a row of :func:`metrics` (its ``t0_s`` and ``t_end_s``)."""
+    _check(table)
     return _table(_native.read(os.fspath(path), options), table)
 
 

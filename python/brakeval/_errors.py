@@ -10,7 +10,8 @@ class BrakevalError(ValueError):
     """A log, an option or an output that brakeval cannot work with.
 
     ``str(error)`` is what ``brakeval`` prints after ``brakeval: error:`` (the file, then what is
-    wrong and what would fix it). The parts:
+    wrong and what would fix it), but that an option is named as Python names it
+    (``stop_speed``, where the command line says ``--stop-speed``). The parts:
 
     - ``kind``: ``"input"`` (a log or table that is unreadable, malformed or lacks a channel),
       ``"usage"`` (an option or configuration file), or ``"output"``;

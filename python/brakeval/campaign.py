@@ -9,6 +9,7 @@ over the directory of shards, or any query engine over ``DIR/*.parquet``, such a
 together hold exactly the rows one run over all the logs gives.
 
     from dask.distributed import Client
+    import brakeval
     from brakeval import campaign
 
     client = Client("tcp://scheduler:8786")           # the cluster's scheduler
@@ -19,8 +20,9 @@ together hold exactly the rows one run over all the logs gives.
 from __future__ import annotations
 
 import os
+import socket
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Union
 
 from . import BrakevalError, PathLike, _native, _paths
 
@@ -42,7 +44,8 @@ def write_shard(logs: Sequence[str], output: str, options: Optional[Dict[str, An
     """The map step: measure ``logs`` and write their stops to ``output`` as Parquet, atomically
     (the table ``brakeval metrics --manifest SHARD --format parquet -o OUTPUT`` writes).
 
-    Returns what the shard held: ``output``, ``logs``, ``stops``. A log that cannot be read
+    Returns what the shard held and where it was made: ``output``, ``logs``, ``stops``,
+    ``host`` and ``pid`` (the worker's machine and process). A log that cannot be read
     raises :class:`brakeval.BrakevalError` (with every failed log of the shard), so that the
     engine reports the task as failed and no shard stands in for logs it lacks.
     """
@@ -51,7 +54,13 @@ def write_shard(logs: Sequence[str], output: str, options: Optional[Dict[str, An
         kind, file, detail = measured.errors[0]
         raise BrakevalError(kind, file, detail, measured.errors[1:])
     measured.write_stops(output)
-    return {"output": output, "logs": measured.log_count, "stops": measured.stop_count}
+    return {
+        "output": output,
+        "logs": measured.log_count,
+        "stops": measured.stop_count,
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+    }
 
 
 def run(
@@ -65,32 +74,44 @@ def run(
     """Measure ``logs`` on a Dask cluster: one task per shard of ``shard_size`` logs, each
     writing ``out_dir/shard-NNNNN.parquet``. ``client`` is a ``dask.distributed.Client`` (of a
     ``LocalCluster``, or of a real cluster whose workers see the same paths and have brakeval
-    installed). Returns the shards written, in the logs' order; a task that failed raises its
-    :class:`brakeval.BrakevalError` here.
+    installed). Returns the shards written, in the logs' order (:func:`run_shards` gives each
+    shard's record); a task that failed raises its :class:`brakeval.BrakevalError` here.
     """
+    return [Path(d["output"]) for d in run_shards(logs, out_dir, client=client, shard_size=shard_size, **options)]
+
+
+def run_shards(
+    logs: Sequence[PathLike],
+    out_dir: PathLike,
+    *,
+    client: Any,
+    shard_size: int = 1000,
+    **options: Unpack[EvalOptions],
+) -> List[Dict[str, Any]]:
+    """:func:`run`, returning each shard's record (:func:`write_shard`'s) instead of its path."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cut = shards(logs, shard_size)
     outputs = [os.fspath(out / f"shard-{i:05d}.parquet") for i in range(len(cut))]
     # pure=False: two shards of the same logs are still two tasks, each with its own output.
     futures = client.map(write_shard, cut, outputs, options=dict(options), pure=False)
-    done = client.gather(futures)
-    return [Path(d["output"]) for d in done]
+    return client.gather(futures)
 
 
-def query(out_dir: PathLike, by: Sequence[str] = ("condition",)) -> Any:
+def query(out_dir: PathLike, by: Union[str, Sequence[str]] = ("condition",)) -> Any:
     """A reduce in polars over the shards: per group, the number of stops and the mean and sample
     standard deviation of the braking distance, time and MFDD (lazily, a shard at a time)."""
     import polars as pl
 
+    labels = [by] if isinstance(by, str) else list(by)
     figures = ["braking_distance_m", "braking_time_s", "mfdd_mps2"]
     aggregates = [pl.len().alias("n")]
     for f in figures:
         aggregates += [pl.col(f).mean().alias(f"mean_{f}"), pl.col(f).std().alias(f"sd_{f}")]
     return (
         pl.scan_parquet(os.fspath(Path(out_dir) / "*.parquet"))
-        .group_by(list(by))
+        .group_by(labels)
         .agg(aggregates)
-        .sort(list(by))
+        .sort(labels)
         .collect()
     )

@@ -24,8 +24,6 @@ fn kind_name(kind: &ErrorKind) -> &'static str {
     }
 }
 
-/// `error` as a `BrakevalError`, with `others` (further errors of the same call, such as the
-/// other logs of a batch that could not be read) as its `errors`.
 /// An error as the Python side takes it apart: kind, file (or option), message.
 pub fn row(e: &Error) -> (String, String, String) {
     (
@@ -35,6 +33,8 @@ pub fn row(e: &Error) -> (String, String, String) {
     )
 }
 
+/// `error` as a `BrakevalError`, with `others` (further errors of the same call, such as the
+/// other logs of a batch that could not be read) as its `errors`.
 pub fn to_py(py: Python<'_>, error: &Error, others: &[Error]) -> PyErr {
     let build = || -> PyResult<PyErr> {
         let class = py.import("brakeval._errors")?.getattr("BrakevalError")?;

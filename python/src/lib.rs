@@ -50,9 +50,11 @@ fn evaluate(
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<String> {
     let settings = raise(py, options::flags(options)?.options())?;
-    let evaluated = py.detach(|| brakeval::evaluate(&path, &settings));
-    let evaluated = raise(py, evaluated)?;
-    Ok(exporter(Format::Json).render_evaluation(&evaluated.evaluation))
+    let json = py.detach(|| {
+        brakeval::evaluate(&path, &settings)
+            .map(|e| exporter(Format::Json).render_evaluation(&e.evaluation))
+    });
+    raise(py, json)
 }
 
 /// Many logs measured: their stops and events, what could not be read, and the logs without
@@ -196,34 +198,44 @@ fn compare(
     };
     let files = match (&manifest, pair) {
         (Some(m), _) => raise(py, Files::manifest(m))?,
-        (None, true) => Files::Pair {
-            bench: bench[0].clone(),
-            road: road[0].clone(),
+        (None, true) => match (bench.as_slice(), road.as_slice()) {
+            ([bench], [road]) => Files::Pair {
+                bench: bench.clone(),
+                road: road.clone(),
+            },
+            _ => {
+                let e = Error::usage("compare", "a pair is one bench file and one road file");
+                return Err(to_py(py, &e, &[]));
+            }
         },
         (None, false) => raise(py, Files::lists(&bench, &road, &conditions))?,
     };
-    let compared = py.detach(|| {
+    let (warnings, failed, compared) = py.detach(|| {
         let sides = comparison::read_sides(&files, &side_options, &brakeval::batch::no_progress);
-        sides.ready()?;
-        let compared = sides.compare()?;
-        let printed = printed
-            .as_deref()
-            .map(brakeval::analysis::compare::read_table)
-            .transpose()?;
-        Ok((sides.warnings, sides.errors, compared, printed))
+        let compared = (|| {
+            sides.ready()?;
+            let compared = sides.compare()?;
+            let printed = printed
+                .as_deref()
+                .map(brakeval::analysis::compare::read_table)
+                .transpose()?;
+            let audit = printed
+                .as_ref()
+                .map(|p| brakeval::analysis::compare::audit(&compared.differences, p, 0.01));
+            let json = differences::render(
+                Format::Json,
+                &differences::Comparison {
+                    differences: &compared.differences,
+                    audit: audit.as_ref().map(|(n, cells)| (*n, cells.as_slice())),
+                    repeats: compared.repeats.as_deref(),
+                },
+            );
+            Ok((compared, json))
+        })();
+        (sides.warnings.clone(), sides.errors.clone(), compared)
     });
-    let (warnings, failed, compared, printed) = raise(py, compared)?;
-    let audit = printed
-        .as_ref()
-        .map(|p| brakeval::analysis::compare::audit(&compared.differences, p, 0.01));
-    let json = differences::render(
-        Format::Json,
-        &differences::Comparison {
-            differences: &compared.differences,
-            audit: audit.as_ref().map(|(n, cells)| (*n, cells.as_slice())),
-            repeats: compared.repeats.as_deref(),
-        },
-    );
+    // A comparison that cannot be made says why, with the files that could not be read.
+    let (compared, json) = compared.map_err(|e| to_py(py, &e, &failed))?;
     let table = parquet_bytes(py, |bytes| {
         stop_tables::write_frame(
             brakeval::export::parquet::differences_frame(&compared.differences),
@@ -246,27 +258,29 @@ fn summary(
     let settings = raise(py, options::flags(options)?.options())?;
     let summarised = py.detach(|| {
         let inputs::Resolved { files, mut errors } = inputs::resolve(&inputs_given, None)?;
-        let mut summarised =
-            inputs::summarise(&files, &by, &settings, &brakeval::batch::no_progress)?;
-        errors.append(&mut summarised.errors);
-        summarised.errors = errors;
-        Ok(summarised)
+        let summarised = inputs::summarise(&files, &by, &settings, &brakeval::batch::no_progress);
+        errors.extend(summarised.errors);
+        Ok((summarised.groups, errors))
     });
-    let summarised = raise(py, summarised)?;
-    if summarised.groups.is_empty() {
-        let (first, rest) = match summarised.errors.split_first() {
-            Some((first, rest)) => (first.clone(), rest.to_vec()),
-            None => (Error::usage("summary", inputs::NO_STOPS), Vec::new()),
-        };
-        return Err(to_py(py, &first, &rest));
-    }
+    let (groups, errors) = raise(py, summarised)?;
+    // No stops to summarise: the unreadable inputs are why, if there are any (whatever
+    // `on_error` says, there is no table to give).
+    let groups = groups
+        .and_then(|g| {
+            if g.is_empty() {
+                Err(errors
+                    .first()
+                    .cloned()
+                    .unwrap_or_else(|| Error::usage("summary", inputs::NO_STOPS)))
+            } else {
+                Ok(g)
+            }
+        })
+        .map_err(|e| to_py(py, &e, &errors))?;
     let table = parquet_bytes(py, |bytes| {
-        stop_tables::write_frame(
-            brakeval::export::parquet::summary_frame(&summarised.groups),
-            bytes,
-        )
+        stop_tables::write_frame(brakeval::export::parquet::summary_frame(&groups), bytes)
     })?;
-    Ok((table, rows(&summarised.errors)))
+    Ok((table, rows(&errors)))
 }
 
 /// A series held to a procedure: the JSON `brakeval judge --format json` prints, and the exit
@@ -289,45 +303,40 @@ fn judge(
     options: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<(String, i32)> {
     let settings = raise(py, options::flags(options)?.options())?;
-    let procedure = raise(py, Procedure::load(&procedure))?;
-    let judge_options = raise(
-        py,
-        JudgeOptions::checked(vmax, vehicle_width, vehicle_length),
-    )?;
-    let assignments = raise(
-        py,
-        judging::series(
+    let judged = py.detach(|| -> std::result::Result<(String, i32), Vec<Error>> {
+        let one = |e: Error| vec![e];
+        let procedure = Procedure::load(&procedure).map_err(one)?;
+        let judge_options =
+            JudgeOptions::checked(vmax, vehicle_width, vehicle_length).map_err(one)?;
+        let assignments = judging::series(
             &procedure,
             &logs,
             test.as_deref(),
             load.as_deref(),
             manifest.as_deref(),
-        ),
-    )?;
-    let judged = py.detach(|| {
-        judging::judge_files(
+        )
+        .map_err(one)?;
+        let judgement = judging::judge_files(
             &procedure,
             &assignments,
             &settings,
             &judge_options,
             &brakeval::batch::no_progress,
-        )
-    });
-    let judgement = judged.map_err(|errors| {
-        let rest = if errors.len() > 1 {
-            errors.clone()
-        } else {
-            Vec::new()
-        };
-        to_py(py, &judging::one_error(&errors), &rest)
-    })?;
-    if let Some(path) = &junit {
-        raise(
-            py,
-            brakeval::write::atomic_write_text(path, &judgement::junit(&judgement)),
         )?;
-    }
-    Ok((judgement::json(&judgement), judgement.exit_code()))
+        if let Some(path) = &junit {
+            brakeval::write::atomic_write_text(path, &judgement::junit(&judgement)).map_err(one)?;
+        }
+        Ok((judgement::json(&judgement), judgement.exit_code()))
+    });
+    // Several logs that could not be read: one error saying so, with each in `errors`.
+    judged.map_err(|errors| {
+        let rest = if errors.len() > 1 {
+            errors.as_slice()
+        } else {
+            &[]
+        };
+        to_py(py, &judging::one_error(&errors), rest)
+    })
 }
 
 /// A log's samples as a table (Parquet bytes): `time_s` and every signal, in SI units.
@@ -349,9 +358,9 @@ fn read(
 /// What a log holds, and the suggested mapping: the JSON `brakeval inspect --format json` prints.
 #[pyfunction]
 fn inspect(py: Python<'_>, path: PathBuf) -> PyResult<String> {
-    let inspection = py.detach(|| brakeval::inspect::inspect(&path));
-    let inspection = raise(py, inspection)?;
-    Ok(brakeval::export::inspect::json(&inspection))
+    let json = py
+        .detach(|| brakeval::inspect::inspect(&path).map(|i| brakeval::export::inspect::json(&i)));
+    raise(py, json)
 }
 
 /// The options of reading and measuring logs, by their Python names: name → what it takes.

@@ -6,9 +6,8 @@ use std::path::PathBuf;
 use pyo3::prelude::*;
 
 use brakeval::error::Error;
-use brakeval::evaluate::check_friction;
 use brakeval::ingest::mcap::write::{ChunkCompression, MessageEncoding};
-use brakeval::sim::log::{check_output, LogOptions};
+use brakeval::sim::log::{check_decel_g, check_equivalent_mu, check_output, LogOptions};
 use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
 
 use crate::errors::raise;
@@ -80,7 +79,7 @@ pub fn simulate(
             None => SimParams::default(),
         };
         if let Some(g) = set_decel {
-            check_friction("--set-decel", g)?;
+            check_decel_g(g)?;
         }
         let inertia = choose(
             "inertia",
@@ -95,7 +94,7 @@ pub fn simulate(
             "road" => Rig::Road,
             "bench" => Rig::Bench(inertia),
             "quarter" => Rig::Quarter {
-                equivalent_mu: check_friction("--equivalent-mu", equivalent_mu)?,
+                equivalent_mu: check_equivalent_mu(equivalent_mu)?,
             },
             other => {
                 return Err(Error::usage(

@@ -24,12 +24,13 @@ def cli_binary() -> Path:
     return path
 
 
-def cli(*args: object, check: bool = True) -> subprocess.CompletedProcess:
-    """Run the command line; its stdout, stderr and exit status."""
+def cli(*args: object, expect: tuple = (0,), check: bool = True) -> subprocess.CompletedProcess:
+    """Run the command line; its stdout, stderr and exit status, which must be one of `expect`
+    unless `check` is off."""
     done = subprocess.run(
         [str(cli_binary()), *map(str, args)], capture_output=True, text=True, cwd=REPO
     )
-    if check and done.returncode not in (0, 1):
+    if check and done.returncode not in expect:
         raise AssertionError(f"brakeval {args}: exit {done.returncode}: {done.stderr}")
     return done
 

@@ -113,7 +113,7 @@ def test_judge_is_the_clis_verdict(tmp_path):
     cli_junit = tmp_path / "cli.xml"
     done = cli(
         "judge", "r13", log, "--test", "type0-n1", "--load", "unladen",
-        "--format", "json", "--junit", cli_junit,
+        "--format", "json", "--junit", cli_junit, expect=(0, 1),
     )
     assert ours.document == json.loads(done.stdout)
     assert ours.exit_code == done.returncode == 0
@@ -126,7 +126,7 @@ def test_judge_is_the_clis_verdict(tmp_path):
 def test_judge_incomplete_exits_1_as_the_cli_does(simulated):
     log = simulated[("road", "high")]  # 50 km/h: not the 80 km/h the test prescribes
     ours = brakeval.judge("r13", [log], test="type0-n1", load="unladen")
-    done = cli("judge", "r13", log, "--test", "type0-n1", "--load", "unladen")
+    done = cli("judge", "r13", log, "--test", "type0-n1", "--load", "unladen", expect=(0, 1))
     assert ours.exit_code == done.returncode == 1
     assert not ours.passed
 
@@ -209,7 +209,12 @@ def test_a_bad_option_names_it_by_its_python_name(simulated):
     with pytest.raises(TypeError, match="mu: expected a number"):
         brakeval.evaluate(log, mu="high")
     with pytest.raises(BrakevalError, match="rig"):
-        brakeval.simulate("x.mcap", rig="track")
+        brakeval.simulate(log.parent / "never_written.mcap", rig="track")
+    assert not (log.parent / "never_written.mcap").exists()
+    with pytest.raises(ValueError, match="table='excel'"):
+        brakeval.metrics([log], table="excel")
+    with pytest.raises(ValueError, match="on_error='ignore'"):
+        brakeval.summary([log], on_error="ignore")
 
 
 def test_failed_logs_raise_together_or_warn(simulated, tmp_path):
@@ -235,25 +240,32 @@ def test_a_log_without_braking_is_a_warning_not_an_error(tmp_path):
 
 
 def test_the_gil_is_released_while_logs_are_read(simulated):
-    logs = [simulated[("road", "split")]] * 40
+    logs = [str(simulated[("road", "split")])] * 200
     done = threading.Event()
-    ticks = 0
+    took = []
 
     def measure():
-        brakeval.metrics(logs)
+        start = time.perf_counter()
+        brakeval._native.measure(logs, None, {})
+        took.append(time.perf_counter() - start)
         done.set()
 
     worker = threading.Thread(target=measure)
-    start = time.perf_counter()
     worker.start()
+    last = time.perf_counter()
+    longest_pause, turns = 0.0, 0
     while not done.is_set():
-        ticks += 1
+        now = time.perf_counter()
+        longest_pause = max(longest_pause, now - last)
+        last = now
+        turns += 1
     worker.join()
-    elapsed = time.perf_counter() - start
-    # With the GIL held through the call this thread would not run at all until it returned,
-    # but for the interpreter's switch interval at its edges.
-    assert elapsed > 0.05
-    assert ticks > 1000, (ticks, elapsed)
+    # Held through the native call, the GIL would stop this loop for the whole call; released,
+    # the loop pauses only for the interpreter's switches (5 ms each) and the call's edges, and
+    # turns hundreds of thousands of times a second.
+    assert took[0] > 0.2, "a call long enough to tell"
+    assert longest_pause < took[0] / 4, (longest_pause, took[0])
+    assert turns / took[0] > 100_000, (turns, took[0])
 
 
 def test_a_dataframe_of_10000_stops(simulated):
@@ -277,7 +289,7 @@ def test_a_bad_series_raises_as_the_cli_refuses_it(simulated, tmp_path):
         brakeval.judge("r13", [log], test="type0-n1", vmax=-5.0)
     with pytest.raises(BrakevalError, match="vehicle_width/vehicle_length"):
         brakeval.judge("fmvss135", [log], test="cold-effectiveness", vehicle_width=1.8)
-    with pytest.raises(BrakevalError, match="no such procedure|r99"):
+    with pytest.raises(BrakevalError, match="r99: no such procedure"):
         brakeval.judge("r99", [log])
     with pytest.raises(BrakevalError) as raised:
         brakeval.judge("r13", [log, tmp_path / "gone.mcap"], test="type0-n1", load="unladen")
@@ -287,7 +299,7 @@ def test_a_bad_series_raises_as_the_cli_refuses_it(simulated, tmp_path):
 def test_bad_simulation_settings_raise_before_a_file_is_made(tmp_path):
     with pytest.raises(BrakevalError) as raised:
         brakeval.simulate(tmp_path / "a.mcap", set_decel=3.0)
-    assert raised.value.file == "set_decel" and "friction coefficient" in raised.value.detail
+    assert raised.value.file == "set_decel" and "3 g must be in (0, 1.5]" in raised.value.detail
     with pytest.raises(BrakevalError, match="encoding"):
         brakeval.simulate(tmp_path / "a.csv", encoding="cdr")
     with pytest.raises(BrakevalError, match=r"\.mcap, \.csv or \.mf4"):
@@ -295,3 +307,32 @@ def test_bad_simulation_settings_raise_before_a_file_is_made(tmp_path):
     with pytest.raises(BrakevalError, match="v0"):
         brakeval.simulate(tmp_path / "a.mcap", v0=-10.0)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_compare_over_a_manifest_is_the_clis(simulated, tmp_path):
+    manifest = tmp_path / "campaign.csv"
+    rows = ["side,condition,file"]
+    for surface in ("high", "low"):
+        rows.append(f"bench,{surface},{simulated[('bench', surface)]}")
+        rows.append(f"road,{surface},{simulated[('road', surface)]}")
+    manifest.write_text("\n".join(rows) + "\n")
+    ours = brakeval.compare_manifest(manifest)
+    assert ours.document == cli_json("compare", "--manifest", manifest)
+    assert set(ours.differences["condition"]) == {"high", "low"}
+
+
+def test_summary_warns_for_an_unreadable_input_and_summarises_the_rest(simulated, tmp_path):
+    logs = [simulated[("road", "high")], simulated[("bench", "high")]]
+    gone = tmp_path / "gone.mcap"
+    with pytest.raises(BrakevalError) as raised:
+        brakeval.summary([*logs, gone])
+    assert raised.value.file == str(gone)
+    with pytest.warns(BrakevalWarning, match="gone.mcap"):
+        frame = brakeval.summary([*logs, gone], on_error="warn", table="arrow")
+    assert frame.equals(brakeval.summary(logs, table="arrow"))
+    # Nothing to summarise is an error whatever on_error says.
+    with pytest.raises(BrakevalError, match="gone.mcap"):
+        brakeval.summary([gone], on_error="warn")
+    with pytest.raises(BrakevalError) as raised:
+        brakeval.summary(logs, by="driver")
+    assert raised.value.kind == "usage" and "driver" in str(raised.value)

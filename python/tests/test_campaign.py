@@ -4,6 +4,9 @@ every reduce equal to one local run over all the logs."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import polars as pl
 import pyarrow.parquet as pq
 import pytest
@@ -42,10 +45,14 @@ def client():
 
 
 def test_the_engines_shards_hold_one_runs_stops(logs, client, tmp_path):
-    written = campaign.run(logs, tmp_path / "tables", client=client, shard_size=5)
+    records = campaign.run_shards(logs, tmp_path / "tables", client=client, shard_size=5)
+    written = [Path(r["output"]) for r in records]
     assert [p.name for p in written] == ["shard-00000.parquet", "shard-00001.parquet", "shard-00002.parquet"]
-    # The tasks ran on both workers' processes, not in this one.
-    assert len(client.scheduler_info()["workers"]) == 2
+    assert [r["logs"] for r in records] == [5, 5, 2] and sum(r["stops"] for r in records) == 12
+    # The tasks ran in the workers' processes, not in this one.
+    workers = set(client.run(os.getpid).values())
+    assert len(workers) == 2 and os.getpid() not in workers
+    assert {r["pid"] for r in records} <= workers
     local = brakeval.metrics(logs, table="polars")
     engine = pl.concat([pl.read_parquet(p) for p in written])
     assert engine.height == local.height == len(logs)

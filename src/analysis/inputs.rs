@@ -436,35 +436,35 @@ pub fn read_stop_table(path: &Path) -> Result<Vec<Observation>> {
 /// summarised all the same).
 #[derive(Debug, Clone)]
 pub struct Summarised {
-    /// The stops grouped by the labels asked for, each figure summarised.
-    pub groups: Vec<crate::analysis::summary::Group>,
+    /// The stops grouped by the labels asked for, each figure summarised (none when no input
+    /// had a stop, [`NO_STOPS`]); an error when a label is one no stop carries.
+    pub groups: Result<Vec<crate::analysis::summary::Group>>,
     /// The inputs that could not be read, in input order.
     pub errors: Vec<Error>,
 }
 
 /// Summarise the stops of `files` (logs, measured with `options`; metrics tables; JSON;
 /// Parquet shards: what [`resolve`] found) grouped by `by`, as `brakeval summary` does; the files
-/// are read in parallel, `progress` called as each is done. With no stop among them the groups
-/// are none ([`NO_STOPS`] says so).
+/// are read in parallel, `progress` called as each is done.
 pub fn summarise(
     files: &[PathBuf],
     by: &[String],
     options: &Options,
     progress: &(dyn Fn() + Sync),
-) -> Result<Summarised> {
+) -> Summarised {
     let (observations, failed) = crate::batch::split(crate::batch::map(files, progress, |path| {
         observations(path, options)
     }));
     let observations: Vec<Observation> = observations.into_iter().flatten().collect();
     let groups = if observations.is_empty() {
-        Vec::new()
+        Ok(Vec::new())
     } else {
-        crate::analysis::summary::summarise(&observations, by)?
+        crate::analysis::summary::summarise(&observations, by)
     };
-    Ok(Summarised {
+    Summarised {
         groups,
         errors: failed,
-    })
+    }
 }
 
 /// What a summary of inputs without a stop says.

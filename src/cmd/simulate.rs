@@ -11,9 +11,8 @@
 use std::path::PathBuf;
 
 use brakeval::error::{Error, Result};
-use brakeval::evaluate::check_friction;
 use brakeval::ingest::mcap::write::MessageEncoding;
-use brakeval::sim::log::{check_output, LogOptions};
+use brakeval::sim::log::{check_decel_g, check_equivalent_mu, check_output, LogOptions};
 use brakeval::sim::{self, Rig, Scenario, SimParams};
 
 use super::values::{CompressionArg, EncodingArg, InertiaArg, SurfaceArg};
@@ -133,14 +132,14 @@ pub fn run(args: Args) -> Result<i32> {
     };
     if let Some(g) = args.set_decel {
         // A deceleration in g is bounded by the friction that can give it.
-        check_friction("--set-decel", g)?;
+        check_decel_g(g)?;
     }
     let scenario = Scenario {
         rig: match args.rig {
             RigArg::Road => Rig::Road,
             RigArg::Bench => Rig::Bench(args.inertia.into()),
             RigArg::Quarter => Rig::Quarter {
-                equivalent_mu: check_friction("--equivalent-mu", args.equivalent_mu)?,
+                equivalent_mu: check_equivalent_mu(args.equivalent_mu)?,
             },
         },
         surface: args.surface.into(),

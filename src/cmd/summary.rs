@@ -65,12 +65,13 @@ pub fn run(args: Args) -> Result<i32> {
     } = inputs::resolve(&args.inputs, None)?;
     let bar = brakeval::output::progress::bar(files.len(), "inputs");
     let inputs::Summarised { groups, errors } =
-        inputs::summarise(&files, &args.by, &settings, &|| bar.inc(1))?;
+        inputs::summarise(&files, &args.by, &settings, &|| bar.inc(1));
     bar.finish_and_clear();
     failed.extend(errors);
     for e in &failed {
         note!("brakeval: error: {e}");
     }
+    let groups = groups?;
     if groups.is_empty() {
         return Err(Error::usage("summary", inputs::NO_STOPS));
     }

@@ -519,8 +519,8 @@ pub fn parse(text: &str, label: &str) -> Result<Schedule, String> {
     }
 }
 
-/// The schedule a simulation follows, if any: FTP-75 (`ftp75`) built from the UDDS brakeval
-/// carries or from `file`; or `file` itself; or none.
+/// The schedule a simulation follows, if any: FTP-75 (with `build_ftp75`) built from the UDDS
+/// brakeval carries or from `file`; or `file` itself; or none.
 pub fn schedule(
     build_ftp75: bool,
     file: Option<&std::path::Path>,
@@ -768,7 +768,7 @@ mod tests {
     }
 
     #[test]
-    fn build_ftp75_the_udds() {
+    fn ftp75_from_the_udds() {
         let u = udds();
         let f = ftp75(&u).unwrap();
         let miles = f.distance_m() / M_PER_MILE;

@@ -10,6 +10,7 @@ use crate::ingest::csv::write::CsvSink;
 use crate::ingest::mcap::write::{ChunkCompression, McapOptions, McapSink, MessageEncoding};
 use crate::ingest::mdf4::write::Mdf4Sink;
 use crate::ingest::sink::with_writer_thread;
+use crate::run::{is_friction_coefficient, MAX_FRICTION};
 use crate::sim::{Finished, Prepared};
 
 /// The formats a simulated run is written in.
@@ -77,6 +78,30 @@ pub fn check_output(path: &Path, options: &LogOptions) -> Result<LogFormat> {
         ));
     }
     Ok(format)
+}
+
+/// `--set-decel`: a deceleration in g, which the friction that can give it bounds.
+pub fn check_decel_g(g: f64) -> Result<f64> {
+    if is_friction_coefficient(g) {
+        Ok(g)
+    } else {
+        Err(Error::usage(
+            "--set-decel",
+            format!("{g} g must be in (0, {MAX_FRICTION}]"),
+        ))
+    }
+}
+
+/// `--equivalent-mu`: the single-wheel test's equivalent peak adhesion μ'.
+pub fn check_equivalent_mu(mu: f64) -> Result<f64> {
+    if is_friction_coefficient(mu) {
+        Ok(mu)
+    } else {
+        Err(Error::usage(
+            "--equivalent-mu",
+            format!("{mu} is not a friction coefficient in (0, {MAX_FRICTION}]"),
+        ))
+    }
 }
 
 /// Simulate `prepared` into the log `path`, written atomically (removed on an error); the

@@ -101,6 +101,10 @@ pub fn series(
     load: Option<&str>,
     manifest: Option<&Path>,
 ) -> Result<Vec<Assignment>> {
+    let mut assignments = match manifest {
+        Some(m) => read_manifest(m)?,
+        None => Vec::new(),
+    };
     if let Some(test) = test {
         if procedure.test(test).is_none() {
             return Err(Error::usage(
@@ -113,10 +117,6 @@ pub fn series(
             ));
         }
     }
-    let mut assignments = match manifest {
-        Some(m) => read_manifest(m)?,
-        None => Vec::new(),
-    };
     assignments.extend(logs.iter().map(|path| Assignment {
         path: path.clone(),
         test: test.map(str::to_string),
