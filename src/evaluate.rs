@@ -165,13 +165,18 @@ pub fn check_mfdd_window(from: f64, to: f64) -> std::result::Result<(), String> 
 
 /// A friction coefficient k given as `flag` (`--mu`, `--bench-mu`, `--road-mu`).
 pub fn check_friction(flag: &str, k: f64) -> Result<f64> {
-    if is_friction_coefficient(k) {
-        Ok(k)
+    friction_bounded(flag, k, || {
+        format!("k = {k} is not a friction coefficient in (0, {MAX_FRICTION}]")
+    })
+}
+
+/// `value` when a friction coefficient can be it (in (0, [`MAX_FRICTION`]], NaN not); else a
+/// usage error about `flag` that says `refusal`.
+pub fn friction_bounded(flag: &str, value: f64, refusal: impl FnOnce() -> String) -> Result<f64> {
+    if is_friction_coefficient(value) {
+        Ok(value)
     } else {
-        Err(Error::usage(
-            flag,
-            format!("k = {k} is not a friction coefficient in (0, {MAX_FRICTION}]"),
-        ))
+        Err(Error::usage(flag, refusal()))
     }
 }
 

@@ -239,7 +239,7 @@ def compare(
     _check(table, on_error)
     bench_paths, road_paths = _paths(bench), _paths(road)
     pair = isinstance(bench, (str, os.PathLike)) and isinstance(road, (str, os.PathLike))
-    document, differences, noticed, errors = _native.compare(
+    compared = _native.compare(
         bench_paths,
         road_paths,
         pair,
@@ -252,6 +252,11 @@ def compare(
         road_mu,
         options,
     )
+    return _comparison(*compared, table, on_error)
+
+
+def _comparison(document, differences, noticed, errors, table, on_error) -> Comparison:
+    """What the extension's ``compare`` gave, as a :class:`Comparison`."""
     _failed(errors, on_error)
     return Comparison(_table(differences, table), json.loads(document), list(noticed))
 
@@ -267,11 +272,10 @@ def compare_manifest(
     """Bench against road over a campaign manifest (CSV ``side,condition,file``), as
     ``brakeval compare --manifest FILE``."""
     _check(table, on_error)
-    document, differences, noticed, errors = _native.compare(
+    compared = _native.compare(
         [], [], False, [], os.fspath(manifest), _fspath(printed), None, None, None, None, options
     )
-    _failed(errors, on_error)
-    return Comparison(_table(differences, table), json.loads(document), list(noticed))
+    return _comparison(*compared, table, on_error)
 
 
 def summary(

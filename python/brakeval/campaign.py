@@ -24,7 +24,7 @@ import socket
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Union
 
-from . import BrakevalError, PathLike, _native, _paths
+from . import PathLike, _failed, _native, _paths
 
 if TYPE_CHECKING:
     from typing_extensions import Unpack
@@ -50,9 +50,7 @@ def write_shard(logs: Sequence[str], output: str, options: Optional[Dict[str, An
     engine reports the task as failed and no shard stands in for logs it lacks.
     """
     measured = _native.measure(list(logs), None, dict(options or {}))
-    if measured.errors:
-        kind, file, detail = measured.errors[0]
-        raise BrakevalError(kind, file, detail, measured.errors[1:])
+    _failed(measured.errors, "raise")
     measured.write_stops(output)
     return {
         "output": output,

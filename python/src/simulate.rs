@@ -7,8 +7,8 @@ use pyo3::prelude::*;
 
 use brakeval::error::Error;
 use brakeval::ingest::mcap::write::{ChunkCompression, MessageEncoding};
-use brakeval::sim::log::{check_decel_g, check_equivalent_mu, check_output, LogOptions};
-use brakeval::sim::{self, InertiaMode, Rig, Scenario, SimParams, Surface};
+use brakeval::sim::log::{check_output, LogOptions, Request, RigKind};
+use brakeval::sim::{self, InertiaMode, Scenario, SimParams, Surface};
 
 use crate::errors::raise;
 
@@ -74,42 +74,25 @@ pub fn simulate(
             )?,
         };
         check_output(&output, &log_options)?;
-        let params = match &params {
-            Some(path) => SimParams::load(path)?,
-            None => SimParams::default(),
-        };
-        if let Some(g) = set_decel {
-            check_decel_g(g)?;
-        }
-        let inertia = choose(
-            "inertia",
-            inertia,
-            &[
-                ("mech", InertiaMode::Mech),
-                ("em", InertiaMode::Em),
-                ("coupled", InertiaMode::Coupled),
-            ],
-        )?;
-        let rig = match rig {
-            "road" => Rig::Road,
-            "bench" => Rig::Bench(inertia),
-            "quarter" => Rig::Quarter {
-                equivalent_mu: check_equivalent_mu(equivalent_mu)?,
-            },
-            other => {
-                return Err(Error::usage(
-                    "--rig",
-                    format!("`{other}` is not one of road, bench, quarter"),
-                ))
-            }
-        };
-        let ftp75 = match cycle {
-            None => false,
-            Some("ftp75") => true,
-            Some(other) => return Err(Error::usage("--cycle", format!("`{other}` is not ftp75"))),
-        };
-        let scenario = Scenario {
-            rig,
+        let request = Request {
+            rig: choose(
+                "rig",
+                rig,
+                &[
+                    ("road", RigKind::Road),
+                    ("bench", RigKind::Bench),
+                    ("quarter", RigKind::Quarter),
+                ],
+            )?,
+            inertia: choose(
+                "inertia",
+                inertia,
+                &[
+                    ("mech", InertiaMode::Mech),
+                    ("em", InertiaMode::Em),
+                    ("coupled", InertiaMode::Coupled),
+                ],
+            )?,
             surface: choose(
                 "surface",
                 surface,
@@ -121,11 +104,17 @@ pub fn simulate(
             )?,
             v0_kmh: v0,
             set_decel_g: set_decel,
-            rate_hz: rate,
+            equivalent_mu,
+            ftp75: cycle
+                .map(|c| choose("cycle", c, &[("ftp75", ())]))
+                .transpose()?
+                .is_some(),
+            cycle_file: cycle_file.as_deref(),
             seed,
-            cycle: sim::cycle::schedule(ftp75, cycle_file.as_deref())?,
-            ..Scenario::default()
+            rate_hz: rate,
+            params: params.as_deref(),
         };
+        let (params, scenario) = request.setup()?;
         Ok((params, scenario, log_options))
     };
     let (params, scenario, log_options) = raise(py, setup())?;

@@ -12,10 +12,10 @@ use std::path::PathBuf;
 
 use brakeval::error::{Error, Result};
 use brakeval::ingest::mcap::write::MessageEncoding;
-use brakeval::sim::log::{check_decel_g, check_equivalent_mu, check_output, LogOptions};
-use brakeval::sim::{self, Rig, Scenario, SimParams};
+use brakeval::sim;
+use brakeval::sim::log::{check_output, LogOptions, Request};
 
-use super::values::{CompressionArg, EncodingArg, InertiaArg, SurfaceArg};
+use super::values::{CompressionArg, EncodingArg, InertiaArg, RigArg, SurfaceArg};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -36,16 +36,6 @@ The bench's placement angles are set for the paper's decelerations (0.61 g, 0.24
 unless --set-decel says otherwise; --params FILE.toml overrides any parameter, in sections
 [vehicle] [tire] [brake] [abs] [bench] [sensors] [surface] [driver] [cycle_driver]; every value
 is checked at load, and one out of its range is an error naming it (exit 2).";
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum RigArg {
-    /// The road vehicle on the proving ground
-    Road,
-    /// The four-wheel double-drum bench
-    Bench,
-    /// One wheel on its drum pair, μ' set by the placement angle (eq. 3), braked to lock
-    Quarter,
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum CycleArg {
@@ -126,30 +116,20 @@ pub fn run(args: Args) -> Result<i32> {
         compression: args.compression.into(),
     };
     check_output(&args.output, &log_options)?;
-    let params = match &args.params {
-        Some(path) => SimParams::load(path)?,
-        None => SimParams::default(),
-    };
-    if let Some(g) = args.set_decel {
-        // A deceleration in g is bounded by the friction that can give it.
-        check_decel_g(g)?;
-    }
-    let scenario = Scenario {
-        rig: match args.rig {
-            RigArg::Road => Rig::Road,
-            RigArg::Bench => Rig::Bench(args.inertia.into()),
-            RigArg::Quarter => Rig::Quarter {
-                equivalent_mu: check_equivalent_mu(args.equivalent_mu)?,
-            },
-        },
+    let (params, scenario) = Request {
+        rig: args.rig.into(),
+        inertia: args.inertia.into(),
         surface: args.surface.into(),
         v0_kmh: args.v0,
         set_decel_g: args.set_decel,
-        rate_hz: args.rate,
+        equivalent_mu: args.equivalent_mu,
+        ftp75: args.cycle.is_some(),
+        cycle_file: args.cycle_file.as_deref(),
         seed: args.seed,
-        cycle: sim::cycle::schedule(args.cycle.is_some(), args.cycle_file.as_deref())?,
-        ..Scenario::default()
-    };
+        rate_hz: args.rate,
+        params: args.params.as_deref(),
+    }
+    .setup()?;
     // Every error of the scenario is found here, before the output is created.
     let prepared = sim::prepare(&params, &scenario).map_err(|m| Error::usage("simulate", m))?;
     let finished = sim::log::write(

@@ -4,6 +4,7 @@
 
 use brakeval::export::Format;
 use brakeval::ingest::mcap::write::{ChunkCompression, MessageEncoding};
+use brakeval::sim::log::RigKind;
 use brakeval::sim::{InertiaMode, Surface};
 
 /// A clap `ValueEnum` twin of a library enum with the same unit variants, and its `From`.
@@ -75,6 +76,18 @@ impl FormatArg {
                 "a Parquet table is written to a file: give -o FILE.parquet",
             )
         })
+    }
+}
+
+value_enum! {
+    /// `simulate --rig`: where the stop is driven
+    RigArg => RigKind {
+        /// The road vehicle on the proving ground
+        Road,
+        /// The four-wheel double-drum bench
+        Bench,
+        /// One wheel on its drum pair, μ' set by the placement angle (eq. 3), braked to lock
+        Quarter,
     }
 }
 

@@ -6,12 +6,13 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::evaluate::friction_bounded;
 use crate::ingest::csv::write::CsvSink;
 use crate::ingest::mcap::write::{ChunkCompression, McapOptions, McapSink, MessageEncoding};
 use crate::ingest::mdf4::write::Mdf4Sink;
 use crate::ingest::sink::with_writer_thread;
-use crate::run::{is_friction_coefficient, MAX_FRICTION};
-use crate::sim::{Finished, Prepared};
+use crate::run::MAX_FRICTION;
+use crate::sim::{Finished, InertiaMode, Prepared, Rig, Scenario, SimParams, Surface};
 
 /// The formats a simulated run is written in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,27 +81,82 @@ pub fn check_output(path: &Path, options: &LogOptions) -> Result<LogFormat> {
     Ok(format)
 }
 
-/// `--set-decel`: a deceleration in g, which the friction that can give it bounds.
-pub fn check_decel_g(g: f64) -> Result<f64> {
-    if is_friction_coefficient(g) {
-        Ok(g)
-    } else {
-        Err(Error::usage(
-            "--set-decel",
-            format!("{g} g must be in (0, {MAX_FRICTION}]"),
-        ))
-    }
+/// Which rig a simulation drives, as `--rig` names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RigKind {
+    /// The road vehicle on the proving ground.
+    Road,
+    /// The four-wheel double-drum bench, with its inertia emulation.
+    Bench,
+    /// One wheel on its drum pair, at an equivalent peak adhesion μ'.
+    Quarter,
 }
 
-/// `--equivalent-mu`: the single-wheel test's equivalent peak adhesion μ'.
-pub fn check_equivalent_mu(mu: f64) -> Result<f64> {
-    if is_friction_coefficient(mu) {
-        Ok(mu)
-    } else {
-        Err(Error::usage(
-            "--equivalent-mu",
-            format!("{mu} is not a friction coefficient in (0, {MAX_FRICTION}]"),
-        ))
+/// A simulation as `brakeval simulate` and the Python package's `simulate` ask for it, in their
+/// units: what [`Request::setup`] checks and turns into the parameters and the scenario.
+#[derive(Debug, Clone)]
+pub struct Request<'a> {
+    /// `--rig`.
+    pub rig: RigKind,
+    /// `--inertia` (the bench's).
+    pub inertia: InertiaMode,
+    /// `--surface`.
+    pub surface: Surface,
+    /// `--v0`, km/h.
+    pub v0_kmh: f64,
+    /// `--set-decel`, g.
+    pub set_decel_g: Option<f64>,
+    /// `--equivalent-mu` (the single-wheel test's).
+    pub equivalent_mu: f64,
+    /// `--cycle ftp75`: FTP-75, from the UDDS brakeval carries or from `cycle_file`.
+    pub ftp75: bool,
+    /// `--cycle-file`.
+    pub cycle_file: Option<&'a Path>,
+    /// `--seed`.
+    pub seed: u64,
+    /// `--rate`, Hz.
+    pub rate_hz: f64,
+    /// `--params`: the parameter overrides (TOML).
+    pub params: Option<&'a Path>,
+}
+
+impl Request<'_> {
+    /// The parameters and the scenario, every value checked (an error names its flag); the
+    /// scenario's own checks are [`crate::sim::prepare`]'s.
+    pub fn setup(&self) -> Result<(SimParams, Scenario)> {
+        let params = match self.params {
+            Some(path) => SimParams::load(path)?,
+            None => SimParams::default(),
+        };
+        if let Some(g) = self.set_decel_g {
+            // A deceleration in g is bounded by the friction that can give it.
+            friction_bounded("--set-decel", g, || {
+                format!("{g} g must be in (0, {MAX_FRICTION}]")
+            })?;
+        }
+        let rig = match self.rig {
+            RigKind::Road => Rig::Road,
+            RigKind::Bench => Rig::Bench(self.inertia),
+            RigKind::Quarter => Rig::Quarter {
+                equivalent_mu: friction_bounded("--equivalent-mu", self.equivalent_mu, || {
+                    format!(
+                        "{} is not a friction coefficient in (0, {MAX_FRICTION}]",
+                        self.equivalent_mu
+                    )
+                })?,
+            },
+        };
+        let scenario = Scenario {
+            rig,
+            surface: self.surface,
+            v0_kmh: self.v0_kmh,
+            set_decel_g: self.set_decel_g,
+            rate_hz: self.rate_hz,
+            seed: self.seed,
+            cycle: crate::sim::cycle::schedule(self.ftp75, self.cycle_file)?,
+            ..Scenario::default()
+        };
+        Ok((params, scenario))
     }
 }
 
